@@ -1,0 +1,15 @@
+# cdkf: the command-line client (CLI11).
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_library(cdkf_client_lib
+  progress.cpp
+  eval_command.cpp
+  track_command.cpp
+)
+target_include_directories(cdkf_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
+
+add_executable(cdkf main.cpp)
+target_link_libraries(cdkf PRIVATE cdkf_client_lib)

@@ -1,0 +1,38 @@
+// The cdkf command-line commands. Each command is a plain arguments struct, a Register function
+// that binds it to CLI11, and a Run function that returns the process exit code and writes to
+// the given streams (so tests can run a command in-process).
+#pragma once
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+namespace cdkf::client {
+
+struct EvalArgs {
+  std::string labels;
+  std::string seqmap;
+  std::string results;
+  std::string protocol = "ab3dmot";
+  double iou = 0.25;
+  std::string object_class = "car";
+  bool fixed = false;
+  bool json = false;
+  bool per_recall = false;
+};
+void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code);
+int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);
+
+struct TrackArgs {
+  std::vector<std::string> det;  // NAME=DIR, ego first
+  std::string seqmap;
+  std::string preset = "ab3dmot";
+  std::string mode = "aggregate";
+  std::string out;
+};
+void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
+int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);
+
+}  // namespace cdkf::client

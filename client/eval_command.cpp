@@ -1,0 +1,202 @@
+// cdkf eval: AB3DMOT-conformant evaluation of tracker result files.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/eval/tracking_eval.h"
+#include "commands.h"
+
+namespace cdkf::client {
+
+namespace {
+
+// AB3DMOT prints fractions with '%.4f'; we report them as percentages of that printed value, so
+// 0.9084 is 90.84.
+double Percent(double fraction) {
+  if (!std::isfinite(fraction)) return fraction;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.4f", fraction);
+  return std::stod(buf) * 100.0;
+}
+
+nlohmann::json Number(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.2f", v);
+  return nlohmann::json::parse(buf);
+}
+
+nlohmann::json PassJson(const eval::PassMetrics& m) {
+  return {{"threshold", m.threshold},   {"recall", m.recall_point},
+          {"smota", Number(Percent(m.smota))}, {"mota", Number(Percent(m.mota))},
+          {"motp", Number(Percent(m.motp))},   {"tp", m.tp},
+          {"fp", m.fp},                 {"fn", m.fn},
+          {"ids", m.ids},               {"frag", m.frag},
+          {"recall_achieved", Number(Percent(m.recall))},
+          {"precision", Number(Percent(m.precision))},
+          {"f1", Number(Percent(m.f1))}, {"mt", Number(Percent(m.mt))},
+          {"ml", Number(Percent(m.ml))}, {"far", m.far}};
+}
+
+std::string Fixed2(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.2f", v);
+  return buf;
+}
+
+}  // namespace
+
+void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
+  CLI::App* cmd = app.add_subcommand(
+      "eval", "Evaluate tracker results with AB3DMOT's metrics (sAMOTA, AMOTA, AMOTP, MOTA, ...)");
+  cmd->add_option("--labels", args.labels, "Folder of KITTI tracking label files SSSS.txt")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--seqmap", args.seqmap, "Seqmap file: 'SSSS empty FIRST LAST' per line")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--results", args.results, "Folder of tracker result files SSSS.txt")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--protocol", args.protocol,
+                  "ab3dmot: evaluate.py as shipped; 3d: every unmatched 3D box is an FP")
+      ->check(CLI::IsMember({"ab3dmot", "3d"}));
+  cmd->add_option("--iou", args.iou, "3D IoU threshold of a match (inclusive)")
+      ->check(CLI::Range(1e-9, 1.0));
+  cmd->add_option("--class", args.object_class, "Object class")
+      ->check(CLI::IsMember({"car", "pedestrian", "cyclist"}));
+  cmd->add_flag("--fixed", args.fixed,
+                "Clear the sticky 'valid' flag and average raw scores in every pass");
+  cmd->add_flag("--json", args.json, "Print one JSON object instead of a table");
+  cmd->add_flag("--per-recall", args.per_recall, "Also print the recall sweep");
+  cmd->callback([&args, &exit_code]() { exit_code = RunEval(args, std::cout, std::cerr); });
+}
+
+int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
+  namespace fs = std::filesystem;
+  Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(args.seqmap);
+  if (!seqmap.ok()) {
+    err << "cdkf eval: " << seqmap.status().message() << "\n";
+    return 2;
+  }
+  std::vector<eval::SequenceData> sequences;
+  int64_t frames = 0;
+  for (const dataset::SeqmapEntry& e : *seqmap) {
+    eval::SequenceData s;
+    s.name = e.name;
+    s.num_frames = e.num_frames();
+    frames += s.num_frames;
+    const std::string label_path = (fs::path(args.labels) / (e.name + ".txt")).string();
+    auto gt = dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels);
+    if (!gt.ok()) {
+      err << "cdkf eval: " << gt.status().message() << "\n";
+      return 2;
+    }
+    const std::string result_path = (fs::path(args.results) / (e.name + ".txt")).string();
+    if (!fs::exists(result_path)) {
+      err << "cdkf eval: warning: " << result_path << " is missing; sequence " << e.name
+          << " has no tracks\n";
+    }
+    auto res = dataset::ReadTrackingFile(result_path, dataset::TrackingFileKind::kResults);
+    if (!res.ok()) {
+      err << "cdkf eval: " << res.status().message() << "\n";
+      return 2;
+    }
+    s.ground_truth = std::move(*gt);
+    s.results = std::move(*res);
+    sequences.push_back(std::move(s));
+  }
+
+  eval::EvalOptions options;
+  options.protocol = args.protocol == "3d" ? eval::Protocol::k3d : eval::Protocol::kAb3dmot;
+  options.min_iou = args.iou;
+  options.object_class = args.object_class;
+  options.fixed = args.fixed;
+  Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
+  if (!summary.ok()) {
+    err << "cdkf eval: " << summary.status().message() << "\n";
+    return 2;
+  }
+  const eval::EvalSummary& s = *summary;
+  const eval::PassMetrics& b = s.best;
+  if (s.dropped_result_boxes > 0) {
+    err << "cdkf eval: warning: " << s.dropped_result_boxes
+        << " result boxes lie in frames past the last evaluated frame and were not matched\n";
+  }
+
+  if (args.json) {
+    nlohmann::json j = {{"samota", Number(Percent(s.samota))},
+                        {"amota", Number(Percent(s.amota))},
+                        {"amotp", Number(Percent(s.amotp))},
+                        {"mota", Number(Percent(b.mota))},
+                        {"motp", Number(Percent(b.motp))},
+                        {"mt", Number(Percent(b.mt))},
+                        {"ml", Number(Percent(b.ml))},
+                        {"ids", b.ids},
+                        {"frag", b.frag},
+                        {"tp", b.tp},
+                        {"fp", b.fp},
+                        {"fn", b.fn},
+                        {"recall", Number(Percent(b.recall))},
+                        {"precision", Number(Percent(b.precision))},
+                        {"best_threshold", b.threshold},
+                        {"protocol", args.protocol},
+                        {"iou", args.iou},
+                        {"fixed", args.fixed},
+                        {"sequences", sequences.size()},
+                        {"frames", frames},
+                        {"samota_exact", s.samota},
+                        {"amota_exact", s.amota},
+                        {"amotp_exact", s.amotp}};
+    if (args.per_recall) {
+      nlohmann::json rows = nlohmann::json::array();
+      for (const auto& m : s.sweep) rows.push_back(PassJson(m));
+      j["sweep"] = rows;
+    }
+    out << j.dump() << "\n";
+    return 0;
+  }
+
+  char line[512];
+  out << "CDKF-Track evaluation: class " << args.object_class << ", protocol " << args.protocol
+      << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
+      << sequences.size() << " sequences, " << frames << " frames\n";
+  out << " sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS    FRAG       TP"
+         "       FP       FN\n";
+  std::snprintf(line, sizeof(line), "%7s %7s %7s %7s %7s %7s %7s %7lld %7lld %8lld %8lld %8lld\n",
+                Fixed2(Percent(s.samota)).c_str(), Fixed2(Percent(s.amota)).c_str(),
+                Fixed2(Percent(s.amotp)).c_str(), Fixed2(Percent(b.mota)).c_str(),
+                Fixed2(Percent(b.motp)).c_str(), Fixed2(Percent(b.mt)).c_str(),
+                Fixed2(Percent(b.ml)).c_str(), static_cast<long long>(b.ids),
+                static_cast<long long>(b.frag), static_cast<long long>(b.tp),
+                static_cast<long long>(b.fp), static_cast<long long>(b.fn));
+  out << line;
+  out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold "
+      << b.threshold << ")\n";
+  if (args.per_recall) {
+    out << "\nrecall sweep (" << s.sweep.size() << " of "
+        << (options.num_sample_points - 1) << " recall points reached)\n";
+    out << " threshold   recall   sMOTA    MOTA    MOTP       TP       FP       FN     IDS"
+           "  Recall    Prec      MT      ML    FRAG\n";
+    for (const auto& m : s.sweep) {
+      std::snprintf(line, sizeof(line),
+                    "%10f %8f %7s %7s %7s %8lld %8lld %8lld %7lld %7s %7s %7s %7s %7lld\n",
+                    m.threshold, m.recall_point, Fixed2(Percent(m.smota)).c_str(),
+                    Fixed2(Percent(m.mota)).c_str(), Fixed2(Percent(m.motp)).c_str(),
+                    static_cast<long long>(m.tp), static_cast<long long>(m.fp),
+                    static_cast<long long>(m.fn), static_cast<long long>(m.ids),
+                    Fixed2(Percent(m.recall)).c_str(), Fixed2(Percent(m.precision)).c_str(),
+                    Fixed2(Percent(m.mt)).c_str(), Fixed2(Percent(m.ml)).c_str(),
+                    static_cast<long long>(m.frag));
+      out << line;
+    }
+  }
+  return 0;
+}
+
+}  // namespace cdkf::client

@@ -1,0 +1,23 @@
+// cdkf: the CDKF-Track command-line client.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"cdkf: cooperative 3D multi-object tracking (CDKF-Track) command-line client"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  int exit_code = 0;
+  cdkf::client::EvalArgs eval_args;
+  cdkf::client::TrackArgs track_args;
+  cdkf::client::RegisterEval(app, eval_args, exit_code);
+  cdkf::client::RegisterTrack(app, track_args, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  return exit_code;
+}

@@ -1,0 +1,137 @@
+// cdkf track: offline tracking of AB3DMOT detection files with a named preset.
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/tracker/ab3dmot.h"
+#include "commands.h"
+#include "progress.h"
+
+namespace cdkf::client {
+
+namespace {
+
+struct AgentInput {
+  std::string name;
+  std::string dir;
+};
+
+Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& specs) {
+  std::vector<AgentInput> agents;
+  std::map<std::string, bool> seen;
+  for (const std::string& spec : specs) {
+    const size_t eq = spec.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
+      return Status::InvalidArgument("--det '" + spec + "': expected NAME=DIR, e.g. ego=det/ego");
+    }
+    AgentInput a{spec.substr(0, eq), spec.substr(eq + 1)};
+    if (!std::filesystem::is_directory(a.dir)) {
+      return Status::InvalidArgument("--det " + a.name + ": '" + a.dir + "' is not a directory");
+    }
+    if (seen[a.name]) return Status::InvalidArgument("--det: agent '" + a.name + "' given twice");
+    seen[a.name] = true;
+    agents.push_back(a);
+  }
+  return agents;
+}
+
+// Tracks one group of agents (aggregated per frame) over all sequences and writes the results.
+Status TrackGroup(const std::vector<AgentInput>& agents,
+                  const std::vector<dataset::SeqmapEntry>& seqmap,
+                  const tracker::Ab3dmotParams& params, const std::filesystem::path& out_dir,
+                  Progress& progress, int64_t* lines_written) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return Status::IoError(out_dir.string() + ": cannot create: " + ec.message());
+  int next_id = 1;  // AB3DMOT's ID counter carries across sequences
+  for (const dataset::SeqmapEntry& e : seqmap) {
+    std::vector<std::vector<std::vector<tracker::Detection>>> per_agent;
+    for (const AgentInput& a : agents) {
+      const std::string path = (std::filesystem::path(a.dir) / (e.name + ".txt")).string();
+      auto rows = dataset::ReadDetections(path);
+      if (!rows.ok()) return rows.status();
+      auto frames = dataset::GroupByFrame(*rows, e.first, e.last, path);
+      if (!frames.ok()) return frames.status();
+      per_agent.push_back(std::move(*frames));
+    }
+    tracker::Ab3dmotTracker trk(params, next_id);
+    std::string text;
+    for (int f = 0; f < e.num_frames(); ++f) {
+      // Aggregate: the agents' boxes in --det order (ego first), each in file order.
+      std::vector<tracker::Detection> dets;
+      for (const auto& agent_frames : per_agent)
+        dets.insert(dets.end(), agent_frames[f].begin(), agent_frames[f].end());
+      for (const tracker::TrackOutput& t : trk.Step(dets)) {
+        text += dataset::FormatResultLine(e.first + f, t);
+        ++*lines_written;
+      }
+      progress.Advance();
+    }
+    next_id = trk.next_id();
+    CDKF_RETURN_IF_ERROR(dataset::WriteTextFile((out_dir / (e.name + ".txt")).string(), text));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
+  CLI::App* cmd = app.add_subcommand("track", "Track AB3DMOT detection files offline");
+  cmd->add_option("--det", args.det,
+                  "Agent detections NAME=DIR (repeatable; ego first). DIR holds SSSS.txt files")
+      ->required();
+  cmd->add_option("--seqmap", args.seqmap, "Seqmap file: 'SSSS empty FIRST LAST' per line")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--preset", args.preset, "Tracker preset")
+      ->check(CLI::IsMember({"ab3dmot"}));
+  cmd->add_option("--mode", args.mode,
+                  "aggregate: all agents' boxes of a frame in one list; single: each agent alone")
+      ->check(CLI::IsMember({"aggregate", "single"}));
+  cmd->add_option("--out", args.out, "Output folder for result files SSSS.txt")->required();
+  cmd->callback([&args, &exit_code]() { exit_code = RunTrack(args, std::cout, std::cerr); });
+}
+
+int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
+  auto agents = ParseAgents(args.det);
+  if (!agents.ok()) {
+    err << "cdkf track: " << agents.status().message() << "\n";
+    return 2;
+  }
+  auto seqmap = dataset::ReadSeqmap(args.seqmap);
+  if (!seqmap.ok()) {
+    err << "cdkf track: " << seqmap.status().message() << "\n";
+    return 2;
+  }
+  const tracker::Ab3dmotParams params = tracker::Ab3dmotPreset();
+
+  // Single mode tracks each agent alone; with several agents each gets OUT/<name>/.
+  std::vector<std::pair<std::vector<AgentInput>, std::filesystem::path>> groups;
+  if (args.mode == "aggregate" || agents->size() == 1) {
+    groups.push_back({*agents, args.out});
+  } else {
+    for (const AgentInput& a : *agents) groups.push_back({{a}, std::filesystem::path(args.out) / a.name});
+  }
+  int64_t total_frames = 0;
+  for (const auto& e : *seqmap) total_frames += e.num_frames();
+  Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
+  int64_t lines = 0;
+  for (const auto& [group, dir] : groups) {
+    Status st = TrackGroup(group, *seqmap, params, dir, progress, &lines);
+    if (!st.ok()) {
+      progress.Finish();
+      err << "cdkf track: " << st.message() << "\n";
+      return 2;
+    }
+  }
+  progress.Finish();
+  out << "cdkf track: preset " << args.preset << ", mode " << args.mode << ", "
+      << seqmap->size() << " sequences, " << total_frames * static_cast<int64_t>(groups.size())
+      << " frames, " << lines << " result lines, " << static_cast<int64_t>(progress.Rate())
+      << " frames/s -> " << args.out << "\n";
+  return 0;
+}
+
+}  // namespace cdkf::client

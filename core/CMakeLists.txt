@@ -1,0 +1,13 @@
+# cdkf_core: the algorithm library. Eigen and the standard library only: no DDS, SQLite, files,
+# clocks or logging. Nothing here gets an include path to an adapter's dependency.
+add_library(cdkf_core
+  src/status.cpp
+  src/geometry/box.cpp
+  src/geometry/iou.cpp
+  src/assoc/hungarian.cpp
+  src/assoc/munkres.cpp
+  src/eval/tracking_eval.cpp
+  src/tracker/ab3dmot.cpp
+)
+target_include_directories(cdkf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(cdkf_core PUBLIC Eigen3::Eigen)

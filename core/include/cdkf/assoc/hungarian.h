@@ -1,0 +1,30 @@
+// Optimal assignment (linear sum assignment) solvers.
+//
+// Two solvers live here on purpose, because published numbers depend on their tie-breaking:
+//  * LinearSumAssignment: a port of SciPy's `linear_sum_assignment` (Crouse's shortest augmenting
+//    path, scipy/optimize/rectangular_lsap), which AB3DMOT's tracker calls. Same visiting order,
+//    so equal-cost alternatives resolve the same way.
+//  * MunkresAssignment (munkres.h): a port of the munkres.py bundled with the KITTI/AB3DMOT
+//    evaluator.
+// Both are pure functions of their input; safe to call from any thread.
+#pragma once
+
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace cdkf {
+
+struct Assignment {
+  int row = 0;
+  int col = 0;
+  friend bool operator==(const Assignment&, const Assignment&) = default;
+};
+
+// Minimum-cost assignment of rows to columns of a rectangular cost matrix: min(rows, cols) pairs,
+// sorted by row. Empty when either dimension is 0.
+// REQUIRES: every entry is finite.
+std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost);
+
+}  // namespace cdkf

@@ -1,0 +1,109 @@
+// AB3DMOT's 3D multi-object tracking evaluation (scripts/KITTI/evaluate.py, as DMSTrack ships it
+// for V2V4Real), re-implemented so that on the same inputs it gives the same numbers.
+//
+// What one evaluation does (EvaluateTracking):
+//  1. A first pass over all tracker boxes matches ground truth to tracker boxes per frame
+//     (Munkres on cost 1 - IoU3D, a pair kept when cost <= 1 - min_iou) and collects the scores
+//     of the true positives.
+//  2. Up to num_sample_points - 1 recall points r = 1/40, 2/40, ... get a score threshold from the
+//     sorted TP scores (AB3DMOT's getThresholds). At each, whole tracks whose mean score is below
+//     the threshold are dropped and the CLEAR MOT metrics and sMOTA(r) are recomputed.
+//     sAMOTA, AMOTA and AMOTP are the sums over the sweep divided by num_sample_points - 1.
+//  3. A final pass at the threshold of the sweep row with the largest MOTA gives MOTA, MOTP,
+//     MT, ML, IDS, FRAG, TP, FP and FN.
+//
+// Bookkeeping quirks of the original that the published numbers carry, reproduced unless
+// `EvalOptions::fixed` is set:
+//  * Sticky valid flag: a tracker box matched in any pass stays "valid" in every later pass, and
+//    a valid box is never ignored by the tracker-side ignore rules, so in Protocol::kAb3dmot it
+//    counts as a false positive when it is unmatched later.
+//  * Re-averaged scores: every pass overwrites each box's score with the mean of its track's
+//    current scores (plain left-to-right double sum in frame order, then file order, divided by
+//    the count), so later passes average averages and a track whose mean drifts down by an ulp
+//    falls below a threshold that its own first-pass mean set.
+// With `fixed`, every pass starts from cleared flags and averages the raw scores.
+//
+// Deviation: a result set without any track of the evaluated class is evaluated (all ground
+// truth missed) instead of being skipped.
+//
+// Pure computation on in-memory data; no I/O. Thread-compatible.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cdkf/geometry/box.h"
+#include "cdkf/status.h"
+
+namespace cdkf::eval {
+
+// One object of a KITTI tracking label file or a tracker result file.
+struct TrackingObject {
+  int frame = 0;
+  int track_id = -1;
+  std::string type;     // lower-case object type: "car", "van", "pedestrian", "dontcare", ...
+  int truncation = 0;   // KITTI tracking truncation level (0, 1, 2)
+  int occlusion = 0;    // KITTI occlusion level (0, 1, 2, 3)
+  double alpha = -10;   // [rad] observation angle
+  double x1 = -1, y1 = -1, x2 = -1, y2 = -1;  // [px] 2D image box
+  Box3D box;            // not validated for DontCare rows
+  double score = -1;    // result files only; -1 when the file has no score column
+};
+
+struct SequenceData {
+  std::string name;
+  int num_frames = 0;  // seqmap LAST - FIRST + 1; frames are indexed by their absolute number
+  std::vector<TrackingObject> ground_truth;  // in file order
+  std::vector<TrackingObject> results;       // in file order
+};
+
+enum class Protocol {
+  kAb3dmot,  // evaluate.py as shipped
+  k3d,       // no 2D-height or DontCare rules for tracker boxes: every unmatched box is an FP
+};
+
+struct EvalOptions {
+  std::string object_class = "car";  // car | pedestrian | cyclist
+  Protocol protocol = Protocol::kAb3dmot;
+  double min_iou = 0.25;       // a match needs 1 - IoU3D <= 1 - min_iou
+  int max_truncation = 0;      // ground truth truncated more than this is ignored
+  int max_occlusion = 2;       // ground truth occluded more than this is ignored
+  double min_height = 25.0;    // [px] unmatched tracker boxes this short or shorter are ignored
+  bool fixed = false;          // clear sticky flags and average raw scores in every pass
+  int num_sample_points = 41;  // 41 points -> 40 recall thresholds
+};
+
+// The metrics of one matching pass (one compute3rdPartyMetrics call).
+struct PassMetrics {
+  double threshold = -10000;  // track score threshold of this pass
+  double recall_point = 1.0;  // recall r used in sMOTA(r)
+  double smota = 0, mota = 0, motp = 0, moda = 0, modp = 0, motal = 0;
+  double recall = 0, precision = 0, f1 = 0, far = 0;
+  double mt = 0, pt = 0, ml = 0;  // fractions of the non-ignored ground-truth trajectories
+  int64_t tp = 0, fp = 0, fn = 0, ids = 0, frag = 0;
+  int64_t itp = 0, ifn = 0;       // ignored true positives / false negatives
+  int64_t n_gt = 0, n_igt = 0;    // considered / ignored ground-truth boxes
+  int64_t n_tr = 0, n_itr = 0;    // tracker boxes (all) / ignored tracker boxes
+  int64_t n_gt_trajectories = 0, n_tr_trajectories = 0;
+};
+
+struct EvalSummary {
+  double samota = 0, amota = 0, amotp = 0;
+  PassMetrics best;                // final pass at the best threshold
+  std::vector<PassMetrics> sweep;  // one row per recall point reached, high threshold first
+  int64_t num_gt = 0;              // TP + FN of the first pass
+  int64_t dropped_result_boxes = 0;  // result boxes in frames past the last evaluated frame
+};
+
+// Returns the evaluation, or InvalidArgument when a sequence's results repeat a track id within
+// one frame, or an option is out of range.
+Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
+                                     const EvalOptions& options);
+
+// AB3DMOT's getThresholds: from the TP scores and the number of ground-truth boxes, the score
+// thresholds and their recall points (the recall-0 point dropped). Exposed for tests.
+void RecallThresholds(std::vector<double> scores, int64_t num_gt, int num_sample_points,
+                      std::vector<double>* thresholds, std::vector<double>* recalls);
+
+}  // namespace cdkf::eval

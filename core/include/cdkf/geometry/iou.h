@@ -1,0 +1,57 @@
+// Overlap measures between oriented 3D boxes, with AB3DMOT's box geometry (see box.h): the
+// footprint is a rotated rectangle in the (x, z) plane and the vertical extent is [y - h, y].
+//
+// These functions are total: disjoint boxes give IoU 0, a degenerate union or hull gives 0 for
+// that term, and no input of finite values yields NaN. Identical boxes give IoU and GIoU of
+// exactly 1 (AB3DMOT's own polygon clipper divides by ~0 on coincident edges; this one uses a
+// non-strict inside test, so coincident edges are handled, and an identical pair is exact).
+// Pure functions, safe to call from any thread.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cdkf/geometry/box.h"
+
+namespace cdkf {
+
+// Tolerances of the geometry module, in one place.
+struct GeometryTolerances {
+  // Areas and volumes at or below this are treated as empty. [m^2] / [m^3]
+  static constexpr double kMinMeasure = 0.0;
+};
+
+// Area of the intersection of two boxes' footprints. [m^2]
+double FootprintIntersectionArea(const Box3D& a, const Box3D& b);
+
+// Overlap of the vertical extents [y - h, y]. [m]
+double VerticalOverlap(const Box3D& a, const Box3D& b);
+// Extent of the union of the vertical spans (from the lowest bottom to the highest top). [m]
+double VerticalHull(const Box3D& a, const Box3D& b);
+
+// 3D intersection over union, in [0, 1]. AB3DMOT's `iou(a, b, 'iou_3d')`.
+double Iou3d(const Box3D& a, const Box3D& b);
+
+// 3D generalized IoU, in [-1, 1]: IoU - (C - U) / C with C the volume of the convex hull of both
+// footprints times the vertical hull. AB3DMOT's `iou(a, b, 'giou_3d')`.
+double Giou3d(const Box3D& a, const Box3D& b);
+
+// Bird's-eye-view (footprint) IoU, in [0, 1].
+double IouBev(const Box3D& a, const Box3D& b);
+
+// Polygon helpers, exposed for tests.
+// Clips `subject` by the convex counter-clockwise polygon `clip` (Sutherland-Hodgman).
+std::vector<Eigen::Vector2d> ClipConvexPolygon(const std::vector<Eigen::Vector2d>& subject,
+                                               const std::vector<Eigen::Vector2d>& clip);
+// Absolute shoelace area of a simple polygon.
+double PolygonArea(const std::vector<Eigen::Vector2d>& polygon);
+// Area of the convex hull of a point set (Andrew's monotone chain).
+double ConvexHullArea(std::vector<Eigen::Vector2d> points);
+
+// Axis-aligned 2D image box overlap (KITTI devkit's boxoverlap): intersection over union, or with
+// `over_first` intersection over the first box's area. 0 when the boxes do not overlap.
+double ImageBoxOverlap(double ax1, double ay1, double ax2, double ay2, double bx1, double by1,
+                       double bx2, double by2, bool over_first);
+
+}  // namespace cdkf

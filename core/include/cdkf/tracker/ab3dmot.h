@@ -1,0 +1,112 @@
+// Ab3dmotTracker: AB3DMOT's 3D multi-object tracker (Weng et al.), as DMSTrack configures it for
+// V2V4Real, re-implemented so that its outputs match the original's line for line.
+//
+// Per frame (Step):
+//  1. predict every track with a 10-D constant-velocity Kalman filter
+//     (x, y, z, yaw, l, w, h, vx, vy, vz); yaw wrapped to [-pi, pi);
+//  2. associate detections with predicted tracks: Hungarian (SciPy's solver) on the 3D GIoU
+//     affinity stored as float32, a pair kept when its affinity >= giou_threshold;
+//  3. update matched tracks (orientation flipped by pi when it differs from the detection by more
+//     than 90 deg; standard KF update with H selecting the box, R = I, Joseph-form covariance);
+//  4. birth a track for every unmatched detection, in the order AB3DMOT lists them (detections the
+//     solver left unassigned by index, then rejected pairs by row);
+//  5. output tracks with time_since_update < max_age and (hits >= min_hits, or the frame counter
+//     <= min_hits), newest track first; then delete tracks with time_since_update >= max_age.
+//
+// Contract: call Step once per frame, including frames without detections, in frame order. One
+// tracker per sequence (ids continue across sequences through `first_id`). Not thread-safe: one
+// tracker per thread.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cdkf/geometry/box.h"
+
+namespace cdkf::tracker {
+
+// One detection as AB3DMOT carries it: the box for tracking plus the fields it copies to its
+// output unchanged (AB3DMOT's "info").
+struct Detection {
+  Box3D box;
+  double score = 0;   // detector confidence
+  int type = 2;       // KITTI class id (1 Pedestrian, 2 Car, 3 Cyclist)
+  double alpha = 0;   // [rad] observation angle
+  double x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // [px] 2D box
+};
+
+// One output line: the track id, its filtered box and the info of its last matched detection.
+struct TrackOutput {
+  int id = 0;
+  Box3D box;
+  Detection info;
+};
+
+struct Ab3dmotParams {
+  double giou_threshold = -0.2;  // minimum 3D GIoU affinity of a kept match
+  int min_hits = 3;              // hits before a track is output (except in the first frames)
+  int max_age = 2;               // frames without update before a track is deleted
+  double p0_box = 10.0;          // initial covariance of the box states [m^2], [rad^2]
+  double p0_velocity = 10000.0;  // initial covariance of the velocity states [m^2/frame^2]
+  double q_box = 1.0;            // process noise of the box states
+  double q_velocity = 0.01;      // process noise of the velocity states
+  double r = 1.0;                // measurement noise (all 7 components)
+};
+
+// The parameters of the named preset "ab3dmot" (DMSTrack's configs/v2v4real.yml).
+Ab3dmotParams Ab3dmotPreset();
+
+class Ab3dmotTracker {
+ public:
+  // State index of the 10-D filter.
+  enum StateIndex { kX = 0, kY, kZ, kYaw, kL, kW, kH, kVx, kVy, kVz, kStateDim };
+  static constexpr int kMeasDim = 7;
+  using StateVec = Eigen::Matrix<double, kStateDim, 1>;
+  using StateMat = Eigen::Matrix<double, kStateDim, kStateDim>;
+  using MeasVec = Eigen::Matrix<double, kMeasDim, 1>;
+
+  explicit Ab3dmotTracker(const Ab3dmotParams& params, int first_id = 1);
+
+  // Processes one frame's detections (in the order that sets Hungarian ties and birth order).
+  std::vector<TrackOutput> Step(const std::vector<Detection>& detections);
+
+  // The id the next new track will get (AB3DMOT's ID_count).
+  int next_id() const { return next_id_; }
+  int num_tracks() const { return static_cast<int>(tracks_.size()); }
+
+ private:
+  struct Track {
+    StateVec x;
+    StateMat p;
+    int id = 0;
+    int hits = 1;
+    int time_since_update = 0;
+    Detection info;
+  };
+
+  void Predict();
+  void Update(Track& track, const Detection& det);
+  void Birth(const Detection& det);
+  std::vector<TrackOutput> Output();
+
+  Ab3dmotParams params_;
+  StateMat f_;
+  StateMat q_;
+  std::vector<Track> tracks_;
+  int next_id_;
+  int frame_count_ = 0;
+};
+
+// The association step alone, exposed for tests: matches (det, trk), unmatched detections in
+// AB3DMOT's order, unmatched tracks. Affinity is GIoU3D rounded to float32.
+struct AssociationResult {
+  std::vector<std::pair<int, int>> matches;
+  std::vector<int> unmatched_detections;
+  std::vector<int> unmatched_tracks;
+};
+AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
+                                const std::vector<Box3D>& tracks, double threshold);
+
+}  // namespace cdkf::tracker

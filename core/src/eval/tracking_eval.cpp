@@ -1,0 +1,456 @@
+#include "cdkf/eval/tracking_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+#include <unordered_map>
+#include <utility>
+
+#include "cdkf/assoc/munkres.h"
+#include "cdkf/geometry/iou.h"
+
+namespace cdkf::eval {
+
+namespace {
+
+constexpr double kMaxCost = 1e9;  // cost of a gated-out pair, as in evaluate.py
+
+// Classes loaded for an evaluated class: the class, its neighbouring class, and DontCare.
+// evaluate.py tests these as substrings of the lower-cased type.
+std::vector<std::string> LoadedClasses(const std::string& cls) {
+  std::vector<std::string> classes;
+  if (cls.find("car") != std::string::npos) {
+    classes = {"car", "van"};
+  } else if (cls.find("pedestrian") != std::string::npos) {
+    classes = {"pedestrian", "person_sitting"};
+  } else {
+    classes = {cls};
+  }
+  classes.push_back("dontcare");
+  return classes;
+}
+
+bool IsLoaded(const std::vector<std::string>& classes, const std::string& type) {
+  for (const auto& c : classes)
+    if (type.find(c) != std::string::npos) return true;
+  return false;
+}
+
+// A tracker box with its per-pass mutable state.
+struct TrackerBox {
+  const TrackingObject* obj = nullptr;
+  double score = 0;    // current (possibly re-averaged) score
+  bool valid = false;  // matched in some pass (sticky unless options.fixed)
+};
+
+struct Frame {
+  std::vector<const TrackingObject*> gt;        // non-DontCare ground truth, file order
+  std::vector<const TrackingObject*> dontcare;  // DontCare regions
+  std::vector<int> trackers;                    // indices into Sequence::boxes, file order
+  // cost[g][k] = 1 - IoU3D(gt[g], boxes[trackers[k]]), computed once for all passes.
+  std::vector<std::vector<double>> cost;
+};
+
+struct Sequence {
+  std::vector<Frame> frames;  // evaluated frames: max(num_frames, last gt frame + 1)
+  std::vector<TrackerBox> boxes;
+  // Track id -> box indices in frame order, then file order (the order evaluate.py sums in).
+  std::vector<std::pair<int, std::vector<int>>> tracks;
+};
+
+struct Prepared {
+  std::vector<Sequence> sequences;
+  int64_t n_gt_trajectories = 0;
+  int64_t n_tr_trajectories = 0;
+  int64_t total_frames = 0;  // sum of seqmap frame counts
+  int64_t dropped = 0;
+};
+
+Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptions& options) {
+  const std::vector<std::string> classes = LoadedClasses(options.object_class);
+  Prepared p;
+  p.sequences.resize(input.size());
+  for (size_t s = 0; s < input.size(); ++s) {
+    const SequenceData& in = input[s];
+    Sequence& seq = p.sequences[s];
+    p.total_frames += in.num_frames;
+
+    int n_frames = std::max(in.num_frames, 0);
+    std::set<int> gt_ids;
+    std::vector<const TrackingObject*> gt;
+    for (const TrackingObject& o : in.ground_truth) {
+      if (!IsLoaded(classes, o.type)) continue;
+      if (o.track_id == -1 && o.type != "dontcare") continue;
+      if (o.frame < 0) {
+        return Status::InvalidArgument("sequence " + in.name + ": ground truth frame " +
+                                       std::to_string(o.frame) + " is negative");
+      }
+      gt.push_back(&o);
+      n_frames = std::max(n_frames, o.frame + 1);
+      if (o.type != "dontcare") gt_ids.insert(o.track_id);
+    }
+    p.n_gt_trajectories += static_cast<int64_t>(gt_ids.size());
+    seq.frames.resize(n_frames);
+    for (const TrackingObject* o : gt) {
+      Frame& f = seq.frames[o->frame];
+      (o->type == "dontcare" ? f.dontcare : f.gt).push_back(o);
+    }
+
+    // Tracker boxes. Boxes past the last evaluated frame still count in their track's mean
+    // score (evaluate.py averages over every loaded frame) but are never matched.
+    std::set<std::pair<int, int>> frame_ids;
+    std::set<int> tr_ids;
+    std::vector<std::pair<int, int>> order;  // (frame, file index) for frame-then-file order
+    for (const TrackingObject& o : in.results) {
+      if (!IsLoaded(classes, o.type)) continue;
+      if (o.track_id == -1 && o.type != "dontcare") continue;
+      if (o.frame < 0) {
+        return Status::InvalidArgument("sequence " + in.name + ": result frame " +
+                                       std::to_string(o.frame) + " is negative");
+      }
+      if (!frame_ids.insert({o.frame, o.track_id}).second) {
+        return Status::InvalidArgument("sequence " + in.name + ": track id " +
+                                       std::to_string(o.track_id) +
+                                       " occurs more than once in frame " +
+                                       std::to_string(o.frame));
+      }
+      if (o.type != "dontcare") tr_ids.insert(o.track_id);
+      const int index = static_cast<int>(seq.boxes.size());
+      seq.boxes.push_back({&o, o.score, false});
+      order.push_back({o.frame, index});
+    }
+    p.n_tr_trajectories += static_cast<int64_t>(tr_ids.size());
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::unordered_map<int, size_t> track_slot;
+    for (const auto& [frame, index] : order) {
+      const int id = seq.boxes[index].obj->track_id;
+      auto [it, inserted] = track_slot.emplace(id, seq.tracks.size());
+      if (inserted) seq.tracks.push_back({id, {}});
+      seq.tracks[it->second].second.push_back(index);
+      if (frame < n_frames) {
+        seq.frames[frame].trackers.push_back(index);
+      } else {
+        ++p.dropped;
+      }
+    }
+
+    for (Frame& f : seq.frames) {
+      f.cost.assign(f.gt.size(), std::vector<double>(f.trackers.size()));
+      for (size_t g = 0; g < f.gt.size(); ++g)
+        for (size_t k = 0; k < f.trackers.size(); ++k)
+          f.cost[g][k] = 1 - Iou3d(f.gt[g]->box, seq.boxes[f.trackers[k]].obj->box);
+    }
+  }
+  return p;
+}
+
+bool IsNeighbourClass(const std::string& cls, const std::string& type) {
+  return (cls == "car" && type == "van") ||
+         (cls == "pedestrian" && type == "person_sitting");
+}
+
+// One compute3rdPartyMetrics pass. `tp_scores` receives the scores of all true positives.
+PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
+                    double recall_point, std::vector<double>* tp_scores) {
+  PassMetrics m;
+  m.threshold = threshold;
+  m.recall_point = recall_point;
+  m.n_gt_trajectories = p.n_gt_trajectories;
+  m.n_tr_trajectories = p.n_tr_trajectories;
+  const double max_assoc_cost = 1 - options.min_iou;
+  const bool shipped = options.protocol == Protocol::kAb3dmot;
+  double total_cost = 0;
+  double modp_sum = 0;
+  int64_t ignored_trajectories = 0;
+  int64_t mt = 0, pt = 0, ml = 0;
+
+  for (Sequence& seq : p.sequences) {
+    // Replace every box's score by its track's mean score; drop tracks below the threshold.
+    std::unordered_map<int, bool> deleted;
+    for (const auto& [id, indices] : seq.tracks) {
+      double sum = 0;
+      for (int i : indices) {
+        const double s = options.fixed ? seq.boxes[i].obj->score : seq.boxes[i].score;
+        sum += s;
+      }
+      const double mean = sum / static_cast<double>(indices.size());
+      for (int i : indices) seq.boxes[i].score = mean;
+      deleted[id] = mean < threshold;
+    }
+    if (options.fixed)
+      for (TrackerBox& b : seq.boxes) b.valid = false;
+
+    // Ground-truth trajectories: per gt id, the matched tracker id per frame (-1 = missed) and
+    // whether the frame is ignored. Keyed in order of first appearance.
+    std::map<int, size_t> traj_slot;
+    std::vector<std::vector<int>> traj;
+    std::vector<std::vector<char>> traj_ignored;
+
+    for (Frame& f : seq.frames) {
+      std::vector<int> t;  // surviving tracker boxes, indices into f.trackers
+      for (size_t k = 0; k < f.trackers.size(); ++k)
+        if (!deleted[seq.boxes[f.trackers[k]].obj->track_id]) t.push_back(static_cast<int>(k));
+      const auto& g = f.gt;
+      m.n_gt += static_cast<int64_t>(g.size());
+      m.n_tr += static_cast<int64_t>(t.size());
+
+      std::vector<std::vector<double>> cost(g.size(), std::vector<double>(t.size()));
+      std::vector<size_t> slot(g.size());
+      for (size_t r = 0; r < g.size(); ++r) {
+        for (size_t c = 0; c < t.size(); ++c) {
+          const double cc = f.cost[r][t[c]];
+          cost[r][c] = cc <= max_assoc_cost ? cc : kMaxCost;
+        }
+        auto [it, inserted] = traj_slot.emplace(g[r]->track_id, traj.size());
+        if (inserted) {
+          traj.emplace_back();
+          traj_ignored.emplace_back();
+        }
+        slot[r] = it->second;
+        traj[slot[r]].push_back(-1);
+        traj_ignored[slot[r]].push_back(0);
+      }
+      const std::vector<Assignment> assoc = MunkresAssignment(cost);
+
+      int64_t tmptp = 0, tmpfn = 0;
+      double tmpc = 0;
+      std::vector<double> tmpcs(g.size(), 0.0);
+      std::vector<int> gt_tracker(g.size(), -1);  // matched tracker id, -1 if none
+      for (const Assignment& a : assoc) {
+        const double c = cost[a.row][a.col];
+        if (c < kMaxCost) {
+          TrackerBox& box = seq.boxes[f.trackers[t[a.col]]];
+          gt_tracker[a.row] = box.obj->track_id;
+          box.valid = true;
+          total_cost += 1 - c;
+          tmpc += 1 - c;
+          tmpcs[a.row] = 1 - c;
+          traj[slot[a.row]].back() = box.obj->track_id;
+          ++m.tp;
+          ++tmptp;
+          if (tp_scores) tp_scores->push_back(box.score);
+        } else {
+          ++m.fn;
+          ++tmpfn;
+        }
+      }
+
+      // Tracker boxes of a neighbouring class, too short in 2D, or inside a DontCare region are
+      // ignored, unless they were ever matched (the sticky flag).
+      int64_t nignoredtracker = 0;
+      std::unordered_map<int, int> ignoredtrackers;
+      for (int k : t) {
+        const TrackerBox& box = seq.boxes[f.trackers[k]];
+        const TrackingObject& tt = *box.obj;
+        ignoredtrackers[tt.track_id] = -1;
+        const double height = std::abs(tt.y1 - tt.y2);
+        if ((IsNeighbourClass(options.object_class, tt.type) ||
+             (shipped && height <= options.min_height)) &&
+            !box.valid) {
+          ++nignoredtracker;
+          ignoredtrackers[tt.track_id] = 1;
+          continue;
+        }
+        if (!shipped) continue;
+        for (const TrackingObject* d : f.dontcare) {
+          const double overlap =
+              ImageBoxOverlap(tt.x1, tt.y1, tt.x2, tt.y2, d->x1, d->y1, d->x2, d->y2, true);
+          if (overlap > 0.5 && !box.valid) {
+            ++nignoredtracker;
+            ignoredtrackers[tt.track_id] = 1;
+            break;
+          }
+        }
+      }
+
+      // Ground truth that is truncated, occluded or of a neighbouring class is ignored.
+      int64_t ignoredfn = 0, nignoredtp = 0, nignoredpairs = 0;
+      for (size_t r = 0; r < g.size(); ++r) {
+        const TrackingObject& gg = *g[r];
+        const bool ignore = gg.occlusion > options.max_occlusion ||
+                            gg.truncation > options.max_truncation ||
+                            IsNeighbourClass(options.object_class, gg.type);
+        if (!ignore) continue;
+        traj_ignored[slot[r]].back() = 1;
+        if (gt_tracker[r] < 0) {
+          ++ignoredfn;
+        } else {
+          ++nignoredtp;
+          if (ignoredtrackers[gt_tracker[r]] > 0) ++nignoredpairs;
+          tmpc -= tmpcs[r];
+        }
+      }
+
+      tmptp -= nignoredtp;
+      m.itp += nignoredtp;
+      m.n_gt -= ignoredfn + nignoredtp;
+      m.n_igt += ignoredfn + nignoredtp;
+      m.n_itr += nignoredtracker;
+      const int64_t unassigned =
+          static_cast<int64_t>(g.size()) - static_cast<int64_t>(assoc.size()) - ignoredfn;
+      tmpfn += unassigned;
+      m.fn += unassigned;
+      m.ifn += ignoredfn;
+      m.fp += static_cast<int64_t>(t.size()) - tmptp - nignoredtracker - nignoredtp +
+              nignoredpairs;
+      modp_sum += tmptp != 0 ? tmpc / static_cast<double>(tmptp) : 1.0;
+    }
+
+    // MT / PT / ML, ID switches and fragmentations per ground-truth trajectory.
+    for (size_t k = 0; k < traj.size(); ++k) {
+      const std::vector<int>& gtr = traj[k];
+      const std::vector<char>& ign = traj_ignored[k];
+      if (std::all_of(ign.begin(), ign.end(), [](char c) { return c != 0; })) {
+        ++ignored_trajectories;
+        continue;
+      }
+      if (std::all_of(gtr.begin(), gtr.end(), [](int id) { return id == -1; })) {
+        ++ml;
+        continue;
+      }
+      int last_id = gtr[0];
+      int64_t tracked = gtr[0] >= 0 ? 1 : 0;
+      const size_t n = gtr.size();
+      size_t f = 0;
+      for (f = 1; f < n; ++f) {
+        if (ign[f]) {
+          last_id = -1;
+          continue;
+        }
+        if (last_id != gtr[f] && last_id != -1 && gtr[f] != -1 && gtr[f - 1] != -1) ++m.ids;
+        if (f < n - 1 && gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 &&
+            gtr[f + 1] != -1)
+          ++m.frag;
+        if (gtr[f] != -1) {
+          ++tracked;
+          last_id = gtr[f];
+        }
+      }
+      // The last frame: Python's loop variable keeps its last value (n - 1).
+      if (n > 1) {
+        f = n - 1;
+        if (gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 && !ign[f]) ++m.frag;
+      }
+      int64_t n_ign = 0;
+      for (char c : ign) n_ign += c;
+      const double ratio = static_cast<double>(tracked) / static_cast<double>(n - n_ign);
+      if (ratio > 0.8) {
+        ++mt;
+      } else if (ratio < 0.2) {
+        ++ml;
+      } else {
+        ++pt;
+      }
+    }
+  }
+
+  const int64_t n_traj = p.n_gt_trajectories - ignored_trajectories;
+  if (n_traj != 0) {
+    m.mt = static_cast<double>(mt) / static_cast<double>(n_traj);
+    m.pt = static_cast<double>(pt) / static_cast<double>(n_traj);
+    m.ml = static_cast<double>(ml) / static_cast<double>(n_traj);
+  }
+  const double tp = static_cast<double>(m.tp), fp = static_cast<double>(m.fp);
+  const double fn = static_cast<double>(m.fn), n_gt = static_cast<double>(m.n_gt);
+  if (m.fp + m.tp != 0 && m.tp + m.fn != 0) {
+    m.recall = tp / (tp + fn);
+    m.precision = tp / (fp + tp);
+  }
+  if (m.recall + m.precision != 0) {
+    m.f1 = 2. * (m.precision * m.recall) / (m.precision + m.recall);
+  }
+  if (p.total_frames != 0) {
+    m.far = fp / static_cast<double>(p.total_frames);
+    m.modp = modp_sum / static_cast<double>(p.total_frames);
+  }
+  if (m.n_gt == 0) {
+    m.mota = m.moda = m.smota = m.motal = -std::numeric_limits<double>::infinity();
+  } else {
+    const double errors = static_cast<double>(m.fn + m.fp + m.ids);
+    m.mota = 1 - errors / n_gt;
+    m.moda = 1 - static_cast<double>(m.fn + m.fp) / n_gt;
+    m.smota = std::min(1.0, std::max(0.0, 1 - (errors - (1 - recall_point) * n_gt) /
+                                                  (recall_point * n_gt)));
+    m.motal = m.ids == 0 ? m.mota
+                         : 1 - (fn + fp + std::log10(static_cast<double>(m.ids))) / n_gt;
+  }
+  m.motp = m.tp == 0 ? 0 : total_cost / tp;
+  return m;
+}
+
+}  // namespace
+
+void RecallThresholds(std::vector<double> scores, int64_t num_gt, int num_sample_points,
+                      std::vector<double>* thresholds, std::vector<double>* recalls) {
+  thresholds->clear();
+  recalls->clear();
+  std::sort(scores.begin(), scores.end(), std::greater<double>());
+  const double n = static_cast<double>(num_gt);
+  const size_t count = scores.size();
+  double current_recall = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const double l_recall = static_cast<double>(i + 1) / n;
+    const double r_recall = i + 1 < count ? static_cast<double>(i + 2) / n : l_recall;
+    if ((r_recall - current_recall) < (current_recall - l_recall) && i + 1 < count) continue;
+    thresholds->push_back(scores[i]);
+    recalls->push_back(current_recall);
+    current_recall += 1 / (num_sample_points - 1.0);
+  }
+  if (!thresholds->empty()) {  // the recall-0 point is dropped
+    thresholds->erase(thresholds->begin());
+    recalls->erase(recalls->begin());
+  }
+}
+
+Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
+                                     const EvalOptions& options) {
+  if (!(options.min_iou > 0 && options.min_iou <= 1)) {
+    return Status::InvalidArgument("iou threshold must be in (0, 1], got " +
+                                   std::to_string(options.min_iou));
+  }
+  if (options.num_sample_points < 2) {
+    return Status::InvalidArgument("num_sample_points must be at least 2");
+  }
+  if (options.object_class != "car" && options.object_class != "pedestrian" &&
+      options.object_class != "cyclist") {
+    return Status::InvalidArgument("unknown object class '" + options.object_class +
+                                   "' (expected car, pedestrian or cyclist)");
+  }
+  Result<Prepared> prepared = Prepare(sequences, options);
+  if (!prepared.ok()) return prepared.status();
+  Prepared& p = *prepared;
+
+  EvalSummary out;
+  out.dropped_result_boxes = p.dropped;
+  std::vector<double> scores;
+  const PassMetrics first = RunPass(p, options, -10000, 1.0, &scores);
+  out.num_gt = first.tp + first.fn;
+
+  std::vector<double> thresholds, recalls;
+  RecallThresholds(scores, out.num_gt, options.num_sample_points, &thresholds, &recalls);
+  double best_mota = 0, best_threshold = -10000;
+  double smota_sum = 0, mota_sum = 0, motp_sum = 0;
+  for (size_t i = 0; i < thresholds.size(); ++i) {
+    PassMetrics m = RunPass(p, options, thresholds[i], recalls[i], nullptr);
+    smota_sum += m.smota;
+    mota_sum += m.mota;
+    motp_sum += m.motp;
+    if (m.mota > best_mota) {
+      best_mota = m.mota;
+      best_threshold = thresholds[i];
+    }
+    out.sweep.push_back(m);
+  }
+  const double denom = options.num_sample_points - 1.0;
+  out.samota = smota_sum / denom;
+  out.amota = mota_sum / denom;
+  out.amotp = motp_sum / denom;
+  out.best = RunPass(p, options, best_threshold, 1.0, nullptr);
+  return out;
+}
+
+}  // namespace cdkf::eval

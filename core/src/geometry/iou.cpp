@@ -1,0 +1,174 @@
+#include "cdkf/geometry/iou.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cdkf {
+
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+
+// Twice the signed area of the triangle (a, b, p): > 0 when p is left of the directed line a->b.
+double Cross(const Vec2& a, const Vec2& b, const Vec2& p) {
+  return (b.x() - a.x()) * (p.y() - a.y()) - (b.y() - a.y()) * (p.x() - a.x());
+}
+
+// Intersection of the line through (cp1, cp2) with the line through (s, e), as AB3DMOT's
+// computeIntersection writes it. Only called when s and e lie strictly on different sides or one
+// of them strictly outside, so the lines are not parallel.
+Vec2 LineIntersection(const Vec2& cp1, const Vec2& cp2, const Vec2& s, const Vec2& e) {
+  const Vec2 dc(cp1.x() - cp2.x(), cp1.y() - cp2.y());
+  const Vec2 dp(s.x() - e.x(), s.y() - e.y());
+  const double n1 = cp1.x() * cp2.y() - cp1.y() * cp2.x();
+  const double n2 = s.x() * e.y() - s.y() * e.x();
+  const double n3 = 1.0 / (dc.x() * dp.y() - dc.y() * dp.x());
+  return Vec2((n1 * dp.x() - n2 * dc.x()) * n3, (n1 * dp.y() - n2 * dc.y()) * n3);
+}
+
+std::vector<Vec2> ToVector(const std::array<Vec2, 4>& corners) {
+  return std::vector<Vec2>(corners.begin(), corners.end());
+}
+
+}  // namespace
+
+std::vector<Vec2> ClipConvexPolygon(const std::vector<Vec2>& subject,
+                                    const std::vector<Vec2>& clip) {
+  std::vector<Vec2> output = subject;
+  if (clip.empty()) return output;
+  Vec2 cp1 = clip.back();
+  for (const Vec2& cp2 : clip) {
+    if (output.empty()) break;
+    const std::vector<Vec2> input = std::move(output);
+    output.clear();
+    Vec2 s = input.back();
+    // Non-strict inside test: a vertex on the clip line is kept, so coincident edges never need
+    // an intersection of parallel lines.
+    bool s_inside = Cross(cp1, cp2, s) >= 0.0;
+    for (const Vec2& e : input) {
+      const bool e_inside = Cross(cp1, cp2, e) >= 0.0;
+      if (e_inside) {
+        if (!s_inside) output.push_back(LineIntersection(cp1, cp2, s, e));
+        output.push_back(e);
+      } else if (s_inside) {
+        output.push_back(LineIntersection(cp1, cp2, s, e));
+      }
+      s = e;
+      s_inside = e_inside;
+    }
+    cp1 = cp2;
+  }
+  return output;
+}
+
+double PolygonArea(const std::vector<Vec2>& polygon) {
+  const size_t n = polygon.size();
+  if (n < 3) return 0.0;
+  double twice = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    const Vec2& p = polygon[i];
+    const Vec2& q = polygon[(i + 1) % n];
+    twice += p.x() * q.y() - q.x() * p.y();
+  }
+  const double area = std::abs(twice) / 2.0;
+  return std::isfinite(area) ? area : 0.0;
+}
+
+double ConvexHullArea(std::vector<Vec2> points) {
+  if (points.size() < 3) return 0.0;
+  std::sort(points.begin(), points.end(), [](const Vec2& a, const Vec2& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  std::vector<Vec2> hull(2 * points.size());
+  size_t k = 0;
+  for (const Vec2& p : points) {  // lower hull
+    while (k >= 2 && Cross(hull[k - 2], hull[k - 1], p) <= 0.0) --k;
+    hull[k++] = p;
+  }
+  for (size_t i = points.size() - 1, t = k + 1; i > 0; --i) {  // upper hull
+    const Vec2& p = points[i - 1];
+    while (k >= t && Cross(hull[k - 2], hull[k - 1], p) <= 0.0) --k;
+    hull[k++] = p;
+  }
+  hull.resize(k > 0 ? k - 1 : 0);
+  return PolygonArea(hull);
+}
+
+double FootprintIntersectionArea(const Box3D& a, const Box3D& b) {
+  const std::vector<Vec2> inter = ClipConvexPolygon(ToVector(FootprintCcw(a)),
+                                                    ToVector(FootprintCcw(b)));
+  return PolygonArea(inter);
+}
+
+double VerticalOverlap(const Box3D& a, const Box3D& b) {
+  const double top = std::min(a.y, b.y);
+  const double bottom = std::max(a.y - a.h, b.y - b.h);
+  return std::max(0.0, top - bottom);
+}
+
+double VerticalHull(const Box3D& a, const Box3D& b) {
+  const double top = std::max(a.y, b.y);
+  const double bottom = std::min(a.y - a.h, b.y - b.h);
+  return std::max(0.0, top - bottom);
+}
+
+namespace {
+
+struct Overlap3d {
+  double inter = 0.0;  // [m^3]
+  double uni = 0.0;    // [m^3]
+};
+
+Overlap3d ComputeOverlap3d(const Box3D& a, const Box3D& b) {
+  Overlap3d o;
+  o.inter = FootprintIntersectionArea(a, b) * VerticalOverlap(a, b);
+  o.uni = Volume(a) + Volume(b) - o.inter;
+  return o;
+}
+
+double SafeRatio(double num, double den) {
+  if (!(den > GeometryTolerances::kMinMeasure) || !std::isfinite(num)) return 0.0;
+  const double r = num / den;
+  return std::isfinite(r) ? r : 0.0;
+}
+
+bool Identical(const Box3D& a, const Box3D& b) { return a == b && Volume(a) > 0.0; }
+
+}  // namespace
+
+double Iou3d(const Box3D& a, const Box3D& b) {
+  if (Identical(a, b)) return 1.0;
+  const Overlap3d o = ComputeOverlap3d(a, b);
+  return std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
+}
+
+double Giou3d(const Box3D& a, const Box3D& b) {
+  if (Identical(a, b)) return 1.0;
+  const Overlap3d o = ComputeOverlap3d(a, b);
+  const double iou = std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
+  std::vector<Vec2> all = ToVector(FootprintCcw(a));
+  const auto cb = FootprintCcw(b);
+  all.insert(all.end(), cb.begin(), cb.end());
+  const double hull = ConvexHullArea(std::move(all)) * VerticalHull(a, b);
+  const double penalty = std::clamp(SafeRatio(hull - o.uni, hull), 0.0, 1.0);
+  return iou - penalty;
+}
+
+double IouBev(const Box3D& a, const Box3D& b) {
+  if (Identical(a, b)) return 1.0;
+  const double inter = FootprintIntersectionArea(a, b);
+  return std::clamp(SafeRatio(inter, FootprintArea(a) + FootprintArea(b) - inter), 0.0, 1.0);
+}
+
+double ImageBoxOverlap(double ax1, double ay1, double ax2, double ay2, double bx1, double by1,
+                       double bx2, double by2, bool over_first) {
+  const double w = std::min(ax2, bx2) - std::max(ax1, bx1);
+  const double h = std::min(ay2, by2) - std::max(ay1, by1);
+  if (w <= 0.0 || h <= 0.0) return 0.0;
+  const double inter = w * h;
+  const double a_area = (ax2 - ax1) * (ay2 - ay1);
+  const double b_area = (bx2 - bx1) * (by2 - by1);
+  return over_first ? SafeRatio(inter, a_area) : SafeRatio(inter, a_area + b_area - inter);
+}
+
+}  // namespace cdkf

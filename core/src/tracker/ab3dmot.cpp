@@ -1,0 +1,177 @@
+#include "cdkf/tracker/ab3dmot.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "cdkf/assoc/hungarian.h"
+#include "cdkf/geometry/iou.h"
+
+namespace cdkf::tracker {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// AB3DMOT's orientation_correction: returns the track yaw moved so that it differs from the
+// observed yaw by less than 90 degrees (the observation itself is only wrapped).
+std::pair<double, double> OrientationCorrection(double theta_pre, double theta_obs) {
+  theta_pre = WrapAngleAb3dmot(theta_pre);
+  theta_obs = WrapAngleAb3dmot(theta_obs);
+  const double diff = std::abs(theta_obs - theta_pre);
+  if (diff > kPi / 2.0 && diff < kPi * 3 / 2.0) {
+    theta_pre += kPi;
+    theta_pre = WrapAngleAb3dmot(theta_pre);
+  }
+  if (std::abs(theta_obs - theta_pre) >= kPi * 3 / 2.0) {
+    if (theta_obs > 0) {
+      theta_pre += kPi * 2;
+    } else {
+      theta_pre -= kPi * 2;
+    }
+  }
+  return {theta_pre, theta_obs};
+}
+
+Box3D StateToBox(const Ab3dmotTracker::StateVec& x) {
+  using T = Ab3dmotTracker;
+  return Box3D{x[T::kX], x[T::kY], x[T::kZ], x[T::kL], x[T::kW], x[T::kH], x[T::kYaw]};
+}
+
+}  // namespace
+
+Ab3dmotParams Ab3dmotPreset() { return Ab3dmotParams{}; }
+
+AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
+                                const std::vector<Box3D>& tracks, double threshold) {
+  AssociationResult out;
+  const int nd = static_cast<int>(detections.size());
+  const int nt = static_cast<int>(tracks.size());
+  if (nt == 0 || nd == 0) {
+    for (int d = 0; d < nd; ++d) out.unmatched_detections.push_back(d);
+    for (int t = 0; t < nt; ++t) out.unmatched_tracks.push_back(t);
+    return out;
+  }
+  // AB3DMOT stores the affinity in a float32 matrix; the rounding decides ties and gating.
+  Eigen::MatrixXd neg_affinity(nd, nt);
+  Eigen::MatrixXd affinity(nd, nt);
+  for (int d = 0; d < nd; ++d)
+    for (int t = 0; t < nt; ++t) {
+      const float a = static_cast<float>(Giou3d(detections[d], tracks[t]));
+      affinity(d, t) = static_cast<double>(a);
+      neg_affinity(d, t) = -static_cast<double>(a);
+    }
+  const std::vector<Assignment> assigned = LinearSumAssignment(neg_affinity);
+  std::vector<char> det_assigned(nd, 0), trk_assigned(nt, 0);
+  for (const Assignment& a : assigned) {
+    det_assigned[a.row] = 1;
+    trk_assigned[a.col] = 1;
+  }
+  for (int d = 0; d < nd; ++d)
+    if (!det_assigned[d]) out.unmatched_detections.push_back(d);
+  for (int t = 0; t < nt; ++t)
+    if (!trk_assigned[t]) out.unmatched_tracks.push_back(t);
+  for (const Assignment& a : assigned) {
+    if (affinity(a.row, a.col) < threshold) {
+      out.unmatched_detections.push_back(a.row);
+      out.unmatched_tracks.push_back(a.col);
+    } else {
+      out.matches.push_back({a.row, a.col});
+    }
+  }
+  return out;
+}
+
+Ab3dmotTracker::Ab3dmotTracker(const Ab3dmotParams& params, int first_id)
+    : params_(params), next_id_(first_id) {
+  f_.setIdentity();
+  f_(kX, kVx) = 1;
+  f_(kY, kVy) = 1;
+  f_(kZ, kVz) = 1;
+  q_.setIdentity();
+  q_ *= params_.q_box;
+  q_.block<3, 3>(kVx, kVx) = Eigen::Matrix3d::Identity() * params_.q_velocity;
+}
+
+void Ab3dmotTracker::Predict() {
+  for (Track& t : tracks_) {
+    t.x = f_ * t.x;
+    t.p = f_ * t.p * f_.transpose() + q_;
+    t.x[kYaw] = WrapAngleAb3dmot(t.x[kYaw]);
+    t.time_since_update += 1;
+  }
+}
+
+void Ab3dmotTracker::Update(Track& track, const Detection& det) {
+  track.time_since_update = 0;
+  track.hits += 1;
+  const auto [yaw_pre, yaw_obs] = OrientationCorrection(track.x[kYaw], det.box.yaw);
+  track.x[kYaw] = yaw_pre;
+  MeasVec z;
+  z << det.box.x, det.box.y, det.box.z, yaw_obs, det.box.l, det.box.w, det.box.h;
+
+  // H selects the first 7 states; R = r I.
+  Eigen::Matrix<double, kMeasDim, kStateDim> h = Eigen::Matrix<double, kMeasDim, kStateDim>::Zero();
+  h.leftCols<kMeasDim>().setIdentity();
+  const Eigen::Matrix<double, kMeasDim, kMeasDim> r =
+      Eigen::Matrix<double, kMeasDim, kMeasDim>::Identity() * params_.r;
+  const MeasVec y = z - h * track.x;
+  const Eigen::Matrix<double, kStateDim, kMeasDim> pht = track.p * h.transpose();
+  const Eigen::Matrix<double, kMeasDim, kMeasDim> s = h * pht + r;
+  // K = P H^T S^-1, solved with LDLT: K^T = S^-1 (P H^T)^T since S is symmetric.
+  const Eigen::Matrix<double, kStateDim, kMeasDim> k = s.ldlt().solve(pht.transpose()).transpose();
+  track.x = track.x + k * y;
+  const StateMat i_kh = StateMat::Identity() - k * h;
+  track.p = i_kh * track.p * i_kh.transpose() + k * r * k.transpose();  // Joseph form
+  track.p = 0.5 * (track.p + track.p.transpose());
+  track.x[kYaw] = WrapAngleAb3dmot(track.x[kYaw]);
+  track.info = det;
+}
+
+void Ab3dmotTracker::Birth(const Detection& det) {
+  Track t;
+  t.x.setZero();
+  t.x[kX] = det.box.x;
+  t.x[kY] = det.box.y;
+  t.x[kZ] = det.box.z;
+  t.x[kYaw] = det.box.yaw;
+  t.x[kL] = det.box.l;
+  t.x[kW] = det.box.w;
+  t.x[kH] = det.box.h;
+  t.p.setIdentity();
+  t.p *= params_.p0_box;
+  t.p.block<3, 3>(kVx, kVx) = Eigen::Matrix3d::Identity() * params_.p0_velocity;
+  t.id = next_id_++;
+  t.info = det;
+  tracks_.push_back(t);
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::Output() {
+  std::vector<TrackOutput> out;
+  // Newest track first, as AB3DMOT iterates reversed(self.trackers).
+  for (int i = static_cast<int>(tracks_.size()) - 1; i >= 0; --i) {
+    const Track& t = tracks_[i];
+    if (t.time_since_update < params_.max_age &&
+        (t.hits >= params_.min_hits || frame_count_ <= params_.min_hits)) {
+      out.push_back({t.id, StateToBox(t.x), t.info});
+    }
+    if (t.time_since_update >= params_.max_age) tracks_.erase(tracks_.begin() + i);
+  }
+  return out;
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
+  frame_count_ += 1;
+  Predict();
+  std::vector<Box3D> det_boxes, trk_boxes;
+  det_boxes.reserve(detections.size());
+  for (const Detection& d : detections) det_boxes.push_back(d.box);
+  for (const Track& t : tracks_) trk_boxes.push_back(StateToBox(t.x));
+  const AssociationResult assoc = AssociateGiou(det_boxes, trk_boxes, params_.giou_threshold);
+  for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
+  for (int d : assoc.unmatched_detections) Birth(detections[d]);
+  return Output();
+}
+
+}  // namespace cdkf::tracker

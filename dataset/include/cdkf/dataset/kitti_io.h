@@ -1,0 +1,64 @@
+// Readers and writers for the text formats of AB3DMOT and the KITTI tracking benchmark, which
+// V2V4Real reuses. The column orders of these files live here and nowhere else.
+//
+//  * seqmap:          "SSSS empty FIRST LAST" per line; frame count LAST - FIRST + 1.
+//  * detection file:  AB3DMOT, 15 comma-separated fields
+//                     frame,type,x1,y1,x2,y2,score,h,w,l,x,y,z,ry,alpha (type 1/2/3).
+//  * label file:      KITTI tracking, 17 space-separated fields
+//                     frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry.
+//  * result file:     the 17 label fields plus a score (18 fields; 17 means score -1).
+//
+// Every malformed line is an InvalidArgument error naming the file, the line number and the
+// field. A missing detection or result file is legal and reads as empty (no boxes); a missing
+// label file or seqmap is NotFound. Blank lines and lines starting with '#' are skipped.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "cdkf/eval/tracking_eval.h"
+#include "cdkf/status.h"
+#include "cdkf/tracker/ab3dmot.h"
+
+namespace cdkf::dataset {
+
+struct SeqmapEntry {
+  std::string name;  // e.g. "0000"
+  int first = 0;     // first frame
+  int last = 0;      // last frame as written in the file
+  int num_frames() const { return last - first + 1; }
+};
+
+Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path);
+
+struct DetectionRow {
+  int frame = 0;
+  tracker::Detection detection;
+};
+
+// Reads an AB3DMOT detection file; a missing file yields no rows.
+Result<std::vector<DetectionRow>> ReadDetections(const std::string& path);
+
+// Groups rows by frame: element f holds the detections of frame first + f, in file order.
+// Rows outside [first, last] are returned as an error naming the frame.
+Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
+    const std::vector<DetectionRow>& rows, int first, int last, const std::string& path);
+
+enum class TrackingFileKind { kLabels, kResults };
+
+// Reads a KITTI tracking label file (missing: NotFound) or a result file (missing: empty). Types
+// are lower-cased. A result file that repeats a track id within a frame is an error naming both
+// lines.
+Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
+                                                           TrackingFileKind kind);
+
+// KITTI class name of an AB3DMOT detection type id ("Car" for 2), or "" when unknown.
+std::string TypeName(int type);
+
+// One result line in AB3DMOT's eval-file format ('%d %d %s 0 0 %f ... %f', newline included).
+std::string FormatResultLine(int frame, const tracker::TrackOutput& track);
+
+// Writes lines to `path` atomically enough for our use (write then rename).
+Status WriteTextFile(const std::string& path, const std::string& contents);
+
+}  // namespace cdkf::dataset

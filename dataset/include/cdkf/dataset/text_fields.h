@@ -1,0 +1,36 @@
+// Helpers for parsing one line of a delimited text file into named numeric fields, producing
+// errors that name the file, the line number and the field.
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cdkf/status.h"
+
+namespace cdkf::dataset {
+
+// Where a line came from, for error messages: "<file>:<line>".
+struct LineRef {
+  std::string_view file;
+  int line = 0;
+  std::string Where() const;
+};
+
+// Splits on `delimiter`, or on runs of blanks/tabs when delimiter == ' '. Fields are trimmed.
+std::vector<std::string_view> SplitFields(std::string_view line, char delimiter);
+
+// Strips trailing '\r' and surrounding whitespace.
+std::string_view Trim(std::string_view s);
+
+// Parses a finite double. Errors name the field: "<file>:<line>: field 'x' (7): ...".
+Result<double> ParseDouble(std::string_view text, const LineRef& where, std::string_view field,
+                           int index);
+// Parses an integer written as an integer or as an integral float ("3", "3.0", "3e0").
+Result<int> ParseIntegral(std::string_view text, const LineRef& where, std::string_view field,
+                          int index);
+
+// Reads a whole text file into lines. A missing file is NotFound; other failures are IoError.
+Result<std::vector<std::string>> ReadLines(const std::string& path);
+
+}  // namespace cdkf::dataset

@@ -1,0 +1,280 @@
+#include "cdkf/dataset/kitti_io.h"
+
+#include <cctype>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <utility>
+
+#include "cdkf/dataset/text_fields.h"
+
+namespace cdkf::dataset {
+
+namespace {
+
+bool SkipLine(std::string_view line) {
+  const std::string_view t = Trim(line);
+  return t.empty() || t.front() == '#';
+}
+
+std::string Lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+Status CountError(const LineRef& where, size_t got, const std::string& expected) {
+  return Status::InvalidArgument(where.Where() + ": expected " + expected + ", got " +
+                                 std::to_string(got) + " fields");
+}
+
+// Builds a validated box; the error names the file field that is wrong.
+Result<Box3D> MakeBox(double x, double y, double z, double l, double w, double h, double ry,
+                      const LineRef& where, const int index_of[7]) {
+  Result<Box3D> box = Box3D::Make(x, y, z, l, w, h, ry);
+  if (box.ok()) return box;
+  // Map the box field in the message back to the file's column.
+  static const char* kNames[7] = {"x", "y", "z", "l", "w", "h", "yaw"};
+  const std::string& msg = box.status().message();
+  for (int i = 0; i < 7; ++i) {
+    if (msg.find(std::string("'") + kNames[i] + "'") != std::string::npos) {
+      const char* file_name = i == 6 ? "ry" : kNames[i];
+      return Status::InvalidArgument(where.Where() + ": field '" + file_name + "' (" +
+                                     std::to_string(index_of[i]) + "): " + msg);
+    }
+  }
+  return Status::InvalidArgument(where.Where() + ": " + msg);
+}
+
+}  // namespace
+
+Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
+  Result<std::vector<std::string>> lines = ReadLines(path);
+  if (!lines.ok()) return lines.status();
+  std::vector<SeqmapEntry> out;
+  std::map<std::string, int> seen;
+  for (size_t i = 0; i < lines->size(); ++i) {
+    const std::string& line = (*lines)[i];
+    if (SkipLine(line)) continue;
+    const LineRef where{path, static_cast<int>(i + 1)};
+    const auto f = SplitFields(line, ' ');
+    if (f.size() != 4) return CountError(where, f.size(), "4 fields 'SSSS empty FIRST LAST'");
+    SeqmapEntry e;
+    e.name = std::string(f[0]);
+    Result<int> first = ParseIntegral(f[2], where, "first", 3);
+    if (!first.ok()) return first.status();
+    Result<int> last = ParseIntegral(f[3], where, "last", 4);
+    if (!last.ok()) return last.status();
+    e.first = *first;
+    e.last = *last;
+    if (e.first < 0 || e.last < e.first) {
+      return Status::InvalidArgument(where.Where() + ": field 'last' (4): frame range " +
+                                     std::to_string(e.first) + ".." + std::to_string(e.last) +
+                                     " is empty or negative");
+    }
+    if (e.name.find('/') != std::string::npos || e.name == "." || e.name == "..") {
+      return Status::InvalidArgument(where.Where() + ": field 'sequence' (1): '" + e.name +
+                                     "' is not a plain file name");
+    }
+    auto [it, inserted] = seen.emplace(e.name, where.line);
+    if (!inserted) {
+      return Status::InvalidArgument(where.Where() + ": sequence '" + e.name +
+                                     "' already listed on line " + std::to_string(it->second));
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::string TypeName(int type) {
+  switch (type) {
+    case 1: return "Pedestrian";
+    case 2: return "Car";
+    case 3: return "Cyclist";
+    default: return "";
+  }
+}
+
+Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
+  Result<std::vector<std::string>> lines = ReadLines(path);
+  if (!lines.ok()) {
+    if (lines.status().code() == Status::Code::kNotFound) return std::vector<DetectionRow>{};
+    return lines.status();
+  }
+  static const char* kFields[15] = {"frame", "type", "x1", "y1", "x2", "y2", "score", "h",
+                                    "w",     "l",    "x",  "y",  "z",  "ry", "alpha"};
+  std::vector<DetectionRow> out;
+  for (size_t i = 0; i < lines->size(); ++i) {
+    const std::string& line = (*lines)[i];
+    if (SkipLine(line)) continue;
+    const LineRef where{path, static_cast<int>(i + 1)};
+    const auto f = SplitFields(Trim(line), ',');
+    if (f.size() != 15) {
+      return CountError(where, f.size(),
+                        "15 comma-separated fields 'frame,type,x1,y1,x2,y2,score,h,w,l,x,y,z,"
+                        "ry,alpha'");
+    }
+    double v[15];
+    for (int k = 0; k < 15; ++k) {
+      if (k == 0 || k == 1) continue;
+      Result<double> d = ParseDouble(f[k], where, kFields[k], k + 1);
+      if (!d.ok()) return d.status();
+      v[k] = *d;
+    }
+    DetectionRow row;
+    Result<int> frame = ParseIntegral(f[0], where, "frame", 1);
+    if (!frame.ok()) return frame.status();
+    if (*frame < 0) {
+      return Status::InvalidArgument(where.Where() + ": field 'frame' (1): negative frame " +
+                                     std::string(f[0]));
+    }
+    Result<int> type = ParseIntegral(f[1], where, "type", 2);
+    if (!type.ok()) return type.status();
+    if (TypeName(*type).empty()) {
+      return Status::InvalidArgument(where.Where() + ": field 'type' (2): unknown class id " +
+                                     std::string(f[1]) + " (1 Pedestrian, 2 Car, 3 Cyclist)");
+    }
+    static const int kBoxIndex[7] = {11, 12, 13, 10, 9, 8, 14};  // x y z l w h ry, 1-based
+    Result<Box3D> box = MakeBox(v[10], v[11], v[12], v[9], v[8], v[7], v[13], where, kBoxIndex);
+    if (!box.ok()) return box.status();
+    row.frame = *frame;
+    tracker::Detection& d = row.detection;
+    d.box = *box;
+    d.type = *type;
+    d.x1 = v[2];
+    d.y1 = v[3];
+    d.x2 = v[4];
+    d.y2 = v[5];
+    d.score = v[6];
+    d.alpha = v[14];
+    out.push_back(row);
+  }
+  return out;
+}
+
+Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
+    const std::vector<DetectionRow>& rows, int first, int last, const std::string& path) {
+  std::vector<std::vector<tracker::Detection>> frames(static_cast<size_t>(last - first + 1));
+  for (const DetectionRow& r : rows) {
+    if (r.frame < first || r.frame > last) {
+      return Status::InvalidArgument(path + ": frame " + std::to_string(r.frame) +
+                                     " is outside the seqmap range " + std::to_string(first) +
+                                     ".." + std::to_string(last));
+    }
+    frames[r.frame - first].push_back(r.detection);
+  }
+  return frames;
+}
+
+Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
+                                                           TrackingFileKind kind) {
+  const bool results = kind == TrackingFileKind::kResults;
+  Result<std::vector<std::string>> lines = ReadLines(path);
+  if (!lines.ok()) {
+    if (results && lines.status().code() == Status::Code::kNotFound) {
+      return std::vector<eval::TrackingObject>{};
+    }
+    return lines.status();
+  }
+  static const char* kFields[18] = {"frame", "track_id", "type", "truncated", "occluded",
+                                    "alpha", "x1",       "y1",   "x2",        "y2",
+                                    "h",     "w",        "l",    "x",         "y",
+                                    "z",     "ry",       "score"};
+  std::vector<eval::TrackingObject> out;
+  std::map<std::pair<int, int>, int> first_line;  // (frame, id) -> line, results only
+  for (size_t i = 0; i < lines->size(); ++i) {
+    const std::string& line = (*lines)[i];
+    if (SkipLine(line)) continue;
+    const LineRef where{path, static_cast<int>(i + 1)};
+    const auto f = SplitFields(line, ' ');
+    if (results ? (f.size() != 17 && f.size() != 18) : f.size() < 17) {
+      return CountError(where, f.size(),
+                        results ? "17 or 18 space-separated fields (KITTI tracking + score)"
+                                : "17 space-separated fields (KITTI tracking label)");
+    }
+    double v[18];
+    for (int k = 3; k < 17; ++k) {
+      Result<double> d = ParseDouble(f[k], where, kFields[k], k + 1);
+      if (!d.ok()) return d.status();
+      v[k] = *d;
+    }
+    eval::TrackingObject o;
+    Result<int> frame = ParseIntegral(f[0], where, "frame", 1);
+    if (!frame.ok()) return frame.status();
+    if (*frame < 0) {
+      return Status::InvalidArgument(where.Where() + ": field 'frame' (1): negative frame " +
+                                     std::string(f[0]));
+    }
+    Result<int> id = ParseIntegral(f[1], where, "track_id", 2);
+    if (!id.ok()) return id.status();
+    o.frame = *frame;
+    o.track_id = *id;
+    o.type = Lower(f[2]);
+    // KITTI tracking truncation/occlusion are integer levels; evaluate.py reads int(float(s)).
+    o.truncation = static_cast<int>(v[3]);
+    o.occlusion = static_cast<int>(v[4]);
+    o.alpha = v[5];
+    o.x1 = v[6];
+    o.y1 = v[7];
+    o.x2 = v[8];
+    o.y2 = v[9];
+    if (o.type == "dontcare") {
+      o.box = Box3D{v[13], v[14], v[15], v[12], v[11], v[10], v[16]};
+    } else {
+      static const int kBoxIndex[7] = {14, 15, 16, 13, 12, 11, 17};
+      Result<Box3D> box = MakeBox(v[13], v[14], v[15], v[12], v[11], v[10], v[16], where,
+                                  kBoxIndex);
+      if (!box.ok()) return box.status();
+      o.box = *box;
+    }
+    if (results) {
+      if (f.size() == 18) {
+        Result<double> s = ParseDouble(f[17], where, "score", 18);
+        if (!s.ok()) return s.status();
+        o.score = *s;
+      } else {
+        o.score = -1;
+      }
+      if (o.track_id != -1 || o.type == "dontcare") {
+        auto [it, inserted] = first_line.emplace(std::make_pair(o.frame, o.track_id), where.line);
+        if (!inserted) {
+          return Status::InvalidArgument(where.Where() + ": field 'track_id' (2): id " +
+                                         std::to_string(o.track_id) + " already used in frame " +
+                                         std::to_string(o.frame) + " on line " +
+                                         std::to_string(it->second));
+        }
+      }
+    }
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
+std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
+  char buf[512];
+  const tracker::Detection& info = t.info;
+  std::snprintf(buf, sizeof(buf),
+                "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n", frame, t.id,
+                TypeName(info.type).c_str(), info.alpha, info.x1, info.y1, info.x2, info.y2,
+                t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z, t.box.yaw, info.score);
+  return buf;
+}
+
+Status WriteTextFile(const std::string& path, const std::string& contents) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return Status::IoError(tmp + ": cannot open for writing: " + std::strerror(errno));
+    out << contents;
+    out.flush();
+    if (!out) return Status::IoError(tmp + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    return Status::IoError(path + ": cannot rename from " + tmp + ": " + std::strerror(errno));
+  }
+  return Status::Ok();
+}
+
+}  // namespace cdkf::dataset

@@ -1,0 +1,101 @@
+#include "cdkf/dataset/text_fields.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sys/stat.h>
+
+namespace cdkf::dataset {
+
+std::string LineRef::Where() const { return std::string(file) + ":" + std::to_string(line); }
+
+std::string_view Trim(std::string_view s) {
+  const char* ws = " \t\r\n\v\f";
+  const size_t b = s.find_first_not_of(ws);
+  if (b == std::string_view::npos) return {};
+  const size_t e = s.find_last_not_of(ws);
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string_view> SplitFields(std::string_view line, char delimiter) {
+  std::vector<std::string_view> out;
+  if (delimiter == ' ') {
+    size_t i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+      if (i >= line.size()) break;
+      size_t j = i;
+      while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+      out.push_back(Trim(line.substr(i, j - i)));
+      i = j;
+    }
+    return out;
+  }
+  size_t start = 0;
+  while (true) {
+    const size_t pos = line.find(delimiter, start);
+    out.push_back(Trim(line.substr(start, pos == std::string_view::npos ? pos : pos - start)));
+    if (pos == std::string_view::npos) break;
+    start = pos + 1;
+  }
+  return out;
+}
+
+namespace {
+Status FieldError(const LineRef& where, std::string_view field, int index, std::string_view text,
+                  const std::string& what) {
+  return Status::InvalidArgument(where.Where() + ": field '" + std::string(field) + "' (" +
+                                 std::to_string(index) + "): " + what + ", got '" +
+                                 std::string(text) + "'");
+}
+}  // namespace
+
+Result<double> ParseDouble(std::string_view text, const LineRef& where, std::string_view field,
+                           int index) {
+  if (text.empty()) return FieldError(where, field, index, text, "empty value");
+  const char* begin = text.data();
+  const char* end = begin + text.size();
+  if (*begin == '+') ++begin;  // from_chars rejects a leading '+'
+  double value = 0;
+  const auto [ptr, ec] = std::from_chars(begin, end, value);
+  if (ec == std::errc::result_out_of_range) {
+    return FieldError(where, field, index, text, "number out of range");
+  }
+  if (ec != std::errc() || ptr != end) {
+    return FieldError(where, field, index, text, "not a number");
+  }
+  if (!std::isfinite(value)) return FieldError(where, field, index, text, "not finite");
+  return value;
+}
+
+Result<int> ParseIntegral(std::string_view text, const LineRef& where, std::string_view field,
+                          int index) {
+  Result<double> v = ParseDouble(text, where, field, index);
+  if (!v.ok()) return v.status();
+  if (*v != std::trunc(*v)) return FieldError(where, field, index, text, "not an integer");
+  if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max()) {
+    return FieldError(where, field, index, text, "integer out of range");
+  }
+  return static_cast<int>(*v);
+}
+
+Result<std::vector<std::string>> ReadLines(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT) return Status::NotFound(path + ": no such file");
+    return Status::IoError(path + ": " + std::strerror(errno));
+  }
+  if (S_ISDIR(st.st_mode)) return Status::IoError(path + ": is a directory, expected a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IoError(path + ": cannot open: " + std::strerror(errno));
+  std::vector<std::string> lines;
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(std::move(line));
+  if (in.bad()) return Status::IoError(path + ": read error");
+  return lines;
+}
+
+}  // namespace cdkf::dataset
