@@ -116,7 +116,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   options.protocol = args.protocol == "3d" ? eval::Protocol::k3d : eval::Protocol::kAb3dmot;
   options.min_iou = args.iou;
   options.object_class = args.object_class;
-  options.fixed = args.fixed;
+  if (args.fixed) options.Fixed();
   Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
   if (!summary.ok()) {
     err << "cdkf eval: " << summary.status().message() << "\n";

@@ -1,2 +1,24 @@
+# Tests mirror the source folders. Every *_test.cpp in a folder joins that folder's test program,
+# and each GoogleTest case becomes one ctest entry labelled with the folder name, so
+# `ctest -L core` (or dataset, client, conformance) runs a slice.
 find_package(GTest REQUIRED)
 include(GoogleTest)
+
+function(cdkf_test_program name label)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    CDKF_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    CDKF_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+cdkf_test_program(cdkf_core_tests core cdkf_core)
+cdkf_test_program(cdkf_dataset_tests dataset cdkf_dataset)
+cdkf_test_program(cdkf_client_tests client cdkf_client_lib)
+cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)

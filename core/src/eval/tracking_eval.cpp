@@ -43,7 +43,7 @@ bool IsLoaded(const std::vector<std::string>& classes, const std::string& type) 
 struct TrackerBox {
   const TrackingObject* obj = nullptr;
   double score = 0;    // current (possibly re-averaged) score
-  bool valid = false;  // matched in some pass (sticky unless options.fixed)
+  bool valid = false;  // matched in some pass (sticky unless !options.sticky_valid)
 };
 
 struct Frame {
@@ -174,14 +174,14 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
     for (const auto& [id, indices] : seq.tracks) {
       double sum = 0;
       for (int i : indices) {
-        const double s = options.fixed ? seq.boxes[i].obj->score : seq.boxes[i].score;
+        const double s = options.reaverage_scores ? seq.boxes[i].score : seq.boxes[i].obj->score;
         sum += s;
       }
       const double mean = sum / static_cast<double>(indices.size());
       for (int i : indices) seq.boxes[i].score = mean;
       deleted[id] = mean < threshold;
     }
-    if (options.fixed)
+    if (!options.sticky_valid)
       for (TrackerBox& b : seq.boxes) b.valid = false;
 
     // Ground-truth trajectories: per gt id, the matched tracker id per frame (-1 = missed) and

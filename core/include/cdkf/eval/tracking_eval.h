@@ -12,8 +12,7 @@
 //  3. A final pass at the threshold of the sweep row with the largest MOTA gives MOTA, MOTP,
 //     MT, ML, IDS, FRAG, TP, FP and FN.
 //
-// Bookkeeping quirks of the original that the published numbers carry, reproduced unless
-// `EvalOptions::fixed` is set:
+// Bookkeeping quirks of the original that the published numbers carry, reproduced by default:
 //  * Sticky valid flag: a tracker box matched in any pass stays "valid" in every later pass, and
 //    a valid box is never ignored by the tracker-side ignore rules, so in Protocol::kAb3dmot it
 //    counts as a false positive when it is unmatched later.
@@ -21,7 +20,8 @@
 //    current scores (plain left-to-right double sum in frame order, then file order, divided by
 //    the count), so later passes average averages and a track whose mean drifts down by an ulp
 //    falls below a threshold that its own first-pass mean set.
-// With `fixed`, every pass starts from cleared flags and averages the raw scores.
+// `sticky_valid` and `reaverage_scores` switch each quirk; `--fixed` (Fixed()) turns both off, so
+// every pass starts from cleared flags and averages the raw scores.
 //
 // Deviation: a result set without any track of the evaluated class is evaluated (all ground
 // truth missed) instead of being skipped.
@@ -70,8 +70,16 @@ struct EvalOptions {
   int max_truncation = 0;      // ground truth truncated more than this is ignored
   int max_occlusion = 2;       // ground truth occluded more than this is ignored
   double min_height = 25.0;    // [px] unmatched tracker boxes this short or shorter are ignored
-  bool fixed = false;          // clear sticky flags and average raw scores in every pass
+  bool sticky_valid = true;      // quirk 1: a box matched in any pass stays valid
+  bool reaverage_scores = true;  // quirk 2: each pass averages the previous pass's means
   int num_sample_points = 41;  // 41 points -> 40 recall thresholds
+
+  // Both quirks off (`cdkf eval --fixed`).
+  EvalOptions& Fixed() {
+    sticky_valid = false;
+    reaverage_scores = false;
+    return *this;
+  }
 };
 
 // The metrics of one matching pass (one compute3rdPartyMetrics call).
