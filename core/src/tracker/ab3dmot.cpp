@@ -161,6 +161,12 @@ std::vector<TrackOutput> Ab3dmotTracker::Output() {
   return out;
 }
 
+std::vector<Ab3dmotTracker::StateMat> Ab3dmotTracker::Covariances() const {
+  std::vector<StateMat> out;
+  for (const Track& t : tracks_) out.push_back(t.p);
+  return out;
+}
+
 std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
   frame_count_ += 1;
   Predict();

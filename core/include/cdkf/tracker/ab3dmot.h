@@ -75,6 +75,8 @@ class Ab3dmotTracker {
   // The id the next new track will get (AB3DMOT's ID_count).
   int next_id() const { return next_id_; }
   int num_tracks() const { return static_cast<int>(tracks_.size()); }
+  // Covariance of each live track, in creation order (for tests and diagnostics).
+  std::vector<StateMat> Covariances() const;
 
  private:
   struct Track {

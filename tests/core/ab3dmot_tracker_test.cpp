@@ -1,0 +1,142 @@
+// Behaviour of the AB3DMOT baseline tracker on small hand-made scenes. Its match with the
+// original on real data is tested in tests/conformance.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "cdkf/tracker/ab3dmot.h"
+
+namespace cdkf::tracker {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+Detection Car(double x, double z, double yaw = 0.0, double score = 0.8) {
+  Detection d;
+  d.box = Box3D{x, -1.0, z, 4.0, 2.0, 1.5, yaw};
+  d.score = score;
+  return d;
+}
+
+std::vector<int> Ids(const std::vector<TrackOutput>& out) {
+  std::vector<int> ids;
+  for (const auto& t : out) ids.push_back(t.id);
+  return ids;
+}
+
+TEST(Ab3dmotTrackerTest, ConstantVelocityObjectKeepsOneIdAndConverges) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  std::vector<TrackOutput> out;
+  for (int f = 0; f < 30; ++f) {
+    out = trk.Step({Car(10.0 + 1.0 * f, 5.0)});
+    ASSERT_EQ(Ids(out), std::vector<int>{1}) << "frame " << f;
+  }
+  EXPECT_NEAR(out[0].box.x, 39.0, 0.05);
+  EXPECT_NEAR(out[0].box.z, 5.0, 1e-6);
+  EXPECT_EQ(trk.next_id(), 2);
+}
+
+TEST(Ab3dmotTrackerTest, FirstFramesOutputNewTracksAndCoastOneFrame) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  // Frame counter 1 <= min_hits: a fresh track is output at once.
+  EXPECT_EQ(Ids(trk.Step({Car(0, 0)})), std::vector<int>{1});
+  // No detection: time_since_update 1 < max_age 2 and frame counter 2 <= 3: output (predicted).
+  EXPECT_EQ(Ids(trk.Step({})), std::vector<int>{1});
+  // time_since_update 2 >= max_age: not output, and deleted.
+  EXPECT_TRUE(trk.Step({}).empty());
+  EXPECT_EQ(trk.num_tracks(), 0);
+}
+
+TEST(Ab3dmotTrackerTest, LateTrackNeedsMinHitsBeforeOutput) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  for (int f = 0; f < 5; ++f) trk.Step({});
+  EXPECT_TRUE(trk.Step({Car(0, 0)}).empty());     // hits 1
+  EXPECT_TRUE(trk.Step({Car(0.5, 0)}).empty());   // hits 2
+  EXPECT_EQ(Ids(trk.Step({Car(1.0, 0)})), std::vector<int>{1});  // hits 3
+}
+
+TEST(Ab3dmotTrackerTest, BirthOrderFollowsDetectionOrderAndOutputIsNewestFirst) {
+  Ab3dmotTracker trk(Ab3dmotPreset(), 100);
+  const auto out = trk.Step({Car(0, 0), Car(20, 0), Car(40, 0)});
+  EXPECT_EQ(Ids(out), (std::vector<int>{102, 101, 100}));
+  EXPECT_EQ(out[2].box.x, 0.0);
+  EXPECT_EQ(trk.next_id(), 103);
+}
+
+TEST(Ab3dmotTrackerTest, OutputCarriesLastMatchedDetectionInfo) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  trk.Step({Car(0, 0, 0, 0.3)});
+  const auto out = trk.Step({Car(0.2, 0, 0, 0.9)});
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].info.score, 0.9);
+}
+
+TEST(Ab3dmotTrackerTest, HeadingFlippedByPiIsCorrectedNotANewTrack) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  for (int f = 0; f < 5; ++f) trk.Step({Car(f * 0.5, 0, 0.1)});
+  // The detector reports the opposite heading: the same box, so the same track.
+  const auto out = trk.Step({Car(2.5, 0, 0.1 + kPi)});
+  ASSERT_EQ(Ids(out), std::vector<int>{1});
+  // The filter's yaw was turned to agree with the observation to within 90 degrees.
+  EXPECT_LT(std::abs(std::remainder(out[0].box.yaw - (0.1 + kPi), 2 * kPi)), 0.2);
+  EXPECT_GE(out[0].box.yaw, -kPi);
+  EXPECT_LT(out[0].box.yaw, kPi);
+}
+
+TEST(Ab3dmotTrackerTest, FarDetectionIsNotAssociated) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  trk.Step({Car(0, 0)});
+  // GIoU of boxes 30 m apart is far below -0.2: a new track.
+  const auto out = trk.Step({Car(30, 0)});
+  EXPECT_EQ(Ids(out), (std::vector<int>{2, 1}));
+}
+
+TEST(Ab3dmotTrackerTest, CovarianceStaysSymmetricPositiveDefiniteOver1000Steps) {
+  Ab3dmotTracker trk(Ab3dmotPreset());
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.2);
+  for (int f = 0; f < 1000; ++f) {
+    std::vector<Detection> dets;
+    if (f % 7 != 3) dets.push_back(Car(0.3 * f + noise(rng), 2.0 + noise(rng), 0.05 * noise(rng)));
+    trk.Step(dets);
+    for (const auto& p : trk.Covariances()) {
+      ASSERT_TRUE(p.allFinite()) << "frame " << f;
+      ASSERT_LT((p - p.transpose()).cwiseAbs().maxCoeff(), 1e-9) << "frame " << f;
+      Eigen::SelfAdjointEigenSolver<Ab3dmotTracker::StateMat> es(p);
+      ASSERT_GT(es.eigenvalues().minCoeff(), 0.0) << "frame " << f << "\n" << p;
+    }
+  }
+  EXPECT_EQ(trk.next_id(), 2) << "the object was tracked as one track throughout";
+}
+
+TEST(AssociateGiouTest, EmptyInputsAreAllUnmatched) {
+  const std::vector<Box3D> boxes = {Car(0, 0).box, Car(5, 0).box};
+  AssociationResult a = AssociateGiou(boxes, {}, -0.2);
+  EXPECT_TRUE(a.matches.empty());
+  EXPECT_EQ(a.unmatched_detections, (std::vector<int>{0, 1}));
+  a = AssociateGiou({}, boxes, -0.2);
+  EXPECT_EQ(a.unmatched_tracks, (std::vector<int>{0, 1}));
+}
+
+TEST(AssociateGiouTest, RejectedPairsAreListedAfterUnassignedDetections) {
+  // Detections 0 and 2 are far from the only track; detection 1 sits on it.
+  const std::vector<Box3D> dets = {Car(50, 0).box, Car(0, 0).box, Car(90, 0).box};
+  const std::vector<Box3D> trks = {Car(0.1, 0).box};
+  AssociationResult a = AssociateGiou(dets, trks, -0.2);
+  ASSERT_EQ(a.matches.size(), 1u);
+  EXPECT_EQ(a.matches[0], std::make_pair(1, 0));
+  EXPECT_EQ(a.unmatched_detections, (std::vector<int>{0, 2}));
+  // With two far tracks and two far detections, the solver assigns them anyway and the gate
+  // rejects them: those come after the unassigned detection, in row order.
+  const std::vector<Box3D> trks2 = {Car(-60, 0).box, Car(-90, 0).box};
+  a = AssociateGiou(dets, trks2, -0.2);
+  EXPECT_TRUE(a.matches.empty());
+  ASSERT_EQ(a.unmatched_detections.size(), 3u);
+  EXPECT_EQ(a.unmatched_tracks.size(), 2u);
+}
+
+}  // namespace
+}  // namespace cdkf::tracker

@@ -1,0 +1,303 @@
+// The AB3DMOT evaluator's counts on tiny hand-made sequences: each test builds one scene whose
+// metrics can be counted by hand. Conformance with the original on real data is in
+// tests/conformance.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "cdkf/eval/tracking_eval.h"
+
+namespace cdkf::eval {
+namespace {
+
+TrackingObject Obj(int frame, int id, double x, double z = 0.0, std::string type = "car") {
+  TrackingObject o;
+  o.frame = frame;
+  o.track_id = id;
+  o.type = std::move(type);
+  o.x1 = o.y1 = o.x2 = o.y2 = 0;  // V2V4Real style: no 2D boxes
+  o.box = Box3D{x, -1.0, z, 4.0, 2.0, 1.5, 0.0};
+  return o;
+}
+
+TrackingObject Res(int frame, int id, double x, double score, double z = 0.0) {
+  TrackingObject o = Obj(frame, id, x, z);
+  o.score = score;
+  return o;
+}
+
+SequenceData Seq(int frames) {
+  SequenceData s;
+  s.name = "0000";
+  s.num_frames = frames;
+  return s;
+}
+
+EvalSummary Evaluate(const SequenceData& s, Protocol protocol = Protocol::k3d,
+                     EvalOptions opt = EvalOptions()) {
+  opt.protocol = protocol;
+  Result<EvalSummary> r = EvaluateTracking({s}, opt);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return r.ok() ? *r : EvalSummary{};
+}
+
+TEST(TrackingEvalTest, PerfectTrackingOfOneObject) {
+  SequenceData s = Seq(5);
+  for (int f = 0; f < 5; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, f));
+    s.results.push_back(Res(f, 7, f, 0.9));
+  }
+  const EvalSummary e = Evaluate(s);
+  EXPECT_EQ(e.best.tp, 5);
+  EXPECT_EQ(e.best.fp, 0);
+  EXPECT_EQ(e.best.fn, 0);
+  EXPECT_EQ(e.best.ids, 0);
+  EXPECT_EQ(e.best.frag, 0);
+  EXPECT_EQ(e.best.mota, 1.0);
+  EXPECT_EQ(e.best.motp, 1.0);
+  EXPECT_EQ(e.best.mt, 1.0);
+  EXPECT_EQ(e.best.ml, 0.0);
+  // 5 TPs reach recall points 1/40 .. 4/40 only (one point per TP after the dropped 0 point):
+  // each row has sMOTA 1 and MOTA 1, and the averages divide by 40.
+  ASSERT_EQ(e.sweep.size(), 4u);
+  for (const auto& m : e.sweep) {
+    EXPECT_EQ(m.smota, 1.0);
+    EXPECT_EQ(m.threshold, 0.9);
+  }
+  EXPECT_DOUBLE_EQ(e.samota, 4.0 / 40.0);
+  EXPECT_DOUBLE_EQ(e.amota, 4.0 / 40.0);
+}
+
+TEST(TrackingEvalTest, IdSwitchWhileTrackedCountsOneSwitchAndOneFragment) {
+  SequenceData s = Seq(6);
+  for (int f = 0; f < 6; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, f));
+    s.results.push_back(Res(f, f < 3 ? 10 : 11, f, 0.8));
+  }
+  const EvalSummary e = Evaluate(s);
+  EXPECT_EQ(e.best.ids, 1);
+  EXPECT_EQ(e.best.frag, 1);
+  EXPECT_EQ(e.best.tp, 6);
+  EXPECT_DOUBLE_EQ(e.best.mota, 1.0 - 1.0 / 6.0);
+}
+
+TEST(TrackingEvalTest, GapWithSameIdIsAFragmentNotASwitch) {
+  SequenceData s = Seq(6);
+  for (int f = 0; f < 6; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, f));
+    if (f != 2) s.results.push_back(Res(f, 10, f, 0.8));
+  }
+  const EvalSummary e = Evaluate(s);
+  EXPECT_EQ(e.best.ids, 0);
+  EXPECT_EQ(e.best.frag, 1);
+  EXPECT_EQ(e.best.tp, 5);
+  EXPECT_EQ(e.best.fn, 1);
+}
+
+TEST(TrackingEvalTest, SwitchAfterAGapIsNotCountedAsIdSwitch) {
+  // AB3DMOT counts an ID switch only when the previous frame of the gt track was matched too.
+  SequenceData s = Seq(6);
+  for (int f = 0; f < 6; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, f));
+    if (f != 2) s.results.push_back(Res(f, f < 2 ? 10 : 11, f, 0.8));
+  }
+  const EvalSummary e = Evaluate(s);
+  EXPECT_EQ(e.best.ids, 0);
+  EXPECT_EQ(e.best.frag, 1);
+}
+
+TEST(TrackingEvalTest, FalsePositiveAndFalseNegative) {
+  SequenceData s = Seq(1);
+  s.ground_truth.push_back(Obj(0, 1, 0));
+  s.ground_truth.push_back(Obj(0, 2, 0, 10));    // missed
+  s.results.push_back(Res(0, 5, 0.3, 0.9));      // matches gt 1
+  s.results.push_back(Res(0, 6, 50, 0.9, -10));  // nowhere near any gt
+  const EvalSummary e3d = Evaluate(s, Protocol::k3d);
+  EXPECT_EQ(e3d.best.tp, 1);
+  EXPECT_EQ(e3d.best.fp, 1);
+  EXPECT_EQ(e3d.best.fn, 1);
+  // Shipped protocol: the unmatched box's 2D height is 0 <= 25 px, so it is ignored.
+  const EvalSummary shipped = Evaluate(s, Protocol::kAb3dmot);
+  EXPECT_EQ(shipped.best.fp, 0);
+  EXPECT_EQ(shipped.best.n_itr, 1);
+  // With a tall 2D box the shipped protocol counts it too.
+  s.results[1].y1 = 100;
+  s.results[1].y2 = 200;
+  EXPECT_EQ(Evaluate(s, Protocol::kAb3dmot).best.fp, 1);
+}
+
+TEST(TrackingEvalTest, IouThresholdGatesMatchesInclusively) {
+  // Same-size boxes shifted by 1 m along their length overlap 3/5 in volume.
+  SequenceData s = Seq(1);
+  s.ground_truth.push_back(Obj(0, 1, 0));
+  s.results.push_back(Res(0, 5, 1.0, 0.9));
+  EvalOptions opt;
+  opt.min_iou = 0.59;
+  EXPECT_EQ(Evaluate(s, Protocol::k3d, opt).best.tp, 1);
+  opt.min_iou = 0.61;
+  EXPECT_EQ(Evaluate(s, Protocol::k3d, opt).best.tp, 0);
+  // Identical boxes have IoU exactly 1, so a threshold of 1 still matches (cost 0 <= 1 - 1).
+  s.results[0].box = s.ground_truth[0].box;
+  opt.min_iou = 1.0;
+  EXPECT_EQ(Evaluate(s, Protocol::k3d, opt).best.tp, 1);
+}
+
+TEST(TrackingEvalTest, IgnoredGroundTruthIsNeitherTpNorFn) {
+  SequenceData s = Seq(1);
+  TrackingObject occluded = Obj(0, 1, 0);
+  occluded.occlusion = 3;
+  TrackingObject truncated = Obj(0, 2, 0, 10);
+  truncated.truncation = 1;
+  TrackingObject van = Obj(0, 3, 0, 20, "van");
+  s.ground_truth = {occluded, truncated, van, Obj(0, 4, 0, 30)};
+  s.results.push_back(Res(0, 9, 0, 0.9));       // matches the occluded one
+  s.results.push_back(Res(0, 8, 0, 0.9, 30));   // matches gt 4
+  const EvalSummary e = Evaluate(s);
+  EXPECT_EQ(e.best.fn, 0);
+  EXPECT_EQ(e.best.fp, 0);
+  EXPECT_EQ(e.best.itp, 1);
+  EXPECT_EQ(e.best.ifn, 2);
+  EXPECT_EQ(e.best.n_gt, 1);
+  EXPECT_EQ(e.best.mota, 1.0);
+}
+
+TEST(TrackingEvalTest, NeighbourClassTrackerBoxIsIgnored) {
+  SequenceData s = Seq(1);
+  s.ground_truth.push_back(Obj(0, 1, 0));
+  s.results.push_back(Res(0, 5, 0, 0.9));
+  TrackingObject van = Res(0, 6, 40, 0.9);
+  van.type = "van";
+  s.results.push_back(van);
+  EXPECT_EQ(Evaluate(s, Protocol::k3d).best.fp, 0);
+  EXPECT_EQ(Evaluate(s, Protocol::k3d).best.n_itr, 1);
+}
+
+TEST(TrackingEvalTest, DontCareRegionIgnoresTrackerBoxOnlyInShippedProtocol) {
+  SequenceData s = Seq(1);
+  s.ground_truth.push_back(Obj(0, 1, 0));
+  TrackingObject dc = Obj(0, -1, 0, 0, "dontcare");
+  dc.x1 = 0;
+  dc.y1 = 0;
+  dc.x2 = 200;
+  dc.y2 = 200;
+  s.ground_truth.push_back(dc);
+  TrackingObject fp = Res(0, 6, 40, 0.9);
+  fp.x1 = 10;
+  fp.y1 = 10;
+  fp.x2 = 110;
+  fp.y2 = 110;  // 100 px tall, entirely inside the DontCare region
+  s.results.push_back(fp);
+  EXPECT_EQ(Evaluate(s, Protocol::kAb3dmot).best.fp, 0);
+  EXPECT_EQ(Evaluate(s, Protocol::k3d).best.fp, 1);
+  EXPECT_EQ(Evaluate(s, Protocol::k3d).best.fn, 1);
+}
+
+TEST(TrackingEvalTest, MostlyTrackedPartlyTrackedMostlyLost) {
+  SequenceData s = Seq(10);
+  for (int f = 0; f < 10; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, 0));
+    s.ground_truth.push_back(Obj(f, 2, 0, 10));
+    s.ground_truth.push_back(Obj(f, 3, 0, 20));
+    if (f < 9) s.results.push_back(Res(f, 11, 0, 0.9));       // 9/10 -> MT
+    if (f < 5) s.results.push_back(Res(f, 12, 0, 0.9, 10));   // 5/10 -> PT
+    if (f < 1) s.results.push_back(Res(f, 13, 0, 0.9, 20));   // 1/10 -> ML
+  }
+  const EvalSummary e = Evaluate(s);
+  EXPECT_DOUBLE_EQ(e.best.mt, 1.0 / 3);
+  EXPECT_DOUBLE_EQ(e.best.pt, 1.0 / 3);
+  EXPECT_DOUBLE_EQ(e.best.ml, 1.0 / 3);
+}
+
+// Quirk 1: track A (score 0.9, offset box) is matched alone at the high thresholds, where the
+// better-fitting but low-scored track B is dropped. At the low thresholds B wins again, and A's
+// boxes, now "valid", count as false positives in the shipped protocol.
+TEST(TrackingEvalTest, StickyValidFlagTurnsIgnoredBoxesIntoFalsePositives) {
+  SequenceData s = Seq(10);
+  for (int f = 0; f < 10; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, 0));
+    s.results.push_back(Res(f, 10, 0.5, 0.9));        // A: IoU 3.5/4.5
+    if (f < 5) s.results.push_back(Res(f, 11, 0, 0.5));  // B: exact
+  }
+  const EvalSummary sticky = Evaluate(s, Protocol::kAb3dmot);
+  EvalOptions opt;
+  opt.sticky_valid = false;
+  const EvalSummary cleared = Evaluate(s, Protocol::kAb3dmot, opt);
+  ASSERT_EQ(sticky.sweep.size(), 9u);
+  ASSERT_EQ(cleared.sweep.size(), 9u);
+  for (size_t i = 0; i < sticky.sweep.size(); ++i) {
+    const bool low = sticky.sweep[i].threshold == 0.5;
+    EXPECT_EQ(sticky.sweep[i].fp, low ? 5 : 0) << "row " << i;
+    EXPECT_EQ(cleared.sweep[i].fp, 0) << "row " << i;
+  }
+}
+
+TEST(TrackingEvalTest, GroundTruthAgainstItselfIsPerfect) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-30, 30), yaw(-3.1, 3.1), size(1.0, 5.0);
+  SequenceData s = Seq(20);
+  for (int f = 0; f < 20; ++f)
+    for (int id = 0; id < 8; ++id) {
+      TrackingObject o = Obj(f, id, u(rng), u(rng));
+      o.box.yaw = yaw(rng);
+      o.box.l = size(rng);
+      o.box.w = size(rng);
+      s.ground_truth.push_back(o);
+      o.score = 1;
+      s.results.push_back(o);
+    }
+  const EvalSummary e = Evaluate(s, Protocol::kAb3dmot);
+  EXPECT_EQ(e.best.tp, 160);
+  EXPECT_EQ(e.best.fp + e.best.fn + e.best.ids + e.best.frag, 0);
+  EXPECT_EQ(e.best.motp, 1.0);
+  EXPECT_EQ(e.sweep.size(), 40u);
+  EXPECT_EQ(e.samota, 1.0);
+}
+
+TEST(TrackingEvalTest, DuplicateTrackIdInAFrameIsAnError) {
+  SequenceData s = Seq(1);
+  s.ground_truth.push_back(Obj(0, 1, 0));
+  s.results.push_back(Res(0, 5, 0, 0.9));
+  s.results.push_back(Res(0, 5, 10, 0.9));
+  Result<EvalSummary> r = EvaluateTracking({s}, EvalOptions());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("track id 5"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("0000"), std::string::npos);
+}
+
+TEST(TrackingEvalTest, NoResultsAtAllMeansEverythingMissed) {
+  SequenceData s = Seq(3);
+  for (int f = 0; f < 3; ++f) s.ground_truth.push_back(Obj(f, 1, 0));
+  const EvalSummary e = Evaluate(s);
+  EXPECT_EQ(e.best.fn, 3);
+  EXPECT_EQ(e.best.tp, 0);
+  EXPECT_TRUE(e.sweep.empty());
+  EXPECT_EQ(e.samota, 0.0);
+  EXPECT_EQ(e.best.mota, 0.0);
+}
+
+TEST(TrackingEvalTest, BadOptionsAreRejected) {
+  EvalOptions opt;
+  opt.min_iou = 0;
+  EXPECT_FALSE(EvaluateTracking({}, opt).ok());
+  opt = EvalOptions();
+  opt.object_class = "truck";
+  EXPECT_FALSE(EvaluateTracking({}, opt).ok());
+}
+
+TEST(RecallThresholdsTest, OnePointPerTpUntilRecallCatchesUp) {
+  std::vector<double> thresholds, recalls;
+  // 80 gt, 80 TPs with distinct scores: recall steps 1/80, so every second TP reaches a point.
+  std::vector<double> scores;
+  for (int i = 0; i < 80; ++i) scores.push_back(1.0 - i / 100.0);
+  RecallThresholds(scores, 80, 41, &thresholds, &recalls);
+  ASSERT_EQ(thresholds.size(), 40u);
+  EXPECT_DOUBLE_EQ(recalls[0], 0.025);
+  EXPECT_NEAR(recalls.back(), 1.0, 1e-12);
+  // Thresholds decrease.
+  for (size_t i = 1; i < thresholds.size(); ++i) EXPECT_LE(thresholds[i], thresholds[i - 1]);
+  RecallThresholds({}, 10, 41, &thresholds, &recalls);
+  EXPECT_TRUE(thresholds.empty());
+}
+
+}  // namespace
+}  // namespace cdkf::eval
