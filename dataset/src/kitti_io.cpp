@@ -1,6 +1,7 @@
 #include "cdkf/dataset/kitti_io.h"
 
 #include <cctype>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -69,7 +70,11 @@ Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
     if (!last.ok()) return last.status();
     e.first = *first;
     e.last = *last;
-    if (e.first < 0 || e.last < e.first) {
+    if (e.first < 0) {
+      return Status::InvalidArgument(where.Where() + ": field 'first' (3): negative frame " +
+                                     std::to_string(e.first));
+    }
+    if (e.last < e.first) {
       return Status::InvalidArgument(where.Where() + ": field 'last' (4): frame range " +
                                      std::to_string(e.first) + ".." + std::to_string(e.last) +
                                      " is empty or negative");
@@ -156,6 +161,10 @@ Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
 
 Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
     const std::vector<DetectionRow>& rows, int first, int last, const std::string& path) {
+  if (first < 0 || last < first) {
+    return Status::InvalidArgument(path + ": frame range " + std::to_string(first) + ".." +
+                                   std::to_string(last) + " is empty or negative");
+  }
   std::vector<std::vector<tracker::Detection>> frames(static_cast<size_t>(last - first + 1));
   for (const DetectionRow& r : rows) {
     if (r.frame < first || r.frame > last) {
@@ -200,6 +209,13 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
       if (!d.ok()) return d.status();
       v[k] = *d;
     }
+    for (int k : {3, 4}) {  // integer levels, read as int(float(s)) like evaluate.py
+      if (std::abs(v[k]) > 1e6) {
+        return Status::InvalidArgument(where.Where() + ": field '" + kFields[k] + "' (" +
+                                       std::to_string(k + 1) + "): level out of range, got '" +
+                                       std::string(f[k]) + "'");
+      }
+    }
     eval::TrackingObject o;
     Result<int> frame = ParseIntegral(f[0], where, "frame", 1);
     if (!frame.ok()) return frame.status();
@@ -237,6 +253,8 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
       } else {
         o.score = -1;
       }
+      // evaluate.py checks (frame, id) uniqueness on every row it keeps, and it drops rows with
+      // id -1 unless they are DontCare; the same rows are checked here.
       if (o.track_id != -1 || o.type == "dontcare") {
         auto [it, inserted] = first_line.emplace(std::make_pair(o.frame, o.track_id), where.line);
         if (!inserted) {
@@ -253,13 +271,20 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
 }
 
 std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
-  char buf[512];
   const tracker::Detection& info = t.info;
-  std::snprintf(buf, sizeof(buf),
-                "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n", frame, t.id,
-                TypeName(info.type).c_str(), info.alpha, info.x1, info.y1, info.x2, info.y2,
-                t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z, t.box.yaw, info.score);
-  return buf;
+  std::string type = TypeName(info.type);
+  if (type.empty()) type = "Unknown";
+  auto print = [&](char* buf, size_t size) {
+    return std::snprintf(buf, size, "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n",
+                         frame, t.id, type.c_str(), info.alpha, info.x1, info.y1, info.x2,
+                         info.y2, t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z,
+                         t.box.yaw, info.score);
+  };
+  const int n = print(nullptr, 0);
+  std::string out(static_cast<size_t>(n) + 1, '\0');
+  print(out.data(), out.size());
+  out.resize(static_cast<size_t>(n));
+  return out;
 }
 
 Status WriteTextFile(const std::string& path, const std::string& contents) {
@@ -272,7 +297,9 @@ Status WriteTextFile(const std::string& path, const std::string& contents) {
     if (!out) return Status::IoError(tmp + ": write failed");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    return Status::IoError(path + ": cannot rename from " + tmp + ": " + std::strerror(errno));
+    const std::string reason = std::strerror(errno);
+    std::remove(tmp.c_str());
+    return Status::IoError(path + ": cannot rename from " + tmp + ": " + reason);
   }
   return Status::Ok();
 }

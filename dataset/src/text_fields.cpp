@@ -20,15 +20,20 @@ std::string_view Trim(std::string_view s) {
   return s.substr(b, e - b + 1);
 }
 
+namespace {
+// Separators of blank-delimited files; '\r' and '\n' too, so CRLF files split cleanly.
+bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+}  // namespace
+
 std::vector<std::string_view> SplitFields(std::string_view line, char delimiter) {
   std::vector<std::string_view> out;
   if (delimiter == ' ') {
     size_t i = 0;
     while (i < line.size()) {
-      while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+      while (i < line.size() && IsBlank(line[i])) ++i;
       if (i >= line.size()) break;
       size_t j = i;
-      while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+      while (j < line.size() && !IsBlank(line[j])) ++j;
       out.push_back(Trim(line.substr(i, j - i)));
       i = j;
     }
@@ -58,7 +63,12 @@ Result<double> ParseDouble(std::string_view text, const LineRef& where, std::str
   if (text.empty()) return FieldError(where, field, index, text, "empty value");
   const char* begin = text.data();
   const char* end = begin + text.size();
-  if (*begin == '+') ++begin;  // from_chars rejects a leading '+'
+  if (*begin == '+') {  // from_chars rejects a leading '+'; a second sign is not a number
+    ++begin;
+    if (begin == end || *begin == '-' || *begin == '+') {
+      return FieldError(where, field, index, text, "not a number");
+    }
+  }
   double value = 0;
   const auto [ptr, ec] = std::from_chars(begin, end, value);
   if (ec == std::errc::result_out_of_range) {

@@ -101,6 +101,38 @@ std::vector<Eigen::Vector2d> Square(double x0, double y0, double side) {
   return {{x0, y0}, {x0 + side, y0}, {x0 + side, y0 + side}, {x0, y0 + side}};
 }
 
+// Collects pairs whose Iou3d, Giou3d or IouBev is off an expected value, so that a systematic
+// failure reports a count and a few inputs instead of hundreds of lines.
+class DeviationLog {
+ public:
+  void Check(const Box3D& a, const Box3D& b, double expected, double tolerance) {
+    const double values[] = {Iou3d(a, b), Giou3d(a, b), IouBev(a, b)};
+    const char* names[] = {"Iou3d", "Giou3d", "IouBev"};
+    bool failed = false;
+    for (int k = 0; k < 3; ++k) {
+      if (!(std::abs(values[k] - expected) <= tolerance)) {
+        failed = true;
+        if (examples_ < 3) {
+          char buf[64];
+          std::snprintf(buf, sizeof(buf), " = %.17g", values[k]);
+          report_ += std::string(names[k]) + buf + "\n";
+        }
+      }
+    }
+    if (!failed) return;
+    if (examples_ < 3) report_ += PairToString(a, b) + "\n";
+    ++examples_;
+    ++failures_;
+  }
+  int failures() const { return failures_; }
+  std::string Report() const { return "first failing pairs:\n" + report_; }
+
+ private:
+  int failures_ = 0;
+  int examples_ = 0;
+  std::string report_;
+};
+
 // ---------------------------------------------------------------------------------------------
 // Identical boxes.
 
@@ -351,16 +383,54 @@ TEST(IouTest, BoxInsideAnotherGivesVolumeRatio) {
   }
 }
 
+// LIBRARY ISSUE (fails against the current library; the test is right, do not relax it):
+// ClipConvexPolygon's LineIntersection is only well conditioned when the subject edge crosses the
+// clip line at a clear angle. For a box and the same box with yaw + pi, the corners coincide only
+// up to rounding, so a subject vertex can be a hair outside a clip edge while its neighbour is a
+// hair inside: the two lines are (nearly) parallel, the intersection point lands far off the
+// polygon (or is inf/NaN, which PolygonArea turns into area 0), and IoU comes out as 0.90 or
+// even 0 instead of 1. The off-polygon vertex can also make the intersection larger than either
+// footprint (e.g. 2.17 vs 1.85 m^2); Iou3d's clamp to [0, 1] then hides the error as exactly 1,
+// but Giou3d shows it (0.82), because the union 2 V - I shrinks. See also
+// NearlyIdenticalBoxesGiveIouNearOne.
 TEST(IouTest, BoxRotatedByPiIsTheSameBox) {
   BoxSampler sampler(31415);
+  DeviationLog log;
   for (int i = 0; i < 200; ++i) {
     const Box3D a = sampler.Next();
     Box3D b = a;
     b.yaw = a.yaw + kPi;
-    EXPECT_NEAR(Iou3d(a, b), 1.0, 1e-12) << PairToString(a, b);
-    EXPECT_NEAR(Giou3d(a, b), 1.0, 1e-12) << PairToString(a, b);
-    EXPECT_NEAR(IouBev(a, b), 1.0, 1e-12) << PairToString(a, b);
+    log.Check(a, b, 1.0, 1e-12);
   }
+  EXPECT_EQ(log.failures(), 0) << log.Report();
+}
+
+// LIBRARY ISSUE (fails against the current library, same cause as BoxRotatedByPiIsTheSameBox):
+// boxes equal up to rounding (yaw + 2 pi, yaw one ulp apart, a centre moved by 1e-15 m) must have
+// IoU ~ 1, but near-coincident edges make the clipper produce off-polygon or non-finite vertices.
+// Minimal examples: {1.5, 0, 2.5, 4, 2, 1.5, 0.3} against the same box with yaw 0.3 + 2 pi gives
+// Iou3d 0.9004; {-0.37840389460113011, 0.13999408842754235, -1.6693145933303919,
+// 0.97091764407349235, 5.1771836806531626, 0.82679564381896153, -0.35179182801808384} against
+// yaw = nextafter(yaw, +inf) gives Iou3d 0 (the clipped polygon holds a (-inf, nan) vertex).
+TEST(IouTest, NearlyIdenticalBoxesGiveIouNearOne) {
+  const Box3D c{1.5, 0.0, 2.5, 4.0, 2.0, 1.5, 0.3};
+  Box3D d = c;
+  d.yaw = 0.3 + 2.0 * kPi;
+  EXPECT_NEAR(Iou3d(c, d), 1.0, 1e-9) << PairToString(c, d);
+
+  BoxSampler sampler(1618);
+  DeviationLog log;
+  for (int i = 0; i < 300; ++i) {
+    const Box3D a = sampler.Next();
+    Box3D b = a;
+    switch (i % 3) {
+      case 0: b.yaw = a.yaw + 2.0 * kPi; break;
+      case 1: b.yaw = std::nextafter(a.yaw, 10.0); break;
+      default: b.x = a.x + 1e-15; break;
+    }
+    log.Check(a, b, 1.0, 1e-9);
+  }
+  EXPECT_EQ(log.failures(), 0) << log.Report();
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -117,10 +117,7 @@ TEST(SplitFieldsTest, SpaceStripsTrailingCarriageReturn) {
 
 // A CRLF line whose last field is followed by a blank ("a b \r", as written by tools that put a
 // space after every field) must still give only the two real fields.
-// LIBRARY BUG: the blank/tab splitter treats "\r" as a field and trims it to "", so this yields
-// {"a", "b", ""}. That makes ReadSeqmap reject "0000 empty 0 153 \r" (5 fields) and makes a
-// 17-field result line read as 18 fields with an empty score. Disabled until the library is fixed.
-TEST(SplitFieldsTest, DISABLED_SpaceTrailingBlankThenCarriageReturnGivesNoEmptyField) {
+TEST(SplitFieldsTest, SpaceTrailingBlankThenCarriageReturnGivesNoEmptyField) {
   EXPECT_EQ(Strings(SplitFields("a b \r", ' ')), (std::vector<std::string>{"a", "b"}));
   EXPECT_EQ(Strings(SplitFields("0000 empty 0 153 \r", ' ')),
             (std::vector<std::string>{"0000", "empty", "0", "153"}));
@@ -189,9 +186,7 @@ TEST(ParseDoubleTest, DoesNotAcceptSurroundingBlanks) {
 }
 
 // A '+' followed by another sign is not a number.
-// LIBRARY BUG: ParseDouble skips one leading '+' and hands the rest to std::from_chars, which
-// accepts a leading '-', so "+-3" is accepted as -3. Disabled until the library is fixed.
-TEST(ParseDoubleTest, DISABLED_RejectsPlusFollowedByMinus) {
+TEST(ParseDoubleTest, RejectsPlusFollowedByMinus) {
   const LineRef where{"f.txt", 1};
   Result<double> r = ParseDouble("+-3", where, "x", 1);
   EXPECT_FALSE(r.ok()) << "accepted '+-3' as " << *r;

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Installs the Debian packages (idempotent), then configures and builds everything into build/.
+# Usage: scripts/build.sh [extra cmake arguments]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+./scripts/install-deps.sh
+BUILD_DIR="${CDKF_BUILD_DIR:-build}"
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "$@"
+cmake --build "$BUILD_DIR" -j"${CDKF_JOBS:-2}"

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Builds everything and runs the whole test suite with ctest.
+#
+# Real-data tests (V2V4Real, the AB3DMOT conformance fixture) run when CDKF_DATA and
+# CDKF_REFERENCE point at the shared data and reference folders; without them those tests skip
+# with a message and everything else still runs. If a ../shared folder sits beside the checkout,
+# it is used by default.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ -z "${CDKF_DATA:-}" ] && [ -d ../shared/data ]; then export CDKF_DATA="$(cd ../shared/data && pwd)"; fi
+if [ -z "${CDKF_REFERENCE:-}" ] && [ -d ../shared/reference ]; then
+  export CDKF_REFERENCE="$(cd ../shared/reference && pwd)"
+fi
+echo "test.sh: CDKF_DATA=${CDKF_DATA:-<unset: real-data tests skip>}"
+echo "test.sh: CDKF_REFERENCE=${CDKF_REFERENCE:-<unset: conformance tests skip>}"
+./scripts/build.sh
+cd "${CDKF_BUILD_DIR:-build}"
+ctest --output-on-failure -j2 "$@"

@@ -1,0 +1,195 @@
+// The cdkf commands end to end on the bundled sample: in-process through RunTrack/RunEval, and
+// through the real binary for argument errors and exit codes.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include "commands.h"
+#include "test_env.h"
+
+namespace cdkf::client {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Sample() { return testing::TestDataDir() + "/sample"; }
+
+TrackArgs SampleTrack(const std::string& out, const std::string& mode = "aggregate") {
+  TrackArgs a;
+  a.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
+  a.seqmap = Sample() + "/seqmap.txt";
+  a.mode = mode;
+  a.out = out;
+  return a;
+}
+
+EvalArgs SampleEval(const std::string& results) {
+  EvalArgs a;
+  a.labels = Sample() + "/label";
+  a.seqmap = Sample() + "/seqmap.txt";
+  a.results = results;
+  return a;
+}
+
+TEST(CliTest, TrackThenEvalJsonHasEveryMetric) {
+  testing::TempDir tmp;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(SampleTrack(tmp.File("agg")), out, err), 0) << err.str();
+  EXPECT_TRUE(fs::exists(tmp.File("agg/0000.txt")));
+  EXPECT_TRUE(fs::exists(tmp.File("agg/0001.txt")));
+  EvalArgs e = SampleEval(tmp.File("agg"));
+  e.json = true;
+  e.per_recall = true;
+  std::ostringstream jout, jerr;
+  ASSERT_EQ(RunEval(e, jout, jerr), 0) << jerr.str();
+  const nlohmann::json j = nlohmann::json::parse(jout.str());
+  for (const char* key : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag",
+                          "tp", "fp", "fn"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_GT(j["tp"].get<int>(), 0);
+  EXPECT_GT(j["samota"].get<double>(), 1.0) << "percentages, not fractions";
+  EXPECT_LE(j["samota"].get<double>(), 100.0);
+  EXPECT_TRUE(j["sweep"].is_array());
+  EXPECT_FALSE(j["sweep"].empty());
+}
+
+TEST(CliTest, TableOutputAndProtocolsDiffer) {
+  testing::TempDir tmp;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(SampleTrack(tmp.path()), out, err), 0) << err.str();
+  EvalArgs e = SampleEval(tmp.path());
+  std::ostringstream t1, t2, e1;
+  ASSERT_EQ(RunEval(e, t1, e1), 0);
+  EXPECT_NE(t1.str().find("sAMOTA"), std::string::npos);
+  e.protocol = "3d";
+  e.json = true;
+  ASSERT_EQ(RunEval(e, t2, e1), 0);
+  e.protocol = "ab3dmot";
+  std::ostringstream t3;
+  ASSERT_EQ(RunEval(e, t3, e1), 0);
+  // The sample's 2D boxes are zero: without the sticky flag (--fixed) the shipped protocol
+  // ignores every unmatched box, while 3d counts them.
+  e.fixed = true;
+  std::ostringstream t4, t5;
+  ASSERT_EQ(RunEval(e, t4, e1), 0);
+  e.protocol = "3d";
+  ASSERT_EQ(RunEval(e, t5, e1), 0);
+  EXPECT_EQ(nlohmann::json::parse(t4.str())["fp"].get<int>(), 0) << t4.str();
+  EXPECT_GT(nlohmann::json::parse(t5.str())["fp"].get<int>(), 0) << t5.str();
+  EXPECT_NE(t2.str(), t3.str());
+}
+
+TEST(CliTest, SingleModeWithTwoAgentsWritesOneFolderPerAgent) {
+  testing::TempDir tmp;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(SampleTrack(tmp.path(), "single"), out, err), 0) << err.str();
+  EXPECT_TRUE(fs::exists(tmp.File("ego/0000.txt")));
+  EXPECT_TRUE(fs::exists(tmp.File("1/0001.txt")));
+}
+
+TEST(CliTest, MalformedDetectionLineNamesFileLineAndField) {
+  testing::TempDir tmp;
+  fs::create_directories(tmp.File("det"));
+  fs::copy_file(Sample() + "/detection/ego/0000.txt", tmp.File("det/0000.txt"));
+  std::ofstream(tmp.File("det/0001.txt")) << "0,2,0,0,0,0,0.5,1.5,1.8,4.0,1.0,-1.0,2.0,0.1,0\n"
+                                          << "1,2,0,0,0,0,0.5,1.5,oops,4.0,1.0,-1.0,2.0,0.1,0\n";
+  TrackArgs a = SampleTrack(tmp.File("out"));
+  a.det = {"ego=" + tmp.File("det")};
+  std::ostringstream out, err;
+  EXPECT_EQ(RunTrack(a, out, err), 2);
+  EXPECT_NE(err.str().find("det/0001.txt:2"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("'w'"), std::string::npos) << err.str();
+}
+
+TEST(CliTest, MissingDetectionFileIsAnEmptySequence) {
+  testing::TempDir tmp;
+  fs::create_directories(tmp.File("det"));
+  fs::copy_file(Sample() + "/detection/ego/0000.txt", tmp.File("det/0000.txt"));
+  TrackArgs a = SampleTrack(tmp.File("out"));
+  a.det = {"ego=" + tmp.File("det")};
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(a, out, err), 0) << err.str();
+  EXPECT_EQ(fs::file_size(tmp.File("out/0001.txt")), 0u);
+  EXPECT_GT(fs::file_size(tmp.File("out/0000.txt")), 0u);
+}
+
+TEST(CliTest, BadDetSpecIsRejected) {
+  testing::TempDir tmp;
+  TrackArgs a = SampleTrack(tmp.path());
+  std::ostringstream out, err;
+  a.det = {"ego"};
+  EXPECT_EQ(RunTrack(a, out, err), 2);
+  EXPECT_NE(err.str().find("NAME=DIR"), std::string::npos) << err.str();
+  a.det = {"ego=" + tmp.File("nope")};
+  EXPECT_EQ(RunTrack(a, out, err), 2);
+  EXPECT_NE(err.str().find("not a directory"), std::string::npos) << err.str();
+}
+
+TEST(CliTest, DuplicateTrackIdInResultsIsReportedWithLines) {
+  testing::TempDir tmp;
+  const std::string line = "0 5 Car 0 0 0 0 0 0 0 1.5 1.8 4.0 1.0 -1.0 2.0 0.1 0.9\n";
+  std::ofstream(tmp.File("0000.txt")) << line << line;
+  std::ostringstream out, err;
+  EXPECT_EQ(RunEval(SampleEval(tmp.path()), out, err), 2);
+  EXPECT_NE(err.str().find("0000.txt:2"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("line 1"), std::string::npos) << err.str();
+}
+
+// Runs the cdkf binary; returns the exit status and fills `output` with stdout+stderr.
+int RunBinary(const std::string& args, std::string* output) {
+  const std::string cmd = std::string(CDKF_BIN_DIR) + "/cdkf " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  std::array<char, 4096> buf{};
+  output->clear();
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output->append(buf.data(), n);
+  const int status = ::pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(CliBinaryTest, UnknownProtocolIsAnArgumentError) {
+  std::string out;
+  const int rc = RunBinary("eval --labels " + Sample() + "/label --seqmap " + Sample() +
+                               "/seqmap.txt --results " + Sample() + "/label --protocol 2d",
+                           &out);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("--protocol"), std::string::npos) << out;
+}
+
+TEST(CliBinaryTest, MissingSeqmapIsNamed) {
+  std::string out;
+  const int rc = RunBinary("eval --labels " + Sample() + "/label --seqmap /nonexistent/seqmap "
+                           "--results " + Sample() + "/label",
+                           &out);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("/nonexistent/seqmap"), std::string::npos) << out;
+}
+
+TEST(CliBinaryTest, TrackAndEvalThroughTheBinary) {
+  testing::TempDir tmp;
+  std::string out;
+  ASSERT_EQ(RunBinary("track --det ego=" + Sample() + "/detection/ego --seqmap " + Sample() +
+                          "/seqmap.txt --out " + tmp.path(),
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(RunBinary("eval --labels " + Sample() + "/label --seqmap " + Sample() +
+                          "/seqmap.txt --results " + tmp.path() + " --json",
+                      &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("\"samota\""), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace cdkf::client
