@@ -383,16 +383,11 @@ TEST(IouTest, BoxInsideAnotherGivesVolumeRatio) {
   }
 }
 
-// LIBRARY ISSUE (fails against the current library; the test is right, do not relax it):
-// ClipConvexPolygon's LineIntersection is only well conditioned when the subject edge crosses the
-// clip line at a clear angle. For a box and the same box with yaw + pi, the corners coincide only
-// up to rounding, so a subject vertex can be a hair outside a clip edge while its neighbour is a
-// hair inside: the two lines are (nearly) parallel, the intersection point lands far off the
-// polygon (or is inf/NaN, which PolygonArea turns into area 0), and IoU comes out as 0.90 or
-// even 0 instead of 1. The off-polygon vertex can also make the intersection larger than either
-// footprint (e.g. 2.17 vs 1.85 m^2); Iou3d's clamp to [0, 1] then hides the error as exactly 1,
-// but Giou3d shows it (0.82), because the union 2 V - I shrinks. See also
-// NearlyIdenticalBoxesGiveIouNearOne.
+// Regression: AB3DMOT's line-line intersection in the polygon clipper is ill-conditioned when a
+// box is compared with the same box turned by pi (what orientation correction produces): corners
+// coincide only up to rounding, a vertex can sit a hair outside a clip edge while its neighbour is
+// a hair inside, and the crossing point landed far off the polygon (IoU 0.90, 0, or an
+// intersection larger than either footprint, hidden by the clamp but visible in GIoU 0.82).
 TEST(IouTest, BoxRotatedByPiIsTheSameBox) {
   BoxSampler sampler(31415);
   DeviationLog log;
@@ -405,13 +400,9 @@ TEST(IouTest, BoxRotatedByPiIsTheSameBox) {
   EXPECT_EQ(log.failures(), 0) << log.Report();
 }
 
-// LIBRARY ISSUE (fails against the current library, same cause as BoxRotatedByPiIsTheSameBox):
-// boxes equal up to rounding (yaw + 2 pi, yaw one ulp apart, a centre moved by 1e-15 m) must have
-// IoU ~ 1, but near-coincident edges make the clipper produce off-polygon or non-finite vertices.
-// Minimal examples: {1.5, 0, 2.5, 4, 2, 1.5, 0.3} against the same box with yaw 0.3 + 2 pi gives
-// Iou3d 0.9004; {-0.37840389460113011, 0.13999408842754235, -1.6693145933303919,
-// 0.97091764407349235, 5.1771836806531626, 0.82679564381896153, -0.35179182801808384} against
-// yaw = nextafter(yaw, +inf) gives Iou3d 0 (the clipped polygon holds a (-inf, nan) vertex).
+// Regression, same cause: boxes equal up to rounding (yaw + 2 pi, yaw one ulp apart, a centre
+// moved by 1e-15 m) must have IoU ~ 1. Before the fix {1.5, 0, 2.5, 4, 2, 1.5, 0.3} against
+// yaw 0.3 + 2 pi gave 0.9004, and the second pair below gave 0 (a (-inf, nan) vertex).
 TEST(IouTest, NearlyIdenticalBoxesGiveIouNearOne) {
   const Box3D c{1.5, 0.0, 2.5, 4.0, 2.0, 1.5, 0.3};
   Box3D d = c;

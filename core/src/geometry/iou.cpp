@@ -14,16 +14,13 @@ double Cross(const Vec2& a, const Vec2& b, const Vec2& p) {
   return (b.x() - a.x()) * (p.y() - a.y()) - (b.y() - a.y()) * (p.x() - a.x());
 }
 
-// Intersection of the line through (cp1, cp2) with the line through (s, e), as AB3DMOT's
-// computeIntersection writes it. Only called when s and e lie strictly on different sides or one
-// of them strictly outside, so the lines are not parallel.
-Vec2 LineIntersection(const Vec2& cp1, const Vec2& cp2, const Vec2& s, const Vec2& e) {
-  const Vec2 dc(cp1.x() - cp2.x(), cp1.y() - cp2.y());
-  const Vec2 dp(s.x() - e.x(), s.y() - e.y());
-  const double n1 = cp1.x() * cp2.y() - cp1.y() * cp2.x();
-  const double n2 = s.x() * e.y() - s.y() * e.x();
-  const double n3 = 1.0 / (dc.x() * dp.y() - dc.y() * dp.x());
-  return Vec2((n1 * dp.x() - n2 * dc.x()) * n3, (n1 * dp.y() - n2 * dc.y()) * n3);
+// The point where segment s->e crosses the clip line, from the signed distances d_s >= 0 > d_e
+// (or the reverse) of its ends. Unlike the line-line formula of AB3DMOT's computeIntersection,
+// this never divides by a near-zero cross product when the segment is almost parallel to the
+// clip edge (boxes equal up to rounding, or turned by pi), and the point stays on the segment.
+Vec2 SegmentCrossing(const Vec2& s, const Vec2& e, double d_s, double d_e) {
+  const double t = d_s / (d_s - d_e);  // d_s and d_e have opposite signs, so |d_s - d_e| > 0
+  return s + (e - s) * t;
 }
 
 std::vector<Vec2> ToVector(const std::array<Vec2, 4>& corners) {
@@ -42,19 +39,19 @@ std::vector<Vec2> ClipConvexPolygon(const std::vector<Vec2>& subject,
     const std::vector<Vec2> input = std::move(output);
     output.clear();
     Vec2 s = input.back();
-    // Non-strict inside test: a vertex on the clip line is kept, so coincident edges never need
-    // an intersection of parallel lines.
-    bool s_inside = Cross(cp1, cp2, s) >= 0.0;
+    // Non-strict inside test: a vertex on the clip line is kept, so coincident edges need no
+    // crossing point at all.
+    double d_s = Cross(cp1, cp2, s);
     for (const Vec2& e : input) {
-      const bool e_inside = Cross(cp1, cp2, e) >= 0.0;
-      if (e_inside) {
-        if (!s_inside) output.push_back(LineIntersection(cp1, cp2, s, e));
+      const double d_e = Cross(cp1, cp2, e);
+      if (d_e >= 0.0) {
+        if (d_s < 0.0) output.push_back(SegmentCrossing(s, e, d_s, d_e));
         output.push_back(e);
-      } else if (s_inside) {
-        output.push_back(LineIntersection(cp1, cp2, s, e));
+      } else if (d_s >= 0.0) {
+        output.push_back(SegmentCrossing(s, e, d_s, d_e));
       }
       s = e;
-      s_inside = e_inside;
+      d_s = d_e;
     }
     cp1 = cp2;
   }

@@ -3,8 +3,10 @@
 //
 // These functions are total: disjoint boxes give IoU 0, a degenerate union or hull gives 0 for
 // that term, and no input of finite values yields NaN. Identical boxes give IoU and GIoU of
-// exactly 1 (AB3DMOT's own polygon clipper divides by ~0 on coincident edges; this one uses a
-// non-strict inside test, so coincident edges are handled, and an identical pair is exact).
+// exactly 1. AB3DMOT's own polygon clipper (strict inside test, line-line intersection) divides
+// by ~0 on coincident or nearly coincident edges; this one keeps vertices on the clip line and
+// places crossings along the clipped segment, so boxes equal up to rounding (or turned by pi)
+// still give IoU ~1. On boxes in general position both give the same polygon.
 // Pure functions, safe to call from any thread.
 #pragma once
 
