@@ -367,5 +367,39 @@ TEST(AssignmentSolversTest, AgreeOnTieHeavyLargerMatrices) {
   }
 }
 
+// The evaluator's decomposed solver must pick the same allowed pairs as munkres.py on the whole
+// gated matrix (1e9 for forbidden pairs), on sparse random frames like the evaluator's.
+TEST(GatedMunkresAssignmentTest, SameAllowedPairsAsDenseMunkres) {
+  constexpr double kGate = 1e9;
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> cost(0.0, 0.75), u(0.0, 1.0);
+  for (int trial = 0; trial < 400; ++trial) {
+    const int rows = 1 + static_cast<int>(rng() % 14), cols = 1 + static_cast<int>(rng() % 14);
+    const double density = 0.05 + 0.4 * u(rng);
+    std::vector<std::vector<double>> dense(rows, std::vector<double>(cols, kGate));
+    std::vector<GatedEdge> allowed;
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < cols; ++j)
+        if (u(rng) < density) {
+          dense[i][j] = cost(rng);
+          allowed.push_back({i, j, dense[i][j]});
+        }
+    std::vector<std::pair<int, int>> expected;
+    for (const Assignment& a : MunkresAssignment(dense))
+      if (dense[a.row][a.col] < kGate) expected.push_back({a.row, a.col});
+    std::vector<std::pair<int, int>> got;
+    for (int k : GatedMunkresAssignment(rows, cols, allowed, kGate))
+      got.push_back({allowed[k].row, allowed[k].col});
+    ASSERT_EQ(got, expected) << "trial " << trial << ", " << rows << "x" << cols << " matrix";
+  }
+}
+
+TEST(GatedMunkresAssignmentTest, EmptyAndFullyGated) {
+  EXPECT_TRUE(GatedMunkresAssignment(0, 5, {}, 1e9).empty());
+  EXPECT_TRUE(GatedMunkresAssignment(3, 3, {}, 1e9).empty());
+  const std::vector<GatedEdge> one = {{2, 1, 0.3}};
+  EXPECT_EQ(GatedMunkresAssignment(3, 3, one, 1e9), std::vector<int>{0});
+}
+
 }  // namespace
 }  // namespace cdkf

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <numeric>
 
 namespace cdkf {
 
@@ -195,6 +196,65 @@ class MunkresSolver {
 
 std::vector<Assignment> MunkresAssignment(const std::vector<std::vector<double>>& cost) {
   return MunkresSolver(cost).Solve();
+}
+
+}  // namespace cdkf
+
+namespace cdkf {
+
+std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
+                                        double gate_cost) {
+  if (rows == 0 || cols == 0 || allowed.empty()) return {};
+  // Union-find over rows [0, rows) and columns [rows, rows + cols).
+  std::vector<int> parent(rows + cols);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  for (const GatedEdge& e : allowed) parent[find(e.row)] = find(rows + e.col);
+
+  // Members of each component in index order, and each node's position inside it.
+  std::vector<std::vector<int>> comp_rows(rows + cols), comp_cols(rows + cols);
+  std::vector<int> pos(rows + cols);
+  for (int i = 0; i < rows; ++i) {
+    auto& v = comp_rows[find(i)];
+    pos[i] = static_cast<int>(v.size());
+    v.push_back(i);
+  }
+  for (int j = 0; j < cols; ++j) {
+    auto& v = comp_cols[find(rows + j)];
+    pos[rows + j] = static_cast<int>(v.size());
+    v.push_back(j);
+  }
+  std::vector<std::vector<int>> comp_edges(rows + cols);
+  for (size_t k = 0; k < allowed.size(); ++k) comp_edges[find(allowed[k].row)].push_back(static_cast<int>(k));
+
+  std::vector<int> out;
+  std::vector<std::vector<double>> sub;
+  std::vector<std::vector<int>> sub_edge;
+  for (int c = 0; c < rows + cols; ++c) {
+    const auto& edges = comp_edges[c];
+    if (edges.empty()) continue;
+    if (edges.size() == 1) {  // one row, one column, one allowed pair
+      out.push_back(edges[0]);
+      continue;
+    }
+    const size_t nr = comp_rows[c].size(), nc = comp_cols[c].size();
+    sub.assign(nr, std::vector<double>(nc, gate_cost));
+    sub_edge.assign(nr, std::vector<int>(nc, -1));
+    for (int k : edges) {
+      const GatedEdge& e = allowed[k];
+      sub[pos[e.row]][pos[rows + e.col]] = e.cost;
+      sub_edge[pos[e.row]][pos[rows + e.col]] = k;
+    }
+    for (const Assignment& m : MunkresAssignment(sub)) {
+      if (sub_edge[m.row][m.col] >= 0) out.push_back(sub_edge[m.row][m.col]);
+    }
+  }
+  std::sort(out.begin(), out.end(),
+            [&](int a, int b) { return allowed[a].row < allowed[b].row; });
+  return out;
 }
 
 }  // namespace cdkf

@@ -42,6 +42,7 @@ bool IsLoaded(const std::vector<std::string>& classes, const std::string& type) 
 // A tracker box with its per-pass mutable state.
 struct TrackerBox {
   const TrackingObject* obj = nullptr;
+  int track = 0;       // index into Sequence::tracks
   double score = 0;    // current (possibly re-averaged) score
   bool valid = false;  // matched in some pass (sticky unless !options.sticky_valid)
 };
@@ -50,8 +51,10 @@ struct Frame {
   std::vector<const TrackingObject*> gt;        // non-DontCare ground truth, file order
   std::vector<const TrackingObject*> dontcare;  // DontCare regions
   std::vector<int> trackers;                    // indices into Sequence::boxes, file order
-  // cost[g][k] = 1 - IoU3D(gt[g], boxes[trackers[k]]), computed once for all passes.
-  std::vector<std::vector<double>> cost;
+  std::vector<int> gt_slot;                     // trajectory slot of each gt box
+  // Pairs (gt g, tracker k into `trackers`) with cost 1 - IoU3D <= 1 - min_iou, computed once
+  // for all passes; every other pair is gated out.
+  std::vector<GatedEdge> allowed;
 };
 
 struct Sequence {
@@ -59,6 +62,7 @@ struct Sequence {
   std::vector<TrackerBox> boxes;
   // Track id -> box indices in frame order, then file order (the order evaluate.py sums in).
   std::vector<std::pair<int, std::vector<int>>> tracks;
+  int num_gt_trajectories = 0;  // trajectory slots, by gt id in order of first appearance
 };
 
 struct Prepared {
@@ -94,10 +98,17 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     }
     p.n_gt_trajectories += static_cast<int64_t>(gt_ids.size());
     seq.frames.resize(n_frames);
+    std::map<int, int> slot_of_id;
     for (const TrackingObject* o : gt) {
       Frame& f = seq.frames[o->frame];
       (o->type == "dontcare" ? f.dontcare : f.gt).push_back(o);
     }
+    for (Frame& f : seq.frames)
+      for (const TrackingObject* o : f.gt) {
+        auto [it, inserted] = slot_of_id.emplace(o->track_id, seq.num_gt_trajectories);
+        if (inserted) ++seq.num_gt_trajectories;
+        f.gt_slot.push_back(it->second);
+      }
 
     // Tracker boxes. Boxes past the last evaluated frame still count in their track's mean
     // score (evaluate.py averages over every loaded frame) but are never matched.
@@ -119,7 +130,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       }
       if (o.type != "dontcare") tr_ids.insert(o.track_id);
       const int index = static_cast<int>(seq.boxes.size());
-      seq.boxes.push_back({&o, o.score, false});
+      seq.boxes.push_back({&o, 0, o.score, false});
       order.push_back({o.frame, index});
     }
     p.n_tr_trajectories += static_cast<int64_t>(tr_ids.size());
@@ -131,6 +142,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       auto [it, inserted] = track_slot.emplace(id, seq.tracks.size());
       if (inserted) seq.tracks.push_back({id, {}});
       seq.tracks[it->second].second.push_back(index);
+      seq.boxes[index].track = static_cast<int>(it->second);
       if (frame < n_frames) {
         seq.frames[frame].trackers.push_back(index);
       } else {
@@ -138,11 +150,15 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       }
     }
 
+    const double max_assoc_cost = 1 - options.min_iou;
     for (Frame& f : seq.frames) {
-      f.cost.assign(f.gt.size(), std::vector<double>(f.trackers.size()));
       for (size_t g = 0; g < f.gt.size(); ++g)
-        for (size_t k = 0; k < f.trackers.size(); ++k)
-          f.cost[g][k] = 1 - Iou3d(f.gt[g]->box, seq.boxes[f.trackers[k]].obj->box);
+        for (size_t k = 0; k < f.trackers.size(); ++k) {
+          const double c = 1 - Iou3d(f.gt[g]->box, seq.boxes[f.trackers[k]].obj->box);
+          if (c <= max_assoc_cost) {
+            f.allowed.push_back({static_cast<int>(g), static_cast<int>(k), c});
+          }
+        }
     }
   }
   return p;
@@ -161,17 +177,19 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
   m.recall_point = recall_point;
   m.n_gt_trajectories = p.n_gt_trajectories;
   m.n_tr_trajectories = p.n_tr_trajectories;
-  const double max_assoc_cost = 1 - options.min_iou;
   const bool shipped = options.protocol == Protocol::kAb3dmot;
   double total_cost = 0;
   double modp_sum = 0;
   int64_t ignored_trajectories = 0;
   int64_t mt = 0, pt = 0, ml = 0;
 
+  std::vector<int> local;  // per frame: tracker index -> column among survivors, or -1
+  std::vector<GatedEdge> edges;
   for (Sequence& seq : p.sequences) {
     // Replace every box's score by its track's mean score; drop tracks below the threshold.
-    std::unordered_map<int, bool> deleted;
-    for (const auto& [id, indices] : seq.tracks) {
+    std::vector<char> deleted(seq.tracks.size());
+    for (size_t k = 0; k < seq.tracks.size(); ++k) {
+      const std::vector<int>& indices = seq.tracks[k].second;
       double sum = 0;
       for (int i : indices) {
         const double s = options.reaverage_scores ? seq.boxes[i].score : seq.boxes[i].obj->score;
@@ -179,80 +197,76 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
       }
       const double mean = sum / static_cast<double>(indices.size());
       for (int i : indices) seq.boxes[i].score = mean;
-      deleted[id] = mean < threshold;
+      deleted[k] = mean < threshold;
     }
     if (!options.sticky_valid)
       for (TrackerBox& b : seq.boxes) b.valid = false;
 
     // Ground-truth trajectories: per gt id, the matched tracker id per frame (-1 = missed) and
-    // whether the frame is ignored. Keyed in order of first appearance.
-    std::map<int, size_t> traj_slot;
-    std::vector<std::vector<int>> traj;
-    std::vector<std::vector<char>> traj_ignored;
+    // whether the frame is ignored.
+    std::vector<std::vector<int>> traj(seq.num_gt_trajectories);
+    std::vector<std::vector<char>> traj_ignored(seq.num_gt_trajectories);
 
     for (Frame& f : seq.frames) {
       std::vector<int> t;  // surviving tracker boxes, indices into f.trackers
+      local.assign(f.trackers.size(), -1);
       for (size_t k = 0; k < f.trackers.size(); ++k)
-        if (!deleted[seq.boxes[f.trackers[k]].obj->track_id]) t.push_back(static_cast<int>(k));
+        if (!deleted[seq.boxes[f.trackers[k]].track]) {
+          local[k] = static_cast<int>(t.size());
+          t.push_back(static_cast<int>(k));
+        }
       const auto& g = f.gt;
       m.n_gt += static_cast<int64_t>(g.size());
       m.n_tr += static_cast<int64_t>(t.size());
-
-      std::vector<std::vector<double>> cost(g.size(), std::vector<double>(t.size()));
-      std::vector<size_t> slot(g.size());
       for (size_t r = 0; r < g.size(); ++r) {
-        for (size_t c = 0; c < t.size(); ++c) {
-          const double cc = f.cost[r][t[c]];
-          cost[r][c] = cc <= max_assoc_cost ? cc : kMaxCost;
-        }
-        auto [it, inserted] = traj_slot.emplace(g[r]->track_id, traj.size());
-        if (inserted) {
-          traj.emplace_back();
-          traj_ignored.emplace_back();
-        }
-        slot[r] = it->second;
-        traj[slot[r]].push_back(-1);
-        traj_ignored[slot[r]].push_back(0);
+        traj[f.gt_slot[r]].push_back(-1);
+        traj_ignored[f.gt_slot[r]].push_back(0);
       }
-      const std::vector<Assignment> assoc = MunkresAssignment(cost);
+      edges.clear();
+      for (const GatedEdge& e : f.allowed)
+        if (local[e.col] >= 0) edges.push_back({e.row, local[e.col], e.cost});
 
-      int64_t tmptp = 0, tmpfn = 0;
+      // evaluate.py runs Munkres on the whole matrix (gated pairs cost 1e9) and gets
+      // min(|g|, |t|) pairs, the gated ones counted as false negatives. Only the allowed pairs
+      // matter, so each connected group of them is solved on its own (GatedMunkresAssignment).
+      const std::vector<int> chosen = GatedMunkresAssignment(
+          static_cast<int>(g.size()), static_cast<int>(t.size()), edges, kMaxCost);
+      const int64_t n_assoc = static_cast<int64_t>(std::min(g.size(), t.size()));
+      const int64_t n_gated = n_assoc - static_cast<int64_t>(chosen.size());
+      m.fn += n_gated;
+
+      int64_t tmptp = 0;
       double tmpc = 0;
       std::vector<double> tmpcs(g.size(), 0.0);
-      std::vector<int> gt_tracker(g.size(), -1);  // matched tracker id, -1 if none
-      for (const Assignment& a : assoc) {
-        const double c = cost[a.row][a.col];
-        if (c < kMaxCost) {
-          TrackerBox& box = seq.boxes[f.trackers[t[a.col]]];
-          gt_tracker[a.row] = box.obj->track_id;
-          box.valid = true;
-          total_cost += 1 - c;
-          tmpc += 1 - c;
-          tmpcs[a.row] = 1 - c;
-          traj[slot[a.row]].back() = box.obj->track_id;
-          ++m.tp;
-          ++tmptp;
-          if (tp_scores) tp_scores->push_back(box.score);
-        } else {
-          ++m.fn;
-          ++tmpfn;
-        }
+      std::vector<int> gt_col(g.size(), -1);  // matched surviving tracker column, -1 if none
+      for (int k : chosen) {
+        const GatedEdge& a = edges[k];
+        const double c = a.cost;
+        TrackerBox& box = seq.boxes[f.trackers[t[a.col]]];
+        gt_col[a.row] = a.col;
+        box.valid = true;
+        total_cost += 1 - c;
+        tmpc += 1 - c;
+        tmpcs[a.row] = 1 - c;
+        traj[f.gt_slot[a.row]].back() = box.obj->track_id;
+        ++m.tp;
+        ++tmptp;
+        if (tp_scores) tp_scores->push_back(box.score);
       }
 
       // Tracker boxes of a neighbouring class, too short in 2D, or inside a DontCare region are
       // ignored, unless they were ever matched (the sticky flag).
       int64_t nignoredtracker = 0;
-      std::unordered_map<int, int> ignoredtrackers;
-      for (int k : t) {
-        const TrackerBox& box = seq.boxes[f.trackers[k]];
+      std::vector<char> ignored_col(t.size(), 0);
+      for (size_t col = 0; col < t.size(); ++col) {
+        const TrackerBox& box = seq.boxes[f.trackers[t[col]]];
         const TrackingObject& tt = *box.obj;
-        ignoredtrackers[tt.track_id] = -1;
         const double height = std::abs(tt.y1 - tt.y2);
         if ((IsNeighbourClass(options.object_class, tt.type) ||
              (shipped && height <= options.min_height)) &&
             !box.valid) {
           ++nignoredtracker;
-          ignoredtrackers[tt.track_id] = 1;
+          ignored_col[col] = 1;
           continue;
         }
         if (!shipped) continue;
@@ -261,7 +275,7 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
               ImageBoxOverlap(tt.x1, tt.y1, tt.x2, tt.y2, d->x1, d->y1, d->x2, d->y2, true);
           if (overlap > 0.5 && !box.valid) {
             ++nignoredtracker;
-            ignoredtrackers[tt.track_id] = 1;
+            ignored_col[col] = 1;
             break;
           }
         }
@@ -275,12 +289,12 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
                             gg.truncation > options.max_truncation ||
                             IsNeighbourClass(options.object_class, gg.type);
         if (!ignore) continue;
-        traj_ignored[slot[r]].back() = 1;
-        if (gt_tracker[r] < 0) {
+        traj_ignored[f.gt_slot[r]].back() = 1;
+        if (gt_col[r] < 0) {
           ++ignoredfn;
         } else {
           ++nignoredtp;
-          if (ignoredtrackers[gt_tracker[r]] > 0) ++nignoredpairs;
+          if (ignored_col[gt_col[r]]) ++nignoredpairs;
           tmpc -= tmpcs[r];
         }
       }
@@ -290,9 +304,7 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
       m.n_gt -= ignoredfn + nignoredtp;
       m.n_igt += ignoredfn + nignoredtp;
       m.n_itr += nignoredtracker;
-      const int64_t unassigned =
-          static_cast<int64_t>(g.size()) - static_cast<int64_t>(assoc.size()) - ignoredfn;
-      tmpfn += unassigned;
+      const int64_t unassigned = static_cast<int64_t>(g.size()) - n_assoc - ignoredfn;
       m.fn += unassigned;
       m.ifn += ignoredfn;
       m.fp += static_cast<int64_t>(t.size()) - tmptp - nignoredtracker - nignoredtp +

@@ -116,9 +116,24 @@ struct Overlap3d {
   double uni = 0.0;    // [m^3]
 };
 
+// True when the footprints' circumscribed circles are apart, so the footprints cannot meet.
+bool FootprintsApart(const Box3D& a, const Box3D& b) {
+  const double ra = 0.5 * std::hypot(a.l, a.w);
+  const double rb = 0.5 * std::hypot(b.l, b.w);
+  const double dx = a.x - b.x;
+  const double dz = a.z - b.z;
+  const double r = ra + rb;
+  return dx * dx + dz * dz > r * r * (1 + 1e-9);
+}
+
 Overlap3d ComputeOverlap3d(const Box3D& a, const Box3D& b) {
   Overlap3d o;
-  o.inter = FootprintIntersectionArea(a, b) * VerticalOverlap(a, b);
+  // Boxes apart (the common case when scoring all pairs of a frame) skip the polygon clip; the
+  // clip would give an empty polygon, so the result is the same exact 0.
+  const double vertical = VerticalOverlap(a, b);
+  const double area = (vertical > 0.0 && !FootprintsApart(a, b)) ? FootprintIntersectionArea(a, b)
+                                                                  : 0.0;
+  o.inter = area * vertical;
   o.uni = Volume(a) + Volume(b) - o.inter;
   return o;
 }

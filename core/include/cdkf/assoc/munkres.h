@@ -17,4 +17,25 @@ namespace cdkf {
 // REQUIRES: every entry is finite.
 std::vector<Assignment> MunkresAssignment(const std::vector<std::vector<double>>& cost);
 
+// An allowed pair of a gated assignment problem.
+struct GatedEdge {
+  int row = 0;
+  int col = 0;
+  double cost = 0;
+};
+
+// Minimum-cost assignment of a rows x cols problem whose only allowed pairs are `allowed`; every
+// other pair costs `gate_cost` (the evaluator's 1e9, which dominates any sum of allowed costs).
+// Returns the indices into `allowed` of the chosen allowed pairs, sorted by row.
+//
+// The problem is split into the connected components of its allowed pairs and each component is
+// solved with MunkresAssignment (gated entries set to gate_cost). Any optimal assignment of the
+// whole matrix uses as many allowed pairs as possible at least cost, and allowed pairs never
+// cross components, so this chooses the same allowed pairs as MunkresAssignment on the whole
+// dense matrix whenever that optimum is unique, in a fraction of the time (a frame's boxes are
+// mostly far from each other).
+// REQUIRES: each (row, col) appears at most once in `allowed`, with row < rows and col < cols.
+std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
+                                        double gate_cost);
+
 }  // namespace cdkf

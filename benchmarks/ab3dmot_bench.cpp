@@ -1,0 +1,142 @@
+// The AB3DMOT baseline tracker and the evaluator on the whole V2V4Real training split
+// (32 sequences, 7,105 frames) when CDKF_DATA points at shared/data; on the bundled two-agent
+// sample otherwise (the benchmark names say which). Reported as frames per second.
+//
+//   CDKF_DATA=../shared/data build/bin/cdkf_bench --benchmark_filter=V2V
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/eval/tracking_eval.h"
+#include "cdkf/tracker/ab3dmot.h"
+
+namespace cdkf {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Split {
+  std::string name;  // "V2V4Real-train" or "sample"
+  std::vector<dataset::SeqmapEntry> seqmap;
+  // [sequence][agent][frame] detections; agents ego, 1.
+  std::vector<std::vector<std::vector<std::vector<tracker::Detection>>>> dets;
+  std::vector<std::vector<eval::TrackingObject>> labels;
+  int64_t frames = 0;
+};
+
+std::string Root() {
+  const char* data = std::getenv("CDKF_DATA");
+  if (data && fs::is_directory(fs::path(data) / "v2v4real" / "train")) {
+    return (fs::path(data) / "v2v4real" / "train").string();
+  }
+  return CDKF_SAMPLE_DIR;
+}
+
+const Split& LoadSplit() {
+  static const Split split = [] {
+    Split s;
+    const std::string root = Root();
+    s.name = root == CDKF_SAMPLE_DIR ? "sample" : "V2V4Real-train";
+    auto seqmap = dataset::ReadSeqmap(root + "/seqmap.txt");
+    if (!seqmap.ok()) {
+      std::cerr << seqmap.status().ToString() << "\n";
+      std::exit(1);
+    }
+    s.seqmap = *seqmap;
+    for (const auto& e : s.seqmap) {
+      s.frames += e.num_frames();
+      std::vector<std::vector<std::vector<tracker::Detection>>> agents;
+      for (const char* agent : {"ego", "1"}) {
+        const std::string path = root + "/detection/" + agent + "/" + e.name + ".txt";
+        auto rows = dataset::ReadDetections(path);
+        auto frames = rows.ok() ? dataset::GroupByFrame(*rows, e.first, e.last, path)
+                                : Result<std::vector<std::vector<tracker::Detection>>>(rows.status());
+        if (!frames.ok()) {
+          std::cerr << frames.status().ToString() << "\n";
+          std::exit(1);
+        }
+        agents.push_back(*frames);
+      }
+      s.dets.push_back(agents);
+      auto gt = dataset::ReadTrackingFile(root + "/label/" + e.name + ".txt",
+                                          dataset::TrackingFileKind::kLabels);
+      if (!gt.ok()) {
+        std::cerr << gt.status().ToString() << "\n";
+        std::exit(1);
+      }
+      s.labels.push_back(*gt);
+    }
+    return s;
+  }();
+  return split;
+}
+
+// Tracks every sequence; returns the result objects per sequence (for the evaluator benchmark).
+std::vector<std::vector<eval::TrackingObject>> TrackAll(const Split& s, int num_agents) {
+  std::vector<std::vector<eval::TrackingObject>> out;
+  int next_id = 1;
+  for (size_t q = 0; q < s.seqmap.size(); ++q) {
+    tracker::Ab3dmotTracker trk(tracker::Ab3dmotPreset(), next_id);
+    std::vector<eval::TrackingObject> res;
+    std::vector<tracker::Detection> dets;
+    for (int f = 0; f < s.seqmap[q].num_frames(); ++f) {
+      dets.clear();
+      for (int a = 0; a < num_agents; ++a)
+        dets.insert(dets.end(), s.dets[q][a][f].begin(), s.dets[q][a][f].end());
+      for (const auto& t : trk.Step(dets)) {
+        eval::TrackingObject o;
+        o.frame = s.seqmap[q].first + f;
+        o.track_id = t.id;
+        o.type = "car";
+        o.x1 = o.y1 = o.x2 = o.y2 = 0;
+        o.box = t.box;
+        o.score = t.info.score;
+        res.push_back(o);
+      }
+    }
+    next_id = trk.next_id();
+    out.push_back(std::move(res));
+  }
+  return out;
+}
+
+void BM_Ab3dmotTracker(benchmark::State& state) {
+  const Split& s = LoadSplit();
+  const int agents = static_cast<int>(state.range(0));
+  state.SetLabel(s.name + (agents == 2 ? ", ego+1 aggregated" : ", ego only"));
+  for (auto _ : state) benchmark::DoNotOptimize(TrackAll(s, agents));
+  state.counters["frames/s"] = benchmark::Counter(
+      static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Ab3dmotTracker)->Arg(2)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_Evaluate(benchmark::State& state) {
+  const Split& s = LoadSplit();
+  const auto results = TrackAll(s, 2);
+  std::vector<eval::SequenceData> seqs;
+  for (size_t q = 0; q < s.seqmap.size(); ++q) {
+    seqs.push_back({s.seqmap[q].name, s.seqmap[q].num_frames(), s.labels[q], results[q]});
+  }
+  eval::EvalOptions opt;
+  opt.protocol = state.range(0) == 0 ? eval::Protocol::kAb3dmot : eval::Protocol::k3d;
+  state.SetLabel(s.name + ", aggregated AB3DMOT results, protocol " +
+                 (state.range(0) == 0 ? "ab3dmot" : "3d") + " (42 passes)");
+  for (auto _ : state) {
+    auto r = eval::EvaluateTracking(seqs, opt);
+    if (!r.ok()) state.SkipWithError(r.status().ToString().c_str());
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["frames/s"] = benchmark::Counter(
+      static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Evaluate)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace cdkf
