@@ -23,8 +23,8 @@ namespace fs = std::filesystem;
 struct Split {
   std::string name;  // "V2V4Real-train" or "sample"
   std::vector<dataset::SeqmapEntry> seqmap;
-  // [sequence][agent][frame] detections; agents ego, 1.
-  std::vector<std::vector<std::vector<std::vector<tracker::Detection>>>> dets;
+  std::vector<tracker::AgentFrames> dets;      // per sequence: agents ego, 1
+  std::vector<tracker::AgentFrames> ego_only;  // per sequence: agent ego
   std::vector<std::vector<eval::TrackingObject>> labels;
   int64_t frames = 0;
 };
@@ -50,19 +50,13 @@ const Split& LoadSplit() {
     s.seqmap = *seqmap;
     for (const auto& e : s.seqmap) {
       s.frames += e.num_frames();
-      std::vector<std::vector<std::vector<tracker::Detection>>> agents;
-      for (const char* agent : {"ego", "1"}) {
-        const std::string path = root + "/detection/" + agent + "/" + e.name + ".txt";
-        auto rows = dataset::ReadDetections(path);
-        auto frames = rows.ok() ? dataset::GroupByFrame(*rows, e.first, e.last, path)
-                                : Result<std::vector<std::vector<tracker::Detection>>>(rows.status());
-        if (!frames.ok()) {
-          std::cerr << frames.status().ToString() << "\n";
-          std::exit(1);
-        }
-        agents.push_back(*frames);
+      auto agents = dataset::ReadAgentFrames({root + "/detection/ego", root + "/detection/1"}, e);
+      if (!agents.ok()) {
+        std::cerr << agents.status().ToString() << "\n";
+        std::exit(1);
       }
-      s.dets.push_back(agents);
+      s.ego_only.push_back({(*agents)[0]});
+      s.dets.push_back(*agents);
       auto gt = dataset::ReadTrackingFile(root + "/label/" + e.name + ".txt",
                                           dataset::TrackingFileKind::kLabels);
       if (!gt.ok()) {
@@ -81,16 +75,13 @@ std::vector<std::vector<eval::TrackingObject>> TrackAll(const Split& s, int num_
   std::vector<std::vector<eval::TrackingObject>> out;
   int next_id = 1;
   for (size_t q = 0; q < s.seqmap.size(); ++q) {
-    tracker::Ab3dmotTracker trk(tracker::Ab3dmotPreset(), next_id);
+    const tracker::AgentFrames& agents = num_agents == 2 ? s.dets[q] : s.ego_only[q];
+    const auto outputs = tracker::TrackAggregated(tracker::Ab3dmotPreset(), agents, &next_id);
     std::vector<eval::TrackingObject> res;
-    std::vector<tracker::Detection> dets;
-    for (int f = 0; f < s.seqmap[q].num_frames(); ++f) {
-      dets.clear();
-      for (int a = 0; a < num_agents; ++a)
-        dets.insert(dets.end(), s.dets[q][a][f].begin(), s.dets[q][a][f].end());
-      for (const auto& t : trk.Step(dets)) {
+    for (size_t f = 0; f < outputs.size(); ++f) {
+      for (const auto& t : outputs[f]) {
         eval::TrackingObject o;
-        o.frame = s.seqmap[q].first + f;
+        o.frame = s.seqmap[q].first + static_cast<int>(f);
         o.track_id = t.id;
         o.type = "car";
         o.x1 = o.y1 = o.x2 = o.y2 = 0;
@@ -99,7 +90,6 @@ std::vector<std::vector<eval::TrackingObject>> TrackAll(const Split& s, int num_
         res.push_back(o);
       }
     }
-    next_id = trk.next_id();
     out.push_back(std::move(res));
   }
   return out;

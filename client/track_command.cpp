@@ -45,31 +45,21 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return Status::IoError(out_dir.string() + ": cannot create: " + ec.message());
+  std::vector<std::string> dirs;
+  for (const AgentInput& a : agents) dirs.push_back(a.dir);
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
-    std::vector<std::vector<std::vector<tracker::Detection>>> per_agent;
-    for (const AgentInput& a : agents) {
-      const std::string path = (std::filesystem::path(a.dir) / (e.name + ".txt")).string();
-      auto rows = dataset::ReadDetections(path);
-      if (!rows.ok()) return rows.status();
-      auto frames = dataset::GroupByFrame(*rows, e.first, e.last, path);
-      if (!frames.ok()) return frames.status();
-      per_agent.push_back(std::move(*frames));
-    }
-    tracker::Ab3dmotTracker trk(params, next_id);
+    Result<tracker::AgentFrames> frames = dataset::ReadAgentFrames(dirs, e);
+    if (!frames.ok()) return frames.status();
+    const auto outputs = tracker::TrackAggregated(params, *frames, &next_id);
     std::string text;
-    for (int f = 0; f < e.num_frames(); ++f) {
-      // Aggregate: the agents' boxes in --det order (ego first), each in file order.
-      std::vector<tracker::Detection> dets;
-      for (const auto& agent_frames : per_agent)
-        dets.insert(dets.end(), agent_frames[f].begin(), agent_frames[f].end());
-      for (const tracker::TrackOutput& t : trk.Step(dets)) {
-        text += dataset::FormatResultLine(e.first + f, t);
+    for (size_t f = 0; f < outputs.size(); ++f) {
+      for (const tracker::TrackOutput& t : outputs[f]) {
+        text += dataset::FormatResultLine(e.first + static_cast<int>(f), t);
         ++*lines_written;
       }
-      progress.Advance();
     }
-    next_id = trk.next_id();
+    progress.Advance(e.num_frames());
     CDKF_RETURN_IF_ERROR(dataset::WriteTextFile((out_dir / (e.name + ".txt")).string(), text));
   }
   return Status::Ok();

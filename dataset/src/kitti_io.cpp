@@ -49,6 +49,16 @@ Result<Box3D> MakeBox(double x, double y, double z, double l, double w, double h
   return Status::InvalidArgument(where.Where() + ": " + msg);
 }
 
+// The frame number of a detection or tracking line: the first field, a non-negative integer.
+Result<int> ParseFrame(std::string_view text, const LineRef& where) {
+  Result<int> frame = ParseIntegral(text, where, "frame", 1);
+  if (frame.ok() && *frame < 0) {
+    return Status::InvalidArgument(where.Where() + ": field 'frame' (1): negative frame " +
+                                   std::string(text));
+  }
+  return frame;
+}
+
 }  // namespace
 
 Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
@@ -129,12 +139,8 @@ Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
       v[k] = *d;
     }
     DetectionRow row;
-    Result<int> frame = ParseIntegral(f[0], where, "frame", 1);
+    Result<int> frame = ParseFrame(f[0], where);
     if (!frame.ok()) return frame.status();
-    if (*frame < 0) {
-      return Status::InvalidArgument(where.Where() + ": field 'frame' (1): negative frame " +
-                                     std::string(f[0]));
-    }
     Result<int> type = ParseIntegral(f[1], where, "type", 2);
     if (!type.ok()) return type.status();
     if (TypeName(*type).empty()) {
@@ -177,6 +183,20 @@ Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
   return frames;
 }
 
+Result<tracker::AgentFrames> ReadAgentFrames(const std::vector<std::string>& agent_dirs,
+                                             const SeqmapEntry& entry) {
+  tracker::AgentFrames out;
+  for (const std::string& dir : agent_dirs) {
+    const std::string path = dir + "/" + entry.name + ".txt";
+    Result<std::vector<DetectionRow>> rows = ReadDetections(path);
+    if (!rows.ok()) return rows.status();
+    auto frames = GroupByFrame(*rows, entry.first, entry.last, path);
+    if (!frames.ok()) return frames.status();
+    out.push_back(std::move(*frames));
+  }
+  return out;
+}
+
 Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
                                                            TrackingFileKind kind) {
   const bool results = kind == TrackingFileKind::kResults;
@@ -217,12 +237,8 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
       }
     }
     eval::TrackingObject o;
-    Result<int> frame = ParseIntegral(f[0], where, "frame", 1);
+    Result<int> frame = ParseFrame(f[0], where);
     if (!frame.ok()) return frame.status();
-    if (*frame < 0) {
-      return Status::InvalidArgument(where.Where() + ": field 'frame' (1): negative frame " +
-                                     std::string(f[0]));
-    }
     Result<int> id = ParseIntegral(f[1], where, "track_id", 2);
     if (!id.ok()) return id.status();
     o.frame = *frame;

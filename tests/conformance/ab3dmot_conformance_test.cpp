@@ -59,25 +59,17 @@ std::map<std::string, std::string> RunTracker(const Paths& p,
   auto seqmap = dataset::ReadSeqmap(p.fixture + "/seqmap.txt");
   EXPECT_TRUE(seqmap.ok());
   std::map<std::string, std::string> out;
+  std::vector<std::string> dirs;
+  for (const std::string& a : agents) dirs.push_back(p.train + "/detection/" + a);
   int next_id = 1;
   for (const auto& e : *seqmap) {
-    std::vector<std::vector<std::vector<tracker::Detection>>> per_agent;
-    for (const std::string& a : agents) {
-      const std::string path = p.train + "/detection/" + a + "/" + e.name + ".txt";
-      auto rows = dataset::ReadDetections(path);
-      EXPECT_TRUE(rows.ok()) << rows.status().ToString();
-      auto frames = dataset::GroupByFrame(*rows, e.first, e.last, path);
-      EXPECT_TRUE(frames.ok()) << frames.status().ToString();
-      per_agent.push_back(*frames);
-    }
-    tracker::Ab3dmotTracker trk(tracker::Ab3dmotPreset(), next_id);
+    auto frames = dataset::ReadAgentFrames(dirs, e);
+    EXPECT_TRUE(frames.ok()) << frames.status().ToString();
+    if (!frames.ok()) break;
+    const auto outputs = tracker::TrackAggregated(tracker::Ab3dmotPreset(), *frames, &next_id);
     std::string text;
-    for (int f = 0; f < e.num_frames(); ++f) {
-      std::vector<tracker::Detection> dets;
-      for (const auto& af : per_agent) dets.insert(dets.end(), af[f].begin(), af[f].end());
-      for (const auto& t : trk.Step(dets)) text += dataset::FormatResultLine(e.first + f, t);
-    }
-    next_id = trk.next_id();
+    for (size_t f = 0; f < outputs.size(); ++f)
+      for (const auto& t : outputs[f]) text += dataset::FormatResultLine(e.first + int(f), t);
     out[e.name] = text;
   }
   return out;

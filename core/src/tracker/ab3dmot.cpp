@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "cdkf/assoc/hungarian.h"
+#include "cdkf/check.h"
 #include "cdkf/geometry/iou.h"
 
 namespace cdkf::tracker {
@@ -178,6 +179,22 @@ std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& dete
   for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
   for (int d : assoc.unmatched_detections) Birth(detections[d]);
   return Output();
+}
+
+std::vector<std::vector<TrackOutput>> TrackAggregated(const Ab3dmotParams& params,
+                                                      const AgentFrames& per_agent, int* next_id) {
+  const size_t num_frames = per_agent.empty() ? 0 : per_agent[0].size();
+  for (const auto& agent : per_agent) CDKF_CHECK(agent.size() == num_frames);
+  Ab3dmotTracker trk(params, *next_id);
+  std::vector<std::vector<TrackOutput>> out(num_frames);
+  std::vector<Detection> dets;
+  for (size_t f = 0; f < num_frames; ++f) {
+    dets.clear();
+    for (const auto& agent : per_agent) dets.insert(dets.end(), agent[f].begin(), agent[f].end());
+    out[f] = trk.Step(dets);
+  }
+  *next_id = trk.next_id();
+  return out;
 }
 
 }  // namespace cdkf::tracker

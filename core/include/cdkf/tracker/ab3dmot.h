@@ -101,6 +101,17 @@ class Ab3dmotTracker {
   int frame_count_ = 0;
 };
 
+// Detections of one sequence: per_agent[a][f] holds agent a's detections of frame f.
+using AgentFrames = std::vector<std::vector<std::vector<Detection>>>;
+
+// Tracks one sequence with a fresh tracker whose ids start at *next_id, feeding each frame the
+// agents' boxes aggregated in agent order (ego first), each agent's in its own order — the
+// "V2V4Real MA MOT" baseline; with one agent, single-agent tracking. Returns the outputs of every
+// frame and advances *next_id past the ids used (AB3DMOT carries the counter across sequences).
+// REQUIRES: every agent has the same number of frames.
+std::vector<std::vector<TrackOutput>> TrackAggregated(const Ab3dmotParams& params,
+                                                      const AgentFrames& per_agent, int* next_id);
+
 // The association step alone, exposed for tests: matches (det, trk), unmatched detections in
 // AB3DMOT's order, unmatched tracks. Affinity is GIoU3D rounded to float32.
 struct AssociationResult {

@@ -44,6 +44,11 @@ Result<std::vector<DetectionRow>> ReadDetections(const std::string& path);
 Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
     const std::vector<DetectionRow>& rows, int first, int last, const std::string& path);
 
+// Reads DIR/<sequence>.txt of every agent folder and groups each by frame over the seqmap range:
+// result[a][f] holds agent a's detections of frame entry.first + f. Missing files are empty.
+Result<tracker::AgentFrames> ReadAgentFrames(const std::vector<std::string>& agent_dirs,
+                                             const SeqmapEntry& entry);
+
 enum class TrackingFileKind { kLabels, kResults };
 
 // Reads a KITTI tracking label file (missing: NotFound) or a result file (missing: empty). Types
