@@ -6,6 +6,8 @@ add_library(cdkf_client_lib
   progress.cpp
   eval_command.cpp
   track_command.cpp
+  stats_command.cpp
+  simulate_command.cpp
 )
 target_include_directories(cdkf_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset CLI11::CLI11

@@ -3,6 +3,7 @@
 // the given streams (so tests can run a command in-process).
 #pragma once
 
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -34,5 +35,24 @@ struct TrackArgs {
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);
+
+struct StatsArgs {
+  std::string dir;      // a data set in the V2V4Real layout
+  std::string compare;  // optional second data set, printed side by side
+  bool json = false;
+};
+void RegisterStats(CLI::App& app, StatsArgs& args, int& exit_code);
+int RunStats(const StatsArgs& args, std::ostream& out, std::ostream& err);
+
+struct SimulateArgs {
+  std::string out;
+  int sequences = 2;
+  int frames = 150;
+  int agents = 2;
+  uint64_t seed = 1;
+  std::string profile = "v2v4real";
+};
+void RegisterSimulate(CLI::App& app, SimulateArgs& args, int& exit_code);
+int RunSimulate(const SimulateArgs& args, std::ostream& out, std::ostream& err);
 
 }  // namespace cdkf::client

@@ -14,6 +14,10 @@ int main(int argc, char** argv) {
   cdkf::client::TrackArgs track_args;
   cdkf::client::RegisterEval(app, eval_args, exit_code);
   cdkf::client::RegisterTrack(app, track_args, exit_code);
+  cdkf::client::StatsArgs stats_args;
+  cdkf::client::RegisterStats(app, stats_args, exit_code);
+  cdkf::client::SimulateArgs simulate_args;
+  cdkf::client::RegisterSimulate(app, simulate_args, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
