@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/build.sh
 BIN="${CDKF_BUILD_DIR:-build}/bin"
-SAMPLE=tests/data/sample
+SAMPLE=data/sample
 OUT=out/demo
 rm -rf "$OUT"
 "$BIN/cdkf" track --det ego=$SAMPLE/detection/ego --det 1=$SAMPLE/detection/1 \

@@ -14,6 +14,7 @@ function(cdkf_test_program name label)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     CDKF_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample"
     CDKF_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -124,7 +124,9 @@ double DetExp(double x) {
 double DetWrapAngle(double a) {
   const double two_pi = 2 * kDetPi;
   a = a - two_pi * std::floor((a + kDetPi) / two_pi);
+  // Rounding in (a + pi) / 2 pi can land one period off at the edges.
   if (a >= kDetPi) a -= two_pi;
+  if (a < -kDetPi) a += two_pi;
   return a;
 }
 

@@ -58,7 +58,8 @@ uint64_t Rng::UniformInt(uint64_t n) {
 
 int Rng::UniformInt(int lo, int hi) {
   CDKF_CHECK(hi >= lo);
-  return lo + static_cast<int>(UniformInt(static_cast<uint64_t>(hi - lo) + 1));
+  const uint64_t span = static_cast<uint64_t>(static_cast<int64_t>(hi) - lo) + 1;
+  return static_cast<int>(static_cast<int64_t>(lo) + static_cast<int64_t>(UniformInt(span)));
 }
 
 bool Rng::Bernoulli(double p) { return Uniform() < p; }

@@ -195,12 +195,16 @@ struct Car {
   int route = 0;
   double s = 0;          // arc length along the route's path
   double d = 0;          // lateral offset
-  double d_from = 0, d_to = 0, change_t = -1, change_T = 0;  // lane change in progress
+  // Lane change in progress: from offset d_from to d_to over the arc length [change_s0,
+  // change_s0 + change_len] (by distance, so a slow car does not slide sideways); change_t < 0
+  // when none.
+  double d_from = 0, d_to = 0, change_t = -1, change_s0 = 0, change_len = 0;
   double v_des = 0;
   Phase phase = Phase::kCruise;
   double plan_a = 0, plan_left = 0;  // planned acceleration and its remaining time
   bool stop_at_box = false;
   bool passed_box = false;
+  bool active = true;    // false while a car that left waits for a free spot to come back
 };
 
 void DrawSize(Rng& rng, SimCar* car) {
@@ -269,16 +273,13 @@ void Simulation::SetPose(Car& c) const {
   c.truth.x = pp.x - c.d * sh;
   c.truth.y = pp.y + c.d * ch;
   double slope = 0;  // lateral drift of a lane change, d(d)/ds
-  if (c.change_t >= 0 && c.truth.v > 0.1) {
-    const double u = c.change_t / c.change_T;
-    slope = (c.d_to - c.d_from) * SmoothstepSlope(u) / c.change_T / c.truth.v;
-  }
+  if (c.change_t >= 0) slope = (c.d_to - c.d_from) * SmoothstepSlope(c.change_t) / c.change_len;
   c.truth.yaw = DetWrapAngle(pp.heading + DetAtan2(slope, 1.0));
 }
 
 bool Simulation::Clear(const SimCar& candidate, int skip) const {
   for (size_t j = 0; j < cars_.size(); ++j) {
-    if (static_cast<int>(j) == skip) continue;
+    if (static_cast<int>(j) == skip || !cars_[j].active) continue;
     const SimCar& o = cars_[j].truth;
     const double dx = o.x - candidate.x, dy = o.y - candidate.y;
     const double need = 0.5 * (o.l + candidate.l) + p_.min_gap + 6.0;
@@ -396,7 +397,7 @@ double Simulation::GapAcceleration(const Car& c, int self) const {
   double sh, ch;
   DetSinCos(me.yaw, &sh, &ch);
   for (size_t j = 0; j < cars_.size(); ++j) {
-    if (static_cast<int>(j) == self) continue;
+    if (static_cast<int>(j) == self || !cars_[j].active) continue;
     const Car& o = cars_[j];
     const double dx = o.truth.x - me.x, dy = o.truth.y - me.y;
     const double dist2 = dx * dx + dy * dy;
@@ -436,7 +437,7 @@ double Simulation::GapAcceleration(const Car& c, int self) const {
 bool Simulation::BoxFree(const Car& c, int self) const {
   const int approach = layout_.routes[c.route].approach;
   for (size_t j = 0; j < cars_.size(); ++j) {
-    if (static_cast<int>(j) == self) continue;
+    if (static_cast<int>(j) == self || !cars_[j].active) continue;
     const Car& o = cars_[j];
     const Route& r = layout_.routes[o.route];
     if (r.approach < 0 || r.approach == approach || o.truth.parked) continue;
@@ -474,15 +475,18 @@ void Simulation::Respawn(Car& c) {
     c = n;
     return;
   }
-  // No free spot this frame: the car waits off-scene where it is (stopped, not observed).
-  c.truth.v = 0;
+  // No free spot this frame: the car is off the scene (not moved, not observed) and tries again
+  // next frame.
+  c.active = false;
 }
 
 void Simulation::Step() {
+  for (Car& c : cars_) c.truth.reverted = false;
   const std::vector<Car> before = cars_;
   std::vector<char> moved(cars_.size(), 0);
   for (size_t i = 0; i < cars_.size(); ++i) {
     Car& c = cars_[i];
+    if (!c.active) continue;
     if (c.truth.parked) {
       c.truth.a = 0;
       continue;
@@ -504,6 +508,7 @@ void Simulation::Step() {
     if (c.stop_at_box && c.truth.v < 0.05 && r.box_entry - c.s - c.truth.l / 2 < 4.0) {
       c.stop_at_box = false;  // stopped at the line: may go when the box is free
     }
+    if (c.plan_a > 0 && c.truth.v >= c.v_des) c.plan_a = 0;  // reached the desired speed
     double a = std::min(c.plan_a, GapAcceleration(c, static_cast<int>(i)));
     if (c.phase == Phase::kWaiting) a = std::min(a, 0.0);
     a = std::clamp(a, -p_.brake_max, p_.accel_max);
@@ -517,12 +522,12 @@ void Simulation::Step() {
     if (r.approach >= 0 && c.s > r.box_entry) c.passed_box = true;
     // Lane changes on multi-lane roads.
     if (c.change_t >= 0) {
-      c.change_t += kDt;
-      if (c.change_t >= c.change_T) {
+      c.change_t = (c.s - c.change_s0) / c.change_len;  // progress in [0, 1]
+      if (c.change_t >= 1.0) {
         c.change_t = -1;
         c.d = c.d_to;
       } else {
-        c.d = c.d_from + (c.d_to - c.d_from) * Smoothstep(c.change_t / c.change_T);
+        c.d = c.d_from + (c.d_to - c.d_from) * Smoothstep(c.change_t);
       }
     } else if (r.lane_changes && c.truth.v > 3.0 && rng_.Bernoulli(p_.lane_change_rate * kDt)) {
       const double target = c.d == r.lanes[0] ? r.lanes[1] : r.lanes[0];
@@ -538,7 +543,8 @@ void Simulation::Step() {
         c.d_from = c.d;
         c.d_to = target;
         c.change_t = 0;
-        c.change_T = rng_.Uniform(3.0, 5.0);
+        c.change_s0 = c.s;
+        c.change_len = std::max(25.0, c.truth.v * rng_.Uniform(3.0, 5.0));  // [m]
       }
     }
     SetPose(c);
@@ -550,11 +556,13 @@ void Simulation::Step() {
     for (size_t i = 0; i < cars_.size(); ++i) {
       for (size_t j = i + 1; j < cars_.size(); ++j) {
         if (!moved[i] && !moved[j]) continue;
+        if (!cars_[i].active || !cars_[j].active) continue;
         if (!Overlap(cars_[i].truth, cars_[j].truth)) continue;
         const size_t undo = moved[j] ? j : i;
         cars_[undo] = before[undo];
         cars_[undo].truth.a = -before[undo].truth.v / kDt;
         cars_[undo].truth.v = 0;
+        cars_[undo].truth.reverted = true;
         moved[undo] = 0;
         ++reverts_;
         again = true;
@@ -567,7 +575,8 @@ void Simulation::Step() {
     if (c.truth.agent >= 0 || c.truth.parked) continue;
     const Route& r = layout_.routes[c.route];
     const double dx = c.truth.x - ego.x, dy = c.truth.y - ego.y;
-    if (c.s >= r.path.length() - 1 || dx * dx + dy * dy > p_.traffic_radius * p_.traffic_radius) {
+    if (!c.active || c.s >= r.path.length() - 1 ||
+        dx * dx + dy * dy > p_.traffic_radius * p_.traffic_radius) {
       Respawn(c);
     }
   }
@@ -593,12 +602,16 @@ Interval AngularExtent(const double corners[4][2], double ref_c, double ref_s) {
 SimFrame Simulation::Observe() {
   SimFrame frame;
   const int m = opt_.agents;
-  const size_t n = cars_.size();
-  for (const Car& c : cars_) frame.cars.push_back(c.truth);
+  // The cars on the scene; index k of every per-car array refers to obs[k] (and frame.cars[k]).
+  std::vector<const Car*> obs;
+  for (const Car& c : cars_)
+    if (c.active) obs.push_back(&c);
+  const size_t n = obs.size();
+  for (const Car* c : obs) frame.cars.push_back(c->truth);
   // World poses of the agents' sensors (same x, y, yaw as the car).
   std::vector<Rigid2> world_T_agent(m);
-  for (const Car& c : cars_)
-    if (c.truth.agent >= 0) world_T_agent[c.truth.agent] = {c.truth.x, c.truth.y, c.truth.yaw};
+  for (const Car* c : obs)
+    if (c->truth.agent >= 0) world_T_agent[c->truth.agent] = {c->truth.x, c->truth.y, c->truth.yaw};
   const Rigid2 ego_T_world = world_T_agent[0].Inverse();
   frame.ego_T_agent_true.resize(m);
   frame.ego_T_agent_reported.resize(m);
@@ -624,7 +637,7 @@ SimFrame Simulation::Observe() {
   const double view = range + 5;
   for (int a = 0; a < m; ++a) {
     const Rigid2 agent_T_world = world_T_agent[a].Inverse();
-    // Every object that can hide another, cars first (index k < n is cars_[k]), then the walls:
+    // Every object that can hide another, cars first (index k < n is obs[k]), then the walls:
     // centre range and bearing, and the angular extent [lo, hi] about that bearing.
     const size_t n_obj = n + layout_.occluders.size();
     std::vector<double> cx(n_obj), cy(n_obj), dist(n_obj), phi(n_obj), lo(n_obj), hi(n_obj);
@@ -632,7 +645,7 @@ SimFrame Simulation::Observe() {
     for (size_t k = 0; k < n_obj; ++k) {
       double wx, wy, l, w, yaw;
       if (k < n) {
-        const SimCar& c = cars_[k].truth;
+        const SimCar& c = obs[k]->truth;
         wx = c.x, wy = c.y, l = c.l, w = c.w, yaw = c.yaw;
       } else {
         const Occluder& o = layout_.occluders[k - n];
@@ -662,14 +675,14 @@ SimFrame Simulation::Observe() {
     }
     std::vector<Interval> covered;
     for (size_t k = 0; k < n; ++k) {
-      if (!usable[k] || cars_[k].truth.agent == a || dist[k] > view) continue;
+      if (!usable[k] || obs[k]->truth.agent == a || dist[k] > view) continue;
       const Interval target{lo[k], hi[k]};
       const double width = target.hi - target.lo;
       if (!(width > 0)) continue;
       covered.clear();
       for (size_t j = 0; j < n_obj; ++j) {
         if (j == k || !usable[j] || dist[j] >= dist[k]) continue;
-        if (j < n && cars_[j].truth.agent == a) continue;
+        if (j < n && obs[j]->truth.agent == a) continue;
         const double delta = DetWrapAngle(phi[j] - phi[k]);
         if (std::abs(delta) > kDetPi / 2) continue;
         Interval o{std::max(delta + lo[j], target.lo), std::min(delta + hi[j], target.hi)};
@@ -690,7 +703,7 @@ SimFrame Simulation::Observe() {
       }
       if (cur_hi > cur_lo) hidden += cur_hi - cur_lo;
       frame.visibility[a][k] = std::clamp(1.0 - hidden / width, 0.0, 1.0);
-      frame.points[a][k] = p_.points_per_sr * (width - hidden) * (cars_[k].truth.h / dist[k]);
+      frame.points[a][k] = p_.points_per_sr * (width - hidden) * (obs[k]->truth.h / dist[k]);
     }
 
     // Detections of visible cars.
@@ -706,7 +719,7 @@ SimFrame Simulation::Observe() {
                                            p_.score_visibility_gain * (vis - 0.5),
                                        p_.score_sigma);
       if (score < p_.score_floor) continue;
-      const SimCar& c = cars_[k].truth;
+      const SimCar& c = obs[k]->truth;
       Box3D box = CarBoxInSensor(c, world_T_agent[a], p_.sensor_height);
       const double sigma = p_.pos_sigma_near + p_.pos_sigma_per_m * dist[k];
       box.x += rng_.Normal(0, sigma);
@@ -731,7 +744,7 @@ SimFrame Simulation::Observe() {
       const Box3D box{r * co, ghost.h / 2 - p_.sensor_height, r * s, ghost.l, ghost.w, ghost.h,
                       rng_.Uniform(-kDetPi, kDetPi)};
       const double u = rng_.Uniform();
-      local.push_back({box, p_.score_floor + (0.5 - p_.score_floor) * u * u, -1, 0, r});
+      local.push_back({box, p_.score_floor + (p_.fp_score_max - p_.score_floor) * u * u, -1, 0, r});
     }
     // Into the ego frame with the pose the agent reports.
     for (const SimDetection& d : local) {
@@ -747,7 +760,7 @@ SimFrame Simulation::Observe() {
   // range and partly in view. That includes the ego itself when another agent sees it, as in
   // V2V4Real (whose labels hold a box at the ego's origin in 87% of the frames).
   for (size_t k = 0; k < n; ++k) {
-    const SimCar& c = cars_[k].truth;
+    const SimCar& c = obs[k]->truth;
     const Box3D box = CarBoxInSensor(c, world_T_agent[0], p_.sensor_height);
     if (box.x * box.x + box.z * box.z > p_.label_range * p_.label_range) continue;
     bool labelled = false;

@@ -37,7 +37,7 @@ double Z(double x) { return x + 0.0; }
 
 void AppendDetection(std::string* out, int frame, const SimDetection& d) {
   const Box3D& b = d.box;
-  AppendF(out, "%d,2,0,0,0,0,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,0.000000\n", frame, Z(d.score),
+  AppendF(out, "%d,2,0,0,0,0,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,0.0000\n", frame, Z(d.score),
           Z(b.h), Z(b.w), Z(b.l), Z(b.x), Z(b.y), Z(b.z), Z(b.yaw));
 }
 
@@ -78,6 +78,7 @@ nlohmann::json ProfileJson(const SimProfile& p) {
           {"score_sigma", p.score_sigma},
           {"score_floor", p.score_floor},
           {"fp_per_frame", p.fp_per_frame},
+          {"fp_score_max", p.fp_score_max},
           {"pose_sigma_xy_m", p.pose_sigma_xy},
           {"pose_sigma_yaw_rad", p.pose_sigma_yaw},
           {"pose_correlation", p.pose_correlation}};
@@ -101,7 +102,7 @@ Status WriteSimSequence(const std::string& dir, const SimOptions& options,
   for (size_t f = 0; f < seq.frames.size(); ++f)
     for (const SimLabel& l : seq.frames[f].labels) {
       const Box3D& b = l.box;
-      AppendF(&labels, "%d %d Car 0 0 0 0 0 0 0 %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n",
+      AppendF(&labels, "%d %d Car 0 0 0 0 0 0 0 %.4f %.4f %.4f %.4f %.4f %.4f %.4f\n",
               static_cast<int>(f), l.id, Z(b.h), Z(b.w), Z(b.l), Z(b.x), Z(b.y), Z(b.z),
               Z(b.yaw));
     }
@@ -116,7 +117,7 @@ Status WriteSimSequence(const std::string& dir, const SimOptions& options,
       for (const SimDetection& d : fr.detections_local[a]) AppendDetection(&local, frame, d);
       AppendF(&pose, "%d", frame);
       for (const Rigid2* t : {&fr.ego_T_agent_reported[a], &fr.ego_T_agent_true[a]})
-        for (double v : Rigid2Matrix(*t)) AppendF(&pose, " %.9f", Z(v));
+        for (double v : Rigid2Matrix(*t)) AppendF(&pose, " %.6f", Z(v));
       pose += "\n";
     }
     const std::string name = AgentName(a);

@@ -20,7 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Sample() { return testing::TestDataDir() + "/sample"; }
+std::string Sample() { return CDKF_SAMPLE_DIR; }
 
 TrackArgs SampleTrack(const std::string& out, const std::string& mode = "aggregate") {
   TrackArgs a;

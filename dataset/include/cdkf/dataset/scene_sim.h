@@ -38,8 +38,8 @@ namespace cdkf::dataset {
 // Every generation parameter, with its unit. Profiles are named presets of this struct.
 struct SimProfile {
   // Traffic.
-  int min_cars = 40;                  // cars per sequence (agents and parked cars included)
-  int max_cars = 70;
+  int min_cars = 45;                  // cars per sequence (agents and parked cars included)
+  int max_cars = 75;
   double parked_fraction = 0.45;      // share of the non-agent cars parked at the kerb
   double speed_min = 4.0;             // [m/s] desired speeds are drawn in [speed_min, speed_max]
   double speed_max = 20.0;
@@ -75,6 +75,7 @@ struct SimProfile {
   double score_sigma = 0.17;
   double score_floor = 0.2;           // the detector drops boxes below this score
   double fp_per_frame = 2.5;          // false positives per agent per frame (Poisson mean)
+  double fp_score_max = 0.7;          // false-positive scores: floor + (max - floor) u^2
   // Localization error of the reported ego_T_agent (non-ego agents).
   double pose_sigma_xy = 0.25;        // [m] per axis
   double pose_sigma_yaw = 0.006;      // [rad]
@@ -110,6 +111,7 @@ struct SimCar {
   double l = 0, w = 0, h = 0;    // [m]
   int agent = -1;                // agent index, or -1
   bool parked = false;
+  bool reverted = false;         // this frame's step was undone to avoid an overlap (v set to 0)
 };
 
 // One detection of one agent, in that agent's sensor frame (file convention).
