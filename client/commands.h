@@ -30,8 +30,10 @@ struct TrackArgs {
   std::vector<std::string> det;  // NAME=DIR, ego first
   std::string seqmap;
   std::string preset = "ab3dmot";
+  std::string config;  // a JSON config file; overrides --preset
   std::string mode = "aggregate";
   std::string out;
+  bool print_config = false;
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);

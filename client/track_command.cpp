@@ -4,8 +4,9 @@
 #include <map>
 #include <string>
 
+#include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/tracker/ab3dmot.h"
+#include "cdkf/tracker/cdkf_pipeline.h"
 #include "commands.h"
 #include "progress.h"
 
@@ -40,7 +41,7 @@ Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& spec
 // Tracks one group of agents (aggregated per frame) over all sequences and writes the results.
 Status TrackGroup(const std::vector<AgentInput>& agents,
                   const std::vector<dataset::SeqmapEntry>& seqmap,
-                  const tracker::Ab3dmotParams& params, const std::filesystem::path& out_dir,
+                  const tracker::CdkfParams& params, const std::filesystem::path& out_dir,
                   Progress& progress, int64_t* lines_written) {
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -51,7 +52,7 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   for (const dataset::SeqmapEntry& e : seqmap) {
     Result<tracker::AgentFrames> frames = dataset::ReadAgentFrames(dirs, e);
     if (!frames.ok()) return frames.status();
-    const auto outputs = tracker::TrackAggregated(params, *frames, &next_id);
+    const auto outputs = tracker::TrackSequence(params, *frames, &next_id);
     std::string text;
     for (size_t f = 0; f < outputs.size(); ++f) {
       for (const tracker::TrackOutput& t : outputs[f]) {
@@ -70,21 +71,38 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
   CLI::App* cmd = app.add_subcommand("track", "Track AB3DMOT detection files offline");
   cmd->add_option("--det", args.det,
-                  "Agent detections NAME=DIR (repeatable; ego first). DIR holds SSSS.txt files")
-      ->required();
+                  "Agent detections NAME=DIR (repeatable; ego first). DIR holds SSSS.txt files");
   cmd->add_option("--seqmap", args.seqmap, "Seqmap file: 'SSSS empty FIRST LAST' per line")
-      ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--preset", args.preset, "Tracker preset")
-      ->check(CLI::IsMember({"ab3dmot"}));
+  cmd->add_option("--preset", args.preset,
+                  "Tracker preset: ab3dmot, tracker-only, dbscan, graph-dbscan, cdkf")
+      ->check(CLI::IsMember(dataset::PresetNames()));
+  cmd->add_option("--config", args.config, "JSON tracker configuration (overrides --preset)")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--print-config", args.print_config, "Print the active configuration as JSON");
   cmd->add_option("--mode", args.mode,
                   "aggregate: all agents' boxes of a frame in one list; single: each agent alone")
       ->check(CLI::IsMember({"aggregate", "single"}));
-  cmd->add_option("--out", args.out, "Output folder for result files SSSS.txt")->required();
+  cmd->add_option("--out", args.out, "Output folder for result files SSSS.txt");
   cmd->callback([&args, &exit_code]() { exit_code = RunTrack(args, std::cout, std::cerr); });
 }
 
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
+  Result<tracker::CdkfParams> params = args.config.empty()
+                                           ? dataset::PresetByName(args.preset)
+                                           : dataset::LoadConfigFile(args.config);
+  if (!params.ok()) {
+    err << "cdkf track: " << params.status().message() << "\n";
+    return 2;
+  }
+  if (args.print_config) {
+    out << dataset::ConfigToJson(*params);
+    if (args.det.empty()) return 0;  // only the configuration was asked for
+  }
+  if (args.det.empty() || args.seqmap.empty() || args.out.empty()) {
+    err << "cdkf track: --det, --seqmap and --out are required\n";
+    return 2;
+  }
   auto agents = ParseAgents(args.det);
   if (!agents.ok()) {
     err << "cdkf track: " << agents.status().message() << "\n";
@@ -95,7 +113,6 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
     err << "cdkf track: " << seqmap.status().message() << "\n";
     return 2;
   }
-  const tracker::Ab3dmotParams params = tracker::Ab3dmotPreset();
 
   // Single mode tracks each agent alone; with several agents each gets OUT/<name>/.
   std::vector<std::pair<std::vector<AgentInput>, std::filesystem::path>> groups;
@@ -109,7 +126,7 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
   int64_t lines = 0;
   for (const auto& [group, dir] : groups) {
-    Status st = TrackGroup(group, *seqmap, params, dir, progress, &lines);
+    Status st = TrackGroup(group, *seqmap, *params, dir, progress, &lines);
     if (!st.ok()) {
       progress.Finish();
       err << "cdkf track: " << st.message() << "\n";
@@ -117,7 +134,8 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
     }
   }
   progress.Finish();
-  out << "cdkf track: preset " << args.preset << ", mode " << args.mode << ", "
+  out << "cdkf track: " << (args.config.empty() ? "preset " + args.preset : "config " + args.config)
+      << ", mode " << args.mode << ", "
       << seqmap->size() << " sequences, " << total_frames * static_cast<int64_t>(groups.size())
       << " frames, " << lines << " result lines, " << static_cast<int64_t>(progress.Rate())
       << " frames/s -> " << args.out << "\n";

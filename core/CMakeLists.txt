@@ -4,10 +4,15 @@ add_library(cdkf_core
   src/status.cpp
   src/geometry/box.cpp
   src/geometry/iou.cpp
+  src/geometry/ciou.cpp
+  src/cluster/dbscan.cpp
+  src/smoothing/haar_wavelet.cpp
+  src/fusion/graph_laplacian.cpp
   src/assoc/hungarian.cpp
   src/assoc/munkres.cpp
   src/eval/tracking_eval.cpp
   src/tracker/ab3dmot.cpp
+  src/tracker/cdkf_pipeline.cpp
 )
 target_include_directories(cdkf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_core PUBLIC Eigen3::Eigen)

@@ -1,4 +1,22 @@
-# cdkf_dataset: file formats (AB3DMOT detections, KITTI tracking labels/results, seqmaps).
+# cdkf_dataset: file formats (AB3DMOT detections, KITTI tracking labels/results, seqmaps,
+# tracker configs), the scene generator and data-set statistics.
+
+# The tracker presets configs/presets/<name>.json are compiled in (Table II order).
+set(CDKF_PRESETS ab3dmot tracker-only dbscan graph-dbscan cdkf)
+set(presets_cpp "// Generated from configs/presets/*.json by dataset/CMakeLists.txt.\n")
+string(APPEND presets_cpp "#include <string>\n#include <utility>\n#include <vector>\n")
+string(APPEND presets_cpp "namespace cdkf::dataset {\n")
+string(APPEND presets_cpp "const std::vector<std::pair<std::string, std::string>>& EmbeddedPresets() {\n")
+string(APPEND presets_cpp "  static const std::vector<std::pair<std::string, std::string>> presets = {\n")
+foreach(name IN LISTS CDKF_PRESETS)
+  set(file ${PROJECT_SOURCE_DIR}/configs/presets/${name}.json)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+  file(READ ${file} text)
+  string(APPEND presets_cpp "      {\"${name}\", R\"cdkfjson(${text})cdkfjson\"},\n")
+endforeach()
+string(APPEND presets_cpp "  };\n  return presets;\n}\n}  // namespace cdkf::dataset\n")
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp CONTENT "${presets_cpp}")
+
 add_library(cdkf_dataset
   src/text_fields.cpp
   src/kitti_io.cpp
@@ -7,6 +25,8 @@ add_library(cdkf_dataset
   src/rng.cpp
   src/scene_sim.cpp
   src/scene_writer.cpp
+  src/config.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )
 target_include_directories(cdkf_dataset PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(nlohmann_json 3 REQUIRED)

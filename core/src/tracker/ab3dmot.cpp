@@ -7,7 +7,9 @@
 
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/check.h"
+#include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/iou.h"
+#include "cdkf/smoothing/haar_wavelet.h"
 
 namespace cdkf::tracker {
 
@@ -46,6 +48,12 @@ Ab3dmotParams Ab3dmotPreset() { return Ab3dmotParams{}; }
 
 AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
                                 const std::vector<Box3D>& tracks, double threshold) {
+  return Associate(detections, tracks, Affinity::kGiou3d, threshold);
+}
+
+AssociationResult Associate(const std::vector<Box3D>& detections,
+                            const std::vector<Box3D>& tracks, Affinity metric,
+                            double threshold) {
   AssociationResult out;
   const int nd = static_cast<int>(detections.size());
   const int nt = static_cast<int>(tracks.size());
@@ -59,7 +67,9 @@ AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
   Eigen::MatrixXd affinity(nd, nt);
   for (int d = 0; d < nd; ++d)
     for (int t = 0; t < nt; ++t) {
-      const float a = static_cast<float>(Giou3d(detections[d], tracks[t]));
+      const double value = metric == Affinity::kGiou3d ? Giou3d(detections[d], tracks[t])
+                                                        : Ciou3d(detections[d], tracks[t]);
+      const float a = static_cast<float>(value);
       affinity(d, t) = static_cast<double>(a);
       neg_affinity(d, t) = -static_cast<double>(a);
     }
@@ -148,14 +158,62 @@ void Ab3dmotTracker::Birth(const Detection& det) {
   tracks_.push_back(t);
 }
 
+Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
+  const Eigen::Vector3d p(t.x[kX], t.x[kY], t.x[kZ]);
+  const WaveletParams& w = params_.wavelet;
+  if (!w.enabled) return p;
+  t.history.push_back(p);
+  if (static_cast<int>(t.history.size()) > w.window) t.history.erase(t.history.begin());
+  Eigen::Vector3d refined = p;
+  const size_t n = t.history.size();
+  std::vector<double> signal(n);
+  for (int axis = 0; axis < 3; ++axis) {
+    for (size_t i = 0; i < n; ++i) signal[i] = t.history[i][axis];
+    // Least-squares line through the window (index i as time), removed before denoising.
+    double slope = 0, intercept = 0;
+    if (w.detrend && n >= 2) {
+      const double mean_i = (static_cast<double>(n) - 1) / 2;
+      double mean_x = 0;
+      for (double v : signal) mean_x += v;
+      mean_x /= static_cast<double>(n);
+      double sxx = 0, sxy = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const double di = static_cast<double>(i) - mean_i;
+        sxx += di * di;
+        sxy += di * (signal[i] - mean_x);
+      }
+      slope = sxy / sxx;
+      intercept = mean_x - slope * mean_i;
+      for (size_t i = 0; i < n; ++i) signal[i] -= intercept + slope * static_cast<double>(i);
+    }
+    const double last_trend = intercept + slope * static_cast<double>(n - 1);
+    refined[axis] = HaarDenoise(signal, w.levels, w.alpha).back() + last_trend;
+  }
+  if (w.feedback) {
+    t.x[kX] = refined[0];
+    t.x[kY] = refined[1];
+    t.x[kZ] = refined[2];
+    t.history.back() = refined;
+  }
+  return refined;
+}
+
 std::vector<TrackOutput> Ab3dmotTracker::Output() {
   std::vector<TrackOutput> out;
+  // Every live track's position enters its wavelet window each frame (oldest track first, so
+  // the order of work does not depend on the output order).
+  std::vector<Eigen::Vector3d> position(tracks_.size());
+  for (size_t i = 0; i < tracks_.size(); ++i) position[i] = RefinedPosition(tracks_[i]);
   // Newest track first, as AB3DMOT iterates reversed(self.trackers).
   for (int i = static_cast<int>(tracks_.size()) - 1; i >= 0; --i) {
     const Track& t = tracks_[i];
     if (t.time_since_update < params_.max_age &&
         (t.hits >= params_.min_hits || frame_count_ <= params_.min_hits)) {
-      out.push_back({t.id, StateToBox(t.x), t.info});
+      Box3D box = StateToBox(t.x);
+      box.x = position[i][0];
+      box.y = position[i][1];
+      box.z = position[i][2];
+      out.push_back({t.id, box, t.info});
     }
     if (t.time_since_update >= params_.max_age) tracks_.erase(tracks_.begin() + i);
   }
@@ -175,7 +233,8 @@ std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& dete
   det_boxes.reserve(detections.size());
   for (const Detection& d : detections) det_boxes.push_back(d.box);
   for (const Track& t : tracks_) trk_boxes.push_back(StateToBox(t.x));
-  const AssociationResult assoc = AssociateGiou(det_boxes, trk_boxes, params_.giou_threshold);
+  const AssociationResult assoc =
+      Associate(det_boxes, trk_boxes, params_.affinity, params_.giou_threshold);
   for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
   for (int d : assoc.unmatched_detections) Birth(detections[d]);
   return Output();

@@ -44,8 +44,30 @@ struct TrackOutput {
   Detection info;
 };
 
+// The affinity of a detection-track pair used for association.
+enum class Affinity {
+  kGiou3d,  // AB3DMOT's 3D generalized IoU
+  kCiou3d,  // 3D complete IoU (the CDKF-Track paper)
+};
+
+// Wavelet refinement of track positions (paper Section IV-B): the output position of a track is
+// the last sample of the Haar-denoised window of its last `window` positions (per axis).
+struct WaveletParams {
+  bool enabled = false;
+  int window = 16;        // W_w, positions kept per track
+  int levels = 3;         // Haar decomposition depth (reduced for short windows)
+  double alpha = 1.0;     // threshold scale in lambda = alpha sigma sqrt(2 log N)
+  bool feedback = false;  // also write the refined position into the filter state
+  // Denoise the residual of the window's least-squares line instead of the raw positions. Haar
+  // shrinkage of a moving object's raw positions pulls the newest sample back toward the
+  // window's block means (a lag of several frames times the velocity); removing the linear
+  // trend first keeps the motion and attenuates only the fluctuations around it.
+  bool detrend = true;
+};
+
 struct Ab3dmotParams {
-  double giou_threshold = -0.2;  // minimum 3D GIoU affinity of a kept match
+  Affinity affinity = Affinity::kGiou3d;
+  double giou_threshold = -0.2;  // minimum affinity of a kept match (GIoU or CIoU)
   int min_hits = 3;              // hits before a track is output (except in the first frames)
   int max_age = 2;               // frames without update before a track is deleted
   double p0_box = 10.0;          // initial covariance of the box states [m^2], [rad^2]
@@ -53,6 +75,7 @@ struct Ab3dmotParams {
   double q_box = 1.0;            // process noise of the box states
   double q_velocity = 0.01;      // process noise of the velocity states
   double r = 1.0;                // measurement noise (all 7 components)
+  WaveletParams wavelet;         // off for AB3DMOT
 };
 
 // The parameters of the named preset "ab3dmot" (DMSTrack's configs/v2v4real.yml).
@@ -86,10 +109,13 @@ class Ab3dmotTracker {
     int hits = 1;
     int time_since_update = 0;
     Detection info;
+    std::vector<Eigen::Vector3d> history;  // last wavelet.window filtered positions, oldest first
   };
 
   void Predict();
   void Update(Track& track, const Detection& det);
+  // Appends the track's filtered position to its history and returns the position to output.
+  Eigen::Vector3d RefinedPosition(Track& track);
   void Birth(const Detection& det);
   std::vector<TrackOutput> Output();
 
@@ -121,5 +147,9 @@ struct AssociationResult {
 };
 AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
                                 const std::vector<Box3D>& tracks, double threshold);
+// The same with a chosen affinity.
+AssociationResult Associate(const std::vector<Box3D>& detections,
+                            const std::vector<Box3D>& tracks, Affinity affinity,
+                            double threshold);
 
 }  // namespace cdkf::tracker

@@ -1,0 +1,26 @@
+// DBSCAN (Ester et al. 1996) over 3D points with the Euclidean distance.
+//
+// A point is a core point when at least `min_points` points (itself included) lie within `eps`
+// of it. Clusters are the connected sets of core points (within eps of each other) together with
+// the border points within eps of a core point; other points are noise. With min_points == 1
+// every point is a core point, so clusters are the connected components of the eps-graph.
+//
+// Deterministic: clusters are numbered 0, 1, ... in the order of their lowest-index core point;
+// a border point reachable from several clusters joins the lowest-numbered one. Pure function;
+// thread-safe. O(n^2) distance tests (n is the number of boxes of one frame, tens to a few
+// hundred).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace cdkf {
+
+constexpr int kDbscanNoise = -1;
+
+// Returns one label per point: a cluster index >= 0, or kDbscanNoise.
+// REQUIRES: eps >= 0, min_points >= 1.
+std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points);
+
+}  // namespace cdkf

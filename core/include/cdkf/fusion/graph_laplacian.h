@@ -1,0 +1,46 @@
+// Graph-Laplacian refinement of a frame's detection centroids (paper Section II-B, after
+// Sorkine's Laplacian mesh editing and the TSA graph fusion).
+//
+// The nodes are all of the frame's detection centroids v0 (all agents). The graph is fully
+// connected with weights w_ij = exp(-|v0_i - v0_j|^2 / (2 s^2)) (s = edge_scale; s <= 0 gives
+// unit weights), multiplied by cross_agent_factor when i and j come from different agents.
+// L = D - A. The differential coordinates delta = L v0 encode the local shape. Anchors fix chosen
+// nodes at target positions c_a (for example the fused position of a cross-agent match) with
+// weight anchor_weight; every node also carries a weak anchor to its own position with weight
+// regularization, which makes the system non-singular and leaves the positions unchanged when
+// there are no other anchors. The refined positions solve, for the three axes at once,
+//
+//   argmin_v  |L v - delta|^2 + sum_a anchor_weight^2 |v_a - c_a|^2
+//                             + regularization^2 |v - v0|^2
+//
+// through the normal equations (L^T L + anchor_weight^2 S + regularization^2 I) v = L^T delta +
+// anchor_weight^2 S c + regularization^2 v0 (S selects anchored nodes), solved with Eigen's LDLT,
+// never an explicit inverse. Pure function; thread-safe.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace cdkf {
+
+struct LaplacianParams {
+  double edge_scale = 10.0;          // [m] Gaussian edge-weight scale s; <= 0: unit weights
+  double cross_agent_factor = 1.0;   // multiplier of edges between different agents
+  double anchor_weight = 1.0;        // weight of an anchor row
+  double regularization = 1e-3;      // weight of every node's weak anchor to its own position
+};
+
+struct LaplacianAnchor {
+  int node = 0;                // index into the points
+  Eigen::Vector3d target;      // anchored position c_a
+};
+
+// `points[i]` is node i's centroid, `agent[i]` the agent that detected it (same size).
+// REQUIRES: every anchor's node is in range; an anchored node may appear once.
+std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>& points,
+                                             const std::vector<int>& agent,
+                                             const std::vector<LaplacianAnchor>& anchors,
+                                             const LaplacianParams& params);
+
+}  // namespace cdkf

@@ -1,0 +1,97 @@
+// CdkfPipeline: one frame of CDKF-Track (paper Algorithm 1) for any number of agents.
+//
+//   Step(frame):
+//     1. ProjectToEgo        every agent's boxes into the ego frame (ego_T_agent)
+//     2. MatchAcrossAgents   3D CIoU + Hungarian for every pair of agents; groups of matches
+//     3. RefineWithLaplacian fully connected graph over all centroids, anchors at each group's
+//                            confidence-weighted mean (Section II-B)
+//     4. SelectRepresentatives DBSCAN on the refined centroids; per cluster the most confident
+//                            box, its score boosted to 1 - (1 - cs)^2 when the cluster holds more
+//                            than one detection
+//     5. tracker step        predict, associate (CIoU or GIoU + Hungarian), update, birth,
+//                            age out, wavelet refinement of positions (Ab3dmotTracker)
+//
+// Each stage can be switched off, which gives the paper's ablation rows; with every stage off
+// and AB3DMOT's affinity the pipeline is the aggregated AB3DMOT baseline, output for output.
+//
+// Contract: call Step once per frame, frames in order, including frames without detections;
+// the agent order of a frame is fixed over a sequence (agent 0 is the ego). One pipeline per
+// sequence (ids continue through first_id); not thread-safe.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "cdkf/fusion/graph_laplacian.h"
+#include "cdkf/tracker/ab3dmot.h"
+
+namespace cdkf::tracker {
+
+// A planar rigid transform in the Box3D axes: the ground plane is (x, z) and yaw turns x toward
+// z, as a box's own yaw does. Maps agent coordinates into the ego frame:
+// x' = cos(yaw) x - sin(yaw) z + tx, z' = sin(yaw) x + cos(yaw) z + tz, yaw' = yaw + box yaw.
+struct PlanarTransform {
+  double tx = 0, tz = 0;  // [m]
+  double yaw = 0;         // [rad]
+  Box3D Apply(const Box3D& b) const;
+};
+
+struct AgentFrame {
+  std::vector<Detection> detections;
+  PlanarTransform ego_T_agent;  // identity for boxes already in the ego frame
+};
+
+struct CdkfParams {
+  // Stage 2-3: cross-agent matching and graph-Laplacian refinement.
+  bool graph_fusion = true;
+  double cross_agent_ciou_threshold = 0.0;  // a cross-agent pair with CIoU >= this is one object
+  LaplacianParams laplacian;
+  // Stage 4: DBSCAN redundancy reduction.
+  bool clustering = true;
+  double dbscan_eps = 2.0;   // [m] neighbourhood radius on the refined (x, y, z)
+  int dbscan_min_points = 1;
+  bool confidence_boost = true;  // 1 - (1 - cs)^2 for clusters of several detections
+  // Stage 5: tracking (affinity, thresholds, filter noise, wavelet refinement).
+  Ab3dmotParams tracker;
+};
+
+// One box of a frame after projection, remembering where it came from.
+struct FrameBox {
+  Detection det;
+  int agent = 0;
+  int index = 0;  // index in that agent's list
+};
+
+// The stages, exposed for tests.
+std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame);
+// Groups of boxes (indices into `boxes`) taken to be one object by cross-agent matching; every
+// box is in exactly one group (singletons for unmatched boxes), in order of their first box.
+std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
+                                                double ciou_threshold);
+void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
+                         const LaplacianParams& params, std::vector<FrameBox>* boxes);
+std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
+                                             int min_points, bool boost);
+
+class CdkfPipeline {
+ public:
+  CdkfPipeline(const CdkfParams& params, int first_id = 1);
+
+  std::vector<TrackOutput> Step(const std::vector<AgentFrame>& frame);
+
+  // The tracker's input of the last Step (after fusion and clustering), for diagnostics.
+  const std::vector<Detection>& last_measurements() const { return measurements_; }
+  int next_id() const { return tracker_.next_id(); }
+
+ private:
+  CdkfParams params_;
+  Ab3dmotTracker tracker_;
+  std::vector<Detection> measurements_;
+};
+
+// Tracks one sequence (per_agent[a][f] as in TrackAggregated, identity transforms) and advances
+// *next_id.
+std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
+                                                    const AgentFrames& per_agent, int* next_id);
+
+}  // namespace cdkf::tracker

@@ -1,0 +1,140 @@
+#include "cdkf/smoothing/haar_wavelet.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <numbers>
+#include <utility>
+
+#include "cdkf/check.h"
+
+namespace cdkf {
+
+namespace {
+
+constexpr double kInvSqrt2 = 1.0 / std::numbers::sqrt2;
+// median(|q|) of N(0, sigma^2) samples is sigma * Phi^-1(3/4) = 0.6745 sigma (Donoho-Johnstone).
+constexpr double kMadToSigma = 0.6745;
+// Shorter signals are returned unchanged (header contract).
+constexpr std::size_t kMinLength = 4;
+// Every level keeps at least this many detail coefficients: with one, sqrt(2 log 1) = 0 and the
+// MAD estimate is the coefficient itself, so the level could not be thresholded meaningfully.
+constexpr std::size_t kMinDetails = 2;
+// More levels than this would overflow the 2^levels block size; no window is that long.
+constexpr int kMaxLevels = 30;
+
+// median(|v|); the mean of the two middle values for an even count. REQUIRES: !v.empty().
+double MedianAbs(std::vector<double> v) {
+  for (double& x : v) x = std::abs(x);
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  const double upper = v[mid];
+  if (v.size() % 2 == 1) return upper;
+  // After nth_element every value before `mid` is <= upper; the largest of them is the lower
+  // middle value.
+  const double lower = *std::max_element(v.begin(), v.begin() + mid);
+  return 0.5 * (lower + upper);
+}
+
+// The deepest decomposition, at most `requested` levels, whose coarsest level of the extended
+// signal (length ceil(n / 2^L) 2^L) still has kMinDetails coefficients: ceil(n / 2^L) >= 2.
+int EffectiveLevels(std::size_t n, int requested) {
+  int levels = std::min(requested, kMaxLevels);
+  while (levels > 0) {
+    const std::size_t block = std::size_t{1} << levels;
+    if ((n + block - 1) / block >= kMinDetails) break;
+    --levels;
+  }
+  return levels;
+}
+
+// Extends `x` at the end to length m by half-sample symmetric reflection: x[n-1], x[n-2], ...
+// (and, should the reflection run past x[0], back again, so that any m is served).
+std::vector<double> ExtendSymmetric(const std::vector<double>& x, std::size_t m) {
+  const std::size_t n = x.size();
+  std::vector<double> out(x);
+  out.reserve(m);
+  for (std::size_t i = n; i < m; ++i) {
+    const std::size_t k = i % (2 * n);
+    out.push_back(k < n ? x[k] : x[2 * n - 1 - k]);
+  }
+  return out;
+}
+
+}  // namespace
+
+HaarDecomposition HaarForward(const std::vector<double>& signal, int levels) {
+  CDKF_CHECK(levels >= 0 && levels <= kMaxLevels);
+  CDKF_CHECK(signal.size() % (std::size_t{1} << levels) == 0);
+  HaarDecomposition d;
+  d.levels.reserve(levels);
+  std::vector<double> a = signal;
+  for (int l = 0; l < levels; ++l) {
+    const std::size_t half = a.size() / 2;
+    std::vector<double> next(half);
+    HaarLevel level;
+    level.detail.resize(half);
+    for (std::size_t i = 0; i < half; ++i) {
+      next[i] = (a[2 * i] + a[2 * i + 1]) * kInvSqrt2;
+      level.detail[i] = (a[2 * i] - a[2 * i + 1]) * kInvSqrt2;
+    }
+    d.levels.push_back(std::move(level));
+    a = std::move(next);
+  }
+  d.approximation = std::move(a);
+  return d;
+}
+
+std::vector<double> HaarInverse(const HaarDecomposition& d) {
+  std::vector<double> a = d.approximation;
+  for (auto it = d.levels.rbegin(); it != d.levels.rend(); ++it) {
+    const std::vector<double>& q = it->detail;
+    CDKF_CHECK(q.size() == a.size());
+    std::vector<double> finer(2 * a.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      finer[2 * i] = (a[i] + q[i]) * kInvSqrt2;
+      finer[2 * i + 1] = (a[i] - q[i]) * kInvSqrt2;
+    }
+    a = std::move(finer);
+  }
+  return a;
+}
+
+double SoftThreshold(double q, double lambda) {
+  const double magnitude = std::max(std::abs(q) - lambda, 0.0);
+  if (q > 0) return magnitude;
+  if (q < 0) return -magnitude;
+  return q;  // 0 stays 0 (sign(0) = 0); NaN stays NaN
+}
+
+std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, double alpha) {
+  CDKF_CHECK(std::isfinite(alpha) && alpha >= 0.0);
+  const std::size_t n = signal.size();
+  if (n < kMinLength) return signal;
+  // A non-finite sample would poison the whole window (and the median's ordering); there is
+  // nothing sensible to smooth, so the window is passed through.
+  for (double x : signal) {
+    if (!std::isfinite(x)) return signal;
+  }
+  const int depth = EffectiveLevels(n, levels);
+  if (depth == 0) return signal;
+
+  const std::size_t block = std::size_t{1} << depth;
+  const std::size_t m = (n + block - 1) / block * block;
+  HaarDecomposition d = HaarForward(ExtendSymmetric(signal, m), depth);
+  if (alpha > 0.0) {
+    for (HaarLevel& level : d.levels) {
+      std::vector<double>& q = level.detail;
+      const double sigma = MedianAbs(q) / kMadToSigma;
+      // lambda_l = alpha sigma_l sqrt(2 log N_l) (paper Section IV-B).
+      const double lambda =
+          alpha * sigma * std::sqrt(2.0 * std::log(static_cast<double>(q.size())));
+      for (double& c : q) c = SoftThreshold(c, lambda);
+    }
+  }
+  std::vector<double> out = HaarInverse(d);
+  out.resize(n);
+  return out;
+}
+
+}  // namespace cdkf

@@ -1,0 +1,41 @@
+// Tracker configuration files: JSON documents that set CdkfParams (cdkf_pipeline.h).
+//
+// One loader validates every key once: an unknown key, a value of the wrong type or out of range
+// is an InvalidArgument naming the source and the key path ("cdkf.json: tracker.max_age: must be
+// >= 1, got 0"). Keys that a file leaves out keep the defaults of the named preset given by its
+// "preset" key, or the struct defaults when there is none. The named presets (the rows of the
+// paper's Table II and the baselines) are the files configs/presets/<name>.json, compiled into
+// the binary, so `--preset NAME` needs no files at run time.
+//
+// Schema (every key optional):
+//   preset: string                         start from this preset
+//   graph_fusion: {enabled, ciou_threshold, edge_scale_m, cross_agent_factor, anchor_weight,
+//                  regularization}
+//   clustering:   {enabled, eps_m, min_points, confidence_boost}
+//   tracker:      {affinity: "giou"|"ciou", threshold, min_hits, max_age, p0_box, p0_velocity,
+//                  q_box, q_velocity, r}
+//   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "cdkf/status.h"
+#include "cdkf/tracker/cdkf_pipeline.h"
+
+namespace cdkf::dataset {
+
+// Names of the compiled-in presets, in Table II order.
+std::vector<std::string> PresetNames();
+
+Result<tracker::CdkfParams> PresetByName(const std::string& name);
+
+// Parses a configuration document; `source` names it in errors.
+Result<tracker::CdkfParams> ParseConfig(const std::string& json_text, const std::string& source);
+Result<tracker::CdkfParams> LoadConfigFile(const std::string& path);
+
+// The complete configuration as a JSON document (for --print-config); ParseConfig of it gives
+// the same parameters back.
+std::string ConfigToJson(const tracker::CdkfParams& params);
+
+}  // namespace cdkf::dataset

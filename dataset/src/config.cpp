@@ -1,0 +1,260 @@
+#include "cdkf/dataset/config.h"
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/text_fields.h"
+
+namespace cdkf::dataset {
+
+// Defined in the build-generated presets_generated.cpp: name -> JSON text of
+// configs/presets/<name>.json.
+extern const std::vector<std::pair<std::string, std::string>>& EmbeddedPresets();
+
+namespace {
+
+using nlohmann::json;
+using tracker::CdkfParams;
+
+// Reads the keys of one JSON object into fields, validating each.
+class Reader {
+ public:
+  Reader(const json& obj, std::string path, std::string source)
+      : obj_(obj), path_(std::move(path)), source_(std::move(source)) {}
+
+  Status Bool(const char* key, bool* out) {
+    return Get(key, [&](const json& v) -> Status {
+      if (!v.is_boolean()) return Bad(key, "must be true or false");
+      *out = v.get<bool>();
+      return Status::Ok();
+    });
+  }
+  Status Number(const char* key, double lo, double hi, double* out) {
+    return Get(key, [&](const json& v) -> Status {
+      if (!v.is_number()) return Bad(key, "must be a number");
+      const double d = v.get<double>();
+      if (!std::isfinite(d) || d < lo || d > hi) {
+        return Bad(key, "must be in [" + Fmt(lo) + ", " + Fmt(hi) + "], got " + v.dump());
+      }
+      *out = d;
+      return Status::Ok();
+    });
+  }
+  Status Int(const char* key, int lo, int hi, int* out) {
+    return Get(key, [&](const json& v) -> Status {
+      if (!v.is_number_integer()) return Bad(key, "must be an integer");
+      const long long d = v.get<long long>();
+      if (d < lo || d > hi) {
+        return Bad(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                            "], got " + v.dump());
+      }
+      *out = static_cast<int>(d);
+      return Status::Ok();
+    });
+  }
+  Status Choice(const char* key, const std::vector<std::string>& choices, std::string* out) {
+    return Get(key, [&](const json& v) -> Status {
+      if (!v.is_string()) return Bad(key, "must be a string");
+      const std::string s = v.get<std::string>();
+      for (const auto& c : choices)
+        if (s == c) {
+          *out = s;
+          return Status::Ok();
+        }
+      std::string list;
+      for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+      return Bad(key, "must be one of " + list + ", got \"" + s + "\"");
+    });
+  }
+  // Fails on keys that no call above asked for.
+  Status NoUnknownKeys() const {
+    for (auto it = obj_.begin(); it != obj_.end(); ++it) {
+      if (!seen_.count(it.key())) {
+        return Status::InvalidArgument(source_ + ": " + Path(it.key()) + ": unknown key");
+      }
+    }
+    return Status::Ok();
+  }
+  Status Bad(const std::string& key, const std::string& why) const {
+    return Status::InvalidArgument(source_ + ": " + Path(key) + ": " + why);
+  }
+
+ private:
+  template <typename F>
+  Status Get(const char* key, F f) {
+    seen_.insert(key);
+    auto it = obj_.find(key);
+    if (it == obj_.end()) return Status::Ok();  // optional: keep the default
+    return f(*it);
+  }
+  std::string Path(const std::string& key) const {
+    return path_.empty() ? key : path_ + "." + key;
+  }
+  static std::string Fmt(double d) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%g", d);
+    return buf;
+  }
+
+  const json& obj_;
+  std::string path_;
+  std::string source_;
+  std::set<std::string> seen_;
+};
+
+Status Section(const json& doc, const char* name, const std::string& source,
+               const std::function<Status(Reader&)>& body, std::set<std::string>* seen) {
+  seen->insert(name);
+  auto it = doc.find(name);
+  if (it == doc.end()) return Status::Ok();
+  if (!it->is_object()) {
+    return Status::InvalidArgument(source + ": " + name + ": must be an object");
+  }
+  Reader r(*it, name, source);
+  CDKF_RETURN_IF_ERROR(body(r));
+  return r.NoUnknownKeys();
+}
+
+Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
+  std::set<std::string> seen{"preset", "description"};
+  CDKF_RETURN_IF_ERROR(Section(doc, "graph_fusion", source, [&](Reader& r) -> Status {
+    CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->graph_fusion));
+    CDKF_RETURN_IF_ERROR(r.Number("ciou_threshold", -2, 1, &p->cross_agent_ciou_threshold));
+    CDKF_RETURN_IF_ERROR(r.Number("edge_scale_m", -1, 1e4, &p->laplacian.edge_scale));
+    CDKF_RETURN_IF_ERROR(r.Number("cross_agent_factor", 0, 1e3, &p->laplacian.cross_agent_factor));
+    CDKF_RETURN_IF_ERROR(r.Number("anchor_weight", 0, 1e6, &p->laplacian.anchor_weight));
+    return r.Number("regularization", 1e-9, 1e3, &p->laplacian.regularization);
+  }, &seen));
+  CDKF_RETURN_IF_ERROR(Section(doc, "clustering", source, [&](Reader& r) -> Status {
+    CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->clustering));
+    CDKF_RETURN_IF_ERROR(r.Number("eps_m", 0, 100, &p->dbscan_eps));
+    CDKF_RETURN_IF_ERROR(r.Int("min_points", 1, 100, &p->dbscan_min_points));
+    return r.Bool("confidence_boost", &p->confidence_boost);
+  }, &seen));
+  CDKF_RETURN_IF_ERROR(Section(doc, "tracker", source, [&](Reader& r) -> Status {
+    std::string affinity = p->tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou";
+    CDKF_RETURN_IF_ERROR(r.Choice("affinity", {"giou", "ciou"}, &affinity));
+    p->tracker.affinity = affinity == "ciou" ? tracker::Affinity::kCiou3d : tracker::Affinity::kGiou3d;
+    CDKF_RETURN_IF_ERROR(r.Number("threshold", -2, 1, &p->tracker.giou_threshold));
+    CDKF_RETURN_IF_ERROR(r.Int("min_hits", 0, 1000, &p->tracker.min_hits));
+    CDKF_RETURN_IF_ERROR(r.Int("max_age", 1, 1000, &p->tracker.max_age));
+    CDKF_RETURN_IF_ERROR(r.Number("p0_box", 1e-9, 1e9, &p->tracker.p0_box));
+    CDKF_RETURN_IF_ERROR(r.Number("p0_velocity", 1e-9, 1e9, &p->tracker.p0_velocity));
+    CDKF_RETURN_IF_ERROR(r.Number("q_box", 1e-12, 1e9, &p->tracker.q_box));
+    CDKF_RETURN_IF_ERROR(r.Number("q_velocity", 1e-12, 1e9, &p->tracker.q_velocity));
+    return r.Number("r", 1e-9, 1e9, &p->tracker.r);
+  }, &seen));
+  CDKF_RETURN_IF_ERROR(Section(doc, "wavelet", source, [&](Reader& r) -> Status {
+    CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->tracker.wavelet.enabled));
+    CDKF_RETURN_IF_ERROR(r.Int("window", 4, 1024, &p->tracker.wavelet.window));
+    CDKF_RETURN_IF_ERROR(r.Int("levels", 1, 10, &p->tracker.wavelet.levels));
+    CDKF_RETURN_IF_ERROR(r.Number("alpha", 0, 100, &p->tracker.wavelet.alpha));
+    CDKF_RETURN_IF_ERROR(r.Bool("feedback", &p->tracker.wavelet.feedback));
+    return r.Bool("detrend", &p->tracker.wavelet.detrend);
+  }, &seen));
+  for (auto it = doc.begin(); it != doc.end(); ++it) {
+    if (!seen.count(it.key())) return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
+  }
+  return Status::Ok();
+}
+
+Result<CdkfParams> Parse(const std::string& text, const std::string& source, int depth) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
+  CdkfParams params;
+  if (auto it = doc.find("preset"); it != doc.end()) {
+    if (!it->is_string()) return Status::InvalidArgument(source + ": preset: must be a string");
+    if (depth > 4) return Status::InvalidArgument(source + ": preset: presets nest too deeply");
+    const std::string name = it->get<std::string>();
+    const std::string* base = nullptr;
+    for (const auto& [n, t] : EmbeddedPresets())
+      if (n == name) base = &t;
+    if (!base) {
+      std::string list;
+      for (const auto& n : PresetNames()) list += (list.empty() ? "" : ", ") + n;
+      return Status::InvalidArgument(source + ": preset: unknown preset \"" + name + "\" (" +
+                                     list + ")");
+    }
+    if (name != source) {
+      Result<CdkfParams> b = Parse(*base, name, depth + 1);
+      if (!b.ok()) return b.status();
+      params = *b;
+    }
+  }
+  CDKF_RETURN_IF_ERROR(Apply(doc, source, &params));
+  return params;
+}
+
+}  // namespace
+
+std::vector<std::string> PresetNames() {
+  std::vector<std::string> names;
+  for (const auto& [n, t] : EmbeddedPresets()) names.push_back(n);
+  return names;
+}
+
+Result<CdkfParams> PresetByName(const std::string& name) {
+  for (const auto& [n, t] : EmbeddedPresets())
+    if (n == name) return Parse(t, n, 0);
+  std::string list;
+  for (const auto& n : PresetNames()) list += (list.empty() ? "" : ", ") + n;
+  return Status::InvalidArgument("unknown preset '" + name + "' (" + list + ")");
+}
+
+Result<CdkfParams> ParseConfig(const std::string& json_text, const std::string& source) {
+  return Parse(json_text, source, 0);
+}
+
+Result<CdkfParams> LoadConfigFile(const std::string& path) {
+  Result<std::vector<std::string>> lines = ReadLines(path);
+  if (!lines.ok()) return lines.status();
+  std::string text;
+  for (const auto& l : *lines) text += l + "\n";
+  return Parse(text, path, 0);
+}
+
+std::string ConfigToJson(const CdkfParams& p) {
+  const json doc = {
+      {"graph_fusion",
+       {{"enabled", p.graph_fusion},
+        {"ciou_threshold", p.cross_agent_ciou_threshold},
+        {"edge_scale_m", p.laplacian.edge_scale},
+        {"cross_agent_factor", p.laplacian.cross_agent_factor},
+        {"anchor_weight", p.laplacian.anchor_weight},
+        {"regularization", p.laplacian.regularization}}},
+      {"clustering",
+       {{"enabled", p.clustering},
+        {"eps_m", p.dbscan_eps},
+        {"min_points", p.dbscan_min_points},
+        {"confidence_boost", p.confidence_boost}}},
+      {"tracker",
+       {{"affinity", p.tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou"},
+        {"threshold", p.tracker.giou_threshold},
+        {"min_hits", p.tracker.min_hits},
+        {"max_age", p.tracker.max_age},
+        {"p0_box", p.tracker.p0_box},
+        {"p0_velocity", p.tracker.p0_velocity},
+        {"q_box", p.tracker.q_box},
+        {"q_velocity", p.tracker.q_velocity},
+        {"r", p.tracker.r}}},
+      {"wavelet",
+       {{"enabled", p.tracker.wavelet.enabled},
+        {"window", p.tracker.wavelet.window},
+        {"levels", p.tracker.wavelet.levels},
+        {"alpha", p.tracker.wavelet.alpha},
+        {"feedback", p.tracker.wavelet.feedback},
+        {"detrend", p.tracker.wavelet.detrend}}}};
+  return doc.dump(2) + "\n";
+}
+
+}  // namespace cdkf::dataset
