@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/tracker/ab3dmot.h"
@@ -127,6 +128,24 @@ void BM_Evaluate(benchmark::State& state) {
       benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Evaluate)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// One preset of the CDKF pipeline over the whole split (ego + 1), beside ab3dmot in the same run.
+void BM_Pipeline(benchmark::State& state) {
+  const Split& s = LoadSplit();
+  static const char* kPresets[] = {"ab3dmot", "tracker-only", "dbscan", "graph-dbscan", "cdkf"};
+  const std::string name = kPresets[state.range(0)];
+  const tracker::CdkfParams params = *dataset::PresetByName(name);
+  state.SetLabel(s.name + ", preset " + name);
+  for (auto _ : state) {
+    int next_id = 1;
+    for (const auto& agents : s.dets)
+      benchmark::DoNotOptimize(tracker::TrackSequence(params, agents, &next_id));
+  }
+  state.counters["frames/s"] = benchmark::Counter(
+      static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Pipeline)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cdkf

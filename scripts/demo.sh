@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The main job, offline for now: builds CDKF-Track, tracks the bundled two-agent sample with the
-# AB3DMOT baseline (agents aggregated, and the ego alone), and evaluates both runs with AB3DMOT's
-# metrics in both protocols. Results land in out/demo/.
+# The main job, offline for now: builds CDKF-Track, tracks the bundled synthetic two-agent sample
+# with the CDKF-Track pipeline, the aggregated AB3DMOT baseline and the ego alone, and evaluates
+# every run with AB3DMOT's metrics in both protocols. Results land in out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/build.sh
@@ -13,7 +13,9 @@ rm -rf "$OUT"
   --seqmap $SAMPLE/seqmap.txt --preset ab3dmot --mode aggregate --out $OUT/aggregated
 "$BIN/cdkf" track --det ego=$SAMPLE/detection/ego --seqmap $SAMPLE/seqmap.txt \
   --preset ab3dmot --mode single --out $OUT/ego
-for run in aggregated ego; do
+"$BIN/cdkf" track --det ego=$SAMPLE/detection/ego --det 1=$SAMPLE/detection/1 \
+  --seqmap $SAMPLE/seqmap.txt --preset cdkf --out $OUT/cdkf
+for run in cdkf aggregated ego; do
   for protocol in ab3dmot 3d; do
     echo
     echo "== $run, protocol $protocol"
