@@ -403,7 +403,8 @@ double MeanError(const OffsetScene& s, const Points& v, int a, int first, int la
   return sum / (last - first);
 }
 
-// What we found, with edge_scale 10 m and anchor_weight 10:
+// What we found, with edge_scale 10 m, anchor_weight 10 and regularization 1e-3 (with the
+// default regularization 1 every node is also held at its own position, which damps all of this):
 // - cross_agent_factor 0: each agent's subgraph is its own connected component, and translating
 //   a component leaves its differential coordinates unchanged, so agent 1's anchors (half-way to
 //   the truth) carry the whole of agent 1 with them: its unmatched boxes lose about half of the
@@ -427,6 +428,7 @@ TEST(GraphLaplacianTest, KnownOffsetRepairedDependsOnCrossAgentFactor) {
       LaplacianParams params;
       params.edge_scale = 10.0;
       params.anchor_weight = 10.0;
+      params.regularization = 1e-3;  // the weakly regularised regime this test characterises
       params.cross_agent_factor = cross;
       const Points out = LaplacianRefine(s.points, s.agent, s.anchors, params);
       unmatched_1.push_back(MeanError(s, out, 1, kMatched, kObjects));

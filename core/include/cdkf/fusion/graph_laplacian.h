@@ -6,9 +6,11 @@
 // unit weights), multiplied by cross_agent_factor when i and j come from different agents.
 // L = D - A. The differential coordinates delta = L v0 encode the local shape. Anchors fix chosen
 // nodes at target positions c_a (for example the fused position of a cross-agent match) with
-// weight anchor_weight; every node also carries a weak anchor to its own position with weight
-// regularization, which makes the system non-singular and leaves the positions unchanged when
-// there are no other anchors. The refined positions solve, for the three axes at once,
+// weight anchor_weight; every node also carries a data row at its own position with weight
+// regularization (the paper's identity extension [L; I]), which makes the system non-singular,
+// leaves the positions unchanged when there are no other anchors, and keeps the squared
+// Laplacian from extrapolating anchor shifts across the frame (with a tiny regularization,
+// boxes far from any anchor moved metres on V2V4Real). The refined positions solve, for the three axes at once,
 //
 //   argmin_v  |L v - delta|^2 + sum_a anchor_weight^2 |v_a - c_a|^2
 //                             + regularization^2 |v - v0|^2
@@ -27,8 +29,8 @@ namespace cdkf {
 struct LaplacianParams {
   double edge_scale = 10.0;          // [m] Gaussian edge-weight scale s; <= 0: unit weights
   double cross_agent_factor = 1.0;   // multiplier of edges between different agents
-  double anchor_weight = 1.0;        // weight of an anchor row
-  double regularization = 1e-3;      // weight of every node's weak anchor to its own position
+  double anchor_weight = 10.0;       // weight of an anchor row
+  double regularization = 1.0;       // weight of every node's data row at its own position
 };
 
 struct LaplacianAnchor {

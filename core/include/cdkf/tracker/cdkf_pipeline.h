@@ -48,7 +48,7 @@ struct CdkfParams {
   LaplacianParams laplacian;
   // Stage 4: DBSCAN redundancy reduction.
   bool clustering = true;
-  double dbscan_eps = 2.0;   // [m] neighbourhood radius on the refined (x, y, z)
+  double dbscan_eps = 1.0;   // [m] neighbourhood radius on the refined (x, y, z)
   int dbscan_min_points = 1;
   bool confidence_boost = true;  // 1 - (1 - cs)^2 for clusters of several detections
   // Stage 5: tracking (affinity, thresholds, filter noise, wavelet refinement).
