@@ -22,6 +22,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_subdirectory(core)
 add_subdirectory(dataset)
 add_subdirectory(client)
+add_subdirectory(training)
 
 if(CDKF_BUILD_TESTS)
   enable_testing()

@@ -13,6 +13,7 @@ add_library(cdkf_core
   src/eval/tracking_eval.cpp
   src/tracker/ab3dmot.cpp
   src/tracker/cdkf_pipeline.cpp
+  src/filter/learned_kf.cpp
 )
 target_include_directories(cdkf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_core PUBLIC Eigen3::Eigen)

@@ -14,7 +14,20 @@ foreach(name IN LISTS CDKF_PRESETS)
   file(READ ${file} text)
   string(APPEND presets_cpp "      {\"${name}\", R\"cdkfjson(${text})cdkfjson\"},\n")
 endforeach()
-string(APPEND presets_cpp "  };\n  return presets;\n}\n}  // namespace cdkf::dataset\n")
+string(APPEND presets_cpp "  };\n  return presets;\n}\n")
+# The shipped learned-filter weights, as bytes.
+set(model ${PROJECT_SOURCE_DIR}/models/learned_kf.bin)
+set(model_hex "")
+set(model_size 0)
+if(EXISTS ${model})
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${model})
+  file(READ ${model} model_hex HEX)
+  file(SIZE ${model} model_size)
+  string(REGEX REPLACE "([0-9a-f][0-9a-f])" "\\\\x\\1" model_hex "${model_hex}")
+endif()
+string(APPEND presets_cpp "const std::string& EmbeddedLearnedKf() {\n")
+string(APPEND presets_cpp "  static const std::string bytes(\"${model_hex}\", ${model_size});\n")
+string(APPEND presets_cpp "  return bytes;\n}\n}  // namespace cdkf::dataset\n")
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp CONTENT "${presets_cpp}")
 
 add_library(cdkf_dataset
@@ -26,6 +39,7 @@ add_library(cdkf_dataset
   src/scene_sim.cpp
   src/scene_writer.cpp
   src/config.cpp
+  src/learned_kf_io.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )
 target_include_directories(cdkf_dataset PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

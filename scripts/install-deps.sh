@@ -12,6 +12,10 @@ packages=(
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
 )
+# libtorch builds the optional trainer (cdkf-train) and its tests; CDKF_NO_TORCH=1 skips it.
+if [ "${CDKF_NO_TORCH:-0}" != 1 ]; then
+  packages+=(libtorch-dev libopenblas0-pthread)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/dataset/text_fields.h"
 
 namespace cdkf::dataset {
@@ -69,6 +70,13 @@ class Reader {
       std::string list;
       for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
       return Bad(key, "must be one of " + list + ", got \"" + s + "\"");
+    });
+  }
+  Status String(const char* key, std::string* out) {
+    return Get(key, [&](const json& v) -> Status {
+      if (!v.is_string() || v.get<std::string>().empty()) return Bad(key, "must be a non-empty string");
+      *out = v.get<std::string>();
+      return Status::Ok();
     });
   }
   // Fails on keys that no call above asked for.
@@ -137,6 +145,23 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     return r.Bool("confidence_boost", &p->confidence_boost);
   }, &seen));
   CDKF_RETURN_IF_ERROR(Section(doc, "tracker", source, [&](Reader& r) -> Status {
+    std::string motion = p->tracker.motion == tracker::MotionModel::kLearned ? "learned" : "cv";
+    CDKF_RETURN_IF_ERROR(r.Choice("motion", {"cv", "learned"}, &motion));
+    std::string weights = p->tracker.learned_source.empty() ? "builtin" : p->tracker.learned_source;
+    CDKF_RETURN_IF_ERROR(r.String("weights", &weights));
+    if (motion == "learned") {
+      if (!p->tracker.learned || weights != p->tracker.learned_source) {
+        Result<filter::LearnedKfWeights> w =
+            weights == "builtin" ? BuiltinLearnedKf() : ReadLearnedKf(weights);
+        if (!w.ok()) return r.Bad("weights", w.status().message());
+        p->tracker.learned = std::make_shared<filter::LearnedKfWeights>(std::move(*w));
+      }
+      p->tracker.motion = tracker::MotionModel::kLearned;
+    } else {
+      p->tracker.motion = tracker::MotionModel::kConstantVelocity;
+      p->tracker.learned.reset();
+    }
+    p->tracker.learned_source = weights;
     std::string affinity = p->tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou";
     CDKF_RETURN_IF_ERROR(r.Choice("affinity", {"giou", "ciou"}, &affinity));
     p->tracker.affinity = affinity == "ciou" ? tracker::Affinity::kCiou3d : tracker::Affinity::kGiou3d;
@@ -238,7 +263,9 @@ std::string ConfigToJson(const CdkfParams& p) {
         {"min_points", p.dbscan_min_points},
         {"confidence_boost", p.confidence_boost}}},
       {"tracker",
-       {{"affinity", p.tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou"},
+       {{"motion", p.tracker.motion == tracker::MotionModel::kLearned ? "learned" : "cv"},
+        {"weights", p.tracker.learned_source.empty() ? "builtin" : p.tracker.learned_source},
+        {"affinity", p.tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou"},
         {"threshold", p.tracker.giou_threshold},
         {"min_hits", p.tracker.min_hits},
         {"max_age", p.tracker.max_age},

@@ -96,6 +96,8 @@ AssociationResult Associate(const std::vector<Box3D>& detections,
 
 Ab3dmotTracker::Ab3dmotTracker(const Ab3dmotParams& params, int first_id)
     : params_(params), next_id_(first_id) {
+  CDKF_CHECK(params_.motion != MotionModel::kLearned ||
+             (params_.learned && params_.learned->ShapesValid()));
   f_.setIdentity();
   f_(kX, kVx) = 1;
   f_(kY, kVy) = 1;
@@ -106,6 +108,17 @@ Ab3dmotTracker::Ab3dmotTracker(const Ab3dmotParams& params, int first_id)
 }
 
 void Ab3dmotTracker::Predict() {
+  if (params_.motion == MotionModel::kLearned) {
+    std::vector<filter::LearnedTrackState*> states;
+    for (Track& t : tracks_) states.push_back(&t.learned);
+    std::vector<filter::State> priors;
+    filter::PredictBatch(*params_.learned, states, &priors);  // one batched forward pass
+    for (size_t i = 0; i < tracks_.size(); ++i) {
+      tracks_[i].x.head<kMeasDim>() = priors[i];
+      tracks_[i].time_since_update += 1;
+    }
+    return;
+  }
   for (Track& t : tracks_) {
     t.x = f_ * t.x;
     t.p = f_ * t.p * f_.transpose() + q_;
@@ -155,6 +168,11 @@ void Ab3dmotTracker::Birth(const Detection& det) {
   t.p.block<3, 3>(kVx, kVx) = Eigen::Matrix3d::Identity() * params_.p0_velocity;
   t.id = next_id_++;
   t.info = det;
+  if (params_.motion == MotionModel::kLearned) {
+    filter::State z;
+    z << det.box.x, det.box.y, det.box.z, det.box.yaw, det.box.l, det.box.w, det.box.h;
+    t.learned = filter::LearnedTrackState::Start(z);
+  }
   tracks_.push_back(t);
 }
 
@@ -220,6 +238,25 @@ std::vector<TrackOutput> Ab3dmotTracker::Output() {
   return out;
 }
 
+void Ab3dmotTracker::UpdateLearned(const AssociationResult& assoc,
+                                   const std::vector<Detection>& detections) {
+  std::vector<filter::LearnedTrackState*> states;
+  for (Track& t : tracks_) states.push_back(&t.learned);
+  std::vector<filter::State> z(tracks_.size());
+  std::vector<const filter::State*> measurement(tracks_.size(), nullptr);  // nullptr: missed
+  for (const auto& [d, ti] : assoc.matches) {
+    const Box3D& b = detections[d].box;
+    z[ti] << b.x, b.y, b.z, b.yaw, b.l, b.w, b.h;
+    measurement[ti] = &z[ti];
+    Track& t = tracks_[ti];
+    t.time_since_update = 0;
+    t.hits += 1;
+    t.info = detections[d];
+  }
+  filter::UpdateBatch(*params_.learned, states, measurement);
+  for (Track& t : tracks_) t.x.head<kMeasDim>() = t.learned.posterior();
+}
+
 std::vector<Ab3dmotTracker::StateMat> Ab3dmotTracker::Covariances() const {
   std::vector<StateMat> out;
   for (const Track& t : tracks_) out.push_back(t.p);
@@ -235,7 +272,11 @@ std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& dete
   for (const Track& t : tracks_) trk_boxes.push_back(StateToBox(t.x));
   const AssociationResult assoc =
       Associate(det_boxes, trk_boxes, params_.affinity, params_.giou_threshold);
-  for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
+  if (params_.motion == MotionModel::kLearned) {
+    UpdateLearned(assoc, detections);
+  } else {
+    for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
+  }
   for (int d : assoc.unmatched_detections) Birth(detections[d]);
   return Output();
 }

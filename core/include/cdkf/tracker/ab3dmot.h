@@ -23,6 +23,10 @@
 
 #include <Eigen/Core>
 
+#include <memory>
+#include <string>
+
+#include "cdkf/filter/learned_kf.h"
 #include "cdkf/geometry/box.h"
 
 namespace cdkf::tracker {
@@ -65,7 +69,16 @@ struct WaveletParams {
   bool detrend = true;
 };
 
+// The motion model of the tracks.
+enum class MotionModel {
+  kConstantVelocity,  // AB3DMOT's 10-D constant-velocity Kalman filter
+  kLearned,           // the data-driven filter of core/filter/learned_kf.h (paper Eqs. 1-3)
+};
+
 struct Ab3dmotParams {
+  MotionModel motion = MotionModel::kConstantVelocity;
+  std::shared_ptr<const filter::LearnedKfWeights> learned;  // REQUIRED for kLearned
+  std::string learned_source;    // where the weights came from ("builtin" or a path), for reports
   Affinity affinity = Affinity::kGiou3d;
   double giou_threshold = -0.2;  // minimum affinity of a kept match (GIoU or CIoU)
   int min_hits = 3;              // hits before a track is output (except in the first frames)
@@ -80,6 +93,8 @@ struct Ab3dmotParams {
 
 // The parameters of the named preset "ab3dmot" (DMSTrack's configs/v2v4real.yml).
 Ab3dmotParams Ab3dmotPreset();
+
+struct AssociationResult;
 
 class Ab3dmotTracker {
  public:
@@ -110,10 +125,12 @@ class Ab3dmotTracker {
     int time_since_update = 0;
     Detection info;
     std::vector<Eigen::Vector3d> history;  // last wavelet.window filtered positions, oldest first
+    filter::LearnedTrackState learned;     // state of the learned filter (MotionModel::kLearned)
   };
 
   void Predict();
   void Update(Track& track, const Detection& det);
+  void UpdateLearned(const AssociationResult& assoc, const std::vector<Detection>& dets);
   // Appends the track's filtered position to its history and returns the position to output.
   Eigen::Vector3d RefinedPosition(Track& track);
   void Birth(const Detection& det);

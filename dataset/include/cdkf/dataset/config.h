@@ -12,7 +12,7 @@
 //   graph_fusion: {enabled, ciou_threshold, edge_scale_m, cross_agent_factor, anchor_weight,
 //                  regularization}
 //   clustering:   {enabled, eps_m, min_points, confidence_boost}
-//   tracker:      {affinity: "giou"|"ciou", threshold, min_hits, max_age, p0_box, p0_velocity,
+//   tracker:      {motion: "cv"|"learned", weights: "builtin"|PATH, affinity: "giou"|"ciou", threshold, min_hits, max_age, p0_box, p0_velocity,
 //                  q_box, q_velocity, r}
 //   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
 #pragma once

@@ -1,0 +1,181 @@
+#include "cdkf/filter/learned_kf.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "cdkf/check.h"
+#include "cdkf/geometry/box.h"
+
+namespace cdkf::filter {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+float Sigmoid(float x) { return 1.0f / (1.0f + std::exp(-x)); }
+
+}  // namespace
+
+State WrapDiff(State d) {
+  d[kYaw] = WrapAngleAb3dmot(std::remainder(d[kYaw], 2 * kPi));
+  return d;
+}
+
+LearnedKfWeights LearnedKfWeights::Zero() {
+  LearnedKfWeights w;
+  w.w1 = Eigen::MatrixXf::Zero(kResidualHidden, kResidualIn);
+  w.b1 = Eigen::VectorXf::Zero(kResidualHidden);
+  w.w2 = Eigen::MatrixXf::Zero(kResidualHidden, kResidualHidden);
+  w.b2 = Eigen::VectorXf::Zero(kResidualHidden);
+  w.w3 = Eigen::MatrixXf::Zero(kStateDim, kResidualHidden);
+  w.b3 = Eigen::VectorXf::Zero(kStateDim);
+  w.w_ih = Eigen::MatrixXf::Zero(3 * kGruHidden, kGainIn);
+  w.w_hh = Eigen::MatrixXf::Zero(3 * kGruHidden, kGruHidden);
+  w.b_ih = Eigen::VectorXf::Zero(3 * kGruHidden);
+  w.b_hh = Eigen::VectorXf::Zero(3 * kGruHidden);
+  w.w_out = Eigen::MatrixXf::Zero(kStateDim, kGruHidden);
+  w.b_out = Eigen::VectorXf::Zero(kStateDim);
+  return w;
+}
+
+bool LearnedKfWeights::ShapesValid() const {
+  auto is = [](const Eigen::MatrixXf& m, int r, int c) { return m.rows() == r && m.cols() == c; };
+  auto vec = [](const Eigen::VectorXf& v, int n) { return v.size() == n; };
+  return is(w1, kResidualHidden, kResidualIn) && vec(b1, kResidualHidden) &&
+         is(w2, kResidualHidden, kResidualHidden) && vec(b2, kResidualHidden) &&
+         is(w3, kStateDim, kResidualHidden) && vec(b3, kStateDim) &&
+         is(w_ih, 3 * kGruHidden, kGainIn) && is(w_hh, 3 * kGruHidden, kGruHidden) &&
+         vec(b_ih, 3 * kGruHidden) && vec(b_hh, 3 * kGruHidden) &&
+         is(w_out, kStateDim, kGruHidden) && vec(b_out, kStateDim);
+}
+
+LearnedTrackState LearnedTrackState::Start(const State& z) {
+  LearnedTrackState t;
+  t.posteriors.push_back(z);
+  t.last_prior = z;
+  t.updates = 1;
+  t.beta = 1.0 / kBetaRampFrames;
+  return t;
+}
+
+Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t) {
+  Eigen::Matrix<float, kResidualIn, 1> f = Eigen::Matrix<float, kResidualIn, 1>::Zero();
+  const auto& p = t.posteriors;
+  const int n = static_cast<int>(p.size());
+  // Consecutive differences, newest first; missing history gives zeros.
+  for (int k = 0; k < 3; ++k) {
+    const int a = n - 1 - k, b = n - 2 - k;
+    if (b < 0) break;
+    const State d = WrapDiff(p[a] - p[b]);
+    for (int i = 0; i < kStateDim; ++i) f[k * kStateDim + i] = static_cast<float>(d[i] / kFeatureScale[i]);
+  }
+  const State c = WrapDiff(t.posterior() - t.last_prior);
+  for (int i = 0; i < kStateDim; ++i) f[3 * kStateDim + i] = static_cast<float>(c[i] / kFeatureScale[i]);
+  f[4 * kStateDim] = static_cast<float>(std::min(n, kHistory)) / kHistory;
+  return f;
+}
+
+Eigen::Matrix<float, kGainIn, 1> GainFeatures(const LearnedTrackState& t, const State& innovation) {
+  Eigen::Matrix<float, kGainIn, 1> f;
+  const auto& p = t.posteriors;
+  const State change = p.size() >= 2 ? WrapDiff(p[p.size() - 1] - p[p.size() - 2]) : State::Zero();
+  for (int i = 0; i < kStateDim; ++i) {
+    f[i] = static_cast<float>(innovation[i] / kFeatureScale[i]);
+    f[kStateDim + i] = static_cast<float>(t.last_innovation[i] / kFeatureScale[i]);
+    f[2 * kStateDim + i] = static_cast<float>(change[i] / kFeatureScale[i]);
+  }
+  return f;
+}
+
+Eigen::MatrixXf ResidualForward(const LearnedKfWeights& w, const Eigen::MatrixXf& x) {
+  Eigen::MatrixXf h1 = ((w.w1 * x).colwise() + w.b1).array().tanh().matrix();
+  Eigen::MatrixXf h2 = ((w.w2 * h1).colwise() + w.b2).array().tanh().matrix();
+  return (w.w3 * h2).colwise() + w.b3;
+}
+
+Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& x,
+                            Eigen::MatrixXf* hidden) {
+  const int n = static_cast<int>(x.cols());
+  const int H = kGruHidden;
+  const Eigen::MatrixXf gi = (w.w_ih * x).colwise() + w.b_ih;
+  const Eigen::MatrixXf gh = (w.w_hh * *hidden).colwise() + w.b_hh;
+  Eigen::MatrixXf gains(kStateDim, n);
+  for (int c = 0; c < n; ++c) {
+    for (int k = 0; k < H; ++k) {
+      const float r = Sigmoid(gi(k, c) + gh(k, c));
+      const float z = Sigmoid(gi(H + k, c) + gh(H + k, c));
+      const float nn = std::tanh(gi(2 * H + k, c) + r * gh(2 * H + k, c));
+      (*hidden)(k, c) = (1 - z) * nn + z * (*hidden)(k, c);
+    }
+  }
+  const Eigen::MatrixXf logits = (w.w_out * *hidden).colwise() + w.b_out;
+  for (int c = 0; c < n; ++c)
+    for (int i = 0; i < kStateDim; ++i) gains(i, c) = Sigmoid(logits(i, c));
+  return gains;
+}
+
+void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                  std::vector<State>* priors) {
+  const int n = static_cast<int>(tracks.size());
+  priors->resize(n);
+  if (n == 0) return;
+  Eigen::MatrixXf x(kResidualIn, n);
+  for (int c = 0; c < n; ++c) x.col(c) = ResidualFeatures(*tracks[c]);
+  const Eigen::MatrixXf dx = ResidualForward(w, x);
+  for (int c = 0; c < n; ++c) {
+    LearnedTrackState& t = *tracks[c];
+    State prior = t.posterior();
+    for (int i = 0; i < kStateDim; ++i) prior[i] += t.beta * dx(i, c) * kFeatureScale[i];  // Eq. (2)
+    prior[kYaw] = WrapAngleAb3dmot(std::remainder(prior[kYaw], 2 * kPi));
+    t.last_prior = prior;
+    (*priors)[c] = prior;
+  }
+}
+
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements) {
+  CDKF_CHECK(tracks.size() == measurements.size());
+  std::vector<int> measured;
+  for (size_t c = 0; c < tracks.size(); ++c) {
+    LearnedTrackState& t = *tracks[c];
+    if (measurements[c] == nullptr) {  // missed: the posterior is the prior
+      t.posteriors.push_back(t.last_prior);
+      t.misses += 1;
+      t.beta = std::max(0.1, t.beta * 0.5);
+    } else {
+      measured.push_back(static_cast<int>(c));
+    }
+    if (static_cast<int>(t.posteriors.size()) > kHistory) t.posteriors.erase(t.posteriors.begin());
+  }
+  const int n = static_cast<int>(measured.size());
+  if (n == 0) return;
+  Eigen::MatrixXf x(kGainIn, n), hidden(kGruHidden, n);
+  std::vector<State> innovation(n);
+  for (int j = 0; j < n; ++j) {
+    LearnedTrackState& t = *tracks[measured[j]];
+    State z = *measurements[measured[j]];
+    // Orientation correction: a heading more than 90 degrees off the prior is flipped by pi.
+    double dyaw = std::remainder(z[kYaw] - t.last_prior[kYaw], 2 * kPi);
+    if (std::abs(dyaw) > kPi / 2) z[kYaw] += kPi;
+    innovation[j] = WrapDiff(z - t.last_prior);
+    x.col(j) = GainFeatures(t, innovation[j]);
+    hidden.col(j) = t.gru;
+  }
+  const Eigen::MatrixXf g = GainForward(w, x, &hidden);
+  for (int j = 0; j < n; ++j) {
+    LearnedTrackState& t = *tracks[measured[j]];
+    State post = t.last_prior;
+    for (int i = 0; i < kStateDim; ++i) post[i] += g(i, j) * innovation[j][i];  // Eq. (3)
+    post[kYaw] = WrapAngleAb3dmot(std::remainder(post[kYaw], 2 * kPi));
+    t.posteriors.push_back(post);
+    if (static_cast<int>(t.posteriors.size()) > kHistory) t.posteriors.erase(t.posteriors.begin());
+    t.gru = hidden.col(j);
+    t.last_innovation = innovation[j];
+    t.updates += 1;
+    t.misses = 0;
+    t.beta = std::min(1.0, static_cast<double>(t.updates) / kBetaRampFrames);
+  }
+}
+
+}  // namespace cdkf::filter

@@ -1,0 +1,212 @@
+#include "cdkf/dataset/learned_kf_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/dataset/rng.h"
+#include "cdkf/geometry/iou.h"
+
+namespace cdkf::dataset {
+
+extern const std::string& EmbeddedLearnedKf();  // presets_generated.cpp
+
+namespace {
+
+constexpr char kMagic[8] = {'C', 'D', 'K', 'F', 'L', 'K', 'F', '1'};
+
+void PutU32(std::string* out, uint32_t v) {
+  for (int i = 0; i < 4; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+
+}  // namespace
+
+filter::State BoxToState(const Box3D& b) {
+  filter::State s;
+  s << b.x, b.y, b.z, b.yaw, b.l, b.w, b.h;
+  return s;
+}
+
+Status WriteLearnedKf(const std::string& path, const filter::LearnedKfWeights& w) {
+  if (!w.ShapesValid()) return Status::InvalidArgument(path + ": weights have unexpected shapes");
+  std::string out(kMagic, 8);
+  PutU32(&out, 12);
+  auto put_matrix = [&](const Eigen::MatrixXf& m) {
+    PutU32(&out, static_cast<uint32_t>(m.rows()));
+    PutU32(&out, static_cast<uint32_t>(m.cols()));
+    for (int r = 0; r < m.rows(); ++r)
+      for (int c = 0; c < m.cols(); ++c) {
+        const float v = m(r, c);
+        char b[4];
+        std::memcpy(b, &v, 4);
+        out.append(b, 4);
+      }
+  };
+  // Order: w1 b1 w2 b2 w3 b3 w_ih w_hh b_ih b_hh w_out b_out.
+  put_matrix(w.w1);
+  put_matrix(w.b1);
+  put_matrix(w.w2);
+  put_matrix(w.b2);
+  put_matrix(w.w3);
+  put_matrix(w.b3);
+  put_matrix(w.w_ih);
+  put_matrix(w.w_hh);
+  put_matrix(w.b_ih);
+  put_matrix(w.b_hh);
+  put_matrix(w.w_out);
+  put_matrix(w.b_out);
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  if (!f) return Status::IoError(path + ": cannot open for writing");
+  f.write(out.data(), static_cast<std::streamsize>(out.size()));
+  if (!f) return Status::IoError(path + ": write failed");
+  return Status::Ok();
+}
+
+Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const std::string& source) {
+  size_t pos = 0;
+  auto need = [&](size_t n) { return pos + n <= bytes.size(); };
+  auto u32 = [&](uint32_t* v) {
+    if (!need(4)) return false;
+    *v = 0;
+    for (int i = 0; i < 4; ++i) *v |= static_cast<uint32_t>(static_cast<unsigned char>(bytes[pos + i])) << (8 * i);
+    pos += 4;
+    return true;
+  };
+  if (!need(8) || std::memcmp(bytes.data(), kMagic, 8) != 0) {
+    return Status::Corruption(source + ": not a CDKF learned-filter file (bad magic)");
+  }
+  pos = 8;
+  uint32_t count = 0;
+  if (!u32(&count) || count != 12) {
+    return Status::Corruption(source + ": expected 12 tensors, got " + std::to_string(count));
+  }
+  filter::LearnedKfWeights w = filter::LearnedKfWeights::Zero();
+  Eigen::MatrixXf* targets[12] = {nullptr};
+  Eigen::VectorXf* vtargets[12] = {nullptr};
+  targets[0] = &w.w1; vtargets[1] = &w.b1; targets[2] = &w.w2; vtargets[3] = &w.b2;
+  targets[4] = &w.w3; vtargets[5] = &w.b3; targets[6] = &w.w_ih; targets[7] = &w.w_hh;
+  vtargets[8] = &w.b_ih; vtargets[9] = &w.b_hh; targets[10] = &w.w_out; vtargets[11] = &w.b_out;
+  static const char* kNames[12] = {"w1", "b1", "w2", "b2", "w3", "b3",
+                                   "w_ih", "w_hh", "b_ih", "b_hh", "w_out", "b_out"};
+  for (int k = 0; k < 12; ++k) {
+    uint32_t rows = 0, cols = 0;
+    if (!u32(&rows) || !u32(&cols)) return Status::Corruption(source + ": truncated at tensor " + kNames[k]);
+    const long er = targets[k] ? targets[k]->rows() : vtargets[k]->size();
+    const long ec = targets[k] ? targets[k]->cols() : 1;
+    if (rows != er || cols != ec) {
+      return Status::Corruption(source + ": tensor " + kNames[k] + " is " + std::to_string(rows) + "x" +
+                                std::to_string(cols) + ", expected " + std::to_string(er) + "x" +
+                                std::to_string(ec));
+    }
+    if (!need(4ull * rows * cols)) return Status::Corruption(source + ": truncated in tensor " + kNames[k]);
+    for (uint32_t r = 0; r < rows; ++r)
+      for (uint32_t c = 0; c < cols; ++c) {
+        float v;
+        std::memcpy(&v, bytes.data() + pos, 4);
+        pos += 4;
+        if (!std::isfinite(v)) return Status::Corruption(source + ": non-finite value in " + kNames[k]);
+        if (targets[k]) (*targets[k])(r, c) = v; else (*vtargets[k])(r) = v;
+      }
+  }
+  if (pos != bytes.size()) return Status::Corruption(source + ": trailing bytes after the tensors");
+  return w;
+}
+
+Result<filter::LearnedKfWeights> ReadLearnedKf(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return Status::NotFound(path + ": cannot open weights file");
+  const std::string bytes((std::istreambuf_iterator<char>(f)), {});
+  return ParseLearnedKf(bytes, path);
+}
+
+Result<filter::LearnedKfWeights> BuiltinLearnedKf() {
+  return ParseLearnedKf(EmbeddedLearnedKf(), "builtin model (models/learned_kf.bin)");
+}
+
+Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& dir,
+                                                             const std::vector<std::string>& sequences,
+                                                             uint64_t seed, double miss_rate,
+                                                             TrainingDataStats* stats) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> agents;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(dir) / "detection", ec))
+    if (e.is_directory()) agents.push_back(e.path().filename().string());
+  std::sort(agents.begin(), agents.end());
+  struct Pending {
+    TrajectorySample sample;
+    std::vector<int> need_residual;  // frames with no matched detection
+  };
+  std::vector<Pending> pending;
+  std::vector<filter::State> pool;  // empirical residuals (detection - truth)
+  TrainingDataStats local;
+  for (const std::string& name : sequences) {
+    auto labels = ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels);
+    if (!labels.ok()) return labels.status();
+    std::map<int, std::vector<Box3D>> dets;  // frame -> boxes of all agents
+    for (const std::string& a : agents) {
+      auto rows = ReadDetections(dir + "/detection/" + a + "/" + name + ".txt");
+      if (!rows.ok()) return rows.status();
+      for (const auto& r : *rows) dets[r.frame].push_back(r.detection.box);
+    }
+    std::map<int, std::vector<std::pair<int, Box3D>>> by_id;  // id -> (frame, box)
+    for (const auto& o : *labels)
+      if (o.type != "dontcare") by_id[o.track_id].push_back({o.frame, o.box});
+    for (auto& [id, rows] : by_id) {
+      std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      Pending cur;
+      int last_frame = -2;
+      auto flush = [&]() {
+        if (cur.sample.truth.size() >= 2) pending.push_back(std::move(cur));
+        cur = Pending();
+      };
+      for (const auto& [frame, box] : rows) {
+        if (frame != last_frame + 1) flush();
+        last_frame = frame;
+        cur.sample.sequence = name;
+        cur.sample.track_id = id;
+        const filter::State truth = BoxToState(box);
+        double best = 0.1;
+        const Box3D* match = nullptr;
+        for (const Box3D& d : dets[frame]) {
+          const double iou = Iou3d(d, box);
+          if (iou >= best) {
+            best = iou;
+            match = &d;
+          }
+        }
+        cur.sample.truth.push_back(truth);
+        if (match) {
+          const filter::State r = filter::WrapDiff(BoxToState(*match) - truth);
+          pool.push_back(r);
+          cur.sample.measurement.push_back(truth + r);
+          ++local.matched;
+        } else {
+          cur.need_residual.push_back(static_cast<int>(cur.sample.truth.size()) - 1);
+          cur.sample.measurement.push_back(truth);
+        }
+        cur.sample.measured.push_back(1);
+        ++local.boxes;
+      }
+      flush();
+    }
+  }
+  if (pool.empty()) return Status::InvalidArgument(dir + ": no detection matched any ground truth");
+  Rng rng(seed);
+  std::vector<TrajectorySample> out;
+  for (Pending& p : pending) {
+    for (int f : p.need_residual) p.sample.measurement[f] += pool[rng.UniformInt(pool.size())];
+    for (size_t f = 1; f < p.sample.measured.size(); ++f)
+      if (rng.Bernoulli(miss_rate)) p.sample.measured[f] = 0;
+    out.push_back(std::move(p.sample));
+  }
+  if (stats) *stats = local;
+  return out;
+}
+
+}  // namespace cdkf::dataset

@@ -1,0 +1,200 @@
+// cdkf-train: trains the learned Kalman filter on V2V4Real ground-truth trajectories with real
+// detection residuals as measurement noise, and writes the weights file the tracker loads.
+//
+//   cdkf-train --data ../shared/data/v2v4real/train --out models/learned_kf.bin --seed 1
+#include <torch/torch.h>
+
+#include <Eigen/Cholesky>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/dataset/learned_kf_io.h"
+#include "cdkf/dataset/rng.h"
+#include "cdkf/tracker/ab3dmot.h"
+#include "learned_kf_torch.h"
+
+using namespace cdkf;
+
+namespace {
+
+// One-step prediction errors (prior vs truth) over trajectories: mean |dx|, |dz|, BEV distance
+// and |dyaw| modulo pi, for the learned filter (Eigen inference) and AB3DMOT's constant-velocity
+// Kalman filter on the same measurements.
+struct OneStep {
+  double x = 0, z = 0, bev = 0, yaw = 0;
+  int64_t n = 0;
+  void Add(const filter::State& prior, const filter::State& truth) {
+    const double dx = prior[0] - truth[0], dz = prior[2] - truth[2];
+    double dyaw = std::remainder(prior[3] - truth[3], M_PI);
+    x += std::abs(dx);
+    z += std::abs(dz);
+    bev += std::hypot(dx, dz);
+    yaw += std::abs(dyaw);
+    ++n;
+  }
+  void Print(const char* name) const {
+    std::printf("| %s | %.3f | %.3f | %.3f | %.4f |\n", name, x / n, z / n, bev / n, yaw / n);
+  }
+};
+
+void CompareOneStep(const filter::LearnedKfWeights& w,
+                    const std::vector<dataset::TrajectorySample>& samples) {
+  OneStep learned, cv;
+  const tracker::Ab3dmotParams kf = tracker::Ab3dmotPreset();
+  using Mat = Eigen::Matrix<double, 10, 10>;
+  Mat f = Mat::Identity();
+  f(0, 7) = f(1, 8) = f(2, 9) = 1;
+  Mat q = Mat::Identity() * kf.q_box;
+  q.block<3, 3>(7, 7) = Eigen::Matrix3d::Identity() * kf.q_velocity;
+  Eigen::Matrix<double, 7, 10> h = Eigen::Matrix<double, 7, 10>::Zero();
+  h.leftCols<7>().setIdentity();
+  for (const auto& s : samples) {
+    // Learned filter, one track.
+    filter::LearnedTrackState t = filter::LearnedTrackState::Start(s.measurement[0]);
+    // CV Kalman filter with AB3DMOT's P0, Q, R = I and orientation correction.
+    Eigen::Matrix<double, 10, 1> x = Eigen::Matrix<double, 10, 1>::Zero();
+    x.head<7>() = s.measurement[0];
+    Mat p = Mat::Identity() * kf.p0_box;
+    p.block<3, 3>(7, 7) = Eigen::Matrix3d::Identity() * kf.p0_velocity;
+    for (size_t k = 1; k < s.truth.size(); ++k) {
+      std::vector<filter::LearnedTrackState*> ts = {&t};
+      std::vector<filter::State> priors;
+      filter::PredictBatch(w, ts, &priors);
+      learned.Add(priors[0], s.truth[k]);
+      x = f * x;
+      p = f * p * f.transpose() + q;
+      cv.Add(x.head<7>(), s.truth[k]);
+      const filter::State* z = s.measured[k] ? &s.measurement[k] : nullptr;
+      filter::UpdateBatch(w, ts, {z});
+      if (z) {
+        filter::State zz = *z;
+        if (std::abs(std::remainder(zz[3] - x[3], 2 * M_PI)) > M_PI / 2) zz[3] += M_PI;
+        filter::State y = zz - h * x;
+        y[3] = std::remainder(y[3], 2 * M_PI);
+        const Eigen::Matrix<double, 7, 7> sm = h * p * h.transpose() + Eigen::Matrix<double, 7, 7>::Identity() * kf.r;
+        const Eigen::Matrix<double, 10, 7> kg = sm.ldlt().solve(h * p).transpose();
+        x += kg * y;
+        const Mat ikh = Mat::Identity() - kg * h;
+        p = ikh * p * ikh.transpose() + kg * kf.r * kg.transpose();
+      }
+    }
+  }
+  std::printf("one-step prediction error on the validation trajectories (%lld steps):\n",
+              static_cast<long long>(cv.n));
+  std::printf("| filter | x [m] | z [m] | BEV [m] | yaw mod pi [rad] |\n|---|---|---|---|---|\n");
+  cv.Print("constant-velocity KF (AB3DMOT)");
+  learned.Print("learned (this model)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cdkf-train: train the CDKF-Track learned Kalman filter (libtorch)"};
+  std::string data, out;
+  uint64_t seed = 1;
+  int epochs = 40, window = 20, threads = 2, batch = 128;
+  std::string first_val = "0026";
+  double miss_rate = 0.05;
+  app.add_option("--data", data, "Training split in the V2V4Real layout")->required()->check(CLI::ExistingDirectory);
+  app.add_option("--out", out, "Weights file to write")->required();
+  app.add_option("--seed", seed, "Random seed");
+  app.add_option("--epochs", epochs, "Epochs")->check(CLI::Range(1, 1000));
+  app.add_option("--window", window, "Frames per training window")->check(CLI::Range(5, 200));
+  app.add_option("--batch", batch, "Batch size")->check(CLI::Range(1, 4096));
+  app.add_option("--threads", threads, "Torch threads")->check(CLI::Range(1, 16));
+  app.add_option("--first-val", first_val, "Sequences from this name on are held out for validation");
+  app.add_option("--miss-rate", miss_rate, "Share of frames dropped to train missed detections")
+      ->check(CLI::Range(0.0, 0.9));
+  std::string evaluate;
+  app.add_option("--evaluate", evaluate,
+                 "Only compare this weights file with the constant-velocity filter on the "
+                 "validation sequences (no training)");
+  CLI11_PARSE(app, argc, argv);
+
+  torch::manual_seed(seed);
+  torch::set_num_threads(threads);
+  auto seqmap = dataset::ReadSeqmap(data + "/seqmap.txt");
+  if (!seqmap.ok()) {
+    std::cerr << "cdkf-train: " << seqmap.status().message() << "\n";
+    return 2;
+  }
+  std::vector<std::string> train_seqs, val_seqs;
+  for (const auto& e : *seqmap) (e.name < first_val ? train_seqs : val_seqs).push_back(e.name);
+  dataset::TrainingDataStats st_train, st_val;
+  auto train = dataset::BuildTrajectorySamples(data, train_seqs, seed, miss_rate, &st_train);
+  auto val = dataset::BuildTrajectorySamples(data, val_seqs, seed + 1, miss_rate, &st_val);
+  if (!train.ok() || !val.ok()) {
+    std::cerr << "cdkf-train: " << (train.ok() ? val.status() : train.status()).message() << "\n";
+    return 2;
+  }
+  if (!evaluate.empty()) {
+    auto w = dataset::ReadLearnedKf(evaluate);
+    if (!w.ok()) {
+      std::cerr << "cdkf-train: " << w.status().message() << "\n";
+      return 2;
+    }
+    CompareOneStep(*w, *val);
+    return 0;
+  }
+  const training::WindowBatch all = training::MakeWindows(*train, window);
+  const training::WindowBatch val_b = training::MakeWindows(*val, window);
+  std::printf("train: %zu sequences, %zu trajectories, %lld boxes (%lld with a real detection), %lld windows\n",
+              train_seqs.size(), train->size(), static_cast<long long>(st_train.boxes),
+              static_cast<long long>(st_train.matched), static_cast<long long>(all.truth.size(0)));
+  std::printf("val:   %zu sequences, %zu trajectories, %lld windows\n", val_seqs.size(), val->size(),
+              static_cast<long long>(val_b.truth.size(0)));
+
+  training::LearnedKfNet net;
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3).weight_decay(1e-5));
+  dataset::Rng rng(seed);
+  const int64_t n = all.truth.size(0);
+  double best_val = 1e18;
+  filter::LearnedKfWeights best;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int epoch = 1; epoch <= epochs; ++epoch) {
+    std::vector<int64_t> order(n);
+    for (int64_t i = 0; i < n; ++i) order[i] = i;
+    for (int64_t i = n - 1; i > 0; --i) std::swap(order[i], order[rng.UniformInt(static_cast<uint64_t>(i + 1))]);
+    const torch::Tensor perm = torch::tensor(order);
+    double train_loss = 0;
+    int batches = 0;
+    net->train();
+    for (int64_t s = 0; s < n; s += batch) {
+      const torch::Tensor idx = perm.slice(0, s, std::min(n, s + batch));
+      training::WindowBatch b{all.truth.index_select(0, idx), all.measurement.index_select(0, idx),
+                              all.measured.index_select(0, idx)};
+      opt.zero_grad();
+      torch::Tensor loss = training::UnrolledLoss(net, b);
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(net->parameters(), 5.0);
+      opt.step();
+      train_loss += loss.item<double>();
+      ++batches;
+    }
+    torch::NoGradGuard ng;
+    net->eval();
+    torch::Tensor mae;
+    const double val_loss = training::UnrolledLoss(net, val_b, &mae).item<double>();
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("epoch %3d/%d  train loss %.4f  val loss %.4f  val one-step |err| x %.3f y %.3f z %.3f yaw %.4f  (%.0f s)\n",
+                epoch, epochs, train_loss / batches, val_loss, mae[0].item<double>(), mae[1].item<double>(),
+                mae[2].item<double>(), mae[3].item<double>(), secs);
+    std::fflush(stdout);
+    if (val_loss < best_val) {
+      best_val = val_loss;
+      best = training::ToWeights(net);
+    }
+  }
+  if (Status s = dataset::WriteLearnedKf(out, best); !s.ok()) {
+    std::cerr << "cdkf-train: " << s.message() << "\n";
+    return 2;
+  }
+  std::printf("best val loss %.4f -> %s\n", best_val, out.c_str());
+  CompareOneStep(best, *val);
+  return 0;
+}
