@@ -139,6 +139,19 @@ int main(int argc, char** argv) {
       return 2;
     }
     CompareOneStep(*w, *val);
+    // The same on the training windows' cut of the validation set (what the loss sees).
+    std::vector<dataset::TrajectorySample> windows;
+    for (const auto& v : *val)
+      for (size_t start = 0; start + window <= v.truth.size(); start += std::max(1, window / 2)) {
+        dataset::TrajectorySample c;
+        c.truth.assign(v.truth.begin() + start, v.truth.begin() + start + window);
+        c.measurement.assign(v.measurement.begin() + start, v.measurement.begin() + start + window);
+        c.measured.assign(v.measured.begin() + start, v.measured.begin() + start + window);
+        c.measured[0] = 1;
+        windows.push_back(c);
+      }
+    std::printf("on validation windows of %d frames:\n", window);
+    CompareOneStep(*w, windows);
     return 0;
   }
   const training::WindowBatch all = training::MakeWindows(*train, window);

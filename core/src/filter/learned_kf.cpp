@@ -22,6 +22,12 @@ State WrapDiff(State d) {
   return d;
 }
 
+State MeanVelocity(const LearnedTrackState& t) {
+  const auto& p = t.posteriors;
+  if (p.size() < 2) return State::Zero();
+  return WrapDiff(p.back() - p.front()) / static_cast<double>(p.size() - 1);
+}
+
 LearnedKfWeights LearnedKfWeights::Zero() {
   LearnedKfWeights w;
   w.w1 = Eigen::MatrixXf::Zero(kResidualHidden, kResidualIn);
@@ -70,9 +76,13 @@ Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t
     const State d = WrapDiff(p[a] - p[b]);
     for (int i = 0; i < kStateDim; ++i) f[k * kStateDim + i] = static_cast<float>(d[i] / kFeatureScale[i]);
   }
+  const State v = MeanVelocity(t);
   const State c = WrapDiff(t.posterior() - t.last_prior);
-  for (int i = 0; i < kStateDim; ++i) f[3 * kStateDim + i] = static_cast<float>(c[i] / kFeatureScale[i]);
-  f[4 * kStateDim] = static_cast<float>(std::min(n, kHistory)) / kHistory;
+  for (int i = 0; i < kStateDim; ++i) {
+    f[3 * kStateDim + i] = static_cast<float>(v[i] / kFeatureScale[i]);
+    f[4 * kStateDim + i] = static_cast<float>(c[i] / kFeatureScale[i]);
+  }
+  f[5 * kStateDim] = static_cast<float>(std::min(n, kHistory)) / kHistory;
   return f;
 }
 
@@ -126,7 +136,10 @@ void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tr
   for (int c = 0; c < n; ++c) {
     LearnedTrackState& t = *tracks[c];
     State prior = t.posterior();
-    for (int i = 0; i < kStateDim; ++i) prior[i] += t.beta * dx(i, c) * kFeatureScale[i];  // Eq. (2)
+    const State v = MeanVelocity(t);
+    for (int i = 0; i < kStateDim; ++i) {
+      prior[i] += t.beta * (v[i] + dx(i, c) * kFeatureScale[i]);  // Eq. (2)
+    }
     prior[kYaw] = WrapAngleAb3dmot(std::remainder(prior[kYaw], 2 * kPi));
     t.last_prior = prior;
     (*priors)[c] = prior;

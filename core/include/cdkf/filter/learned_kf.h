@@ -6,9 +6,11 @@
 //   Eq. (2)  x_prior = x_post(t-1) + beta * dx
 //   Eq. (3)  x_post  = x_prior + G (z - x_prior)           G = diag(g), g in (0, 1)^7 from a GRU
 //
-// f_theta sees the last kHistory posteriors as three consecutive differences (velocity,
-// acceleration in disguise) and the last correction x_post - x_prior, all scaled by kFeatureScale
-// and with yaw differences wrapped to [-pi, pi). The gain network is a GRU cell (hidden
+// f_theta(x_post, H) = v(H) + MLP(features): v(H) is the mean velocity over the last kHistory
+// posteriors (a fixed skip path, so the network learns the correction to a constant-velocity
+// step rather than the step itself); the MLP sees the three newest posterior differences, v(H),
+// and the last correction x_post - x_prior, all scaled by kFeatureScale and with yaw differences
+// wrapped to [-pi, pi). The gain network is a GRU cell (hidden
 // kGruHidden) fed the current innovation, the previous innovation and the last posterior change,
 // followed by a linear layer and a sigmoid: a diagonal, non-negative gain, one per component.
 // beta ramps from 0 to 1 over the first kBetaRampFrames updates of a track and halves with each
@@ -28,8 +30,10 @@
 namespace cdkf::filter {
 
 inline constexpr int kStateDim = 7;   // x, y, z, yaw, l, w, h
-inline constexpr int kHistory = 4;    // posteriors the residual predictor sees
-inline constexpr int kResidualIn = 3 * kStateDim + kStateDim + 1;  // 3 diffs, correction, bias-ish age
+inline constexpr int kHistory = 8;    // posteriors the residual predictor sees
+// Features: 3 newest posterior differences, the mean velocity over the history, the last
+// correction, the history fill.
+inline constexpr int kResidualIn = 3 * kStateDim + kStateDim + kStateDim + 1;
 inline constexpr int kResidualHidden = 32;
 inline constexpr int kGainIn = 3 * kStateDim;  // innovation, previous innovation, last change
 inline constexpr int kGruHidden = 16;
@@ -89,6 +93,9 @@ Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& fe
 // Feature vectors of one track (unscaled inputs are differences of states).
 Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t);
 Eigen::Matrix<float, kGainIn, 1> GainFeatures(const LearnedTrackState& t, const State& innovation);
+
+// Mean velocity over the track's stored posteriors (zero with fewer than two).
+State MeanVelocity(const LearnedTrackState& t);
 
 // Wraps the yaw component of a state difference to [-pi, pi).
 State WrapDiff(State d);
