@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
   CLI::App app{"cdkf-train: train the CDKF-Track learned Kalman filter (libtorch)"};
   std::string data, out;
   uint64_t seed = 1;
-  int epochs = 40, window = 20, threads = 2, batch = 128;
+  int epochs = 150, window = 40, threads = 2, batch = 128;  // the shipped model's settings
   std::string first_val = "0026";
   double miss_rate = 0.05;
   app.add_option("--data", data, "Training split in the V2V4Real layout")->required()->check(CLI::ExistingDirectory);
