@@ -9,6 +9,7 @@ packages=(
   libeigen3-dev
   libcli11-dev
   nlohmann-json3-dev
+  libsqlite3-dev
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
 )

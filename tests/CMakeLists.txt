@@ -21,5 +21,6 @@ endfunction()
 
 cdkf_test_program(cdkf_core_tests core cdkf_core)
 cdkf_test_program(cdkf_dataset_tests dataset cdkf_dataset)
+cdkf_test_program(cdkf_storage_tests storage cdkf_storage)
 cdkf_test_program(cdkf_client_tests client cdkf_client_lib)
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)

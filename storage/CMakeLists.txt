@@ -1,0 +1,47 @@
+# cdkf_storage: the SQLite adapter (run store). Migrations by PRAGMA user_version.
+#
+# The schema files schema/sql/NNN_name.sql are compiled in, in version order, so the library
+# needs no files at run time. Versions must run 1, 2, 3, ... without gaps.
+file(GLOB CDKF_SQL_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/sql/*.sql)
+list(SORT CDKF_SQL_FILES)
+set(migrations_cpp "// Generated from schema/sql/*.sql by storage/CMakeLists.txt.\n")
+string(APPEND migrations_cpp "#include <vector>\n")
+string(APPEND migrations_cpp "namespace cdkf::storage::internal {\n")
+string(APPEND migrations_cpp "struct Migration { int version; const char* name; const char* sql; };\n")
+string(APPEND migrations_cpp "const std::vector<Migration>& EmbeddedMigrations() {\n")
+string(APPEND migrations_cpp "  static const std::vector<Migration> migrations = {\n")
+set(expected_version 1)
+foreach(file IN LISTS CDKF_SQL_FILES)
+  get_filename_component(name ${file} NAME)
+  if(NOT name MATCHES "^([0-9][0-9][0-9])_[A-Za-z0-9_]+\\.sql$")
+    message(FATAL_ERROR "schema/sql/${name}: migration files must be named NNN_name.sql")
+  endif()
+  string(REGEX REPLACE "^0+" "" version "${CMAKE_MATCH_1}")
+  if(NOT version EQUAL expected_version)
+    message(FATAL_ERROR "schema/sql/${name}: expected migration ${expected_version} next")
+  endif()
+  math(EXPR expected_version "${expected_version} + 1")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+  file(READ ${file} text)
+  if(text MATCHES "\\)cdkfsql\"")
+    message(FATAL_ERROR "schema/sql/${name}: contains the raw-string delimiter )cdkfsql\"")
+  endif()
+  string(APPEND migrations_cpp "      {${version}, \"${name}\", R\"cdkfsql(${text})cdkfsql\"},\n")
+endforeach()
+if(expected_version EQUAL 1)
+  message(FATAL_ERROR "schema/sql: no migration files found")
+endif()
+string(APPEND migrations_cpp "  };\n  return migrations;\n}\n}  // namespace cdkf::storage::internal\n")
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
+  CONTENT "${migrations_cpp}")
+
+find_package(SQLite3 REQUIRED)
+
+add_library(cdkf_storage
+  src/run_store.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
+)
+target_include_directories(cdkf_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# SQLite is private: the public header only forward-declares sqlite3, so nothing above the
+# adapter gets SQLite's include path.
+target_link_libraries(cdkf_storage PUBLIC cdkf_core PRIVATE SQLite::SQLite3)

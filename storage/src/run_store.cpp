@@ -1,0 +1,647 @@
+// RunStore: see run_store.h. SQLite's C API is wrapped here in two move-only RAII types,
+// Statement (finalizes in its destructor) and Transaction (rolls back unless committed); every
+// value enters SQL through a bound parameter.
+#include "cdkf/storage/run_store.h"
+
+#include <sqlite3.h>
+
+#include <cmath>
+#include <utility>
+
+#include "cdkf/check.h"
+
+namespace cdkf::storage {
+namespace internal {
+
+struct Migration {
+  int version;       // the NNN of NNN_name.sql; the script sets user_version to it
+  const char* name;  // the file name, for errors
+  const char* sql;   // the whole script
+};
+// Generated from schema/sql/*.sql by storage/CMakeLists.txt, ordered by version 1, 2, ...
+const std::vector<Migration>& EmbeddedMigrations();
+
+}  // namespace internal
+
+namespace {
+
+// "<what>: <sqlite3_errmsg> (SQLite code <extended code>)", with a Status code chosen from the
+// SQLite result code.
+Status SqliteError(sqlite3* db, int rc, const std::string& what) {
+  const int ext = db != nullptr ? sqlite3_extended_errcode(db) : rc;
+  std::string msg = what + ": " + (db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc)) +
+                    " (SQLite code " + std::to_string(ext) + ")";
+  switch (rc & 0xff) {
+    case SQLITE_CONSTRAINT:
+    case SQLITE_MISMATCH:
+    case SQLITE_RANGE:
+      return Status::InvalidArgument(std::move(msg));
+    case SQLITE_NOTADB:
+    case SQLITE_CORRUPT:
+      return Status::Corruption(std::move(msg));
+    default:
+      return Status::IoError(std::move(msg));
+  }
+}
+
+// A prepared statement. Move-only; finalized by the destructor.
+class Statement {
+ public:
+  // Prepares the first statement of `sql`; `*tail` (if given) receives the rest of the text.
+  static Result<Statement> Prepare(sqlite3* db, std::string_view sql, const std::string& what,
+                                   const char** tail = nullptr) {
+    sqlite3_stmt* stmt = nullptr;
+    const int rc = sqlite3_prepare_v2(db, sql.data(), static_cast<int>(sql.size()), &stmt, tail);
+    if (rc != SQLITE_OK) {
+      sqlite3_finalize(stmt);
+      return SqliteError(db, rc, what + ": prepare");
+    }
+    return Statement(db, stmt);
+  }
+
+  Statement(Statement&& other) noexcept
+      : db_(other.db_), stmt_(std::exchange(other.stmt_, nullptr)) {}
+  Statement& operator=(Statement&& other) noexcept {
+    if (this != &other) {
+      sqlite3_finalize(stmt_);
+      db_ = other.db_;
+      stmt_ = std::exchange(other.stmt_, nullptr);
+    }
+    return *this;
+  }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+  ~Statement() { sqlite3_finalize(stmt_); }
+
+  // Null for text that held only comments or white space.
+  bool empty() const { return stmt_ == nullptr; }
+
+  // Bind helpers; index is 1-based. Errors here are programmer errors (wrong index), but they
+  // are reported as a Status all the same.
+  Status Bind(int i, int64_t v, const std::string& what) {
+    return Check(sqlite3_bind_int64(stmt_, i, v), what);
+  }
+  Status Bind(int i, double v, const std::string& what) {
+    return Check(sqlite3_bind_double(stmt_, i, v), what);
+  }
+  Status Bind(int i, const std::string& v, const std::string& what) {
+    return Check(
+        sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT), what);
+  }
+  Status BindNull(int i, const std::string& what) {
+    return Check(sqlite3_bind_null(stmt_, i), what);
+  }
+  // -1 (no ground truth) is stored as NULL.
+  Status BindCount(int i, int v, const std::string& what) {
+    return v == -1 ? BindNull(i, what) : Bind(i, static_cast<int64_t>(v), what);
+  }
+
+  // true: a row is available; false: done.
+  Result<bool> Step(const std::string& what) {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    return SqliteError(db_, rc, what);
+  }
+  // Steps a statement that returns no rows (rows are ignored) to its end.
+  Status Run(const std::string& what) {
+    for (;;) {
+      Result<bool> row = Step(what);
+      if (!row.ok()) return row.status();
+      if (!*row) return Status::Ok();
+    }
+  }
+  // Makes the statement ready for new bindings.
+  void Reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+
+  int64_t Int64(int col) const { return sqlite3_column_int64(stmt_, col); }
+  double Double(int col) const { return sqlite3_column_double(stmt_, col); }
+  bool IsNull(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  int Count(int col) const { return IsNull(col) ? -1 : static_cast<int>(Int64(col)); }
+  std::string Text(int col) const {
+    const unsigned char* p = sqlite3_column_text(stmt_, col);
+    if (p == nullptr) return "";
+    return std::string(reinterpret_cast<const char*>(p),
+                       static_cast<size_t>(sqlite3_column_bytes(stmt_, col)));
+  }
+
+ private:
+  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  Status Check(int rc, const std::string& what) {
+    return rc == SQLITE_OK ? Status::Ok() : SqliteError(db_, rc, what + ": bind");
+  }
+
+  sqlite3* db_;
+  sqlite3_stmt* stmt_;
+};
+
+// Prepares and runs one constant statement that needs no parameters.
+Status Exec(sqlite3* db, std::string_view sql, const std::string& what) {
+  Result<Statement> stmt = Statement::Prepare(db, sql, what);
+  if (!stmt.ok()) return stmt.status();
+  return stmt->Run(what);
+}
+
+// Runs every statement of a script (a migration), one prepared statement at a time.
+Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
+  const char* rest = sql;
+  while (rest != nullptr && *rest != '\0') {
+    const char* tail = nullptr;
+    Result<Statement> stmt = Statement::Prepare(db, rest, what, &tail);
+    if (!stmt.ok()) return stmt.status();
+    if (!stmt->empty()) CDKF_RETURN_IF_ERROR(stmt->Run(what));
+    rest = tail;
+  }
+  return Status::Ok();
+}
+
+// A write transaction (BEGIN IMMEDIATE, so a writer waits for the lock up front instead of
+// failing to upgrade later). Move-only; rolls back in the destructor unless Commit() succeeded.
+class Transaction {
+ public:
+  static Result<Transaction> Begin(sqlite3* db, const std::string& what) {
+    CDKF_RETURN_IF_ERROR(Exec(db, "BEGIN IMMEDIATE", what + ": begin transaction"));
+    return Transaction(db);
+  }
+  Transaction(Transaction&& other) noexcept : db_(std::exchange(other.db_, nullptr)) {}
+  Transaction& operator=(Transaction&&) = delete;
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  ~Transaction() {
+    // A failed ROLLBACK leaves nothing to do: SQLite rolls back on close as well.
+    if (db_ != nullptr) (void)Exec(db_, "ROLLBACK", "rollback");
+  }
+
+  Status Commit(const std::string& what) {
+    CDKF_CHECK(db_ != nullptr);
+    Status s = Exec(db_, "COMMIT", what + ": commit");
+    if (s.ok()) db_ = nullptr;  // else still open: the destructor rolls it back
+    return s;
+  }
+
+ private:
+  explicit Transaction(sqlite3* db) : db_(db) {}
+  sqlite3* db_;
+};
+
+// Current UTC time in ISO-8601 with milliseconds, from SQLite's clock.
+constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+Result<int> UserVersion(sqlite3* db, const std::string& what) {
+  Result<Statement> stmt = Statement::Prepare(db, "PRAGMA user_version", what);
+  if (!stmt.ok()) return stmt.status();
+  Result<bool> row = stmt->Step(what + ": read user_version");
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::Internal(what + ": PRAGMA user_version returned no row");
+  return static_cast<int>(stmt->Int64(0));
+}
+
+Status ApplyMigrations(sqlite3* db, const std::string& what) {
+  for (const internal::Migration& m : internal::EmbeddedMigrations()) {
+    const std::string step = what + ": migration " + m.name;
+    Result<Transaction> tx = Transaction::Begin(db, step);
+    if (!tx.ok()) return tx.status();
+    // Read inside the write transaction, so two processes opening a new file do not both
+    // apply the same migration.
+    Result<int> version = UserVersion(db, step);
+    if (!version.ok()) return version.status();
+    if (*version >= m.version) continue;  // rolled back: nothing was written
+    CDKF_RETURN_IF_ERROR(ExecScript(db, m.sql, step));
+    Result<int> after = UserVersion(db, step);
+    if (!after.ok()) return after.status();
+    if (*after != m.version) {
+      return Status::Internal(step + ": script set user_version to " + std::to_string(*after) +
+                              ", expected " + std::to_string(m.version));
+    }
+    CDKF_RETURN_IF_ERROR(tx->Commit(step));
+  }
+  return Status::Ok();
+}
+
+Status CheckFinite(double v, const char* field, const std::string& what) {
+  if (std::isfinite(v)) return Status::Ok();
+  return Status::InvalidArgument(what + ": " + field + " is not finite (" + std::to_string(v) +
+                                 ")");
+}
+
+Status ValidateFrame(const FrameRow& f, const std::string& what) {
+  CDKF_RETURN_IF_ERROR(CheckFinite(f.processing_ms, "processing_ms", what));
+  for (const TrackRow& t : f.track_rows) {
+    const std::string where = what + " track " + std::to_string(t.track_id);
+    if (t.sequence != f.sequence || t.frame != f.frame) {
+      return Status::InvalidArgument(where + ": belongs to " + t.sequence + "/" +
+                                     std::to_string(t.frame) + ", not to its frame row");
+    }
+    const Box3D& b = t.box;
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.x, "x", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.y, "y", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.z, "z", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.l, "l", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.w, "w", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.h, "h", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.yaw, "yaw", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(t.score, "score", where));
+  }
+  return Status::Ok();
+}
+
+constexpr const char* kRunColumns =
+    "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
+    "finished, frames";
+
+Result<RunRow> ReadRun(const Statement& s) {
+  RunRow r;
+  r.id = s.Int64(0);
+  r.info.name = s.Text(1);
+  r.info.preset = s.Text(2);
+  r.info.config_json = s.Text(3);
+  r.info.dataset = s.Text(4);
+  r.info.protocol = s.Text(5);
+  r.info.iou = s.Double(6);
+  r.info.software_version = s.Text(7);
+  Result<RunStatus> status = ParseRunStatus(s.Text(8));
+  if (!status.ok()) {
+    return Status::Corruption("run " + std::to_string(r.id) + ": " + status.status().message());
+  }
+  r.status = *status;
+  r.created = s.Text(9);
+  r.finished = s.Text(10);
+  r.frames = s.Int64(11);
+  return r;
+}
+
+std::string RunName(int64_t run) { return "run " + std::to_string(run); }
+
+}  // namespace
+
+std::string_view RunStatusName(RunStatus status) {
+  switch (status) {
+    case RunStatus::kRunning:
+      return "running";
+    case RunStatus::kComplete:
+      return "complete";
+    case RunStatus::kFailed:
+      return "failed";
+    case RunStatus::kInterrupted:
+      return "interrupted";
+  }
+  return "unknown";
+}
+
+Result<RunStatus> ParseRunStatus(std::string_view text) {
+  for (RunStatus s :
+       {RunStatus::kRunning, RunStatus::kComplete, RunStatus::kFailed, RunStatus::kInterrupted}) {
+    if (RunStatusName(s) == text) return s;
+  }
+  return Status::InvalidArgument("unknown run status \"" + std::string(text) + "\"");
+}
+
+void RunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
+
+RunStore::RunStore(std::unique_ptr<sqlite3, Closer> db) : db_(std::move(db)) {}
+RunStore::RunStore(RunStore&&) noexcept = default;
+RunStore& RunStore::operator=(RunStore&&) noexcept = default;
+RunStore::~RunStore() = default;
+
+int RunStore::KnownSchemaVersion() {
+  const auto& m = internal::EmbeddedMigrations();
+  return m.empty() ? 0 : m.back().version;
+}
+
+Result<RunStore> RunStore::Open(const std::string& path) {
+  const std::string what = "open " + path;
+  sqlite3* raw = nullptr;
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  std::unique_ptr<sqlite3, Closer> db(raw);  // closes on every return below
+  if (rc != SQLITE_OK) return SqliteError(db.get(), rc, what);
+  sqlite3_extended_result_codes(db.get(), 1);
+  sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
+
+  // The first statement reads the header: a file that is not a database fails here.
+  {
+    const std::string step = what + ": set journal_mode=WAL";
+    Result<Statement> wal = Statement::Prepare(db.get(), "PRAGMA journal_mode = WAL", step);
+    if (!wal.ok()) return wal.status();
+    Result<bool> row = wal->Step(step);
+    if (!row.ok()) return row.status();
+    const std::string mode = *row ? wal->Text(0) : "";
+    if (mode != "wal" && mode != "memory") {
+      return Status::IoError(what + ": could not enable WAL (journal_mode is \"" + mode + "\")");
+    }
+  }
+  CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA synchronous = NORMAL", what + ": set synchronous"));
+  CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA foreign_keys = ON", what + ": set foreign_keys"));
+
+  Result<int> version = UserVersion(db.get(), what);
+  if (!version.ok()) return version.status();
+  if (*version > KnownSchemaVersion()) {
+    return Status::InvalidArgument(
+        what + ": schema version (user_version) " + std::to_string(*version) + " is newer than " +
+        std::to_string(KnownSchemaVersion()) + ", the newest this build knows");
+  }
+  CDKF_RETURN_IF_ERROR(ApplyMigrations(db.get(), what));
+
+  {
+    const std::string step = what + ": mark runs left running as interrupted";
+    Result<Transaction> tx = Transaction::Begin(db.get(), step);
+    if (!tx.ok()) return tx.status();
+    CDKF_RETURN_IF_ERROR(
+        Exec(db.get(), "UPDATE runs SET status = 'interrupted' WHERE status = 'running'", step));
+    CDKF_RETURN_IF_ERROR(tx->Commit(step));
+  }
+  return RunStore(std::move(db));
+}
+
+Status RunStore::CheckRunExists(int64_t run, const std::string& what) {
+  Result<Statement> s = Statement::Prepare(db_.get(), "SELECT 1 FROM runs WHERE id = ?1", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  Result<bool> row = s->Step(what);
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  return Status::Ok();
+}
+
+Result<int64_t> RunStore::BeginRun(const RunInfo& info) {
+  const std::string what = "begin run \"" + info.name + "\"";
+  CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
+                  "software_version, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
+                  "'running', ") +
+          kNow + ")",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, info.name, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, info.preset, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(3, info.config_json, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(4, info.dataset, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(5, info.protocol, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(6, info.iou, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(7, info.software_version, what));
+  CDKF_RETURN_IF_ERROR(s->Run(what));
+  return static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
+}
+
+Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
+                                                     const std::vector<FrameRow>& frames) {
+  const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
+  for (const FrameRow& f : frames) {
+    CDKF_RETURN_IF_ERROR(
+        ValidateFrame(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
+  }
+  sqlite3* db = db_.get();
+  Result<Transaction> tx = Transaction::Begin(db, what);
+  if (!tx.ok()) return tx.status();
+
+  // Checked inside the transaction so that a concurrent writer cannot slip in between.
+  {
+    Result<Statement> s = Statement::Prepare(
+        db,
+        "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND "
+        "b.batch = ?2) FROM runs r WHERE r.id = ?1",
+        what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
+    Result<bool> row = s->Step(what + ": look up run");
+    if (!row.ok()) return row.status();
+    if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+    if (s->Int64(1) != 0) return CommitResult::kAlreadyCommitted;  // tx rolls back: no change
+    const std::string status = s->Text(0);
+    if (status != RunStatusName(RunStatus::kRunning)) {
+      return Status::InvalidArgument(what + ": the run is " + status + ", not running");
+    }
+  }
+
+  const int64_t n = static_cast<int64_t>(frames.size());
+  {
+    Result<Statement> s = Statement::Prepare(
+        db,
+        std::string("INSERT INTO batches (run_id, batch, frames, committed) VALUES (?1, ?2, ?3, ") +
+            kNow + ")",
+        what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(3, n, what));
+    CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch"));
+  }
+
+  Result<Statement> ins_frame = Statement::Prepare(
+      db,
+      "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
+      "fn, ids, processing_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+      what);
+  if (!ins_frame.ok()) return ins_frame.status();
+  Result<Statement> ins_track = Statement::Prepare(
+      db,
+      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+      what);
+  if (!ins_track.ok()) return ins_track.status();
+
+  for (const FrameRow& f : frames) {
+    const std::string where = what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame);
+    Statement& s = *ins_frame;
+    s.Reset();
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, where));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, where));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, f.sequence, where));
+    CDKF_RETURN_IF_ERROR(s.Bind(4, static_cast<int64_t>(f.frame), where));
+    CDKF_RETURN_IF_ERROR(s.Bind(5, static_cast<int64_t>(f.detections), where));
+    CDKF_RETURN_IF_ERROR(s.Bind(6, static_cast<int64_t>(f.fused), where));
+    CDKF_RETURN_IF_ERROR(s.Bind(7, static_cast<int64_t>(f.tracks), where));
+    CDKF_RETURN_IF_ERROR(s.BindCount(8, f.tp, where));
+    CDKF_RETURN_IF_ERROR(s.BindCount(9, f.fp, where));
+    CDKF_RETURN_IF_ERROR(s.BindCount(10, f.fn, where));
+    CDKF_RETURN_IF_ERROR(s.BindCount(11, f.ids, where));
+    CDKF_RETURN_IF_ERROR(s.Bind(12, f.processing_ms, where));
+    CDKF_RETURN_IF_ERROR(s.Run(where));
+    for (const TrackRow& t : f.track_rows) {
+      Statement& ts = *ins_track;
+      ts.Reset();
+      const std::string twhere = where + " track " + std::to_string(t.track_id);
+      CDKF_RETURN_IF_ERROR(ts.Bind(1, run, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(2, t.sequence, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(3, static_cast<int64_t>(t.frame), twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(4, static_cast<int64_t>(t.track_id), twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(5, t.box.x, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(6, t.box.y, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(7, t.box.z, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(8, t.box.l, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(9, t.box.w, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(10, t.box.h, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(11, t.box.yaw, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Bind(12, t.score, twhere));
+      CDKF_RETURN_IF_ERROR(ts.Run(twhere));
+    }
+  }
+
+  {
+    Result<Statement> s =
+        Statement::Prepare(db, "UPDATE runs SET frames = frames + ?2 WHERE id = ?1", what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, n, what));
+    CDKF_RETURN_IF_ERROR(s->Run(what + ": update frame count"));
+  }
+  CDKF_RETURN_IF_ERROR(tx->Commit(what));
+  return CommitResult::kCommitted;
+}
+
+Status RunStore::FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) {
+  const std::string what = "finish " + RunName(run) + " as " + std::string(RunStatusName(status));
+  if (status == RunStatus::kRunning) {
+    return Status::InvalidArgument(what + ": a run cannot be finished as running");
+  }
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what);
+  if (!tx.ok()) return tx.status();
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      std::string("UPDATE runs SET status = ?2, evaluation_json = ?3, finished = ") + kNow +
+          " WHERE id = ?1 AND status = 'running'",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, std::string(RunStatusName(status)), what));
+  CDKF_RETURN_IF_ERROR(s->Bind(3, evaluation_json, what));
+  CDKF_RETURN_IF_ERROR(s->Run(what));
+  if (sqlite3_changes(db_.get()) == 0) {
+    Result<RunRow> row = GetRun(run);
+    if (!row.ok()) return row.status().WithPrefix(what);
+    return Status::InvalidArgument(what + ": the run is " +
+                                   std::string(RunStatusName(row->status)) + ", not running");
+  }
+  return tx->Commit(what);
+}
+
+Result<std::vector<RunRow>> RunStore::ListRuns(const std::string& name_filter,
+                                               const std::string& preset_filter,
+                                               std::optional<RunStatus> status) {
+  const std::string what = "list runs";
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      std::string("SELECT ") + kRunColumns +
+          " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = ?2) AND "
+          "(?3 IS NULL OR status = ?3) ORDER BY id",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, name_filter, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, preset_filter, what));
+  if (status) {
+    CDKF_RETURN_IF_ERROR(s->Bind(3, std::string(RunStatusName(*status)), what));
+  } else {
+    CDKF_RETURN_IF_ERROR(s->BindNull(3, what));
+  }
+  std::vector<RunRow> runs;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    Result<RunRow> r = ReadRun(*s);
+    if (!r.ok()) return r.status().WithPrefix(what);
+    runs.push_back(std::move(r).value());
+  }
+  return runs;
+}
+
+Result<RunRow> RunStore::GetRun(int64_t run) {
+  const std::string what = "get " + RunName(run);
+  Result<Statement> s = Statement::Prepare(
+      db_.get(), std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?1", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  Result<bool> row = s->Step(what);
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  Result<RunRow> r = ReadRun(*s);
+  if (!r.ok()) return r.status().WithPrefix(what);
+  return r;
+}
+
+Result<std::string> RunStore::GetEvaluation(int64_t run) {
+  const std::string what = "get evaluation of " + RunName(run);
+  Result<Statement> s =
+      Statement::Prepare(db_.get(), "SELECT evaluation_json FROM runs WHERE id = ?1", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  Result<bool> row = s->Step(what);
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  if (s->IsNull(0)) return Status::NotFound(what + ": the run has no evaluation (not finished)");
+  return s->Text(0);
+}
+
+Result<std::vector<TrackRow>> RunStore::GetTracks(int64_t run, const std::string& sequence,
+                                                  std::optional<int> frame) {
+  const std::string what = "get tracks of " + RunName(run) + " sequence " + sequence;
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = ?1 AND "
+      "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, track_id",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, sequence, what));
+  if (frame) {
+    CDKF_RETURN_IF_ERROR(s->Bind(3, static_cast<int64_t>(*frame), what));
+  } else {
+    CDKF_RETURN_IF_ERROR(s->BindNull(3, what));
+  }
+  std::vector<TrackRow> tracks;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    TrackRow t;
+    t.sequence = sequence;
+    t.frame = static_cast<int>(s->Int64(0));
+    t.track_id = static_cast<int>(s->Int64(1));
+    t.box = Box3D{s->Double(2), s->Double(3), s->Double(4), s->Double(5),
+                  s->Double(6), s->Double(7), s->Double(8)};
+    t.score = s->Double(9);
+    tracks.push_back(std::move(t));
+  }
+  return tracks;
+}
+
+Result<std::vector<FrameRow>> RunStore::GetFrames(int64_t run, const std::string& sequence) {
+  const std::string what = "get frames of " + RunName(run) + " sequence " + sequence;
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "SELECT frame, detections, fused, tracks, tp, fp, fn, ids, processing_ms FROM frames "
+      "WHERE run_id = ?1 AND sequence = ?2 ORDER BY frame",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, sequence, what));
+  std::vector<FrameRow> frames;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    FrameRow f;
+    f.sequence = sequence;
+    f.frame = static_cast<int>(s->Int64(0));
+    f.detections = static_cast<int>(s->Int64(1));
+    f.fused = static_cast<int>(s->Int64(2));
+    f.tracks = static_cast<int>(s->Int64(3));
+    f.tp = s->Count(4);
+    f.fp = s->Count(5);
+    f.fn = s->Count(6);
+    f.ids = s->Count(7);
+    f.processing_ms = s->Double(8);
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+}  // namespace cdkf::storage

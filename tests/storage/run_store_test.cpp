@@ -1,0 +1,462 @@
+// Tests of the SQLite run store against a real database file in a temporary directory.
+#include "cdkf/storage/run_store.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "test_env.h"
+
+namespace cdkf::storage {
+namespace {
+
+using testing::TempDir;
+
+// Reads the 4-byte big-endian integer at `offset` of a file (the SQLite header keeps
+// user_version at offset 60).
+uint32_t ReadBigEndian32(const std::string& path, std::streamoff offset) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(offset);
+  unsigned char b[4] = {0, 0, 0, 0};
+  in.read(reinterpret_cast<char*>(b), 4);
+  return (uint32_t{b[0]} << 24) | (uint32_t{b[1]} << 16) | (uint32_t{b[2]} << 8) | b[3];
+}
+
+void WriteBigEndian32(const std::string& path, std::streamoff offset, uint32_t v) {
+  std::fstream io(path, std::ios::binary | std::ios::in | std::ios::out);
+  io.seekp(offset);
+  const unsigned char b[4] = {static_cast<unsigned char>(v >> 24),
+                              static_cast<unsigned char>(v >> 16),
+                              static_cast<unsigned char>(v >> 8), static_cast<unsigned char>(v)};
+  io.write(reinterpret_cast<const char*>(b), 4);
+}
+
+constexpr std::streamoff kUserVersionOffset = 60;
+
+RunStore OpenOrDie(const std::string& path) {
+  Result<RunStore> store = RunStore::Open(path);
+  EXPECT_TRUE(store.ok()) << store.status().ToString();
+  if (!store.ok()) std::abort();
+  return std::move(store).value();
+}
+
+RunInfo SampleInfo(const std::string& name = "v2v4real-cdkf", const std::string& preset = "cdkf") {
+  RunInfo info;
+  info.name = name;
+  info.preset = preset;
+  info.config_json = R"({"preset":"cdkf","tracker":{"max_age":2}})";
+  info.dataset = "v2v4real/test";
+  info.protocol = "bev";
+  info.software_version = "0.1.0+test";
+  info.iou = 0.7;
+  return info;
+}
+
+TrackRow Track(const std::string& seq, int frame, int id) {
+  TrackRow t;
+  t.sequence = seq;
+  t.frame = frame;
+  t.track_id = id;
+  t.box = Box3D{1.0 / 3.0 + id, -1.25e-7, 1e300, 4.2, 1.8, 1.5, -3.141592653589793};
+  t.score = 0.1 * id;
+  return t;
+}
+
+FrameRow Frame(const std::string& seq, int frame, int n_tracks, bool with_gt = true) {
+  FrameRow f;
+  f.sequence = seq;
+  f.frame = frame;
+  f.detections = 3 * n_tracks + 1;
+  f.fused = 2 * n_tracks;
+  f.tracks = n_tracks;
+  if (with_gt) {
+    f.tp = n_tracks;
+    f.fp = 1;
+    f.fn = 2;
+    f.ids = 0;
+  }
+  f.processing_ms = 0.125 + frame;
+  for (int i = 0; i < n_tracks; ++i) f.track_rows.push_back(Track(seq, frame, i + 1));
+  return f;
+}
+
+FrameRow WithoutTracks(FrameRow f) {
+  f.track_rows.clear();
+  return f;
+}
+
+TEST(RunStoreTest, OpenCreatesSchemaAtUserVersion1) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  EXPECT_EQ(RunStore::KnownSchemaVersion(), 1);
+  {
+    RunStore store = OpenOrDie(path);
+    Result<std::vector<RunRow>> runs = store.ListRuns();
+    ASSERT_TRUE(runs.ok()) << runs.status().ToString();
+    EXPECT_TRUE(runs->empty());
+  }
+  ASSERT_TRUE(std::filesystem::exists(path));
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
+  // Reopening an up-to-date file applies nothing and succeeds.
+  RunStore again = OpenOrDie(path);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
+}
+
+TEST(RunStoreTest, ReopenKeepsData) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  int64_t id = 0;
+  {
+    RunStore store = OpenOrDie(path);
+    Result<int64_t> run = store.BeginRun(SampleInfo());
+    ASSERT_TRUE(run.ok()) << run.status().ToString();
+    id = *run;
+    ASSERT_TRUE(store.CommitBatch(id, 0, {Frame("0000", 0, 2), Frame("0000", 1, 3)}).ok());
+    ASSERT_TRUE(store.FinishRun(id, RunStatus::kComplete, R"({"amota":0.5})").ok());
+  }
+  RunStore store = OpenOrDie(path);
+  Result<RunRow> row = store.GetRun(id);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  EXPECT_EQ(row->info, SampleInfo());
+  EXPECT_EQ(row->status, RunStatus::kComplete);
+  EXPECT_EQ(row->frames, 2);
+  Result<std::vector<TrackRow>> tracks = store.GetTracks(id, "0000");
+  ASSERT_TRUE(tracks.ok());
+  EXPECT_EQ(tracks->size(), 5u);
+  Result<std::string> eval = store.GetEvaluation(id);
+  ASSERT_TRUE(eval.ok());
+  EXPECT_EQ(*eval, R"({"amota":0.5})");
+}
+
+TEST(RunStoreTest, BeginCommitFinishListGetRoundTripExactValues) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const RunInfo info = SampleInfo();
+  Result<int64_t> run = store.BeginRun(info);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+
+  Result<RunRow> running = store.GetRun(*run);
+  ASSERT_TRUE(running.ok()) << running.status().ToString();
+  EXPECT_EQ(running->id, *run);
+  EXPECT_EQ(running->info, info);
+  EXPECT_EQ(running->status, RunStatus::kRunning);
+  const std::regex iso(R"(\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{3}Z)");
+  EXPECT_TRUE(std::regex_match(running->created, iso)) << running->created;
+  EXPECT_EQ(running->finished, "");
+  EXPECT_EQ(running->frames, 0);
+  EXPECT_FALSE(store.GetEvaluation(*run).ok());
+
+  const std::vector<FrameRow> batch0 = {Frame("0001", 0, 2), Frame("0001", 1, 0, false),
+                                        Frame("0002", 0, 1)};
+  const std::vector<FrameRow> batch1 = {Frame("0001", 2, 3)};
+  Result<RunStore::CommitResult> c0 = store.CommitBatch(*run, 0, batch0);
+  ASSERT_TRUE(c0.ok()) << c0.status().ToString();
+  EXPECT_EQ(*c0, RunStore::CommitResult::kCommitted);
+  Result<RunStore::CommitResult> c1 = store.CommitBatch(*run, 1, batch1);
+  ASSERT_TRUE(c1.ok()) << c1.status().ToString();
+  EXPECT_EQ(*c1, RunStore::CommitResult::kCommitted);
+
+  const std::string eval = R"({"mota":0.61,"idsw":3})";
+  Status fin = store.FinishRun(*run, RunStatus::kComplete, eval);
+  ASSERT_TRUE(fin.ok()) << fin.ToString();
+
+  Result<RunRow> done = store.GetRun(*run);
+  ASSERT_TRUE(done.ok());
+  EXPECT_EQ(done->info, info);
+  EXPECT_EQ(done->status, RunStatus::kComplete);
+  EXPECT_EQ(done->created, running->created);
+  EXPECT_TRUE(std::regex_match(done->finished, iso)) << done->finished;
+  EXPECT_GE(done->finished, done->created);
+  EXPECT_EQ(done->frames, 4);
+  Result<std::string> got_eval = store.GetEvaluation(*run);
+  ASSERT_TRUE(got_eval.ok());
+  EXPECT_EQ(*got_eval, eval);
+
+  Result<std::vector<RunRow>> list = store.ListRuns();
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].id, *run);
+  EXPECT_EQ((*list)[0].info, info);
+  EXPECT_EQ((*list)[0].finished, done->finished);
+
+  Result<std::vector<FrameRow>> frames = store.GetFrames(*run, "0001");
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  const std::vector<FrameRow> want = {WithoutTracks(batch0[0]), WithoutTracks(batch0[1]),
+                                      WithoutTracks(batch1[0])};
+  EXPECT_EQ(*frames, want);
+  EXPECT_EQ((*frames)[1].tp, -1);  // no ground truth survives as -1
+  EXPECT_EQ((*frames)[1].ids, -1);
+
+  Result<std::vector<TrackRow>> tracks = store.GetTracks(*run, "0001");
+  ASSERT_TRUE(tracks.ok());
+  std::vector<TrackRow> want_tracks = batch0[0].track_rows;
+  want_tracks.insert(want_tracks.end(), batch1[0].track_rows.begin(), batch1[0].track_rows.end());
+  EXPECT_EQ(*tracks, want_tracks);  // exact doubles, ordered by frame then track id
+
+  Result<std::vector<TrackRow>> one = store.GetTracks(*run, "0001", 2);
+  ASSERT_TRUE(one.ok());
+  EXPECT_EQ(*one, batch1[0].track_rows);
+  Result<std::vector<TrackRow>> none = store.GetTracks(*run, "9999");
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->empty());
+}
+
+TEST(RunStoreTest, GetTracksOrdersByFrameThenTrackId) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  FrameRow f5 = Frame("s", 5, 0);
+  f5.track_rows = {Track("s", 5, 9), Track("s", 5, 2)};
+  FrameRow f1 = Frame("s", 1, 0);
+  f1.track_rows = {Track("s", 1, 7), Track("s", 1, 3)};
+  ASSERT_TRUE(store.CommitBatch(run, 0, {f5, f1}).ok());
+  Result<std::vector<TrackRow>> tracks = store.GetTracks(run, "s");
+  ASSERT_TRUE(tracks.ok());
+  std::vector<std::pair<int, int>> order;
+  for (const TrackRow& t : *tracks) order.emplace_back(t.frame, t.track_id);
+  EXPECT_EQ(order, (std::vector<std::pair<int, int>>{{1, 3}, {1, 7}, {5, 2}, {5, 9}}));
+}
+
+TEST(RunStoreTest, CommitBatchIsIdempotent) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  const std::vector<FrameRow> batch = {Frame("0000", 0, 4), Frame("0000", 1, 4)};
+  Result<RunStore::CommitResult> first = store.CommitBatch(run, 7, batch);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  EXPECT_EQ(*first, RunStore::CommitResult::kCommitted);
+  for (int resend = 0; resend < 3; ++resend) {
+    Result<RunStore::CommitResult> again = store.CommitBatch(run, 7, batch);
+    ASSERT_TRUE(again.ok()) << again.status().ToString();
+    EXPECT_EQ(*again, RunStore::CommitResult::kAlreadyCommitted);
+  }
+  EXPECT_EQ(store.GetRun(run)->frames, 2);
+  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 2u);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 8u);
+}
+
+TEST(RunStoreTest, FailingBatchRollsBackEntirely) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  ASSERT_TRUE(store.CommitBatch(run, 2, {Frame("0000", 0, 1)}).ok());
+  // The third frame repeats (0000, 2): the schema's primary key on (run, sequence, frame)
+  // rejects it after two frames and their tracks were already inserted.
+  const std::vector<FrameRow> bad = {Frame("0000", 1, 2), Frame("0000", 2, 2), Frame("0000", 2, 2)};
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 3, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
+  const std::string& msg = r.status().message();
+  EXPECT_NE(msg.find("commit batch 3 of run " + std::to_string(run)), std::string::npos) << msg;
+  EXPECT_NE(msg.find("0000/2"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("UNIQUE constraint failed"), std::string::npos) << msg;
+
+  EXPECT_EQ(store.GetRun(run)->frames, 1);
+  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 1u);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 1u);
+
+  // The failed batch was not recorded: the corrected resend commits.
+  Result<RunStore::CommitResult> fixed =
+      store.CommitBatch(run, 3, {Frame("0000", 1, 2), Frame("0000", 2, 2)});
+  ASSERT_TRUE(fixed.ok()) << fixed.status().ToString();
+  EXPECT_EQ(*fixed, RunStore::CommitResult::kCommitted);
+  EXPECT_EQ(store.GetRun(run)->frames, 3);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 5u);
+}
+
+TEST(RunStoreTest, FrameStoredAgainInALaterBatchIsRejected) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}).ok());
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 1, {Frame("0000", 0, 1)});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(store.GetRun(run)->frames, 1);
+}
+
+TEST(RunStoreTest, InvalidFramesAreRejectedBeforeWriting) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  FrameRow nan_box = Frame("0000", 0, 1);
+  nan_box.track_rows[0].box.yaw = std::nan("");
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 0, {nan_box});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("yaw is not finite"), std::string::npos)
+      << r.status().message();
+  FrameRow foreign = Frame("0000", 0, 1);
+  foreign.track_rows[0].frame = 1;
+  r = store.CommitBatch(run, 0, {foreign});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
+  FrameRow negative = Frame("0000", 0, 0);
+  negative.fp = -5;  // only -1 means "no ground truth"
+  r = store.CommitBatch(run, 0, {negative});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("CHECK constraint failed"), std::string::npos)
+      << r.status().message();
+  EXPECT_EQ(store.GetRun(run)->frames, 0);
+}
+
+TEST(RunStoreTest, CommitOrFinishOfUnknownOrFinishedRunFails) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  Result<RunStore::CommitResult> r = store.CommitBatch(42, 0, {Frame("0000", 0, 1)});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kNotFound);
+  EXPECT_NE(r.status().message().find("42"), std::string::npos);
+  Status s = store.FinishRun(42, RunStatus::kFailed, "{}");
+  EXPECT_EQ(s.code(), Status::Code::kNotFound) << s.ToString();
+
+  const int64_t run = *store.BeginRun(SampleInfo());
+  EXPECT_EQ(store.FinishRun(run, RunStatus::kRunning, "{}").code(), Status::Code::kInvalidArgument);
+  ASSERT_TRUE(store.FinishRun(run, RunStatus::kFailed, "{}").ok());
+  s = store.FinishRun(run, RunStatus::kComplete, "{}");
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("failed, not running"), std::string::npos) << s.ToString();
+  r = store.CommitBatch(run, 0, {Frame("0000", 0, 1)});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(store.GetRun(run)->status, RunStatus::kFailed);
+}
+
+TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  int64_t left_running = 0, completed = 0;
+  {
+    RunStore store = OpenOrDie(path);
+    left_running = *store.BeginRun(SampleInfo("crashed"));
+    completed = *store.BeginRun(SampleInfo("done"));
+    ASSERT_TRUE(store.CommitBatch(left_running, 0, {Frame("0000", 0, 1)}).ok());
+    ASSERT_TRUE(store.FinishRun(completed, RunStatus::kComplete, "{}").ok());
+  }
+  RunStore store = OpenOrDie(path);
+  Result<RunRow> crashed = store.GetRun(left_running);
+  ASSERT_TRUE(crashed.ok());
+  EXPECT_EQ(crashed->status, RunStatus::kInterrupted);
+  EXPECT_EQ(crashed->frames, 1);  // committed frames survive
+  EXPECT_EQ(crashed->finished, "");
+  EXPECT_EQ(store.GetRun(completed)->status, RunStatus::kComplete);
+}
+
+TEST(RunStoreTest, ListRunsFilters) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t a = *store.BeginRun(SampleInfo("v2v4real-cdkf-1", "cdkf"));
+  const int64_t b = *store.BeginRun(SampleInfo("v2v4real-ab3dmot", "ab3dmot"));
+  const int64_t c = *store.BeginRun(SampleInfo("sim-cdkf", "cdkf"));
+  ASSERT_TRUE(store.FinishRun(b, RunStatus::kComplete, "{}").ok());
+  ASSERT_TRUE(store.FinishRun(c, RunStatus::kFailed, "{}").ok());
+
+  auto ids = [&](const std::string& name, const std::string& preset,
+                 std::optional<RunStatus> status) {
+    Result<std::vector<RunRow>> runs = store.ListRuns(name, preset, status);
+    EXPECT_TRUE(runs.ok()) << runs.status().ToString();
+    std::vector<int64_t> out;
+    if (runs.ok()) {
+      for (const RunRow& r : *runs) out.push_back(r.id);
+    }
+    return out;
+  };
+  using V = std::vector<int64_t>;
+  EXPECT_EQ(ids("", "", std::nullopt), (V{a, b, c}));
+  EXPECT_EQ(ids("v2v4real", "", std::nullopt), (V{a, b}));
+  EXPECT_EQ(ids("", "cdkf", std::nullopt), (V{a, c}));
+  EXPECT_EQ(ids("", "cd", std::nullopt), V{});  // preset matches exactly
+  EXPECT_EQ(ids("", "", RunStatus::kRunning), V{a});
+  EXPECT_EQ(ids("", "", RunStatus::kComplete), V{b});
+  EXPECT_EQ(ids("cdkf", "cdkf", RunStatus::kFailed), V{c});
+  EXPECT_EQ(ids("v2v4real", "cdkf", RunStatus::kFailed), V{});
+  EXPECT_EQ(ids("%", "", std::nullopt), V{});  // no LIKE wildcards
+}
+
+TEST(RunStoreTest, GetRunOfMissingIdIsNotFoundNamingTheId) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  Result<RunRow> row = store.GetRun(12345);
+  ASSERT_FALSE(row.ok());
+  EXPECT_EQ(row.status().code(), Status::Code::kNotFound);
+  EXPECT_NE(row.status().message().find("12345"), std::string::npos) << row.status().message();
+  EXPECT_EQ(store.GetEvaluation(12345).status().code(), Status::Code::kNotFound);
+  EXPECT_EQ(store.GetTracks(12345, "0000").status().code(), Status::Code::kNotFound);
+  EXPECT_EQ(store.GetFrames(12345, "0000").status().code(), Status::Code::kNotFound);
+}
+
+TEST(RunStoreTest, OpeningAGarbageFileNamesThePath) {
+  TempDir dir;
+  const std::string path = dir.File("not-a-database.db");
+  {
+    std::ofstream out(path, std::ios::binary);
+    for (int i = 0; i < 200; ++i) out << "this is not an SQLite file, just text. ";
+  }
+  Result<RunStore> store = RunStore::Open(path);
+  ASSERT_FALSE(store.ok());
+  EXPECT_NE(store.status().message().find(path), std::string::npos) << store.status().ToString();
+  EXPECT_NE(store.status().message().find("not a database"), std::string::npos)
+      << store.status().ToString();
+}
+
+TEST(RunStoreTest, OpeningInAMissingFolderNamesThePath) {
+  TempDir dir;
+  const std::string path = dir.File("no/such/folder/runs.db");
+  Result<RunStore> store = RunStore::Open(path);
+  ASSERT_FALSE(store.ok());
+  EXPECT_NE(store.status().message().find(path), std::string::npos) << store.status().ToString();
+}
+
+TEST(RunStoreTest, NewerUserVersionIsRefused) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  { RunStore store = OpenOrDie(path); }
+  // The last connection checkpointed and removed the WAL, so the header is the whole truth.
+  ASSERT_FALSE(std::filesystem::exists(path + "-wal"));
+  WriteBigEndian32(path, kUserVersionOffset, 99);
+  Result<RunStore> store = RunStore::Open(path);
+  ASSERT_FALSE(store.ok());
+  const std::string& msg = store.status().message();
+  EXPECT_NE(msg.find("99"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(path), std::string::npos) << msg;
+}
+
+TEST(RunStoreTest, ThousandFramesOfTwentyTracksInBatches) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  constexpr int kFrames = 1000, kTracks = 20, kBatch = 100;
+  for (int b = 0; b < kFrames / kBatch; ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < kBatch; ++i) batch.push_back(Frame("0000", b * kBatch + i, kTracks));
+    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_EQ(store.GetRun(run)->frames, (b + 1) * kBatch);
+  }
+  EXPECT_EQ(store.GetRun(run)->frames, kFrames);
+  EXPECT_EQ(store.GetFrames(run, "0000")->size(), static_cast<size_t>(kFrames));
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), static_cast<size_t>(kFrames * kTracks));
+  EXPECT_EQ(store.GetTracks(run, "0000", 500)->size(), static_cast<size_t>(kTracks));
+}
+
+TEST(RunStoreTest, RunStatusNamesRoundTrip) {
+  for (RunStatus s :
+       {RunStatus::kRunning, RunStatus::kComplete, RunStatus::kFailed, RunStatus::kInterrupted}) {
+    Result<RunStatus> parsed = ParseRunStatus(RunStatusName(s));
+    ASSERT_TRUE(parsed.ok());
+    EXPECT_EQ(*parsed, s);
+  }
+  EXPECT_FALSE(ParseRunStatus("done").ok());
+}
+
+TEST(RunStoreTest, MovedStoreKeepsTheConnection) {
+  TempDir dir;
+  RunStore a = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *a.BeginRun(SampleInfo());
+  RunStore b = std::move(a);
+  EXPECT_TRUE(b.GetRun(run).ok());
+}
+
+}  // namespace
+}  // namespace cdkf::storage
