@@ -22,6 +22,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_subdirectory(core)
 add_subdirectory(dataset)
 add_subdirectory(storage)
+add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(training)
 

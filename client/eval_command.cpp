@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
@@ -15,33 +16,7 @@ namespace cdkf::client {
 
 namespace {
 
-// AB3DMOT prints fractions with '%.4f'; we report them as percentages of that printed value, so
-// 0.9084 is 90.84.
-double Percent(double fraction) {
-  if (!std::isfinite(fraction)) return fraction;
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.4f", fraction);
-  return std::stod(buf) * 100.0;
-}
-
-nlohmann::json Number(double v) {
-  if (!std::isfinite(v)) return nullptr;
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.2f", v);
-  return nlohmann::json::parse(buf);
-}
-
-nlohmann::json PassJson(const eval::PassMetrics& m) {
-  return {{"threshold", m.threshold},   {"recall", m.recall_point},
-          {"smota", Number(Percent(m.smota))}, {"mota", Number(Percent(m.mota))},
-          {"motp", Number(Percent(m.motp))},   {"tp", m.tp},
-          {"fp", m.fp},                 {"fn", m.fn},
-          {"ids", m.ids},               {"frag", m.frag},
-          {"recall_achieved", Number(Percent(m.recall))},
-          {"precision", Number(Percent(m.precision))},
-          {"f1", Number(Percent(m.f1))}, {"mt", Number(Percent(m.mt))},
-          {"ml", Number(Percent(m.ml))}, {"far", m.far}};
-}
+double Percent(double fraction) { return dataset::PercentOfPrinted(fraction); }
 
 std::string Fixed2(double v) {
   char buf[32];
@@ -130,34 +105,12 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   }
 
   if (args.json) {
-    nlohmann::json j = {{"samota", Number(Percent(s.samota))},
-                        {"amota", Number(Percent(s.amota))},
-                        {"amotp", Number(Percent(s.amotp))},
-                        {"mota", Number(Percent(b.mota))},
-                        {"motp", Number(Percent(b.motp))},
-                        {"mt", Number(Percent(b.mt))},
-                        {"ml", Number(Percent(b.ml))},
-                        {"ids", b.ids},
-                        {"frag", b.frag},
-                        {"tp", b.tp},
-                        {"fp", b.fp},
-                        {"fn", b.fn},
-                        {"recall", Number(Percent(b.recall))},
-                        {"precision", Number(Percent(b.precision))},
-                        {"best_threshold", b.threshold},
-                        {"protocol", args.protocol},
-                        {"iou", args.iou},
-                        {"fixed", args.fixed},
-                        {"sequences", sequences.size()},
-                        {"frames", frames},
-                        {"samota_exact", s.samota},
-                        {"amota_exact", s.amota},
-                        {"amotp_exact", s.amotp}};
-    if (args.per_recall) {
-      nlohmann::json rows = nlohmann::json::array();
-      for (const auto& m : s.sweep) rows.push_back(PassJson(m));
-      j["sweep"] = rows;
-    }
+    nlohmann::json j = dataset::SummaryToJson(s, args.per_recall);
+    j["protocol"] = args.protocol;
+    j["iou"] = args.iou;
+    j["fixed"] = args.fixed;
+    j["sequences"] = sequences.size();
+    j["frames"] = frames;
     out << j.dump() << "\n";
     return 0;
   }

@@ -40,8 +40,9 @@ add_library(cdkf_dataset
   src/scene_writer.cpp
   src/config.cpp
   src/learned_kf_io.cpp
+  src/eval_json.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )
 target_include_directories(cdkf_dataset PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(nlohmann_json 3 REQUIRED)
-target_link_libraries(cdkf_dataset PUBLIC cdkf_core PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(cdkf_dataset PUBLIC cdkf_core nlohmann_json::nlohmann_json)

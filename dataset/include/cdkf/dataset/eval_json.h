@@ -1,0 +1,22 @@
+// AB3DMOT evaluation results as JSON (what `cdkf eval --json` prints and the server stores).
+// Percentages are the original's printed 4-decimal fractions times 100 (0.9084 -> 90.84);
+// non-finite values become null.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/eval/tracking_eval.h"
+
+namespace cdkf::dataset {
+
+// The printed percentage of a fraction (rounded like AB3DMOT's '%.4f', times 100).
+double PercentOfPrinted(double fraction);
+
+// One recall-sweep row / pass.
+nlohmann::json PassToJson(const eval::PassMetrics& m);
+
+// The summary: samota amota amotp mota motp mt ml ids frag tp fp fn recall precision
+// best_threshold and the unrounded averages; with `per_recall` also "sweep".
+nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall);
+
+}  // namespace cdkf::dataset

@@ -1,0 +1,66 @@
+#include "cdkf/dataset/eval_json.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace cdkf::dataset {
+
+namespace {
+
+nlohmann::json Number(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.2f", v);
+  return nlohmann::json::parse(buf);
+}
+
+nlohmann::json Pct(double fraction) { return Number(PercentOfPrinted(fraction)); }
+
+}  // namespace
+
+double PercentOfPrinted(double fraction) {
+  if (!std::isfinite(fraction)) return fraction;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.4f", fraction);
+  return std::stod(buf) * 100.0;
+}
+
+nlohmann::json PassToJson(const eval::PassMetrics& m) {
+  return {{"threshold", m.threshold}, {"recall", m.recall_point}, {"smota", Pct(m.smota)},
+          {"mota", Pct(m.mota)},      {"motp", Pct(m.motp)},      {"tp", m.tp},
+          {"fp", m.fp},               {"fn", m.fn},               {"ids", m.ids},
+          {"frag", m.frag},           {"recall_achieved", Pct(m.recall)},
+          {"precision", Pct(m.precision)}, {"f1", Pct(m.f1)},     {"mt", Pct(m.mt)},
+          {"ml", Pct(m.ml)},          {"far", m.far}};
+}
+
+nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall) {
+  const eval::PassMetrics& b = s.best;
+  nlohmann::json j = {{"samota", Pct(s.samota)},
+                      {"amota", Pct(s.amota)},
+                      {"amotp", Pct(s.amotp)},
+                      {"mota", Pct(b.mota)},
+                      {"motp", Pct(b.motp)},
+                      {"mt", Pct(b.mt)},
+                      {"ml", Pct(b.ml)},
+                      {"ids", b.ids},
+                      {"frag", b.frag},
+                      {"tp", b.tp},
+                      {"fp", b.fp},
+                      {"fn", b.fn},
+                      {"recall", Pct(b.recall)},
+                      {"precision", Pct(b.precision)},
+                      {"best_threshold", b.threshold},
+                      {"samota_exact", s.samota},
+                      {"amota_exact", s.amota},
+                      {"amotp_exact", s.amotp}};
+  if (per_recall) {
+    nlohmann::json rows = nlohmann::json::array();
+    for (const auto& m : s.sweep) rows.push_back(PassToJson(m));
+    j["sweep"] = rows;
+  }
+  return j;
+}
+
+}  // namespace cdkf::dataset

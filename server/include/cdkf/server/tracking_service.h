@@ -1,0 +1,102 @@
+// TrackingService: the tracking server's logic without its transport. A run is begun with a
+// preset or a full configuration; batches of multi-agent frames are tracked in order with that
+// run's own CDKF pipeline, their per-frame rows, tracks and (when ground truth came with the
+// frames) TP / FP / FN / IDS at the run's IoU threshold are committed to the run store in one
+// transaction per batch, and only then acknowledged; ending a run evaluates it with AB3DMOT's
+// metrics in both protocols, overall and per sequence, and stores the evaluation.
+//
+// Batches of a run are numbered 0, 1, 2, ...; a batch number already committed is acknowledged
+// again without tracking it twice (a client's resend), a batch from the future is refused. A
+// batch that fails to commit fails the run (its tracker has moved on). Runs are independent:
+// each has its own tracker and lock, so runs proceed in parallel from several threads; the store
+// is shared behind its own lock.
+//
+// Thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "cdkf/eval/tracking_eval.h"
+#include "cdkf/status.h"
+#include "cdkf/storage/run_store.h"
+#include "cdkf/tracker/cdkf_pipeline.h"
+
+namespace cdkf::server {
+
+struct RunSpec {
+  std::string name;
+  std::string preset = "cdkf";  // used when config_json is empty
+  std::string config_json;      // a full or partial JSON configuration (dataset/config.h)
+  std::string dataset;          // free-text description of the data
+  std::string protocol = "3d";  // the protocol of the per-frame counts: "3d" or "ab3dmot"
+  double iou = 0.25;            // IoU threshold of matches
+};
+
+struct FrameInput {
+  std::string sequence;
+  int frame = 0;
+  double timestamp = 0;                     // [s]
+  std::vector<tracker::AgentFrame> agents;  // agent 0 is the ego
+  bool has_ground_truth = false;
+  std::vector<eval::TrackingObject> ground_truth;  // boxes with ids, in the ego frame
+};
+
+struct BatchAck {
+  int64_t run = 0;
+  int64_t batch = 0;
+  bool duplicate = false;        // the batch had been committed before; nothing was redone
+  int64_t frames_committed = 0;  // frames of the run stored so far
+};
+
+struct FrameCounts {
+  int tp = 0, fp = 0, fn = 0, ids = 0;
+};
+
+// Per-frame CLEAR-style counts: tracks matched to ground truth by Hungarian on 1 - IoU3D with
+// IoU >= min_iou; an ID switch when a ground-truth id is matched to another track id than at its
+// previous match. `last_match` carries gt id -> track id between frames of a sequence.
+FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
+                       const std::vector<eval::TrackingObject>& ground_truth, double min_iou,
+                       std::map<int, int>* last_match);
+
+class TrackingService {
+ public:
+  explicit TrackingService(storage::RunStore store, std::string software_version = "dev");
+
+  Result<int64_t> BeginRun(const RunSpec& spec);
+  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const std::vector<FrameInput>& frames);
+  // Evaluates and completes the run; returns the evaluation JSON.
+  Result<std::string> EndRun(int64_t run);
+  Status AbortRun(int64_t run, const std::string& reason);
+
+  // Queries (forwarded to the store).
+  Result<std::vector<storage::RunRow>> ListRuns(const std::string& name = "",
+                                                const std::string& preset = "");
+  Result<storage::RunRow> GetRun(int64_t run);
+  Result<std::string> GetEvaluation(int64_t run);
+  Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence);
+  // Runs currently held in memory (begun, not ended).
+  std::vector<int64_t> ActiveRuns();
+
+ private:
+  struct Run;
+  Result<std::shared_ptr<Run>> FindRun(int64_t run);
+
+  std::mutex store_mu_;
+  storage::RunStore store_;
+  std::string software_version_;
+  std::mutex runs_mu_;
+  std::map<int64_t, std::shared_ptr<Run>> runs_;
+};
+
+// The evaluation of finished sequences as JSON: {"overall": {"3d": {...}, "ab3dmot": {...}},
+// "per_sequence": {"0000": {"3d": {...}, "ab3dmot": {...}}, ...}} with AB3DMOT's metrics
+// (percentages as cdkf eval --json prints them).
+Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou);
+
+}  // namespace cdkf::server

@@ -1,0 +1,294 @@
+#include "cdkf/server/tracking_service.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/assoc/hungarian.h"
+#include "cdkf/dataset/config.h"
+#include "cdkf/dataset/eval_json.h"
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/geometry/iou.h"
+
+namespace cdkf::server {
+
+// One run in memory: its pipeline (one per sequence, ids carried across sequences), the inputs
+// the final evaluation needs, and the batch counter.
+struct TrackingService::Run {
+  std::mutex mu;
+  int64_t id = 0;
+  RunSpec spec;
+  tracker::CdkfParams params;
+  std::unique_ptr<tracker::CdkfPipeline> pipeline;
+  std::string sequence;  // sequence of the pipeline
+  int next_track_id = 1;
+  int64_t next_batch = 0;
+  bool failed = false;
+  std::map<int, int> last_match;  // per-frame ID-switch state of the current sequence
+  std::vector<eval::SequenceData> eval_input;  // per sequence, in arrival order
+};
+
+FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
+                       const std::vector<eval::TrackingObject>& gt, double min_iou,
+                       std::map<int, int>* last_match) {
+  FrameCounts c;
+  std::vector<const eval::TrackingObject*> g;
+  for (const auto& o : gt)
+    if (o.type != "dontcare") g.push_back(&o);
+  const int ng = static_cast<int>(g.size()), nt = static_cast<int>(tracks.size());
+  std::vector<int> matched_track(ng, -1);
+  if (ng > 0 && nt > 0) {
+    Eigen::MatrixXd cost(ng, nt);
+    for (int i = 0; i < ng; ++i)
+      for (int j = 0; j < nt; ++j) cost(i, j) = 1 - Iou3d(g[i]->box, tracks[j].box);
+    for (const Assignment& a : LinearSumAssignment(cost))
+      if (1 - cost(a.row, a.col) >= min_iou) matched_track[a.row] = a.col;
+  }
+  for (int i = 0; i < ng; ++i) {
+    if (matched_track[i] < 0) {
+      ++c.fn;
+      continue;
+    }
+    ++c.tp;
+    const int id = tracks[matched_track[i]].id;
+    auto it = last_match->find(g[i]->track_id);
+    if (it != last_match->end() && it->second != id) ++c.ids;
+    (*last_match)[g[i]->track_id] = id;
+  }
+  c.fp = nt - c.tp;
+  return c;
+}
+
+TrackingService::TrackingService(storage::RunStore store, std::string software_version)
+    : store_(std::move(store)), software_version_(std::move(software_version)) {}
+
+Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
+  if (spec.name.empty()) return Status::InvalidArgument("begin run: the run needs a name");
+  if (spec.protocol != "3d" && spec.protocol != "ab3dmot") {
+    return Status::InvalidArgument("begin run: protocol must be 3d or ab3dmot, got '" +
+                                   spec.protocol + "'");
+  }
+  if (!(spec.iou > 0 && spec.iou <= 1)) {
+    return Status::InvalidArgument("begin run: iou must be in (0, 1]");
+  }
+  Result<tracker::CdkfParams> params =
+      spec.config_json.empty() ? dataset::PresetByName(spec.preset)
+                               : dataset::ParseConfig(spec.config_json, "run configuration");
+  if (!params.ok()) return params.status().WithPrefix("begin run");
+  auto run = std::make_shared<Run>();
+  run->spec = spec;
+  run->params = *params;
+  storage::RunInfo info;
+  info.name = spec.name;
+  info.preset = spec.config_json.empty() ? spec.preset : "";
+  info.config_json = dataset::ConfigToJson(*params);
+  info.dataset = spec.dataset;
+  info.protocol = spec.protocol;
+  info.iou = spec.iou;
+  info.software_version = software_version_;
+  Result<int64_t> id = [&] {
+    std::lock_guard<std::mutex> lock(store_mu_);
+    return store_.BeginRun(info);
+  }();
+  if (!id.ok()) return id.status();
+  run->id = *id;
+  std::lock_guard<std::mutex> lock(runs_mu_);
+  runs_[*id] = run;
+  return *id;
+}
+
+Result<std::shared_ptr<TrackingService::Run>> TrackingService::FindRun(int64_t run) {
+  std::lock_guard<std::mutex> lock(runs_mu_);
+  auto it = runs_.find(run);
+  if (it == runs_.end()) {
+    return Status::NotFound("run " + std::to_string(run) + " is not in progress on this server");
+  }
+  return it->second;
+}
+
+Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
+                                              const std::vector<FrameInput>& frames) {
+  Result<std::shared_ptr<Run>> found = FindRun(run_id);
+  if (!found.ok()) return found.status();
+  Run& run = **found;
+  std::lock_guard<std::mutex> lock(run.mu);
+  const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
+  if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
+  auto committed = [&]() -> int64_t {
+    std::lock_guard<std::mutex> l(store_mu_);
+    Result<storage::RunRow> r = store_.GetRun(run_id);
+    return r.ok() ? r->frames : 0;
+  };
+  if (batch < run.next_batch) return BatchAck{run_id, batch, true, committed()};  // a resend
+  if (batch > run.next_batch) {
+    return Status::InvalidArgument(what + ": expected batch " + std::to_string(run.next_batch) +
+                                   " first (batches are processed in order)");
+  }
+  // Validate before tracking anything: frames in order within a sequence.
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const FrameInput& f = frames[i];
+    if (f.sequence.empty() || f.frame < 0 || f.agents.empty()) {
+      return Status::InvalidArgument(what + ": frame " + std::to_string(i) +
+                                     ": needs a sequence, a frame index >= 0 and an agent");
+    }
+    for (size_t a = 0; a < f.agents.size(); ++a)
+      for (const auto& d : f.agents[a].detections)
+        if (!Box3D::Make(d.box.x, d.box.y, d.box.z, d.box.l, d.box.w, d.box.h, d.box.yaw).ok() ||
+            !std::isfinite(d.score)) {
+          return Status::InvalidArgument(what + ": sequence " + f.sequence + " frame " +
+                                         std::to_string(f.frame) + " agent " + std::to_string(a) +
+                                         ": invalid detection box or score");
+        }
+  }
+  std::vector<storage::FrameRow> rows;
+  for (const FrameInput& f : frames) {
+    if (!run.pipeline || f.sequence != run.sequence) {
+      if (run.pipeline) run.next_track_id = run.pipeline->next_id();
+      run.pipeline = std::make_unique<tracker::CdkfPipeline>(run.params, run.next_track_id);
+      run.sequence = f.sequence;
+      run.last_match.clear();
+      run.eval_input.push_back({f.sequence, 0, {}, {}});
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<tracker::TrackOutput> tracks = run.pipeline->Step(f.agents);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    storage::FrameRow row;
+    row.sequence = f.sequence;
+    row.frame = f.frame;
+    for (const auto& a : f.agents) row.detections += static_cast<int>(a.detections.size());
+    row.fused = static_cast<int>(run.pipeline->last_measurements().size());
+    row.tracks = static_cast<int>(tracks.size());
+    row.processing_ms = ms;
+    eval::SequenceData& seq = run.eval_input.back();
+    seq.num_frames = std::max(seq.num_frames, f.frame + 1);
+    if (f.has_ground_truth) {
+      const FrameCounts c = CountFrame(tracks, f.ground_truth, run.spec.iou, &run.last_match);
+      row.tp = c.tp;
+      row.fp = c.fp;
+      row.fn = c.fn;
+      row.ids = c.ids;
+      for (eval::TrackingObject o : f.ground_truth) {
+        o.frame = f.frame;
+        seq.ground_truth.push_back(std::move(o));
+      }
+    }
+    for (const tracker::TrackOutput& t : tracks) {
+      row.track_rows.push_back({f.sequence, f.frame, t.id, t.box, t.info.score});
+      eval::TrackingObject o;
+      o.frame = f.frame;
+      o.track_id = t.id;
+      o.type = "car";  // the evaluated class (V2V4Real and the simulator are cars only)
+      o.x1 = o.y1 = o.x2 = o.y2 = 0;
+      o.box = t.box;
+      o.score = t.info.score;
+      seq.results.push_back(o);
+    }
+    rows.push_back(std::move(row));
+  }
+  Result<storage::RunStore::CommitResult> r = [&] {
+    std::lock_guard<std::mutex> l(store_mu_);
+    return store_.CommitBatch(run_id, batch, rows);
+  }();
+  if (!r.ok()) {
+    run.failed = true;  // the tracker has moved past frames that are not stored
+    std::lock_guard<std::mutex> l(store_mu_);
+    (void)store_.FinishRun(run_id, storage::RunStatus::kFailed, "");
+    return r.status().WithPrefix(what);
+  }
+  run.next_batch = batch + 1;
+  return BatchAck{run_id, batch, *r == storage::RunStore::CommitResult::kAlreadyCommitted,
+                  committed()};
+}
+
+Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou) {
+  nlohmann::json out = {{"iou", iou}};
+  auto both = [&](const std::vector<eval::SequenceData>& seqs) -> Result<nlohmann::json> {
+    nlohmann::json j;
+    for (const auto& [name, protocol] : {std::pair<const char*, eval::Protocol>{"3d", eval::Protocol::k3d},
+                                         {"ab3dmot", eval::Protocol::kAb3dmot}}) {
+      eval::EvalOptions opt;
+      opt.protocol = protocol;
+      opt.min_iou = iou;
+      Result<eval::EvalSummary> s = eval::EvaluateTracking(seqs, opt);
+      if (!s.ok()) return s.status();
+      j[name] = dataset::SummaryToJson(*s, false);
+    }
+    return j;
+  };
+  Result<nlohmann::json> overall = both(sequences);
+  if (!overall.ok()) return overall.status();
+  out["overall"] = *overall;
+  nlohmann::json per = nlohmann::json::object();
+  for (const auto& s : sequences) {
+    Result<nlohmann::json> one = both({s});
+    if (!one.ok()) return one.status();
+    per[s.name] = *one;
+  }
+  out["per_sequence"] = per;
+  return out.dump();
+}
+
+Result<std::string> TrackingService::EndRun(int64_t run_id) {
+  Result<std::shared_ptr<Run>> found = FindRun(run_id);
+  if (!found.ok()) return found.status();
+  Run& run = **found;
+  std::lock_guard<std::mutex> lock(run.mu);
+  Result<std::string> evaluation = EvaluationJson(run.eval_input, run.spec.iou);
+  if (!evaluation.ok()) return evaluation.status().WithPrefix("end run " + std::to_string(run_id));
+  {
+    std::lock_guard<std::mutex> l(store_mu_);
+    CDKF_RETURN_IF_ERROR(store_.FinishRun(run_id, storage::RunStatus::kComplete, *evaluation));
+  }
+  std::lock_guard<std::mutex> l(runs_mu_);
+  runs_.erase(run_id);
+  return evaluation;
+}
+
+Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
+  Result<std::shared_ptr<Run>> found = FindRun(run_id);
+  if (!found.ok()) return found.status();
+  {
+    std::lock_guard<std::mutex> lock((*found)->mu);
+    std::lock_guard<std::mutex> l(store_mu_);
+    const nlohmann::json j = {{"aborted", reason}};
+    Status st = store_.FinishRun(run_id, storage::RunStatus::kFailed, j.dump());
+    if (!st.ok() && !(*found)->failed) return st;
+  }
+  std::lock_guard<std::mutex> l(runs_mu_);
+  runs_.erase(run_id);
+  return Status::Ok();
+}
+
+Result<std::vector<storage::RunRow>> TrackingService::ListRuns(const std::string& name,
+                                                               const std::string& preset) {
+  std::lock_guard<std::mutex> l(store_mu_);
+  return store_.ListRuns(name, preset);
+}
+
+Result<storage::RunRow> TrackingService::GetRun(int64_t run) {
+  std::lock_guard<std::mutex> l(store_mu_);
+  return store_.GetRun(run);
+}
+
+Result<std::string> TrackingService::GetEvaluation(int64_t run) {
+  std::lock_guard<std::mutex> l(store_mu_);
+  return store_.GetEvaluation(run);
+}
+
+Result<std::vector<storage::TrackRow>> TrackingService::GetTracks(int64_t run,
+                                                                  const std::string& sequence) {
+  std::lock_guard<std::mutex> l(store_mu_);
+  return store_.GetTracks(run, sequence);
+}
+
+std::vector<int64_t> TrackingService::ActiveRuns() {
+  std::lock_guard<std::mutex> l(runs_mu_);
+  std::vector<int64_t> ids;
+  for (const auto& [id, r] : runs_) ids.push_back(id);
+  return ids;
+}
+
+}  // namespace cdkf::server

@@ -1,0 +1,230 @@
+// The tracking service over a real SQLite file: a run through the service gives exactly the
+// offline pipeline's tracks and evaluation; resends do not duplicate; bad input is refused with
+// a clear error; runs proceed in parallel.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/config.h"
+#include "cdkf/dataset/eval_json.h"
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/server/tracking_service.h"
+#include "test_env.h"
+
+namespace cdkf::server {
+namespace {
+
+struct Sample {
+  std::vector<dataset::SeqmapEntry> seqmap;
+  std::vector<tracker::AgentFrames> frames;                   // per sequence
+  std::vector<std::vector<eval::TrackingObject>> labels;      // per sequence
+};
+
+const Sample& LoadSample() {
+  static const Sample s = [] {
+    Sample s;
+    const std::string dir = CDKF_SAMPLE_DIR;
+    s.seqmap = *dataset::ReadSeqmap(dir + "/seqmap.txt");
+    for (const auto& e : s.seqmap) {
+      s.frames.push_back(*dataset::ReadAgentFrames({dir + "/detection/ego", dir + "/detection/1"}, e));
+      s.labels.push_back(*dataset::ReadTrackingFile(dir + "/label/" + e.name + ".txt",
+                                                    dataset::TrackingFileKind::kLabels));
+    }
+    return s;
+  }();
+  return s;
+}
+
+// All frames of the sample as service input, with ground truth.
+std::vector<FrameInput> Inputs(const Sample& s) {
+  std::vector<FrameInput> out;
+  for (size_t q = 0; q < s.seqmap.size(); ++q) {
+    for (int f = 0; f < s.seqmap[q].num_frames(); ++f) {
+      FrameInput in;
+      in.sequence = s.seqmap[q].name;
+      in.frame = s.seqmap[q].first + f;
+      in.agents.resize(2);
+      in.agents[0].detections = s.frames[q][0][f];
+      in.agents[1].detections = s.frames[q][1][f];
+      in.has_ground_truth = true;
+      for (const auto& o : s.labels[q])
+        if (o.frame == in.frame) in.ground_truth.push_back(o);
+      out.push_back(std::move(in));
+    }
+  }
+  return out;
+}
+
+TrackingService MakeService(const testing::TempDir& tmp) {
+  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  EXPECT_TRUE(store.ok()) << store.status().ToString();
+  return TrackingService(std::move(*store), "test");
+}
+
+int64_t Submit(TrackingService& svc, int64_t run, const std::vector<FrameInput>& in, size_t batch_size) {
+  int64_t batch = 0;
+  for (size_t i = 0; i < in.size(); i += batch_size, ++batch) {
+    const std::vector<FrameInput> b(in.begin() + i, in.begin() + std::min(in.size(), i + batch_size));
+    Result<BatchAck> ack = svc.SubmitBatch(run, batch, b);
+    EXPECT_TRUE(ack.ok()) << ack.status().ToString();
+    EXPECT_FALSE(ack->duplicate);
+  }
+  return batch;
+}
+
+TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  RunSpec spec;
+  spec.name = "sample-cdkf";
+  spec.preset = "cdkf";
+  Result<int64_t> run = svc.BeginRun(spec);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  const Sample& s = LoadSample();
+  Submit(svc, *run, Inputs(s), 7);
+  Result<std::string> evaluation = svc.EndRun(*run);
+  ASSERT_TRUE(evaluation.ok()) << evaluation.status().ToString();
+
+  // Offline: the same preset through TrackSequence, ids carried across sequences.
+  const tracker::CdkfParams params = *dataset::PresetByName("cdkf");
+  int next_id = 1;
+  std::vector<eval::SequenceData> offline;
+  for (size_t q = 0; q < s.seqmap.size(); ++q) {
+    const auto outputs = tracker::TrackSequence(params, s.frames[q], &next_id);
+    Result<std::vector<storage::TrackRow>> stored = svc.GetTracks(*run, s.seqmap[q].name);
+    ASSERT_TRUE(stored.ok());
+    std::vector<storage::TrackRow> expected;
+    eval::SequenceData sd{s.seqmap[q].name, s.seqmap[q].num_frames(), s.labels[q], {}};
+    for (size_t f = 0; f < outputs.size(); ++f)
+      for (const auto& t : outputs[f]) {
+        expected.push_back({s.seqmap[q].name, static_cast<int>(f), t.id, t.box, t.info.score});
+        eval::TrackingObject o;
+        o.frame = static_cast<int>(f);
+        o.track_id = t.id;
+        o.type = "car";
+        o.x1 = o.y1 = o.x2 = o.y2 = 0;
+        o.box = t.box;
+        o.score = t.info.score;
+        sd.results.push_back(o);
+      }
+    std::sort(expected.begin(), expected.end(), [](const auto& a, const auto& b) {
+      return a.frame < b.frame || (a.frame == b.frame && a.track_id < b.track_id);
+    });
+    ASSERT_EQ(stored->size(), expected.size()) << s.seqmap[q].name;
+    for (size_t i = 0; i < expected.size(); ++i) {
+      EXPECT_EQ((*stored)[i].track_id, expected[i].track_id);
+      EXPECT_EQ((*stored)[i].box, expected[i].box);
+    }
+    offline.push_back(sd);
+  }
+  eval::EvalOptions opt;
+  opt.protocol = eval::Protocol::k3d;
+  const eval::EvalSummary want = *eval::EvaluateTracking(offline, opt);
+  const nlohmann::json got = nlohmann::json::parse(*evaluation);
+  EXPECT_EQ(got["overall"]["3d"], dataset::SummaryToJson(want, false));
+  EXPECT_EQ(got["per_sequence"].size(), s.seqmap.size());
+  EXPECT_EQ(svc.GetRun(*run)->status, storage::RunStatus::kComplete);
+  EXPECT_EQ(*svc.GetEvaluation(*run), *evaluation);
+}
+
+TEST(TrackingServiceTest, ResentBatchIsAcknowledgedWithoutTrackingItTwice) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  RunSpec spec;
+  spec.name = "resend";
+  const int64_t run = *svc.BeginRun(spec);
+  const std::vector<FrameInput> in = Inputs(LoadSample());
+  const std::vector<FrameInput> b0(in.begin(), in.begin() + 10), b1(in.begin() + 10, in.begin() + 20);
+  ASSERT_TRUE(svc.SubmitBatch(run, 0, b0).ok());
+  Result<BatchAck> again = svc.SubmitBatch(run, 0, b0);
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->duplicate);
+  EXPECT_EQ(again->frames_committed, 10);
+  Result<BatchAck> next = svc.SubmitBatch(run, 1, b1);
+  ASSERT_TRUE(next.ok());
+  EXPECT_EQ(next->frames_committed, 20);
+  // A batch from the future is refused, naming the expected one.
+  Result<BatchAck> future = svc.SubmitBatch(run, 5, b1);
+  ASSERT_FALSE(future.ok());
+  EXPECT_NE(future.status().message().find("expected batch 2"), std::string::npos);
+}
+
+TEST(TrackingServiceTest, BadInputIsRefusedAndTheRunGoesOn) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  RunSpec spec;
+  spec.name = "bad";
+  spec.config_json = R"({"preset": "cdkf", "tracker": {"max_agee": 3}})";
+  Result<int64_t> r = svc.BeginRun(spec);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("tracker.max_agee"), std::string::npos) << r.status().message();
+  spec.config_json.clear();
+  spec.protocol = "2d";
+  EXPECT_FALSE(svc.BeginRun(spec).ok());
+  spec.protocol = "3d";
+  const int64_t run = *svc.BeginRun(spec);
+  std::vector<FrameInput> in = Inputs(LoadSample());
+  in.resize(3);
+  in[1].agents[0].detections.push_back({});  // a zero-size box
+  Result<BatchAck> ack = svc.SubmitBatch(run, 0, in);
+  ASSERT_FALSE(ack.ok());
+  EXPECT_NE(ack.status().message().find("invalid detection"), std::string::npos);
+  in[1].agents[0].detections.pop_back();
+  EXPECT_TRUE(svc.SubmitBatch(run, 0, in).ok()) << "nothing of the refused batch was kept";
+  EXPECT_FALSE(svc.SubmitBatch(999, 0, in).ok());
+}
+
+TEST(TrackingServiceTest, ParallelRunsGiveTheSameResultsAsOneAtATime) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  const std::vector<FrameInput> in = Inputs(LoadSample());
+  std::vector<int64_t> runs;
+  for (const char* preset : {"ab3dmot", "cdkf", "graph-dbscan"}) {
+    RunSpec spec;
+    spec.name = std::string("par-") + preset;
+    spec.preset = preset;
+    runs.push_back(*svc.BeginRun(spec));
+  }
+  std::vector<std::thread> threads;
+  for (int64_t run : runs) threads.emplace_back([&, run] { Submit(svc, run, in, 16); });
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(svc.ActiveRuns().size(), 3u);
+  for (size_t k = 0; k < runs.size(); ++k) {
+    RunSpec spec;
+    spec.name = "seq";
+    spec.preset = svc.GetRun(runs[k])->info.preset;
+    const int64_t solo = *svc.BeginRun(spec);
+    Submit(svc, solo, in, 16);
+    for (const auto& e : LoadSample().seqmap)
+      EXPECT_EQ(*svc.GetTracks(runs[k], e.name), *svc.GetTracks(solo, e.name)) << spec.preset;
+  }
+}
+
+TEST(CountFrameTest, CountsMatchesMissesFalseAlarmsAndSwitches) {
+  auto gt = [](int id, double x) {
+    eval::TrackingObject o;
+    o.track_id = id;
+    o.type = "car";
+    o.box = Box3D{x, -1, 0, 4, 2, 1.5, 0};
+    return o;
+  };
+  auto trk = [](int id, double x) {
+    tracker::TrackOutput t;
+    t.id = id;
+    t.box = Box3D{x, -1, 0, 4, 2, 1.5, 0};
+    return t;
+  };
+  std::map<int, int> last;
+  FrameCounts c = CountFrame({trk(7, 0.1), trk(8, 50)}, {gt(1, 0), gt(2, 20)}, 0.25, &last);
+  EXPECT_EQ(c.tp, 1);
+  EXPECT_EQ(c.fp, 1);
+  EXPECT_EQ(c.fn, 1);
+  EXPECT_EQ(c.ids, 0);
+  c = CountFrame({trk(9, 0.2)}, {gt(1, 0)}, 0.25, &last);  // gt 1 now matched to track 9
+  EXPECT_EQ(c.ids, 1);
+}
+
+}  // namespace
+}  // namespace cdkf::server
