@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-# C is enabled because Cyclone DDS's idlc generates C sources (transport/, a later issue).
+# C is enabled because Cyclone DDS's idlc generates C sources (transport/).
 project(cdkf VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -22,6 +22,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_subdirectory(core)
 add_subdirectory(dataset)
 add_subdirectory(storage)
+add_subdirectory(transport)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(training)

@@ -57,4 +57,26 @@ struct SimulateArgs {
 void RegisterSimulate(CLI::App& app, SimulateArgs& args, int& exit_code);
 int RunSimulate(const SimulateArgs& args, std::ostream& out, std::ostream& err);
 
+// The service commands (cdkf-server over Cyclone DDS).
+struct ServiceArgs {
+  std::string dds_config;
+  uint32_t domain = 0;
+  std::string partition = "cdkf";
+  int timeout_ms = 5000;
+  bool json = false;
+  // submit
+  std::vector<std::string> det;
+  std::string labels, seqmap, preset = "cdkf", config, name;
+  int batch_frames = 64;
+  int window = 4;
+  // runs / summary
+  std::string preset_filter;
+  int64_t run_id = 0;
+};
+void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);
+int RunSubmit(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunRuns(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunSummary(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunStatus(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+
 }  // namespace cdkf::client

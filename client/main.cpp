@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
   cdkf::client::RegisterStats(app, stats_args, exit_code);
   cdkf::client::SimulateArgs simulate_args;
   cdkf::client::RegisterSimulate(app, simulate_args, exit_code);
+  cdkf::client::ServiceArgs service_args;
+  cdkf::client::RegisterService(app, service_args, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

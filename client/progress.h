@@ -20,6 +20,7 @@ class Progress {
   void Finish();
 
   double Rate() const;  // units per second so far
+  int64_t done() const { return done_; }
 
  private:
   void Draw(bool force);

@@ -10,6 +10,7 @@ packages=(
   libcli11-dev
   nlohmann-json3-dev
   libsqlite3-dev
+  cyclonedds-dev cyclonedds-tools
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
 )

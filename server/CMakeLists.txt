@@ -3,3 +3,12 @@
 add_library(cdkf_server_lib src/tracking_service.cpp)
 target_include_directories(cdkf_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_storage)
+
+if(TARGET cdkf_transport)
+  target_sources(cdkf_server_lib PRIVATE src/dds_frontend.cpp)
+  target_link_libraries(cdkf_server_lib PUBLIC cdkf_transport)
+  find_package(CLI11 REQUIRED)
+  find_package(Threads REQUIRED)
+  add_executable(cdkf-server main.cpp)
+  target_link_libraries(cdkf-server PRIVATE cdkf_server_lib CLI11::CLI11 Threads::Threads)
+endif()

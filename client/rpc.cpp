@@ -1,0 +1,147 @@
+#include "rpc.h"
+
+#include <map>
+#include <random>
+#include <unistd.h>
+
+namespace cdkf::client {
+
+Result<std::unique_ptr<Session>> Session::Create(const transport::DdsConfig& config,
+                                                 std::chrono::milliseconds timeout, int retries) {
+  auto s = std::unique_ptr<Session>(new Session());
+  std::random_device rd;
+  char host[64] = "host";
+  gethostname(host, sizeof(host) - 1);
+  s->client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(rd());
+  s->timeout_ = timeout;
+  s->retries_ = retries;
+  Result<transport::Participant> p = transport::Participant::Create(config);
+  if (!p.ok()) return p.status();
+  s->participant_ = std::make_unique<transport::Participant>(std::move(*p));
+  auto rq = transport::Writer<transport::Request>::Create(*s->participant_);
+  if (!rq.ok()) return rq.status();
+  s->requests_ = std::make_unique<transport::Writer<transport::Request>>(std::move(*rq));
+  auto fb = transport::Writer<transport::FrameBatch>::Create(*s->participant_);
+  if (!fb.ok()) return fb.status();
+  s->batches_ = std::make_unique<transport::Writer<transport::FrameBatch>>(std::move(*fb));
+  auto rp = transport::Reader<transport::Reply>::Create(*s->participant_);
+  if (!rp.ok()) return rp.status();
+  s->replies_ = std::make_unique<transport::Reader<transport::Reply>>(std::move(*rp));
+  return s;
+}
+
+bool Session::WaitForServer(RpcError* error) {
+  if (server_seen_) return true;
+  // The server reads requests and writes replies: both must be matched before a request is sent
+  // (VOLATILE samples written before matching are lost).
+  if (!requests_->WaitForReaders(1, timeout_).ok() || !replies_->WaitForWriters(1, timeout_).ok()) {
+    error->exit_code = kExitNoServer;
+    error->message = "no cdkf-server answered within " + std::to_string(timeout_.count()) +
+                     " ms (is it running, on the same DDS domain, partition and configuration?)";
+    return false;
+  }
+  server_seen_ = true;
+  return true;
+}
+
+bool Session::Call(transport::Request request, transport::Reply* reply, RpcError* error) {
+  if (!WaitForServer(error)) return false;
+  request.client_id = client_id_;
+  request.request_id = next_request_++;
+  for (int attempt = 0; attempt <= retries_; ++attempt) {
+    if (Status s = requests_->Write(request); !s.ok()) {
+      error->exit_code = kExitNoServer;
+      error->message = s.message();
+      return false;
+    }
+    const auto deadline = std::chrono::steady_clock::now() + timeout_;
+    while (std::chrono::steady_clock::now() < deadline) {
+      auto got = replies_->Take(16, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        deadline - std::chrono::steady_clock::now()));
+      if (!got.ok()) break;
+      for (transport::Reply& r : got->samples) {
+        if (r.client_id != client_id_ || r.request_id != request.request_id) continue;
+        *reply = std::move(r);
+        if (reply->code != 0) {
+          error->exit_code = kExitServerError;
+          error->message = reply->message;
+          return false;
+        }
+        return true;
+      }
+    }
+  }
+  error->exit_code = kExitNoServer;
+  error->message = "cdkf-server did not answer request " + std::to_string(request.request_id) +
+                   " within " + std::to_string(timeout_.count()) + " ms (" +
+                   std::to_string(retries_ + 1) + " attempts)";
+  return false;
+}
+
+bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
+                     const std::function<void(const transport::Reply&)>& on_ack, RpcError* error) {
+  if (!WaitForServer(error)) return false;
+  struct InFlight {
+    size_t index;
+    std::chrono::steady_clock::time_point sent;
+    int attempts;
+  };
+  std::map<int64_t, InFlight> in_flight;  // request id -> batch
+  size_t next = 0, done = 0;
+  auto send = [&](size_t i, int attempts) -> bool {
+    transport::FrameBatch& b = batches[i];
+    b.client_id = client_id_;
+    b.request_id = next_request_++;
+    if (Status s = batches_->Write(b); !s.ok()) {
+      error->exit_code = kExitNoServer;
+      error->message = s.message();
+      return false;
+    }
+    in_flight[b.request_id] = {i, std::chrono::steady_clock::now(), attempts};
+    return true;
+  };
+  while (done < batches.size()) {
+    while (next < batches.size() && static_cast<int>(in_flight.size()) < window) {
+      if (!send(next++, 1)) return false;
+    }
+    auto got = replies_->Take(16, std::chrono::milliseconds(100));
+    if (got.ok()) {
+      for (const transport::Reply& r : got->samples) {
+        if (r.client_id != client_id_) continue;
+        auto it = in_flight.find(r.request_id);
+        if (it == in_flight.end()) continue;  // an ack of a resent copy
+        if (r.code != 0) {
+          error->exit_code = kExitServerError;
+          error->message = r.message;
+          return false;
+        }
+        in_flight.erase(it);
+        ++done;
+        on_ack(r);
+      }
+    }
+    // Resend what was not acknowledged in time (the server commits a batch only once).
+    const auto now = std::chrono::steady_clock::now();
+    std::vector<std::pair<size_t, int>> resend;
+    for (auto it = in_flight.begin(); it != in_flight.end();) {
+      if (now - it->second.sent > timeout_) {
+        if (it->second.attempts > retries_) {
+          error->exit_code = kExitNoServer;
+          error->message = "batch " + std::to_string(batches[it->second.index].batch) +
+                           " was not acknowledged after " + std::to_string(retries_ + 1) +
+                           " attempts";
+          return false;
+        }
+        resend.push_back({it->second.index, it->second.attempts + 1});
+        it = in_flight.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    for (const auto& [i, attempts] : resend)
+      if (!send(i, attempts)) return false;
+  }
+  return true;
+}
+
+}  // namespace cdkf::client

@@ -1,0 +1,78 @@
+// cdkf-server: the long-running CDKF-Track tracking service. Receives runs and batches of
+// multi-agent frames over Cyclone DDS, tracks them, persists runs, tracks and per-frame metrics
+// to SQLite, and answers queries. SIGINT / SIGTERM finish the batches in hand and close the
+// database cleanly.
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "cdkf/server/dds_frontend.h"
+#include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/run_store.h"
+
+namespace {
+void Log(const char* level, const std::string& msg) {
+  std::time_t t = std::time(nullptr);
+  char ts[32];
+  std::strftime(ts, sizeof(ts), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  std::fprintf(stderr, "%s %s cdkf-server: %s\n", ts, level, msg.c_str());
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cdkf-server: the CDKF-Track cooperative 3D MOT service (Cyclone DDS + SQLite)"};
+  std::string db = "cdkf.sqlite";
+  cdkf::server::DdsFrontend::Options opt;
+  opt.version = "0.1.0";
+  app.add_option("--db", db, "SQLite database file (created if missing)");
+  app.add_option("--dds-config", opt.dds.config_path,
+                 "Cyclone DDS XML configuration (default: $CYCLONEDDS_URI, else the loopback file)");
+  app.add_option("--domain", opt.dds.domain, "DDS domain id");
+  app.add_option("--partition", opt.dds.partition, "DDS partition");
+  app.add_option("--workers", opt.workers, "Runs processed in parallel")->check(CLI::Range(1, 64));
+  CLI11_PARSE(app, argc, argv);
+
+  // Signals are taken by a dedicated thread (sigwait), so the handler may call Stop(). A shell
+  // starts background jobs with SIGINT ignored; restore the default so that sigwait sees it.
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto store = cdkf::storage::RunStore::Open(db);
+  if (!store.ok()) {
+    Log("ERROR", store.status().message());
+    return 1;
+  }
+  cdkf::server::TrackingService service(std::move(*store), opt.version);
+  auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
+  if (!frontend.ok()) {
+    Log("ERROR", frontend.status().message());
+    return 1;
+  }
+  std::thread signal_thread([&] {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    Log("INFO", std::string("received ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") +
+                    ", finishing the batches in hand");
+    (*frontend)->Stop();
+  });
+  Log("INFO", "serving on DDS domain " + std::to_string(opt.dds.domain) + ", partition '" +
+                  opt.dds.partition + "', database " + db + ", " + std::to_string(opt.workers) +
+                  " workers");
+  cdkf::Status st = (*frontend)->Run();
+  signal_thread.join();
+  if (!st.ok()) {
+    Log("ERROR", st.message());
+    return 1;
+  }
+  Log("INFO", "stopped; database closed");
+  return 0;
+}

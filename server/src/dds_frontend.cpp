@@ -1,0 +1,318 @@
+#include "cdkf/server/dds_frontend.h"
+
+#include <cctype>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+namespace cdkf::server {
+
+namespace {
+
+using nlohmann::json;
+using transport::FrameBatch;
+using transport::Reply;
+using transport::Request;
+using transport::RequestKind;
+
+constexpr auto kPoll = std::chrono::milliseconds(200);
+
+int32_t CodeOf(const Status& s) {
+  switch (s.code()) {
+    case Status::Code::kOk: return kOk;
+    case Status::Code::kInvalidArgument: return kBadRequest;
+    case Status::Code::kNotFound: return kNotFound;
+    default: return kInternal;
+  }
+}
+
+json RunJson(const storage::RunRow& r) {
+  return {{"id", r.id},
+          {"name", r.info.name},
+          {"preset", r.info.preset},
+          {"dataset", r.info.dataset},
+          {"protocol", r.info.protocol},
+          {"iou", r.info.iou},
+          {"status", std::string(storage::RunStatusName(r.status))},
+          {"created", r.created},
+          {"finished", r.finished},
+          {"frames", r.frames},
+          {"software_version", r.info.software_version}};
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+}  // namespace
+
+tracker::PlanarTransform ToPlanar(const std::array<double, 16>& m) {
+  // Sensor axes x forward, y left, z up; Box3D's ground plane is (x, z) with z = sensor y.
+  return tracker::PlanarTransform{m[3], m[7], std::atan2(m[4], m[0])};
+}
+
+std::vector<FrameInput> ToFrameInputs(const FrameBatch& batch) {
+  std::vector<FrameInput> out;
+  out.reserve(batch.frames.size());
+  for (const transport::Frame& f : batch.frames) {
+    FrameInput in;
+    in.sequence = f.sequence;
+    in.frame = f.frame;
+    in.timestamp = f.timestamp;
+    for (const transport::AgentFrame& a : f.agents) {
+      tracker::AgentFrame af;
+      af.ego_T_agent = ToPlanar(a.ego_T_agent);
+      for (const transport::Detection& d : a.detections) {
+        tracker::Detection det;
+        det.box = d.box;
+        det.score = d.score;
+        det.type = d.type;
+        af.detections.push_back(det);
+      }
+      in.agents.push_back(std::move(af));
+    }
+    in.has_ground_truth = f.has_ground_truth;
+    for (const transport::GtBox& g : f.ground_truth) {
+      eval::TrackingObject o;
+      o.frame = f.frame;
+      o.track_id = g.id;
+      o.type = Lower(g.type.empty() ? "car" : g.type);
+      o.box = g.box;
+      in.ground_truth.push_back(o);
+    }
+    out.push_back(std::move(in));
+  }
+  return out;
+}
+
+struct DdsFrontend::Impl {
+  Options options;
+  TrackingService* service = nullptr;
+  transport::Participant participant;
+  transport::Wakeup wakeup;
+  transport::Reader<Request> requests;
+  transport::Reader<FrameBatch> batches;
+  transport::Writer<Reply> replies;
+  std::mutex reply_mu;
+  std::atomic<bool> stop{false};
+  // Batches waiting per run, runs ready for a worker, runs being processed.
+  std::mutex q_mu;
+  std::condition_variable q_cv;
+  std::map<int64_t, std::deque<FrameBatch>> pending;
+  std::deque<int64_t> ready;
+  std::set<int64_t> busy;
+
+  Impl(Options o, TrackingService* s, transport::Participant p, transport::Wakeup w,
+       transport::Reader<Request> rq, transport::Reader<FrameBatch> rb, transport::Writer<Reply> wr)
+      : options(std::move(o)), service(s), participant(std::move(p)), wakeup(std::move(w)),
+        requests(std::move(rq)), batches(std::move(rb)), replies(std::move(wr)) {}
+
+  void Send(Reply r) {
+    std::lock_guard<std::mutex> l(reply_mu);
+    (void)replies.Write(r);  // a client that went away is not the server's problem
+  }
+
+  Reply Handle(const Request& req) {
+    Reply r;
+    r.client_id = req.client_id;
+    r.request_id = req.request_id;
+    r.run_id = req.run_id;
+    json body;
+    if (!req.body.empty()) {
+      try {
+        body = json::parse(req.body);
+      } catch (const json::exception& e) {
+        r.code = kBadRequest;
+        r.message = std::string("request body is not valid JSON: ") + e.what();
+        return r;
+      }
+    }
+    auto fail = [&](const Status& s) {
+      r.code = CodeOf(s);
+      r.message = s.message();
+      return r;
+    };
+    try {
+      switch (static_cast<RequestKind>(req.kind)) {
+        case RequestKind::kBeginRun: {
+          RunSpec spec;
+          spec.name = body.value("name", "");
+          spec.preset = body.value("preset", "cdkf");
+          if (body.contains("config")) spec.config_json = body["config"].is_string() ? body["config"].get<std::string>() : body["config"].dump();
+          spec.dataset = body.value("dataset", "");
+          spec.protocol = body.value("protocol", "3d");
+          spec.iou = body.value("iou", 0.25);
+          Result<int64_t> id = service->BeginRun(spec);
+          if (!id.ok()) return fail(id.status());
+          r.run_id = *id;
+          return r;
+        }
+        case RequestKind::kEndRun: {
+          Result<std::string> e = service->EndRun(req.run_id);
+          if (!e.ok()) return fail(e.status());
+          r.body = *e;
+          Result<storage::RunRow> row = service->GetRun(req.run_id);
+          if (row.ok()) r.last_frame_committed = row->frames;
+          return r;
+        }
+        case RequestKind::kAbort: {
+          Status s = service->AbortRun(req.run_id, body.value("reason", "aborted by the client"));
+          if (!s.ok()) return fail(s);
+          return r;
+        }
+        case RequestKind::kQueryRuns: {
+          Result<std::vector<storage::RunRow>> runs =
+              service->ListRuns(body.value("name", ""), body.value("preset", ""));
+          if (!runs.ok()) return fail(runs.status());
+          json arr = json::array();
+          for (const auto& row : *runs) arr.push_back(RunJson(row));
+          r.body = arr.dump();
+          return r;
+        }
+        case RequestKind::kSummary: {
+          Result<storage::RunRow> row = service->GetRun(req.run_id);
+          if (!row.ok()) return fail(row.status());
+          json j = {{"run", RunJson(*row)}};
+          Result<std::string> e = service->GetEvaluation(req.run_id);
+          j["evaluation"] = e.ok() ? json::parse(*e) : json(nullptr);
+          r.body = j.dump();
+          return r;
+        }
+        case RequestKind::kStatus: {
+          json j = {{"version", options.version},
+                    {"active_runs", service->ActiveRuns()},
+                    {"workers", options.workers}};
+          r.body = j.dump();
+          return r;
+        }
+      }
+    } catch (const json::exception& e) {
+      r.code = kBadRequest;
+      r.message = std::string("bad request body: ") + e.what();
+      return r;
+    }
+    r.code = kBadRequest;
+    r.message = "unknown request kind " + std::to_string(req.kind);
+    return r;
+  }
+
+  void Process(const FrameBatch& b) {
+    Reply r;
+    r.client_id = b.client_id;
+    r.request_id = b.request_id;
+    r.run_id = b.run_id;
+    Status valid = transport::ValidateFrameBatch(b);
+    if (!valid.ok()) {
+      r.code = kBadRequest;
+      r.message = "batch " + std::to_string(b.batch) + ": " + valid.message();
+      Send(r);
+      return;
+    }
+    Result<BatchAck> ack = service->SubmitBatch(b.run_id, b.batch, ToFrameInputs(b));
+    if (!ack.ok()) {
+      r.code = CodeOf(ack.status());
+      r.message = ack.status().message();
+    } else {
+      r.last_frame_committed = ack->frames_committed;
+      r.body = json{{"batch", b.batch}, {"duplicate", ack->duplicate}}.dump();
+    }
+    Send(r);
+  }
+
+  void BatchLoop() {
+    while (!stop) {
+      Result<transport::TakeResult<FrameBatch>> got = batches.Take(4, kPoll);
+      if (!got.ok()) continue;
+      std::lock_guard<std::mutex> l(q_mu);
+      for (FrameBatch& b : got->samples) {
+        const int64_t run = b.run_id;
+        auto& q = pending[run];
+        const bool idle = q.empty() && !busy.count(run);
+        q.push_back(std::move(b));
+        if (idle) ready.push_back(run);
+      }
+      q_cv.notify_all();
+    }
+  }
+
+  void Worker() {
+    while (true) {
+      int64_t run = 0;
+      FrameBatch b;
+      {
+        std::unique_lock<std::mutex> l(q_mu);
+        q_cv.wait(l, [&] { return stop || !ready.empty(); });
+        if (ready.empty()) return;  // stopping and nothing left
+        run = ready.front();
+        ready.pop_front();
+        busy.insert(run);
+        b = std::move(pending[run].front());
+        pending[run].pop_front();
+      }
+      Process(b);
+      std::lock_guard<std::mutex> l(q_mu);
+      busy.erase(run);
+      if (!pending[run].empty()) {
+        ready.push_back(run);
+        q_cv.notify_one();
+      } else {
+        pending.erase(run);
+      }
+    }
+  }
+};
+
+DdsFrontend::DdsFrontend(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+DdsFrontend::~DdsFrontend() = default;
+
+Result<std::unique_ptr<DdsFrontend>> DdsFrontend::Create(const Options& options,
+                                                        TrackingService* service) {
+  Result<transport::Participant> p = transport::Participant::Create(options.dds);
+  if (!p.ok()) return p.status();
+  Result<transport::Wakeup> w = transport::Wakeup::Create(*p);
+  if (!w.ok()) return w.status();
+  Result<transport::Reader<Request>> rq = transport::Reader<Request>::Create(*p, &*w);
+  if (!rq.ok()) return rq.status();
+  Result<transport::Reader<FrameBatch>> rb = transport::Reader<FrameBatch>::Create(*p, &*w);
+  if (!rb.ok()) return rb.status();
+  Result<transport::Writer<Reply>> wr = transport::Writer<Reply>::Create(*p);
+  if (!wr.ok()) return wr.status();
+  auto impl = std::make_unique<Impl>(options, service, std::move(*p), std::move(*w), std::move(*rq),
+                                     std::move(*rb), std::move(*wr));
+  return std::unique_ptr<DdsFrontend>(new DdsFrontend(std::move(impl)));
+}
+
+Status DdsFrontend::Run() {
+  Impl& s = *impl_;
+  std::thread batch_thread([&] { s.BatchLoop(); });
+  std::vector<std::thread> workers;
+  for (int i = 0; i < std::max(1, s.options.workers); ++i) workers.emplace_back([&] { s.Worker(); });
+  while (!s.stop) {
+    Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);
+    if (!got.ok()) continue;
+    for (const Request& req : got->samples) s.Send(s.Handle(req));
+  }
+  batch_thread.join();
+  {
+    std::lock_guard<std::mutex> l(s.q_mu);
+    s.q_cv.notify_all();
+  }
+  for (auto& t : workers) t.join();  // workers drain the batches in hand, then exit
+  return Status::Ok();
+}
+
+void DdsFrontend::Stop() {
+  impl_->stop = true;
+  (void)impl_->wakeup.Trigger();
+  std::lock_guard<std::mutex> l(impl_->q_mu);
+  impl_->q_cv.notify_all();
+}
+
+}  // namespace cdkf::server

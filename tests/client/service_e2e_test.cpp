@@ -1,0 +1,147 @@
+// cdkf-server's DDS front end and the cdkf service commands end to end, over real Cyclone DDS on
+// loopback and a SQLite file in a temp dir: a submitted run equals offline tracking, the queries
+// answer, and without a server the client exits with code 3.
+#include <gtest/gtest.h>
+
+#include <sstream>
+#include <thread>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/config.h"
+#include "cdkf/dataset/eval_json.h"
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/server/dds_frontend.h"
+#include "commands.h"
+#include "test_env.h"
+
+namespace cdkf::client {
+namespace {
+
+std::string Partition(const char* test) {
+  return std::string("cdkf-e2e-") + test + "-" + std::to_string(::getpid());
+}
+
+storage::RunStore OpenStore(const testing::TempDir& tmp) {
+  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  EXPECT_TRUE(store.ok()) << store.status().ToString();
+  return std::move(store).value();
+}
+
+// A server on its own partition, serving from a thread.
+class TestServer {
+ public:
+  TestServer(const testing::TempDir& tmp, const std::string& partition)
+      : service_(OpenStore(tmp), "test") {
+    server::DdsFrontend::Options opt;
+    opt.dds.partition = partition;
+    opt.workers = 2;
+    opt.version = "test";
+    auto f = server::DdsFrontend::Create(opt, &service_);
+    EXPECT_TRUE(f.ok()) << f.status().ToString();
+    frontend_ = std::move(*f);
+    thread_ = std::thread([this] { (void)frontend_->Run(); });
+  }
+  ~TestServer() {
+    frontend_->Stop();
+    thread_.join();
+  }
+
+ private:
+  server::TrackingService service_;
+  std::unique_ptr<server::DdsFrontend> frontend_;
+  std::thread thread_;
+};
+
+ServiceArgs Args(const std::string& partition) {
+  ServiceArgs a;
+  a.partition = partition;
+  a.timeout_ms = 5000;
+  a.json = true;
+  return a;
+}
+
+TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
+  testing::TempDir tmp;
+  const std::string partition = Partition("submit");
+  TestServer server(tmp, partition);
+  const std::string sample = CDKF_SAMPLE_DIR;
+  ServiceArgs a = Args(partition);
+  a.det = {"ego=" + sample + "/detection/ego", "1=" + sample + "/detection/1"};
+  a.labels = sample + "/label";
+  a.seqmap = sample + "/seqmap.txt";
+  a.preset = "cdkf";
+  a.name = "e2e-sample";
+  a.batch_frames = 8;
+  a.window = 3;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunSubmit(a, out, err), 0) << err.str();
+  const nlohmann::json result = nlohmann::json::parse(out.str());
+  EXPECT_EQ(result["frames"], 120);
+
+  // Offline: the same preset through the pipeline, evaluated in the 3d protocol.
+  auto seqmap = *dataset::ReadSeqmap(a.seqmap);
+  const tracker::CdkfParams params = *dataset::PresetByName("cdkf");
+  int next_id = 1;
+  std::vector<eval::SequenceData> offline;
+  for (const auto& e : seqmap) {
+    auto frames = *dataset::ReadAgentFrames({sample + "/detection/ego", sample + "/detection/1"}, e);
+    const auto outputs = tracker::TrackSequence(params, frames, &next_id);
+    eval::SequenceData sd{e.name, e.num_frames(),
+                          *dataset::ReadTrackingFile(sample + "/label/" + e.name + ".txt",
+                                                     dataset::TrackingFileKind::kLabels),
+                          {}};
+    for (size_t f = 0; f < outputs.size(); ++f)
+      for (const auto& t : outputs[f]) {
+        eval::TrackingObject o;
+        o.frame = static_cast<int>(f);
+        o.track_id = t.id;
+        o.type = "car";
+        o.x1 = o.y1 = o.x2 = o.y2 = 0;
+        o.box = t.box;
+        o.score = t.info.score;
+        sd.results.push_back(o);
+      }
+    offline.push_back(sd);
+  }
+  eval::EvalOptions opt;
+  opt.protocol = eval::Protocol::k3d;
+  EXPECT_EQ(result["evaluation"]["overall"]["3d"],
+            dataset::SummaryToJson(*eval::EvaluateTracking(offline, opt), false));
+
+  std::ostringstream runs_out, runs_err;
+  ASSERT_EQ(RunRuns(Args(partition), runs_out, runs_err), 0) << runs_err.str();
+  const nlohmann::json runs = nlohmann::json::parse(runs_out.str());
+  ASSERT_EQ(runs.size(), 1u);
+  for (const char* k : {"id", "name", "preset", "status", "created"}) EXPECT_TRUE(runs[0].contains(k)) << k;
+  EXPECT_EQ(runs[0]["status"], "complete");
+  EXPECT_EQ(runs[0]["name"], "e2e-sample");
+
+  ServiceArgs s = Args(partition);
+  s.run_id = runs[0]["id"].get<int64_t>();
+  std::ostringstream sum_out, sum_err;
+  ASSERT_EQ(RunSummary(s, sum_out, sum_err), 0) << sum_err.str();
+  EXPECT_EQ(nlohmann::json::parse(sum_out.str())["evaluation"], result["evaluation"]);
+
+  std::ostringstream st_out, st_err;
+  ASSERT_EQ(RunStatus(Args(partition), st_out, st_err), 0) << st_err.str();
+  EXPECT_EQ(nlohmann::json::parse(st_out.str())["version"], "test");
+
+  // A missing run is a server-side error: exit 4 with the server's message.
+  s.run_id = 424242;
+  std::ostringstream bad_out, bad_err;
+  EXPECT_EQ(RunSummary(s, bad_out, bad_err), 4);
+  EXPECT_NE(bad_err.str().find("424242"), std::string::npos) << bad_err.str();
+}
+
+TEST(ServiceE2eTest, WithoutAServerTheClientExitsWithCode3) {
+  ServiceArgs a = Args(Partition("noserver"));
+  a.timeout_ms = 300;
+  std::ostringstream out, err;
+  EXPECT_EQ(RunStatus(a, out, err), 3);
+  EXPECT_NE(err.str().find("no cdkf-server answered"), std::string::npos) << err.str();
+}
+
+}  // namespace
+}  // namespace cdkf::client
