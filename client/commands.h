@@ -69,14 +69,21 @@ struct ServiceArgs {
   std::string labels, seqmap, preset = "cdkf", config, name;
   int batch_frames = 64;
   int window = 4;
-  // runs / summary
-  std::string preset_filter;
-  int64_t run_id = 0;
+  // runs / summary / compare / tracks / export
+  std::string preset_filter, status_filter;
+  int64_t run_id = 0, run_b = 0;
+  bool per_sequence = false;
+  std::string sequence;
+  int frame = -1;
+  std::string out_dir;
 };
 void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);
 int RunSubmit(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunRuns(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunSummary(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunStatus(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunCompare(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunTracks(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunExport(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 
 }  // namespace cdkf::client

@@ -44,9 +44,11 @@ void Progress::Draw(bool force) {
   char bar[kWidth + 1];
   for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
   bar[kWidth] = '\0';
-  std::fprintf(stderr, "\r%s [%s] %lld/%lld %s  %.0f %s/s ", label_.c_str(), bar,
-               static_cast<long long>(done_), static_cast<long long>(total_), unit_.c_str(),
-               Rate(), unit_.c_str());
+  const double rate = Rate();
+  const double eta = rate > 0 ? static_cast<double>(total_ - done_) / rate : 0.0;
+  std::fprintf(stderr, "\r%s [%s] %lld/%lld %s  %.0f %s/s  ETA %.0f s  %s ", label_.c_str(), bar,
+               static_cast<long long>(done_), static_cast<long long>(total_), unit_.c_str(), rate,
+               unit_.c_str(), eta, detail_.c_str());
   std::fflush(stderr);
 }
 

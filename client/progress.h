@@ -16,6 +16,8 @@ class Progress {
 
   // Adds `n` finished units and redraws at most ten times a second.
   void Advance(int64_t n = 1);
+  // Text shown after the rate (e.g. "3 batches in flight").
+  void SetDetail(std::string detail) { detail_ = std::move(detail); }
   // Draws the final state and ends the line.
   void Finish();
 
@@ -27,6 +29,7 @@ class Progress {
 
   std::string label_;
   std::string unit_;
+  std::string detail_;
   int64_t total_;
   int64_t done_ = 0;
   bool enabled_;

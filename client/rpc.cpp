@@ -79,7 +79,8 @@ bool Session::Call(transport::Request request, transport::Reply* reply, RpcError
 }
 
 bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
-                     const std::function<void(const transport::Reply&)>& on_ack, RpcError* error) {
+                     const std::function<void(const transport::Reply&, size_t)>& on_ack,
+                     RpcError* error) {
   if (!WaitForServer(error)) return false;
   struct InFlight {
     size_t index;
@@ -117,7 +118,7 @@ bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
         }
         in_flight.erase(it);
         ++done;
-        on_ack(r);
+        on_ack(r, in_flight.size());
       }
     }
     // Resend what was not acknowledged in time (the server commits a batch only once).

@@ -33,9 +33,10 @@ class Session {
   bool Call(transport::Request request, transport::Reply* reply, RpcError* error);
 
   // Streams batches (their batch numbers are used as given) with up to `window` in flight.
-  // `on_ack` is called for every acknowledgement in batch order of arrival.
+  // `on_ack` is called for every acknowledgement as it arrives, with the batches still in flight.
   bool Stream(std::vector<transport::FrameBatch> batches, int window,
-              const std::function<void(const transport::Reply&)>& on_ack, RpcError* error);
+              const std::function<void(const transport::Reply&, size_t in_flight)>& on_ack,
+              RpcError* error);
 
  private:
   Session() = default;

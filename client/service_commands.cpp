@@ -48,11 +48,14 @@ std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const 
   return std::move(*s);
 }
 
-void PrintEvaluation(const json& e, std::ostream& out) {
+const char* kMetricKeys[] = {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "tp", "fp", "fn"};
+
+void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope = "overall") {
   out << " protocol  sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS      TP      FP      FN\n";
+  const json& block = scope == "overall" ? e["overall"] : e["per_sequence"][scope];
   for (const char* p : {"3d", "ab3dmot"}) {
-    if (!e.contains("overall") || !e["overall"].contains(p)) continue;
-    const json& m = e["overall"][p];
+    if (!block.contains(p)) continue;
+    const json& m = block[p];
     auto num = [&](const char* k) { return m[k].is_null() ? std::string("n/a") : m[k].dump(); };
     char line[256];
     std::snprintf(line, sizeof(line), " %-8s %7s %7s %7s %7s %7s %7s %7s %7s %7s %7s %7s\n", p,
@@ -81,6 +84,8 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* runs = app.add_subcommand("runs", "List the runs stored by cdkf-server");
   runs->add_option("--name", a.name, "Keep runs whose name contains this");
   runs->add_option("--preset", a.preset_filter, "Keep runs of this preset");
+  runs->add_option("--status", a.status_filter, "Keep runs in this status")
+      ->check(CLI::IsMember({"running", "complete", "failed", "interrupted"}));
   AddServiceOptions(runs, a);
   runs->callback([&] { exit_code = RunRuns(a, std::cout, std::cerr); });
 
@@ -88,6 +93,27 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   summary->add_option("run", a.run_id, "Run id")->required();
   AddServiceOptions(summary, a);
   summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
+
+  summary->add_flag("--per-sequence", a.per_sequence, "Also each sequence's metrics");
+
+  CLI::App* compare = app.add_subcommand("compare", "Two runs' metrics side by side with deltas");
+  compare->add_option("run_a", a.run_id, "First run id")->required();
+  compare->add_option("run_b", a.run_b, "Second run id")->required();
+  AddServiceOptions(compare, a);
+  compare->callback([&] { exit_code = RunCompare(a, std::cout, std::cerr); });
+
+  CLI::App* tracks = app.add_subcommand("tracks", "A run's tracks of one sequence");
+  tracks->add_option("run", a.run_id, "Run id")->required();
+  tracks->add_option("--sequence", a.sequence, "Sequence name")->required();
+  tracks->add_option("--frame", a.frame, "Only this frame");
+  AddServiceOptions(tracks, a);
+  tracks->callback([&] { exit_code = RunTracks(a, std::cout, std::cerr); });
+
+  CLI::App* exp = app.add_subcommand("export", "Write a run's tracks as AB3DMOT/KITTI result files");
+  exp->add_option("run", a.run_id, "Run id")->required();
+  exp->add_option("--out", a.out_dir, "Output folder (SSSS.txt per sequence)")->required();
+  AddServiceOptions(exp, a);
+  exp->callback([&] { exit_code = RunExport(a, std::cout, std::cerr); });
 
   CLI::App* status = app.add_subcommand("status", "Is cdkf-server up; its version and runs in progress");
   AddServiceOptions(status, a);
@@ -183,10 +209,14 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   for (auto& b : batches) b.run_id = run;
   Progress progress("cdkf submit run " + std::to_string(run), total_frames, "frames");
   int64_t acked = 0;
-  const bool streamed = session->Stream(std::move(batches), a.window, [&](const transport::Reply& r) {
-    acked = std::max<int64_t>(acked, r.last_frame_committed);
-    progress.Advance(r.last_frame_committed - progress.done());
-  }, &error);
+  const bool streamed = session->Stream(
+      std::move(batches), a.window,
+      [&](const transport::Reply& r, size_t in_flight) {
+        acked = std::max<int64_t>(acked, r.last_frame_committed);
+        progress.SetDetail(std::to_string(in_flight) + " batches in flight");
+        progress.Advance(acked - progress.done());
+      },
+      &error);
   progress.Finish();
   if (!streamed) return Fail(err, "submit", error);
   transport::Request end;
@@ -209,7 +239,7 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!session) return code;
   transport::Request req;
   req.kind = static_cast<int32_t>(transport::RequestKind::kQueryRuns);
-  req.body = json{{"name", a.name}, {"preset", a.preset_filter}}.dump();
+  req.body = json{{"name", a.name}, {"preset", a.preset_filter}, {"status", a.status_filter}}.dump();
   transport::Reply reply;
   RpcError error;
   if (!session->Call(req, &reply, &error)) return Fail(err, "runs", error);
@@ -252,7 +282,147 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << "(no evaluation yet)\n";
   } else {
     PrintEvaluation(j["evaluation"], out);
+    if (a.per_sequence && j["evaluation"].contains("per_sequence")) {
+      for (const auto& [name, v] : j["evaluation"]["per_sequence"].items()) {
+        out << "\nsequence " << name << "\n";
+        PrintEvaluation(j["evaluation"], out, name);
+      }
+    }
   }
+  return kExitOk;
+}
+
+namespace {
+
+// The summary JSON of a run, or an exit code.
+int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, std::ostream& err) {
+  transport::Request req;
+  req.kind = static_cast<int32_t>(transport::RequestKind::kSummary);
+  req.run_id = run;
+  transport::Reply reply;
+  RpcError error;
+  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
+  *summary = json::parse(reply.body);
+  return kExitOk;
+}
+
+int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
+                const char* cmd, json* tracks, std::ostream& err) {
+  transport::Request req;
+  req.kind = static_cast<int32_t>(transport::RequestKind::kTracks);
+  req.run_id = run;
+  req.body = json{{"sequence", sequence}, {"frame", frame}}.dump();
+  transport::Reply reply;
+  RpcError error;
+  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
+  *tracks = json::parse(reply.body);
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "compare", &code);
+  if (!session) return code;
+  json sa, sb;
+  if ((code = FetchSummary(*session, a.run_id, "compare", &sa, err)) != 0) return code;
+  if ((code = FetchSummary(*session, a.run_b, "compare", &sb, err)) != 0) return code;
+  json result = {{"a", sa["run"]}, {"b", sb["run"]}, {"metrics", json::object()}};
+  for (const char* p : {"3d", "ab3dmot"}) {
+    for (const char* k : kMetricKeys) {
+      const json& va = sa["evaluation"].is_null() ? json(nullptr) : sa["evaluation"]["overall"][p][k];
+      const json& vb = sb["evaluation"].is_null() ? json(nullptr) : sb["evaluation"]["overall"][p][k];
+      json delta = nullptr;
+      if (va.is_number() && vb.is_number()) {
+        char buf[32];
+        std::snprintf(buf, sizeof(buf), "%.2f", vb.get<double>() - va.get<double>());
+        delta = json::parse(buf);
+      }
+      result["metrics"][p][k] = {{"a", va}, {"b", vb}, {"delta", delta}};
+    }
+  }
+  if (a.json) {
+    out << result.dump() << "\n";
+    return kExitOk;
+  }
+  out << "run A " << a.run_id << " '" << sa["run"]["name"].get<std::string>() << "' (" << sa["run"]["preset"].get<std::string>()
+      << ")  vs  run B " << a.run_b << " '" << sb["run"]["name"].get<std::string>() << "' (" << sb["run"]["preset"].get<std::string>() << ")\n";
+  for (const char* p : {"3d", "ab3dmot"}) {
+    out << "protocol " << p << "\n  metric         A         B     B - A\n";
+    for (const char* k : kMetricKeys) {
+      const json& m = result["metrics"][p][k];
+      auto s = [](const json& v) { return v.is_null() ? std::string("n/a") : v.dump(); };
+      char line[128];
+      std::snprintf(line, sizeof(line), "  %-8s %9s %9s %9s\n", k, s(m["a"]).c_str(), s(m["b"]).c_str(),
+                    s(m["delta"]).c_str());
+      out << line;
+    }
+  }
+  return kExitOk;
+}
+
+int RunTracks(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "tracks", &code);
+  if (!session) return code;
+  json tracks;
+  if ((code = FetchTracks(*session, a.run_id, a.sequence, a.frame, "tracks", &tracks, err)) != 0) return code;
+  if (a.json) {
+    out << tracks.dump() << "\n";
+    return kExitOk;
+  }
+  out << " frame     id          x          y          z       l       w       h      yaw   score\n";
+  for (const json& t : tracks) {
+    char line[256];
+    std::snprintf(line, sizeof(line), "%6d %6d %10.3f %10.3f %10.3f %7.3f %7.3f %7.3f %8.4f %7.4f\n",
+                  t["frame"].get<int>(), t["id"].get<int>(), t["x"].get<double>(), t["y"].get<double>(),
+                  t["z"].get<double>(), t["l"].get<double>(), t["w"].get<double>(), t["h"].get<double>(),
+                  t["yaw"].get<double>(), t["score"].get<double>());
+    out << line;
+  }
+  return kExitOk;
+}
+
+int RunExport(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "export", &code);
+  if (!session) return code;
+  json summary;
+  if ((code = FetchSummary(*session, a.run_id, "export", &summary, err)) != 0) return code;
+  if (summary["evaluation"].is_null() || !summary["evaluation"].contains("per_sequence")) {
+    err << "cdkf export: run " << a.run_id << " has not finished (no sequences recorded yet)\n";
+    return kExitServerError;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(a.out_dir, ec);
+  if (ec) {
+    err << "cdkf export: " << a.out_dir << ": cannot create: " << ec.message() << "\n";
+    return kExitUsage;
+  }
+  int files = 0, lines = 0;
+  for (const auto& [name, v] : summary["evaluation"]["per_sequence"].items()) {
+    json tracks;
+    if ((code = FetchTracks(*session, a.run_id, name, -1, "export", &tracks, err)) != 0) return code;
+    std::string text;
+    for (const json& t : tracks) {
+      tracker::TrackOutput o;
+      o.id = t["id"].get<int>();
+      o.box = Box3D{t["x"].get<double>(), t["y"].get<double>(), t["z"].get<double>(), t["l"].get<double>(),
+                    t["w"].get<double>(), t["h"].get<double>(), t["yaw"].get<double>()};
+      o.info.type = 2;
+      o.info.score = t["score"].get<double>();
+      text += dataset::FormatResultLine(t["frame"].get<int>(), o);
+      ++lines;
+    }
+    if (Status st = dataset::WriteTextFile(a.out_dir + "/" + name + ".txt", text); !st.ok()) {
+      err << "cdkf export: " << st.message() << "\n";
+      return kExitUsage;
+    }
+    ++files;
+  }
+  out << "cdkf export: run " << a.run_id << ": " << files << " result files, " << lines << " lines -> "
+      << a.out_dir << "\n";
   return kExitOk;
 }
 

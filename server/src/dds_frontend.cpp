@@ -168,8 +168,14 @@ struct DdsFrontend::Impl {
           return r;
         }
         case RequestKind::kQueryRuns: {
+          std::optional<storage::RunStatus> status;
+          if (!body.value("status", "").empty()) {
+            Result<storage::RunStatus> st = storage::ParseRunStatus(body.value("status", ""));
+            if (!st.ok()) return fail(st.status());
+            status = *st;
+          }
           Result<std::vector<storage::RunRow>> runs =
-              service->ListRuns(body.value("name", ""), body.value("preset", ""));
+              service->ListRuns(body.value("name", ""), body.value("preset", ""), status);
           if (!runs.ok()) return fail(runs.status());
           json arr = json::array();
           for (const auto& row : *runs) arr.push_back(RunJson(row));
@@ -183,6 +189,21 @@ struct DdsFrontend::Impl {
           Result<std::string> e = service->GetEvaluation(req.run_id);
           j["evaluation"] = e.ok() ? json::parse(*e) : json(nullptr);
           r.body = j.dump();
+          return r;
+        }
+        case RequestKind::kTracks: {
+          const std::string seq = body.value("sequence", "");
+          Result<std::vector<storage::TrackRow>> rows = service->GetTracks(req.run_id, seq);
+          if (!rows.ok()) return fail(rows.status());
+          const int frame = body.value("frame", -1);
+          json arr = json::array();
+          for (const auto& t : *rows) {
+            if (frame >= 0 && t.frame != frame) continue;
+            arr.push_back({{"frame", t.frame}, {"id", t.track_id}, {"x", t.box.x}, {"y", t.box.y},
+                           {"z", t.box.z}, {"l", t.box.l}, {"w", t.box.w}, {"h", t.box.h},
+                           {"yaw", t.box.yaw}, {"score", t.score}});
+          }
+          r.body = arr.dump();
           return r;
         }
         case RequestKind::kStatus: {

@@ -80,7 +80,8 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   const nlohmann::json result = nlohmann::json::parse(out.str());
   EXPECT_EQ(result["frames"], 120);
 
-  // Offline: the same preset through the pipeline, evaluated in the 3d protocol.
+  // Offline: the same preset through the pipeline (cdkf track), evaluated from its result files
+  // (cdkf eval) in the 3d protocol.
   auto seqmap = *dataset::ReadSeqmap(a.seqmap);
   const tracker::CdkfParams params = *dataset::PresetByName("cdkf");
   int next_id = 1;
@@ -92,17 +93,11 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
                           *dataset::ReadTrackingFile(sample + "/label/" + e.name + ".txt",
                                                      dataset::TrackingFileKind::kLabels),
                           {}};
+    std::string text;  // what cdkf track writes; cdkf eval reads it back
     for (size_t f = 0; f < outputs.size(); ++f)
-      for (const auto& t : outputs[f]) {
-        eval::TrackingObject o;
-        o.frame = static_cast<int>(f);
-        o.track_id = t.id;
-        o.type = "car";
-        o.x1 = o.y1 = o.x2 = o.y2 = 0;
-        o.box = t.box;
-        o.score = t.info.score;
-        sd.results.push_back(o);
-      }
+      for (const auto& t : outputs[f]) text += dataset::FormatResultLine(static_cast<int>(f), t);
+    ASSERT_TRUE(dataset::WriteTextFile(tmp.File("offline.txt"), text).ok());
+    sd.results = *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
     offline.push_back(sd);
   }
   eval::EvalOptions opt;

@@ -97,18 +97,14 @@ TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
     ASSERT_TRUE(stored.ok());
     std::vector<storage::TrackRow> expected;
     eval::SequenceData sd{s.seqmap[q].name, s.seqmap[q].num_frames(), s.labels[q], {}};
+    std::string text;  // what cdkf track writes; cdkf eval reads it back
     for (size_t f = 0; f < outputs.size(); ++f)
       for (const auto& t : outputs[f]) {
         expected.push_back({s.seqmap[q].name, static_cast<int>(f), t.id, t.box, t.info.score});
-        eval::TrackingObject o;
-        o.frame = static_cast<int>(f);
-        o.track_id = t.id;
-        o.type = "car";
-        o.x1 = o.y1 = o.x2 = o.y2 = 0;
-        o.box = t.box;
-        o.score = t.info.score;
-        sd.results.push_back(o);
+        text += dataset::FormatResultLine(static_cast<int>(f), t);
       }
+    ASSERT_TRUE(dataset::WriteTextFile(tmp.File("offline.txt"), text).ok());
+    sd.results = *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
     std::sort(expected.begin(), expected.end(), [](const auto& a, const auto& b) {
       return a.frame < b.frame || (a.frame == b.frame && a.track_id < b.track_id);
     });

@@ -18,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -75,8 +76,9 @@ class TrackingService {
   Status AbortRun(int64_t run, const std::string& reason);
 
   // Queries (forwarded to the store).
-  Result<std::vector<storage::RunRow>> ListRuns(const std::string& name = "",
-                                                const std::string& preset = "");
+  Result<std::vector<storage::RunRow>> ListRuns(
+      const std::string& name = "", const std::string& preset = "",
+      std::optional<storage::RunStatus> status = std::nullopt);
   Result<storage::RunRow> GetRun(int64_t run);
   Result<std::string> GetEvaluation(int64_t run);
   Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence);

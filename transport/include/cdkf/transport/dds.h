@@ -105,6 +105,7 @@ enum class RequestKind : int32_t {
   kQueryRuns = 4,
   kSummary = 5,
   kStatus = 6,
+  kTracks = 7,  // tracks of a run: body {"sequence", "frame"?}
 };
 
 // IDL Request: a client's command.
