@@ -70,7 +70,7 @@ struct ServiceArgs {
   int batch_frames = 64;
   int window = 4;
   // runs / summary / compare / tracks / export
-  std::string preset_filter, status_filter;
+  std::string preset_filter, status_filter, since;  // since: UTC date/time prefix, e.g. 2026-12-01
   int64_t run_id = 0, run_b = 0;
   bool per_sequence = false;
   std::string sequence;

@@ -84,6 +84,7 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* runs = app.add_subcommand("runs", "List the runs stored by cdkf-server");
   runs->add_option("--name", a.name, "Keep runs whose name contains this");
   runs->add_option("--preset", a.preset_filter, "Keep runs of this preset");
+  runs->add_option("--since", a.since, "Keep runs created at or after this UTC date (YYYY-MM-DD[THH:MM])");
   runs->add_option("--status", a.status_filter, "Keep runs in this status")
       ->check(CLI::IsMember({"running", "complete", "failed", "interrupted"}));
   AddServiceOptions(runs, a);
@@ -243,7 +244,9 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   transport::Reply reply;
   RpcError error;
   if (!session->Call(req, &reply, &error)) return Fail(err, "runs", error);
-  const json runs = json::parse(reply.body);
+  json runs = json::array();
+  for (const json& r : json::parse(reply.body))
+    if (a.since.empty() || r["created"].get<std::string>() >= a.since) runs.push_back(r);
   if (a.json) {
     out << runs.dump() << "\n";
     return kExitOk;

@@ -9,6 +9,9 @@
 #include <thread>
 
 #include <CLI/CLI.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/tracking_service.h"
@@ -34,7 +37,37 @@ int main(int argc, char** argv) {
   app.add_option("--domain", opt.dds.domain, "DDS domain id");
   app.add_option("--partition", opt.dds.partition, "DDS partition");
   app.add_option("--workers", opt.workers, "Runs processed in parallel")->check(CLI::Range(1, 64));
+  std::string config_file;
+  app.add_option("--config", config_file,
+                 "JSON server configuration {db, workers, domain, partition, dds_config}; "
+                 "command-line options override it")
+      ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
+  if (!config_file.empty()) {
+    std::ifstream in(config_file);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(in);
+      if (!j.is_object()) throw std::runtime_error("must be a JSON object");
+      for (auto it = j.begin(); it != j.end(); ++it) {
+        const std::string& k = it.key();
+        if (k != "db" && k != "workers" && k != "domain" && k != "partition" && k != "dds_config") {
+          throw std::runtime_error("unknown key '" + k + "' (db, workers, domain, partition, dds_config)");
+        }
+        if (app.count("--" + (k == "dds_config" ? std::string("dds-config") : k)) > 0) continue;
+        if (k == "db") db = it->get<std::string>();
+        else if (k == "workers") opt.workers = it->get<int>();
+        else if (k == "domain") opt.dds.domain = it->get<uint32_t>();
+        else if (k == "partition") opt.dds.partition = it->get<std::string>();
+        else if (k == "dds_config") opt.dds.config_path = it->get<std::string>();
+        else throw std::runtime_error("unknown key '" + k + "'");
+      }
+      if (opt.workers < 1 || opt.workers > 64) throw std::runtime_error("workers must be in 1..64");
+    } catch (const std::exception& e) {
+      Log("ERROR", config_file + ": " + e.what());
+      return 2;
+    }
+  }
 
   // Signals are taken by a dedicated thread (sigwait), so the handler may call Stop(). A shell
   // starts background jobs with SIGINT ignored; restore the default so that sigwait sees it.

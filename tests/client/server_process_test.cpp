@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <csignal>
+#include <cstdio>
+#include <fstream>
 #include <sstream>
 #include <thread>
 #include <sys/wait.h>
@@ -190,6 +192,23 @@ TEST(ServerProcessTest, ResentBatchesAndAClientThatStartsFirst) {
   end.run_id = run;
   ASSERT_TRUE((*session)->Call(end, &reply, &error)) << error.message;
   EXPECT_EQ(reply.last_frame_committed, 15) << "the resent batch was committed once";
+}
+
+TEST(ServerProcessTest, BadServerConfigIsAnErrorNamingTheKey) {
+  testing::TempDir tmp;
+  {
+    std::ofstream(tmp.File("server.json")) << R"({"workers": 2, "databse": "x.sqlite"})";
+  }
+  const std::string cmd = std::string(CDKF_BIN_DIR) + "/cdkf-server --config " +
+                          tmp.File("server.json") + " --db " + tmp.File("db.sqlite") + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string output;
+  char buf[512];
+  while (std::fgets(buf, sizeof(buf), p)) output += buf;
+  const int status = ::pclose(p);
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_NE(output.find("unknown key 'databse'"), std::string::npos) << output;
 }
 
 }  // namespace
