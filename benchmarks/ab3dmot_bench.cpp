@@ -73,25 +73,26 @@ const Split& LoadSplit() {
 }
 
 // Tracks every sequence; returns the result objects per sequence (for the evaluator benchmark).
-std::vector<std::vector<eval::TrackingObject>> TrackAll(const Split& s, int num_agents) {
-  std::vector<std::vector<eval::TrackingObject>> out;
+// Tracks every sequence (ids carried across sequences); outputs per sequence, per frame.
+std::vector<std::vector<std::vector<tracker::TrackOutput>>> TrackAll(const Split& s, int num_agents) {
+  std::vector<std::vector<std::vector<tracker::TrackOutput>>> out;
   int next_id = 1;
   for (size_t q = 0; q < s.seqmap.size(); ++q) {
     const tracker::AgentFrames& agents = num_agents == 2 ? s.dets[q] : s.ego_only[q];
-    const auto outputs = tracker::TrackAggregated(tracker::Ab3dmotPreset(), agents, &next_id);
+    out.push_back(tracker::TrackAggregated(tracker::Ab3dmotPreset(), agents, &next_id));
+  }
+  return out;
+}
+
+// The outputs as the evaluator reads them from result files.
+std::vector<std::vector<eval::TrackingObject>> ToResults(
+    const Split& s, const std::vector<std::vector<std::vector<tracker::TrackOutput>>>& outputs) {
+  std::vector<std::vector<eval::TrackingObject>> out;
+  for (size_t q = 0; q < outputs.size(); ++q) {
     std::vector<eval::TrackingObject> res;
-    for (size_t f = 0; f < outputs.size(); ++f) {
-      for (const auto& t : outputs[f]) {
-        eval::TrackingObject o;
-        o.frame = s.seqmap[q].first + static_cast<int>(f);
-        o.track_id = t.id;
-        o.type = "car";
-        o.x1 = o.y1 = o.x2 = o.y2 = 0;
-        o.box = t.box;
-        o.score = t.info.score;
-        res.push_back(o);
-      }
-    }
+    for (size_t f = 0; f < outputs[q].size(); ++f)
+      for (const auto& t : outputs[q][f])
+        res.push_back(dataset::ToResultObject(s.seqmap[q].first + static_cast<int>(f), t));
     out.push_back(std::move(res));
   }
   return out;
@@ -110,7 +111,7 @@ BENCHMARK(BM_Ab3dmotTracker)->Arg(2)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_Evaluate(benchmark::State& state) {
   const Split& s = LoadSplit();
-  const auto results = TrackAll(s, 2);
+  const auto results = ToResults(s, TrackAll(s, 2));
   std::vector<eval::SequenceData> seqs;
   for (size_t q = 0; q < s.seqmap.size(); ++q) {
     seqs.push_back({s.seqmap[q].name, s.seqmap[q].num_frames(), s.labels[q], results[q]});

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -301,6 +302,28 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
   print(out.data(), out.size());
   out.resize(static_cast<size_t>(n));
   return out;
+}
+
+eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
+  auto printed = [](double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%f", v);
+    return std::strtod(buf, nullptr);
+  };
+  eval::TrackingObject o;
+  o.frame = frame;
+  o.track_id = t.id;
+  std::string type = TypeName(t.info.type);
+  o.type = Lower(type.empty() ? "Unknown" : type);
+  o.alpha = printed(t.info.alpha);
+  o.x1 = printed(t.info.x1);
+  o.y1 = printed(t.info.y1);
+  o.x2 = printed(t.info.x2);
+  o.y2 = printed(t.info.y2);
+  o.box = Box3D{printed(t.box.x), printed(t.box.y), printed(t.box.z), printed(t.box.l),
+                printed(t.box.w), printed(t.box.h), printed(t.box.yaw)};
+  o.score = printed(t.info.score);
+  return o;
 }
 
 Status WriteTextFile(const std::string& path, const std::string& contents) {

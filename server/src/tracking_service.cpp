@@ -32,15 +32,6 @@ struct TrackingService::Run {
   std::vector<eval::SequenceData> eval_input;  // per sequence, in arrival order
 };
 
-namespace {
-// A value as a '%f' result-file field reads back.
-double AsPrinted(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%f", v);
-  return std::strtod(buf, nullptr);
-}
-}  // namespace
-
 FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
                        const std::vector<eval::TrackingObject>& gt, double min_iou,
                        std::map<int, int>* last_match) {
@@ -188,16 +179,9 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
     }
     for (const tracker::TrackOutput& t : tracks) {
       row.track_rows.push_back({f.sequence, f.frame, t.id, t.box, t.info.score});
-      // The evaluation sees the values a result file carries (%f, as cdkf track writes and
-      // cdkf export re-creates), so the stored evaluation equals cdkf eval on the exported files.
-      eval::TrackingObject o;
-      o.frame = f.frame;
-      o.track_id = t.id;
-      o.type = "car";  // the evaluated class (V2V4Real and the simulator are cars only)
-      o.x1 = o.y1 = o.x2 = o.y2 = 0;
-      o.box = Box3D{AsPrinted(t.box.x), AsPrinted(t.box.y), AsPrinted(t.box.z), AsPrinted(t.box.l),
-                    AsPrinted(t.box.w), AsPrinted(t.box.h), AsPrinted(t.box.yaw)};
-      o.score = AsPrinted(t.info.score);
+      // The evaluation sees the values a result file carries (as cdkf track writes and cdkf
+      // export re-creates), so the stored evaluation equals cdkf eval on the exported files.
+      eval::TrackingObject o = dataset::ToResultObject(f.frame, t);
       seq.results.push_back(o);
     }
     rows.push_back(std::move(row));

@@ -63,6 +63,10 @@ std::string TypeName(int type);
 // One result line in AB3DMOT's eval-file format ('%d %d %s 0 0 %f ... %f', newline included).
 std::string FormatResultLine(int frame, const tracker::TrackOutput& track);
 
+// The result object a result file line of `track` reads back as (ReadTrackingFile of
+// FormatResultLine): class "car" for Car, 2D box zero, box and score at the file's %f precision.
+eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& track);
+
 // Writes lines to `path` atomically enough for our use (write then rename).
 Status WriteTextFile(const std::string& path, const std::string& contents);
 
