@@ -37,6 +37,11 @@ int main(int argc, char** argv) {
   app.add_option("--domain", opt.dds.domain, "DDS domain id");
   app.add_option("--partition", opt.dds.partition, "DDS partition");
   app.add_option("--workers", opt.workers, "Runs processed in parallel")->check(CLI::Range(1, 64));
+  cdkf::server::ServiceLimits limits;
+  app.add_option("--max-agents", limits.max_agents_per_frame, "Agents per frame")->check(CLI::Range(1, 1000));
+  app.add_option("--max-boxes", limits.max_boxes_per_frame, "Detections per frame")->check(CLI::Range(1, 1000000));
+  app.add_option("--max-batch-frames", limits.max_frames_per_batch, "Frames per batch")->check(CLI::Range(1, 1000000));
+  app.add_option("--max-runs", limits.max_runs_in_flight, "Runs in progress")->check(CLI::Range(1, 100000));
   std::string config_file;
   app.add_option("--config", config_file,
                  "JSON server configuration {db, workers, domain, partition, dds_config}; "
@@ -84,7 +89,7 @@ int main(int argc, char** argv) {
     Log("ERROR", store.status().message());
     return 1;
   }
-  cdkf::server::TrackingService service(std::move(*store), opt.version);
+  cdkf::server::TrackingService service(std::move(*store), opt.version, limits);
   auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
   if (!frontend.ok()) {
     Log("ERROR", frontend.status().message());

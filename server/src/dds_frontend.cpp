@@ -58,6 +58,28 @@ tracker::PlanarTransform ToPlanar(const std::array<double, 16>& m) {
   return tracker::PlanarTransform{m[3], m[7], std::atan2(m[4], m[0])};
 }
 
+Status ValidatePoses(const FrameBatch& batch) {
+  constexpr double kTol = 1e-6;
+  for (size_t i = 0; i < batch.frames.size(); ++i)
+    for (size_t a = 0; a < batch.frames[i].agents.size(); ++a) {
+      const auto& m = batch.frames[i].agents[a].ego_T_agent;
+      const double c = m[0], s = m[4];
+      const bool rigid = std::abs(c * c + s * s - 1) < kTol && std::abs(m[1] + s) < kTol &&
+                         std::abs(m[5] - c) < kTol && std::abs(m[2]) < kTol && std::abs(m[6]) < kTol &&
+                         std::abs(m[8]) < kTol && std::abs(m[9]) < kTol &&
+                         std::abs(m[10] - 1) < kTol && std::abs(m[12]) < kTol &&
+                         std::abs(m[13]) < kTol && std::abs(m[14]) < kTol &&
+                         std::abs(m[15] - 1) < kTol;
+      if (!rigid) {
+        return Status::InvalidArgument(
+            "frames[" + std::to_string(i) + "].agents[" + std::to_string(a) + "] (" +
+            batch.frames[i].agents[a].agent +
+            ").ego_T_agent: not a rigid transform about the vertical axis");
+      }
+    }
+  return Status::Ok();
+}
+
 std::vector<FrameInput> ToFrameInputs(const FrameBatch& batch) {
   std::vector<FrameInput> out;
   out.reserve(batch.frames.size());
@@ -230,6 +252,7 @@ struct DdsFrontend::Impl {
     r.request_id = b.request_id;
     r.run_id = b.run_id;
     Status valid = transport::ValidateFrameBatch(b);
+    if (valid.ok()) valid = ValidatePoses(b);
     if (!valid.ok()) {
       r.code = kBadRequest;
       r.message = "batch " + std::to_string(b.batch) + ": " + valid.message();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <set>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +26,8 @@ struct TrackingService::Run {
   tracker::CdkfParams params;
   std::unique_ptr<tracker::CdkfPipeline> pipeline;
   std::string sequence;  // sequence of the pipeline
+  int last_frame = -1;   // last frame tracked in that sequence
+  std::set<std::string> finished_sequences;
   int next_track_id = 1;
   int64_t next_batch = 0;
   bool failed = false;
@@ -63,8 +66,9 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
   return c;
 }
 
-TrackingService::TrackingService(storage::RunStore store, std::string software_version)
-    : store_(std::move(store)), software_version_(std::move(software_version)) {}
+TrackingService::TrackingService(storage::RunStore store, std::string software_version,
+                                 ServiceLimits limits)
+    : limits_(limits), store_(std::move(store)), software_version_(std::move(software_version)) {}
 
 Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
   if (spec.name.empty()) return Status::InvalidArgument("begin run: the run needs a name");
@@ -79,6 +83,14 @@ Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
       spec.config_json.empty() ? dataset::PresetByName(spec.preset)
                                : dataset::ParseConfig(spec.config_json, "run configuration");
   if (!params.ok()) return params.status().WithPrefix("begin run");
+  {
+    std::lock_guard<std::mutex> lock(runs_mu_);
+    if (static_cast<int>(runs_.size()) >= limits_.max_runs_in_flight) {
+      return Status::InvalidArgument("begin run: " + std::to_string(runs_.size()) +
+                                     " runs are in progress, the limit is " +
+                                     std::to_string(limits_.max_runs_in_flight));
+    }
+  }
   auto run = std::make_shared<Run>();
   run->spec = spec;
   run->params = *params;
@@ -128,31 +140,90 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
     return Status::InvalidArgument(what + ": expected batch " + std::to_string(run.next_batch) +
                                    " first (batches are processed in order)");
   }
-  // Validate before tracking anything: frames in order within a sequence.
+  // Validate before tracking anything (the input policy in the header).
+  if (static_cast<int>(frames.size()) > limits_.max_frames_per_batch) {
+    return Status::InvalidArgument(what + ": " + std::to_string(frames.size()) +
+                                   " frames, the limit is " +
+                                   std::to_string(limits_.max_frames_per_batch));
+  }
+  std::string seq = run.sequence;
+  int last = run.last_frame;
+  std::set<std::string> finished = run.finished_sequences;
   for (size_t i = 0; i < frames.size(); ++i) {
     const FrameInput& f = frames[i];
-    if (f.sequence.empty() || f.frame < 0 || f.agents.empty()) {
-      return Status::InvalidArgument(what + ": frame " + std::to_string(i) +
-                                     ": needs a sequence, a frame index >= 0 and an agent");
+    const std::string at = what + ": frames[" + std::to_string(i) + "]";
+    if (f.sequence.empty()) return Status::InvalidArgument(at + ".sequence: empty");
+    if (f.agents.empty()) return Status::InvalidArgument(at + ".agents: no agent");
+    if (static_cast<int>(f.agents.size()) > limits_.max_agents_per_frame) {
+      return Status::InvalidArgument(at + ".agents: " + std::to_string(f.agents.size()) +
+                                     " agents, the limit is " +
+                                     std::to_string(limits_.max_agents_per_frame));
     }
-    for (size_t a = 0; a < f.agents.size(); ++a)
-      for (const auto& d : f.agents[a].detections)
-        if (!Box3D::Make(d.box.x, d.box.y, d.box.z, d.box.l, d.box.w, d.box.h, d.box.yaw).ok() ||
-            !std::isfinite(d.score)) {
-          return Status::InvalidArgument(what + ": sequence " + f.sequence + " frame " +
-                                         std::to_string(f.frame) + " agent " + std::to_string(a) +
-                                         ": invalid detection box or score");
+    if (!std::isfinite(f.timestamp)) return Status::InvalidArgument(at + ".timestamp: not finite");
+    if (f.sequence != seq) {
+      if (finished.count(f.sequence)) {
+        return Status::InvalidArgument(at + ".sequence: '" + f.sequence +
+                                       "' already ended in this run");
+      }
+      if (!seq.empty()) finished.insert(seq);
+      seq = f.sequence;
+      last = -1;
+    }
+    if (f.frame < 0 || (last >= 0 && f.frame != last + 1)) {
+      return Status::InvalidArgument(
+          at + ".frame: " + std::to_string(f.frame) +
+          (last >= 0 ? " follows frame " + std::to_string(last) + " of sequence " + f.sequence +
+                           " (frames must be consecutive: no duplicates, gaps or reordering)"
+                     : " is negative"));
+    }
+    last = f.frame;
+    int boxes = 0;
+    for (size_t a = 0; a < f.agents.size(); ++a) {
+      const tracker::PlanarTransform& t = f.agents[a].ego_T_agent;
+      if (!std::isfinite(t.tx) || !std::isfinite(t.tz) || !std::isfinite(t.yaw)) {
+        return Status::InvalidArgument(at + ".agents[" + std::to_string(a) +
+                                       "].ego_T_agent: not finite");
+      }
+      for (size_t d = 0; d < f.agents[a].detections.size(); ++d) {
+        const tracker::Detection& det = f.agents[a].detections[d];
+        const std::string field = at + ".agents[" + std::to_string(a) + "].detections[" +
+                                  std::to_string(d) + "]";
+        Result<Box3D> box = Box3D::Make(det.box.x, det.box.y, det.box.z, det.box.l, det.box.w,
+                                        det.box.h, det.box.yaw);
+        if (!box.ok()) return Status::InvalidArgument(field + ".box: " + box.status().message());
+        if (!(det.score >= 0 && det.score <= 1)) {
+          return Status::InvalidArgument(field + ".score: " + std::to_string(det.score) +
+                                         " is outside [0, 1]");
         }
+      }
+      boxes += static_cast<int>(f.agents[a].detections.size());
+    }
+    if (boxes > limits_.max_boxes_per_frame) {
+      return Status::InvalidArgument(at + ": " + std::to_string(boxes) +
+                                     " detections, the limit is " +
+                                     std::to_string(limits_.max_boxes_per_frame));
+    }
+    for (size_t g = 0; g < f.ground_truth.size(); ++g) {
+      const Box3D& b = f.ground_truth[g].box;
+      if (!Box3D::Make(b.x, b.y, b.z, b.l, b.w, b.h, b.yaw).ok()) {
+        return Status::InvalidArgument(at + ".ground_truth[" + std::to_string(g) +
+                                       "].box: invalid box");
+      }
+    }
   }
   std::vector<storage::FrameRow> rows;
   for (const FrameInput& f : frames) {
     if (!run.pipeline || f.sequence != run.sequence) {
-      if (run.pipeline) run.next_track_id = run.pipeline->next_id();
+      if (run.pipeline) {
+        run.next_track_id = run.pipeline->next_id();
+        run.finished_sequences.insert(run.sequence);
+      }
       run.pipeline = std::make_unique<tracker::CdkfPipeline>(run.params, run.next_track_id);
       run.sequence = f.sequence;
       run.last_match.clear();
       run.eval_input.push_back({f.sequence, 0, {}, {}});
     }
+    run.last_frame = f.frame;
     const auto t0 = std::chrono::steady_clock::now();
     const std::vector<tracker::TrackOutput> tracks = run.pipeline->Step(f.agents);
     const double ms =

@@ -3,6 +3,7 @@
 // a clear error; runs proceed in parallel.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -166,7 +167,9 @@ TEST(TrackingServiceTest, BadInputIsRefusedAndTheRunGoesOn) {
   in[1].agents[0].detections.push_back({});  // a zero-size box
   Result<BatchAck> ack = svc.SubmitBatch(run, 0, in);
   ASSERT_FALSE(ack.ok());
-  EXPECT_NE(ack.status().message().find("invalid detection"), std::string::npos);
+  EXPECT_NE(ack.status().message().find("frames[1].agents[0].detections["), std::string::npos)
+      << ack.status().message();
+  EXPECT_NE(ack.status().message().find("'l'"), std::string::npos) << ack.status().message();
   in[1].agents[0].detections.pop_back();
   EXPECT_TRUE(svc.SubmitBatch(run, 0, in).ok()) << "nothing of the refused batch was kept";
   EXPECT_FALSE(svc.SubmitBatch(999, 0, in).ok());
@@ -196,6 +199,72 @@ TEST(TrackingServiceTest, ParallelRunsGiveTheSameResultsAsOneAtATime) {
     for (const auto& e : LoadSample().seqmap)
       EXPECT_EQ(*svc.GetTracks(runs[k], e.name), *svc.GetTracks(solo, e.name)) << spec.preset;
   }
+}
+
+// The input policy: each bad batch is refused whole with the field and the value named, the run
+// stays usable, and other runs are untouched.
+TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
+  testing::TempDir tmp;
+  ServiceLimits limits;
+  limits.max_agents_per_frame = 2;
+  limits.max_boxes_per_frame = 40;
+  limits.max_frames_per_batch = 8;
+  limits.max_runs_in_flight = 2;
+  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  ASSERT_TRUE(store.ok());
+  TrackingService svc(std::move(*store), "test", limits);
+  RunSpec spec;
+  spec.name = "policy";
+  spec.preset = "ab3dmot";
+  const int64_t run = *svc.BeginRun(spec);
+  const int64_t other = *svc.BeginRun(spec);
+  Result<int64_t> third = svc.BeginRun(spec);
+  ASSERT_FALSE(third.ok());
+  EXPECT_NE(third.status().message().find("limit is 2"), std::string::npos);
+
+  const std::vector<FrameInput> in = Inputs(LoadSample());
+  auto frames = [&](size_t first, size_t n) {
+    return std::vector<FrameInput>(in.begin() + first, in.begin() + first + n);
+  };
+  auto refused = [&](std::vector<FrameInput> b, const std::string& expect) {
+    Result<BatchAck> ack = svc.SubmitBatch(run, 0, b);
+    ASSERT_FALSE(ack.ok()) << expect;
+    EXPECT_NE(ack.status().message().find(expect), std::string::npos) << ack.status().message();
+  };
+  std::vector<FrameInput> b = frames(0, 4);
+  b[2].agents[1].detections[0].score = 1.5;
+  refused(b, "frames[2].agents[1].detections[0].score: 1.500000 is outside [0, 1]");
+  b = frames(0, 4);
+  b[3].frame = 5;  // a gap
+  refused(b, "frames[3].frame: 5 follows frame 2");
+  b = frames(0, 4);
+  b[2].frame = 1;  // a duplicate
+  refused(b, "frames[2].frame: 1 follows frame 1");
+  refused(frames(0, 9), "9 frames, the limit is 8");
+  b = frames(0, 2);
+  b[1].agents.push_back(b[1].agents[0]);
+  refused(b, "frames[1].agents: 3 agents, the limit is 2");
+  b = frames(0, 2);
+  b[0].agents[0].detections.resize(41, b[0].agents[0].detections.front());
+  refused(b, "detections, the limit is 40");
+  b = frames(0, 2);
+  b[0].agents[0].ego_T_agent.yaw = std::nan("");
+  refused(b, "frames[0].agents[0].ego_T_agent: not finite");
+
+  // The run is still usable: the corrected batch 0 goes through, and so does the other run.
+  ASSERT_TRUE(svc.SubmitBatch(run, 0, frames(0, 4)).ok());
+  ASSERT_TRUE(svc.SubmitBatch(other, 0, frames(0, 8)).ok());
+  // A sequence that already ended cannot come back.
+  const int first_of_0001 = 40;  // data/sample: 3 sequences of 40 frames
+  ASSERT_EQ(in[first_of_0001].sequence, "0001");
+  ASSERT_TRUE(svc.SubmitBatch(run, 1, frames(first_of_0001, 2)).ok());
+  b = frames(4, 2);  // back to 0000
+  Result<BatchAck> back = svc.SubmitBatch(run, 2, b);
+  ASSERT_FALSE(back.ok());
+  EXPECT_NE(back.status().message().find("'0000' already ended"), std::string::npos)
+      << back.status().message();
+  EXPECT_EQ(svc.GetRun(run)->frames, 6);
+  EXPECT_EQ(svc.GetRun(other)->frames, 8);
 }
 
 TEST(CountFrameTest, CountsMatchesMissesFalseAlarmsAndSwitches) {

@@ -34,6 +34,10 @@ enum ReplyCode : int32_t { kOk = 0, kBadRequest = 1, kNotFound = 2, kInternal = 
 std::vector<FrameInput> ToFrameInputs(const transport::FrameBatch& batch);
 // The planar ego_T_agent of a row-major 4x4 in sensor axes (identity -> identity).
 tracker::PlanarTransform ToPlanar(const std::array<double, 16>& m);
+// InvalidArgument naming the agent when an ego_T_agent is not a rigid transform about the
+// vertical axis (rotation part orthonormal with determinant 1 and no roll or pitch, last row
+// 0 0 0 1, within 1e-6).
+Status ValidatePoses(const transport::FrameBatch& batch);
 
 class DdsFrontend {
  public:

@@ -11,6 +11,13 @@
 // each has its own tracker and lock, so runs proceed in parallel from several threads; the store
 // is shared behind its own lock.
 //
+// Input policy: a batch with anything invalid — a non-finite number, a non-positive box size, a
+// score outside [0, 1], more agents or boxes per frame or frames per batch than the limits, a frame
+// index that is not the next one of its sequence (duplicate, missing or out of order), a sequence
+// that already ended in this run — is rejected whole with an InvalidArgument naming the field and
+// the value; nothing of it is tracked or stored, the run stays running, and the client may send
+// the corrected batch under the same number. Other runs are never affected.
+//
 // Thread-safe.
 #pragma once
 
@@ -65,9 +72,18 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
                        const std::vector<eval::TrackingObject>& ground_truth, double min_iou,
                        std::map<int, int>* last_match);
 
+// Resource limits of the service (configuration; see the input policy above).
+struct ServiceLimits {
+  int max_agents_per_frame = 16;
+  int max_boxes_per_frame = 1000;   // detections of all agents together
+  int max_frames_per_batch = 1024;
+  int max_runs_in_flight = 64;      // runs begun and not yet ended
+};
+
 class TrackingService {
  public:
-  explicit TrackingService(storage::RunStore store, std::string software_version = "dev");
+  explicit TrackingService(storage::RunStore store, std::string software_version = "dev",
+                           ServiceLimits limits = ServiceLimits());
 
   Result<int64_t> BeginRun(const RunSpec& spec);
   Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const std::vector<FrameInput>& frames);
@@ -89,6 +105,7 @@ class TrackingService {
   struct Run;
   Result<std::shared_ptr<Run>> FindRun(int64_t run);
 
+  ServiceLimits limits_;
   std::mutex store_mu_;
   storage::RunStore store_;
   std::string software_version_;
