@@ -37,6 +37,10 @@ int main(int argc, char** argv) {
   app.add_option("--domain", opt.dds.domain, "DDS domain id");
   app.add_option("--partition", opt.dds.partition, "DDS partition");
   app.add_option("--workers", opt.workers, "Runs processed in parallel")->check(CLI::Range(1, 64));
+  int abandon_after_s = 600;
+  app.add_option("--abandon-after", abandon_after_s,
+                 "Seconds without a batch after which a run is failed as abandoned")
+      ->check(CLI::Range(1, 86400 * 7));
   cdkf::server::ServiceLimits limits;
   app.add_option("--max-agents", limits.max_agents_per_frame, "Agents per frame")->check(CLI::Range(1, 1000));
   app.add_option("--max-boxes", limits.max_boxes_per_frame, "Detections per frame")->check(CLI::Range(1, 1000000));
@@ -89,6 +93,7 @@ int main(int argc, char** argv) {
     Log("ERROR", store.status().message());
     return 1;
   }
+  opt.abandon_after = std::chrono::seconds(abandon_after_s);
   cdkf::server::TrackingService service(std::move(*store), opt.version, limits);
   auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
   if (!frontend.ok()) {

@@ -338,10 +338,15 @@ Status DdsFrontend::Run() {
   std::thread batch_thread([&] { s.BatchLoop(); });
   std::vector<std::thread> workers;
   for (int i = 0; i < std::max(1, s.options.workers); ++i) workers.emplace_back([&] { s.Worker(); });
+  auto next_reap = std::chrono::steady_clock::now();
   while (!s.stop) {
     Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);
-    if (!got.ok()) continue;
-    for (const Request& req : got->samples) s.Send(s.Handle(req));
+    if (got.ok())
+      for (const Request& req : got->samples) s.Send(s.Handle(req));
+    if (std::chrono::steady_clock::now() >= next_reap) {  // clients that died mid-run
+      s.service->AbandonIdleRuns(s.options.abandon_after);
+      next_reap = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    }
   }
   batch_thread.join();
   {

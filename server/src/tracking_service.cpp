@@ -31,6 +31,7 @@ struct TrackingService::Run {
   int next_track_id = 1;
   int64_t next_batch = 0;
   bool failed = false;
+  std::chrono::steady_clock::time_point last_activity = std::chrono::steady_clock::now();
   std::map<int, int> last_match;  // per-frame ID-switch state of the current sequence
   std::vector<eval::SequenceData> eval_input;  // per sequence, in arrival order
 };
@@ -128,6 +129,7 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
   if (!found.ok()) return found.status();
   Run& run = **found;
   std::lock_guard<std::mutex> lock(run.mu);
+  run.last_activity = std::chrono::steady_clock::now();
   const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
   if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
   auto committed = [&]() -> int64_t {
@@ -322,7 +324,8 @@ Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
   {
     std::lock_guard<std::mutex> lock((*found)->mu);
     std::lock_guard<std::mutex> l(store_mu_);
-    const nlohmann::json j = {{"aborted", reason}};
+    const nlohmann::json j = reason.rfind("abandoned", 0) == 0 ? nlohmann::json{{"abandoned", reason}}
+                                                               : nlohmann::json{{"aborted", reason}};
     Status st = store_.FinishRun(run_id, storage::RunStatus::kFailed, j.dump());
     if (!st.ok() && !(*found)->failed) return st;
   }
@@ -351,6 +354,27 @@ Result<std::vector<storage::TrackRow>> TrackingService::GetTracks(int64_t run,
                                                                   const std::string& sequence) {
   std::lock_guard<std::mutex> l(store_mu_);
   return store_.GetTracks(run, sequence);
+}
+
+std::vector<int64_t> TrackingService::AbandonIdleRuns(std::chrono::steady_clock::duration max_idle) {
+  std::vector<std::shared_ptr<Run>> idle;
+  {
+    std::lock_guard<std::mutex> l(runs_mu_);
+    const auto now = std::chrono::steady_clock::now();
+    for (const auto& [id, r] : runs_) {
+      std::unique_lock<std::mutex> rl(r->mu, std::try_to_lock);  // a busy run is not idle
+      if (rl.owns_lock() && now - r->last_activity > max_idle) idle.push_back(r);
+    }
+  }
+  std::vector<int64_t> out;
+  for (const auto& r : idle) {
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                      r->last_activity).count();
+    if (AbortRun(r->id, "abandoned: no batch for " + std::to_string(static_cast<int>(secs)) + " s").ok()) {
+      out.push_back(r->id);
+    }
+  }
+  return out;
 }
 
 std::vector<int64_t> TrackingService::ActiveRuns() {

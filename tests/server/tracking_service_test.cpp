@@ -267,6 +267,27 @@ TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
   EXPECT_EQ(svc.GetRun(other)->frames, 8);
 }
 
+TEST(TrackingServiceTest, AnAbandonedRunIsFailedAndFreed) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  RunSpec spec;
+  spec.name = "abandoned";
+  const int64_t run = *svc.BeginRun(spec);
+  const int64_t busy = *svc.BeginRun(spec);
+  const std::vector<FrameInput> in = Inputs(LoadSample());
+  ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 5)).ok());
+  EXPECT_TRUE(svc.AbandonIdleRuns(std::chrono::seconds(60)).empty()) << "not idle yet";
+  std::this_thread::sleep_for(std::chrono::milliseconds(120));
+  ASSERT_TRUE(svc.SubmitBatch(busy, 0, std::vector<FrameInput>(in.begin(), in.begin() + 5)).ok());
+  const std::vector<int64_t> gone = svc.AbandonIdleRuns(std::chrono::milliseconds(100));
+  EXPECT_EQ(gone, std::vector<int64_t>{run});
+  EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
+  EXPECT_NE(svc.GetEvaluation(run)->find("abandoned"), std::string::npos);
+  EXPECT_EQ(svc.ActiveRuns(), std::vector<int64_t>{busy});
+  EXPECT_EQ(svc.GetRun(run)->frames, 5) << "what was acknowledged stays";
+  EXPECT_FALSE(svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
+}
+
 TEST(CountFrameTest, CountsMatchesMissesFalseAlarmsAndSwitches) {
   auto gt = [](int id, double x) {
     eval::TrackingObject o;

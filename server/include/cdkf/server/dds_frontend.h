@@ -20,6 +20,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <string>
 
@@ -45,6 +46,7 @@ class DdsFrontend {
     transport::DdsConfig dds;
     int workers = 2;  // runs processed in parallel
     std::string version = "dev";
+    std::chrono::seconds abandon_after{600};  // a run without batches this long is failed
   };
 
   static Result<std::unique_ptr<DdsFrontend>> Create(const Options& options,

@@ -21,6 +21,7 @@
 // Thread-safe.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -100,6 +101,10 @@ class TrackingService {
   Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence);
   // Runs currently held in memory (begun, not ended).
   std::vector<int64_t> ActiveRuns();
+  // Fails every run that has seen no BeginRun / SubmitBatch for longer than `max_idle` (a client
+  // that died mid-run): status failed with {"abandoned": ...} as its evaluation, tracker memory
+  // freed. Returns the runs it abandoned.
+  std::vector<int64_t> AbandonIdleRuns(std::chrono::steady_clock::duration max_idle);
 
  private:
   struct Run;
