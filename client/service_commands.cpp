@@ -66,6 +66,31 @@ void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope 
   }
 }
 
+// Sends one request and parses the reply body as JSON into *out (null for an empty body).
+// Returns the exit code: kExitOk, or the failure's code after printing its message.
+int Ask(Session& session, transport::RequestKind kind, int64_t run, const json& body,
+        const char* cmd, json* out, std::ostream& err) {
+  transport::Request req;
+  req.kind = static_cast<int32_t>(kind);
+  req.run_id = run;
+  if (!body.is_null()) req.body = body.dump();
+  transport::Reply reply;
+  RpcError error;
+  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
+  *out = reply.body.empty() ? json(nullptr) : json::parse(reply.body);
+  return kExitOk;
+}
+
+int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, std::ostream& err) {
+  return Ask(session, transport::RequestKind::kSummary, run, nullptr, cmd, summary, err);
+}
+
+int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
+                const char* cmd, json* tracks, std::ostream& err) {
+  return Ask(session, transport::RequestKind::kTracks, run,
+             json{{"sequence", sequence}, {"frame", frame}}, cmd, tracks, err);
+}
+
 }  // namespace
 
 void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
@@ -238,14 +263,13 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "runs", &code);
   if (!session) return code;
-  transport::Request req;
-  req.kind = static_cast<int32_t>(transport::RequestKind::kQueryRuns);
-  req.body = json{{"name", a.name}, {"preset", a.preset_filter}, {"status", a.status_filter}}.dump();
-  transport::Reply reply;
-  RpcError error;
-  if (!session->Call(req, &reply, &error)) return Fail(err, "runs", error);
+  json all;
+  code = Ask(*session, transport::RequestKind::kQueryRuns, 0,
+             json{{"name", a.name}, {"preset", a.preset_filter}, {"status", a.status_filter}},
+             "runs", &all, err);
+  if (code != kExitOk) return code;
   json runs = json::array();
-  for (const json& r : json::parse(reply.body))
+  for (const json& r : all)
     if (a.since.empty() || r["created"].get<std::string>() >= a.since) runs.push_back(r);
   if (a.json) {
     out << runs.dump() << "\n";
@@ -267,13 +291,8 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "summary", &code);
   if (!session) return code;
-  transport::Request req;
-  req.kind = static_cast<int32_t>(transport::RequestKind::kSummary);
-  req.run_id = a.run_id;
-  transport::Reply reply;
-  RpcError error;
-  if (!session->Call(req, &reply, &error)) return Fail(err, "summary", error);
-  const json j = json::parse(reply.body);
+  json j;
+  if ((code = FetchSummary(*session, a.run_id, "summary", &j, err)) != kExitOk) return code;
   if (a.json) {
     out << j.dump() << "\n";
     return kExitOk;
@@ -295,34 +314,6 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
-namespace {
-
-// The summary JSON of a run, or an exit code.
-int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, std::ostream& err) {
-  transport::Request req;
-  req.kind = static_cast<int32_t>(transport::RequestKind::kSummary);
-  req.run_id = run;
-  transport::Reply reply;
-  RpcError error;
-  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
-  *summary = json::parse(reply.body);
-  return kExitOk;
-}
-
-int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
-                const char* cmd, json* tracks, std::ostream& err) {
-  transport::Request req;
-  req.kind = static_cast<int32_t>(transport::RequestKind::kTracks);
-  req.run_id = run;
-  req.body = json{{"sequence", sequence}, {"frame", frame}}.dump();
-  transport::Reply reply;
-  RpcError error;
-  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
-  *tracks = json::parse(reply.body);
-  return kExitOk;
-}
-
-}  // namespace
 
 int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
@@ -433,12 +424,9 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "status", &code);
   if (!session) return code;
-  transport::Request req;
-  req.kind = static_cast<int32_t>(transport::RequestKind::kStatus);
-  transport::Reply reply;
-  RpcError error;
-  if (!session->Call(req, &reply, &error)) return Fail(err, "status", error);
-  const json j = json::parse(reply.body);
+  json j;
+  code = Ask(*session, transport::RequestKind::kStatus, 0, nullptr, "status", &j, err);
+  if (code != kExitOk) return code;
   if (a.json) {
     out << j.dump() << "\n";
   } else {
