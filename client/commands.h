@@ -10,6 +10,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cdkf/status.h"
+
 namespace cdkf::client {
 
 struct EvalArgs {
@@ -25,6 +27,15 @@ struct EvalArgs {
 };
 void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code);
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);
+
+// One --det NAME=DIR option.
+struct AgentInput {
+  std::string name;
+  std::string dir;
+};
+// Parses --det options; InvalidArgument naming the option for a missing '=', a DIR that is not
+// a directory, or a name given twice.
+Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& specs);
 
 struct TrackArgs {
   std::vector<std::string> det;  // NAME=DIR, ego first

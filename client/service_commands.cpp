@@ -148,15 +148,15 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
 
 int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // Read everything first: bad input is reported before anything is sent.
+  Result<std::vector<AgentInput>> agents = ParseAgents(a.det);
+  if (!agents.ok()) {
+    err << "cdkf submit: " << agents.status().message() << "\n";
+    return kExitUsage;
+  }
   std::vector<std::string> dirs, names;
-  for (const std::string& spec : a.det) {
-    const size_t eq = spec.find('=');
-    if (eq == std::string::npos || eq == 0 || !std::filesystem::is_directory(spec.substr(eq + 1))) {
-      err << "cdkf submit: --det '" << spec << "': expected NAME=DIR with an existing DIR\n";
-      return kExitUsage;
-    }
-    names.push_back(spec.substr(0, eq));
-    dirs.push_back(spec.substr(eq + 1));
+  for (const AgentInput& ag : *agents) {
+    names.push_back(ag.name);
+    dirs.push_back(ag.dir);
   }
   auto seqmap = dataset::ReadSeqmap(a.seqmap);
   if (!seqmap.ok()) {

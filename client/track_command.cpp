@@ -12,13 +12,6 @@
 
 namespace cdkf::client {
 
-namespace {
-
-struct AgentInput {
-  std::string name;
-  std::string dir;
-};
-
 Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& specs) {
   std::vector<AgentInput> agents;
   std::map<std::string, bool> seen;
@@ -37,6 +30,9 @@ Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& spec
   }
   return agents;
 }
+
+namespace {
+
 
 // Tracks one group of agents (aggregated per frame) over all sequences and writes the results.
 Status TrackGroup(const std::vector<AgentInput>& agents,
