@@ -1,6 +1,7 @@
 #include "cdkf/dataset/learned_kf_io.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -20,6 +21,23 @@ namespace {
 
 constexpr char kMagic[8] = {'C', 'D', 'K', 'F', 'L', 'K', 'F', '1'};
 
+// The tensors of the file in their order (learned_kf_io.h); exactly one of m and v is set.
+struct TensorRef {
+  const char* name;
+  Eigen::MatrixXf* m;
+  Eigen::VectorXf* v;
+  long rows() const { return m ? m->rows() : v->size(); }
+  long cols() const { return m ? m->cols() : 1; }
+  float& at(long r, long c) const { return m ? (*m)(r, c) : (*v)(r); }
+};
+
+std::array<TensorRef, 12> Tensors(filter::LearnedKfWeights& w) {
+  return {{{"w1", &w.w1, nullptr},     {"b1", nullptr, &w.b1},     {"w2", &w.w2, nullptr},
+           {"b2", nullptr, &w.b2},     {"w3", &w.w3, nullptr},     {"b3", nullptr, &w.b3},
+           {"w_ih", &w.w_ih, nullptr}, {"w_hh", &w.w_hh, nullptr}, {"b_ih", nullptr, &w.b_ih},
+           {"b_hh", nullptr, &w.b_hh}, {"w_out", &w.w_out, nullptr}, {"b_out", nullptr, &w.b_out}}};
+}
+
 void PutU32(std::string* out, uint32_t v) {
   for (int i = 0; i < 4; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
 }
@@ -35,31 +53,20 @@ filter::State BoxToState(const Box3D& b) {
 Status WriteLearnedKf(const std::string& path, const filter::LearnedKfWeights& w) {
   if (!w.ShapesValid()) return Status::InvalidArgument(path + ": weights have unexpected shapes");
   std::string out(kMagic, 8);
-  PutU32(&out, 12);
-  auto put_matrix = [&](const Eigen::MatrixXf& m) {
-    PutU32(&out, static_cast<uint32_t>(m.rows()));
-    PutU32(&out, static_cast<uint32_t>(m.cols()));
-    for (int r = 0; r < m.rows(); ++r)
-      for (int c = 0; c < m.cols(); ++c) {
-        const float v = m(r, c);
+  filter::LearnedKfWeights copy = w;  // Tensors() hands out mutable references
+  const std::array<TensorRef, 12> tensors = Tensors(copy);
+  PutU32(&out, static_cast<uint32_t>(tensors.size()));
+  for (const TensorRef& t : tensors) {
+    PutU32(&out, static_cast<uint32_t>(t.rows()));
+    PutU32(&out, static_cast<uint32_t>(t.cols()));
+    for (long r = 0; r < t.rows(); ++r)
+      for (long c = 0; c < t.cols(); ++c) {
+        const float v = t.at(r, c);
         char b[4];
         std::memcpy(b, &v, 4);
         out.append(b, 4);
       }
-  };
-  // Order: w1 b1 w2 b2 w3 b3 w_ih w_hh b_ih b_hh w_out b_out.
-  put_matrix(w.w1);
-  put_matrix(w.b1);
-  put_matrix(w.w2);
-  put_matrix(w.b2);
-  put_matrix(w.w3);
-  put_matrix(w.b3);
-  put_matrix(w.w_ih);
-  put_matrix(w.w_hh);
-  put_matrix(w.b_ih);
-  put_matrix(w.b_hh);
-  put_matrix(w.w_out);
-  put_matrix(w.b_out);
+  }
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   if (!f) return Status::IoError(path + ": cannot open for writing");
   f.write(out.data(), static_cast<std::streamsize>(out.size()));
@@ -86,31 +93,22 @@ Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const 
     return Status::Corruption(source + ": expected 12 tensors, got " + std::to_string(count));
   }
   filter::LearnedKfWeights w = filter::LearnedKfWeights::Zero();
-  Eigen::MatrixXf* targets[12] = {nullptr};
-  Eigen::VectorXf* vtargets[12] = {nullptr};
-  targets[0] = &w.w1; vtargets[1] = &w.b1; targets[2] = &w.w2; vtargets[3] = &w.b2;
-  targets[4] = &w.w3; vtargets[5] = &w.b3; targets[6] = &w.w_ih; targets[7] = &w.w_hh;
-  vtargets[8] = &w.b_ih; vtargets[9] = &w.b_hh; targets[10] = &w.w_out; vtargets[11] = &w.b_out;
-  static const char* kNames[12] = {"w1", "b1", "w2", "b2", "w3", "b3",
-                                   "w_ih", "w_hh", "b_ih", "b_hh", "w_out", "b_out"};
-  for (int k = 0; k < 12; ++k) {
+  for (const TensorRef& t : Tensors(w)) {
     uint32_t rows = 0, cols = 0;
-    if (!u32(&rows) || !u32(&cols)) return Status::Corruption(source + ": truncated at tensor " + kNames[k]);
-    const long er = targets[k] ? targets[k]->rows() : vtargets[k]->size();
-    const long ec = targets[k] ? targets[k]->cols() : 1;
-    if (rows != er || cols != ec) {
-      return Status::Corruption(source + ": tensor " + kNames[k] + " is " + std::to_string(rows) + "x" +
-                                std::to_string(cols) + ", expected " + std::to_string(er) + "x" +
-                                std::to_string(ec));
+    if (!u32(&rows) || !u32(&cols)) return Status::Corruption(source + ": truncated at tensor " + t.name);
+    if (rows != t.rows() || cols != t.cols()) {
+      return Status::Corruption(source + ": tensor " + t.name + " is " + std::to_string(rows) + "x" +
+                                std::to_string(cols) + ", expected " + std::to_string(t.rows()) + "x" +
+                                std::to_string(t.cols()));
     }
-    if (!need(4ull * rows * cols)) return Status::Corruption(source + ": truncated in tensor " + kNames[k]);
+    if (!need(4ull * rows * cols)) return Status::Corruption(source + ": truncated in tensor " + t.name);
     for (uint32_t r = 0; r < rows; ++r)
       for (uint32_t c = 0; c < cols; ++c) {
         float v;
         std::memcpy(&v, bytes.data() + pos, 4);
         pos += 4;
-        if (!std::isfinite(v)) return Status::Corruption(source + ": non-finite value in " + kNames[k]);
-        if (targets[k]) (*targets[k])(r, c) = v; else (*vtargets[k])(r) = v;
+        if (!std::isfinite(v)) return Status::Corruption(source + ": non-finite value in " + t.name);
+        t.at(r, c) = v;
       }
   }
   if (pos != bytes.size()) return Status::Corruption(source + ": trailing bytes after the tensors");
