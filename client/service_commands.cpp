@@ -100,7 +100,11 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   submit->add_option("--seqmap", a.seqmap, "Seqmap file")->required()->check(CLI::ExistingFile);
   submit->add_option("--preset", a.preset, "Tracker preset");
   submit->add_option("--config", a.config, "JSON tracker configuration file")->check(CLI::ExistingFile);
-  submit->add_option("--name", a.name, "Run name")->required();
+  submit->add_option("--name", a.name, "Run name (required unless --resume)");
+  submit->add_option("--resume", a.resume_run,
+                     "Continue this interrupted or failed run from its last committed frame "
+                     "(give the same --det/--labels/--seqmap; the run keeps its configuration)")
+      ->check(CLI::PositiveNumber);
   submit->add_option("--batch", a.batch_frames, "Frames per batch")->check(CLI::Range(1, 4096));
   submit->add_option("--window", a.window, "Batches in flight")->check(CLI::Range(1, 256));
   AddServiceOptions(submit, a);
@@ -172,15 +176,15 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     }
     for (const auto& l : *lines) config_text += l + "\n";
   }
-  std::vector<transport::FrameBatch> batches;
-  int64_t total_frames = 0;
-  transport::FrameBatch cur;
-  auto flush = [&] {
-    if (cur.frames.empty()) return;
-    cur.batch = static_cast<int64_t>(batches.size());
-    batches.push_back(std::move(cur));
-    cur = transport::FrameBatch();
-  };
+  if (a.resume_run == 0 && a.name.empty()) {
+    err << "cdkf submit: --name is required (or --resume RUN to continue a run)\n";
+    return kExitUsage;
+  }
+  if (a.resume_run != 0 && !a.config.empty()) {
+    err << "cdkf submit: --config cannot be given with --resume (the run keeps its configuration)\n";
+    return kExitUsage;
+  }
+  std::vector<transport::Frame> all_frames;
   for (const auto& e : *seqmap) {
     auto frames = dataset::ReadAgentFrames(dirs, e);
     if (!frames.ok()) {
@@ -213,28 +217,65 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       fr.has_ground_truth = !a.labels.empty();
       for (const auto& o : gt[f])
         if (o.type != "dontcare") fr.ground_truth.push_back({o.box, o.track_id, o.type});
-      cur.frames.push_back(std::move(fr));
-      ++total_frames;
-      if (static_cast<int>(cur.frames.size()) >= a.batch_frames) flush();
+      all_frames.push_back(std::move(fr));
     }
   }
-  flush();
+  const int64_t total_frames = static_cast<int64_t>(all_frames.size());
 
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
   if (!session) return code;
   RpcError error;
-  transport::Request begin;
-  begin.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
-  json body = {{"name", a.name}, {"preset", a.preset}, {"dataset", a.seqmap}, {"protocol", "3d"}};
-  if (!config_text.empty()) body["config"] = config_text;
-  begin.body = body.dump();
   transport::Reply reply;
-  if (!session->Call(begin, &reply, &error)) return Fail(err, "submit", error);
-  const int64_t run = reply.run_id;
-  for (auto& b : batches) b.run_id = run;
+  int64_t run = 0, skip = 0, first_batch = 0;
+  if (a.resume_run != 0) {
+    // The server rebuilds the run's tracker from the frames it committed and says where to go on.
+    transport::Request resume;
+    resume.kind = static_cast<int32_t>(transport::RequestKind::kResume);
+    resume.run_id = a.resume_run;
+    if (!session->Call(resume, &reply, &error)) return Fail(err, "submit", error);
+    const json p = json::parse(reply.body);
+    run = a.resume_run;
+    skip = p["frames"].get<int64_t>();
+    first_batch = p["next_batch"].get<int64_t>();
+    if (skip > total_frames ||
+        (skip > 0 && (all_frames[skip - 1].sequence != p["sequence"].get<std::string>() ||
+                      all_frames[skip - 1].frame != p["frame"].get<int>()))) {
+      err << "cdkf submit: the data given does not continue run " << run << ": its last committed "
+          << "frame (number " << skip << ") is " << p["sequence"].get<std::string>() << "/"
+          << p["frame"].get<int>() << ", but the data's frame number " << skip << " is "
+          << (skip > total_frames ? std::string("past its end (") + std::to_string(total_frames) +
+                                        " frames)"
+                                  : all_frames[skip - 1].sequence + "/" +
+                                        std::to_string(all_frames[skip - 1].frame))
+          << "; give the same --det, --labels and --seqmap as the interrupted submit\n";
+      return kExitUsage;
+    }
+    err << "cdkf submit: resuming run " << run << " after " << skip << " committed frames ("
+        << (skip > 0 ? p["sequence"].get<std::string>() + "/" + std::to_string(p["frame"].get<int>())
+                     : std::string("none"))
+        << "), from batch " << first_batch << "\n";
+  } else {
+    transport::Request begin;
+    begin.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
+    json body = {{"name", a.name}, {"preset", a.preset}, {"dataset", a.seqmap}, {"protocol", "3d"}};
+    if (!config_text.empty()) body["config"] = config_text;
+    begin.body = body.dump();
+    if (!session->Call(begin, &reply, &error)) return Fail(err, "submit", error);
+    run = reply.run_id;
+  }
+  std::vector<transport::FrameBatch> batches;
+  for (int64_t i = skip; i < total_frames; ++i) {
+    if (batches.empty() || static_cast<int>(batches.back().frames.size()) >= a.batch_frames) {
+      batches.emplace_back();
+      batches.back().run_id = run;
+      batches.back().batch = first_batch + static_cast<int64_t>(batches.size()) - 1;
+    }
+    batches.back().frames.push_back(std::move(all_frames[i]));
+  }
   Progress progress("cdkf submit run " + std::to_string(run), total_frames, "frames");
-  int64_t acked = 0;
+  progress.Advance(skip);
+  int64_t acked = skip;
   const bool streamed = session->Stream(
       std::move(batches), a.window,
       [&](const transport::Reply& r, size_t in_flight) {
@@ -253,7 +294,9 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (a.json) {
     out << json{{"run_id", run}, {"frames", acked}, {"evaluation", evaluation}}.dump() << "\n";
   } else {
-    out << "cdkf submit: run " << run << " '" << a.name << "' complete, " << acked << " frames\n";
+    out << "cdkf submit: run " << run;
+    if (!a.name.empty()) out << " '" << a.name << "'";
+    out << " complete, " << acked << " frames\n";
     PrintEvaluation(evaluation, out);
   }
   return kExitOk;

@@ -2,7 +2,9 @@
 // multi-agent frames over Cyclone DDS, tracks them, persists runs, tracks and per-frame metrics
 // to SQLite, and answers queries. SIGINT / SIGTERM finish the batches in hand and close the
 // database cleanly.
+#include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <iostream>
@@ -46,6 +48,11 @@ int main(int argc, char** argv) {
   app.add_option("--max-boxes", limits.max_boxes_per_frame, "Detections per frame")->check(CLI::Range(1, 1000000));
   app.add_option("--max-batch-frames", limits.max_frames_per_batch, "Frames per batch")->check(CLI::Range(1, 1000000));
   app.add_option("--max-runs", limits.max_runs_in_flight, "Runs in progress")->check(CLI::Range(1, 100000));
+  int64_t max_db_mb = 0;
+  app.add_option("--max-db-mb", max_db_mb,
+                 "Largest size of the database in MiB (0: no limit); a commit past it fails "
+                 "its run like a full disk")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 30));
   std::string config_file;
   app.add_option("--config", config_file,
                  "JSON server configuration {db, workers, domain, partition, dds_config}; "
@@ -88,10 +95,29 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  auto store = cdkf::storage::RunStore::Open(db);
+  cdkf::storage::OpenOptions open_options;
+  open_options.max_size_bytes = max_db_mb * 1024 * 1024;
+  auto store = cdkf::storage::RunStore::Open(db, open_options);
   if (!store.ok()) {
     Log("ERROR", store.status().message());
     return 1;
+  }
+  if (auto interrupted = store->ListRuns("", "", cdkf::storage::RunStatus::kInterrupted);
+      interrupted.ok() && !interrupted->empty()) {
+    std::string ids;
+    for (const auto& r : *interrupted) ids += (ids.empty() ? "" : ", ") + std::to_string(r.id);
+    Log("WARN", std::to_string(interrupted->size()) + " runs were interrupted (" + ids +
+                    "); continue one with cdkf submit --resume RUN");
+  }
+  // Fault injection for the crash tests (tests/client/server_crash_test.cpp): pause inside every
+  // batch's commit transaction so that a SIGKILL can land there.
+  if (const char* pause = std::getenv("CDKF_FAULT_COMMIT_PAUSE_MS"); pause != nullptr && *pause) {
+    const int ms = std::atoi(pause);
+    store->SetBeforeCommitHookForTesting([ms](int64_t run, int64_t batch) {
+      Log("FAULT", "pausing " + std::to_string(ms) + " ms inside the commit of batch " +
+                       std::to_string(batch) + " of run " + std::to_string(run));
+      std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    });
   }
   opt.abandon_after = std::chrono::seconds(abandon_after_s);
   cdkf::server::TrackingService service(std::move(*store), opt.version, limits);

@@ -228,6 +228,18 @@ struct DdsFrontend::Impl {
           r.body = arr.dump();
           return r;
         }
+        case RequestKind::kResume: {
+          Result<ResumePoint> p = service->ResumeRun(req.run_id);
+          if (!p.ok()) return fail(p.status());
+          r.last_frame_committed = p->frames_committed;
+          r.body = json{{"next_batch", p->next_batch},
+                        {"frames", p->frames_committed},
+                        {"sequence", p->sequence},
+                        {"frame", p->frame},
+                        {"replayed", p->replayed}}
+                       .dump();
+          return r;
+        }
         case RequestKind::kStatus: {
           json j = {{"version", options.version},
                     {"active_runs", service->ActiveRuns()},

@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <set>
 #include <cmath>
+#include <set>
+#include <tuple>
 #include <cstdio>
 #include <cstdlib>
 
@@ -13,6 +14,7 @@
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
+#include "cdkf/server/frame_codec.h"
 #include "cdkf/geometry/iou.h"
 
 namespace cdkf::server {
@@ -123,26 +125,8 @@ Result<std::shared_ptr<TrackingService::Run>> TrackingService::FindRun(int64_t r
   return it->second;
 }
 
-Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
-                                              const std::vector<FrameInput>& frames) {
-  Result<std::shared_ptr<Run>> found = FindRun(run_id);
-  if (!found.ok()) return found.status();
-  Run& run = **found;
-  std::lock_guard<std::mutex> lock(run.mu);
-  run.last_activity = std::chrono::steady_clock::now();
-  const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
-  if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
-  auto committed = [&]() -> int64_t {
-    std::lock_guard<std::mutex> l(store_mu_);
-    Result<storage::RunRow> r = store_.GetRun(run_id);
-    return r.ok() ? r->frames : 0;
-  };
-  if (batch < run.next_batch) return BatchAck{run_id, batch, true, committed()};  // a resend
-  if (batch > run.next_batch) {
-    return Status::InvalidArgument(what + ": expected batch " + std::to_string(run.next_batch) +
-                                   " first (batches are processed in order)");
-  }
-  // Validate before tracking anything (the input policy in the header).
+Status TrackingService::ValidateBatch(const Run& run, const std::string& what,
+                                     const std::vector<FrameInput>& frames) const {
   if (static_cast<int>(frames.size()) > limits_.max_frames_per_batch) {
     return Status::InvalidArgument(what + ": " + std::to_string(frames.size()) +
                                    " frames, the limit is " +
@@ -213,6 +197,11 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
       }
     }
   }
+  return Status::Ok();
+}
+
+std::vector<storage::FrameRow> TrackingService::TrackFrames(Run& run,
+                                                            const std::vector<FrameInput>& frames) {
   std::vector<storage::FrameRow> rows;
   for (const FrameInput& f : frames) {
     if (!run.pipeline || f.sequence != run.sequence) {
@@ -259,19 +248,190 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
     }
     rows.push_back(std::move(row));
   }
+  return rows;
+}
+
+Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
+                                              const std::vector<FrameInput>& frames) {
+  Result<std::shared_ptr<Run>> found = FindRun(run_id);
+  if (!found.ok()) return found.status();
+  Run& run = **found;
+  std::lock_guard<std::mutex> lock(run.mu);
+  run.last_activity = std::chrono::steady_clock::now();
+  const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
+  if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
+  auto committed = [&]() -> int64_t {
+    std::lock_guard<std::mutex> l(store_mu_);
+    Result<storage::RunRow> r = store_.GetRun(run_id);
+    return r.ok() ? r->frames : 0;
+  };
+  if (batch < run.next_batch) return BatchAck{run_id, batch, true, committed()};  // a resend
+  if (batch > run.next_batch) {
+    return Status::InvalidArgument(what + ": expected batch " + std::to_string(run.next_batch) +
+                                   " first (batches are processed in order)");
+  }
+  // Validate before tracking anything (the input policy in the header).
+  CDKF_RETURN_IF_ERROR(ValidateBatch(run, what, frames));
+  const std::vector<storage::FrameRow> rows = TrackFrames(run, frames);
+  const std::string input = EncodeFrames(frames);
   Result<storage::RunStore::CommitResult> r = [&] {
     std::lock_guard<std::mutex> l(store_mu_);
-    return store_.CommitBatch(run_id, batch, rows);
+    return store_.CommitBatch(run_id, batch, rows, input);
   }();
   if (!r.ok()) {
-    run.failed = true;  // the tracker has moved past frames that are not stored
+    // The tracker has moved past frames that are not stored: fail the run loudly. It can be
+    // resumed (ResumeRun) once the cause, e.g. a full disk, is removed.
+    run.failed = true;
+    const nlohmann::json why = {{"error", r.status().message()}};
     std::lock_guard<std::mutex> l(store_mu_);
-    (void)store_.FinishRun(run_id, storage::RunStatus::kFailed, "");
+    (void)store_.FinishRun(run_id, storage::RunStatus::kFailed, why.dump());
     return r.status().WithPrefix(what);
   }
   run.next_batch = batch + 1;
   return BatchAck{run_id, batch, *r == storage::RunStore::CommitResult::kAlreadyCommitted,
                   committed()};
+}
+
+Result<std::shared_ptr<TrackingService::Run>> TrackingService::Replay(int64_t run_id) {
+  const std::string what = "resume run " + std::to_string(run_id);
+  storage::RunRow row;
+  std::vector<storage::StoredBatch> batches;
+  {
+    std::lock_guard<std::mutex> l(store_mu_);
+    Result<storage::RunRow> r = store_.GetRun(run_id);
+    if (!r.ok()) return r.status().WithPrefix(what);
+    row = *r;
+    if (row.status == storage::RunStatus::kComplete) {
+      return Status::InvalidArgument(what + ": the run is complete; there is nothing to resume");
+    }
+    if (row.status == storage::RunStatus::kRunning) {
+      return Status::InvalidArgument(what + ": the run is marked running but is not in progress "
+                                     "on this server (is another server writing this database?)");
+    }
+    Result<std::vector<storage::StoredBatch>> b = store_.GetBatches(run_id);
+    if (!b.ok()) return b.status().WithPrefix(what);
+    batches = std::move(*b);
+  }
+  Result<tracker::CdkfParams> params =
+      dataset::ParseConfig(row.info.config_json, "the stored configuration of run " +
+                                                     std::to_string(run_id));
+  if (!params.ok()) return params.status().WithPrefix(what);
+  auto run = std::make_shared<Run>();
+  run->id = run_id;
+  run->spec.name = row.info.name;
+  run->spec.preset = row.info.preset;
+  run->spec.config_json = row.info.config_json;
+  run->spec.dataset = row.info.dataset;
+  run->spec.protocol = row.info.protocol;
+  run->spec.iou = row.info.iou;
+  run->params = *params;
+  std::map<std::string, std::vector<storage::TrackRow>> replayed_tracks;
+  std::map<std::string, std::vector<storage::FrameRow>> replayed_frames;
+  for (size_t i = 0; i < batches.size(); ++i) {
+    const storage::StoredBatch& b = batches[i];
+    const std::string at = what + ": batch " + std::to_string(b.batch);
+    if (b.batch != static_cast<int64_t>(i)) {
+      return Status::Corruption(at + ": batches are not numbered 0, 1, 2, ... (batch " +
+                                std::to_string(i) + " is missing)");
+    }
+    if (!b.has_input) {
+      return Status::InvalidArgument(at + ": has no stored input frames (committed by a version "
+                                     "before schema 2), so the run cannot be replayed");
+    }
+    Result<std::vector<FrameInput>> frames = DecodeFrames(b.input);
+    if (!frames.ok()) return frames.status().WithPrefix(at);
+    if (static_cast<int64_t>(frames->size()) != b.frames) {
+      return Status::Corruption(at + ": stores " + std::to_string(frames->size()) +
+                                " input frames but committed " + std::to_string(b.frames));
+    }
+    for (storage::FrameRow& f : TrackFrames(*run, *frames)) {
+      for (storage::TrackRow& t : f.track_rows) replayed_tracks[t.sequence].push_back(t);
+      f.track_rows.clear();
+      replayed_frames[f.sequence].push_back(std::move(f));
+    }
+  }
+  run->next_batch = static_cast<int64_t>(batches.size());
+  // The replay must reproduce what was stored, or the continued run would not equal an
+  // uninterrupted one.
+  std::lock_guard<std::mutex> l(store_mu_);
+  for (auto& [seq, rows] : replayed_tracks) {
+    std::sort(rows.begin(), rows.end(), [](const storage::TrackRow& a, const storage::TrackRow& b) {
+      return std::tie(a.frame, a.track_id) < std::tie(b.frame, b.track_id);
+    });
+    Result<std::vector<storage::TrackRow>> stored = store_.GetTracks(run_id, seq);
+    if (!stored.ok()) return stored.status().WithPrefix(what);
+    if (*stored != rows) {
+      return Status::Corruption(what + ": replaying the stored frames of sequence " + seq +
+                                " does not reproduce its stored tracks (" +
+                                std::to_string(rows.size()) + " replayed, " +
+                                std::to_string(stored->size()) +
+                                " stored); was the run made by another software version or "
+                                "with other weights?");
+    }
+  }
+  for (const auto& [seq, rows] : replayed_frames) {
+    Result<std::vector<storage::FrameRow>> stored = store_.GetFrames(run_id, seq);
+    if (!stored.ok()) return stored.status().WithPrefix(what);
+    bool same = stored->size() == rows.size();
+    for (size_t i = 0; same && i < rows.size(); ++i) {
+      const storage::FrameRow &a = rows[i], &b = (*stored)[i];
+      same = a.frame == b.frame && a.detections == b.detections && a.fused == b.fused &&
+             a.tracks == b.tracks && a.tp == b.tp && a.fp == b.fp && a.fn == b.fn &&
+             a.ids == b.ids;
+    }
+    if (!same) {
+      return Status::Corruption(what + ": replaying the stored frames of sequence " + seq +
+                                " does not reproduce its stored per-frame counts");
+    }
+  }
+  CDKF_RETURN_IF_ERROR(store_.ReopenRun(run_id).WithPrefix(what));
+  return run;
+}
+
+Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
+  std::shared_ptr<Run> active;
+  {
+    std::lock_guard<std::mutex> l(runs_mu_);
+    auto it = runs_.find(run_id);
+    if (it != runs_.end()) active = it->second;
+  }
+  if (active) {
+    std::lock_guard<std::mutex> rl(active->mu);
+    if (!active->failed) {  // still in progress here: report where it stands
+      active->last_activity = std::chrono::steady_clock::now();
+      std::lock_guard<std::mutex> sl(store_mu_);
+      Result<storage::RunRow> row = store_.GetRun(run_id);
+      return ResumePoint{run_id, active->next_batch, row.ok() ? row->frames : 0, active->sequence,
+                         active->sequence.empty() ? -1 : active->last_frame, false};
+    }
+  }
+  {
+    std::lock_guard<std::mutex> l(runs_mu_);
+    auto it = runs_.find(run_id);
+    if (it != runs_.end() && it->second == active) runs_.erase(it);  // failed: rebuilt below
+    if (static_cast<int>(runs_.size()) >= limits_.max_runs_in_flight) {
+      return Status::InvalidArgument("resume run " + std::to_string(run_id) + ": " +
+                                     std::to_string(runs_.size()) +
+                                     " runs are in progress, the limit is " +
+                                     std::to_string(limits_.max_runs_in_flight));
+    }
+  }
+  Result<std::shared_ptr<Run>> run = Replay(run_id);
+  if (!run.ok()) return run.status();
+  ResumePoint p;
+  p.run = run_id;
+  p.next_batch = (*run)->next_batch;
+  {
+    std::lock_guard<std::mutex> sl(store_mu_);
+    Result<storage::RunRow> row = store_.GetRun(run_id);
+    p.frames_committed = row.ok() ? row->frames : 0;
+  }
+  p.sequence = (*run)->sequence;
+  p.frame = p.sequence.empty() ? -1 : (*run)->last_frame;
+  p.replayed = true;
+  std::lock_guard<std::mutex> l(runs_mu_);
+  runs_[run_id] = *run;
+  return p;
 }
 
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou) {

@@ -5,6 +5,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -88,6 +89,10 @@ class Statement {
     return Check(
         sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT), what);
   }
+  Status BindBlob(int i, std::string_view v, const std::string& what) {
+    return Check(
+        sqlite3_bind_blob(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT), what);
+  }
   Status BindNull(int i, const std::string& what) {
     return Check(sqlite3_bind_null(stmt_, i), what);
   }
@@ -121,6 +126,12 @@ class Statement {
   double Double(int col) const { return sqlite3_column_double(stmt_, col); }
   bool IsNull(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
   int Count(int col) const { return IsNull(col) ? -1 : static_cast<int>(Int64(col)); }
+  std::string Blob(int col) const {
+    const void* p = sqlite3_column_blob(stmt_, col);
+    if (p == nullptr) return "";
+    return std::string(static_cast<const char*>(p),
+                       static_cast<size_t>(sqlite3_column_bytes(stmt_, col)));
+  }
   std::string Text(int col) const {
     const unsigned char* p = sqlite3_column_text(stmt_, col);
     if (p == nullptr) return "";
@@ -311,8 +322,11 @@ int RunStore::KnownSchemaVersion() {
   return m.empty() ? 0 : m.back().version;
 }
 
-Result<RunStore> RunStore::Open(const std::string& path) {
+Result<RunStore> RunStore::Open(const std::string& path, const OpenOptions& options) {
   const std::string what = "open " + path;
+  if (options.max_size_bytes < 0) {
+    return Status::InvalidArgument(what + ": max_size_bytes must not be negative");
+  }
   sqlite3* raw = nullptr;
   const int rc =
       sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
@@ -320,6 +334,11 @@ Result<RunStore> RunStore::Open(const std::string& path) {
   if (rc != SQLITE_OK) return SqliteError(db.get(), rc, what);
   sqlite3_extended_result_codes(db.get(), 1);
   sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
+  // SQLite silently opens a write-protected file read-only; the store must write, so say so.
+  if (sqlite3_db_readonly(db.get(), "main") == 1) {
+    return Status::IoError(what + ": the database file is read-only (its permissions or its file "
+                           "system do not allow writing); the run store needs to write it");
+  }
 
   // The first statement reads the header: a file that is not a database fails here.
   {
@@ -335,6 +354,17 @@ Result<RunStore> RunStore::Open(const std::string& path) {
   }
   CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA synchronous = NORMAL", what + ": set synchronous"));
   CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA foreign_keys = ON", what + ": set foreign_keys"));
+  if (options.max_size_bytes > 0) {
+    Result<Statement> ps = Statement::Prepare(db.get(), "PRAGMA page_size", what);
+    if (!ps.ok()) return ps.status();
+    Result<bool> row = ps->Step(what + ": read page_size");
+    if (!row.ok()) return row.status();
+    const int64_t page = *row ? ps->Int64(0) : 4096;
+    const int64_t pages = std::max<int64_t>(1, options.max_size_bytes / std::max<int64_t>(1, page));
+    // A pragma takes no bound parameters; the value is an integer computed here.
+    CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA max_page_count = " + std::to_string(pages),
+                              what + ": set max_page_count"));
+  }
 
   Result<int> version = UserVersion(db.get(), what);
   if (!version.ok()) return version.status();
@@ -389,7 +419,8 @@ Result<int64_t> RunStore::BeginRun(const RunInfo& info) {
 }
 
 Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
-                                                     const std::vector<FrameRow>& frames) {
+                                                     const std::vector<FrameRow>& frames,
+                                                     std::string_view input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   for (const FrameRow& f : frames) {
     CDKF_RETURN_IF_ERROR(
@@ -423,13 +454,15 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
   {
     Result<Statement> s = Statement::Prepare(
         db,
-        std::string("INSERT INTO batches (run_id, batch, frames, committed) VALUES (?1, ?2, ?3, ") +
-            kNow + ")",
+        std::string("INSERT INTO batches (run_id, batch, frames, committed, input) VALUES (?1, ?2, "
+                    "?3, ") +
+            kNow + ", ?4)",
         what);
     if (!s.ok()) return s.status();
     CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
     CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
     CDKF_RETURN_IF_ERROR(s->Bind(3, n, what));
+    CDKF_RETURN_IF_ERROR(input.empty() ? s->BindNull(4, what) : s->BindBlob(4, input, what));
     CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch"));
   }
 
@@ -491,8 +524,72 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
     CDKF_RETURN_IF_ERROR(s->Bind(2, n, what));
     CDKF_RETURN_IF_ERROR(s->Run(what + ": update frame count"));
   }
+  if (before_commit_) before_commit_(run, batch);
   CDKF_RETURN_IF_ERROR(tx->Commit(what));
   return CommitResult::kCommitted;
+}
+
+Result<std::vector<StoredBatch>> RunStore::GetBatches(int64_t run) {
+  const std::string what = "get batches of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(), "SELECT batch, frames, input FROM batches WHERE run_id = ?1 ORDER BY batch", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  std::vector<StoredBatch> out;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    StoredBatch b;
+    b.batch = s->Int64(0);
+    b.frames = s->Int64(1);
+    b.has_input = !s->IsNull(2);
+    b.input = s->Blob(2);
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+Status RunStore::ReopenRun(int64_t run) {
+  const std::string what = "reopen " + RunName(run);
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what);
+  if (!tx.ok()) return tx.status();
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = NULL WHERE id = ?1 "
+      "AND status IN ('interrupted', 'failed')",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Run(what));
+  if (sqlite3_changes(db_.get()) == 0) {
+    Result<RunRow> row = GetRun(run);
+    if (!row.ok()) return row.status().WithPrefix(what);
+    return Status::InvalidArgument(what + ": the run is " +
+                                   std::string(RunStatusName(row->status)) +
+                                   "; only an interrupted or failed run can be resumed");
+  }
+  return tx->Commit(what);
+}
+
+Result<std::string> RunStore::IntegrityCheck() {
+  const std::string what = "integrity check";
+  Result<Statement> s = Statement::Prepare(db_.get(), "PRAGMA integrity_check", what);
+  if (!s.ok()) return s.status();
+  std::string out;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    if (!out.empty()) out += "; ";
+    out += s->Text(0);
+  }
+  return out;
+}
+
+void RunStore::SetBeforeCommitHookForTesting(std::function<void(int64_t, int64_t)> hook) {
+  before_commit_ = std::move(hook);
 }
 
 Status RunStore::FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) {

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <sqlite3.h>
+
 #include "test_env.h"
 
 namespace cdkf::storage {
@@ -89,10 +91,10 @@ FrameRow WithoutTracks(FrameRow f) {
   return f;
 }
 
-TEST(RunStoreTest, OpenCreatesSchemaAtUserVersion1) {
+TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(RunStore::KnownSchemaVersion(), 1);
+  EXPECT_EQ(RunStore::KnownSchemaVersion(), 2);
   {
     RunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
@@ -100,10 +102,10 @@ TEST(RunStoreTest, OpenCreatesSchemaAtUserVersion1) {
     EXPECT_TRUE(runs->empty());
   }
   ASSERT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
   // Reopening an up-to-date file applies nothing and succeeds.
   RunStore again = OpenOrDie(path);
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
 }
 
 TEST(RunStoreTest, ReopenKeepsData) {
@@ -456,6 +458,167 @@ TEST(RunStoreTest, MovedStoreKeepsTheConnection) {
   const int64_t run = *a.BeginRun(SampleInfo());
   RunStore b = std::move(a);
   EXPECT_TRUE(b.GetRun(run).ok());
+}
+
+// The text of a schema file of the source tree (data/sample lives at the source root).
+std::string SchemaFile(const std::string& name) {
+  std::ifstream in(std::string(CDKF_SAMPLE_DIR) + "/../../schema/sql/" + name);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
+  TempDir dir;
+  const std::string path = dir.File("v1.db");
+  {
+    const std::string v1 = SchemaFile("001_initial.sql");
+    ASSERT_FALSE(v1.empty());
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, v1.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
+                           "software_version, status, created, frames) VALUES ('old', 'cdkf', '{}', "
+                           "'d', '3d', 0.25, 'v1', 'interrupted', '2026-01-01T00:00:00.000Z', 1);"
+                           "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z');",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
+  {
+    RunStore store = OpenOrDie(path);
+    Result<std::vector<StoredBatch>> batches = store.GetBatches(1);
+    ASSERT_TRUE(batches.ok()) << batches.status().ToString();
+    ASSERT_EQ(batches->size(), 1u);
+    EXPECT_FALSE((*batches)[0].has_input);  // committed before inputs were kept
+    EXPECT_EQ(store.GetRun(1)->info.name, "old");
+  }
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);  // checkpointed on close
+}
+
+TEST(RunStoreTest, BatchInputsAreStoredWithTheirBatchExactly) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  const std::string input0("\x00\x01\xff binary \x00 payload", 20), input1 = "second";
+  ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}, input0).ok());
+  ASSERT_TRUE(store.CommitBatch(run, 1, {Frame("0000", 1, 1), Frame("0000", 2, 1)}, input1).ok());
+  ASSERT_TRUE(store.CommitBatch(run, 2, {Frame("0000", 3, 1)}).ok());  // no input given
+  // A resent batch keeps the first input.
+  ASSERT_EQ(*store.CommitBatch(run, 1, {}, "other"), RunStore::CommitResult::kAlreadyCommitted);
+  Result<std::vector<StoredBatch>> b = store.GetBatches(run);
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  ASSERT_EQ(b->size(), 3u);
+  EXPECT_EQ((*b)[0].batch, 0);
+  EXPECT_EQ((*b)[0].frames, 1);
+  EXPECT_TRUE((*b)[0].has_input);
+  EXPECT_EQ((*b)[0].input, input0);
+  EXPECT_EQ((*b)[1].frames, 2);
+  EXPECT_EQ((*b)[1].input, input1);
+  EXPECT_FALSE((*b)[2].has_input);
+  EXPECT_EQ(store.GetBatches(run + 100).status().code(), Status::Code::kNotFound);
+}
+
+TEST(RunStoreTest, OnlyInterruptedOrFailedRunsReopen) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  int64_t crashed = 0, failed = 0, complete = 0, running = 0;
+  {
+    RunStore store = OpenOrDie(path);
+    crashed = *store.BeginRun(SampleInfo("crashed"));
+    ASSERT_TRUE(store.CommitBatch(crashed, 0, {Frame("0000", 0, 1)}).ok());
+  }
+  RunStore store = OpenOrDie(path);  // crashed is now interrupted
+  failed = *store.BeginRun(SampleInfo("failed"));
+  ASSERT_TRUE(store.FinishRun(failed, RunStatus::kFailed, R"({"error":"disk full"})").ok());
+  complete = *store.BeginRun(SampleInfo("complete"));
+  ASSERT_TRUE(store.FinishRun(complete, RunStatus::kComplete, "{}").ok());
+  running = *store.BeginRun(SampleInfo("running"));
+
+  for (int64_t run : {crashed, failed}) {
+    ASSERT_TRUE(store.ReopenRun(run).ok()) << run;
+    Result<RunRow> row = store.GetRun(run);
+    EXPECT_EQ(row->status, RunStatus::kRunning);
+    EXPECT_EQ(row->finished, "");
+    EXPECT_EQ(store.GetEvaluation(run).status().code(), Status::Code::kNotFound);
+  }
+  EXPECT_EQ(store.GetRun(crashed)->frames, 1);
+  // The reopened run takes its next batch; a batch committed before stays committed.
+  EXPECT_EQ(*store.CommitBatch(crashed, 0, {}), RunStore::CommitResult::kAlreadyCommitted);
+  EXPECT_EQ(*store.CommitBatch(crashed, 1, {Frame("0000", 1, 1)}), RunStore::CommitResult::kCommitted);
+  for (int64_t run : {complete, running}) {
+    Status s = store.ReopenRun(run);
+    EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
+    EXPECT_NE(s.message().find("only an interrupted or failed run"), std::string::npos) << s.ToString();
+  }
+  EXPECT_EQ(store.ReopenRun(999).code(), Status::Code::kNotFound);
+}
+
+TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  OpenOptions options;
+  options.max_size_bytes = 256 * 1024;
+  Result<RunStore> opened = RunStore::Open(path, options);
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  RunStore store = std::move(opened).value();
+  const int64_t run = *store.BeginRun(SampleInfo());
+  int committed = 0;
+  Status failure;
+  for (int b = 0; b < 1000 && failure.ok(); ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < 10; ++i) batch.push_back(Frame("0000", b * 10 + i, 20));
+    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch, std::string(2000, 'x'));
+    if (r.ok()) {
+      ++committed;
+    } else {
+      failure = r.status();
+    }
+  }
+  ASSERT_FALSE(failure.ok()) << "256 KiB never filled";
+  EXPECT_GT(committed, 0);
+  EXPECT_EQ(failure.code(), Status::Code::kIoError);
+  EXPECT_NE(failure.message().find("database or disk is full"), std::string::npos) << failure.ToString();
+  EXPECT_NE(failure.message().find("commit batch " + std::to_string(committed)), std::string::npos)
+      << failure.ToString();
+  // The failed batch left nothing; the ones before are whole.
+  EXPECT_EQ(store.GetRun(run)->frames, committed * 10);
+  EXPECT_EQ(store.GetBatches(run)->size(), static_cast<size_t>(committed));
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), static_cast<size_t>(committed * 10 * 20));
+  EXPECT_EQ(*store.IntegrityCheck(), "ok");
+  // Marking the run failed still works when full (an in-place update of one row).
+  EXPECT_TRUE(store.FinishRun(run, RunStatus::kFailed, R"({"error":"full"})").ok());
+  EXPECT_LE(static_cast<int64_t>(std::filesystem::file_size(path)), options.max_size_bytes);
+  options.max_size_bytes = -1;
+  EXPECT_EQ(RunStore::Open(path, options).status().code(), Status::Code::kInvalidArgument);
+}
+
+TEST(RunStoreTest, BeforeCommitHookRunsInsideTheTransaction) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  RunStore store = OpenOrDie(path);
+  const int64_t run = *store.BeginRun(SampleInfo());
+  std::vector<std::pair<int64_t, int64_t>> calls;
+  int64_t frames_seen_by_reader = -1;
+  store.SetBeforeCommitHookForTesting([&](int64_t r, int64_t b) {
+    calls.emplace_back(r, b);
+    // Another connection does not see the batch before COMMIT.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT count(*) FROM frames", -1, &st, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    frames_seen_by_reader = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+  });
+  ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1), Frame("0000", 1, 1)}).ok());
+  ASSERT_EQ(calls.size(), 1u);
+  EXPECT_EQ(calls[0], std::make_pair(run, int64_t{0}));
+  EXPECT_EQ(frames_seen_by_reader, 0);
+  EXPECT_EQ(store.GetRun(run)->frames, 2);
+  ASSERT_TRUE(store.CommitBatch(run, 0, {}).ok());  // already committed: no hook
+  EXPECT_EQ(calls.size(), 1u);
 }
 
 }  // namespace

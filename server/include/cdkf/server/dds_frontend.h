@@ -12,6 +12,8 @@
 //   kSummary   run_id                                                    -> {"run", "evaluation"}
 //   kStatus                                                              -> {"version", "active_runs"}
 //   kTracks    run_id, {"sequence", "frame" (optional)}                  -> [track, ...]
+//   kResume    run_id -> last_frame_committed, {"next_batch", "frames", "sequence", "frame",
+//              "replayed"} (TrackingService::ResumeRun; the replay runs on the request thread)
 //   FrameBatch (run_id, batch, frames)  -> ack: last_frame_committed, {"batch", "duplicate"}
 // Batches are processed by `workers` threads, at most one per run at a time, in batch order per
 // run; a slow run does not hold up the others.

@@ -18,6 +18,13 @@
 // the value; nothing of it is tracked or stored, the run stays running, and the client may send
 // the corrected batch under the same number. Other runs are never affected.
 //
+// Resume: every committed batch stores its input frames with it (frame_codec.h), in the same
+// transaction. ResumeRun rebuilds a run that a crash left interrupted (or that failed on a
+// commit, e.g. a full disk) by replaying those frames through a new pipeline, checks that the
+// replay reproduces the stored tracks and per-frame counts exactly, reopens the run and tells the
+// client where to continue; the continued run's tracks and evaluation equal an uninterrupted
+// run's.
+//
 // Thread-safe.
 #pragma once
 
@@ -62,6 +69,16 @@ struct BatchAck {
   int64_t frames_committed = 0;  // frames of the run stored so far
 };
 
+// Where a resumed run continues.
+struct ResumePoint {
+  int64_t run = 0;
+  int64_t next_batch = 0;        // the number of the next batch to send
+  int64_t frames_committed = 0;  // frames of the run stored so far
+  std::string sequence;          // the last committed frame ("" and -1 when none)
+  int frame = -1;
+  bool replayed = false;  // false: the run was still in progress here and nothing was rebuilt
+};
+
 struct FrameCounts {
   int tp = 0, fp = 0, fn = 0, ids = 0;
 };
@@ -91,6 +108,11 @@ class TrackingService {
   // Evaluates and completes the run; returns the evaluation JSON.
   Result<std::string> EndRun(int64_t run);
   Status AbortRun(int64_t run, const std::string& reason);
+  // Continues an interrupted or failed run (see the file comment), or reports where a run still
+  // in progress stands. InvalidArgument for a complete run, a run whose stored batches cannot be
+  // replayed (stored under schema 1) or the runs-in-flight limit; Corruption when the replay does
+  // not reproduce the stored results (another software version or changed weights).
+  Result<ResumePoint> ResumeRun(int64_t run);
 
   // Queries (forwarded to the store).
   Result<std::vector<storage::RunRow>> ListRuns(
@@ -109,6 +131,12 @@ class TrackingService {
  private:
   struct Run;
   Result<std::shared_ptr<Run>> FindRun(int64_t run);
+  // Checks a batch against the input policy and the run's sequence/frame state.
+  Status ValidateBatch(const Run& run, const std::string& what,
+                       const std::vector<FrameInput>& frames) const;
+  // Tracks the frames with the run's pipeline (advancing its state) and returns their rows.
+  static std::vector<storage::FrameRow> TrackFrames(Run& run, const std::vector<FrameInput>& frames);
+  Result<std::shared_ptr<Run>> Replay(int64_t run_id);
 
   ServiceLimits limits_;
   std::mutex store_mu_;

@@ -23,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -91,6 +92,21 @@ struct FrameRow {
   friend bool operator==(const FrameRow&, const FrameRow&) = default;
 };
 
+// A committed batch as stored: its number, frame count and the input frames it was given.
+struct StoredBatch {
+  int64_t batch = 0;
+  int64_t frames = 0;
+  bool has_input = false;  // false for batches committed under schema version 1
+  std::string input;       // opaque bytes given to CommitBatch (server/frame_codec.h)
+};
+
+struct OpenOptions {
+  // Largest size the database may grow to, in bytes (PRAGMA max_page_count, rounded down to
+  // whole pages); 0 = no limit. A write that would pass it fails like a full disk (SQLite code
+  // 13, "database or disk is full") and changes nothing.
+  int64_t max_size_bytes = 0;
+};
+
 class RunStore {
  public:
   static constexpr int kBusyTimeoutMs = 5000;
@@ -100,8 +116,9 @@ class RunStore {
 
   // Opens or creates the database at `path`; see the file comment. A file whose user_version
   // is newer than KnownSchemaVersion() is refused with an error naming both versions; a file
-  // that is not a database gives an error naming the path.
-  static Result<RunStore> Open(const std::string& path);
+  // that is not a database gives an error naming the path; a file (or file system) that is
+  // read-only gives an IoError that says so.
+  static Result<RunStore> Open(const std::string& path, const OpenOptions& options = {});
 
   RunStore(RunStore&&) noexcept;
   RunStore& operator=(RunStore&&) noexcept;
@@ -121,7 +138,24 @@ class RunStore {
   // Errors: NotFound for an unknown run; InvalidArgument for a run that is not running, a
   // non-finite value, a track row of another frame, or a constraint violation (a (sequence,
   // frame) stored twice, a duplicate track id in a frame, a negative count).
-  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames);
+  // `input` (optional) is stored with the batch row for a later replay (GetBatches).
+  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
+                                   std::string_view input = {});
+
+  // The committed batches of `run` ordered by batch number. NotFound for an unknown run.
+  Result<std::vector<StoredBatch>> GetBatches(int64_t run);
+
+  // Sets an interrupted or failed run back to running (finished and evaluation cleared), so its
+  // writer can continue it. InvalidArgument naming the status for a running or complete run;
+  // NotFound for an unknown run.
+  Status ReopenRun(int64_t run);
+
+  // PRAGMA integrity_check: "ok", or SQLite's list of problems joined by "; ".
+  Result<std::string> IntegrityCheck();
+
+  // Fault injection for crash tests: called inside CommitBatch's transaction after every row is
+  // written and just before COMMIT. Null (the default) = nothing.
+  void SetBeforeCommitHookForTesting(std::function<void(int64_t run, int64_t batch)> hook);
 
   // Ends a running run with `status` (not kRunning), finished = now (UTC), and its evaluation.
   Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json);
@@ -157,6 +191,7 @@ class RunStore {
   Status CheckRunExists(int64_t run, const std::string& what);
 
   std::unique_ptr<sqlite3, Closer> db_;
+  std::function<void(int64_t, int64_t)> before_commit_;
 };
 
 }  // namespace cdkf::storage

@@ -106,6 +106,7 @@ enum class RequestKind : int32_t {
   kSummary = 5,
   kStatus = 6,
   kTracks = 7,  // tracks of a run: body {"sequence", "frame"?}
+  kResume = 8,  // continue an interrupted or failed run: -> {"next_batch", "frames", ...}
 };
 
 // IDL Request: a client's command.

@@ -1,0 +1,320 @@
+// Resuming runs: the frame codec round-trips exactly and refuses damaged bytes; a run whose
+// server died (store reopened) or whose commit failed (a full database) is rebuilt by replay and
+// continued, and then equals an uninterrupted run in tracks, per-frame rows and evaluation.
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <sqlite3.h>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/server/frame_codec.h"
+#include "cdkf/server/tracking_service.h"
+#include "test_env.h"
+
+namespace cdkf::server {
+namespace {
+
+const std::vector<FrameInput>& SampleInputs() {
+  static const std::vector<FrameInput> inputs = [] {
+    const std::string dir = CDKF_SAMPLE_DIR;
+    std::vector<FrameInput> out;
+    const std::vector<dataset::SeqmapEntry> seqmap = *dataset::ReadSeqmap(dir + "/seqmap.txt");
+    for (const auto& e : seqmap) {
+      const tracker::AgentFrames frames =
+          *dataset::ReadAgentFrames({dir + "/detection/ego", dir + "/detection/1"}, e);
+      const auto labels = *dataset::ReadTrackingFile(dir + "/label/" + e.name + ".txt",
+                                                     dataset::TrackingFileKind::kLabels);
+      for (int f = 0; f < e.num_frames(); ++f) {
+        FrameInput in;
+        in.sequence = e.name;
+        in.frame = e.first + f;
+        in.timestamp = 0.1 * in.frame;
+        in.agents.resize(2);
+        in.agents[0].detections = frames[0][f];
+        in.agents[1].detections = frames[1][f];
+        in.agents[1].ego_T_agent = {0.25, -0.5, 0.01};
+        in.has_ground_truth = true;
+        for (const auto& o : labels)
+          if (o.frame == in.frame) in.ground_truth.push_back(o);
+        out.push_back(std::move(in));
+      }
+    }
+    return out;
+  }();
+  return inputs;
+}
+
+bool SameBits(double a, double b) { return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b); }
+
+TEST(FrameCodecTest, RoundTripIsBitExact) {
+  std::vector<FrameInput> in(SampleInputs().begin(), SampleInputs().begin() + 5);
+  in[0].timestamp = -0.0;
+  in[0].agents[0].detections[0].score = std::numeric_limits<double>::denorm_min();
+  in[1].agents[1].ego_T_agent.yaw = std::numeric_limits<double>::quiet_NaN();
+  in[2].has_ground_truth = false;
+  in[2].ground_truth.clear();
+  in[3].agents.push_back({});  // an agent without detections
+  const std::string bytes = EncodeFrames(in);
+  Result<std::vector<FrameInput>> out = DecodeFrames(bytes);
+  ASSERT_TRUE(out.ok()) << out.status().ToString();
+  ASSERT_EQ(out->size(), in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    const FrameInput &a = in[i], &b = (*out)[i];
+    EXPECT_EQ(a.sequence, b.sequence);
+    EXPECT_EQ(a.frame, b.frame);
+    EXPECT_TRUE(SameBits(a.timestamp, b.timestamp));
+    EXPECT_EQ(a.has_ground_truth, b.has_ground_truth);
+    ASSERT_EQ(a.agents.size(), b.agents.size());
+    for (size_t g = 0; g < a.agents.size(); ++g) {
+      EXPECT_TRUE(SameBits(a.agents[g].ego_T_agent.yaw, b.agents[g].ego_T_agent.yaw));
+      EXPECT_TRUE(SameBits(a.agents[g].ego_T_agent.tx, b.agents[g].ego_T_agent.tx));
+      ASSERT_EQ(a.agents[g].detections.size(), b.agents[g].detections.size());
+      for (size_t d = 0; d < a.agents[g].detections.size(); ++d) {
+        const auto &x = a.agents[g].detections[d], &y = b.agents[g].detections[d];
+        EXPECT_TRUE(SameBits(x.score, y.score));
+        EXPECT_EQ(x.type, y.type);
+        EXPECT_EQ(std::memcmp(&x.box, &y.box, sizeof(Box3D)), 0);
+      }
+    }
+    ASSERT_EQ(a.ground_truth.size(), b.ground_truth.size());
+    for (size_t g = 0; g < a.ground_truth.size(); ++g) {
+      EXPECT_EQ(a.ground_truth[g].track_id, b.ground_truth[g].track_id);
+      EXPECT_EQ(a.ground_truth[g].type, b.ground_truth[g].type);
+      EXPECT_EQ(std::memcmp(&a.ground_truth[g].box, &b.ground_truth[g].box, sizeof(Box3D)), 0);
+    }
+  }
+  EXPECT_EQ(EncodeFrames(*out), bytes);
+  EXPECT_TRUE(DecodeFrames(EncodeFrames({}))->empty());
+}
+
+TEST(FrameCodecTest, DamagedBytesAreRefusedNamingWhere) {
+  const std::vector<FrameInput> in(SampleInputs().begin(), SampleInputs().begin() + 2);
+  const std::string bytes = EncodeFrames(in);
+  // Every truncation is refused (and none crashes or allocates wildly).
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    Result<std::vector<FrameInput>> r = DecodeFrames(std::string_view(bytes).substr(0, n));
+    ASSERT_FALSE(r.ok()) << "prefix of " << n << " bytes was accepted";
+    EXPECT_EQ(r.status().code(), Status::Code::kCorruption);
+  }
+  Result<std::vector<FrameInput>> r = DecodeFrames(bytes + "x");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("1 trailing bytes"), std::string::npos) << r.status().ToString();
+  std::string wrong = bytes;
+  wrong[4] = 9;  // version
+  EXPECT_NE(DecodeFrames(wrong).status().message().find("version 9"), std::string::npos);
+  wrong = bytes;
+  wrong[0] = 'X';
+  EXPECT_NE(DecodeFrames(wrong).status().message().find("CDKF"), std::string::npos);
+  wrong = bytes;
+  const uint32_t huge = 0xffffffffu;
+  std::memcpy(&wrong[5], &huge, 4);  // frame count
+  r = DecodeFrames(wrong);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("4294967295 elements"), std::string::npos) << r.status().ToString();
+}
+
+struct Harness {
+  testing::TempDir tmp;
+  std::string path = tmp.File("cdkf.sqlite");
+
+  TrackingService Open(int64_t max_bytes = 0) const {
+    storage::OpenOptions o;
+    o.max_size_bytes = max_bytes;
+    Result<storage::RunStore> store = storage::RunStore::Open(path, o);
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    return TrackingService(std::move(*store), "test");
+  }
+};
+
+// Submits frames [from, to) in batches of `size` numbered from `first_batch`.
+void SubmitRange(TrackingService& svc, int64_t run, int64_t first_batch, size_t from, size_t to,
+                 size_t size) {
+  const std::vector<FrameInput>& in = SampleInputs();
+  int64_t batch = first_batch;
+  for (size_t i = from; i < to; i += size, ++batch) {
+    const std::vector<FrameInput> b(in.begin() + i, in.begin() + std::min(to, i + size));
+    Result<BatchAck> ack = svc.SubmitBatch(run, batch, b);
+    ASSERT_TRUE(ack.ok()) << ack.status().ToString();
+  }
+}
+
+RunSpec Spec(const std::string& preset) {
+  RunSpec spec;
+  spec.name = "resume-" + preset;
+  spec.preset = preset;
+  return spec;
+}
+
+struct Outcome {
+  std::string evaluation;
+  std::vector<storage::TrackRow> tracks;
+  std::vector<storage::FrameRow> frames;
+};
+
+Outcome Collect(const std::string& path, int64_t run, const std::string& evaluation) {
+  Result<storage::RunStore> store = storage::RunStore::Open(path);
+  EXPECT_TRUE(store.ok());
+  Outcome o;
+  o.evaluation = evaluation;
+  for (const char* seq : {"0000", "0001", "0002"}) {
+    const std::vector<storage::TrackRow> tracks = *store->GetTracks(run, seq);
+    const std::vector<storage::FrameRow> frames = *store->GetFrames(run, seq);
+    o.tracks.insert(o.tracks.end(), tracks.begin(), tracks.end());
+    for (storage::FrameRow f : frames) {
+      f.processing_ms = 0;  // timing differs between runs
+      o.frames.push_back(f);
+    }
+  }
+  return o;
+}
+
+Outcome Uninterrupted(const std::string& preset) {
+  Harness h;
+  TrackingService svc = h.Open();
+  const int64_t run = *svc.BeginRun(Spec(preset));
+  SubmitRange(svc, run, 0, 0, SampleInputs().size(), 16);
+  const std::string evaluation = *svc.EndRun(run);
+  return Collect(h.path, run, evaluation);
+}
+
+class ResumeTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ResumeTest, AfterACrashTheResumedRunEqualsAnUninterruptedOne) {
+  const std::string preset = GetParam();
+  const Outcome expected = Uninterrupted(preset);
+  ASSERT_EQ(SampleInputs().size(), 120u);
+  Harness h;
+  int64_t run = 0;
+  {
+    TrackingService svc = h.Open();
+    run = *svc.BeginRun(Spec(preset));
+    SubmitRange(svc, run, 0, 0, 48, 16);  // batches 0..2; frame 48 is inside sequence 0001
+  }  // the "server" dies: the run is left running and becomes interrupted on the next open
+  {
+    TrackingService svc = h.Open();
+    EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kInterrupted);
+    Result<ResumePoint> p = svc.ResumeRun(run);
+    ASSERT_TRUE(p.ok()) << p.status().ToString();
+    EXPECT_TRUE(p->replayed);
+    EXPECT_EQ(p->next_batch, 3);
+    EXPECT_EQ(p->frames_committed, 48);
+    EXPECT_EQ(p->sequence, "0001");
+    EXPECT_EQ(p->frame, 7);
+    EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kRunning);
+    // Asking again reports the same place without replaying.
+    Result<ResumePoint> again = svc.ResumeRun(run);
+    ASSERT_TRUE(again.ok());
+    EXPECT_FALSE(again->replayed);
+    EXPECT_EQ(again->next_batch, 3);
+    // A resent old batch is still a duplicate, a batch from the future is refused.
+    EXPECT_TRUE(svc.SubmitBatch(run, 1, {})->duplicate);
+    EXPECT_FALSE(svc.SubmitBatch(run, 5, {}).ok());
+    SubmitRange(svc, run, 3, 48, 80, 10);  // other batch sizes after the resume are fine
+    // A second crash, a second resume.
+  }
+  std::string evaluation;
+  {
+    TrackingService svc = h.Open();
+    Result<ResumePoint> p = svc.ResumeRun(run);
+    ASSERT_TRUE(p.ok()) << p.status().ToString();
+    EXPECT_EQ(p->next_batch, 7);
+    EXPECT_EQ(p->frames_committed, 80);
+    SubmitRange(svc, run, 7, 80, 120, 64);
+    Result<std::string> e = svc.EndRun(run);
+    ASSERT_TRUE(e.ok()) << e.status().ToString();
+    evaluation = *e;
+    EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kComplete);
+    EXPECT_FALSE(svc.ResumeRun(run).ok());  // complete: nothing to resume
+  }
+  const Outcome got = Collect(h.path, run, evaluation);
+  EXPECT_EQ(got.evaluation, expected.evaluation);
+  EXPECT_EQ(got.tracks, expected.tracks);
+  EXPECT_EQ(got.frames, expected.frames);
+}
+
+TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
+  const std::string preset = GetParam();
+  const Outcome expected = Uninterrupted(preset);
+  Harness h;
+  int64_t run = 0, acknowledged = 0;
+  {
+    TrackingService svc = h.Open(160 * 1024);  // room for part of the run only
+    run = *svc.BeginRun(Spec(preset));
+    const std::vector<FrameInput>& in = SampleInputs();
+    Status failure;
+    for (int64_t b = 0; b * 8 < static_cast<int64_t>(in.size()); ++b) {
+      const std::vector<FrameInput> batch(in.begin() + b * 8, in.begin() + (b + 1) * 8);
+      Result<BatchAck> ack = svc.SubmitBatch(run, b, batch);
+      if (!ack.ok()) {
+        failure = ack.status();
+        break;
+      }
+      acknowledged = ack->frames_committed;
+    }
+    ASSERT_FALSE(failure.ok()) << "the database never filled";
+    EXPECT_NE(failure.message().find("database or disk is full"), std::string::npos)
+        << failure.ToString();
+    EXPECT_GT(acknowledged, 0);
+    // Loud: the run is failed with the error as its evaluation, and takes nothing more.
+    Result<storage::RunRow> row = svc.GetRun(run);
+    EXPECT_EQ(row->status, storage::RunStatus::kFailed);
+    EXPECT_EQ(row->frames, acknowledged);
+    EXPECT_NE(svc.GetEvaluation(run)->find("database or disk is full"), std::string::npos);
+    EXPECT_FALSE(svc.SubmitBatch(run, acknowledged / 8, {}).ok());
+    EXPECT_FALSE(svc.EndRun(run).ok()) << "a failed run must not end complete";
+    EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
+  }
+  TrackingService svc = h.Open();  // room again
+  Result<ResumePoint> p = svc.ResumeRun(run);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ(p->frames_committed, acknowledged);
+  EXPECT_EQ(p->next_batch, acknowledged / 8);
+  SubmitRange(svc, run, p->next_batch, static_cast<size_t>(acknowledged), SampleInputs().size(), 8);
+  const Outcome got = Collect(h.path, run, *svc.EndRun(run));
+  EXPECT_EQ(got.evaluation, expected.evaluation);
+  EXPECT_EQ(got.tracks, expected.tracks);
+  EXPECT_EQ(got.frames, expected.frames);
+}
+
+INSTANTIATE_TEST_SUITE_P(Presets, ResumeTest, ::testing::Values("cdkf", "ab3dmot"));
+
+TEST(ResumeRefusalTest, UnknownCompleteAndTamperedRunsAreRefusedClearly) {
+  Harness h;
+  int64_t done = 0, tampered = 0;
+  {
+    TrackingService svc = h.Open();
+    done = *svc.BeginRun(Spec("cdkf"));
+    SubmitRange(svc, done, 0, 0, 20, 10);
+    ASSERT_TRUE(svc.EndRun(done).ok());
+    tampered = *svc.BeginRun(Spec("cdkf"));
+    SubmitRange(svc, tampered, 0, 0, 20, 10);
+  }
+  {  // someone edits a stored track
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(h.path.c_str(), &db), SQLITE_OK);
+    const std::string sql = "UPDATE tracks SET x = x + 1 WHERE run_id = " + std::to_string(tampered) +
+                            " AND frame = 3";
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    ASSERT_GT(sqlite3_changes(db), 0);
+    sqlite3_close(db);
+  }
+  TrackingService svc = h.Open();
+  Result<ResumePoint> p = svc.ResumeRun(999);
+  EXPECT_EQ(p.status().code(), Status::Code::kNotFound);
+  p = svc.ResumeRun(done);
+  EXPECT_EQ(p.status().code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(p.status().message().find("complete"), std::string::npos) << p.status().ToString();
+  p = svc.ResumeRun(tampered);
+  EXPECT_EQ(p.status().code(), Status::Code::kCorruption);
+  EXPECT_NE(p.status().message().find("does not reproduce its stored tracks"), std::string::npos)
+      << p.status().ToString();
+  EXPECT_EQ(svc.GetRun(tampered)->status, storage::RunStatus::kInterrupted);  // left as it was
+  EXPECT_TRUE(svc.ActiveRuns().empty());
+}
+
+}  // namespace
+}  // namespace cdkf::server
