@@ -1,0 +1,114 @@
+// Child processes for the tests that drive the real binaries (build/bin/cdkf-server, cdkf):
+// start with arguments and extra environment, stdout/stderr to files, stop with a signal, wait
+// with a timeout, and read what they logged.
+#pragma once
+
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace cdkf::testing {
+
+// The path of a program built into build/bin.
+inline std::string BinPath(const std::string& name) { return std::string(CDKF_BIN_DIR) + "/" + name; }
+
+inline std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class ChildProcess {
+ public:
+  // Starts `program` with `args`; `env` entries ("NAME=value") are added to the environment;
+  // stdout goes to `out_file` and stderr to `err_file` (both appended; "" = /dev/null).
+  ChildProcess(const std::string& program, const std::vector<std::string>& args,
+               const std::string& out_file, const std::string& err_file,
+               const std::vector<std::string>& env = {})
+      : err_file_(err_file) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      for (const std::string& e : env) ::putenv(const_cast<char*>(e.c_str()));
+      auto redirect = [](const std::string& file, int fd) {
+        const int f = ::open(file.empty() ? "/dev/null" : file.c_str(),
+                             O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (f >= 0) ::dup2(f, fd);
+      };
+      redirect(out_file, 1);
+      redirect(err_file, 2);
+      std::vector<char*> argv;
+      argv.push_back(const_cast<char*>(program.c_str()));
+      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      ::execv(program.c_str(), argv.data());
+      ::_exit(127);
+    }
+  }
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+  ~ChildProcess() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+
+  pid_t pid() const { return pid_; }
+
+  // Sends `sig` and waits for the exit. Returns the exit code, or 128 + signal when killed.
+  int Signal(int sig) {
+    if (pid_ <= 0) return status_;
+    ::kill(pid_, sig);
+    return Wait(std::chrono::seconds(60));
+  }
+
+  // Waits up to `timeout` for the exit; returns its code (128 + signal), or -1 on timeout.
+  int Wait(std::chrono::milliseconds timeout) {
+    if (pid_ <= 0) return status_;
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      int st = 0;
+      const pid_t r = ::waitpid(pid_, &st, WNOHANG);
+      if (r == pid_) {
+        pid_ = 0;
+        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+        return status_;
+      }
+      if (std::chrono::steady_clock::now() > end) return -1;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+
+  bool running() {
+    if (pid_ <= 0) return false;
+    return Wait(std::chrono::milliseconds(0)) == -1;
+  }
+
+  // Waits until the stderr file contains `text`; false after `timeout`.
+  bool WaitForLog(const std::string& text, std::chrono::milliseconds timeout) const {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      if (ReadFile(err_file_).find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return false;
+  }
+
+ private:
+  pid_t pid_ = 0;
+  int status_ = -1;
+  std::string err_file_;
+};
+
+}  // namespace cdkf::testing
