@@ -5,11 +5,13 @@ add_library(cdkf_core
   src/geometry/box.cpp
   src/geometry/iou.cpp
   src/geometry/ciou.cpp
+  src/geometry/grid_index.cpp
   src/cluster/dbscan.cpp
   src/smoothing/haar_wavelet.cpp
   src/fusion/graph_laplacian.cpp
   src/assoc/hungarian.cpp
   src/assoc/munkres.cpp
+  src/assoc/sparse_assignment.cpp
   src/eval/tracking_eval.cpp
   src/tracker/ab3dmot.cpp
   src/tracker/cdkf_pipeline.cpp

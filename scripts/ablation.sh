@@ -29,5 +29,8 @@ echo "|---|---|---|---|---|---|---|---|---|---|"
 for preset in ab3dmot tracker-only dbscan graph-dbscan cdkf; do
   row "$preset" --det ego="$DATA/detection/ego" --det 1="$DATA/detection/1" --preset "$preset"
 done
+for cfg in tracker-only-learned cdkf-learned; do
+  row "$cfg" --det ego="$DATA/detection/ego" --det 1="$DATA/detection/1" --config "configs/$cfg.json"
+done
 row ego-alone --det ego="$DATA/detection/ego" --preset ab3dmot
 row agent1-alone --det 1="$DATA/detection/1" --preset ab3dmot

@@ -133,6 +133,8 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
   CDKF_RETURN_IF_ERROR(Section(doc, "graph_fusion", source, [&](Reader& r) -> Status {
     CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->graph_fusion));
     CDKF_RETURN_IF_ERROR(r.Number("ciou_threshold", -2, 1, &p->cross_agent_ciou_threshold));
+    CDKF_RETURN_IF_ERROR(r.Bool("gating", &p->cross_agent_gating));
+    CDKF_RETURN_IF_ERROR(r.Number("min_edge_weight", 0, 0.5, &p->laplacian.min_edge_weight));
     CDKF_RETURN_IF_ERROR(r.Number("edge_scale_m", -1, 1e4, &p->laplacian.edge_scale));
     CDKF_RETURN_IF_ERROR(r.Number("cross_agent_factor", 0, 1e3, &p->laplacian.cross_agent_factor));
     CDKF_RETURN_IF_ERROR(r.Number("anchor_weight", 0, 1e6, &p->laplacian.anchor_weight));
@@ -166,6 +168,10 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Choice("affinity", {"giou", "ciou"}, &affinity));
     p->tracker.affinity = affinity == "ciou" ? tracker::Affinity::kCiou3d : tracker::Affinity::kGiou3d;
     CDKF_RETURN_IF_ERROR(r.Number("threshold", -2, 1, &p->tracker.giou_threshold));
+    CDKF_RETURN_IF_ERROR(r.Bool("gating", &p->tracker.gating));
+    if (p->tracker.gating && p->tracker.affinity != tracker::Affinity::kCiou3d) {
+      return r.Bad("gating", "spatial gating needs \"affinity\": \"ciou\"");
+    }
     CDKF_RETURN_IF_ERROR(r.Int("min_hits", 0, 1000, &p->tracker.min_hits));
     CDKF_RETURN_IF_ERROR(r.Int("max_age", 1, 1000, &p->tracker.max_age));
     CDKF_RETURN_IF_ERROR(r.Number("p0_box", 1e-9, 1e9, &p->tracker.p0_box));
@@ -192,7 +198,7 @@ Result<CdkfParams> Parse(const std::string& text, const std::string& source, int
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
     return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
@@ -253,6 +259,8 @@ std::string ConfigToJson(const CdkfParams& p) {
       {"graph_fusion",
        {{"enabled", p.graph_fusion},
         {"ciou_threshold", p.cross_agent_ciou_threshold},
+        {"gating", p.cross_agent_gating},
+        {"min_edge_weight", p.laplacian.min_edge_weight},
         {"edge_scale_m", p.laplacian.edge_scale},
         {"cross_agent_factor", p.laplacian.cross_agent_factor},
         {"anchor_weight", p.laplacian.anchor_weight},
@@ -267,6 +275,7 @@ std::string ConfigToJson(const CdkfParams& p) {
         {"weights", p.tracker.learned_source.empty() ? "builtin" : p.tracker.learned_source},
         {"affinity", p.tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou"},
         {"threshold", p.tracker.giou_threshold},
+        {"gating", p.tracker.gating},
         {"min_hits", p.tracker.min_hits},
         {"max_age", p.tracker.max_age},
         {"p0_box", p.tracker.p0_box},

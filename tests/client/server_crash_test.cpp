@@ -42,6 +42,9 @@ std::unique_ptr<ChildProcess> StartServer(const std::string& db, const std::stri
       log, env);
 }
 
+// Waits until the server answers `cdkf status` (a loaded machine can take seconds to start one).
+bool WaitUntilUp(const TempDir& tmp, const std::string& partition);
+
 // `cdkf submit` of data/sample in batches of 10 frames, one batch in flight.
 std::vector<std::string> SubmitArgs(const std::string& partition,
                                     const std::vector<std::string>& extra) {
@@ -49,7 +52,7 @@ std::vector<std::string> SubmitArgs(const std::string& partition,
   std::vector<std::string> a = {"submit", "--partition", partition, "--det", "ego=" + s + "/detection/ego",
                                 "--det", "1=" + s + "/detection/1", "--labels", s + "/label",
                                 "--seqmap", s + "/seqmap.txt", "--batch", "10", "--window", "1",
-                                "--timeout", "3000", "--json"};
+                                "--timeout", "10000", "--json"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -64,6 +67,14 @@ int Cdkf(const TempDir& tmp, const std::vector<std::string>& args, std::string* 
   if (out) *out = ReadFile(o);
   if (err) *err = ReadFile(e);
   return rc;
+}
+
+bool WaitUntilUp(const TempDir& tmp, const std::string& partition) {
+  const auto end = std::chrono::steady_clock::now() + 60s;
+  while (std::chrono::steady_clock::now() < end) {
+    if (Cdkf(tmp, {"status", "--partition", partition, "--timeout", "2000"}) == 0) return true;
+  }
+  return false;
 }
 
 struct DbState {
@@ -144,6 +155,7 @@ const Reference& Uninterrupted() {
     TempDir tmp;
     const std::string partition = Partition("reference");
     auto server = StartServer(tmp.File("ref.sqlite"), partition, tmp.File("server.log"));
+    EXPECT_TRUE(WaitUntilUp(tmp, partition));
     std::string out, err;
     EXPECT_EQ(Cdkf(tmp, SubmitArgs(partition, {"--name", "reference"}), &out, &err), 0) << err;
     Reference r;
@@ -173,6 +185,7 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
 
   // 1. Killed inside the commit of the run's first batch: the run exists with no frames.
   auto server = StartServer(db, partition, log(), 300);
+  ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   {
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--name", "crash"}), "", "");
     ASSERT_TRUE(server->WaitForLog("inside the commit of batch 0 of run 1", 30s)) << ReadFile(log());
@@ -186,6 +199,7 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
   // 2. Restarted, resumed, killed inside the commit of batch 4: batches 0-3 are all there.
   ++generation;
   server = StartServer(db, partition, log(), 300);
+  ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   {
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--resume", "1"}), "", "");
     ASSERT_TRUE(server->WaitForLog("inside the commit of batch 4 of run 1", 30s)) << ReadFile(log());
@@ -198,29 +212,30 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
   EXPECT_EQ(s.frames, 40);
   EXPECT_EQ(s.frame_rows, 40);
 
-  // 3. Between batches: the client is frozen after some acknowledgements (nothing in flight),
-  // then the server is killed.
+  // 3. Between batches: the client is frozen while batch 7 commits (window 1: batch 8 waits for
+  // its acknowledgement, so nothing else is in flight), the commit ends, then the server is
+  // killed while idle.
   ++generation;
-  server = StartServer(db, partition, log());
+  server = StartServer(db, partition, log(), 150);
+  ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   {
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--resume", "1"}), "", "");
-    const auto end = std::chrono::steady_clock::now() + 30s;
-    while (Inspect(db, 1).frames < 70 && std::chrono::steady_clock::now() < end)
-      std::this_thread::sleep_for(2ms);
+    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 7 of run 1", 30s)) << ReadFile(log());
     ::kill(client.pid(), SIGSTOP);
-    std::this_thread::sleep_for(300ms);  // the batch in hand, if any, commits
+    std::this_thread::sleep_for(600ms);  // batch 7's commit finishes; nothing else arrives
     EXPECT_EQ(server->Signal(SIGKILL), 128 + SIGKILL);
   }
   s = Inspect(db, 1);
   EXPECT_EQ(s.integrity, "ok");
   EXPECT_EQ(s.status, "running");  // until a server opens the file again
-  EXPECT_GE(s.frames, 70);
-  EXPECT_EQ(s.batches, Iota(s.frames / 10));
-  EXPECT_EQ(s.frame_rows, s.frames);
+  EXPECT_EQ(s.frames, 80);
+  EXPECT_EQ(s.batches, Iota(8));
+  EXPECT_EQ(s.frame_rows, 80);
 
   // 4. Restarted: the run is interrupted, the resume completes it, and it equals the reference.
   ++generation;
   server = StartServer(db, partition, log());
+  ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   std::string out, err;
   ASSERT_EQ(Cdkf(tmp, SubmitArgs(partition, {"--resume", "1"}), &out, &err), 0) << err;
   EXPECT_NE(err.find("resuming run 1 after " + std::to_string(s.frames) + " committed frames"),
@@ -271,6 +286,7 @@ TEST(ServerCrashTest, AFullDiskFailsTheRunLoudlyAndResumeFinishesItWhenThereIsRo
   const std::string partition = Partition("full");
   const std::string db = tmp.File("disk/cdkf.sqlite");
   auto server = StartServer(db, partition, tmp.File("server.log"));
+  ASSERT_TRUE(WaitUntilUp(tmp, partition));
   std::string out, err;
   EXPECT_EQ(Cdkf(tmp, SubmitArgs(partition, {"--name", "full"}), &out, &err), 4) << err;
   EXPECT_NE(err.find("database or disk is full"), std::string::npos) << err;
@@ -310,7 +326,7 @@ TEST(ServerCrashTest, ReadOnlyDatabaseFilesGiveAClearErrorAndNothingClaimsToBeCo
   const std::string db = tmp.File("cdkf.sqlite");
   {  // create the database
     auto server = StartServer(db, partition, tmp.File("server-0.log"));
-    EXPECT_EQ(Cdkf(tmp, {"status", "--partition", partition}), 0);
+    EXPECT_TRUE(WaitUntilUp(tmp, partition));
     EXPECT_EQ(server->Signal(SIGTERM), 0);
   }
   if (!SetImmutable(db, true)) GTEST_SKIP() << "chattr +i is not supported on " << tmp.path();
@@ -326,6 +342,7 @@ TEST(ServerCrashTest, ReadOnlyDatabaseFilesGiveAClearErrorAndNothingClaimsToBeCo
 
   // The files turn read-only in the middle of a commit.
   auto server = StartServer(db, partition, tmp.File("server-2.log"), 200);
+  ASSERT_TRUE(WaitUntilUp(tmp, partition));
   {
     std::string out, err;
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--name", "readonly"}),
@@ -352,6 +369,7 @@ TEST(ServerCrashTest, ReadOnlyDatabaseFilesGiveAClearErrorAndNothingClaimsToBeCo
   EXPECT_EQ(s.batches, Iota(3));
 
   server = StartServer(db, partition, tmp.File("server-3.log"));
+  ASSERT_TRUE(WaitUntilUp(tmp, partition));
   std::string out, err;
   ASSERT_EQ(Cdkf(tmp, SubmitArgs(partition, {"--resume", "1"}), &out, &err), 0) << err;
   ExpectEqualsReference(tmp, partition, 1);

@@ -459,5 +459,55 @@ TEST(HaarDenoiseTest, NoisyStepAtWindowMiddleIsKept) {
   }
 }
 
+// HaarDenoise written out with the public building blocks (the general, heap-based path): the
+// stack-based path that serves every track window must give the same bits.
+std::vector<double> GeneralPathDenoise(const std::vector<double>& x, int levels, double alpha) {
+  const size_t n = x.size();
+  if (n < 4) return x;
+  int depth = std::min(levels, 30);
+  while (depth > 0 && (n + (size_t{1} << depth) - 1) / (size_t{1} << depth) < 2) --depth;
+  if (depth == 0) return x;
+  const size_t block = size_t{1} << depth, m = (n + block - 1) / block * block;
+  std::vector<double> ext(x);
+  for (size_t i = n; i < m; ++i) {
+    const size_t k = i % (2 * n);
+    ext.push_back(k < n ? x[k] : x[2 * n - 1 - k]);
+  }
+  HaarDecomposition d = HaarForward(ext, depth);
+  if (alpha > 0) {
+    for (HaarLevel& level : d.levels) {
+      std::vector<double> a;
+      for (double q : level.detail) a.push_back(std::abs(q));
+      std::sort(a.begin(), a.end());
+      const size_t mid = a.size() / 2;
+      const double med = a.size() % 2 ? a[mid] : 0.5 * (a[mid - 1] + a[mid]);
+      const double lambda = alpha * (med / 0.6745) *
+                            std::sqrt(2.0 * std::log(static_cast<double>(level.detail.size())));
+      for (double& q : level.detail) q = SoftThreshold(q, lambda);
+    }
+  }
+  std::vector<double> out = HaarInverse(d);
+  out.resize(n);
+  return out;
+}
+
+TEST(HaarDenoiseTest, ShortWindowsGiveTheGeneralPathsBits) {
+  std::mt19937 rng(17);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (size_t n : {4u, 5u, 7u, 8u, 9u, 16u, 23u, 40u, 64u, 65u, 100u}) {
+    for (int levels : {1, 2, 3, 5}) {
+      for (double alpha : {0.0, 0.25, 1.0}) {
+        std::vector<double> x(n);
+        for (size_t i = 0; i < n; ++i) x[i] = 0.1 * static_cast<double>(i) + noise(rng);
+        const std::vector<double> got = HaarDenoise(x, levels, alpha);
+        const std::vector<double> want = GeneralPathDenoise(x, levels, alpha);
+        ASSERT_EQ(got.size(), want.size());
+        for (size_t i = 0; i < n; ++i)
+          EXPECT_EQ(got[i], want[i]) << "n " << n << " levels " << levels << " alpha " << alpha;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cdkf

@@ -1,8 +1,11 @@
 #include "cdkf/cluster/dbscan.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 
 #include "cdkf/check.h"
+#include "cdkf/geometry/grid_index.h"
 
 namespace cdkf {
 
@@ -11,18 +14,33 @@ std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, 
   const std::size_t n = points.size();
   // "Within eps" includes distance exactly eps, so eps = 0 joins coincident points.
   const double eps2 = eps * eps;
-  const auto neighbours = [&](std::size_t i, std::size_t j) {
-    return (points[i] - points[j]).squaredNorm() <= eps2;
+  // Neighbour lists (each point's own index included) in one flat array: candidates from a grid
+  // over (x, z) (all pairs for a small frame), then the exact 3-D test, so the lists equal the
+  // all-pairs definition.
+  std::vector<int> begin(n + 1, 0), adjacent;
+  adjacent.reserve(4 * n);
+  auto add_if_near = [&](std::size_t i, int j) {
+    if ((points[i] - points[static_cast<std::size_t>(j)]).squaredNorm() <= eps2) adjacent.push_back(j);
   };
+  if (n <= 64) {
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = 0; j < n; ++j) add_if_near(i, static_cast<int>(j));
+      begin[i + 1] = static_cast<int>(adjacent.size());
+    }
+  } else {
+    std::vector<Eigen::Vector2d> ground(n);
+    for (std::size_t i = 0; i < n; ++i) ground[i] = Eigen::Vector2d(points[i].x(), points[i].z());
+    const GridIndex grid(ground, eps > 0 && std::isfinite(eps) ? eps : 1.0);
+    std::vector<int> near;
+    for (std::size_t i = 0; i < n; ++i) {
+      grid.Query(ground[i], eps, &near);
+      for (int j : near) add_if_near(i, j);
+      begin[i + 1] = static_cast<int>(adjacent.size());
+    }
+  }
 
   std::vector<bool> core(n, false);
-  for (std::size_t i = 0; i < n; ++i) {
-    int count = 0;
-    for (std::size_t j = 0; j < n && count < min_points; ++j) {
-      if (neighbours(i, j)) ++count;
-    }
-    core[i] = count >= min_points;
-  }
+  for (std::size_t i = 0; i < n; ++i) core[i] = begin[i + 1] - begin[i] >= min_points;
 
   // Clusters are grown one at a time, seeded at the lowest-index unlabelled core point, which
   // numbers them by their lowest-index core point. A cluster is complete before the next one
@@ -39,10 +57,11 @@ std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, 
     while (!frontier.empty()) {
       const std::size_t i = frontier.back();
       frontier.pop_back();
-      for (std::size_t j = 0; j < n; ++j) {
-        if (labels[j] != kDbscanNoise || !neighbours(i, j)) continue;
+      for (int k = begin[i]; k < begin[i + 1]; ++k) {
+        const int j = adjacent[static_cast<std::size_t>(k)];
+        if (labels[j] != kDbscanNoise) continue;
         labels[j] = cluster;
-        if (core[j]) frontier.push_back(j);
+        if (core[j]) frontier.push_back(static_cast<std::size_t>(j));
       }
     }
   }

@@ -1,11 +1,15 @@
 #include "cdkf/fusion/graph_laplacian.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <numeric>
 
 #include <Eigen/Cholesky>
+#include <Eigen/SparseCholesky>
 
 #include "cdkf/check.h"
+#include "cdkf/geometry/grid_index.h"
 
 namespace cdkf {
 
@@ -36,20 +40,17 @@ Eigen::MatrixXd BuildLaplacian(const NodeMat& v0, const std::vector<int>& agent,
   return laplacian;
 }
 
-}  // namespace
+// Below this many nodes the sparsified graph's edges are found by testing all pairs.
+constexpr int kBruteForceNodes = 256;
 
-std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>& points,
-                                             const std::vector<int>& agent,
-                                             const std::vector<LaplacianAnchor>& anchors,
-                                             const LaplacianParams& params) {
-  CDKF_CHECK(agent.size() == points.size());
-  if (points.empty()) return points;
+// Solves the header's system for the nodes `points` with the given Laplacian.
+std::vector<Eigen::Vector3d> SolveDense(const std::vector<Eigen::Vector3d>& points,
+                                        const Eigen::MatrixXd& laplacian,
+                                        const std::vector<LaplacianAnchor>& anchors,
+                                        const LaplacianParams& params) {
   const Eigen::Index n = static_cast<Eigen::Index>(points.size());
-
   NodeMat v0(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) v0.row(i) = points[static_cast<std::size_t>(i)].transpose();
-
-  const Eigen::MatrixXd laplacian = BuildLaplacian(v0, agent, params);
 
   // The header's normal equations N v = L^T delta + anchor_weight^2 S c + regularization^2 v0
   // with N = L^T L + anchor_weight^2 S + regularization^2 I and delta = L v0, solved for the
@@ -60,7 +61,9 @@ std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>&
   // translation is held only by regularization^2 (1e-6) and the system's condition is ~1e9.
   const double reg2 = params.regularization * params.regularization;
   const double anchor2 = params.anchor_weight * params.anchor_weight;
-  Eigen::MatrixXd normal = laplacian.transpose() * laplacian;
+  // L is symmetric, so L^T L = L L^T: a rank update fills the lower triangle at half the cost.
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+  normal.selfadjointView<Eigen::Lower>().rankUpdate(laplacian);
   normal.diagonal().array() += reg2;
   NodeMat rhs = NodeMat::Zero(n, 3);
 
@@ -73,15 +76,172 @@ std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>&
     rhs.row(anchor.node) = anchor2 * (anchor.target.transpose() - v0.row(anchor.node));
   }
 
-  // One factorisation, three right-hand sides (x, y, z).
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
-  if (ldlt.info() != Eigen::Success) return points;
-  const NodeMat v = v0 + ldlt.solve(rhs);
+  // One factorisation, three right-hand sides (x, y, z). N is symmetric positive definite
+  // (L^T L is semi-definite and regularization^2 > 0), so Cholesky without pivoting is stable.
+  const Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> llt(normal);
+  if (llt.info() != Eigen::Success) return points;
+  const NodeMat v = v0 + llt.solve(rhs);
   if (!v.allFinite()) return points;
 
   std::vector<Eigen::Vector3d> refined(points.size());
   for (Eigen::Index i = 0; i < n; ++i) refined[static_cast<std::size_t>(i)] = v.row(i).transpose();
   return refined;
+}
+
+std::vector<Eigen::Vector3d> DenseRefine(const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<int>& agent,
+                                         const std::vector<LaplacianAnchor>& anchors,
+                                         const LaplacianParams& params) {
+  if (points.empty()) return points;
+  NodeMat v0(static_cast<Eigen::Index>(points.size()), 3);
+  for (size_t i = 0; i < points.size(); ++i) v0.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
+  return SolveDense(points, BuildLaplacian(v0, agent, params), anchors, params);
+}
+
+// A component of the sparsified graph, densely: its kept edges (local indices, i < j) only.
+std::vector<Eigen::Vector3d> DenseComponent(
+    const std::vector<Eigen::Vector3d>& points,
+    const std::vector<std::vector<std::pair<int, double>>>& edges,
+    const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params) {
+  const Eigen::Index n = static_cast<Eigen::Index>(points.size());
+  Eigen::MatrixXd laplacian = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (const auto& [j, w] : edges[static_cast<size_t>(i)]) {
+      laplacian(i, j) = -w;
+      laplacian(j, i) = -w;
+      laplacian(i, i) += w;
+      laplacian(j, j) += w;
+    }
+  return SolveDense(points, laplacian, anchors, params);
+}
+
+// One connected component of the sparsified graph with at least one anchor, solved with a sparse
+// LDLT of the same normal equations (displacement form, as DenseRefine).
+std::vector<Eigen::Vector3d> SparseRefine(
+    const std::vector<Eigen::Vector3d>& points,
+    const std::vector<std::vector<std::pair<int, double>>>& edges,  // local, i < j, weights
+    const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params) {
+  const int n = static_cast<int>(points.size());
+  std::vector<Eigen::Triplet<double>> lt;
+  std::vector<double> degree(n, 0.0);
+  for (int i = 0; i < n; ++i)
+    for (const auto& [j, w] : edges[i]) {
+      lt.emplace_back(i, j, -w);
+      lt.emplace_back(j, i, -w);
+      degree[i] += w;
+      degree[j] += w;
+    }
+  for (int i = 0; i < n; ++i) lt.emplace_back(i, i, degree[i]);
+  Eigen::SparseMatrix<double> laplacian(n, n);
+  laplacian.setFromTriplets(lt.begin(), lt.end());
+  Eigen::SparseMatrix<double> normal = laplacian.transpose() * laplacian;
+  const double reg2 = params.regularization * params.regularization;
+  const double anchor2 = params.anchor_weight * params.anchor_weight;
+  Eigen::SparseMatrix<double> diag(n, n);
+  std::vector<Eigen::Triplet<double>> dt;
+  std::vector<double> d(n, reg2);
+  NodeMat rhs = NodeMat::Zero(n, 3);
+  for (const LaplacianAnchor& a : anchors) {
+    d[a.node] += anchor2;
+    rhs.row(a.node) = anchor2 * (a.target - points[a.node]).transpose();
+  }
+  for (int i = 0; i < n; ++i) dt.emplace_back(i, i, d[i]);
+  diag.setFromTriplets(dt.begin(), dt.end());
+  normal += diag;
+  const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(normal);
+  if (ldlt.info() != Eigen::Success) return points;
+  const NodeMat u = ldlt.solve(rhs);
+  if (!u.allFinite()) return points;
+  std::vector<Eigen::Vector3d> out(points);
+  for (int i = 0; i < n; ++i) out[i] += u.row(i).transpose();
+  return out;
+}
+
+std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>& points,
+                                              const std::vector<int>& agent,
+                                              const std::vector<LaplacianAnchor>& anchors,
+                                              const LaplacianParams& params) {
+  const int n = static_cast<int>(points.size());
+  const double s = params.edge_scale;
+  const double inv_two_s2 = 1.0 / (2.0 * s * s);
+  const double eps = params.min_edge_weight;
+  const double radius = s * std::sqrt(2.0 * std::log(std::max(1.0, params.cross_agent_factor) / eps));
+  // Kept edges i < j with their weights, and the components they form.
+  std::vector<std::vector<std::pair<int, double>>> edges(n);
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  auto consider = [&](int i, int j) {
+    double w = std::exp(-(points[i] - points[j]).squaredNorm() * inv_two_s2);
+    if (agent[i] != agent[j]) w *= params.cross_agent_factor;
+    if (!(w >= eps)) return;
+    edges[i].emplace_back(j, w);
+    parent[find(i)] = find(j);
+  };
+  if (n <= kBruteForceNodes) {  // a frame of tens of boxes: all pairs cost less than a grid
+    for (int i = 0; i < n; ++i)
+      for (int j = i + 1; j < n; ++j) consider(i, j);
+  } else {
+    std::vector<Eigen::Vector2d> ground(n);
+    for (int i = 0; i < n; ++i) ground[i] = Eigen::Vector2d(points[i].x(), points[i].z());
+    const GridIndex grid(ground, std::max(radius, 1e-3));
+    std::vector<int> near;
+    for (int i = 0; i < n; ++i) {
+      grid.Query(ground[i], radius, &near);
+      for (int j : near)
+        if (j > i) consider(i, j);
+    }
+  }
+  std::vector<std::vector<int>> members(n);
+  for (int i = 0; i < n; ++i) members[find(i)].push_back(i);  // ascending within a component
+  std::vector<std::vector<const LaplacianAnchor*>> anchors_of(n);
+  for (const LaplacianAnchor& a : anchors) anchors_of[find(a.node)].push_back(&a);
+
+  std::vector<Eigen::Vector3d> refined(points);
+  std::vector<int> local(n, -1);
+  for (int root = 0; root < n; ++root) {
+    if (anchors_of[root].empty()) continue;  // no anchor: the component keeps its positions
+    const std::vector<int>& m = members[root];
+    std::vector<Eigen::Vector3d> p;
+    std::vector<int> ag;
+    for (size_t k = 0; k < m.size(); ++k) {
+      local[m[k]] = static_cast<int>(k);
+      p.push_back(points[m[k]]);
+      ag.push_back(agent[m[k]]);
+    }
+    std::vector<LaplacianAnchor> la;
+    for (const LaplacianAnchor* a : anchors_of[root]) la.push_back({local[a->node], a->target});
+    std::vector<std::vector<std::pair<int, double>>> le(m.size());
+    for (int i : m)
+      for (const auto& [j, w] : edges[i]) le[local[i]].emplace_back(local[j], w);
+    const std::vector<Eigen::Vector3d> r = static_cast<int>(m.size()) <= kDenseComponent
+                                               ? DenseComponent(p, le, la, params)
+                                               : SparseRefine(p, le, la, params);
+    for (size_t k = 0; k < m.size(); ++k) refined[m[k]] = r[k];
+  }
+  return refined;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>& points,
+                                             const std::vector<int>& agent,
+                                             const std::vector<LaplacianAnchor>& anchors,
+                                             const LaplacianParams& params) {
+  CDKF_CHECK(agent.size() == points.size());
+  std::vector<char> anchored(points.size(), 0);
+  for (const LaplacianAnchor& a : anchors) {
+    CDKF_CHECK(a.node >= 0 && a.node < static_cast<int>(points.size()));
+    CDKF_CHECK(!anchored[static_cast<size_t>(a.node)]);
+    anchored[static_cast<size_t>(a.node)] = 1;
+  }
+  if (params.min_edge_weight > 0 && params.edge_scale > 0 && params.min_edge_weight < 1) {
+    return SparsifiedRefine(points, agent, anchors, params);
+  }
+  return DenseRefine(points, agent, anchors, params);
 }
 
 }  // namespace cdkf

@@ -1,7 +1,9 @@
 #include "cdkf/geometry/iou.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <utility>
 
 namespace cdkf {
 
@@ -25,6 +27,54 @@ Vec2 SegmentCrossing(const Vec2& s, const Vec2& e, double d_s, double d_e) {
 
 std::vector<Vec2> ToVector(const std::array<Vec2, 4>& corners) {
   return std::vector<Vec2>(corners.begin(), corners.end());
+}
+
+// A polygon of at most kCap vertices on the stack: the clip of one footprint by another (each
+// of the 4 clip edges can at most double the vertex count, so 4 * 2^4 bounds it) without a heap
+// allocation per pair. Same arithmetic, in the same order, as ClipConvexPolygon / PolygonArea.
+struct SmallPolygon {
+  static constexpr int kCap = 64;
+  std::array<Vec2, kCap> v;
+  int n = 0;
+  void push_back(const Vec2& p) { v[static_cast<size_t>(n++)] = p; }
+};
+
+double ClippedFootprintArea(const std::array<Vec2, 4>& subject, const std::array<Vec2, 4>& clip) {
+  SmallPolygon buf[2];
+  SmallPolygon* output = &buf[0];
+  SmallPolygon* input = &buf[1];
+  for (const Vec2& p : subject) output->push_back(p);
+  Vec2 cp1 = clip.back();
+  for (const Vec2& cp2 : clip) {
+    if (output->n == 0) break;
+    std::swap(input, output);
+    output->n = 0;
+    Vec2 s = input->v[static_cast<size_t>(input->n - 1)];
+    double d_s = Cross(cp1, cp2, s);
+    for (int k = 0; k < input->n; ++k) {
+      const Vec2& e = input->v[static_cast<size_t>(k)];
+      const double d_e = Cross(cp1, cp2, e);
+      if (d_e >= 0.0) {
+        if (d_s < 0.0) output->push_back(SegmentCrossing(s, e, d_s, d_e));
+        output->push_back(e);
+      } else if (d_s >= 0.0) {
+        output->push_back(SegmentCrossing(s, e, d_s, d_e));
+      }
+      s = e;
+      d_s = d_e;
+    }
+    cp1 = cp2;
+  }
+  const int n = output->n;
+  if (n < 3) return 0.0;
+  double twice = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const Vec2& p = output->v[static_cast<size_t>(i)];
+    const Vec2& q = output->v[static_cast<size_t>((i + 1) % n)];
+    twice += p.x() * q.y() - q.x() * p.y();
+  }
+  const double area = std::abs(twice) / 2.0;
+  return std::isfinite(area) ? area : 0.0;
 }
 
 }  // namespace
@@ -92,9 +142,7 @@ double ConvexHullArea(std::vector<Vec2> points) {
 }
 
 double FootprintIntersectionArea(const Box3D& a, const Box3D& b) {
-  const std::vector<Vec2> inter = ClipConvexPolygon(ToVector(FootprintCcw(a)),
-                                                    ToVector(FootprintCcw(b)));
-  return PolygonArea(inter);
+  return ClippedFootprintArea(FootprintCcw(a), FootprintCcw(b));
 }
 
 double VerticalOverlap(const Box3D& a, const Box3D& b) {

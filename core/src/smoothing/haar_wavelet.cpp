@@ -61,6 +61,67 @@ std::vector<double> ExtendSymmetric(const std::vector<double>& x, std::size_t m)
   return out;
 }
 
+// Every track's window, every frame: HaarDenoise for an extended length m <= kSmall on the stack,
+// the same arithmetic in the same order as the general path (HaarForward, MedianAbs,
+// SoftThreshold, HaarInverse), so the result is bit for bit the same.
+constexpr std::size_t kSmall = 64;
+
+double SoftThresholdValue(double q, double lambda);
+
+double MedianAbsSmall(const double* q, std::size_t size) {
+  double v[kSmall];
+  for (std::size_t i = 0; i < size; ++i) v[i] = std::abs(q[i]);
+  std::sort(v, v + size);
+  const std::size_t mid = size / 2;
+  if (size % 2 == 1) return v[mid];
+  return 0.5 * (v[mid - 1] + v[mid]);
+}
+
+std::vector<double> SmallDenoise(const std::vector<double>& x, std::size_t m, int depth,
+                                 double alpha) {
+  const std::size_t n = x.size();
+  double a[kSmall], next[kSmall];
+  double detail[kMaxLevels][kSmall / 2];
+  std::size_t detail_size[kMaxLevels];
+  for (std::size_t i = 0; i < m; ++i) {
+    if (i < n) {
+      a[i] = x[i];
+    } else {
+      const std::size_t k = i % (2 * n);
+      a[i] = k < n ? x[k] : x[2 * n - 1 - k];
+    }
+  }
+  std::size_t len = m;
+  for (int l = 0; l < depth; ++l) {
+    const std::size_t half = len / 2;
+    for (std::size_t i = 0; i < half; ++i) {
+      next[i] = (a[2 * i] + a[2 * i + 1]) * kInvSqrt2;
+      detail[l][i] = (a[2 * i] - a[2 * i + 1]) * kInvSqrt2;
+    }
+    detail_size[l] = half;
+    std::copy(next, next + half, a);
+    len = half;
+  }
+  if (alpha > 0.0) {
+    for (int l = 0; l < depth; ++l) {
+      const double sigma = MedianAbsSmall(detail[l], detail_size[l]) / kMadToSigma;
+      const double lambda =
+          alpha * sigma * std::sqrt(2.0 * std::log(static_cast<double>(detail_size[l])));
+      for (std::size_t i = 0; i < detail_size[l]; ++i)
+        detail[l][i] = SoftThresholdValue(detail[l][i], lambda);
+    }
+  }
+  for (int l = depth - 1; l >= 0; --l) {
+    const std::size_t size = detail_size[l];
+    for (std::size_t i = 0; i < size; ++i) {
+      next[2 * i] = (a[i] + detail[l][i]) * kInvSqrt2;
+      next[2 * i + 1] = (a[i] - detail[l][i]) * kInvSqrt2;
+    }
+    std::copy(next, next + 2 * size, a);
+  }
+  return std::vector<double>(a, a + n);
+}
+
 }  // namespace
 
 HaarDecomposition HaarForward(const std::vector<double>& signal, int levels) {
@@ -100,12 +161,16 @@ std::vector<double> HaarInverse(const HaarDecomposition& d) {
   return a;
 }
 
-double SoftThreshold(double q, double lambda) {
+double SoftThreshold(double q, double lambda) { return SoftThresholdValue(q, lambda); }
+
+namespace {
+double SoftThresholdValue(double q, double lambda) {
   const double magnitude = std::max(std::abs(q) - lambda, 0.0);
   if (q > 0) return magnitude;
   if (q < 0) return -magnitude;
   return q;  // 0 stays 0 (sign(0) = 0); NaN stays NaN
 }
+}  // namespace
 
 std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, double alpha) {
   CDKF_CHECK(std::isfinite(alpha) && alpha >= 0.0);
@@ -121,6 +186,7 @@ std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, d
 
   const std::size_t block = std::size_t{1} << depth;
   const std::size_t m = (n + block - 1) / block * block;
+  if (m <= kSmall) return SmallDenoise(signal, m, depth, alpha);
   HaarDecomposition d = HaarForward(ExtendSymmetric(signal, m), depth);
   if (alpha > 0.0) {
     for (HaarLevel& level : d.levels) {

@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "cdkf/assoc/hungarian.h"
+#include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/check.h"
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/iou.h"
@@ -91,6 +92,28 @@ AssociationResult Associate(const std::vector<Box3D>& detections,
       out.matches.push_back({a.row, a.col});
     }
   }
+  return out;
+}
+
+AssociationResult AssociateGated(const std::vector<Box3D>& detections,
+                                 const std::vector<Box3D>& tracks, double threshold) {
+  // A pair outside the gate stands for what it is in the dense matrix: two far-apart boxes,
+  // whose -CIoU tends to 1 (and which are never kept).
+  constexpr double kFarPairCost = 1.0;
+  AssociationResult out;
+  const int nd = static_cast<int>(detections.size());
+  const int nt = static_cast<int>(tracks.size());
+  const std::vector<CandidatePair> pairs = CiouCandidates(detections, tracks, threshold, true);
+  std::vector<char> det_matched(nd, 0), trk_matched(nt, 0);
+  for (const Assignment& a : SparseAssignment(nd, nt, pairs, kFarPairCost)) {
+    out.matches.push_back({a.row, a.col});
+    det_matched[a.row] = 1;
+    trk_matched[a.col] = 1;
+  }
+  for (int d = 0; d < nd; ++d)
+    if (!det_matched[d]) out.unmatched_detections.push_back(d);
+  for (int t = 0; t < nt; ++t)
+    if (!trk_matched[t]) out.unmatched_tracks.push_back(t);
   return out;
 }
 
@@ -271,7 +294,9 @@ std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& dete
   for (const Detection& d : detections) det_boxes.push_back(d.box);
   for (const Track& t : tracks_) trk_boxes.push_back(StateToBox(t.x));
   const AssociationResult assoc =
-      Associate(det_boxes, trk_boxes, params_.affinity, params_.giou_threshold);
+      params_.gating && params_.affinity == Affinity::kCiou3d
+          ? AssociateGated(det_boxes, trk_boxes, params_.giou_threshold)
+          : Associate(det_boxes, trk_boxes, params_.affinity, params_.giou_threshold);
   if (params_.motion == MotionModel::kLearned) {
     UpdateLearned(assoc, detections);
   } else {

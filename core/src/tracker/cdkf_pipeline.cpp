@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "cdkf/assoc/hungarian.h"
+#include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/check.h"
 #include "cdkf/cluster/dbscan.h"
 #include "cdkf/geometry/ciou.h"
@@ -35,7 +36,7 @@ std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame) {
 }
 
 std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
-                                                double ciou_threshold) {
+                                                double ciou_threshold, bool gating) {
   const int n = static_cast<int>(boxes.size());
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
@@ -52,6 +53,16 @@ std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& box
       const auto& ia = of_agent[a];
       const auto& ib = of_agent[b];
       if (ia.empty() || ib.empty()) continue;
+      if (gating) {
+        std::vector<Box3D> ba, bb;
+        for (int i : ia) ba.push_back(boxes[i].det.box);
+        for (int i : ib) bb.push_back(boxes[i].det.box);
+        const std::vector<CandidatePair> pairs = CiouCandidates(ba, bb, ciou_threshold, false);
+        for (const Assignment& m : SparseAssignment(static_cast<int>(ia.size()),
+                                                    static_cast<int>(ib.size()), pairs))
+          parent[find(ia[m.row])] = find(ib[m.col]);
+        continue;
+      }
       Eigen::MatrixXd cost(ia.size(), ib.size());
       for (size_t r = 0; r < ia.size(); ++r)
         for (size_t c = 0; c < ib.size(); ++c)
@@ -141,7 +152,8 @@ CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
 std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame) {
   std::vector<FrameBox> boxes = ProjectToEgo(frame);
   if (params_.graph_fusion) {
-    const auto groups = MatchAcrossAgents(boxes, params_.cross_agent_ciou_threshold);
+    const auto groups = MatchAcrossAgents(boxes, params_.cross_agent_ciou_threshold,
+                                          params_.cross_agent_gating);
     RefineWithLaplacian(groups, params_.laplacian, &boxes);
   }
   measurements_.clear();

@@ -7,8 +7,8 @@
 //
 // Deterministic: clusters are numbered 0, 1, ... in the order of their lowest-index core point;
 // a border point reachable from several clusters joins the lowest-numbered one. Pure function;
-// thread-safe. O(n^2) distance tests (n is the number of boxes of one frame, tens to a few
-// hundred).
+// thread-safe. Neighbours come from a GridIndex with cells of eps over (x, z), so a scene of
+// bounded density costs O(n log n) (the labels equal the all-pairs definition exactly).
 #pragma once
 
 #include <vector>

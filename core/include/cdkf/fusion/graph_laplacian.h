@@ -18,6 +18,14 @@
 // through the normal equations (L^T L + anchor_weight^2 S + regularization^2 I) v = L^T delta +
 // anchor_weight^2 S c + regularization^2 v0 (S selects anchored nodes), solved with Eigen's LDLT,
 // never an explicit inverse. Pure function; thread-safe.
+//
+// Sparsification (min_edge_weight > 0 with edge_scale > 0): an edge whose weight (cross-agent
+// factor included) is below min_edge_weight is dropped; the others are found through a GridIndex,
+// within s * sqrt(2 ln(max(1, cross_agent_factor) / min_edge_weight)). The system then splits
+// into the connected components of the kept graph (L^T L only couples nodes two edges apart):
+// a component without anchors keeps its positions exactly, the others are solved on their own
+// (dense LDLT up to kDenseComponent nodes, else a sparse LDLT), so the cost follows the scene's
+// local density instead of n^3. With 1e-6 the dropped edges are over 52 m apart at s = 10 m.
 #pragma once
 
 #include <vector>
@@ -31,7 +39,11 @@ struct LaplacianParams {
   double cross_agent_factor = 1.0;   // multiplier of edges between different agents
   double anchor_weight = 10.0;       // weight of an anchor row
   double regularization = 1.0;       // weight of every node's data row at its own position
+  double min_edge_weight = 0.0;      // edges lighter than this are dropped; 0 = fully connected
 };
+
+// Components up to this many nodes are solved densely when sparsifying.
+inline constexpr int kDenseComponent = 400;
 
 struct LaplacianAnchor {
   int node = 0;                // index into the points

@@ -81,6 +81,9 @@ struct Ab3dmotParams {
   std::string learned_source;    // where the weights came from ("builtin" or a path), for reports
   Affinity affinity = Affinity::kGiou3d;
   double giou_threshold = -0.2;  // minimum affinity of a kept match (GIoU or CIoU)
+  // CIoU only: score just the pairs that can pass the threshold (a spatial grid) and match per
+  // connected component (AssociateGated) instead of AB3DMOT's dense Hungarian.
+  bool gating = false;
   int min_hits = 3;              // hits before a track is output (except in the first frames)
   int max_age = 2;               // frames without update before a track is deleted
   double p0_box = 10.0;          // initial covariance of the box states [m^2], [rad^2]
@@ -168,5 +171,10 @@ AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
 AssociationResult Associate(const std::vector<Box3D>& detections,
                             const std::vector<Box3D>& tracks, Affinity affinity,
                             double threshold);
+// CIoU association over the spatially gated pairs (assoc/sparse_assignment.h): the matches are
+// a maximum-cardinality, minimum-cost matching of the pairs with float32 CIoU >= threshold;
+// unmatched detections and tracks in increasing index order.
+AssociationResult AssociateGated(const std::vector<Box3D>& detections,
+                                 const std::vector<Box3D>& tracks, double threshold);
 
 }  // namespace cdkf::tracker

@@ -3,6 +3,7 @@
 //   Step(frame):
 //     1. ProjectToEgo        every agent's boxes into the ego frame (ego_T_agent)
 //     2. MatchAcrossAgents   3D CIoU + Hungarian for every pair of agents; groups of matches
+//                            (optionally gated spatially and solved per connected component)
 //     3. RefineWithLaplacian fully connected graph over all centroids, anchors at each group's
 //                            confidence-weighted mean (Section II-B)
 //     4. SelectRepresentatives DBSCAN on the refined centroids; per cluster the most confident
@@ -45,6 +46,9 @@ struct CdkfParams {
   // Stage 2-3: cross-agent matching and graph-Laplacian refinement.
   bool graph_fusion = true;
   double cross_agent_ciou_threshold = 0.0;  // a cross-agent pair with CIoU >= this is one object
+  // Score only pairs that can pass the threshold (a spatial grid) and solve the matching per
+  // connected component (assoc/sparse_assignment.h) instead of one dense Hungarian per agent pair.
+  bool cross_agent_gating = false;
   LaplacianParams laplacian;
   // Stage 4: DBSCAN redundancy reduction.
   bool clustering = true;
@@ -67,7 +71,7 @@ std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame);
 // Groups of boxes (indices into `boxes`) taken to be one object by cross-agent matching; every
 // box is in exactly one group (singletons for unmatched boxes), in order of their first box.
 std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
-                                                double ciou_threshold);
+                                                double ciou_threshold, bool gating = false);
 void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
                          const LaplacianParams& params, std::vector<FrameBox>* boxes);
 std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
