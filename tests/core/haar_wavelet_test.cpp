@@ -504,6 +504,7 @@ TEST(HaarDenoiseTest, ShortWindowsGiveTheGeneralPathsBits) {
         ASSERT_EQ(got.size(), want.size());
         for (size_t i = 0; i < n; ++i)
           EXPECT_EQ(got[i], want[i]) << "n " << n << " levels " << levels << " alpha " << alpha;
+        EXPECT_EQ(HaarDenoiseLast(x, levels, alpha), want.back()) << "n " << n;
       }
     }
   }

@@ -13,7 +13,6 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-float Sigmoid(float x) { return 1.0f / (1.0f + std::exp(-x)); }
 
 }  // namespace
 
@@ -106,22 +105,18 @@ Eigen::MatrixXf ResidualForward(const LearnedKfWeights& w, const Eigen::MatrixXf
 
 Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& x,
                             Eigen::MatrixXf* hidden) {
-  const int n = static_cast<int>(x.cols());
   const int H = kGruHidden;
   const Eigen::MatrixXf gi = (w.w_ih * x).colwise() + w.b_ih;
   const Eigen::MatrixXf gh = (w.w_hh * *hidden).colwise() + w.b_hh;
-  Eigen::MatrixXf gains(kStateDim, n);
-  for (int c = 0; c < n; ++c) {
-    for (int k = 0; k < H; ++k) {
-      const float r = Sigmoid(gi(k, c) + gh(k, c));
-      const float z = Sigmoid(gi(H + k, c) + gh(H + k, c));
-      const float nn = std::tanh(gi(2 * H + k, c) + r * gh(2 * H + k, c));
-      (*hidden)(k, c) = (1 - z) * nn + z * (*hidden)(k, c);
-    }
-  }
+  // The gates for all tracks at once, with Eigen's vectorised logistic and tanh (within a few
+  // float ulps of std::exp / std::tanh).
+  const Eigen::ArrayXXf r = (gi.topRows(H) + gh.topRows(H)).array().logistic();
+  const Eigen::ArrayXXf z = (gi.middleRows(H, H) + gh.middleRows(H, H)).array().logistic();
+  const Eigen::ArrayXXf nn =
+      (gi.bottomRows(H).array() + r * gh.bottomRows(H).array()).tanh();
+  hidden->array() = (1 - z) * nn + z * hidden->array();
   const Eigen::MatrixXf logits = (w.w_out * *hidden).colwise() + w.b_out;
-  for (int c = 0; c < n; ++c)
-    for (int i = 0; i < kStateDim; ++i) gains(i, c) = Sigmoid(logits(i, c));
+  Eigen::MatrixXf gains = logits.array().logistic().matrix();
   return gains;
 }
 

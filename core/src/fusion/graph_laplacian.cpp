@@ -174,16 +174,40 @@ std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
     return a;
   };
+  const double radius2 = radius * radius;
   auto consider = [&](int i, int j) {
-    double w = std::exp(-(points[i] - points[j]).squaredNorm() * inv_two_s2);
+    const double d2 = (points[i] - points[j]).squaredNorm();
+    if (d2 > radius2) return;  // lighter than min_edge_weight: skip the exp
+    double w = std::exp(-d2 * inv_two_s2);
     if (agent[i] != agent[j]) w *= params.cross_agent_factor;
     if (!(w >= eps)) return;
     edges[i].emplace_back(j, w);
     parent[find(i)] = find(j);
   };
   if (n <= kBruteForceNodes) {  // a frame of tens of boxes: all pairs cost less than a grid
+    // The kept-edge Laplacian of the whole frame, directly; when the kept graph is connected (the
+    // usual frame) it is solved as it is, without splitting into components.
+    Eigen::MatrixXd laplacian = Eigen::MatrixXd::Zero(n, n);
+    int unions = 0;
     for (int i = 0; i < n; ++i)
-      for (int j = i + 1; j < n; ++j) consider(i, j);
+      for (int j = i + 1; j < n; ++j) {
+        const double d2 = (points[i] - points[j]).squaredNorm();
+        if (d2 > radius2) continue;
+        double w = std::exp(-d2 * inv_two_s2);
+        if (agent[i] != agent[j]) w *= params.cross_agent_factor;
+        if (!(w >= eps)) continue;
+        laplacian(i, j) = -w;
+        laplacian(j, i) = -w;
+        laplacian(i, i) += w;
+        laplacian(j, j) += w;
+        edges[i].emplace_back(j, w);
+        const int a = find(i), b = find(j);
+        if (a != b) {
+          parent[a] = b;
+          ++unions;
+        }
+      }
+    if (unions == n - 1) return SolveDense(points, laplacian, anchors, params);
   } else {
     std::vector<Eigen::Vector2d> ground(n);
     for (int i = 0; i < n; ++i) ground[i] = Eigen::Vector2d(points[i].x(), points[i].z());

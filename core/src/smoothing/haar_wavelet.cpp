@@ -1,6 +1,7 @@
 #include "cdkf/smoothing/haar_wavelet.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <numbers>
@@ -77,12 +78,30 @@ double MedianAbsSmall(const double* q, std::size_t size) {
   return 0.5 * (v[mid - 1] + v[mid]);
 }
 
-std::vector<double> SmallDenoise(const std::vector<double>& x, std::size_t m, int depth,
-                                 double alpha) {
-  const std::size_t n = x.size();
-  double a[kSmall], next[kSmall];
+// sqrt(2 log N) for N <= kSmall / 2, computed once with the same calls as the general path.
+double SqrtTwoLog(std::size_t size) {
+  static const auto table = [] {
+    std::array<double, kSmall / 2 + 1> t{};
+    for (std::size_t i = 1; i < t.size(); ++i) t[i] = std::sqrt(2.0 * std::log(static_cast<double>(i)));
+    return t;
+  }();
+  return table[size];
+}
+
+// The forward transform and thresholding of SmallDenoise, kept for the inverse.
+struct SmallCoefficients {
+  double approximation[kSmall];  // the coarsest approximation (m >> depth values)
   double detail[kMaxLevels][kSmall / 2];
   std::size_t detail_size[kMaxLevels];
+  int depth = 0;
+};
+
+void SmallForward(const std::vector<double>& x, std::size_t m, int depth, double alpha,
+                  SmallCoefficients* c) {
+  const std::size_t n = x.size();
+  double* a = c->approximation;
+  double next[kSmall];
+  c->depth = depth;
   for (std::size_t i = 0; i < m; ++i) {
     if (i < n) {
       a[i] = x[i];
@@ -96,30 +115,52 @@ std::vector<double> SmallDenoise(const std::vector<double>& x, std::size_t m, in
     const std::size_t half = len / 2;
     for (std::size_t i = 0; i < half; ++i) {
       next[i] = (a[2 * i] + a[2 * i + 1]) * kInvSqrt2;
-      detail[l][i] = (a[2 * i] - a[2 * i + 1]) * kInvSqrt2;
+      c->detail[l][i] = (a[2 * i] - a[2 * i + 1]) * kInvSqrt2;
     }
-    detail_size[l] = half;
+    c->detail_size[l] = half;
     std::copy(next, next + half, a);
     len = half;
   }
   if (alpha > 0.0) {
     for (int l = 0; l < depth; ++l) {
-      const double sigma = MedianAbsSmall(detail[l], detail_size[l]) / kMadToSigma;
-      const double lambda =
-          alpha * sigma * std::sqrt(2.0 * std::log(static_cast<double>(detail_size[l])));
-      for (std::size_t i = 0; i < detail_size[l]; ++i)
-        detail[l][i] = SoftThresholdValue(detail[l][i], lambda);
+      const double sigma = MedianAbsSmall(c->detail[l], c->detail_size[l]) / kMadToSigma;
+      const double lambda = alpha * sigma * SqrtTwoLog(c->detail_size[l]);
+      for (std::size_t i = 0; i < c->detail_size[l]; ++i)
+        c->detail[l][i] = SoftThresholdValue(c->detail[l][i], lambda);
     }
   }
+}
+
+std::vector<double> SmallDenoise(const std::vector<double>& x, std::size_t m, int depth,
+                                 double alpha) {
+  SmallCoefficients c;
+  SmallForward(x, m, depth, alpha, &c);
+  double* a = c.approximation;
+  double next[kSmall];
   for (int l = depth - 1; l >= 0; --l) {
-    const std::size_t size = detail_size[l];
+    const std::size_t size = c.detail_size[l];
     for (std::size_t i = 0; i < size; ++i) {
-      next[2 * i] = (a[i] + detail[l][i]) * kInvSqrt2;
-      next[2 * i + 1] = (a[i] - detail[l][i]) * kInvSqrt2;
+      next[2 * i] = (a[i] + c.detail[l][i]) * kInvSqrt2;
+      next[2 * i + 1] = (a[i] - c.detail[l][i]) * kInvSqrt2;
     }
     std::copy(next, next + 2 * size, a);
   }
-  return std::vector<double>(a, a + n);
+  return std::vector<double>(a, a + x.size());
+}
+
+// Sample t of SmallDenoise: only the coefficients on t's path are combined, with the same
+// operations as the full inverse.
+double SmallDenoiseAt(const std::vector<double>& x, std::size_t m, int depth, double alpha,
+                      std::size_t t) {
+  SmallCoefficients c;
+  SmallForward(x, m, depth, alpha, &c);
+  double value = c.approximation[t >> depth];
+  for (int l = depth - 1; l >= 0; --l) {
+    const std::size_t i = t >> (l + 1);
+    value = ((t >> l) & 1) == 0 ? (value + c.detail[l][i]) * kInvSqrt2
+                                : (value - c.detail[l][i]) * kInvSqrt2;
+  }
+  return value;
 }
 
 }  // namespace
@@ -201,6 +242,22 @@ std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, d
   std::vector<double> out = HaarInverse(d);
   out.resize(n);
   return out;
+}
+
+double HaarDenoiseLast(const std::vector<double>& signal, int levels, double alpha) {
+  CDKF_CHECK(!signal.empty());
+  CDKF_CHECK(std::isfinite(alpha) && alpha >= 0.0);
+  const std::size_t n = signal.size();
+  if (n < kMinLength) return signal.back();
+  for (double x : signal) {
+    if (!std::isfinite(x)) return signal.back();
+  }
+  const int depth = EffectiveLevels(n, levels);
+  if (depth == 0) return signal.back();
+  const std::size_t block = std::size_t{1} << depth;
+  const std::size_t m = (n + block - 1) / block * block;
+  if (m > kSmall) return HaarDenoise(signal, levels, alpha).back();
+  return SmallDenoiseAt(signal, m, depth, alpha, n - 1);
 }
 
 }  // namespace cdkf

@@ -228,7 +228,7 @@ Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
       for (size_t i = 0; i < n; ++i) signal[i] -= intercept + slope * static_cast<double>(i);
     }
     const double last_trend = intercept + slope * static_cast<double>(n - 1);
-    refined[axis] = HaarDenoise(signal, w.levels, w.alpha).back() + last_trend;
+    refined[axis] = HaarDenoiseLast(signal, w.levels, w.alpha) + last_trend;
   }
   if (w.feedback) {
     t.x[kX] = refined[0];

@@ -36,4 +36,9 @@ double SoftThreshold(double q, double lambda);
 // to rounding). `levels` >= 1 is the requested depth.
 std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, double alpha);
 
+// HaarDenoise(signal, levels, alpha).back(), bit for bit, without reconstructing the other
+// samples (a track's refined position is the newest sample of its window).
+// REQUIRES: !signal.empty().
+double HaarDenoiseLast(const std::vector<double>& signal, int levels, double alpha);
+
 }  // namespace cdkf
