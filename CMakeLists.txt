@@ -34,3 +34,12 @@ endif()
 if(CDKF_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+
+# `cmake --install build --prefix DIR` (the Docker image's layout): the two programs, the shipped
+# models and configurations, and the Cyclone DDS loopback configuration.
+if(TARGET cdkf AND TARGET cdkf-server)
+  install(TARGETS cdkf cdkf-server RUNTIME DESTINATION bin)
+endif()
+install(DIRECTORY models/ DESTINATION share/cdkf/models)
+install(DIRECTORY configs/ DESTINATION share/cdkf/configs)
+install(FILES transport/cyclonedds-loopback.xml DESTINATION share/cdkf)

@@ -10,6 +10,9 @@ add_library(cdkf_client_lib
   simulate_command.cpp
   rpc.cpp
   service_commands.cpp
+  gate_command.cpp
+  svg_plot.cpp
+  report_command.cpp
 )
 target_include_directories(cdkf_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset cdkf_transport CLI11::CLI11

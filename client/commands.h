@@ -98,4 +98,55 @@ int RunCompare(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunTracks(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunExport(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 
+// cdkf gate: evaluate (like cdkf eval, or a run stored by cdkf-server) and check the metrics
+// against requirements and a baseline, for CI. Exit 0 all checks pass, 1 a check failed, 2 usage
+// or input error, 3/4 as the service commands (--run only).
+struct GateArgs {
+  // Offline: evaluate result files exactly like cdkf eval.
+  std::string labels, seqmap, results;
+  std::string protocol = "ab3dmot";
+  double iou = 0.25;
+  std::string object_class = "car";
+  bool fixed = false;
+  // Or the stored evaluation of a run (evaluation.overall.<protocol>); service options only.
+  int64_t run_id = 0;
+  ServiceArgs service;
+  std::vector<std::string> require;  // "metric op number", e.g. "samota>=85"
+  std::string require_file;          // one requirement per line, '#' comments
+  std::string baseline;              // cdkf eval --json / cdkf gate --json / cdkf summary --json
+  double max_drop = 0.5;             // [percentage points] for the percentage metrics
+  std::string max_increase;          // "N" or "N%" for ids frag fp fn; "" = report only
+  std::string junit, json;           // report files
+};
+void RegisterGate(CLI::App& app, GateArgs& args, int& exit_code);
+int RunGate(const GateArgs& args, std::ostream& out, std::ostream& err);
+
+// One parsed --require expression.
+struct Requirement {
+  std::string text;    // as given
+  std::string metric;  // a key of cdkf eval --json
+  std::string op;      // >= <= > < ==
+  double value = 0;
+};
+// InvalidArgument naming the expression and what is wrong with it.
+Result<Requirement> ParseRequirement(const std::string& text);
+
+// cdkf report: a self-contained HTML page with SVG plots of a run (from cdkf-server) or of
+// result files (offline).
+struct ReportArgs {
+  int64_t run_id = 0;  // 0: offline (--results)
+  ServiceArgs service;
+  std::string results;
+  std::vector<std::string> det;  // NAME=DIR, ego first (boxes in the ego frame)
+  std::string labels, seqmap;
+  std::string preset;  // "" = the run's preset (server) or cdkf
+  std::string config;  // a JSON tracker configuration; overrides --preset
+  double iou = 0.25;   // offline evaluation (the server form uses the run's)
+  std::string frames;  // "SEQ:F,SEQ:F"; "" = the middle frame of each sequence (at most 4)
+  std::string out;
+  std::string title;
+};
+void RegisterReport(CLI::App& app, ReportArgs& args, int& exit_code);
+int RunReport(const ReportArgs& args, std::ostream& out, std::ostream& err);
+
 }  // namespace cdkf::client

@@ -20,6 +20,10 @@ int main(int argc, char** argv) {
   cdkf::client::RegisterSimulate(app, simulate_args, exit_code);
   cdkf::client::ServiceArgs service_args;
   cdkf::client::RegisterService(app, service_args, exit_code);
+  cdkf::client::GateArgs gate_args;
+  cdkf::client::RegisterGate(app, gate_args, exit_code);
+  cdkf::client::ReportArgs report_args;
+  cdkf::client::RegisterReport(app, report_args, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -10,20 +10,13 @@
 #include "commands.h"
 #include "progress.h"
 #include "rpc.h"
+#include "service_util.h"
 
 namespace cdkf::client {
 
 namespace {
 
 using nlohmann::json;
-
-transport::DdsConfig Dds(const ServiceArgs& a) {
-  transport::DdsConfig c;
-  c.config_path = a.dds_config;
-  c.domain = a.domain;
-  c.partition = a.partition;
-  return c;
-}
 
 int Fail(std::ostream& err, const char* cmd, const RpcError& e) {
   err << "cdkf " << cmd << ": " << e.message << "\n";
@@ -36,16 +29,6 @@ void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
   cmd->add_option("--partition", a.partition, "DDS partition");
   cmd->add_option("--timeout", a.timeout_ms, "Milliseconds to wait for the server")->check(CLI::Range(1, 600000));
   cmd->add_flag("--json", a.json, "Print JSON instead of a table");
-}
-
-std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd, int* code) {
-  auto s = Session::Create(Dds(a), std::chrono::milliseconds(a.timeout_ms), 2);
-  if (!s.ok()) {
-    err << "cdkf " << cmd << ": " << s.status().message() << "\n";
-    *code = kExitUsage;
-    return nullptr;
-  }
-  return std::move(*s);
 }
 
 const char* kMetricKeys[] = {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "tp", "fp", "fn"};
@@ -64,21 +47,6 @@ void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope 
                   num("ids").c_str(), num("tp").c_str(), num("fp").c_str(), num("fn").c_str());
     out << line;
   }
-}
-
-// Sends one request and parses the reply body as JSON into *out (null for an empty body).
-// Returns the exit code: kExitOk, or the failure's code after printing its message.
-int Ask(Session& session, transport::RequestKind kind, int64_t run, const json& body,
-        const char* cmd, json* out, std::ostream& err) {
-  transport::Request req;
-  req.kind = static_cast<int32_t>(kind);
-  req.run_id = run;
-  if (!body.is_null()) req.body = body.dump();
-  transport::Reply reply;
-  RpcError error;
-  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
-  *out = reply.body.empty() ? json(nullptr) : json::parse(reply.body);
-  return kExitOk;
 }
 
 int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, std::ostream& err) {
@@ -476,6 +444,37 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << "cdkf-server " << j["version"].get<std::string>() << " is up; runs in progress: "
         << j["active_runs"].dump() << "\n";
   }
+  return kExitOk;
+}
+
+transport::DdsConfig DdsConfigOf(const ServiceArgs& a) {
+  transport::DdsConfig c;
+  c.config_path = a.dds_config;
+  c.domain = a.domain;
+  c.partition = a.partition;
+  return c;
+}
+
+std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd, int* code) {
+  auto s = Session::Create(DdsConfigOf(a), std::chrono::milliseconds(a.timeout_ms), 2);
+  if (!s.ok()) {
+    err << "cdkf " << cmd << ": " << s.status().message() << "\n";
+    *code = kExitUsage;
+    return nullptr;
+  }
+  return std::move(*s);
+}
+
+int Ask(Session& session, transport::RequestKind kind, int64_t run, const json& body,
+        const char* cmd, json* out, std::ostream& err) {
+  transport::Request req;
+  req.kind = static_cast<int32_t>(kind);
+  req.run_id = run;
+  if (!body.is_null()) req.body = body.dump();
+  transport::Reply reply;
+  RpcError error;
+  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
+  *out = reply.body.empty() ? json(nullptr) : json::parse(reply.body);
   return kExitOk;
 }
 

@@ -1,22 +1,48 @@
 #!/usr/bin/env bash
-# Installs the Debian packages that building and testing CDKF-Track need.
+# Installs the Debian packages that running, building and testing CDKF-Track need.
+# Usage: scripts/install-deps.sh [runtime|build|all]   (default all, or $CDKF_DEPS)
 # Idempotent: packages already present are skipped; `apt-get update` runs first
 # only when something is missing.
 set -euo pipefail
 
-packages=(
-  build-essential cmake ninja-build pkg-config
-  libeigen3-dev
-  libcli11-dev
-  nlohmann-json3-dev
-  libsqlite3-dev
-  cyclonedds-dev cyclonedds-tools
-  libgtest-dev libgmock-dev googletest
-  libbenchmark-dev
-)
-# libtorch builds the optional trainer (cdkf-train) and its tests; CDKF_NO_TORCH=1 skips it.
-if [ "${CDKF_NO_TORCH:-0}" != 1 ]; then
-  packages+=(libtorch-dev libopenblas0-pthread)
+# What to install: runtime (the libraries the two programs load; the Docker image's runtime
+# stage), build (compilers and -dev packages; its build stage), all (build + what the tests,
+# benchmarks and fuzzing need; the default, used by the README commands and CI).
+MODE="${1:-${CDKF_DEPS:-all}}"
+case "$MODE" in
+  runtime|build|all) ;;
+  *) echo "install-deps: unknown mode '$MODE' (runtime, build or all)" >&2; exit 2 ;;
+esac
+
+packages=()
+if [ "$MODE" = runtime ]; then
+  packages+=(libddsc0debian libsqlite3-0)
+else
+  packages+=(
+    build-essential cmake ninja-build pkg-config
+    libeigen3-dev
+    libcli11-dev
+    nlohmann-json3-dev
+    libsqlite3-dev
+    cyclonedds-dev cyclonedds-tools
+  )
+  # libtorch builds the optional trainer (cdkf-train) and its tests; CDKF_NO_TORCH=1 skips it.
+  if [ "${CDKF_NO_TORCH:-0}" != 1 ]; then
+    packages+=(libtorch-dev libopenblas0-pthread)
+  fi
+fi
+if [ "$MODE" = all ]; then
+  packages+=(
+    libgtest-dev libgmock-dev googletest
+    libbenchmark-dev
+    openssl    # the DDS Security test's certificates (scripts/gen-dds-security.sh)
+    chromium   # headless rendering test of cdkf report's HTML page (tests/client/report_cli_test.cpp)
+  )
+  # clang with libFuzzer, ASan and UBSan builds the fuzz targets (scripts/fuzz.sh); CDKF_NO_FUZZ=1
+  # skips it.
+  if [ "${CDKF_NO_FUZZ:-0}" != 1 ]; then
+    packages+=(clang libclang-rt-14-dev)
+  fi
 fi
 
 missing=()
@@ -27,7 +53,7 @@ for p in "${packages[@]}"; do
 done
 
 if [ "${#missing[@]}" -eq 0 ]; then
-  echo "install-deps: all ${#packages[@]} packages present"
+  echo "install-deps ($MODE): all ${#packages[@]} packages present"
   exit 0
 fi
 

@@ -28,3 +28,9 @@ cdkf_test_program(cdkf_server_tests server cdkf_server_lib SQLite::SQLite3)
 cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib SQLite::SQLite3)
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)
 cdkf_test_program(cdkf_security_tests security cdkf_client_lib cdkf_server_lib)
+
+# The Docker image's scripts, run without Docker (tests/docker/docker_scripts_test.sh).
+add_test(NAME DockerScripts.WithoutDocker
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_scripts_test.sh
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(DockerScripts.WithoutDocker PROPERTIES LABELS docker TIMEOUT 300)

@@ -111,4 +111,26 @@ class ChildProcess {
   std::string err_file_;
 };
 
+// The real cdkf-server on `db` in DDS partition `partition` (plus `extra` options); its stderr
+// goes to `log` ("" = /dev/null). Stop() (or the destructor) ends it with SIGTERM.
+class ServerProcess {
+ public:
+  ServerProcess(const std::string& db, const std::string& partition,
+                const std::vector<std::string>& extra = {}, const std::string& log = "")
+      : child_(BinPath("cdkf-server"), Args(db, partition, extra), "", log) {}
+  // SIGTERM; returns the exit code (0 after a clean shutdown).
+  int Stop() { return child_.Signal(SIGTERM); }
+  ~ServerProcess() { Stop(); }
+  pid_t pid() const { return child_.pid(); }
+
+ private:
+  static std::vector<std::string> Args(const std::string& db, const std::string& partition,
+                                       const std::vector<std::string>& extra) {
+    std::vector<std::string> a = {"--db", db, "--partition", partition};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  ChildProcess child_;
+};
+
 }  // namespace cdkf::testing

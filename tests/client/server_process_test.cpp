@@ -15,36 +15,13 @@
 
 #include "commands.h"
 #include "rpc.h"
+#include "process_util.h"
 #include "test_env.h"
 
 namespace cdkf::client {
 namespace {
 
-class ServerProcess {
- public:
-  ServerProcess(const std::string& db, const std::string& partition) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const std::string bin = std::string(CDKF_BIN_DIR) + "/cdkf-server";
-      ::execl(bin.c_str(), bin.c_str(), "--db", db.c_str(), "--partition", partition.c_str(),
-              static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-  }
-  // Stops it with SIGTERM; returns its exit status.
-  int Stop() {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = 0;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  ~ServerProcess() { Stop(); }
-
- private:
-  pid_t pid_ = 0;
-};
+using testing::ServerProcess;
 
 std::string Partition(const char* test) {
   return std::string("cdkf-proc-") + test + "-" + std::to_string(::getpid());

@@ -1,0 +1,341 @@
+// cdkf report: the offline form on the bundled sample (page, SVG files, tables, plots, no network
+// references, same bytes for the same inputs, bad --frames), the page rendered in headless
+// Chromium (skipped when chromium is not installed), and the RUN form against a real
+// cdkf-server.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "process_util.h"
+#include "test_env.h"
+
+namespace cdkf::client {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string Sample() { return CDKF_SAMPLE_DIR; }
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int Count(const std::string& s, const std::string& what) {
+  int n = 0;
+  for (size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + what.size())) ++n;
+  return n;
+}
+
+// Runs a shell command; returns its exit status and fills `output` with its stdout.
+int Shell(const std::string& cmd, std::string* output) {
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  std::array<char, 4096> buf{};
+  output->clear();
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output->append(buf.data(), n);
+  const int status = ::pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Every http:// or https:// of a page, other than the SVG namespace name (an identifier that is
+// never fetched), and every src/href that leaves the folder.
+std::vector<std::string> NetworkReferences(std::string page) {
+  std::vector<std::string> found;
+  const std::regex link(R"re((src|href)\s*=\s*["']?\s*([a-zA-Z][a-zA-Z0-9+.-]*:|//)[^"' >]*)re");
+  for (std::sregex_iterator it(page.begin(), page.end(), link), end; it != end; ++it)
+    found.push_back(it->str());
+  const std::string ns = "\"http://www.w3.org/2000/svg\"";
+  for (size_t at = page.find(ns); at != std::string::npos; at = page.find(ns))
+    page.erase(at, ns.size());
+  for (const char* scheme : {"http://", "https://"}) {
+    if (const size_t at = page.find(scheme); at != std::string::npos)
+      found.push_back(page.substr(at, 60));
+  }
+  return found;
+}
+
+class ReportTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    tmp_ = new testing::TempDir();
+    TrackArgs t;
+    t.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
+    t.seqmap = Sample() + "/seqmap.txt";
+    t.preset = "cdkf";
+    t.out = tmp_->File("results");
+    std::ostringstream out, err;
+    ASSERT_EQ(RunTrack(t, out, err), 0) << err.str();
+  }
+  static void TearDownTestSuite() { delete tmp_; }
+
+  static ReportArgs Offline(const std::string& out) {
+    ReportArgs a;
+    a.results = tmp_->File("results");
+    a.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
+    a.labels = Sample() + "/label";
+    a.seqmap = Sample() + "/seqmap.txt";
+    a.frames = "0000:20,0002:5";
+    a.out = out;
+    return a;
+  }
+
+  static testing::TempDir* tmp_;
+  testing::TempDir dir_;
+};
+testing::TempDir* ReportTest::tmp_ = nullptr;
+
+TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
+  std::ostringstream out, err;
+  ASSERT_EQ(RunReport(Offline(dir_.File("r")), out, err), 0) << err.str();
+  EXPECT_NE(out.str().find("3 sequences, 4 plots"), std::string::npos) << out.str();
+  const std::string html = ReadAll(dir_.File("r/index.html"));
+  // One SVG file per plot, and the same SVG inline in the page.
+  for (const char* id : {"sweep-3d", "sweep-ab3dmot", "bev-0000-000020", "bev-0002-000005"}) {
+    const std::string file = dir_.File(std::string("r/") + id + ".svg");
+    ASSERT_TRUE(fs::exists(file)) << file;
+    const std::string svg = ReadAll(file);
+    EXPECT_EQ(svg.rfind("<svg xmlns=\"http://www.w3.org/2000/svg\" id=\"" + std::string(id), 0), 0u)
+        << svg.substr(0, 200);
+    EXPECT_NE(html.find(svg), std::string::npos) << id << " is inlined byte for byte";
+  }
+  EXPECT_EQ(Count(html, "<svg "), 4);
+  // Tables: summary per protocol, every sequence per protocol.
+  for (const char* row : {"summary-3d", "summary-ab3dmot", "seq-3d-0000", "seq-3d-0001",
+                          "seq-3d-0002", "seq-ab3dmot-0000", "seq-ab3dmot-0002"}) {
+    EXPECT_NE(html.find("<tr id=\"" + std::string(row) + "\">"), std::string::npos) << row;
+  }
+  // The sweep: sMOTA and MOTA lines with points.
+  const std::string sweep = ReadAll(dir_.File("r/sweep-3d.svg"));
+  EXPECT_EQ(Count(sweep, "<polyline class=\"smota\""), 1);
+  EXPECT_EQ(Count(sweep, "<polyline class=\"mota\""), 1);
+  EXPECT_GT(Count(sweep, "class=\"smota-point\""), 5);
+  // The bird's-eye view: ground truth, both agents' detections, representatives, tracks + ids.
+  const std::string bev = ReadAll(dir_.File("r/bev-0000-000020.svg"));
+  for (const char* cls :
+       {"class=\"gt\"", "class=\"det det-0\"", "class=\"det det-1\"", "class=\"rep\"",
+        "class=\"track\"", "class=\"track-id\"", "class=\"legend\"", "class=\"ego\""}) {
+    EXPECT_GT(Count(bev, cls), 0) << cls;
+  }
+  EXPECT_LE(Count(bev, "class=\"rep\""),
+            Count(bev, "class=\"det det-0\"") + Count(bev, "class=\"det det-1\""))
+      << "fusion never adds boxes";
+  EXPECT_NE(bev.find("agent 1 detections"), std::string::npos);
+  EXPECT_TRUE(NetworkReferences(html).empty()) << NetworkReferences(html)[0];
+  // summary.json doubles as a gate baseline.
+  const json s = json::parse(ReadAll(dir_.File("r/summary.json")));
+  EXPECT_TRUE(s["evaluation"]["overall"]["3d"]["samota"].is_number());
+  EXPECT_FALSE(s["sweep"]["ab3dmot"].empty());
+  GateArgs g;
+  g.labels = Sample() + "/label";
+  g.seqmap = Sample() + "/seqmap.txt";
+  g.results = tmp_->File("results");
+  g.baseline = dir_.File("r/summary.json");
+  g.max_drop = 0;
+  std::ostringstream gout, gerr;
+  EXPECT_EQ(RunGate(g, gout, gerr), 0) << gout.str() << gerr.str();
+}
+
+TEST_F(ReportTest, SameInputsGiveTheSameBytes) {
+  std::ostringstream o1, e1, o2, e2;
+  ASSERT_EQ(RunReport(Offline(dir_.File("a")), o1, e1), 0) << e1.str();
+  ASSERT_EQ(RunReport(Offline(dir_.File("b")), o2, e2), 0) << e2.str();
+  for (const char* f : {"index.html", "summary.json", "bev-0000-000020.svg", "sweep-3d.svg"}) {
+    EXPECT_EQ(ReadAll(dir_.File(std::string("a/") + f)), ReadAll(dir_.File(std::string("b/") + f)))
+        << f;
+  }
+}
+
+TEST_F(ReportTest, DefaultFramesAndNoDetections) {
+  ReportArgs a = Offline(dir_.File("r"));
+  a.frames.clear();
+  a.det.clear();
+  std::ostringstream out, err;
+  ASSERT_EQ(RunReport(a, out, err), 0) << err.str();
+  // The middle frame (20 of 0..39) of each sequence.
+  for (const char* f : {"bev-0000-000020.svg", "bev-0001-000020.svg", "bev-0002-000020.svg"})
+    EXPECT_TRUE(fs::exists(dir_.File(std::string("r/") + f))) << f;
+  const std::string bev = ReadAll(dir_.File("r/bev-0001-000020.svg"));
+  EXPECT_EQ(Count(bev, "class=\"det "), 0);
+  EXPECT_EQ(Count(bev, "class=\"rep\""), 0);
+  EXPECT_GT(Count(bev, "class=\"track\""), 0);
+}
+
+TEST_F(ReportTest, BadArgumentsAreUsageErrors) {
+  const std::vector<std::pair<std::string, std::string>> frames = {
+      {"0000", "expected SEQ:FRAME"},
+      {"9999:1", "no sequence '9999'"},
+      {"0000:40", "outside sequence 0000 (0..39)"},
+      {"0000:x", "'x' is not a frame number"},
+  };
+  for (const auto& [spec, why] : frames) {
+    ReportArgs a = Offline(dir_.File("r"));
+    a.frames = "0001:3," + spec;
+    std::ostringstream out, err;
+    EXPECT_EQ(RunReport(a, out, err), 2) << spec;
+    EXPECT_NE(err.str().find("--frames '" + spec + "'"), std::string::npos) << err.str();
+    EXPECT_NE(err.str().find(why), std::string::npos) << err.str();
+  }
+  ReportArgs a = Offline(dir_.File("r"));
+  a.labels.clear();
+  std::ostringstream out, err;
+  EXPECT_EQ(RunReport(a, out, err), 2);
+  EXPECT_NE(err.str().find("--labels"), std::string::npos) << err.str();
+  a = Offline(dir_.File("r"));
+  a.preset = "nope";
+  std::ostringstream out2, err2;
+  EXPECT_EQ(RunReport(a, out2, err2), 2);
+  EXPECT_NE(err2.str().find("nope"), std::string::npos) << err2.str();
+  a = Offline(dir_.File("r"));
+  a.run_id = 3;
+  std::ostringstream out3, err3;
+  EXPECT_EQ(RunReport(a, out3, err3), 2) << "RUN and --results together";
+}
+
+bool HaveChromium() {
+  std::string out;
+  return Shell("command -v chromium 2>/dev/null", &out) == 0 && !out.empty();
+}
+
+TEST_F(ReportTest, HeadlessChromiumRendersThePageAndItsPlots) {
+  if (!HaveChromium()) {
+    GTEST_SKIP() << "chromium is not installed (scripts/install-deps.sh installs it)";
+  }
+  std::ostringstream out, err;
+  ASSERT_EQ(RunReport(Offline(dir_.File("r")), out, err), 0) << err.str();
+  const std::string url = "file://" + fs::absolute(dir_.File("r/index.html")).string();
+  const std::string flags =
+      " --headless --no-sandbox --disable-gpu --no-first-run "
+      "--disable-extensions --disable-dev-shm-usage --user-data-dir=" +
+      dir_.File("profile");
+  std::string dom;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = Shell(
+      "timeout 180 chromium" + flags + " --dump-dom '" + url + "' 2>" + dir_.File("chromium.log"),
+      &dom);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("chromium --dump-dom took %.1f s\n", secs);
+  ASSERT_EQ(rc, 0) << ReadAll(dir_.File("chromium.log"));
+  // The inline script ran after layout and found every plot with a size.
+  EXPECT_NE(dom.find("data-plots=\"4\""), std::string::npos) << dom.substr(0, 2000);
+  EXPECT_NE(dom.find("data-plots-rendered=\"4\""), std::string::npos) << dom.substr(0, 2000);
+  for (const char* id :
+       {"id=\"sweep-3d\"", "id=\"sweep-ab3dmot\"", "id=\"bev-0000-000020\"",
+        "id=\"bev-0002-000005\"", "<tr id=\"seq-3d-0001\">", "<tr id=\"summary-ab3dmot\">"}) {
+    EXPECT_NE(dom.find(id), std::string::npos) << id;
+  }
+  EXPECT_GE(Count(dom, "<polyline"), 4);
+  EXPECT_GT(Count(dom, "<polygon class=\"track\""), 0);
+  EXPECT_GT(Count(dom, "class=\"track-id\""), 0);
+  const std::vector<std::string> refs = NetworkReferences(dom);
+  EXPECT_TRUE(refs.empty()) << refs[0];
+
+  // A screenshot of the page: a PNG of the window size.
+  const std::string png = dir_.File("page.png");
+  std::string ignored;
+  ASSERT_EQ(Shell("timeout 180 chromium" + flags + " --window-size=1200,3000 --screenshot=" + png +
+                      " '" + url + "' >/dev/null 2>>" + dir_.File("chromium.log"),
+                  &ignored),
+            0)
+      << ReadAll(dir_.File("chromium.log"));
+  const std::string image = ReadAll(png);
+  ASSERT_GT(image.size(), 24u);
+  EXPECT_EQ(image.substr(1, 3), "PNG");
+  auto be32 = [&](size_t at) {
+    return (static_cast<uint32_t>(static_cast<unsigned char>(image[at])) << 24) |
+           (static_cast<uint32_t>(static_cast<unsigned char>(image[at + 1])) << 16) |
+           (static_cast<uint32_t>(static_cast<unsigned char>(image[at + 2])) << 8) |
+           static_cast<uint32_t>(static_cast<unsigned char>(image[at + 3]));
+  };
+  EXPECT_EQ(be32(16), 1200u) << "IHDR width";
+  EXPECT_EQ(be32(20), 3000u) << "IHDR height";
+  EXPECT_GT(image.size(), 50000u) << "a page with plots, not a blank one";
+}
+
+using testing::ServerProcess;
+
+TEST_F(ReportTest, RunFormAgainstARealServer) {
+  const std::string partition = "cdkf-report-" + std::to_string(::getpid());
+  ServerProcess server(dir_.File("cdkf.sqlite"), partition);
+  ServiceArgs s;
+  s.partition = partition;
+  s.timeout_ms = 8000;
+  s.json = true;
+  s.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
+  s.labels = Sample() + "/label";
+  s.seqmap = Sample() + "/seqmap.txt";
+  s.preset = "cdkf";
+  s.name = "report <run> & co";
+  s.batch_frames = 40;
+  std::ostringstream sout, serr;
+  ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
+  const json submitted = json::parse(sout.str());
+  const int64_t run = submitted["run_id"].get<int64_t>();
+
+  ReportArgs a;
+  a.run_id = run;
+  a.service.partition = partition;
+  a.service.timeout_ms = 8000;
+  a.det = s.det;
+  a.labels = s.labels;
+  a.seqmap = s.seqmap;
+  a.frames = "0001:12";
+  a.out = dir_.File("r");
+  std::ostringstream out, err;
+  ASSERT_EQ(RunReport(a, out, err), 0) << err.str();
+  EXPECT_EQ(err.str().find("warning"), std::string::npos)
+      << "the exported tracks evaluate to the stored evaluation: " << err.str();
+  const std::string html = ReadAll(dir_.File("r/index.html"));
+  EXPECT_NE(html.find("report &lt;run&gt; &amp; co"), std::string::npos)
+      << "the run's name, escaped";
+  EXPECT_NE(html.find("<tr id=\"seq-3d-0002\">"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir_.File("r/sweep-3d.svg")));
+  EXPECT_TRUE(fs::exists(dir_.File("r/results/0001.txt")));
+  const std::string bev = ReadAll(dir_.File("r/bev-0001-000012.svg"));
+  EXPECT_GT(Count(bev, "class=\"track\""), 0);
+  EXPECT_GT(Count(bev, "class=\"rep\""), 0);
+  const json summary = json::parse(ReadAll(dir_.File("r/summary.json")));
+  EXPECT_EQ(summary["evaluation"]["overall"], submitted["evaluation"]["overall"]);
+  EXPECT_EQ(summary["run"]["id"], run);
+  EXPECT_TRUE(NetworkReferences(html).empty());
+
+  // Only the run: the stored tables and the tracks, no sweep.
+  ReportArgs b;
+  b.run_id = run;
+  b.service = a.service;
+  b.out = dir_.File("bare");
+  std::ostringstream out2, err2;
+  ASSERT_EQ(RunReport(b, out2, err2), 0) << err2.str();
+  const std::string bare = ReadAll(dir_.File("bare/index.html"));
+  EXPECT_NE(bare.find("id=\"sweep-missing\""), std::string::npos);
+  EXPECT_NE(bare.find("<tr id=\"summary-3d\">"), std::string::npos);
+  int bev_files = 0;  // the middle frame of each sequence's tracks
+  for (const auto& e : fs::directory_iterator(dir_.File("bare")))
+    bev_files += e.path().filename().string().rfind("bev-", 0) == 0;
+  EXPECT_EQ(bev_files, 3);
+
+  // A run the server does not have.
+  b.run_id = run + 100;
+  std::ostringstream out3, err3;
+  EXPECT_EQ(RunReport(b, out3, err3), 4) << err3.str();
+}
+
+}  // namespace
+}  // namespace cdkf::client
