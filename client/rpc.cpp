@@ -34,7 +34,10 @@ bool Session::WaitForServer(RpcError* error) {
   if (server_seen_) return true;
   // The server reads requests and writes replies: both must be matched before a request is sent
   // (VOLATILE samples written before matching are lost).
-  if (!requests_->WaitForReaders(1, timeout_).ok() || !replies_->WaitForWriters(1, timeout_).ok()) {
+  // The batch topic too: a batch written before the server's reader matched this writer waits
+  // for a heartbeat and a retransmission (100-200 ms on a fresh session's first batch).
+  if (!requests_->WaitForReaders(1, timeout_).ok() || !batches_->WaitForReaders(1, timeout_).ok() ||
+      !replies_->WaitForWriters(1, timeout_).ok()) {
     error->exit_code = kExitNoServer;
     error->message = "no cdkf-server answered within " + std::to_string(timeout_.count()) +
                      " ms (is it running, on the same DDS domain, partition and configuration?)";

@@ -124,6 +124,11 @@ struct DdsFrontend::Impl {
   transport::Writer<Reply> replies;
   std::mutex reply_mu;
   std::atomic<bool> stop{false};
+  // The runs begun for recent (client id, request id)s, so that a resent BeginRun gets the same
+  // run (request thread only).
+  static constexpr size_t kBegunMemory = 4096;
+  std::map<std::pair<std::string, int64_t>, int64_t> begun;
+  std::deque<std::pair<std::string, int64_t>> begun_order;
   // Batches waiting per run, runs ready for a worker, runs being processed.
   std::mutex q_mu;
   std::condition_variable q_cv;
@@ -164,6 +169,13 @@ struct DdsFrontend::Impl {
     try {
       switch (static_cast<RequestKind>(req.kind)) {
         case RequestKind::kBeginRun: {
+          // A client resends a request it got no answer to in time (same client and request id);
+          // a resent BeginRun must not begin a second run.
+          const auto key = std::make_pair(req.client_id, req.request_id);
+          if (auto it = begun.find(key); it != begun.end()) {
+            r.run_id = it->second;
+            return r;
+          }
           RunSpec spec;
           spec.name = body.value("name", "");
           spec.preset = body.value("preset", "cdkf");
@@ -174,6 +186,12 @@ struct DdsFrontend::Impl {
           Result<int64_t> id = service->BeginRun(spec);
           if (!id.ok()) return fail(id.status());
           r.run_id = *id;
+          begun[key] = *id;
+          begun_order.push_back(key);
+          if (begun_order.size() > kBegunMemory) {
+            begun.erase(begun_order.front());
+            begun_order.pop_front();
+          }
           return r;
         }
         case RequestKind::kEndRun: {

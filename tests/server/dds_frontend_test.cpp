@@ -1,9 +1,13 @@
 // Wire-to-core conversion of the DDS front end: poses, and the rigid-pose check.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <thread>
+#include <unistd.h>
 
 #include "cdkf/server/dds_frontend.h"
+#include "test_env.h"
 
 namespace cdkf::server {
 namespace {
@@ -46,6 +50,53 @@ TEST(DdsFrontendTest, NonRigidPoseIsRefusedNamingTheAgent) {
       << st.message();
   const std::array<double, 16> tilted = {1, 0, 0, 0, 0, 0.8, -0.6, 0, 0, 0.6, 0.8, 0, 0, 0, 0, 1};
   EXPECT_FALSE(ValidatePoses(OneAgent(tilted)).ok());
+}
+
+// A client resends a request that was not answered in time with the same (client id, request
+// id); the server must begin one run for it, not two (seen under load in CI: 9 runs for 8
+// clients).
+TEST(DdsFrontendTest, AResentBeginRunGetsTheSameRun) {
+  testing::TempDir tmp;
+  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  ASSERT_TRUE(store.ok());
+  TrackingService service(std::move(*store), "test");
+  DdsFrontend::Options options;
+  options.dds.partition = "cdkf-frontend-" + std::to_string(::getpid());
+  Result<std::unique_ptr<DdsFrontend>> frontend = DdsFrontend::Create(options, &service);
+  ASSERT_TRUE(frontend.ok()) << frontend.status().ToString();
+  std::thread serving([&] { (void)(*frontend)->Run(); });
+
+  // A client in the same process shares the domain's participant configuration.
+  Result<transport::Participant> p = transport::Participant::Create(options.dds);
+  ASSERT_TRUE(p.ok());
+  auto writer = transport::Writer<transport::Request>::Create(*p);
+  auto reader = transport::Reader<transport::Reply>::Create(*p);
+  ASSERT_TRUE(writer.ok() && reader.ok());
+  ASSERT_TRUE(writer->WaitForReaders(1, std::chrono::seconds(10)).ok());
+  ASSERT_TRUE(reader->WaitForWriters(1, std::chrono::seconds(10)).ok());
+  transport::Request req;
+  req.client_id = "resending-client";
+  req.request_id = 7;
+  req.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
+  req.body = R"({"name": "once", "preset": "cdkf"})";
+  ASSERT_TRUE(writer->Write(req).ok());
+  ASSERT_TRUE(writer->Write(req).ok());  // the resend
+  req.request_id = 8;                    // a new request begins a new run
+  ASSERT_TRUE(writer->Write(req).ok());
+  std::vector<transport::Reply> replies;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (replies.size() < 3 && std::chrono::steady_clock::now() < end) {
+    auto got = reader->Take(8, std::chrono::milliseconds(200));
+    ASSERT_TRUE(got.ok());
+    for (auto& r : got->samples) replies.push_back(r);
+  }
+  ASSERT_EQ(replies.size(), 3u);
+  EXPECT_EQ(replies[0].code, 0) << replies[0].message;
+  EXPECT_EQ(replies[0].run_id, replies[1].run_id);
+  EXPECT_NE(replies[2].run_id, replies[0].run_id);
+  EXPECT_EQ(service.ListRuns()->size(), 2u);
+  (*frontend)->Stop();
+  serving.join();
 }
 
 }  // namespace
