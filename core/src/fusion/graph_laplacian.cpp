@@ -6,7 +6,7 @@
 #include <numeric>
 
 #include <Eigen/Cholesky>
-#include <Eigen/SparseCholesky>
+#include <Eigen/IterativeLinearSolvers>
 
 #include "cdkf/check.h"
 #include "cdkf/geometry/grid_index.h"
@@ -115,8 +115,8 @@ std::vector<Eigen::Vector3d> DenseComponent(
   return SolveDense(points, laplacian, anchors, params);
 }
 
-// One connected component of the sparsified graph with at least one anchor, solved with a sparse
-// LDLT of the same normal equations (displacement form, as DenseRefine).
+// One connected component of the sparsified graph with at least one anchor, solved by conjugate
+// gradients on the same normal equations (displacement form, as DenseRefine).
 std::vector<Eigen::Vector3d> SparseRefine(
     const std::vector<Eigen::Vector3d>& points,
     const std::vector<std::vector<std::pair<int, double>>>& edges,  // local, i < j, weights
@@ -148,9 +148,16 @@ std::vector<Eigen::Vector3d> SparseRefine(
   for (int i = 0; i < n; ++i) dt.emplace_back(i, i, d[i]);
   diag.setFromTriplets(dt.begin(), dt.end());
   normal += diag;
-  const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(normal);
-  if (ldlt.info() != Eigen::Success) return points;
-  const NodeMat u = ldlt.solve(rhs);
+  // Conjugate gradients: N is symmetric positive definite with a bounded number of entries per
+  // row at a bounded density, so each iteration is linear in the component's size; a direct
+  // factorisation of a scene-sized component fills in far beyond that.
+  Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg;
+  cg.setTolerance(1e-12);
+  cg.setMaxIterations(2000);
+  cg.compute(normal);
+  if (cg.info() != Eigen::Success) return points;
+  const NodeMat u = cg.solve(rhs);
+  if (cg.info() != Eigen::Success) return points;
   if (!u.allFinite()) return points;
   std::vector<Eigen::Vector3d> out(points);
   for (int i = 0; i < n; ++i) out[i] += u.row(i).transpose();
