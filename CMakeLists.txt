@@ -14,6 +14,9 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(CDKF_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CDKF_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# libFuzzer targets (fuzz/, scripts/fuzz.sh; clang only). With any compiler, fuzz/ adds replay
+# tests of its seed and regression inputs to the test suite (ctest -L fuzz).
+option(CDKF_FUZZ "Build the libFuzzer targets with ASan + UBSan (clang only)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
@@ -34,6 +37,7 @@ endif()
 if(CDKF_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+add_subdirectory(fuzz)
 
 # `cmake --install build --prefix DIR` (the Docker image's layout): the two programs, the shipped
 # models and configurations, and the Cyclone DDS loopback configuration.

@@ -1,7 +1,18 @@
 # Google Benchmark programs. Speed is measured here, never asserted in a test.
 find_package(benchmark REQUIRED)
 
-add_executable(cdkf_bench ab3dmot_bench.cpp geometry_bench.cpp)
+add_executable(cdkf_bench ab3dmot_bench.cpp kernels_bench.cpp scaling_bench.cpp)
 target_link_libraries(cdkf_bench PRIVATE cdkf_dataset benchmark::benchmark benchmark::benchmark_main)
 target_compile_definitions(cdkf_bench PRIVATE
   CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample")
+
+# The service end to end (cdkf-server + cdkf client sessions on loopback) and the DDS, SQLite and
+# tracking limits it is built from, measured in one run: a plain program (see service_bench.cpp).
+if(TARGET cdkf-server)
+  add_executable(cdkf_service_bench service_bench.cpp)
+  target_link_libraries(cdkf_service_bench PRIVATE cdkf_client_lib cdkf_server_lib)
+  target_compile_definitions(cdkf_service_bench PRIVATE
+    CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample"
+    CDKF_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(cdkf_service_bench cdkf-server)
+endif()

@@ -13,7 +13,6 @@
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/tracker/ab3dmot.h"
 
@@ -152,32 +151,6 @@ void BM_Pipeline(benchmark::State& state) {
       benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Pipeline)->DenseRange(0, 6)->Unit(benchmark::kMillisecond);
-
-// One learned-filter predict + update for n tracks in one batch; time per track-step.
-void BM_LearnedKfStep(benchmark::State& state) {
-  const filter::LearnedKfWeights w = *dataset::BuiltinLearnedKf();
-  const int n = static_cast<int>(state.range(0));
-  std::vector<filter::LearnedTrackState> tracks;
-  for (int i = 0; i < n; ++i) {
-    filter::State z;
-    z << i, -1.0, 2.0 * i, 0.1, 4.5, 1.9, 1.6;
-    tracks.push_back(filter::LearnedTrackState::Start(z));
-  }
-  std::vector<filter::LearnedTrackState*> ptrs;
-  for (auto& t : tracks) ptrs.push_back(&t);
-  std::vector<filter::State> priors;
-  for (auto _ : state) {
-    filter::PredictBatch(w, ptrs, &priors);
-    std::vector<const filter::State*> z(n);
-    for (int i = 0; i < n; ++i) {
-      priors[i][0] += 0.3;
-      z[i] = &priors[i];
-    }
-    filter::UpdateBatch(w, ptrs, z);
-  }
-  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) * n);  // track-steps
-}
-BENCHMARK(BM_LearnedKfStep)->Arg(1)->Arg(16)->Arg(64);
 
 }  // namespace
 }  // namespace cdkf

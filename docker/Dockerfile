@@ -23,6 +23,7 @@ COPY client client
 COPY training training
 COPY benchmarks benchmarks
 COPY tests tests
+COPY fuzz fuzz
 COPY schema schema
 COPY configs configs
 COPY models models

@@ -16,3 +16,9 @@ echo "test.sh: CDKF_REFERENCE=${CDKF_REFERENCE:-<unset: conformance tests skip>}
 ./scripts/build.sh
 cd "${CDKF_BUILD_DIR:-build}"
 ctest --output-on-failure -j2 "$@"
+# CI also fuzzes every input surface briefly (clang + libFuzzer, ASan, UBSan; fuzz/README.md);
+# CDKF_FUZZ_SECONDS sets the time per target.
+if [ "${CI:-}" = true ]; then
+  cd - > /dev/null
+  ./scripts/fuzz.sh "${CDKF_FUZZ_SECONDS:-30}"
+fi

@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
+#include <string_view>
 #include <utility>
 
 #include "cdkf/dataset/text_fields.h"
@@ -15,6 +17,18 @@
 namespace cdkf::dataset {
 
 namespace {
+
+// The largest frame number of any file. The evaluation and the statistics allocate per frame
+// number, so "2000000000" in a file must be an error, not an allocation of gigabytes (or an int
+// overflow at LAST + 1). KITTI's longest sequence has 1,059 frames.
+constexpr int kMaxFrame = 999999;
+
+Status FrameRangeError(const LineRef& where, std::string_view field, int index, int frame) {
+  return Status::InvalidArgument(where.Where() + ": field '" + std::string(field) + "' (" +
+                                 std::to_string(index) + "): frame " + std::to_string(frame) +
+                                 " is beyond the largest frame number " +
+                                 std::to_string(kMaxFrame));
+}
 
 bool SkipLine(std::string_view line) {
   const std::string_view t = Trim(line);
@@ -57,6 +71,7 @@ Result<int> ParseFrame(std::string_view text, const LineRef& where) {
     return Status::InvalidArgument(where.Where() + ": field 'frame' (1): negative frame " +
                                    std::string(text));
   }
+  if (frame.ok() && *frame > kMaxFrame) return FrameRangeError(where, "frame", 1, *frame);
   return frame;
 }
 
@@ -90,6 +105,7 @@ Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
                                      std::to_string(e.first) + ".." + std::to_string(e.last) +
                                      " is empty or negative");
     }
+    if (e.last > kMaxFrame) return FrameRangeError(where, "last", 4, e.last);
     if (e.name.find('/') != std::string::npos || e.name == "." || e.name == "..") {
       return Status::InvalidArgument(where.Where() + ": field 'sequence' (1): '" + e.name +
                                      "' is not a plain file name");
@@ -306,7 +322,7 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
 
 eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
   auto printed = [](double v) {
-    char buf[64];
+    char buf[std::numeric_limits<double>::max_exponent10 + 16];  // "%f" of 1e308 has 309 digits
     std::snprintf(buf, sizeof(buf), "%f", v);
     return std::strtod(buf, nullptr);
   };

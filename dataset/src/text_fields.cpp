@@ -21,8 +21,11 @@ std::string_view Trim(std::string_view s) {
 }
 
 namespace {
-// Separators of blank-delimited files; '\r' and '\n' too, so CRLF files split cleanly.
-bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+// Separators of blank-delimited files: the whitespace Trim strips ('\r' and '\n' too, so CRLF
+// files split cleanly), so that no field trims to empty.
+bool IsBlank(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
+}
 }  // namespace
 
 std::vector<std::string_view> SplitFields(std::string_view line, char delimiter) {

@@ -354,6 +354,35 @@ constexpr dds_attach_t kWakeupToken = 2;
 
 // ---- Validation ----------------------------------------------------------------------------
 
+namespace {
+
+// The evaluation allocates per frame index, so an index from the wire is bounded (the largest
+// frame number the dataset/ readers accept too).
+constexpr int32_t kMaxFrameIndex = 999999;
+constexpr size_t kMaxSequenceName = 128;
+
+// A sequence name becomes a file name (cdkf export writes <sequence>.txt) and a JSON key of the
+// evaluation, so it is printable ASCII without path separators: neither a path nor UTF-8 output
+// can be broken by it. The error shows the name with other bytes as \xNN.
+Status CheckSequenceName(const std::string& name, const std::string& where) {
+  bool plain = !name.empty() && name.size() <= kMaxSequenceName && name != "." && name != "..";
+  std::string shown;
+  for (const char ch : name.substr(0, kMaxSequenceName)) {
+    const auto c = static_cast<unsigned char>(ch);
+    const bool printable = c > 0x20 && c < 0x7f;
+    plain = plain && printable && c != '/' && c != '\\';
+    static const char kHex[] = "0123456789abcdef";
+    shown += printable ? std::string(1, ch) : std::string("\\x") + kHex[c >> 4] + kHex[c & 15];
+  }
+  if (plain) return Status::Ok();
+  if (name.size() > kMaxSequenceName) shown += "...";
+  return Status::InvalidArgument(where + ": '" + shown + "' is not a sequence name (1 to " +
+                                 std::to_string(kMaxSequenceName) +
+                                 " printable ASCII characters, no '/' or '\\', not . or ..)");
+}
+
+}  // namespace
+
 Status ValidateFrameBatch(const FrameBatch& batch) {
   auto check_box = [](const Box3D& b, const std::string& where) -> Status {
     auto r = Box3D::Make(b.x, b.y, b.z, b.l, b.w, b.h, b.yaw);
@@ -362,7 +391,13 @@ Status ValidateFrameBatch(const FrameBatch& batch) {
   for (size_t i = 0; i < batch.frames.size(); ++i) {
     const Frame& f = batch.frames[i];
     const std::string fw = "frames[" + std::to_string(i) + "]";
+    CDKF_RETURN_IF_ERROR(CheckSequenceName(f.sequence, fw + ".sequence"));
     if (f.frame < 0) return Status::InvalidArgument(fw + ".frame: negative");
+    if (f.frame > kMaxFrameIndex) {
+      return Status::InvalidArgument(fw + ".frame: " + std::to_string(f.frame) +
+                                     " is beyond the largest frame index " +
+                                     std::to_string(kMaxFrameIndex));
+    }
     if (!std::isfinite(f.timestamp)) return Status::InvalidArgument(fw + ".timestamp: not finite");
     if (!f.has_ground_truth && !f.ground_truth.empty()) {
       return Status::InvalidArgument(fw +

@@ -8,6 +8,9 @@
 //                     frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry.
 //  * result file:     the 17 label fields plus a score (18 fields; 17 means score -1).
 //
+// Frame numbers (seqmap FIRST and LAST, the first field of every other line) are integers in
+// [0, 999999]: the evaluation allocates per frame number.
+//
 // Every malformed line is an InvalidArgument error naming the file, the line number and the
 // field. A missing detection or result file is legal and reads as empty (no boxes); a missing
 // label file or seqmap is NotFound. Blank lines and lines starting with '#' are skipped.

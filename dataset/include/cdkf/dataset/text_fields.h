@@ -17,7 +17,8 @@ struct LineRef {
   std::string Where() const;
 };
 
-// Splits on `delimiter`, or on runs of blanks/tabs when delimiter == ' '. Fields are trimmed.
+// Splits on `delimiter`, or on runs of whitespace (blanks, tabs, \r, \n, \v, \f) when
+// delimiter == ' '. Fields are trimmed; blank-separated fields are never empty.
 std::vector<std::string_view> SplitFields(std::string_view line, char delimiter);
 
 // Strips trailing '\r' and surrounding whitespace.
