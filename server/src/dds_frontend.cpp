@@ -270,6 +270,10 @@ struct DdsFrontend::Impl {
       r.code = kBadRequest;
       r.message = std::string("bad request body: ") + e.what();
       return r;
+    } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
+      r.code = kInternal;
+      r.message = std::string("internal error: ") + e.what();
+      return r;
     }
     r.code = kBadRequest;
     r.message = "unknown request kind " + std::to_string(req.kind);

@@ -82,6 +82,20 @@ Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
   if (!(spec.iou > 0 && spec.iou <= 1)) {
     return Status::InvalidArgument("begin run: iou must be in (0, 1]");
   }
+  // A configuration comes from a client: the server must not open files a client names (a
+  // "weights" path could be /dev/zero, a pipe or a probe for other files), so only the compiled-in
+  // weights are accepted.
+  if (!spec.config_json.empty()) {
+    const nlohmann::json doc = nlohmann::json::parse(spec.config_json, nullptr, false);
+    if (doc.is_object() && doc.contains("tracker") && doc["tracker"].is_object() &&
+        doc["tracker"].contains("weights") &&
+        !(doc["tracker"]["weights"].is_string() && doc["tracker"]["weights"] == "builtin")) {
+      return Status::InvalidArgument(
+          "begin run: run configuration: tracker.weights: " + doc["tracker"]["weights"].dump() +
+          ": the server loads only its built-in weights (\"builtin\"), not files named by a "
+          "client");
+    }
+  }
   Result<tracker::CdkfParams> params =
       spec.config_json.empty() ? dataset::PresetByName(spec.preset)
                                : dataset::ParseConfig(spec.config_json, "run configuration");

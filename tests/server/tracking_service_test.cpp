@@ -288,6 +288,25 @@ TEST(TrackingServiceTest, AnAbandonedRunIsFailedAndFreed) {
   EXPECT_FALSE(svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
 }
 
+TEST(TrackingServiceTest, AClientConfigCannotMakeTheServerOpenFiles) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  RunSpec spec;
+  spec.name = "weights-from-a-client";
+  for (const char* weights : {"\"/dev/zero\"", "\"/etc/passwd\"", "7"}) {
+    spec.config_json = std::string(R"({"preset": "cdkf", "tracker": {"motion": "learned", "weights": )") +
+                       weights + "}}";
+    Result<int64_t> run = svc.BeginRun(spec);
+    ASSERT_FALSE(run.ok()) << weights;
+    EXPECT_EQ(run.status().code(), Status::Code::kInvalidArgument);
+    EXPECT_NE(run.status().message().find("tracker.weights"), std::string::npos)
+        << run.status().ToString();
+  }
+  spec.config_json = R"({"preset": "cdkf", "tracker": {"motion": "learned", "weights": "builtin"}})";
+  EXPECT_TRUE(svc.BeginRun(spec).ok());
+  EXPECT_EQ(svc.ListRuns()->size(), 1u);
+}
+
 TEST(CountFrameTest, CountsMatchesMissesFalseAlarmsAndSwitches) {
   auto gt = [](int id, double x) {
     eval::TrackingObject o;
