@@ -16,11 +16,13 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/assoc/munkres.h"
 #include "cdkf/cluster/dbscan.h"
+#include "cdkf/dataset/config.h"
 #include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/filter/learned_kf.h"
 #include "cdkf/fusion/graph_laplacian.h"
@@ -254,9 +256,10 @@ BENCHMARK(BM_CiouCostMatrix)
 // ---------------------------------------------------------------------------------------------
 // Graph-Laplacian refinement of n nodes from 2 agents: n/2 cars (one per 200 m^2) seen by both
 // agents; 80% of them matched across agents, both boxes anchored at the pair's mean, as
-// cdkf_pipeline.cpp's RefineWithLaplacian does. The presets' parameters: edges lighter than 1e-6
-// dropped (sparsified, solved per connected component).
-void BM_LaplacianRefine(benchmark::State& state) {
+// cdkf_pipeline.cpp's RefineWithLaplacian does. "FullyConnected": LaplacianParams' defaults (the
+// paper's fully connected graph); "Preset": the cdkf preset's parameters (sparsified graph, if
+// the preset sets min_edge_weight).
+void BM_LaplacianRefine(benchmark::State& state, bool preset) {
   const int n = static_cast<int>(state.range(0));
   const int cars = n / 2;
   std::mt19937 rng(13);
@@ -277,13 +280,14 @@ void BM_LaplacianRefine(benchmark::State& state) {
     anchors.push_back({i, mean});
     anchors.push_back({cars + i, mean});
   }
-  LaplacianParams params;
-  params.min_edge_weight = 1e-6;  // as configs/presets/graph-dbscan.json
+  const LaplacianParams params =
+      preset ? dataset::PresetByName("cdkf")->laplacian : LaplacianParams{};
   for (auto _ : state) benchmark::DoNotOptimize(LaplacianRefine(points, agent, anchors, params));
-  state.SetLabel("2 agents, 80% of the nodes anchored");
+  state.SetLabel(std::string(preset ? "cdkf preset's graph" : "fully connected graph") +
+                 ", 2 agents, 80% of the nodes anchored");
   state.SetComplexityN(n);
 }
-BENCHMARK(BM_LaplacianRefine)
+BENCHMARK_CAPTURE(BM_LaplacianRefine, FullyConnected, false)
     ->Arg(10)
     ->Arg(20)
     ->Arg(50)
@@ -291,6 +295,19 @@ BENCHMARK(BM_LaplacianRefine)
     ->Arg(200)
     ->Arg(500)
     ->Arg(1000)
+    ->Unit(benchmark::kMicrosecond)
+    ->Complexity(benchmark::oAuto);
+BENCHMARK_CAPTURE(BM_LaplacianRefine, Preset, true)
+    ->Arg(10)
+    ->Arg(20)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(200)
+    ->Arg(500)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Arg(5000)
+    ->Arg(10000)
     ->Unit(benchmark::kMicrosecond)
     ->Complexity(benchmark::oAuto);
 

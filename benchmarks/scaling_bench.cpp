@@ -18,12 +18,11 @@
 //
 // Cap: dense (cubic) association makes the large scenes take minutes to hours per frame (and
 // the dense matrices of 8 x 5,000 boxes do not fit in memory). Each (preset, agents) row runs its
-// sizes in increasing order. Before a size runs, its time per frame is extrapolated from the two
-// largest sizes measured so far in that row (log-log slope, at least 1); a size predicted above
-// the cap is skipped with the prediction and the measurements it came from in the error text.
-// A size not predicted below kInProcess is probed first (Probe: two frames in a child process
-// that is killed once a frame exceeds the cap) and skipped with the measured time. The cap is
-// CDKF_SCALING_MAX_S seconds per frame (default 30).
+// sizes in increasing order; a size is run in process only when the two largest sizes measured
+// so far in that row extrapolate (log-log slope) to less than kInProcess per frame. Any other
+// size is first probed (Probe: frames 0 and 1 in a child process with an address-space limit,
+// killed once a frame has used more CPU than the cap) and skipped with the measured time when a
+// frame exceeds the cap. The cap is CDKF_SCALING_MAX_S seconds per frame (default 30).
 //
 //   build/bin/cdkf_bench --benchmark_filter=BM_Scaling
 #include <benchmark/benchmark.h>
@@ -161,8 +160,8 @@ int WarmupFrames(double first) {
 // process, which may use kProbeMemory bytes of address space at most and sends each frame's time
 // as it finishes. The child is killed as soon as a frame has used more than `cap` seconds of CPU
 // (or 10 x cap of wall time), so a size that would take minutes per frame, or exhaust memory,
-// costs the run at most `cap` seconds. Returns the reason to skip the size, or an empty string;
-// *frame1 is frame 1's time when it finished.
+// costs the run at most `cap` seconds of CPU. Returns the reason to skip the size, or an empty
+// string; *frame1 is frame 1's time when it finished.
 constexpr rlim_t kProbeMemory = rlim_t{8} << 30;  // [B]
 
 double ProcessCpuSeconds(clockid_t clock) {
@@ -173,6 +172,8 @@ double ProcessCpuSeconds(clockid_t clock) {
 
 std::string Probe(const tracker::CdkfParams& params, int cars, int agents, unsigned seed, int dets,
                   double cap, double* frame1) {
+  // Without gating the tracker scores every detection-track pair.
+  const char* what = params.tracker.gating ? "too slow" : "dense association";
   int fds[2];
   if (pipe(fds) != 0) return "";
   const pid_t pid = fork();
@@ -211,9 +212,9 @@ std::string Probe(const tracker::CdkfParams& params, int cars, int agents, unsig
       const double used = have_clock ? ProcessCpuSeconds(child_clock) - frame_cpu : 0;
       if (used > cap || frame_wall > 10 * cap) {
         std::snprintf(msg, sizeof msg,
-                      "dense association: frame %d of %d detections took more than %.0f s "
+                      "%s: frame %d of %d detections took more than %.0f s "
                       "(measured: killed after %.1f s CPU, %.0f s wall)",
-                      frame, dets, cap, used, frame_wall);
+                      what, frame, dets, cap, used, frame_wall);
         break;
       }
       continue;
@@ -224,15 +225,15 @@ std::string Probe(const tracker::CdkfParams& params, int cars, int agents, unsig
       break;
     }
     if (t < 0) {
-      std::snprintf(msg, sizeof msg, "dense association: %d detections need more than %d GiB", dets,
+      std::snprintf(msg, sizeof msg, "%s: %d detections need more than %d GiB", what, dets,
                     static_cast<int>(kProbeMemory >> 30));
       break;
     }
     if (t > cap) {
       std::snprintf(msg, sizeof msg,
-                    "dense association: %d detections take %.1f s per frame (measured, frame %d) "
+                    "%s: %d detections take %.1f s per frame (measured, frame %d) "
                     "> %.0f s cap",
-                    dets, t, frame, cap);
+                    what, dets, t, frame, cap);
       break;
     }
     if (frame == 1) *frame1 = t;
@@ -263,33 +264,26 @@ void BM_Scaling(benchmark::State& state, const std::string& preset, int agents) 
   state.SetLabel(preset + ", " + std::to_string(agents) + " agents x " + std::to_string(cars) +
                  " cars");
 
-  // Extrapolate from the two largest sizes measured in this row.
+  // Extrapolate from the two largest sizes measured in this row. Only sizes predicted to be
+  // fast skip the probe; whether a size is skipped is always measured, never extrapolated (the
+  // cost of a stage can jump: the dense Laplacian's far weights underflow to subnormals past
+  // ~1,000 nodes).
   const std::string key = preset + "/" + std::to_string(agents);
   const std::map<int, double>& row = Measured()[key];
-  double predicted = -1;
+  double predicted = -1;  // [s] per frame; < 0: no prediction
   if (row.size() >= 2) {
     const auto hi = std::prev(row.end()), lo = std::prev(hi);
     const double slope = std::max(1.0, std::log(hi->second / lo->second) /
                                            std::log(static_cast<double>(hi->first) / lo->first));
     predicted = hi->second * std::pow(static_cast<double>(dets) / hi->first, slope);
-    if (dets > hi->first && predicted > cap) {
-      char msg[256];
-      std::snprintf(msg, sizeof msg,
-                    "dense association: %d detections predicted %.0f s per frame > %.0f s cap "
-                    "(measured %.3g s at %d and %.3g s at %d detections, slope %.2f)",
-                    dets, predicted, cap, lo->second, lo->first, hi->second, hi->first, slope);
-      state.SkipWithError(msg);
-      return;
-    }
   }
-
-  // Sizes not known to be fast are probed first: an extrapolation can fall short (the dense
-  // Laplacian's cost jumps by 10x past 1,000 nodes, its far weights underflow to subnormals).
   if (predicted < 0 || predicted > kInProcess) {
     double frame1 = 0;
-    const std::string skip = Probe(params, cars, agents, seed, dets, cap, &frame1);
+    std::string skip = Probe(params, cars, agents, seed, dets, cap, &frame1);
     if (frame1 > 0) Measured()[key][dets] = frame1;
     if (!skip.empty()) {
+      if (predicted > 0)
+        skip += " (extrapolated: " + std::to_string(std::lround(predicted)) + " s)";
       state.SkipWithError(skip.c_str());
       return;
     }
