@@ -3,7 +3,9 @@
 // with a timeout, and read what they logged.
 #pragma once
 
+#include <array>
 #include <chrono>
+#include <cstdio>
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
@@ -27,6 +29,23 @@ inline std::string ReadFile(const std::string& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// Runs a shell command; returns its exit status and fills `output` with its stdout.
+inline int Shell(const std::string& cmd, std::string* output) {
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  std::array<char, 4096> buf{};
+  output->clear();
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output->append(buf.data(), n);
+  const int status = ::pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Runs `build/bin/cdkf ARGS`; returns its exit status and fills `output` with stdout and stderr.
+inline int RunBinary(const std::string& args, std::string* output) {
+  return Shell(BinPath("cdkf") + " " + args + " 2>&1", output);
 }
 
 class ChildProcess {

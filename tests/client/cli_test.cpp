@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 
 #include "commands.h"
+#include "process_util.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -144,18 +145,7 @@ TEST(CliTest, DuplicateTrackIdInResultsIsReportedWithLines) {
   EXPECT_NE(err.str().find("line 1"), std::string::npos) << err.str();
 }
 
-// Runs the cdkf binary; returns the exit status and fills `output` with stdout+stderr.
-int RunBinary(const std::string& args, std::string* output) {
-  const std::string cmd = std::string(CDKF_BIN_DIR) + "/cdkf " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf{};
-  output->clear();
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output->append(buf.data(), n);
-  const int status = ::pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using testing::RunBinary;
 
 TEST(CliBinaryTest, UnknownProtocolIsAnArgumentError) {
   std::string out;

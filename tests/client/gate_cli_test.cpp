@@ -20,6 +20,7 @@
 #include "commands.h"
 #include "rpc.h"
 #include "process_util.h"
+#include "sample_submission.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -501,17 +502,7 @@ TEST_F(GateTest, SameInputsGiveTheSameReports) {
   EXPECT_EQ(x1, ReadAll(a.junit));
 }
 
-int RunBinary(const std::string& args, std::string* output) {
-  const std::string cmd = std::string(CDKF_BIN_DIR) + "/cdkf " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf{};
-  output->clear();
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output->append(buf.data(), n);
-  const int status = ::pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using testing::RunBinary;
 
 TEST_F(GateTest, ExitCodesThroughTheBinary) {
   const std::string base = "gate --labels " + Sample() + "/label --seqmap " + Sample() +
@@ -531,16 +522,7 @@ using testing::ServerProcess;
 TEST_F(GateTest, StoredRunOfARealServer) {
   const std::string partition = "cdkf-gate-" + std::to_string(::getpid());
   ServerProcess server(dir_.File("cdkf.sqlite"), partition);
-  ServiceArgs s;
-  s.partition = partition;
-  s.timeout_ms = 8000;
-  s.json = true;
-  s.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
-  s.labels = Sample() + "/label";
-  s.seqmap = Sample() + "/seqmap.txt";
-  s.preset = "cdkf";
-  s.name = "gate-run";
-  s.batch_frames = 40;
+  const ServiceArgs s = testing::SampleSubmission(partition, "gate-run", "cdkf", 40);
   std::ostringstream sout, serr;
   ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
   const json submitted = json::parse(sout.str());

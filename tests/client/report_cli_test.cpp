@@ -20,6 +20,7 @@
 
 #include "commands.h"
 #include "process_util.h"
+#include "sample_submission.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -43,17 +44,7 @@ int Count(const std::string& s, const std::string& what) {
   return n;
 }
 
-// Runs a shell command; returns its exit status and fills `output` with its stdout.
-int Shell(const std::string& cmd, std::string* output) {
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf{};
-  output->clear();
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output->append(buf.data(), n);
-  const int status = ::pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using testing::Shell;
 
 // Every http:// or https:// of a page, other than the SVG namespace name (an identifier that is
 // never fetched), and every src/href that leaves the folder.
@@ -274,16 +265,7 @@ using testing::ServerProcess;
 TEST_F(ReportTest, RunFormAgainstARealServer) {
   const std::string partition = "cdkf-report-" + std::to_string(::getpid());
   ServerProcess server(dir_.File("cdkf.sqlite"), partition);
-  ServiceArgs s;
-  s.partition = partition;
-  s.timeout_ms = 8000;
-  s.json = true;
-  s.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
-  s.labels = Sample() + "/label";
-  s.seqmap = Sample() + "/seqmap.txt";
-  s.preset = "cdkf";
-  s.name = "report <run> & co";
-  s.batch_frames = 40;
+  const ServiceArgs s = testing::SampleSubmission(partition, "report <run> & co", "cdkf", 40);
   std::ostringstream sout, serr;
   ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
   const json submitted = json::parse(sout.str());

@@ -14,8 +14,9 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
-#include "rpc.h"
 #include "process_util.h"
+#include "rpc.h"
+#include "sample_submission.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -29,19 +30,7 @@ std::string Partition(const char* test) {
 
 ServiceArgs Submission(const std::string& partition, const std::string& name,
                        const std::string& preset) {
-  const std::string sample = CDKF_SAMPLE_DIR;
-  ServiceArgs a;
-  a.partition = partition;
-  a.timeout_ms = 8000;
-  a.json = true;
-  a.det = {"ego=" + sample + "/detection/ego", "1=" + sample + "/detection/1"};
-  a.labels = sample + "/label";
-  a.seqmap = sample + "/seqmap.txt";
-  a.preset = preset;
-  a.name = name;
-  a.batch_frames = 10;
-  a.window = 4;
-  return a;
+  return testing::SampleSubmission(partition, name, preset, 10);
 }
 
 nlohmann::json Runs(const std::string& partition) {
