@@ -95,22 +95,21 @@ Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation,
     all.push_back(std::move(d));
   }
   json e = {{"iou", iou}, {"overall", json::object()}, {"per_sequence", json::object()}};
-  for (const char* p : kProtocols) {
-    eval::EvalOptions opt;
-    opt.protocol = std::string(p) == "3d" ? eval::Protocol::k3d : eval::Protocol::kAb3dmot;
-    opt.min_iou = iou;
-    Result<eval::EvalSummary> s = eval::EvaluateTracking(all, opt);
-    if (!s.ok()) return s.status();
-    json full = dataset::SummaryToJson(*s, true);
+  std::vector<eval::Protocol> protocols;
+  for (const char* p : kProtocols)
+    protocols.push_back(std::string(p) == "3d" ? eval::Protocol::k3d : eval::Protocol::kAb3dmot);
+  eval::EvalOptions opt;
+  opt.min_iou = iou;
+  Result<std::vector<eval::SplitEvaluation>> split = eval::EvaluateSplit(all, opt, protocols);
+  if (!split.ok()) return split.status();
+  for (size_t i = 0; i < protocols.size(); ++i) {
+    const char* p = kProtocols[i];
+    json full = dataset::SummaryToJson((*split)[i].overall, true);
     (*sweeps)[p] = full["sweep"];
     full.erase("sweep");
     e["overall"][p] = full;
-    if (evaluation == nullptr) continue;
-    for (const eval::SequenceData& one : all) {
-      Result<eval::EvalSummary> ps = eval::EvaluateTracking({one}, opt);
-      if (!ps.ok()) return ps.status();
-      e["per_sequence"][one.name][p] = dataset::SummaryToJson(*ps, false);
-    }
+    for (size_t k = 0; k < all.size(); ++k)
+      e["per_sequence"][all[k].name][p] = dataset::SummaryToJson((*split)[i].per_sequence[k], false);
   }
   if (evaluation != nullptr) *evaluation = e;
   return Status::Ok();

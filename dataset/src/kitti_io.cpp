@@ -1,6 +1,7 @@
 #include "cdkf/dataset/kitti_io.h"
 
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cerrno>
 #include <cstdio>
@@ -321,10 +322,17 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
 }
 
 eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
+  // The value a result file's "%f" carries: std::to_chars with fixed precision 6 prints what
+  // printf("%f") prints, and from_chars reads it back as strtod does (both correctly rounded),
+  // without printf's locale and format parsing. Not finite values print as inf / nan as "%f" does.
   auto printed = [](double v) {
+    if (!std::isfinite(v)) return v;
     char buf[std::numeric_limits<double>::max_exponent10 + 16];  // "%f" of 1e308 has 309 digits
-    std::snprintf(buf, sizeof(buf), "%f", v);
-    return std::strtod(buf, nullptr);
+    const std::to_chars_result w =
+        std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::fixed, 6);
+    double out = 0;
+    std::from_chars(buf, w.ptr, out);
+    return out;
   };
   eval::TrackingObject o;
   o.frame = frame;

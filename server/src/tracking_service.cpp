@@ -32,6 +32,7 @@ struct TrackingService::Run {
   std::set<std::string> finished_sequences;
   int next_track_id = 1;
   int64_t next_batch = 0;
+  int64_t frames_committed = 0;  // frames of the run in the database
   bool failed = false;
   std::chrono::steady_clock::time_point last_activity = std::chrono::steady_clock::now();
   std::map<int, int> last_match;  // per-frame ID-switch state of the current sequence
@@ -274,12 +275,7 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
   run.last_activity = std::chrono::steady_clock::now();
   const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
   if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
-  auto committed = [&]() -> int64_t {
-    std::lock_guard<std::mutex> l(store_mu_);
-    Result<storage::RunRow> r = store_.GetRun(run_id);
-    return r.ok() ? r->frames : 0;
-  };
-  if (batch < run.next_batch) return BatchAck{run_id, batch, true, committed()};  // a resend
+  if (batch < run.next_batch) return BatchAck{run_id, batch, true, run.frames_committed};  // a resend
   if (batch > run.next_batch) {
     return Status::InvalidArgument(what + ": expected batch " + std::to_string(run.next_batch) +
                                    " first (batches are processed in order)");
@@ -302,8 +298,15 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
     return r.status().WithPrefix(what);
   }
   run.next_batch = batch + 1;
-  return BatchAck{run_id, batch, *r == storage::RunStore::CommitResult::kAlreadyCommitted,
-                  committed()};
+  const bool duplicate = *r == storage::RunStore::CommitResult::kAlreadyCommitted;
+  if (duplicate) {  // stored before (not by this server process): ask the database
+    std::lock_guard<std::mutex> l(store_mu_);
+    Result<storage::RunRow> row = store_.GetRun(run_id);
+    if (row.ok()) run.frames_committed = row->frames;
+  } else {
+    run.frames_committed += static_cast<int64_t>(frames.size());
+  }
+  return BatchAck{run_id, batch, duplicate, run.frames_committed};
 }
 
 Result<std::shared_ptr<TrackingService::Run>> TrackingService::Replay(int64_t run_id) {
@@ -365,6 +368,7 @@ Result<std::shared_ptr<TrackingService::Run>> TrackingService::Replay(int64_t ru
     }
   }
   run->next_batch = static_cast<int64_t>(batches.size());
+  run->frames_committed = row.frames;
   // The replay must reproduce what was stored, or the continued run would not equal an
   // uninterrupted one.
   std::lock_guard<std::mutex> l(store_mu_);
@@ -449,28 +453,19 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
 }
 
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou) {
+  eval::EvalOptions opt;
+  opt.min_iou = iou;
+  const char* kNames[] = {"3d", "ab3dmot"};
+  Result<std::vector<eval::SplitEvaluation>> split =
+      eval::EvaluateSplit(sequences, opt, {eval::Protocol::k3d, eval::Protocol::kAb3dmot});
+  if (!split.ok()) return split.status();
   nlohmann::json out = {{"iou", iou}};
-  auto both = [&](const std::vector<eval::SequenceData>& seqs) -> Result<nlohmann::json> {
-    nlohmann::json j;
-    for (const auto& [name, protocol] : {std::pair<const char*, eval::Protocol>{"3d", eval::Protocol::k3d},
-                                         {"ab3dmot", eval::Protocol::kAb3dmot}}) {
-      eval::EvalOptions opt;
-      opt.protocol = protocol;
-      opt.min_iou = iou;
-      Result<eval::EvalSummary> s = eval::EvaluateTracking(seqs, opt);
-      if (!s.ok()) return s.status();
-      j[name] = dataset::SummaryToJson(*s, false);
-    }
-    return j;
-  };
-  Result<nlohmann::json> overall = both(sequences);
-  if (!overall.ok()) return overall.status();
-  out["overall"] = *overall;
   nlohmann::json per = nlohmann::json::object();
-  for (const auto& s : sequences) {
-    Result<nlohmann::json> one = both({s});
-    if (!one.ok()) return one.status();
-    per[s.name] = *one;
+  for (size_t p = 0; p < split->size(); ++p) {
+    const eval::SplitEvaluation& e = (*split)[p];
+    out["overall"][kNames[p]] = dataset::SummaryToJson(e.overall, false);
+    for (size_t s = 0; s < sequences.size(); ++s)
+      per[sequences[s].name][kNames[p]] = dataset::SummaryToJson(e.per_sequence[s], false);
   }
   out["per_sequence"] = per;
   return out.dump();

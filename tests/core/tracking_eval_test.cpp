@@ -284,6 +284,136 @@ TEST(TrackingEvalTest, BadOptionsAreRejected) {
   EXPECT_FALSE(EvaluateTracking({}, opt).ok());
 }
 
+// Random scenes with every rule in play: vans, DontCare regions, occluded and truncated ground
+// truth, short 2D boxes, missed and false tracks, id switches and per-track scores spread over
+// the recall sweep.
+std::vector<SequenceData> RandomScenes(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<SequenceData> seqs;
+  for (int s = 0; s < 3; ++s) {
+    SequenceData seq = Seq(30);
+    seq.name = "000" + std::to_string(s);
+    const int objects = 6 + s * 3;
+    for (int k = 0; k < objects; ++k) {
+      const double x0 = 8.0 * k, z0 = (k % 3) * 6.0, v = u(rng) * 0.6;
+      const double score = 0.2 + 0.8 * u(rng);
+      int id = 100 * s + k;
+      for (int f = 0; f < 30; ++f) {
+        const double x = x0 + v * f;
+        TrackingObject gt = Obj(f, k, x, z0, u(rng) < 0.1 ? "van" : "car");
+        gt.occlusion = u(rng) < 0.1 ? 3 : 0;
+        gt.truncation = u(rng) < 0.05 ? 1 : 0;
+        seq.ground_truth.push_back(gt);
+        if (u(rng) < 0.15) continue;          // missed
+        if (u(rng) < 0.03) id += 1000;         // id switch
+        TrackingObject r = Res(f, id, x + 0.5 * (u(rng) - 0.5), score, z0 + 0.3 * (u(rng) - 0.5));
+        r.y2 = u(rng) < 0.2 ? 10 : 60;         // short 2D boxes are ignored by evaluate.py
+        r.score = std::min(1.0, score + 0.05 * (u(rng) - 0.5));
+        seq.results.push_back(r);
+      }
+    }
+    for (int f = 0; f < 30; ++f) {
+      if (u(rng) < 0.3) {                      // a false track
+        TrackingObject r = Res(f, 5000 + f / 5, 200 + 10 * u(rng), u(rng), 40);
+        r.y2 = 60;
+        seq.results.push_back(r);
+      }
+      if (u(rng) < 0.2) {                      // a DontCare region over the false tracks
+        TrackingObject d = Obj(f, -1, 205, 40, "dontcare");
+        d.x1 = d.y1 = 0;
+        d.x2 = d.y2 = 100;
+        seq.ground_truth.push_back(d);
+      }
+    }
+    seqs.push_back(std::move(seq));
+  }
+  return seqs;
+}
+
+void ExpectSamePass(const PassMetrics& a, const PassMetrics& b) {
+  EXPECT_EQ(a.threshold, b.threshold);
+  EXPECT_EQ(a.smota, b.smota);
+  EXPECT_EQ(a.mota, b.mota);
+  EXPECT_EQ(a.motp, b.motp);
+  EXPECT_EQ(a.modp, b.modp);
+  EXPECT_EQ(a.motal, b.motal);
+  EXPECT_EQ(a.mt, b.mt);
+  EXPECT_EQ(a.ml, b.ml);
+  EXPECT_EQ(a.tp, b.tp);
+  EXPECT_EQ(a.fp, b.fp);
+  EXPECT_EQ(a.fn, b.fn);
+  EXPECT_EQ(a.ids, b.ids);
+  EXPECT_EQ(a.frag, b.frag);
+  EXPECT_EQ(a.itp, b.itp);
+  EXPECT_EQ(a.ifn, b.ifn);
+  EXPECT_EQ(a.n_gt, b.n_gt);
+  EXPECT_EQ(a.n_igt, b.n_igt);
+  EXPECT_EQ(a.n_tr, b.n_tr);
+  EXPECT_EQ(a.n_itr, b.n_itr);
+}
+
+TEST(TrackingEvalTest, ReusingFramesAcrossPassesGivesTheSameNumbers) {
+  for (uint32_t seed : {1u, 2u, 3u, 4u}) {
+    const std::vector<SequenceData> seqs = RandomScenes(seed);
+    for (Protocol protocol : {Protocol::k3d, Protocol::kAb3dmot})
+      for (bool fixed : {false, true}) {
+        EvalOptions opt;
+        opt.protocol = protocol;
+        if (fixed) opt.Fixed();
+        Result<EvalSummary> reused = EvaluateTracking(seqs, opt);
+        opt.reuse_frames = false;
+        Result<EvalSummary> computed = EvaluateTracking(seqs, opt);
+        ASSERT_TRUE(reused.ok() && computed.ok());
+        SCOPED_TRACE("seed " + std::to_string(seed) + (fixed ? " fixed" : " quirks") +
+                     (protocol == Protocol::k3d ? " 3d" : " ab3dmot"));
+        EXPECT_GT(computed->sweep.size(), 10u);  // the scene spans the recall sweep
+        EXPECT_GT(computed->best.ids, 0);
+        EXPECT_EQ(reused->samota, computed->samota);
+        EXPECT_EQ(reused->amota, computed->amota);
+        EXPECT_EQ(reused->amotp, computed->amotp);
+        ExpectSamePass(reused->best, computed->best);
+        ASSERT_EQ(reused->sweep.size(), computed->sweep.size());
+        for (size_t i = 0; i < reused->sweep.size(); ++i)
+          ExpectSamePass(reused->sweep[i], computed->sweep[i]);
+      }
+  }
+}
+
+TEST(TrackingEvalTest, SplitEvaluationEqualsEvaluatingEachPart) {
+  const std::vector<SequenceData> seqs = RandomScenes(7);
+  EvalOptions opt;
+  opt.min_iou = 0.3;
+  Result<std::vector<SplitEvaluation>> split =
+      EvaluateSplit(seqs, opt, {Protocol::kAb3dmot, Protocol::k3d});
+  ASSERT_TRUE(split.ok()) << split.status().ToString();
+  ASSERT_EQ(split->size(), 2u);
+  for (int p = 0; p < 2; ++p) {
+    opt.protocol = p == 0 ? Protocol::kAb3dmot : Protocol::k3d;
+    const SplitEvaluation& e = (*split)[p];
+    Result<EvalSummary> all = EvaluateTracking(seqs, opt);
+    ASSERT_TRUE(all.ok());
+    EXPECT_EQ(e.overall.samota, all->samota);
+    EXPECT_EQ(e.overall.amota, all->amota);
+    EXPECT_EQ(e.overall.num_gt, all->num_gt);
+    EXPECT_EQ(e.overall.sweep.size(), all->sweep.size());
+    ExpectSamePass(e.overall.best, all->best);
+    ASSERT_EQ(e.per_sequence.size(), seqs.size());
+    for (size_t s = 0; s < seqs.size(); ++s) {
+      Result<EvalSummary> one = EvaluateTracking({seqs[s]}, opt);
+      ASSERT_TRUE(one.ok());
+      EXPECT_EQ(e.per_sequence[s].samota, one->samota);
+      EXPECT_EQ(e.per_sequence[s].amotp, one->amotp);
+      EXPECT_EQ(e.per_sequence[s].dropped_result_boxes, one->dropped_result_boxes);
+      ExpectSamePass(e.per_sequence[s].best, one->best);
+      EXPECT_EQ(e.per_sequence[s].best.n_gt_trajectories, one->best.n_gt_trajectories);
+      EXPECT_EQ(e.per_sequence[s].best.far, one->best.far);
+    }
+  }
+  opt.min_iou = 0;
+  EXPECT_FALSE(EvaluateSplit(seqs, opt, {Protocol::k3d}).ok());
+}
+
 TEST(RecallThresholdsTest, OnePointPerTpUntilRecallCatchesUp) {
   std::vector<double> thresholds, recalls;
   // 80 gt, 80 TPs with distinct scores: recall steps 1/80, so every second TP reaches a point.

@@ -3,7 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <limits>
+#include <random>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -933,6 +938,44 @@ TEST(WriteTextFileTest, TargetIsDirectoryIsIoError) {
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.code(), Status::Code::kIoError) << s.ToString();
   EXPECT_TRUE(std::filesystem::is_directory(p));
+}
+
+}  // namespace
+}  // namespace cdkf::dataset
+
+namespace cdkf::dataset {
+namespace {
+
+// ToResultObject must carry exactly what "%f" prints and strtod reads back (the evaluation of a
+// stored run equals cdkf eval on its exported files).
+TEST(ToResultObjectTest, CarriesTheValuesPrintfAndStrtodGive) {
+  auto via_printf = [](double v) {
+    char buf[400];
+    std::snprintf(buf, sizeof(buf), "%f", v);
+    return std::strtod(buf, nullptr);
+  };
+  std::mt19937_64 rng(5);
+  std::vector<double> values = {0.0, -0.0, 0.0000005, 0.0000015, -0.0000005, 2.5e-7, 1e-300,
+                                0.1234565, 1.0000005, 123456.7890125, 1e15 + 0.5, 1e22, 1e56,
+                                1e300, -1e308, std::numeric_limits<double>::max(),
+                                std::numeric_limits<double>::denorm_min()};
+  std::uniform_real_distribution<double> mantissa(-10, 10);
+  std::uniform_int_distribution<int> exponent(-9, 12);
+  for (int i = 0; i < 20000; ++i) values.push_back(mantissa(rng) * std::pow(10.0, exponent(rng)));
+  for (int i = 0; i < 2000; ++i) values.push_back(std::round(mantissa(rng) * 1e7) / 1e7 + 5e-7);
+  for (double v : values) {
+    tracker::TrackOutput t;
+    t.id = 3;
+    t.box = Box3D{v, v, v, v, v, v, v};
+    t.info.score = v;
+    t.info.alpha = v;
+    const eval::TrackingObject o = ToResultObject(7, t);
+    const double want = via_printf(v);
+    ASSERT_EQ(std::signbit(o.box.x), std::signbit(want)) << v;
+    ASSERT_EQ(o.box.x, want) << std::hexfloat << v;
+    ASSERT_EQ(o.score, want) << v;
+    ASSERT_EQ(o.alpha, want) << v;
+  }
 }
 
 }  // namespace

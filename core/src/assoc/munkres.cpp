@@ -206,50 +206,61 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
                                         double gate_cost) {
   if (rows == 0 || cols == 0 || allowed.empty()) return {};
   // Union-find over rows [0, rows) and columns [rows, rows + cols).
-  std::vector<int> parent(rows + cols);
+  const int n = rows + cols;
+  std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   auto find = [&](int a) {
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
     return a;
   };
   for (const GatedEdge& e : allowed) parent[find(e.row)] = find(rows + e.col);
+  std::vector<int> edges_of(n, 0);  // allowed pairs per component root
+  for (const GatedEdge& e : allowed) ++edges_of[find(e.row)];
 
-  // Members of each component in index order, and each node's position inside it.
-  std::vector<std::vector<int>> comp_rows(rows + cols), comp_cols(rows + cols);
-  std::vector<int> pos(rows + cols);
-  for (int i = 0; i < rows; ++i) {
-    auto& v = comp_rows[find(i)];
-    pos[i] = static_cast<int>(v.size());
-    v.push_back(i);
-  }
-  for (int j = 0; j < cols; ++j) {
-    auto& v = comp_cols[find(rows + j)];
-    pos[rows + j] = static_cast<int>(v.size());
-    v.push_back(j);
-  }
-  std::vector<std::vector<int>> comp_edges(rows + cols);
-  for (size_t k = 0; k < allowed.size(); ++k) comp_edges[find(allowed[k].row)].push_back(static_cast<int>(k));
-
+  // Most components of a frame are one ground-truth box and one tracker box with one allowed
+  // pair: that pair is the component's assignment.
   std::vector<int> out;
-  std::vector<std::vector<double>> sub;
-  std::vector<std::vector<int>> sub_edge;
-  for (int c = 0; c < rows + cols; ++c) {
-    const auto& edges = comp_edges[c];
-    if (edges.empty()) continue;
-    if (edges.size() == 1) {  // one row, one column, one allowed pair
-      out.push_back(edges[0]);
-      continue;
+  out.reserve(std::min(rows, cols));
+  bool larger = false;
+  for (size_t k = 0; k < allowed.size(); ++k) {
+    if (edges_of[find(allowed[k].row)] == 1) {
+      out.push_back(static_cast<int>(k));
+    } else {
+      larger = true;
     }
-    const size_t nr = comp_rows[c].size(), nc = comp_cols[c].size();
-    sub.assign(nr, std::vector<double>(nc, gate_cost));
-    sub_edge.assign(nr, std::vector<int>(nc, -1));
-    for (int k : edges) {
-      const GatedEdge& e = allowed[k];
-      sub[pos[e.row]][pos[rows + e.col]] = e.cost;
-      sub_edge[pos[e.row]][pos[rows + e.col]] = k;
-    }
-    for (const Assignment& m : MunkresAssignment(sub)) {
-      if (sub_edge[m.row][m.col] >= 0) out.push_back(sub_edge[m.row][m.col]);
+  }
+  if (larger) {
+    // Each larger component as a dense Munkres problem over its rows and columns in index order.
+    std::vector<int> pos(n);
+    std::vector<int> comp_rows, comp_cols;
+    std::vector<std::vector<double>> sub;
+    std::vector<std::vector<int>> sub_edge;
+    for (int c = 0; c < n; ++c) {
+      if (edges_of[c] < 2) continue;
+      comp_rows.clear();
+      comp_cols.clear();
+      for (int i = 0; i < rows; ++i)
+        if (find(i) == c) {
+          pos[i] = static_cast<int>(comp_rows.size());
+          comp_rows.push_back(i);
+        }
+      for (int j = 0; j < cols; ++j)
+        if (find(rows + j) == c) {
+          pos[rows + j] = static_cast<int>(comp_cols.size());
+          comp_cols.push_back(j);
+        }
+      const size_t nr = comp_rows.size(), nc = comp_cols.size();
+      sub.assign(nr, std::vector<double>(nc, gate_cost));
+      sub_edge.assign(nr, std::vector<int>(nc, -1));
+      for (size_t k = 0; k < allowed.size(); ++k) {
+        const GatedEdge& e = allowed[k];
+        if (find(e.row) != c) continue;
+        sub[pos[e.row]][pos[rows + e.col]] = e.cost;
+        sub_edge[pos[e.row]][pos[rows + e.col]] = static_cast<int>(k);
+      }
+      for (const Assignment& m : MunkresAssignment(sub)) {
+        if (sub_edge[m.row][m.col] >= 0) out.push_back(sub_edge[m.row][m.col]);
+      }
     }
   }
   std::sort(out.begin(), out.end(),

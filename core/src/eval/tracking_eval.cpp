@@ -55,6 +55,18 @@ struct Frame {
   // Pairs (gt g, tracker k into `trackers`) with cost 1 - IoU3D <= 1 - min_iou, computed once
   // for all passes; every other pair is gated out.
   std::vector<GatedEdge> allowed;
+  // The frame's outcome in the last pass and which of its tracker boxes survived that pass's
+  // threshold (`alive`, empty before the first pass). A pass whose survivors are the same reuses
+  // the outcome (see RunPass).
+  std::vector<char> alive;
+  struct Outcome {
+    int64_t n_gt = 0, n_tr = 0, tp = 0, fn = 0, fp = 0, itp = 0, ifn = 0, n_igt = 0, n_itr = 0;
+    std::vector<double> overlaps;  // 1 - cost of each matched pair, in the order summed
+    double modp = 0;               // the frame's MODP term
+    std::vector<int> traj_id;      // per gt box: the matched tracker id, or -1
+    std::vector<char> traj_ignored;
+    std::vector<int> matched_boxes;  // indices into Sequence::boxes of the matched tracker boxes
+  } outcome;
 };
 
 struct Sequence {
@@ -63,6 +75,8 @@ struct Sequence {
   // Track id -> box indices in frame order, then file order (the order evaluate.py sums in).
   std::vector<std::pair<int, std::vector<int>>> tracks;
   int num_gt_trajectories = 0;  // trajectory slots, by gt id in order of first appearance
+  // This sequence's share of Prepared's totals.
+  int64_t n_tr_trajectories = 0, seqmap_frames = 0, dropped = 0;
 };
 
 struct Prepared {
@@ -73,6 +87,17 @@ struct Prepared {
   int64_t dropped = 0;
 };
 
+// Prepared's totals from its sequences.
+void SumTotals(Prepared* p) {
+  p->n_gt_trajectories = p->n_tr_trajectories = p->total_frames = p->dropped = 0;
+  for (const Sequence& seq : p->sequences) {
+    p->n_gt_trajectories += seq.num_gt_trajectories;
+    p->n_tr_trajectories += seq.n_tr_trajectories;
+    p->total_frames += seq.seqmap_frames;
+    p->dropped += seq.dropped;
+  }
+}
+
 Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptions& options) {
   const std::vector<std::string> classes = LoadedClasses(options.object_class);
   Prepared p;
@@ -80,7 +105,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
   for (size_t s = 0; s < input.size(); ++s) {
     const SequenceData& in = input[s];
     Sequence& seq = p.sequences[s];
-    p.total_frames += in.num_frames;
+    seq.seqmap_frames = in.num_frames;
 
     int n_frames = std::max(in.num_frames, 0);
     std::set<int> gt_ids;
@@ -96,7 +121,6 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       n_frames = std::max(n_frames, o.frame + 1);
       if (o.type != "dontcare") gt_ids.insert(o.track_id);
     }
-    p.n_gt_trajectories += static_cast<int64_t>(gt_ids.size());
     seq.frames.resize(n_frames);
     std::map<int, int> slot_of_id;
     for (const TrackingObject* o : gt) {
@@ -133,7 +157,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       seq.boxes.push_back({&o, 0, o.score, false});
       order.push_back({o.frame, index});
     }
-    p.n_tr_trajectories += static_cast<int64_t>(tr_ids.size());
+    seq.n_tr_trajectories = static_cast<int64_t>(tr_ids.size());
     std::stable_sort(order.begin(), order.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
     std::unordered_map<int, size_t> track_slot;
@@ -146,7 +170,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       if (frame < n_frames) {
         seq.frames[frame].trackers.push_back(index);
       } else {
-        ++p.dropped;
+        ++seq.dropped;
       }
     }
 
@@ -161,12 +185,133 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
         }
     }
   }
+  SumTotals(&p);
   return p;
 }
 
 bool IsNeighbourClass(const std::string& cls, const std::string& type) {
   return (cls == "car" && type == "van") ||
          (cls == "pedestrian" && type == "person_sitting");
+}
+
+// Per-frame working vectors, kept across the frames of a pass.
+struct FrameScratch {
+  std::vector<int> t;      // surviving tracker boxes, indices into Frame::trackers
+  std::vector<int> local;  // tracker index -> column among the survivors, or -1
+  std::vector<GatedEdge> edges;
+  std::vector<double> tmpcs;
+  std::vector<int> gt_col;
+  std::vector<char> ignored_col;
+};
+
+// One frame of a compute3rdPartyMetrics pass, with the surviving tracker boxes `alive`: writes
+// f.outcome, sets the valid flag of the matched boxes and appends the true positives' scores.
+void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
+                  const EvalOptions& options, std::vector<double>* tp_scores, FrameScratch* s) {
+  const bool shipped = options.protocol == Protocol::kAb3dmot;
+  Frame::Outcome& o = f.outcome;
+  std::vector<int>& t = s->t;
+  t.clear();
+  s->local.assign(f.trackers.size(), -1);
+  for (size_t k = 0; k < f.trackers.size(); ++k)
+    if (alive[k]) {
+      s->local[k] = static_cast<int>(t.size());
+      t.push_back(static_cast<int>(k));
+    }
+  const auto& g = f.gt;
+  o.n_tr = static_cast<int64_t>(t.size());
+  o.traj_id.assign(g.size(), -1);
+  o.traj_ignored.assign(g.size(), 0);
+  o.overlaps.clear();
+  o.matched_boxes.clear();
+  s->edges.clear();
+  for (const GatedEdge& e : f.allowed)
+    if (s->local[e.col] >= 0) s->edges.push_back({e.row, s->local[e.col], e.cost});
+
+  // evaluate.py runs Munkres on the whole matrix (gated pairs cost 1e9) and gets
+  // min(|g|, |t|) pairs, the gated ones counted as false negatives. Only the allowed pairs
+  // matter, so each connected group of them is solved on its own (GatedMunkresAssignment).
+  const std::vector<int> chosen = GatedMunkresAssignment(
+      static_cast<int>(g.size()), static_cast<int>(t.size()), s->edges, kMaxCost);
+  const int64_t n_assoc = static_cast<int64_t>(std::min(g.size(), t.size()));
+  const int64_t n_gated = n_assoc - static_cast<int64_t>(chosen.size());
+
+  int64_t tmptp = 0;
+  double tmpc = 0;
+  s->tmpcs.assign(g.size(), 0.0);
+  s->gt_col.assign(g.size(), -1);  // matched surviving tracker column, -1 if none
+  for (int k : chosen) {
+    const GatedEdge& a = s->edges[k];
+    const double c = a.cost;
+    const int index = f.trackers[t[a.col]];
+    TrackerBox& box = seq.boxes[index];
+    s->gt_col[a.row] = a.col;
+    box.valid = true;
+    o.matched_boxes.push_back(index);
+    o.overlaps.push_back(1 - c);
+    tmpc += 1 - c;
+    s->tmpcs[a.row] = 1 - c;
+    o.traj_id[a.row] = box.obj->track_id;
+    ++tmptp;
+    if (tp_scores) tp_scores->push_back(box.score);
+  }
+  o.tp = tmptp;
+
+  // Tracker boxes of a neighbouring class, too short in 2D, or inside a DontCare region are
+  // ignored, unless they were ever matched (the sticky flag).
+  int64_t nignoredtracker = 0;
+  s->ignored_col.assign(t.size(), 0);
+  for (size_t col = 0; col < t.size(); ++col) {
+    const TrackerBox& box = seq.boxes[f.trackers[t[col]]];
+    const TrackingObject& tt = *box.obj;
+    const double height = std::abs(tt.y1 - tt.y2);
+    if ((IsNeighbourClass(options.object_class, tt.type) ||
+         (shipped && height <= options.min_height)) &&
+        !box.valid) {
+      ++nignoredtracker;
+      s->ignored_col[col] = 1;
+      continue;
+    }
+    if (!shipped) continue;
+    for (const TrackingObject* d : f.dontcare) {
+      const double overlap =
+          ImageBoxOverlap(tt.x1, tt.y1, tt.x2, tt.y2, d->x1, d->y1, d->x2, d->y2, true);
+      if (overlap > 0.5 && !box.valid) {
+        ++nignoredtracker;
+        s->ignored_col[col] = 1;
+        break;
+      }
+    }
+  }
+
+  // Ground truth that is truncated, occluded or of a neighbouring class is ignored.
+  int64_t ignoredfn = 0, nignoredtp = 0, nignoredpairs = 0;
+  for (size_t r = 0; r < g.size(); ++r) {
+    const TrackingObject& gg = *g[r];
+    const bool ignore = gg.occlusion > options.max_occlusion ||
+                        gg.truncation > options.max_truncation ||
+                        IsNeighbourClass(options.object_class, gg.type);
+    if (!ignore) continue;
+    o.traj_ignored[r] = 1;
+    if (s->gt_col[r] < 0) {
+      ++ignoredfn;
+    } else {
+      ++nignoredtp;
+      if (s->ignored_col[s->gt_col[r]]) ++nignoredpairs;
+      tmpc -= s->tmpcs[r];
+    }
+  }
+
+  tmptp -= nignoredtp;
+  o.itp = nignoredtp;
+  o.n_gt = static_cast<int64_t>(g.size()) - (ignoredfn + nignoredtp);
+  o.n_igt = ignoredfn + nignoredtp;
+  o.n_itr = nignoredtracker;
+  const int64_t unassigned = static_cast<int64_t>(g.size()) - n_assoc - ignoredfn;
+  o.fn = n_gated + unassigned;
+  o.ifn = ignoredfn;
+  o.fp = static_cast<int64_t>(t.size()) - tmptp - nignoredtracker - nignoredtp + nignoredpairs;
+  o.modp = tmptp != 0 ? tmpc / static_cast<double>(tmptp) : 1.0;
 }
 
 // One compute3rdPartyMetrics pass. `tp_scores` receives the scores of all true positives.
@@ -177,14 +322,13 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
   m.recall_point = recall_point;
   m.n_gt_trajectories = p.n_gt_trajectories;
   m.n_tr_trajectories = p.n_tr_trajectories;
-  const bool shipped = options.protocol == Protocol::kAb3dmot;
   double total_cost = 0;
   double modp_sum = 0;
   int64_t ignored_trajectories = 0;
   int64_t mt = 0, pt = 0, ml = 0;
 
-  std::vector<int> local;  // per frame: tracker index -> column among survivors, or -1
-  std::vector<GatedEdge> edges;
+  FrameScratch scratch;
+  std::vector<char> alive;
   for (Sequence& seq : p.sequences) {
     // Replace every box's score by its track's mean score; drop tracks below the threshold.
     std::vector<char> deleted(seq.tracks.size());
@@ -208,108 +352,35 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
     std::vector<std::vector<char>> traj_ignored(seq.num_gt_trajectories);
 
     for (Frame& f : seq.frames) {
-      std::vector<int> t;  // surviving tracker boxes, indices into f.trackers
-      local.assign(f.trackers.size(), -1);
+      // A frame's outcome depends only on which of its tracker boxes survive the threshold and
+      // on their valid flags. When the survivors are those of the previous pass, the same pairs
+      // are matched, so the valid flags (set by that pass, or cleared and set again by the same
+      // matches) are the same too, and the outcome is reused. The first pass, which collects the
+      // true positives' scores, always computes.
+      alive.assign(f.trackers.size(), 0);
       for (size_t k = 0; k < f.trackers.size(); ++k)
-        if (!deleted[seq.boxes[f.trackers[k]].track]) {
-          local[k] = static_cast<int>(t.size());
-          t.push_back(static_cast<int>(k));
-        }
-      const auto& g = f.gt;
-      m.n_gt += static_cast<int64_t>(g.size());
-      m.n_tr += static_cast<int64_t>(t.size());
-      for (size_t r = 0; r < g.size(); ++r) {
-        traj[f.gt_slot[r]].push_back(-1);
-        traj_ignored[f.gt_slot[r]].push_back(0);
+        alive[k] = deleted[seq.boxes[f.trackers[k]].track] ? 0 : 1;
+      if (tp_scores != nullptr || !options.reuse_frames || alive != f.alive) {
+        ComputeFrame(seq, f, alive, options, tp_scores, &scratch);
+        f.alive = alive;
       }
-      edges.clear();
-      for (const GatedEdge& e : f.allowed)
-        if (local[e.col] >= 0) edges.push_back({e.row, local[e.col], e.cost});
-
-      // evaluate.py runs Munkres on the whole matrix (gated pairs cost 1e9) and gets
-      // min(|g|, |t|) pairs, the gated ones counted as false negatives. Only the allowed pairs
-      // matter, so each connected group of them is solved on its own (GatedMunkresAssignment).
-      const std::vector<int> chosen = GatedMunkresAssignment(
-          static_cast<int>(g.size()), static_cast<int>(t.size()), edges, kMaxCost);
-      const int64_t n_assoc = static_cast<int64_t>(std::min(g.size(), t.size()));
-      const int64_t n_gated = n_assoc - static_cast<int64_t>(chosen.size());
-      m.fn += n_gated;
-
-      int64_t tmptp = 0;
-      double tmpc = 0;
-      std::vector<double> tmpcs(g.size(), 0.0);
-      std::vector<int> gt_col(g.size(), -1);  // matched surviving tracker column, -1 if none
-      for (int k : chosen) {
-        const GatedEdge& a = edges[k];
-        const double c = a.cost;
-        TrackerBox& box = seq.boxes[f.trackers[t[a.col]]];
-        gt_col[a.row] = a.col;
-        box.valid = true;
-        total_cost += 1 - c;
-        tmpc += 1 - c;
-        tmpcs[a.row] = 1 - c;
-        traj[f.gt_slot[a.row]].back() = box.obj->track_id;
-        ++m.tp;
-        ++tmptp;
-        if (tp_scores) tp_scores->push_back(box.score);
+      const Frame::Outcome& o = f.outcome;
+      m.n_gt += o.n_gt;
+      m.n_tr += o.n_tr;
+      m.tp += o.tp;
+      m.fn += o.fn;
+      m.fp += o.fp;
+      m.itp += o.itp;
+      m.ifn += o.ifn;
+      m.n_igt += o.n_igt;
+      m.n_itr += o.n_itr;
+      for (double v : o.overlaps) total_cost += v;
+      modp_sum += o.modp;
+      for (size_t r = 0; r < f.gt.size(); ++r) {
+        traj[f.gt_slot[r]].push_back(o.traj_id[r]);
+        traj_ignored[f.gt_slot[r]].push_back(o.traj_ignored[r]);
       }
-
-      // Tracker boxes of a neighbouring class, too short in 2D, or inside a DontCare region are
-      // ignored, unless they were ever matched (the sticky flag).
-      int64_t nignoredtracker = 0;
-      std::vector<char> ignored_col(t.size(), 0);
-      for (size_t col = 0; col < t.size(); ++col) {
-        const TrackerBox& box = seq.boxes[f.trackers[t[col]]];
-        const TrackingObject& tt = *box.obj;
-        const double height = std::abs(tt.y1 - tt.y2);
-        if ((IsNeighbourClass(options.object_class, tt.type) ||
-             (shipped && height <= options.min_height)) &&
-            !box.valid) {
-          ++nignoredtracker;
-          ignored_col[col] = 1;
-          continue;
-        }
-        if (!shipped) continue;
-        for (const TrackingObject* d : f.dontcare) {
-          const double overlap =
-              ImageBoxOverlap(tt.x1, tt.y1, tt.x2, tt.y2, d->x1, d->y1, d->x2, d->y2, true);
-          if (overlap > 0.5 && !box.valid) {
-            ++nignoredtracker;
-            ignored_col[col] = 1;
-            break;
-          }
-        }
-      }
-
-      // Ground truth that is truncated, occluded or of a neighbouring class is ignored.
-      int64_t ignoredfn = 0, nignoredtp = 0, nignoredpairs = 0;
-      for (size_t r = 0; r < g.size(); ++r) {
-        const TrackingObject& gg = *g[r];
-        const bool ignore = gg.occlusion > options.max_occlusion ||
-                            gg.truncation > options.max_truncation ||
-                            IsNeighbourClass(options.object_class, gg.type);
-        if (!ignore) continue;
-        traj_ignored[f.gt_slot[r]].back() = 1;
-        if (gt_col[r] < 0) {
-          ++ignoredfn;
-        } else {
-          ++nignoredtp;
-          if (ignored_col[gt_col[r]]) ++nignoredpairs;
-          tmpc -= tmpcs[r];
-        }
-      }
-
-      tmptp -= nignoredtp;
-      m.itp += nignoredtp;
-      m.n_gt -= ignoredfn + nignoredtp;
-      m.n_igt += ignoredfn + nignoredtp;
-      m.n_itr += nignoredtracker;
-      const int64_t unassigned = static_cast<int64_t>(g.size()) - n_assoc - ignoredfn;
-      m.fn += unassigned;
-      m.ifn += ignoredfn;
-      m.fp += static_cast<int64_t>(t.size()) - tmptp - nignoredtracker - nignoredtp +
-              nignoredpairs;
-      modp_sum += tmptp != 0 ? tmpc / static_cast<double>(tmptp) : 1.0;
+      for (int i : o.matched_boxes) seq.boxes[i].valid = true;
     }
 
     // MT / PT / ML, ID switches and fragmentations per ground-truth trajectory.
@@ -418,8 +489,9 @@ void RecallThresholds(std::vector<double> scores, int64_t num_gt, int num_sample
   }
 }
 
-Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
-                                     const EvalOptions& options) {
+namespace {
+
+Status CheckOptions(const EvalOptions& options) {
   if (!(options.min_iou > 0 && options.min_iou <= 1)) {
     return Status::InvalidArgument("iou threshold must be in (0, 1], got " +
                                    std::to_string(options.min_iou));
@@ -432,10 +504,11 @@ Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
     return Status::InvalidArgument("unknown object class '" + options.object_class +
                                    "' (expected car, pedestrian or cyclist)");
   }
-  Result<Prepared> prepared = Prepare(sequences, options);
-  if (!prepared.ok()) return prepared.status();
-  Prepared& p = *prepared;
+  return Status::Ok();
+}
 
+// The first pass, the recall sweep and the final pass on prepared (and still unused) data.
+EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
   EvalSummary out;
   out.dropped_result_boxes = p.dropped;
   std::vector<double> scores;
@@ -462,6 +535,40 @@ Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
   out.amota = mota_sum / denom;
   out.amotp = motp_sum / denom;
   out.best = RunPass(p, options, best_threshold, 1.0, nullptr);
+  return out;
+}
+
+}  // namespace
+
+Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
+                                     const EvalOptions& options) {
+  CDKF_RETURN_IF_ERROR(CheckOptions(options));
+  Result<Prepared> prepared = Prepare(sequences, options);
+  if (!prepared.ok()) return prepared.status();
+  return Evaluate(*prepared, options);
+}
+
+Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceData>& sequences,
+                                                   const EvalOptions& options,
+                                                   const std::vector<Protocol>& protocols) {
+  CDKF_RETURN_IF_ERROR(CheckOptions(options));
+  Result<Prepared> prepared = Prepare(sequences, options);
+  if (!prepared.ok()) return prepared.status();
+  std::vector<SplitEvaluation> out;
+  for (Protocol protocol : protocols) {
+    EvalOptions opt = options;
+    opt.protocol = protocol;
+    SplitEvaluation e;
+    Prepared all = *prepared;  // passes change the boxes' scores and flags: each starts afresh
+    e.overall = Evaluate(all, opt);
+    for (const Sequence& seq : prepared->sequences) {
+      Prepared one;
+      one.sequences.push_back(seq);
+      SumTotals(&one);
+      e.per_sequence.push_back(Evaluate(one, opt));
+    }
+    out.push_back(std::move(e));
+  }
   return out;
 }
 

@@ -73,6 +73,10 @@ struct EvalOptions {
   bool sticky_valid = true;      // quirk 1: a box matched in any pass stays valid
   bool reaverage_scores = true;  // quirk 2: each pass averages the previous pass's means
   int num_sample_points = 41;  // 41 points -> 40 recall thresholds
+  // A pass reuses a frame's outcome from the previous pass when the same tracker boxes of the
+  // frame survive its threshold (the result is identical; most frames keep their boxes from one
+  // recall point to the next). Off recomputes every frame in every pass (tests compare the two).
+  bool reuse_frames = true;
 
   // Both quirks off (`cdkf eval --fixed`).
   EvalOptions& Fixed() {
@@ -108,6 +112,19 @@ struct EvalSummary {
 // one frame, or an option is out of range.
 Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
                                      const EvalOptions& options);
+
+// One data set evaluated as a whole and sequence by sequence.
+struct SplitEvaluation {
+  EvalSummary overall;
+  std::vector<EvalSummary> per_sequence;  // in the order of the input
+};
+
+// For each protocol (options.protocol is ignored), the evaluation of all sequences together and
+// of each alone: the same numbers as EvaluateTracking on all sequences and on each one, from one
+// preparation (each frame's IoUs are computed once for all of them).
+Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceData>& sequences,
+                                                   const EvalOptions& options,
+                                                   const std::vector<Protocol>& protocols);
 
 // AB3DMOT's getThresholds: from the TP scores and the number of ground-truth boxes, the score
 // thresholds and their recall points (the recall-0 point dropped). Exposed for tests.
