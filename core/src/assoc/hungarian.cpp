@@ -66,14 +66,24 @@ int64_t AugmentingPath(int64_t nc, const std::vector<double>& cost, std::vector<
 }  // namespace
 
 std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost_in) {
+  HungarianWorkspace ws;
+  std::vector<Assignment> out;
+  LinearSumAssignment(cost_in, &ws, &out);
+  return out;
+}
+
+void LinearSumAssignment(const Eigen::Ref<const Eigen::MatrixXd>& cost_in, HungarianWorkspace* ws,
+                         std::vector<Assignment>* out) {
+  out->clear();
   int64_t nr = cost_in.rows();
   int64_t nc = cost_in.cols();
-  if (nr == 0 || nc == 0) return {};
+  if (nr == 0 || nc == 0) return;
   CDKF_CHECK(cost_in.allFinite());
 
   // Tall matrices are transposed, as SciPy does.
   const bool transpose = nc < nr;
-  std::vector<double> cost(static_cast<size_t>(nr * nc));
+  std::vector<double>& cost = ws->cost;
+  cost.resize(static_cast<size_t>(nr * nc));
   if (transpose) {
     for (int64_t i = 0; i < nr; ++i)
       for (int64_t j = 0; j < nc; ++j) cost[j * nr + i] = cost_in(i, j);
@@ -83,9 +93,24 @@ std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost_in) {
       for (int64_t j = 0; j < nc; ++j) cost[i * nc + j] = cost_in(i, j);
   }
 
-  std::vector<double> u(nr, 0), v(nc, 0), shortest_path_costs(nc);
-  std::vector<int64_t> path(nc, -1), col4row(nr, -1), row4col(nc, -1), remaining(nc);
-  std::vector<char> sr(nr), sc(nc);
+  std::vector<double>& u = ws->u;
+  std::vector<double>& v = ws->v;
+  std::vector<double>& shortest_path_costs = ws->shortest_path_costs;
+  std::vector<int64_t>& path = ws->path;
+  std::vector<int64_t>& col4row = ws->col4row;
+  std::vector<int64_t>& row4col = ws->row4col;
+  std::vector<int64_t>& remaining = ws->remaining;
+  std::vector<char>& sr = ws->sr;
+  std::vector<char>& sc = ws->sc;
+  u.assign(nr, 0);
+  v.assign(nc, 0);
+  shortest_path_costs.assign(nc, 0);
+  path.assign(nc, -1);
+  col4row.assign(nr, -1);
+  row4col.assign(nc, -1);
+  remaining.assign(nc, 0);
+  sr.assign(nr, 0);
+  sc.assign(nc, 0);
 
   for (int64_t cur_row = 0; cur_row < nr; ++cur_row) {
     double min_val = 0;
@@ -109,19 +134,19 @@ std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost_in) {
     }
   }
 
-  std::vector<Assignment> out;
-  out.reserve(nr);
+  out->reserve(nr);
   if (transpose) {
     // Rows of the original are the columns here; report sorted by original row.
-    std::vector<int64_t> order(nr);
+    std::vector<int64_t>& order = ws->order;
+    order.resize(nr);
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(),
               [&](int64_t a, int64_t b) { return col4row[a] < col4row[b]; });
-    for (int64_t k : order) out.push_back({static_cast<int>(col4row[k]), static_cast<int>(k)});
+    for (int64_t k : order) out->push_back({static_cast<int>(col4row[k]), static_cast<int>(k)});
   } else {
-    for (int64_t i = 0; i < nr; ++i) out.push_back({static_cast<int>(i), static_cast<int>(col4row[i])});
+    for (int64_t i = 0; i < nr; ++i)
+      out->push_back({static_cast<int>(i), static_cast<int>(col4row[i])});
   }
-  return out;
 }
 
 }  // namespace cdkf

@@ -13,11 +13,66 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
+// std::remainder(a, 2 pi), skipping the library call where its result is a itself: the IEEE
+// remainder is exact, a - n 2 pi with n the integer nearest a / (2 pi) (ties to even), and
+// |a| <= pi (2 pi is kPi doubled exactly) gives n = 0. Angles and their differences are usually
+// in that range.
+double Remainder2Pi(double a) { return std::abs(a) <= kPi ? a : std::remainder(a, 2 * kPi); }
+
+using MatView = Eigen::Map<Eigen::MatrixXf, Eigen::AlignedMax>;
+
+// A rows x cols view of the first rows * cols entries of `buf` (grown when too small): laid out
+// and aligned as a fresh Eigen::MatrixXf(rows, cols), so Eigen takes the same kernels on it.
+MatView View(Eigen::MatrixXf* buf, int rows, int cols) {
+  if (buf->size() < static_cast<Eigen::Index>(rows) * cols) buf->resize(rows, cols);
+  return MatView(buf->data(), rows, cols);
+}
+
+// ResidualForward on views: the same expressions, evaluated into the workspace.
+void ResidualForwardInto(const LearnedKfWeights& w, const MatView& x, int n,
+                         LearnedKfWorkspace* ws, MatView* out) {
+  // The bias and the activation in two passes, so that tanh runs on whole packets (tanh of the
+  // float sum either way; Eigen's float tanh is the same rational function on packets and
+  // scalars).
+  MatView h1 = View(&ws->h1, kResidualHidden, n);
+  h1.noalias() = w.w1 * x;
+  h1.colwise() += w.b1;
+  h1.array() = h1.array().tanh();
+  MatView h2 = View(&ws->h2, kResidualHidden, n);
+  h2.noalias() = w.w2 * h1;
+  h2.colwise() += w.b2;
+  h2.array() = h2.array().tanh();
+  out->noalias() = w.w3 * h2;
+  out->colwise() += w.b3;
+}
+
+// GainForward on views: writes the gains to *gains and updates *hidden in place.
+void GainForwardInto(const LearnedKfWeights& w, const MatView& x, int n, LearnedKfWorkspace* ws,
+                     MatView* hidden, MatView* gains) {
+  const int H = kGruHidden;
+  MatView gi = View(&ws->gi, 3 * H, n);
+  gi.noalias() = w.w_ih * x;
+  gi.colwise() += w.b_ih;
+  MatView gh = View(&ws->gh, 3 * H, n);
+  gh.noalias() = w.w_hh * *hidden;
+  gh.colwise() += w.b_hh;
+  MatView r = View(&ws->r, H, n);
+  MatView z = View(&ws->z, H, n);
+  MatView nn = View(&ws->nn, H, n);
+  r.array() = (gi.topRows(H) + gh.topRows(H)).array().logistic();
+  z.array() = (gi.middleRows(H, H) + gh.middleRows(H, H)).array().logistic();
+  nn.array() = (gi.bottomRows(H).array() + r.array() * gh.bottomRows(H).array()).tanh();
+  hidden->array() = (1 - z.array()) * nn.array() + z.array() * hidden->array();
+  MatView logits = View(&ws->logits, kStateDim, n);
+  logits.noalias() = w.w_out * *hidden;
+  logits.colwise() += w.b_out;
+  gains->array() = logits.array().logistic();
+}
 
 }  // namespace
 
 State WrapDiff(State d) {
-  d[kYaw] = WrapAngleAb3dmot(std::remainder(d[kYaw], 2 * kPi));
+  d[kYaw] = WrapAngleAb3dmot(Remainder2Pi(d[kYaw]));
   return d;
 }
 
@@ -57,6 +112,7 @@ bool LearnedKfWeights::ShapesValid() const {
 
 LearnedTrackState LearnedTrackState::Start(const State& z) {
   LearnedTrackState t;
+  t.posteriors.reserve(kHistory + 1);  // the history's largest size, briefly, before a trim
   t.posteriors.push_back(z);
   t.last_prior = z;
   t.updates = 1;
@@ -65,6 +121,11 @@ LearnedTrackState LearnedTrackState::Start(const State& z) {
 }
 
 Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t) {
+  State v;
+  return ResidualFeatures(t, &v);
+}
+
+Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t, State* velocity) {
   Eigen::Matrix<float, kResidualIn, 1> f = Eigen::Matrix<float, kResidualIn, 1>::Zero();
   const auto& p = t.posteriors;
   const int n = static_cast<int>(p.size());
@@ -76,6 +137,7 @@ Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t
     for (int i = 0; i < kStateDim; ++i) f[k * kStateDim + i] = static_cast<float>(d[i] / kFeatureScale[i]);
   }
   const State v = MeanVelocity(t);
+  *velocity = v;
   const State c = WrapDiff(t.posterior() - t.last_prior);
   for (int i = 0; i < kStateDim; ++i) {
     f[3 * kStateDim + i] = static_cast<float>(v[i] / kFeatureScale[i]);
@@ -122,20 +184,29 @@ Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& x,
 
 void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
                   std::vector<State>* priors) {
+  LearnedKfWorkspace ws;
+  PredictBatch(w, tracks, priors, &ws);
+}
+
+void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                  std::vector<State>* priors, LearnedKfWorkspace* ws) {
   const int n = static_cast<int>(tracks.size());
   priors->resize(n);
   if (n == 0) return;
-  Eigen::MatrixXf x(kResidualIn, n);
-  for (int c = 0; c < n; ++c) x.col(c) = ResidualFeatures(*tracks[c]);
-  const Eigen::MatrixXf dx = ResidualForward(w, x);
+  MatView x = View(&ws->x, kResidualIn, n);
+  std::vector<State>& velocity = ws->velocity;
+  velocity.resize(n);
+  for (int c = 0; c < n; ++c) x.col(c) = ResidualFeatures(*tracks[c], &velocity[c]);
+  MatView dx = View(&ws->out, kStateDim, n);
+  ResidualForwardInto(w, x, n, ws, &dx);
   for (int c = 0; c < n; ++c) {
     LearnedTrackState& t = *tracks[c];
     State prior = t.posterior();
-    const State v = MeanVelocity(t);
+    const State& v = velocity[c];  // MeanVelocity(t)
     for (int i = 0; i < kStateDim; ++i) {
       prior[i] += t.beta * (v[i] + dx(i, c) * kFeatureScale[i]);  // Eq. (2)
     }
-    prior[kYaw] = WrapAngleAb3dmot(std::remainder(prior[kYaw], 2 * kPi));
+    prior[kYaw] = WrapAngleAb3dmot(Remainder2Pi(prior[kYaw]));
     t.last_prior = prior;
     (*priors)[c] = prior;
   }
@@ -143,8 +214,15 @@ void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tr
 
 void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
                  const std::vector<const State*>& measurements) {
+  LearnedKfWorkspace ws;
+  UpdateBatch(w, tracks, measurements, &ws);
+}
+
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements, LearnedKfWorkspace* ws) {
   CDKF_CHECK(tracks.size() == measurements.size());
-  std::vector<int> measured;
+  std::vector<int>& measured = ws->measured;
+  measured.clear();
   for (size_t c = 0; c < tracks.size(); ++c) {
     LearnedTrackState& t = *tracks[c];
     if (measurements[c] == nullptr) {  // missed: the posterior is the prior
@@ -158,24 +236,27 @@ void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tra
   }
   const int n = static_cast<int>(measured.size());
   if (n == 0) return;
-  Eigen::MatrixXf x(kGainIn, n), hidden(kGruHidden, n);
-  std::vector<State> innovation(n);
+  MatView x = View(&ws->gx, kGainIn, n);
+  MatView hidden = View(&ws->hidden, kGruHidden, n);
+  std::vector<State>& innovation = ws->innovation;
+  innovation.resize(n);
   for (int j = 0; j < n; ++j) {
     LearnedTrackState& t = *tracks[measured[j]];
     State z = *measurements[measured[j]];
     // Orientation correction: a heading more than 90 degrees off the prior is flipped by pi.
-    double dyaw = std::remainder(z[kYaw] - t.last_prior[kYaw], 2 * kPi);
+    double dyaw = Remainder2Pi(z[kYaw] - t.last_prior[kYaw]);
     if (std::abs(dyaw) > kPi / 2) z[kYaw] += kPi;
     innovation[j] = WrapDiff(z - t.last_prior);
     x.col(j) = GainFeatures(t, innovation[j]);
     hidden.col(j) = t.gru;
   }
-  const Eigen::MatrixXf g = GainForward(w, x, &hidden);
+  MatView g = View(&ws->out, kStateDim, n);
+  GainForwardInto(w, x, n, ws, &hidden, &g);
   for (int j = 0; j < n; ++j) {
     LearnedTrackState& t = *tracks[measured[j]];
     State post = t.last_prior;
     for (int i = 0; i < kStateDim; ++i) post[i] += g(i, j) * innovation[j][i];  // Eq. (3)
-    post[kYaw] = WrapAngleAb3dmot(std::remainder(post[kYaw], 2 * kPi));
+    post[kYaw] = WrapAngleAb3dmot(Remainder2Pi(post[kYaw]));
     t.posteriors.push_back(post);
     if (static_cast<int>(t.posteriors.size()) > kHistory) t.posteriors.erase(t.posteriors.begin());
     t.gru = hidden.col(j);

@@ -43,13 +43,13 @@ Eigen::MatrixXd BuildLaplacian(const NodeMat& v0, const std::vector<int>& agent,
 // Below this many nodes the sparsified graph's edges are found by testing all pairs.
 constexpr int kBruteForceNodes = 256;
 
-// Solves the header's system for the nodes `points` with the given Laplacian.
-std::vector<Eigen::Vector3d> SolveDense(const std::vector<Eigen::Vector3d>& points,
-                                        const Eigen::MatrixXd& laplacian,
-                                        const std::vector<LaplacianAnchor>& anchors,
-                                        const LaplacianParams& params) {
+// Solves the header's system for the nodes `points` with the given Laplacian into *refined.
+void SolveDense(const std::vector<Eigen::Vector3d>& points, const Eigen::MatrixXd& laplacian,
+                const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
+                LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* refined) {
   const Eigen::Index n = static_cast<Eigen::Index>(points.size());
-  NodeMat v0(n, 3);
+  NodeMat& v0 = ws->v0;
+  v0.resize(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) v0.row(i) = points[static_cast<std::size_t>(i)].transpose();
 
   // The header's normal equations N v = L^T delta + anchor_weight^2 S c + regularization^2 v0
@@ -62,12 +62,15 @@ std::vector<Eigen::Vector3d> SolveDense(const std::vector<Eigen::Vector3d>& poin
   const double reg2 = params.regularization * params.regularization;
   const double anchor2 = params.anchor_weight * params.anchor_weight;
   // L is symmetric, so L^T L = L L^T: a rank update fills the lower triangle at half the cost.
-  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixXd& normal = ws->normal;
+  normal.setZero(n, n);
   normal.selfadjointView<Eigen::Lower>().rankUpdate(laplacian);
   normal.diagonal().array() += reg2;
-  NodeMat rhs = NodeMat::Zero(n, 3);
+  NodeMat& rhs = ws->rhs;
+  rhs.setZero(n, 3);
 
-  std::vector<char> anchored(points.size(), 0);
+  std::vector<char>& anchored = ws->anchored;
+  anchored.assign(points.size(), 0);
   for (const LaplacianAnchor& anchor : anchors) {
     CDKF_CHECK(anchor.node >= 0 && anchor.node < n);
     CDKF_CHECK(!anchored[static_cast<std::size_t>(anchor.node)]);
@@ -78,13 +81,25 @@ std::vector<Eigen::Vector3d> SolveDense(const std::vector<Eigen::Vector3d>& poin
 
   // One factorisation, three right-hand sides (x, y, z). N is symmetric positive definite
   // (L^T L is semi-definite and regularization^2 > 0), so Cholesky without pivoting is stable.
-  const Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> llt(normal);
-  if (llt.info() != Eigen::Success) return points;
-  const NodeMat v = v0 + llt.solve(rhs);
-  if (!v.allFinite()) return points;
+  // Eigen's in-place LLT (on a Ref) factorises N where it lies, without copying it: the same L
+  // as LLT<MatrixXd, Lower>.
+  *refined = points;
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(normal);
+  if (llt.info() != Eigen::Success) return;
+  llt.solveInPlace(rhs);  // rhs: the displacement u
+  rhs += v0;  // v = v0 + u
+  if (!rhs.allFinite()) return;
+  for (Eigen::Index i = 0; i < n; ++i)
+    (*refined)[static_cast<std::size_t>(i)] = rhs.row(i).transpose();
+}
 
-  std::vector<Eigen::Vector3d> refined(points.size());
-  for (Eigen::Index i = 0; i < n; ++i) refined[static_cast<std::size_t>(i)] = v.row(i).transpose();
+std::vector<Eigen::Vector3d> SolveDense(const std::vector<Eigen::Vector3d>& points,
+                                        const Eigen::MatrixXd& laplacian,
+                                        const std::vector<LaplacianAnchor>& anchors,
+                                        const LaplacianParams& params) {
+  LaplacianWorkspace ws;
+  std::vector<Eigen::Vector3d> refined;
+  SolveDense(points, laplacian, anchors, params, &ws, &refined);
   return refined;
 }
 
@@ -164,18 +179,18 @@ std::vector<Eigen::Vector3d> SparseRefine(
   return out;
 }
 
-std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>& points,
-                                              const std::vector<int>& agent,
-                                              const std::vector<LaplacianAnchor>& anchors,
-                                              const LaplacianParams& params) {
+void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
+                      const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
+                      LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* out) {
   const int n = static_cast<int>(points.size());
   const double s = params.edge_scale;
   const double inv_two_s2 = 1.0 / (2.0 * s * s);
   const double eps = params.min_edge_weight;
   const double radius = s * std::sqrt(2.0 * std::log(std::max(1.0, params.cross_agent_factor) / eps));
   // Kept edges i < j with their weights, and the components they form.
-  std::vector<std::vector<std::pair<int, double>>> edges(n);
-  std::vector<int> parent(n);
+  std::vector<std::vector<std::pair<int, double>>> edges;  // filled only when not connected
+  std::vector<int>& parent = ws->parent;
+  parent.resize(static_cast<size_t>(n));
   std::iota(parent.begin(), parent.end(), 0);
   auto find = [&](int a) {
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
@@ -194,7 +209,8 @@ std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>
   if (n <= kBruteForceNodes) {  // a frame of tens of boxes: all pairs cost less than a grid
     // The kept-edge Laplacian of the whole frame, directly; when the kept graph is connected (the
     // usual frame) it is solved as it is, without splitting into components.
-    Eigen::MatrixXd laplacian = Eigen::MatrixXd::Zero(n, n);
+    Eigen::MatrixXd& laplacian = ws->laplacian;
+    laplacian.setZero(n, n);
     int unions = 0;
     for (int i = 0; i < n; ++i)
       for (int j = i + 1; j < n; ++j) {
@@ -207,15 +223,24 @@ std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>
         laplacian(j, i) = -w;
         laplacian(i, i) += w;
         laplacian(j, j) += w;
-        edges[i].emplace_back(j, w);
         const int a = find(i), b = find(j);
         if (a != b) {
           parent[a] = b;
           ++unions;
         }
       }
-    if (unions == n - 1) return SolveDense(points, laplacian, anchors, params);
+    if (unions == n - 1) {
+      SolveDense(points, laplacian, anchors, params, ws, out);
+      return;
+    }
+    // Not connected: the kept edges, from the Laplacian (a kept weight w >= min_edge_weight > 0
+    // is stored as -w; every other off-diagonal entry is 0).
+    edges.resize(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i)
+      for (int j = i + 1; j < n; ++j)
+        if (laplacian(i, j) != 0.0) edges[i].emplace_back(j, -laplacian(i, j));
   } else {
+    edges.resize(static_cast<size_t>(n));
     std::vector<Eigen::Vector2d> ground(n);
     for (int i = 0; i < n; ++i) ground[i] = Eigen::Vector2d(points[i].x(), points[i].z());
     const GridIndex grid(ground, std::max(radius, 1e-3));
@@ -231,7 +256,8 @@ std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>
   std::vector<std::vector<const LaplacianAnchor*>> anchors_of(n);
   for (const LaplacianAnchor& a : anchors) anchors_of[find(a.node)].push_back(&a);
 
-  std::vector<Eigen::Vector3d> refined(points);
+  std::vector<Eigen::Vector3d>& refined = *out;
+  refined = points;
   std::vector<int> local(n, -1);
   for (int root = 0; root < n; ++root) {
     if (anchors_of[root].empty()) continue;  // no anchor: the component keeps its positions
@@ -253,7 +279,6 @@ std::vector<Eigen::Vector3d> SparsifiedRefine(const std::vector<Eigen::Vector3d>
                                                : SparseRefine(p, le, la, params);
     for (size_t k = 0; k < m.size(); ++k) refined[m[k]] = r[k];
   }
-  return refined;
 }
 
 }  // namespace
@@ -262,17 +287,28 @@ std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>&
                                              const std::vector<int>& agent,
                                              const std::vector<LaplacianAnchor>& anchors,
                                              const LaplacianParams& params) {
+  LaplacianWorkspace ws;
+  std::vector<Eigen::Vector3d> refined;
+  LaplacianRefine(points, agent, anchors, params, &ws, &refined);
+  return refined;
+}
+
+void LaplacianRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
+                     const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
+                     LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* refined) {
   CDKF_CHECK(agent.size() == points.size());
-  std::vector<char> anchored(points.size(), 0);
+  std::vector<char>& anchored = ws->anchored;
+  anchored.assign(points.size(), 0);
   for (const LaplacianAnchor& a : anchors) {
     CDKF_CHECK(a.node >= 0 && a.node < static_cast<int>(points.size()));
     CDKF_CHECK(!anchored[static_cast<size_t>(a.node)]);
     anchored[static_cast<size_t>(a.node)] = 1;
   }
   if (params.min_edge_weight > 0 && params.edge_scale > 0 && params.min_edge_weight < 1) {
-    return SparsifiedRefine(points, agent, anchors, params);
+    SparsifiedRefine(points, agent, anchors, params, ws, refined);
+    return;
   }
-  return DenseRefine(points, agent, anchors, params);
+  *refined = DenseRefine(points, agent, anchors, params);
 }
 
 }  // namespace cdkf

@@ -27,8 +27,10 @@ Result<Box3D> Box3D::Make(double x, double y, double z, double l, double w, doub
 }
 
 std::array<Eigen::Vector2d, 4> FootprintCcw(const Box3D& box) {
-  const double c = std::cos(box.yaw);
-  const double s = std::sin(box.yaw);
+  return FootprintCcw(box, std::cos(box.yaw), std::sin(box.yaw));
+}
+
+std::array<Eigen::Vector2d, 4> FootprintCcw(const Box3D& box, double c, double s) {
   const double hl = box.l / 2.0;
   const double hw = box.w / 2.0;
   // Local (x, z) of corners 3, 2, 1, 0; rotated by roty(yaw): x' = c x + s z, z' = -s x + c z.

@@ -17,13 +17,11 @@ namespace {
 // by the largest magnitude among their fields: then no corner, difference or square can overflow
 // (coordinates near DBL_MAX) or underflow to 0 / 0 (boxes of 1e-300 m), and every finite input
 // gives a finite ratio. Identical boxes are scaled identically, so their rho stays exactly 0.
-double CentreDistanceRatio(const Box3D& a, const Box3D& b) {
-  double scale = 0.0;
-  for (const Box3D* box : {&a, &b}) {
-    for (double v : {box->x, box->y, box->z, box->l, box->w, box->h}) {
-      scale = std::max(scale, std::abs(v));
-    }
-  }
+double CentreDistanceRatio(const PreparedBox& pa, const PreparedBox& pb) {
+  const Box3D& a = pa.box;
+  const Box3D& b = pb.box;
+  // The largest |field| of both boxes (max skips NaN fields, as a running std::max does).
+  const double scale = std::max(pa.max_abs, pb.max_abs);
   // All fields zero: both boxes are one point, rho = c = 0. (A non-finite field also lands here.)
   if (!(scale > 0.0) || !std::isfinite(scale)) return 0.0;
 
@@ -44,8 +42,9 @@ double CentreDistanceRatio(const Box3D& a, const Box3D& b) {
   // ranges (they are the same at both heights), the heights y and y - h the y range.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double x_min = kInf, x_max = -kInf, z_min = kInf, z_max = -kInf;
-  for (const Box3D* box : {&sa, &sb}) {
-    for (const Eigen::Vector2d& corner : FootprintCcw(*box)) {
+  for (const auto& corners : {FootprintCcw(sa, pa.cos_yaw, pa.sin_yaw),
+                              FootprintCcw(sb, pb.cos_yaw, pb.sin_yaw)}) {
+    for (const Eigen::Vector2d& corner : corners) {
       x_min = std::min(x_min, corner.x());
       x_max = std::max(x_max, corner.x());
       z_min = std::min(z_min, corner.y());
@@ -65,17 +64,17 @@ double CentreDistanceRatio(const Box3D& a, const Box3D& b) {
   return std::isfinite(ratio) ? std::clamp(ratio, 0.0, 1.0) : 0.0;
 }
 
-// atan(l / w), written as atan2 so that w == 0 gives the limit pi / 2 and l == w == 0 gives 0
-// instead of NaN.
-double AspectAngle(const Box3D& box) { return std::atan2(box.l, box.w); }
-
 }  // namespace
 
-double Ciou3d(const Box3D& a, const Box3D& b) {
+double Ciou3d(const Box3D& a, const Box3D& b) { return Ciou3d(PreparedBox(a), PreparedBox(b)); }
+
+double Ciou3d(const PreparedBox& a, const PreparedBox& b) {
   constexpr double kPi = std::numbers::pi;
   const double iou = Iou3d(a, b);
   const double distance_term = CentreDistanceRatio(a, b);
-  const double angle_gap = AspectAngle(a) - AspectAngle(b);
+  // aspect = atan(l / w), written as atan2 so that w == 0 gives the limit pi / 2 and l == w == 0
+  // gives 0 instead of NaN.
+  const double angle_gap = a.aspect - b.aspect;
   const double v = std::isfinite(angle_gap) ? 4.0 / (kPi * kPi) * angle_gap * angle_gap : 0.0;
   // alpha = v / ((1 - IoU) + v); with v > 0 the denominator is positive since IoU <= 1.
   const double alpha = v > 0.0 ? v / ((1.0 - iou) + v) : 0.0;

@@ -196,6 +196,36 @@ bool Identical(const Box3D& a, const Box3D& b) { return a == b && Volume(a) > 0.
 
 }  // namespace
 
+PreparedBox::PreparedBox(const Box3D& b)
+    : box(b), cos_yaw(std::cos(b.yaw)), sin_yaw(std::sin(b.yaw)) {
+  footprint = FootprintCcw(b, cos_yaw, sin_yaw);
+  bev_radius = 0.5 * std::hypot(b.l, b.w);
+  half_diagonal = 0.5 * std::sqrt(b.l * b.l + b.w * b.w + b.h * b.h);
+  volume = Volume(b);
+  aspect = std::atan2(b.l, b.w);
+  for (double v : {b.x, b.y, b.z, b.l, b.w, b.h}) max_abs = std::max(max_abs, std::abs(v));
+}
+
+double Iou3d(const PreparedBox& pa, const PreparedBox& pb) {
+  const Box3D& a = pa.box;
+  const Box3D& b = pb.box;
+  if (a == b && pa.volume > 0.0) return 1.0;
+  // ComputeOverlap3d with the per-box terms taken from the prepared boxes.
+  const double vertical = VerticalOverlap(a, b);
+  bool apart = false;
+  if (vertical > 0.0) {
+    const double dx = a.x - b.x;
+    const double dz = a.z - b.z;
+    const double r = pa.bev_radius + pb.bev_radius;
+    apart = dx * dx + dz * dz > r * r * (1 + 1e-9);
+  }
+  const double area =
+      (vertical > 0.0 && !apart) ? ClippedFootprintArea(pa.footprint, pb.footprint) : 0.0;
+  const double inter = area * vertical;
+  const double uni = pa.volume + pb.volume - inter;
+  return std::clamp(SafeRatio(inter, uni), 0.0, 1.0);
+}
+
 double Iou3d(const Box3D& a, const Box3D& b) {
   if (Identical(a, b)) return 1.0;
   const Overlap3d o = ComputeOverlap3d(a, b);

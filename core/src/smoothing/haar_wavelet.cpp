@@ -69,10 +69,24 @@ constexpr std::size_t kSmall = 64;
 
 double SoftThresholdValue(double q, double lambda);
 
-double MedianAbsSmall(const double* q, std::size_t size) {
+inline double MedianAbsSmall(const double* q, std::size_t size) {
+  // The two middle values of 2 or 4 without branches (a sorting network's comparators; min and
+  // max are exact, so the middle values, and their sum, are those of a sort).
+  if (size == 2) return 0.5 * (std::abs(q[0]) + std::abs(q[1]));
+  if (size == 4) {
+    const double a = std::abs(q[0]), b = std::abs(q[1]), c = std::abs(q[2]), d = std::abs(q[3]);
+    const double lo = std::max(std::min(a, b), std::min(c, d));
+    const double hi = std::min(std::max(a, b), std::max(c, d));
+    return 0.5 * (lo + hi);
+  }
+  // Insertion sort: a level holds at most kSmall / 2 values, usually 2 to 8.
   double v[kSmall];
-  for (std::size_t i = 0; i < size; ++i) v[i] = std::abs(q[i]);
-  std::sort(v, v + size);
+  for (std::size_t i = 0; i < size; ++i) {
+    const double x = std::abs(q[i]);
+    std::size_t j = i;
+    for (; j > 0 && v[j - 1] > x; --j) v[j] = v[j - 1];
+    v[j] = x;
+  }
   const std::size_t mid = size / 2;
   if (size % 2 == 1) return v[mid];
   return 0.5 * (v[mid - 1] + v[mid]);
@@ -88,20 +102,8 @@ double SqrtTwoLog(std::size_t size) {
   return table[size];
 }
 
-// The forward transform and thresholding of SmallDenoise, kept for the inverse.
-struct SmallCoefficients {
-  double approximation[kSmall];  // the coarsest approximation (m >> depth values)
-  double detail[kMaxLevels][kSmall / 2];
-  std::size_t detail_size[kMaxLevels];
-  int depth = 0;
-};
-
-void SmallForward(const std::vector<double>& x, std::size_t m, int depth, double alpha,
-                  SmallCoefficients* c) {
-  const std::size_t n = x.size();
-  double* a = c->approximation;
-  double next[kSmall];
-  c->depth = depth;
+// x[0, n) extended to m samples by half-sample symmetric reflection (pywt's "symmetric" mode).
+inline void Extend(const double* x, std::size_t n, std::size_t m, double* a) {
   for (std::size_t i = 0; i < m; ++i) {
     if (i < n) {
       a[i] = x[i];
@@ -110,16 +112,38 @@ void SmallForward(const std::vector<double>& x, std::size_t m, int depth, double
       a[i] = k < n ? x[k] : x[2 * n - 1 - k];
     }
   }
+}
+
+// One level of the forward Haar transform of a[0, len), in place: the approximation to
+// a[0, len / 2), the details to detail[0, len / 2).
+inline void ForwardLevel(double* a, std::size_t len, double* detail) {
+  const std::size_t half = len / 2;
+  // In place: a[i] is written after a[2 i] and a[2 i + 1], the last samples that read it.
+  for (std::size_t i = 0; i < half; ++i) {
+    const double even = a[2 * i], odd = a[2 * i + 1];
+    a[i] = (even + odd) * kInvSqrt2;
+    detail[i] = (even - odd) * kInvSqrt2;
+  }
+}
+
+// The forward transform and thresholding of SmallDenoise, kept for the inverse.
+struct SmallCoefficients {
+  double approximation[kSmall];  // the coarsest approximation (m >> depth values)
+  double detail[kMaxLevels][kSmall / 2];
+  std::size_t detail_size[kMaxLevels];
+  int depth = 0;
+};
+
+void SmallForward(const double* x, std::size_t n, std::size_t m, int depth, double alpha,
+                  SmallCoefficients* c) {
+  double* a = c->approximation;
+  c->depth = depth;
+  Extend(x, n, m, a);
   std::size_t len = m;
   for (int l = 0; l < depth; ++l) {
-    const std::size_t half = len / 2;
-    for (std::size_t i = 0; i < half; ++i) {
-      next[i] = (a[2 * i] + a[2 * i + 1]) * kInvSqrt2;
-      c->detail[l][i] = (a[2 * i] - a[2 * i + 1]) * kInvSqrt2;
-    }
-    c->detail_size[l] = half;
-    std::copy(next, next + half, a);
-    len = half;
+    ForwardLevel(a, len, c->detail[l]);
+    c->detail_size[l] = len / 2;
+    len /= 2;
   }
   if (alpha > 0.0) {
     for (int l = 0; l < depth; ++l) {
@@ -134,7 +158,7 @@ void SmallForward(const std::vector<double>& x, std::size_t m, int depth, double
 std::vector<double> SmallDenoise(const std::vector<double>& x, std::size_t m, int depth,
                                  double alpha) {
   SmallCoefficients c;
-  SmallForward(x, m, depth, alpha, &c);
+  SmallForward(x.data(), x.size(), m, depth, alpha, &c);
   double* a = c.approximation;
   double next[kSmall];
   for (int l = depth - 1; l >= 0; --l) {
@@ -148,17 +172,33 @@ std::vector<double> SmallDenoise(const std::vector<double>& x, std::size_t m, in
   return std::vector<double>(a, a + x.size());
 }
 
-// Sample t of SmallDenoise: only the coefficients on t's path are combined, with the same
-// operations as the full inverse.
-double SmallDenoiseAt(const std::vector<double>& x, std::size_t m, int depth, double alpha,
-                      std::size_t t) {
-  SmallCoefficients c;
-  SmallForward(x, m, depth, alpha, &c);
-  double value = c.approximation[t >> depth];
+// Sample t of SmallDenoise: only the coefficients on t's path are combined (and thresholded),
+// with the same operations as the full transform. kM / kDepth > 0 fix m and depth at compile
+// time (the windows of the presets), so that the loops unroll; 0 takes them from m and depth.
+template <std::size_t kM, int kDepth>
+double SmallDenoiseAt(const double* x, std::size_t n, std::size_t m_arg, int depth_arg,
+                      double alpha, std::size_t t) {
+  const std::size_t m = kM > 0 ? kM : m_arg;
+  const int depth = kDepth > 0 ? kDepth : depth_arg;
+  double a[kM > 0 ? kM : kSmall];
+  double detail[kDepth > 0 ? kDepth : kMaxLevels][kM > 0 ? kM / 2 : kSmall / 2];
+  Extend(x, n, m, a);
+  std::size_t len = m;
+  for (int l = 0; l < depth; ++l) {
+    ForwardLevel(a, len, detail[l]);
+    len /= 2;
+  }
+  double value = a[t >> depth];
   for (int l = depth - 1; l >= 0; --l) {
     const std::size_t i = t >> (l + 1);
-    value = ((t >> l) & 1) == 0 ? (value + c.detail[l][i]) * kInvSqrt2
-                                : (value - c.detail[l][i]) * kInvSqrt2;
+    double q = detail[l][i];
+    if (alpha > 0.0) {
+      const std::size_t size = m >> (l + 1);
+      const double sigma = MedianAbsSmall(detail[l], size) / kMadToSigma;
+      const double lambda = alpha * sigma * SqrtTwoLog(size);
+      q = SoftThresholdValue(q, lambda);
+    }
+    value = ((t >> l) & 1) == 0 ? (value + q) * kInvSqrt2 : (value - q) * kInvSqrt2;
   }
   return value;
 }
@@ -245,6 +285,10 @@ std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, d
 }
 
 double HaarDenoiseLast(const std::vector<double>& signal, int levels, double alpha) {
+  return HaarDenoiseLast(std::span<const double>(signal), levels, alpha);
+}
+
+double HaarDenoiseLast(std::span<const double> signal, int levels, double alpha) {
   CDKF_CHECK(!signal.empty());
   CDKF_CHECK(std::isfinite(alpha) && alpha >= 0.0);
   const std::size_t n = signal.size();
@@ -256,8 +300,14 @@ double HaarDenoiseLast(const std::vector<double>& signal, int levels, double alp
   if (depth == 0) return signal.back();
   const std::size_t block = std::size_t{1} << depth;
   const std::size_t m = (n + block - 1) / block * block;
-  if (m > kSmall) return HaarDenoise(signal, levels, alpha).back();
-  return SmallDenoiseAt(signal, m, depth, alpha, n - 1);
+  if (m > kSmall) {
+    return HaarDenoise(std::vector<double>(signal.begin(), signal.end()), levels, alpha).back();
+  }
+  // Windows of 5 to 8 and of 4 samples (the cdkf preset's window of 8), and of 9 to 16.
+  if (m == 8 && depth == 2) return SmallDenoiseAt<8, 2>(signal.data(), n, m, depth, alpha, n - 1);
+  if (m == 4 && depth == 1) return SmallDenoiseAt<4, 1>(signal.data(), n, m, depth, alpha, n - 1);
+  if (m == 16 && depth == 3) return SmallDenoiseAt<16, 3>(signal.data(), n, m, depth, alpha, n - 1);
+  return SmallDenoiseAt<0, 0>(signal.data(), n, m, depth, alpha, n - 1);
 }
 
 }  // namespace cdkf

@@ -95,25 +95,50 @@ AssociationResult Associate(const std::vector<Box3D>& detections,
   return out;
 }
 
-AssociationResult AssociateGated(const std::vector<Box3D>& detections,
-                                 const std::vector<Box3D>& tracks, double threshold) {
-  // A pair outside the gate stands for what it is in the dense matrix: two far-apart boxes,
-  // whose -CIoU tends to 1 (and which are never kept).
-  constexpr double kFarPairCost = 1.0;
-  AssociationResult out;
+namespace {
+
+// A pair outside the gate stands for what it is in the dense matrix: two far-apart boxes,
+// whose -CIoU tends to 1 (and which are never kept).
+constexpr double kFarPairCost = 1.0;
+
+// AssociateGated on prepared boxes, with the caller's buffers (*out's vectors are reused).
+void AssociateGatedInto(const std::vector<PreparedBox>& detections,
+                        const std::vector<PreparedBox>& tracks, double threshold,
+                        std::vector<CandidatePair>* pairs, SparseAssignmentWorkspace* ws,
+                        std::vector<Assignment>* assigned, std::vector<char>* det_matched,
+                        std::vector<char>* trk_matched, AssociationResult* out) {
+  out->matches.clear();
+  out->unmatched_detections.clear();
+  out->unmatched_tracks.clear();
   const int nd = static_cast<int>(detections.size());
   const int nt = static_cast<int>(tracks.size());
-  const std::vector<CandidatePair> pairs = CiouCandidates(detections, tracks, threshold, true);
-  std::vector<char> det_matched(nd, 0), trk_matched(nt, 0);
-  for (const Assignment& a : SparseAssignment(nd, nt, pairs, kFarPairCost)) {
-    out.matches.push_back({a.row, a.col});
-    det_matched[a.row] = 1;
-    trk_matched[a.col] = 1;
+  CiouCandidates(detections, tracks, threshold, true, pairs);
+  det_matched->assign(static_cast<size_t>(nd), 0);
+  trk_matched->assign(static_cast<size_t>(nt), 0);
+  SparseAssignment(nd, nt, *pairs, kFarPairCost, ws, assigned);
+  for (const Assignment& a : *assigned) {
+    out->matches.push_back({a.row, a.col});
+    (*det_matched)[a.row] = 1;
+    (*trk_matched)[a.col] = 1;
   }
   for (int d = 0; d < nd; ++d)
-    if (!det_matched[d]) out.unmatched_detections.push_back(d);
+    if (!(*det_matched)[d]) out->unmatched_detections.push_back(d);
   for (int t = 0; t < nt; ++t)
-    if (!trk_matched[t]) out.unmatched_tracks.push_back(t);
+    if (!(*trk_matched)[t]) out->unmatched_tracks.push_back(t);
+}
+
+}  // namespace
+
+AssociationResult AssociateGated(const std::vector<Box3D>& detections,
+                                 const std::vector<Box3D>& tracks, double threshold) {
+  const std::vector<PreparedBox> pd(detections.begin(), detections.end());
+  const std::vector<PreparedBox> pt(tracks.begin(), tracks.end());
+  std::vector<CandidatePair> pairs;
+  SparseAssignmentWorkspace ws;
+  std::vector<Assignment> assigned;
+  std::vector<char> det_matched, trk_matched;
+  AssociationResult out;
+  AssociateGatedInto(pd, pt, threshold, &pairs, &ws, &assigned, &det_matched, &trk_matched, &out);
   return out;
 }
 
@@ -132,10 +157,12 @@ Ab3dmotTracker::Ab3dmotTracker(const Ab3dmotParams& params, int first_id)
 
 void Ab3dmotTracker::Predict() {
   if (params_.motion == MotionModel::kLearned) {
-    std::vector<filter::LearnedTrackState*> states;
+    std::vector<filter::LearnedTrackState*>& states = scratch_.states;
+    states.clear();
     for (Track& t : tracks_) states.push_back(&t.learned);
-    std::vector<filter::State> priors;
-    filter::PredictBatch(*params_.learned, states, &priors);  // one batched forward pass
+    std::vector<filter::State>& priors = scratch_.priors;
+    // One batched forward pass.
+    filter::PredictBatch(*params_.learned, states, &priors, &scratch_.learned);
     for (size_t i = 0; i < tracks_.size(); ++i) {
       tracks_[i].x.head<kMeasDim>() = priors[i];
       tracks_[i].time_since_update += 1;
@@ -196,7 +223,8 @@ void Ab3dmotTracker::Birth(const Detection& det) {
     z << det.box.x, det.box.y, det.box.z, det.box.yaw, det.box.l, det.box.w, det.box.h;
     t.learned = filter::LearnedTrackState::Start(z);
   }
-  tracks_.push_back(t);
+  if (params_.wavelet.enabled) t.history.reserve(static_cast<size_t>(params_.wavelet.window) + 1);
+  tracks_.push_back(std::move(t));
 }
 
 Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
@@ -207,28 +235,39 @@ Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
   if (static_cast<int>(t.history.size()) > w.window) t.history.erase(t.history.begin());
   Eigen::Vector3d refined = p;
   const size_t n = t.history.size();
-  std::vector<double> signal(n);
-  for (int axis = 0; axis < 3; ++axis) {
-    for (size_t i = 0; i < n; ++i) signal[i] = t.history[i][axis];
-    // Least-squares line through the window (index i as time), removed before denoising.
-    double slope = 0, intercept = 0;
-    if (w.detrend && n >= 2) {
-      const double mean_i = (static_cast<double>(n) - 1) / 2;
-      double mean_x = 0;
-      for (double v : signal) mean_x += v;
-      mean_x /= static_cast<double>(n);
-      double sxx = 0, sxy = 0;
-      for (size_t i = 0; i < n; ++i) {
-        const double di = static_cast<double>(i) - mean_i;
-        sxx += di * di;
-        sxy += di * (signal[i] - mean_x);
-      }
-      slope = sxy / sxx;
-      intercept = mean_x - slope * mean_i;
-      for (size_t i = 0; i < n; ++i) signal[i] -= intercept + slope * static_cast<double>(i);
+  // The three axes side by side (each with its own sums, in the same order as one axis alone).
+  std::vector<double>& signal = scratch_.signal;  // axis a's window at [a n, (a + 1) n)
+  signal.resize(3 * n);
+  double slope[3] = {0, 0, 0}, intercept[3] = {0, 0, 0};
+  if (w.detrend && n >= 2) {
+    // Least-squares line through each axis' window (index i as time), removed before denoising.
+    const double mean_i = (static_cast<double>(n) - 1) / 2;
+    double mean_x[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; ++i)
+      for (int axis = 0; axis < 3; ++axis) mean_x[axis] += t.history[i][axis];
+    for (int axis = 0; axis < 3; ++axis) mean_x[axis] /= static_cast<double>(n);
+    double sxx = 0, sxy[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; ++i) {
+      const double di = static_cast<double>(i) - mean_i;
+      sxx += di * di;
+      for (int axis = 0; axis < 3; ++axis) sxy[axis] += di * (t.history[i][axis] - mean_x[axis]);
     }
-    const double last_trend = intercept + slope * static_cast<double>(n - 1);
-    refined[axis] = HaarDenoiseLast(signal, w.levels, w.alpha) + last_trend;
+    for (int axis = 0; axis < 3; ++axis) {
+      slope[axis] = sxy[axis] / sxx;
+      intercept[axis] = mean_x[axis] - slope[axis] * mean_i;
+      for (size_t i = 0; i < n; ++i)
+        signal[axis * n + i] =
+            t.history[i][axis] - (intercept[axis] + slope[axis] * static_cast<double>(i));
+    }
+  } else {
+    for (int axis = 0; axis < 3; ++axis)
+      for (size_t i = 0; i < n; ++i) signal[axis * n + i] = t.history[i][axis];
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    const double last_trend = intercept[axis] + slope[axis] * static_cast<double>(n - 1);
+    refined[axis] =
+        HaarDenoiseLast(std::span<const double>(signal.data() + axis * n, n), w.levels, w.alpha) +
+        last_trend;
   }
   if (w.feedback) {
     t.x[kX] = refined[0];
@@ -241,9 +280,11 @@ Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
 
 std::vector<TrackOutput> Ab3dmotTracker::Output() {
   std::vector<TrackOutput> out;
+  out.reserve(tracks_.size());
   // Every live track's position enters its wavelet window each frame (oldest track first, so
   // the order of work does not depend on the output order).
-  std::vector<Eigen::Vector3d> position(tracks_.size());
+  std::vector<Eigen::Vector3d>& position = scratch_.position;
+  position.resize(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) position[i] = RefinedPosition(tracks_[i]);
   // Newest track first, as AB3DMOT iterates reversed(self.trackers).
   for (int i = static_cast<int>(tracks_.size()) - 1; i >= 0; --i) {
@@ -256,17 +297,28 @@ std::vector<TrackOutput> Ab3dmotTracker::Output() {
       box.z = position[i][2];
       out.push_back({t.id, box, t.info});
     }
-    if (t.time_since_update >= params_.max_age) tracks_.erase(tracks_.begin() + i);
   }
+  // Then the tracks that aged out go, the others keep their order (one pass instead of an
+  // erase per deleted track, each of which moved every younger track).
+  size_t kept = 0;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    if (tracks_[i].time_since_update >= params_.max_age) continue;
+    if (kept != i) tracks_[kept] = std::move(tracks_[i]);
+    ++kept;
+  }
+  tracks_.erase(tracks_.begin() + static_cast<std::ptrdiff_t>(kept), tracks_.end());
   return out;
 }
 
 void Ab3dmotTracker::UpdateLearned(const AssociationResult& assoc,
                                    const std::vector<Detection>& detections) {
-  std::vector<filter::LearnedTrackState*> states;
+  std::vector<filter::LearnedTrackState*>& states = scratch_.states;
+  states.clear();
   for (Track& t : tracks_) states.push_back(&t.learned);
-  std::vector<filter::State> z(tracks_.size());
-  std::vector<const filter::State*> measurement(tracks_.size(), nullptr);  // nullptr: missed
+  std::vector<filter::State>& z = scratch_.z;
+  z.resize(tracks_.size());
+  std::vector<const filter::State*>& measurement = scratch_.measurement;
+  measurement.assign(tracks_.size(), nullptr);  // nullptr: missed
   for (const auto& [d, ti] : assoc.matches) {
     const Box3D& b = detections[d].box;
     z[ti] << b.x, b.y, b.z, b.yaw, b.l, b.w, b.h;
@@ -276,7 +328,7 @@ void Ab3dmotTracker::UpdateLearned(const AssociationResult& assoc,
     t.hits += 1;
     t.info = detections[d];
   }
-  filter::UpdateBatch(*params_.learned, states, measurement);
+  filter::UpdateBatch(*params_.learned, states, measurement, &scratch_.learned);
   for (Track& t : tracks_) t.x.head<kMeasDim>() = t.learned.posterior();
 }
 
@@ -289,14 +341,22 @@ std::vector<Ab3dmotTracker::StateMat> Ab3dmotTracker::Covariances() const {
 std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
   frame_count_ += 1;
   Predict();
-  std::vector<Box3D> det_boxes, trk_boxes;
-  det_boxes.reserve(detections.size());
-  for (const Detection& d : detections) det_boxes.push_back(d.box);
-  for (const Track& t : tracks_) trk_boxes.push_back(StateToBox(t.x));
-  const AssociationResult assoc =
-      params_.gating && params_.affinity == Affinity::kCiou3d
-          ? AssociateGated(det_boxes, trk_boxes, params_.giou_threshold)
-          : Associate(det_boxes, trk_boxes, params_.affinity, params_.giou_threshold);
+  Scratch& s = scratch_;
+  if (params_.gating && params_.affinity == Affinity::kCiou3d) {
+    s.det_prepared.clear();
+    s.trk_prepared.clear();
+    for (const Detection& d : detections) s.det_prepared.emplace_back(d.box);
+    for (const Track& t : tracks_) s.trk_prepared.emplace_back(StateToBox(t.x));
+    AssociateGatedInto(s.det_prepared, s.trk_prepared, params_.giou_threshold, &s.pairs, &s.sparse,
+                       &s.assigned, &s.det_matched, &s.trk_matched, &s.assoc);
+  } else {
+    s.det_boxes.clear();
+    s.trk_boxes.clear();
+    for (const Detection& d : detections) s.det_boxes.push_back(d.box);
+    for (const Track& t : tracks_) s.trk_boxes.push_back(StateToBox(t.x));
+    s.assoc = Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
+  }
+  const AssociationResult& assoc = s.assoc;
   if (params_.motion == MotionModel::kLearned) {
     UpdateLearned(assoc, detections);
   } else {

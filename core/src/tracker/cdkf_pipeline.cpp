@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "cdkf/assoc/hungarian.h"
@@ -22,23 +23,28 @@ Box3D PlanarTransform::Apply(const Box3D& b) const {
   return out;
 }
 
-std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame) {
-  std::vector<FrameBox> boxes;
+namespace {
+
+// The stages on the workspace; the public functions below wrap them.
+
+void ProjectToEgoInto(const std::vector<AgentFrame>& frame, std::vector<FrameBox>* boxes) {
+  boxes->clear();
   for (size_t a = 0; a < frame.size(); ++a) {
     const AgentFrame& f = frame[a];
     for (size_t i = 0; i < f.detections.size(); ++i) {
       FrameBox b{f.detections[i], static_cast<int>(a), static_cast<int>(i)};
       b.det.box = f.ego_T_agent.Apply(b.det.box);
-      boxes.push_back(b);
+      boxes->push_back(b);
     }
   }
-  return boxes;
 }
 
-std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
-                                                double ciou_threshold, bool gating) {
+// Groups of ws->boxes into ws->group_begin / ws->group_members.
+void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace* ws) {
+  const std::vector<FrameBox>& boxes = ws->boxes;
   const int n = static_cast<int>(boxes.size());
-  std::vector<int> parent(n);
+  std::vector<int>& parent = ws->parent;
+  parent.resize(static_cast<size_t>(n));
   std::iota(parent.begin(), parent.end(), 0);
   auto find = [&](int a) {
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
@@ -46,7 +52,10 @@ std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& box
   };
   int num_agents = 0;
   for (const FrameBox& b : boxes) num_agents = std::max(num_agents, b.agent + 1);
-  std::vector<std::vector<int>> of_agent(num_agents);
+  std::vector<std::vector<int>>& of_agent = ws->of_agent;
+  if (static_cast<int>(of_agent.size()) < num_agents)
+    of_agent.resize(static_cast<size_t>(num_agents));
+  for (int a = 0; a < num_agents; ++a) of_agent[a].clear();
   for (int i = 0; i < n; ++i) of_agent[boxes[i].agent].push_back(i);
   for (int a = 0; a < num_agents; ++a) {
     for (int b = a + 1; b < num_agents; ++b) {
@@ -54,13 +63,16 @@ std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& box
       const auto& ib = of_agent[b];
       if (ia.empty() || ib.empty()) continue;
       if (gating) {
-        std::vector<Box3D> ba, bb;
-        for (int i : ia) ba.push_back(boxes[i].det.box);
-        for (int i : ib) bb.push_back(boxes[i].det.box);
-        const std::vector<CandidatePair> pairs = CiouCandidates(ba, bb, ciou_threshold, false);
-        for (const Assignment& m : SparseAssignment(static_cast<int>(ia.size()),
-                                                    static_cast<int>(ib.size()), pairs))
-          parent[find(ia[m.row])] = find(ib[m.col]);
+        std::vector<PreparedBox>& ba = ws->agent_a;
+        std::vector<PreparedBox>& bb = ws->agent_b;
+        ba.clear();
+        bb.clear();
+        for (int i : ia) ba.emplace_back(boxes[i].det.box);
+        for (int i : ib) bb.emplace_back(boxes[i].det.box);
+        CiouCandidates(ba, bb, ciou_threshold, false, &ws->pairs);
+        SparseAssignment(static_cast<int>(ia.size()), static_cast<int>(ib.size()), ws->pairs,
+                         std::numeric_limits<double>::quiet_NaN(), &ws->sparse, &ws->assigned);
+        for (const Assignment& m : ws->assigned) parent[find(ia[m.row])] = find(ib[m.col]);
         continue;
       }
       Eigen::MatrixXd cost(ia.size(), ib.size());
@@ -72,65 +84,89 @@ std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& box
       }
     }
   }
-  // Groups in order of their first box.
-  std::vector<int> group_of_root(n, -1);
-  std::vector<std::vector<int>> groups;
+  // Groups in order of their first box, each in increasing box order (a counting sort).
+  std::vector<int>& group_of_root = ws->group_of_root;
+  std::vector<int>& group_of_box = ws->group_of_box;
+  std::vector<int>& begin = ws->group_begin;
+  group_of_root.assign(static_cast<size_t>(n), -1);
+  group_of_box.resize(static_cast<size_t>(n));
+  begin.assign(1, 0);
   for (int i = 0; i < n; ++i) {
     const int r = find(i);
     if (group_of_root[r] < 0) {
-      group_of_root[r] = static_cast<int>(groups.size());
-      groups.emplace_back();
+      group_of_root[r] = static_cast<int>(begin.size()) - 1;
+      begin.push_back(0);
     }
-    groups[group_of_root[r]].push_back(i);
+    group_of_box[i] = group_of_root[r];
+    ++begin[static_cast<size_t>(group_of_root[r]) + 1];
   }
-  return groups;
+  const size_t num_groups = begin.size() - 1;
+  for (size_t g = 0; g < num_groups; ++g) begin[g + 1] += begin[g];
+  std::vector<int>& next = ws->next;
+  next.assign(begin.begin(), begin.end() - 1);
+  ws->group_members.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) ws->group_members[static_cast<size_t>(next[group_of_box[i]]++)] = i;
 }
 
-void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
-                         const LaplacianParams& params, std::vector<FrameBox>* boxes) {
-  if (boxes->empty()) return;
-  std::vector<Eigen::Vector3d> points;
-  std::vector<int> agent;
-  for (const FrameBox& b : *boxes) {
+// RefineWithLaplacian on ws->boxes with the groups in ws.
+void RefineWithLaplacianInto(const LaplacianParams& params, PipelineWorkspace* ws) {
+  std::vector<FrameBox>& boxes = ws->boxes;
+  if (boxes.empty()) return;
+  std::vector<Eigen::Vector3d>& points = ws->points;
+  std::vector<int>& agent = ws->agent;
+  points.clear();
+  agent.clear();
+  for (const FrameBox& b : boxes) {
     points.emplace_back(b.det.box.x, b.det.box.y, b.det.box.z);
     agent.push_back(b.agent);
   }
   // Anchors: every box of a cross-agent group at the group's confidence-weighted mean.
-  std::vector<LaplacianAnchor> anchors;
-  for (const auto& g : groups) {
-    if (g.size() < 2) continue;
+  std::vector<LaplacianAnchor>& anchors = ws->anchors;
+  anchors.clear();
+  const size_t num_groups = ws->group_begin.size() - 1;
+  for (size_t gi = 0; gi < num_groups; ++gi) {
+    const int* g = ws->group_members.data() + ws->group_begin[gi];
+    const int g_size = ws->group_begin[gi + 1] - ws->group_begin[gi];
+    if (g_size < 2) continue;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double weight = 0;
-    for (int i : g) {
-      const double w = std::max((*boxes)[i].det.score, 1e-3);
+    for (int k = 0; k < g_size; ++k) {
+      const int i = g[k];
+      const double w = std::max(boxes[i].det.score, 1e-3);
       sum += w * points[i];
       weight += w;
     }
     const Eigen::Vector3d target = sum / weight;
-    for (int i : g) anchors.push_back({i, target});
+    for (int k = 0; k < g_size; ++k) anchors.push_back({g[k], target});
   }
   if (anchors.empty()) return;  // no anchors: the refinement is the identity
-  const std::vector<Eigen::Vector3d> refined = LaplacianRefine(points, agent, anchors, params);
-  for (size_t i = 0; i < boxes->size(); ++i) {
-    Box3D& box = (*boxes)[i].det.box;
+  std::vector<Eigen::Vector3d>& refined = ws->refined;
+  LaplacianRefine(points, agent, anchors, params, &ws->laplacian, &refined);
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    Box3D& box = boxes[i].det.box;
     box.x = refined[i][0];
     box.y = refined[i][1];
     box.z = refined[i][2];
   }
 }
 
-std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
-                                             int min_points, bool boost) {
-  std::vector<Eigen::Vector3d> points;
+void SelectRepresentativesInto(const std::vector<FrameBox>& boxes, double eps, int min_points,
+                               bool boost, PipelineWorkspace* ws, std::vector<Detection>* out) {
+  std::vector<Eigen::Vector3d>& points = ws->points;
+  points.clear();
   for (const FrameBox& b : boxes) points.emplace_back(b.det.box.x, b.det.box.y, b.det.box.z);
-  const std::vector<int> label = Dbscan(points, eps, min_points);
+  std::vector<int>& label = ws->labels;
+  Dbscan(points, eps, min_points, &ws->dbscan, &label);
   int clusters = 0;
   for (int l : label) clusters = std::max(clusters, l + 1);
-  std::vector<int> best(clusters, -1), size(clusters, 0);
-  std::vector<Detection> out;
+  std::vector<int>& best = ws->best;
+  std::vector<int>& size = ws->size;
+  best.assign(static_cast<size_t>(clusters), -1);
+  size.assign(static_cast<size_t>(clusters), 0);
+  out->clear();
   for (size_t i = 0; i < boxes.size(); ++i) {
     if (label[i] == kDbscanNoise) {
-      out.push_back(boxes[i].det);  // noise (min_points > 1) is kept as is, in input order
+      out->push_back(boxes[i].det);  // noise (min_points > 1) is kept as is, in input order
       continue;
     }
     const int c = label[i];
@@ -141,8 +177,48 @@ std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes,
   for (int c = 0; c < clusters; ++c) {
     Detection d = boxes[best[c]].det;
     if (boost && size[c] > 1) d.score = 1 - (1 - d.score) * (1 - d.score);
-    out.push_back(d);
+    out->push_back(d);
   }
+}
+
+}  // namespace
+
+std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame) {
+  std::vector<FrameBox> boxes;
+  ProjectToEgoInto(frame, &boxes);
+  return boxes;
+}
+
+std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
+                                                double ciou_threshold, bool gating) {
+  PipelineWorkspace ws;
+  ws.boxes = boxes;
+  MatchAcrossAgentsInto(ciou_threshold, gating, &ws);
+  std::vector<std::vector<int>> groups(ws.group_begin.size() - 1);
+  for (size_t g = 0; g < groups.size(); ++g)
+    groups[g].assign(ws.group_members.begin() + ws.group_begin[g],
+                     ws.group_members.begin() + ws.group_begin[g + 1]);
+  return groups;
+}
+
+void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
+                         const LaplacianParams& params, std::vector<FrameBox>* boxes) {
+  PipelineWorkspace ws;
+  ws.boxes = std::move(*boxes);
+  ws.group_begin.assign(1, 0);
+  for (const auto& g : groups) {
+    ws.group_members.insert(ws.group_members.end(), g.begin(), g.end());
+    ws.group_begin.push_back(static_cast<int>(ws.group_members.size()));
+  }
+  RefineWithLaplacianInto(params, &ws);
+  *boxes = std::move(ws.boxes);
+}
+
+std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
+                                             int min_points, bool boost) {
+  PipelineWorkspace ws;
+  std::vector<Detection> out;
+  SelectRepresentativesInto(boxes, eps, min_points, boost, &ws, &out);
   return out;
 }
 
@@ -150,18 +226,17 @@ CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
     : params_(params), tracker_(params.tracker, first_id) {}
 
 std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame) {
-  std::vector<FrameBox> boxes = ProjectToEgo(frame);
+  ProjectToEgoInto(frame, &ws_.boxes);
   if (params_.graph_fusion) {
-    const auto groups = MatchAcrossAgents(boxes, params_.cross_agent_ciou_threshold,
-                                          params_.cross_agent_gating);
-    RefineWithLaplacian(groups, params_.laplacian, &boxes);
+    MatchAcrossAgentsInto(params_.cross_agent_ciou_threshold, params_.cross_agent_gating, &ws_);
+    RefineWithLaplacianInto(params_.laplacian, &ws_);
   }
   measurements_.clear();
   if (params_.clustering) {
-    measurements_ = SelectRepresentatives(boxes, params_.dbscan_eps, params_.dbscan_min_points,
-                                          params_.confidence_boost);
+    SelectRepresentativesInto(ws_.boxes, params_.dbscan_eps, params_.dbscan_min_points,
+                              params_.confidence_boost, &ws_, &measurements_);
   } else {
-    for (const FrameBox& b : boxes) measurements_.push_back(b.det);
+    for (const FrameBox& b : ws_.boxes) measurements_.push_back(b.det);
   }
   return tracker_.Step(measurements_);
 }

@@ -9,6 +9,7 @@
 // Both are pure functions of their input; safe to call from any thread.
 #pragma once
 
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -26,5 +27,15 @@ struct Assignment {
 // sorted by row. Empty when either dimension is 0.
 // REQUIRES: every entry is finite.
 std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost);
+
+// Scratch buffers of LinearSumAssignment, kept by a caller that solves many small problems.
+struct HungarianWorkspace {
+  std::vector<double> cost, u, v, shortest_path_costs;
+  std::vector<int64_t> path, col4row, row4col, remaining, order;
+  std::vector<char> sr, sc;
+};
+// The same, writing the pairs to *out (cleared first) and using *ws for scratch.
+void LinearSumAssignment(const Eigen::Ref<const Eigen::MatrixXd>& cost, HungarianWorkspace* ws,
+                         std::vector<Assignment>* out);
 
 }  // namespace cdkf

@@ -19,6 +19,7 @@
 
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/geometry/box.h"
+#include "cdkf/geometry/iou.h"
 
 namespace cdkf {
 
@@ -39,6 +40,20 @@ std::vector<Assignment> SparseAssignment(int rows, int cols,
                                          const std::vector<CandidatePair>& pairs,
                                          double missing_cost = std::numeric_limits<double>::quiet_NaN());
 
+// Scratch buffers of SparseAssignment, kept by a caller that solves one problem per frame.
+struct SparseAssignmentWorkspace {
+  std::vector<int> parent, comp_of_root, comp_of_pair, comp_begin, by_comp;
+  std::vector<int> local_row, local_col, rs, cs;
+  std::vector<double> cost;  // a component's dense cost matrix, column-major
+  std::vector<char> allowed;
+  std::vector<Assignment> assigned;
+  HungarianWorkspace hungarian;
+};
+// The same, writing the assignments to *out (cleared first) and using *ws for scratch.
+void SparseAssignment(int rows, int cols, const std::vector<CandidatePair>& pairs,
+                      double missing_cost, SparseAssignmentWorkspace* ws,
+                      std::vector<Assignment>* out);
+
 // Every (row, col) with Ciou3d(rows[row], cols[col]) >= min_ciou, with cost = -CIoU, found through
 // a GridIndex over the columns' centres. The gate radius comes from ciou.h's definition: a pair
 // whose footprints' circumscribed circles are apart has IoU = 0, and then CIoU <= -rho^2 / c^2
@@ -49,5 +64,8 @@ std::vector<Assignment> SparseAssignment(int rows, int cols,
 std::vector<CandidatePair> CiouCandidates(const std::vector<Box3D>& rows,
                                           const std::vector<Box3D>& cols, double min_ciou,
                                           bool float_affinity);
+// The same on prepared boxes, writing the pairs to *out (cleared first).
+void CiouCandidates(const std::vector<PreparedBox>& rows, const std::vector<PreparedBox>& cols,
+                    double min_ciou, bool float_affinity, std::vector<CandidatePair>* out);
 
 }  // namespace cdkf

@@ -11,6 +11,7 @@
 // bounded density costs O(n log n) (the labels equal the all-pairs definition exactly).
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 #include <Eigen/Core>
@@ -22,5 +23,15 @@ constexpr int kDbscanNoise = -1;
 // Returns one label per point: a cluster index >= 0, or kDbscanNoise.
 // REQUIRES: eps >= 0, min_points >= 1.
 std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points);
+
+// Scratch buffers of Dbscan, kept by a caller that clusters one frame after another.
+struct DbscanWorkspace {
+  std::vector<int> begin, adjacent, near;
+  std::vector<char> core;
+  std::vector<std::size_t> frontier;
+};
+// The same, writing the labels to *labels and using *ws for scratch.
+void Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points,
+            DbscanWorkspace* ws, std::vector<int>* labels);
 
 }  // namespace cdkf

@@ -76,12 +76,30 @@ struct LearnedTrackState {
   const State& posterior() const { return posteriors.back(); }
 };
 
+// Scratch buffers of the batched steps, kept by the caller across frames so that a frame's
+// forward passes allocate nothing once the buffers have grown to the largest batch. Each buffer
+// is used as a rows x n column-major view of its first rows * n entries: the same layout (and
+// start alignment) as a fresh matrix of that shape, so the products and activations compute the
+// same values as on freshly allocated matrices. Holds no state between calls.
+struct LearnedKfWorkspace {
+  Eigen::MatrixXf x, h1, h2, out;              // residual MLP: features, hidden layers, output
+  Eigen::MatrixXf gx, gi, gh, hidden, logits;  // gain GRU: features, gates, state, logits
+  Eigen::MatrixXf r, z, nn;                    // gain GRU: reset, update and candidate gates
+  std::vector<int> measured;
+  std::vector<State> innovation, velocity;
+};
+
 // Batched steps over the tracks of a frame. Predict writes each track's prior (and keeps it for
-// the next correction); Update corrects the tracks with measurements (nullptr = missed).
+// the next correction); Update corrects the tracks with measurements (nullptr = missed). The
+// overloads with a workspace compute the same values without allocating.
 void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
                   std::vector<State>* priors);
+void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                  std::vector<State>* priors, LearnedKfWorkspace* ws);
 void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
                  const std::vector<const State*>& measurements);
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements, LearnedKfWorkspace* ws);
 
 // The two networks on prepared feature columns (one column per track), exposed for tests that
 // compare with libtorch.
@@ -92,6 +110,8 @@ Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& fe
 
 // Feature vectors of one track (unscaled inputs are differences of states).
 Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t);
+// The same, also returning MeanVelocity(t), which the features contain (scaled).
+Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t, State* velocity);
 Eigen::Matrix<float, kGainIn, 1> GainFeatures(const LearnedTrackState& t, const State& innovation);
 
 // Mean velocity over the track's stored posteriors (zero with fewer than two).

@@ -58,4 +58,17 @@ std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>&
                                              const std::vector<LaplacianAnchor>& anchors,
                                              const LaplacianParams& params);
 
+// Scratch buffers of LaplacianRefine, kept by a caller that refines one frame after another
+// (no state between calls).
+struct LaplacianWorkspace {
+  Eigen::MatrixXd laplacian, normal;  // normal holds its Cholesky factor after a solve
+  Eigen::Matrix<double, Eigen::Dynamic, 3> v0, rhs;
+  std::vector<int> parent;
+  std::vector<char> anchored;
+};
+// The same, writing the refined positions to *refined and using *ws for scratch.
+void LaplacianRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
+                     const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
+                     LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* refined);
+
 }  // namespace cdkf

@@ -61,6 +61,8 @@ struct Box3D {
 // which is counter-clockwise for (x, z) read as a right-handed 2D frame (AB3DMOT's
 // `corners[-5::-1, [0, 2]]`).
 std::array<Eigen::Vector2d, 4> FootprintCcw(const Box3D& box);
+// The same with cos(box.yaw) and sin(box.yaw) already computed (bit for bit the same corners).
+std::array<Eigen::Vector2d, 4> FootprintCcw(const Box3D& box, double cos_yaw, double sin_yaw);
 
 // Footprint area l * w and volume l * w * h, multiplied in AB3DMOT's order (w * l * h).
 double FootprintArea(const Box3D& box);

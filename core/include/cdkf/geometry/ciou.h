@@ -17,9 +17,12 @@
 #pragma once
 
 #include "cdkf/geometry/box.h"
+#include "cdkf/geometry/iou.h"
 
 namespace cdkf {
 
 double Ciou3d(const Box3D& a, const Box3D& b);
+// Ciou3d(a.box, b.box), bit for bit, without recomputing the per-box terms.
+double Ciou3d(const PreparedBox& a, const PreparedBox& b);
 
 }  // namespace cdkf

@@ -10,6 +10,7 @@
 // Pure functions, safe to call from any thread.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include <Eigen/Core>
@@ -38,6 +39,26 @@ double Iou3d(const Box3D& a, const Box3D& b);
 // 3D generalized IoU, in [-1, 1]: IoU - (C - U) / C with C the volume of the convex hull of both
 // footprints times the vertical hull. AB3DMOT's `iou(a, b, 'giou_3d')`.
 double Giou3d(const Box3D& a, const Box3D& b);
+
+// A box with the per-box terms of the overlap measures computed once, for scoring one box
+// against many (association, cross-agent matching). The functions on prepared boxes give the
+// same values, bit for bit, as those on the boxes themselves.
+struct PreparedBox {
+  Box3D box;
+  double cos_yaw = 1.0, sin_yaw = 0.0;       // of box.yaw
+  std::array<Eigen::Vector2d, 4> footprint;  // FootprintCcw(box)
+  double bev_radius = 0.0;     // [m] half the footprint diagonal (circumscribed circle)
+  double half_diagonal = 0.0;  // [m] half the 3-D diagonal
+  double volume = 0.0;         // [m^3] Volume(box)
+  double aspect = 0.0;         // [rad] atan2(l, w), the footprint aspect angle of CIoU
+  double max_abs = 0.0;        // largest |x|, |y|, |z|, |l|, |w|, |h| (NaN fields skipped)
+
+  PreparedBox() = default;
+  explicit PreparedBox(const Box3D& b);
+};
+
+// Iou3d(a.box, b.box).
+double Iou3d(const PreparedBox& a, const PreparedBox& b);
 
 // Bird's-eye-view (footprint) IoU, in [0, 1].
 double IouBev(const Box3D& a, const Box3D& b);

@@ -11,6 +11,7 @@
 // Pure functions; thread-safe.
 #pragma once
 
+#include <span>
 #include <vector>
 
 namespace cdkf {
@@ -40,5 +41,7 @@ std::vector<double> HaarDenoise(const std::vector<double>& signal, int levels, d
 // samples (a track's refined position is the newest sample of its window).
 // REQUIRES: !signal.empty().
 double HaarDenoiseLast(const std::vector<double>& signal, int levels, double alpha);
+// The same on a view (no copy of the window).
+double HaarDenoiseLast(std::span<const double> signal, int levels, double alpha);
 
 }  // namespace cdkf

@@ -26,8 +26,10 @@
 #include <memory>
 #include <string>
 
+#include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/filter/learned_kf.h"
 #include "cdkf/geometry/box.h"
+#include "cdkf/geometry/iou.h"
 
 namespace cdkf::tracker {
 
@@ -97,7 +99,13 @@ struct Ab3dmotParams {
 // The parameters of the named preset "ab3dmot" (DMSTrack's configs/v2v4real.yml).
 Ab3dmotParams Ab3dmotPreset();
 
-struct AssociationResult;
+// The association step's result: matches (det, trk), unmatched detections in AB3DMOT's order,
+// unmatched tracks.
+struct AssociationResult {
+  std::vector<std::pair<int, int>> matches;
+  std::vector<int> unmatched_detections;
+  std::vector<int> unmatched_tracks;
+};
 
 class Ab3dmotTracker {
  public:
@@ -145,6 +153,24 @@ class Ab3dmotTracker {
   std::vector<Track> tracks_;
   int next_id_;
   int frame_count_ = 0;
+
+  // Per-frame scratch, kept so that a frame reuses the buffers of the last one (no state).
+  struct Scratch {
+    std::vector<Box3D> det_boxes, trk_boxes;
+    std::vector<PreparedBox> det_prepared, trk_prepared;
+    std::vector<CandidatePair> pairs;
+    std::vector<Assignment> assigned;
+    SparseAssignmentWorkspace sparse;
+    std::vector<char> det_matched, trk_matched;
+    AssociationResult assoc;
+    std::vector<filter::LearnedTrackState*> states;
+    std::vector<filter::State> priors, z;
+    std::vector<const filter::State*> measurement;
+    filter::LearnedKfWorkspace learned;
+    std::vector<Eigen::Vector3d> position;
+    std::vector<double> signal;
+  };
+  Scratch scratch_;
 };
 
 // Detections of one sequence: per_agent[a][f] holds agent a's detections of frame f.
@@ -158,13 +184,8 @@ using AgentFrames = std::vector<std::vector<std::vector<Detection>>>;
 std::vector<std::vector<TrackOutput>> TrackAggregated(const Ab3dmotParams& params,
                                                       const AgentFrames& per_agent, int* next_id);
 
-// The association step alone, exposed for tests: matches (det, trk), unmatched detections in
-// AB3DMOT's order, unmatched tracks. Affinity is GIoU3D rounded to float32.
-struct AssociationResult {
-  std::vector<std::pair<int, int>> matches;
-  std::vector<int> unmatched_detections;
-  std::vector<int> unmatched_tracks;
-};
+// The association step alone, exposed for tests (AssociationResult above). Affinity is GIoU3D
+// rounded to float32.
 AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
                                 const std::vector<Box3D>& tracks, double threshold);
 // The same with a chosen affinity.

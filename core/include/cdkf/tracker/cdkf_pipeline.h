@@ -23,7 +23,10 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/assoc/sparse_assignment.h"
+#include "cdkf/cluster/dbscan.h"
 #include "cdkf/fusion/graph_laplacian.h"
+#include "cdkf/geometry/iou.h"
 #include "cdkf/tracker/ab3dmot.h"
 
 namespace cdkf::tracker {
@@ -77,6 +80,30 @@ void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
 std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
                                              int min_points, bool boost);
 
+// Scratch buffers of the stages, kept by a CdkfPipeline so that a frame reuses the last frame's
+// buffers instead of allocating its own; the stages' results for the current frame live here
+// too (boxes, groups). Holds nothing that carries over to the next frame.
+struct PipelineWorkspace {
+  std::vector<FrameBox> boxes;  // the frame's boxes in the ego frame (refined in place)
+  // Groups of MatchAcrossAgents: group g is group_members[group_begin[g] .. group_begin[g + 1]).
+  std::vector<int> group_begin, group_members;
+  // MatchAcrossAgents.
+  std::vector<int> parent, group_of_root, group_of_box, next;
+  std::vector<std::vector<int>> of_agent;
+  std::vector<PreparedBox> agent_a, agent_b;
+  std::vector<CandidatePair> pairs;
+  std::vector<Assignment> assigned;
+  SparseAssignmentWorkspace sparse;
+  // RefineWithLaplacian.
+  std::vector<Eigen::Vector3d> points, refined;
+  std::vector<int> agent;
+  std::vector<LaplacianAnchor> anchors;
+  LaplacianWorkspace laplacian;
+  // SelectRepresentatives.
+  std::vector<int> labels, best, size;
+  DbscanWorkspace dbscan;
+};
+
 class CdkfPipeline {
  public:
   CdkfPipeline(const CdkfParams& params, int first_id = 1);
@@ -91,6 +118,7 @@ class CdkfPipeline {
   CdkfParams params_;
   Ab3dmotTracker tracker_;
   std::vector<Detection> measurements_;
+  PipelineWorkspace ws_;
 };
 
 // Tracks one sequence (per_agent[a][f] as in TrackAggregated, identity transforms) and advances
