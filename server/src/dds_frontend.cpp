@@ -6,6 +6,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -129,12 +130,31 @@ struct DdsFrontend::Impl {
   static constexpr size_t kBegunMemory = 4096;
   std::map<std::pair<std::string, int64_t>, int64_t> begun;
   std::deque<std::pair<std::string, int64_t>> begun_order;
-  // Batches waiting per run, runs ready for a worker, runs being processed.
+  // The work of a run, in arrival order: its batches and its EndRun. A worker tracks a batch
+  // (or evaluates the run) and hands it to the committer, which commits batches and completes
+  // runs in the order handed over and answers each; so a run's next batch is tracked while the
+  // previous one commits.
+  struct Job {
+    bool end = false;  // an EndRun request, else a batch
+    FrameBatch batch;
+    Request request;
+  };
+  struct Commit {
+    Reply reply;
+    std::optional<TrackingService::Tracked> tracked;
+    std::optional<TrackingService::Ending> ending;
+  };
+  // Jobs waiting per run, runs ready for a worker, runs being processed.
   std::mutex q_mu;
   std::condition_variable q_cv;
-  std::map<int64_t, std::deque<FrameBatch>> pending;
+  std::map<int64_t, std::deque<Job>> pending;
   std::deque<int64_t> ready;
   std::set<int64_t> busy;
+  // Tracked batches and evaluated runs waiting for the committer.
+  std::mutex c_mu;
+  std::condition_variable c_cv;
+  std::deque<Commit> commits;
+  bool commits_closed = false;
 
   Impl(Options o, TrackingService* s, transport::Participant p, transport::Wakeup w,
        transport::Reader<Request> rq, transport::Reader<FrameBatch> rb, transport::Writer<Reply> wr)
@@ -194,14 +214,8 @@ struct DdsFrontend::Impl {
           }
           return r;
         }
-        case RequestKind::kEndRun: {
-          Result<std::string> e = service->EndRun(req.run_id);
-          if (!e.ok()) return fail(e.status());
-          r.body = *e;
-          Result<storage::RunRow> row = service->GetRun(req.run_id);
-          if (row.ok()) r.last_frame_committed = row->frames;
-          return r;
-        }
+        case RequestKind::kEndRun:  // queued behind the run's batches (HandleOrQueue)
+          break;
         case RequestKind::kAbort: {
           Status s = service->AbortRun(req.run_id, body.value("reason", "aborted by the client"));
           if (!s.ok()) return fail(s);
@@ -280,28 +294,107 @@ struct DdsFrontend::Impl {
     return r;
   }
 
-  void Process(const FrameBatch& b) {
-    Reply r;
-    r.client_id = b.client_id;
-    r.request_id = b.request_id;
-    r.run_id = b.run_id;
-    Status valid = transport::ValidateFrameBatch(b);
-    if (valid.ok()) valid = ValidatePoses(b);
-    if (!valid.ok()) {
-      r.code = kBadRequest;
-      r.message = "batch " + std::to_string(b.batch) + ": " + valid.message();
-      Send(r);
+  // EndRun goes to its run's queue; every other request is answered here.
+  void HandleOrQueue(const Request& req) {
+    if (static_cast<RequestKind>(req.kind) != RequestKind::kEndRun) {
+      Send(Handle(req));
       return;
     }
-    Result<BatchAck> ack = service->SubmitBatch(b.run_id, b.batch, ToFrameInputs(b));
-    if (!ack.ok()) {
-      r.code = CodeOf(ack.status());
-      r.message = ack.status().message();
-    } else {
-      r.last_frame_committed = ack->frames_committed;
-      r.body = json{{"batch", b.batch}, {"duplicate", ack->duplicate}}.dump();
+    Job j;
+    j.end = true;
+    j.request = req;
+    std::lock_guard<std::mutex> l(q_mu);
+    Enqueue(req.run_id, std::move(j));
+    q_cv.notify_one();
+  }
+
+  // REQUIRES: q_mu held.
+  void Enqueue(int64_t run, Job j) {
+    auto& q = pending[run];
+    const bool idle = q.empty() && !busy.count(run);
+    q.push_back(std::move(j));
+    if (idle) ready.push_back(run);
+  }
+
+  void Hand(Commit c) {
+    std::lock_guard<std::mutex> l(c_mu);
+    commits.push_back(std::move(c));
+    c_cv.notify_one();
+  }
+
+  // Tracks a batch or evaluates an ending run; failures are answered at once, the rest goes to
+  // the committer.
+  void Process(Job& job) {
+    Reply r;
+    const bool end = job.end;
+    r.client_id = end ? job.request.client_id : job.batch.client_id;
+    r.request_id = end ? job.request.request_id : job.batch.request_id;
+    r.run_id = end ? job.request.run_id : job.batch.run_id;
+    auto fail = [&](const Status& st, const std::string& prefix) {
+      r.code = CodeOf(st);
+      r.message = prefix + st.message();
+      Send(r);
+    };
+    try {
+      if (end) {
+        Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id);
+        if (!e.ok()) return fail(e.status(), "");
+        Hand(Commit{r, std::nullopt, std::move(*e)});
+        return;
+      }
+      const FrameBatch& b = job.batch;
+      Status valid = transport::ValidateFrameBatch(b);
+      if (valid.ok()) valid = ValidatePoses(b);
+      if (!valid.ok()) return fail(valid, "batch " + std::to_string(b.batch) + ": ");
+      Result<TrackingService::Tracked> t = service->TrackBatch(b.run_id, b.batch, ToFrameInputs(b));
+      if (!t.ok()) return fail(t.status(), "");
+      Hand(Commit{r, std::move(*t), std::nullopt});
+    } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
+      r.code = kInternal;
+      r.message = std::string("internal error: ") + e.what();
+      Send(r);
     }
-    Send(r);
+  }
+
+  void Committer() {
+    while (true) {
+      Commit c;
+      {
+        std::unique_lock<std::mutex> l(c_mu);
+        c_cv.wait(l, [&] { return commits_closed || !commits.empty(); });
+        if (commits.empty()) return;  // closed and drained
+        c = std::move(commits.front());
+        commits.pop_front();
+      }
+      Reply& r = c.reply;
+      try {
+        if (c.tracked) {
+          const int64_t batch = c.tracked->batch;
+          Result<BatchAck> ack = service->CommitTracked(std::move(*c.tracked));
+          if (!ack.ok()) {
+            r.code = CodeOf(ack.status());
+            r.message = ack.status().message();
+          } else {
+            r.last_frame_committed = ack->frames_committed;
+            r.body = json{{"batch", batch}, {"duplicate", ack->duplicate}}.dump();
+          }
+        } else {
+          Result<std::string> e = service->FinishEnd(std::move(*c.ending));
+          if (!e.ok()) {
+            r.code = CodeOf(e.status());
+            r.message = e.status().message();
+          } else {
+            r.body = std::move(*e);
+            Result<storage::RunRow> row = service->GetRun(r.run_id);
+            if (row.ok()) r.last_frame_committed = row->frames;
+          }
+        }
+      } catch (const std::exception& e) {
+        r.code = kInternal;
+        r.message = std::string("internal error: ") + e.what();
+      }
+      Send(r);
+    }
   }
 
   void BatchLoop() {
@@ -310,11 +403,9 @@ struct DdsFrontend::Impl {
       if (!got.ok()) continue;
       std::lock_guard<std::mutex> l(q_mu);
       for (FrameBatch& b : got->samples) {
-        const int64_t run = b.run_id;
-        auto& q = pending[run];
-        const bool idle = q.empty() && !busy.count(run);
-        q.push_back(std::move(b));
-        if (idle) ready.push_back(run);
+        Job j;
+        j.batch = std::move(b);
+        Enqueue(j.batch.run_id, std::move(j));
       }
       q_cv.notify_all();
     }
@@ -323,7 +414,7 @@ struct DdsFrontend::Impl {
   void Worker() {
     while (true) {
       int64_t run = 0;
-      FrameBatch b;
+      Job job;
       {
         std::unique_lock<std::mutex> l(q_mu);
         q_cv.wait(l, [&] { return stop || !ready.empty(); });
@@ -331,10 +422,10 @@ struct DdsFrontend::Impl {
         run = ready.front();
         ready.pop_front();
         busy.insert(run);
-        b = std::move(pending[run].front());
+        job = std::move(pending[run].front());
         pending[run].pop_front();
       }
-      Process(b);
+      Process(job);
       std::lock_guard<std::mutex> l(q_mu);
       busy.erase(run);
       if (!pending[run].empty()) {
@@ -370,13 +461,14 @@ Result<std::unique_ptr<DdsFrontend>> DdsFrontend::Create(const Options& options,
 Status DdsFrontend::Run() {
   Impl& s = *impl_;
   std::thread batch_thread([&] { s.BatchLoop(); });
+  std::thread committer([&] { s.Committer(); });
   std::vector<std::thread> workers;
   for (int i = 0; i < std::max(1, s.options.workers); ++i) workers.emplace_back([&] { s.Worker(); });
   auto next_reap = std::chrono::steady_clock::now();
   while (!s.stop) {
     Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);
     if (got.ok())
-      for (const Request& req : got->samples) s.Send(s.Handle(req));
+      for (const Request& req : got->samples) s.HandleOrQueue(req);
     if (std::chrono::steady_clock::now() >= next_reap) {  // clients that died mid-run
       s.service->AbandonIdleRuns(s.options.abandon_after);
       next_reap = std::chrono::steady_clock::now() + std::chrono::seconds(1);
@@ -388,6 +480,12 @@ Status DdsFrontend::Run() {
     s.q_cv.notify_all();
   }
   for (auto& t : workers) t.join();  // workers drain the batches in hand, then exit
+  {
+    std::lock_guard<std::mutex> l(s.c_mu);
+    s.commits_closed = true;
+    s.c_cv.notify_all();
+  }
+  committer.join();  // commits what the workers handed over
   return Status::Ok();
 }
 

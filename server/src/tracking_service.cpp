@@ -7,6 +7,7 @@
 #include <tuple>
 #include <cstdio>
 #include <cstdlib>
+#include <future>
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,8 @@
 namespace cdkf::server {
 
 // One run in memory: its pipeline (one per sequence, ids carried across sequences), the inputs
-// the final evaluation needs, and the batch counter.
+// the final evaluation needs, and the batch counters. `mu` guards the tracking state, `commit_mu`
+// the commit state (a batch commits while the next one is tracked).
 struct TrackingService::Run {
   std::mutex mu;
   int64_t id = 0;
@@ -31,9 +33,14 @@ struct TrackingService::Run {
   int last_frame = -1;   // last frame tracked in that sequence
   std::set<std::string> finished_sequences;
   int next_track_id = 1;
-  int64_t next_batch = 0;
+  int64_t next_batch = 0;        // the next batch to track
+  std::mutex commit_mu;
+  int64_t batches_committed = 0;
   int64_t frames_committed = 0;  // frames of the run in the database
-  bool failed = false;
+  bool failed = false;           // a commit failed: the tracker is ahead of the database
+  std::string committed_sequence;  // the last committed frame ("" and -1 when none)
+  int committed_frame = -1;
+  bool ended = false;              // completed or aborted
   std::chrono::steady_clock::time_point last_activity = std::chrono::steady_clock::now();
   std::map<int, int> last_match;  // per-frame ID-switch state of the current sequence
   std::vector<eval::SequenceData> eval_input;  // per sequence, in arrival order
@@ -266,27 +273,49 @@ std::vector<storage::FrameRow> TrackingService::TrackFrames(Run& run,
   return rows;
 }
 
-Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
-                                              const std::vector<FrameInput>& frames) {
+Result<TrackingService::Tracked> TrackingService::TrackBatch(
+    int64_t run_id, int64_t batch, const std::vector<FrameInput>& frames) {
   Result<std::shared_ptr<Run>> found = FindRun(run_id);
   if (!found.ok()) return found.status();
   Run& run = **found;
   std::lock_guard<std::mutex> lock(run.mu);
   run.last_activity = std::chrono::steady_clock::now();
   const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
-  if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
-  if (batch < run.next_batch) return BatchAck{run_id, batch, true, run.frames_committed};  // a resend
+  {
+    std::lock_guard<std::mutex> l(run.commit_mu);
+    if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
+  }
+  Tracked t;
+  t.run_id = run_id;
+  t.batch = batch;
+  t.run = *found;
+  if (batch < run.next_batch) {  // a resend: acknowledged once the batches before it commit
+    t.resend = true;
+    return t;
+  }
   if (batch > run.next_batch) {
     return Status::InvalidArgument(what + ": expected batch " + std::to_string(run.next_batch) +
                                    " first (batches are processed in order)");
   }
   // Validate before tracking anything (the input policy in the header).
   CDKF_RETURN_IF_ERROR(ValidateBatch(run, what, frames));
-  const std::vector<storage::FrameRow> rows = TrackFrames(run, frames);
-  const std::string input = EncodeFrames(frames);
+  t.rows = TrackFrames(run, frames);
+  t.input = EncodeFrames(frames);
+  t.frames = static_cast<int64_t>(frames.size());
+  run.next_batch = batch + 1;
+  return t;
+}
+
+Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
+  Run& run = *t.run;
+  std::lock_guard<std::mutex> lock(run.commit_mu);
+  const std::string what = "batch " + std::to_string(t.batch) + " of run " + std::to_string(t.run_id);
+  if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
+  if (run.ended) return Status::InvalidArgument(what + ": the run has ended");
+  if (t.resend) return BatchAck{t.run_id, t.batch, true, run.frames_committed};
   Result<storage::RunStore::CommitResult> r = [&] {
     std::lock_guard<std::mutex> l(store_mu_);
-    return store_.CommitBatch(run_id, batch, rows, input);
+    return store_.CommitBatch(t.run_id, t.batch, t.rows, t.input);
   }();
   if (!r.ok()) {
     // The tracker has moved past frames that are not stored: fail the run loudly. It can be
@@ -294,19 +323,30 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
     run.failed = true;
     const nlohmann::json why = {{"error", r.status().message()}};
     std::lock_guard<std::mutex> l(store_mu_);
-    (void)store_.FinishRun(run_id, storage::RunStatus::kFailed, why.dump());
+    (void)store_.FinishRun(t.run_id, storage::RunStatus::kFailed, why.dump());
     return r.status().WithPrefix(what);
   }
-  run.next_batch = batch + 1;
+  run.batches_committed = t.batch + 1;
+  if (!t.rows.empty()) {
+    run.committed_sequence = t.rows.back().sequence;
+    run.committed_frame = t.rows.back().frame;
+  }
   const bool duplicate = *r == storage::RunStore::CommitResult::kAlreadyCommitted;
   if (duplicate) {  // stored before (not by this server process): ask the database
     std::lock_guard<std::mutex> l(store_mu_);
-    Result<storage::RunRow> row = store_.GetRun(run_id);
+    Result<storage::RunRow> row = store_.GetRun(t.run_id);
     if (row.ok()) run.frames_committed = row->frames;
   } else {
-    run.frames_committed += static_cast<int64_t>(frames.size());
+    run.frames_committed += t.frames;
   }
-  return BatchAck{run_id, batch, duplicate, run.frames_committed};
+  return BatchAck{t.run_id, t.batch, duplicate, run.frames_committed};
+}
+
+Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
+                                              const std::vector<FrameInput>& frames) {
+  Result<Tracked> t = TrackBatch(run_id, batch, frames);
+  if (!t.ok()) return t.status();
+  return CommitTracked(std::move(*t));
 }
 
 Result<std::shared_ptr<TrackingService::Run>> TrackingService::Replay(int64_t run_id) {
@@ -368,6 +408,9 @@ Result<std::shared_ptr<TrackingService::Run>> TrackingService::Replay(int64_t ru
     }
   }
   run->next_batch = static_cast<int64_t>(batches.size());
+  run->batches_committed = run->next_batch;
+  run->committed_sequence = run->sequence;
+  run->committed_frame = run->sequence.empty() ? -1 : run->last_frame;
   run->frames_committed = row.frames;
   // The replay must reproduce what was stored, or the continued run would not equal an
   // uninterrupted one.
@@ -415,12 +458,15 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
   }
   if (active) {
     std::lock_guard<std::mutex> rl(active->mu);
+    std::lock_guard<std::mutex> cl(active->commit_mu);
     if (!active->failed) {  // still in progress here: report where it stands
+      // The committed position: batches tracked but not yet committed are resent and then
+      // acknowledged as duplicates once they commit.
       active->last_activity = std::chrono::steady_clock::now();
       std::lock_guard<std::mutex> sl(store_mu_);
       Result<storage::RunRow> row = store_.GetRun(run_id);
-      return ResumePoint{run_id, active->next_batch, row.ok() ? row->frames : 0, active->sequence,
-                         active->sequence.empty() ? -1 : active->last_frame, false};
+      return ResumePoint{run_id, active->batches_committed, row.ok() ? row->frames : 0,
+                         active->committed_sequence, active->committed_frame, false};
     }
   }
   {
@@ -455,36 +501,66 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou) {
   eval::EvalOptions opt;
   opt.min_iou = iou;
-  const char* kNames[] = {"3d", "ab3dmot"};
-  Result<std::vector<eval::SplitEvaluation>> split =
-      eval::EvaluateSplit(sequences, opt, {eval::Protocol::k3d, eval::Protocol::kAb3dmot});
-  if (!split.ok()) return split.status();
+  // The two protocols are independent evaluations: the ab3dmot one runs on a second thread, so
+  // that ending a run takes half as long on an otherwise idle core.
+  auto split = [&](eval::Protocol p) { return eval::EvaluateSplit(sequences, opt, {p}); };
+  std::future<Result<std::vector<eval::SplitEvaluation>>> ab3dmot =
+      std::async(std::launch::async, split, eval::Protocol::kAb3dmot);
+  Result<std::vector<eval::SplitEvaluation>> k3d = split(eval::Protocol::k3d);
+  Result<std::vector<eval::SplitEvaluation>> kab = ab3dmot.get();
+  if (!k3d.ok()) return k3d.status();
+  if (!kab.ok()) return kab.status();
   nlohmann::json out = {{"iou", iou}};
   nlohmann::json per = nlohmann::json::object();
-  for (size_t p = 0; p < split->size(); ++p) {
-    const eval::SplitEvaluation& e = (*split)[p];
-    out["overall"][kNames[p]] = dataset::SummaryToJson(e.overall, false);
+  for (const auto& [name, e] : {std::pair<const char*, const eval::SplitEvaluation&>{"3d", k3d->front()},
+                                {"ab3dmot", kab->front()}}) {
+    out["overall"][name] = dataset::SummaryToJson(e.overall, false);
     for (size_t s = 0; s < sequences.size(); ++s)
-      per[sequences[s].name][kNames[p]] = dataset::SummaryToJson(e.per_sequence[s], false);
+      per[sequences[s].name][name] = dataset::SummaryToJson(e.per_sequence[s], false);
   }
   out["per_sequence"] = per;
   return out.dump();
 }
 
-Result<std::string> TrackingService::EndRun(int64_t run_id) {
+Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id) {
   Result<std::shared_ptr<Run>> found = FindRun(run_id);
   if (!found.ok()) return found.status();
   Run& run = **found;
   std::lock_guard<std::mutex> lock(run.mu);
+  run.last_activity = std::chrono::steady_clock::now();
   Result<std::string> evaluation = EvaluationJson(run.eval_input, run.spec.iou);
   if (!evaluation.ok()) return evaluation.status().WithPrefix("end run " + std::to_string(run_id));
+  Ending e;
+  e.run_id = run_id;
+  e.run = *found;
+  e.evaluation = std::move(*evaluation);
+  return e;
+}
+
+Result<std::string> TrackingService::FinishEnd(Ending e) {
+  Run& run = *e.run;
+  const std::string what = "end run " + std::to_string(e.run_id);
   {
+    std::lock_guard<std::mutex> lock(run.commit_mu);
+    if (run.failed) {
+      return Status::InvalidArgument(what + ": the run has failed (a batch did not commit); "
+                                     "resume it to complete it");
+    }
+    if (run.ended) return Status::InvalidArgument(what + ": the run has ended");
     std::lock_guard<std::mutex> l(store_mu_);
-    CDKF_RETURN_IF_ERROR(store_.FinishRun(run_id, storage::RunStatus::kComplete, *evaluation));
+    CDKF_RETURN_IF_ERROR(store_.FinishRun(e.run_id, storage::RunStatus::kComplete, e.evaluation));
+    run.ended = true;
   }
   std::lock_guard<std::mutex> l(runs_mu_);
-  runs_.erase(run_id);
-  return evaluation;
+  auto it = runs_.find(e.run_id);
+  if (it != runs_.end() && it->second == e.run) runs_.erase(it);
+  return std::move(e.evaluation);
+}
+
+Result<std::string> TrackingService::EndRun(int64_t run_id) {
+  Result<Ending> e = EvaluateEnd(run_id);
+  if (!e.ok()) return e.status();
+  return FinishEnd(std::move(*e));
 }
 
 Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
@@ -492,14 +568,17 @@ Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
   if (!found.ok()) return found.status();
   {
     std::lock_guard<std::mutex> lock((*found)->mu);
+    std::lock_guard<std::mutex> cl((*found)->commit_mu);
     std::lock_guard<std::mutex> l(store_mu_);
     const nlohmann::json j = reason.rfind("abandoned", 0) == 0 ? nlohmann::json{{"abandoned", reason}}
                                                                : nlohmann::json{{"aborted", reason}};
     Status st = store_.FinishRun(run_id, storage::RunStatus::kFailed, j.dump());
     if (!st.ok() && !(*found)->failed) return st;
+    (*found)->ended = true;
   }
   std::lock_guard<std::mutex> l(runs_mu_);
-  runs_.erase(run_id);
+  auto it = runs_.find(run_id);
+  if (it != runs_.end() && it->second == *found) runs_.erase(it);
   return Status::Ok();
 }
 

@@ -3,10 +3,13 @@
 // continued, and then equals an uninterrupted run in tracks, per-frame rows and evaluation.
 #include <gtest/gtest.h>
 
+
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <deque>
 #include <limits>
+#include <optional>
 
 #include <sqlite3.h>
 
@@ -278,6 +281,103 @@ TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
   EXPECT_EQ(got.evaluation, expected.evaluation);
   EXPECT_EQ(got.tracks, expected.tracks);
   EXPECT_EQ(got.frames, expected.frames);
+}
+
+// The DDS front end tracks a run's next batch while the previous one commits (TrackBatch /
+// CommitTracked, EvaluateEnd / FinishEnd): the run equals an uninterrupted one, a resend is
+// acknowledged only after the batches before it commit, and a commit that fails fails the
+// batches already tracked behind it.
+TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit) {
+  const std::string preset = GetParam();
+  const Outcome expected = Uninterrupted(preset);
+  const std::vector<FrameInput>& in = SampleInputs();
+  auto batch_of = [&](int64_t b) {
+    return std::vector<FrameInput>(in.begin() + b * 8, in.begin() + (b + 1) * 8);
+  };
+  const int64_t batches = static_cast<int64_t>(in.size()) / 8;
+  {
+    Harness h;
+    TrackingService svc = h.Open();
+    const int64_t run = *svc.BeginRun(Spec(preset));
+    std::optional<TrackingService::Tracked> in_hand;  // tracked, not yet committed
+    for (int64_t b = 0; b < batches; ++b) {
+      Result<TrackingService::Tracked> t = svc.TrackBatch(run, b, batch_of(b));
+      ASSERT_TRUE(t.ok()) << t.status().ToString();
+      if (b == 3) {  // a resend of batch 2 while batch 2 is still in hand
+        Result<TrackingService::Tracked> again = svc.TrackBatch(run, 2, batch_of(2));
+        ASSERT_TRUE(again.ok());
+        EXPECT_TRUE(again->resend);
+        ASSERT_TRUE(in_hand.has_value());
+        Result<BatchAck> first = svc.CommitTracked(std::move(*in_hand));
+        ASSERT_TRUE(first.ok()) << first.status().ToString();
+        EXPECT_FALSE(first->duplicate);
+        Result<BatchAck> dup = svc.CommitTracked(std::move(*again));
+        ASSERT_TRUE(dup.ok());
+        EXPECT_TRUE(dup->duplicate);
+        EXPECT_EQ(dup->frames_committed, 24);
+        in_hand.reset();
+      }
+      if (in_hand) ASSERT_TRUE(svc.CommitTracked(std::move(*in_hand)).ok());
+      in_hand = std::move(*t);
+    }
+    Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);  // the last batch in hand
+    ASSERT_TRUE(ending.ok()) << ending.status().ToString();
+    ASSERT_TRUE(svc.CommitTracked(std::move(*in_hand)).ok());
+    Result<std::string> evaluation = svc.FinishEnd(std::move(*ending));
+    ASSERT_TRUE(evaluation.ok()) << evaluation.status().ToString();
+    const Outcome got = Collect(h.path, run, *evaluation);
+    EXPECT_EQ(got.evaluation, expected.evaluation);
+    EXPECT_EQ(got.tracks, expected.tracks);
+    EXPECT_EQ(got.frames, expected.frames);
+  }
+  {
+    Harness h;
+    TrackingService svc = h.Open(160 * 1024);  // room for part of the run only
+    const int64_t run = *svc.BeginRun(Spec(preset));
+    std::deque<TrackingService::Tracked> in_hand;  // two batches tracked ahead of the commits
+    int64_t acknowledged = 0;
+    Status failure;
+    for (int64_t b = 0; b < batches && failure.ok(); ++b) {
+      Result<TrackingService::Tracked> t = svc.TrackBatch(run, b, batch_of(b));
+      ASSERT_TRUE(t.ok()) << t.status().ToString();
+      in_hand.push_back(std::move(*t));
+      if (in_hand.size() < 3) continue;
+      Result<BatchAck> ack = svc.CommitTracked(std::move(in_hand.front()));
+      in_hand.pop_front();
+      if (ack.ok()) {
+        acknowledged = ack->frames_committed;
+      } else {
+        failure = ack.status();
+      }
+    }
+    ASSERT_FALSE(failure.ok()) << "the database never filled";
+    EXPECT_NE(failure.message().find("database or disk is full"), std::string::npos);
+    ASSERT_EQ(in_hand.size(), 2u);
+    for (TrackingService::Tracked& t : in_hand) {
+      Result<BatchAck> ack = svc.CommitTracked(std::move(t));
+      ASSERT_FALSE(ack.ok());
+      EXPECT_NE(ack.status().message().find("the run has failed"), std::string::npos);
+    }
+    EXPECT_FALSE(svc.TrackBatch(run, batches - 1, batch_of(batches - 1)).ok());
+    EXPECT_EQ(svc.GetRun(run)->frames, acknowledged);
+    EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
+    Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);
+    if (ending.ok()) EXPECT_FALSE(svc.FinishEnd(std::move(*ending)).ok());
+    EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
+  }
+  {
+    Harness h;
+    TrackingService svc = h.Open();
+    const int64_t run = *svc.BeginRun(Spec(preset));
+    Result<TrackingService::Tracked> t = svc.TrackBatch(run, 0, batch_of(0));
+    ASSERT_TRUE(t.ok());
+    ASSERT_TRUE(svc.AbortRun(run, "stopped by the operator").ok());
+    Result<BatchAck> ack = svc.CommitTracked(std::move(*t));
+    ASSERT_FALSE(ack.ok());
+    EXPECT_NE(ack.status().message().find("the run has ended"), std::string::npos);
+    EXPECT_EQ(svc.GetRun(run)->frames, 0);
+    EXPECT_NE(svc.GetEvaluation(run)->find("stopped by the operator"), std::string::npos);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Presets, ResumeTest, ::testing::Values("cdkf", "ab3dmot"));

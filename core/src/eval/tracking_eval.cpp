@@ -52,6 +52,7 @@ struct Frame {
   std::vector<const TrackingObject*> dontcare;  // DontCare regions
   std::vector<int> trackers;                    // indices into Sequence::boxes, file order
   std::vector<int> gt_slot;                     // trajectory slot of each gt box
+  std::vector<int> gt_pos;  // position of each gt box in Sequence::traj_start's flat layout
   // Pairs (gt g, tracker k into `trackers`) with cost 1 - IoU3D <= 1 - min_iou, computed once
   // for all passes; every other pair is gated out.
   std::vector<GatedEdge> allowed;
@@ -77,6 +78,17 @@ struct Sequence {
   int num_gt_trajectories = 0;  // trajectory slots, by gt id in order of first appearance
   // This sequence's share of Prepared's totals.
   int64_t n_tr_trajectories = 0, seqmap_frames = 0, dropped = 0;
+  // Ground-truth trajectories laid out flat: trajectory k's frames are positions
+  // [traj_start[k], traj_start[k + 1]).
+  std::vector<int> traj_start;
+  // The tracks deleted in the last pass and that pass's counts over this sequence: a pass that
+  // deletes the same tracks has the same outcome in every frame, hence the same counts.
+  std::vector<char> deleted;
+  struct Counts {
+    int64_t n_gt = 0, n_tr = 0, tp = 0, fn = 0, fp = 0, itp = 0, ifn = 0, n_igt = 0, n_itr = 0;
+    int64_t ids = 0, frag = 0, mt = 0, pt = 0, ml = 0, ignored_trajectories = 0;
+  } counts;
+  bool has_counts = false;
 };
 
 struct Prepared {
@@ -127,12 +139,22 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       Frame& f = seq.frames[o->frame];
       (o->type == "dontcare" ? f.dontcare : f.gt).push_back(o);
     }
+    std::vector<int> traj_length;
     for (Frame& f : seq.frames)
       for (const TrackingObject* o : f.gt) {
         auto [it, inserted] = slot_of_id.emplace(o->track_id, seq.num_gt_trajectories);
-        if (inserted) ++seq.num_gt_trajectories;
+        if (inserted) {
+          ++seq.num_gt_trajectories;
+          traj_length.push_back(0);
+        }
         f.gt_slot.push_back(it->second);
+        f.gt_pos.push_back(traj_length[it->second]++);  // offset within the trajectory for now
       }
+    seq.traj_start.assign(traj_length.size() + 1, 0);
+    for (size_t k = 0; k < traj_length.size(); ++k)
+      seq.traj_start[k + 1] = seq.traj_start[k] + traj_length[k];
+    for (Frame& f : seq.frames)
+      for (size_t r = 0; r < f.gt.size(); ++r) f.gt_pos[r] += seq.traj_start[f.gt_slot[r]];
 
     // Tracker boxes. Boxes past the last evaluated frame still count in their track's mean
     // score (evaluate.py averages over every loaded frame) but are never matched.
@@ -314,6 +336,56 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
   o.modp = tmptp != 0 ? tmpc / static_cast<double>(tmptp) : 1.0;
 }
 
+// MT / PT / ML, ID switches and fragmentations per ground-truth trajectory of a pass.
+void TrajectoryCounts(const Sequence& seq, const std::vector<int>& traj,
+                      const std::vector<char>& traj_ignored, Sequence::Counts* c) {
+  for (size_t k = 0; k + 1 < seq.traj_start.size(); ++k) {
+    const int* gtr = traj.data() + seq.traj_start[k];
+    const char* ign = traj_ignored.data() + seq.traj_start[k];
+    const size_t n = static_cast<size_t>(seq.traj_start[k + 1] - seq.traj_start[k]);
+    if (std::all_of(ign, ign + n, [](char v) { return v != 0; })) {
+      ++c->ignored_trajectories;
+      continue;
+    }
+    if (std::all_of(gtr, gtr + n, [](int id) { return id == -1; })) {
+      ++c->ml;
+      continue;
+    }
+    int last_id = gtr[0];
+    int64_t tracked = gtr[0] >= 0 ? 1 : 0;
+    size_t f = 0;
+    for (f = 1; f < n; ++f) {
+      if (ign[f]) {
+        last_id = -1;
+        continue;
+      }
+      if (last_id != gtr[f] && last_id != -1 && gtr[f] != -1 && gtr[f - 1] != -1) ++c->ids;
+      if (f < n - 1 && gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 &&
+          gtr[f + 1] != -1)
+        ++c->frag;
+      if (gtr[f] != -1) {
+        ++tracked;
+        last_id = gtr[f];
+      }
+    }
+    // The last frame: Python's loop variable keeps its last value (n - 1).
+    if (n > 1) {
+      f = n - 1;
+      if (gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 && !ign[f]) ++c->frag;
+    }
+    int64_t n_ign = 0;
+    for (size_t i = 0; i < n; ++i) n_ign += ign[i];
+    const double ratio = static_cast<double>(tracked) / static_cast<double>(n - n_ign);
+    if (ratio > 0.8) {
+      ++c->mt;
+    } else if (ratio < 0.2) {
+      ++c->ml;
+    } else {
+      ++c->pt;
+    }
+  }
+}
+
 // One compute3rdPartyMetrics pass. `tp_scores` receives the scores of all true positives.
 PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
                     double recall_point, std::vector<double>* tp_scores) {
@@ -328,10 +400,12 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
   int64_t mt = 0, pt = 0, ml = 0;
 
   FrameScratch scratch;
-  std::vector<char> alive;
+  std::vector<char> alive, deleted;
+  std::vector<int> traj;            // per gt box in the flat layout: the matched tracker id or -1
+  std::vector<char> traj_ignored;   // and whether it is ignored
   for (Sequence& seq : p.sequences) {
     // Replace every box's score by its track's mean score; drop tracks below the threshold.
-    std::vector<char> deleted(seq.tracks.size());
+    deleted.assign(seq.tracks.size(), 0);
     for (size_t k = 0; k < seq.tracks.size(); ++k) {
       const std::vector<int>& indices = seq.tracks[k].second;
       double sum = 0;
@@ -346,89 +420,70 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
     if (!options.sticky_valid)
       for (TrackerBox& b : seq.boxes) b.valid = false;
 
-    // Ground-truth trajectories: per gt id, the matched tracker id per frame (-1 = missed) and
-    // whether the frame is ignored.
-    std::vector<std::vector<int>> traj(seq.num_gt_trajectories);
-    std::vector<std::vector<char>> traj_ignored(seq.num_gt_trajectories);
-
-    for (Frame& f : seq.frames) {
-      // A frame's outcome depends only on which of its tracker boxes survive the threshold and
-      // on their valid flags. When the survivors are those of the previous pass, the same pairs
-      // are matched, so the valid flags (set by that pass, or cleared and set again by the same
-      // matches) are the same too, and the outcome is reused. The first pass, which collects the
-      // true positives' scores, always computes.
-      alive.assign(f.trackers.size(), 0);
-      for (size_t k = 0; k < f.trackers.size(); ++k)
-        alive[k] = deleted[seq.boxes[f.trackers[k]].track] ? 0 : 1;
-      if (tp_scores != nullptr || !options.reuse_frames || alive != f.alive) {
-        ComputeFrame(seq, f, alive, options, tp_scores, &scratch);
-        f.alive = alive;
+    const bool reuse = tp_scores == nullptr && options.reuse_frames;
+    if (reuse && seq.has_counts && deleted == seq.deleted) {
+      // The same tracks as in the last pass: every frame keeps its outcome (see below), so the
+      // counts are the last pass's; the sums are re-added frame by frame in the same order.
+      for (const Frame& f : seq.frames) {
+        for (double v : f.outcome.overlaps) total_cost += v;
+        modp_sum += f.outcome.modp;
       }
-      const Frame::Outcome& o = f.outcome;
-      m.n_gt += o.n_gt;
-      m.n_tr += o.n_tr;
-      m.tp += o.tp;
-      m.fn += o.fn;
-      m.fp += o.fp;
-      m.itp += o.itp;
-      m.ifn += o.ifn;
-      m.n_igt += o.n_igt;
-      m.n_itr += o.n_itr;
-      for (double v : o.overlaps) total_cost += v;
-      modp_sum += o.modp;
-      for (size_t r = 0; r < f.gt.size(); ++r) {
-        traj[f.gt_slot[r]].push_back(o.traj_id[r]);
-        traj_ignored[f.gt_slot[r]].push_back(o.traj_ignored[r]);
-      }
-      for (int i : o.matched_boxes) seq.boxes[i].valid = true;
-    }
-
-    // MT / PT / ML, ID switches and fragmentations per ground-truth trajectory.
-    for (size_t k = 0; k < traj.size(); ++k) {
-      const std::vector<int>& gtr = traj[k];
-      const std::vector<char>& ign = traj_ignored[k];
-      if (std::all_of(ign.begin(), ign.end(), [](char c) { return c != 0; })) {
-        ++ignored_trajectories;
-        continue;
-      }
-      if (std::all_of(gtr.begin(), gtr.end(), [](int id) { return id == -1; })) {
-        ++ml;
-        continue;
-      }
-      int last_id = gtr[0];
-      int64_t tracked = gtr[0] >= 0 ? 1 : 0;
-      const size_t n = gtr.size();
-      size_t f = 0;
-      for (f = 1; f < n; ++f) {
-        if (ign[f]) {
-          last_id = -1;
-          continue;
+    } else {
+      Sequence::Counts c;
+      traj.assign(seq.traj_start.back(), -1);
+      traj_ignored.assign(seq.traj_start.back(), 0);
+      for (Frame& f : seq.frames) {
+        // A frame's outcome depends only on which of its tracker boxes survive the threshold
+        // and on their valid flags. When the survivors are those of the previous pass, the same
+        // pairs are matched, so the valid flags (set by that pass, or cleared and set again by
+        // the same matches) are the same too, and the outcome is reused. The first pass, which
+        // collects the true positives' scores, always computes.
+        alive.assign(f.trackers.size(), 0);
+        for (size_t k = 0; k < f.trackers.size(); ++k)
+          alive[k] = deleted[seq.boxes[f.trackers[k]].track] ? 0 : 1;
+        if (!reuse || alive != f.alive) {
+          ComputeFrame(seq, f, alive, options, tp_scores, &scratch);
+          f.alive = alive;
         }
-        if (last_id != gtr[f] && last_id != -1 && gtr[f] != -1 && gtr[f - 1] != -1) ++m.ids;
-        if (f < n - 1 && gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 &&
-            gtr[f + 1] != -1)
-          ++m.frag;
-        if (gtr[f] != -1) {
-          ++tracked;
-          last_id = gtr[f];
+        const Frame::Outcome& o = f.outcome;
+        c.n_gt += o.n_gt;
+        c.n_tr += o.n_tr;
+        c.tp += o.tp;
+        c.fn += o.fn;
+        c.fp += o.fp;
+        c.itp += o.itp;
+        c.ifn += o.ifn;
+        c.n_igt += o.n_igt;
+        c.n_itr += o.n_itr;
+        for (double v : o.overlaps) total_cost += v;
+        modp_sum += o.modp;
+        for (size_t r = 0; r < f.gt.size(); ++r) {
+          traj[f.gt_pos[r]] = o.traj_id[r];
+          traj_ignored[f.gt_pos[r]] = o.traj_ignored[r];
         }
+        for (int i : o.matched_boxes) seq.boxes[i].valid = true;
       }
-      // The last frame: Python's loop variable keeps its last value (n - 1).
-      if (n > 1) {
-        f = n - 1;
-        if (gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 && !ign[f]) ++m.frag;
-      }
-      int64_t n_ign = 0;
-      for (char c : ign) n_ign += c;
-      const double ratio = static_cast<double>(tracked) / static_cast<double>(n - n_ign);
-      if (ratio > 0.8) {
-        ++mt;
-      } else if (ratio < 0.2) {
-        ++ml;
-      } else {
-        ++pt;
-      }
+      TrajectoryCounts(seq, traj, traj_ignored, &c);
+      seq.counts = c;
+      seq.deleted = deleted;
+      seq.has_counts = true;
     }
+    const Sequence::Counts& c = seq.counts;
+    m.n_gt += c.n_gt;
+    m.n_tr += c.n_tr;
+    m.tp += c.tp;
+    m.fn += c.fn;
+    m.fp += c.fp;
+    m.itp += c.itp;
+    m.ifn += c.ifn;
+    m.n_igt += c.n_igt;
+    m.n_itr += c.n_itr;
+    m.ids += c.ids;
+    m.frag += c.frag;
+    mt += c.mt;
+    pt += c.pt;
+    ml += c.ml;
+    ignored_trajectories += c.ignored_trajectories;
   }
 
   const int64_t n_traj = p.n_gt_trajectories - ignored_trajectories;

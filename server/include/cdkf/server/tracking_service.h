@@ -99,6 +99,9 @@ struct ServiceLimits {
 };
 
 class TrackingService {
+ private:
+  struct Run;
+
  public:
   explicit TrackingService(storage::RunStore store, std::string software_version = "dev",
                            ServiceLimits limits = ServiceLimits());
@@ -107,6 +110,33 @@ class TrackingService {
   Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const std::vector<FrameInput>& frames);
   // Evaluates and completes the run; returns the evaluation JSON.
   Result<std::string> EndRun(int64_t run);
+
+  // SubmitBatch and EndRun in two halves, for a caller that pipelines them (the DDS front end
+  // tracks a run's next batch while the previous one commits). TrackBatch validates and tracks a
+  // batch (a run's batches in order, one at a time); CommitTracked commits it and returns its
+  // acknowledgement; the batches of a run must be committed in the order they were tracked. A
+  // resend (a batch number tracked before) is acknowledged by CommitTracked, i.e. after the
+  // batches before it are committed; a batch tracked after one whose commit failed is refused.
+  // EvaluateEnd evaluates the run (after its batches are tracked), FinishEnd stores the
+  // evaluation and completes the run (after they are committed).
+  struct Tracked {
+    int64_t run_id = 0;
+    int64_t batch = 0;
+    bool resend = false;
+    int64_t frames = 0;
+    std::vector<storage::FrameRow> rows;
+    std::string input;  // the frames, encoded (frame_codec.h)
+    std::shared_ptr<Run> run;
+  };
+  struct Ending {
+    int64_t run_id = 0;
+    std::string evaluation;
+    std::shared_ptr<Run> run;
+  };
+  Result<Tracked> TrackBatch(int64_t run, int64_t batch, const std::vector<FrameInput>& frames);
+  Result<BatchAck> CommitTracked(Tracked tracked);
+  Result<Ending> EvaluateEnd(int64_t run);
+  Result<std::string> FinishEnd(Ending ending);
   Status AbortRun(int64_t run, const std::string& reason);
   // Continues an interrupted or failed run (see the file comment), or reports where a run still
   // in progress stands. InvalidArgument for a complete run, a run whose stored batches cannot be
@@ -129,7 +159,6 @@ class TrackingService {
   std::vector<int64_t> AbandonIdleRuns(std::chrono::steady_clock::duration max_idle);
 
  private:
-  struct Run;
   Result<std::shared_ptr<Run>> FindRun(int64_t run);
   // Checks a batch against the input policy and the run's sequence/frame state.
   Status ValidateBatch(const Run& run, const std::string& what,
