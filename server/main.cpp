@@ -3,11 +3,13 @@
 // to SQLite, and answers queries. SIGINT / SIGTERM finish the batches in hand and close the
 // database cleanly.
 #include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <mutex>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -48,6 +50,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-boxes", limits.max_boxes_per_frame, "Detections per frame")->check(CLI::Range(1, 1000000));
   app.add_option("--max-batch-frames", limits.max_frames_per_batch, "Frames per batch")->check(CLI::Range(1, 1000000));
   app.add_option("--max-runs", limits.max_runs_in_flight, "Runs in progress")->check(CLI::Range(1, 100000));
+  int checkpoint_ms = 100;
+  app.add_option("--checkpoint-ms", checkpoint_ms,
+                 "Milliseconds between the background WAL checkpoints")
+      ->check(CLI::Range(1, 60000));
   int64_t max_db_mb = 0;
   app.add_option("--max-db-mb", max_db_mb,
                  "Largest size of the database in MiB (0: no limit); a commit past it fails "
@@ -97,9 +103,17 @@ int main(int argc, char** argv) {
 
   cdkf::storage::OpenOptions open_options;
   open_options.max_size_bytes = max_db_mb * 1024 * 1024;
+  // The WAL is checkpointed by a second connection on its own thread (below), not inside the
+  // commit that crosses SQLite's threshold: that commit would take 10-100 ms.
+  open_options.auto_checkpoint = false;
   auto store = cdkf::storage::RunStore::Open(db, open_options);
   if (!store.ok()) {
     Log("ERROR", store.status().message());
+    return 1;
+  }
+  auto checkpoint_store = cdkf::storage::RunStore::Open(db, open_options);
+  if (!checkpoint_store.ok()) {
+    Log("ERROR", checkpoint_store.status().message());
     return 1;
   }
   if (auto interrupted = store->ListRuns("", "", cdkf::storage::RunStatus::kInterrupted);
@@ -136,8 +150,32 @@ int main(int argc, char** argv) {
   Log("INFO", "serving on DDS domain " + std::to_string(opt.dds.domain) + ", partition '" +
                   opt.dds.partition + "', database " + db + ", " + std::to_string(opt.workers) +
                   " workers");
+  std::mutex checkpoint_mu;
+  std::condition_variable checkpoint_cv;
+  bool stopping = false;
+  std::thread checkpointer([&] {
+    std::string last_error;
+    std::unique_lock<std::mutex> l(checkpoint_mu);
+    while (!checkpoint_cv.wait_for(l, std::chrono::milliseconds(checkpoint_ms),
+                                   [&] { return stopping; })) {
+      auto c = checkpoint_store->Checkpoint();
+      if (!c.ok() && c.status().message() != last_error) {  // say it once, keep trying
+        Log("WARN", c.status().message());
+        last_error = c.status().message();
+      } else if (c.ok()) {
+        last_error.clear();
+      }
+    }
+    (void)checkpoint_store->Checkpoint();
+  });
   cdkf::Status st = (*frontend)->Run();
   signal_thread.join();
+  {
+    std::lock_guard<std::mutex> l(checkpoint_mu);
+    stopping = true;
+  }
+  checkpoint_cv.notify_all();
+  checkpointer.join();
   if (!st.ok()) {
     Log("ERROR", st.message());
     return 1;

@@ -354,6 +354,10 @@ Result<RunStore> RunStore::Open(const std::string& path, const OpenOptions& opti
   }
   CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA synchronous = NORMAL", what + ": set synchronous"));
   CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA foreign_keys = ON", what + ": set foreign_keys"));
+  if (!options.auto_checkpoint) {
+    CDKF_RETURN_IF_ERROR(
+        Exec(db.get(), "PRAGMA wal_autocheckpoint = 0", what + ": turn off the automatic checkpoint"));
+  }
   if (options.max_size_bytes > 0) {
     Result<Statement> ps = Statement::Prepare(db.get(), "PRAGMA page_size", what);
     if (!ps.ok()) return ps.status();
@@ -707,6 +711,14 @@ Result<std::vector<TrackRow>> RunStore::GetTracks(int64_t run, const std::string
     tracks.push_back(std::move(t));
   }
   return tracks;
+}
+
+Result<CheckpointResult> RunStore::Checkpoint() {
+  CheckpointResult r;
+  const int rc = sqlite3_wal_checkpoint_v2(db_.get(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
+                                           &r.wal_frames, &r.checkpointed_frames);
+  if (rc != SQLITE_OK && rc != SQLITE_BUSY) return SqliteError(db_.get(), rc, "checkpoint");
+  return r;
 }
 
 Result<std::vector<FrameRow>> RunStore::GetFrames(int64_t run, const std::string& sequence) {

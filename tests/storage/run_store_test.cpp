@@ -623,3 +623,42 @@ TEST(RunStoreTest, BeforeCommitHookRunsInsideTheTransaction) {
 
 }  // namespace
 }  // namespace cdkf::storage
+
+namespace cdkf::storage {
+namespace {
+
+// Without the automatic checkpoint the WAL keeps every committed page until Checkpoint() copies
+// them into the database from a second connection, while the writer goes on committing; the
+// data is the same either way.
+TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  OpenOptions manual;
+  manual.auto_checkpoint = false;
+  Result<RunStore> writer = RunStore::Open(path, manual);
+  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
+  Result<RunStore> checkpointer = RunStore::Open(path, manual);
+  ASSERT_TRUE(checkpointer.ok());
+  const int64_t run = *writer->BeginRun(SampleInfo());
+  const std::string input(30000, 'x');  // about a batch's input frames
+  for (int b = 0; b < 60; ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < 8; ++i) batch.push_back(Frame("0000", b * 8 + i, 12));
+    ASSERT_TRUE(writer->CommitBatch(run, b, batch, input).ok());
+  }
+  // 60 batches of ~35 KB are well past SQLite's 1,000-page automatic checkpoint.
+  Result<CheckpointResult> c = checkpointer->Checkpoint();
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_GT(c->wal_frames, 1000) << "the WAL was checkpointed automatically";
+  EXPECT_EQ(c->checkpointed_frames, c->wal_frames);
+  // The writer goes on after the checkpoint; everything reads back from a fresh connection.
+  ASSERT_TRUE(writer->CommitBatch(run, 60, {Frame("0000", 480, 12)}, input).ok());
+  RunStore reader = OpenOrDie(path);
+  EXPECT_EQ(reader.GetRun(run)->frames, 481);
+  EXPECT_EQ(reader.GetTracks(run, "0000")->size(), 481u * 12u);
+  EXPECT_EQ(reader.GetBatches(run)->size(), 61u);
+  EXPECT_EQ(*reader.IntegrityCheck(), "ok");
+}
+
+}  // namespace
+}  // namespace cdkf::storage

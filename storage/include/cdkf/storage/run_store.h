@@ -105,6 +105,16 @@ struct OpenOptions {
   // whole pages); 0 = no limit. A write that would pass it fails like a full disk (SQLite code
   // 13, "database or disk is full") and changes nothing.
   int64_t max_size_bytes = 0;
+  // SQLite's automatic WAL checkpoint (at 1,000 pages) runs inside the commit that crosses it
+  // and makes that commit take 10-100 ms. A server turns it off and calls Checkpoint() from a
+  // second connection on a background thread instead.
+  bool auto_checkpoint = true;
+};
+
+// What a checkpoint did: frames in the WAL, and how many of them are now in the database.
+struct CheckpointResult {
+  int wal_frames = 0;
+  int checkpointed_frames = 0;
 };
 
 class RunStore {
@@ -177,6 +187,10 @@ class RunStore {
   // NotFound for an unknown run; an unknown sequence gives an empty list.
   Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
                                           std::optional<int> frame = std::nullopt);
+
+  // A passive WAL checkpoint: copies the committed frames of the write-ahead log into the
+  // database without blocking writers (readers and writers of other connections go on).
+  Result<CheckpointResult> Checkpoint();
 
   // Frame rows of `sequence` ordered by frame, without track_rows.
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence);
