@@ -322,11 +322,35 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
 }
 
 eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
-  // The value a result file's "%f" carries: std::to_chars with fixed precision 6 prints what
-  // printf("%f") prints, and from_chars reads it back as strtod does (both correctly rounded),
-  // without printf's locale and format parsing. Not finite values print as inf / nan as "%f" does.
+  // The value a result file's "%f" carries. For |v| < 2^53 / 10^6 (about 9e9 m or rad; every
+  // real box) that is q / 10^6 with q = |v| x 10^6 rounded half to even, computed exactly in
+  // 128-bit integers: printf rounds the exact binary value so, and strtod of "q x 10^-6" is the
+  // correctly rounded quotient, which is what IEEE division of the exact q by 10^6 gives. Other
+  // values go through std::to_chars (prints what printf("%f") prints) and std::from_chars (reads
+  // as strtod does); not finite values print as inf / nan, as "%f" does.
   auto printed = [](double v) {
     if (!std::isfinite(v)) return v;
+    constexpr double kLimit = 9007199254740992.0 / 1e6;  // 2^53 / 10^6
+    const double a = std::abs(v);
+    if (a < kLimit) {
+      int exp = 0;
+      const double mant = std::frexp(a, &exp);  // a = mant x 2^exp, mant in [0.5, 1)
+      const auto m = static_cast<unsigned __int128>(std::ldexp(mant, 53));  // a = m x 2^(exp-53)
+      const int shift = 53 - exp;  // a x 10^6 = m x 10^6 / 2^shift
+      const unsigned __int128 scaled = m * 1000000u;
+      unsigned __int128 q = 0;
+      if (a == 0) {
+        q = 0;
+      } else if (shift <= 0) {
+        q = scaled << -shift;
+      } else if (shift < 120) {
+        q = scaled >> shift;
+        const unsigned __int128 rest = scaled - (q << shift);
+        const unsigned __int128 half = static_cast<unsigned __int128>(1) << (shift - 1);
+        if (rest > half || (rest == half && (q & 1) != 0)) ++q;
+      }  // else a x 10^6 < 2^-40: prints as 0.000000
+      return std::copysign(static_cast<double>(static_cast<uint64_t>(q)) / 1e6, v);
+    }
     char buf[std::numeric_limits<double>::max_exponent10 + 16];  // "%f" of 1e308 has 309 digits
     const std::to_chars_result w =
         std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::fixed, 6);

@@ -159,18 +159,22 @@ Status TrackingService::ValidateBatch(const Run& run, const std::string& what,
   std::set<std::string> finished = run.finished_sequences;
   for (size_t i = 0; i < frames.size(); ++i) {
     const FrameInput& f = frames[i];
-    const std::string at = what + ": frames[" + std::to_string(i) + "]";
-    if (f.sequence.empty()) return Status::InvalidArgument(at + ".sequence: empty");
-    if (f.agents.empty()) return Status::InvalidArgument(at + ".agents: no agent");
+    // The field names of errors, built only for an error.
+    const auto frame_at = [&] { return what + ": frames[" + std::to_string(i) + "]"; };
+    const auto det_at = [&](size_t a, size_t d) {
+      return frame_at() + ".agents[" + std::to_string(a) + "].detections[" + std::to_string(d) + "]";
+    };
+    if (f.sequence.empty()) return Status::InvalidArgument(frame_at() + ".sequence: empty");
+    if (f.agents.empty()) return Status::InvalidArgument(frame_at() + ".agents: no agent");
     if (static_cast<int>(f.agents.size()) > limits_.max_agents_per_frame) {
-      return Status::InvalidArgument(at + ".agents: " + std::to_string(f.agents.size()) +
+      return Status::InvalidArgument(frame_at() + ".agents: " + std::to_string(f.agents.size()) +
                                      " agents, the limit is " +
                                      std::to_string(limits_.max_agents_per_frame));
     }
-    if (!std::isfinite(f.timestamp)) return Status::InvalidArgument(at + ".timestamp: not finite");
+    if (!std::isfinite(f.timestamp)) return Status::InvalidArgument(frame_at() + ".timestamp: not finite");
     if (f.sequence != seq) {
       if (finished.count(f.sequence)) {
-        return Status::InvalidArgument(at + ".sequence: '" + f.sequence +
+        return Status::InvalidArgument(frame_at() + ".sequence: '" + f.sequence +
                                        "' already ended in this run");
       }
       if (!seq.empty()) finished.insert(seq);
@@ -179,7 +183,7 @@ Status TrackingService::ValidateBatch(const Run& run, const std::string& what,
     }
     if (f.frame < 0 || (last >= 0 && f.frame != last + 1)) {
       return Status::InvalidArgument(
-          at + ".frame: " + std::to_string(f.frame) +
+          frame_at() + ".frame: " + std::to_string(f.frame) +
           (last >= 0 ? " follows frame " + std::to_string(last) + " of sequence " + f.sequence +
                            " (frames must be consecutive: no duplicates, gaps or reordering)"
                      : " is negative"));
@@ -189,32 +193,30 @@ Status TrackingService::ValidateBatch(const Run& run, const std::string& what,
     for (size_t a = 0; a < f.agents.size(); ++a) {
       const tracker::PlanarTransform& t = f.agents[a].ego_T_agent;
       if (!std::isfinite(t.tx) || !std::isfinite(t.tz) || !std::isfinite(t.yaw)) {
-        return Status::InvalidArgument(at + ".agents[" + std::to_string(a) +
+        return Status::InvalidArgument(frame_at() + ".agents[" + std::to_string(a) +
                                        "].ego_T_agent: not finite");
       }
       for (size_t d = 0; d < f.agents[a].detections.size(); ++d) {
         const tracker::Detection& det = f.agents[a].detections[d];
-        const std::string field = at + ".agents[" + std::to_string(a) + "].detections[" +
-                                  std::to_string(d) + "]";
         Result<Box3D> box = Box3D::Make(det.box.x, det.box.y, det.box.z, det.box.l, det.box.w,
                                         det.box.h, det.box.yaw);
-        if (!box.ok()) return Status::InvalidArgument(field + ".box: " + box.status().message());
+        if (!box.ok()) return Status::InvalidArgument(det_at(a, d) + ".box: " + box.status().message());
         if (!(det.score >= 0 && det.score <= 1)) {
-          return Status::InvalidArgument(field + ".score: " + std::to_string(det.score) +
+          return Status::InvalidArgument(det_at(a, d) + ".score: " + std::to_string(det.score) +
                                          " is outside [0, 1]");
         }
       }
       boxes += static_cast<int>(f.agents[a].detections.size());
     }
     if (boxes > limits_.max_boxes_per_frame) {
-      return Status::InvalidArgument(at + ": " + std::to_string(boxes) +
+      return Status::InvalidArgument(frame_at() + ": " + std::to_string(boxes) +
                                      " detections, the limit is " +
                                      std::to_string(limits_.max_boxes_per_frame));
     }
     for (size_t g = 0; g < f.ground_truth.size(); ++g) {
       const Box3D& b = f.ground_truth[g].box;
       if (!Box3D::Make(b.x, b.y, b.z, b.l, b.w, b.h, b.yaw).ok()) {
-        return Status::InvalidArgument(at + ".ground_truth[" + std::to_string(g) +
+        return Status::InvalidArgument(frame_at() + ".ground_truth[" + std::to_string(g) +
                                        "].box: invalid box");
       }
     }

@@ -963,6 +963,12 @@ TEST(ToResultObjectTest, CarriesTheValuesPrintfAndStrtodGive) {
   std::uniform_int_distribution<int> exponent(-9, 12);
   for (int i = 0; i < 20000; ++i) values.push_back(mantissa(rng) * std::pow(10.0, exponent(rng)));
   for (int i = 0; i < 2000; ++i) values.push_back(std::round(mantissa(rng) * 1e7) / 1e7 + 5e-7);
+  // Exact ties of the sixth decimal (dyadic x 10^6 = k + 1/2) round half to even.
+  for (int k = -3000; k <= 3000; ++k) values.push_back(k / 128.0);
+  for (int k = 1; k < 400; ++k) values.push_back(k * 15625 / 2048.0 + 1e-6 * (k % 3));
+  for (double big : {9.007e9, 9.0072e9, 9.0073e9, -9.0071992547e9, 1.5e9 + 1.0 / 64})
+    values.push_back(big);
+  for (int e = -60; e <= 40; ++e) values.push_back(std::ldexp(1.0, e) * 3);
   for (double v : values) {
     tracker::TrackOutput t;
     t.id = 3;
