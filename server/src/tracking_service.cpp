@@ -38,6 +38,7 @@ struct TrackingService::Run {
   int64_t batches_committed = 0;
   int64_t frames_committed = 0;  // frames of the run in the database
   bool failed = false;           // a commit failed: the tracker is ahead of the database
+  std::string failure;           // that commit's error
   std::string committed_sequence;  // the last committed frame ("" and -1 when none)
   int committed_frame = -1;
   bool ended = false;              // completed or aborted
@@ -285,7 +286,7 @@ Result<TrackingService::Tracked> TrackingService::TrackBatch(
   const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(run_id);
   {
     std::lock_guard<std::mutex> l(run.commit_mu);
-    if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
+    if (run.failed) return Status::InvalidArgument(what + ": the run has failed (" + run.failure + ")");
   }
   Tracked t;
   t.run_id = run_id;
@@ -312,7 +313,7 @@ Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
   Run& run = *t.run;
   std::lock_guard<std::mutex> lock(run.commit_mu);
   const std::string what = "batch " + std::to_string(t.batch) + " of run " + std::to_string(t.run_id);
-  if (run.failed) return Status::InvalidArgument(what + ": the run has failed");
+  if (run.failed) return Status::InvalidArgument(what + ": the run has failed (" + run.failure + ")");
   if (run.ended) return Status::InvalidArgument(what + ": the run has ended");
   if (t.resend) return BatchAck{t.run_id, t.batch, true, run.frames_committed};
   Result<storage::RunStore::CommitResult> r = [&] {
@@ -323,6 +324,7 @@ Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
     // The tracker has moved past frames that are not stored: fail the run loudly. It can be
     // resumed (ResumeRun) once the cause, e.g. a full disk, is removed.
     run.failed = true;
+    run.failure = r.status().WithPrefix(what).message();
     const nlohmann::json why = {{"error", r.status().message()}};
     std::lock_guard<std::mutex> l(store_mu_);
     (void)store_.FinishRun(t.run_id, storage::RunStatus::kFailed, why.dump());
@@ -545,8 +547,8 @@ Result<std::string> TrackingService::FinishEnd(Ending e) {
   {
     std::lock_guard<std::mutex> lock(run.commit_mu);
     if (run.failed) {
-      return Status::InvalidArgument(what + ": the run has failed (a batch did not commit); "
-                                     "resume it to complete it");
+      return Status::InvalidArgument(what + ": the run has failed (" + run.failure +
+                                     "); resume it to complete it");
     }
     if (run.ended) return Status::InvalidArgument(what + ": the run has ended");
     std::lock_guard<std::mutex> l(store_mu_);

@@ -357,6 +357,9 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
       Result<BatchAck> ack = svc.CommitTracked(std::move(t));
       ASSERT_FALSE(ack.ok());
       EXPECT_NE(ack.status().message().find("the run has failed"), std::string::npos);
+      // The refusal carries the cause: a client may see it before the failed batch's answer.
+      EXPECT_NE(ack.status().message().find("database or disk is full"), std::string::npos)
+          << ack.status().ToString();
     }
     EXPECT_FALSE(svc.TrackBatch(run, batches - 1, batch_of(batches - 1)).ok());
     EXPECT_EQ(svc.GetRun(run)->frames, acknowledged);
