@@ -61,6 +61,7 @@
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/frame_codec.h"
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/checkpointer.h"
 #include "cdkf/storage/run_store.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "cdkf/transport/dds.h"
@@ -757,6 +758,21 @@ struct InProcessResult {
   std::vector<std::vector<storage::FrameRow>> rows;  // per batch of one pass: what was committed
 };
 
+// The store as cdkf-server opens it: no automatic WAL checkpoint inside a commit, a background
+// checkpointer instead (server/main.cpp).
+storage::RunStore OpenLikeTheServer(const std::string& db_path) {
+  storage::OpenOptions o;
+  o.auto_checkpoint = false;
+  auto store = storage::RunStore::Open(db_path, o);
+  if (!store.ok()) Die(store.status().ToString());
+  return std::move(*store);
+}
+std::unique_ptr<storage::BackgroundCheckpointer> CheckpointLikeTheServer(const std::string& db_path) {
+  auto c = storage::BackgroundCheckpointer::Start(db_path, std::chrono::milliseconds(100));
+  if (!c.ok()) Die(c.status().ToString());
+  return std::move(*c);
+}
+
 // TrackingService on a temp database: `runs` runs of the payload, then the rows of the first run
 // read back from the database (the exact rows a commit contains).
 InProcessResult InProcess(const Payload& payload, const std::string& db_path,
@@ -765,9 +781,9 @@ InProcessResult InProcess(const Payload& payload, const std::string& db_path,
   std::vector<double> per_batch, begin, end;
   int64_t first_run = 0;
   {
-    auto store = storage::RunStore::Open(db_path);
-    if (!store.ok()) Die(store.status().ToString());
-    server::TrackingService service(std::move(*store), "bench");
+    auto store = OpenLikeTheServer(db_path);
+    auto checkpointer = CheckpointLikeTheServer(db_path);
+    server::TrackingService service(std::move(store), "bench");
     for (int r = 0; r < runs; ++r) {
       server::RunSpec spec;
       spec.name = "inprocess-" + std::to_string(r);
@@ -829,7 +845,7 @@ InProcessResult InProcess(const Payload& payload, const std::string& db_path,
 
 struct SqliteResult {
   OfflineResult commit;  // RunStore::CommitBatch per batch
-  Stats get_run;         // RunStore::GetRun after each commit (SubmitBatch asks for the count)
+  Stats get_run;         // RunStore::GetRun after each commit (what a status query costs)
   std::vector<double> get_run_ms;
   int slow_commits = 0;  // commits over 5 ms (WAL checkpoints: their fdatasync)
   int64_t track_rows = 0;
@@ -840,20 +856,20 @@ SqliteResult SqliteAlone(const Payload& payload,
                          const std::vector<std::vector<storage::FrameRow>>& rows,
                          const std::string& db_path, int runs) {
   SqliteResult res;
-  auto store = storage::RunStore::Open(db_path);
-  if (!store.ok()) Die(store.status().ToString());
+  storage::RunStore store = OpenLikeTheServer(db_path);
+  auto checkpointer = CheckpointLikeTheServer(db_path);
   std::vector<double> commit, get_run;
   for (int r = 0; r < runs; ++r) {
     storage::RunInfo info;
     info.name = "sqlite-" + std::to_string(r);
     info.preset = "bench";
     info.config_json = "{}";
-    auto run = store->BeginRun(info);
+    auto run = store.BeginRun(info);
     if (!run.ok()) Die(run.status().ToString());
     for (size_t b = 0; b < rows.size(); ++b) {
       const double c = ThreadCpuSeconds();
       auto t = Clock::now();
-      auto done = store->CommitBatch(*run, static_cast<int64_t>(b), rows[b], payload.encoded[b]);
+      auto done = store.CommitBatch(*run, static_cast<int64_t>(b), rows[b], payload.encoded[b]);
       const double ms = Ms(Clock::now() - t);
       res.commit.cpu_s += ThreadCpuSeconds() - c;
       if (!done.ok()) Die(done.status().ToString());
@@ -861,13 +877,13 @@ SqliteResult SqliteAlone(const Payload& payload,
       res.slow_commits += ms > 5 ? 1 : 0;
       res.commit.seconds += ms / 1000;
       t = Clock::now();
-      auto g = store->GetRun(*run);
+      auto g = store.GetRun(*run);
       if (!g.ok()) Die(g.status().ToString());
       get_run.push_back(Ms(Clock::now() - t));
       for (const auto& f : rows[b]) res.track_rows += static_cast<int64_t>(f.track_rows.size());
     }
     res.commit.frames += payload.frames;
-    if (Status s = store->FinishRun(*run, storage::RunStatus::kComplete, "{}"); !s.ok()) {
+    if (Status s = store.FinishRun(*run, storage::RunStatus::kComplete, "{}"); !s.ok()) {
       Die(s.ToString());
     }
   }

@@ -3,13 +3,11 @@
 // to SQLite, and answers queries. SIGINT / SIGTERM finish the batches in hand and close the
 // database cleanly.
 #include <chrono>
-#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <iostream>
-#include <mutex>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -19,6 +17,7 @@
 
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/checkpointer.h"
 #include "cdkf/storage/run_store.h"
 
 namespace {
@@ -111,9 +110,11 @@ int main(int argc, char** argv) {
     Log("ERROR", store.status().message());
     return 1;
   }
-  auto checkpoint_store = cdkf::storage::RunStore::Open(db, open_options);
-  if (!checkpoint_store.ok()) {
-    Log("ERROR", checkpoint_store.status().message());
+  auto checkpointer = cdkf::storage::BackgroundCheckpointer::Start(
+      db, std::chrono::milliseconds(checkpoint_ms),
+      [](const cdkf::Status& s) { Log("WARN", s.message()); });
+  if (!checkpointer.ok()) {
+    Log("ERROR", checkpointer.status().message());
     return 1;
   }
   if (auto interrupted = store->ListRuns("", "", cdkf::storage::RunStatus::kInterrupted);
@@ -150,32 +151,9 @@ int main(int argc, char** argv) {
   Log("INFO", "serving on DDS domain " + std::to_string(opt.dds.domain) + ", partition '" +
                   opt.dds.partition + "', database " + db + ", " + std::to_string(opt.workers) +
                   " workers");
-  std::mutex checkpoint_mu;
-  std::condition_variable checkpoint_cv;
-  bool stopping = false;
-  std::thread checkpointer([&] {
-    std::string last_error;
-    std::unique_lock<std::mutex> l(checkpoint_mu);
-    while (!checkpoint_cv.wait_for(l, std::chrono::milliseconds(checkpoint_ms),
-                                   [&] { return stopping; })) {
-      auto c = checkpoint_store->Checkpoint();
-      if (!c.ok() && c.status().message() != last_error) {  // say it once, keep trying
-        Log("WARN", c.status().message());
-        last_error = c.status().message();
-      } else if (c.ok()) {
-        last_error.clear();
-      }
-    }
-    (void)checkpoint_store->Checkpoint();
-  });
   cdkf::Status st = (*frontend)->Run();
   signal_thread.join();
-  {
-    std::lock_guard<std::mutex> l(checkpoint_mu);
-    stopping = true;
-  }
-  checkpoint_cv.notify_all();
-  checkpointer.join();
+  checkpointer->reset();  // a last checkpoint, then its connection closes
   if (!st.ok()) {
     Log("ERROR", st.message());
     return 1;

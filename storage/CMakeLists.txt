@@ -38,6 +38,7 @@ file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
 find_package(SQLite3 REQUIRED)
 
 add_library(cdkf_storage
+  src/checkpointer.cpp
   src/run_store.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
 )

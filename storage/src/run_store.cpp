@@ -358,6 +358,9 @@ Result<RunStore> RunStore::Open(const std::string& path, const OpenOptions& opti
     CDKF_RETURN_IF_ERROR(
         Exec(db.get(), "PRAGMA wal_autocheckpoint = 0", what + ": turn off the automatic checkpoint"));
   }
+  // A WAL that grew (a checkpoint fell behind) is truncated back to 64 MiB when it restarts.
+  CDKF_RETURN_IF_ERROR(
+      Exec(db.get(), "PRAGMA journal_size_limit = 67108864", what + ": set journal_size_limit"));
   if (options.max_size_bytes > 0) {
     Result<Statement> ps = Statement::Prepare(db.get(), "PRAGMA page_size", what);
     if (!ps.ok()) return ps.status();
@@ -713,10 +716,11 @@ Result<std::vector<TrackRow>> RunStore::GetTracks(int64_t run, const std::string
   return tracks;
 }
 
-Result<CheckpointResult> RunStore::Checkpoint() {
+Result<CheckpointResult> RunStore::Checkpoint(bool restart) {
   CheckpointResult r;
-  const int rc = sqlite3_wal_checkpoint_v2(db_.get(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
-                                           &r.wal_frames, &r.checkpointed_frames);
+  const int rc = sqlite3_wal_checkpoint_v2(
+      db_.get(), nullptr, restart ? SQLITE_CHECKPOINT_RESTART : SQLITE_CHECKPOINT_PASSIVE,
+      &r.wal_frames, &r.checkpointed_frames);
   if (rc != SQLITE_OK && rc != SQLITE_BUSY) return SqliteError(db_.get(), rc, "checkpoint");
   return r;
 }

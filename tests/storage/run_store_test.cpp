@@ -3,14 +3,18 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <sqlite3.h>
 
+#include "cdkf/storage/checkpointer.h"
 #include "test_env.h"
 
 namespace cdkf::storage {
@@ -658,6 +662,47 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   EXPECT_EQ(reader.GetTracks(run, "0000")->size(), 481u * 12u);
   EXPECT_EQ(reader.GetBatches(run)->size(), 61u);
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
+}
+
+}  // namespace
+}  // namespace cdkf::storage
+
+namespace cdkf::storage {
+namespace {
+
+// The server's arrangement: a writer without the automatic checkpoint and a background
+// checkpointer. The writer commits back to back, so passive checkpoints alone would never let
+// the WAL restart; the restart checkpoint keeps it bounded, and nothing is lost.
+TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  OpenOptions manual;
+  manual.auto_checkpoint = false;
+  Result<RunStore> writer = RunStore::Open(path, manual);
+  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
+  Result<std::unique_ptr<BackgroundCheckpointer>> checkpointer =
+      BackgroundCheckpointer::Start(path, std::chrono::milliseconds(2), {}, 256);
+  ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
+  const int64_t run = *writer->BeginRun(SampleInfo());
+  const std::string input(30000, 'x');
+  constexpr int kBatches = 600;  // about 20 MB (12,000 pages and more) through the WAL
+  for (int b = 0; b < kBatches; ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < 8; ++i) batch.push_back(Frame("0000", b * 8 + i, 12));
+    ASSERT_TRUE(writer->CommitBatch(run, b, batch, input).ok());
+  }
+  const int64_t largest = (*checkpointer)->largest_wal_pages();
+  EXPECT_GT((*checkpointer)->checkpoints(), 0);
+  checkpointer->reset();  // stops after a last checkpoint
+  // Bounded by what the writer appends while the checkpointer waits for a core, not by the
+  // 12,000 pages written.
+  EXPECT_LT(largest, 6000) << "the WAL was not restarted";
+  EXPECT_GT(largest, 0);
+  RunStore reader = OpenOrDie(path);
+  EXPECT_EQ(reader.GetRun(run)->frames, kBatches * 8);
+  EXPECT_EQ(reader.GetBatches(run)->size(), static_cast<size_t>(kBatches));
+  EXPECT_EQ(*reader.IntegrityCheck(), "ok");
+  EXPECT_FALSE(BackgroundCheckpointer::Start(path, std::chrono::milliseconds(0)).ok());
 }
 
 }  // namespace

@@ -188,9 +188,12 @@ class RunStore {
   Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
                                           std::optional<int> frame = std::nullopt);
 
-  // A passive WAL checkpoint: copies the committed frames of the write-ahead log into the
-  // database without blocking writers (readers and writers of other connections go on).
-  Result<CheckpointResult> Checkpoint();
+  // A WAL checkpoint. Passive: copies the committed frames of the write-ahead log into the
+  // database without blocking writers. A passive checkpoint never lets the WAL restart while a
+  // writer commits back to back (the writer keeps appending to it), so `restart` waits for the
+  // writer's current transaction, copies the rest and makes the next writer start the WAL from
+  // its beginning (a stall of the writer about as long as one commit).
+  Result<CheckpointResult> Checkpoint(bool restart = false);
 
   // Frame rows of `sequence` ordered by frame, without track_rows.
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence);
