@@ -631,32 +631,42 @@ TEST(RunStoreTest, BeforeCommitHookRunsInsideTheTransaction) {
 namespace cdkf::storage {
 namespace {
 
+// A writer as the server opens it (no automatic checkpoint).
+RunStore OpenWithoutAutoCheckpoint(const std::string& path) {
+  OpenOptions manual;
+  manual.auto_checkpoint = false;
+  Result<RunStore> store = RunStore::Open(path, manual);
+  EXPECT_TRUE(store.ok()) << store.status().ToString();
+  return std::move(*store);
+}
+
+// Batches [from, to) of 8 frames with 12 tracks each and a 30 KB input (about a real batch).
+void CommitBatches(RunStore& store, int64_t run, int from, int to) {
+  const std::string input(30000, 'x');
+  for (int b = from; b < to; ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < 8; ++i) batch.push_back(Frame("0000", b * 8 + i, 12));
+    ASSERT_TRUE(store.CommitBatch(run, b, batch, input).ok());
+  }
+}
+
 // Without the automatic checkpoint the WAL keeps every committed page until Checkpoint() copies
 // them into the database from a second connection, while the writer goes on committing; the
 // data is the same either way.
 TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  OpenOptions manual;
-  manual.auto_checkpoint = false;
-  Result<RunStore> writer = RunStore::Open(path, manual);
-  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
-  Result<RunStore> checkpointer = RunStore::Open(path, manual);
-  ASSERT_TRUE(checkpointer.ok());
-  const int64_t run = *writer->BeginRun(SampleInfo());
-  const std::string input(30000, 'x');  // about a batch's input frames
-  for (int b = 0; b < 60; ++b) {
-    std::vector<FrameRow> batch;
-    for (int i = 0; i < 8; ++i) batch.push_back(Frame("0000", b * 8 + i, 12));
-    ASSERT_TRUE(writer->CommitBatch(run, b, batch, input).ok());
-  }
+  RunStore writer = OpenWithoutAutoCheckpoint(path);
+  RunStore checkpointer = OpenWithoutAutoCheckpoint(path);
+  const int64_t run = *writer.BeginRun(SampleInfo());
+  CommitBatches(writer, run, 0, 60);
   // 60 batches of ~35 KB are well past SQLite's 1,000-page automatic checkpoint.
-  Result<CheckpointResult> c = checkpointer->Checkpoint();
+  Result<CheckpointResult> c = checkpointer.Checkpoint();
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_GT(c->wal_frames, 1000) << "the WAL was checkpointed automatically";
   EXPECT_EQ(c->checkpointed_frames, c->wal_frames);
   // The writer goes on after the checkpoint; everything reads back from a fresh connection.
-  ASSERT_TRUE(writer->CommitBatch(run, 60, {Frame("0000", 480, 12)}, input).ok());
+  ASSERT_TRUE(writer.CommitBatch(run, 60, {Frame("0000", 480, 12)}, std::string(30000, 'x')).ok());
   RunStore reader = OpenOrDie(path);
   EXPECT_EQ(reader.GetRun(run)->frames, 481);
   EXPECT_EQ(reader.GetTracks(run, "0000")->size(), 481u * 12u);
@@ -664,33 +674,19 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
 }
 
-}  // namespace
-}  // namespace cdkf::storage
-
-namespace cdkf::storage {
-namespace {
-
 // The server's arrangement: a writer without the automatic checkpoint and a background
 // checkpointer. The writer commits back to back, so passive checkpoints alone would never let
 // the WAL restart; the restart checkpoint keeps it bounded, and nothing is lost.
 TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  OpenOptions manual;
-  manual.auto_checkpoint = false;
-  Result<RunStore> writer = RunStore::Open(path, manual);
-  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
+  RunStore writer = OpenWithoutAutoCheckpoint(path);
   Result<std::unique_ptr<BackgroundCheckpointer>> checkpointer =
       BackgroundCheckpointer::Start(path, std::chrono::milliseconds(2), {}, 256);
   ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
-  const int64_t run = *writer->BeginRun(SampleInfo());
-  const std::string input(30000, 'x');
+  const int64_t run = *writer.BeginRun(SampleInfo());
   constexpr int kBatches = 600;  // about 20 MB (12,000 pages and more) through the WAL
-  for (int b = 0; b < kBatches; ++b) {
-    std::vector<FrameRow> batch;
-    for (int i = 0; i < 8; ++i) batch.push_back(Frame("0000", b * 8 + i, 12));
-    ASSERT_TRUE(writer->CommitBatch(run, b, batch, input).ok());
-  }
+  CommitBatches(writer, run, 0, kBatches);
   const int64_t largest = (*checkpointer)->largest_wal_pages();
   EXPECT_GT((*checkpointer)->checkpoints(), 0);
   checkpointer->reset();  // stops after a last checkpoint
