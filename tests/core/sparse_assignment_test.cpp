@@ -203,7 +203,7 @@ TEST(LaplacianSparsifyTest, DroppingNegligibleEdgesMovesPositionsByMicrometresAt
   for (size_t i = 0; i < points.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
   EXPECT_LT(worst, 1e-5);
   for (size_t i = 200; i < points.size(); ++i) EXPECT_EQ(b[i], points[i]);
-  // A component above the dense limit goes through the sparse LDLT: the same answer.
+  // A component above the dense limit goes through conjugate gradients: the same answer.
   std::vector<Eigen::Vector3d> many;
   std::vector<int> many_agent;
   std::vector<LaplacianAnchor> many_anchors;

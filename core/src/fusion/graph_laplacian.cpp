@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <numeric>
 
 #include <Eigen/Cholesky>
-#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCore>
 
 #include "cdkf/check.h"
 #include "cdkf/geometry/grid_index.h"
@@ -130,6 +131,55 @@ std::vector<Eigen::Vector3d> DenseComponent(
   return SolveDense(points, laplacian, anchors, params);
 }
 
+// Solves (L^T L + diag(d)) u = rhs, column by column, by conjugate gradients preconditioned with
+// the matrix's diagonal (Jacobi), without forming L^T L: with k neighbours per node L^T L has
+// about 4k (up to n) entries per row and its product costs n k^2, while applying L twice costs
+// 2 n k per iteration (L is symmetric, so L^T L v = L (L v)). Eigen's ConjugateGradient's rule:
+// zero initial guess, stop when |r| <= 1e-12 |b|, false when 2,000 iterations do not get there.
+bool MatrixFreeCg(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& d,
+                  const NodeMat& rhs, NodeMat* u) {
+  constexpr double kTolerance = 1e-12;
+  constexpr int kMaxIterations = 2000;
+  const Eigen::Index n = laplacian.rows();
+  Eigen::VectorXd inv_diag = d;
+  for (Eigen::Index k = 0; k < laplacian.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(laplacian, k); it; ++it)
+      inv_diag[it.col()] += it.value() * it.value();  // column norms^2 = row norms^2
+  inv_diag = inv_diag.cwiseInverse();
+  Eigen::VectorXd r(n), z(n), p(n), q(n), lp(n);
+  for (int c = 0; c < 3; ++c) {
+    auto x = u->col(c);
+    x.setZero();
+    r = rhs.col(c);
+    const double rhs_norm2 = r.squaredNorm();
+    if (rhs_norm2 == 0) continue;
+    const double threshold =
+        std::max(kTolerance * kTolerance * rhs_norm2, std::numeric_limits<double>::min());
+    if (r.squaredNorm() < threshold) continue;
+    p = inv_diag.cwiseProduct(r);
+    double abs_new = r.dot(p);
+    bool converged = false;
+    for (int i = 0; i < kMaxIterations; ++i) {
+      lp.noalias() = laplacian * p;
+      q.noalias() = laplacian * lp;
+      q += d.cwiseProduct(p);
+      const double alpha = abs_new / p.dot(q);
+      x += alpha * p;
+      r -= alpha * q;
+      if (r.squaredNorm() < threshold) {
+        converged = true;
+        break;
+      }
+      z = inv_diag.cwiseProduct(r);
+      const double abs_old = abs_new;
+      abs_new = r.dot(z);
+      p = z + (abs_new / abs_old) * p;
+    }
+    if (!converged) return false;
+  }
+  return true;
+}
+
 // One connected component of the sparsified graph with at least one anchor, solved by conjugate
 // gradients on the same normal equations (displacement form, as DenseRefine).
 std::vector<Eigen::Vector3d> SparseRefine(
@@ -149,30 +199,16 @@ std::vector<Eigen::Vector3d> SparseRefine(
   for (int i = 0; i < n; ++i) lt.emplace_back(i, i, degree[i]);
   Eigen::SparseMatrix<double> laplacian(n, n);
   laplacian.setFromTriplets(lt.begin(), lt.end());
-  Eigen::SparseMatrix<double> normal = laplacian.transpose() * laplacian;
   const double reg2 = params.regularization * params.regularization;
   const double anchor2 = params.anchor_weight * params.anchor_weight;
-  Eigen::SparseMatrix<double> diag(n, n);
-  std::vector<Eigen::Triplet<double>> dt;
-  std::vector<double> d(n, reg2);
+  Eigen::VectorXd d = Eigen::VectorXd::Constant(n, reg2);  // N - L^T L: anchors and regularisation
   NodeMat rhs = NodeMat::Zero(n, 3);
   for (const LaplacianAnchor& a : anchors) {
     d[a.node] += anchor2;
     rhs.row(a.node) = anchor2 * (a.target - points[a.node]).transpose();
   }
-  for (int i = 0; i < n; ++i) dt.emplace_back(i, i, d[i]);
-  diag.setFromTriplets(dt.begin(), dt.end());
-  normal += diag;
-  // Conjugate gradients: N is symmetric positive definite with a bounded number of entries per
-  // row at a bounded density, so each iteration is linear in the component's size; a direct
-  // factorisation of a scene-sized component fills in far beyond that.
-  Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg;
-  cg.setTolerance(1e-12);
-  cg.setMaxIterations(2000);
-  cg.compute(normal);
-  if (cg.info() != Eigen::Success) return points;
-  const NodeMat u = cg.solve(rhs);
-  if (cg.info() != Eigen::Success) return points;
+  NodeMat u(n, 3);
+  if (!MatrixFreeCg(laplacian, d, rhs, &u)) return points;
   if (!u.allFinite()) return points;
   std::vector<Eigen::Vector3d> out(points);
   for (int i = 0; i < n; ++i) out[i] += u.row(i).transpose();

@@ -24,8 +24,9 @@
 // within s * sqrt(2 ln(max(1, cross_agent_factor) / min_edge_weight)). The system then splits
 // into the connected components of the kept graph (L^T L only couples nodes two edges apart):
 // a component without anchors keeps its positions exactly, the others are solved on their own
-// (dense Cholesky up to kDenseComponent nodes, else conjugate gradients to a relative residual
-// of 1e-12), so the cost follows the scene's
+// (dense Cholesky up to kDenseComponent nodes, else Jacobi-preconditioned conjugate gradients
+// to a relative residual of 1e-12, applying L twice instead of forming L^T L), so the cost
+// follows the scene's
 // local density instead of n^3. With 1e-6 the dropped edges are over 52 m apart at s = 10 m.
 #pragma once
 
