@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <set>
 #include <unordered_map>
 #include <utility>
@@ -57,9 +58,9 @@ struct Frame {
   // for all passes; every other pair is gated out.
   std::vector<GatedEdge> allowed;
   // The frame's outcome in the last pass and which of its tracker boxes survived that pass's
-  // threshold (`alive`, empty before the first pass). A pass whose survivors are the same reuses
-  // the outcome (see RunPass).
-  std::vector<char> alive;
+  // threshold. A pass whose survivors are the same reuses the outcome (see RunPass). Null before
+  // the first pass, and always for a frame without boxes (its outcome is a MODP term of 1): a
+  // sequence may have up to a million frames, most of them empty.
   struct Outcome {
     int64_t n_gt = 0, n_tr = 0, tp = 0, fn = 0, fp = 0, itp = 0, ifn = 0, n_igt = 0, n_itr = 0;
     std::vector<double> overlaps;  // 1 - cost of each matched pair, in the order summed
@@ -67,7 +68,13 @@ struct Frame {
     std::vector<int> traj_id;      // per gt box: the matched tracker id, or -1
     std::vector<char> traj_ignored;
     std::vector<int> matched_boxes;  // indices into Sequence::boxes of the matched tracker boxes
-  } outcome;
+  };
+  struct Cache {
+    std::vector<char> alive;
+    Outcome outcome;
+  };
+  std::unique_ptr<Cache> cache;
+  bool empty() const { return gt.empty() && trackers.empty(); }
 };
 
 struct Sequence {
@@ -227,11 +234,12 @@ struct FrameScratch {
 };
 
 // One frame of a compute3rdPartyMetrics pass, with the surviving tracker boxes `alive`: writes
-// f.outcome, sets the valid flag of the matched boxes and appends the true positives' scores.
+// f.cache->outcome, sets the valid flag of the matched boxes and appends the true positives' scores.
 void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
                   const EvalOptions& options, std::vector<double>* tp_scores, FrameScratch* s) {
   const bool shipped = options.protocol == Protocol::kAb3dmot;
-  Frame::Outcome& o = f.outcome;
+  if (!f.cache) f.cache = std::make_unique<Frame::Cache>();
+  Frame::Outcome& o = f.cache->outcome;
   std::vector<int>& t = s->t;
   t.clear();
   s->local.assign(f.trackers.size(), -1);
@@ -425,8 +433,12 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
       // The same tracks as in the last pass: every frame keeps its outcome (see below), so the
       // counts are the last pass's; the sums are re-added frame by frame in the same order.
       for (const Frame& f : seq.frames) {
-        for (double v : f.outcome.overlaps) total_cost += v;
-        modp_sum += f.outcome.modp;
+        if (!f.cache) {  // no boxes
+          modp_sum += 1.0;
+          continue;
+        }
+        for (double v : f.cache->outcome.overlaps) total_cost += v;
+        modp_sum += f.cache->outcome.modp;
       }
     } else {
       Sequence::Counts c;
@@ -438,14 +450,18 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
         // pairs are matched, so the valid flags (set by that pass, or cleared and set again by
         // the same matches) are the same too, and the outcome is reused. The first pass, which
         // collects the true positives' scores, always computes.
+        if (f.empty()) {  // what ComputeFrame gives a frame without boxes
+          modp_sum += 1.0;
+          continue;
+        }
         alive.assign(f.trackers.size(), 0);
         for (size_t k = 0; k < f.trackers.size(); ++k)
           alive[k] = deleted[seq.boxes[f.trackers[k]].track] ? 0 : 1;
-        if (!reuse || alive != f.alive) {
+        if (!reuse || !f.cache || alive != f.cache->alive) {
           ComputeFrame(seq, f, alive, options, tp_scores, &scratch);
-          f.alive = alive;
+          f.cache->alive = alive;
         }
-        const Frame::Outcome& o = f.outcome;
+        const Frame::Outcome& o = f.cache->outcome;
         c.n_gt += o.n_gt;
         c.n_tr += o.n_tr;
         c.tp += o.tp;
@@ -562,7 +578,20 @@ Status CheckOptions(const EvalOptions& options) {
   return Status::Ok();
 }
 
-// The first pass, the recall sweep and the final pass on prepared (and still unused) data.
+// Back to the state Prepare left: every box's own score, no valid flags, no reused outcomes.
+void ResetPasses(Prepared* p) {
+  for (Sequence& seq : p->sequences) {
+    for (TrackerBox& b : seq.boxes) {
+      b.score = b.obj->score;
+      b.valid = false;
+    }
+    for (Frame& f : seq.frames) f.cache.reset();
+    seq.deleted.clear();
+    seq.has_counts = false;
+  }
+}
+
+// The first pass, the recall sweep and the final pass on prepared (or reset) data.
 EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
   EvalSummary out;
   out.dropped_result_boxes = p.dropped;
@@ -609,18 +638,21 @@ Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceDat
   CDKF_RETURN_IF_ERROR(CheckOptions(options));
   Result<Prepared> prepared = Prepare(sequences, options);
   if (!prepared.ok()) return prepared.status();
+  Prepared& p = *prepared;
   std::vector<SplitEvaluation> out;
   for (Protocol protocol : protocols) {
     EvalOptions opt = options;
     opt.protocol = protocol;
     SplitEvaluation e;
-    Prepared all = *prepared;  // passes change the boxes' scores and flags: each starts afresh
-    e.overall = Evaluate(all, opt);
-    for (const Sequence& seq : prepared->sequences) {
-      Prepared one;
-      one.sequences.push_back(seq);
+    ResetPasses(&p);  // passes change the boxes' scores and flags: each evaluation starts afresh
+    e.overall = Evaluate(p, opt);
+    for (Sequence& seq : p.sequences) {
+      Prepared one;  // the sequence alone, moved in and back (a sequence can be large)
+      one.sequences.push_back(std::move(seq));
       SumTotals(&one);
+      ResetPasses(&one);
       e.per_sequence.push_back(Evaluate(one, opt));
+      seq = std::move(one.sequences.front());
     }
     out.push_back(std::move(e));
   }
