@@ -150,6 +150,13 @@ struct DdsFrontend::Impl {
   std::map<int64_t, std::deque<Job>> pending;
   std::deque<int64_t> ready;
   std::set<int64_t> busy;
+  // Ending runs waiting for the evaluator: a long run's evaluation (about 360 ms for the 7,105
+  // frames of the V2V4Real train split) runs on a thread of its own, not on a worker, so that it
+  // does not hold up other runs' batches.
+  std::mutex e_mu;
+  std::condition_variable e_cv;
+  std::deque<Reply> endings;
+  bool endings_closed = false;
   // Tracked batches and evaluated runs waiting for the committer.
   std::mutex c_mu;
   std::condition_variable c_cv;
@@ -322,8 +329,8 @@ struct DdsFrontend::Impl {
     c_cv.notify_one();
   }
 
-  // Tracks a batch or evaluates an ending run; failures are answered at once, the rest goes to
-  // the committer.
+  // Tracks a batch (or passes an ending run to the evaluator); failures are answered at once,
+  // tracked batches go to the committer.
   void Process(Job& job) {
     Reply r;
     const bool end = job.end;
@@ -336,10 +343,10 @@ struct DdsFrontend::Impl {
       Send(r);
     };
     try {
-      if (end) {
-        Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id);
-        if (!e.ok()) return fail(e.status(), "");
-        Hand(Commit{r, std::nullopt, std::move(*e)});
+      if (end) {  // after the run's batches were tracked: evaluated by the evaluator thread
+        std::lock_guard<std::mutex> l(e_mu);
+        endings.push_back(r);
+        e_cv.notify_one();
         return;
       }
       const FrameBatch& b = job.batch;
@@ -352,6 +359,32 @@ struct DdsFrontend::Impl {
     } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
       r.code = kInternal;
       r.message = std::string("internal error: ") + e.what();
+      Send(r);
+    }
+  }
+
+  void Evaluator() {
+    while (true) {
+      Reply r;
+      {
+        std::unique_lock<std::mutex> l(e_mu);
+        e_cv.wait(l, [&] { return endings_closed || !endings.empty(); });
+        if (endings.empty()) return;  // closed and drained
+        r = std::move(endings.front());
+        endings.pop_front();
+      }
+      try {
+        Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id);
+        if (e.ok()) {
+          Hand(Commit{r, std::nullopt, std::move(*e)});
+          continue;
+        }
+        r.code = CodeOf(e.status());
+        r.message = e.status().message();
+      } catch (const std::exception& e) {
+        r.code = kInternal;
+        r.message = std::string("internal error: ") + e.what();
+      }
       Send(r);
     }
   }
@@ -462,6 +495,7 @@ Status DdsFrontend::Run() {
   Impl& s = *impl_;
   std::thread batch_thread([&] { s.BatchLoop(); });
   std::thread committer([&] { s.Committer(); });
+  std::thread evaluator([&] { s.Evaluator(); });
   std::vector<std::thread> workers;
   for (int i = 0; i < std::max(1, s.options.workers); ++i) workers.emplace_back([&] { s.Worker(); });
   auto next_reap = std::chrono::steady_clock::now();
@@ -480,6 +514,12 @@ Status DdsFrontend::Run() {
     s.q_cv.notify_all();
   }
   for (auto& t : workers) t.join();  // workers drain the batches in hand, then exit
+  {
+    std::lock_guard<std::mutex> l(s.e_mu);
+    s.endings_closed = true;
+    s.e_cv.notify_all();
+  }
+  evaluator.join();  // evaluates the runs ended so far
   {
     std::lock_guard<std::mutex> l(s.c_mu);
     s.commits_closed = true;
