@@ -47,6 +47,43 @@ json RunJson(const storage::RunRow& r) {
           {"software_version", r.info.software_version}};
 }
 
+// Sets a reply's code and message from a failed status.
+void Fail(Reply* r, const Status& s, const std::string& prefix = "") {
+  r->code = CodeOf(s);
+  r->message = prefix + s.message();
+}
+
+// A FIFO between threads that can be closed: Pop waits for an item and returns nullopt once the
+// queue is closed and drained.
+template <typename T>
+class ClosableQueue {
+ public:
+  void Push(T item) {
+    std::lock_guard<std::mutex> l(mu_);
+    items_.push_back(std::move(item));
+    cv_.notify_one();
+  }
+  std::optional<T> Pop() {
+    std::unique_lock<std::mutex> l(mu_);
+    cv_.wait(l, [&] { return closed_ || !items_.empty(); });
+    if (items_.empty()) return std::nullopt;
+    T item = std::move(items_.front());
+    items_.pop_front();
+    return item;
+  }
+  void Close() {
+    std::lock_guard<std::mutex> l(mu_);
+    closed_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<T> items_;
+  bool closed_ = false;
+};
+
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
@@ -153,15 +190,9 @@ struct DdsFrontend::Impl {
   // Ending runs waiting for the evaluator: a long run's evaluation (about 360 ms for the 7,105
   // frames of the V2V4Real train split) runs on a thread of its own, not on a worker, so that it
   // does not hold up other runs' batches.
-  std::mutex e_mu;
-  std::condition_variable e_cv;
-  std::deque<Reply> endings;
-  bool endings_closed = false;
+  ClosableQueue<Reply> endings;
   // Tracked batches and evaluated runs waiting for the committer.
-  std::mutex c_mu;
-  std::condition_variable c_cv;
-  std::deque<Commit> commits;
-  bool commits_closed = false;
+  ClosableQueue<Commit> commits;
 
   Impl(Options o, TrackingService* s, transport::Participant p, transport::Wakeup w,
        transport::Reader<Request> rq, transport::Reader<FrameBatch> rb, transport::Writer<Reply> wr)
@@ -189,8 +220,7 @@ struct DdsFrontend::Impl {
       }
     }
     auto fail = [&](const Status& s) {
-      r.code = CodeOf(s);
-      r.message = s.message();
+      Fail(&r, s);
       return r;
     };
     try {
@@ -292,8 +322,7 @@ struct DdsFrontend::Impl {
       r.message = std::string("bad request body: ") + e.what();
       return r;
     } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
-      r.code = kInternal;
-      r.message = std::string("internal error: ") + e.what();
+      Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       return r;
     }
     r.code = kBadRequest;
@@ -323,12 +352,6 @@ struct DdsFrontend::Impl {
     if (idle) ready.push_back(run);
   }
 
-  void Hand(Commit c) {
-    std::lock_guard<std::mutex> l(c_mu);
-    commits.push_back(std::move(c));
-    c_cv.notify_one();
-  }
-
   // Tracks a batch (or passes an ending run to the evaluator); failures are answered at once,
   // tracked batches go to the committer.
   void Process(Job& job) {
@@ -338,15 +361,12 @@ struct DdsFrontend::Impl {
     r.request_id = end ? job.request.request_id : job.batch.request_id;
     r.run_id = end ? job.request.run_id : job.batch.run_id;
     auto fail = [&](const Status& st, const std::string& prefix) {
-      r.code = CodeOf(st);
-      r.message = prefix + st.message();
+      Fail(&r, st, prefix);
       Send(r);
     };
     try {
       if (end) {  // after the run's batches were tracked: evaluated by the evaluator thread
-        std::lock_guard<std::mutex> l(e_mu);
-        endings.push_back(r);
-        e_cv.notify_one();
+        endings.Push(r);
         return;
       }
       const FrameBatch& b = job.batch;
@@ -355,58 +375,40 @@ struct DdsFrontend::Impl {
       if (!valid.ok()) return fail(valid, "batch " + std::to_string(b.batch) + ": ");
       Result<TrackingService::Tracked> t = service->TrackBatch(b.run_id, b.batch, ToFrameInputs(b));
       if (!t.ok()) return fail(t.status(), "");
-      Hand(Commit{r, std::move(*t), std::nullopt});
+      commits.Push(Commit{r, std::move(*t), std::nullopt});
     } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
-      r.code = kInternal;
-      r.message = std::string("internal error: ") + e.what();
+      Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       Send(r);
     }
   }
 
   void Evaluator() {
-    while (true) {
-      Reply r;
-      {
-        std::unique_lock<std::mutex> l(e_mu);
-        e_cv.wait(l, [&] { return endings_closed || !endings.empty(); });
-        if (endings.empty()) return;  // closed and drained
-        r = std::move(endings.front());
-        endings.pop_front();
-      }
+    while (std::optional<Reply> ending = endings.Pop()) {
+      Reply& r = *ending;
       try {
         Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id);
         if (e.ok()) {
-          Hand(Commit{r, std::nullopt, std::move(*e)});
+          commits.Push(Commit{r, std::nullopt, std::move(*e)});
           continue;
         }
-        r.code = CodeOf(e.status());
-        r.message = e.status().message();
+        Fail(&r, e.status());
       } catch (const std::exception& e) {
-        r.code = kInternal;
-        r.message = std::string("internal error: ") + e.what();
+        Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       }
       Send(r);
     }
   }
 
   void Committer() {
-    while (true) {
-      Commit c;
-      {
-        std::unique_lock<std::mutex> l(c_mu);
-        c_cv.wait(l, [&] { return commits_closed || !commits.empty(); });
-        if (commits.empty()) return;  // closed and drained
-        c = std::move(commits.front());
-        commits.pop_front();
-      }
+    while (std::optional<Commit> next = commits.Pop()) {
+      Commit& c = *next;
       Reply& r = c.reply;
       try {
         if (c.tracked) {
           const int64_t batch = c.tracked->batch;
           Result<BatchAck> ack = service->CommitTracked(std::move(*c.tracked));
           if (!ack.ok()) {
-            r.code = CodeOf(ack.status());
-            r.message = ack.status().message();
+            Fail(&r, ack.status());
           } else {
             r.last_frame_committed = ack->frames_committed;
             r.body = json{{"batch", batch}, {"duplicate", ack->duplicate}}.dump();
@@ -414,8 +416,7 @@ struct DdsFrontend::Impl {
         } else {
           Result<std::string> e = service->FinishEnd(std::move(*c.ending));
           if (!e.ok()) {
-            r.code = CodeOf(e.status());
-            r.message = e.status().message();
+            Fail(&r, e.status());
           } else {
             r.body = std::move(*e);
             Result<storage::RunRow> row = service->GetRun(r.run_id);
@@ -423,8 +424,7 @@ struct DdsFrontend::Impl {
           }
         }
       } catch (const std::exception& e) {
-        r.code = kInternal;
-        r.message = std::string("internal error: ") + e.what();
+        Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       }
       Send(r);
     }
@@ -514,17 +514,9 @@ Status DdsFrontend::Run() {
     s.q_cv.notify_all();
   }
   for (auto& t : workers) t.join();  // workers drain the batches in hand, then exit
-  {
-    std::lock_guard<std::mutex> l(s.e_mu);
-    s.endings_closed = true;
-    s.e_cv.notify_all();
-  }
+  s.endings.Close();
   evaluator.join();  // evaluates the runs ended so far
-  {
-    std::lock_guard<std::mutex> l(s.c_mu);
-    s.commits_closed = true;
-    s.c_cv.notify_all();
-  }
+  s.commits.Close();
   committer.join();  // commits what the workers handed over
   return Status::Ok();
 }

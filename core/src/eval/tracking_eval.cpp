@@ -48,6 +48,25 @@ struct TrackerBox {
   bool valid = false;  // matched in some pass (sticky unless !options.sticky_valid)
 };
 
+// Box counts of one pass over a frame or a sequence; the PassMetrics fields of the same names.
+struct BoxCounts {
+  int64_t n_gt = 0, n_tr = 0, tp = 0, fn = 0, fp = 0, itp = 0, ifn = 0, n_igt = 0, n_itr = 0;
+};
+
+// Adds `b` to the same-named fields of `to` (BoxCounts or PassMetrics).
+template <typename To>
+void AddBoxCounts(const BoxCounts& b, To* to) {
+  to->n_gt += b.n_gt;
+  to->n_tr += b.n_tr;
+  to->tp += b.tp;
+  to->fn += b.fn;
+  to->fp += b.fp;
+  to->itp += b.itp;
+  to->ifn += b.ifn;
+  to->n_igt += b.n_igt;
+  to->n_itr += b.n_itr;
+}
+
 struct Frame {
   std::vector<const TrackingObject*> gt;        // non-DontCare ground truth, file order
   std::vector<const TrackingObject*> dontcare;  // DontCare regions
@@ -61,8 +80,7 @@ struct Frame {
   // threshold. A pass whose survivors are the same reuses the outcome (see RunPass). Null before
   // the first pass, and always for a frame without boxes (its outcome is a MODP term of 1): a
   // sequence may have up to a million frames, most of them empty.
-  struct Outcome {
-    int64_t n_gt = 0, n_tr = 0, tp = 0, fn = 0, fp = 0, itp = 0, ifn = 0, n_igt = 0, n_itr = 0;
+  struct Outcome : BoxCounts {
     std::vector<double> overlaps;  // 1 - cost of each matched pair, in the order summed
     double modp = 0;               // the frame's MODP term
     std::vector<int> traj_id;      // per gt box: the matched tracker id, or -1
@@ -91,8 +109,7 @@ struct Sequence {
   // The tracks deleted in the last pass and that pass's counts over this sequence: a pass that
   // deletes the same tracks has the same outcome in every frame, hence the same counts.
   std::vector<char> deleted;
-  struct Counts {
-    int64_t n_gt = 0, n_tr = 0, tp = 0, fn = 0, fp = 0, itp = 0, ifn = 0, n_igt = 0, n_itr = 0;
+  struct Counts : BoxCounts {
     int64_t ids = 0, frag = 0, mt = 0, pt = 0, ml = 0, ignored_trajectories = 0;
   } counts;
   bool has_counts = false;
@@ -462,15 +479,7 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
           f.cache->alive = alive;
         }
         const Frame::Outcome& o = f.cache->outcome;
-        c.n_gt += o.n_gt;
-        c.n_tr += o.n_tr;
-        c.tp += o.tp;
-        c.fn += o.fn;
-        c.fp += o.fp;
-        c.itp += o.itp;
-        c.ifn += o.ifn;
-        c.n_igt += o.n_igt;
-        c.n_itr += o.n_itr;
+        AddBoxCounts(o, &c);
         for (double v : o.overlaps) total_cost += v;
         modp_sum += o.modp;
         for (size_t r = 0; r < f.gt.size(); ++r) {
@@ -485,15 +494,7 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
       seq.has_counts = true;
     }
     const Sequence::Counts& c = seq.counts;
-    m.n_gt += c.n_gt;
-    m.n_tr += c.n_tr;
-    m.tp += c.tp;
-    m.fn += c.fn;
-    m.fp += c.fp;
-    m.itp += c.itp;
-    m.ifn += c.ifn;
-    m.n_igt += c.n_igt;
-    m.n_itr += c.n_itr;
+    AddBoxCounts(c, &m);
     m.ids += c.ids;
     m.frag += c.frag;
     mt += c.mt;
