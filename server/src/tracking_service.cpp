@@ -304,7 +304,6 @@ Result<TrackingService::Tracked> TrackingService::TrackBatch(
   CDKF_RETURN_IF_ERROR(ValidateBatch(run, what, frames));
   t.rows = TrackFrames(run, frames);
   t.input = EncodeFrames(frames);
-  t.frames = static_cast<int64_t>(frames.size());
   run.next_batch = batch + 1;
   return t;
 }
@@ -341,7 +340,7 @@ Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
     Result<storage::RunRow> row = store_.GetRun(t.run_id);
     if (row.ok()) run.frames_committed = row->frames;
   } else {
-    run.frames_committed += t.frames;
+    run.frames_committed += static_cast<int64_t>(t.rows.size());  // one row per frame
   }
   return BatchAck{t.run_id, t.batch, duplicate, run.frames_committed};
 }

@@ -123,7 +123,6 @@ class TrackingService {
     int64_t run_id = 0;
     int64_t batch = 0;
     bool resend = false;
-    int64_t frames = 0;
     std::vector<storage::FrameRow> rows;
     std::string input;  // the frames, encoded (frame_codec.h)
     std::shared_ptr<Run> run;
