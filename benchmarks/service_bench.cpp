@@ -759,18 +759,22 @@ struct InProcessResult {
 };
 
 // The store as cdkf-server opens it: no automatic WAL checkpoint inside a commit, a background
-// checkpointer instead (server/main.cpp).
-storage::RunStore OpenLikeTheServer(const std::string& db_path) {
+// checkpointer sharing the writer's gate instead (server/main.cpp).
+struct StoreLikeTheServer {
+  storage::RunStore store;
+  std::unique_ptr<storage::BackgroundCheckpointer> checkpointer;
+};
+StoreLikeTheServer OpenLikeTheServer(const std::string& db_path) {
   storage::OpenOptions o;
   o.auto_checkpoint = false;
+  o.writer_gate = std::make_shared<storage::WriterGate>();
   auto store = storage::RunStore::Open(db_path, o);
   if (!store.ok()) Die(store.status().ToString());
-  return std::move(*store);
-}
-std::unique_ptr<storage::BackgroundCheckpointer> CheckpointLikeTheServer(const std::string& db_path) {
-  auto c = storage::BackgroundCheckpointer::Start(db_path, std::chrono::milliseconds(100));
-  if (!c.ok()) Die(c.status().ToString());
-  return std::move(*c);
+  storage::CheckpointerOptions c;
+  c.writer_gate = o.writer_gate;
+  auto checkpointer = storage::BackgroundCheckpointer::Start(db_path, c);
+  if (!checkpointer.ok()) Die(checkpointer.status().ToString());
+  return {std::move(*store), std::move(*checkpointer)};
 }
 
 // TrackingService on a temp database: `runs` runs of the payload, then the rows of the first run
@@ -781,9 +785,8 @@ InProcessResult InProcess(const Payload& payload, const std::string& db_path,
   std::vector<double> per_batch, begin, end;
   int64_t first_run = 0;
   {
-    auto store = OpenLikeTheServer(db_path);
-    auto checkpointer = CheckpointLikeTheServer(db_path);
-    server::TrackingService service(std::move(store), "bench");
+    StoreLikeTheServer opened = OpenLikeTheServer(db_path);
+    server::TrackingService service(std::move(opened.store), "bench");
     for (int r = 0; r < runs; ++r) {
       server::RunSpec spec;
       spec.name = "inprocess-" + std::to_string(r);
@@ -856,8 +859,8 @@ SqliteResult SqliteAlone(const Payload& payload,
                          const std::vector<std::vector<storage::FrameRow>>& rows,
                          const std::string& db_path, int runs) {
   SqliteResult res;
-  storage::RunStore store = OpenLikeTheServer(db_path);
-  auto checkpointer = CheckpointLikeTheServer(db_path);
+  StoreLikeTheServer opened = OpenLikeTheServer(db_path);
+  storage::RunStore& store = opened.store;
   std::vector<double> commit, get_run;
   for (int r = 0; r < runs; ++r) {
     storage::RunInfo info;

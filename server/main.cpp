@@ -105,14 +105,17 @@ int main(int argc, char** argv) {
   // The WAL is checkpointed by a second connection on its own thread (below), not inside the
   // commit that crosses SQLite's threshold: that commit would take 10-100 ms.
   open_options.auto_checkpoint = false;
+  open_options.writer_gate = std::make_shared<cdkf::storage::WriterGate>();
   auto store = cdkf::storage::RunStore::Open(db, open_options);
   if (!store.ok()) {
     Log("ERROR", store.status().message());
     return 1;
   }
-  auto checkpointer = cdkf::storage::BackgroundCheckpointer::Start(
-      db, std::chrono::milliseconds(checkpoint_ms),
-      [](const cdkf::Status& s) { Log("WARN", s.message()); });
+  cdkf::storage::CheckpointerOptions checkpoint_options;
+  checkpoint_options.interval = std::chrono::milliseconds(checkpoint_ms);
+  checkpoint_options.writer_gate = open_options.writer_gate;
+  checkpoint_options.on_error = [](const cdkf::Status& s) { Log("WARN", s.message()); };
+  auto checkpointer = cdkf::storage::BackgroundCheckpointer::Start(db, checkpoint_options);
   if (!checkpointer.ok()) {
     Log("ERROR", checkpointer.status().message());
     return 1;

@@ -39,6 +39,7 @@ find_package(SQLite3 REQUIRED)
 
 add_library(cdkf_storage
   src/checkpointer.cpp
+  src/writer_gate.cpp
   src/run_store.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
 )

@@ -1,32 +1,31 @@
 #include "cdkf/storage/checkpointer.h"
 
 #include <algorithm>
+#include <optional>
 #include <utility>
 
 namespace cdkf::storage {
 
 Result<std::unique_ptr<BackgroundCheckpointer>> BackgroundCheckpointer::Start(
-    const std::string& path, std::chrono::milliseconds interval,
-    std::function<void(const Status&)> on_error, int restart_pages) {
-  if (interval.count() <= 0) {
+    const std::string& path, CheckpointerOptions options) {
+  if (options.interval.count() <= 0) {
     return Status::InvalidArgument("checkpoint interval must be positive, got " +
-                                   std::to_string(interval.count()) + " ms");
+                                   std::to_string(options.interval.count()) + " ms");
   }
-  OpenOptions options;
-  options.auto_checkpoint = false;
-  Result<RunStore> store = RunStore::Open(path, options);
+  if (options.restart_pages < 0) {
+    return Status::InvalidArgument("checkpoint restart_pages must not be negative, got " +
+                                   std::to_string(options.restart_pages));
+  }
+  OpenOptions open;
+  open.auto_checkpoint = false;
+  Result<RunStore> store = RunStore::Open(path, open);
   if (!store.ok()) return store.status().WithPrefix("checkpointer");
   return std::unique_ptr<BackgroundCheckpointer>(
-      new BackgroundCheckpointer(std::move(*store), interval, std::move(on_error), restart_pages));
+      new BackgroundCheckpointer(std::move(*store), std::move(options)));
 }
 
-BackgroundCheckpointer::BackgroundCheckpointer(RunStore store, std::chrono::milliseconds interval,
-                                               std::function<void(const Status&)> on_error,
-                                               int restart_pages)
-    : store_(std::move(store)),
-      interval_(interval),
-      on_error_(std::move(on_error)),
-      restart_pages_(restart_pages) {
+BackgroundCheckpointer::BackgroundCheckpointer(RunStore store, CheckpointerOptions options)
+    : store_(std::move(store)), options_(std::move(options)) {
   thread_ = std::thread([this] { Loop(); });
 }
 
@@ -44,6 +43,11 @@ int64_t BackgroundCheckpointer::checkpoints() const {
   return checkpoints_;
 }
 
+int64_t BackgroundCheckpointer::restarts() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return restarts_;
+}
+
 int64_t BackgroundCheckpointer::largest_wal_pages() const {
   std::lock_guard<std::mutex> l(mu_);
   return largest_wal_pages_;
@@ -53,20 +57,25 @@ void BackgroundCheckpointer::Loop() {
   bool reported = false;
   bool restart = false;
   auto once = [&] {
+    std::optional<GateHold> hold;
+    if (restart) hold.emplace(options_.writer_gate.get());
     Result<CheckpointResult> c = store_.Checkpoint(restart);
-    restart = c.ok() && c->wal_frames > restart_pages_;
+    hold.reset();
+    const bool restarted = restart && c.ok() && !c->busy;
+    restart = c.ok() && !restarted && c->wal_frames > options_.restart_pages;
     std::lock_guard<std::mutex> l(mu_);
     if (c.ok()) {
       ++checkpoints_;
+      if (restarted) ++restarts_;
       largest_wal_pages_ = std::max<int64_t>(largest_wal_pages_, c->wal_frames);
       reported = false;
     } else if (!reported) {
       reported = true;
-      if (on_error_) on_error_(c.status());
+      if (options_.on_error) options_.on_error(c.status());
     }
   };
   std::unique_lock<std::mutex> l(mu_);
-  while (!cv_.wait_for(l, interval_, [&] { return stopping_; })) {
+  while (!cv_.wait_for(l, options_.interval, [&] { return stopping_; })) {
     l.unlock();
     once();
     l.lock();

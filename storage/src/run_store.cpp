@@ -170,32 +170,46 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
 }
 
 // A write transaction (BEGIN IMMEDIATE, so a writer waits for the lock up front instead of
-// failing to upgrade later). Move-only; rolls back in the destructor unless Commit() succeeded.
+// failing to upgrade later), inside the store's WriterGate if it has one. Move-only; rolls back
+// in the destructor unless Commit() succeeded.
 class Transaction {
  public:
-  static Result<Transaction> Begin(sqlite3* db, const std::string& what) {
+  static Result<Transaction> Begin(sqlite3* db, const std::string& what,
+                                   WriterGate* gate = nullptr) {
+    if (gate != nullptr) gate->EnterWrite();
+    Transaction tx(db, gate);  // leaves the gate again on every return below
     CDKF_RETURN_IF_ERROR(Exec(db, "BEGIN IMMEDIATE", what + ": begin transaction"));
-    return Transaction(db);
+    tx.open_ = true;
+    return tx;
   }
-  Transaction(Transaction&& other) noexcept : db_(std::exchange(other.db_, nullptr)) {}
+  Transaction(Transaction&& other) noexcept
+      : db_(std::exchange(other.db_, nullptr)),
+        gate_(std::exchange(other.gate_, nullptr)),
+        open_(std::exchange(other.open_, false)) {}
   Transaction& operator=(Transaction&&) = delete;
   Transaction(const Transaction&) = delete;
   Transaction& operator=(const Transaction&) = delete;
   ~Transaction() {
     // A failed ROLLBACK leaves nothing to do: SQLite rolls back on close as well.
-    if (db_ != nullptr) (void)Exec(db_, "ROLLBACK", "rollback");
+    if (open_) (void)Exec(db_, "ROLLBACK", "rollback");
+    if (gate_ != nullptr) gate_->ExitWrite();
   }
 
   Status Commit(const std::string& what) {
-    CDKF_CHECK(db_ != nullptr);
+    CDKF_CHECK(open_);
     Status s = Exec(db_, "COMMIT", what + ": commit");
-    if (s.ok()) db_ = nullptr;  // else still open: the destructor rolls it back
+    if (s.ok()) {
+      open_ = false;
+      if (gate_ != nullptr) std::exchange(gate_, nullptr)->ExitWrite();
+    }  // else still open: the destructor rolls it back
     return s;
   }
 
  private:
-  explicit Transaction(sqlite3* db) : db_(db) {}
+  Transaction(sqlite3* db, WriterGate* gate) : db_(db), gate_(gate) {}
   sqlite3* db_;
+  WriterGate* gate_;
+  bool open_ = false;
 };
 
 // Current UTC time in ISO-8601 with milliseconds, from SQLite's clock.
@@ -312,7 +326,8 @@ Result<RunStatus> ParseRunStatus(std::string_view text) {
 
 void RunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
 
-RunStore::RunStore(std::unique_ptr<sqlite3, Closer> db) : db_(std::move(db)) {}
+RunStore::RunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate)
+    : db_(std::move(db)), gate_(std::move(gate)) {}
 RunStore::RunStore(RunStore&&) noexcept = default;
 RunStore& RunStore::operator=(RunStore&&) noexcept = default;
 RunStore::~RunStore() = default;
@@ -390,7 +405,7 @@ Result<RunStore> RunStore::Open(const std::string& path, const OpenOptions& opti
         Exec(db.get(), "UPDATE runs SET status = 'interrupted' WHERE status = 'running'", step));
     CDKF_RETURN_IF_ERROR(tx->Commit(step));
   }
-  return RunStore(std::move(db));
+  return RunStore(std::move(db), options.writer_gate);
 }
 
 Status RunStore::CheckRunExists(int64_t run, const std::string& what) {
@@ -434,7 +449,7 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
         ValidateFrame(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
   }
   sqlite3* db = db_.get();
-  Result<Transaction> tx = Transaction::Begin(db, what);
+  Result<Transaction> tx = Transaction::Begin(db, what, gate_.get());
   if (!tx.ok()) return tx.status();
 
   // Checked inside the transaction so that a concurrent writer cannot slip in between.
@@ -560,7 +575,7 @@ Result<std::vector<StoredBatch>> RunStore::GetBatches(int64_t run) {
 
 Status RunStore::ReopenRun(int64_t run) {
   const std::string what = "reopen " + RunName(run);
-  Result<Transaction> tx = Transaction::Begin(db_.get(), what);
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get());
   if (!tx.ok()) return tx.status();
   Result<Statement> s = Statement::Prepare(
       db_.get(),
@@ -604,7 +619,7 @@ Status RunStore::FinishRun(int64_t run, RunStatus status, const std::string& eva
   if (status == RunStatus::kRunning) {
     return Status::InvalidArgument(what + ": a run cannot be finished as running");
   }
-  Result<Transaction> tx = Transaction::Begin(db_.get(), what);
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get());
   if (!tx.ok()) return tx.status();
   Result<Statement> s = Statement::Prepare(
       db_.get(),
@@ -722,6 +737,7 @@ Result<CheckpointResult> RunStore::Checkpoint(bool restart) {
       db_.get(), nullptr, restart ? SQLITE_CHECKPOINT_RESTART : SQLITE_CHECKPOINT_PASSIVE,
       &r.wal_frames, &r.checkpointed_frames);
   if (rc != SQLITE_OK && rc != SQLITE_BUSY) return SqliteError(db_.get(), rc, "checkpoint");
+  r.busy = rc == SQLITE_BUSY;
   return r;
 }
 

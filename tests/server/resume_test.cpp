@@ -317,7 +317,9 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
         EXPECT_EQ(dup->frames_committed, 24);
         in_hand.reset();
       }
-      if (in_hand) ASSERT_TRUE(svc.CommitTracked(std::move(*in_hand)).ok());
+      if (in_hand) {
+        ASSERT_TRUE(svc.CommitTracked(std::move(*in_hand)).ok());
+      }
       in_hand = std::move(*t);
     }
     Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);  // the last batch in hand
@@ -365,7 +367,9 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
     EXPECT_EQ(svc.GetRun(run)->frames, acknowledged);
     EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
     Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);
-    if (ending.ok()) EXPECT_FALSE(svc.FinishEnd(std::move(*ending)).ok());
+    if (ending.ok()) {
+      EXPECT_FALSE(svc.FinishEnd(std::move(*ending)).ok());
+    }
     EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
   }
   {

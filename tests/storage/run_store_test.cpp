@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -674,31 +675,110 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
 }
 
-// The server's arrangement: a writer without the automatic checkpoint and a background
-// checkpointer. The writer commits back to back, so passive checkpoints alone would never let
-// the WAL restart; the restart checkpoint keeps it bounded, and nothing is lost.
+// The server's arrangement: a writer without the automatic checkpoint sharing its WriterGate
+// with a background checkpointer. The writer commits back to back, so passive checkpoints alone
+// never let the WAL restart, and a RESTART through SQLite's busy handler alone waits until the
+// writer stops (it did, at the stop that added the gate: the WAL grew to 10,000 pages). With the
+// gate the restarts land between commits and the WAL stays bounded however long the writer goes
+// on: it writes until it has put at least four times the largest WAL through it, which an
+// unbounded WAL never allows (the cap fails the test), and nothing is lost.
 TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  RunStore writer = OpenWithoutAutoCheckpoint(path);
+  OpenOptions open;
+  open.auto_checkpoint = false;
+  open.writer_gate = std::make_shared<WriterGate>();
+  Result<RunStore> writer = RunStore::Open(path, open);
+  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
+  CheckpointerOptions options;
+  options.interval = std::chrono::milliseconds(2);
+  options.restart_pages = 256;
+  options.writer_gate = open.writer_gate;
   Result<std::unique_ptr<BackgroundCheckpointer>> checkpointer =
-      BackgroundCheckpointer::Start(path, std::chrono::milliseconds(2), {}, 256);
+      BackgroundCheckpointer::Start(path, options);
   ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
-  const int64_t run = *writer.BeginRun(SampleInfo());
-  constexpr int kBatches = 600;  // about 20 MB (12,000 pages and more) through the WAL
-  CommitBatches(writer, run, 0, kBatches);
+  const int64_t run = *writer->BeginRun(SampleInfo());
+  // Each batch writes at least its 30,000-byte input: 7 pages of 4,096 bytes.
+  constexpr int64_t kPagesPerBatchAtLeast = 30000 / 4096;
+  constexpr int kStep = 50;
+  constexpr int kMaxBatches = 8000;
+  int batches = 0;
+  while (batches < kMaxBatches) {
+    CommitBatches(*writer, run, batches, batches + kStep);
+    batches += kStep;
+    if (batches >= 600 && (*checkpointer)->restarts() >= 3 &&
+        batches * kPagesPerBatchAtLeast >= 4 * (*checkpointer)->largest_wal_pages()) {
+      break;
+    }
+  }
   const int64_t largest = (*checkpointer)->largest_wal_pages();
-  EXPECT_GT((*checkpointer)->checkpoints(), 0);
+  const int64_t restarts = (*checkpointer)->restarts();
   checkpointer->reset();  // stops after a last checkpoint
-  // Bounded by what the writer appends while the checkpointer waits for a core, not by the
-  // 12,000 pages written.
-  EXPECT_LT(largest, 6000) << "the WAL was not restarted";
+  EXPECT_LT(batches, kMaxBatches) << "the WAL was not kept bounded: " << restarts
+                                  << " restarts, largest WAL " << largest << " pages";
+  EXPECT_GE(restarts, 3);
   EXPECT_GT(largest, 0);
   RunStore reader = OpenOrDie(path);
-  EXPECT_EQ(reader.GetRun(run)->frames, kBatches * 8);
-  EXPECT_EQ(reader.GetBatches(run)->size(), static_cast<size_t>(kBatches));
+  EXPECT_EQ(reader.GetRun(run)->frames, batches * 8);
+  EXPECT_EQ(reader.GetBatches(run)->size(), static_cast<size_t>(batches));
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
-  EXPECT_FALSE(BackgroundCheckpointer::Start(path, std::chrono::milliseconds(0)).ok());
+  CheckpointerOptions zero;
+  zero.interval = std::chrono::milliseconds(0);
+  EXPECT_FALSE(BackgroundCheckpointer::Start(path, zero).ok());
+}
+
+// The gate's hand-over: the holder waits for the write in progress, and a write that starts
+// once the holder has asked waits until it is released. (The waits are checked for a while:
+// correct code never ends them early, so the test cannot fail by timing.)
+TEST(WriterGateTest, TheHolderWaitsForTheWriteInProgressAndHoldsNewOnesOff) {
+  WriterGate gate;
+  std::atomic<int> step{0};
+  gate.EnterWrite();
+  std::thread holder([&] {
+    gate.Acquire();
+    step = 1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    step = 2;
+    gate.Release();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(step.load(), 0) << "acquired during a write";
+  std::thread second_writer([&] {
+    while (step.load() == 0) std::this_thread::yield();
+    gate.EnterWrite();  // the holder has it: waits for Release
+    EXPECT_EQ(step.load(), 2) << "a write entered while the gate was held";
+    gate.ExitWrite();
+  });
+  gate.ExitWrite();
+  holder.join();
+  second_writer.join();
+  // Writers do not exclude each other; only a holder does.
+  gate.EnterWrite();
+  gate.EnterWrite();
+  gate.ExitWrite();
+  gate.ExitWrite();
+  { GateHold hold(&gate); }
+  { GateHold none(nullptr); }
+}
+
+// A store with a gate leaves it on every path out of a write transaction: committed, failed
+// (constraint) and refused (unknown run); the gate can be acquired after each.
+TEST(WriterGateTest, EveryWriteTransactionLeavesTheGate) {
+  TempDir dir;
+  OpenOptions open;
+  open.writer_gate = std::make_shared<WriterGate>();
+  Result<RunStore> store = RunStore::Open(dir.File("runs.db"), open);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  const int64_t run = *store->BeginRun(SampleInfo());
+  ASSERT_TRUE(store->CommitBatch(run, 0, {Frame("0000", 0, 2)}).ok());
+  { GateHold hold(open.writer_gate.get()); }
+  EXPECT_FALSE(store->CommitBatch(run, 1, {Frame("0000", 0, 2)}).ok());  // frame 0 again
+  { GateHold hold(open.writer_gate.get()); }
+  EXPECT_FALSE(store->CommitBatch(run + 1, 0, {Frame("0000", 1, 2)}).ok());
+  { GateHold hold(open.writer_gate.get()); }
+  ASSERT_TRUE(store->FinishRun(run, RunStatus::kComplete, "{}").ok());
+  { GateHold hold(open.writer_gate.get()); }
+  EXPECT_EQ(store->GetRun(run)->frames, 1);
 }
 
 }  // namespace

@@ -3,8 +3,11 @@
 //
 // SQLite's automatic checkpoint runs inside the commit that crosses its threshold (1,000 WAL
 // pages) and makes that commit take 10-100 ms. A passive checkpoint from another connection does
-// the same copying without holding up the writer: the writer's commits stay at their usual cost
-// and the WAL stays bounded (it restarts from its beginning once checkpointed).
+// the same copying without holding up the writer: the writer's commits stay at their usual cost.
+// A writer that commits back to back never lets a passive checkpoint finish the whole log, so
+// the WAL would never restart; once it holds more than `restart_pages`, the next checkpoint is a
+// RESTART taken inside the writer's WriterGate (between two of its transactions), which keeps
+// the WAL bounded.
 //
 // Thread-safe to destroy from any thread; the destructor stops the thread after one last
 // checkpoint.
@@ -20,41 +23,50 @@
 
 #include "cdkf/status.h"
 #include "cdkf/storage/run_store.h"
+#include "cdkf/storage/writer_gate.h"
 
 namespace cdkf::storage {
 
+struct CheckpointerOptions {
+  // Time between checkpoints; must be positive.
+  std::chrono::milliseconds interval{100};
+  // A WAL with more pages than this after a checkpoint is restarted by the next one.
+  int restart_pages = 4096;
+  // The writer's gate (OpenOptions::writer_gate of its RunStore). Null: the restart competes
+  // for the lock through SQLite's busy handler alone, and a writer of this process that commits
+  // back to back keeps it until it stops (writer_gate.h).
+  std::shared_ptr<WriterGate> writer_gate;
+  // Receives a failed checkpoint's status, once until a checkpoint succeeds again; may be empty.
+  std::function<void(const Status&)> on_error;
+};
+
 class BackgroundCheckpointer {
  public:
-  // Opens its own connection to `path` and checkpoints passively every `interval`; when the WAL
-  // holds more than `restart_pages` pages after that (a writer committing without pause never
-  // lets it restart), the next checkpoint restarts it (RunStore::Checkpoint). `on_error` (may
-  // be empty) receives a failed checkpoint's status, once until a checkpoint succeeds again.
-  static Result<std::unique_ptr<BackgroundCheckpointer>> Start(
-      const std::string& path, std::chrono::milliseconds interval,
-      std::function<void(const Status&)> on_error = {}, int restart_pages = 4096);
+  // Opens its own connection to `path` and starts checkpointing.
+  static Result<std::unique_ptr<BackgroundCheckpointer>> Start(const std::string& path,
+                                                               CheckpointerOptions options);
 
   ~BackgroundCheckpointer();
   BackgroundCheckpointer(const BackgroundCheckpointer&) = delete;
   BackgroundCheckpointer& operator=(const BackgroundCheckpointer&) = delete;
 
-  // Checkpoints that completed so far, and the most pages the WAL held at one of them (for
-  // tests and statistics).
+  // Checkpoints that completed so far, how many of them restarted the WAL, and the most pages
+  // the WAL held at one of them (for tests and statistics).
   int64_t checkpoints() const;
+  int64_t restarts() const;
   int64_t largest_wal_pages() const;
 
  private:
-  BackgroundCheckpointer(RunStore store, std::chrono::milliseconds interval,
-                         std::function<void(const Status&)> on_error, int restart_pages);
+  BackgroundCheckpointer(RunStore store, CheckpointerOptions options);
   void Loop();
 
   RunStore store_;
-  const std::chrono::milliseconds interval_;
-  const std::function<void(const Status&)> on_error_;
-  const int restart_pages_;
+  const CheckpointerOptions options_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool stopping_ = false;
   int64_t checkpoints_ = 0;
+  int64_t restarts_ = 0;
   int64_t largest_wal_pages_ = 0;
   std::thread thread_;
 };

@@ -32,6 +32,7 @@
 
 #include "cdkf/geometry/box.h"
 #include "cdkf/status.h"
+#include "cdkf/storage/writer_gate.h"
 
 struct sqlite3;
 
@@ -109,12 +110,16 @@ struct OpenOptions {
   // and makes that commit take 10-100 ms. A server turns it off and calls Checkpoint() from a
   // second connection on a background thread instead.
   bool auto_checkpoint = true;
+  // Shared with a BackgroundCheckpointer of the same file so that its WAL restarts get a turn
+  // between this connection's write transactions (writer_gate.h); null = none.
+  std::shared_ptr<WriterGate> writer_gate;
 };
 
 // What a checkpoint did: frames in the WAL, and how many of them are now in the database.
 struct CheckpointResult {
   int wal_frames = 0;
   int checkpointed_frames = 0;
+  bool busy = false;  // another connection held a lock it needed: done only in part, or not at all
 };
 
 class RunStore {
@@ -192,7 +197,9 @@ class RunStore {
   // database without blocking writers. A passive checkpoint never lets the WAL restart while a
   // writer commits back to back (the writer keeps appending to it), so `restart` waits for the
   // writer's current transaction, copies the rest and makes the next writer start the WAL from
-  // its beginning (a stall of the writer about as long as one commit).
+  // its beginning (a stall of the writer about as long as one commit). Against a writer of the
+  // same process, hold its WriterGate around a restart: SQLite's busy handler alone lets such a
+  // writer keep the lock until it stops (writer_gate.h).
   Result<CheckpointResult> Checkpoint(bool restart = false);
 
   // Frame rows of `sequence` ordered by frame, without track_rows.
@@ -202,12 +209,13 @@ class RunStore {
   struct Closer {
     void operator()(sqlite3* db) const;
   };
-  explicit RunStore(std::unique_ptr<sqlite3, Closer> db);
+  RunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate);
 
   // NotFound naming the id if `run` does not exist; `what` prefixes errors.
   Status CheckRunExists(int64_t run, const std::string& what);
 
   std::unique_ptr<sqlite3, Closer> db_;
+  std::shared_ptr<WriterGate> gate_;  // null = none
   std::function<void(int64_t, int64_t)> before_commit_;
 };
 
