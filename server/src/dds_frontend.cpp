@@ -505,6 +505,7 @@ Status DdsFrontend::Run() {
       for (const Request& req : got->samples) s.HandleOrQueue(req);
     if (std::chrono::steady_clock::now() >= next_reap) {  // clients that died mid-run
       s.service->AbandonIdleRuns(s.options.abandon_after);
+      s.service->RecordPendingFailures();  // failed runs a full disk kept from being marked
       next_reap = std::chrono::steady_clock::now() + std::chrono::seconds(1);
     }
   }

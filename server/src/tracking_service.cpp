@@ -324,9 +324,11 @@ Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
     // resumed (ResumeRun) once the cause, e.g. a full disk, is removed.
     run.failed = true;
     run.failure = r.status().WithPrefix(what).message();
-    const nlohmann::json why = {{"error", r.status().message()}};
-    std::lock_guard<std::mutex> l(store_mu_);
-    (void)store_.FinishRun(t.run_id, storage::RunStatus::kFailed, why.dump());
+    {
+      std::lock_guard<std::mutex> fl(failures_mu_);
+      pending_failures_[t.run_id] = nlohmann::json{{"error", r.status().message()}}.dump();
+    }
+    (void)RecordFailure(t.run_id);  // else kept pending: a full disk refuses this write too
     return r.status().WithPrefix(what);
   }
   run.batches_committed = t.batch + 1;
@@ -472,6 +474,11 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
                          active->committed_sequence, active->committed_frame, false};
     }
   }
+  // A failure not stored yet is stored first: the replay starts from the stored state.
+  if (Status recorded = RecordFailure(run_id); !recorded.ok()) {
+    return recorded.WithPrefix("resume run " + std::to_string(run_id) +
+                               ": store its failed status first");
+  }
   {
     std::lock_guard<std::mutex> l(runs_mu_);
     auto it = runs_.find(run_id);
@@ -585,18 +592,73 @@ Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
   return Status::Ok();
 }
 
+Status TrackingService::RecordFailure(int64_t run) {
+  std::lock_guard<std::mutex> fl(failures_mu_);
+  auto it = pending_failures_.find(run);
+  if (it == pending_failures_.end()) return Status::Ok();
+  Status s = [&] {
+    std::lock_guard<std::mutex> l(store_mu_);
+    return store_.FinishRun(run, storage::RunStatus::kFailed, it->second);
+  }();
+  // Stored, or no longer running (aborted since, say): nothing left to store.
+  if (s.ok() || s.code() == Status::Code::kInvalidArgument || s.code() == Status::Code::kNotFound) {
+    pending_failures_.erase(it);
+    return Status::Ok();
+  }
+  return s;
+}
+
+int TrackingService::RecordPendingFailures() {
+  std::vector<int64_t> runs;
+  {
+    std::lock_guard<std::mutex> fl(failures_mu_);
+    for (const auto& [id, why] : pending_failures_) runs.push_back(id);
+  }
+  int left = 0;
+  for (int64_t id : runs) left += RecordFailure(id).ok() ? 0 : 1;
+  return left;
+}
+
+void TrackingService::ApplyPendingFailure(storage::RunRow* row) {
+  std::lock_guard<std::mutex> fl(failures_mu_);
+  if (pending_failures_.count(row->id)) row->status = storage::RunStatus::kFailed;
+}
+
 Result<std::vector<storage::RunRow>> TrackingService::ListRuns(
     const std::string& name, const std::string& preset, std::optional<storage::RunStatus> status) {
-  std::lock_guard<std::mutex> l(store_mu_);
-  return store_.ListRuns(name, preset, status);
+  bool pending = false;
+  {
+    std::lock_guard<std::mutex> fl(failures_mu_);
+    pending = !pending_failures_.empty();
+  }
+  Result<std::vector<storage::RunRow>> rows = [&] {
+    std::lock_guard<std::mutex> l(store_mu_);
+    // A pending failure is stored as running: then filter by status after applying it.
+    return store_.ListRuns(name, preset, pending ? std::nullopt : status);
+  }();
+  if (!rows.ok()) return rows;
+  std::vector<storage::RunRow> out;
+  for (storage::RunRow& r : *rows) {
+    ApplyPendingFailure(&r);
+    if (!status || r.status == *status) out.push_back(std::move(r));
+  }
+  return out;
 }
 
 Result<storage::RunRow> TrackingService::GetRun(int64_t run) {
-  std::lock_guard<std::mutex> l(store_mu_);
-  return store_.GetRun(run);
+  Result<storage::RunRow> row = [&] {
+    std::lock_guard<std::mutex> l(store_mu_);
+    return store_.GetRun(run);
+  }();
+  if (row.ok()) ApplyPendingFailure(&*row);
+  return row;
 }
 
 Result<std::string> TrackingService::GetEvaluation(int64_t run) {
+  {
+    std::lock_guard<std::mutex> fl(failures_mu_);
+    if (auto it = pending_failures_.find(run); it != pending_failures_.end()) return it->second;
+  }
   std::lock_guard<std::mutex> l(store_mu_);
   return store_.GetEvaluation(run);
 }

@@ -6,17 +6,15 @@
 // never interrupted.
 #include <gtest/gtest.h>
 
-#include <cerrno>
-#include <cstring>
 #include <filesystem>
 
 #include <sqlite3.h>
-#include <sys/mount.h>
 
 #include <nlohmann/json.hpp>
 
 #include "process_util.h"
 #include "test_env.h"
+#include "tmpfs.h"
 
 namespace cdkf::client {
 namespace {
@@ -27,6 +25,7 @@ using testing::BinPath;
 using testing::ChildProcess;
 using testing::ReadFile;
 using testing::TempDir;
+using testing::Tmpfs;
 
 std::string Partition(const char* test) {
   return std::string("cdkf-crash-") + test + "-" + std::to_string(::getpid());
@@ -251,32 +250,6 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
   EXPECT_NE(err.find("complete"), std::string::npos) << err;
   EXPECT_EQ(server->Signal(SIGTERM), 0);
 }
-
-// A tmpfs of the given size at `dir`, unmounted by the destructor. ok() is false (with why())
-// where mounting is not permitted.
-class Tmpfs {
- public:
-  Tmpfs(const std::string& dir, const std::string& size) : dir_(dir) {
-    std::filesystem::create_directories(dir);
-    if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, ("size=" + size).c_str()) != 0) {
-      why_ = std::strerror(errno);
-    } else {
-      mounted_ = true;
-    }
-  }
-  ~Tmpfs() {
-    if (mounted_) ::umount2(dir_.c_str(), MNT_DETACH);
-  }
-  bool Resize(const std::string& size) {
-    return ::mount("tmpfs", dir_.c_str(), "tmpfs", MS_REMOUNT, ("size=" + size).c_str()) == 0;
-  }
-  bool ok() const { return mounted_; }
-  const std::string& why() const { return why_; }
-
- private:
-  std::string dir_, why_;
-  bool mounted_ = false;
-};
 
 TEST(ServerCrashTest, AFullDiskFailsTheRunLoudlyAndResumeFinishesItWhenThereIsRoom) {
   Uninterrupted();

@@ -7,7 +7,9 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <cstdio>
 #include <deque>
+#include <filesystem>
 #include <limits>
 #include <optional>
 
@@ -17,6 +19,7 @@
 #include "cdkf/server/frame_codec.h"
 #include "cdkf/server/tracking_service.h"
 #include "test_env.h"
+#include "tmpfs.h"
 
 namespace cdkf::server {
 namespace {
@@ -278,6 +281,91 @@ TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
   EXPECT_EQ(p->next_batch, acknowledged / 8);
   SubmitRange(svc, run, p->next_batch, static_cast<size_t>(acknowledged), SampleInputs().size(), 8);
   const Outcome got = Collect(h.path, run, *svc.EndRun(run));
+  EXPECT_EQ(got.evaluation, expected.evaluation);
+  EXPECT_EQ(got.tracks, expected.tracks);
+  EXPECT_EQ(got.frames, expected.frames);
+}
+
+// Fills the file system of `dir` to its last byte with a file `dir`/filler.
+void FillDisk(const std::string& dir) {
+  std::FILE* f = std::fopen((dir + "/filler").c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  std::setvbuf(f, nullptr, _IONBF, 0);
+  const std::string block(4096, '\0');
+  for (size_t n = block.size(); n >= 1; n /= 2)
+    while (std::fwrite(block.data(), 1, n, f) == n) {
+    }
+  std::fclose(f);
+}
+
+// A full disk refuses the run's failed status as well as its commit (the WAL cannot grow; this
+// store has no checkpointer, so it cannot restart either). The service still reports the run as
+// failed with its error, a resume is refused until the status is stored, and the status is
+// stored once there is room; then the run resumes and equals an uninterrupted one.
+TEST_P(ResumeTest, AFailedStatusTheDiskRefusesIsReportedFromMemoryAndStoredOnceThereIsRoom) {
+  const std::string preset = GetParam();
+  const Outcome expected = Uninterrupted(preset);
+  testing::TempDir tmp;
+  testing::Tmpfs disk(tmp.File("disk"), "4m");
+  if (!disk.ok()) GTEST_SKIP() << "cannot mount a small tmpfs here (" << disk.why() << ")";
+  const std::string path = tmp.File("disk/cdkf.sqlite");
+  storage::OpenOptions o;
+  o.auto_checkpoint = false;
+  Result<storage::RunStore> store = storage::RunStore::Open(path, o);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  TrackingService svc(std::move(*store), "test");
+  const int64_t run = *svc.BeginRun(Spec(preset));
+  SubmitRange(svc, run, 0, 0, 24, 8);
+  FillDisk(tmp.File("disk"));
+  const std::vector<FrameInput> batch3(SampleInputs().begin() + 24, SampleInputs().begin() + 32);
+  Result<BatchAck> refused = svc.SubmitBatch(run, 3, batch3);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("database or disk is full"), std::string::npos)
+      << refused.status().ToString();
+  // Stored: still running (the failed status was refused too).
+  auto stored_status = [&] {
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT status, ifnull(evaluation_json, '') FROM runs",
+                                 -1, &st, nullptr),
+              SQLITE_OK);
+    std::string out;
+    if (sqlite3_step(st) == SQLITE_ROW) {
+      out = std::string(reinterpret_cast<const char*>(sqlite3_column_text(st, 0))) + " " +
+            reinterpret_cast<const char*>(sqlite3_column_text(st, 1));
+    }
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    return out;
+  };
+  ASSERT_EQ(stored_status(), "running ") << "the disk took the failed status: nothing to test";
+  // Reported: failed, with the error, in every query.
+  EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
+  EXPECT_EQ(svc.GetRun(run)->frames, 24);
+  EXPECT_NE(svc.GetEvaluation(run)->find("database or disk is full"), std::string::npos);
+  ASSERT_EQ(svc.ListRuns("", "", storage::RunStatus::kFailed)->size(), 1u);
+  EXPECT_TRUE(svc.ListRuns("", "", storage::RunStatus::kRunning)->empty());
+  EXPECT_FALSE(svc.EndRun(run).ok());
+  EXPECT_EQ(svc.RecordPendingFailures(), 1);  // still no room
+  Result<ResumePoint> early = svc.ResumeRun(run);
+  ASSERT_FALSE(early.ok());
+  EXPECT_NE(early.status().message().find("store its failed status first"), std::string::npos)
+      << early.status().ToString();
+  // Room again: the status is stored, then the run resumes.
+  std::filesystem::remove(tmp.File("disk/filler"));
+  EXPECT_EQ(svc.RecordPendingFailures(), 0);
+  const std::string stored = stored_status();
+  EXPECT_EQ(stored.rfind("failed ", 0), 0u) << stored;
+  EXPECT_NE(stored.find("database or disk is full"), std::string::npos) << stored;
+  Result<ResumePoint> p = svc.ResumeRun(run);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ(p->next_batch, 3);
+  SubmitRange(svc, run, 3, 24, SampleInputs().size(), 8);
+  Result<std::string> evaluation = svc.EndRun(run);
+  ASSERT_TRUE(evaluation.ok()) << evaluation.status().ToString();
+  EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kComplete);
+  const Outcome got = Collect(path, run, *evaluation);
   EXPECT_EQ(got.evaluation, expected.evaluation);
   EXPECT_EQ(got.tracks, expected.tracks);
   EXPECT_EQ(got.frames, expected.frames);

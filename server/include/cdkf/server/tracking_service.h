@@ -156,6 +156,12 @@ class TrackingService {
   // that died mid-run): status failed with {"abandoned": ...} as its evaluation, tracker memory
   // freed. Returns the runs it abandoned.
   std::vector<int64_t> AbandonIdleRuns(std::chrono::steady_clock::duration max_idle);
+  // A run whose commit failed is marked failed in the database at once, but that write can fail
+  // as well (a full disk refuses it like the commit). Until it is stored, queries (ListRuns,
+  // GetRun, GetEvaluation) report the run as failed with its error from memory, a resume first
+  // stores it, and this retries storing every such failure; it returns how many are still not
+  // stored. The DDS front end calls it once a second.
+  int RecordPendingFailures();
 
  private:
   Result<std::shared_ptr<Run>> FindRun(int64_t run);
@@ -165,6 +171,11 @@ class TrackingService {
   // Tracks the frames with the run's pipeline (advancing its state) and returns their rows.
   static std::vector<storage::FrameRow> TrackFrames(Run& run, const std::vector<FrameInput>& frames);
   Result<std::shared_ptr<Run>> Replay(int64_t run_id);
+  // Stores the failure of `run` if it is pending (RecordPendingFailures). REQUIRES: neither
+  // store_mu_ nor failures_mu_ held.
+  Status RecordFailure(int64_t run);
+  // A row or rows as stored, with the pending failures applied (status failed).
+  void ApplyPendingFailure(storage::RunRow* row);
 
   ServiceLimits limits_;
   std::mutex store_mu_;
@@ -172,6 +183,10 @@ class TrackingService {
   std::string software_version_;
   std::mutex runs_mu_;
   std::map<int64_t, std::shared_ptr<Run>> runs_;
+  // Failed runs whose failed status could not be stored yet: run -> its evaluation JSON
+  // ({"error": ...}). Lock order: a run's commit_mu, then failures_mu_, then store_mu_.
+  std::mutex failures_mu_;
+  std::map<int64_t, std::string> pending_failures_;
 };
 
 // The evaluation of finished sequences as JSON: {"overall": {"3d": {...}, "ab3dmot": {...}},
