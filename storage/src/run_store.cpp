@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <utility>
 
@@ -57,22 +58,26 @@ class Statement {
       sqlite3_finalize(stmt);
       return SqliteError(db, rc, what + ": prepare");
     }
-    return Statement(db, stmt);
+    return Statement(db, stmt, true);
   }
+  // A statement kept prepared by its owner (RunStore's cache): not finalized, but reset and its
+  // bindings cleared by the destructor, ready for the next use.
+  static Statement Borrow(sqlite3* db, sqlite3_stmt* stmt) { return Statement(db, stmt, false); }
 
   Statement(Statement&& other) noexcept
-      : db_(other.db_), stmt_(std::exchange(other.stmt_, nullptr)) {}
+      : db_(other.db_), stmt_(std::exchange(other.stmt_, nullptr)), owned_(other.owned_) {}
   Statement& operator=(Statement&& other) noexcept {
     if (this != &other) {
-      sqlite3_finalize(stmt_);
+      Release();
       db_ = other.db_;
       stmt_ = std::exchange(other.stmt_, nullptr);
+      owned_ = other.owned_;
     }
     return *this;
   }
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
-  ~Statement() { sqlite3_finalize(stmt_); }
+  ~Statement() { Release(); }
 
   // Null for text that held only comments or white space.
   bool empty() const { return stmt_ == nullptr; }
@@ -99,6 +104,24 @@ class Statement {
   // -1 (no ground truth) is stored as NULL.
   Status BindCount(int i, int v, const std::string& what) {
     return v == -1 ? BindNull(i, what) : Bind(i, static_cast<int64_t>(v), what);
+  }
+
+  // For a hot loop: binds and steps that return SQLite's code, so that the caller builds an
+  // error's context only when there is an error (SqliteError).
+  int BindRaw(int i, int64_t v) { return sqlite3_bind_int64(stmt_, i, v); }
+  int BindRaw(int i, double v) { return sqlite3_bind_double(stmt_, i, v); }
+  int BindRaw(int i, const std::string& v) {
+    return sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+  }
+  int BindCountRaw(int i, int v) {
+    return v == -1 ? sqlite3_bind_null(stmt_, i) : sqlite3_bind_int64(stmt_, i, v);
+  }
+  // Steps to the end, ignoring rows: SQLITE_DONE or an error code.
+  int RunRaw() {
+    int rc;
+    while ((rc = sqlite3_step(stmt_)) == SQLITE_ROW) {
+    }
+    return rc;
   }
 
   // true: a row is available; false: done.
@@ -140,13 +163,24 @@ class Statement {
   }
 
  private:
-  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  Statement(sqlite3* db, sqlite3_stmt* stmt, bool owned) : db_(db), stmt_(stmt), owned_(owned) {}
   Status Check(int rc, const std::string& what) {
     return rc == SQLITE_OK ? Status::Ok() : SqliteError(db_, rc, what + ": bind");
+  }
+  void Release() {
+    if (stmt_ == nullptr) return;
+    if (owned_) {
+      sqlite3_finalize(stmt_);
+    } else {
+      sqlite3_reset(stmt_);
+      sqlite3_clear_bindings(stmt_);
+    }
+    stmt_ = nullptr;
   }
 
   sqlite3* db_;
   sqlite3_stmt* stmt_;
+  bool owned_ = true;
 };
 
 // Prepares and runs one constant statement that needs no parameters.
@@ -167,6 +201,53 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
     rest = tail;
   }
   return Status::Ok();
+}
+
+}  // namespace
+
+// The statements of the commit path, prepared once per connection: preparing them again for
+// every batch took 5 % of the server's CPU (perf, 8 clients). Finalized before the connection
+// closes (RunStore declares the cache after the connection).
+struct internal::StatementCache {
+  enum Sql { kBatchLookup, kInsertBatch, kInsertFrame, kInsertTrack, kAddFrames, kCount };
+  static constexpr const char* kText[kCount] = {
+      "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND b.batch = ?2) "
+      "FROM runs r WHERE r.id = ?1",
+      "INSERT INTO batches (run_id, batch, frames, committed, input) VALUES (?1, ?2, ?3, "
+      "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?4)",
+      "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
+      "fn, ids, processing_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+      "UPDATE runs SET frames = frames + ?2 WHERE id = ?1",
+  };
+  std::array<sqlite3_stmt*, kCount> stmts{};
+
+  StatementCache() = default;
+  StatementCache(const StatementCache&) = delete;
+  StatementCache& operator=(const StatementCache&) = delete;
+  ~StatementCache() {
+    for (sqlite3_stmt* st : stmts) sqlite3_finalize(st);
+  }
+};
+
+namespace {
+
+// The cached statement `which` of `db` (prepared on first use), reset when the result goes out
+// of scope.
+Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
+                                  internal::StatementCache::Sql which, const std::string& what) {
+  sqlite3_stmt*& st = cache.stmts[which];
+  if (st == nullptr) {
+    const int rc = sqlite3_prepare_v3(db, internal::StatementCache::kText[which], -1,
+                                      SQLITE_PREPARE_PERSISTENT, &st, nullptr);
+    if (rc != SQLITE_OK) {
+      sqlite3_finalize(st);
+      st = nullptr;
+      return SqliteError(db, rc, what + ": prepare");
+    }
+  }
+  return Statement::Borrow(db, st);
 }
 
 // A write transaction (BEGIN IMMEDIATE, so a writer waits for the lock up front instead of
@@ -327,7 +408,9 @@ Result<RunStatus> ParseRunStatus(std::string_view text) {
 void RunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
 
 RunStore::RunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate)
-    : db_(std::move(db)), gate_(std::move(gate)) {}
+    : db_(std::move(db)),
+      cache_(std::make_unique<internal::StatementCache>()),
+      gate_(std::move(gate)) {}
 RunStore::RunStore(RunStore&&) noexcept = default;
 RunStore& RunStore::operator=(RunStore&&) noexcept = default;
 RunStore::~RunStore() = default;
@@ -452,13 +535,10 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
   Result<Transaction> tx = Transaction::Begin(db, what, gate_.get());
   if (!tx.ok()) return tx.status();
 
+  using Sql = internal::StatementCache::Sql;
   // Checked inside the transaction so that a concurrent writer cannot slip in between.
   {
-    Result<Statement> s = Statement::Prepare(
-        db,
-        "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND "
-        "b.batch = ?2) FROM runs r WHERE r.id = ?1",
-        what);
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kBatchLookup, what);
     if (!s.ok()) return s.status();
     CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
     CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
@@ -474,12 +554,7 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
 
   const int64_t n = static_cast<int64_t>(frames.size());
   {
-    Result<Statement> s = Statement::Prepare(
-        db,
-        std::string("INSERT INTO batches (run_id, batch, frames, committed, input) VALUES (?1, ?2, "
-                    "?3, ") +
-            kNow + ", ?4)",
-        what);
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kInsertBatch, what);
     if (!s.ok()) return s.status();
     CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
     CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
@@ -488,59 +563,49 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
     CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch"));
   }
 
-  Result<Statement> ins_frame = Statement::Prepare(
-      db,
-      "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
-      "fn, ids, processing_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
-      what);
+  Result<Statement> ins_frame = CachedStatement(db, *cache_, Sql::kInsertFrame, what);
   if (!ins_frame.ok()) return ins_frame.status();
-  Result<Statement> ins_track = Statement::Prepare(
-      db,
-      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
-      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
-      what);
+  Result<Statement> ins_track = CachedStatement(db, *cache_, Sql::kInsertTrack, what);
   if (!ins_track.ok()) return ins_track.status();
 
+  // The rows: the error's context ("insert frame 0001/12 track 4") is built only on an error.
+  auto failed = [&](int rc, const FrameRow& f, const TrackRow* t) {
+    std::string where = what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame);
+    if (t != nullptr) where += " track " + std::to_string(t->track_id);
+    return SqliteError(db, rc, where);
+  };
   for (const FrameRow& f : frames) {
-    const std::string where = what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame);
     Statement& s = *ins_frame;
     s.Reset();
-    CDKF_RETURN_IF_ERROR(s.Bind(1, run, where));
-    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, where));
-    CDKF_RETURN_IF_ERROR(s.Bind(3, f.sequence, where));
-    CDKF_RETURN_IF_ERROR(s.Bind(4, static_cast<int64_t>(f.frame), where));
-    CDKF_RETURN_IF_ERROR(s.Bind(5, static_cast<int64_t>(f.detections), where));
-    CDKF_RETURN_IF_ERROR(s.Bind(6, static_cast<int64_t>(f.fused), where));
-    CDKF_RETURN_IF_ERROR(s.Bind(7, static_cast<int64_t>(f.tracks), where));
-    CDKF_RETURN_IF_ERROR(s.BindCount(8, f.tp, where));
-    CDKF_RETURN_IF_ERROR(s.BindCount(9, f.fp, where));
-    CDKF_RETURN_IF_ERROR(s.BindCount(10, f.fn, where));
-    CDKF_RETURN_IF_ERROR(s.BindCount(11, f.ids, where));
-    CDKF_RETURN_IF_ERROR(s.Bind(12, f.processing_ms, where));
-    CDKF_RETURN_IF_ERROR(s.Run(where));
+    int rc = SQLITE_OK;
+    for (int b : {s.BindRaw(1, run), s.BindRaw(2, batch), s.BindRaw(3, f.sequence),
+                  s.BindRaw(4, static_cast<int64_t>(f.frame)),
+                  s.BindRaw(5, static_cast<int64_t>(f.detections)),
+                  s.BindRaw(6, static_cast<int64_t>(f.fused)),
+                  s.BindRaw(7, static_cast<int64_t>(f.tracks)), s.BindCountRaw(8, f.tp),
+                  s.BindCountRaw(9, f.fp), s.BindCountRaw(10, f.fn), s.BindCountRaw(11, f.ids),
+                  s.BindRaw(12, f.processing_ms)})
+      if (rc == SQLITE_OK) rc = b;
+    if (rc == SQLITE_OK) rc = s.RunRaw();
+    if (rc != SQLITE_DONE) return failed(rc, f, nullptr);
     for (const TrackRow& t : f.track_rows) {
       Statement& ts = *ins_track;
       ts.Reset();
-      const std::string twhere = where + " track " + std::to_string(t.track_id);
-      CDKF_RETURN_IF_ERROR(ts.Bind(1, run, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(2, t.sequence, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(3, static_cast<int64_t>(t.frame), twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(4, static_cast<int64_t>(t.track_id), twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(5, t.box.x, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(6, t.box.y, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(7, t.box.z, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(8, t.box.l, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(9, t.box.w, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(10, t.box.h, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(11, t.box.yaw, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Bind(12, t.score, twhere));
-      CDKF_RETURN_IF_ERROR(ts.Run(twhere));
+      int trc = SQLITE_OK;
+      for (int b : {ts.BindRaw(1, run), ts.BindRaw(2, t.sequence),
+                    ts.BindRaw(3, static_cast<int64_t>(t.frame)),
+                    ts.BindRaw(4, static_cast<int64_t>(t.track_id)), ts.BindRaw(5, t.box.x),
+                    ts.BindRaw(6, t.box.y), ts.BindRaw(7, t.box.z), ts.BindRaw(8, t.box.l),
+                    ts.BindRaw(9, t.box.w), ts.BindRaw(10, t.box.h), ts.BindRaw(11, t.box.yaw),
+                    ts.BindRaw(12, t.score)})
+        if (trc == SQLITE_OK) trc = b;
+      if (trc == SQLITE_OK) trc = ts.RunRaw();
+      if (trc != SQLITE_DONE) return failed(trc, f, &t);
     }
   }
 
   {
-    Result<Statement> s =
-        Statement::Prepare(db, "UPDATE runs SET frames = frames + ?2 WHERE id = ?1", what);
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kAddFrames, what);
     if (!s.ok()) return s.status();
     CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
     CDKF_RETURN_IF_ERROR(s->Bind(2, n, what));

@@ -38,6 +38,10 @@ struct sqlite3;
 
 namespace cdkf::storage {
 
+namespace internal {
+struct StatementCache;  // run_store.cpp: the commit path's statements, prepared once
+}  // namespace internal
+
 // What a run is: stored once by BeginRun.
 struct RunInfo {
   std::string name;              // human-chosen run name
@@ -215,7 +219,8 @@ class RunStore {
   Status CheckRunExists(int64_t run, const std::string& what);
 
   std::unique_ptr<sqlite3, Closer> db_;
-  std::shared_ptr<WriterGate> gate_;  // null = none
+  std::unique_ptr<internal::StatementCache> cache_;  // finalized before db_ closes
+  std::shared_ptr<WriterGate> gate_;                 // null = none
   std::function<void(int64_t, int64_t)> before_commit_;
 };
 
