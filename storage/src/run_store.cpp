@@ -209,12 +209,15 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
 // every batch took 5 % of the server's CPU (perf, 8 clients). Finalized before the connection
 // closes (RunStore declares the cache after the connection).
 struct internal::StatementCache {
-  enum Sql { kBatchLookup, kInsertBatch, kInsertFrame, kInsertTrack, kAddFrames, kCount };
+  enum Sql {
+    kBatchLookup, kInsertBatch, kInsertInput, kInsertFrame, kInsertTrack, kAddFrames, kCount
+  };
   static constexpr const char* kText[kCount] = {
       "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND b.batch = ?2) "
       "FROM runs r WHERE r.id = ?1",
-      "INSERT INTO batches (run_id, batch, frames, committed, input) VALUES (?1, ?2, ?3, "
-      "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?4)",
+      "INSERT INTO batches (run_id, batch, frames, committed) VALUES (?1, ?2, ?3, "
+      "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
+      "INSERT INTO batch_inputs (run_id, batch, input) VALUES (?1, ?2, ?3)",
       "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
       "fn, ids, processing_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
       "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
@@ -559,8 +562,15 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
     CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
     CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
     CDKF_RETURN_IF_ERROR(s->Bind(3, n, what));
-    CDKF_RETURN_IF_ERROR(input.empty() ? s->BindNull(4, what) : s->BindBlob(4, input, what));
     CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch"));
+  }
+  if (!input.empty()) {
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kInsertInput, what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
+    CDKF_RETURN_IF_ERROR(s->BindBlob(3, input, what));
+    CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch input"));
   }
 
   Result<Statement> ins_frame = CachedStatement(db, *cache_, Sql::kInsertFrame, what);
@@ -620,7 +630,10 @@ Result<std::vector<StoredBatch>> RunStore::GetBatches(int64_t run) {
   const std::string what = "get batches of " + RunName(run);
   CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
   Result<Statement> s = Statement::Prepare(
-      db_.get(), "SELECT batch, frames, input FROM batches WHERE run_id = ?1 ORDER BY batch", what);
+      db_.get(),
+      "SELECT b.batch, b.frames, i.input FROM batches b LEFT JOIN batch_inputs i "
+      "ON i.run_id = b.run_id AND i.batch = b.batch WHERE b.run_id = ?1 ORDER BY b.batch",
+      what);
   if (!s.ok()) return s.status();
   CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
   std::vector<StoredBatch> out;

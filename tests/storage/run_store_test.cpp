@@ -99,7 +99,7 @@ FrameRow WithoutTracks(FrameRow f) {
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(RunStore::KnownSchemaVersion(), 2);
+  EXPECT_EQ(RunStore::KnownSchemaVersion(), 3);
   {
     RunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
@@ -107,10 +107,10 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
     EXPECT_TRUE(runs->empty());
   }
   ASSERT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
   // Reopening an up-to-date file applies nothing and succeeds.
   RunStore again = OpenOrDie(path);
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
 }
 
 TEST(RunStoreTest, ReopenKeepsData) {
@@ -498,7 +498,79 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
     EXPECT_FALSE((*batches)[0].has_input);  // committed before inputs were kept
     EXPECT_EQ(store.GetRun(1)->info.name, "old");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);  // checkpointed on close
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);  // checkpointed on close
+}
+
+// Version 3 moves the inputs of version 2's batches into batch_inputs, byte for byte; batches
+// without an input keep none, and the file stays consistent (foreign keys, integrity).
+TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
+  TempDir dir;
+  const std::string path = dir.File("v2.db");
+  std::string blob(40000, '\0');
+  for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<char>(i * 7 + 3);
+  {
+    const std::string v1 = SchemaFile("001_initial.sql");
+    const std::string v2 = SchemaFile("002_batch_inputs.sql");
+    ASSERT_FALSE(v1.empty());
+    ASSERT_FALSE(v2.empty());
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, (v1 + v2).c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
+                           "software_version, status, created, frames) VALUES ('v2', 'cdkf', '{}', "
+                           "'d', '3d', 0.25, 'v2', 'interrupted', '2026-01-01T00:00:00.000Z', 2);"
+                           "INSERT INTO batches VALUES (1, 1, 1, '2026-01-01T00:00:00.000Z', NULL);"
+                           "INSERT INTO frames VALUES (1, 1, '0000', 1, 3, 2, 1, 1, 0, 0, 0, 0.5);",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db,
+                                 "INSERT INTO batches VALUES (1, 0, 1, "
+                                 "'2026-01-01T00:00:00.000Z', ?1)",
+                                 -1, &st, nullptr),
+              SQLITE_OK);
+    sqlite3_bind_blob(st, 1, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_DONE);
+    sqlite3_finalize(st);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "INSERT INTO frames VALUES (1, 0, '0000', 0, 3, 2, 1, 1, 0, 0, 0, 0.5);"
+                           "INSERT INTO tracks VALUES (1, '0000', 0, 7, 1, 2, 3, 4, 2, 1.5, 0.1, 0.9);",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
+  {
+    RunStore store = OpenOrDie(path);
+    Result<std::vector<StoredBatch>> batches = store.GetBatches(1);
+    ASSERT_TRUE(batches.ok()) << batches.status().ToString();
+    ASSERT_EQ(batches->size(), 2u);
+    EXPECT_TRUE((*batches)[0].has_input);
+    EXPECT_EQ((*batches)[0].input, blob);
+    EXPECT_FALSE((*batches)[1].has_input);
+    EXPECT_EQ(store.GetTracks(1, "0000")->size(), 1u);
+    EXPECT_EQ(*store.IntegrityCheck(), "ok");
+    // The run continues under version 3.
+    ASSERT_TRUE(store.ReopenRun(1).ok());
+    ASSERT_TRUE(store.CommitBatch(1, 2, {Frame("0000", 2, 2)}, "abc").ok());
+    EXPECT_EQ((*store.GetBatches(1))[2].input, "abc");
+  }
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  auto rows = [&](const char* sql) {
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, sql, -1, &st, nullptr), SQLITE_OK) << sql;
+    int n = 0;
+    while (sqlite3_step(st) == SQLITE_ROW) ++n;
+    sqlite3_finalize(st);
+    return n;
+  };
+  EXPECT_EQ(rows("PRAGMA foreign_key_check"), 0);
+  EXPECT_EQ(rows("SELECT 1 FROM pragma_table_info('batches') WHERE name = 'input'"), 0);
+  EXPECT_EQ(rows("SELECT 1 FROM batch_inputs"), 2);
+  sqlite3_close(db);
 }
 
 TEST(RunStoreTest, BatchInputsAreStoredWithTheirBatchExactly) {

@@ -157,7 +157,8 @@ class RunStore {
   // Errors: NotFound for an unknown run; InvalidArgument for a run that is not running, a
   // non-finite value, a track row of another frame, or a constraint violation (a (sequence,
   // frame) stored twice, a duplicate track id in a frame, a negative count).
-  // `input` (optional) is stored with the batch row for a later replay (GetBatches).
+  // `input` (optional) is stored with the batch (table batch_inputs) for a later replay
+  // (GetBatches).
   Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
                                    std::string_view input = {});
 
