@@ -471,24 +471,35 @@ std::string SchemaFile(const std::string& name) {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
+// Creates a database at `path` with the schema files `files` applied (as an older build left
+// it) and runs `rows` (SQL) in it.
+void CreateOldDatabase(const std::string& path, const std::vector<std::string>& files,
+                       const std::string& rows) {
+  std::string schema;
+  for (const std::string& f : files) {
+    const std::string text = SchemaFile(f);
+    ASSERT_FALSE(text.empty()) << f;
+    schema += text;
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  EXPECT_EQ(sqlite3_exec(db, (schema + rows).c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+      << sqlite3_errmsg(db);
+  sqlite3_close(db);
+}
+
+// A run row as an older build stored it.
+constexpr const char* kOldRun =
+    "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, software_version, "
+    "status, created, frames) VALUES ('old', 'cdkf', '{}', 'd', '3d', 0.25, 'v1', "
+    "'interrupted', '2026-01-01T00:00:00.000Z', 1);";
+
 TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
   TempDir dir;
   const std::string path = dir.File("v1.db");
-  {
-    const std::string v1 = SchemaFile("001_initial.sql");
-    ASSERT_FALSE(v1.empty());
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db, v1.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db,
-                           "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                           "software_version, status, created, frames) VALUES ('old', 'cdkf', '{}', "
-                           "'d', '3d', 0.25, 'v1', 'interrupted', '2026-01-01T00:00:00.000Z', 1);"
-                           "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z');",
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
-    sqlite3_close(db);
-  }
+  CreateOldDatabase(path, {"001_initial.sql"},
+                    std::string(kOldRun) +
+                        "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z');");
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
   {
     RunStore store = OpenOrDie(path);
@@ -506,40 +517,21 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
 TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
   TempDir dir;
   const std::string path = dir.File("v2.db");
-  std::string blob(40000, '\0');
-  for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<char>(i * 7 + 3);
-  {
-    const std::string v1 = SchemaFile("001_initial.sql");
-    const std::string v2 = SchemaFile("002_batch_inputs.sql");
-    ASSERT_FALSE(v1.empty());
-    ASSERT_FALSE(v2.empty());
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db, (v1 + v2).c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db,
-                           "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                           "software_version, status, created, frames) VALUES ('v2', 'cdkf', '{}', "
-                           "'d', '3d', 0.25, 'v2', 'interrupted', '2026-01-01T00:00:00.000Z', 2);"
-                           "INSERT INTO batches VALUES (1, 1, 1, '2026-01-01T00:00:00.000Z', NULL);"
-                           "INSERT INTO frames VALUES (1, 1, '0000', 1, 3, 2, 1, 1, 0, 0, 0, 0.5);",
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
-    sqlite3_stmt* st = nullptr;
-    ASSERT_EQ(sqlite3_prepare_v2(db,
-                                 "INSERT INTO batches VALUES (1, 0, 1, "
-                                 "'2026-01-01T00:00:00.000Z', ?1)",
-                                 -1, &st, nullptr),
-              SQLITE_OK);
-    sqlite3_bind_blob(st, 1, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
-    ASSERT_EQ(sqlite3_step(st), SQLITE_DONE);
-    sqlite3_finalize(st);
-    ASSERT_EQ(sqlite3_exec(db,
-                           "INSERT INTO frames VALUES (1, 0, '0000', 0, 3, 2, 1, 1, 0, 0, 0, 0.5);"
-                           "INSERT INTO tracks VALUES (1, '0000', 0, 7, 1, 2, 3, 4, 2, 1.5, 0.1, 0.9);",
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
-    sqlite3_close(db);
+  std::string blob(40000, '\0'), hex;
+  for (size_t i = 0; i < blob.size(); ++i) {
+    blob[i] = static_cast<char>(i * 7 + 3);
+    static constexpr char kDigits[] = "0123456789ABCDEF";
+    hex += kDigits[static_cast<unsigned char>(blob[i]) >> 4];
+    hex += kDigits[static_cast<unsigned char>(blob[i]) & 15];
   }
+  CreateOldDatabase(
+      path, {"001_initial.sql", "002_batch_inputs.sql"},
+      std::string(kOldRun) +
+          "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z', X'" + hex + "');"
+          "INSERT INTO batches VALUES (1, 1, 1, '2026-01-01T00:00:00.000Z', NULL);"
+          "INSERT INTO frames VALUES (1, 0, '0000', 0, 3, 2, 1, 1, 0, 0, 0, 0.5);"
+          "INSERT INTO frames VALUES (1, 1, '0000', 1, 3, 2, 1, 1, 0, 0, 0, 0.5);"
+          "INSERT INTO tracks VALUES (1, '0000', 0, 7, 1, 2, 3, 4, 2, 1.5, 0.1, 0.9);");
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
   {
     RunStore store = OpenOrDie(path);
