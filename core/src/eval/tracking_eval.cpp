@@ -46,6 +46,7 @@ struct TrackerBox {
   int track = 0;       // index into Sequence::tracks
   double score = 0;    // current (possibly re-averaged) score
   bool valid = false;  // matched in some pass (sticky unless !options.sticky_valid)
+  bool neighbour = false;  // of a class next to the evaluated one (IsNeighbourClass)
 };
 
 // Box counts of one pass over a frame or a sequence; the PassMetrics fields of the same names.
@@ -73,6 +74,7 @@ struct Frame {
   std::vector<int> trackers;                    // indices into Sequence::boxes, file order
   std::vector<int> gt_slot;                     // trajectory slot of each gt box
   std::vector<int> gt_pos;  // position of each gt box in Sequence::traj_start's flat layout
+  std::vector<char> gt_neighbour;  // per gt box: of a class next to the evaluated one
   // Pairs (gt g, tracker k into `trackers`) with cost 1 - IoU3D <= 1 - min_iou, computed once
   // for all passes; every other pair is gated out.
   std::vector<GatedEdge> allowed;
@@ -134,6 +136,13 @@ void SumTotals(Prepared* p) {
   }
 }
 
+// Boxes of these classes are neither counted nor missed when evaluating `cls` (evaluate.py).
+// Decided once per box in Prepare: comparing the strings in every pass cost 3 % of the server.
+bool IsNeighbourClass(const std::string& cls, const std::string& type) {
+  return (cls == "car" && type == "van") ||
+         (cls == "pedestrian" && type == "person_sitting");
+}
+
 Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptions& options) {
   const std::vector<std::string> classes = LoadedClasses(options.object_class);
   Prepared p;
@@ -161,7 +170,12 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     std::map<int, int> slot_of_id;
     for (const TrackingObject* o : gt) {
       Frame& f = seq.frames[o->frame];
-      (o->type == "dontcare" ? f.dontcare : f.gt).push_back(o);
+      if (o->type == "dontcare") {
+        f.dontcare.push_back(o);
+      } else {
+        f.gt.push_back(o);
+        f.gt_neighbour.push_back(IsNeighbourClass(options.object_class, o->type) ? 1 : 0);
+      }
     }
     std::vector<int> traj_length;
     for (Frame& f : seq.frames)
@@ -200,7 +214,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       }
       if (o.type != "dontcare") tr_ids.insert(o.track_id);
       const int index = static_cast<int>(seq.boxes.size());
-      seq.boxes.push_back({&o, 0, o.score, false});
+      seq.boxes.push_back({&o, 0, o.score, false, IsNeighbourClass(options.object_class, o.type)});
       order.push_back({o.frame, index});
     }
     seq.n_tr_trajectories = static_cast<int64_t>(tr_ids.size());
@@ -233,11 +247,6 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
   }
   SumTotals(&p);
   return p;
-}
-
-bool IsNeighbourClass(const std::string& cls, const std::string& type) {
-  return (cls == "car" && type == "van") ||
-         (cls == "pedestrian" && type == "person_sitting");
 }
 
 // Per-frame working vectors, kept across the frames of a pass.
@@ -312,7 +321,7 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
     const TrackerBox& box = seq.boxes[f.trackers[t[col]]];
     const TrackingObject& tt = *box.obj;
     const double height = std::abs(tt.y1 - tt.y2);
-    if ((IsNeighbourClass(options.object_class, tt.type) ||
+    if ((box.neighbour ||
          (shipped && height <= options.min_height)) &&
         !box.valid) {
       ++nignoredtracker;
@@ -337,7 +346,7 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
     const TrackingObject& gg = *g[r];
     const bool ignore = gg.occlusion > options.max_occlusion ||
                         gg.truncation > options.max_truncation ||
-                        IsNeighbourClass(options.object_class, gg.type);
+                        f.gt_neighbour[r] != 0;
     if (!ignore) continue;
     o.traj_ignored[r] = 1;
     if (s->gt_col[r] < 0) {
