@@ -384,45 +384,53 @@ Status CheckSequenceName(const std::string& name, const std::string& where) {
 }  // namespace
 
 Status ValidateFrameBatch(const FrameBatch& batch) {
-  auto check_box = [](const Box3D& b, const std::string& where) -> Status {
+  // Field paths ("frames[3].agents[1].detections[7].box") are built only for an error: a batch
+  // has hundreds of boxes, and building every path cost 2 % of the server's CPU.
+  auto fw = [](size_t i) { return "frames[" + std::to_string(i) + "]"; };
+  auto aw = [&](size_t i, size_t j) { return fw(i) + ".agents[" + std::to_string(j) + "]"; };
+  auto dw = [&](size_t i, size_t j, size_t k) {
+    return aw(i, j) + ".detections[" + std::to_string(k) + "]";
+  };
+  auto check_box = [](const Box3D& b, const auto& where) -> Status {
     auto r = Box3D::Make(b.x, b.y, b.z, b.l, b.w, b.h, b.yaw);
-    return r.ok() ? Status::Ok() : r.status().WithPrefix(where);
+    return r.ok() ? Status::Ok() : r.status().WithPrefix(where());
   };
   for (size_t i = 0; i < batch.frames.size(); ++i) {
     const Frame& f = batch.frames[i];
-    const std::string fw = "frames[" + std::to_string(i) + "]";
-    CDKF_RETURN_IF_ERROR(CheckSequenceName(f.sequence, fw + ".sequence"));
-    if (f.frame < 0) return Status::InvalidArgument(fw + ".frame: negative");
+    CDKF_RETURN_IF_ERROR(CheckSequenceName(f.sequence, fw(i) + ".sequence"));
+    if (f.frame < 0) return Status::InvalidArgument(fw(i) + ".frame: negative");
     if (f.frame > kMaxFrameIndex) {
-      return Status::InvalidArgument(fw + ".frame: " + std::to_string(f.frame) +
+      return Status::InvalidArgument(fw(i) + ".frame: " + std::to_string(f.frame) +
                                      " is beyond the largest frame index " +
                                      std::to_string(kMaxFrameIndex));
     }
-    if (!std::isfinite(f.timestamp)) return Status::InvalidArgument(fw + ".timestamp: not finite");
+    if (!std::isfinite(f.timestamp)) {
+      return Status::InvalidArgument(fw(i) + ".timestamp: not finite");
+    }
     if (!f.has_ground_truth && !f.ground_truth.empty()) {
-      return Status::InvalidArgument(fw +
+      return Status::InvalidArgument(fw(i) +
                                      ".ground_truth: boxes given but has_ground_truth is false");
     }
     for (size_t j = 0; j < f.agents.size(); ++j) {
       const AgentFrame& a = f.agents[j];
-      const std::string aw = fw + ".agents[" + std::to_string(j) + "]";
       for (size_t k = 0; k < 16; ++k) {
         if (!std::isfinite(a.ego_T_agent[k])) {
-          return Status::InvalidArgument(aw + ".ego_T_agent[" + std::to_string(k) +
+          return Status::InvalidArgument(aw(i, j) + ".ego_T_agent[" + std::to_string(k) +
                                          "]: not finite");
         }
       }
       for (size_t k = 0; k < a.detections.size(); ++k) {
-        const std::string dw = aw + ".detections[" + std::to_string(k) + "]";
-        CDKF_RETURN_IF_ERROR(check_box(a.detections[k].box, dw + ".box"));
+        CDKF_RETURN_IF_ERROR(
+            check_box(a.detections[k].box, [&] { return dw(i, j, k) + ".box"; }));
         if (!std::isfinite(a.detections[k].score)) {
-          return Status::InvalidArgument(dw + ".score: not finite");
+          return Status::InvalidArgument(dw(i, j, k) + ".score: not finite");
         }
       }
     }
     for (size_t k = 0; k < f.ground_truth.size(); ++k) {
-      CDKF_RETURN_IF_ERROR(
-          check_box(f.ground_truth[k].box, fw + ".ground_truth[" + std::to_string(k) + "].box"));
+      CDKF_RETURN_IF_ERROR(check_box(f.ground_truth[k].box, [&] {
+        return fw(i) + ".ground_truth[" + std::to_string(k) + "].box";
+      }));
     }
   }
   return Status::Ok();
