@@ -48,6 +48,11 @@ int64_t BackgroundCheckpointer::restarts() const {
   return restarts_;
 }
 
+double BackgroundCheckpointer::longest_restart_ms() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return longest_restart_ms_;
+}
+
 int64_t BackgroundCheckpointer::largest_wal_pages() const {
   std::lock_guard<std::mutex> l(mu_);
   return largest_wal_pages_;
@@ -55,14 +60,32 @@ int64_t BackgroundCheckpointer::largest_wal_pages() const {
 
 void BackgroundCheckpointer::Loop() {
   bool reported = false;
-  bool restart = false;
   auto once = [&] {
-    std::optional<GateHold> hold;
-    if (restart) hold.emplace(options_.writer_gate.get());
-    Result<CheckpointResult> c = store_.Checkpoint(restart);
-    hold.reset();
-    const bool restarted = restart && c.ok() && !c->busy;
-    restart = c.ok() && !restarted && c->wal_frames > options_.restart_pages;
+    Result<CheckpointResult> c = store_.Checkpoint(false);
+    bool restarted = false;
+    if (c.ok() && c->wal_frames > options_.restart_pages) {
+      // The writer waits while the gate is held, so first catch up without it: each passive
+      // checkpoint copies what was appended during the one before, a few rounds leave little
+      // for the restart to copy under the gate.
+      for (int i = 0; i < 4 && c.ok() && c->wal_frames - c->checkpointed_frames > kCatchUpPages;
+           ++i) {
+        c = store_.Checkpoint(false);
+      }
+      if (c.ok()) {
+        const auto start = std::chrono::steady_clock::now();
+        Result<CheckpointResult> r = [&] {
+          GateHold hold(options_.writer_gate.get());
+          return store_.Checkpoint(true);
+        }();
+        const double held =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
+        restarted = r.ok() && !r->busy;
+        c = std::move(r);  // its wal_frames: the WAL just before the restart
+        std::lock_guard<std::mutex> l(mu_);
+        longest_restart_ms_ = std::max(longest_restart_ms_, held);
+      }
+    }
     std::lock_guard<std::mutex> l(mu_);
     if (c.ok()) {
       ++checkpoints_;

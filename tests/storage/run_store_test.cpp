@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -777,6 +778,10 @@ TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   }
   const int64_t largest = (*checkpointer)->largest_wal_pages();
   const int64_t restarts = (*checkpointer)->restarts();
+  // Informational: how bounded, and how long the writer waited at the gate.
+  std::printf("%d batches, %lld restarts, largest WAL %lld pages, longest restart %.2f ms\n", batches,
+              static_cast<long long>(restarts), static_cast<long long>(largest),
+              (*checkpointer)->longest_restart_ms());
   checkpointer->reset();  // stops after a last checkpoint
   EXPECT_LT(batches, kMaxBatches) << "the WAL was not kept bounded: " << restarts
                                   << " restarts, largest WAL " << largest << " pages";

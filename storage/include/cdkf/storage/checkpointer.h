@@ -5,9 +5,9 @@
 // pages) and makes that commit take 10-100 ms. A passive checkpoint from another connection does
 // the same copying without holding up the writer: the writer's commits stay at their usual cost.
 // A writer that commits back to back never lets a passive checkpoint finish the whole log, so
-// the WAL would never restart; once it holds more than `restart_pages`, the next checkpoint is a
-// RESTART taken inside the writer's WriterGate (between two of its transactions), which keeps
-// the WAL bounded.
+// the WAL would never restart; once it holds more than `restart_pages`, passive checkpoints catch
+// up and a RESTART follows at once inside the writer's WriterGate (between two of its
+// transactions), which keeps the WAL bounded.
 //
 // Thread-safe to destroy from any thread; the destructor stops the thread after one last
 // checkpoint.
@@ -55,10 +55,16 @@ class BackgroundCheckpointer {
   int64_t checkpoints() const;
   int64_t restarts() const;
   int64_t largest_wal_pages() const;
+  // The longest a restart held the writer's gate (the writer's worst wait for it) [ms].
+  double longest_restart_ms() const;
 
  private:
   BackgroundCheckpointer(RunStore store, CheckpointerOptions options);
   void Loop();
+
+  // A restart waits for passive checkpoints to leave at most this many pages uncopied (or for
+  // four of them), so that little is copied while the writer waits at the gate.
+  static constexpr int kCatchUpPages = 64;
 
   RunStore store_;
   const CheckpointerOptions options_;
@@ -68,6 +74,7 @@ class BackgroundCheckpointer {
   int64_t checkpoints_ = 0;
   int64_t restarts_ = 0;
   int64_t largest_wal_pages_ = 0;
+  double longest_restart_ms_ = 0;
   std::thread thread_;
 };
 
