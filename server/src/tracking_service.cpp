@@ -57,9 +57,14 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
   const int ng = static_cast<int>(g.size()), nt = static_cast<int>(tracks.size());
   std::vector<int> matched_track(ng, -1);
   if (ng > 0 && nt > 0) {
+    std::vector<PreparedBox> tb;  // each track box prepared once for all its pairs
+    tb.reserve(tracks.size());
+    for (const auto& t : tracks) tb.emplace_back(t.box);
     Eigen::MatrixXd cost(ng, nt);
-    for (int i = 0; i < ng; ++i)
-      for (int j = 0; j < nt; ++j) cost(i, j) = 1 - Iou3d(g[i]->box, tracks[j].box);
+    for (int i = 0; i < ng; ++i) {
+      const PreparedBox gb(g[i]->box);
+      for (int j = 0; j < nt; ++j) cost(i, j) = 1 - Iou3d(gb, tb[j]);
+    }
     for (const Assignment& a : LinearSumAssignment(cost))
       if (1 - cost(a.row, a.col) >= min_iou) matched_track[a.row] = a.col;
   }

@@ -235,10 +235,16 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     }
 
     const double max_assoc_cost = 1 - options.min_iou;
+    std::vector<PreparedBox> gt_boxes, tr_boxes;  // a frame's boxes, each prepared once
     for (Frame& f : seq.frames) {
+      if (f.gt.empty() || f.trackers.empty()) continue;
+      gt_boxes.clear();
+      tr_boxes.clear();
+      for (const TrackingObject* o : f.gt) gt_boxes.emplace_back(o->box);
+      for (int k : f.trackers) tr_boxes.emplace_back(seq.boxes[k].obj->box);
       for (size_t g = 0; g < f.gt.size(); ++g)
         for (size_t k = 0; k < f.trackers.size(); ++k) {
-          const double c = 1 - Iou3d(f.gt[g]->box, seq.boxes[f.trackers[k]].obj->box);
+          const double c = 1 - Iou3d(gt_boxes[g], tr_boxes[k]);
           if (c <= max_assoc_cost) {
             f.allowed.push_back({static_cast<int>(g), static_cast<int>(k), c});
           }
