@@ -2,7 +2,8 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <numeric>
+
+#include "cdkf/assoc/disjoint_sets.h"
 
 namespace cdkf {
 
@@ -207,15 +208,11 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
   if (rows == 0 || cols == 0 || allowed.empty()) return {};
   // Union-find over rows [0, rows) and columns [rows, rows + cols).
   const int n = rows + cols;
-  std::vector<int> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
-  for (const GatedEdge& e : allowed) parent[find(e.row)] = find(rows + e.col);
+  std::vector<int> parent;
+  DisjointSets sets(&parent, n);
+  for (const GatedEdge& e : allowed) sets.Union(e.row, rows + e.col);
   std::vector<int> edges_of(n, 0);  // allowed pairs per component root
-  for (const GatedEdge& e : allowed) ++edges_of[find(e.row)];
+  for (const GatedEdge& e : allowed) ++edges_of[sets.Find(e.row)];
 
   // Most components of a frame are one ground-truth box and one tracker box with one allowed
   // pair: that pair is the component's assignment.
@@ -223,7 +220,7 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
   out.reserve(std::min(rows, cols));
   bool larger = false;
   for (size_t k = 0; k < allowed.size(); ++k) {
-    if (edges_of[find(allowed[k].row)] == 1) {
+    if (edges_of[sets.Find(allowed[k].row)] == 1) {
       out.push_back(static_cast<int>(k));
     } else {
       larger = true;
@@ -240,12 +237,12 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
       comp_rows.clear();
       comp_cols.clear();
       for (int i = 0; i < rows; ++i)
-        if (find(i) == c) {
+        if (sets.Find(i) == c) {
           pos[i] = static_cast<int>(comp_rows.size());
           comp_rows.push_back(i);
         }
       for (int j = 0; j < cols; ++j)
-        if (find(rows + j) == c) {
+        if (sets.Find(rows + j) == c) {
           pos[rows + j] = static_cast<int>(comp_cols.size());
           comp_cols.push_back(j);
         }
@@ -254,7 +251,7 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
       sub_edge.assign(nr, std::vector<int>(nc, -1));
       for (size_t k = 0; k < allowed.size(); ++k) {
         const GatedEdge& e = allowed[k];
-        if (find(e.row) != c) continue;
+        if (sets.Find(e.row) != c) continue;
         sub[pos[e.row]][pos[rows + e.col]] = e.cost;
         sub_edge[pos[e.row]][pos[rows + e.col]] = static_cast<int>(k);
       }

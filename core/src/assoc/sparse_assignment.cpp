@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
+#include "cdkf/assoc/disjoint_sets.h"
 #include "cdkf/check.h"
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/grid_index.h"
@@ -25,45 +25,18 @@ void SparseAssignment(int rows, int cols, const std::vector<CandidatePair>& pair
   out->clear();
   if (pairs.empty()) return;
   // Union-find over rows 0..rows-1 and columns rows..rows+cols-1.
-  std::vector<int>& parent = ws->parent;
-  parent.resize(static_cast<size_t>(rows + cols));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
+  DisjointSets sets(&ws->parent, rows + cols);
   for (const CandidatePair& p : pairs) {
     CDKF_CHECK(p.row >= 0 && p.row < rows && p.col >= 0 && p.col < cols);
-    parent[find(p.row)] = find(rows + p.col);
+    sets.Union(p.row, rows + p.col);
   }
   // Pairs grouped by component (components in order of their first pair, pairs in input order
-  // within a component): a counting sort of the pair indices by component.
-  std::vector<int>& comp_of_root = ws->comp_of_root;
-  comp_of_root.assign(parent.size(), -1);
-  std::vector<int>& comp_of_pair = ws->comp_of_pair;
-  comp_of_pair.resize(pairs.size());
+  // within a component).
   std::vector<int>& comp_begin = ws->comp_begin;
-  comp_begin.clear();
-  comp_begin.push_back(0);
-  for (size_t k = 0; k < pairs.size(); ++k) {
-    const int r = find(pairs[k].row);
-    if (comp_of_root[r] < 0) {
-      comp_of_root[r] = static_cast<int>(comp_begin.size()) - 1;
-      comp_begin.push_back(0);
-    }
-    comp_of_pair[k] = comp_of_root[r];
-    ++comp_begin[static_cast<size_t>(comp_of_root[r]) + 1];
-  }
-  const size_t num_comps = comp_begin.size() - 1;
-  for (size_t c = 0; c < num_comps; ++c) comp_begin[c + 1] += comp_begin[c];
   std::vector<int>& by_comp = ws->by_comp;
-  by_comp.resize(pairs.size());
-  {
-    std::vector<int>& next = ws->rs;  // the write position of each component
-    next.assign(comp_begin.begin(), comp_begin.end() - 1);
-    for (size_t k = 0; k < pairs.size(); ++k)
-      by_comp[static_cast<size_t>(next[comp_of_pair[k]]++)] = static_cast<int>(k);
-  }
+  const size_t num_comps = static_cast<size_t>(GroupByRoot(
+      static_cast<int>(pairs.size()), rows + cols, [&](int k) { return sets.Find(pairs[k].row); },
+      &ws->comp_of_root, &ws->comp_of_pair, &ws->rs, &comp_begin, &by_comp));
   std::vector<int>& local_row = ws->local_row;
   std::vector<int>& local_col = ws->local_col;
   local_row.assign(static_cast<size_t>(rows), -1);

@@ -4,11 +4,11 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
-#include <numeric>
 
 #include <Eigen/Cholesky>
 #include <Eigen/SparseCore>
 
+#include "cdkf/assoc/disjoint_sets.h"
 #include "cdkf/check.h"
 #include "cdkf/geometry/grid_index.h"
 
@@ -225,13 +225,7 @@ void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vec
   const double radius = s * std::sqrt(2.0 * std::log(std::max(1.0, params.cross_agent_factor) / eps));
   // Kept edges i < j with their weights, and the components they form.
   std::vector<std::vector<std::pair<int, double>>> edges;  // filled only when not connected
-  std::vector<int>& parent = ws->parent;
-  parent.resize(static_cast<size_t>(n));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
+  DisjointSets sets(&ws->parent, n);
   const double radius2 = radius * radius;
   auto consider = [&](int i, int j) {
     const double d2 = (points[i] - points[j]).squaredNorm();
@@ -240,7 +234,7 @@ void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vec
     if (agent[i] != agent[j]) w *= params.cross_agent_factor;
     if (!(w >= eps)) return;
     edges[i].emplace_back(j, w);
-    parent[find(i)] = find(j);
+    sets.Union(i, j);
   };
   if (n <= kBruteForceNodes) {  // a frame of tens of boxes: all pairs cost less than a grid
     // The kept-edge Laplacian of the whole frame, directly; when the kept graph is connected (the
@@ -259,11 +253,7 @@ void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vec
         laplacian(j, i) = -w;
         laplacian(i, i) += w;
         laplacian(j, j) += w;
-        const int a = find(i), b = find(j);
-        if (a != b) {
-          parent[a] = b;
-          ++unions;
-        }
+        if (sets.Union(i, j)) ++unions;
       }
     if (unions == n - 1) {
       SolveDense(points, laplacian, anchors, params, ws, out);
@@ -288,9 +278,9 @@ void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vec
     }
   }
   std::vector<std::vector<int>> members(n);
-  for (int i = 0; i < n; ++i) members[find(i)].push_back(i);  // ascending within a component
+  for (int i = 0; i < n; ++i) members[sets.Find(i)].push_back(i);  // ascending in a component
   std::vector<std::vector<const LaplacianAnchor*>> anchors_of(n);
-  for (const LaplacianAnchor& a : anchors) anchors_of[find(a.node)].push_back(&a);
+  for (const LaplacianAnchor& a : anchors) anchors_of[sets.Find(a.node)].push_back(&a);
 
   std::vector<Eigen::Vector3d>& refined = *out;
   refined = points;

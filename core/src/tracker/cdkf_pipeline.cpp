@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
 
+#include "cdkf/assoc/disjoint_sets.h"
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/check.h"
@@ -43,13 +43,7 @@ void ProjectToEgoInto(const std::vector<AgentFrame>& frame, std::vector<FrameBox
 void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace* ws) {
   const std::vector<FrameBox>& boxes = ws->boxes;
   const int n = static_cast<int>(boxes.size());
-  std::vector<int>& parent = ws->parent;
-  parent.resize(static_cast<size_t>(n));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
+  DisjointSets sets(&ws->parent, n);
   int num_agents = 0;
   for (const FrameBox& b : boxes) num_agents = std::max(num_agents, b.agent + 1);
   std::vector<std::vector<int>>& of_agent = ws->of_agent;
@@ -72,7 +66,7 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace
         CiouCandidates(ba, bb, ciou_threshold, false, &ws->pairs);
         SparseAssignment(static_cast<int>(ia.size()), static_cast<int>(ib.size()), ws->pairs,
                          std::numeric_limits<double>::quiet_NaN(), &ws->sparse, &ws->assigned);
-        for (const Assignment& m : ws->assigned) parent[find(ia[m.row])] = find(ib[m.col]);
+        for (const Assignment& m : ws->assigned) sets.Union(ia[m.row], ib[m.col]);
         continue;
       }
       Eigen::MatrixXd cost(ia.size(), ib.size());
@@ -80,32 +74,13 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace
         for (size_t c = 0; c < ib.size(); ++c)
           cost(r, c) = -Ciou3d(boxes[ia[r]].det.box, boxes[ib[c]].det.box);
       for (const Assignment& m : LinearSumAssignment(cost)) {
-        if (-cost(m.row, m.col) >= ciou_threshold) parent[find(ia[m.row])] = find(ib[m.col]);
+        if (-cost(m.row, m.col) >= ciou_threshold) sets.Union(ia[m.row], ib[m.col]);
       }
     }
   }
-  // Groups in order of their first box, each in increasing box order (a counting sort).
-  std::vector<int>& group_of_root = ws->group_of_root;
-  std::vector<int>& group_of_box = ws->group_of_box;
-  std::vector<int>& begin = ws->group_begin;
-  group_of_root.assign(static_cast<size_t>(n), -1);
-  group_of_box.resize(static_cast<size_t>(n));
-  begin.assign(1, 0);
-  for (int i = 0; i < n; ++i) {
-    const int r = find(i);
-    if (group_of_root[r] < 0) {
-      group_of_root[r] = static_cast<int>(begin.size()) - 1;
-      begin.push_back(0);
-    }
-    group_of_box[i] = group_of_root[r];
-    ++begin[static_cast<size_t>(group_of_root[r]) + 1];
-  }
-  const size_t num_groups = begin.size() - 1;
-  for (size_t g = 0; g < num_groups; ++g) begin[g + 1] += begin[g];
-  std::vector<int>& next = ws->next;
-  next.assign(begin.begin(), begin.end() - 1);
-  ws->group_members.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) ws->group_members[static_cast<size_t>(next[group_of_box[i]]++)] = i;
+  // Groups in order of their first box, each in increasing box order.
+  GroupByRoot(n, n, [&](int i) { return sets.Find(i); }, &ws->group_of_root, &ws->group_of_box,
+              &ws->next, &ws->group_begin, &ws->group_members);
 }
 
 // RefineWithLaplacian on ws->boxes with the groups in ws.
