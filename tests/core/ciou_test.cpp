@@ -20,24 +20,15 @@
 #include "cdkf/geometry/box.h"
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/iou.h"
+#include "box_format.h"
 
 namespace cdkf {
 namespace {
 
+using testing::BoxToString;
+using testing::PairToString;
+
 constexpr double kPi = std::numbers::pi;
-
-// Formats a box with full precision so that a failing input can be pasted back into a test.
-std::string BoxToString(const Box3D& b) {
-  char buf[256];
-  std::snprintf(buf, sizeof(buf),
-                "Box3D{x=%.17g, y=%.17g, z=%.17g, l=%.17g, w=%.17g, h=%.17g, yaw=%.17g}", b.x, b.y,
-                b.z, b.l, b.w, b.h, b.yaw);
-  return buf;
-}
-
-std::string PairToString(const Box3D& a, const Box3D& b) {
-  return "box a = " + BoxToString(a) + "\nbox b = " + BoxToString(b);
-}
 
 // Random boxes with centres within a few metres of the origin (`spread` scales the centres), so
 // that with the default spread many pairs overlap.

@@ -21,17 +21,12 @@
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/iou.h"
 #include "cdkf/smoothing/haar_wavelet.h"
+#include "box_format.h"
 
 namespace cdkf {
 namespace {
 
-std::string BoxToString(const Box3D& b) {
-  char buf[200];
-  std::snprintf(buf, sizeof(buf),
-                "Box3D{x=%.17g, y=%.17g, z=%.17g, l=%.17g, w=%.17g, h=%.17g, yaw=%.17g}", b.x, b.y,
-                b.z, b.l, b.w, b.h, b.yaw);
-  return buf;
-}
+using testing::BoxToString;
 
 // Cars scattered over a few tens of metres, often overlapping; some pairs identical or turned
 // by pi, some with a zero size.
