@@ -157,12 +157,13 @@ int main(int argc, char** argv) {
   cdkf::Status st = (*frontend)->Run();
   signal_thread.join();
   {
+    const cdkf::storage::BackgroundCheckpointer::Stats c = (*checkpointer)->stats();
     char held[32];
-    std::snprintf(held, sizeof held, "%.1f", (*checkpointer)->longest_restart_ms());
-    Log("INFO", "WAL checkpoints: " + std::to_string((*checkpointer)->checkpoints()) + ", " +
-                    std::to_string((*checkpointer)->restarts()) + " restarts, largest WAL " +
-                    std::to_string((*checkpointer)->largest_wal_pages()) +
-                    " pages, the writer waited at most " + held + " ms for a restart");
+    std::snprintf(held, sizeof held, "%.1f", c.longest_restart_ms);
+    Log("INFO", "WAL checkpoints: " + std::to_string(c.checkpoints) + ", " +
+                    std::to_string(c.restarts) + " restarts, largest WAL " +
+                    std::to_string(c.largest_wal_pages) + " pages, the writer waited at most " +
+                    held + " ms for a restart");
   }
   checkpointer->reset();  // a last checkpoint, then its connection closes
   if (!st.ok()) {

@@ -38,24 +38,9 @@ BackgroundCheckpointer::~BackgroundCheckpointer() {
   thread_.join();
 }
 
-int64_t BackgroundCheckpointer::checkpoints() const {
+BackgroundCheckpointer::Stats BackgroundCheckpointer::stats() const {
   std::lock_guard<std::mutex> l(mu_);
-  return checkpoints_;
-}
-
-int64_t BackgroundCheckpointer::restarts() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return restarts_;
-}
-
-double BackgroundCheckpointer::longest_restart_ms() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return longest_restart_ms_;
-}
-
-int64_t BackgroundCheckpointer::largest_wal_pages() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return largest_wal_pages_;
+  return stats_;
 }
 
 void BackgroundCheckpointer::Loop() {
@@ -83,14 +68,14 @@ void BackgroundCheckpointer::Loop() {
         restarted = r.ok() && !r->busy;
         c = std::move(r);  // its wal_frames: the WAL just before the restart
         std::lock_guard<std::mutex> l(mu_);
-        longest_restart_ms_ = std::max(longest_restart_ms_, held);
+        stats_.longest_restart_ms = std::max(stats_.longest_restart_ms, held);
       }
     }
     std::lock_guard<std::mutex> l(mu_);
     if (c.ok()) {
-      ++checkpoints_;
-      if (restarted) ++restarts_;
-      largest_wal_pages_ = std::max<int64_t>(largest_wal_pages_, c->wal_frames);
+      ++stats_.checkpoints;
+      if (restarted) ++stats_.restarts;
+      stats_.largest_wal_pages = std::max<int64_t>(stats_.largest_wal_pages, c->wal_frames);
       reported = false;
     } else if (!reported) {
       reported = true;

@@ -771,17 +771,19 @@ TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   while (batches < kMaxBatches) {
     CommitBatches(*writer, run, batches, batches + kStep);
     batches += kStep;
-    if (batches >= 600 && (*checkpointer)->restarts() >= 3 &&
-        batches * kPagesPerBatchAtLeast >= 4 * (*checkpointer)->largest_wal_pages()) {
+    const BackgroundCheckpointer::Stats now = (*checkpointer)->stats();
+    if (batches >= 600 && now.restarts >= 3 &&
+        batches * kPagesPerBatchAtLeast >= 4 * now.largest_wal_pages) {
       break;
     }
   }
-  const int64_t largest = (*checkpointer)->largest_wal_pages();
-  const int64_t restarts = (*checkpointer)->restarts();
+  const BackgroundCheckpointer::Stats stats = (*checkpointer)->stats();
+  const int64_t largest = stats.largest_wal_pages;
+  const int64_t restarts = stats.restarts;
   // Informational: how bounded, and how long the writer waited at the gate.
   std::printf("%d batches, %lld restarts, largest WAL %lld pages, longest restart %.2f ms\n", batches,
               static_cast<long long>(restarts), static_cast<long long>(largest),
-              (*checkpointer)->longest_restart_ms());
+              stats.longest_restart_ms);
   checkpointer->reset();  // stops after a last checkpoint
   EXPECT_LT(batches, kMaxBatches) << "the WAL was not kept bounded: " << restarts
                                   << " restarts, largest WAL " << largest << " pages";

@@ -50,13 +50,14 @@ class BackgroundCheckpointer {
   BackgroundCheckpointer(const BackgroundCheckpointer&) = delete;
   BackgroundCheckpointer& operator=(const BackgroundCheckpointer&) = delete;
 
-  // Checkpoints that completed so far, how many of them restarted the WAL, and the most pages
-  // the WAL held at one of them (for tests and statistics).
-  int64_t checkpoints() const;
-  int64_t restarts() const;
-  int64_t largest_wal_pages() const;
-  // The longest a restart held the writer's gate (the writer's worst wait for it) [ms].
-  double longest_restart_ms() const;
+  // What the checkpointer did so far (for tests and statistics), read at one moment.
+  struct Stats {
+    int64_t checkpoints = 0;        // checkpoints that completed
+    int64_t restarts = 0;           // of them, restarts of the WAL
+    int64_t largest_wal_pages = 0;  // the most pages the WAL held at one of them
+    double longest_restart_ms = 0;  // the longest a restart held the writer's gate
+  };
+  Stats stats() const;
 
  private:
   BackgroundCheckpointer(RunStore store, CheckpointerOptions options);
@@ -71,10 +72,7 @@ class BackgroundCheckpointer {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool stopping_ = false;
-  int64_t checkpoints_ = 0;
-  int64_t restarts_ = 0;
-  int64_t largest_wal_pages_ = 0;
-  double longest_restart_ms_ = 0;
+  Stats stats_;
   std::thread thread_;
 };
 
