@@ -112,6 +112,56 @@ TEST(Ab3dmotTrackerTest, CovarianceStaysSymmetricPositiveDefiniteOver1000Steps) 
   EXPECT_EQ(trk.next_id(), 2) << "the object was tracked as one track throughout";
 }
 
+// The structured filter against filterpy's dense formulas with explicit F, H and R, on random
+// states and covariances like the tracker's (positive definite, velocity variances far larger).
+TEST(KalmanFilterTest, StructuredStepsEqualTheDenseProducts) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  KalmanCovariance f = KalmanCovariance::Identity();
+  for (int k = 0; k < 3; ++k) f(k, k + 7) = 1;
+  Eigen::Matrix<double, 7, 10> h = Eigen::Matrix<double, 7, 10>::Zero();
+  h.leftCols<7>().setIdentity();
+  KalmanCovariance q = KalmanCovariance::Identity();
+  q.bottomRightCorner<3, 3>() *= 0.01;
+  const double r = 1.0;
+  const Eigen::Matrix<double, 7, 7> rm = Eigen::Matrix<double, 7, 7>::Identity() * r;
+  for (int trial = 0; trial < 200; ++trial) {
+    KalmanCovariance m;
+    for (int i = 0; i < 10; ++i)
+      for (int j = 0; j < 10; ++j) m(i, j) = n01(rng);
+    KalmanCovariance p = m * m.transpose() + KalmanCovariance::Identity();
+    p.bottomRightCorner<3, 3>() *= 100.0 * (1 + trial % 5);
+    p = 0.5 * (p + p.transpose()).eval();
+    KalmanState x;
+    for (int i = 0; i < 10; ++i) x[i] = 10 * n01(rng);
+    KalmanMeasurement z;
+    for (int i = 0; i < 7; ++i) z[i] = x[i] + n01(rng);
+
+    // Predict: F and F^T only copy and add entries, so the values are the dense ones exactly.
+    const KalmanState x_pred = f * x;
+    const KalmanCovariance p_pred = f * p * f.transpose() + q;
+    KalmanState xs = x;
+    KalmanCovariance ps = p;
+    KalmanPredictConstantVelocity(q, &xs, &ps);
+    ASSERT_EQ(xs, x_pred) << "trial " << trial;
+    ASSERT_EQ(ps, p_pred) << "trial " << trial;
+
+    // Update: the gain and the state exactly, the Joseph form to rounding.
+    const Eigen::Matrix<double, 7, 7> s = h * p_pred * h.transpose() + rm;
+    const Eigen::Matrix<double, 10, 7> k = p_pred * h.transpose() * s.inverse();
+    const KalmanState x_upd = x_pred + k * (z - h * x_pred);
+    const KalmanCovariance ikh = KalmanCovariance::Identity() - k * h;
+    KalmanCovariance p_upd = ikh * p_pred * ikh.transpose() + k * rm * k.transpose();
+    p_upd = 0.5 * (p_upd + p_upd.transpose()).eval();
+    KalmanUpdateBox(z, r, &xs, &ps);
+    const double scale = p_upd.cwiseAbs().maxCoeff();
+    EXPECT_LT((xs - x_upd).cwiseAbs().maxCoeff(), 1e-9 * (1 + x_upd.cwiseAbs().maxCoeff()))
+        << "trial " << trial;
+    EXPECT_LT((ps - p_upd).cwiseAbs().maxCoeff(), 1e-12 * scale) << "trial " << trial;
+    EXPECT_EQ(ps, ps.transpose()) << "trial " << trial;
+  }
+}
+
 TEST(AssociateGiouTest, EmptyInputsAreAllUnmatched) {
   const std::vector<Box3D> boxes = {Car(0, 0).box, Car(5, 0).box};
   AssociationResult a = AssociateGiou(boxes, {}, -0.2);

@@ -142,14 +142,38 @@ AssociationResult AssociateGated(const std::vector<Box3D>& detections,
   return out;
 }
 
+void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x,
+                                   KalmanCovariance* p) {
+  // F adds state k + 7 (a velocity) to state k (its position) for k < 3.
+  x->head<3>() += x->tail<3>();
+  p->topRows<3>() += p->bottomRows<3>();  // F P
+  p->leftCols<3>() += p->rightCols<3>();  // (F P) F^T
+  *p += q;
+}
+
+void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, KalmanCovariance* p) {
+  constexpr int kM = 7;
+  // P H^T is the first 7 columns of P, S = H P H^T + R its top-left block plus r on the diagonal.
+  const Eigen::Matrix<double, 10, kM> pht = p->leftCols<kM>();
+  Eigen::Matrix<double, kM, kM> s = p->topLeftCorner<kM, kM>();
+  s.diagonal().array() += r;
+  // K = P H^T S^-1, solved with LDLT: K^T = S^-1 (P H^T)^T since S is symmetric.
+  const Eigen::Matrix<double, 10, kM> k = s.ldlt().solve(pht.transpose()).transpose();
+  const KalmanMeasurement y = z - x->head<kM>();
+  *x += k * y;
+  // Joseph form: (I - K H) P = P - K (H P) = P - K P_top; then times (I - K H)^T = I - H^T K^T.
+  KalmanCovariance a = *p;
+  a.noalias() -= k.lazyProduct(p->topRows<kM>());
+  KalmanCovariance joseph = a;
+  joseph.noalias() -= a.leftCols<kM>().lazyProduct(k.transpose());
+  joseph.noalias() += r * k.lazyProduct(k.transpose());
+  *p = 0.5 * (joseph + joseph.transpose());
+}
+
 Ab3dmotTracker::Ab3dmotTracker(const Ab3dmotParams& params, int first_id)
     : params_(params), next_id_(first_id) {
   CDKF_CHECK(params_.motion != MotionModel::kLearned ||
              (params_.learned && params_.learned->ShapesValid()));
-  f_.setIdentity();
-  f_(kX, kVx) = 1;
-  f_(kY, kVy) = 1;
-  f_(kZ, kVz) = 1;
   q_.setIdentity();
   q_ *= params_.q_box;
   q_.block<3, 3>(kVx, kVx) = Eigen::Matrix3d::Identity() * params_.q_velocity;
@@ -170,8 +194,7 @@ void Ab3dmotTracker::Predict() {
     return;
   }
   for (Track& t : tracks_) {
-    t.x = f_ * t.x;
-    t.p = f_ * t.p * f_.transpose() + q_;
+    KalmanPredictConstantVelocity(q_, &t.x, &t.p);
     t.x[kYaw] = WrapAngleAb3dmot(t.x[kYaw]);
     t.time_since_update += 1;
   }
@@ -185,20 +208,7 @@ void Ab3dmotTracker::Update(Track& track, const Detection& det) {
   MeasVec z;
   z << det.box.x, det.box.y, det.box.z, yaw_obs, det.box.l, det.box.w, det.box.h;
 
-  // H selects the first 7 states; R = r I.
-  Eigen::Matrix<double, kMeasDim, kStateDim> h = Eigen::Matrix<double, kMeasDim, kStateDim>::Zero();
-  h.leftCols<kMeasDim>().setIdentity();
-  const Eigen::Matrix<double, kMeasDim, kMeasDim> r =
-      Eigen::Matrix<double, kMeasDim, kMeasDim>::Identity() * params_.r;
-  const MeasVec y = z - h * track.x;
-  const Eigen::Matrix<double, kStateDim, kMeasDim> pht = track.p * h.transpose();
-  const Eigen::Matrix<double, kMeasDim, kMeasDim> s = h * pht + r;
-  // K = P H^T S^-1, solved with LDLT: K^T = S^-1 (P H^T)^T since S is symmetric.
-  const Eigen::Matrix<double, kStateDim, kMeasDim> k = s.ldlt().solve(pht.transpose()).transpose();
-  track.x = track.x + k * y;
-  const StateMat i_kh = StateMat::Identity() - k * h;
-  track.p = i_kh * track.p * i_kh.transpose() + k * r * k.transpose();  // Joseph form
-  track.p = 0.5 * (track.p + track.p.transpose());
+  KalmanUpdateBox(z, params_.r, &track.x, &track.p);
   track.x[kYaw] = WrapAngleAb3dmot(track.x[kYaw]);
   track.info = det;
 }

@@ -50,6 +50,26 @@ struct TrackOutput {
   Detection info;
 };
 
+// AB3DMOT's constant-velocity Kalman filter (filterpy semantics) on the 10-D state
+// [x y z yaw l w h vx vy vz]: F = I with the velocity added to the position, H = [I_7 0],
+// R = r I. Written out for that structure instead of as dense 10 x 10 products: the products by F
+// and H only copy and add entries, and Eigen's general matrix product for these sizes (its
+// blocked kernel, chosen above 20 rows + columns + depth) cost a third of a frame's tracking.
+using KalmanState = Eigen::Matrix<double, 10, 1>;
+using KalmanCovariance = Eigen::Matrix<double, 10, 10>;
+using KalmanMeasurement = Eigen::Matrix<double, 7, 1>;
+
+// x = F x, P = F P F^T + Q. The same values, bit for bit, as the dense products: every entry of
+// F P and of (F P) F^T is one entry or the sum of two.
+void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x, KalmanCovariance* p);
+
+// The update with z: K = P H^T S^-1 with S = H P H^T + R (an LDLT solve), x += K (z - H x), and
+// the Joseph form P = (I - K H) P (I - K H)^T + K R K^T, symmetrized. The Joseph form is
+// evaluated as A = P - K P_top, P = A - A_left K^T + r K K^T (P_top: the first 7 rows, A_left:
+// the first 7 columns), the same matrix in fewer operations, so it agrees with the dense
+// products to rounding (checked against them in ab3dmot_tracker_test.cpp).
+void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, KalmanCovariance* p);
+
 // The affinity of a detection-track pair used for association.
 enum class Affinity {
   kGiou3d,  // AB3DMOT's 3D generalized IoU
@@ -148,7 +168,6 @@ class Ab3dmotTracker {
   std::vector<TrackOutput> Output();
 
   Ab3dmotParams params_;
-  StateMat f_;
   StateMat q_;
   std::vector<Track> tracks_;
   int next_id_;
