@@ -516,19 +516,21 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou) {
   eval::EvalOptions opt;
   opt.min_iou = iou;
-  // The two protocols are independent evaluations: the ab3dmot one runs on a second thread, so
-  // that ending a run takes half as long on an otherwise idle core.
-  auto split = [&](eval::Protocol p) { return eval::EvaluateSplit(sequences, opt, {p}); };
-  std::future<Result<std::vector<eval::SplitEvaluation>>> ab3dmot =
-      std::async(std::launch::async, split, eval::Protocol::kAb3dmot);
-  Result<std::vector<eval::SplitEvaluation>> k3d = split(eval::Protocol::k3d);
-  Result<std::vector<eval::SplitEvaluation>> kab = ab3dmot.get();
-  if (!k3d.ok()) return k3d.status();
-  if (!kab.ok()) return kab.status();
+  // Prepared once (the frames' IoUs), then the two protocols, independent evaluations, run on a
+  // copy each: the ab3dmot one on a second thread, so that ending a run takes about half as long
+  // on an otherwise idle core.
+  Result<eval::PreparedSplit> prepared = eval::PrepareSplit(sequences, opt);
+  if (!prepared.ok()) return prepared.status();
+  eval::PreparedSplit copy = *prepared;
+  std::future<eval::SplitEvaluation> ab3dmot = std::async(std::launch::async, [&copy] {
+    return eval::EvaluatePrepared(copy, eval::Protocol::kAb3dmot);
+  });
+  const eval::SplitEvaluation k3d = eval::EvaluatePrepared(*prepared, eval::Protocol::k3d);
+  const eval::SplitEvaluation kab = ab3dmot.get();
   nlohmann::json out = {{"iou", iou}};
   nlohmann::json per = nlohmann::json::object();
-  for (const auto& [name, e] : {std::pair<const char*, const eval::SplitEvaluation&>{"3d", k3d->front()},
-                                {"ab3dmot", kab->front()}}) {
+  for (const auto& [name, e] : {std::pair<const char*, const eval::SplitEvaluation&>{"3d", k3d},
+                                {"ab3dmot", kab}}) {
     out["overall"][name] = dataset::SummaryToJson(e.overall, false);
     for (size_t s = 0; s < sequences.size(); ++s)
       per[sequences[s].name][name] = dataset::SummaryToJson(e.per_sequence[s], false);

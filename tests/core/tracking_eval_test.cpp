@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <thread>
 
 #include "cdkf/eval/tracking_eval.h"
 
@@ -380,12 +381,18 @@ TEST(TrackingEvalTest, ReusingFramesAcrossPassesGivesTheSameNumbers) {
   }
 }
 
-TEST(TrackingEvalTest, SplitEvaluationEqualsEvaluatingEachPart) {
-  const std::vector<SequenceData> seqs = RandomScenes(7);
+// The options of the split tests: IoU 0.3; the two protocols, ab3dmot first.
+EvalOptions SplitOptions() {
   EvalOptions opt;
   opt.min_iou = 0.3;
-  Result<std::vector<SplitEvaluation>> split =
-      EvaluateSplit(seqs, opt, {Protocol::kAb3dmot, Protocol::k3d});
+  return opt;
+}
+const std::vector<Protocol> kBothProtocols = {Protocol::kAb3dmot, Protocol::k3d};
+
+TEST(TrackingEvalTest, SplitEvaluationEqualsEvaluatingEachPart) {
+  const std::vector<SequenceData> seqs = RandomScenes(7);
+  EvalOptions opt = SplitOptions();
+  Result<std::vector<SplitEvaluation>> split = EvaluateSplit(seqs, opt, kBothProtocols);
   ASSERT_TRUE(split.ok()) << split.status().ToString();
   ASSERT_EQ(split->size(), 2u);
   for (int p = 0; p < 2; ++p) {
@@ -412,6 +419,48 @@ TEST(TrackingEvalTest, SplitEvaluationEqualsEvaluatingEachPart) {
   }
   opt.min_iou = 0;
   EXPECT_FALSE(EvaluateSplit(seqs, opt, {Protocol::k3d}).ok());
+}
+
+void ExpectSameSplit(const SplitEvaluation& a, const SplitEvaluation& b, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_EQ(a.overall.samota, b.overall.samota);
+  EXPECT_EQ(a.overall.amota, b.overall.amota);
+  EXPECT_EQ(a.overall.amotp, b.overall.amotp);
+  ASSERT_EQ(a.overall.sweep.size(), b.overall.sweep.size());
+  for (size_t i = 0; i < a.overall.sweep.size(); ++i)
+    ExpectSamePass(a.overall.sweep[i], b.overall.sweep[i]);
+  ExpectSamePass(a.overall.best, b.overall.best);
+  ASSERT_EQ(a.per_sequence.size(), b.per_sequence.size());
+  for (size_t s = 0; s < a.per_sequence.size(); ++s) {
+    EXPECT_EQ(a.per_sequence[s].samota, b.per_sequence[s].samota);
+    EXPECT_EQ(a.per_sequence[s].amotp, b.per_sequence[s].amotp);
+    ExpectSamePass(a.per_sequence[s].best, b.per_sequence[s].best);
+  }
+}
+
+// The server prepares a run once and evaluates the two protocols on two threads, one on a copy.
+TEST(TrackingEvalTest, PreparedSplitCopiesEvaluateIndependentlyAndAgain) {
+  const std::vector<SequenceData> seqs = RandomScenes(5);
+  EvalOptions opt = SplitOptions();
+  Result<std::vector<SplitEvaluation>> expected = EvaluateSplit(seqs, opt, kBothProtocols);
+  ASSERT_TRUE(expected.ok()) << expected.status().ToString();
+
+  Result<PreparedSplit> prepared = PrepareSplit(seqs, opt);
+  ASSERT_TRUE(prepared.ok()) << prepared.status().ToString();
+  PreparedSplit copy = *prepared;
+  SplitEvaluation on_copy;
+  std::thread other([&] { on_copy = EvaluatePrepared(copy, Protocol::kAb3dmot); });
+  const SplitEvaluation k3d = EvaluatePrepared(*prepared, Protocol::k3d);
+  other.join();
+  ExpectSameSplit(on_copy, (*expected)[0], "ab3dmot on the copy, on a second thread");
+  ExpectSameSplit(k3d, (*expected)[1], "3d on the original");
+  // Evaluated before, copied after: neither the pass state nor the copy leaks into the result.
+  PreparedSplit late = *prepared;
+  ExpectSameSplit(EvaluatePrepared(*prepared, Protocol::kAb3dmot), (*expected)[0], "again");
+  ExpectSameSplit(EvaluatePrepared(late, Protocol::k3d), (*expected)[1], "late copy");
+
+  opt.min_iou = 1.5;
+  EXPECT_FALSE(PrepareSplit(seqs, opt).ok());
 }
 
 TEST(RecallThresholdsTest, OnePointPerTpUntilRecallCatchesUp) {

@@ -95,6 +95,16 @@ struct Frame {
   };
   std::unique_ptr<Cache> cache;
   bool empty() const { return gt.empty() && trackers.empty(); }
+
+  Frame() = default;
+  Frame(Frame&&) = default;
+  Frame& operator=(Frame&&) = default;
+  // A copy (of a prepared split, PreparedSplit) starts without a cache: a cache belongs to the
+  // passes of one evaluation, and every evaluation starts by clearing it.
+  Frame(const Frame& o)
+      : gt(o.gt), dontcare(o.dontcare), trackers(o.trackers), gt_slot(o.gt_slot),
+        gt_pos(o.gt_pos), gt_neighbour(o.gt_neighbour), allowed(o.allowed) {}
+  Frame& operator=(const Frame&) = delete;
 };
 
 struct Sequence {
@@ -648,30 +658,54 @@ Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
   return Evaluate(*prepared, options);
 }
 
-Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceData>& sequences,
-                                                   const EvalOptions& options,
-                                                   const std::vector<Protocol>& protocols) {
+struct PreparedSplit::Impl {
+  Prepared prepared;
+  EvalOptions options;
+};
+
+PreparedSplit::PreparedSplit(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+PreparedSplit::PreparedSplit(const PreparedSplit& o)
+    : impl_(std::make_unique<Impl>(*o.impl_)) {}
+PreparedSplit::PreparedSplit(PreparedSplit&&) noexcept = default;
+PreparedSplit& PreparedSplit::operator=(PreparedSplit&&) noexcept = default;
+PreparedSplit::~PreparedSplit() = default;
+
+Result<PreparedSplit> PrepareSplit(const std::vector<SequenceData>& sequences,
+                                   const EvalOptions& options) {
   CDKF_RETURN_IF_ERROR(CheckOptions(options));
   Result<Prepared> prepared = Prepare(sequences, options);
   if (!prepared.ok()) return prepared.status();
-  Prepared& p = *prepared;
-  std::vector<SplitEvaluation> out;
-  for (Protocol protocol : protocols) {
-    EvalOptions opt = options;
-    opt.protocol = protocol;
-    SplitEvaluation e;
-    ResetPasses(&p);  // passes change the boxes' scores and flags: each evaluation starts afresh
-    e.overall = Evaluate(p, opt);
-    for (Sequence& seq : p.sequences) {
-      Prepared one;  // the sequence alone, moved in and back (a sequence can be large)
-      one.sequences.push_back(std::move(seq));
-      SumTotals(&one);
-      ResetPasses(&one);
-      e.per_sequence.push_back(Evaluate(one, opt));
-      seq = std::move(one.sequences.front());
-    }
-    out.push_back(std::move(e));
+  auto impl = std::make_unique<PreparedSplit::Impl>();
+  impl->prepared = std::move(*prepared);
+  impl->options = options;
+  return PreparedSplit(std::move(impl));
+}
+
+SplitEvaluation EvaluatePrepared(PreparedSplit& split, Protocol protocol) {
+  Prepared& p = split.impl_->prepared;
+  EvalOptions opt = split.impl_->options;
+  opt.protocol = protocol;
+  SplitEvaluation e;
+  ResetPasses(&p);  // passes change the boxes' scores and flags: each evaluation starts afresh
+  e.overall = Evaluate(p, opt);
+  for (Sequence& seq : p.sequences) {
+    Prepared one;  // the sequence alone, moved in and back (a sequence can be large)
+    one.sequences.push_back(std::move(seq));
+    SumTotals(&one);
+    ResetPasses(&one);
+    e.per_sequence.push_back(Evaluate(one, opt));
+    seq = std::move(one.sequences.front());
   }
+  return e;
+}
+
+Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceData>& sequences,
+                                                   const EvalOptions& options,
+                                                   const std::vector<Protocol>& protocols) {
+  Result<PreparedSplit> prepared = PrepareSplit(sequences, options);
+  if (!prepared.ok()) return prepared.status();
+  std::vector<SplitEvaluation> out;
+  for (Protocol protocol : protocols) out.push_back(EvaluatePrepared(*prepared, protocol));
   return out;
 }
 

@@ -30,6 +30,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -121,10 +122,41 @@ struct SplitEvaluation {
 
 // For each protocol (options.protocol is ignored), the evaluation of all sequences together and
 // of each alone: the same numbers as EvaluateTracking on all sequences and on each one, from one
-// preparation (each frame's IoUs are computed once for all of them).
+// preparation (each frame's IoUs are computed once for all of them). PrepareSplit and
+// EvaluatePrepared below, one protocol after the other.
 Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceData>& sequences,
                                                    const EvalOptions& options,
                                                    const std::vector<Protocol>& protocols);
+
+// A data set made ready for evaluation: boxes filtered by class, every frame's gated 3D IoUs
+// computed, trajectories laid out. A copy is a separate state, so the protocols can be evaluated
+// on two threads from one preparation (a copy costs a fraction of preparing again). It points
+// into the SequenceData it was prepared from, which must outlive it and stay unchanged.
+class PreparedSplit {
+ public:
+  PreparedSplit(const PreparedSplit& other);
+  PreparedSplit(PreparedSplit&&) noexcept;
+  PreparedSplit& operator=(PreparedSplit&&) noexcept;
+  PreparedSplit& operator=(const PreparedSplit&) = delete;
+  ~PreparedSplit();
+
+  struct Impl;
+
+ private:
+  explicit PreparedSplit(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  friend Result<PreparedSplit> PrepareSplit(const std::vector<SequenceData>&, const EvalOptions&);
+  friend SplitEvaluation EvaluatePrepared(PreparedSplit&, Protocol);
+};
+
+// InvalidArgument as EvaluateTracking (a repeated track id in a frame, an option out of range).
+// options.protocol is ignored: EvaluatePrepared names it.
+Result<PreparedSplit> PrepareSplit(const std::vector<SequenceData>& sequences,
+                                   const EvalOptions& options);
+
+// EvaluateSplit's result for one protocol with the options `split` was prepared with. Changes
+// `split`'s pass state only; it can be evaluated again, with either protocol.
+SplitEvaluation EvaluatePrepared(PreparedSplit& split, Protocol protocol);
 
 // AB3DMOT's getThresholds: from the TP scores and the number of ground-truth boxes, the score
 // thresholds and their recall points (the recall-0 point dropped). Exposed for tests.
