@@ -463,6 +463,30 @@ TEST(TrackingEvalTest, PreparedSplitCopiesEvaluateIndependentlyAndAgain) {
   EXPECT_FALSE(PrepareSplit(seqs, opt).ok());
 }
 
+// A data set of one sequence is evaluated once: its per-sequence entry is the overall one, and
+// both equal the sequence evaluated alone.
+TEST(TrackingEvalTest, OneSequenceIsItsOwnSplit) {
+  const EvalOptions opt = SplitOptions();
+  for (const SequenceData& one : RandomScenes(4)) {
+    Result<std::vector<SplitEvaluation>> split = EvaluateSplit({one}, opt, kBothProtocols);
+    ASSERT_TRUE(split.ok());
+    for (int p = 0; p < 2; ++p) {
+      EvalOptions o = opt;
+      o.protocol = kBothProtocols[p];
+      Result<EvalSummary> alone = EvaluateTracking({one}, o);
+      ASSERT_TRUE(alone.ok());
+      const SplitEvaluation& e = (*split)[p];
+      ASSERT_EQ(e.per_sequence.size(), 1u);
+      for (const EvalSummary* s : {&e.overall, &e.per_sequence[0]}) {
+        EXPECT_EQ(s->samota, alone->samota);
+        EXPECT_EQ(s->amotp, alone->amotp);
+        ExpectSamePass(s->best, alone->best);
+        ASSERT_EQ(s->sweep.size(), alone->sweep.size());
+      }
+    }
+  }
+}
+
 TEST(RecallThresholdsTest, OnePointPerTpUntilRecallCatchesUp) {
   std::vector<double> thresholds, recalls;
   // 80 gt, 80 TPs with distinct scores: recall steps 1/80, so every second TP reaches a point.

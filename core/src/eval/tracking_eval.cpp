@@ -688,6 +688,12 @@ SplitEvaluation EvaluatePrepared(PreparedSplit& split, Protocol protocol) {
   SplitEvaluation e;
   ResetPasses(&p);  // passes change the boxes' scores and flags: each evaluation starts afresh
   e.overall = Evaluate(p, opt);
+  if (p.sequences.size() == 1) {
+    // The sequence alone is the same evaluation from the same state (Prepare's totals are its
+    // own, and ResetPasses ran): the same numbers, not evaluated twice.
+    e.per_sequence.push_back(e.overall);
+    return e;
+  }
   for (Sequence& seq : p.sequences) {
     Prepared one;  // the sequence alone, moved in and back (a sequence can be large)
     one.sequences.push_back(std::move(seq));
