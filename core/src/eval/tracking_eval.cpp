@@ -40,13 +40,18 @@ bool IsLoaded(const std::vector<std::string>& classes, const std::string& type) 
   return false;
 }
 
-// A tracker box with its per-pass mutable state.
+// A tracker box with its per-pass mutable state. The fields every pass reads are copied out of
+// the TrackingObject in Prepare: following `obj` into the input (objects with strings, spread
+// over the heap) for them was the passes' largest cost.
 struct TrackerBox {
   const TrackingObject* obj = nullptr;
   int track = 0;       // index into Sequence::tracks
   double score = 0;    // current (possibly re-averaged) score
   bool valid = false;  // matched in some pass (sticky unless !options.sticky_valid)
   bool neighbour = false;  // of a class next to the evaluated one (IsNeighbourClass)
+  bool short_2d = false;   // 2D box height |y1 - y2| <= options.min_height
+  int track_id = 0;        // obj->track_id
+  double own_score = 0;    // obj->score
 };
 
 // Box counts of one pass over a frame or a sequence; the PassMetrics fields of the same names.
@@ -74,7 +79,9 @@ struct Frame {
   std::vector<int> trackers;                    // indices into Sequence::boxes, file order
   std::vector<int> gt_slot;                     // trajectory slot of each gt box
   std::vector<int> gt_pos;  // position of each gt box in Sequence::traj_start's flat layout
-  std::vector<char> gt_neighbour;  // per gt box: of a class next to the evaluated one
+  // Per gt box: ignored (of a class next to the evaluated one, or truncated or occluded more
+  // than the options allow), decided in Prepare.
+  std::vector<char> gt_ignored;
   // Pairs (gt g, tracker k into `trackers`) with cost 1 - IoU3D <= 1 - min_iou, computed once
   // for all passes; every other pair is gated out.
   std::vector<GatedEdge> allowed;
@@ -103,7 +110,7 @@ struct Frame {
   // passes of one evaluation, and every evaluation starts by clearing it.
   Frame(const Frame& o)
       : gt(o.gt), dontcare(o.dontcare), trackers(o.trackers), gt_slot(o.gt_slot),
-        gt_pos(o.gt_pos), gt_neighbour(o.gt_neighbour), allowed(o.allowed) {}
+        gt_pos(o.gt_pos), gt_ignored(o.gt_ignored), allowed(o.allowed) {}
   Frame& operator=(const Frame&) = delete;
 };
 
@@ -184,7 +191,10 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
         f.dontcare.push_back(o);
       } else {
         f.gt.push_back(o);
-        f.gt_neighbour.push_back(IsNeighbourClass(options.object_class, o->type) ? 1 : 0);
+        const bool ignored = o->occlusion > options.max_occlusion ||
+                             o->truncation > options.max_truncation ||
+                             IsNeighbourClass(options.object_class, o->type);
+        f.gt_ignored.push_back(ignored ? 1 : 0);
       }
     }
     std::vector<int> traj_length;
@@ -224,7 +234,8 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       }
       if (o.type != "dontcare") tr_ids.insert(o.track_id);
       const int index = static_cast<int>(seq.boxes.size());
-      seq.boxes.push_back({&o, 0, o.score, false, IsNeighbourClass(options.object_class, o.type)});
+      seq.boxes.push_back({&o, 0, o.score, false, IsNeighbourClass(options.object_class, o.type),
+                           std::abs(o.y1 - o.y2) <= options.min_height, o.track_id, o.score});
       order.push_back({o.frame, index});
     }
     seq.n_tr_trajectories = static_cast<int64_t>(tr_ids.size());
@@ -232,7 +243,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
                      [](const auto& a, const auto& b) { return a.first < b.first; });
     std::unordered_map<int, size_t> track_slot;
     for (const auto& [frame, index] : order) {
-      const int id = seq.boxes[index].obj->track_id;
+      const int id = seq.boxes[index].track_id;
       auto [it, inserted] = track_slot.emplace(id, seq.tracks.size());
       if (inserted) seq.tracks.push_back({id, {}});
       seq.tracks[it->second].second.push_back(index);
@@ -323,7 +334,7 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
     o.overlaps.push_back(1 - c);
     tmpc += 1 - c;
     s->tmpcs[a.row] = 1 - c;
-    o.traj_id[a.row] = box.obj->track_id;
+    o.traj_id[a.row] = box.track_id;
     ++tmptp;
     if (tp_scores) tp_scores->push_back(box.score);
   }
@@ -335,16 +346,13 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
   s->ignored_col.assign(t.size(), 0);
   for (size_t col = 0; col < t.size(); ++col) {
     const TrackerBox& box = seq.boxes[f.trackers[t[col]]];
-    const TrackingObject& tt = *box.obj;
-    const double height = std::abs(tt.y1 - tt.y2);
-    if ((box.neighbour ||
-         (shipped && height <= options.min_height)) &&
-        !box.valid) {
+    if ((box.neighbour || (shipped && box.short_2d)) && !box.valid) {
       ++nignoredtracker;
       s->ignored_col[col] = 1;
       continue;
     }
     if (!shipped) continue;
+    const TrackingObject& tt = *box.obj;
     for (const TrackingObject* d : f.dontcare) {
       const double overlap =
           ImageBoxOverlap(tt.x1, tt.y1, tt.x2, tt.y2, d->x1, d->y1, d->x2, d->y2, true);
@@ -359,11 +367,7 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
   // Ground truth that is truncated, occluded or of a neighbouring class is ignored.
   int64_t ignoredfn = 0, nignoredtp = 0, nignoredpairs = 0;
   for (size_t r = 0; r < g.size(); ++r) {
-    const TrackingObject& gg = *g[r];
-    const bool ignore = gg.occlusion > options.max_occlusion ||
-                        gg.truncation > options.max_truncation ||
-                        f.gt_neighbour[r] != 0;
-    if (!ignore) continue;
+    if (!f.gt_ignored[r]) continue;
     o.traj_ignored[r] = 1;
     if (s->gt_col[r] < 0) {
       ++ignoredfn;
@@ -460,7 +464,7 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
       const std::vector<int>& indices = seq.tracks[k].second;
       double sum = 0;
       for (int i : indices) {
-        const double s = options.reaverage_scores ? seq.boxes[i].score : seq.boxes[i].obj->score;
+        const double s = options.reaverage_scores ? seq.boxes[i].score : seq.boxes[i].own_score;
         sum += s;
       }
       const double mean = sum / static_cast<double>(indices.size());
@@ -608,7 +612,7 @@ Status CheckOptions(const EvalOptions& options) {
 void ResetPasses(Prepared* p) {
   for (Sequence& seq : p->sequences) {
     for (TrackerBox& b : seq.boxes) {
-      b.score = b.obj->score;
+      b.score = b.own_score;
       b.valid = false;
     }
     for (Frame& f : seq.frames) f.cache.reset();
