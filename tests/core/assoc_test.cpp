@@ -373,6 +373,8 @@ TEST(GatedMunkresAssignmentTest, SameAllowedPairsAsDenseMunkres) {
   constexpr double kGate = 1e9;
   std::mt19937 rng(99);
   std::uniform_real_distribution<double> cost(0.0, 0.75), u(0.0, 1.0);
+  GatedMunkresWorkspace ws;
+  std::vector<int> chosen;
   for (int trial = 0; trial < 400; ++trial) {
     const int rows = 1 + static_cast<int>(rng() % 14), cols = 1 + static_cast<int>(rng() % 14);
     const double density = 0.05 + 0.4 * u(rng);
@@ -391,7 +393,12 @@ TEST(GatedMunkresAssignmentTest, SameAllowedPairsAsDenseMunkres) {
     for (int k : GatedMunkresAssignment(rows, cols, allowed, kGate))
       got.push_back({allowed[k].row, allowed[k].col});
     ASSERT_EQ(got, expected) << "trial " << trial << ", " << rows << "x" << cols << " matrix";
+    // One workspace and output vector for all trials, as the evaluator reuses them per frame.
+    GatedMunkresAssignment(rows, cols, allowed, kGate, &ws, &chosen);
+    ASSERT_EQ(chosen, GatedMunkresAssignment(rows, cols, allowed, kGate)) << "trial " << trial;
   }
+  GatedMunkresAssignment(4, 4, {}, kGate, &ws, &chosen);
+  EXPECT_TRUE(chosen.empty()) << "the output is cleared";
 }
 
 TEST(GatedMunkresAssignmentTest, EmptyAndFullyGated) {

@@ -205,19 +205,27 @@ namespace cdkf {
 
 std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
                                         double gate_cost) {
-  if (rows == 0 || cols == 0 || allowed.empty()) return {};
+  GatedMunkresWorkspace ws;
+  std::vector<int> out;
+  GatedMunkresAssignment(rows, cols, allowed, gate_cost, &ws, &out);
+  return out;
+}
+
+void GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
+                            double gate_cost, GatedMunkresWorkspace* ws, std::vector<int>* chosen) {
+  std::vector<int>& out = *chosen;
+  out.clear();
+  if (rows == 0 || cols == 0 || allowed.empty()) return;
   // Union-find over rows [0, rows) and columns [rows, rows + cols).
   const int n = rows + cols;
-  std::vector<int> parent;
-  DisjointSets sets(&parent, n);
+  DisjointSets sets(&ws->parent, n);
   for (const GatedEdge& e : allowed) sets.Union(e.row, rows + e.col);
-  std::vector<int> edges_of(n, 0);  // allowed pairs per component root
+  std::vector<int>& edges_of = ws->edges_of;  // allowed pairs per component root
+  edges_of.assign(n, 0);
   for (const GatedEdge& e : allowed) ++edges_of[sets.Find(e.row)];
 
   // Most components of a frame are one ground-truth box and one tracker box with one allowed
   // pair: that pair is the component's assignment.
-  std::vector<int> out;
-  out.reserve(std::min(rows, cols));
   bool larger = false;
   for (size_t k = 0; k < allowed.size(); ++k) {
     if (edges_of[sets.Find(allowed[k].row)] == 1) {
@@ -228,10 +236,12 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
   }
   if (larger) {
     // Each larger component as a dense Munkres problem over its rows and columns in index order.
-    std::vector<int> pos(n);
-    std::vector<int> comp_rows, comp_cols;
-    std::vector<std::vector<double>> sub;
-    std::vector<std::vector<int>> sub_edge;
+    std::vector<int>& pos = ws->pos;
+    pos.resize(n);
+    std::vector<int>& comp_rows = ws->comp_rows;
+    std::vector<int>& comp_cols = ws->comp_cols;
+    std::vector<std::vector<double>>& sub = ws->sub;
+    std::vector<std::vector<int>>& sub_edge = ws->sub_edge;
     for (int c = 0; c < n; ++c) {
       if (edges_of[c] < 2) continue;
       comp_rows.clear();
@@ -262,7 +272,6 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
   }
   std::sort(out.begin(), out.end(),
             [&](int a, int b) { return allowed[a].row < allowed[b].row; });
-  return out;
 }
 
 }  // namespace cdkf

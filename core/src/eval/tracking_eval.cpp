@@ -278,6 +278,8 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
 
 // Per-frame working vectors, kept across the frames of a pass.
 struct FrameScratch {
+  GatedMunkresWorkspace munkres;
+  std::vector<int> chosen;  // the chosen pairs, indices into `edges`
   std::vector<int> t;      // surviving tracker boxes, indices into Frame::trackers
   std::vector<int> local;  // tracker index -> column among the survivors, or -1
   std::vector<GatedEdge> edges;
@@ -314,8 +316,9 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
   // evaluate.py runs Munkres on the whole matrix (gated pairs cost 1e9) and gets
   // min(|g|, |t|) pairs, the gated ones counted as false negatives. Only the allowed pairs
   // matter, so each connected group of them is solved on its own (GatedMunkresAssignment).
-  const std::vector<int> chosen = GatedMunkresAssignment(
-      static_cast<int>(g.size()), static_cast<int>(t.size()), s->edges, kMaxCost);
+  GatedMunkresAssignment(static_cast<int>(g.size()), static_cast<int>(t.size()), s->edges,
+                         kMaxCost, &s->munkres, &s->chosen);
+  const std::vector<int>& chosen = s->chosen;
   const int64_t n_assoc = static_cast<int64_t>(std::min(g.size(), t.size()));
   const int64_t n_gated = n_assoc - static_cast<int64_t>(chosen.size());
 

@@ -38,4 +38,16 @@ struct GatedEdge {
 std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
                                         double gate_cost);
 
+// Buffers of GatedMunkresAssignment reused across calls (the evaluator solves one small problem
+// per frame and pass: allocating them each time cost more than most solves).
+struct GatedMunkresWorkspace {
+  std::vector<int> parent, edges_of, pos, comp_rows, comp_cols;
+  std::vector<std::vector<double>> sub;
+  std::vector<std::vector<int>> sub_edge;
+};
+
+// The same into *chosen (cleared first), with the buffers of *ws.
+void GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
+                            double gate_cost, GatedMunkresWorkspace* ws, std::vector<int>* chosen);
+
 }  // namespace cdkf
