@@ -157,16 +157,46 @@ void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, Kalma
   const Eigen::Matrix<double, 10, kM> pht = p->leftCols<kM>();
   Eigen::Matrix<double, kM, kM> s = p->topLeftCorner<kM, kM>();
   s.diagonal().array() += r;
-  // K = P H^T S^-1, solved with LDLT: K^T = S^-1 (P H^T)^T since S is symmetric.
-  const Eigen::Matrix<double, 10, kM> k = s.ldlt().solve(pht.transpose()).transpose();
+  // K = P H^T S^-1: K^T = S^-1 (P H^T)^T since S is symmetric, solved with S = L L^T. S is
+  // positive definite (a covariance block plus r > 0 on the diagonal), so Cholesky needs no
+  // pivoting. Written out for 7 x 7: Eigen's LDLT and its triangular solve with ten right-hand
+  // sides went through dynamic-size block products and took half of the update.
+  Eigen::Matrix<double, kM, 10> kt = pht.transpose();
+  Eigen::Matrix<double, kM, kM> l = Eigen::Matrix<double, kM, kM>::Zero();
+  bool positive = true;
+  for (int j = 0; j < kM && positive; ++j) {
+    double d = s(j, j);
+    for (int m = 0; m < j; ++m) d -= l(j, m) * l(j, m);
+    positive = d > 0;
+    l(j, j) = std::sqrt(d);
+    for (int i = j + 1; i < kM; ++i) {
+      double v = s(i, j);
+      for (int m = 0; m < j; ++m) v -= l(i, m) * l(j, m);
+      l(i, j) = v / l(j, j);
+    }
+  }
+  if (positive) {
+    for (int i = 0; i < kM; ++i) {  // L Y = B, row by row
+      for (int m = 0; m < i; ++m) kt.row(i) -= l(i, m) * kt.row(m);
+      kt.row(i) /= l(i, i);
+    }
+    for (int i = kM - 1; i >= 0; --i) {  // L^T X = Y
+      for (int m = i + 1; m < kM; ++m) kt.row(i) -= l(m, i) * kt.row(m);
+      kt.row(i) /= l(i, i);
+    }
+  } else {  // not reached with r > 0; LDLT copes with a semi-definite S
+    kt = s.ldlt().solve(pht.transpose());
+  }
+  const Eigen::Matrix<double, 10, kM> k = kt.transpose();
   const KalmanMeasurement y = z - x->head<kM>();
   *x += k * y;
-  // Joseph form: (I - K H) P = P - K (H P) = P - K P_top; then times (I - K H)^T = I - H^T K^T.
+  // Joseph form: (I - K H) P = P - K (H P) = P - K P_top =: A; then A (I - K H)^T + r K K^T
+  // = A - A_left K^T + r K K^T = A - (A_left - r K) K^T, one product fewer.
   KalmanCovariance a = *p;
   a.noalias() -= k.lazyProduct(p->topRows<kM>());
+  const Eigen::Matrix<double, 10, kM> b = a.leftCols<kM>() - r * k;
   KalmanCovariance joseph = a;
-  joseph.noalias() -= a.leftCols<kM>().lazyProduct(k.transpose());
-  joseph.noalias() += r * k.lazyProduct(k.transpose());
+  joseph.noalias() -= b.lazyProduct(k.transpose());
   *p = 0.5 * (joseph + joseph.transpose());
 }
 

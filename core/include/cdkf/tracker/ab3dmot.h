@@ -63,11 +63,12 @@ using KalmanMeasurement = Eigen::Matrix<double, 7, 1>;
 // F P and of (F P) F^T is one entry or the sum of two.
 void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x, KalmanCovariance* p);
 
-// The update with z: K = P H^T S^-1 with S = H P H^T + R (an LDLT solve), x += K (z - H x), and
+// The update with z: K = P H^T S^-1 with S = H P H^T + R, x += K (z - H x), and
 // the Joseph form P = (I - K H) P (I - K H)^T + K R K^T, symmetrized. The Joseph form is
-// evaluated as A = P - K P_top, P = A - A_left K^T + r K K^T (P_top: the first 7 rows, A_left:
+// evaluated as A = P - K P_top, P = A - (A_left - r K) K^T (P_top: the first 7 rows, A_left:
 // the first 7 columns), the same matrix in fewer operations, so it agrees with the dense
-// products to rounding (checked against them in ab3dmot_tracker_test.cpp).
+// products to rounding (checked against them in ab3dmot_tracker_test.cpp). The gain comes from a
+// Cholesky factorisation of S, which is positive definite for r > 0.
 void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, KalmanCovariance* p);
 
 // The affinity of a detection-track pair used for association.
