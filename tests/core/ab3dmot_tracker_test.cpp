@@ -162,6 +162,21 @@ TEST(KalmanFilterTest, StructuredStepsEqualTheDenseProducts) {
   }
 }
 
+// A semi-definite S (no measurement noise, no state uncertainty) takes the LDLT fallback: the
+// gain is zero on the certain states, so the state and covariance stay as they were.
+TEST(KalmanFilterTest, CertainStateWithoutMeasurementNoiseIsNotMoved) {
+  KalmanState x;
+  for (int i = 0; i < 10; ++i) x[i] = i + 0.5;
+  KalmanCovariance p = KalmanCovariance::Zero();
+  KalmanMeasurement z = KalmanMeasurement::Constant(100.0);
+  const KalmanState x0 = x;
+  KalmanUpdateBox(z, 0.0, &x, &p);
+  EXPECT_TRUE(x.allFinite());
+  EXPECT_TRUE(p.allFinite());
+  EXPECT_EQ(x, x0);
+  EXPECT_EQ(p, KalmanCovariance::Zero());
+}
+
 TEST(AssociateGiouTest, EmptyInputsAreAllUnmatched) {
   const std::vector<Box3D> boxes = {Car(0, 0).box, Car(5, 0).box};
   AssociationResult a = AssociateGiou(boxes, {}, -0.2);

@@ -164,10 +164,13 @@ void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, Kalma
   Eigen::Matrix<double, kM, 10> kt = pht.transpose();
   Eigen::Matrix<double, kM, kM> l = Eigen::Matrix<double, kM, kM>::Zero();
   bool positive = true;
-  for (int j = 0; j < kM && positive; ++j) {
+  for (int j = 0; j < kM; ++j) {
     double d = s(j, j);
     for (int m = 0; m < j; ++m) d -= l(j, m) * l(j, m);
-    positive = d > 0;
+    if (!(d > 0)) {
+      positive = false;
+      break;
+    }
     l(j, j) = std::sqrt(d);
     for (int i = j + 1; i < kM; ++i) {
       double v = s(i, j);
