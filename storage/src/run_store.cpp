@@ -110,8 +110,10 @@ class Statement {
   // error's context only when there is an error (SqliteError).
   int BindRaw(int i, int64_t v) { return sqlite3_bind_int64(stmt_, i, v); }
   int BindRaw(int i, double v) { return sqlite3_bind_double(stmt_, i, v); }
+  // Binds the text without copying it: `v` must stay alive and unchanged until the statement is
+  // stepped (and is not read after: a borrowed statement's bindings are cleared on release).
   int BindRaw(int i, const std::string& v) {
-    return sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_STATIC);
   }
   int BindCountRaw(int i, int v) {
     return v == -1 ? sqlite3_bind_null(stmt_, i) : sqlite3_bind_int64(stmt_, i, v);
@@ -144,6 +146,9 @@ class Statement {
     sqlite3_reset(stmt_);
     sqlite3_clear_bindings(stmt_);
   }
+  // Makes it ready to run again, keeping its bindings: for a loop that binds every parameter
+  // before each step.
+  void ResetKeepBindings() { sqlite3_reset(stmt_); }
 
   int64_t Int64(int col) const { return sqlite3_column_int64(stmt_, col); }
   double Double(int col) const { return sqlite3_column_double(stmt_, col); }
@@ -210,7 +215,8 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
 // closes (RunStore declares the cache after the connection).
 struct internal::StatementCache {
   enum Sql {
-    kBatchLookup, kInsertBatch, kInsertInput, kInsertFrame, kInsertTrack, kAddFrames, kCount
+    kBatchLookup, kInsertBatch, kInsertInput, kInsertFrame, kInsertTrack, kAddFrames,
+    kBegin, kCommit, kRollback, kCount
   };
   static constexpr const char* kText[kCount] = {
       "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND b.batch = ?2) "
@@ -223,6 +229,9 @@ struct internal::StatementCache {
       "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
       "UPDATE runs SET frames = frames + ?2 WHERE id = ?1",
+      "BEGIN IMMEDIATE",
+      "COMMIT",
+      "ROLLBACK",
   };
   std::array<sqlite3_stmt*, kCount> stmts{};
 
@@ -258,30 +267,35 @@ Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
 // in the destructor unless Commit() succeeded.
 class Transaction {
  public:
+  // With `cache`, BEGIN, COMMIT and ROLLBACK are its statements, prepared once per connection
+  // (preparing them for every batch showed in the commit's profile).
   static Result<Transaction> Begin(sqlite3* db, const std::string& what,
-                                   WriterGate* gate = nullptr) {
+                                   WriterGate* gate = nullptr,
+                                   internal::StatementCache* cache = nullptr) {
     if (gate != nullptr) gate->EnterWrite();
-    Transaction tx(db, gate);  // leaves the gate again on every return below
-    CDKF_RETURN_IF_ERROR(Exec(db, "BEGIN IMMEDIATE", what + ": begin transaction"));
+    Transaction tx(db, gate, cache);  // leaves the gate again on every return below
+    CDKF_RETURN_IF_ERROR(
+        tx.Run(internal::StatementCache::kBegin, what + ": begin transaction"));
     tx.open_ = true;
     return tx;
   }
   Transaction(Transaction&& other) noexcept
       : db_(std::exchange(other.db_, nullptr)),
         gate_(std::exchange(other.gate_, nullptr)),
+        cache_(std::exchange(other.cache_, nullptr)),
         open_(std::exchange(other.open_, false)) {}
   Transaction& operator=(Transaction&&) = delete;
   Transaction(const Transaction&) = delete;
   Transaction& operator=(const Transaction&) = delete;
   ~Transaction() {
     // A failed ROLLBACK leaves nothing to do: SQLite rolls back on close as well.
-    if (open_) (void)Exec(db_, "ROLLBACK", "rollback");
+    if (open_) (void)Run(internal::StatementCache::kRollback, "rollback");
     if (gate_ != nullptr) gate_->ExitWrite();
   }
 
   Status Commit(const std::string& what) {
     CDKF_CHECK(open_);
-    Status s = Exec(db_, "COMMIT", what + ": commit");
+    Status s = Run(internal::StatementCache::kCommit, what + ": commit");
     if (s.ok()) {
       open_ = false;
       if (gate_ != nullptr) std::exchange(gate_, nullptr)->ExitWrite();
@@ -290,9 +304,17 @@ class Transaction {
   }
 
  private:
-  Transaction(sqlite3* db, WriterGate* gate) : db_(db), gate_(gate) {}
+  Transaction(sqlite3* db, WriterGate* gate, internal::StatementCache* cache)
+      : db_(db), gate_(gate), cache_(cache) {}
+  Status Run(internal::StatementCache::Sql which, const std::string& what) {
+    if (cache_ == nullptr) return Exec(db_, internal::StatementCache::kText[which], what);
+    Result<Statement> s = CachedStatement(db_, *cache_, which, what);
+    if (!s.ok()) return s.status();
+    return s->Run(what);
+  }
   sqlite3* db_;
   WriterGate* gate_;
+  internal::StatementCache* cache_;
   bool open_ = false;
 };
 
@@ -535,7 +557,7 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
         ValidateFrame(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
   }
   sqlite3* db = db_.get();
-  Result<Transaction> tx = Transaction::Begin(db, what, gate_.get());
+  Result<Transaction> tx = Transaction::Begin(db, what, gate_.get(), cache_.get());
   if (!tx.ok()) return tx.status();
 
   using Sql = internal::StatementCache::Sql;
@@ -586,7 +608,7 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
   };
   for (const FrameRow& f : frames) {
     Statement& s = *ins_frame;
-    s.Reset();
+    s.ResetKeepBindings();
     int rc = SQLITE_OK;
     for (int b : {s.BindRaw(1, run), s.BindRaw(2, batch), s.BindRaw(3, f.sequence),
                   s.BindRaw(4, static_cast<int64_t>(f.frame)),
@@ -600,7 +622,7 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
     if (rc != SQLITE_DONE) return failed(rc, f, nullptr);
     for (const TrackRow& t : f.track_rows) {
       Statement& ts = *ins_track;
-      ts.Reset();
+      ts.ResetKeepBindings();
       int trc = SQLITE_OK;
       for (int b : {ts.BindRaw(1, run), ts.BindRaw(2, t.sequence),
                     ts.BindRaw(3, static_cast<int64_t>(t.frame)),
@@ -653,7 +675,7 @@ Result<std::vector<StoredBatch>> RunStore::GetBatches(int64_t run) {
 
 Status RunStore::ReopenRun(int64_t run) {
   const std::string what = "reopen " + RunName(run);
-  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get());
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get(), cache_.get());
   if (!tx.ok()) return tx.status();
   Result<Statement> s = Statement::Prepare(
       db_.get(),
@@ -697,7 +719,7 @@ Status RunStore::FinishRun(int64_t run, RunStatus status, const std::string& eva
   if (status == RunStatus::kRunning) {
     return Status::InvalidArgument(what + ": a run cannot be finished as running");
   }
-  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get());
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get(), cache_.get());
   if (!tx.ok()) return tx.status();
   Result<Statement> s = Statement::Prepare(
       db_.get(),
