@@ -133,9 +133,12 @@ class Ab3dmotTracker {
   // State index of the 10-D filter.
   enum StateIndex { kX = 0, kY, kZ, kYaw, kL, kW, kH, kVx, kVy, kVz, kStateDim };
   static constexpr int kMeasDim = 7;
-  using StateVec = Eigen::Matrix<double, kStateDim, 1>;
-  using StateMat = Eigen::Matrix<double, kStateDim, kStateDim>;
-  using MeasVec = Eigen::Matrix<double, kMeasDim, 1>;
+  // The filter's types (KalmanPredictConstantVelocity / KalmanUpdateBox above).
+  using StateVec = KalmanState;
+  using StateMat = KalmanCovariance;
+  using MeasVec = KalmanMeasurement;
+  static_assert(StateVec::RowsAtCompileTime == kStateDim &&
+                MeasVec::RowsAtCompileTime == kMeasDim);
 
   explicit Ab3dmotTracker(const Ab3dmotParams& params, int first_id = 1);
 
