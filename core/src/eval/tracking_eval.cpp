@@ -100,18 +100,21 @@ struct Frame {
     std::vector<char> alive;
     Outcome outcome;
   };
-  std::unique_ptr<Cache> cache;
+  // Owns the cache. A copy (of a frame of a prepared split, PreparedSplit) starts without one: a
+  // cache belongs to the passes of one evaluation, and every evaluation starts by clearing it.
+  // Every other member of Frame is copied as it is.
+  struct CacheSlot : std::unique_ptr<Cache> {
+    CacheSlot() = default;
+    CacheSlot(const CacheSlot&) : std::unique_ptr<Cache>() {}
+    CacheSlot(CacheSlot&&) = default;
+    CacheSlot& operator=(CacheSlot&&) = default;
+    CacheSlot& operator=(std::unique_ptr<Cache> p) {
+      std::unique_ptr<Cache>::operator=(std::move(p));
+      return *this;
+    }
+  };
+  CacheSlot cache;
   bool empty() const { return gt.empty() && trackers.empty(); }
-
-  Frame() = default;
-  Frame(Frame&&) = default;
-  Frame& operator=(Frame&&) = default;
-  // A copy (of a prepared split, PreparedSplit) starts without a cache: a cache belongs to the
-  // passes of one evaluation, and every evaluation starts by clearing it.
-  Frame(const Frame& o)
-      : gt(o.gt), dontcare(o.dontcare), trackers(o.trackers), gt_slot(o.gt_slot),
-        gt_pos(o.gt_pos), gt_ignored(o.gt_ignored), allowed(o.allowed) {}
-  Frame& operator=(const Frame&) = delete;
 };
 
 struct Sequence {
