@@ -340,16 +340,18 @@ struct DdsFrontend::Impl {
     j.end = true;
     j.request = req;
     std::lock_guard<std::mutex> l(q_mu);
-    Enqueue(req.run_id, std::move(j));
-    q_cv.notify_one();
+    if (Enqueue(req.run_id, std::move(j))) q_cv.notify_one();
   }
 
+  // Queues a job behind its run's; returns whether that made the run ready, i.e. whether a
+  // worker must be woken (a busy run's worker takes its next job itself).
   // REQUIRES: q_mu held.
-  void Enqueue(int64_t run, Job j) {
+  bool Enqueue(int64_t run, Job j) {
     auto& q = pending[run];
     const bool idle = q.empty() && !busy.count(run);
     q.push_back(std::move(j));
     if (idle) ready.push_back(run);
+    return idle;
   }
 
   // Tracks a batch (or passes an ending run to the evaluator); failures are answered at once,
@@ -435,12 +437,19 @@ struct DdsFrontend::Impl {
       Result<transport::TakeResult<FrameBatch>> got = batches.Take(4, kPoll);
       if (!got.ok()) continue;
       std::lock_guard<std::mutex> l(q_mu);
+      int woken = 0;  // one worker per run made ready: waking them all costs a futex wake and
+                      // a context switch per idle worker and batch, for workers that find no job
       for (FrameBatch& b : got->samples) {
         Job j;
         j.batch = std::move(b);
-        Enqueue(j.batch.run_id, std::move(j));
+        const int64_t run = j.batch.run_id;
+        if (Enqueue(run, std::move(j))) ++woken;
       }
-      q_cv.notify_all();
+      if (woken > 1) {
+        q_cv.notify_all();
+      } else if (woken == 1) {
+        q_cv.notify_one();
+      }
     }
   }
 
@@ -462,8 +471,9 @@ struct DdsFrontend::Impl {
       std::lock_guard<std::mutex> l(q_mu);
       busy.erase(run);
       if (!pending[run].empty()) {
+        // No wake-up: this worker checks `ready` before it waits again, so it takes a job
+        // itself (this run's next one, or a run that was made ready and notified before).
         ready.push_back(run);
-        q_cv.notify_one();
       } else {
         pending.erase(run);
       }
