@@ -19,6 +19,9 @@ namespace cdkf::dataset {
 
 namespace {
 
+// GCC and Clang's 128-bit integer (not ISO C++; __extension__ keeps -Wpedantic quiet about it).
+__extension__ typedef unsigned __int128 Uint128;
+
 // The largest frame number of any file. The evaluation and the statistics allocate per frame
 // number, so "2000000000" in a file must be an error, not an allocation of gigabytes (or an int
 // overflow at LAST + 1). KITTI's longest sequence has 1,059 frames.
@@ -335,18 +338,18 @@ eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
     if (a < kLimit) {
       int exp = 0;
       const double mant = std::frexp(a, &exp);  // a = mant x 2^exp, mant in [0.5, 1)
-      const auto m = static_cast<unsigned __int128>(std::ldexp(mant, 53));  // a = m x 2^(exp-53)
+      const auto m = static_cast<Uint128>(std::ldexp(mant, 53));  // a = m x 2^(exp-53)
       const int shift = 53 - exp;  // a x 10^6 = m x 10^6 / 2^shift
-      const unsigned __int128 scaled = m * 1000000u;
-      unsigned __int128 q = 0;
+      const Uint128 scaled = m * 1000000u;
+      Uint128 q = 0;
       if (a == 0) {
         q = 0;
       } else if (shift <= 0) {
         q = scaled << -shift;
       } else if (shift < 120) {
         q = scaled >> shift;
-        const unsigned __int128 rest = scaled - (q << shift);
-        const unsigned __int128 half = static_cast<unsigned __int128>(1) << (shift - 1);
+        const Uint128 rest = scaled - (q << shift);
+        const Uint128 half = static_cast<Uint128>(1) << (shift - 1);
         if (rest > half || (rest == half && (q & 1) != 0)) ++q;
       }  // else a x 10^6 < 2^-40: prints as 0.000000
       return std::copysign(static_cast<double>(static_cast<uint64_t>(q)) / 1e6, v);

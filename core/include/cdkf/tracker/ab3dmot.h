@@ -137,8 +137,8 @@ class Ab3dmotTracker {
   using StateVec = KalmanState;
   using StateMat = KalmanCovariance;
   using MeasVec = KalmanMeasurement;
-  static_assert(StateVec::RowsAtCompileTime == kStateDim &&
-                MeasVec::RowsAtCompileTime == kMeasDim);
+  static_assert(static_cast<int>(StateVec::RowsAtCompileTime) == static_cast<int>(kStateDim) &&
+                static_cast<int>(MeasVec::RowsAtCompileTime) == static_cast<int>(kMeasDim));
 
   explicit Ab3dmotTracker(const Ab3dmotParams& params, int first_id = 1);
 
