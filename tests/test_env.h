@@ -5,9 +5,13 @@
 // missing, so the suite runs on a fresh machine without the licensed data.
 #pragma once
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <set>
 #include <string>
+#include <thread>
 
 namespace cdkf::testing {
 
@@ -44,5 +48,25 @@ class TempDir {
  private:
   std::string path_;
 };
+
+// The names of this process's threads (/proc/self/task/*/comm), once `expected` are all among
+// them or `timeout` has passed (threads name themselves when they start).
+inline std::set<std::string> ThreadNames(const std::set<std::string>& expected,
+                                         std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    std::set<std::string> names;
+    std::error_code ec;
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task", ec)) {
+      std::ifstream in(task.path() / "comm");
+      std::string name;
+      if (std::getline(in, name)) names.insert(name);
+    }
+    bool all = true;
+    for (const std::string& e : expected) all = all && names.count(e) > 0;
+    if (all || std::chrono::steady_clock::now() >= end) return names;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
 
 }  // namespace cdkf::testing

@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <pthread.h>
 #include <set>
 #include <thread>
 
@@ -83,6 +84,11 @@ class ClosableQueue {
   std::deque<T> items_;
   bool closed_ = false;
 };
+
+// Names the calling thread (as top -H, ps -L, gdb and perf show it); at most 15 characters.
+void NameThread(const std::string& name) {
+  (void)pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+}
 
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -503,11 +509,25 @@ Result<std::unique_ptr<DdsFrontend>> DdsFrontend::Create(const Options& options,
 
 Status DdsFrontend::Run() {
   Impl& s = *impl_;
-  std::thread batch_thread([&] { s.BatchLoop(); });
-  std::thread committer([&] { s.Committer(); });
-  std::thread evaluator([&] { s.Evaluator(); });
+  std::thread batch_thread([&] {
+    NameThread("cdkf-batches");
+    s.BatchLoop();
+  });
+  std::thread committer([&] {
+    NameThread("cdkf-commit");
+    s.Committer();
+  });
+  std::thread evaluator([&] {
+    NameThread("cdkf-evaluate");
+    s.Evaluator();
+  });
   std::vector<std::thread> workers;
-  for (int i = 0; i < std::max(1, s.options.workers); ++i) workers.emplace_back([&] { s.Worker(); });
+  for (int i = 0; i < std::max(1, s.options.workers); ++i) {
+    workers.emplace_back([&s, i] {
+      NameThread("cdkf-track-" + std::to_string(i + 1));
+      s.Worker();
+    });
+  }
   auto next_reap = std::chrono::steady_clock::now();
   while (!s.stop) {
     Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);

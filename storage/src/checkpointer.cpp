@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <optional>
+#include <pthread.h>
 #include <utility>
 
 namespace cdkf::storage {
@@ -26,7 +27,11 @@ Result<std::unique_ptr<BackgroundCheckpointer>> BackgroundCheckpointer::Start(
 
 BackgroundCheckpointer::BackgroundCheckpointer(RunStore store, CheckpointerOptions options)
     : store_(std::move(store)), options_(std::move(options)) {
-  thread_ = std::thread([this] { Loop(); });
+  thread_ = std::thread([this] {
+    // Named as top -H, ps -L, gdb and perf show it (at most 15 characters).
+    (void)pthread_setname_np(pthread_self(), "cdkf-checkpoint");
+    Loop();
+  });
 }
 
 BackgroundCheckpointer::~BackgroundCheckpointer() {

@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <set>
+#include <string>
 #include <thread>
 #include <unistd.h>
 
@@ -52,19 +54,43 @@ TEST(DdsFrontendTest, NonRigidPoseIsRefusedNamingTheAgent) {
   EXPECT_FALSE(ValidatePoses(OneAgent(tilted)).ok());
 }
 
+// A front end on a temp database, serving on a thread of its own from construction to
+// destruction (DDS partition `partition` + this process's id).
+struct ServingFrontend {
+  explicit ServingFrontend(const std::string& partition, int workers = 2) {
+    Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+    if (!store.ok()) {
+      frontend = store.status();
+      return;
+    }
+    service = std::make_unique<TrackingService>(std::move(*store), "test");
+    options.dds.partition = partition + std::to_string(::getpid());
+    options.workers = workers;
+    frontend = DdsFrontend::Create(options, service.get());
+    if (frontend.ok()) serving = std::thread([this] { (void)(*frontend)->Run(); });
+  }
+  ~ServingFrontend() {
+    if (!serving.joinable()) return;
+    (*frontend)->Stop();
+    serving.join();
+  }
+  bool ok() const { return frontend.ok(); }
+
+  testing::TempDir tmp;
+  std::unique_ptr<TrackingService> service;
+  DdsFrontend::Options options;
+  Result<std::unique_ptr<DdsFrontend>> frontend = Status::Internal("not created");
+  std::thread serving;
+};
+
 // A client resends a request that was not answered in time with the same (client id, request
 // id); the server must begin one run for it, not two (seen under load in CI: 9 runs for 8
 // clients).
 TEST(DdsFrontendTest, AResentBeginRunGetsTheSameRun) {
-  testing::TempDir tmp;
-  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
-  ASSERT_TRUE(store.ok());
-  TrackingService service(std::move(*store), "test");
-  DdsFrontend::Options options;
-  options.dds.partition = "cdkf-frontend-" + std::to_string(::getpid());
-  Result<std::unique_ptr<DdsFrontend>> frontend = DdsFrontend::Create(options, &service);
-  ASSERT_TRUE(frontend.ok()) << frontend.status().ToString();
-  std::thread serving([&] { (void)(*frontend)->Run(); });
+  ServingFrontend f("cdkf-frontend-");
+  ASSERT_TRUE(f.ok()) << f.frontend.status().ToString();
+  const DdsFrontend::Options& options = f.options;
+  TrackingService& service = *f.service;
 
   // A client in the same process shares the domain's participant configuration.
   Result<transport::Participant> p = transport::Participant::Create(options.dds);
@@ -95,8 +121,22 @@ TEST(DdsFrontendTest, AResentBeginRunGetsTheSameRun) {
   EXPECT_EQ(replies[0].run_id, replies[1].run_id);
   EXPECT_NE(replies[2].run_id, replies[0].run_id);
   EXPECT_EQ(service.ListRuns()->size(), 2u);
-  (*frontend)->Stop();
-  serving.join();
+}
+
+// The front end's threads carry their roles' names, so that top -H, ps -L, gdb and perf tell
+// the tracking workers, the committer and the evaluator apart.
+TEST(DdsFrontendTest, ItsThreadsAreNamedForTheirRoles) {
+  std::set<std::string> names;
+  const std::set<std::string> expected = {"cdkf-batches", "cdkf-commit", "cdkf-evaluate",
+                                          "cdkf-track-1", "cdkf-track-2"};
+  {
+    ServingFrontend f("cdkf-frontend-names-", /*workers=*/2);
+    ASSERT_TRUE(f.ok()) << f.frontend.status().ToString();
+    names = testing::ThreadNames(expected, std::chrono::seconds(10));
+  }
+  for (const std::string& e : expected) EXPECT_EQ(names.count(e), 1u) << e;
+  // Stopped: the threads are gone with their names.
+  EXPECT_EQ(testing::ThreadNames({}, std::chrono::milliseconds(0)).count("cdkf-commit"), 0u);
 }
 
 }  // namespace

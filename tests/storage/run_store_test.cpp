@@ -798,6 +798,21 @@ TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   EXPECT_FALSE(BackgroundCheckpointer::Start(path, zero).ok());
 }
 
+TEST(BackgroundCheckpointerTest, ItsThreadIsNamed) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  ASSERT_TRUE(RunStore::Open(path).ok());
+  Result<std::unique_ptr<BackgroundCheckpointer>> checkpointer =
+      BackgroundCheckpointer::Start(path, CheckpointerOptions{});
+  ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
+  EXPECT_EQ(cdkf::testing::ThreadNames({"cdkf-checkpoint"}, std::chrono::seconds(10))
+                .count("cdkf-checkpoint"),
+            1u);
+  checkpointer->reset();
+  EXPECT_EQ(cdkf::testing::ThreadNames({}, std::chrono::milliseconds(0)).count("cdkf-checkpoint"),
+            0u);
+}
+
 // The gate's hand-over: the holder waits for the write in progress, and a write that starts
 // once the holder has asked waits until it is released. (The waits are checked for a while:
 // correct code never ends them early, so the test cannot fail by timing.)
