@@ -72,6 +72,8 @@ TEST(PreparedBoxTest, OverlapsEqualTheBoxFunctionsBitForBit) {
             << "seed " << seed << " " << BoxToString(boxes[i]) << " " << BoxToString(boxes[j]);
         ASSERT_EQ(Ciou3d(prepared[i], prepared[j]), Ciou3d(boxes[i], boxes[j]))
             << "seed " << seed << " " << BoxToString(boxes[i]) << " " << BoxToString(boxes[j]);
+        ASSERT_EQ(Giou3d(prepared[i], prepared[j]), Giou3d(boxes[i], boxes[j]))
+            << "seed " << seed << " " << BoxToString(boxes[i]) << " " << BoxToString(boxes[j]);
       }
     }
   }
@@ -86,6 +88,12 @@ TEST(PreparedBoxTest, NonFiniteFieldsGiveTheSameValues) {
     const double want = Ciou3d(a, b);
     const double got = Ciou3d(PreparedBox(a), PreparedBox(b));
     EXPECT_TRUE(got == want || (std::isnan(got) && std::isnan(want))) << BoxToString(b);
+    for (const auto& [p, q] : {std::pair{a, b}, std::pair{b, a}, std::pair{b, b}}) {
+      const double want_g = Giou3d(p, q);
+      const double got_g = Giou3d(PreparedBox(p), PreparedBox(q));
+      EXPECT_TRUE(got_g == want_g || (std::isnan(got_g) && std::isnan(want_g)))
+          << BoxToString(p) << " " << BoxToString(q);
+    }
   }
 }
 

@@ -108,8 +108,10 @@ std::vector<Vec2> ClipConvexPolygon(const std::vector<Vec2>& subject,
   return output;
 }
 
-double PolygonArea(const std::vector<Vec2>& polygon) {
-  const size_t n = polygon.size();
+namespace {
+
+// PolygonArea of polygon[0, n).
+double AreaOf(const Vec2* polygon, size_t n) {
   if (n < 3) return 0.0;
   double twice = 0.0;
   for (size_t i = 0; i < n; ++i) {
@@ -121,24 +123,35 @@ double PolygonArea(const std::vector<Vec2>& polygon) {
   return std::isfinite(area) ? area : 0.0;
 }
 
-double ConvexHullArea(std::vector<Vec2> points) {
-  if (points.size() < 3) return 0.0;
-  std::sort(points.begin(), points.end(), [](const Vec2& a, const Vec2& b) {
+// ConvexHullArea of points[0, n), which it sorts; `hull` has room for 2 n points.
+double HullAreaOf(Vec2* points, size_t n, Vec2* hull) {
+  if (n < 3) return 0.0;
+  std::sort(points, points + n, [](const Vec2& a, const Vec2& b) {
     return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
   });
-  std::vector<Vec2> hull(2 * points.size());
   size_t k = 0;
-  for (const Vec2& p : points) {  // lower hull
+  for (size_t i = 0; i < n; ++i) {  // lower hull
+    const Vec2& p = points[i];
     while (k >= 2 && Cross(hull[k - 2], hull[k - 1], p) <= 0.0) --k;
     hull[k++] = p;
   }
-  for (size_t i = points.size() - 1, t = k + 1; i > 0; --i) {  // upper hull
+  for (size_t i = n - 1, t = k + 1; i > 0; --i) {  // upper hull
     const Vec2& p = points[i - 1];
     while (k >= t && Cross(hull[k - 2], hull[k - 1], p) <= 0.0) --k;
     hull[k++] = p;
   }
-  hull.resize(k > 0 ? k - 1 : 0);
-  return PolygonArea(hull);
+  return AreaOf(hull, k > 0 ? k - 1 : 0);
+}
+
+}  // namespace
+
+double PolygonArea(const std::vector<Vec2>& polygon) {
+  return AreaOf(polygon.data(), polygon.size());
+}
+
+double ConvexHullArea(std::vector<Vec2> points) {
+  std::vector<Vec2> hull(2 * points.size());
+  return HullAreaOf(points.data(), points.size(), hull.data());
 }
 
 double FootprintIntersectionArea(const Box3D& a, const Box3D& b) {
@@ -206,11 +219,12 @@ PreparedBox::PreparedBox(const Box3D& b)
   for (double v : {b.x, b.y, b.z, b.l, b.w, b.h}) max_abs = std::max(max_abs, std::abs(v));
 }
 
-double Iou3d(const PreparedBox& pa, const PreparedBox& pb) {
+namespace {
+
+// ComputeOverlap3d with the per-box terms taken from the prepared boxes.
+Overlap3d ComputeOverlap3d(const PreparedBox& pa, const PreparedBox& pb) {
   const Box3D& a = pa.box;
   const Box3D& b = pb.box;
-  if (a == b && pa.volume > 0.0) return 1.0;
-  // ComputeOverlap3d with the per-box terms taken from the prepared boxes.
   const double vertical = VerticalOverlap(a, b);
   bool apart = false;
   if (vertical > 0.0) {
@@ -221,9 +235,18 @@ double Iou3d(const PreparedBox& pa, const PreparedBox& pb) {
   }
   const double area =
       (vertical > 0.0 && !apart) ? ClippedFootprintArea(pa.footprint, pb.footprint) : 0.0;
-  const double inter = area * vertical;
-  const double uni = pa.volume + pb.volume - inter;
-  return std::clamp(SafeRatio(inter, uni), 0.0, 1.0);
+  Overlap3d o;
+  o.inter = area * vertical;
+  o.uni = pa.volume + pb.volume - o.inter;
+  return o;
+}
+
+}  // namespace
+
+double Iou3d(const PreparedBox& pa, const PreparedBox& pb) {
+  if (pa.box == pb.box && pa.volume > 0.0) return 1.0;
+  const Overlap3d o = ComputeOverlap3d(pa, pb);
+  return std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
 }
 
 double Iou3d(const Box3D& a, const Box3D& b) {
@@ -240,6 +263,21 @@ double Giou3d(const Box3D& a, const Box3D& b) {
   const auto cb = FootprintCcw(b);
   all.insert(all.end(), cb.begin(), cb.end());
   const double hull = ConvexHullArea(std::move(all)) * VerticalHull(a, b);
+  const double penalty = std::clamp(SafeRatio(hull - o.uni, hull), 0.0, 1.0);
+  return iou - penalty;
+}
+
+double Giou3d(const PreparedBox& pa, const PreparedBox& pb) {
+  if (pa.box == pb.box && pa.volume > 0.0) return 1.0;
+  const Overlap3d o = ComputeOverlap3d(pa, pb);
+  const double iou = std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
+  // The hull of the 8 footprint corners, on the stack (Giou3d builds it in vectors).
+  std::array<Vec2, 8> all;
+  std::copy(pa.footprint.begin(), pa.footprint.end(), all.begin());
+  std::copy(pb.footprint.begin(), pb.footprint.end(), all.begin() + 4);
+  std::array<Vec2, 16> hull_buf;
+  const double hull =
+      HullAreaOf(all.data(), all.size(), hull_buf.data()) * VerticalHull(pa.box, pb.box);
   const double penalty = std::clamp(SafeRatio(hull - o.uni, hull), 0.0, 1.0);
   return iou - penalty;
 }

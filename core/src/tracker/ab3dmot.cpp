@@ -66,10 +66,13 @@ AssociationResult Associate(const std::vector<Box3D>& detections,
   // AB3DMOT stores the affinity in a float32 matrix; the rounding decides ties and gating.
   Eigen::MatrixXd neg_affinity(nd, nt);
   Eigen::MatrixXd affinity(nd, nt);
+  // Each box's footprint, volume and radius once for all its pairs (the same values).
+  const std::vector<PreparedBox> pd(detections.begin(), detections.end());
+  const std::vector<PreparedBox> pt(tracks.begin(), tracks.end());
   for (int d = 0; d < nd; ++d)
     for (int t = 0; t < nt; ++t) {
-      const double value = metric == Affinity::kGiou3d ? Giou3d(detections[d], tracks[t])
-                                                        : Ciou3d(detections[d], tracks[t]);
+      const double value =
+          metric == Affinity::kGiou3d ? Giou3d(pd[d], pt[t]) : Ciou3d(pd[d], pt[t]);
       const float a = static_cast<float>(value);
       affinity(d, t) = static_cast<double>(a);
       neg_affinity(d, t) = -static_cast<double>(a);

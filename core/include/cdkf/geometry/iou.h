@@ -59,6 +59,8 @@ struct PreparedBox {
 
 // Iou3d(a.box, b.box).
 double Iou3d(const PreparedBox& a, const PreparedBox& b);
+// Giou3d(a.box, b.box), bit for bit, without a heap allocation.
+double Giou3d(const PreparedBox& a, const PreparedBox& b);
 
 // Bird's-eye-view (footprint) IoU, in [0, 1].
 double IouBev(const Box3D& a, const Box3D& b);
