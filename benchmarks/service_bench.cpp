@@ -60,6 +60,7 @@
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/frame_codec.h"
+#include "cdkf/server/latency_histogram.h"
 #include "cdkf/server/tracking_service.h"
 #include "cdkf/storage/checkpointer.h"
 #include "cdkf/storage/run_store.h"
@@ -538,8 +539,40 @@ ClientResult SubmitRuns(const transport::DdsConfig& dds, const Payload& payload,
 // which at least one client is streaming (first batch sent to last ack of each run; BeginRun and
 // EndRun of a client alone are not counted); wall_fps counts everything from the first BeginRun
 // to the last ack.
+// cdkf-server's stage histograms (its status reply's "stages", latency_histogram.h) by stage.
+using StageSnapshots = std::map<std::string, server::LatencyHistogram::Snapshot>;
+
+// The stage histograms of the server behind `session`; empty for no session, no answer or a
+// server without them (an older --server).
+StageSnapshots ReadStages(client::Session* session) {
+  StageSnapshots out;
+  if (session == nullptr) return out;
+  transport::Request status;
+  status.kind = static_cast<int32_t>(transport::RequestKind::kStatus);
+  transport::Reply reply;
+  client::RpcError error;
+  if (!session->Call(status, &reply, &error) || reply.code != 0) return out;
+  const json j = json::parse(reply.body, nullptr, false);
+  if (!j.is_object() || !j.contains("stages") || !j["stages"].is_object()) return out;
+  for (const auto& [name, h] : j["stages"].items()) {
+    Result<server::LatencyHistogram::Snapshot> snap = server::LatencyHistogram::Snapshot::FromJson(h);
+    if (snap.ok()) out[name] = *snap;
+  }
+  return out;
+}
+
+StageSnapshots StagesBetween(const StageSnapshots& before, const StageSnapshots& after) {
+  StageSnapshots d;
+  for (const auto& [name, a] : after) {
+    auto b = before.find(name);
+    d[name] = b == before.end() ? a : a.Minus(b->second);
+  }
+  return d;
+}
+
 struct PhaseResult {
   std::string name;
+  StageSnapshots stages;  // what the server's stage histograms counted during the phase
   int clients = 0, window = 0, runs_per_client = 0;
   int64_t frames = 0, batches = 0;
   double wall_s = 0, stream_s = 0;
@@ -567,7 +600,12 @@ json ToJson(const PhaseResult& p) {
           {"client_cpu_ms_per_frame", 1000 * p.client_cpu_s / f},
           {"batch_latency", ToJson(p.latency)},
           {"begin_run", ToJson(p.begin)},
-          {"end_run", ToJson(p.end)}};
+          {"end_run", ToJson(p.end)},
+          {"server_stages", [&] {
+             json st = json::object();
+             for (const auto& [name, snap] : p.stages) st[name] = snap.ToJson();
+             return st;
+           }()}};
 }
 
 // Length of the union of the intervals [s].
@@ -592,7 +630,9 @@ double UnionSeconds(std::vector<std::pair<Clock::time_point, Clock::time_point>>
 
 PhaseResult RunClients(const std::string& name, const transport::DdsConfig& dds,
                        const Payload& payload, int clients, int window, int runs,
-                       const std::string& preset, pid_t peer) {
+                       const std::string& preset, pid_t peer,
+                       client::Session* stages_session = nullptr) {
+  const StageSnapshots stages0 = ReadStages(stages_session);
   const double peer_cpu0 = ProcCpuSeconds(peer), client_cpu0 = SelfCpuSeconds();
   std::vector<ClientResult> results(clients);
   std::barrier<> start(clients);
@@ -611,6 +651,7 @@ PhaseResult RunClients(const std::string& name, const transport::DdsConfig& dds,
   p.runs_per_client = runs;
   p.peer_cpu_s = ProcCpuSeconds(peer) - peer_cpu0;
   p.client_cpu_s = SelfCpuSeconds() - client_cpu0;
+  p.stages = StagesBetween(stages0, ReadStages(stages_session));
   std::vector<double> lat, begin, end;
   std::vector<std::pair<Clock::time_point, Clock::time_point>> streams;
   Clock::time_point first = Clock::time_point::max(), last{};
@@ -645,6 +686,7 @@ PhaseResult Merge(const std::vector<PhaseResult>& rounds) {
   all.frames = all.batches = 0;
   all.wall_s = all.stream_s = all.peer_cpu_s = all.client_cpu_s = 0;
   all.runs_per_client = 0;
+  all.stages.clear();
   all.latency_ms.clear();
   all.begin_ms.clear();
   all.end_ms.clear();
@@ -656,6 +698,10 @@ PhaseResult Merge(const std::vector<PhaseResult>& rounds) {
     all.peer_cpu_s += r.peer_cpu_s;
     all.client_cpu_s += r.client_cpu_s;
     all.runs_per_client += r.runs_per_client;
+    for (const auto& [name, snap] : r.stages) {
+      auto it = all.stages.find(name);
+      all.stages[name] = it == all.stages.end() ? snap : it->second.Plus(snap);
+    }
     all.latency_ms.insert(all.latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
     all.begin_ms.insert(all.begin_ms.end(), r.begin_ms.begin(), r.begin_ms.end());
     all.end_ms.insert(all.end_ms.end(), r.end_ms.begin(), r.end_ms.end());
@@ -1056,6 +1102,10 @@ int Main(const Options& o) {
     Die("cdkf-server did not start: " + ReadFile((tmp / "server.log").string()));
   }
   const pid_t ep = echo->pid(), sp = server->pid();
+  // Reads the server's stage histograms before and after each service configuration.
+  auto stages_session = client::Session::Create(svc_dds, std::chrono::milliseconds(10000), 2);
+  if (!stages_session.ok()) Die("status session: " + stages_session.status().ToString());
+  client::Session* const ss = stages_session->get();
   json memory = json::array();
   int64_t processed = 0;
   auto record = [&](const std::string& after, int64_t frames) {
@@ -1099,10 +1149,10 @@ int Main(const Options& o) {
       cy.dds.push_back(RunClients("dds-Nc-w1", echo_dds, payload, n, 1, r, o.preset, ep));
       cy.dds.push_back(RunClients("dds-Nc-wW", echo_dds, payload, n, w, r, o.preset, ep));
       int64_t frames = 0;
-      cy.service.push_back(RunClients("svc-1c-w1", svc_dds, payload, 1, 1, r, o.preset, sp));
-      cy.service.push_back(RunClients("svc-1c-wW", svc_dds, payload, 1, w, r, o.preset, sp));
-      cy.service.push_back(RunClients("svc-Nc-w1", svc_dds, payload, n, 1, r, o.preset, sp));
-      cy.service.push_back(RunClients("svc-Nc-wW", svc_dds, payload, n, w, r, o.preset, sp));
+      cy.service.push_back(RunClients("svc-1c-w1", svc_dds, payload, 1, 1, r, o.preset, sp, ss));
+      cy.service.push_back(RunClients("svc-1c-wW", svc_dds, payload, 1, w, r, o.preset, sp, ss));
+      cy.service.push_back(RunClients("svc-Nc-w1", svc_dds, payload, n, 1, r, o.preset, sp, ss));
+      cy.service.push_back(RunClients("svc-Nc-wW", svc_dds, payload, n, w, r, o.preset, sp, ss));
       for (const PhaseResult& p : cy.service) frames += p.frames;
       record("cycle " + std::to_string(c + 1), frames);
       cy.loadavg = Machine()["loadavg"].get<std::string>();
@@ -1206,6 +1256,41 @@ int Main(const Options& o) {
       "ack of each batch. Service EndRun p50 %.1f / p99 %.1f ms with 1 client,\n   %.1f / "
       "%.1f ms with %d; BeginRun p99 %.2f ms with %d)\n\n",
       s1.end.p50, s1.end.p99, sn.end.p50, sn.end.p99, o.clients, sn.begin.p99, o.clients);
+
+  if (!service[0].stages.empty()) {
+    std::printf(
+        "Inside the server (its status reply's stage histograms; a quantile is its bucket's bound, "
+        "at most 19 %% high)\n"
+        "  per batch, p50 / p99 [ms]  clients win  queue           track           commit queue    "
+        "commit          server total\n");
+    for (size_t i = 0; i < 4; ++i) {
+      const PhaseResult& p = service[i];
+      std::string cols;
+      for (const char* stage : {"queue", "track", "commit_queue", "commit", "batch"}) {
+        char cell[40];
+        auto it = p.stages.find(stage);
+        if (it == p.stages.end()) {
+          std::snprintf(cell, sizeof(cell), "  %-14s", "-");
+        } else {
+          std::snprintf(cell, sizeof(cell), "  %6.3f / %6.3f", it->second.QuantileMs(0.5),
+                        it->second.QuantileMs(0.99));
+        }
+        cols += cell;
+      }
+      std::printf("  service, %-16s %7d %3d%s\n", labels[i], p.clients, p.window, cols.c_str());
+    }
+    auto stage_p = [&](const PhaseResult& p, const char* stage, double q) {
+      auto it = p.stages.find(stage);
+      return it == p.stages.end() ? 0.0 : it->second.QuantileMs(q);
+    };
+    std::printf(
+        "  (queue: taken from DDS -> a worker starts it; track: validation and tracking; commit "
+        "queue: -> the committer takes it;\n   commit: SQLite commit and ack; server total: taken "
+        "-> ack. EndRun: evaluation p50 %.2f / p99 %.2f ms, taken -> reply\n   p50 %.2f / p99 "
+        "%.2f ms with %d clients)\n\n",
+        stage_p(sn, "evaluate", 0.5), stage_p(sn, "evaluate", 0.99), stage_p(sn, "end_run", 0.5),
+        stage_p(sn, "end_run", 0.99), o.clients);
+  }
 
   std::printf(
       "Per cycle  tracking    sqlite  dds 1c-wW  dds Nc-wW  svc 1c-wW  svc Nc-wW  "

@@ -1,4 +1,5 @@
 // cdkf submit / runs / summary / status: the client side of cdkf-server (Cyclone DDS).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -113,7 +114,7 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   AddServiceOptions(exp, a);
   exp->callback([&] { exit_code = RunExport(a, std::cout, std::cerr); });
 
-  CLI::App* status = app.add_subcommand("status", "Is cdkf-server up; its version and runs in progress");
+  CLI::App* status = app.add_subcommand("status", "Is cdkf-server up; its version, runs in progress and time per stage of a batch");
   AddServiceOptions(status, a);
   status->callback([&] { exit_code = RunStatus(a, std::cout, std::cerr); });
 }
@@ -440,9 +441,34 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (code != kExitOk) return code;
   if (a.json) {
     out << j.dump() << "\n";
-  } else {
-    out << "cdkf-server " << j["version"].get<std::string>() << " is up; runs in progress: "
-        << j["active_runs"].dump() << "\n";
+    return kExitOk;
+  }
+  out << "cdkf-server " << j.value("version", std::string("?")) << " is up; runs in progress: "
+      << (j.contains("active_runs") ? j["active_runs"].dump() : std::string("?")) << "\n";
+  if (j.contains("stages") && j["stages"].is_object()) {  // servers before stage timing: none
+    out << "Time per stage since the server started (a quantile is its histogram bucket's bound, "
+           "at most 19 % above it):\n";
+    char line[160];
+    std::snprintf(line, sizeof(line), "  %-13s %9s %10s %10s %10s %10s %10s\n", "stage", "count",
+                  "mean [ms]", "p50 [ms]", "p90 [ms]", "p99 [ms]", "max [ms]");
+    out << line;
+    auto ms = [](const json& h, const char* k) {
+      return h.contains(k) && h[k].is_number() ? h[k].get<double>() : 0.0;
+    };
+    // In the order a batch passes them, then the EndRun's; stages of a newer server after them.
+    std::vector<std::string> order = {"queue", "track", "commit_queue", "commit",
+                                      "batch", "evaluate", "end_run"};
+    for (const auto& [name, h] : j["stages"].items())
+      if (std::find(order.begin(), order.end(), name) == order.end()) order.push_back(name);
+    for (const std::string& name : order) {
+      if (!j["stages"].contains(name) || !j["stages"][name].is_object()) continue;
+      const json& h = j["stages"][name];
+      std::snprintf(line, sizeof(line), "  %-13s %9lld %10.3f %10.3f %10.3f %10.3f %10.3f\n",
+                    name.c_str(), static_cast<long long>(h.value("count", int64_t{0})),
+                    ms(h, "mean_ms"), ms(h, "p50_ms"), ms(h, "p90_ms"), ms(h, "p99_ms"),
+                    ms(h, "max_ms"));
+      out << line;
+    }
   }
   return kExitOk;
 }

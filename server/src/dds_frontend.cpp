@@ -1,5 +1,7 @@
 #include "cdkf/server/dds_frontend.h"
 
+#include "cdkf/server/latency_histogram.h"
+
 #include <cctype>
 #include <cmath>
 #include <condition_variable>
@@ -22,6 +24,7 @@ using transport::FrameBatch;
 using transport::Reply;
 using transport::Request;
 using transport::RequestKind;
+using Clock = std::chrono::steady_clock;
 
 constexpr auto kPoll = std::chrono::milliseconds(200);
 
@@ -181,12 +184,42 @@ struct DdsFrontend::Impl {
     bool end = false;  // an EndRun request, else a batch
     FrameBatch batch;
     Request request;
+    Clock::time_point received;  // taken from DDS
+  };
+  struct Ending {
+    Reply reply;
+    Clock::time_point received;
   };
   struct Commit {
     Reply reply;
     std::optional<TrackingService::Tracked> tracked;
     std::optional<TrackingService::Ending> ending;
+    Clock::time_point received;  // the batch or EndRun taken from DDS
+    Clock::time_point handed;    // handed to the committer
   };
+  // How long batches and EndRuns spend in each stage, since the server started (the status
+  // reply's "stages"; benchmarks/SERVICE.md):
+  //   queue         taken from DDS -> a worker starts it (behind its run's earlier batches, or
+  //                 waiting for a free worker)
+  //   track         validation and tracking (TrackingService::TrackBatch) on the worker
+  //   commit_queue  handed over -> the committer takes it (behind other runs' commits)
+  //   commit        the SQLite commit (TrackingService::CommitTracked) and the ack written
+  //   batch         taken from DDS -> ack written: the server's part of a batch's latency
+  //   evaluate      a run's evaluation (TrackingService::EvaluateEnd) on the evaluator thread
+  //   end_run       EndRun taken from DDS -> its reply written (its run's batches first)
+  struct Stages {
+    LatencyHistogram queue, track, commit_queue, commit, batch, evaluate, end_run;
+    nlohmann::json ToJson() const {
+      return {{"queue", queue.Read().ToJson()},
+              {"track", track.Read().ToJson()},
+              {"commit_queue", commit_queue.Read().ToJson()},
+              {"commit", commit.Read().ToJson()},
+              {"batch", batch.Read().ToJson()},
+              {"evaluate", evaluate.Read().ToJson()},
+              {"end_run", end_run.Read().ToJson()}};
+    }
+  };
+  Stages stages;
   // Jobs waiting per run, runs ready for a worker, runs being processed.
   std::mutex q_mu;
   std::condition_variable q_cv;
@@ -196,7 +229,7 @@ struct DdsFrontend::Impl {
   // Ending runs waiting for the evaluator: a long run's evaluation (about 360 ms for the 7,105
   // frames of the V2V4Real train split) runs on a thread of its own, not on a worker, so that it
   // does not hold up other runs' batches.
-  ClosableQueue<Reply> endings;
+  ClosableQueue<Ending> endings;
   // Tracked batches and evaluated runs waiting for the committer.
   ClosableQueue<Commit> commits;
 
@@ -318,7 +351,8 @@ struct DdsFrontend::Impl {
         case RequestKind::kStatus: {
           json j = {{"version", options.version},
                     {"active_runs", service->ActiveRuns()},
-                    {"workers", options.workers}};
+                    {"workers", options.workers},
+                    {"stages", stages.ToJson()}};
           r.body = j.dump();
           return r;
         }
@@ -345,6 +379,7 @@ struct DdsFrontend::Impl {
     Job j;
     j.end = true;
     j.request = req;
+    j.received = Clock::now();
     std::lock_guard<std::mutex> l(q_mu);
     if (Enqueue(req.run_id, std::move(j))) q_cv.notify_one();
   }
@@ -374,16 +409,20 @@ struct DdsFrontend::Impl {
     };
     try {
       if (end) {  // after the run's batches were tracked: evaluated by the evaluator thread
-        endings.Push(r);
+        endings.Push(Ending{r, job.received});
         return;
       }
+      const Clock::time_point started = Clock::now();
+      stages.queue.Add(started - job.received);
       const FrameBatch& b = job.batch;
       Status valid = transport::ValidateFrameBatch(b);
       if (valid.ok()) valid = ValidatePoses(b);
       if (!valid.ok()) return fail(valid, "batch " + std::to_string(b.batch) + ": ");
       Result<TrackingService::Tracked> t = service->TrackBatch(b.run_id, b.batch, ToFrameInputs(b));
       if (!t.ok()) return fail(t.status(), "");
-      commits.Push(Commit{r, std::move(*t), std::nullopt});
+      const Clock::time_point handed = Clock::now();
+      stages.track.Add(handed - started);
+      commits.Push(Commit{r, std::move(*t), std::nullopt, job.received, handed});
     } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
       Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       Send(r);
@@ -391,12 +430,15 @@ struct DdsFrontend::Impl {
   }
 
   void Evaluator() {
-    while (std::optional<Reply> ending = endings.Pop()) {
-      Reply& r = *ending;
+    while (std::optional<Ending> ending = endings.Pop()) {
+      Reply& r = ending->reply;
       try {
+        const Clock::time_point started = Clock::now();
         Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id);
+        const Clock::time_point handed = Clock::now();
+        stages.evaluate.Add(handed - started);
         if (e.ok()) {
-          commits.Push(Commit{r, std::nullopt, std::move(*e)});
+          commits.Push(Commit{r, std::nullopt, std::move(*e), ending->received, handed});
           continue;
         }
         Fail(&r, e.status());
@@ -411,6 +453,9 @@ struct DdsFrontend::Impl {
     while (std::optional<Commit> next = commits.Pop()) {
       Commit& c = *next;
       Reply& r = c.reply;
+      const Clock::time_point taken = Clock::now();
+      const bool batch = c.tracked.has_value();
+      if (batch) stages.commit_queue.Add(taken - c.handed);
       try {
         if (c.tracked) {
           const int64_t batch = c.tracked->batch;
@@ -435,6 +480,13 @@ struct DdsFrontend::Impl {
         Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       }
       Send(r);
+      const Clock::time_point done = Clock::now();
+      if (batch) {
+        stages.commit.Add(done - taken);
+        stages.batch.Add(done - c.received);
+      } else {
+        stages.end_run.Add(done - c.received);
+      }
     }
   }
 
@@ -442,12 +494,14 @@ struct DdsFrontend::Impl {
     while (!stop) {
       Result<transport::TakeResult<FrameBatch>> got = batches.Take(4, kPoll);
       if (!got.ok()) continue;
+      const Clock::time_point received = Clock::now();
       std::lock_guard<std::mutex> l(q_mu);
       int woken = 0;  // one worker per run made ready: waking them all costs a futex wake and
                       // a context switch per idle worker and batch, for workers that find no job
       for (FrameBatch& b : got->samples) {
         Job j;
         j.batch = std::move(b);
+        j.received = received;
         const int64_t run = j.batch.run_id;
         if (Enqueue(run, std::move(j))) ++woken;
       }

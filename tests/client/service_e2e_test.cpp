@@ -121,7 +121,27 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
 
   std::ostringstream st_out, st_err;
   ASSERT_EQ(RunStatus(Args(partition), st_out, st_err), 0) << st_err.str();
-  EXPECT_EQ(nlohmann::json::parse(st_out.str())["version"], "test");
+  const nlohmann::json status = nlohmann::json::parse(st_out.str());
+  EXPECT_EQ(status["version"], "test");
+  // The time per stage: 15 batches of 8 frames and one EndRun went through the server.
+  for (const char* stage : {"queue", "track", "commit_queue", "commit", "batch"})
+    EXPECT_EQ(status["stages"][stage]["count"], 15) << stage;
+  for (const char* stage : {"evaluate", "end_run"})
+    EXPECT_EQ(status["stages"][stage]["count"], 1) << stage;
+  const nlohmann::json& batch = status["stages"]["batch"];
+  EXPECT_GT(batch["p50_ms"].get<double>(), 0.0);
+  EXPECT_LE(batch["p50_ms"].get<double>(), batch["p99_ms"].get<double>());
+  EXPECT_LE(batch["p99_ms"].get<double>(), batch["max_ms"].get<double>());
+  // A batch's server time holds its tracking and its commit.
+  EXPECT_GE(batch["mean_ms"].get<double>(), status["stages"]["track"]["mean_ms"].get<double>() +
+                                                status["stages"]["commit"]["mean_ms"].get<double>());
+  ServiceArgs table = Args(partition);
+  table.json = false;
+  std::ostringstream tb_out, tb_err;
+  ASSERT_EQ(RunStatus(table, tb_out, tb_err), 0) << tb_err.str();
+  EXPECT_NE(tb_out.str().find("is up"), std::string::npos) << tb_out.str();
+  EXPECT_NE(tb_out.str().find("p99 [ms]"), std::string::npos) << tb_out.str();
+  EXPECT_NE(tb_out.str().find("  commit_queue "), std::string::npos) << tb_out.str();
 
   // A missing run is a server-side error: exit 4 with the server's message.
   s.run_id = 424242;

@@ -10,7 +10,10 @@
 //   kAbort     run_id, {"reason"}
 //   kQueryRuns {"name", "preset"}                                        -> [run, ...]
 //   kSummary   run_id                                                    -> {"run", "evaluation"}
-//   kStatus                                                              -> {"version", "active_runs"}
+//   kStatus    -> {"version", "active_runs", "workers", "stages"}: "stages" holds the
+//              latency histograms (latency_histogram.h) of each stage of a batch and an EndRun
+//              since the server started (queue, track, commit_queue, commit, batch, evaluate,
+//              end_run; dds_frontend.cpp says what each spans)
 //   kTracks    run_id, {"sequence", "frame" (optional)}                  -> [track, ...]
 //   kResume    run_id -> last_frame_committed, {"next_batch", "frames", "sequence", "frame",
 //              "replayed"} (TrackingService::ResumeRun; the replay runs on the request thread)
