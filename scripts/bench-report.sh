@@ -618,6 +618,30 @@ else:
           "unit for the others; CPU of the serving side):")
         w("")
         w(table(["phase", "frames/s (stream)", "frames/s (wall)", "p50", "p99", "CPU ms/frame"], rows))
+
+    # Where a batch's time goes inside cdkf-server (its stage histograms, per service phase).
+    stage_names = [("queue", "queue"), ("track", "track"), ("commit_queue", "commit queue"),
+                   ("commit", "commit"), ("batch", "server total")]
+    stage_rows = []
+    for path, d in phases(service):
+        st = d.get("server_stages") or {}
+        if not st:
+            continue
+        cells = []
+        for key, _ in stage_names:
+            h = st.get(key) or {}
+            cells.append(f"{h['p50_ms']:.3g} / {h['p99_ms']:.3g}" if "p50_ms" in h and "p99_ms" in h
+                         else "-")
+        stage_rows.append([f"`{path}`"] + cells)
+    if stage_rows:
+        w("")
+        w("Inside the server, per batch, p50 / p99 in ms (`server_stages`: the server's stage "
+          "histograms over each phase; a quantile is its bucket's upper bound, at most 19 % above "
+          "it). queue: taken from DDS until a worker starts it; track: validation and tracking; "
+          "commit queue: until the single SQLite writer takes it; commit: the commit and the ack; "
+          "server total: taken from DDS until acked.")
+        w("")
+        w(table(["phase"] + [label for _, label in stage_names], stage_rows))
 w("")
 
 with open(out_path, "w") as f:
