@@ -215,7 +215,7 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
 // closes (RunStore declares the cache after the connection).
 struct internal::StatementCache {
   enum Sql {
-    kBatchLookup, kInsertBatch, kInsertInput, kInsertFrame, kInsertTrack, kAddFrames,
+    kBatchLookup, kInsertBatch, kInsertInput, kAddFrames,
     kBegin, kCommit, kRollback, kCount
   };
   static constexpr const char* kText[kCount] = {
@@ -224,10 +224,6 @@ struct internal::StatementCache {
       "INSERT INTO batches (run_id, batch, frames, committed) VALUES (?1, ?2, ?3, "
       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
       "INSERT INTO batch_inputs (run_id, batch, input) VALUES (?1, ?2, ?3)",
-      "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
-      "fn, ids, processing_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
-      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
-      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
       "UPDATE runs SET frames = frames + ?2 WHERE id = ?1",
       "BEGIN IMMEDIATE",
       "COMMIT",
@@ -235,11 +231,27 @@ struct internal::StatementCache {
   };
   std::array<sqlite3_stmt*, kCount> stmts{};
 
+  // The commit's rows go in multi-row INSERTs: one statement of 2^k rows (k = 0 .. kMaxLog2),
+  // the rows of a batch split into powers of two. Per-statement work (cursor opening, the
+  // statement journal, the FK counters) was a quarter of a commit's CPU with one row per
+  // statement (a 100-track-row batch: 267 -> 198 us in a micro-benchmark with 32-row chunks).
+  static constexpr int kMaxLog2 = 5;  // 32 rows, 384 parameters
+  enum MultiTable { kFrames, kTracks, kMultiTables };
+  static constexpr int kParamsPerRow = 12;
+  static constexpr const char* kMultiHead[kMultiTables] = {
+      "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
+      "fn, ids, processing_ms) VALUES ",
+      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
+      "VALUES "};
+  std::array<std::array<sqlite3_stmt*, kMaxLog2 + 1>, kMultiTables> multi{};
+
   StatementCache() = default;
   StatementCache(const StatementCache&) = delete;
   StatementCache& operator=(const StatementCache&) = delete;
   ~StatementCache() {
     for (sqlite3_stmt* st : stmts) sqlite3_finalize(st);
+    for (const auto& table : multi)
+      for (sqlite3_stmt* st : table) sqlite3_finalize(st);
   }
 };
 
@@ -260,6 +272,68 @@ Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
     }
   }
   return Statement::Borrow(db, st);
+}
+
+// The cached INSERT of 2^log2 rows into `table` (prepared on first use); its parameters are
+// numbered row after row, kParamsPerRow each.
+Result<Statement> CachedMultiInsert(sqlite3* db, internal::StatementCache& cache,
+                                    internal::StatementCache::MultiTable table, int log2,
+                                    const std::string& what) {
+  using C = internal::StatementCache;
+  sqlite3_stmt*& st = cache.multi[table][static_cast<size_t>(log2)];
+  if (st == nullptr) {
+    std::string sql = C::kMultiHead[table];
+    std::string row = "(";
+    for (int p = 0; p < C::kParamsPerRow; ++p) row += p == 0 ? "?" : ", ?";
+    row += ")";
+    for (int r = 0; r < (1 << log2); ++r) sql += (r == 0 ? "" : ", ") + row;
+    const int rc = sqlite3_prepare_v3(db, sql.c_str(), -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr);
+    if (rc != SQLITE_OK) {
+      sqlite3_finalize(st);
+      st = nullptr;
+      return SqliteError(db, rc, what + ": prepare a " + std::to_string(1 << log2) + "-row insert");
+    }
+  }
+  return Statement::Borrow(db, st);
+}
+
+// Inserts rows [0, n) of `table`: chunks of 32, 16, ... 1 rows, each one statement.
+// bind(statement, first parameter - 1, row) binds a row and returns SQLite's code. A chunk that
+// fails is undone by SQLite (the statement's changes only) and its rows are inserted one by one,
+// so the error names its row: fail(code, row) builds it. When the failure ended the
+// transaction as well (SQLite does so for some errors, e.g. a full disk), nothing is retried
+// outside it: the chunk's first row is named.
+template <typename Bind, typename Fail>
+Status InsertRows(sqlite3* db, internal::StatementCache& cache,
+                  internal::StatementCache::MultiTable table, size_t n, Bind bind, Fail fail,
+                  const std::string& what) {
+  using C = internal::StatementCache;
+  size_t next = 0;
+  while (next < n) {
+    int log2 = C::kMaxLog2;
+    while ((size_t{1} << log2) > n - next) --log2;
+    const size_t rows = size_t{1} << log2;
+    Result<Statement> st = CachedMultiInsert(db, cache, table, log2, what);
+    if (!st.ok()) return st.status();
+    st->ResetKeepBindings();
+    int rc = SQLITE_OK;
+    for (size_t r = 0; r < rows && rc == SQLITE_OK; ++r)
+      rc = bind(*st, static_cast<int>(r) * C::kParamsPerRow, next + r);
+    if (rc == SQLITE_OK) rc = st->RunRaw();
+    if (rc != SQLITE_DONE) {
+      if (rows == 1 || sqlite3_get_autocommit(db) != 0) return fail(rc, next);
+      Result<Statement> one = CachedMultiInsert(db, cache, table, 0, what);
+      if (!one.ok()) return one.status();
+      for (size_t r = next; r < next + rows; ++r) {
+        one->ResetKeepBindings();
+        int orc = bind(*one, 0, r);
+        if (orc == SQLITE_OK) orc = one->RunRaw();
+        if (orc != SQLITE_DONE) return fail(orc, r);
+      }
+    }
+    next += rows;
+  }
+  return Status::Ok();
 }
 
 // A write transaction (BEGIN IMMEDIATE, so a writer waits for the lock up front instead of
@@ -595,46 +669,47 @@ Result<RunStore::CommitResult> RunStore::CommitBatch(int64_t run, int64_t batch,
     CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch input"));
   }
 
-  Result<Statement> ins_frame = CachedStatement(db, *cache_, Sql::kInsertFrame, what);
-  if (!ins_frame.ok()) return ins_frame.status();
-  Result<Statement> ins_track = CachedStatement(db, *cache_, Sql::kInsertTrack, what);
-  if (!ins_track.ok()) return ins_track.status();
-
-  // The rows: the error's context ("insert frame 0001/12 track 4") is built only on an error.
+  // The rows, the frames first (the tracks' foreign key): the error's context ("insert frame
+  // 0001/12 track 4") is built only on an error.
   auto failed = [&](int rc, const FrameRow& f, const TrackRow* t) {
     std::string where = what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame);
     if (t != nullptr) where += " track " + std::to_string(t->track_id);
     return SqliteError(db, rc, where);
   };
-  for (const FrameRow& f : frames) {
-    Statement& s = *ins_frame;
-    s.ResetKeepBindings();
+  auto bind_frame = [&](Statement& s, int p, size_t i) {
+    const FrameRow& f = frames[i];
     int rc = SQLITE_OK;
-    for (int b : {s.BindRaw(1, run), s.BindRaw(2, batch), s.BindRaw(3, f.sequence),
-                  s.BindRaw(4, static_cast<int64_t>(f.frame)),
-                  s.BindRaw(5, static_cast<int64_t>(f.detections)),
-                  s.BindRaw(6, static_cast<int64_t>(f.fused)),
-                  s.BindRaw(7, static_cast<int64_t>(f.tracks)), s.BindCountRaw(8, f.tp),
-                  s.BindCountRaw(9, f.fp), s.BindCountRaw(10, f.fn), s.BindCountRaw(11, f.ids),
-                  s.BindRaw(12, f.processing_ms)})
+    for (int b : {s.BindRaw(p + 1, run), s.BindRaw(p + 2, batch), s.BindRaw(p + 3, f.sequence),
+                  s.BindRaw(p + 4, static_cast<int64_t>(f.frame)),
+                  s.BindRaw(p + 5, static_cast<int64_t>(f.detections)),
+                  s.BindRaw(p + 6, static_cast<int64_t>(f.fused)),
+                  s.BindRaw(p + 7, static_cast<int64_t>(f.tracks)), s.BindCountRaw(p + 8, f.tp),
+                  s.BindCountRaw(p + 9, f.fp), s.BindCountRaw(p + 10, f.fn),
+                  s.BindCountRaw(p + 11, f.ids), s.BindRaw(p + 12, f.processing_ms)})
       if (rc == SQLITE_OK) rc = b;
-    if (rc == SQLITE_OK) rc = s.RunRaw();
-    if (rc != SQLITE_DONE) return failed(rc, f, nullptr);
-    for (const TrackRow& t : f.track_rows) {
-      Statement& ts = *ins_track;
-      ts.ResetKeepBindings();
-      int trc = SQLITE_OK;
-      for (int b : {ts.BindRaw(1, run), ts.BindRaw(2, t.sequence),
-                    ts.BindRaw(3, static_cast<int64_t>(t.frame)),
-                    ts.BindRaw(4, static_cast<int64_t>(t.track_id)), ts.BindRaw(5, t.box.x),
-                    ts.BindRaw(6, t.box.y), ts.BindRaw(7, t.box.z), ts.BindRaw(8, t.box.l),
-                    ts.BindRaw(9, t.box.w), ts.BindRaw(10, t.box.h), ts.BindRaw(11, t.box.yaw),
-                    ts.BindRaw(12, t.score)})
-        if (trc == SQLITE_OK) trc = b;
-      if (trc == SQLITE_OK) trc = ts.RunRaw();
-      if (trc != SQLITE_DONE) return failed(trc, f, &t);
-    }
-  }
+    return rc;
+  };
+  CDKF_RETURN_IF_ERROR(InsertRows(
+      db, *cache_, internal::StatementCache::kFrames, frames.size(), bind_frame,
+      [&](int rc, size_t i) { return failed(rc, frames[i], nullptr); }, what));
+  std::vector<std::pair<const FrameRow*, const TrackRow*>> tracks;
+  for (const FrameRow& f : frames)
+    for (const TrackRow& t : f.track_rows) tracks.emplace_back(&f, &t);
+  auto bind_track = [&](Statement& s, int p, size_t i) {
+    const TrackRow& t = *tracks[i].second;
+    int rc = SQLITE_OK;
+    for (int b : {s.BindRaw(p + 1, run), s.BindRaw(p + 2, t.sequence),
+                  s.BindRaw(p + 3, static_cast<int64_t>(t.frame)),
+                  s.BindRaw(p + 4, static_cast<int64_t>(t.track_id)), s.BindRaw(p + 5, t.box.x),
+                  s.BindRaw(p + 6, t.box.y), s.BindRaw(p + 7, t.box.z), s.BindRaw(p + 8, t.box.l),
+                  s.BindRaw(p + 9, t.box.w), s.BindRaw(p + 10, t.box.h),
+                  s.BindRaw(p + 11, t.box.yaw), s.BindRaw(p + 12, t.score)})
+      if (rc == SQLITE_OK) rc = b;
+    return rc;
+  };
+  CDKF_RETURN_IF_ERROR(InsertRows(
+      db, *cache_, internal::StatementCache::kTracks, tracks.size(), bind_track,
+      [&](int rc, size_t i) { return failed(rc, *tracks[i].first, tracks[i].second); }, what));
 
   {
     Result<Statement> s = CachedStatement(db, *cache_, Sql::kAddFrames, what);

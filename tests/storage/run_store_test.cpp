@@ -624,6 +624,63 @@ TEST(RunStoreTest, OnlyInterruptedOrFailedRunsReopen) {
   EXPECT_EQ(store.ReopenRun(999).code(), Status::Code::kNotFound);
 }
 
+// The rows go in multi-row INSERTs of 32, 16, ..., 1 rows: every count of frames and tracks
+// around those sizes is stored row for row as given.
+TEST(RunStoreTest, BatchesOfEveryChunkSizeStoreEachRowAsGiven) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  std::vector<FrameRow> want_frames;
+  std::vector<TrackRow> want_tracks;
+  int frame = 0, batch = 0;
+  for (int n_frames : {1, 2, 3, 7, 31, 32, 33, 65}) {
+    std::vector<FrameRow> rows;
+    for (int i = 0; i < n_frames; ++i, ++frame) {
+      // 0 to 40 tracks per frame, so the tracks of a batch fill chunks across frames.
+      FrameRow f = Frame("0007", frame, (frame * 7) % 41, frame % 3 != 0);
+      for (TrackRow& t : f.track_rows) t.box.x += 0.001 * frame;
+      rows.push_back(f);
+      want_frames.push_back(WithoutTracks(f));
+      want_tracks.insert(want_tracks.end(), f.track_rows.begin(), f.track_rows.end());
+    }
+    ASSERT_TRUE(store.CommitBatch(run, batch++, rows).ok()) << n_frames;
+  }
+  EXPECT_EQ(*store.GetFrames(run, "0007"), want_frames);
+  EXPECT_EQ(*store.GetTracks(run, "0007"), want_tracks);
+  EXPECT_EQ(store.GetRun(run)->frames, frame);
+}
+
+// A bad row inside a multi-row INSERT: the error names that row, not its chunk, and the batch
+// leaves nothing behind.
+TEST(RunStoreTest, ABadRowInsideAChunkIsNamedAndTheBatchRollsBack) {
+  TempDir dir;
+  RunStore store = OpenOrDie(dir.File("runs.db"));
+  const int64_t run = *store.BeginRun(SampleInfo());
+  // 8 frames in one 8-row statement; the sixth repeats the fifth (0000/4).
+  std::vector<FrameRow> frames;
+  for (int i = 0; i < 8; ++i) frames.push_back(Frame("0000", i == 5 ? 4 : i, 0));
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 0, frames);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("insert frame 0000/4:"), std::string::npos)
+      << r.status().message();
+  EXPECT_NE(r.status().message().find("UNIQUE constraint failed"), std::string::npos);
+  // 40 track rows (a 32-row chunk, then 8): the 30th repeats a track id of its frame.
+  std::vector<FrameRow> tracks = {Frame("0000", 0, 20), Frame("0000", 1, 20)};
+  tracks[1].track_rows[9].track_id = 3;
+  r = store.CommitBatch(run, 0, tracks);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("insert frame 0000/1 track 3:"), std::string::npos)
+      << r.status().message();
+  EXPECT_EQ(store.GetRun(run)->frames, 0);
+  EXPECT_TRUE(store.GetFrames(run, "0000")->empty());
+  EXPECT_TRUE(store.GetTracks(run, "0000")->empty());
+  EXPECT_TRUE(store.GetBatches(run)->empty());
+  // The corrected batch commits.
+  tracks[1].track_rows[9].track_id = 10;
+  EXPECT_TRUE(store.CommitBatch(run, 0, tracks).ok());
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 40u);
+}
+
 TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
