@@ -161,7 +161,8 @@ int main(int argc, char** argv) {
     char held[32];
     std::snprintf(held, sizeof held, "%.1f", c.longest_restart_ms);
     Log("INFO", "WAL checkpoints: " + std::to_string(c.checkpoints) + ", " +
-                    std::to_string(c.restarts) + " restarts, largest WAL " +
+                    std::to_string(c.restarts) + " restarts (" + std::to_string(c.quiet_restarts) +
+                    " while the writer was idle), largest WAL " +
                     std::to_string(c.largest_wal_pages) + " pages, the writer waited at most " +
                     held + " ms for a restart");
   }

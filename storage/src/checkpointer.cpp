@@ -13,6 +13,11 @@ Result<std::unique_ptr<BackgroundCheckpointer>> BackgroundCheckpointer::Start(
     return Status::InvalidArgument("checkpoint interval must be positive, got " +
                                    std::to_string(options.interval.count()) + " ms");
   }
+  if (options.restart_quiet.count() < 0 || options.restart_max_wait.count() < 0) {
+    return Status::InvalidArgument("checkpoint restart_quiet / restart_max_wait must not be "
+                                   "negative, got " + std::to_string(options.restart_quiet.count()) +
+                                   " / " + std::to_string(options.restart_max_wait.count()) + " ms");
+  }
   if (options.restart_pages < 0) {
     return Status::InvalidArgument("checkpoint restart_pages must not be negative, got " +
                                    std::to_string(options.restart_pages));
@@ -50,23 +55,43 @@ BackgroundCheckpointer::Stats BackgroundCheckpointer::stats() const {
 
 void BackgroundCheckpointer::Loop() {
   bool reported = false;
+  WriterGate* const gate = options_.writer_gate.get();
+  auto stopping = [&] {
+    std::lock_guard<std::mutex> l(mu_);
+    return stopping_;
+  };
+  // Passive checkpoints until at most kCatchUpPages are left uncopied (or four of them): each
+  // copies what was appended during the one before.
+  auto catch_up = [&](Result<CheckpointResult> c) {
+    for (int i = 0; i < 4 && c.ok() && c->wal_frames - c->checkpointed_frames > kCatchUpPages;
+         ++i) {
+      c = store_.Checkpoint(false);
+    }
+    return c;
+  };
   auto once = [&] {
     Result<CheckpointResult> c = store_.Checkpoint(false);
-    bool restarted = false;
+    bool restarted = false, quiet = false;
     if (c.ok() && c->wal_frames > options_.restart_pages) {
-      // The writer waits while the gate is held, so first catch up without it: each passive
-      // checkpoint copies what was appended during the one before, a few rounds leave little
-      // for the restart to copy under the gate.
-      for (int i = 0; i < 4 && c.ok() && c->wal_frames - c->checkpointed_frames > kCatchUpPages;
-           ++i) {
-        c = store_.Checkpoint(false);
+      // The writer waits while the gate is held, so first catch up without it, and take the
+      // gate when the writer has been idle for a while, if that happens soon enough.
+      c = catch_up(std::move(c));
+      const auto give_up = std::chrono::steady_clock::now() + options_.restart_max_wait;
+      while (c.ok() && gate != nullptr && !stopping()) {
+        const auto now = std::chrono::steady_clock::now();
+        if (now >= give_up) break;
+        if (gate->AcquireWhenQuiet(options_.restart_quiet,
+                                   std::min(give_up, now + options_.interval))) {
+          quiet = true;
+          break;
+        }
+        c = catch_up(store_.Checkpoint(false));
       }
       if (c.ok()) {
         const auto start = std::chrono::steady_clock::now();
-        Result<CheckpointResult> r = [&] {
-          GateHold hold(options_.writer_gate.get());
-          return store_.Checkpoint(true);
-        }();
+        if (gate != nullptr && !quiet) gate->Acquire();
+        Result<CheckpointResult> r = store_.Checkpoint(true);
+        if (gate != nullptr) gate->Release();
         const double held =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
                 .count();
@@ -80,6 +105,7 @@ void BackgroundCheckpointer::Loop() {
     if (c.ok()) {
       ++stats_.checkpoints;
       if (restarted) ++stats_.restarts;
+      if (restarted && quiet) ++stats_.quiet_restarts;
       stats_.largest_wal_pages = std::max<int64_t>(stats_.largest_wal_pages, c->wal_frames);
       reported = false;
     } else if (!reported) {

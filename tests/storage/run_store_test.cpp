@@ -797,6 +797,30 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
 }
 
+// Checkpoints every 2 ms, restarts past 256 WAL pages: many of both in a short test.
+CheckpointerOptions FastCheckpoints() {
+  CheckpointerOptions options;
+  options.interval = std::chrono::milliseconds(2);
+  options.restart_pages = 256;
+  return options;
+}
+
+// The server's arrangement on `path`: a writer without the automatic checkpoint and a
+// background checkpointer (`options`) sharing the writer's WriterGate.
+std::pair<Result<RunStore>, Result<std::unique_ptr<BackgroundCheckpointer>>>
+GatedWriterAndCheckpointer(const std::string& path, CheckpointerOptions options) {
+  OpenOptions open;
+  open.auto_checkpoint = false;
+  open.writer_gate = std::make_shared<WriterGate>();
+  Result<RunStore> writer = RunStore::Open(path, open);
+  if (!writer.ok()) {
+    const Status failed = writer.status();
+    return {std::move(writer), failed};
+  }
+  options.writer_gate = open.writer_gate;
+  return {std::move(writer), BackgroundCheckpointer::Start(path, options)};
+}
+
 // The server's arrangement: a writer without the automatic checkpoint sharing its WriterGate
 // with a background checkpointer. The writer commits back to back, so passive checkpoints alone
 // never let the WAL restart, and a RESTART through SQLite's busy handler alone waits until the
@@ -807,17 +831,10 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
 TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  OpenOptions open;
-  open.auto_checkpoint = false;
-  open.writer_gate = std::make_shared<WriterGate>();
-  Result<RunStore> writer = RunStore::Open(path, open);
+  CheckpointerOptions options = FastCheckpoints();
+  options.restart_max_wait = std::chrono::milliseconds(10);  // never quiet: forced after 10 ms
+  auto [writer, checkpointer] = GatedWriterAndCheckpointer(path, options);
   ASSERT_TRUE(writer.ok()) << writer.status().ToString();
-  CheckpointerOptions options;
-  options.interval = std::chrono::milliseconds(2);
-  options.restart_pages = 256;
-  options.writer_gate = open.writer_gate;
-  Result<std::unique_ptr<BackgroundCheckpointer>> checkpointer =
-      BackgroundCheckpointer::Start(path, options);
   ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
   const int64_t run = *writer->BeginRun(SampleInfo());
   // Each batch writes at least its 30,000-byte input: 7 pages of 4,096 bytes.
@@ -853,6 +870,75 @@ TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   CheckpointerOptions zero;
   zero.interval = std::chrono::milliseconds(0);
   EXPECT_FALSE(BackgroundCheckpointer::Start(path, zero).ok());
+  CheckpointerOptions negative;
+  negative.restart_quiet = std::chrono::milliseconds(-1);
+  Result<std::unique_ptr<BackgroundCheckpointer>> refused =
+      BackgroundCheckpointer::Start(path, negative);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("restart_quiet"), std::string::npos);
+}
+
+// A writer that pauses between bursts (a client waiting for its run's evaluation) gets its WAL
+// restarted in the pauses: the restarts wait for the writer to be idle, not hold up a burst.
+TEST(BackgroundCheckpointerTest, RestartsLandWhileTheWriterIsIdle) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  CheckpointerOptions options = FastCheckpoints();
+  options.restart_quiet = std::chrono::milliseconds(2);
+  options.restart_max_wait = std::chrono::seconds(10);  // a burst never lasts that long
+  auto [writer, checkpointer] = GatedWriterAndCheckpointer(path, options);
+  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
+  ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
+  const int64_t run = *writer->BeginRun(SampleInfo());
+  int batches = 0;
+  for (int burst = 0; burst < 40 && (*checkpointer)->stats().restarts < 3; ++burst) {
+    CommitBatches(*writer, run, batches, batches + 20);  // about 140 pages
+    batches += 20;
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  }
+  const BackgroundCheckpointer::Stats stats = (*checkpointer)->stats();
+  checkpointer->reset();
+  EXPECT_GE(stats.restarts, 3);
+  // Every restart found the writer idle (none was forced: the bursts are far shorter than the
+  // 10 s it may wait).
+  EXPECT_EQ(stats.quiet_restarts, stats.restarts);
+  RunStore reader = OpenOrDie(path);
+  EXPECT_EQ(reader.GetRun(run)->frames, batches * 8);
+  EXPECT_EQ(*reader.IntegrityCheck(), "ok");
+}
+
+// AcquireWhenQuiet takes the gate once no write has been in progress for the quiet time, and
+// gives up at its deadline (without the gate) while writes keep coming.
+TEST(WriterGateTest, AcquireWhenQuietWaitsForAnIdleWriterOrGivesUp) {
+  WriterGate gate;
+  using Clock = std::chrono::steady_clock;
+  // Never written: quiet at once.
+  ASSERT_TRUE(gate.AcquireWhenQuiet(std::chrono::milliseconds(5), Clock::now() + std::chrono::seconds(5)));
+  std::atomic<bool> entered{false};
+  std::thread blocked([&] {
+    gate.EnterWrite();  // held: waits for Release
+    entered = true;
+    gate.ExitWrite();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  EXPECT_FALSE(entered.load()) << "a write entered while the gate was held";
+  gate.Release();
+  blocked.join();
+  EXPECT_TRUE(entered.load());
+
+  // A write in progress all along: gives up at the deadline, and does not hold the gate.
+  gate.EnterWrite();
+  const auto t0 = Clock::now();
+  EXPECT_FALSE(gate.AcquireWhenQuiet(std::chrono::milliseconds(1), t0 + std::chrono::milliseconds(40)));
+  EXPECT_GE(Clock::now() - t0, std::chrono::milliseconds(40));
+  gate.EnterWrite();  // not held: a second write enters
+  gate.ExitWrite();
+  gate.ExitWrite();
+  // After the last write ends it waits the quiet time, then acquires.
+  const auto ended = Clock::now();
+  ASSERT_TRUE(gate.AcquireWhenQuiet(std::chrono::milliseconds(30), ended + std::chrono::seconds(5)));
+  EXPECT_GE(Clock::now() - ended, std::chrono::milliseconds(30));
+  gate.Release();
 }
 
 TEST(BackgroundCheckpointerTest, ItsThreadIsNamed) {

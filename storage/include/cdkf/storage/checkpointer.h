@@ -6,8 +6,9 @@
 // the same copying without holding up the writer: the writer's commits stay at their usual cost.
 // A writer that commits back to back never lets a passive checkpoint finish the whole log, so
 // the WAL would never restart; once it holds more than `restart_pages`, passive checkpoints catch
-// up and a RESTART follows at once inside the writer's WriterGate (between two of its
-// transactions), which keeps the WAL bounded.
+// up and a RESTART follows inside the writer's WriterGate (between two of its transactions):
+// at a moment the writer is idle if one comes within `restart_max_wait`, else at once. This
+// keeps the WAL bounded.
 //
 // Thread-safe to destroy from any thread; the destructor stops the thread after one last
 // checkpoint.
@@ -32,6 +33,12 @@ struct CheckpointerOptions {
   std::chrono::milliseconds interval{100};
   // A WAL with more pages than this after a checkpoint is restarted by the next one.
   int restart_pages = 4096;
+  // The restart holds the writer up for a few milliseconds (two fsyncs), so it waits, with
+  // passive checkpoints every `interval`, for a moment when the writer has been idle for
+  // `restart_quiet` (with a WriterGate only), at most `restart_max_wait`; then it goes ahead
+  // between two transactions.
+  std::chrono::milliseconds restart_quiet{2};
+  std::chrono::milliseconds restart_max_wait{250};
   // The writer's gate (OpenOptions::writer_gate of its RunStore). Null: the restart competes
   // for the lock through SQLite's busy handler alone, and a writer of this process that commits
   // back to back keeps it until it stops (writer_gate.h).
@@ -54,8 +61,10 @@ class BackgroundCheckpointer {
   struct Stats {
     int64_t checkpoints = 0;        // checkpoints that completed
     int64_t restarts = 0;           // of them, restarts of the WAL
+    int64_t quiet_restarts = 0;     // of the restarts, those made while the writer was idle
     int64_t largest_wal_pages = 0;  // the most pages the WAL held at one of them
-    double longest_restart_ms = 0;  // the longest a restart held the writer's gate
+    double longest_restart_ms = 0;  // the longest a restart held the writer's gate (for a
+                                    // forced one: with the wait for the write in progress)
   };
   Stats stats() const;
 

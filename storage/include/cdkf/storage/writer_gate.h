@@ -13,6 +13,7 @@
 // Thread-safe. Any number of writers; one holder at a time.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <mutex>
 
@@ -27,6 +28,11 @@ class WriterGate {
   // Checkpointer side: Acquire waits for the transactions in progress to end and keeps new ones
   // out until Release.
   void Acquire();
+  // Acquire at a quiet moment: once no transaction has been in progress for `quiet`, so that a
+  // writer between bursts of work (a client waiting for its run's evaluation, say) is not held up
+  // mid-burst. Gives up at `deadline` and returns false without the gate; true: acquired.
+  bool AcquireWhenQuiet(std::chrono::steady_clock::duration quiet,
+                        std::chrono::steady_clock::time_point deadline);
   void Release();
 
  private:
@@ -35,6 +41,7 @@ class WriterGate {
   int writing_ = 0;
   bool asked_ = false;
   bool held_ = false;
+  std::chrono::steady_clock::time_point last_exit_{};  // when the last transaction ended
 };
 
 // Holds a WriterGate for a scope (no-op for a null gate).
