@@ -454,8 +454,8 @@ struct DdsFrontend::Impl {
       Commit& c = *next;
       Reply& r = c.reply;
       const Clock::time_point taken = Clock::now();
-      const bool batch = c.tracked.has_value();
-      if (batch) stages.commit_queue.Add(taken - c.handed);
+      const bool is_batch = c.tracked.has_value();
+      if (is_batch) stages.commit_queue.Add(taken - c.handed);
       try {
         if (c.tracked) {
           const int64_t batch = c.tracked->batch;
@@ -481,7 +481,7 @@ struct DdsFrontend::Impl {
       }
       Send(r);
       const Clock::time_point done = Clock::now();
-      if (batch) {
+      if (is_batch) {
         stages.commit.Add(done - taken);
         stages.batch.Add(done - c.received);
       } else {
