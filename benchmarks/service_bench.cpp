@@ -48,6 +48,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -1302,6 +1303,16 @@ int Main(const Options& o) {
                 cy.service[3].wall_fps, cy.loadavg.c_str());
   }
   std::printf("\n");
+  // The batch p99 of each cycle: a p99 is set by the few slowest batches, so one stall (of the
+  // machine or of the server) moves it; the spread over the cycles shows how far.
+  std::printf(
+      "Per cycle, batch p99 [ms]  svc 1c-w1  svc 1c-wW  svc Nc-w1  svc Nc-wW\n");
+  for (size_t c = 0; c < cycles.size(); ++c) {
+    const Cycle& cy = cycles[c];
+    std::printf("  %2zu %33.2f %10.2f %10.2f %10.2f\n", c + 1, cy.service[0].latency.p99,
+                cy.service[1].latency.p99, cy.service[2].latency.p99, cy.service[3].latency.p99);
+  }
+  std::printf("\n");
 
   std::printf("Server memory                         frames  VmRSS [MB]  VmHWM [MB]\n");
   for (const json& m : memory) {
@@ -1405,16 +1416,27 @@ int Main(const Options& o) {
       "clients %5.1f %% %s\n",
       100 * of_bind1_stream, of_bind1_stream >= 0.5 ? "met" : "MISS", o.clients,
       100 * of_bindn_stream, of_bindn_stream >= 0.5 ? "met" : "MISS");
+  // The smallest and largest batch p99 of a configuration over the cycles.
+  auto p99_range = [&](size_t config) {
+    std::pair<double, double> r{std::numeric_limits<double>::infinity(), 0.0};
+    for (const Cycle& cy : cycles) {
+      r.first = std::min(r.first, cy.service[config].latency.p99);
+      r.second = std::max(r.second, cy.service[config].latency.p99);
+    }
+    return r;
+  };
+  const auto r0 = p99_range(0), r1 = p99_range(1), r2 = p99_range(2), r3 = p99_range(3);
   std::printf(
       "  target batch p99 < 10 ms, window 1:           1 client %5.2f ms %-4s  %d "
-      "clients %6.2f ms %s\n",
+      "clients %6.2f ms %s   (per cycle %.1f .. %.1f and %.1f .. %.1f ms)\n",
       service[0].latency.p99, service[0].latency.p99 < 10 ? "met" : "MISS", o.clients,
-      service[2].latency.p99, service[2].latency.p99 < 10 ? "met" : "MISS");
+      service[2].latency.p99, service[2].latency.p99 < 10 ? "met" : "MISS", r0.first, r0.second,
+      r2.first, r2.second);
   std::printf(
       "  target batch p99 < 10 ms, window %d:           1 client %5.2f ms %-4s  %d "
-      "clients %6.2f ms %s\n",
+      "clients %6.2f ms %s   (per cycle %.1f .. %.1f and %.1f .. %.1f ms)\n",
       o.window, s1.latency.p99, s1.latency.p99 < 10 ? "met" : "MISS", o.clients, sn.latency.p99,
-      sn.latency.p99 < 10 ? "met" : "MISS");
+      sn.latency.p99 < 10 ? "met" : "MISS", r1.first, r1.second, r3.first, r3.second);
   std::printf(
       "  (the machine's floor: tracking one batch alone has p99 %.2f ms, a commit alone "
       "p99 %.2f ms)\n",
@@ -1466,6 +1488,9 @@ int Main(const Options& o) {
            {"dds_fps", {cy.dds[0].fps, cy.dds[1].fps, cy.dds[2].fps, cy.dds[3].fps}},
            {"service_fps",
             {cy.service[0].fps, cy.service[1].fps, cy.service[2].fps, cy.service[3].fps}},
+           {"service_batch_p99_ms",
+            {cy.service[0].latency.p99, cy.service[1].latency.p99, cy.service[2].latency.p99,
+             cy.service[3].latency.p99}},
            {"loadavg", cy.loadavg}});
     }
     j["memory"] = {{"samples", memory},
