@@ -25,10 +25,6 @@ Vec2 SegmentCrossing(const Vec2& s, const Vec2& e, double d_s, double d_e) {
   return s + (e - s) * t;
 }
 
-std::vector<Vec2> ToVector(const std::array<Vec2, 4>& corners) {
-  return std::vector<Vec2>(corners.begin(), corners.end());
-}
-
 // A polygon of at most kCap vertices on the stack: the clip of one footprint by another (each
 // of the 4 clip edges can at most double the vertex count, so 4 * 2^4 bounds it) without a heap
 // allocation per pair. Same arithmetic, in the same order, as ClipConvexPolygon / PolygonArea.
@@ -255,23 +251,11 @@ double Iou3d(const Box3D& a, const Box3D& b) {
   return std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
 }
 
-double Giou3d(const Box3D& a, const Box3D& b) {
-  if (Identical(a, b)) return 1.0;
-  const Overlap3d o = ComputeOverlap3d(a, b);
-  const double iou = std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
-  std::vector<Vec2> all = ToVector(FootprintCcw(a));
-  const auto cb = FootprintCcw(b);
-  all.insert(all.end(), cb.begin(), cb.end());
-  const double hull = ConvexHullArea(std::move(all)) * VerticalHull(a, b);
-  const double penalty = std::clamp(SafeRatio(hull - o.uni, hull), 0.0, 1.0);
-  return iou - penalty;
-}
-
 double Giou3d(const PreparedBox& pa, const PreparedBox& pb) {
   if (pa.box == pb.box && pa.volume > 0.0) return 1.0;
   const Overlap3d o = ComputeOverlap3d(pa, pb);
   const double iou = std::clamp(SafeRatio(o.inter, o.uni), 0.0, 1.0);
-  // The hull of the 8 footprint corners, on the stack (Giou3d builds it in vectors).
+  // The hull of the 8 footprint corners, on the stack.
   std::array<Vec2, 8> all;
   std::copy(pa.footprint.begin(), pa.footprint.end(), all.begin());
   std::copy(pb.footprint.begin(), pb.footprint.end(), all.begin() + 4);
@@ -280,6 +264,12 @@ double Giou3d(const PreparedBox& pa, const PreparedBox& pb) {
       HullAreaOf(all.data(), all.size(), hull_buf.data()) * VerticalHull(pa.box, pb.box);
   const double penalty = std::clamp(SafeRatio(hull - o.uni, hull), 0.0, 1.0);
   return iou - penalty;
+}
+
+// The prepared boxes carry the same footprints, volumes and radii (bit for bit), so this is the
+// same arithmetic in the same order.
+double Giou3d(const Box3D& a, const Box3D& b) {
+  return Giou3d(PreparedBox(a), PreparedBox(b));
 }
 
 double IouBev(const Box3D& a, const Box3D& b) {
