@@ -257,21 +257,26 @@ struct internal::StatementCache {
 
 namespace {
 
-// The cached statement `which` of `db` (prepared on first use), reset when the result goes out
-// of scope.
-Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
-                                  internal::StatementCache::Sql which, const std::string& what) {
-  sqlite3_stmt*& st = cache.stmts[which];
+// Prepares `sql` into the cache slot `st` unless it holds a statement already, and borrows it
+// (reset when the result goes out of scope). On an error the slot stays empty.
+Result<Statement> BorrowCached(sqlite3* db, sqlite3_stmt*& st, const char* sql,
+                               const std::string& what) {
   if (st == nullptr) {
-    const int rc = sqlite3_prepare_v3(db, internal::StatementCache::kText[which], -1,
-                                      SQLITE_PREPARE_PERSISTENT, &st, nullptr);
+    const int rc = sqlite3_prepare_v3(db, sql, -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr);
     if (rc != SQLITE_OK) {
       sqlite3_finalize(st);
       st = nullptr;
-      return SqliteError(db, rc, what + ": prepare");
+      return SqliteError(db, rc, what);
     }
   }
   return Statement::Borrow(db, st);
+}
+
+// The cached statement `which` of `db` (prepared on first use).
+Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
+                                  internal::StatementCache::Sql which, const std::string& what) {
+  return BorrowCached(db, cache.stmts[which], internal::StatementCache::kText[which],
+                      what + ": prepare");
 }
 
 // The cached INSERT of 2^log2 rows into `table` (prepared on first use); its parameters are
@@ -281,20 +286,14 @@ Result<Statement> CachedMultiInsert(sqlite3* db, internal::StatementCache& cache
                                     const std::string& what) {
   using C = internal::StatementCache;
   sqlite3_stmt*& st = cache.multi[table][static_cast<size_t>(log2)];
-  if (st == nullptr) {
-    std::string sql = C::kMultiHead[table];
-    std::string row = "(";
-    for (int p = 0; p < C::kParamsPerRow; ++p) row += p == 0 ? "?" : ", ?";
-    row += ")";
-    for (int r = 0; r < (1 << log2); ++r) sql += (r == 0 ? "" : ", ") + row;
-    const int rc = sqlite3_prepare_v3(db, sql.c_str(), -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr);
-    if (rc != SQLITE_OK) {
-      sqlite3_finalize(st);
-      st = nullptr;
-      return SqliteError(db, rc, what + ": prepare a " + std::to_string(1 << log2) + "-row insert");
-    }
-  }
-  return Statement::Borrow(db, st);
+  if (st != nullptr) return Statement::Borrow(db, st);
+  std::string sql = C::kMultiHead[table];
+  std::string row = "(";
+  for (int p = 0; p < C::kParamsPerRow; ++p) row += p == 0 ? "?" : ", ?";
+  row += ")";
+  for (int r = 0; r < (1 << log2); ++r) sql += (r == 0 ? "" : ", ") + row;
+  return BorrowCached(db, st, sql.c_str(),
+                      what + ": prepare a " + std::to_string(1 << log2) + "-row insert");
 }
 
 // Inserts rows [0, n) of `table`: chunks of 32, 16, ... 1 rows, each one statement.
