@@ -536,10 +536,6 @@ ClientResult SubmitRuns(const transport::DdsConfig& dds, const Payload& payload,
   return res;
 }
 
-// One phase: `clients` sessions streaming `runs` runs each. frames_per_s counts the time in
-// which at least one client is streaming (first batch sent to last ack of each run; BeginRun and
-// EndRun of a client alone are not counted); wall_fps counts everything from the first BeginRun
-// to the last ack.
 // cdkf-server's stage histograms (its status reply's "stages", latency_histogram.h) by stage.
 using StageSnapshots = std::map<std::string, server::LatencyHistogram::Snapshot>;
 
@@ -571,6 +567,10 @@ StageSnapshots StagesBetween(const StageSnapshots& before, const StageSnapshots&
   return d;
 }
 
+// One phase: `clients` sessions streaming `runs` runs each. frames_per_s counts the time in
+// which at least one client is streaming (first batch sent to last ack of each run; BeginRun and
+// EndRun of a client alone are not counted); wall_fps counts everything from the first BeginRun
+// to the last ack.
 struct PhaseResult {
   std::string name;
   StageSnapshots stages;  // what the server's stage histograms counted during the phase
@@ -1264,25 +1264,29 @@ int Main(const Options& o) {
         "at most 19 %% high)\n"
         "  per batch, p50 / p99 [ms]  clients win  queue           track           commit queue    "
         "commit          server total\n");
+    // A phase's histogram of `stage`, or null when the server reported none.
+    auto stage_of = [](const PhaseResult& p, const char* stage) {
+      auto it = p.stages.find(stage);
+      return it == p.stages.end() ? nullptr : &it->second;
+    };
     for (size_t i = 0; i < 4; ++i) {
       const PhaseResult& p = service[i];
       std::string cols;
       for (const char* stage : {"queue", "track", "commit_queue", "commit", "batch"}) {
         char cell[40];
-        auto it = p.stages.find(stage);
-        if (it == p.stages.end()) {
-          std::snprintf(cell, sizeof(cell), "  %-14s", "-");
+        if (const auto* h = stage_of(p, stage)) {
+          std::snprintf(cell, sizeof(cell), "  %6.3f / %6.3f", h->QuantileMs(0.5),
+                        h->QuantileMs(0.99));
         } else {
-          std::snprintf(cell, sizeof(cell), "  %6.3f / %6.3f", it->second.QuantileMs(0.5),
-                        it->second.QuantileMs(0.99));
+          std::snprintf(cell, sizeof(cell), "  %-14s", "-");
         }
         cols += cell;
       }
       std::printf("  service, %-16s %7d %3d%s\n", labels[i], p.clients, p.window, cols.c_str());
     }
     auto stage_p = [&](const PhaseResult& p, const char* stage, double q) {
-      auto it = p.stages.find(stage);
-      return it == p.stages.end() ? 0.0 : it->second.QuantileMs(q);
+      const auto* h = stage_of(p, stage);
+      return h == nullptr ? 0.0 : h->QuantileMs(q);
     };
     std::printf(
         "  (queue: taken from DDS -> a worker starts it; track: validation and tracking; commit "
