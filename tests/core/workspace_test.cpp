@@ -5,6 +5,7 @@
 // the case (seed, index, sizes) is printed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -58,6 +59,31 @@ std::vector<Box3D> RandomBoxes(std::mt19937* rng, int n) {
   return boxes;
 }
 
+// AB3DMOT's 3D GIoU from the public pieces, as Giou3d computed it before it was written on
+// prepared boxes (footprints whose circumscribed circles are apart are not clipped: their
+// intersection is 0, which clipping a degenerate footprint need not give exactly).
+double GiouFromParts(const Box3D& a, const Box3D& b) {
+  if (a == b && Volume(a) > 0.0) return 1.0;
+  auto ratio = [](double num, double den) {
+    if (!(den > GeometryTolerances::kMinMeasure) || !std::isfinite(num)) return 0.0;
+    const double r = num / den;
+    return std::isfinite(r) ? r : 0.0;
+  };
+  const double vertical = VerticalOverlap(a, b);
+  const double r = 0.5 * std::hypot(a.l, a.w) + 0.5 * std::hypot(b.l, b.w);
+  const double dx = a.x - b.x, dz = a.z - b.z;
+  const bool apart = dx * dx + dz * dz > r * r * (1 + 1e-9);
+  const double inter =
+      (vertical > 0.0 && !apart ? FootprintIntersectionArea(a, b) : 0.0) * vertical;
+  const double uni = Volume(a) + Volume(b) - inter;
+  const double iou = std::clamp(ratio(inter, uni), 0.0, 1.0);
+  std::vector<Eigen::Vector2d> corners;
+  for (const Box3D* box : {&a, &b})
+    for (const Eigen::Vector2d& c : FootprintCcw(*box)) corners.push_back(c);
+  const double hull = ConvexHullArea(corners) * VerticalHull(a, b);
+  return iou - std::clamp(ratio(hull - uni, hull), 0.0, 1.0);
+}
+
 TEST(PreparedBoxTest, OverlapsEqualTheBoxFunctionsBitForBit) {
   for (unsigned seed = 1; seed <= 20; ++seed) {
     std::mt19937 rng(seed);
@@ -73,6 +99,10 @@ TEST(PreparedBoxTest, OverlapsEqualTheBoxFunctionsBitForBit) {
         ASSERT_EQ(Ciou3d(prepared[i], prepared[j]), Ciou3d(boxes[i], boxes[j]))
             << "seed " << seed << " " << BoxToString(boxes[i]) << " " << BoxToString(boxes[j]);
         ASSERT_EQ(Giou3d(prepared[i], prepared[j]), Giou3d(boxes[i], boxes[j]))
+            << "seed " << seed << " " << BoxToString(boxes[i]) << " " << BoxToString(boxes[j]);
+        // Giou3d on boxes prepares them, so the line above holds by construction; this one
+        // checks the prepared arithmetic against GIoU assembled from the public pieces.
+        ASSERT_EQ(Giou3d(prepared[i], prepared[j]), GiouFromParts(boxes[i], boxes[j]))
             << "seed " << seed << " " << BoxToString(boxes[i]) << " " << BoxToString(boxes[j]);
       }
     }
