@@ -133,11 +133,12 @@ BENCHMARK(BM_Evaluate)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 // One preset of the CDKF pipeline over the whole split (ego + 1), beside ab3dmot in the same run.
 void BM_Pipeline(benchmark::State& state) {
   const Split& s = LoadSplit();
-  static const char* kPresets[] = {"ab3dmot", "tracker-only", "dbscan", "graph-dbscan", "cdkf",
-                                   "tracker-only-learned", "cdkf-learned"};
+  static const char* kPresets[] = {"ab3dmot",    "tracker-only", "dbscan",  "graph-dbscan",
+                                   "cdkf-paper", "cdkf",         "cascade", "tracker-only-learned"};
+  constexpr int kNamedPresets = 7;  // the last entry is a configuration file in configs/
   const std::string name = kPresets[state.range(0)];
   const std::string configs = std::string(CDKF_SAMPLE_DIR) + "/../../configs/";
-  const tracker::CdkfParams params = state.range(0) < 5
+  const tracker::CdkfParams params = state.range(0) < kNamedPresets
                                          ? *dataset::PresetByName(name)
                                          : *dataset::LoadConfigFile(configs + name + ".json");
   state.SetLabel(s.name + ", preset " + name);
@@ -150,7 +151,7 @@ void BM_Pipeline(benchmark::State& state) {
       static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
       benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Pipeline)->DenseRange(0, 6)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pipeline)->DenseRange(0, 7)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cdkf

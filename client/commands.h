@@ -44,6 +44,9 @@ struct TrackArgs {
   std::string config;  // a JSON config file; overrides --preset
   std::string mode = "aggregate";
   std::string out;
+  // Also write each pipeline stage's boxes as result files: DIR/{projected,refined,
+  // representatives,tracks}/SSSS.txt (aggregate mode only).
+  std::string dump_stages;
   bool print_config = false;
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
@@ -148,5 +151,18 @@ struct ReportArgs {
 };
 void RegisterReport(CLI::App& app, ReportArgs& args, int& exit_code);
 int RunReport(const ReportArgs& args, std::ostream& out, std::ostream& err);
+
+// cdkf fit-errors: the detection localization error model from a data set with ground truth.
+struct FitErrorsArgs {
+  std::string data;
+  std::string train = "0000-0025";
+  std::string validate = "0026-0031";
+  double min_iou = 0.1;
+  bool cooperative_range = false;  // V2V4Real has no agent poses: its ranges are from the ego
+  std::string out;
+  bool json = false;
+};
+void RegisterFitErrors(CLI::App& app, FitErrorsArgs& args, int& exit_code);
+int RunFitErrors(const FitErrorsArgs& args, std::ostream& out, std::ostream& err);
 
 }  // namespace cdkf::client

@@ -9,6 +9,7 @@
 
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
+#include "cdkf/eval/coverage.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
 
@@ -97,6 +98,13 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     err << "cdkf eval: " << summary.status().message() << "\n";
     return 2;
   }
+  // Localization coverage: what an ideal association could reach with these boxes.
+  Result<eval::CoverageSummary> coverage = eval::EvaluateCoverage(sequences, options);
+  if (!coverage.ok()) {
+    err << "cdkf eval: " << coverage.status().message() << "\n";
+    return 2;
+  }
+  const eval::CoverageSummary& c = *coverage;
   const eval::EvalSummary& s = *summary;
   const eval::PassMetrics& b = s.best;
   if (s.dropped_result_boxes > 0) {
@@ -111,6 +119,11 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     j["fixed"] = args.fixed;
     j["sequences"] = sequences.size();
     j["frames"] = frames;
+    // Percentages like the other metrics. Added here, not in SummaryToJson: that is also the
+    // layout of the evaluations the server stores.
+    j["coverage"] = Percent(c.coverage);
+    j["mean_best_iou"] = Percent(c.mean_best_iou);
+    j["coverage_gt"] = c.num_gt;
     out << j.dump() << "\n";
     return 0;
   }
@@ -131,6 +144,9 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   out << line;
   out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold "
       << b.threshold << ")\n";
+  out << "coverage " << Fixed2(Percent(c.coverage)) << " % (" << c.covered << " of " << c.num_gt
+      << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
+      << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
   if (args.per_recall) {
     out << "\nrecall sweep (" << s.sweep.size() << " of "
         << (options.num_sample_points - 1) << " recall points reached)\n";

@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
   cdkf::client::RegisterGate(app, gate_args, exit_code);
   cdkf::client::ReportArgs report_args;
   cdkf::client::RegisterReport(app, report_args, exit_code);
+  cdkf::client::FitErrorsArgs fit_errors_args;
+  cdkf::client::RegisterFitErrors(app, fit_errors_args, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,10 +1,12 @@
 // cdkf track: offline tracking of AB3DMOT detection files with a named preset.
+#include <array>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <string>
 
 #include "cdkf/dataset/config.h"
+#include "cdkf/check.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "commands.h"
@@ -33,22 +35,83 @@ Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& spec
 
 namespace {
 
+// The pipeline stages --dump-stages writes, each to DIR/<kStageNames[stage]>/SSSS.txt.
+enum Stage { kProjected, kRefined, kRepresentatives, kTracks, kNumStages };
+constexpr std::array<const char*, kNumStages> kStageNames = {"projected", "refined",
+                                                             "representatives", "tracks"};
+using StageTexts = std::array<std::string, kNumStages>;
 
-// Tracks one group of agents (aggregated per frame) over all sequences and writes the results.
+// Appends one stage's boxes of a frame as result lines. Detections have no track ids: each box
+// takes the next id of *next_id, so that the evaluator takes every box for a track of its own;
+// the score column is the detection's score.
+void AppendStageLines(int frame, const std::vector<tracker::Detection>& boxes, int* next_id,
+                      std::string* text) {
+  for (const tracker::Detection& d : boxes) {
+    tracker::TrackOutput t;
+    t.id = (*next_id)++;
+    t.box = d.box;
+    t.info = d;
+    *text += dataset::FormatResultLine(frame, t);
+  }
+}
+
+// tracker::TrackSequence that also writes the stages before tracking (projected, refined,
+// representatives) of every frame into `stages`: the same pipeline stepped over the same frames,
+// so the same tracks (recording only copies boxes). Stage ids count from 1 in each sequence.
+std::vector<std::vector<tracker::TrackOutput>> TrackSequenceWithStages(
+    const tracker::CdkfParams& params, const tracker::AgentFrames& per_agent, int first_frame,
+    int* next_id, StageTexts* stages) {
+  const size_t num_frames = per_agent.empty() ? 0 : per_agent[0].size();
+  for (const auto& agent : per_agent) CDKF_CHECK(agent.size() == num_frames);
+  tracker::CdkfPipeline pipeline(params, *next_id);
+  pipeline.RecordStages(true);
+  std::vector<std::vector<tracker::TrackOutput>> out(num_frames);
+  std::vector<tracker::AgentFrame> frame(per_agent.size());
+  std::array<int, kNumStages> stage_id;
+  stage_id.fill(1);
+  for (size_t f = 0; f < num_frames; ++f) {
+    for (size_t a = 0; a < per_agent.size(); ++a) frame[a].detections = per_agent[a][f];
+    out[f] = pipeline.Step(frame);
+    const int frame_number = first_frame + static_cast<int>(f);
+    AppendStageLines(frame_number, pipeline.last_projected(), &stage_id[kProjected],
+                     &(*stages)[kProjected]);
+    AppendStageLines(frame_number, pipeline.last_refined(), &stage_id[kRefined],
+                     &(*stages)[kRefined]);
+    AppendStageLines(frame_number, pipeline.last_measurements(), &stage_id[kRepresentatives],
+                     &(*stages)[kRepresentatives]);
+  }
+  *next_id = pipeline.next_id();
+  return out;
+}
+
+Status CreateFolder(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir.string() + ": cannot create: " + ec.message());
+  return Status::Ok();
+}
+
+// Tracks one group of agents (aggregated per frame) over all sequences and writes the results;
+// with a `stages_dir`, also every stage's boxes (--dump-stages), the tracks being the results.
 Status TrackGroup(const std::vector<AgentInput>& agents,
                   const std::vector<dataset::SeqmapEntry>& seqmap,
                   const tracker::CdkfParams& params, const std::filesystem::path& out_dir,
-                  Progress& progress, int64_t* lines_written) {
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) return Status::IoError(out_dir.string() + ": cannot create: " + ec.message());
+                  const std::filesystem::path& stages_dir, Progress& progress,
+                  int64_t* lines_written) {
+  CDKF_RETURN_IF_ERROR(CreateFolder(out_dir));
+  if (!stages_dir.empty()) {
+    for (const char* stage : kStageNames) CDKF_RETURN_IF_ERROR(CreateFolder(stages_dir / stage));
+  }
   std::vector<std::string> dirs;
   for (const AgentInput& a : agents) dirs.push_back(a.dir);
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
     Result<tracker::AgentFrames> frames = dataset::ReadAgentFrames(dirs, e);
     if (!frames.ok()) return frames.status();
-    const auto outputs = tracker::TrackSequence(params, *frames, &next_id);
+    StageTexts stages;
+    const auto outputs = stages_dir.empty()
+                             ? tracker::TrackSequence(params, *frames, &next_id)
+                             : TrackSequenceWithStages(params, *frames, e.first, &next_id, &stages);
     std::string text;
     for (size_t f = 0; f < outputs.size(); ++f) {
       for (const tracker::TrackOutput& t : outputs[f]) {
@@ -57,7 +120,15 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
       }
     }
     progress.Advance(e.num_frames());
-    CDKF_RETURN_IF_ERROR(dataset::WriteTextFile((out_dir / (e.name + ".txt")).string(), text));
+    const std::string file = e.name + ".txt";
+    CDKF_RETURN_IF_ERROR(dataset::WriteTextFile((out_dir / file).string(), text));
+    if (!stages_dir.empty()) {
+      stages[kTracks] = std::move(text);
+      for (int s = 0; s < kNumStages; ++s) {
+        CDKF_RETURN_IF_ERROR(
+            dataset::WriteTextFile((stages_dir / kStageNames[s] / file).string(), stages[s]));
+      }
+    }
   }
   return Status::Ok();
 }
@@ -80,6 +151,9 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
                   "aggregate: all agents' boxes of a frame in one list; single: each agent alone")
       ->check(CLI::IsMember({"aggregate", "single"}));
   cmd->add_option("--out", args.out, "Output folder for result files SSSS.txt");
+  cmd->add_option("--dump-stages", args.dump_stages,
+                  "Also write each stage's boxes as result files (aggregate mode): "
+                  "DIR/{projected,refined,representatives,tracks}/SSSS.txt");
   cmd->callback([&args, &exit_code]() { exit_code = RunTrack(args, std::cout, std::cerr); });
 }
 
@@ -97,6 +171,11 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   }
   if (args.det.empty() || args.seqmap.empty() || args.out.empty()) {
     err << "cdkf track: --det, --seqmap and --out are required\n";
+    return 2;
+  }
+  if (!args.dump_stages.empty() && args.mode != "aggregate") {
+    err << "cdkf track: --dump-stages needs --mode aggregate (the stages are those of one "
+           "pipeline over all agents' boxes)\n";
     return 2;
   }
   auto agents = ParseAgents(args.det);
@@ -122,7 +201,7 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
   int64_t lines = 0;
   for (const auto& [group, dir] : groups) {
-    Status st = TrackGroup(group, *seqmap, *params, dir, progress, &lines);
+    Status st = TrackGroup(group, *seqmap, *params, dir, args.dump_stages, progress, &lines);
     if (!st.ok()) {
       progress.Finish();
       err << "cdkf track: " << st.message() << "\n";
@@ -134,7 +213,8 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
       << ", mode " << args.mode << ", "
       << seqmap->size() << " sequences, " << total_frames * static_cast<int64_t>(groups.size())
       << " frames, " << lines << " result lines, " << static_cast<int64_t>(progress.Rate())
-      << " frames/s -> " << args.out << "\n";
+      << " frames/s -> " << args.out
+      << (args.dump_stages.empty() ? "" : " (stages -> " + args.dump_stages + ")") << "\n";
   return 0;
 }
 

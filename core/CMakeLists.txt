@@ -9,10 +9,12 @@ add_library(cdkf_core
   src/cluster/dbscan.cpp
   src/smoothing/haar_wavelet.cpp
   src/fusion/graph_laplacian.cpp
+  src/fusion/error_model.cpp
   src/assoc/hungarian.cpp
   src/assoc/munkres.cpp
   src/assoc/sparse_assignment.cpp
   src/eval/tracking_eval.cpp
+  src/eval/coverage.cpp
   src/tracker/ab3dmot.cpp
   src/tracker/cdkf_pipeline.cpp
   src/filter/learned_kf.cpp

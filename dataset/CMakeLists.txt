@@ -2,7 +2,7 @@
 # tracker configs), the scene generator and data-set statistics.
 
 # The tracker presets configs/presets/<name>.json are compiled in (Table II order).
-set(CDKF_PRESETS ab3dmot tracker-only dbscan graph-dbscan cdkf)
+set(CDKF_PRESETS ab3dmot tracker-only dbscan graph-dbscan cdkf-paper cdkf cascade-fixed cascade)
 set(presets_cpp "// Generated from configs/presets/*.json by dataset/CMakeLists.txt.\n")
 string(APPEND presets_cpp "#include <string>\n#include <utility>\n#include <vector>\n")
 string(APPEND presets_cpp "namespace cdkf::dataset {\n")
@@ -27,7 +27,17 @@ if(EXISTS ${model})
 endif()
 string(APPEND presets_cpp "const std::string& EmbeddedLearnedKf() {\n")
 string(APPEND presets_cpp "  static const std::string bytes(\"${model_hex}\", ${model_size});\n")
-string(APPEND presets_cpp "  return bytes;\n}\n}  // namespace cdkf::dataset\n")
+string(APPEND presets_cpp "  return bytes;\n}\n")
+# The shipped detection error model (models/error_model.json), as text.
+set(error_model ${PROJECT_SOURCE_DIR}/models/error_model.json)
+set(error_model_text "")
+if(EXISTS ${error_model})
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${error_model})
+  file(READ ${error_model} error_model_text)
+endif()
+string(APPEND presets_cpp "const std::string& EmbeddedErrorModel() {\n")
+string(APPEND presets_cpp "  static const std::string text(R\"cdkfjson(${error_model_text})cdkfjson\");\n")
+string(APPEND presets_cpp "  return text;\n}\n}  // namespace cdkf::dataset\n")
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp CONTENT "${presets_cpp}")
 
 add_library(cdkf_dataset
@@ -40,6 +50,7 @@ add_library(cdkf_dataset
   src/scene_writer.cpp
   src/config.cpp
   src/learned_kf_io.cpp
+  src/error_model_io.cpp
   src/eval_json.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )

@@ -1,36 +1,42 @@
 #!/usr/bin/env bash
-# Reproduces the Table II-style ablation on V2V4Real: the presets on held-out training sequences
-# 0026-0031 (tuned on 0000-0025), beside the single-agent AB3DMOT rows, in both protocols.
-# Usage: scripts/ablation.sh [DATA_DIR (default ../shared/data)] [SPLIT: val|train]
+# Reports every preset on V2V4Real in both protocols, on the tuning sequences 0000-0025 ("train",
+# where every parameter was chosen) and on the held-out sequences 0026-0031 ("val", the report
+# set): the Table II rows (tracker-only, dbscan, graph-dbscan, cdkf-paper), the project's cdkf,
+# the track-level cascades, the HybridTrack-only row with the learned filter, and the aggregated
+# and single-agent AB3DMOT baselines.
+# Usage: scripts/ablation.sh [DATA_DIR (default ../shared/data)] [SPLITS: "train val" (default),
+#        train or val]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA="${1:-${CDKF_DATA:-../shared/data}}/v2v4real/train"
-SPLIT="${2:-val}"
+SPLITS="${2:-train val}"
 BIN="${CDKF_BUILD_DIR:-build}/bin/cdkf"
 [ -x "$BIN" ] || ./scripts/build.sh
 [ -d "$DATA" ] || { echo "ablation.sh: $DATA not found (set CDKF_DATA)"; exit 1; }
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
-if [ "$SPLIT" = val ]; then awk '$1 >= "0026"' "$DATA/seqmap.txt" > "$WORK/seqmap.txt"
-else awk '$1 < "0026"' "$DATA/seqmap.txt" > "$WORK/seqmap.txt"; fi
+awk '$1 < "0026"' "$DATA/seqmap.txt" > "$WORK/train.txt"
+awk '$1 >= "0026"' "$DATA/seqmap.txt" > "$WORK/val.txt"
 field() { grep -o "\"$1\":[^,}]*" <<<"$2" | head -n1 | cut -d: -f2; }
 row() {
-  local name=$1; shift
-  "$BIN" track "$@" --seqmap "$WORK/seqmap.txt" --out "$WORK/$name" > /dev/null
-  for p in 3d ab3dmot; do
-    j=$("$BIN" eval --labels "$DATA/label" --seqmap "$WORK/seqmap.txt" --results "$WORK/$name" --protocol $p --json)
-    printf '| %s | %s |' "$name" "$p"
-    for k in samota amota amotp mota mt ids fp fn; do printf ' %s |' "$(field $k "$j")"; done
+  local split=$1 name=$2; shift 2
+  "$BIN" track "$@" --seqmap "$WORK/$split.txt" --out "$WORK/$split-$name" > /dev/null
+  for p in ab3dmot 3d; do
+    j=$("$BIN" eval --labels "$DATA/label" --seqmap "$WORK/$split.txt" --results "$WORK/$split-$name" \
+        --protocol $p --json)
+    printf '| %s | %s | %s |' "$split" "$name" "$p"
+    for k in samota amota amotp mota motp mt ids fp fn coverage; do printf ' %s |' "$(field $k "$j")"; done
     echo
   done
 }
-echo "| run | protocol | sAMOTA | AMOTA | AMOTP | MOTA | MT | IDS | FP | FN |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
-for preset in ab3dmot tracker-only dbscan graph-dbscan cdkf; do
-  row "$preset" --det ego="$DATA/detection/ego" --det 1="$DATA/detection/1" --preset "$preset"
+echo "| split | run | protocol | sAMOTA | AMOTA | AMOTP | MOTA | MOTP | MT | IDS | FP | FN | coverage |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+both=(--det ego="$DATA/detection/ego" --det 1="$DATA/detection/1")
+for split in $SPLITS; do
+  for preset in ab3dmot tracker-only dbscan graph-dbscan cdkf-paper cdkf cascade-fixed cascade; do
+    row "$split" "$preset" "${both[@]}" --preset "$preset"
+  done
+  row "$split" tracker-only-learned "${both[@]}" --config configs/tracker-only-learned.json
+  row "$split" ego-alone --det ego="$DATA/detection/ego" --preset ab3dmot
+  row "$split" agent1-alone --det 1="$DATA/detection/1" --preset ab3dmot
 done
-for cfg in tracker-only-learned cdkf-learned; do
-  row "$cfg" --det ego="$DATA/detection/ego" --det 1="$DATA/detection/1" --config "configs/$cfg.json"
-done
-row ego-alone --det ego="$DATA/detection/ego" --preset ab3dmot
-row agent1-alone --det 1="$DATA/detection/1" --preset ab3dmot

@@ -103,9 +103,8 @@ measure_memory() {
     awk '{print $4 - $3 + 1, $0}' "$SPLIT/seqmap.txt" | sort -k1,1nr | head -1 | cut -d' ' -f2- \
       > "$WORK/longest-seqmap.txt"
     local preset scope seqmap frames sel
-    for preset in ab3dmot cdkf cdkf-learned; do
+    for preset in ab3dmot cdkf-paper cdkf; do
       sel=(--preset "$preset")
-      [[ $preset = cdkf-learned ]] && sel=(--config "$ROOT/configs/cdkf-learned.json")
       for scope in "longest sequence" "whole split"; do
         seqmap=$SPLIT/seqmap.txt
         [[ $scope = longest* ]] && seqmap=$WORK/longest-seqmap.txt
@@ -117,7 +116,7 @@ measure_memory() {
     done
   else
     local i
-    for i in 0 4 6; do
+    for i in 0 4 5; do
       measure_rss "cdkf_bench BM_Pipeline/$i (split loaded in memory)" "whole split" "$BENCH" \
         "--benchmark_filter=^BM_Pipeline/$i\$" --benchmark_min_time=0
     done
@@ -295,7 +294,8 @@ split_label = pipeline[0]["label"].split(",")[0] if pipeline else "none"
 on_real = split_label == "V2V4Real-train"
 TARGET_FPS = 20000.0
 target_rows = []
-learned = next((b for b in pipeline if b["label"].endswith("preset cdkf-learned")), None)
+# The cdkf preset runs the learned filter (so does cdkf-paper).
+learned = next((b for b in pipeline if b["label"].endswith("preset cdkf")), None)
 if learned is None:
     target_rows.append(["cdkf + learned filter >= 20,000 frames/s, one core", "-", "not run"])
 elif not on_real:

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/error_model_io.h"
 #include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/dataset/text_fields.h"
 
@@ -128,8 +129,70 @@ Status Section(const json& doc, const char* name, const std::string& source,
   return r.NoUnknownKeys();
 }
 
+// The names of the enum values in configuration files.
+const char* AnchorName(tracker::AnchorWeighting w) {
+  switch (w) {
+    case tracker::AnchorWeighting::kScore: return "score";
+    case tracker::AnchorWeighting::kInverseVariance: return "inverse_variance";
+    case tracker::AnchorWeighting::kBestLocalized: return "best_localized";
+  }
+  return "score";
+}
+const char* RepresentativeName(tracker::RepresentativeRule r) {
+  switch (r) {
+    case tracker::RepresentativeRule::kHighestScore: return "highest_score";
+    case tracker::RepresentativeRule::kBestLocalized: return "best_localized";
+    case tracker::RepresentativeRule::kFused: return "fused";
+  }
+  return "highest_score";
+}
+
+// The top-level "error_model" key: "none", "builtin" or a path to a model file.
+Status ErrorModelKey(const json& doc, const std::string& source, CdkfParams* p) {
+  auto it = doc.find("error_model");
+  if (it == doc.end()) return Status::Ok();
+  if (!it->is_string() || it->get<std::string>().empty())
+    return Status::InvalidArgument(source + ": error_model: must be \"none\", \"builtin\" or a path");
+  const std::string name = it->get<std::string>();
+  if (name == "none") {
+    p->error_model.reset();
+    p->error_model_source.clear();
+    return Status::Ok();
+  }
+  if (p->error_model && name == p->error_model_source) return Status::Ok();
+  Result<DetectionErrorModel> m = name == "builtin" ? BuiltinErrorModel() : ReadErrorModel(name);
+  if (!m.ok()) return Status::InvalidArgument(source + ": error_model: " + m.status().message());
+  p->error_model = std::make_shared<DetectionErrorModel>(std::move(*m));
+  p->error_model_source = name;
+  return Status::Ok();
+}
+
+// Cross-key rules, checked once every key is read.
+Status CheckCombination(const std::string& source, const CdkfParams& p) {
+  if (!p.error_model) {
+    const char* needs = nullptr;
+    if (p.anchor_weighting != tracker::AnchorWeighting::kScore)
+      needs = "graph_fusion.anchor_weighting";
+    else if (p.consistency_gate > 0)
+      needs = "graph_fusion.consistency_gate";
+    else if (p.representative != tracker::RepresentativeRule::kHighestScore)
+      needs = "clustering.representative";
+    else if (p.tracker.per_detection_noise)
+      needs = "tracker.noise";
+    if (needs)
+      return Status::InvalidArgument(source + ": " + needs +
+                                     ": needs an error model (\"error_model\": \"builtin\" or a path)");
+  }
+  if (p.cascade && p.tracker.motion != tracker::MotionModel::kConstantVelocity)
+    return Status::InvalidArgument(source +
+                                   ": tracker.cascade: sequential per-agent updates need "
+                                   "\"motion\": \"cv\" (the learned filter takes one measurement a frame)");
+  return Status::Ok();
+}
+
 Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
-  std::set<std::string> seen{"preset", "description"};
+  std::set<std::string> seen{"preset", "description", "error_model"};
+  CDKF_RETURN_IF_ERROR(ErrorModelKey(doc, source, p));
   CDKF_RETURN_IF_ERROR(Section(doc, "graph_fusion", source, [&](Reader& r) -> Status {
     CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->graph_fusion));
     CDKF_RETURN_IF_ERROR(r.Number("ciou_threshold", -2, 1, &p->cross_agent_ciou_threshold));
@@ -138,12 +201,25 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Number("edge_scale_m", -1, 1e4, &p->laplacian.edge_scale));
     CDKF_RETURN_IF_ERROR(r.Number("cross_agent_factor", 0, 1e3, &p->laplacian.cross_agent_factor));
     CDKF_RETURN_IF_ERROR(r.Number("anchor_weight", 0, 1e6, &p->laplacian.anchor_weight));
+    std::string anchors = AnchorName(p->anchor_weighting);
+    CDKF_RETURN_IF_ERROR(
+        r.Choice("anchor_weighting", {"score", "inverse_variance", "best_localized"}, &anchors));
+    p->anchor_weighting = anchors == "score"              ? tracker::AnchorWeighting::kScore
+                          : anchors == "inverse_variance" ? tracker::AnchorWeighting::kInverseVariance
+                                                          : tracker::AnchorWeighting::kBestLocalized;
+    CDKF_RETURN_IF_ERROR(r.Number("consistency_gate", 0, 1e6, &p->consistency_gate));
+    CDKF_RETURN_IF_ERROR(r.Number("disputed_score_factor", 0, 1, &p->disputed_score_factor));
     return r.Number("regularization", 1e-9, 1e3, &p->laplacian.regularization);
   }, &seen));
   CDKF_RETURN_IF_ERROR(Section(doc, "clustering", source, [&](Reader& r) -> Status {
     CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->clustering));
     CDKF_RETURN_IF_ERROR(r.Number("eps_m", 0, 100, &p->dbscan_eps));
     CDKF_RETURN_IF_ERROR(r.Int("min_points", 1, 100, &p->dbscan_min_points));
+    std::string rep = RepresentativeName(p->representative);
+    CDKF_RETURN_IF_ERROR(r.Choice("representative", {"highest_score", "best_localized", "fused"}, &rep));
+    p->representative = rep == "highest_score"    ? tracker::RepresentativeRule::kHighestScore
+                        : rep == "best_localized" ? tracker::RepresentativeRule::kBestLocalized
+                                                  : tracker::RepresentativeRule::kFused;
     return r.Bool("confidence_boost", &p->confidence_boost);
   }, &seen));
   CDKF_RETURN_IF_ERROR(Section(doc, "tracker", source, [&](Reader& r) -> Status {
@@ -178,6 +254,11 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Number("p0_velocity", 1e-9, 1e9, &p->tracker.p0_velocity));
     CDKF_RETURN_IF_ERROR(r.Number("q_box", 1e-12, 1e9, &p->tracker.q_box));
     CDKF_RETURN_IF_ERROR(r.Number("q_velocity", 1e-12, 1e9, &p->tracker.q_velocity));
+    std::string noise = p->tracker.per_detection_noise ? "error_model" : "fixed";
+    CDKF_RETURN_IF_ERROR(r.Choice("noise", {"fixed", "error_model"}, &noise));
+    p->tracker.per_detection_noise = noise == "error_model";
+    CDKF_RETURN_IF_ERROR(r.Number("noise_scale", 1e-6, 1e6, &p->tracker.noise_scale));
+    CDKF_RETURN_IF_ERROR(r.Bool("cascade", &p->cascade));
     return r.Number("r", 1e-9, 1e9, &p->tracker.r);
   }, &seen));
   CDKF_RETURN_IF_ERROR(Section(doc, "wavelet", source, [&](Reader& r) -> Status {
@@ -191,7 +272,7 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
   for (auto it = doc.begin(); it != doc.end(); ++it) {
     if (!seen.count(it.key())) return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
   }
-  return Status::Ok();
+  return CheckCombination(source, *p);
 }
 
 Result<CdkfParams> Parse(const std::string& text, const std::string& source, int depth) {
@@ -256,6 +337,7 @@ Result<CdkfParams> LoadConfigFile(const std::string& path) {
 
 std::string ConfigToJson(const CdkfParams& p) {
   const json doc = {
+      {"error_model", p.error_model ? p.error_model_source : std::string("none")},
       {"graph_fusion",
        {{"enabled", p.graph_fusion},
         {"ciou_threshold", p.cross_agent_ciou_threshold},
@@ -264,11 +346,15 @@ std::string ConfigToJson(const CdkfParams& p) {
         {"edge_scale_m", p.laplacian.edge_scale},
         {"cross_agent_factor", p.laplacian.cross_agent_factor},
         {"anchor_weight", p.laplacian.anchor_weight},
+        {"anchor_weighting", AnchorName(p.anchor_weighting)},
+        {"consistency_gate", p.consistency_gate},
+        {"disputed_score_factor", p.disputed_score_factor},
         {"regularization", p.laplacian.regularization}}},
       {"clustering",
        {{"enabled", p.clustering},
         {"eps_m", p.dbscan_eps},
         {"min_points", p.dbscan_min_points},
+        {"representative", RepresentativeName(p.representative)},
         {"confidence_boost", p.confidence_boost}}},
       {"tracker",
        {{"motion", p.tracker.motion == tracker::MotionModel::kLearned ? "learned" : "cv"},
@@ -282,6 +368,9 @@ std::string ConfigToJson(const CdkfParams& p) {
         {"p0_velocity", p.tracker.p0_velocity},
         {"q_box", p.tracker.q_box},
         {"q_velocity", p.tracker.q_velocity},
+        {"noise", p.tracker.per_detection_noise ? "error_model" : "fixed"},
+        {"noise_scale", p.tracker.noise_scale},
+        {"cascade", p.cascade},
         {"r", p.tracker.r}}},
       {"wavelet",
        {{"enabled", p.tracker.wavelet.enabled},

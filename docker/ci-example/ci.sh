@@ -32,9 +32,13 @@ else
   D=/data R=/reports B=/baseline
 fi
 
+# Every agent folder, the ego's first (agent 0: the pipeline's reference frame and the error
+# model's ego), then the others in name order.
 dets=()
+[ -d "$DATA/detection/ego" ] && dets+=(--det "ego=$D/detection/ego")
 for agent in "$DATA"/detection/*/; do
   name="$(basename "$agent")"
+  [ "$name" = ego ] && continue
   dets+=(--det "$name=$D/detection/$name")
 done
 

@@ -38,7 +38,8 @@ std::string ReadAll(const std::string& path) {
   return ss.str();
 }
 
-// The sample tracked once (preset cdkf, both agents) for every test here.
+// The sample tracked once (preset cdkf-paper, both agents) for every test here; the relative
+// limits below need its FN above 60 (the cdkf preset misses fewer boxes of the sample).
 class GateTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -46,7 +47,7 @@ class GateTest : public ::testing::Test {
     TrackArgs t;
     t.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
     t.seqmap = Sample() + "/seqmap.txt";
-    t.preset = "cdkf";
+    t.preset = "cdkf-paper";
     t.out = tmp_->File("results");
     std::ostringstream out, err;
     ASSERT_EQ(RunTrack(t, out, err), 0) << err.str();

@@ -49,7 +49,7 @@ TEST(TrackConfigCliTest, PrintConfigWithoutDetPrintsParsableJson) {
   }
   // Spot checks against the preset files.
   TrackArgs a;
-  a.preset = "cdkf";
+  a.preset = "cdkf-paper";
   a.print_config = true;
   std::ostringstream out, err;
   ASSERT_EQ(RunTrack(a, out, err), 0) << err.str();
@@ -58,6 +58,17 @@ TEST(TrackConfigCliTest, PrintConfigWithoutDetPrintsParsableJson) {
   EXPECT_EQ(j["wavelet"]["window"].get<int>(), 8);
   EXPECT_TRUE(j["graph_fusion"]["enabled"].get<bool>());
   EXPECT_EQ(j["tracker"]["affinity"].get<std::string>(), "ciou");
+  EXPECT_EQ(j["tracker"]["motion"].get<std::string>(), "learned");
+  EXPECT_EQ(j["error_model"].get<std::string>(), "none");
+  TrackArgs b = a;
+  b.preset = "cdkf";
+  std::ostringstream out_b;
+  ASSERT_EQ(RunTrack(b, out_b, err), 0) << err.str();
+  const nlohmann::json k = nlohmann::json::parse(out_b.str());
+  EXPECT_EQ(k["error_model"].get<std::string>(), "builtin");
+  EXPECT_EQ(k["graph_fusion"]["anchor_weighting"].get<std::string>(), "best_localized");
+  EXPECT_EQ(k["clustering"]["representative"].get<std::string>(), "best_localized");
+  EXPECT_FALSE(k["wavelet"]["enabled"].get<bool>());
 }
 
 TEST(TrackConfigCliTest, PrintConfigOfAConfigFileShowsItsOverrides) {

@@ -30,12 +30,23 @@ std::vector<std::string> DiffFields(const CdkfParams& a, const CdkfParams& b) {
         "graph_fusion.cross_agent_factor");
   check(a.laplacian.anchor_weight == b.laplacian.anchor_weight, "graph_fusion.anchor_weight");
   check(a.laplacian.regularization == b.laplacian.regularization, "graph_fusion.regularization");
+  check(a.anchor_weighting == b.anchor_weighting, "graph_fusion.anchor_weighting");
+  check(a.consistency_gate == b.consistency_gate, "graph_fusion.consistency_gate");
+  check(a.disputed_score_factor == b.disputed_score_factor, "graph_fusion.disputed_score_factor");
+  check((a.error_model == nullptr) == (b.error_model == nullptr) &&
+            (!a.error_model || *a.error_model == *b.error_model),
+        "error_model");
+  check(a.cascade == b.cascade, "tracker.cascade");
   check(a.clustering == b.clustering, "clustering.enabled");
   check(a.dbscan_eps == b.dbscan_eps, "clustering.eps_m");
   check(a.dbscan_min_points == b.dbscan_min_points, "clustering.min_points");
   check(a.confidence_boost == b.confidence_boost, "clustering.confidence_boost");
+  check(a.representative == b.representative, "clustering.representative");
   const tracker::Ab3dmotParams& ta = a.tracker;
   const tracker::Ab3dmotParams& tb = b.tracker;
+  check(ta.motion == tb.motion, "tracker.motion");
+  check(ta.per_detection_noise == tb.per_detection_noise, "tracker.noise");
+  check(ta.noise_scale == tb.noise_scale, "tracker.noise_scale");
   check(ta.affinity == tb.affinity, "tracker.affinity");
   check(ta.giou_threshold == tb.giou_threshold, "tracker.threshold");
   check(ta.min_hits == tb.min_hits, "tracker.min_hits");
@@ -79,7 +90,8 @@ bool Contains(const std::string& s, const std::string& part) {
 // Presets
 
 TEST(ConfigPresetTest, NamesInTableOrder) {
-  EXPECT_EQ(PresetNames(), (Paths{"ab3dmot", "tracker-only", "dbscan", "graph-dbscan", "cdkf"}));
+  EXPECT_EQ(PresetNames(), (Paths{"ab3dmot", "tracker-only", "dbscan", "graph-dbscan", "cdkf-paper",
+                                  "cdkf", "cascade-fixed", "cascade"}));
 }
 
 TEST(ConfigPresetTest, EveryPresetParses) {
@@ -143,14 +155,58 @@ TEST(ConfigPresetTest, EachPresetAddsExactlyItsStage) {
   EXPECT_TRUE(Preset("dbscan").clustering);
   EXPECT_EQ(DiffFields(Preset("graph-dbscan"), Preset("dbscan")), Paths{"graph_fusion.enabled"});
   EXPECT_TRUE(Preset("graph-dbscan").graph_fusion);
-  // cdkf switches the wavelet on with its own window and threshold scale: only wavelet.* moves.
-  const Paths cdkf = DiffFields(Preset("cdkf"), Preset("graph-dbscan"));
-  EXPECT_EQ(cdkf, (Paths{"wavelet.enabled", "wavelet.window", "wavelet.alpha"}));
-  const CdkfParams c = Preset("cdkf");
+  // cdkf-paper, the paper as written: the learned filter and the wavelet with its own window and
+  // threshold scale on graph-dbscan, the score-driven rules untouched.
+  const Paths paper = DiffFields(Preset("cdkf-paper"), Preset("graph-dbscan"));
+  EXPECT_EQ(paper, (Paths{"tracker.motion", "wavelet.enabled", "wavelet.window", "wavelet.alpha"}));
+  const CdkfParams c = Preset("cdkf-paper");
+  EXPECT_EQ(c.tracker.motion, tracker::MotionModel::kLearned);
   EXPECT_TRUE(c.tracker.wavelet.enabled);
   EXPECT_EQ(c.tracker.wavelet.window, 8);
   EXPECT_EQ(c.tracker.wavelet.alpha, 0.25);
   EXPECT_TRUE(c.tracker.wavelet.detrend);
+  EXPECT_EQ(c.anchor_weighting, tracker::AnchorWeighting::kScore);
+  EXPECT_EQ(c.representative, tracker::RepresentativeRule::kHighestScore);
+  EXPECT_TRUE(c.confidence_boost);
+  EXPECT_FALSE(c.error_model);
+  // cdkf, the best full method: the error-model rules and the learned filter on graph-dbscan.
+  const Paths best = DiffFields(Preset("cdkf"), Preset("graph-dbscan"));
+  EXPECT_EQ(best, (Paths{"graph_fusion.edge_scale_m", "graph_fusion.anchor_weighting",
+                         "graph_fusion.consistency_gate", "graph_fusion.disputed_score_factor",
+                         "error_model", "clustering.representative", "tracker.motion",
+                         "tracker.min_hits"}));
+  const CdkfParams b = Preset("cdkf");
+  ASSERT_TRUE(b.error_model);
+  EXPECT_EQ(b.error_model_source, "builtin");
+  EXPECT_EQ(b.anchor_weighting, tracker::AnchorWeighting::kBestLocalized);
+  EXPECT_EQ(b.representative, tracker::RepresentativeRule::kBestLocalized);
+  EXPECT_GT(b.consistency_gate, 0);
+  EXPECT_FALSE(b.tracker.wavelet.enabled);
+  // The cascades: sequential updates on tracker-only, with the error model's noise or R = I.
+  EXPECT_EQ(DiffFields(Preset("cascade-fixed"), Preset("tracker-only")), Paths{"tracker.cascade"});
+  EXPECT_EQ(DiffFields(Preset("cascade"), Preset("tracker-only")),
+            (Paths{"error_model", "tracker.cascade", "tracker.noise"}));
+}
+
+TEST(ConfigErrorTest, RulesThatNeedTheErrorModelSayWhichKey) {
+  EXPECT_TRUE(Contains(ErrorOf(R"({"clustering": {"representative": "fused"}})"),
+                       "test.json: clustering.representative: needs an error model"));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"graph_fusion": {"anchor_weighting": "inverse_variance"}})"),
+                       "graph_fusion.anchor_weighting: needs an error model"));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"graph_fusion": {"consistency_gate": 5}})"),
+                       "graph_fusion.consistency_gate: needs an error model"));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"tracker": {"noise": "error_model"}})"),
+                       "tracker.noise: needs an error model"));
+  // "none" switches a preset's model off, and then its rules are refused.
+  EXPECT_TRUE(Contains(ErrorOf(R"({"preset": "cdkf", "error_model": "none"})"),
+                       "needs an error model"));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"error_model": "/no/such/model.json"})"),
+                       "test.json: error_model: /no/such/model.json"));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"error_model": 3})"), "error_model: must be"));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"preset": "cascade", "tracker": {"motion": "learned"}})"),
+                       "tracker.cascade: sequential per-agent updates need \"motion\": \"cv\""));
+  EXPECT_TRUE(Contains(ErrorOf(R"({"clustering": {"representative": "median"}})"),
+                       "clustering.representative: must be one of highest_score, best_localized, fused"));
 }
 
 TEST(ConfigPresetTest, GraphDbscanLaplacianParameters) {

@@ -22,7 +22,8 @@ cd "$SRC"
 
 cmake --install "$BUILD" --prefix "$TMP/opt" > /dev/null
 for f in bin/cdkf bin/cdkf-server share/cdkf/cyclonedds-loopback.xml share/cdkf/models/learned_kf.bin \
-         share/cdkf/configs/cdkf-learned.json; do
+         share/cdkf/models/error_model.json share/cdkf/configs/presets/cdkf.json \
+         share/cdkf/configs/tracker-only-learned.json; do
   [ -e "$TMP/opt/$f" ] || fail "cmake --install did not install $f"
 done
 export CDKF_PREFIX="$TMP/opt"

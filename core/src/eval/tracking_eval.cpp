@@ -164,7 +164,7 @@ bool IsNeighbourClass(const std::string& cls, const std::string& type) {
 }
 
 Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptions& options) {
-  const std::vector<std::string> classes = LoadedClasses(options.object_class);
+  const ObjectRules rules(options);
   Prepared p;
   p.sequences.resize(input.size());
   for (size_t s = 0; s < input.size(); ++s) {
@@ -176,8 +176,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     std::set<int> gt_ids;
     std::vector<const TrackingObject*> gt;
     for (const TrackingObject& o : in.ground_truth) {
-      if (!IsLoaded(classes, o.type)) continue;
-      if (o.track_id == -1 && o.type != "dontcare") continue;
+      if (!rules.Loaded(o)) continue;
       if (o.frame < 0) {
         return Status::InvalidArgument("sequence " + in.name + ": ground truth frame " +
                                        std::to_string(o.frame) + " is negative");
@@ -194,10 +193,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
         f.dontcare.push_back(o);
       } else {
         f.gt.push_back(o);
-        const bool ignored = o->occlusion > options.max_occlusion ||
-                             o->truncation > options.max_truncation ||
-                             IsNeighbourClass(options.object_class, o->type);
-        f.gt_ignored.push_back(ignored ? 1 : 0);
+        f.gt_ignored.push_back(rules.IgnoredGroundTruth(*o) ? 1 : 0);
       }
     }
     std::vector<int> traj_length;
@@ -223,8 +219,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     std::set<int> tr_ids;
     std::vector<std::pair<int, int>> order;  // (frame, file index) for frame-then-file order
     for (const TrackingObject& o : in.results) {
-      if (!IsLoaded(classes, o.type)) continue;
-      if (o.track_id == -1 && o.type != "dontcare") continue;
+      if (!rules.Loaded(o)) continue;
       if (o.frame < 0) {
         return Status::InvalidArgument("sequence " + in.name + ": result frame " +
                                        std::to_string(o.frame) + " is negative");
@@ -237,7 +232,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
       }
       if (o.type != "dontcare") tr_ids.insert(o.track_id);
       const int index = static_cast<int>(seq.boxes.size());
-      seq.boxes.push_back({&o, 0, o.score, false, IsNeighbourClass(options.object_class, o.type),
+      seq.boxes.push_back({&o, 0, o.score, false, rules.Neighbour(o),
                            std::abs(o.y1 - o.y2) <= options.min_height, o.track_id, o.score});
       order.push_back({o.frame, index});
     }
@@ -574,6 +569,25 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
 
 }  // namespace
 
+ObjectRules::ObjectRules(const EvalOptions& options)
+    : loaded_classes_(LoadedClasses(options.object_class)),
+      object_class_(options.object_class),
+      max_truncation_(options.max_truncation),
+      max_occlusion_(options.max_occlusion) {}
+
+bool ObjectRules::Loaded(const TrackingObject& o) const {
+  if (!IsLoaded(loaded_classes_, o.type)) return false;
+  return o.track_id != -1 || o.type == "dontcare";
+}
+
+bool ObjectRules::Neighbour(const TrackingObject& o) const {
+  return IsNeighbourClass(object_class_, o.type);
+}
+
+bool ObjectRules::IgnoredGroundTruth(const TrackingObject& o) const {
+  return o.occlusion > max_occlusion_ || o.truncation > max_truncation_ || Neighbour(o);
+}
+
 void RecallThresholds(std::vector<double> scores, int64_t num_gt, int num_sample_points,
                       std::vector<double>* thresholds, std::vector<double>* recalls) {
   thresholds->clear();
@@ -596,9 +610,7 @@ void RecallThresholds(std::vector<double> scores, int64_t num_gt, int num_sample
   }
 }
 
-namespace {
-
-Status CheckOptions(const EvalOptions& options) {
+Status CheckEvalOptions(const EvalOptions& options) {
   if (!(options.min_iou > 0 && options.min_iou <= 1)) {
     return Status::InvalidArgument("iou threshold must be in (0, 1], got " +
                                    std::to_string(options.min_iou));
@@ -613,6 +625,8 @@ Status CheckOptions(const EvalOptions& options) {
   }
   return Status::Ok();
 }
+
+namespace {
 
 // Back to the state Prepare left: every box's own score, no valid flags, no reused outcomes.
 void ResetPasses(Prepared* p) {
@@ -662,7 +676,7 @@ EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
 
 Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
                                      const EvalOptions& options) {
-  CDKF_RETURN_IF_ERROR(CheckOptions(options));
+  CDKF_RETURN_IF_ERROR(CheckEvalOptions(options));
   Result<Prepared> prepared = Prepare(sequences, options);
   if (!prepared.ok()) return prepared.status();
   return Evaluate(*prepared, options);
@@ -682,7 +696,7 @@ PreparedSplit::~PreparedSplit() = default;
 
 Result<PreparedSplit> PrepareSplit(const std::vector<SequenceData>& sequences,
                                    const EvalOptions& options) {
-  CDKF_RETURN_IF_ERROR(CheckOptions(options));
+  CDKF_RETURN_IF_ERROR(CheckEvalOptions(options));
   Result<Prepared> prepared = Prepare(sequences, options);
   if (!prepared.ok()) return prepared.status();
   auto impl = std::make_unique<PreparedSplit::Impl>();

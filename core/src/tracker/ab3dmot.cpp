@@ -155,11 +155,16 @@ void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x,
 }
 
 void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, KalmanCovariance* p) {
+  KalmanUpdateBox(z, KalmanMeasurement::Constant(r), x, p);
+}
+
+void KalmanUpdateBox(const KalmanMeasurement& z, const KalmanMeasurement& r, KalmanState* x,
+                     KalmanCovariance* p) {
   constexpr int kM = 7;
-  // P H^T is the first 7 columns of P, S = H P H^T + R its top-left block plus r on the diagonal.
+  // P H^T is the first 7 columns of P, S = H P H^T + R its top-left block plus R's diagonal.
   const Eigen::Matrix<double, 10, kM> pht = p->leftCols<kM>();
   Eigen::Matrix<double, kM, kM> s = p->topLeftCorner<kM, kM>();
-  s.diagonal().array() += r;
+  s.diagonal() += r;
   // K = P H^T S^-1: K^T = S^-1 (P H^T)^T since S is symmetric, solved with S = L L^T. S is
   // positive definite (a covariance block plus r > 0 on the diagonal), so Cholesky needs no
   // pivoting. Written out for 7 x 7: Eigen's LDLT and its triangular solve with ten right-hand
@@ -196,11 +201,12 @@ void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, Kalma
   const Eigen::Matrix<double, 10, kM> k = kt.transpose();
   const KalmanMeasurement y = z - x->head<kM>();
   *x += k * y;
-  // Joseph form: (I - K H) P = P - K (H P) = P - K P_top =: A; then A (I - K H)^T + r K K^T
-  // = A - A_left K^T + r K K^T = A - (A_left - r K) K^T, one product fewer.
+  // Joseph form: (I - K H) P = P - K (H P) = P - K P_top =: A; then A (I - K H)^T + K R K^T
+  // = A - A_left K^T + K R K^T = A - (A_left - K R) K^T, one product fewer (K R scales K's
+  // columns by R's diagonal).
   KalmanCovariance a = *p;
   a.noalias() -= k.lazyProduct(p->topRows<kM>());
-  const Eigen::Matrix<double, 10, kM> b = a.leftCols<kM>() - r * k;
+  const Eigen::Matrix<double, 10, kM> b = a.leftCols<kM>() - k * r.asDiagonal();
   KalmanCovariance joseph = a;
   joseph.noalias() -= b.lazyProduct(k.transpose());
   *p = 0.5 * (joseph + joseph.transpose());
@@ -237,14 +243,21 @@ void Ab3dmotTracker::Predict() {
 }
 
 void Ab3dmotTracker::Update(Track& track, const Detection& det) {
+  // A track that another agent's detection already updated in this frame (StepSequential) has
+  // its hit for the frame.
+  if (track.time_since_update > 0) track.hits += 1;
   track.time_since_update = 0;
-  track.hits += 1;
   const auto [yaw_pre, yaw_obs] = OrientationCorrection(track.x[kYaw], det.box.yaw);
   track.x[kYaw] = yaw_pre;
   MeasVec z;
   z << det.box.x, det.box.y, det.box.z, yaw_obs, det.box.l, det.box.w, det.box.h;
 
-  KalmanUpdateBox(z, params_.r, &track.x, &track.p);
+  if (params_.per_detection_noise && det.sigma[0] > 0) {
+    const MeasVec r = params_.noise_scale * det.sigma.array().square().matrix();
+    KalmanUpdateBox(z, r, &track.x, &track.p);
+  } else {
+    KalmanUpdateBox(z, params_.r, &track.x, &track.p);
+  }
   track.x[kYaw] = WrapAngleAb3dmot(track.x[kYaw]);
   track.info = det;
 }
@@ -384,9 +397,7 @@ std::vector<Ab3dmotTracker::StateMat> Ab3dmotTracker::Covariances() const {
   return out;
 }
 
-std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
-  frame_count_ += 1;
-  Predict();
+void Ab3dmotTracker::Associate(const std::vector<Detection>& detections) {
   Scratch& s = scratch_;
   if (params_.gating && params_.affinity == Affinity::kCiou3d) {
     s.det_prepared.clear();
@@ -400,15 +411,35 @@ std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& dete
     s.trk_boxes.clear();
     for (const Detection& d : detections) s.det_boxes.push_back(d.box);
     for (const Track& t : tracks_) s.trk_boxes.push_back(StateToBox(t.x));
-    s.assoc = Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
+    s.assoc = tracker::Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
   }
-  const AssociationResult& assoc = s.assoc;
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
+  frame_count_ += 1;
+  Predict();
+  Associate(detections);
+  const AssociationResult& assoc = scratch_.assoc;
   if (params_.motion == MotionModel::kLearned) {
     UpdateLearned(assoc, detections);
   } else {
     for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
   }
   for (int d : assoc.unmatched_detections) Birth(detections[d]);
+  return Output();
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::StepSequential(
+    const std::vector<std::vector<Detection>>& per_agent) {
+  CDKF_CHECK(params_.motion == MotionModel::kConstantVelocity);
+  frame_count_ += 1;
+  Predict();
+  for (const std::vector<Detection>& detections : per_agent) {
+    Associate(detections);
+    const AssociationResult& assoc = scratch_.assoc;
+    for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
+    for (int d : assoc.unmatched_detections) Birth(detections[d]);
+  }
   return Output();
 }
 

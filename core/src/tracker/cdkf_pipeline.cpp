@@ -39,11 +39,40 @@ void ProjectToEgoInto(const std::vector<AgentFrame>& frame, std::vector<FrameBox
   }
 }
 
+// Sum over x, y, z of the centres' squared difference over the summed variances.
+double CentreMahalanobis2Of(const Detection& a, const Detection& b) {
+  const double d[3] = {a.box.x - b.box.x, a.box.y - b.box.y, a.box.z - b.box.z};
+  double m = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double v = a.sigma[k] * a.sigma[k] + b.sigma[k] * b.sigma[k];
+    m += d[k] * d[k] / v;
+  }
+  return m;
+}
+
+// The expected squared centre error of a box (the best-localized rule's key).
+double CentreVariance(const Detection& d) { return d.sigma.head<3>().squaredNorm(); }
+
+// True when two boxes may be one object under the gate (0: no gate).
+bool Consistent(const Detection& a, const Detection& b, double gate) {
+  return gate <= 0 || CentreMahalanobis2Of(a, b) <= gate;
+}
+
 // Groups of ws->boxes into ws->group_begin / ws->group_members.
-void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace* ws) {
-  const std::vector<FrameBox>& boxes = ws->boxes;
+void MatchAcrossAgentsInto(double ciou_threshold, bool gating, double consistency_gate,
+                           PipelineWorkspace* ws) {
+  std::vector<FrameBox>& boxes = ws->boxes;
   const int n = static_cast<int>(boxes.size());
   DisjointSets sets(&ws->parent, n);
+  // A match is one object when the gate agrees; else the less precise box is disputed.
+  auto Join = [&](int i, int j) {
+    if (Consistent(boxes[i].det, boxes[j].det, consistency_gate)) {
+      sets.Union(i, j);
+      return;
+    }
+    FrameBox& worse = CentreVariance(boxes[j].det) < CentreVariance(boxes[i].det) ? boxes[i] : boxes[j];
+    worse.disputed = true;
+  };
   int num_agents = 0;
   for (const FrameBox& b : boxes) num_agents = std::max(num_agents, b.agent + 1);
   std::vector<std::vector<int>>& of_agent = ws->of_agent;
@@ -66,7 +95,7 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace
         CiouCandidates(ba, bb, ciou_threshold, false, &ws->pairs);
         SparseAssignment(static_cast<int>(ia.size()), static_cast<int>(ib.size()), ws->pairs,
                          std::numeric_limits<double>::quiet_NaN(), &ws->sparse, &ws->assigned);
-        for (const Assignment& m : ws->assigned) sets.Union(ia[m.row], ib[m.col]);
+        for (const Assignment& m : ws->assigned) Join(ia[m.row], ib[m.col]);
         continue;
       }
       Eigen::MatrixXd cost(ia.size(), ib.size());
@@ -74,7 +103,7 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace
         for (size_t c = 0; c < ib.size(); ++c)
           cost(r, c) = -Ciou3d(boxes[ia[r]].det.box, boxes[ib[c]].det.box);
       for (const Assignment& m : LinearSumAssignment(cost)) {
-        if (-cost(m.row, m.col) >= ciou_threshold) sets.Union(ia[m.row], ib[m.col]);
+        if (-cost(m.row, m.col) >= ciou_threshold) Join(ia[m.row], ib[m.col]);
       }
     }
   }
@@ -84,7 +113,8 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, PipelineWorkspace
 }
 
 // RefineWithLaplacian on ws->boxes with the groups in ws.
-void RefineWithLaplacianInto(const LaplacianParams& params, PipelineWorkspace* ws) {
+void RefineWithLaplacianInto(const LaplacianParams& params, AnchorWeighting weighting,
+                             PipelineWorkspace* ws) {
   std::vector<FrameBox>& boxes = ws->boxes;
   if (boxes.empty()) return;
   std::vector<Eigen::Vector3d>& points = ws->points;
@@ -95,7 +125,8 @@ void RefineWithLaplacianInto(const LaplacianParams& params, PipelineWorkspace* w
     points.emplace_back(b.det.box.x, b.det.box.y, b.det.box.z);
     agent.push_back(b.agent);
   }
-  // Anchors: every box of a cross-agent group at the group's confidence-weighted mean.
+  // Anchors: every box of a cross-agent group at the group's weighted mean (by confidence, or
+  // per axis by inverse variance).
   std::vector<LaplacianAnchor>& anchors = ws->anchors;
   anchors.clear();
   const size_t num_groups = ws->group_begin.size() - 1;
@@ -103,15 +134,26 @@ void RefineWithLaplacianInto(const LaplacianParams& params, PipelineWorkspace* w
     const int* g = ws->group_members.data() + ws->group_begin[gi];
     const int g_size = ws->group_begin[gi + 1] - ws->group_begin[gi];
     if (g_size < 2) continue;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    double weight = 0;
-    for (int k = 0; k < g_size; ++k) {
-      const int i = g[k];
-      const double w = std::max(boxes[i].det.score, 1e-3);
-      sum += w * points[i];
-      weight += w;
+    Eigen::Vector3d target;
+    if (weighting == AnchorWeighting::kBestLocalized) {
+      int best = g[0];
+      for (int k = 1; k < g_size; ++k)
+        if (CentreVariance(boxes[g[k]].det) < CentreVariance(boxes[best].det)) best = g[k];
+      target = points[best];
+    } else {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      Eigen::Vector3d weight = Eigen::Vector3d::Zero();
+      for (int k = 0; k < g_size; ++k) {
+        const int i = g[k];
+        const Eigen::Vector3d w =
+            weighting == AnchorWeighting::kScore
+                ? Eigen::Vector3d::Constant(std::max(boxes[i].det.score, 1e-3))
+                : Eigen::Vector3d(boxes[i].det.sigma.head<3>().array().square().inverse());
+        sum += w.cwiseProduct(points[i]);
+        weight += w;
+      }
+      target = sum.cwiseQuotient(weight);
     }
-    const Eigen::Vector3d target = sum / weight;
     for (int k = 0; k < g_size; ++k) anchors.push_back({g[k], target});
   }
   if (anchors.empty()) return;  // no anchors: the refinement is the identity
@@ -125,34 +167,107 @@ void RefineWithLaplacianInto(const LaplacianParams& params, PipelineWorkspace* w
   }
 }
 
-void SelectRepresentativesInto(const std::vector<FrameBox>& boxes, double eps, int min_points,
-                               bool boost, PipelineWorkspace* ws, std::vector<Detection>* out) {
+// The representative of the members members[0 .. n) of one group, by the rule; its score is
+// the members' highest, boosted when there are several.
+Detection Representative(const std::vector<FrameBox>& boxes, const int* members, int n,
+                         const CdkfParams& params) {
+  int best = members[0];
+  double top_score = boxes[best].det.score;
+  for (int k = 1; k < n; ++k) {
+    const int i = members[k];
+    top_score = std::max(top_score, boxes[i].det.score);
+    // Ties keep the earlier box (ego first).
+    const bool better = params.representative == RepresentativeRule::kHighestScore
+                            ? boxes[i].det.score > boxes[best].det.score
+                            : CentreVariance(boxes[i].det) < CentreVariance(boxes[best].det);
+    if (better) best = i;
+  }
+  Detection d = boxes[best].det;
+  if (params.representative == RepresentativeRule::kFused && n > 1) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero(), weight = Eigen::Vector3d::Zero();
+    for (int k = 0; k < n; ++k) {
+      const Detection& m = boxes[members[k]].det;
+      const Eigen::Vector3d w = m.sigma.head<3>().array().square().inverse().matrix();
+      sum += w.cwiseProduct(Eigen::Vector3d(m.box.x, m.box.y, m.box.z));
+      weight += w;
+    }
+    d.box.x = sum[0] / weight[0];
+    d.box.y = sum[1] / weight[1];
+    d.box.z = sum[2] / weight[2];
+    d.sigma.head<3>() = weight.cwiseInverse().cwiseSqrt();
+  }
+  d.score = top_score;
+  if (params.confidence_boost && n > 1) d.score = 1 - (1 - d.score) * (1 - d.score);
+  bool disputed = true;
+  for (int k = 0; k < n && disputed; ++k) disputed = boxes[members[k]].disputed;
+  if (disputed) d.score *= params.disputed_score_factor;
+  return d;
+}
+
+void SelectRepresentativesInto(std::vector<FrameBox>& boxes, const CdkfParams& params,
+                               PipelineWorkspace* ws, std::vector<Detection>* out) {
   std::vector<Eigen::Vector3d>& points = ws->points;
   points.clear();
   for (const FrameBox& b : boxes) points.emplace_back(b.det.box.x, b.det.box.y, b.det.box.z);
   std::vector<int>& label = ws->labels;
-  Dbscan(points, eps, min_points, &ws->dbscan, &label);
+  Dbscan(points, params.dbscan_eps, params.dbscan_min_points, &ws->dbscan, &label);
   int clusters = 0;
   for (int l : label) clusters = std::max(clusters, l + 1);
-  std::vector<int>& best = ws->best;
-  std::vector<int>& size = ws->size;
-  best.assign(static_cast<size_t>(clusters), -1);
-  size.assign(static_cast<size_t>(clusters), 0);
   out->clear();
+  // The members of each cluster in input order: cluster c is order[begin[c] .. begin[c + 1]).
+  std::vector<int>& begin = ws->cluster_begin;
+  begin.assign(static_cast<size_t>(clusters) + 1, 0);
   for (size_t i = 0; i < boxes.size(); ++i) {
     if (label[i] == kDbscanNoise) {
       out->push_back(boxes[i].det);  // noise (min_points > 1) is kept as is, in input order
+      if (boxes[i].disputed) out->back().score *= params.disputed_score_factor;
       continue;
     }
-    const int c = label[i];
-    ++size[c];
-    // Highest score wins; ties keep the earlier box (ego first).
-    if (best[c] < 0 || boxes[i].det.score > boxes[best[c]].det.score) best[c] = static_cast<int>(i);
+    ++begin[label[i] + 1];
   }
+  for (int c = 0; c < clusters; ++c) begin[c + 1] += begin[c];
+  std::vector<int>& order = ws->order;
+  order.assign(static_cast<size_t>(begin[clusters]), -1);
+  std::vector<int>& fill = ws->cluster_fill;
+  fill.assign(begin.begin(), begin.end() - 1);
+  for (size_t i = 0; i < boxes.size(); ++i)
+    if (label[i] != kDbscanNoise) order[fill[label[i]]++] = static_cast<int>(i);
   for (int c = 0; c < clusters; ++c) {
-    Detection d = boxes[best[c]].det;
-    if (boost && size[c] > 1) d.score = 1 - (1 - d.score) * (1 - d.score);
-    out->push_back(d);
+    int* members = order.data() + begin[c];
+    const int n = begin[c + 1] - begin[c];
+    if (params.consistency_gate <= 0 || n == 1) {
+      out->push_back(Representative(boxes, members, n, params));
+      continue;
+    }
+    // Split the cluster into groups that agree: members by increasing expected error (ties in
+    // input order), each joining the first group whose seed (its best-localized box) it is
+    // consistent with, else seeding a group of its own.
+    std::stable_sort(members, members + n, [&](int a, int b) {
+      return CentreVariance(boxes[a].det) < CentreVariance(boxes[b].det);
+    });
+    std::vector<int>& seed_of = ws->seed_of;        // the groups' seeds
+    std::vector<int>& group = ws->member_group;     // each member's group
+    seed_of.clear();
+    group.assign(static_cast<size_t>(n), -1);
+    for (int k = 0; k < n; ++k) {
+      for (size_t g = 0; g < seed_of.size() && group[k] < 0; ++g)
+        if (Consistent(boxes[members[k]].det, boxes[seed_of[g]].det, params.consistency_gate))
+          group[k] = static_cast<int>(g);
+      if (group[k] < 0) {
+        group[k] = static_cast<int>(seed_of.size());
+        seed_of.push_back(members[k]);
+      }
+      if (group[k] > 0) boxes[members[k]].disputed = true;  // apart from the cluster's best
+    }
+    // Each group's members back in input order, then its representative.
+    std::vector<int>& grouped = ws->grouped;
+    for (size_t g = 0; g < seed_of.size(); ++g) {
+      grouped.clear();
+      for (int k = 0; k < n; ++k)
+        if (group[k] == static_cast<int>(g)) grouped.push_back(members[k]);
+      std::sort(grouped.begin(), grouped.end());
+      out->push_back(Representative(boxes, grouped.data(), static_cast<int>(grouped.size()), params));
+    }
   }
 }
 
@@ -164,11 +279,25 @@ std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame) {
   return boxes;
 }
 
+void AssignErrors(const DetectionErrorModel& model, const std::vector<AgentFrame>& frame,
+                  std::vector<FrameBox>* boxes) {
+  for (FrameBox& b : *boxes) {
+    const Box3D& local = frame[b.agent].detections[b.index].box;
+    const double range = std::hypot(local.x, local.z);
+    b.det.sigma = model.Sigma(b.agent, range, b.det.score, b.det.box);
+  }
+}
+
+double CentreMahalanobis2(const Detection& a, const Detection& b) {
+  return CentreMahalanobis2Of(a, b);
+}
+
 std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
-                                                double ciou_threshold, bool gating) {
+                                                double ciou_threshold, bool gating,
+                                                double consistency_gate) {
   PipelineWorkspace ws;
   ws.boxes = boxes;
-  MatchAcrossAgentsInto(ciou_threshold, gating, &ws);
+  MatchAcrossAgentsInto(ciou_threshold, gating, consistency_gate, &ws);
   std::vector<std::vector<int>> groups(ws.group_begin.size() - 1);
   for (size_t g = 0; g < groups.size(); ++g)
     groups[g].assign(ws.group_members.begin() + ws.group_begin[g],
@@ -177,7 +306,8 @@ std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& box
 }
 
 void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
-                         const LaplacianParams& params, std::vector<FrameBox>* boxes) {
+                         const LaplacianParams& params, std::vector<FrameBox>* boxes,
+                         AnchorWeighting weighting) {
   PipelineWorkspace ws;
   ws.boxes = std::move(*boxes);
   ws.group_begin.assign(1, 0);
@@ -185,31 +315,65 @@ void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
     ws.group_members.insert(ws.group_members.end(), g.begin(), g.end());
     ws.group_begin.push_back(static_cast<int>(ws.group_members.size()));
   }
-  RefineWithLaplacianInto(params, &ws);
+  RefineWithLaplacianInto(params, weighting, &ws);
   *boxes = std::move(ws.boxes);
 }
 
 std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
                                              int min_points, bool boost) {
+  CdkfParams params;
+  params.dbscan_eps = eps;
+  params.dbscan_min_points = min_points;
+  params.confidence_boost = boost;
+  return SelectRepresentatives(boxes, params);
+}
+
+std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes,
+                                             const CdkfParams& params) {
   PipelineWorkspace ws;
+  ws.boxes = boxes;
   std::vector<Detection> out;
-  SelectRepresentativesInto(boxes, eps, min_points, boost, &ws, &out);
+  SelectRepresentativesInto(ws.boxes, params, &ws, &out);
   return out;
 }
 
 CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
-    : params_(params), tracker_(params.tracker, first_id) {}
+    : params_(params), tracker_(params.tracker, first_id) {
+  CDKF_CHECK(!params_.cascade || params_.tracker.motion == MotionModel::kConstantVelocity);
+  const bool needs_model = params_.anchor_weighting == AnchorWeighting::kInverseVariance ||
+                           params_.representative != RepresentativeRule::kHighestScore ||
+                           params_.consistency_gate > 0 || params_.tracker.per_detection_noise;
+  CDKF_CHECK(!needs_model || params_.error_model);
+}
 
 std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame) {
   ProjectToEgoInto(frame, &ws_.boxes);
-  if (params_.graph_fusion) {
-    MatchAcrossAgentsInto(params_.cross_agent_ciou_threshold, params_.cross_agent_gating, &ws_);
-    RefineWithLaplacianInto(params_.laplacian, &ws_);
+  auto record = [this](std::vector<Detection>* stage) {
+    if (!record_stages_) return;
+    stage->clear();
+    for (const FrameBox& b : ws_.boxes) stage->push_back(b.det);
+  };
+  if (params_.error_model) AssignErrors(*params_.error_model, frame, &ws_.boxes);
+  record(&projected_);
+  if (params_.cascade) {  // track-level fusion: each agent's boxes update the tracks in turn
+    record(&refined_);
+    std::vector<std::vector<Detection>>& per_agent = ws_.per_agent;
+    per_agent.resize(frame.size());
+    for (auto& a : per_agent) a.clear();
+    for (const FrameBox& b : ws_.boxes) per_agent[b.agent].push_back(b.det);
+    measurements_.clear();
+    for (const FrameBox& b : ws_.boxes) measurements_.push_back(b.det);
+    return tracker_.StepSequential(per_agent);
   }
+  if (params_.graph_fusion) {
+    MatchAcrossAgentsInto(params_.cross_agent_ciou_threshold, params_.cross_agent_gating,
+                          params_.consistency_gate, &ws_);
+    RefineWithLaplacianInto(params_.laplacian, params_.anchor_weighting, &ws_);
+  }
+  record(&refined_);
   measurements_.clear();
   if (params_.clustering) {
-    SelectRepresentativesInto(ws_.boxes, params_.dbscan_eps, params_.dbscan_min_points,
-                              params_.confidence_boost, &ws_, &measurements_);
+    SelectRepresentativesInto(ws_.boxes, params_, &ws_, &measurements_);
   } else {
     for (const FrameBox& b : ws_.boxes) measurements_.push_back(b.det);
   }

@@ -109,6 +109,33 @@ struct EvalSummary {
   int64_t dropped_result_boxes = 0;  // result boxes in frames past the last evaluated frame
 };
 
+// Which objects take part in an evaluation, as evaluate.py loads and ignores them. The
+// evaluator's preparation and EvaluateCoverage (coverage.h) both decide through this, so that
+// they see the same boxes.
+class ObjectRules {
+ public:
+  explicit ObjectRules(const EvalOptions& options);
+
+  // Loaded: the type contains the evaluated class, its neighbouring class (van for car,
+  // person_sitting for pedestrian) or "dontcare" (substrings, as evaluate.py tests them), and
+  // the object has a track id (not -1) unless it is DontCare. For ground truth and results.
+  bool Loaded(const TrackingObject& o) const;
+  // Of the neighbouring class (exactly "van" for car, "person_sitting" for pedestrian).
+  bool Neighbour(const TrackingObject& o) const;
+  // For a loaded ground-truth object other than DontCare: ignored (neither a TP nor an FN)
+  // when truncated or occluded more than the options allow, or of the neighbouring class.
+  bool IgnoredGroundTruth(const TrackingObject& o) const;
+
+ private:
+  std::vector<std::string> loaded_classes_;
+  std::string object_class_;
+  int max_truncation_ = 0, max_occlusion_ = 0;
+};
+
+// InvalidArgument naming the option when one is out of range (iou threshold, sample points,
+// object class).
+Status CheckEvalOptions(const EvalOptions& options);
+
 // Returns the evaluation, or InvalidArgument when a sequence's results repeat a track id within
 // one frame, or an option is out of range.
 Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,

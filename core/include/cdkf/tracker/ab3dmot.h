@@ -28,6 +28,7 @@
 
 #include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/filter/learned_kf.h"
+#include "cdkf/fusion/error_model.h"
 #include "cdkf/geometry/box.h"
 #include "cdkf/geometry/iou.h"
 
@@ -41,6 +42,9 @@ struct Detection {
   int type = 2;       // KITTI class id (1 Pedestrian, 2 Car, 3 Cyclist)
   double alpha = 0;   // [rad] observation angle
   double x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // [px] 2D box
+  // Expected localization error of the box (fusion/error_model.h), set by the pipeline when it
+  // has an error model; all zero when unknown.
+  ErrorSigma sigma = ErrorSigma::Zero();
 };
 
 // One output line: the track id, its filtered box and the info of its last matched detection.
@@ -70,6 +74,10 @@ void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x, Ka
 // products to rounding (checked against them in ab3dmot_tracker_test.cpp). The gain comes from a
 // Cholesky factorisation of S, which is positive definite for r > 0.
 void KalmanUpdateBox(const KalmanMeasurement& z, double r, KalmanState* x, KalmanCovariance* p);
+// The same with a diagonal R = diag(r_diag) (r_diag > 0): one detection's own noise. With every
+// entry equal to r it computes the values of the scalar form bit for bit.
+void KalmanUpdateBox(const KalmanMeasurement& z, const KalmanMeasurement& r_diag, KalmanState* x,
+                     KalmanCovariance* p);
 
 // The affinity of a detection-track pair used for association.
 enum class Affinity {
@@ -114,6 +122,11 @@ struct Ab3dmotParams {
   double q_box = 1.0;            // process noise of the box states
   double q_velocity = 0.01;      // process noise of the velocity states
   double r = 1.0;                // measurement noise (all 7 components)
+  // Constant velocity only: R of each update from the detection's own error model sigma,
+  // R = noise_scale * diag(sigma^2), instead of r I (DMSTrack's per-detection observation
+  // covariance); a detection without sigma falls back to r I.
+  bool per_detection_noise = false;
+  double noise_scale = 1.0;
   WaveletParams wavelet;         // off for AB3DMOT
 };
 
@@ -144,6 +157,12 @@ class Ab3dmotTracker {
 
   // Processes one frame's detections (in the order that sets Hungarian ties and birth order).
   std::vector<TrackOutput> Step(const std::vector<Detection>& detections);
+  // Track-level cooperative fusion (DMSTrack's sequential updates): one prediction, then each
+  // agent's detections in turn (per_agent[0] the ego) are associated with every track, the
+  // tracks born from an earlier agent in this frame included, update the matched tracks (each
+  // with its own measurement noise) and birth tracks from the rest. A track updated by several
+  // agents counts one hit. REQUIRES: the constant-velocity motion model.
+  std::vector<TrackOutput> StepSequential(const std::vector<std::vector<Detection>>& per_agent);
 
   // The id the next new track will get (AB3DMOT's ID_count).
   int next_id() const { return next_id_; }
@@ -164,6 +183,8 @@ class Ab3dmotTracker {
   };
 
   void Predict();
+  // Associates the detections with the current tracks into scratch_.assoc.
+  void Associate(const std::vector<Detection>& detections);
   void Update(Track& track, const Detection& det);
   void UpdateLearned(const AssociationResult& assoc, const std::vector<Detection>& dets);
   // Appends the track's filtered position to its history and returns the position to output.

@@ -20,11 +20,13 @@
 // sequence (ids continue through first_id); not thread-safe.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/cluster/dbscan.h"
+#include "cdkf/fusion/error_model.h"
 #include "cdkf/fusion/graph_laplacian.h"
 #include "cdkf/geometry/iou.h"
 #include "cdkf/tracker/ab3dmot.h"
@@ -45,7 +47,29 @@ struct AgentFrame {
   PlanarTransform ego_T_agent;  // identity for boxes already in the ego frame
 };
 
+// Where the anchors of a cross-agent group lie.
+enum class AnchorWeighting {
+  kScore,            // the paper: the confidence-weighted mean of the group's centres
+  kInverseVariance,  // per axis, the mean weighted by 1 / sigma^2 of the error model
+  kBestLocalized,    // the centre of the group's box with the smallest expected centre error
+};
+
+// Which box a cluster keeps (stage 4).
+enum class RepresentativeRule {
+  kHighestScore,   // the paper: the most confident box
+  kBestLocalized,  // the box with the smallest expected centre error (sigma_x^2 + sigma_y^2 +
+                   // sigma_z^2 of the error model)
+  kFused,          // the best-localized box's size and yaw at the inverse-variance-weighted
+                   // mean of the members' centres, with the fused (smaller) centre sigma
+};
+
 struct CdkfParams {
+  // The localization error model of the detections (fusion/error_model.h). When set, every box
+  // gets its sigma after projection (Detection::sigma, from the detecting agent, its range from
+  // that agent's sensor, its score and size); the rules below that weigh boxes by it, and the
+  // tracker's per-detection noise, need it.
+  std::shared_ptr<const DetectionErrorModel> error_model;
+  std::string error_model_source;  // "builtin" or a path, for reports
   // Stage 2-3: cross-agent matching and graph-Laplacian refinement.
   bool graph_fusion = true;
   double cross_agent_ciou_threshold = 0.0;  // a cross-agent pair with CIoU >= this is one object
@@ -53,11 +77,31 @@ struct CdkfParams {
   // connected component (assoc/sparse_assignment.h) instead of one dense Hungarian per agent pair.
   bool cross_agent_gating = false;
   LaplacianParams laplacian;
+  AnchorWeighting anchor_weighting = AnchorWeighting::kScore;
+  // Consistency gate (needs the error model; 0 = off): two boxes are taken to be one object only
+  // when the squared Mahalanobis distance of their centres, sum over x, y, z of
+  // d_k^2 / (sigma_a,k^2 + sigma_b,k^2), is at most this (a chi-square quantile with 3 degrees of
+  // freedom: 11.34 keeps 99 % of true pairs). A cross-agent match beyond it is not a group, and
+  // the members of a DBSCAN cluster are split into groups that agree (each around its
+  // best-localized box), each keeping a representative, so that two objects are not merged into
+  // one box.
+  double consistency_gate = 0;
+  // The score of a representative made only of disputed boxes (see FrameBox::disputed) is
+  // multiplied by this, so that a box kept apart enters the tracks' score order after the boxes
+  // that nothing disputes (1 = no change).
+  double disputed_score_factor = 1.0;
   // Stage 4: DBSCAN redundancy reduction.
   bool clustering = true;
   double dbscan_eps = 1.0;   // [m] neighbourhood radius on the refined (x, y, z)
   int dbscan_min_points = 1;
-  bool confidence_boost = true;  // 1 - (1 - cs)^2 for clusters of several detections
+  RepresentativeRule representative = RepresentativeRule::kHighestScore;
+  // The score of a cluster's representative is its members' highest score (whichever box is
+  // kept), boosted to 1 - (1 - cs)^2 when the cluster holds more than one detection.
+  bool confidence_boost = true;
+  // Track-level fusion instead of stages 2-4 (DMSTrack's cascade): the agents' boxes are not
+  // fused, but update the tracks one agent after the other (Ab3dmotTracker::StepSequential).
+  // REQUIRES: the constant-velocity motion model.
+  bool cascade = false;
   // Stage 5: tracking (affinity, thresholds, filter noise, wavelet refinement).
   Ab3dmotParams tracker;
 };
@@ -67,6 +111,9 @@ struct FrameBox {
   Detection det;
   int agent = 0;
   int index = 0;  // index in that agent's list
+  // The consistency gate kept this box apart from a more precise box that it was matched or
+  // clustered with: possibly the same object seen worse, possibly another object.
+  bool disputed = false;
 };
 
 // The stages, exposed for tests.
@@ -74,11 +121,22 @@ std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame);
 // Groups of boxes (indices into `boxes`) taken to be one object by cross-agent matching; every
 // box is in exactly one group (singletons for unmatched boxes), in order of their first box.
 std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
-                                                double ciou_threshold, bool gating = false);
+                                                double ciou_threshold, bool gating = false,
+                                                double consistency_gate = 0);
 void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
-                         const LaplacianParams& params, std::vector<FrameBox>* boxes);
+                         const LaplacianParams& params, std::vector<FrameBox>* boxes,
+                         AnchorWeighting weighting = AnchorWeighting::kScore);
 std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
                                              int min_points, bool boost);
+// The same with the localization-aware rules (consistency gate, representative rule).
+std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes,
+                                             const CdkfParams& params);
+// Sets every box's sigma from the model; the range is the centre's ground-plane distance from
+// the detecting agent's sensor (the box before projection, in the agent's frame).
+void AssignErrors(const DetectionErrorModel& model, const std::vector<AgentFrame>& frame,
+                  std::vector<FrameBox>* boxes);
+// The squared Mahalanobis distance of two boxes' centres under their summed sigmas.
+double CentreMahalanobis2(const Detection& a, const Detection& b);
 
 // Scratch buffers of the stages, kept by a CdkfPipeline so that a frame reuses the last frame's
 // buffers instead of allocating its own; the stages' results for the current frame live here
@@ -100,7 +158,9 @@ struct PipelineWorkspace {
   std::vector<LaplacianAnchor> anchors;
   LaplacianWorkspace laplacian;
   // SelectRepresentatives.
-  std::vector<int> labels, best, size;
+  std::vector<int> labels, cluster_begin, cluster_fill, order;  // clusters' members in order
+  std::vector<int> seed_of, member_group, grouped;  // the consistency split of the clusters
+  std::vector<std::vector<Detection>> per_agent;  // cascade: each agent's boxes
   DbscanWorkspace dbscan;
 };
 
@@ -112,12 +172,20 @@ class CdkfPipeline {
 
   // The tracker's input of the last Step (after fusion and clustering), for diagnostics.
   const std::vector<Detection>& last_measurements() const { return measurements_; }
+  // With RecordStages(true), each Step also keeps the frame's boxes after projection to the ego
+  // frame and after the graph-Laplacian refinement (all agents, in agent order), so that a
+  // researcher can score each stage (cdkf track --dump-stages). Off by default (no copies).
+  void RecordStages(bool on) { record_stages_ = on; }
+  const std::vector<Detection>& last_projected() const { return projected_; }
+  const std::vector<Detection>& last_refined() const { return refined_; }
   int next_id() const { return tracker_.next_id(); }
 
  private:
   CdkfParams params_;
   Ab3dmotTracker tracker_;
   std::vector<Detection> measurements_;
+  bool record_stages_ = false;
+  std::vector<Detection> projected_, refined_;
   PipelineWorkspace ws_;
 };
 

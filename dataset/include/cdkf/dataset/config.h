@@ -9,11 +9,20 @@
 //
 // Schema (every key optional):
 //   preset: string                         start from this preset
-//   graph_fusion: {enabled, ciou_threshold, edge_scale_m, cross_agent_factor, anchor_weight,
-//                  regularization}
-//   clustering:   {enabled, eps_m, min_points, confidence_boost}
-//   tracker:      {motion: "cv"|"learned", weights: "builtin"|PATH, affinity: "giou"|"ciou", threshold, min_hits, max_age, p0_box, p0_velocity,
-//                  q_box, q_velocity, r}
+//   error_model: "none"|"builtin"|PATH     the detections' localization error model
+//                                          (fusion/error_model.h, models/error_model.json)
+//   graph_fusion: {enabled, ciou_threshold, gating, min_edge_weight, edge_scale_m,
+//                  cross_agent_factor, anchor_weight, regularization,
+//                  anchor_weighting: "score"|"inverse_variance"|"best_localized",
+//                  consistency_gate, disputed_score_factor}
+//   clustering:   {enabled, eps_m, min_points, confidence_boost,
+//                  representative: "highest_score"|"best_localized"|"fused"}
+//   tracker:      {motion: "cv"|"learned", weights: "builtin"|PATH, affinity: "giou"|"ciou",
+//                  threshold, gating, min_hits, max_age, p0_box, p0_velocity, q_box, q_velocity,
+//                  r, noise: "fixed"|"error_model", noise_scale, cascade}
+// The rules that weigh boxes by their errors (inverse_variance, consistency_gate > 0, a
+// representative other than highest_score, noise error_model) need an error model; cascade needs
+// motion "cv". Both are checked after every key is read.
 //   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
 #pragma once
 

@@ -1,0 +1,197 @@
+#include "cdkf/dataset/error_model_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/assoc/hungarian.h"
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/dataset/text_fields.h"
+#include "cdkf/geometry/iou.h"
+
+namespace cdkf::dataset {
+
+extern const std::string& EmbeddedErrorModel();  // presets_generated.cpp
+
+namespace {
+
+using nlohmann::json;
+using nlohmann::ordered_json;  // files keep the documented key order
+
+constexpr char kFormat[] = "cdkf-error-model/1";
+
+ordered_json AgentToJson(const AgentErrorModel& m) {
+  ordered_json j = {{"samples", m.samples}};
+  for (int k = 0; k < kErrorDim; ++k) {
+    const SigmaLine& l = m.line[k];
+    j[kErrorComponentNames[k]] = {l.a, l.b, l.c};
+  }
+  return j;
+}
+
+Status AgentFromJson(const json& doc, const char* name, const std::string& source,
+                     AgentErrorModel* out) {
+  auto it = doc.find(name);
+  if (it == doc.end() || !it->is_object())
+    return Status::InvalidArgument(source + ": " + name + ": missing or not an object");
+  const json& j = *it;
+  for (auto k = j.begin(); k != j.end(); ++k) {
+    const bool known = k.key() == "samples" ||
+                       std::find_if(kErrorComponentNames.begin(), kErrorComponentNames.end(),
+                                    [&](const char* c) { return k.key() == c; }) !=
+                           kErrorComponentNames.end();
+    if (!known) return Status::InvalidArgument(source + ": " + name + "." + k.key() + ": unknown key");
+  }
+  if (auto s = j.find("samples"); s != j.end()) {
+    if (!s->is_number_integer() || s->get<long long>() < 0)
+      return Status::InvalidArgument(source + ": " + name + ".samples: must be a count");
+    out->samples = static_cast<int>(s->get<long long>());
+  }
+  for (int k = 0; k < kErrorDim; ++k) {
+    const std::string path = source + ": " + name + "." + kErrorComponentNames[k];
+    auto c = j.find(kErrorComponentNames[k]);
+    if (c == j.end() || !c->is_array() || c->size() != 3)
+      return Status::InvalidArgument(path + ": must be [a, b, c] (log sigma = a + b range + c (1 - score))");
+    double v[3];
+    for (int i = 0; i < 3; ++i) {
+      if (!(*c)[i].is_number()) return Status::InvalidArgument(path + ": must hold numbers");
+      v[i] = (*c)[i].get<double>();
+      if (!std::isfinite(v[i]) || std::abs(v[i]) > 1e3)
+        return Status::InvalidArgument(path + ": coefficient out of range: " + (*c)[i].dump());
+    }
+    out->line[k] = SigmaLine{v[0], v[1], v[2]};
+  }
+  return Status::Ok();
+}
+
+// The car seen by `agent` in the frame (its pose for the local truth).
+const SimCar* AgentCar(const SimFrame& f, int agent) {
+  for (const SimCar& c : f.cars)
+    if (c.agent == agent) return &c;
+  return nullptr;
+}
+
+}  // namespace
+
+std::string ErrorModelToJson(const DetectionErrorModel& model, const std::string& fit) {
+  ordered_json doc = {{"format", kFormat},
+                      {"ego", AgentToJson(model.ego)},
+                      {"cooperative", AgentToJson(model.cooperative)}};
+  if (!fit.empty()) doc["fit"] = ordered_json::parse(fit);
+  return doc.dump(2) + "\n";
+}
+
+Result<DetectionErrorModel> ParseErrorModel(const std::string& text, const std::string& source) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::exception& e) {
+    return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
+  auto f = doc.find("format");
+  if (f == doc.end() || !f->is_string() || f->get<std::string>() != kFormat)
+    return Status::InvalidArgument(source + ": format: must be \"" + std::string(kFormat) + "\"");
+  for (auto k = doc.begin(); k != doc.end(); ++k) {
+    if (k.key() != "format" && k.key() != "ego" && k.key() != "cooperative" && k.key() != "fit")
+      return Status::InvalidArgument(source + ": " + k.key() + ": unknown key");
+  }
+  DetectionErrorModel model;
+  CDKF_RETURN_IF_ERROR(AgentFromJson(doc, "ego", source, &model.ego));
+  CDKF_RETURN_IF_ERROR(AgentFromJson(doc, "cooperative", source, &model.cooperative));
+  return model;
+}
+
+Result<DetectionErrorModel> ReadErrorModel(const std::string& path) {
+  Result<std::vector<std::string>> lines = ReadLines(path);
+  if (!lines.ok()) return lines.status();
+  std::string text;
+  for (const auto& l : *lines) text += l + "\n";
+  return ParseErrorModel(text, path);
+}
+
+Result<DetectionErrorModel> BuiltinErrorModel() {
+  return ParseErrorModel(EmbeddedErrorModel(), "builtin model (models/error_model.json)");
+}
+
+Result<std::vector<ErrorSample>> ErrorSamplesFromDataset(const std::string& dir,
+                                                         const std::vector<std::string>& sequences,
+                                                         double min_iou) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> agents;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(dir) / "detection", ec))
+    if (e.is_directory()) agents.push_back(e.path().filename().string());
+  if (ec) return Status::IoError(dir + "/detection: " + ec.message());
+  std::sort(agents.begin(), agents.end(), [](const std::string& a, const std::string& b) {
+    return (a == "ego") != (b == "ego") ? a == "ego" : a < b;
+  });
+  if (agents.empty() || agents[0] != "ego")
+    return Status::InvalidArgument(dir + "/detection: no 'ego' folder (agent 0)");
+  std::vector<ErrorSample> out;
+  for (const std::string& name : sequences) {
+    auto labels = ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels);
+    if (!labels.ok()) return labels.status();
+    std::map<int, std::vector<Box3D>> truth;  // frame -> ground truth
+    for (const auto& o : *labels)
+      if (o.type != "dontcare") truth[o.frame].push_back(o.box);
+    for (size_t a = 0; a < agents.size(); ++a) {
+      auto rows = ReadDetections(dir + "/detection/" + agents[a] + "/" + name + ".txt");
+      if (!rows.ok()) return rows.status();
+      std::map<int, std::vector<const tracker::Detection*>> dets;
+      for (const auto& r : *rows) dets[r.frame].push_back(&r.detection);
+      for (const auto& [frame, ds] : dets) {
+        auto t = truth.find(frame);
+        if (t == truth.end()) continue;
+        const std::vector<Box3D>& gt = t->second;
+        Eigen::MatrixXd cost(ds.size(), gt.size());
+        for (size_t i = 0; i < ds.size(); ++i)
+          for (size_t j = 0; j < gt.size(); ++j) cost(i, j) = -Iou3d(ds[i]->box, gt[j]);
+        for (const Assignment& m : LinearSumAssignment(cost)) {
+          if (-cost(m.row, m.col) < min_iou) continue;
+          const tracker::Detection& d = *ds[m.row];
+          out.push_back({static_cast<int>(a), std::hypot(d.box.x, d.box.z), d.score, d.box,
+                         gt[m.col]});
+        }
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<ErrorSample> ErrorSamplesFromSimulation(const std::vector<SimSequence>& sequences,
+                                                    double sensor_height, bool local) {
+  std::vector<ErrorSample> out;
+  for (const SimSequence& seq : sequences) {
+    for (const SimFrame& f : seq.frames) {
+      std::map<int, const SimCar*> car;
+      for (const SimCar& c : f.cars) car[c.id] = &c;
+      std::map<int, const Box3D*> label;
+      for (const SimLabel& l : f.labels) label[l.id] = &l.box;
+      const auto& per_agent = local ? f.detections_local : f.detections_ego;
+      for (size_t a = 0; a < per_agent.size(); ++a) {
+        const SimCar* sensor = AgentCar(f, static_cast<int>(a));
+        for (const SimDetection& d : per_agent[a]) {
+          if (d.gt_id < 0) continue;
+          Box3D truth;
+          if (local) {
+            if (!sensor || !car.count(d.gt_id)) continue;
+            truth = CarBoxInSensor(*car[d.gt_id], Rigid2{sensor->x, sensor->y, sensor->yaw},
+                                   sensor_height);
+          } else {
+            auto l = label.find(d.gt_id);
+            if (l == label.end()) continue;
+            truth = *l->second;
+          }
+          out.push_back({static_cast<int>(a), d.range, d.score, d.box, truth});
+        }
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace cdkf::dataset
