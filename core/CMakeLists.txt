@@ -16,6 +16,7 @@ add_library(cdkf_core
   src/eval/tracking_eval.cpp
   src/eval/coverage.cpp
   src/tracker/ab3dmot.cpp
+  src/tracker/track_motion.cpp
   src/tracker/cdkf_pipeline.cpp
   src/filter/learned_kf.cpp
 )

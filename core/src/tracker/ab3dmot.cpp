@@ -18,26 +18,6 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// AB3DMOT's orientation_correction: returns the track yaw moved so that it differs from the
-// observed yaw by less than 90 degrees (the observation itself is only wrapped).
-std::pair<double, double> OrientationCorrection(double theta_pre, double theta_obs) {
-  theta_pre = WrapAngleAb3dmot(theta_pre);
-  theta_obs = WrapAngleAb3dmot(theta_obs);
-  const double diff = std::abs(theta_obs - theta_pre);
-  if (diff > kPi / 2.0 && diff < kPi * 3 / 2.0) {
-    theta_pre += kPi;
-    theta_pre = WrapAngleAb3dmot(theta_pre);
-  }
-  if (std::abs(theta_obs - theta_pre) >= kPi * 3 / 2.0) {
-    if (theta_obs > 0) {
-      theta_pre += kPi * 2;
-    } else {
-      theta_pre -= kPi * 2;
-    }
-  }
-  return {theta_pre, theta_obs};
-}
-
 Box3D StateToBox(const Ab3dmotTracker::StateVec& x) {
   using T = Ab3dmotTracker;
   return Box3D{x[T::kX], x[T::kY], x[T::kZ], x[T::kL], x[T::kW], x[T::kH], x[T::kYaw]};
@@ -216,78 +196,134 @@ Ab3dmotTracker::Ab3dmotTracker(const Ab3dmotParams& params, int first_id)
     : params_(params), next_id_(first_id) {
   CDKF_CHECK(params_.motion != MotionModel::kLearned ||
              (params_.learned && params_.learned->ShapesValid()));
-  q_.setIdentity();
-  q_ *= params_.q_box;
-  q_.block<3, 3>(kVx, kVx) = Eigen::Matrix3d::Identity() * params_.q_velocity;
+  motion_ = MakeTrackMotion(params_);
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
+  frame_count_ += 1;
+  Predict();
+  Associate(detections);
+  Update(detections);
+  Birth(detections);
+  Smooth();
+  std::vector<TrackOutput> out = Snapshot();
+  AgeOut();
+  return out;
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::StepSequential(
+    const std::vector<std::vector<Detection>>& per_agent) {
+  CDKF_CHECK(motion_->SequentialUpdates());
+  frame_count_ += 1;
+  Predict();
+  for (const std::vector<Detection>& detections : per_agent) {
+    Associate(detections);
+    Update(detections);
+    Birth(detections);
+  }
+  Smooth();
+  std::vector<TrackOutput> out = Snapshot();
+  AgeOut();
+  return out;
+}
+
+const std::vector<TrackMotionState*>& Ab3dmotTracker::MotionStates() {
+  std::vector<TrackMotionState*>& states = scratch_.states;
+  states.clear();
+  for (Track& t : tracks_) states.push_back(&t.motion);
+  return states;
 }
 
 void Ab3dmotTracker::Predict() {
-  if (params_.motion == MotionModel::kLearned) {
-    std::vector<filter::LearnedTrackState*>& states = scratch_.states;
-    states.clear();
-    for (Track& t : tracks_) states.push_back(&t.learned);
-    std::vector<filter::State>& priors = scratch_.priors;
-    // One batched forward pass.
-    filter::PredictBatch(*params_.learned, states, &priors, &scratch_.learned);
-    for (size_t i = 0; i < tracks_.size(); ++i) {
-      tracks_[i].x.head<kMeasDim>() = priors[i];
-      tracks_[i].time_since_update += 1;
-    }
-    return;
-  }
-  for (Track& t : tracks_) {
-    KalmanPredictConstantVelocity(q_, &t.x, &t.p);
-    t.x[kYaw] = WrapAngleAb3dmot(t.x[kYaw]);
-    t.time_since_update += 1;
-  }
+  motion_->Predict(MotionStates());
+  for (Track& t : tracks_) t.time_since_update += 1;
 }
 
-void Ab3dmotTracker::Update(Track& track, const Detection& det) {
-  // A track that another agent's detection already updated in this frame (StepSequential) has
-  // its hit for the frame.
-  if (track.time_since_update > 0) track.hits += 1;
-  track.time_since_update = 0;
-  const auto [yaw_pre, yaw_obs] = OrientationCorrection(track.x[kYaw], det.box.yaw);
-  track.x[kYaw] = yaw_pre;
-  MeasVec z;
-  z << det.box.x, det.box.y, det.box.z, yaw_obs, det.box.l, det.box.w, det.box.h;
-
-  if (params_.per_detection_noise && det.sigma[0] > 0) {
-    const MeasVec r = params_.noise_scale * det.sigma.array().square().matrix();
-    KalmanUpdateBox(z, r, &track.x, &track.p);
+void Ab3dmotTracker::Associate(const std::vector<Detection>& detections) {
+  Scratch& s = scratch_;
+  if (params_.gating && params_.affinity == Affinity::kCiou3d) {
+    s.det_prepared.clear();
+    s.trk_prepared.clear();
+    for (const Detection& d : detections) s.det_prepared.emplace_back(d.box);
+    for (const Track& t : tracks_) s.trk_prepared.emplace_back(StateToBox(t.motion.x));
+    AssociateGatedInto(s.det_prepared, s.trk_prepared, params_.giou_threshold, &s.pairs, &s.sparse,
+                       &s.assigned, &s.det_matched, &s.trk_matched, &s.assoc);
   } else {
-    KalmanUpdateBox(z, params_.r, &track.x, &track.p);
+    s.det_boxes.clear();
+    s.trk_boxes.clear();
+    for (const Detection& d : detections) s.det_boxes.push_back(d.box);
+    for (const Track& t : tracks_) s.trk_boxes.push_back(StateToBox(t.motion.x));
+    s.assoc = tracker::Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
   }
-  track.x[kYaw] = WrapAngleAb3dmot(track.x[kYaw]);
-  track.info = det;
 }
 
-void Ab3dmotTracker::Birth(const Detection& det) {
-  Track t;
-  t.x.setZero();
-  t.x[kX] = det.box.x;
-  t.x[kY] = det.box.y;
-  t.x[kZ] = det.box.z;
-  t.x[kYaw] = det.box.yaw;
-  t.x[kL] = det.box.l;
-  t.x[kW] = det.box.w;
-  t.x[kH] = det.box.h;
-  t.p.setIdentity();
-  t.p *= params_.p0_box;
-  t.p.block<3, 3>(kVx, kVx) = Eigen::Matrix3d::Identity() * params_.p0_velocity;
-  t.id = next_id_++;
-  t.info = det;
-  if (params_.motion == MotionModel::kLearned) {
-    filter::State z;
-    z << det.box.x, det.box.y, det.box.z, det.box.yaw, det.box.l, det.box.w, det.box.h;
-    t.learned = filter::LearnedTrackState::Start(z);
+void Ab3dmotTracker::Update(const std::vector<Detection>& detections) {
+  std::vector<const Detection*>& measurement = scratch_.measurement;
+  measurement.assign(tracks_.size(), nullptr);
+  for (const auto& [d, ti] : scratch_.assoc.matches) {
+    Track& t = tracks_[ti];
+    measurement[ti] = &detections[d];
+    // A track that another agent's detection already updated in this frame (StepSequential) has
+    // its hit for the frame.
+    if (t.time_since_update > 0) t.hits += 1;
+    t.time_since_update = 0;
+    t.info = detections[d];
   }
-  if (params_.wavelet.enabled) t.history.reserve(static_cast<size_t>(params_.wavelet.window) + 1);
-  tracks_.push_back(std::move(t));
+  motion_->Correct(MotionStates(), measurement);
+}
+
+void Ab3dmotTracker::Birth(const std::vector<Detection>& detections) {
+  for (int d : scratch_.assoc.unmatched_detections) {
+    Track t;
+    motion_->Start(detections[d], &t.motion);
+    t.id = next_id_++;
+    t.info = detections[d];
+    if (params_.wavelet.enabled) t.history.reserve(static_cast<size_t>(params_.wavelet.window) + 1);
+    tracks_.push_back(std::move(t));
+  }
+}
+
+void Ab3dmotTracker::Smooth() {
+  // Every live track's position enters its wavelet window each frame (oldest track first, so
+  // the order of work does not depend on the output order).
+  std::vector<Eigen::Vector3d>& position = scratch_.position;
+  position.resize(tracks_.size());
+  for (size_t i = 0; i < tracks_.size(); ++i) position[i] = RefinedPosition(tracks_[i]);
+}
+
+std::vector<TrackOutput> Ab3dmotTracker::Snapshot() const {
+  std::vector<TrackOutput> out;
+  out.reserve(tracks_.size());
+  const std::vector<Eigen::Vector3d>& position = scratch_.position;
+  // Newest track first, as AB3DMOT iterates reversed(self.trackers).
+  for (int i = static_cast<int>(tracks_.size()) - 1; i >= 0; --i) {
+    const Track& t = tracks_[i];
+    if (t.time_since_update < params_.max_age &&
+        (t.hits >= params_.min_hits || frame_count_ <= params_.min_hits)) {
+      Box3D box = StateToBox(t.motion.x);
+      box.x = position[i][0];
+      box.y = position[i][1];
+      box.z = position[i][2];
+      out.push_back({t.id, box, t.info});
+    }
+  }
+  return out;
+}
+
+void Ab3dmotTracker::AgeOut() {
+  // The tracks that aged out go, the others keep their order (one pass instead of an erase per
+  // deleted track, each of which moved every younger track).
+  size_t kept = 0;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    if (tracks_[i].time_since_update >= params_.max_age) continue;
+    if (kept != i) tracks_[kept] = std::move(tracks_[i]);
+    ++kept;
+  }
+  tracks_.erase(tracks_.begin() + static_cast<std::ptrdiff_t>(kept), tracks_.end());
 }
 
 Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
-  const Eigen::Vector3d p(t.x[kX], t.x[kY], t.x[kZ]);
+  const Eigen::Vector3d p(t.motion.x[kX], t.motion.x[kY], t.motion.x[kZ]);
   const WaveletParams& w = params_.wavelet;
   if (!w.enabled) return p;
   t.history.push_back(p);
@@ -329,118 +365,18 @@ Eigen::Vector3d Ab3dmotTracker::RefinedPosition(Track& t) {
         last_trend;
   }
   if (w.feedback) {
-    t.x[kX] = refined[0];
-    t.x[kY] = refined[1];
-    t.x[kZ] = refined[2];
+    t.motion.x[kX] = refined[0];
+    t.motion.x[kY] = refined[1];
+    t.motion.x[kZ] = refined[2];
     t.history.back() = refined;
   }
   return refined;
 }
 
-std::vector<TrackOutput> Ab3dmotTracker::Output() {
-  std::vector<TrackOutput> out;
-  out.reserve(tracks_.size());
-  // Every live track's position enters its wavelet window each frame (oldest track first, so
-  // the order of work does not depend on the output order).
-  std::vector<Eigen::Vector3d>& position = scratch_.position;
-  position.resize(tracks_.size());
-  for (size_t i = 0; i < tracks_.size(); ++i) position[i] = RefinedPosition(tracks_[i]);
-  // Newest track first, as AB3DMOT iterates reversed(self.trackers).
-  for (int i = static_cast<int>(tracks_.size()) - 1; i >= 0; --i) {
-    const Track& t = tracks_[i];
-    if (t.time_since_update < params_.max_age &&
-        (t.hits >= params_.min_hits || frame_count_ <= params_.min_hits)) {
-      Box3D box = StateToBox(t.x);
-      box.x = position[i][0];
-      box.y = position[i][1];
-      box.z = position[i][2];
-      out.push_back({t.id, box, t.info});
-    }
-  }
-  // Then the tracks that aged out go, the others keep their order (one pass instead of an
-  // erase per deleted track, each of which moved every younger track).
-  size_t kept = 0;
-  for (size_t i = 0; i < tracks_.size(); ++i) {
-    if (tracks_[i].time_since_update >= params_.max_age) continue;
-    if (kept != i) tracks_[kept] = std::move(tracks_[i]);
-    ++kept;
-  }
-  tracks_.erase(tracks_.begin() + static_cast<std::ptrdiff_t>(kept), tracks_.end());
-  return out;
-}
-
-void Ab3dmotTracker::UpdateLearned(const AssociationResult& assoc,
-                                   const std::vector<Detection>& detections) {
-  std::vector<filter::LearnedTrackState*>& states = scratch_.states;
-  states.clear();
-  for (Track& t : tracks_) states.push_back(&t.learned);
-  std::vector<filter::State>& z = scratch_.z;
-  z.resize(tracks_.size());
-  std::vector<const filter::State*>& measurement = scratch_.measurement;
-  measurement.assign(tracks_.size(), nullptr);  // nullptr: missed
-  for (const auto& [d, ti] : assoc.matches) {
-    const Box3D& b = detections[d].box;
-    z[ti] << b.x, b.y, b.z, b.yaw, b.l, b.w, b.h;
-    measurement[ti] = &z[ti];
-    Track& t = tracks_[ti];
-    t.time_since_update = 0;
-    t.hits += 1;
-    t.info = detections[d];
-  }
-  filter::UpdateBatch(*params_.learned, states, measurement, &scratch_.learned);
-  for (Track& t : tracks_) t.x.head<kMeasDim>() = t.learned.posterior();
-}
-
 std::vector<Ab3dmotTracker::StateMat> Ab3dmotTracker::Covariances() const {
   std::vector<StateMat> out;
-  for (const Track& t : tracks_) out.push_back(t.p);
+  for (const Track& t : tracks_) out.push_back(t.motion.p);
   return out;
-}
-
-void Ab3dmotTracker::Associate(const std::vector<Detection>& detections) {
-  Scratch& s = scratch_;
-  if (params_.gating && params_.affinity == Affinity::kCiou3d) {
-    s.det_prepared.clear();
-    s.trk_prepared.clear();
-    for (const Detection& d : detections) s.det_prepared.emplace_back(d.box);
-    for (const Track& t : tracks_) s.trk_prepared.emplace_back(StateToBox(t.x));
-    AssociateGatedInto(s.det_prepared, s.trk_prepared, params_.giou_threshold, &s.pairs, &s.sparse,
-                       &s.assigned, &s.det_matched, &s.trk_matched, &s.assoc);
-  } else {
-    s.det_boxes.clear();
-    s.trk_boxes.clear();
-    for (const Detection& d : detections) s.det_boxes.push_back(d.box);
-    for (const Track& t : tracks_) s.trk_boxes.push_back(StateToBox(t.x));
-    s.assoc = tracker::Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
-  }
-}
-
-std::vector<TrackOutput> Ab3dmotTracker::Step(const std::vector<Detection>& detections) {
-  frame_count_ += 1;
-  Predict();
-  Associate(detections);
-  const AssociationResult& assoc = scratch_.assoc;
-  if (params_.motion == MotionModel::kLearned) {
-    UpdateLearned(assoc, detections);
-  } else {
-    for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
-  }
-  for (int d : assoc.unmatched_detections) Birth(detections[d]);
-  return Output();
-}
-
-std::vector<TrackOutput> Ab3dmotTracker::StepSequential(
-    const std::vector<std::vector<Detection>>& per_agent) {
-  CDKF_CHECK(params_.motion == MotionModel::kConstantVelocity);
-  frame_count_ += 1;
-  Predict();
-  for (const std::vector<Detection>& detections : per_agent) {
-    Associate(detections);
-    const AssociationResult& assoc = scratch_.assoc;
-    for (const auto& [d, t] : assoc.matches) Update(tracks_[t], detections[d]);
-    for (int d : assoc.unmatched_detections) Birth(detections[d]);
-  }
-  return Output();
 }
 
 std::vector<std::vector<TrackOutput>> TrackAggregated(const Ab3dmotParams& params,

@@ -346,38 +346,47 @@ CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
   CDKF_CHECK(!needs_model || params_.error_model);
 }
 
+// Algorithm 1 of the paper, one frame.
 std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame) {
-  ProjectToEgoInto(frame, &ws_.boxes);
-  auto record = [this](std::vector<Detection>* stage) {
-    if (!record_stages_) return;
-    stage->clear();
-    for (const FrameBox& b : ws_.boxes) stage->push_back(b.det);
-  };
+  ProjectToEgoInto(frame, &ws_.boxes);  // every agent's boxes in the ego frame
   if (params_.error_model) AssignErrors(*params_.error_model, frame, &ws_.boxes);
-  record(&projected_);
-  if (params_.cascade) {  // track-level fusion: each agent's boxes update the tracks in turn
-    record(&refined_);
-    std::vector<std::vector<Detection>>& per_agent = ws_.per_agent;
-    per_agent.resize(frame.size());
-    for (auto& a : per_agent) a.clear();
-    for (const FrameBox& b : ws_.boxes) per_agent[b.agent].push_back(b.det);
-    measurements_.clear();
-    for (const FrameBox& b : ws_.boxes) measurements_.push_back(b.det);
-    return tracker_.StepSequential(per_agent);
-  }
+  Record(&projected_);
+  if (params_.cascade) return StepCascade(frame.size());
   if (params_.graph_fusion) {
+    // The graph over the centroids: cross-agent CIoU + Hungarian groups as anchors, then the
+    // graph-Laplacian refinement of every position.
     MatchAcrossAgentsInto(params_.cross_agent_ciou_threshold, params_.cross_agent_gating,
                           params_.consistency_gate, &ws_);
     RefineWithLaplacianInto(params_.laplacian, params_.anchor_weighting, &ws_);
   }
-  record(&refined_);
+  Record(&refined_);
   measurements_.clear();
-  if (params_.clustering) {
+  if (params_.clustering) {  // DBSCAN clusters, one representative each
     SelectRepresentativesInto(ws_.boxes, params_, &ws_, &measurements_);
   } else {
     for (const FrameBox& b : ws_.boxes) measurements_.push_back(b.det);
   }
+  // Associate, update, birth, predict the unmatched, wavelet-smooth (Ab3dmotTracker::Step).
   return tracker_.Step(measurements_);
+}
+
+std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
+  Record(&refined_);  // nothing is refined
+  std::vector<std::vector<Detection>>& per_agent = ws_.per_agent;
+  per_agent.resize(num_agents);
+  for (auto& a : per_agent) a.clear();
+  measurements_.clear();
+  for (const FrameBox& b : ws_.boxes) {
+    per_agent[b.agent].push_back(b.det);
+    measurements_.push_back(b.det);
+  }
+  return tracker_.StepSequential(per_agent);
+}
+
+void CdkfPipeline::Record(std::vector<Detection>* stage) const {
+  if (!record_stages_) return;
+  stage->clear();
+  for (const FrameBox& b : ws_.boxes) stage->push_back(b.det);
 }
 
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,

@@ -1,30 +1,33 @@
 // Ab3dmotTracker: AB3DMOT's 3D multi-object tracker (Weng et al.), as DMSTrack configures it for
-// V2V4Real, re-implemented so that its outputs match the original's line for line.
+// V2V4Real, re-implemented so that its outputs match the original's line for line; with the
+// learned motion model and the wavelet it is also CDKF-Track's tracker (paper Section III-B).
 //
-// Per frame (Step):
-//  1. predict every track with a 10-D constant-velocity Kalman filter
-//     (x, y, z, yaw, l, w, h, vx, vy, vz); yaw wrapped to [-pi, pi);
-//  2. associate detections with predicted tracks: Hungarian (SciPy's solver) on the 3D GIoU
-//     affinity stored as float32, a pair kept when its affinity >= giou_threshold;
-//  3. update matched tracks (orientation flipped by pi when it differs from the detection by more
-//     than 90 deg; standard KF update with H selecting the box, R = I, Joseph-form covariance);
-//  4. birth a track for every unmatched detection, in the order AB3DMOT lists them (detections the
-//     solver left unassigned by index, then rejected pairs by row);
-//  5. output tracks with time_since_update < max_age and (hits >= min_hits, or the frame counter
-//     <= min_hits), newest track first; then delete tracks with time_since_update >= max_age.
+// Per frame, Step is the tracking half of Algorithm 1, one named step a line:
+//  1. Predict    every track's prior through its motion model (TrackMotion): AB3DMOT's 10-D
+//                constant-velocity Kalman filter (x, y, z, yaw, l, w, h, vx, vy, vz; yaw wrapped to
+//                [-pi, pi)) or the learned filter (Eqs. 1-2);
+//  2. Associate  detections with predicted tracks: Hungarian (SciPy's solver) on the 3D GIoU or
+//                CIoU affinity stored as float32, a pair kept when its affinity >= the threshold;
+//  3. Update     matched tracks with their detection (the Kalman update with H selecting the box,
+//                R = r I or the detection's own noise, Joseph-form covariance, orientation flipped
+//                by pi when it differs from the detection by more than 90 deg; or Eq. 3);
+//  4. Birth      a track for every unmatched detection, in the order AB3DMOT lists them
+//                (detections the solver left unassigned by index, then rejected pairs by row);
+//  5. Smooth     every track's position through its Haar-wavelet window (when enabled);
+//  6. Snapshot   the tracks with time_since_update < max_age and (hits >= min_hits, or the frame
+//                counter <= min_hits), newest track first;
+//  7. AgeOut     delete the tracks with time_since_update >= max_age.
 //
 // Contract: call Step once per frame, including frames without detections, in frame order. One
 // tracker per sequence (ids continue across sequences through `first_id`). Not thread-safe: one
 // tracker per thread.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-
-#include <memory>
-#include <string>
 
 #include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/filter/learned_kf.h"
@@ -141,6 +144,36 @@ struct AssociationResult {
   std::vector<int> unmatched_tracks;
 };
 
+// What a motion model keeps of one track. x is AB3DMOT's 10-D state; its first seven entries are
+// the track's box, which every model keeps current. p is the constant-velocity filter's
+// covariance; learned the learned filter's history and gain state.
+struct TrackMotionState {
+  KalmanState x = KalmanState::Zero();
+  KalmanCovariance p = KalmanCovariance::Identity();
+  filter::LearnedTrackState learned;
+};
+
+// How the tracks move and take their measurements, behind one interface so that the tracker's
+// step is the same for every model. Each call takes all tracks of a frame at once (the learned
+// filter runs its networks batched).
+class TrackMotion {
+ public:
+  virtual ~TrackMotion() = default;
+  // The state of a new track from its first detection.
+  virtual void Start(const Detection& first, TrackMotionState* state) = 0;
+  // Replaces every track's state by its prior for the next frame.
+  virtual void Predict(const std::vector<TrackMotionState*>& tracks) = 0;
+  // Corrects track i with measurements[i]; nullptr: the track has no measurement this frame.
+  virtual void Correct(const std::vector<TrackMotionState*>& tracks,
+                       const std::vector<const Detection*>& measurements) = 0;
+  // True when Correct may run more than once between two Predicts (one update per agent).
+  virtual bool SequentialUpdates() const = 0;
+};
+
+// The motion model the parameters name (params.motion): ConstantVelocityMotion or the learned
+// filter. REQUIRES: learned weights for MotionModel::kLearned.
+std::unique_ptr<TrackMotion> MakeTrackMotion(const Ab3dmotParams& params);
+
 class Ab3dmotTracker {
  public:
   // State index of the 10-D filter.
@@ -172,28 +205,30 @@ class Ab3dmotTracker {
 
  private:
   struct Track {
-    StateVec x;
-    StateMat p;
+    TrackMotionState motion;
     int id = 0;
     int hits = 1;
     int time_since_update = 0;
     Detection info;
     std::vector<Eigen::Vector3d> history;  // last wavelet.window filtered positions, oldest first
-    filter::LearnedTrackState learned;     // state of the learned filter (MotionModel::kLearned)
   };
 
+  // The steps of Step, in order (see the top of this file).
   void Predict();
-  // Associates the detections with the current tracks into scratch_.assoc.
-  void Associate(const std::vector<Detection>& detections);
-  void Update(Track& track, const Detection& det);
-  void UpdateLearned(const AssociationResult& assoc, const std::vector<Detection>& dets);
+  void Associate(const std::vector<Detection>& detections);  // into scratch_.assoc
+  void Update(const std::vector<Detection>& detections);     // scratch_.assoc's matches
+  void Birth(const std::vector<Detection>& detections);      // scratch_.assoc's unmatched
+  void Smooth();                                             // into scratch_.position
+  std::vector<TrackOutput> Snapshot() const;
+  void AgeOut();
+
   // Appends the track's filtered position to its history and returns the position to output.
   Eigen::Vector3d RefinedPosition(Track& track);
-  void Birth(const Detection& det);
-  std::vector<TrackOutput> Output();
+  // Every track's motion state, in track order (the motion model's batch).
+  const std::vector<TrackMotionState*>& MotionStates();
 
   Ab3dmotParams params_;
-  StateMat q_;
+  std::unique_ptr<TrackMotion> motion_;
   std::vector<Track> tracks_;
   int next_id_;
   int frame_count_ = 0;
@@ -207,10 +242,8 @@ class Ab3dmotTracker {
     SparseAssignmentWorkspace sparse;
     std::vector<char> det_matched, trk_matched;
     AssociationResult assoc;
-    std::vector<filter::LearnedTrackState*> states;
-    std::vector<filter::State> priors, z;
-    std::vector<const filter::State*> measurement;
-    filter::LearnedKfWorkspace learned;
+    std::vector<TrackMotionState*> states;
+    std::vector<const Detection*> measurement;
     std::vector<Eigen::Vector3d> position;
     std::vector<double> signal;
   };

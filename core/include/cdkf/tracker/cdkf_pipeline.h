@@ -1,16 +1,24 @@
 // CdkfPipeline: one frame of CDKF-Track (paper Algorithm 1) for any number of agents.
 //
 //   Step(frame):
-//     1. ProjectToEgo        every agent's boxes into the ego frame (ego_T_agent)
+//     1. ProjectToEgo        every agent's boxes into the ego frame (ego_T_agent); with an error
+//                            model, each box's expected error (AssignErrors: agent, range from
+//                            its own sensor, score, size)
 //     2. MatchAcrossAgents   3D CIoU + Hungarian for every pair of agents; groups of matches
-//                            (optionally gated spatially and solved per connected component)
+//                            (optionally gated spatially and solved per connected component; with
+//                            a consistency gate, a match whose centres disagree beyond their
+//                            errors is no group and its less precise box is "disputed")
 //     3. RefineWithLaplacian fully connected graph over all centroids, anchors at each group's
-//                            confidence-weighted mean (Section II-B)
-//     4. SelectRepresentatives DBSCAN on the refined centroids; per cluster the most confident
-//                            box, its score boosted to 1 - (1 - cs)^2 when the cluster holds more
-//                            than one detection
+//                            confidence-weighted mean (Section II-B), or at its inverse-variance
+//                            mean or best-localized box
+//     4. SelectRepresentatives DBSCAN on the refined centroids (clusters split where the gate
+//                            says two objects); per cluster the most confident box (the paper),
+//                            the best-localized box or the fused box, with the cluster's highest
+//                            score boosted to 1 - (1 - cs)^2 when it holds several detections
 //     5. tracker step        predict, associate (CIoU or GIoU + Hungarian), update, birth,
-//                            age out, wavelet refinement of positions (Ab3dmotTracker)
+//                            wavelet-smooth, snapshot, age out (Ab3dmotTracker::Step)
+//   With params.cascade stages 2-4 are replaced by track-level fusion: every agent's boxes update
+//   the tracks in turn (Ab3dmotTracker::StepSequential, DMSTrack's design).
 //
 // Each stage can be switched off, which gives the paper's ablation rows; with every stage off
 // and AB3DMOT's affinity the pipeline is the aggregated AB3DMOT baseline, output for output.
@@ -181,6 +189,11 @@ class CdkfPipeline {
   int next_id() const { return tracker_.next_id(); }
 
  private:
+  // Track-level fusion (params.cascade): the frame's boxes per agent into StepSequential.
+  std::vector<TrackOutput> StepCascade(size_t num_agents);
+  // Copies the frame's boxes into a stage's record when RecordStages is on.
+  void Record(std::vector<Detection>* stage) const;
+
   CdkfParams params_;
   Ab3dmotTracker tracker_;
   std::vector<Detection> measurements_;
