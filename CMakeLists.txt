@@ -22,6 +22,11 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
+# Before the folders: training/ registers its tests with ctest itself (they were built but never
+# run while enable_testing() came after it).
+if(CDKF_BUILD_TESTS)
+  enable_testing()
+endif()
 add_subdirectory(core)
 add_subdirectory(dataset)
 add_subdirectory(storage)
@@ -31,7 +36,6 @@ add_subdirectory(client)
 add_subdirectory(training)
 
 if(CDKF_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 if(CDKF_BUILD_BENCHMARKS)

@@ -60,11 +60,12 @@ void Assign(torch::Tensor t, const Eigen::MatrixXf& m) {
 
 }  // namespace
 
-LearnedKfNetImpl::LearnedKfNetImpl() {
+LearnedKfNetImpl::LearnedKfNetImpl(bool noise) : noise_input(noise) {
   l1 = register_module("l1", torch::nn::Linear(kResidualIn, kResidualHidden));
   l2 = register_module("l2", torch::nn::Linear(kResidualHidden, kResidualHidden));
   l3 = register_module("l3", torch::nn::Linear(kResidualHidden, kStateDim));
-  gru = register_module("gru", torch::nn::GRUCell(kGainIn, kGruHidden));
+  gru = register_module(
+      "gru", torch::nn::GRUCell(kGainIn + (noise_input ? filter::kGainNoiseIn : 0), kGruHidden));
   out = register_module("out", torch::nn::Linear(kGruHidden, kStateDim));
   // Start near "no residual, gain one half": the filter begins as a plain smoother.
   torch::NoGradGuard g;
@@ -77,7 +78,7 @@ torch::Tensor LearnedKfNetImpl::Residual(const torch::Tensor& f) {
 }
 
 WindowBatch MakeWindows(const std::vector<dataset::TrajectorySample>& samples, int length) {
-  std::vector<float> truth, meas, measured;
+  std::vector<float> truth, meas, measured, sigma;
   int64_t n = 0;
   for (const auto& s : samples) {
     const int len = static_cast<int>(s.truth.size());
@@ -86,6 +87,7 @@ WindowBatch MakeWindows(const std::vector<dataset::TrajectorySample>& samples, i
         for (int i = 0; i < kStateDim; ++i) {
           truth.push_back(static_cast<float>(s.truth[start + t][i]));
           meas.push_back(static_cast<float>(s.measurement[start + t][i]));
+          sigma.push_back(s.sigma.empty() ? 1.0f : static_cast<float>(s.sigma[start + t][i]));
         }
         measured.push_back(t == 0 ? 1.0f : static_cast<float>(s.measured[start + t]));
       }
@@ -96,6 +98,7 @@ WindowBatch MakeWindows(const std::vector<dataset::TrajectorySample>& samples, i
   b.truth = torch::from_blob(truth.data(), {n, length, kStateDim}, torch::kFloat).clone();
   b.measurement = torch::from_blob(meas.data(), {n, length, kStateDim}, torch::kFloat).clone();
   b.measured = torch::from_blob(measured.data(), {n, length}, torch::kFloat).clone();
+  b.sigma = torch::from_blob(sigma.data(), {n, length, kStateDim}, torch::kFloat).clone();
   return b;
 }
 
@@ -138,7 +141,10 @@ torch::Tensor UnrolledLoss(LearnedKfNet& net, const WindowBatch& b, torch::Tenso
     const torch::Tensor innov = WrapYaw(z - prior);
     const torch::Tensor change =
         n >= 2 ? WrapYaw(posts[n - 1] - posts[n - 2]) : torch::zeros({B, kStateDim});
-    const torch::Tensor gf = torch::cat({innov / scale, last_innov / scale, change / scale}, 1);
+    std::vector<torch::Tensor> gain_parts = {innov / scale, last_innov / scale, change / scale};
+    if (net->noise_input)  // filter::NoiseFeatures
+      gain_parts.push_back(torch::log(torch::clamp(b.sigma.select(1, t), 1e-4) / scale));
+    const torch::Tensor gf = torch::cat(gain_parts, 1);
     const torch::Tensor h_new = net->gru(gf, h);
     const torch::Tensor g = torch::sigmoid(net->out(h_new));
     const torch::Tensor post_meas = WrapYaw(prior + g * innov);  // Eq. (3)

@@ -13,7 +13,10 @@
 namespace cdkf::training {
 
 struct LearnedKfNetImpl : torch::nn::Module {
-  LearnedKfNetImpl();
+  // noise_input: the gain GRU also takes the measurement's error-model sigma
+  // (filter::NoiseFeatures), kGainIn + kGainNoiseIn inputs.
+  explicit LearnedKfNetImpl(bool noise_input = false);
+  bool noise_input = false;
   torch::Tensor Residual(const torch::Tensor& features);  // [B, kResidualIn] -> [B, 7]
   torch::nn::Linear l1{nullptr}, l2{nullptr}, l3{nullptr};
   torch::nn::GRUCell gru{nullptr};
@@ -21,9 +24,10 @@ struct LearnedKfNetImpl : torch::nn::Module {
 };
 TORCH_MODULE(LearnedKfNet);
 
-// A batch of windows: truth, measurement [B, T, 7], measured [B, T] (float 0/1).
+// A batch of windows: truth, measurement, sigma [B, T, 7], measured [B, T] (float 0/1). sigma is
+// the measurements' error-model sigma (ones when the samples carry none).
 struct WindowBatch {
-  torch::Tensor truth, measurement, measured;
+  torch::Tensor truth, measurement, measured, sigma;
 };
 
 // Cuts trajectories into windows of `length` frames (stride length / 2).

@@ -8,9 +8,9 @@
 namespace cdkf::training {
 namespace {
 
-TEST(LearnedKfTorchTest, EigenResidualAndGainEqualLibtorch) {
+void ExpectEigenEqualsLibtorch(bool noise_input) {
   torch::manual_seed(3);
-  LearnedKfNet net;
+  LearnedKfNet net(noise_input);
   // Random non-trivial weights everywhere (the constructor shrinks the last layer).
   {
     torch::NoGradGuard g;
@@ -20,16 +20,18 @@ TEST(LearnedKfTorchTest, EigenResidualAndGainEqualLibtorch) {
   ASSERT_TRUE(w.ShapesValid());
   const int n = 9;
   torch::Tensor xr = torch::randn({n, filter::kResidualIn});
-  torch::Tensor xg = torch::randn({n, filter::kGainIn});
+  const int gain_in = filter::kGainIn + (noise_input ? filter::kGainNoiseIn : 0);
+  ASSERT_EQ(w.NoiseInput(), noise_input);
+  torch::Tensor xg = torch::randn({n, gain_in});
   torch::Tensor h0 = torch::randn({n, filter::kGruHidden});
   torch::NoGradGuard g;
   const torch::Tensor r_torch = net->Residual(xr);
   const torch::Tensor h_torch = net->gru(xg, h0);
   const torch::Tensor g_torch = torch::sigmoid(net->out(h_torch));
-  Eigen::MatrixXf er(filter::kResidualIn, n), eg(filter::kGainIn, n), eh(filter::kGruHidden, n);
+  Eigen::MatrixXf er(filter::kResidualIn, n), eg(gain_in, n), eh(filter::kGruHidden, n);
   for (int c = 0; c < n; ++c) {
     for (int i = 0; i < filter::kResidualIn; ++i) er(i, c) = xr[c][i].item<float>();
-    for (int i = 0; i < filter::kGainIn; ++i) eg(i, c) = xg[c][i].item<float>();
+    for (int i = 0; i < gain_in; ++i) eg(i, c) = xg[c][i].item<float>();
     for (int i = 0; i < filter::kGruHidden; ++i) eh(i, c) = h0[c][i].item<float>();
   }
   const Eigen::MatrixXf r_eigen = filter::ResidualForward(w, er);
@@ -43,10 +45,14 @@ TEST(LearnedKfTorchTest, EigenResidualAndGainEqualLibtorch) {
       EXPECT_NEAR(eh(i, c), h_torch[c][i].item<float>(), 1e-5) << "hidden " << i << "," << c;
   }
   // And the weights survive the conversion back.
-  LearnedKfNet copy;
+  LearnedKfNet copy(noise_input);
   FromWeights(w, copy);
   EXPECT_TRUE(torch::allclose(copy->Residual(xr), r_torch));
 }
+
+TEST(LearnedKfTorchTest, EigenResidualAndGainEqualLibtorch) { ExpectEigenEqualsLibtorch(false); }
+
+TEST(LearnedKfTorchTest, TheNoiseAwareGainEqualsLibtorch) { ExpectEigenEqualsLibtorch(true); }
 
 TEST(LearnedKfTorchTest, AFewTrainingStepsLowerTheLoss) {
   torch::manual_seed(5);

@@ -9,9 +9,11 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 
+#include "cdkf/dataset/error_model_io.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/dataset/rng.h"
@@ -70,7 +72,13 @@ void CompareOneStep(const filter::LearnedKfWeights& w,
       p = f * p * f.transpose() + q;
       cv.Add(x.head<7>(), s.truth[k]);
       const filter::State* z = s.measured[k] ? &s.measurement[k] : nullptr;
-      filter::UpdateBatch(w, ts, {z});
+      if (w.NoiseInput()) {
+        const std::vector<const filter::State*> sigma = {z ? &s.sigma[k] : nullptr};
+        filter::LearnedKfWorkspace ws;
+        filter::UpdateBatch(w, ts, {z}, &sigma, &ws);
+      } else {
+        filter::UpdateBatch(w, ts, {z});
+      }
       if (z) {
         filter::State zz = *z;
         if (std::abs(std::remainder(zz[3] - x[3], 2 * M_PI)) > M_PI / 2) zz[3] += M_PI;
@@ -110,6 +118,10 @@ int main(int argc, char** argv) {
   app.add_option("--first-val", first_val, "Sequences from this name on are held out for validation");
   app.add_option("--miss-rate", miss_rate, "Share of frames dropped to train missed detections")
       ->check(CLI::Range(0.0, 0.9));
+  std::string error_model;
+  app.add_option("--error-model", error_model,
+                 "Train the noise-aware gain: each measurement's sigma from this detection error "
+                 "model (builtin or a path; models/learned_kf_noise.bin)");
   std::string evaluate;
   app.add_option("--evaluate", evaluate,
                  "Only compare this weights file with the constant-velocity filter on the "
@@ -125,9 +137,21 @@ int main(int argc, char** argv) {
   }
   std::vector<std::string> train_seqs, val_seqs;
   for (const auto& e : *seqmap) (e.name < first_val ? train_seqs : val_seqs).push_back(e.name);
+  std::optional<DetectionErrorModel> model;
+  if (!error_model.empty()) {
+    auto m = error_model == "builtin" ? dataset::BuiltinErrorModel() : dataset::ReadErrorModel(error_model);
+    if (!m.ok()) {
+      std::cerr << "cdkf-train: --error-model: " << m.status().message() << "\n";
+      return 2;
+    }
+    model = *m;
+  }
+  const DetectionErrorModel* sigma_model = model ? &*model : nullptr;
   dataset::TrainingDataStats st_train, st_val;
-  auto train = dataset::BuildTrajectorySamples(data, train_seqs, seed, miss_rate, &st_train);
-  auto val = dataset::BuildTrajectorySamples(data, val_seqs, seed + 1, miss_rate, &st_val);
+  auto train =
+      dataset::BuildTrajectorySamples(data, train_seqs, seed, miss_rate, &st_train, sigma_model);
+  auto val =
+      dataset::BuildTrajectorySamples(data, val_seqs, seed + 1, miss_rate, &st_val, sigma_model);
   if (!train.ok() || !val.ok()) {
     std::cerr << "cdkf-train: " << (train.ok() ? val.status() : train.status()).message() << "\n";
     return 2;
@@ -136,6 +160,12 @@ int main(int argc, char** argv) {
     auto w = dataset::ReadLearnedKf(evaluate);
     if (!w.ok()) {
       std::cerr << "cdkf-train: " << w.status().message() << "\n";
+      return 2;
+    }
+    if (w->NoiseInput() != (sigma_model != nullptr)) {
+      std::cerr << "cdkf-train: " << evaluate
+                << (sigma_model ? ": its gain does not take the measurement noise; leave out --error-model\n"
+                                : ": its gain takes the measurement noise: give --error-model\n");
       return 2;
     }
     CompareOneStep(*w, *val);
@@ -147,6 +177,7 @@ int main(int argc, char** argv) {
         c.truth.assign(v.truth.begin() + start, v.truth.begin() + start + window);
         c.measurement.assign(v.measurement.begin() + start, v.measurement.begin() + start + window);
         c.measured.assign(v.measured.begin() + start, v.measured.begin() + start + window);
+        if (!v.sigma.empty()) c.sigma.assign(v.sigma.begin() + start, v.sigma.begin() + start + window);
         c.measured[0] = 1;
         windows.push_back(c);
       }
@@ -162,7 +193,7 @@ int main(int argc, char** argv) {
   std::printf("val:   %zu sequences, %zu trajectories, %lld windows\n", val_seqs.size(), val->size(),
               static_cast<long long>(val_b.truth.size(0)));
 
-  training::LearnedKfNet net;
+  training::LearnedKfNet net(sigma_model != nullptr);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3).weight_decay(1e-5));
   dataset::Rng rng(seed);
   const int64_t n = all.truth.size(0);
@@ -180,7 +211,7 @@ int main(int argc, char** argv) {
     for (int64_t s = 0; s < n; s += batch) {
       const torch::Tensor idx = perm.slice(0, s, std::min(n, s + batch));
       training::WindowBatch b{all.truth.index_select(0, idx), all.measurement.index_select(0, idx),
-                              all.measured.index_select(0, idx)};
+                              all.measured.index_select(0, idx), all.sigma.index_select(0, idx)};
       opt.zero_grad();
       torch::Tensor loss = training::UnrolledLoss(net, b);
       loss.backward();

@@ -179,6 +179,9 @@ Status CheckCombination(const std::string& source, const CdkfParams& p) {
       needs = "clustering.representative";
     else if (p.tracker.per_detection_noise)
       needs = "tracker.noise";
+    else if (p.tracker.motion == tracker::MotionModel::kLearned && p.tracker.learned &&
+             p.tracker.learned->NoiseInput())
+      needs = "tracker.weights (a noise-aware gain)";
     if (needs)
       return Status::InvalidArgument(source + ": " + needs +
                                      ": needs an error model (\"error_model\": \"builtin\" or a path)");
@@ -229,8 +232,9 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.String("weights", &weights));
     if (motion == "learned") {
       if (!p->tracker.learned || weights != p->tracker.learned_source) {
-        Result<filter::LearnedKfWeights> w =
-            weights == "builtin" ? BuiltinLearnedKf() : ReadLearnedKf(weights);
+        Result<filter::LearnedKfWeights> w = weights == "builtin"         ? BuiltinLearnedKf()
+                                             : weights == "builtin-noise" ? BuiltinLearnedKfNoise()
+                                                                          : ReadLearnedKf(weights);
         if (!w.ok()) return r.Bad("weights", w.status().message());
         p->tracker.learned = std::make_shared<filter::LearnedKfWeights>(std::move(*w));
       }

@@ -15,7 +15,8 @@
 
 namespace cdkf::dataset {
 
-extern const std::string& EmbeddedLearnedKf();  // presets_generated.cpp
+extern const std::string& EmbeddedLearnedKf();       // presets_generated.cpp
+extern const std::string& EmbeddedLearnedKfNoise();  // presets_generated.cpp
 
 namespace {
 
@@ -96,6 +97,9 @@ Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const 
   for (const TensorRef& t : Tensors(w)) {
     uint32_t rows = 0, cols = 0;
     if (!u32(&rows) || !u32(&cols)) return Status::Corruption(source + ": truncated at tensor " + t.name);
+    // w_ih is the one tensor with two valid widths: the gain with or without the noise input.
+    if (t.m == &w.w_ih && rows == t.rows() && cols == filter::kGainIn + filter::kGainNoiseIn)
+      w.w_ih.resize(rows, cols);
     if (rows != t.rows() || cols != t.cols()) {
       return Status::Corruption(source + ": tensor " + t.name + " is " + std::to_string(rows) + "x" +
                                 std::to_string(cols) + ", expected " + std::to_string(t.rows()) + "x" +
@@ -126,10 +130,15 @@ Result<filter::LearnedKfWeights> BuiltinLearnedKf() {
   return ParseLearnedKf(EmbeddedLearnedKf(), "builtin model (models/learned_kf.bin)");
 }
 
+Result<filter::LearnedKfWeights> BuiltinLearnedKfNoise() {
+  return ParseLearnedKf(EmbeddedLearnedKfNoise(), "builtin model (models/learned_kf_noise.bin)");
+}
+
 Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& dir,
                                                              const std::vector<std::string>& sequences,
                                                              uint64_t seed, double miss_rate,
-                                                             TrainingDataStats* stats) {
+                                                             TrainingDataStats* stats,
+                                                             const DetectionErrorModel* model) {
   namespace fs = std::filesystem;
   std::vector<std::string> agents;
   std::error_code ec;
@@ -141,16 +150,27 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
     std::vector<int> need_residual;  // frames with no matched detection
   };
   std::vector<Pending> pending;
-  std::vector<filter::State> pool;  // empirical residuals (detection - truth)
+  // Empirical residuals (detection - truth), with the detection's sigma when there is a model.
+  std::vector<filter::State> pool, pool_sigma;
   TrainingDataStats local;
   for (const std::string& name : sequences) {
     auto labels = ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels);
     if (!labels.ok()) return labels.status();
-    std::map<int, std::vector<Box3D>> dets;  // frame -> boxes of all agents
+    struct Seen {
+      Box3D box;
+      filter::State sigma;
+    };
+    std::map<int, std::vector<Seen>> dets;  // frame -> boxes of all agents
     for (const std::string& a : agents) {
       auto rows = ReadDetections(dir + "/detection/" + a + "/" + name + ".txt");
       if (!rows.ok()) return rows.status();
-      for (const auto& r : *rows) dets[r.frame].push_back(r.detection.box);
+      const int agent = a == "ego" ? 0 : 1;  // the error model's classes
+      for (const auto& r : *rows) {
+        const Box3D& b = r.detection.box;
+        dets[r.frame].push_back(
+            {b, model ? model->Sigma(agent, std::hypot(b.x, b.z), r.detection.score, b)
+                      : filter::State::Zero()});
+      }
     }
     std::map<int, std::vector<std::pair<int, Box3D>>> by_id;  // id -> (frame, box)
     for (const auto& o : *labels)
@@ -170,9 +190,9 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
         cur.sample.track_id = id;
         const filter::State truth = BoxToState(box);
         double best = 0.1;
-        const Box3D* match = nullptr;
-        for (const Box3D& d : dets[frame]) {
-          const double iou = Iou3d(d, box);
+        const Seen* match = nullptr;
+        for (const Seen& d : dets[frame]) {
+          const double iou = Iou3d(d.box, box);
           if (iou >= best) {
             best = iou;
             match = &d;
@@ -180,13 +200,16 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
         }
         cur.sample.truth.push_back(truth);
         if (match) {
-          const filter::State r = filter::WrapDiff(BoxToState(*match) - truth);
+          const filter::State r = filter::WrapDiff(BoxToState(match->box) - truth);
           pool.push_back(r);
+          pool_sigma.push_back(match->sigma);
           cur.sample.measurement.push_back(truth + r);
+          if (model) cur.sample.sigma.push_back(match->sigma);
           ++local.matched;
         } else {
           cur.need_residual.push_back(static_cast<int>(cur.sample.truth.size()) - 1);
           cur.sample.measurement.push_back(truth);
+          if (model) cur.sample.sigma.push_back(filter::State::Zero());  // set with the draw
         }
         cur.sample.measured.push_back(1);
         ++local.boxes;
@@ -198,7 +221,11 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
   Rng rng(seed);
   std::vector<TrajectorySample> out;
   for (Pending& p : pending) {
-    for (int f : p.need_residual) p.sample.measurement[f] += pool[rng.UniformInt(pool.size())];
+    for (int f : p.need_residual) {
+      const uint64_t k = rng.UniformInt(pool.size());
+      p.sample.measurement[f] += pool[k];
+      if (model) p.sample.sigma[f] = pool_sigma[k];
+    }
     for (size_t f = 1; f < p.sample.measured.size(); ++f)
       if (rng.Bernoulli(miss_rate)) p.sample.measured[f] = 0;
     out.push_back(std::move(p.sample));

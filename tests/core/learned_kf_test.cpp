@@ -29,6 +29,37 @@ TEST(LearnedKfTest, ZeroNetworkPredictsNoMotionAndAveragesWithHalfGain) {
   EXPECT_EQ(t.updates, 2);
 }
 
+TEST(LearnedKfTest, ANoiseAwareGainTrustsAPreciseMeasurementMore) {
+  // A gain whose x logit falls with log(sigma_x / scale_x) through one GRU candidate unit:
+  // n = tanh(log sigma_x), h = n / 2 (update gate sigmoid(0)), logit = -2 h / tanh(1); about 0.82
+  // for sigma 0.1 m and 0.26 for 3 m.
+  LearnedKfWeights w = LearnedKfWeights::Zero(/*noise_input=*/true);
+  ASSERT_TRUE(w.ShapesValid());
+  ASSERT_TRUE(w.NoiseInput());
+  EXPECT_FALSE(LearnedKfWeights::Zero().NoiseInput());
+  // The GRU's update gate z = sigmoid(0) = 0.5 and candidate n = tanh(w_ih x) in hidden unit 0.
+  w.w_ih(2 * kGruHidden, kGainIn + kX) = 1.0f;
+  w.w_out(kX, 0) = -2.0f / std::tanh(1.0f);
+  auto gain_for = [&](double sigma_x) {
+    LearnedTrackState t = LearnedTrackState::Start(Car(0));
+    std::vector<LearnedTrackState*> ts = {&t};
+    std::vector<State> priors;
+    PredictBatch(w, ts, &priors);
+    const State z = Car(1.0);
+    State sigma = State::Constant(0.1);
+    sigma[kX] = sigma_x;
+    const std::vector<const State*> sigmas = {&sigma};
+    LearnedKfWorkspace ws;
+    UpdateBatch(w, ts, {&z}, &sigmas, &ws);
+    return t.posterior()[kX];  // = gain * innovation of 1
+  };
+  const double precise = gain_for(0.1), noisy = gain_for(3.0);
+  EXPECT_GT(precise, noisy);
+  EXPECT_GT(precise, 0.5);
+  EXPECT_LT(noisy, 0.5);
+  EXPECT_EQ(NoiseFeatures(State::Constant(0.1))[kX], static_cast<float>(std::log(0.1 / kFeatureScale[kX])));
+}
+
 TEST(LearnedKfTest, MissedFrameKeepsThePriorAndShrinksBeta) {
   LearnedKfWeights w = LearnedKfWeights::Zero();
   w.b3(kX) = 1.0f;  // residual of +1 (times the x feature scale) per frame

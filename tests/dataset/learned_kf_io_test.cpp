@@ -23,6 +23,17 @@ TEST(LearnedKfIoTest, ShippedWeightsLoadWithExpectedShapes) {
   EXPECT_GT(file->w1.cwiseAbs().maxCoeff(), 0.0f) << "a trained model, not zeros";
 }
 
+TEST(LearnedKfIoTest, TheShippedNoiseAwareModelLoads) {
+  Result<filter::LearnedKfWeights> file =
+      ReadLearnedKf(std::string(CDKF_SAMPLE_DIR) + "/../../models/learned_kf_noise.bin");
+  ASSERT_TRUE(file.ok()) << file.status().ToString();
+  EXPECT_TRUE(file->NoiseInput());
+  Result<filter::LearnedKfWeights> builtin = BuiltinLearnedKfNoise();
+  ASSERT_TRUE(builtin.ok()) << builtin.status().ToString();
+  EXPECT_EQ(builtin->w_ih, file->w_ih) << "the compiled-in model is models/learned_kf_noise.bin";
+  EXPECT_FALSE(BuiltinLearnedKf()->NoiseInput());
+}
+
 TEST(LearnedKfIoTest, WriteThenReadRoundTrips) {
   testing::TempDir tmp;
   filter::LearnedKfWeights w = filter::LearnedKfWeights::Zero();

@@ -82,7 +82,7 @@ State MeanVelocity(const LearnedTrackState& t) {
   return WrapDiff(p.back() - p.front()) / static_cast<double>(p.size() - 1);
 }
 
-LearnedKfWeights LearnedKfWeights::Zero() {
+LearnedKfWeights LearnedKfWeights::Zero(bool noise_input) {
   LearnedKfWeights w;
   w.w1 = Eigen::MatrixXf::Zero(kResidualHidden, kResidualIn);
   w.b1 = Eigen::VectorXf::Zero(kResidualHidden);
@@ -90,7 +90,7 @@ LearnedKfWeights LearnedKfWeights::Zero() {
   w.b2 = Eigen::VectorXf::Zero(kResidualHidden);
   w.w3 = Eigen::MatrixXf::Zero(kStateDim, kResidualHidden);
   w.b3 = Eigen::VectorXf::Zero(kStateDim);
-  w.w_ih = Eigen::MatrixXf::Zero(3 * kGruHidden, kGainIn);
+  w.w_ih = Eigen::MatrixXf::Zero(3 * kGruHidden, kGainIn + (noise_input ? kGainNoiseIn : 0));
   w.w_hh = Eigen::MatrixXf::Zero(3 * kGruHidden, kGruHidden);
   w.b_ih = Eigen::VectorXf::Zero(3 * kGruHidden);
   w.b_hh = Eigen::VectorXf::Zero(3 * kGruHidden);
@@ -105,7 +105,8 @@ bool LearnedKfWeights::ShapesValid() const {
   return is(w1, kResidualHidden, kResidualIn) && vec(b1, kResidualHidden) &&
          is(w2, kResidualHidden, kResidualHidden) && vec(b2, kResidualHidden) &&
          is(w3, kStateDim, kResidualHidden) && vec(b3, kStateDim) &&
-         is(w_ih, 3 * kGruHidden, kGainIn) && is(w_hh, 3 * kGruHidden, kGruHidden) &&
+         (is(w_ih, 3 * kGruHidden, kGainIn) || is(w_ih, 3 * kGruHidden, kGainIn + kGainNoiseIn)) &&
+         is(w_hh, 3 * kGruHidden, kGruHidden) &&
          vec(b_ih, 3 * kGruHidden) && vec(b_hh, 3 * kGruHidden) &&
          is(w_out, kStateDim, kGruHidden) && vec(b_out, kStateDim);
 }
@@ -156,6 +157,13 @@ Eigen::Matrix<float, kGainIn, 1> GainFeatures(const LearnedTrackState& t, const 
     f[kStateDim + i] = static_cast<float>(t.last_innovation[i] / kFeatureScale[i]);
     f[2 * kStateDim + i] = static_cast<float>(change[i] / kFeatureScale[i]);
   }
+  return f;
+}
+
+Eigen::Matrix<float, kGainNoiseIn, 1> NoiseFeatures(const State& sigma) {
+  Eigen::Matrix<float, kGainNoiseIn, 1> f;
+  for (int i = 0; i < kStateDim; ++i)
+    f[i] = static_cast<float>(std::log(std::max(sigma[i], 1e-4) / kFeatureScale[i]));
   return f;
 }
 
@@ -220,7 +228,15 @@ void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tra
 
 void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
                  const std::vector<const State*>& measurements, LearnedKfWorkspace* ws) {
+  UpdateBatch(w, tracks, measurements, nullptr, ws);
+}
+
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements,
+                 const std::vector<const State*>* sigmas, LearnedKfWorkspace* ws) {
   CDKF_CHECK(tracks.size() == measurements.size());
+  CDKF_CHECK(w.NoiseInput() == (sigmas != nullptr));
+  CDKF_CHECK(!sigmas || sigmas->size() == measurements.size());
   std::vector<int>& measured = ws->measured;
   measured.clear();
   for (size_t c = 0; c < tracks.size(); ++c) {
@@ -236,7 +252,8 @@ void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tra
   }
   const int n = static_cast<int>(measured.size());
   if (n == 0) return;
-  MatView x = View(&ws->gx, kGainIn, n);
+  const int gain_in = kGainIn + (sigmas ? kGainNoiseIn : 0);
+  MatView x = View(&ws->gx, gain_in, n);
   MatView hidden = View(&ws->hidden, kGruHidden, n);
   std::vector<State>& innovation = ws->innovation;
   innovation.resize(n);
@@ -247,7 +264,12 @@ void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tra
     double dyaw = Remainder2Pi(z[kYaw] - t.last_prior[kYaw]);
     if (std::abs(dyaw) > kPi / 2) z[kYaw] += kPi;
     innovation[j] = WrapDiff(z - t.last_prior);
-    x.col(j) = GainFeatures(t, innovation[j]);
+    x.col(j).head<kGainIn>() = GainFeatures(t, innovation[j]);
+    if (sigmas) {
+      const State* sigma = (*sigmas)[measured[j]];
+      CDKF_CHECK(sigma != nullptr);
+      x.col(j).tail<kGainNoiseIn>() = NoiseFeatures(*sigma);
+    }
     hidden.col(j) = t.gru;
   }
   MatView g = View(&ws->out, kStateDim, n);

@@ -342,7 +342,8 @@ CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
   CDKF_CHECK(!params_.cascade || params_.tracker.motion == MotionModel::kConstantVelocity);
   const bool needs_model = params_.anchor_weighting == AnchorWeighting::kInverseVariance ||
                            params_.representative != RepresentativeRule::kHighestScore ||
-                           params_.consistency_gate > 0 || params_.tracker.per_detection_noise;
+                           params_.consistency_gate > 0 || params_.tracker.per_detection_noise ||
+                           (params_.tracker.learned && params_.tracker.learned->NoiseInput());
   CDKF_CHECK(!needs_model || params_.error_model);
 }
 

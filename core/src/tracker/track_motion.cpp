@@ -120,15 +120,19 @@ class LearnedMotion final : public TrackMotion {
   void Correct(const std::vector<TrackMotionState*>& tracks,
                const std::vector<const Detection*>& measurements) override {
     Gather(tracks);
+    const bool noise = weights_->NoiseInput();
     z_.resize(tracks.size());
     z_ptr_.assign(tracks.size(), nullptr);  // nullptr: missed, the posterior is the prior
+    sigma_ptr_.assign(tracks.size(), nullptr);
     for (size_t i = 0; i < tracks.size(); ++i) {
       if (measurements[i] == nullptr) continue;
       const Box3D& b = measurements[i]->box;
       z_[i] << b.x, b.y, b.z, b.yaw, b.l, b.w, b.h;
       z_ptr_[i] = &z_[i];
+      // ErrorSigma and filter::State share the component order (x, y, z, yaw, l, w, h).
+      if (noise) sigma_ptr_[i] = &measurements[i]->sigma;
     }
-    filter::UpdateBatch(*weights_, states_, z_ptr_, &ws_);
+    filter::UpdateBatch(*weights_, states_, z_ptr_, noise ? &sigma_ptr_ : nullptr, &ws_);
     for (TrackMotionState* s : tracks) s->x.head<filter::kStateDim>() = s->learned.posterior();
   }
 
@@ -145,7 +149,7 @@ class LearnedMotion final : public TrackMotion {
   // Scratch of the batched calls (no state between frames).
   std::vector<filter::LearnedTrackState*> states_;
   std::vector<filter::State> priors_, z_;
-  std::vector<const filter::State*> z_ptr_;
+  std::vector<const filter::State*> z_ptr_, sigma_ptr_;
   filter::LearnedKfWorkspace ws_;
 };
 

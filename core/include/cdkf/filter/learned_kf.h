@@ -36,6 +36,10 @@ inline constexpr int kHistory = 8;    // posteriors the residual predictor sees
 inline constexpr int kResidualIn = 3 * kStateDim + kStateDim + kStateDim + 1;
 inline constexpr int kResidualHidden = 32;
 inline constexpr int kGainIn = 3 * kStateDim;  // innovation, previous innovation, last change
+// A noise-aware gain also sees the measurement's expected error (the detection error model's
+// sigma per component, as log(sigma / kFeatureScale)): its w_ih has kGainIn + kGainNoiseIn
+// columns. Trained with cdkf-train --error-model; models/learned_kf_noise.bin.
+inline constexpr int kGainNoiseIn = kStateDim;
 inline constexpr int kGruHidden = 16;
 inline constexpr int kBetaRampFrames = 3;
 enum StateIndex { kX = 0, kY, kZ, kYaw, kL, kW, kH };
@@ -57,9 +61,11 @@ struct LearnedKfWeights {
   Eigen::VectorXf b_out;
 
   // Shapes as above; an all-zero network (residual 0, gain 0.5) for tests.
-  static LearnedKfWeights Zero();
-  // True when every matrix has the expected shape.
+  static LearnedKfWeights Zero(bool noise_input = false);
+  // True when every matrix has the expected shape (either gain input width).
   bool ShapesValid() const;
+  // True when the gain takes the measurement noise features (w_ih has the wider input).
+  bool NoiseInput() const { return w_ih.cols() == kGainIn + kGainNoiseIn; }
 };
 
 // Per-track state of the learned filter.
@@ -100,6 +106,12 @@ void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tra
                  const std::vector<const State*>& measurements);
 void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
                  const std::vector<const State*>& measurements, LearnedKfWorkspace* ws);
+// The same with each measurement's sigma (the detection error model's, in State order;
+// sigmas[i] may be nullptr where measurements[i] is). REQUIRES: w.NoiseInput() == (sigmas !=
+// nullptr).
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements,
+                 const std::vector<const State*>* sigmas, LearnedKfWorkspace* ws);
 
 // The two networks on prepared feature columns (one column per track), exposed for tests that
 // compare with libtorch.
@@ -113,6 +125,8 @@ Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t
 // The same, also returning MeanVelocity(t), which the features contain (scaled).
 Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t, State* velocity);
 Eigen::Matrix<float, kGainIn, 1> GainFeatures(const LearnedTrackState& t, const State& innovation);
+// The noise-aware gain's extra features: log(max(sigma, 1e-4) / kFeatureScale) per component.
+Eigen::Matrix<float, kGainNoiseIn, 1> NoiseFeatures(const State& sigma);
 
 // Mean velocity over the track's stored posteriors (zero with fewer than two).
 State MeanVelocity(const LearnedTrackState& t);

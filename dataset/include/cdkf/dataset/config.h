@@ -17,11 +17,13 @@
 //                  consistency_gate, disputed_score_factor}
 //   clustering:   {enabled, eps_m, min_points, confidence_boost,
 //                  representative: "highest_score"|"best_localized"|"fused"}
-//   tracker:      {motion: "cv"|"learned", weights: "builtin"|PATH, affinity: "giou"|"ciou",
+//   tracker:      {motion: "cv"|"learned", weights: "builtin"|"builtin-noise"|PATH,
+//                  affinity: "giou"|"ciou",
 //                  threshold, gating, min_hits, max_age, p0_box, p0_velocity, q_box, q_velocity,
 //                  r, noise: "fixed"|"error_model", noise_scale, cascade}
 // The rules that weigh boxes by their errors (inverse_variance, consistency_gate > 0, a
-// representative other than highest_score, noise error_model) need an error model; cascade needs
+// representative other than highest_score, noise error_model, learned weights whose gain takes
+// the measurement noise, such as builtin-noise) need an error model; cascade needs
 // motion "cv". Both are checked after every key is read.
 //   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
 #pragma once

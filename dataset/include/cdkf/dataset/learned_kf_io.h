@@ -4,7 +4,8 @@
 //   bytes 0-7   magic "CDKFLKF1"
 //   uint32      number of tensors (12), then per tensor in the order w1 b1 w2 b2 w3 b3 w_ih w_hh
 //               b_ih b_hh w_out b_out (learned_kf.h): uint32 rows, uint32 cols (1 for vectors),
-//               rows * cols float32 values in row-major order.
+//               rows * cols float32 values in row-major order. w_ih has kGainIn columns, or
+//               kGainIn + kGainNoiseIn for a gain that also takes the measurement noise.
 // The shipped model (models/learned_kf.bin) is also compiled into the binary (BuiltinWeights).
 #pragma once
 
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "cdkf/filter/learned_kf.h"
+#include "cdkf/fusion/error_model.h"
 #include "cdkf/geometry/box.h"
 #include "cdkf/status.h"
 
@@ -23,17 +25,23 @@ Result<filter::LearnedKfWeights> ReadLearnedKf(const std::string& path);
 Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const std::string& source);
 // The model shipped in models/learned_kf.bin.
 Result<filter::LearnedKfWeights> BuiltinLearnedKf();
+// The noise-aware model shipped in models/learned_kf_noise.bin (its gain also takes each
+// measurement's error-model sigma; "weights": "builtin-noise").
+Result<filter::LearnedKfWeights> BuiltinLearnedKfNoise();
 
 // One ground-truth trajectory (consecutive frames of one track id) with the measurements the
 // filter sees: a real detection's residual added to the truth where a detection of any agent
 // matches the box (best IoU3D >= 0.1), else a residual drawn from those empirical residuals; a
-// frame is dropped (no measurement) with probability `miss_rate`.
+// frame is dropped (no measurement) with probability `miss_rate`. With an error model each
+// measurement also carries its sigma: the matched detection's (its agent, range from the ego,
+// score and size), or the sigma that came with the drawn residual.
 struct TrajectorySample {
   std::string sequence;
   int track_id = 0;
   std::vector<filter::State> truth;
   std::vector<filter::State> measurement;
   std::vector<char> measured;
+  std::vector<filter::State> sigma;  // empty without an error model
 };
 
 struct TrainingDataStats {
@@ -45,7 +53,8 @@ struct TrainingDataStats {
 Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& dir,
                                                              const std::vector<std::string>& sequences,
                                                              uint64_t seed, double miss_rate,
-                                                             TrainingDataStats* stats);
+                                                             TrainingDataStats* stats,
+                                                             const DetectionErrorModel* model = nullptr);
 
 filter::State BoxToState(const Box3D& b);
 
