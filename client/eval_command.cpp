@@ -121,8 +121,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     j["frames"] = frames;
     // Percentages like the other metrics. Added here, not in SummaryToJson: that is also the
     // layout of the evaluations the server stores.
-    j["coverage"] = Percent(c.coverage);
-    j["mean_best_iou"] = Percent(c.mean_best_iou);
+    j["coverage"] = dataset::PercentJson(c.coverage);
+    j["mean_best_iou"] = dataset::PercentJson(c.mean_best_iou);
     j["coverage_gt"] = c.num_gt;
     out << j.dump() << "\n";
     return 0;

@@ -26,6 +26,8 @@ double PercentOfPrinted(double fraction) {
   return std::stod(buf) * 100.0;
 }
 
+nlohmann::json PercentJson(double fraction) { return Pct(fraction); }
+
 nlohmann::json PassToJson(const eval::PassMetrics& m) {
   return {{"threshold", m.threshold}, {"recall", m.recall_point}, {"smota", Pct(m.smota)},
           {"mota", Pct(m.mota)},      {"motp", Pct(m.motp)},      {"tp", m.tp},

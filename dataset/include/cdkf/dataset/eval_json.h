@@ -11,6 +11,9 @@ namespace cdkf::dataset {
 
 // The printed percentage of a fraction (rounded like AB3DMOT's '%.4f', times 100).
 double PercentOfPrinted(double fraction);
+// The JSON number of a fraction as the summaries write percentages: PercentOfPrinted at 2
+// decimals (84.4, not 84.39999999999999); null when not finite.
+nlohmann::json PercentJson(double fraction);
 
 // One recall-sweep row / pass.
 nlohmann::json PassToJson(const eval::PassMetrics& m);
