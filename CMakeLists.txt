@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
 # C is enabled because Cyclone DDS's idlc generates C sources (transport/).
-project(cdkf VERSION 0.1.0 LANGUAGES C CXX)
+project(cdkf VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -21,6 +21,12 @@ option(CDKF_FUZZ "Build the libFuzzer targets with ASan + UBSan (clang only)" OF
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# The version header (cdkf/version.h, kVersion) for the programs that report it.
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/cdkf/version.h
+               @ONLY)
+add_library(cdkf_version INTERFACE)
+target_include_directories(cdkf_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
 
 # Before the folders: training/ registers its tests with ctest itself (they were built but never
 # run while enable_testing() came after it).

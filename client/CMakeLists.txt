@@ -20,4 +20,4 @@ target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset cdkf_transpo
                       nlohmann_json::nlohmann_json)
 
 add_executable(cdkf main.cpp)
-target_link_libraries(cdkf PRIVATE cdkf_client_lib)
+target_link_libraries(cdkf PRIVATE cdkf_client_lib cdkf_version)

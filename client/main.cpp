@@ -3,10 +3,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cdkf/version.h"
 #include "commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"cdkf: cooperative 3D multi-object tracking (CDKF-Track) command-line client"};
+  app.set_version_flag("--version", std::string("cdkf ") + cdkf::kVersion);
   app.require_subcommand(1);
   app.fallthrough();
   int exit_code = 0;

@@ -11,6 +11,6 @@ if(TARGET cdkf_transport)
   find_package(Threads REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   add_executable(cdkf-server main.cpp)
-  target_link_libraries(cdkf-server PRIVATE cdkf_server_lib CLI11::CLI11 Threads::Threads
+  target_link_libraries(cdkf-server PRIVATE cdkf_server_lib cdkf_version CLI11::CLI11 Threads::Threads
                         nlohmann_json::nlohmann_json)
 endif()

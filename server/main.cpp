@@ -19,6 +19,7 @@
 #include "cdkf/server/tracking_service.h"
 #include "cdkf/storage/checkpointer.h"
 #include "cdkf/storage/run_store.h"
+#include "cdkf/version.h"
 
 namespace {
 void Log(const char* level, const std::string& msg) {
@@ -33,7 +34,8 @@ int main(int argc, char** argv) {
   CLI::App app{"cdkf-server: the CDKF-Track cooperative 3D MOT service (Cyclone DDS + SQLite)"};
   std::string db = "cdkf.sqlite";
   cdkf::server::DdsFrontend::Options opt;
-  opt.version = "0.1.0";
+  opt.version = cdkf::kVersion;
+  app.set_version_flag("--version", std::string("cdkf-server ") + cdkf::kVersion);
   app.add_option("--db", db, "SQLite database file (created if missing)");
   app.add_option("--dds-config", opt.dds.config_path,
                  "Cyclone DDS XML configuration (default: $CYCLONEDDS_URI, else the loopback file)");

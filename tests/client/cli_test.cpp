@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "cdkf/version.h"
 #include "commands.h"
 #include "process_util.h"
 #include "test_env.h"
@@ -146,6 +147,15 @@ TEST(CliTest, DuplicateTrackIdInResultsIsReportedWithLines) {
 }
 
 using testing::RunBinary;
+
+TEST(CliBinaryTest, BothProgramsPrintTheBuildsVersion) {
+  std::string out;
+  ASSERT_EQ(RunBinary("--version", &out), 0) << out;
+  EXPECT_EQ(out, std::string("cdkf ") + kVersion + "\n");
+  ASSERT_EQ(testing::Shell(testing::BinPath("cdkf-server") + " --version 2>&1", &out), 0) << out;
+  EXPECT_EQ(out, std::string("cdkf-server ") + kVersion + "\n");
+  EXPECT_STRNE(kVersion, "");
+}
 
 TEST(CliBinaryTest, UnknownProtocolIsAnArgumentError) {
   std::string out;
