@@ -106,10 +106,9 @@ Result<DetectionErrorModel> ParseErrorModel(const std::string& text, const std::
 }
 
 Result<DetectionErrorModel> ReadErrorModel(const std::string& path) {
-  Result<std::vector<std::string>> lines = ReadLines(path);
-  if (!lines.ok()) return lines.status();
+  CDKF_ASSIGN_OR_RETURN(const std::vector<std::string> lines, ReadLines(path));
   std::string text;
-  for (const auto& l : *lines) text += l + "\n";
+  for (const auto& l : lines) text += l + "\n";
   return ParseErrorModel(text, path);
 }
 
@@ -133,16 +132,17 @@ Result<std::vector<ErrorSample>> ErrorSamplesFromDataset(const std::string& dir,
     return Status::InvalidArgument(dir + "/detection: no 'ego' folder (agent 0)");
   std::vector<ErrorSample> out;
   for (const std::string& name : sequences) {
-    auto labels = ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels);
-    if (!labels.ok()) return labels.status();
+    CDKF_ASSIGN_OR_RETURN(
+        const auto labels,
+        ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels));
     std::map<int, std::vector<Box3D>> truth;  // frame -> ground truth
-    for (const auto& o : *labels)
+    for (const auto& o : labels)
       if (o.type != "dontcare") truth[o.frame].push_back(o.box);
     for (size_t a = 0; a < agents.size(); ++a) {
-      auto rows = ReadDetections(dir + "/detection/" + agents[a] + "/" + name + ".txt");
-      if (!rows.ok()) return rows.status();
+      CDKF_ASSIGN_OR_RETURN(const auto rows, ReadDetections(dir + "/detection/" + agents[a] + "/" +
+                                                            name + ".txt"));
       std::map<int, std::vector<const tracker::Detection*>> dets;
-      for (const auto& r : *rows) dets[r.frame].push_back(&r.detection);
+      for (const auto& r : rows) dets[r.frame].push_back(&r.detection);
       for (const auto& [frame, ds] : dets) {
         auto t = truth.find(frame);
         if (t == truth.end()) continue;

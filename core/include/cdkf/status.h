@@ -3,7 +3,8 @@
 // A Status is either OK or carries a code and a human-readable message that names the offending
 // file, line, field or key. Result<T> holds either a T or a non-OK Status. Both are plain values
 // (copyable, movable) and thread-compatible: distinct objects may be used from distinct threads.
-// Modelled on LevelDB's include/leveldb/status.h.
+// Modelled on LevelDB's include/leveldb/status.h. Both are [[nodiscard]]: a call whose Status
+// or Result is dropped does not compile without a warning.
 #pragma once
 
 #include <optional>
@@ -12,7 +13,7 @@
 
 namespace cdkf {
 
-class Status {
+class [[nodiscard]] Status {
  public:
   enum class Code { kOk = 0, kInvalidArgument, kNotFound, kIoError, kCorruption, kInternal };
 
@@ -46,7 +47,7 @@ class Status {
 // Holds a value or a non-OK Status.
 // REQUIRES: the Status passed to the error constructor is not OK.
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   Result(T value) : value_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
   Result(Status status) : status_(std::move(status)) {}  // NOLINT(google-explicit-constructor)
@@ -76,3 +77,15 @@ class Result {
     ::cdkf::Status cdkf_status_ = (expr);  \
     if (!cdkf_status_.ok()) return cdkf_status_; \
   } while (0)
+
+// `CDKF_ASSIGN_OR_RETURN(auto rows, ReadRows(path));` evaluates the Result<T> expression once;
+// on error returns its Status from the enclosing function (which returns Status or Result<U>),
+// else declares or assigns `lhs` from the moved value.
+#define CDKF_ASSIGN_OR_RETURN(lhs, expr) \
+  CDKF_ASSIGN_OR_RETURN_IMPL_(CDKF_STATUS_CONCAT_(cdkf_result_, __LINE__), lhs, expr)
+#define CDKF_ASSIGN_OR_RETURN_IMPL_(result, lhs, expr) \
+  auto result = (expr);                                \
+  if (!result.ok()) return result.status();            \
+  lhs = std::move(result).value()
+#define CDKF_STATUS_CONCAT_(a, b) CDKF_STATUS_CONCAT_INNER_(a, b)
+#define CDKF_STATUS_CONCAT_INNER_(a, b) a##b

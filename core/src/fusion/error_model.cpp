@@ -156,14 +156,10 @@ Result<DetectionErrorModel> FitErrorModel(const std::vector<ErrorSample>& sample
                                           const ErrorFitOptions& options) {
   std::vector<const ErrorSample*> ego, cooperative;
   for (const ErrorSample& s : samples) (s.agent == 0 ? ego : cooperative).push_back(&s);
-  Result<AgentErrorModel> e = FitAgent(ego, options, true, "ego (agent 0)");
-  if (!e.ok()) return e.status();
-  Result<AgentErrorModel> c =
-      FitAgent(cooperative, options, options.cooperative_range, "cooperative agents (agent >= 1)");
-  if (!c.ok()) return c.status();
   DetectionErrorModel model;
-  model.ego = *e;
-  model.cooperative = *c;
+  CDKF_ASSIGN_OR_RETURN(model.ego, FitAgent(ego, options, true, "ego (agent 0)"));
+  CDKF_ASSIGN_OR_RETURN(model.cooperative, FitAgent(cooperative, options, options.cooperative_range,
+                                                    "cooperative agents (agent >= 1)"));
   return model;
 }
 
