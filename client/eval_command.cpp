@@ -89,7 +89,12 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   }
 
   eval::EvalOptions options;
-  options.protocol = args.protocol == "3d" ? eval::Protocol::k3d : eval::Protocol::kAb3dmot;
+  Result<eval::Protocol> protocol = eval::ParseProtocol(args.protocol);
+  if (!protocol.ok()) {
+    err << "cdkf eval: --protocol: " << protocol.status().message() << "\n";
+    return 2;
+  }
+  options.protocol = *protocol;
   options.min_iou = args.iou;
   options.object_class = args.object_class;
   if (args.fixed) options.Fixed();

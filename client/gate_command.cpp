@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "cdkf/dataset/text_fields.h"
+#include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
 #include "rpc.h"
 #include "service_util.h"
@@ -484,7 +485,7 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
 
 int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
   // Arguments first: every usage error before any evaluation.
-  if (a.protocol != "ab3dmot" && a.protocol != "3d") {
+  if (!eval::ParseProtocol(a.protocol).ok()) {
     err << kPrefix << "--protocol " << a.protocol << ": expected ab3dmot or 3d\n";
     return kExitUsage;
   }

@@ -47,7 +47,9 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kPrefix = "cdkf report: ";
-constexpr const char* kProtocols[] = {"3d", "ab3dmot"};
+// The protocols' names in the order of eval::kReportedProtocols.
+constexpr const char* kProtocols[] = {eval::ProtocolName(eval::kReportedProtocols[0]),
+                                      eval::ProtocolName(eval::kReportedProtocols[1])};
 // Columns of the summary tables: key, heading.
 constexpr std::pair<const char*, const char*> kColumns[] = {
     {"samota", "sAMOTA"}, {"amota", "AMOTA"},
@@ -95,9 +97,8 @@ Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation,
     all.push_back(std::move(d));
   }
   json e = {{"iou", iou}, {"overall", json::object()}, {"per_sequence", json::object()}};
-  std::vector<eval::Protocol> protocols;
-  for (const char* p : kProtocols)
-    protocols.push_back(std::string(p) == "3d" ? eval::Protocol::k3d : eval::Protocol::kAb3dmot);
+  const std::vector<eval::Protocol> protocols(std::begin(eval::kReportedProtocols),
+                                              std::end(eval::kReportedProtocols));
   eval::EvalOptions opt;
   opt.min_iou = iou;
   Result<std::vector<eval::SplitEvaluation>> split = eval::EvaluateSplit(all, opt, protocols);

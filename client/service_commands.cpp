@@ -8,6 +8,7 @@
 
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
+#include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
 #include "progress.h"
 #include "rpc.h"
@@ -37,7 +38,8 @@ const char* kMetricKeys[] = {"samota", "amota", "amotp", "mota", "motp", "mt", "
 void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope = "overall") {
   out << " protocol  sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS      TP      FP      FN\n";
   const json& block = scope == "overall" ? e["overall"] : e["per_sequence"][scope];
-  for (const char* p : {"3d", "ab3dmot"}) {
+  for (eval::Protocol protocol : eval::kReportedProtocols) {
+    const char* p = eval::ProtocolName(protocol);
     if (!block.contains(p)) continue;
     const json& m = block[p];
     auto num = [&](const char* k) { return m[k].is_null() ? std::string("n/a") : m[k].dump(); };
@@ -335,7 +337,8 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if ((code = FetchSummary(*session, a.run_id, "compare", &sa, err)) != 0) return code;
   if ((code = FetchSummary(*session, a.run_b, "compare", &sb, err)) != 0) return code;
   json result = {{"a", sa["run"]}, {"b", sb["run"]}, {"metrics", json::object()}};
-  for (const char* p : {"3d", "ab3dmot"}) {
+  for (eval::Protocol protocol : eval::kReportedProtocols) {
+    const char* p = eval::ProtocolName(protocol);
     for (const char* k : kMetricKeys) {
       const json& va = sa["evaluation"].is_null() ? json(nullptr) : sa["evaluation"]["overall"][p][k];
       const json& vb = sb["evaluation"].is_null() ? json(nullptr) : sb["evaluation"]["overall"][p][k];
@@ -354,7 +357,8 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   }
   out << "run A " << a.run_id << " '" << sa["run"]["name"].get<std::string>() << "' (" << sa["run"]["preset"].get<std::string>()
       << ")  vs  run B " << a.run_b << " '" << sb["run"]["name"].get<std::string>() << "' (" << sb["run"]["preset"].get<std::string>() << ")\n";
-  for (const char* p : {"3d", "ab3dmot"}) {
+  for (eval::Protocol protocol : eval::kReportedProtocols) {
+    const char* p = eval::ProtocolName(protocol);
     out << "protocol " << p << "\n  metric         A         B     B - A\n";
     for (const char* k : kMetricKeys) {
       const json& m = result["metrics"][p][k];

@@ -89,9 +89,8 @@ TrackingService::TrackingService(storage::RunStore store, std::string software_v
 
 Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
   if (spec.name.empty()) return Status::InvalidArgument("begin run: the run needs a name");
-  if (spec.protocol != "3d" && spec.protocol != "ab3dmot") {
-    return Status::InvalidArgument("begin run: protocol must be 3d or ab3dmot, got '" +
-                                   spec.protocol + "'");
+  if (Result<eval::Protocol> p = eval::ParseProtocol(spec.protocol); !p.ok()) {
+    return p.status().WithPrefix("begin run");
   }
   if (!(spec.iou > 0 && spec.iou <= 1)) {
     return Status::InvalidArgument("begin run: iou must be in (0, 1]");

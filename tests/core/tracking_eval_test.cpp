@@ -504,3 +504,22 @@ TEST(RecallThresholdsTest, OnePointPerTpUntilRecallCatchesUp) {
 
 }  // namespace
 }  // namespace cdkf::eval
+
+namespace cdkf::eval {
+namespace {
+
+TEST(ProtocolNameTest, NamesRoundTripAndBadNamesAreErrors) {
+  for (Protocol p : kReportedProtocols) {
+    Result<Protocol> back = ParseProtocol(ProtocolName(p));
+    ASSERT_TRUE(back.ok()) << ProtocolName(p);
+    EXPECT_EQ(*back, p);
+  }
+  EXPECT_STREQ(ProtocolName(Protocol::k3d), "3d");
+  EXPECT_STREQ(ProtocolName(Protocol::kAb3dmot), "ab3dmot");
+  Result<Protocol> bad = ParseProtocol("2d");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message(), "protocol must be 3d or ab3dmot, got '2d'");
+}
+
+}  // namespace
+}  // namespace cdkf::eval

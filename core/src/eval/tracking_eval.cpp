@@ -15,6 +15,13 @@
 
 namespace cdkf::eval {
 
+Result<Protocol> ParseProtocol(const std::string& name) {
+  for (Protocol p : kReportedProtocols)
+    if (name == ProtocolName(p)) return p;
+  return Status::InvalidArgument("protocol must be 3d or ab3dmot, got '" + name + "'");
+}
+
+
 namespace {
 
 constexpr double kMaxCost = 1e9;  // cost of a gated-out pair, as in evaluate.py

@@ -64,6 +64,13 @@ enum class Protocol {
   k3d,       // no 2D-height or DontCare rules for tracker boxes: every unmatched box is an FP
 };
 
+// The protocols' names on the command line, the wire and in stored evaluations ("ab3dmot",
+// "3d"), and the protocols in the order the server's evaluation and `cdkf summary` list them.
+constexpr const char* ProtocolName(Protocol p) { return p == Protocol::k3d ? "3d" : "ab3dmot"; }
+inline constexpr Protocol kReportedProtocols[] = {Protocol::k3d, Protocol::kAb3dmot};
+// The protocol of a name; InvalidArgument "protocol must be 3d or ab3dmot, got '<name>'".
+Result<Protocol> ParseProtocol(const std::string& name);
+
 struct EvalOptions {
   std::string object_class = "car";  // car | pedestrian | cyclist
   Protocol protocol = Protocol::kAb3dmot;
