@@ -10,12 +10,13 @@
 #include <iostream>
 #include <thread>
 
+#include <set>
+#include <variant>
+
 #include <CLI/CLI.hpp>
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <stdexcept>
 
 #include "cdkf/server/dds_frontend.h"
+#include "cdkf/server/server_config.h"
 #include "cdkf/server/tracking_service.h"
 #include "cdkf/storage/checkpointer.h"
 #include "cdkf/storage/run_store.h"
@@ -32,65 +33,46 @@ void Log(const char* level, const std::string& msg) {
 
 int main(int argc, char** argv) {
   CLI::App app{"cdkf-server: the CDKF-Track cooperative 3D MOT service (Cyclone DDS + SQLite)"};
-  std::string db = "cdkf.sqlite";
-  cdkf::server::DdsFrontend::Options opt;
-  opt.version = cdkf::kVersion;
   app.set_version_flag("--version", std::string("cdkf-server ") + cdkf::kVersion);
-  app.add_option("--db", db, "SQLite database file (created if missing)");
-  app.add_option("--dds-config", opt.dds.config_path,
-                 "Cyclone DDS XML configuration (default: $CYCLONEDDS_URI, else the loopback file)");
-  app.add_option("--domain", opt.dds.domain, "DDS domain id");
-  app.add_option("--partition", opt.dds.partition, "DDS partition");
-  app.add_option("--workers", opt.workers, "Runs processed in parallel")->check(CLI::Range(1, 64));
-  int abandon_after_s = 600;
-  app.add_option("--abandon-after", abandon_after_s,
-                 "Seconds without a batch after which a run is failed as abandoned")
-      ->check(CLI::Range(1, 86400 * 7));
-  cdkf::server::ServiceLimits limits;
-  app.add_option("--max-agents", limits.max_agents_per_frame, "Agents per frame")->check(CLI::Range(1, 1000));
-  app.add_option("--max-boxes", limits.max_boxes_per_frame, "Detections per frame")->check(CLI::Range(1, 1000000));
-  app.add_option("--max-batch-frames", limits.max_frames_per_batch, "Frames per batch")->check(CLI::Range(1, 1000000));
-  app.add_option("--max-runs", limits.max_runs_in_flight, "Runs in progress")->check(CLI::Range(1, 100000));
-  int checkpoint_ms = 100;
-  app.add_option("--checkpoint-ms", checkpoint_ms,
-                 "Milliseconds between the background WAL checkpoints")
-      ->check(CLI::Range(1, 60000));
-  int64_t max_db_mb = 0;
-  app.add_option("--max-db-mb", max_db_mb,
-                 "Largest size of the database in MiB (0: no limit); a commit past it fails "
-                 "its run like a full disk")
-      ->check(CLI::Range(int64_t{0}, int64_t{1} << 30));
+  // Every option from one table (server_config.h), on the command line and in --config.
+  cdkf::server::ServerConfig config;
+  const std::vector<cdkf::server::ServerOption> options = cdkf::server::ServerOptions(&config);
+  for (const cdkf::server::ServerOption& o : options) {
+    if (auto* s = std::get_if<std::string*>(&o.field)) {
+      app.add_option(o.flag, **s, o.help);
+    } else {
+      app.add_option(o.flag, *std::get<int64_t*>(o.field), o.help)->check(CLI::Range(o.min, o.max));
+    }
+  }
   std::string config_file;
   app.add_option("--config", config_file,
-                 "JSON server configuration {db, workers, domain, partition, dds_config}; "
-                 "command-line options override it")
+                 "JSON server configuration: any of the options above by name (db, dds_config, "
+                 "domain, partition, workers, abandon_after, max_agents, max_boxes, "
+                 "max_batch_frames, max_runs, checkpoint_ms, max_db_mb); command-line options "
+                 "override it")
       ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
   if (!config_file.empty()) {
-    std::ifstream in(config_file);
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(in);
-      if (!j.is_object()) throw std::runtime_error("must be a JSON object");
-      for (auto it = j.begin(); it != j.end(); ++it) {
-        const std::string& k = it.key();
-        if (k != "db" && k != "workers" && k != "domain" && k != "partition" && k != "dds_config") {
-          throw std::runtime_error("unknown key '" + k + "' (db, workers, domain, partition, dds_config)");
-        }
-        if (app.count("--" + (k == "dds_config" ? std::string("dds-config") : k)) > 0) continue;
-        if (k == "db") db = it->get<std::string>();
-        else if (k == "workers") opt.workers = it->get<int>();
-        else if (k == "domain") opt.dds.domain = it->get<uint32_t>();
-        else if (k == "partition") opt.dds.partition = it->get<std::string>();
-        else if (k == "dds_config") opt.dds.config_path = it->get<std::string>();
-        else throw std::runtime_error("unknown key '" + k + "'");
-      }
-      if (opt.workers < 1 || opt.workers > 64) throw std::runtime_error("workers must be in 1..64");
-    } catch (const std::exception& e) {
-      Log("ERROR", config_file + ": " + e.what());
+    std::set<std::string> given;
+    for (const cdkf::server::ServerOption& o : options)
+      if (app.count(o.flag) > 0) given.insert(o.flag);
+    if (cdkf::Status st = cdkf::server::ApplyServerConfigFile(config_file, given, &config);
+        !st.ok()) {
+      Log("ERROR", st.message());
       return 2;
     }
   }
+  const std::string& db = config.db;
+  cdkf::server::DdsFrontend::Options opt;
+  opt.version = cdkf::kVersion;
+  opt.dds.config_path = config.dds_config;
+  opt.dds.domain = static_cast<uint32_t>(config.domain);
+  opt.dds.partition = config.partition;
+  opt.workers = static_cast<int>(config.workers);
+  const cdkf::server::ServiceLimits limits = config.Limits();
+  const int64_t checkpoint_ms = config.checkpoint_ms;
+  const int64_t max_db_mb = config.max_db_mb;
+  const int64_t abandon_after_s = config.abandon_after_s;
 
   // Signals are taken by a dedicated thread (sigwait), so the handler may call Stop(). A shell
   // starts background jobs with SIGINT ignored; restore the default so that sigwait sees it.

@@ -1,0 +1,58 @@
+// ServerConfig: every option of cdkf-server in one struct, and one table that binds each option
+// to its command-line flag and to its key in a --config file, so that the two cannot drift apart
+// (the file once took 5 of the 12 options).
+//
+// A --config file is a JSON object of any of the keys; an option given on the command line wins
+// over the file. Every key is checked for its type and range; an unknown key, a wrong type or a
+// value out of range is an InvalidArgument naming the file and the key.
+#pragma once
+
+#include <cstdint>
+#include <set>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "cdkf/server/tracking_service.h"
+#include "cdkf/status.h"
+
+namespace cdkf::server {
+
+struct ServerConfig {
+  std::string db = "cdkf.sqlite";  // SQLite database file (created if missing)
+  std::string dds_config;          // Cyclone DDS XML; "" = $CYCLONEDDS_URI, else loopback
+  int64_t domain = 0;              // DDS domain id
+  std::string partition = "cdkf";  // DDS partition
+  int64_t workers = 2;             // runs processed in parallel
+  int64_t abandon_after_s = 600;   // [s] without a batch before a run is failed as abandoned
+  int64_t max_agents = ServiceLimits{}.max_agents_per_frame;
+  int64_t max_boxes = ServiceLimits{}.max_boxes_per_frame;
+  int64_t max_batch_frames = ServiceLimits{}.max_frames_per_batch;
+  int64_t max_runs = ServiceLimits{}.max_runs_in_flight;
+  int64_t checkpoint_ms = 100;     // [ms] between the background WAL checkpoints
+  int64_t max_db_mb = 0;           // [MiB] largest database; 0 = no limit
+
+  ServiceLimits Limits() const;
+};
+
+// One option: its command-line flag, its key in a --config file, its help text, the field it
+// sets, and for integers the inclusive range.
+struct ServerOption {
+  const char* flag;  // "--max-agents"
+  const char* key;   // "max_agents"
+  const char* help;
+  std::variant<std::string*, int64_t*> field;
+  int64_t min = 0, max = 0;
+};
+
+// The table, bound to the fields of *config, in the order `cdkf-server --help` lists them.
+std::vector<ServerOption> ServerOptions(ServerConfig* config);
+
+// Applies the keys of a configuration document (`source` names it in errors), except those of
+// the options whose flags are in `given` (the command line's).
+Status ApplyServerConfig(const std::string& json_text, const std::string& source,
+                         const std::set<std::string>& given, ServerConfig* config);
+Status ApplyServerConfigFile(const std::string& path, const std::set<std::string>& given,
+                             ServerConfig* config);
+
+}  // namespace cdkf::server

@@ -1,0 +1,91 @@
+#include "cdkf/server/server_config.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace cdkf::server {
+
+ServiceLimits ServerConfig::Limits() const {
+  ServiceLimits l;
+  l.max_agents_per_frame = static_cast<int>(max_agents);
+  l.max_boxes_per_frame = static_cast<int>(max_boxes);
+  l.max_frames_per_batch = static_cast<int>(max_batch_frames);
+  l.max_runs_in_flight = static_cast<int>(max_runs);
+  return l;
+}
+
+std::vector<ServerOption> ServerOptions(ServerConfig* c) {
+  return {
+      {"--db", "db", "SQLite database file (created if missing)", &c->db},
+      {"--dds-config", "dds_config",
+       "Cyclone DDS XML configuration (default: $CYCLONEDDS_URI, else the loopback file)",
+       &c->dds_config},
+      {"--domain", "domain", "DDS domain id", &c->domain, 0, 230},
+      {"--partition", "partition", "DDS partition", &c->partition},
+      {"--workers", "workers", "Runs processed in parallel", &c->workers, 1, 64},
+      {"--abandon-after", "abandon_after",
+       "Seconds without a batch after which a run is failed as abandoned", &c->abandon_after_s, 1,
+       86400 * 7},
+      {"--max-agents", "max_agents", "Agents per frame", &c->max_agents, 1, 1000},
+      {"--max-boxes", "max_boxes", "Detections per frame", &c->max_boxes, 1, 1000000},
+      {"--max-batch-frames", "max_batch_frames", "Frames per batch", &c->max_batch_frames, 1,
+       1000000},
+      {"--max-runs", "max_runs", "Runs in progress", &c->max_runs, 1, 100000},
+      {"--checkpoint-ms", "checkpoint_ms", "Milliseconds between the background WAL checkpoints",
+       &c->checkpoint_ms, 1, 60000},
+      {"--max-db-mb", "max_db_mb",
+       "Largest size of the database in MiB (0: no limit); a commit past it fails its run like a "
+       "full disk",
+       &c->max_db_mb, 0, int64_t{1} << 30},
+  };
+}
+
+Status ApplyServerConfig(const std::string& json_text, const std::string& source,
+                         const std::set<std::string>& given, ServerConfig* config) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(json_text);
+  } catch (const nlohmann::json::exception& e) {
+    return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
+  const std::vector<ServerOption> options = ServerOptions(config);
+  std::string keys;
+  for (const ServerOption& o : options) keys += (keys.empty() ? "" : ", ") + std::string(o.key);
+  for (auto it = doc.begin(); it != doc.end(); ++it) {
+    const ServerOption* option = nullptr;
+    for (const ServerOption& o : options)
+      if (it.key() == o.key) option = &o;
+    if (!option) {
+      return Status::InvalidArgument(source + ": unknown key '" + it.key() + "' (" + keys + ")");
+    }
+    if (given.count(option->flag)) continue;  // the command line wins
+    const std::string at = source + ": " + option->key;
+    if (auto* s = std::get_if<std::string*>(&option->field)) {
+      if (!it->is_string()) return Status::InvalidArgument(at + ": must be a string");
+      **s = it->get<std::string>();
+      continue;
+    }
+    if (!it->is_number_integer()) return Status::InvalidArgument(at + ": must be an integer");
+    const int64_t v = it->get<int64_t>();
+    if (v < option->min || v > option->max) {
+      return Status::InvalidArgument(at + ": must be in [" + std::to_string(option->min) + ", " +
+                                     std::to_string(option->max) + "], got " + it->dump());
+    }
+    *std::get<int64_t*>(option->field) = v;
+  }
+  return Status::Ok();
+}
+
+Status ApplyServerConfigFile(const std::string& path, const std::set<std::string>& given,
+                             ServerConfig* config) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound(path + ": cannot open the server configuration");
+  std::stringstream text;
+  text << in.rdbuf();
+  return ApplyServerConfig(text.str(), path, given, config);
+}
+
+}  // namespace cdkf::server
