@@ -3,7 +3,6 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/assoc/sparse_assignment.h"
@@ -15,8 +14,6 @@
 namespace cdkf::tracker {
 
 namespace {
-
-constexpr double kPi = std::numbers::pi;
 
 Box3D StateToBox(const Ab3dmotTracker::StateVec& x) {
   using T = Ab3dmotTracker;
