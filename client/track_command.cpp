@@ -6,7 +6,6 @@
 #include <string>
 
 #include "cdkf/dataset/config.h"
-#include "cdkf/check.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "commands.h"
@@ -55,33 +54,18 @@ void AppendStageLines(int frame, const std::vector<tracker::Detection>& boxes, i
   }
 }
 
-// tracker::TrackSequence that also writes the stages before tracking (projected, refined,
-// representatives) of every frame into `stages`: the same pipeline stepped over the same frames,
-// so the same tracks (recording only copies boxes). Stage ids count from 1 in each sequence.
-std::vector<std::vector<tracker::TrackOutput>> TrackSequenceWithStages(
-    const tracker::CdkfParams& params, const tracker::AgentFrames& per_agent, int first_frame,
-    int* next_id, StageTexts* stages) {
-  const size_t num_frames = per_agent.empty() ? 0 : per_agent[0].size();
-  for (const auto& agent : per_agent) CDKF_CHECK(agent.size() == num_frames);
-  tracker::CdkfPipeline pipeline(params, *next_id);
-  pipeline.RecordStages(true);
-  std::vector<std::vector<tracker::TrackOutput>> out(num_frames);
-  std::vector<tracker::AgentFrame> frame(per_agent.size());
+// Appends frame f's stages before tracking (projected, refined, representatives) to `stages`,
+// ids counting from 1 in each sequence per stage: the observer of tracker::TrackSequence.
+tracker::StepObserver StageWriter(int first_frame, StageTexts* stages) {
   std::array<int, kNumStages> stage_id;
   stage_id.fill(1);
-  for (size_t f = 0; f < num_frames; ++f) {
-    for (size_t a = 0; a < per_agent.size(); ++a) frame[a].detections = per_agent[a][f];
-    out[f] = pipeline.Step(frame);
-    const int frame_number = first_frame + static_cast<int>(f);
-    AppendStageLines(frame_number, pipeline.last_projected(), &stage_id[kProjected],
-                     &(*stages)[kProjected]);
-    AppendStageLines(frame_number, pipeline.last_refined(), &stage_id[kRefined],
-                     &(*stages)[kRefined]);
-    AppendStageLines(frame_number, pipeline.last_measurements(), &stage_id[kRepresentatives],
+  return [first_frame, stages, stage_id](size_t f, const tracker::CdkfPipeline& pipeline) mutable {
+    const int frame = first_frame + static_cast<int>(f);
+    AppendStageLines(frame, pipeline.last_projected(), &stage_id[kProjected], &(*stages)[kProjected]);
+    AppendStageLines(frame, pipeline.last_refined(), &stage_id[kRefined], &(*stages)[kRefined]);
+    AppendStageLines(frame, pipeline.last_measurements(), &stage_id[kRepresentatives],
                      &(*stages)[kRepresentatives]);
-  }
-  *next_id = pipeline.next_id();
-  return out;
+  };
 }
 
 Status CreateFolder(const std::filesystem::path& dir) {
@@ -109,9 +93,8 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
     Result<tracker::AgentFrames> frames = dataset::ReadAgentFrames(dirs, e);
     if (!frames.ok()) return frames.status();
     StageTexts stages;
-    const auto outputs = stages_dir.empty()
-                             ? tracker::TrackSequence(params, *frames, &next_id)
-                             : TrackSequenceWithStages(params, *frames, e.first, &next_id, &stages);
+    const auto outputs = tracker::TrackSequence(
+        params, *frames, &next_id, stages_dir.empty() ? nullptr : StageWriter(e.first, &stages));
     std::string text;
     for (size_t f = 0; f < outputs.size(); ++f) {
       for (const tracker::TrackOutput& t : outputs[f]) {

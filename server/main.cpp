@@ -46,10 +46,8 @@ int main(int argc, char** argv) {
   }
   std::string config_file;
   app.add_option("--config", config_file,
-                 "JSON server configuration: any of the options above by name (db, dds_config, "
-                 "domain, partition, workers, abandon_after, max_agents, max_boxes, "
-                 "max_batch_frames, max_runs, checkpoint_ms, max_db_mb); command-line options "
-                 "override it")
+                 "JSON server configuration: any of the options above by name (" +
+                     cdkf::server::ServerOptionKeys(options) + "); command-line options override it")
       ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
   if (!config_file.empty()) {

@@ -55,6 +55,7 @@ void CompareOneStep(const filter::LearnedKfWeights& w,
   q.block<3, 3>(7, 7) = Eigen::Matrix3d::Identity() * kf.q_velocity;
   Eigen::Matrix<double, 7, 10> h = Eigen::Matrix<double, 7, 10>::Zero();
   h.leftCols<7>().setIdentity();
+  filter::LearnedKfWorkspace ws;
   for (const auto& s : samples) {
     // Learned filter, one track.
     filter::LearnedTrackState t = filter::LearnedTrackState::Start(s.measurement[0]);
@@ -72,13 +73,8 @@ void CompareOneStep(const filter::LearnedKfWeights& w,
       p = f * p * f.transpose() + q;
       cv.Add(x.head<7>(), s.truth[k]);
       const filter::State* z = s.measured[k] ? &s.measurement[k] : nullptr;
-      if (w.NoiseInput()) {
-        const std::vector<const filter::State*> sigma = {z ? &s.sigma[k] : nullptr};
-        filter::LearnedKfWorkspace ws;
-        filter::UpdateBatch(w, ts, {z}, &sigma, &ws);
-      } else {
-        filter::UpdateBatch(w, ts, {z});
-      }
+      const std::vector<const filter::State*> sigma = {z && w.NoiseInput() ? &s.sigma[k] : nullptr};
+      filter::UpdateBatch(w, ts, {z}, w.NoiseInput() ? &sigma : nullptr, &ws);
       if (z) {
         filter::State zz = *z;
         if (std::abs(std::remainder(zz[3] - x[3], 2 * M_PI)) > M_PI / 2) zz[3] += M_PI;

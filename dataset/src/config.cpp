@@ -129,22 +129,38 @@ Status Section(const json& doc, const char* name, const std::string& source,
   return r.NoUnknownKeys();
 }
 
-// The names of the enum values in configuration files.
-const char* AnchorName(tracker::AnchorWeighting w) {
-  switch (w) {
-    case tracker::AnchorWeighting::kScore: return "score";
-    case tracker::AnchorWeighting::kInverseVariance: return "inverse_variance";
-    case tracker::AnchorWeighting::kBestLocalized: return "best_localized";
-  }
-  return "score";
+// The names of an enum's values in configuration files, in the order error messages list them.
+template <typename E>
+struct EnumName {
+  const char* name;
+  E value;
+};
+constexpr EnumName<tracker::AnchorWeighting> kAnchorWeightings[] = {
+    {"score", tracker::AnchorWeighting::kScore},
+    {"inverse_variance", tracker::AnchorWeighting::kInverseVariance},
+    {"best_localized", tracker::AnchorWeighting::kBestLocalized}};
+constexpr EnumName<tracker::RepresentativeRule> kRepresentativeRules[] = {
+    {"highest_score", tracker::RepresentativeRule::kHighestScore},
+    {"best_localized", tracker::RepresentativeRule::kBestLocalized},
+    {"fused", tracker::RepresentativeRule::kFused}};
+
+template <typename E, size_t N>
+const char* NameOf(const EnumName<E> (&names)[N], E value) {
+  for (const EnumName<E>& n : names)
+    if (n.value == value) return n.name;
+  return names[0].name;
 }
-const char* RepresentativeName(tracker::RepresentativeRule r) {
-  switch (r) {
-    case tracker::RepresentativeRule::kHighestScore: return "highest_score";
-    case tracker::RepresentativeRule::kBestLocalized: return "best_localized";
-    case tracker::RepresentativeRule::kFused: return "fused";
-  }
-  return "highest_score";
+
+// Reads `key` as one of the names of `names` into *out (kept when the key is absent).
+template <typename E, size_t N>
+Status EnumKey(Reader& r, const char* key, const EnumName<E> (&names)[N], E* out) {
+  std::vector<std::string> choices;
+  for (const EnumName<E>& n : names) choices.push_back(n.name);
+  std::string name = NameOf(names, *out);
+  CDKF_RETURN_IF_ERROR(r.Choice(key, choices, &name));
+  for (const EnumName<E>& n : names)
+    if (name == n.name) *out = n.value;
+  return Status::Ok();
 }
 
 // The top-level "error_model" key: "none", "builtin" or a path to a model file.
@@ -204,12 +220,7 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Number("edge_scale_m", -1, 1e4, &p->laplacian.edge_scale));
     CDKF_RETURN_IF_ERROR(r.Number("cross_agent_factor", 0, 1e3, &p->laplacian.cross_agent_factor));
     CDKF_RETURN_IF_ERROR(r.Number("anchor_weight", 0, 1e6, &p->laplacian.anchor_weight));
-    std::string anchors = AnchorName(p->anchor_weighting);
-    CDKF_RETURN_IF_ERROR(
-        r.Choice("anchor_weighting", {"score", "inverse_variance", "best_localized"}, &anchors));
-    p->anchor_weighting = anchors == "score"              ? tracker::AnchorWeighting::kScore
-                          : anchors == "inverse_variance" ? tracker::AnchorWeighting::kInverseVariance
-                                                          : tracker::AnchorWeighting::kBestLocalized;
+    CDKF_RETURN_IF_ERROR(EnumKey(r, "anchor_weighting", kAnchorWeightings, &p->anchor_weighting));
     CDKF_RETURN_IF_ERROR(r.Number("consistency_gate", 0, 1e6, &p->consistency_gate));
     CDKF_RETURN_IF_ERROR(r.Number("disputed_score_factor", 0, 1, &p->disputed_score_factor));
     return r.Number("regularization", 1e-9, 1e3, &p->laplacian.regularization);
@@ -218,11 +229,7 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->clustering));
     CDKF_RETURN_IF_ERROR(r.Number("eps_m", 0, 100, &p->dbscan_eps));
     CDKF_RETURN_IF_ERROR(r.Int("min_points", 1, 100, &p->dbscan_min_points));
-    std::string rep = RepresentativeName(p->representative);
-    CDKF_RETURN_IF_ERROR(r.Choice("representative", {"highest_score", "best_localized", "fused"}, &rep));
-    p->representative = rep == "highest_score"    ? tracker::RepresentativeRule::kHighestScore
-                        : rep == "best_localized" ? tracker::RepresentativeRule::kBestLocalized
-                                                  : tracker::RepresentativeRule::kFused;
+    CDKF_RETURN_IF_ERROR(EnumKey(r, "representative", kRepresentativeRules, &p->representative));
     return r.Bool("confidence_boost", &p->confidence_boost);
   }, &seen));
   CDKF_RETURN_IF_ERROR(Section(doc, "tracker", source, [&](Reader& r) -> Status {
@@ -350,7 +357,7 @@ std::string ConfigToJson(const CdkfParams& p) {
         {"edge_scale_m", p.laplacian.edge_scale},
         {"cross_agent_factor", p.laplacian.cross_agent_factor},
         {"anchor_weight", p.laplacian.anchor_weight},
-        {"anchor_weighting", AnchorName(p.anchor_weighting)},
+        {"anchor_weighting", NameOf(kAnchorWeightings, p.anchor_weighting)},
         {"consistency_gate", p.consistency_gate},
         {"disputed_score_factor", p.disputed_score_factor},
         {"regularization", p.laplacian.regularization}}},
@@ -358,7 +365,7 @@ std::string ConfigToJson(const CdkfParams& p) {
        {{"enabled", p.clustering},
         {"eps_m", p.dbscan_eps},
         {"min_points", p.dbscan_min_points},
-        {"representative", RepresentativeName(p.representative)},
+        {"representative", NameOf(kRepresentativeRules, p.representative)},
         {"confidence_boost", p.confidence_boost}}},
       {"tracker",
        {{"motion", p.tracker.motion == tracker::MotionModel::kLearned ? "learned" : "cv"},

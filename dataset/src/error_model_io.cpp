@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <map>
 
 #include <nlohmann/json.hpp>
 
 #include "cdkf/assoc/hungarian.h"
+#include "cdkf/dataset/dataset_stats.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/geometry/iou.h"
@@ -119,15 +119,7 @@ Result<DetectionErrorModel> BuiltinErrorModel() {
 Result<std::vector<ErrorSample>> ErrorSamplesFromDataset(const std::string& dir,
                                                          const std::vector<std::string>& sequences,
                                                          double min_iou) {
-  namespace fs = std::filesystem;
-  std::vector<std::string> agents;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(fs::path(dir) / "detection", ec))
-    if (e.is_directory()) agents.push_back(e.path().filename().string());
-  if (ec) return Status::IoError(dir + "/detection: " + ec.message());
-  std::sort(agents.begin(), agents.end(), [](const std::string& a, const std::string& b) {
-    return (a == "ego") != (b == "ego") ? a == "ego" : a < b;
-  });
+  CDKF_ASSIGN_OR_RETURN(const std::vector<std::string> agents, ListAgents(dir + "/detection"));
   if (agents.empty() || agents[0] != "ego")
     return Status::InvalidArgument(dir + "/detection: no 'ego' folder (agent 0)");
   std::vector<ErrorSample> out;

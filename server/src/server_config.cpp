@@ -42,6 +42,12 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
   };
 }
 
+std::string ServerOptionKeys(const std::vector<ServerOption>& options) {
+  std::string keys;
+  for (const ServerOption& o : options) keys += (keys.empty() ? "" : ", ") + std::string(o.key);
+  return keys;
+}
+
 Status ApplyServerConfig(const std::string& json_text, const std::string& source,
                          const std::set<std::string>& given, ServerConfig* config) {
   nlohmann::json doc;
@@ -52,14 +58,13 @@ Status ApplyServerConfig(const std::string& json_text, const std::string& source
   }
   if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
   const std::vector<ServerOption> options = ServerOptions(config);
-  std::string keys;
-  for (const ServerOption& o : options) keys += (keys.empty() ? "" : ", ") + std::string(o.key);
   for (auto it = doc.begin(); it != doc.end(); ++it) {
     const ServerOption* option = nullptr;
     for (const ServerOption& o : options)
       if (it.key() == o.key) option = &o;
     if (!option) {
-      return Status::InvalidArgument(source + ": unknown key '" + it.key() + "' (" + keys + ")");
+      return Status::InvalidArgument(source + ": unknown key '" + it.key() + "' (" +
+                                     ServerOptionKeys(options) + ")");
     }
     if (given.count(option->flag)) continue;  // the command line wins
     const std::string at = source + ": " + option->key;

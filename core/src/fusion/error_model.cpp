@@ -10,8 +10,6 @@ namespace cdkf {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-bool IsSize(int k) { return k >= kErrL; }
-
 double BoxSize(const Box3D& b, int k) {
   switch (k) {
     case kErrL: return b.l;
@@ -173,7 +171,7 @@ std::array<ErrorCalibration, 2> CalibrateErrorModel(const DetectionErrorModel& m
     ++c.samples;
     for (int k = 0; k < kErrorDim; ++k) {
       // Sizes were scaled into metres by Sigma; compare with the residual in metres too.
-      const double ek = IsSize(k) ? e[k] * BoxSize(s.detection, k) : e[k];
+      const double ek = e[k] * BoxSize(s.detection, k);
       c.rms_error[k] += ek * ek;
       c.rms_sigma[k] += sigma[k] * sigma[k];
       c.within_1sigma[k] += std::abs(ek) <= sigma[k] ? 1 : 0;

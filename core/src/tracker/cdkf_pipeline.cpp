@@ -23,6 +23,16 @@ Box3D PlanarTransform::Apply(const Box3D& b) const {
   return out;
 }
 
+double CentreMahalanobis2(const Detection& a, const Detection& b) {
+  const double d[3] = {a.box.x - b.box.x, a.box.y - b.box.y, a.box.z - b.box.z};
+  double m = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double v = a.sigma[k] * a.sigma[k] + b.sigma[k] * b.sigma[k];
+    m += d[k] * d[k] / v;
+  }
+  return m;
+}
+
 namespace {
 
 // The stages on the workspace; the public functions below wrap them.
@@ -39,23 +49,35 @@ void ProjectToEgoInto(const std::vector<AgentFrame>& frame, std::vector<FrameBox
   }
 }
 
-// Sum over x, y, z of the centres' squared difference over the summed variances.
-double CentreMahalanobis2Of(const Detection& a, const Detection& b) {
-  const double d[3] = {a.box.x - b.box.x, a.box.y - b.box.y, a.box.z - b.box.z};
-  double m = 0;
-  for (int k = 0; k < 3; ++k) {
-    const double v = a.sigma[k] * a.sigma[k] + b.sigma[k] * b.sigma[k];
-    m += d[k] * d[k] / v;
-  }
-  return m;
-}
-
 // The expected squared centre error of a box (the best-localized rule's key).
 double CentreVariance(const Detection& d) { return d.sigma.head<3>().squaredNorm(); }
 
 // True when two boxes may be one object under the gate (0: no gate).
 bool Consistent(const Detection& a, const Detection& b, double gate) {
-  return gate <= 0 || CentreMahalanobis2Of(a, b) <= gate;
+  return gate <= 0 || CentreMahalanobis2(a, b) <= gate;
+}
+
+// The best-localized of boxes[members[0 .. n)]; ties keep the earlier member.
+int BestLocalized(const std::vector<FrameBox>& boxes, const int* members, int n) {
+  int best = members[0];
+  for (int k = 1; k < n; ++k)
+    if (CentreVariance(boxes[members[k]].det) < CentreVariance(boxes[best].det)) best = members[k];
+  return best;
+}
+
+// The per-axis inverse-variance-weighted mean of the members' centres; *weight gets the summed
+// weights (1 / the fused variance).
+Eigen::Vector3d InverseVarianceCentre(const std::vector<FrameBox>& boxes, const int* members,
+                                      int n, Eigen::Vector3d* weight) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  *weight = Eigen::Vector3d::Zero();
+  for (int k = 0; k < n; ++k) {
+    const Detection& m = boxes[members[k]].det;
+    const Eigen::Vector3d w(m.sigma.head<3>().array().square().inverse());
+    sum += w.cwiseProduct(Eigen::Vector3d(m.box.x, m.box.y, m.box.z));
+    *weight += w;
+  }
+  return sum.cwiseQuotient(*weight);
 }
 
 // Groups of ws->boxes into ws->group_begin / ws->group_members.
@@ -70,8 +92,8 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, double consistenc
       sets.Union(i, j);
       return;
     }
-    FrameBox& worse = CentreVariance(boxes[j].det) < CentreVariance(boxes[i].det) ? boxes[i] : boxes[j];
-    worse.disputed = true;
+    const int pair[2] = {i, j};
+    boxes[BestLocalized(boxes, pair, 2) == i ? j : i].disputed = true;
   };
   int num_agents = 0;
   for (const FrameBox& b : boxes) num_agents = std::max(num_agents, b.agent + 1);
@@ -136,23 +158,20 @@ void RefineWithLaplacianInto(const LaplacianParams& params, AnchorWeighting weig
     if (g_size < 2) continue;
     Eigen::Vector3d target;
     if (weighting == AnchorWeighting::kBestLocalized) {
-      int best = g[0];
-      for (int k = 1; k < g_size; ++k)
-        if (CentreVariance(boxes[g[k]].det) < CentreVariance(boxes[best].det)) best = g[k];
-      target = points[best];
+      target = points[BestLocalized(boxes, g, g_size)];
+    } else if (weighting == AnchorWeighting::kInverseVariance) {
+      Eigen::Vector3d weight;
+      target = InverseVarianceCentre(boxes, g, g_size, &weight);
     } else {
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      Eigen::Vector3d weight = Eigen::Vector3d::Zero();
+      double weight = 0;
       for (int k = 0; k < g_size; ++k) {
         const int i = g[k];
-        const Eigen::Vector3d w =
-            weighting == AnchorWeighting::kScore
-                ? Eigen::Vector3d::Constant(std::max(boxes[i].det.score, 1e-3))
-                : Eigen::Vector3d(boxes[i].det.sigma.head<3>().array().square().inverse());
-        sum += w.cwiseProduct(points[i]);
+        const double w = std::max(boxes[i].det.score, 1e-3);
+        sum += w * points[i];
         weight += w;
       }
-      target = sum.cwiseQuotient(weight);
+      target = sum / weight;
     }
     for (int k = 0; k < g_size; ++k) anchors.push_back({g[k], target});
   }
@@ -171,29 +190,21 @@ void RefineWithLaplacianInto(const LaplacianParams& params, AnchorWeighting weig
 // the members' highest, boosted when there are several.
 Detection Representative(const std::vector<FrameBox>& boxes, const int* members, int n,
                          const CdkfParams& params) {
-  int best = members[0];
-  double top_score = boxes[best].det.score;
-  for (int k = 1; k < n; ++k) {
-    const int i = members[k];
-    top_score = std::max(top_score, boxes[i].det.score);
-    // Ties keep the earlier box (ego first).
-    const bool better = params.representative == RepresentativeRule::kHighestScore
-                            ? boxes[i].det.score > boxes[best].det.score
-                            : CentreVariance(boxes[i].det) < CentreVariance(boxes[best].det);
-    if (better) best = i;
-  }
-  Detection d = boxes[best].det;
+  // The most confident box (ties: the earlier, ego first) and the highest score.
+  int most_confident = members[0];
+  for (int k = 1; k < n; ++k)
+    if (boxes[members[k]].det.score > boxes[most_confident].det.score) most_confident = members[k];
+  const double top_score = boxes[most_confident].det.score;
+  Detection d = boxes[params.representative == RepresentativeRule::kHighestScore
+                          ? most_confident
+                          : BestLocalized(boxes, members, n)]
+                    .det;
   if (params.representative == RepresentativeRule::kFused && n > 1) {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero(), weight = Eigen::Vector3d::Zero();
-    for (int k = 0; k < n; ++k) {
-      const Detection& m = boxes[members[k]].det;
-      const Eigen::Vector3d w = m.sigma.head<3>().array().square().inverse().matrix();
-      sum += w.cwiseProduct(Eigen::Vector3d(m.box.x, m.box.y, m.box.z));
-      weight += w;
-    }
-    d.box.x = sum[0] / weight[0];
-    d.box.y = sum[1] / weight[1];
-    d.box.z = sum[2] / weight[2];
+    Eigen::Vector3d weight;
+    const Eigen::Vector3d centre = InverseVarianceCentre(boxes, members, n, &weight);
+    d.box.x = centre[0];
+    d.box.y = centre[1];
+    d.box.z = centre[2];
     d.sigma.head<3>() = weight.cwiseInverse().cwiseSqrt();
   }
   d.score = top_score;
@@ -218,9 +229,9 @@ void SelectRepresentativesInto(std::vector<FrameBox>& boxes, const CdkfParams& p
   std::vector<int>& begin = ws->cluster_begin;
   begin.assign(static_cast<size_t>(clusters) + 1, 0);
   for (size_t i = 0; i < boxes.size(); ++i) {
-    if (label[i] == kDbscanNoise) {
-      out->push_back(boxes[i].det);  // noise (min_points > 1) is kept as is, in input order
-      if (boxes[i].disputed) out->back().score *= params.disputed_score_factor;
+    if (label[i] == kDbscanNoise) {  // noise (min_points > 1): a group of its own, in input order
+      const int member = static_cast<int>(i);
+      out->push_back(Representative(boxes, &member, 1, params));
       continue;
     }
     ++begin[label[i] + 1];
@@ -286,10 +297,6 @@ void AssignErrors(const DetectionErrorModel& model, const std::vector<AgentFrame
     const double range = std::hypot(local.x, local.z);
     b.det.sigma = model.Sigma(b.agent, range, b.det.score, b.det.box);
   }
-}
-
-double CentreMahalanobis2(const Detection& a, const Detection& b) {
-  return CentreMahalanobis2Of(a, b);
 }
 
 std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
@@ -391,15 +398,18 @@ void CdkfPipeline::Record(std::vector<Detection>* stage) const {
 }
 
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
-                                                    const AgentFrames& per_agent, int* next_id) {
+                                                    const AgentFrames& per_agent, int* next_id,
+                                                    const StepObserver& observe) {
   const size_t num_frames = per_agent.empty() ? 0 : per_agent[0].size();
   for (const auto& agent : per_agent) CDKF_CHECK(agent.size() == num_frames);
   CdkfPipeline pipeline(params, *next_id);
+  pipeline.RecordStages(observe != nullptr);
   std::vector<std::vector<TrackOutput>> out(num_frames);
   std::vector<AgentFrame> frame(per_agent.size());
   for (size_t f = 0; f < num_frames; ++f) {
     for (size_t a = 0; a < per_agent.size(); ++a) frame[a].detections = per_agent[a][f];
     out[f] = pipeline.Step(frame);
+    if (observe) observe(f, pipeline);
   }
   *next_id = pipeline.next_id();
   return out;

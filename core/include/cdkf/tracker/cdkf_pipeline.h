@@ -28,6 +28,7 @@
 // sequence (ids continue through first_id); not thread-safe.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -202,9 +203,13 @@ class CdkfPipeline {
   PipelineWorkspace ws_;
 };
 
+// Called after each frame's step with the frame's index and the pipeline (its stages recorded).
+using StepObserver = std::function<void(size_t frame, const CdkfPipeline& pipeline)>;
+
 // Tracks one sequence (per_agent[a][f] as in TrackAggregated, identity transforms) and advances
-// *next_id.
+// *next_id. With an observer, the pipeline records its stages and the observer sees each frame.
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
-                                                    const AgentFrames& per_agent, int* next_id);
+                                                    const AgentFrames& per_agent, int* next_id,
+                                                    const StepObserver& observe = nullptr);
 
 }  // namespace cdkf::tracker

@@ -47,6 +47,8 @@ struct ServerOption {
 
 // The table, bound to the fields of *config, in the order `cdkf-server --help` lists them.
 std::vector<ServerOption> ServerOptions(ServerConfig* config);
+// The options' --config keys, comma-separated ("db, dds_config, ...").
+std::string ServerOptionKeys(const std::vector<ServerOption>& options);
 
 // Applies the keys of a configuration document (`source` names it in errors), except those of
 // the options whose flags are in `given` (the command line's).
