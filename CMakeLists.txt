@@ -19,6 +19,11 @@ option(CDKF_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(CDKF_FUZZ "Build the libFuzzer targets with ASan + UBSan (clang only)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# clang checks the locking annotations of core/include/cdkf/mutex.h (GUARDED_BY, REQUIRES, ...);
+# a finding fails the build (CI's clang build is scripts/fuzz.sh's).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_compile_options(-Wthread-safety -Werror=thread-safety)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
@@ -37,6 +42,9 @@ add_subdirectory(core)
 add_subdirectory(dataset)
 add_subdirectory(storage)
 add_subdirectory(transport)
+if(TARGET cdkf_transport)
+  add_subdirectory(protocol)
+endif()
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(training)

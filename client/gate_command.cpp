@@ -346,7 +346,7 @@ int FetchRun(const GateArgs& a, json* metrics, json* run, std::string* source, s
   std::unique_ptr<Session> session = Connect(a.service, err, "gate", &code);
   if (!session) return code;
   json j;
-  code = Ask(*session, transport::RequestKind::kSummary, a.run_id, nullptr, "gate", &j, err);
+  code = FetchSummary(*session, a.run_id, "gate", &j, err);
   if (code != kExitOk) return code;
   *run = j["run"];
   const json& e = j["evaluation"];

@@ -96,22 +96,15 @@ Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation,
     d.results = s.results;
     all.push_back(std::move(d));
   }
-  json e = {{"iou", iou}, {"overall", json::object()}, {"per_sequence", json::object()}};
   const std::vector<eval::Protocol> protocols(std::begin(eval::kReportedProtocols),
                                               std::end(eval::kReportedProtocols));
   eval::EvalOptions opt;
   opt.min_iou = iou;
   Result<std::vector<eval::SplitEvaluation>> split = eval::EvaluateSplit(all, opt, protocols);
   if (!split.ok()) return split.status();
-  for (size_t i = 0; i < protocols.size(); ++i) {
-    const char* p = kProtocols[i];
-    json full = dataset::SummaryToJson((*split)[i].overall, true);
-    (*sweeps)[p] = full["sweep"];
-    full.erase("sweep");
-    e["overall"][p] = full;
-    for (size_t k = 0; k < all.size(); ++k)
-      e["per_sequence"][all[k].name][p] = dataset::SummaryToJson((*split)[i].per_sequence[k], false);
-  }
+  for (size_t i = 0; i < protocols.size(); ++i)
+    (*sweeps)[kProtocols[i]] = dataset::SummaryToJson((*split)[i].overall, true)["sweep"];
+  const json e = dataset::EvaluationDocument(all, *split, iou);
   if (evaluation != nullptr) *evaluation = e;
   return Status::Ok();
 }
@@ -361,10 +354,7 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
   int code = kExitOk;
   std::unique_ptr<Session> session = Connect(a.service, err, "report", &code);
   if (!session) return code;
-  auto ask = [&](transport::RequestKind kind, const json& body, json* reply_json) {
-    return Ask(*session, kind, a.run_id, body, "report", reply_json, err);
-  };
-  if (int rc = ask(transport::RequestKind::kSummary, nullptr, summary); rc != kExitOk) return rc;
+  if (int rc = FetchSummary(*session, a.run_id, "report", summary, err); rc != kExitOk) return rc;
   const json& e = (*summary)["evaluation"];
   if (!e.is_object() || !e.contains("per_sequence")) {
     err << kPrefix << "run " << a.run_id << " is " << (*summary)["run"].value("status", "")
@@ -379,9 +369,7 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
   }
   for (const auto& [name, v] : e["per_sequence"].items()) {
     json tracks;
-    if (int rc =
-            ask(transport::RequestKind::kTracks, json{{"sequence", name}, {"frame", -1}}, &tracks);
-        rc != kExitOk) {
+    if (int rc = FetchTracks(*session, a.run_id, name, -1, "report", &tracks, err); rc != kExitOk) {
       return rc;
     }
     std::string text;

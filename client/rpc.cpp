@@ -6,6 +6,10 @@
 
 namespace cdkf::client {
 
+int ExitCodeOf(const Status& status) {
+  return status.code() == Status::Code::kIoError ? kExitNoServer : kExitServerError;
+}
+
 Result<std::unique_ptr<Session>> Session::Create(const transport::DdsConfig& config,
                                                  std::chrono::milliseconds timeout, int retries) {
   auto s = std::unique_ptr<Session>(new Session());
@@ -30,33 +34,28 @@ Result<std::unique_ptr<Session>> Session::Create(const transport::DdsConfig& con
   return s;
 }
 
-bool Session::WaitForServer(RpcError* error) {
-  if (server_seen_) return true;
+Status Session::WaitForServer() {
+  if (server_seen_) return Status::Ok();
   // The server reads requests and writes replies: both must be matched before a request is sent
   // (VOLATILE samples written before matching are lost).
   // The batch topic too: a batch written before the server's reader matched this writer waits
   // for a heartbeat and a retransmission (100-200 ms on a fresh session's first batch).
   if (!requests_->WaitForReaders(1, timeout_).ok() || !batches_->WaitForReaders(1, timeout_).ok() ||
       !replies_->WaitForWriters(1, timeout_).ok()) {
-    error->exit_code = kExitNoServer;
-    error->message = "no cdkf-server answered within " + std::to_string(timeout_.count()) +
-                     " ms (is it running, on the same DDS domain, partition and configuration?)";
-    return false;
+    return Status::IoError(
+        "no cdkf-server answered within " + std::to_string(timeout_.count()) +
+        " ms (is it running, on the same DDS domain, partition and configuration?)");
   }
   server_seen_ = true;
-  return true;
+  return Status::Ok();
 }
 
-bool Session::Call(transport::Request request, transport::Reply* reply, RpcError* error) {
-  if (!WaitForServer(error)) return false;
+Result<transport::Reply> Session::Call(transport::Request request) {
+  CDKF_RETURN_IF_ERROR(WaitForServer());
   request.client_id = client_id_;
   request.request_id = next_request_++;
   for (int attempt = 0; attempt <= retries_; ++attempt) {
-    if (Status s = requests_->Write(request); !s.ok()) {
-      error->exit_code = kExitNoServer;
-      error->message = s.message();
-      return false;
-    }
+    if (Status s = requests_->Write(request); !s.ok()) return Status::IoError(s.message());
     const auto deadline = std::chrono::steady_clock::now() + timeout_;
     while (std::chrono::steady_clock::now() < deadline) {
       auto got = replies_->Take(16, std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -64,27 +63,20 @@ bool Session::Call(transport::Request request, transport::Reply* reply, RpcError
       if (!got.ok()) break;
       for (transport::Reply& r : got->samples) {
         if (r.client_id != client_id_ || r.request_id != request.request_id) continue;
-        *reply = std::move(r);
-        if (reply->code != 0) {
-          error->exit_code = kExitServerError;
-          error->message = reply->message;
-          return false;
-        }
-        return true;
+        if (r.code != protocol::kOk) return protocol::StatusOfReply(r);
+        return std::move(r);
       }
     }
   }
-  error->exit_code = kExitNoServer;
-  error->message = "cdkf-server did not answer request " + std::to_string(request.request_id) +
-                   " within " + std::to_string(timeout_.count()) + " ms (" +
-                   std::to_string(retries_ + 1) + " attempts)";
-  return false;
+  return Status::IoError("cdkf-server did not answer request " +
+                         std::to_string(request.request_id) + " within " +
+                         std::to_string(timeout_.count()) + " ms (" +
+                         std::to_string(retries_ + 1) + " attempts)");
 }
 
-bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
-                     const std::function<void(const transport::Reply&, size_t)>& on_ack,
-                     RpcError* error) {
-  if (!WaitForServer(error)) return false;
+Status Session::Stream(std::vector<transport::FrameBatch> batches, int window,
+                       const std::function<void(const protocol::BatchAck&, size_t)>& on_ack) {
+  CDKF_RETURN_IF_ERROR(WaitForServer());
   struct InFlight {
     size_t index;
     std::chrono::steady_clock::time_point sent;
@@ -92,21 +84,17 @@ bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
   };
   std::map<int64_t, InFlight> in_flight;  // request id -> batch
   size_t next = 0, done = 0;
-  auto send = [&](size_t i, int attempts) -> bool {
+  auto send = [&](size_t i, int attempts) -> Status {
     transport::FrameBatch& b = batches[i];
     b.client_id = client_id_;
     b.request_id = next_request_++;
-    if (Status s = batches_->Write(b); !s.ok()) {
-      error->exit_code = kExitNoServer;
-      error->message = s.message();
-      return false;
-    }
+    if (Status s = batches_->Write(b); !s.ok()) return Status::IoError(s.message());
     in_flight[b.request_id] = {i, std::chrono::steady_clock::now(), attempts};
-    return true;
+    return Status::Ok();
   };
   while (done < batches.size()) {
     while (next < batches.size() && static_cast<int>(in_flight.size()) < window) {
-      if (!send(next++, 1)) return false;
+      CDKF_RETURN_IF_ERROR(send(next++, 1));
     }
     auto got = replies_->Take(16, std::chrono::milliseconds(100));
     if (got.ok()) {
@@ -114,14 +102,11 @@ bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
         if (r.client_id != client_id_) continue;
         auto it = in_flight.find(r.request_id);
         if (it == in_flight.end()) continue;  // an ack of a resent copy
-        if (r.code != 0) {
-          error->exit_code = kExitServerError;
-          error->message = r.message;
-          return false;
-        }
+        if (r.code != protocol::kOk) return protocol::StatusOfReply(r);
+        CDKF_ASSIGN_OR_RETURN(const protocol::BatchAck ack, protocol::DecodeReply<protocol::BatchAck>(r));
         in_flight.erase(it);
         ++done;
-        on_ack(r, in_flight.size());
+        on_ack(ack, in_flight.size());
       }
     }
     // Resend what was not acknowledged in time (the server commits a batch only once).
@@ -130,11 +115,9 @@ bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
     for (auto it = in_flight.begin(); it != in_flight.end();) {
       if (now - it->second.sent > timeout_) {
         if (it->second.attempts > retries_) {
-          error->exit_code = kExitNoServer;
-          error->message = "batch " + std::to_string(batches[it->second.index].batch) +
-                           " was not acknowledged after " + std::to_string(retries_ + 1) +
-                           " attempts";
-          return false;
+          return Status::IoError("batch " + std::to_string(batches[it->second.index].batch) +
+                                 " was not acknowledged after " + std::to_string(retries_ + 1) +
+                                 " attempts");
         }
         resend.push_back({it->second.index, it->second.attempts + 1});
         it = in_flight.erase(it);
@@ -142,10 +125,9 @@ bool Session::Stream(std::vector<transport::FrameBatch> batches, int window,
         ++it;
       }
     }
-    for (const auto& [i, attempts] : resend)
-      if (!send(i, attempts)) return false;
+    for (const auto& [i, attempts] : resend) CDKF_RETURN_IF_ERROR(send(i, attempts));
   }
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace cdkf::client

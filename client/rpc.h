@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/protocol/messages.h"
 #include "cdkf/status.h"
 #include "cdkf/transport/dds.h"
 
@@ -18,29 +19,35 @@ namespace cdkf::client {
 // Exit codes of the service commands.
 enum ExitCode { kExitOk = 0, kExitUsage = 2, kExitNoServer = 3, kExitServerError = 4 };
 
-struct RpcError {
-  int exit_code = kExitServerError;
-  std::string message;
-};
+// The exit code of a failed call: kExitNoServer when no server answered (IoError), else
+// kExitServerError (an error reply, or a malformed one).
+int ExitCodeOf(const Status& status);
 
 class Session {
  public:
   static Result<std::unique_ptr<Session>> Create(const transport::DdsConfig& config,
                                                  std::chrono::milliseconds timeout, int retries);
 
-  // Sends the request and waits for its reply. On failure `error` says why (no server within
-  // the timeout -> kExitNoServer; an error reply -> kExitServerError with its message).
-  bool Call(transport::Request request, transport::Reply* reply, RpcError* error);
+  // Sends the request and waits for its reply: IoError when no server answered within the
+  // timeout (after the retries), the reply's error (protocol::StatusOfReply) for an error reply.
+  Result<transport::Reply> Call(transport::Request request);
+
+  // A typed request and its typed reply; Corruption naming the field for a malformed reply.
+  template <typename Request>
+  Result<typename Request::Reply> Ask(const Request& request) {
+    CDKF_ASSIGN_OR_RETURN(transport::Reply reply, Call(protocol::EncodeRequest(request)));
+    return protocol::DecodeReply<typename Request::Reply>(reply);
+  }
 
   // Streams batches (their batch numbers are used as given) with up to `window` in flight.
   // `on_ack` is called for every acknowledgement as it arrives, with the batches still in flight.
-  bool Stream(std::vector<transport::FrameBatch> batches, int window,
-              const std::function<void(const transport::Reply&, size_t in_flight)>& on_ack,
-              RpcError* error);
+  // Errors as Call's (IoError: a batch was not acknowledged after the retries).
+  Status Stream(std::vector<transport::FrameBatch> batches, int window,
+                const std::function<void(const protocol::BatchAck&, size_t in_flight)>& on_ack);
 
  private:
   Session() = default;
-  bool WaitForServer(RpcError* error);
+  Status WaitForServer();
 
   std::string client_id_;
   int64_t next_request_ = 1;

@@ -20,9 +20,9 @@ namespace {
 
 using nlohmann::json;
 
-int Fail(std::ostream& err, const char* cmd, const RpcError& e) {
-  err << "cdkf " << cmd << ": " << e.message << "\n";
-  return e.exit_code;
+int Fail(std::ostream& err, const char* cmd, const Status& s) {
+  err << "cdkf " << cmd << ": " << s.message() << "\n";
+  return ExitCodeOf(s);
 }
 
 void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
@@ -52,17 +52,22 @@ void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope 
   }
 }
 
+}  // namespace
+
 int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, std::ostream& err) {
-  return Ask(session, transport::RequestKind::kSummary, run, nullptr, cmd, summary, err);
+  protocol::SummaryReply reply;
+  const int code = Ask(session, protocol::SummaryRequest{run}, cmd, &reply, err);
+  if (code == kExitOk) *summary = ReplyJson(reply);
+  return code;
 }
 
 int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
                 const char* cmd, json* tracks, std::ostream& err) {
-  return Ask(session, transport::RequestKind::kTracks, run,
-             json{{"sequence", sequence}, {"frame", frame}}, cmd, tracks, err);
+  protocol::TracksReply reply;
+  const int code = Ask(session, protocol::TracksRequest{run, sequence, frame}, cmd, &reply, err);
+  if (code == kExitOk) *tracks = ReplyJson(reply);
+  return code;
 }
-
-}  // namespace
 
 void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* submit = app.add_subcommand("submit", "Stream a data set to cdkf-server as a new run");
@@ -196,25 +201,20 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
   if (!session) return code;
-  RpcError error;
-  transport::Reply reply;
   int64_t run = 0, skip = 0, first_batch = 0;
   if (a.resume_run != 0) {
     // The server rebuilds the run's tracker from the frames it committed and says where to go on.
-    transport::Request resume;
-    resume.kind = static_cast<int32_t>(transport::RequestKind::kResume);
-    resume.run_id = a.resume_run;
-    if (!session->Call(resume, &reply, &error)) return Fail(err, "submit", error);
-    const json p = json::parse(reply.body);
+    Result<protocol::ResumeReply> p = session->Ask(protocol::ResumeRequest{a.resume_run});
+    if (!p.ok()) return Fail(err, "submit", p.status());
     run = a.resume_run;
-    skip = p["frames"].get<int64_t>();
-    first_batch = p["next_batch"].get<int64_t>();
+    skip = p->frames;
+    first_batch = p->next_batch;
     if (skip > total_frames ||
-        (skip > 0 && (all_frames[skip - 1].sequence != p["sequence"].get<std::string>() ||
-                      all_frames[skip - 1].frame != p["frame"].get<int>()))) {
+        (skip > 0 && (all_frames[skip - 1].sequence != p->sequence ||
+                      all_frames[skip - 1].frame != p->frame))) {
       err << "cdkf submit: the data given does not continue run " << run << ": its last committed "
-          << "frame (number " << skip << ") is " << p["sequence"].get<std::string>() << "/"
-          << p["frame"].get<int>() << ", but the data's frame number " << skip << " is "
+          << "frame (number " << skip << ") is " << p->sequence << "/" << p->frame
+          << ", but the data's frame number " << skip << " is "
           << (skip > total_frames ? std::string("past its end (") + std::to_string(total_frames) +
                                         " frames)"
                                   : all_frames[skip - 1].sequence + "/" +
@@ -223,17 +223,18 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       return kExitUsage;
     }
     err << "cdkf submit: resuming run " << run << " after " << skip << " committed frames ("
-        << (skip > 0 ? p["sequence"].get<std::string>() + "/" + std::to_string(p["frame"].get<int>())
-                     : std::string("none"))
+        << (skip > 0 ? p->sequence + "/" + std::to_string(p->frame) : std::string("none"))
         << "), from batch " << first_batch << "\n";
   } else {
-    transport::Request begin;
-    begin.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
-    json body = {{"name", a.name}, {"preset", a.preset}, {"dataset", a.seqmap}, {"protocol", "3d"}};
-    if (!config_text.empty()) body["config"] = config_text;
-    begin.body = body.dump();
-    if (!session->Call(begin, &reply, &error)) return Fail(err, "submit", error);
-    run = reply.run_id;
+    protocol::BeginRunRequest begin;
+    begin.name = a.name;
+    begin.preset = a.preset;
+    begin.dataset = a.seqmap;
+    begin.protocol = "3d";
+    begin.config = config_text;
+    Result<protocol::BeginRunReply> begun = session->Ask(begin);
+    if (!begun.ok()) return Fail(err, "submit", begun.status());
+    run = begun->run_id;
   }
   std::vector<transport::FrameBatch> batches;
   for (int64_t i = skip; i < total_frames; ++i) {
@@ -247,21 +248,17 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf submit run " + std::to_string(run), total_frames, "frames");
   progress.Advance(skip);
   int64_t acked = skip;
-  const bool streamed = session->Stream(
-      std::move(batches), a.window,
-      [&](const transport::Reply& r, size_t in_flight) {
-        acked = std::max<int64_t>(acked, r.last_frame_committed);
+  const Status streamed = session->Stream(
+      std::move(batches), a.window, [&](const protocol::BatchAck& ack, size_t in_flight) {
+        acked = std::max<int64_t>(acked, ack.frames);
         progress.SetDetail(std::to_string(in_flight) + " batches in flight");
         progress.Advance(acked - progress.done());
-      },
-      &error);
+      });
   progress.Finish();
-  if (!streamed) return Fail(err, "submit", error);
-  transport::Request end;
-  end.kind = static_cast<int32_t>(transport::RequestKind::kEndRun);
-  end.run_id = run;
-  if (!session->Call(end, &reply, &error)) return Fail(err, "submit", error);
-  const json evaluation = json::parse(reply.body);
+  if (!streamed.ok()) return Fail(err, "submit", streamed);
+  Result<protocol::EndRunReply> ended = session->Ask(protocol::EndRunRequest{run});
+  if (!ended.ok()) return Fail(err, "submit", ended.status());
+  const json evaluation = json::parse(ended->evaluation_json);
   if (a.json) {
     out << json{{"run_id", run}, {"frames", acked}, {"evaluation", evaluation}}.dump() << "\n";
   } else {
@@ -277,11 +274,11 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "runs", &code);
   if (!session) return code;
-  json all;
-  code = Ask(*session, transport::RequestKind::kQueryRuns, 0,
-             json{{"name", a.name}, {"preset", a.preset_filter}, {"status", a.status_filter}},
-             "runs", &all, err);
+  protocol::QueryRunsReply reply;
+  code = Ask(*session, protocol::QueryRunsRequest{a.name, a.preset_filter, a.status_filter}, "runs",
+             &reply, err);
   if (code != kExitOk) return code;
+  const json all = ReplyJson(reply);
   json runs = json::array();
   for (const json& r : all)
     if (a.since.empty() || r["created"].get<std::string>() >= a.since) runs.push_back(r);
@@ -440,9 +437,10 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "status", &code);
   if (!session) return code;
-  json j;
-  code = Ask(*session, transport::RequestKind::kStatus, 0, nullptr, "status", &j, err);
+  protocol::StatusReply reply;
+  code = Ask(*session, protocol::StatusRequest{}, "status", &reply, err);
   if (code != kExitOk) return code;
+  const json j = ReplyJson(reply);
   if (a.json) {
     out << j.dump() << "\n";
     return kExitOk;
@@ -493,19 +491,6 @@ std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const 
     return nullptr;
   }
   return std::move(*s);
-}
-
-int Ask(Session& session, transport::RequestKind kind, int64_t run, const json& body,
-        const char* cmd, json* out, std::ostream& err) {
-  transport::Request req;
-  req.kind = static_cast<int32_t>(kind);
-  req.run_id = run;
-  if (!body.is_null()) req.body = body.dump();
-  transport::Reply reply;
-  RpcError error;
-  if (!session.Call(req, &reply, &error)) return Fail(err, cmd, error);
-  *out = reply.body.empty() ? json(nullptr) : json::parse(reply.body);
-  return kExitOk;
 }
 
 }  // namespace cdkf::client

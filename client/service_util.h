@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <iosfwd>
 #include <memory>
+#include <ostream>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -21,9 +23,32 @@ transport::DdsConfig DdsConfigOf(const ServiceArgs& a);
 std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd,
                                  int* code);
 
-// Sends one request and parses the reply body as JSON into *out (null for an empty body).
-// Returns kExitOk, or the failure's exit code after printing "cdkf <cmd>: <message>".
-int Ask(Session& session, transport::RequestKind kind, int64_t run, const nlohmann::json& body,
-        const char* cmd, nlohmann::json* out, std::ostream& err);
+// Sends one typed request (protocol/messages.h) and puts its reply in *out. Returns kExitOk, or
+// the failure's exit code (ExitCodeOf) after printing "cdkf <cmd>: <message>".
+template <typename Request>
+int Ask(Session& session, const Request& request, const char* cmd, typename Request::Reply* out,
+        std::ostream& err) {
+  Result<typename Request::Reply> reply = session.Ask(request);
+  if (!reply.ok()) {
+    err << "cdkf " << cmd << ": " << reply.status().message() << "\n";
+    return ExitCodeOf(reply.status());
+  }
+  *out = std::move(*reply);
+  return kExitOk;
+}
+
+// A typed reply as the JSON of its wire body, which is what --json prints (null for none).
+template <typename Reply>
+nlohmann::json ReplyJson(const Reply& r) {
+  transport::Reply wire;
+  protocol::EncodeReply(r, &wire);
+  return wire.body.empty() ? nlohmann::json(nullptr) : nlohmann::json::parse(wire.body);
+}
+
+// The summary (run and evaluation) and the tracks of a sequence of a run, as ReplyJson.
+int FetchSummary(Session& session, int64_t run, const char* cmd, nlohmann::json* summary,
+                 std::ostream& err);
+int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
+                const char* cmd, nlohmann::json* tracks, std::ostream& err);
 
 }  // namespace cdkf::client

@@ -1,11 +1,11 @@
 // Fuzz target: the wire-to-core path of cdkf-server for frame batches. A transport::FrameBatch
 // built from the input (NaN / inf / huge doubles, non-rigid poses, empty or over-limit vectors,
-// any frame indices and names) goes through ValidateFrameBatch and ValidatePoses as
-// DdsFrontend does; a batch that passes is converted by ToFrameInputs and submitted with
-// TrackingService::SubmitBatch to two runs (presets "cdkf" and "ab3dmot") of a service over an
-// in-memory RunStore, which are then ended (evaluated) or aborted.
+// any frame indices and names) goes through FramesFromWire (ValidateFrameBatch, ValidatePoses,
+// scores) as DdsFrontend does; a batch that passes is submitted with TrackingService::SubmitBatch
+// to two runs (presets "cdkf" and "ab3dmot") of a service over an in-memory RunStore, which are
+// then ended (evaluated) or aborted.
 // Properties: anything may be refused with a Status, nothing crashes, hangs or throws;
-// a validated batch has plain sequence names and frame indices in [0, 999999]; ToFrameInputs
+// a validated batch has plain sequence names and frame indices in [0, 999999]; FramesFromWire
 // keeps every frame, agent, detection and ground-truth box; a batch the service acknowledges has
 // its frames counted in the store.
 //
@@ -21,7 +21,7 @@
 
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/tracking_service.h"
-#include "cdkf/storage/run_store.h"
+#include "cdkf/storage/sqlite_run_store.h"
 #include "cdkf/transport/dds.h"
 #include "fuzz_support.h"
 
@@ -188,7 +188,7 @@ class BatchMaker {
 };
 
 void CheckConversion(const transport::FrameBatch& b, const std::vector<server::FrameInput>& in) {
-  CDKF_FUZZ_CHECK(in.size() == b.frames.size(), "ToFrameInputs dropped frames");
+  CDKF_FUZZ_CHECK(in.size() == b.frames.size(), "FramesFromWire dropped frames");
   for (size_t i = 0; i < in.size(); ++i) {
     const transport::Frame& f = b.frames[i];
     // Sequence names become file names (cdkf export) and JSON keys (the evaluation).
@@ -203,10 +203,10 @@ void CheckConversion(const transport::FrameBatch& b, const std::vector<server::F
                         in[i].has_ground_truth == f.has_ground_truth &&
                         in[i].agents.size() == f.agents.size() &&
                         in[i].ground_truth.size() == f.ground_truth.size(),
-                    "ToFrameInputs changed frame " + std::to_string(i));
+                    "FramesFromWire changed frame " + std::to_string(i));
     for (size_t a = 0; a < f.agents.size(); ++a) {
       CDKF_FUZZ_CHECK(in[i].agents[a].detections.size() == f.agents[a].detections.size(),
-                      "ToFrameInputs dropped detections");
+                      "FramesFromWire dropped detections");
       const tracker::PlanarTransform& t = in[i].agents[a].ego_T_agent;
       CDKF_FUZZ_CHECK(std::isfinite(t.tx) && std::isfinite(t.tz) && std::isfinite(t.yaw),
                       "a validated pose converts to a non-finite transform");
@@ -218,7 +218,7 @@ void CheckConversion(const transport::FrameBatch& b, const std::vector<server::F
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ByteReader in(data, size);
-  Result<storage::RunStore> store = storage::RunStore::Open(":memory:");
+  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(":memory:");
   CDKF_FUZZ_CHECK(store.ok(), store.status().message());
   server::TrackingService service(std::move(*store), "fuzz", FuzzLimits());
 
@@ -244,21 +244,20 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (int k = 0; k < batches && !in.empty(); ++k) {
     transport::FrameBatch b = maker.Make();
     const int mode = in.Byte() % 8;  // the batch number: mostly the next, else a resend or any
-    Status valid = transport::ValidateFrameBatch(b);
-    if (valid.ok()) valid = server::ValidatePoses(b);
-    if (!valid.ok()) {
-      CDKF_FUZZ_CHECK(valid.code() == Status::Code::kInvalidArgument, valid.message());
+    Result<server::ValidFrames> frames = server::FramesFromWire(b);
+    if (!frames.ok()) {
+      CDKF_FUZZ_CHECK(frames.status().code() == Status::Code::kInvalidArgument,
+                      frames.status().message());
       maker.Rewind();
       continue;
     }
-    const std::vector<server::FrameInput> frames = server::ToFrameInputs(b);
-    CheckConversion(b, frames);
+    CheckConversion(b, frames->frames());
     for (int r = 0; r < 2; ++r) {
       if (runs[r] == 0) continue;
       const int64_t number = mode == 0   ? next_batch[r] - 1
                              : mode == 1 ? static_cast<int64_t>(in.Bits<int16_t>())
                                          : next_batch[r];
-      Result<server::BatchAck> ack = service.SubmitBatch(runs[r], number, frames);
+      Result<server::BatchAck> ack = service.SubmitBatch(runs[r], number, *frames);
       if (!ack.ok()) continue;
       CDKF_FUZZ_CHECK(ack->run == runs[r] && ack->batch == number, "ack of another batch");
       if (!ack->duplicate && number == next_batch[r]) ++next_batch[r];

@@ -1,13 +1,28 @@
 # cdkf_server_lib: the tracking service's logic over the run store (the DDS front end comes with
 # transport/).
-add_library(cdkf_server_lib src/tracking_service.cpp src/frame_codec.cpp src/latency_histogram.cpp
-            src/server_config.cpp)
+# server/README.md draws its parts.
+find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+add_library(cdkf_server_lib
+  src/tracking_service.cpp   # the service: policy, and the parts wired together
+  src/run_session.cpp        # one run: pipeline, counting, state, its two halves
+  src/run_registry.cpp       # the runs in progress and their limit
+  src/failure_ledger.cpp     # failures the store has not taken yet
+  src/frames.cpp             # ValidFrames: frames checked once
+  src/evaluation.cpp         # per-frame counts and the run's evaluation
+  src/frame_codec.cpp        # the stored input frames of a batch
+  src/serial_executor.cpp    # jobs in order per run, runs in parallel
+  src/server_config.cpp)     # the one server configuration
 target_include_directories(cdkf_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_storage)
+target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_store_port cdkf_storage Threads::Threads
+                      nlohmann_json::nlohmann_json)
 
 if(TARGET cdkf_transport)
-  target_sources(cdkf_server_lib PRIVATE src/dds_frontend.cpp)
-  target_link_libraries(cdkf_server_lib PUBLIC cdkf_transport)
+  target_sources(cdkf_server_lib PRIVATE
+    src/wire_adapter.cpp       # a wire FrameBatch into ValidFrames
+    src/request_handlers.cpp   # one handler per request kind, on typed messages
+    src/dds_frontend.cpp)      # the DDS threads: requests, batches, workers, evaluator, committer
+  target_link_libraries(cdkf_server_lib PUBLIC cdkf_transport cdkf_protocol)
   find_package(CLI11 REQUIRED)
   find_package(Threads REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)

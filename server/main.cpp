@@ -19,7 +19,7 @@
 #include "cdkf/server/server_config.h"
 #include "cdkf/server/tracking_service.h"
 #include "cdkf/storage/checkpointer.h"
-#include "cdkf/storage/run_store.h"
+#include "cdkf/storage/sqlite_run_store.h"
 #include "cdkf/version.h"
 
 namespace {
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
   // commit that crosses SQLite's threshold: that commit would take 10-100 ms.
   open_options.auto_checkpoint = false;
   open_options.writer_gate = std::make_shared<cdkf::storage::WriterGate>();
-  auto store = cdkf::storage::RunStore::Open(db, open_options);
+  auto store = cdkf::storage::SqliteRunStore::Open(db, open_options);
   if (!store.ok()) {
     Log("ERROR", store.status().message());
     return 1;

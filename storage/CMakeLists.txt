@@ -1,4 +1,4 @@
-# cdkf_storage: the SQLite adapter (run store). Migrations by PRAGMA user_version.
+# The storage port and its SQLite adapter. Migrations by PRAGMA user_version.
 #
 # The schema files schema/sql/NNN_name.sql are compiled in, in version order, so the library
 # needs no files at run time. Versions must run 1, 2, 3, ... without gaps.
@@ -37,13 +37,21 @@ file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
 
 find_package(SQLite3 REQUIRED)
 
+# cdkf_store_port: the storage port (run_store.h: the RunStore interface and the row types),
+# with no database behind it; what the service and the wire messages need.
+add_library(cdkf_store_port src/run_store.cpp)
+target_include_directories(cdkf_store_port PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(cdkf_store_port PUBLIC cdkf_core)
+
+# cdkf_storage: the SQLite implementation of the port (sqlite_run_store.h) and its WAL
+# checkpointer.
 add_library(cdkf_storage
   src/checkpointer.cpp
   src/writer_gate.cpp
-  src/run_store.cpp
+  src/sqlite_run_store.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
 )
 target_include_directories(cdkf_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # SQLite is private: the public header only forward-declares sqlite3, so nothing above the
 # adapter gets SQLite's include path.
-target_link_libraries(cdkf_storage PUBLIC cdkf_core PRIVATE SQLite::SQLite3)
+target_link_libraries(cdkf_storage PUBLIC cdkf_store_port PRIVATE SQLite::SQLite3)

@@ -25,6 +25,7 @@ find_package(SQLite3 REQUIRED)
 cdkf_test_program(cdkf_storage_tests storage cdkf_storage SQLite::SQLite3)
 cdkf_test_program(cdkf_transport_tests transport cdkf_transport)
 cdkf_test_program(cdkf_server_tests server cdkf_server_lib SQLite::SQLite3)
+cdkf_test_program(cdkf_protocol_tests protocol cdkf_protocol)
 cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_version
                   SQLite::SQLite3)
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)

@@ -65,4 +65,19 @@ nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall) {
   return j;
 }
 
+nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
+                                  const std::vector<eval::SplitEvaluation>& by_protocol,
+                                  double iou) {
+  nlohmann::json doc = {{"iou", iou},
+                        {"overall", nlohmann::json::object()},
+                        {"per_sequence", nlohmann::json::object()}};
+  for (size_t i = 0; i < by_protocol.size(); ++i) {
+    const char* p = eval::ProtocolName(eval::kReportedProtocols[i]);
+    doc["overall"][p] = SummaryToJson(by_protocol[i].overall, false);
+    for (size_t k = 0; k < sequences.size(); ++k)
+      doc["per_sequence"][sequences[k].name][p] = SummaryToJson(by_protocol[i].per_sequence[k], false);
+  }
+  return doc;
+}
+
 }  // namespace cdkf::dataset

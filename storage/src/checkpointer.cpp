@@ -24,13 +24,13 @@ Result<std::unique_ptr<BackgroundCheckpointer>> BackgroundCheckpointer::Start(
   }
   OpenOptions open;
   open.auto_checkpoint = false;
-  Result<RunStore> store = RunStore::Open(path, open);
+  Result<SqliteRunStore> store = SqliteRunStore::Open(path, open);
   if (!store.ok()) return store.status().WithPrefix("checkpointer");
   return std::unique_ptr<BackgroundCheckpointer>(
       new BackgroundCheckpointer(std::move(*store), std::move(options)));
 }
 
-BackgroundCheckpointer::BackgroundCheckpointer(RunStore store, CheckpointerOptions options)
+BackgroundCheckpointer::BackgroundCheckpointer(SqliteRunStore store, CheckpointerOptions options)
     : store_(std::move(store)), options_(std::move(options)) {
   thread_ = std::thread([this] {
     // Named as top -H, ps -L, gdb and perf show it (at most 15 characters).

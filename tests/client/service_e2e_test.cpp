@@ -24,7 +24,7 @@ std::string Partition(const char* test) {
 }
 
 storage::RunStore OpenStore(const testing::TempDir& tmp) {
-  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
   EXPECT_TRUE(store.ok()) << store.status().ToString();
   return std::move(store).value();
 }

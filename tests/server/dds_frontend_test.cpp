@@ -32,7 +32,9 @@ TEST(DdsFrontendTest, RigidPosesPassAndConvertToThePlanarTransform) {
   const std::array<double, 16> pose = {c, -s, 0, 5.0, s, c, 0, -2.0, 0, 0, 1, 0, 0, 0, 0, 1};
   const transport::FrameBatch b = OneAgent(pose);
   ASSERT_TRUE(ValidatePoses(b).ok());
-  const std::vector<FrameInput> in = ToFrameInputs(b);
+  Result<ValidFrames> valid = FramesFromWire(b);
+  ASSERT_TRUE(valid.ok()) << valid.status().ToString();
+  const std::vector<FrameInput>& in = valid->frames();
   ASSERT_EQ(in.size(), 1u);
   const tracker::PlanarTransform& p = in[0].agents[0].ego_T_agent;
   EXPECT_DOUBLE_EQ(p.tx, 5.0);
@@ -58,7 +60,7 @@ TEST(DdsFrontendTest, NonRigidPoseIsRefusedNamingTheAgent) {
 // destruction (DDS partition `partition` + this process's id).
 struct ServingFrontend {
   explicit ServingFrontend(const std::string& partition, int workers = 2) {
-    Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+    Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
     if (!store.ok()) {
       frontend = store.status();
       return;

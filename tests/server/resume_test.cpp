@@ -130,7 +130,7 @@ struct Harness {
   TrackingService Open(int64_t max_bytes = 0) const {
     storage::OpenOptions o;
     o.max_size_bytes = max_bytes;
-    Result<storage::RunStore> store = storage::RunStore::Open(path, o);
+    Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(path, o);
     EXPECT_TRUE(store.ok()) << store.status().ToString();
     return TrackingService(std::move(*store), "test");
   }
@@ -162,7 +162,7 @@ struct Outcome {
 };
 
 Outcome Collect(const std::string& path, int64_t run, const std::string& evaluation) {
-  Result<storage::RunStore> store = storage::RunStore::Open(path);
+  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(path);
   EXPECT_TRUE(store.ok());
   Outcome o;
   o.evaluation = evaluation;
@@ -311,7 +311,7 @@ TEST_P(ResumeTest, AFailedStatusTheDiskRefusesIsReportedFromMemoryAndStoredOnceT
   const std::string path = tmp.File("disk/cdkf.sqlite");
   storage::OpenOptions o;
   o.auto_checkpoint = false;
-  Result<storage::RunStore> store = storage::RunStore::Open(path, o);
+  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(path, o);
   ASSERT_TRUE(store.ok()) << store.status().ToString();
   TrackingService svc(std::move(*store), "test");
   const int64_t run = *svc.BeginRun(Spec(preset));

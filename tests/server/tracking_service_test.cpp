@@ -59,7 +59,7 @@ std::vector<FrameInput> Inputs(const Sample& s) {
 }
 
 TrackingService MakeService(const testing::TempDir& tmp) {
-  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
   EXPECT_TRUE(store.ok()) << store.status().ToString();
   return TrackingService(std::move(*store), "test");
 }
@@ -210,7 +210,7 @@ TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
   limits.max_boxes_per_frame = 40;
   limits.max_frames_per_batch = 8;
   limits.max_runs_in_flight = 2;
-  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
+  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
   ASSERT_TRUE(store.ok());
   TrackingService svc(std::move(*store), "test", limits);
   RunSpec spec;

@@ -1,5 +1,5 @@
 // Tests of the SQLite run store against a real database file in a temporary directory.
-#include "cdkf/storage/run_store.h"
+#include "cdkf/storage/sqlite_run_store.h"
 
 #include <gtest/gtest.h>
 
@@ -45,8 +45,8 @@ void WriteBigEndian32(const std::string& path, std::streamoff offset, uint32_t v
 
 constexpr std::streamoff kUserVersionOffset = 60;
 
-RunStore OpenOrDie(const std::string& path) {
-  Result<RunStore> store = RunStore::Open(path);
+SqliteRunStore OpenOrDie(const std::string& path) {
+  Result<SqliteRunStore> store = SqliteRunStore::Open(path);
   EXPECT_TRUE(store.ok()) << store.status().ToString();
   if (!store.ok()) std::abort();
   return std::move(store).value();
@@ -100,9 +100,9 @@ FrameRow WithoutTracks(FrameRow f) {
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(RunStore::KnownSchemaVersion(), 3);
+  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 3);
   {
-    RunStore store = OpenOrDie(path);
+    SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
     ASSERT_TRUE(runs.ok()) << runs.status().ToString();
     EXPECT_TRUE(runs->empty());
@@ -110,7 +110,7 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   ASSERT_TRUE(std::filesystem::exists(path));
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
   // Reopening an up-to-date file applies nothing and succeeds.
-  RunStore again = OpenOrDie(path);
+  SqliteRunStore again = OpenOrDie(path);
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
 }
 
@@ -119,14 +119,14 @@ TEST(RunStoreTest, ReopenKeepsData) {
   const std::string path = dir.File("runs.db");
   int64_t id = 0;
   {
-    RunStore store = OpenOrDie(path);
+    SqliteRunStore store = OpenOrDie(path);
     Result<int64_t> run = store.BeginRun(SampleInfo());
     ASSERT_TRUE(run.ok()) << run.status().ToString();
     id = *run;
     ASSERT_TRUE(store.CommitBatch(id, 0, {Frame("0000", 0, 2), Frame("0000", 1, 3)}).ok());
     ASSERT_TRUE(store.FinishRun(id, RunStatus::kComplete, R"({"amota":0.5})").ok());
   }
-  RunStore store = OpenOrDie(path);
+  SqliteRunStore store = OpenOrDie(path);
   Result<RunRow> row = store.GetRun(id);
   ASSERT_TRUE(row.ok()) << row.status().ToString();
   EXPECT_EQ(row->info, SampleInfo());
@@ -142,7 +142,7 @@ TEST(RunStoreTest, ReopenKeepsData) {
 
 TEST(RunStoreTest, BeginCommitFinishListGetRoundTripExactValues) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const RunInfo info = SampleInfo();
   Result<int64_t> run = store.BeginRun(info);
   ASSERT_TRUE(run.ok()) << run.status().ToString();
@@ -215,7 +215,7 @@ TEST(RunStoreTest, BeginCommitFinishListGetRoundTripExactValues) {
 
 TEST(RunStoreTest, GetTracksOrdersByFrameThenTrackId) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   FrameRow f5 = Frame("s", 5, 0);
   f5.track_rows = {Track("s", 5, 9), Track("s", 5, 2)};
@@ -231,7 +231,7 @@ TEST(RunStoreTest, GetTracksOrdersByFrameThenTrackId) {
 
 TEST(RunStoreTest, CommitBatchIsIdempotent) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   const std::vector<FrameRow> batch = {Frame("0000", 0, 4), Frame("0000", 1, 4)};
   Result<RunStore::CommitResult> first = store.CommitBatch(run, 7, batch);
@@ -249,7 +249,7 @@ TEST(RunStoreTest, CommitBatchIsIdempotent) {
 
 TEST(RunStoreTest, FailingBatchRollsBackEntirely) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   ASSERT_TRUE(store.CommitBatch(run, 2, {Frame("0000", 0, 1)}).ok());
   // The third frame repeats (0000, 2): the schema's primary key on (run, sequence, frame)
@@ -278,7 +278,7 @@ TEST(RunStoreTest, FailingBatchRollsBackEntirely) {
 
 TEST(RunStoreTest, FrameStoredAgainInALaterBatchIsRejected) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}).ok());
   Result<RunStore::CommitResult> r = store.CommitBatch(run, 1, {Frame("0000", 0, 1)});
@@ -288,7 +288,7 @@ TEST(RunStoreTest, FrameStoredAgainInALaterBatchIsRejected) {
 
 TEST(RunStoreTest, InvalidFramesAreRejectedBeforeWriting) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   FrameRow nan_box = Frame("0000", 0, 1);
   nan_box.track_rows[0].box.yaw = std::nan("");
@@ -312,7 +312,7 @@ TEST(RunStoreTest, InvalidFramesAreRejectedBeforeWriting) {
 
 TEST(RunStoreTest, CommitOrFinishOfUnknownOrFinishedRunFails) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   Result<RunStore::CommitResult> r = store.CommitBatch(42, 0, {Frame("0000", 0, 1)});
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), Status::Code::kNotFound);
@@ -336,13 +336,13 @@ TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
   const std::string path = dir.File("runs.db");
   int64_t left_running = 0, completed = 0;
   {
-    RunStore store = OpenOrDie(path);
+    SqliteRunStore store = OpenOrDie(path);
     left_running = *store.BeginRun(SampleInfo("crashed"));
     completed = *store.BeginRun(SampleInfo("done"));
     ASSERT_TRUE(store.CommitBatch(left_running, 0, {Frame("0000", 0, 1)}).ok());
     ASSERT_TRUE(store.FinishRun(completed, RunStatus::kComplete, "{}").ok());
   }
-  RunStore store = OpenOrDie(path);
+  SqliteRunStore store = OpenOrDie(path);
   Result<RunRow> crashed = store.GetRun(left_running);
   ASSERT_TRUE(crashed.ok());
   EXPECT_EQ(crashed->status, RunStatus::kInterrupted);
@@ -353,7 +353,7 @@ TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
 
 TEST(RunStoreTest, ListRunsFilters) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t a = *store.BeginRun(SampleInfo("v2v4real-cdkf-1", "cdkf"));
   const int64_t b = *store.BeginRun(SampleInfo("v2v4real-ab3dmot", "ab3dmot"));
   const int64_t c = *store.BeginRun(SampleInfo("sim-cdkf", "cdkf"));
@@ -384,7 +384,7 @@ TEST(RunStoreTest, ListRunsFilters) {
 
 TEST(RunStoreTest, GetRunOfMissingIdIsNotFoundNamingTheId) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   Result<RunRow> row = store.GetRun(12345);
   ASSERT_FALSE(row.ok());
   EXPECT_EQ(row.status().code(), Status::Code::kNotFound);
@@ -401,7 +401,7 @@ TEST(RunStoreTest, OpeningAGarbageFileNamesThePath) {
     std::ofstream out(path, std::ios::binary);
     for (int i = 0; i < 200; ++i) out << "this is not an SQLite file, just text. ";
   }
-  Result<RunStore> store = RunStore::Open(path);
+  Result<SqliteRunStore> store = SqliteRunStore::Open(path);
   ASSERT_FALSE(store.ok());
   EXPECT_NE(store.status().message().find(path), std::string::npos) << store.status().ToString();
   EXPECT_NE(store.status().message().find("not a database"), std::string::npos)
@@ -411,7 +411,7 @@ TEST(RunStoreTest, OpeningAGarbageFileNamesThePath) {
 TEST(RunStoreTest, OpeningInAMissingFolderNamesThePath) {
   TempDir dir;
   const std::string path = dir.File("no/such/folder/runs.db");
-  Result<RunStore> store = RunStore::Open(path);
+  Result<SqliteRunStore> store = SqliteRunStore::Open(path);
   ASSERT_FALSE(store.ok());
   EXPECT_NE(store.status().message().find(path), std::string::npos) << store.status().ToString();
 }
@@ -419,11 +419,11 @@ TEST(RunStoreTest, OpeningInAMissingFolderNamesThePath) {
 TEST(RunStoreTest, NewerUserVersionIsRefused) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  { RunStore store = OpenOrDie(path); }
+  { SqliteRunStore store = OpenOrDie(path); }
   // The last connection checkpointed and removed the WAL, so the header is the whole truth.
   ASSERT_FALSE(std::filesystem::exists(path + "-wal"));
   WriteBigEndian32(path, kUserVersionOffset, 99);
-  Result<RunStore> store = RunStore::Open(path);
+  Result<SqliteRunStore> store = SqliteRunStore::Open(path);
   ASSERT_FALSE(store.ok());
   const std::string& msg = store.status().message();
   EXPECT_NE(msg.find("99"), std::string::npos) << msg;
@@ -432,7 +432,7 @@ TEST(RunStoreTest, NewerUserVersionIsRefused) {
 
 TEST(RunStoreTest, ThousandFramesOfTwentyTracksInBatches) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   constexpr int kFrames = 1000, kTracks = 20, kBatch = 100;
   for (int b = 0; b < kFrames / kBatch; ++b) {
@@ -460,9 +460,9 @@ TEST(RunStoreTest, RunStatusNamesRoundTrip) {
 
 TEST(RunStoreTest, MovedStoreKeepsTheConnection) {
   TempDir dir;
-  RunStore a = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore a = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *a.BeginRun(SampleInfo());
-  RunStore b = std::move(a);
+  SqliteRunStore b = std::move(a);
   EXPECT_TRUE(b.GetRun(run).ok());
 }
 
@@ -503,7 +503,7 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
                         "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z');");
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
   {
-    RunStore store = OpenOrDie(path);
+    SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<StoredBatch>> batches = store.GetBatches(1);
     ASSERT_TRUE(batches.ok()) << batches.status().ToString();
     ASSERT_EQ(batches->size(), 1u);
@@ -535,7 +535,7 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
           "INSERT INTO tracks VALUES (1, '0000', 0, 7, 1, 2, 3, 4, 2, 1.5, 0.1, 0.9);");
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 2u);
   {
-    RunStore store = OpenOrDie(path);
+    SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<StoredBatch>> batches = store.GetBatches(1);
     ASSERT_TRUE(batches.ok()) << batches.status().ToString();
     ASSERT_EQ(batches->size(), 2u);
@@ -568,7 +568,7 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
 
 TEST(RunStoreTest, BatchInputsAreStoredWithTheirBatchExactly) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   const std::string input0("\x00\x01\xff binary \x00 payload", 20), input1 = "second";
   ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}, input0).ok());
@@ -594,11 +594,11 @@ TEST(RunStoreTest, OnlyInterruptedOrFailedRunsReopen) {
   const std::string path = dir.File("runs.db");
   int64_t crashed = 0, failed = 0, complete = 0, running = 0;
   {
-    RunStore store = OpenOrDie(path);
+    SqliteRunStore store = OpenOrDie(path);
     crashed = *store.BeginRun(SampleInfo("crashed"));
     ASSERT_TRUE(store.CommitBatch(crashed, 0, {Frame("0000", 0, 1)}).ok());
   }
-  RunStore store = OpenOrDie(path);  // crashed is now interrupted
+  SqliteRunStore store = OpenOrDie(path);  // crashed is now interrupted
   failed = *store.BeginRun(SampleInfo("failed"));
   ASSERT_TRUE(store.FinishRun(failed, RunStatus::kFailed, R"({"error":"disk full"})").ok());
   complete = *store.BeginRun(SampleInfo("complete"));
@@ -628,7 +628,7 @@ TEST(RunStoreTest, OnlyInterruptedOrFailedRunsReopen) {
 // around those sizes is stored row for row as given.
 TEST(RunStoreTest, BatchesOfEveryChunkSizeStoreEachRowAsGiven) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   std::vector<FrameRow> want_frames;
   std::vector<TrackRow> want_tracks;
@@ -654,7 +654,7 @@ TEST(RunStoreTest, BatchesOfEveryChunkSizeStoreEachRowAsGiven) {
 // leaves nothing behind.
 TEST(RunStoreTest, ABadRowInsideAChunkIsNamedAndTheBatchRollsBack) {
   TempDir dir;
-  RunStore store = OpenOrDie(dir.File("runs.db"));
+  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
   // 8 frames in one 8-row statement; the sixth repeats the fifth (0000/4).
   std::vector<FrameRow> frames;
@@ -686,9 +686,9 @@ TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   const std::string path = dir.File("runs.db");
   OpenOptions options;
   options.max_size_bytes = 256 * 1024;
-  Result<RunStore> opened = RunStore::Open(path, options);
+  Result<SqliteRunStore> opened = SqliteRunStore::Open(path, options);
   ASSERT_TRUE(opened.ok()) << opened.status().ToString();
-  RunStore store = std::move(opened).value();
+  SqliteRunStore store = std::move(opened).value();
   const int64_t run = *store.BeginRun(SampleInfo());
   int committed = 0;
   Status failure;
@@ -717,13 +717,13 @@ TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   EXPECT_TRUE(store.FinishRun(run, RunStatus::kFailed, R"({"error":"full"})").ok());
   EXPECT_LE(static_cast<int64_t>(std::filesystem::file_size(path)), options.max_size_bytes);
   options.max_size_bytes = -1;
-  EXPECT_EQ(RunStore::Open(path, options).status().code(), Status::Code::kInvalidArgument);
+  EXPECT_EQ(SqliteRunStore::Open(path, options).status().code(), Status::Code::kInvalidArgument);
 }
 
 TEST(RunStoreTest, BeforeCommitHookRunsInsideTheTransaction) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  RunStore store = OpenOrDie(path);
+  SqliteRunStore store = OpenOrDie(path);
   const int64_t run = *store.BeginRun(SampleInfo());
   std::vector<std::pair<int64_t, int64_t>> calls;
   int64_t frames_seen_by_reader = -1;
@@ -755,10 +755,10 @@ namespace cdkf::storage {
 namespace {
 
 // A writer as the server opens it (no automatic checkpoint).
-RunStore OpenWithoutAutoCheckpoint(const std::string& path) {
+SqliteRunStore OpenWithoutAutoCheckpoint(const std::string& path) {
   OpenOptions manual;
   manual.auto_checkpoint = false;
-  Result<RunStore> store = RunStore::Open(path, manual);
+  Result<SqliteRunStore> store = SqliteRunStore::Open(path, manual);
   EXPECT_TRUE(store.ok()) << store.status().ToString();
   return std::move(*store);
 }
@@ -779,8 +779,8 @@ void CommitBatches(RunStore& store, int64_t run, int from, int to) {
 TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  RunStore writer = OpenWithoutAutoCheckpoint(path);
-  RunStore checkpointer = OpenWithoutAutoCheckpoint(path);
+  SqliteRunStore writer = OpenWithoutAutoCheckpoint(path);
+  SqliteRunStore checkpointer = OpenWithoutAutoCheckpoint(path);
   const int64_t run = *writer.BeginRun(SampleInfo());
   CommitBatches(writer, run, 0, 60);
   // 60 batches of ~35 KB are well past SQLite's 1,000-page automatic checkpoint.
@@ -790,7 +790,7 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   EXPECT_EQ(c->checkpointed_frames, c->wal_frames);
   // The writer goes on after the checkpoint; everything reads back from a fresh connection.
   ASSERT_TRUE(writer.CommitBatch(run, 60, {Frame("0000", 480, 12)}, std::string(30000, 'x')).ok());
-  RunStore reader = OpenOrDie(path);
+  SqliteRunStore reader = OpenOrDie(path);
   EXPECT_EQ(reader.GetRun(run)->frames, 481);
   EXPECT_EQ(reader.GetTracks(run, "0000")->size(), 481u * 12u);
   EXPECT_EQ(reader.GetBatches(run)->size(), 61u);
@@ -807,12 +807,12 @@ CheckpointerOptions FastCheckpoints() {
 
 // The server's arrangement on `path`: a writer without the automatic checkpoint and a
 // background checkpointer (`options`) sharing the writer's WriterGate.
-std::pair<Result<RunStore>, Result<std::unique_ptr<BackgroundCheckpointer>>>
+std::pair<Result<SqliteRunStore>, Result<std::unique_ptr<BackgroundCheckpointer>>>
 GatedWriterAndCheckpointer(const std::string& path, CheckpointerOptions options) {
   OpenOptions open;
   open.auto_checkpoint = false;
   open.writer_gate = std::make_shared<WriterGate>();
-  Result<RunStore> writer = RunStore::Open(path, open);
+  Result<SqliteRunStore> writer = SqliteRunStore::Open(path, open);
   if (!writer.ok()) {
     const Status failed = writer.status();
     return {std::move(writer), failed};
@@ -863,7 +863,7 @@ TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
                                   << " restarts, largest WAL " << largest << " pages";
   EXPECT_GE(restarts, 3);
   EXPECT_GT(largest, 0);
-  RunStore reader = OpenOrDie(path);
+  SqliteRunStore reader = OpenOrDie(path);
   EXPECT_EQ(reader.GetRun(run)->frames, batches * 8);
   EXPECT_EQ(reader.GetBatches(run)->size(), static_cast<size_t>(batches));
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
@@ -902,7 +902,7 @@ TEST(BackgroundCheckpointerTest, RestartsLandWhileTheWriterIsIdle) {
   // Every restart found the writer idle (none was forced: the bursts are far shorter than the
   // 10 s it may wait).
   EXPECT_EQ(stats.quiet_restarts, stats.restarts);
-  RunStore reader = OpenOrDie(path);
+  SqliteRunStore reader = OpenOrDie(path);
   EXPECT_EQ(reader.GetRun(run)->frames, batches * 8);
   EXPECT_EQ(*reader.IntegrityCheck(), "ok");
 }
@@ -944,7 +944,7 @@ TEST(WriterGateTest, AcquireWhenQuietWaitsForAnIdleWriterOrGivesUp) {
 TEST(BackgroundCheckpointerTest, ItsThreadIsNamed) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  ASSERT_TRUE(RunStore::Open(path).ok());
+  ASSERT_TRUE(SqliteRunStore::Open(path).ok());
   Result<std::unique_ptr<BackgroundCheckpointer>> checkpointer =
       BackgroundCheckpointer::Start(path, CheckpointerOptions{});
   ASSERT_TRUE(checkpointer.ok()) << checkpointer.status().ToString();
@@ -996,7 +996,7 @@ TEST(WriterGateTest, EveryWriteTransactionLeavesTheGate) {
   TempDir dir;
   OpenOptions open;
   open.writer_gate = std::make_shared<WriterGate>();
-  Result<RunStore> store = RunStore::Open(dir.File("runs.db"), open);
+  Result<SqliteRunStore> store = SqliteRunStore::Open(dir.File("runs.db"), open);
   ASSERT_TRUE(store.ok()) << store.status().ToString();
   const int64_t run = *store->BeginRun(SampleInfo());
   ASSERT_TRUE(store->CommitBatch(run, 0, {Frame("0000", 0, 2)}).ok());

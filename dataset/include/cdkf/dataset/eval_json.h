@@ -22,4 +22,12 @@ nlohmann::json PassToJson(const eval::PassMetrics& m);
 // best_threshold and the unrounded averages; with `per_recall` also "sweep".
 nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall);
 
+// The evaluation document of a run, as cdkf-server stores it and cdkf summary / report / gate
+// read it: {"iou": iou, "overall": {protocol: summary}, "per_sequence": {sequence: {protocol:
+// summary}}} (summaries without the sweep). `by_protocol[i]` is the evaluation of `sequences` in
+// protocol eval::kReportedProtocols[i].
+nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
+                                  const std::vector<eval::SplitEvaluation>& by_protocol,
+                                  double iou);
+
 }  // namespace cdkf::dataset

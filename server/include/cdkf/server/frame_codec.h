@@ -21,7 +21,7 @@
 #include <string_view>
 #include <vector>
 
-#include "cdkf/server/tracking_service.h"
+#include "cdkf/server/frames.h"
 #include "cdkf/status.h"
 
 namespace cdkf::server {

@@ -12,11 +12,13 @@
 // is shared behind its own lock.
 //
 // Input policy: a batch with anything invalid — a non-finite number, a non-positive box size, a
-// score outside [0, 1], more agents or boxes per frame or frames per batch than the limits, a frame
-// index that is not the next one of its sequence (duplicate, missing or out of order), a sequence
-// that already ended in this run — is rejected whole with an InvalidArgument naming the field and
-// the value; nothing of it is tracked or stored, the run stays running, and the client may send
-// the corrected batch under the same number. Other runs are never affected.
+// score outside [0, 1] (checked once, where the frames came in: ValidFrames, frames.h), more
+// agents or boxes per frame or frames per batch than the limits, a frame index that is not the
+// next one of its sequence (duplicate, missing or out of order), a sequence that already ended
+// in this run (the service's policy, RunSession::Track) — is rejected whole with an
+// InvalidArgument naming the field and the value; nothing of it is tracked or stored, the run
+// stays running, and the client may send the corrected batch under the same number. Other runs
+// are never affected.
 //
 // Resume: every committed batch stores its input frames with it (frame_codec.h), in the same
 // transaction. ResumeRun rebuilds a run that a crash left interrupted (or that failed on a
@@ -25,41 +27,49 @@
 // client where to continue; the continued run's tracks and evaluation equal an uninterrupted
 // run's.
 //
-// Thread-safe.
+// The parts (server/README.md): a RunSession per run (its pipeline, counting, state and batch
+// counters), the RunRegistry of runs in progress with its limit, the FailureLedger of failures
+// the store has not taken yet, and the storage port (storage::RunStore) behind one lock. The
+// service itself checks the policy of requests and wires the parts together.
+//
+// Thread-safe. Lock order, outermost first: a RunSession's tracking lock, its commit lock, the
+// FailureLedger's, the store's; the RunRegistry's is taken alone (it only try-locks sessions).
 #pragma once
 
 #include <chrono>
 #include <cstdint>
-#include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "cdkf/eval/tracking_eval.h"
+#include "cdkf/server/evaluation.h"
+#include "cdkf/server/frames.h"
 #include "cdkf/status.h"
 #include "cdkf/storage/run_store.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 
+namespace cdkf::storage {
+class SqliteRunStore;
+}  // namespace cdkf::storage
+
 namespace cdkf::server {
+
+class RunSession;
+class RunRegistry;
+class FailureLedger;
+class SharedStore;
 
 struct RunSpec {
   std::string name;
   std::string preset = "cdkf";  // used when config_json is empty
   std::string config_json;      // a full or partial JSON configuration (dataset/config.h)
   std::string dataset;          // free-text description of the data
-  std::string protocol = "3d";  // the protocol of the per-frame counts: "3d" or "ab3dmot"
+  // The protocol the run is reported in ("3d" or "ab3dmot"), stored with it. The per-frame
+  // counts do not depend on it (evaluation.h); the stored evaluation holds both protocols.
+  std::string protocol = "3d";
   double iou = 0.25;            // IoU threshold of matches
-};
-
-struct FrameInput {
-  std::string sequence;
-  int frame = 0;
-  double timestamp = 0;                     // [s]
-  std::vector<tracker::AgentFrame> agents;  // agent 0 is the ego
-  bool has_ground_truth = false;
-  std::vector<eval::TrackingObject> ground_truth;  // boxes with ids, in the ego frame
 };
 
 struct BatchAck {
@@ -79,17 +89,6 @@ struct ResumePoint {
   bool replayed = false;  // false: the run was still in progress here and nothing was rebuilt
 };
 
-struct FrameCounts {
-  int tp = 0, fp = 0, fn = 0, ids = 0;
-};
-
-// Per-frame CLEAR-style counts: tracks matched to ground truth by Hungarian on 1 - IoU3D with
-// IoU >= min_iou; an ID switch when a ground-truth id is matched to another track id than at its
-// previous match. `last_match` carries gt id -> track id between frames of a sequence.
-FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
-                       const std::vector<eval::TrackingObject>& ground_truth, double min_iou,
-                       std::map<int, int>* last_match);
-
 // Resource limits of the service (configuration; see the input policy above).
 struct ServiceLimits {
   int max_agents_per_frame = 16;
@@ -99,40 +98,43 @@ struct ServiceLimits {
 };
 
 class TrackingService {
- private:
-  struct Run;
-
  public:
-  explicit TrackingService(storage::RunStore store, std::string software_version = "dev",
+  TrackingService(std::unique_ptr<storage::RunStore> store, std::string software_version = "dev",
+                  ServiceLimits limits = ServiceLimits());
+  // The embedded default (the SQLite store).
+  explicit TrackingService(storage::SqliteRunStore store, std::string software_version = "dev",
                            ServiceLimits limits = ServiceLimits());
+  ~TrackingService();
 
   Result<int64_t> BeginRun(const RunSpec& spec);
-  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const std::vector<FrameInput>& frames);
+  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const ValidFrames& frames);
+  // Validates the frames (ValidateFrames) first: for frames built in-process.
+  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, std::vector<FrameInput> frames);
   // Evaluates and completes the run; returns the evaluation JSON.
   Result<std::string> EndRun(int64_t run);
 
   // SubmitBatch and EndRun in two halves, for a caller that pipelines them (the DDS front end
-  // tracks a run's next batch while the previous one commits). TrackBatch validates and tracks a
+  // tracks a run's next batch while the previous one commits). TrackBatch checks and tracks a
   // batch (a run's batches in order, one at a time); CommitTracked commits it and returns its
   // acknowledgement; the batches of a run must be committed in the order they were tracked. A
   // resend (a batch number tracked before) is acknowledged by CommitTracked, i.e. after the
   // batches before it are committed; a batch tracked after one whose commit failed is refused.
-  // EvaluateEnd evaluates the run (after its batches are tracked), FinishEnd stores the
-  // evaluation and completes the run (after they are committed).
+  // EvaluateEnd evaluates the run (after its batches are tracked; the run takes no new batch
+  // after it), FinishEnd stores the evaluation and completes the run (after they are committed).
   struct Tracked {
     int64_t run_id = 0;
     int64_t batch = 0;
     bool resend = false;
     std::vector<storage::FrameRow> rows;
     std::string input;  // the frames, encoded (frame_codec.h)
-    std::shared_ptr<Run> run;
+    std::shared_ptr<RunSession> run;
   };
   struct Ending {
     int64_t run_id = 0;
     std::string evaluation;
-    std::shared_ptr<Run> run;
+    std::shared_ptr<RunSession> run;
   };
-  Result<Tracked> TrackBatch(int64_t run, int64_t batch, const std::vector<FrameInput>& frames);
+  Result<Tracked> TrackBatch(int64_t run, int64_t batch, const ValidFrames& frames);
   Result<BatchAck> CommitTracked(Tracked tracked);
   Result<Ending> EvaluateEnd(int64_t run);
   Result<std::string> FinishEnd(Ending ending);
@@ -140,7 +142,8 @@ class TrackingService {
   // Continues an interrupted or failed run (see the file comment), or reports where a run still
   // in progress stands. InvalidArgument for a complete run, a run whose stored batches cannot be
   // replayed (stored under schema 1) or the runs-in-flight limit; Corruption when the replay does
-  // not reproduce the stored results (another software version or changed weights).
+  // not reproduce the stored results (another software version or changed weights). A long
+  // replay: the DDS front end runs it on the run's executor, not on a request thread.
   Result<ResumePoint> ResumeRun(int64_t run);
 
   // Queries (forwarded to the store).
@@ -149,7 +152,8 @@ class TrackingService {
       std::optional<storage::RunStatus> status = std::nullopt);
   Result<storage::RunRow> GetRun(int64_t run);
   Result<std::string> GetEvaluation(int64_t run);
-  Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence);
+  Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence,
+                                                   std::optional<int> frame = std::nullopt);
   // Runs currently held in memory (begun, not ended).
   std::vector<int64_t> ActiveRuns();
   // Fails every run that has seen no BeginRun / SubmitBatch for longer than `max_idle` (a client
@@ -164,34 +168,17 @@ class TrackingService {
   int RecordPendingFailures();
 
  private:
-  Result<std::shared_ptr<Run>> FindRun(int64_t run);
-  // Checks a batch against the input policy and the run's sequence/frame state.
-  Status ValidateBatch(const Run& run, const std::string& what,
-                       const std::vector<FrameInput>& frames) const;
-  // Tracks the frames with the run's pipeline (advancing its state) and returns their rows.
-  static std::vector<storage::FrameRow> TrackFrames(Run& run, const std::vector<FrameInput>& frames);
-  Result<std::shared_ptr<Run>> Replay(int64_t run_id);
-  // Stores the failure of `run` if it is pending (RecordPendingFailures). REQUIRES: neither
-  // store_mu_ nor failures_mu_ held.
-  Status RecordFailure(int64_t run);
-  // A row or rows as stored, with the pending failures applied (status failed).
-  void ApplyPendingFailure(storage::RunRow* row);
+  // Rebuilds an interrupted or failed run from its stored batches and checks the replay
+  // reproduces what was stored.
+  Result<std::shared_ptr<RunSession>> Replay(int64_t run_id, ResumePoint* point);
+  // Ends a run in progress as aborted or abandoned.
+  Status EndInProgress(int64_t run, bool abandoned, const std::string& reason);
 
-  ServiceLimits limits_;
-  std::mutex store_mu_;
-  storage::RunStore store_;
-  std::string software_version_;
-  std::mutex runs_mu_;
-  std::map<int64_t, std::shared_ptr<Run>> runs_;
-  // Failed runs whose failed status could not be stored yet: run -> its evaluation JSON
-  // ({"error": ...}). Lock order: a run's commit_mu, then failures_mu_, then store_mu_.
-  std::mutex failures_mu_;
-  std::map<int64_t, std::string> pending_failures_;
+  const ServiceLimits limits_;
+  const std::string software_version_;
+  const std::unique_ptr<SharedStore> store_;
+  const std::unique_ptr<RunRegistry> runs_;
+  const std::unique_ptr<FailureLedger> failures_;
 };
-
-// The evaluation of finished sequences as JSON: {"overall": {"3d": {...}, "ab3dmot": {...}},
-// "per_sequence": {"0000": {"3d": {...}, "ab3dmot": {...}}, ...}} with AB3DMOT's metrics
-// (percentages as cdkf eval --json prints them).
-Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou);
 
 }  // namespace cdkf::server

@@ -23,7 +23,7 @@
 #include <thread>
 
 #include "cdkf/status.h"
-#include "cdkf/storage/run_store.h"
+#include "cdkf/storage/sqlite_run_store.h"
 #include "cdkf/storage/writer_gate.h"
 
 namespace cdkf::storage {
@@ -39,7 +39,7 @@ struct CheckpointerOptions {
   // between two transactions.
   std::chrono::milliseconds restart_quiet{2};
   std::chrono::milliseconds restart_max_wait{250};
-  // The writer's gate (OpenOptions::writer_gate of its RunStore). Null: the restart competes
+  // The writer's gate (OpenOptions::writer_gate of its SqliteRunStore). Null: the restart competes
   // for the lock through SQLite's busy handler alone, and a writer of this process that commits
   // back to back keeps it until it stops (writer_gate.h).
   std::shared_ptr<WriterGate> writer_gate;
@@ -69,14 +69,14 @@ class BackgroundCheckpointer {
   Stats stats() const;
 
  private:
-  BackgroundCheckpointer(RunStore store, CheckpointerOptions options);
+  BackgroundCheckpointer(SqliteRunStore store, CheckpointerOptions options);
   void Loop();
 
   // A restart waits for passive checkpoints to leave at most this many pages uncopied (or for
   // four of them), so that little is copied while the writer waits at the gate.
   static constexpr int kCatchUpPages = 64;
 
-  RunStore store_;
+  SqliteRunStore store_;
   const CheckpointerOptions options_;
   mutable std::mutex mu_;
   std::condition_variable cv_;

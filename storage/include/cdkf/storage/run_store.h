@@ -1,30 +1,29 @@
-// RunStore: the SQLite adapter that persists tracking runs, their per-frame rows, their tracks
-// and their evaluations (schema/sql/*.sql, described field by field in schema/README.md).
+// RunStore: the storage port of the tracking service. The service persists runs, their
+// committed batches (per-frame rows, tracks and the input frames), and their evaluations through
+// this interface and knows nothing of the database behind it; SqliteRunStore
+// (sqlite_run_store.h) is the embedded implementation, and a client-server database gets its
+// own class with its own migrations.
 //
-// A RunStore owns one sqlite3 connection and is move-only. Open() creates the file if needed,
-// applies the compiled-in migrations by PRAGMA user_version (each in its own transaction), and
-// sets WAL, synchronous=NORMAL, foreign_keys=ON and a busy timeout on the connection. It then
-// marks every run still in status "running" as "interrupted": Open assumes that it is the only
-// writer, so a run left running can only belong to a process that died.
-//
-// Invariants kept by the schema and this class:
-//   - a (run, batch) pair is committed at most once, all its frames and tracks in one transaction;
+// The contract every implementation keeps (tests/storage/run_store_test.cpp checks SQLite's):
+//   - a (run, batch) pair is committed at most once, all its frames, tracks and its input in ONE
+//     transaction: either all are stored or none; a second commit of the pair returns
+//     kAlreadyCommitted and changes nothing. A caller acknowledges a batch only after
+//     CommitBatch returned, so an acknowledged batch is durable;
 //   - a run has at most one row per (sequence, frame) and one track per (frame, track id);
-//   - runs.frames equals the number of frame rows of the run.
+//   - RunRow::frames equals the number of frame rows of the run;
+//   - only a running run takes batches; FinishRun ends it once; ReopenRun sets an interrupted or
+//     failed run back to running.
 //
-// Every error is a Status whose message says what was being done and, for SQLite errors, carries
-// sqlite3_errmsg ("commit batch 3 of run 7: insert frame 0001/12: UNIQUE constraint failed: ...").
-// Codes: NotFound for a missing run, InvalidArgument for a bad argument or a violated constraint,
-// Corruption for a file that is not a database (or unreadable contents), IoError otherwise.
+// Every error is a Status whose message says what was being done ("commit batch 3 of run 7:
+// ..."). Codes: NotFound for a missing run, InvalidArgument for a bad argument or a violated
+// constraint (including a run in the wrong status), Corruption for unreadable contents, IoError
+// otherwise (a full disk, a lost connection).
 //
-// Thread safety: a RunStore is thread-compatible; use one from one thread at a time. Several
-// RunStores (processes) may read one file concurrently thanks to WAL; writers wait up to
-// kBusyTimeoutMs for each other.
+// Thread safety: an implementation is thread-compatible (one caller at a time); the service
+// serializes its calls.
 #pragma once
 
 #include <cstdint>
-#include <functional>
-#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -32,15 +31,8 @@
 
 #include "cdkf/geometry/box.h"
 #include "cdkf/status.h"
-#include "cdkf/storage/writer_gate.h"
-
-struct sqlite3;
 
 namespace cdkf::storage {
-
-namespace internal {
-struct StatementCache;  // run_store.cpp: the commit path's statements, prepared once
-}  // namespace internal
 
 // What a run is: stored once by BeginRun.
 struct RunInfo {
@@ -105,124 +97,63 @@ struct StoredBatch {
   std::string input;       // opaque bytes given to CommitBatch (server/frame_codec.h)
 };
 
-struct OpenOptions {
-  // Largest size the database may grow to, in bytes (PRAGMA max_page_count, rounded down to
-  // whole pages); 0 = no limit. A write that would pass it fails like a full disk (SQLite code
-  // 13, "database or disk is full") and changes nothing.
-  int64_t max_size_bytes = 0;
-  // SQLite's automatic WAL checkpoint (at 1,000 pages) runs inside the commit that crosses it
-  // and makes that commit take 10-100 ms. A server turns it off and calls Checkpoint() from a
-  // second connection on a background thread instead.
-  bool auto_checkpoint = true;
-  // Shared with a BackgroundCheckpointer of the same file so that its WAL restarts get a turn
-  // between this connection's write transactions (writer_gate.h); null = none.
-  std::shared_ptr<WriterGate> writer_gate;
-};
-
-// What a checkpoint did: frames in the WAL, and how many of them are now in the database.
-struct CheckpointResult {
-  int wal_frames = 0;
-  int checkpointed_frames = 0;
-  bool busy = false;  // another connection held a lock it needed: done only in part, or not at all
-};
-
 class RunStore {
  public:
-  static constexpr int kBusyTimeoutMs = 5000;
-
-  // The schema version this build knows (the number of schema/sql/NNN_*.sql files).
-  static int KnownSchemaVersion();
-
-  // Opens or creates the database at `path`; see the file comment. A file whose user_version
-  // is newer than KnownSchemaVersion() is refused with an error naming both versions; a file
-  // that is not a database gives an error naming the path; a file (or file system) that is
-  // read-only gives an IoError that says so.
-  static Result<RunStore> Open(const std::string& path, const OpenOptions& options = {});
-
-  RunStore(RunStore&&) noexcept;
-  RunStore& operator=(RunStore&&) noexcept;
-  RunStore(const RunStore&) = delete;
-  RunStore& operator=(const RunStore&) = delete;
-  ~RunStore();
+  virtual ~RunStore() = default;
 
   // Stores a new run in status running with created = now (UTC); returns its id.
-  Result<int64_t> BeginRun(const RunInfo& info);
+  virtual Result<int64_t> BeginRun(const RunInfo& info) = 0;
 
   enum class CommitResult { kCommitted, kAlreadyCommitted };
 
-  // Commits all `frames` of batch `batch` of `run` (frames and their track rows) in ONE
-  // transaction: either all are stored or none. Idempotent: a (run, batch) committed before
-  // returns kAlreadyCommitted and changes nothing (the frames are not compared). The frame
-  // count so far is RunRow::frames (GetRun).
+  // Commits all `frames` of batch `batch` of `run` (frames and their track rows) and `input`
+  // (opaque bytes kept for a replay, server/frame_codec.h; may be empty) in one transaction; see
+  // the contract above. The frame count so far is RunRow::frames (GetRun).
   // Errors: NotFound for an unknown run; InvalidArgument for a run that is not running, a
   // non-finite value, a track row of another frame, or a constraint violation (a (sequence,
   // frame) stored twice, a duplicate track id in a frame, a negative count).
-  // `input` (optional) is stored with the batch (table batch_inputs) for a later replay
-  // (GetBatches).
-  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
-                                   std::string_view input = {});
+  virtual Result<CommitResult> CommitBatch(int64_t run, int64_t batch,
+                                           const std::vector<FrameRow>& frames,
+                                           std::string_view input) = 0;
+  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames) {
+    return CommitBatch(run, batch, frames, {});
+  }
 
   // The committed batches of `run` ordered by batch number. NotFound for an unknown run.
-  Result<std::vector<StoredBatch>> GetBatches(int64_t run);
+  virtual Result<std::vector<StoredBatch>> GetBatches(int64_t run) = 0;
 
   // Sets an interrupted or failed run back to running (finished and evaluation cleared), so its
   // writer can continue it. InvalidArgument naming the status for a running or complete run;
   // NotFound for an unknown run.
-  Status ReopenRun(int64_t run);
-
-  // PRAGMA integrity_check: "ok", or SQLite's list of problems joined by "; ".
-  Result<std::string> IntegrityCheck();
-
-  // Fault injection for crash tests: called inside CommitBatch's transaction after every row is
-  // written and just before COMMIT. Null (the default) = nothing.
-  void SetBeforeCommitHookForTesting(std::function<void(int64_t run, int64_t batch)> hook);
+  virtual Status ReopenRun(int64_t run) = 0;
 
   // Ends a running run with `status` (not kRunning), finished = now (UTC), and its evaluation.
-  Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json);
+  virtual Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) = 0;
 
   // Runs ordered by id. `name_filter` keeps runs whose name contains it (case-sensitive),
   // `preset_filter` runs with exactly that preset, `status` runs in that status; empty/nullopt
   // filters keep everything.
-  Result<std::vector<RunRow>> ListRuns(const std::string& name_filter = "",
-                                       const std::string& preset_filter = "",
-                                       std::optional<RunStatus> status = std::nullopt);
+  virtual Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
+                                               const std::string& preset_filter,
+                                               std::optional<RunStatus> status) = 0;
+  Result<std::vector<RunRow>> ListRuns() { return ListRuns("", "", std::nullopt); }
 
   // NotFound naming the id when there is no such run.
-  Result<RunRow> GetRun(int64_t run);
+  virtual Result<RunRow> GetRun(int64_t run) = 0;
 
   // The evaluation JSON given to FinishRun; NotFound when the run does not exist or has none.
-  Result<std::string> GetEvaluation(int64_t run);
+  virtual Result<std::string> GetEvaluation(int64_t run) = 0;
 
   // Tracks of `sequence` (of one `frame` if given), ordered by frame, then track id.
   // NotFound for an unknown run; an unknown sequence gives an empty list.
-  Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
-                                          std::optional<int> frame = std::nullopt);
-
-  // A WAL checkpoint. Passive: copies the committed frames of the write-ahead log into the
-  // database without blocking writers. A passive checkpoint never lets the WAL restart while a
-  // writer commits back to back (the writer keeps appending to it), so `restart` waits for the
-  // writer's current transaction, copies the rest and makes the next writer start the WAL from
-  // its beginning (a stall of the writer about as long as one commit). Against a writer of the
-  // same process, hold its WriterGate around a restart: SQLite's busy handler alone lets such a
-  // writer keep the lock until it stops (writer_gate.h).
-  Result<CheckpointResult> Checkpoint(bool restart = false);
+  virtual Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
+                                                  std::optional<int> frame) = 0;
+  Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence) {
+    return GetTracks(run, sequence, std::nullopt);
+  }
 
   // Frame rows of `sequence` ordered by frame, without track_rows.
-  Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence);
-
- private:
-  struct Closer {
-    void operator()(sqlite3* db) const;
-  };
-  RunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate);
-
-  // NotFound naming the id if `run` does not exist; `what` prefixes errors.
-  Status CheckRunExists(int64_t run, const std::string& what);
-
-  std::unique_ptr<sqlite3, Closer> db_;
-  std::unique_ptr<internal::StatementCache> cache_;  // finalized before db_ closes
-  std::shared_ptr<WriterGate> gate_;                 // null = none
-  std::function<void(int64_t, int64_t)> before_commit_;
+  virtual Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) = 0;
 };
 
 }  // namespace cdkf::storage

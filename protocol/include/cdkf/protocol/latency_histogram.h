@@ -21,7 +21,7 @@
 
 #include "cdkf/status.h"
 
-namespace cdkf::server {
+namespace cdkf::protocol {
 
 class LatencyHistogram {
  public:
@@ -65,4 +65,4 @@ class LatencyHistogram {
   std::atomic<uint64_t> max_ns_{0};
 };
 
-}  // namespace cdkf::server
+}  // namespace cdkf::protocol

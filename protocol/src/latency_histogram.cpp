@@ -1,4 +1,4 @@
-#include "cdkf/server/latency_histogram.h"
+#include "cdkf/protocol/latency_histogram.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace cdkf::server {
+namespace cdkf::protocol {
 
 double LatencyHistogram::UpperBoundUs(int bucket) {
   if (bucket >= kBuckets - 1) return std::numeric_limits<double>::infinity();
@@ -139,4 +139,4 @@ Result<LatencyHistogram::Snapshot> LatencyHistogram::Snapshot::FromJson(const nl
   return s;
 }
 
-}  // namespace cdkf::server
+}  // namespace cdkf::protocol

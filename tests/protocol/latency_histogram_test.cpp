@@ -1,6 +1,6 @@
 // LatencyHistogram: bucket bounds, quantiles against exact ones, snapshot arithmetic, the JSON
 // round trip and its errors, and concurrent Add()s.
-#include "cdkf/server/latency_histogram.h"
+#include "cdkf/protocol/latency_histogram.h"
 
 #include <gtest/gtest.h>
 
@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace cdkf::server {
+namespace cdkf::protocol {
 namespace {
 
 using std::chrono::microseconds;
@@ -137,4 +137,4 @@ TEST(LatencyHistogramTest, ConcurrentAddsAreAllCounted) {
 }
 
 }  // namespace
-}  // namespace cdkf::server
+}  // namespace cdkf::protocol

@@ -1,0 +1,7 @@
+# cdkf_protocol: what cdkf-server and the cdkf client say to each other above the DDS transport:
+# the typed request and reply messages with their one JSON codec (messages.h), and the latency
+# histograms of the status reply.
+find_package(nlohmann_json 3 REQUIRED)
+add_library(cdkf_protocol src/messages.cpp src/latency_histogram.cpp)
+target_include_directories(cdkf_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(cdkf_protocol PUBLIC cdkf_transport cdkf_store_port nlohmann_json::nlohmann_json)

@@ -1,0 +1,195 @@
+// The typed messages of cdkf's request/reply protocol, shared by cdkf-server and the cdkf client.
+//
+// On the wire (transport/dds.h, schema/README.md "Wire schema") a Request carries a kind, a run
+// id and a JSON body, and a Reply echoes (client_id, request_id) with a code, a message, a run
+// id, a frame count and a JSON body. Above this header nobody sees those JSON bodies: every
+// request kind is a struct here with its reply struct, and EncodeRequest / DecodeRequest /
+// EncodeReply / DecodeReply are the one place that turns them into wire values and back.
+// A decoding error is an InvalidArgument (a bad request body) or Corruption (a bad reply body)
+// whose message names the message and the field: "begin_run request: iou: expected a number,
+// got string".
+//
+// Compatibility: the JSON bodies are those of protocol version 1 field for field (kWireVersion).
+// A field missing from a body takes its default below, a field nobody knows is ignored, so a
+// client and a server of different versions interoperate as long as they agree on these fields;
+// a new field is added with a default, never renamed. Changing the meaning of a field bumps
+// kWireVersion (the status reply reports it).
+//
+// Adding a request kind: a RequestKind value (transport/dds.h), a struct pair here with its
+// kKind and kName and the Reply alias, its four codec overloads in messages.cpp, and one handler
+// in server/src/request_handlers.cpp (server/README.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "cdkf/protocol/latency_histogram.h"
+#include "cdkf/status.h"
+#include "cdkf/storage/run_store.h"
+#include "cdkf/transport/dds.h"
+
+namespace cdkf::protocol {
+
+inline constexpr int kWireVersion = 1;
+
+using transport::RequestKind;
+
+// Values of Reply::code.
+enum ReplyCode : int32_t { kOk = 0, kBadRequest = 1, kNotFound = 2, kInternal = 3 };
+
+// The reply code of a status (InvalidArgument -> kBadRequest, NotFound -> kNotFound, any other
+// error -> kInternal), and back: the Status a client sees for an error reply.
+int32_t ReplyCodeOf(const Status& status);
+Status StatusOfReply(const transport::Reply& reply);
+
+// ---- Requests and their replies ------------------------------------------------------------
+
+struct BeginRunReply {
+  int64_t run_id = 0;
+};
+// Begins a run. A resent BeginRun (same client and request id) gets the same run.
+struct BeginRunRequest {
+  static constexpr RequestKind kKind = RequestKind::kBeginRun;
+  static constexpr const char* kName = "begin_run";
+  using Reply = BeginRunReply;
+  std::string name;
+  std::string preset = "cdkf";  // used when config is empty
+  std::string config;           // a JSON tracker configuration (dataset/config.h); "" = preset
+  std::string dataset;          // free text
+  std::string protocol = "3d";  // the protocol the run is reported in ("3d" or "ab3dmot")
+  double iou = 0.25;            // [1] IoU threshold of matches
+};
+
+struct EndRunReply {
+  std::string evaluation_json;  // the evaluation document (schema/README.md)
+  int64_t frames = 0;           // [count] frames of the run stored
+};
+// Ends a run after its batches: evaluates and completes it.
+struct EndRunRequest {
+  static constexpr RequestKind kKind = RequestKind::kEndRun;
+  static constexpr const char* kName = "end_run";
+  using Reply = EndRunReply;
+  int64_t run_id = 0;
+};
+
+struct AbortReply {};
+// Stores a run as failed with {"aborted": reason} (or {"abandoned": ...}) as its evaluation.
+struct AbortRequest {
+  static constexpr RequestKind kKind = RequestKind::kAbort;
+  static constexpr const char* kName = "abort";
+  using Reply = AbortReply;
+  int64_t run_id = 0;
+  std::string reason = "aborted by the client";
+};
+
+struct QueryRunsReply {
+  std::vector<storage::RunRow> runs;  // without their configuration (RunInfo::config_json)
+};
+// Lists runs: name contains `name`, exactly `preset`, in `status` ("" = any of each).
+struct QueryRunsRequest {
+  static constexpr RequestKind kKind = RequestKind::kQueryRuns;
+  static constexpr const char* kName = "query_runs";
+  using Reply = QueryRunsReply;
+  std::string name;
+  std::string preset;
+  std::string status;  // a storage::RunStatus name, or ""
+};
+
+struct SummaryReply {
+  storage::RunRow run;
+  std::string evaluation_json;  // "" while the run has no evaluation (JSON null on the wire)
+};
+struct SummaryRequest {
+  static constexpr RequestKind kKind = RequestKind::kSummary;
+  static constexpr const char* kName = "summary";
+  using Reply = SummaryReply;
+  int64_t run_id = 0;
+};
+
+struct StatusReply {
+  std::string version;              // the server's software version
+  std::vector<int64_t> active_runs;  // runs begun and not ended
+  int workers = 0;                   // runs tracked in parallel
+  // Latency histograms of the stages of a batch and an EndRun since the server started, in the
+  // order a batch passes them (server/README.md says what each spans).
+  std::vector<std::pair<std::string, LatencyHistogram::Snapshot>> stages;
+};
+struct StatusRequest {
+  static constexpr RequestKind kKind = RequestKind::kStatus;
+  static constexpr const char* kName = "status";
+  using Reply = StatusReply;
+};
+
+struct TracksReply {
+  std::vector<storage::TrackRow> tracks;  // of the requested sequence (TrackRow::sequence is
+                                          // not on the wire: empty when decoded)
+};
+struct TracksRequest {
+  static constexpr RequestKind kKind = RequestKind::kTracks;
+  static constexpr const char* kName = "tracks";
+  using Reply = TracksReply;
+  int64_t run_id = 0;
+  std::string sequence;
+  int frame = -1;  // -1 = every frame
+};
+
+struct ResumeReply {
+  int64_t next_batch = 0;  // the number of the next batch to send
+  int64_t frames = 0;      // [count] frames of the run stored so far
+  std::string sequence;    // the last committed frame ("" and -1 when none)
+  int frame = -1;
+  bool replayed = false;  // false: the run was still in progress and nothing was rebuilt
+};
+// Continues an interrupted or failed run (or says where a run in progress stands).
+struct ResumeRequest {
+  static constexpr RequestKind kKind = RequestKind::kResume;
+  static constexpr const char* kName = "resume";
+  using Reply = ResumeReply;
+  int64_t run_id = 0;
+};
+
+// The acknowledgement of a FrameBatch (its Reply).
+struct BatchAck {
+  int64_t batch = 0;
+  bool duplicate = false;  // committed before; nothing was redone
+  int64_t frames = 0;      // [count] frames of the run stored so far
+};
+
+// ---- Codecs ----------------------------------------------------------------------------------
+
+// A request as a wire Request (kind, run id, body); the caller sets client and request ids.
+transport::Request EncodeRequest(const BeginRunRequest& r);
+transport::Request EncodeRequest(const EndRunRequest& r);
+transport::Request EncodeRequest(const AbortRequest& r);
+transport::Request EncodeRequest(const QueryRunsRequest& r);
+transport::Request EncodeRequest(const SummaryRequest& r);
+transport::Request EncodeRequest(const StatusRequest& r);
+transport::Request EncodeRequest(const TracksRequest& r);
+transport::Request EncodeRequest(const ResumeRequest& r);
+
+// A wire Request's run id and body as T (REQUIRES: the request's kind is T::kKind);
+// InvalidArgument naming the field for a bad body.
+template <typename T>
+Result<T> DecodeRequest(const transport::Request& request);
+
+// A reply's body and envelope fields (run id, frame count) into `reply`, whose ids and code the
+// caller sets.
+void EncodeReply(const BeginRunReply& r, transport::Reply* reply);
+void EncodeReply(const EndRunReply& r, transport::Reply* reply);
+void EncodeReply(const AbortReply& r, transport::Reply* reply);
+void EncodeReply(const QueryRunsReply& r, transport::Reply* reply);
+void EncodeReply(const SummaryReply& r, transport::Reply* reply);
+void EncodeReply(const StatusReply& r, transport::Reply* reply);
+void EncodeReply(const TracksReply& r, transport::Reply* reply);
+void EncodeReply(const ResumeReply& r, transport::Reply* reply);
+void EncodeReply(const BatchAck& r, transport::Reply* reply);
+
+// A successful wire Reply as T; Corruption naming the field for a malformed body (a reply of
+// another server version or a forged one). REQUIRES: reply.code == kOk.
+template <typename T>
+Result<T> DecodeReply(const transport::Reply& reply);
+
+}  // namespace cdkf::protocol

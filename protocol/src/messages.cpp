@@ -1,0 +1,451 @@
+#include "cdkf/protocol/messages.h"
+
+#include <nlohmann/json.hpp>
+
+namespace cdkf::protocol {
+
+namespace {
+
+using nlohmann::json;
+
+const char* TypeName(const json& v) { return v.type_name(); }
+
+// Reads the fields of one JSON object body, each with its default when absent. The first type
+// error is kept (naming the message and the field) and every later read is a no-op, so a decoder
+// reads all its fields and checks status() once. `make_error` is InvalidArgument for requests
+// (the client sent it) and Corruption for replies (the server did).
+class Fields {
+ public:
+  using MakeError = Status (*)(std::string);
+  Fields(std::string_view body, std::string what, MakeError make_error)
+      : what_(std::move(what)), make_error_(make_error) {
+    if (body.empty()) return;  // no body: every field at its default
+    owned_ = json::parse(body, nullptr, false);
+    if (owned_.is_discarded()) {
+      status_ = make_error_(what_ + ": the body is not valid JSON");
+    } else if (!owned_.is_object()) {
+      status_ = make_error_(what_ + ": the body is " + TypeName(owned_) + ", not an object");
+    }
+  }
+  // An element of a document already parsed.
+  Fields(const json* doc, std::string what, MakeError make_error)
+      : what_(std::move(what)), make_error_(make_error), doc_(doc) {
+    if (!doc->is_object()) status_ = make_error_(what_ + ": " + TypeName(*doc) + ", not an object");
+  }
+
+  const json& doc() const { return *doc_; }
+  const Status& status() const { return status_; }
+  void Fail(const std::string& field, const std::string& why) {
+    if (status_.ok()) status_ = make_error_(what_ + ": " + field + ": " + why);
+  }
+
+  void Read(const char* key, std::string* out) {
+    if (const json* v = Get(key)) {
+      if (v->is_string()) {
+        *out = v->get<std::string>();
+      } else {
+        Wrong(key, "a string", *v);
+      }
+    }
+  }
+  void Read(const char* key, double* out) {
+    if (const json* v = Get(key)) {
+      if (v->is_number()) {
+        *out = v->get<double>();
+      } else {
+        Wrong(key, "a number", *v);
+      }
+    }
+  }
+  void Read(const char* key, int64_t* out) {
+    if (const json* v = Get(key)) {
+      if (v->is_number_integer()) {
+        *out = v->get<int64_t>();
+      } else {
+        Wrong(key, "an integer", *v);
+      }
+    }
+  }
+  void Read(const char* key, int* out) {
+    int64_t wide = *out;
+    Read(key, &wide);
+    if (wide < INT32_MIN || wide > INT32_MAX) {
+      Fail(key, std::to_string(wide) + " is out of range");
+      return;
+    }
+    *out = static_cast<int>(wide);
+  }
+  void Read(const char* key, bool* out) {
+    if (const json* v = Get(key)) {
+      if (v->is_boolean()) {
+        *out = v->get<bool>();
+      } else {
+        Wrong(key, "true or false", *v);
+      }
+    }
+  }
+  // A JSON value kept as its text: a string as is, an object as its dump (null and absent: "").
+  void ReadDocument(const char* key, std::string* out) {
+    if (const json* v = Get(key)) {
+      if (v->is_string()) {
+        *out = v->get<std::string>();
+      } else if (v->is_object()) {
+        *out = v->dump();
+      } else if (!v->is_null()) {
+        Wrong(key, "a JSON object or its text", *v);
+      }
+    }
+  }
+
+ private:
+  const json* Get(const char* key) const {
+    if (!status_.ok() || !doc_->is_object()) return nullptr;
+    auto it = doc_->find(key);
+    return it == doc_->end() ? nullptr : &*it;
+  }
+  void Wrong(const char* key, const char* expected, const json& got) {
+    Fail(key, std::string("expected ") + expected + ", got " + TypeName(got));
+  }
+
+  std::string what_;
+  MakeError make_error_;
+  json owned_;                 // a parsed body
+  const json* doc_ = &owned_;  // what is read: owned_ or an element of another document
+  Status status_;
+};
+
+Status RequestError(std::string m) { return Status::InvalidArgument(std::move(m)); }
+Status ReplyError(std::string m) { return Status::Corruption(std::move(m)); }
+
+template <typename T>
+std::string RequestWhat() {
+  return std::string(T::kName) + " request";
+}
+template <typename T>
+std::string ReplyWhat() {
+  return std::string(T::kName) + " reply";
+}
+
+transport::Request Envelope(RequestKind kind, int64_t run, const json& body) {
+  transport::Request r;
+  r.kind = static_cast<int32_t>(kind);
+  r.run_id = run;
+  if (!body.is_null()) r.body = body.dump();
+  return r;
+}
+
+json RunToJson(const storage::RunRow& r) {
+  return {{"id", r.id},
+          {"name", r.info.name},
+          {"preset", r.info.preset},
+          {"dataset", r.info.dataset},
+          {"protocol", r.info.protocol},
+          {"iou", r.info.iou},
+          {"status", std::string(storage::RunStatusName(r.status))},
+          {"created", r.created},
+          {"finished", r.finished},
+          {"frames", r.frames},
+          {"software_version", r.info.software_version}};
+}
+
+Status RunFromJson(const json& j, const std::string& what, storage::RunRow* r) {
+  Fields f(&j, what, ReplyError);
+  std::string status = "running";
+  f.Read("id", &r->id);
+  f.Read("name", &r->info.name);
+  f.Read("preset", &r->info.preset);
+  f.Read("dataset", &r->info.dataset);
+  f.Read("protocol", &r->info.protocol);
+  f.Read("iou", &r->info.iou);
+  f.Read("status", &status);
+  f.Read("created", &r->created);
+  f.Read("finished", &r->finished);
+  f.Read("frames", &r->frames);
+  f.Read("software_version", &r->info.software_version);
+  CDKF_RETURN_IF_ERROR(f.status());
+  Result<storage::RunStatus> s = storage::ParseRunStatus(status);
+  if (!s.ok()) return ReplyError(what + ": status: " + s.status().message());
+  r->status = *s;
+  return Status::Ok();
+}
+
+// The reply bodies that are a JSON array of objects.
+template <typename Item, typename ReadItem>
+Status ReadArray(std::string_view body, const std::string& what, std::vector<Item>* out,
+                 ReadItem read) {
+  const json doc = json::parse(body, nullptr, false);
+  if (doc.is_discarded() || !doc.is_array()) return ReplyError(what + ": not a JSON array");
+  out->reserve(doc.size());
+  for (size_t i = 0; i < doc.size(); ++i) {
+    Item item;
+    CDKF_RETURN_IF_ERROR(read(doc[i], what + "[" + std::to_string(i) + "]", &item));
+    out->push_back(std::move(item));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+int32_t ReplyCodeOf(const Status& s) {
+  switch (s.code()) {
+    case Status::Code::kOk: return kOk;
+    case Status::Code::kInvalidArgument: return kBadRequest;
+    case Status::Code::kNotFound: return kNotFound;
+    default: return kInternal;
+  }
+}
+
+Status StatusOfReply(const transport::Reply& reply) {
+  switch (reply.code) {
+    case kOk: return Status::Ok();
+    case kBadRequest: return Status::InvalidArgument(reply.message);
+    case kNotFound: return Status::NotFound(reply.message);
+    default: return Status::Internal(reply.message);
+  }
+}
+
+// ---- Requests ------------------------------------------------------------------------------
+
+transport::Request EncodeRequest(const BeginRunRequest& r) {
+  json body = {{"name", r.name}, {"preset", r.preset},     {"dataset", r.dataset},
+               {"protocol", r.protocol}, {"iou", r.iou}};
+  if (!r.config.empty()) body["config"] = r.config;
+  return Envelope(r.kKind, 0, body);
+}
+transport::Request EncodeRequest(const EndRunRequest& r) { return Envelope(r.kKind, r.run_id, nullptr); }
+transport::Request EncodeRequest(const AbortRequest& r) {
+  return Envelope(r.kKind, r.run_id, json{{"reason", r.reason}});
+}
+transport::Request EncodeRequest(const QueryRunsRequest& r) {
+  return Envelope(r.kKind, 0, json{{"name", r.name}, {"preset", r.preset}, {"status", r.status}});
+}
+transport::Request EncodeRequest(const SummaryRequest& r) { return Envelope(r.kKind, r.run_id, nullptr); }
+transport::Request EncodeRequest(const StatusRequest& r) { return Envelope(r.kKind, 0, nullptr); }
+transport::Request EncodeRequest(const TracksRequest& r) {
+  return Envelope(r.kKind, r.run_id, json{{"sequence", r.sequence}, {"frame", r.frame}});
+}
+transport::Request EncodeRequest(const ResumeRequest& r) { return Envelope(r.kKind, r.run_id, nullptr); }
+
+template <>
+Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
+  BeginRunRequest r;
+  Fields f(req.body, RequestWhat<BeginRunRequest>(), RequestError);
+  f.Read("name", &r.name);
+  f.Read("preset", &r.preset);
+  f.ReadDocument("config", &r.config);
+  f.Read("dataset", &r.dataset);
+  f.Read("protocol", &r.protocol);
+  f.Read("iou", &r.iou);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
+}
+template <>
+Result<EndRunRequest> DecodeRequest(const transport::Request& req) {
+  return EndRunRequest{req.run_id};
+}
+template <>
+Result<AbortRequest> DecodeRequest(const transport::Request& req) {
+  AbortRequest r;
+  r.run_id = req.run_id;
+  Fields f(req.body, RequestWhat<AbortRequest>(), RequestError);
+  f.Read("reason", &r.reason);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
+}
+template <>
+Result<QueryRunsRequest> DecodeRequest(const transport::Request& req) {
+  QueryRunsRequest r;
+  Fields f(req.body, RequestWhat<QueryRunsRequest>(), RequestError);
+  f.Read("name", &r.name);
+  f.Read("preset", &r.preset);
+  f.Read("status", &r.status);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
+}
+template <>
+Result<SummaryRequest> DecodeRequest(const transport::Request& req) {
+  return SummaryRequest{req.run_id};
+}
+template <>
+Result<StatusRequest> DecodeRequest(const transport::Request&) {
+  return StatusRequest{};
+}
+template <>
+Result<TracksRequest> DecodeRequest(const transport::Request& req) {
+  TracksRequest r;
+  r.run_id = req.run_id;
+  Fields f(req.body, RequestWhat<TracksRequest>(), RequestError);
+  f.Read("sequence", &r.sequence);
+  f.Read("frame", &r.frame);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
+}
+template <>
+Result<ResumeRequest> DecodeRequest(const transport::Request& req) {
+  return ResumeRequest{req.run_id};
+}
+
+// ---- Replies -------------------------------------------------------------------------------
+
+void EncodeReply(const BeginRunReply& r, transport::Reply* reply) { reply->run_id = r.run_id; }
+void EncodeReply(const EndRunReply& r, transport::Reply* reply) {
+  reply->body = r.evaluation_json;
+  reply->last_frame_committed = r.frames;
+}
+void EncodeReply(const AbortReply&, transport::Reply*) {}
+void EncodeReply(const QueryRunsReply& r, transport::Reply* reply) {
+  json arr = json::array();
+  for (const storage::RunRow& row : r.runs) arr.push_back(RunToJson(row));
+  reply->body = arr.dump();
+}
+void EncodeReply(const SummaryReply& r, transport::Reply* reply) {
+  json evaluation = nullptr;
+  if (!r.evaluation_json.empty()) {
+    evaluation = json::parse(r.evaluation_json, nullptr, false);
+    if (evaluation.is_discarded()) evaluation = nullptr;  // stored by the server: never so
+  }
+  reply->body = json{{"run", RunToJson(r.run)}, {"evaluation", evaluation}}.dump();
+}
+void EncodeReply(const StatusReply& r, transport::Reply* reply) {
+  json stages = json::object();
+  for (const auto& [name, snapshot] : r.stages) stages[name] = snapshot.ToJson();
+  reply->body = json{{"version", r.version},
+                     {"active_runs", r.active_runs},
+                     {"workers", r.workers},
+                     {"wire_version", kWireVersion},
+                     {"stages", stages}}
+                    .dump();
+}
+void EncodeReply(const TracksReply& r, transport::Reply* reply) {
+  json arr = json::array();
+  for (const storage::TrackRow& t : r.tracks) {
+    arr.push_back({{"frame", t.frame}, {"id", t.track_id}, {"x", t.box.x}, {"y", t.box.y},
+                   {"z", t.box.z}, {"l", t.box.l}, {"w", t.box.w}, {"h", t.box.h},
+                   {"yaw", t.box.yaw}, {"score", t.score}});
+  }
+  reply->body = arr.dump();
+}
+void EncodeReply(const ResumeReply& r, transport::Reply* reply) {
+  reply->last_frame_committed = r.frames;
+  reply->body = json{{"next_batch", r.next_batch},
+                     {"frames", r.frames},
+                     {"sequence", r.sequence},
+                     {"frame", r.frame},
+                     {"replayed", r.replayed}}
+                    .dump();
+}
+void EncodeReply(const BatchAck& r, transport::Reply* reply) {
+  reply->last_frame_committed = r.frames;
+  reply->body = json{{"batch", r.batch}, {"duplicate", r.duplicate}}.dump();
+}
+
+template <>
+Result<BeginRunReply> DecodeReply(const transport::Reply& reply) {
+  if (reply.run_id <= 0) {
+    return ReplyError(ReplyWhat<BeginRunRequest>() + ": run_id: " + std::to_string(reply.run_id) +
+                      " is not a run id");
+  }
+  return BeginRunReply{reply.run_id};
+}
+template <>
+Result<EndRunReply> DecodeReply(const transport::Reply& reply) {
+  const json doc = json::parse(reply.body, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) {
+    return ReplyError(ReplyWhat<EndRunRequest>() + ": the evaluation is not a JSON object");
+  }
+  return EndRunReply{reply.body, reply.last_frame_committed};
+}
+template <>
+Result<AbortReply> DecodeReply(const transport::Reply&) {
+  return AbortReply{};
+}
+template <>
+Result<QueryRunsReply> DecodeReply(const transport::Reply& reply) {
+  QueryRunsReply r;
+  CDKF_RETURN_IF_ERROR(ReadArray(reply.body, ReplyWhat<QueryRunsRequest>(), &r.runs, RunFromJson));
+  return r;
+}
+template <>
+Result<SummaryReply> DecodeReply(const transport::Reply& reply) {
+  const std::string what = ReplyWhat<SummaryRequest>();
+  Fields f(reply.body, what, ReplyError);
+  CDKF_RETURN_IF_ERROR(f.status());
+  if (!f.doc().is_object() || !f.doc().contains("run")) return ReplyError(what + ": run: missing");
+  SummaryReply r;
+  CDKF_RETURN_IF_ERROR(RunFromJson(f.doc()["run"], what + ": run", &r.run));
+  if (f.doc().contains("evaluation") && !f.doc()["evaluation"].is_null()) {
+    if (!f.doc()["evaluation"].is_object()) return ReplyError(what + ": evaluation: not an object");
+    r.evaluation_json = f.doc()["evaluation"].dump();
+  }
+  return r;
+}
+template <>
+Result<StatusReply> DecodeReply(const transport::Reply& reply) {
+  const std::string what = ReplyWhat<StatusRequest>();
+  StatusReply r;
+  Fields f(reply.body, what, ReplyError);
+  f.Read("version", &r.version);
+  f.Read("workers", &r.workers);
+  CDKF_RETURN_IF_ERROR(f.status());
+  const json& doc = f.doc();
+  if (doc.contains("active_runs")) {
+    if (!doc["active_runs"].is_array()) return ReplyError(what + ": active_runs: not an array");
+    for (const json& id : doc["active_runs"]) {
+      if (!id.is_number_integer()) return ReplyError(what + ": active_runs: not run ids");
+      r.active_runs.push_back(id.get<int64_t>());
+    }
+  }
+  if (doc.contains("stages")) {  // servers before stage timing have none
+    if (!doc["stages"].is_object()) return ReplyError(what + ": stages: not an object");
+    for (const auto& [name, h] : doc["stages"].items()) {
+      Result<LatencyHistogram::Snapshot> s = LatencyHistogram::Snapshot::FromJson(h);
+      if (!s.ok()) return ReplyError(what + ": stages." + name + ": " + s.status().message());
+      r.stages.emplace_back(name, *s);
+    }
+  }
+  return r;
+}
+template <>
+Result<TracksReply> DecodeReply(const transport::Reply& reply) {
+  TracksReply r;
+  CDKF_RETURN_IF_ERROR(ReadArray(reply.body, ReplyWhat<TracksRequest>(), &r.tracks,
+                                 [](const json& j, const std::string& what, storage::TrackRow* t) {
+                                   Fields f(&j, what, ReplyError);
+                                   f.Read("frame", &t->frame);
+                                   f.Read("id", &t->track_id);
+                                   f.Read("x", &t->box.x);
+                                   f.Read("y", &t->box.y);
+                                   f.Read("z", &t->box.z);
+                                   f.Read("l", &t->box.l);
+                                   f.Read("w", &t->box.w);
+                                   f.Read("h", &t->box.h);
+                                   f.Read("yaw", &t->box.yaw);
+                                   f.Read("score", &t->score);
+                                   return f.status();
+                                 }));
+  return r;
+}
+template <>
+Result<ResumeReply> DecodeReply(const transport::Reply& reply) {
+  ResumeReply r;
+  Fields f(reply.body, ReplyWhat<ResumeRequest>(), ReplyError);
+  f.Read("next_batch", &r.next_batch);
+  f.Read("frames", &r.frames);
+  f.Read("sequence", &r.sequence);
+  f.Read("frame", &r.frame);
+  f.Read("replayed", &r.replayed);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
+}
+template <>
+Result<BatchAck> DecodeReply(const transport::Reply& reply) {
+  BatchAck r;
+  Fields f(reply.body, "batch acknowledgement", ReplyError);
+  f.Read("batch", &r.batch);
+  f.Read("duplicate", &r.duplicate);
+  CDKF_RETURN_IF_ERROR(f.status());
+  r.frames = reply.last_frame_committed;
+  return r;
+}
+
+}  // namespace cdkf::protocol

@@ -1,0 +1,59 @@
+// RequestHandlers: the answer to each request kind, one function each, on typed messages
+// (protocol/messages.h): nothing here sees a JSON body. Handle() decodes a wire Request, calls
+// its handler and encodes the Reply; the DDS front end calls it on its request thread for the
+// short kinds, and on the run's executor for Resume (a replay can take a second). EndRun is not
+// here: it is queued behind the run's batches and answered by the committer (dds_frontend.cpp).
+//
+// Thread-compatible: BeginRun's memory of begun runs is for the request thread only.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+
+#include "cdkf/protocol/messages.h"
+#include "cdkf/server/tracking_service.h"
+#include "service_stages.h"
+
+namespace cdkf::server {
+
+class RequestHandlers {
+ public:
+  struct Context {
+    TrackingService* service = nullptr;
+    std::string version;
+    int workers = 0;
+    const ServiceStages* stages = nullptr;
+  };
+  explicit RequestHandlers(Context context) : ctx_(std::move(context)) {}
+
+  // The reply to `request` (its ids echoed; an error code and message on failure).
+  transport::Reply Handle(const transport::Request& request);
+
+  Result<protocol::BeginRunReply> BeginRun(const protocol::BeginRunRequest& r,
+                                           const std::pair<std::string, int64_t>& sender);
+  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r);
+  Result<protocol::QueryRunsReply> QueryRuns(const protocol::QueryRunsRequest& r);
+  Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r);
+  Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
+  Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r);
+  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r);
+
+ private:
+  Context ctx_;
+  // The runs begun for recent (client id, request id)s, so that a resent BeginRun (a client
+  // resends a request it got no answer to in time) gets the same run, not a second one.
+  static constexpr size_t kBegunMemory = 4096;
+  std::map<std::pair<std::string, int64_t>, int64_t> begun_;
+  std::deque<std::pair<std::string, int64_t>> begun_order_;
+};
+
+// A reply to `request` with its ids and run id, code OK.
+transport::Reply ReplyTo(const transport::Request& request);
+// Sets a reply's code and message from a failed status.
+void Fail(transport::Reply* reply, const cdkf::Status& status, const std::string& prefix = "");
+
+}  // namespace cdkf::server

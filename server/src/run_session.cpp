@@ -1,0 +1,277 @@
+#include "run_session.h"
+
+#include <algorithm>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/server/evaluation.h"
+#include "cdkf/server/frame_codec.h"
+
+namespace cdkf::server {
+
+const char* RunSession::StateName(State s) {
+  switch (s) {
+    case State::kRunning: return "running";
+    case State::kEnding: return "ending";
+    case State::kComplete: return "complete";
+    case State::kFailed: return "failed";
+    case State::kAborted: return "aborted";
+    case State::kAbandoned: return "abandoned";
+  }
+  return "unknown";
+}
+
+RunSession::RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params)
+    : id_(id), spec_(std::move(spec)), params_(std::move(params)) {}
+
+std::string RunSession::FailedText() const {
+  return state_ == State::kFailed ? "the run has failed (" + failure_ + ")"
+                                  : "the run has ended";
+}
+
+Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid,
+                               const ServiceLimits& limits) const {
+  const std::vector<FrameInput>& frames = valid.frames();
+  if (static_cast<int>(frames.size()) > limits.max_frames_per_batch) {
+    return Status::InvalidArgument(what + ": " + std::to_string(frames.size()) +
+                                   " frames, the limit is " +
+                                   std::to_string(limits.max_frames_per_batch));
+  }
+  std::string seq = sequence_;
+  int last = last_frame_;
+  std::set<std::string> finished = finished_sequences_;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const FrameInput& f = frames[i];
+    // The field names of errors, built only for an error.
+    const auto frame_at = [&] { return what + ": frames[" + std::to_string(i) + "]"; };
+    if (static_cast<int>(f.agents.size()) > limits.max_agents_per_frame) {
+      return Status::InvalidArgument(frame_at() + ".agents: " + std::to_string(f.agents.size()) +
+                                     " agents, the limit is " +
+                                     std::to_string(limits.max_agents_per_frame));
+    }
+    if (f.sequence != seq) {
+      if (finished.count(f.sequence)) {
+        return Status::InvalidArgument(frame_at() + ".sequence: '" + f.sequence +
+                                       "' already ended in this run");
+      }
+      if (!seq.empty()) finished.insert(seq);
+      seq = f.sequence;
+      last = -1;
+    }
+    if (f.frame < 0 || (last >= 0 && f.frame != last + 1)) {
+      return Status::InvalidArgument(
+          frame_at() + ".frame: " + std::to_string(f.frame) +
+          (last >= 0 ? " follows frame " + std::to_string(last) + " of sequence " + f.sequence +
+                           " (frames must be consecutive: no duplicates, gaps or reordering)"
+                     : " is negative"));
+    }
+    last = f.frame;
+    size_t boxes = 0;
+    for (const tracker::AgentFrame& a : f.agents) boxes += a.detections.size();
+    if (static_cast<int64_t>(boxes) > limits.max_boxes_per_frame) {
+      return Status::InvalidArgument(frame_at() + ": " + std::to_string(boxes) +
+                                     " detections, the limit is " +
+                                     std::to_string(limits.max_boxes_per_frame));
+    }
+  }
+  return Status::Ok();
+}
+
+Result<RunSession::TrackedBatch> RunSession::Track(int64_t batch, const ValidFrames& frames,
+                                                   const ServiceLimits& limits) {
+  MutexLock lock(&track_mu_);
+  Touch();
+  const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(id_);
+  bool ending = false;
+  {
+    MutexLock l(&commit_mu_);
+    ending = state_ == State::kEnding;
+    if (state_ != State::kRunning && !ending) {
+      return Status::InvalidArgument(what + ": " + FailedText());
+    }
+  }
+  TrackedBatch t;
+  t.batch = batch;
+  if (batch < next_batch_) {  // a resend: acknowledged once the batches before it commit
+    t.resend = true;
+    return t;
+  }
+  if (ending) return Status::InvalidArgument(what + ": the run is ending (EndRun came before it)");
+  if (batch > next_batch_) {
+    return Status::InvalidArgument(what + ": expected batch " + std::to_string(next_batch_) +
+                                   " first (batches are processed in order)");
+  }
+  CDKF_RETURN_IF_ERROR(CheckPolicy(what, frames, limits));
+  t.rows = TrackFrames(frames.frames());
+  t.input = EncodeFrames(frames.frames());
+  next_batch_ = batch + 1;
+  return t;
+}
+
+std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameInput>& frames) {
+  std::vector<storage::FrameRow> rows;
+  rows.reserve(frames.size());
+  for (const FrameInput& f : frames) {
+    if (!pipeline_ || f.sequence != sequence_) {
+      if (pipeline_) {
+        next_track_id_ = pipeline_->next_id();
+        finished_sequences_.insert(sequence_);
+      }
+      pipeline_ = std::make_unique<tracker::CdkfPipeline>(params_, next_track_id_);
+      sequence_ = f.sequence;
+      last_match_.clear();
+      eval_input_.push_back({f.sequence, 0, {}, {}});
+    }
+    last_frame_ = f.frame;
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<tracker::TrackOutput> tracks = pipeline_->Step(f.agents);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    storage::FrameRow row;
+    row.sequence = f.sequence;
+    row.frame = f.frame;
+    for (const auto& a : f.agents) row.detections += static_cast<int>(a.detections.size());
+    row.fused = static_cast<int>(pipeline_->last_measurements().size());
+    row.tracks = static_cast<int>(tracks.size());
+    row.processing_ms = ms;
+    eval::SequenceData& seq = eval_input_.back();
+    seq.num_frames = std::max(seq.num_frames, f.frame + 1);
+    if (f.has_ground_truth) {
+      const FrameCounts c = CountFrame(tracks, f.ground_truth, spec_.iou, &last_match_);
+      row.tp = c.tp;
+      row.fp = c.fp;
+      row.fn = c.fn;
+      row.ids = c.ids;
+      for (eval::TrackingObject o : f.ground_truth) {
+        o.frame = f.frame;
+        seq.ground_truth.push_back(std::move(o));
+      }
+    }
+    for (const tracker::TrackOutput& t : tracks) {
+      row.track_rows.push_back({f.sequence, f.frame, t.id, t.box, t.info.score});
+      // The evaluation sees the values a result file carries (as cdkf track writes and cdkf
+      // export re-creates), so the stored evaluation equals cdkf eval on the exported files.
+      seq.results.push_back(dataset::ToResultObject(f.frame, t));
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+Result<BatchAck> RunSession::Commit(TrackedBatch t, SharedStore& store, FailureLedger& ledger) {
+  MutexLock lock(&commit_mu_);
+  const std::string what = "batch " + std::to_string(t.batch) + " of run " + std::to_string(id_);
+  if (state_ != State::kRunning && state_ != State::kEnding) {
+    return Status::InvalidArgument(what + ": " + FailedText());
+  }
+  if (t.resend) return BatchAck{id_, t.batch, true, frames_committed_};
+  Result<storage::RunStore::CommitResult> r = store.With([&](storage::RunStore& s) {
+    return s.CommitBatch(id_, t.batch, t.rows, t.input);
+  });
+  if (!r.ok()) {
+    // The tracker has moved past frames that are not stored: fail the run loudly. It can be
+    // resumed (ResumeRun) once the cause, e.g. a full disk, is removed.
+    state_ = State::kFailed;
+    failure_ = r.status().WithPrefix(what).message();
+    ledger.Add(id_, nlohmann::json{{"error", r.status().message()}}.dump());
+    (void)ledger.Record(id_, store);  // else kept pending: a full disk refuses this write too
+    return r.status().WithPrefix(what);
+  }
+  batches_committed_ = t.batch + 1;
+  if (!t.rows.empty()) {
+    committed_sequence_ = t.rows.back().sequence;
+    committed_frame_ = t.rows.back().frame;
+  }
+  const bool duplicate = *r == storage::RunStore::CommitResult::kAlreadyCommitted;
+  if (duplicate) {  // stored before (not by this server process): ask the store
+    Result<storage::RunRow> row = store.With([&](storage::RunStore& s) { return s.GetRun(id_); });
+    if (row.ok()) frames_committed_ = row->frames;
+  } else {
+    frames_committed_ += static_cast<int64_t>(t.rows.size());  // one row per frame
+  }
+  return BatchAck{id_, t.batch, duplicate, frames_committed_};
+}
+
+Result<std::string> RunSession::Evaluate() {
+  MutexLock lock(&track_mu_);
+  Touch();
+  {
+    MutexLock l(&commit_mu_);
+    if (state_ == State::kRunning) state_ = State::kEnding;
+  }
+  Result<std::string> evaluation = EvaluationJson(eval_input_, spec_.iou);
+  if (!evaluation.ok()) {
+    MutexLock l(&commit_mu_);
+    if (state_ == State::kEnding) state_ = State::kRunning;
+    return evaluation.status().WithPrefix("end run " + std::to_string(id_));
+  }
+  return evaluation;
+}
+
+Status RunSession::Complete(const std::string& evaluation_json, SharedStore& store) {
+  MutexLock lock(&commit_mu_);
+  const std::string what = "end run " + std::to_string(id_);
+  if (state_ == State::kFailed) {
+    return Status::InvalidArgument(what + ": the run has failed (" + failure_ +
+                                   "); resume it to complete it");
+  }
+  if (state_ != State::kRunning && state_ != State::kEnding) {
+    return Status::InvalidArgument(what + ": the run has ended");
+  }
+  Status s = store.With([&](storage::RunStore& st) {
+    return st.FinishRun(id_, storage::RunStatus::kComplete, evaluation_json);
+  });
+  state_ = s.ok() ? State::kComplete : State::kRunning;  // a refused EndRun may be sent again
+  return s;
+}
+
+Status RunSession::End(State state, const std::string& evaluation_json, SharedStore& store) {
+  MutexLock lock(&track_mu_);
+  MutexLock cl(&commit_mu_);
+  Status s = store.With([&](storage::RunStore& st) {
+    return st.FinishRun(id_, storage::RunStatus::kFailed, evaluation_json);
+  });
+  if (!s.ok() && state_ != State::kFailed) return s;
+  state_ = state;
+  return Status::Ok();
+}
+
+std::optional<ResumePoint> RunSession::WhereItStands(SharedStore& store) {
+  MutexLock lock(&track_mu_);
+  MutexLock cl(&commit_mu_);
+  if (state_ == State::kFailed) return std::nullopt;
+  // The committed position: batches tracked but not yet committed are resent and then
+  // acknowledged as duplicates once they commit.
+  Touch();
+  Result<storage::RunRow> row = store.With([&](storage::RunStore& s) { return s.GetRun(id_); });
+  return ResumePoint{id_, batches_committed_, row.ok() ? row->frames : 0, committed_sequence_,
+                     committed_frame_, false};
+}
+
+std::vector<storage::FrameRow> RunSession::Replay(const std::vector<FrameInput>& frames) {
+  MutexLock lock(&track_mu_);
+  return TrackFrames(frames);
+}
+
+ResumePoint RunSession::Replayed(int64_t batches, int64_t frames_stored) {
+  MutexLock lock(&track_mu_);
+  MutexLock cl(&commit_mu_);
+  next_batch_ = batches;
+  batches_committed_ = batches;
+  committed_sequence_ = sequence_;
+  committed_frame_ = sequence_.empty() ? -1 : last_frame_;
+  frames_committed_ = frames_stored;
+  Touch();
+  return ResumePoint{id_, batches, frames_stored, committed_sequence_, committed_frame_, true};
+}
+
+bool RunSession::IdleFor(std::chrono::steady_clock::duration max_idle, double* idle_s) {
+  if (!track_mu_.try_lock()) return false;  // busy tracking: not idle
+  const auto idle = std::chrono::steady_clock::now() - last_activity_;
+  track_mu_.unlock();
+  *idle_s = std::chrono::duration<double>(idle).count();
+  return idle > max_idle;
+}
+
+}  // namespace cdkf::server

@@ -1,0 +1,129 @@
+// RunSession: one run in memory. It owns the run's pipeline (one per sequence, track ids carried
+// across sequences), its per-frame counting, the inputs of its final evaluation, its state and
+// the batch counters of its two halves:
+//
+//   tracking (track_mu_)  Track: a validated batch through the pipeline, into rows
+//   commit   (commit_mu_) Commit: those rows into the store, in the order they were tracked
+//
+// so that a run's next batch is tracked while the previous one commits. Lock order: track_mu_,
+// then commit_mu_, then the FailureLedger's, then the SharedStore's (tracking_service.h).
+//
+// States (State; what the store keeps of each in parentheses):
+//   running    takes batches                                   (running)
+//   ending     EndRun evaluated it; takes no more batches      (running)
+//   complete   its evaluation is stored                        (complete)
+//   failed     a commit failed: the tracker is ahead of the
+//              store; ResumeRun rebuilds it                    (failed, or running until the
+//                                                               FailureLedger stores it)
+//   aborted    a client aborted it                             (failed, {"aborted": ...})
+//   abandoned  no client activity for too long                 (failed, {"abandoned": ...})
+// "interrupted" is a store status only: a run whose server died; ResumeRun rebuilds a session.
+//
+// Thread-safe.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "cdkf/mutex.h"
+#include "cdkf/server/frames.h"
+#include "cdkf/server/tracking_service.h"
+#include "failure_ledger.h"
+#include "shared_store.h"
+
+namespace cdkf::server {
+
+class RunSession {
+ public:
+  enum class State { kRunning, kEnding, kComplete, kFailed, kAborted, kAbandoned };
+  static const char* StateName(State s);
+
+  RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params);
+
+  int64_t id() const { return id_; }
+  const RunSpec& spec() const { return spec_; }
+
+  // A batch tracked and not yet committed (TrackingService::Tracked's content).
+  struct TrackedBatch {
+    int64_t batch = 0;
+    bool resend = false;  // a batch number tracked before: acknowledged once committed
+    std::vector<storage::FrameRow> rows;
+    std::string input;  // the frames, encoded (frame_codec.h)
+  };
+
+  // Checks the service's policy (the run's state, the batch number, the limits, the sequences'
+  // frame order) and tracks the batch; see TrackingService's input policy.
+  Result<TrackedBatch> Track(int64_t batch, const ValidFrames& frames, const ServiceLimits& limits)
+      EXCLUDES(track_mu_, commit_mu_);
+
+  // Commits a tracked batch (in the order tracked). A failed commit fails the run: it is put in
+  // the ledger to be stored as failed.
+  Result<BatchAck> Commit(TrackedBatch t, SharedStore& store, FailureLedger& ledger)
+      EXCLUDES(commit_mu_);
+
+  // The evaluation of the frames tracked so far; the run is ending from here on.
+  Result<std::string> Evaluate() EXCLUDES(track_mu_, commit_mu_);
+  // Stores the evaluation and completes the run; back to running if the store refuses.
+  Status Complete(const std::string& evaluation_json, SharedStore& store) EXCLUDES(commit_mu_);
+  // Ends the run as aborted or abandoned with `evaluation_json` stored as its evaluation. A run
+  // that failed is ended even if the store refuses (its failure is in the ledger).
+  Status End(State state, const std::string& evaluation_json, SharedStore& store)
+      EXCLUDES(track_mu_, commit_mu_);
+
+  // Where the run stands when it is still in progress (not failed); nullopt when it failed.
+  std::optional<ResumePoint> WhereItStands(SharedStore& store) EXCLUDES(track_mu_, commit_mu_);
+
+  // Rebuilding from the store (TrackingService::ResumeRun): tracks stored frames without any
+  // check and returns their rows, then Replayed sets the counters as if they had been
+  // committed. REQUIRES: a new session that nobody else uses yet.
+  std::vector<storage::FrameRow> Replay(const std::vector<FrameInput>& frames)
+      EXCLUDES(track_mu_);
+  ResumePoint Replayed(int64_t batches, int64_t frames_stored) EXCLUDES(track_mu_, commit_mu_);
+
+  // Whether the run has had no activity for longer than `max_idle`; a run busy tracking is not
+  // idle. The idle time in seconds in *idle_s.
+  bool IdleFor(std::chrono::steady_clock::duration max_idle, double* idle_s)
+      EXCLUDES(track_mu_);
+
+ private:
+  std::vector<storage::FrameRow> TrackFrames(const std::vector<FrameInput>& frames)
+      REQUIRES(track_mu_);
+  Status CheckPolicy(const std::string& what, const ValidFrames& frames,
+                     const ServiceLimits& limits) const REQUIRES(track_mu_);
+  void Touch() REQUIRES(track_mu_) { last_activity_ = std::chrono::steady_clock::now(); }
+  std::string FailedText() const REQUIRES(commit_mu_);
+
+  const int64_t id_;
+  const RunSpec spec_;
+  const tracker::CdkfParams params_;
+
+  // The tracking half.
+  mutable Mutex track_mu_ ACQUIRED_BEFORE(commit_mu_);
+  std::unique_ptr<tracker::CdkfPipeline> pipeline_ GUARDED_BY(track_mu_);
+  std::string sequence_ GUARDED_BY(track_mu_);  // sequence of the pipeline
+  int last_frame_ GUARDED_BY(track_mu_) = -1;   // last frame tracked in that sequence
+  std::set<std::string> finished_sequences_ GUARDED_BY(track_mu_);
+  int next_track_id_ GUARDED_BY(track_mu_) = 1;
+  int64_t next_batch_ GUARDED_BY(track_mu_) = 0;  // the next batch to track
+  std::map<int, int> last_match_ GUARDED_BY(track_mu_);  // ID-switch state of the sequence
+  std::vector<eval::SequenceData> eval_input_ GUARDED_BY(track_mu_);  // per sequence, in order
+  std::chrono::steady_clock::time_point last_activity_ GUARDED_BY(track_mu_) =
+      std::chrono::steady_clock::now();
+
+  // The commit half.
+  mutable Mutex commit_mu_;
+  State state_ GUARDED_BY(commit_mu_) = State::kRunning;
+  std::string failure_ GUARDED_BY(commit_mu_);  // the failed commit's error
+  int64_t batches_committed_ GUARDED_BY(commit_mu_) = 0;
+  int64_t frames_committed_ GUARDED_BY(commit_mu_) = 0;  // frames of the run in the store
+  std::string committed_sequence_ GUARDED_BY(commit_mu_);  // last committed frame ("", -1: none)
+  int committed_frame_ GUARDED_BY(commit_mu_) = -1;
+};
+
+}  // namespace cdkf::server

@@ -1,0 +1,129 @@
+// SqliteRunStore: the SQLite implementation of the storage port (run_store.h), the service's
+// default: one embedded database file (schema/sql/*.sql, described field by field in
+// schema/README.md).
+//
+// A SqliteRunStore owns one sqlite3 connection and is move-only. Open() creates the file if
+// needed, applies the compiled-in migrations by PRAGMA user_version (each in its own
+// transaction), and sets WAL, synchronous=NORMAL, foreign_keys=ON and a busy timeout on the
+// connection. It then marks every run still in status "running" as "interrupted": Open assumes
+// that it is the only writer, so a run left running can only belong to a process that died.
+//
+// Errors carry sqlite3_errmsg ("commit batch 3 of run 7: insert frame 0001/12: UNIQUE
+// constraint failed: ..."); Corruption for a file that is not a database.
+//
+// Thread safety: thread-compatible; use one from one thread at a time. Several connections
+// (processes) may read one file concurrently thanks to WAL; writers wait up to kBusyTimeoutMs
+// for each other.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cdkf/status.h"
+#include "cdkf/storage/run_store.h"
+#include "cdkf/storage/writer_gate.h"
+
+struct sqlite3;
+
+namespace cdkf::storage {
+
+namespace internal {
+struct StatementCache;  // sqlite_run_store.cpp: the commit path's statements, prepared once
+}  // namespace internal
+
+struct OpenOptions {
+  // Largest size the database may grow to, in bytes (PRAGMA max_page_count, rounded down to
+  // whole pages); 0 = no limit. A write that would pass it fails like a full disk (SQLite code
+  // 13, "database or disk is full") and changes nothing.
+  int64_t max_size_bytes = 0;
+  // SQLite's automatic WAL checkpoint (at 1,000 pages) runs inside the commit that crosses it
+  // and makes that commit take 10-100 ms. A server turns it off and calls Checkpoint() from a
+  // second connection on a background thread instead.
+  bool auto_checkpoint = true;
+  // Shared with a BackgroundCheckpointer of the same file so that its WAL restarts get a turn
+  // between this connection's write transactions (writer_gate.h); null = none.
+  std::shared_ptr<WriterGate> writer_gate;
+};
+
+// What a checkpoint did: frames in the WAL, and how many of them are now in the database.
+struct CheckpointResult {
+  int wal_frames = 0;
+  int checkpointed_frames = 0;
+  bool busy = false;  // another connection held a lock it needed: done only in part, or not at all
+};
+
+class SqliteRunStore final : public RunStore {
+ public:
+  static constexpr int kBusyTimeoutMs = 5000;
+
+  // The schema version this build knows (the number of schema/sql/NNN_*.sql files).
+  static int KnownSchemaVersion();
+
+  // Opens or creates the database at `path`; see the file comment. A file whose user_version
+  // is newer than KnownSchemaVersion() is refused with an error naming both versions; a file
+  // that is not a database gives an error naming the path; a file (or file system) that is
+  // read-only gives an IoError that says so.
+  static Result<SqliteRunStore> Open(const std::string& path, const OpenOptions& options = {});
+
+  SqliteRunStore(SqliteRunStore&&) noexcept;
+  SqliteRunStore& operator=(SqliteRunStore&&) noexcept;
+  SqliteRunStore(const SqliteRunStore&) = delete;
+  SqliteRunStore& operator=(const SqliteRunStore&) = delete;
+  ~SqliteRunStore() override;
+
+  // The port (run_store.h). CommitBatch stores `input` in table batch_inputs.
+  Result<int64_t> BeginRun(const RunInfo& info) override;
+  using RunStore::CommitBatch;
+  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
+                                   std::string_view input) override;
+  Result<std::vector<StoredBatch>> GetBatches(int64_t run) override;
+  Status ReopenRun(int64_t run) override;
+  Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
+  using RunStore::ListRuns;
+  Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
+                                       const std::string& preset_filter,
+                                       std::optional<RunStatus> status) override;
+  Result<RunRow> GetRun(int64_t run) override;
+  Result<std::string> GetEvaluation(int64_t run) override;
+  using RunStore::GetTracks;
+  Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
+                                          std::optional<int> frame) override;
+  Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
+
+  // PRAGMA integrity_check: "ok", or SQLite's list of problems joined by "; ".
+  Result<std::string> IntegrityCheck();
+
+  // Fault injection for crash tests: called inside CommitBatch's transaction after every row is
+  // written and just before COMMIT. Null (the default) = nothing.
+  void SetBeforeCommitHookForTesting(std::function<void(int64_t run, int64_t batch)> hook);
+
+  // A WAL checkpoint. Passive: copies the committed frames of the write-ahead log into the
+  // database without blocking writers. A passive checkpoint never lets the WAL restart while a
+  // writer commits back to back (the writer keeps appending to it), so `restart` waits for the
+  // writer's current transaction, copies the rest and makes the next writer start the WAL from
+  // its beginning (a stall of the writer about as long as one commit). Against a writer of the
+  // same process, hold its WriterGate around a restart: SQLite's busy handler alone lets such a
+  // writer keep the lock until it stops (writer_gate.h).
+  Result<CheckpointResult> Checkpoint(bool restart = false);
+
+ private:
+  struct Closer {
+    void operator()(sqlite3* db) const;
+  };
+  SqliteRunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate);
+
+  // NotFound naming the id if `run` does not exist; `what` prefixes errors.
+  Status CheckRunExists(int64_t run, const std::string& what);
+
+  std::unique_ptr<sqlite3, Closer> db_;
+  std::unique_ptr<internal::StatementCache> cache_;  // finalized before db_ closes
+  std::shared_ptr<WriterGate> gate_;                 // null = none
+  std::function<void(int64_t, int64_t)> before_commit_;
+};
+
+}  // namespace cdkf::storage

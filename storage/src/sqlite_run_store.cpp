@@ -1,0 +1,928 @@
+// SqliteRunStore: see sqlite_run_store.h. SQLite's C API is wrapped here in two move-only RAII types,
+// Statement (finalizes in its destructor) and Transaction (rolls back unless committed); every
+// value enters SQL through a bound parameter.
+#include "cdkf/storage/sqlite_run_store.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <utility>
+
+#include "cdkf/check.h"
+
+namespace cdkf::storage {
+namespace internal {
+
+struct Migration {
+  int version;       // the NNN of NNN_name.sql; the script sets user_version to it
+  const char* name;  // the file name, for errors
+  const char* sql;   // the whole script
+};
+// Generated from schema/sql/*.sql by storage/CMakeLists.txt, ordered by version 1, 2, ...
+const std::vector<Migration>& EmbeddedMigrations();
+
+}  // namespace internal
+
+namespace {
+
+// "<what>: <sqlite3_errmsg> (SQLite code <extended code>)", with a Status code chosen from the
+// SQLite result code.
+Status SqliteError(sqlite3* db, int rc, const std::string& what) {
+  const int ext = db != nullptr ? sqlite3_extended_errcode(db) : rc;
+  std::string msg = what + ": " + (db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc)) +
+                    " (SQLite code " + std::to_string(ext) + ")";
+  switch (rc & 0xff) {
+    case SQLITE_CONSTRAINT:
+    case SQLITE_MISMATCH:
+    case SQLITE_RANGE:
+      return Status::InvalidArgument(std::move(msg));
+    case SQLITE_NOTADB:
+    case SQLITE_CORRUPT:
+      return Status::Corruption(std::move(msg));
+    default:
+      return Status::IoError(std::move(msg));
+  }
+}
+
+// A prepared statement. Move-only; finalized by the destructor.
+class Statement {
+ public:
+  // Prepares the first statement of `sql`; `*tail` (if given) receives the rest of the text.
+  static Result<Statement> Prepare(sqlite3* db, std::string_view sql, const std::string& what,
+                                   const char** tail = nullptr) {
+    sqlite3_stmt* stmt = nullptr;
+    const int rc = sqlite3_prepare_v2(db, sql.data(), static_cast<int>(sql.size()), &stmt, tail);
+    if (rc != SQLITE_OK) {
+      sqlite3_finalize(stmt);
+      return SqliteError(db, rc, what + ": prepare");
+    }
+    return Statement(db, stmt, true);
+  }
+  // A statement kept prepared by its owner (RunStore's cache): not finalized, but reset and its
+  // bindings cleared by the destructor, ready for the next use.
+  static Statement Borrow(sqlite3* db, sqlite3_stmt* stmt) { return Statement(db, stmt, false); }
+
+  Statement(Statement&& other) noexcept
+      : db_(other.db_), stmt_(std::exchange(other.stmt_, nullptr)), owned_(other.owned_) {}
+  Statement& operator=(Statement&& other) noexcept {
+    if (this != &other) {
+      Release();
+      db_ = other.db_;
+      stmt_ = std::exchange(other.stmt_, nullptr);
+      owned_ = other.owned_;
+    }
+    return *this;
+  }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+  ~Statement() { Release(); }
+
+  // Null for text that held only comments or white space.
+  bool empty() const { return stmt_ == nullptr; }
+
+  // Bind helpers; index is 1-based. Errors here are programmer errors (wrong index), but they
+  // are reported as a Status all the same.
+  Status Bind(int i, int64_t v, const std::string& what) {
+    return Check(sqlite3_bind_int64(stmt_, i, v), what);
+  }
+  Status Bind(int i, double v, const std::string& what) {
+    return Check(sqlite3_bind_double(stmt_, i, v), what);
+  }
+  Status Bind(int i, const std::string& v, const std::string& what) {
+    return Check(
+        sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT), what);
+  }
+  Status BindBlob(int i, std::string_view v, const std::string& what) {
+    return Check(
+        sqlite3_bind_blob(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT), what);
+  }
+  Status BindNull(int i, const std::string& what) {
+    return Check(sqlite3_bind_null(stmt_, i), what);
+  }
+  // -1 (no ground truth) is stored as NULL.
+  Status BindCount(int i, int v, const std::string& what) {
+    return v == -1 ? BindNull(i, what) : Bind(i, static_cast<int64_t>(v), what);
+  }
+
+  // For a hot loop: binds and steps that return SQLite's code, so that the caller builds an
+  // error's context only when there is an error (SqliteError).
+  int BindRaw(int i, int64_t v) { return sqlite3_bind_int64(stmt_, i, v); }
+  int BindRaw(int i, double v) { return sqlite3_bind_double(stmt_, i, v); }
+  // Binds the text without copying it: `v` must stay alive and unchanged until the statement is
+  // stepped (and is not read after: a borrowed statement's bindings are cleared on release).
+  int BindRaw(int i, const std::string& v) {
+    return sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_STATIC);
+  }
+  int BindCountRaw(int i, int v) {
+    return v == -1 ? sqlite3_bind_null(stmt_, i) : sqlite3_bind_int64(stmt_, i, v);
+  }
+  // Steps to the end, ignoring rows: SQLITE_DONE or an error code.
+  int RunRaw() {
+    int rc;
+    while ((rc = sqlite3_step(stmt_)) == SQLITE_ROW) {
+    }
+    return rc;
+  }
+
+  // true: a row is available; false: done.
+  Result<bool> Step(const std::string& what) {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    return SqliteError(db_, rc, what);
+  }
+  // Steps a statement that returns no rows (rows are ignored) to its end.
+  Status Run(const std::string& what) {
+    for (;;) {
+      Result<bool> row = Step(what);
+      if (!row.ok()) return row.status();
+      if (!*row) return Status::Ok();
+    }
+  }
+  // Makes the statement ready for new bindings.
+  void Reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+  // Makes it ready to run again, keeping its bindings: for a loop that binds every parameter
+  // before each step.
+  void ResetKeepBindings() { sqlite3_reset(stmt_); }
+
+  int64_t Int64(int col) const { return sqlite3_column_int64(stmt_, col); }
+  double Double(int col) const { return sqlite3_column_double(stmt_, col); }
+  bool IsNull(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  int Count(int col) const { return IsNull(col) ? -1 : static_cast<int>(Int64(col)); }
+  std::string Blob(int col) const {
+    const void* p = sqlite3_column_blob(stmt_, col);
+    if (p == nullptr) return "";
+    return std::string(static_cast<const char*>(p),
+                       static_cast<size_t>(sqlite3_column_bytes(stmt_, col)));
+  }
+  std::string Text(int col) const {
+    const unsigned char* p = sqlite3_column_text(stmt_, col);
+    if (p == nullptr) return "";
+    return std::string(reinterpret_cast<const char*>(p),
+                       static_cast<size_t>(sqlite3_column_bytes(stmt_, col)));
+  }
+
+ private:
+  Statement(sqlite3* db, sqlite3_stmt* stmt, bool owned) : db_(db), stmt_(stmt), owned_(owned) {}
+  Status Check(int rc, const std::string& what) {
+    return rc == SQLITE_OK ? Status::Ok() : SqliteError(db_, rc, what + ": bind");
+  }
+  void Release() {
+    if (stmt_ == nullptr) return;
+    if (owned_) {
+      sqlite3_finalize(stmt_);
+    } else {
+      sqlite3_reset(stmt_);
+      sqlite3_clear_bindings(stmt_);
+    }
+    stmt_ = nullptr;
+  }
+
+  sqlite3* db_;
+  sqlite3_stmt* stmt_;
+  bool owned_ = true;
+};
+
+// Prepares and runs one constant statement that needs no parameters.
+Status Exec(sqlite3* db, std::string_view sql, const std::string& what) {
+  Result<Statement> stmt = Statement::Prepare(db, sql, what);
+  if (!stmt.ok()) return stmt.status();
+  return stmt->Run(what);
+}
+
+// Runs every statement of a script (a migration), one prepared statement at a time.
+Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
+  const char* rest = sql;
+  while (rest != nullptr && *rest != '\0') {
+    const char* tail = nullptr;
+    Result<Statement> stmt = Statement::Prepare(db, rest, what, &tail);
+    if (!stmt.ok()) return stmt.status();
+    if (!stmt->empty()) CDKF_RETURN_IF_ERROR(stmt->Run(what));
+    rest = tail;
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+// The statements of the commit path, prepared once per connection: preparing them again for
+// every batch took 5 % of the server's CPU (perf, 8 clients). Finalized before the connection
+// closes (SqliteRunStore declares the cache after the connection).
+struct internal::StatementCache {
+  enum Sql {
+    kBatchLookup, kInsertBatch, kInsertInput, kAddFrames,
+    kBegin, kCommit, kRollback, kCount
+  };
+  static constexpr const char* kText[kCount] = {
+      "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND b.batch = ?2) "
+      "FROM runs r WHERE r.id = ?1",
+      "INSERT INTO batches (run_id, batch, frames, committed) VALUES (?1, ?2, ?3, "
+      "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
+      "INSERT INTO batch_inputs (run_id, batch, input) VALUES (?1, ?2, ?3)",
+      "UPDATE runs SET frames = frames + ?2 WHERE id = ?1",
+      "BEGIN IMMEDIATE",
+      "COMMIT",
+      "ROLLBACK",
+  };
+  std::array<sqlite3_stmt*, kCount> stmts{};
+
+  // The commit's rows go in multi-row INSERTs: one statement of 2^k rows (k = 0 .. kMaxLog2),
+  // the rows of a batch split into powers of two. Per-statement work (cursor opening, the
+  // statement journal, the FK counters) was a quarter of a commit's CPU with one row per
+  // statement (a 100-track-row batch: 267 -> 198 us in a micro-benchmark with 32-row chunks).
+  static constexpr int kMaxLog2 = 5;  // 32 rows, 384 parameters
+  enum MultiTable { kFrames, kTracks, kMultiTables };
+  static constexpr int kParamsPerRow = 12;
+  static constexpr const char* kMultiHead[kMultiTables] = {
+      "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
+      "fn, ids, processing_ms) VALUES ",
+      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
+      "VALUES "};
+  std::array<std::array<sqlite3_stmt*, kMaxLog2 + 1>, kMultiTables> multi{};
+
+  StatementCache() = default;
+  StatementCache(const StatementCache&) = delete;
+  StatementCache& operator=(const StatementCache&) = delete;
+  ~StatementCache() {
+    for (sqlite3_stmt* st : stmts) sqlite3_finalize(st);
+    for (const auto& table : multi)
+      for (sqlite3_stmt* st : table) sqlite3_finalize(st);
+  }
+};
+
+namespace {
+
+// Prepares `sql` into the cache slot `st` unless it holds a statement already, and borrows it
+// (reset when the result goes out of scope). On an error the slot stays empty.
+Result<Statement> BorrowCached(sqlite3* db, sqlite3_stmt*& st, const char* sql,
+                               const std::string& what) {
+  if (st == nullptr) {
+    const int rc = sqlite3_prepare_v3(db, sql, -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr);
+    if (rc != SQLITE_OK) {
+      sqlite3_finalize(st);
+      st = nullptr;
+      return SqliteError(db, rc, what);
+    }
+  }
+  return Statement::Borrow(db, st);
+}
+
+// The cached statement `which` of `db` (prepared on first use).
+Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
+                                  internal::StatementCache::Sql which, const std::string& what) {
+  return BorrowCached(db, cache.stmts[which], internal::StatementCache::kText[which],
+                      what + ": prepare");
+}
+
+// The cached INSERT of 2^log2 rows into `table` (prepared on first use); its parameters are
+// numbered row after row, kParamsPerRow each.
+Result<Statement> CachedMultiInsert(sqlite3* db, internal::StatementCache& cache,
+                                    internal::StatementCache::MultiTable table, int log2,
+                                    const std::string& what) {
+  using C = internal::StatementCache;
+  sqlite3_stmt*& st = cache.multi[table][static_cast<size_t>(log2)];
+  if (st != nullptr) return Statement::Borrow(db, st);
+  std::string sql = C::kMultiHead[table];
+  std::string row = "(";
+  for (int p = 0; p < C::kParamsPerRow; ++p) row += p == 0 ? "?" : ", ?";
+  row += ")";
+  for (int r = 0; r < (1 << log2); ++r) sql += (r == 0 ? "" : ", ") + row;
+  return BorrowCached(db, st, sql.c_str(),
+                      what + ": prepare a " + std::to_string(1 << log2) + "-row insert");
+}
+
+// Inserts rows [0, n) of `table`: chunks of 32, 16, ... 1 rows, each one statement.
+// bind(statement, first parameter - 1, row) binds a row and returns SQLite's code. A chunk that
+// fails is undone by SQLite (the statement's changes only) and its rows are inserted one by one,
+// so the error names its row: fail(code, row) builds it. When the failure ended the
+// transaction as well (SQLite does so for some errors, e.g. a full disk), nothing is retried
+// outside it: the chunk's first row is named.
+template <typename Bind, typename Fail>
+Status InsertRows(sqlite3* db, internal::StatementCache& cache,
+                  internal::StatementCache::MultiTable table, size_t n, Bind bind, Fail fail,
+                  const std::string& what) {
+  using C = internal::StatementCache;
+  size_t next = 0;
+  while (next < n) {
+    int log2 = C::kMaxLog2;
+    while ((size_t{1} << log2) > n - next) --log2;
+    const size_t rows = size_t{1} << log2;
+    Result<Statement> st = CachedMultiInsert(db, cache, table, log2, what);
+    if (!st.ok()) return st.status();
+    st->ResetKeepBindings();
+    int rc = SQLITE_OK;
+    for (size_t r = 0; r < rows && rc == SQLITE_OK; ++r)
+      rc = bind(*st, static_cast<int>(r) * C::kParamsPerRow, next + r);
+    if (rc == SQLITE_OK) rc = st->RunRaw();
+    if (rc != SQLITE_DONE) {
+      if (rows == 1 || sqlite3_get_autocommit(db) != 0) return fail(rc, next);
+      Result<Statement> one = CachedMultiInsert(db, cache, table, 0, what);
+      if (!one.ok()) return one.status();
+      for (size_t r = next; r < next + rows; ++r) {
+        one->ResetKeepBindings();
+        int orc = bind(*one, 0, r);
+        if (orc == SQLITE_OK) orc = one->RunRaw();
+        if (orc != SQLITE_DONE) return fail(orc, r);
+      }
+    }
+    next += rows;
+  }
+  return Status::Ok();
+}
+
+// A write transaction (BEGIN IMMEDIATE, so a writer waits for the lock up front instead of
+// failing to upgrade later), inside the store's WriterGate if it has one. Move-only; rolls back
+// in the destructor unless Commit() succeeded.
+class Transaction {
+ public:
+  // With `cache`, BEGIN, COMMIT and ROLLBACK are its statements, prepared once per connection
+  // (preparing them for every batch showed in the commit's profile).
+  static Result<Transaction> Begin(sqlite3* db, const std::string& what,
+                                   WriterGate* gate = nullptr,
+                                   internal::StatementCache* cache = nullptr) {
+    if (gate != nullptr) gate->EnterWrite();
+    Transaction tx(db, gate, cache);  // leaves the gate again on every return below
+    CDKF_RETURN_IF_ERROR(
+        tx.Run(internal::StatementCache::kBegin, what + ": begin transaction"));
+    tx.open_ = true;
+    return tx;
+  }
+  Transaction(Transaction&& other) noexcept
+      : db_(std::exchange(other.db_, nullptr)),
+        gate_(std::exchange(other.gate_, nullptr)),
+        cache_(std::exchange(other.cache_, nullptr)),
+        open_(std::exchange(other.open_, false)) {}
+  Transaction& operator=(Transaction&&) = delete;
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  ~Transaction() {
+    // A failed ROLLBACK leaves nothing to do: SQLite rolls back on close as well.
+    if (open_) (void)Run(internal::StatementCache::kRollback, "rollback");
+    if (gate_ != nullptr) gate_->ExitWrite();
+  }
+
+  Status Commit(const std::string& what) {
+    CDKF_CHECK(open_);
+    Status s = Run(internal::StatementCache::kCommit, what + ": commit");
+    if (s.ok()) {
+      open_ = false;
+      if (gate_ != nullptr) std::exchange(gate_, nullptr)->ExitWrite();
+    }  // else still open: the destructor rolls it back
+    return s;
+  }
+
+ private:
+  Transaction(sqlite3* db, WriterGate* gate, internal::StatementCache* cache)
+      : db_(db), gate_(gate), cache_(cache) {}
+  Status Run(internal::StatementCache::Sql which, const std::string& what) {
+    if (cache_ == nullptr) return Exec(db_, internal::StatementCache::kText[which], what);
+    Result<Statement> s = CachedStatement(db_, *cache_, which, what);
+    if (!s.ok()) return s.status();
+    return s->Run(what);
+  }
+  sqlite3* db_;
+  WriterGate* gate_;
+  internal::StatementCache* cache_;
+  bool open_ = false;
+};
+
+// Current UTC time in ISO-8601 with milliseconds, from SQLite's clock.
+constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+Result<int> UserVersion(sqlite3* db, const std::string& what) {
+  Result<Statement> stmt = Statement::Prepare(db, "PRAGMA user_version", what);
+  if (!stmt.ok()) return stmt.status();
+  Result<bool> row = stmt->Step(what + ": read user_version");
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::Internal(what + ": PRAGMA user_version returned no row");
+  return static_cast<int>(stmt->Int64(0));
+}
+
+Status ApplyMigrations(sqlite3* db, const std::string& what) {
+  for (const internal::Migration& m : internal::EmbeddedMigrations()) {
+    const std::string step = what + ": migration " + m.name;
+    Result<Transaction> tx = Transaction::Begin(db, step);
+    if (!tx.ok()) return tx.status();
+    // Read inside the write transaction, so two processes opening a new file do not both
+    // apply the same migration.
+    Result<int> version = UserVersion(db, step);
+    if (!version.ok()) return version.status();
+    if (*version >= m.version) continue;  // rolled back: nothing was written
+    CDKF_RETURN_IF_ERROR(ExecScript(db, m.sql, step));
+    Result<int> after = UserVersion(db, step);
+    if (!after.ok()) return after.status();
+    if (*after != m.version) {
+      return Status::Internal(step + ": script set user_version to " + std::to_string(*after) +
+                              ", expected " + std::to_string(m.version));
+    }
+    CDKF_RETURN_IF_ERROR(tx->Commit(step));
+  }
+  return Status::Ok();
+}
+
+Status CheckFinite(double v, const char* field, const std::string& what) {
+  if (std::isfinite(v)) return Status::Ok();
+  return Status::InvalidArgument(what + ": " + field + " is not finite (" + std::to_string(v) +
+                                 ")");
+}
+
+Status ValidateFrame(const FrameRow& f, const std::string& what) {
+  CDKF_RETURN_IF_ERROR(CheckFinite(f.processing_ms, "processing_ms", what));
+  for (const TrackRow& t : f.track_rows) {
+    const std::string where = what + " track " + std::to_string(t.track_id);
+    if (t.sequence != f.sequence || t.frame != f.frame) {
+      return Status::InvalidArgument(where + ": belongs to " + t.sequence + "/" +
+                                     std::to_string(t.frame) + ", not to its frame row");
+    }
+    const Box3D& b = t.box;
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.x, "x", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.y, "y", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.z, "z", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.l, "l", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.w, "w", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.h, "h", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(b.yaw, "yaw", where));
+    CDKF_RETURN_IF_ERROR(CheckFinite(t.score, "score", where));
+  }
+  return Status::Ok();
+}
+
+constexpr const char* kRunColumns =
+    "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
+    "finished, frames";
+
+Result<RunRow> ReadRun(const Statement& s) {
+  RunRow r;
+  r.id = s.Int64(0);
+  r.info.name = s.Text(1);
+  r.info.preset = s.Text(2);
+  r.info.config_json = s.Text(3);
+  r.info.dataset = s.Text(4);
+  r.info.protocol = s.Text(5);
+  r.info.iou = s.Double(6);
+  r.info.software_version = s.Text(7);
+  Result<RunStatus> status = ParseRunStatus(s.Text(8));
+  if (!status.ok()) {
+    return Status::Corruption("run " + std::to_string(r.id) + ": " + status.status().message());
+  }
+  r.status = *status;
+  r.created = s.Text(9);
+  r.finished = s.Text(10);
+  r.frames = s.Int64(11);
+  return r;
+}
+
+std::string RunName(int64_t run) { return "run " + std::to_string(run); }
+
+}  // namespace
+
+void SqliteRunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
+
+SqliteRunStore::SqliteRunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate)
+    : db_(std::move(db)),
+      cache_(std::make_unique<internal::StatementCache>()),
+      gate_(std::move(gate)) {}
+SqliteRunStore::SqliteRunStore(SqliteRunStore&&) noexcept = default;
+SqliteRunStore& SqliteRunStore::operator=(SqliteRunStore&&) noexcept = default;
+SqliteRunStore::~SqliteRunStore() = default;
+
+int SqliteRunStore::KnownSchemaVersion() {
+  const auto& m = internal::EmbeddedMigrations();
+  return m.empty() ? 0 : m.back().version;
+}
+
+Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenOptions& options) {
+  const std::string what = "open " + path;
+  if (options.max_size_bytes < 0) {
+    return Status::InvalidArgument(what + ": max_size_bytes must not be negative");
+  }
+  sqlite3* raw = nullptr;
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  std::unique_ptr<sqlite3, Closer> db(raw);  // closes on every return below
+  if (rc != SQLITE_OK) return SqliteError(db.get(), rc, what);
+  sqlite3_extended_result_codes(db.get(), 1);
+  sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
+  // SQLite silently opens a write-protected file read-only; the store must write, so say so.
+  if (sqlite3_db_readonly(db.get(), "main") == 1) {
+    return Status::IoError(what + ": the database file is read-only (its permissions or its file "
+                           "system do not allow writing); the run store needs to write it");
+  }
+
+  // The first statement reads the header: a file that is not a database fails here.
+  {
+    const std::string step = what + ": set journal_mode=WAL";
+    Result<Statement> wal = Statement::Prepare(db.get(), "PRAGMA journal_mode = WAL", step);
+    if (!wal.ok()) return wal.status();
+    Result<bool> row = wal->Step(step);
+    if (!row.ok()) return row.status();
+    const std::string mode = *row ? wal->Text(0) : "";
+    if (mode != "wal" && mode != "memory") {
+      return Status::IoError(what + ": could not enable WAL (journal_mode is \"" + mode + "\")");
+    }
+  }
+  CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA synchronous = NORMAL", what + ": set synchronous"));
+  CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA foreign_keys = ON", what + ": set foreign_keys"));
+  if (!options.auto_checkpoint) {
+    CDKF_RETURN_IF_ERROR(
+        Exec(db.get(), "PRAGMA wal_autocheckpoint = 0", what + ": turn off the automatic checkpoint"));
+  }
+  // A WAL that grew (a checkpoint fell behind) is truncated back to 64 MiB when it restarts.
+  CDKF_RETURN_IF_ERROR(
+      Exec(db.get(), "PRAGMA journal_size_limit = 67108864", what + ": set journal_size_limit"));
+  if (options.max_size_bytes > 0) {
+    Result<Statement> ps = Statement::Prepare(db.get(), "PRAGMA page_size", what);
+    if (!ps.ok()) return ps.status();
+    Result<bool> row = ps->Step(what + ": read page_size");
+    if (!row.ok()) return row.status();
+    const int64_t page = *row ? ps->Int64(0) : 4096;
+    const int64_t pages = std::max<int64_t>(1, options.max_size_bytes / std::max<int64_t>(1, page));
+    // A pragma takes no bound parameters; the value is an integer computed here.
+    CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA max_page_count = " + std::to_string(pages),
+                              what + ": set max_page_count"));
+  }
+
+  Result<int> version = UserVersion(db.get(), what);
+  if (!version.ok()) return version.status();
+  if (*version > KnownSchemaVersion()) {
+    return Status::InvalidArgument(
+        what + ": schema version (user_version) " + std::to_string(*version) + " is newer than " +
+        std::to_string(KnownSchemaVersion()) + ", the newest this build knows");
+  }
+  CDKF_RETURN_IF_ERROR(ApplyMigrations(db.get(), what));
+
+  {
+    const std::string step = what + ": mark runs left running as interrupted";
+    Result<Transaction> tx = Transaction::Begin(db.get(), step);
+    if (!tx.ok()) return tx.status();
+    CDKF_RETURN_IF_ERROR(
+        Exec(db.get(), "UPDATE runs SET status = 'interrupted' WHERE status = 'running'", step));
+    CDKF_RETURN_IF_ERROR(tx->Commit(step));
+  }
+  return SqliteRunStore(std::move(db), options.writer_gate);
+}
+
+Status SqliteRunStore::CheckRunExists(int64_t run, const std::string& what) {
+  Result<Statement> s = Statement::Prepare(db_.get(), "SELECT 1 FROM runs WHERE id = ?1", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  Result<bool> row = s->Step(what);
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  return Status::Ok();
+}
+
+Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
+  const std::string what = "begin run \"" + info.name + "\"";
+  CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
+                  "software_version, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
+                  "'running', ") +
+          kNow + ")",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, info.name, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, info.preset, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(3, info.config_json, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(4, info.dataset, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(5, info.protocol, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(6, info.iou, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(7, info.software_version, what));
+  CDKF_RETURN_IF_ERROR(s->Run(what));
+  return static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
+}
+
+Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(int64_t run, int64_t batch,
+                                                     const std::vector<FrameRow>& frames,
+                                                     std::string_view input) {
+  const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
+  for (const FrameRow& f : frames) {
+    CDKF_RETURN_IF_ERROR(
+        ValidateFrame(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
+  }
+  sqlite3* db = db_.get();
+  Result<Transaction> tx = Transaction::Begin(db, what, gate_.get(), cache_.get());
+  if (!tx.ok()) return tx.status();
+
+  using Sql = internal::StatementCache::Sql;
+  // Checked inside the transaction so that a concurrent writer cannot slip in between.
+  {
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kBatchLookup, what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
+    Result<bool> row = s->Step(what + ": look up run");
+    if (!row.ok()) return row.status();
+    if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+    if (s->Int64(1) != 0) return CommitResult::kAlreadyCommitted;  // tx rolls back: no change
+    const std::string status = s->Text(0);
+    if (status != RunStatusName(RunStatus::kRunning)) {
+      return Status::InvalidArgument(what + ": the run is " + status + ", not running");
+    }
+  }
+
+  const int64_t n = static_cast<int64_t>(frames.size());
+  {
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kInsertBatch, what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(3, n, what));
+    CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch"));
+  }
+  if (!input.empty()) {
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kInsertInput, what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
+    CDKF_RETURN_IF_ERROR(s->BindBlob(3, input, what));
+    CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch input"));
+  }
+
+  // The rows, the frames first (the tracks' foreign key): the error's context ("insert frame
+  // 0001/12 track 4") is built only on an error.
+  auto failed = [&](int rc, const FrameRow& f, const TrackRow* t) {
+    std::string where = what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame);
+    if (t != nullptr) where += " track " + std::to_string(t->track_id);
+    return SqliteError(db, rc, where);
+  };
+  auto bind_frame = [&](Statement& s, int p, size_t i) {
+    const FrameRow& f = frames[i];
+    int rc = SQLITE_OK;
+    for (int b : {s.BindRaw(p + 1, run), s.BindRaw(p + 2, batch), s.BindRaw(p + 3, f.sequence),
+                  s.BindRaw(p + 4, static_cast<int64_t>(f.frame)),
+                  s.BindRaw(p + 5, static_cast<int64_t>(f.detections)),
+                  s.BindRaw(p + 6, static_cast<int64_t>(f.fused)),
+                  s.BindRaw(p + 7, static_cast<int64_t>(f.tracks)), s.BindCountRaw(p + 8, f.tp),
+                  s.BindCountRaw(p + 9, f.fp), s.BindCountRaw(p + 10, f.fn),
+                  s.BindCountRaw(p + 11, f.ids), s.BindRaw(p + 12, f.processing_ms)})
+      if (rc == SQLITE_OK) rc = b;
+    return rc;
+  };
+  CDKF_RETURN_IF_ERROR(InsertRows(
+      db, *cache_, internal::StatementCache::kFrames, frames.size(), bind_frame,
+      [&](int rc, size_t i) { return failed(rc, frames[i], nullptr); }, what));
+  std::vector<std::pair<const FrameRow*, const TrackRow*>> tracks;
+  for (const FrameRow& f : frames)
+    for (const TrackRow& t : f.track_rows) tracks.emplace_back(&f, &t);
+  auto bind_track = [&](Statement& s, int p, size_t i) {
+    const TrackRow& t = *tracks[i].second;
+    int rc = SQLITE_OK;
+    for (int b : {s.BindRaw(p + 1, run), s.BindRaw(p + 2, t.sequence),
+                  s.BindRaw(p + 3, static_cast<int64_t>(t.frame)),
+                  s.BindRaw(p + 4, static_cast<int64_t>(t.track_id)), s.BindRaw(p + 5, t.box.x),
+                  s.BindRaw(p + 6, t.box.y), s.BindRaw(p + 7, t.box.z), s.BindRaw(p + 8, t.box.l),
+                  s.BindRaw(p + 9, t.box.w), s.BindRaw(p + 10, t.box.h),
+                  s.BindRaw(p + 11, t.box.yaw), s.BindRaw(p + 12, t.score)})
+      if (rc == SQLITE_OK) rc = b;
+    return rc;
+  };
+  CDKF_RETURN_IF_ERROR(InsertRows(
+      db, *cache_, internal::StatementCache::kTracks, tracks.size(), bind_track,
+      [&](int rc, size_t i) { return failed(rc, *tracks[i].first, tracks[i].second); }, what));
+
+  {
+    Result<Statement> s = CachedStatement(db, *cache_, Sql::kAddFrames, what);
+    if (!s.ok()) return s.status();
+    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s->Bind(2, n, what));
+    CDKF_RETURN_IF_ERROR(s->Run(what + ": update frame count"));
+  }
+  if (before_commit_) before_commit_(run, batch);
+  CDKF_RETURN_IF_ERROR(tx->Commit(what));
+  return CommitResult::kCommitted;
+}
+
+Result<std::vector<StoredBatch>> SqliteRunStore::GetBatches(int64_t run) {
+  const std::string what = "get batches of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "SELECT b.batch, b.frames, i.input FROM batches b LEFT JOIN batch_inputs i "
+      "ON i.run_id = b.run_id AND i.batch = b.batch WHERE b.run_id = ?1 ORDER BY b.batch",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  std::vector<StoredBatch> out;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    StoredBatch b;
+    b.batch = s->Int64(0);
+    b.frames = s->Int64(1);
+    b.has_input = !s->IsNull(2);
+    b.input = s->Blob(2);
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+Status SqliteRunStore::ReopenRun(int64_t run) {
+  const std::string what = "reopen " + RunName(run);
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get(), cache_.get());
+  if (!tx.ok()) return tx.status();
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = NULL WHERE id = ?1 "
+      "AND status IN ('interrupted', 'failed')",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Run(what));
+  if (sqlite3_changes(db_.get()) == 0) {
+    Result<RunRow> row = GetRun(run);
+    if (!row.ok()) return row.status().WithPrefix(what);
+    return Status::InvalidArgument(what + ": the run is " +
+                                   std::string(RunStatusName(row->status)) +
+                                   "; only an interrupted or failed run can be resumed");
+  }
+  return tx->Commit(what);
+}
+
+Result<std::string> SqliteRunStore::IntegrityCheck() {
+  const std::string what = "integrity check";
+  Result<Statement> s = Statement::Prepare(db_.get(), "PRAGMA integrity_check", what);
+  if (!s.ok()) return s.status();
+  std::string out;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    if (!out.empty()) out += "; ";
+    out += s->Text(0);
+  }
+  return out;
+}
+
+void SqliteRunStore::SetBeforeCommitHookForTesting(std::function<void(int64_t, int64_t)> hook) {
+  before_commit_ = std::move(hook);
+}
+
+Status SqliteRunStore::FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) {
+  const std::string what = "finish " + RunName(run) + " as " + std::string(RunStatusName(status));
+  if (status == RunStatus::kRunning) {
+    return Status::InvalidArgument(what + ": a run cannot be finished as running");
+  }
+  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get(), cache_.get());
+  if (!tx.ok()) return tx.status();
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      std::string("UPDATE runs SET status = ?2, evaluation_json = ?3, finished = ") + kNow +
+          " WHERE id = ?1 AND status = 'running'",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, std::string(RunStatusName(status)), what));
+  CDKF_RETURN_IF_ERROR(s->Bind(3, evaluation_json, what));
+  CDKF_RETURN_IF_ERROR(s->Run(what));
+  if (sqlite3_changes(db_.get()) == 0) {
+    Result<RunRow> row = GetRun(run);
+    if (!row.ok()) return row.status().WithPrefix(what);
+    return Status::InvalidArgument(what + ": the run is " +
+                                   std::string(RunStatusName(row->status)) + ", not running");
+  }
+  return tx->Commit(what);
+}
+
+Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const std::string& name_filter,
+                                               const std::string& preset_filter,
+                                               std::optional<RunStatus> status) {
+  const std::string what = "list runs";
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      std::string("SELECT ") + kRunColumns +
+          " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = ?2) AND "
+          "(?3 IS NULL OR status = ?3) ORDER BY id",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, name_filter, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, preset_filter, what));
+  if (status) {
+    CDKF_RETURN_IF_ERROR(s->Bind(3, std::string(RunStatusName(*status)), what));
+  } else {
+    CDKF_RETURN_IF_ERROR(s->BindNull(3, what));
+  }
+  std::vector<RunRow> runs;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    Result<RunRow> r = ReadRun(*s);
+    if (!r.ok()) return r.status().WithPrefix(what);
+    runs.push_back(std::move(r).value());
+  }
+  return runs;
+}
+
+Result<RunRow> SqliteRunStore::GetRun(int64_t run) {
+  const std::string what = "get " + RunName(run);
+  Result<Statement> s = Statement::Prepare(
+      db_.get(), std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?1", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  Result<bool> row = s->Step(what);
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  Result<RunRow> r = ReadRun(*s);
+  if (!r.ok()) return r.status().WithPrefix(what);
+  return r;
+}
+
+Result<std::string> SqliteRunStore::GetEvaluation(int64_t run) {
+  const std::string what = "get evaluation of " + RunName(run);
+  Result<Statement> s =
+      Statement::Prepare(db_.get(), "SELECT evaluation_json FROM runs WHERE id = ?1", what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  Result<bool> row = s->Step(what);
+  if (!row.ok()) return row.status();
+  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  if (s->IsNull(0)) return Status::NotFound(what + ": the run has no evaluation (not finished)");
+  return s->Text(0);
+}
+
+Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::string& sequence,
+                                                  std::optional<int> frame) {
+  const std::string what = "get tracks of " + RunName(run) + " sequence " + sequence;
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = ?1 AND "
+      "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, track_id",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, sequence, what));
+  if (frame) {
+    CDKF_RETURN_IF_ERROR(s->Bind(3, static_cast<int64_t>(*frame), what));
+  } else {
+    CDKF_RETURN_IF_ERROR(s->BindNull(3, what));
+  }
+  std::vector<TrackRow> tracks;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    TrackRow t;
+    t.sequence = sequence;
+    t.frame = static_cast<int>(s->Int64(0));
+    t.track_id = static_cast<int>(s->Int64(1));
+    t.box = Box3D{s->Double(2), s->Double(3), s->Double(4), s->Double(5),
+                  s->Double(6), s->Double(7), s->Double(8)};
+    t.score = s->Double(9);
+    tracks.push_back(std::move(t));
+  }
+  return tracks;
+}
+
+Result<CheckpointResult> SqliteRunStore::Checkpoint(bool restart) {
+  CheckpointResult r;
+  const int rc = sqlite3_wal_checkpoint_v2(
+      db_.get(), nullptr, restart ? SQLITE_CHECKPOINT_RESTART : SQLITE_CHECKPOINT_PASSIVE,
+      &r.wal_frames, &r.checkpointed_frames);
+  if (rc != SQLITE_OK && rc != SQLITE_BUSY) return SqliteError(db_.get(), rc, "checkpoint");
+  r.busy = rc == SQLITE_BUSY;
+  return r;
+}
+
+Result<std::vector<FrameRow>> SqliteRunStore::GetFrames(int64_t run, const std::string& sequence) {
+  const std::string what = "get frames of " + RunName(run) + " sequence " + sequence;
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  Result<Statement> s = Statement::Prepare(
+      db_.get(),
+      "SELECT frame, detections, fused, tracks, tp, fp, fn, ids, processing_ms FROM frames "
+      "WHERE run_id = ?1 AND sequence = ?2 ORDER BY frame",
+      what);
+  if (!s.ok()) return s.status();
+  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s->Bind(2, sequence, what));
+  std::vector<FrameRow> frames;
+  for (;;) {
+    Result<bool> row = s->Step(what);
+    if (!row.ok()) return row.status();
+    if (!*row) break;
+    FrameRow f;
+    f.sequence = sequence;
+    f.frame = static_cast<int>(s->Int64(0));
+    f.detections = static_cast<int>(s->Int64(1));
+    f.fused = static_cast<int>(s->Int64(2));
+    f.tracks = static_cast<int>(s->Int64(3));
+    f.tp = s->Count(4);
+    f.fp = s->Count(5);
+    f.fn = s->Count(6);
+    f.ids = s->Count(7);
+    f.processing_ms = s->Double(8);
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+}  // namespace cdkf::storage
