@@ -16,7 +16,7 @@ add_library(cdkf_client_lib
   fit_errors_command.cpp
 )
 target_include_directories(cdkf_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset cdkf_transport CLI11::CLI11
+target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset cdkf_transport cdkf_protocol CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
 add_executable(cdkf main.cpp)

@@ -9,6 +9,7 @@
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
+#include "cdkf/protocol/wire_frames.h"
 #include "commands.h"
 #include "progress.h"
 #include "rpc.h"
@@ -128,11 +129,8 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     err << "cdkf submit: " << agents.status().message() << "\n";
     return kExitUsage;
   }
-  std::vector<std::string> dirs, names;
-  for (const AgentInput& ag : *agents) {
-    names.push_back(ag.name);
-    dirs.push_back(ag.dir);
-  }
+  std::vector<protocol::WireAgent> wire_agents;
+  for (const AgentInput& ag : *agents) wire_agents.push_back({ag.name, ag.dir});
   auto seqmap = dataset::ReadSeqmap(a.seqmap);
   if (!seqmap.ok()) {
     err << "cdkf submit: " << seqmap.status().message() << "\n";
@@ -155,42 +153,13 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     err << "cdkf submit: --config cannot be given with --resume (the run keeps its configuration)\n";
     return kExitUsage;
   }
-  std::vector<transport::Frame> all_frames;
-  for (const auto& e : *seqmap) {
-    auto frames = dataset::ReadAgentFrames(dirs, e);
-    if (!frames.ok()) {
-      err << "cdkf submit: " << frames.status().message() << "\n";
-      return kExitUsage;
-    }
-    std::vector<std::vector<eval::TrackingObject>> gt(e.num_frames());
-    if (!a.labels.empty()) {
-      auto labels = dataset::ReadTrackingFile(a.labels + "/" + e.name + ".txt",
-                                              dataset::TrackingFileKind::kLabels);
-      if (!labels.ok()) {
-        err << "cdkf submit: " << labels.status().message() << "\n";
-        return kExitUsage;
-      }
-      for (const auto& o : *labels)
-        if (o.frame >= e.first && o.frame <= e.last) gt[o.frame - e.first].push_back(o);
-    }
-    for (int f = 0; f < e.num_frames(); ++f) {
-      transport::Frame fr;
-      fr.sequence = e.name;
-      fr.frame = e.first + f;
-      fr.timestamp = 0.1 * fr.frame;
-      for (size_t ag = 0; ag < dirs.size(); ++ag) {
-        transport::AgentFrame af;
-        af.agent = names[ag];
-        af.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // already in the ego frame
-        for (const auto& d : (*frames)[ag][f]) af.detections.push_back({d.box, d.score, d.type});
-        fr.agents.push_back(std::move(af));
-      }
-      fr.has_ground_truth = !a.labels.empty();
-      for (const auto& o : gt[f])
-        if (o.type != "dontcare") fr.ground_truth.push_back({o.box, o.track_id, o.type});
-      all_frames.push_back(std::move(fr));
-    }
+  Result<std::vector<transport::Frame>> wire_frames =
+      protocol::BuildWireFrames(wire_agents, *seqmap, a.labels);
+  if (!wire_frames.ok()) {
+    err << "cdkf submit: " << wire_frames.status().message() << "\n";
+    return kExitUsage;
   }
+  std::vector<transport::Frame> all_frames = std::move(wire_frames).value();
   const int64_t total_frames = static_cast<int64_t>(all_frames.size());
 
   int code = 0;
@@ -235,15 +204,9 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     if (!session->Call(begin, &reply, &error)) return Fail(err, "submit", error);
     run = reply.run_id;
   }
-  std::vector<transport::FrameBatch> batches;
-  for (int64_t i = skip; i < total_frames; ++i) {
-    if (batches.empty() || static_cast<int>(batches.back().frames.size()) >= a.batch_frames) {
-      batches.emplace_back();
-      batches.back().run_id = run;
-      batches.back().batch = first_batch + static_cast<int64_t>(batches.size()) - 1;
-    }
-    batches.back().frames.push_back(std::move(all_frames[i]));
-  }
+  all_frames.erase(all_frames.begin(), all_frames.begin() + skip);  // committed before
+  std::vector<transport::FrameBatch> batches =
+      protocol::CutIntoBatches(std::move(all_frames), a.batch_frames, first_batch, run);
   Progress progress("cdkf submit run " + std::to_string(run), total_frames, "frames");
   progress.Advance(skip);
   int64_t acked = skip;

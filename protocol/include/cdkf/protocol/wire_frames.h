@@ -1,0 +1,40 @@
+// Wire frames from a data set on disk: the transport::Frames that `cdkf submit` sends for the
+// detection folders of its agents, a seqmap and (optionally) a label folder, and their cut into
+// FrameBatches. One function for the client and for cdkf_service_bench, so that the benchmark
+// measures exactly the payload the client sends. Pure functions of their inputs and the files;
+// safe to call from any thread.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/status.h"
+#include "cdkf/transport/dds.h"
+
+namespace cdkf::protocol {
+
+// One agent's detections: `dir` holds AB3DMOT/KITTI tracking files <sequence>.txt.
+struct WireAgent {
+  std::string name;  // its name on the wire (AgentFrame::agent); the first agent is the ego
+  std::string dir;
+};
+
+// Every frame of every seqmap entry, in seqmap order: per frame one AgentFrame per agent (in the
+// order given, detections already in the ego frame, so ego_T_agent is the identity), timestamp
+// 0.1 s * frame number, and with `labels_dir` non-empty the ground truth of
+// labels_dir/<sequence>.txt ("dontcare" boxes left out; has_ground_truth set even for a frame
+// without boxes). Errors are those of the dataset readers and name the file and line.
+Result<std::vector<transport::Frame>> BuildWireFrames(const std::vector<WireAgent>& agents,
+                                                      const std::vector<dataset::SeqmapEntry>& seqmap,
+                                                      const std::string& labels_dir);
+
+// `frames` cut into batches of `batch_frames` frames (the last one may be shorter), numbered
+// first_batch, first_batch + 1, ... and addressed to `run_id`.
+// REQUIRES: batch_frames >= 1.
+std::vector<transport::FrameBatch> CutIntoBatches(std::vector<transport::Frame> frames,
+                                                  int batch_frames, int64_t first_batch,
+                                                  int64_t run_id);
+
+}  // namespace cdkf::protocol
