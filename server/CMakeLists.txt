@@ -1,7 +1,7 @@
 # cdkf_server_lib: the tracking service's logic over the run store (the DDS front end comes with
 # transport/).
 add_library(cdkf_server_lib src/tracking_service.cpp src/frame_codec.cpp src/latency_histogram.cpp
-            src/server_config.cpp)
+            src/server_config.cpp src/server_host.cpp)
 target_include_directories(cdkf_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_storage)
 

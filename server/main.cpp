@@ -17,9 +17,8 @@
 
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/server_config.h"
+#include "cdkf/server/server_host.h"
 #include "cdkf/server/tracking_service.h"
-#include "cdkf/storage/checkpointer.h"
-#include "cdkf/storage/run_store.h"
 #include "cdkf/version.h"
 
 namespace {
@@ -84,24 +83,19 @@ int main(int argc, char** argv) {
 
   cdkf::storage::OpenOptions open_options;
   open_options.max_size_bytes = max_db_mb * 1024 * 1024;
-  // The WAL is checkpointed by a second connection on its own thread (below), not inside the
-  // commit that crosses SQLite's threshold: that commit would take 10-100 ms.
-  open_options.auto_checkpoint = false;
-  open_options.writer_gate = std::make_shared<cdkf::storage::WriterGate>();
-  auto store = cdkf::storage::RunStore::Open(db, open_options);
-  if (!store.ok()) {
-    Log("ERROR", store.status().message());
-    return 1;
-  }
   cdkf::storage::CheckpointerOptions checkpoint_options;
   checkpoint_options.interval = std::chrono::milliseconds(checkpoint_ms);
-  checkpoint_options.writer_gate = open_options.writer_gate;
   checkpoint_options.on_error = [](const cdkf::Status& s) { Log("WARN", s.message()); };
-  auto checkpointer = cdkf::storage::BackgroundCheckpointer::Start(db, checkpoint_options);
-  if (!checkpointer.ok()) {
-    Log("ERROR", checkpointer.status().message());
+  // The WAL is checkpointed by a second connection on its own thread (server_host.h), not inside
+  // the commit that crosses SQLite's threshold: that commit would take 10-100 ms.
+  auto opened = cdkf::server::OpenServerStore(db, open_options, checkpoint_options);
+  if (!opened.ok()) {
+    Log("ERROR", opened.status().message());
     return 1;
   }
+  cdkf::storage::RunStore* const store = &opened->store;
+  std::unique_ptr<cdkf::storage::BackgroundCheckpointer>* const checkpointer =
+      &opened->checkpointer;
   if (auto interrupted = store->ListRuns("", "", cdkf::storage::RunStatus::kInterrupted);
       interrupted.ok() && !interrupted->empty()) {
     std::string ids;

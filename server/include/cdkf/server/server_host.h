@@ -1,0 +1,31 @@
+// The run store as cdkf-server opens it: SQLite's automatic WAL checkpoint off (it would run
+// inside the commit that crosses its threshold and make that commit take 10-100 ms), and a
+// BackgroundCheckpointer on a second connection of the same file instead, sharing the writer's
+// WriterGate so that its WAL restarts get a turn between write transactions. One function for
+// cdkf-server and for the programs that wire the service in process (tests, benchmarks), so that
+// they measure and test the server's own configuration.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "cdkf/status.h"
+#include "cdkf/storage/checkpointer.h"
+#include "cdkf/storage/run_store.h"
+
+namespace cdkf::server {
+
+// The store and its checkpointer. The checkpointer runs until it is destroyed (or reset), which
+// makes a last checkpoint; the store may be moved into a TrackingService.
+struct ServerStore {
+  storage::RunStore store;
+  std::unique_ptr<storage::BackgroundCheckpointer> checkpointer;
+};
+
+// Opens `db_path` with `open` and starts its checkpointer with `checkpoint`; auto_checkpoint and
+// the shared writer_gate of both are set here (whatever the arguments say). The error is the
+// store's or the checkpointer's, as their Open / Start return it.
+Result<ServerStore> OpenServerStore(const std::string& db_path, storage::OpenOptions open = {},
+                                    storage::CheckpointerOptions checkpoint = {});
+
+}  // namespace cdkf::server
