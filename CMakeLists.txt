@@ -44,6 +44,11 @@ endif()
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(training)
+# Support code of the tests and benchmarks (support/): child processes, /proc readers, the
+# server wired in process. With the DDS transport only, as the service benchmark.
+if((CDKF_BUILD_TESTS OR CDKF_BUILD_BENCHMARKS) AND TARGET cdkf_transport)
+  add_subdirectory(support)
+endif()
 
 if(CDKF_BUILD_TESTS)
   add_subdirectory(tests)

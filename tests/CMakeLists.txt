@@ -25,8 +25,8 @@ find_package(SQLite3 REQUIRED)
 cdkf_test_program(cdkf_storage_tests storage cdkf_storage SQLite::SQLite3)
 cdkf_test_program(cdkf_transport_tests transport cdkf_transport)
 cdkf_test_program(cdkf_server_tests server cdkf_server_lib SQLite::SQLite3)
-cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_version
-                  SQLite::SQLite3)
+cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_support
+                  cdkf_version SQLite::SQLite3)
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)
 cdkf_test_program(cdkf_security_tests security cdkf_client_lib cdkf_server_lib)
 

@@ -12,9 +12,10 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "cdkf/support/process.h"
 #include "cdkf/version.h"
 #include "commands.h"
-#include "process_util.h"
+#include "server_process.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -152,7 +153,7 @@ TEST(CliBinaryTest, BothProgramsPrintTheBuildsVersion) {
   std::string out;
   ASSERT_EQ(RunBinary("--version", &out), 0) << out;
   EXPECT_EQ(out, std::string("cdkf ") + kVersion + "\n");
-  ASSERT_EQ(testing::Shell(testing::BinPath("cdkf-server") + " --version 2>&1", &out), 0) << out;
+  ASSERT_EQ(support::Shell(testing::BinPath("cdkf-server") + " --version 2>&1", &out), 0) << out;
   EXPECT_EQ(out, std::string("cdkf-server ") + kVersion + "\n");
   EXPECT_STRNE(kVersion, "");
 }

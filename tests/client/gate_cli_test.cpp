@@ -19,7 +19,7 @@
 
 #include "commands.h"
 #include "rpc.h"
-#include "process_util.h"
+#include "server_process.h"
 #include "sample_submission.h"
 #include "test_env.h"
 

@@ -19,7 +19,8 @@
 #include <vector>
 
 #include "commands.h"
-#include "process_util.h"
+#include "cdkf/support/process.h"
+#include "server_process.h"
 #include "sample_submission.h"
 #include "test_env.h"
 
@@ -44,7 +45,7 @@ int Count(const std::string& s, const std::string& what) {
   return n;
 }
 
-using testing::Shell;
+using support::Shell;
 
 // Every http:// or https:// of a page, other than the SVG namespace name (an identifier that is
 // never fetched), and every src/href that leaves the folder.

@@ -12,7 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "process_util.h"
+#include "cdkf/support/process.h"
+#include "server_process.h"
 #include "test_env.h"
 #include "tmpfs.h"
 
@@ -22,8 +23,8 @@ namespace {
 using namespace std::chrono_literals;
 using nlohmann::json;
 using testing::BinPath;
-using testing::ChildProcess;
-using testing::ReadFile;
+using support::ChildProcess;
+using support::ReadFile;
 using testing::TempDir;
 using testing::Tmpfs;
 

@@ -20,8 +20,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/support/proc.h"
+#include "cdkf/support/process.h"
 #include "commands.h"
-#include "process_util.h"
+#include "server_process.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -30,17 +32,9 @@ namespace {
 using namespace std::chrono_literals;
 using nlohmann::json;
 using testing::BinPath;
-using testing::ChildProcess;
-using testing::ReadFile;
-
-// A field of /proc/PID/status in kB (VmRSS, VmHWM); -1 when unreadable.
-long ProcStatusKb(pid_t pid, const std::string& field) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind(field + ":", 0) == 0) return std::stol(line.substr(field.size() + 1));
-  return -1;
-}
+using support::ChildProcess;
+using support::ProcStatusKb;
+using support::ReadFile;
 
 int Cdkf(const testing::TempDir& tmp, const std::vector<std::string>& args, std::string* out) {
   static std::atomic<int> n{0};

@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
-#include "process_util.h"
+#include "server_process.h"
 #include "rpc.h"
 #include "sample_submission.h"
 #include "test_env.h"

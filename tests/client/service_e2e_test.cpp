@@ -12,7 +12,7 @@
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/server/dds_frontend.h"
+#include "cdkf/support/in_process_server.h"
 #include "commands.h"
 #include "test_env.h"
 
@@ -23,35 +23,23 @@ std::string Partition(const char* test) {
   return std::string("cdkf-e2e-") + test + "-" + std::to_string(::getpid());
 }
 
-storage::RunStore OpenStore(const testing::TempDir& tmp) {
-  Result<storage::RunStore> store = storage::RunStore::Open(tmp.File("cdkf.sqlite"));
-  EXPECT_TRUE(store.ok()) << store.status().ToString();
-  return std::move(store).value();
-}
-
-// A server on its own partition, serving from a thread.
+// A server on its own partition, serving from a thread, its store opened as cdkf-server opens it.
 class TestServer {
  public:
-  TestServer(const testing::TempDir& tmp, const std::string& partition)
-      : service_(OpenStore(tmp), "test") {
-    server::DdsFrontend::Options opt;
-    opt.dds.partition = partition;
-    opt.workers = 2;
-    opt.version = "test";
-    auto f = server::DdsFrontend::Create(opt, &service_);
-    EXPECT_TRUE(f.ok()) << f.status().ToString();
-    frontend_ = std::move(*f);
-    thread_ = std::thread([this] { (void)frontend_->Run(); });
-  }
-  ~TestServer() {
-    frontend_->Stop();
-    thread_.join();
+  TestServer(const testing::TempDir& tmp, const std::string& partition) {
+    support::InProcessServerOptions o;
+    o.db_path = tmp.File("cdkf.sqlite");
+    o.version = "test";
+    o.serve_dds = true;
+    o.dds.dds.partition = partition;
+    o.dds.workers = 2;
+    auto s = support::InProcessServer::Start(o);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    if (s.ok()) server_ = std::move(*s);
   }
 
  private:
-  server::TrackingService service_;
-  std::unique_ptr<server::DdsFrontend> frontend_;
-  std::thread thread_;
+  std::unique_ptr<support::InProcessServer> server_;
 };
 
 ServiceArgs Args(const std::string& partition) {
