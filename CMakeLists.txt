@@ -37,7 +37,6 @@ add_subdirectory(core)
 add_subdirectory(dataset)
 add_subdirectory(storage)
 add_subdirectory(transport)
-# The frames `cdkf submit` sends, built from a data set (protocol/): with the DDS transport only.
 if(TARGET cdkf_transport)
   add_subdirectory(protocol)
 endif()

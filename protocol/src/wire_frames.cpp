@@ -6,9 +6,9 @@
 
 namespace cdkf::protocol {
 
-Result<std::vector<transport::Frame>> BuildWireFrames(const std::vector<WireAgent>& agents,
-                                                      const std::vector<dataset::SeqmapEntry>& seqmap,
-                                                      const std::string& labels_dir) {
+Result<std::vector<transport::Frame>> BuildWireFrames(
+    const std::vector<WireAgent>& agents, const std::vector<dataset::SeqmapEntry>& seqmap,
+    const std::string& labels_dir) {
   std::vector<std::string> dirs;
   for (const WireAgent& a : agents) dirs.push_back(a.dir);
   std::vector<transport::Frame> all_frames;
@@ -30,7 +30,8 @@ Result<std::vector<transport::Frame>> BuildWireFrames(const std::vector<WireAgen
       for (size_t ag = 0; ag < agents.size(); ++ag) {
         transport::AgentFrame af;
         af.agent = agents[ag].name;
-        af.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // already in the ego frame
+        af.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0,
+                          0, 0, 1, 0, 0, 0, 0, 1};  // already in the ego frame
         for (const auto& d : frames[ag][f]) af.detections.push_back({d.box, d.score, d.type});
         fr.agents.push_back(std::move(af));
       }

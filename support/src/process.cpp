@@ -40,8 +40,8 @@ ChildProcess::ChildProcess(const std::string& program, const std::vector<std::st
   if (pid_ == 0) {
     for (const std::string& e : env) ::putenv(const_cast<char*>(e.c_str()));
     auto redirect = [](const std::string& file, int fd) {
-      const int f = ::open(file.empty() ? "/dev/null" : file.c_str(),
-                           O_WRONLY | O_CREAT | O_APPEND, 0644);
+      const int f =
+          ::open(file.empty() ? "/dev/null" : file.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       if (f >= 0) ::dup2(f, fd);
     };
     redirect(out_file, 1);

@@ -26,9 +26,9 @@ struct WireAgent {
 // 0.1 s * frame number, and with `labels_dir` non-empty the ground truth of
 // labels_dir/<sequence>.txt ("dontcare" boxes left out; has_ground_truth set even for a frame
 // without boxes). Errors are those of the dataset readers and name the file and line.
-Result<std::vector<transport::Frame>> BuildWireFrames(const std::vector<WireAgent>& agents,
-                                                      const std::vector<dataset::SeqmapEntry>& seqmap,
-                                                      const std::string& labels_dir);
+Result<std::vector<transport::Frame>> BuildWireFrames(
+    const std::vector<WireAgent>& agents, const std::vector<dataset::SeqmapEntry>& seqmap,
+    const std::string& labels_dir);
 
 // `frames` cut into batches of `batch_frames` frames (the last one may be shorter), numbered
 // first_batch, first_batch + 1, ... and addressed to `run_id`.
