@@ -7,10 +7,22 @@ target_compile_definitions(cdkf_bench PRIVATE
   CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample")
 
 # The service end to end (cdkf-server + cdkf client sessions on loopback) and the DDS, SQLite and
-# tracking limits it is built from, measured in one run: a plain program (see service_bench.cpp).
-if(TARGET cdkf-server)
-  add_executable(cdkf_service_bench service_bench.cpp)
-  target_link_libraries(cdkf_service_bench PRIVATE cdkf_client_lib cdkf_server_lib)
+# tracking limits it is built from, measured in one run: a plain program (see service/main.cpp),
+# one file per phase (service/phases.h).
+if(TARGET cdkf-server AND TARGET cdkf_support)
+  add_executable(cdkf_service_bench
+    service/main.cpp
+    service/stats.cpp
+    service/payload.cpp
+    service/clients.cpp
+    service/echo.cpp
+    service/tracking_phase.cpp
+    service/in_process_phase.cpp
+    service/sqlite_phase.cpp
+    service/dds_phase.cpp
+    service/service_phase.cpp)
+  target_link_libraries(cdkf_service_bench PRIVATE cdkf_client_lib cdkf_server_lib cdkf_protocol
+                        cdkf_support)
   target_compile_definitions(cdkf_service_bench PRIVATE
     CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample"
     CDKF_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
