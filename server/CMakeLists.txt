@@ -12,7 +12,8 @@ add_library(cdkf_server_lib
   src/evaluation.cpp         # per-frame counts and the run's evaluation
   src/frame_codec.cpp        # the stored input frames of a batch
   src/serial_executor.cpp    # jobs in order per run, runs in parallel
-  src/server_config.cpp)     # the one server configuration
+  src/server_config.cpp      # the one server configuration
+  src/server_host.cpp)       # the store opened as cdkf-server opens it
 target_include_directories(cdkf_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_store_port cdkf_storage Threads::Threads
                       nlohmann_json::nlohmann_json)
