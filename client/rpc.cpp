@@ -103,7 +103,8 @@ Status Session::Stream(std::vector<transport::FrameBatch> batches, int window,
         auto it = in_flight.find(r.request_id);
         if (it == in_flight.end()) continue;  // an ack of a resent copy
         if (r.code != protocol::kOk) return protocol::StatusOfReply(r);
-        CDKF_ASSIGN_OR_RETURN(const protocol::BatchAck ack, protocol::DecodeReply<protocol::BatchAck>(r));
+        CDKF_ASSIGN_OR_RETURN(const protocol::BatchAck ack,
+                              protocol::DecodeReply<protocol::BatchAck>(r));
         in_flight.erase(it);
         ++done;
         on_ack(ack, in_flight.size());

@@ -18,8 +18,10 @@ COPY core core
 COPY dataset dataset
 COPY storage storage
 COPY transport transport
+COPY protocol protocol
 COPY server server
 COPY client client
+COPY support support
 COPY training training
 COPY benchmarks benchmarks
 COPY tests tests

@@ -14,7 +14,7 @@ set(CDKF_FUZZ_TARGETS
   dataset_stats   # dataset/dataset_stats.h: a data-set folder through ComputeDatasetStats
   learned_kf      # dataset/learned_kf_io.h: ParseLearnedKf, WriteLearnedKf round trip
   config          # dataset/config.h: ParseConfig, ConfigToJson round trip
-  frame_batch     # transport + server: ValidateFrameBatch, ValidatePoses, ToFrameInputs, SubmitBatch
+  frame_batch     # transport + server: FramesFromWire, SubmitBatch
 )
 # frame_batch needs the DDS front end's conversion functions (built with cdkf_transport).
 if(NOT TARGET cdkf_transport)

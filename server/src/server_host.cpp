@@ -8,7 +8,8 @@ Result<ServerStore> OpenServerStore(const std::string& db_path, storage::OpenOpt
                                     storage::CheckpointerOptions checkpoint) {
   open.auto_checkpoint = false;
   open.writer_gate = std::make_shared<storage::WriterGate>();
-  CDKF_ASSIGN_OR_RETURN(storage::SqliteRunStore store, storage::SqliteRunStore::Open(db_path, open));
+  CDKF_ASSIGN_OR_RETURN(storage::SqliteRunStore store,
+                        storage::SqliteRunStore::Open(db_path, open));
   checkpoint.writer_gate = open.writer_gate;
   CDKF_ASSIGN_OR_RETURN(std::unique_ptr<storage::BackgroundCheckpointer> checkpointer,
                         storage::BackgroundCheckpointer::Start(db_path, checkpoint));

@@ -97,14 +97,30 @@ Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
   return CommitTracked(std::move(t));
 }
 
-Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
-                                              std::vector<FrameInput> frames) {
+namespace {
+
+// ValidateFrames with the batch named in its error.
+Result<ValidFrames> ValidateBatch(int64_t run_id, int64_t batch, std::vector<FrameInput> frames) {
   Result<ValidFrames> valid = ValidateFrames(std::move(frames));
   if (!valid.ok()) {
     return valid.status().WithPrefix("batch " + std::to_string(batch) + " of run " +
                                      std::to_string(run_id));
   }
-  return SubmitBatch(run_id, batch, *valid);
+  return valid;
+}
+
+}  // namespace
+
+Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
+                                              std::vector<FrameInput> frames) {
+  CDKF_ASSIGN_OR_RETURN(const ValidFrames valid, ValidateBatch(run_id, batch, std::move(frames)));
+  return SubmitBatch(run_id, batch, valid);
+}
+
+Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int64_t batch,
+                                                             std::vector<FrameInput> frames) {
+  CDKF_ASSIGN_OR_RETURN(const ValidFrames valid, ValidateBatch(run_id, batch, std::move(frames)));
+  return TrackBatch(run_id, batch, valid);
 }
 
 Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id) {

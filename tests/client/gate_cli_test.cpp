@@ -571,11 +571,10 @@ TEST_F(GateTest, StoredRunOfARealServer) {
     transport::Request begin;
     begin.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
     begin.body = R"({"name": "unfinished", "preset": "cdkf"})";
-    transport::Reply reply;
-    RpcError error;
-    ASSERT_TRUE((*session)->Call(begin, &reply, &error)) << error.message;
+    Result<transport::Reply> reply = (*session)->Call(begin);
+    ASSERT_TRUE(reply.ok()) << reply.status().message();
     GateArgs u = a;
-    u.run_id = reply.run_id;
+    u.run_id = reply->run_id;
     std::ostringstream uout, uerr;
     EXPECT_EQ(RunGate(u, uout, uerr), 4) << uout.str();
     EXPECT_NE(uerr.str().find("is running, not complete"), std::string::npos) << uerr.str();

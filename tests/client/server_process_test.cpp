@@ -124,10 +124,9 @@ TEST(ServerProcessTest, ResentBatchesAndAClientThatStartsFirst) {
   transport::Request begin;
   begin.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
   begin.body = R"({"name": "resend", "preset": "ab3dmot"})";
-  transport::Reply reply;
-  RpcError error;
-  ASSERT_TRUE((*session)->Call(begin, &reply, &error)) << error.message;
-  const int64_t run = reply.run_id;
+  Result<transport::Reply> begun = (*session)->Call(begin);
+  ASSERT_TRUE(begun.ok()) << begun.status().message();
+  const int64_t run = begun->run_id;
   auto batch = [&](int64_t n) {
     transport::FrameBatch b;
     b.run_id = run;
@@ -146,18 +145,17 @@ TEST(ServerProcessTest, ResentBatchesAndAClientThatStartsFirst) {
     return b;
   };
   std::vector<bool> duplicate;
-  ASSERT_TRUE((*session)->Stream({batch(0), batch(1), batch(1), batch(2)}, 1,
-                                  [&](const transport::Reply& r, size_t) {
-                                    duplicate.push_back(nlohmann::json::parse(r.body)["duplicate"]);
-                                  },
-                                  &error))
-      << error.message;
+  const Status streamed = (*session)->Stream(
+      {batch(0), batch(1), batch(1), batch(2)}, 1,
+      [&](const protocol::BatchAck& a, size_t) { duplicate.push_back(a.duplicate); });
+  ASSERT_TRUE(streamed.ok()) << streamed.message();
   EXPECT_EQ(duplicate, (std::vector<bool>{false, false, true, false}));
   transport::Request end;
   end.kind = static_cast<int32_t>(transport::RequestKind::kEndRun);
   end.run_id = run;
-  ASSERT_TRUE((*session)->Call(end, &reply, &error)) << error.message;
-  EXPECT_EQ(reply.last_frame_committed, 15) << "the resent batch was committed once";
+  Result<transport::Reply> ended = (*session)->Call(end);
+  ASSERT_TRUE(ended.ok()) << ended.status().message();
+  EXPECT_EQ(ended->last_frame_committed, 15) << "the resent batch was committed once";
 }
 
 TEST(ServerProcessTest, BadServerConfigIsAnErrorNamingTheKey) {

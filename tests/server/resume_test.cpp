@@ -217,8 +217,8 @@ TEST_P(ResumeTest, AfterACrashTheResumedRunEqualsAnUninterruptedOne) {
     EXPECT_FALSE(again->replayed);
     EXPECT_EQ(again->next_batch, 3);
     // A resent old batch is still a duplicate, a batch from the future is refused.
-    EXPECT_TRUE(svc.SubmitBatch(run, 1, {})->duplicate);
-    EXPECT_FALSE(svc.SubmitBatch(run, 5, {}).ok());
+    EXPECT_TRUE(svc.SubmitBatch(run, 1, std::vector<FrameInput>{})->duplicate);
+    EXPECT_FALSE(svc.SubmitBatch(run, 5, std::vector<FrameInput>{}).ok());
     SubmitRange(svc, run, 3, 48, 80, 10);  // other batch sizes after the resume are fine
     // A second crash, a second resume.
   }
@@ -270,7 +270,7 @@ TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
     EXPECT_EQ(row->status, storage::RunStatus::kFailed);
     EXPECT_EQ(row->frames, acknowledged);
     EXPECT_NE(svc.GetEvaluation(run)->find("database or disk is full"), std::string::npos);
-    EXPECT_FALSE(svc.SubmitBatch(run, acknowledged / 8, {}).ok());
+    EXPECT_FALSE(svc.SubmitBatch(run, acknowledged / 8, std::vector<FrameInput>{}).ok());
     EXPECT_FALSE(svc.EndRun(run).ok()) << "a failed run must not end complete";
     EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
   }

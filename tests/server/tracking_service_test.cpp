@@ -288,6 +288,42 @@ TEST(TrackingServiceTest, AnAbandonedRunIsFailedAndFreed) {
   EXPECT_FALSE(svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
 }
 
+// The run's states: an ending run (EndRun evaluated it) takes no new batch but still acknowledges
+// a resend; a completed run is gone from the service; an aborted run refuses what was in flight.
+TEST(TrackingServiceTest, AnEndingRunTakesNoNewBatch) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  RunSpec spec;
+  spec.name = "ending";
+  const int64_t run = *svc.BeginRun(spec);
+  const std::vector<FrameInput> in = Inputs(LoadSample());
+  ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4)).ok());
+  Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);
+  ASSERT_TRUE(ending.ok()) << ending.status().ToString();
+  Result<BatchAck> late = svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 4, in.begin() + 6));
+  ASSERT_FALSE(late.ok());
+  EXPECT_NE(late.status().message().find("the run is ending"), std::string::npos)
+      << late.status().message();
+  Result<BatchAck> resend = svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4));
+  ASSERT_TRUE(resend.ok()) << resend.status().ToString();
+  EXPECT_TRUE(resend->duplicate);
+  ASSERT_TRUE(svc.FinishEnd(std::move(*ending)).ok());
+  EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kComplete);
+  EXPECT_EQ(svc.GetRun(run)->frames, 4);
+  EXPECT_TRUE(svc.ActiveRuns().empty());
+
+  const int64_t aborted = *svc.BeginRun(spec);
+  Result<ValidFrames> frames = ValidateFrames(std::vector<FrameInput>(in.begin(), in.begin() + 2));
+  ASSERT_TRUE(frames.ok());
+  Result<TrackingService::Tracked> tracked = svc.TrackBatch(aborted, 0, *frames);
+  ASSERT_TRUE(tracked.ok());
+  ASSERT_TRUE(svc.AbortRun(aborted, "stop").ok());
+  Result<BatchAck> after = svc.CommitTracked(std::move(*tracked));
+  ASSERT_FALSE(after.ok());
+  EXPECT_NE(after.status().message().find("the run has ended"), std::string::npos);
+  EXPECT_EQ(svc.GetRun(aborted)->frames, 0);
+}
+
 TEST(TrackingServiceTest, AClientConfigCannotMakeTheServerOpenFiles) {
   testing::TempDir tmp;
   TrackingService svc = MakeService(tmp);

@@ -48,11 +48,8 @@
 #include "cdkf/server/frames.h"
 #include "cdkf/status.h"
 #include "cdkf/storage/run_store.h"
+#include "cdkf/storage/sqlite_run_store.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
-
-namespace cdkf::storage {
-class SqliteRunStore;
-}  // namespace cdkf::storage
 
 namespace cdkf::server {
 
@@ -135,6 +132,8 @@ class TrackingService {
     std::shared_ptr<RunSession> run;
   };
   Result<Tracked> TrackBatch(int64_t run, int64_t batch, const ValidFrames& frames);
+  // Validates the frames (ValidateFrames) first: for frames built in-process.
+  Result<Tracked> TrackBatch(int64_t run, int64_t batch, std::vector<FrameInput> frames);
   Result<BatchAck> CommitTracked(Tracked tracked);
   Result<Ending> EvaluateEnd(int64_t run);
   Result<std::string> FinishEnd(Ending ending);

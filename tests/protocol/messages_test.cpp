@@ -1,0 +1,198 @@
+// The typed messages (protocol/messages.h): every request and reply survives its codec, bodies
+// are those of wire version 1 field for field, and a bad body is an error naming the field.
+#include "cdkf/protocol/messages.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace cdkf::protocol {
+namespace {
+
+using nlohmann::json;
+
+template <typename Req>
+Req RoundTrip(const Req& r) {
+  Result<Req> back = DecodeRequest<Req>(EncodeRequest(r));
+  EXPECT_TRUE(back.ok()) << back.status().ToString();
+  return *back;
+}
+
+template <typename Rep>
+Rep RoundTripReply(const Rep& r) {
+  transport::Reply wire;
+  EncodeReply(r, &wire);
+  Result<Rep> back = DecodeReply<Rep>(wire);
+  EXPECT_TRUE(back.ok()) << back.status().ToString();
+  return *back;
+}
+
+storage::RunRow SomeRun() {
+  storage::RunRow r;
+  r.id = 7;
+  r.info.name = "sweep-3";
+  r.info.preset = "cdkf";
+  r.info.dataset = "v2v4real/train";
+  r.info.protocol = "ab3dmot";
+  r.info.iou = 0.5;
+  r.info.software_version = "0.2.0";
+  r.status = storage::RunStatus::kComplete;
+  r.created = "2026-12-21T00:00:00.000Z";
+  r.finished = "2026-12-21T00:01:00.000Z";
+  r.frames = 1234;
+  return r;
+}
+
+TEST(MessagesTest, RequestsRoundTrip) {
+  BeginRunRequest b;
+  b.name = "n";
+  b.preset = "ab3dmot";
+  b.config = R"({"preset": "cdkf"})";
+  b.dataset = "d";
+  b.protocol = "ab3dmot";
+  b.iou = 0.7;
+  const BeginRunRequest b2 = RoundTrip(b);
+  EXPECT_EQ(b2.name, "n");
+  EXPECT_EQ(b2.preset, "ab3dmot");
+  EXPECT_EQ(b2.config, b.config);
+  EXPECT_EQ(b2.dataset, "d");
+  EXPECT_EQ(b2.protocol, "ab3dmot");
+  EXPECT_EQ(b2.iou, 0.7);
+  EXPECT_EQ(RoundTrip(AbortRequest{9, "why"}).reason, "why");
+  EXPECT_EQ(RoundTrip(AbortRequest{9, "why"}).run_id, 9);
+  const QueryRunsRequest q = RoundTrip(QueryRunsRequest{"a", "b", "failed"});
+  EXPECT_EQ(q.name + q.preset + q.status, "abfailed");
+  const TracksRequest t = RoundTrip(TracksRequest{3, "0001", 17});
+  EXPECT_EQ(t.run_id, 3);
+  EXPECT_EQ(t.sequence, "0001");
+  EXPECT_EQ(t.frame, 17);
+  EXPECT_EQ(RoundTrip(EndRunRequest{5}).run_id, 5);
+  EXPECT_EQ(RoundTrip(ResumeRequest{6}).run_id, 6);
+  EXPECT_EQ(RoundTrip(SummaryRequest{8}).run_id, 8);
+}
+
+TEST(MessagesTest, BodiesAreThoseOfWireVersionOne) {
+  // What clients of version 1 send and servers of version 1 read, key for key.
+  BeginRunRequest b;
+  b.name = "n";
+  const transport::Request w = EncodeRequest(b);
+  EXPECT_EQ(w.kind, static_cast<int32_t>(RequestKind::kBeginRun));
+  EXPECT_EQ(json::parse(w.body),
+            json::parse(R"({"name": "n", "preset": "cdkf", "dataset": "", "protocol": "3d",
+                            "iou": 0.25})"));
+  // A version-1 client may send the configuration as a JSON object, not as its text.
+  transport::Request old = w;
+  old.body = R"({"name": "n", "config": {"preset": "ab3dmot"}})";
+  Result<BeginRunRequest> d = DecodeRequest<BeginRunRequest>(old);
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(json::parse(d->config), json::parse(R"({"preset": "ab3dmot"})"));
+  EXPECT_EQ(d->protocol, "3d") << "a missing field takes its default";
+  // An empty body is every default; an unknown field is ignored.
+  old.body = R"({"name": "m", "priority": 3})";
+  EXPECT_EQ(DecodeRequest<BeginRunRequest>(old)->name, "m");
+  transport::Request tracks = EncodeRequest(TracksRequest{1, "0000", -1});
+  EXPECT_EQ(json::parse(tracks.body), json::parse(R"({"sequence": "0000", "frame": -1})"));
+  transport::Reply ack;
+  EncodeReply(BatchAck{4, true, 80}, &ack);
+  EXPECT_EQ(json::parse(ack.body), json::parse(R"({"batch": 4, "duplicate": true})"));
+  EXPECT_EQ(ack.last_frame_committed, 80);
+}
+
+TEST(MessagesTest, ABadRequestBodyNamesTheMessageAndTheField) {
+  transport::Request r = EncodeRequest(BeginRunRequest{});
+  auto error_of = [&](const std::string& body) {
+    r.body = body;
+    Result<BeginRunRequest> d = DecodeRequest<BeginRunRequest>(r);
+    EXPECT_FALSE(d.ok()) << body;
+    EXPECT_EQ(d.status().code(), Status::Code::kInvalidArgument);
+    return d.status().message();
+  };
+  EXPECT_EQ(error_of(R"({"iou": "high"})"), "begin_run request: iou: expected a number, got string");
+  EXPECT_EQ(error_of(R"({"name": 3})"), "begin_run request: name: expected a string, got number");
+  EXPECT_EQ(error_of(R"({"config": [1]})"),
+            "begin_run request: config: expected a JSON object or its text, got array");
+  EXPECT_EQ(error_of("{"), "begin_run request: the body is not valid JSON");
+  EXPECT_EQ(error_of("[1, 2]"), "begin_run request: the body is array, not an object");
+  transport::Request t = EncodeRequest(TracksRequest{1, "0000", 0});
+  t.body = R"({"frame": 1e20})";
+  Result<TracksRequest> tr = DecodeRequest<TracksRequest>(t);
+  ASSERT_FALSE(tr.ok());
+  EXPECT_EQ(tr.status().message(), "tracks request: frame: expected an integer, got number");
+  t.body = R"({"frame": 4294967296})";
+  EXPECT_EQ(DecodeRequest<TracksRequest>(t).status().message(),
+            "tracks request: frame: 4294967296 is out of range");
+}
+
+TEST(MessagesTest, RepliesRoundTrip) {
+  EXPECT_EQ(RoundTripReply(BeginRunReply{12}).run_id, 12);
+  const EndRunReply e = RoundTripReply(EndRunReply{R"({"iou": 0.25})", 40});
+  EXPECT_EQ(e.frames, 40);
+  EXPECT_EQ(json::parse(e.evaluation_json), json::parse(R"({"iou": 0.25})"));
+  const QueryRunsReply q = RoundTripReply(QueryRunsReply{{SomeRun(), SomeRun()}});
+  ASSERT_EQ(q.runs.size(), 2u);
+  storage::RunRow expect = SomeRun();  // the configuration is not on the wire
+  EXPECT_EQ(q.runs[1].id, expect.id);
+  EXPECT_EQ(q.runs[1].info, expect.info);
+  EXPECT_EQ(q.runs[1].status, expect.status);
+  EXPECT_EQ(q.runs[1].created, expect.created);
+  EXPECT_EQ(q.runs[1].finished, expect.finished);
+  EXPECT_EQ(q.runs[1].frames, expect.frames);
+  const SummaryReply s = RoundTripReply(SummaryReply{SomeRun(), ""});
+  EXPECT_TRUE(s.evaluation_json.empty()) << "no evaluation travels as null";
+  EXPECT_EQ(RoundTripReply(SummaryReply{SomeRun(), R"({"a": 1})"}).evaluation_json, R"({"a":1})");
+  storage::TrackRow track{"", 3, 9, Box3D{1.5, -2, 30.25, 4, 1.8, 1.6, 0.125}, 0.75};
+  const TracksReply t = RoundTripReply(TracksReply{{track}});
+  ASSERT_EQ(t.tracks.size(), 1u);
+  EXPECT_EQ(t.tracks[0], track) << "doubles survive exactly";
+  const ResumeReply r = RoundTripReply(ResumeReply{5, 40, "0001", 3, true});
+  EXPECT_EQ(r.next_batch, 5);
+  EXPECT_EQ(r.frames, 40);
+  EXPECT_EQ(r.sequence, "0001");
+  EXPECT_EQ(r.frame, 3);
+  EXPECT_TRUE(r.replayed);
+  LatencyHistogram h;
+  h.Add(std::chrono::microseconds(300));
+  const StatusReply st = RoundTripReply(StatusReply{"0.2.0", {3, 4}, 2, {{"track", h.Read()}}});
+  EXPECT_EQ(st.version, "0.2.0");
+  EXPECT_EQ(st.active_runs, (std::vector<int64_t>{3, 4}));
+  EXPECT_EQ(st.workers, 2);
+  ASSERT_EQ(st.stages.size(), 1u);
+  EXPECT_EQ(st.stages[0].first, "track");
+  EXPECT_EQ(st.stages[0].second.count, 1u);
+}
+
+TEST(MessagesTest, AMalformedReplyIsAnErrorNotAnException) {
+  transport::Reply r;
+  r.body = "not json";
+  EXPECT_EQ(DecodeReply<QueryRunsReply>(r).status().code(), Status::Code::kCorruption);
+  EXPECT_EQ(DecodeReply<EndRunReply>(r).status().code(), Status::Code::kCorruption);
+  r.body = R"([{"id": "seven"}])";
+  EXPECT_EQ(DecodeReply<QueryRunsReply>(r).status().message(),
+            "query_runs reply[0]: id: expected an integer, got string");
+  r.body = R"([{"id": 1, "status": "exploded"}])";
+  EXPECT_NE(DecodeReply<QueryRunsReply>(r).status().message().find("status"), std::string::npos);
+  r.body = R"({"evaluation": null})";
+  EXPECT_EQ(DecodeReply<SummaryReply>(r).status().message(), "summary reply: run: missing");
+  r.body = R"({"version": "x", "stages": {"track": {"count": "many"}}})";
+  EXPECT_NE(DecodeReply<StatusReply>(r).status().message().find("stages.track"), std::string::npos);
+  r.body = R"({"batch": "4"})";
+  EXPECT_EQ(DecodeReply<BatchAck>(r).status().message(),
+            "batch acknowledgement: batch: expected an integer, got string");
+  r.run_id = 0;
+  EXPECT_FALSE(DecodeReply<BeginRunReply>(r).ok()) << "a BeginRun reply without a run";
+}
+
+TEST(MessagesTest, ReplyCodesMapBothWays) {
+  EXPECT_EQ(ReplyCodeOf(Status::InvalidArgument("x")), kBadRequest);
+  EXPECT_EQ(ReplyCodeOf(Status::NotFound("x")), kNotFound);
+  EXPECT_EQ(ReplyCodeOf(Status::IoError("x")), kInternal);
+  transport::Reply r;
+  r.code = kNotFound;
+  r.message = "run 4 is not in progress on this server";
+  EXPECT_EQ(StatusOfReply(r).code(), Status::Code::kNotFound);
+  EXPECT_EQ(StatusOfReply(r).message(), r.message);
+  r.code = 99;  // a newer server's code
+  EXPECT_EQ(StatusOfReply(r).code(), Status::Code::kInternal);
+}
+
+}  // namespace
+}  // namespace cdkf::protocol
