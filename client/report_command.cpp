@@ -100,11 +100,11 @@ Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation,
                                               std::end(eval::kReportedProtocols));
   eval::EvalOptions opt;
   opt.min_iou = iou;
-  Result<std::vector<eval::SplitEvaluation>> split = eval::EvaluateSplit(all, opt, protocols);
-  if (!split.ok()) return split.status();
+  CDKF_ASSIGN_OR_RETURN(std::vector<eval::SplitEvaluation> split,
+                        eval::EvaluateSplit(all, opt, protocols));
   for (size_t i = 0; i < protocols.size(); ++i)
-    (*sweeps)[kProtocols[i]] = dataset::SummaryToJson((*split)[i].overall, true)["sweep"];
-  const json e = dataset::EvaluationDocument(all, *split, iou);
+    (*sweeps)[kProtocols[i]] = dataset::SummaryToJson((split)[i].overall, true)["sweep"];
+  const json e = dataset::EvaluationDocument(all, split, iou);
   if (evaluation != nullptr) *evaluation = e;
   return Status::Ok();
 }

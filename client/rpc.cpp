@@ -19,18 +19,15 @@ Result<std::unique_ptr<Session>> Session::Create(const transport::DdsConfig& con
   s->client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(rd());
   s->timeout_ = timeout;
   s->retries_ = retries;
-  Result<transport::Participant> p = transport::Participant::Create(config);
-  if (!p.ok()) return p.status();
-  s->participant_ = std::make_unique<transport::Participant>(std::move(*p));
-  auto rq = transport::Writer<transport::Request>::Create(*s->participant_);
-  if (!rq.ok()) return rq.status();
-  s->requests_ = std::make_unique<transport::Writer<transport::Request>>(std::move(*rq));
-  auto fb = transport::Writer<transport::FrameBatch>::Create(*s->participant_);
-  if (!fb.ok()) return fb.status();
-  s->batches_ = std::make_unique<transport::Writer<transport::FrameBatch>>(std::move(*fb));
-  auto rp = transport::Reader<transport::Reply>::Create(*s->participant_);
-  if (!rp.ok()) return rp.status();
-  s->replies_ = std::make_unique<transport::Reader<transport::Reply>>(std::move(*rp));
+  CDKF_ASSIGN_OR_RETURN(transport::Participant p, transport::Participant::Create(config));
+  s->participant_ = std::make_unique<transport::Participant>(std::move(p));
+  CDKF_ASSIGN_OR_RETURN(auto rq, transport::Writer<transport::Request>::Create(*s->participant_));
+  s->requests_ = std::make_unique<transport::Writer<transport::Request>>(std::move(rq));
+  CDKF_ASSIGN_OR_RETURN(auto fb,
+                        transport::Writer<transport::FrameBatch>::Create(*s->participant_));
+  s->batches_ = std::make_unique<transport::Writer<transport::FrameBatch>>(std::move(fb));
+  CDKF_ASSIGN_OR_RETURN(auto rp, transport::Reader<transport::Reply>::Create(*s->participant_));
+  s->replies_ = std::make_unique<transport::Reader<transport::Reply>>(std::move(rp));
   return s;
 }
 

@@ -90,11 +90,10 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   for (const AgentInput& a : agents) dirs.push_back(a.dir);
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
-    Result<tracker::AgentFrames> frames = dataset::ReadAgentFrames(dirs, e);
-    if (!frames.ok()) return frames.status();
+    CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
     StageTexts stages;
     const auto outputs = tracker::TrackSequence(
-        params, *frames, &next_id, stages_dir.empty() ? nullptr : StageWriter(e.first, &stages));
+        params, frames, &next_id, stages_dir.empty() ? nullptr : StageWriter(e.first, &stages));
     std::string text;
     for (size_t f = 0; f < outputs.size(); ++f) {
       for (const tracker::TrackOutput& t : outputs[f]) {

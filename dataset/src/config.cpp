@@ -309,9 +309,8 @@ Result<CdkfParams> Parse(const std::string& text, const std::string& source, int
                                      list + ")");
     }
     if (name != source) {
-      Result<CdkfParams> b = Parse(*base, name, depth + 1);
-      if (!b.ok()) return b.status();
-      params = *b;
+      CDKF_ASSIGN_OR_RETURN(CdkfParams b, Parse(*base, name, depth + 1));
+      params = b;
     }
   }
   CDKF_RETURN_IF_ERROR(Apply(doc, source, &params));
@@ -339,10 +338,9 @@ Result<CdkfParams> ParseConfig(const std::string& json_text, const std::string& 
 }
 
 Result<CdkfParams> LoadConfigFile(const std::string& path) {
-  Result<std::vector<std::string>> lines = ReadLines(path);
-  if (!lines.ok()) return lines.status();
+  CDKF_ASSIGN_OR_RETURN(std::vector<std::string> lines, ReadLines(path));
   std::string text;
-  for (const auto& l : *lines) text += l + "\n";
+  for (const auto& l : lines) text += l + "\n";
   return Parse(text, path, 0);
 }
 

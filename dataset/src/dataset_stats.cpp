@@ -237,37 +237,33 @@ Result<StatsInput> LoadStatsInput(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
   const fs::path root(dir);
-  Result<std::vector<SeqmapEntry>> seqmap = ReadSeqmap((root / "seqmap.txt").string());
-  if (!seqmap.ok()) return seqmap.status();
+  CDKF_ASSIGN_OR_RETURN(std::vector<SeqmapEntry> seqmap,
+                        ReadSeqmap((root / "seqmap.txt").string()));
   const std::string detection_dir = (root / "detection").string();
-  Result<std::vector<std::string>> agents = ListAgents(detection_dir);
-  if (!agents.ok()) return agents.status();
+  CDKF_ASSIGN_OR_RETURN(std::vector<std::string> agents, ListAgents(detection_dir));
 
   StatsInput input;
-  input.agents = std::move(*agents);
-  for (const SeqmapEntry& e : *seqmap) {
+  input.agents = std::move(agents);
+  for (const SeqmapEntry& e : seqmap) {
     StatsSequence seq;
     seq.name = e.name;
     seq.first = e.first;
     seq.num_frames = e.num_frames();
     const std::string label_path = (root / "label" / (e.name + ".txt")).string();
-    auto gt = ReadTrackingFile(label_path, TrackingFileKind::kLabels);
-    if (!gt.ok()) return gt.status();
-    for (const eval::TrackingObject& o : *gt) {
+    CDKF_ASSIGN_OR_RETURN(auto gt, ReadTrackingFile(label_path, TrackingFileKind::kLabels));
+    for (const eval::TrackingObject& o : gt) {
       if (IsGroundTruthBox(o) && (o.frame < e.first || o.frame > e.last)) {
         return Status::InvalidArgument(label_path + ": frame " + std::to_string(o.frame) +
                                        " is outside the seqmap range " + std::to_string(e.first) +
                                        ".." + std::to_string(e.last));
       }
     }
-    seq.ground_truth = std::move(*gt);
+    seq.ground_truth = std::move(gt);
     for (const std::string& agent : input.agents) {
       const std::string path = (fs::path(detection_dir) / agent / (e.name + ".txt")).string();
-      Result<std::vector<DetectionRow>> rows = ReadDetections(path);
-      if (!rows.ok()) return rows.status();
-      auto frames = GroupByFrame(*rows, e.first, e.last, path);
-      if (!frames.ok()) return frames.status();
-      seq.detections.push_back(std::move(*frames));
+      CDKF_ASSIGN_OR_RETURN(std::vector<DetectionRow> rows, ReadDetections(path));
+      CDKF_ASSIGN_OR_RETURN(auto frames, GroupByFrame(rows, e.first, e.last, path));
+      seq.detections.push_back(std::move(frames));
     }
     input.sequences.push_back(std::move(seq));
   }
@@ -275,9 +271,8 @@ Result<StatsInput> LoadStatsInput(const std::string& dir) {
 }
 
 Result<DatasetStats> ComputeDatasetStats(const std::string& dir) {
-  Result<StatsInput> input = LoadStatsInput(dir);
-  if (!input.ok()) return input.status();
-  return ComputeStats(*input);
+  CDKF_ASSIGN_OR_RETURN(StatsInput input, LoadStatsInput(dir));
+  return ComputeStats(input);
 }
 
 }  // namespace cdkf::dataset

@@ -82,24 +82,21 @@ Result<int> ParseFrame(std::string_view text, const LineRef& where) {
 }  // namespace
 
 Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
-  Result<std::vector<std::string>> lines = ReadLines(path);
-  if (!lines.ok()) return lines.status();
+  CDKF_ASSIGN_OR_RETURN(std::vector<std::string> lines, ReadLines(path));
   std::vector<SeqmapEntry> out;
   std::map<std::string, int> seen;
-  for (size_t i = 0; i < lines->size(); ++i) {
-    const std::string& line = (*lines)[i];
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string& line = (lines)[i];
     if (SkipLine(line)) continue;
     const LineRef where{path, static_cast<int>(i + 1)};
     const auto f = SplitFields(line, ' ');
     if (f.size() != 4) return CountError(where, f.size(), "4 fields 'SSSS empty FIRST LAST'");
     SeqmapEntry e;
     e.name = std::string(f[0]);
-    Result<int> first = ParseIntegral(f[2], where, "first", 3);
-    if (!first.ok()) return first.status();
-    Result<int> last = ParseIntegral(f[3], where, "last", 4);
-    if (!last.ok()) return last.status();
-    e.first = *first;
-    e.last = *last;
+    CDKF_ASSIGN_OR_RETURN(int first, ParseIntegral(f[2], where, "first", 3));
+    CDKF_ASSIGN_OR_RETURN(int last, ParseIntegral(f[3], where, "last", 4));
+    e.first = first;
+    e.last = last;
     if (e.first < 0) {
       return Status::InvalidArgument(where.Where() + ": field 'first' (3): negative frame " +
                                      std::to_string(e.first));
@@ -155,26 +152,23 @@ Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
     double v[15];
     for (int k = 0; k < 15; ++k) {
       if (k == 0 || k == 1) continue;
-      Result<double> d = ParseDouble(f[k], where, kFields[k], k + 1);
-      if (!d.ok()) return d.status();
-      v[k] = *d;
+      CDKF_ASSIGN_OR_RETURN(double d, ParseDouble(f[k], where, kFields[k], k + 1));
+      v[k] = d;
     }
     DetectionRow row;
-    Result<int> frame = ParseFrame(f[0], where);
-    if (!frame.ok()) return frame.status();
-    Result<int> type = ParseIntegral(f[1], where, "type", 2);
-    if (!type.ok()) return type.status();
-    if (TypeName(*type).empty()) {
+    CDKF_ASSIGN_OR_RETURN(int frame, ParseFrame(f[0], where));
+    CDKF_ASSIGN_OR_RETURN(int type, ParseIntegral(f[1], where, "type", 2));
+    if (TypeName(type).empty()) {
       return Status::InvalidArgument(where.Where() + ": field 'type' (2): unknown class id " +
                                      std::string(f[1]) + " (1 Pedestrian, 2 Car, 3 Cyclist)");
     }
     static const int kBoxIndex[7] = {11, 12, 13, 10, 9, 8, 14};  // x y z l w h ry, 1-based
-    Result<Box3D> box = MakeBox(v[10], v[11], v[12], v[9], v[8], v[7], v[13], where, kBoxIndex);
-    if (!box.ok()) return box.status();
-    row.frame = *frame;
+    CDKF_ASSIGN_OR_RETURN(Box3D box,
+                          MakeBox(v[10], v[11], v[12], v[9], v[8], v[7], v[13], where, kBoxIndex));
+    row.frame = frame;
     tracker::Detection& d = row.detection;
-    d.box = *box;
-    d.type = *type;
+    d.box = box;
+    d.type = type;
     d.x1 = v[2];
     d.y1 = v[3];
     d.x2 = v[4];
@@ -209,11 +203,9 @@ Result<tracker::AgentFrames> ReadAgentFrames(const std::vector<std::string>& age
   tracker::AgentFrames out;
   for (const std::string& dir : agent_dirs) {
     const std::string path = dir + "/" + entry.name + ".txt";
-    Result<std::vector<DetectionRow>> rows = ReadDetections(path);
-    if (!rows.ok()) return rows.status();
-    auto frames = GroupByFrame(*rows, entry.first, entry.last, path);
-    if (!frames.ok()) return frames.status();
-    out.push_back(std::move(*frames));
+    CDKF_ASSIGN_OR_RETURN(std::vector<DetectionRow> rows, ReadDetections(path));
+    CDKF_ASSIGN_OR_RETURN(auto frames, GroupByFrame(rows, entry.first, entry.last, path));
+    out.push_back(std::move(frames));
   }
   return out;
 }
@@ -246,9 +238,8 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
     }
     double v[18];
     for (int k = 3; k < 17; ++k) {
-      Result<double> d = ParseDouble(f[k], where, kFields[k], k + 1);
-      if (!d.ok()) return d.status();
-      v[k] = *d;
+      CDKF_ASSIGN_OR_RETURN(double d, ParseDouble(f[k], where, kFields[k], k + 1));
+      v[k] = d;
     }
     for (int k : {3, 4}) {  // integer levels, read as int(float(s)) like evaluate.py
       if (std::abs(v[k]) > 1e6) {
@@ -258,12 +249,10 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
       }
     }
     eval::TrackingObject o;
-    Result<int> frame = ParseFrame(f[0], where);
-    if (!frame.ok()) return frame.status();
-    Result<int> id = ParseIntegral(f[1], where, "track_id", 2);
-    if (!id.ok()) return id.status();
-    o.frame = *frame;
-    o.track_id = *id;
+    CDKF_ASSIGN_OR_RETURN(int frame, ParseFrame(f[0], where));
+    CDKF_ASSIGN_OR_RETURN(int id, ParseIntegral(f[1], where, "track_id", 2));
+    o.frame = frame;
+    o.track_id = id;
     o.type = Lower(f[2]);
     // KITTI tracking truncation/occlusion are integer levels; evaluate.py reads int(float(s)).
     o.truncation = static_cast<int>(v[3]);
@@ -277,16 +266,14 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
       o.box = Box3D{v[13], v[14], v[15], v[12], v[11], v[10], v[16]};
     } else {
       static const int kBoxIndex[7] = {14, 15, 16, 13, 12, 11, 17};
-      Result<Box3D> box = MakeBox(v[13], v[14], v[15], v[12], v[11], v[10], v[16], where,
-                                  kBoxIndex);
-      if (!box.ok()) return box.status();
-      o.box = *box;
+      CDKF_ASSIGN_OR_RETURN(
+          Box3D box, MakeBox(v[13], v[14], v[15], v[12], v[11], v[10], v[16], where, kBoxIndex));
+      o.box = box;
     }
     if (results) {
       if (f.size() == 18) {
-        Result<double> s = ParseDouble(f[17], where, "score", 18);
-        if (!s.ok()) return s.status();
-        o.score = *s;
+        CDKF_ASSIGN_OR_RETURN(double s, ParseDouble(f[17], where, "score", 18));
+        o.score = s;
       } else {
         o.score = -1;
       }

@@ -154,18 +154,18 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
   std::vector<filter::State> pool, pool_sigma;
   TrainingDataStats local;
   for (const std::string& name : sequences) {
-    auto labels = ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels);
-    if (!labels.ok()) return labels.status();
+    CDKF_ASSIGN_OR_RETURN(
+        auto labels, ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels));
     struct Seen {
       Box3D box;
       filter::State sigma;
     };
     std::map<int, std::vector<Seen>> dets;  // frame -> boxes of all agents
     for (const std::string& a : agents) {
-      auto rows = ReadDetections(dir + "/detection/" + a + "/" + name + ".txt");
-      if (!rows.ok()) return rows.status();
+      CDKF_ASSIGN_OR_RETURN(auto rows,
+                            ReadDetections(dir + "/detection/" + a + "/" + name + ".txt"));
       const int agent = a == "ego" ? 0 : 1;  // the error model's classes
-      for (const auto& r : *rows) {
+      for (const auto& r : rows) {
         const Box3D& b = r.detection.box;
         dets[r.frame].push_back(
             {b, model ? model->Sigma(agent, std::hypot(b.x, b.z), r.detection.score, b)
@@ -173,7 +173,7 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
       }
     }
     std::map<int, std::vector<std::pair<int, Box3D>>> by_id;  // id -> (frame, box)
-    for (const auto& o : *labels)
+    for (const auto& o : labels)
       if (o.type != "dontcare") by_id[o.track_id].push_back({o.frame, o.box});
     for (auto& [id, rows] : by_id) {
       std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });

@@ -86,13 +86,12 @@ Result<double> ParseDouble(std::string_view text, const LineRef& where, std::str
 
 Result<int> ParseIntegral(std::string_view text, const LineRef& where, std::string_view field,
                           int index) {
-  Result<double> v = ParseDouble(text, where, field, index);
-  if (!v.ok()) return v.status();
-  if (*v != std::trunc(*v)) return FieldError(where, field, index, text, "not an integer");
-  if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max()) {
+  CDKF_ASSIGN_OR_RETURN(double v, ParseDouble(text, where, field, index));
+  if (v != std::trunc(v)) return FieldError(where, field, index, text, "not an integer");
+  if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
     return FieldError(where, field, index, text, "integer out of range");
   }
-  return static_cast<int>(*v);
+  return static_cast<int>(v);
 }
 
 Result<std::vector<std::string>> ReadLines(const std::string& path) {

@@ -50,16 +50,15 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequen
   // Prepared once (the frames' IoUs), then the two protocols, independent evaluations, run on a
   // copy each: the ab3dmot one on a second thread, so that ending a run takes about half as long
   // on an otherwise idle core.
-  Result<eval::PreparedSplit> prepared = eval::PrepareSplit(sequences, opt);
-  if (!prepared.ok()) return prepared.status();
+  CDKF_ASSIGN_OR_RETURN(eval::PreparedSplit prepared, eval::PrepareSplit(sequences, opt));
   static_assert(eval::kReportedProtocols[0] == eval::Protocol::k3d &&
                 eval::kReportedProtocols[1] == eval::Protocol::kAb3dmot);
-  eval::PreparedSplit copy = *prepared;
+  eval::PreparedSplit copy = prepared;
   std::future<eval::SplitEvaluation> ab3dmot = std::async(std::launch::async, [&copy] {
     return eval::EvaluatePrepared(copy, eval::Protocol::kAb3dmot);
   });
   std::vector<eval::SplitEvaluation> by_protocol;
-  by_protocol.push_back(eval::EvaluatePrepared(*prepared, eval::Protocol::k3d));
+  by_protocol.push_back(eval::EvaluatePrepared(prepared, eval::Protocol::k3d));
   by_protocol.push_back(ab3dmot.get());
   return dataset::EvaluationDocument(sequences, by_protocol, iou).dump();
 }

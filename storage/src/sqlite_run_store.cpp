@@ -136,9 +136,8 @@ class Statement {
   // Steps a statement that returns no rows (rows are ignored) to its end.
   Status Run(const std::string& what) {
     for (;;) {
-      Result<bool> row = Step(what);
-      if (!row.ok()) return row.status();
-      if (!*row) return Status::Ok();
+      CDKF_ASSIGN_OR_RETURN(bool row, Step(what));
+      if (!row) return Status::Ok();
     }
   }
   // Makes the statement ready for new bindings.
@@ -190,9 +189,8 @@ class Statement {
 
 // Prepares and runs one constant statement that needs no parameters.
 Status Exec(sqlite3* db, std::string_view sql, const std::string& what) {
-  Result<Statement> stmt = Statement::Prepare(db, sql, what);
-  if (!stmt.ok()) return stmt.status();
-  return stmt->Run(what);
+  CDKF_ASSIGN_OR_RETURN(Statement stmt, Statement::Prepare(db, sql, what));
+  return stmt.Run(what);
 }
 
 // Runs every statement of a script (a migration), one prepared statement at a time.
@@ -200,9 +198,8 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
   const char* rest = sql;
   while (rest != nullptr && *rest != '\0') {
     const char* tail = nullptr;
-    Result<Statement> stmt = Statement::Prepare(db, rest, what, &tail);
-    if (!stmt.ok()) return stmt.status();
-    if (!stmt->empty()) CDKF_RETURN_IF_ERROR(stmt->Run(what));
+    CDKF_ASSIGN_OR_RETURN(Statement stmt, Statement::Prepare(db, rest, what, &tail));
+    if (!stmt.empty()) CDKF_RETURN_IF_ERROR(stmt.Run(what));
     rest = tail;
   }
   return Status::Ok();
@@ -312,21 +309,19 @@ Status InsertRows(sqlite3* db, internal::StatementCache& cache,
     int log2 = C::kMaxLog2;
     while ((size_t{1} << log2) > n - next) --log2;
     const size_t rows = size_t{1} << log2;
-    Result<Statement> st = CachedMultiInsert(db, cache, table, log2, what);
-    if (!st.ok()) return st.status();
-    st->ResetKeepBindings();
+    CDKF_ASSIGN_OR_RETURN(Statement st, CachedMultiInsert(db, cache, table, log2, what));
+    st.ResetKeepBindings();
     int rc = SQLITE_OK;
     for (size_t r = 0; r < rows && rc == SQLITE_OK; ++r)
-      rc = bind(*st, static_cast<int>(r) * C::kParamsPerRow, next + r);
-    if (rc == SQLITE_OK) rc = st->RunRaw();
+      rc = bind(st, static_cast<int>(r) * C::kParamsPerRow, next + r);
+    if (rc == SQLITE_OK) rc = st.RunRaw();
     if (rc != SQLITE_DONE) {
       if (rows == 1 || sqlite3_get_autocommit(db) != 0) return fail(rc, next);
-      Result<Statement> one = CachedMultiInsert(db, cache, table, 0, what);
-      if (!one.ok()) return one.status();
+      CDKF_ASSIGN_OR_RETURN(Statement one, CachedMultiInsert(db, cache, table, 0, what));
       for (size_t r = next; r < next + rows; ++r) {
-        one->ResetKeepBindings();
-        int orc = bind(*one, 0, r);
-        if (orc == SQLITE_OK) orc = one->RunRaw();
+        one.ResetKeepBindings();
+        int orc = bind(one, 0, r);
+        if (orc == SQLITE_OK) orc = one.RunRaw();
         if (orc != SQLITE_DONE) return fail(orc, r);
       }
     }
@@ -381,9 +376,8 @@ class Transaction {
       : db_(db), gate_(gate), cache_(cache) {}
   Status Run(internal::StatementCache::Sql which, const std::string& what) {
     if (cache_ == nullptr) return Exec(db_, internal::StatementCache::kText[which], what);
-    Result<Statement> s = CachedStatement(db_, *cache_, which, what);
-    if (!s.ok()) return s.status();
-    return s->Run(what);
+    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db_, *cache_, which, what));
+    return s.Run(what);
   }
   sqlite3* db_;
   WriterGate* gate_;
@@ -395,32 +389,27 @@ class Transaction {
 constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
 Result<int> UserVersion(sqlite3* db, const std::string& what) {
-  Result<Statement> stmt = Statement::Prepare(db, "PRAGMA user_version", what);
-  if (!stmt.ok()) return stmt.status();
-  Result<bool> row = stmt->Step(what + ": read user_version");
-  if (!row.ok()) return row.status();
-  if (!*row) return Status::Internal(what + ": PRAGMA user_version returned no row");
-  return static_cast<int>(stmt->Int64(0));
+  CDKF_ASSIGN_OR_RETURN(Statement stmt, Statement::Prepare(db, "PRAGMA user_version", what));
+  CDKF_ASSIGN_OR_RETURN(bool row, stmt.Step(what + ": read user_version"));
+  if (!row) return Status::Internal(what + ": PRAGMA user_version returned no row");
+  return static_cast<int>(stmt.Int64(0));
 }
 
 Status ApplyMigrations(sqlite3* db, const std::string& what) {
   for (const internal::Migration& m : internal::EmbeddedMigrations()) {
     const std::string step = what + ": migration " + m.name;
-    Result<Transaction> tx = Transaction::Begin(db, step);
-    if (!tx.ok()) return tx.status();
+    CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db, step));
     // Read inside the write transaction, so two processes opening a new file do not both
     // apply the same migration.
-    Result<int> version = UserVersion(db, step);
-    if (!version.ok()) return version.status();
-    if (*version >= m.version) continue;  // rolled back: nothing was written
+    CDKF_ASSIGN_OR_RETURN(int version, UserVersion(db, step));
+    if (version >= m.version) continue;  // rolled back: nothing was written
     CDKF_RETURN_IF_ERROR(ExecScript(db, m.sql, step));
-    Result<int> after = UserVersion(db, step);
-    if (!after.ok()) return after.status();
-    if (*after != m.version) {
-      return Status::Internal(step + ": script set user_version to " + std::to_string(*after) +
+    CDKF_ASSIGN_OR_RETURN(int after, UserVersion(db, step));
+    if (after != m.version) {
+      return Status::Internal(step + ": script set user_version to " + std::to_string(after) +
                               ", expected " + std::to_string(m.version));
     }
-    CDKF_RETURN_IF_ERROR(tx->Commit(step));
+    CDKF_RETURN_IF_ERROR(tx.Commit(step));
   }
   return Status::Ok();
 }
@@ -517,11 +506,10 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
   // The first statement reads the header: a file that is not a database fails here.
   {
     const std::string step = what + ": set journal_mode=WAL";
-    Result<Statement> wal = Statement::Prepare(db.get(), "PRAGMA journal_mode = WAL", step);
-    if (!wal.ok()) return wal.status();
-    Result<bool> row = wal->Step(step);
-    if (!row.ok()) return row.status();
-    const std::string mode = *row ? wal->Text(0) : "";
+    CDKF_ASSIGN_OR_RETURN(Statement wal,
+                          Statement::Prepare(db.get(), "PRAGMA journal_mode = WAL", step));
+    CDKF_ASSIGN_OR_RETURN(bool row, wal.Step(step));
+    const std::string mode = row ? wal.Text(0) : "";
     if (mode != "wal" && mode != "memory") {
       return Status::IoError(what + ": could not enable WAL (journal_mode is \"" + mode + "\")");
     }
@@ -536,66 +524,62 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
   CDKF_RETURN_IF_ERROR(
       Exec(db.get(), "PRAGMA journal_size_limit = 67108864", what + ": set journal_size_limit"));
   if (options.max_size_bytes > 0) {
-    Result<Statement> ps = Statement::Prepare(db.get(), "PRAGMA page_size", what);
-    if (!ps.ok()) return ps.status();
-    Result<bool> row = ps->Step(what + ": read page_size");
-    if (!row.ok()) return row.status();
-    const int64_t page = *row ? ps->Int64(0) : 4096;
+    CDKF_ASSIGN_OR_RETURN(Statement ps, Statement::Prepare(db.get(), "PRAGMA page_size", what));
+    CDKF_ASSIGN_OR_RETURN(bool row, ps.Step(what + ": read page_size"));
+    const int64_t page = row ? ps.Int64(0) : 4096;
     const int64_t pages = std::max<int64_t>(1, options.max_size_bytes / std::max<int64_t>(1, page));
     // A pragma takes no bound parameters; the value is an integer computed here.
     CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA max_page_count = " + std::to_string(pages),
                               what + ": set max_page_count"));
   }
 
-  Result<int> version = UserVersion(db.get(), what);
-  if (!version.ok()) return version.status();
-  if (*version > KnownSchemaVersion()) {
+  CDKF_ASSIGN_OR_RETURN(int version, UserVersion(db.get(), what));
+  if (version > KnownSchemaVersion()) {
     return Status::InvalidArgument(
-        what + ": schema version (user_version) " + std::to_string(*version) + " is newer than " +
+        what + ": schema version (user_version) " + std::to_string(version) + " is newer than " +
         std::to_string(KnownSchemaVersion()) + ", the newest this build knows");
   }
   CDKF_RETURN_IF_ERROR(ApplyMigrations(db.get(), what));
 
   {
     const std::string step = what + ": mark runs left running as interrupted";
-    Result<Transaction> tx = Transaction::Begin(db.get(), step);
-    if (!tx.ok()) return tx.status();
+    CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db.get(), step));
     CDKF_RETURN_IF_ERROR(
         Exec(db.get(), "UPDATE runs SET status = 'interrupted' WHERE status = 'running'", step));
-    CDKF_RETURN_IF_ERROR(tx->Commit(step));
+    CDKF_RETURN_IF_ERROR(tx.Commit(step));
   }
   return SqliteRunStore(std::move(db), options.writer_gate);
 }
 
 Status SqliteRunStore::CheckRunExists(int64_t run, const std::string& what) {
-  Result<Statement> s = Statement::Prepare(db_.get(), "SELECT 1 FROM runs WHERE id = ?1", what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  Result<bool> row = s->Step(what);
-  if (!row.ok()) return row.status();
-  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  CDKF_ASSIGN_OR_RETURN(Statement s,
+                        Statement::Prepare(db_.get(), "SELECT 1 FROM runs WHERE id = ?1", what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+  if (!row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
   return Status::Ok();
 }
 
 Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   const std::string what = "begin run \"" + info.name + "\"";
   CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                  "software_version, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
-                  "'running', ") +
-          kNow + ")",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, info.name, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(2, info.preset, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(3, info.config_json, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(4, info.dataset, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(5, info.protocol, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(6, info.iou, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(7, info.software_version, what));
-  CDKF_RETURN_IF_ERROR(s->Run(what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(),
+          std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
+                      "software_version, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
+                      "'running', ") +
+              kNow + ")",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, info.name, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, info.preset, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(3, info.config_json, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(4, info.dataset, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(5, info.protocol, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(6, info.iou, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(7, info.software_version, what));
+  CDKF_RETURN_IF_ERROR(s.Run(what));
   return static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
 }
 
@@ -608,21 +592,18 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(int64_t run, in
         ValidateFrame(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
   }
   sqlite3* db = db_.get();
-  Result<Transaction> tx = Transaction::Begin(db, what, gate_.get(), cache_.get());
-  if (!tx.ok()) return tx.status();
+  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db, what, gate_.get(), cache_.get()));
 
   using Sql = internal::StatementCache::Sql;
   // Checked inside the transaction so that a concurrent writer cannot slip in between.
   {
-    Result<Statement> s = CachedStatement(db, *cache_, Sql::kBatchLookup, what);
-    if (!s.ok()) return s.status();
-    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
-    Result<bool> row = s->Step(what + ": look up run");
-    if (!row.ok()) return row.status();
-    if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
-    if (s->Int64(1) != 0) return CommitResult::kAlreadyCommitted;  // tx rolls back: no change
-    const std::string status = s->Text(0);
+    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kBatchLookup, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, what));
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what + ": look up run"));
+    if (!row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+    if (s.Int64(1) != 0) return CommitResult::kAlreadyCommitted;  // tx rolls back: no change
+    const std::string status = s.Text(0);
     if (status != RunStatusName(RunStatus::kRunning)) {
       return Status::InvalidArgument(what + ": the run is " + status + ", not running");
     }
@@ -630,20 +611,18 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(int64_t run, in
 
   const int64_t n = static_cast<int64_t>(frames.size());
   {
-    Result<Statement> s = CachedStatement(db, *cache_, Sql::kInsertBatch, what);
-    if (!s.ok()) return s.status();
-    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
-    CDKF_RETURN_IF_ERROR(s->Bind(3, n, what));
-    CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch"));
+    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kInsertBatch, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, n, what));
+    CDKF_RETURN_IF_ERROR(s.Run(what + ": insert batch"));
   }
   if (!input.empty()) {
-    Result<Statement> s = CachedStatement(db, *cache_, Sql::kInsertInput, what);
-    if (!s.ok()) return s.status();
-    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-    CDKF_RETURN_IF_ERROR(s->Bind(2, batch, what));
-    CDKF_RETURN_IF_ERROR(s->BindBlob(3, input, what));
-    CDKF_RETURN_IF_ERROR(s->Run(what + ": insert batch input"));
+    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kInsertInput, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, what));
+    CDKF_RETURN_IF_ERROR(s.BindBlob(3, input, what));
+    CDKF_RETURN_IF_ERROR(s.Run(what + ": insert batch input"));
   }
 
   // The rows, the frames first (the tracks' foreign key): the error's context ("insert frame
@@ -689,37 +668,36 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(int64_t run, in
       [&](int rc, size_t i) { return failed(rc, *tracks[i].first, tracks[i].second); }, what));
 
   {
-    Result<Statement> s = CachedStatement(db, *cache_, Sql::kAddFrames, what);
-    if (!s.ok()) return s.status();
-    CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-    CDKF_RETURN_IF_ERROR(s->Bind(2, n, what));
-    CDKF_RETURN_IF_ERROR(s->Run(what + ": update frame count"));
+    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kAddFrames, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, n, what));
+    CDKF_RETURN_IF_ERROR(s.Run(what + ": update frame count"));
   }
   if (before_commit_) before_commit_(run, batch);
-  CDKF_RETURN_IF_ERROR(tx->Commit(what));
+  CDKF_RETURN_IF_ERROR(tx.Commit(what));
   return CommitResult::kCommitted;
 }
 
 Result<std::vector<StoredBatch>> SqliteRunStore::GetBatches(int64_t run) {
   const std::string what = "get batches of " + RunName(run);
   CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      "SELECT b.batch, b.frames, i.input FROM batches b LEFT JOIN batch_inputs i "
-      "ON i.run_id = b.run_id AND i.batch = b.batch WHERE b.run_id = ?1 ORDER BY b.batch",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(),
+          "SELECT b.batch, b.frames, i.input FROM batches b LEFT JOIN batch_inputs i "
+          "ON i.run_id = b.run_id AND i.batch = b.batch WHERE b.run_id = ?1 ORDER BY b.batch",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
   std::vector<StoredBatch> out;
   for (;;) {
-    Result<bool> row = s->Step(what);
-    if (!row.ok()) return row.status();
-    if (!*row) break;
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+    if (!row) break;
     StoredBatch b;
-    b.batch = s->Int64(0);
-    b.frames = s->Int64(1);
-    b.has_input = !s->IsNull(2);
-    b.input = s->Blob(2);
+    b.batch = s.Int64(0);
+    b.frames = s.Int64(1);
+    b.has_input = !s.IsNull(2);
+    b.input = s.Blob(2);
     out.push_back(std::move(b));
   }
   return out;
@@ -727,16 +705,16 @@ Result<std::vector<StoredBatch>> SqliteRunStore::GetBatches(int64_t run) {
 
 Status SqliteRunStore::ReopenRun(int64_t run) {
   const std::string what = "reopen " + RunName(run);
-  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get(), cache_.get());
-  if (!tx.ok()) return tx.status();
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = NULL WHERE id = ?1 "
-      "AND status IN ('interrupted', 'failed')",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  CDKF_RETURN_IF_ERROR(s->Run(what));
+  CDKF_ASSIGN_OR_RETURN(Transaction tx,
+                        Transaction::Begin(db_.get(), what, gate_.get(), cache_.get()));
+  CDKF_ASSIGN_OR_RETURN(Statement s,
+                        Statement::Prepare(db_.get(),
+                                           "UPDATE runs SET status = 'running', finished = NULL, "
+                                           "evaluation_json = NULL WHERE id = ?1 "
+                                           "AND status IN ('interrupted', 'failed')",
+                                           what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s.Run(what));
   if (sqlite3_changes(db_.get()) == 0) {
     Result<RunRow> row = GetRun(run);
     if (!row.ok()) return row.status().WithPrefix(what);
@@ -744,20 +722,18 @@ Status SqliteRunStore::ReopenRun(int64_t run) {
                                    std::string(RunStatusName(row->status)) +
                                    "; only an interrupted or failed run can be resumed");
   }
-  return tx->Commit(what);
+  return tx.Commit(what);
 }
 
 Result<std::string> SqliteRunStore::IntegrityCheck() {
   const std::string what = "integrity check";
-  Result<Statement> s = Statement::Prepare(db_.get(), "PRAGMA integrity_check", what);
-  if (!s.ok()) return s.status();
+  CDKF_ASSIGN_OR_RETURN(Statement s, Statement::Prepare(db_.get(), "PRAGMA integrity_check", what));
   std::string out;
   for (;;) {
-    Result<bool> row = s->Step(what);
-    if (!row.ok()) return row.status();
-    if (!*row) break;
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+    if (!row) break;
     if (!out.empty()) out += "; ";
-    out += s->Text(0);
+    out += s.Text(0);
   }
   return out;
 }
@@ -771,51 +747,52 @@ Status SqliteRunStore::FinishRun(int64_t run, RunStatus status, const std::strin
   if (status == RunStatus::kRunning) {
     return Status::InvalidArgument(what + ": a run cannot be finished as running");
   }
-  Result<Transaction> tx = Transaction::Begin(db_.get(), what, gate_.get(), cache_.get());
-  if (!tx.ok()) return tx.status();
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      std::string("UPDATE runs SET status = ?2, evaluation_json = ?3, finished = ") + kNow +
-          " WHERE id = ?1 AND status = 'running'",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(2, std::string(RunStatusName(status)), what));
-  CDKF_RETURN_IF_ERROR(s->Bind(3, evaluation_json, what));
-  CDKF_RETURN_IF_ERROR(s->Run(what));
+  CDKF_ASSIGN_OR_RETURN(Transaction tx,
+                        Transaction::Begin(db_.get(), what, gate_.get(), cache_.get()));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(),
+          std::string("UPDATE runs SET status = ?2, evaluation_json = ?3, finished = ") + kNow +
+              " WHERE id = ?1 AND status = 'running'",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, std::string(RunStatusName(status)), what));
+  CDKF_RETURN_IF_ERROR(s.Bind(3, evaluation_json, what));
+  CDKF_RETURN_IF_ERROR(s.Run(what));
   if (sqlite3_changes(db_.get()) == 0) {
     Result<RunRow> row = GetRun(run);
     if (!row.ok()) return row.status().WithPrefix(what);
     return Status::InvalidArgument(what + ": the run is " +
                                    std::string(RunStatusName(row->status)) + ", not running");
   }
-  return tx->Commit(what);
+  return tx.Commit(what);
 }
 
 Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const std::string& name_filter,
                                                const std::string& preset_filter,
                                                std::optional<RunStatus> status) {
   const std::string what = "list runs";
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      std::string("SELECT ") + kRunColumns +
-          " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = ?2) AND "
-          "(?3 IS NULL OR status = ?3) ORDER BY id",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, name_filter, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(2, preset_filter, what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(),
+          std::string("SELECT ") + kRunColumns +
+              " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = ?2) AND "
+              "(?3 IS NULL OR status = ?3) ORDER BY id",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, name_filter, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, preset_filter, what));
   if (status) {
-    CDKF_RETURN_IF_ERROR(s->Bind(3, std::string(RunStatusName(*status)), what));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, std::string(RunStatusName(*status)), what));
   } else {
-    CDKF_RETURN_IF_ERROR(s->BindNull(3, what));
+    CDKF_RETURN_IF_ERROR(s.BindNull(3, what));
   }
   std::vector<RunRow> runs;
   for (;;) {
-    Result<bool> row = s->Step(what);
-    if (!row.ok()) return row.status();
-    if (!*row) break;
-    Result<RunRow> r = ReadRun(*s);
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+    if (!row) break;
+    Result<RunRow> r = ReadRun(s);
     if (!r.ok()) return r.status().WithPrefix(what);
     runs.push_back(std::move(r).value());
   }
@@ -824,60 +801,59 @@ Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const std::string& name_fil
 
 Result<RunRow> SqliteRunStore::GetRun(int64_t run) {
   const std::string what = "get " + RunName(run);
-  Result<Statement> s = Statement::Prepare(
-      db_.get(), std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?1", what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  Result<bool> row = s->Step(what);
-  if (!row.ok()) return row.status();
-  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
-  Result<RunRow> r = ReadRun(*s);
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(db_.get(),
+                         std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?1", what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+  if (!row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  Result<RunRow> r = ReadRun(s);
   if (!r.ok()) return r.status().WithPrefix(what);
   return r;
 }
 
 Result<std::string> SqliteRunStore::GetEvaluation(int64_t run) {
   const std::string what = "get evaluation of " + RunName(run);
-  Result<Statement> s =
-      Statement::Prepare(db_.get(), "SELECT evaluation_json FROM runs WHERE id = ?1", what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  Result<bool> row = s->Step(what);
-  if (!row.ok()) return row.status();
-  if (!*row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
-  if (s->IsNull(0)) return Status::NotFound(what + ": the run has no evaluation (not finished)");
-  return s->Text(0);
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(db_.get(), "SELECT evaluation_json FROM runs WHERE id = ?1", what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+  if (!row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  if (s.IsNull(0)) return Status::NotFound(what + ": the run has no evaluation (not finished)");
+  return s.Text(0);
 }
 
 Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::string& sequence,
                                                   std::optional<int> frame) {
   const std::string what = "get tracks of " + RunName(run) + " sequence " + sequence;
   CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = ?1 AND "
-      "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, track_id",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(2, sequence, what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(),
+          "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = ?1 AND "
+          "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, track_id",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, sequence, what));
   if (frame) {
-    CDKF_RETURN_IF_ERROR(s->Bind(3, static_cast<int64_t>(*frame), what));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, static_cast<int64_t>(*frame), what));
   } else {
-    CDKF_RETURN_IF_ERROR(s->BindNull(3, what));
+    CDKF_RETURN_IF_ERROR(s.BindNull(3, what));
   }
   std::vector<TrackRow> tracks;
   for (;;) {
-    Result<bool> row = s->Step(what);
-    if (!row.ok()) return row.status();
-    if (!*row) break;
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+    if (!row) break;
     TrackRow t;
     t.sequence = sequence;
-    t.frame = static_cast<int>(s->Int64(0));
-    t.track_id = static_cast<int>(s->Int64(1));
-    t.box = Box3D{s->Double(2), s->Double(3), s->Double(4), s->Double(5),
-                  s->Double(6), s->Double(7), s->Double(8)};
-    t.score = s->Double(9);
+    t.frame = static_cast<int>(s.Int64(0));
+    t.track_id = static_cast<int>(s.Int64(1));
+    t.box = Box3D{s.Double(2), s.Double(3), s.Double(4), s.Double(5),
+                  s.Double(6), s.Double(7), s.Double(8)};
+    t.score = s.Double(9);
     tracks.push_back(std::move(t));
   }
   return tracks;
@@ -896,30 +872,30 @@ Result<CheckpointResult> SqliteRunStore::Checkpoint(bool restart) {
 Result<std::vector<FrameRow>> SqliteRunStore::GetFrames(int64_t run, const std::string& sequence) {
   const std::string what = "get frames of " + RunName(run) + " sequence " + sequence;
   CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
-  Result<Statement> s = Statement::Prepare(
-      db_.get(),
-      "SELECT frame, detections, fused, tracks, tp, fp, fn, ids, processing_ms FROM frames "
-      "WHERE run_id = ?1 AND sequence = ?2 ORDER BY frame",
-      what);
-  if (!s.ok()) return s.status();
-  CDKF_RETURN_IF_ERROR(s->Bind(1, run, what));
-  CDKF_RETURN_IF_ERROR(s->Bind(2, sequence, what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(),
+          "SELECT frame, detections, fused, tracks, tp, fp, fn, ids, processing_ms FROM frames "
+          "WHERE run_id = ?1 AND sequence = ?2 ORDER BY frame",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, sequence, what));
   std::vector<FrameRow> frames;
   for (;;) {
-    Result<bool> row = s->Step(what);
-    if (!row.ok()) return row.status();
-    if (!*row) break;
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+    if (!row) break;
     FrameRow f;
     f.sequence = sequence;
-    f.frame = static_cast<int>(s->Int64(0));
-    f.detections = static_cast<int>(s->Int64(1));
-    f.fused = static_cast<int>(s->Int64(2));
-    f.tracks = static_cast<int>(s->Int64(3));
-    f.tp = s->Count(4);
-    f.fp = s->Count(5);
-    f.fn = s->Count(6);
-    f.ids = s->Count(7);
-    f.processing_ms = s->Double(8);
+    f.frame = static_cast<int>(s.Int64(0));
+    f.detections = static_cast<int>(s.Int64(1));
+    f.fused = static_cast<int>(s.Int64(2));
+    f.tracks = static_cast<int>(s.Int64(3));
+    f.tp = s.Count(4);
+    f.fp = s.Count(5);
+    f.fn = s.Count(6);
+    f.ids = s.Count(7);
+    f.processing_ms = s.Double(8);
     frames.push_back(std::move(f));
   }
   return frames;

@@ -454,18 +454,17 @@ Entity& Entity::operator=(Entity&& other) noexcept {
 }
 
 Result<Participant> Participant::Create(const DdsConfig& config) {
-  Result<std::string> resolved = ResolveConfig(config);
-  if (!resolved.ok()) return resolved.status();
-  CDKF_RETURN_IF_ERROR(AcquireDomain(config.domain, *resolved));
+  CDKF_ASSIGN_OR_RETURN(std::string resolved, ResolveConfig(config));
+  CDKF_RETURN_IF_ERROR(AcquireDomain(config.domain, resolved));
   Participant p;
   p.domain_ = config.domain;
   p.holds_domain_ = true;
   p.partition_ = config.partition;
-  p.config_ = *resolved;
+  p.config_ = resolved;
   const dds_entity_t h = dds_create_participant(config.domain, nullptr, nullptr);
   if (h < 0) {
     return DdsError("create DDS participant in domain " + std::to_string(config.domain) +
-                        " with configuration '" + *resolved + "'",
+                        " with configuration '" + resolved + "'",
                     h);  // p's destructor releases the domain
   }
   p.participant_ = Entity(h);

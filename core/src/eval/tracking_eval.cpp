@@ -684,9 +684,8 @@ EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
 Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
                                      const EvalOptions& options) {
   CDKF_RETURN_IF_ERROR(CheckEvalOptions(options));
-  Result<Prepared> prepared = Prepare(sequences, options);
-  if (!prepared.ok()) return prepared.status();
-  return Evaluate(*prepared, options);
+  CDKF_ASSIGN_OR_RETURN(Prepared prepared, Prepare(sequences, options));
+  return Evaluate(prepared, options);
 }
 
 struct PreparedSplit::Impl {
@@ -704,10 +703,9 @@ PreparedSplit::~PreparedSplit() = default;
 Result<PreparedSplit> PrepareSplit(const std::vector<SequenceData>& sequences,
                                    const EvalOptions& options) {
   CDKF_RETURN_IF_ERROR(CheckEvalOptions(options));
-  Result<Prepared> prepared = Prepare(sequences, options);
-  if (!prepared.ok()) return prepared.status();
+  CDKF_ASSIGN_OR_RETURN(Prepared prepared, Prepare(sequences, options));
   auto impl = std::make_unique<PreparedSplit::Impl>();
-  impl->prepared = std::move(*prepared);
+  impl->prepared = std::move(prepared);
   impl->options = options;
   return PreparedSplit(std::move(impl));
 }
@@ -739,10 +737,9 @@ SplitEvaluation EvaluatePrepared(PreparedSplit& split, Protocol protocol) {
 Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceData>& sequences,
                                                    const EvalOptions& options,
                                                    const std::vector<Protocol>& protocols) {
-  Result<PreparedSplit> prepared = PrepareSplit(sequences, options);
-  if (!prepared.ok()) return prepared.status();
+  CDKF_ASSIGN_OR_RETURN(PreparedSplit prepared, PrepareSplit(sequences, options));
   std::vector<SplitEvaluation> out;
-  for (Protocol protocol : protocols) out.push_back(EvaluatePrepared(*prepared, protocol));
+  for (Protocol protocol : protocols) out.push_back(EvaluatePrepared(prepared, protocol));
   return out;
 }
 
