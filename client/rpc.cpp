@@ -65,10 +65,9 @@ Result<transport::Reply> Session::Call(transport::Request request) {
       }
     }
   }
-  return Status::IoError("cdkf-server did not answer request " +
-                         std::to_string(request.request_id) + " within " +
-                         std::to_string(timeout_.count()) + " ms (" +
-                         std::to_string(retries_ + 1) + " attempts)");
+  return Status::IoError(
+      "cdkf-server did not answer request " + std::to_string(request.request_id) + " within " +
+      std::to_string(timeout_.count()) + " ms (" + std::to_string(retries_ + 1) + " attempts)");
 }
 
 Status Session::Stream(std::vector<transport::FrameBatch> batches, int window,

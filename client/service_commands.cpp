@@ -3,7 +3,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/kitti_io.h"
@@ -178,16 +177,15 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     run = a.resume_run;
     skip = p->frames;
     first_batch = p->next_batch;
-    if (skip > total_frames ||
-        (skip > 0 && (all_frames[skip - 1].sequence != p->sequence ||
-                      all_frames[skip - 1].frame != p->frame))) {
+    if (skip > total_frames || (skip > 0 && (all_frames[skip - 1].sequence != p->sequence ||
+                                             all_frames[skip - 1].frame != p->frame))) {
       err << "cdkf submit: the data given does not continue run " << run << ": its last committed "
           << "frame (number " << skip << ") is " << p->sequence << "/" << p->frame
           << ", but the data's frame number " << skip << " is "
-          << (skip > total_frames ? std::string("past its end (") + std::to_string(total_frames) +
-                                        " frames)"
-                                  : all_frames[skip - 1].sequence + "/" +
-                                        std::to_string(all_frames[skip - 1].frame))
+          << (skip > total_frames
+                  ? std::string("past its end (") + std::to_string(total_frames) + " frames)"
+                  : all_frames[skip - 1].sequence + "/" +
+                        std::to_string(all_frames[skip - 1].frame))
           << "; give the same --det, --labels and --seqmap as the interrupted submit\n";
       return kExitUsage;
     }

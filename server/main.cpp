@@ -2,18 +2,16 @@
 // multi-agent frames over Cyclone DDS, tracks them, persists runs, tracks and per-frame metrics
 // to SQLite, and answers queries. SIGINT / SIGTERM finish the batches in hand and close the
 // database cleanly.
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <csignal>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
-#include <thread>
-
 #include <set>
+#include <thread>
 #include <variant>
-
-#include <CLI/CLI.hpp>
 
 #include "cdkf/server/dds_frontend.h"
 #include "cdkf/server/server_config.h"

@@ -12,7 +12,9 @@
 namespace cdkf::testing {
 
 // The path of a program built into build/bin.
-inline std::string BinPath(const std::string& name) { return std::string(CDKF_BIN_DIR) + "/" + name; }
+inline std::string BinPath(const std::string& name) {
+  return std::string(CDKF_BIN_DIR) + "/" + name;
+}
 
 // Runs `build/bin/cdkf ARGS`; returns its exit status and fills `output` with stdout and stderr.
 inline int RunBinary(const std::string& args, std::string* output) {

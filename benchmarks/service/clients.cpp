@@ -82,8 +82,8 @@ ClientResult SubmitRuns(const transport::DdsConfig& dds, const Payload& payload,
     arrivals.reserve(n);
     bool in_order = true;
     const Clock::time_point t0 = Clock::now();
-    const Status streamed = (*session)->Stream(
-        std::move(batches), window, [&](const protocol::BatchAck& a, size_t) {
+    const Status streamed =
+        (*session)->Stream(std::move(batches), window, [&](const protocol::BatchAck& a, size_t) {
           const Clock::time_point now = Clock::now();
           if (a.batch < 0 || a.batch >= static_cast<int64_t>(n)) {
             in_order = false;
@@ -92,7 +92,8 @@ ClientResult SubmitRuns(const transport::DdsConfig& dds, const Payload& payload,
           }
           arrivals.push_back(now);
         });
-    if (!streamed.ok()) return fail("stream run " + std::to_string(run) + ": " + streamed.message());
+    if (!streamed.ok())
+      return fail("stream run " + std::to_string(run) + ": " + streamed.message());
     if (!in_order) return fail("stream run " + std::to_string(run) + ": unexpected ack body");
     for (size_t j = 0; j < n; ++j) {
       const Clock::time_point sent = j < static_cast<size_t>(window) ? t0 : arrivals[j - window];

@@ -20,8 +20,8 @@ struct Payload {
   std::vector<dataset::SeqmapEntry> seqmap;
   std::vector<tracker::AgentFrames> agents;    // per sequence [agent][frame]: tracking alone
   std::vector<transport::FrameBatch> batches;  // one pass, numbered 0.. (run_id set per run)
-  std::vector<server::ValidFrames> inputs;  // per batch, as the server converts it
-  std::vector<std::string> encoded;  // per batch: EncodeFrames, as the server stores
+  std::vector<server::ValidFrames> inputs;     // per batch, as the server converts it
+  std::vector<std::string> encoded;            // per batch: EncodeFrames, as the server stores
   int64_t frames = 0;
   int64_t detections = 0;
   int64_t gt_boxes = 0;

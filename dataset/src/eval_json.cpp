@@ -75,7 +75,8 @@ nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequenc
     const char* p = eval::ProtocolName(eval::kReportedProtocols[i]);
     doc["overall"][p] = SummaryToJson(by_protocol[i].overall, false);
     for (size_t k = 0; k < sequences.size(); ++k)
-      doc["per_sequence"][sequences[k].name][p] = SummaryToJson(by_protocol[i].per_sequence[k], false);
+      doc["per_sequence"][sequences[k].name][p] =
+          SummaryToJson(by_protocol[i].per_sequence[k], false);
   }
   return doc;
 }

@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace cdkf::protocol {
 
@@ -31,15 +30,17 @@ void LatencyHistogram::Add(std::chrono::nanoseconds d) {
       1, std::memory_order_relaxed);
   sum_ns_.fetch_add(static_cast<uint64_t>(ns), std::memory_order_relaxed);
   uint64_t max = max_ns_.load(std::memory_order_relaxed);
-  while (static_cast<uint64_t>(ns) > max &&
-         !max_ns_.compare_exchange_weak(max, static_cast<uint64_t>(ns), std::memory_order_relaxed)) {
+  while (
+      static_cast<uint64_t>(ns) > max &&
+      !max_ns_.compare_exchange_weak(max, static_cast<uint64_t>(ns), std::memory_order_relaxed)) {
   }
 }
 
 LatencyHistogram::Snapshot LatencyHistogram::Read() const {
   Snapshot s;
   for (int k = 0; k < kBuckets; ++k) {
-    s.counts[static_cast<size_t>(k)] = counts_[static_cast<size_t>(k)].load(std::memory_order_relaxed);
+    s.counts[static_cast<size_t>(k)] =
+        counts_[static_cast<size_t>(k)].load(std::memory_order_relaxed);
     s.count += s.counts[static_cast<size_t>(k)];
   }
   s.sum_us = static_cast<double>(sum_ns_.load(std::memory_order_relaxed)) / 1000.0;
@@ -64,7 +65,8 @@ namespace {
 // The upper bound of the highest non-empty bucket, capped at `cap` (the overflow bucket: cap).
 double HighestBound(const LatencyHistogram::Snapshot& s, double cap) {
   for (int k = LatencyHistogram::kBuckets - 1; k >= 0; --k)
-    if (s.counts[static_cast<size_t>(k)] > 0) return std::min(LatencyHistogram::UpperBoundUs(k), cap);
+    if (s.counts[static_cast<size_t>(k)] > 0)
+      return std::min(LatencyHistogram::UpperBoundUs(k), cap);
   return 0.0;
 }
 
@@ -100,8 +102,12 @@ nlohmann::json LatencyHistogram::Snapshot::ToJson() const {
     const double upper = UpperBoundUs(k);
     buckets.push_back({std::isfinite(upper) ? nlohmann::json(upper) : nlohmann::json(nullptr), n});
   }
-  return {{"count", count},         {"mean_ms", MeanMs()},         {"p50_ms", QuantileMs(0.5)},
-          {"p90_ms", QuantileMs(0.9)}, {"p99_ms", QuantileMs(0.99)}, {"max_ms", max_us / 1000.0},
+  return {{"count", count},
+          {"mean_ms", MeanMs()},
+          {"p50_ms", QuantileMs(0.5)},
+          {"p90_ms", QuantileMs(0.9)},
+          {"p99_ms", QuantileMs(0.99)},
+          {"max_ms", max_us / 1000.0},
           {"buckets", buckets}};
 }
 

@@ -188,43 +188,60 @@ Status ReadArray(std::string_view body, const std::string& what, std::vector<Ite
 
 int32_t ReplyCodeOf(const Status& s) {
   switch (s.code()) {
-    case Status::Code::kOk: return kOk;
-    case Status::Code::kInvalidArgument: return kBadRequest;
-    case Status::Code::kNotFound: return kNotFound;
-    default: return kInternal;
+    case Status::Code::kOk:
+      return kOk;
+    case Status::Code::kInvalidArgument:
+      return kBadRequest;
+    case Status::Code::kNotFound:
+      return kNotFound;
+    default:
+      return kInternal;
   }
 }
 
 Status StatusOfReply(const transport::Reply& reply) {
   switch (reply.code) {
-    case kOk: return Status::Ok();
-    case kBadRequest: return Status::InvalidArgument(reply.message);
-    case kNotFound: return Status::NotFound(reply.message);
-    default: return Status::Internal(reply.message);
+    case kOk:
+      return Status::Ok();
+    case kBadRequest:
+      return Status::InvalidArgument(reply.message);
+    case kNotFound:
+      return Status::NotFound(reply.message);
+    default:
+      return Status::Internal(reply.message);
   }
 }
 
 // ---- Requests ------------------------------------------------------------------------------
 
 transport::Request EncodeRequest(const BeginRunRequest& r) {
-  json body = {{"name", r.name}, {"preset", r.preset},     {"dataset", r.dataset},
-               {"protocol", r.protocol}, {"iou", r.iou}};
+  json body = {{"name", r.name},
+               {"preset", r.preset},
+               {"dataset", r.dataset},
+               {"protocol", r.protocol},
+               {"iou", r.iou}};
   if (!r.config.empty()) body["config"] = r.config;
   return Envelope(r.kKind, 0, body);
 }
-transport::Request EncodeRequest(const EndRunRequest& r) { return Envelope(r.kKind, r.run_id, nullptr); }
+transport::Request EncodeRequest(const EndRunRequest& r) {
+  return Envelope(r.kKind, r.run_id, nullptr);
+}
 transport::Request EncodeRequest(const AbortRequest& r) {
   return Envelope(r.kKind, r.run_id, json{{"reason", r.reason}});
 }
 transport::Request EncodeRequest(const QueryRunsRequest& r) {
   return Envelope(r.kKind, 0, json{{"name", r.name}, {"preset", r.preset}, {"status", r.status}});
 }
-transport::Request EncodeRequest(const SummaryRequest& r) { return Envelope(r.kKind, r.run_id, nullptr); }
+transport::Request EncodeRequest(const SummaryRequest& r) {
+  return Envelope(r.kKind, r.run_id, nullptr);
+}
 transport::Request EncodeRequest(const StatusRequest& r) { return Envelope(r.kKind, 0, nullptr); }
 transport::Request EncodeRequest(const TracksRequest& r) {
   return Envelope(r.kKind, r.run_id, json{{"sequence", r.sequence}, {"frame", r.frame}});
 }
-transport::Request EncodeRequest(const ResumeRequest& r) { return Envelope(r.kKind, r.run_id, nullptr); }
+transport::Request EncodeRequest(const ResumeRequest& r) {
+  return Envelope(r.kKind, r.run_id, nullptr);
+}
 
 template <>
 Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
@@ -309,30 +326,39 @@ void EncodeReply(const SummaryReply& r, transport::Reply* reply) {
 void EncodeReply(const StatusReply& r, transport::Reply* reply) {
   json stages = json::object();
   for (const auto& [name, snapshot] : r.stages) stages[name] = snapshot.ToJson();
-  reply->body = json{{"version", r.version},
-                     {"active_runs", r.active_runs},
-                     {"workers", r.workers},
-                     {"wire_version", kWireVersion},
-                     {"stages", stages}}
-                    .dump();
+  reply->body = json{
+      {"version", r.version},
+      {"active_runs", r.active_runs},
+      {"workers", r.workers},
+      {"wire_version", kWireVersion},
+      {"stages",
+       stages}}.dump();
 }
 void EncodeReply(const TracksReply& r, transport::Reply* reply) {
   json arr = json::array();
   for (const storage::TrackRow& t : r.tracks) {
-    arr.push_back({{"frame", t.frame}, {"id", t.track_id}, {"x", t.box.x}, {"y", t.box.y},
-                   {"z", t.box.z}, {"l", t.box.l}, {"w", t.box.w}, {"h", t.box.h},
-                   {"yaw", t.box.yaw}, {"score", t.score}});
+    arr.push_back({{"frame", t.frame},
+                   {"id", t.track_id},
+                   {"x", t.box.x},
+                   {"y", t.box.y},
+                   {"z", t.box.z},
+                   {"l", t.box.l},
+                   {"w", t.box.w},
+                   {"h", t.box.h},
+                   {"yaw", t.box.yaw},
+                   {"score", t.score}});
   }
   reply->body = arr.dump();
 }
 void EncodeReply(const ResumeReply& r, transport::Reply* reply) {
   reply->last_frame_committed = r.frames;
-  reply->body = json{{"next_batch", r.next_batch},
-                     {"frames", r.frames},
-                     {"sequence", r.sequence},
-                     {"frame", r.frame},
-                     {"replayed", r.replayed}}
-                    .dump();
+  reply->body = json{
+      {"next_batch", r.next_batch},
+      {"frames", r.frames},
+      {"sequence", r.sequence},
+      {"frame", r.frame},
+      {"replayed",
+       r.replayed}}.dump();
 }
 void EncodeReply(const BatchAck& r, transport::Reply* reply) {
   reply->last_frame_committed = r.frames;

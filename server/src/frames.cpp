@@ -10,7 +10,8 @@ Result<ValidFrames> ValidateFrames(std::vector<FrameInput> frames) {
     // The field names of errors, built only for an error: a batch has hundreds of boxes.
     const auto frame_at = [&] { return "frames[" + std::to_string(i) + "]"; };
     const auto det_at = [&](size_t a, size_t d) {
-      return frame_at() + ".agents[" + std::to_string(a) + "].detections[" + std::to_string(d) + "]";
+      return frame_at() + ".agents[" + std::to_string(a) + "].detections[" + std::to_string(d) +
+             "]";
     };
     if (f.sequence.empty()) return Status::InvalidArgument(frame_at() + ".sequence: empty");
     if (f.agents.empty()) return Status::InvalidArgument(frame_at() + ".agents: no agent");

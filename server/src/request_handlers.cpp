@@ -50,7 +50,8 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request) {
       case RequestKind::kAbort:
         return Serve<protocol::AbortRequest>(request, [&](const auto& r) { return Abort(r); });
       case RequestKind::kQueryRuns:
-        return Serve<protocol::QueryRunsRequest>(request, [&](const auto& r) { return QueryRuns(r); });
+        return Serve<protocol::QueryRunsRequest>(request,
+                                                 [&](const auto& r) { return QueryRuns(r); });
       case RequestKind::kSummary:
         return Serve<protocol::SummaryRequest>(request, [&](const auto& r) { return Summary(r); });
       case RequestKind::kStatus:

@@ -6,7 +6,8 @@ Status RunRegistry::CheckRoom(const std::string& what) const {
   MutexLock l(&mu_);
   if (static_cast<int>(runs_.size()) < max_runs_) return Status::Ok();
   return Status::InvalidArgument(what + ": " + std::to_string(runs_.size()) +
-                                 " runs are in progress, the limit is " + std::to_string(max_runs_));
+                                 " runs are in progress, the limit is " +
+                                 std::to_string(max_runs_));
 }
 
 void RunRegistry::Put(std::shared_ptr<RunSession> run) {
@@ -17,7 +18,8 @@ void RunRegistry::Put(std::shared_ptr<RunSession> run) {
 
 Result<std::shared_ptr<RunSession>> RunRegistry::Find(int64_t run) const {
   std::shared_ptr<RunSession> s = Lookup(run);
-  if (!s) return Status::NotFound("run " + std::to_string(run) + " is not in progress on this server");
+  if (!s)
+    return Status::NotFound("run " + std::to_string(run) + " is not in progress on this server");
   return s;
 }
 

@@ -1,7 +1,6 @@
 #include "run_session.h"
 
 #include <algorithm>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/kitti_io.h"
@@ -12,12 +11,18 @@ namespace cdkf::server {
 
 const char* RunSession::StateName(State s) {
   switch (s) {
-    case State::kRunning: return "running";
-    case State::kEnding: return "ending";
-    case State::kComplete: return "complete";
-    case State::kFailed: return "failed";
-    case State::kAborted: return "aborted";
-    case State::kAbandoned: return "abandoned";
+    case State::kRunning:
+      return "running";
+    case State::kEnding:
+      return "ending";
+    case State::kComplete:
+      return "complete";
+    case State::kFailed:
+      return "failed";
+    case State::kAborted:
+      return "aborted";
+    case State::kAbandoned:
+      return "abandoned";
   }
   return "unknown";
 }
@@ -26,8 +31,7 @@ RunSession::RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params)
     : id_(id), spec_(std::move(spec)), params_(std::move(params)) {}
 
 std::string RunSession::FailedText() const {
-  return state_ == State::kFailed ? "the run has failed (" + failure_ + ")"
-                                  : "the run has ended";
+  return state_ == State::kFailed ? "the run has failed (" + failure_ + ")" : "the run has ended";
 }
 
 Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid,
@@ -166,9 +170,8 @@ Result<BatchAck> RunSession::Commit(TrackedBatch t, SharedStore& store, FailureL
     return Status::InvalidArgument(what + ": " + FailedText());
   }
   if (t.resend) return BatchAck{id_, t.batch, true, frames_committed_};
-  Result<storage::RunStore::CommitResult> r = store.With([&](storage::RunStore& s) {
-    return s.CommitBatch(id_, t.batch, t.rows, t.input);
-  });
+  Result<storage::RunStore::CommitResult> r = store.With(
+      [&](storage::RunStore& s) { return s.CommitBatch(id_, t.batch, t.rows, t.input); });
   if (!r.ok()) {
     // The tracker has moved past frames that are not stored: fail the run loudly. It can be
     // resumed (ResumeRun) once the cause, e.g. a full disk, is removed.
@@ -245,8 +248,9 @@ std::optional<ResumePoint> RunSession::WhereItStands(SharedStore& store) {
   // acknowledged as duplicates once they commit.
   Touch();
   Result<storage::RunRow> row = store.With([&](storage::RunStore& s) { return s.GetRun(id_); });
-  return ResumePoint{id_, batches_committed_, row.ok() ? row->frames : 0, committed_sequence_,
-                     committed_frame_, false};
+  return ResumePoint{
+      id_,  batches_committed_, row.ok() ? row->frames : 0, committed_sequence_, committed_frame_,
+      false};
 }
 
 std::vector<storage::FrameRow> RunSession::Replay(const std::vector<FrameInput>& frames) {

@@ -82,14 +82,12 @@ class RunSession {
   // Rebuilding from the store (TrackingService::ResumeRun): tracks stored frames without any
   // check and returns their rows, then Replayed sets the counters as if they had been
   // committed. REQUIRES: a new session that nobody else uses yet.
-  std::vector<storage::FrameRow> Replay(const std::vector<FrameInput>& frames)
-      EXCLUDES(track_mu_);
+  std::vector<storage::FrameRow> Replay(const std::vector<FrameInput>& frames) EXCLUDES(track_mu_);
   ResumePoint Replayed(int64_t batches, int64_t frames_stored) EXCLUDES(track_mu_, commit_mu_);
 
   // Whether the run has had no activity for longer than `max_idle`; a run busy tracking is not
   // idle. The idle time in seconds in *idle_s.
-  bool IdleFor(std::chrono::steady_clock::duration max_idle, double* idle_s)
-      EXCLUDES(track_mu_);
+  bool IdleFor(std::chrono::steady_clock::duration max_idle, double* idle_s) EXCLUDES(track_mu_);
 
  private:
   std::vector<storage::FrameRow> TrackFrames(const std::vector<FrameInput>& frames)
@@ -110,7 +108,7 @@ class RunSession {
   int last_frame_ GUARDED_BY(track_mu_) = -1;   // last frame tracked in that sequence
   std::set<std::string> finished_sequences_ GUARDED_BY(track_mu_);
   int next_track_id_ GUARDED_BY(track_mu_) = 1;
-  int64_t next_batch_ GUARDED_BY(track_mu_) = 0;  // the next batch to track
+  int64_t next_batch_ GUARDED_BY(track_mu_) = 0;         // the next batch to track
   std::map<int, int> last_match_ GUARDED_BY(track_mu_);  // ID-switch state of the sequence
   std::vector<eval::SequenceData> eval_input_ GUARDED_BY(track_mu_);  // per sequence, in order
   std::chrono::steady_clock::time_point last_activity_ GUARDED_BY(track_mu_) =
@@ -121,7 +119,7 @@ class RunSession {
   State state_ GUARDED_BY(commit_mu_) = State::kRunning;
   std::string failure_ GUARDED_BY(commit_mu_);  // the failed commit's error
   int64_t batches_committed_ GUARDED_BY(commit_mu_) = 0;
-  int64_t frames_committed_ GUARDED_BY(commit_mu_) = 0;  // frames of the run in the store
+  int64_t frames_committed_ GUARDED_BY(commit_mu_) = 0;    // frames of the run in the store
   std::string committed_sequence_ GUARDED_BY(commit_mu_);  // last committed frame ("", -1: none)
   int committed_frame_ GUARDED_BY(commit_mu_) = -1;
 };

@@ -23,10 +23,10 @@ struct ServiceStages {
   protocol::LatencyHistogram queue, track, commit_queue, commit, batch, evaluate, end_run;
 
   std::vector<std::pair<std::string, protocol::LatencyHistogram::Snapshot>> Read() const {
-    return {{"queue", queue.Read()},   {"track", track.Read()},
-            {"commit_queue", commit_queue.Read()}, {"commit", commit.Read()},
-            {"batch", batch.Read()},   {"evaluate", evaluate.Read()},
-            {"end_run", end_run.Read()}};
+    return {
+        {"queue", queue.Read()},    {"track", track.Read()}, {"commit_queue", commit_queue.Read()},
+        {"commit", commit.Read()},  {"batch", batch.Read()}, {"evaluate", evaluate.Read()},
+        {"end_run", end_run.Read()}};
   }
 };
 

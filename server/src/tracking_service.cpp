@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <map>
-#include <tuple>
-
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/server/frame_codec.h"
@@ -143,9 +142,9 @@ Result<std::string> TrackingService::EndRun(int64_t run_id) {
 Status TrackingService::EndInProgress(int64_t run_id, bool abandoned, const std::string& reason) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
   const nlohmann::json evaluation = {{abandoned ? "abandoned" : "aborted", reason}};
-  CDKF_RETURN_IF_ERROR(run->End(abandoned ? RunSession::State::kAbandoned
-                                          : RunSession::State::kAborted,
-                                evaluation.dump(), *store_));
+  CDKF_RETURN_IF_ERROR(
+      run->End(abandoned ? RunSession::State::kAbandoned : RunSession::State::kAborted,
+               evaluation.dump(), *store_));
   runs_->Remove(run_id, run.get());
   return Status::Ok();
 }
@@ -154,7 +153,8 @@ Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
   return EndInProgress(run_id, reason.rfind("abandoned", 0) == 0, reason);
 }
 
-std::vector<int64_t> TrackingService::AbandonIdleRuns(std::chrono::steady_clock::duration max_idle) {
+std::vector<int64_t> TrackingService::AbandonIdleRuns(
+    std::chrono::steady_clock::duration max_idle) {
   std::vector<int64_t> out;
   for (const auto& [run, idle_s] : runs_->Idle(max_idle)) {
     const std::string reason =
@@ -288,10 +288,9 @@ Result<std::vector<storage::RunRow>> TrackingService::ListRuns(
     const std::string& name, const std::string& preset, std::optional<storage::RunStatus> status) {
   // A pending failure is stored as running: then filter by status after applying it.
   const bool pending = !failures_->empty();
-  CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows,
-                        store_->With([&](storage::RunStore& s) {
-                          return s.ListRuns(name, preset, pending ? std::nullopt : status);
-                        }));
+  CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, store_->With([&](storage::RunStore& s) {
+    return s.ListRuns(name, preset, pending ? std::nullopt : status);
+  }));
   std::vector<storage::RunRow> out;
   for (storage::RunRow& r : rows) {
     if (pending && failures_->Find(r.id)) r.status = storage::RunStatus::kFailed;

@@ -22,9 +22,9 @@ Status CheckAgentsAndScores(const transport::FrameBatch& batch) {
       for (size_t d = 0; d < f.agents[a].detections.size(); ++d) {
         const double score = f.agents[a].detections[d].score;
         if (!(score >= 0 && score <= 1)) {
-          return Status::InvalidArgument(frame_at() + ".agents[" + std::to_string(a) +
-                                         "].detections[" + std::to_string(d) + "].score: " +
-                                         std::to_string(score) + " is outside [0, 1]");
+          return Status::InvalidArgument(
+              frame_at() + ".agents[" + std::to_string(a) + "].detections[" + std::to_string(d) +
+              "].score: " + std::to_string(score) + " is outside [0, 1]");
         }
       }
   }
@@ -45,8 +45,8 @@ Status ValidatePoses(const transport::FrameBatch& batch) {
       const auto& m = batch.frames[i].agents[a].ego_T_agent;
       const double c = m[0], s = m[4];
       const bool rigid = std::abs(c * c + s * s - 1) < kTol && std::abs(m[1] + s) < kTol &&
-                         std::abs(m[5] - c) < kTol && std::abs(m[2]) < kTol && std::abs(m[6]) < kTol &&
-                         std::abs(m[8]) < kTol && std::abs(m[9]) < kTol &&
+                         std::abs(m[5] - c) < kTol && std::abs(m[2]) < kTol &&
+                         std::abs(m[6]) < kTol && std::abs(m[8]) < kTol && std::abs(m[9]) < kTol &&
                          std::abs(m[10] - 1) < kTol && std::abs(m[12]) < kTol &&
                          std::abs(m[13]) < kTol && std::abs(m[14]) < kTol &&
                          std::abs(m[15] - 1) < kTol;

@@ -1,6 +1,6 @@
-// SqliteRunStore: see sqlite_run_store.h. SQLite's C API is wrapped here in two move-only RAII types,
-// Statement (finalizes in its destructor) and Transaction (rolls back unless committed); every
-// value enters SQL through a bound parameter.
+// SqliteRunStore: see sqlite_run_store.h. SQLite's C API is wrapped here in two move-only RAII
+// types, Statement (finalizes in its destructor) and Transaction (rolls back unless committed);
+// every value enters SQL through a bound parameter.
 #include "cdkf/storage/sqlite_run_store.h"
 
 #include <sqlite3.h>
@@ -212,8 +212,14 @@ Status ExecScript(sqlite3* db, const char* sql, const std::string& what) {
 // closes (SqliteRunStore declares the cache after the connection).
 struct internal::StatementCache {
   enum Sql {
-    kBatchLookup, kInsertBatch, kInsertInput, kAddFrames,
-    kBegin, kCommit, kRollback, kCount
+    kBatchLookup,
+    kInsertBatch,
+    kInsertInput,
+    kAddFrames,
+    kBegin,
+    kCommit,
+    kRollback,
+    kCount
   };
   static constexpr const char* kText[kCount] = {
       "SELECT r.status, EXISTS (SELECT 1 FROM batches b WHERE b.run_id = r.id AND b.batch = ?2) "
@@ -337,13 +343,11 @@ class Transaction {
  public:
   // With `cache`, BEGIN, COMMIT and ROLLBACK are its statements, prepared once per connection
   // (preparing them for every batch showed in the commit's profile).
-  static Result<Transaction> Begin(sqlite3* db, const std::string& what,
-                                   WriterGate* gate = nullptr,
+  static Result<Transaction> Begin(sqlite3* db, const std::string& what, WriterGate* gate = nullptr,
                                    internal::StatementCache* cache = nullptr) {
     if (gate != nullptr) gate->EnterWrite();
     Transaction tx(db, gate, cache);  // leaves the gate again on every return below
-    CDKF_RETURN_IF_ERROR(
-        tx.Run(internal::StatementCache::kBegin, what + ": begin transaction"));
+    CDKF_RETURN_IF_ERROR(tx.Run(internal::StatementCache::kBegin, what + ": begin transaction"));
     tx.open_ = true;
     return tx;
   }
@@ -472,7 +476,8 @@ std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 
 void SqliteRunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
 
-SqliteRunStore::SqliteRunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate)
+SqliteRunStore::SqliteRunStore(std::unique_ptr<sqlite3, Closer> db,
+                               std::shared_ptr<WriterGate> gate)
     : db_(std::move(db)),
       cache_(std::make_unique<internal::StatementCache>()),
       gate_(std::move(gate)) {}
@@ -499,7 +504,8 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
   sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
   // SQLite silently opens a write-protected file read-only; the store must write, so say so.
   if (sqlite3_db_readonly(db.get(), "main") == 1) {
-    return Status::IoError(what + ": the database file is read-only (its permissions or its file "
+    return Status::IoError(what +
+                           ": the database file is read-only (its permissions or its file "
                            "system do not allow writing); the run store needs to write it");
   }
 
@@ -517,8 +523,8 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
   CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA synchronous = NORMAL", what + ": set synchronous"));
   CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA foreign_keys = ON", what + ": set foreign_keys"));
   if (!options.auto_checkpoint) {
-    CDKF_RETURN_IF_ERROR(
-        Exec(db.get(), "PRAGMA wal_autocheckpoint = 0", what + ": turn off the automatic checkpoint"));
+    CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA wal_autocheckpoint = 0",
+                              what + ": turn off the automatic checkpoint"));
   }
   // A WAL that grew (a checkpoint fell behind) is truncated back to 64 MiB when it restarts.
   CDKF_RETURN_IF_ERROR(
@@ -583,9 +589,8 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   return static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
 }
 
-Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(int64_t run, int64_t batch,
-                                                     const std::vector<FrameRow>& frames,
-                                                     std::string_view input) {
+Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
+    int64_t run, int64_t batch, const std::vector<FrameRow>& frames, std::string_view input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   for (const FrameRow& f : frames) {
     CDKF_RETURN_IF_ERROR(
@@ -742,7 +747,8 @@ void SqliteRunStore::SetBeforeCommitHookForTesting(std::function<void(int64_t, i
   before_commit_ = std::move(hook);
 }
 
-Status SqliteRunStore::FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) {
+Status SqliteRunStore::FinishRun(int64_t run, RunStatus status,
+                                 const std::string& evaluation_json) {
   const std::string what = "finish " + RunName(run) + " as " + std::string(RunStatusName(status));
   if (status == RunStatus::kRunning) {
     return Status::InvalidArgument(what + ": a run cannot be finished as running");
@@ -770,8 +776,8 @@ Status SqliteRunStore::FinishRun(int64_t run, RunStatus status, const std::strin
 }
 
 Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const std::string& name_filter,
-                                               const std::string& preset_filter,
-                                               std::optional<RunStatus> status) {
+                                                     const std::string& preset_filter,
+                                                     std::optional<RunStatus> status) {
   const std::string what = "list runs";
   CDKF_ASSIGN_OR_RETURN(
       Statement s,
@@ -826,7 +832,7 @@ Result<std::string> SqliteRunStore::GetEvaluation(int64_t run) {
 }
 
 Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::string& sequence,
-                                                  std::optional<int> frame) {
+                                                        std::optional<int> frame) {
   const std::string what = "get tracks of " + RunName(run) + " sequence " + sequence;
   CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
   CDKF_ASSIGN_OR_RETURN(

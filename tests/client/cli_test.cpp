@@ -1,16 +1,15 @@
 // The cdkf commands end to end on the bundled sample: in-process through RunTrack/RunEval, and
 // through the real binary for argument errors and exit codes.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
-#include <sys/wait.h>
 
 #include "cdkf/support/process.h"
 #include "cdkf/version.h"

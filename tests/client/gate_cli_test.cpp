@@ -19,8 +19,8 @@
 
 #include "commands.h"
 #include "rpc.h"
-#include "server_process.h"
 #include "sample_submission.h"
+#include "server_process.h"
 #include "test_env.h"
 
 namespace cdkf::client {

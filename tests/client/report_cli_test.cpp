@@ -18,10 +18,10 @@
 #include <string>
 #include <vector>
 
-#include "commands.h"
 #include "cdkf/support/process.h"
-#include "server_process.h"
+#include "commands.h"
 #include "sample_submission.h"
+#include "server_process.h"
 #include "test_env.h"
 
 namespace cdkf::client {

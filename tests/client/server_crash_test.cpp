@@ -5,11 +5,9 @@
 // the run with the same tracks (exported files byte for byte) and evaluation as a run that was
 // never interrupted.
 #include <gtest/gtest.h>
-
-#include <filesystem>
-
 #include <sqlite3.h>
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "cdkf/support/process.h"
@@ -22,9 +20,9 @@ namespace {
 
 using namespace std::chrono_literals;
 using nlohmann::json;
-using testing::BinPath;
 using support::ChildProcess;
 using support::ReadFile;
+using testing::BinPath;
 using testing::TempDir;
 using testing::Tmpfs;
 

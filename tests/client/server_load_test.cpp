@@ -15,10 +15,9 @@
 #include <cstdio>
 #include <fstream>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/support/proc.h"
 #include "cdkf/support/process.h"
@@ -31,10 +30,10 @@ namespace {
 
 using namespace std::chrono_literals;
 using nlohmann::json;
-using testing::BinPath;
 using support::ChildProcess;
 using support::ProcStatusKb;
 using support::ReadFile;
+using testing::BinPath;
 
 int Cdkf(const testing::TempDir& tmp, const std::vector<std::string>& args, std::string* out) {
   static std::atomic<int> n{0};

@@ -1,20 +1,20 @@
 // The real cdkf-server process (build/bin/cdkf-server) over Cyclone DDS on loopback with a SQLite
 // file in a temp dir, driven by the client commands: submit, query, compare, export, two clients
 // at once, resent batches, a client that starts before the server, and a restart between runs.
+#include "server_process.h"
+
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <nlohmann/json.hpp>
 
 #include "commands.h"
-#include "server_process.h"
 #include "rpc.h"
 #include "sample_submission.h"
 #include "test_env.h"

@@ -2,12 +2,11 @@
 // loopback and a SQLite file in a temp dir: a submitted run equals offline tracking, the queries
 // answer, and without a server the client exits with code 3.
 #include <gtest/gtest.h>
-
-#include <sstream>
-#include <thread>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/eval_json.h"

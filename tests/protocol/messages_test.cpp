@@ -3,6 +3,7 @@
 #include "cdkf/protocol/messages.h"
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
 
 namespace cdkf::protocol {
@@ -106,7 +107,8 @@ TEST(MessagesTest, ABadRequestBodyNamesTheMessageAndTheField) {
     EXPECT_EQ(d.status().code(), Status::Code::kInvalidArgument);
     return d.status().message();
   };
-  EXPECT_EQ(error_of(R"({"iou": "high"})"), "begin_run request: iou: expected a number, got string");
+  EXPECT_EQ(error_of(R"({"iou": "high"})"),
+            "begin_run request: iou: expected a number, got string");
   EXPECT_EQ(error_of(R"({"name": 3})"), "begin_run request: name: expected a string, got number");
   EXPECT_EQ(error_of(R"({"config": [1]})"),
             "begin_run request: config: expected a JSON object or its text, got array");

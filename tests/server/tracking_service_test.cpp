@@ -300,11 +300,13 @@ TEST(TrackingServiceTest, AnEndingRunTakesNoNewBatch) {
   ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4)).ok());
   Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);
   ASSERT_TRUE(ending.ok()) << ending.status().ToString();
-  Result<BatchAck> late = svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 4, in.begin() + 6));
+  Result<BatchAck> late =
+      svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 4, in.begin() + 6));
   ASSERT_FALSE(late.ok());
   EXPECT_NE(late.status().message().find("the run is ending"), std::string::npos)
       << late.status().message();
-  Result<BatchAck> resend = svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4));
+  Result<BatchAck> resend =
+      svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4));
   ASSERT_TRUE(resend.ok()) << resend.status().ToString();
   EXPECT_TRUE(resend->duplicate);
   ASSERT_TRUE(svc.FinishEnd(std::move(*ending)).ok());

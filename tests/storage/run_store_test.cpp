@@ -1,12 +1,11 @@
 // Tests of the SQLite run store against a real database file in a temporary directory.
-#include "cdkf/storage/sqlite_run_store.h"
-
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <algorithm>
 #include <atomic>
-#include <cstdio>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -14,9 +13,8 @@
 #include <thread>
 #include <vector>
 
-#include <sqlite3.h>
-
 #include "cdkf/storage/checkpointer.h"
+#include "cdkf/storage/sqlite_run_store.h"
 #include "test_env.h"
 
 namespace cdkf::storage {

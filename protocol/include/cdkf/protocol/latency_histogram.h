@@ -16,7 +16,6 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
-
 #include <nlohmann/json_fwd.hpp>
 
 #include "cdkf/status.h"
@@ -43,7 +42,9 @@ class LatencyHistogram {
     // The upper bound [ms] of the bucket holding the q-quantile (the smallest duration d such that
     // at least q x count durations are <= d), capped at max_us; 0 for an empty snapshot.
     double QuantileMs(double q) const;
-    double MeanMs() const { return count == 0 ? 0.0 : sum_us / 1000.0 / static_cast<double>(count); }
+    double MeanMs() const {
+      return count == 0 ? 0.0 : sum_us / 1000.0 / static_cast<double>(count);
+    }
     // The durations added after `earlier` (a snapshot of the same histogram read before).
     Snapshot Minus(const Snapshot& earlier) const;
     Snapshot Plus(const Snapshot& other) const;

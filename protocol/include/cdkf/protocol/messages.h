@@ -110,7 +110,7 @@ struct SummaryRequest {
 };
 
 struct StatusReply {
-  std::string version;              // the server's software version
+  std::string version;               // the server's software version
   std::vector<int64_t> active_runs;  // runs begun and not ended
   int workers = 0;                   // runs tracked in parallel
   // Latency histograms of the stages of a batch and an EndRun since the server started, in the

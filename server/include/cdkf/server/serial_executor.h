@@ -41,7 +41,7 @@ class SerialExecutor {
   void Work() EXCLUDES(mu_);
 
   Mutex mu_;
-  CondVar work_;  // a key became ready, or shutdown
+  CondVar work_;                                                // a key became ready, or shutdown
   std::map<int64_t, std::deque<Job>> pending_ GUARDED_BY(mu_);  // jobs not started, per key
   std::deque<int64_t> ready_ GUARDED_BY(mu_);  // keys with jobs and no job running, FIFO
   std::set<int64_t> busy_ GUARDED_BY(mu_);     // keys with a job running

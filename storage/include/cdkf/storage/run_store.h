@@ -115,7 +115,8 @@ class RunStore {
   virtual Result<CommitResult> CommitBatch(int64_t run, int64_t batch,
                                            const std::vector<FrameRow>& frames,
                                            std::string_view input) = 0;
-  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames) {
+  Result<CommitResult> CommitBatch(int64_t run, int64_t batch,
+                                   const std::vector<FrameRow>& frames) {
     return CommitBatch(run, batch, frames, {});
   }
 
