@@ -13,6 +13,7 @@
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/support/in_process_server.h"
 #include "commands.h"
+#include "rpc.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -25,6 +26,7 @@ std::string Partition(const char* test) {
 // A server on its own partition, serving from a thread, its store opened as cdkf-server opens it.
 class TestServer {
  public:
+  server::TrackingService& service() { return server_->service(); }
   TestServer(const testing::TempDir& tmp, const std::string& partition) {
     support::InProcessServerOptions o;
     o.db_path = tmp.File("cdkf.sqlite");
@@ -143,6 +145,75 @@ TEST(ServiceE2eTest, WithoutAServerTheClientExitsWithCode3) {
   std::ostringstream out, err;
   EXPECT_EQ(RunStatus(a, out, err), 3);
   EXPECT_NE(err.str().find("no cdkf-server answered"), std::string::npos) << err.str();
+}
+
+// A resume replays the run's stored frames (a second for a long run): it runs on the run's
+// executor, so the server answers other requests meanwhile (it used to replay on the request
+// thread and hold up every other request until the replay was done).
+TEST(ServiceE2eTest, AResumeReplayDoesNotHoldUpOtherRequests) {
+  testing::TempDir tmp;
+  const std::string partition = Partition("resume-off-thread");
+  TestServer server(tmp, partition);
+  // A long run, stored and then failed (aborted) so that a resume must replay all of it.
+  server::RunSpec spec;
+  spec.name = "long";
+  spec.preset = "cdkf";
+  const int64_t run = *server.service().BeginRun(spec);
+  constexpr int kFrames = 4000, kBoxes = 40, kBatch = 500;
+  for (int b = 0; b < kFrames / kBatch; ++b) {
+    std::vector<server::FrameInput> frames;
+    for (int f = b * kBatch; f < (b + 1) * kBatch; ++f) {
+      server::FrameInput in;
+      in.sequence = "0000";
+      in.frame = f;
+      in.timestamp = 0.1 * f;
+      in.agents.resize(1);
+      for (int k = 0; k < kBoxes; ++k) {
+        tracker::Detection d;
+        d.box = Box3D{-60.0 + 3.0 * k + 0.05 * f, -1, 5.0 + (k % 5) * 6.0, 4, 1.8, 1.5, 0};
+        d.score = 0.9;
+        in.agents[0].detections.push_back(d);
+      }
+      frames.push_back(std::move(in));
+    }
+    ASSERT_TRUE(server.service().SubmitBatch(run, b, std::move(frames)).ok());
+  }
+  ASSERT_TRUE(server.service().AbortRun(run, "to resume it").ok());
+
+  transport::DdsConfig dds;
+  dds.partition = partition;
+  auto resumer = Session::Create(dds, std::chrono::milliseconds(30000), 0);
+  auto asker = Session::Create(dds, std::chrono::milliseconds(30000), 0);
+  ASSERT_TRUE(resumer.ok() && asker.ok());
+  // Both sessions matched with the server before the measurement.
+  ASSERT_TRUE((*resumer)->Ask(protocol::StatusRequest{}).ok());
+  ASSERT_TRUE((*asker)->Ask(protocol::StatusRequest{}).ok());
+
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  Clock::time_point resumed;
+  Result<protocol::ResumeReply> resume = Status::Internal("not answered");
+  std::thread t([&] {
+    resume = (*resumer)->Ask(protocol::ResumeRequest{run});
+    resumed = Clock::now();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the replay is under way
+  Result<protocol::StatusReply> status = (*asker)->Ask(protocol::StatusRequest{});
+  const Clock::time_point answered = Clock::now();
+  t.join();
+  ASSERT_TRUE(status.ok()) << status.status().ToString();
+  ASSERT_TRUE(resume.ok()) << resume.status().ToString();
+  EXPECT_TRUE(resume->replayed);
+  EXPECT_EQ(resume->frames, kFrames);
+  EXPECT_EQ(resume->next_batch, kFrames / kBatch);
+  const double replay_ms = std::chrono::duration<double, std::milli>(resumed - start).count();
+  const double status_ms = std::chrono::duration<double, std::milli>(answered - start).count();
+  // The check means something only when the replay outlasts the status request's round trip.
+  ASSERT_GT(replay_ms, 100) << "the replay was too short to tell";
+  // Answered during the replay, not as it ends (a reply queued behind it comes microseconds
+  // after the resume's).
+  EXPECT_LT(status_ms, replay_ms / 2) << "the status request waited for the replay (" << status_ms
+                                  << " ms; replay " << replay_ms << " ms)";
 }
 
 }  // namespace
