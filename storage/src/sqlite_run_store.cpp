@@ -20,7 +20,7 @@ struct Migration {
   const char* name;  // the file name, for errors
   const char* sql;   // the whole script
 };
-// Generated from schema/sql/*.sql by storage/CMakeLists.txt, ordered by version 1, 2, ...
+// Generated from schema/sql/sqlite/*.sql by storage/CMakeLists.txt, ordered by version 1, 2, ...
 const std::vector<Migration>& EmbeddedMigrations();
 
 }  // namespace internal

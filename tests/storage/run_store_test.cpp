@@ -466,7 +466,7 @@ TEST(RunStoreTest, MovedStoreKeepsTheConnection) {
 
 // The text of a schema file of the source tree (data/sample lives at the source root).
 std::string SchemaFile(const std::string& name) {
-  std::ifstream in(std::string(CDKF_SAMPLE_DIR) + "/../../schema/sql/" + name);
+  std::ifstream in(std::string(CDKF_SAMPLE_DIR) + "/../../schema/sql/sqlite/" + name);
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 

@@ -1,5 +1,5 @@
 // SqliteRunStore: the SQLite implementation of the storage port (run_store.h), the service's
-// default: one embedded database file (schema/sql/*.sql, described field by field in
+// default: one embedded database file (schema/sql/sqlite/*.sql, described field by field in
 // schema/README.md).
 //
 // A SqliteRunStore owns one sqlite3 connection and is move-only. Open() creates the file if
@@ -61,7 +61,7 @@ class SqliteRunStore final : public RunStore {
  public:
   static constexpr int kBusyTimeoutMs = 5000;
 
-  // The schema version this build knows (the number of schema/sql/NNN_*.sql files).
+  // The schema version this build knows (the number of schema/sql/sqlite/NNN_*.sql files).
   static int KnownSchemaVersion();
 
   // Opens or creates the database at `path`; see the file comment. A file whose user_version
