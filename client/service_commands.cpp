@@ -37,12 +37,19 @@ const char* kMetricKeys[] = {"samota", "amota", "amotp", "mota", "motp", "mt", "
 
 void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope = "overall") {
   out << " protocol  sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS      TP      FP      FN\n";
-  const json& block = scope == "overall" ? e["overall"] : e["per_sequence"][scope];
+  // The document comes from a server: a part it lacks prints as n/a, never as a crash.
+  static const json kNone = json::object();
+  auto part = [](const json& j, const std::string& key) -> const json& {
+    return j.is_object() && j.contains(key) && j[key].is_object() ? j[key] : kNone;
+  };
+  const json& block = scope == "overall" ? part(e, "overall") : part(part(e, "per_sequence"), scope);
   for (eval::Protocol protocol : eval::kReportedProtocols) {
     const char* p = eval::ProtocolName(protocol);
     if (!block.contains(p)) continue;
-    const json& m = block[p];
-    auto num = [&](const char* k) { return m[k].is_null() ? std::string("n/a") : m[k].dump(); };
+    const json& m = part(block, p);
+    auto num = [&](const char* k) {
+      return !m.contains(k) || m[k].is_null() ? std::string("n/a") : m[k].dump();
+    };
     char line[256];
     std::snprintf(line, sizeof(line), " %-8s %7s %7s %7s %7s %7s %7s %7s %7s %7s %7s %7s\n", p,
                   num("samota").c_str(), num("amota").c_str(), num("amotp").c_str(),
