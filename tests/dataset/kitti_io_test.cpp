@@ -2,6 +2,7 @@
 #include "cdkf/dataset/kitti_io.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <cstdio>
@@ -910,6 +911,34 @@ TEST(WriteTextFileTest, WritesAndReplacesContents) {
   std::string got((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(got, "a\nb\n");
   EXPECT_FALSE(std::filesystem::exists(p + ".tmp"));
+}
+
+// In a shared folder another user can plant a symlink where the temporary file used to be
+// (OUT/0000.txt.tmp): the write must neither follow it nor leave a temporary behind.
+TEST(WriteTextFileTest, APlantedSymlinkIsNotFollowed) {
+  TempDir dir;
+  const std::string victim = dir.File("victim.txt");
+  std::ofstream(victim) << "victim's data\n";
+  const std::string p = dir.File("0000.txt");
+  std::filesystem::create_symlink(victim, p + ".tmp");
+  const mode_t old_mask = ::umask(022);
+  ASSERT_TRUE(WriteTextFile(p, "results\n").ok());
+  ::umask(old_mask);
+  std::ifstream v(victim);
+  std::string got((std::istreambuf_iterator<char>(v)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(got, "victim's data\n");
+  std::ifstream out(p);
+  std::string written((std::istreambuf_iterator<char>(out)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(written, "results\n");
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
+    ++files;
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path() << " left behind";
+  }
+  EXPECT_EQ(files, 3) << "victim, the planted link and the result";
+  const auto perms = std::filesystem::status(p).permissions();
+  EXPECT_NE(perms & std::filesystem::perms::others_read, std::filesystem::perms::none)
+      << "a result file is readable like one the shell creates (mode 0644 under umask 022)";
 }
 
 TEST(WriteTextFileTest, EmptyContentsGiveEmptyFile) {

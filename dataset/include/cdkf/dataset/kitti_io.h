@@ -70,7 +70,11 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& track);
 // FormatResultLine): class "car" for Car, 2D box zero, box and score at the file's %f precision.
 eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& track);
 
-// Writes lines to `path` atomically enough for our use (write then rename).
+// Writes `contents` to `path` through a temporary file beside it that is created exclusively
+// (mkstemp: a new name, O_EXCL, never a file or symlink planted in a shared folder), then renamed
+// over `path`, so a reader sees the old file or the new one, never part of one. The file gets
+// mode 0644 minus the umask, like a file the shell creates. `path` itself may be replaced even if
+// it is a symlink (rename replaces the link, not its target).
 Status WriteTextFile(const std::string& path, const std::string& contents);
 
 }  // namespace cdkf::dataset
