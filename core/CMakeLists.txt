@@ -21,4 +21,6 @@ add_library(cdkf_core
   src/filter/learned_kf.cpp
 )
 target_include_directories(cdkf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# core/src: private headers of the library (workspace_access.h).
+target_include_directories(cdkf_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdkf_core PUBLIC Eigen3::Eigen)

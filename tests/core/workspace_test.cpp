@@ -12,6 +12,8 @@
 #include <random>
 #include <span>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "cdkf/assoc/hungarian.h"
@@ -182,6 +184,33 @@ TEST(WorkspaceTest, ReusedSparseAssignmentWorkspaceGivesFreshResults) {
       EXPECT_EQ(got, SparseAssignment(rows, cols, pairs, missing))
           << "case " << k << " rows " << rows << " cols " << cols;
     }
+  }
+}
+
+// The workspaces are move-only: a moved-to workspace keeps working, and a moved-from one can be
+// used again (it makes new buffers on its next call). SparseAssignmentWorkspace holds a
+// HungarianWorkspace, so the nested buffers move with it.
+TEST(WorkspaceTest, MovedWorkspacesGiveFreshResults) {
+  static_assert(!std::is_copy_constructible_v<SparseAssignmentWorkspace>);
+  static_assert(std::is_nothrow_move_constructible_v<SparseAssignmentWorkspace>);
+  static_assert(std::is_nothrow_move_assignable_v<HungarianWorkspace>);
+  const Eigen::MatrixXd cost = (Eigen::MatrixXd(2, 3) << 3, 1, 2, 1, 3, 2).finished();
+  const std::vector<CandidatePair> pairs = {{0, 1, -0.5}, {1, 0, -0.25}, {1, 1, -0.75}};
+  HungarianWorkspace h;
+  SparseAssignmentWorkspace s;
+  std::vector<Assignment> got;
+  LinearSumAssignment(cost, &h, &got);
+  SparseAssignment(2, 2, pairs, 1.0, &s, &got);
+  HungarianWorkspace h2(std::move(h));
+  SparseAssignmentWorkspace s2;
+  s2 = std::move(s);
+  for (HungarianWorkspace* ws : {&h, &h2}) {
+    LinearSumAssignment(cost, ws, &got);
+    EXPECT_EQ(got, LinearSumAssignment(cost));
+  }
+  for (SparseAssignmentWorkspace* ws : {&s, &s2}) {
+    SparseAssignment(2, 2, pairs, 1.0, ws, &got);
+    EXPECT_EQ(got, SparseAssignment(2, 2, pairs, 1.0));
   }
 }
 

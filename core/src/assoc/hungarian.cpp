@@ -6,10 +6,24 @@
 #include <numeric>
 
 #include "cdkf/check.h"
+#include "workspace_access.h"
 
 namespace cdkf {
 
+struct HungarianWorkspace::Buffers {
+  std::vector<double> cost, u, v, shortest_path_costs;
+  std::vector<int64_t> path, col4row, row4col, remaining, order;
+  std::vector<char> sr, sc;
+};
+
+HungarianWorkspace::HungarianWorkspace() = default;
+HungarianWorkspace::~HungarianWorkspace() = default;
+HungarianWorkspace::HungarianWorkspace(HungarianWorkspace&&) noexcept = default;
+HungarianWorkspace& HungarianWorkspace::operator=(HungarianWorkspace&&) noexcept = default;
+
 namespace {
+
+using Buffers = WorkspaceAccess::Buffers<HungarianWorkspace>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -63,17 +77,9 @@ int64_t AugmentingPath(int64_t nc, const std::vector<double>& cost, std::vector<
   return sink;
 }
 
-}  // namespace
-
-std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost_in) {
-  HungarianWorkspace ws;
-  std::vector<Assignment> out;
-  LinearSumAssignment(cost_in, &ws, &out);
-  return out;
-}
-
-void LinearSumAssignment(const Eigen::Ref<const Eigen::MatrixXd>& cost_in, HungarianWorkspace* ws,
-                         std::vector<Assignment>* out) {
+// LinearSumAssignment with the buffers *ws.
+void Solve(const Eigen::Ref<const Eigen::MatrixXd>& cost_in, Buffers* ws,
+           std::vector<Assignment>* out) {
   out->clear();
   int64_t nr = cost_in.rows();
   int64_t nc = cost_in.cols();
@@ -147,6 +153,20 @@ void LinearSumAssignment(const Eigen::Ref<const Eigen::MatrixXd>& cost_in, Hunga
     for (int64_t i = 0; i < nr; ++i)
       out->push_back({static_cast<int>(i), static_cast<int>(col4row[i])});
   }
+}
+
+}  // namespace
+
+std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost_in) {
+  Buffers ws;
+  std::vector<Assignment> out;
+  Solve(cost_in, &ws, &out);
+  return out;
+}
+
+void LinearSumAssignment(const Eigen::Ref<const Eigen::MatrixXd>& cost_in, HungarianWorkspace* ws,
+                         std::vector<Assignment>* out) {
+  Solve(cost_in, WorkspaceAccess::Of(ws), out);
 }
 
 }  // namespace cdkf

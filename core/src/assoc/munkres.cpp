@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "cdkf/assoc/disjoint_sets.h"
+#include "workspace_access.h"
 
 namespace cdkf {
 
@@ -203,16 +204,24 @@ std::vector<Assignment> MunkresAssignment(const std::vector<std::vector<double>>
 
 namespace cdkf {
 
-std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
-                                        double gate_cost) {
-  GatedMunkresWorkspace ws;
-  std::vector<int> out;
-  GatedMunkresAssignment(rows, cols, allowed, gate_cost, &ws, &out);
-  return out;
-}
+struct GatedMunkresWorkspace::Buffers {
+  std::vector<int> parent, edges_of, pos, comp_rows, comp_cols;
+  std::vector<std::vector<double>> sub;
+  std::vector<std::vector<int>> sub_edge;
+};
 
-void GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
-                            double gate_cost, GatedMunkresWorkspace* ws, std::vector<int>* chosen) {
+GatedMunkresWorkspace::GatedMunkresWorkspace() = default;
+GatedMunkresWorkspace::~GatedMunkresWorkspace() = default;
+GatedMunkresWorkspace::GatedMunkresWorkspace(GatedMunkresWorkspace&&) noexcept = default;
+GatedMunkresWorkspace& GatedMunkresWorkspace::operator=(GatedMunkresWorkspace&&) noexcept = default;
+
+namespace {
+
+using Buffers = WorkspaceAccess::Buffers<GatedMunkresWorkspace>;
+
+// GatedMunkresAssignment with the buffers *ws.
+void SolveGated(int rows, int cols, const std::vector<GatedEdge>& allowed, double gate_cost,
+                Buffers* ws, std::vector<int>* chosen) {
   std::vector<int>& out = *chosen;
   out.clear();
   if (rows == 0 || cols == 0 || allowed.empty()) return;
@@ -272,6 +281,21 @@ void GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& al
   }
   std::sort(out.begin(), out.end(),
             [&](int a, int b) { return allowed[a].row < allowed[b].row; });
+}
+
+}  // namespace
+
+std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
+                                        double gate_cost) {
+  Buffers ws;
+  std::vector<int> out;
+  SolveGated(rows, cols, allowed, gate_cost, &ws, &out);
+  return out;
+}
+
+void GatedMunkresAssignment(int rows, int cols, const std::vector<GatedEdge>& allowed,
+                            double gate_cost, GatedMunkresWorkspace* ws, std::vector<int>* chosen) {
+  SolveGated(rows, cols, allowed, gate_cost, WorkspaceAccess::Of(ws), chosen);
 }
 
 }  // namespace cdkf

@@ -7,21 +7,33 @@
 #include "cdkf/check.h"
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/grid_index.h"
+#include "workspace_access.h"
 
 namespace cdkf {
 
-std::vector<Assignment> SparseAssignment(int rows, int cols,
-                                         const std::vector<CandidatePair>& pairs,
-                                         double missing_cost) {
-  SparseAssignmentWorkspace ws;
-  std::vector<Assignment> out;
-  SparseAssignment(rows, cols, pairs, missing_cost, &ws, &out);
-  return out;
-}
+struct SparseAssignmentWorkspace::Buffers {
+  std::vector<int> parent, comp_of_root, comp_of_pair, comp_begin, by_comp;
+  std::vector<int> local_row, local_col, rs, cs;
+  std::vector<double> cost;  // a component's dense cost matrix, column-major
+  std::vector<char> allowed;
+  std::vector<Assignment> assigned;
+  HungarianWorkspace hungarian;
+};
 
-void SparseAssignment(int rows, int cols, const std::vector<CandidatePair>& pairs,
-                      double missing_cost, SparseAssignmentWorkspace* ws,
-                      std::vector<Assignment>* out) {
+SparseAssignmentWorkspace::SparseAssignmentWorkspace() = default;
+SparseAssignmentWorkspace::~SparseAssignmentWorkspace() = default;
+SparseAssignmentWorkspace::SparseAssignmentWorkspace(SparseAssignmentWorkspace&&) noexcept =
+    default;
+SparseAssignmentWorkspace& SparseAssignmentWorkspace::operator=(
+    SparseAssignmentWorkspace&&) noexcept = default;
+
+namespace {
+
+using Buffers = WorkspaceAccess::Buffers<SparseAssignmentWorkspace>;
+
+// SparseAssignment with the buffers *ws.
+void Solve(int rows, int cols, const std::vector<CandidatePair>& pairs, double missing_cost,
+           Buffers* ws, std::vector<Assignment>* out) {
   out->clear();
   if (pairs.empty()) return;
   // Union-find over rows 0..rows-1 and columns rows..rows+cols-1.
@@ -83,6 +95,23 @@ void SparseAssignment(int rows, int cols, const std::vector<CandidatePair>& pair
   }
   std::sort(out->begin(), out->end(),
             [](const Assignment& a, const Assignment& b) { return a.row < b.row; });
+}
+
+}  // namespace
+
+std::vector<Assignment> SparseAssignment(int rows, int cols,
+                                         const std::vector<CandidatePair>& pairs,
+                                         double missing_cost) {
+  Buffers ws;
+  std::vector<Assignment> out;
+  Solve(rows, cols, pairs, missing_cost, &ws, &out);
+  return out;
+}
+
+void SparseAssignment(int rows, int cols, const std::vector<CandidatePair>& pairs,
+                      double missing_cost, SparseAssignmentWorkspace* ws,
+                      std::vector<Assignment>* out) {
+  Solve(rows, cols, pairs, missing_cost, WorkspaceAccess::Of(ws), out);
 }
 
 std::vector<CandidatePair> CiouCandidates(const std::vector<Box3D>& rows,

@@ -6,25 +6,31 @@
 
 #include "cdkf/check.h"
 #include "cdkf/geometry/grid_index.h"
+#include "workspace_access.h"
 
 namespace cdkf {
 
+struct DbscanWorkspace::Buffers {
+  std::vector<int> begin, adjacent, near;
+  std::vector<char> core;
+  std::vector<std::size_t> frontier;
+};
+
+DbscanWorkspace::DbscanWorkspace() = default;
+DbscanWorkspace::~DbscanWorkspace() = default;
+DbscanWorkspace::DbscanWorkspace(DbscanWorkspace&&) noexcept = default;
+DbscanWorkspace& DbscanWorkspace::operator=(DbscanWorkspace&&) noexcept = default;
+
 namespace {
+
+using Buffers = WorkspaceAccess::Buffers<DbscanWorkspace>;
 
 // Up to this many points every pair is tested directly (a frame of tens of boxes).
 constexpr std::size_t kAllPairs = 64;
 
-}  // namespace
-
-std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points) {
-  DbscanWorkspace ws;
-  std::vector<int> labels;
-  Dbscan(points, eps, min_points, &ws, &labels);
-  return labels;
-}
-
-void Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points,
-            DbscanWorkspace* ws, std::vector<int>* labels_out) {
+// Dbscan with the buffers *ws.
+void Cluster(const std::vector<Eigen::Vector3d>& points, double eps, int min_points, Buffers* ws,
+             std::vector<int>* labels_out) {
   CDKF_CHECK(eps >= 0.0 && min_points >= 1);
   const std::size_t n = points.size();
   // "Within eps" includes distance exactly eps, so eps = 0 joins coincident points.
@@ -94,6 +100,20 @@ void Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_poin
       }
     }
   }
+}
+
+}  // namespace
+
+std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points) {
+  Buffers ws;
+  std::vector<int> labels;
+  Cluster(points, eps, min_points, &ws, &labels);
+  return labels;
+}
+
+void Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points,
+            DbscanWorkspace* ws, std::vector<int>* labels) {
+  Cluster(points, eps, min_points, WorkspaceAccess::Of(ws), labels);
 }
 
 }  // namespace cdkf

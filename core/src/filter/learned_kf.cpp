@@ -6,10 +6,26 @@
 
 #include "cdkf/check.h"
 #include "cdkf/geometry/box.h"
+#include "workspace_access.h"
 
 namespace cdkf::filter {
 
+struct LearnedKfWorkspace::Buffers {
+  Eigen::MatrixXf x, h1, h2, out;              // residual MLP: features, hidden layers, output
+  Eigen::MatrixXf gx, gi, gh, hidden, logits;  // gain GRU: features, gates, state, logits
+  Eigen::MatrixXf r, z, nn;                    // gain GRU: reset, update and candidate gates
+  std::vector<int> measured;
+  std::vector<State> innovation, velocity;
+};
+
+LearnedKfWorkspace::LearnedKfWorkspace() = default;
+LearnedKfWorkspace::~LearnedKfWorkspace() = default;
+LearnedKfWorkspace::LearnedKfWorkspace(LearnedKfWorkspace&&) noexcept = default;
+LearnedKfWorkspace& LearnedKfWorkspace::operator=(LearnedKfWorkspace&&) noexcept = default;
+
 namespace {
+
+using Buffers = WorkspaceAccess::Buffers<LearnedKfWorkspace>;
 
 constexpr double kPi = std::numbers::pi;
 
@@ -29,8 +45,8 @@ MatView View(Eigen::MatrixXf* buf, int rows, int cols) {
 }
 
 // ResidualForward on views: the same expressions, evaluated into the workspace.
-void ResidualForwardInto(const LearnedKfWeights& w, const MatView& x, int n,
-                         LearnedKfWorkspace* ws, MatView* out) {
+void ResidualForwardInto(const LearnedKfWeights& w, const MatView& x, int n, Buffers* ws,
+                         MatView* out) {
   // The bias and the activation in two passes, so that tanh runs on whole packets (tanh of the
   // float sum either way; Eigen's float tanh is the same rational function on packets and
   // scalars).
@@ -47,7 +63,7 @@ void ResidualForwardInto(const LearnedKfWeights& w, const MatView& x, int n,
 }
 
 // GainForward on views: writes the gains to *gains and updates *hidden in place.
-void GainForwardInto(const LearnedKfWeights& w, const MatView& x, int n, LearnedKfWorkspace* ws,
+void GainForwardInto(const LearnedKfWeights& w, const MatView& x, int n, Buffers* ws,
                      MatView* hidden, MatView* gains) {
   const int H = kGruHidden;
   MatView gi = View(&ws->gi, 3 * H, n);
@@ -190,14 +206,11 @@ Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& x,
   return gains;
 }
 
-void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
-                  std::vector<State>* priors) {
-  LearnedKfWorkspace ws;
-  PredictBatch(w, tracks, priors, &ws);
-}
+namespace {
 
-void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
-                  std::vector<State>* priors, LearnedKfWorkspace* ws) {
+// PredictBatch with the buffers *ws.
+void Predict(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+             std::vector<State>* priors, Buffers* ws) {
   const int n = static_cast<int>(tracks.size());
   priors->resize(n);
   if (n == 0) return;
@@ -220,20 +233,10 @@ void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tr
   }
 }
 
-void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
-                 const std::vector<const State*>& measurements) {
-  LearnedKfWorkspace ws;
-  UpdateBatch(w, tracks, measurements, &ws);
-}
-
-void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
-                 const std::vector<const State*>& measurements, LearnedKfWorkspace* ws) {
-  UpdateBatch(w, tracks, measurements, nullptr, ws);
-}
-
-void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
-                 const std::vector<const State*>& measurements,
-                 const std::vector<const State*>* sigmas, LearnedKfWorkspace* ws) {
+// UpdateBatch with the buffers *ws.
+void Update(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+            const std::vector<const State*>& measurements, const std::vector<const State*>* sigmas,
+            Buffers* ws) {
   CDKF_CHECK(tracks.size() == measurements.size());
   CDKF_CHECK(w.NoiseInput() == (sigmas != nullptr));
   CDKF_CHECK(!sigmas || sigmas->size() == measurements.size());
@@ -287,6 +290,36 @@ void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tra
     t.misses = 0;
     t.beta = std::min(1.0, static_cast<double>(t.updates) / kBetaRampFrames);
   }
+}
+
+}  // namespace
+
+void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                  std::vector<State>* priors) {
+  Buffers ws;
+  Predict(w, tracks, priors, &ws);
+}
+
+void PredictBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                  std::vector<State>* priors, LearnedKfWorkspace* ws) {
+  Predict(w, tracks, priors, WorkspaceAccess::Of(ws));
+}
+
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements) {
+  Buffers ws;
+  Update(w, tracks, measurements, nullptr, &ws);
+}
+
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements, LearnedKfWorkspace* ws) {
+  Update(w, tracks, measurements, nullptr, WorkspaceAccess::Of(ws));
+}
+
+void UpdateBatch(const LearnedKfWeights& w, std::vector<LearnedTrackState*>& tracks,
+                 const std::vector<const State*>& measurements,
+                 const std::vector<const State*>* sigmas, LearnedKfWorkspace* ws) {
+  Update(w, tracks, measurements, sigmas, WorkspaceAccess::Of(ws));
 }
 
 }  // namespace cdkf::filter

@@ -11,10 +11,25 @@
 #include "cdkf/assoc/disjoint_sets.h"
 #include "cdkf/check.h"
 #include "cdkf/geometry/grid_index.h"
+#include "workspace_access.h"
 
 namespace cdkf {
 
+struct LaplacianWorkspace::Buffers {
+  Eigen::MatrixXd laplacian, normal;  // normal holds its Cholesky factor after a solve
+  Eigen::Matrix<double, Eigen::Dynamic, 3> v0, rhs;
+  std::vector<int> parent;
+  std::vector<char> anchored;
+};
+
+LaplacianWorkspace::LaplacianWorkspace() = default;
+LaplacianWorkspace::~LaplacianWorkspace() = default;
+LaplacianWorkspace::LaplacianWorkspace(LaplacianWorkspace&&) noexcept = default;
+LaplacianWorkspace& LaplacianWorkspace::operator=(LaplacianWorkspace&&) noexcept = default;
+
 namespace {
+
+using Buffers = WorkspaceAccess::Buffers<LaplacianWorkspace>;
 
 // One row per node, one column per axis: the three axes are solved as three right-hand sides.
 using NodeMat = Eigen::Matrix<double, Eigen::Dynamic, 3>;
@@ -47,7 +62,7 @@ constexpr int kBruteForceNodes = 256;
 // Solves the header's system for the nodes `points` with the given Laplacian into *refined.
 void SolveDense(const std::vector<Eigen::Vector3d>& points, const Eigen::MatrixXd& laplacian,
                 const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
-                LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* refined) {
+                Buffers* ws, std::vector<Eigen::Vector3d>* refined) {
   const Eigen::Index n = static_cast<Eigen::Index>(points.size());
   NodeMat& v0 = ws->v0;
   v0.resize(n, 3);
@@ -98,7 +113,7 @@ std::vector<Eigen::Vector3d> SolveDense(const std::vector<Eigen::Vector3d>& poin
                                         const Eigen::MatrixXd& laplacian,
                                         const std::vector<LaplacianAnchor>& anchors,
                                         const LaplacianParams& params) {
-  LaplacianWorkspace ws;
+  Buffers ws;
   std::vector<Eigen::Vector3d> refined;
   SolveDense(points, laplacian, anchors, params, &ws, &refined);
   return refined;
@@ -217,7 +232,7 @@ std::vector<Eigen::Vector3d> SparseRefine(
 
 void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
                       const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
-                      LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* out) {
+                      Buffers* ws, std::vector<Eigen::Vector3d>* out) {
   const int n = static_cast<int>(points.size());
   const double s = params.edge_scale;
   const double inv_two_s2 = 1.0 / (2.0 * s * s);
@@ -307,21 +322,10 @@ void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vec
   }
 }
 
-}  // namespace
-
-std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>& points,
-                                             const std::vector<int>& agent,
-                                             const std::vector<LaplacianAnchor>& anchors,
-                                             const LaplacianParams& params) {
-  LaplacianWorkspace ws;
-  std::vector<Eigen::Vector3d> refined;
-  LaplacianRefine(points, agent, anchors, params, &ws, &refined);
-  return refined;
-}
-
-void LaplacianRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
-                     const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
-                     LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* refined) {
+// LaplacianRefine with the buffers *ws.
+void Refine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
+            const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params, Buffers* ws,
+            std::vector<Eigen::Vector3d>* refined) {
   CDKF_CHECK(agent.size() == points.size());
   std::vector<char>& anchored = ws->anchored;
   anchored.assign(points.size(), 0);
@@ -335,6 +339,24 @@ void LaplacianRefine(const std::vector<Eigen::Vector3d>& points, const std::vect
     return;
   }
   *refined = DenseRefine(points, agent, anchors, params);
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>& points,
+                                             const std::vector<int>& agent,
+                                             const std::vector<LaplacianAnchor>& anchors,
+                                             const LaplacianParams& params) {
+  Buffers ws;
+  std::vector<Eigen::Vector3d> refined;
+  Refine(points, agent, anchors, params, &ws, &refined);
+  return refined;
+}
+
+void LaplacianRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
+                     const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,
+                     LaplacianWorkspace* ws, std::vector<Eigen::Vector3d>* refined) {
+  Refine(points, agent, anchors, params, WorkspaceAccess::Of(ws), refined);
 }
 
 }  // namespace cdkf

@@ -33,6 +33,30 @@ double CentreMahalanobis2(const Detection& a, const Detection& b) {
   return m;
 }
 
+// The header's PipelineWorkspace: the stages' buffers and the current frame's results.
+struct PipelineWorkspace {
+  std::vector<FrameBox> boxes;  // the frame's boxes in the ego frame (refined in place)
+  // Groups of MatchAcrossAgents: group g is group_members[group_begin[g] .. group_begin[g + 1]).
+  std::vector<int> group_begin, group_members;
+  // MatchAcrossAgents.
+  std::vector<int> parent, group_of_root, group_of_box, next;
+  std::vector<std::vector<int>> of_agent;
+  std::vector<PreparedBox> agent_a, agent_b;
+  std::vector<CandidatePair> pairs;
+  std::vector<Assignment> assigned;
+  SparseAssignmentWorkspace sparse;
+  // RefineWithLaplacian.
+  std::vector<Eigen::Vector3d> points, refined;
+  std::vector<int> agent;
+  std::vector<LaplacianAnchor> anchors;
+  LaplacianWorkspace laplacian;
+  // SelectRepresentatives.
+  std::vector<int> labels, cluster_begin, cluster_fill, order;  // clusters' members in order
+  std::vector<int> seed_of, member_group, grouped;  // the consistency split of the clusters
+  std::vector<std::vector<Detection>> per_agent;    // cascade: each agent's boxes
+  DbscanWorkspace dbscan;
+};
+
 namespace {
 
 // The stages on the workspace; the public functions below wrap them.
@@ -345,7 +369,9 @@ std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes,
 }
 
 CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
-    : params_(params), tracker_(params.tracker, first_id) {
+    : params_(params),
+      tracker_(params.tracker, first_id),
+      ws_(std::make_unique<PipelineWorkspace>()) {
   CDKF_CHECK(!params_.cascade || params_.tracker.motion == MotionModel::kConstantVelocity);
   const bool needs_model = params_.anchor_weighting == AnchorWeighting::kInverseVariance ||
                            params_.representative != RepresentativeRule::kHighestScore ||
@@ -354,25 +380,29 @@ CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
   CDKF_CHECK(!needs_model || params_.error_model);
 }
 
+CdkfPipeline::~CdkfPipeline() = default;
+CdkfPipeline::CdkfPipeline(CdkfPipeline&&) = default;
+CdkfPipeline& CdkfPipeline::operator=(CdkfPipeline&&) = default;
+
 // Algorithm 1 of the paper, one frame.
 std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame) {
-  ProjectToEgoInto(frame, &ws_.boxes);  // every agent's boxes in the ego frame
-  if (params_.error_model) AssignErrors(*params_.error_model, frame, &ws_.boxes);
+  ProjectToEgoInto(frame, &ws_->boxes);  // every agent's boxes in the ego frame
+  if (params_.error_model) AssignErrors(*params_.error_model, frame, &ws_->boxes);
   Record(&projected_);
   if (params_.cascade) return StepCascade(frame.size());
   if (params_.graph_fusion) {
     // The graph over the centroids: cross-agent CIoU + Hungarian groups as anchors, then the
     // graph-Laplacian refinement of every position.
     MatchAcrossAgentsInto(params_.cross_agent_ciou_threshold, params_.cross_agent_gating,
-                          params_.consistency_gate, &ws_);
-    RefineWithLaplacianInto(params_.laplacian, params_.anchor_weighting, &ws_);
+                          params_.consistency_gate, ws_.get());
+    RefineWithLaplacianInto(params_.laplacian, params_.anchor_weighting, ws_.get());
   }
   Record(&refined_);
   measurements_.clear();
   if (params_.clustering) {  // DBSCAN clusters, one representative each
-    SelectRepresentativesInto(ws_.boxes, params_, &ws_, &measurements_);
+    SelectRepresentativesInto(ws_->boxes, params_, ws_.get(), &measurements_);
   } else {
-    for (const FrameBox& b : ws_.boxes) measurements_.push_back(b.det);
+    for (const FrameBox& b : ws_->boxes) measurements_.push_back(b.det);
   }
   // Associate, update, birth, predict the unmatched, wavelet-smooth (Ab3dmotTracker::Step).
   return tracker_.Step(measurements_);
@@ -380,11 +410,11 @@ std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame
 
 std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
   Record(&refined_);  // nothing is refined
-  std::vector<std::vector<Detection>>& per_agent = ws_.per_agent;
+  std::vector<std::vector<Detection>>& per_agent = ws_->per_agent;
   per_agent.resize(num_agents);
   for (auto& a : per_agent) a.clear();
   measurements_.clear();
-  for (const FrameBox& b : ws_.boxes) {
+  for (const FrameBox& b : ws_->boxes) {
     per_agent[b.agent].push_back(b.det);
     measurements_.push_back(b.det);
   }
@@ -394,7 +424,7 @@ std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
 void CdkfPipeline::Record(std::vector<Detection>* stage) const {
   if (!record_stages_) return;
   stage->clear();
-  for (const FrameBox& b : ws_.boxes) stage->push_back(b.det);
+  for (const FrameBox& b : ws_->boxes) stage->push_back(b.det);
 }
 
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,

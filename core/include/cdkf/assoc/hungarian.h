@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -28,12 +29,24 @@ struct Assignment {
 // REQUIRES: every entry is finite.
 std::vector<Assignment> LinearSumAssignment(const Eigen::MatrixXd& cost);
 
-// Scratch buffers of LinearSumAssignment, kept by a caller that solves many small problems.
-struct HungarianWorkspace {
-  std::vector<double> cost, u, v, shortest_path_costs;
-  std::vector<int64_t> path, col4row, row4col, remaining, order;
-  std::vector<char> sr, sc;
+// Scratch buffers of LinearSumAssignment, kept by a caller that solves many small problems and
+// reused across calls, so that a solve allocates nothing once they have grown to the largest
+// problem. Holds nothing that carries over from one call to the next. Opaque (the buffers are
+// defined in hungarian.cpp) and move-only; a moved-from workspace can be used again.
+// Thread-compatible: one call at a time per workspace.
+class HungarianWorkspace {
+ public:
+  HungarianWorkspace();
+  ~HungarianWorkspace();
+  HungarianWorkspace(HungarianWorkspace&&) noexcept;
+  HungarianWorkspace& operator=(HungarianWorkspace&&) noexcept;
+
+ private:
+  friend struct WorkspaceAccess;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
 };
+
 // The same, writing the pairs to *out (cleared first) and using *ws for scratch.
 void LinearSumAssignment(const Eigen::Ref<const Eigen::MatrixXd>& cost, HungarianWorkspace* ws,
                          std::vector<Assignment>* out);

@@ -5,6 +5,7 @@
 // Pure function; safe to call from any thread.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include "cdkf/assoc/hungarian.h"
@@ -39,11 +40,21 @@ std::vector<int> GatedMunkresAssignment(int rows, int cols, const std::vector<Ga
                                         double gate_cost);
 
 // Buffers of GatedMunkresAssignment reused across calls (the evaluator solves one small problem
-// per frame and pass: allocating them each time cost more than most solves).
-struct GatedMunkresWorkspace {
-  std::vector<int> parent, edges_of, pos, comp_rows, comp_cols;
-  std::vector<std::vector<double>> sub;
-  std::vector<std::vector<int>> sub_edge;
+// per frame and pass: allocating them each time cost more than most solves). Holds nothing that
+// carries over from one call to the next. Opaque (the buffers are defined in munkres.cpp) and
+// move-only; a moved-from workspace can be used again. Thread-compatible: one call at a time per
+// workspace.
+class GatedMunkresWorkspace {
+ public:
+  GatedMunkresWorkspace();
+  ~GatedMunkresWorkspace();
+  GatedMunkresWorkspace(GatedMunkresWorkspace&&) noexcept;
+  GatedMunkresWorkspace& operator=(GatedMunkresWorkspace&&) noexcept;
+
+ private:
+  friend struct WorkspaceAccess;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
 };
 
 // The same into *chosen (cleared first), with the buffers of *ws.

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "cdkf/assoc/hungarian.h"
@@ -40,15 +41,24 @@ std::vector<Assignment> SparseAssignment(int rows, int cols,
                                          const std::vector<CandidatePair>& pairs,
                                          double missing_cost = std::numeric_limits<double>::quiet_NaN());
 
-// Scratch buffers of SparseAssignment, kept by a caller that solves one problem per frame.
-struct SparseAssignmentWorkspace {
-  std::vector<int> parent, comp_of_root, comp_of_pair, comp_begin, by_comp;
-  std::vector<int> local_row, local_col, rs, cs;
-  std::vector<double> cost;  // a component's dense cost matrix, column-major
-  std::vector<char> allowed;
-  std::vector<Assignment> assigned;
-  HungarianWorkspace hungarian;
+// Scratch buffers of SparseAssignment (its components' Hungarian buffers included), kept by a
+// caller that solves one problem per frame and reused across calls. Holds nothing that carries
+// over from one call to the next. Opaque (the buffers are defined in sparse_assignment.cpp) and
+// move-only; a moved-from workspace can be used again. Thread-compatible: one call at a time per
+// workspace.
+class SparseAssignmentWorkspace {
+ public:
+  SparseAssignmentWorkspace();
+  ~SparseAssignmentWorkspace();
+  SparseAssignmentWorkspace(SparseAssignmentWorkspace&&) noexcept;
+  SparseAssignmentWorkspace& operator=(SparseAssignmentWorkspace&&) noexcept;
+
+ private:
+  friend struct WorkspaceAccess;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
 };
+
 // The same, writing the assignments to *out (cleared first) and using *ws for scratch.
 void SparseAssignment(int rows, int cols, const std::vector<CandidatePair>& pairs,
                       double missing_cost, SparseAssignmentWorkspace* ws,

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -24,12 +25,23 @@ constexpr int kDbscanNoise = -1;
 // REQUIRES: eps >= 0, min_points >= 1.
 std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points);
 
-// Scratch buffers of Dbscan, kept by a caller that clusters one frame after another.
-struct DbscanWorkspace {
-  std::vector<int> begin, adjacent, near;
-  std::vector<char> core;
-  std::vector<std::size_t> frontier;
+// Scratch buffers of Dbscan, kept by a caller that clusters one frame after another and reused
+// across calls. Holds nothing that carries over from one call to the next. Opaque (the buffers
+// are defined in dbscan.cpp) and move-only; a moved-from workspace can be used again.
+// Thread-compatible: one call at a time per workspace.
+class DbscanWorkspace {
+ public:
+  DbscanWorkspace();
+  ~DbscanWorkspace();
+  DbscanWorkspace(DbscanWorkspace&&) noexcept;
+  DbscanWorkspace& operator=(DbscanWorkspace&&) noexcept;
+
+ private:
+  friend struct WorkspaceAccess;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
 };
+
 // The same, writing the labels to *labels and using *ws for scratch.
 void Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points,
             DbscanWorkspace* ws, std::vector<int>* labels);

@@ -23,9 +23,14 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
+
+namespace cdkf {
+struct WorkspaceAccess;  // core/src/workspace_access.h
+}  // namespace cdkf
 
 namespace cdkf::filter {
 
@@ -82,17 +87,24 @@ struct LearnedTrackState {
   const State& posterior() const { return posteriors.back(); }
 };
 
-// Scratch buffers of the batched steps, kept by the caller across frames so that a frame's
-// forward passes allocate nothing once the buffers have grown to the largest batch. Each buffer
-// is used as a rows x n column-major view of its first rows * n entries: the same layout (and
-// start alignment) as a fresh matrix of that shape, so the products and activations compute the
-// same values as on freshly allocated matrices. Holds no state between calls.
-struct LearnedKfWorkspace {
-  Eigen::MatrixXf x, h1, h2, out;              // residual MLP: features, hidden layers, output
-  Eigen::MatrixXf gx, gi, gh, hidden, logits;  // gain GRU: features, gates, state, logits
-  Eigen::MatrixXf r, z, nn;                    // gain GRU: reset, update and candidate gates
-  std::vector<int> measured;
-  std::vector<State> innovation, velocity;
+// Scratch buffers of the batched steps, kept by the caller across frames and reused across calls,
+// so that a frame's forward passes allocate nothing once the buffers have grown to the largest
+// batch. Each buffer is used as a rows x n column-major view of its first rows * n entries: the
+// same layout (and start alignment) as a fresh matrix of that shape, so the products and
+// activations compute the same values as on freshly allocated matrices. Holds no state between
+// calls. Opaque (the buffers are defined in learned_kf.cpp) and move-only; a moved-from workspace
+// can be used again. Thread-compatible: one call at a time per workspace.
+class LearnedKfWorkspace {
+ public:
+  LearnedKfWorkspace();
+  ~LearnedKfWorkspace();
+  LearnedKfWorkspace(LearnedKfWorkspace&&) noexcept;
+  LearnedKfWorkspace& operator=(LearnedKfWorkspace&&) noexcept;
+
+ private:
+  friend struct cdkf::WorkspaceAccess;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
 };
 
 // Batched steps over the tracks of a frame. Predict writes each track's prior (and keeps it for

@@ -30,6 +30,7 @@
 // local density instead of n^3. With 1e-6 the dropped edges are over 52 m apart at s = 10 m.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -59,14 +60,23 @@ std::vector<Eigen::Vector3d> LaplacianRefine(const std::vector<Eigen::Vector3d>&
                                              const std::vector<LaplacianAnchor>& anchors,
                                              const LaplacianParams& params);
 
-// Scratch buffers of LaplacianRefine, kept by a caller that refines one frame after another
-// (no state between calls).
-struct LaplacianWorkspace {
-  Eigen::MatrixXd laplacian, normal;  // normal holds its Cholesky factor after a solve
-  Eigen::Matrix<double, Eigen::Dynamic, 3> v0, rhs;
-  std::vector<int> parent;
-  std::vector<char> anchored;
+// Scratch buffers of LaplacianRefine, kept by a caller that refines one frame after another and
+// reused across calls (no state between calls). Opaque (the buffers are defined in
+// graph_laplacian.cpp) and move-only; a moved-from workspace can be used again.
+// Thread-compatible: one call at a time per workspace.
+class LaplacianWorkspace {
+ public:
+  LaplacianWorkspace();
+  ~LaplacianWorkspace();
+  LaplacianWorkspace(LaplacianWorkspace&&) noexcept;
+  LaplacianWorkspace& operator=(LaplacianWorkspace&&) noexcept;
+
+ private:
+  friend struct WorkspaceAccess;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
 };
+
 // The same, writing the refined positions to *refined and using *ws for scratch.
 void LaplacianRefine(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& agent,
                      const std::vector<LaplacianAnchor>& anchors, const LaplacianParams& params,

@@ -147,35 +147,17 @@ void AssignErrors(const DetectionErrorModel& model, const std::vector<AgentFrame
 // The squared Mahalanobis distance of two boxes' centres under their summed sigmas.
 double CentreMahalanobis2(const Detection& a, const Detection& b);
 
-// Scratch buffers of the stages, kept by a CdkfPipeline so that a frame reuses the last frame's
-// buffers instead of allocating its own; the stages' results for the current frame live here
-// too (boxes, groups). Holds nothing that carries over to the next frame.
-struct PipelineWorkspace {
-  std::vector<FrameBox> boxes;  // the frame's boxes in the ego frame (refined in place)
-  // Groups of MatchAcrossAgents: group g is group_members[group_begin[g] .. group_begin[g + 1]).
-  std::vector<int> group_begin, group_members;
-  // MatchAcrossAgents.
-  std::vector<int> parent, group_of_root, group_of_box, next;
-  std::vector<std::vector<int>> of_agent;
-  std::vector<PreparedBox> agent_a, agent_b;
-  std::vector<CandidatePair> pairs;
-  std::vector<Assignment> assigned;
-  SparseAssignmentWorkspace sparse;
-  // RefineWithLaplacian.
-  std::vector<Eigen::Vector3d> points, refined;
-  std::vector<int> agent;
-  std::vector<LaplacianAnchor> anchors;
-  LaplacianWorkspace laplacian;
-  // SelectRepresentatives.
-  std::vector<int> labels, cluster_begin, cluster_fill, order;  // clusters' members in order
-  std::vector<int> seed_of, member_group, grouped;  // the consistency split of the clusters
-  std::vector<std::vector<Detection>> per_agent;  // cascade: each agent's boxes
-  DbscanWorkspace dbscan;
-};
+// Scratch buffers of the stages and the current frame's intermediate results (boxes, groups),
+// kept by a CdkfPipeline so that a frame reuses the last frame's buffers; holds nothing that
+// carries over to the next frame. Defined in cdkf_pipeline.cpp.
+struct PipelineWorkspace;
 
 class CdkfPipeline {
  public:
   CdkfPipeline(const CdkfParams& params, int first_id = 1);
+  ~CdkfPipeline();
+  CdkfPipeline(CdkfPipeline&&);
+  CdkfPipeline& operator=(CdkfPipeline&&);
 
   std::vector<TrackOutput> Step(const std::vector<AgentFrame>& frame);
 
@@ -200,7 +182,7 @@ class CdkfPipeline {
   std::vector<Detection> measurements_;
   bool record_stages_ = false;
   std::vector<Detection> projected_, refined_;
-  PipelineWorkspace ws_;
+  std::unique_ptr<PipelineWorkspace> ws_;  // never null but in a moved-from pipeline
 };
 
 // Called after each frame's step with the frame's index and the pipeline (its stages recorded).
