@@ -9,6 +9,7 @@ add_library(cdkf_client_lib
   stats_command.cpp
   simulate_command.cpp
   rpc.cpp
+  credentials.cpp
   service_commands.cpp
   gate_command.cpp
   svg_plot.cpp

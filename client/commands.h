@@ -78,6 +78,7 @@ struct ServiceArgs {
   std::string partition = "cdkf";
   int timeout_ms = 5000;
   bool json = false;
+  std::string credential_dir;  // --credentials (client/credentials.h)
   // submit
   std::vector<std::string> det;
   std::string labels, seqmap, preset = "cdkf", config, name;
@@ -91,6 +92,7 @@ struct ServiceArgs {
   std::string sequence;
   int frame = -1;
   std::string out_dir;
+  std::string reason = "aborted by the client";  // abort
 };
 void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);
 int RunSubmit(const ServiceArgs& args, std::ostream& out, std::ostream& err);
@@ -100,6 +102,7 @@ int RunStatus(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunCompare(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunTracks(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunExport(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunAbort(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 
 // cdkf gate: evaluate (like cdkf eval, or a run stored by cdkf-server) and check the metrics
 // against requirements and a baseline, for CI. Exit 0 all checks pass, 1 a check failed, 2 usage

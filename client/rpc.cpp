@@ -89,6 +89,7 @@ Status Session::Stream(std::vector<transport::FrameBatch> batches, int window,
     return Status::Ok();
   };
   while (done < batches.size()) {
+    if (cancel_ != nullptr && cancel_->load()) return Status::IoError("interrupted");
     while (next < batches.size() && static_cast<int>(in_flight.size()) < window) {
       CDKF_RETURN_IF_ERROR(send(next++, 1));
     }

@@ -4,6 +4,7 @@
 // acknowledgement does not come in time. Not thread-safe: one Session per thread.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <functional>
 #include <memory>
@@ -39,6 +40,10 @@ class Session {
     return protocol::DecodeReply<typename Request::Reply>(reply);
   }
 
+  // Once *cancel is true, Stream stops at its next poll (100 ms) and returns IoError
+  // "interrupted"; for a SIGINT / SIGTERM handler. Null: never.
+  void SetCancel(const std::atomic<bool>* cancel) { cancel_ = cancel; }
+
   // Streams batches (their batch numbers are used as given) with up to `window` in flight.
   // `on_ack` is called for every acknowledgement as it arrives, with the batches still in flight.
   // Errors as Call's (IoError: a batch was not acknowledged after the retries).
@@ -54,6 +59,7 @@ class Session {
   std::chrono::milliseconds timeout_{5000};
   int retries_ = 2;
   bool server_seen_ = false;
+  const std::atomic<bool>* cancel_ = nullptr;
   std::unique_ptr<transport::Participant> participant_;
   std::unique_ptr<transport::Writer<transport::Request>> requests_;
   std::unique_ptr<transport::Writer<transport::FrameBatch>> batches_;

@@ -1,5 +1,7 @@
 // cdkf submit / runs / summary / status: the client side of cdkf-server (Cyclone DDS).
 #include <algorithm>
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -10,6 +12,8 @@
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/protocol/wire_frames.h"
 #include "commands.h"
+#include "credentials.h"
+#include "printable.h"
 #include "progress.h"
 #include "rpc.h"
 #include "service_util.h"
@@ -26,6 +30,9 @@ int Fail(std::ostream& err, const char* cmd, const Status& s) {
 }
 
 void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
+  cmd->add_option("--credentials", a.credential_dir,
+                  "Folder of the run credentials this client keeps (default: $CDKF_CREDENTIALS, "
+                  "else $XDG_STATE_HOME/cdkf/credentials, else ~/.local/state/cdkf/credentials)");
   cmd->add_option("--dds-config", a.dds_config, "Cyclone DDS XML configuration (default: loopback)");
   cmd->add_option("--domain", a.domain, "DDS domain id");
   cmd->add_option("--partition", a.partition, "DDS partition");
@@ -92,6 +99,13 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   submit->add_option("--window", a.window, "Batches in flight")->check(CLI::Range(1, 256));
   AddServiceOptions(submit, a);
   submit->callback([&] { exit_code = RunSubmit(a, std::cout, std::cerr); });
+
+  CLI::App* abort = app.add_subcommand(
+      "abort", "Abort a run in progress (one this user began: its credential is kept locally)");
+  abort->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  abort->add_option("--reason", a.reason, "Why (stored as the run's evaluation)");
+  AddServiceOptions(abort, a);
+  abort->callback([&] { exit_code = RunAbort(a, std::cout, std::cerr); });
 
   CLI::App* runs = app.add_subcommand("runs", "List the runs stored by cdkf-server");
   runs->add_option("--name", a.name, "Keep runs whose name contains this");
@@ -177,10 +191,21 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
   if (!session) return code;
   int64_t run = 0, skip = 0, first_batch = 0;
+  std::string credential;
   if (a.resume_run != 0) {
     // The server rebuilds the run's tracker from the frames it committed and says where to go on.
-    Result<protocol::ResumeReply> p = session->Ask(protocol::ResumeRequest{a.resume_run});
-    if (!p.ok()) return Fail(err, "submit", p.status());
+    // This process is not the run's owner: it shows the credential the first submit kept.
+    credential = LoadCredential(a, a.resume_run);
+    Result<protocol::ResumeReply> p =
+        session->Ask(protocol::ResumeRequest{a.resume_run, credential});
+    if (!p.ok()) {
+      if (credential.empty() &&
+          p.status().message().find("belongs to another client") != std::string::npos) {
+        err << "cdkf submit: no credential of run " << a.resume_run << " in " << CredentialDir(a)
+            << " (was it begun by another user or machine?)\n";
+      }
+      return Fail(err, "submit", p.status());
+    }
     run = a.resume_run;
     skip = p->frames;
     first_batch = p->next_batch;
@@ -209,6 +234,13 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     Result<protocol::BeginRunReply> begun = session->Ask(begin);
     if (!begun.ok()) return Fail(err, "submit", begun.status());
     run = begun->run_id;
+    credential = begun->credential;
+    if (!credential.empty()) {
+      if (Status saved = SaveCredential(a, run, credential); !saved.ok()) {
+        err << "cdkf submit: warning: " << saved.message() << " (without it, run " << run
+            << " can be resumed or aborted only by this process)\n";
+      }
+    }
   }
   all_frames.erase(all_frames.begin(), all_frames.begin() + skip);  // committed before
   std::vector<transport::FrameBatch> batches =
@@ -216,6 +248,13 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf submit run " + std::to_string(run), total_frames, "frames");
   progress.Advance(skip);
   int64_t acked = skip;
+  // SIGINT / SIGTERM stop the stream; the run stays open and the message says what to do.
+  static std::atomic<bool> interrupted{false};
+  interrupted = false;
+  auto on_signal = [](int) { interrupted = true; };
+  void (*old_int)(int) = std::signal(SIGINT, on_signal);
+  void (*old_term)(int) = std::signal(SIGTERM, on_signal);
+  session->SetCancel(&interrupted);
   const Status streamed = session->Stream(
       std::move(batches), a.window, [&](const protocol::BatchAck& ack, size_t in_flight) {
         acked = std::max<int64_t>(acked, ack.frames);
@@ -223,18 +262,71 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
         progress.Advance(acked - progress.done());
       });
   progress.Finish();
-  if (!streamed.ok()) return Fail(err, "submit", streamed);
-  Result<protocol::EndRunReply> ended = session->Ask(protocol::EndRunRequest{run});
+  session->SetCancel(nullptr);
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  const std::string still_open =
+      "run " + std::to_string(run) + " is still open with " + std::to_string(acked) + " of " +
+      std::to_string(total_frames) + " frames committed: continue it with `cdkf submit --resume " +
+      std::to_string(run) + "` and the same --det, --labels and --seqmap, or abort it with " +
+      "`cdkf abort " + std::to_string(run) + "`";
+  if (interrupted) {
+    err << "cdkf submit: interrupted; " << still_open << "\n";
+    return 130;
+  }
+  if (!streamed.ok()) {
+    const int exit = Fail(err, "submit", streamed);
+    if (exit == kExitNoServer) {
+      err << "cdkf submit: " << still_open << "\n";
+      return exit;
+    }
+    // A run the server failed (a commit it could not store, e.g. a full disk) is resumed once the
+    // cause is gone: keep it open.
+    if (Result<protocol::SummaryReply> st = session->Ask(protocol::SummaryRequest{run});
+        st.ok() && st->run.status == storage::RunStatus::kFailed) {
+      err << "cdkf submit: the server failed run " << run << "; " << still_open << "\n";
+      return exit;
+    }
+    // The server refused a batch: the data is wrong, so the run cannot complete. Abort it rather
+    // than leave it holding a slot until the server abandons it.
+    protocol::AbortRequest abort{run, "cdkf submit gave up: " + streamed.message().substr(0, 200),
+                                 credential};
+    if (Result<protocol::AbortReply> aborted = session->Ask(abort); aborted.ok()) {
+      err << "cdkf submit: run " << run << " aborted (a batch was refused; fix the data and "
+          << "submit it again)\n";
+      ForgetCredential(a, run);
+    } else {
+      err << "cdkf submit: aborting run " << run << " failed too: " << aborted.status().message()
+          << "; " << still_open << "\n";
+    }
+    return exit;
+  }
+  Result<protocol::EndRunReply> ended = session->Ask(protocol::EndRunRequest{run, credential});
   if (!ended.ok()) return Fail(err, "submit", ended.status());
+  ForgetCredential(a, run);
   const json evaluation = json::parse(ended->evaluation_json);
   if (a.json) {
     out << json{{"run_id", run}, {"frames", acked}, {"evaluation", evaluation}}.dump() << "\n";
   } else {
     out << "cdkf submit: run " << run;
-    if (!a.name.empty()) out << " '" << a.name << "'";
+    if (!a.name.empty()) out << " '" << Printable(a.name) << "'";
     out << " complete, " << acked << " frames\n";
     PrintEvaluation(evaluation, out);
   }
+  return kExitOk;
+}
+
+int RunAbort(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "abort", &code);
+  if (!session) return code;
+  const std::string credential = LoadCredential(a, a.run_id);
+  protocol::AbortReply reply;
+  code =
+      Ask(*session, protocol::AbortRequest{a.run_id, a.reason, credential}, "abort", &reply, err);
+  if (code != kExitOk) return code;
+  ForgetCredential(a, a.run_id);
+  out << "cdkf abort: run " << a.run_id << " aborted\n";
   return kExitOk;
 }
 
@@ -256,11 +348,16 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   }
   out << "    id  status       preset        frames  created                   name\n";
   for (const json& r : runs) {
-    char line[512];
+    // Names are the users' text: printed escaped, so that one cannot clear the screen or forge
+    // rows (client/printable.h).
+    char line[768];
     std::snprintf(line, sizeof(line), "%6lld  %-11s  %-12s  %6lld  %-24s  %s\n",
-                  static_cast<long long>(r["id"].get<int64_t>()), r["status"].get<std::string>().c_str(),
-                  r["preset"].get<std::string>().c_str(), static_cast<long long>(r["frames"].get<int64_t>()),
-                  r["created"].get<std::string>().c_str(), r["name"].get<std::string>().c_str());
+                  static_cast<long long>(r["id"].get<int64_t>()),
+                  r["status"].get<std::string>().c_str(),
+                  Printable(r["preset"].get<std::string>(), 64).c_str(),
+                  static_cast<long long>(r["frames"].get<int64_t>()),
+                  Printable(r["created"].get<std::string>(), 32).c_str(),
+                  Printable(r["name"].get<std::string>()).c_str());
     out << line;
   }
   return kExitOk;
@@ -277,10 +374,18 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     return kExitOk;
   }
   const json& r = j["run"];
-  out << "run " << r["id"] << " '" << r["name"].get<std::string>() << "': " << r["status"].get<std::string>()
-      << ", preset " << r["preset"].get<std::string>() << ", " << r["frames"] << " frames\n";
-  if (j["evaluation"].is_null()) {
+  out << "run " << r["id"] << " '" << Printable(r["name"].get<std::string>())
+      << "': " << r["status"].get<std::string>() << ", preset "
+      << Printable(r["preset"].get<std::string>(), 64) << ", " << r["frames"] << " frames\n";
+  const json& e = j["evaluation"];
+  const char* why = nullptr;  // a run that ended without completing says why instead
+  for (const char* k : {"aborted", "abandoned", "error"})
+    if (e.is_object() && e.contains(k) && e[k].is_string()) why = k;
+  if (e.is_null()) {
     out << "(no evaluation yet)\n";
+  } else if (why != nullptr) {
+    out << "not evaluated: the run " << (std::string(why) == "error" ? "failed" : why) << ": "
+        << Printable(e[why].get<std::string>(), 1024) << "\n";
   } else {
     PrintEvaluation(j["evaluation"], out);
     if (a.per_sequence && j["evaluation"].contains("per_sequence")) {
@@ -320,8 +425,10 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << result.dump() << "\n";
     return kExitOk;
   }
-  out << "run A " << a.run_id << " '" << sa["run"]["name"].get<std::string>() << "' (" << sa["run"]["preset"].get<std::string>()
-      << ")  vs  run B " << a.run_b << " '" << sb["run"]["name"].get<std::string>() << "' (" << sb["run"]["preset"].get<std::string>() << ")\n";
+  out << "run A " << a.run_id << " '" << Printable(sa["run"]["name"].get<std::string>()) << "' ("
+      << Printable(sa["run"]["preset"].get<std::string>(), 64) << ")  vs  run B " << a.run_b << " '"
+      << Printable(sb["run"]["name"].get<std::string>()) << "' ("
+      << Printable(sb["run"]["preset"].get<std::string>(), 64) << ")\n";
   for (eval::Protocol protocol : eval::kReportedProtocols) {
     const char* p = eval::ProtocolName(protocol);
     out << "protocol " << p << "\n  metric         A         B     B - A\n";

@@ -16,7 +16,7 @@ esac
 
 packages=()
 if [ "$MODE" = runtime ]; then
-  packages+=(libddsc0debian libsqlite3-0)
+  packages+=(libddsc0debian libsqlite3-0 libssl3)
 else
   packages+=(
     build-essential cmake ninja-build pkg-config
@@ -24,6 +24,7 @@ else
     libcli11-dev
     nlohmann-json3-dev
     libsqlite3-dev
+    libssl-dev  # SHA-256 of the run credentials the server stores (server/src/credential.cpp)
     cyclonedds-dev cyclonedds-tools
   )
   # libtorch builds the optional trainer (cdkf-train) and its tests; CDKF_NO_TORCH=1 skips it.

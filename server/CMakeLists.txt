@@ -3,11 +3,13 @@
 # server/README.md draws its parts.
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 of the run credentials
 add_library(cdkf_server_lib
   src/tracking_service.cpp   # the service: policy, and the parts wired together
   src/run_session.cpp        # one run: pipeline, counting, state, its two halves
   src/run_registry.cpp       # the runs in progress and their limit
   src/failure_ledger.cpp     # failures the store has not taken yet
+  src/credential.cpp         # run credentials and their digests (ownership)
   src/frames.cpp             # ValidFrames: frames checked once
   src/evaluation.cpp         # per-frame counts and the run's evaluation
   src/frame_codec.cpp        # the stored input frames of a batch
@@ -16,7 +18,7 @@ add_library(cdkf_server_lib
   src/server_host.cpp)       # the store opened as cdkf-server opens it
 target_include_directories(cdkf_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_store_port cdkf_storage Threads::Threads
-                      nlohmann_json::nlohmann_json)
+                      nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 
 if(TARGET cdkf_transport)
   target_sources(cdkf_server_lib PRIVATE

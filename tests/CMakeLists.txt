@@ -16,7 +16,9 @@ function(cdkf_test_program name label)
     CDKF_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample"
     CDKF_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  # The run credentials `cdkf submit` keeps go to the build folder, not to the user's home.
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60
+                       ENVIRONMENT "CDKF_CREDENTIALS=${CMAKE_BINARY_DIR}/test-credentials")
 endfunction()
 
 cdkf_test_program(cdkf_core_tests core cdkf_core)

@@ -169,6 +169,7 @@ Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
     static const int kBoxIndex[7] = {11, 12, 13, 10, 9, 8, 14};  // x y z l w h ry, 1-based
     CDKF_ASSIGN_OR_RETURN(Box3D box,
                           MakeBox(v[10], v[11], v[12], v[9], v[8], v[7], v[13], where, kBoxIndex));
+    CDKF_RETURN_IF_ERROR(CheckResultSize(box, where.Where() + ": box"));
     row.frame = frame;
     tracker::Detection& d = row.detection;
     d.box = box;
@@ -366,6 +367,20 @@ eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
                 printed(t.box.w), printed(t.box.h), printed(t.box.yaw)};
   o.score = printed(t.info.score);
   return o;
+}
+
+Status CheckResultSize(const Box3D& box, const std::string& where) {
+  for (const auto& [name, value] : {std::pair<const char*, double>{"l", box.l}, {"w", box.w},
+                                    {"h", box.h}}) {
+    if (value < kMinBoxSize) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%g", value);
+      return Status::InvalidArgument(where + "." + name + ": " + text +
+                                     " is below 1e-06 m, the smallest size a result file can "
+                                     "carry (sizes are written with six decimals)");
+    }
+  }
+  return Status::Ok();
 }
 
 Status WriteTextFile(const std::string& path, const std::string& contents) {

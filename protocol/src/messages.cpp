@@ -223,11 +223,20 @@ transport::Request EncodeRequest(const BeginRunRequest& r) {
   if (!r.config.empty()) body["config"] = r.config;
   return Envelope(r.kKind, 0, body);
 }
+// The credential travels only when there is one, so that a body without it is version 1's.
+json WithCredential(json body, const std::string& credential) {
+  if (!credential.empty()) {
+    if (body.is_null()) body = json::object();
+    body["credential"] = credential;
+  }
+  return body;
+}
+
 transport::Request EncodeRequest(const EndRunRequest& r) {
-  return Envelope(r.kKind, r.run_id, nullptr);
+  return Envelope(r.kKind, r.run_id, WithCredential(nullptr, r.credential));
 }
 transport::Request EncodeRequest(const AbortRequest& r) {
-  return Envelope(r.kKind, r.run_id, json{{"reason", r.reason}});
+  return Envelope(r.kKind, r.run_id, WithCredential(json{{"reason", r.reason}}, r.credential));
 }
 transport::Request EncodeRequest(const QueryRunsRequest& r) {
   return Envelope(r.kKind, 0, json{{"name", r.name}, {"preset", r.preset}, {"status", r.status}});
@@ -240,7 +249,7 @@ transport::Request EncodeRequest(const TracksRequest& r) {
   return Envelope(r.kKind, r.run_id, json{{"sequence", r.sequence}, {"frame", r.frame}});
 }
 transport::Request EncodeRequest(const ResumeRequest& r) {
-  return Envelope(r.kKind, r.run_id, nullptr);
+  return Envelope(r.kKind, r.run_id, WithCredential(nullptr, r.credential));
 }
 
 template <>
@@ -256,9 +265,19 @@ Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
   CDKF_RETURN_IF_ERROR(f.status());
   return r;
 }
+// The requests that name a run and may carry its credential, and nothing else.
+template <typename T>
+Result<T> DecodeRunAndCredential(const transport::Request& req) {
+  T r;
+  r.run_id = req.run_id;
+  Fields f(req.body, RequestWhat<T>(), RequestError);
+  f.Read("credential", &r.credential);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
+}
 template <>
 Result<EndRunRequest> DecodeRequest(const transport::Request& req) {
-  return EndRunRequest{req.run_id};
+  return DecodeRunAndCredential<EndRunRequest>(req);
 }
 template <>
 Result<AbortRequest> DecodeRequest(const transport::Request& req) {
@@ -266,6 +285,7 @@ Result<AbortRequest> DecodeRequest(const transport::Request& req) {
   r.run_id = req.run_id;
   Fields f(req.body, RequestWhat<AbortRequest>(), RequestError);
   f.Read("reason", &r.reason);
+  f.Read("credential", &r.credential);
   CDKF_RETURN_IF_ERROR(f.status());
   return r;
 }
@@ -299,12 +319,15 @@ Result<TracksRequest> DecodeRequest(const transport::Request& req) {
 }
 template <>
 Result<ResumeRequest> DecodeRequest(const transport::Request& req) {
-  return ResumeRequest{req.run_id};
+  return DecodeRunAndCredential<ResumeRequest>(req);
 }
 
 // ---- Replies -------------------------------------------------------------------------------
 
-void EncodeReply(const BeginRunReply& r, transport::Reply* reply) { reply->run_id = r.run_id; }
+void EncodeReply(const BeginRunReply& r, transport::Reply* reply) {
+  reply->run_id = r.run_id;
+  if (!r.credential.empty()) reply->body = json{{"credential", r.credential}}.dump();
+}
 void EncodeReply(const EndRunReply& r, transport::Reply* reply) {
   reply->body = r.evaluation_json;
   reply->last_frame_committed = r.frames;
@@ -371,7 +394,11 @@ Result<BeginRunReply> DecodeReply(const transport::Reply& reply) {
     return ReplyError(ReplyWhat<BeginRunRequest>() + ": run_id: " + std::to_string(reply.run_id) +
                       " is not a run id");
   }
-  return BeginRunReply{reply.run_id};
+  BeginRunReply r{reply.run_id, ""};
+  Fields f(reply.body, ReplyWhat<BeginRunRequest>(), ReplyError);
+  f.Read("credential", &r.credential);
+  CDKF_RETURN_IF_ERROR(f.status());
+  return r;
 }
 template <>
 Result<EndRunReply> DecodeReply(const transport::Reply& reply) {

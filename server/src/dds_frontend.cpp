@@ -63,12 +63,7 @@ void NameThread(const std::string& name) {
 }  // namespace
 
 struct DdsFrontend::Impl {
-  // An ending run on its way to the evaluator, and a tracked batch or evaluated run on its way
-  // to the committer.
-  struct Ending {
-    Reply reply;
-    Clock::time_point received;
-  };
+  // A tracked batch or evaluated run on its way to the committer.
   struct Commit {
     Reply reply;
     std::optional<TrackingService::Tracked> tracked;
@@ -88,7 +83,6 @@ struct DdsFrontend::Impl {
   std::atomic<bool> stop{false};
   ServiceStages stages;
   RequestHandlers handlers;  // the request thread's, and Resume's on the executor
-  ClosableQueue<Ending> endings;
   ClosableQueue<Commit> commits;
   SerialExecutor runs;  // the workers; last, so that it stops first (its jobs use the above)
 
@@ -114,10 +108,9 @@ struct DdsFrontend::Impl {
     const auto kind = static_cast<RequestKind>(req.kind);
     if (kind == RequestKind::kEndRun) {
       const Clock::time_point received = Clock::now();
-      runs.Submit(req.run_id, [this, req, received] {
-        // After the run's batches were tracked: evaluated by the evaluator thread.
-        endings.Push(Ending{ReplyTo(req), received});
-      });
+      // After the run's batches were tracked, on the run's executor: a long run's evaluation
+      // (about 360 ms for the 7,105 frames of the V2V4Real train split) holds up only its run.
+      runs.Submit(req.run_id, [this, req, received] { EvaluateEnd(req, received); });
     } else if (kind == RequestKind::kResume) {
       // A replay of a long run takes up to a second: not on this thread.
       runs.Submit(req.run_id, [this, req] { Send(handlers.Handle(req)); });
@@ -141,7 +134,8 @@ struct DdsFrontend::Impl {
         Fail(&r, frames.status(), "batch " + std::to_string(b.batch) + ": ");
         return Send(r);
       }
-      Result<TrackingService::Tracked> t = service->TrackBatch(b.run_id, b.batch, *frames);
+      Result<TrackingService::Tracked> t =
+          service->TrackBatch(b.run_id, b.batch, *frames, Caller{b.client_id, "", false});
       if (!t.ok()) {
         Fail(&r, t.status());
         return Send(r);
@@ -155,24 +149,29 @@ struct DdsFrontend::Impl {
     }
   }
 
-  void Evaluator() {
-    while (std::optional<Ending> ending = endings.Pop()) {
-      Reply& r = ending->reply;
-      try {
-        const Clock::time_point started = Clock::now();
-        Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id);
-        const Clock::time_point handed = Clock::now();
-        stages.evaluate.Add(handed - started);
-        if (e.ok()) {
-          commits.Push(Commit{r, std::nullopt, std::move(*e), ending->received, handed});
-          continue;
-        }
-        Fail(&r, e.status());
-      } catch (const std::exception& e) {
-        Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
+  // Evaluates an ending run on a worker and hands it to the committer.
+  void EvaluateEnd(const Request& req, Clock::time_point received) {
+    Reply r = ReplyTo(req);
+    try {
+      Result<protocol::EndRunRequest> end = protocol::DecodeRequest<protocol::EndRunRequest>(req);
+      if (!end.ok()) {
+        Fail(&r, end.status());
+        return Send(r);
       }
-      Send(r);
+      const Clock::time_point started = Clock::now();
+      Result<TrackingService::Ending> e =
+          service->EvaluateEnd(r.run_id, Caller{req.client_id, end->credential, false});
+      const Clock::time_point handed = Clock::now();
+      stages.evaluate.Add(handed - started);
+      if (e.ok()) {
+        commits.Push(Commit{r, std::nullopt, std::move(*e), received, handed});
+        return;
+      }
+      Fail(&r, e.status());
+    } catch (const std::exception& e) {
+      Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
     }
+    Send(r);
   }
 
   void Committer() {
@@ -255,10 +254,6 @@ Status DdsFrontend::Run() {
     NameThread("cdkf-commit");
     s.Committer();
   });
-  std::thread evaluator([&] {
-    NameThread("cdkf-evaluate");
-    s.Evaluator();
-  });
   auto next_reap = Clock::now();
   while (!s.stop) {
     Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);
@@ -271,9 +266,7 @@ Status DdsFrontend::Run() {
     }
   }
   batch_thread.join();
-  s.runs.Shutdown();  // workers finish the jobs in hand, then exit
-  s.endings.Close();
-  evaluator.join();  // evaluates the runs ended so far
+  s.runs.Shutdown();  // workers finish the jobs in hand (batches, evaluations), then exit
   s.commits.Close();
   committer.join();  // commits what the workers handed over
   return Status::Ok();

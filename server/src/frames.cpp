@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "cdkf/dataset/kitti_io.h"
+
 namespace cdkf::server {
 
 Result<ValidFrames> ValidateFrames(std::vector<FrameInput> frames) {
@@ -31,6 +33,7 @@ Result<ValidFrames> ValidateFrames(std::vector<FrameInput> frames) {
         if (!box.ok()) {
           return Status::InvalidArgument(det_at(a, d) + ".box: " + box.status().message());
         }
+        CDKF_RETURN_IF_ERROR(dataset::CheckResultSize(*box, det_at(a, d) + ".box"));
         if (!(det.score >= 0 && det.score <= 1)) {
           return Status::InvalidArgument(det_at(a, d) + ".score: " + std::to_string(det.score) +
                                          " is outside [0, 1]");

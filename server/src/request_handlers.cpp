@@ -48,7 +48,9 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request) {
           return BeginRun(r, {request.client_id, request.request_id});
         });
       case RequestKind::kAbort:
-        return Serve<protocol::AbortRequest>(request, [&](const auto& r) { return Abort(r); });
+        return Serve<protocol::AbortRequest>(request, [&](const auto& r) {
+          return Abort(r, request.client_id);
+        });
       case RequestKind::kQueryRuns:
         return Serve<protocol::QueryRunsRequest>(request,
                                                  [&](const auto& r) { return QueryRuns(r); });
@@ -59,7 +61,9 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request) {
       case RequestKind::kTracks:
         return Serve<protocol::TracksRequest>(request, [&](const auto& r) { return Tracks(r); });
       case RequestKind::kResume:
-        return Serve<protocol::ResumeRequest>(request, [&](const auto& r) { return Resume(r); });
+        return Serve<protocol::ResumeRequest>(request, [&](const auto& r) {
+          return Resume(r, request.client_id);
+        });
       case RequestKind::kEndRun:
         break;  // queued behind the run's batches by the front end, never handled here
     }
@@ -76,7 +80,7 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request) {
 
 Result<protocol::BeginRunReply> RequestHandlers::BeginRun(
     const protocol::BeginRunRequest& r, const std::pair<std::string, int64_t>& sender) {
-  if (auto it = begun_.find(sender); it != begun_.end()) return protocol::BeginRunReply{it->second};
+  if (auto it = begun_.find(sender); it != begun_.end()) return it->second;
   RunSpec spec;
   spec.name = r.name;
   spec.preset = r.preset;
@@ -84,18 +88,21 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(
   spec.dataset = r.dataset;
   spec.protocol = r.protocol;
   spec.iou = r.iou;
-  CDKF_ASSIGN_OR_RETURN(const int64_t id, ctx_.service->BeginRun(spec));
-  begun_[sender] = id;
+  CDKF_ASSIGN_OR_RETURN(BegunRun run,
+                        ctx_.service->BeginRun(spec, Caller{sender.first, "", false}));
+  begun_[sender] = protocol::BeginRunReply{run.run, run.credential};
   begun_order_.push_back(sender);
   if (begun_order_.size() > kBegunMemory) {
     begun_.erase(begun_order_.front());
     begun_order_.pop_front();
   }
-  return protocol::BeginRunReply{id};
+  return begun_[sender];
 }
 
-Result<protocol::AbortReply> RequestHandlers::Abort(const protocol::AbortRequest& r) {
-  CDKF_RETURN_IF_ERROR(ctx_.service->AbortRun(r.run_id, r.reason));
+Result<protocol::AbortReply> RequestHandlers::Abort(const protocol::AbortRequest& r,
+                                                   const std::string& client_id) {
+  CDKF_RETURN_IF_ERROR(
+      ctx_.service->AbortRun(r.run_id, r.reason, Caller{client_id, r.credential, false}));
   return protocol::AbortReply{};
 }
 
@@ -132,8 +139,10 @@ Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequ
   return protocol::TracksReply{std::move(tracks)};
 }
 
-Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r) {
-  CDKF_ASSIGN_OR_RETURN(ResumePoint p, ctx_.service->ResumeRun(r.run_id));
+Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r,
+                                                     const std::string& client_id) {
+  CDKF_ASSIGN_OR_RETURN(ResumePoint p,
+                        ctx_.service->ResumeRun(r.run_id, Caller{client_id, r.credential, false}));
   return protocol::ResumeReply{p.next_batch, p.frames_committed, p.sequence, p.frame, p.replayed};
 }
 

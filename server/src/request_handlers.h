@@ -4,7 +4,8 @@
 // short kinds, and on the run's executor for Resume (a replay can take a second). EndRun is not
 // here: it is queued behind the run's batches and answered by the committer (dds_frontend.cpp).
 //
-// Thread-compatible: BeginRun's memory of begun runs is for the request thread only.
+// Thread-compatible: BeginRun's memory of begun runs is for the request thread only. The caller
+// of a request that changes a run is its sender's client id with the credential it gives.
 #pragma once
 
 #include <cstdint>
@@ -35,19 +36,20 @@ class RequestHandlers {
 
   Result<protocol::BeginRunReply> BeginRun(const protocol::BeginRunRequest& r,
                                            const std::pair<std::string, int64_t>& sender);
-  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r);
+  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r, const std::string& client_id);
   Result<protocol::QueryRunsReply> QueryRuns(const protocol::QueryRunsRequest& r);
   Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r);
   Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
   Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r);
-  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r);
+  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r,
+                                       const std::string& client_id);
 
  private:
   Context ctx_;
   // The runs begun for recent (client id, request id)s, so that a resent BeginRun (a client
   // resends a request it got no answer to in time) gets the same run, not a second one.
   static constexpr size_t kBegunMemory = 4096;
-  std::map<std::pair<std::string, int64_t>, int64_t> begun_;
+  std::map<std::pair<std::string, int64_t>, protocol::BeginRunReply> begun_;
   std::deque<std::pair<std::string, int64_t>> begun_order_;
 };
 

@@ -22,12 +22,14 @@ namespace cdkf::server {
 
 class RunRegistry {
  public:
-  explicit RunRegistry(int max_runs) : max_runs_(max_runs) {}
+  RunRegistry(int max_runs, int max_runs_per_client)
+      : max_runs_(max_runs), max_runs_per_client_(max_runs_per_client) {}
 
-  // InvalidArgument "<what>: N runs are in progress, the limit is M" when full.
-  Status CheckRoom(const std::string& what) const EXCLUDES(mu_);
-  // Adds (or replaces) a run.
-  void Put(std::shared_ptr<RunSession> run) EXCLUDES(mu_);
+  // InvalidArgument "<what>: N runs are in progress, the limit is M" when full, or when `client`
+  // ("" = in process: no per-client limit) has its limit of runs in progress.
+  Status CheckRoom(const std::string& what, const std::string& client) const EXCLUDES(mu_);
+  // Adds (or replaces) a run, counted against `client`.
+  void Put(std::shared_ptr<RunSession> run, const std::string& client) EXCLUDES(mu_);
   // NotFound "run N is not in progress on this server".
   Result<std::shared_ptr<RunSession>> Find(int64_t run) const EXCLUDES(mu_);
   std::shared_ptr<RunSession> Lookup(int64_t run) const EXCLUDES(mu_);  // null when absent
@@ -39,9 +41,14 @@ class RunRegistry {
       std::chrono::steady_clock::duration max_idle) const EXCLUDES(mu_);
 
  private:
+  struct Entry {
+    std::shared_ptr<RunSession> run;
+    std::string client;  // who began or resumed it
+  };
   const int max_runs_;
+  const int max_runs_per_client_;
   mutable Mutex mu_;
-  std::map<int64_t, std::shared_ptr<RunSession>> runs_ GUARDED_BY(mu_);
+  std::map<int64_t, Entry> runs_ GUARDED_BY(mu_);
 };
 
 }  // namespace cdkf::server

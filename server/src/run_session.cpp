@@ -6,6 +6,7 @@
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/server/evaluation.h"
 #include "cdkf/server/frame_codec.h"
+#include "credential.h"
 
 namespace cdkf::server {
 
@@ -27,8 +28,37 @@ const char* RunSession::StateName(State s) {
   return "unknown";
 }
 
-RunSession::RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params)
-    : id_(id), spec_(std::move(spec)), params_(std::move(params)) {}
+RunSession::RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params, std::string owner,
+                       std::string credential_sha256)
+    : id_(id),
+      spec_(std::move(spec)),
+      params_(std::move(params)),
+      credential_sha256_(std::move(credential_sha256)),
+      owner_(std::move(owner)) {}
+
+Status RunSession::MayTakeOver(int64_t run, const std::string& credential_sha256,
+                               const Caller& caller) {
+  if (caller.local || credential_sha256.empty() ||
+      CredentialMatches(caller.credential, credential_sha256)) {
+    return Status::Ok();
+  }
+  return Status::InvalidArgument(
+      "run " + std::to_string(run) + " belongs to another client; " +
+      (caller.credential.empty() ? std::string("only its owner, or a client with its credential,")
+                                 : std::string("the credential given is not its credential; only "
+                                               "its owner, or a client with its credential,")) +
+      " may change it");
+}
+
+Status RunSession::Authorize(const Caller& caller, const std::string& what, bool take_over) {
+  if (caller.local || (!caller.client_id.empty() && caller.client_id == owner_)) {
+    return Status::Ok();
+  }
+  // Another client: it needs the credential (any client may for a run stored without one).
+  CDKF_RETURN_IF_ERROR(MayTakeOver(id_, credential_sha256_, caller).WithPrefix(what));
+  if (take_over) owner_ = caller.client_id;
+  return Status::Ok();
+}
 
 std::string RunSession::FailedText() const {
   return state_ == State::kFailed ? "the run has failed (" + failure_ + ")" : "the run has ended";
@@ -78,23 +108,38 @@ Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid
                                      " detections, the limit is " +
                                      std::to_string(limits.max_boxes_per_frame));
     }
+    if (static_cast<int64_t>(f.ground_truth.size()) > limits.max_gt_boxes_per_frame) {
+      return Status::InvalidArgument(frame_at() + ".ground_truth: " +
+                                     std::to_string(f.ground_truth.size()) +
+                                     " boxes, the limit is " +
+                                     std::to_string(limits.max_gt_boxes_per_frame));
+    }
+  }
+  if (frames_tracked_ + static_cast<int64_t>(frames.size()) > limits.max_frames_per_run) {
+    return Status::InvalidArgument(what + ": the run would have " +
+                                   std::to_string(frames_tracked_ + frames.size()) +
+                                   " frames, the limit is " +
+                                   std::to_string(limits.max_frames_per_run));
   }
   return Status::Ok();
 }
 
 Result<RunSession::TrackedBatch> RunSession::Track(int64_t batch, const ValidFrames& frames,
-                                                   const ServiceLimits& limits) {
+                                                   const ServiceLimits& limits,
+                                                   const Caller& caller) {
   MutexLock lock(&track_mu_);
-  Touch();
   const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(id_);
   bool ending = false;
   {
     MutexLock l(&commit_mu_);
+    CDKF_RETURN_IF_ERROR(Authorize(caller, what, false));
     ending = state_ == State::kEnding;
     if (state_ != State::kRunning && !ending) {
       return Status::InvalidArgument(what + ": " + FailedText());
     }
   }
+  Touch();  // the owner's activity only: another client's refused batch does not keep it alive
+  if (batch < 0) return Status::InvalidArgument(what + ": batch numbers start at 0");
   TrackedBatch t;
   t.batch = batch;
   if (batch < next_batch_) {  // a resend: acknowledged once the batches before it commit
@@ -109,6 +154,7 @@ Result<RunSession::TrackedBatch> RunSession::Track(int64_t batch, const ValidFra
   CDKF_RETURN_IF_ERROR(CheckPolicy(what, frames, limits));
   t.rows = TrackFrames(frames.frames());
   t.input = EncodeFrames(frames.frames());
+  frames_tracked_ += static_cast<int64_t>(frames.size());
   next_batch_ = batch + 1;
   return t;
 }
@@ -124,6 +170,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
       }
       pipeline_ = std::make_unique<tracker::CdkfPipeline>(params_, next_track_id_);
       sequence_ = f.sequence;
+      first_frame_ = f.frame;
       last_match_.clear();
       eval_input_.push_back({f.sequence, 0, {}, {}});
     }
@@ -139,8 +186,11 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
     row.fused = static_cast<int>(pipeline_->last_measurements().size());
     row.tracks = static_cast<int>(tracks.size());
     row.processing_ms = ms;
+    // Relative to the sequence's first frame: the same metrics (the evaluation only compares
+    // frames with each other), with memory for the frames present only.
+    const int at = f.frame - first_frame_;
     eval::SequenceData& seq = eval_input_.back();
-    seq.num_frames = std::max(seq.num_frames, f.frame + 1);
+    seq.num_frames = std::max(seq.num_frames, at + 1);
     if (f.has_ground_truth) {
       const FrameCounts c = CountFrame(tracks, f.ground_truth, spec_.iou, &last_match_);
       row.tp = c.tp;
@@ -148,7 +198,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
       row.fn = c.fn;
       row.ids = c.ids;
       for (eval::TrackingObject o : f.ground_truth) {
-        o.frame = f.frame;
+        o.frame = at;
         seq.ground_truth.push_back(std::move(o));
       }
     }
@@ -156,7 +206,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
       row.track_rows.push_back({f.sequence, f.frame, t.id, t.box, t.info.score});
       // The evaluation sees the values a result file carries (as cdkf track writes and cdkf
       // export re-creates), so the stored evaluation equals cdkf eval on the exported files.
-      seq.results.push_back(dataset::ToResultObject(f.frame, t));
+      seq.results.push_back(dataset::ToResultObject(at, t));
     }
     rows.push_back(std::move(row));
   }
@@ -196,13 +246,14 @@ Result<BatchAck> RunSession::Commit(TrackedBatch t, SharedStore& store, FailureL
   return BatchAck{id_, t.batch, duplicate, frames_committed_};
 }
 
-Result<std::string> RunSession::Evaluate() {
+Result<std::string> RunSession::Evaluate(const Caller& caller) {
   MutexLock lock(&track_mu_);
-  Touch();
   {
     MutexLock l(&commit_mu_);
+    CDKF_RETURN_IF_ERROR(Authorize(caller, "end run " + std::to_string(id_), false));
     if (state_ == State::kRunning) state_ = State::kEnding;
   }
+  Touch();
   Result<std::string> evaluation = EvaluationJson(eval_input_, spec_.iou);
   if (!evaluation.ok()) {
     MutexLock l(&commit_mu_);
@@ -229,9 +280,11 @@ Status RunSession::Complete(const std::string& evaluation_json, SharedStore& sto
   return s;
 }
 
-Status RunSession::End(State state, const std::string& evaluation_json, SharedStore& store) {
+Status RunSession::End(State state, const std::string& evaluation_json, SharedStore& store,
+                       const Caller& caller) {
   MutexLock lock(&track_mu_);
   MutexLock cl(&commit_mu_);
+  CDKF_RETURN_IF_ERROR(Authorize(caller, "abort run " + std::to_string(id_), false));
   Status s = store.With([&](storage::RunStore& st) {
     return st.FinishRun(id_, storage::RunStatus::kFailed, evaluation_json);
   });
@@ -240,21 +293,24 @@ Status RunSession::End(State state, const std::string& evaluation_json, SharedSt
   return Status::Ok();
 }
 
-std::optional<ResumePoint> RunSession::WhereItStands(SharedStore& store) {
+Result<std::optional<ResumePoint>> RunSession::WhereItStands(SharedStore& store,
+                                                            const Caller& caller) {
   MutexLock lock(&track_mu_);
   MutexLock cl(&commit_mu_);
-  if (state_ == State::kFailed) return std::nullopt;
+  CDKF_RETURN_IF_ERROR(Authorize(caller, "resume run " + std::to_string(id_), true));
+  if (state_ == State::kFailed) return std::optional<ResumePoint>();
   // The committed position: batches tracked but not yet committed are resent and then
   // acknowledged as duplicates once they commit.
   Touch();
   Result<storage::RunRow> row = store.With([&](storage::RunStore& s) { return s.GetRun(id_); });
-  return ResumePoint{
-      id_,  batches_committed_, row.ok() ? row->frames : 0, committed_sequence_, committed_frame_,
-      false};
+  return std::optional<ResumePoint>(ResumePoint{id_, batches_committed_,
+                                                row.ok() ? row->frames : 0, committed_sequence_,
+                                                committed_frame_, false});
 }
 
 std::vector<storage::FrameRow> RunSession::Replay(const std::vector<FrameInput>& frames) {
   MutexLock lock(&track_mu_);
+  frames_tracked_ += static_cast<int64_t>(frames.size());
   return TrackFrames(frames);
 }
 

@@ -44,7 +44,10 @@ class RunSession {
   enum class State { kRunning, kEnding, kComplete, kFailed, kAborted, kAbandoned };
   static const char* StateName(State s);
 
-  RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params);
+  // `owner` is the client that began (or resumed) it; `credential_sha256` the digest of the
+  // credential another client must present ("" for a run stored without one: any client may).
+  RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params, std::string owner,
+             std::string credential_sha256);
 
   int64_t id() const { return id_; }
   const RunSpec& spec() const { return spec_; }
@@ -59,8 +62,8 @@ class RunSession {
 
   // Checks the service's policy (the run's state, the batch number, the limits, the sequences'
   // frame order) and tracks the batch; see TrackingService's input policy.
-  Result<TrackedBatch> Track(int64_t batch, const ValidFrames& frames, const ServiceLimits& limits)
-      EXCLUDES(track_mu_, commit_mu_);
+  Result<TrackedBatch> Track(int64_t batch, const ValidFrames& frames, const ServiceLimits& limits,
+                             const Caller& caller) EXCLUDES(track_mu_, commit_mu_);
 
   // Commits a tracked batch (in the order tracked). A failed commit fails the run: it is put in
   // the ledger to be stored as failed.
@@ -68,16 +71,22 @@ class RunSession {
       EXCLUDES(commit_mu_);
 
   // The evaluation of the frames tracked so far; the run is ending from here on.
-  Result<std::string> Evaluate() EXCLUDES(track_mu_, commit_mu_);
+  Result<std::string> Evaluate(const Caller& caller) EXCLUDES(track_mu_, commit_mu_);
   // Stores the evaluation and completes the run; back to running if the store refuses.
   Status Complete(const std::string& evaluation_json, SharedStore& store) EXCLUDES(commit_mu_);
   // Ends the run as aborted or abandoned with `evaluation_json` stored as its evaluation. A run
   // that failed is ended even if the store refuses (its failure is in the ledger).
-  Status End(State state, const std::string& evaluation_json, SharedStore& store)
-      EXCLUDES(track_mu_, commit_mu_);
+  Status End(State state, const std::string& evaluation_json, SharedStore& store,
+             const Caller& caller) EXCLUDES(track_mu_, commit_mu_);
 
-  // Where the run stands when it is still in progress (not failed); nullopt when it failed.
-  std::optional<ResumePoint> WhereItStands(SharedStore& store) EXCLUDES(track_mu_, commit_mu_);
+  // Where the run stands when it is still in progress (not failed); nullopt when it failed. A
+  // caller other than the owner must hold the credential and becomes the owner.
+  Result<std::optional<ResumePoint>> WhereItStands(SharedStore& store, const Caller& caller)
+      EXCLUDES(track_mu_, commit_mu_);
+  // Whether `caller` may take over a run stored with `credential_sha256` (a resume of a run not
+  // in memory); the error names the run.
+  static Status MayTakeOver(int64_t run, const std::string& credential_sha256,
+                            const Caller& caller);
 
   // Rebuilding from the store (TrackingService::ResumeRun): tracks stored frames without any
   // check and returns their rows, then Replayed sets the counters as if they had been
@@ -96,16 +105,24 @@ class RunSession {
                      const ServiceLimits& limits) const REQUIRES(track_mu_);
   void Touch() REQUIRES(track_mu_) { last_activity_ = std::chrono::steady_clock::now(); }
   std::string FailedText() const REQUIRES(commit_mu_);
+  // OK for the owner, a local caller, or a caller with the credential (who becomes the owner
+  // when `take_over`); InvalidArgument "<what>: run N belongs to another client ..." otherwise.
+  Status Authorize(const Caller& caller, const std::string& what, bool take_over)
+      REQUIRES(commit_mu_);
 
   const int64_t id_;
   const RunSpec spec_;
   const tracker::CdkfParams params_;
+  const std::string credential_sha256_;
 
-  // The tracking half.
+  // The tracking half. The evaluation input holds frames relative to their sequence's first frame,
+  // so its memory follows the frames present, not their indices.
   mutable Mutex track_mu_ ACQUIRED_BEFORE(commit_mu_);
   std::unique_ptr<tracker::CdkfPipeline> pipeline_ GUARDED_BY(track_mu_);
   std::string sequence_ GUARDED_BY(track_mu_);  // sequence of the pipeline
+  int first_frame_ GUARDED_BY(track_mu_) = 0;   // its first frame in this run
   int last_frame_ GUARDED_BY(track_mu_) = -1;   // last frame tracked in that sequence
+  int64_t frames_tracked_ GUARDED_BY(track_mu_) = 0;
   std::set<std::string> finished_sequences_ GUARDED_BY(track_mu_);
   int next_track_id_ GUARDED_BY(track_mu_) = 1;
   int64_t next_batch_ GUARDED_BY(track_mu_) = 0;         // the next batch to track
@@ -117,6 +134,7 @@ class RunSession {
   // The commit half.
   mutable Mutex commit_mu_;
   State state_ GUARDED_BY(commit_mu_) = State::kRunning;
+  std::string owner_ GUARDED_BY(commit_mu_);
   std::string failure_ GUARDED_BY(commit_mu_);  // the failed commit's error
   int64_t batches_committed_ GUARDED_BY(commit_mu_) = 0;
   int64_t frames_committed_ GUARDED_BY(commit_mu_) = 0;    // frames of the run in the store

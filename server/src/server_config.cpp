@@ -13,6 +13,9 @@ ServiceLimits ServerConfig::Limits() const {
   l.max_boxes_per_frame = static_cast<int>(max_boxes);
   l.max_frames_per_batch = static_cast<int>(max_batch_frames);
   l.max_runs_in_flight = static_cast<int>(max_runs);
+  l.max_runs_per_client = static_cast<int>(max_runs_per_client);
+  l.max_gt_boxes_per_frame = static_cast<int>(max_gt_boxes);
+  l.max_frames_per_run = static_cast<int>(max_run_frames);
   return l;
 }
 
@@ -33,6 +36,13 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
       {"--max-batch-frames", "max_batch_frames", "Frames per batch", &c->max_batch_frames, 1,
        1000000},
       {"--max-runs", "max_runs", "Runs in progress", &c->max_runs, 1, 100000},
+      {"--max-runs-per-client", "max_runs_per_client", "Runs in progress per client",
+       &c->max_runs_per_client, 1, 100000},
+      {"--max-gt-boxes", "max_gt_boxes", "Ground-truth boxes per frame", &c->max_gt_boxes, 0,
+       1000000},
+      {"--max-run-frames", "max_run_frames",
+       "Frames per run (what its evaluation holds in memory)", &c->max_run_frames, 1,
+       100000000},
       {"--checkpoint-ms", "checkpoint_ms", "Milliseconds between the background WAL checkpoints",
        &c->checkpoint_ms, 1, 60000},
       {"--max-db-mb", "max_db_mb",

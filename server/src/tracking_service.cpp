@@ -1,6 +1,7 @@
 #include "cdkf/server/tracking_service.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <tuple>
@@ -8,6 +9,7 @@
 #include "cdkf/dataset/config.h"
 #include "cdkf/server/frame_codec.h"
 #include "cdkf/storage/sqlite_run_store.h"
+#include "credential.h"
 #include "failure_ledger.h"
 #include "run_registry.h"
 #include "run_session.h"
@@ -33,6 +35,25 @@ Status CheckClientConfig(const std::string& config_json) {
   return Status::Ok();
 }
 
+// A name shown in tables and terminals: bounded, and without control characters (a name with an
+// escape sequence or a newline could clear a terminal or forge rows of `cdkf runs`).
+Status CheckName(const std::string& field, const std::string& value, size_t max_bytes) {
+  if (value.size() > max_bytes) {
+    return Status::InvalidArgument(field + ": " + std::to_string(value.size()) +
+                                   " bytes, the limit is " + std::to_string(max_bytes));
+  }
+  for (size_t i = 0; i < value.size(); ++i) {
+    const auto c = static_cast<unsigned char>(value[i]);
+    if (c < 0x20 || c == 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02x", c);
+      return Status::InvalidArgument(field + ": control character " + hex + " at byte " +
+                                     std::to_string(i));
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 TrackingService::TrackingService(std::unique_ptr<storage::RunStore> store,
@@ -40,7 +61,7 @@ TrackingService::TrackingService(std::unique_ptr<storage::RunStore> store,
     : limits_(limits),
       software_version_(std::move(software_version)),
       store_(std::make_unique<SharedStore>(std::move(store))),
-      runs_(std::make_unique<RunRegistry>(limits.max_runs_in_flight)),
+      runs_(std::make_unique<RunRegistry>(limits.max_runs_in_flight, limits.max_runs_per_client)),
       failures_(std::make_unique<FailureLedger>()) {}
 
 TrackingService::TrackingService(storage::SqliteRunStore store, std::string software_version,
@@ -51,7 +72,22 @@ TrackingService::TrackingService(storage::SqliteRunStore store, std::string soft
 TrackingService::~TrackingService() = default;
 
 Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
+  CDKF_ASSIGN_OR_RETURN(BegunRun begun, BeginRun(spec, Caller::Local()));
+  return begun.run;
+}
+
+Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& caller) {
   if (spec.name.empty()) return Status::InvalidArgument("begin run: the run needs a name");
+  CDKF_RETURN_IF_ERROR(CheckName("name", spec.name, kMaxNameBytes).WithPrefix("begin run"));
+  CDKF_RETURN_IF_ERROR(CheckName("preset", spec.preset, kMaxNameBytes).WithPrefix("begin run"));
+  if (spec.dataset.size() > kMaxDatasetBytes) {
+    return Status::InvalidArgument("begin run: dataset: " + std::to_string(spec.dataset.size()) +
+                                   " bytes, the limit is " + std::to_string(kMaxDatasetBytes));
+  }
+  if (spec.config_json.size() > kMaxConfigBytes) {
+    return Status::InvalidArgument("begin run: config: " + std::to_string(spec.config_json.size()) +
+                                   " bytes, the limit is " + std::to_string(kMaxConfigBytes));
+  }
   if (Result<eval::Protocol> p = eval::ParseProtocol(spec.protocol); !p.ok()) {
     return p.status().WithPrefix("begin run");
   }
@@ -63,7 +99,9 @@ Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
       spec.config_json.empty() ? dataset::PresetByName(spec.preset)
                                : dataset::ParseConfig(spec.config_json, "run configuration");
   if (!params.ok()) return params.status().WithPrefix("begin run");
-  CDKF_RETURN_IF_ERROR(runs_->CheckRoom("begin run"));
+  const std::string owner = caller.local ? "" : caller.client_id;
+  CDKF_RETURN_IF_ERROR(runs_->CheckRoom("begin run", owner));
+  const std::string credential = NewCredential();
   storage::RunInfo info;
   info.name = spec.name;
   info.preset = spec.config_json.empty() ? spec.preset : "";
@@ -72,16 +110,19 @@ Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
   info.protocol = spec.protocol;
   info.iou = spec.iou;
   info.software_version = software_version_;
+  info.owner = owner;
+  info.credential_sha256 = CredentialDigest(credential);
   CDKF_ASSIGN_OR_RETURN(const int64_t id,
                         store_->With([&](storage::RunStore& s) { return s.BeginRun(info); }));
-  runs_->Put(std::make_shared<RunSession>(id, spec, *params));
-  return id;
+  runs_->Put(std::make_shared<RunSession>(id, spec, *params, owner, info.credential_sha256), owner);
+  return BegunRun{id, credential};
 }
 
 Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int64_t batch,
-                                                             const ValidFrames& frames) {
+                                                             const ValidFrames& frames,
+                                                             const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
-  CDKF_ASSIGN_OR_RETURN(RunSession::TrackedBatch t, run->Track(batch, frames, limits_));
+  CDKF_ASSIGN_OR_RETURN(RunSession::TrackedBatch t, run->Track(batch, frames, limits_, caller));
   return Tracked{run_id, t.batch, t.resend, std::move(t.rows), std::move(t.input), std::move(run)};
 }
 
@@ -91,8 +132,8 @@ Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
 }
 
 Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
-                                              const ValidFrames& frames) {
-  CDKF_ASSIGN_OR_RETURN(Tracked t, TrackBatch(run_id, batch, frames));
+                                              const ValidFrames& frames, const Caller& caller) {
+  CDKF_ASSIGN_OR_RETURN(Tracked t, TrackBatch(run_id, batch, frames, caller));
   return CommitTracked(std::move(t));
 }
 
@@ -111,20 +152,23 @@ Result<ValidFrames> ValidateBatch(int64_t run_id, int64_t batch, std::vector<Fra
 }  // namespace
 
 Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
-                                              std::vector<FrameInput> frames) {
+                                              std::vector<FrameInput> frames,
+                                              const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(const ValidFrames valid, ValidateBatch(run_id, batch, std::move(frames)));
-  return SubmitBatch(run_id, batch, valid);
+  return SubmitBatch(run_id, batch, valid, caller);
 }
 
 Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int64_t batch,
-                                                             std::vector<FrameInput> frames) {
+                                                             std::vector<FrameInput> frames,
+                                                             const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(const ValidFrames valid, ValidateBatch(run_id, batch, std::move(frames)));
-  return TrackBatch(run_id, batch, valid);
+  return TrackBatch(run_id, batch, valid, caller);
 }
 
-Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id) {
+Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id,
+                                                             const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
-  CDKF_ASSIGN_OR_RETURN(std::string evaluation, run->Evaluate());
+  CDKF_ASSIGN_OR_RETURN(std::string evaluation, run->Evaluate(caller));
   return Ending{run_id, std::move(evaluation), std::move(run)};
 }
 
@@ -134,23 +178,31 @@ Result<std::string> TrackingService::FinishEnd(Ending e) {
   return std::move(e.evaluation);
 }
 
-Result<std::string> TrackingService::EndRun(int64_t run_id) {
-  CDKF_ASSIGN_OR_RETURN(Ending e, EvaluateEnd(run_id));
+Result<std::string> TrackingService::EndRun(int64_t run_id, const Caller& caller) {
+  CDKF_ASSIGN_OR_RETURN(Ending e, EvaluateEnd(run_id, caller));
   return FinishEnd(std::move(e));
 }
 
-Status TrackingService::EndInProgress(int64_t run_id, bool abandoned, const std::string& reason) {
+Status TrackingService::EndInProgress(int64_t run_id, bool abandoned, const std::string& reason,
+                                      const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
   const nlohmann::json evaluation = {{abandoned ? "abandoned" : "aborted", reason}};
   CDKF_RETURN_IF_ERROR(
       run->End(abandoned ? RunSession::State::kAbandoned : RunSession::State::kAborted,
-               evaluation.dump(), *store_));
+               evaluation.dump(), *store_, caller));
   runs_->Remove(run_id, run.get());
   return Status::Ok();
 }
 
-Status TrackingService::AbortRun(int64_t run_id, const std::string& reason) {
-  return EndInProgress(run_id, reason.rfind("abandoned", 0) == 0, reason);
+Status TrackingService::AbortRun(int64_t run_id, const std::string& reason, const Caller& caller) {
+  if (reason.size() > kMaxNameBytes) {
+    return Status::InvalidArgument("abort run " + std::to_string(run_id) + ": reason: " +
+                                   std::to_string(reason.size()) + " bytes, the limit is " +
+                                   std::to_string(kMaxNameBytes));
+  }
+  // "abandoned" is the server's word for a run it ended itself; a client's abort is an abort.
+  const bool abandoned = caller.local && reason.rfind("abandoned", 0) == 0;
+  return EndInProgress(run_id, abandoned, reason, caller);
 }
 
 std::vector<int64_t> TrackingService::AbandonIdleRuns(
@@ -159,12 +211,13 @@ std::vector<int64_t> TrackingService::AbandonIdleRuns(
   for (const auto& [run, idle_s] : runs_->Idle(max_idle)) {
     const std::string reason =
         "abandoned: no batch for " + std::to_string(static_cast<int>(idle_s)) + " s";
-    if (EndInProgress(run->id(), true, reason).ok()) out.push_back(run->id());
+    if (EndInProgress(run->id(), true, reason, Caller::Local()).ok()) out.push_back(run->id());
   }
   return out;
 }
 
-Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, ResumePoint* point) {
+Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, const Caller& caller,
+                                                            ResumePoint* point) {
   const std::string what = "resume run " + std::to_string(run_id);
   storage::RunRow row;
   std::vector<storage::StoredBatch> batches;
@@ -179,6 +232,8 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, Resu
       return Status::InvalidArgument(what + ": the run is marked running but is not in progress "
                                      "on this server (is another server writing this database?)");
     }
+    CDKF_RETURN_IF_ERROR(
+        RunSession::MayTakeOver(run_id, row.info.credential_sha256, caller).WithPrefix(what));
     Result<std::vector<storage::StoredBatch>> b = s.GetBatches(run_id);
     if (!b.ok()) return b.status().WithPrefix(what);
     batches = std::move(*b);
@@ -194,7 +249,9 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, Resu
   spec.dataset = row.info.dataset;
   spec.protocol = row.info.protocol;
   spec.iou = row.info.iou;
-  auto run = std::make_shared<RunSession>(run_id, spec, *params);
+  auto run = std::make_shared<RunSession>(run_id, spec, *params,
+                                          caller.local ? "" : caller.client_id,
+                                          row.info.credential_sha256);
   std::map<std::string, std::vector<storage::TrackRow>> replayed_tracks;
   std::map<std::string, std::vector<storage::FrameRow>> replayed_frames;
   for (size_t i = 0; i < batches.size(); ++i) {
@@ -260,10 +317,11 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, Resu
   return run;
 }
 
-Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
+Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id, const Caller& caller) {
   const std::shared_ptr<RunSession> active = runs_->Lookup(run_id);
   if (active) {
-    if (std::optional<ResumePoint> p = active->WhereItStands(*store_)) return *p;
+    CDKF_ASSIGN_OR_RETURN(std::optional<ResumePoint> p, active->WhereItStands(*store_, caller));
+    if (p) return *p;
   }
   // A failure not stored yet is stored first: the replay starts from the stored state.
   if (Status recorded = failures_->Record(run_id, *store_); !recorded.ok()) {
@@ -271,10 +329,11 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id) {
                                ": store its failed status first");
   }
   if (active) runs_->Remove(run_id, active.get());  // failed: rebuilt below
-  CDKF_RETURN_IF_ERROR(runs_->CheckRoom("resume run " + std::to_string(run_id)));
+  const std::string owner = caller.local ? "" : caller.client_id;
+  CDKF_RETURN_IF_ERROR(runs_->CheckRoom("resume run " + std::to_string(run_id), owner));
   ResumePoint point;
-  CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, Replay(run_id, &point));
-  runs_->Put(std::move(run));
+  CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, Replay(run_id, caller, &point));
+  runs_->Put(std::move(run), owner);
   return point;
 }
 

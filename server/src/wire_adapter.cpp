@@ -3,6 +3,8 @@
 #include <cctype>
 #include <cmath>
 
+#include "cdkf/dataset/kitti_io.h"
+
 namespace cdkf::server {
 
 namespace {
@@ -12,21 +14,42 @@ std::string Lower(std::string s) {
   return s;
 }
 
-// What ValidFrames needs beyond ValidateFrameBatch and ValidatePoses.
-Status CheckAgentsAndScores(const transport::FrameBatch& batch) {
+// The longest agent name and ground-truth class name a frame may carry [bytes].
+constexpr size_t kMaxAgentName = 128;
+constexpr size_t kMaxTypeName = 64;
+
+// What ValidFrames needs beyond ValidateFrameBatch and ValidatePoses: an agent in every frame,
+// scores in [0, 1], sizes a result file can carry, and bounded names.
+Status CheckAgentsScoresAndNames(const transport::FrameBatch& batch) {
   for (size_t i = 0; i < batch.frames.size(); ++i) {
     const transport::Frame& f = batch.frames[i];
     const auto frame_at = [&] { return "frames[" + std::to_string(i) + "]"; };
     if (f.agents.empty()) return Status::InvalidArgument(frame_at() + ".agents: no agent");
-    for (size_t a = 0; a < f.agents.size(); ++a)
+    for (size_t a = 0; a < f.agents.size(); ++a) {
+      const auto agent_at = [&] { return frame_at() + ".agents[" + std::to_string(a) + "]"; };
+      if (f.agents[a].agent.size() > kMaxAgentName) {
+        return Status::InvalidArgument(agent_at() + ".agent: " +
+                                       std::to_string(f.agents[a].agent.size()) +
+                                       " bytes, the limit is " + std::to_string(kMaxAgentName));
+      }
       for (size_t d = 0; d < f.agents[a].detections.size(); ++d) {
+        const auto det_at = [&] { return agent_at() + ".detections[" + std::to_string(d) + "]"; };
         const double score = f.agents[a].detections[d].score;
         if (!(score >= 0 && score <= 1)) {
-          return Status::InvalidArgument(
-              frame_at() + ".agents[" + std::to_string(a) + "].detections[" + std::to_string(d) +
-              "].score: " + std::to_string(score) + " is outside [0, 1]");
+          return Status::InvalidArgument(det_at() + ".score: " + std::to_string(score) +
+                                         " is outside [0, 1]");
         }
+        CDKF_RETURN_IF_ERROR(
+            dataset::CheckResultSize(f.agents[a].detections[d].box, det_at() + ".box"));
       }
+    }
+    for (size_t g = 0; g < f.ground_truth.size(); ++g) {
+      if (f.ground_truth[g].type.size() > kMaxTypeName) {
+        return Status::InvalidArgument(frame_at() + ".ground_truth[" + std::to_string(g) +
+                                       "].type: " + std::to_string(f.ground_truth[g].type.size()) +
+                                       " bytes, the limit is " + std::to_string(kMaxTypeName));
+      }
+    }
   }
   return Status::Ok();
 }
@@ -63,7 +86,7 @@ Status ValidatePoses(const transport::FrameBatch& batch) {
 Result<ValidFrames> FramesFromWire(const transport::FrameBatch& batch) {
   CDKF_RETURN_IF_ERROR(transport::ValidateFrameBatch(batch));
   CDKF_RETURN_IF_ERROR(ValidatePoses(batch));
-  CDKF_RETURN_IF_ERROR(CheckAgentsAndScores(batch));
+  CDKF_RETURN_IF_ERROR(CheckAgentsScoresAndNames(batch));
   std::vector<FrameInput> out;
   out.reserve(batch.frames.size());
   for (const transport::Frame& f : batch.frames) {

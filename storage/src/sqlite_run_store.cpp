@@ -447,7 +447,7 @@ Status ValidateFrame(const FrameRow& f, const std::string& what) {
 
 constexpr const char* kRunColumns =
     "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
-    "finished, frames";
+    "finished, frames, owner, credential_sha256";
 
 Result<RunRow> ReadRun(const Statement& s) {
   RunRow r;
@@ -467,6 +467,8 @@ Result<RunRow> ReadRun(const Statement& s) {
   r.created = s.Text(9);
   r.finished = s.Text(10);
   r.frames = s.Int64(11);
+  r.info.owner = s.Text(12);
+  r.info.credential_sha256 = s.Text(13);
   return r;
 }
 
@@ -574,8 +576,8 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
       Statement::Prepare(
           db_.get(),
           std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                      "software_version, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
-                      "'running', ") +
+                      "software_version, owner, credential_sha256, status, created) VALUES (?1, "
+                      "?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, 'running', ") +
               kNow + ")",
           what));
   CDKF_RETURN_IF_ERROR(s.Bind(1, info.name, what));
@@ -585,6 +587,8 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   CDKF_RETURN_IF_ERROR(s.Bind(5, info.protocol, what));
   CDKF_RETURN_IF_ERROR(s.Bind(6, info.iou, what));
   CDKF_RETURN_IF_ERROR(s.Bind(7, info.software_version, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(8, info.owner, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(9, info.credential_sha256, what));
   CDKF_RETURN_IF_ERROR(s.Run(what));
   return static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
 }

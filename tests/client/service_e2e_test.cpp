@@ -158,7 +158,8 @@ TEST(ServiceE2eTest, AResumeReplayDoesNotHoldUpOtherRequests) {
   server::RunSpec spec;
   spec.name = "long";
   spec.preset = "cdkf";
-  const int64_t run = *server.service().BeginRun(spec);
+  const server::BegunRun begun = *server.service().BeginRun(spec, server::Caller::Local());
+  const int64_t run = begun.run;
   constexpr int kFrames = 4000, kBoxes = 40, kBatch = 500;
   for (int b = 0; b < kFrames / kBatch; ++b) {
     std::vector<server::FrameInput> frames;
@@ -194,7 +195,7 @@ TEST(ServiceE2eTest, AResumeReplayDoesNotHoldUpOtherRequests) {
   Clock::time_point resumed;
   Result<protocol::ResumeReply> resume = Status::Internal("not answered");
   std::thread t([&] {
-    resume = (*resumer)->Ask(protocol::ResumeRequest{run});
+    resume = (*resumer)->Ask(protocol::ResumeRequest{run, begun.credential});
     resumed = Clock::now();
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the replay is under way

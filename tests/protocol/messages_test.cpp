@@ -67,6 +67,12 @@ TEST(MessagesTest, RequestsRoundTrip) {
   EXPECT_EQ(t.sequence, "0001");
   EXPECT_EQ(t.frame, 17);
   EXPECT_EQ(RoundTrip(EndRunRequest{5}).run_id, 5);
+  EXPECT_EQ(RoundTrip(EndRunRequest{5, "c0ffee"}).credential, "c0ffee");
+  EXPECT_EQ(RoundTrip(ResumeRequest{6, "c0ffee"}).credential, "c0ffee");
+  EXPECT_EQ(RoundTrip(AbortRequest{9, "why", "c0ffee"}).credential, "c0ffee");
+  // Without a credential the bodies stay version 1's.
+  EXPECT_TRUE(EncodeRequest(EndRunRequest{5}).body.empty());
+  EXPECT_EQ(json::parse(EncodeRequest(AbortRequest{9, "why"}).body), json::parse(R"({"reason": "why"})"));
   EXPECT_EQ(RoundTrip(ResumeRequest{6}).run_id, 6);
   EXPECT_EQ(RoundTrip(SummaryRequest{8}).run_id, 8);
 }
@@ -126,6 +132,7 @@ TEST(MessagesTest, ABadRequestBodyNamesTheMessageAndTheField) {
 
 TEST(MessagesTest, RepliesRoundTrip) {
   EXPECT_EQ(RoundTripReply(BeginRunReply{12}).run_id, 12);
+  EXPECT_EQ(RoundTripReply(BeginRunReply{12, "c0ffee"}).credential, "c0ffee");
   const EndRunReply e = RoundTripReply(EndRunReply{R"({"iou": 0.25})", 40});
   EXPECT_EQ(e.frames, 40);
   EXPECT_EQ(json::parse(e.evaluation_json), json::parse(R"({"iou": 0.25})"));

@@ -98,7 +98,7 @@ FrameRow WithoutTracks(FrameRow f) {
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 3);
+  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 4);
   {
     SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
@@ -106,10 +106,10 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
     EXPECT_TRUE(runs->empty());
   }
   ASSERT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 4u);
   // Reopening an up-to-date file applies nothing and succeeds.
   SqliteRunStore again = OpenOrDie(path);
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 4u);
 }
 
 TEST(RunStoreTest, ReopenKeepsData) {
@@ -508,7 +508,7 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
     EXPECT_FALSE((*batches)[0].has_input);  // committed before inputs were kept
     EXPECT_EQ(store.GetRun(1)->info.name, "old");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);  // checkpointed on close
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 4u);  // checkpointed on close
 }
 
 // Version 3 moves the inputs of version 2's batches into batch_inputs, byte for byte; batches
@@ -542,12 +542,14 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
     EXPECT_FALSE((*batches)[1].has_input);
     EXPECT_EQ(store.GetTracks(1, "0000")->size(), 1u);
     EXPECT_EQ(*store.IntegrityCheck(), "ok");
-    // The run continues under version 3.
+    // The run continues under the newest version (4), without an owner or credential.
+    EXPECT_EQ(store.GetRun(1)->info.owner, "");
+    EXPECT_EQ(store.GetRun(1)->info.credential_sha256, "");
     ASSERT_TRUE(store.ReopenRun(1).ok());
     ASSERT_TRUE(store.CommitBatch(1, 2, {Frame("0000", 2, 2)}, "abc").ok());
     EXPECT_EQ((*store.GetBatches(1))[2].input, "abc");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 3u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 4u);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   auto rows = [&](const char* sql) {

@@ -70,6 +70,13 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& track);
 // FormatResultLine): class "car" for Car, 2D box zero, box and score at the file's %f precision.
 eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& track);
 
+// The smallest box size a result file carries: FormatResultLine writes sizes with %f (six
+// decimals), so a size below 1e-6 m would be written as 0.000000 and then refused when the file is
+// read back. Input boxes below it are refused where they come in (CheckResultSize).
+inline constexpr double kMinBoxSize = 1e-6;  // [m]
+// InvalidArgument "<where>.<l|w|h>: <value> is below 1e-06 m, ..." for a size below kMinBoxSize.
+Status CheckResultSize(const Box3D& box, const std::string& where);
+
 // Writes `contents` to `path` through a temporary file beside it that is created exclusively
 // (mkstemp: a new name, O_EXCL, never a file or symlink planted in a shared folder), then renamed
 // over `path`, so a reader sees the old file or the new one, never part of one. The file gets

@@ -9,7 +9,9 @@
 // whose message names the message and the field: "begin_run request: iou: expected a number,
 // got string".
 //
-// Compatibility: the JSON bodies are those of protocol version 1 field for field (kWireVersion).
+// Compatibility: the JSON bodies are those of protocol version 1 field for field (kWireVersion),
+// plus the optional run credential of ownership (BeginRun's reply, EndRun, Abort, Resume), which
+// a version-1 peer ignores.
 // A field missing from a body takes its default below, a field nobody knows is ignored, so a
 // client and a server of different versions interoperate as long as they agree on these fields;
 // a new field is added with a default, never renamed. Changing the meaning of a field bumps
@@ -49,6 +51,9 @@ Status StatusOfReply(const transport::Reply& reply);
 
 struct BeginRunReply {
   int64_t run_id = 0;
+  // The run's credential: another client (a `cdkf submit --resume` in a new process, `cdkf
+  // abort`) presents it to change the run. "" from a server before ownership.
+  std::string credential;
 };
 // Begins a run. A resent BeginRun (same client and request id) gets the same run.
 struct BeginRunRequest {
@@ -73,6 +78,7 @@ struct EndRunRequest {
   static constexpr const char* kName = "end_run";
   using Reply = EndRunReply;
   int64_t run_id = 0;
+  std::string credential;  // needed unless the sender owns the run
 };
 
 struct AbortReply {};
@@ -83,6 +89,7 @@ struct AbortRequest {
   using Reply = AbortReply;
   int64_t run_id = 0;
   std::string reason = "aborted by the client";
+  std::string credential;  // needed unless the sender owns the run
 };
 
 struct QueryRunsReply {
@@ -149,6 +156,7 @@ struct ResumeRequest {
   static constexpr const char* kName = "resume";
   using Reply = ResumeReply;
   int64_t run_id = 0;
+  std::string credential;  // needed unless the sender owns the run; the sender becomes its owner
 };
 
 // The acknowledgement of a FrameBatch (its Reply).

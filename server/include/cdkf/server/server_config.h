@@ -29,6 +29,9 @@ struct ServerConfig {
   int64_t max_boxes = ServiceLimits{}.max_boxes_per_frame;
   int64_t max_batch_frames = ServiceLimits{}.max_frames_per_batch;
   int64_t max_runs = ServiceLimits{}.max_runs_in_flight;
+  int64_t max_runs_per_client = ServiceLimits{}.max_runs_per_client;
+  int64_t max_gt_boxes = ServiceLimits{}.max_gt_boxes_per_frame;
+  int64_t max_run_frames = ServiceLimits{}.max_frames_per_run;
   int64_t checkpoint_ms = 100;     // [ms] between the background WAL checkpoints
   int64_t max_db_mb = 0;           // [MiB] largest database; 0 = no limit
 

@@ -32,6 +32,16 @@
 // the store has not taken yet, and the storage port (storage::RunStore) behind one lock. The
 // service itself checks the policy of requests and wires the parts together.
 //
+// Ownership: a run belongs to the client that began it (Caller::client_id). BeginRun also returns
+// the run's credential, 128 random bits the store keeps only as a SHA-256. A request that changes
+// a run (a batch, EndRun, an abort, a resume) is accepted from its owner, or from another client
+// that presents the credential (a resume from a new process takes the run over); every other
+// client is refused, and reading runs stays open to all. Without DDS Security a client's identity
+// is the client id it sends, which a process that reads the partition's traffic can copy:
+// ownership keeps careless and blind clients from each other's runs, DDS Security
+// (transport/security/) keeps out a reader of the traffic. In-process callers (Caller::Local()) may
+// change any run.
+//
 // Thread-safe. Lock order, outermost first: a RunSession's tracking lock, its commit lock, the
 // FailureLedger's, the store's; the RunRegistry's is taken alone (it only try-locks sessions).
 #pragma once
@@ -57,6 +67,18 @@ class RunSession;
 class RunRegistry;
 class FailureLedger;
 class SharedStore;
+
+// Who sends a request that changes a run (see Ownership above).
+struct Caller {
+  std::string client_id;   // the sender's DDS client id ("" in process)
+  std::string credential;  // the run credential it presents ("" for none)
+  bool local = false;      // an in-process caller (tests, tools): may change any run
+  static Caller Local() {
+    Caller c;
+    c.local = true;
+    return c;
+  }
+};
 
 struct RunSpec {
   std::string name;
@@ -86,12 +108,29 @@ struct ResumePoint {
   bool replayed = false;  // false: the run was still in progress here and nothing was rebuilt
 };
 
-// Resource limits of the service (configuration; see the input policy above).
+// Resource limits of the service (configuration; see the input policy above). Every cost of a
+// request is bounded by one of them, or by a fixed bound on the length of a string (kMaxNameBytes
+// and transport::ValidateFrameBatch's).
 struct ServiceLimits {
   int max_agents_per_frame = 16;
-  int max_boxes_per_frame = 1000;   // detections of all agents together
+  int max_boxes_per_frame = 1000;      // detections of all agents together
+  int max_gt_boxes_per_frame = 1000;   // ground-truth boxes
   int max_frames_per_batch = 1024;
-  int max_runs_in_flight = 64;      // runs begun and not yet ended
+  int max_frames_per_run = 200000;     // what the evaluation of one run holds in memory
+  int max_runs_in_flight = 64;         // runs begun and not yet ended
+  int max_runs_per_client = 8;         // of those, per client (so one cannot take every slot)
+};
+
+// The longest run name, preset name and data-set text BeginRun takes [bytes], and the longest
+// configuration.
+inline constexpr size_t kMaxNameBytes = 256;
+inline constexpr size_t kMaxDatasetBytes = 4096;
+inline constexpr size_t kMaxConfigBytes = 1 << 20;
+
+// A begun run and its credential (shown to its owner only).
+struct BegunRun {
+  int64_t run = 0;
+  std::string credential;
 };
 
 class TrackingService {
@@ -103,12 +142,16 @@ class TrackingService {
                            ServiceLimits limits = ServiceLimits());
   ~TrackingService();
 
-  Result<int64_t> BeginRun(const RunSpec& spec);
-  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const ValidFrames& frames);
+  // Begins a run owned by `caller`.
+  Result<BegunRun> BeginRun(const RunSpec& spec, const Caller& caller);
+  Result<int64_t> BeginRun(const RunSpec& spec);  // in process
+  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, const ValidFrames& frames,
+                               const Caller& caller = Caller::Local());
   // Validates the frames (ValidateFrames) first: for frames built in-process.
-  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, std::vector<FrameInput> frames);
+  Result<BatchAck> SubmitBatch(int64_t run, int64_t batch, std::vector<FrameInput> frames,
+                               const Caller& caller = Caller::Local());
   // Evaluates and completes the run; returns the evaluation JSON.
-  Result<std::string> EndRun(int64_t run);
+  Result<std::string> EndRun(int64_t run, const Caller& caller = Caller::Local());
 
   // SubmitBatch and EndRun in two halves, for a caller that pipelines them (the DDS front end
   // tracks a run's next batch while the previous one commits). TrackBatch checks and tracks a
@@ -131,19 +174,22 @@ class TrackingService {
     std::string evaluation;
     std::shared_ptr<RunSession> run;
   };
-  Result<Tracked> TrackBatch(int64_t run, int64_t batch, const ValidFrames& frames);
+  Result<Tracked> TrackBatch(int64_t run, int64_t batch, const ValidFrames& frames,
+                             const Caller& caller = Caller::Local());
   // Validates the frames (ValidateFrames) first: for frames built in-process.
-  Result<Tracked> TrackBatch(int64_t run, int64_t batch, std::vector<FrameInput> frames);
+  Result<Tracked> TrackBatch(int64_t run, int64_t batch, std::vector<FrameInput> frames,
+                             const Caller& caller = Caller::Local());
   Result<BatchAck> CommitTracked(Tracked tracked);
-  Result<Ending> EvaluateEnd(int64_t run);
+  Result<Ending> EvaluateEnd(int64_t run, const Caller& caller = Caller::Local());
   Result<std::string> FinishEnd(Ending ending);
-  Status AbortRun(int64_t run, const std::string& reason);
+  Status AbortRun(int64_t run, const std::string& reason, const Caller& caller = Caller::Local());
   // Continues an interrupted or failed run (see the file comment), or reports where a run still
   // in progress stands. InvalidArgument for a complete run, a run whose stored batches cannot be
   // replayed (stored under schema 1) or the runs-in-flight limit; Corruption when the replay does
   // not reproduce the stored results (another software version or changed weights). A long
   // replay: the DDS front end runs it on the run's executor, not on a request thread.
-  Result<ResumePoint> ResumeRun(int64_t run);
+  // A client other than the owner must present the run's credential and becomes its owner.
+  Result<ResumePoint> ResumeRun(int64_t run, const Caller& caller = Caller::Local());
 
   // Queries (forwarded to the store).
   Result<std::vector<storage::RunRow>> ListRuns(
@@ -169,9 +215,11 @@ class TrackingService {
  private:
   // Rebuilds an interrupted or failed run from its stored batches and checks the replay
   // reproduces what was stored.
-  Result<std::shared_ptr<RunSession>> Replay(int64_t run_id, ResumePoint* point);
+  Result<std::shared_ptr<RunSession>> Replay(int64_t run_id, const Caller& caller,
+                                             ResumePoint* point);
   // Ends a run in progress as aborted or abandoned.
-  Status EndInProgress(int64_t run, bool abandoned, const std::string& reason);
+  Status EndInProgress(int64_t run, bool abandoned, const std::string& reason,
+                       const Caller& caller);
 
   const ServiceLimits limits_;
   const std::string software_version_;

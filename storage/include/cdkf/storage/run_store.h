@@ -43,6 +43,8 @@ struct RunInfo {
   std::string protocol = "3d";   // evaluation protocol ("ab3dmot" or "3d", as cdkf eval)
   std::string software_version;  // version of the software that ran it
   double iou = 0.25;             // [1] IoU threshold of the evaluation
+  std::string owner;              // the client that began it ("" for in-process runs)
+  std::string credential_sha256;  // SHA-256 (hex) of the run's credential ("" for none)
 
   friend bool operator==(const RunInfo&, const RunInfo&) = default;
 };

@@ -1,0 +1,177 @@
+// A hostile client against the real cdkf-server (issue 18): a second client process on the same
+// host and partition, speaking DDS through the project's transport, tries to abort, end, feed and
+// resume a victim's run, and to make the server do unbounded work. Every attempt is refused with
+// a clear error; the victim's run completes with exactly its own frames and the evaluation of an
+// undisturbed run of the same data; the server's memory stays under a stated bound.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/protocol/wire_frames.h"
+#include "cdkf/support/proc.h"
+#include "rpc.h"
+#include "server_process.h"
+#include "test_env.h"
+
+namespace cdkf::client {
+namespace {
+
+using nlohmann::json;
+
+// The server's resident memory may not pass this after every attack [kB]: the attacks would
+// cost gigabytes without their limits (issue 18: 5.5 GB for far-apart frame indices, 1.6 GB for
+// 100,000 ground-truth boxes).
+constexpr long kMemoryBoundKb = 400 * 1024;
+
+std::unique_ptr<Session> Connect(const std::string& partition) {
+  transport::DdsConfig dds;
+  dds.partition = partition;
+  auto s = Session::Create(dds, std::chrono::milliseconds(10000), 1);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(*s) : nullptr;
+}
+
+std::vector<transport::Frame> SampleFrames() {
+  const std::string sample = CDKF_SAMPLE_DIR;
+  auto seqmap = dataset::ReadSeqmap(sample + "/seqmap.txt");
+  EXPECT_TRUE(seqmap.ok());
+  auto frames = protocol::BuildWireFrames(
+      {{"ego", sample + "/detection/ego"}, {"1", sample + "/detection/1"}}, *seqmap,
+      sample + "/label");
+  EXPECT_TRUE(frames.ok()) << frames.status().ToString();
+  return *frames;
+}
+
+transport::Frame OneBoxFrame(const std::string& sequence, int frame) {
+  transport::Frame f;
+  f.sequence = sequence;
+  f.frame = frame;
+  transport::AgentFrame a;
+  a.agent = "ego";
+  a.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  a.detections.push_back({Box3D{10, -1, 5, 4, 1.8, 1.5, 0}, 0.9, 2});
+  f.agents.push_back(a);
+  return f;
+}
+
+protocol::BeginRunRequest Begin(const std::string& name) {
+  protocol::BeginRunRequest b;
+  b.name = name;
+  b.preset = "ab3dmot";
+  return b;
+}
+
+// The overall and per-sequence metrics of an evaluation document.
+json Metrics(const std::string& evaluation) {
+  json e = json::parse(evaluation);
+  return {{"overall", e["overall"]}, {"per_sequence", e["per_sequence"]}};
+}
+
+void ExpectRefused(const Status& s, const std::string& expect) {
+  EXPECT_FALSE(s.ok()) << "accepted; expected a refusal with '" << expect << "'";
+  EXPECT_NE(s.message().find(expect), std::string::npos) << s.message();
+}
+
+TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedWork) {
+  testing::TempDir tmp;
+  const std::string partition = "cdkf-hostile-" + std::to_string(::getpid());
+  testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
+                                {"--max-runs", "16", "--max-runs-per-client", "4"});
+  std::unique_ptr<Session> victim = Connect(partition);
+  std::unique_ptr<Session> attacker = Connect(partition);
+  ASSERT_TRUE(victim && attacker);
+  const std::vector<transport::Frame> frames = SampleFrames();
+  const size_t half = frames.size() / 2;
+
+  // The reference: the same data, undisturbed.
+  Result<protocol::BeginRunReply> ref = victim->Ask(Begin("reference"));
+  ASSERT_TRUE(ref.ok()) << ref.status().ToString();
+  ASSERT_TRUE(victim->Stream(protocol::CutIntoBatches(frames, 10, 0, ref->run_id), 4,
+                             [](const protocol::BatchAck&, size_t) {})
+                  .ok());
+  Result<protocol::EndRunReply> reference = victim->Ask(protocol::EndRunRequest{ref->run_id});
+  ASSERT_TRUE(reference.ok()) << reference.status().ToString();
+
+  // The victim's run, half streamed.
+  Result<protocol::BeginRunReply> begun = victim->Ask(Begin("victim"));
+  ASSERT_TRUE(begun.ok());
+  const int64_t run = begun->run_id;
+  EXPECT_EQ(begun->credential.size(), 32u) << "128 bits as hex";
+  std::vector<transport::FrameBatch> batches = protocol::CutIntoBatches(frames, 10, 0, run);
+  const size_t first_half = half / 10;
+  ASSERT_TRUE(victim->Stream(std::vector<transport::FrameBatch>(batches.begin(),
+                                                                batches.begin() + first_half),
+                             2, [](const protocol::BatchAck&, size_t) {})
+                  .ok());
+
+  // Run ownership: abort, end, resume, feed.
+  ExpectRefused(attacker->Ask(protocol::AbortRequest{run, "mine now", ""}).status(),
+                "belongs to another client");
+  ExpectRefused(attacker->Ask(protocol::EndRunRequest{run, ""}).status(),
+                "belongs to another client");
+  ExpectRefused(attacker->Ask(protocol::ResumeRequest{run, ""}).status(),
+                "belongs to another client");
+  ExpectRefused(attacker->Ask(protocol::ResumeRequest{run, std::string(32, 'a')}).status(),
+                "not its credential");
+  // The victim's next batch, sent first by the attacker with the same number.
+  ExpectRefused(attacker->Stream({batches[first_half]}, 1, [](const protocol::BatchAck&, size_t) {}),
+                "belongs to another client");
+
+  // Bounded work: a frame index far from 0 in many sequences (the evaluation used to allocate
+  // per index), too much ground truth, a negative batch number, names.
+  Result<protocol::BeginRunReply> far = attacker->Ask(Begin("far-apart"));
+  ASSERT_TRUE(far.ok()) << far.status().ToString();
+  std::vector<transport::Frame> sparse;
+  for (int s = 0; s < 16; ++s) sparse.push_back(OneBoxFrame("s" + std::to_string(s), 999999));
+  ASSERT_TRUE(attacker->Stream(protocol::CutIntoBatches(sparse, 16, 0, far->run_id), 1,
+                               [](const protocol::BatchAck&, size_t) {})
+                  .ok());
+  ASSERT_TRUE(attacker->Ask(protocol::EndRunRequest{far->run_id}).ok());
+  Result<protocol::BeginRunReply> heavy = attacker->Ask(Begin("heavy"));
+  ASSERT_TRUE(heavy.ok());
+  transport::Frame gt = OneBoxFrame("0000", 0);
+  gt.has_ground_truth = true;
+  gt.ground_truth.assign(100000, transport::GtBox{Box3D{10, -1, 5, 4, 1.8, 1.5, 0}, 1, "Car"});
+  ExpectRefused(attacker->Stream(protocol::CutIntoBatches({gt}, 1, 0, heavy->run_id), 1,
+                                 [](const protocol::BatchAck&, size_t) {}),
+                "ground_truth: 100000 boxes, the limit is 1000");
+  ExpectRefused(attacker->Stream(protocol::CutIntoBatches({OneBoxFrame("0000", 0)}, 1, -1,
+                                                          heavy->run_id),
+                                 1, [](const protocol::BatchAck&, size_t) {}),
+                "batch numbers start at 0");
+  transport::Frame tiny = OneBoxFrame("0000", 0);
+  tiny.agents[0].detections[0].box.l = 3e-7;
+  ExpectRefused(attacker->Stream(protocol::CutIntoBatches({tiny}, 1, 0, heavy->run_id), 1,
+                                 [](const protocol::BatchAck&, size_t) {}),
+                "is below 1e-06 m");
+  ExpectRefused(attacker->Ask(Begin("a\x1b[2Jcleared")).status(), "control character 0x1b");
+  ExpectRefused(attacker->Ask(Begin(std::string(300000, 'n'))).status(),
+                "name: 300000 bytes, the limit is 256");
+
+  // One client cannot take every slot: it has heavy in progress and gets 3 more, then no more;
+  // the victim still begins a run.
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(attacker->Ask(Begin("flood")).ok()) << i;
+  ExpectRefused(attacker->Ask(Begin("flood")).status(), "the limit per client is 4");
+  Result<protocol::BeginRunReply> other = victim->Ask(Begin("victim-2"));
+  ASSERT_TRUE(other.ok()) << other.status().ToString();
+  ASSERT_TRUE(victim->Ask(protocol::AbortRequest{other->run_id, "not needed", ""}).ok());
+
+  // The victim finishes: its own frames only, the undisturbed evaluation.
+  ASSERT_TRUE(victim->Stream(std::vector<transport::FrameBatch>(batches.begin() + first_half,
+                                                                batches.end()),
+                             2, [](const protocol::BatchAck&, size_t) {})
+                  .ok());
+  Result<protocol::EndRunReply> ended = victim->Ask(protocol::EndRunRequest{run});
+  ASSERT_TRUE(ended.ok()) << ended.status().ToString();
+  EXPECT_EQ(ended->frames, static_cast<int64_t>(frames.size()));
+  EXPECT_EQ(Metrics(ended->evaluation_json), Metrics(reference->evaluation_json));
+  EXPECT_LT(support::ProcStatusKb(server.pid(), "VmHWM"), kMemoryBoundKb);
+}
+
+}  // namespace
+}  // namespace cdkf::client
