@@ -4,7 +4,7 @@
 #
 #   scripts/gen-dds-security.sh OUT_DIR [--hosts "server client1 ..."] [--domain 0]
 #       [--partition cdkf] [--days 365] [--ca-days 3650] [--org "CDKF-Track Lab"]
-#       [--no-grant "name ..."] [--interface lo] [--peers "127.0.0.1 ..."]
+#       [--no-grant "name ..."] [--servers "server"] [--interface lo] [--peers "127.0.0.1 ..."]
 #       [--install-dir DIR] [--rtps-protection SIGN|ENCRYPT|NONE] [--new-permissions-ca]
 #
 # OUT_DIR afterwards:
@@ -21,6 +21,8 @@
 # changed --hosts adds or drops grants. --new-permissions-ca replaces the permissions CA (revokes
 # every permissions document signed by the old one; see the README).
 # --no-grant names participants that get an identity certificate but no grant (they are refused).
+# --servers names the hosts of --hosts that run cdkf-server (default "server"): only they may
+# publish replies or read batches; the others are clients.
 # --install-dir is where the files will live on the hosts (the configs' file: paths); default
 # OUT_DIR. The test PKI uses EC P-256 keys, unencrypted; keep ca/ offline in a real lab.
 set -euo pipefail
@@ -32,13 +34,14 @@ usage() { awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "$0";
 here="$(cd "$(dirname "$0")" && pwd)"
 templates="$here/../transport/security"
 
-out="" hosts="server client" no_grant="" domain=0 partition=cdkf days=365 ca_days=3650
+out="" hosts="server client" servers="server" no_grant="" domain=0 partition=cdkf days=365 ca_days=3650
 org="CDKF-Track Lab" interface=lo peers="" peers_set=0 install_dir="" rtps=ENCRYPT new_perm_ca=0
 while [ $# -gt 0 ]; do
   case "$1" in
     -h|--help) usage 0 ;;
     --hosts) hosts="${2?--hosts needs a value}"; shift 2 ;;
     --no-grant) no_grant="${2?--no-grant needs a value}"; shift 2 ;;
+    --servers) servers="${2?--servers needs a value}"; shift 2 ;;
     --domain) domain="${2?--domain needs a value}"; shift 2 ;;
     --partition) partition="${2?--partition needs a value}"; shift 2 ;;
     --days) days="${2?--days needs a value}"; shift 2 ;;
@@ -196,9 +199,21 @@ not_before="$(date -u -d '-1 hour' +%Y-%m-%dT%H:%M:%S)"  # an hour of clock skew
 not_after="$(date -u -d "+$days days" +%Y-%m-%dT%H:%M:%S)"
 grant_template="$(cat "$templates/permissions_grant.xml.in")"
 grants=""
+# Roles: a server (--servers) publishes replies and reads requests and batches (and may act as a
+# client); a client publishes requests and batches and reads replies. So no client can publish a
+# reply (forge a server's answer) or read another client's batches.
+topics() { for t in "$@"; do printf '<topic>%s</topic>' "$t"; done; }
 for h in $hosts; do
+  pub="$(topics cdkf_Request cdkf_FrameBatch)" sub="$(topics cdkf_Reply)"
+  for s in $servers; do
+    if [ "$h" = "$s" ]; then
+      pub="$(topics cdkf_Reply cdkf_Request cdkf_FrameBatch)"
+      sub="$(topics cdkf_Request cdkf_FrameBatch cdkf_Reply)"
+    fi
+  done
   grants+="$(fill "$grant_template" HOST "$h" SUBJECT "$(subject_of "$h")" DOMAIN "$domain" \
-    PARTITION "$partition" NOT_BEFORE "$not_before" NOT_AFTER "$not_after")"$'\n'
+    PARTITION "$partition" NOT_BEFORE "$not_before" NOT_AFTER "$not_after" \
+    PUBLISH_TOPICS "$pub" SUBSCRIBE_TOPICS "$sub")"$'\n'
 done
 fill "$(cat "$templates/permissions.xml.in")" GRANTS "${grants%$'\n'}" > "$out/permissions.xml"
 sign permissions

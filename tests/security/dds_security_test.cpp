@@ -31,6 +31,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/transport/dds.h"
 #include "test_env.h"
 
 namespace cdkf {
@@ -182,7 +183,7 @@ TEST_F(DdsSecurityTest, AuthenticatedClientSubmitsAndQueriesOthersCanNeitherSubm
   // Another PKI: its own identity and permissions CAs. "intruder" is an identity of it; its
   // permissions document also grants "CN=nogrant,O=CDKF-Track Lab", the subject of a valid lab
   // identity that has no grant in the lab's permissions.
-  ASSERT_NO_FATAL_FAILURE(Generate(rogue, "intruder nogrant"));
+  ASSERT_NO_FATAL_FAILURE(Generate(rogue, "intruder nogrant", "--servers intruder"));
   // nogrant with its valid lab identity but the rogue access control (a self-made grant).
   std::string forged = ReadFile(lab + "/nogrant.xml");
   for (const char* f : {"/permissions_ca.pem<", "/governance.p7s<", "/permissions.p7s<"}) {
@@ -298,6 +299,26 @@ TEST_F(DdsSecurityTest, ReplacingThePermissionsCaRevokesAHostReSigningAloneDoesN
   EXPECT_EQ(revoked.code, 3) << revoked.out << revoked.err;
   EXPECT_TRUE(revoked.out.empty()) << Head(revoked.out);
   EXPECT_EQ(server.Stop(), 0) << server.Log();
+}
+
+// Roles (issue 18): the permissions give a client no right to publish a reply, so an
+// authenticated client cannot forge the server's answers; nor may it read other clients' batches.
+TEST_F(DdsSecurityTest, OnlyTheServerMayPublishRepliesOrReadBatches) {
+  const std::string out = tmp_.File("pki");
+  Generate(out, "server client");
+  transport::DdsConfig c;
+  c.config_path = out + "/client.xml";
+  c.domain = static_cast<uint32_t>(domain_);
+  c.partition = partition_;
+  Result<transport::Participant> p = transport::Participant::Create(c);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_TRUE(transport::Writer<transport::Request>::Create(*p).ok());
+  EXPECT_TRUE(transport::Writer<transport::FrameBatch>::Create(*p).ok());
+  EXPECT_TRUE(transport::Reader<transport::Reply>::Create(*p).ok());
+  Result<transport::Writer<transport::Reply>> forged = transport::Writer<transport::Reply>::Create(*p);
+  EXPECT_FALSE(forged.ok()) << "a client may publish replies";
+  EXPECT_FALSE(transport::Reader<transport::FrameBatch>::Create(*p).ok())
+      << "a client may read other clients' batches";
 }
 
 }  // namespace
