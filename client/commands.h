@@ -48,6 +48,7 @@ struct TrackArgs {
   // representatives,tracks}/SSSS.txt (aggregate mode only).
   std::string dump_stages;
   bool print_config = false;
+  int max_boxes = 1000;  // detections per frame, all agents: the server's --max-boxes default
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);

@@ -259,7 +259,22 @@ Result<json> BaselineMetrics(const std::string& path, const std::string& protoco
     block = &e["overall"][protocol];
   }
   bool any = false;
-  for (const MetricInfo& m : kMetrics) any = any || block->contains(m.key);
+  int numbers = 0;
+  for (const MetricInfo& m : kMetrics) {
+    if (!block->contains(m.key)) continue;
+    any = true;
+    const json& v = (*block)[m.key];
+    if (v.is_number()) {
+      ++numbers;
+    } else if (!v.is_null()) {  // null is n/a (not finite), as cdkf eval --json writes it
+      return Status::InvalidArgument("--baseline " + path + ": " + m.key + " is a " +
+                                     v.type_name() + ", not a number");
+    }
+  }
+  if (any && numbers == 0) {
+    return Status::InvalidArgument("--baseline " + path +
+                                   ": every metric is null (n/a): nothing to compare against");
+  }
   if (!any) {
     return Status::InvalidArgument(
         "--baseline " + path +

@@ -90,11 +90,13 @@ Status CreateFolder(const std::filesystem::path& dir) {
 
 // Tracks one group of agents (aggregated per frame) over all sequences and writes the results;
 // with a `stages_dir`, also every stage's boxes (--dump-stages), the tracks being the results.
+// A sequence without a single detection in any agent's folder is tracked (it gives an empty
+// result file) with a warning on `err`: a wrong --det folder or seqmap looks like that.
 Status TrackGroup(const std::vector<AgentInput>& agents,
                   const std::vector<dataset::SeqmapEntry>& seqmap,
                   const tracker::CdkfParams& params, const std::filesystem::path& out_dir,
-                  const std::filesystem::path& stages_dir, Progress& progress,
-                  int64_t* lines_written) {
+                  const std::filesystem::path& stages_dir, int max_boxes, Progress& progress,
+                  int64_t* lines_written, std::ostream& err) {
   CDKF_RETURN_IF_ERROR(CreateFolder(out_dir));
   if (!stages_dir.empty()) {
     for (const char* stage : kStageNames) CDKF_RETURN_IF_ERROR(CreateFolder(stages_dir / stage));
@@ -104,6 +106,23 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
     CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
+    // The server's per-frame limit, so that a frame is refused alike offline and online.
+    size_t total = 0;
+    for (int f = 0; f < e.num_frames(); ++f) {
+      size_t boxes = 0;
+      for (const auto& agent : frames) boxes += agent[f].size();
+      total += boxes;
+      if (static_cast<int64_t>(boxes) > max_boxes) {
+        return Status::InvalidArgument("sequence " + e.name + " frame " +
+                                       std::to_string(e.first + f) + ": " +
+                                       std::to_string(boxes) + " detections, the limit is " +
+                                       std::to_string(max_boxes) + " (--max-boxes)");
+      }
+    }
+    if (total == 0) {
+      err << "cdkf track: warning: sequence " << e.name << " has no detections in any --det "
+          << "folder (is the folder or the seqmap right?)\n";
+    }
     StageTexts stages;
     const auto outputs = tracker::TrackSequence(
         params, frames, &next_id, stages_dir.empty() ? nullptr : StageWriter(e.first, &stages));
@@ -146,6 +165,9 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
                   "aggregate: all agents' boxes of a frame in one list; single: each agent alone")
       ->check(CLI::IsMember({"aggregate", "single"}));
   cmd->add_option("--out", args.out, "Output folder for result files SSSS.txt");
+  cmd->add_option("--max-boxes", args.max_boxes,
+                  "Detections per frame, all agents together (as cdkf-server's --max-boxes)")
+      ->check(CLI::Range(1, 1000000));
   cmd->add_option("--dump-stages", args.dump_stages,
                   "Also write each stage's boxes as result files (aggregate mode): "
                   "DIR/{projected,refined,representatives,tracks}/SSSS.txt");
@@ -196,7 +218,8 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
   int64_t lines = 0;
   for (const auto& [group, dir] : groups) {
-    Status st = TrackGroup(group, *seqmap, *params, dir, args.dump_stages, progress, &lines);
+    Status st = TrackGroup(group, *seqmap, *params, dir, args.dump_stages, args.max_boxes,
+                           progress, &lines, err);
     if (!st.ok()) {
       progress.Finish();
       err << "cdkf track: " << st.message() << "\n";

@@ -1,5 +1,10 @@
 #include "cdkf/dataset/learned_kf_io.h"
 
+#include <cerrno>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -120,9 +125,39 @@ Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const 
 }
 
 Result<filter::LearnedKfWeights> ReadLearnedKf(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return Status::NotFound(path + ": cannot open weights file");
-  const std::string bytes((std::istreambuf_iterator<char>(f)), {});
+  // Checked before anything is read: a regular file (not a FIFO, which would block, nor a device
+  // like /dev/zero, which never ends), of a weights file's size, with its magic.
+  constexpr off_t kMaxBytes = 16 << 20;  // a weights file is about 30 KB
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return Status::NotFound(path + ": cannot open weights file: " + std::strerror(errno));
+  std::string bytes;
+  Status st = [&]() -> Status {
+    struct stat info{};
+    if (::fstat(fd, &info) != 0) return Status::IoError(path + ": " + std::strerror(errno));
+    if (!S_ISREG(info.st_mode)) {
+      return Status::InvalidArgument(path + ": not a regular file (a weights file is one)");
+    }
+    if (info.st_size > kMaxBytes) {
+      return Status::InvalidArgument(path + ": " + std::to_string(info.st_size) +
+                                     " bytes, larger than any weights file (at most " +
+                                     std::to_string(kMaxBytes) + ")");
+    }
+    bytes.resize(static_cast<size_t>(info.st_size));
+    size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t n = ::read(fd, bytes.data() + done, bytes.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      done += static_cast<size_t>(n);
+      if (done >= sizeof kMagic && std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
+        return Status::Corruption(path + ": not a CDKF learned-filter file (bad magic)");
+      }
+    }
+    bytes.resize(done);
+    return Status::Ok();
+  }();
+  ::close(fd);
+  CDKF_RETURN_IF_ERROR(st);
   return ParseLearnedKf(bytes, path);
 }
 

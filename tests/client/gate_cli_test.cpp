@@ -241,6 +241,15 @@ TEST_F(GateTest, MissingOrBrokenBaselineIsAnInputErrorNamingTheFile) {
   std::ostringstream out3, err3;
   EXPECT_EQ(RunGate(a, out3, err3), 2);
   EXPECT_NE(err3.str().find("no metrics found"), std::string::npos) << err3.str();
+  // A baseline it cannot use: metrics as strings, or every one null.
+  std::ofstream(a.baseline) << R"({"samota": "89.6", "amota": 40})";
+  std::ostringstream out4, err4;
+  EXPECT_EQ(RunGate(a, out4, err4), 2);
+  EXPECT_NE(err4.str().find("samota is a string, not a number"), std::string::npos) << err4.str();
+  std::ofstream(a.baseline) << R"({"samota": null, "amota": null})";
+  std::ostringstream out5, err5;
+  EXPECT_EQ(RunGate(a, out5, err5), 2);
+  EXPECT_NE(err5.str().find("every metric is null"), std::string::npos) << err5.str();
 }
 
 TEST_F(GateTest, BadExpressionsAreUsageErrorsSayingWhatIsWrong) {

@@ -1,6 +1,10 @@
 // The learned filter's weights file: the shipped model loads (from the file and compiled in)
 // with the expected shapes, round trips, and corrupt files are clear errors.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
 
 #include <fstream>
 
@@ -46,6 +50,22 @@ TEST(LearnedKfIoTest, WriteThenReadRoundTrips) {
   EXPECT_EQ(r->w1, w.w1);
   EXPECT_EQ(r->b_out, w.b_out);
   EXPECT_EQ(r->w_hh, w.w_hh);
+}
+
+// A weights path comes from a configuration: only a regular file of a weights file's size is
+// read, so /dev/zero (endless) and a FIFO (would block) are refused at once.
+TEST(LearnedKfIoTest, OnlyARegularWeightsFileIsRead) {
+  Result<filter::LearnedKfWeights> zero = ReadLearnedKf("/dev/zero");
+  ASSERT_FALSE(zero.ok());
+  EXPECT_NE(zero.status().message().find("not a regular file"), std::string::npos)
+      << zero.status().message();
+  const std::string fifo = std::filesystem::temp_directory_path() /
+                           ("cdkf-fifo-" + std::to_string(::getpid()));
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  Result<filter::LearnedKfWeights> pipe = ReadLearnedKf(fifo);
+  ::unlink(fifo.c_str());
+  ASSERT_FALSE(pipe.ok());
+  EXPECT_NE(pipe.status().message().find("not a regular file"), std::string::npos);
 }
 
 TEST(LearnedKfIoTest, CorruptFilesAreErrorsNamingTheProblem) {
