@@ -6,6 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -171,6 +175,112 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   EXPECT_EQ(ended->frames, static_cast<int64_t>(frames.size()));
   EXPECT_EQ(Metrics(ended->evaluation_json), Metrics(reference->evaluation_json));
   EXPECT_LT(support::ProcStatusKb(server.pid(), "VmHWM"), kMemoryBoundKb);
+}
+
+// The load variant: 8 well-behaved clients submit the sample while 2 abusive ones flood BeginRun
+// and send oversized batches. The well-behaved runs all complete with their own frames and the
+// undisturbed evaluation; the abusive clients get refusals; the server's memory stays bounded.
+// Prints the well-behaved clients' batch latency and the server's memory peak (not asserted).
+TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
+  testing::TempDir tmp;
+  const std::string partition = "cdkf-flood-" + std::to_string(::getpid());
+  testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
+                                {"--max-runs", "64", "--max-runs-per-client", "4"});
+  const std::vector<transport::Frame> frames = SampleFrames();
+  std::unique_ptr<Session> first = Connect(partition);
+  ASSERT_TRUE(first);
+  Result<protocol::BeginRunReply> ref = first->Ask(Begin("reference"));
+  ASSERT_TRUE(ref.ok());
+  ASSERT_TRUE(first->Stream(protocol::CutIntoBatches(frames, 10, 0, ref->run_id), 4,
+                            [](const protocol::BatchAck&, size_t) {})
+                  .ok());
+  Result<protocol::EndRunReply> reference = first->Ask(protocol::EndRunRequest{ref->run_id});
+  ASSERT_TRUE(reference.ok());
+
+  std::atomic<bool> stop{false};
+  std::atomic<int> refused{0}, begun_by_abusers{0};
+  std::vector<std::thread> abusers;
+  for (int k = 0; k < 2; ++k) {
+    abusers.emplace_back([&] {
+      std::unique_ptr<Session> s = Connect(partition);
+      if (!s) return;
+      transport::Frame big = OneBoxFrame("0000", 0);
+      big.agents[0].detections.assign(5000, big.agents[0].detections[0]);
+      int64_t last_run = 0;
+      while (!stop) {
+        Result<protocol::BeginRunReply> b = s->Ask(Begin("flood"));
+        if (b.ok()) {
+          ++begun_by_abusers;
+          last_run = b->run_id;
+        } else {
+          ++refused;
+        }
+        if (last_run != 0 &&
+            !s->Stream(protocol::CutIntoBatches({big, big}, 2, 0, last_run), 1,
+                       [](const protocol::BatchAck&, size_t) {})
+                 .ok()) {
+          ++refused;
+        }
+      }
+    });
+  }
+  std::vector<std::vector<double>> latency(8);
+  std::vector<std::string> evaluations(8), errors(8);
+  std::vector<int64_t> committed(8, 0);
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 8; ++c) {
+    clients.emplace_back([&, c] {
+      std::unique_ptr<Session> s = Connect(partition);
+      if (!s) return;
+      Result<protocol::BeginRunReply> b = s->Ask(Begin("good-" + std::to_string(c)));
+      if (!b.ok()) {
+        errors[c] = b.status().message();
+        return;
+      }
+      auto sent = std::chrono::steady_clock::now();
+      Status st = s->Stream(protocol::CutIntoBatches(frames, 10, 0, b->run_id), 1,
+                            [&](const protocol::BatchAck&, size_t) {
+                              const auto now = std::chrono::steady_clock::now();
+                              latency[c].push_back(
+                                  std::chrono::duration<double, std::milli>(now - sent).count());
+                              sent = now;
+                            });
+      if (!st.ok()) {
+        errors[c] = st.message();
+        return;
+      }
+      Result<protocol::EndRunReply> e = s->Ask(protocol::EndRunRequest{b->run_id});
+      if (!e.ok()) {
+        errors[c] = e.status().message();
+        return;
+      }
+      evaluations[c] = e->evaluation_json;
+      committed[c] = e->frames;
+    });
+  }
+  for (std::thread& t : clients) t.join();
+  stop = true;
+  for (std::thread& t : abusers) t.join();
+  std::vector<double> all;
+  for (int c = 0; c < 8; ++c) {
+    EXPECT_TRUE(errors[c].empty()) << "client " << c << ": " << errors[c];
+    EXPECT_EQ(committed[c], static_cast<int64_t>(frames.size())) << c;
+    if (!evaluations[c].empty()) {
+      EXPECT_EQ(Metrics(evaluations[c]), Metrics(reference->evaluation_json)) << c;
+    }
+    all.insert(all.end(), latency[c].begin(), latency[c].end());
+  }
+  EXPECT_GT(refused.load(), 0) << "the abusive clients were never refused";
+  EXPECT_LE(begun_by_abusers.load(), 8) << "4 runs in progress per abusive client at most";
+  const long peak_kb = support::ProcStatusKb(server.pid(), "VmHWM");
+  EXPECT_LT(peak_kb, kMemoryBoundKb);
+  std::sort(all.begin(), all.end());
+  if (!all.empty()) {
+    std::printf("well-behaved batch latency under the flood: p50 %.2f ms, p99 %.2f ms, max %.2f ms "
+                "(%zu batches); abusive requests refused: %d; server VmHWM %ld MB\n",
+                all[all.size() / 2], all[std::min(all.size() - 1, all.size() * 99 / 100)],
+                all.back(), all.size(), refused.load(), peak_kb / 1024);
+  }
 }
 
 }  // namespace
