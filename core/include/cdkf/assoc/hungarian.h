@@ -41,9 +41,10 @@ class HungarianWorkspace {
   HungarianWorkspace(HungarianWorkspace&&) noexcept;
   HungarianWorkspace& operator=(HungarianWorkspace&&) noexcept;
 
+  struct Buffers;  // defined only in the .cpp: the buffers stay out of this header
+
  private:
   friend struct WorkspaceAccess;
-  struct Buffers;
   std::unique_ptr<Buffers> buffers_;
 };
 

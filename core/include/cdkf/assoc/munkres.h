@@ -51,9 +51,10 @@ class GatedMunkresWorkspace {
   GatedMunkresWorkspace(GatedMunkresWorkspace&&) noexcept;
   GatedMunkresWorkspace& operator=(GatedMunkresWorkspace&&) noexcept;
 
+  struct Buffers;  // defined only in the .cpp: the buffers stay out of this header
+
  private:
   friend struct WorkspaceAccess;
-  struct Buffers;
   std::unique_ptr<Buffers> buffers_;
 };
 

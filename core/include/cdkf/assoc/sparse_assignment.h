@@ -53,9 +53,10 @@ class SparseAssignmentWorkspace {
   SparseAssignmentWorkspace(SparseAssignmentWorkspace&&) noexcept;
   SparseAssignmentWorkspace& operator=(SparseAssignmentWorkspace&&) noexcept;
 
+  struct Buffers;  // defined only in the .cpp: the buffers stay out of this header
+
  private:
   friend struct WorkspaceAccess;
-  struct Buffers;
   std::unique_ptr<Buffers> buffers_;
 };
 

@@ -36,9 +36,10 @@ class DbscanWorkspace {
   DbscanWorkspace(DbscanWorkspace&&) noexcept;
   DbscanWorkspace& operator=(DbscanWorkspace&&) noexcept;
 
+  struct Buffers;  // defined only in the .cpp: the buffers stay out of this header
+
  private:
   friend struct WorkspaceAccess;
-  struct Buffers;
   std::unique_ptr<Buffers> buffers_;
 };
 

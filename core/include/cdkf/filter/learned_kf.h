@@ -101,9 +101,10 @@ class LearnedKfWorkspace {
   LearnedKfWorkspace(LearnedKfWorkspace&&) noexcept;
   LearnedKfWorkspace& operator=(LearnedKfWorkspace&&) noexcept;
 
+  struct Buffers;  // defined only in the .cpp: the buffers stay out of this header
+
  private:
   friend struct cdkf::WorkspaceAccess;
-  struct Buffers;
   std::unique_ptr<Buffers> buffers_;
 };
 

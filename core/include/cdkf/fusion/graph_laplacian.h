@@ -71,9 +71,10 @@ class LaplacianWorkspace {
   LaplacianWorkspace(LaplacianWorkspace&&) noexcept;
   LaplacianWorkspace& operator=(LaplacianWorkspace&&) noexcept;
 
+  struct Buffers;  // defined only in the .cpp: the buffers stay out of this header
+
  private:
   friend struct WorkspaceAccess;
-  struct Buffers;
   std::unique_ptr<Buffers> buffers_;
 };
 
