@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/kitti_io.h"
@@ -186,6 +187,19 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   }
   std::vector<transport::Frame> all_frames = std::move(wire_frames).value();
   const int64_t total_frames = static_cast<int64_t>(all_frames.size());
+  {  // A sequence without a single detection: a wrong --det folder or seqmap looks like that.
+    std::map<std::string, size_t> detections;
+    for (const transport::Frame& f : all_frames) {
+      size_t& n = detections[f.sequence];
+      for (const transport::AgentFrame& ag : f.agents) n += ag.detections.size();
+    }
+    for (const auto& [sequence, n] : detections) {
+      if (n == 0) {
+        err << "cdkf submit: warning: sequence " << Printable(sequence)
+            << " has no detections in any --det folder (is the folder or the seqmap right?)\n";
+      }
+    }
+  }
 
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "submit", &code);

@@ -1,6 +1,9 @@
 // cdkf track applies the server's per-frame limit and warns about empty inputs (issue 18).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -37,6 +40,24 @@ TEST(TrackLimitsTest, AFrameOverTheLimitIsRefusedAndAnEmptySequenceWarns) {
   a.max_boxes = 1000;
   std::ostringstream out2, err2;
   EXPECT_EQ(RunTrack(a, out2, err2), 0) << err2.str();
+}
+
+// cdkf submit warns about the same empty input before it looks for a server.
+TEST(TrackLimitsTest, SubmitWarnsAboutASequenceWithoutDetections) {
+  testing::TempDir tmp;
+  const std::string det = tmp.File("det");
+  std::filesystem::create_directories(det);
+  std::ofstream(tmp.File("seqmap.txt")) << "0000 empty 0 4\n";
+  ServiceArgs a;
+  a.det = {"ego=" + det};
+  a.seqmap = tmp.File("seqmap.txt");
+  a.name = "empty";
+  a.partition = "cdkf-nobody-" + std::to_string(::getpid());
+  a.timeout_ms = 200;
+  std::ostringstream out, err;
+  EXPECT_EQ(RunSubmit(a, out, err), 3) << err.str();  // no server on that partition
+  EXPECT_NE(err.str().find("warning: sequence 0000 has no detections"), std::string::npos)
+      << err.str();
 }
 
 }  // namespace
