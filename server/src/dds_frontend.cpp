@@ -104,24 +104,25 @@ struct DdsFrontend::Impl {
   }
 
   // Short requests are answered here; EndRun and Resume go behind the run's earlier jobs.
-  void OnRequest(const Request& req) {
+  void OnRequest(const Request& req, const std::string& sender) {
     const auto kind = static_cast<RequestKind>(req.kind);
     if (kind == RequestKind::kEndRun) {
       const Clock::time_point received = Clock::now();
       // After the run's batches were tracked, on the run's executor: a long run's evaluation
       // (about 360 ms for the 7,105 frames of the V2V4Real train split) holds up only its run.
-      runs.Submit(req.run_id, [this, req, received] { EvaluateEnd(req, received); });
+      runs.Submit(req.run_id,
+                  [this, req, sender, received] { EvaluateEnd(req, sender, received); });
     } else if (kind == RequestKind::kResume) {
       // A replay of a long run takes up to a second: not on this thread.
-      runs.Submit(req.run_id, [this, req] { Send(handlers.Handle(req)); });
+      runs.Submit(req.run_id, [this, req, sender] { Send(handlers.Handle(req, sender)); });
     } else {
-      Send(handlers.Handle(req));
+      Send(handlers.Handle(req, sender));
     }
   }
 
   // Checks and tracks a batch on a worker; failures are answered at once, tracked batches go to
   // the committer.
-  void TrackBatch(const FrameBatch& b, Clock::time_point received) {
+  void TrackBatch(const FrameBatch& b, const std::string& sender, Clock::time_point received) {
     Reply r;
     r.client_id = b.client_id;
     r.request_id = b.request_id;
@@ -135,7 +136,7 @@ struct DdsFrontend::Impl {
         return Send(r);
       }
       Result<TrackingService::Tracked> t =
-          service->TrackBatch(b.run_id, b.batch, *frames, Caller{b.client_id, "", false});
+          service->TrackBatch(b.run_id, b.batch, *frames, Caller{sender, "", false});
       if (!t.ok()) {
         Fail(&r, t.status());
         return Send(r);
@@ -150,7 +151,7 @@ struct DdsFrontend::Impl {
   }
 
   // Evaluates an ending run on a worker and hands it to the committer.
-  void EvaluateEnd(const Request& req, Clock::time_point received) {
+  void EvaluateEnd(const Request& req, const std::string& sender, Clock::time_point received) {
     Reply r = ReplyTo(req);
     try {
       Result<protocol::EndRunRequest> end = protocol::DecodeRequest<protocol::EndRunRequest>(req);
@@ -160,7 +161,7 @@ struct DdsFrontend::Impl {
       }
       const Clock::time_point started = Clock::now();
       Result<TrackingService::Ending> e =
-          service->EvaluateEnd(r.run_id, Caller{req.client_id, end->credential, false});
+          service->EvaluateEnd(r.run_id, Caller{sender, end->credential, false});
       const Clock::time_point handed = Clock::now();
       stages.evaluate.Add(handed - started);
       if (e.ok()) {
@@ -220,9 +221,10 @@ struct DdsFrontend::Impl {
       Result<transport::TakeResult<FrameBatch>> got = batches.Take(4, kPoll);
       if (!got.ok()) continue;
       const Clock::time_point received = Clock::now();
-      for (FrameBatch& b : got->samples) {
-        const int64_t run = b.run_id;
-        runs.Submit(run, [this, batch = std::move(b), received] { TrackBatch(batch, received); });
+      for (size_t i = 0; i < got->samples.size(); ++i) {
+        const int64_t run = got->samples[i].run_id;
+        runs.Submit(run, [this, batch = std::move(got->samples[i]), sender = got->senders[i],
+                          received] { TrackBatch(batch, sender, received); });
       }
     }
   }
@@ -258,7 +260,8 @@ Status DdsFrontend::Run() {
   while (!s.stop) {
     Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);
     if (got.ok())
-      for (const Request& req : got->samples) s.OnRequest(req);
+      for (size_t i = 0; i < got->samples.size(); ++i)
+        s.OnRequest(got->samples[i], got->senders[i]);
     if (Clock::now() >= next_reap) {  // clients that died mid-run
       s.service->AbandonIdleRuns(s.options.abandon_after);
       s.service->RecordPendingFailures();  // failed runs a full disk kept from being marked

@@ -39,17 +39,18 @@ void Fail(transport::Reply* reply, const cdkf::Status& status, const std::string
   reply->message = prefix + status.message();
 }
 
-transport::Reply RequestHandlers::Handle(const transport::Request& request) {
+transport::Reply RequestHandlers::Handle(const transport::Request& request,
+                                         const std::string& sender) {
   using protocol::RequestKind;
   try {
     switch (static_cast<RequestKind>(request.kind)) {
       case RequestKind::kBeginRun:
         return Serve<protocol::BeginRunRequest>(request, [&](const auto& r) {
-          return BeginRun(r, {request.client_id, request.request_id});
+          return BeginRun(r, {sender, request.request_id});
         });
       case RequestKind::kAbort:
         return Serve<protocol::AbortRequest>(request, [&](const auto& r) {
-          return Abort(r, request.client_id);
+          return Abort(r, sender);
         });
       case RequestKind::kQueryRuns:
         return Serve<protocol::QueryRunsRequest>(request,
@@ -62,7 +63,7 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request) {
         return Serve<protocol::TracksRequest>(request, [&](const auto& r) { return Tracks(r); });
       case RequestKind::kResume:
         return Serve<protocol::ResumeRequest>(request, [&](const auto& r) {
-          return Resume(r, request.client_id);
+          return Resume(r, sender);
         });
       case RequestKind::kEndRun:
         break;  // queued behind the run's batches by the front end, never handled here
@@ -100,9 +101,9 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(
 }
 
 Result<protocol::AbortReply> RequestHandlers::Abort(const protocol::AbortRequest& r,
-                                                   const std::string& client_id) {
+                                                   const std::string& sender) {
   CDKF_RETURN_IF_ERROR(
-      ctx_.service->AbortRun(r.run_id, r.reason, Caller{client_id, r.credential, false}));
+      ctx_.service->AbortRun(r.run_id, r.reason, Caller{sender, r.credential, false}));
   return protocol::AbortReply{};
 }
 
@@ -140,9 +141,9 @@ Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequ
 }
 
 Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r,
-                                                     const std::string& client_id) {
+                                                     const std::string& sender) {
   CDKF_ASSIGN_OR_RETURN(ResumePoint p,
-                        ctx_.service->ResumeRun(r.run_id, Caller{client_id, r.credential, false}));
+                        ctx_.service->ResumeRun(r.run_id, Caller{sender, r.credential, false}));
   return protocol::ResumeReply{p.next_batch, p.frames_committed, p.sequence, p.frame, p.replayed};
 }
 

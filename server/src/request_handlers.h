@@ -5,7 +5,8 @@
 // here: it is queued behind the run's batches and answered by the committer (dds_frontend.cpp).
 //
 // Thread-compatible: BeginRun's memory of begun runs is for the request thread only. The caller
-// of a request that changes a run is its sender's client id with the credential it gives.
+// of a request that changes a run is its sender (the DDS participant that wrote it, not the
+// client id the request claims) with the credential it gives.
 #pragma once
 
 #include <cstdint>
@@ -31,23 +32,24 @@ class RequestHandlers {
   };
   explicit RequestHandlers(Context context) : ctx_(std::move(context)) {}
 
-  // The reply to `request` (its ids echoed; an error code and message on failure).
-  transport::Reply Handle(const transport::Request& request);
+  // The reply to `request` (its ids echoed; an error code and message on failure). `sender` is the
+  // DDS participant that wrote it (TakeResult::senders): the identity a run's owner is.
+  transport::Reply Handle(const transport::Request& request, const std::string& sender);
 
   Result<protocol::BeginRunReply> BeginRun(const protocol::BeginRunRequest& r,
                                            const std::pair<std::string, int64_t>& sender);
-  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r, const std::string& client_id);
+  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r, const std::string& sender);
   Result<protocol::QueryRunsReply> QueryRuns(const protocol::QueryRunsRequest& r);
   Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r);
   Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
   Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r);
-  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r,
-                                       const std::string& client_id);
+  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r, const std::string& sender);
 
  private:
   Context ctx_;
-  // The runs begun for recent (client id, request id)s, so that a resent BeginRun (a client
-  // resends a request it got no answer to in time) gets the same run, not a second one.
+  // The runs begun for recent (sender, request id)s, so that a resent BeginRun (a client resends
+  // a request it got no answer to in time) gets the same run, not a second one; keyed by the
+  // sender, so that nobody else gets its reply (and credential) by copying the request.
   static constexpr size_t kBegunMemory = 4096;
   std::map<std::pair<std::string, int64_t>, protocol::BeginRunReply> begun_;
   std::deque<std::pair<std::string, int64_t>> begun_order_;

@@ -101,6 +101,20 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   Result<protocol::EndRunReply> reference = victim->Ask(protocol::EndRunRequest{ref->run_id});
   ASSERT_TRUE(reference.ok()) << reference.status().ToString();
 
+  // An eavesdropper on the partition (no DDS Security): it reads every reply, so it learns the
+  // victim's client id.
+  transport::DdsConfig dds;
+  dds.partition = partition;
+  Result<transport::Participant> spy = transport::Participant::Create(dds);
+  ASSERT_TRUE(spy.ok()) << spy.status().ToString();
+  Result<transport::Reader<transport::Reply>> overheard =
+      transport::Reader<transport::Reply>::Create(*spy);
+  Result<transport::Writer<transport::FrameBatch>> forger =
+      transport::Writer<transport::FrameBatch>::Create(*spy);
+  ASSERT_TRUE(overheard.ok() && forger.ok());
+  ASSERT_TRUE(overheard->WaitForWriters(1, std::chrono::seconds(10)).ok());
+  ASSERT_TRUE(forger->WaitForReaders(1, std::chrono::seconds(10)).ok());
+
   // The victim's run, half streamed.
   Result<protocol::BeginRunReply> begun = victim->Ask(Begin("victim"));
   ASSERT_TRUE(begun.ok());
@@ -112,6 +126,31 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
                                                                 batches.begin() + first_half),
                              2, [](const protocol::BatchAck&, size_t) {})
                   .ok());
+
+  // The eavesdropper copies the victim's client id into a batch of its own: still refused, since
+  // the owner is the DDS participant that wrote the batch, not the client id it claims.
+  std::string victim_id;
+  for (int tries = 0; tries < 50 && victim_id.empty(); ++tries) {
+    Result<transport::TakeResult<transport::Reply>> got =
+        overheard->Take(64, std::chrono::milliseconds(100));
+    if (!got.ok()) continue;
+    for (const transport::Reply& r : got->samples)
+      if (r.run_id == run && r.code == 0) victim_id = r.client_id;
+  }
+  ASSERT_FALSE(victim_id.empty()) << "the eavesdropper read no reply of the victim";
+  transport::FrameBatch impostor = batches[first_half];
+  impostor.client_id = victim_id;
+  impostor.request_id = 987654321;
+  ASSERT_TRUE(forger->Write(impostor).ok());
+  std::string impostor_error;
+  for (int tries = 0; tries < 50 && impostor_error.empty(); ++tries) {
+    Result<transport::TakeResult<transport::Reply>> got =
+        overheard->Take(64, std::chrono::milliseconds(100));
+    if (!got.ok()) continue;
+    for (const transport::Reply& r : got->samples)
+      if (r.request_id == impostor.request_id) impostor_error = r.code == 0 ? "ACCEPTED" : r.message;
+  }
+  EXPECT_NE(impostor_error.find("belongs to another client"), std::string::npos) << impostor_error;
 
   // Run ownership: abort, end, resume, feed.
   ExpectRefused(attacker->Ask(protocol::AbortRequest{run, "mine now", ""}).status(),

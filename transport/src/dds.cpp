@@ -646,6 +646,7 @@ Result<TakeResult<T>> Reader<T>::Take(size_t max_samples, std::chrono::nanosecon
       if (infos[i].valid_data) {
         out.samples.push_back(
             Codec<T>::Decode(*static_cast<const typename Codec<T>::C*>(samples[i])));
+        out.senders.push_back(SenderOf(infos[i].publication_handle));
       }
     }
     if (n > 0) dds_return_loan(reader_.get(), samples.data(), n);
@@ -657,6 +658,23 @@ Result<TakeResult<T>> Reader<T>::Take(size_t max_samples, std::chrono::nanosecon
     const dds_return_t rc = dds_waitset_wait_until(waitset_.get(), nullptr, 0, deadline);
     if (rc < 0) return DdsError("wait for samples of topic '" + topic_name_ + "'", rc);
   }
+}
+
+template <typename T>
+std::string Reader<T>::SenderOf(uint64_t publication) {
+  if (auto it = senders_.find(publication); it != senders_.end()) return it->second;
+  dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader_.get(), publication);
+  if (ep == nullptr) return "";  // the writer is gone
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string guid;
+  for (const uint8_t b : ep->participant_key.v) {
+    guid += kHex[b >> 4];
+    guid += kHex[b & 15];
+  }
+  dds_builtintopic_free_endpoint(ep);
+  if (senders_.size() > 4096) senders_.clear();  // writers come and go; keep the cache bounded
+  senders_[publication] = guid;
+  return guid;
 }
 
 template <typename T>

@@ -32,7 +32,9 @@
 // the store has not taken yet, and the storage port (storage::RunStore) behind one lock. The
 // service itself checks the policy of requests and wires the parts together.
 //
-// Ownership: a run belongs to the client that began it (Caller::client_id). BeginRun also returns
+// Ownership: a run belongs to the client that began it (Caller::client_id: the DDS front end puts
+// the participant GUID that wrote the request there, not the client id it claims). BeginRun also
+// returns
 // the run's credential, 128 random bits the store keeps only as a SHA-256. A request that changes
 // a run (a batch, EndRun, an abort, a resume) is accepted from its owner, or from another client
 // that presents the credential (a resume from a new process takes the run over); every other

@@ -36,6 +36,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -254,7 +255,11 @@ class Writer {
 template <typename T>
 struct TakeResult {
   std::vector<T> samples;  // in write order per writer; at most max_samples
-  bool woken = false;      // the Wakeup was triggered
+  // senders[i]: the DDS participant that wrote samples[i], as 32 hex digits of its GUID ("" when
+  // its writer is already gone). Unlike a client id in a sample, a participant cannot choose it;
+  // under DDS Security it is authenticated.
+  std::vector<std::string> senders;
+  bool woken = false;  // the Wakeup was triggered
 };
 
 // Takes samples of T from a topic in the Participant's partition.
@@ -277,6 +282,8 @@ class Reader {
 
  private:
   Reader() = default;
+  // The participant GUID of a matched writer (TakeResult::senders), cached per writer.
+  std::string SenderOf(uint64_t publication);
   Entity topic_;
   Entity subscriber_;
   Entity reader_;
@@ -284,6 +291,7 @@ class Reader {
   Entity waitset_;
   int32_t wakeup_ = 0;  // guard condition handle, not owned
   std::string topic_name_;
+  std::map<uint64_t, std::string> senders_;  // publication handle -> its participant's GUID
 };
 
 // Reliable writers block at most this long when the history is full.
