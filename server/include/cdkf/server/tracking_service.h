@@ -33,15 +33,14 @@
 // service itself checks the policy of requests and wires the parts together.
 //
 // Ownership: a run belongs to the client that began it (Caller::client_id: the DDS front end puts
-// the participant GUID that wrote the request there, not the client id it claims). BeginRun also
-// returns
-// the run's credential, 128 random bits the store keeps only as a SHA-256. A request that changes
-// a run (a batch, EndRun, an abort, a resume) is accepted from its owner, or from another client
-// that presents the credential (a resume from a new process takes the run over); every other
-// client is refused, and reading runs stays open to all. Without DDS Security a client's identity
-// is the client id it sends, which a process that reads the partition's traffic can copy:
-// ownership keeps careless and blind clients from each other's runs, DDS Security
-// (transport/security/) keeps out a reader of the traffic. In-process callers (Caller::Local()) may
+// the GUID of the participant that wrote the request there, not the client id it claims).
+// BeginRun also returns the run's credential, 128 random bits the store keeps only as a SHA-256.
+// A request that changes a run (a batch, EndRun, an abort, a resume) is accepted from its owner,
+// or from another client that presents the credential (a resume from a new process takes the run
+// over); every other client is refused, and reading runs stays open to all. Without DDS Security
+// a process that reads the partition's traffic can copy a credential from a reply: ownership
+// keeps careless and blind clients from each other's runs, DDS Security (transport/security/)
+// keeps out a reader of the traffic. In-process callers (Caller::Local()) may
 // change any run.
 //
 // Thread-safe. Lock order, outermost first: a RunSession's tracking lock, its commit lock, the
