@@ -84,6 +84,7 @@ struct DdsFrontend::Impl {
   ServiceStages stages;
   RequestHandlers handlers;  // the request thread's, and Resume's on the executor
   ClosableQueue<Commit> commits;
+  SerialExecutor evaluations;  // ending runs' evaluations, keyed by run
   SerialExecutor runs;  // the workers; last, so that it stops first (its jobs use the above)
 
   Impl(Options o, TrackingService* s, transport::Participant p, transport::Wakeup w,
@@ -96,6 +97,7 @@ struct DdsFrontend::Impl {
         batches(std::move(rb)),
         replies(std::move(wr)),
         handlers(RequestHandlers::Context{s, options.version, options.workers, &stages}),
+        evaluations(options.workers, "cdkf-evaluate"),
         runs(options.workers, "cdkf-track") {}
 
   void Send(const Reply& r) EXCLUDES(reply_mu) {
@@ -108,10 +110,14 @@ struct DdsFrontend::Impl {
     const auto kind = static_cast<RequestKind>(req.kind);
     if (kind == RequestKind::kEndRun) {
       const Clock::time_point received = Clock::now();
-      // After the run's batches were tracked, on the run's executor: a long run's evaluation
-      // (about 360 ms for the 7,105 frames of the V2V4Real train split) holds up only its run.
-      runs.Submit(req.run_id,
-                  [this, req, sender, received] { EvaluateEnd(req, sender, received); });
+      // Queued behind the run's batches on its worker executor, then evaluated on the evaluation
+      // executor, keyed by run as well: a long run's evaluation (about 360 ms for the 7,105
+      // frames of the V2V4Real train split) holds up neither its worker nor other runs' batches.
+      // On the workers it raised the batch latency of 8 clients by a third (server/README.md).
+      runs.Submit(req.run_id, [this, req, sender, received] {
+        evaluations.Submit(req.run_id,
+                           [this, req, sender, received] { EvaluateEnd(req, sender, received); });
+      });
     } else if (kind == RequestKind::kResume) {
       // A replay of a long run takes up to a second: not on this thread.
       runs.Submit(req.run_id, [this, req, sender] { Send(handlers.Handle(req, sender)); });
@@ -150,7 +156,7 @@ struct DdsFrontend::Impl {
     }
   }
 
-  // Evaluates an ending run on a worker and hands it to the committer.
+  // Evaluates an ending run (on the evaluation executor) and hands it to the committer.
   void EvaluateEnd(const Request& req, const std::string& sender, Clock::time_point received) {
     Reply r = ReplyTo(req);
     try {
@@ -269,7 +275,8 @@ Status DdsFrontend::Run() {
     }
   }
   batch_thread.join();
-  s.runs.Shutdown();  // workers finish the jobs in hand (batches, evaluations), then exit
+  s.runs.Shutdown();         // workers finish the jobs in hand (batches, EndRuns), then exit
+  s.evaluations.Shutdown();  // then the evaluations those EndRuns handed over
   s.commits.Close();
   committer.join();  // commits what the workers handed over
   return Status::Ok();

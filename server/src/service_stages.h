@@ -6,7 +6,7 @@
 //   commit_queue  handed over -> the committer takes it (behind other runs' commits)
 //   commit        the store's commit (TrackingService::CommitTracked) and the ack written
 //   batch         taken from DDS -> ack written: the server's part of a batch's latency
-//   evaluate      a run's evaluation (TrackingService::EvaluateEnd) on its executor
+//   evaluate      a run's evaluation (TrackingService::EvaluateEnd) on the evaluation executor
 //   end_run       EndRun taken from DDS -> its reply written (its run's batches first)
 // Thread-safe (LatencyHistogram::Add is lock-free).
 #pragma once

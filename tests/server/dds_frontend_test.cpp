@@ -129,9 +129,9 @@ TEST(DdsFrontendTest, AResentBeginRunGetsTheSameRun) {
 // the tracking workers, the committer and the evaluator apart.
 TEST(DdsFrontendTest, ItsThreadsAreNamedForTheirRoles) {
   std::set<std::string> names;
-  // No evaluator thread: a run's evaluation runs on its executor (issue 18), on a cdkf-track-N.
-  const std::set<std::string> expected = {"cdkf-batches", "cdkf-commit", "cdkf-track-1",
-                                          "cdkf-track-2"};
+  // Evaluations run on an executor keyed by run, with as many threads as there are workers.
+  const std::set<std::string> expected = {"cdkf-batches",    "cdkf-commit",  "cdkf-evaluate-1",
+                                          "cdkf-evaluate-2", "cdkf-track-1", "cdkf-track-2"};
   {
     ServingFrontend f("cdkf-frontend-names-", /*workers=*/2);
     ASSERT_TRUE(f.ok()) << f.frontend.status().ToString();

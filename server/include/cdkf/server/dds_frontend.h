@@ -6,9 +6,10 @@
 // FrameBatch becomes ValidFrames at this edge (wire_adapter.h). Threads (server/README.md):
 //   request thread   answers the short requests (RequestHandlers) and queues the long ones
 //   batch thread     takes FrameBatches and queues them
-//   workers          a SerialExecutor keyed by run: a run's batches, its EndRun's evaluation
-//                    (~360 ms for a long run) and its resume replay in arrival order, runs in
-//                    parallel (`workers` threads); a long job holds up only its own run
+//   workers          a SerialExecutor keyed by run: a run's batches, its EndRun and its resume
+//                    replay in arrival order, runs in parallel (`workers` threads)
+//   evaluations      a second SerialExecutor keyed by run (`workers` threads): a run's
+//                    evaluation (~360 ms for a long run), off the workers
 //   committer        commits tracked batches and completes evaluated runs, in the order handed
 //                    over, and answers each
 // so a run's next batch is tracked while the previous one commits, and a slow run does not hold
