@@ -8,8 +8,8 @@
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
+#include "cdkf/transport/dds.h"
 #include "commands.h"
-#include "printable.h"
 #include "progress.h"
 
 namespace cdkf::client {
@@ -23,18 +23,9 @@ Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& spec
       return Status::InvalidArgument("--det '" + spec + "': expected NAME=DIR, e.g. ego=det/ego");
     }
     AgentInput a{spec.substr(0, eq), spec.substr(eq + 1)};
-    // A name becomes a folder under --out (--mode single) and a wire string: the rules of a
-    // sequence name (printable ASCII, no path separators, not . or ..).
-    bool plain = a.name.size() <= 128 && a.name != "." && a.name != "..";
-    for (const char ch : a.name) {
-      const auto c = static_cast<unsigned char>(ch);
-      plain = plain && c > 0x20 && c < 0x7f && c != '/' && c != '\\';
-    }
-    if (!plain) {
-      return Status::InvalidArgument("--det '" + Printable(spec.substr(0, eq), 128) +
-                                     "': the agent name must be 1 to 128 printable ASCII "
-                                     "characters without '/' or '\\', and not . or ..");
-    }
+    // A name becomes a folder under --out (--mode single) and a wire string: a sequence name's
+    // rules.
+    CDKF_RETURN_IF_ERROR(transport::CheckPlainName(a.name, "--det", "an agent name"));
     if (!std::filesystem::is_directory(a.dir)) {
       return Status::InvalidArgument("--det " + a.name + ": '" + a.dir + "' is not a directory");
     }

@@ -361,10 +361,13 @@ namespace {
 constexpr int32_t kMaxFrameIndex = 999999;
 constexpr size_t kMaxSequenceName = 128;
 
+}  // namespace
+
 // A sequence name becomes a file name (cdkf export writes <sequence>.txt) and a JSON key of the
 // evaluation, so it is printable ASCII without path separators: neither a path nor UTF-8 output
-// can be broken by it. The error shows the name with other bytes as \xNN.
-Status CheckSequenceName(const std::string& name, const std::string& where) {
+// can be broken by it; so is an agent name, a folder of `cdkf track --mode single`. The error shows
+// the name with other bytes as \xNN.
+Status CheckPlainName(const std::string& name, const std::string& where, const std::string& what) {
   bool plain = !name.empty() && name.size() <= kMaxSequenceName && name != "." && name != "..";
   std::string shown;
   for (const char ch : name.substr(0, kMaxSequenceName)) {
@@ -376,12 +379,10 @@ Status CheckSequenceName(const std::string& name, const std::string& where) {
   }
   if (plain) return Status::Ok();
   if (name.size() > kMaxSequenceName) shown += "...";
-  return Status::InvalidArgument(where + ": '" + shown + "' is not a sequence name (1 to " +
+  return Status::InvalidArgument(where + ": '" + shown + "' is not " + what + " (1 to " +
                                  std::to_string(kMaxSequenceName) +
                                  " printable ASCII characters, no '/' or '\\', not . or ..)");
 }
-
-}  // namespace
 
 Status ValidateFrameBatch(const FrameBatch& batch) {
   // Field paths ("frames[3].agents[1].detections[7].box") are built only for an error: a batch
@@ -397,7 +398,7 @@ Status ValidateFrameBatch(const FrameBatch& batch) {
   };
   for (size_t i = 0; i < batch.frames.size(); ++i) {
     const Frame& f = batch.frames[i];
-    CDKF_RETURN_IF_ERROR(CheckSequenceName(f.sequence, fw(i) + ".sequence"));
+    CDKF_RETURN_IF_ERROR(CheckPlainName(f.sequence, fw(i) + ".sequence", "a sequence name"));
     if (f.frame < 0) return Status::InvalidArgument(fw(i) + ".frame: negative");
     if (f.frame > kMaxFrameIndex) {
       return Status::InvalidArgument(fw(i) + ".frame: " + std::to_string(f.frame) +

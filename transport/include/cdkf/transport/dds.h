@@ -141,6 +141,12 @@ struct Reply {
 // without has_ground_truth.
 Status ValidateFrameBatch(const FrameBatch& batch);
 
+// InvalidArgument "<where>: '<name>' is not <what> (1 to 128 printable ASCII characters, no '/' or
+// '\', not . or ..)" unless `name` is such a plain name: what a sequence name (a file name of
+// cdkf export, a JSON key of the evaluation) and an agent name (a folder of cdkf track) must be.
+// The name is shown with other bytes as \xNN.
+Status CheckPlainName(const std::string& name, const std::string& where, const std::string& what);
+
 // ---- Entities ----------------------------------------------------------------------------------
 
 // Where and how to join DDS.
