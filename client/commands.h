@@ -3,12 +3,11 @@
 // the given streams (so tests can run a command in-process).
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "cdkf/status.h"
 
@@ -77,6 +76,9 @@ struct ServiceArgs {
   std::string dds_config;
   uint32_t domain = 0;
   std::string partition = "cdkf";
+  // --identity (default $CDKF_IDENTITY): join the client partition "<partition>/<identity>" of a
+  // server with --client-partitions (transport/security/README.md, "Identities").
+  std::string identity;
   int timeout_ms = 5000;
   bool json = false;
   std::string credential_dir;  // --credentials (client/credentials.h)

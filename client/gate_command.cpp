@@ -475,11 +475,7 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
   cmd->add_flag("--fixed", a.fixed, "Clear the sticky 'valid' flag and average raw scores");
   cmd->add_option("--run", a.run_id,
                   "Gate the stored evaluation of this cdkf-server run instead of result files");
-  cmd->add_option("--dds-config", a.service.dds_config,
-                  "Cyclone DDS XML configuration (default: loopback)");
-  cmd->add_option("--domain", a.service.domain, "DDS domain id");
-  cmd->add_option("--partition", a.service.partition, "DDS partition");
-  cmd->add_option("--timeout", a.service.timeout_ms, "Milliseconds to wait for the server");
+  AddDdsOptions(cmd, a.service);
   cmd->add_option("--require", a.require,
                   "METRIC OP NUMBER, e.g. 'samota>=85' or 'ids<=120' (repeatable; OP one of "
                   ">= <= > < ==; METRIC a key of cdkf eval --json)");

@@ -416,11 +416,7 @@ void RegisterReport(CLI::App& app, ReportArgs& a, int& exit_code) {
                   "Frames for bird's-eye views: SEQ:FRAME,SEQ:FRAME (default: the middle frame of "
                   "each of the first four sequences)");
   cmd->add_option("--title", a.title, "Page title");
-  cmd->add_option("--dds-config", a.service.dds_config,
-                  "Cyclone DDS XML configuration (default: loopback)");
-  cmd->add_option("--domain", a.service.domain, "DDS domain id");
-  cmd->add_option("--partition", a.service.partition, "DDS partition");
-  cmd->add_option("--timeout", a.service.timeout_ms, "Milliseconds to wait for the server");
+  AddDdsOptions(cmd, a.service);
   cmd->callback([&a, &exit_code]() { exit_code = RunReport(a, std::cout, std::cerr); });
 }
 

@@ -1,8 +1,9 @@
 #include "rpc.h"
 
+#include <unistd.h>
+
 #include <map>
 #include <random>
-#include <unistd.h>
 
 namespace cdkf::client {
 
@@ -41,7 +42,9 @@ Status Session::WaitForServer() {
       !replies_->WaitForWriters(1, timeout_).ok()) {
     return Status::IoError(
         "no cdkf-server answered within " + std::to_string(timeout_.count()) +
-        " ms (is it running, on the same DDS domain, partition and configuration?)");
+        " ms in partition '" + participant_->partition() +
+        "' (is it running, on the same DDS domain, partition and configuration? a server with "
+        "--client-partitions answers only clients with --identity)");
   }
   server_seen_ = true;
   return Status::Ok();

@@ -34,10 +34,7 @@ void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
   cmd->add_option("--credentials", a.credential_dir,
                   "Folder of the run credentials this client keeps (default: $CDKF_CREDENTIALS, "
                   "else $XDG_STATE_HOME/cdkf/credentials, else ~/.local/state/cdkf/credentials)");
-  cmd->add_option("--dds-config", a.dds_config, "Cyclone DDS XML configuration (default: loopback)");
-  cmd->add_option("--domain", a.domain, "DDS domain id");
-  cmd->add_option("--partition", a.partition, "DDS partition");
-  cmd->add_option("--timeout", a.timeout_ms, "Milliseconds to wait for the server")->check(CLI::Range(1, 600000));
+  AddDdsOptions(cmd, a);
   cmd->add_flag("--json", a.json, "Print JSON instead of a table");
 }
 
@@ -564,18 +561,45 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
+void AddDdsOptions(CLI::App* cmd, ServiceArgs& a) {
+  cmd->add_option("--dds-config", a.dds_config, "Cyclone DDS XML configuration (default: loopback)");
+  cmd->add_option("--domain", a.domain, "DDS domain id");
+  cmd->add_option("--partition", a.partition, "DDS partition");
+  if (const char* env = std::getenv("CDKF_IDENTITY"); env != nullptr) a.identity = env;
+  cmd->add_option("--identity", a.identity,
+                  "This client's identity (default: $CDKF_IDENTITY): it joins the partition "
+                  "PARTITION/IDENTITY of a server with --client-partitions; under DDS Security the "
+                  "name of its grant");
+  cmd->add_option("--timeout", a.timeout_ms, "Milliseconds to wait for the server")
+      ->check(CLI::Range(1, 600000));
+}
+
 transport::DdsConfig DdsConfigOf(const ServiceArgs& a) {
   transport::DdsConfig c;
   c.config_path = a.dds_config;
   c.domain = a.domain;
-  c.partition = a.partition;
+  c.partition =
+      a.identity.empty() ? a.partition : transport::ClientPartition(a.partition, a.identity);
   return c;
 }
 
 std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd, int* code) {
+  if (!a.identity.empty()) {
+    if (Status s = transport::CheckIdentityName(a.identity, "--identity"); !s.ok()) {
+      err << "cdkf " << cmd << ": " << s.message() << "\n";
+      *code = kExitUsage;
+      return nullptr;
+    }
+  }
   auto s = Session::Create(DdsConfigOf(a), std::chrono::milliseconds(a.timeout_ms), 2);
   if (!s.ok()) {
-    err << "cdkf " << cmd << ": " << s.status().message() << "\n";
+    err << "cdkf " << cmd << ": " << s.status().message();
+    if (s.status().message().find("Not Allowed By Security") != std::string::npos) {
+      err << " (under DDS Security a client may use only the partition of its grant: with "
+             "scripts/gen-dds-security.sh's grants, --identity NAME for the NAME of its "
+             "certificate)";
+    }
+    err << "\n";
     *code = kExitUsage;
     return nullptr;
   }

@@ -3,6 +3,7 @@
 // its JSON body.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <cstdint>
 #include <iosfwd>
 #include <memory>
@@ -15,6 +16,11 @@
 
 namespace cdkf::client {
 
+// The options that reach the service: --dds-config, --domain, --partition, --identity,
+// --timeout.
+void AddDdsOptions(CLI::App* cmd, ServiceArgs& a);
+
+// The DDS settings of the options: the partition is the client partition with an identity.
 transport::DdsConfig DdsConfigOf(const ServiceArgs& a);
 
 // A Session with the service options; nullptr after printing "cdkf <cmd>: <why>" (*code is then

@@ -6,6 +6,7 @@
 #       [--partition cdkf] [--days 365] [--ca-days 3650] [--org "CDKF-Track Lab"]
 #       [--no-grant "name ..."] [--servers "server"] [--interface lo] [--peers "127.0.0.1 ..."]
 #       [--install-dir DIR] [--rtps-protection SIGN|ENCRYPT|NONE] [--new-permissions-ca]
+#       [--shared-partition]
 #
 # OUT_DIR afterwards:
 #   ca/identity_ca_key.pem, ca/permissions_ca_key.pem   CA private keys (stay on this machine)
@@ -23,6 +24,11 @@
 # --no-grant names participants that get an identity certificate but no grant (they are refused).
 # --servers names the hosts of --hosts that run cdkf-server (default "server"): only they may
 # publish replies or read batches; the others are clients.
+# Identities: a client's grant allows only its own partition PARTITION/<name>, so a server with
+# --client-partitions knows who sent a request, answers it there, and no other client can read
+# the answer; run cdkf with --identity <name>. A server's grant allows PARTITION and
+# PARTITION/*. --shared-partition grants clients PARTITION instead (every client reads every
+# reply; servers without --client-partitions).
 # --install-dir is where the files will live on the hosts (the configs' file: paths); default
 # OUT_DIR. The test PKI uses EC P-256 keys, unencrypted; keep ca/ offline in a real lab.
 set -euo pipefail
@@ -36,6 +42,7 @@ templates="$here/../transport/security"
 
 out="" hosts="server client" servers="server" no_grant="" domain=0 partition=cdkf days=365 ca_days=3650
 org="CDKF-Track Lab" interface=lo peers="" peers_set=0 install_dir="" rtps=ENCRYPT new_perm_ca=0
+shared_partition=0
 while [ $# -gt 0 ]; do
   case "$1" in
     -h|--help) usage 0 ;;
@@ -52,6 +59,7 @@ while [ $# -gt 0 ]; do
     --install-dir) install_dir="${2?--install-dir needs a value}"; shift 2 ;;
     --rtps-protection) rtps="${2?--rtps-protection needs a value}"; shift 2 ;;
     --new-permissions-ca) new_perm_ca=1; shift ;;
+    --shared-partition) shared_partition=1; shift ;;
     -*) echo "gen-dds-security.sh: unknown option '$1'" >&2; usage 2 ;;
     *) [ -z "$out" ] || die "more than one OUT_DIR ('$out', '$1')"; out="$1"; shift ;;
   esac
@@ -68,6 +76,7 @@ done
 name_re='^[A-Za-z0-9][A-Za-z0-9._-]*$'
 for h in $hosts $no_grant; do
   [[ "$h" =~ $name_re ]] || die "participant name '$h': use letters, digits, '.', '_', '-'"
+  [ "${#h}" -le 64 ] || die "participant name '$h': at most 64 characters (an identity)"
 done
 [ -n "${hosts// /}" ] || die "--hosts is empty"
 dups="$(printf '%s\n' $hosts $no_grant | sort | uniq -d | tr '\n' ' ')"
@@ -202,17 +211,23 @@ grants=""
 # Roles: a server (--servers) publishes replies and reads requests and batches (and may act as a
 # client); a client publishes requests and batches and reads replies. So no client can publish a
 # reply (forge a server's answer) or read another client's batches.
+# Partitions: a client only its own, PARTITION/<name> (its identity for a server with
+# --client-partitions), unless --shared-partition; a server PARTITION and every PARTITION/<name>.
 topics() { for t in "$@"; do printf '<topic>%s</topic>' "$t"; done; }
+partitions() { for p in "$@"; do printf '<partition>%s</partition>' "$p"; done; }
 for h in $hosts; do
   pub="$(topics cdkf_Request cdkf_FrameBatch)" sub="$(topics cdkf_Reply)"
+  parts="$(partitions "$partition/$h")"
+  [ "$shared_partition" = 0 ] || parts="$(partitions "$partition")"
   for s in $servers; do
     if [ "$h" = "$s" ]; then
       pub="$(topics cdkf_Reply cdkf_Request cdkf_FrameBatch)"
       sub="$(topics cdkf_Request cdkf_FrameBatch cdkf_Reply)"
+      parts="$(partitions "$partition" "$partition/*")"
     fi
   done
   grants+="$(fill "$grant_template" HOST "$h" SUBJECT "$(subject_of "$h")" DOMAIN "$domain" \
-    PARTITION "$partition" NOT_BEFORE "$not_before" NOT_AFTER "$not_after" \
+    PARTITIONS "$parts" NOT_BEFORE "$not_before" NOT_AFTER "$not_after" \
     PUBLISH_TOPICS "$pub" SUBSCRIBE_TOPICS "$sub")"$'\n'
 done
 fill "$(cat "$templates/permissions.xml.in")" GRANTS "${grants%$'\n'}" > "$out/permissions.xml"
@@ -240,5 +255,13 @@ chmod 644 "$out"/*_ca.pem "$out"/*_cert.pem "$out"/*.xml "$out"/*.p7s  # keys st
 granted="${hosts// /, }"
 echo "gen-dds-security.sh: $out: domain $domain, partition '$partition', grants for: ${granted}"
 [ -z "$no_grant" ] || echo "gen-dds-security.sh: identities without a grant: $no_grant"
-echo "gen-dds-security.sh: run e.g. cdkf-server --dds-config $dir/${hosts%% *}.xml" \
-  "--domain $domain --partition $partition"
+if [ "$shared_partition" = 0 ]; then
+  client="${hosts##* }"
+  echo "gen-dds-security.sh: run e.g. cdkf-server --dds-config $dir/${servers%% *}.xml" \
+    "--domain $domain --partition $partition --client-partitions"
+  echo "gen-dds-security.sh: and cdkf status --dds-config $dir/$client.xml --domain $domain" \
+    "--partition $partition --identity $client"
+else
+  echo "gen-dds-security.sh: run e.g. cdkf-server --dds-config $dir/${servers%% *}.xml" \
+    "--domain $domain --partition $partition"
+fi

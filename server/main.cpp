@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
   for (const cdkf::server::ServerOption& o : options) {
     if (auto* s = std::get_if<std::string*>(&o.field)) {
       app.add_option(o.flag, **s, o.help);
+    } else if (auto* b = std::get_if<bool*>(&o.field)) {
+      app.add_flag(o.flag, **b, o.help);
     } else {
       app.add_option(o.flag, *std::get<int64_t*>(o.field), o.help)->check(CLI::Range(o.min, o.max));
     }
@@ -44,7 +46,8 @@ int main(int argc, char** argv) {
   std::string config_file;
   app.add_option("--config", config_file,
                  "JSON server configuration: any of the options above by name (" +
-                     cdkf::server::ServerOptionKeys(options) + "); command-line options override it")
+                     cdkf::server::ServerOptionKeys(options) +
+                     "); command-line options override it")
       ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
   if (!config_file.empty()) {
@@ -57,6 +60,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (cdkf::Status st = cdkf::server::CheckServerConfig(config); !st.ok()) {
+    Log("ERROR", st.message());
+    return 2;
+  }
   const std::string& db = config.db;
   cdkf::server::DdsFrontend::Options opt;
   opt.version = cdkf::kVersion;
@@ -64,6 +71,8 @@ int main(int argc, char** argv) {
   opt.dds.domain = static_cast<uint32_t>(config.domain);
   opt.dds.partition = config.partition;
   opt.workers = static_cast<int>(config.workers);
+  opt.client_partitions = config.client_partitions;
+  opt.private_runs = config.private_runs;
   const cdkf::server::ServiceLimits limits = config.Limits();
   const int64_t checkpoint_ms = config.checkpoint_ms;
   const int64_t max_db_mb = config.max_db_mb;
@@ -126,8 +135,9 @@ int main(int argc, char** argv) {
     (*frontend)->Stop();
   });
   Log("INFO", "serving on DDS domain " + std::to_string(opt.dds.domain) + ", partition '" +
-                  opt.dds.partition + "', database " + db + ", " + std::to_string(opt.workers) +
-                  " workers");
+                  opt.dds.partition +
+                  (opt.client_partitions ? "/*' (a partition per client)" : "'") + ", database " +
+                  db + ", " + std::to_string(opt.workers) + " workers");
   cdkf::Status st = (*frontend)->Run();
   signal_thread.join();
   {

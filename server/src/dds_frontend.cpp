@@ -3,6 +3,8 @@
 #include <pthread.h>
 
 #include <deque>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -60,12 +62,82 @@ void NameThread(const std::string& name) {
   (void)pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
 }
 
+// The writers of replies. Shared: one, in the server's partition, read by every client. With
+// client partitions: one per client partition "<base>/<identity>", created when DDS discovery
+// shows a reply reader there (a client waits for it before it sends a request), and deleted once
+// no reader has been matched for kIdle.
+class ReplyWriters {
+ public:
+  static constexpr auto kIdle = std::chrono::seconds(30);
+  static constexpr size_t kMaxPartitions = 4096;  // a bound for participants that make up names
+
+  ReplyWriters(const transport::Participant* participant, bool per_client,
+               std::optional<transport::Writer<Reply>> shared)
+      : participant_(participant), per_client_(per_client), shared_(std::move(shared)) {}
+
+  // Writes `r` to the writer of the partition `to` wrote in (the shared one without client
+  // partitions); a reply to a partition without a writer is dropped (no reader there).
+  void Send(const Reply& r, const transport::Sender& to) EXCLUDES(mu_) {
+    MutexLock l(&mu_);
+    if (!per_client_) {
+      (void)shared_->Write(r);  // a client that went away is not the server's problem
+      return;
+    }
+    if (auto it = writers_.find(to.partition); it != writers_.end())
+      (void)it->second.writer.Write(r);
+  }
+
+  // Creates a writer for each new client partition among the discovered reply readers.
+  void Discovered(const std::vector<transport::Subscription>& readers) EXCLUDES(mu_) {
+    if (!per_client_) return;
+    const auto now = Clock::now();
+    for (const transport::Subscription& s : readers) {
+      if (s.topic != transport::DefaultTopicName<Reply>()) continue;
+      for (const std::string& partition : s.partitions) {
+        if (transport::IdentityOfPartition(participant_->partition(), partition).empty()) continue;
+        MutexLock l(&mu_);
+        if (auto it = writers_.find(partition); it != writers_.end()) {
+          it->second.seen = now;  // a new reader: keep it from being reaped before it matches
+          continue;
+        }
+        if (writers_.size() >= kMaxPartitions) continue;
+        Result<transport::Writer<Reply>> w =
+            transport::Writer<Reply>::Create(*participant_, "", partition);
+        if (w.ok()) writers_.emplace(partition, Entry{std::move(*w), now});
+      }
+    }
+  }
+
+  // Deletes the writers no reader has matched for kIdle.
+  void Reap() EXCLUDES(mu_) {
+    if (!per_client_) return;
+    const auto now = Clock::now();
+    MutexLock l(&mu_);
+    for (auto it = writers_.begin(); it != writers_.end();) {
+      if (it->second.writer.MatchedReaders() > 0) it->second.seen = now;
+      it = now - it->second.seen > kIdle ? writers_.erase(it) : std::next(it);
+    }
+  }
+
+ private:
+  struct Entry {
+    transport::Writer<Reply> writer;
+    Clock::time_point seen;  // last discovered or matched reader
+  };
+  const transport::Participant* const participant_;
+  const bool per_client_;
+  Mutex mu_;
+  std::optional<transport::Writer<Reply>> shared_ GUARDED_BY(mu_);
+  std::map<std::string, Entry> writers_ GUARDED_BY(mu_);  // client partition -> its writer
+};
+
 }  // namespace
 
 struct DdsFrontend::Impl {
   // A tracked batch or evaluated run on its way to the committer.
   struct Commit {
     Reply reply;
+    transport::Sender to;  // whom to answer
     std::optional<TrackingService::Tracked> tracked;
     std::optional<TrackingService::Ending> ending;
     Clock::time_point received;  // the batch or EndRun taken from DDS
@@ -74,39 +146,54 @@ struct DdsFrontend::Impl {
 
   Options options;
   TrackingService* service = nullptr;
-  transport::Participant participant;
+  std::unique_ptr<transport::Participant> participant;
   transport::Wakeup wakeup;
   transport::Reader<Request> requests;
   transport::Reader<FrameBatch> batches;
-  Mutex reply_mu;
-  transport::Writer<Reply> replies GUARDED_BY(reply_mu);
+  transport::SubscriptionWatcher discovery;
+  ReplyWriters replies;
   std::atomic<bool> stop{false};
   ServiceStages stages;
   RequestHandlers handlers;  // the request thread's, and Resume's on the executor
   ClosableQueue<Commit> commits;
   SerialExecutor evaluations;  // ending runs' evaluations, keyed by run
-  SerialExecutor runs;  // the workers; last, so that it stops first (its jobs use the above)
+  SerialExecutor runs;         // the workers; last, so that it stops first (its jobs use the above)
 
-  Impl(Options o, TrackingService* s, transport::Participant p, transport::Wakeup w,
-       transport::Reader<Request> rq, transport::Reader<FrameBatch> rb, transport::Writer<Reply> wr)
+  // The participant is on the heap: `replies` keeps its address.
+  Impl(Options o, TrackingService* s, std::unique_ptr<transport::Participant> p,
+       transport::Wakeup w, transport::Reader<Request> rq, transport::Reader<FrameBatch> rb,
+       transport::SubscriptionWatcher d, std::optional<transport::Writer<Reply>> shared)
       : options(std::move(o)),
         service(s),
         participant(std::move(p)),
         wakeup(std::move(w)),
         requests(std::move(rq)),
         batches(std::move(rb)),
-        replies(std::move(wr)),
-        handlers(RequestHandlers::Context{s, options.version, options.workers, &stages}),
+        discovery(std::move(d)),
+        replies(participant.get(), options.client_partitions, std::move(shared)),
+        handlers(RequestHandlers::Context{s, options.version, options.workers, &stages,
+                                          options.private_runs}),
         evaluations(options.workers, "cdkf-evaluate"),
         runs(options.workers, "cdkf-track") {}
 
-  void Send(const Reply& r) EXCLUDES(reply_mu) {
-    MutexLock l(&reply_mu);
-    (void)replies.Write(r);  // a client that went away is not the server's problem
+  void Send(const Reply& r, const transport::Sender& to) { replies.Send(r, to); }
+
+  // Who wrote a request or batch, or nullopt for a writer outside the client partitions (there
+  // is no one to answer; ignored).
+  std::optional<Caller> CallerOf(const transport::Sender& s) const {
+    Caller c;
+    c.client_id = s.participant;
+    if (options.client_partitions) {
+      c.identity = transport::IdentityOfPartition(options.dds.partition, s.partition);
+      if (c.identity.empty()) return std::nullopt;
+    }
+    return c;
   }
 
   // Short requests are answered here; EndRun and Resume go behind the run's earlier jobs.
-  void OnRequest(const Request& req, const std::string& sender) {
+  void OnRequest(const Request& req, const transport::Sender& sender) {
+    const std::optional<Caller> from = CallerOf(sender);
+    if (!from) return;
     const auto kind = static_cast<RequestKind>(req.kind);
     if (kind == RequestKind::kEndRun) {
       const Clock::time_point received = Clock::now();
@@ -114,21 +201,24 @@ struct DdsFrontend::Impl {
       // executor, keyed by run as well: a long run's evaluation (about 360 ms for the 7,105
       // frames of the V2V4Real train split) holds up neither its worker nor other runs' batches.
       // On the workers it raised the batch latency of 8 clients by a third (server/README.md).
-      runs.Submit(req.run_id, [this, req, sender, received] {
-        evaluations.Submit(req.run_id,
-                           [this, req, sender, received] { EvaluateEnd(req, sender, received); });
+      runs.Submit(req.run_id, [this, req, sender, from, received] {
+        evaluations.Submit(req.run_id, [this, req, sender, from, received] {
+          EvaluateEnd(req, sender, *from, received);
+        });
       });
     } else if (kind == RequestKind::kResume) {
       // A replay of a long run takes up to a second: not on this thread.
-      runs.Submit(req.run_id, [this, req, sender] { Send(handlers.Handle(req, sender)); });
+      runs.Submit(req.run_id,
+                  [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
     } else {
-      Send(handlers.Handle(req, sender));
+      Send(handlers.Handle(req, *from), sender);
     }
   }
 
   // Checks and tracks a batch on a worker; failures are answered at once, tracked batches go to
   // the committer.
-  void TrackBatch(const FrameBatch& b, const std::string& sender, Clock::time_point received) {
+  void TrackBatch(const FrameBatch& b, const transport::Sender& sender, const Caller& from,
+                  Clock::time_point received) {
     Reply r;
     r.client_id = b.client_id;
     r.request_id = b.request_id;
@@ -139,46 +229,46 @@ struct DdsFrontend::Impl {
       Result<ValidFrames> frames = FramesFromWire(b);
       if (!frames.ok()) {
         Fail(&r, frames.status(), "batch " + std::to_string(b.batch) + ": ");
-        return Send(r);
+        return Send(r, sender);
       }
-      Result<TrackingService::Tracked> t =
-          service->TrackBatch(b.run_id, b.batch, *frames, Caller{sender, "", false});
+      Result<TrackingService::Tracked> t = service->TrackBatch(b.run_id, b.batch, *frames, from);
       if (!t.ok()) {
         Fail(&r, t.status());
-        return Send(r);
+        return Send(r, sender);
       }
       const Clock::time_point handed = Clock::now();
       stages.track.Add(handed - started);
-      commits.Push(Commit{r, std::move(*t), std::nullopt, received, handed});
+      commits.Push(Commit{r, sender, std::move(*t), std::nullopt, received, handed});
     } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
       Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
-      Send(r);
+      Send(r, sender);
     }
   }
 
   // Evaluates an ending run (on the evaluation executor) and hands it to the committer.
-  void EvaluateEnd(const Request& req, const std::string& sender, Clock::time_point received) {
+  void EvaluateEnd(const Request& req, const transport::Sender& sender, Caller from,
+                   Clock::time_point received) {
     Reply r = ReplyTo(req);
     try {
       Result<protocol::EndRunRequest> end = protocol::DecodeRequest<protocol::EndRunRequest>(req);
       if (!end.ok()) {
         Fail(&r, end.status());
-        return Send(r);
+        return Send(r, sender);
       }
       const Clock::time_point started = Clock::now();
-      Result<TrackingService::Ending> e =
-          service->EvaluateEnd(r.run_id, Caller{sender, end->credential, false});
+      from.credential = end->credential;
+      Result<TrackingService::Ending> e = service->EvaluateEnd(r.run_id, from);
       const Clock::time_point handed = Clock::now();
       stages.evaluate.Add(handed - started);
       if (e.ok()) {
-        commits.Push(Commit{r, std::nullopt, std::move(*e), received, handed});
+        commits.Push(Commit{r, sender, std::nullopt, std::move(*e), received, handed});
         return;
       }
       Fail(&r, e.status());
     } catch (const std::exception& e) {
       Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
     }
-    Send(r);
+    Send(r, sender);
   }
 
   void Committer() {
@@ -211,7 +301,7 @@ struct DdsFrontend::Impl {
       } catch (const std::exception& e) {
         Fail(&r, Status::Internal(std::string("internal error: ") + e.what()));
       }
-      Send(r);
+      Send(r, c.to);
       const Clock::time_point done = Clock::now();
       if (is_batch) {
         stages.commit.Add(done - taken);
@@ -228,10 +318,20 @@ struct DdsFrontend::Impl {
       if (!got.ok()) continue;
       const Clock::time_point received = Clock::now();
       for (size_t i = 0; i < got->samples.size(); ++i) {
+        const std::optional<Caller> from = CallerOf(got->senders[i]);
+        if (!from) continue;
         const int64_t run = got->samples[i].run_id;
         runs.Submit(run, [this, batch = std::move(got->samples[i]), sender = got->senders[i],
-                          received] { TrackBatch(batch, sender, received); });
+                          from = *from, received] { TrackBatch(batch, sender, from, received); });
       }
+    }
+  }
+
+  // With client partitions: a reply writer for each client that subscribes.
+  void DiscoveryLoop() {
+    while (!stop) {
+      Result<std::vector<transport::Subscription>> got = discovery.Take(kPoll);
+      if (got.ok()) replies.Discovered(*got);
     }
   }
 };
@@ -240,15 +340,26 @@ DdsFrontend::DdsFrontend(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 DdsFrontend::~DdsFrontend() = default;
 
 Result<std::unique_ptr<DdsFrontend>> DdsFrontend::Create(const Options& options,
-                                                        TrackingService* service) {
-  CDKF_ASSIGN_OR_RETURN(transport::Participant p, transport::Participant::Create(options.dds));
-  CDKF_ASSIGN_OR_RETURN(transport::Wakeup w, transport::Wakeup::Create(p));
-  CDKF_ASSIGN_OR_RETURN(transport::Reader<Request> rq, transport::Reader<Request>::Create(p, &w));
+                                                         TrackingService* service) {
+  CDKF_ASSIGN_OR_RETURN(transport::Participant created,
+                        transport::Participant::Create(options.dds));
+  auto p = std::make_unique<transport::Participant>(std::move(created));
+  CDKF_ASSIGN_OR_RETURN(transport::Wakeup w, transport::Wakeup::Create(*p));
+  // With client partitions requests and batches come from every "<partition>/<identity>".
+  const std::string in =
+      options.client_partitions ? transport::ClientPartition(options.dds.partition, "*") : "";
+  CDKF_ASSIGN_OR_RETURN(transport::Reader<Request> rq,
+                        transport::Reader<Request>::Create(*p, &w, "", in));
   CDKF_ASSIGN_OR_RETURN(transport::Reader<FrameBatch> rb,
-                        transport::Reader<FrameBatch>::Create(p, &w));
-  CDKF_ASSIGN_OR_RETURN(transport::Writer<Reply> wr, transport::Writer<Reply>::Create(p));
+                        transport::Reader<FrameBatch>::Create(*p, &w, "", in));
+  CDKF_ASSIGN_OR_RETURN(transport::SubscriptionWatcher d,
+                        transport::SubscriptionWatcher::Create(*p, &w));
+  std::optional<transport::Writer<Reply>> shared;
+  if (!options.client_partitions) {
+    CDKF_ASSIGN_OR_RETURN(shared, transport::Writer<Reply>::Create(*p));
+  }
   auto impl = std::make_unique<Impl>(options, service, std::move(p), std::move(w), std::move(rq),
-                                     std::move(rb), std::move(wr));
+                                     std::move(rb), std::move(d), std::move(shared));
   return std::unique_ptr<DdsFrontend>(new DdsFrontend(std::move(impl)));
 }
 
@@ -262,6 +373,13 @@ Status DdsFrontend::Run() {
     NameThread("cdkf-commit");
     s.Committer();
   });
+  std::thread discovery_thread;
+  if (s.options.client_partitions) {
+    discovery_thread = std::thread([&] {
+      NameThread("cdkf-discovery");
+      s.DiscoveryLoop();
+    });
+  }
   auto next_reap = Clock::now();
   while (!s.stop) {
     Result<transport::TakeResult<Request>> got = s.requests.Take(16, kPoll);
@@ -271,10 +389,12 @@ Status DdsFrontend::Run() {
     if (Clock::now() >= next_reap) {  // clients that died mid-run
       s.service->AbandonIdleRuns(s.options.abandon_after);
       s.service->RecordPendingFailures();  // failed runs a full disk kept from being marked
+      s.replies.Reap();                    // reply writers of clients gone
       next_reap = Clock::now() + std::chrono::seconds(1);
     }
   }
   batch_thread.join();
+  if (discovery_thread.joinable()) discovery_thread.join();
   s.runs.Shutdown();         // workers finish the jobs in hand (batches, EndRuns), then exit
   s.evaluations.Shutdown();  // then the evaluations those EndRuns handed over
   s.commits.Close();

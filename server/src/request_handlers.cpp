@@ -39,32 +39,30 @@ void Fail(transport::Reply* reply, const cdkf::Status& status, const std::string
   reply->message = prefix + status.message();
 }
 
-transport::Reply RequestHandlers::Handle(const transport::Request& request,
-                                         const std::string& sender) {
+transport::Reply RequestHandlers::Handle(const transport::Request& request, const Caller& from) {
   using protocol::RequestKind;
   try {
     switch (static_cast<RequestKind>(request.kind)) {
       case RequestKind::kBeginRun:
-        return Serve<protocol::BeginRunRequest>(request, [&](const auto& r) {
-          return BeginRun(r, {sender, request.request_id});
-        });
+        return Serve<protocol::BeginRunRequest>(
+            request, [&](const auto& r) { return BeginRun(r, from, request.request_id); });
       case RequestKind::kAbort:
-        return Serve<protocol::AbortRequest>(request, [&](const auto& r) {
-          return Abort(r, sender);
-        });
+        return Serve<protocol::AbortRequest>(request,
+                                             [&](const auto& r) { return Abort(r, from); });
       case RequestKind::kQueryRuns:
         return Serve<protocol::QueryRunsRequest>(request,
-                                                 [&](const auto& r) { return QueryRuns(r); });
+                                                 [&](const auto& r) { return QueryRuns(r, from); });
       case RequestKind::kSummary:
-        return Serve<protocol::SummaryRequest>(request, [&](const auto& r) { return Summary(r); });
+        return Serve<protocol::SummaryRequest>(request,
+                                               [&](const auto& r) { return Summary(r, from); });
       case RequestKind::kStatus:
         return Serve<protocol::StatusRequest>(request, [&](const auto& r) { return Status(r); });
       case RequestKind::kTracks:
-        return Serve<protocol::TracksRequest>(request, [&](const auto& r) { return Tracks(r); });
+        return Serve<protocol::TracksRequest>(request,
+                                              [&](const auto& r) { return Tracks(r, from); });
       case RequestKind::kResume:
-        return Serve<protocol::ResumeRequest>(request, [&](const auto& r) {
-          return Resume(r, sender);
-        });
+        return Serve<protocol::ResumeRequest>(request,
+                                              [&](const auto& r) { return Resume(r, from); });
       case RequestKind::kEndRun:
         break;  // queued behind the run's batches by the front end, never handled here
     }
@@ -79,8 +77,10 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request,
   return reply;
 }
 
-Result<protocol::BeginRunReply> RequestHandlers::BeginRun(
-    const protocol::BeginRunRequest& r, const std::pair<std::string, int64_t>& sender) {
+Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginRunRequest& r,
+                                                          const Caller& from, int64_t request_id) {
+  // Keyed by the participant, not the identity: two processes of one identity are two clients.
+  const std::pair<std::string, int64_t> sender{from.client_id, request_id};
   if (auto it = begun_.find(sender); it != begun_.end()) return it->second;
   RunSpec spec;
   spec.name = r.name;
@@ -89,8 +89,7 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(
   spec.dataset = r.dataset;
   spec.protocol = r.protocol;
   spec.iou = r.iou;
-  CDKF_ASSIGN_OR_RETURN(BegunRun run,
-                        ctx_.service->BeginRun(spec, Caller{sender.first, "", false}));
+  CDKF_ASSIGN_OR_RETURN(BegunRun run, ctx_.service->BeginRun(spec, from));
   begun_[sender] = protocol::BeginRunReply{run.run, run.credential};
   begun_order_.push_back(sender);
   if (begun_order_.size() > kBegunMemory) {
@@ -101,23 +100,41 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(
 }
 
 Result<protocol::AbortReply> RequestHandlers::Abort(const protocol::AbortRequest& r,
-                                                   const std::string& sender) {
-  CDKF_RETURN_IF_ERROR(
-      ctx_.service->AbortRun(r.run_id, r.reason, Caller{sender, r.credential, false}));
+                                                    const Caller& from) {
+  Caller caller = from;
+  caller.credential = r.credential;
+  CDKF_RETURN_IF_ERROR(ctx_.service->AbortRun(r.run_id, r.reason, caller));
   return protocol::AbortReply{};
 }
 
-Result<protocol::QueryRunsReply> RequestHandlers::QueryRuns(const protocol::QueryRunsRequest& r) {
+cdkf::Status RequestHandlers::MayRead(int64_t run, const Caller& from) const {
+  if (!ctx_.private_runs || from.local) return Status::Ok();
+  Result<storage::RunRow> row = ctx_.service->GetRun(run);
+  if (!row.ok()) return row.status();
+  if (row->info.owner == from.OwnerKey()) return Status::Ok();
+  // Word for word the store's answer for a run that does not exist.
+  const std::string n = std::to_string(run);
+  return Status::NotFound("get run " + n + ": no run with id " + n);
+}
+
+Result<protocol::QueryRunsReply> RequestHandlers::QueryRuns(const protocol::QueryRunsRequest& r,
+                                                            const Caller& from) {
   std::optional<storage::RunStatus> status;
   if (!r.status.empty()) {
     CDKF_ASSIGN_OR_RETURN(status, storage::ParseRunStatus(r.status));
   }
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> runs,
                         ctx_.service->ListRuns(r.name, r.preset, status));
+  if (ctx_.private_runs && !from.local) {
+    const std::string mine = from.OwnerKey();
+    std::erase_if(runs, [&](const storage::RunRow& row) { return row.info.owner != mine; });
+  }
   return protocol::QueryRunsReply{std::move(runs)};
 }
 
-Result<protocol::SummaryReply> RequestHandlers::Summary(const protocol::SummaryRequest& r) {
+Result<protocol::SummaryReply> RequestHandlers::Summary(const protocol::SummaryRequest& r,
+                                                        const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
   protocol::SummaryReply reply;
   CDKF_ASSIGN_OR_RETURN(reply.run, ctx_.service->GetRun(r.run_id));
   // No evaluation yet (running, interrupted) is a summary without one, not an error.
@@ -132,7 +149,9 @@ Result<protocol::StatusReply> RequestHandlers::Status(const protocol::StatusRequ
                                ctx_.stages->Read()};
 }
 
-Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequest& r) {
+Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequest& r,
+                                                      const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
   std::optional<int> frame;
   if (r.frame >= 0) frame = r.frame;
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::TrackRow> tracks,
@@ -141,9 +160,10 @@ Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequ
 }
 
 Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r,
-                                                     const std::string& sender) {
-  CDKF_ASSIGN_OR_RETURN(ResumePoint p,
-                        ctx_.service->ResumeRun(r.run_id, Caller{sender, r.credential, false}));
+                                                      const Caller& from) {
+  Caller caller = from;
+  caller.credential = r.credential;
+  CDKF_ASSIGN_OR_RETURN(ResumePoint p, ctx_.service->ResumeRun(r.run_id, caller));
   return protocol::ResumeReply{p.next_batch, p.frames_committed, p.sequence, p.frame, p.replayed};
 }
 

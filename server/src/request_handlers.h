@@ -6,7 +6,8 @@
 //
 // Thread-compatible: BeginRun's memory of begun runs is for the request thread only. The caller
 // of a request that changes a run is its sender (the DDS participant that wrote it, not the
-// client id the request claims) with the credential it gives.
+// client id the request claims, and its identity when the front end knows one) with the
+// credential it gives. With Context::private_runs a caller sees only its own runs.
 #pragma once
 
 #include <cstdint>
@@ -29,23 +30,29 @@ class RequestHandlers {
     std::string version;
     int workers = 0;
     const ServiceStages* stages = nullptr;
+    bool private_runs = false;  // runs, summaries and tracks only of the caller's own runs
   };
   explicit RequestHandlers(Context context) : ctx_(std::move(context)) {}
 
-  // The reply to `request` (its ids echoed; an error code and message on failure). `sender` is the
-  // DDS participant that wrote it (TakeResult::senders): the identity a run's owner is.
-  transport::Reply Handle(const transport::Request& request, const std::string& sender);
+  // The reply to `request` (its ids echoed; an error code and message on failure). `from` is who
+  // wrote it (its participant GUID and identity, without a credential): what a run's owner is.
+  transport::Reply Handle(const transport::Request& request, const Caller& from);
 
-  Result<protocol::BeginRunReply> BeginRun(const protocol::BeginRunRequest& r,
-                                           const std::pair<std::string, int64_t>& sender);
-  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r, const std::string& sender);
-  Result<protocol::QueryRunsReply> QueryRuns(const protocol::QueryRunsRequest& r);
-  Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r);
+  Result<protocol::BeginRunReply> BeginRun(const protocol::BeginRunRequest& r, const Caller& from,
+                                           int64_t request_id);
+  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r, const Caller& from);
+  Result<protocol::QueryRunsReply> QueryRuns(const protocol::QueryRunsRequest& r,
+                                             const Caller& from);
+  Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r, const Caller& from);
   Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
-  Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r);
-  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r, const std::string& sender);
+  Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r, const Caller& from);
+  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r, const Caller& from);
 
  private:
+  // Under private_runs, NotFound for another caller's run worded as for a run that does not exist
+  // (whether it exists is not told); OK otherwise.
+  cdkf::Status MayRead(int64_t run, const Caller& from) const;
+
   Context ctx_;
   // The runs begun for recent (sender, request id)s, so that a resent BeginRun (a client resends
   // a request it got no answer to in time) gets the same run, not a second one; keyed by the

@@ -13,10 +13,10 @@ Status RunRegistry::CheckRoom(const std::string& what, const std::string& client
   int mine = 0;
   for (const auto& [id, e] : runs_) mine += e.client == client;
   if (mine < max_runs_per_client_) return Status::Ok();
-  return Status::InvalidArgument(what + ": this client has " + std::to_string(mine) +
-                                 " runs in progress, the limit per client is " +
-                                 std::to_string(max_runs_per_client_) +
-                                 " (end or abort one first)");
+  return Status::InvalidArgument(
+      what + ": this client (its identity, or this process without one) has " +
+      std::to_string(mine) + " runs in progress, the limit per client is " +
+      std::to_string(max_runs_per_client_) + " (end or abort one first)");
 }
 
 void RunRegistry::Put(std::shared_ptr<RunSession> run, const std::string& client) {

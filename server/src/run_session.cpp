@@ -36,10 +36,17 @@ RunSession::RunSession(int64_t id, RunSpec spec, tracker::CdkfParams params, std
       credential_sha256_(std::move(credential_sha256)),
       owner_(std::move(owner)) {}
 
-Status RunSession::MayTakeOver(int64_t run, const std::string& credential_sha256,
-                               const Caller& caller) {
-  if (caller.local || credential_sha256.empty() ||
-      CredentialMatches(caller.credential, credential_sha256)) {
+Status RunSession::MayTakeOver(int64_t run, const std::string& owner,
+                               const std::string& credential_sha256, const Caller& caller) {
+  if (caller.local) return Status::Ok();
+  if (const std::string key = caller.OwnerKey(); !key.empty() && key == owner) return Status::Ok();
+  if (IsIdentityOwner(owner)) {
+    // An authenticated identity owns it: a credential read off the wire does not stand in.
+    return Status::InvalidArgument("run " + std::to_string(run) + " belongs to identity '" +
+                                   owner.substr(owner.find(':') + 1) +
+                                   "'; only that identity may change it");
+  }
+  if (credential_sha256.empty() || CredentialMatches(caller.credential, credential_sha256)) {
     return Status::Ok();
   }
   return Status::InvalidArgument(
@@ -51,12 +58,10 @@ Status RunSession::MayTakeOver(int64_t run, const std::string& credential_sha256
 }
 
 Status RunSession::Authorize(const Caller& caller, const std::string& what, bool take_over) {
-  if (caller.local || (!caller.client_id.empty() && caller.client_id == owner_)) {
-    return Status::Ok();
-  }
-  // Another client: it needs the credential (any client may for a run stored without one).
-  CDKF_RETURN_IF_ERROR(MayTakeOver(id_, credential_sha256_, caller).WithPrefix(what));
-  if (take_over) owner_ = caller.client_id;
+  // Another client needs the credential (any client may for a run stored without one), and
+  // another identity may not at all.
+  CDKF_RETURN_IF_ERROR(MayTakeOver(id_, owner_, credential_sha256_, caller).WithPrefix(what));
+  if (take_over && !caller.local) owner_ = caller.OwnerKey();
   return Status::Ok();
 }
 
@@ -109,17 +114,15 @@ Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid
                                      std::to_string(limits.max_boxes_per_frame));
     }
     if (static_cast<int64_t>(f.ground_truth.size()) > limits.max_gt_boxes_per_frame) {
-      return Status::InvalidArgument(frame_at() + ".ground_truth: " +
-                                     std::to_string(f.ground_truth.size()) +
-                                     " boxes, the limit is " +
-                                     std::to_string(limits.max_gt_boxes_per_frame));
+      return Status::InvalidArgument(
+          frame_at() + ".ground_truth: " + std::to_string(f.ground_truth.size()) +
+          " boxes, the limit is " + std::to_string(limits.max_gt_boxes_per_frame));
     }
   }
   if (frames_tracked_ + static_cast<int64_t>(frames.size()) > limits.max_frames_per_run) {
-    return Status::InvalidArgument(what + ": the run would have " +
-                                   std::to_string(frames_tracked_ + frames.size()) +
-                                   " frames, the limit is " +
-                                   std::to_string(limits.max_frames_per_run));
+    return Status::InvalidArgument(
+        what + ": the run would have " + std::to_string(frames_tracked_ + frames.size()) +
+        " frames, the limit is " + std::to_string(limits.max_frames_per_run));
   }
   return Status::Ok();
 }
@@ -294,7 +297,7 @@ Status RunSession::End(State state, const std::string& evaluation_json, SharedSt
 }
 
 Result<std::optional<ResumePoint>> RunSession::WhereItStands(SharedStore& store,
-                                                            const Caller& caller) {
+                                                             const Caller& caller) {
   MutexLock lock(&track_mu_);
   MutexLock cl(&commit_mu_);
   CDKF_RETURN_IF_ERROR(Authorize(caller, "resume run " + std::to_string(id_), true));
@@ -303,9 +306,8 @@ Result<std::optional<ResumePoint>> RunSession::WhereItStands(SharedStore& store,
   // acknowledged as duplicates once they commit.
   Touch();
   Result<storage::RunRow> row = store.With([&](storage::RunStore& s) { return s.GetRun(id_); });
-  return std::optional<ResumePoint>(ResumePoint{id_, batches_committed_,
-                                                row.ok() ? row->frames : 0, committed_sequence_,
-                                                committed_frame_, false});
+  return std::optional<ResumePoint>(ResumePoint{id_, batches_committed_, row.ok() ? row->frames : 0,
+                                                committed_sequence_, committed_frame_, false});
 }
 
 std::vector<storage::FrameRow> RunSession::Replay(const std::vector<FrameInput>& frames) {

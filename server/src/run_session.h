@@ -83,10 +83,11 @@ class RunSession {
   // caller other than the owner must hold the credential and becomes the owner.
   Result<std::optional<ResumePoint>> WhereItStands(SharedStore& store, const Caller& caller)
       EXCLUDES(track_mu_, commit_mu_);
-  // Whether `caller` may take over a run stored with `credential_sha256` (a resume of a run not
-  // in memory); the error names the run.
-  static Status MayTakeOver(int64_t run, const std::string& credential_sha256,
-                            const Caller& caller);
+  // Whether `caller` may change (and take over) a run of `owner` stored with `credential_sha256`:
+  // a local caller, the owner, or, unless the owner is an identity, a caller with the credential.
+  // The error names the run.
+  static Status MayTakeOver(int64_t run, const std::string& owner,
+                            const std::string& credential_sha256, const Caller& caller);
 
   // Rebuilding from the store (TrackingService::ResumeRun): tracks stored frames without any
   // check and returns their rows, then Replayed sets the counters as if they had been

@@ -1,9 +1,8 @@
 #include "cdkf/server/server_config.h"
 
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace cdkf::server {
 
@@ -40,15 +39,22 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
        &c->max_runs_per_client, 1, 100000},
       {"--max-gt-boxes", "max_gt_boxes", "Ground-truth boxes per frame", &c->max_gt_boxes, 0,
        1000000},
-      {"--max-run-frames", "max_run_frames",
-       "Frames per run (what its evaluation holds in memory)", &c->max_run_frames, 1,
-       100000000},
+      {"--max-run-frames", "max_run_frames", "Frames per run (what its evaluation holds in memory)",
+       &c->max_run_frames, 1, 100000000},
       {"--checkpoint-ms", "checkpoint_ms", "Milliseconds between the background WAL checkpoints",
        &c->checkpoint_ms, 1, 60000},
       {"--max-db-mb", "max_db_mb",
        "Largest size of the database in MiB (0: no limit); a commit past it fails its run like a "
        "full disk",
        &c->max_db_mb, 0, int64_t{1} << 30},
+      {"--client-partitions", "client_partitions",
+       "Serve clients in partitions PARTITION/<identity> (cdkf --identity), one each, which DDS "
+       "Security grants tie to each identity (scripts/gen-dds-security.sh): a run then belongs to "
+       "the identity that began it, and a client reads only its own replies",
+       &c->client_partitions},
+      {"--private-runs", "private_runs",
+       "Clients see only their own runs in runs, summary and tracks (needs --client-partitions)",
+       &c->private_runs},
   };
 }
 
@@ -83,6 +89,11 @@ Status ApplyServerConfig(const std::string& json_text, const std::string& source
       **s = it->get<std::string>();
       continue;
     }
+    if (auto* b = std::get_if<bool*>(&option->field)) {
+      if (!it->is_boolean()) return Status::InvalidArgument(at + ": must be true or false");
+      **b = it->get<bool>();
+      continue;
+    }
     if (!it->is_number_integer()) return Status::InvalidArgument(at + ": must be an integer");
     const int64_t v = it->get<int64_t>();
     if (v < option->min || v > option->max) {
@@ -90,6 +101,15 @@ Status ApplyServerConfig(const std::string& json_text, const std::string& source
                                      std::to_string(option->max) + "], got " + it->dump());
     }
     *std::get<int64_t*>(option->field) = v;
+  }
+  return Status::Ok();
+}
+
+Status CheckServerConfig(const ServerConfig& config) {
+  if (config.private_runs && !config.client_partitions) {
+    return Status::InvalidArgument(
+        "--private-runs needs --client-partitions: without identities a client's next process "
+        "could not see its own runs");
   }
   return Status::Ok();
 }

@@ -19,6 +19,8 @@ namespace cdkf::server {
 
 namespace {
 
+constexpr char kIdentityPrefix[] = "identity:";
+
 // A configuration comes from a client: the server must not open files a client names (a
 // "weights" path could be /dev/zero, a pipe or a probe for other files), so only the compiled-in
 // weights are accepted.
@@ -55,6 +57,13 @@ Status CheckName(const std::string& field, const std::string& value, size_t max_
 }
 
 }  // namespace
+
+std::string Caller::OwnerKey() const {
+  if (local) return "";
+  return identity.empty() ? client_id : kIdentityPrefix + identity;
+}
+
+bool IsIdentityOwner(const std::string& owner) { return owner.rfind(kIdentityPrefix, 0) == 0; }
 
 TrackingService::TrackingService(std::unique_ptr<storage::RunStore> store,
                                  std::string software_version, ServiceLimits limits)
@@ -99,7 +108,7 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
       spec.config_json.empty() ? dataset::PresetByName(spec.preset)
                                : dataset::ParseConfig(spec.config_json, "run configuration");
   if (!params.ok()) return params.status().WithPrefix("begin run");
-  const std::string owner = caller.local ? "" : caller.client_id;
+  const std::string owner = caller.OwnerKey();
   CDKF_RETURN_IF_ERROR(runs_->CheckRoom("begin run", owner));
   const std::string credential = NewCredential();
   storage::RunInfo info;
@@ -165,8 +174,7 @@ Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int
   return TrackBatch(run_id, batch, valid, caller);
 }
 
-Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id,
-                                                             const Caller& caller) {
+Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id, const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
   CDKF_ASSIGN_OR_RETURN(std::string evaluation, run->Evaluate(caller));
   return Ending{run_id, std::move(evaluation), std::move(run)};
@@ -196,9 +204,9 @@ Status TrackingService::EndInProgress(int64_t run_id, bool abandoned, const std:
 
 Status TrackingService::AbortRun(int64_t run_id, const std::string& reason, const Caller& caller) {
   if (reason.size() > kMaxNameBytes) {
-    return Status::InvalidArgument("abort run " + std::to_string(run_id) + ": reason: " +
-                                   std::to_string(reason.size()) + " bytes, the limit is " +
-                                   std::to_string(kMaxNameBytes));
+    return Status::InvalidArgument("abort run " + std::to_string(run_id) +
+                                   ": reason: " + std::to_string(reason.size()) +
+                                   " bytes, the limit is " + std::to_string(kMaxNameBytes));
   }
   // "abandoned" is the server's word for a run it ended itself; a client's abort is an abort.
   const bool abandoned = caller.local && reason.rfind("abandoned", 0) == 0;
@@ -229,11 +237,13 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, cons
       return Status::InvalidArgument(what + ": the run is complete; there is nothing to resume");
     }
     if (row.status == storage::RunStatus::kRunning) {
-      return Status::InvalidArgument(what + ": the run is marked running but is not in progress "
+      return Status::InvalidArgument(what +
+                                     ": the run is marked running but is not in progress "
                                      "on this server (is another server writing this database?)");
     }
     CDKF_RETURN_IF_ERROR(
-        RunSession::MayTakeOver(run_id, row.info.credential_sha256, caller).WithPrefix(what));
+        RunSession::MayTakeOver(run_id, row.info.owner, row.info.credential_sha256, caller)
+            .WithPrefix(what));
     Result<std::vector<storage::StoredBatch>> b = s.GetBatches(run_id);
     if (!b.ok()) return b.status().WithPrefix(what);
     batches = std::move(*b);
@@ -249,8 +259,9 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, cons
   spec.dataset = row.info.dataset;
   spec.protocol = row.info.protocol;
   spec.iou = row.info.iou;
+  // The resuming caller takes the run over; an in-process one leaves it with its owner.
   auto run = std::make_shared<RunSession>(run_id, spec, *params,
-                                          caller.local ? "" : caller.client_id,
+                                          caller.local ? row.info.owner : caller.OwnerKey(),
                                           row.info.credential_sha256);
   std::map<std::string, std::vector<storage::TrackRow>> replayed_tracks;
   std::map<std::string, std::vector<storage::FrameRow>> replayed_frames;
@@ -262,7 +273,8 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, cons
                                 std::to_string(i) + " is missing)");
     }
     if (!b.has_input) {
-      return Status::InvalidArgument(at + ": has no stored input frames (committed by a version "
+      return Status::InvalidArgument(at +
+                                     ": has no stored input frames (committed by a version "
                                      "before schema 2), so the run cannot be replayed");
     }
     Result<std::vector<FrameInput>> frames = DecodeFrames(b.input);
@@ -329,7 +341,7 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id, const Caller& cal
                                ": store its failed status first");
   }
   if (active) runs_->Remove(run_id, active.get());  // failed: rebuilt below
-  const std::string owner = caller.local ? "" : caller.client_id;
+  const std::string owner = caller.OwnerKey();
   CDKF_RETURN_IF_ERROR(runs_->CheckRoom("resume run " + std::to_string(run_id), owner));
   ResumePoint point;
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, Replay(run_id, caller, &point));

@@ -19,6 +19,7 @@
 #include "cdkf/protocol/wire_frames.h"
 #include "cdkf/support/proc.h"
 #include "rpc.h"
+#include "sample_submission.h"
 #include "server_process.h"
 #include "test_env.h"
 
@@ -38,17 +39,6 @@ std::unique_ptr<Session> Connect(const std::string& partition) {
   auto s = Session::Create(dds, std::chrono::milliseconds(10000), 1);
   EXPECT_TRUE(s.ok()) << s.status().ToString();
   return s.ok() ? std::move(*s) : nullptr;
-}
-
-std::vector<transport::Frame> SampleFrames() {
-  const std::string sample = CDKF_SAMPLE_DIR;
-  auto seqmap = dataset::ReadSeqmap(sample + "/seqmap.txt");
-  EXPECT_TRUE(seqmap.ok());
-  auto frames = protocol::BuildWireFrames(
-      {{"ego", sample + "/detection/ego"}, {"1", sample + "/detection/1"}}, *seqmap,
-      sample + "/label");
-  EXPECT_TRUE(frames.ok()) << frames.status().ToString();
-  return *frames;
 }
 
 transport::Frame OneBoxFrame(const std::string& sequence, int frame) {
@@ -89,7 +79,7 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   std::unique_ptr<Session> victim = Connect(partition);
   std::unique_ptr<Session> attacker = Connect(partition);
   ASSERT_TRUE(victim && attacker);
-  const std::vector<transport::Frame> frames = SampleFrames();
+  const std::vector<transport::Frame> frames = testing::SampleWireFrames();
   const size_t half = frames.size() / 2;
 
   // The reference: the same data, undisturbed.
@@ -225,7 +215,7 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
   const std::string partition = "cdkf-flood-" + std::to_string(::getpid());
   testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
                                 {"--max-runs", "64", "--max-runs-per-client", "4"});
-  const std::vector<transport::Frame> frames = SampleFrames();
+  const std::vector<transport::Frame> frames = testing::SampleWireFrames();
   std::unique_ptr<Session> first = Connect(partition);
   ASSERT_TRUE(first);
   Result<protocol::BeginRunReply> ref = first->Ask(Begin("reference"));

@@ -1,15 +1,21 @@
 // The submission of the committed sample (data/sample, two agents, with labels) that the tests
-// against a real cdkf-server send: `cdkf submit --json` options in the given partition.
+// against a real cdkf-server send: `cdkf submit --json` options in the given partition, or its
+// frames as they go on the wire.
 #pragma once
 
-#include <string>
+#include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/protocol/wire_frames.h"
 #include "commands.h"
 
 namespace cdkf::testing {
 
 inline client::ServiceArgs SampleSubmission(const std::string& partition, const std::string& name,
-                                    const std::string& preset, int batch_frames) {
+                                            const std::string& preset, int batch_frames) {
   const std::string sample = CDKF_SAMPLE_DIR;
   client::ServiceArgs a;
   a.partition = partition;
@@ -22,6 +28,19 @@ inline client::ServiceArgs SampleSubmission(const std::string& partition, const 
   a.name = name;
   a.batch_frames = batch_frames;
   return a;
+}
+
+// The sample's 120 frames (agents ego and 1, with ground truth), as cdkf submit sends them.
+inline std::vector<transport::Frame> SampleWireFrames() {
+  const std::string sample = CDKF_SAMPLE_DIR;
+  auto seqmap = dataset::ReadSeqmap(sample + "/seqmap.txt");
+  EXPECT_TRUE(seqmap.ok()) << seqmap.status().ToString();
+  if (!seqmap.ok()) return {};
+  auto frames = protocol::BuildWireFrames(
+      {{"ego", sample + "/detection/ego"}, {"1", sample + "/detection/1"}}, *seqmap,
+      sample + "/label");
+  EXPECT_TRUE(frames.ok()) << frames.status().ToString();
+  return frames.ok() ? *frames : std::vector<transport::Frame>{};
 }
 
 }  // namespace cdkf::testing

@@ -12,26 +12,29 @@
 // A second test revokes a host by replacing the permissions CA, and shows that re-signing the
 // permissions without its grant is not enough (transport/security/README.md).
 // Skips only when openssl or Cyclone's security plugins are missing.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <array>
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
-#include <fcntl.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/transport/dds.h"
+#include "client/sample_submission.h"
+#include "rpc.h"
 #include "test_env.h"
 
 namespace cdkf {
@@ -109,8 +112,11 @@ class Server {
       }
       const std::string bin = std::string(CDKF_BIN_DIR) + "/cdkf-server";
       const std::string d = std::to_string(domain);
+      // Client partitions: the lab's grants (scripts/gen-dds-security.sh) give each client only
+      // its own partition, so a server without them would not hear the clients.
       ::execl(bin.c_str(), bin.c_str(), "--db", db.c_str(), "--dds-config", config.c_str(),
-              "--domain", d.c_str(), "--partition", partition.c_str(), static_cast<char*>(nullptr));
+              "--domain", d.c_str(), "--partition", partition.c_str(), "--client-partitions",
+              static_cast<char*>(nullptr));
       ::_exit(127);
     }
   }
@@ -155,12 +161,15 @@ class DdsSecurityTest : public ::testing::Test {
     ASSERT_EQ(g.code, 0) << g.out << g.err;
   }
 
-  // `cdkf <command> <args>` on the test's domain and partition; config "" = plain loopback.
+  // `cdkf <command> <args>` on the test's domain and partition; config "" = plain loopback. The
+  // identity is `identity`, else the configuration's name (lab/client.xml: "client"), else (plain
+  // loopback) "client".
   Outcome Cdkf(const std::string& command, const std::string& config, int timeout_ms,
-               const std::string& args = "") {
+               const std::string& args = "", std::string identity = "") {
+    if (identity.empty()) identity = config.empty() ? "client" : fs::path(config).stem().string();
     std::string cmd = Quote(std::string(CDKF_BIN_DIR) + "/cdkf") + " " + command + " " + args +
                       " --domain " + std::to_string(domain_) + " --partition " + partition_ +
-                      " --timeout " + std::to_string(timeout_ms);
+                      " --identity " + identity + " --timeout " + std::to_string(timeout_ms);
     if (!config.empty()) cmd += " --dds-config " + Quote(config);
     return Shell(cmd, tmp_.path());
   }
@@ -217,21 +226,24 @@ TEST_F(DdsSecurityTest, AuthenticatedClientSubmitsAndQueriesOthersCanNeitherSubm
 
   // (b), (c), (e): every refused client's commands at once (each waits kRefusedTimeoutMs).
   struct Refused {
-    std::string who, config, command, args;
+    std::string who, config, identity, command, args;
     Outcome got;
   };
   std::vector<Refused> refused;
-  for (const auto& [who, config] : std::vector<std::pair<std::string, std::string>>{
-           {"plain loopback client (no security)", ""},
-           {"intruder (identity and permissions of an untrusted CA)", rogue + "/intruder.xml"},
-           {"nogrant with a self-signed grant (untrusted permissions CA)", forged_config}}) {
-    refused.push_back({who, config, "submit", SubmitArgs("intruded"), {}});
-    refused.push_back({who, config, "runs", "--json", {}});
-    refused.push_back({who, config, "tracks", tracks_args, {}});
+  for (const auto& [who, config, identity] : std::vector<std::array<std::string, 3>>{
+           {"plain loopback client (no security) claiming to be client", "", "client"},
+           {"intruder (identity and permissions of an untrusted CA)", rogue + "/intruder.xml",
+            "intruder"},
+           {"nogrant with a self-signed grant (untrusted permissions CA)", forged_config,
+            "nogrant"}}) {
+    refused.push_back({who, config, identity, "submit", SubmitArgs("intruded"), {}});
+    refused.push_back({who, config, identity, "runs", "--json", {}});
+    refused.push_back({who, config, identity, "tracks", tracks_args, {}});
   }
   std::vector<std::thread> threads;
   for (Refused& r : refused) {
-    threads.emplace_back([&] { r.got = Cdkf(r.command, r.config, kRefusedTimeoutMs, r.args); });
+    threads.emplace_back(
+        [&] { r.got = Cdkf(r.command, r.config, kRefusedTimeoutMs, r.args, r.identity); });
   }
   // (e) The lab's permissions have no grant for nogrant: its own participant is refused.
   const Outcome nogrant = Cdkf("runs", lab + "/nogrant.xml", kRefusedTimeoutMs, "--json");
@@ -309,16 +321,112 @@ TEST_F(DdsSecurityTest, OnlyTheServerMayPublishRepliesOrReadBatches) {
   transport::DdsConfig c;
   c.config_path = out + "/client.xml";
   c.domain = static_cast<uint32_t>(domain_);
-  c.partition = partition_;
+  c.partition = transport::ClientPartition(partition_, "client");
   Result<transport::Participant> p = transport::Participant::Create(c);
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   EXPECT_TRUE(transport::Writer<transport::Request>::Create(*p).ok());
   EXPECT_TRUE(transport::Writer<transport::FrameBatch>::Create(*p).ok());
   EXPECT_TRUE(transport::Reader<transport::Reply>::Create(*p).ok());
-  Result<transport::Writer<transport::Reply>> forged = transport::Writer<transport::Reply>::Create(*p);
+  Result<transport::Writer<transport::Reply>> forged =
+      transport::Writer<transport::Reply>::Create(*p);
   EXPECT_FALSE(forged.ok()) << "a client may publish replies";
   EXPECT_FALSE(transport::Reader<transport::FrameBatch>::Create(*p).ok())
       << "a client may read other clients' batches";
+}
+
+// Identities (issue 18): the lab's grants give each client only its partition "<partition>/<name>",
+// and a server with --client-partitions makes a run its identity's. A second authenticated
+// identity can neither read the first's replies nor write in its partition (so it can neither
+// overhear the credential nor pass for it), nor forge replies, nor change its run even with its
+// credential; a new process of the first identity continues the run without the credential.
+// (One process holds one DDS configuration per domain at a time, so alice and bob take turns.)
+TEST_F(DdsSecurityTest, AnotherIdentityCannotReadChangeOrPassForTheFirst) {
+  const std::string pki = tmp_.File("pki");
+  ASSERT_NO_FATAL_FAILURE(Generate(pki, "server alice bob"));
+  Server server(tmp_.File("cdkf.sqlite"), pki + "/server.xml", domain_, partition_,
+                tmp_.File("server.log"));
+  auto dds = [&](const std::string& config, const std::string& identity) {
+    transport::DdsConfig c;
+    c.config_path = pki + "/" + config + ".xml";
+    c.domain = static_cast<uint32_t>(domain_);
+    c.partition = transport::ClientPartition(partition_, identity);
+    return c;
+  };
+  auto session = [&](const std::string& config, const std::string& identity) {
+    auto s = client::Session::Create(dds(config, identity), std::chrono::milliseconds(20000), 1);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return s.ok() ? std::move(*s) : nullptr;
+  };
+  const std::vector<transport::Frame> frames = testing::SampleWireFrames();
+  ASSERT_FALSE(frames.empty());
+
+  // Alice begins a run and streams its first half.
+  protocol::BeginRunReply run;
+  std::vector<transport::FrameBatch> batches;
+  {
+    std::unique_ptr<client::Session> alice = session("alice", "alice");
+    ASSERT_TRUE(alice) << server.Log();
+    protocol::BeginRunRequest begin;
+    begin.name = "alice's";
+    begin.preset = "ab3dmot";
+    Result<protocol::BeginRunReply> begun = alice->Ask(begin);
+    ASSERT_TRUE(begun.ok()) << begun.status().ToString() << "\n" << server.Log();
+    run = *begun;
+    batches = protocol::CutIntoBatches(frames, 10, 0, run.run_id);
+    const std::vector<transport::FrameBatch> first(batches.begin(),
+                                                   batches.begin() + batches.size() / 2);
+    ASSERT_TRUE(alice->Stream(first, 4, [](const protocol::BatchAck&, size_t) {}).ok());
+  }
+
+  // Bob: nothing in alice's partition, no pattern that covers it, no replies anywhere.
+  {
+    Result<transport::Participant> bob = transport::Participant::Create(dds("bob", "alice"));
+    ASSERT_TRUE(bob.ok()) << bob.status().ToString();
+    const std::string alices = transport::ClientPartition(partition_, "alice");
+    const std::string every = transport::ClientPartition(partition_, "*");
+    EXPECT_FALSE(transport::Reader<transport::Reply>::Create(*bob, nullptr, "", alices).ok())
+        << "bob may read alice's replies";
+    EXPECT_FALSE(transport::Reader<transport::Reply>::Create(*bob, nullptr, "", every).ok())
+        << "bob may read every client's replies";
+    EXPECT_FALSE(transport::Writer<transport::Request>::Create(*bob, "", alices).ok())
+        << "bob may send requests as alice";
+    EXPECT_FALSE(transport::Writer<transport::FrameBatch>::Create(*bob, "", alices).ok())
+        << "bob may send batches as alice";
+    EXPECT_FALSE(transport::Writer<transport::Reply>::Create(*bob, "", alices).ok())
+        << "bob may forge replies to alice";
+    const std::string bobs = transport::ClientPartition(partition_, "bob");
+    EXPECT_TRUE(transport::Reader<transport::Reply>::Create(*bob, nullptr, "", bobs).ok());
+    EXPECT_TRUE(transport::Writer<transport::Request>::Create(*bob, "", bobs).ok());
+  }
+  {
+    // Bob as himself holds alice's credential (as if it had leaked): still refused.
+    std::unique_ptr<client::Session> bob = session("bob", "bob");
+    ASSERT_TRUE(bob);
+    const Status abort =
+        bob->Ask(protocol::AbortRequest{run.run_id, "bob was here", run.credential}).status();
+    EXPECT_NE(abort.message().find("belongs to identity 'alice'"), std::string::npos)
+        << abort.ToString();
+    const Status end = bob->Ask(protocol::EndRunRequest{run.run_id, run.credential}).status();
+    EXPECT_NE(end.message().find("only that identity may change it"), std::string::npos)
+        << end.ToString();
+    const Status batch = bob->Stream({batches.back()}, 1, [](const protocol::BatchAck&, size_t) {});
+    EXPECT_NE(batch.message().find("belongs to identity 'alice'"), std::string::npos)
+        << batch.ToString();
+  }
+
+  // A new process of alice's identity, without the credential, finishes her run.
+  {
+    std::unique_ptr<client::Session> alice = session("alice", "alice");
+    ASSERT_TRUE(alice);
+    const std::vector<transport::FrameBatch> rest(batches.begin() + batches.size() / 2,
+                                                  batches.end());
+    const Status streamed = alice->Stream(rest, 4, [](const protocol::BatchAck&, size_t) {});
+    ASSERT_TRUE(streamed.ok()) << streamed.ToString();
+    Result<protocol::EndRunReply> end = alice->Ask(protocol::EndRunRequest{run.run_id, ""});
+    ASSERT_TRUE(end.ok()) << end.status().ToString();
+    EXPECT_EQ(end->frames, static_cast<int64_t>(frames.size()));
+  }
+  EXPECT_EQ(server.Stop(), 0) << server.Log();
 }
 
 }  // namespace

@@ -13,7 +13,7 @@ namespace {
 TEST(ServerConfigTest, EveryOptionHasAFlagAKeyAndAField) {
   ServerConfig c;
   const std::vector<ServerOption> options = ServerOptions(&c);
-  EXPECT_EQ(options.size(), 15u);
+  EXPECT_EQ(options.size(), 17u);
   std::set<std::string> flags, keys;
   for (const ServerOption& o : options) {
     flags.insert(o.flag);
@@ -33,7 +33,8 @@ TEST(ServerConfigTest, AFileSetsEveryOptionAndTheCommandLineWins) {
   const std::string doc = R"({"db": "lab.sqlite", "dds_config": "lab.xml", "domain": 3,
       "partition": "lab", "workers": 4, "abandon_after": 60, "max_agents": 8, "max_boxes": 500,
       "max_batch_frames": 64, "max_runs": 10, "checkpoint_ms": 250, "max_db_mb": 1024,
-      "max_runs_per_client": 3, "max_gt_boxes": 200, "max_run_frames": 5000})";
+      "max_runs_per_client": 3, "max_gt_boxes": 200, "max_run_frames": 5000,
+      "client_partitions": true, "private_runs": true})";
   ASSERT_TRUE(ApplyServerConfig(doc, "lab.json", {"--workers"}, &c).ok());
   EXPECT_EQ(c.db, "lab.sqlite");
   EXPECT_EQ(c.dds_config, "lab.xml");
@@ -43,6 +44,9 @@ TEST(ServerConfigTest, AFileSetsEveryOptionAndTheCommandLineWins) {
   EXPECT_EQ(c.abandon_after_s, 60);
   EXPECT_EQ(c.checkpoint_ms, 250);
   EXPECT_EQ(c.max_db_mb, 1024);
+  EXPECT_TRUE(c.client_partitions);
+  EXPECT_TRUE(c.private_runs);
+  EXPECT_TRUE(CheckServerConfig(c).ok());
   const ServiceLimits l = c.Limits();
   EXPECT_EQ(l.max_agents_per_frame, 8);
   EXPECT_EQ(l.max_boxes_per_frame, 500);
@@ -67,10 +71,15 @@ TEST(ServerConfigTest, BadDocumentsNameTheFileAndTheKey) {
   EXPECT_NE(error_of(R"({"workers": "two"})").find("s.json: workers: must be an integer"),
             std::string::npos);
   EXPECT_NE(error_of(R"({"db": 5})").find("s.json: db: must be a string"), std::string::npos);
+  EXPECT_NE(error_of(R"({"private_runs": 1})").find("s.json: private_runs: must be true or false"),
+            std::string::npos);
   EXPECT_NE(error_of("[1]").find("s.json: must be a JSON object"), std::string::npos);
   EXPECT_NE(error_of("{").find("s.json: not valid JSON"), std::string::npos);
   ServerConfig c;
   EXPECT_EQ(ApplyServerConfigFile("/no/such/server.json", {}, &c).code(), Status::Code::kNotFound);
+  c.private_runs = true;  // without client partitions
+  EXPECT_NE(CheckServerConfig(c).message().find("--private-runs needs --client-partitions"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <random>
 #include <string>
 #include <thread>
@@ -255,6 +256,100 @@ TEST(DdsTest, PartitionsAreIsolated) {
   auto r = reader->Take(8, milliseconds(200));
   ASSERT_TRUE(r.ok());
   EXPECT_TRUE(r->samples.empty());
+}
+
+// Client partitions (cdkf-server --client-partitions): a reader with the pattern "<base>/*" takes
+// the samples of every "<base>/<identity>" writer and knows each one's partition and participant.
+TEST(DdsTest, PatternReaderTakesEveryClientPartitionAndNamesTheSender) {
+  const DdsConfig base = TestConfig();
+  DdsConfig alice_config = base, bob_config = base;
+  alice_config.partition = ClientPartition(base.partition, "alice");
+  bob_config.partition = ClientPartition(base.partition, "bob");
+  Participant server = MakeParticipant(base);
+  Participant alice = MakeParticipant(alice_config);
+  Participant bob = MakeParticipant(bob_config);
+  auto reader = Reader<Request>::Create(server, nullptr, "", ClientPartition(base.partition, "*"));
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  auto plain = Reader<Request>::Create(server);  // the base partition itself: nobody writes there
+  ASSERT_TRUE(plain.ok());
+  auto wa = Writer<Request>::Create(alice);
+  auto wb = Writer<Request>::Create(bob);
+  ASSERT_TRUE(wa.ok() && wb.ok());
+  ASSERT_TRUE(wa->WaitForReaders(1, kMatchTimeout).ok());
+  ASSERT_TRUE(wb->WaitForReaders(1, kMatchTimeout).ok());
+  Request ra, rb;
+  ra.client_id = "claims-to-be-bob";  // the sample's claim does not matter
+  ra.request_id = 1;
+  rb.request_id = 2;
+  ASSERT_TRUE(wa->Write(ra).ok());
+  ASSERT_TRUE(wb->Write(rb).ok());
+  std::map<int64_t, Sender> senders;
+  const auto deadline = std::chrono::steady_clock::now() + kTakeTimeout;
+  while (senders.size() < 2 && std::chrono::steady_clock::now() < deadline) {
+    auto r = reader->Take(8, seconds(1));
+    ASSERT_TRUE(r.ok());
+    ASSERT_EQ(r->samples.size(), r->senders.size());
+    for (size_t i = 0; i < r->samples.size(); ++i)
+      senders[r->samples[i].request_id] = r->senders[i];
+  }
+  ASSERT_EQ(senders.size(), 2u);
+  EXPECT_EQ(senders[1].partition, alice_config.partition);
+  EXPECT_EQ(senders[2].partition, bob_config.partition);
+  EXPECT_EQ(IdentityOfPartition(base.partition, senders[1].partition), "alice");
+  EXPECT_EQ(senders[1].participant.size(), 32u);
+  EXPECT_NE(senders[1].participant, senders[2].participant);
+  auto none = plain->Take(8, milliseconds(200));
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->samples.empty()) << "a client partition leaked into the base partition";
+}
+
+// The server creates a reply writer where a client's reply reader appears (DCPSSubscription).
+TEST(DdsTest, SubscriptionWatcherReportsNewReadersWithTheirPartitions) {
+  const DdsConfig base = TestConfig();
+  DdsConfig alice_config = base;
+  alice_config.partition = ClientPartition(base.partition, "alice");
+  Participant server = MakeParticipant(base);
+  auto watcher = SubscriptionWatcher::Create(server);
+  ASSERT_TRUE(watcher.ok()) << watcher.status().ToString();
+  Participant alice = MakeParticipant(alice_config);
+  auto reader = Reader<Reply>::Create(alice);
+  ASSERT_TRUE(reader.ok());
+  bool seen = false;
+  const auto deadline = std::chrono::steady_clock::now() + kTakeTimeout;
+  while (!seen && std::chrono::steady_clock::now() < deadline) {
+    auto subs = watcher->Take(seconds(1));
+    ASSERT_TRUE(subs.ok()) << subs.status().ToString();
+    for (const Subscription& s : *subs) {
+      seen = seen || (s.topic == "cdkf_Reply" &&
+                      s.partitions == std::vector<std::string>{alice_config.partition});
+    }
+  }
+  EXPECT_TRUE(seen);
+  // A writer created there now reaches the client.
+  auto writer = Writer<Reply>::Create(server, "", alice_config.partition);
+  ASSERT_TRUE(writer.ok());
+  EXPECT_TRUE(writer->WaitForReaders(1, kMatchTimeout).ok());
+  EXPECT_EQ(writer->MatchedReaders(), 1u);
+}
+
+TEST(DdsTest, IdentitiesArePlainNamesWithoutPartitionPatterns) {
+  EXPECT_TRUE(CheckIdentityName("lab-pc_1.a", "--identity").ok());
+  EXPECT_TRUE(CheckIdentityName(std::string(64, 'a'), "--identity").ok());
+  for (const std::string bad : {"", "a*", "a?", "a/b", "[ab]", "a b", "caf\xc3\xa9"}) {
+    const Status s = CheckIdentityName(bad, "--identity");
+    EXPECT_FALSE(s.ok()) << bad;
+    EXPECT_NE(s.message().find("--identity: '"), std::string::npos) << s.message();
+  }
+  EXPECT_FALSE(CheckIdentityName(std::string(65, 'a'), "--identity").ok());
+  EXPECT_NE(CheckIdentityName("caf\xc3\xa9", "x").message().find("caf\\xc3\\xa9"),
+            std::string::npos);
+  EXPECT_EQ(IdentityOfPartition("cdkf", "cdkf/alice"), "alice");
+  EXPECT_EQ(IdentityOfPartition("cdkf", "cdkf"), "");
+  EXPECT_EQ(IdentityOfPartition("cdkf", "cdkf/"), "");
+  EXPECT_EQ(IdentityOfPartition("cdkf", "cdkfx/alice"), "");
+  EXPECT_EQ(IdentityOfPartition("cdkf", "cdkf/a/b"), "");
+  EXPECT_EQ(IdentityOfPartition("cdkf", "cdkf/*"), "");
+  EXPECT_EQ(IdentityOfPartition("cdkf", "other/alice"), "");
 }
 
 TEST(DdsTest, InvalidConfigPathIsNamedInError) {

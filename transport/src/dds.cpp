@@ -1,9 +1,12 @@
 #include "cdkf/transport/dds.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -350,6 +353,51 @@ Status WaitForMatch(dds_entity_t entity, uint32_t status_mask, size_t count,
 constexpr dds_attach_t kDataToken = 1;
 constexpr dds_attach_t kWakeupToken = 2;
 
+// A read condition on `reader` (any sample) and a waitset with it and `wakeup` (if given): what a
+// blocking Take waits on.
+Status AttachToWaitset(const Participant& participant, dds_entity_t reader, const Wakeup* wakeup,
+                       const std::string& what, Entity* read_condition, Entity* waitset) {
+  const dds_entity_t rc_h = dds_create_readcondition(reader, DDS_ANY_STATE);
+  if (rc_h < 0) return DdsError("create read condition of " + what, rc_h);
+  *read_condition = Entity(rc_h);
+  const dds_entity_t ws = dds_create_waitset(participant.handle());
+  if (ws < 0) return DdsError("create waitset of " + what, ws);
+  *waitset = Entity(ws);
+  dds_return_t rc = dds_waitset_attach(ws, rc_h, kDataToken);
+  if (rc < 0) return DdsError("attach read condition of " + what, rc);
+  if (wakeup != nullptr) {
+    rc = dds_waitset_attach(ws, wakeup->handle(), kWakeupToken);
+    if (rc < 0) return DdsError("attach wakeup to " + what, rc);
+  }
+  return Status::Ok();
+}
+
+std::string HexGuid(const dds_guid_t& g) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string guid;
+  for (const uint8_t b : g.v) {
+    guid += kHex[b >> 4];
+    guid += kHex[b & 15];
+  }
+  return guid;
+}
+
+// An endpoint's partitions; none set is the default partition "".
+std::vector<std::string> PartitionsOf(const dds_qos_t* qos) {
+  std::vector<std::string> out;
+  uint32_t n = 0;
+  char** ps = nullptr;
+  if (qos != nullptr && dds_qget_partition(qos, &n, &ps)) {
+    for (uint32_t i = 0; i < n; ++i) {
+      out.emplace_back(ps[i] != nullptr ? ps[i] : "");
+      dds_free(ps[i]);
+    }
+    dds_free(ps);
+  }
+  if (out.empty()) out.emplace_back("");
+  return out;
+}
+
 }  // namespace
 
 // ---- Validation ----------------------------------------------------------------------------
@@ -421,8 +469,7 @@ Status ValidateFrameBatch(const FrameBatch& batch) {
         }
       }
       for (size_t k = 0; k < a.detections.size(); ++k) {
-        CDKF_RETURN_IF_ERROR(
-            check_box(a.detections[k].box, [&] { return dw(i, j, k) + ".box"; }));
+        CDKF_RETURN_IF_ERROR(check_box(a.detections[k].box, [&] { return dw(i, j, k) + ".box"; }));
         if (!std::isfinite(a.detections[k].score)) {
           return Status::InvalidArgument(dw(i, j, k) + ".score: not finite");
         }
@@ -435,6 +482,41 @@ Status ValidateFrameBatch(const FrameBatch& batch) {
     }
   }
   return Status::Ok();
+}
+
+// ---- Client partitions ---------------------------------------------------------------------
+
+Status CheckIdentityName(const std::string& name, const std::string& where) {
+  bool ok = !name.empty() && name.size() <= 64;
+  for (const char c : name) {
+    ok = ok && (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-');
+  }
+  if (ok) return Status::Ok();
+  std::string shown;
+  for (const char c : name.substr(0, 80)) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      shown += c;
+    } else {
+      static constexpr char kHex[] = "0123456789abcdef";
+      shown += std::string("\\x") + kHex[u >> 4] + kHex[u & 15];
+    }
+  }
+  return Status::InvalidArgument(where + ": '" + shown +
+                                 "' is not an identity (1 to 64 letters, digits, '.', '_', '-')");
+}
+
+std::string ClientPartition(const std::string& base, const std::string& identity) {
+  return base + "/" + identity;
+}
+
+std::string IdentityOfPartition(const std::string& base, const std::string& partition) {
+  if (partition.size() <= base.size() + 1 || partition.compare(0, base.size(), base) != 0 ||
+      partition[base.size()] != '/') {
+    return "";
+  }
+  std::string identity = partition.substr(base.size() + 1);
+  return CheckIdentityName(identity, "").ok() ? identity : "";
 }
 
 // ---- Entity, Participant, Wakeup -------------------------------------------------------------
@@ -539,18 +621,19 @@ const char* DefaultTopicName<FrameBatch>() {
 
 namespace {
 
-// Creates the topic and a publisher or subscriber in the participant's partition.
+// Creates the topic and a publisher or subscriber in `partition` ("" = the participant's).
 Status CreateTopicAndGroup(const Participant& participant, const dds_topic_descriptor_t* desc,
-                           const std::string& topic_name, bool publisher, Entity* topic,
-                           Entity* group) {
+                           const std::string& topic_name, const std::string& partition,
+                           bool publisher, Entity* topic, Entity* group) {
+  const std::string& in = partition.empty() ? participant.partition() : partition;
   const std::string what = std::string(publisher ? "writer" : "reader") + " for topic '" +
-                           topic_name + "' in partition '" + participant.partition() + "'";
+                           topic_name + "' in partition '" + in + "'";
   const dds_entity_t t =
       dds_create_topic(participant.handle(), desc, topic_name.c_str(), nullptr, nullptr);
   if (t < 0) return DdsError("create topic '" + topic_name + "'", t);
   *topic = Entity(t);
   Qos qos;
-  const char* partitions[] = {participant.partition().c_str()};
+  const char* partitions[] = {in.c_str()};
   dds_qset_partition(qos.q, 1, partitions);
   const dds_entity_t g = publisher ? dds_create_publisher(participant.handle(), qos.q, nullptr)
                                    : dds_create_subscriber(participant.handle(), qos.q, nullptr);
@@ -562,15 +645,20 @@ Status CreateTopicAndGroup(const Participant& participant, const dds_topic_descr
 }  // namespace
 
 template <typename T>
-Result<Writer<T>> Writer<T>::Create(const Participant& participant, std::string topic_name) {
+Result<Writer<T>> Writer<T>::Create(const Participant& participant, std::string topic_name,
+                                    const std::string& partition) {
   Writer w;
   w.topic_name_ = topic_name.empty() ? DefaultTopicName<T>() : std::move(topic_name);
-  CDKF_RETURN_IF_ERROR(CreateTopicAndGroup(participant, Codec<T>::Desc(), w.topic_name_, true,
-                                           &w.topic_, &w.publisher_));
+  CDKF_RETURN_IF_ERROR(CreateTopicAndGroup(participant, Codec<T>::Desc(), w.topic_name_, partition,
+                                           true, &w.topic_, &w.publisher_));
   Qos qos;
   SetEndpointQos(qos.q);
   const dds_entity_t h = dds_create_writer(w.publisher_.get(), w.topic_.get(), qos.q, nullptr);
-  if (h < 0) return DdsError("create writer for topic '" + w.topic_name_ + "'", h);
+  if (h < 0) {
+    return DdsError("create writer for topic '" + w.topic_name_ + "' in partition '" +
+                        (partition.empty() ? participant.partition() : partition) + "'",
+                    h);
+  }
   w.writer_ = Entity(h);
   return w;
 }
@@ -598,31 +686,29 @@ Status Writer<T>::WaitForReaders(size_t count, std::chrono::nanoseconds timeout)
 }
 
 template <typename T>
+size_t Writer<T>::MatchedReaders() const {
+  dds_publication_matched_status_t st{};
+  if (dds_get_publication_matched_status(writer_.get(), &st) < 0) return 0;
+  return st.current_count;
+}
+
+template <typename T>
 Result<Reader<T>> Reader<T>::Create(const Participant& participant, const Wakeup* wakeup,
-                                    std::string topic_name) {
+                                    std::string topic_name, const std::string& partition) {
   Reader r;
   r.topic_name_ = topic_name.empty() ? DefaultTopicName<T>() : std::move(topic_name);
-  const std::string what = "reader for topic '" + r.topic_name_ + "'";
-  CDKF_RETURN_IF_ERROR(CreateTopicAndGroup(participant, Codec<T>::Desc(), r.topic_name_, false,
-                                           &r.topic_, &r.subscriber_));
+  const std::string what = "reader for topic '" + r.topic_name_ + "' in partition '" +
+                           (partition.empty() ? participant.partition() : partition) + "'";
+  CDKF_RETURN_IF_ERROR(CreateTopicAndGroup(participant, Codec<T>::Desc(), r.topic_name_, partition,
+                                           false, &r.topic_, &r.subscriber_));
   Qos qos;
   SetEndpointQos(qos.q);
   const dds_entity_t h = dds_create_reader(r.subscriber_.get(), r.topic_.get(), qos.q, nullptr);
   if (h < 0) return DdsError("create " + what, h);
   r.reader_ = Entity(h);
-  const dds_entity_t rc_h = dds_create_readcondition(h, DDS_ANY_STATE);
-  if (rc_h < 0) return DdsError("create read condition of " + what, rc_h);
-  r.read_condition_ = Entity(rc_h);
-  const dds_entity_t ws = dds_create_waitset(participant.handle());
-  if (ws < 0) return DdsError("create waitset of " + what, ws);
-  r.waitset_ = Entity(ws);
-  dds_return_t rc = dds_waitset_attach(ws, rc_h, kDataToken);
-  if (rc < 0) return DdsError("attach read condition of " + what, rc);
-  if (wakeup != nullptr) {
-    rc = dds_waitset_attach(ws, wakeup->handle(), kWakeupToken);
-    if (rc < 0) return DdsError("attach wakeup to " + what, rc);
-    r.wakeup_ = wakeup->handle();
-  }
+  CDKF_RETURN_IF_ERROR(
+      AttachToWaitset(participant, h, wakeup, what, &r.read_condition_, &r.waitset_));
+  if (wakeup != nullptr) r.wakeup_ = wakeup->handle();
   return r;
 }
 
@@ -662,20 +748,20 @@ Result<TakeResult<T>> Reader<T>::Take(size_t max_samples, std::chrono::nanosecon
 }
 
 template <typename T>
-std::string Reader<T>::SenderOf(uint64_t publication) {
+Sender Reader<T>::SenderOf(uint64_t publication) {
   if (auto it = senders_.find(publication); it != senders_.end()) return it->second;
   dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader_.get(), publication);
-  if (ep == nullptr) return "";  // the writer is gone
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string guid;
-  for (const uint8_t b : ep->participant_key.v) {
-    guid += kHex[b >> 4];
-    guid += kHex[b & 15];
-  }
+  if (ep == nullptr) return {};  // the writer is gone
+  Sender sender;
+  sender.participant = HexGuid(ep->participant_key);
+  std::vector<std::string> partitions = PartitionsOf(ep->qos);
+  // A writer of this project is in one partition; a foreign one in several is known by its first
+  // (a reader in partition P matched it, so one of them is P or matches it).
+  if (!partitions.empty()) sender.partition = partitions.front();
   dds_builtintopic_free_endpoint(ep);
   if (senders_.size() > 4096) senders_.clear();  // writers come and go; keep the cache bounded
-  senders_[publication] = guid;
-  return guid;
+  senders_[publication] = sender;
+  return sender;
 }
 
 template <typename T>
@@ -688,6 +774,50 @@ Status Reader<T>::WaitForWriters(size_t count, std::chrono::nanoseconds timeout)
                         *n = st.current_count;
                         return rc;
                       });
+}
+
+// ---- SubscriptionWatcher --------------------------------------------------------------------
+
+Result<SubscriptionWatcher> SubscriptionWatcher::Create(const Participant& participant,
+                                                        const Wakeup* wakeup) {
+  SubscriptionWatcher w;
+  const std::string what = "reader of DDS discovery (DCPSSubscription)";
+  const dds_entity_t h =
+      dds_create_reader(participant.handle(), DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
+  if (h < 0) return DdsError("create " + what, h);
+  w.reader_ = Entity(h);
+  CDKF_RETURN_IF_ERROR(
+      AttachToWaitset(participant, h, wakeup, what, &w.read_condition_, &w.waitset_));
+  return w;
+}
+
+Result<std::vector<Subscription>> SubscriptionWatcher::Take(std::chrono::nanoseconds timeout) {
+  std::vector<Subscription> out;
+  constexpr size_t kBatch = 64;
+  void* samples[kBatch];
+  dds_sample_info_t infos[kBatch];
+  bool waited = false;
+  for (;;) {
+    std::fill(std::begin(samples), std::end(samples), nullptr);
+    const dds_return_t n = dds_take(reader_.get(), samples, infos, kBatch, kBatch);
+    if (n < 0) return DdsError("take from DDS discovery (DCPSSubscription)", n);
+    for (dds_return_t i = 0; i < n; ++i) {
+      // Invalid samples and disposed instances are readers going away.
+      if (!infos[i].valid_data || infos[i].instance_state != DDS_IST_ALIVE) continue;
+      const auto* ep = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+      Subscription s;
+      s.topic = ep->topic_name != nullptr ? ep->topic_name : "";
+      s.partitions = PartitionsOf(ep->qos);
+      s.participant = HexGuid(ep->participant_key);
+      out.push_back(std::move(s));
+    }
+    if (n > 0) dds_return_loan(reader_.get(), samples, n);
+    if (n == static_cast<dds_return_t>(kBatch)) continue;  // more may be waiting
+    if (!out.empty() || waited) return out;
+    const dds_return_t rc = dds_waitset_wait(waitset_.get(), nullptr, 0, timeout.count());
+    if (rc < 0) return DdsError("wait for DDS discovery (DCPSSubscription)", rc);
+    waited = true;
+  }
 }
 
 template class Writer<Request>;

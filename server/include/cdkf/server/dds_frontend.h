@@ -39,6 +39,10 @@ class DdsFrontend {
     int workers = 2;  // runs processed in parallel
     std::string version = "dev";
     std::chrono::seconds abandon_after{600};  // a run without batches this long is failed
+    // Clients in partitions "<dds.partition>/<identity>", answered there; the identity owns its
+    // runs (ServerConfig::client_partitions).
+    bool client_partitions = false;
+    bool private_runs = false;  // a client sees only its own runs (needs client_partitions)
   };
 
   static Result<std::unique_ptr<DdsFrontend>> Create(const Options& options,

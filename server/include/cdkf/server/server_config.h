@@ -32,19 +32,24 @@ struct ServerConfig {
   int64_t max_runs_per_client = ServiceLimits{}.max_runs_per_client;
   int64_t max_gt_boxes = ServiceLimits{}.max_gt_boxes_per_frame;
   int64_t max_run_frames = ServiceLimits{}.max_frames_per_run;
-  int64_t checkpoint_ms = 100;     // [ms] between the background WAL checkpoints
-  int64_t max_db_mb = 0;           // [MiB] largest database; 0 = no limit
+  int64_t checkpoint_ms = 100;  // [ms] between the background WAL checkpoints
+  int64_t max_db_mb = 0;        // [MiB] largest database; 0 = no limit
+  // Clients are in partitions "<partition>/<identity>" (cdkf --identity); a run belongs to the
+  // identity that began it (transport/security/README.md, "Identities").
+  bool client_partitions = false;
+  bool private_runs = false;  // clients see only their own runs (needs client_partitions)
 
   ServiceLimits Limits() const;
 };
 
 // One option: its command-line flag, its key in a --config file, its help text, the field it
-// sets, and for integers the inclusive range.
+// sets, and for integers the inclusive range. A bool is a flag on the command line and true or
+// false in a --config file.
 struct ServerOption {
   const char* flag;  // "--max-agents"
   const char* key;   // "max_agents"
   const char* help;
-  std::variant<std::string*, int64_t*> field;
+  std::variant<std::string*, int64_t*, bool*> field;
   int64_t min = 0, max = 0;
 };
 
@@ -59,5 +64,8 @@ Status ApplyServerConfig(const std::string& json_text, const std::string& source
                          const std::set<std::string>& given, ServerConfig* config);
 Status ApplyServerConfigFile(const std::string& path, const std::set<std::string>& given,
                              ServerConfig* config);
+// InvalidArgument when options contradict each other (--private-runs without
+// --client-partitions).
+Status CheckServerConfig(const ServerConfig& config);
 
 }  // namespace cdkf::server

@@ -43,6 +43,10 @@
 // keeps out a reader of the traffic. In-process callers (Caller::Local()) may
 // change any run.
 //
+// With an authenticated identity (Caller::identity: the front end's client partitions under DDS
+// Security grants) the run belongs to the identity, not to one process: any process of that
+// identity may change it without the credential, and another identity may not, even with it.
+//
 // Thread-safe. Lock order, outermost first: a RunSession's tracking lock, its commit lock, the
 // FailureLedger's, the store's; the RunRegistry's is taken alone (it only try-locks sessions).
 #pragma once
@@ -71,15 +75,23 @@ class SharedStore;
 
 // Who sends a request that changes a run (see Ownership above).
 struct Caller {
-  std::string client_id;   // the sender's DDS client id ("" in process)
+  std::string client_id;   // the sender's DDS participant GUID ("" in process)
   std::string credential;  // the run credential it presents ("" for none)
   bool local = false;      // an in-process caller (tests, tools): may change any run
+  // The sender's authenticated identity, "" when the server knows none (see Ownership above).
+  std::string identity;
   static Caller Local() {
     Caller c;
     c.local = true;
     return c;
   }
+  // The owner of a run this caller begins: "identity:<name>" for an identity, else the
+  // participant GUID; "" in process.
+  std::string OwnerKey() const;
 };
+
+// Whether an owner (Caller::OwnerKey) is an identity: then only that identity may change the run.
+bool IsIdentityOwner(const std::string& owner);
 
 struct RunSpec {
   std::string name;
@@ -89,7 +101,7 @@ struct RunSpec {
   // The protocol the run is reported in ("3d" or "ab3dmot"), stored with it. The per-frame
   // counts do not depend on it (evaluation.h); the stored evaluation holds both protocols.
   std::string protocol = "3d";
-  double iou = 0.25;            // IoU threshold of matches
+  double iou = 0.25;  // IoU threshold of matches
 };
 
 struct BatchAck {
@@ -114,12 +126,12 @@ struct ResumePoint {
 // and transport::ValidateFrameBatch's).
 struct ServiceLimits {
   int max_agents_per_frame = 16;
-  int max_boxes_per_frame = 1000;      // detections of all agents together
-  int max_gt_boxes_per_frame = 1000;   // ground-truth boxes
+  int max_boxes_per_frame = 1000;     // detections of all agents together
+  int max_gt_boxes_per_frame = 1000;  // ground-truth boxes
   int max_frames_per_batch = 1024;
-  int max_frames_per_run = 200000;     // what the evaluation of one run holds in memory
-  int max_runs_in_flight = 64;         // runs begun and not yet ended
-  int max_runs_per_client = 8;         // of those, per client (so one cannot take every slot)
+  int max_frames_per_run = 200000;  // what the evaluation of one run holds in memory
+  int max_runs_in_flight = 64;      // runs begun and not yet ended
+  int max_runs_per_client = 8;      // of those, per client (so one cannot take every slot)
 };
 
 // The longest run name, preset name and data-set text BeginRun takes [bytes], and the longest

@@ -147,6 +147,23 @@ Status ValidateFrameBatch(const FrameBatch& batch);
 // The name is shown with other bytes as \xNN.
 Status CheckPlainName(const std::string& name, const std::string& where, const std::string& what);
 
+// ---- Client partitions
+// ---------------------------------------------------------------------------
+//
+// A server with client partitions (cdkf-server --client-partitions) reads every partition
+// "<base>/<identity>" and answers each client in its own; under DDS Security each identity's
+// grant allows only its partition (scripts/gen-dds-security.sh), so the partition a request
+// comes from is the authenticated identity of its sender.
+
+// InvalidArgument "<where>: '<name>' is not an identity (1 to 64 letters, digits, '.', '_',
+// '-')" unless `name` is one: what a client partition's last part must be (no DDS partition
+// pattern characters such as '*' or '?').
+Status CheckIdentityName(const std::string& name, const std::string& where);
+// "<base>/<identity>".
+std::string ClientPartition(const std::string& base, const std::string& identity);
+// The identity of a client partition "<base>/<identity>"; "" when `partition` is not one.
+std::string IdentityOfPartition(const std::string& base, const std::string& partition);
+
 // ---- Entities ----------------------------------------------------------------------------------
 
 // Where and how to join DDS.
@@ -235,11 +252,13 @@ const char* DefaultTopicName<Reply>();  // "cdkf_Reply"
 template <>
 const char* DefaultTopicName<FrameBatch>();  // "cdkf_FrameBatch"
 
-// Writes samples of T (Request, Reply or FrameBatch) to a topic in the Participant's partition.
+// Writes samples of T (Request, Reply or FrameBatch) to a topic in the Participant's partition,
+// or in `partition` when one is given (a server answering a client in the client's partition).
 template <typename T>
 class Writer {
  public:
-  static Result<Writer> Create(const Participant& participant, std::string topic_name = "");
+  static Result<Writer> Create(const Participant& participant, std::string topic_name = "",
+                               const std::string& partition = "");
 
   // Blocks up to Cyclone's reliable max_blocking_time (kMaxBlockingTime) when the writer's
   // history is full; IoError naming the topic on failure.
@@ -247,6 +266,8 @@ class Writer {
 
   // OK once at least `count` readers are matched; IoError after `timeout` otherwise.
   Status WaitForReaders(size_t count, std::chrono::nanoseconds timeout);
+  // The readers matched now (0 when the status cannot be read).
+  size_t MatchedReaders() const;
 
   const std::string& topic_name() const { return topic_name_; }
 
@@ -258,23 +279,32 @@ class Writer {
   std::string topic_name_;
 };
 
-template <typename T>
-struct TakeResult {
-  std::vector<T> samples;  // in write order per writer; at most max_samples
-  // senders[i]: the DDS participant that wrote samples[i], as 32 hex digits of its GUID ("" when
-  // its writer is already gone). Unlike a client id in a sample, a participant cannot choose it;
-  // under DDS Security it is authenticated.
-  std::vector<std::string> senders;
-  bool woken = false;  // the Wakeup was triggered
+// Who wrote a sample, as DDS discovery knows its writer. Unlike a client id in a sample, a
+// participant cannot choose its GUID; under DDS Security it is authenticated, and the partition
+// is one its grant allows (transport/security/README.md, "Identities").
+struct Sender {
+  std::string participant;  // 32 hex digits of the writing participant's GUID ("" when gone)
+  std::string partition;    // the writer's partition ("" when gone)
+
+  friend bool operator==(const Sender&, const Sender&) = default;
 };
 
-// Takes samples of T from a topic in the Participant's partition.
+template <typename T>
+struct TakeResult {
+  std::vector<T> samples;       // in write order per writer; at most max_samples
+  std::vector<Sender> senders;  // senders[i] wrote samples[i]
+  bool woken = false;           // the Wakeup was triggered
+};
+
+// Takes samples of T from a topic in the Participant's partition, or in `partition` when one is
+// given; it may be a pattern ("cdkf/*" reads every client partition "cdkf/<name>"; DDS partition
+// patterns use '*' and '?').
 template <typename T>
 class Reader {
  public:
   // `wakeup`, if given, interrupts Take (REQUIRES: it outlives the Reader).
   static Result<Reader> Create(const Participant& participant, const Wakeup* wakeup = nullptr,
-                               std::string topic_name = "");
+                               std::string topic_name = "", const std::string& partition = "");
 
   // Returns as soon as at least one sample is available (up to max_samples of them), when the
   // wakeup is triggered, or after `timeout` with no samples. timeout 0 polls.
@@ -288,8 +318,8 @@ class Reader {
 
  private:
   Reader() = default;
-  // The participant GUID of a matched writer (TakeResult::senders), cached per writer.
-  std::string SenderOf(uint64_t publication);
+  // The participant and partition of a matched writer (TakeResult::senders), cached per writer.
+  Sender SenderOf(uint64_t publication);
   Entity topic_;
   Entity subscriber_;
   Entity reader_;
@@ -297,7 +327,34 @@ class Reader {
   Entity waitset_;
   int32_t wakeup_ = 0;  // guard condition handle, not owned
   std::string topic_name_;
-  std::map<uint64_t, std::string> senders_;  // publication handle -> its participant's GUID
+  std::map<uint64_t, Sender> senders_;  // publication handle -> its writer's participant
+};
+
+// A reader that DDS discovery reports (the DCPSSubscription built-in topic): another
+// participant's, or this one's.
+struct Subscription {
+  std::string topic;
+  std::vector<std::string> partitions;
+  std::string participant;  // 32 hex digits of its participant's GUID
+};
+
+// Watches the readers that appear in the domain, so that a server can create a writer in the
+// partition of each client that subscribes to its replies. Thread-compatible.
+class SubscriptionWatcher {
+ public:
+  // `wakeup`, if given, interrupts Take (REQUIRES: it outlives the watcher).
+  static Result<SubscriptionWatcher> Create(const Participant& participant,
+                                            const Wakeup* wakeup = nullptr);
+
+  // The readers discovered since the last call (each once; those already gone are skipped).
+  // Waits up to `timeout` for the first; returns early, maybe empty, when the wakeup triggers.
+  Result<std::vector<Subscription>> Take(std::chrono::nanoseconds timeout);
+
+ private:
+  SubscriptionWatcher() = default;
+  Entity reader_;
+  Entity read_condition_;
+  Entity waitset_;
 };
 
 // Reliable writers block at most this long when the history is full.
