@@ -44,8 +44,8 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
       {"--checkpoint-ms", "checkpoint_ms", "Milliseconds between the background WAL checkpoints",
        &c->checkpoint_ms, 1, 60000},
       {"--max-db-mb", "max_db_mb",
-       "Largest size of the database in MiB (0: no limit); a commit past it fails its run like a "
-       "full disk",
+       "Largest size of the database on disk in MiB, its file and write-ahead log together (0: no "
+       "limit); a commit past it fails its run like a full disk",
        &c->max_db_mb, 0, int64_t{1} << 30},
       {"--client-partitions", "client_partitions",
        "Serve clients in partitions PARTITION/<identity> (cdkf --identity), one each, which DDS "

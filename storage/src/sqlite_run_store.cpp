@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <utility>
 
 #include "cdkf/check.h"
@@ -479,10 +480,28 @@ std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 void SqliteRunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
 
 SqliteRunStore::SqliteRunStore(std::unique_ptr<sqlite3, Closer> db,
-                               std::shared_ptr<WriterGate> gate)
+                               std::shared_ptr<WriterGate> gate, int64_t max_size_bytes)
     : db_(std::move(db)),
       cache_(std::make_unique<internal::StatementCache>()),
-      gate_(std::move(gate)) {}
+      gate_(std::move(gate)),
+      max_size_bytes_(max_size_bytes) {}
+
+Status SqliteRunStore::CheckRoomOnDisk(const std::string& what) const {
+  if (max_size_bytes_ <= 0) return Status::Ok();
+  const char* file = sqlite3_db_filename(db_.get(), "main");
+  if (file == nullptr || *file == '\0') return Status::Ok();  // an in-memory database
+  std::error_code ec;
+  const auto size_of = [&](const std::string& p) -> int64_t {
+    const auto n = std::filesystem::file_size(p, ec);
+    return ec ? 0 : static_cast<int64_t>(n);  // no WAL yet: 0
+  };
+  const int64_t db_bytes = size_of(file), wal_bytes = size_of(std::string(file) + "-wal");
+  if (db_bytes + wal_bytes < max_size_bytes_) return Status::Ok();
+  return Status::IoError(what + ": database or disk is full: the database file (" +
+                         std::to_string(db_bytes) + " bytes) and its write-ahead log (" +
+                         std::to_string(wal_bytes) + " bytes) have reached the limit of " +
+                         std::to_string(max_size_bytes_) + " bytes");
+}
 SqliteRunStore::SqliteRunStore(SqliteRunStore&&) noexcept = default;
 SqliteRunStore& SqliteRunStore::operator=(SqliteRunStore&&) noexcept = default;
 SqliteRunStore::~SqliteRunStore() = default;
@@ -528,9 +547,13 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
     CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA wal_autocheckpoint = 0",
                               what + ": turn off the automatic checkpoint"));
   }
-  // A WAL that grew (a checkpoint fell behind) is truncated back to 64 MiB when it restarts.
-  CDKF_RETURN_IF_ERROR(
-      Exec(db.get(), "PRAGMA journal_size_limit = 67108864", what + ": set journal_size_limit"));
+  // A WAL that grew (a checkpoint fell behind) is truncated back to 64 MiB when it restarts, or to
+  // a quarter of the size limit.
+  const int64_t wal_limit =
+      options.max_size_bytes > 0 ? std::min<int64_t>(67108864, options.max_size_bytes / 4)
+                                 : 67108864;
+  CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA journal_size_limit = " + std::to_string(wal_limit),
+                            what + ": set journal_size_limit"));
   if (options.max_size_bytes > 0) {
     CDKF_ASSIGN_OR_RETURN(Statement ps, Statement::Prepare(db.get(), "PRAGMA page_size", what));
     CDKF_ASSIGN_OR_RETURN(bool row, ps.Step(what + ": read page_size"));
@@ -556,7 +579,7 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
         Exec(db.get(), "UPDATE runs SET status = 'interrupted' WHERE status = 'running'", step));
     CDKF_RETURN_IF_ERROR(tx.Commit(step));
   }
-  return SqliteRunStore(std::move(db), options.writer_gate);
+  return SqliteRunStore(std::move(db), options.writer_gate, options.max_size_bytes);
 }
 
 Status SqliteRunStore::CheckRunExists(int64_t run, const std::string& what) {
@@ -571,6 +594,7 @@ Status SqliteRunStore::CheckRunExists(int64_t run, const std::string& what) {
 Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   const std::string what = "begin run \"" + info.name + "\"";
   CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
+  CDKF_RETURN_IF_ERROR(CheckRoomOnDisk(what));
   CDKF_ASSIGN_OR_RETURN(
       Statement s,
       Statement::Prepare(
@@ -617,6 +641,8 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
       return Status::InvalidArgument(what + ": the run is " + status + ", not running");
     }
   }
+  // A resent batch was acknowledged above even when full; a new one needs room.
+  CDKF_RETURN_IF_ERROR(CheckRoomOnDisk(what));
 
   const int64_t n = static_cast<int64_t>(frames.size());
   {

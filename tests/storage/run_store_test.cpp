@@ -720,6 +720,54 @@ TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   EXPECT_EQ(SqliteRunStore::Open(path, options).status().code(), Status::Code::kInvalidArgument);
 }
 
+// The limit counts the write-ahead log: with the automatic checkpoint off (as the server runs,
+// its checkpointer can be held up by readers) the WAL grows while the file does not.
+TEST(RunStoreTest, SizeLimitCountsTheWriteAheadLog) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  OpenOptions options;
+  options.max_size_bytes = 1024 * 1024;
+  options.auto_checkpoint = false;
+  Result<SqliteRunStore> opened = SqliteRunStore::Open(path, options);
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  SqliteRunStore store = std::move(opened).value();
+  const int64_t run = *store.BeginRun(SampleInfo());
+  Status failure;
+  int committed = 0;
+  for (int b = 0; b < 1000 && failure.ok(); ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < 10; ++i) batch.push_back(Frame("0000", b * 10 + i, 20));
+    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch, std::string(2000, 'x'));
+    if (r.ok()) {
+      ++committed;
+    } else {
+      failure = r.status();
+    }
+  }
+  ASSERT_FALSE(failure.ok()) << "1 MiB never filled";
+  EXPECT_EQ(failure.code(), Status::Code::kIoError);
+  EXPECT_NE(failure.message().find("database or disk is full: the database file ("),
+            std::string::npos)
+      << failure.ToString();
+  EXPECT_NE(failure.message().find("write-ahead log"), std::string::npos) << failure.ToString();
+  const int64_t db_bytes = static_cast<int64_t>(std::filesystem::file_size(path));
+  const int64_t wal_bytes = static_cast<int64_t>(std::filesystem::file_size(path + "-wal"));
+  EXPECT_LT(db_bytes, options.max_size_bytes) << "the WAL, not the file, reached the limit";
+  // Past the limit by at most the last batch (about 70 KB of rows and input here).
+  EXPECT_LE(db_bytes + wal_bytes, options.max_size_bytes + 128 * 1024);
+  EXPECT_GE(db_bytes + wal_bytes, options.max_size_bytes);
+  // Nothing is begun either; a resent batch is still acknowledged, and a run can still fail.
+  EXPECT_NE(store.BeginRun(SampleInfo()).status().message().find("database or disk is full"),
+            std::string::npos);
+  std::vector<FrameRow> first;
+  for (int i = 0; i < 10; ++i) first.push_back(Frame("0000", i, 20));
+  Result<RunStore::CommitResult> again = store.CommitBatch(run, 0, first, std::string(2000, 'x'));
+  ASSERT_TRUE(again.ok()) << again.status().ToString();
+  EXPECT_EQ(*again, RunStore::CommitResult::kAlreadyCommitted);
+  EXPECT_TRUE(store.FinishRun(run, RunStatus::kFailed, R"({"error":"full"})").ok());
+  EXPECT_EQ(store.GetRun(run)->frames, committed * 10);
+}
+
 TEST(RunStoreTest, BeforeCommitHookRunsInsideTheTransaction) {
   TempDir dir;
   const std::string path = dir.File("runs.db");

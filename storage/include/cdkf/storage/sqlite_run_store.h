@@ -37,9 +37,13 @@ struct StatementCache;  // sqlite_run_store.cpp: the commit path's statements, p
 }  // namespace internal
 
 struct OpenOptions {
-  // Largest size the database may grow to, in bytes (PRAGMA max_page_count, rounded down to
-  // whole pages); 0 = no limit. A write that would pass it fails like a full disk (SQLite code
-  // 13, "database or disk is full") and changes nothing.
+  // Largest size the database may take on disk, in bytes: its file and its write-ahead log
+  // together; 0 = no limit. The file alone is held to it by PRAGMA max_page_count (rounded down
+  // to whole pages), and a run or batch is not begun while file and WAL together have reached it
+  // (the WAL can grow while checkpoints are held up by readers), so the two can pass it by at most
+  // the batch in progress. The WAL is also truncated to a quarter of it (at most 64 MiB) when it
+  // restarts. Such a write fails like a full disk ("database or disk is full") and changes
+  // nothing; marking a run failed still works.
   int64_t max_size_bytes = 0;
   // SQLite's automatic WAL checkpoint (at 1,000 pages) runs inside the commit that crosses it
   // and makes that commit take 10-100 ms. A server turns it off and calls Checkpoint() from a
@@ -115,14 +119,19 @@ class SqliteRunStore final : public RunStore {
   struct Closer {
     void operator()(sqlite3* db) const;
   };
-  SqliteRunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate);
+  SqliteRunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate,
+                 int64_t max_size_bytes);
 
   // NotFound naming the id if `run` does not exist; `what` prefixes errors.
   Status CheckRunExists(int64_t run, const std::string& what);
+  // IoError "<what>: database or disk is full: ..." once the file and its WAL together have
+  // reached max_size_bytes_; OK without a limit.
+  Status CheckRoomOnDisk(const std::string& what) const;
 
   std::unique_ptr<sqlite3, Closer> db_;
   std::unique_ptr<internal::StatementCache> cache_;  // finalized before db_ closes
   std::shared_ptr<WriterGate> gate_;                 // null = none
+  int64_t max_size_bytes_ = 0;                       // 0 = no limit
   std::function<void(int64_t, int64_t)> before_commit_;
 };
 
