@@ -44,9 +44,11 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
   return c;
 }
 
-Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou) {
+Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou,
+                                   std::function<bool()> stop) {
   eval::EvalOptions opt;
   opt.min_iou = iou;
+  opt.stop = std::move(stop);  // called from both threads below: it must be thread-safe
   // Prepared once (the frames' IoUs), then the two protocols, independent evaluations, run on a
   // copy each: the ab3dmot one on a second thread, so that ending a run takes about half as long
   // on an otherwise idle core.
@@ -60,6 +62,9 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequen
   std::vector<eval::SplitEvaluation> by_protocol;
   by_protocol.push_back(eval::EvaluatePrepared(prepared, eval::Protocol::k3d));
   by_protocol.push_back(ab3dmot.get());
+  for (const eval::SplitEvaluation& e : by_protocol) {
+    if (e.stopped) return Status::InvalidArgument(eval::kStopped);
+  }
   return dataset::EvaluationDocument(sequences, by_protocol, iou).dump();
 }
 

@@ -1,6 +1,7 @@
 #include "run_session.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/kitti_io.h"
@@ -69,6 +70,17 @@ std::string RunSession::FailedText() const {
   return state_ == State::kFailed ? "the run has failed (" + failure_ + ")" : "the run has ended";
 }
 
+namespace {
+
+// Ground-truth boxes and detections of a frame: what the frame adds to the evaluation input.
+int64_t BoxesOf(const FrameInput& f) {
+  int64_t n = static_cast<int64_t>(f.ground_truth.size());
+  for (const tracker::AgentFrame& a : f.agents) n += static_cast<int64_t>(a.detections.size());
+  return n;
+}
+
+}  // namespace
+
 Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid,
                                const ServiceLimits& limits) const {
   const std::vector<FrameInput>& frames = valid.frames();
@@ -77,6 +89,7 @@ Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid
                                    " frames, the limit is " +
                                    std::to_string(limits.max_frames_per_batch));
   }
+  int64_t batch_boxes = 0;
   std::string seq = sequence_;
   int last = last_frame_;
   std::set<std::string> finished = finished_sequences_;
@@ -108,6 +121,7 @@ Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid
     last = f.frame;
     size_t boxes = 0;
     for (const tracker::AgentFrame& a : f.agents) boxes += a.detections.size();
+    batch_boxes += BoxesOf(f);
     if (static_cast<int64_t>(boxes) > limits.max_boxes_per_frame) {
       return Status::InvalidArgument(frame_at() + ": " + std::to_string(boxes) +
                                      " detections, the limit is " +
@@ -123,6 +137,12 @@ Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid
     return Status::InvalidArgument(
         what + ": the run would have " + std::to_string(frames_tracked_ + frames.size()) +
         " frames, the limit is " + std::to_string(limits.max_frames_per_run));
+  }
+  if (boxes_tracked_ + batch_boxes > limits.max_boxes_per_run) {
+    return Status::InvalidArgument(
+        what + ": the run would hold " + std::to_string(boxes_tracked_ + batch_boxes) +
+        " ground-truth boxes and detections for its evaluation, the limit is " +
+        std::to_string(limits.max_boxes_per_run));
   }
   return Status::Ok();
 }
@@ -166,6 +186,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
   std::vector<storage::FrameRow> rows;
   rows.reserve(frames.size());
   for (const FrameInput& f : frames) {
+    boxes_tracked_ += BoxesOf(f);
     if (!pipeline_ || f.sequence != sequence_) {
       if (pipeline_) {
         next_track_id_ = pipeline_->next_id();
@@ -249,7 +270,7 @@ Result<BatchAck> RunSession::Commit(TrackedBatch t, SharedStore& store, FailureL
   return BatchAck{id_, t.batch, duplicate, frames_committed_};
 }
 
-Result<std::string> RunSession::Evaluate(const Caller& caller) {
+Result<std::string> RunSession::Evaluate(const Caller& caller, const ServiceLimits& limits) {
   MutexLock lock(&track_mu_);
   {
     MutexLock l(&commit_mu_);
@@ -257,11 +278,23 @@ Result<std::string> RunSession::Evaluate(const Caller& caller) {
     if (state_ == State::kRunning) state_ = State::kEnding;
   }
   Touch();
-  Result<std::string> evaluation = EvaluationJson(eval_input_, spec_.iou);
+  const auto started = std::chrono::steady_clock::now();
+  const auto deadline = started + limits.max_evaluation_time;
+  Result<std::string> evaluation = EvaluationJson(
+      eval_input_, spec_.iou, [deadline] { return std::chrono::steady_clock::now() > deadline; });
   if (!evaluation.ok()) {
     MutexLock l(&commit_mu_);
     if (state_ == State::kEnding) state_ = State::kRunning;
-    return evaluation.status().WithPrefix("end run " + std::to_string(id_));
+    const std::string what = "end run " + std::to_string(id_);
+    if (evaluation.status().message() == eval::kStopped) {
+      char limit[32];
+      std::snprintf(limit, sizeof limit, "%g", limits.max_evaluation_time.count() / 1000.0);
+      return Status::InvalidArgument(
+          what + ": the evaluation passed its time limit of " + limit +
+          " s (--max-eval-seconds) and was stopped; the run is still running: abort it, or ask "
+          "the server's operator for a longer limit");
+    }
+    return evaluation.status().WithPrefix(what);
   }
   return evaluation;
 }

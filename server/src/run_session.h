@@ -71,7 +71,8 @@ class RunSession {
       EXCLUDES(commit_mu_);
 
   // The evaluation of the frames tracked so far; the run is ending from here on.
-  Result<std::string> Evaluate(const Caller& caller) EXCLUDES(track_mu_, commit_mu_);
+  Result<std::string> Evaluate(const Caller& caller, const ServiceLimits& limits)
+      EXCLUDES(track_mu_, commit_mu_);
   // Stores the evaluation and completes the run; back to running if the store refuses.
   Status Complete(const std::string& evaluation_json, SharedStore& store) EXCLUDES(commit_mu_);
   // Ends the run as aborted or abandoned with `evaluation_json` stored as its evaluation. A run
@@ -124,6 +125,9 @@ class RunSession {
   int first_frame_ GUARDED_BY(track_mu_) = 0;   // its first frame in this run
   int last_frame_ GUARDED_BY(track_mu_) = -1;   // last frame tracked in that sequence
   int64_t frames_tracked_ GUARDED_BY(track_mu_) = 0;
+  // Ground-truth boxes and detections tracked: a bound of what the evaluation input holds (the
+  // tracked boxes are fewer than the detections).
+  int64_t boxes_tracked_ GUARDED_BY(track_mu_) = 0;
   std::set<std::string> finished_sequences_ GUARDED_BY(track_mu_);
   int next_track_id_ GUARDED_BY(track_mu_) = 1;
   int64_t next_batch_ GUARDED_BY(track_mu_) = 0;         // the next batch to track

@@ -15,6 +15,8 @@ ServiceLimits ServerConfig::Limits() const {
   l.max_runs_per_client = static_cast<int>(max_runs_per_client);
   l.max_gt_boxes_per_frame = static_cast<int>(max_gt_boxes);
   l.max_frames_per_run = static_cast<int>(max_run_frames);
+  l.max_boxes_per_run = max_run_boxes;
+  l.max_evaluation_time = std::chrono::seconds(max_eval_seconds);
   return l;
 }
 
@@ -41,6 +43,12 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
        1000000},
       {"--max-run-frames", "max_run_frames", "Frames per run (what its evaluation holds in memory)",
        &c->max_run_frames, 1, 100000000},
+      {"--max-run-boxes", "max_run_boxes",
+       "Ground-truth boxes and detections per run (what its evaluation holds in memory)",
+       &c->max_run_boxes, 1, int64_t{1} << 40},
+      {"--max-eval-seconds", "max_eval_seconds",
+       "Longest a run's evaluation may take; past it the EndRun is refused and the run stays open",
+       &c->max_eval_seconds, 1, 86400},
       {"--checkpoint-ms", "checkpoint_ms", "Milliseconds between the background WAL checkpoints",
        &c->checkpoint_ms, 1, 60000},
       {"--max-db-mb", "max_db_mb",

@@ -176,7 +176,7 @@ Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int
 
 Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id, const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
-  CDKF_ASSIGN_OR_RETURN(std::string evaluation, run->Evaluate(caller));
+  CDKF_ASSIGN_OR_RETURN(std::string evaluation, run->Evaluate(caller, limits_));
   return Ending{run_id, std::move(evaluation), std::move(run)};
 }
 

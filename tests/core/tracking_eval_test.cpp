@@ -463,6 +463,59 @@ TEST(TrackingEvalTest, PreparedSplitCopiesEvaluateIndependentlyAndAgain) {
   EXPECT_FALSE(PrepareSplit(seqs, opt).ok());
 }
 
+// EvalOptions::stop (a server's time limit): asked as the evaluation goes, it stops it in the
+// preparation or in any pass; a stop that never says so changes nothing.
+TEST(TrackingEvalTest, StopEndsTheEvaluationWhereverItIsAsked) {
+  const std::vector<SequenceData> seqs = RandomScenes(5);
+  EvalOptions opt = SplitOptions();
+  Result<std::vector<SplitEvaluation>> expected = EvaluateSplit(seqs, opt, kBothProtocols);
+  ASSERT_TRUE(expected.ok()) << expected.status().ToString();
+
+  int asked = 0;
+  opt.stop = [&asked] {
+    ++asked;
+    return false;
+  };
+  Result<std::vector<SplitEvaluation>> unstopped = EvaluateSplit(seqs, opt, kBothProtocols);
+  ASSERT_TRUE(unstopped.ok());
+  ExpectSameSplit((*unstopped)[0], (*expected)[0], "a stop that never stops");
+  EXPECT_FALSE((*unstopped)[0].stopped);
+  const int total = asked;
+  ASSERT_GT(total, 10);
+
+  // Stopped at the 1st, a middle and the last question: in the preparation, in a pass, at the end.
+  for (const int at : {1, total / 2, total}) {
+    int n = 0;
+    opt.stop = [&n, at] { return ++n >= at; };
+    Result<std::vector<SplitEvaluation>> stopped = EvaluateSplit(seqs, opt, kBothProtocols);
+    ASSERT_FALSE(stopped.ok()) << "stopped at question " << at << " of " << total;
+    EXPECT_EQ(stopped.status().message(), kStopped);
+  }
+  // EvaluateTracking asks fewer questions (no per-sequence evaluations): stopped at its middle.
+  asked = 0;
+  opt.stop = [&asked] {
+    ++asked;
+    return false;
+  };
+  ASSERT_TRUE(EvaluateTracking(seqs, opt).ok());
+  int n = 0;
+  opt.stop = [&n, at = asked / 2] { return ++n >= at; };
+  Result<EvalSummary> one = EvaluateTracking(seqs, opt);
+  EXPECT_FALSE(one.ok());
+  EXPECT_EQ(one.status().message(), kStopped);
+  // A prepared split stopped in a pass says so, and evaluates in full once it is not stopped.
+  bool stop_now = false;
+  opt.stop = [&stop_now] { return stop_now; };
+  Result<PreparedSplit> prepared = PrepareSplit(seqs, opt);
+  ASSERT_TRUE(prepared.ok());
+  stop_now = true;
+  EXPECT_TRUE(EvaluatePrepared(*prepared, Protocol::kAb3dmot).stopped);
+  stop_now = false;
+  const SplitEvaluation again = EvaluatePrepared(*prepared, Protocol::kAb3dmot);
+  EXPECT_FALSE(again.stopped);
+  ExpectSameSplit(again, (*expected)[0], "after a stopped evaluation");
+}
+
 // A data set of one sequence is evaluated once: its per-sequence entry is the overall one, and
 // both equal the sequence evaluated alone.
 TEST(TrackingEvalTest, OneSequenceIsItsOwnSplit) {

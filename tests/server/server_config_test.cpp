@@ -13,7 +13,7 @@ namespace {
 TEST(ServerConfigTest, EveryOptionHasAFlagAKeyAndAField) {
   ServerConfig c;
   const std::vector<ServerOption> options = ServerOptions(&c);
-  EXPECT_EQ(options.size(), 17u);
+  EXPECT_EQ(options.size(), 19u);
   std::set<std::string> flags, keys;
   for (const ServerOption& o : options) {
     flags.insert(o.flag);
@@ -34,7 +34,8 @@ TEST(ServerConfigTest, AFileSetsEveryOptionAndTheCommandLineWins) {
       "partition": "lab", "workers": 4, "abandon_after": 60, "max_agents": 8, "max_boxes": 500,
       "max_batch_frames": 64, "max_runs": 10, "checkpoint_ms": 250, "max_db_mb": 1024,
       "max_runs_per_client": 3, "max_gt_boxes": 200, "max_run_frames": 5000,
-      "client_partitions": true, "private_runs": true})";
+      "client_partitions": true, "private_runs": true, "max_run_boxes": 7000,
+      "max_eval_seconds": 30})";
   ASSERT_TRUE(ApplyServerConfig(doc, "lab.json", {"--workers"}, &c).ok());
   EXPECT_EQ(c.db, "lab.sqlite");
   EXPECT_EQ(c.dds_config, "lab.xml");
@@ -55,6 +56,8 @@ TEST(ServerConfigTest, AFileSetsEveryOptionAndTheCommandLineWins) {
   EXPECT_EQ(l.max_runs_per_client, 3);
   EXPECT_EQ(l.max_gt_boxes_per_frame, 200);
   EXPECT_EQ(l.max_frames_per_run, 5000);
+  EXPECT_EQ(l.max_boxes_per_run, 7000);
+  EXPECT_EQ(l.max_evaluation_time, std::chrono::seconds(30));
 }
 
 TEST(ServerConfigTest, BadDocumentsNameTheFileAndTheKey) {

@@ -58,10 +58,17 @@ std::vector<FrameInput> Inputs(const Sample& s) {
   return out;
 }
 
-TrackingService MakeService(const testing::TempDir& tmp) {
+TrackingService MakeService(const testing::TempDir& tmp, const ServiceLimits& limits = {}) {
   Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
   EXPECT_TRUE(store.ok()) << store.status().ToString();
-  return TrackingService(std::move(*store), "test");
+  return TrackingService(std::move(*store), "test", limits);
+}
+
+RunSpec Ab3dmotRun(const std::string& name) {
+  RunSpec spec;
+  spec.name = name;
+  spec.preset = "ab3dmot";
+  return spec;
 }
 
 int64_t Submit(TrackingService& svc, int64_t run, const std::vector<FrameInput>& in, size_t batch_size) {
@@ -210,12 +217,8 @@ TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
   limits.max_boxes_per_frame = 40;
   limits.max_frames_per_batch = 8;
   limits.max_runs_in_flight = 2;
-  Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
-  ASSERT_TRUE(store.ok());
-  TrackingService svc(std::move(*store), "test", limits);
-  RunSpec spec;
-  spec.name = "policy";
-  spec.preset = "ab3dmot";
+  TrackingService svc = MakeService(tmp, limits);
+  const RunSpec spec = Ab3dmotRun("policy");
   const int64_t run = *svc.BeginRun(spec);
   const int64_t other = *svc.BeginRun(spec);
   Result<int64_t> third = svc.BeginRun(spec);
@@ -265,6 +268,41 @@ TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
       << back.status().message();
   EXPECT_EQ(svc.GetRun(run)->frames, 6);
   EXPECT_EQ(svc.GetRun(other)->frames, 8);
+}
+
+// What a run's evaluation costs is bounded: the boxes it holds, and its time. A refused batch or
+// EndRun leaves the run running.
+TEST(TrackingServiceTest, TheEvaluationsMemoryAndTimeAreBounded) {
+  const std::vector<FrameInput> in = Inputs(LoadSample());
+  auto boxes_of = [](const FrameInput& f) {
+    int64_t n = static_cast<int64_t>(f.ground_truth.size());
+    for (const auto& a : f.agents) n += static_cast<int64_t>(a.detections.size());
+    return n;
+  };
+  int64_t boxes = 0;  // of the first 8 frames
+  for (size_t i = 0; i < 8; ++i) boxes += boxes_of(in[i]);
+  testing::TempDir tmp;
+  ServiceLimits limits;
+  limits.max_boxes_per_run = boxes;
+  limits.max_evaluation_time = std::chrono::milliseconds(0);
+  TrackingService svc = MakeService(tmp, limits);
+  const int64_t run = *svc.BeginRun(Ab3dmotRun("bounded"));
+  ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 8)).ok());
+  Result<BatchAck> past =
+      svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 8, in.begin() + 9));
+  ASSERT_FALSE(past.ok());
+  const std::string would = std::to_string(boxes + boxes_of(in[8]));
+  EXPECT_NE(past.status().message().find("the run would hold " + would), std::string::npos)
+      << past.status().message();
+  EXPECT_NE(past.status().message().find("the limit is " + std::to_string(boxes)),
+            std::string::npos);
+  Result<std::string> end = svc.EndRun(run, Caller::Local());
+  ASSERT_FALSE(end.ok());
+  EXPECT_NE(end.status().message().find("the evaluation passed its time limit of 0 s"),
+            std::string::npos)
+      << end.status().message();
+  EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kRunning);
+  EXPECT_TRUE(svc.AbortRun(run, "too slow", Caller::Local()).ok());
 }
 
 TEST(TrackingServiceTest, AnAbandonedRunIsFailedAndFreed) {

@@ -150,7 +150,13 @@ struct Prepared {
   int64_t n_tr_trajectories = 0;
   int64_t total_frames = 0;  // sum of seqmap frame counts
   int64_t dropped = 0;
+  bool stopped = false;  // EvalOptions::stop said so during a pass
 };
+
+// EvalOptions::stop, asked on the first call and every 64th after it.
+bool ShouldStop(const EvalOptions& options, uint32_t* calls) {
+  return options.stop && ((*calls)++ & 63) == 0 && options.stop();
+}
 
 // Prepared's totals from its sequences.
 void SumTotals(Prepared* p) {
@@ -174,6 +180,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
   const ObjectRules rules(options);
   Prepared p;
   p.sequences.resize(input.size());
+  uint32_t calls = 0;  // of ShouldStop
   for (size_t s = 0; s < input.size(); ++s) {
     const SequenceData& in = input[s];
     Sequence& seq = p.sequences[s];
@@ -263,6 +270,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     const double max_assoc_cost = 1 - options.min_iou;
     std::vector<PreparedBox> gt_boxes, tr_boxes;  // a frame's boxes, each prepared once
     for (Frame& f : seq.frames) {
+      if (ShouldStop(options, &calls)) return Status::InvalidArgument(kStopped);
       if (f.gt.empty() || f.trackers.empty()) continue;
       gt_boxes.clear();
       tr_boxes.clear();
@@ -465,6 +473,7 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
   std::vector<char> alive, deleted;
   std::vector<int> traj;            // per gt box in the flat layout: the matched tracker id or -1
   std::vector<char> traj_ignored;   // and whether it is ignored
+  uint32_t calls = 0;  // of ShouldStop
   for (Sequence& seq : p.sequences) {
     // Replace every box's score by its track's mean score; drop tracks below the threshold.
     deleted.assign(seq.tracks.size(), 0);
@@ -499,6 +508,10 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
       traj.assign(seq.traj_start.back(), -1);
       traj_ignored.assign(seq.traj_start.back(), 0);
       for (Frame& f : seq.frames) {
+        if (ShouldStop(options, &calls)) {
+          p.stopped = true;
+          return m;
+        }
         // A frame's outcome depends only on which of its tracker boxes survive the threshold
         // and on their valid flags. When the survivors are those of the previous pass, the same
         // pairs are matched, so the valid flags (set by that pass, or cleared and set again by
@@ -654,6 +667,7 @@ EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
   out.dropped_result_boxes = p.dropped;
   std::vector<double> scores;
   const PassMetrics first = RunPass(p, options, -10000, 1.0, &scores);
+  if (p.stopped) return out;
   out.num_gt = first.tp + first.fn;
 
   std::vector<double> thresholds, recalls;
@@ -662,6 +676,7 @@ EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
   double smota_sum = 0, mota_sum = 0, motp_sum = 0;
   for (size_t i = 0; i < thresholds.size(); ++i) {
     PassMetrics m = RunPass(p, options, thresholds[i], recalls[i], nullptr);
+    if (p.stopped) return out;
     smota_sum += m.smota;
     mota_sum += m.mota;
     motp_sum += m.motp;
@@ -685,7 +700,9 @@ Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
                                      const EvalOptions& options) {
   CDKF_RETURN_IF_ERROR(CheckEvalOptions(options));
   CDKF_ASSIGN_OR_RETURN(Prepared prepared, Prepare(sequences, options));
-  return Evaluate(prepared, options);
+  EvalSummary summary = Evaluate(prepared, options);
+  if (prepared.stopped) return Status::InvalidArgument(kStopped);
+  return summary;
 }
 
 struct PreparedSplit::Impl {
@@ -716,7 +733,10 @@ SplitEvaluation EvaluatePrepared(PreparedSplit& split, Protocol protocol) {
   opt.protocol = protocol;
   SplitEvaluation e;
   ResetPasses(&p);  // passes change the boxes' scores and flags: each evaluation starts afresh
+  p.stopped = false;
   e.overall = Evaluate(p, opt);
+  e.stopped = p.stopped;
+  if (e.stopped) return e;
   if (p.sequences.size() == 1) {
     // The sequence alone is the same evaluation from the same state (Prepare's totals are its
     // own, and ResetPasses ran): the same numbers, not evaluated twice.
@@ -730,6 +750,10 @@ SplitEvaluation EvaluatePrepared(PreparedSplit& split, Protocol protocol) {
     ResetPasses(&one);
     e.per_sequence.push_back(Evaluate(one, opt));
     seq = std::move(one.sequences.front());
+    if (one.stopped) {
+      e.stopped = true;
+      return e;
+    }
   }
   return e;
 }
@@ -739,7 +763,10 @@ Result<std::vector<SplitEvaluation>> EvaluateSplit(const std::vector<SequenceDat
                                                    const std::vector<Protocol>& protocols) {
   CDKF_ASSIGN_OR_RETURN(PreparedSplit prepared, PrepareSplit(sequences, options));
   std::vector<SplitEvaluation> out;
-  for (Protocol protocol : protocols) out.push_back(EvaluatePrepared(prepared, protocol));
+  for (Protocol protocol : protocols) {
+    out.push_back(EvaluatePrepared(prepared, protocol));
+    if (out.back().stopped) return Status::InvalidArgument(kStopped);
+  }
   return out;
 }
 

@@ -30,6 +30,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -85,6 +86,11 @@ struct EvalOptions {
   // frame survive its threshold (the result is identical; most frames keep their boxes from one
   // recall point to the next). Off recomputes every frame in every pass (tests compare the two).
   bool reuse_frames = true;
+  // Asked every 64 frames while the frames' IoUs are prepared and while a pass runs: once it
+  // returns true the evaluation stops (a server's time limit). EvaluateTracking, PrepareSplit and
+  // EvaluateSplit then return kStopped's error; EvaluatePrepared marks its result stopped.
+  // Null: never stops.
+  std::function<bool()> stop;
 
   // Both quirks off (`cdkf eval --fixed`).
   EvalOptions& Fixed() {
@@ -152,7 +158,11 @@ Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
 struct SplitEvaluation {
   EvalSummary overall;
   std::vector<EvalSummary> per_sequence;  // in the order of the input
+  bool stopped = false;  // EvalOptions::stop stopped it: the numbers are incomplete
 };
+
+// The message of the InvalidArgument an evaluation stopped by EvalOptions::stop returns.
+inline constexpr const char* kStopped = "the evaluation was stopped before it finished";
 
 // For each protocol (options.protocol is ignored), the evaluation of all sequences together and
 // of each alone: the same numbers as EvaluateTracking on all sequences and on each one, from one

@@ -2,6 +2,7 @@
 // stored with every frame row, and the evaluation stored when the run ends.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -27,7 +28,10 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
 
 // The evaluation of finished sequences as JSON: {"iou": ..., "overall": {"3d": {...},
 // "ab3dmot": {...}}, "per_sequence": {"0000": {"3d": {...}, "ab3dmot": {...}}, ...}} with
-// AB3DMOT's metrics (percentages as cdkf eval --json prints them; schema/README.md).
-Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou);
+// AB3DMOT's metrics (percentages as cdkf eval --json prints them; schema/README.md). `stop`, if
+// given, is asked as the evaluation goes (eval::EvalOptions::stop): once it says so the result is
+// InvalidArgument eval::kStopped.
+Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou,
+                                   std::function<bool()> stop = nullptr);
 
 }  // namespace cdkf::server

@@ -32,6 +32,8 @@ struct ServerConfig {
   int64_t max_runs_per_client = ServiceLimits{}.max_runs_per_client;
   int64_t max_gt_boxes = ServiceLimits{}.max_gt_boxes_per_frame;
   int64_t max_run_frames = ServiceLimits{}.max_frames_per_run;
+  int64_t max_run_boxes = ServiceLimits{}.max_boxes_per_run;
+  int64_t max_eval_seconds = 600;  // [s] ServiceLimits::max_evaluation_time
   int64_t checkpoint_ms = 100;  // [ms] between the background WAL checkpoints
   int64_t max_db_mb = 0;        // [MiB] largest database; 0 = no limit
   // Clients are in partitions "<partition>/<identity>" (cdkf --identity); a run belongs to the

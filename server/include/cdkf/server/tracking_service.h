@@ -130,6 +130,10 @@ struct ServiceLimits {
   int max_gt_boxes_per_frame = 1000;  // ground-truth boxes
   int max_frames_per_batch = 1024;
   int max_frames_per_run = 200000;  // what the evaluation of one run holds in memory
+  // Ground-truth boxes and detections of one run (the evaluation holds them in memory; the
+  // V2V4Real train split has 266,595 with both agents) and the longest its evaluation may take.
+  int64_t max_boxes_per_run = 5000000;
+  std::chrono::milliseconds max_evaluation_time{600000};
   int max_runs_in_flight = 64;      // runs begun and not yet ended
   int max_runs_per_client = 8;      // of those, per client (so one cannot take every slot)
 };
