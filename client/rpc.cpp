@@ -1,5 +1,7 @@
 #include "rpc.h"
 
+#include "cdkf/protocol/announcement.h"
+
 #include <unistd.h>
 
 #include <map>
@@ -45,6 +47,20 @@ Status Session::WaitForServer() {
         " ms in partition '" + participant_->partition() +
         "' (is it running, on the same DDS domain, partition and configuration? a server with "
         "--client-partitions answers only clients with --identity)");
+  }
+  // Two servers with different databases on this partition would each answer some requests:
+  // runs listed by one are unknown to the other. Refuse rather than print one of them.
+  if (Result<std::vector<transport::Peer>> peers = participant_->Peers(); peers.ok()) {
+    const std::vector<protocol::ServerAnnouncement> servers =
+        protocol::ServersOf(*peers, participant_->partition());
+    for (const protocol::ServerAnnouncement& s : servers) {
+      if (s.store == servers.front().store) continue;
+      return Status::IoError("cdkf-servers with different databases answer in partition '" +
+                             participant_->partition() + "': " + servers.front().Describe() +
+                             "; and " + s.Describe() +
+                             " (the runs of one are unknown to the other: stop one, or start it "
+                             "with another --partition)");
+    }
   }
   server_seen_ = true;
   return Status::Ok();

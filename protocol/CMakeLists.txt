@@ -3,7 +3,8 @@
 # histograms of the status reply, and the wire frames built from a data set on disk (the frames
 # `cdkf submit` sends, wire_frames.h), shared by the client and the service benchmark.
 find_package(nlohmann_json 3 REQUIRED)
-add_library(cdkf_protocol src/messages.cpp src/latency_histogram.cpp src/wire_frames.cpp)
+add_library(cdkf_protocol src/messages.cpp src/latency_histogram.cpp src/wire_frames.cpp
+            src/announcement.cpp)
 target_include_directories(cdkf_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_protocol PUBLIC cdkf_dataset cdkf_transport cdkf_store_port
                       nlohmann_json::nlohmann_json)

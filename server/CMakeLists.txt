@@ -24,6 +24,7 @@ if(TARGET cdkf_transport)
   target_sources(cdkf_server_lib PRIVATE
     src/wire_adapter.cpp       # a wire FrameBatch into ValidFrames
     src/request_handlers.cpp   # one handler per request kind, on typed messages
+    src/peer_check.cpp         # no second server with another database on the partition
     src/dds_frontend.cpp)      # the DDS threads: requests, batches, workers, evaluator, committer
   target_link_libraries(cdkf_server_lib PUBLIC cdkf_transport cdkf_protocol)
   find_package(CLI11 REQUIRED)

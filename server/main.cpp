@@ -14,6 +14,7 @@
 #include <variant>
 
 #include "cdkf/server/dds_frontend.h"
+#include "cdkf/server/peer_check.h"
 #include "cdkf/server/server_config.h"
 #include "cdkf/server/server_host.h"
 #include "cdkf/server/tracking_service.h"
@@ -87,6 +88,20 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  // Another server on this partition with another database would split the runs between the
+  // two: look for one in DDS discovery before this one changes anything (even its own database).
+  const cdkf::protocol::ServerAnnouncement announcement = cdkf::server::SqliteServerAnnouncement(
+      db, opt.dds, opt.client_partitions, opt.version);
+  opt.dds.user_data = cdkf::protocol::EncodeAnnouncement(announcement);
+  if (config.discovery_ms > 0) {
+    if (cdkf::Status st = cdkf::server::CheckNoOtherServer(
+            opt.dds, announcement, std::chrono::milliseconds(config.discovery_ms));
+        !st.ok()) {
+      Log("ERROR", st.message());
+      return 1;
+    }
+  }
 
   cdkf::storage::OpenOptions open_options;
   open_options.max_size_bytes = max_db_mb * 1024 * 1024;

@@ -47,6 +47,7 @@ target_link_libraries(cdkf_store_port PUBLIC cdkf_core)
 # checkpointer.
 add_library(cdkf_storage
   src/checkpointer.cpp
+  src/database_lock.cpp
   src/writer_gate.cpp
   src/sqlite_run_store.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp

@@ -60,6 +60,10 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
        "Security grants tie to each identity (scripts/gen-dds-security.sh): a run then belongs to "
        "the identity that began it, and a client reads only its own replies",
        &c->client_partitions},
+      {"--discovery-ms", "discovery_ms",
+       "Milliseconds to look for other cdkf-servers on the domain before starting: one on this "
+       "partition with another database makes this one refuse to start (0: do not look)",
+       &c->discovery_ms, 0, 60000},
       {"--private-runs", "private_runs",
        "Clients see only their own runs in runs, summary and tracks (needs --client-partitions)",
        &c->private_runs},

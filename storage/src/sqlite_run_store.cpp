@@ -480,11 +480,13 @@ std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 void SqliteRunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
 
 SqliteRunStore::SqliteRunStore(std::unique_ptr<sqlite3, Closer> db,
-                               std::shared_ptr<WriterGate> gate, int64_t max_size_bytes)
+                               std::shared_ptr<WriterGate> gate, int64_t max_size_bytes,
+                               std::optional<DatabaseLock> lock)
     : db_(std::move(db)),
       cache_(std::make_unique<internal::StatementCache>()),
       gate_(std::move(gate)),
-      max_size_bytes_(max_size_bytes) {}
+      max_size_bytes_(max_size_bytes),
+      lock_(std::move(lock)) {}
 
 Status SqliteRunStore::CheckRoomOnDisk(const std::string& what) const {
   if (max_size_bytes_ <= 0) return Status::Ok();
@@ -515,6 +517,12 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
   const std::string what = "open " + path;
   if (options.max_size_bytes < 0) {
     return Status::InvalidArgument(what + ": max_size_bytes must not be negative");
+  }
+  // Before the file is even opened: a second server changes nothing.
+  std::optional<DatabaseLock> lock;
+  if (options.exclusive) {
+    CDKF_ASSIGN_OR_RETURN(DatabaseLock taken, DatabaseLock::Acquire(path));
+    lock.emplace(std::move(taken));
   }
   sqlite3* raw = nullptr;
   const int rc =
@@ -579,7 +587,8 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
         Exec(db.get(), "UPDATE runs SET status = 'interrupted' WHERE status = 'running'", step));
     CDKF_RETURN_IF_ERROR(tx.Commit(step));
   }
-  return SqliteRunStore(std::move(db), options.writer_gate, options.max_size_bytes);
+  return SqliteRunStore(std::move(db), options.writer_gate, options.max_size_bytes,
+                        std::move(lock));
 }
 
 Status SqliteRunStore::CheckRunExists(int64_t run, const std::string& what) {

@@ -24,11 +24,8 @@ using nlohmann::json;
 
 std::unique_ptr<Session> Connect(const std::string& partition, const std::string& identity,
                                  int timeout_ms = 10000) {
-  transport::DdsConfig dds;
-  dds.partition = identity.empty() ? partition : transport::ClientPartition(partition, identity);
-  auto s = Session::Create(dds, std::chrono::milliseconds(timeout_ms), 1);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
-  return s.ok() ? std::move(*s) : nullptr;
+  return testing::TestSession(
+      identity.empty() ? partition : transport::ClientPartition(partition, identity), timeout_ms);
 }
 
 protocol::BeginRunRequest Begin(const std::string& name) {

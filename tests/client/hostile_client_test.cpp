@@ -33,14 +33,6 @@ using nlohmann::json;
 // 100,000 ground-truth boxes).
 constexpr long kMemoryBoundKb = 400 * 1024;
 
-std::unique_ptr<Session> Connect(const std::string& partition) {
-  transport::DdsConfig dds;
-  dds.partition = partition;
-  auto s = Session::Create(dds, std::chrono::milliseconds(10000), 1);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
-  return s.ok() ? std::move(*s) : nullptr;
-}
-
 transport::Frame OneBoxFrame(const std::string& sequence, int frame) {
   transport::Frame f;
   f.sequence = sequence;
@@ -76,8 +68,8 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   const std::string partition = "cdkf-hostile-" + std::to_string(::getpid());
   testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
                                 {"--max-runs", "16", "--max-runs-per-client", "4"});
-  std::unique_ptr<Session> victim = Connect(partition);
-  std::unique_ptr<Session> attacker = Connect(partition);
+  std::unique_ptr<Session> victim = testing::TestSession(partition);
+  std::unique_ptr<Session> attacker = testing::TestSession(partition);
   ASSERT_TRUE(victim && attacker);
   const std::vector<transport::Frame> frames = testing::SampleWireFrames();
   const size_t half = frames.size() / 2;
@@ -216,7 +208,7 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
   testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
                                 {"--max-runs", "64", "--max-runs-per-client", "4"});
   const std::vector<transport::Frame> frames = testing::SampleWireFrames();
-  std::unique_ptr<Session> first = Connect(partition);
+  std::unique_ptr<Session> first = testing::TestSession(partition);
   ASSERT_TRUE(first);
   Result<protocol::BeginRunReply> ref = first->Ask(Begin("reference"));
   ASSERT_TRUE(ref.ok());
@@ -231,7 +223,7 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
   std::vector<std::thread> abusers;
   for (int k = 0; k < 2; ++k) {
     abusers.emplace_back([&] {
-      std::unique_ptr<Session> s = Connect(partition);
+      std::unique_ptr<Session> s = testing::TestSession(partition);
       if (!s) return;
       transport::Frame big = OneBoxFrame("0000", 0);
       big.agents[0].detections.assign(5000, big.agents[0].detections[0]);
@@ -259,7 +251,7 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
   std::vector<std::thread> clients;
   for (int c = 0; c < 8; ++c) {
     clients.emplace_back([&, c] {
-      std::unique_ptr<Session> s = Connect(partition);
+      std::unique_ptr<Session> s = testing::TestSession(partition);
       if (!s) return;
       Result<protocol::BeginRunReply> b = s->Ask(Begin("good-" + std::to_string(c)));
       if (!b.ok()) {

@@ -5,12 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/protocol/wire_frames.h"
 #include "commands.h"
+#include "rpc.h"
 
 namespace cdkf::testing {
 
@@ -28,6 +31,17 @@ inline client::ServiceArgs SampleSubmission(const std::string& partition, const 
   a.name = name;
   a.batch_frames = batch_frames;
   return a;
+}
+
+// A client Session in DDS partition `partition` (a server's answer within `timeout_ms`, one
+// retry); null after a test failure when it cannot be made.
+inline std::unique_ptr<client::Session> TestSession(const std::string& partition,
+                                                    int timeout_ms = 10000) {
+  transport::DdsConfig dds;
+  dds.partition = partition;
+  auto s = client::Session::Create(dds, std::chrono::milliseconds(timeout_ms), 1);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(*s) : nullptr;
 }
 
 // The sample's 120 frames (agents ego and 1, with ground truth), as cdkf submit sends them.

@@ -9,8 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <optional>
 #include <string>
 #include <thread>
+#include <unistd.h>
 #include <vector>
 
 #include "cdkf/storage/checkpointer.h"
@@ -766,6 +768,36 @@ TEST(RunStoreTest, SizeLimitCountsTheWriteAheadLog) {
   EXPECT_EQ(*again, RunStore::CommitResult::kAlreadyCommitted);
   EXPECT_TRUE(store.FinishRun(run, RunStatus::kFailed, R"({"error":"full"})").ok());
   EXPECT_EQ(store.GetRun(run)->frames, committed * 10);
+}
+
+// One server per database: an exclusive open holds the database's lock, a second exclusive open
+// is refused naming the holder and changes nothing (a running run stays running), and the lock
+// goes with the store.
+TEST(RunStoreTest, AnExclusiveOpenKeepsASecondServerOut) {
+  TempDir dir;
+  const std::string path = dir.File("runs.db");
+  OpenOptions exclusive;
+  exclusive.exclusive = true;
+  std::optional<SqliteRunStore> first;
+  {
+    Result<SqliteRunStore> opened = SqliteRunStore::Open(path, exclusive);
+    ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+    first.emplace(std::move(*opened));
+  }
+  const int64_t run = *first->BeginRun(SampleInfo());
+  Result<SqliteRunStore> second = SqliteRunStore::Open(path, exclusive);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), Status::Code::kIoError);
+  const std::string& why = second.status().message();
+  EXPECT_NE(why.find(path + " is in use by another cdkf-server (host "), std::string::npos) << why;
+  EXPECT_NE(why.find("pid " + std::to_string(::getpid()) + ", since 20"), std::string::npos)
+      << why;
+  EXPECT_NE(why.find("a database has one server at a time"), std::string::npos) << why;
+  EXPECT_EQ(first->GetRun(run)->status, RunStatus::kRunning) << "the refused open changed it";
+  first.reset();  // the first server goes: the next may open, and marks the run interrupted
+  Result<SqliteRunStore> third = SqliteRunStore::Open(path, exclusive);
+  ASSERT_TRUE(third.ok()) << third.status().ToString();
+  EXPECT_EQ(third->GetRun(run)->status, RunStatus::kInterrupted);
 }
 
 TEST(RunStoreTest, BeforeCommitHookRunsInsideTheTransaction) {

@@ -544,7 +544,11 @@ Result<Participant> Participant::Create(const DdsConfig& config) {
   p.holds_domain_ = true;
   p.partition_ = config.partition;
   p.config_ = resolved;
-  const dds_entity_t h = dds_create_participant(config.domain, nullptr, nullptr);
+  Qos qos;
+  if (!config.user_data.empty()) {
+    dds_qset_userdata(qos.q, config.user_data.data(), config.user_data.size());
+  }
+  const dds_entity_t h = dds_create_participant(config.domain, qos.q, nullptr);
   if (h < 0) {
     return DdsError("create DDS participant in domain " + std::to_string(config.domain) +
                         " with configuration '" + resolved + "'",
@@ -552,6 +556,42 @@ Result<Participant> Participant::Create(const DdsConfig& config) {
   }
   p.participant_ = Entity(h);
   return p;
+}
+
+Result<std::vector<Peer>> Participant::Peers() const {
+  const std::string what = "read DDS discovery (DCPSParticipant)";
+  Entity reader(
+      dds_create_reader(participant_.get(), DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr));
+  if (reader.get() < 0) return DdsError(what, reader.get());
+  dds_guid_t own{};
+  if (const dds_return_t rc = dds_get_guid(participant_.get(), &own); rc < 0) {
+    return DdsError(what + ": own GUID", rc);
+  }
+  std::vector<Peer> peers;
+  constexpr size_t kBatch = 64;
+  void* samples[kBatch];
+  dds_sample_info_t infos[kBatch];
+  for (;;) {
+    std::fill(std::begin(samples), std::end(samples), nullptr);
+    const dds_return_t n = dds_take(reader.get(), samples, infos, kBatch, kBatch);
+    if (n < 0) return DdsError(what, n);
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!infos[i].valid_data || infos[i].instance_state != DDS_IST_ALIVE) continue;
+      const auto* p = static_cast<const dds_builtintopic_participant_t*>(samples[i]);
+      if (std::equal(std::begin(p->key.v), std::end(p->key.v), std::begin(own.v))) continue;
+      Peer peer;
+      peer.participant = HexGuid(p->key);
+      void* value = nullptr;
+      size_t size = 0;
+      if (p->qos != nullptr && dds_qget_userdata(p->qos, &value, &size) && value != nullptr) {
+        peer.user_data.assign(static_cast<const char*>(value), size);
+      }
+      dds_free(value);
+      peers.push_back(std::move(peer));
+    }
+    if (n > 0) dds_return_loan(reader.get(), samples, n);
+    if (n < static_cast<dds_return_t>(kBatch)) return peers;
+  }
 }
 
 Participant::Participant(Participant&& other) noexcept

@@ -40,6 +40,7 @@ struct ServerConfig {
   // identity that began it (transport/security/README.md, "Identities").
   bool client_partitions = false;
   bool private_runs = false;  // clients see only their own runs (needs client_partitions)
+  int64_t discovery_ms = 500;  // [ms] looking for other servers before starting; 0 = do not
 
   ServiceLimits Limits() const;
 };

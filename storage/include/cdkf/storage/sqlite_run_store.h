@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "cdkf/status.h"
+#include "cdkf/storage/database_lock.h"
 #include "cdkf/storage/run_store.h"
 #include "cdkf/storage/writer_gate.h"
 
@@ -52,6 +53,9 @@ struct OpenOptions {
   // Shared with a BackgroundCheckpointer of the same file so that its WAL restarts get a turn
   // between this connection's write transactions (writer_gate.h); null = none.
   std::shared_ptr<WriterGate> writer_gate;
+  // A server's open: take the database's DatabaseLock first and hold it as long as the store
+  // lives, so that a second server refuses to start, before it marks any run interrupted.
+  bool exclusive = false;
 };
 
 // What a checkpoint did: frames in the WAL, and how many of them are now in the database.
@@ -120,7 +124,7 @@ class SqliteRunStore final : public RunStore {
     void operator()(sqlite3* db) const;
   };
   SqliteRunStore(std::unique_ptr<sqlite3, Closer> db, std::shared_ptr<WriterGate> gate,
-                 int64_t max_size_bytes);
+                 int64_t max_size_bytes, std::optional<DatabaseLock> lock);
 
   // NotFound naming the id if `run` does not exist; `what` prefixes errors.
   Status CheckRunExists(int64_t run, const std::string& what);
@@ -132,6 +136,7 @@ class SqliteRunStore final : public RunStore {
   std::unique_ptr<internal::StatementCache> cache_;  // finalized before db_ closes
   std::shared_ptr<WriterGate> gate_;                 // null = none
   int64_t max_size_bytes_ = 0;                       // 0 = no limit
+  std::optional<DatabaseLock> lock_;                 // OpenOptions::exclusive
   std::function<void(int64_t, int64_t)> before_commit_;
 };
 

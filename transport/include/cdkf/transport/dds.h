@@ -174,6 +174,15 @@ struct DdsConfig {
   uint32_t domain = 0;
   // DDS partition joined by every Writer and Reader of the Participant.
   std::string partition = "cdkf";
+  // Published with the participant (its DDS USER_DATA QoS): what every other participant of the
+  // domain learns of it in discovery (Participant::Peers). A server announces itself here.
+  std::string user_data;
+};
+
+// Another participant of the domain, as discovery knows it.
+struct Peer {
+  std::string participant;  // 32 hex digits of its GUID
+  std::string user_data;    // its DdsConfig::user_data
 };
 
 // The loopback configuration compiled in (transport/cyclonedds-loopback.xml in the source tree).
@@ -213,6 +222,10 @@ class Participant {
   const std::string& partition() const { return partition_; }
   // The configuration in effect: a file path, or "$CYCLONEDDS_URI".
   const std::string& config() const { return config_; }
+  // The other participants of the domain that discovery knows now (in any partition; this one
+  // not included). A participant appears once DDS discovery (and, under DDS Security, its
+  // authentication) has completed: on loopback within tens of milliseconds.
+  Result<std::vector<Peer>> Peers() const;
 
  private:
   Participant() = default;

@@ -1,0 +1,44 @@
+// What a cdkf-server tells the domain about itself in DDS discovery (the USER_DATA of its
+// participant, transport::DdsConfig::user_data), so that servers and clients find every server
+// of a partition without a protocol of their own: a second server with another database refuses
+// to start beside the first, and a client refuses to mix the answers of two databases.
+//
+// The user data is a JSON object, {"cdkf_server": 1, "store": ..., "partition": ...,
+// "client_partitions": ..., "host": ..., "pid": ..., "version": ...}; other participants (clients,
+// other programs) carry none or something else and are not servers.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cdkf/transport/dds.h"
+
+namespace cdkf::protocol {
+
+struct ServerAnnouncement {
+  // The database it serves: servers with the same store share their runs; for SQLite
+  // "sqlite:<host>:<absolute path>" (one server per file: storage/database_lock.h).
+  std::string store;
+  std::string partition;           // its DDS partition (the base one with client partitions)
+  bool client_partitions = false;  // it serves "<partition>/<identity>"
+  std::string host;
+  int64_t pid = 0;
+  std::string version;
+
+  // Whether a client or server in DDS partition `p` talks to this server.
+  bool Serves(const std::string& p) const;
+  // "host H, pid P, store S" for messages.
+  std::string Describe() const;
+};
+
+std::string EncodeAnnouncement(const ServerAnnouncement& a);
+// nullopt unless `user_data` is a server's announcement.
+std::optional<ServerAnnouncement> DecodeAnnouncement(const std::string& user_data);
+
+// The servers among `peers` that serve partition `partition`.
+std::vector<ServerAnnouncement> ServersOf(const std::vector<transport::Peer>& peers,
+                                          const std::string& partition);
+
+}  // namespace cdkf::protocol

@@ -1,0 +1,38 @@
+// DatabaseLock: one server per database file. A server holds an exclusive advisory lock (flock)
+// on "<database>.lock" for its lifetime, with its host, process id and start time written in the
+// file, so that a second server on the same database refuses to start and names the holder
+// instead of marking the first server's runs interrupted under it. The kernel drops the lock when
+// the holder exits, however it exits (SIGKILL included): a stale lock file does not block anyone.
+//
+// Move-only; the destructor releases the lock (the file stays, with the last holder's line).
+#pragma once
+
+#include <string>
+
+#include "cdkf/status.h"
+
+namespace cdkf::storage {
+
+class DatabaseLock {
+ public:
+  // Takes the lock of `database_path` ("<database_path>.lock", created if missing). IoError when
+  // another process holds it: "<database_path> is in use by another cdkf-server (host H, pid P,
+  // since T; lock file <database_path>.lock): a database has one server at a time"; IoError
+  // naming the file when it cannot be created or locked for another reason.
+  static Result<DatabaseLock> Acquire(const std::string& database_path);
+
+  DatabaseLock(DatabaseLock&& other) noexcept;
+  DatabaseLock& operator=(DatabaseLock&& other) noexcept;
+  DatabaseLock(const DatabaseLock&) = delete;
+  DatabaseLock& operator=(const DatabaseLock&) = delete;
+  ~DatabaseLock();
+
+  const std::string& path() const { return path_; }
+
+ private:
+  DatabaseLock(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
+  int fd_ = -1;
+  std::string path_;
+};
+
+}  // namespace cdkf::storage
