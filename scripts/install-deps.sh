@@ -16,7 +16,7 @@ esac
 
 packages=()
 if [ "$MODE" = runtime ]; then
-  packages+=(libddsc0debian libsqlite3-0 libssl3)
+  packages+=(libddsc0debian libsqlite3-0 libssl3 libpq5)
 else
   packages+=(
     build-essential cmake ninja-build pkg-config
@@ -25,6 +25,7 @@ else
     nlohmann-json3-dev
     libsqlite3-dev
     libssl-dev  # SHA-256 of the run credentials the server stores (server/src/credential.cpp)
+    libpq-dev   # the PostgreSQL run store (cdkf-server --store postgresql://...)
     cyclonedds-dev cyclonedds-tools
   )
   # libtorch builds the optional trainer (cdkf-train) and its tests; CDKF_NO_TORCH=1 skips it.
@@ -37,6 +38,7 @@ if [ "$MODE" = all ]; then
     libgtest-dev libgmock-dev googletest
     libbenchmark-dev
     openssl    # the DDS Security test's certificates (scripts/gen-dds-security.sh)
+    postgresql # a private PostgreSQL server for the PostgreSQL store's tests (initdb, pg_ctl)
     chromium   # headless rendering test of cdkf report's HTML page (tests/client/report_cli_test.cpp)
   )
   # clang with libFuzzer, ASan and UBSan builds the fuzz targets (scripts/fuzz.sh); CDKF_NO_FUZZ=1

@@ -19,6 +19,10 @@ add_library(cdkf_server_lib
 target_include_directories(cdkf_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdkf_server_lib PUBLIC cdkf_dataset cdkf_store_port cdkf_storage Threads::Threads
                       nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
+if(TARGET cdkf_storage_pg)  # cdkf-server --store postgresql://...
+  target_link_libraries(cdkf_server_lib PUBLIC cdkf_storage_pg)
+  target_compile_definitions(cdkf_server_lib PRIVATE CDKF_HAVE_POSTGRES=1)
+endif()
 
 if(TARGET cdkf_transport)
   target_sources(cdkf_server_lib PRIVATE

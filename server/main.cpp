@@ -91,8 +91,16 @@ int main(int argc, char** argv) {
 
   // Another server on this partition with another database would split the runs between the
   // two: look for one in DDS discovery before this one changes anything (even its own database).
-  const cdkf::protocol::ServerAnnouncement announcement = cdkf::server::SqliteServerAnnouncement(
+  const bool postgres = !config.store.empty();
+  if (postgres && config.store.rfind("postgresql://", 0) != 0 &&
+      config.store.rfind("postgres://", 0) != 0) {
+    Log("ERROR", "--store: '" + config.store + "' is not a postgresql:// URI");
+    return 2;
+  }
+  cdkf::protocol::ServerAnnouncement announcement = cdkf::server::SqliteServerAnnouncement(
       db, opt.dds, opt.client_partitions, opt.version);
+  if (postgres) announcement.store = cdkf::server::PostgresStoreName(config.store);
+  const std::string store_name = postgres ? announcement.store : db;
   opt.dds.user_data = cdkf::protocol::EncodeAnnouncement(announcement);
   if (config.discovery_ms > 0) {
     if (cdkf::Status st = cdkf::server::CheckNoOtherServer(
@@ -103,21 +111,42 @@ int main(int argc, char** argv) {
     }
   }
 
-  cdkf::storage::OpenOptions open_options;
-  open_options.max_size_bytes = max_db_mb * 1024 * 1024;
-  cdkf::storage::CheckpointerOptions checkpoint_options;
-  checkpoint_options.interval = std::chrono::milliseconds(checkpoint_ms);
-  checkpoint_options.on_error = [](const cdkf::Status& s) { Log("WARN", s.message()); };
-  // The WAL is checkpointed by a second connection on its own thread (server_host.h), not inside
-  // the commit that crosses SQLite's threshold: that commit would take 10-100 ms.
-  auto opened = cdkf::server::OpenServerStore(db, open_options, checkpoint_options);
-  if (!opened.ok()) {
-    Log("ERROR", opened.status().message());
-    return 1;
+  std::unique_ptr<cdkf::storage::RunStore> store;
+  std::unique_ptr<cdkf::storage::BackgroundCheckpointer> checkpointer;  // SQLite's
+  if (postgres) {
+    cdkf::Result<std::unique_ptr<cdkf::storage::RunStore>> pg =
+        cdkf::server::OpenPostgresServerStore(config.store);
+    if (!pg.ok()) {
+      Log("ERROR", pg.status().message());
+      return 1;
+    }
+    store = std::move(*pg);
+  } else {
+    cdkf::storage::OpenOptions open_options;
+    open_options.max_size_bytes = max_db_mb * 1024 * 1024;
+    cdkf::storage::CheckpointerOptions checkpoint_options;
+    checkpoint_options.interval = std::chrono::milliseconds(checkpoint_ms);
+    checkpoint_options.on_error = [](const cdkf::Status& s) { Log("WARN", s.message()); };
+    // The WAL is checkpointed by a second connection on its own thread (server_host.h), not
+    // inside the commit that crosses SQLite's threshold: that commit would take 10-100 ms.
+    auto opened = cdkf::server::OpenServerStore(db, open_options, checkpoint_options);
+    if (!opened.ok()) {
+      Log("ERROR", opened.status().message());
+      return 1;
+    }
+    // Fault injection for the crash tests (tests/client/server_crash_test.cpp): pause inside
+    // every batch's commit transaction so that a SIGKILL can land there.
+    if (const char* pause = std::getenv("CDKF_FAULT_COMMIT_PAUSE_MS"); pause != nullptr && *pause) {
+      const int ms = std::atoi(pause);
+      opened->store.SetBeforeCommitHookForTesting([ms](int64_t run, int64_t batch) {
+        Log("FAULT", "pausing " + std::to_string(ms) + " ms inside the commit of batch " +
+                         std::to_string(batch) + " of run " + std::to_string(run));
+        std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+      });
+    }
+    store = std::make_unique<cdkf::storage::SqliteRunStore>(std::move(opened->store));
+    checkpointer = std::move(opened->checkpointer);
   }
-  cdkf::storage::SqliteRunStore* const store = &opened->store;
-  std::unique_ptr<cdkf::storage::BackgroundCheckpointer>* const checkpointer =
-      &opened->checkpointer;
   if (auto interrupted = store->ListRuns("", "", cdkf::storage::RunStatus::kInterrupted);
       interrupted.ok() && !interrupted->empty()) {
     std::string ids;
@@ -125,18 +154,8 @@ int main(int argc, char** argv) {
     Log("WARN", std::to_string(interrupted->size()) + " runs were interrupted (" + ids +
                     "); continue one with cdkf submit --resume RUN");
   }
-  // Fault injection for the crash tests (tests/client/server_crash_test.cpp): pause inside every
-  // batch's commit transaction so that a SIGKILL can land there.
-  if (const char* pause = std::getenv("CDKF_FAULT_COMMIT_PAUSE_MS"); pause != nullptr && *pause) {
-    const int ms = std::atoi(pause);
-    store->SetBeforeCommitHookForTesting([ms](int64_t run, int64_t batch) {
-      Log("FAULT", "pausing " + std::to_string(ms) + " ms inside the commit of batch " +
-                       std::to_string(batch) + " of run " + std::to_string(run));
-      std::this_thread::sleep_for(std::chrono::milliseconds(ms));
-    });
-  }
   opt.abandon_after = std::chrono::seconds(abandon_after_s);
-  cdkf::server::TrackingService service(std::move(*store), opt.version, limits);
+  cdkf::server::TrackingService service(std::move(store), opt.version, limits);
   auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
   if (!frontend.ok()) {
     Log("ERROR", frontend.status().message());
@@ -152,11 +171,11 @@ int main(int argc, char** argv) {
   Log("INFO", "serving on DDS domain " + std::to_string(opt.dds.domain) + ", partition '" +
                   opt.dds.partition +
                   (opt.client_partitions ? "/*' (a partition per client)" : "'") + ", database " +
-                  db + ", " + std::to_string(opt.workers) + " workers");
+                  store_name + ", " + std::to_string(opt.workers) + " workers");
   cdkf::Status st = (*frontend)->Run();
   signal_thread.join();
-  {
-    const cdkf::storage::BackgroundCheckpointer::Stats c = (*checkpointer)->stats();
+  if (checkpointer) {
+    const cdkf::storage::BackgroundCheckpointer::Stats c = checkpointer->stats();
     char held[32];
     std::snprintf(held, sizeof held, "%.1f", c.longest_restart_ms);
     Log("INFO", "WAL checkpoints: " + std::to_string(c.checkpoints) + ", " +
@@ -165,7 +184,7 @@ int main(int argc, char** argv) {
                     std::to_string(c.largest_wal_pages) + " pages, the writer waited at most " +
                     held + " ms for a restart");
   }
-  checkpointer->reset();  // a last checkpoint, then its connection closes
+  checkpointer.reset();  // a last checkpoint, then its connection closes
   if (!st.ok()) {
     Log("ERROR", st.message());
     return 1;

@@ -1,39 +1,43 @@
 # The storage port and its SQLite adapter. Migrations by PRAGMA user_version.
 #
-# The schema files schema/sql/sqlite/NNN_name.sql are compiled in, in version order, so the library
+# The schema files schema/sql/<dialect>/NNN_name.sql are compiled in, in version order, so the library
 # needs no files at run time. Versions must run 1, 2, 3, ... without gaps.
-file(GLOB CDKF_SQL_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/sql/sqlite/*.sql)
-list(SORT CDKF_SQL_FILES)
-set(migrations_cpp "// Generated from schema/sql/sqlite/*.sql by storage/CMakeLists.txt.\n")
-string(APPEND migrations_cpp "#include <vector>\n")
-string(APPEND migrations_cpp "namespace cdkf::storage::internal {\n")
-string(APPEND migrations_cpp "struct Migration { int version; const char* name; const char* sql; };\n")
-string(APPEND migrations_cpp "const std::vector<Migration>& EmbeddedMigrations() {\n")
-string(APPEND migrations_cpp "  static const std::vector<Migration> migrations = {\n")
-set(expected_version 1)
-foreach(file IN LISTS CDKF_SQL_FILES)
-  get_filename_component(name ${file} NAME)
-  if(NOT name MATCHES "^([0-9][0-9][0-9])_[A-Za-z0-9_]+\\.sql$")
-    message(FATAL_ERROR "schema/sql/sqlite/${name}: migration files must be named NNN_name.sql")
+# cdkf_embed_migrations(DIALECT FUNCTION OUTPUT): schema/sql/DIALECT/NNN_name.sql compiled into
+# OUTPUT as cdkf::storage::internal::FUNCTION(), a vector of {version, name, sql} in version order.
+function(cdkf_embed_migrations dialect function output)
+  file(GLOB files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/sql/${dialect}/*.sql)
+  list(SORT files)
+  set(cpp "// Generated from schema/sql/${dialect}/*.sql by storage/CMakeLists.txt.\n")
+  string(APPEND cpp "#include <vector>\n")
+  string(APPEND cpp "namespace cdkf::storage::internal {\n")
+  string(APPEND cpp "struct Migration { int version; const char* name; const char* sql; };\n")
+  string(APPEND cpp "const std::vector<Migration>& ${function}() {\n")
+  string(APPEND cpp "  static const std::vector<Migration> migrations = {\n")
+  set(expected_version 1)
+  foreach(file IN LISTS files)
+    get_filename_component(name ${file} NAME)
+    if(NOT name MATCHES "^([0-9][0-9][0-9])_[A-Za-z0-9_]+\\.sql$")
+      message(FATAL_ERROR "schema/sql/${dialect}/${name}: migration files must be named NNN_name.sql")
+    endif()
+    string(REGEX REPLACE "^0+" "" version "${CMAKE_MATCH_1}")
+    if(NOT version EQUAL expected_version)
+      message(FATAL_ERROR "schema/sql/${dialect}/${name}: expected migration ${expected_version} next")
+    endif()
+    math(EXPR expected_version "${expected_version} + 1")
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+    file(READ ${file} text)
+    if(text MATCHES "\\)cdkfsql\"")
+      message(FATAL_ERROR "schema/sql/${dialect}/${name}: contains the raw-string delimiter )cdkfsql\"")
+    endif()
+    string(APPEND cpp "      {${version}, \"${name}\", R\"cdkfsql(${text})cdkfsql\"},\n")
+  endforeach()
+  if(expected_version EQUAL 1)
+    message(FATAL_ERROR "schema/sql/${dialect}: no migration files found")
   endif()
-  string(REGEX REPLACE "^0+" "" version "${CMAKE_MATCH_1}")
-  if(NOT version EQUAL expected_version)
-    message(FATAL_ERROR "schema/sql/sqlite/${name}: expected migration ${expected_version} next")
-  endif()
-  math(EXPR expected_version "${expected_version} + 1")
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
-  file(READ ${file} text)
-  if(text MATCHES "\\)cdkfsql\"")
-    message(FATAL_ERROR "schema/sql/sqlite/${name}: contains the raw-string delimiter )cdkfsql\"")
-  endif()
-  string(APPEND migrations_cpp "      {${version}, \"${name}\", R\"cdkfsql(${text})cdkfsql\"},\n")
-endforeach()
-if(expected_version EQUAL 1)
-  message(FATAL_ERROR "schema/sql/sqlite: no migration files found")
-endif()
-string(APPEND migrations_cpp "  };\n  return migrations;\n}\n}  // namespace cdkf::storage::internal\n")
-file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
-  CONTENT "${migrations_cpp}")
+  string(APPEND cpp "  };\n  return migrations;\n}\n}  // namespace cdkf::storage::internal\n")
+  file(GENERATE OUTPUT ${output} CONTENT "${cpp}")
+endfunction()
+cdkf_embed_migrations(sqlite EmbeddedMigrations ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp)
 
 find_package(SQLite3 REQUIRED)
 
@@ -56,3 +60,17 @@ target_include_directories(cdkf_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 # SQLite is private: the public header only forward-declares sqlite3, so nothing above the
 # adapter gets SQLite's include path.
 target_link_libraries(cdkf_storage PUBLIC cdkf_store_port PRIVATE SQLite::SQLite3)
+
+# cdkf_storage_pg: the PostgreSQL implementation of the port (postgres_run_store.h), built when
+# libpq is installed (Debian: libpq-dev); its migrations are schema/sql/postgresql/.
+find_package(PostgreSQL QUIET)
+if(PostgreSQL_FOUND)
+  cdkf_embed_migrations(postgresql EmbeddedPostgresMigrations
+                        ${CMAKE_CURRENT_BINARY_DIR}/postgres_migrations_generated.cpp)
+  add_library(cdkf_storage_pg src/postgres_run_store.cpp
+              ${CMAKE_CURRENT_BINARY_DIR}/postgres_migrations_generated.cpp)
+  target_include_directories(cdkf_storage_pg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(cdkf_storage_pg PUBLIC cdkf_store_port PRIVATE PostgreSQL::PostgreSQL)
+else()
+  message(STATUS "libpq not found (apt-get install libpq-dev): no PostgreSQL run store")
+endif()

@@ -14,12 +14,9 @@ std::string ServerAnnouncement::Describe() const {
 }
 
 std::string EncodeAnnouncement(const ServerAnnouncement& a) {
-  return nlohmann::json{{"cdkf_server", 1},
-                        {"store", a.store},
-                        {"partition", a.partition},
-                        {"client_partitions", a.client_partitions},
-                        {"host", a.host},
-                        {"pid", a.pid},
+  return nlohmann::json{{"cdkf_server", 1},         {"store", a.store},
+                        {"partition", a.partition}, {"client_partitions", a.client_partitions},
+                        {"host", a.host},           {"pid", a.pid},
                         {"version", a.version}}
       .dump();
 }

@@ -23,6 +23,10 @@ ServiceLimits ServerConfig::Limits() const {
 std::vector<ServerOption> ServerOptions(ServerConfig* c) {
   return {
       {"--db", "db", "SQLite database file (created if missing)", &c->db},
+      {"--store", "store",
+       "PostgreSQL database instead of the SQLite --db: a libpq URI, postgresql://HOST:PORT/DB "
+       "(one server per database for now)",
+       &c->store},
       {"--dds-config", "dds_config",
        "Cyclone DDS XML configuration (default: $CYCLONEDDS_URI, else the loopback file)",
        &c->dds_config},

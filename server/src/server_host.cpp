@@ -1,5 +1,9 @@
 #include "cdkf/server/server_host.h"
 
+#ifdef CDKF_HAVE_POSTGRES
+#include "cdkf/storage/postgres_run_store.h"
+#endif
+
 #include <utility>
 
 namespace cdkf::server {
@@ -15,6 +19,33 @@ Result<ServerStore> OpenServerStore(const std::string& db_path, storage::OpenOpt
   CDKF_ASSIGN_OR_RETURN(std::unique_ptr<storage::BackgroundCheckpointer> checkpointer,
                         storage::BackgroundCheckpointer::Start(db_path, checkpoint));
   return ServerStore{std::move(store), std::move(checkpointer)};
+}
+
+Result<std::unique_ptr<storage::RunStore>> OpenPostgresServerStore(const std::string& uri) {
+#ifdef CDKF_HAVE_POSTGRES
+  storage::PostgresRunStore::Options options;
+  options.exclusive = true;
+  CDKF_ASSIGN_OR_RETURN(storage::PostgresRunStore store,
+                        storage::PostgresRunStore::Open(uri, options));
+  return std::unique_ptr<storage::RunStore>(
+      std::make_unique<storage::PostgresRunStore>(std::move(store)));
+#else
+  (void)uri;
+  return Status::InvalidArgument(
+      "--store: this cdkf-server was built without libpq (apt-get install libpq-dev and rebuild)");
+#endif
+}
+
+std::string PostgresStoreName(const std::string& uri) {
+  // postgresql://user:password@host/db -> postgresql://user@host/db
+  std::string name = uri;
+  const size_t scheme = name.find("://");
+  const size_t at = name.find('@', scheme == std::string::npos ? 0 : scheme + 3);
+  if (scheme != std::string::npos && at != std::string::npos) {
+    const size_t colon = name.find(':', scheme + 3);
+    if (colon != std::string::npos && colon < at) name.erase(colon, at - colon);
+  }
+  return "postgresql:" + name;
 }
 
 }  // namespace cdkf::server

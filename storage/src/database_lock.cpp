@@ -40,10 +40,10 @@ Result<DatabaseLock> DatabaseLock::Acquire(const std::string& database_path) {
     if (err != EWOULDBLOCK) {
       return Status::IoError("cannot lock " + path + ": " + std::strerror(err));
     }
-    return Status::IoError(database_path + " is in use by another cdkf-server (" +
-                           (holder.empty() ? std::string("its host and pid not written yet")
-                                           : holder) +
-                           "; lock file " + path + "): a database has one server at a time");
+    return Status::IoError(
+        database_path + " is in use by another cdkf-server (" +
+        (holder.empty() ? std::string("its host and pid not written yet") : holder) +
+        "; lock file " + path + "): a database has one server at a time");
   }
   char host[256] = "unknown";
   (void)::gethostname(host, sizeof host - 1);
@@ -53,9 +53,8 @@ Result<DatabaseLock> DatabaseLock::Acquire(const std::string& database_path) {
   const std::string line = "host " + std::string(host) + ", pid " + std::to_string(::getpid()) +
                            ", since " + since + "\n";
   // The lock is held either way; a failed write only leaves the holder undescribed.
-  const bool described = ::ftruncate(fd, 0) == 0 &&
-                         ::pwrite(fd, line.data(), line.size(), 0) ==
-                             static_cast<ssize_t>(line.size());
+  const bool described = ::ftruncate(fd, 0) == 0 && ::pwrite(fd, line.data(), line.size(), 0) ==
+                                                        static_cast<ssize_t>(line.size());
   (void)described;
   return DatabaseLock(fd, path);
 }

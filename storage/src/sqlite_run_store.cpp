@@ -425,27 +425,6 @@ Status CheckFinite(double v, const char* field, const std::string& what) {
                                  ")");
 }
 
-Status ValidateFrame(const FrameRow& f, const std::string& what) {
-  CDKF_RETURN_IF_ERROR(CheckFinite(f.processing_ms, "processing_ms", what));
-  for (const TrackRow& t : f.track_rows) {
-    const std::string where = what + " track " + std::to_string(t.track_id);
-    if (t.sequence != f.sequence || t.frame != f.frame) {
-      return Status::InvalidArgument(where + ": belongs to " + t.sequence + "/" +
-                                     std::to_string(t.frame) + ", not to its frame row");
-    }
-    const Box3D& b = t.box;
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.x, "x", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.y, "y", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.z, "z", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.l, "l", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.w, "w", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.h, "h", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(b.yaw, "yaw", where));
-    CDKF_RETURN_IF_ERROR(CheckFinite(t.score, "score", where));
-  }
-  return Status::Ok();
-}
-
 constexpr const char* kRunColumns =
     "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
     "finished, frames, owner, credential_sha256";
@@ -631,7 +610,7 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   for (const FrameRow& f : frames) {
     CDKF_RETURN_IF_ERROR(
-        ValidateFrame(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
+        ValidateFrameRow(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
   }
   sqlite3* db = db_.get();
   CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db, what, gate_.get(), cache_.get()));

@@ -79,8 +79,7 @@ TEST(OneServerPerStoreTest, ASecondServerWithAnotherDatabaseOnThePartitionRefuse
   const std::string second_db = tmp.File("second.sqlite");
   std::string out;
   EXPECT_EQ(ServerExit("--db " + second_db + " --partition " + partition, &out), 1) << out;
-  EXPECT_NE(out.find("another cdkf-server serves partition '" + partition + "'"),
-            std::string::npos)
+  EXPECT_NE(out.find("another cdkf-server serves partition '" + partition + "'"), std::string::npos)
       << out;
   EXPECT_NE(out.find("pid " + std::to_string(first.pid())), std::string::npos) << out;
   EXPECT_NE(out.find("first.sqlite"), std::string::npos) << out;
@@ -105,9 +104,9 @@ TEST(OneServerPerStoreTest, AClientRefusesToMixTheAnswersOfTwoDatabases) {
     if (code != 0) break;
   }
   EXPECT_EQ(code, 3) << out;
-  EXPECT_NE(out.find("cdkf-servers with different databases answer in partition '" + partition +
-                     "'"),
-            std::string::npos)
+  EXPECT_NE(
+      out.find("cdkf-servers with different databases answer in partition '" + partition + "'"),
+      std::string::npos)
       << out;
   EXPECT_NE(out.find("a.sqlite"), std::string::npos) << out;
   EXPECT_NE(out.find("b.sqlite"), std::string::npos) << out;

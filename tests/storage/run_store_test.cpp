@@ -17,6 +17,7 @@
 
 #include "cdkf/storage/checkpointer.h"
 #include "cdkf/storage/sqlite_run_store.h"
+#include "run_store_rows.h"
 #include "test_env.h"
 
 namespace cdkf::storage {
@@ -50,51 +51,6 @@ SqliteRunStore OpenOrDie(const std::string& path) {
   EXPECT_TRUE(store.ok()) << store.status().ToString();
   if (!store.ok()) std::abort();
   return std::move(store).value();
-}
-
-RunInfo SampleInfo(const std::string& name = "v2v4real-cdkf", const std::string& preset = "cdkf") {
-  RunInfo info;
-  info.name = name;
-  info.preset = preset;
-  info.config_json = R"({"preset":"cdkf","tracker":{"max_age":2}})";
-  info.dataset = "v2v4real/test";
-  info.protocol = "bev";
-  info.software_version = "0.1.0+test";
-  info.iou = 0.7;
-  return info;
-}
-
-TrackRow Track(const std::string& seq, int frame, int id) {
-  TrackRow t;
-  t.sequence = seq;
-  t.frame = frame;
-  t.track_id = id;
-  t.box = Box3D{1.0 / 3.0 + id, -1.25e-7, 1e300, 4.2, 1.8, 1.5, -3.141592653589793};
-  t.score = 0.1 * id;
-  return t;
-}
-
-FrameRow Frame(const std::string& seq, int frame, int n_tracks, bool with_gt = true) {
-  FrameRow f;
-  f.sequence = seq;
-  f.frame = frame;
-  f.detections = 3 * n_tracks + 1;
-  f.fused = 2 * n_tracks;
-  f.tracks = n_tracks;
-  if (with_gt) {
-    f.tp = n_tracks;
-    f.fp = 1;
-    f.fn = 2;
-    f.ids = 0;
-  }
-  f.processing_ms = 0.125 + frame;
-  for (int i = 0; i < n_tracks; ++i) f.track_rows.push_back(Track(seq, frame, i + 1));
-  return f;
-}
-
-FrameRow WithoutTracks(FrameRow f) {
-  f.track_rows.clear();
-  return f;
 }
 
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {

@@ -20,6 +20,7 @@ namespace cdkf::server {
 
 struct ServerConfig {
   std::string db = "cdkf.sqlite";  // SQLite database file (created if missing)
+  std::string store;               // a PostgreSQL URI instead of db ("" = SQLite)
   std::string dds_config;          // Cyclone DDS XML; "" = $CYCLONEDDS_URI, else loopback
   int64_t domain = 0;              // DDS domain id
   std::string partition = "cdkf";  // DDS partition

@@ -28,4 +28,12 @@ struct ServerStore {
 Result<ServerStore> OpenServerStore(const std::string& db_path, storage::OpenOptions open = {},
                                     storage::CheckpointerOptions checkpoint = {});
 
+// The PostgreSQL store as a server opens it (exclusive: storage/postgres_run_store.h), at the
+// libpq URI `uri`. InvalidArgument when this build has no PostgreSQL store (no libpq).
+Result<std::unique_ptr<storage::RunStore>> OpenPostgresServerStore(const std::string& uri);
+
+// The name of a PostgreSQL store in announcements and logs: "postgresql:" and the URI without
+// its password.
+std::string PostgresStoreName(const std::string& uri);
+
 }  // namespace cdkf::server

@@ -99,6 +99,11 @@ struct StoredBatch {
   std::string input;       // opaque bytes given to CommitBatch (server/frame_codec.h)
 };
 
+// What every store checks of a row it is given to commit: finite processing time and track
+// values, and every track row of the frame's own sequence and frame. InvalidArgument "<what>:
+// ..." naming the field (or "<what> track N: belongs to S/F, not to its frame row").
+Status ValidateFrameRow(const FrameRow& f, const std::string& what);
+
 class RunStore {
  public:
   virtual ~RunStore() = default;

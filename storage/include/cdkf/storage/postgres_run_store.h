@@ -1,0 +1,72 @@
+// PostgresRunStore: the run store on PostgreSQL (libpq), for a lab that keeps its runs in the
+// database it already runs. The same contract as every store (run_store.h), the same tables as
+// SQLite's schema in PostgreSQL's types, with migrations of its own (schema/sql/postgresql/,
+// compiled in; applied in one transaction under an advisory lock, so servers that start together
+// migrate once).
+//
+// One server per database, as with SQLite: an exclusive open takes a session-level advisory lock
+// that PostgreSQL releases when the connection ends (a killed server included), and names the
+// holder (its application_name, "cdkf-server <host> pid <pid>") when another has it; only under
+// that lock are runs left running marked interrupted. Several servers sharing one database (run
+// claims with leases) are not built yet.
+//
+// Values round-trip exactly: doubles are sent with 17 significant digits and PostgreSQL 12+ prints
+// the shortest exact text. A batch's rows go in multi-row INSERTs of up to 256 rows.
+//
+// Thread-compatible (one caller at a time), like every RunStore. Move-only.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "cdkf/storage/run_store.h"
+
+struct pg_conn;
+
+namespace cdkf::storage {
+
+class PostgresRunStore final : public RunStore {
+ public:
+  struct Options {
+    bool exclusive = false;  // a server's open: the database's server lock, then mark interrupted
+  };
+
+  // `conninfo` is a libpq connection string or URI ("postgresql://127.0.0.1:5432/cdkf").
+  // IoError with libpq's message (the password, if any, not repeated) when it cannot connect;
+  // InvalidArgument when the database's schema is newer than this build knows; IoError naming
+  // the holder when `exclusive` and another server holds the database.
+  static Result<PostgresRunStore> Open(const std::string& conninfo, const Options& options);
+  static Result<PostgresRunStore> Open(const std::string& conninfo) { return Open(conninfo, {}); }
+  static int KnownSchemaVersion();
+
+  PostgresRunStore(PostgresRunStore&&) noexcept;
+  PostgresRunStore& operator=(PostgresRunStore&&) noexcept;
+  ~PostgresRunStore() override;
+
+  Result<int64_t> BeginRun(const RunInfo& info) override;
+  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
+                                   std::string_view input) override;
+  using RunStore::CommitBatch;
+  Result<std::vector<StoredBatch>> GetBatches(int64_t run) override;
+  Status ReopenRun(int64_t run) override;
+  Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
+  Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
+                                       const std::string& preset_filter,
+                                       std::optional<RunStatus> status) override;
+  using RunStore::ListRuns;
+  Result<RunRow> GetRun(int64_t run) override;
+  Result<std::string> GetEvaluation(int64_t run) override;
+  Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
+                                          std::optional<int> frame) override;
+  using RunStore::GetTracks;
+  Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
+
+ private:
+  struct Closer {
+    void operator()(pg_conn* c) const;
+  };
+  explicit PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn);
+  std::unique_ptr<pg_conn, Closer> conn_;
+};
+
+}  // namespace cdkf::storage

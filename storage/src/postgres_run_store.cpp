@@ -1,0 +1,532 @@
+#include "cdkf/storage/postgres_run_store.h"
+
+#include <libpq-fe.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <optional>
+#include <utility>
+#include <vector>
+
+namespace cdkf::storage {
+
+namespace internal {
+struct Migration {
+  int version;
+  const char* name;
+  const char* sql;
+};
+const std::vector<Migration>& EmbeddedPostgresMigrations();  // postgres_migrations_generated.cpp
+}  // namespace internal
+
+namespace {
+
+// Advisory lock keys (any two int64 the project owns): the migration lock, held by a transaction,
+// and the server lock, held by a server's session.
+constexpr int64_t kMigrationLock = 0x63646b66'0001;  // "cdkf" 1
+constexpr int64_t kServerLock = 0x63646b66'0002;     // "cdkf" 2
+constexpr size_t kRowsPerInsert = 256;
+constexpr const char* kNow =
+    "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')";
+constexpr const char* kRunColumns =
+    "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
+    "finished, frames, owner, credential_sha256";
+
+std::string RunName(int64_t run) { return "run " + std::to_string(run); }
+
+// A query parameter in text format (or binary for bytea); nullopt is NULL.
+struct Param {
+  std::optional<std::string> value;
+  bool binary = false;
+};
+Param P(std::string v) { return Param{std::move(v), false}; }
+Param P(int64_t v) { return Param{std::to_string(v), false}; }
+Param P(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return Param{std::string(buf), false};
+}
+Param Count(int v) { return v < 0 ? Param{} : P(static_cast<int64_t>(v)); }  // -1: NULL
+Param Bytes(std::string_view v) { return Param{std::string(v), true}; }
+
+struct ResultCloser {
+  void operator()(PGresult* r) const { PQclear(r); }
+};
+using PgResult = std::unique_ptr<PGresult, ResultCloser>;
+
+// The failed result's error as a Status naming `what`: a violated constraint (SQLSTATE class 23)
+// is InvalidArgument, everything else IoError (a full disk is 53100, a lost connection 08xxx).
+Status ErrorOf(PGconn* conn, const PGresult* r, const std::string& what) {
+  const char* state = r != nullptr ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  const char* primary = r != nullptr ? PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY) : nullptr;
+  const char* detail = r != nullptr ? PQresultErrorField(r, PG_DIAG_MESSAGE_DETAIL) : nullptr;
+  std::string msg = what + ": ";
+  if (primary != nullptr) {
+    msg += primary;
+    if (detail != nullptr) msg += std::string(" (") + detail + ")";
+  } else {
+    std::string text = PQerrorMessage(conn);
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    msg += text;
+  }
+  if (state != nullptr) msg += std::string(" (SQLSTATE ") + state + ")";
+  if (state != nullptr && state[0] == '2' && state[1] == '3') {
+    return Status::InvalidArgument(std::move(msg));
+  }
+  return Status::IoError(std::move(msg));
+}
+
+Result<PgResult> Exec(PGconn* conn, const std::string& sql, const std::vector<Param>& params,
+                      const std::string& what) {
+  std::vector<const char*> values(params.size());
+  std::vector<int> lengths(params.size()), formats(params.size());
+  for (size_t i = 0; i < params.size(); ++i) {
+    values[i] = params[i].value ? params[i].value->data() : nullptr;
+    lengths[i] = params[i].value ? static_cast<int>(params[i].value->size()) : 0;
+    formats[i] = params[i].binary ? 1 : 0;
+  }
+  PgResult r(PQexecParams(conn, sql.c_str(), static_cast<int>(params.size()), nullptr,
+                          values.data(), lengths.data(), formats.data(), 0));
+  const ExecStatusType st = r ? PQresultStatus(r.get()) : PGRES_FATAL_ERROR;
+  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) return ErrorOf(conn, r.get(), what);
+  return r;
+}
+
+// A statement without parameters and results (BEGIN, COMMIT, a migration's several statements).
+Status Run(PGconn* conn, const std::string& sql, const std::string& what) {
+  PgResult r(PQexec(conn, sql.c_str()));
+  const ExecStatusType st = r ? PQresultStatus(r.get()) : PGRES_FATAL_ERROR;
+  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) return ErrorOf(conn, r.get(), what);
+  return Status::Ok();
+}
+
+// A transaction that rolls back unless committed.
+class Transaction {
+ public:
+  static Result<Transaction> Begin(PGconn* conn, const std::string& what) {
+    CDKF_RETURN_IF_ERROR(Run(conn, "BEGIN", what + ": begin"));
+    return Transaction(conn);
+  }
+  Transaction(Transaction&& o) noexcept : conn_(std::exchange(o.conn_, nullptr)) {}
+  Transaction& operator=(Transaction&&) = delete;
+  ~Transaction() {
+    if (conn_ != nullptr) (void)Run(conn_, "ROLLBACK", "rollback");
+  }
+  Status Commit(const std::string& what) {
+    PGconn* c = std::exchange(conn_, nullptr);
+    return Run(c, "COMMIT", what + ": commit");
+  }
+
+ private:
+  explicit Transaction(PGconn* conn) : conn_(conn) {}
+  PGconn* conn_;
+};
+
+std::string Text(const PGresult* r, int row, int col) {
+  return PQgetisnull(r, row, col) ? std::string() : std::string(PQgetvalue(r, row, col));
+}
+int64_t Int(const PGresult* r, int row, int col) {
+  return PQgetisnull(r, row, col) ? 0 : std::strtoll(PQgetvalue(r, row, col), nullptr, 10);
+}
+int CountOf(const PGresult* r, int row, int col) {  // NULL: -1
+  return PQgetisnull(r, row, col) ? -1 : static_cast<int>(Int(r, row, col));
+}
+double Real(const PGresult* r, int row, int col) {
+  return std::strtod(PQgetvalue(r, row, col), nullptr);
+}
+
+Result<RunRow> ReadRun(const PGresult* r, int row) {
+  RunRow out;
+  out.id = Int(r, row, 0);
+  out.info.name = Text(r, row, 1);
+  out.info.preset = Text(r, row, 2);
+  out.info.config_json = Text(r, row, 3);
+  out.info.dataset = Text(r, row, 4);
+  out.info.protocol = Text(r, row, 5);
+  out.info.iou = Real(r, row, 6);
+  out.info.software_version = Text(r, row, 7);
+  CDKF_ASSIGN_OR_RETURN(out.status, ParseRunStatus(Text(r, row, 8)));
+  out.created = Text(r, row, 9);
+  out.finished = Text(r, row, 10);
+  out.frames = Int(r, row, 11);
+  out.info.owner = Text(r, row, 12);
+  out.info.credential_sha256 = Text(r, row, 13);
+  return out;
+}
+
+Status CheckRunExists(PGconn* conn, int64_t run, const std::string& what) {
+  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn, "SELECT 1 FROM runs WHERE id = $1", {P(run)}, what));
+  if (PQntuples(r.get()) == 0) {
+    return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  }
+  return Status::Ok();
+}
+
+// Inserts `n` rows of `columns` values each into `table`, kRowsPerInsert rows per statement.
+template <typename Row>
+Status InsertRows(PGconn* conn, const std::string& table, int columns, size_t n, Row&& row,
+                  const std::string& what) {
+  for (size_t first = 0; first < n; first += kRowsPerInsert) {
+    const size_t count = std::min(kRowsPerInsert, n - first);
+    std::string sql = "INSERT INTO " + table + " VALUES ";
+    std::vector<Param> params;
+    params.reserve(count * columns);
+    for (size_t i = 0; i < count; ++i) {
+      sql += i == 0 ? "(" : ", (";
+      for (int c = 0; c < columns; ++c) {
+        sql += (c == 0 ? "$" : ", $") + std::to_string(params.size() + c + 1);
+      }
+      sql += ")";
+      row(first + i, &params);
+    }
+    CDKF_RETURN_IF_ERROR(Exec(conn, sql, params, what + ": insert into " + table).status());
+  }
+  return Status::Ok();
+}
+
+Status Migrate(PGconn* conn, const std::string& what) {
+  const std::string step = what + ": migrate the schema";
+  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn, step));
+  CDKF_RETURN_IF_ERROR(
+      Exec(conn, "SELECT pg_advisory_xact_lock($1)", {P(kMigrationLock)}, step).status());
+  CDKF_RETURN_IF_ERROR(
+      Run(conn, "CREATE TABLE IF NOT EXISTS cdkf_schema (version INTEGER NOT NULL)", step));
+  CDKF_ASSIGN_OR_RETURN(PgResult v,
+                        Exec(conn, "SELECT COALESCE(MAX(version), 0) FROM cdkf_schema", {}, step));
+  const int version = static_cast<int>(Int(v.get(), 0, 0));
+  if (version > PostgresRunStore::KnownSchemaVersion()) {
+    return Status::InvalidArgument(
+        what + ": schema version " + std::to_string(version) + " is newer than " +
+        std::to_string(PostgresRunStore::KnownSchemaVersion()) + ", the newest this build knows");
+  }
+  for (const internal::Migration& m : internal::EmbeddedPostgresMigrations()) {
+    if (m.version <= version) continue;
+    CDKF_RETURN_IF_ERROR(Run(conn, m.sql, step + " (" + m.name + ")"));
+    CDKF_RETURN_IF_ERROR(Exec(conn, "INSERT INTO cdkf_schema (version) VALUES ($1)",
+                              {P(static_cast<int64_t>(m.version))}, step)
+                             .status());
+  }
+  return tx.Commit(step);
+}
+
+}  // namespace
+
+void PostgresRunStore::Closer::operator()(pg_conn* c) const { PQfinish(c); }
+
+PostgresRunStore::PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn)
+    : conn_(std::move(conn)) {}
+PostgresRunStore::PostgresRunStore(PostgresRunStore&&) noexcept = default;
+PostgresRunStore& PostgresRunStore::operator=(PostgresRunStore&&) noexcept = default;
+PostgresRunStore::~PostgresRunStore() = default;
+
+int PostgresRunStore::KnownSchemaVersion() {
+  const auto& m = internal::EmbeddedPostgresMigrations();
+  return m.empty() ? 0 : m.back().version;
+}
+
+Result<PostgresRunStore> PostgresRunStore::Open(const std::string& conninfo,
+                                                const Options& options) {
+  const std::string what = "open the PostgreSQL run store";
+  std::unique_ptr<pg_conn, Closer> conn(PQconnectdb(conninfo.c_str()));
+  if (!conn || PQstatus(conn.get()) != CONNECTION_OK) {
+    std::string text = conn ? PQerrorMessage(conn.get()) : "out of memory";
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    return Status::IoError(what + ": cannot connect: " + text);
+  }
+  PGconn* c = conn.get();
+  // Who holds the server lock, as others see it (pg_stat_activity.application_name).
+  char host[256] = "unknown";
+  (void)::gethostname(host, sizeof host - 1);
+  const std::string me = "cdkf-server " + std::string(host) + " pid " + std::to_string(::getpid());
+  CDKF_RETURN_IF_ERROR(
+      Exec(c, "SELECT set_config('application_name', $1, false)", {P(me)}, what).status());
+  // No NOTICEs on stderr ("relation cdkf_schema already exists, skipping").
+  CDKF_RETURN_IF_ERROR(Run(c, "SET client_min_messages = warning", what));
+  CDKF_RETURN_IF_ERROR(Migrate(c, what));
+  if (options.exclusive) {
+    CDKF_ASSIGN_OR_RETURN(PgResult got,
+                          Exec(c, "SELECT pg_try_advisory_lock($1)", {P(kServerLock)}, what));
+    if (Text(got.get(), 0, 0) != "t") {
+      // objid holds the key's low 32 bits, classid the high ones (pg_locks).
+      Result<PgResult> holder = Exec(
+          c,
+          "SELECT a.application_name, host(a.client_addr) FROM pg_locks l JOIN pg_stat_activity "
+          "a ON a.pid = l.pid WHERE l.locktype = 'advisory' AND l.granted AND l.classid = $1 "
+          "AND l.objid = $2",
+          {P(kServerLock >> 32), P(kServerLock & 0xffffffff)}, what);
+      std::string who = "unknown";
+      if (holder.ok() && PQntuples(holder->get()) > 0) {
+        who = Text(holder->get(), 0, 0);
+        if (const std::string addr = Text(holder->get(), 0, 1); !addr.empty()) {
+          who += " from " + addr;
+        }
+      }
+      return Status::IoError("the PostgreSQL database is in use by another cdkf-server (" + who +
+                             "): a database has one server at a time");
+    }
+    CDKF_RETURN_IF_ERROR(Run(c, "UPDATE runs SET status = 'interrupted' WHERE status = 'running'",
+                             what + ": mark runs left running as interrupted"));
+  }
+  return PostgresRunStore(std::move(conn));
+}
+
+Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
+  const std::string what = "begin run \"" + info.name + "\"";
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(),
+           std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
+                       "software_version, owner, credential_sha256, status, created) VALUES ($1, "
+                       "$2, $3, $4, $5, $6, $7, $8, $9, 'running', ") +
+               kNow + ") RETURNING id",
+           {P(info.name), P(info.preset), P(info.config_json), P(info.dataset), P(info.protocol),
+            P(info.iou), P(info.software_version), P(info.owner), P(info.credential_sha256)},
+           what));
+  return Int(r.get(), 0, 0);
+}
+
+Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_t batch,
+                                                             const std::vector<FrameRow>& frames,
+                                                             std::string_view input) {
+  const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
+  for (const FrameRow& f : frames) {
+    CDKF_RETURN_IF_ERROR(
+        ValidateFrameRow(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
+  }
+  PGconn* c = conn_.get();
+  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(c, what));
+  {
+    // The run's row locked: commits of one run are serialized, whoever sends them.
+    CDKF_ASSIGN_OR_RETURN(PgResult r,
+                          Exec(c,
+                               "SELECT status, EXISTS (SELECT 1 FROM batches WHERE run_id = $1 AND "
+                               "batch = $2) FROM runs WHERE id = $1 FOR UPDATE",
+                               {P(run), P(batch)}, what + ": look up run"));
+    if (PQntuples(r.get()) == 0) {
+      return Status::NotFound(what + ": no run with id " + std::to_string(run));
+    }
+    if (Text(r.get(), 0, 1) == "t") return CommitResult::kAlreadyCommitted;  // rolls back
+    const std::string status = Text(r.get(), 0, 0);
+    if (status != RunStatusName(RunStatus::kRunning)) {
+      return Status::InvalidArgument(what + ": the run is " + status + ", not running");
+    }
+  }
+  const int64_t n = static_cast<int64_t>(frames.size());
+  CDKF_RETURN_IF_ERROR(
+      Exec(c,
+           std::string("INSERT INTO batches (run_id, batch, frames, committed) VALUES ($1, $2, "
+                       "$3, ") +
+               kNow + ")",
+           {P(run), P(batch), P(n)}, what + ": insert batch")
+          .status());
+  if (!input.empty()) {
+    CDKF_RETURN_IF_ERROR(Exec(c,
+                              "INSERT INTO batch_inputs (run_id, batch, input) VALUES ($1, "
+                              "$2, $3)",
+                              {P(run), P(batch), Bytes(input)}, what + ": insert batch input")
+                             .status());
+  }
+  CDKF_RETURN_IF_ERROR(InsertRows(
+      c, "frames", 12, frames.size(),
+      [&](size_t i, std::vector<Param>* p) {
+        const FrameRow& f = frames[i];
+        for (Param v : {P(run), P(batch), P(f.sequence), P(static_cast<int64_t>(f.frame)),
+                        P(static_cast<int64_t>(f.detections)), P(static_cast<int64_t>(f.fused)),
+                        P(static_cast<int64_t>(f.tracks)), Count(f.tp), Count(f.fp), Count(f.fn),
+                        Count(f.ids), P(f.processing_ms)}) {
+          p->push_back(std::move(v));
+        }
+      },
+      what));
+  std::vector<const TrackRow*> tracks;
+  for (const FrameRow& f : frames)
+    for (const TrackRow& t : f.track_rows) tracks.push_back(&t);
+  CDKF_RETURN_IF_ERROR(InsertRows(
+      c, "tracks", 12, tracks.size(),
+      [&](size_t i, std::vector<Param>* p) {
+        const TrackRow& t = *tracks[i];
+        for (Param v : {P(run), P(t.sequence), P(static_cast<int64_t>(t.frame)),
+                        P(static_cast<int64_t>(t.track_id)), P(t.box.x), P(t.box.y), P(t.box.z),
+                        P(t.box.l), P(t.box.w), P(t.box.h), P(t.box.yaw), P(t.score)}) {
+          p->push_back(std::move(v));
+        }
+      },
+      what));
+  CDKF_RETURN_IF_ERROR(Exec(c, "UPDATE runs SET frames = frames + $2 WHERE id = $1", {P(run), P(n)},
+                            what + ": count frames")
+                           .status());
+  CDKF_RETURN_IF_ERROR(tx.Commit(what));
+  return CommitResult::kCommitted;
+}
+
+Result<std::vector<StoredBatch>> PostgresRunStore::GetBatches(int64_t run) {
+  const std::string what = "get batches of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r, Exec(conn_.get(),
+                       "SELECT b.batch, b.frames, i.input IS NOT NULL, i.input FROM batches b "
+                       "LEFT JOIN batch_inputs i ON i.run_id = b.run_id AND i.batch = b.batch "
+                       "WHERE b.run_id = $1 ORDER BY b.batch",
+                       {P(run)}, what));
+  std::vector<StoredBatch> out;
+  for (int i = 0; i < PQntuples(r.get()); ++i) {
+    StoredBatch b;
+    b.batch = Int(r.get(), i, 0);
+    b.frames = Int(r.get(), i, 1);
+    b.has_input = Text(r.get(), i, 2) == "t";
+    if (b.has_input) {
+      size_t size = 0;
+      unsigned char* bytes =
+          PQunescapeBytea(reinterpret_cast<const unsigned char*>(PQgetvalue(r.get(), i, 3)), &size);
+      if (bytes == nullptr) return Status::Corruption(what + ": batch input is not bytea");
+      b.input.assign(reinterpret_cast<const char*>(bytes), size);
+      PQfreemem(bytes);
+    }
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+Status PostgresRunStore::ReopenRun(int64_t run) {
+  const std::string what = "reopen " + RunName(run);
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r, Exec(conn_.get(),
+                       "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = "
+                       "NULL WHERE id = $1 AND status IN ('interrupted', 'failed') RETURNING id",
+                       {P(run)}, what));
+  if (PQntuples(r.get()) == 0) {
+    CDKF_ASSIGN_OR_RETURN(RunRow row, GetRun(run));
+    return Status::InvalidArgument(what + ": the run is " + std::string(RunStatusName(row.status)) +
+                                   "; only an interrupted or failed run can be resumed");
+  }
+  return Status::Ok();
+}
+
+Status PostgresRunStore::FinishRun(int64_t run, RunStatus status,
+                                   const std::string& evaluation_json) {
+  const std::string what = "finish " + RunName(run) + " as " + std::string(RunStatusName(status));
+  if (status == RunStatus::kRunning) {
+    return Status::InvalidArgument(what + ": a run cannot be finished as running");
+  }
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(),
+           std::string("UPDATE runs SET status = $2, evaluation_json = $3, finished = ") + kNow +
+               " WHERE id = $1 AND status = 'running' RETURNING id",
+           {P(run), P(std::string(RunStatusName(status))), P(evaluation_json)}, what));
+  if (PQntuples(r.get()) == 0) {
+    CDKF_ASSIGN_OR_RETURN(RunRow row, GetRun(run));
+    return Status::InvalidArgument(what + ": the run is " + std::string(RunStatusName(row.status)) +
+                                   ", not running");
+  }
+  return Status::Ok();
+}
+
+Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const std::string& name_filter,
+                                                       const std::string& preset_filter,
+                                                       std::optional<RunStatus> status) {
+  const std::string what = "list runs";
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(),
+           std::string("SELECT ") + kRunColumns +
+               " FROM runs WHERE ($1 = '' OR strpos(name, $1) > 0) AND ($2 = '' OR preset = $2) "
+               "AND ($3::text IS NULL OR status = $3) ORDER BY id",
+           {P(name_filter), P(preset_filter),
+            status ? P(std::string(RunStatusName(*status))) : Param{}},
+           what));
+  std::vector<RunRow> runs;
+  for (int i = 0; i < PQntuples(r.get()); ++i) {
+    Result<RunRow> row = ReadRun(r.get(), i);
+    if (!row.ok()) return row.status().WithPrefix(what);
+    runs.push_back(std::move(*row));
+  }
+  return runs;
+}
+
+Result<RunRow> PostgresRunStore::GetRun(int64_t run) {
+  const std::string what = "get " + RunName(run);
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(), std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = $1", {P(run)},
+           what));
+  if (PQntuples(r.get()) == 0) {
+    return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  }
+  Result<RunRow> row = ReadRun(r.get(), 0);
+  if (!row.ok()) return row.status().WithPrefix(what);
+  return row;
+}
+
+Result<std::string> PostgresRunStore::GetEvaluation(int64_t run) {
+  const std::string what = "get the evaluation of " + RunName(run);
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(), "SELECT evaluation_json FROM runs WHERE id = $1", {P(run)}, what));
+  if (PQntuples(r.get()) == 0) {
+    return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  }
+  if (PQgetisnull(r.get(), 0, 0)) {
+    return Status::NotFound(what + ": the run has no evaluation (not finished)");
+  }
+  return Text(r.get(), 0, 0);
+}
+
+Result<std::vector<TrackRow>> PostgresRunStore::GetTracks(int64_t run, const std::string& sequence,
+                                                          std::optional<int> frame) {
+  const std::string what = "get tracks of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(),
+           "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = $1 "
+           "AND sequence = $2 AND ($3::integer IS NULL OR frame = $3) ORDER BY frame, track_id",
+           {P(run), P(sequence), frame ? P(static_cast<int64_t>(*frame)) : Param{}}, what));
+  std::vector<TrackRow> out;
+  for (int i = 0; i < PQntuples(r.get()); ++i) {
+    TrackRow t;
+    t.sequence = sequence;
+    t.frame = static_cast<int>(Int(r.get(), i, 0));
+    t.track_id = static_cast<int>(Int(r.get(), i, 1));
+    t.box.x = Real(r.get(), i, 2);
+    t.box.y = Real(r.get(), i, 3);
+    t.box.z = Real(r.get(), i, 4);
+    t.box.l = Real(r.get(), i, 5);
+    t.box.w = Real(r.get(), i, 6);
+    t.box.h = Real(r.get(), i, 7);
+    t.box.yaw = Real(r.get(), i, 8);
+    t.score = Real(r.get(), i, 9);
+    out.push_back(t);
+  }
+  return out;
+}
+
+Result<std::vector<FrameRow>> PostgresRunStore::GetFrames(int64_t run,
+                                                          const std::string& sequence) {
+  const std::string what = "get frames of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r, Exec(conn_.get(),
+                       "SELECT frame, detections, fused, tracks, tp, fp, fn, ids, processing_ms "
+                       "FROM frames WHERE run_id = $1 AND sequence = $2 ORDER BY frame",
+                       {P(run), P(sequence)}, what));
+  std::vector<FrameRow> out;
+  for (int i = 0; i < PQntuples(r.get()); ++i) {
+    FrameRow f;
+    f.sequence = sequence;
+    f.frame = static_cast<int>(Int(r.get(), i, 0));
+    f.detections = static_cast<int>(Int(r.get(), i, 1));
+    f.fused = static_cast<int>(Int(r.get(), i, 2));
+    f.tracks = static_cast<int>(Int(r.get(), i, 3));
+    f.tp = CountOf(r.get(), i, 4);
+    f.fp = CountOf(r.get(), i, 5);
+    f.fn = CountOf(r.get(), i, 6);
+    f.ids = CountOf(r.get(), i, 7);
+    f.processing_ms = Real(r.get(), i, 8);
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+}  // namespace cdkf::storage
