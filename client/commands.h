@@ -158,6 +158,16 @@ struct ReportArgs {
 void RegisterReport(CLI::App& app, ReportArgs& args, int& exit_code);
 int RunReport(const ReportArgs& args, std::ostream& out, std::ostream& err);
 
+// cdkf sweep: one run per configuration of a grid (sweep_command.cpp), and their evaluations.
+struct SweepArgs {
+  ServiceArgs service;  // --det, --labels, --seqmap, --name (a prefix), batches, DDS, --json
+  std::string grid;     // --config-grid FILE
+  int parallel = 2;     // runs submitted at once
+  std::string protocol = "3d";
+};
+void RegisterSweep(CLI::App& app, SweepArgs& args, int& exit_code);
+int RunSweep(const SweepArgs& args, std::ostream& out, std::ostream& err);
+
 // cdkf fit-errors: the detection localization error model from a data set with ground truth.
 struct FitErrorsArgs {
   std::string data;

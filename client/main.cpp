@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   cdkf::client::RegisterGate(app, gate_args, exit_code);
   cdkf::client::ReportArgs report_args;
   cdkf::client::RegisterReport(app, report_args, exit_code);
+  cdkf::client::SweepArgs sweep_args;
+  cdkf::client::RegisterSweep(app, sweep_args, exit_code);
   cdkf::client::FitErrorsArgs fit_errors_args;
   cdkf::client::RegisterFitErrors(app, fit_errors_args, exit_code);
   try {

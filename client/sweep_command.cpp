@@ -1,0 +1,276 @@
+// cdkf sweep: one run per configuration of a parameter grid, submitted to cdkf-server a few at a
+// time, and the table of their evaluations once all are done (the everyday reason a lab runs a
+// shared service). The grid file:
+//
+//   {"preset": "cdkf", "grid": {"tracker.min_hits": [1, 2], "clustering.eps_m": [1.0, 1.5]}}
+//
+// Each run's configuration is the preset's full configuration with one value per grid key set
+// (a dotted path into the configuration JSON, dataset/config.h); every configuration is checked
+// here, before anything is sent.
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/config.h"
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/protocol/wire_frames.h"
+#include "commands.h"
+#include "printable.h"
+#include "service_util.h"
+
+namespace cdkf::client {
+
+namespace {
+
+using nlohmann::json;
+
+struct Point {
+  std::vector<std::pair<std::string, json>> values;  // grid key -> value, in the grid's order
+  std::string config;                               // the full configuration JSON
+  std::string label;                                // "key=value, ..."
+};
+
+// The configurations of the grid file, each checked by the configuration parser.
+Result<std::vector<Point>> ReadGrid(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::NotFound(path + ": cannot open the grid file");
+  std::stringstream text;
+  text << in.rdbuf();
+  const json doc = json::parse(text.str(), nullptr, false);
+  if (!doc.is_object()) return Status::InvalidArgument(path + ": not a JSON object");
+  for (auto it = doc.begin(); it != doc.end(); ++it) {
+    if (it.key() != "preset" && it.key() != "grid") {
+      return Status::InvalidArgument(path + ": unknown key '" + it.key() + "' (preset, grid)");
+    }
+  }
+  const std::string preset = doc.value("preset", std::string("cdkf"));
+  CDKF_ASSIGN_OR_RETURN(tracker::CdkfParams base, dataset::PresetByName(preset));
+  if (!doc.contains("grid") || !doc["grid"].is_object() || doc["grid"].empty()) {
+    return Status::InvalidArgument(path + ": grid: must be an object of keys to lists of values");
+  }
+  std::vector<std::pair<std::string, std::vector<json>>> axes;
+  for (auto it = doc["grid"].begin(); it != doc["grid"].end(); ++it) {
+    if (!it->is_array() || it->empty()) {
+      return Status::InvalidArgument(path + ": grid." + it.key() + ": must be a non-empty list");
+    }
+    axes.push_back({it.key(), std::vector<json>(it->begin(), it->end())});
+  }
+  size_t total = 1;
+  for (const auto& [key, values] : axes) {
+    total *= values.size();
+    if (total > 1000) return Status::InvalidArgument(path + ": grid: more than 1000 runs");
+  }
+  std::vector<Point> points;
+  const json base_json = json::parse(dataset::ConfigToJson(base));
+  for (size_t i = 0; i < total; ++i) {
+    Point p;
+    json config = base_json;
+    size_t rest = i;
+    for (const auto& [key, values] : axes) {
+      const json& v = values[rest % values.size()];
+      rest /= values.size();
+      json::json_pointer at;
+      std::string part;
+      std::stringstream parts(key);
+      while (std::getline(parts, part, '.')) at /= part;
+      if (!config.contains(at.parent_pointer())) {
+        return Status::InvalidArgument(path + ": grid." + key + ": no such section in the " +
+                                       preset + " configuration");
+      }
+      config[at] = v;
+      p.values.push_back({key, v});
+      p.label += (p.label.empty() ? "" : ", ") + key + "=" + v.dump();
+    }
+    p.config = config.dump();
+    if (Result<tracker::CdkfParams> ok = dataset::ParseConfig(p.config, path + " (" + p.label + ")");
+        !ok.ok()) {
+      return ok.status();
+    }
+    points.push_back(std::move(p));
+  }
+  return points;
+}
+
+struct Outcome {
+  int64_t run = 0;
+  json evaluation;  // null on failure
+  std::string error;
+};
+
+// Begins, streams and ends one run.
+Outcome SubmitOne(Session& session, const protocol::BeginRunRequest& begin,
+                  std::vector<transport::Frame> frames, const ServiceArgs& a) {
+  Outcome o;
+  Result<protocol::BeginRunReply> begun = session.Ask(begin);
+  if (!begun.ok()) return {0, nullptr, begun.status().message()};
+  o.run = begun->run_id;
+  const Status streamed =
+      session.Stream(protocol::CutIntoBatches(std::move(frames), a.batch_frames, 0, o.run),
+                     a.window, [](const protocol::BatchAck&, size_t) {});
+  if (!streamed.ok()) {
+    (void)session.Ask(protocol::AbortRequest{o.run, "cdkf sweep gave up: " +
+                                                        streamed.message().substr(0, 200),
+                                             begun->credential});
+    o.error = streamed.message();
+    return o;
+  }
+  Result<protocol::EndRunReply> ended =
+      session.Ask(protocol::EndRunRequest{o.run, begun->credential});
+  if (!ended.ok()) {
+    o.error = ended.status().message();
+    return o;
+  }
+  o.evaluation = json::parse(ended->evaluation_json, nullptr, false);
+  return o;
+}
+
+std::string Number(const json& m, const char* key) {
+  if (!m.is_object() || !m.contains(key) || !m[key].is_number()) return "n/a";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, m[key].is_number_integer() ? "%.0f" : "%.2f",
+                m[key].get<double>());
+  return buf;
+}
+
+}  // namespace
+
+int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
+  const ServiceArgs& a = s.service;
+  Result<std::vector<Point>> points = ReadGrid(s.grid);
+  if (!points.ok()) {
+    err << "cdkf sweep: " << points.status().message() << "\n";
+    return kExitUsage;
+  }
+  if (s.protocol != "3d" && s.protocol != "ab3dmot") {
+    err << "cdkf sweep: --protocol must be 3d or ab3dmot\n";
+    return kExitUsage;
+  }
+  Result<std::vector<AgentInput>> agents = ParseAgents(a.det);
+  if (!agents.ok()) {
+    err << "cdkf sweep: " << agents.status().message() << "\n";
+    return kExitUsage;
+  }
+  std::vector<protocol::WireAgent> wire_agents;
+  for (const AgentInput& ag : *agents) wire_agents.push_back({ag.name, ag.dir});
+  Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(a.seqmap);
+  if (!seqmap.ok()) {
+    err << "cdkf sweep: " << seqmap.status().message() << "\n";
+    return kExitUsage;
+  }
+  Result<std::vector<transport::Frame>> frames =
+      protocol::BuildWireFrames(wire_agents, *seqmap, a.labels);
+  if (!frames.ok()) {
+    err << "cdkf sweep: " << frames.status().message() << "\n";
+    return kExitUsage;
+  }
+
+  // --parallel sessions take the configurations in turn; the servers spread the runs.
+  std::vector<Outcome> outcomes(points->size());
+  std::atomic<size_t> next{0}, done{0};
+  std::mutex print_mu;
+  int code = kExitOk;
+  std::vector<std::unique_ptr<Session>> sessions;
+  for (int i = 0; i < std::max(1, std::min<int>(s.parallel, points->size())); ++i) {
+    std::unique_ptr<Session> session = Connect(a, err, "sweep", &code);
+    if (!session) return code;
+    sessions.push_back(std::move(session));
+  }
+  std::vector<std::thread> workers;
+  for (std::unique_ptr<Session>& session : sessions) {
+    workers.emplace_back([&, session = session.get()] {
+      for (size_t i = next++; i < points->size(); i = next++) {
+        protocol::BeginRunRequest begin;
+        begin.name = a.name + " " + (*points)[i].label;
+        begin.config = (*points)[i].config;
+        begin.dataset = a.seqmap;
+        begin.protocol = s.protocol;
+        outcomes[i] = SubmitOne(*session, begin, *frames, a);
+        std::lock_guard<std::mutex> l(print_mu);
+        err << "cdkf sweep: " << ++done << "/" << points->size() << " run " << outcomes[i].run
+            << " (" << Printable((*points)[i].label) << "): "
+            << (outcomes[i].error.empty()
+                    ? "sAMOTA " + Number(outcomes[i].evaluation["overall"][s.protocol], "samota")
+                    : "failed: " + outcomes[i].error)
+            << "\n";
+      }
+    });
+  }
+  for (std::thread& t : workers) t.join();
+
+  // Best first by sAMOTA; failed runs last.
+  std::vector<size_t> order(points->size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto samota = [&](size_t i) {
+    const json& m = outcomes[i].evaluation.is_object()
+                        ? outcomes[i].evaluation["overall"][s.protocol]
+                        : json();
+    return m.is_object() && m["samota"].is_number() ? m["samota"].get<double>() : -1.0;
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t x, size_t y) { return samota(x) > samota(y); });
+  int failed = 0;
+  for (const Outcome& o : outcomes) failed += o.error.empty() ? 0 : 1;
+  if (a.json) {
+    json rows = json::array();
+    for (size_t i : order) {
+      json params = json::object();
+      for (const auto& [k, v] : (*points)[i].values) params[k] = v;
+      rows.push_back({{"run_id", outcomes[i].run},
+                      {"params", params},
+                      {"evaluation", outcomes[i].evaluation},
+                      {"error", outcomes[i].error.empty() ? json() : json(outcomes[i].error)}});
+    }
+    out << rows.dump() << "\n";
+  } else {
+    out << "    run  sAMOTA   AMOTA   AMOTP    MOTA     IDS  configuration (protocol "
+        << s.protocol << ")\n";
+    for (size_t i : order) {
+      const Outcome& o = outcomes[i];
+      const json m = o.evaluation.is_object() ? o.evaluation["overall"][s.protocol] : json();
+      char line[160];
+      std::snprintf(line, sizeof line, "%7lld  %6s  %6s  %6s  %6s  %6s  ",
+                    static_cast<long long>(o.run), Number(m, "samota").c_str(),
+                    Number(m, "amota").c_str(), Number(m, "amotp").c_str(),
+                    Number(m, "mota").c_str(), Number(m, "ids").c_str());
+      out << line << Printable((*points)[i].label) << (o.error.empty() ? "" : "  (failed)")
+          << "\n";
+    }
+  }
+  if (failed > 0) {
+    err << "cdkf sweep: " << failed << " of " << points->size() << " runs failed\n";
+    return kExitServerError;
+  }
+  return kExitOk;
+}
+
+void RegisterSweep(CLI::App& app, SweepArgs& s, int& exit_code) {
+  CLI::App* cmd = app.add_subcommand(
+      "sweep", "Submit one run per configuration of a parameter grid and print their evaluations");
+  cmd->add_option("--config-grid", s.grid,
+                  "JSON grid: {\"preset\": NAME, \"grid\": {\"section.key\": [values, ...], ...}}")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--det", s.service.det, "Agent detections NAME=DIR (repeatable; ego first)")
+      ->required();
+  cmd->add_option("--labels", s.service.labels, "Ground-truth label folder")->required();
+  cmd->add_option("--seqmap", s.service.seqmap, "Seqmap file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--name", s.service.name, "Prefix of the runs' names")->required();
+  cmd->add_option("--parallel", s.parallel, "Runs submitted at once")->check(CLI::Range(1, 64));
+  cmd->add_option("--protocol", s.protocol, "Protocol of the table: 3d or ab3dmot");
+  cmd->add_option("--batch", s.service.batch_frames, "Frames per batch")->check(CLI::Range(1, 4096));
+  cmd->add_option("--window", s.service.window, "Batches in flight per run")
+      ->check(CLI::Range(1, 256));
+  cmd->add_flag("--json", s.service.json, "Print JSON instead of a table");
+  AddDdsOptions(cmd, s.service);
+  cmd->callback([&s, &exit_code]() { exit_code = RunSweep(s, std::cout, std::cerr); });
+}
+
+}  // namespace cdkf::client
