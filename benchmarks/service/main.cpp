@@ -160,10 +160,12 @@ int Main(const Options& o) {
   b.baseline.dds = {o.dds_config, o.domain, "cdkf-bench-baseline-" + std::to_string(::getpid())};
   std::vector<std::string> echo_args = {"--echo", "--domain", std::to_string(o.domain),
                                         "--partition", b.echo.dds.partition};
-  auto server_args = [&](const std::string& db, const std::string& partition) {
+  auto server_args = [&](const std::string& db, const std::string& partition,
+                         const std::string& store) {
     std::vector<std::string> a = {
         "--db",        (tmp / db).string(), "--domain",  std::to_string(o.domain),
         "--partition", partition,           "--workers", std::to_string(o.workers)};
+    if (!store.empty()) a.insert(a.end(), {"--store", store});
     if (!o.dds_config.empty()) a.insert(a.end(), {"--dds-config", o.dds_config});
     return a;
   };
@@ -194,20 +196,20 @@ int Main(const Options& o) {
   }
   // A server on `db` and `peer`'s partition, logging to `log`; exits when it does not start.
   auto start_server = [&](const std::string& program, const std::string& db, const std::string& log,
-                          Peer* peer) {
+                          Peer* peer, const std::string& store) {
     const std::string log_path = (tmp / log).string();
-    auto child = std::make_unique<ChildProcess>(program, server_args(db, peer->dds.partition),
-                                                log_path, log_path);
+    auto child = std::make_unique<ChildProcess>(
+        program, server_args(db, peer->dds.partition, store), log_path, log_path);
     if (!child->WaitForLog("serving on", std::chrono::seconds(20))) {
       Die(program + " did not start: " + ReadFile(log_path));
     }
     peer->pid = child->pid();
     return child;
   };
-  auto server = start_server(o.server, "server.sqlite", "server.log", &b.server);
+  auto server = start_server(o.server, "server.sqlite", "server.log", &b.server, o.server_store);
   std::unique_ptr<ChildProcess> baseline;
   if (!o.baseline_server.empty()) {
-    baseline = start_server(o.baseline_server, "baseline.sqlite", "baseline.log", &b.baseline);
+    baseline = start_server(o.baseline_server, "baseline.sqlite", "baseline.log", &b.baseline, "");
   }
   // Read the servers' stage histograms before and after each service configuration.
   const std::shared_ptr<client::Session> stages_session = ConnectStatusSession(b.server.dds);
@@ -544,8 +546,9 @@ int Main(const Options& o) {
   if (baseline) {
     std::printf(
         "\nNew server / baseline server, per cycle then the median [min .. max] over the cycles\n"
-        "  --server %s\n  --baseline-server %s\n",
-        o.server.c_str(), o.baseline_server.c_str());
+        "  --server %s%s%s\n  --baseline-server %s\n",
+        o.server.c_str(), o.server_store.empty() ? "" : " --store ", o.server_store.c_str(),
+        o.baseline_server.c_str());
     std::printf(
         "                                   clients win  frames/s (wall)     frames/s (stream)   "
         "batch p50           batch p99           server CPU/frame\n");
@@ -585,6 +588,7 @@ int Main(const Options& o) {
         baseline_hwm_kb / 1024.0, baseline_exit);
     baseline_json = {{"server", o.server},
                      {"baseline_server", o.baseline_server},
+                     {"server_store", o.server_store},
                      {"ratios", ratios},
                      {"baseline_service", baseline_service},
                      {"baseline_vm_hwm_kb", baseline_hwm_kb},
@@ -695,6 +699,9 @@ int main(int argc, char** argv) {
   app.add_option("--baseline-server", o.baseline_server,
                  "A second cdkf-server binary (e.g. built from an older commit): the service "
                  "phases run on both, back to back, and report new / baseline per cycle");
+  app.add_option("--server-store", o.server_store,
+                 "Run --server on this PostgreSQL database (its --store URI); the baseline server "
+                 "stays on SQLite, so the ratios are PostgreSQL / SQLite");
   app.add_option("--json", o.json_path, "Write every figure as JSON to this file");
   app.add_flag("--keep", o.keep, "Keep the temp folder (databases, logs)");
   app.add_flag("--dds-only", o.dds_only, "Measure only the DDS echo configurations");

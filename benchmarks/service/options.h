@@ -20,6 +20,7 @@ struct Options {
   uint32_t domain = 42;  // DDS domain of the benchmark (kept apart from tests on domain 0)
   std::string server = std::string(CDKF_BIN_DIR) + "/cdkf-server";
   std::string baseline_server;  // a second cdkf-server measured back to back with `server`
+  std::string server_store;     // `server` on this PostgreSQL database (--store); "" = SQLite
   std::string json_path;
   std::string dds_config;
   bool echo = false;  // internal: run as the echo peer
