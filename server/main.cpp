@@ -155,6 +155,7 @@ int main(int argc, char** argv) {
                     "); continue one with cdkf submit --resume RUN");
   }
   opt.abandon_after = std::chrono::seconds(abandon_after_s);
+  opt.warn = [](const std::string& m) { Log("WARN", m); };
   cdkf::server::TrackingService service(std::move(store), opt.version, limits);
   auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
   if (!frontend.ok()) {

@@ -7,9 +7,11 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include "cdkf/mutex.h"
+#include "cdkf/server/peer_check.h"
 #include "cdkf/server/serial_executor.h"
 #include "request_handlers.h"
 #include "service_stages.h"
@@ -156,7 +158,8 @@ struct DdsFrontend::Impl {
   ServiceStages stages;
   RequestHandlers handlers;  // the request thread's, and Resume's on the executor
   ClosableQueue<Commit> commits;
-  SerialExecutor evaluations;  // ending runs' evaluations, keyed by run
+  std::set<std::string> warned;  // other servers warned of (request thread only)
+  SerialExecutor evaluations;    // ending runs' evaluations, keyed by run
   SerialExecutor runs;         // the workers; last, so that it stops first (its jobs use the above)
 
   // The participant is on the heap: `replies` keeps its address.
@@ -327,6 +330,22 @@ struct DdsFrontend::Impl {
     }
   }
 
+  // A server with another database that joined this partition after the start check (one
+  // started with --discovery-ms 0): its clients now get answers from two databases (they refuse
+  // them, rpc.cpp). Said once per server.
+  void WarnOfOtherServers() {
+    if (!options.warn || options.dds.user_data.empty()) return;
+    const std::optional<protocol::ServerAnnouncement> me =
+        protocol::DecodeAnnouncement(options.dds.user_data);
+    Result<std::vector<transport::Peer>> peers = participant->Peers();
+    if (!me || !peers.ok()) return;
+    const std::optional<protocol::ServerAnnouncement> other = ConflictingServer(*peers, *me);
+    if (!other) return;
+    const std::string key = other->host + ":" + std::to_string(other->pid);
+    if (!warned.insert(key).second) return;
+    options.warn(ConflictMessage(*other, *me, options.dds.domain));
+  }
+
   // With client partitions: a reply writer for each client that subscribes.
   void DiscoveryLoop() {
     while (!stop) {
@@ -390,6 +409,7 @@ Status DdsFrontend::Run() {
       s.service->AbandonIdleRuns(s.options.abandon_after);
       s.service->RecordPendingFailures();  // failed runs a full disk kept from being marked
       s.replies.Reap();                    // reply writers of clients gone
+      s.WarnOfOtherServers();
       next_reap = Clock::now() + std::chrono::seconds(1);
     }
   }

@@ -5,8 +5,12 @@
 // case nothing of the first server's runs changes.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
+#include <thread>
 
 #include "cdkf/support/process.h"
 #include "rpc.h"
@@ -95,8 +99,10 @@ TEST(OneServerPerStoreTest, AClientRefusesToMixTheAnswersOfTwoDatabases) {
   testing::TempDir tmp;
   const std::string partition = Partition("mixed");
   // Forced beside each other: neither looks for the other.
-  testing::ServerProcess a(tmp.File("a.sqlite"), partition, {"--discovery-ms", "0"});
-  testing::ServerProcess b(tmp.File("b.sqlite"), partition, {"--discovery-ms", "0"});
+  testing::ServerProcess a(tmp.File("a.sqlite"), partition, {"--discovery-ms", "0"},
+                          tmp.File("a.log"));
+  testing::ServerProcess b(tmp.File("b.sqlite"), partition, {"--discovery-ms", "0"},
+                          tmp.File("b.log"));
   std::string out;
   int code = 0;
   for (int i = 0; i < 50; ++i) {  // until both servers' participants are discovered
@@ -110,6 +116,19 @@ TEST(OneServerPerStoreTest, AClientRefusesToMixTheAnswersOfTwoDatabases) {
       << out;
   EXPECT_NE(out.find("a.sqlite"), std::string::npos) << out;
   EXPECT_NE(out.find("b.sqlite"), std::string::npos) << out;
+  // Each server says so in its log once it sees the other (its check runs every second).
+  for (const char* log : {"a.log", "b.log"}) {
+    std::string text;
+    for (int i = 0; i < 50 && text.find("WARN") == std::string::npos; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      std::ifstream in(tmp.File(log));
+      text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    EXPECT_NE(text.find("WARN cdkf-server: another cdkf-server serves partition '" + partition),
+              std::string::npos)
+        << log << ":\n"
+        << text;
+  }
   EXPECT_EQ(a.Stop(), 0);
   EXPECT_EQ(b.Stop(), 0);
 }

@@ -20,6 +20,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -43,6 +44,10 @@ class DdsFrontend {
     // runs (ServerConfig::client_partitions).
     bool client_partitions = false;
     bool private_runs = false;  // a client sees only its own runs (needs client_partitions)
+    // Called (from the request thread) with a warning worth a log line: a server with another
+    // database that appeared on this partition after the start (dds.user_data announces this
+    // one). Null: no such check.
+    std::function<void(const std::string&)> warn;
   };
 
   static Result<std::unique_ptr<DdsFrontend>> Create(const Options& options,

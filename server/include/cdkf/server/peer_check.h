@@ -5,6 +5,8 @@
 #pragma once
 
 #include <chrono>
+#include <optional>
+#include <vector>
 #include <string>
 
 #include "cdkf/protocol/announcement.h"
@@ -19,6 +21,14 @@ protocol::ServerAnnouncement SqliteServerAnnouncement(const std::string& db_path
                                                       const transport::DdsConfig& dds,
                                                       bool client_partitions,
                                                       const std::string& version);
+
+// The first server among `peers` that serves `me`'s partition, in the same mode, with another
+// database; nullopt when none does.
+std::optional<protocol::ServerAnnouncement> ConflictingServer(
+    const std::vector<transport::Peer>& peers, const protocol::ServerAnnouncement& me);
+// The refusal (or warning) naming it.
+std::string ConflictMessage(const protocol::ServerAnnouncement& other,
+                            const protocol::ServerAnnouncement& me, uint32_t domain);
 
 // Joins the domain as `me` (dds.user_data is set from it) for up to `look` and returns
 // InvalidArgument "another cdkf-server serves partition 'P' with another database (host H, pid
