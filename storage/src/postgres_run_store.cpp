@@ -26,7 +26,6 @@ namespace {
 // and the server lock, held by a server's session.
 constexpr int64_t kMigrationLock = 0x63646b66'0001;  // "cdkf" 1
 constexpr int64_t kServerLock = 0x63646b66'0002;     // "cdkf" 2
-constexpr size_t kRowsPerInsert = 256;
 constexpr const char* kNow =
     "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')";
 constexpr const char* kRunColumns =
@@ -47,7 +46,6 @@ Param P(double v) {
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return Param{std::string(buf), false};
 }
-Param Count(int v) { return v < 0 ? Param{} : P(static_cast<int64_t>(v)); }  // -1: NULL
 Param Bytes(std::string_view v) { return Param{std::string(v), true}; }
 
 struct ResultCloser {
@@ -163,27 +161,42 @@ Status CheckRunExists(PGconn* conn, int64_t run, const std::string& what) {
   return Status::Ok();
 }
 
-// Inserts `n` rows of `columns` values each into `table`, kRowsPerInsert rows per statement.
-template <typename Row>
-Status InsertRows(PGconn* conn, const std::string& table, int columns, size_t n, Row&& row,
-                  const std::string& what) {
-  for (size_t first = 0; first < n; first += kRowsPerInsert) {
-    const size_t count = std::min(kRowsPerInsert, n - first);
-    std::string sql = "INSERT INTO " + table + " VALUES ";
-    std::vector<Param> params;
-    params.reserve(count * columns);
-    for (size_t i = 0; i < count; ++i) {
-      sql += i == 0 ? "(" : ", (";
-      for (int c = 0; c < columns; ++c) {
-        sql += (c == 0 ? "$" : ", $") + std::to_string(params.size() + c + 1);
-      }
-      sql += ")";
-      row(first + i, &params);
-    }
-    CDKF_RETURN_IF_ERROR(Exec(conn, sql, params, what + ": insert into " + table).status());
+// A PostgreSQL array literal, element by element ("{1,NULL,\"0000\"}"): a batch's rows go in
+// one INSERT ... SELECT FROM unnest(...) of one array per column, a short statement whatever the
+// batch's size (a multi-row VALUES of 12 parameters a row took most of a commit to plan).
+class ArrayText {
+ public:
+  void Add(int64_t v) { Next() += std::to_string(v); }
+  void Add(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    Next() += buf;
   }
-  return Status::Ok();
-}
+  void AddCount(int v) {  // -1: NULL
+    if (v < 0) {
+      Next() += "NULL";
+    } else {
+      Add(static_cast<int64_t>(v));
+    }
+  }
+  void AddText(const std::string& v) {
+    std::string& t = Next();
+    t += '"';
+    for (const char c : v) {
+      if (c == '"' || c == '\\') t += '\\';
+      t += c;
+    }
+    t += '"';
+  }
+  Param Done() const { return P("{" + text_ + "}"); }
+
+ private:
+  std::string& Next() {
+    if (!text_.empty()) text_ += ',';
+    return text_;
+  }
+  std::string text_;
+};
 
 Status Migrate(PGconn* conn, const std::string& what) {
   const std::string step = what + ": migrate the schema";
@@ -294,70 +307,56 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
     CDKF_RETURN_IF_ERROR(
         ValidateFrameRow(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
   }
-  PGconn* c = conn_.get();
-  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(c, what));
-  {
-    // The run's row locked: commits of one run are serialized, whoever sends them.
-    CDKF_ASSIGN_OR_RETURN(PgResult r,
-                          Exec(c,
-                               "SELECT status, EXISTS (SELECT 1 FROM batches WHERE run_id = $1 AND "
-                               "batch = $2) FROM runs WHERE id = $1 FOR UPDATE",
-                               {P(run), P(batch)}, what + ": look up run"));
-    if (PQntuples(r.get()) == 0) {
-      return Status::NotFound(what + ": no run with id " + std::to_string(run));
-    }
-    if (Text(r.get(), 0, 1) == "t") return CommitResult::kAlreadyCommitted;  // rolls back
-    const std::string status = Text(r.get(), 0, 0);
-    if (status != RunStatusName(RunStatus::kRunning)) {
-      return Status::InvalidArgument(what + ": the run is " + status + ", not running");
+  ArrayText f_seq, f_frame, f_detections, f_fused, f_tracks, f_tp, f_fp, f_fn, f_ids, f_ms;
+  ArrayText t_seq, t_frame, t_id, t_x, t_y, t_z, t_l, t_w, t_h, t_yaw, t_score;
+  for (const FrameRow& f : frames) {
+    f_seq.AddText(f.sequence);
+    f_frame.Add(static_cast<int64_t>(f.frame));
+    f_detections.Add(static_cast<int64_t>(f.detections));
+    f_fused.Add(static_cast<int64_t>(f.fused));
+    f_tracks.Add(static_cast<int64_t>(f.tracks));
+    f_tp.AddCount(f.tp);
+    f_fp.AddCount(f.fp);
+    f_fn.AddCount(f.fn);
+    f_ids.AddCount(f.ids);
+    f_ms.Add(f.processing_ms);
+    for (const TrackRow& t : f.track_rows) {
+      t_seq.AddText(t.sequence);
+      t_frame.Add(static_cast<int64_t>(t.frame));
+      t_id.Add(static_cast<int64_t>(t.track_id));
+      t_x.Add(t.box.x);
+      t_y.Add(t.box.y);
+      t_z.Add(t.box.z);
+      t_l.Add(t.box.l);
+      t_w.Add(t.box.w);
+      t_h.Add(t.box.h);
+      t_yaw.Add(t.box.yaw);
+      t_score.Add(t.score);
     }
   }
-  const int64_t n = static_cast<int64_t>(frames.size());
-  CDKF_RETURN_IF_ERROR(
-      Exec(c,
-           std::string("INSERT INTO batches (run_id, batch, frames, committed) VALUES ($1, $2, "
-                       "$3, ") +
-               kNow + ")",
-           {P(run), P(batch), P(n)}, what + ": insert batch")
-          .status());
-  if (!input.empty()) {
-    CDKF_RETURN_IF_ERROR(Exec(c,
-                              "INSERT INTO batch_inputs (run_id, batch, input) VALUES ($1, "
-                              "$2, $3)",
-                              {P(run), P(batch), Bytes(input)}, what + ": insert batch input")
-                             .status());
+  // One round trip, one transaction (schema/sql/postgresql/002_commit_function.sql).
+  std::string call = "SELECT cdkf_commit_batch($1, $2, $3";
+  for (int k = 4; k <= 24; ++k) call += ", $" + std::to_string(k);
+  call += ")";
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(), call,
+           {P(run), P(batch), input.empty() ? Param{} : Bytes(input), f_seq.Done(),
+            f_frame.Done(), f_detections.Done(), f_fused.Done(), f_tracks.Done(), f_tp.Done(),
+            f_fp.Done(), f_fn.Done(), f_ids.Done(), f_ms.Done(), t_seq.Done(), t_frame.Done(),
+            t_id.Done(), t_x.Done(), t_y.Done(), t_z.Done(), t_l.Done(), t_w.Done(), t_h.Done(),
+            t_yaw.Done(), t_score.Done()},
+           what));
+  const std::string outcome = Text(r.get(), 0, 0);
+  if (outcome == "committed") return CommitResult::kCommitted;
+  if (outcome == "duplicate") return CommitResult::kAlreadyCommitted;
+  if (outcome == "missing") {
+    return Status::NotFound(what + ": no run with id " + std::to_string(run));
   }
-  CDKF_RETURN_IF_ERROR(InsertRows(
-      c, "frames", 12, frames.size(),
-      [&](size_t i, std::vector<Param>* p) {
-        const FrameRow& f = frames[i];
-        for (Param v : {P(run), P(batch), P(f.sequence), P(static_cast<int64_t>(f.frame)),
-                        P(static_cast<int64_t>(f.detections)), P(static_cast<int64_t>(f.fused)),
-                        P(static_cast<int64_t>(f.tracks)), Count(f.tp), Count(f.fp), Count(f.fn),
-                        Count(f.ids), P(f.processing_ms)}) {
-          p->push_back(std::move(v));
-        }
-      },
-      what));
-  std::vector<const TrackRow*> tracks;
-  for (const FrameRow& f : frames)
-    for (const TrackRow& t : f.track_rows) tracks.push_back(&t);
-  CDKF_RETURN_IF_ERROR(InsertRows(
-      c, "tracks", 12, tracks.size(),
-      [&](size_t i, std::vector<Param>* p) {
-        const TrackRow& t = *tracks[i];
-        for (Param v : {P(run), P(t.sequence), P(static_cast<int64_t>(t.frame)),
-                        P(static_cast<int64_t>(t.track_id)), P(t.box.x), P(t.box.y), P(t.box.z),
-                        P(t.box.l), P(t.box.w), P(t.box.h), P(t.box.yaw), P(t.score)}) {
-          p->push_back(std::move(v));
-        }
-      },
-      what));
-  CDKF_RETURN_IF_ERROR(Exec(c, "UPDATE runs SET frames = frames + $2 WHERE id = $1", {P(run), P(n)},
-                            what + ": count frames")
-                           .status());
-  CDKF_RETURN_IF_ERROR(tx.Commit(what));
-  return CommitResult::kCommitted;
+  if (outcome.rfind("status:", 0) == 0) {
+    return Status::InvalidArgument(what + ": the run is " + outcome.substr(7) + ", not running");
+  }
+  return Status::Corruption(what + ": cdkf_commit_batch returned '" + outcome + "'");
 }
 
 Result<std::vector<StoredBatch>> PostgresRunStore::GetBatches(int64_t run) {

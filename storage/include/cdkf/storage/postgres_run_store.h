@@ -11,7 +11,8 @@
 // claims with leases) are not built yet.
 //
 // Values round-trip exactly: doubles are sent with 17 significant digits and PostgreSQL 12+ prints
-// the shortest exact text. A batch's rows go in multi-row INSERTs of up to 256 rows.
+// the shortest exact text. A batch is committed in one round trip: the server-side function
+// cdkf_commit_batch (schema/sql/postgresql/002_commit_function.sql), its rows as arrays.
 //
 // Thread-compatible (one caller at a time), like every RunStore. Move-only.
 #pragma once
