@@ -88,6 +88,7 @@ struct ServiceArgs {
   int batch_frames = 64;
   int window = 4;
   int64_t resume_run = 0;  // submit --resume RUN
+  int failover_s = 60;     // submit --failover: seconds to look for a server to continue on
   // runs / summary / compare / tracks / export
   std::string preset_filter, status_filter, since;  // since: UTC date/time prefix, e.g. 2026-12-01
   int64_t run_id = 0, run_b = 0;

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <thread>
+#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/kitti_io.h"
@@ -94,6 +96,10 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
                      "(give the same --det/--labels/--seqmap; the run keeps its configuration)")
       ->check(CLI::PositiveNumber);
   submit->add_option("--batch", a.batch_frames, "Frames per batch")->check(CLI::Range(1, 4096));
+  submit->add_option("--failover", a.failover_s,
+                     "Seconds to look for another server to continue the run on when its server "
+                     "stops answering (servers sharing a database: cdkf-server --shared)")
+      ->check(CLI::Range(0, 3600));
   submit->add_option("--window", a.window, "Batches in flight")->check(CLI::Range(1, 256));
   AddServiceOptions(submit, a);
   submit->callback([&] { exit_code = RunSubmit(a, std::cout, std::cerr); });
@@ -253,6 +259,8 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       }
     }
   }
+  // Kept whole for a failover (below): the frames from a resume point on are sent again.
+  const std::vector<transport::Frame> frames_of_run = all_frames;
   all_frames.erase(all_frames.begin(), all_frames.begin() + skip);  // committed before
   std::vector<transport::FrameBatch> batches =
       protocol::CutIntoBatches(std::move(all_frames), a.batch_frames, first_batch, run);
@@ -266,12 +274,38 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   void (*old_int)(int) = std::signal(SIGINT, on_signal);
   void (*old_term)(int) = std::signal(SIGTERM, on_signal);
   session->SetCancel(&interrupted);
-  const Status streamed = session->Stream(
-      std::move(batches), a.window, [&](const protocol::BatchAck& ack, size_t in_flight) {
-        acked = std::max<int64_t>(acked, ack.frames);
-        progress.SetDetail(std::to_string(in_flight) + " batches in flight");
-        progress.Advance(acked - progress.done());
-      });
+  auto on_ack = [&](const protocol::BatchAck& ack, size_t in_flight) {
+    acked = std::max<int64_t>(acked, ack.frames);
+    progress.SetDetail(std::to_string(in_flight) + " batches in flight");
+    progress.Advance(acked - progress.done());
+  };
+  Status streamed = session->Stream(std::move(batches), a.window, on_ack);
+  // Failover: no server answers for the run (its server died). Where several servers share the
+  // database (cdkf-server --shared), another one takes the run over once its lease runs out:
+  // resume it there and go on from its last committed frame. A server alone comes back only
+  // after a restart: then this gives up after --failover seconds like any lost server.
+  for (int failovers = 0; !interrupted && !streamed.ok() &&
+                          ExitCodeOf(streamed) == kExitNoServer && failovers < 3;
+       ++failovers) {
+    err << "cdkf submit: no server answers for run " << run << " (" << streamed.message()
+        << "); trying to continue it on another server for up to " << a.failover_s << " s\n";
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(a.failover_s);
+    Result<protocol::ResumeReply> p = Status::IoError("not tried");
+    while (!interrupted && std::chrono::steady_clock::now() < give_up) {
+      p = session->Ask(protocol::ResumeRequest{run, credential});
+      if (p.ok()) break;
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
+    if (!p.ok()) break;
+    err << "cdkf submit: run " << run << " continues after " << p->frames
+        << " committed frames, from batch " << p->next_batch << "\n";
+    const size_t committed = static_cast<size_t>(
+        std::clamp<int64_t>(p->frames, 0, static_cast<int64_t>(frames_of_run.size())));
+    std::vector<transport::Frame> rest(frames_of_run.begin() + committed, frames_of_run.end());
+    streamed = session->Stream(
+        protocol::CutIntoBatches(std::move(rest), a.batch_frames, p->next_batch, run), a.window,
+        on_ack);
+  }
   progress.Finish();
   session->SetCancel(nullptr);
   std::signal(SIGINT, old_int);

@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
   opt.workers = static_cast<int>(config.workers);
   opt.client_partitions = config.client_partitions;
   opt.private_runs = config.private_runs;
+  opt.shared = config.shared;
   const cdkf::server::ServiceLimits limits = config.Limits();
   const int64_t checkpoint_ms = config.checkpoint_ms;
   const int64_t max_db_mb = config.max_db_mb;
@@ -114,8 +115,12 @@ int main(int argc, char** argv) {
   std::unique_ptr<cdkf::storage::RunStore> store;
   std::unique_ptr<cdkf::storage::BackgroundCheckpointer> checkpointer;  // SQLite's
   if (postgres) {
+    const std::string server_id =
+        announcement.host + ":" + std::to_string(announcement.pid) + ":" +
+        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 1000000);
     cdkf::Result<std::unique_ptr<cdkf::storage::RunStore>> pg =
-        cdkf::server::OpenPostgresServerStore(config.store);
+        cdkf::server::OpenPostgresServerStore(config.store, config.shared, server_id,
+                                              std::chrono::seconds(config.lease_s));
     if (!pg.ok()) {
       Log("ERROR", pg.status().message());
       return 1;

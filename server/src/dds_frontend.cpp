@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 
+#include <algorithm>
 #include <deque>
 #include <map>
 #include <memory>
@@ -159,6 +160,9 @@ struct DdsFrontend::Impl {
   RequestHandlers handlers;  // the request thread's, and Resume's on the executor
   ClosableQueue<Commit> commits;
   std::set<std::string> warned;  // other servers warned of (request thread only)
+  std::string me;                // this server's participant GUID
+  Mutex servers_mu;
+  std::vector<std::string> servers GUARDED_BY(servers_mu);  // --shared: the live ones, sorted
   SerialExecutor evaluations;    // ending runs' evaluations, keyed by run
   SerialExecutor runs;         // the workers; last, so that it stops first (its jobs use the above)
 
@@ -176,6 +180,7 @@ struct DdsFrontend::Impl {
         replies(participant.get(), options.client_partitions, std::move(shared)),
         handlers(RequestHandlers::Context{s, options.version, options.workers, &stages,
                                           options.private_runs}),
+        me(participant->Guid()),
         evaluations(options.workers, "cdkf-evaluate"),
         runs(options.workers, "cdkf-track") {}
 
@@ -193,11 +198,50 @@ struct DdsFrontend::Impl {
     return c;
   }
 
+  // --shared: the live servers of this store and partition, this one included, by participant
+  // GUID, sorted; from their announcements, refreshed once a second.
+  void RefreshServers() EXCLUDES(servers_mu) {
+    const std::optional<protocol::ServerAnnouncement> mine =
+        protocol::DecodeAnnouncement(options.dds.user_data);
+    Result<std::vector<transport::Peer>> peers = participant->Peers();
+    if (!mine || !peers.ok()) return;
+    std::vector<std::string> live = {me};
+    for (const transport::Peer& p : *peers) {
+      const std::optional<protocol::ServerAnnouncement> a =
+          protocol::DecodeAnnouncement(p.user_data);
+      if (a && a->store == mine->store && a->partition == mine->partition &&
+          a->client_partitions == mine->client_partitions) {
+        live.push_back(p.participant);
+      }
+    }
+    std::sort(live.begin(), live.end());
+    MutexLock l(&servers_mu);
+    servers = std::move(live);
+  }
+
+  // Whether this server answers a request of `sender` that no run in memory decides: always
+  // alone; with --shared the one of the live servers the sender's GUID picks (FNV-1a, the same
+  // in every server), so that a BeginRun or a query is answered once.
+  bool Chosen(const transport::Sender& sender) EXCLUDES(servers_mu) {
+    if (!options.shared) return true;
+    MutexLock l(&servers_mu);
+    if (servers.size() <= 1) return true;
+    uint64_t h = 1469598103934665603ull;
+    for (const unsigned char c : sender.participant) h = (h ^ c) * 1099511628211ull;
+    return servers[h % servers.size()] == me;
+  }
+
   // Short requests are answered here; EndRun and Resume go behind the run's earlier jobs.
   void OnRequest(const Request& req, const transport::Sender& sender) {
     const std::optional<Caller> from = CallerOf(sender);
     if (!from) return;
     const auto kind = static_cast<RequestKind>(req.kind);
+    if (options.shared) {
+      // A run in progress is answered by its holder; the rest by the chosen server.
+      const bool held = service->HoldsRun(req.run_id);
+      const bool by_run = kind == RequestKind::kEndRun || kind == RequestKind::kAbort;
+      if (by_run ? !held : (!held && !Chosen(sender))) return;
+    }
     if (kind == RequestKind::kEndRun) {
       const Clock::time_point received = Clock::now();
       // Queued behind the run's batches on its worker executor, then evaluated on the evaluation
@@ -324,6 +368,7 @@ struct DdsFrontend::Impl {
         const std::optional<Caller> from = CallerOf(got->senders[i]);
         if (!from) continue;
         const int64_t run = got->samples[i].run_id;
+        if (options.shared && !service->HoldsRun(run)) continue;  // its holder's
         runs.Submit(run, [this, batch = std::move(got->samples[i]), sender = got->senders[i],
                           from = *from, received] { TrackBatch(batch, sender, from, received); });
       }
@@ -410,6 +455,8 @@ Status DdsFrontend::Run() {
       s.service->RecordPendingFailures();  // failed runs a full disk kept from being marked
       s.replies.Reap();                    // reply writers of clients gone
       s.WarnOfOtherServers();
+      if (s.options.shared) s.RefreshServers();
+      (void)s.service->Heartbeat();  // a shared store's leases
       next_reap = Clock::now() + std::chrono::seconds(1);
     }
   }

@@ -68,6 +68,14 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
        "Milliseconds to look for other cdkf-servers on the domain before starting: one on this "
        "partition with another database makes this one refuse to start (0: do not look)",
        &c->discovery_ms, 0, 60000},
+      {"--shared", "shared",
+       "Share the --store database with other cdkf-servers on this partition: each run is held "
+       "by one server under a lease it renews, a new run or query is answered by one of them, "
+       "and the runs of a server that dies are continued on another",
+       &c->shared},
+      {"--lease-seconds", "lease_seconds",
+       "With --shared: seconds a run stays held by its server without a renewal", &c->lease_s, 2,
+       3600},
       {"--private-runs", "private_runs",
        "Clients see only their own runs in runs, summary and tracks (needs --client-partitions)",
        &c->private_runs},
@@ -122,6 +130,10 @@ Status ApplyServerConfig(const std::string& json_text, const std::string& source
 }
 
 Status CheckServerConfig(const ServerConfig& config) {
+  if (config.shared && config.store.empty()) {
+    return Status::InvalidArgument("--shared needs --store postgresql://...: a SQLite file has "
+                                   "one server");
+  }
   if (config.private_runs && !config.client_partitions) {
     return Status::InvalidArgument(
         "--private-runs needs --client-partitions: without identities a client's next process "

@@ -21,16 +21,25 @@ Result<ServerStore> OpenServerStore(const std::string& db_path, storage::OpenOpt
   return ServerStore{std::move(store), std::move(checkpointer)};
 }
 
-Result<std::unique_ptr<storage::RunStore>> OpenPostgresServerStore(const std::string& uri) {
+Result<std::unique_ptr<storage::RunStore>> OpenPostgresServerStore(const std::string& uri,
+                                                                   bool shared,
+                                                                   const std::string& server_id,
+                                                                   std::chrono::seconds lease) {
 #ifdef CDKF_HAVE_POSTGRES
   storage::PostgresRunStore::Options options;
-  options.exclusive = true;
+  options.exclusive = !shared;
+  options.shared = shared;
+  options.server_id = server_id;
+  options.lease = lease;
   CDKF_ASSIGN_OR_RETURN(storage::PostgresRunStore store,
                         storage::PostgresRunStore::Open(uri, options));
   return std::unique_ptr<storage::RunStore>(
       std::make_unique<storage::PostgresRunStore>(std::move(store)));
 #else
   (void)uri;
+  (void)shared;
+  (void)server_id;
+  (void)lease;
   return Status::InvalidArgument(
       "--store: this cdkf-server was built without libpq (apt-get install libpq-dev and rebuild)");
 #endif

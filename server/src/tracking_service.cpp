@@ -236,7 +236,9 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, cons
     if (row.status == storage::RunStatus::kComplete) {
       return Status::InvalidArgument(what + ": the run is complete; there is nothing to resume");
     }
-    if (row.status == storage::RunStatus::kRunning) {
+    // A shared store's running run is another server's until its lease runs out: ReopenRun
+    // below claims it then, and refuses it before.
+    if (row.status == storage::RunStatus::kRunning && !s.Shared()) {
       return Status::InvalidArgument(what +
                                      ": the run is marked running but is not in progress "
                                      "on this server (is another server writing this database?)");
@@ -386,6 +388,12 @@ Result<std::vector<storage::TrackRow>> TrackingService::GetTracks(int64_t run,
                                                                   const std::string& sequence,
                                                                   std::optional<int> frame) {
   return store_->With([&](storage::RunStore& s) { return s.GetTracks(run, sequence, frame); });
+}
+
+bool TrackingService::HoldsRun(int64_t run) const { return runs_->Lookup(run) != nullptr; }
+
+Status TrackingService::Heartbeat() {
+  return store_->With([](storage::RunStore& s) { return s.Heartbeat(); });
 }
 
 std::vector<int64_t> TrackingService::ActiveRuns() { return runs_->Ids(); }

@@ -227,8 +227,8 @@ Status Migrate(PGconn* conn, const std::string& what) {
 
 void PostgresRunStore::Closer::operator()(pg_conn* c) const { PQfinish(c); }
 
-PostgresRunStore::PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn)
-    : conn_(std::move(conn)) {}
+PostgresRunStore::PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn, Options options)
+    : conn_(std::move(conn)), options_(std::move(options)) {}
 PostgresRunStore::PostgresRunStore(PostgresRunStore&&) noexcept = default;
 PostgresRunStore& PostgresRunStore::operator=(PostgresRunStore&&) noexcept = default;
 PostgresRunStore::~PostgresRunStore() = default;
@@ -257,7 +257,7 @@ Result<PostgresRunStore> PostgresRunStore::Open(const std::string& conninfo,
   // No NOTICEs on stderr ("relation cdkf_schema already exists, skipping").
   CDKF_RETURN_IF_ERROR(Run(c, "SET client_min_messages = warning", what));
   CDKF_RETURN_IF_ERROR(Migrate(c, what));
-  if (options.exclusive) {
+  if (options.exclusive && !options.shared) {
     CDKF_ASSIGN_OR_RETURN(PgResult got,
                           Exec(c, "SELECT pg_try_advisory_lock($1)", {P(kServerLock)}, what));
     if (Text(got.get(), 0, 0) != "t") {
@@ -281,7 +281,17 @@ Result<PostgresRunStore> PostgresRunStore::Open(const std::string& conninfo,
     CDKF_RETURN_IF_ERROR(Run(c, "UPDATE runs SET status = 'interrupted' WHERE status = 'running'",
                              what + ": mark runs left running as interrupted"));
   }
-  return PostgresRunStore(std::move(conn));
+  if (options.shared) {
+    if (options.server_id.empty()) {
+      return Status::InvalidArgument(what + ": a shared open needs a server id");
+    }
+    CDKF_RETURN_IF_ERROR(
+        Run(c,
+            "UPDATE runs SET status = 'interrupted' WHERE status = 'running' AND (lease_until IS "
+            "NULL OR lease_until < now())",
+            what + ": mark runs of servers gone as interrupted"));
+  }
+  return PostgresRunStore(std::move(conn), options);
 }
 
 Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
@@ -290,11 +300,12 @@ Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
       PgResult r,
       Exec(conn_.get(),
            std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                       "software_version, owner, credential_sha256, status, created) VALUES ($1, "
-                       "$2, $3, $4, $5, $6, $7, $8, $9, 'running', ") +
-               kNow + ") RETURNING id",
+                       "software_version, owner, credential_sha256, status, created, server, "
+                       "lease_until) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, 'running', ") +
+               kNow + ", $10, now() + make_interval(secs => $11)) RETURNING id",
            {P(info.name), P(info.preset), P(info.config_json), P(info.dataset), P(info.protocol),
-            P(info.iou), P(info.software_version), P(info.owner), P(info.credential_sha256)},
+            P(info.iou), P(info.software_version), P(info.owner), P(info.credential_sha256),
+            P(options_.server_id), P(static_cast<int64_t>(options_.lease.count()))},
            what));
   return Int(r.get(), 0, 0);
 }
@@ -335,13 +346,14 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
     }
   }
   // One round trip, one transaction (schema/sql/postgresql/002_commit_function.sql).
-  std::string call = "SELECT cdkf_commit_batch($1, $2, $3";
-  for (int k = 4; k <= 24; ++k) call += ", $" + std::to_string(k);
+  std::string call = "SELECT cdkf_commit_batch($1, $2, $3, $4";
+  for (int k = 5; k <= 25; ++k) call += ", $" + std::to_string(k);
   call += ")";
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(), call,
-           {P(run), P(batch), input.empty() ? Param{} : Bytes(input), f_seq.Done(),
+           {P(options_.server_id), P(run), P(batch), input.empty() ? Param{} : Bytes(input),
+            f_seq.Done(),
             f_frame.Done(), f_detections.Done(), f_fused.Done(), f_tracks.Done(), f_tp.Done(),
             f_fp.Done(), f_fn.Done(), f_ids.Done(), f_ms.Done(), t_seq.Done(), t_frame.Done(),
             t_id.Done(), t_x.Done(), t_y.Done(), t_z.Done(), t_l.Done(), t_w.Done(), t_h.Done(),
@@ -352,6 +364,10 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
   if (outcome == "duplicate") return CommitResult::kAlreadyCommitted;
   if (outcome == "missing") {
     return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  }
+  if (outcome.rfind("server:", 0) == 0) {
+    return Status::InvalidArgument(what + ": the run is held by server " + outcome.substr(7) +
+                                   " now (this server's lease on it ran out)");
   }
   if (outcome.rfind("status:", 0) == 0) {
     return Status::InvalidArgument(what + ": the run is " + outcome.substr(7) + ", not running");
@@ -392,8 +408,12 @@ Status PostgresRunStore::ReopenRun(int64_t run) {
   CDKF_ASSIGN_OR_RETURN(
       PgResult r, Exec(conn_.get(),
                        "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = "
-                       "NULL WHERE id = $1 AND status IN ('interrupted', 'failed') RETURNING id",
-                       {P(run)}, what));
+                       "NULL, server = $2, lease_until = now() + make_interval(secs => $3) WHERE "
+                       "id = $1 AND (status IN ('interrupted', 'failed') OR (status = 'running' "
+                       "AND $2 <> '' AND lease_until < now())) RETURNING id",
+                       {P(run), P(options_.server_id),
+                        P(static_cast<int64_t>(options_.lease.count()))},
+                       what));
   if (PQntuples(r.get()) == 0) {
     CDKF_ASSIGN_OR_RETURN(RunRow row, GetRun(run));
     return Status::InvalidArgument(what + ": the run is " + std::string(RunStatusName(row.status)) +
@@ -526,6 +546,32 @@ Result<std::vector<FrameRow>> PostgresRunStore::GetFrames(int64_t run,
     out.push_back(std::move(f));
   }
   return out;
+}
+
+Status PostgresRunStore::Heartbeat() {
+  if (!options_.shared) return Status::Ok();
+  CDKF_RETURN_IF_ERROR(RenewLeases().status());
+  return ExpireLeases().status();
+}
+
+Result<int64_t> PostgresRunStore::RenewLeases() {
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(),
+           "UPDATE runs SET lease_until = now() + make_interval(secs => $2) WHERE server = $1 AND "
+           "status = 'running'",
+           {P(options_.server_id), P(static_cast<int64_t>(options_.lease.count()))},
+           "renew the leases of server " + options_.server_id));
+  return static_cast<int64_t>(std::strtoll(PQcmdTuples(r.get()), nullptr, 10));
+}
+
+Result<int64_t> PostgresRunStore::ExpireLeases() {
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r, Exec(conn_.get(),
+                       "UPDATE runs SET status = 'interrupted' WHERE status = 'running' AND "
+                       "lease_until < now()",
+                       {}, "mark runs whose lease ran out as interrupted"));
+  return static_cast<int64_t>(std::strtoll(PQcmdTuples(r.get()), nullptr, 10));
 }
 
 }  // namespace cdkf::storage

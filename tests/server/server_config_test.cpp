@@ -13,7 +13,7 @@ namespace {
 TEST(ServerConfigTest, EveryOptionHasAFlagAKeyAndAField) {
   ServerConfig c;
   const std::vector<ServerOption> options = ServerOptions(&c);
-  EXPECT_EQ(options.size(), 21u);
+  EXPECT_EQ(options.size(), 23u);
   std::set<std::string> flags, keys;
   for (const ServerOption& o : options) {
     flags.insert(o.flag);

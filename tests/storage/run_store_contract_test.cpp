@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <chrono>
 #include <memory>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -225,6 +227,48 @@ TEST_P(RunStoreContractTest, AThousandFramesInBatches) {
   EXPECT_EQ(s.GetTracks(run, "0000")->size(), 20000u);
   EXPECT_EQ(s.GetFrames(run, "0000")->size(), 1000u);
 }
+
+#ifdef CDKF_HAVE_POSTGRES
+// Several servers on one PostgreSQL database (cdkf-server --shared): a run is held by the
+// server that began it while its lease lasts; another server's commits are refused; once the
+// lease runs out another server claims it by a resume and the first is fenced off.
+TEST(PostgresSharedTest, ARunIsHeldByOneServerUntilItsLeaseRunsOut) {
+  std::string why;
+  testing::PostgresInstance* pg = testing::PostgresInstance::Get(&why);
+  if (pg == nullptr) GTEST_SKIP() << why << ": PostgreSQL store tests skipped";
+  const std::string uri = pg->NewDatabase(&why);
+  ASSERT_FALSE(uri.empty()) << why;
+  auto open = [&](const std::string& id) {
+    PostgresRunStore::Options o;
+    o.shared = true;
+    o.server_id = id;
+    o.lease = std::chrono::seconds(1);
+    Result<PostgresRunStore> s = PostgresRunStore::Open(uri, o);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return std::make_unique<PostgresRunStore>(std::move(*s));
+  };
+  std::unique_ptr<PostgresRunStore> a = open("server-a"), b = open("server-b");
+  const int64_t run = *a->BeginRun(SampleInfo());
+  ASSERT_TRUE(a->CommitBatch(run, 0, {Frame("0000", 0, 1)}).ok());
+  const Status fenced = b->CommitBatch(run, 1, {Frame("0000", 1, 1)}).status();
+  EXPECT_NE(fenced.message().find("the run is held by server server-a"), std::string::npos)
+      << fenced.ToString();
+  EXPECT_FALSE(b->ReopenRun(run).ok()) << "claimed while its lease lasts";
+  EXPECT_EQ(*a->RenewLeases(), 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1300));  // a stops renewing: it is gone
+  ASSERT_TRUE(b->ReopenRun(run).ok());                           // b claims it
+  ASSERT_TRUE(b->CommitBatch(run, 1, {Frame("0000", 1, 1)}).ok());
+  const Status late = a->CommitBatch(run, 2, {Frame("0000", 2, 1)}).status();
+  EXPECT_NE(late.message().find("the run is held by server server-b"), std::string::npos)
+      << late.ToString();
+  EXPECT_EQ(*a->RenewLeases(), 0);
+  EXPECT_EQ(*b->RenewLeases(), 1);
+  EXPECT_EQ(b->GetRun(run)->frames, 2);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1300));
+  EXPECT_EQ(*a->ExpireLeases(), 1);
+  EXPECT_EQ(a->GetRun(run)->status, RunStatus::kInterrupted);
+}
+#endif
 
 INSTANTIATE_TEST_SUITE_P(Stores, RunStoreContractTest, ::testing::Values("sqlite", "postgresql"),
                          [](const auto& info) { return info.param; });

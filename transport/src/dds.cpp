@@ -594,6 +594,12 @@ Result<std::vector<Peer>> Participant::Peers() const {
   }
 }
 
+std::string Participant::Guid() const {
+  dds_guid_t g{};
+  if (dds_get_guid(participant_.get(), &g) < 0) return "";
+  return HexGuid(g);
+}
+
 Participant::Participant(Participant&& other) noexcept
     : participant_(std::move(other.participant_)),
       domain_(other.domain_),

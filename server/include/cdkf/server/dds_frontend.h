@@ -44,6 +44,11 @@ class DdsFrontend {
     // runs (ServerConfig::client_partitions).
     bool client_partitions = false;
     bool private_runs = false;  // a client sees only its own runs (needs client_partitions)
+    // Several servers on the database (ServerConfig::shared): a request that no run in this
+    // server's memory decides is answered by one of the live servers of the store, chosen by
+    // the sender (their announcements in discovery); batches, EndRun and Abort of a run held
+    // elsewhere are left to its holder.
+    bool shared = false;
     // Called (from the request thread) with a warning worth a log line: a server with another
     // database that appeared on this partition after the start (dds.user_data announces this
     // one). Null: no such check.

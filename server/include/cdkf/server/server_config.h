@@ -42,6 +42,8 @@ struct ServerConfig {
   bool client_partitions = false;
   bool private_runs = false;  // clients see only their own runs (needs client_partitions)
   int64_t discovery_ms = 500;  // [ms] looking for other servers before starting; 0 = do not
+  bool shared = false;         // several servers on the --store database (run leases)
+  int64_t lease_s = 10;        // [s] a run's lease when shared
 
   ServiceLimits Limits() const;
 };

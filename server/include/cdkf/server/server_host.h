@@ -6,6 +6,7 @@
 // they measure and test the server's own configuration.
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <string>
 
@@ -30,7 +31,11 @@ Result<ServerStore> OpenServerStore(const std::string& db_path, storage::OpenOpt
 
 // The PostgreSQL store as a server opens it (exclusive: storage/postgres_run_store.h), at the
 // libpq URI `uri`. InvalidArgument when this build has no PostgreSQL store (no libpq).
-Result<std::unique_ptr<storage::RunStore>> OpenPostgresServerStore(const std::string& uri);
+// With `shared`, several servers share the database: runs are held under leases of `lease`,
+// this server's id is `server_id` (storage::PostgresRunStore::Options).
+Result<std::unique_ptr<storage::RunStore>> OpenPostgresServerStore(
+    const std::string& uri, bool shared = false, const std::string& server_id = "",
+    std::chrono::seconds lease = std::chrono::seconds(10));
 
 // The name of a PostgreSQL store in announcements and logs: "postgresql:" and the URI without
 // its password.

@@ -218,6 +218,10 @@ class TrackingService {
                                                    std::optional<int> frame = std::nullopt);
   // Runs currently held in memory (begun, not ended).
   std::vector<int64_t> ActiveRuns();
+  // Whether `run` is in progress on this server (its tracker in memory).
+  bool HoldsRun(int64_t run) const;
+  // The store's heartbeat (storage::RunStore::Heartbeat): leases of a shared database.
+  Status Heartbeat();
   // Fails every run that has seen no BeginRun / SubmitBatch for longer than `max_idle` (a client
   // that died mid-run): status failed with {"abandoned": ...} as its evaluation, tracker memory
   // freed. Returns the runs it abandoned.

@@ -7,8 +7,8 @@
 // One server per database, as with SQLite: an exclusive open takes a session-level advisory lock
 // that PostgreSQL releases when the connection ends (a killed server included), and names the
 // holder (its application_name, "cdkf-server <host> pid <pid>") when another has it; only under
-// that lock are runs left running marked interrupted. Several servers sharing one database (run
-// claims with leases) are not built yet.
+// that lock are runs left running marked interrupted. Options::shared instead lets several
+// servers share the database, each run held by one of them under a lease.
 //
 // Values round-trip exactly: doubles are sent with 17 significant digits and PostgreSQL 12+ prints
 // the shortest exact text. A batch is committed in one round trip: the server-side function
@@ -17,6 +17,7 @@
 // Thread-compatible (one caller at a time), like every RunStore. Move-only.
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <string>
 
@@ -30,6 +31,13 @@ class PostgresRunStore final : public RunStore {
  public:
   struct Options {
     bool exclusive = false;  // a server's open: the database's server lock, then mark interrupted
+    // Several servers on the database (cdkf-server --shared): no server lock; every run a
+    // server begins or resumes is held by `server_id` until a lease it renews (RenewLeases), a
+    // commit from another server is refused, and a run whose lease ran out may be resumed (claimed)
+    // by any server. Only runs with an expired lease are marked interrupted at open.
+    bool shared = false;
+    std::string server_id;                 // unique among the servers (shared only)
+    std::chrono::seconds lease{10};        // how long a run stays held without a renewal
   };
 
   // `conninfo` is a libpq connection string or URI ("postgresql://127.0.0.1:5432/cdkf").
@@ -62,12 +70,23 @@ class PostgresRunStore final : public RunStore {
   using RunStore::GetTracks;
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
 
+  // Shared mode: RenewLeases, then ExpireLeases.
+  Status Heartbeat() override;
+  bool Shared() const override { return options_.shared; }
+
+  // Shared mode: extends the lease of every running run this server holds; the number renewed.
+  Result<int64_t> RenewLeases();
+  // Shared mode: marks the running runs whose lease ran out interrupted (their server is gone);
+  // the number marked.
+  Result<int64_t> ExpireLeases();
+
  private:
   struct Closer {
     void operator()(pg_conn* c) const;
   };
-  explicit PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn);
+  PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn, Options options);
   std::unique_ptr<pg_conn, Closer> conn_;
+  Options options_;
 };
 
 }  // namespace cdkf::storage

@@ -162,6 +162,14 @@ class RunStore {
 
   // Frame rows of `sequence` ordered by frame, without track_rows.
   virtual Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) = 0;
+
+  // Called by a server about once a second: a store shared by several servers renews this
+  // server's claims on its runs and releases those of servers gone (PostgresRunStore's shared
+  // mode); a store of one server has nothing to do.
+  virtual Status Heartbeat() { return Status::Ok(); }
+  // Whether several servers share the store: then a running run may be held by another server,
+  // and ReopenRun also claims a running run whose holder's lease ran out.
+  virtual bool Shared() const { return false; }
 };
 
 }  // namespace cdkf::storage

@@ -226,6 +226,8 @@ class Participant {
   // not included). A participant appears once DDS discovery (and, under DDS Security, its
   // authentication) has completed: on loopback within tens of milliseconds.
   Result<std::vector<Peer>> Peers() const;
+  // This participant's GUID, as Peer::participant and Sender::participant show others'.
+  std::string Guid() const;
 
  private:
   Participant() = default;
