@@ -32,7 +32,7 @@ std::string SubmitCommand(const std::string& data, const std::string& partition,
                           const std::string& name, const std::string& out) {
   return testing::BinPath("cdkf") + " submit --det ego=" + data + "/detection/ego --det 1=" +
          data + "/detection/1 --labels " + data + "/label --seqmap " + data +
-         "/seqmap.txt --preset ab3dmot --batch 8 --window 1 --json --timeout 1500 --name " +
+         "/seqmap.txt --preset ab3dmot --batch 4 --window 1 --json --timeout 1500 --name " +
          name + " --partition " + partition + " >" + out + ".out 2>" + out + ".err";
 }
 
@@ -85,14 +85,15 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsIfUninterrupted)
                                  .c_str());
     });
   }
-  // Once every run has frames committed, kill the server that holds run 1 (the database says
-  // which: runs.server is "<host>:<pid>:<n>").
+  // Once every run has begun, kill the server that holds a run in progress, mid-run (the database
+  // says which: runs.server is "<host>:<pid>:<n>"). A run that has already ended is no test of
+  // failover: under load a client can finish before the others have begun.
   pid_t holder = 0;
-  for (int i = 0; i < 200 && holder == 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  for (int i = 0; i < 400 && holder == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
     std::string row;
-    if (support::Shell("psql '" + uri + "' -At -c \"SELECT count(*) FILTER (WHERE frames > 0), "
-                                        "min(server) FILTER (WHERE id = 1) FROM runs\" 2>&1",
+    if (support::Shell("psql '" + uri + "' -At -c \"SELECT count(*), min(server) FILTER (WHERE "
+                                        "status = 'running' AND frames > 0) FROM runs\" 2>&1",
                        &row) != 0) {
       continue;
     }
@@ -104,7 +105,7 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsIfUninterrupted)
       holder = static_cast<pid_t>(std::atoi(server.substr(a + 1, b - a - 1).c_str()));
     }
   }
-  ASSERT_GT(holder, 0) << "no run 1 with frames on a server";
+  ASSERT_GT(holder, 0) << "no run in progress with frames on a server";
   bool killed = false;
   for (auto& s : servers) {
     if (s->pid() == holder) {
@@ -112,7 +113,7 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsIfUninterrupted)
       killed = true;
     }
   }
-  ASSERT_TRUE(killed) << "run 1's server " << holder << " is not one of ours";
+  ASSERT_TRUE(killed) << "the run's server " << holder << " is not one of ours";
   for (std::thread& t : clients) t.join();
 
   int failovers = 0;
