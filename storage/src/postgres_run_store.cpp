@@ -296,6 +296,7 @@ Result<PostgresRunStore> PostgresRunStore::Open(const std::string& conninfo,
 
 Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
   const std::string what = "begin run \"" + info.name + "\"";
+  CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(),

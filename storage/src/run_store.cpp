@@ -27,15 +27,11 @@ Result<RunStatus> ParseRunStatus(std::string_view text) {
   return Status::InvalidArgument("unknown run status \"" + std::string(text) + "\"");
 }
 
-namespace {
-
 Status CheckFinite(double v, const char* field, const std::string& what) {
   if (std::isfinite(v)) return Status::Ok();
   return Status::InvalidArgument(what + ": " + field + " is not finite (" + std::to_string(v) +
                                  ")");
 }
-
-}  // namespace
 
 Status ValidateFrameRow(const FrameRow& f, const std::string& what) {
   CDKF_RETURN_IF_ERROR(CheckFinite(f.processing_ms, "processing_ms", what));

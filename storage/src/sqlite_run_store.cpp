@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <filesystem>
 #include <utility>
 
@@ -417,12 +416,6 @@ Status ApplyMigrations(sqlite3* db, const std::string& what) {
     CDKF_RETURN_IF_ERROR(tx.Commit(step));
   }
   return Status::Ok();
-}
-
-Status CheckFinite(double v, const char* field, const std::string& what) {
-  if (std::isfinite(v)) return Status::Ok();
-  return Status::InvalidArgument(what + ": " + field + " is not finite (" + std::to_string(v) +
-                                 ")");
 }
 
 constexpr const char* kRunColumns =

@@ -639,6 +639,19 @@ TEST(RunStoreTest, ABadRowInsideAChunkIsNamedAndTheBatchRollsBack) {
   EXPECT_EQ(store.GetTracks(run, "0000")->size(), 40u);
 }
 
+// Commits batches of 10 frames of 20 tracks (and 2,000 bytes of input) to `run` until one is
+// refused, at most 1,000; returns the refusal (OK if none) and counts the batches committed.
+Status CommitUntilRefused(SqliteRunStore& store, int64_t run, int* committed) {
+  for (int b = 0; b < 1000; ++b) {
+    std::vector<FrameRow> batch;
+    for (int i = 0; i < 10; ++i) batch.push_back(Frame("0000", b * 10 + i, 20));
+    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch, std::string(2000, 'x'));
+    if (!r.ok()) return r.status();
+    ++*committed;
+  }
+  return Status::Ok();
+}
+
 TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
@@ -649,17 +662,7 @@ TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   SqliteRunStore store = std::move(opened).value();
   const int64_t run = *store.BeginRun(SampleInfo());
   int committed = 0;
-  Status failure;
-  for (int b = 0; b < 1000 && failure.ok(); ++b) {
-    std::vector<FrameRow> batch;
-    for (int i = 0; i < 10; ++i) batch.push_back(Frame("0000", b * 10 + i, 20));
-    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch, std::string(2000, 'x'));
-    if (r.ok()) {
-      ++committed;
-    } else {
-      failure = r.status();
-    }
-  }
+  const Status failure = CommitUntilRefused(store, run, &committed);
   ASSERT_FALSE(failure.ok()) << "256 KiB never filled";
   EXPECT_GT(committed, 0);
   EXPECT_EQ(failure.code(), Status::Code::kIoError);
@@ -690,18 +693,8 @@ TEST(RunStoreTest, SizeLimitCountsTheWriteAheadLog) {
   ASSERT_TRUE(opened.ok()) << opened.status().ToString();
   SqliteRunStore store = std::move(opened).value();
   const int64_t run = *store.BeginRun(SampleInfo());
-  Status failure;
   int committed = 0;
-  for (int b = 0; b < 1000 && failure.ok(); ++b) {
-    std::vector<FrameRow> batch;
-    for (int i = 0; i < 10; ++i) batch.push_back(Frame("0000", b * 10 + i, 20));
-    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch, std::string(2000, 'x'));
-    if (r.ok()) {
-      ++committed;
-    } else {
-      failure = r.status();
-    }
-  }
+  const Status failure = CommitUntilRefused(store, run, &committed);
   ASSERT_FALSE(failure.ok()) << "1 MiB never filled";
   EXPECT_EQ(failure.code(), Status::Code::kIoError);
   EXPECT_NE(failure.message().find("database or disk is full: the database file ("),

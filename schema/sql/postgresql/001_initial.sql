@@ -19,7 +19,13 @@ CREATE TABLE runs (
   frames            BIGINT NOT NULL DEFAULT 0 CHECK (frames >= 0),  -- [count] frames committed
   evaluation_json   TEXT,                       -- evaluation result as JSON, set by FinishRun
   owner             TEXT NOT NULL DEFAULT '',   -- the client that began it ("" in process)
-  credential_sha256 TEXT NOT NULL DEFAULT ''    -- SHA-256 (hex) of the run's credential
+  credential_sha256 TEXT NOT NULL DEFAULT '',   -- SHA-256 (hex) of the run's credential
+  -- Several servers on one database (cdkf-server --shared): a run in progress is held by one
+  -- server (its id; '' with one server) until lease_until, which the holder renews. A commit from
+  -- another server is refused (002), and a run whose lease has run out may be claimed by any
+  -- server (a resume).
+  server            TEXT NOT NULL DEFAULT '',
+  lease_until       TIMESTAMPTZ
 );
 CREATE INDEX runs_by_status ON runs (status);
 

@@ -3,11 +3,12 @@
 -- frame count, COMMIT): on the 2-core development machine a commit of 8 frames took 4.1 ms as
 -- statements and the round trips were most of it. Called in its own (implicit) transaction: a
 -- violated constraint raises and rolls back everything. Returns 'committed', 'duplicate' (the
--- batch was committed before; nothing changed), 'missing' (no such run) or 'status:<status>'
--- (the run is not running).
+-- batch was committed before; nothing changed), 'missing' (no such run), 'status:<status>'
+-- (the run is not running) or 'server:<id>' (another server holds the run: p_server's lease on
+-- it ran out).
 
 CREATE FUNCTION cdkf_commit_batch(
-    p_run BIGINT, p_batch BIGINT, p_input BYTEA,
+    p_server TEXT, p_run BIGINT, p_batch BIGINT, p_input BYTEA,
     f_sequence TEXT[], f_frame INTEGER[], f_detections INTEGER[], f_fused INTEGER[],
     f_tracks INTEGER[], f_tp INTEGER[], f_fp INTEGER[], f_fn INTEGER[], f_ids INTEGER[],
     f_ms DOUBLE PRECISION[],
@@ -18,10 +19,10 @@ CREATE FUNCTION cdkf_commit_batch(
 RETURNS TEXT LANGUAGE plpgsql AS $$
 DECLARE
   v_status TEXT;
+  v_server TEXT;
   v_frames BIGINT := coalesce(array_length(f_frame, 1), 0);
 BEGIN
-  -- The run's row locked: commits of one run are serialized, whoever sends them.
-  SELECT status INTO v_status FROM runs WHERE id = p_run FOR UPDATE;
+  SELECT status, server INTO v_status, v_server FROM runs WHERE id = p_run FOR UPDATE;
   IF NOT FOUND THEN
     RETURN 'missing';
   END IF;
@@ -30,6 +31,9 @@ BEGIN
   END IF;
   IF v_status <> 'running' THEN
     RETURN 'status:' || v_status;
+  END IF;
+  IF v_server <> '' AND v_server <> p_server THEN
+    RETURN 'server:' || v_server;  -- another server claimed it (this one's lease ran out)
   END IF;
   INSERT INTO batches (run_id, batch, frames, committed)
     VALUES (p_run, p_batch, v_frames,

@@ -103,6 +103,9 @@ struct StoredBatch {
 // values, and every track row of the frame's own sequence and frame. InvalidArgument "<what>:
 // ..." naming the field (or "<what> track N: belongs to S/F, not to its frame row").
 Status ValidateFrameRow(const FrameRow& f, const std::string& what);
+// InvalidArgument "<what>: <field> is not finite (v)" unless v is finite: what a store checks of
+// every real it is given (a row's values, a run's IoU threshold).
+Status CheckFinite(double v, const char* field, const std::string& what);
 
 class RunStore {
  public:
