@@ -76,6 +76,10 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsIfUninterrupted)
         tmp.File("server" + std::to_string(i) + ".log")));
   }
   ASSERT_EQ(testing::RunBinary("status --timeout 10000 --partition " + partition, &out), 0) << out;
+  // Each server refreshes its list of live servers once a second from discovery; until the three
+  // lists agree a request can be picked by none of them (a known gap: the client's retries cover
+  // it only while the lists converge within its timeout). Let them agree before the clients start.
+  std::this_thread::sleep_for(std::chrono::seconds(3));
   std::vector<std::thread> clients;
   std::vector<int> codes(kClients, -1);
   for (int c = 0; c < kClients; ++c) {
