@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <map>
 #include <random>
 
@@ -20,6 +21,7 @@ Result<std::unique_ptr<Session>> Session::Create(const transport::DdsConfig& con
   char host[64] = "host";
   gethostname(host, sizeof(host) - 1);
   s->client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(rd());
+  s->random_.seed(rd());
   s->timeout_ = timeout;
   s->retries_ = retries;
   CDKF_ASSIGN_OR_RETURN(transport::Participant p, transport::Participant::Create(config));
@@ -66,11 +68,35 @@ Status Session::WaitForServer() {
   return Status::Ok();
 }
 
+std::string Session::PickServer(const std::vector<std::string>& tried) {
+  Result<std::vector<transport::Peer>> peers = participant_->Peers();
+  if (!peers.ok()) return "";
+  std::vector<std::string> shared, untried;
+  for (const protocol::ServerAnnouncement& s :
+       protocol::ServersOf(*peers, participant_->partition())) {
+    if (!s.shared) continue;
+    shared.push_back(s.participant);
+    if (std::find(tried.begin(), tried.end(), s.participant) == tried.end()) {
+      untried.push_back(s.participant);
+    }
+  }
+  const std::vector<std::string>& from = untried.empty() ? shared : untried;
+  if (from.empty()) return "";
+  return from[std::uniform_int_distribution<size_t>(0, from.size() - 1)(random_)];
+}
+
 Result<transport::Reply> Session::Call(transport::Request request) {
   CDKF_RETURN_IF_ERROR(WaitForServer());
   request.client_id = client_id_;
   request.request_id = next_request_++;
+  std::vector<std::string> tried;  // servers asked that did not answer
   for (int attempt = 0; attempt <= retries_; ++attempt) {
+    // Servers sharing a database: ask one of them, another one at each retry (one that died
+    // stays in discovery for its lease duration).
+    if (std::string to = PickServer(tried); !to.empty()) {
+      protocol::AddressTo(to, &request);
+      tried.push_back(std::move(to));
+    }
     if (Status s = requests_->Write(request); !s.ok()) return Status::IoError(s.message());
     const auto deadline = std::chrono::steady_clock::now() + timeout_;
     while (std::chrono::steady_clock::now() < deadline) {

@@ -1,5 +1,6 @@
 // Request/reply over Cyclone DDS for the cdkf client: a Session joins DDS, correlates replies by
-// (client_id, request_id), retries a request that is not answered within the timeout, and
+// (client_id, request_id), retries a request that is not answered within the timeout (where
+// servers share a database, addressed to one of them, another at each retry), and
 // streams frame batches with a window of batches in flight, resending any batch whose
 // acknowledgement does not come in time. Not thread-safe: one Session per thread.
 #pragma once
@@ -8,6 +9,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -53,6 +55,9 @@ class Session {
  private:
   Session() = default;
   Status WaitForServer();
+  // Where servers share a database (cdkf-server --shared): one of them, at random, preferring
+  // those not in `tried`; "" when no server announces sharing (the one server answers).
+  std::string PickServer(const std::vector<std::string>& tried);
 
   std::string client_id_;
   int64_t next_request_ = 1;
@@ -60,6 +65,7 @@ class Session {
   int retries_ = 2;
   bool server_seen_ = false;
   const std::atomic<bool>* cancel_ = nullptr;
+  std::mt19937_64 random_;
   std::unique_ptr<transport::Participant> participant_;
   std::unique_ptr<transport::Writer<transport::Request>> requests_;
   std::unique_ptr<transport::Writer<transport::FrameBatch>> batches_;

@@ -284,27 +284,32 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // database (cdkf-server --shared), another one takes the run over once its lease runs out:
   // resume it there and go on from its last committed frame. A server alone comes back only
   // after a restart: then this gives up after --failover seconds like any lost server.
-  for (int failovers = 0; !interrupted && !streamed.ok() &&
-                          ExitCodeOf(streamed) == kExitNoServer && failovers < 3;
-       ++failovers) {
-    err << "cdkf submit: no server answers for run " << run << " (" << streamed.message()
+  int failovers = 0;
+  auto fail_over = [&](const Status& why) -> Status {
+    ++failovers;
+    err << "cdkf submit: no server answers for run " << run << " (" << why.message()
         << "); trying to continue it on another server for up to " << a.failover_s << " s\n";
     const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(a.failover_s);
-    Result<protocol::ResumeReply> p = Status::IoError("not tried");
+    Result<protocol::ResumeReply> p = Status::IoError("no server resumed run " +
+                                                      std::to_string(run) + " in time");
     while (!interrupted && std::chrono::steady_clock::now() < give_up) {
       p = session->Ask(protocol::ResumeRequest{run, credential});
-      if (p.ok()) break;
+      if (p.ok() || ExitCodeOf(p.status()) != kExitNoServer) break;
       std::this_thread::sleep_for(std::chrono::seconds(1));
     }
-    if (!p.ok()) break;
+    if (!p.ok()) return p.status();
     err << "cdkf submit: run " << run << " continues after " << p->frames
         << " committed frames, from batch " << p->next_batch << "\n";
     const size_t committed = static_cast<size_t>(
         std::clamp<int64_t>(p->frames, 0, static_cast<int64_t>(frames_of_run.size())));
     std::vector<transport::Frame> rest(frames_of_run.begin() + committed, frames_of_run.end());
-    streamed = session->Stream(
+    return session->Stream(
         protocol::CutIntoBatches(std::move(rest), a.batch_frames, p->next_batch, run), a.window,
         on_ack);
+  };
+  while (!interrupted && !streamed.ok() && ExitCodeOf(streamed) == kExitNoServer &&
+         failovers < 3) {
+    streamed = fail_over(streamed);
   }
   progress.Finish();
   session->SetCancel(nullptr);
@@ -347,6 +352,17 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     return exit;
   }
   Result<protocol::EndRunReply> ended = session->Ask(protocol::EndRunRequest{run, credential});
+  // The run's server died after the last acknowledgement: no answer, or, once its lease ran
+  // out, "not in progress" from the server asked. Resume it elsewhere (nothing is resent) and
+  // end it there.
+  while (!ended.ok() && failovers < 3 &&
+         (ExitCodeOf(ended.status()) == kExitNoServer ||
+          ended.status().code() == Status::Code::kNotFound)) {
+    if (Status resumed = fail_over(ended.status()); !resumed.ok()) {
+      return Fail(err, "submit", resumed);
+    }
+    ended = session->Ask(protocol::EndRunRequest{run, credential});
+  }
   if (!ended.ok()) return Fail(err, "submit", ended.status());
   ForgetCredential(a, run);
   const json evaluation = json::parse(ended->evaluation_json);

@@ -101,6 +101,7 @@ int main(int argc, char** argv) {
   cdkf::protocol::ServerAnnouncement announcement = cdkf::server::SqliteServerAnnouncement(
       db, opt.dds, opt.client_partitions, opt.version);
   if (postgres) announcement.store = cdkf::server::PostgresStoreName(config.store);
+  announcement.shared = config.shared;
   const std::string store_name = postgres ? announcement.store : db;
   opt.dds.user_data = cdkf::protocol::EncodeAnnouncement(announcement);
   if (config.discovery_ms > 0) {

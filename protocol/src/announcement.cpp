@@ -16,6 +16,7 @@ std::string ServerAnnouncement::Describe() const {
 std::string EncodeAnnouncement(const ServerAnnouncement& a) {
   return nlohmann::json{{"cdkf_server", 1},         {"store", a.store},
                         {"partition", a.partition}, {"client_partitions", a.client_partitions},
+                        {"shared", a.shared},
                         {"host", a.host},           {"pid", a.pid},
                         {"version", a.version}}
       .dump();
@@ -31,7 +32,10 @@ std::optional<ServerAnnouncement> DecodeAnnouncement(const std::string& user_dat
   ServerAnnouncement a;
   a.store = j["store"].get<std::string>();
   a.partition = j["partition"].get<std::string>();
-  a.client_partitions = j.value("client_partitions", false);
+  if (j.contains("client_partitions") && j["client_partitions"].is_boolean()) {
+    a.client_partitions = j["client_partitions"].get<bool>();
+  }
+  if (j.contains("shared") && j["shared"].is_boolean()) a.shared = j["shared"].get<bool>();
   if (j.contains("host") && j["host"].is_string()) a.host = j["host"].get<std::string>();
   if (j.contains("pid") && j["pid"].is_number_integer()) a.pid = j["pid"].get<int64_t>();
   if (j.contains("version") && j["version"].is_string()) {
@@ -45,7 +49,10 @@ std::vector<ServerAnnouncement> ServersOf(const std::vector<transport::Peer>& pe
   std::vector<ServerAnnouncement> out;
   for (const transport::Peer& p : peers) {
     std::optional<ServerAnnouncement> a = DecodeAnnouncement(p.user_data);
-    if (a && a->Serves(partition)) out.push_back(std::move(*a));
+    if (a && a->Serves(partition)) {
+      a->participant = p.participant;
+      out.push_back(std::move(*a));
+    }
   }
   return out;
 }

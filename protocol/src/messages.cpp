@@ -252,6 +252,22 @@ transport::Request EncodeRequest(const ResumeRequest& r) {
   return Envelope(r.kKind, r.run_id, WithCredential(nullptr, r.credential));
 }
 
+void AddressTo(const std::string& server, transport::Request* request) {
+  json body = request->body.empty() ? json::object() : json::parse(request->body, nullptr, false);
+  if (!body.is_object()) return;  // not ours to repair: the server names the bad body
+  body["server"] = server;
+  request->body = body.dump();
+}
+
+std::string AddresseeOf(const transport::Request& request) {
+  // Cheap for the many requests that name no server (a client of one server, a batch's EndRun).
+  if (request.body.find("\"server\"") == std::string::npos) return "";
+  const json body = json::parse(request.body, nullptr, false);
+  if (!body.is_object()) return "";
+  auto it = body.find("server");
+  return it != body.end() && it->is_string() ? it->get<std::string>() : "";
+}
+
 template <>
 Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
   BeginRunRequest r;

@@ -231,17 +231,36 @@ struct DdsFrontend::Impl {
     return servers[h % servers.size()] == me;
   }
 
+  // --shared: whether this server answers `req`, so that one server does (server/README.md,
+  // "Several servers"). EndRun, Abort and Resume concern a run in progress: its holder answers
+  // them; a run no server holds (interrupted: its holder died and its lease ran out) is the
+  // addressee's. Every other request is the addressee's. A request that names no server (a
+  // client of an earlier version) goes by the sender's GUID over the live servers (Chosen),
+  // which can pick none or two while the servers' lists differ.
+  bool Answers(const Request& req, RequestKind kind, const transport::Sender& sender) {
+    const bool of_run = kind == RequestKind::kEndRun || kind == RequestKind::kAbort ||
+                        kind == RequestKind::kResume;
+    const bool held = service->HoldsRun(req.run_id);
+    const std::string to = protocol::AddresseeOf(req);
+    if (to.empty()) {
+      if (held) return true;
+      return kind == RequestKind::kEndRun || kind == RequestKind::kAbort ? false
+                                                                          : Chosen(sender);
+    }
+    if (of_run) {
+      if (held) return true;
+      // Held by another server (its holder answers), or free: then the addressee answers.
+      return to == me && !service->RunningInStore(req.run_id);
+    }
+    return to == me;
+  }
+
   // Short requests are answered here; EndRun and Resume go behind the run's earlier jobs.
   void OnRequest(const Request& req, const transport::Sender& sender) {
     const std::optional<Caller> from = CallerOf(sender);
     if (!from) return;
     const auto kind = static_cast<RequestKind>(req.kind);
-    if (options.shared) {
-      // A run in progress is answered by its holder; the rest by the chosen server.
-      const bool held = service->HoldsRun(req.run_id);
-      const bool by_run = kind == RequestKind::kEndRun || kind == RequestKind::kAbort;
-      if (by_run ? !held : (!held && !Chosen(sender))) return;
-    }
+    if (options.shared && !Answers(req, kind, sender)) return;
     if (kind == RequestKind::kEndRun) {
       const Clock::time_point received = Clock::now();
       // Queued behind the run's batches on its worker executor, then evaluated on the evaluation
@@ -253,8 +272,9 @@ struct DdsFrontend::Impl {
           EvaluateEnd(req, sender, *from, received);
         });
       });
-    } else if (kind == RequestKind::kResume) {
-      // A replay of a long run takes up to a second: not on this thread.
+    } else if (kind == RequestKind::kResume || kind == RequestKind::kAbort) {
+      // A replay of a long run takes up to a second: not on this thread. An abort goes behind
+      // the run's jobs too, so that it cannot pass a resume of the same run.
       runs.Submit(req.run_id,
                   [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
     } else {

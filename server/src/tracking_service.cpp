@@ -210,7 +210,53 @@ Status TrackingService::AbortRun(int64_t run_id, const std::string& reason, cons
   }
   // "abandoned" is the server's word for a run it ended itself; a client's abort is an abort.
   const bool abandoned = caller.local && reason.rfind("abandoned", 0) == 0;
+  if (runs_->Lookup(run_id) == nullptr) return AbortStopped(run_id, reason, caller);
   return EndInProgress(run_id, abandoned, reason, caller);
+}
+
+Status TrackingService::AbortStopped(int64_t run_id, const std::string& reason,
+                                     const Caller& caller) {
+  const std::string what = "abort run " + std::to_string(run_id);
+  if (Status recorded = failures_->Record(run_id, *store_); !recorded.ok()) {
+    return recorded.WithPrefix(what + ": store its failed status first");
+  }
+  return store_->With([&](storage::RunStore& s) -> Status {
+    Result<storage::RunRow> row = s.GetRun(run_id);
+    if (!row.ok()) return row.status().WithPrefix(what);
+    switch (row->status) {
+      case storage::RunStatus::kRunning:
+        return Status::NotFound(
+            "run " + std::to_string(run_id) + " is not in progress on this server" +
+            (s.Shared() ? std::string(" (another server of the database holds it)") : ""));
+      case storage::RunStatus::kComplete:
+        return Status::InvalidArgument(what + ": the run is complete; there is nothing to abort");
+      case storage::RunStatus::kFailed:
+        if (Result<std::string> e = s.GetEvaluation(run_id); e.ok()) {
+          const nlohmann::json j = nlohmann::json::parse(*e, nullptr, false);
+          for (const char* ended : {"aborted", "abandoned"}) {
+            if (j.is_object() && j.contains(ended)) {
+              return Status::InvalidArgument(what + ": the run was " + ended + " already");
+            }
+          }
+        }
+        break;
+      case storage::RunStatus::kInterrupted:
+        break;
+    }
+    CDKF_RETURN_IF_ERROR(
+        RunSession::MayTakeOver(run_id, row->info.owner, row->info.credential_sha256, caller)
+            .WithPrefix(what));
+    // Reopened (under a shared store: claimed by this server) and ended at once; a crash between
+    // the two leaves it running, and the next start marks it interrupted again.
+    CDKF_RETURN_IF_ERROR(s.ReopenRun(run_id).WithPrefix(what));
+    return s.FinishRun(run_id, storage::RunStatus::kFailed,
+                       nlohmann::json{{"aborted", reason}}.dump());
+  });
+}
+
+bool TrackingService::RunningInStore(int64_t run) {
+  Result<storage::RunRow> row = store_->With([&](storage::RunStore& s) { return s.GetRun(run); });
+  return row.ok() && row->status == storage::RunStatus::kRunning && !failures_->Find(run);
 }
 
 std::vector<int64_t> TrackingService::AbandonIdleRuns(

@@ -1,6 +1,7 @@
 // The typed messages (protocol/messages.h): every request and reply survives its codec, bodies
 // are those of wire version 1 field for field, and a bad body is an error naming the field.
 #include "cdkf/protocol/messages.h"
+#include "cdkf/protocol/announcement.h"
 
 #include <gtest/gtest.h>
 
@@ -201,6 +202,65 @@ TEST(MessagesTest, ReplyCodesMapBothWays) {
   EXPECT_EQ(StatusOfReply(r).message(), r.message);
   r.code = 99;  // a newer server's code
   EXPECT_EQ(StatusOfReply(r).code(), Status::Code::kInternal);
+}
+
+TEST(MessagesTest, AnAddressIsAddedToAnyBodyAndReadBack) {
+  for (transport::Request r : {EncodeRequest(StatusRequest{}), EncodeRequest(SummaryRequest{7}),
+                               EncodeRequest(BeginRunRequest{"n", "cdkf", "", "d", "3d", 0.5})}) {
+    const std::string before = r.body;
+    EXPECT_EQ(AddresseeOf(r), "");
+    AddressTo("0123456789abcdef0123456789abcdef", &r);
+    EXPECT_EQ(AddresseeOf(r), "0123456789abcdef0123456789abcdef");
+    AddressTo("ffff", &r);  // a retry names another server
+    EXPECT_EQ(AddresseeOf(r), "ffff");
+    // The request's own fields are kept: it decodes as before.
+    if (r.kind == static_cast<int32_t>(RequestKind::kBeginRun)) {
+      Result<BeginRunRequest> b = DecodeRequest<BeginRunRequest>(r);
+      ASSERT_TRUE(b.ok()) << b.status().ToString();
+      EXPECT_EQ(b->name, "n");
+      EXPECT_EQ(b->dataset, "d");
+      EXPECT_EQ(b->iou, 0.5);
+    }
+  }
+  transport::Request odd;
+  odd.body = R"({"server": 12})";
+  EXPECT_EQ(AddresseeOf(odd), "") << "not a string: no address";
+  odd.body = R"(["server"])";
+  EXPECT_EQ(AddresseeOf(odd), "");
+  AddressTo("x", &odd);
+  EXPECT_EQ(odd.body, R"(["server"])") << "a bad body is left for the server to name";
+}
+
+TEST(AnnouncementTest, RoundTripsAndServersOfNamesTheirParticipants) {
+  ServerAnnouncement a;
+  a.store = "postgresql://db/cdkf";
+  a.partition = "lab";
+  a.shared = true;
+  a.host = "h";
+  a.pid = 42;
+  a.version = "v";
+  std::optional<ServerAnnouncement> back = DecodeAnnouncement(EncodeAnnouncement(a));
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->store, a.store);
+  EXPECT_TRUE(back->shared);
+  EXPECT_EQ(back->pid, 42);
+  // An announcement of an earlier version (no "shared"), a wrong type, a non-server.
+  back = DecodeAnnouncement(R"({"cdkf_server":1,"store":"s","partition":"lab"})");
+  ASSERT_TRUE(back.has_value());
+  EXPECT_FALSE(back->shared);
+  back = DecodeAnnouncement(R"({"cdkf_server":1,"store":"s","partition":"lab","shared":"yes",)"
+                            R"("client_partitions":3})");
+  ASSERT_TRUE(back.has_value()) << "wrong types are defaults, not an exception";
+  EXPECT_FALSE(back->shared);
+  EXPECT_FALSE(back->client_partitions);
+  const std::vector<transport::Peer> peers = {{"aa", EncodeAnnouncement(a)},
+                                              {"bb", "not a server"},
+                                              {"cc", EncodeAnnouncement(a)}};
+  const std::vector<ServerAnnouncement> servers = ServersOf(peers, "lab");
+  ASSERT_EQ(servers.size(), 2u);
+  EXPECT_EQ(servers[0].participant, "aa");
+  EXPECT_EQ(servers[1].participant, "cc");
+  EXPECT_TRUE(ServersOf(peers, "other").empty());
 }
 
 }  // namespace

@@ -511,5 +511,48 @@ TEST(ResumeRefusalTest, UnknownCompleteAndTamperedRunsAreRefusedClearly) {
   EXPECT_TRUE(svc.ActiveRuns().empty());
 }
 
+TEST(AbortStoppedRunTest, AnInterruptedRunIsAbortedWithoutAReplayAndOnlyOnce) {
+  Harness h;
+  int64_t run = 0, done = 0, owned = 0;
+  Caller alice;
+  alice.client_id = "alice-participant";
+  {
+    TrackingService svc = h.Open();
+    run = *svc.BeginRun(Spec("cdkf"));
+    SubmitRange(svc, run, 0, 0, 20, 10);
+    done = *svc.BeginRun(Spec("cdkf"));
+    SubmitRange(svc, done, 0, 0, 10, 10);
+    ASSERT_TRUE(svc.EndRun(done).ok());
+    Result<BegunRun> begun = svc.BeginRun(Spec("cdkf"), alice);
+    ASSERT_TRUE(begun.ok()) << begun.status().ToString();
+    owned = begun->run;
+  }  // the server dies: both open runs are interrupted on the next open
+  TrackingService svc = h.Open();
+  ASSERT_EQ(svc.GetRun(run)->status, storage::RunStatus::kInterrupted);
+  ASSERT_TRUE(svc.AbortRun(run, "not needed any more").ok());
+  EXPECT_TRUE(svc.ActiveRuns().empty()) << "aborted in the store, not replayed";
+  EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
+  EXPECT_EQ(svc.GetRun(run)->frames, 20);
+  EXPECT_EQ(*svc.GetEvaluation(run), R"({"aborted":"not needed any more"})");
+  Status again = svc.AbortRun(run, "twice");
+  EXPECT_EQ(again.code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(again.message().find("abort run " + std::to_string(run) + ": the run was aborted already"),
+            std::string::npos)
+      << again.ToString();
+  Status complete = svc.AbortRun(done, "too late");
+  EXPECT_NE(complete.message().find("the run is complete; there is nothing to abort"),
+            std::string::npos)
+      << complete.ToString();
+  EXPECT_EQ(svc.AbortRun(999, "none").code(), Status::Code::kNotFound);
+  // Another client may not abort a run that is not its own without the credential.
+  Caller bob;
+  bob.client_id = "bob-participant";
+  Status refused = svc.AbortRun(owned, "mine now", bob);
+  EXPECT_NE(refused.message().find("belongs to another client"), std::string::npos)
+      << refused.ToString();
+  EXPECT_EQ(svc.GetRun(owned)->status, storage::RunStatus::kInterrupted);
+  EXPECT_TRUE(svc.AbortRun(owned, "done with it", alice).ok());
+}
+
 }  // namespace
 }  // namespace cdkf::server

@@ -4,7 +4,7 @@
 // to start beside the first, and a client refuses to mix the answers of two databases.
 //
 // The user data is a JSON object, {"cdkf_server": 1, "store": ..., "partition": ...,
-// "client_partitions": ..., "host": ..., "pid": ..., "version": ...}; other participants (clients,
+// "client_partitions": ..., "shared": ..., "host": ..., "pid": ..., "version": ...}; other participants (clients,
 // other programs) carry none or something else and are not servers.
 #pragma once
 
@@ -23,9 +23,13 @@ struct ServerAnnouncement {
   std::string store;
   std::string partition;           // its DDS partition (the base one with client partitions)
   bool client_partitions = false;  // it serves "<partition>/<identity>"
+  bool shared = false;             // it shares its store with other servers (--shared)
   std::string host;
   int64_t pid = 0;
   std::string version;
+  // Not announced: the GUID of the participant that announced it (transport::Peer::participant),
+  // set by ServersOf.
+  std::string participant;
 
   // Whether a client or server in DDS partition `p` talks to this server.
   bool Serves(const std::string& p) const;

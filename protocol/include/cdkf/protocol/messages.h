@@ -178,6 +178,16 @@ transport::Request EncodeRequest(const StatusRequest& r);
 transport::Request EncodeRequest(const TracksRequest& r);
 transport::Request EncodeRequest(const ResumeRequest& r);
 
+// Addressing, where several servers share one store (cdkf-server --shared): a client names the
+// server it asks in the body's optional "server" field, that server's participant GUID
+// (transport::Peer::participant), and only that server answers, unless another one holds the
+// request's run (server/README.md, "Several servers"). A server of one store alone ignores it,
+// and so does a server of an earlier version (an unknown field).
+// Sets the field, keeping the rest of the body (an empty body becomes {"server": ...}).
+void AddressTo(const std::string& server, transport::Request* request);
+// The addressee, or "" when the request names none (or its body is not a JSON object).
+std::string AddresseeOf(const transport::Request& request);
+
 // A wire Request's run id and body as T (REQUIRES: the request's kind is T::kKind);
 // InvalidArgument naming the field for a bad body.
 template <typename T>

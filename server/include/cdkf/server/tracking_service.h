@@ -199,6 +199,9 @@ class TrackingService {
   Result<BatchAck> CommitTracked(Tracked tracked);
   Result<Ending> EvaluateEnd(int64_t run, const Caller& caller = Caller::Local());
   Result<std::string> FinishEnd(Ending ending);
+  // Ends a run in progress as aborted, or one that stopped (interrupted: its server stopped; or
+  // failed by a commit that could not be stored) without replaying it. InvalidArgument for a
+  // complete run or one aborted or abandoned before.
   Status AbortRun(int64_t run, const std::string& reason, const Caller& caller = Caller::Local());
   // Continues an interrupted or failed run (see the file comment), or reports where a run still
   // in progress stands. InvalidArgument for a complete run, a run whose stored batches cannot be
@@ -220,6 +223,9 @@ class TrackingService {
   std::vector<int64_t> ActiveRuns();
   // Whether `run` is in progress on this server (its tracker in memory).
   bool HoldsRun(int64_t run) const;
+  // Whether the store has `run` running: with a shared store, held by this or another server
+  // (a run whose holder's lease ran out is interrupted within a second). A store read.
+  bool RunningInStore(int64_t run);
   // The store's heartbeat (storage::RunStore::Heartbeat): leases of a shared database.
   Status Heartbeat();
   // Fails every run that has seen no BeginRun / SubmitBatch for longer than `max_idle` (a client
@@ -238,6 +244,8 @@ class TrackingService {
   // reproduces what was stored.
   Result<std::shared_ptr<RunSession>> Replay(int64_t run_id, const Caller& caller,
                                              ResumePoint* point);
+  // Aborts a run not in memory in the store (AbortRun).
+  Status AbortStopped(int64_t run, const std::string& reason, const Caller& caller);
   // Ends a run in progress as aborted or abandoned.
   Status EndInProgress(int64_t run, bool abandoned, const std::string& reason,
                        const Caller& caller);
