@@ -315,10 +315,7 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
                                                              const std::vector<FrameRow>& frames,
                                                              std::string_view input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
-  for (const FrameRow& f : frames) {
-    CDKF_RETURN_IF_ERROR(
-        ValidateFrameRow(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
-  }
+  CDKF_RETURN_IF_ERROR(ValidateBatch(frames, what));
   ArrayText f_seq, f_frame, f_detections, f_fused, f_tracks, f_tp, f_fp, f_fn, f_ids, f_ms;
   ArrayText t_seq, t_frame, t_id, t_x, t_y, t_z, t_l, t_w, t_h, t_yaw, t_score;
   for (const FrameRow& f : frames) {

@@ -2,6 +2,8 @@
 #include "cdkf/storage/run_store.h"
 
 #include <cmath>
+#include <set>
+#include <utility>
 
 namespace cdkf::storage {
 
@@ -35,6 +37,24 @@ Status CheckFinite(double v, const char* field, const std::string& what) {
 
 Status ValidateFrameRow(const FrameRow& f, const std::string& what) {
   CDKF_RETURN_IF_ERROR(CheckFinite(f.processing_ms, "processing_ms", what));
+  const std::pair<const char*, int> counts[] = {{"detections", f.detections},
+                                                {"fused", f.fused},
+                                                {"tracks", f.tracks}};
+  for (const auto& [field, v] : counts) {
+    if (v < 0) {
+      return Status::InvalidArgument(what + ": " + field + " is " + std::to_string(v) +
+                                     ", not a count");
+    }
+  }
+  // Only -1 means "no ground truth" (stored as NULL); a count is never below it.
+  const std::pair<const char*, int> scored[] = {
+      {"tp", f.tp}, {"fp", f.fp}, {"fn", f.fn}, {"ids", f.ids}};
+  for (const auto& [field, v] : scored) {
+    if (v < -1) {
+      return Status::InvalidArgument(what + ": " + field + " is " + std::to_string(v) +
+                                     ", neither a count nor -1 (no ground truth)");
+    }
+  }
   for (const TrackRow& t : f.track_rows) {
     const std::string where = what + " track " + std::to_string(t.track_id);
     if (t.sequence != f.sequence || t.frame != f.frame) {
@@ -50,6 +70,26 @@ Status ValidateFrameRow(const FrameRow& f, const std::string& what) {
     CDKF_RETURN_IF_ERROR(CheckFinite(b.h, "h", where));
     CDKF_RETURN_IF_ERROR(CheckFinite(b.yaw, "yaw", where));
     CDKF_RETURN_IF_ERROR(CheckFinite(t.score, "score", where));
+  }
+  return Status::Ok();
+}
+
+Status ValidateBatch(const std::vector<FrameRow>& frames, const std::string& what) {
+  std::set<std::pair<std::string_view, int>> seen;
+  std::set<int> ids;
+  for (const FrameRow& f : frames) {
+    const std::string at = what + ": frame " + f.sequence + "/" + std::to_string(f.frame);
+    CDKF_RETURN_IF_ERROR(ValidateFrameRow(f, at));
+    if (!seen.emplace(f.sequence, f.frame).second) {
+      return Status::InvalidArgument(at + ": comes twice in the batch");
+    }
+    ids.clear();
+    for (const TrackRow& t : f.track_rows) {
+      if (!ids.insert(t.track_id).second) {
+        return Status::InvalidArgument(at + " track " + std::to_string(t.track_id) +
+                                       ": comes twice in the frame");
+      }
+    }
   }
   return Status::Ok();
 }

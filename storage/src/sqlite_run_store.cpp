@@ -601,10 +601,7 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
 Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
     int64_t run, int64_t batch, const std::vector<FrameRow>& frames, std::string_view input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
-  for (const FrameRow& f : frames) {
-    CDKF_RETURN_IF_ERROR(
-        ValidateFrameRow(f, what + ": frame " + f.sequence + "/" + std::to_string(f.frame)));
-  }
+  CDKF_RETURN_IF_ERROR(ValidateBatch(frames, what));
   sqlite3* db = db_.get();
   CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db, what, gate_.get(), cache_.get()));
 

@@ -1,12 +1,15 @@
 // The storage port's contract (run_store.h) checked on every store: SQLite on a file in a temp
 // dir, and PostgreSQL on a private server (postgres_instance.h; skipped with a message when the
 // `postgresql` package is not installed). run_store_test.cpp holds SQLite's own tests (its file,
-// migrations, size limit, checkpointer).
+// migrations, size limit, checkpointer, statement chunks), and PostgresSharedTest below the
+// shared mode's leases.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <chrono>
 #include <memory>
+#include <optional>
+#include <regex>
 #include <thread>
 #include <string>
 #include <vector>
@@ -175,29 +178,6 @@ TEST_P(RunStoreContractTest, OnlyARunningRunTakesBatchesAndOnlyAStoppedOneReopen
       << complete.ToString();
 }
 
-TEST_P(RunStoreContractTest, ListRunsFiltersByNamePresetAndStatus) {
-  RunStore& s = *store_;
-  const int64_t a = *s.BeginRun(SampleInfo("sweep-a", "cdkf"));
-  const int64_t b = *s.BeginRun(SampleInfo("sweep-b", "ab3dmot"));
-  const int64_t c = *s.BeginRun(SampleInfo("other", "cdkf"));
-  ASSERT_TRUE(s.FinishRun(b, RunStatus::kComplete, "{}").ok());
-  auto ids = [&](const std::string& name, const std::string& preset,
-                 std::optional<RunStatus> status) {
-    std::vector<int64_t> out;
-    Result<std::vector<RunRow>> rows = s.ListRuns(name, preset, status);
-    EXPECT_TRUE(rows.ok()) << rows.status().ToString();
-    if (rows.ok()) {
-      for (const RunRow& r : *rows) out.push_back(r.id);
-    }
-    return out;
-  };
-  EXPECT_EQ(ids("", "", std::nullopt), (std::vector<int64_t>{a, b, c}));
-  EXPECT_EQ(ids("sweep", "", std::nullopt), (std::vector<int64_t>{a, b}));
-  EXPECT_EQ(ids("", "cdkf", std::nullopt), (std::vector<int64_t>{a, c}));
-  EXPECT_EQ(ids("", "", RunStatus::kComplete), (std::vector<int64_t>{b}));
-  EXPECT_EQ(ids("Sweep", "", std::nullopt), (std::vector<int64_t>{}));  // case-sensitive
-}
-
 // A server's open: one server at a time, and only it marks the runs left running interrupted.
 TEST_P(RunStoreContractTest, AServersOpenIsExclusiveAndMarksLeftoverRunsInterrupted) {
   const int64_t run = *store_->BeginRun(SampleInfo());
@@ -226,6 +206,289 @@ TEST_P(RunStoreContractTest, AThousandFramesInBatches) {
   EXPECT_EQ(s.GetRun(run)->frames, 1000);
   EXPECT_EQ(s.GetTracks(run, "0000")->size(), 20000u);
   EXPECT_EQ(s.GetFrames(run, "0000")->size(), 1000u);
+}
+
+TEST_P(RunStoreContractTest, AStoreOpenedAgainHasWhatWasCommitted) {
+  const int64_t run = *store_->BeginRun(SampleInfo());
+  ASSERT_TRUE(store_->CommitBatch(run, 0, {Frame("0000", 0, 2), Frame("0000", 1, 3)}, "in").ok());
+  ASSERT_TRUE(store_->FinishRun(run, RunStatus::kComplete, R"({"amota":0.5})").ok());
+  store_.reset();  // the connection (or file) closed
+  std::unique_ptr<RunStore> again = Open(false);
+  ASSERT_TRUE(again);
+  Result<RunRow> row = again->GetRun(run);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  EXPECT_EQ(row->info, SampleInfo());
+  EXPECT_EQ(row->status, RunStatus::kComplete);
+  EXPECT_EQ(row->frames, 2);
+  EXPECT_EQ(again->GetTracks(run, "0000")->size(), 5u);
+  EXPECT_EQ(*again->GetEvaluation(run), R"({"amota":0.5})");
+  EXPECT_EQ((*again->GetBatches(run))[0].input, "in");
+}
+
+TEST_P(RunStoreContractTest, TracksComeOrderedByFrameThenTrackId) {
+  RunStore& s = *store_;
+  const int64_t run = *s.BeginRun(SampleInfo());
+  FrameRow f5 = Frame("s", 5, 0);
+  f5.track_rows = {Track("s", 5, 9), Track("s", 5, 2)};
+  FrameRow f1 = Frame("s", 1, 0);
+  f1.track_rows = {Track("s", 1, 7), Track("s", 1, 3)};
+  ASSERT_TRUE(s.CommitBatch(run, 0, {f5, f1}).ok());
+  std::vector<std::pair<int, int>> order;
+  for (const TrackRow& t : *s.GetTracks(run, "s")) order.emplace_back(t.frame, t.track_id);
+  EXPECT_EQ(order, (std::vector<std::pair<int, int>>{{1, 3}, {1, 7}, {5, 2}, {5, 9}}));
+  std::vector<int> frames;
+  for (const FrameRow& f : *s.GetFrames(run, "s")) frames.push_back(f.frame);
+  EXPECT_EQ(frames, (std::vector<int>{1, 5}));
+}
+
+// Batches of many sizes, 0 to 40 tracks a frame: every row comes back as given, whatever the
+// store's statements (SQLite's multi-row chunks, PostgreSQL's arrays).
+TEST_P(RunStoreContractTest, BatchesOfEverySizeStoreEachRowAsGiven) {
+  RunStore& s = *store_;
+  const int64_t run = *s.BeginRun(SampleInfo());
+  std::vector<FrameRow> want_frames;
+  std::vector<TrackRow> want_tracks;
+  int frame = 0, batch = 0;
+  for (int n_frames : {1, 2, 3, 7, 31, 32, 33, 65}) {
+    std::vector<FrameRow> rows;
+    for (int i = 0; i < n_frames; ++i, ++frame) {
+      FrameRow f = Frame("0007", frame, (frame * 7) % 41, frame % 3 != 0);
+      for (TrackRow& t : f.track_rows) t.box.x += 0.001 * frame;
+      rows.push_back(f);
+      want_frames.push_back(WithoutTracks(f));
+      want_tracks.insert(want_tracks.end(), f.track_rows.begin(), f.track_rows.end());
+    }
+    ASSERT_TRUE(s.CommitBatch(run, batch++, rows).ok()) << n_frames;
+  }
+  EXPECT_EQ(*s.GetFrames(run, "0007"), want_frames);
+  EXPECT_EQ(*s.GetTracks(run, "0007"), want_tracks);
+  EXPECT_EQ(s.GetRun(run)->frames, frame);
+}
+
+// Bad rows: refused with InvalidArgument naming the batch and the row, and nothing of the batch
+// is stored; the corrected batch then commits.
+TEST_P(RunStoreContractTest, ABadRowIsNamedAndNothingOfItsBatchIsStored) {
+  RunStore& s = *store_;
+  const int64_t run = *s.BeginRun(SampleInfo());
+  auto refused = [&](const std::vector<FrameRow>& rows, const std::string& names) {
+    Result<RunStore::CommitResult> r = s.CommitBatch(run, 0, rows, "input");
+    ASSERT_FALSE(r.ok()) << names;
+    EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument) << r.status().ToString();
+    EXPECT_NE(r.status().message().find("commit batch 0 of run " + std::to_string(run)),
+              std::string::npos)
+        << r.status().ToString();
+    EXPECT_NE(r.status().message().find(names), std::string::npos) << r.status().ToString();
+    EXPECT_EQ(s.GetRun(run)->frames, 0);
+    EXPECT_TRUE(s.GetFrames(run, "0000")->empty());
+    EXPECT_TRUE(s.GetTracks(run, "0000")->empty());
+    EXPECT_TRUE(s.GetBatches(run)->empty());
+  };
+  FrameRow nan_box = Frame("0000", 0, 1);
+  nan_box.track_rows[0].box.yaw = std::nan("");
+  refused({nan_box}, "yaw is not finite");
+  FrameRow foreign = Frame("0000", 0, 1);
+  foreign.track_rows[0].frame = 1;  // a track row of another frame
+  refused({foreign}, "0000/0");
+  FrameRow negative = Frame("0000", 0, 0);
+  negative.fp = -5;  // only -1 means "no ground truth"
+  refused({negative}, "0000/0");
+  // Eight frames, the sixth repeating the fifth (0000/4).
+  std::vector<FrameRow> frames;
+  for (int i = 0; i < 8; ++i) frames.push_back(Frame("0000", i == 5 ? 4 : i, 0));
+  refused(frames, "0000/4");
+  // 40 track rows, the 30th repeating a track id of its frame.
+  std::vector<FrameRow> tracks = {Frame("0000", 0, 20), Frame("0000", 1, 20)};
+  tracks[1].track_rows[9].track_id = 3;
+  refused(tracks, "0000/1");
+  tracks[1].track_rows[9].track_id = 10;
+  ASSERT_TRUE(s.CommitBatch(run, 0, tracks).ok());
+  EXPECT_EQ(s.GetTracks(run, "0000")->size(), 40u);
+}
+
+TEST_P(RunStoreContractTest, BeginCommitFinishListGetRoundTripExactValues) {
+  RunStore& store = *store_;
+  const RunInfo info = SampleInfo();
+  Result<int64_t> run = store.BeginRun(info);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+
+  Result<RunRow> running = store.GetRun(*run);
+  ASSERT_TRUE(running.ok()) << running.status().ToString();
+  EXPECT_EQ(running->id, *run);
+  EXPECT_EQ(running->info, info);
+  EXPECT_EQ(running->status, RunStatus::kRunning);
+  const std::regex iso(R"(\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{3}Z)");
+  EXPECT_TRUE(std::regex_match(running->created, iso)) << running->created;
+  EXPECT_EQ(running->finished, "");
+  EXPECT_EQ(running->frames, 0);
+  EXPECT_FALSE(store.GetEvaluation(*run).ok());
+
+  const std::vector<FrameRow> batch0 = {Frame("0001", 0, 2), Frame("0001", 1, 0, false),
+                                        Frame("0002", 0, 1)};
+  const std::vector<FrameRow> batch1 = {Frame("0001", 2, 3)};
+  Result<RunStore::CommitResult> c0 = store.CommitBatch(*run, 0, batch0);
+  ASSERT_TRUE(c0.ok()) << c0.status().ToString();
+  EXPECT_EQ(*c0, RunStore::CommitResult::kCommitted);
+  Result<RunStore::CommitResult> c1 = store.CommitBatch(*run, 1, batch1);
+  ASSERT_TRUE(c1.ok()) << c1.status().ToString();
+  EXPECT_EQ(*c1, RunStore::CommitResult::kCommitted);
+
+  const std::string eval = R"({"mota":0.61,"idsw":3})";
+  Status fin = store.FinishRun(*run, RunStatus::kComplete, eval);
+  ASSERT_TRUE(fin.ok()) << fin.ToString();
+
+  Result<RunRow> done = store.GetRun(*run);
+  ASSERT_TRUE(done.ok());
+  EXPECT_EQ(done->info, info);
+  EXPECT_EQ(done->status, RunStatus::kComplete);
+  EXPECT_EQ(done->created, running->created);
+  EXPECT_TRUE(std::regex_match(done->finished, iso)) << done->finished;
+  EXPECT_GE(done->finished, done->created);
+  EXPECT_EQ(done->frames, 4);
+  Result<std::string> got_eval = store.GetEvaluation(*run);
+  ASSERT_TRUE(got_eval.ok());
+  EXPECT_EQ(*got_eval, eval);
+
+  Result<std::vector<RunRow>> list = store.ListRuns();
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].id, *run);
+  EXPECT_EQ((*list)[0].info, info);
+  EXPECT_EQ((*list)[0].finished, done->finished);
+
+  Result<std::vector<FrameRow>> frames = store.GetFrames(*run, "0001");
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  const std::vector<FrameRow> want = {WithoutTracks(batch0[0]), WithoutTracks(batch0[1]),
+                                      WithoutTracks(batch1[0])};
+  EXPECT_EQ(*frames, want);
+  EXPECT_EQ((*frames)[1].tp, -1);  // no ground truth survives as -1
+  EXPECT_EQ((*frames)[1].ids, -1);
+
+  Result<std::vector<TrackRow>> tracks = store.GetTracks(*run, "0001");
+  ASSERT_TRUE(tracks.ok());
+  std::vector<TrackRow> want_tracks = batch0[0].track_rows;
+  want_tracks.insert(want_tracks.end(), batch1[0].track_rows.begin(), batch1[0].track_rows.end());
+  EXPECT_EQ(*tracks, want_tracks);  // exact doubles, ordered by frame then track id
+
+  Result<std::vector<TrackRow>> one = store.GetTracks(*run, "0001", 2);
+  ASSERT_TRUE(one.ok());
+  EXPECT_EQ(*one, batch1[0].track_rows);
+  Result<std::vector<TrackRow>> none = store.GetTracks(*run, "9999");
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->empty());
+}
+
+TEST_P(RunStoreContractTest, CommitBatchIsIdempotent) {
+  RunStore& store = *store_;
+  const int64_t run = *store.BeginRun(SampleInfo());
+  const std::vector<FrameRow> batch = {Frame("0000", 0, 4), Frame("0000", 1, 4)};
+  Result<RunStore::CommitResult> first = store.CommitBatch(run, 7, batch);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  EXPECT_EQ(*first, RunStore::CommitResult::kCommitted);
+  for (int resend = 0; resend < 3; ++resend) {
+    Result<RunStore::CommitResult> again = store.CommitBatch(run, 7, batch);
+    ASSERT_TRUE(again.ok()) << again.status().ToString();
+    EXPECT_EQ(*again, RunStore::CommitResult::kAlreadyCommitted);
+  }
+  EXPECT_EQ(store.GetRun(run)->frames, 2);
+  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 2u);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 8u);
+}
+
+TEST_P(RunStoreContractTest, FailingBatchRollsBackEntirely) {
+  RunStore& store = *store_;
+  const int64_t run = *store.BeginRun(SampleInfo());
+  ASSERT_TRUE(store.CommitBatch(run, 2, {Frame("0000", 0, 1)}).ok());
+  // The third frame repeats (0000, 2): the schema's primary key on (run, sequence, frame)
+  // rejects it after two frames and their tracks were already inserted.
+  const std::vector<FrameRow> bad = {Frame("0000", 1, 2), Frame("0000", 2, 2), Frame("0000", 2, 2)};
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 3, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
+  const std::string& msg = r.status().message();
+  EXPECT_NE(msg.find("commit batch 3 of run " + std::to_string(run)), std::string::npos) << msg;
+  EXPECT_NE(msg.find("0000/2"), std::string::npos) << msg;
+
+  EXPECT_EQ(store.GetRun(run)->frames, 1);
+  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 1u);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 1u);
+
+  // The failed batch was not recorded: the corrected resend commits.
+  Result<RunStore::CommitResult> fixed =
+      store.CommitBatch(run, 3, {Frame("0000", 1, 2), Frame("0000", 2, 2)});
+  ASSERT_TRUE(fixed.ok()) << fixed.status().ToString();
+  EXPECT_EQ(*fixed, RunStore::CommitResult::kCommitted);
+  EXPECT_EQ(store.GetRun(run)->frames, 3);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 5u);
+}
+
+TEST_P(RunStoreContractTest, FrameStoredAgainInALaterBatchIsRejected) {
+  RunStore& store = *store_;
+  const int64_t run = *store.BeginRun(SampleInfo());
+  ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}).ok());
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 1, {Frame("0000", 0, 1)});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(store.GetRun(run)->frames, 1);
+}
+
+TEST_P(RunStoreContractTest, CommitOrFinishOfUnknownOrFinishedRunFails) {
+  RunStore& store = *store_;
+  Result<RunStore::CommitResult> r = store.CommitBatch(42, 0, {Frame("0000", 0, 1)});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kNotFound);
+  EXPECT_NE(r.status().message().find("42"), std::string::npos);
+  Status s = store.FinishRun(42, RunStatus::kFailed, "{}");
+  EXPECT_EQ(s.code(), Status::Code::kNotFound) << s.ToString();
+
+  const int64_t run = *store.BeginRun(SampleInfo());
+  EXPECT_EQ(store.FinishRun(run, RunStatus::kRunning, "{}").code(), Status::Code::kInvalidArgument);
+  ASSERT_TRUE(store.FinishRun(run, RunStatus::kFailed, "{}").ok());
+  s = store.FinishRun(run, RunStatus::kComplete, "{}");
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("failed, not running"), std::string::npos) << s.ToString();
+  r = store.CommitBatch(run, 0, {Frame("0000", 0, 1)});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(store.GetRun(run)->status, RunStatus::kFailed);
+}
+
+TEST_P(RunStoreContractTest, ListRunsFilters) {
+  RunStore& store = *store_;
+  const int64_t a = *store.BeginRun(SampleInfo("v2v4real-cdkf-1", "cdkf"));
+  const int64_t b = *store.BeginRun(SampleInfo("v2v4real-ab3dmot", "ab3dmot"));
+  const int64_t c = *store.BeginRun(SampleInfo("sim-cdkf", "cdkf"));
+  ASSERT_TRUE(store.FinishRun(b, RunStatus::kComplete, "{}").ok());
+  ASSERT_TRUE(store.FinishRun(c, RunStatus::kFailed, "{}").ok());
+
+  auto ids = [&](const std::string& name, const std::string& preset,
+                 std::optional<RunStatus> status) {
+    Result<std::vector<RunRow>> runs = store.ListRuns(name, preset, status);
+    EXPECT_TRUE(runs.ok()) << runs.status().ToString();
+    std::vector<int64_t> out;
+    if (runs.ok()) {
+      for (const RunRow& r : *runs) out.push_back(r.id);
+    }
+    return out;
+  };
+  using V = std::vector<int64_t>;
+  EXPECT_EQ(ids("", "", std::nullopt), (V{a, b, c}));
+  EXPECT_EQ(ids("v2v4real", "", std::nullopt), (V{a, b}));
+  EXPECT_EQ(ids("", "cdkf", std::nullopt), (V{a, c}));
+  EXPECT_EQ(ids("", "cd", std::nullopt), V{});  // preset matches exactly
+  EXPECT_EQ(ids("", "", RunStatus::kRunning), V{a});
+  EXPECT_EQ(ids("", "", RunStatus::kComplete), V{b});
+  EXPECT_EQ(ids("cdkf", "cdkf", RunStatus::kFailed), V{c});
+  EXPECT_EQ(ids("v2v4real", "cdkf", RunStatus::kFailed), V{});
+  EXPECT_EQ(ids("%", "", std::nullopt), V{});  // no LIKE wildcards
+}
+
+TEST_P(RunStoreContractTest, GetRunOfMissingIdIsNotFoundNamingTheId) {
+  RunStore& store = *store_;
+  Result<RunRow> row = store.GetRun(12345);
+  ASSERT_FALSE(row.ok());
+  EXPECT_EQ(row.status().code(), Status::Code::kNotFound);
+  EXPECT_NE(row.status().message().find("12345"), std::string::npos) << row.status().message();
+  EXPECT_EQ(store.GetEvaluation(12345).status().code(), Status::Code::kNotFound);
+  EXPECT_EQ(store.GetTracks(12345, "0000").status().code(), Status::Code::kNotFound);
+  EXPECT_EQ(store.GetFrames(12345, "0000").status().code(), Status::Code::kNotFound);
 }
 
 #ifdef CDKF_HAVE_POSTGRES

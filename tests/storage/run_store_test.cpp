@@ -70,223 +70,6 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 4u);
 }
 
-TEST(RunStoreTest, ReopenKeepsData) {
-  TempDir dir;
-  const std::string path = dir.File("runs.db");
-  int64_t id = 0;
-  {
-    SqliteRunStore store = OpenOrDie(path);
-    Result<int64_t> run = store.BeginRun(SampleInfo());
-    ASSERT_TRUE(run.ok()) << run.status().ToString();
-    id = *run;
-    ASSERT_TRUE(store.CommitBatch(id, 0, {Frame("0000", 0, 2), Frame("0000", 1, 3)}).ok());
-    ASSERT_TRUE(store.FinishRun(id, RunStatus::kComplete, R"({"amota":0.5})").ok());
-  }
-  SqliteRunStore store = OpenOrDie(path);
-  Result<RunRow> row = store.GetRun(id);
-  ASSERT_TRUE(row.ok()) << row.status().ToString();
-  EXPECT_EQ(row->info, SampleInfo());
-  EXPECT_EQ(row->status, RunStatus::kComplete);
-  EXPECT_EQ(row->frames, 2);
-  Result<std::vector<TrackRow>> tracks = store.GetTracks(id, "0000");
-  ASSERT_TRUE(tracks.ok());
-  EXPECT_EQ(tracks->size(), 5u);
-  Result<std::string> eval = store.GetEvaluation(id);
-  ASSERT_TRUE(eval.ok());
-  EXPECT_EQ(*eval, R"({"amota":0.5})");
-}
-
-TEST(RunStoreTest, BeginCommitFinishListGetRoundTripExactValues) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const RunInfo info = SampleInfo();
-  Result<int64_t> run = store.BeginRun(info);
-  ASSERT_TRUE(run.ok()) << run.status().ToString();
-
-  Result<RunRow> running = store.GetRun(*run);
-  ASSERT_TRUE(running.ok()) << running.status().ToString();
-  EXPECT_EQ(running->id, *run);
-  EXPECT_EQ(running->info, info);
-  EXPECT_EQ(running->status, RunStatus::kRunning);
-  const std::regex iso(R"(\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{3}Z)");
-  EXPECT_TRUE(std::regex_match(running->created, iso)) << running->created;
-  EXPECT_EQ(running->finished, "");
-  EXPECT_EQ(running->frames, 0);
-  EXPECT_FALSE(store.GetEvaluation(*run).ok());
-
-  const std::vector<FrameRow> batch0 = {Frame("0001", 0, 2), Frame("0001", 1, 0, false),
-                                        Frame("0002", 0, 1)};
-  const std::vector<FrameRow> batch1 = {Frame("0001", 2, 3)};
-  Result<RunStore::CommitResult> c0 = store.CommitBatch(*run, 0, batch0);
-  ASSERT_TRUE(c0.ok()) << c0.status().ToString();
-  EXPECT_EQ(*c0, RunStore::CommitResult::kCommitted);
-  Result<RunStore::CommitResult> c1 = store.CommitBatch(*run, 1, batch1);
-  ASSERT_TRUE(c1.ok()) << c1.status().ToString();
-  EXPECT_EQ(*c1, RunStore::CommitResult::kCommitted);
-
-  const std::string eval = R"({"mota":0.61,"idsw":3})";
-  Status fin = store.FinishRun(*run, RunStatus::kComplete, eval);
-  ASSERT_TRUE(fin.ok()) << fin.ToString();
-
-  Result<RunRow> done = store.GetRun(*run);
-  ASSERT_TRUE(done.ok());
-  EXPECT_EQ(done->info, info);
-  EXPECT_EQ(done->status, RunStatus::kComplete);
-  EXPECT_EQ(done->created, running->created);
-  EXPECT_TRUE(std::regex_match(done->finished, iso)) << done->finished;
-  EXPECT_GE(done->finished, done->created);
-  EXPECT_EQ(done->frames, 4);
-  Result<std::string> got_eval = store.GetEvaluation(*run);
-  ASSERT_TRUE(got_eval.ok());
-  EXPECT_EQ(*got_eval, eval);
-
-  Result<std::vector<RunRow>> list = store.ListRuns();
-  ASSERT_TRUE(list.ok());
-  ASSERT_EQ(list->size(), 1u);
-  EXPECT_EQ((*list)[0].id, *run);
-  EXPECT_EQ((*list)[0].info, info);
-  EXPECT_EQ((*list)[0].finished, done->finished);
-
-  Result<std::vector<FrameRow>> frames = store.GetFrames(*run, "0001");
-  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
-  const std::vector<FrameRow> want = {WithoutTracks(batch0[0]), WithoutTracks(batch0[1]),
-                                      WithoutTracks(batch1[0])};
-  EXPECT_EQ(*frames, want);
-  EXPECT_EQ((*frames)[1].tp, -1);  // no ground truth survives as -1
-  EXPECT_EQ((*frames)[1].ids, -1);
-
-  Result<std::vector<TrackRow>> tracks = store.GetTracks(*run, "0001");
-  ASSERT_TRUE(tracks.ok());
-  std::vector<TrackRow> want_tracks = batch0[0].track_rows;
-  want_tracks.insert(want_tracks.end(), batch1[0].track_rows.begin(), batch1[0].track_rows.end());
-  EXPECT_EQ(*tracks, want_tracks);  // exact doubles, ordered by frame then track id
-
-  Result<std::vector<TrackRow>> one = store.GetTracks(*run, "0001", 2);
-  ASSERT_TRUE(one.ok());
-  EXPECT_EQ(*one, batch1[0].track_rows);
-  Result<std::vector<TrackRow>> none = store.GetTracks(*run, "9999");
-  ASSERT_TRUE(none.ok());
-  EXPECT_TRUE(none->empty());
-}
-
-TEST(RunStoreTest, GetTracksOrdersByFrameThenTrackId) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t run = *store.BeginRun(SampleInfo());
-  FrameRow f5 = Frame("s", 5, 0);
-  f5.track_rows = {Track("s", 5, 9), Track("s", 5, 2)};
-  FrameRow f1 = Frame("s", 1, 0);
-  f1.track_rows = {Track("s", 1, 7), Track("s", 1, 3)};
-  ASSERT_TRUE(store.CommitBatch(run, 0, {f5, f1}).ok());
-  Result<std::vector<TrackRow>> tracks = store.GetTracks(run, "s");
-  ASSERT_TRUE(tracks.ok());
-  std::vector<std::pair<int, int>> order;
-  for (const TrackRow& t : *tracks) order.emplace_back(t.frame, t.track_id);
-  EXPECT_EQ(order, (std::vector<std::pair<int, int>>{{1, 3}, {1, 7}, {5, 2}, {5, 9}}));
-}
-
-TEST(RunStoreTest, CommitBatchIsIdempotent) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t run = *store.BeginRun(SampleInfo());
-  const std::vector<FrameRow> batch = {Frame("0000", 0, 4), Frame("0000", 1, 4)};
-  Result<RunStore::CommitResult> first = store.CommitBatch(run, 7, batch);
-  ASSERT_TRUE(first.ok()) << first.status().ToString();
-  EXPECT_EQ(*first, RunStore::CommitResult::kCommitted);
-  for (int resend = 0; resend < 3; ++resend) {
-    Result<RunStore::CommitResult> again = store.CommitBatch(run, 7, batch);
-    ASSERT_TRUE(again.ok()) << again.status().ToString();
-    EXPECT_EQ(*again, RunStore::CommitResult::kAlreadyCommitted);
-  }
-  EXPECT_EQ(store.GetRun(run)->frames, 2);
-  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 2u);
-  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 8u);
-}
-
-TEST(RunStoreTest, FailingBatchRollsBackEntirely) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t run = *store.BeginRun(SampleInfo());
-  ASSERT_TRUE(store.CommitBatch(run, 2, {Frame("0000", 0, 1)}).ok());
-  // The third frame repeats (0000, 2): the schema's primary key on (run, sequence, frame)
-  // rejects it after two frames and their tracks were already inserted.
-  const std::vector<FrameRow> bad = {Frame("0000", 1, 2), Frame("0000", 2, 2), Frame("0000", 2, 2)};
-  Result<RunStore::CommitResult> r = store.CommitBatch(run, 3, bad);
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
-  const std::string& msg = r.status().message();
-  EXPECT_NE(msg.find("commit batch 3 of run " + std::to_string(run)), std::string::npos) << msg;
-  EXPECT_NE(msg.find("0000/2"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("UNIQUE constraint failed"), std::string::npos) << msg;
-
-  EXPECT_EQ(store.GetRun(run)->frames, 1);
-  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 1u);
-  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 1u);
-
-  // The failed batch was not recorded: the corrected resend commits.
-  Result<RunStore::CommitResult> fixed =
-      store.CommitBatch(run, 3, {Frame("0000", 1, 2), Frame("0000", 2, 2)});
-  ASSERT_TRUE(fixed.ok()) << fixed.status().ToString();
-  EXPECT_EQ(*fixed, RunStore::CommitResult::kCommitted);
-  EXPECT_EQ(store.GetRun(run)->frames, 3);
-  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 5u);
-}
-
-TEST(RunStoreTest, FrameStoredAgainInALaterBatchIsRejected) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t run = *store.BeginRun(SampleInfo());
-  ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}).ok());
-  Result<RunStore::CommitResult> r = store.CommitBatch(run, 1, {Frame("0000", 0, 1)});
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(store.GetRun(run)->frames, 1);
-}
-
-TEST(RunStoreTest, InvalidFramesAreRejectedBeforeWriting) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t run = *store.BeginRun(SampleInfo());
-  FrameRow nan_box = Frame("0000", 0, 1);
-  nan_box.track_rows[0].box.yaw = std::nan("");
-  Result<RunStore::CommitResult> r = store.CommitBatch(run, 0, {nan_box});
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("yaw is not finite"), std::string::npos)
-      << r.status().message();
-  FrameRow foreign = Frame("0000", 0, 1);
-  foreign.track_rows[0].frame = 1;
-  r = store.CommitBatch(run, 0, {foreign});
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
-  FrameRow negative = Frame("0000", 0, 0);
-  negative.fp = -5;  // only -1 means "no ground truth"
-  r = store.CommitBatch(run, 0, {negative});
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("CHECK constraint failed"), std::string::npos)
-      << r.status().message();
-  EXPECT_EQ(store.GetRun(run)->frames, 0);
-}
-
-TEST(RunStoreTest, CommitOrFinishOfUnknownOrFinishedRunFails) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  Result<RunStore::CommitResult> r = store.CommitBatch(42, 0, {Frame("0000", 0, 1)});
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), Status::Code::kNotFound);
-  EXPECT_NE(r.status().message().find("42"), std::string::npos);
-  Status s = store.FinishRun(42, RunStatus::kFailed, "{}");
-  EXPECT_EQ(s.code(), Status::Code::kNotFound) << s.ToString();
-
-  const int64_t run = *store.BeginRun(SampleInfo());
-  EXPECT_EQ(store.FinishRun(run, RunStatus::kRunning, "{}").code(), Status::Code::kInvalidArgument);
-  ASSERT_TRUE(store.FinishRun(run, RunStatus::kFailed, "{}").ok());
-  s = store.FinishRun(run, RunStatus::kComplete, "{}");
-  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
-  EXPECT_NE(s.message().find("failed, not running"), std::string::npos) << s.ToString();
-  r = store.CommitBatch(run, 0, {Frame("0000", 0, 1)});
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(store.GetRun(run)->status, RunStatus::kFailed);
-}
-
 TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
@@ -305,49 +88,6 @@ TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
   EXPECT_EQ(crashed->frames, 1);  // committed frames survive
   EXPECT_EQ(crashed->finished, "");
   EXPECT_EQ(store.GetRun(completed)->status, RunStatus::kComplete);
-}
-
-TEST(RunStoreTest, ListRunsFilters) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t a = *store.BeginRun(SampleInfo("v2v4real-cdkf-1", "cdkf"));
-  const int64_t b = *store.BeginRun(SampleInfo("v2v4real-ab3dmot", "ab3dmot"));
-  const int64_t c = *store.BeginRun(SampleInfo("sim-cdkf", "cdkf"));
-  ASSERT_TRUE(store.FinishRun(b, RunStatus::kComplete, "{}").ok());
-  ASSERT_TRUE(store.FinishRun(c, RunStatus::kFailed, "{}").ok());
-
-  auto ids = [&](const std::string& name, const std::string& preset,
-                 std::optional<RunStatus> status) {
-    Result<std::vector<RunRow>> runs = store.ListRuns(name, preset, status);
-    EXPECT_TRUE(runs.ok()) << runs.status().ToString();
-    std::vector<int64_t> out;
-    if (runs.ok()) {
-      for (const RunRow& r : *runs) out.push_back(r.id);
-    }
-    return out;
-  };
-  using V = std::vector<int64_t>;
-  EXPECT_EQ(ids("", "", std::nullopt), (V{a, b, c}));
-  EXPECT_EQ(ids("v2v4real", "", std::nullopt), (V{a, b}));
-  EXPECT_EQ(ids("", "cdkf", std::nullopt), (V{a, c}));
-  EXPECT_EQ(ids("", "cd", std::nullopt), V{});  // preset matches exactly
-  EXPECT_EQ(ids("", "", RunStatus::kRunning), V{a});
-  EXPECT_EQ(ids("", "", RunStatus::kComplete), V{b});
-  EXPECT_EQ(ids("cdkf", "cdkf", RunStatus::kFailed), V{c});
-  EXPECT_EQ(ids("v2v4real", "cdkf", RunStatus::kFailed), V{});
-  EXPECT_EQ(ids("%", "", std::nullopt), V{});  // no LIKE wildcards
-}
-
-TEST(RunStoreTest, GetRunOfMissingIdIsNotFoundNamingTheId) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  Result<RunRow> row = store.GetRun(12345);
-  ASSERT_FALSE(row.ok());
-  EXPECT_EQ(row.status().code(), Status::Code::kNotFound);
-  EXPECT_NE(row.status().message().find("12345"), std::string::npos) << row.status().message();
-  EXPECT_EQ(store.GetEvaluation(12345).status().code(), Status::Code::kNotFound);
-  EXPECT_EQ(store.GetTracks(12345, "0000").status().code(), Status::Code::kNotFound);
-  EXPECT_EQ(store.GetFrames(12345, "0000").status().code(), Status::Code::kNotFound);
 }
 
 TEST(RunStoreTest, OpeningAGarbageFileNamesThePath) {
@@ -582,61 +322,30 @@ TEST(RunStoreTest, OnlyInterruptedOrFailedRunsReopen) {
   EXPECT_EQ(store.ReopenRun(999).code(), Status::Code::kNotFound);
 }
 
-// The rows go in multi-row INSERTs of 32, 16, ..., 1 rows: every count of frames and tracks
-// around those sizes is stored row for row as given.
-TEST(RunStoreTest, BatchesOfEveryChunkSizeStoreEachRowAsGiven) {
-  TempDir dir;
-  SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
-  const int64_t run = *store.BeginRun(SampleInfo());
-  std::vector<FrameRow> want_frames;
-  std::vector<TrackRow> want_tracks;
-  int frame = 0, batch = 0;
-  for (int n_frames : {1, 2, 3, 7, 31, 32, 33, 65}) {
-    std::vector<FrameRow> rows;
-    for (int i = 0; i < n_frames; ++i, ++frame) {
-      // 0 to 40 tracks per frame, so the tracks of a batch fill chunks across frames.
-      FrameRow f = Frame("0007", frame, (frame * 7) % 41, frame % 3 != 0);
-      for (TrackRow& t : f.track_rows) t.box.x += 0.001 * frame;
-      rows.push_back(f);
-      want_frames.push_back(WithoutTracks(f));
-      want_tracks.insert(want_tracks.end(), f.track_rows.begin(), f.track_rows.end());
-    }
-    ASSERT_TRUE(store.CommitBatch(run, batch++, rows).ok()) << n_frames;
-  }
-  EXPECT_EQ(*store.GetFrames(run, "0007"), want_frames);
-  EXPECT_EQ(*store.GetTracks(run, "0007"), want_tracks);
-  EXPECT_EQ(store.GetRun(run)->frames, frame);
-}
-
-// A bad row inside a multi-row INSERT: the error names that row, not its chunk, and the batch
-// leaves nothing behind.
+// A row the database refuses inside a multi-row INSERT (a frame stored by an earlier batch: a
+// batch's own duplicates are refused before, run_store.h ValidateBatch): the error names that row,
+// not its chunk, and the batch leaves nothing behind.
 TEST(RunStoreTest, ABadRowInsideAChunkIsNamedAndTheBatchRollsBack) {
   TempDir dir;
   SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
-  // 8 frames in one 8-row statement; the sixth repeats the fifth (0000/4).
+  ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 4, 1)}).ok());
+  // 8 frames in one 8-row statement; the fifth (0000/4) is stored already.
   std::vector<FrameRow> frames;
-  for (int i = 0; i < 8; ++i) frames.push_back(Frame("0000", i == 5 ? 4 : i, 0));
-  Result<RunStore::CommitResult> r = store.CommitBatch(run, 0, frames);
+  for (int i = 0; i < 8; ++i) frames.push_back(Frame("0000", i, 3));
+  Result<RunStore::CommitResult> r = store.CommitBatch(run, 1, frames);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("insert frame 0000/4:"), std::string::npos)
       << r.status().message();
   EXPECT_NE(r.status().message().find("UNIQUE constraint failed"), std::string::npos);
-  // 40 track rows (a 32-row chunk, then 8): the 30th repeats a track id of its frame.
-  std::vector<FrameRow> tracks = {Frame("0000", 0, 20), Frame("0000", 1, 20)};
-  tracks[1].track_rows[9].track_id = 3;
-  r = store.CommitBatch(run, 0, tracks);
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("insert frame 0000/1 track 3:"), std::string::npos)
-      << r.status().message();
-  EXPECT_EQ(store.GetRun(run)->frames, 0);
-  EXPECT_TRUE(store.GetFrames(run, "0000")->empty());
-  EXPECT_TRUE(store.GetTracks(run, "0000")->empty());
-  EXPECT_TRUE(store.GetBatches(run)->empty());
+  EXPECT_EQ(store.GetRun(run)->frames, 1);
+  EXPECT_EQ(store.GetFrames(run, "0000")->size(), 1u);
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 1u);
+  EXPECT_EQ(store.GetBatches(run)->size(), 1u);
   // The corrected batch commits.
-  tracks[1].track_rows[9].track_id = 10;
-  EXPECT_TRUE(store.CommitBatch(run, 0, tracks).ok());
-  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 40u);
+  frames.erase(frames.begin() + 4);
+  EXPECT_TRUE(store.CommitBatch(run, 1, frames).ok());
+  EXPECT_EQ(store.GetTracks(run, "0000")->size(), 22u);
 }
 
 // Commits batches of 10 frames of 20 tracks (and 2,000 bytes of input) to `run` until one is

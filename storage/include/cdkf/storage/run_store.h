@@ -100,9 +100,14 @@ struct StoredBatch {
 };
 
 // What every store checks of a row it is given to commit: finite processing time and track
-// values, and every track row of the frame's own sequence and frame. InvalidArgument "<what>:
+// values, counts that are counts (tp/fp/fn/ids: or -1), and every track row of the frame's own
+// sequence and frame. InvalidArgument "<what>:
 // ..." naming the field (or "<what> track N: belongs to S/F, not to its frame row").
 Status ValidateFrameRow(const FrameRow& f, const std::string& what);
+// ValidateFrameRow of every row ("<what>: frame S/F"), and no frame twice in the batch nor a
+// track id twice in a frame: what CommitBatch checks before it writes, in every store, so that
+// the refusal names the row whatever the database says of a constraint.
+Status ValidateBatch(const std::vector<FrameRow>& frames, const std::string& what);
 // InvalidArgument "<what>: <field> is not finite (v)" unless v is finite: what a store checks of
 // every real it is given (a row's values, a run's IoU threshold).
 Status CheckFinite(double v, const char* field, const std::string& what);
