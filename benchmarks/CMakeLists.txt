@@ -20,7 +20,8 @@ if(TARGET cdkf-server AND TARGET cdkf_support)
     service/in_process_phase.cpp
     service/sqlite_phase.cpp
     service/dds_phase.cpp
-    service/service_phase.cpp)
+    service/service_phase.cpp
+    service/scaling_phase.cpp)
   target_link_libraries(cdkf_service_bench PRIVATE cdkf_client_lib cdkf_server_lib cdkf_protocol
                         cdkf_support)
   target_compile_definitions(cdkf_service_bench PRIVATE

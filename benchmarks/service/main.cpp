@@ -34,6 +34,7 @@
 //
 //   build-svc/bin/cdkf_service_bench [--data DIR] [--repeat R] [--cycles C] [--json FILE]
 //                                    [--baseline-server OLD/cdkf-server]
+//   build-svc/bin/cdkf_service_bench --scaling 3 --server-store postgresql://... (scaling_phase.cpp)
 //   build-svc/bin/cdkf_service_bench --help
 #include <unistd.h>
 
@@ -153,6 +154,15 @@ int Main(const Options& o) {
       payload.batches.size(), o.batch, static_cast<double>(bytes) / 1024.0 / nb, o.preset.c_str(),
       o.window, o.cycles, o.repeat, o.workers);
   std::fflush(stdout);
+
+  if (o.scaling > 0) {
+    const int code = RunScaling(b, o.scaling, machine);
+    if (!o.keep) {
+      std::error_code ec;
+      fs::remove_all(tmp, ec);
+    }
+    return code;
+  }
 
   // The peers: the echo and the server(s), all started once and idle between their phases.
   b.echo.dds = {o.dds_config, o.domain, "cdkf-bench-echo-" + std::to_string(::getpid())};
@@ -705,6 +715,11 @@ int main(int argc, char** argv) {
   app.add_option("--json", o.json_path, "Write every figure as JSON to this file");
   app.add_flag("--keep", o.keep, "Keep the temp folder (databases, logs)");
   app.add_flag("--dds-only", o.dds_only, "Measure only the DDS echo configurations");
+  app.add_option("--scaling", o.scaling,
+                 "Only compare 1 server on SQLite with 1..N cdkf-servers sharing the "
+                 "--server-store database (--shared), with each part's CPU per frame and the "
+                 "projection per added machine (scaling_phase.cpp)")
+      ->check(CLI::Range(1, 8));
   app.add_flag("--echo", o.echo, "Internal: run as the DDS echo peer");
   app.add_option("--partition", o.partition, "Internal: the echo peer's partition");
   std::string phases = "Phases, in the order of each cycle:";

@@ -27,6 +27,7 @@ struct Options {
   std::string partition;
   bool keep = false;
   bool dds_only = false;  // only the DDS echo configurations (transport experiments)
+  int scaling = 0;        // > 0: only the shared-servers comparison with 1..scaling servers
 };
 
 [[noreturn]] inline void Die(const std::string& what) {

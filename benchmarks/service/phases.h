@@ -67,6 +67,12 @@ struct Phase {
   void (*measure)(Bench& b, Cycle* cycle);
 };
 
+// scaling_phase.cpp (--scaling N, with --server-store): 1 server on SQLite against 1..N servers
+// sharing the PostgreSQL database, the database's commit rate with 1..N writers alone, the CPU
+// per frame of each part and the projection per added machine; prints its tables (and --json)
+// and returns the exit code. `machine` is what the report says of this machine.
+int RunScaling(Bench& b, int max_servers, const json& machine);
+
 // tracking_phase.cpp: tracker::TrackSequence alone on the same frames and preset, no I/O, one
 // thread; and batch by batch (CdkfPipeline::Step on each batch's frames) for a latency floor.
 void WarmUpTracking(Bench& b);
