@@ -12,9 +12,9 @@
 // of this machine (every process named "postgres": the backends of the servers' connections,
 // the WAL writer, the checkpointer) and the clients (this process). On one machine the parts
 // share its cores, so the table ends with a projection: the frames/s one server machine can
-// track (its cores over the servers' CPU per frame) against what the database machine can
-// commit (its cores over PostgreSQL's CPU per frame, and the commit rate measured alone), and
-// which binds first as server machines are added.
+// track (its cores over the servers' CPU per frame, and its one committer's round trip) against
+// what the database machine can commit (its cores over PostgreSQL's CPU per frame, and the
+// commit rate measured alone), and which binds first as server machines are added.
 #include <dirent.h>
 
 #include <algorithm>
@@ -215,32 +215,43 @@ int RunScaling(Bench& b, int max_servers, const json& machine) {
     pg_ms.push_back(runs[i].pg_cpu_ms);
   }
   const double s = Median(server_ms), p = Median(pg_ms);
-  const double per_server_machine = cores * 1000.0 / s;
+  // A server commits its batches one at a time (its committer thread, server/README.md): one
+  // writer's commit round trip bounds it as much as its cores do.
+  const double server_by_cpu = cores * 1000.0 / s;
+  const double server_by_commit = 1000.0 * b.o.batch / alone.front().commit.p50;
+  const double per_server_machine = std::min(server_by_cpu, server_by_commit);
   const double db_by_cpu = cores * 1000.0 / p;
   double db_alone = 0;
   for (const CommitAlone& c : alone) db_alone = std::max(db_alone, c.fps);
   // The database's capacity lies between the rate measured committing alone (a lower bound: the
   // writers ran on its cores) and its CPU bound (an upper one: no I/O or lock waits).
   auto machines = [&](double db) { return db / per_server_machine; };
+  auto fixed = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f", v);
+    return std::string(buf);
+  };
+  const std::string verdict =
+      machines(db_alone) < 1
+          ? "the database binds first, already with one server machine"
+          : std::string("one server machine is bound by its ") +
+                (server_by_commit < server_by_cpu ? "serial commits" : "CPU") +
+                "; the database binds from " + fixed(machines(db_alone)) + ".." +
+                fixed(machines(db_by_cpu)) + " server machines on";
   std::printf(
       "\nProjection, per machine of %d cores like this one (clients elsewhere):\n"
-      "  a server machine tracks    %8.0f frames/s (%d cores / %.3f ms of server CPU per frame)\n"
+      "  a server machine tracks    %8.0f frames/s by its CPU (%d cores / %.3f ms of server CPU "
+      "per frame)\n"
+      "                             %8.0f frames/s by its serial commits (%d frames a batch / "
+      "%.2f ms, one writer's commit p50)\n"
       "  the database machine takes %8.0f frames/s measured committing alone here (best of "
       "1..%d writers; the writers used the same cores)\n"
       "                             %8.0f frames/s at most by its CPU (%d cores / %.3f ms of "
       "PostgreSQL CPU per frame)\n"
       "  => n server machines give min(n x %.0f, %.0f..%.0f) frames/s: %s\n",
-      cores, per_server_machine, cores, s, db_alone, max_servers, db_by_cpu, cores, p,
-      per_server_machine, db_alone, db_by_cpu,
-      machines(db_alone) < 1
-          ? ("the database binds first, already with one server machine (it takes " +
-             std::to_string(machines(db_alone)).substr(0, 4) + ".." +
-             std::to_string(machines(db_by_cpu)).substr(0, 4) + " of one machine's frames)")
-                .c_str()
-          : ("the servers bind up to " + std::to_string(machines(db_alone)).substr(0, 4) + ".." +
-             std::to_string(machines(db_by_cpu)).substr(0, 4) +
-             " server machines, then the database")
-                .c_str());
+      cores, server_by_cpu, cores, s, server_by_commit, b.o.batch, alone.front().commit.p50,
+      db_alone, max_servers, db_by_cpu, cores, p, per_server_machine, db_alone, db_by_cpu,
+      verdict.c_str());
 
   if (!b.o.json_path.empty()) {
     json j;
@@ -260,7 +271,8 @@ int RunScaling(Bench& b, int max_servers, const json& machine) {
       j["service"].push_back(one);
     }
     j["projection"] = {{"cores_per_machine", cores},
-                       {"server_machine_frames_per_s", per_server_machine},
+                       {"server_machine_frames_per_s_by_cpu", server_by_cpu},
+                       {"server_machine_frames_per_s_by_commits", server_by_commit},
                        {"database_frames_per_s_by_cpu", db_by_cpu},
                        {"database_frames_per_s_commit_alone", db_alone},
                        {"server_machines_per_database",
