@@ -16,6 +16,7 @@ add_library(cdkf_client_lib
   report_command.cpp
   fit_errors_command.cpp
   sweep_command.cpp
+  iso_time.cpp
 )
 target_include_directories(cdkf_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset cdkf_transport cdkf_protocol CLI11::CLI11

@@ -90,7 +90,7 @@ struct ServiceArgs {
   int64_t resume_run = 0;  // submit --resume RUN
   int failover_s = 60;     // submit --failover: seconds to look for a server to continue on
   // runs / summary / compare / tracks / export
-  std::string preset_filter, status_filter, since;  // since: UTC date/time prefix, e.g. 2026-12-01
+  std::string preset_filter, status_filter, since;  // since: UTC, as ParseIsoTime writes it
   int64_t run_id = 0, run_b = 0;
   bool per_sequence = false;
   std::string sequence;

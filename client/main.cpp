@@ -1,10 +1,15 @@
 // cdkf: the CDKF-Track command-line client.
+#include <algorithm>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "cdkf/version.h"
 #include "commands.h"
+#include "rpc.h"
+#include "suggest.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"cdkf: cooperative 3D multi-object tracking (CDKF-Track) command-line client"};
@@ -33,7 +38,21 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every usage error exits 2 (kExitUsage), whatever CLI11's own
+    // code for it, with CLI11's message.
+    if (app.exit(e) == 0) return 0;
+    if (argc > 1 && argv[1][0] != '-') {
+      std::vector<std::string> names;
+      for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))
+        names.push_back(sub->get_name());
+      if (std::find(names.begin(), names.end(), argv[1]) == names.end()) {
+        const std::string near = cdkf::client::Nearest(argv[1], names);
+        std::cerr << "cdkf: '" << argv[1] << "' is not a command"
+                  << (near.empty() ? "" : "; did you mean '" + near + "'?")
+                  << " (cdkf --help lists them)\n";
+      }
+    }
+    return cdkf::client::kExitUsage;
   }
   return exit_code;
 }

@@ -115,6 +115,61 @@ Result<transport::Reply> Session::Call(transport::Request request) {
       std::to_string(timeout_.count()) + " ms (" + std::to_string(retries_ + 1) + " attempts)");
 }
 
+Result<transport::Reply> Session::CallAwaiting(
+    transport::Request request, transport::Request probe,
+    const std::function<Status(const transport::Reply&)>& ok,
+    const std::function<void(double)>& on_wait) {
+  CDKF_RETURN_IF_ERROR(WaitForServer());
+  using Clock = std::chrono::steady_clock;
+  request.client_id = probe.client_id = client_id_;
+  request.request_id = next_request_++;
+  if (std::string to = PickServer({}); !to.empty()) protocol::AddressTo(to, &request);
+  if (Status s = requests_->Write(request); !s.ok()) return Status::IoError(s.message());
+  const Clock::time_point sent = Clock::now();
+  Clock::time_point next_probe = sent + timeout_;
+  int unanswered = 0;                  // probes in a row without an answer
+  int64_t probe_id = -1;               // the probe in flight
+  std::vector<std::string> tried;      // servers a probe went to without an answer
+  while (true) {
+    if (cancel_ != nullptr && cancel_->load()) return Status::IoError("interrupted");
+    const Clock::time_point now = Clock::now();
+    if (now >= next_probe) {
+      if (probe_id >= 0 && ++unanswered > retries_) {
+        return Status::IoError("cdkf-server did not answer request " +
+                               std::to_string(request.request_id) + " and stopped answering (" +
+                               std::to_string(retries_ + 1) + " probes of " +
+                               std::to_string(timeout_.count()) + " ms unanswered)");
+      }
+      probe.request_id = probe_id = next_request_++;
+      if (std::string to = PickServer(tried); !to.empty()) {
+        protocol::AddressTo(to, &probe);
+        tried.push_back(std::move(to));
+      }
+      if (Status s = requests_->Write(probe); !s.ok()) return Status::IoError(s.message());
+      next_probe = now + timeout_;
+      if (on_wait) on_wait(std::chrono::duration<double>(now - sent).count());
+    }
+    auto got = replies_->Take(16, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                      std::min(next_probe - now, std::chrono::nanoseconds(
+                                                                     100'000'000))));
+    if (!got.ok()) continue;
+    for (transport::Reply& r : got->samples) {
+      if (r.client_id != client_id_) continue;
+      if (r.request_id == request.request_id) {
+        if (r.code != protocol::kOk) return protocol::StatusOfReply(r);
+        return std::move(r);
+      }
+      if (r.request_id == probe_id) {
+        probe_id = -1;
+        unanswered = 0;
+        tried.clear();
+        if (r.code != protocol::kOk) return protocol::StatusOfReply(r);
+        CDKF_RETURN_IF_ERROR(ok(r));
+      }
+    }
+  }
+}
+
 Status Session::Stream(std::vector<transport::FrameBatch> batches, int window,
                        const std::function<void(const protocol::BatchAck&, size_t)>& on_ack) {
   CDKF_RETURN_IF_ERROR(WaitForServer());

@@ -42,6 +42,33 @@ class Session {
     return protocol::DecodeReply<typename Request::Reply>(reply);
   }
 
+  // A request whose work outlasts the timeout (EndRun: the run's evaluation, up to the server's
+  // --max-eval-seconds): sent once, then waited for as long as the server shows it is alive.
+  // Every timeout without the reply, `probe` is asked (e.g. the run's summary); while probes
+  // are answered and `still_working` says so, the wait goes on and `on_wait` is told the seconds
+  // waited. IoError when neither the reply nor a probe's answer comes within the timeout and
+  // its retries (no server), or when `still_working` says no (the message names why).
+  template <typename Request, typename Probe>
+  Result<typename Request::Reply> AskAwaiting(
+      const Request& request, const Probe& probe,
+      const std::function<Status(const typename Probe::Reply&)>& still_working,
+      const std::function<void(double)>& on_wait) {
+    CDKF_ASSIGN_OR_RETURN(transport::Reply reply,
+                          CallAwaiting(protocol::EncodeRequest(request),
+                                       protocol::EncodeRequest(probe),
+                                       [&](const transport::Reply& r) -> Status {
+                                         CDKF_ASSIGN_OR_RETURN(
+                                             typename Probe::Reply p,
+                                             protocol::DecodeReply<typename Probe::Reply>(r));
+                                         return still_working(p);
+                                       },
+                                       on_wait));
+    return protocol::DecodeReply<typename Request::Reply>(reply);
+  }
+  Result<transport::Reply> CallAwaiting(transport::Request request, transport::Request probe,
+                                        const std::function<Status(const transport::Reply&)>& ok,
+                                        const std::function<void(double)>& on_wait);
+
   // Once *cancel is true, Stream stops at its next poll (100 ms) and returns IoError
   // "interrupted"; for a SIGINT / SIGTERM handler. Null: never.
   void SetCancel(const std::atomic<bool>* cancel) { cancel_ = cancel; }

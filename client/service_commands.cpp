@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <thread>
 #include <chrono>
 #include <nlohmann/json.hpp>
@@ -16,6 +17,7 @@
 #include "cdkf/protocol/wire_frames.h"
 #include "commands.h"
 #include "credentials.h"
+#include "iso_time.h"
 #include "printable.h"
 #include "progress.h"
 #include "rpc.h"
@@ -114,7 +116,17 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* runs = app.add_subcommand("runs", "List the runs stored by cdkf-server");
   runs->add_option("--name", a.name, "Keep runs whose name contains this");
   runs->add_option("--preset", a.preset_filter, "Keep runs of this preset");
-  runs->add_option("--since", a.since, "Keep runs created at or after this UTC date (YYYY-MM-DD[THH:MM])");
+  runs->add_option("--since", a.since,
+                   "Keep runs created at or after this ISO-8601 date or time (2026-12-20, "
+                   "2026-12-20T14:30, ...Z or +01:00; without a zone: UTC)")
+      ->check([](const std::string& v) {
+        Result<std::string> t = ParseIsoTime(v);
+        return t.ok() ? std::string() : t.status().message();
+      })
+      ->transform([](std::string v) {
+        Result<std::string> t = ParseIsoTime(v);
+        return t.ok() ? *t : v;
+      });
   runs->add_option("--status", a.status_filter, "Keep runs in this status")
       ->check(CLI::IsMember({"running", "complete", "failed", "interrupted"}));
   AddServiceOptions(runs, a);
@@ -351,7 +363,33 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     }
     return exit;
   }
-  Result<protocol::EndRunReply> ended = session->Ask(protocol::EndRunRequest{run, credential});
+  // The evaluation can outlast --timeout (V2V4Real's train split: 0.4 s; the server allows
+  // --max-eval-seconds): wait for it while the run's summary shows it still ending.
+  auto end_run = [&]() -> Result<protocol::EndRunReply> {
+    std::optional<protocol::EndRunReply> finished;  // the summary says complete: its reply lost
+    Result<protocol::EndRunReply> r = session->AskAwaiting(
+        protocol::EndRunRequest{run, credential}, protocol::SummaryRequest{run},
+        [&](const protocol::SummaryReply& s) -> Status {
+          switch (s.run.status) {
+            case storage::RunStatus::kRunning:
+              return Status::Ok();
+            case storage::RunStatus::kComplete:
+              finished = protocol::EndRunReply{s.evaluation_json, s.run.frames};
+              return Status::Internal("complete");
+            default:
+              return Status::NotFound("run " + std::to_string(run) + " is " +
+                                      std::string(storage::RunStatusName(s.run.status)) +
+                                      " while its evaluation was awaited");
+          }
+        },
+        [&](double waited) {
+          err << "cdkf submit: waiting for the evaluation of run " << run << " ("
+              << static_cast<int>(waited) << " s)\n";
+        });
+    if (!r.ok() && finished) return *finished;
+    return r;
+  };
+  Result<protocol::EndRunReply> ended = end_run();
   // The run's server died after the last acknowledgement: no answer, or, once its lease ran
   // out, "not in progress" from the server asked. Resume it elsewhere (nothing is resent) and
   // end it there.
@@ -361,7 +399,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     if (Status resumed = fail_over(ended.status()); !resumed.ok()) {
       return Fail(err, "submit", resumed);
     }
-    ended = session->Ask(protocol::EndRunRequest{run, credential});
+    ended = end_run();
   }
   if (!ended.ok()) return Fail(err, "submit", ended.status());
   ForgetCredential(a, run);

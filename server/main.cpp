@@ -163,6 +163,15 @@ int main(int argc, char** argv) {
   opt.abandon_after = std::chrono::seconds(abandon_after_s);
   opt.warn = [](const std::string& m) { Log("WARN", m); };
   cdkf::server::TrackingService service(std::move(store), opt.version, limits);
+  // Fault injection for the tests of a long evaluation: pause before every run's evaluation.
+  if (const char* pause = std::getenv("CDKF_FAULT_EVAL_PAUSE_MS"); pause != nullptr && *pause) {
+    const int ms = std::atoi(pause);
+    service.SetBeforeEvaluateHookForTesting([ms](int64_t run) {
+      Log("FAULT", "pausing " + std::to_string(ms) + " ms before the evaluation of run " +
+                       std::to_string(run));
+      std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    });
+  }
   auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
   if (!frontend.ok()) {
     Log("ERROR", frontend.status().message());

@@ -176,6 +176,7 @@ Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int
 
 Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id, const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
+  if (before_evaluate_) before_evaluate_(run_id);
   CDKF_ASSIGN_OR_RETURN(std::string evaluation, run->Evaluate(caller, limits_));
   return Ending{run_id, std::move(evaluation), std::move(run)};
 }

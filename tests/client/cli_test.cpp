@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "cdkf/support/process.h"
 #include "cdkf/version.h"
@@ -189,6 +191,37 @@ TEST(CliBinaryTest, TrackAndEvalThroughTheBinary) {
             0)
       << out;
   EXPECT_NE(out.find("\"samota\""), std::string::npos) << out;
+}
+
+// Every usage error exits 2 with CLI11's message, whatever CLI11's own code for it (104, 105,
+// 106, 109, ...); --help and --version exit 0; a mistyped command gets a suggestion.
+TEST(CliBinaryTest, EveryUsageErrorExits2) {
+  const std::string s = Sample();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"summary abc", "abc"},
+      {"track --preset cdfk --det ego=" + s + "/detection/ego --seqmap " + s +
+           "/seqmap.txt --out /tmp/x",
+       "cdfk"},
+      {"submit", "--det"},
+      {"runs --foo", "--foo"},
+      {"runs --since yesterday", "'yesterday' is not an ISO-8601 date"},
+      {"runs --since 2026-02-30", "not a date of the calendar"},
+      {"eval --labels " + s + "/label", "--seqmap"},
+      {"", "subcommand"},
+      {"evl", "did you mean 'eval'?"},
+      {"sumary 3", "did you mean 'summary'?"},
+      {"frobnicate", "'frobnicate' is not a command"},
+  };
+  for (const auto& [args, says] : cases) {
+    std::string out;
+    EXPECT_EQ(RunBinary(args, &out), 2) << "cdkf " << args << ": " << out;
+    EXPECT_NE(out.find(says), std::string::npos) << "cdkf " << args << ": " << out;
+  }
+  std::string out;
+  EXPECT_EQ(RunBinary("--help", &out), 0);
+  EXPECT_EQ(RunBinary("runs --help", &out), 0);
+  EXPECT_EQ(RunBinary("frobnicate", &out), 2);
+  EXPECT_EQ(out.find("did you mean"), std::string::npos) << "nothing near: " << out;
 }
 
 }  // namespace

@@ -53,6 +53,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -239,6 +240,13 @@ class TrackingService {
   // stored. The DDS front end calls it once a second.
   int RecordPendingFailures();
 
+  // Fault injection for the tests of a long evaluation (tests/client/long_evaluation_test.cpp):
+  // called with the run's id before every evaluation of an ending run. Not thread-safe against
+  // running evaluations: set it before serving.
+  void SetBeforeEvaluateHookForTesting(std::function<void(int64_t run)> hook) {
+    before_evaluate_ = std::move(hook);
+  }
+
  private:
   // Rebuilds an interrupted or failed run from its stored batches and checks the replay
   // reproduces what was stored.
@@ -255,6 +263,7 @@ class TrackingService {
   const std::unique_ptr<SharedStore> store_;
   const std::unique_ptr<RunRegistry> runs_;
   const std::unique_ptr<FailureLedger> failures_;
+  std::function<void(int64_t)> before_evaluate_;  // fault injection; null = nothing
 };
 
 }  // namespace cdkf::server
