@@ -124,6 +124,7 @@ struct GateArgs {
   std::vector<std::string> require;  // "metric op number", e.g. "samota>=85"
   std::string require_file;          // one requirement per line, '#' comments
   std::string baseline;              // cdkf eval --json / cdkf gate --json / cdkf summary --json
+  bool allow_mismatch = false;       // compare with a baseline of another protocol, IoU, data
   double max_drop = 0.5;             // [percentage points] for the percentage metrics
   std::string max_increase;          // "N" or "N%" for ids frag fp fn; "" = report only
   std::string junit, json;           // report files

@@ -120,6 +120,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (args.json) {
     nlohmann::json j = dataset::SummaryToJson(s, args.per_recall);
     j["protocol"] = args.protocol;
+    j["class"] = args.object_class;
     j["iou"] = args.iou;
     j["fixed"] = args.fixed;
     j["sequences"] = sequences.size();

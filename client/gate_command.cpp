@@ -232,10 +232,113 @@ Result<IncreaseLimit> ParseIncrease(const std::string& text) {
   return inc;
 }
 
+// What an evaluation was made of: two evaluations compare only when these agree. A field a
+// document does not record is unknown (empty / NaN / -1) and not compared.
+struct Evaluated {
+  std::string protocol;
+  double iou = NAN;
+  int64_t sequences = -1, frames = -1;
+  std::string object_class;
+
+  std::string Describe() const {
+    std::string d = "protocol " + (protocol.empty() ? std::string("?") : protocol);
+    char iou_text[32];
+    std::snprintf(iou_text, sizeof iou_text, "%g", iou);
+    d += std::string(", IoU ") + (std::isfinite(iou) ? iou_text : "?");
+    d += ", " + (sequences >= 0 ? std::to_string(sequences) : std::string("?")) + " sequences";
+    d += ", " + (frames >= 0 ? std::to_string(frames) : std::string("?")) + " frames";
+    if (!object_class.empty()) d += ", class " + object_class;
+    return d;
+  }
+  json ToJson() const {
+    return {{"protocol", protocol.empty() ? json(nullptr) : json(protocol)},
+            {"iou", std::isfinite(iou) ? json(iou) : json(nullptr)},
+            {"sequences", sequences >= 0 ? json(sequences) : json(nullptr)},
+            {"frames", frames >= 0 ? json(frames) : json(nullptr)},
+            {"class", object_class.empty() ? json(nullptr) : json(object_class)}};
+  }
+  // The fields both know that differ, named ("protocol ab3dmot vs 3d"); empty when they agree.
+  std::vector<std::string> Mismatches(const Evaluated& o) const {
+    std::vector<std::string> out;
+    if (!protocol.empty() && !o.protocol.empty() && protocol != o.protocol) {
+      out.push_back("protocol " + protocol + " vs " + o.protocol);
+    }
+    if (std::isfinite(iou) && std::isfinite(o.iou) && std::abs(iou - o.iou) > 1e-12) {
+      out.push_back("IoU " + Fmt(iou, false) + " vs " + Fmt(o.iou, false));
+    }
+    if (sequences >= 0 && o.sequences >= 0 && sequences != o.sequences) {
+      out.push_back(std::to_string(sequences) + " vs " + std::to_string(o.sequences) +
+                    " sequences");
+    }
+    if (frames >= 0 && o.frames >= 0 && frames != o.frames) {
+      out.push_back(std::to_string(frames) + " vs " + std::to_string(o.frames) + " frames");
+    }
+    if (!object_class.empty() && !o.object_class.empty() && object_class != o.object_class) {
+      out.push_back("class " + object_class + " vs " + o.object_class);
+    }
+    return out;
+  }
+  bool AllUnknown() const {
+    return protocol.empty() && !std::isfinite(iou) && sequences < 0 && frames < 0;
+  }
+};
+
+int64_t IntOr(const json& j, const char* key, int64_t fallback) {
+  return j.is_object() && j.contains(key) && j[key].is_number_integer() ? j[key].get<int64_t>()
+                                                                      : fallback;
+}
+double DoubleOr(const json& j, const char* key) {
+  return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN;
+}
+std::string TextOr(const json& j, const char* key) {
+  return j.is_object() && j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : "";
+}
+
+// Of a stored evaluation document (the server's: iou, overall.<protocol>, per_sequence).
+Evaluated EvaluatedOfStored(const json& evaluation, const std::string& protocol, int64_t frames) {
+  Evaluated e;
+  e.protocol = protocol;
+  e.iou = DoubleOr(evaluation, "iou");
+  if (evaluation.contains("per_sequence") && evaluation["per_sequence"].is_object()) {
+    e.sequences = static_cast<int64_t>(evaluation["per_sequence"].size());
+  }
+  e.frames = frames;
+  e.object_class = TextOr(evaluation, "class");
+  if (e.object_class.empty()) e.object_class = "car";  // the server evaluates cars
+  return e;
+}
+
+// Of a baseline document in any of the forms BaselineMetrics takes.
+Evaluated EvaluatedOfBaseline(const json& j, const std::string& protocol) {
+  if (j.contains("evaluated") && j["evaluated"].is_object()) {  // cdkf gate --json
+    const json& v = j["evaluated"];
+    Evaluated e;
+    e.protocol = TextOr(v, "protocol");
+    e.iou = DoubleOr(v, "iou");
+    e.sequences = IntOr(v, "sequences", -1);
+    e.frames = IntOr(v, "frames", -1);
+    e.object_class = TextOr(v, "class");
+    return e;
+  }
+  if (j.contains("evaluation") && j["evaluation"].is_object()) {  // cdkf summary / submit
+    int64_t frames = IntOr(j, "frames", -1);
+    if (j.contains("run")) frames = IntOr(j["run"], "frames", frames);
+    return EvaluatedOfStored(j["evaluation"], protocol, frames);
+  }
+  Evaluated e;  // cdkf eval --json
+  e.protocol = TextOr(j, "protocol");
+  e.iou = DoubleOr(j, "iou");
+  e.sequences = IntOr(j, "sequences", -1);
+  e.frames = IntOr(j, "frames", -1);
+  e.object_class = TextOr(j, "class");
+  return e;
+}
+
 // The metrics block of a baseline file: "metrics" of a cdkf gate --json report, the
 // evaluation.overall.<protocol> of cdkf summary/submit --json, or the top level of cdkf eval
 // --json.
-Result<json> BaselineMetrics(const std::string& path, const std::string& protocol) {
+Result<json> BaselineMetrics(const std::string& path, const std::string& protocol,
+                             Evaluated* evaluated) {
   std::ifstream in(path);
   if (!in) return Status::NotFound("--baseline " + path + ": cannot read the file");
   std::stringstream ss;
@@ -247,6 +350,7 @@ Result<json> BaselineMetrics(const std::string& path, const std::string& protoco
     return Status::InvalidArgument("--baseline " + path + ": not a JSON document: " + e.what());
   }
   if (!j.is_object()) return Status::InvalidArgument("--baseline " + path + ": not a JSON object");
+  *evaluated = EvaluatedOfBaseline(j, protocol);
   const json* block = &j;
   if (j.contains("metrics") && j["metrics"].is_object()) {
     block = &j["metrics"];
@@ -301,7 +405,8 @@ Status ReadRequirementFile(const std::string& path, std::vector<Requirement>* ou
 }
 
 // The evaluation of the result files, through `cdkf eval --json` itself.
-int EvaluateFiles(const GateArgs& a, json* metrics, std::string* source, std::ostream& err) {
+int EvaluateFiles(const GateArgs& a, json* metrics, Evaluated* evaluated, std::string* source,
+                  std::ostream& err) {
   namespace fs = std::filesystem;
   for (const auto& [opt, dir] :
        {std::pair<const char*, std::string>{"--labels", a.labels}, {"--results", a.results}}) {
@@ -345,12 +450,15 @@ int EvaluateFiles(const GateArgs& a, json* metrics, std::string* source, std::os
   }
   if (rc != 0) return kExitUsage;
   *metrics = json::parse(eout.str());
+  *evaluated = EvaluatedOfBaseline(*metrics, a.protocol);
+  evaluated->object_class = a.object_class;
   *source = "results " + a.results + " (labels " + a.labels + ", seqmap " + a.seqmap + ")";
   return kExitOk;
 }
 
 // The stored evaluation of a run.
-int FetchRun(const GateArgs& a, json* metrics, json* run, std::string* source, std::ostream& err) {
+int FetchRun(const GateArgs& a, json* metrics, Evaluated* evaluated, json* run,
+             std::string* source, std::ostream& err) {
   if (!a.labels.empty() || !a.results.empty() || !a.seqmap.empty() || a.fixed) {
     err << kPrefix
         << "--run takes the server's stored evaluation; --labels, --seqmap, --results "
@@ -377,6 +485,7 @@ int FetchRun(const GateArgs& a, json* metrics, json* run, std::string* source, s
     return kExitServerError;
   }
   *metrics = e["overall"][a.protocol];
+  *evaluated = EvaluatedOfStored(e, a.protocol, IntOr(j["run"], "frames", -1));
   *source = "run " + std::to_string(a.run_id) + " '" + j["run"].value("name", "") +
             "' (partition " + a.service.partition + ")";
   return kExitOk;
@@ -484,6 +593,9 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
   cmd->add_option("--baseline", a.baseline,
                   "Baseline summary: cdkf eval --json, cdkf gate --json or cdkf summary --json "
                   "output");
+  cmd->add_flag("--allow-mismatch", a.allow_mismatch,
+                "Compare with a --baseline evaluated another way (protocol, IoU, class, "
+                "sequences or frames), with a warning; without it that exits 2");
   cmd->add_option("--max-drop", a.max_drop,
                   "Percentage points a percentage metric may get worse than the baseline");
   cmd->add_option("--max-increase", a.max_increase,
@@ -529,8 +641,9 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
     return kExitUsage;
   }
   json base;
+  Evaluated base_evaluated;
   if (!a.baseline.empty()) {
-    Result<json> b = BaselineMetrics(a.baseline, a.protocol);
+    Result<json> b = BaselineMetrics(a.baseline, a.protocol, &base_evaluated);
     if (!b.ok()) {
       err << kPrefix << b.status().message() << "\n";
       return kExitUsage;
@@ -539,10 +652,32 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
   }
 
   json metrics, run;
+  Evaluated evaluated;
   std::string source;
-  const int rc = a.run_id != 0 ? FetchRun(a, &metrics, &run, &source, err)
-                               : EvaluateFiles(a, &metrics, &source, err);
+  const int rc = a.run_id != 0 ? FetchRun(a, &metrics, &evaluated, &run, &source, err)
+                               : EvaluateFiles(a, &metrics, &evaluated, &source, err);
   if (rc != kExitOk) return rc;
+  // A baseline of another protocol, IoU threshold, class or data set is not a baseline of this.
+  if (!a.baseline.empty()) {
+    if (base_evaluated.AllUnknown()) {
+      err << kPrefix << "warning: --baseline " << a.baseline
+          << " does not say what it evaluated (protocol, IoU, sequences): not checked against "
+          << evaluated.Describe() << "\n";
+    }
+    const std::vector<std::string> differ = base_evaluated.Mismatches(evaluated);
+    if (!differ.empty()) {
+      std::string list;
+      for (const std::string& d : differ) list += (list.empty() ? "" : "; ") + d;
+      err << kPrefix << (a.allow_mismatch ? "warning: " : "") << "--baseline " << a.baseline
+          << " evaluated " << base_evaluated.Describe() << ", this evaluation "
+          << evaluated.Describe() << " (baseline vs now: " << list << ")"
+          << (a.allow_mismatch ? "; compared anyway (--allow-mismatch)"
+                               : ": not comparable; evaluate both the same way, or give "
+                                 "--allow-mismatch to compare anyway")
+          << "\n";
+      if (!a.allow_mismatch) return kExitUsage;
+    }
+  }
 
   std::vector<Check> checks;
   for (const Requirement& r : reqs) checks.push_back(RequirementCheck(r, metrics));
@@ -603,6 +738,7 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
     }
     json report = {{"pass", pass},
                    {"protocol", a.protocol},
+                   {"evaluated", evaluated.ToJson()},
                    {"source", source},
                    {"metrics", m},
                    {"checks", cj},
@@ -610,6 +746,7 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
     if (a.run_id != 0) report["run"] = run;
     if (!a.baseline.empty()) {
       report["baseline"] = {{"file", a.baseline},
+                            {"evaluated", base_evaluated.ToJson()},
                             {"max_drop", a.max_drop},
                             {"max_increase", inc->set ? json(inc->Text()) : json(nullptr)}};
     }

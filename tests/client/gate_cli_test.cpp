@@ -226,6 +226,69 @@ TEST_F(GateTest, BaselineInEveryAcceptedLayout) {
   EXPECT_NE(err4.str().find("evaluation.overall.3d"), std::string::npos) << err4.str();
 }
 
+// A baseline evaluated with another protocol, IoU threshold or data set is refused (exit 2)
+// naming what differs, unless --allow-mismatch; a gate --json report records what it evaluated.
+TEST_F(GateTest, ABaselineEvaluatedAnotherWayIsRefusedNamingTheDifference) {
+  auto gate = [](GateArgs a, std::string* err) {
+    std::ostringstream out, e;
+    const int rc = RunGate(a, out, e);
+    *err = e.str();
+    return rc;
+  };
+  std::string err;
+  GateArgs a = Args();
+  a.baseline = tmp_->File("eval.json");  // ab3dmot, IoU 0.25, 3 sequences, 120 frames
+  a.protocol = "3d";
+  EXPECT_EQ(gate(a, &err), 2);
+  EXPECT_NE(err.find("protocol ab3dmot vs 3d"), std::string::npos) << err;
+  EXPECT_NE(err.find("--allow-mismatch"), std::string::npos) << err;
+  a = Args();
+  a.baseline = tmp_->File("eval.json");
+  a.iou = 0.5;
+  EXPECT_EQ(gate(a, &err), 2);
+  EXPECT_NE(err.find("IoU 0.25 vs 0.5"), std::string::npos) << err;
+  // Two of the three sequences.
+  a = Args();
+  a.baseline = tmp_->File("eval.json");
+  a.seqmap = dir_.File("two.txt");
+  {
+    std::ifstream in(Sample() + "/seqmap.txt");
+    std::ofstream two(a.seqmap);
+    std::string line;
+    for (int i = 0; i < 2 && std::getline(in, line); ++i) two << line << "\n";
+  }
+  EXPECT_EQ(gate(a, &err), 2);
+  EXPECT_NE(err.find("3 vs 2 sequences"), std::string::npos) << err;
+  // Compared anyway when told, with the warning.
+  a.allow_mismatch = true;
+  EXPECT_NE(gate(a, &err), 2) << err;
+  EXPECT_NE(err.find("warning: --baseline"), std::string::npos) << err;
+  EXPECT_NE(err.find("compared anyway"), std::string::npos) << err;
+  // A gate report records what it evaluated, and serves as a baseline of the same evaluation.
+  GateArgs r = Args();
+  r.require = {"samota>=0"};
+  r.json = dir_.File("report.json");
+  ASSERT_EQ(gate(r, &err), 0) << err;
+  const json report = json::parse(ReadAll(r.json));
+  EXPECT_EQ(report["evaluated"],
+            (json{{"protocol", "ab3dmot"}, {"iou", 0.25}, {"sequences", 3}, {"frames", 120},
+                  {"class", "car"}}));
+  GateArgs again = Args();
+  again.baseline = r.json;
+  EXPECT_EQ(gate(again, &err), 0) << err;
+  again.seqmap = dir_.File("two.txt");
+  EXPECT_EQ(gate(again, &err), 2);
+  EXPECT_NE(err.find("3 vs 2 sequences"), std::string::npos) << err;
+  // A baseline that records none of it: compared, with a warning.
+  json bare = *eval_;
+  for (const char* k : {"protocol", "iou", "sequences", "frames", "class"}) bare.erase(k);
+  GateArgs old = Args();
+  old.baseline = dir_.File("bare.json");
+  std::ofstream(old.baseline) << bare.dump();
+  EXPECT_EQ(gate(old, &err), 0) << err;
+  EXPECT_NE(err.find("does not say what it evaluated"), std::string::npos) << err;
+}
+
 TEST_F(GateTest, MissingOrBrokenBaselineIsAnInputErrorNamingTheFile) {
   GateArgs a = Args();
   a.baseline = dir_.File("nope/baseline.json");
