@@ -350,6 +350,10 @@ Result<json> BaselineMetrics(const std::string& path, const std::string& protoco
     return Status::InvalidArgument("--baseline " + path + ": not a JSON document: " + e.what());
   }
   if (!j.is_object()) return Status::InvalidArgument("--baseline " + path + ": not a JSON object");
+  if (std::string why; j.contains("evaluation") && NotEvaluated(j["evaluation"], &why)) {
+    return Status::InvalidArgument("--baseline " + path + ": its run was not evaluated (" + why +
+                                   "): nothing to compare against");
+  }
   *evaluated = EvaluatedOfBaseline(j, protocol);
   const json* block = &j;
   if (j.contains("metrics") && j["metrics"].is_object()) {
@@ -478,6 +482,11 @@ int FetchRun(const GateArgs& a, json* metrics, Evaluated* evaluated, json* run,
     err << kPrefix << "run " << a.run_id << " is " << status
         << ", not complete: it has no evaluation to gate\n";
     return kExitServerError;
+  }
+  if (std::string why; NotEvaluated(e, &why)) {
+    err << kPrefix << "run " << a.run_id << " was not evaluated (" << why
+        << "): there is nothing to gate\n";
+    return kExitUsage;
   }
   if (!e.is_object() || !e.contains("overall") || !e["overall"].contains(a.protocol)) {
     err << kPrefix << "run " << a.run_id << " has no stored evaluation for protocol " << a.protocol

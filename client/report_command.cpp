@@ -356,6 +356,11 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
   if (!session) return code;
   if (int rc = FetchSummary(*session, a.run_id, "report", summary, err); rc != kExitOk) return rc;
   const json& e = (*summary)["evaluation"];
+  if (std::string why; NotEvaluated(e, &why)) {
+    err << kPrefix << "run " << a.run_id << " was not evaluated (" << why
+        << "): a report needs its metrics\n";
+    return kExitUsage;
+  }
   if (!e.is_object() || !e.contains("per_sequence")) {
     err << kPrefix << "run " << a.run_id << " is " << (*summary)["run"].value("status", "")
         << ": it has no stored evaluation (not complete)\n";

@@ -45,6 +45,10 @@ void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
 const char* kMetricKeys[] = {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "tp", "fp", "fn"};
 
 void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope = "overall") {
+  if (std::string why; NotEvaluated(e, &why)) {
+    out << " not evaluated: " << why << "\n";
+    return;
+  }
   out << " protocol  sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS      TP      FP      FN\n";
   // The document comes from a server: a part it lacks prints as n/a, never as a crash.
   static const json kNone = json::object();
@@ -65,6 +69,13 @@ void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope 
                   num("mota").c_str(), num("motp").c_str(), num("mt").c_str(), num("ml").c_str(),
                   num("ids").c_str(), num("tp").c_str(), num("fp").c_str(), num("fn").c_str());
     out << line;
+  }
+  if (scope == "overall" && e.is_object() && e.contains("not_evaluated_sequences") &&
+      e["not_evaluated_sequences"].is_array() && !e["not_evaluated_sequences"].empty()) {
+    std::string names;
+    for (const json& n : e["not_evaluated_sequences"])
+      names += (names.empty() ? "" : ", ") + Printable(n.is_string() ? n.get<std::string>() : "");
+    out << " not evaluated (no ground truth): sequences " << names << "\n";
   }
 }
 
@@ -505,6 +516,13 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   json sa, sb;
   if ((code = FetchSummary(*session, a.run_id, "compare", &sa, err)) != 0) return code;
   if ((code = FetchSummary(*session, a.run_b, "compare", &sb, err)) != 0) return code;
+  for (const auto& [id, s] : {std::pair<int64_t, const json*>{a.run_id, &sa}, {a.run_b, &sb}}) {
+    if (std::string why; NotEvaluated((*s)["evaluation"], &why)) {
+      err << "cdkf compare: run " << id << " was not evaluated (" << why
+          << "): there are no metrics to compare\n";
+      return kExitUsage;
+    }
+  }
   json result = {{"a", sa["run"]}, {"b", sb["run"]}, {"metrics", json::object()}};
   for (eval::Protocol protocol : eval::kReportedProtocols) {
     const char* p = eval::ProtocolName(protocol);

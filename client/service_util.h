@@ -50,6 +50,19 @@ nlohmann::json ReplyJson(const Reply& r) {
   return wire.body.empty() ? nlohmann::json(nullptr) : nlohmann::json::parse(wire.body);
 }
 
+// Whether a stored evaluation document is of a run that was not evaluated (no frame with
+// ground truth; server/include/cdkf/server/evaluation.h), with the server's reason in *why.
+// A document of an earlier server (without "evaluated") is evaluated when it has metrics.
+inline bool NotEvaluated(const nlohmann::json& evaluation, std::string* why) {
+  if (!evaluation.is_object()) return false;
+  const auto it = evaluation.find("evaluated");
+  if (it == evaluation.end() || !it->is_boolean() || it->get<bool>()) return false;
+  const auto reason = evaluation.find("not_evaluated");
+  *why = reason != evaluation.end() && reason->is_string() ? reason->get<std::string>()
+                                                           : std::string("no ground truth");
+  return true;
+}
+
 // The summary (run and evaluation) and the tracks of a sequence of a run, as ReplyJson.
 int FetchSummary(Session& session, int64_t run, const char* cmd, nlohmann::json* summary,
                  std::ostream& err);

@@ -194,11 +194,14 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
         begin.protocol = s.protocol;
         outcomes[i] = SubmitOne(*session, begin, *frames, a);
         std::lock_guard<std::mutex> l(print_mu);
+        std::string why;
         err << "cdkf sweep: " << ++done << "/" << points->size() << " run " << outcomes[i].run
             << " (" << Printable((*points)[i].label) << "): "
-            << (outcomes[i].error.empty()
-                    ? "sAMOTA " + Number(outcomes[i].evaluation["overall"][s.protocol], "samota")
-                    : "failed: " + outcomes[i].error)
+            << (!outcomes[i].error.empty()
+                    ? "failed: " + outcomes[i].error
+                : NotEvaluated(outcomes[i].evaluation, &why)
+                    ? "not evaluated (" + why + ")"
+                    : "sAMOTA " + Number(outcomes[i].evaluation["overall"][s.protocol], "samota"))
             << "\n";
       }
     });
@@ -234,13 +237,20 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
         << s.protocol << ")\n";
     for (size_t i : order) {
       const Outcome& o = outcomes[i];
-      const json m = o.evaluation.is_object() ? o.evaluation["overall"][s.protocol] : json();
+      std::string why;
+      const json m = o.evaluation.is_object() && o.evaluation.contains("overall") &&
+                             o.evaluation["overall"].contains(s.protocol)
+                         ? o.evaluation["overall"][s.protocol]
+                         : json();
       char line[160];
       std::snprintf(line, sizeof line, "%7lld  %6s  %6s  %6s  %6s  %6s  ",
                     static_cast<long long>(o.run), Number(m, "samota").c_str(),
                     Number(m, "amota").c_str(), Number(m, "amotp").c_str(),
                     Number(m, "mota").c_str(), Number(m, "ids").c_str());
-      out << line << Printable((*points)[i].label) << (o.error.empty() ? "" : "  (failed)")
+      out << line << Printable((*points)[i].label)
+          << (!o.error.empty()                 ? "  (failed)"
+              : NotEvaluated(o.evaluation, &why) ? "  (not evaluated: no ground truth)"
+                                                 : "")
           << "\n";
     }
   }

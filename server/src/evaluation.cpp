@@ -2,6 +2,8 @@
 
 #include <future>
 
+#include <nlohmann/json.hpp>
+
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/geometry/iou.h"
@@ -44,8 +46,28 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
   return c;
 }
 
-Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou,
+Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, double iou,
+                                   const std::set<std::string>& labelled,
                                    std::function<bool()> stop) {
+  std::vector<eval::SequenceData> sequences;
+  nlohmann::json unlabelled = nlohmann::json::array();
+  for (const eval::SequenceData& s : all) {
+    if (labelled.count(s.name)) {
+      sequences.push_back(s);
+    } else {
+      unlabelled.push_back(s.name);
+    }
+  }
+  if (sequences.empty()) {
+    return nlohmann::json{{"evaluated", false},
+                          {"not_evaluated",
+                           "no frame of the run has ground truth: submitted without --labels"},
+                          {"iou", iou},
+                          {"overall", nlohmann::json::object()},
+                          {"per_sequence", nlohmann::json::object()},
+                          {"not_evaluated_sequences", unlabelled}}
+        .dump();
+  }
   eval::EvalOptions opt;
   opt.min_iou = iou;
   opt.stop = std::move(stop);  // called from both threads below: it must be thread-safe
@@ -65,7 +87,10 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequen
   for (const eval::SplitEvaluation& e : by_protocol) {
     if (e.stopped) return Status::InvalidArgument(eval::kStopped);
   }
-  return dataset::EvaluationDocument(sequences, by_protocol, iou).dump();
+  nlohmann::json doc = dataset::EvaluationDocument(sequences, by_protocol, iou);
+  doc["evaluated"] = true;
+  if (!unlabelled.empty()) doc["not_evaluated_sequences"] = unlabelled;
+  return doc.dump();
 }
 
 }  // namespace cdkf::server

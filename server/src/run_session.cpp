@@ -216,6 +216,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
     eval::SequenceData& seq = eval_input_.back();
     seq.num_frames = std::max(seq.num_frames, at + 1);
     if (f.has_ground_truth) {
+      labelled_sequences_.insert(f.sequence);
       const FrameCounts c = CountFrame(tracks, f.ground_truth, spec_.iou, &last_match_);
       row.tp = c.tp;
       row.fp = c.fp;
@@ -280,8 +281,9 @@ Result<std::string> RunSession::Evaluate(const Caller& caller, const ServiceLimi
   Touch();
   const auto started = std::chrono::steady_clock::now();
   const auto deadline = started + limits.max_evaluation_time;
-  Result<std::string> evaluation = EvaluationJson(
-      eval_input_, spec_.iou, [deadline] { return std::chrono::steady_clock::now() > deadline; });
+  Result<std::string> evaluation =
+      EvaluationJson(eval_input_, spec_.iou, labelled_sequences_,
+                     [deadline] { return std::chrono::steady_clock::now() > deadline; });
   if (!evaluation.ok()) {
     MutexLock l(&commit_mu_);
     if (state_ == State::kEnding) state_ = State::kRunning;

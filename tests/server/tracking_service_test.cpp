@@ -133,6 +133,53 @@ TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
   EXPECT_EQ(*svc.GetEvaluation(*run), *evaluation);
 }
 
+// Frames without ground truth are tracked but not evaluated: a run without any is "not
+// evaluated" (never an all-zero evaluation), and a sequence without any is left out of the
+// evaluation and named.
+TEST(TrackingServiceTest, WhatHasNoGroundTruthIsNotEvaluated) {
+  testing::TempDir tmp;
+  TrackingService svc = MakeService(tmp);
+  const Sample& s = LoadSample();
+  const std::vector<FrameInput> all = Inputs(s);
+  const std::string last = s.seqmap.back().name;
+  std::vector<FrameInput> unlabelled_last = all, none = all, first_two;
+  for (FrameInput& f : unlabelled_last) {
+    if (f.sequence == last) {
+      f.has_ground_truth = false;
+      f.ground_truth.clear();
+    }
+  }
+  for (FrameInput& f : none) {
+    f.has_ground_truth = false;
+    f.ground_truth.clear();
+  }
+  for (const FrameInput& f : all)
+    if (f.sequence != last) first_two.push_back(f);
+  auto evaluate = [&](const std::vector<FrameInput>& in) {
+    const int64_t run = *svc.BeginRun(Ab3dmotRun("labels"));
+    Submit(svc, run, in, 16);
+    Result<std::string> e = svc.EndRun(run);
+    EXPECT_TRUE(e.ok()) << e.status().ToString();
+    return nlohmann::json::parse(e.ok() ? *e : "{}");
+  };
+  const nlohmann::json partial = evaluate(unlabelled_last);
+  const nlohmann::json reference = evaluate(first_two);
+  EXPECT_EQ(partial["evaluated"], true);
+  EXPECT_EQ(partial["overall"], reference["overall"]);
+  EXPECT_EQ(partial["per_sequence"].size(), s.seqmap.size() - 1);
+  EXPECT_FALSE(partial["per_sequence"].contains(last));
+  EXPECT_EQ(partial["not_evaluated_sequences"], nlohmann::json::array({last}));
+  EXPECT_FALSE(reference.contains("not_evaluated_sequences"));
+
+  const nlohmann::json unevaluated = evaluate(none);
+  EXPECT_EQ(unevaluated["evaluated"], false);
+  EXPECT_NE(unevaluated["not_evaluated"].get<std::string>().find("no frame of the run has ground "
+                                                                 "truth"),
+            std::string::npos);
+  EXPECT_TRUE(unevaluated["overall"].empty()) << "no metrics, not zeros";
+  EXPECT_EQ(unevaluated["not_evaluated_sequences"].size(), s.seqmap.size());
+}
+
 TEST(TrackingServiceTest, ResentBatchIsAcknowledgedWithoutTrackingItTwice) {
   testing::TempDir tmp;
   TrackingService svc = MakeService(tmp);

@@ -4,6 +4,7 @@
 
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -31,7 +32,14 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
 // AB3DMOT's metrics (percentages as cdkf eval --json prints them; schema/README.md). `stop`, if
 // given, is asked as the evaluation goes (eval::EvalOptions::stop): once it says so the result is
 // InvalidArgument eval::kStopped.
+//
+// Only the sequences in `labelled` (those with a frame that carries ground truth) are evaluated;
+// the others are listed under "not_evaluated_sequences". When none is labelled the run is not
+// evaluated: {"evaluated": false, "not_evaluated": why, "iou": ..., "overall": {},
+// "per_sequence": {}, "not_evaluated_sequences": [...]}, never an all-zero evaluation.
+// An evaluated document has "evaluated": true.
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou,
+                                   const std::set<std::string>& labelled,
                                    std::function<bool()> stop = nullptr);
 
 }  // namespace cdkf::server
