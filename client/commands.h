@@ -19,7 +19,10 @@ struct EvalArgs {
   std::string results;
   std::string protocol = "ab3dmot";
   double iou = 0.25;
-  std::string object_class = "car";
+  // Object classes to evaluate (car, pedestrian, cyclist); empty: each of them that has a result
+  // box (car when none has). With several: each class, and their mean (percentages averaged over
+  // the classes, counts summed) at the top level of --json.
+  std::vector<std::string> classes;
   bool fixed = false;
   bool json = false;
   bool per_recall = false;

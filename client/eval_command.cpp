@@ -1,9 +1,11 @@
 // cdkf eval: AB3DMOT-conformant evaluation of tracker result files.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -25,6 +27,24 @@ std::string Fixed2(double v) {
   return buf;
 }
 
+// One class's evaluation.
+struct ClassEvaluation {
+  std::string name;
+  eval::EvalSummary summary;
+  eval::CoverageSummary coverage;
+};
+
+// Its JSON: the summary (SummaryToJson) and the localization coverage.
+nlohmann::json ClassJson(const ClassEvaluation& e, bool per_recall) {
+  nlohmann::json j = dataset::SummaryToJson(e.summary, per_recall);
+  // Percentages like the other metrics. Added here, not in SummaryToJson: that is also the
+  // layout of the evaluations the server stores.
+  j["coverage"] = dataset::PercentJson(e.coverage.coverage);
+  j["mean_best_iou"] = dataset::PercentJson(e.coverage.mean_best_iou);
+  j["coverage_gt"] = e.coverage.num_gt;
+  return j;
+}
+
 }  // namespace
 
 void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
@@ -44,7 +64,9 @@ void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
       ->check(CLI::IsMember({"ab3dmot", "3d"}));
   cmd->add_option("--iou", args.iou, "3D IoU threshold of a match (inclusive)")
       ->check(CLI::Range(1e-9, 1.0));
-  cmd->add_option("--class", args.object_class, "Object class")
+  cmd->add_option("--class", args.classes,
+                  "Object class to evaluate, repeatable (default: each of car, pedestrian, "
+                  "cyclist that has a result box); several: each, and their mean")
       ->check(CLI::IsMember({"car", "pedestrian", "cyclist"}));
   cmd->add_flag("--fixed", args.fixed,
                 "Clear the sticky 'valid' flag and average raw scores in every pass");
@@ -96,79 +118,142 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   }
   options.protocol = *protocol;
   options.min_iou = args.iou;
-  options.object_class = args.object_class;
   if (args.fixed) options.Fixed();
-  Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
-  if (!summary.ok()) {
-    err << "cdkf eval: " << summary.status().message() << "\n";
+
+  // The classes: as asked, else each one a result box has (a tracker's output names its class).
+  std::vector<std::string> classes = args.classes;
+  if (classes.empty()) {
+    for (const char* c : {"car", "pedestrian", "cyclist"}) {
+      bool present = false;
+      for (const eval::SequenceData& sd : sequences)
+        for (const eval::TrackingObject& o : sd.results) present = present || o.type == c;
+      if (present) classes.push_back(c);
+    }
+    if (classes.empty()) classes.push_back("car");
+  }
+  std::vector<ClassEvaluation> by_class;
+  for (const std::string& c : classes) {
+    if (std::find_if(by_class.begin(), by_class.end(),
+                     [&](const ClassEvaluation& e) { return e.name == c; }) != by_class.end()) {
+      continue;  // asked twice
+    }
+    options.object_class = c;
+    Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
+    if (!summary.ok()) {
+      err << "cdkf eval: " << summary.status().message() << "\n";
+      return 2;
+    }
+    // Localization coverage: what an ideal association could reach with these boxes.
+    Result<eval::CoverageSummary> coverage = eval::EvaluateCoverage(sequences, options);
+    if (!coverage.ok()) {
+      err << "cdkf eval: " << coverage.status().message() << "\n";
+      return 2;
+    }
+    if (coverage->num_gt == 0) {  // nothing to match against: not evaluated, not zero
+      err << "cdkf eval: warning: class " << c
+          << " has no ground-truth box in these sequences: not evaluated\n";
+      continue;
+    }
+    if (summary->dropped_result_boxes > 0) {
+      err << "cdkf eval: warning: " << summary->dropped_result_boxes << " " << c
+          << " result boxes lie in frames past the last evaluated frame and were not matched\n";
+    }
+    by_class.push_back({c, std::move(*summary), std::move(*coverage)});
+  }
+  if (by_class.empty()) {
+    std::string asked;
+    for (const std::string& c : classes) asked += (asked.empty() ? "" : ", ") + c;
+    err << "cdkf eval: nothing to evaluate: the labels have no ground-truth box of class " << asked
+        << " (--class picks the classes)\n";
     return 2;
   }
-  // Localization coverage: what an ideal association could reach with these boxes.
-  Result<eval::CoverageSummary> coverage = eval::EvaluateCoverage(sequences, options);
-  if (!coverage.ok()) {
-    err << "cdkf eval: " << coverage.status().message() << "\n";
-    return 2;
-  }
-  const eval::CoverageSummary& c = *coverage;
-  const eval::EvalSummary& s = *summary;
-  const eval::PassMetrics& b = s.best;
-  if (s.dropped_result_boxes > 0) {
-    err << "cdkf eval: warning: " << s.dropped_result_boxes
-        << " result boxes lie in frames past the last evaluated frame and were not matched\n";
-  }
+  std::string class_list;
+  for (const ClassEvaluation& e : by_class) class_list += (class_list.empty() ? "" : ",") + e.name;
 
   if (args.json) {
-    nlohmann::json j = dataset::SummaryToJson(s, args.per_recall);
+    std::vector<nlohmann::json> per_class;
+    for (const ClassEvaluation& e : by_class) per_class.push_back(ClassJson(e, args.per_recall));
+    nlohmann::json j = per_class.size() == 1 ? per_class[0] : dataset::MeanOverClasses(per_class);
+    if (per_class.size() > 1) {
+      j["classes"] = nlohmann::json::object();
+      for (size_t i = 0; i < by_class.size(); ++i) j["classes"][by_class[i].name] = per_class[i];
+    }
     j["protocol"] = args.protocol;
-    j["class"] = args.object_class;
+    j["class"] = class_list;
     j["iou"] = args.iou;
     j["fixed"] = args.fixed;
     j["sequences"] = sequences.size();
     j["frames"] = frames;
-    // Percentages like the other metrics. Added here, not in SummaryToJson: that is also the
-    // layout of the evaluations the server stores.
-    j["coverage"] = dataset::PercentJson(c.coverage);
-    j["mean_best_iou"] = dataset::PercentJson(c.mean_best_iou);
-    j["coverage_gt"] = c.num_gt;
     out << j.dump() << "\n";
     return 0;
   }
 
   char line[512];
-  out << "CDKF-Track evaluation: class " << args.object_class << ", protocol " << args.protocol
-      << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
+  const bool several = by_class.size() > 1;
+  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << class_list << ", protocol "
+      << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
       << sequences.size() << " sequences, " << frames << " frames\n";
-  out << " sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS    FRAG       TP"
+  out << (several ? " class      " : "")
+      << " sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS    FRAG       TP"
          "       FP       FN\n";
-  std::snprintf(line, sizeof(line), "%7s %7s %7s %7s %7s %7s %7s %7lld %7lld %8lld %8lld %8lld\n",
-                Fixed2(Percent(s.samota)).c_str(), Fixed2(Percent(s.amota)).c_str(),
-                Fixed2(Percent(s.amotp)).c_str(), Fixed2(Percent(b.mota)).c_str(),
-                Fixed2(Percent(b.motp)).c_str(), Fixed2(Percent(b.mt)).c_str(),
-                Fixed2(Percent(b.ml)).c_str(), static_cast<long long>(b.ids),
-                static_cast<long long>(b.frag), static_cast<long long>(b.tp),
-                static_cast<long long>(b.fp), static_cast<long long>(b.fn));
-  out << line;
-  out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold "
-      << b.threshold << ")\n";
-  out << "coverage " << Fixed2(Percent(c.coverage)) << " % (" << c.covered << " of " << c.num_gt
-      << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
-      << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
+  auto row = [&](const std::string& name, const nlohmann::json& m) {
+    auto pct = [&](const char* k) {
+      return m.contains(k) && m[k].is_number() ? Fixed2(m[k].get<double>()) : std::string("n/a");
+    };
+    auto count = [&](const char* k) {
+      return m.contains(k) && m[k].is_number() ? m[k].get<long long>() : -1LL;
+    };
+    std::snprintf(line, sizeof(line),
+                  "%7s %7s %7s %7s %7s %7s %7s %7lld %7lld %8lld %8lld %8lld\n",
+                  pct("samota").c_str(), pct("amota").c_str(), pct("amotp").c_str(),
+                  pct("mota").c_str(), pct("motp").c_str(), pct("mt").c_str(), pct("ml").c_str(),
+                  count("ids"), count("frag"), count("tp"), count("fp"), count("fn"));
+    if (several) {
+      char label[32];
+      std::snprintf(label, sizeof label, " %-11s", name.c_str());
+      out << label;
+    }
+    out << line;
+  };
+  std::vector<nlohmann::json> per_class;
+  for (const ClassEvaluation& e : by_class) {
+    per_class.push_back(ClassJson(e, false));
+    row(e.name, per_class.back());
+  }
+  if (several) row("mean", dataset::MeanOverClasses(per_class));
+  out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold";
+  if (several) {
+    out << " of each class; mean: percentages averaged over the classes, counts summed)\n";
+  } else {
+    out << " " << by_class[0].summary.best.threshold << ")\n";
+  }
+  for (const ClassEvaluation& e : by_class) {
+    const eval::CoverageSummary& c = e.coverage;
+    out << (several ? e.name + " " : std::string()) << "coverage " << Fixed2(Percent(c.coverage))
+        << " % (" << c.covered << " of " << c.num_gt
+        << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
+        << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
+  }
   if (args.per_recall) {
-    out << "\nrecall sweep (" << s.sweep.size() << " of "
-        << (options.num_sample_points - 1) << " recall points reached)\n";
-    out << " threshold   recall   sMOTA    MOTA    MOTP       TP       FP       FN     IDS"
-           "  Recall    Prec      MT      ML    FRAG\n";
-    for (const auto& m : s.sweep) {
-      std::snprintf(line, sizeof(line),
-                    "%10f %8f %7s %7s %7s %8lld %8lld %8lld %7lld %7s %7s %7s %7s %7lld\n",
-                    m.threshold, m.recall_point, Fixed2(Percent(m.smota)).c_str(),
-                    Fixed2(Percent(m.mota)).c_str(), Fixed2(Percent(m.motp)).c_str(),
-                    static_cast<long long>(m.tp), static_cast<long long>(m.fp),
-                    static_cast<long long>(m.fn), static_cast<long long>(m.ids),
-                    Fixed2(Percent(m.recall)).c_str(), Fixed2(Percent(m.precision)).c_str(),
-                    Fixed2(Percent(m.mt)).c_str(), Fixed2(Percent(m.ml)).c_str(),
-                    static_cast<long long>(m.frag));
-      out << line;
+    for (const ClassEvaluation& e : by_class) {
+      const eval::EvalSummary& s = e.summary;
+      out << "\nrecall sweep" << (several ? " of " + e.name : std::string()) << " ("
+          << s.sweep.size() << " of " << (options.num_sample_points - 1)
+          << " recall points reached)\n";
+      out << " threshold   recall   sMOTA    MOTA    MOTP       TP       FP       FN     IDS"
+             "  Recall    Prec      MT      ML    FRAG\n";
+      for (const auto& m : s.sweep) {
+        std::snprintf(line, sizeof(line),
+                      "%10f %8f %7s %7s %7s %8lld %8lld %8lld %7lld %7s %7s %7s %7s %7lld\n",
+                      m.threshold, m.recall_point, Fixed2(Percent(m.smota)).c_str(),
+                      Fixed2(Percent(m.mota)).c_str(), Fixed2(Percent(m.motp)).c_str(),
+                      static_cast<long long>(m.tp), static_cast<long long>(m.fp),
+                      static_cast<long long>(m.fn), static_cast<long long>(m.ids),
+                      Fixed2(Percent(m.recall)).c_str(), Fixed2(Percent(m.precision)).c_str(),
+                      Fixed2(Percent(m.mt)).c_str(), Fixed2(Percent(m.ml)).c_str(),
+                      static_cast<long long>(m.frag));
+        out << line;
+      }
     }
   }
   return 0;

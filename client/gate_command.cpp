@@ -441,7 +441,7 @@ int EvaluateFiles(const GateArgs& a, json* metrics, Evaluated* evaluated, std::s
   e.results = a.results;
   e.protocol = a.protocol;
   e.iou = a.iou;
-  e.object_class = a.object_class;
+  e.classes = {a.object_class};
   e.fixed = a.fixed;
   e.json = true;
   std::ostringstream eout, eerr;

@@ -63,7 +63,7 @@ void AppendStageLines(int frame, const std::vector<tracker::Detection>& boxes, i
 tracker::StepObserver StageWriter(int first_frame, StageTexts* stages) {
   std::array<int, kNumStages> stage_id;
   stage_id.fill(1);
-  return [first_frame, stages, stage_id](size_t f, const tracker::CdkfPipeline& pipeline) mutable {
+  return [first_frame, stages, stage_id](size_t f, const tracker::PerClassPipeline& pipeline) mutable {
     const int frame = first_frame + static_cast<int>(f);
     AppendStageLines(frame, pipeline.last_projected(), &stage_id[kProjected], &(*stages)[kProjected]);
     AppendStageLines(frame, pipeline.last_refined(), &stage_id[kRefined], &(*stages)[kRefined]);

@@ -35,7 +35,7 @@ OfflineResult TrackingAlone(const Payload& payload, const tracker::CdkfParams& p
   return r;
 }
 
-// Tracking alone, batch by batch as the server tracks them (CdkfPipeline::Step on the frames of
+// Tracking alone, batch by batch as the server tracks them (PerClassPipeline::Step on the frames of
 // each batch, a new pipeline per sequence): the latency floor of a batch on this machine.
 OfflineResult TrackingPerBatch(const Payload& payload, const tracker::CdkfParams& params,
                                int passes) {
@@ -43,7 +43,7 @@ OfflineResult TrackingPerBatch(const Payload& payload, const tracker::CdkfParams
   std::vector<double> per_batch;
   size_t sink = 0;
   for (int pass = 0; pass < passes; ++pass) {
-    std::unique_ptr<tracker::CdkfPipeline> pipeline;
+    std::unique_ptr<tracker::PerClassPipeline> pipeline;
     std::string sequence;
     int next_id = 1;
     for (const auto& batch : payload.inputs) {
@@ -52,7 +52,7 @@ OfflineResult TrackingPerBatch(const Payload& payload, const tracker::CdkfParams
       for (const server::FrameInput& f : batch.frames()) {
         if (!pipeline || f.sequence != sequence) {
           if (pipeline) next_id = pipeline->next_id();
-          pipeline = std::make_unique<tracker::CdkfPipeline>(params, next_id);
+          pipeline = std::make_unique<tracker::PerClassPipeline>(params, next_id);
           sequence = f.sequence;
         }
         sink += pipeline->Step(f.agents).size();

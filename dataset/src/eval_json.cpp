@@ -81,4 +81,38 @@ nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequenc
   return doc;
 }
 
+nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes) {
+  nlohmann::json mean = nlohmann::json::object();
+  for (const char* k : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "recall",
+                        "precision", "coverage", "mean_best_iou", "samota_exact", "amota_exact",
+                        "amotp_exact"}) {
+    double sum = 0;
+    bool all = true, any = false;
+    for (const nlohmann::json& c : classes) any = any || c.contains(k);
+    if (!any) continue;  // a field none of them has (cdkf eval's coverage in a stored document)
+    for (const nlohmann::json& c : classes) {
+      if (!c.contains(k) || !c[k].is_number()) {
+        all = false;
+        break;
+      }
+      sum += c[k].get<double>();
+    }
+    const double m = sum / static_cast<double>(classes.size());
+    const bool exact = std::string(k).find("_exact") != std::string::npos;
+    mean[k] = !all ? nlohmann::json(nullptr)
+                   : exact ? nlohmann::json(m) : nlohmann::json(std::round(m * 100) / 100);
+  }
+  for (const char* k : {"ids", "frag", "tp", "fp", "fn", "coverage_gt"}) {
+    bool any = false;
+    for (const nlohmann::json& c : classes) any = any || c.contains(k);
+    if (!any) continue;
+    int64_t sum = 0;
+    for (const nlohmann::json& c : classes)
+      if (c.contains(k) && c[k].is_number_integer()) sum += c[k].get<int64_t>();
+    mean[k] = sum;
+  }
+  return mean;
+}
+
+
 }  // namespace cdkf::dataset

@@ -192,7 +192,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
         next_track_id_ = pipeline_->next_id();
         finished_sequences_.insert(sequence_);
       }
-      pipeline_ = std::make_unique<tracker::CdkfPipeline>(params_, next_track_id_);
+      pipeline_ = std::make_unique<tracker::PerClassPipeline>(params_, next_track_id_);
       sequence_ = f.sequence;
       first_frame_ = f.frame;
       last_match_.clear();

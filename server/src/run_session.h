@@ -120,7 +120,7 @@ class RunSession {
   // The tracking half. The evaluation input holds frames relative to their sequence's first frame,
   // so its memory follows the frames present, not their indices.
   mutable Mutex track_mu_ ACQUIRED_BEFORE(commit_mu_);
-  std::unique_ptr<tracker::CdkfPipeline> pipeline_ GUARDED_BY(track_mu_);
+  std::unique_ptr<tracker::PerClassPipeline> pipeline_ GUARDED_BY(track_mu_);
   std::string sequence_ GUARDED_BY(track_mu_);  // sequence of the pipeline
   int first_frame_ GUARDED_BY(track_mu_) = 0;   // its first frame in this run
   int last_frame_ GUARDED_BY(track_mu_) = -1;   // last frame tracked in that sequence

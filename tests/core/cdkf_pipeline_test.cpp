@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <tuple>
 #include <numbers>
 #include <random>
 #include <set>
@@ -519,6 +521,70 @@ TEST(CdkfPipelineTest, ClusteringRemovesDuplicatesOfSeveralAgents) {
   for (size_t f = 0; f < cdkf.size(); ++f) EXPECT_EQ(cdkf[f].size(), 5u) << "frame " << f;
   // The representatives' scores are boosted: 1 - 0.2^2.
   EXPECT_NEAR(cdkf.back()[0].info.score, 0.96, 1e-12);
+}
+
+// Cars and pedestrians in the same place, seen by two agents: each class is tracked as if it
+// were alone in the scene (the same boxes, frame by frame, as TrackSequence of that class's
+// detections only, a pedestrian class that appears only at frame 6 included), ids are unique
+// across classes, and no track ever changes class.
+TEST(PerClassPipelineTest, EachClassIsTrackedAsIfAloneWithIdsUniqueAcrossClasses) {
+  constexpr int kFrames = 30;
+  auto scene_of = [&](bool cars, bool pedestrians) {
+    AgentFrames scene(2, std::vector<std::vector<Detection>>(kFrames));
+    for (int f = 0; f < kFrames; ++f) {
+      for (int a = 0; a < 2; ++a) {
+        for (int k = 0; k < 3; ++k) {
+          const double x = 5.0 * k + 0.4 * f + 0.05 * a, z = 2.0 * k - 0.1 * f;
+          if (cars) scene[a][f].push_back(Car(x, z, 0.1 * k, 0.9 - 0.1 * k));
+          if (pedestrians && f >= 6 && (f + k) % 7 != 0) {  // a missed detection now and then
+            Detection p = Car(x + 0.3, z - 0.2, 0.0, 0.7);
+            p.type = 1;  // Pedestrian, overlapping the car
+            p.box.l = 0.8;
+            p.box.w = 0.6;
+            p.box.h = 1.7;
+            scene[a][f].push_back(p);
+          }
+        }
+      }
+    }
+    return scene;
+  };
+  const CdkfParams params = GraphDbscanParams();
+  int next = 1;
+  const auto both = TrackSequence(params, scene_of(true, true), &next);
+  int next_car = 1, next_ped = 1;
+  const auto cars = TrackSequence(params, scene_of(true, false), &next_car);
+  const auto peds = TrackSequence(params, scene_of(false, true), &next_ped);
+  EXPECT_EQ(next - 1, (next_car - 1) + (next_ped - 1)) << "one counter, every id used once";
+  std::map<int, int> class_of;             // id -> type
+  std::map<int, int> car_id, ped_id;       // merged id -> the id of the class alone
+  ASSERT_EQ(both.size(), static_cast<size_t>(kFrames));
+  for (int f = 0; f < kFrames; ++f) {
+    std::vector<TrackOutput> got_cars, got_peds;
+    for (const TrackOutput& t : both[f]) {
+      auto [it, fresh] = class_of.emplace(t.id, t.info.type);
+      EXPECT_EQ(it->second, t.info.type) << "track " << t.id << " changed class at frame " << f;
+      (t.info.type == 1 ? got_peds : got_cars).push_back(t);
+    }
+    // Classes in ascending id order: pedestrians (1) before cars (2).
+    if (!got_peds.empty() && !got_cars.empty()) {
+      EXPECT_EQ(both[f].front().info.type, 1) << "frame " << f;
+    }
+    for (const auto& [got, alone, ids] :
+         {std::tuple{&got_cars, &cars[f], &car_id}, std::tuple{&got_peds, &peds[f], &ped_id}}) {
+      ASSERT_EQ(got->size(), alone->size()) << "frame " << f;
+      for (size_t i = 0; i < got->size(); ++i) {
+        EXPECT_EQ((*got)[i].box, (*alone)[i].box) << "frame " << f << " track " << i;
+        auto [it, fresh] = ids->emplace((*got)[i].id, (*alone)[i].id);
+        EXPECT_EQ(it->second, (*alone)[i].id) << "the id maps one to one, frame " << f;
+      }
+    }
+  }
+  EXPECT_GT(car_id.size(), 0u);
+  EXPECT_GT(ped_id.size(), 0u);
+  for (int f = 0; f < 6; ++f) {
+    for (const TrackOutput& t : both[f]) EXPECT_EQ(t.info.type, 2) << "no pedestrian before 6";
+  }
 }
 
 }  // namespace

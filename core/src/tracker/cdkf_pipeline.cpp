@@ -427,12 +427,80 @@ void CdkfPipeline::Record(std::vector<Detection>* stage) const {
   for (const FrameBox& b : ws_->boxes) stage->push_back(b.det);
 }
 
+PerClassPipeline::PerClassPipeline(const CdkfParams& params, int first_id)
+    : params_(params), next_id_(first_id) {}
+
+CdkfPipeline& PerClassPipeline::PipelineOf(int type, const std::vector<AgentFrame>& frame) {
+  auto it = by_class_.find(type);
+  if (it != by_class_.end()) return it->second;
+  it = by_class_.emplace(type, CdkfPipeline(params_, next_id_)).first;
+  CdkfPipeline& p = it->second;
+  // The frames before this class's first detection, empty: a tracker of this class from the
+  // sequence's start would have stepped over them (no track is born, none is reported).
+  std::vector<AgentFrame> empty(frame.size());
+  for (size_t a = 0; a < frame.size(); ++a) empty[a].ego_T_agent = frame[a].ego_T_agent;
+  for (int f = 0; f < frames_; ++f) p.Step(empty);
+  return p;
+}
+
+std::vector<TrackOutput> PerClassPipeline::Step(const std::vector<AgentFrame>& frame) {
+  // The classes of this frame's detections (a new one gets its pipeline).
+  bool several = by_class_.size() > 1;
+  int only = by_class_.empty() ? -1 : by_class_.begin()->first;
+  for (const AgentFrame& a : frame) {
+    for (const Detection& d : a.detections) {
+      if (only == -1) only = d.type;
+      if (d.type != only) several = true;
+      if (by_class_.find(d.type) == by_class_.end()) PipelineOf(d.type, frame);
+    }
+  }
+  measurements_.clear();
+  projected_.clear();
+  refined_.clear();
+  auto record = [&](const CdkfPipeline& p) {
+    if (!record_stages_) return;
+    measurements_.insert(measurements_.end(), p.last_measurements().begin(),
+                         p.last_measurements().end());
+    projected_.insert(projected_.end(), p.last_projected().begin(), p.last_projected().end());
+    refined_.insert(refined_.end(), p.last_refined().begin(), p.last_refined().end());
+  };
+  std::vector<TrackOutput> out;
+  ++frames_;
+  if (by_class_.empty()) return out;  // nothing seen yet: no class to step
+  if (!several) {  // one class: the frame as it is, without copies
+    CdkfPipeline& p = by_class_.begin()->second;
+    p.RecordStages(record_stages_);
+    p.set_next_id(next_id_);
+    out = p.Step(frame);
+    next_id_ = p.next_id();
+    record(p);
+    return out;
+  }
+  split_.resize(frame.size());
+  for (auto& [type, p] : by_class_) {
+    for (size_t a = 0; a < frame.size(); ++a) {
+      split_[a].ego_T_agent = frame[a].ego_T_agent;
+      split_[a].detections.clear();
+      for (const Detection& d : frame[a].detections)
+        if (d.type == type) split_[a].detections.push_back(d);
+    }
+    p.RecordStages(record_stages_);
+    p.set_next_id(next_id_);
+    std::vector<TrackOutput> tracks = p.Step(split_);
+    next_id_ = p.next_id();
+    out.insert(out.end(), std::make_move_iterator(tracks.begin()),
+               std::make_move_iterator(tracks.end()));
+    record(p);
+  }
+  return out;
+}
+
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
                                                     const AgentFrames& per_agent, int* next_id,
                                                     const StepObserver& observe) {
   const size_t num_frames = per_agent.empty() ? 0 : per_agent[0].size();
   for (const auto& agent : per_agent) CDKF_CHECK(agent.size() == num_frames);
-  CdkfPipeline pipeline(params, *next_id);
+  PerClassPipeline pipeline(params, *next_id);
   pipeline.RecordStages(observe != nullptr);
   std::vector<std::vector<TrackOutput>> out(num_frames);
   std::vector<AgentFrame> frame(per_agent.size());

@@ -199,6 +199,9 @@ class Ab3dmotTracker {
 
   // The id the next new track will get (AB3DMOT's ID_count).
   int next_id() const { return next_id_; }
+  // Sets the id the next new track gets: several trackers that share one counter (one tracker
+  // per class, PerClassPipeline) hand it on to each other.
+  void set_next_id(int id) { next_id_ = id; }
   int num_tracks() const { return static_cast<int>(tracks_.size()); }
   // Covariance of each live track, in creation order (for tests and diagnostics).
   std::vector<StateMat> Covariances() const;

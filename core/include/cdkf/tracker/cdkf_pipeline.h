@@ -29,6 +29,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -170,6 +171,7 @@ class CdkfPipeline {
   const std::vector<Detection>& last_projected() const { return projected_; }
   const std::vector<Detection>& last_refined() const { return refined_; }
   int next_id() const { return tracker_.next_id(); }
+  void set_next_id(int id) { tracker_.set_next_id(id); }
 
  private:
   // Track-level fusion (params.cascade): the frame's boxes per agent into StepSequential.
@@ -185,11 +187,46 @@ class CdkfPipeline {
   std::unique_ptr<PipelineWorkspace> ws_;  // never null but in a moved-from pipeline
 };
 
-// Called after each frame's step with the frame's index and the pipeline (its stages recorded).
-using StepObserver = std::function<void(size_t frame, const CdkfPipeline& pipeline)>;
+// Tracks each object class (Detection::type) apart, as AB3DMOT runs one tracker per class: a
+// frame's detections are split by class, keeping their order, and each class's CdkfPipeline
+// steps on its own, so a box is never matched, fused or clustered with another class's boxes and
+// a track keeps its class. Every class seen steps on every frame (empty when it has no
+// detection). Ids come from one counter that each class's pipeline takes over in turn (class ids
+// ascending), so they are unique across classes, and a frame's tracks are listed class by class.
+// A pipeline made when its class first appears first steps over the frames before it, empty, so
+// that its frame count (min_hits' warm-up) is the sequence's, as a tracker run on the whole
+// sequence for that class would have it. With a single class this is exactly one CdkfPipeline.
+class PerClassPipeline {
+ public:
+  explicit PerClassPipeline(const CdkfParams& params, int first_id = 1);
 
-// Tracks one sequence (per_agent[a][f] as in TrackAggregated, identity transforms) and advances
-// *next_id. With an observer, the pipeline records its stages and the observer sees each frame.
+  std::vector<TrackOutput> Step(const std::vector<AgentFrame>& frame);
+  int next_id() const { return next_id_; }
+
+  // As CdkfPipeline's, over all classes (class by class) for the last Step.
+  void RecordStages(bool on) { record_stages_ = on; }
+  const std::vector<Detection>& last_measurements() const { return measurements_; }
+  const std::vector<Detection>& last_projected() const { return projected_; }
+  const std::vector<Detection>& last_refined() const { return refined_; }
+
+ private:
+  CdkfPipeline& PipelineOf(int type, const std::vector<AgentFrame>& frame);
+
+  CdkfParams params_;
+  int next_id_;
+  int frames_ = 0;  // frames stepped so far
+  bool record_stages_ = false;
+  std::map<int, CdkfPipeline> by_class_;
+  std::vector<AgentFrame> split_;  // scratch: one class's detections of the frame
+  std::vector<Detection> measurements_, projected_, refined_;
+};
+
+// Called after each frame's step with the frame's index and the pipeline (its stages recorded).
+using StepObserver = std::function<void(size_t frame, const PerClassPipeline& pipeline)>;
+
+// Tracks one sequence (per_agent[a][f] as in TrackAggregated, identity transforms) class by
+// class (PerClassPipeline) and advances *next_id. With an observer, the pipeline records its
+// stages and the observer sees each frame.
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
                                                     const AgentFrames& per_agent, int* next_id,
                                                     const StepObserver& observe = nullptr);

@@ -3,6 +3,8 @@
 // non-finite values become null.
 #pragma once
 
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 #include "cdkf/eval/tracking_eval.h"
@@ -21,6 +23,12 @@ nlohmann::json PassToJson(const eval::PassMetrics& m);
 // The summary: samota amota amotp mota motp mt ml ids frag tp fp fn recall precision
 // best_threshold and the unrounded averages; with `per_recall` also "sweep".
 nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall);
+
+// The mean of several classes' summaries (SummaryToJson, plus cdkf eval's coverage fields when
+// present): each percentage and its unrounded _exact averaged (a percentage at 2 decimals), null
+// when a class has it null; the counts (ids frag tp fp fn coverage_gt) summed. REQUIRES: at
+// least one summary.
+nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes);
 
 // The evaluation document of a run, as cdkf-server stores it and cdkf summary / report / gate
 // read it: {"iou": iou, "overall": {protocol: summary}, "per_sequence": {sequence: {protocol:
