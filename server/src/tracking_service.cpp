@@ -434,7 +434,38 @@ Result<std::string> TrackingService::GetEvaluation(int64_t run) {
 Result<std::vector<storage::TrackRow>> TrackingService::GetTracks(int64_t run,
                                                                   const std::string& sequence,
                                                                   std::optional<int> frame) {
-  return store_->With([&](storage::RunStore& s) { return s.GetTracks(run, sequence, frame); });
+  return store_->With([&](storage::RunStore& s) -> Result<std::vector<storage::TrackRow>> {
+    CDKF_ASSIGN_OR_RETURN(std::vector<storage::TrackRow> tracks,
+                          s.GetTracks(run, sequence, frame));
+    if (!tracks.empty()) return tracks;
+    // No track: a sequence or frame the run does not have is an error naming what it has; a
+    // frame it has without any track is an empty answer.
+    CDKF_ASSIGN_OR_RETURN(std::vector<std::string> sequences, s.GetSequences(run));
+    const std::string of_run = "run " + std::to_string(run);
+    if (std::find(sequences.begin(), sequences.end(), sequence) == sequences.end()) {
+      if (sequences.empty()) {
+        return Status::NotFound(of_run + " has no sequence '" + sequence + "': it has no frame");
+      }
+      std::string names;
+      for (size_t i = 0; i < sequences.size() && i < 20; ++i)
+        names += (i == 0 ? "" : ", ") + sequences[i];
+      if (sequences.size() > 20) names += ", ... (" + std::to_string(sequences.size()) + ")";
+      return Status::NotFound(of_run + " has no sequence '" + sequence + "'; it has " + names);
+    }
+    if (frame) {
+      CDKF_ASSIGN_OR_RETURN(std::vector<storage::FrameRow> frames, s.GetFrames(run, sequence));
+      const bool has = std::any_of(frames.begin(), frames.end(),
+                                   [&](const storage::FrameRow& f) { return f.frame == *frame; });
+      if (!has) {
+        return Status::NotFound(of_run + " sequence " + sequence + " has no frame " +
+                                std::to_string(*frame) + "; it has " +
+                                std::to_string(frames.size()) + " frames, " +
+                                std::to_string(frames.front().frame) + " to " +
+                                std::to_string(frames.back().frame));
+      }
+    }
+    return tracks;
+  });
 }
 
 bool TrackingService::HoldsRun(int64_t run) const { return runs_->Lookup(run) != nullptr; }

@@ -546,6 +546,20 @@ Result<std::vector<FrameRow>> PostgresRunStore::GetFrames(int64_t run,
   return out;
 }
 
+Result<std::vector<std::string>> PostgresRunStore::GetSequences(int64_t run) {
+  const std::string what = "get the sequences of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
+  // COLLATE "C": byte order, as SQLite sorts, whatever the database's locale.
+  CDKF_ASSIGN_OR_RETURN(PgResult r,
+                        Exec(conn_.get(),
+                             "SELECT DISTINCT sequence COLLATE \"C\" AS s FROM frames WHERE "
+                             "run_id = $1 ORDER BY s",
+                             {P(run)}, what));
+  std::vector<std::string> out;
+  for (int i = 0; i < PQntuples(r.get()); ++i) out.push_back(Text(r.get(), i, 0));
+  return out;
+}
+
 Status PostgresRunStore::Heartbeat() {
   if (!options_.shared) return Status::Ok();
   CDKF_RETURN_IF_ERROR(RenewLeases().status());

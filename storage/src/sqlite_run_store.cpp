@@ -915,4 +915,22 @@ Result<std::vector<FrameRow>> SqliteRunStore::GetFrames(int64_t run, const std::
   return frames;
 }
 
+Result<std::vector<std::string>> SqliteRunStore::GetSequences(int64_t run) {
+  const std::string what = "get the sequences of " + RunName(run);
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(
+          db_.get(), "SELECT DISTINCT sequence FROM frames WHERE run_id = ?1 ORDER BY sequence",
+          what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  std::vector<std::string> out;
+  for (;;) {
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+    if (!row) break;
+    out.push_back(s.Text(0));
+  }
+  return out;
+}
+
 }  // namespace cdkf::storage

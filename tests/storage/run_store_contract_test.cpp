@@ -491,6 +491,16 @@ TEST_P(RunStoreContractTest, GetRunOfMissingIdIsNotFoundNamingTheId) {
   EXPECT_EQ(store.GetFrames(12345, "0000").status().code(), Status::Code::kNotFound);
 }
 
+TEST_P(RunStoreContractTest, SequencesAreThoseWithFramesSorted) {
+  RunStore& s = *store_;
+  const int64_t run = *s.BeginRun(SampleInfo());
+  EXPECT_TRUE(s.GetSequences(run)->empty());
+  ASSERT_TRUE(s.CommitBatch(run, 0, {Frame("0010", 0, 1), Frame("0002", 0, 0)}).ok());
+  ASSERT_TRUE(s.CommitBatch(run, 1, {Frame("0002", 1, 2), Frame("a-b", 0, 0)}).ok());
+  EXPECT_EQ(*s.GetSequences(run), (std::vector<std::string>{"0002", "0010", "a-b"}));
+  EXPECT_EQ(s.GetSequences(99).status().code(), Status::Code::kNotFound);
+}
+
 #ifdef CDKF_HAVE_POSTGRES
 // Several servers on one PostgreSQL database (cdkf-server --shared): a run is held by the
 // server that began it while its lease lasts; another server's commits are refused; once the

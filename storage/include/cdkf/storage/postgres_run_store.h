@@ -69,6 +69,7 @@ class PostgresRunStore final : public RunStore {
                                           std::optional<int> frame) override;
   using RunStore::GetTracks;
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
+  Result<std::vector<std::string>> GetSequences(int64_t run) override;
 
   // Shared mode: RenewLeases, then ExpireLeases.
   Status Heartbeat() override;

@@ -171,6 +171,9 @@ class RunStore {
   // Frame rows of `sequence` ordered by frame, without track_rows.
   virtual Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) = 0;
 
+  // The sequences `run` has frame rows of, sorted. NotFound for an unknown run.
+  virtual Result<std::vector<std::string>> GetSequences(int64_t run) = 0;
+
   // Called by a server about once a second: a store shared by several servers renews this
   // server's claims on its runs and releases those of servers gone (PostgresRunStore's shared
   // mode); a store of one server has nothing to do.

@@ -102,6 +102,7 @@ class SqliteRunStore final : public RunStore {
   Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
                                           std::optional<int> frame) override;
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
+  Result<std::vector<std::string>> GetSequences(int64_t run) override;
 
   // PRAGMA integrity_check: "ok", or SQLite's list of problems joined by "; ".
   Result<std::string> IntegrityCheck();
