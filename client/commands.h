@@ -13,6 +13,10 @@
 
 namespace cdkf::client {
 
+// The help text of --preset (track, submit): the presets by name, and which is the project's
+// best full method (the default of both).
+std::string PresetHelp();
+
 struct EvalArgs {
   std::string labels;
   std::string seqmap;
@@ -42,7 +46,7 @@ Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& spec
 struct TrackArgs {
   std::vector<std::string> det;  // NAME=DIR, ego first
   std::string seqmap;
-  std::string preset = "ab3dmot";
+  std::string preset = "cdkf";  // the same default as submit
   std::string config;  // a JSON config file; overrides --preset
   std::string mode = "aggregate";
   std::string out;

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   CLI::App app{"cdkf: cooperative 3D multi-object tracking (CDKF-Track) command-line client"};
   app.set_version_flag("--version", std::string("cdkf ") + cdkf::kVersion);
   app.require_subcommand(1);
+  app.option_defaults()->always_capture_default();  // --help shows every option's default
   app.fallthrough();
   int exit_code = 0;
   cdkf::client::EvalArgs eval_args;

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
@@ -101,7 +102,8 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   submit->add_option("--det", a.det, "Agent detections NAME=DIR (repeatable; ego first)")->required();
   submit->add_option("--labels", a.labels, "Ground-truth label folder (scores the run)");
   submit->add_option("--seqmap", a.seqmap, "Seqmap file")->required()->check(CLI::ExistingFile);
-  submit->add_option("--preset", a.preset, "Tracker preset");
+  submit->add_option("--preset", a.preset, PresetHelp())
+      ->check(CLI::IsMember(dataset::PresetNames()));
   submit->add_option("--config", a.config, "JSON tracker configuration file")->check(CLI::ExistingFile);
   submit->add_option("--name", a.name, "Run name (required unless --resume)");
   submit->add_option("--resume", a.resume_run,

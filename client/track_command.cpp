@@ -140,14 +140,21 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
 
 }  // namespace
 
+std::string PresetHelp() {
+  std::string names;
+  for (const std::string& n : dataset::PresetNames()) names += (names.empty() ? "" : ", ") + n;
+  return "Tracker preset: " + names +
+         " (cdkf: the project's best full method; cdkf-paper: the paper as written; ab3dmot: "
+         "the baseline)";
+}
+
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
   CLI::App* cmd = app.add_subcommand("track", "Track AB3DMOT detection files offline");
   cmd->add_option("--det", args.det,
                   "Agent detections NAME=DIR (repeatable; ego first). DIR holds SSSS.txt files");
   cmd->add_option("--seqmap", args.seqmap, "Seqmap file: 'SSSS empty FIRST LAST' per line")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--preset", args.preset,
-                  "Tracker preset: ab3dmot, tracker-only, dbscan, graph-dbscan, cdkf")
+  cmd->add_option("--preset", args.preset, PresetHelp())
       ->check(CLI::IsMember(dataset::PresetNames()));
   cmd->add_option("--config", args.config, "JSON tracker configuration (overrides --preset)")
       ->check(CLI::ExistingFile);

@@ -203,6 +203,9 @@ TEST(CliBinaryTest, EveryUsageErrorExits2) {
            "/seqmap.txt --out /tmp/x",
        "cdfk"},
       {"submit", "--det"},
+      {"submit --preset cdfk --det ego=" + s + "/detection/ego --seqmap " + s +
+           "/seqmap.txt --name x --timeout 100",
+       "--preset: cdfk not in"},
       {"runs --foo", "--foo"},
       {"runs --since yesterday", "'yesterday' is not an ISO-8601 date"},
       {"runs --since 2026-02-30", "not a date of the calendar"},
@@ -220,6 +223,12 @@ TEST(CliBinaryTest, EveryUsageErrorExits2) {
   std::string out;
   EXPECT_EQ(RunBinary("--help", &out), 0);
   EXPECT_EQ(RunBinary("runs --help", &out), 0);
+  // Help shows the defaults, and track and submit share theirs.
+  for (const char* cmd : {"track", "submit"}) {
+    EXPECT_EQ(RunBinary(std::string(cmd) + " --help", &out), 0);
+    EXPECT_NE(out.find("cascade}=cdkf"), std::string::npos) << cmd << ": " << out;
+  }
+  EXPECT_NE(out.find("REQUIRED"), std::string::npos) << "required options are marked: " << out;
   EXPECT_EQ(RunBinary("frobnicate", &out), 2);
   EXPECT_EQ(out.find("did you mean"), std::string::npos) << "nothing near: " << out;
 }
