@@ -269,7 +269,10 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   } else {
     protocol::BeginRunRequest begin;
     begin.name = a.name;
-    begin.preset = a.preset;
+    // A run of a configuration file is listed under "config:<file name>" (runs --preset finds it).
+    begin.preset = a.config.empty()
+                       ? a.preset
+                       : "config:" + std::filesystem::path(a.config).filename().string();
     begin.dataset = a.seqmap;
     begin.protocol = "3d";
     begin.config = config_text;

@@ -113,7 +113,10 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
   const std::string credential = NewCredential();
   storage::RunInfo info;
   info.name = spec.name;
-  info.preset = spec.config_json.empty() ? spec.preset : "";
+  // With a configuration the preset names it only as "config:<name>" (cdkf submit --config);
+  // a preset name beside a configuration (an earlier client's default) would be false.
+  info.preset = spec.config_json.empty() || spec.preset.rfind("config:", 0) == 0 ? spec.preset
+                                                                                 : "";
   info.config_json = dataset::ConfigToJson(*params);
   info.dataset = spec.dataset;
   info.protocol = spec.protocol;
