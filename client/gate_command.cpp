@@ -308,30 +308,29 @@ Evaluated EvaluatedOfStored(const json& evaluation, const std::string& protocol,
   return e;
 }
 
+// Of an object with the fields protocol, iou, sequences, frames and class: cdkf eval --json's top
+// level, or the "evaluated" of a cdkf gate --json report.
+Evaluated EvaluatedOfFields(const json& v) {
+  Evaluated e;
+  e.protocol = TextOr(v, "protocol");
+  e.iou = DoubleOr(v, "iou");
+  e.sequences = IntOr(v, "sequences", -1);
+  e.frames = IntOr(v, "frames", -1);
+  e.object_class = TextOr(v, "class");
+  return e;
+}
+
 // Of a baseline document in any of the forms BaselineMetrics takes.
 Evaluated EvaluatedOfBaseline(const json& j, const std::string& protocol) {
   if (j.contains("evaluated") && j["evaluated"].is_object()) {  // cdkf gate --json
-    const json& v = j["evaluated"];
-    Evaluated e;
-    e.protocol = TextOr(v, "protocol");
-    e.iou = DoubleOr(v, "iou");
-    e.sequences = IntOr(v, "sequences", -1);
-    e.frames = IntOr(v, "frames", -1);
-    e.object_class = TextOr(v, "class");
-    return e;
+    return EvaluatedOfFields(j["evaluated"]);
   }
   if (j.contains("evaluation") && j["evaluation"].is_object()) {  // cdkf summary / submit
     int64_t frames = IntOr(j, "frames", -1);
     if (j.contains("run")) frames = IntOr(j["run"], "frames", frames);
     return EvaluatedOfStored(j["evaluation"], protocol, frames);
   }
-  Evaluated e;  // cdkf eval --json
-  e.protocol = TextOr(j, "protocol");
-  e.iou = DoubleOr(j, "iou");
-  e.sequences = IntOr(j, "sequences", -1);
-  e.frames = IntOr(j, "frames", -1);
-  e.object_class = TextOr(j, "class");
-  return e;
+  return EvaluatedOfFields(j);  // cdkf eval --json
 }
 
 // The metrics block of a baseline file: "metrics" of a cdkf gate --json report, the
@@ -454,8 +453,7 @@ int EvaluateFiles(const GateArgs& a, json* metrics, Evaluated* evaluated, std::s
   }
   if (rc != 0) return kExitUsage;
   *metrics = json::parse(eout.str());
-  *evaluated = EvaluatedOfBaseline(*metrics, a.protocol);
-  evaluated->object_class = a.object_class;
+  *evaluated = EvaluatedOfFields(*metrics);  // cdkf eval --json records its class too
   *source = "results " + a.results + " (labels " + a.labels + ", seqmap " + a.seqmap + ")";
   return kExitOk;
 }

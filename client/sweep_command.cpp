@@ -132,6 +132,17 @@ Outcome SubmitOne(Session& session, const protocol::BeginRunRequest& begin,
   return o;
 }
 
+// The metrics of `protocol` in a run's evaluation document; null when it has none (a run that
+// failed, or was not evaluated). Never adds to the document.
+const json& MetricsOf(const json& evaluation, const std::string& protocol) {
+  static const json kNone;
+  if (!evaluation.is_object()) return kNone;
+  const auto overall = evaluation.find("overall");
+  if (overall == evaluation.end() || !overall->is_object()) return kNone;
+  const auto m = overall->find(protocol);
+  return m == overall->end() ? kNone : *m;
+}
+
 std::string Number(const json& m, const char* key) {
   if (!m.is_object() || !m.contains(key) || !m[key].is_number()) return "n/a";
   char buf[32];
@@ -201,7 +212,7 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
                     ? "failed: " + outcomes[i].error
                 : NotEvaluated(outcomes[i].evaluation, &why)
                     ? "not evaluated (" + why + ")"
-                    : "sAMOTA " + Number(outcomes[i].evaluation["overall"][s.protocol], "samota"))
+                    : "sAMOTA " + Number(MetricsOf(outcomes[i].evaluation, s.protocol), "samota"))
             << "\n";
       }
     });
@@ -212,10 +223,10 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
   std::vector<size_t> order(points->size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   auto samota = [&](size_t i) {
-    const json& m = outcomes[i].evaluation.is_object()
-                        ? outcomes[i].evaluation["overall"][s.protocol]
-                        : json();
-    return m.is_object() && m["samota"].is_number() ? m["samota"].get<double>() : -1.0;
+    const json& m = MetricsOf(outcomes[i].evaluation, s.protocol);
+    return m.is_object() && m.contains("samota") && m["samota"].is_number()
+               ? m["samota"].get<double>()
+               : -1.0;
   };
   std::stable_sort(order.begin(), order.end(),
                    [&](size_t x, size_t y) { return samota(x) > samota(y); });
@@ -238,10 +249,7 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
     for (size_t i : order) {
       const Outcome& o = outcomes[i];
       std::string why;
-      const json m = o.evaluation.is_object() && o.evaluation.contains("overall") &&
-                             o.evaluation["overall"].contains(s.protocol)
-                         ? o.evaluation["overall"][s.protocol]
-                         : json();
+      const json& m = MetricsOf(o.evaluation, s.protocol);
       char line[160];
       std::snprintf(line, sizeof line, "%7lld  %6s  %6s  %6s  %6s  %6s  ",
                     static_cast<long long>(o.run), Number(m, "samota").c_str(),
