@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <iosfwd>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -104,8 +105,23 @@ struct ServiceArgs {
   int frame = -1;
   std::string out_dir;
   std::string reason = "aborted by the client";  // abort
+  // History (history_commands.cpp): --db FILE reads a database file instead of a server.
+  std::string db;
+  std::vector<std::string> tags;         // submit/tag: KEY=VALUE; runs: KEY or KEY=VALUE
+  std::vector<std::string> remove_tags;  // tag --remove
+  std::string note;                      // submit/tag --note
+  bool note_given = false;               // tag: --note was given (an empty one clears it)
+  std::string dataset_filter;            // runs --dataset
+  std::vector<std::string> where;        // runs --where
+  std::string sort = "id";               // runs --sort
+  int64_t limit = 0, offset = 0;         // runs --limit --offset
+  std::vector<int64_t> run_ids;          // compare RUN RUN...
+  std::string metric = "samota";         // compare --per-sequence --metric
+  bool csv = false;                      // --csv: tables as CSV
 };
 void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);
+// runs, summary, show, compare, tracks, export, tag, delete (history_commands.cpp).
+void RegisterHistory(CLI::App& app, ServiceArgs& args, int& exit_code);
 int RunSubmit(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunRuns(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunSummary(const ServiceArgs& args, std::ostream& out, std::ostream& err);
@@ -114,6 +130,12 @@ int RunCompare(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunTracks(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunExport(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunAbort(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunShow(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunTag(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+int RunDelete(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+// Tags KEY=VALUE as a map; InvalidArgument naming a bad or repeated one.
+Result<std::map<std::string, std::string>> ParseTagAssignments(
+    const std::vector<std::string>& specs);
 
 // cdkf gate: evaluate (like cdkf eval, or a run stored by cdkf-server) and check the metrics
 // against requirements and a baseline, for CI. Exit 0 all checks pass, 1 a check failed, 2 usage

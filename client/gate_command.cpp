@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
@@ -37,36 +38,11 @@ using nlohmann::json;
 
 constexpr const char* kPrefix = "cdkf gate: ";
 
-enum class Better { kHigher, kLower, kNeither };
-
-struct MetricInfo {
-  const char* key;
-  bool percent;  // [%] when true, else a count
-  Better better;
-};
-
-// The keys of `cdkf eval --json`, in its order.
-constexpr MetricInfo kMetrics[] = {
-    {"samota", true, Better::kHigher}, {"amota", true, Better::kHigher},
-    {"amotp", true, Better::kHigher},  {"mota", true, Better::kHigher},
-    {"motp", true, Better::kHigher},   {"mt", true, Better::kHigher},
-    {"ml", true, Better::kLower},      {"ids", false, Better::kLower},
-    {"frag", false, Better::kLower},   {"tp", false, Better::kNeither},
-    {"fp", false, Better::kLower},     {"fn", false, Better::kLower},
-    {"recall", true, Better::kHigher}, {"precision", true, Better::kHigher},
-};
-
-const MetricInfo* FindMetric(const std::string& key) {
-  for (const MetricInfo& m : kMetrics)
-    if (key == m.key) return &m;
-  return nullptr;
-}
-
-std::string MetricList() {
-  std::string s;
-  for (const MetricInfo& m : kMetrics) s += (s.empty() ? "" : " ") + std::string(m.key);
-  return s;
-}
+using dataset::Better;
+using dataset::FindMetric;
+using dataset::MetricInfo;
+using dataset::MetricList;
+constexpr const auto& kMetrics = dataset::kSummaryMetrics;
 
 // Tolerance of comparisons: the metrics are written with two decimals.
 constexpr double kEps = 1e-9;

@@ -16,11 +16,13 @@
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/protocol/wire_frames.h"
+#include "cdkf/version.h"
 #include "commands.h"
 #include "credentials.h"
 #include "iso_time.h"
 #include "printable.h"
 #include "progress.h"
+#include "source_commit.h"
 #include "rpc.h"
 #include "service_util.h"
 
@@ -30,10 +32,7 @@ namespace {
 
 using nlohmann::json;
 
-int Fail(std::ostream& err, const char* cmd, const Status& s) {
-  err << "cdkf " << cmd << ": " << s.message() << "\n";
-  return ExitCodeOf(s);
-}
+}  // namespace
 
 void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
   cmd->add_option("--credentials", a.credential_dir,
@@ -42,45 +41,6 @@ void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
   AddDdsOptions(cmd, a);
   cmd->add_flag("--json", a.json, "Print JSON instead of a table");
 }
-
-const char* kMetricKeys[] = {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "tp", "fp", "fn"};
-
-void PrintEvaluation(const json& e, std::ostream& out, const std::string& scope = "overall") {
-  if (std::string why; NotEvaluated(e, &why)) {
-    out << " not evaluated: " << why << "\n";
-    return;
-  }
-  out << " protocol  sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS      TP      FP      FN\n";
-  // The document comes from a server: a part it lacks prints as n/a, never as a crash.
-  static const json kNone = json::object();
-  auto part = [](const json& j, const std::string& key) -> const json& {
-    return j.is_object() && j.contains(key) && j[key].is_object() ? j[key] : kNone;
-  };
-  const json& block = scope == "overall" ? part(e, "overall") : part(part(e, "per_sequence"), scope);
-  for (eval::Protocol protocol : eval::kReportedProtocols) {
-    const char* p = eval::ProtocolName(protocol);
-    if (!block.contains(p)) continue;
-    const json& m = part(block, p);
-    auto num = [&](const char* k) {
-      return !m.contains(k) || m[k].is_null() ? std::string("n/a") : m[k].dump();
-    };
-    char line[256];
-    std::snprintf(line, sizeof(line), " %-8s %7s %7s %7s %7s %7s %7s %7s %7s %7s %7s %7s\n", p,
-                  num("samota").c_str(), num("amota").c_str(), num("amotp").c_str(),
-                  num("mota").c_str(), num("motp").c_str(), num("mt").c_str(), num("ml").c_str(),
-                  num("ids").c_str(), num("tp").c_str(), num("fp").c_str(), num("fn").c_str());
-    out << line;
-  }
-  if (scope == "overall" && e.is_object() && e.contains("not_evaluated_sequences") &&
-      e["not_evaluated_sequences"].is_array() && !e["not_evaluated_sequences"].empty()) {
-    std::string names;
-    for (const json& n : e["not_evaluated_sequences"])
-      names += (names.empty() ? "" : ", ") + Printable(n.is_string() ? n.get<std::string>() : "");
-    out << " not evaluated (no ground truth): sequences " << names << "\n";
-  }
-}
-
-}  // namespace
 
 int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, std::ostream& err) {
   protocol::SummaryReply reply;
@@ -116,6 +76,10 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
                      "stops answering (servers sharing a database: cdkf-server --shared)")
       ->check(CLI::Range(0, 3600));
   submit->add_option("--window", a.window, "Batches in flight")->check(CLI::Range(1, 256));
+  submit->add_option("--tag", a.tags,
+                     "Tag the run KEY=VALUE (repeatable; cdkf runs --tag finds it, cdkf tag "
+                     "changes it)");
+  submit->add_option("--note", a.note, "A note on the run (cdkf show prints it)");
   AddServiceOptions(submit, a);
   submit->callback([&] { exit_code = RunSubmit(a, std::cout, std::cerr); });
 
@@ -126,54 +90,10 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   AddServiceOptions(abort, a);
   abort->callback([&] { exit_code = RunAbort(a, std::cout, std::cerr); });
 
-  CLI::App* runs = app.add_subcommand("runs", "List the runs stored by cdkf-server");
-  runs->add_option("--name", a.name, "Keep runs whose name contains this");
-  runs->add_option("--preset", a.preset_filter, "Keep runs of this preset");
-  runs->add_option("--since", a.since,
-                   "Keep runs created at or after this ISO-8601 date or time (2026-12-20, "
-                   "2026-12-20T14:30, ...Z or +01:00; without a zone: UTC)")
-      ->check([](const std::string& v) {
-        Result<std::string> t = ParseIsoTime(v);
-        return t.ok() ? std::string() : t.status().message();
-      })
-      ->transform([](std::string v) {
-        Result<std::string> t = ParseIsoTime(v);
-        return t.ok() ? *t : v;
-      });
-  runs->add_option("--status", a.status_filter, "Keep runs in this status")
-      ->check(CLI::IsMember({"running", "complete", "failed", "interrupted"}));
-  AddServiceOptions(runs, a);
-  runs->callback([&] { exit_code = RunRuns(a, std::cout, std::cerr); });
-
-  CLI::App* summary = app.add_subcommand("summary", "A run's evaluation summary");
-  summary->add_option("run", a.run_id, "Run id")->required();
-  AddServiceOptions(summary, a);
-  summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
-
-  summary->add_flag("--per-sequence", a.per_sequence, "Also each sequence's metrics");
-
-  CLI::App* compare = app.add_subcommand("compare", "Two runs' metrics side by side with deltas");
-  compare->add_option("run_a", a.run_id, "First run id")->required();
-  compare->add_option("run_b", a.run_b, "Second run id")->required();
-  AddServiceOptions(compare, a);
-  compare->callback([&] { exit_code = RunCompare(a, std::cout, std::cerr); });
-
-  CLI::App* tracks = app.add_subcommand("tracks", "A run's tracks of one sequence");
-  tracks->add_option("run", a.run_id, "Run id")->required();
-  tracks->add_option("--sequence", a.sequence, "Sequence name")->required();
-  tracks->add_option("--frame", a.frame, "Only this frame");
-  AddServiceOptions(tracks, a);
-  tracks->callback([&] { exit_code = RunTracks(a, std::cout, std::cerr); });
-
-  CLI::App* exp = app.add_subcommand("export", "Write a run's tracks as AB3DMOT/KITTI result files");
-  exp->add_option("run", a.run_id, "Run id")->required();
-  exp->add_option("--out", a.out_dir, "Output folder (SSSS.txt per sequence)")->required();
-  AddServiceOptions(exp, a);
-  exp->callback([&] { exit_code = RunExport(a, std::cout, std::cerr); });
-
   CLI::App* status = app.add_subcommand("status", "Is cdkf-server up; its version, runs in progress and time per stage of a batch");
   AddServiceOptions(status, a);
   status->callback([&] { exit_code = RunStatus(a, std::cout, std::cerr); });
+  RegisterHistory(app, a, exit_code);
 }
 
 int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
@@ -201,6 +121,20 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   }
   if (a.resume_run == 0 && a.name.empty()) {
     err << "cdkf submit: --name is required (or --resume RUN to continue a run)\n";
+    return kExitUsage;
+  }
+  Result<std::map<std::string, std::string>> tags = ParseTagAssignments(a.tags);
+  if (!tags.ok()) {
+    err << "cdkf submit: " << tags.status().message() << "\n";
+    return kExitUsage;
+  }
+  if (Status s = storage::ValidateNote(a.note, "--note"); !s.ok()) {
+    err << "cdkf submit: " << s.message() << "\n";
+    return kExitUsage;
+  }
+  if (a.resume_run != 0 && (!a.tags.empty() || !a.note.empty())) {
+    err << "cdkf submit: --tag and --note cannot be given with --resume (cdkf tag changes a "
+           "run's tags and note)\n";
     return kExitUsage;
   }
   if (a.resume_run != 0 && !a.config.empty()) {
@@ -276,6 +210,10 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     begin.dataset = a.seqmap;
     begin.protocol = "3d";
     begin.config = config_text;
+    begin.tags = *tags;
+    begin.note = a.note;
+    begin.client_version = kVersion;
+    begin.source_commit = SourceCommit();
     Result<protocol::BeginRunReply> begun = session->Ask(begin);
     if (!begun.ok()) return Fail(err, "submit", begun.status());
     run = begun->run_id;
@@ -418,7 +356,8 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     ended = end_run();
   }
   if (!ended.ok()) return Fail(err, "submit", ended.status());
-  ForgetCredential(a, run);
+  // The credential stays: `cdkf tag` and `cdkf delete` of the run present it (cdkf delete
+  // forgets it).
   const json evaluation = json::parse(ended->evaluation_json);
   if (a.json) {
     out << json{{"run_id", run}, {"frames", acked}, {"evaluation", evaluation}}.dump() << "\n";
@@ -426,7 +365,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << "cdkf submit: run " << run;
     if (!a.name.empty()) out << " '" << Printable(a.name) << "'";
     out << " complete, " << acked << " frames\n";
-    PrintEvaluation(evaluation, out);
+    PrintEvaluation(evaluation, false, false, out);
   }
   return kExitOk;
 }
@@ -442,191 +381,6 @@ int RunAbort(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (code != kExitOk) return code;
   ForgetCredential(a, a.run_id);
   out << "cdkf abort: run " << a.run_id << " aborted\n";
-  return kExitOk;
-}
-
-int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "runs", &code);
-  if (!session) return code;
-  protocol::QueryRunsReply reply;
-  code = Ask(*session, protocol::QueryRunsRequest{a.name, a.preset_filter, a.status_filter}, "runs",
-             &reply, err);
-  if (code != kExitOk) return code;
-  const json all = ReplyJson(reply);
-  json runs = json::array();
-  for (const json& r : all)
-    if (a.since.empty() || r["created"].get<std::string>() >= a.since) runs.push_back(r);
-  if (a.json) {
-    out << runs.dump() << "\n";
-    return kExitOk;
-  }
-  out << "    id  status       preset        frames  created                   name\n";
-  for (const json& r : runs) {
-    // Names are the users' text: printed escaped, so that one cannot clear the screen or forge
-    // rows (client/printable.h).
-    char line[768];
-    std::snprintf(line, sizeof(line), "%6lld  %-11s  %-12s  %6lld  %-24s  %s\n",
-                  static_cast<long long>(r["id"].get<int64_t>()),
-                  r["status"].get<std::string>().c_str(),
-                  Printable(r["preset"].get<std::string>(), 64).c_str(),
-                  static_cast<long long>(r["frames"].get<int64_t>()),
-                  Printable(r["created"].get<std::string>(), 32).c_str(),
-                  Printable(r["name"].get<std::string>()).c_str());
-    out << line;
-  }
-  return kExitOk;
-}
-
-int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "summary", &code);
-  if (!session) return code;
-  json j;
-  if ((code = FetchSummary(*session, a.run_id, "summary", &j, err)) != kExitOk) return code;
-  if (a.json) {
-    out << j.dump() << "\n";
-    return kExitOk;
-  }
-  const json& r = j["run"];
-  out << "run " << r["id"] << " '" << Printable(r["name"].get<std::string>())
-      << "': " << r["status"].get<std::string>() << ", preset "
-      << Printable(r["preset"].get<std::string>(), 64) << ", " << r["frames"] << " frames\n";
-  const json& e = j["evaluation"];
-  const char* why = nullptr;  // a run that ended without completing says why instead
-  for (const char* k : {"aborted", "abandoned", "error"})
-    if (e.is_object() && e.contains(k) && e[k].is_string()) why = k;
-  if (e.is_null()) {
-    out << "(no evaluation yet)\n";
-  } else if (why != nullptr) {
-    out << "not evaluated: the run " << (std::string(why) == "error" ? "failed" : why) << ": "
-        << Printable(e[why].get<std::string>(), 1024) << "\n";
-  } else {
-    PrintEvaluation(j["evaluation"], out);
-    if (a.per_sequence && j["evaluation"].contains("per_sequence")) {
-      for (const auto& [name, v] : j["evaluation"]["per_sequence"].items()) {
-        out << "\nsequence " << name << "\n";
-        PrintEvaluation(j["evaluation"], out, name);
-      }
-    }
-  }
-  return kExitOk;
-}
-
-
-int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "compare", &code);
-  if (!session) return code;
-  json sa, sb;
-  if ((code = FetchSummary(*session, a.run_id, "compare", &sa, err)) != 0) return code;
-  if ((code = FetchSummary(*session, a.run_b, "compare", &sb, err)) != 0) return code;
-  for (const auto& [id, s] : {std::pair<int64_t, const json*>{a.run_id, &sa}, {a.run_b, &sb}}) {
-    if (std::string why; NotEvaluated((*s)["evaluation"], &why)) {
-      err << "cdkf compare: run " << id << " was not evaluated (" << why
-          << "): there are no metrics to compare\n";
-      return kExitUsage;
-    }
-  }
-  json result = {{"a", sa["run"]}, {"b", sb["run"]}, {"metrics", json::object()}};
-  for (eval::Protocol protocol : eval::kReportedProtocols) {
-    const char* p = eval::ProtocolName(protocol);
-    for (const char* k : kMetricKeys) {
-      const json& va = sa["evaluation"].is_null() ? json(nullptr) : sa["evaluation"]["overall"][p][k];
-      const json& vb = sb["evaluation"].is_null() ? json(nullptr) : sb["evaluation"]["overall"][p][k];
-      json delta = nullptr;
-      if (va.is_number() && vb.is_number()) {
-        char buf[32];
-        std::snprintf(buf, sizeof(buf), "%.2f", vb.get<double>() - va.get<double>());
-        delta = json::parse(buf);
-      }
-      result["metrics"][p][k] = {{"a", va}, {"b", vb}, {"delta", delta}};
-    }
-  }
-  if (a.json) {
-    out << result.dump() << "\n";
-    return kExitOk;
-  }
-  out << "run A " << a.run_id << " '" << Printable(sa["run"]["name"].get<std::string>()) << "' ("
-      << Printable(sa["run"]["preset"].get<std::string>(), 64) << ")  vs  run B " << a.run_b << " '"
-      << Printable(sb["run"]["name"].get<std::string>()) << "' ("
-      << Printable(sb["run"]["preset"].get<std::string>(), 64) << ")\n";
-  for (eval::Protocol protocol : eval::kReportedProtocols) {
-    const char* p = eval::ProtocolName(protocol);
-    out << "protocol " << p << "\n  metric         A         B     B - A\n";
-    for (const char* k : kMetricKeys) {
-      const json& m = result["metrics"][p][k];
-      auto s = [](const json& v) { return v.is_null() ? std::string("n/a") : v.dump(); };
-      char line[128];
-      std::snprintf(line, sizeof(line), "  %-8s %9s %9s %9s\n", k, s(m["a"]).c_str(), s(m["b"]).c_str(),
-                    s(m["delta"]).c_str());
-      out << line;
-    }
-  }
-  return kExitOk;
-}
-
-int RunTracks(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "tracks", &code);
-  if (!session) return code;
-  json tracks;
-  if ((code = FetchTracks(*session, a.run_id, a.sequence, a.frame, "tracks", &tracks, err)) != 0) return code;
-  if (a.json) {
-    out << tracks.dump() << "\n";
-    return kExitOk;
-  }
-  out << " frame     id          x          y          z       l       w       h      yaw   score\n";
-  for (const json& t : tracks) {
-    char line[256];
-    std::snprintf(line, sizeof(line), "%6d %6d %10.3f %10.3f %10.3f %7.3f %7.3f %7.3f %8.4f %7.4f\n",
-                  t["frame"].get<int>(), t["id"].get<int>(), t["x"].get<double>(), t["y"].get<double>(),
-                  t["z"].get<double>(), t["l"].get<double>(), t["w"].get<double>(), t["h"].get<double>(),
-                  t["yaw"].get<double>(), t["score"].get<double>());
-    out << line;
-  }
-  return kExitOk;
-}
-
-int RunExport(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "export", &code);
-  if (!session) return code;
-  json summary;
-  if ((code = FetchSummary(*session, a.run_id, "export", &summary, err)) != 0) return code;
-  if (summary["evaluation"].is_null() || !summary["evaluation"].contains("per_sequence")) {
-    err << "cdkf export: run " << a.run_id << " has not finished (no sequences recorded yet)\n";
-    return kExitServerError;
-  }
-  std::error_code ec;
-  std::filesystem::create_directories(a.out_dir, ec);
-  if (ec) {
-    err << "cdkf export: " << a.out_dir << ": cannot create: " << ec.message() << "\n";
-    return kExitUsage;
-  }
-  int files = 0, lines = 0;
-  for (const auto& [name, v] : summary["evaluation"]["per_sequence"].items()) {
-    json tracks;
-    if ((code = FetchTracks(*session, a.run_id, name, -1, "export", &tracks, err)) != 0) return code;
-    std::string text;
-    for (const json& t : tracks) {
-      tracker::TrackOutput o;
-      o.id = t["id"].get<int>();
-      o.box = Box3D{t["x"].get<double>(), t["y"].get<double>(), t["z"].get<double>(), t["l"].get<double>(),
-                    t["w"].get<double>(), t["h"].get<double>(), t["yaw"].get<double>()};
-      o.info.type = 2;
-      o.info.score = t["score"].get<double>();
-      text += dataset::FormatResultLine(t["frame"].get<int>(), o);
-      ++lines;
-    }
-    if (Status st = dataset::WriteTextFile(a.out_dir + "/" + name + ".txt", text); !st.ok()) {
-      err << "cdkf export: " << st.message() << "\n";
-      return kExitUsage;
-    }
-    ++files;
-  }
-  out << "cdkf export: run " << a.run_id << ": " << files << " result files, " << lines << " lines -> "
-      << a.out_dir << "\n";
   return kExitOk;
 }
 

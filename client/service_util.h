@@ -16,6 +16,9 @@
 
 namespace cdkf::client {
 
+// --credentials, the DDS options and --json: what every service command takes.
+void AddServiceOptions(CLI::App* cmd, ServiceArgs& a);
+
 // The options that reach the service: --dds-config, --domain, --partition, --identity,
 // --timeout.
 void AddDdsOptions(CLI::App* cmd, ServiceArgs& a);
@@ -27,6 +30,12 @@ transport::DdsConfig DdsConfigOf(const ServiceArgs& a);
 // kExitUsage).
 std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd,
                                  int* code);
+
+// Prints "cdkf <cmd>: <message>" and returns the failure's exit code (ExitCodeOf).
+inline int Fail(std::ostream& err, const char* cmd, const Status& s) {
+  err << "cdkf " << cmd << ": " << s.message() << "\n";
+  return ExitCodeOf(s);
+}
 
 // Sends one typed request (protocol/messages.h) and puts its reply in *out. Returns kExitOk, or
 // the failure's exit code (ExitCodeOf) after printing "cdkf <cmd>: <message>".
@@ -62,6 +71,12 @@ inline bool NotEvaluated(const nlohmann::json& evaluation, std::string* why) {
                                                            : std::string("no ground truth");
   return true;
 }
+
+// A run's stored evaluation as text: its metrics table (a row per scope and protocol: overall,
+// then each sequence with `per_sequence`; CSV with `csv`) and the sequences not evaluated, or why
+// it has no metrics (not finished, aborted, failed, not evaluated).
+void PrintEvaluation(const nlohmann::json& evaluation, bool per_sequence, bool csv,
+                     std::ostream& out);
 
 // The summary (run and evaluation) and the tracks of a sequence of a run, as ReplyJson.
 int FetchSummary(Session& session, int64_t run, const char* cmd, nlohmann::json* summary,

@@ -19,6 +19,18 @@ nlohmann::json Pct(double fraction) { return Number(PercentOfPrinted(fraction));
 
 }  // namespace
 
+const MetricInfo* FindMetric(std::string_view key) {
+  for (const MetricInfo& m : kSummaryMetrics)
+    if (key == m.key) return &m;
+  return nullptr;
+}
+
+std::string MetricList() {
+  std::string s;
+  for (const MetricInfo& m : kSummaryMetrics) s += (s.empty() ? "" : " ") + std::string(m.key);
+  return s;
+}
+
 double PercentOfPrinted(double fraction) {
   if (!std::isfinite(fraction)) return fraction;
   char buf[64];

@@ -1,6 +1,9 @@
 #include "cdkf/protocol/messages.h"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
+
+#include "cdkf/dataset/eval_json.h"
 
 namespace cdkf::protocol {
 
@@ -75,6 +78,35 @@ class Fields {
     }
     *out = static_cast<int>(wide);
   }
+  // An object of strings (tags).
+  void Read(const char* key, std::map<std::string, std::string>* out) {
+    if (const json* v = Get(key)) {
+      if (!v->is_object()) return Wrong(key, "an object of strings", *v);
+      for (const auto& [k, value] : v->items()) {
+        if (!value.is_string()) return Fail(std::string(key) + "." + k, "expected a string");
+        (*out)[k] = value.get<std::string>();
+      }
+    }
+  }
+  // An array of strings.
+  void Read(const char* key, std::vector<std::string>* out) {
+    if (const json* v = Get(key)) {
+      if (!v->is_array()) return Wrong(key, "an array of strings", *v);
+      for (const json& e : *v) {
+        if (!e.is_string()) return Wrong(key, "an array of strings", *v);
+        out->push_back(e.get<std::string>());
+      }
+    }
+  }
+  // A string that may be absent (nullopt) or null.
+  void Read(const char* key, std::optional<std::string>* out) {
+    if (const json* v = Get(key)) {
+      if (v->is_null()) return;
+      if (!v->is_string()) return Wrong(key, "a string", *v);
+      *out = v->get<std::string>();
+    }
+  }
+  bool Has(const char* key) const { return Get(key) != nullptr; }
   void Read(const char* key, bool* out) {
     if (const json* v = Get(key)) {
       if (v->is_boolean()) {
@@ -145,7 +177,11 @@ json RunToJson(const storage::RunRow& r) {
           {"created", r.created},
           {"finished", r.finished},
           {"frames", r.frames},
-          {"software_version", r.info.software_version}};
+          {"software_version", r.info.software_version},
+          {"client_version", r.info.client_version},
+          {"source_commit", r.info.source_commit},
+          {"tags", r.info.tags},
+          {"note", r.info.note}};
 }
 
 Status RunFromJson(const json& j, const std::string& what, storage::RunRow* r) {
@@ -162,6 +198,10 @@ Status RunFromJson(const json& j, const std::string& what, storage::RunRow* r) {
   f.Read("finished", &r->finished);
   f.Read("frames", &r->frames);
   f.Read("software_version", &r->info.software_version);
+  f.Read("client_version", &r->info.client_version);
+  f.Read("source_commit", &r->info.source_commit);
+  f.Read("tags", &r->info.tags);
+  f.Read("note", &r->info.note);
   CDKF_RETURN_IF_ERROR(f.status());
   Result<storage::RunStatus> s = storage::ParseRunStatus(status);
   if (!s.ok()) return ReplyError(what + ": status: " + s.status().message());
@@ -221,6 +261,11 @@ transport::Request EncodeRequest(const BeginRunRequest& r) {
                {"protocol", r.protocol},
                {"iou", r.iou}};
   if (!r.config.empty()) body["config"] = r.config;
+  // The history metadata only when there is some, so that a body without it is version 1's.
+  if (!r.tags.empty()) body["tags"] = r.tags;
+  if (!r.note.empty()) body["note"] = r.note;
+  if (!r.client_version.empty()) body["client_version"] = r.client_version;
+  if (!r.source_commit.empty()) body["source_commit"] = r.source_commit;
   return Envelope(r.kKind, 0, body);
 }
 // The credential travels only when there is one, so that a body without it is version 1's.
@@ -239,7 +284,26 @@ transport::Request EncodeRequest(const AbortRequest& r) {
   return Envelope(r.kKind, r.run_id, WithCredential(json{{"reason", r.reason}}, r.credential));
 }
 transport::Request EncodeRequest(const QueryRunsRequest& r) {
-  return Envelope(r.kKind, 0, json{{"name", r.name}, {"preset", r.preset}, {"status", r.status}});
+  json body = {{"name", r.name}, {"preset", r.preset}, {"status", r.status}};
+  if (r.listing) {
+    body.update({{"listing", true},
+                 {"since", r.since},
+                 {"dataset", r.dataset},
+                 {"tags", r.tags},
+                 {"where", r.where},
+                 {"sort", r.sort},
+                 {"limit", r.limit},
+                 {"offset", r.offset}});
+  }
+  return Envelope(r.kKind, 0, body);
+}
+transport::Request EncodeRequest(const UpdateRunRequest& r) {
+  json body = {{"set_tags", r.set_tags}, {"remove_tags", r.remove_tags}};
+  if (r.note) body["note"] = *r.note;
+  return Envelope(r.kKind, r.run_id, WithCredential(body, r.credential));
+}
+transport::Request EncodeRequest(const DeleteRunRequest& r) {
+  return Envelope(r.kKind, r.run_id, WithCredential(nullptr, r.credential));
 }
 transport::Request EncodeRequest(const SummaryRequest& r) {
   return Envelope(r.kKind, r.run_id, nullptr);
@@ -278,6 +342,10 @@ Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
   f.Read("dataset", &r.dataset);
   f.Read("protocol", &r.protocol);
   f.Read("iou", &r.iou);
+  f.Read("tags", &r.tags);
+  f.Read("note", &r.note);
+  f.Read("client_version", &r.client_version);
+  f.Read("source_commit", &r.source_commit);
   CDKF_RETURN_IF_ERROR(f.status());
   return r;
 }
@@ -312,8 +380,35 @@ Result<QueryRunsRequest> DecodeRequest(const transport::Request& req) {
   f.Read("name", &r.name);
   f.Read("preset", &r.preset);
   f.Read("status", &r.status);
+  f.Read("listing", &r.listing);
+  f.Read("since", &r.since);
+  f.Read("dataset", &r.dataset);
+  f.Read("tags", &r.tags);
+  f.Read("where", &r.where);
+  f.Read("sort", &r.sort);
+  f.Read("limit", &r.limit);
+  f.Read("offset", &r.offset);
+  CDKF_RETURN_IF_ERROR(f.status());
+  if (r.limit < 0 || r.offset < 0) {
+    return RequestError(RequestWhat<QueryRunsRequest>() + ": limit and offset must not be negative");
+  }
+  return r;
+}
+template <>
+Result<UpdateRunRequest> DecodeRequest(const transport::Request& req) {
+  UpdateRunRequest r;
+  r.run_id = req.run_id;
+  Fields f(req.body, RequestWhat<UpdateRunRequest>(), RequestError);
+  f.Read("set_tags", &r.set_tags);
+  f.Read("remove_tags", &r.remove_tags);
+  f.Read("note", &r.note);
+  f.Read("credential", &r.credential);
   CDKF_RETURN_IF_ERROR(f.status());
   return r;
+}
+template <>
+Result<DeleteRunRequest> DecodeRequest(const transport::Request& req) {
+  return DecodeRunAndCredential<DeleteRunRequest>(req);
 }
 template <>
 Result<SummaryRequest> DecodeRequest(const transport::Request& req) {
@@ -351,16 +446,41 @@ void EncodeReply(const EndRunReply& r, transport::Reply* reply) {
 void EncodeReply(const AbortReply&, transport::Reply*) {}
 void EncodeReply(const QueryRunsReply& r, transport::Reply* reply) {
   json arr = json::array();
-  for (const storage::RunRow& row : r.runs) arr.push_back(RunToJson(row));
-  reply->body = arr.dump();
+  for (size_t i = 0; i < r.runs.size(); ++i) {
+    json run = RunToJson(r.runs[i]);
+    if (r.listing) {
+      json metrics = json::object();  // counts as integers, as everywhere
+      if (i < r.metrics.size()) {
+        for (const auto& [k, v] : r.metrics[i]) {
+          const dataset::MetricInfo* m = dataset::FindMetric(k);
+          metrics[k] = m != nullptr && !m->percent ? json(static_cast<int64_t>(std::llround(v)))
+                                                   : json(v);
+        }
+      }
+      run["metrics"] = std::move(metrics);
+    }
+    arr.push_back(std::move(run));
+  }
+  reply->body = r.listing ? json{{"runs", arr}, {"total", r.total}, {"offset", r.offset}}.dump()
+                          : arr.dump();
 }
+void EncodeReply(const UpdateRunReply& r, transport::Reply* reply) {
+  reply->body = RunToJson(r.run).dump();
+}
+void EncodeReply(const DeleteRunReply&, transport::Reply*) {}
 void EncodeReply(const SummaryReply& r, transport::Reply* reply) {
   json evaluation = nullptr;
   if (!r.evaluation_json.empty()) {
     evaluation = json::parse(r.evaluation_json, nullptr, false);
     if (evaluation.is_discarded()) evaluation = nullptr;  // stored by the server: never so
   }
-  reply->body = json{{"run", RunToJson(r.run)}, {"evaluation", evaluation}}.dump();
+  json config = nullptr;  // a configuration the server stored: always an object
+  if (!r.run.info.config_json.empty()) {
+    config = json::parse(r.run.info.config_json, nullptr, false);
+    if (config.is_discarded()) config = r.run.info.config_json;
+  }
+  reply->body =
+      json{{"run", RunToJson(r.run)}, {"config", config}, {"evaluation", evaluation}}.dump();
 }
 void EncodeReply(const StatusReply& r, transport::Reply* reply) {
   json stages = json::object();
@@ -385,7 +505,8 @@ void EncodeReply(const TracksReply& r, transport::Reply* reply) {
                    {"w", t.box.w},
                    {"h", t.box.h},
                    {"yaw", t.box.yaw},
-                   {"score", t.score}});
+                   {"score", t.score},
+                   {"type", t.type}});
   }
   reply->body = arr.dump();
 }
@@ -431,8 +552,41 @@ Result<AbortReply> DecodeReply(const transport::Reply&) {
 template <>
 Result<QueryRunsReply> DecodeReply(const transport::Reply& reply) {
   QueryRunsReply r;
-  CDKF_RETURN_IF_ERROR(ReadArray(reply.body, ReplyWhat<QueryRunsRequest>(), &r.runs, RunFromJson));
+  const std::string what = ReplyWhat<QueryRunsRequest>();
+  const json doc = json::parse(reply.body, nullptr, false);
+  if (doc.is_array()) {  // the plain form (or a server of an earlier version)
+    CDKF_RETURN_IF_ERROR(ReadArray(reply.body, what, &r.runs, RunFromJson));
+    r.total = static_cast<int64_t>(r.runs.size());
+    return r;
+  }
+  Fields f(&doc, what, ReplyError);
+  f.Read("total", &r.total);
+  f.Read("offset", &r.offset);
+  CDKF_RETURN_IF_ERROR(f.status());
+  if (!doc.contains("runs") || !doc["runs"].is_array()) return ReplyError(what + ": runs: missing");
+  r.listing = true;
+  CDKF_RETURN_IF_ERROR(ReadArray(doc["runs"].dump(), what, &r.runs, RunFromJson));
+  for (const json& run : doc["runs"]) {
+    std::map<std::string, double> m;
+    if (run.contains("metrics") && run["metrics"].is_object()) {
+      for (const auto& [k, v] : run["metrics"].items())
+        if (v.is_number()) m[k] = v.get<double>();
+    }
+    r.metrics.push_back(std::move(m));
+  }
   return r;
+}
+template <>
+Result<UpdateRunReply> DecodeReply(const transport::Reply& reply) {
+  const json doc = json::parse(reply.body, nullptr, false);
+  UpdateRunReply r;
+  CDKF_RETURN_IF_ERROR(RunFromJson(doc.is_discarded() ? json(nullptr) : doc,
+                                   ReplyWhat<UpdateRunRequest>(), &r.run));
+  return r;
+}
+template <>
+Result<DeleteRunReply> DecodeReply(const transport::Reply&) {
+  return DeleteRunReply{};
 }
 template <>
 Result<SummaryReply> DecodeReply(const transport::Reply& reply) {
@@ -442,6 +596,10 @@ Result<SummaryReply> DecodeReply(const transport::Reply& reply) {
   if (!f.doc().is_object() || !f.doc().contains("run")) return ReplyError(what + ": run: missing");
   SummaryReply r;
   CDKF_RETURN_IF_ERROR(RunFromJson(f.doc()["run"], what + ": run", &r.run));
+  if (f.doc().contains("config") && !f.doc()["config"].is_null()) {
+    const json& c = f.doc()["config"];
+    r.run.info.config_json = c.is_string() ? c.get<std::string>() : c.dump();
+  }
   if (f.doc().contains("evaluation") && !f.doc()["evaluation"].is_null()) {
     if (!f.doc()["evaluation"].is_object()) return ReplyError(what + ": evaluation: not an object");
     r.evaluation_json = f.doc()["evaluation"].dump();
@@ -490,6 +648,7 @@ Result<TracksReply> DecodeReply(const transport::Reply& reply) {
                                    f.Read("h", &t->box.h);
                                    f.Read("yaw", &t->box.yaw);
                                    f.Read("score", &t->score);
+                                   f.Read("type", &t->type);
                                    return f.status();
                                  }));
   return r;

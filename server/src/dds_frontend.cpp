@@ -272,9 +272,11 @@ struct DdsFrontend::Impl {
           EvaluateEnd(req, sender, *from, received);
         });
       });
-    } else if (kind == RequestKind::kResume || kind == RequestKind::kAbort) {
+    } else if (kind == RequestKind::kResume || kind == RequestKind::kAbort ||
+               kind == RequestKind::kDeleteRun) {
       // A replay of a long run takes up to a second: not on this thread. An abort goes behind
-      // the run's jobs too, so that it cannot pass a resume of the same run.
+      // the run's jobs too, so that it cannot pass a resume of the same run, and so does a
+      // delete (of a long run: a tenth of a second of cascading deletes).
       runs.Submit(req.run_id,
                   [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
     } else {

@@ -2,6 +2,8 @@
 
 #include <exception>
 
+#include "cdkf/protocol/run_query.h"
+
 namespace cdkf::server {
 
 namespace {
@@ -63,6 +65,12 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request, cons
       case RequestKind::kResume:
         return Serve<protocol::ResumeRequest>(request,
                                               [&](const auto& r) { return Resume(r, from); });
+      case RequestKind::kUpdateRun:
+        return Serve<protocol::UpdateRunRequest>(request,
+                                                 [&](const auto& r) { return UpdateRun(r, from); });
+      case RequestKind::kDeleteRun:
+        return Serve<protocol::DeleteRunRequest>(request,
+                                                 [&](const auto& r) { return DeleteRun(r, from); });
       case RequestKind::kEndRun:
         break;  // queued behind the run's batches by the front end, never handled here
     }
@@ -89,6 +97,10 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginR
   spec.dataset = r.dataset;
   spec.protocol = r.protocol;
   spec.iou = r.iou;
+  spec.tags = r.tags;
+  spec.note = r.note;
+  spec.client_version = r.client_version;
+  spec.source_commit = r.source_commit;
   CDKF_ASSIGN_OR_RETURN(BegunRun run, ctx_.service->BeginRun(spec, from));
   begun_[sender] = protocol::BeginRunReply{run.run, run.credential};
   begun_order_.push_back(sender);
@@ -117,8 +129,55 @@ cdkf::Status RequestHandlers::MayRead(int64_t run, const Caller& from) const {
   return Status::NotFound("get run " + n + ": no run with id " + n);
 }
 
+namespace {
+
+// The listing reads the service, which reports a failure it has not stored yet.
+class ServiceReader final : public protocol::RunReader {
+ public:
+  explicit ServiceReader(TrackingService& service) : service_(service) {}
+  Result<std::vector<storage::RunRow>> ListRuns(const storage::RunFilter& filter) override {
+    return service_.ListRuns(filter);
+  }
+  Result<std::string> GetEvaluation(int64_t run) override { return service_.GetEvaluation(run); }
+
+ private:
+  TrackingService& service_;
+};
+
+}  // namespace
+
+Result<protocol::UpdateRunReply> RequestHandlers::UpdateRun(const protocol::UpdateRunRequest& r,
+                                                            const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
+  Caller caller = from;
+  caller.credential = r.credential;
+  storage::RunMetadataChange change;
+  change.set_tags = r.set_tags;
+  change.remove_tags = r.remove_tags;
+  change.note = r.note;
+  CDKF_ASSIGN_OR_RETURN(storage::RunRow row, ctx_.service->UpdateRun(r.run_id, change, caller));
+  return protocol::UpdateRunReply{std::move(row)};
+}
+
+Result<protocol::DeleteRunReply> RequestHandlers::DeleteRun(const protocol::DeleteRunRequest& r,
+                                                            const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
+  Caller caller = from;
+  caller.credential = r.credential;
+  CDKF_RETURN_IF_ERROR(ctx_.service->DeleteRun(r.run_id, caller));
+  return protocol::DeleteRunReply{};
+}
+
 Result<protocol::QueryRunsReply> RequestHandlers::QueryRuns(const protocol::QueryRunsRequest& r,
                                                             const Caller& from) {
+  if (r.listing) {
+    ServiceReader reader(*ctx_.service);
+    const std::string mine = from.OwnerKey();
+    const bool all = !ctx_.private_runs || from.local;
+    return protocol::AnswerQueryRuns(r, reader, [&](const storage::RunRow& row) {
+      return all || row.info.owner == mine;
+    });
+  }
   std::optional<storage::RunStatus> status;
   if (!r.status.empty()) {
     CDKF_ASSIGN_OR_RETURN(status, storage::ParseRunStatus(r.status));

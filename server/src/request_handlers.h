@@ -47,6 +47,10 @@ class RequestHandlers {
   Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
   Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r, const Caller& from);
   Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r, const Caller& from);
+  Result<protocol::UpdateRunReply> UpdateRun(const protocol::UpdateRunRequest& r,
+                                             const Caller& from);
+  Result<protocol::DeleteRunReply> DeleteRun(const protocol::DeleteRunRequest& r,
+                                             const Caller& from);
 
  private:
   // Under private_runs, NotFound for another caller's run worded as for a run that does not exist

@@ -228,7 +228,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
       }
     }
     for (const tracker::TrackOutput& t : tracks) {
-      row.track_rows.push_back({f.sequence, f.frame, t.id, t.box, t.info.score});
+      row.track_rows.push_back({f.sequence, f.frame, t.id, t.box, t.info.score, t.info.type});
       // The evaluation sees the values a result file carries (as cdkf track writes and cdkf
       // export re-creates), so the stored evaluation equals cdkf eval on the exported files.
       seq.results.push_back(dataset::ToResultObject(at, t));

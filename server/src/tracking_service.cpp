@@ -124,6 +124,11 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
   info.software_version = software_version_;
   info.owner = owner;
   info.credential_sha256 = CredentialDigest(credential);
+  info.tags = spec.tags;
+  info.note = spec.note;
+  info.client_version = spec.client_version;
+  info.source_commit = spec.source_commit;
+  CDKF_RETURN_IF_ERROR(storage::ValidateRunMetadata(info, "begin run"));
   CDKF_ASSIGN_OR_RETURN(const int64_t id,
                         store_->With([&](storage::RunStore& s) { return s.BeginRun(info); }));
   runs_->Put(std::make_shared<RunSession>(id, spec, *params, owner, info.credential_sha256), owner);
@@ -344,13 +349,16 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, cons
   // The replay must reproduce what was stored, or the continued run would not equal an
   // uninterrupted one.
   CDKF_RETURN_IF_ERROR(store_->With([&](storage::RunStore& s) -> Status {
+    // Compared by (frame, track id): tracks stored before the store kept their output order come
+    // by track id.
+    const auto by_id = [](const storage::TrackRow& a, const storage::TrackRow& b) {
+      return std::tie(a.frame, a.track_id) < std::tie(b.frame, b.track_id);
+    };
     for (auto& [seq, rows] : replayed_tracks) {
-      std::sort(rows.begin(), rows.end(),
-                [](const storage::TrackRow& a, const storage::TrackRow& b) {
-                  return std::tie(a.frame, a.track_id) < std::tie(b.frame, b.track_id);
-                });
+      std::sort(rows.begin(), rows.end(), by_id);
       Result<std::vector<storage::TrackRow>> stored = s.GetTracks(run_id, seq);
       if (!stored.ok()) return stored.status().WithPrefix(what);
+      std::sort(stored->begin(), stored->end(), by_id);
       if (*stored != rows) {
         return Status::Corruption(what + ": replaying the stored frames of sequence " + seq +
                                   " does not reproduce its stored tracks (" +
@@ -407,19 +415,62 @@ int TrackingService::RecordPendingFailures() {
   return left;
 }
 
-Result<std::vector<storage::RunRow>> TrackingService::ListRuns(
-    const std::string& name, const std::string& preset, std::optional<storage::RunStatus> status) {
+Result<std::vector<storage::RunRow>> TrackingService::ListRuns(const storage::RunFilter& filter) {
   // A pending failure is stored as running: then filter by status after applying it.
   const bool pending = !failures_->empty();
+  storage::RunFilter in_store = filter;
+  if (pending) in_store.status.reset();
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, store_->With([&](storage::RunStore& s) {
-    return s.ListRuns(name, preset, pending ? std::nullopt : status);
+    return s.ListRuns(in_store);
   }));
   std::vector<storage::RunRow> out;
   for (storage::RunRow& r : rows) {
     if (pending && failures_->Find(r.id)) r.status = storage::RunStatus::kFailed;
-    if (!status || r.status == *status) out.push_back(std::move(r));
+    if (!filter.status || r.status == *filter.status) out.push_back(std::move(r));
   }
   return out;
+}
+
+Result<std::vector<storage::RunRow>> TrackingService::ListRuns(
+    const std::string& name, const std::string& preset, std::optional<storage::RunStatus> status) {
+  storage::RunFilter f;
+  f.name = name;
+  f.preset = preset;
+  f.status = status;
+  return ListRuns(f);
+}
+
+Result<storage::RunRow> TrackingService::UpdateRun(int64_t run,
+                                                   const storage::RunMetadataChange& change,
+                                                   const Caller& caller) {
+  const std::string what = "update run " + std::to_string(run);
+  return store_->With([&](storage::RunStore& s) -> Result<storage::RunRow> {
+    CDKF_ASSIGN_OR_RETURN(storage::RunRow row, s.GetRun(run));
+    CDKF_RETURN_IF_ERROR(
+        RunSession::MayTakeOver(run, row.info.owner, row.info.credential_sha256, caller)
+            .WithPrefix(what));
+    CDKF_RETURN_IF_ERROR(s.UpdateRun(run, change));
+    CDKF_ASSIGN_OR_RETURN(row, s.GetRun(run));
+    row.info.config_json.clear();
+    return row;
+  });
+}
+
+Status TrackingService::DeleteRun(int64_t run, const Caller& caller) {
+  const std::string what = "delete run " + std::to_string(run);
+  if (runs_->Lookup(run) != nullptr) {
+    return Status::InvalidArgument(what + ": the run is in progress; abort it first");
+  }
+  if (Status recorded = failures_->Record(run, *store_); !recorded.ok()) {
+    return recorded.WithPrefix(what + ": store its failed status first");
+  }
+  return store_->With([&](storage::RunStore& s) -> Status {
+    CDKF_ASSIGN_OR_RETURN(storage::RunRow row, s.GetRun(run));
+    CDKF_RETURN_IF_ERROR(
+        RunSession::MayTakeOver(run, row.info.owner, row.info.credential_sha256, caller)
+            .WithPrefix(what));
+    return s.DeleteRun(run);
+  });
 }
 
 Result<storage::RunRow> TrackingService::GetRun(int64_t run) {
@@ -438,36 +489,7 @@ Result<std::vector<storage::TrackRow>> TrackingService::GetTracks(int64_t run,
                                                                   const std::string& sequence,
                                                                   std::optional<int> frame) {
   return store_->With([&](storage::RunStore& s) -> Result<std::vector<storage::TrackRow>> {
-    CDKF_ASSIGN_OR_RETURN(std::vector<storage::TrackRow> tracks,
-                          s.GetTracks(run, sequence, frame));
-    if (!tracks.empty()) return tracks;
-    // No track: a sequence or frame the run does not have is an error naming what it has; a
-    // frame it has without any track is an empty answer.
-    CDKF_ASSIGN_OR_RETURN(std::vector<std::string> sequences, s.GetSequences(run));
-    const std::string of_run = "run " + std::to_string(run);
-    if (std::find(sequences.begin(), sequences.end(), sequence) == sequences.end()) {
-      if (sequences.empty()) {
-        return Status::NotFound(of_run + " has no sequence '" + sequence + "': it has no frame");
-      }
-      std::string names;
-      for (size_t i = 0; i < sequences.size() && i < 20; ++i)
-        names += (i == 0 ? "" : ", ") + sequences[i];
-      if (sequences.size() > 20) names += ", ... (" + std::to_string(sequences.size()) + ")";
-      return Status::NotFound(of_run + " has no sequence '" + sequence + "'; it has " + names);
-    }
-    if (frame) {
-      CDKF_ASSIGN_OR_RETURN(std::vector<storage::FrameRow> frames, s.GetFrames(run, sequence));
-      const bool has = std::any_of(frames.begin(), frames.end(),
-                                   [&](const storage::FrameRow& f) { return f.frame == *frame; });
-      if (!has) {
-        return Status::NotFound(of_run + " sequence " + sequence + " has no frame " +
-                                std::to_string(*frame) + "; it has " +
-                                std::to_string(frames.size()) + " frames, " +
-                                std::to_string(frames.front().frame) + " to " +
-                                std::to_string(frames.back().frame));
-      }
-    }
-    return tracks;
+    return storage::GetTracksOrWhy(s, run, sequence, frame);
   });
 }
 

@@ -30,7 +30,7 @@ constexpr const char* kNow =
     "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')";
 constexpr const char* kRunColumns =
     "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
-    "finished, frames, owner, credential_sha256";
+    "finished, frames, owner, credential_sha256, client_version, source_commit, note";
 
 std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 
@@ -150,7 +150,20 @@ Result<RunRow> ReadRun(const PGresult* r, int row) {
   out.frames = Int(r, row, 11);
   out.info.owner = Text(r, row, 12);
   out.info.credential_sha256 = Text(r, row, 13);
+  out.info.client_version = Text(r, row, 14);
+  out.info.source_commit = Text(r, row, 15);
+  out.info.note = Text(r, row, 16);
   return out;
+}
+
+// The tags of `runs` (ordered by id) from the rows (run_id, key, value) of `r`, ordered by run_id.
+void ReadTags(const PGresult* r, std::vector<RunRow>* runs) {
+  size_t at = 0;
+  for (int i = 0; i < PQntuples(r) && at < runs->size(); ++i) {
+    const int64_t id = Int(r, i, 0);
+    while (at < runs->size() && (*runs)[at].id < id) ++at;
+    if (at < runs->size() && (*runs)[at].id == id) (*runs)[at].info.tags[Text(r, i, 1)] = Text(r, i, 2);
+  }
 }
 
 Status CheckRunExists(PGconn* conn, int64_t run, const std::string& what) {
@@ -297,18 +310,89 @@ Result<PostgresRunStore> PostgresRunStore::Open(const std::string& conninfo,
 Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
   const std::string what = "begin run \"" + info.name + "\"";
   CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
+  CDKF_RETURN_IF_ERROR(ValidateRunMetadata(info, what));
+  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn_.get(), what));
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(),
            std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                       "software_version, owner, credential_sha256, status, created, server, "
-                       "lease_until) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, 'running', ") +
+                       "software_version, owner, credential_sha256, client_version, "
+                       "source_commit, note, status, created, server, lease_until) VALUES ($1, "
+                       "$2, $3, $4, $5, $6, $7, $8, $9, $12, $13, $14, 'running', ") +
                kNow + ", $10, now() + make_interval(secs => $11)) RETURNING id",
            {P(info.name), P(info.preset), P(info.config_json), P(info.dataset), P(info.protocol),
             P(info.iou), P(info.software_version), P(info.owner), P(info.credential_sha256),
-            P(options_.server_id), P(static_cast<int64_t>(options_.lease.count()))},
+            P(options_.server_id), P(static_cast<int64_t>(options_.lease.count())),
+            P(info.client_version), P(info.source_commit), P(info.note)},
            what));
-  return Int(r.get(), 0, 0);
+  const int64_t id = Int(r.get(), 0, 0);
+  RunMetadataChange tags;
+  tags.set_tags = info.tags;
+  CDKF_RETURN_IF_ERROR(WriteMetadata(id, tags, what));
+  CDKF_RETURN_IF_ERROR(tx.Commit(what));
+  return id;
+}
+
+Status PostgresRunStore::WriteMetadata(int64_t run, const RunMetadataChange& change,
+                                       const std::string& what) {
+  PGconn* c = conn_.get();
+  for (const auto& [key, value] : change.set_tags) {
+    CDKF_RETURN_IF_ERROR(Exec(c,
+                              "INSERT INTO run_tags (run_id, key, value) VALUES ($1, $2, $3) "
+                              "ON CONFLICT (run_id, key) DO UPDATE SET value = excluded.value",
+                              {P(run), P(key), P(value)}, what + ": tag " + key)
+                             .status());
+  }
+  for (const std::string& key : change.remove_tags) {
+    CDKF_RETURN_IF_ERROR(Exec(c, "DELETE FROM run_tags WHERE run_id = $1 AND key = $2",
+                              {P(run), P(key)}, what + ": remove tag " + key)
+                             .status());
+  }
+  if (change.note) {
+    CDKF_RETURN_IF_ERROR(Exec(c, "UPDATE runs SET note = $2 WHERE id = $1",
+                              {P(run), P(*change.note)}, what + ": note")
+                             .status());
+  }
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult n, Exec(c, "SELECT count(*) FROM run_tags WHERE run_id = $1", {P(run)}, what));
+  if (Int(n.get(), 0, 0) > static_cast<int64_t>(kMaxTagsPerRun)) {
+    return Status::InvalidArgument(what + ": the run would have " +
+                                   std::to_string(Int(n.get(), 0, 0)) + " tags, more than " +
+                                   std::to_string(kMaxTagsPerRun));
+  }
+  return Status::Ok();
+}
+
+Status PostgresRunStore::UpdateRun(int64_t run, const RunMetadataChange& change) {
+  const std::string what = "update " + RunName(run);
+  CDKF_RETURN_IF_ERROR(ValidateChange(change, what));
+  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn_.get(), what));
+  // The run's row locked: two updates of one run's tags count them one after the other.
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r, Exec(conn_.get(), "SELECT 1 FROM runs WHERE id = $1 FOR UPDATE", {P(run)}, what));
+  if (PQntuples(r.get()) == 0) {
+    return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  }
+  CDKF_RETURN_IF_ERROR(WriteMetadata(run, change, what));
+  return tx.Commit(what);
+}
+
+Status PostgresRunStore::DeleteRun(int64_t run) {
+  const std::string what = "delete " + RunName(run);
+  CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn_.get(), what));
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r,
+      Exec(conn_.get(), "SELECT status FROM runs WHERE id = $1 FOR UPDATE", {P(run)}, what));
+  if (PQntuples(r.get()) == 0) {
+    return Status::NotFound(what + ": no run with id " + std::to_string(run));
+  }
+  if (Text(r.get(), 0, 0) == RunStatusName(RunStatus::kRunning)) {
+    return Status::InvalidArgument(what + ": the run is running; abort it first");
+  }
+  // The foreign keys cascade from runs: batches, inputs, frames, tracks and tags go too.
+  CDKF_RETURN_IF_ERROR(
+      Exec(conn_.get(), "DELETE FROM runs WHERE id = $1", {P(run)}, what).status());
+  return tx.Commit(what);
 }
 
 Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_t batch,
@@ -317,7 +401,7 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   CDKF_RETURN_IF_ERROR(ValidateBatch(frames, what));
   ArrayText f_seq, f_frame, f_detections, f_fused, f_tracks, f_tp, f_fp, f_fn, f_ids, f_ms;
-  ArrayText t_seq, t_frame, t_id, t_x, t_y, t_z, t_l, t_w, t_h, t_yaw, t_score;
+  ArrayText t_seq, t_frame, t_id, t_x, t_y, t_z, t_l, t_w, t_h, t_yaw, t_score, t_type;
   for (const FrameRow& f : frames) {
     f_seq.AddText(f.sequence);
     f_frame.Add(static_cast<int64_t>(f.frame));
@@ -341,11 +425,12 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
       t_h.Add(t.box.h);
       t_yaw.Add(t.box.yaw);
       t_score.Add(t.score);
+      t_type.Add(static_cast<int64_t>(t.type));
     }
   }
   // One round trip, one transaction (schema/sql/postgresql/002_commit_function.sql).
   std::string call = "SELECT cdkf_commit_batch($1, $2, $3, $4";
-  for (int k = 5; k <= 25; ++k) call += ", $" + std::to_string(k);
+  for (int k = 5; k <= 26; ++k) call += ", $" + std::to_string(k);
   call += ")";
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
@@ -355,7 +440,7 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
             f_frame.Done(), f_detections.Done(), f_fused.Done(), f_tracks.Done(), f_tp.Done(),
             f_fp.Done(), f_fn.Done(), f_ids.Done(), f_ms.Done(), t_seq.Done(), t_frame.Done(),
             t_id.Done(), t_x.Done(), t_y.Done(), t_z.Done(), t_l.Done(), t_w.Done(), t_h.Done(),
-            t_yaw.Done(), t_score.Done()},
+            t_yaw.Done(), t_score.Done(), t_type.Done()},
            what));
   const std::string outcome = Text(r.get(), 0, 0);
   if (outcome == "committed") return CommitResult::kCommitted;
@@ -440,24 +525,36 @@ Status PostgresRunStore::FinishRun(int64_t run, RunStatus status,
   return Status::Ok();
 }
 
-Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const std::string& name_filter,
-                                                       const std::string& preset_filter,
-                                                       std::optional<RunStatus> status) {
+Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const RunFilter& filter) {
   const std::string what = "list runs";
-  CDKF_ASSIGN_OR_RETURN(
-      PgResult r,
-      Exec(conn_.get(),
-           std::string("SELECT ") + kRunColumns +
-               " FROM runs WHERE ($1 = '' OR strpos(name, $1) > 0) AND ($2 = '' OR preset = $2) "
-               "AND ($3::text IS NULL OR status = $3) ORDER BY id",
-           {P(name_filter), P(preset_filter),
-            status ? P(std::string(RunStatusName(*status))) : Param{}},
-           what));
+  std::string sql = std::string("SELECT ") + kRunColumns +
+                    " FROM runs WHERE ($1 = '' OR strpos(name, $1) > 0) AND ($2 = '' OR preset = "
+                    "$2) AND ($3::text IS NULL OR status = $3) AND ($4 = '' OR created >= $4) "
+                    "AND ($5 = '' OR strpos(dataset, $5) > 0)";
+  std::vector<Param> params = {
+      P(filter.name), P(filter.preset),
+      filter.status ? P(std::string(RunStatusName(*filter.status))) : Param{}, P(filter.since),
+      P(filter.dataset)};
+  for (const auto& [key, value] : filter.tags) {
+    const std::string k = std::to_string(params.size() + 1), v = std::to_string(params.size() + 2);
+    sql += " AND EXISTS (SELECT 1 FROM run_tags t WHERE t.run_id = runs.id AND t.key = $" + k +
+           " AND ($" + v + "::text IS NULL OR t.value = $" + v + "))";
+    params.push_back(P(key));
+    params.push_back(value ? P(*value) : Param{});
+  }
+  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(), sql + " ORDER BY id", params, what));
   std::vector<RunRow> runs;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
     Result<RunRow> row = ReadRun(r.get(), i);
     if (!row.ok()) return row.status().WithPrefix(what);
     runs.push_back(std::move(*row));
+  }
+  if (!runs.empty()) {
+    CDKF_ASSIGN_OR_RETURN(
+        PgResult tags,
+        Exec(conn_.get(), "SELECT run_id, key, value FROM run_tags ORDER BY run_id, key", {},
+             what + ": tags"));
+    ReadTags(tags.get(), &runs);
   }
   return runs;
 }
@@ -473,7 +570,14 @@ Result<RunRow> PostgresRunStore::GetRun(int64_t run) {
   }
   Result<RunRow> row = ReadRun(r.get(), 0);
   if (!row.ok()) return row.status().WithPrefix(what);
-  return row;
+  std::vector<RunRow> one{std::move(*row)};
+  CDKF_ASSIGN_OR_RETURN(PgResult tags,
+                        Exec(conn_.get(),
+                             "SELECT run_id, key, value FROM run_tags WHERE run_id = $1 ORDER "
+                             "BY key",
+                             {P(run)}, what + ": tags"));
+  ReadTags(tags.get(), &one);
+  return std::move(one.front());
 }
 
 Result<std::string> PostgresRunStore::GetEvaluation(int64_t run) {
@@ -497,8 +601,10 @@ Result<std::vector<TrackRow>> PostgresRunStore::GetTracks(int64_t run, const std
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(),
-           "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = $1 "
-           "AND sequence = $2 AND ($3::integer IS NULL OR frame = $3) ORDER BY frame, track_id",
+           "SELECT frame, track_id, x, y, z, l, w, h, yaw, score, coalesce(type, 2) FROM tracks "
+           "WHERE run_id = $1 "
+           "AND sequence = $2 AND ($3::integer IS NULL OR frame = $3) ORDER BY frame, ordinal, "
+           "track_id",
            {P(run), P(sequence), frame ? P(static_cast<int64_t>(*frame)) : Param{}}, what));
   std::vector<TrackRow> out;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
@@ -514,6 +620,7 @@ Result<std::vector<TrackRow>> PostgresRunStore::GetTracks(int64_t run, const std
     t.box.h = Real(r.get(), i, 7);
     t.box.yaw = Real(r.get(), i, 8);
     t.score = Real(r.get(), i, 9);
+    t.type = static_cast<int>(Int(r.get(), i, 10));
     out.push_back(t);
   }
   return out;

@@ -1,7 +1,10 @@
 // The storage port's own parts (run_store.h): the run status names every implementation stores.
 #include "cdkf/storage/run_store.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <optional>
 #include <set>
 #include <utility>
 
@@ -92,6 +95,121 @@ Status ValidateBatch(const std::vector<FrameRow>& frames, const std::string& wha
     }
   }
   return Status::Ok();
+}
+
+namespace {
+
+// The first control character of `text` (a byte below 0x20 or DEL) other than those allowed.
+std::optional<size_t> ControlAt(const std::string& text, bool newlines) {
+  for (size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if ((c < 0x20 || c == 0x7f) && !(newlines && (c == '\n' || c == '\t'))) return i;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+Status ValidateTag(const std::string& key, const std::string& value, const std::string& what) {
+  const std::string at =
+      what + ": tag " + (key.size() <= kMaxTagKeyBytes ? key : key.substr(0, 64) + "...");
+  if (key.empty()) return Status::InvalidArgument(what + ": a tag key is empty");
+  if (key.size() > kMaxTagKeyBytes) {
+    return Status::InvalidArgument(at + ": the key is longer than " +
+                                   std::to_string(kMaxTagKeyBytes) + " bytes");
+  }
+  for (size_t i = 0; i < key.size(); ++i) {
+    const char c = key[i];
+    const bool alnum = std::isalnum(static_cast<unsigned char>(c)) != 0;
+    if (!alnum && (i == 0 || (c != '_' && c != '.' && c != '-'))) {
+      return Status::InvalidArgument(
+          at + ": a key is letters, digits and _ . - (starting with a letter or digit)");
+    }
+  }
+  if (value.size() > kMaxTagValueBytes) {
+    return Status::InvalidArgument(at + ": the value is longer than " +
+                                   std::to_string(kMaxTagValueBytes) + " bytes");
+  }
+  if (std::optional<size_t> i = ControlAt(value, false)) {
+    return Status::InvalidArgument(at + ": the value has a control character at byte " +
+                                   std::to_string(*i));
+  }
+  return Status::Ok();
+}
+
+Status ValidateNote(const std::string& note, const std::string& what) {
+  if (note.size() > kMaxNoteBytes) {
+    return Status::InvalidArgument(what + ": the note is longer than " +
+                                   std::to_string(kMaxNoteBytes) + " bytes");
+  }
+  if (std::optional<size_t> i = ControlAt(note, true)) {
+    return Status::InvalidArgument(what + ": the note has a control character at byte " +
+                                   std::to_string(*i));
+  }
+  return Status::Ok();
+}
+
+Status ValidateRunMetadata(const RunInfo& info, const std::string& what) {
+  if (info.tags.size() > kMaxTagsPerRun) {
+    return Status::InvalidArgument(what + ": " + std::to_string(info.tags.size()) +
+                                   " tags, more than " + std::to_string(kMaxTagsPerRun));
+  }
+  for (const auto& [key, value] : info.tags) CDKF_RETURN_IF_ERROR(ValidateTag(key, value, what));
+  CDKF_RETURN_IF_ERROR(ValidateNote(info.note, what));
+  for (const auto& [field, text] : {std::pair<const char*, const std::string&>{
+                                        "client_version", info.client_version},
+                                    {"source_commit", info.source_commit}}) {
+    if (text.size() > 256 || ControlAt(text, false)) {
+      return Status::InvalidArgument(what + ": " + field +
+                                     " is longer than 256 bytes or has a control character");
+    }
+  }
+  return Status::Ok();
+}
+
+Status ValidateChange(const RunMetadataChange& change, const std::string& what) {
+  for (const auto& [key, value] : change.set_tags) {
+    CDKF_RETURN_IF_ERROR(ValidateTag(key, value, what));
+  }
+  for (const std::string& key : change.remove_tags) {
+    CDKF_RETURN_IF_ERROR(ValidateTag(key, "", what));
+  }
+  if (change.note) CDKF_RETURN_IF_ERROR(ValidateNote(*change.note, what));
+  return Status::Ok();
+}
+
+Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& s, int64_t run,
+                                             const std::string& sequence,
+                                             std::optional<int> frame) {
+  CDKF_ASSIGN_OR_RETURN(std::vector<TrackRow> tracks, s.GetTracks(run, sequence, frame));
+  if (!tracks.empty()) return tracks;
+  // No track: a sequence or frame the run does not have is an error naming what it has; a
+  // frame it has without any track is an empty answer.
+  CDKF_ASSIGN_OR_RETURN(std::vector<std::string> sequences, s.GetSequences(run));
+  const std::string of_run = "run " + std::to_string(run);
+  if (std::find(sequences.begin(), sequences.end(), sequence) == sequences.end()) {
+    if (sequences.empty()) {
+      return Status::NotFound(of_run + " has no sequence '" + sequence + "': it has no frame");
+    }
+    std::string names;
+    for (size_t i = 0; i < sequences.size() && i < 20; ++i)
+      names += (i == 0 ? "" : ", ") + sequences[i];
+    if (sequences.size() > 20) names += ", ... (" + std::to_string(sequences.size()) + ")";
+    return Status::NotFound(of_run + " has no sequence '" + sequence + "'; it has " + names);
+  }
+  if (frame) {
+    CDKF_ASSIGN_OR_RETURN(std::vector<FrameRow> frames, s.GetFrames(run, sequence));
+    const bool has = std::any_of(frames.begin(), frames.end(),
+                                 [&](const FrameRow& f) { return f.frame == *frame; });
+    if (!has) {
+      return Status::NotFound(of_run + " sequence " + sequence + " has no frame " +
+                              std::to_string(*frame) + "; it has " +
+                              std::to_string(frames.size()) + " frames, " +
+                              std::to_string(frames.front().frame) + " to " +
+                              std::to_string(frames.back().frame));
+    }
+  }
+  return tracks;
 }
 
 }  // namespace cdkf::storage

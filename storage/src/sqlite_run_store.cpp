@@ -240,12 +240,12 @@ struct internal::StatementCache {
   // statement (a 100-track-row batch: 267 -> 198 us in a micro-benchmark with 32-row chunks).
   static constexpr int kMaxLog2 = 5;  // 32 rows, 384 parameters
   enum MultiTable { kFrames, kTracks, kMultiTables };
-  static constexpr int kParamsPerRow = 12;
+  static constexpr int kParamsPerRow[kMultiTables] = {12, 14};
   static constexpr const char* kMultiHead[kMultiTables] = {
       "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
       "fn, ids, processing_ms) VALUES ",
-      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score) "
-      "VALUES "};
+      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score, "
+      "ordinal, type) VALUES "};
   std::array<std::array<sqlite3_stmt*, kMaxLog2 + 1>, kMultiTables> multi{};
 
   StatementCache() = default;
@@ -283,7 +283,7 @@ Result<Statement> CachedStatement(sqlite3* db, internal::StatementCache& cache,
 }
 
 // The cached INSERT of 2^log2 rows into `table` (prepared on first use); its parameters are
-// numbered row after row, kParamsPerRow each.
+// numbered row after row, kParamsPerRow[table] each.
 Result<Statement> CachedMultiInsert(sqlite3* db, internal::StatementCache& cache,
                                     internal::StatementCache::MultiTable table, int log2,
                                     const std::string& what) {
@@ -292,7 +292,7 @@ Result<Statement> CachedMultiInsert(sqlite3* db, internal::StatementCache& cache
   if (st != nullptr) return Statement::Borrow(db, st);
   std::string sql = C::kMultiHead[table];
   std::string row = "(";
-  for (int p = 0; p < C::kParamsPerRow; ++p) row += p == 0 ? "?" : ", ?";
+  for (int p = 0; p < C::kParamsPerRow[table]; ++p) row += p == 0 ? "?" : ", ?";
   row += ")";
   for (int r = 0; r < (1 << log2); ++r) sql += (r == 0 ? "" : ", ") + row;
   return BorrowCached(db, st, sql.c_str(),
@@ -319,7 +319,7 @@ Status InsertRows(sqlite3* db, internal::StatementCache& cache,
     st.ResetKeepBindings();
     int rc = SQLITE_OK;
     for (size_t r = 0; r < rows && rc == SQLITE_OK; ++r)
-      rc = bind(st, static_cast<int>(r) * C::kParamsPerRow, next + r);
+      rc = bind(st, static_cast<int>(r) * C::kParamsPerRow[table], next + r);
     if (rc == SQLITE_OK) rc = st.RunRaw();
     if (rc != SQLITE_DONE) {
       if (rows == 1 || sqlite3_get_autocommit(db) != 0) return fail(rc, next);
@@ -420,7 +420,7 @@ Status ApplyMigrations(sqlite3* db, const std::string& what) {
 
 constexpr const char* kRunColumns =
     "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
-    "finished, frames, owner, credential_sha256";
+    "finished, frames, owner, credential_sha256, client_version, source_commit, note";
 
 Result<RunRow> ReadRun(const Statement& s) {
   RunRow r;
@@ -442,7 +442,29 @@ Result<RunRow> ReadRun(const Statement& s) {
   r.frames = s.Int64(11);
   r.info.owner = s.Text(12);
   r.info.credential_sha256 = s.Text(13);
+  r.info.client_version = s.Text(14);
+  r.info.source_commit = s.Text(15);
+  r.info.note = s.Text(16);
   return r;
+}
+
+// Reads the tags of the runs in `runs` (ordered by id) from `sql`, whose rows are (run_id, key,
+// value) ordered by run_id; parameter 1, if any, is bound to `one_run`.
+Status ReadTags(sqlite3* db, const char* sql, std::optional<int64_t> one_run,
+                std::vector<RunRow>* runs, const std::string& what) {
+  if (runs->empty()) return Status::Ok();
+  CDKF_ASSIGN_OR_RETURN(Statement s, Statement::Prepare(db, sql, what + ": tags"));
+  if (one_run) CDKF_RETURN_IF_ERROR(s.Bind(1, *one_run, what));
+  size_t at = 0;  // runs and tag rows are both ordered by run id: one merge pass
+  for (;;) {
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what + ": tags"));
+    if (!row) break;
+    const int64_t id = s.Int64(0);
+    while (at < runs->size() && (*runs)[at].id < id) ++at;
+    if (at == runs->size()) break;
+    if ((*runs)[at].id == id) (*runs)[at].info.tags[s.Text(1)] = s.Text(2);
+  }
+  return Status::Ok();
 }
 
 std::string RunName(int64_t run) { return "run " + std::to_string(run); }
@@ -497,12 +519,29 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
     lock.emplace(std::move(taken));
   }
   sqlite3* raw = nullptr;
-  const int rc =
-      sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  const int rc = sqlite3_open_v2(
+      path.c_str(), &raw,
+      options.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
+      nullptr);
   std::unique_ptr<sqlite3, Closer> db(raw);  // closes on every return below
   if (rc != SQLITE_OK) return SqliteError(db.get(), rc, what);
   sqlite3_extended_result_codes(db.get(), 1);
   sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
+  if (options.read_only) {
+    // The first statement reads the header: a file that is not a database fails here.
+    CDKF_ASSIGN_OR_RETURN(int version, UserVersion(db.get(), what));
+    if (version != KnownSchemaVersion()) {
+      return Status::InvalidArgument(
+          what + ": schema version (user_version) " + std::to_string(version) + ", this build " +
+          "reads version " + std::to_string(KnownSchemaVersion()) +
+          (version < KnownSchemaVersion()
+               ? " (a cdkf-server of this version migrates the file when it opens it: on a copy, "
+                 "if the original must stay as it is)"
+               : " (the file is of a newer CDKF-Track)"));
+    }
+    CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA query_only = ON", what + ": set query_only"));
+    return SqliteRunStore(std::move(db), nullptr, 0, std::nullopt);
+  }
   // SQLite silently opens a write-protected file read-only; the store must write, so say so.
   if (sqlite3_db_readonly(db.get(), "main") == 1) {
     return Status::IoError(what +
@@ -575,14 +614,18 @@ Status SqliteRunStore::CheckRunExists(int64_t run, const std::string& what) {
 Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   const std::string what = "begin run \"" + info.name + "\"";
   CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
+  CDKF_RETURN_IF_ERROR(ValidateRunMetadata(info, what));
   CDKF_RETURN_IF_ERROR(CheckRoomOnDisk(what));
+  CDKF_ASSIGN_OR_RETURN(Transaction tx,
+                        Transaction::Begin(db_.get(), what, gate_.get(), cache_.get()));
   CDKF_ASSIGN_OR_RETURN(
       Statement s,
       Statement::Prepare(
           db_.get(),
           std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                      "software_version, owner, credential_sha256, status, created) VALUES (?1, "
-                      "?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, 'running', ") +
+                      "software_version, owner, credential_sha256, client_version, "
+                      "source_commit, note, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
+                      "?8, ?9, ?10, ?11, ?12, 'running', ") +
               kNow + ")",
           what));
   CDKF_RETURN_IF_ERROR(s.Bind(1, info.name, what));
@@ -594,8 +637,85 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   CDKF_RETURN_IF_ERROR(s.Bind(7, info.software_version, what));
   CDKF_RETURN_IF_ERROR(s.Bind(8, info.owner, what));
   CDKF_RETURN_IF_ERROR(s.Bind(9, info.credential_sha256, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(10, info.client_version, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(11, info.source_commit, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(12, info.note, what));
   CDKF_RETURN_IF_ERROR(s.Run(what));
-  return static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
+  const auto id = static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
+  RunMetadataChange tags;
+  tags.set_tags = info.tags;
+  CDKF_RETURN_IF_ERROR(WriteMetadata(id, tags, what));
+  CDKF_RETURN_IF_ERROR(tx.Commit(what));
+  return id;
+}
+
+Status SqliteRunStore::WriteMetadata(int64_t run, const RunMetadataChange& change,
+                                     const std::string& what) {
+  for (const auto& [key, value] : change.set_tags) {
+    CDKF_ASSIGN_OR_RETURN(
+        Statement s, Statement::Prepare(db_.get(),
+                                        "INSERT INTO run_tags (run_id, key, value) VALUES (?1, "
+                                        "?2, ?3) ON CONFLICT (run_id, key) DO UPDATE SET "
+                                        "value = excluded.value",
+                                        what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, key, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, value, what));
+    CDKF_RETURN_IF_ERROR(s.Run(what + ": tag " + key));
+  }
+  for (const std::string& key : change.remove_tags) {
+    CDKF_ASSIGN_OR_RETURN(
+        Statement s, Statement::Prepare(
+                         db_.get(), "DELETE FROM run_tags WHERE run_id = ?1 AND key = ?2", what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, key, what));
+    CDKF_RETURN_IF_ERROR(s.Run(what + ": remove tag " + key));
+  }
+  if (change.note) {
+    CDKF_ASSIGN_OR_RETURN(
+        Statement s,
+        Statement::Prepare(db_.get(), "UPDATE runs SET note = ?2 WHERE id = ?1", what));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, *change.note, what));
+    CDKF_RETURN_IF_ERROR(s.Run(what + ": note"));
+  }
+  CDKF_ASSIGN_OR_RETURN(Statement count,
+                        Statement::Prepare(db_.get(),
+                                           "SELECT count(*) FROM run_tags WHERE run_id = ?1", what));
+  CDKF_RETURN_IF_ERROR(count.Bind(1, run, what));
+  CDKF_ASSIGN_OR_RETURN(bool row, count.Step(what));
+  if (row && count.Int64(0) > static_cast<int64_t>(kMaxTagsPerRun)) {
+    return Status::InvalidArgument(what + ": the run would have " +
+                                   std::to_string(count.Int64(0)) + " tags, more than " +
+                                   std::to_string(kMaxTagsPerRun));
+  }
+  return Status::Ok();
+}
+
+Status SqliteRunStore::UpdateRun(int64_t run, const RunMetadataChange& change) {
+  const std::string what = "update " + RunName(run);
+  CDKF_RETURN_IF_ERROR(ValidateChange(change, what));
+  CDKF_ASSIGN_OR_RETURN(Transaction tx,
+                        Transaction::Begin(db_.get(), what, gate_.get(), cache_.get()));
+  CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
+  CDKF_RETURN_IF_ERROR(WriteMetadata(run, change, what));
+  return tx.Commit(what);
+}
+
+Status SqliteRunStore::DeleteRun(int64_t run) {
+  const std::string what = "delete " + RunName(run);
+  CDKF_ASSIGN_OR_RETURN(Transaction tx,
+                        Transaction::Begin(db_.get(), what, gate_.get(), cache_.get()));
+  CDKF_ASSIGN_OR_RETURN(RunRow row, GetRun(run));
+  if (row.status == RunStatus::kRunning) {
+    return Status::InvalidArgument(what + ": the run is running; abort it first");
+  }
+  // The tables' foreign keys cascade from runs: batches, inputs, frames, tracks and tags go too.
+  CDKF_ASSIGN_OR_RETURN(Statement s,
+                        Statement::Prepare(db_.get(), "DELETE FROM runs WHERE id = ?1", what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s.Run(what));
+  return tx.Commit(what);
 }
 
 Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
@@ -661,24 +781,32 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
   CDKF_RETURN_IF_ERROR(InsertRows(
       db, *cache_, internal::StatementCache::kFrames, frames.size(), bind_frame,
       [&](int rc, size_t i) { return failed(rc, frames[i], nullptr); }, what));
-  std::vector<std::pair<const FrameRow*, const TrackRow*>> tracks;
+  struct TrackAt {
+    const FrameRow* frame;
+    const TrackRow* track;
+    int64_t ordinal;  // its place in the frame's output
+  };
+  std::vector<TrackAt> tracks;
   for (const FrameRow& f : frames)
-    for (const TrackRow& t : f.track_rows) tracks.emplace_back(&f, &t);
+    for (size_t k = 0; k < f.track_rows.size(); ++k)
+      tracks.push_back({&f, &f.track_rows[k], static_cast<int64_t>(k)});
   auto bind_track = [&](Statement& s, int p, size_t i) {
-    const TrackRow& t = *tracks[i].second;
+    const TrackRow& t = *tracks[i].track;
     int rc = SQLITE_OK;
     for (int b : {s.BindRaw(p + 1, run), s.BindRaw(p + 2, t.sequence),
                   s.BindRaw(p + 3, static_cast<int64_t>(t.frame)),
                   s.BindRaw(p + 4, static_cast<int64_t>(t.track_id)), s.BindRaw(p + 5, t.box.x),
                   s.BindRaw(p + 6, t.box.y), s.BindRaw(p + 7, t.box.z), s.BindRaw(p + 8, t.box.l),
                   s.BindRaw(p + 9, t.box.w), s.BindRaw(p + 10, t.box.h),
-                  s.BindRaw(p + 11, t.box.yaw), s.BindRaw(p + 12, t.score)})
+                  s.BindRaw(p + 11, t.box.yaw), s.BindRaw(p + 12, t.score),
+                  s.BindRaw(p + 13, tracks[i].ordinal),
+                  s.BindRaw(p + 14, static_cast<int64_t>(t.type))})
       if (rc == SQLITE_OK) rc = b;
     return rc;
   };
   CDKF_RETURN_IF_ERROR(InsertRows(
       db, *cache_, internal::StatementCache::kTracks, tracks.size(), bind_track,
-      [&](int rc, size_t i) { return failed(rc, *tracks[i].first, tracks[i].second); }, what));
+      [&](int rc, size_t i) { return failed(rc, *tracks[i].frame, tracks[i].track); }, what));
 
   {
     CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kAddFrames, what));
@@ -783,24 +911,37 @@ Status SqliteRunStore::FinishRun(int64_t run, RunStatus status,
   return tx.Commit(what);
 }
 
-Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const std::string& name_filter,
-                                                     const std::string& preset_filter,
-                                                     std::optional<RunStatus> status) {
+Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const RunFilter& filter) {
   const std::string what = "list runs";
-  CDKF_ASSIGN_OR_RETURN(
-      Statement s,
-      Statement::Prepare(
-          db_.get(),
-          std::string("SELECT ") + kRunColumns +
-              " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = ?2) AND "
-              "(?3 IS NULL OR status = ?3) ORDER BY id",
-          what));
-  CDKF_RETURN_IF_ERROR(s.Bind(1, name_filter, what));
-  CDKF_RETURN_IF_ERROR(s.Bind(2, preset_filter, what));
-  if (status) {
-    CDKF_RETURN_IF_ERROR(s.Bind(3, std::string(RunStatusName(*status)), what));
+  // Parameters 1-5 are the plain filters; each tag adds two (its key, and its value or NULL).
+  std::string sql = std::string("SELECT ") + kRunColumns +
+                    " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = "
+                    "?2) AND (?3 IS NULL OR status = ?3) AND (?4 = '' OR created >= ?4) AND "
+                    "(?5 = '' OR instr(dataset, ?5) > 0)";
+  for (size_t i = 0; i < filter.tags.size(); ++i) {
+    const std::string k = std::to_string(6 + 2 * i), v = std::to_string(7 + 2 * i);
+    sql += " AND EXISTS (SELECT 1 FROM run_tags t WHERE t.run_id = runs.id AND t.key = ?" + k +
+           " AND (?" + v + " IS NULL OR t.value = ?" + v + "))";
+  }
+  sql += " ORDER BY id";
+  CDKF_ASSIGN_OR_RETURN(Statement s, Statement::Prepare(db_.get(), sql, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, filter.name, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, filter.preset, what));
+  if (filter.status) {
+    CDKF_RETURN_IF_ERROR(s.Bind(3, std::string(RunStatusName(*filter.status)), what));
   } else {
     CDKF_RETURN_IF_ERROR(s.BindNull(3, what));
+  }
+  CDKF_RETURN_IF_ERROR(s.Bind(4, filter.since, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(5, filter.dataset, what));
+  for (size_t i = 0; i < filter.tags.size(); ++i) {
+    const int k = static_cast<int>(6 + 2 * i);
+    CDKF_RETURN_IF_ERROR(s.Bind(k, filter.tags[i].first, what));
+    if (filter.tags[i].second) {
+      CDKF_RETURN_IF_ERROR(s.Bind(k + 1, *filter.tags[i].second, what));
+    } else {
+      CDKF_RETURN_IF_ERROR(s.BindNull(k + 1, what));
+    }
   }
   std::vector<RunRow> runs;
   for (;;) {
@@ -810,6 +951,9 @@ Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const std::string& name_fil
     if (!r.ok()) return r.status().WithPrefix(what);
     runs.push_back(std::move(r).value());
   }
+  CDKF_RETURN_IF_ERROR(ReadTags(db_.get(),
+                                "SELECT run_id, key, value FROM run_tags ORDER BY run_id, key",
+                                std::nullopt, &runs, what));
   return runs;
 }
 
@@ -824,7 +968,12 @@ Result<RunRow> SqliteRunStore::GetRun(int64_t run) {
   if (!row) return Status::NotFound(what + ": no run with id " + std::to_string(run));
   Result<RunRow> r = ReadRun(s);
   if (!r.ok()) return r.status().WithPrefix(what);
-  return r;
+  std::vector<RunRow> one{std::move(r).value()};
+  CDKF_RETURN_IF_ERROR(ReadTags(db_.get(),
+                                "SELECT run_id, key, value FROM run_tags WHERE run_id = ?1 "
+                                "ORDER BY key",
+                                run, &one, what));
+  return std::move(one.front());
 }
 
 Result<std::string> SqliteRunStore::GetEvaluation(int64_t run) {
@@ -847,8 +996,9 @@ Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::
       Statement s,
       Statement::Prepare(
           db_.get(),
-          "SELECT frame, track_id, x, y, z, l, w, h, yaw, score FROM tracks WHERE run_id = ?1 AND "
-          "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, track_id",
+          "SELECT frame, track_id, x, y, z, l, w, h, yaw, score, coalesce(type, 2) FROM tracks "
+          "WHERE run_id = ?1 AND "
+          "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, ordinal, track_id",
           what));
   CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
   CDKF_RETURN_IF_ERROR(s.Bind(2, sequence, what));
@@ -868,6 +1018,7 @@ Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::
     t.box = Box3D{s.Double(2), s.Double(3), s.Double(4), s.Double(5),
                   s.Double(6), s.Double(7), s.Double(8)};
     t.score = s.Double(9);
+    t.type = static_cast<int>(s.Int64(10));
     tracks.push_back(std::move(t));
   }
   return tracks;

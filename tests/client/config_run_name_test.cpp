@@ -34,7 +34,7 @@ TEST(ConfigRunNameTest, ARunOfAConfigFileIsListedUnderItsName) {
                                p + " 2>/dev/null",
                            &out),
             0);
-  const nlohmann::json runs = nlohmann::json::parse(out);
+  const nlohmann::json runs = nlohmann::json::parse(out)["runs"];
   ASSERT_EQ(runs.size(), 1u) << out;
   EXPECT_EQ(runs[0]["name"], "configured");
   EXPECT_EQ(runs[0]["preset"], "config:my-sweep.json");

@@ -60,7 +60,8 @@ TEST(IsoTimeTest, RunsSinceKeepsTheRunsCreatedFromThatTime) {
                              &out),
               0)
         << since << ": " << out;
-    const nlohmann::json runs = nlohmann::json::parse(out, nullptr, false);
+    const nlohmann::json listing = nlohmann::json::parse(out, nullptr, false);
+    const nlohmann::json runs = listing.is_object() ? listing["runs"] : listing;
     return runs.is_array() ? static_cast<int>(runs.size()) : -1;
   };
   EXPECT_EQ(count("2000-01-01"), 1);

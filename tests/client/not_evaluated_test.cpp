@@ -44,7 +44,7 @@ TEST(NotEvaluatedTest, ARunWithoutLabelsSaysSoEverywhere) {
   EXPECT_EQ(testing::RunBinary("gate --run 1 --protocol 3d --require 'samota>=1'" + p, &out), 2);
   EXPECT_NE(out.find("run 1 was not evaluated"), std::string::npos) << out;
   EXPECT_EQ(testing::RunBinary("compare 1 2" + p, &out), 2);
-  EXPECT_NE(out.find("run 1 was not evaluated"), std::string::npos) << out;
+  EXPECT_NE(out.find("run 1 has no metrics to compare (not evaluated"), std::string::npos) << out;
   EXPECT_EQ(testing::RunBinary("report 1 --out " + tmp.File("report") + p, &out), 2);
   EXPECT_NE(out.find("was not evaluated"), std::string::npos) << out;
   // The labelled run is evaluated as before.

@@ -265,7 +265,7 @@ TEST(ServerCrashTest, AFullDiskFailsTheRunLoudlyAndResumeFinishesItWhenThereIsRo
   // The server is still up; the run is failed, with part of its frames, and says why.
   EXPECT_EQ(Cdkf(tmp, {"status", "--partition", partition}, &out, &err), 0) << err;
   EXPECT_EQ(Cdkf(tmp, {"runs", "--json", "--partition", partition}, &out, &err), 0) << err;
-  const json runs = json::parse(out);
+  const json runs = json::parse(out)["runs"];
   ASSERT_EQ(runs.size(), 1u);
   EXPECT_EQ(runs[0]["status"], "failed");
   const int64_t frames = runs[0]["frames"].get<int64_t>();
@@ -328,7 +328,7 @@ TEST(ServerCrashTest, ReadOnlyDatabaseFilesGiveAClearErrorAndNothingClaimsToBeCo
     EXPECT_NE(err.find("SQLite code"), std::string::npos) << err;
     // The server answers; the run is not complete.
     EXPECT_EQ(Cdkf(tmp, {"runs", "--json", "--partition", partition}, &out, &err), 0) << err;
-    const json runs = json::parse(out);
+    const json runs = json::parse(out)["runs"];
     ASSERT_EQ(runs.size(), 1u);
     EXPECT_NE(runs[0]["status"], "complete");
     EXPECT_EQ(runs[0]["frames"], 30);

@@ -163,7 +163,7 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
   // Every frame of every run is in the database once.
   std::string out;
   ASSERT_EQ(Cdkf(tmp, {"runs", "--json", "--partition", partition}, &out), 0);
-  const json runs = json::parse(out);
+  const json runs = json::parse(out)["runs"];
   ASSERT_EQ(runs.size(), static_cast<size_t>(kClients * rounds));
   for (const json& r : runs) {
     EXPECT_EQ(r["status"], "complete");

@@ -39,7 +39,7 @@ nlohmann::json Runs(const std::string& partition) {
   a.json = true;
   std::ostringstream out, err;
   EXPECT_EQ(RunRuns(a, out, err), 0) << err.str();
-  return nlohmann::json::parse(out.str());
+  return nlohmann::json::parse(out.str())["runs"];
 }
 
 TEST(ServerProcessTest, SubmitQueryCompareExportAndRestartKeepsHistory) {
@@ -63,12 +63,15 @@ TEST(ServerProcessTest, SubmitQueryCompareExportAndRestartKeepsHistory) {
   ServiceArgs c;
   c.partition = partition;
   c.json = true;
-  c.run_id = run_b;
-  c.run_b = run_a;
+  c.run_ids = {run_b, run_a};
   std::ostringstream cmp, cmp_err;
   ASSERT_EQ(RunCompare(c, cmp, cmp_err), 0) << cmp_err.str();
   const nlohmann::json j = nlohmann::json::parse(cmp.str());
-  EXPECT_TRUE(j["metrics"]["3d"]["samota"]["delta"].is_number());
+  EXPECT_EQ(j["baseline"], run_b);
+  ASSERT_EQ(j["runs"].size(), 2u);
+  EXPECT_EQ(j["runs"][1]["run"]["id"], run_a);
+  EXPECT_TRUE(j["runs"][1]["delta"]["3d"]["samota"].is_number());
+  EXPECT_TRUE(j["runs"][1]["delta"]["3d"]["ids"].is_number_integer());
 
   ServiceArgs e;
   e.partition = partition;

@@ -96,7 +96,7 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
 
   std::ostringstream runs_out, runs_err;
   ASSERT_EQ(RunRuns(Args(partition), runs_out, runs_err), 0) << runs_err.str();
-  const nlohmann::json runs = nlohmann::json::parse(runs_out.str());
+  const nlohmann::json runs = nlohmann::json::parse(runs_out.str())["runs"];
   ASSERT_EQ(runs.size(), 1u);
   for (const char* k : {"id", "name", "preset", "status", "created"}) EXPECT_TRUE(runs[0].contains(k)) << k;
   EXPECT_EQ(runs[0]["status"], "complete");

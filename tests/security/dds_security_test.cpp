@@ -215,7 +215,7 @@ TEST_F(DdsSecurityTest, AuthenticatedClientSubmitsAndQueriesOthersCanNeitherSubm
   EXPECT_EQ(submitted["frames"], 120);
   const Outcome runs = Cdkf("runs", client, 5000, "--json");
   ASSERT_EQ(runs.code, 0) << runs.err;
-  ASSERT_EQ(json::parse(runs.out).size(), 1u) << runs.out;
+  ASSERT_EQ(json::parse(runs.out)["runs"].size(), 1u) << runs.out;
   const Outcome summary = Cdkf("summary", client, 5000, std::to_string(run) + " --json");
   ASSERT_EQ(summary.code, 0) << summary.err;
   EXPECT_NE(summary.out.find("samota"), std::string::npos) << summary.out;
@@ -262,7 +262,7 @@ TEST_F(DdsSecurityTest, AuthenticatedClientSubmitsAndQueriesOthersCanNeitherSubm
   // (d) Nothing the refused clients sent reached the database.
   const Outcome after = Cdkf("runs", client, 5000, "--json");
   ASSERT_EQ(after.code, 0) << after.err;
-  const json rows = json::parse(after.out);
+  const json rows = json::parse(after.out)["runs"];
   ASSERT_EQ(rows.size(), 1u) << after.out;
   EXPECT_EQ(rows[0]["id"], run) << after.out;
   EXPECT_EQ(rows[0]["name"], "secure-run") << after.out;

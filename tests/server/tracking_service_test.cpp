@@ -113,9 +113,7 @@ TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
       }
     ASSERT_TRUE(dataset::WriteTextFile(tmp.File("offline.txt"), text).ok());
     sd.results = *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
-    std::sort(expected.begin(), expected.end(), [](const auto& a, const auto& b) {
-      return a.frame < b.frame || (a.frame == b.frame && a.track_id < b.track_id);
-    });
+    // Stored in the tracker's output order, frame by frame: what cdkf track writes.
     ASSERT_EQ(stored->size(), expected.size()) << s.seqmap[q].name;
     for (size_t i = 0; i < expected.size(); ++i) {
       EXPECT_EQ((*stored)[i].track_id, expected[i].track_id);

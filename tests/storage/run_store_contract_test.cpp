@@ -12,6 +12,7 @@
 #include <regex>
 #include <thread>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cdkf/storage/sqlite_run_store.h"
@@ -225,17 +226,25 @@ TEST_P(RunStoreContractTest, AStoreOpenedAgainHasWhatWasCommitted) {
   EXPECT_EQ((*again->GetBatches(run))[0].input, "in");
 }
 
-TEST_P(RunStoreContractTest, TracksComeOrderedByFrameThenTrackId) {
+// Tracks come frame by frame, each frame's in the order it was committed (the tracker's output
+// order, which cdkf track writes and cdkf export reproduces), with their class.
+TEST_P(RunStoreContractTest, TracksComeOrderedByFrameThenAsCommitted) {
   RunStore& s = *store_;
   const int64_t run = *s.BeginRun(SampleInfo());
   FrameRow f5 = Frame("s", 5, 0);
-  f5.track_rows = {Track("s", 5, 9), Track("s", 5, 2)};
+  f5.track_rows = {Track("s", 5, 9), Track("s", 5, 2), Track("s", 5, 4)};
+  f5.track_rows[1].type = 1;
   FrameRow f1 = Frame("s", 1, 0);
-  f1.track_rows = {Track("s", 1, 7), Track("s", 1, 3)};
+  f1.track_rows = {Track("s", 1, 3), Track("s", 1, 7)};
+  f1.track_rows[0].type = 3;
   ASSERT_TRUE(s.CommitBatch(run, 0, {f5, f1}).ok());
-  std::vector<std::pair<int, int>> order;
-  for (const TrackRow& t : *s.GetTracks(run, "s")) order.emplace_back(t.frame, t.track_id);
-  EXPECT_EQ(order, (std::vector<std::pair<int, int>>{{1, 3}, {1, 7}, {5, 2}, {5, 9}}));
+  std::vector<std::tuple<int, int, int>> order;
+  for (const TrackRow& t : *s.GetTracks(run, "s")) order.emplace_back(t.frame, t.track_id, t.type);
+  EXPECT_EQ(order, (std::vector<std::tuple<int, int, int>>{
+                       {1, 3, 3}, {1, 7, 2}, {5, 9, 2}, {5, 2, 1}, {5, 4, 2}}));
+  std::vector<int> of_frame5;
+  for (const TrackRow& t : *s.GetTracks(run, "s", 5)) of_frame5.push_back(t.track_id);
+  EXPECT_EQ(of_frame5, (std::vector<int>{9, 2, 4}));
   std::vector<int> frames;
   for (const FrameRow& f : *s.GetFrames(run, "s")) frames.push_back(f.frame);
   EXPECT_EQ(frames, (std::vector<int>{1, 5}));

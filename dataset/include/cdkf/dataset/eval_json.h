@@ -3,6 +3,8 @@
 // non-finite values become null.
 #pragma once
 
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -10,6 +12,28 @@
 #include "cdkf/eval/tracking_eval.h"
 
 namespace cdkf::dataset {
+
+// The metrics of a summary that commands report, compare and filter by, in their order.
+enum class Better { kHigher, kLower, kNeither };
+struct MetricInfo {
+  const char* key;    // the key of SummaryToJson
+  const char* label;  // a table's column heading
+  bool percent;       // [%] when true, else a count
+  Better better;
+};
+inline constexpr MetricInfo kSummaryMetrics[] = {
+    {"samota", "sAMOTA", true, Better::kHigher}, {"amota", "AMOTA", true, Better::kHigher},
+    {"amotp", "AMOTP", true, Better::kHigher},   {"mota", "MOTA", true, Better::kHigher},
+    {"motp", "MOTP", true, Better::kHigher},     {"mt", "MT", true, Better::kHigher},
+    {"ml", "ML", true, Better::kLower},          {"ids", "IDS", false, Better::kLower},
+    {"frag", "FRAG", false, Better::kLower},     {"tp", "TP", false, Better::kNeither},
+    {"fp", "FP", false, Better::kLower},         {"fn", "FN", false, Better::kLower},
+    {"recall", "Recall", true, Better::kHigher}, {"precision", "Prec", true, Better::kHigher},
+};
+// The metric of `key`, null for none.
+const MetricInfo* FindMetric(std::string_view key);
+// The keys, separated by spaces.
+std::string MetricList();
 
 // The printed percentage of a fraction (rounded like AB3DMOT's '%.4f', times 100).
 double PercentOfPrinted(double fraction);

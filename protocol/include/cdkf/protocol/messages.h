@@ -23,6 +23,8 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -66,6 +68,11 @@ struct BeginRunRequest {
   std::string dataset;          // free text
   std::string protocol = "3d";  // the protocol the run is reported in ("3d" or "ab3dmot")
   double iou = 0.25;            // [1] IoU threshold of matches
+  // History metadata (storage::RunInfo): tags, a note, and where the run came from.
+  std::map<std::string, std::string> tags;
+  std::string note;
+  std::string client_version;
+  std::string source_commit;
 };
 
 struct EndRunReply {
@@ -94,8 +101,18 @@ struct AbortRequest {
 
 struct QueryRunsReply {
   std::vector<storage::RunRow> runs;  // without their configuration (RunInfo::config_json)
+  // The listing form (the request's `listing`): each run's headline metrics in its own protocol
+  // (protocol/run_query.h, HeadlineMetrics; empty for a run without metrics), parallel to runs,
+  // and how many runs passed the filters before offset and limit cut the page.
+  bool listing = false;
+  std::vector<std::map<std::string, double>> metrics;
+  int64_t total = 0;
+  int64_t offset = 0;
 };
-// Lists runs: name contains `name`, exactly `preset`, in `status` ("" = any of each).
+// Lists runs: name contains `name`, exactly `preset`, in `status` ("" = any of each); with
+// `listing`, also the history filters below, a sort and a page, and the reply in its listing
+// form. A server of an earlier version ignores what it does not know and answers the plain form
+// (a JSON array): the client then knows that it applied only the first three filters.
 struct QueryRunsRequest {
   static constexpr RequestKind kKind = RequestKind::kQueryRuns;
   static constexpr const char* kName = "query_runs";
@@ -103,6 +120,14 @@ struct QueryRunsRequest {
   std::string name;
   std::string preset;
   std::string status;  // a storage::RunStatus name, or ""
+  bool listing = false;
+  std::string since;                // [UTC ISO-8601] created at or after it
+  std::string dataset;              // the data set contains it
+  std::vector<std::string> tags;    // "KEY" (has the tag) or "KEY=VALUE"
+  std::vector<std::string> where;   // conditions "KEY OP VALUE" (protocol/run_query.h)
+  std::string sort = "id";          // "KEY" or "KEY:desc"
+  int64_t limit = 0;                // [count] at most this many runs; 0 = all
+  int64_t offset = 0;               // [count] skip this many first
 };
 
 struct SummaryReply {
@@ -114,6 +139,31 @@ struct SummaryRequest {
   static constexpr const char* kName = "summary";
   using Reply = SummaryReply;
   int64_t run_id = 0;
+};
+
+struct UpdateRunReply {
+  storage::RunRow run;  // the run after the change, without its configuration
+};
+// Changes a run's tags and note (storage::RunMetadataChange), in any status.
+struct UpdateRunRequest {
+  static constexpr RequestKind kKind = RequestKind::kUpdateRun;
+  static constexpr const char* kName = "update_run";
+  using Reply = UpdateRunReply;
+  int64_t run_id = 0;
+  std::map<std::string, std::string> set_tags;
+  std::vector<std::string> remove_tags;
+  std::optional<std::string> note;
+  std::string credential;  // needed unless the sender owns the run
+};
+
+struct DeleteRunReply {};
+// Deletes a run that is not running, with everything stored of it.
+struct DeleteRunRequest {
+  static constexpr RequestKind kKind = RequestKind::kDeleteRun;
+  static constexpr const char* kName = "delete_run";
+  using Reply = DeleteRunReply;
+  int64_t run_id = 0;
+  std::string credential;  // needed unless the sender owns the run
 };
 
 struct StatusReply {
@@ -177,6 +227,8 @@ transport::Request EncodeRequest(const SummaryRequest& r);
 transport::Request EncodeRequest(const StatusRequest& r);
 transport::Request EncodeRequest(const TracksRequest& r);
 transport::Request EncodeRequest(const ResumeRequest& r);
+transport::Request EncodeRequest(const UpdateRunRequest& r);
+transport::Request EncodeRequest(const DeleteRunRequest& r);
 
 // Addressing, where several servers share one store (cdkf-server --shared): a client names the
 // server it asks in the body's optional "server" field, that server's participant GUID
@@ -203,6 +255,8 @@ void EncodeReply(const SummaryReply& r, transport::Reply* reply);
 void EncodeReply(const StatusReply& r, transport::Reply* reply);
 void EncodeReply(const TracksReply& r, transport::Reply* reply);
 void EncodeReply(const ResumeReply& r, transport::Reply* reply);
+void EncodeReply(const UpdateRunReply& r, transport::Reply* reply);
+void EncodeReply(const DeleteRunReply& r, transport::Reply* reply);
 void EncodeReply(const BatchAck& r, transport::Reply* reply);
 
 // A successful wire Reply as T; Corruption naming the field for a malformed body (a reply of

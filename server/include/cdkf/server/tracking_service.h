@@ -54,6 +54,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -103,6 +104,11 @@ struct RunSpec {
   // counts do not depend on it (evaluation.h); the stored evaluation holds both protocols.
   std::string protocol = "3d";
   double iou = 0.25;  // IoU threshold of matches
+  // History metadata, stored as given (storage::RunInfo; ValidateRunMetadata).
+  std::map<std::string, std::string> tags;
+  std::string note;
+  std::string client_version;
+  std::string source_commit;
 };
 
 struct BatchAck {
@@ -213,6 +219,7 @@ class TrackingService {
   Result<ResumePoint> ResumeRun(int64_t run, const Caller& caller = Caller::Local());
 
   // Queries (forwarded to the store).
+  Result<std::vector<storage::RunRow>> ListRuns(const storage::RunFilter& filter);
   Result<std::vector<storage::RunRow>> ListRuns(
       const std::string& name = "", const std::string& preset = "",
       std::optional<storage::RunStatus> status = std::nullopt);
@@ -220,6 +227,12 @@ class TrackingService {
   Result<std::string> GetEvaluation(int64_t run);
   Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence,
                                                    std::optional<int> frame = std::nullopt);
+  // Changes a run's tags and note (storage::RunStore::UpdateRun) and returns it changed; deletes a
+  // run that is not in progress (storage::RunStore::DeleteRun). Both are changes of the run: its
+  // owner, or a client with its credential (Ownership above).
+  Result<storage::RunRow> UpdateRun(int64_t run, const storage::RunMetadataChange& change,
+                                    const Caller& caller = Caller::Local());
+  Status DeleteRun(int64_t run, const Caller& caller = Caller::Local());
   // Runs currently held in memory (begun, not ended).
   std::vector<int64_t> ActiveRuns();
   // Whether `run` is in progress on this server (its tracker in memory).

@@ -59,10 +59,10 @@ class PostgresRunStore final : public RunStore {
   Result<std::vector<StoredBatch>> GetBatches(int64_t run) override;
   Status ReopenRun(int64_t run) override;
   Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
-  Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
-                                       const std::string& preset_filter,
-                                       std::optional<RunStatus> status) override;
+  Result<std::vector<RunRow>> ListRuns(const RunFilter& filter) override;
   using RunStore::ListRuns;
+  Status UpdateRun(int64_t run, const RunMetadataChange& change) override;
+  Status DeleteRun(int64_t run) override;
   Result<RunRow> GetRun(int64_t run) override;
   Result<std::string> GetEvaluation(int64_t run) override;
   Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
@@ -86,6 +86,8 @@ class PostgresRunStore final : public RunStore {
     void operator()(pg_conn* c) const;
   };
   PostgresRunStore(std::unique_ptr<pg_conn, Closer> conn, Options options);
+  // Inside a transaction: applies `change` (tags, note) to `run`, and checks the tag count.
+  Status WriteMetadata(int64_t run, const RunMetadataChange& change, const std::string& what);
   std::unique_ptr<pg_conn, Closer> conn_;
   Options options_;
 };

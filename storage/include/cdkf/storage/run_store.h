@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -45,6 +46,15 @@ struct RunInfo {
   double iou = 0.25;             // [1] IoU threshold of the evaluation
   std::string owner;              // the client that began it ("" for in-process runs)
   std::string credential_sha256;  // SHA-256 (hex) of the run's credential ("" for none)
+  // Where it came from: the version of the client that submitted it, and the git commit of the
+  // client's working directory ("<40 hex>", "+dirty" appended for uncommitted changes; "" when
+  // not in a git checkout or unknown).
+  std::string client_version;
+  std::string source_commit;
+  // The run's history metadata: tags KEY=VALUE (ValidateTag) and a free-text note. Given at
+  // BeginRun and changed afterwards by UpdateRun; everything above is stored once.
+  std::map<std::string, std::string> tags;
+  std::string note;
 
   friend bool operator==(const RunInfo&, const RunInfo&) = default;
 };
@@ -65,6 +75,40 @@ struct RunRow {
   int64_t frames = 0;    // [count] frames committed so far
 };
 
+// The limits of a run's metadata: a tag key is 1-64 of [A-Za-z0-9_.-] starting with a letter or
+// digit; a value at most 256 bytes and a note at most 4096, without control characters other
+// than a note's newlines and tabs. InvalidArgument "<what>: tag <key>: ..." naming what is wrong.
+inline constexpr size_t kMaxTagKeyBytes = 64;
+inline constexpr size_t kMaxTagValueBytes = 256;
+inline constexpr size_t kMaxNoteBytes = 4096;
+inline constexpr size_t kMaxTagsPerRun = 64;
+Status ValidateTag(const std::string& key, const std::string& value, const std::string& what);
+Status ValidateNote(const std::string& note, const std::string& what);
+
+// A change of a run's metadata (RunStore::UpdateRun): tags set (added or replaced), tags removed
+// (a key it does not have is no error), and the note replaced when given.
+struct RunMetadataChange {
+  std::map<std::string, std::string> set_tags;
+  std::vector<std::string> remove_tags;
+  std::optional<std::string> note;
+};
+// What BeginRun checks of a new run's metadata: at most kMaxTagsPerRun tags, each ValidateTag,
+// the note ValidateNote, and client_version and source_commit at most 256 printable bytes.
+Status ValidateRunMetadata(const RunInfo& info, const std::string& what);
+// ValidateTag of each tag set, each key removed and ValidateNote of the note.
+Status ValidateChange(const RunMetadataChange& change, const std::string& what);
+
+// Which runs ListRuns returns; every field empty keeps every run.
+struct RunFilter {
+  std::string name;     // the name contains it (case-sensitive, no wildcards)
+  std::string preset;   // exactly this preset
+  std::optional<RunStatus> status;
+  std::string since;    // [UTC ISO-8601 as RunRow::created] created at or after it
+  std::string dataset;  // the data set contains it
+  // Each tag: the run has the key, with exactly this value when one is given.
+  std::vector<std::pair<std::string, std::optional<std::string>>> tags;
+};
+
 // One reported track of one frame.
 struct TrackRow {
   std::string sequence;
@@ -72,6 +116,7 @@ struct TrackRow {
   int track_id = 0;
   Box3D box;
   double score = 0.0;  // [1] track confidence
+  int type = 2;        // the track's object class, as AB3DMOT's ids: 1 pedestrian, 2 car, 3 cyclist
 
   friend bool operator==(const TrackRow&, const TrackRow&) = default;
 };
@@ -146,13 +191,27 @@ class RunStore {
   // Ends a running run with `status` (not kRunning), finished = now (UTC), and its evaluation.
   virtual Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) = 0;
 
-  // Runs ordered by id. `name_filter` keeps runs whose name contains it (case-sensitive),
-  // `preset_filter` runs with exactly that preset, `status` runs in that status; empty/nullopt
-  // filters keep everything.
-  virtual Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
-                                               const std::string& preset_filter,
-                                               std::optional<RunStatus> status) = 0;
-  Result<std::vector<RunRow>> ListRuns() { return ListRuns("", "", std::nullopt); }
+  // The runs that pass `filter` (RunFilter), ordered by id, with their tags and note.
+  virtual Result<std::vector<RunRow>> ListRuns(const RunFilter& filter) = 0;
+  Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
+                                       const std::string& preset_filter,
+                                       std::optional<RunStatus> status) {
+    RunFilter f;
+    f.name = name_filter;
+    f.preset = preset_filter;
+    f.status = status;
+    return ListRuns(f);
+  }
+  Result<std::vector<RunRow>> ListRuns() { return ListRuns(RunFilter{}); }
+
+  // Changes a run's tags and note (RunMetadataChange), in any status, in one transaction.
+  // InvalidArgument for a bad tag or note (ValidateChange) or more than kMaxTagsPerRun tags;
+  // NotFound for an unknown run.
+  virtual Status UpdateRun(int64_t run, const RunMetadataChange& change) = 0;
+
+  // Deletes a run that is not running with everything of it: frames, tracks, batches, inputs,
+  // tags, evaluation. InvalidArgument for a running run; NotFound for an unknown run.
+  virtual Status DeleteRun(int64_t run) = 0;
 
   // NotFound naming the id when there is no such run.
   virtual Result<RunRow> GetRun(int64_t run) = 0;
@@ -160,7 +219,9 @@ class RunStore {
   // The evaluation JSON given to FinishRun; NotFound when the run does not exist or has none.
   virtual Result<std::string> GetEvaluation(int64_t run) = 0;
 
-  // Tracks of `sequence` (of one `frame` if given), ordered by frame, then track id.
+  // Tracks of `sequence` (of one `frame` if given), ordered by frame, then in the order of the
+  // frame's FrameRow::track_rows when it was committed (the tracker's output order; rows stored
+  // before the store kept it: by track id).
   // NotFound for an unknown run; an unknown sequence gives an empty list.
   virtual Result<std::vector<TrackRow>> GetTracks(int64_t run, const std::string& sequence,
                                                   std::optional<int> frame) = 0;
@@ -182,5 +243,11 @@ class RunStore {
   // and ReopenRun also claims a running run whose holder's lease ran out.
   virtual bool Shared() const { return false; }
 };
+
+// RunStore::GetTracks, where no track is an error when the run has no such sequence or frame:
+// NotFound naming what it has ("run 3 has no sequence '0009'; it has 0000, 0001"); a frame it
+// has without any track is an empty answer. What `cdkf tracks` answers, from a server or a file.
+Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& store, int64_t run,
+                                             const std::string& sequence, std::optional<int> frame);
 
 }  // namespace cdkf::storage

@@ -56,6 +56,11 @@ struct OpenOptions {
   // A server's open: take the database's DatabaseLock first and hold it as long as the store
   // lives, so that a second server refuses to start, before it marks any run interrupted.
   bool exclusive = false;
+  // A reader's open (cdkf runs --db FILE): the file must exist and have this build's schema
+  // version; nothing is written to it (no migration, no run marked interrupted, no pragma that
+  // writes), and every method that writes fails with SQLite's "attempt to write a readonly
+  // database". Readers may open a database a server is writing (WAL).
+  bool read_only = false;
 };
 
 // What a checkpoint did: frames in the WAL, and how many of them are now in the database.
@@ -93,9 +98,9 @@ class SqliteRunStore final : public RunStore {
   Status ReopenRun(int64_t run) override;
   Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
   using RunStore::ListRuns;
-  Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
-                                       const std::string& preset_filter,
-                                       std::optional<RunStatus> status) override;
+  Result<std::vector<RunRow>> ListRuns(const RunFilter& filter) override;
+  Status UpdateRun(int64_t run, const RunMetadataChange& change) override;
+  Status DeleteRun(int64_t run) override;
   Result<RunRow> GetRun(int64_t run) override;
   Result<std::string> GetEvaluation(int64_t run) override;
   using RunStore::GetTracks;
@@ -132,6 +137,8 @@ class SqliteRunStore final : public RunStore {
   // IoError "<what>: database or disk is full: ..." once the file and its WAL together have
   // reached max_size_bytes_; OK without a limit.
   Status CheckRoomOnDisk(const std::string& what) const;
+  // Inside a write transaction: applies `change` (tags, note) to `run`, and checks the tag count.
+  Status WriteMetadata(int64_t run, const RunMetadataChange& change, const std::string& what);
 
   std::unique_ptr<sqlite3, Closer> db_;
   std::unique_ptr<internal::StatementCache> cache_;  // finalized before db_ closes

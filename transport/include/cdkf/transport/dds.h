@@ -108,6 +108,8 @@ enum class RequestKind : int32_t {
   kStatus = 6,
   kTracks = 7,  // tracks of a run: body {"sequence", "frame"?}
   kResume = 8,  // continue an interrupted or failed run: -> {"next_batch", "frames", ...}
+  kUpdateRun = 9,  // change a run's tags and note: -> the run
+  kDeleteRun = 10,  // delete a run that is not running, with all its rows
 };
 
 // IDL Request: a client's command.

@@ -1,0 +1,647 @@
+// cdkf runs / summary / show / compare / tracks / export (read a run's history from cdkf-server
+// or, with --db FILE, from a database file: client/history.h) and cdkf tag / delete (change it,
+// on the server).
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "cdkf/dataset/eval_json.h"
+#include "cdkf/dataset/kitti_io.h"
+#include "cdkf/dataset/text_fields.h"
+#include "cdkf/eval/tracking_eval.h"
+#include "cdkf/protocol/run_query.h"
+#include "commands.h"
+#include "credentials.h"
+#include "history.h"
+#include "iso_time.h"
+#include "printable.h"
+#include "rpc.h"
+#include "service_util.h"
+#include "table.h"
+
+namespace cdkf::client {
+
+namespace {
+
+using nlohmann::json;
+
+const json& Part(const json& j, const std::string& key) {
+  static const json kNone = json::object();
+  if (!j.is_object()) return kNone;
+  const auto it = j.find(key);
+  return it != j.end() && it->is_object() ? *it : kNone;
+}
+
+std::string Text(const json& j, const char* key) {
+  const auto it = j.is_object() ? j.find(key) : j.end();
+  return j.is_object() && it != j.end() && it->is_string() ? it->get<std::string>() : "";
+}
+
+// Why a run's evaluation has no metrics ("" when it has them): not finished, aborted, failed,
+// not evaluated.
+std::string NoMetrics(const json& evaluation) {
+  if (evaluation.is_null()) return "no evaluation yet";
+  for (const char* k : {"aborted", "abandoned", "error"}) {
+    if (evaluation.is_object() && evaluation.contains(k) && evaluation[k].is_string()) {
+      return std::string("the run ") + (std::string(k) == "error" ? "failed" : k) + ": " +
+             Printable(evaluation[k].get<std::string>(), 1024);
+    }
+  }
+  if (std::string why; NotEvaluated(evaluation, &why)) return "not evaluated: " + why;
+  return "";
+}
+
+std::string RunLabel(const json& run) {
+  return "run " + std::to_string(run.value("id", int64_t{0})) + " '" +
+         Printable(Text(run, "name")) + "'";
+}
+
+// The metrics table of a run's evaluation: a row per (scope, protocol), the overall first, then
+// each sequence when `per_sequence`.
+void PrintMetricsTable(const json& evaluation, bool per_sequence, bool csv, std::ostream& out) {
+  std::vector<Table::Column> columns = {{"scope", true}, {"protocol", true}};
+  for (const Table::Column& c : MetricColumns()) columns.push_back(c);
+  Table t(columns);
+  auto rows = [&](const std::string& scope, const json& block) {
+    for (eval::Protocol protocol : eval::kReportedProtocols) {
+      const char* p = eval::ProtocolName(protocol);
+      if (!block.contains(p)) continue;
+      std::vector<std::string> cells = {Printable(scope, 64), p};
+      for (std::string& c : MetricCells(Part(block, p))) cells.push_back(std::move(c));
+      t.Add(std::move(cells));
+    }
+  };
+  rows("overall", Part(evaluation, "overall"));
+  if (per_sequence) {
+    for (const auto& [name, block] : Part(evaluation, "per_sequence").items()) rows(name, block);
+  }
+  t.Print(out, csv);
+}
+
+// The runs' protocol metrics: a run's overall block in `protocol`.
+const json& OverallOf(const json& summary, const std::string& protocol) {
+  return Part(Part(Part(summary, "evaluation"), "overall"), protocol);
+}
+
+// b - a of a metric: counts as integers, percentages at two decimals; null when either is.
+json Delta(const json& a, const json& b, const dataset::MetricInfo& m) {
+  if (!a.is_number() || !b.is_number()) return nullptr;
+  if (!m.percent) return b.get<int64_t>() - a.get<int64_t>();
+  return std::round((b.get<double>() - a.get<double>()) * 100) / 100;
+}
+
+// "better" / "worse" / "" for a delta of `m`.
+std::string Mark(const json& delta, const dataset::MetricInfo& m) {
+  if (!delta.is_number() || m.better == dataset::Better::kNeither) return "";
+  const double d = delta.get<double>();
+  if (std::abs(d) < 1e-9) return "";
+  return (d > 0) == (m.better == dataset::Better::kHigher) ? "better" : "worse";
+}
+
+std::string SignedCell(const json& delta, const dataset::MetricInfo& m) {
+  if (!delta.is_number()) return "n/a";
+  std::string s = FormatMetric(delta, m);
+  if (delta.get<double>() > 0) s = "+" + s;
+  const std::string mark = Mark(delta, m);
+  return mark.empty() ? s : s + " " + mark;
+}
+
+}  // namespace
+
+void PrintEvaluation(const json& e, bool per_sequence, bool csv, std::ostream& out) {
+  if (const std::string why = NoMetrics(e); !why.empty()) {
+    out << (e.is_null() ? "(" + why + ")" : why) << "\n";
+    return;
+  }
+  PrintMetricsTable(e, per_sequence, csv, out);
+  if (!csv && e.contains("not_evaluated_sequences") && e["not_evaluated_sequences"].is_array() &&
+      !e["not_evaluated_sequences"].empty()) {
+    std::string names;
+    for (const json& n : e["not_evaluated_sequences"])
+      names += (names.empty() ? "" : ", ") + Printable(n.is_string() ? n.get<std::string>() : "");
+    out << "not evaluated (no ground truth): sequences " << names << "\n";
+  }
+}
+
+void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
+  auto add_common = [&](CLI::App* cmd, bool reads) {
+    AddServiceOptions(cmd, a);
+    if (reads) AddDbOption(cmd, a);
+  };
+
+  CLI::App* runs = app.add_subcommand(
+      "runs", "List stored runs: filter by name, preset, status, time, data set, tag, metric or "
+              "configuration; sort; page");
+  runs->add_option("--name", a.name, "Keep runs whose name contains this");
+  runs->add_option("--preset", a.preset_filter, "Keep runs of this preset");
+  runs->add_option("--since", a.since,
+                   "Keep runs created at or after this ISO-8601 date or time (2026-12-20, "
+                   "2026-12-20T14:30, ...Z or +01:00; without a zone: UTC)")
+      ->check([](const std::string& v) {
+        Result<std::string> t = ParseIsoTime(v);
+        return t.ok() ? std::string() : t.status().message();
+      })
+      ->transform([](std::string v) {
+        Result<std::string> t = ParseIsoTime(v);
+        return t.ok() ? *t : v;
+      });
+  runs->add_option("--status", a.status_filter, "Keep runs in this status")
+      ->check(CLI::IsMember({"running", "complete", "failed", "interrupted"}));
+  runs->add_option("--dataset", a.dataset_filter, "Keep runs whose data set contains this");
+  runs->add_option("--tag", a.tags, "Keep runs with this tag: KEY or KEY=VALUE (repeatable)")
+      ->check([](const std::string& v) {
+        auto t = protocol::ParseTagFilter(v);
+        return t.ok() ? std::string() : t.status().message();
+      });
+  runs->add_option("--where", a.where,
+                   "Keep runs where KEY OP VALUE holds (repeatable), OP one of >= <= > < == !=; "
+                   "KEY a metric (samota ... in the run's protocol, 3d.samota), id frames iou "
+                   "name preset dataset status created protocol note, tag.KEY or config.PATH; "
+                   "e.g. 'samota>=80'")
+      ->check([](const std::string& v) {
+        auto c = protocol::ParseRunCondition(v);
+        return c.ok() ? std::string() : c.status().message();
+      });
+  runs->add_option("--sort", a.sort, "Sort by KEY (as --where), KEY:desc for descending")
+      ->check([](const std::string& v) {
+        auto s = protocol::ParseRunSort(v);
+        return s.ok() ? std::string() : s.status().message();
+      });
+  runs->add_option("--limit", a.limit, "At most this many runs (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  runs->add_option("--offset", a.offset, "Skip this many first (the next page)")
+      ->check(CLI::NonNegativeNumber);
+  runs->add_flag("--csv", a.csv, "Print CSV instead of a table");
+  add_common(runs, true);
+  runs->callback([&] { exit_code = RunRuns(a, std::cout, std::cerr); });
+
+  CLI::App* summary = app.add_subcommand("summary", "A run's evaluation summary");
+  summary->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  summary->add_flag("--per-sequence", a.per_sequence, "Also each sequence's metrics (one table)");
+  summary->add_flag("--csv", a.csv, "Print the metrics table as CSV");
+  add_common(summary, true);
+  summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
+
+  CLI::App* show = app.add_subcommand(
+      "show", "A run's whole record: configuration, data set, software versions, source commit, "
+              "tags, note and metrics");
+  show->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  add_common(show, true);
+  show->callback([&] { exit_code = RunShow(a, std::cout, std::cerr); });
+
+  CLI::App* compare = app.add_subcommand(
+      "compare", "Runs' metrics side by side, each against the first, with better/worse marks");
+  compare->add_option("runs", a.run_ids, "Run ids, two or more; the first is the baseline")
+      ->required()
+      ->expected(2, 64)
+      ->check(CLI::PositiveNumber);
+  compare->add_flag("--per-sequence", a.per_sequence,
+                    "Also one metric (--metric) of each sequence, run by run");
+  compare->add_option("--metric", a.metric, "The metric of --per-sequence")
+      ->check([](const std::string& v) {
+        return dataset::FindMetric(v) != nullptr
+                   ? std::string()
+                   : "unknown metric '" + v + "' (one of " + dataset::MetricList() + ")";
+      });
+  compare->add_flag("--csv", a.csv, "Print CSV instead of tables");
+  add_common(compare, true);
+  compare->callback([&] { exit_code = RunCompare(a, std::cout, std::cerr); });
+
+  CLI::App* tracks = app.add_subcommand("tracks", "A run's tracks of one sequence");
+  tracks->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  tracks->add_option("--sequence", a.sequence, "Sequence name")->required();
+  tracks->add_option("--frame", a.frame, "Only this frame");
+  tracks->add_flag("--csv", a.csv, "Print CSV instead of a table");
+  add_common(tracks, true);
+  tracks->callback([&] { exit_code = RunTracks(a, std::cout, std::cerr); });
+
+  CLI::App* exp = app.add_subcommand(
+      "export", "Write a run's tracks as AB3DMOT/KITTI result files, as cdkf track writes them");
+  exp->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  exp->add_option("--out", a.out_dir, "Output folder (SSSS.txt per sequence)")->required();
+  add_common(exp, true);
+  exp->callback([&] { exit_code = RunExport(a, std::cout, std::cerr); });
+
+  CLI::App* tag = app.add_subcommand(
+      "tag", "Set or remove a run's tags and note (a run this user submitted)");
+  tag->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  tag->add_option("tags", a.tags, "Tags KEY=VALUE to set (KEY= for an empty value)");
+  tag->add_option("--remove", a.remove_tags, "Remove this tag (repeatable)");
+  CLI::Option* note = tag->add_option("--note", a.note, "Replace the run's note ('' clears it)");
+  add_common(tag, false);
+  tag->callback([&, note] {
+    a.note_given = note->count() > 0;
+    exit_code = RunTag(a, std::cout, std::cerr);
+  });
+
+  CLI::App* del = app.add_subcommand(
+      "delete", "Delete a run that is not running, with its frames, tracks and evaluation (a run "
+                "this user submitted)");
+  del->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  add_common(del, false);
+  del->callback([&] { exit_code = RunDelete(a, std::cout, std::cerr); });
+}
+
+Result<std::map<std::string, std::string>> ParseTagAssignments(
+    const std::vector<std::string>& specs) {
+  std::map<std::string, std::string> tags;
+  for (const std::string& s : specs) {
+    const size_t eq = s.find('=');
+    if (eq == std::string::npos) {
+      return Status::InvalidArgument("tag '" + s + "': expected KEY=VALUE");
+    }
+    const std::string key = s.substr(0, eq), value = s.substr(eq + 1);
+    CDKF_RETURN_IF_ERROR(storage::ValidateTag(key, value, "--tag"));
+    if (tags.count(key) != 0) {
+      return Status::InvalidArgument("--tag: tag " + key + " is given twice");
+    }
+    tags[key] = value;
+  }
+  return tags;
+}
+
+int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "runs", &code);
+  if (!history) return code;
+  protocol::QueryRunsRequest q;
+  q.name = a.name;
+  q.preset = a.preset_filter;
+  q.status = a.status_filter;
+  q.listing = true;
+  q.since = a.since;
+  q.dataset = a.dataset_filter;
+  q.tags = a.tags;
+  q.where = a.where;
+  q.sort = a.sort;
+  q.limit = a.limit;
+  q.offset = a.offset;
+  Result<protocol::QueryRunsReply> reply = history->Runs(q);
+  if (!reply.ok()) return Fail(err, "runs", reply.status());
+  if (a.json) {
+    out << ReplyJson(*reply).dump() << "\n";
+    return kExitOk;
+  }
+  Table t({{"id"},
+           {"status", true},
+           {"preset", true},
+           {"frames"},
+           {"sAMOTA"},
+           {"MOTA"},
+           {"created", true},
+           {"name", true},
+           {"tags", true}});
+  for (size_t i = 0; i < reply->runs.size(); ++i) {
+    const storage::RunRow& r = reply->runs[i];
+    const std::map<std::string, double>& m = reply->metrics[i];
+    auto metric = [&](const char* k) {
+      const auto it = m.find(k);
+      return it == m.end() ? std::string("-") : FormatMetric(json(it->second), *dataset::FindMetric(k));
+    };
+    std::string tags;
+    for (const auto& [k, v] : r.info.tags) tags += (tags.empty() ? "" : " ") + k + "=" + v;
+    // Names and tags are the users' text: printed escaped, so that one cannot clear the screen
+    // or forge rows (client/printable.h).
+    t.Add({std::to_string(r.id), std::string(storage::RunStatusName(r.status)),
+           Printable(r.info.preset, 64), std::to_string(r.frames), metric("samota"),
+           metric("mota"), Printable(r.created, 32), Printable(r.info.name),
+           Printable(tags, 512)});
+  }
+  t.Print(out, a.csv);
+  if (!a.csv) {
+    const int64_t shown = static_cast<int64_t>(reply->runs.size());
+    if (shown < reply->total) {
+      err << "cdkf runs: runs " << (shown == 0 ? 0 : reply->offset + 1) << "-"
+          << reply->offset + shown << " of " << reply->total;
+      if (reply->offset + shown < reply->total) {
+        err << "; the next page: --offset " << reply->offset + shown;
+      }
+      err << "\n";
+    }
+  }
+  return kExitOk;
+}
+
+int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "summary", &code);
+  if (!history) return code;
+  Result<protocol::SummaryReply> reply = history->Summary(a.run_id);
+  if (!reply.ok()) return Fail(err, "summary", reply.status());
+  const json j = ReplyJson(*reply);
+  if (a.json) {
+    out << j.dump() << "\n";
+    return kExitOk;
+  }
+  const json& r = j["run"];
+  if (!a.csv) {
+    out << RunLabel(r) << ": " << Text(r, "status") << ", preset "
+        << Printable(Text(r, "preset"), 64) << ", " << r.value("frames", int64_t{0})
+        << " frames\n";
+  }
+  const json& e = j["evaluation"];
+  PrintEvaluation(e, a.per_sequence, a.csv, NoMetrics(e).empty() ? out : (a.csv ? err : out));
+  return kExitOk;
+}
+
+int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "show", &code);
+  if (!history) return code;
+  Result<protocol::SummaryReply> reply = history->Summary(a.run_id);
+  if (!reply.ok()) return Fail(err, "show", reply.status());
+  const json j = ReplyJson(*reply);
+  if (a.json) {
+    out << j.dump() << "\n";
+    return kExitOk;
+  }
+  const json& r = j["run"];
+  auto field = [&](const char* label, const std::string& value) {
+    char head[32];
+    std::snprintf(head, sizeof(head), "%-17s", label);
+    out << head << (value.empty() ? "-" : value) << "\n";
+  };
+  field("run", std::to_string(r.value("id", int64_t{0})));
+  field("name", Printable(Text(r, "name")));
+  field("status", Text(r, "status"));
+  field("preset", Printable(Text(r, "preset"), 128));
+  field("dataset", Printable(Text(r, "dataset"), 1024));
+  field("protocol", Text(r, "protocol") + ", IoU " + (r.contains("iou") ? r["iou"].dump() : "?"));
+  field("frames", std::to_string(r.value("frames", int64_t{0})));
+  field("created", Printable(Text(r, "created"), 32));
+  field("finished", Printable(Text(r, "finished"), 32));
+  field("server version", Printable(Text(r, "software_version"), 64));
+  field("client version", Printable(Text(r, "client_version"), 64));
+  field("source commit", Printable(Text(r, "source_commit"), 64));
+  std::string tags;
+  for (const auto& [k, v] : Part(r, "tags").items())
+    tags += (tags.empty() ? "" : " ") + Printable(k, 64) + "=" +
+            Printable(v.is_string() ? v.get<std::string>() : "", 256);
+  field("tags", tags);
+  field("note", Printable(Text(r, "note"), 4096));
+  out << "configuration:\n";
+  if (j.contains("config") && j["config"].is_object()) {
+    std::string text = j["config"].dump(2);
+    for (size_t at = 0; at < text.size();) {  // indented, escaped line by line
+      const size_t nl = std::min(text.find('\n', at), text.size());
+      out << "  " << Printable(text.substr(at, nl - at), 4096) << "\n";
+      at = nl + 1;
+    }
+  } else {
+    out << "  -\n";
+  }
+  out << "metrics:\n";
+  if (const std::string why = NoMetrics(j["evaluation"]); !why.empty()) {
+    out << "  " << why << "\n";
+  } else {
+    PrintMetricsTable(j["evaluation"], false, false, out);
+  }
+  return kExitOk;
+}
+
+int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  std::vector<int64_t> ids = a.run_ids;
+  if (ids.empty() && a.run_id != 0 && a.run_b != 0) ids = {a.run_id, a.run_b};  // in-process
+  if (ids.size() < 2) {
+    err << "cdkf compare: give two or more runs\n";
+    return kExitUsage;
+  }
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "compare", &code);
+  if (!history) return code;
+  std::vector<json> summaries;
+  for (int64_t id : ids) {
+    Result<protocol::SummaryReply> reply = history->Summary(id);
+    if (!reply.ok()) return Fail(err, "compare", reply.status());
+    json s = ReplyJson(*reply);
+    if (const std::string why = NoMetrics(s["evaluation"]); !why.empty()) {
+      err << "cdkf compare: run " << id << " has no metrics to compare (" << why << ")\n";
+      return kExitUsage;
+    }
+    s.erase("config");
+    summaries.push_back(std::move(s));
+  }
+  // Each run with its overall metrics, per sequence, and its deltas from the first run.
+  json result = {{"baseline", ids.front()}, {"runs", json::array()}};
+  for (const json& s : summaries) {
+    json entry = {{"run", s["run"]},
+                  {"overall", Part(s["evaluation"], "overall")},
+                  {"per_sequence", Part(s["evaluation"], "per_sequence")},
+                  {"delta", json::object()}};
+    for (eval::Protocol protocol : eval::kReportedProtocols) {
+      const char* p = eval::ProtocolName(protocol);
+      json d = json::object();
+      for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+        d[m.key] = Delta(OverallOf(summaries.front(), p).value(m.key, json(nullptr)),
+                         OverallOf(s, p).value(m.key, json(nullptr)), m);
+      }
+      entry["delta"][p] = std::move(d);
+    }
+    result["runs"].push_back(std::move(entry));
+  }
+  if (a.json) {
+    out << result.dump() << "\n";
+    return kExitOk;
+  }
+  if (!a.csv) {
+    for (size_t i = 0; i < summaries.size(); ++i) {
+      out << (i == 0 ? "baseline " : "         ") << RunLabel(summaries[i]["run"]) << " ("
+          << Printable(Text(summaries[i]["run"], "preset"), 64) << ")\n";
+    }
+  }
+  for (eval::Protocol protocol : eval::kReportedProtocols) {
+    const char* p = eval::ProtocolName(protocol);
+    std::vector<Table::Column> columns = {{"protocol", true}, {"metric", true}};
+    columns.push_back({"run " + std::to_string(ids[0])});
+    for (size_t i = 1; i < ids.size(); ++i) {
+      columns.push_back({"run " + std::to_string(ids[i])});
+      columns.push_back({"vs " + std::to_string(ids[0]), true});
+    }
+    Table t(columns);
+    for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+      std::vector<std::string> row = {p, m.label};
+      for (size_t i = 0; i < summaries.size(); ++i) {
+        row.push_back(FormatMetric(OverallOf(summaries[i], p).value(m.key, json(nullptr)), m));
+        if (i > 0) row.push_back(SignedCell(result["runs"][i]["delta"][p][m.key], m));
+      }
+      t.Add(std::move(row));
+    }
+    if (!a.csv) out << "\n";
+    t.Print(out, a.csv);
+  }
+  if (a.per_sequence) {
+    const dataset::MetricInfo& m = *dataset::FindMetric(a.metric);
+    std::set<std::string> sequences;
+    for (const json& s : summaries)
+      for (const auto& [name, v] : Part(s["evaluation"], "per_sequence").items())
+        sequences.insert(name);
+    for (eval::Protocol protocol : eval::kReportedProtocols) {
+      const char* p = eval::ProtocolName(protocol);
+      std::vector<Table::Column> columns = {{"protocol", true}, {"sequence", true}};
+      columns.push_back({"run " + std::to_string(ids[0])});
+      for (size_t i = 1; i < ids.size(); ++i) {
+        columns.push_back({"run " + std::to_string(ids[i])});
+        columns.push_back({"vs " + std::to_string(ids[0]), true});
+      }
+      Table t(columns);
+      for (const std::string& seq : sequences) {
+        std::vector<std::string> row = {p, Printable(seq, 64)};
+        auto value = [&](size_t i) {
+          return Part(Part(Part(summaries[i]["evaluation"], "per_sequence"), seq), p)
+              .value(m.key, json(nullptr));
+        };
+        for (size_t i = 0; i < summaries.size(); ++i) {
+          row.push_back(FormatMetric(value(i), m));
+          if (i > 0) row.push_back(SignedCell(Delta(value(0), value(i), m), m));
+        }
+        t.Add(std::move(row));
+      }
+      if (!a.csv) out << "\n" << m.label << " per sequence\n";
+      t.Print(out, a.csv);
+    }
+  }
+  return kExitOk;
+}
+
+int RunTracks(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "tracks", &code);
+  if (!history) return code;
+  Result<protocol::TracksReply> reply =
+      history->Tracks(protocol::TracksRequest{a.run_id, a.sequence, a.frame});
+  if (!reply.ok()) return Fail(err, "tracks", reply.status());
+  if (a.json) {
+    out << ReplyJson(*reply).dump() << "\n";
+    return kExitOk;
+  }
+  Table t({{"frame"}, {"id"}, {"x"}, {"y"}, {"z"}, {"l"}, {"w"}, {"h"}, {"yaw"}, {"score"}});
+  auto f = [](double v, int decimals) {
+    char buf[48];
+    std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
+    return std::string(buf);
+  };
+  for (const storage::TrackRow& r : reply->tracks) {
+    t.Add({std::to_string(r.frame), std::to_string(r.track_id), f(r.box.x, 3), f(r.box.y, 3),
+           f(r.box.z, 3), f(r.box.l, 3), f(r.box.w, 3), f(r.box.h, 3), f(r.box.yaw, 4),
+           f(r.score, 4)});
+  }
+  t.Print(out, a.csv);
+  return kExitOk;
+}
+
+int RunExport(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "export", &code);
+  if (!history) return code;
+  Result<protocol::SummaryReply> summary = history->Summary(a.run_id);
+  if (!summary.ok()) return Fail(err, "export", summary.status());
+  const json evaluation = summary->evaluation_json.empty()
+                              ? json(nullptr)
+                              : json::parse(summary->evaluation_json, nullptr, false);
+  if (!evaluation.is_object() || !evaluation.contains("per_sequence")) {
+    err << "cdkf export: run " << a.run_id << " has not finished (no sequences recorded yet)\n";
+    return kExitServerError;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(a.out_dir, ec);
+  if (ec) {
+    err << "cdkf export: " << a.out_dir << ": cannot create: " << ec.message() << "\n";
+    return kExitUsage;
+  }
+  int files = 0, lines = 0;
+  for (const auto& [name, v] : evaluation["per_sequence"].items()) {
+    Result<protocol::TracksReply> tracks =
+        history->Tracks(protocol::TracksRequest{a.run_id, name, -1});
+    if (!tracks.ok()) return Fail(err, "export", tracks.status());
+    std::string text;
+    for (const storage::TrackRow& t : tracks->tracks) {
+      tracker::TrackOutput o;
+      o.id = t.track_id;
+      o.box = t.box;
+      o.info.type = t.type;
+      o.info.score = t.score;
+      text += dataset::FormatResultLine(t.frame, o);
+      ++lines;
+    }
+    if (Status st = dataset::WriteTextFile(a.out_dir + "/" + name + ".txt", text); !st.ok()) {
+      err << "cdkf export: " << st.message() << "\n";
+      return kExitUsage;
+    }
+    ++files;
+  }
+  out << "cdkf export: run " << a.run_id << ": " << files << " result files, " << lines
+      << " lines -> " << a.out_dir << "\n";
+  return kExitOk;
+}
+
+int RunTag(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  Result<std::map<std::string, std::string>> set = ParseTagAssignments(a.tags);
+  if (!set.ok()) {
+    err << "cdkf tag: " << set.status().message() << "\n";
+    return kExitUsage;
+  }
+  protocol::UpdateRunRequest r;
+  r.run_id = a.run_id;
+  r.set_tags = std::move(*set);
+  for (const std::string& k : a.remove_tags) {
+    if (Status s = storage::ValidateTag(k, "", "--remove"); !s.ok()) {
+      err << "cdkf tag: " << s.message() << "\n";
+      return kExitUsage;
+    }
+    if (r.set_tags.count(k) != 0) {
+      err << "cdkf tag: tag " << k << " is both set and removed\n";
+      return kExitUsage;
+    }
+    r.remove_tags.push_back(k);
+  }
+  if (a.note_given) {
+    if (Status s = storage::ValidateNote(a.note, "--note"); !s.ok()) {
+      err << "cdkf tag: " << s.message() << "\n";
+      return kExitUsage;
+    }
+    r.note = a.note;
+  }
+  if (r.set_tags.empty() && r.remove_tags.empty() && !r.note) {
+    err << "cdkf tag: nothing to change: give tags KEY=VALUE, --remove KEY or --note TEXT\n";
+    return kExitUsage;
+  }
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "tag", &code);
+  if (!session) return code;
+  r.credential = LoadCredential(a, a.run_id);
+  protocol::UpdateRunReply reply;
+  if ((code = Ask(*session, r, "tag", &reply, err)) != kExitOk) return code;
+  if (a.json) {
+    out << ReplyJson(reply).dump() << "\n";
+    return kExitOk;
+  }
+  std::string tags;
+  for (const auto& [k, v] : reply.run.info.tags)
+    tags += (tags.empty() ? "" : " ") + Printable(k, 64) + "=" + Printable(v, 256);
+  out << "cdkf tag: run " << a.run_id << " tags: " << (tags.empty() ? "(none)" : tags)
+      << "; note: " << (reply.run.info.note.empty() ? "(none)" : Printable(reply.run.info.note))
+      << "\n";
+  return kExitOk;
+}
+
+int RunDelete(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "delete", &code);
+  if (!session) return code;
+  protocol::DeleteRunReply reply;
+  code = Ask(*session, protocol::DeleteRunRequest{a.run_id, LoadCredential(a, a.run_id)},
+             "delete", &reply, err);
+  if (code != kExitOk) return code;
+  ForgetCredential(a, a.run_id);
+  if (a.json) {
+    out << json{{"deleted", a.run_id}}.dump() << "\n";
+  } else {
+    out << "cdkf delete: run " << a.run_id << " deleted\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace cdkf::client
