@@ -60,9 +60,13 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);
 
 struct StatsArgs {
-  std::string dir;      // a data set in the V2V4Real layout
-  std::string compare;  // optional second data set, printed side by side
+  std::string dir;      // a data set in the V2V4Real layout, or "" with --labels and --seqmap
+  std::string compare;  // optional second data set (V2V4Real layout), printed side by side
   bool json = false;
+  // Instead of `dir`: the folders as cdkf track and cdkf eval take them (KITTI).
+  std::vector<std::string> det;  // NAME=DIR, ego first (as cdkf track)
+  std::string labels;            // label folder
+  std::string seqmap;            // seqmap file
 };
 void RegisterStats(CLI::App& app, StatsArgs& args, int& exit_code);
 int RunStats(const StatsArgs& args, std::ostream& out, std::ostream& err);

@@ -1,5 +1,7 @@
-// cdkf dataset-stats: statistics of a data set in the V2V4Real layout, alone or side by side with
-// a second one (to calibrate a synthetic scene generator against the real data).
+// cdkf dataset-stats: statistics of a data set, over all classes and per class, alone or side by
+// side with a second one (to calibrate a synthetic scene generator against the real data). The
+// data set is a folder in the V2V4Real layout or the folders cdkf track and cdkf eval take
+// (--det, --labels, --seqmap: KITTI).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,8 +20,15 @@ namespace cdkf::client {
 namespace {
 
 using dataset::AgentStats;
+using dataset::ClassStats;
 using dataset::DatasetStats;
 using dataset::Distribution;
+
+// A data set's statistics over all classes and per class.
+struct StatsOfDataSet {
+  DatasetStats all;
+  std::vector<ClassStats> classes;
+};
 
 constexpr const char* kPrefix = "cdkf dataset-stats: ";
 
@@ -118,6 +127,29 @@ std::vector<Row> StatRows(const DatasetStats& s, const std::vector<std::string>&
   return rows;
 }
 
+// The classes of a data set, "car, pedestrian" (the table's header names them).
+std::string ClassNames(const StatsOfDataSet& s) {
+  std::vector<std::string> names;
+  for (const ClassStats& c : s.classes) names.push_back(c.name);
+  return Join(names);
+}
+
+// The rows of a data set: those over all classes, the number of classes, and with several
+// classes each class's rows labelled "<class>: ..." (without the rows every class shares).
+std::vector<Row> DataSetRows(const StatsOfDataSet& s, const std::vector<std::string>& labels) {
+  std::vector<Row> rows = StatRows(s.all, labels);
+  rows.push_back(Num("classes", static_cast<double>(s.classes.size()), 0));
+  if (s.classes.size() < 2) return rows;
+  for (const ClassStats& c : s.classes) {
+    for (Row& r : StatRows(c.stats, labels)) {
+      if (r.label == "sequences" || r.label == "frames" || r.label == "agents") continue;
+      r.label = c.name + ": " + r.label;
+      rows.push_back(std::move(r));
+    }
+  }
+  return rows;
+}
+
 // Pairs the agents of two data sets by position: ego with ego, the i-th other agent with the
 // i-th. Returns the row labels of each side; a pair of different names reads "a/b".
 std::pair<std::vector<std::string>, std::vector<std::string>> PairAgentLabels(
@@ -162,10 +194,11 @@ void PrintTable(const std::vector<std::vector<std::string>>& table, std::ostream
   for (size_t r = 1; r < table.size(); ++r) print_row(table[r]);
 }
 
-void PrintSingle(const DatasetStats& s, const std::string& dir, std::ostream& out) {
+void PrintSingle(const StatsOfDataSet& s, const std::string& dir, std::ostream& out) {
   out << "CDKF-Track data set statistics: " << dir << "\n";
+  out << "classes: " << ClassNames(s) << "\n";
   std::vector<std::vector<std::string>> table = {{"statistic", "value"}};
-  for (const Row& r : StatRows(s, s.agents)) table.push_back({r.label, Cell(r)});
+  for (const Row& r : DataSetRows(s, s.all.agents)) table.push_back({r.label, Cell(r)});
   PrintTable(table, out);
   out << "(percentiles are nearest-rank; a match is a BEV centre distance <= "
       << FormatNumber(dataset::kMatchRadius, 1) << " m in the same frame)\n";
@@ -177,12 +210,14 @@ std::string Ratio(const Row& a, const Row& b) {
   return FormatNumber(b.value / a.value, 3);
 }
 
-void PrintCompare(const DatasetStats& a, const std::string& dir_a, const DatasetStats& b,
+void PrintCompare(const StatsOfDataSet& a, const std::string& dir_a, const StatsOfDataSet& b,
                   const std::string& dir_b, std::ostream& out) {
   out << "CDKF-Track data set statistics: " << dir_a << " vs " << dir_b << "\n";
-  const auto [labels_a, labels_b] = PairAgentLabels(a.agents, b.agents);
-  const std::vector<Row> rows_a = StatRows(a, labels_a);
-  const std::vector<Row> rows_b = StatRows(b, labels_b);
+  out << "classes of " << dir_a << ": " << ClassNames(a) << "\n";
+  out << "classes of " << dir_b << ": " << ClassNames(b) << "\n";
+  const auto [labels_a, labels_b] = PairAgentLabels(a.all.agents, b.all.agents);
+  const std::vector<Row> rows_a = DataSetRows(a, labels_a);
+  const std::vector<Row> rows_b = DataSetRows(b, labels_b);
   // Ordered union by label: A's rows in order, each with B's row of the same label, then the
   // rows only B has (an unpaired agent, a visibility row of a different agent count).
   std::vector<std::vector<std::string>> table = {{"statistic", dir_a, dir_b, "ratio"}};
@@ -225,7 +260,7 @@ nlohmann::json DistributionJson(const Distribution& d, bool quartiles, bool max)
   return j;
 }
 
-nlohmann::json StatsJson(const DatasetStats& s, const std::string& dir) {
+nlohmann::json StatsJson(const DatasetStats& s) {
   nlohmann::json edges = nlohmann::json::array();
   nlohmann::json fractions = nlohmann::json::array();
   for (int k = 0; k < dataset::kRangeBins; ++k) {
@@ -249,8 +284,7 @@ nlohmann::json StatsJson(const DatasetStats& s, const std::string& dir) {
   nlohmann::json by_count = nlohmann::json::array();
   for (double f : s.seen_by_count) by_count.push_back(Number(f));
 
-  return {{"dir", dir},
-          {"sequences", s.sequences},
+  return {{"sequences", s.sequences},
           {"frames", s.frames},
           {"agents", s.agents},
           {"gt_boxes", s.gt_boxes},
@@ -267,28 +301,108 @@ nlohmann::json StatsJson(const DatasetStats& s, const std::string& dir) {
           {"match_radius_m", dataset::kMatchRadius}};
 }
 
+// The JSON of a data set: where it was read from (`source`: "dir", or "labels", "seqmap" and
+// "detections"), the statistics over all classes at the top level, and each class's under
+// "classes" (an array in the order of ClassesOf, each with its "name").
+nlohmann::json DataSetJson(const StatsOfDataSet& s, const nlohmann::json& source) {
+  nlohmann::json j = source;
+  j.update(StatsJson(s.all));
+  j["classes"] = nlohmann::json::array();
+  for (const ClassStats& c : s.classes) {
+    nlohmann::json one = {{"name", c.name}};
+    one.update(StatsJson(c.stats));
+    j["classes"].push_back(std::move(one));
+  }
+  return j;
+}
+
+// A data set read and counted: its statistics, its JSON source keys and its name in tables.
+struct LoadedDataSet {
+  StatsOfDataSet stats;
+  nlohmann::json source;
+  std::string name;
+};
+
+Result<StatsOfDataSet> Compute(const Result<dataset::StatsInput>& input) {
+  if (!input.ok()) return input.status();
+  StatsOfDataSet s;
+  CDKF_ASSIGN_OR_RETURN(s.all, dataset::ComputeStats(*input));
+  CDKF_ASSIGN_OR_RETURN(s.classes, dataset::ComputeClassStats(*input));
+  return s;
+}
+
+// The data set of `args`: the folder `dir` (V2V4Real layout), else --det, --labels, --seqmap.
+Result<LoadedDataSet> LoadDataSet(const StatsArgs& args) {
+  LoadedDataSet d;
+  if (!args.dir.empty()) {
+    CDKF_ASSIGN_OR_RETURN(d.stats, Compute(dataset::LoadStatsInput(args.dir)));
+    d.source = {{"dir", args.dir}};
+    d.name = args.dir;
+    return d;
+  }
+  CDKF_ASSIGN_OR_RETURN(std::vector<AgentInput> agents, ParseAgents(args.det));
+  dataset::StatsFiles files;
+  files.seqmap = args.seqmap;
+  files.label_dir = args.labels;
+  nlohmann::json detections = nlohmann::json::object();
+  for (const AgentInput& a : agents) {
+    files.agent_names.push_back(a.name);
+    files.agent_dirs.push_back(a.dir);
+    detections[a.name] = a.dir;
+  }
+  CDKF_ASSIGN_OR_RETURN(d.stats, Compute(dataset::LoadStatsInput(files)));
+  d.source = {{"labels", args.labels}, {"seqmap", args.seqmap}, {"detections", detections}};
+  d.name = args.labels;
+  return d;
+}
+
 }  // namespace
 
 void RegisterStats(CLI::App& app, StatsArgs& args, int& exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "dataset-stats",
-      "Statistics of a data set in the V2V4Real layout (seqmap.txt, label/, detection/<agent>/)");
-  cmd->add_option("dir", args.dir, "Data set folder")->required();
+      "Statistics of a data set, over all classes and per class: a folder in the V2V4Real layout "
+      "(seqmap.txt, label/, detection/<agent>/), or --labels and --seqmap with any --det as "
+      "cdkf track and cdkf eval take them (KITTI)");
+  cmd->add_option("dir", args.dir, "Data set folder in the V2V4Real layout");
+  cmd->add_option("--det", args.det,
+                  "Instead of DIR: agent detections NAME=DIR (repeatable; ego first), as cdkf "
+                  "track takes them");
+  cmd->add_option("--labels", args.labels,
+                  "Instead of DIR: folder of KITTI tracking label files SSSS.txt");
+  cmd->add_option("--seqmap", args.seqmap, "Instead of DIR: seqmap file");
   cmd->add_option("--compare", args.compare,
-                  "Second data set, printed side by side with the ratio DIR2/DIR");
+                  "Second data set (V2V4Real layout), printed side by side with the ratio "
+                  "DIR2/DIR");
   cmd->add_flag("--json", args.json, "Print one JSON object instead of a table");
   cmd->callback([&args, &exit_code]() { exit_code = RunStats(args, std::cout, std::cerr); });
 }
 
 int RunStats(const StatsArgs& args, std::ostream& out, std::ostream& err) {
-  Result<DatasetStats> a = dataset::ComputeDatasetStats(args.dir);
+  const bool files = !args.det.empty() || !args.labels.empty() || !args.seqmap.empty();
+  if (args.dir.empty() == !files) {
+    err << kPrefix
+        << (files ? "give either DIR (V2V4Real layout) or --labels and --seqmap (with any --det), "
+                    "not both\n"
+                  : "give DIR (V2V4Real layout) or --labels and --seqmap (with any --det)\n");
+    return 2;
+  }
+  if (files && (args.labels.empty() || args.seqmap.empty())) {
+    err << kPrefix << (args.labels.empty() ? "--labels" : "--seqmap")
+        << " is missing: --det, --labels and --seqmap name a data set together (--labels and "
+           "--seqmap required)\n";
+    return 2;
+  }
+  Result<LoadedDataSet> a = LoadDataSet(args);
   if (!a.ok()) {
     err << kPrefix << a.status().message() << "\n";
     return 2;
   }
-  std::optional<DatasetStats> b;
+  std::optional<LoadedDataSet> b;
   if (!args.compare.empty()) {
-    Result<DatasetStats> r = dataset::ComputeDatasetStats(args.compare);
+    StatsArgs second;
+    second.dir = args.compare;
+    Result<LoadedDataSet> r = LoadDataSet(second);
     if (!r.ok()) {
       err << kPrefix << r.status().message() << "\n";
       return 2;
@@ -297,18 +411,19 @@ int RunStats(const StatsArgs& args, std::ostream& out, std::ostream& err) {
   }
   if (args.json) {
     if (b) {
-      out << nlohmann::json{{"a", StatsJson(*a, args.dir)}, {"b", StatsJson(*b, args.compare)}}
+      out << nlohmann::json{{"a", DataSetJson(a->stats, a->source)},
+                            {"b", DataSetJson(b->stats, b->source)}}
                  .dump()
           << "\n";
     } else {
-      out << StatsJson(*a, args.dir).dump() << "\n";
+      out << DataSetJson(a->stats, a->source).dump() << "\n";
     }
     return 0;
   }
   if (b) {
-    PrintCompare(*a, args.dir, *b, args.compare, out);
+    PrintCompare(a->stats, a->name, b->stats, b->name, out);
   } else {
-    PrintSingle(*a, args.dir, out);
+    PrintSingle(a->stats, a->name, out);
   }
   return 0;
 }

@@ -1,10 +1,12 @@
 #include "cdkf/dataset/dataset_stats.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <numeric>
+#include <set>
 #include <system_error>
 #include <utility>
 
@@ -232,24 +234,30 @@ Result<std::vector<std::string>> ListAgents(const std::string& detection_dir) {
   return agents;
 }
 
-Result<StatsInput> LoadStatsInput(const std::string& dir) {
+Result<StatsInput> LoadStatsInput(const StatsFiles& files) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
-  const fs::path root(dir);
-  CDKF_ASSIGN_OR_RETURN(std::vector<SeqmapEntry> seqmap,
-                        ReadSeqmap((root / "seqmap.txt").string()));
-  const std::string detection_dir = (root / "detection").string();
-  CDKF_ASSIGN_OR_RETURN(std::vector<std::string> agents, ListAgents(detection_dir));
-
+  if (!fs::is_directory(files.label_dir, ec)) {
+    return Status::NotFound("label folder " + files.label_dir + ": not a directory");
+  }
+  for (const std::string& d : files.agent_dirs) {
+    if (!fs::is_directory(d, ec)) {
+      return Status::NotFound("detection folder " + d + ": not a directory");
+    }
+  }
+  if (files.agent_names.size() != files.agent_dirs.size()) {
+    return Status::InvalidArgument(std::to_string(files.agent_names.size()) + " agent names for " +
+                                   std::to_string(files.agent_dirs.size()) + " folders");
+  }
+  CDKF_ASSIGN_OR_RETURN(std::vector<SeqmapEntry> seqmap, ReadSeqmap(files.seqmap));
   StatsInput input;
-  input.agents = std::move(agents);
+  input.agents = files.agent_names;
   for (const SeqmapEntry& e : seqmap) {
     StatsSequence seq;
     seq.name = e.name;
     seq.first = e.first;
     seq.num_frames = e.num_frames();
-    const std::string label_path = (root / "label" / (e.name + ".txt")).string();
+    const std::string label_path = (fs::path(files.label_dir) / (e.name + ".txt")).string();
     CDKF_ASSIGN_OR_RETURN(auto gt, ReadTrackingFile(label_path, TrackingFileKind::kLabels));
     for (const eval::TrackingObject& o : gt) {
       if (IsGroundTruthBox(o) && (o.frame < e.first || o.frame > e.last)) {
@@ -259,15 +267,86 @@ Result<StatsInput> LoadStatsInput(const std::string& dir) {
       }
     }
     seq.ground_truth = std::move(gt);
-    for (const std::string& agent : input.agents) {
-      const std::string path = (fs::path(detection_dir) / agent / (e.name + ".txt")).string();
-      CDKF_ASSIGN_OR_RETURN(std::vector<DetectionRow> rows, ReadDetections(path));
-      CDKF_ASSIGN_OR_RETURN(auto frames, GroupByFrame(rows, e.first, e.last, path));
-      seq.detections.push_back(std::move(frames));
-    }
+    CDKF_ASSIGN_OR_RETURN(seq.detections, ReadAgentFrames(files.agent_dirs, e));
     input.sequences.push_back(std::move(seq));
   }
   return input;
+}
+
+Result<StatsInput> LoadStatsInput(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
+  const fs::path root(dir);
+  StatsFiles files;
+  files.seqmap = (root / "seqmap.txt").string();
+  files.label_dir = (root / "label").string();
+  const std::string detection_dir = (root / "detection").string();
+  CDKF_ASSIGN_OR_RETURN(files.agent_names, ListAgents(detection_dir));
+  for (const std::string& agent : files.agent_names) {
+    files.agent_dirs.push_back((fs::path(detection_dir) / agent).string());
+  }
+  return LoadStatsInput(files);
+}
+
+std::string DetectionClass(const tracker::Detection& d) {
+  std::string name = TypeName(d.type);
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
+}
+
+std::vector<std::string> ClassesOf(const StatsInput& input) {
+  std::set<std::string> present;
+  for (const StatsSequence& seq : input.sequences) {
+    for (const eval::TrackingObject& o : seq.ground_truth) {
+      if (IsGroundTruthBox(o)) present.insert(o.type);
+    }
+    for (const auto& agent : seq.detections) {
+      for (const auto& frame : agent) {
+        for (const tracker::Detection& d : frame) present.insert(DetectionClass(d));
+      }
+    }
+  }
+  std::vector<std::string> classes;
+  for (const char* c : {"car", "pedestrian", "cyclist"}) {
+    if (present.erase(c) > 0) classes.push_back(c);
+  }
+  classes.insert(classes.end(), present.begin(), present.end());  // std::set: in name order
+  return classes;
+}
+
+StatsInput OfClass(const StatsInput& input, const std::string& name) {
+  StatsInput out;
+  out.agents = input.agents;
+  for (const StatsSequence& seq : input.sequences) {
+    StatsSequence s;
+    s.name = seq.name;
+    s.first = seq.first;
+    s.num_frames = seq.num_frames;
+    for (const eval::TrackingObject& o : seq.ground_truth) {
+      if (o.type == name) s.ground_truth.push_back(o);
+    }
+    s.detections.resize(seq.detections.size());
+    for (size_t a = 0; a < seq.detections.size(); ++a) {
+      s.detections[a].resize(seq.detections[a].size());
+      for (size_t f = 0; f < seq.detections[a].size(); ++f) {
+        for (const tracker::Detection& d : seq.detections[a][f]) {
+          if (DetectionClass(d) == name) s.detections[a][f].push_back(d);
+        }
+      }
+    }
+    out.sequences.push_back(std::move(s));
+  }
+  return out;
+}
+
+Result<std::vector<ClassStats>> ComputeClassStats(const StatsInput& input) {
+  std::vector<ClassStats> out;
+  for (const std::string& c : ClassesOf(input)) {
+    CDKF_ASSIGN_OR_RETURN(DatasetStats s, ComputeStats(OfClass(input, c)));
+    out.push_back({c, std::move(s)});
+  }
+  return out;
 }
 
 Result<DatasetStats> ComputeDatasetStats(const std::string& dir) {

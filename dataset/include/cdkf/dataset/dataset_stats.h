@@ -1,12 +1,22 @@
-// Descriptive statistics of a cooperative tracking data set in the V2V4Real layout, used to
-// calibrate a synthetic scene generator against the real data (`cdkf dataset-stats`).
+// Descriptive statistics of a (cooperative) tracking data set, over all classes and per class,
+// used to calibrate a synthetic scene generator against the real data (`cdkf dataset-stats`).
 //
-// Layout read by ComputeDatasetStats(dir):
-//   dir/seqmap.txt                  "SSSS empty FIRST LAST" per sequence
-//   dir/label/SSSS.txt              KITTI tracking labels (a missing file is an error)
-//   dir/detection/<agent>/SSSS.txt  AB3DMOT detections in the ego frame (missing: no detections)
-// Agents are the sub-folders of dir/detection/: "ego" first, the others sorted by name; a data
-// set without a detection/ folder has no agents.
+// Two layouts:
+//  * The V2V4Real layout, read by ComputeDatasetStats(dir) / LoadStatsInput(dir):
+//      dir/seqmap.txt                  "SSSS empty FIRST LAST" per sequence
+//      dir/label/SSSS.txt              KITTI tracking labels (a missing file is an error)
+//      dir/detection/<agent>/SSSS.txt  AB3DMOT detections in the ego frame (missing: none)
+//    Agents are the sub-folders of dir/detection/: "ego" first, the others sorted by name; a
+//    data set without a detection/ folder has no agents.
+//  * Folders as `cdkf track` and `cdkf eval` take them (KITTI: one detection folder, the label
+//    folder and a seqmap anywhere), read by LoadStatsInput(StatsFiles): the same files, each
+//    agent's folder and the label folder named one by one.
+//
+// Classes: a ground-truth box's class is its label type, lower-cased ("car", "van", "person",
+// ... as KITTI names them); a detection's is the KITTI name of its type id, lower-cased ("car"
+// for 2). The statistics of a class (OfClass) keep only that class's boxes on both sides, so its
+// precision and recall match within the class; the statistics over all classes match across
+// classes.
 //
 // Conventions:
 //   * The bird's-eye-view (BEV) plane is the file's (x, z) plane (x forward, z lateral); the ego
@@ -21,7 +31,7 @@
 //   * Statistics of an empty sample (a mean, a percentile, a fraction of nothing) are NaN.
 //
 // Everything here is a pure function of its arguments except ComputeDatasetStats(dir) and
-// LoadStatsInput(dir), which read files; all are thread-compatible.
+// LoadStatsInput, which read files; all are thread-compatible.
 #pragma once
 
 #include <array>
@@ -117,9 +127,40 @@ Result<DatasetStats> ComputeStats(const StatsInput& input);
 // missing.
 Result<std::vector<std::string>> ListAgents(const std::string& detection_dir);
 
-// Reads a data set in the layout above with the readers of kitti_io.h. Errors are theirs (file,
-// line, field) or NotFound naming `dir` when it is not a directory.
+// Reads a data set in the V2V4Real layout with the readers of kitti_io.h. Errors are theirs
+// (file, line, field) or NotFound naming `dir` when it is not a directory.
 Result<StatsInput> LoadStatsInput(const std::string& dir);
+
+// The files of a data set named one by one (the second layout above).
+struct StatsFiles {
+  std::string seqmap;      // seqmap file
+  std::string label_dir;   // label folder: SSSS.txt per sequence of the seqmap (required)
+  std::vector<std::string> agent_names;  // in the order given, ego first by convention
+  std::vector<std::string> agent_dirs;   // agent_dirs[a]: agent a's folder of SSSS.txt
+};
+
+// Reads the files of `files`. Errors are the readers' (file, line, field), or NotFound naming a
+// label folder or agent folder that is not a directory.
+Result<StatsInput> LoadStatsInput(const StatsFiles& files);
+
+// The class of a detection: the KITTI name of its type id, lower-cased ("car" for 2).
+std::string DetectionClass(const tracker::Detection& d);
+
+// The classes of the ground truth (DontCare left out) and the detections: car, pedestrian,
+// cyclist first (those present), then the others in name order.
+std::vector<std::string> ClassesOf(const StatsInput& input);
+
+// `input` with only the ground truth and detections of class `name`.
+StatsInput OfClass(const StatsInput& input, const std::string& name);
+
+// The statistics of one class.
+struct ClassStats {
+  std::string name;
+  DatasetStats stats;
+};
+
+// ComputeStats of OfClass(input, c) for each c of ClassesOf(input), in that order.
+Result<std::vector<ClassStats>> ComputeClassStats(const StatsInput& input);
 
 // LoadStatsInput followed by ComputeStats.
 Result<DatasetStats> ComputeDatasetStats(const std::string& dir);
