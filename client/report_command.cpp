@@ -5,10 +5,16 @@
 //                         the recall sweeps plotted (sMOTA and MOTA against recall), and
 //                         bird's-eye-view plots of chosen frames (ground truth, each agent's
 //                         detections, the fused representatives, the tracks with their ids)
-//   sweep-<protocol>.svg  the sweep plots
+//   sweep-<protocol>.svg  the sweep plots (several classes: sweep-<class>-<protocol>.svg)
 //   bev-<seq>-<frame>.svg the bird's-eye views
-//   summary.json          {"run", "evaluation", "sweep"}: usable as a cdkf gate --baseline
+//   summary.json          {"run", "evaluation", "sweep"}: usable as a cdkf gate --baseline; the
+//                         sweep is {protocol: rows}, with several classes {class: {protocol: rows}}
 //   results/              (server form) the run's tracks as result files, as cdkf export writes
+//
+// Classes: the evaluation covers the classes cdkf-server evaluates (dataset::ClassesToEvaluate);
+// the page names the class, and with several the summary and per-sequence tables hold their
+// mean and are followed by each class's. The server stores no track's class, so the server form
+// writes the tracks as the evaluated class and gives no sweep for a run of several classes.
 //
 // The server form takes the run's stored evaluation for the tables and re-evaluates its exported
 // tracks against --labels for the sweep, which the server does not store. The representatives
@@ -17,6 +23,7 @@
 // which are in the ego frame as cdkf track and cdkf submit read them. The output depends only on
 // the inputs (no clock), so the same inputs give the same bytes.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -84,8 +91,10 @@ struct FrameRef {
   int frame = 0;
 };
 
-// One AB3DMOT-style evaluation per protocol over all sequences (with the sweep) and per
-// sequence, laid out like the server's stored evaluation.
+// One AB3DMOT-style evaluation per class (dataset::ClassesToEvaluate, as the server chooses them)
+// and protocol over all sequences (with the sweep) and per sequence, laid out like the server's
+// stored evaluation (dataset::ClassesDocument). `sweeps` gets {protocol: rows} with one class,
+// {class: {protocol: rows}} with several.
 Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation, json* sweeps) {
   std::vector<eval::SequenceData> all;
   for (const Sequence& s : seqs) {
@@ -98,15 +107,36 @@ Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation,
   }
   const std::vector<eval::Protocol> protocols(std::begin(eval::kReportedProtocols),
                                               std::end(eval::kReportedProtocols));
-  eval::EvalOptions opt;
-  opt.min_iou = iou;
-  CDKF_ASSIGN_OR_RETURN(std::vector<eval::SplitEvaluation> split,
-                        eval::EvaluateSplit(all, opt, protocols));
-  for (size_t i = 0; i < protocols.size(); ++i)
-    (*sweeps)[kProtocols[i]] = dataset::SummaryToJson((split)[i].overall, true)["sweep"];
-  const json e = dataset::EvaluationDocument(all, split, iou);
+  const std::vector<std::string> classes = dataset::ClassesToEvaluate(all);
+  std::vector<json> docs;
+  for (const std::string& c : classes) {
+    eval::EvalOptions opt;
+    opt.min_iou = iou;
+    opt.object_class = c;
+    CDKF_ASSIGN_OR_RETURN(std::vector<eval::SplitEvaluation> split,
+                          eval::EvaluateSplit(all, opt, protocols));
+    json& sweep = classes.size() == 1 ? *sweeps : (*sweeps)[c];
+    for (size_t i = 0; i < protocols.size(); ++i)
+      sweep[kProtocols[i]] = dataset::SummaryToJson(split[i].overall, true)["sweep"];
+    docs.push_back(dataset::EvaluationDocument(all, split, iou));
+  }
+  const json e = dataset::ClassesDocument(classes, std::move(docs));
   if (evaluation != nullptr) *evaluation = e;
   return Status::Ok();
+}
+
+// The classes of an evaluation document: those under "classes" in the order of "class", or the
+// one "class" names (car for a document from before classes).
+std::vector<std::string> ClassesOfDocument(const json& e) {
+  std::vector<std::string> out;
+  std::stringstream ss(e.contains("class") && e["class"].is_string()
+                           ? e["class"].get<std::string>()
+                           : std::string("car"));
+  for (std::string c; std::getline(ss, c, ',');) {
+    if (!c.empty()) out.push_back(c);
+  }
+  if (out.empty()) out.push_back("car");
+  return out;
 }
 
 Result<std::vector<FrameRef>> ParseFrames(const std::string& spec,
@@ -269,9 +299,10 @@ std::string BevSvg(const std::string& id, const FrameRef& fr, const Sequence& se
   return plot.Render();
 }
 
-std::string SweepSvg(const std::string& protocol, const json& rows) {
-  SvgPlot plot("sweep-" + protocol, 900, 420);
-  plot.SetTitle("Recall sweep, protocol " + protocol + ": sMOTA and MOTA against recall");
+// The sweep plot `sweep-<tag>` of `what` ("protocol 3d", "class car, protocol 3d").
+std::string SweepSvg(const std::string& tag, const std::string& what, const json& rows) {
+  SvgPlot plot("sweep-" + tag, 900, 420);
+  plot.SetTitle("Recall sweep, " + what + ": sMOTA and MOTA against recall");
   plot.SetAxisLabels("recall", "[%]");
   double lo = 0;
   std::vector<SvgPlot::Point> smota, mota;
@@ -372,6 +403,15 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
     err << kPrefix << dir << ": cannot create: " << ec.message() << "\n";
     return kExitUsage;
   }
+  // The stored tracks carry no class: they take the evaluated class when there is one (car
+  // with several; the sweep is then not recomputed, see RunReport).
+  const std::vector<std::string> classes = ClassesOfDocument(e);
+  int type = 2;
+  for (int t = 1; t <= 3 && classes.size() == 1; ++t) {
+    std::string n = dataset::TypeName(t);
+    n[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(n[0])));
+    if (n == classes[0]) type = t;
+  }
   for (const auto& [name, v] : e["per_sequence"].items()) {
     json tracks;
     if (int rc = FetchTracks(*session, a.run_id, name, -1, "report", &tracks, err); rc != kExitOk) {
@@ -384,7 +424,7 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
       o.box = Box3D{t["x"].get<double>(),  t["y"].get<double>(), t["z"].get<double>(),
                     t["l"].get<double>(),  t["w"].get<double>(), t["h"].get<double>(),
                     t["yaw"].get<double>()};
-      o.info.type = 2;
+      o.info.type = type;
       o.info.score = t["score"].get<double>();
       text += dataset::FormatResultLine(t["frame"].get<int>(), o);
     }
@@ -545,16 +585,17 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
     return kExitUsage;
   }
 
-  // Evaluation: computed offline; stored by the server (the sweep re-evaluated here).
-  json evaluation, sweeps = json::object();
-  const bool can_sweep = !a.labels.empty() && !seqmap.empty();
+  // Evaluation: computed offline; stored by the server (the sweep re-evaluated here). The
+  // server stores no track's class, so a run of several classes gets no sweep.
+  json evaluation = server ? summary["evaluation"] : json(nullptr), sweeps = json::object();
+  const bool several_stored = server && ClassesOfDocument(evaluation).size() > 1;
+  const bool can_sweep = !a.labels.empty() && !seqmap.empty() && !several_stored;
   if (!server) {
     if (Status st = Evaluate(seqs, a.iou, &evaluation, &sweeps); !st.ok()) {
       err << kPrefix << st.message() << "\n";
       return kExitUsage;
     }
   } else {
-    evaluation = summary["evaluation"];
     if (can_sweep) {
       const double iou = evaluation.value("iou", 0.25);
       json local = nullptr;
@@ -577,27 +618,45 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
   // Plots.
   std::vector<std::pair<std::string, std::string>> svgs;  // id, svg
   std::string sweep_html, bev_html;
+  const std::vector<std::string> classes = ClassesOfDocument(evaluation);
+  const bool several = classes.size() > 1;
   if (can_sweep) {
-    for (const char* p : kProtocols) {
-      const std::string svg = SweepSvg(p, sweeps[p]);
-      svgs.emplace_back(std::string("sweep-") + p, svg);
-      sweep_html += "<figure id=\"figure-sweep-" + std::string(p) + "\">\n" + svg +
-                    "<figcaption>Protocol " + p + ": " + std::to_string(sweeps[p].size()) +
-                    " recall points reached. <a href=\"sweep-" + p +
-                    ".svg\">SVG file</a></figcaption>\n</figure>\n";
-      sweep_html += "<details><summary>Sweep table, protocol " + std::string(p) +
-                    "</summary>\n<table id=\"sweep-table-" + p +
-                    "\">\n<tr><th>recall</th><th>threshold</th><th>sMOTA</th><th>MOTA</th>"
-                    "<th>MOTP</th><th>TP</th><th>FP</th><th>FN</th><th>IDS</th></tr>\n";
-      for (const json& r : sweeps[p]) {
-        sweep_html += "<tr><td>" + Fixed(r["recall"].get<double>(), 3) + "</td><td>" +
-                      Fixed(r["threshold"].get<double>(), 6) + "</td><td>" + Cell(r, "smota") +
-                      "</td><td>" + Cell(r, "mota") + "</td><td>" + Cell(r, "motp") + "</td><td>" +
-                      Cell(r, "tp") + "</td><td>" + Cell(r, "fp") + "</td><td>" + Cell(r, "fn") +
-                      "</td><td>" + Cell(r, "ids") + "</td></tr>\n";
+    for (const std::string& c : classes) {
+      if (several) sweep_html += "<h3>Class " + H(c) + "</h3>\n";
+      for (const char* p : kProtocols) {
+        // One class: sweep-<protocol>; several: sweep-<class>-<protocol>.
+        const std::string tag = several ? c + "-" + p : std::string(p);
+        const json& rows = several ? sweeps[c][p] : sweeps[p];
+        const std::string what =
+            several ? "class " + c + ", protocol " + p : std::string("protocol ") + p;
+        const std::string svg = SweepSvg(tag, what, rows);
+        svgs.emplace_back("sweep-" + tag, svg);
+        const std::string caption =
+            several ? "Class " + c + ", protocol " + p : "Protocol " + std::string(p);
+        sweep_html += "<figure id=\"figure-sweep-" + H(tag) + "\">\n" + svg + "<figcaption>" +
+                      H(caption) + ": " + std::to_string(rows.size()) +
+                      " recall points reached. <a href=\"sweep-" + H(tag) +
+                      ".svg\">SVG file</a></figcaption>\n</figure>\n";
+        sweep_html += "<details><summary>Sweep table, " + H(what) +
+                      "</summary>\n<table id=\"sweep-table-" + H(tag) +
+                      "\">\n<tr><th>recall</th><th>threshold</th><th>sMOTA</th><th>MOTA</th>"
+                      "<th>MOTP</th><th>TP</th><th>FP</th><th>FN</th><th>IDS</th></tr>\n";
+        for (const json& r : rows) {
+          sweep_html += "<tr><td>" + Fixed(r["recall"].get<double>(), 3) + "</td><td>" +
+                        Fixed(r["threshold"].get<double>(), 6) + "</td><td>" + Cell(r, "smota") +
+                        "</td><td>" + Cell(r, "mota") + "</td><td>" + Cell(r, "motp") +
+                        "</td><td>" + Cell(r, "tp") + "</td><td>" + Cell(r, "fp") + "</td><td>" +
+                        Cell(r, "fn") + "</td><td>" + Cell(r, "ids") + "</td></tr>\n";
+        }
+        sweep_html += "</table>\n</details>\n";
       }
-      sweep_html += "</table>\n</details>\n";
     }
+  } else if (several_stored && !a.labels.empty() && !seqmap.empty()) {
+    sweep_html =
+        "<p class=\"note\" id=\"sweep-missing\">The server does not store the recall sweep "
+        "nor each track's class, so the sweep of a run of several classes cannot be "
+        "re-evaluated from its tracks; cdkf report --results of the result files of cdkf track "
+        "shows it.</p>\n";
   } else {
     sweep_html =
         "<p class=\"note\" id=\"sweep-missing\">The server does not store the recall "
@@ -674,7 +733,16 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
   if (!agent_list.empty()) kv("agents", agent_list);
   kv("fusion for the representatives", preset_note);
   if (evaluation.contains("iou")) kv("3D IoU threshold", evaluation["iou"].dump());
+  std::string class_names;
+  for (const std::string& c : classes) class_names += (class_names.empty() ? "" : ", ") + c;
+  kv(several ? "classes" : "class", class_names);
   html += "</table>\n</section>\n";
+  // Each class's rows (several classes) of one evaluation block: "overall", or "per_sequence".
+  const json no_classes = json::object();
+  const json& by_class =
+      several && evaluation.contains("classes") && evaluation["classes"].is_object()
+          ? evaluation["classes"]
+          : no_classes;
 
   html += "<section id=\"summary\">\n<h2>Summary</h2>\n<table id=\"summary-table\">\n" +
           MetricHeader("protocol");
@@ -683,22 +751,49 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
       html += MetricRow(std::string("summary-") + p, p, evaluation["overall"][p]);
     }
   }
+  html += "</table>\n";
+  if (several) {
+    html += "<p class=\"note\" id=\"summary-class\">Classes " + H(class_names) +
+            ": the table above is their mean (percentages averaged over the classes, counts "
+            "summed); each class:</p>\n<table id=\"summary-classes\">\n" +
+            MetricHeader("class, protocol");
+    for (const std::string& c : classes) {
+      for (const char* p : kProtocols) {
+        if (!by_class.contains(c) || !by_class[c]["overall"].contains(p)) continue;
+        html += MetricRow("summary-" + c + "-" + p, c + ", " + p, by_class[c]["overall"][p]);
+      }
+    }
+    html += "</table>\n";
+  } else {
+    html += "<p class=\"note\" id=\"summary-class\">Class " + H(class_names) + ".</p>\n";
+  }
   html +=
-      "</table>\n<p class=\"note\">Percentages except IDS, FRAG, TP, FP and FN; MOTA, MOTP, "
+      "<p class=\"note\">Percentages except IDS, FRAG, TP, FP and FN; MOTA, MOTP, "
       "MT, ML and the counts at the best threshold of the sweep. Protocol ab3dmot is "
       "evaluate.py as shipped, 3d counts every unmatched 3D box as a false positive.</p>\n"
       "</section>\n";
 
   html += "<section id=\"per-sequence\">\n<h2>Per sequence</h2>\n";
-  for (const char* p : kProtocols) {
-    html += "<h3>Protocol " + std::string(p) + "</h3>\n<table id=\"per-sequence-" + p + "\">\n" +
-            MetricHeader("sequence");
-    if (evaluation.contains("per_sequence")) {
-      for (const auto& [name, v] : evaluation["per_sequence"].items()) {
-        if (v.contains(p)) html += MetricRow("seq-" + std::string(p) + "-" + name, name, v[p]);
+  // One table per protocol (of the mean with several classes), then one per class and protocol.
+  auto per_sequence = [&](const json& e, const std::string& c) {
+    for (const char* p : kProtocols) {
+      const std::string tag = c.empty() ? std::string(p) : c + "-" + p;
+      const std::string heading = c.empty() ? std::string("Protocol ") + p +
+                                                  (several ? " (mean of the classes)" : "")
+                                            : "Class " + c + ", protocol " + p;
+      html += "<h3>" + H(heading) + "</h3>\n<table id=\"per-sequence-" + H(tag) + "\">\n" +
+              MetricHeader("sequence");
+      if (e.contains("per_sequence")) {
+        for (const auto& [name, v] : e["per_sequence"].items()) {
+          if (v.contains(p)) html += MetricRow("seq-" + tag + "-" + name, name, v[p]);
+        }
       }
+      html += "</table>\n";
     }
-    html += "</table>\n";
+  };
+  per_sequence(evaluation, "");
+  for (const std::string& c : classes) {
+    if (by_class.contains(c)) per_sequence(by_class[c], c);
   }
   html += "</section>\n";
   html += "<section id=\"sweep\">\n<h2>Recall sweep</h2>\n" + sweep_html + "</section>\n";

@@ -114,5 +114,50 @@ nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes) {
   return mean;
 }
 
+std::vector<std::string> ClassesToEvaluate(const std::vector<eval::SequenceData>& sequences) {
+  std::vector<std::string> classes;
+  for (const char* c : {"car", "pedestrian", "cyclist"}) {
+    bool tracked = false, labelled = false;
+    for (const eval::SequenceData& sd : sequences) {
+      for (const eval::TrackingObject& o : sd.results) tracked = tracked || o.type == c;
+      for (const eval::TrackingObject& o : sd.ground_truth) labelled = labelled || o.type == c;
+    }
+    if (tracked && labelled) classes.push_back(c);
+  }
+  if (classes.empty()) classes.push_back("car");
+  return classes;
+}
+
+nlohmann::json ClassesDocument(const std::vector<std::string>& classes,
+                               std::vector<nlohmann::json> docs) {
+  std::string class_list;
+  for (const std::string& c : classes) class_list += (class_list.empty() ? "" : ",") + c;
+  if (docs.size() == 1) {
+    nlohmann::json doc = std::move(docs[0]);
+    doc["class"] = class_list;
+    return doc;
+  }
+  nlohmann::json doc = {{"iou", docs[0]["iou"]},
+                        {"overall", nlohmann::json::object()},
+                        {"per_sequence", nlohmann::json::object()},
+                        {"classes", nlohmann::json::object()},
+                        {"class", class_list}};
+  for (eval::Protocol protocol : eval::kReportedProtocols) {
+    const char* p = eval::ProtocolName(protocol);
+    std::vector<nlohmann::json> overall;
+    for (const nlohmann::json& d : docs) overall.push_back(d["overall"][p]);
+    doc["overall"][p] = MeanOverClasses(overall);
+    for (const auto& [name, unused] : docs[0]["per_sequence"].items()) {
+      std::vector<nlohmann::json> one;
+      for (const nlohmann::json& d : docs) one.push_back(d["per_sequence"][name][p]);
+      doc["per_sequence"][name][p] = MeanOverClasses(one);
+    }
+  }
+  for (size_t i = 0; i < classes.size(); ++i) {
+    doc["classes"][classes[i]] = {{"overall", std::move(docs[i]["overall"])},
+                                  {"per_sequence", std::move(docs[i]["per_sequence"])}};
+  }
+  return doc;
+}
 
 }  // namespace cdkf::dataset

@@ -3,6 +3,7 @@
 // non-finite values become null.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -37,5 +38,18 @@ nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes);
 nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
                                   const std::vector<eval::SplitEvaluation>& by_protocol,
                                   double iou);
+
+// The classes an evaluation of `sequences` covers, as cdkf-server chooses them: each of car,
+// pedestrian, cyclist (in that order) that some result box has and the ground truth has a box
+// of; car when there is none.
+std::vector<std::string> ClassesToEvaluate(const std::vector<eval::SequenceData>& sequences);
+
+// The evaluation document of one or several classes from each class's EvaluationDocument
+// (`docs[i]` is that of `classes[i]`). One class: its document. Several: "overall" and
+// "per_sequence" hold the mean over the classes (MeanOverClasses) and "classes" holds each,
+// {class: {"overall", "per_sequence"}}. Both get "class", the classes joined by ','.
+// REQUIRES: classes.size() == docs.size() >= 1, the documents of the same sequences and iou.
+nlohmann::json ClassesDocument(const std::vector<std::string>& classes,
+                               std::vector<nlohmann::json> docs);
 
 }  // namespace cdkf::dataset
