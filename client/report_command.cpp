@@ -13,8 +13,9 @@
 //
 // Classes: the evaluation covers the classes cdkf-server evaluates (dataset::ClassesToEvaluate);
 // the page names the class, and with several the summary and per-sequence tables hold their
-// mean and are followed by each class's. The server stores no track's class, so the server form
-// writes the tracks as the evaluated class and gives no sweep for a run of several classes.
+// mean and are followed by each class's. The server form writes each track with its stored
+// class; tracks a server before schema 5 stored carry none: they are written as the evaluated
+// class, and a run of several classes of such a server gets no sweep.
 //
 // The server form takes the run's stored evaluation for the tables and re-evaluates its exported
 // tracks against --labels for the sweep, which the server does not store. The representatives
@@ -379,9 +380,11 @@ Status WriteFile(const fs::path& path, const std::string& text) {
   return Status::Ok();
 }
 
-// The server side: the run's summary and its tracks, written as result files under `dir`.
+// The server side: the run's summary and its tracks, written as result files under `dir`;
+// *typed says whether every track carried its class (a server of schema 5 or later).
 int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
-             std::vector<std::string>* names, std::ostream& err) {
+             std::vector<std::string>* names, bool* typed, std::ostream& err) {
+  *typed = true;
   int code = kExitOk;
   std::unique_ptr<Session> session = Connect(a.service, err, "report", &code);
   if (!session) return code;
@@ -403,8 +406,8 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
     err << kPrefix << dir << ": cannot create: " << ec.message() << "\n";
     return kExitUsage;
   }
-  // The stored tracks carry no class: they take the evaluated class when there is one (car
-  // with several; the sweep is then not recomputed, see RunReport).
+  // Tracks stored before the store kept each track's class carry none: they take the evaluated
+  // class when there is one (car with several; the sweep is then not recomputed, see RunReport).
   const std::vector<std::string> classes = ClassesOfDocument(e);
   int type = 2;
   for (int t = 1; t <= 3 && classes.size() == 1; ++t) {
@@ -424,7 +427,10 @@ int FetchRun(const ReportArgs& a, const std::string& dir, json* summary,
       o.box = Box3D{t["x"].get<double>(),  t["y"].get<double>(), t["z"].get<double>(),
                     t["l"].get<double>(),  t["w"].get<double>(), t["h"].get<double>(),
                     t["yaw"].get<double>()};
-      o.info.type = type;
+      const auto of_class = t.find("type");
+      const bool has_type = of_class != t.end() && of_class->is_number_integer();
+      *typed = *typed && has_type;
+      o.info.type = has_type ? of_class->get<int>() : type;
       o.info.score = t["score"].get<double>();
       text += dataset::FormatResultLine(t["frame"].get<int>(), o);
     }
@@ -517,9 +523,13 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
   json summary = nullptr;
   std::string results_dir = a.results;
   std::vector<std::string> run_sequences;
+  bool tracks_typed = false;  // every stored track carried its class
   if (server) {
     results_dir = (out_dir / "results").string();
-    if (int rc = FetchRun(a, results_dir, &summary, &run_sequences, err); rc != kExitOk) return rc;
+    if (int rc = FetchRun(a, results_dir, &summary, &run_sequences, &tracks_typed, err);
+        rc != kExitOk) {
+      return rc;
+    }
   }
   const json run = server ? summary["run"] : json(nullptr);
 
@@ -585,10 +595,12 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
     return kExitUsage;
   }
 
-  // Evaluation: computed offline; stored by the server (the sweep re-evaluated here). The
-  // server stores no track's class, so a run of several classes gets no sweep.
+  // Evaluation: computed offline; stored by the server (the sweep re-evaluated here). A server
+  // before schema 5 stored no track's class (its runs are of one class but for the last ones):
+  // a run of several classes gets a sweep only where its tracks carry their class.
   json evaluation = server ? summary["evaluation"] : json(nullptr), sweeps = json::object();
-  const bool several_stored = server && ClassesOfDocument(evaluation).size() > 1;
+  const bool several_stored = server && ClassesOfDocument(evaluation).size() > 1 &&
+                              !tracks_typed;
   const bool can_sweep = !a.labels.empty() && !seqmap.empty() && !several_stored;
   if (!server) {
     if (Status st = Evaluate(seqs, a.iou, &evaluation, &sweeps); !st.ok()) {
@@ -653,9 +665,9 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
     }
   } else if (several_stored && !a.labels.empty() && !seqmap.empty()) {
     sweep_html =
-        "<p class=\"note\" id=\"sweep-missing\">The server does not store the recall sweep "
-        "nor each track's class, so the sweep of a run of several classes cannot be "
-        "re-evaluated from its tracks; cdkf report --results of the result files of cdkf track "
+        "<p class=\"note\" id=\"sweep-missing\">The run's tracks were stored without their "
+        "class (by a server before schema 5), so the sweep of a run of several classes cannot "
+        "be re-evaluated from them; cdkf report --results of the result files of cdkf track "
         "shows it.</p>\n";
   } else {
     sweep_html =
