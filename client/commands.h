@@ -30,6 +30,7 @@ struct EvalArgs {
   std::vector<std::string> classes;
   bool fixed = false;
   bool json = false;
+  bool csv = false;  // the metrics table as CSV
   bool per_recall = false;
 };
 void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code);

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/eval_json.h"
+#include "table.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/coverage.h"
 #include "cdkf/eval/tracking_eval.h"
@@ -70,7 +71,9 @@ void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
       ->check(CLI::IsMember({"car", "pedestrian", "cyclist"}));
   cmd->add_flag("--fixed", args.fixed,
                 "Clear the sticky 'valid' flag and average raw scores in every pass");
-  cmd->add_flag("--json", args.json, "Print one JSON object instead of a table");
+  cmd->add_flag("--json", args.json,
+                "Print one JSON object (schema/json/eval.schema.json) instead of a table");
+  cmd->add_flag("--csv", args.csv, "Print the metrics table as CSV");
   cmd->add_flag("--per-recall", args.per_recall, "Also print the recall sweep");
   cmd->callback([&args, &exit_code]() { exit_code = RunEval(args, std::cout, std::cerr); });
 }
@@ -173,10 +176,15 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (args.json) {
     std::vector<nlohmann::json> per_class;
     for (const ClassEvaluation& e : by_class) per_class.push_back(ClassJson(e, args.per_recall));
-    nlohmann::json j = per_class.size() == 1 ? per_class[0] : dataset::MeanOverClasses(per_class);
+    // schema/json/eval.schema.json: what was evaluated at the top level, the metrics (of one
+    // class, or the mean of several) under "metrics", each class's under classes.<class>.metrics.
+    nlohmann::json j = {
+        {"metrics", per_class.size() == 1 ? per_class[0] : dataset::MeanOverClasses(per_class)}};
     if (per_class.size() > 1) {
       j["classes"] = nlohmann::json::object();
-      for (size_t i = 0; i < by_class.size(); ++i) j["classes"][by_class[i].name] = per_class[i];
+      for (size_t i = 0; i < by_class.size(); ++i) {
+        j["classes"][by_class[i].name] = {{"metrics", per_class[i]}};
+      }
     }
     j["protocol"] = args.protocol;
     j["class"] = class_list;
@@ -190,30 +198,16 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
 
   char line[512];
   const bool several = by_class.size() > 1;
-  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << class_list << ", protocol "
-      << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
-      << sequences.size() << " sequences, " << frames << " frames\n";
-  out << (several ? " class      " : "")
-      << " sAMOTA   AMOTA   AMOTP    MOTA    MOTP      MT      ML     IDS    FRAG       TP"
-         "       FP       FN\n";
+  // The table every command prints (client/table.h): a row per class and their mean.
+  std::vector<Table::Column> columns;
+  if (several) columns.push_back({"class", true});
+  for (const Table::Column& c : MetricColumns()) columns.push_back(c);
+  Table table(columns);
   auto row = [&](const std::string& name, const nlohmann::json& m) {
-    auto pct = [&](const char* k) {
-      return m.contains(k) && m[k].is_number() ? Fixed2(m[k].get<double>()) : std::string("n/a");
-    };
-    auto count = [&](const char* k) {
-      return m.contains(k) && m[k].is_number() ? m[k].get<long long>() : -1LL;
-    };
-    std::snprintf(line, sizeof(line),
-                  "%7s %7s %7s %7s %7s %7s %7s %7lld %7lld %8lld %8lld %8lld\n",
-                  pct("samota").c_str(), pct("amota").c_str(), pct("amotp").c_str(),
-                  pct("mota").c_str(), pct("motp").c_str(), pct("mt").c_str(), pct("ml").c_str(),
-                  count("ids"), count("frag"), count("tp"), count("fp"), count("fn"));
-    if (several) {
-      char label[32];
-      std::snprintf(label, sizeof label, " %-11s", name.c_str());
-      out << label;
-    }
-    out << line;
+    std::vector<std::string> cells;
+    if (several) cells.push_back(name);
+    for (std::string& c : MetricCells(m)) cells.push_back(std::move(c));
+    table.Add(std::move(cells));
   };
   std::vector<nlohmann::json> per_class;
   for (const ClassEvaluation& e : by_class) {
@@ -221,6 +215,14 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     row(e.name, per_class.back());
   }
   if (several) row("mean", dataset::MeanOverClasses(per_class));
+  if (args.csv) {
+    table.PrintCsv(out);
+    return 0;
+  }
+  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << class_list << ", protocol "
+      << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
+      << sequences.size() << " sequences, " << frames << " frames\n";
+  table.Print(out);
   out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold";
   if (several) {
     out << " of each class; mean: percentages averaged over the classes, counts summed)\n";

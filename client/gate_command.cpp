@@ -309,9 +309,9 @@ Evaluated EvaluatedOfBaseline(const json& j, const std::string& protocol) {
   return EvaluatedOfFields(j);  // cdkf eval --json
 }
 
-// The metrics block of a baseline file: "metrics" of a cdkf gate --json report, the
-// evaluation.overall.<protocol> of cdkf summary/submit --json, or the top level of cdkf eval
-// --json.
+// The metrics block of a baseline file: "metrics" of a cdkf eval --json or cdkf gate --json
+// report, the evaluation.overall.<protocol> of cdkf summary/submit --json, or the top level of
+// cdkf eval --json before version 0.3 (files users keep).
 Result<json> BaselineMetrics(const std::string& path, const std::string& protocol,
                              Evaluated* evaluated) {
   std::ifstream in(path);
@@ -428,8 +428,9 @@ int EvaluateFiles(const GateArgs& a, json* metrics, Evaluated* evaluated, std::s
     err << l << "\n";
   }
   if (rc != 0) return kExitUsage;
-  *metrics = json::parse(eout.str());
-  *evaluated = EvaluatedOfFields(*metrics);  // cdkf eval --json records its class too
+  const json doc = json::parse(eout.str());
+  *metrics = doc["metrics"];
+  *evaluated = EvaluatedOfFields(doc);  // cdkf eval --json records its class too
   *source = "results " + a.results + " (labels " + a.labels + ", seqmap " + a.seqmap + ")";
   return kExitOk;
 }
@@ -585,7 +586,11 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
                   "How much ids, frag, fp and fn may rise over the baseline: N (count) or N% "
                   "(default: report only)");
   cmd->add_option("--junit", a.junit, "Write a JUnit XML report here");
-  cmd->add_option("--json", a.json, "Write a JSON report here");
+  cmd->add_option("--json", a.json,
+                  "Print the JSON report (schema/json/gate.schema.json) instead of the table, or "
+                  "write it to FILE with --json FILE (the table is then printed too)")
+      ->expected(0, 1)
+      ->default_str("-");
   cmd->callback([&a, &exit_code]() { exit_code = RunGate(a, std::cout, std::cerr); });
 }
 
@@ -680,8 +685,10 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
   }
   const bool pass = failed == 0;
 
-  out << "cdkf gate: " << source << ", protocol " << a.protocol << "\n";
-  out << " metric           value  requirement / baseline                    delta  result\n";
+  // With the JSON report on stdout (--json alone), the table goes to stderr.
+  std::ostream& text = a.json == "-" ? err : out;
+  text << "cdkf gate: " << source << ", protocol " << a.protocol << "\n";
+  text << " metric           value  requirement / baseline                    delta  result\n";
   for (const Check& c : ordered) {
     const MetricInfo& m = *FindMetric(c.metric);
     std::string delta = "-";
@@ -692,14 +699,14 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
                   c.outcome == Outcome::kPass   ? "PASS"
                   : c.outcome == Outcome::kFail ? "FAIL"
                                                 : "info");
-    out << line;
+    text << line;
   }
-  out << "gate: " << (pass ? "PASS" : "FAIL") << " (" << (gated - failed) << " of " << gated
+  text << "gate: " << (pass ? "PASS" : "FAIL") << " (" << (gated - failed) << " of " << gated
       << " checks passed";
   if (gated != static_cast<int>(ordered.size())) {
-    out << ", " << (static_cast<int>(ordered.size()) - gated) << " reported only";
+    text << ", " << (static_cast<int>(ordered.size()) - gated) << " reported only";
   }
-  out << ")\n";
+  text << ")\n";
   for (const Check& c : ordered)
     if (c.outcome == Outcome::kFail)
       err << kPrefix << "FAIL " << c.name << ": " << c.message << "\n";
@@ -733,7 +740,9 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
                             {"max_drop", a.max_drop},
                             {"max_increase", inc->set ? json(inc->Text()) : json(nullptr)}};
     }
-    if (Status st = WriteFile("--json", a.json, report.dump(2) + "\n"); !st.ok()) {
+    if (a.json == "-") {
+      out << report.dump() << "\n";
+    } else if (Status st = WriteFile("--json", a.json, report.dump(2) + "\n"); !st.ok()) {
       err << kPrefix << st.message() << "\n";
       return kExitUsage;
     }

@@ -427,10 +427,7 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // Each run with its overall metrics, per sequence, and its deltas from the first run.
   json result = {{"baseline", ids.front()}, {"runs", json::array()}};
   for (const json& s : summaries) {
-    json entry = {{"run", s["run"]},
-                  {"overall", Part(s["evaluation"], "overall")},
-                  {"per_sequence", Part(s["evaluation"], "per_sequence")},
-                  {"delta", json::object()}};
+    json entry = {{"run", s["run"]}, {"evaluation", s["evaluation"]}, {"delta", json::object()}};
     for (eval::Protocol protocol : eval::kReportedProtocols) {
       const char* p = eval::ProtocolName(protocol);
       json d = json::object();
@@ -552,6 +549,7 @@ int RunExport(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     return kExitUsage;
   }
   int files = 0, lines = 0;
+  json written = json::array();
   for (const auto& [name, v] : evaluation["per_sequence"].items()) {
     Result<protocol::TracksReply> tracks =
         history->Tracks(protocol::TracksRequest{a.run_id, name, -1});
@@ -571,6 +569,12 @@ int RunExport(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       return kExitUsage;
     }
     ++files;
+    written.push_back(a.out_dir + "/" + name + ".txt");
+  }
+  if (a.json) {  // schema/json/export.schema.json
+    out << json{{"run", a.run_id}, {"out", a.out_dir}, {"files", written}, {"lines", lines}}.dump()
+        << "\n";
+    return kExitOk;
   }
   out << "cdkf export: run " << a.run_id << ": " << files << " result files, " << lines
       << " lines -> " << a.out_dir << "\n";

@@ -1,5 +1,6 @@
 // cdkf submit / runs / summary / status: the client side of cdkf-server (Cyclone DDS).
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -360,7 +361,12 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // forgets it).
   const json evaluation = json::parse(ended->evaluation_json);
   if (a.json) {
-    out << json{{"run_id", run}, {"frames", acked}, {"evaluation", evaluation}}.dump() << "\n";
+    // schema/json/submit.schema.json: the run as cdkf summary --json has it, and its evaluation.
+    json run_json = {{"id", run}, {"frames", acked}};
+    if (Result<protocol::SummaryReply> s = session->Ask(protocol::SummaryRequest{run}); s.ok()) {
+      run_json = ReplyJson(*s)["run"];
+    }
+    out << json{{"run", run_json}, {"evaluation", evaluation}}.dump() << "\n";
   } else {
     out << "cdkf submit: run " << run;
     if (!a.name.empty()) out << " '" << Printable(a.name) << "'";
@@ -390,10 +396,44 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!session) return code;
   protocol::StatusReply reply;
   code = Ask(*session, protocol::StatusRequest{}, "status", &reply, err);
-  if (code != kExitOk) return code;
+  if (code != kExitOk) {
+    // A script asks whether the server is up: it gets an answer on stdout either way.
+    if (a.json) {
+      out << json{{"up", false},
+                  {"error", code == kExitNoServer ? "no cdkf-server answered" : "error reply"}}
+                 .dump()
+          << "\n";
+    }
+    return code;
+  }
   const json j = ReplyJson(reply);
   if (a.json) {
-    out << j.dump() << "\n";
+    // schema/json/status.schema.json: every duration in ms, named so; a histogram bucket as its
+    // upper bound in ms (null: the overflow bucket) and its count.
+    json stages = json::object();
+    for (const auto& [name, h] : reply.stages) {
+      json buckets = json::array();
+      for (int k = 0; k < protocol::LatencyHistogram::kBuckets; ++k) {
+        const uint64_t n = h.counts[static_cast<size_t>(k)];
+        if (n == 0) continue;
+        const double upper = protocol::LatencyHistogram::UpperBoundUs(k);
+        buckets.push_back(
+            {{"upper_ms", std::isfinite(upper) ? json(upper / 1000.0) : json(nullptr)},
+             {"count", n}});
+      }
+      stages[name] = {{"count", h.count},          {"mean_ms", h.MeanMs()},
+                      {"p50_ms", h.QuantileMs(0.5)}, {"p90_ms", h.QuantileMs(0.9)},
+                      {"p99_ms", h.QuantileMs(0.99)}, {"max_ms", h.max_us / 1000.0},
+                      {"buckets", buckets}};
+    }
+    out << json{{"up", true},
+                {"version", reply.version},
+                {"wire_version", j.value("wire_version", 0)},
+                {"workers", reply.workers},
+                {"active_runs", reply.active_runs},
+                {"stages", stages}}
+               .dump()
+        << "\n";
     return kExitOk;
   }
   out << "cdkf-server " << j.value("version", std::string("?")) << " is up; runs in progress: "

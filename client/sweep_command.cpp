@@ -237,12 +237,13 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
     for (size_t i : order) {
       json params = json::object();
       for (const auto& [k, v] : (*points)[i].values) params[k] = v;
-      rows.push_back({{"run_id", outcomes[i].run},
+      rows.push_back({{"run", {{"id", outcomes[i].run}}},
                       {"params", params},
                       {"evaluation", outcomes[i].evaluation},
                       {"error", outcomes[i].error.empty() ? json() : json(outcomes[i].error)}});
     }
-    out << rows.dump() << "\n";
+    // schema/json/sweep.schema.json: best sAMOTA first, failed runs last.
+    out << json{{"protocol", s.protocol}, {"runs", rows}}.dump() << "\n";
   } else {
     out << "    run  sAMOTA   AMOTA   AMOTP    MOTA     IDS  configuration (protocol "
         << s.protocol << ")\n";

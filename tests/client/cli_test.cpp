@@ -54,7 +54,7 @@ TEST(CliTest, TrackThenEvalJsonHasEveryMetric) {
   e.per_recall = true;
   std::ostringstream jout, jerr;
   ASSERT_EQ(RunEval(e, jout, jerr), 0) << jerr.str();
-  const nlohmann::json j = nlohmann::json::parse(jout.str());
+  const nlohmann::json j = nlohmann::json::parse(jout.str())["metrics"];
   for (const char* key : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag",
                           "tp", "fp", "fn"}) {
     EXPECT_TRUE(j.contains(key)) << key;
@@ -87,8 +87,8 @@ TEST(CliTest, TableOutputAndProtocolsDiffer) {
   ASSERT_EQ(RunEval(e, t4, e1), 0);
   e.protocol = "3d";
   ASSERT_EQ(RunEval(e, t5, e1), 0);
-  EXPECT_EQ(nlohmann::json::parse(t4.str())["fp"].get<int>(), 0) << t4.str();
-  EXPECT_GT(nlohmann::json::parse(t5.str())["fp"].get<int>(), 0) << t5.str();
+  EXPECT_EQ(nlohmann::json::parse(t4.str())["metrics"]["fp"].get<int>(), 0) << t4.str();
+  EXPECT_GT(nlohmann::json::parse(t5.str())["metrics"]["fp"].get<int>(), 0) << t5.str();
   EXPECT_NE(t2.str(), t3.str());
 }
 

@@ -97,7 +97,7 @@ TEST(DumpStagesCliTest, WritesEveryStageAsResultFilesThatEvalScores) {
     e.json = true;
     std::ostringstream jout, jerr;
     ASSERT_EQ(RunEval(e, jout, jerr), 0) << stage << ": " << jerr.str();
-    const nlohmann::json j = nlohmann::json::parse(jout.str());
+    const nlohmann::json j = nlohmann::json::parse(jout.str())["metrics"];
     ASSERT_TRUE(j.contains("coverage")) << jout.str();
     ASSERT_TRUE(j.contains("mean_best_iou")) << jout.str();
     // Percentages, like the other metrics; the sample's detections find most cars.

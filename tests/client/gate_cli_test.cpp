@@ -73,11 +73,11 @@ class GateTest : public ::testing::Test {
     a.results = tmp_->File("results");
     return a;
   }
-  static double Metric(const char* k) { return (*eval_)[k].get<double>(); }
+  static double Metric(const char* k) { return (*eval_)["metrics"][k].get<double>(); }
   // A baseline file: the sample's eval --json with `changes` applied.
   std::string Baseline(const std::string& name, const std::map<std::string, double>& changes) {
     json b = *eval_;
-    for (const auto& [k, v] : changes) b[k] = v;
+    for (const auto& [k, v] : changes) b["metrics"][k] = v;
     const std::string path = dir_.File(name);
     std::ofstream(path) << b.dump();
     return path;
@@ -214,10 +214,22 @@ TEST_F(GateTest, BaselineInEveryAcceptedLayout) {
   b.max_increase = "0";
   std::ostringstream out2, err2;
   EXPECT_EQ(RunGate(b, out2, err2), 0) << out2.str() << err2.str();
+  // cdkf eval --json of a version before 0.3 (metrics at the top level), as users keep them.
+  GateArgs legacy = Args();
+  legacy.baseline = dir_.File("legacy-eval.json");
+  json flat = (*eval_)["metrics"];
+  for (const char* k : {"protocol", "class", "iou", "fixed", "sequences", "frames"})
+    flat[k] = (*eval_)[k];
+  std::ofstream(legacy.baseline) << flat.dump();
+  legacy.max_drop = 0;
+  std::ostringstream out_l, err_l;
+  EXPECT_EQ(RunGate(legacy, out_l, err_l), 0) << out_l.str() << err_l.str();
+  EXPECT_EQ(err_l.str().find("warning"), std::string::npos) << err_l.str();
   // cdkf summary --json: evaluation.overall.<protocol>.
   b.baseline = dir_.File("summary.json");
+  const json metrics = (*eval_)["metrics"];
   std::ofstream(b.baseline)
-      << json{{"run", {{"id", 1}}}, {"evaluation", {{"overall", {{"ab3dmot", *eval_}}}}}}.dump();
+      << json{{"run", {{"id", 1}}}, {"evaluation", {{"overall", {{"ab3dmot", metrics}}}}}}.dump();
   std::ostringstream out3, err3;
   EXPECT_EQ(RunGate(b, out3, err3), 0) << out3.str() << err3.str();
   b.protocol = "3d";
@@ -539,7 +551,7 @@ TEST_F(GateTest, JsonReportHasEveryMetricAndEveryCheck) {
   for (const char* k : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag", "tp",
                         "fp", "fn", "recall", "precision"}) {
     ASSERT_TRUE(r["metrics"].contains(k)) << k;
-    EXPECT_EQ(r["metrics"][k], (*eval_)[k]) << k;
+    EXPECT_EQ(r["metrics"][k], (*eval_)["metrics"][k]) << k;
   }
   ASSERT_EQ(r["checks"].size(), 16u);
   int failed = 0, info = 0;
@@ -599,7 +611,7 @@ TEST_F(GateTest, StoredRunOfARealServer) {
   std::ostringstream sout, serr;
   ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
   const json submitted = json::parse(sout.str());
-  const int64_t run = submitted["run_id"].get<int64_t>();
+  const int64_t run = submitted["run"]["id"].get<int64_t>();
   const json stored = submitted["evaluation"]["overall"]["3d"];
 
   GateArgs a;

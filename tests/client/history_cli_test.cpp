@@ -133,9 +133,9 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
     const json& r = cmp["runs"][k];
     EXPECT_TRUE(r["delta"]["3d"]["ids"].is_number_integer());
     EXPECT_EQ(r["delta"]["3d"]["ids"].get<int64_t>(),
-              r["overall"]["3d"]["ids"].get<int64_t>() -
-                  cmp["runs"][0]["overall"]["3d"]["ids"].get<int64_t>());
-    EXPECT_FALSE(r["per_sequence"].empty());
+              r["evaluation"]["overall"]["3d"]["ids"].get<int64_t>() -
+                  cmp["runs"][0]["evaluation"]["overall"]["3d"]["ids"].get<int64_t>());
+    EXPECT_FALSE(r["evaluation"]["per_sequence"].empty());
   }
   ASSERT_EQ(Cdkf("compare 1 2 3 --per-sequence --metric mota" + p, &out), 0);
   EXPECT_NE(out.find("MOTA per sequence"), std::string::npos) << out;

@@ -119,10 +119,10 @@ TEST(KittiReadmeTest, TheKittiSectionRunsAsWrittenAndItsNumbersAreTheOutput) {
   EXPECT_EQ(j["sequences"].get<int>(), sequences);
   for (const char* k : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag",
                         "tp", "fp", "fn"}) {
-    EXPECT_TRUE(j.contains(k) && j[k].is_number()) << k << ": " << j.dump();
+    EXPECT_TRUE(j["metrics"].contains(k) && j["metrics"][k].is_number()) << k << ": " << j.dump();
   }
-  EXPECT_GT(j["tp"].get<int>(), 0);
-  EXPECT_LE(j["samota"].get<double>(), samota) << "3d counts more false positives";
+  EXPECT_GT(j["metrics"]["tp"].get<int>(), 0);
+  EXPECT_LE(j["metrics"]["samota"].get<double>(), samota) << "3d counts more false positives";
 
   // dataset-stats: the classes of KITTI's labels, and each class's block.
   EXPECT_NE(out.find("\nclasses: car, pedestrian, cyclist, "), std::string::npos) << out;

@@ -63,7 +63,7 @@ TEST(LongEvaluationTest, SubmitWaitsForAnEvaluationLongerThanItsTimeout) {
   EXPECT_NE(err.find("waiting for the evaluation of run 1"), std::string::npos) << err;
   const nlohmann::json out = nlohmann::json::parse(ReadFile(tmp.File("out")), nullptr, false);
   ASSERT_TRUE(out.is_object()) << ReadFile(tmp.File("out"));
-  EXPECT_EQ(out["frames"], 120);
+  EXPECT_EQ(out["run"]["frames"], 120);
   EXPECT_TRUE(out["evaluation"]["overall"].is_object());
   EXPECT_NE(ReadFile(tmp.File("server.log")).find("pausing 2000 ms before the evaluation of run 1"),
             std::string::npos);

@@ -111,6 +111,8 @@ TEST(MultiClassCliTest, EachClassIsTrackedAndEvaluatedApart) {
         << text;
     return nlohmann::json::parse(text, nullptr, false);
   };
+  // The metrics of eval --json (schema/json/eval.schema.json), and each class's.
+  auto m = [](const nlohmann::json& j) { return j["metrics"]; };
   const nlohmann::json all = eval(both + "/results", "");
   ASSERT_TRUE(all.is_object());
   EXPECT_EQ(all["class"], "car,pedestrian");
@@ -120,18 +122,19 @@ TEST(MultiClassCliTest, EachClassIsTrackedAndEvaluatedApart) {
   EXPECT_EQ(car["class"], "car");
   EXPECT_FALSE(car.contains("classes"));
   for (const char* k : {"samota", "amota", "mota", "ids", "tp", "fp", "fn"}) {
-    EXPECT_EQ(all["classes"]["car"][k], car[k]) << k;
-    EXPECT_EQ(all["classes"]["pedestrian"][k], ped[k]) << k;
+    EXPECT_EQ(all["classes"]["car"]["metrics"][k], m(car)[k]) << k;
+    EXPECT_EQ(all["classes"]["pedestrian"]["metrics"][k], m(ped)[k]) << k;
   }
-  EXPECT_EQ(all["tp"], car["tp"].get<int>() + ped["tp"].get<int>());
-  EXPECT_NEAR(all["samota"].get<double>(),
-              (car["samota"].get<double>() + ped["samota"].get<double>()) / 2, 0.005 + 1e-9);
-  EXPECT_GT(car["samota"].get<double>(), 50.0) << "the scene is easy: " << car.dump();
-  EXPECT_GT(ped["samota"].get<double>(), 50.0) << "the scene is easy: " << ped.dump();
+  EXPECT_EQ(m(all)["tp"], m(car)["tp"].get<int>() + m(ped)["tp"].get<int>());
+  EXPECT_NEAR(m(all)["samota"].get<double>(),
+              (m(car)["samota"].get<double>() + m(ped)["samota"].get<double>()) / 2,
+              0.005 + 1e-9);
+  EXPECT_GT(m(car)["samota"].get<double>(), 50.0) << "the scene is easy: " << car.dump();
+  EXPECT_GT(m(ped)["samota"].get<double>(), 50.0) << "the scene is easy: " << ped.dump();
   // The per-class evaluation equals that of the class tracked alone.
   const nlohmann::json ped_alone = eval(tmp.File("scene1") + "/results", "--class pedestrian");
-  EXPECT_EQ(ped["samota"], ped_alone["samota"]);
-  EXPECT_EQ(ped["ids"], ped_alone["ids"]);
+  EXPECT_EQ(m(ped)["samota"], m(ped_alone)["samota"]);
+  EXPECT_EQ(m(ped)["ids"], m(ped_alone)["ids"]);
   // A class without ground truth is not evaluated (exit 2), not scored zero.
   EXPECT_EQ(testing::RunBinary("eval --labels " + both + "/label --seqmap " + both +
                                    "/seqmap.txt --results " + both + "/results --class cyclist",
@@ -171,7 +174,7 @@ TEST(MultiClassCliTest, TheServiceTracksAndEvaluatesEachClass) {
                                  "/results --protocol 3d --json --class " + c + " 2>/dev/null",
                              &text),
               0);
-    const nlohmann::json offline = nlohmann::json::parse(text);
+    const nlohmann::json offline = nlohmann::json::parse(text)["metrics"];
     for (const char* k : {"samota", "amota", "amotp", "mota", "ids", "tp", "fp", "fn"}) {
       EXPECT_EQ(e["classes"][c]["overall"]["3d"][k], offline[k]) << c << " " << k;
     }

@@ -29,8 +29,8 @@ json SubmitAndRead(const std::string& partition) {
   std::string out;
   EXPECT_EQ(testing::RunBinary(SubmitArgs(partition, "same-run") + " 2>/dev/null", &out), 0) << out;
   const json submitted = json::parse(out, nullptr, false);
-  if (!submitted.is_object() || !submitted.contains("run_id")) return json();
-  const std::string run = std::to_string(submitted["run_id"].get<int64_t>());
+  if (!submitted.is_object() || !submitted.contains("run")) return json();
+  const std::string run = std::to_string(submitted["run"]["id"].get<int64_t>());
   std::string summary, tracks;
   EXPECT_EQ(testing::RunBinary("summary " + run + " --json --partition " + partition, &summary), 0)
       << summary;

@@ -73,6 +73,8 @@ json EvalJson(const std::string& args) {
       << out;
   return json::parse(out, nullptr, false);
 }
+// Its metrics (schema/json/eval.schema.json).
+json EvalMetrics(const std::string& args) { return EvalJson(args)["metrics"]; }
 
 // The <tr> of `id` in `html`, "" when missing.
 std::string RowOf(const std::string& html, const std::string& id) {
@@ -110,8 +112,9 @@ TEST(ReportClassesCliTest, OfflineReportShowsEachClassAndTheirMean) {
   EXPECT_EQ(e["class"], "car,pedestrian");
   for (const char* protocol : {"3d", "ab3dmot"}) {
     const std::string p = protocol;
-    const json mean = EvalJson(Args(d, d + "/results") + " --protocol " + p);
-    ASSERT_EQ(mean["class"], "car,pedestrian") << mean.dump();
+    const json mean_doc = EvalJson(Args(d, d + "/results") + " --protocol " + p);
+    ASSERT_EQ(mean_doc["class"], "car,pedestrian") << mean_doc.dump();
+    const json mean = mean_doc["metrics"];
     for (const char* k : {"samota", "amota", "mota", "ids", "tp", "fp", "fn"}) {
       EXPECT_EQ(e["overall"][p][k], mean[k]) << p << " " << k;
     }
@@ -119,7 +122,7 @@ TEST(ReportClassesCliTest, OfflineReportShowsEachClassAndTheirMean) {
               std::string::npos)
         << RowOf(html, "summary-" + p);
     for (const char* c : {"car", "pedestrian"}) {
-      const json one = EvalJson(Args(d, d + "/results") + " --protocol " + p + " --class " + c);
+      const json one = EvalMetrics(Args(d, d + "/results") + " --protocol " + p + " --class " + c);
       for (const char* k : {"samota", "amota", "mota", "ids", "tp", "fp", "fn"}) {
         EXPECT_EQ(e["classes"][c]["overall"][p][k], one[k]) << c << " " << p << " " << k;
       }

@@ -270,7 +270,7 @@ TEST_F(ReportTest, RunFormAgainstARealServer) {
   std::ostringstream sout, serr;
   ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
   const json submitted = json::parse(sout.str());
-  const int64_t run = submitted["run_id"].get<int64_t>();
+  const int64_t run = submitted["run"]["id"].get<int64_t>();
 
   ReportArgs a;
   a.run_id = run;

@@ -83,7 +83,7 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
                          results, "--protocol", "3d", "--json"},
                    &out),
               0);
-    offline[k] = json::parse(out);
+    offline[k] = json::parse(out)["metrics"];
   }
 
   const std::string partition = "cdkf-load-" + std::to_string(::getpid());
@@ -143,7 +143,7 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
     for (int k = 0; k < kClients; ++k) {
       ASSERT_EQ(rc[k], 0) << "client " << k << ": " << errs[k];
       const json result = json::parse(outs[k]);
-      EXPECT_EQ(result["frames"], kFrames * kSequences / kClients) << "client " << k;
+      EXPECT_EQ(result["run"]["frames"], kFrames * kSequences / kClients) << "client " << k;
       const json& served = result["evaluation"]["overall"]["3d"];
       for (const char* key : {"samota", "amota", "amotp", "mota", "motp", "ids", "frag", "tp", "fp", "fn"})
         EXPECT_EQ(served[key], offline[k][key]) << "client " << k << " " << key;

@@ -56,8 +56,8 @@ TEST(ServerProcessTest, SubmitQueryCompareExportAndRestartKeepsHistory) {
   tb.join();
   ASSERT_EQ(rc_a, 0) << err_a.str();
   ASSERT_EQ(rc_b, 0) << err_b.str();
-  const int64_t run_a = nlohmann::json::parse(out_a.str())["run_id"].get<int64_t>();
-  const int64_t run_b = nlohmann::json::parse(out_b.str())["run_id"].get<int64_t>();
+  const int64_t run_a = nlohmann::json::parse(out_a.str())["run"]["id"].get<int64_t>();
+  const int64_t run_b = nlohmann::json::parse(out_b.str())["run"]["id"].get<int64_t>();
   EXPECT_NE(run_a, run_b);
 
   ServiceArgs c;
@@ -88,7 +88,7 @@ TEST(ServerProcessTest, SubmitQueryCompareExportAndRestartKeepsHistory) {
   ev.json = true;
   std::ostringstream eo, ee;
   ASSERT_EQ(RunEval(ev, eo, ee), 0) << ee.str();
-  const nlohmann::json offline = nlohmann::json::parse(eo.str());
+  const nlohmann::json offline = nlohmann::json::parse(eo.str())["metrics"];
   const nlohmann::json stored = nlohmann::json::parse(out_a.str())["evaluation"]["overall"]["3d"];
   for (const char* k : {"samota", "amota", "amotp", "mota", "tp", "fp", "fn", "ids"}) {
     EXPECT_EQ(offline[k], stored[k]) << k;
@@ -115,7 +115,7 @@ TEST(ServerProcessTest, ResentBatchesAndAClientThatStartsFirst) {
   ServerProcess server(tmp.File("cdkf.sqlite"), partition);
   client.join();
   ASSERT_EQ(rc, 0) << err.str();
-  EXPECT_EQ(nlohmann::json::parse(out.str())["frames"], 120);
+  EXPECT_EQ(nlohmann::json::parse(out.str())["run"]["frames"], 120);
 
   // A resent batch: batch 1 goes out twice; the server acknowledges both and commits it once.
   auto session = Session::Create([&] {

@@ -67,7 +67,7 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   std::ostringstream out, err;
   ASSERT_EQ(RunSubmit(a, out, err), 0) << err.str();
   const nlohmann::json result = nlohmann::json::parse(out.str());
-  EXPECT_EQ(result["frames"], 120);
+  EXPECT_EQ(result["run"]["frames"], 120);
 
   // Offline: the same preset through the pipeline (cdkf track), evaluated from its result files
   // (cdkf eval) in the 3d protocol.

@@ -157,7 +157,7 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsTrackedOffline) 
                              &out),
               0)
         << out;
-    offline[k] = json::parse(out);
+    offline[k] = json::parse(out)["metrics"];
   }
 
   const std::string partition = "cdkf-shared-" + std::to_string(::getpid());
@@ -196,7 +196,7 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsTrackedOffline) 
     if (err.find("continues after") != std::string::npos) ++failovers;
     const json result = json::parse(text, nullptr, false);
     ASSERT_TRUE(result.is_object()) << text << err;
-    EXPECT_EQ(result["frames"], kFramesPerClient) << "client " << k;
+    EXPECT_EQ(result["run"]["frames"], kFramesPerClient) << "client " << k;
     const json& served = result["evaluation"]["overall"]["3d"];
     for (const char* key :
          {"samota", "amota", "amotp", "mota", "motp", "ids", "frag", "tp", "fp", "fn", "mt", "ml"}) {

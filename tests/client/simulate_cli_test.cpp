@@ -203,7 +203,7 @@ TEST(SimulateCliTest, TrackThenEvalOnGeneratedDataFindsTruePositives) {
     ASSERT_EQ(RunEval(eval, eout, eerr), 0) << Describe(sim) << "\n" << eerr.str();
     nlohmann::json j;
     ASSERT_NO_THROW(j = nlohmann::json::parse(eout.str())) << eout.str();
-    EXPECT_GT(j.at("tp").get<int>(), 0) << Describe(sim) << "\n" << eout.str();
+    EXPECT_GT(j.at("metrics").at("tp").get<int>(), 0) << Describe(sim) << "\n" << eout.str();
   }
 }
 

@@ -40,7 +40,7 @@ TEST(SweepCliTest, EveryConfigurationOfTheGridIsTheRunOfThatConfiguration) {
                    &out),
             0)
       << out;
-  const json rows = json::parse(out);
+  const json rows = json::parse(out)["runs"];
   ASSERT_EQ(rows.size(), 2u) << out;
   std::set<int> seen;
   for (const json& row : rows) {

@@ -165,7 +165,7 @@ TEST(TrackConfigCliTest, EvalOfTheCdkfPresetOutput) {
   e.json = true;
   std::ostringstream jout, jerr;
   ASSERT_EQ(RunEval(e, jout, jerr), 0) << jerr.str();
-  const nlohmann::json j = nlohmann::json::parse(jout.str());
+  const nlohmann::json j = nlohmann::json::parse(jout.str())["metrics"];
   EXPECT_GT(j["tp"].get<int>(), 0) << jout.str();
   EXPECT_GE(j["samota"].get<double>(), 0.0);
   EXPECT_LE(j["samota"].get<double>(), 100.0);

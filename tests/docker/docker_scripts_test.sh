@@ -61,7 +61,7 @@ grep -q '<testsuite' "$TMP/reports/junit.xml" || fail "junit.xml has no testsuit
 python3 - "$SRC/docker/ci-example/baseline.json" "$TMP/better.json" <<'PY'
 import json, sys
 b = json.load(open(sys.argv[1]))
-b["samota"] = b["samota"] + 5  # a baseline 5 points better than what the tracker gives
+b["metrics"]["samota"] += 5  # a baseline 5 points better than what the tracker gives
 json.dump(b, open(sys.argv[2], "w"))
 PY
 set +e

@@ -211,8 +211,8 @@ TEST_F(DdsSecurityTest, AuthenticatedClientSubmitsAndQueriesOthersCanNeitherSubm
   const Outcome submit = Cdkf("submit", client, 20000, SubmitArgs("secure-run"));
   ASSERT_EQ(submit.code, 0) << submit.err << "\nserver log:\n" << server.Log();
   const json submitted = json::parse(submit.out);
-  const int64_t run = submitted["run_id"].get<int64_t>();
-  EXPECT_EQ(submitted["frames"], 120);
+  const int64_t run = submitted["run"]["id"].get<int64_t>();
+  EXPECT_EQ(submitted["run"]["frames"], 120);
   const Outcome runs = Cdkf("runs", client, 5000, "--json");
   ASSERT_EQ(runs.code, 0) << runs.err;
   ASSERT_EQ(json::parse(runs.out)["runs"].size(), 1u) << runs.out;
