@@ -469,7 +469,11 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
 void AddDdsOptions(CLI::App* cmd, ServiceArgs& a) {
   cmd->add_option("--dds-config", a.dds_config, "Cyclone DDS XML configuration (default: loopback)");
   cmd->add_option("--domain", a.domain, "DDS domain id");
-  cmd->add_option("--partition", a.partition, "DDS partition");
+  if (const char* env = std::getenv("CDKF_PARTITION"); env != nullptr && *env != '\0') {
+    a.partition = env;
+  }
+  cmd->add_option("--partition", a.partition,
+                  "DDS partition (default: $CDKF_PARTITION, else cdkf)");
   if (const char* env = std::getenv("CDKF_IDENTITY"); env != nullptr) a.identity = env;
   cmd->add_option("--identity", a.identity,
                   "This client's identity (default: $CDKF_IDENTITY): it joins the partition "

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "readme_blocks.h"
 #include "server_process.h"
 #include "test_env.h"
 
@@ -20,31 +21,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// The repository's README.md (CDKF_SAMPLE_DIR is <repository>/data/sample).
-std::string Readme() { return ReadAll(std::string(CDKF_SAMPLE_DIR) + "/../../README.md"); }
-
-// The first ```sh block after `heading` in `text`; "" when there is none.
-std::string ShellBlockAfter(const std::string& text, const std::string& heading) {
-  const size_t h = text.find(heading);
-  if (h == std::string::npos) return "";
-  const size_t open = text.find("```sh\n", h);
-  if (open == std::string::npos) return "";
-  const size_t close = text.find("```", open + 6);
-  return close == std::string::npos ? "" : text.substr(open + 6, close - open - 6);
-}
-
-void ReplaceAll(std::string* s, const std::string& from, const std::string& to) {
-  for (size_t p = s->find(from); p != std::string::npos; p = s->find(from, p + to.size())) {
-    s->replace(p, from.size(), to);
-  }
-}
+using testing::ReadAll;
+using testing::Readme;
+using testing::ReplaceAll;
+using testing::ShellBlockAfter;
 
 std::string KittiData() {
   const std::string data = testing::EnvFolder("CDKF_DATA");
