@@ -69,17 +69,8 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, d
         .dump();
   }
   // The classes: each one the tracks have (a track keeps its class: tracker::PerClassPipeline)
-  // and the labels have a box of; car when the tracks have none.
-  std::vector<std::string> classes;
-  for (const char* c : {"car", "pedestrian", "cyclist"}) {
-    bool tracked = false, labelled_box = false;
-    for (const eval::SequenceData& sd : sequences) {
-      for (const eval::TrackingObject& o : sd.results) tracked = tracked || o.type == c;
-      for (const eval::TrackingObject& o : sd.ground_truth) labelled_box = labelled_box || o.type == c;
-    }
-    if (tracked && labelled_box) classes.push_back(c);
-  }
-  if (classes.empty()) classes.push_back("car");
+  // and the labels have a box of; car when the tracks have none. cdkf report chooses the same.
+  const std::vector<std::string> classes = dataset::ClassesToEvaluate(sequences);
   std::vector<nlohmann::json> docs;
   for (const std::string& c : classes) {
     eval::EvalOptions opt;
@@ -104,34 +95,7 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, d
     }
     docs.push_back(dataset::EvaluationDocument(sequences, by_protocol, iou));
   }
-  nlohmann::json doc;
-  if (docs.size() == 1) {
-    doc = std::move(docs[0]);
-  } else {
-    // Several classes: each under "classes", and their mean where one class's metrics are.
-    doc = {{"iou", iou},
-           {"overall", nlohmann::json::object()},
-           {"per_sequence", nlohmann::json::object()},
-           {"classes", nlohmann::json::object()}};
-    for (eval::Protocol protocol : eval::kReportedProtocols) {
-      const char* p = eval::ProtocolName(protocol);
-      std::vector<nlohmann::json> overall;
-      for (const nlohmann::json& d : docs) overall.push_back(d["overall"][p]);
-      doc["overall"][p] = dataset::MeanOverClasses(overall);
-      for (const eval::SequenceData& sd : sequences) {
-        std::vector<nlohmann::json> one;
-        for (const nlohmann::json& d : docs) one.push_back(d["per_sequence"][sd.name][p]);
-        doc["per_sequence"][sd.name][p] = dataset::MeanOverClasses(one);
-      }
-    }
-    for (size_t i = 0; i < classes.size(); ++i) {
-      doc["classes"][classes[i]] = {{"overall", docs[i]["overall"]},
-                                    {"per_sequence", docs[i]["per_sequence"]}};
-    }
-  }
-  std::string class_list;
-  for (const std::string& c : classes) class_list += (class_list.empty() ? "" : ",") + c;
-  doc["class"] = class_list;
+  nlohmann::json doc = dataset::ClassesDocument(classes, std::move(docs));
   doc["evaluated"] = true;
   if (!unlabelled.empty()) doc["not_evaluated_sequences"] = unlabelled;
   return doc.dump();
