@@ -132,6 +132,12 @@ struct IncreaseLimit {
   std::string Text() const { return FmtGiven(amount) + (relative ? "%" : ""); }
 };
 
+// A metric's value as JSON: a count as an integer, null when not finite.
+json NumberJson(double v, const MetricInfo& m) {
+  if (!std::isfinite(v)) return nullptr;
+  return m.percent ? json(v) : json(static_cast<int64_t>(std::llround(v)));
+}
+
 Check BaselineCheck(const MetricInfo& m, const json& metrics, const json& base, double max_drop,
                     const IncreaseLimit& inc) {
   Check c;
@@ -140,7 +146,7 @@ Check BaselineCheck(const MetricInfo& m, const json& metrics, const json& base, 
   c.metric = m.key;
   c.value = Value(metrics, m.key);
   const double b = Value(base, m.key);
-  c.details["baseline"] = std::isfinite(b) ? json(b) : json(nullptr);
+  c.details["baseline"] = NumberJson(b, m);
   if (!std::isfinite(b)) {
     c.outcome = Outcome::kInfo;
     c.rule = "baseline n/a";
@@ -149,7 +155,7 @@ Check BaselineCheck(const MetricInfo& m, const json& metrics, const json& base, 
   }
   c.rule = "baseline " + Fmt(b, m.percent);
   if (std::isfinite(c.value)) c.delta = m.percent ? Round2(c.value - b) : c.value - b;
-  c.details["delta"] = std::isfinite(c.delta) ? json(c.delta) : json(nullptr);
+  c.details["delta"] = NumberJson(c.delta, m);
   const std::string now = std::string(m.key) + " " + Fmt(c.value, m.percent) + " (baseline " +
                           Fmt(b, m.percent) + ", delta " +
                           (std::isfinite(c.delta) && c.delta > 0 ? "+" : "") +
@@ -721,7 +727,9 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
       one["name"] = c.name;
       one["kind"] = c.kind;
       one["metric"] = c.metric;
-      one["value"] = std::isfinite(c.value) ? json(c.value) : json(nullptr);
+      const MetricInfo* info = FindMetric(c.metric);
+      one["value"] = info != nullptr ? NumberJson(c.value, *info)
+                                     : std::isfinite(c.value) ? json(c.value) : json(nullptr);
       one["outcome"] = OutcomeName(c.outcome);
       one["message"] = c.message;
       cj.push_back(one);

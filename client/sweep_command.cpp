@@ -25,6 +25,7 @@
 #include "commands.h"
 #include "printable.h"
 #include "service_util.h"
+#include "table.h"
 
 namespace cdkf::client {
 
@@ -245,23 +246,24 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
     // schema/json/sweep.schema.json: best sAMOTA first, failed runs last.
     out << json{{"protocol", s.protocol}, {"runs", rows}}.dump() << "\n";
   } else {
-    out << "    run  sAMOTA   AMOTA   AMOTP    MOTA     IDS  configuration (protocol "
-        << s.protocol << ")\n";
+    // The table every command prints (client/table.h), with the configuration last.
+    std::vector<Table::Column> columns = {{"run"}};
+    for (const Table::Column& c : MetricColumns()) columns.push_back(c);
+    columns.push_back({"configuration (protocol " + s.protocol + ")", true});
+    Table table(columns);
     for (size_t i : order) {
       const Outcome& o = outcomes[i];
       std::string why;
-      const json& m = MetricsOf(o.evaluation, s.protocol);
-      char line[160];
-      std::snprintf(line, sizeof line, "%7lld  %6s  %6s  %6s  %6s  %6s  ",
-                    static_cast<long long>(o.run), Number(m, "samota").c_str(),
-                    Number(m, "amota").c_str(), Number(m, "amotp").c_str(),
-                    Number(m, "mota").c_str(), Number(m, "ids").c_str());
-      out << line << Printable((*points)[i].label)
-          << (!o.error.empty()                 ? "  (failed)"
-              : NotEvaluated(o.evaluation, &why) ? "  (not evaluated: no ground truth)"
-                                                 : "")
-          << "\n";
+      std::vector<std::string> cells = {std::to_string(o.run)};
+      for (std::string& c : MetricCells(MetricsOf(o.evaluation, s.protocol)))
+        cells.push_back(std::move(c));
+      cells.push_back(Printable((*points)[i].label) +
+                      (!o.error.empty()                   ? "  (failed)"
+                       : NotEvaluated(o.evaluation, &why) ? "  (not evaluated: no ground truth)"
+                                                          : ""));
+      table.Add(std::move(cells));
     }
+    table.Print(out);
   }
   if (failed > 0) {
     err << "cdkf sweep: " << failed << " of " << points->size() << " runs failed\n";
