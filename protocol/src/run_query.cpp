@@ -53,7 +53,9 @@ using Value = std::variant<std::monostate, double, std::string>;
 struct Candidate {
   storage::RunRow row;
   std::map<std::string, double> headline;  // the run's own protocol
-  json evaluation;                         // parsed once, for PROTOCOL.METRIC
+  // Every protocol's, as "PROTOCOL.METRIC" (the parsed evaluation is not kept: 1,000 runs of
+  // V2V4Real's 32 sequences held 140 MB of it).
+  std::map<std::string, double> by_protocol;
   json config;                             // parsed on first use of config.PATH
   bool config_parsed = false;
 };
@@ -118,7 +120,8 @@ Value ValueOf(Candidate& c, const std::string& key) {
     if (at->is_string()) return at->get<std::string>();
     return {};
   }
-  return Usable(c.evaluation) ? MetricOf(c.evaluation, head, rest) : Value{};  // PROTOCOL.METRIC
+  const auto it = c.by_protocol.find(key);  // PROTOCOL.METRIC
+  return it == c.by_protocol.end() ? Value{} : Value{it->second};
 }
 
 bool Compare(const auto& a, const std::string& op, const auto& b) {
@@ -219,18 +222,28 @@ Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const 
   return tag;
 }
 
+namespace {
+
+// The overall metrics of a parsed evaluation in `protocol`, keyed "<prefix>METRIC".
+void MetricsOf(const json& e, const std::string& protocol, const std::string& prefix,
+               std::map<std::string, double>* out) {
+  if (!Usable(e)) return;
+  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+    if (const Value v = MetricOf(e, protocol, m.key); std::holds_alternative<double>(v)) {
+      (*out)[prefix + m.key] = std::get<double>(v);
+    }
+  }
+}
+
+}  // namespace
+
 std::map<std::string, double> HeadlineMetrics(const std::string& evaluation_json,
                                               const std::string& protocol) {
   std::map<std::string, double> out;
-  const json e = json::parse(evaluation_json, nullptr, false);
-  if (!Usable(e)) return out;
-  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
-    if (const Value v = MetricOf(e, protocol, m.key); std::holds_alternative<double>(v)) {
-      out[m.key] = std::get<double>(v);
-    }
-  }
+  MetricsOf(json::parse(evaluation_json, nullptr, false), protocol, "", &out);
   return out;
 }
+
 
 Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& reader,
                                        const std::function<bool(const storage::RunRow&)>& visible) {
@@ -262,8 +275,11 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
     if (visible && !visible(row)) continue;
     Candidate c;
     if (Result<std::string> e = reader.GetEvaluation(row.id); e.ok()) {
-      c.evaluation = json::parse(*e, nullptr, false);
-      c.headline = HeadlineMetrics(*e, row.info.protocol);
+      const json evaluation = json::parse(*e, nullptr, false);
+      MetricsOf(evaluation, row.info.protocol, "", &c.headline);
+      for (const char* p : kProtocols) {
+        MetricsOf(evaluation, p, std::string(p) + ".", &c.by_protocol);
+      }
     }
     c.row = std::move(row);
     bool pass = true;
