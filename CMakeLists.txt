@@ -60,7 +60,11 @@ endif()
 if(CDKF_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
-add_subdirectory(fuzz)
+# The fuzz targets' corpus replays are tests; the libFuzzer binaries need CDKF_FUZZ. An image's
+# build (tests off) needs neither, nor the folder.
+if(CDKF_BUILD_TESTS OR CDKF_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 # `cmake --install build --prefix DIR` (the Docker image's layout): the two programs, the shipped
 # models and configurations, and the Cyclone DDS loopback configuration.

@@ -161,7 +161,8 @@ struct GateArgs {
   bool allow_mismatch = false;       // compare with a baseline of another protocol, IoU, data
   double max_drop = 0.5;             // [percentage points] for the percentage metrics
   std::string max_increase;          // "N" or "N%" for ids frag fp fn; "" = report only
-  std::string junit, json;           // report files
+  std::string junit, json;           // report files ("-": the JSON report on stdout)
+  bool check_only = false;           // --check: validate the options and inputs, evaluate nothing
 };
 void RegisterGate(CLI::App& app, GateArgs& args, int& exit_code);
 int RunGate(const GateArgs& args, std::ostream& out, std::ostream& err);

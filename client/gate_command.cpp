@@ -592,6 +592,9 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
                   "How much ids, frag, fp and fn may rise over the baseline: N (count) or N% "
                   "(default: report only)");
   cmd->add_option("--junit", a.junit, "Write a JUnit XML report here");
+  cmd->add_flag("--check", a.check_only,
+                "Only check the requirements and the baseline file (exit 0, or 2 naming what is "
+                "wrong), without evaluating: for a script that checks before it tracks");
   cmd->add_option("--json", a.json,
                   "Print the JSON report (schema/json/gate.schema.json) instead of the table, or "
                   "write it to FILE with --json FILE (the table is then printed too)")
@@ -643,6 +646,10 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
       return kExitUsage;
     }
     base = *b;
+  }
+  if (a.check_only) {  // docker/entrypoint.sh evaluate: before tracking, not after
+    out << "cdkf gate: the requirements and the baseline are valid (--check: nothing evaluated)\n";
+    return kExitOk;
   }
 
   json metrics, run;

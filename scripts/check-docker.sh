@@ -28,10 +28,24 @@ while read -r script; do
   [ -x "$f" ] || problem "RUN calls '$script', which is not executable"
 done < <(grep -E '^(RUN|    |  ).*\.sh' "$DF" | grep -oE '(\./|/tmp/)[A-Za-z0-9_./-]+\.sh' | sort -u)
 
-# Every add_subdirectory() of the top-level CMakeLists.txt is copied into the build stage.
+# Every add_subdirectory() of the top-level CMakeLists.txt that an image's build (tests and
+# benchmarks off) needs is copied into the build stage; the test-only folders, the data and the
+# scripts other than the two the build runs are not, so that changing them does not rebuild the
+# compile stage.
+test_only=" tests benchmarks support fuzz "
 while read -r dir; do
-  grep -qE "^COPY $dir( |/)" "$DF" || problem "the build stage does not COPY '$dir' (added by CMakeLists.txt)"
+  if [[ "$test_only" == *" $dir "* ]]; then
+    grep -qE "^COPY $dir( |/)" "$DF" && problem "the build stage COPYs '$dir', which only the tests need"
+  else
+    grep -qE "^COPY $dir( |/)" "$DF" || problem "the build stage does not COPY '$dir' (added by CMakeLists.txt)"
+  fi
 done < <(grep -oE '^ *add_subdirectory\(([a-z_]+)' CMakeLists.txt | sed -E 's/.*\(//')
+grep -qE '^COPY (data|docs|\.)[ /]' "$DF" && problem "the build stage COPYs data, docs or the whole context"
+grep -qE '^COPY scripts +scripts' "$DF" && problem "the build stage COPYs all of scripts/ (only build.sh and install-deps.sh)"
+grep -q -- '--strip' "$DF" || problem "the binaries are installed without --strip"
+grep -q '^USER ' "$DF" || problem "the image runs as root (no USER)"
+grep -q '^HEALTHCHECK ' "$DF" || problem "no HEALTHCHECK"
+grep -q '^ENV.*DEBIAN_FRONTEND' "$DF" && problem "DEBIAN_FRONTEND is set with ENV (it stays in the image; use ARG)"
 
 # The entrypoint exists, is executable, and is installed.
 [ -x docker/entrypoint.sh ] || problem "docker/entrypoint.sh is missing or not executable"
@@ -41,7 +55,7 @@ grep -q '^ENTRYPOINT ' "$DF" || problem "no ENTRYPOINT"
 [ -x docker/ci-example/ci.sh ] || problem "docker/ci-example/ci.sh is missing or not executable"
 [ -f docker/ci-example/baseline.json ] || problem "docker/ci-example/baseline.json is missing"
 # Build outputs stay out of the context.
-for p in build/ 'build-\*/' out/; do
+for p in build/ 'build-\*/' out/ ci-reports/; do
   grep -qx "$p" .dockerignore || problem ".dockerignore does not exclude $p"
 done
 if [ "$fail" = 0 ]; then echo "check-docker: $DF ok"; fi

@@ -19,7 +19,7 @@ if [ "$MODE" = runtime ]; then
   packages+=(libddsc0debian libsqlite3-0 libssl3 libpq5)
 else
   packages+=(
-    build-essential cmake ninja-build pkg-config
+    build-essential cmake pkg-config
     libeigen3-dev
     libcli11-dev
     nlohmann-json3-dev
@@ -36,6 +36,7 @@ fi
 if [ "$MODE" = all ]; then
   packages+=(
     libgtest-dev libgmock-dev googletest
+    ninja-build  # scripts/fuzz.sh's build of the fuzz targets (the main build uses make)
     libbenchmark-dev
     openssl    # the DDS Security test's certificates (scripts/gen-dds-security.sh)
     postgresql # a private PostgreSQL server for the PostgreSQL store's tests (initdb, pg_ctl)

@@ -9,6 +9,11 @@ on:
   pull_request:
   push:
     branches: [main]
+# Publishing the JUnit results as a check needs `checks: write`: the default token is read-only
+# (always on pull requests from forks, where the publish step then only annotates the log).
+permissions:
+  contents: read
+  checks: write
 jobs:
   gate:
     runs-on: ubuntu-latest

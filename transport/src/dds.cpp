@@ -521,7 +521,18 @@ std::string IdentityOfPartition(const std::string& base, const std::string& part
 
 // ---- Entity, Participant, Wakeup -------------------------------------------------------------
 
-std::string DefaultConfigPath() { return CDKF_TRANSPORT_LOOPBACK_CONFIG; }
+std::string DefaultConfigPath() {
+  // An installed program (cmake --install: bin/ and share/cdkf/) uses the file installed beside
+  // it; a program in the build tree, the source tree's.
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path installed =
+        exe.parent_path().parent_path() / "share" / "cdkf" / "cyclonedds-loopback.xml";
+    if (std::filesystem::is_regular_file(installed, ec)) return installed.string();
+  }
+  return CDKF_TRANSPORT_LOOPBACK_CONFIG;
+}
 
 Entity::~Entity() {
   if (handle_ > 0) dds_delete(handle_);  // fails harmlessly if a parent already deleted it

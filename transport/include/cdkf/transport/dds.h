@@ -187,7 +187,9 @@ struct Peer {
   std::string user_data;    // its DdsConfig::user_data
 };
 
-// The loopback configuration compiled in (transport/cyclonedds-loopback.xml in the source tree).
+// The loopback configuration: share/cdkf/cyclonedds-loopback.xml beside an installed program
+// (<prefix>/bin/../share/cdkf/), else the source tree's transport/cyclonedds-loopback.xml
+// (compiled in).
 std::string DefaultConfigPath();
 
 // Owns one dds_entity_t (a DDS handle is an int32) and deletes it on destruction. Move-only.
