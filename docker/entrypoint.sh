@@ -10,7 +10,8 @@ usage() {
 cdkf-entrypoint COMMAND [ARGS]
 
   server [cdkf-server options]   the service: database $CDKF_DB (a volume at /var/lib/cdkf in the
-                                 image), Cyclone DDS on loopback
+                                 image), Cyclone DDS on loopback, partition $CDKF_PARTITION (the
+                                 clients' default too) unless --partition is given
   evaluate --det NAME=DIR ... --labels DIR --seqmap FILE --out DIR [track options] [gate options]
                                  track a data set (cdkf track: --det --preset --config --mode
                                  --max-boxes), then gate it (cdkf gate: --require --require-file
@@ -40,7 +41,12 @@ case "$cmd" in
   server)
     db="${CDKF_DB:-cdkf.sqlite}"
     mkdir -p "$(dirname "$db")"
-    exec "$BIN/cdkf-server" --db "$db" "$@" ;;
+    # $CDKF_PARTITION is the partition of the clients too (the HEALTHCHECK's cdkf status).
+    part=()
+    case " $* " in *" --partition "*|*" --partition="*) ;; *)
+      [ -n "${CDKF_PARTITION:-}" ] && part=(--partition "$CDKF_PARTITION") ;;
+    esac
+    exec "$BIN/cdkf-server" --db "$db" "${part[@]}" "$@" ;;
   evaluate)
     # Split the options: the data set's and the tracker's go to cdkf track, the gate's to cdkf
     # gate; anything else is an error before anything runs.

@@ -42,6 +42,7 @@ if [ "$MODE" = all ]; then
     postgresql # a private PostgreSQL server for the PostgreSQL store's tests (initdb, pg_ctl)
     chromium   # headless rendering test of cdkf report's HTML page (tests/client/report_cli_test.cpp)
     python3-jsonschema  # every command's --json checked against schema/json/ (json_schema_test)
+    docker.io debootstrap  # the image built and run for real (tests/docker/docker_image_test.sh)
   )
   # clang with libFuzzer, ASan and UBSan builds the fuzz targets (scripts/fuzz.sh); CDKF_NO_FUZZ=1
   # skips it.

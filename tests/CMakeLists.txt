@@ -45,3 +45,10 @@ add_test(NAME DockerScripts.WithoutDocker
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_scripts_test.sh
                  ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(DockerScripts.WithoutDocker PROPERTIES LABELS docker TIMEOUT 300)
+# The image built and run for real where Docker can run (tests/docker/docker_image_test.sh):
+# exit 77 (skipped, with the reason) elsewhere. Alone, so that its build does not slow the
+# timing-sensitive tests; a cold build takes about 15 minutes on 2 cores.
+add_test(NAME DockerImage.BuiltAndRun
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_image_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(DockerImage.BuiltAndRun PROPERTIES LABELS docker TIMEOUT 2700
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

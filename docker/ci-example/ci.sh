@@ -9,8 +9,8 @@
 # and by the image's build context). The exit code is the gate's: 0 pass, 1 a gate failed, 2 bad
 # input (a missing folder or baseline) or a failed image build.
 #
-# Environment: CDKF_IMAGE (tag, default cdkf-track:ci); CDKF_JOBS (compile jobs, default the
-# runner's cores); CDKF_CACHE_FROM (an image to reuse layers of, e.g. the last main build pushed
+# Environment: CDKF_IMAGE (tag, default cdkf-track:ci); CDKF_JOBS (compile jobs; default the
+# runner's cores, as the Dockerfile's); CDKF_CACHE_FROM (an image to reuse layers of, e.g. the last main build pushed
 # to a registry: pulled if it can be); CDKF_DOCKER_BUILD_ARGS (more `docker build` arguments, e.g.
 # --network host); CDKF_PRESET, CDKF_MAX_DROP. With CDKF_CI_NO_DOCKER=1 the same entrypoint runs
 # from a checkout's build/ (CDKF_PREFIX, default build) instead of the image.
@@ -43,8 +43,10 @@ else
     cache=(--cache-from "$CDKF_CACHE_FROM")
   fi
   # shellcheck disable=SC2086  # CDKF_DOCKER_BUILD_ARGS is a list of arguments
+  # The compile uses the builder's cores unless CDKF_JOBS says otherwise (an argument that
+  # changes would make the compile stage miss the build cache).
   docker build -t "$IMAGE" -f "$ROOT/docker/Dockerfile" "${cache[@]}" \
-    --build-arg CDKF_JOBS="${CDKF_JOBS:-$(nproc)}" ${CDKF_DOCKER_BUILD_ARGS:-} "$ROOT" \
+    ${CDKF_JOBS:+--build-arg CDKF_JOBS="$CDKF_JOBS"} ${CDKF_DOCKER_BUILD_ARGS:-} "$ROOT" \
     || bad "the image did not build"
   # The container runs as the image's user (uid 1000); the reports folder must take its files.
   chmod a+rwx "$REPORTS"
