@@ -15,6 +15,7 @@ add_library(cdkf_core
   src/assoc/sparse_assignment.cpp
   src/eval/tracking_eval.cpp
   src/eval/coverage.cpp
+  src/eval/trackeval.cpp
   src/tracker/ab3dmot.cpp
   src/tracker/track_motion.cpp
   src/tracker/cdkf_pipeline.cpp
