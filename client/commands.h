@@ -32,6 +32,9 @@ struct EvalArgs {
   bool json = false;
   bool csv = false;  // the metrics table as CSV
   bool per_recall = false;
+  // Metric families, comma-separated: ab3dmot (sAMOTA ... FN), hota (HOTA, DetA, AssA, LocA, ...,
+  // TrackEval's), identity (IDF1, IDR, IDP, TrackEval's at IoU 0.5).
+  std::string metrics = "ab3dmot,hota,identity";
 };
 void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code);
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);

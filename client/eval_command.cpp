@@ -13,6 +13,7 @@
 #include "table.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/coverage.h"
+#include "cdkf/eval/trackeval.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
 
@@ -28,21 +29,54 @@ std::string Fixed2(double v) {
   return buf;
 }
 
+// The metric families of --metrics.
+struct Families {
+  bool ab3dmot = false, hota = false, identity = false;
+};
+
+// InvalidArgument naming the unknown family or an empty list.
+Result<Families> ParseFamilies(const std::string& list) {
+  Families f;
+  size_t start = 0;
+  while (start <= list.size()) {
+    const size_t end = std::min(list.find(',', start), list.size());
+    const std::string name = list.substr(start, end - start);
+    if (name == "ab3dmot") {
+      f.ab3dmot = true;
+    } else if (name == "hota") {
+      f.hota = true;
+    } else if (name == "identity") {
+      f.identity = true;
+    } else {
+      return Status::InvalidArgument("--metrics: unknown metrics '" + name +
+                                     "' (expected ab3dmot, hota, identity, comma-separated)");
+    }
+    start = end + 1;
+  }
+  return f;
+}
+
 // One class's evaluation.
 struct ClassEvaluation {
   std::string name;
-  eval::EvalSummary summary;
-  eval::CoverageSummary coverage;
+  eval::EvalSummary summary;        // when ab3dmot is asked for
+  eval::CoverageSummary coverage;   // when ab3dmot is asked for
+  eval::TrackEvalSummary trackeval;  // when hota or identity is
 };
 
-// Its JSON: the summary (SummaryToJson) and the localization coverage.
-nlohmann::json ClassJson(const ClassEvaluation& e, bool per_recall) {
-  nlohmann::json j = dataset::SummaryToJson(e.summary, per_recall);
-  // Percentages like the other metrics. Added here, not in SummaryToJson: that is also the
-  // layout of the evaluations the server stores.
-  j["coverage"] = dataset::PercentJson(e.coverage.coverage);
-  j["mean_best_iou"] = dataset::PercentJson(e.coverage.mean_best_iou);
-  j["coverage_gt"] = e.coverage.num_gt;
+// Its JSON: the summary (SummaryToJson) and the localization coverage, TrackEval's metrics.
+nlohmann::json ClassJson(const ClassEvaluation& e, const Families& f, bool per_recall,
+                         bool per_alpha) {
+  nlohmann::json j = nlohmann::json::object();
+  if (f.ab3dmot) {
+    j = dataset::SummaryToJson(e.summary, per_recall);
+    // Percentages like the other metrics. Added here, not in SummaryToJson: that is also the
+    // layout of the evaluations the server stores.
+    j["coverage"] = dataset::PercentJson(e.coverage.coverage);
+    j["mean_best_iou"] = dataset::PercentJson(e.coverage.mean_best_iou);
+    j["coverage_gt"] = e.coverage.num_gt;
+  }
+  j.update(dataset::TrackEvalToJson(e.trackeval, f.hota, f.identity, per_alpha));
   return j;
 }
 
@@ -74,12 +108,23 @@ void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
   cmd->add_flag("--json", args.json,
                 "Print one JSON object (schema/json/eval.schema.json) instead of a table");
   cmd->add_flag("--csv", args.csv, "Print the metrics table as CSV");
-  cmd->add_flag("--per-recall", args.per_recall, "Also print the recall sweep");
+  cmd->add_flag("--per-recall", args.per_recall,
+                "Also print the recall sweep (and HOTA, DetA, AssA, LocA per alpha)");
+  cmd->add_option("--metrics", args.metrics,
+                  "Metrics, comma-separated: ab3dmot (sAMOTA ... FN), hota (HOTA, DetA, AssA, "
+                  "LocA, TrackEval's), identity (IDF1, IDR, IDP at IoU 0.5)")
+      ->capture_default_str();
   cmd->callback([&args, &exit_code]() { exit_code = RunEval(args, std::cout, std::cerr); });
 }
 
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   namespace fs = std::filesystem;
+  Result<Families> families = ParseFamilies(args.metrics);
+  if (!families.ok()) {
+    err << "cdkf eval: " << families.status().message() << "\n";
+    return 2;
+  }
+  const Families& fam = *families;
   Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(args.seqmap);
   if (!seqmap.ok()) {
     err << "cdkf eval: " << seqmap.status().message() << "\n";
@@ -141,27 +186,53 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
       continue;  // asked twice
     }
     options.object_class = c;
-    Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
-    if (!summary.ok()) {
-      err << "cdkf eval: " << summary.status().message() << "\n";
-      return 2;
+    ClassEvaluation e;
+    e.name = c;
+    int64_t num_gt = 0;
+    if (fam.ab3dmot) {
+      Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
+      if (!summary.ok()) {
+        err << "cdkf eval: " << summary.status().message() << "\n";
+        return 2;
+      }
+      // Localization coverage: what an ideal association could reach with these boxes.
+      Result<eval::CoverageSummary> coverage = eval::EvaluateCoverage(sequences, options);
+      if (!coverage.ok()) {
+        err << "cdkf eval: " << coverage.status().message() << "\n";
+        return 2;
+      }
+      num_gt = coverage->num_gt;
+      if (summary->dropped_result_boxes > 0 && num_gt > 0) {
+        err << "cdkf eval: warning: " << summary->dropped_result_boxes << " " << c
+            << " result boxes lie in frames past the last evaluated frame and were not matched\n";
+      }
+      e.summary = std::move(*summary);
+      e.coverage = std::move(*coverage);
     }
-    // Localization coverage: what an ideal association could reach with these boxes.
-    Result<eval::CoverageSummary> coverage = eval::EvaluateCoverage(sequences, options);
-    if (!coverage.ok()) {
-      err << "cdkf eval: " << coverage.status().message() << "\n";
-      return 2;
+    if (fam.hota || fam.identity) {
+      eval::TrackEvalOptions te;
+      te.object_class = c;
+      te.hota = fam.hota;
+      te.identity = fam.identity;
+      te.clear = false;
+      Result<eval::TrackEvalSplit> split = eval::EvaluateTrackEval(sequences, te);
+      if (!split.ok()) {
+        err << "cdkf eval: " << split.status().message() << "\n";
+        return 2;
+      }
+      if (!fam.ab3dmot) {
+        for (const eval::SequenceData& sd : sequences)
+          for (const eval::TrackingObject& o : sd.ground_truth)
+            num_gt += o.type == c && o.frame >= 0 && o.frame < sd.num_frames;
+      }
+      e.trackeval = split->overall;
     }
-    if (coverage->num_gt == 0) {  // nothing to match against: not evaluated, not zero
+    if (num_gt == 0) {  // nothing to match against: not evaluated, not zero
       err << "cdkf eval: warning: class " << c
           << " has no ground-truth box in these sequences: not evaluated\n";
       continue;
     }
-    if (summary->dropped_result_boxes > 0) {
-      err << "cdkf eval: warning: " << summary->dropped_result_boxes << " " << c
-          << " result boxes lie in frames past the last evaluated frame and were not matched\n";
-    }
-    by_class.push_back({c, std::move(*summary), std::move(*coverage)});
+    by_class.push_back(std::move(e));
   }
   if (by_class.empty()) {
     std::string asked;
@@ -175,7 +246,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
 
   if (args.json) {
     std::vector<nlohmann::json> per_class;
-    for (const ClassEvaluation& e : by_class) per_class.push_back(ClassJson(e, args.per_recall));
+    for (const ClassEvaluation& e : by_class)
+      per_class.push_back(ClassJson(e, fam, args.per_recall, args.per_recall));
     // schema/json/eval.schema.json: what was evaluated at the top level, the metrics (of one
     // class, or the mean of several) under "metrics", each class's under classes.<class>.metrics.
     nlohmann::json j = {
@@ -190,6 +262,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     j["class"] = class_list;
     j["iou"] = args.iou;
     j["fixed"] = args.fixed;
+    j["metric_families"] = args.metrics;
     j["sequences"] = sequences.size();
     j["frames"] = frames;
     out << j.dump() << "\n";
@@ -211,7 +284,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   };
   std::vector<nlohmann::json> per_class;
   for (const ClassEvaluation& e : by_class) {
-    per_class.push_back(ClassJson(e, false));
+    per_class.push_back(ClassJson(e, fam, false, false));
     row(e.name, per_class.back());
   }
   if (several) row("mean", dataset::MeanOverClasses(per_class));
@@ -223,20 +296,41 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
       << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
       << sequences.size() << " sequences, " << frames << " frames\n";
   table.Print(out);
-  out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold";
-  if (several) {
-    out << " of each class; mean: percentages averaged over the classes, counts summed)\n";
-  } else {
-    out << " " << by_class[0].summary.best.threshold << ")\n";
+  if (fam.ab3dmot) {
+    out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold";
+    if (several) {
+      out << " of each class; mean: percentages averaged over the classes, counts summed)\n";
+    } else {
+      out << " " << by_class[0].summary.best.threshold << ")\n";
+    }
+    for (const ClassEvaluation& e : by_class) {
+      const eval::CoverageSummary& c = e.coverage;
+      out << (several ? e.name + " " : std::string()) << "coverage "
+          << Fixed2(Percent(c.coverage)) << " % (" << c.covered << " of " << c.num_gt
+          << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
+          << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
+    }
   }
-  for (const ClassEvaluation& e : by_class) {
-    const eval::CoverageSummary& c = e.coverage;
-    out << (several ? e.name + " " : std::string()) << "coverage " << Fixed2(Percent(c.coverage))
-        << " % (" << c.covered << " of " << c.num_gt
-        << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
-        << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
+  if (fam.hota || fam.identity) {
+    out << "(TrackEval's definitions on 3D IoU, every box of the class, no score threshold:"
+        << (fam.hota ? " HOTA, DetA, AssA, LocA averaged over alpha = 0.05 ... 0.95;" : "")
+        << (fam.identity ? " IDF1 at IoU >= 0.5;" : "") << " --iou does not apply)\n";
   }
-  if (args.per_recall) {
+  if (args.per_recall && fam.hota) {
+    const eval::PerAlpha alphas = eval::HotaAlphas();
+    for (const ClassEvaluation& e : by_class) {
+      const eval::HotaMetrics& h = e.trackeval.hota;
+      out << "\nHOTA per alpha" << (several ? " of " + e.name : std::string()) << "\n";
+      out << " alpha    HOTA    DetA    AssA    LocA\n";
+      for (int a = 0; a < eval::kNumAlphas; ++a) {
+        std::snprintf(line, sizeof(line), "%6.2f %7s %7s %7s %7s\n", alphas[a],
+                      Fixed2(Percent(h.hota[a])).c_str(), Fixed2(Percent(h.det_a[a])).c_str(),
+                      Fixed2(Percent(h.ass_a[a])).c_str(), Fixed2(Percent(h.loc_a[a])).c_str());
+        out << line;
+      }
+    }
+  }
+  if (args.per_recall && fam.ab3dmot) {
     for (const ClassEvaluation& e : by_class) {
       const eval::EvalSummary& s = e.summary;
       out << "\nrecall sweep" << (several ? " of " + e.name : std::string()) << " ("

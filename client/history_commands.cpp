@@ -124,6 +124,14 @@ void PrintEvaluation(const json& e, bool per_sequence, bool csv, std::ostream& o
       names += (names.empty() ? "" : ", ") + Printable(n.is_string() ? n.get<std::string>() : "");
     out << "not evaluated (no ground truth): sequences " << names << "\n";
   }
+  // An evaluation stored before the server computed TrackEval's metrics has none of them.
+  bool has_hota = false;
+  for (const auto& [protocol, block] : Part(e, "overall").items())
+    has_hota = has_hota || (block.is_object() && block.contains("hota"));
+  if (!csv && !has_hota) {
+    out << "no HOTA, DetA, AssA, LocA or IDF1: evaluated before cdkf-server computed them "
+           "(n/a until the run is evaluated again)\n";
+  }
 }
 
 void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {

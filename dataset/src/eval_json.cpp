@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 
 namespace cdkf::dataset {
 
@@ -77,18 +78,49 @@ nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall) {
   return j;
 }
 
+nlohmann::json TrackEvalToJson(const eval::TrackEvalSummary& s, bool hota, bool identity,
+                               bool per_alpha) {
+  nlohmann::json j = nlohmann::json::object();
+  const eval::HotaMetrics& h = s.hota;
+  if (hota) {
+    for (const auto& [key, values] :
+         {std::pair{"hota", &h.hota}, std::pair{"deta", &h.det_a}, std::pair{"assa", &h.ass_a},
+          std::pair{"loca", &h.loc_a}, std::pair{"detre", &h.det_re},
+          std::pair{"detpr", &h.det_pr}, std::pair{"assre", &h.ass_re},
+          std::pair{"asspr", &h.ass_pr}})
+      j[key] = Pct(eval::AlphaMean(*values));
+  }
+  if (identity) {
+    j["idf1"] = Pct(s.identity.idf1);
+    j["idr"] = Pct(s.identity.idr);
+    j["idp"] = Pct(s.identity.idp);
+  }
+  if (hota && per_alpha) {
+    auto array = [](const eval::PerAlpha& a) { return nlohmann::json(a); };
+    j["hota_alpha"] = {{"alpha", array(eval::HotaAlphas())},
+                       {"hota", array(h.hota)},
+                       {"deta", array(h.det_a)},
+                       {"assa", array(h.ass_a)},
+                       {"loca", array(h.loc_a)}};
+  }
+  return j;
+}
+
 nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
                                   const std::vector<eval::SplitEvaluation>& by_protocol,
-                                  double iou) {
+                                  double iou, const eval::TrackEvalSplit* trackeval) {
   nlohmann::json doc = {{"iou", iou},
                         {"overall", nlohmann::json::object()},
                         {"per_sequence", nlohmann::json::object()}};
   for (size_t i = 0; i < by_protocol.size(); ++i) {
     const char* p = eval::ProtocolName(eval::kReportedProtocols[i]);
     doc["overall"][p] = SummaryToJson(by_protocol[i].overall, false);
-    for (size_t k = 0; k < sequences.size(); ++k)
-      doc["per_sequence"][sequences[k].name][p] =
-          SummaryToJson(by_protocol[i].per_sequence[k], false);
+    if (trackeval) doc["overall"][p].update(TrackEvalToJson(trackeval->overall, true, true, false));
+    for (size_t k = 0; k < sequences.size(); ++k) {
+      nlohmann::json& one = doc["per_sequence"][sequences[k].name][p];
+      one = SummaryToJson(by_protocol[i].per_sequence[k], false);
+      if (trackeval) one.update(TrackEvalToJson(trackeval->per_sequence[k], true, true, false));
+    }
   }
   return doc;
 }
@@ -97,7 +129,8 @@ nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes) {
   nlohmann::json mean = nlohmann::json::object();
   for (const char* k : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "recall",
                         "precision", "coverage", "mean_best_iou", "samota_exact", "amota_exact",
-                        "amotp_exact"}) {
+                        "amotp_exact", "hota", "deta", "assa", "loca", "detre", "detpr", "assre",
+                        "asspr", "idf1", "idr", "idp"}) {
     double sum = 0;
     bool all = true, any = false;
     for (const nlohmann::json& c : classes) any = any || c.contains(k);

@@ -6,6 +6,7 @@
 
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/dataset/eval_json.h"
+#include "cdkf/eval/trackeval.h"
 #include "cdkf/geometry/iou.h"
 
 namespace cdkf::server {
@@ -89,11 +90,20 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, d
     });
     std::vector<eval::SplitEvaluation> by_protocol;
     by_protocol.push_back(eval::EvaluatePrepared(prepared, eval::Protocol::k3d));
+    // TrackEval's HOTA and identity (no protocol, no iou: the same in both protocols' blocks),
+    // on this thread while the ab3dmot protocol finishes on the other.
+    eval::TrackEvalOptions te;
+    te.object_class = c;
+    te.clear = false;
+    Result<eval::TrackEvalSplit> trackeval = eval::TrackEvalSplit();
+    if (!by_protocol[0].stopped) trackeval = eval::EvaluateTrackEval(sequences, te);
     by_protocol.push_back(ab3dmot.get());
     for (const eval::SplitEvaluation& e : by_protocol) {
       if (e.stopped) return Status::InvalidArgument(eval::kStopped);
     }
-    docs.push_back(dataset::EvaluationDocument(sequences, by_protocol, iou));
+    if (!trackeval.ok()) return trackeval.status();
+    if (stop && stop()) return Status::InvalidArgument(eval::kStopped);
+    docs.push_back(dataset::EvaluationDocument(sequences, by_protocol, iou, &*trackeval));
   }
   nlohmann::json doc = dataset::ClassesDocument(classes, std::move(docs));
   doc["evaluated"] = true;

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cdkf/eval/tracking_eval.h"
+#include "cdkf/eval/trackeval.h"
 
 namespace cdkf::dataset {
 
@@ -29,6 +30,10 @@ inline constexpr MetricInfo kSummaryMetrics[] = {
     {"frag", "FRAG", false, Better::kLower},     {"tp", "TP", false, Better::kNeither},
     {"fp", "FP", false, Better::kLower},         {"fn", "FN", false, Better::kLower},
     {"recall", "Recall", true, Better::kHigher}, {"precision", "Prec", true, Better::kHigher},
+    // TrackEval's (TrackEvalToJson): HOTA, DetA, AssA, LocA as means over the alphas, IDF1.
+    {"hota", "HOTA", true, Better::kHigher},     {"deta", "DetA", true, Better::kHigher},
+    {"assa", "AssA", true, Better::kHigher},     {"loca", "LocA", true, Better::kHigher},
+    {"idf1", "IDF1", true, Better::kHigher},
 };
 // The metric of `key`, null for none.
 const MetricInfo* FindMetric(std::string_view key);
@@ -48,6 +53,13 @@ nlohmann::json PassToJson(const eval::PassMetrics& m);
 // best_threshold and the unrounded averages; with `per_recall` also "sweep".
 nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall);
 
+// TrackEval's metrics as the summaries write them (percentages at 2 decimals): with `hota` hota
+// deta assa loca detre detpr assre asspr (each the mean over the 19 alphas), with `identity` idf1
+// idr idp; with `per_alpha` also "hota_alpha": {"alpha", "hota", "deta", "assa", "loca"}, arrays
+// of 19 unrounded fractions.
+nlohmann::json TrackEvalToJson(const eval::TrackEvalSummary& s, bool hota, bool identity,
+                               bool per_alpha);
+
 // The mean of several classes' summaries (SummaryToJson, plus cdkf eval's coverage fields when
 // present): each percentage and its unrounded _exact averaged (a percentage at 2 decimals), null
 // when a class has it null; the counts (ids frag tp fp fn coverage_gt) summed. REQUIRES: at
@@ -57,10 +69,11 @@ nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes);
 // The evaluation document of a run, as cdkf-server stores it and cdkf summary / report / gate
 // read it: {"iou": iou, "overall": {protocol: summary}, "per_sequence": {sequence: {protocol:
 // summary}}} (summaries without the sweep). `by_protocol[i]` is the evaluation of `sequences` in
-// protocol eval::kReportedProtocols[i].
+// protocol eval::kReportedProtocols[i]. With `trackeval` (the same sequences), every summary also
+// gets its HOTA and identity keys (TrackEvalToJson; they do not depend on the protocol or iou).
 nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
                                   const std::vector<eval::SplitEvaluation>& by_protocol,
-                                  double iou);
+                                  double iou, const eval::TrackEvalSplit* trackeval = nullptr);
 
 // The classes an evaluation of `sequences` covers, as cdkf-server chooses them: each of car,
 // pedestrian, cyclist (in that order) that some result box has and the ground truth has a box
