@@ -526,7 +526,7 @@ TEST_F(GateTest, JunitXmlIsWellFormedWithTheRightCounts) {
       if (f.name == "skipped") ++skipped;
     }
   }
-  EXPECT_EQ(cases, 17);
+  EXPECT_EQ(cases, 22);  // 3 requirements, a baseline check per metric (19)
   EXPECT_EQ(failures, 2);
   EXPECT_EQ(skipped, 5);
   EXPECT_EQ(suite.attrs.at("tests"), std::to_string(cases));
@@ -553,7 +553,7 @@ TEST_F(GateTest, JsonReportHasEveryMetricAndEveryCheck) {
     ASSERT_TRUE(r["metrics"].contains(k)) << k;
     EXPECT_EQ(r["metrics"][k], (*eval_)["metrics"][k]) << k;
   }
-  ASSERT_EQ(r["checks"].size(), 16u);
+  ASSERT_EQ(r["checks"].size(), 21u);  // 2 requirements, a baseline check per metric
   int failed = 0, info = 0;
   for (const json& c : r["checks"]) {
     for (const char* k : {"name", "kind", "metric", "value", "outcome", "message"})
@@ -567,7 +567,7 @@ TEST_F(GateTest, JsonReportHasEveryMetricAndEveryCheck) {
   EXPECT_EQ(failed, 1);
   EXPECT_EQ(info, 1) << "only tp is reported only when --max-increase is given";
   EXPECT_EQ(r["counts"]["failed"], 1);
-  EXPECT_EQ(r["counts"]["checks"], 16);
+  EXPECT_EQ(r["counts"]["checks"], 21);
   EXPECT_EQ(r["baseline"]["max_increase"], "5%");
   EXPECT_EQ(r["checks"][0]["metric"], "samota") << "grouped in metric order";
 }

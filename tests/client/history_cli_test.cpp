@@ -149,7 +149,7 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1 + 1 + 2 * (1 + 3)) << out;  // 3 sequences
   ASSERT_EQ(Cdkf("summary 1 --per-sequence --csv" + p, &out), 0);
   EXPECT_EQ(out.rfind("scope,protocol,sAMOTA,AMOTA,AMOTP,MOTA,MOTP,MT,ML,IDS,FRAG,TP,FP,FN,"
-                      "Recall,Prec\r\n", 0),
+                      "Recall,Prec,HOTA,DetA,AssA,LocA,IDF1\r\n", 0),
             0u)
       << out;
 
