@@ -91,8 +91,12 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   }
   eval::EvalOptions opt;
   opt.protocol = eval::Protocol::k3d;
-  EXPECT_EQ(result["evaluation"]["overall"]["3d"],
-            dataset::SummaryToJson(*eval::EvaluateTracking(offline, opt), false));
+  nlohmann::json want = dataset::SummaryToJson(*eval::EvaluateTracking(offline, opt), false);
+  eval::TrackEvalOptions trackeval;  // HOTA and identity beside AB3DMOT's metrics
+  trackeval.clear = false;
+  want.update(dataset::TrackEvalToJson(eval::EvaluateTrackEval(offline, trackeval)->overall, true,
+                                       true, false));
+  EXPECT_EQ(result["evaluation"]["overall"]["3d"], want);
 
   std::ostringstream runs_out, runs_err;
   ASSERT_EQ(RunRuns(Args(partition), runs_out, runs_err), 0) << runs_err.str();

@@ -125,7 +125,12 @@ TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
   opt.protocol = eval::Protocol::k3d;
   const eval::EvalSummary want = *eval::EvaluateTracking(offline, opt);
   const nlohmann::json got = nlohmann::json::parse(*evaluation);
-  EXPECT_EQ(got["overall"]["3d"], dataset::SummaryToJson(want, false));
+  nlohmann::json want_json = dataset::SummaryToJson(want, false);
+  eval::TrackEvalOptions trackeval;  // HOTA and identity beside AB3DMOT's metrics
+  trackeval.clear = false;
+  want_json.update(dataset::TrackEvalToJson(eval::EvaluateTrackEval(offline, trackeval)->overall,
+                                            true, true, false));
+  EXPECT_EQ(got["overall"]["3d"], want_json);
   EXPECT_EQ(got["per_sequence"].size(), s.seqmap.size());
   EXPECT_EQ(svc.GetRun(*run)->status, storage::RunStatus::kComplete);
   EXPECT_EQ(*svc.GetEvaluation(*run), *evaluation);
