@@ -40,6 +40,7 @@
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
+#include "cdkf/eval/trackeval.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "commands.h"
@@ -95,8 +96,10 @@ struct FrameRef {
 // One AB3DMOT-style evaluation per class (dataset::ClassesToEvaluate, as the server chooses them)
 // and protocol over all sequences (with the sweep) and per sequence, laid out like the server's
 // stored evaluation (dataset::ClassesDocument). `sweeps` gets {protocol: rows} with one class,
-// {class: {protocol: rows}} with several.
-Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation, json* sweeps) {
+// {class: {protocol: rows}} with several; `alphas` TrackEval's HOTA, DetA, AssA and LocA per alpha
+// ({"alpha", "hota", ...}, of every protocol: HOTA has no threshold), {class: ...} with several.
+Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation, json* sweeps,
+                json* alphas) {
   std::vector<eval::SequenceData> all;
   for (const Sequence& s : seqs) {
     eval::SequenceData d;
@@ -119,7 +122,13 @@ Status Evaluate(const std::vector<Sequence>& seqs, double iou, json* evaluation,
     json& sweep = classes.size() == 1 ? *sweeps : (*sweeps)[c];
     for (size_t i = 0; i < protocols.size(); ++i)
       sweep[kProtocols[i]] = dataset::SummaryToJson(split[i].overall, true)["sweep"];
-    docs.push_back(dataset::EvaluationDocument(all, split, iou));
+    eval::TrackEvalOptions te;
+    te.object_class = c;
+    te.clear = false;
+    CDKF_ASSIGN_OR_RETURN(eval::TrackEvalSplit trackeval, eval::EvaluateTrackEval(all, te));
+    (classes.size() == 1 ? *alphas : (*alphas)[c]) =
+        dataset::TrackEvalToJson(trackeval.overall, true, false, true)["hota_alpha"];
+    docs.push_back(dataset::EvaluationDocument(all, split, iou, &trackeval));
   }
   const json e = dataset::ClassesDocument(classes, std::move(docs));
   if (evaluation != nullptr) *evaluation = e;
@@ -301,6 +310,38 @@ std::string BevSvg(const std::string& id, const FrameRef& fr, const Sequence& se
 }
 
 // The sweep plot `sweep-<tag>` of `what` ("protocol 3d", "class car, protocol 3d").
+// TrackEval's HOTA, DetA and AssA against the localization threshold alpha (the 19 alphas).
+std::string AlphaSvg(const std::string& tag, const std::string& what, const json& a) {
+  SvgPlot plot("alpha-" + tag, 900, 420);
+  plot.SetTitle("HOTA, DetA and AssA against alpha, " + what);
+  plot.SetAxisLabels("alpha (localization threshold)", "[%]");
+  plot.SetLimits(0, 1, 0, 100, false);
+  const struct {
+    const char* key;
+    const char* label;
+    SvgStyle style;
+  } lines[] = {{"hota", "HOTA", {"#1f77b4", 2.0, "none", 1.0, ""}},
+               {"deta", "DetA", {"#2ca02c", 2.0, "none", 1.0, "6 3"}},
+               {"assa", "AssA", {"#d62728", 2.0, "none", 1.0, "2 2"}}};
+  const json& alpha = a.contains("alpha") ? a["alpha"] : json::array();
+  for (const auto& l : lines) {
+    std::vector<SvgPlot::Point> points;
+    if (a.contains(l.key)) {
+      for (size_t i = 0; i < alpha.size() && i < a[l.key].size(); ++i)
+        points.emplace_back(alpha[i].get<double>(), 100.0 * a[l.key][i].get<double>());
+    }
+    plot.AddLegend(l.label, l.style);
+    plot.Polyline(points, l.style, l.key);
+    for (const auto& p : points) {
+      plot.Marker(p, 2.5, SvgStyle{l.style.stroke, 1, l.style.stroke, 1.0, ""},
+                  std::string(l.key) + "-point",
+                  std::string("alpha ") + Fixed(p.first, 2) + ": " + l.label + " " +
+                      Fixed(p.second, 2));
+    }
+  }
+  return plot.Render();
+}
+
 std::string SweepSvg(const std::string& tag, const std::string& what, const json& rows) {
   SvgPlot plot("sweep-" + tag, 900, 420);
   plot.SetTitle("Recall sweep, " + what + ": sMOTA and MOTA against recall");
@@ -598,12 +639,13 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
   // Evaluation: computed offline; stored by the server (the sweep re-evaluated here). A server
   // before schema 5 stored no track's class (its runs are of one class but for the last ones):
   // a run of several classes gets a sweep only where its tracks carry their class.
-  json evaluation = server ? summary["evaluation"] : json(nullptr), sweeps = json::object();
+  json evaluation = server ? summary["evaluation"] : json(nullptr), sweeps = json::object(),
+       alphas = json::object();
   const bool several_stored = server && ClassesOfDocument(evaluation).size() > 1 &&
                               !tracks_typed;
   const bool can_sweep = !a.labels.empty() && !seqmap.empty() && !several_stored;
   if (!server) {
-    if (Status st = Evaluate(seqs, a.iou, &evaluation, &sweeps); !st.ok()) {
+    if (Status st = Evaluate(seqs, a.iou, &evaluation, &sweeps, &alphas); !st.ok()) {
       err << kPrefix << st.message() << "\n";
       return kExitUsage;
     }
@@ -611,7 +653,7 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
     if (can_sweep) {
       const double iou = evaluation.value("iou", 0.25);
       json local = nullptr;
-      if (Status st = Evaluate(seqs, iou, &local, &sweeps); !st.ok()) {
+      if (Status st = Evaluate(seqs, iou, &local, &sweeps, &alphas); !st.ok()) {
         err << kPrefix << st.message() << "\n";
         return kExitUsage;
       }
@@ -635,6 +677,16 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
   if (can_sweep) {
     for (const std::string& c : classes) {
       if (several) sweep_html += "<h3>Class " + H(c) + "</h3>\n";
+      {  // HOTA against alpha: one plot per class (it has no protocol)
+        const std::string tag = several ? c : std::string("all");
+        const std::string svg = AlphaSvg(tag, several ? "class " + c : "class " + classes[0],
+                                         several ? alphas[c] : alphas);
+        svgs.emplace_back("alpha-" + tag, svg);
+        sweep_html += "<figure id=\"figure-alpha-" + H(tag) + "\">\n" + svg +
+                      "<figcaption>TrackEval's HOTA and its detection and association parts at "
+                      "each of the 19 localization thresholds alpha (3D IoU). <a href=\"alpha-" +
+                      H(tag) + ".svg\">SVG file</a></figcaption>\n</figure>\n";
+      }
       for (const char* p : kProtocols) {
         // One class: sweep-<protocol>; several: sweep-<class>-<protocol>.
         const std::string tag = several ? c + "-" + p : std::string(p);
@@ -825,8 +877,10 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
       return kExitUsage;
     }
   }
-  json summary_out = {
-      {"run", run}, {"evaluation", evaluation}, {"sweep", can_sweep ? sweeps : json(nullptr)}};
+  json summary_out = {{"run", run},
+                      {"evaluation", evaluation},
+                      {"sweep", can_sweep ? sweeps : json(nullptr)},
+                      {"hota_alpha", can_sweep ? alphas : json(nullptr)}};
   if (Status st = WriteFile(out_dir / "summary.json", summary_out.dump(2) + "\n"); !st.ok()) {
     err << kPrefix << st.message() << "\n";
     return kExitUsage;

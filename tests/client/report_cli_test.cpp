@@ -97,10 +97,11 @@ testing::TempDir* ReportTest::tmp_ = nullptr;
 TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   std::ostringstream out, err;
   ASSERT_EQ(RunReport(Offline(dir_.File("r")), out, err), 0) << err.str();
-  EXPECT_NE(out.str().find("3 sequences, 4 plots"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("3 sequences, 5 plots"), std::string::npos) << out.str();
   const std::string html = ReadAll(dir_.File("r/index.html"));
   // One SVG file per plot, and the same SVG inline in the page.
-  for (const char* id : {"sweep-3d", "sweep-ab3dmot", "bev-0000-000020", "bev-0002-000005"}) {
+  for (const char* id :
+       {"alpha-all", "sweep-3d", "sweep-ab3dmot", "bev-0000-000020", "bev-0002-000005"}) {
     const std::string file = dir_.File(std::string("r/") + id + ".svg");
     ASSERT_TRUE(fs::exists(file)) << file;
     const std::string svg = ReadAll(file);
@@ -108,7 +109,7 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
         << svg.substr(0, 200);
     EXPECT_NE(html.find(svg), std::string::npos) << id << " is inlined byte for byte";
   }
-  EXPECT_EQ(Count(html, "<svg "), 4);
+  EXPECT_EQ(Count(html, "<svg "), 5);
   // Tables: summary per protocol, every sequence per protocol.
   for (const char* row : {"summary-3d", "summary-ab3dmot", "seq-3d-0000", "seq-3d-0001",
                           "seq-3d-0002", "seq-ab3dmot-0000", "seq-ab3dmot-0002"}) {
@@ -119,6 +120,29 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   EXPECT_EQ(Count(sweep, "<polyline class=\"smota\""), 1);
   EXPECT_EQ(Count(sweep, "<polyline class=\"mota\""), 1);
   EXPECT_GT(Count(sweep, "class=\"smota-point\""), 5);
+  // HOTA, DetA and AssA against alpha: a point per alpha, the values of cdkf eval --per-recall.
+  const std::string alpha = ReadAll(dir_.File("r/alpha-all.svg"));
+  for (const char* line : {"hota", "deta", "assa"}) {
+    EXPECT_EQ(Count(alpha, "<polyline class=\"" + std::string(line) + "\""), 1) << line;
+    EXPECT_EQ(Count(alpha, "class=\"" + std::string(line) + "-point\""), 19) << line;
+  }
+  {
+    const json report = json::parse(ReadAll(dir_.File("r/summary.json")));
+    const ReportArgs r = Offline("");
+    EvalArgs e;
+    e.labels = r.labels;
+    e.seqmap = r.seqmap;
+    e.results = r.results;
+    e.json = true;
+    e.per_recall = true;
+    std::ostringstream eo, ee;
+    ASSERT_EQ(RunEval(e, eo, ee), 0) << ee.str();
+    const json offline = json::parse(eo.str())["metrics"]["hota_alpha"];
+    ASSERT_EQ(report["hota_alpha"]["alpha"].size(), 19u);
+    for (const char* k : {"alpha", "hota", "deta", "assa", "loca"}) {
+      EXPECT_EQ(report["hota_alpha"][k], offline[k]) << k;
+    }
+  }
   // The bird's-eye view: ground truth, both agents' detections, representatives, tracks + ids.
   const std::string bev = ReadAll(dir_.File("r/bev-0000-000020.svg"));
   for (const char* cls :
@@ -226,8 +250,8 @@ TEST_F(ReportTest, HeadlessChromiumRendersThePageAndItsPlots) {
   std::printf("chromium --dump-dom took %.1f s\n", secs);
   ASSERT_EQ(rc, 0) << ReadAll(dir_.File("chromium.log"));
   // The inline script ran after layout and found every plot with a size.
-  EXPECT_NE(dom.find("data-plots=\"4\""), std::string::npos) << dom.substr(0, 2000);
-  EXPECT_NE(dom.find("data-plots-rendered=\"4\""), std::string::npos) << dom.substr(0, 2000);
+  EXPECT_NE(dom.find("data-plots=\"5\""), std::string::npos) << dom.substr(0, 2000);
+  EXPECT_NE(dom.find("data-plots-rendered=\"5\""), std::string::npos) << dom.substr(0, 2000);
   for (const char* id :
        {"id=\"sweep-3d\"", "id=\"sweep-ab3dmot\"", "id=\"bev-0000-000020\"",
         "id=\"bev-0002-000005\"", "<tr id=\"seq-3d-0001\">", "<tr id=\"summary-ab3dmot\">"}) {
