@@ -149,6 +149,17 @@ bool Passes(const Value& v, const RunCondition& c) {
   return Compare(std::get<std::string>(v), c.op, c.value);
 }
 
+// The overall metrics of a parsed evaluation in `protocol`, keyed "<prefix>METRIC".
+void MetricsOf(const json& e, const std::string& protocol, const std::string& prefix,
+               std::map<std::string, double>* out) {
+  if (!Usable(e)) return;
+  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+    if (const Value v = MetricOf(e, protocol, m.key); std::holds_alternative<double>(v)) {
+      (*out)[prefix + m.key] = std::get<double>(v);
+    }
+  }
+}
+
 }  // namespace
 
 Result<RunCondition> ParseRunCondition(const std::string& text) {
@@ -220,28 +231,6 @@ Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const 
   if (eq != std::string::npos) tag.second = text.substr(eq + 1);
   CDKF_RETURN_IF_ERROR(storage::ValidateTag(tag.first, tag.second.value_or(""), "tag filter"));
   return tag;
-}
-
-namespace {
-
-// The overall metrics of a parsed evaluation in `protocol`, keyed "<prefix>METRIC".
-void MetricsOf(const json& e, const std::string& protocol, const std::string& prefix,
-               std::map<std::string, double>* out) {
-  if (!Usable(e)) return;
-  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
-    if (const Value v = MetricOf(e, protocol, m.key); std::holds_alternative<double>(v)) {
-      (*out)[prefix + m.key] = std::get<double>(v);
-    }
-  }
-}
-
-}  // namespace
-
-std::map<std::string, double> HeadlineMetrics(const std::string& evaluation_json,
-                                              const std::string& protocol) {
-  std::map<std::string, double> out;
-  MetricsOf(json::parse(evaluation_json, nullptr, false), protocol, "", &out);
-  return out;
 }
 
 

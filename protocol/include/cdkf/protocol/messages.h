@@ -102,7 +102,8 @@ struct AbortRequest {
 struct QueryRunsReply {
   std::vector<storage::RunRow> runs;  // without their configuration (RunInfo::config_json)
   // The listing form (the request's `listing`): each run's headline metrics in its own protocol
-  // (protocol/run_query.h, HeadlineMetrics; empty for a run without metrics), parallel to runs,
+  // (the keys of dataset::kSummaryMetrics that its stored evaluation has: protocol/run_query.h;
+  // empty for a run without metrics), parallel to runs,
   // and how many runs passed the filters before offset and limit cut the page.
   bool listing = false;
   std::vector<std::map<std::string, double>> metrics;

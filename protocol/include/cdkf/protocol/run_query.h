@@ -74,12 +74,6 @@ Result<RunSort> ParseRunSort(const std::string& text);
 // "KEY" or "KEY=VALUE" of a tag filter; InvalidArgument naming a bad key.
 Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const std::string& text);
 
-// The overall metrics of a stored evaluation document in `protocol` (the keys of
-// dataset::kSummaryMetrics that have a number); empty for a run that has none (not finished,
-// aborted, not evaluated, or of another document).
-std::map<std::string, double> HeadlineMetrics(const std::string& evaluation_json,
-                                              const std::string& protocol);
-
 // The listing answer: the runs `reader` lists under the request's store filters that `visible`
 // keeps (null: all), pass every condition, sorted, paged. InvalidArgument for a bad tag, where
 // or sort.
