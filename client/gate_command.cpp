@@ -531,25 +531,22 @@ Result<Requirement> ParseRequirement(const std::string& text) {
   auto bad = [&](const std::string& why) {
     return Status::InvalidArgument("requirement '" + text + "': " + why);
   };
-  const size_t at = text.find_first_of("<>=!");
-  if (at == std::string::npos) {
+  const std::optional<dataset::Comparison> parts = dataset::SplitComparison(text);
+  if (!parts) {
     return bad(
         "no comparison operator (expected METRIC OP NUMBER with OP one of >= <= > < ==, "
         "e.g. samota>=85)");
   }
-  std::string metric(dataset::Trim(std::string_view(text).substr(0, at)));
+  std::string metric = parts->left;
   for (char& ch : metric) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
   if (metric.empty()) return bad("no metric before the operator");
   if (!FindMetric(metric))
     return bad("unknown metric '" + metric + "' (one of " + MetricList() + ")");
-  size_t op_end = at;
-  while (op_end < text.size() && std::string_view("<>=!").find(text[op_end]) != std::string::npos)
-    ++op_end;
-  const std::string op = text.substr(at, op_end - at);
+  const std::string& op = parts->op;
   if (op != ">=" && op != "<=" && op != ">" && op != "<" && op != "==") {
     return bad("unknown operator '" + op + "' (one of >= <= > < ==)");
   }
-  const std::string number(dataset::Trim(std::string_view(text).substr(op_end)));
+  const std::string& number = parts->right;
   if (number.empty()) return bad("no number after '" + op + "'");
   char* end = nullptr;
   const double v = std::strtod(number.c_str(), &end);

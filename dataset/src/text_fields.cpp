@@ -12,6 +12,16 @@ namespace cdkf::dataset {
 
 std::string LineRef::Where() const { return std::string(file) + ":" + std::to_string(line); }
 
+std::optional<Comparison> SplitComparison(std::string_view text) {
+  constexpr std::string_view kOperatorChars = "<>=!";
+  const size_t at = text.find_first_of(kOperatorChars);
+  if (at == std::string_view::npos) return std::nullopt;
+  size_t end = at;
+  while (end < text.size() && kOperatorChars.find(text[end]) != std::string_view::npos) ++end;
+  return Comparison{std::string(Trim(text.substr(0, at))), std::string(text.substr(at, end - at)),
+                    std::string(Trim(text.substr(end)))};
+}
+
 std::string_view Trim(std::string_view s) {
   const char* ws = " \t\r\n\v\f";
   const size_t b = s.find_first_not_of(ws);

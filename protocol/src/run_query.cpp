@@ -166,30 +166,27 @@ Result<RunCondition> ParseRunCondition(const std::string& text) {
   auto bad = [&](const std::string& why) {
     return Status::InvalidArgument("where '" + text + "': " + why);
   };
-  const size_t at = text.find_first_of("<>=!");
-  if (at == std::string::npos) {
+  std::optional<dataset::Comparison> parts = dataset::SplitComparison(text);
+  if (!parts) {
     return bad("no comparison operator (expected KEY OP VALUE with OP one of >= <= > < == !=, "
                "e.g. samota>=80 or tag.split==val)");
   }
   RunCondition c;
   c.text = text;
-  c.key = std::string(dataset::Trim(std::string_view(text).substr(0, at)));
+  c.key = std::move(parts->left);
   // Metric names are case-insensitive as in cdkf gate; tag and configuration keys are not.
   if (const std::string lower = Lower(c.key); dataset::FindMetric(lower) != nullptr ||
                                               In(lower, kNumberFields) || In(lower, kTextFields)) {
     c.key = lower;
   }
   if (std::string why = UnknownKey(c.key); !why.empty()) return bad(why);
-  size_t op_end = at;
-  while (op_end < text.size() && std::string_view("<>=!").find(text[op_end]) != std::string::npos)
-    ++op_end;
-  c.op = text.substr(at, op_end - at);
+  c.op = std::move(parts->op);
   if (c.op == "=") c.op = "==";
   if (c.op != ">=" && c.op != "<=" && c.op != ">" && c.op != "<" && c.op != "==" &&
       c.op != "!=") {
     return bad("unknown operator '" + c.op + "' (one of >= <= > < == !=)");
   }
-  c.value = std::string(dataset::Trim(std::string_view(text).substr(op_end)));
+  c.value = std::move(parts->right);
   if (c.value.empty()) return bad("no value after '" + c.op + "'");
   char* end = nullptr;
   const double v = std::strtod(c.value.c_str(), &end);

@@ -58,6 +58,23 @@ TEST(TrimTest, StripsSurroundingWhitespaceAndCarriageReturn) {
   EXPECT_EQ(Trim(" a b "), "a b");  // inner blanks are kept
 }
 
+TEST(SplitComparisonTest, SplitsAtTheFirstRunOfOperatorCharacters) {
+  const auto c = SplitComparison("  samota >= 80.5 ");
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->left, "samota");
+  EXPECT_EQ(c->op, ">=");
+  EXPECT_EQ(c->right, "80.5");
+  const auto odd = SplitComparison("a=>!b=c");  // the run as written; the value keeps the rest
+  ASSERT_TRUE(odd.has_value());
+  EXPECT_EQ(odd->op, "=>!");
+  EXPECT_EQ(odd->right, "b=c");
+  const auto empty_sides = SplitComparison("==");
+  ASSERT_TRUE(empty_sides.has_value());
+  EXPECT_EQ(empty_sides->left, "");
+  EXPECT_EQ(empty_sides->right, "");
+  EXPECT_FALSE(SplitComparison("samota 80").has_value());
+}
+
 TEST(TrimTest, AllWhitespaceOrEmptyGivesEmpty) {
   EXPECT_EQ(Trim(""), "");
   EXPECT_EQ(Trim("   "), "");

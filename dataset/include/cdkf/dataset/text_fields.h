@@ -2,6 +2,7 @@
 // errors that name the file, the line number and the field.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -23,6 +24,14 @@ std::vector<std::string_view> SplitFields(std::string_view line, char delimiter)
 
 // Strips trailing '\r' and surrounding whitespace.
 std::string_view Trim(std::string_view s);
+
+// A comparison "LEFT OP RIGHT" (cdkf gate --require, cdkf runs --where), split at the first run
+// of the characters < > = !: LEFT and RIGHT trimmed, OP that run as written (each caller checks
+// which operators it takes). nullopt when the text has none of those characters.
+struct Comparison {
+  std::string left, op, right;
+};
+std::optional<Comparison> SplitComparison(std::string_view text);
 
 // Parses a finite double. Errors name the field: "<file>:<line>: field 'x' (7): ...".
 Result<double> ParseDouble(std::string_view text, const LineRef& where, std::string_view field,
