@@ -272,9 +272,6 @@ int64_t IntOr(const json& j, const char* key, int64_t fallback) {
 double DoubleOr(const json& j, const char* key) {
   return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN;
 }
-std::string TextOr(const json& j, const char* key) {
-  return j.is_object() && j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : "";
-}
 
 // Of a stored evaluation document (the server's: iou, overall.<protocol>, per_sequence).
 Evaluated EvaluatedOfStored(const json& evaluation, const std::string& protocol, int64_t frames) {
@@ -285,7 +282,7 @@ Evaluated EvaluatedOfStored(const json& evaluation, const std::string& protocol,
     e.sequences = static_cast<int64_t>(evaluation["per_sequence"].size());
   }
   e.frames = frames;
-  e.object_class = TextOr(evaluation, "class");
+  e.object_class = TextOf(evaluation, "class");
   if (e.object_class.empty()) e.object_class = "car";  // the server evaluates cars
   return e;
 }
@@ -294,11 +291,11 @@ Evaluated EvaluatedOfStored(const json& evaluation, const std::string& protocol,
 // level, or the "evaluated" of a cdkf gate --json report.
 Evaluated EvaluatedOfFields(const json& v) {
   Evaluated e;
-  e.protocol = TextOr(v, "protocol");
+  e.protocol = TextOf(v, "protocol");
   e.iou = DoubleOr(v, "iou");
   e.sequences = IntOr(v, "sequences", -1);
   e.frames = IntOr(v, "frames", -1);
-  e.object_class = TextOr(v, "class");
+  e.object_class = TextOf(v, "class");
   return e;
 }
 

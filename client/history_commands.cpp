@@ -35,11 +35,6 @@ const json& Part(const json& j, const std::string& key) {
   return it != j.end() && it->is_object() ? *it : kNone;
 }
 
-std::string Text(const json& j, const char* key) {
-  const auto it = j.is_object() ? j.find(key) : j.end();
-  return j.is_object() && it != j.end() && it->is_string() ? it->get<std::string>() : "";
-}
-
 // Why a run's evaluation has no metrics ("" when it has them): not finished, aborted, failed,
 // not evaluated.
 std::string NoMetrics(const json& evaluation) {
@@ -56,7 +51,7 @@ std::string NoMetrics(const json& evaluation) {
 
 std::string RunLabel(const json& run) {
   return "run " + std::to_string(run.value("id", int64_t{0})) + " '" +
-         Printable(Text(run, "name")) + "'";
+         Printable(TextOf(run, "name")) + "'";
 }
 
 // The metrics table of a run's evaluation: a row per (scope, protocol), the overall first, then
@@ -346,8 +341,8 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   }
   const json& r = j["run"];
   if (!a.csv) {
-    out << RunLabel(r) << ": " << Text(r, "status") << ", preset "
-        << Printable(Text(r, "preset"), 64) << ", " << r.value("frames", int64_t{0})
+    out << RunLabel(r) << ": " << TextOf(r, "status") << ", preset "
+        << Printable(TextOf(r, "preset"), 64) << ", " << r.value("frames", int64_t{0})
         << " frames\n";
   }
   const json& e = j["evaluation"];
@@ -373,23 +368,23 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << head << (value.empty() ? "-" : value) << "\n";
   };
   field("run", std::to_string(r.value("id", int64_t{0})));
-  field("name", Printable(Text(r, "name")));
-  field("status", Text(r, "status"));
-  field("preset", Printable(Text(r, "preset"), 128));
-  field("dataset", Printable(Text(r, "dataset"), 1024));
-  field("protocol", Text(r, "protocol") + ", IoU " + (r.contains("iou") ? r["iou"].dump() : "?"));
+  field("name", Printable(TextOf(r, "name")));
+  field("status", TextOf(r, "status"));
+  field("preset", Printable(TextOf(r, "preset"), 128));
+  field("dataset", Printable(TextOf(r, "dataset"), 1024));
+  field("protocol", TextOf(r, "protocol") + ", IoU " + (r.contains("iou") ? r["iou"].dump() : "?"));
   field("frames", std::to_string(r.value("frames", int64_t{0})));
-  field("created", Printable(Text(r, "created"), 32));
-  field("finished", Printable(Text(r, "finished"), 32));
-  field("server version", Printable(Text(r, "software_version"), 64));
-  field("client version", Printable(Text(r, "client_version"), 64));
-  field("source commit", Printable(Text(r, "source_commit"), 64));
+  field("created", Printable(TextOf(r, "created"), 32));
+  field("finished", Printable(TextOf(r, "finished"), 32));
+  field("server version", Printable(TextOf(r, "software_version"), 64));
+  field("client version", Printable(TextOf(r, "client_version"), 64));
+  field("source commit", Printable(TextOf(r, "source_commit"), 64));
   std::string tags;
   for (const auto& [k, v] : Part(r, "tags").items())
     tags += (tags.empty() ? "" : " ") + Printable(k, 64) + "=" +
             Printable(v.is_string() ? v.get<std::string>() : "", 256);
   field("tags", tags);
-  field("note", Printable(Text(r, "note"), 4096));
+  field("note", Printable(TextOf(r, "note"), 4096));
   out << "configuration:\n";
   if (j.contains("config") && j["config"].is_object()) {
     std::string text = j["config"].dump(2);
@@ -454,7 +449,7 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!a.csv) {
     for (size_t i = 0; i < summaries.size(); ++i) {
       out << (i == 0 ? "baseline " : "         ") << RunLabel(summaries[i]["run"]) << " ("
-          << Printable(Text(summaries[i]["run"], "preset"), 64) << ")\n";
+          << Printable(TextOf(summaries[i]["run"], "preset"), 64) << ")\n";
     }
   }
   for (eval::Protocol protocol : eval::kReportedProtocols) {

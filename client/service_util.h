@@ -31,6 +31,13 @@ transport::DdsConfig DdsConfigOf(const ServiceArgs& a);
 std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd,
                                  int* code);
 
+// The string `key` of a JSON object from a server or a file, "" when it is absent or not a string.
+inline std::string TextOf(const nlohmann::json& j, const char* key) {
+  if (!j.is_object()) return "";
+  const auto it = j.find(key);
+  return it != j.end() && it->is_string() ? it->get<std::string>() : "";
+}
+
 // Prints "cdkf <cmd>: <message>" and returns the failure's exit code (ExitCodeOf).
 inline int Fail(std::ostream& err, const char* cmd, const Status& s) {
   err << "cdkf " << cmd << ": " << s.message() << "\n";

@@ -6,10 +6,10 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
+#include "readme_blocks.h"
 #include "server_process.h"
 #include "test_env.h"
 
@@ -17,13 +17,6 @@ namespace cdkf::client {
 namespace {
 
 using nlohmann::json;
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // stdout only.
 int Cdkf(const std::string& args, std::string* out) {
@@ -162,7 +155,8 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   int files = 0;
   for (const auto& f : std::filesystem::directory_iterator(tmp.File("offline"))) {
     const std::string name = f.path().filename().string();
-    EXPECT_EQ(Read(tmp.File("exported/" + name)), Read(f.path().string())) << name;
+    EXPECT_EQ(testing::ReadAll(tmp.File("exported/" + name)), testing::ReadAll(f.path().string()))
+        << name;
     ++files;
   }
   EXPECT_EQ(files, 3);

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "readme_blocks.h"
 #include "server_process.h"
 #include "test_env.h"
 
@@ -126,8 +127,7 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
                                &dummy_),
             0)
       << dummy_;
-  std::ifstream gate_file(tmp_.File("gate.json"));
-  std::string report((std::istreambuf_iterator<char>(gate_file)), {});
+  const std::string report = testing::ReadAll(tmp_.File("gate.json"));
   std::string why;
   EXPECT_EQ(Validate("gate", report, &why), 0) << why;
   EXPECT_NE(dummy_.find("gate: PASS"), std::string::npos) << "the file form prints the table";
