@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
@@ -317,16 +318,9 @@ Evaluated EvaluatedOfBaseline(const json& j, const std::string& protocol) {
 // cdkf eval --json before version 0.3 (files users keep).
 Result<json> BaselineMetrics(const std::string& path, const std::string& protocol,
                              Evaluated* evaluated) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound("--baseline " + path + ": cannot read the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  json j;
-  try {
-    j = json::parse(ss.str());
-  } catch (const json::exception& e) {
-    return Status::InvalidArgument("--baseline " + path + ": not a JSON document: " + e.what());
-  }
+  CDKF_ASSIGN_OR_RETURN(const std::string text,
+                        dataset::ReadBoundedFile(path, dataset::kMaxJsonBytes, "--baseline"));
+  CDKF_ASSIGN_OR_RETURN(const json j, dataset::ParseJson(text, "--baseline " + path));
   if (!j.is_object()) return Status::InvalidArgument("--baseline " + path + ": not a JSON object");
   if (std::string why; j.contains("evaluation") && NotEvaluated(j["evaluation"], &why)) {
     return Status::InvalidArgument("--baseline " + path + ": its run was not evaluated (" + why +

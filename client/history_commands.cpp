@@ -9,6 +9,7 @@
 #include <set>
 
 #include "cdkf/dataset/eval_json.h"
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
@@ -540,7 +541,7 @@ int RunExport(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!summary.ok()) return Fail(err, "export", summary.status());
   const json evaluation = summary->evaluation_json.empty()
                               ? json(nullptr)
-                              : json::parse(summary->evaluation_json, nullptr, false);
+                              : dataset::ParseJsonOrDiscarded(summary->evaluation_json);
   if (!evaluation.is_object() || !evaluation.contains("per_sequence")) {
     err << "cdkf export: run " << a.run_id << " has not finished (no sequences recorded yet)\n";
     return kExitServerError;

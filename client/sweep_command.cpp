@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/protocol/wire_frames.h"
@@ -41,11 +42,9 @@ struct Point {
 
 // The configurations of the grid file, each checked by the configuration parser.
 Result<std::vector<Point>> ReadGrid(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound(path + ": cannot open the grid file");
-  std::stringstream text;
-  text << in.rdbuf();
-  const json doc = json::parse(text.str(), nullptr, false);
+  CDKF_ASSIGN_OR_RETURN(const std::string text,
+                        dataset::ReadBoundedFile(path, dataset::kMaxJsonBytes, "the grid file"));
+  CDKF_ASSIGN_OR_RETURN(const json doc, dataset::ParseJson(text, path));
   if (!doc.is_object()) return Status::InvalidArgument(path + ": not a JSON object");
   for (auto it = doc.begin(); it != doc.end(); ++it) {
     if (it.key() != "preset" && it.key() != "grid") {
@@ -129,7 +128,7 @@ Outcome SubmitOne(Session& session, const protocol::BeginRunRequest& begin,
     o.error = ended.status().message();
     return o;
   }
-  o.evaluation = json::parse(ended->evaluation_json, nullptr, false);
+  o.evaluation = dataset::ParseJsonOrDiscarded(ended->evaluation_json);
   return o;
 }
 

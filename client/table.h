@@ -4,8 +4,10 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdlib>
 #include <ostream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -13,6 +15,22 @@
 #include "cdkf/dataset/eval_json.h"
 
 namespace cdkf::client {
+
+// A CSV cell that a spreadsheet would run as a formula (it starts with =, +, -, @, a tab or a
+// carriage return: a run name or tag such as "=HYPERLINK(...)") gets a leading apostrophe, which
+// spreadsheets show as text (OWASP's advice); a number such as -1.5 or +7.36, and a lone "-"
+// (no value), stay as they are.
+inline std::string NeutralizedCsvCell(const std::string& cell) {
+  if (cell.size() < 2 || std::string_view("=+-@\t\r").find(cell.front()) == std::string_view::npos) {
+    return cell;
+  }
+  char* end = nullptr;
+  (void)std::strtod(cell.c_str(), &end);
+  if (end == cell.c_str() + cell.size() && cell.find_first_of("\t\r") == std::string::npos) {
+    return cell;  // a number
+  }
+  return "'" + cell;
+}
 
 class Table {
  public:
@@ -48,7 +66,8 @@ class Table {
   }
 
   void PrintCsv(std::ostream& out) const {
-    auto field = [](const std::string& v) {
+    auto field = [](const std::string& cell) {
+      const std::string v = NeutralizedCsvCell(cell);
       if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
       std::string q = "\"";
       for (const char ch : v) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);

@@ -60,6 +60,7 @@ add_library(cdkf_dataset
   src/learned_kf_io.cpp
   src/error_model_io.cpp
   src/eval_json.cpp
+  src/bounded_json.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )
 target_include_directories(cdkf_dataset PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

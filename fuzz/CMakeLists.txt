@@ -15,15 +15,18 @@ set(CDKF_FUZZ_TARGETS
   learned_kf      # dataset/learned_kf_io.h: ParseLearnedKf, WriteLearnedKf round trip
   config          # dataset/config.h: ParseConfig, ConfigToJson round trip
   frame_batch     # transport + server: FramesFromWire, SubmitBatch
+  wire_body       # protocol/messages.h: every request and reply body, any nesting
 )
 # frame_batch needs the DDS front end's conversion functions (built with cdkf_transport).
 if(NOT TARGET cdkf_transport)
-  list(REMOVE_ITEM CDKF_FUZZ_TARGETS frame_batch)
+  list(REMOVE_ITEM CDKF_FUZZ_TARGETS frame_batch wire_body)
 endif()
 
 function(cdkf_fuzz_libs out name)
   if(name STREQUAL "frame_batch")
     set(${out} cdkf_server_lib cdkf_transport cdkf_storage PARENT_SCOPE)
+  elseif(name STREQUAL "wire_body")
+    set(${out} cdkf_protocol PARENT_SCOPE)
   else()
     set(${out} cdkf_dataset PARENT_SCOPE)
   endif()
@@ -36,7 +39,8 @@ if(CDKF_FUZZ)
   endif()
   # A UBSan finding aborts like an ASan one, so libFuzzer keeps the input.
   set(CDKF_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  foreach(lib cdkf_core cdkf_dataset cdkf_storage cdkf_transport cdkf_server_lib)
+  foreach(lib cdkf_core cdkf_dataset cdkf_storage cdkf_store_port cdkf_transport cdkf_protocol
+          cdkf_server_lib)
     if(TARGET ${lib})
       target_compile_options(${lib} PRIVATE ${CDKF_SANITIZE} -fsanitize=fuzzer-no-link)
       target_link_options(${lib} INTERFACE ${CDKF_SANITIZE})

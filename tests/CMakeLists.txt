@@ -37,6 +37,14 @@ cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_
 if(TARGET cdkf_storage_pg AND TARGET cdkf_client_tests)
   target_compile_definitions(cdkf_client_tests PRIVATE CDKF_HAVE_POSTGRES=1)
 endif()
+# A hostile participant written with Cyclone's C API against the real programs (issue 29): the
+# generated wire types (cdkf_idl) and Cyclone itself, which the project's own code keeps inside
+# transport/.
+if(TARGET cdkf_client_lib AND TARGET cdkf_support)
+  find_package(CycloneDDS REQUIRED)
+  cdkf_test_program(cdkf_hostile_tests hostile cdkf_client_lib cdkf_server_lib cdkf_support
+                    cdkf_version SQLite::SQLite3 cdkf_idl CycloneDDS::ddsc)
+endif()
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)
 cdkf_test_program(cdkf_security_tests security cdkf_client_lib cdkf_server_lib)
 

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/error_model_io.h"
 #include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/dataset/text_fields.h"
@@ -287,12 +288,7 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
 }
 
 Result<CdkfParams> Parse(const std::string& text, const std::string& source, int depth) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
-    return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
-  }
+  CDKF_ASSIGN_OR_RETURN(const json doc, ParseJson(text, source));
   if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
   CdkfParams params;
   if (auto it = doc.find("preset"); it != doc.end()) {

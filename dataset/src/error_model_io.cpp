@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cdkf/assoc/hungarian.h"
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/dataset_stats.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
@@ -80,17 +81,12 @@ std::string ErrorModelToJson(const DetectionErrorModel& model, const std::string
   ordered_json doc = {{"format", kFormat},
                       {"ego", AgentToJson(model.ego)},
                       {"cooperative", AgentToJson(model.cooperative)}};
-  if (!fit.empty()) doc["fit"] = ordered_json::parse(fit);
+  if (!fit.empty()) doc["fit"] = ordered_json::parse(fit);  // written by FitErrorModel, not outside input
   return doc.dump(2) + "\n";
 }
 
 Result<DetectionErrorModel> ParseErrorModel(const std::string& text, const std::string& source) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {
-    return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
-  }
+  CDKF_ASSIGN_OR_RETURN(const json doc, ParseJson(text, source));
   if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
   auto f = doc.find("format");
   if (f == doc.end() || !f->is_string() || f->get<std::string>() != kFormat)

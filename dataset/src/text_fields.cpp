@@ -4,9 +4,10 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <sys/stat.h>
+
+#include "cdkf/dataset/bounded_json.h"
 
 namespace cdkf::dataset {
 
@@ -104,19 +105,25 @@ Result<int> ParseIntegral(std::string_view text, const LineRef& where, std::stri
   return static_cast<int>(v);
 }
 
-Result<std::vector<std::string>> ReadLines(const std::string& path) {
+Result<std::vector<std::string>> ReadLines(const std::string& path, size_t max_bytes) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
     if (errno == ENOENT) return Status::NotFound(path + ": no such file");
     return Status::IoError(path + ": " + std::strerror(errno));
   }
   if (S_ISDIR(st.st_mode)) return Status::IoError(path + ": is a directory, expected a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IoError(path + ": cannot open: " + std::strerror(errno));
+  Result<std::string> text = ReadBoundedFile(path, max_bytes);
+  if (!text.ok()) {  // not a regular file, too large, or unreadable
+    return text.status().code() == Status::Code::kNotFound ? text.status()
+                                                           : Status::IoError(text.status().message());
+  }
   std::vector<std::string> lines;
-  std::string line;
-  while (std::getline(in, line)) lines.push_back(std::move(line));
-  if (in.bad()) return Status::IoError(path + ": read error");
+  std::string_view rest = *text;
+  while (!rest.empty()) {  // as std::getline: a last line without '\n' counts, "" after one does not
+    const size_t nl = rest.find('\n');
+    lines.emplace_back(rest.substr(0, nl));
+    rest = nl == std::string_view::npos ? std::string_view() : rest.substr(nl + 1);
+  }
   return lines;
 }
 

@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/bounded_json.h"
+
 namespace cdkf::protocol {
 
 bool ServerAnnouncement::Serves(const std::string& p) const {
@@ -24,7 +26,7 @@ std::string EncodeAnnouncement(const ServerAnnouncement& a) {
 
 std::optional<ServerAnnouncement> DecodeAnnouncement(const std::string& user_data) {
   if (user_data.empty() || user_data.front() != '{') return std::nullopt;
-  const nlohmann::json j = nlohmann::json::parse(user_data, nullptr, false);
+  const nlohmann::json j = dataset::ParseJsonOrDiscarded(user_data);
   if (!j.is_object() || !j.contains("cdkf_server") || !j.contains("store") ||
       !j["store"].is_string() || !j.contains("partition") || !j["partition"].is_string()) {
     return std::nullopt;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/eval_json.h"
 
 namespace cdkf::protocol {
@@ -23,6 +24,10 @@ class Fields {
   Fields(std::string_view body, std::string what, MakeError make_error)
       : what_(std::move(what)), make_error_(make_error) {
     if (body.empty()) return;  // no body: every field at its default
+    if (Status bounds = dataset::CheckJsonBounds(body, what_ + ": the body"); !bounds.ok()) {
+      status_ = make_error_(bounds.message());
+      return;
+    }
     owned_ = json::parse(body, nullptr, false);
     if (owned_.is_discarded()) {
       status_ = make_error_(what_ + ": the body is not valid JSON");
@@ -213,7 +218,7 @@ Status RunFromJson(const json& j, const std::string& what, storage::RunRow* r) {
 template <typename Item, typename ReadItem>
 Status ReadArray(std::string_view body, const std::string& what, std::vector<Item>* out,
                  ReadItem read) {
-  const json doc = json::parse(body, nullptr, false);
+  const json doc = dataset::ParseJsonOrDiscarded(body);
   if (doc.is_discarded() || !doc.is_array()) return ReplyError(what + ": not a JSON array");
   out->reserve(doc.size());
   for (size_t i = 0; i < doc.size(); ++i) {
@@ -317,7 +322,7 @@ transport::Request EncodeRequest(const ResumeRequest& r) {
 }
 
 void AddressTo(const std::string& server, transport::Request* request) {
-  json body = request->body.empty() ? json::object() : json::parse(request->body, nullptr, false);
+  json body = request->body.empty() ? json::object() : dataset::ParseJsonOrDiscarded(request->body);
   if (!body.is_object()) return;  // not ours to repair: the server names the bad body
   body["server"] = server;
   request->body = body.dump();
@@ -326,7 +331,7 @@ void AddressTo(const std::string& server, transport::Request* request) {
 std::string AddresseeOf(const transport::Request& request) {
   // Cheap for the many requests that name no server (a client of one server, a batch's EndRun).
   if (request.body.find("\"server\"") == std::string::npos) return "";
-  const json body = json::parse(request.body, nullptr, false);
+  const json body = dataset::ParseJsonOrDiscarded(request.body);
   if (!body.is_object()) return "";
   auto it = body.find("server");
   return it != body.end() && it->is_string() ? it->get<std::string>() : "";
@@ -471,12 +476,12 @@ void EncodeReply(const DeleteRunReply&, transport::Reply*) {}
 void EncodeReply(const SummaryReply& r, transport::Reply* reply) {
   json evaluation = nullptr;
   if (!r.evaluation_json.empty()) {
-    evaluation = json::parse(r.evaluation_json, nullptr, false);
+    evaluation = dataset::ParseJsonOrDiscarded(r.evaluation_json);
     if (evaluation.is_discarded()) evaluation = nullptr;  // stored by the server: never so
   }
   json config = nullptr;  // a configuration the server stored: always an object
   if (!r.run.info.config_json.empty()) {
-    config = json::parse(r.run.info.config_json, nullptr, false);
+    config = dataset::ParseJsonOrDiscarded(r.run.info.config_json);
     if (config.is_discarded()) config = r.run.info.config_json;
   }
   reply->body =
@@ -539,7 +544,7 @@ Result<BeginRunReply> DecodeReply(const transport::Reply& reply) {
 }
 template <>
 Result<EndRunReply> DecodeReply(const transport::Reply& reply) {
-  const json doc = json::parse(reply.body, nullptr, false);
+  const json doc = dataset::ParseJsonOrDiscarded(reply.body);
   if (doc.is_discarded() || !doc.is_object()) {
     return ReplyError(ReplyWhat<EndRunRequest>() + ": the evaluation is not a JSON object");
   }
@@ -553,7 +558,7 @@ template <>
 Result<QueryRunsReply> DecodeReply(const transport::Reply& reply) {
   QueryRunsReply r;
   const std::string what = ReplyWhat<QueryRunsRequest>();
-  const json doc = json::parse(reply.body, nullptr, false);
+  const json doc = dataset::ParseJsonOrDiscarded(reply.body);
   if (doc.is_array()) {  // the plain form (or a server of an earlier version)
     CDKF_RETURN_IF_ERROR(ReadArray(reply.body, what, &r.runs, RunFromJson));
     r.total = static_cast<int64_t>(r.runs.size());
@@ -578,7 +583,7 @@ Result<QueryRunsReply> DecodeReply(const transport::Reply& reply) {
 }
 template <>
 Result<UpdateRunReply> DecodeReply(const transport::Reply& reply) {
-  const json doc = json::parse(reply.body, nullptr, false);
+  const json doc = dataset::ParseJsonOrDiscarded(reply.body);
   UpdateRunReply r;
   CDKF_RETURN_IF_ERROR(RunFromJson(doc.is_discarded() ? json(nullptr) : doc,
                                    ReplyWhat<UpdateRunRequest>(), &r.run));

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <variant>
 
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/text_fields.h"
 
@@ -103,7 +104,7 @@ Value ValueOf(Candidate& c, const std::string& key) {
   }
   if (head == "config") {
     if (!c.config_parsed) {
-      c.config = json::parse(r.info.config_json, nullptr, false);
+      c.config = dataset::ParseJsonOrDiscarded(r.info.config_json);
       c.config_parsed = true;
     }
     const json* at = &c.config;
@@ -261,7 +262,7 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
     if (visible && !visible(row)) continue;
     Candidate c;
     if (Result<std::string> e = reader.GetEvaluation(row.id); e.ok()) {
-      const json evaluation = json::parse(*e, nullptr, false);
+      const json evaluation = dataset::ParseJsonOrDiscarded(*e);
       MetricsOf(evaluation, row.info.protocol, "", &c.headline);
       for (const char* p : kProtocols) {
         MetricsOf(evaluation, p, std::string(p) + ".", &c.by_protocol);

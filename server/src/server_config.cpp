@@ -1,8 +1,9 @@
 #include "cdkf/server/server_config.h"
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+
+#include "cdkf/dataset/bounded_json.h"
 
 namespace cdkf::server {
 
@@ -62,7 +63,8 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
       {"--client-partitions", "client_partitions",
        "Serve clients in partitions PARTITION/<identity> (cdkf --identity), one each, which DDS "
        "Security grants tie to each identity (scripts/gen-dds-security.sh): a run then belongs to "
-       "the identity that began it, and a client reads only its own replies",
+       "the identity that began it, and a client reads only its own replies. Private only under "
+       "DDS Security: without it any participant may read or write any partition",
        &c->client_partitions},
       {"--discovery-ms", "discovery_ms",
        "Milliseconds to look for other cdkf-servers on the domain before starting: one on this "
@@ -77,7 +79,8 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
        "With --shared: seconds a run stays held by its server without a renewal", &c->lease_s, 2,
        3600},
       {"--private-runs", "private_runs",
-       "Clients see only their own runs in runs, summary and tracks (needs --client-partitions)",
+       "Clients see only their own runs in runs, summary and tracks (needs --client-partitions; "
+       "private only under DDS Security, without which any participant may claim any identity)",
        &c->private_runs},
   };
 }
@@ -90,12 +93,7 @@ std::string ServerOptionKeys(const std::vector<ServerOption>& options) {
 
 Status ApplyServerConfig(const std::string& json_text, const std::string& source,
                          const std::set<std::string>& given, ServerConfig* config) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(json_text);
-  } catch (const nlohmann::json::exception& e) {
-    return Status::InvalidArgument(source + ": not valid JSON: " + e.what());
-  }
+  CDKF_ASSIGN_OR_RETURN(const nlohmann::json doc, dataset::ParseJson(json_text, source));
   if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
   const std::vector<ServerOption> options = ServerOptions(config);
   for (auto it = doc.begin(); it != doc.end(); ++it) {
@@ -144,11 +142,9 @@ Status CheckServerConfig(const ServerConfig& config) {
 
 Status ApplyServerConfigFile(const std::string& path, const std::set<std::string>& given,
                              ServerConfig* config) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound(path + ": cannot open the server configuration");
-  std::stringstream text;
-  text << in.rdbuf();
-  return ApplyServerConfig(text.str(), path, given, config);
+  CDKF_ASSIGN_OR_RETURN(const std::string text,
+                        dataset::ReadBoundedFile(path, dataset::kMaxJsonBytes, "--config"));
+  return ApplyServerConfig(text, path, given, config);
 }
 
 }  // namespace cdkf::server

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <tuple>
 
+#include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/server/frame_codec.h"
 #include "cdkf/storage/sqlite_run_store.h"
@@ -26,7 +27,7 @@ constexpr char kIdentityPrefix[] = "identity:";
 // weights are accepted.
 Status CheckClientConfig(const std::string& config_json) {
   if (config_json.empty()) return Status::Ok();
-  const nlohmann::json doc = nlohmann::json::parse(config_json, nullptr, false);
+  const nlohmann::json doc = dataset::ParseJsonOrDiscarded(config_json);
   if (doc.is_object() && doc.contains("tracker") && doc["tracker"].is_object() &&
       doc["tracker"].contains("weights") &&
       !(doc["tracker"]["weights"].is_string() && doc["tracker"]["weights"] == "builtin")) {
@@ -241,7 +242,7 @@ Status TrackingService::AbortStopped(int64_t run_id, const std::string& reason,
         return Status::InvalidArgument(what + ": the run is complete; there is nothing to abort");
       case storage::RunStatus::kFailed:
         if (Result<std::string> e = s.GetEvaluation(run_id); e.ok()) {
-          const nlohmann::json j = nlohmann::json::parse(*e, nullptr, false);
+          const nlohmann::json j = dataset::ParseJsonOrDiscarded(*e);
           for (const char* ended : {"aborted", "abandoned"}) {
             if (j.is_object() && j.contains(ended)) {
               return Status::InvalidArgument(what + ": the run was " + ended + " already");

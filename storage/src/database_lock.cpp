@@ -2,9 +2,11 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <utility>
@@ -27,8 +29,49 @@ std::string ReadHolder(int fd) {
 
 }  // namespace
 
+Result<std::string> ResolveDatabaseFile(const std::string& database_path) {
+  std::string resolved;
+  if (char* real = ::realpath(database_path.c_str(), nullptr); real != nullptr) {
+    resolved = real;
+    std::free(real);
+  } else if (errno != ENOENT) {
+    return Status::IoError(database_path + ": cannot resolve the path: " + std::strerror(errno));
+  } else {
+    struct stat link {};
+    if (::lstat(database_path.c_str(), &link) == 0) {  // a symlink whose target does not exist
+      return Status::IoError(database_path +
+                             ": is a symbolic link to a file that does not exist; name the "
+                             "database file itself");
+    }
+    // A new database: its folder resolved, its name as given.
+    const size_t slash = database_path.rfind('/');
+    const std::string dir = slash == std::string::npos ? "." : database_path.substr(0, slash + 1);
+    const std::string name =
+        slash == std::string::npos ? database_path : database_path.substr(slash + 1);
+    char* real_dir = ::realpath(dir.c_str(), nullptr);
+    if (real_dir == nullptr) {
+      return Status::IoError(database_path + ": cannot resolve its folder: " +
+                             std::strerror(errno));
+    }
+    resolved = std::string(real_dir) + "/" + name;
+    std::free(real_dir);
+  }
+  struct stat st {};
+  if (::stat(resolved.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_nlink > 1) {
+    return Status::IoError(
+        database_path + " has " + std::to_string(st.st_nlink) +
+        " hard links: under another name a second cdkf-server or reader would keep a write-ahead "
+        "log of its own and corrupt the database; remove the other links (find -samefile) or "
+        "use a copy");
+  }
+  return resolved;
+}
+
 Result<DatabaseLock> DatabaseLock::Acquire(const std::string& database_path) {
-  const std::string path = database_path + ".lock";
+  // One lock per file, whatever name it is reached by: the lock file sits beside the path the
+  // database resolves to (symlinks followed), and a file with other hard links is refused.
+  CDKF_ASSIGN_OR_RETURN(const std::string resolved, ResolveDatabaseFile(database_path));
+  const std::string path = resolved + ".lock";
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
   if (fd < 0) {
     return Status::IoError("cannot open the lock file " + path + ": " + std::strerror(errno));

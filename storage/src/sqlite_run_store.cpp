@@ -7,7 +7,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdio>
 #include <filesystem>
+#include <map>
 #include <utility>
 
 #include "cdkf/check.h"
@@ -469,6 +471,71 @@ Status ReadTags(sqlite3* db, const char* sql, std::optional<int64_t> one_run,
 
 std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 
+// The largest value a --db read takes from a file [bytes]: far above any stored evaluation or
+// batch input, far below what a crafted row could make a reader allocate.
+constexpr int kMaxReadValueBytes = 256 << 20;
+
+// `name` with bytes outside printable ASCII as \xNN (names read from a crafted file).
+std::string Printable(const std::string& name) {
+  std::string out;
+  for (const char ch : name) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c < 0x7f) {
+      out += ch;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  return out;
+}
+
+// The schema objects of a database (tables, indexes, views, triggers: what sqlite_schema lists),
+// each "type name: sql".
+Result<std::map<std::string, std::string>> SchemaObjects(sqlite3* db, const std::string& what) {
+  CDKF_ASSIGN_OR_RETURN(
+      Statement stmt,
+      Statement::Prepare(db, "SELECT type, name, coalesce(sql, '') FROM sqlite_schema", what));
+  std::map<std::string, std::string> objects;
+  while (true) {
+    CDKF_ASSIGN_OR_RETURN(bool row, stmt.Step(what + ": read the schema"));
+    if (!row) break;
+    objects[stmt.Text(0) + " '" + stmt.Text(1) + "'"] = stmt.Text(2);
+  }
+  return objects;
+}
+
+// InvalidArgument unless the schema of `db` is exactly what the migrations make: a file with a
+// view, trigger or table of its own (a recursive view that never ends, a view of zeroblob(1e9))
+// is not a CDKF-Track database, whatever its user_version says.
+Status CheckSchemaIsOurs(sqlite3* db, const std::string& what) {
+  sqlite3* raw = nullptr;
+  const int rc = sqlite3_open_v2(":memory:", &raw, SQLITE_OPEN_READWRITE, nullptr);
+  struct Close {
+    void operator()(sqlite3* d) const { sqlite3_close_v2(d); }
+  };
+  std::unique_ptr<sqlite3, Close> reference(raw);
+  if (rc != SQLITE_OK) return SqliteError(reference.get(), rc, what + ": the reference schema");
+  CDKF_RETURN_IF_ERROR(ApplyMigrations(reference.get(), what + ": the reference schema"));
+  CDKF_ASSIGN_OR_RETURN(auto expected, SchemaObjects(reference.get(), what));
+  CDKF_ASSIGN_OR_RETURN(auto got, SchemaObjects(db, what));
+  const auto refuse = [&](const std::string& why) {
+    return Status::InvalidArgument(what + ": not a CDKF-Track database of schema version " +
+                                   std::to_string(SqliteRunStore::KnownSchemaVersion()) + ": " +
+                                   why);
+  };
+  for (const auto& [object, sql] : got) {
+    const auto it = expected.find(object);
+    if (it == expected.end()) return refuse(Printable(object) + " is not part of the schema");
+    if (it->second != sql) return refuse(Printable(object) + " is not as the migrations made it");
+  }
+  for (const auto& [object, sql] : expected) {
+    if (!got.count(object)) return refuse(object + " is missing");
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 void SqliteRunStore::Closer::operator()(sqlite3* db) const { sqlite3_close_v2(db); }
@@ -528,6 +595,8 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
   sqlite3_extended_result_codes(db.get(), 1);
   sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
   if (options.read_only) {
+    // A reader under a second name (a hard link) would not see the server's write-ahead log.
+    CDKF_RETURN_IF_ERROR(ResolveDatabaseFile(path).status());
     // The first statement reads the header: a file that is not a database fails here.
     CDKF_ASSIGN_OR_RETURN(int version, UserVersion(db.get(), what));
     if (version != KnownSchemaVersion()) {
@@ -540,6 +609,12 @@ Result<SqliteRunStore> SqliteRunStore::Open(const std::string& path, const OpenO
                : " (the file is of a newer CDKF-Track)"));
     }
     CDKF_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA query_only = ON", what + ": set query_only"));
+    // A file from elsewhere: only the project's schema, no function of a schema object the
+    // file brings, and no value larger than a stored evaluation can be.
+    sqlite3_db_config(db.get(), SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
+    sqlite3_db_config(db.get(), SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
+    sqlite3_limit(db.get(), SQLITE_LIMIT_LENGTH, kMaxReadValueBytes);
+    CDKF_RETURN_IF_ERROR(CheckSchemaIsOurs(db.get(), what));
     return SqliteRunStore(std::move(db), nullptr, 0, std::nullopt);
   }
   // SQLite silently opens a write-protected file read-only; the store must write, so say so.

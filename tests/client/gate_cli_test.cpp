@@ -311,7 +311,7 @@ TEST_F(GateTest, MissingOrBrokenBaselineIsAnInputErrorNamingTheFile) {
   std::ofstream(a.baseline) << "{\"samota\": ";
   std::ostringstream out2, err2;
   EXPECT_EQ(RunGate(a, out2, err2), 2);
-  EXPECT_NE(err2.str().find(a.baseline + ": not a JSON document"), std::string::npos) << err2.str();
+  EXPECT_NE(err2.str().find(a.baseline + ": not valid JSON"), std::string::npos) << err2.str();
   std::ofstream(a.baseline) << "{\"answer\": 42}";
   std::ostringstream out3, err3;
   EXPECT_EQ(RunGate(a, out3, err3), 2);

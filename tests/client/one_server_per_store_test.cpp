@@ -45,13 +45,9 @@ TEST(OneServerPerStoreTest, ASecondServerOnTheSameDatabaseRefusesAndTheFirstsRun
   ASSERT_NO_FATAL_FAILURE(WaitForServer(partition));
   std::unique_ptr<Session> client = testing::TestSession(partition);
   ASSERT_TRUE(client);
-  protocol::BeginRunRequest begin;
-  begin.name = "first's";
-  begin.preset = "ab3dmot";
-  Result<protocol::BeginRunReply> run = client->Ask(begin);
-  ASSERT_TRUE(run.ok()) << run.status().ToString();
-  const std::vector<transport::Frame> frames = testing::SampleWireFrames();
-  std::vector<transport::FrameBatch> batches = protocol::CutIntoBatches(frames, 10, 0, run->run_id);
+  testing::SampleRun run = testing::BeginSampleRun(*client, "first's");
+  ASSERT_NE(run.run_id, 0);
+  std::vector<transport::FrameBatch>& batches = run.batches;
   const size_t half = batches.size() / 2;
   ASSERT_TRUE(client
                   ->Stream({batches.begin(), batches.begin() + half}, 4,
@@ -69,9 +65,9 @@ TEST(OneServerPerStoreTest, ASecondServerOnTheSameDatabaseRefusesAndTheFirstsRun
                   ->Stream({batches.begin() + half, batches.end()}, 4,
                            [](const protocol::BatchAck&, size_t) {})
                   .ok());
-  Result<protocol::EndRunReply> end = client->Ask(protocol::EndRunRequest{run->run_id, ""});
+  Result<protocol::EndRunReply> end = client->Ask(protocol::EndRunRequest{run.run_id, ""});
   ASSERT_TRUE(end.ok()) << end.status().ToString();
-  EXPECT_EQ(end->frames, static_cast<int64_t>(frames.size()));
+  EXPECT_EQ(end->frames, static_cast<int64_t>(testing::SampleWireFrames().size()));
   EXPECT_EQ(first.Stop(), 0);
 }
 

@@ -57,4 +57,20 @@ inline std::vector<transport::Frame> SampleWireFrames() {
   return frames.ok() ? *frames : std::vector<transport::Frame>{};
 }
 
+// A run of the sample begun by `client` (preset ab3dmot, named `name`) and the sample's frames
+// cut into its batches of 10 frames, none sent yet; run_id 0 after a test failure.
+struct SampleRun {
+  int64_t run_id = 0;
+  std::vector<transport::FrameBatch> batches;
+};
+inline SampleRun BeginSampleRun(client::Session& client, const std::string& name) {
+  protocol::BeginRunRequest begin;
+  begin.name = name;
+  begin.preset = "ab3dmot";
+  Result<protocol::BeginRunReply> run = client.Ask(begin);
+  EXPECT_TRUE(run.ok()) << run.status().ToString();
+  if (!run.ok()) return {};
+  return {run->run_id, protocol::CutIntoBatches(SampleWireFrames(), 10, 0, run->run_id)};
+}
+
 }  // namespace cdkf::testing

@@ -592,6 +592,35 @@ TEST(Box3DTest, MakeRejectsNonPositiveSizesAndNamesThem) {
   EXPECT_TRUE(Box3D::Make(0.0, 0.0, 0.0, 1e-300, 1e-300, 1e-300, 0.0).ok());
 }
 
+// Issue 29: finite but huge boxes (l = 1e6, sizes of 1e300) made the tracker write NaN and
+// negative sizes; Make refuses values beyond the bounds of box.h, naming the field and bound.
+TEST(Box3DTest, MakeRejectsValuesBeyondTheBoundsAndNamesThem) {
+  const char* names[] = {"x", "y", "z", "l", "w", "h", "yaw"};
+  const double bounds[] = {kMaxBoxCoordinate, kMaxBoxCoordinate, kMaxBoxCoordinate, kMaxBoxSize,
+                           kMaxBoxSize,       kMaxBoxSize,       kMaxBoxYaw};
+  for (int field = 0; field < 7; ++field) {
+    double v[7] = {1.0, 2.0, 3.0, 4.0, 1.5, 1.6, 0.2};
+    v[field] = bounds[field];
+    EXPECT_TRUE(Box3D::Make(v[0], v[1], v[2], v[3], v[4], v[5], v[6]).ok()) << names[field];
+    if (field < 3 || field == 6) {
+      v[field] = -bounds[field];
+      EXPECT_TRUE(Box3D::Make(v[0], v[1], v[2], v[3], v[4], v[5], v[6]).ok()) << names[field];
+    }
+    for (const double bad : {std::nextafter(bounds[field], 1e308), 1e300}) {
+      v[field] = field < 3 || field == 6 ? -bad : bad;
+      const Result<Box3D> r = Box3D::Make(v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
+      ASSERT_FALSE(r.ok()) << names[field] << " = " << v[field];
+      EXPECT_NE(r.status().message().find(std::string("'") + names[field] + "'"),
+                std::string::npos)
+          << r.status().message();
+      EXPECT_NE(r.status().message().find("beyond the bound"), std::string::npos)
+          << r.status().message();
+    }
+  }
+  EXPECT_EQ(Box3D::Make(0, 0, 0, 1e6, 1, 1, 0).status().message(),
+            "box field 'l' is 1e+06 m, beyond the bound of 1000 m");
+}
+
 TEST(Box3DTest, FootprintCornersFollowDocumentedOrder) {
   // Yaw 0: corners 3, 2, 1, 0 of box.h's diagram, i.e. local (x, z) = (-l/2, +w/2),
   // (-l/2, -w/2), (+l/2, -w/2), (+l/2, +w/2), offset by the centre.

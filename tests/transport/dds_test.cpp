@@ -405,6 +405,30 @@ TEST(DdsTest, ValidateFrameBatchNamesTheBadField) {
       << s.ToString();
 }
 
+// Issue 29: finite but huge values (l = 1e6, sizes of 1e300, a pose 1e300 away) made the tracker
+// write NaN and negative sizes; they are refused where they come in, naming the field.
+TEST(DdsTest, ValidateFrameBatchRefusesHugeBoxesAndPoses) {
+  const auto refused = [](auto change, const std::string& expect) {
+    FrameBatch batch = RandomBatch(3, 4, 2, 3);
+    change(&batch);
+    const Status s = ValidateFrameBatch(batch);
+    EXPECT_FALSE(s.ok()) << expect;
+    EXPECT_NE(s.message().find(expect), std::string::npos) << s.ToString();
+  };
+  refused([](FrameBatch* b) { b->frames[1].agents[0].detections[0].box.l = 1e6; },
+          "frames[1].agents[0].detections[0].box: box field 'l' is 1e+06 m, beyond the bound");
+  refused([](FrameBatch* b) { b->frames[0].agents[1].detections[1].box.h = 1e300; },
+          "box field 'h' is 1e+300 m");
+  refused([](FrameBatch* b) { b->frames[0].agents[0].detections[0].box.x = -2e7; },
+          "box field 'x' is -2e+07 m, beyond the bound of 1e+07 m");
+  refused([](FrameBatch* b) { b->frames[2].agents[1].ego_T_agent[3] = 1e300; },
+          "frames[2].agents[1].ego_T_agent[3]");
+  FrameBatch at_bounds = RandomBatch(3, 4, 2, 3);
+  at_bounds.frames[0].agents[0].detections[0].box = Box3D{1e7, -1e7, 1e7, 1e3, 1e3, 1e-6, 1e3};
+  at_bounds.frames[0].agents[0].ego_T_agent[3] = -1e7;
+  EXPECT_TRUE(ValidateFrameBatch(at_bounds).ok()) << ValidateFrameBatch(at_bounds).ToString();
+}
+
 // Not a test by itself: the echo server that CrossProcessRequestReply runs in a child process
 // (this binary, re-executed with CDKF_DDS_ECHO_PARTITION set). Skipped otherwise.
 TEST(DdsTest, EchoServerForCrossProcessTest) {

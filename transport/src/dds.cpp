@@ -468,6 +468,14 @@ Status ValidateFrameBatch(const FrameBatch& batch) {
                                          "]: not finite");
         }
       }
+      // The translation moves boxes: within the bound of a box centre (kMaxBoxCoordinate).
+      for (const size_t k : {3u, 7u, 11u}) {
+        if (std::abs(a.ego_T_agent[k]) > kMaxBoxCoordinate) {
+          return Status::InvalidArgument(aw(i, j) + ".ego_T_agent[" + std::to_string(k) + "]: " +
+                                         std::to_string(a.ego_T_agent[k]) +
+                                         " m, beyond the bound of 1e7 m");
+        }
+      }
       for (size_t k = 0; k < a.detections.size(); ++k) {
         CDKF_RETURN_IF_ERROR(check_box(a.detections[k].box, [&] { return dw(i, j, k) + ".box"; }));
         if (!std::isfinite(a.detections[k].score)) {

@@ -1,6 +1,7 @@
 #include "cdkf/geometry/box.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <string>
 
@@ -12,8 +13,12 @@ Result<Box3D> Box3D::Make(double x, double y, double z, double l, double w, doub
     const char* name;
     double value;
     bool positive;
-  } fields[] = {{"x", x, false}, {"y", y, false}, {"z", z, false}, {"l", l, true},
-                {"w", w, true},  {"h", h, true},  {"yaw", yaw, false}};
+    double bound;  // |value| <= bound
+    const char* unit;
+  } fields[] = {{"x", x, false, kMaxBoxCoordinate, "m"},  {"y", y, false, kMaxBoxCoordinate, "m"},
+                {"z", z, false, kMaxBoxCoordinate, "m"},  {"l", l, true, kMaxBoxSize, "m"},
+                {"w", w, true, kMaxBoxSize, "m"},         {"h", h, true, kMaxBoxSize, "m"},
+                {"yaw", yaw, false, kMaxBoxYaw, "rad"}};
   for (const auto& f : fields) {
     if (!std::isfinite(f.value)) {
       return Status::InvalidArgument(std::string("box field '") + f.name + "' is not finite");
@@ -21,6 +26,12 @@ Result<Box3D> Box3D::Make(double x, double y, double z, double l, double w, doub
     if (f.positive && !(f.value > 0.0)) {
       return Status::InvalidArgument(std::string("box field '") + f.name +
                                      "' must be positive, got " + std::to_string(f.value));
+    }
+    if (std::abs(f.value) > f.bound) {
+      char text[96];
+      std::snprintf(text, sizeof text, "' is %g %s, beyond the bound of %g %s", f.value, f.unit,
+                    f.bound, f.unit);
+      return Status::InvalidArgument(std::string("box field '") + f.name + text);
     }
   }
   return Box3D{x, y, z, l, w, h, yaw};

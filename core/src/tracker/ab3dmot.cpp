@@ -288,6 +288,25 @@ void Ab3dmotTracker::Smooth() {
   for (size_t i = 0; i < tracks_.size(); ++i) position[i] = RefinedPosition(tracks_[i]);
 }
 
+// What a track reports is a box a result file can hold, whatever its filter did: false (not
+// reported) for a state that is not finite, and sizes held to [kMinBoxSize, kMaxBoxSize]. Input
+// within the bounds of Box3D::Make can still drive a size through zero (a learned gain, or
+// sizes that jump between 1e-6 m and 1e3 m from one frame to the next); data of this world
+// never comes near either end.
+namespace {
+bool OutputBox(Box3D* box) {
+  if (!std::isfinite(box->x) || !std::isfinite(box->y) || !std::isfinite(box->z) ||
+      !std::isfinite(box->l) || !std::isfinite(box->w) || !std::isfinite(box->h) ||
+      !std::isfinite(box->yaw)) {
+    return false;
+  }
+  box->l = std::clamp(box->l, kMinBoxSize, kMaxBoxSize);
+  box->w = std::clamp(box->w, kMinBoxSize, kMaxBoxSize);
+  box->h = std::clamp(box->h, kMinBoxSize, kMaxBoxSize);
+  return true;
+}
+}  // namespace
+
 std::vector<TrackOutput> Ab3dmotTracker::Snapshot() const {
   std::vector<TrackOutput> out;
   out.reserve(tracks_.size());
@@ -301,7 +320,7 @@ std::vector<TrackOutput> Ab3dmotTracker::Snapshot() const {
       box.x = position[i][0];
       box.y = position[i][1];
       box.z = position[i][2];
-      out.push_back({t.id, box, t.info});
+      if (OutputBox(&box)) out.push_back({t.id, box, t.info});
     }
   }
   return out;

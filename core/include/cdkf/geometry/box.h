@@ -40,6 +40,17 @@
 
 namespace cdkf {
 
+// The bounds Make() puts on a box from outside. A LiDAR sees a few hundred metres and no road
+// vehicle is longer than about 30 m; the bounds leave room for world coordinates (UTM northings
+// are below 1e7 m) and for any object, and keep every product of a filter, an IoU or a fusion of
+// such boxes finite (sizes of 1e6 m made the Kalman filter write negative and NaN sizes).
+inline constexpr double kMaxBoxCoordinate = 1e7;  // [m] |x|, |y|, |z|
+inline constexpr double kMaxBoxSize = 1e3;        // [m] l, w, h
+// The smallest size a box may have in a result file: sizes are written with six decimals, so a
+// smaller one would be written as 0.000000 and refused when read back.
+inline constexpr double kMinBoxSize = 1e-6;  // [m]
+inline constexpr double kMaxBoxYaw = 1e3;         // [rad] |yaw| (any angle, written unwrapped)
+
 struct Box3D {
   double x = 0.0;    // [m] centre of the footprint along x
   double y = 0.0;    // [m] the face of the box at the top of its vertical span [y - h, y]
@@ -49,8 +60,8 @@ struct Box3D {
   double h = 0.0;    // [m] height, along y
   double yaw = 0.0;  // [rad] rotation about y (AB3DMOT's ry)
 
-  // Returns the box or an InvalidArgument status naming the first field that is non-finite or,
-  // for l, w and h, not positive.
+  // Returns the box or an InvalidArgument status naming the first field that is non-finite,
+  // outside its bound above or, for l, w and h, not positive.
   static Result<Box3D> Make(double x, double y, double z, double l, double w, double h,
                             double yaw);
 

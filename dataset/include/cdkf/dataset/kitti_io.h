@@ -73,7 +73,7 @@ eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& track
 // The smallest box size a result file carries: FormatResultLine writes sizes with %f (six
 // decimals), so a size below 1e-6 m would be written as 0.000000 and then refused when the file is
 // read back. Input boxes below it are refused where they come in (CheckResultSize).
-inline constexpr double kMinBoxSize = 1e-6;  // [m]
+using ::cdkf::kMinBoxSize;  // 1e-6 m (geometry/box.h)
 // InvalidArgument "<where>.<l|w|h>: <value> is below 1e-06 m, ..." for a size below kMinBoxSize.
 Status CheckResultSize(const Box3D& box, const std::string& where);
 

@@ -2,6 +2,7 @@
 // errors that name the file, the line number and the field.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -40,7 +41,14 @@ Result<double> ParseDouble(std::string_view text, const LineRef& where, std::str
 Result<int> ParseIntegral(std::string_view text, const LineRef& where, std::string_view field,
                           int index);
 
-// Reads a whole text file into lines. A missing file is NotFound; other failures are IoError.
-Result<std::vector<std::string>> ReadLines(const std::string& path);
+// The largest text file ReadLines reads [bytes]: far above any detection, label or seqmap file
+// of KITTI or V2V4Real (the largest V2V4Real file is under 1 MB).
+inline constexpr size_t kMaxTextFileBytes = size_t{512} << 20;
+
+// Reads a whole text file into lines. A missing file is NotFound; a path that is not a regular
+// file (a directory, a device such as /dev/zero, a FIFO), a file over `max_bytes` and other
+// failures are IoError naming the path and why.
+Result<std::vector<std::string>> ReadLines(const std::string& path,
+                                           size_t max_bytes = kMaxTextFileBytes);
 
 }  // namespace cdkf::dataset

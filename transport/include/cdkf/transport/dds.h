@@ -137,8 +137,8 @@ struct Reply {
 };
 
 // InvalidArgument naming the first bad field ("frames[3].agents[1].detections[7].box: l must be
-// positive ...") when a box is invalid for Box3D::Make, a score, timestamp or transform entry is
-// not finite, a frame index is negative or above 999999, a sequence name is not 1 to 128
+// positive ...") when a box is invalid for Box3D::Make (bounds included), a score, timestamp or
+// transform entry is not finite, a transform's translation is beyond kMaxBoxCoordinate, a frame index is negative or above 999999, a sequence name is not 1 to 128
 // printable ASCII characters without '/' or '\' (or is . or ..), or ground truth is present
 // without has_ground_truth.
 Status ValidateFrameBatch(const FrameBatch& batch);
