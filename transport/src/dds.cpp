@@ -786,8 +786,12 @@ Result<TakeResult<T>> Reader<T>::Take(size_t max_samples, std::chrono::nanosecon
   }
   const dds_time_t deadline = Deadline(timeout);
   TakeResult<T> out;
-  std::vector<void*> samples(max_samples);
-  std::vector<dds_sample_info_t> infos(max_samples);
+  // Cyclone 0.10 keeps the loan of a reader's first take and, on a later take of fewer samples,
+  // writes pointers for the whole cached loan into `samples`: the array must hold as many as the
+  // largest take so far, or Cyclone writes past its end (a heap overflow seen by valgrind).
+  loan_size_ = std::max(loan_size_, max_samples);
+  std::vector<void*> samples(loan_size_);
+  std::vector<dds_sample_info_t> infos(loan_size_);
   for (;;) {
     std::fill(samples.begin(), samples.end(), nullptr);  // null: Cyclone lends the buffers
     const dds_return_t n = dds_take(reader_.get(), samples.data(), infos.data(), max_samples,

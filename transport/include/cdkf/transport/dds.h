@@ -347,6 +347,7 @@ class Reader {
   int32_t wakeup_ = 0;  // guard condition handle, not owned
   std::string topic_name_;
   std::map<uint64_t, Sender> senders_;  // publication handle -> its writer's participant
+  size_t loan_size_ = 0;  // the largest take so far: Cyclone's cached loan of this reader
 };
 
 // A reader that DDS discovery reports (the DCPSSubscription built-in topic): another
