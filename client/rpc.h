@@ -3,17 +3,27 @@
 // servers share a database, addressed to one of them, another at each retry), and
 // streams frame batches with a window of batches in flight, resending any batch whose
 // acknowledgement does not come in time. Not thread-safe: one Session per thread.
+//
+// Server announcements (protocol/announcement.h) are claims: the session refuses to mix two
+// databases, and picks a --shared server to address, only among the servers that answered a
+// probe from their own participant (protocol/server_probe.h). When the server it talks to
+// announced no --shared and leaves DDS discovery (its lease ran out: it died), a call fails at
+// once instead of waiting out its retries (GoneServer).
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <functional>
+#include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "cdkf/protocol/announcement.h"
 #include "cdkf/protocol/messages.h"
+#include "cdkf/protocol/server_probe.h"
 #include "cdkf/status.h"
 #include "cdkf/transport/dds.h"
 
@@ -79,18 +89,35 @@ class Session {
   Status Stream(std::vector<transport::FrameBatch> batches, int window,
                 const std::function<void(const protocol::BatchAck&, size_t in_flight)>& on_ack);
 
+  // The server that answered this session, when it announced no --shared (nothing else serves
+  // its runs) and has left DDS discovery: it stopped, or died and its DDS lease ran out (10 s by
+  // default). nullopt while it is there, when a --shared server answered, or before any answer.
+  std::optional<protocol::ServerAnnouncement> GoneServer();
+
  private:
   Session() = default;
   Status WaitForServer();
-  // Where servers share a database (cdkf-server --shared): one of them, at random, preferring
-  // those not in `tried`; "" when no server announces sharing (the one server answers).
+  // Probes `servers` until all of them answered, every request reader matched by this session
+  // has an answering server, or the timeout passes.
+  void VerifyServers(const std::vector<protocol::ServerAnnouncement>& servers);
+  // Where servers share a database (cdkf-server --shared): one of those that answered a probe,
+  // at random, preferring those not in `tried`; "" when none does (the one server answers).
   std::string PickServer(const std::vector<std::string>& tried);
+  // Notes who answered a request of this session (for GoneServer), or a late probe's answer.
+  void NoteReply(const transport::Reply& reply, const transport::Sender& from);
+  // IoError naming the gone server (GoneServer), checked at most twice a second once `waiting`
+  // has passed a second; OK otherwise.
+  Status CheckServerGone(std::chrono::steady_clock::duration waiting);
 
   std::string client_id_;
   int64_t next_request_ = 1;
   std::chrono::milliseconds timeout_{5000};
   int retries_ = 2;
   bool server_seen_ = false;
+  std::map<std::string, protocol::ServerAnnouncement> announced_;   // by participant GUID
+  std::map<std::string, protocol::ServerAnnouncement> answered_by_;  // announced, answered
+  std::chrono::steady_clock::time_point last_gone_check_{};
+  std::unique_ptr<protocol::ServerProber> prober_;
   const std::atomic<bool>* cancel_ = nullptr;
   std::mt19937_64 random_;
   std::unique_ptr<transport::Participant> participant_;

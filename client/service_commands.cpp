@@ -250,8 +250,15 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // Failover: no server answers for the run (its server died). Where several servers share the
   // database (cdkf-server --shared), another one takes the run over once its lease runs out:
   // resume it there and go on from its last committed frame. A server alone comes back only
-  // after a restart: then this gives up after --failover seconds like any lost server.
+  // after a restart: one that announced no --shared and left DDS discovery without a successor
+  // on its database is not waited for (Session::GoneServer); one still there that stopped
+  // answering is waited for up to --failover seconds like any lost server.
   int failovers = 0;
+  std::optional<protocol::ServerAnnouncement> gone;
+  auto server_gone = [&] {
+    if (!gone) gone = session->GoneServer();
+    return gone.has_value();
+  };
   auto fail_over = [&](const Status& why) -> Status {
     ++failovers;
     err << "cdkf submit: no server answers for run " << run << " (" << why.message()
@@ -261,7 +268,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
                                                       std::to_string(run) + " in time");
     while (!interrupted && std::chrono::steady_clock::now() < give_up) {
       p = session->Ask(protocol::ResumeRequest{run, credential});
-      if (p.ok() || ExitCodeOf(p.status()) != kExitNoServer) break;
+      if (p.ok() || ExitCodeOf(p.status()) != kExitNoServer || server_gone()) break;
       std::this_thread::sleep_for(std::chrono::seconds(1));
     }
     if (!p.ok()) return p.status();
@@ -275,7 +282,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
         on_ack);
   };
   while (!interrupted && !streamed.ok() && ExitCodeOf(streamed) == kExitNoServer &&
-         failovers < 3) {
+         failovers < 3 && !server_gone()) {
     streamed = fail_over(streamed);
   }
   progress.Finish();
@@ -294,6 +301,13 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!streamed.ok()) {
     const int exit = Fail(err, "submit", streamed);
     if (exit == kExitNoServer) {
+      if (gone) {
+        err << "cdkf submit: its server (" << gone->Describe()
+            << ") is gone and shares its database with no other server (no --shared): start it "
+               "again, then continue the run: "
+            << still_open << "\n";
+        return exit;
+      }
       err << "cdkf submit: " << still_open << "\n";
       return exit;
     }
@@ -348,15 +362,25 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // The run's server died after the last acknowledgement: no answer, or, once its lease ran
   // out, "not in progress" from the server asked. Resume it elsewhere (nothing is resent) and
   // end it there.
-  while (!ended.ok() && failovers < 3 &&
+  while (!ended.ok() && failovers < 3 && !server_gone() &&
          (ExitCodeOf(ended.status()) == kExitNoServer ||
           ended.status().code() == Status::Code::kNotFound)) {
     if (Status resumed = fail_over(ended.status()); !resumed.ok()) {
-      return Fail(err, "submit", resumed);
+      ended = resumed;
+      break;
     }
     ended = end_run();
   }
-  if (!ended.ok()) return Fail(err, "submit", ended.status());
+  if (!ended.ok()) {
+    const int exit = Fail(err, "submit", ended.status());
+    if (gone) {
+      err << "cdkf submit: its server (" << gone->Describe()
+          << ") is gone and shares its database with no other server (no --shared): start it "
+             "again, then continue the run: "
+          << still_open << "\n";
+    }
+    return exit;
+  }
   // The credential stays: `cdkf tag` and `cdkf delete` of the run present it (cdkf delete
   // forgets it).
   const json evaluation = json::parse(ended->evaluation_json);

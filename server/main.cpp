@@ -106,7 +106,8 @@ int main(int argc, char** argv) {
   opt.dds.user_data = cdkf::protocol::EncodeAnnouncement(announcement);
   if (config.discovery_ms > 0) {
     if (cdkf::Status st = cdkf::server::CheckNoOtherServer(
-            opt.dds, announcement, std::chrono::milliseconds(config.discovery_ms));
+            opt.dds, announcement, std::chrono::milliseconds(config.discovery_ms),
+            [](const std::string& m) { Log("WARN", m); });
         !st.ok()) {
       Log("ERROR", st.message());
       return 1;

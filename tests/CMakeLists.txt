@@ -34,6 +34,12 @@ cdkf_test_program(cdkf_server_tests server cdkf_server_lib SQLite::SQLite3)
 cdkf_test_program(cdkf_protocol_tests protocol cdkf_protocol)
 cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_support
                   cdkf_version SQLite::SQLite3)
+# tests/client/hostile_participant_test.cpp speaks DDS as an attacker would: Cyclone's C API and
+# idlc's C types of the wire (cdkf_idl), not the project's transport.
+if(TARGET cdkf_client_tests)
+  find_package(CycloneDDS REQUIRED)
+  target_link_libraries(cdkf_client_tests PRIVATE cdkf_idl CycloneDDS::ddsc)
+endif()
 if(TARGET cdkf_storage_pg AND TARGET cdkf_client_tests)
   target_compile_definitions(cdkf_client_tests PRIVATE CDKF_HAVE_POSTGRES=1)
 endif()

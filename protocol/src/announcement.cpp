@@ -9,8 +9,27 @@ bool ServerAnnouncement::Serves(const std::string& p) const {
   return client_partitions && !transport::IdentityOfPartition(partition, p).empty();
 }
 
+std::string EscapedText(const std::string& text) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\\') {
+      out += "\\\\";
+    } else if (c < 0x20 || c >= 0x7f) {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 std::string ServerAnnouncement::Describe() const {
-  return "host " + host + ", pid " + std::to_string(pid) + ", store " + store;
+  return "host " + EscapedText(host) + ", pid " + std::to_string(pid) + ", store " +
+         EscapedText(store);
 }
 
 std::string EncodeAnnouncement(const ServerAnnouncement& a) {
@@ -23,24 +42,34 @@ std::string EncodeAnnouncement(const ServerAnnouncement& a) {
 }
 
 std::optional<ServerAnnouncement> DecodeAnnouncement(const std::string& user_data) {
-  if (user_data.empty() || user_data.front() != '{') return std::nullopt;
+  if (user_data.empty() || user_data.front() != '{' || user_data.size() > kMaxAnnouncementBytes) {
+    return std::nullopt;
+  }
   const nlohmann::json j = nlohmann::json::parse(user_data, nullptr, false);
   if (!j.is_object() || !j.contains("cdkf_server") || !j.contains("store") ||
       !j["store"].is_string() || !j.contains("partition") || !j["partition"].is_string()) {
     return std::nullopt;
   }
+  // An optional string field; false when it is there but too long.
+  auto text = [&j](const char* key, size_t max, std::string* out) {
+    const auto it = j.find(key);
+    if (it == j.end() || !it->is_string()) return true;
+    if (it->get_ref<const std::string&>().size() > max) return false;
+    *out = it->get<std::string>();
+    return true;
+  };
   ServerAnnouncement a;
-  a.store = j["store"].get<std::string>();
-  a.partition = j["partition"].get<std::string>();
+  if (!text("store", kMaxAnnouncedStore, &a.store) ||
+      !text("partition", kMaxAnnouncedPartition, &a.partition) ||
+      !text("host", kMaxAnnouncedHost, &a.host) ||
+      !text("version", kMaxAnnouncedVersion, &a.version)) {
+    return std::nullopt;
+  }
   if (j.contains("client_partitions") && j["client_partitions"].is_boolean()) {
     a.client_partitions = j["client_partitions"].get<bool>();
   }
   if (j.contains("shared") && j["shared"].is_boolean()) a.shared = j["shared"].get<bool>();
-  if (j.contains("host") && j["host"].is_string()) a.host = j["host"].get<std::string>();
   if (j.contains("pid") && j["pid"].is_number_integer()) a.pid = j["pid"].get<int64_t>();
-  if (j.contains("version") && j["version"].is_string()) {
-    a.version = j["version"].get<std::string>();
-  }
   return a;
 }
 

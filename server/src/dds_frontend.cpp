@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cdkf/mutex.h"
+#include "cdkf/protocol/server_probe.h"
 #include "cdkf/server/peer_check.h"
 #include "cdkf/server/serial_executor.h"
 #include "request_handlers.h"
@@ -69,10 +70,17 @@ void NameThread(const std::string& name) {
 // client partitions: one per client partition "<base>/<identity>", created when DDS discovery
 // shows a reply reader there (a client waits for it before it sends a request), and deleted once
 // no reader has been matched for kIdle.
+//
+// Any participant can make up identities: a writer is charged to the participant whose reader
+// made it, and one participant gets at most kMaxPerParticipant (a client has one; later readers
+// of that participant in other partitions get none). When all kMaxPartitions are taken, a new
+// client partition takes the place of a writer that no reader matched at the last Reap, else of
+// the one least recently used (created or written to), so that a new identity is answered.
 class ReplyWriters {
  public:
   static constexpr auto kIdle = std::chrono::seconds(30);
   static constexpr size_t kMaxPartitions = 4096;  // a bound for participants that make up names
+  static constexpr size_t kMaxPerParticipant = 4;
 
   ReplyWriters(const transport::Participant* participant, bool per_client,
                std::optional<transport::Writer<Reply>> shared)
@@ -86,8 +94,10 @@ class ReplyWriters {
       (void)shared_->Write(r);  // a client that went away is not the server's problem
       return;
     }
-    if (auto it = writers_.find(to.partition); it != writers_.end())
+    if (auto it = writers_.find(to.partition); it != writers_.end()) {
+      it->second.used = Clock::now();
       (void)it->second.writer.Write(r);
+    }
   }
 
   // Creates a writer for each new client partition among the discovered reply readers.
@@ -103,10 +113,16 @@ class ReplyWriters {
           it->second.seen = now;  // a new reader: keep it from being reaped before it matches
           continue;
         }
-        if (writers_.size() >= kMaxPartitions) continue;
+        if (auto n = charged_.find(s.participant);
+            n != charged_.end() && n->second >= kMaxPerParticipant) {
+          continue;
+        }
+        if (writers_.size() >= kMaxPartitions) EvictOne();
         Result<transport::Writer<Reply>> w =
             transport::Writer<Reply>::Create(*participant_, "", partition);
-        if (w.ok()) writers_.emplace(partition, Entry{std::move(*w), now});
+        if (!w.ok()) continue;
+        writers_.emplace(partition, Entry{std::move(*w), s.participant, now, now, false});
+        ++charged_[s.participant];
       }
     }
   }
@@ -117,21 +133,45 @@ class ReplyWriters {
     const auto now = Clock::now();
     MutexLock l(&mu_);
     for (auto it = writers_.begin(); it != writers_.end();) {
-      if (it->second.writer.MatchedReaders() > 0) it->second.seen = now;
-      it = now - it->second.seen > kIdle ? writers_.erase(it) : std::next(it);
+      it->second.unmatched = it->second.writer.MatchedReaders() == 0;
+      if (!it->second.unmatched) it->second.seen = now;
+      it = now - it->second.seen > kIdle ? Erase(it) : std::next(it);
     }
   }
 
  private:
   struct Entry {
     transport::Writer<Reply> writer;
+    std::string charged_to;  // the participant whose reader made it
     Clock::time_point seen;  // last discovered or matched reader
+    Clock::time_point used;  // created or last written to
+    bool unmatched;          // no reader matched at the last Reap
   };
+  using Entries = std::map<std::string, Entry>;
+
+  Entries::iterator Erase(Entries::iterator it) REQUIRES(mu_) {
+    if (auto n = charged_.find(it->second.charged_to); n != charged_.end() && --n->second == 0) {
+      charged_.erase(n);
+    }
+    return writers_.erase(it);
+  }
+
+  // Makes room for one writer: an unmatched one first, then the least recently used.
+  void EvictOne() REQUIRES(mu_) {
+    if (writers_.empty()) return;
+    auto victim = std::min_element(writers_.begin(), writers_.end(), [](const auto& a, const auto& b) {
+      if (a.second.unmatched != b.second.unmatched) return a.second.unmatched;
+      return a.second.used < b.second.used;
+    });
+    Erase(victim);
+  }
+
   const transport::Participant* const participant_;
   const bool per_client_;
   Mutex mu_;
   std::optional<transport::Writer<Reply>> shared_ GUARDED_BY(mu_);
-  std::map<std::string, Entry> writers_ GUARDED_BY(mu_);  // client partition -> its writer
+  Entries writers_ GUARDED_BY(mu_);                   // client partition -> its writer
+  std::map<std::string, size_t> charged_ GUARDED_BY(mu_);  // participant GUID -> its writers
 };
 
 }  // namespace
@@ -161,6 +201,11 @@ struct DdsFrontend::Impl {
   ClosableQueue<Commit> commits;
   std::set<std::string> warned;  // other servers warned of (request thread only)
   std::string me;                // this server's participant GUID
+  // Which other servers' announcements are real (request thread only): probed from a writer
+  // and reader of this participant that exist while another server announces itself here.
+  protocol::ServerProber prober;
+  std::optional<ProbeEndpoints> probe;
+  bool probe_failed = false;  // ProbeEndpoints::Create failed (said once)
   Mutex servers_mu;
   std::vector<std::string> servers GUARDED_BY(servers_mu);  // --shared: the live ones, sorted
   SerialExecutor evaluations;    // ending runs' evaluations, keyed by run
@@ -181,6 +226,7 @@ struct DdsFrontend::Impl {
         handlers(RequestHandlers::Context{s, options.version, options.workers, &stages,
                                           options.private_runs}),
         me(participant->Guid()),
+        prober("cdkf-server-" + me, std::chrono::milliseconds(500), std::chrono::seconds(30)),
         evaluations(options.workers, "cdkf-evaluate"),
         runs(options.workers, "cdkf-track") {}
 
@@ -198,20 +244,53 @@ struct DdsFrontend::Impl {
     return c;
   }
 
+  // The announcements of the other servers on this partition (peers) that answered a probe of
+  // this server (protocol/server_probe.h), probing those due; the probe's writer and reader
+  // exist while another server announces itself here. Request thread only.
+  std::vector<protocol::ServerAnnouncement> VerifiedServers(
+      const std::vector<transport::Peer>& peers) {
+    std::vector<protocol::ServerAnnouncement> others;
+    for (protocol::ServerAnnouncement& a : protocol::ServersOf(peers, options.dds.partition)) {
+      // A server in the other mode reads other partitions: neither answers the other's probes.
+      if (a.participant != me && a.client_partitions == options.client_partitions) {
+        others.push_back(std::move(a));
+      }
+    }
+    if (others.empty()) {
+      probe.reset();
+      return {};
+    }
+    if (!probe) {
+      Result<ProbeEndpoints> created =
+          ProbeEndpoints::Create(*participant, options.client_partitions);
+      if (!created.ok()) {
+        if (!probe_failed && options.warn) {
+          options.warn("cannot probe the other servers' announcements, so they are ignored: " +
+                       created.status().message());
+        }
+        probe_failed = true;
+        return {};
+      }
+      probe.emplace(std::move(*created));
+    }
+    prober.TakeAnswers(probe->replies, std::chrono::nanoseconds(0));
+    prober.Ask(others, probe->requests, Clock::now());
+    return prober.VerifiedOf(others, Clock::now());
+  }
+
   // --shared: the live servers of this store and partition, this one included, by participant
-  // GUID, sorted; from their announcements, refreshed once a second.
+  // GUID, sorted; from the announcements of those that answered a probe, refreshed once a
+  // second (an announcement alone is no server: requests it were chosen for would go unanswered).
   void RefreshServers() EXCLUDES(servers_mu) {
     const std::optional<protocol::ServerAnnouncement> mine =
         protocol::DecodeAnnouncement(options.dds.user_data);
     Result<std::vector<transport::Peer>> peers = participant->Peers();
     if (!mine || !peers.ok()) return;
     std::vector<std::string> live = {me};
-    for (const transport::Peer& p : *peers) {
-      const std::optional<protocol::ServerAnnouncement> a =
-          protocol::DecodeAnnouncement(p.user_data);
-      if (a && a->store == mine->store && a->partition == mine->partition &&
-          a->client_partitions == mine->client_partitions) {
-        live.push_back(p.participant);
+    for (const protocol::ServerAnnouncement& a : VerifiedServers(*peers)) {
+      if (a.store == mine->store && a.partition == mine->partition &&
+          a.client_partitions == mine->client_partitions) {
+        live.push_back(a.participant);
       }
     }
     std::sort(live.begin(), live.end());
@@ -399,18 +478,24 @@ struct DdsFrontend::Impl {
 
   // A server with another database that joined this partition after the start check (one
   // started with --discovery-ms 0): its clients now get answers from two databases (they refuse
-  // them, rpc.cpp). Said once per server.
+  // them, rpc.cpp). Said once per server, once it answered a probe (an announcement alone is
+  // a claim anyone can make).
   void WarnOfOtherServers() {
     if (!options.warn || options.dds.user_data.empty()) return;
-    const std::optional<protocol::ServerAnnouncement> me =
+    const std::optional<protocol::ServerAnnouncement> mine =
         protocol::DecodeAnnouncement(options.dds.user_data);
     Result<std::vector<transport::Peer>> peers = participant->Peers();
-    if (!me || !peers.ok()) return;
-    const std::optional<protocol::ServerAnnouncement> other = ConflictingServer(*peers, *me);
-    if (!other) return;
-    const std::string key = other->host + ":" + std::to_string(other->pid);
-    if (!warned.insert(key).second) return;
-    options.warn(ConflictMessage(*other, *me, options.dds.domain));
+    if (!mine || !peers.ok()) return;
+    std::vector<transport::Peer> answered;
+    for (const protocol::ServerAnnouncement& a : VerifiedServers(*peers)) {
+      for (const transport::Peer& p : *peers) {
+        if (p.participant == a.participant) answered.push_back(p);
+      }
+    }
+    for (const protocol::ServerAnnouncement& other : ConflictingServers(answered, *mine)) {
+      if (!warned.insert(other.participant).second) continue;
+      options.warn(ConflictMessage(other, *mine, options.dds.domain));
+    }
   }
 
   // With client partitions: a reply writer for each client that subscribes.

@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <thread>
 
+#include "cdkf/protocol/server_probe.h"
+
 namespace cdkf::server {
 
 protocol::ServerAnnouncement SqliteServerAnnouncement(const std::string& db_path,
@@ -26,16 +28,18 @@ protocol::ServerAnnouncement SqliteServerAnnouncement(const std::string& db_path
   return a;
 }
 
-std::optional<protocol::ServerAnnouncement> ConflictingServer(
+std::vector<protocol::ServerAnnouncement> ConflictingServers(
     const std::vector<transport::Peer>& peers, const protocol::ServerAnnouncement& me) {
+  std::vector<protocol::ServerAnnouncement> out;
   for (const transport::Peer& p : peers) {
     std::optional<protocol::ServerAnnouncement> other = protocol::DecodeAnnouncement(p.user_data);
     if (other && other->partition == me.partition &&
         other->client_partitions == me.client_partitions && other->store != me.store) {
-      return other;
+      other->participant = p.participant;
+      out.push_back(std::move(*other));
     }
   }
-  return std::nullopt;
+  return out;
 }
 
 std::string ConflictMessage(const protocol::ServerAnnouncement& other,
@@ -46,18 +50,56 @@ std::string ConflictMessage(const protocol::ServerAnnouncement& other,
          "another --partition (or --domain)";
 }
 
+Result<ProbeEndpoints> ProbeEndpoints::Create(const transport::Participant& participant,
+                                              bool client_partitions) {
+  const std::string partition =
+      client_partitions ? transport::ClientPartition(participant.partition(), kProbeIdentity)
+                        : "";
+  CDKF_ASSIGN_OR_RETURN(transport::Writer<transport::Request> requests,
+                        transport::Writer<transport::Request>::Create(participant, "", partition));
+  CDKF_ASSIGN_OR_RETURN(
+      transport::Reader<transport::Reply> replies,
+      transport::Reader<transport::Reply>::Create(participant, nullptr, "", partition));
+  return ProbeEndpoints{std::move(requests), std::move(replies)};
+}
+
 Status CheckNoOtherServer(transport::DdsConfig dds, const protocol::ServerAnnouncement& me,
-                          std::chrono::milliseconds look) {
+                          std::chrono::milliseconds look,
+                          const std::function<void(const std::string&)>& warn) {
+  using Clock = std::chrono::steady_clock;
   dds.user_data = protocol::EncodeAnnouncement(me);  // servers starting at once see each other
   CDKF_ASSIGN_OR_RETURN(transport::Participant probe, transport::Participant::Create(dds));
-  const auto deadline = std::chrono::steady_clock::now() + look;
+  CDKF_ASSIGN_OR_RETURN(ProbeEndpoints endpoints,
+                        ProbeEndpoints::Create(probe, me.client_partitions));
+  protocol::ServerProber prober("cdkf-server-check-" + probe.Guid(),
+                                std::chrono::milliseconds(250), std::chrono::minutes(1));
+  const Clock::time_point start = Clock::now();
+  std::vector<protocol::ServerAnnouncement> unverified;
   do {
     CDKF_ASSIGN_OR_RETURN(std::vector<transport::Peer> peers, probe.Peers());
-    if (std::optional<protocol::ServerAnnouncement> other = ConflictingServer(peers, me)) {
-      return Status::InvalidArgument(ConflictMessage(*other, me, dds.domain));
+    const std::vector<protocol::ServerAnnouncement> others = ConflictingServers(peers, me);
+    prober.Ask(others, endpoints.requests, Clock::now());
+    prober.TakeAnswers(endpoints.replies, std::chrono::milliseconds(25));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));  // replies to others come too
+    unverified.clear();
+    const std::vector<protocol::ServerAnnouncement> verified =
+        prober.VerifiedOf(others, Clock::now(), &unverified);
+    if (!verified.empty()) {
+      return Status::InvalidArgument(ConflictMessage(verified.front(), me, dds.domain));
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(25));
-  } while (std::chrono::steady_clock::now() < deadline);
+    // Another server's announcement waits for its answer a little longer than `look`.
+  } while (Clock::now() - start < look ||
+           (!unverified.empty() && Clock::now() - start < look + kProbeGrace));
+  if (!unverified.empty() && warn) {
+    warn("ignoring " + std::to_string(unverified.size()) +
+         " announcements of a cdkf-server with another database on partition '" + me.partition +
+         "' that did not answer a status request within " +
+         std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(look + kProbeGrace)
+                            .count()) +
+         " ms (the first: " + unverified.front().Describe() + ", participant " +
+         unverified.front().participant +
+         "): not cdkf-servers, or not answering; a server that answers later is warned of");
+  }
   return Status::Ok();
 }
 

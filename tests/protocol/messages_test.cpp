@@ -263,5 +263,34 @@ TEST(AnnouncementTest, RoundTripsAndServersOfNamesTheirParticipants) {
   EXPECT_TRUE(ServersOf(peers, "other").empty());
 }
 
+TEST(AnnouncementTest, AnnouncedControlCharactersAreEscapedAndLongFieldsRefused) {
+  ServerAnnouncement a;
+  a.store = "sqlite:evil\x1b[2J:/x\x07";
+  a.partition = "lab";
+  a.host = "h\x1b]0;owned\x07\\";
+  a.pid = 7;
+  std::optional<ServerAnnouncement> back = DecodeAnnouncement(EncodeAnnouncement(a));
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->host, a.host) << "decoded as announced; escaped where printed";
+  EXPECT_EQ(back->Describe(),
+            "host h\\x1b]0;owned\\x07\\\\, pid 7, store sqlite:evil\\x1b[2J:/x\\x07");
+  // Fields past their bounds, and user data past its bound, are no announcement.
+  ServerAnnouncement long_host = a;
+  long_host.host = std::string(kMaxAnnouncedHost + 1, 'h');
+  EXPECT_FALSE(DecodeAnnouncement(EncodeAnnouncement(long_host)).has_value());
+  ServerAnnouncement long_version = a;
+  long_version.version = std::string(kMaxAnnouncedVersion + 1, 'v');
+  EXPECT_FALSE(DecodeAnnouncement(EncodeAnnouncement(long_version)).has_value());
+  ServerAnnouncement long_store = a;
+  long_store.store = std::string(kMaxAnnouncedStore + 1, 's');
+  EXPECT_FALSE(DecodeAnnouncement(EncodeAnnouncement(long_store)).has_value());
+  const std::string padded = R"({"cdkf_server":1,"store":"s","partition":"lab","pad":")" +
+                             std::string(kMaxAnnouncementBytes, ' ') + "\"}";
+  EXPECT_FALSE(DecodeAnnouncement(padded).has_value());
+  ServerAnnouncement longest = a;
+  longest.host = std::string(kMaxAnnouncedHost, 'h');
+  EXPECT_TRUE(DecodeAnnouncement(EncodeAnnouncement(longest)).has_value());
+}
+
 }  // namespace
 }  // namespace cdkf::protocol

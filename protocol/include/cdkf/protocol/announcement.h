@@ -4,8 +4,12 @@
 // to start beside the first, and a client refuses to mix the answers of two databases.
 //
 // The user data is a JSON object, {"cdkf_server": 1, "store": ..., "partition": ...,
-// "client_partitions": ..., "shared": ..., "host": ..., "pid": ..., "version": ...}; other participants (clients,
-// other programs) carry none or something else and are not servers.
+// "client_partitions": ..., "shared": ..., "host": ..., "pid": ..., "version": ...}; other
+// participants (clients, other programs) carry none or something else and are not servers.
+//
+// Any participant can write such user data: an announcement is a claim. Servers and clients act
+// on one (refuse to start, refuse to mix answers, count it among the live servers, pick it for a
+// failover) only once the participant answered a request (server_probe.h).
 #pragma once
 
 #include <cstdint>
@@ -33,13 +37,25 @@ struct ServerAnnouncement {
 
   // Whether a client or server in DDS partition `p` talks to this server.
   bool Serves(const std::string& p) const;
-  // "host H, pid P, store S" for messages.
+  // "host H, pid P, store S" for messages; control characters, DEL, bytes above 0x7e and '\\'
+  // of the announced strings as \xNN (\\), so that an announcement cannot drive a terminal.
   std::string Describe() const;
 };
 
+// Bounds of a decoded announcement [bytes]: larger user data, or a longer field, is not one.
+inline constexpr size_t kMaxAnnouncementBytes = 8192;
+inline constexpr size_t kMaxAnnouncedStore = 4096 + 512;  // "sqlite:<host>:" + PATH_MAX
+inline constexpr size_t kMaxAnnouncedPartition = 512;
+inline constexpr size_t kMaxAnnouncedHost = 255;
+inline constexpr size_t kMaxAnnouncedVersion = 64;
+
 std::string EncodeAnnouncement(const ServerAnnouncement& a);
-// nullopt unless `user_data` is a server's announcement.
+// nullopt unless `user_data` is a server's announcement within the bounds above.
 std::optional<ServerAnnouncement> DecodeAnnouncement(const std::string& user_data);
+
+// `text` as Describe() shows an announced string: \xNN for control characters, DEL and bytes
+// above 0x7e, \\ for a backslash.
+std::string EscapedText(const std::string& text);
 
 // The servers among `peers` that serve partition `partition`.
 std::vector<ServerAnnouncement> ServersOf(const std::vector<transport::Peer>& peers,
