@@ -23,7 +23,7 @@ Result<std::unique_ptr<Session>> Session::Create(const transport::DdsConfig& con
   s->client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(rd());
   // A session lasts one command: a server that answered once stays verified for it.
   s->prober_ = std::make_unique<protocol::ServerProber>(
-      s->client_id_ + "-probe", std::chrono::milliseconds(250), std::chrono::minutes(10));
+      s->client_id_ + "-probe", std::chrono::milliseconds(100), std::chrono::minutes(10));
   s->random_.seed(rd());
   s->timeout_ = timeout;
   s->retries_ = retries;
@@ -81,7 +81,8 @@ Status Session::WaitForServer() {
                              participant_->partition() + "': " + verified.front().Describe() +
                              "; and " + s.Describe() +
                              " (the runs of one are unknown to the other: stop one, or start it "
-                             "with another --partition)" + ignored);
+                             "with another --partition)" +
+                             ignored);
     }
   }
   server_seen_ = true;
@@ -162,7 +163,8 @@ std::optional<protocol::ServerAnnouncement> Session::GoneServer() {
 
 Status Session::CheckServerGone(std::chrono::steady_clock::duration waiting) {
   const auto now = std::chrono::steady_clock::now();
-  if (waiting < std::chrono::seconds(1) || now - last_gone_check_ < std::chrono::milliseconds(500)) {
+  if (waiting < std::chrono::seconds(1) ||
+      now - last_gone_check_ < std::chrono::milliseconds(500)) {
     return Status::Ok();
   }
   last_gone_check_ = now;
@@ -192,10 +194,9 @@ Result<transport::Reply> Session::Call(transport::Request request) {
     while (std::chrono::steady_clock::now() < deadline) {
       const auto now = std::chrono::steady_clock::now();
       CDKF_RETURN_IF_ERROR(CheckServerGone(now - sent));
-      auto got = replies_->Take(
-          16, std::chrono::duration_cast<std::chrono::nanoseconds>(
-                  std::min<std::chrono::steady_clock::duration>(deadline - now,
-                                                                std::chrono::milliseconds(500))));
+      auto got = replies_->Take(16, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::min<std::chrono::steady_clock::duration>(
+                                            deadline - now, std::chrono::milliseconds(500))));
       if (!got.ok()) break;
       for (size_t i = 0; i < got->samples.size(); ++i) {
         transport::Reply& r = got->samples[i];

@@ -114,7 +114,7 @@ class Session {
   std::chrono::milliseconds timeout_{5000};
   int retries_ = 2;
   bool server_seen_ = false;
-  std::map<std::string, protocol::ServerAnnouncement> announced_;   // by participant GUID
+  std::map<std::string, protocol::ServerAnnouncement> announced_;    // by participant GUID
   std::map<std::string, protocol::ServerAnnouncement> answered_by_;  // announced, answered
   std::chrono::steady_clock::time_point last_gone_check_{};
   std::unique_ptr<protocol::ServerProber> prober_;

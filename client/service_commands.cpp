@@ -281,8 +281,8 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
         protocol::CutIntoBatches(std::move(rest), a.batch_frames, p->next_batch, run), a.window,
         on_ack);
   };
-  while (!interrupted && !streamed.ok() && ExitCodeOf(streamed) == kExitNoServer &&
-         failovers < 3 && !server_gone()) {
+  while (!interrupted && !streamed.ok() && ExitCodeOf(streamed) == kExitNoServer && failovers < 3 &&
+         !server_gone()) {
     streamed = fail_over(streamed);
   }
   progress.Finish();

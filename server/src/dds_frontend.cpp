@@ -159,10 +159,11 @@ class ReplyWriters {
   // Makes room for one writer: an unmatched one first, then the least recently used.
   void EvictOne() REQUIRES(mu_) {
     if (writers_.empty()) return;
-    auto victim = std::min_element(writers_.begin(), writers_.end(), [](const auto& a, const auto& b) {
-      if (a.second.unmatched != b.second.unmatched) return a.second.unmatched;
-      return a.second.used < b.second.used;
-    });
+    auto victim =
+        std::min_element(writers_.begin(), writers_.end(), [](const auto& a, const auto& b) {
+          if (a.second.unmatched != b.second.unmatched) return a.second.unmatched;
+          return a.second.used < b.second.used;
+        });
     Erase(victim);
   }
 
@@ -170,7 +171,7 @@ class ReplyWriters {
   const bool per_client_;
   Mutex mu_;
   std::optional<transport::Writer<Reply>> shared_ GUARDED_BY(mu_);
-  Entries writers_ GUARDED_BY(mu_);                   // client partition -> its writer
+  Entries writers_ GUARDED_BY(mu_);                        // client partition -> its writer
   std::map<std::string, size_t> charged_ GUARDED_BY(mu_);  // participant GUID -> its writers
 };
 

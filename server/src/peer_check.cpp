@@ -53,8 +53,7 @@ std::string ConflictMessage(const protocol::ServerAnnouncement& other,
 Result<ProbeEndpoints> ProbeEndpoints::Create(const transport::Participant& participant,
                                               bool client_partitions) {
   const std::string partition =
-      client_partitions ? transport::ClientPartition(participant.partition(), kProbeIdentity)
-                        : "";
+      client_partitions ? transport::ClientPartition(participant.partition(), kProbeIdentity) : "";
   CDKF_ASSIGN_OR_RETURN(transport::Writer<transport::Request> requests,
                         transport::Writer<transport::Request>::Create(participant, "", partition));
   CDKF_ASSIGN_OR_RETURN(
@@ -71,8 +70,8 @@ Status CheckNoOtherServer(transport::DdsConfig dds, const protocol::ServerAnnoun
   CDKF_ASSIGN_OR_RETURN(transport::Participant probe, transport::Participant::Create(dds));
   CDKF_ASSIGN_OR_RETURN(ProbeEndpoints endpoints,
                         ProbeEndpoints::Create(probe, me.client_partitions));
-  protocol::ServerProber prober("cdkf-server-check-" + probe.Guid(),
-                                std::chrono::milliseconds(250), std::chrono::minutes(1));
+  protocol::ServerProber prober("cdkf-server-check-" + probe.Guid(), std::chrono::milliseconds(250),
+                                std::chrono::minutes(1));
   const Clock::time_point start = Clock::now();
   std::vector<protocol::ServerAnnouncement> unverified;
   do {
@@ -94,8 +93,8 @@ Status CheckNoOtherServer(transport::DdsConfig dds, const protocol::ServerAnnoun
     warn("ignoring " + std::to_string(unverified.size()) +
          " announcements of a cdkf-server with another database on partition '" + me.partition +
          "' that did not answer a status request within " +
-         std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(look + kProbeGrace)
-                            .count()) +
+         std::to_string(
+             std::chrono::duration_cast<std::chrono::milliseconds>(look + kProbeGrace).count()) +
          " ms (the first: " + unverified.front().Describe() + ", participant " +
          unverified.front().participant +
          "): not cdkf-servers, or not answering; a server that answers later is warned of");

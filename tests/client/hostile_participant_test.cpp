@@ -12,11 +12,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf.h"  // idlc's C types of schema/idl/cdkf.idl
 #include "cdkf/protocol/announcement.h"
@@ -44,10 +43,10 @@ class FakeServers {
   FakeServers(int n, const std::string& partition, const std::string& store, bool shared) {
     for (int i = 0; i < n; ++i) {
       const std::string announcement =
-          nlohmann::json{{"cdkf_server", 1},          {"store", store},
-                         {"partition", partition},    {"client_partitions", false},
-                         {"shared", shared},          {"host", kEvilHost},
-                         {"pid", 40000 + i},          {"version", "0.2.0\x1b[31m"}}
+          nlohmann::json{{"cdkf_server", 1},       {"store", store},
+                         {"partition", partition}, {"client_partitions", false},
+                         {"shared", shared},       {"host", kEvilHost},
+                         {"pid", 40000 + i},       {"version", "0.2.0\x1b[31m"}}
               .dump();
       dds_qos_t* qos = dds_create_qos();
       dds_qset_userdata(qos, announcement.data(), announcement.size());
@@ -166,7 +165,7 @@ TEST(HostileParticipantTest, FakeSharedServersOfTheStoreAreNeverPickedNorCounted
   ASSERT_FALSE(uri.empty()) << why;
   testing::TempDir tmp;
   const std::string partition = Partition("shared");
-  std::vector<std::unique_ptr<testing::ServerProcess>> servers;
+  std::vector<std::unique_ptr<testing::ServerProcess> > servers;
   for (int i = 0; i < 2; ++i) {
     servers.push_back(std::make_unique<testing::ServerProcess>(
         tmp.File("unused" + std::to_string(i) + ".sqlite"), partition,
@@ -183,7 +182,7 @@ TEST(HostileParticipantTest, FakeSharedServersOfTheStoreAreNeverPickedNorCounted
     ASSERT_TRUE(spy.ok()) << spy.status().ToString();
     for (int i = 0; i < 100 && store.empty(); ++i) {
       std::this_thread::sleep_for(milliseconds(50));
-      Result<std::vector<transport::Peer>> peers = spy->Peers();
+      Result<std::vector<transport::Peer> > peers = spy->Peers();
       if (!peers.ok()) continue;
       for (const protocol::ServerAnnouncement& s : protocol::ServersOf(*peers, partition)) {
         store = s.store;
@@ -256,7 +255,8 @@ class PartitionSquatter {
   std::vector<dds_entity_t> readers_;
 };
 
-TEST(HostileParticipantTest, ReplyReadersInThousandsOfInventedPartitionsLeaveNewIdentitiesAnswered) {
+TEST(HostileParticipantTest,
+     ReplyReadersInThousandsOfInventedPartitionsLeaveNewIdentitiesAnswered) {
   testing::TempDir tmp;
   const std::string base = Partition("squat");
   testing::ServerProcess server(tmp.File("cdkf.sqlite"), base, {"--client-partitions"},

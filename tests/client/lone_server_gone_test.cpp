@@ -25,10 +25,23 @@ using support::ReadFile;
 std::vector<std::string> SubmitArgs(const std::string& partition,
                                     const std::vector<std::string>& extra) {
   const std::string s = CDKF_SAMPLE_DIR;
-  std::vector<std::string> a = {"submit", "--partition", partition, "--det",
-                                "ego=" + s + "/detection/ego", "--det", "1=" + s + "/detection/1",
-                                "--labels", s + "/label", "--seqmap", s + "/seqmap.txt",
-                                "--batch", "4", "--window", "1", "--timeout", "5000"};
+  std::vector<std::string> a = {"submit",
+                                "--partition",
+                                partition,
+                                "--det",
+                                "ego=" + s + "/detection/ego",
+                                "--det",
+                                "1=" + s + "/detection/1",
+                                "--labels",
+                                s + "/label",
+                                "--seqmap",
+                                s + "/seqmap.txt",
+                                "--batch",
+                                "4",
+                                "--window",
+                                "1",
+                                "--timeout",
+                                "5000"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -49,13 +62,13 @@ TEST(LoneServerGoneTest, SubmitFailsFastWhenItsUnsharedServerDiesAndResumeContin
   const std::string db = tmp.File("cdkf.sqlite");
   // Pauses inside every commit, so that the kill lands mid-run.
   auto server = std::make_unique<ChildProcess>(
-      testing::BinPath("cdkf-server"), std::vector<std::string>{"--db", db, "--partition", partition},
-      "", tmp.File("server.log"), std::vector<std::string>{"CDKF_FAULT_COMMIT_PAUSE_MS=200"});
+      testing::BinPath("cdkf-server"),
+      std::vector<std::string>{"--db", db, "--partition", partition}, "", tmp.File("server.log"),
+      std::vector<std::string>{"CDKF_FAULT_COMMIT_PAUSE_MS=200"});
   ASSERT_TRUE(WaitUntilUp(partition)) << ReadFile(tmp.File("server.log"));
 
   const std::string err = tmp.File("submit.err");
-  ChildProcess submit(testing::BinPath("cdkf"), SubmitArgs(partition, {"--name", "gone"}), "",
-                      err);
+  ChildProcess submit(testing::BinPath("cdkf"), SubmitArgs(partition, {"--name", "gone"}), "", err);
   ASSERT_TRUE(server->WaitForLog("inside the commit of batch 3 of run 1", 60s))
       << ReadFile(tmp.File("server.log"));
   EXPECT_EQ(server->Signal(SIGKILL), 128 + SIGKILL);
@@ -72,8 +85,8 @@ TEST(LoneServerGoneTest, SubmitFailsFastWhenItsUnsharedServerDiesAndResumeContin
 
   // Restarted on its database, the server continues the run.
   server = std::make_unique<ChildProcess>(
-      testing::BinPath("cdkf-server"), std::vector<std::string>{"--db", db, "--partition", partition},
-      "", tmp.File("server2.log"));
+      testing::BinPath("cdkf-server"),
+      std::vector<std::string>{"--db", db, "--partition", partition}, "", tmp.File("server2.log"));
   ASSERT_TRUE(WaitUntilUp(partition)) << ReadFile(tmp.File("server2.log"));
   std::string out;
   std::string args;

@@ -9,9 +9,10 @@
 //
 // An answer is remembered per participant GUID for `ttl` and asked for again once half of it has
 // passed. A participant that does not answer is asked again after `resend` (three times: a probe
-// written before its reader matched is lost), then 2, 4, ... times that, at most kMaxBackoff; at most kMaxAsksPerRound probes go out per Ask. So a flood of
-// fake announcements costs a bounded number of requests per second, and a participant that
-// disappears from the list passed to Ask is forgotten.
+// written before its reader matched is lost), then 2, 4, ... times that, at most kMaxBackoff; at
+// most kMaxAsksPerRound probes go out per Ask. So a flood of fake announcements costs a bounded
+// number of requests per second, and a participant that disappears from the list passed to Ask is
+// forgotten.
 //
 // The prober owns no DDS entity: the caller passes the request writer and the reply reader to
 // probe with (a client its session's; a server a pair of its own). Thread-compatible.
@@ -52,10 +53,9 @@ class ServerProber {
   // Whether `participant` answered within the last `ttl`.
   bool Verified(const std::string& participant, Clock::time_point now) const;
   // The verified ones of `servers`, in their order; the others go to *unverified if given.
-  std::vector<ServerAnnouncement> VerifiedOf(const std::vector<ServerAnnouncement>& servers,
-                                             Clock::time_point now,
-                                             std::vector<ServerAnnouncement>* unverified =
-                                                 nullptr) const;
+  std::vector<ServerAnnouncement> VerifiedOf(
+      const std::vector<ServerAnnouncement>& servers, Clock::time_point now,
+      std::vector<ServerAnnouncement>* unverified = nullptr) const;
 
   const std::string& client_id() const { return client_id_; }
 

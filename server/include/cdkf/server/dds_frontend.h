@@ -46,12 +46,13 @@ class DdsFrontend {
     bool private_runs = false;  // a client sees only its own runs (needs client_partitions)
     // Several servers on the database (ServerConfig::shared): a request that no run in this
     // server's memory decides is answered by one of the live servers of the store, chosen by
-    // the sender (their announcements in discovery); batches, EndRun and Abort of a run held
+    // the sender (their announcements in discovery, each once it answered a probe of this
+    // server: protocol/server_probe.h); batches, EndRun and Abort of a run held
     // elsewhere are left to its holder.
     bool shared = false;
     // Called (from the request thread) with a warning worth a log line: a server with another
-    // database that appeared on this partition after the start (dds.user_data announces this
-    // one). Null: no such check.
+    // database that appeared on this partition after the start and answered a probe
+    // (dds.user_data announces this one). Null: no such check.
     std::function<void(const std::string&)> warn;
   };
 

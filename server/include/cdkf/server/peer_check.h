@@ -8,8 +8,8 @@
 #include <chrono>
 #include <functional>
 #include <optional>
-#include <vector>
 #include <string>
+#include <vector>
 
 #include "cdkf/protocol/announcement.h"
 #include "cdkf/status.h"
