@@ -57,7 +57,7 @@ class FileHistory final : public History {
     protocol::StoreReader reader(store_);
     protocol::QueryRunsRequest listing = r;
     listing.listing = true;  // a file applies every filter
-    return AsAnswer(protocol::AnswerQueryRuns(listing, reader, nullptr));
+    return AsAnswer(protocol::AnswerQueryRuns(listing, reader, ""));
   }
   Result<protocol::SummaryReply> Summary(int64_t run) override {
     protocol::SummaryReply reply;

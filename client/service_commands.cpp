@@ -4,10 +4,12 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <optional>
+#include <random>
 #include <thread>
 #include <chrono>
 #include <nlohmann/json.hpp>
@@ -215,7 +217,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     begin.note = a.note;
     begin.client_version = kVersion;
     begin.source_commit = SourceCommit();
-    Result<protocol::BeginRunReply> begun = session->Ask(begin);
+    Result<protocol::BeginRunReply> begun = BeginRunOnce(*session, begin);
     if (!begun.ok()) return Fail(err, "submit", begun.status());
     run = begun->run_id;
     credential = begun->credential;
@@ -481,6 +483,33 @@ void AddDdsOptions(CLI::App* cmd, ServiceArgs& a) {
                   "name of its grant");
   cmd->add_option("--timeout", a.timeout_ms, "Milliseconds to wait for the server")
       ->check(CLI::Range(1, 600000));
+}
+
+Result<protocol::BeginRunReply> BeginRunOnce(Session& session, protocol::BeginRunRequest begin) {
+  if (begin.request_key.empty()) {
+    std::random_device random;
+    char key[33];
+    std::snprintf(key, sizeof key, "%08x%08x%08x%08x", random(), random(), random(), random());
+    begin.request_key = key;
+  }
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(1);
+  bool resent = false;
+  for (;;) {
+    Result<protocol::BeginRunReply> begun = session.Ask(begin);
+    if (begun.ok()) return begun;
+    const Status& why = begun.status();
+    if (why.code() == Status::Code::kIoError && !resent) {
+      resent = true;  // the reply may have been lost: the same key gets the same run
+      continue;
+    }
+    const size_t at = why.message().rfind("retry in ");
+    const double wait_s = at == std::string::npos ? -1 : std::atof(why.message().c_str() + at + 9);
+    if (why.code() != Status::Code::kInvalidArgument || wait_s <= 0 ||
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s) > give_up) {
+      return begun;
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
+  }
 }
 
 transport::DdsConfig DdsConfigOf(const ServiceArgs& a) {

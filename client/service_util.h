@@ -31,6 +31,12 @@ transport::DdsConfig DdsConfigOf(const ServiceArgs& a);
 std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd,
                                  int* code);
 
+// Begins a run so that a lost reply cannot orphan it: the request carries a random request key
+// (unless it has one), and when no server answers (IoError) it is sent again, in a new request
+// with the same key, which the server answers with the run begun the first time. A refusal for
+// beginning too fast ("retry in S s") is retried after S seconds, for up to a minute in all.
+Result<protocol::BeginRunReply> BeginRunOnce(Session& session, protocol::BeginRunRequest begin);
+
 // The string `key` of a JSON object from a server or a file, "" when it is absent or not a string.
 inline std::string TextOf(const nlohmann::json& j, const char* key) {
   if (!j.is_object()) return "";

@@ -110,7 +110,7 @@ struct Outcome {
 Outcome SubmitOne(Session& session, const protocol::BeginRunRequest& begin,
                   std::vector<transport::Frame> frames, const ServiceArgs& a) {
   Outcome o;
-  Result<protocol::BeginRunReply> begun = session.Ask(begin);
+  Result<protocol::BeginRunReply> begun = BeginRunOnce(session, begin);
   if (!begun.ok()) return {0, nullptr, begun.status().message()};
   o.run = begun->run_id;
   const Status streamed =

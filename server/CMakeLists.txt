@@ -7,7 +7,8 @@ find_package(OpenSSL REQUIRED)  # SHA-256 of the run credentials
 add_library(cdkf_server_lib
   src/tracking_service.cpp   # the service: policy, and the parts wired together
   src/run_session.cpp        # one run: pipeline, counting, state, its two halves
-  src/run_registry.cpp       # the runs in progress and their limit
+  src/run_registry.cpp       # the runs in progress, their limits and the fairness at the limit
+  src/rate_limiter.cpp       # token buckets: BeginRuns per client
   src/failure_ledger.cpp     # failures the store has not taken yet
   src/credential.cpp         # run credentials and their digests (ownership)
   src/frames.cpp             # ValidFrames: frames checked once

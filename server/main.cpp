@@ -75,6 +75,8 @@ int main(int argc, char** argv) {
   opt.client_partitions = config.client_partitions;
   opt.private_runs = config.private_runs;
   opt.shared = config.shared;
+  opt.heavy_batch_cost = config.heavy_batch_cost;
+  opt.heavy_eval_cost = config.heavy_eval_cost;
   const cdkf::server::ServiceLimits limits = config.Limits();
   const int64_t checkpoint_ms = config.checkpoint_ms;
   const int64_t max_db_mb = config.max_db_mb;

@@ -31,6 +31,8 @@ if(TARGET cdkf_storage_pg)
 endif()
 cdkf_test_program(cdkf_transport_tests transport cdkf_transport)
 cdkf_test_program(cdkf_server_tests server cdkf_server_lib SQLite::SQLite3)
+# The server's internal parts (server/src: the registry's fairness rule, the rate limiter).
+target_include_directories(cdkf_server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 cdkf_test_program(cdkf_protocol_tests protocol cdkf_protocol)
 cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_support
                   cdkf_version SQLite::SQLite3)

@@ -266,6 +266,7 @@ transport::Request EncodeRequest(const BeginRunRequest& r) {
   if (!r.note.empty()) body["note"] = r.note;
   if (!r.client_version.empty()) body["client_version"] = r.client_version;
   if (!r.source_commit.empty()) body["source_commit"] = r.source_commit;
+  if (!r.request_key.empty()) body["request_key"] = r.request_key;
   return Envelope(r.kKind, 0, body);
 }
 // The credential travels only when there is one, so that a body without it is version 1's.
@@ -346,6 +347,7 @@ Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
   f.Read("note", &r.note);
   f.Read("client_version", &r.client_version);
   f.Read("source_commit", &r.source_commit);
+  f.Read("request_key", &r.request_key);
   CDKF_RETURN_IF_ERROR(f.status());
   return r;
 }

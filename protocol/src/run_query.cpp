@@ -231,8 +231,26 @@ Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const 
 }
 
 
+namespace {
+
+// The ids a scan reads from the store at a time.
+constexpr int64_t kScanPage = 1000;
+
+// The headline and per-protocol metrics of a run's stored evaluation, if it has one.
+void ReadMetrics(RunReader& reader, Candidate* c) {
+  if (Result<std::string> e = reader.GetEvaluation(c->row.id); e.ok()) {
+    const json evaluation = json::parse(*e, nullptr, false);
+    MetricsOf(evaluation, c->row.info.protocol, "", &c->headline);
+    for (const char* p : kProtocols) {
+      MetricsOf(evaluation, p, std::string(p) + ".", &c->by_protocol);
+    }
+  }
+}
+
+}  // namespace
+
 Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& reader,
-                                       const std::function<bool(const storage::RunRow&)>& visible) {
+                                       const std::string& owner) {
   storage::RunFilter filter;
   filter.name = r.name;
   filter.preset = r.preset;
@@ -241,6 +259,7 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
   }
   filter.since = r.since;
   filter.dataset = r.dataset;
+  filter.owner = owner;
   for (const std::string& t : r.tags) {
     CDKF_ASSIGN_OR_RETURN(auto tag, ParseTagFilter(t));
     filter.tags.push_back(std::move(tag));
@@ -254,27 +273,50 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
   if (r.limit < 0 || r.offset < 0) {
     return Status::InvalidArgument("query runs: limit and offset must not be negative");
   }
+  QueryRunsReply reply;
+  reply.listing = true;
+  reply.offset = r.offset;
 
-  CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, reader.ListRuns(filter));
-  std::vector<Candidate> kept;
-  for (storage::RunRow& row : rows) {
-    if (visible && !visible(row)) continue;
-    Candidate c;
-    if (Result<std::string> e = reader.GetEvaluation(row.id); e.ok()) {
-      const json evaluation = json::parse(*e, nullptr, false);
-      MetricsOf(evaluation, row.info.protocol, "", &c.headline);
-      for (const char* p : kProtocols) {
-        MetricsOf(evaluation, p, std::string(p) + ".", &c.by_protocol);
-      }
+  if (conditions.empty() && sort.key == "id") {  // the page, in the store
+    filter.descending = sort.descending;
+    filter.limit = r.limit;
+    filter.offset = r.offset;
+    CDKF_ASSIGN_OR_RETURN(reply.total, reader.CountRuns(filter));
+    CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, reader.ListRuns(filter));
+    for (storage::RunRow& row : rows) {
+      Candidate c;
+      c.row = std::move(row);
+      ReadMetrics(reader, &c);
+      c.row.info.config_json.clear();  // a listing never carries configurations
+      reply.runs.push_back(std::move(c.row));
+      reply.metrics.push_back(std::move(c.headline));
     }
-    c.row = std::move(row);
-    bool pass = true;
-    for (const RunCondition& cond : conditions) pass = pass && Passes(ValueOf(c, cond.key), cond);
-    if (pass) kept.push_back(std::move(c));
+    return reply;
+  }
+
+  // A scan in pages of ids; each kept run keeps its sort value, not its configuration.
+  std::vector<Candidate> kept;
+  std::vector<std::pair<Value, size_t>> keys;
+  filter.limit = kScanPage;
+  for (;;) {
+    CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, reader.ListRuns(filter));
+    for (storage::RunRow& row : rows) {
+      filter.after_id = std::max(filter.after_id, row.id);
+      Candidate c;
+      c.row = std::move(row);
+      ReadMetrics(reader, &c);
+      bool pass = true;
+      for (const RunCondition& cond : conditions) pass = pass && Passes(ValueOf(c, cond.key), cond);
+      if (!pass) continue;
+      keys.emplace_back(ValueOf(c, sort.key), kept.size());
+      c.row.info.config_json.clear();  // a listing never carries configurations
+      c.config = json();
+      c.by_protocol.clear();
+      kept.push_back(std::move(c));
+    }
+    if (static_cast<int64_t>(rows.size()) < kScanPage) break;
   }
   // Stable, so that equal keys keep the order of ids; a run without a value comes last.
-  std::vector<std::pair<Value, size_t>> keys;
-  for (size_t i = 0; i < kept.size(); ++i) keys.emplace_back(ValueOf(kept[i], sort.key), i);
   std::stable_sort(keys.begin(), keys.end(), [&](const auto& a, const auto& b) {
     const bool a_none = std::holds_alternative<std::monostate>(a.first);
     const bool b_none = std::holds_alternative<std::monostate>(b.first);
@@ -282,16 +324,11 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
     if (a.first.index() != b.first.index()) return a.first.index() < b.first.index();
     return sort.descending ? b.first < a.first : a.first < b.first;
   });
-
-  QueryRunsReply reply;
-  reply.listing = true;
   reply.total = static_cast<int64_t>(kept.size());
-  reply.offset = r.offset;
   for (size_t k = static_cast<size_t>(std::min<int64_t>(r.offset, reply.total));
        k < keys.size() && (r.limit == 0 || static_cast<int64_t>(reply.runs.size()) < r.limit);
        ++k) {
     Candidate& c = kept[keys[k].second];
-    c.row.info.config_json.clear();  // a listing never carries configurations
     reply.runs.push_back(std::move(c.row));
     reply.metrics.push_back(std::move(c.headline));
   }

@@ -28,6 +28,33 @@ using transport::RequestKind;
 using Clock = std::chrono::steady_clock;
 
 constexpr auto kPoll = std::chrono::milliseconds(200);
+constexpr int kQueryThreads = 2;
+
+// The threads of an executor that takes heavy work: at least two, so that heavy jobs, which may
+// take all but one, leave one to light jobs.
+int LaneThreads(int workers) { return std::max(2, workers); }
+
+// What tracking a batch costs, estimated from its frames: per frame, the detections of all
+// agents squared (associating them across agents and with the tracks) plus detections times
+// ground-truth boxes (counting the frame) [pairs].
+int64_t BatchCost(const FrameBatch& b) {
+  int64_t cost = 0;
+  for (const transport::Frame& f : b.frames) {
+    int64_t detections = 0;
+    for (const transport::AgentFrame& a : f.agents) {
+      detections += static_cast<int64_t>(a.detections.size());
+    }
+    cost += detections * detections + detections * static_cast<int64_t>(f.ground_truth.size());
+  }
+  return cost;
+}
+
+// The queries executor's key of a client: one client's queries in order, clients in parallel.
+int64_t ClientKey(const transport::Sender& s) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (const unsigned char c : s.participant + "/" + s.partition) h = (h ^ c) * 1099511628211ull;
+  return static_cast<int64_t>(h >> 1);
+}
 
 // A FIFO between threads that can be closed: Pop waits for an item and returns nullopt once the
 // queue is closed and drained.
@@ -163,6 +190,7 @@ struct DdsFrontend::Impl {
   std::string me;                // this server's participant GUID
   Mutex servers_mu;
   std::vector<std::string> servers GUARDED_BY(servers_mu);  // --shared: the live ones, sorted
+  SerialExecutor queries;        // listings and tracks, keyed by client
   SerialExecutor evaluations;    // ending runs' evaluations, keyed by run
   SerialExecutor runs;         // the workers; last, so that it stops first (its jobs use the above)
 
@@ -181,8 +209,10 @@ struct DdsFrontend::Impl {
         handlers(RequestHandlers::Context{s, options.version, options.workers, &stages,
                                           options.private_runs}),
         me(participant->Guid()),
-        evaluations(options.workers, "cdkf-evaluate"),
-        runs(options.workers, "cdkf-track") {}
+        queries(kQueryThreads, "cdkf-query"),
+        evaluations(LaneThreads(options.workers), "cdkf-evaluate",
+                    LaneThreads(options.workers) - 1),
+        runs(LaneThreads(options.workers), "cdkf-track", LaneThreads(options.workers) - 1) {}
 
   void Send(const Reply& r, const transport::Sender& to) { replies.Send(r, to); }
 
@@ -267,10 +297,17 @@ struct DdsFrontend::Impl {
       // executor, keyed by run as well: a long run's evaluation (about 360 ms for the 7,105
       // frames of the V2V4Real train split) holds up neither its worker nor other runs' batches.
       // On the workers it raised the batch latency of 8 clients by a third (server/README.md).
+      // A large run's evaluation is heavy work: it cannot take every evaluation thread, so a
+      // small run's EndRun is evaluated at once (its cost is known once its batches are tracked).
       runs.Submit(req.run_id, [this, req, sender, from, received] {
-        evaluations.Submit(req.run_id, [this, req, sender, from, received] {
-          EvaluateEnd(req, sender, *from, received);
-        });
+        const SerialExecutor::Weight weight =
+            service->EvaluationCost(req.run_id) > options.heavy_eval_cost
+                ? SerialExecutor::Weight::kHeavy
+                : SerialExecutor::Weight::kLight;
+        evaluations.Submit(
+            req.run_id,
+            [this, req, sender, from, received] { EvaluateEnd(req, sender, *from, received); },
+            weight);
       });
     } else if (kind == RequestKind::kResume || kind == RequestKind::kAbort ||
                kind == RequestKind::kDeleteRun) {
@@ -279,6 +316,11 @@ struct DdsFrontend::Impl {
       // delete (of a long run: a tenth of a second of cascading deletes).
       runs.Submit(req.run_id,
                   [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
+    } else if (kind == RequestKind::kQueryRuns || kind == RequestKind::kTracks) {
+      // A listing of many runs, or the tracks of a long run, reads much of the store: not on
+      // this thread, which answers status, BeginRun and the other short requests meanwhile.
+      queries.Submit(ClientKey(sender),
+                     [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
     } else {
       Send(handlers.Handle(req, *from), sender);
     }
@@ -391,8 +433,14 @@ struct DdsFrontend::Impl {
         if (!from) continue;
         const int64_t run = got->samples[i].run_id;
         if (options.shared && !service->HoldsRun(run)) continue;  // its holder's
-        runs.Submit(run, [this, batch = std::move(got->samples[i]), sender = got->senders[i],
-                          from = *from, received] { TrackBatch(batch, sender, from, received); });
+        const SerialExecutor::Weight weight = BatchCost(got->samples[i]) > options.heavy_batch_cost
+                                                  ? SerialExecutor::Weight::kHeavy
+                                                  : SerialExecutor::Weight::kLight;
+        runs.Submit(
+            run,
+            [this, batch = std::move(got->samples[i]), sender = got->senders[i], from = *from,
+             received] { TrackBatch(batch, sender, from, received); },
+            weight);
       }
     }
   }
@@ -484,6 +532,7 @@ Status DdsFrontend::Run() {
   }
   batch_thread.join();
   if (discovery_thread.joinable()) discovery_thread.join();
+  s.queries.Shutdown();      // answers the queries in hand
   s.runs.Shutdown();         // workers finish the jobs in hand (batches, EndRuns), then exit
   s.evaluations.Shutdown();  // then the evaluations those EndRuns handed over
   s.commits.Close();

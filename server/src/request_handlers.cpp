@@ -90,6 +90,15 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginR
   // Keyed by the participant, not the identity: two processes of one identity are two clients.
   const std::pair<std::string, int64_t> sender{from.client_id, request_id};
   if (auto it = begun_.find(sender); it != begun_.end()) return it->second;
+  if (r.request_key.size() > protocol::kMaxRequestKeyBytes) {
+    return Status::InvalidArgument("begin run: request_key: " +
+                                   std::to_string(r.request_key.size()) + " bytes, the limit is " +
+                                   std::to_string(protocol::kMaxRequestKeyBytes));
+  }
+  const std::pair<std::string, std::string> keyed{from.OwnerKey(), r.request_key};
+  if (!r.request_key.empty()) {
+    if (auto it = keyed_.find(keyed); it != keyed_.end()) return it->second;
+  }
   RunSpec spec;
   spec.name = r.name;
   spec.preset = r.preset;
@@ -102,17 +111,27 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginR
   spec.client_version = r.client_version;
   spec.source_commit = r.source_commit;
   CDKF_ASSIGN_OR_RETURN(BegunRun run, ctx_.service->BeginRun(spec, from));
-  begun_[sender] = protocol::BeginRunReply{run.run, run.credential};
+  const protocol::BeginRunReply reply{run.run, run.credential};
+  begun_[sender] = reply;
   begun_order_.push_back(sender);
   if (begun_order_.size() > kBegunMemory) {
     begun_.erase(begun_order_.front());
     begun_order_.pop_front();
   }
-  return begun_[sender];
+  if (!r.request_key.empty()) {
+    keyed_[keyed] = reply;
+    keyed_order_.push_back(keyed);
+    if (keyed_order_.size() > kBegunMemory) {
+      keyed_.erase(keyed_order_.front());
+      keyed_order_.pop_front();
+    }
+  }
+  return reply;
 }
 
 Result<protocol::AbortReply> RequestHandlers::Abort(const protocol::AbortRequest& r,
                                                     const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayChange(r.run_id, from, "abort run " + std::to_string(r.run_id)));
   Caller caller = from;
   caller.credential = r.credential;
   CDKF_RETURN_IF_ERROR(ctx_.service->AbortRun(r.run_id, r.reason, caller));
@@ -129,6 +148,11 @@ cdkf::Status RequestHandlers::MayRead(int64_t run, const Caller& from) const {
   return Status::NotFound("get run " + n + ": no run with id " + n);
 }
 
+cdkf::Status RequestHandlers::MayChange(int64_t run, const Caller& from,
+                                        const std::string& what) const {
+  return MayRead(run, from).WithPrefix(what);
+}
+
 namespace {
 
 // The listing reads the service, which reports a failure it has not stored yet.
@@ -137,6 +161,9 @@ class ServiceReader final : public protocol::RunReader {
   explicit ServiceReader(TrackingService& service) : service_(service) {}
   Result<std::vector<storage::RunRow>> ListRuns(const storage::RunFilter& filter) override {
     return service_.ListRuns(filter);
+  }
+  Result<int64_t> CountRuns(const storage::RunFilter& filter) override {
+    return service_.CountRuns(filter);
   }
   Result<std::string> GetEvaluation(int64_t run) override { return service_.GetEvaluation(run); }
 
@@ -172,11 +199,8 @@ Result<protocol::QueryRunsReply> RequestHandlers::QueryRuns(const protocol::Quer
                                                             const Caller& from) {
   if (r.listing) {
     ServiceReader reader(*ctx_.service);
-    const std::string mine = from.OwnerKey();
     const bool all = !ctx_.private_runs || from.local;
-    return protocol::AnswerQueryRuns(r, reader, [&](const storage::RunRow& row) {
-      return all || row.info.owner == mine;
-    });
+    return protocol::AnswerQueryRuns(r, reader, all ? std::string() : from.OwnerKey());
   }
   std::optional<storage::RunStatus> status;
   if (!r.status.empty()) {
@@ -220,6 +244,7 @@ Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequ
 
 Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r,
                                                       const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayChange(r.run_id, from, "resume run " + std::to_string(r.run_id)));
   Caller caller = from;
   caller.credential = r.credential;
   CDKF_ASSIGN_OR_RETURN(ResumePoint p, ctx_.service->ResumeRun(r.run_id, caller));

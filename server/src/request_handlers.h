@@ -56,6 +56,10 @@ class RequestHandlers {
   // Under private_runs, NotFound for another caller's run worded as for a run that does not exist
   // (whether it exists is not told); OK otherwise.
   cdkf::Status MayRead(int64_t run, const Caller& from) const;
+  // The same for a request that changes a run (`what`: "abort run N", "resume run N"): another
+  // caller's run, and a run that does not exist, are answered with the service's words for a
+  // run that does not exist, before anything else is checked (not its status, not the limits).
+  cdkf::Status MayChange(int64_t run, const Caller& from, const std::string& what) const;
 
   Context ctx_;
   // The runs begun for recent (sender, request id)s, so that a resent BeginRun (a client resends
@@ -64,6 +68,11 @@ class RequestHandlers {
   static constexpr size_t kBegunMemory = 4096;
   std::map<std::pair<std::string, int64_t>, protocol::BeginRunReply> begun_;
   std::deque<std::pair<std::string, int64_t>> begun_order_;
+  // The same by the request key a client puts in its BeginRun (protocol::BeginRunRequest::
+  // request_key), keyed by the owner (Caller::OwnerKey): a BeginRun the client sends again in a
+  // new request after its reply was lost gets the run (and credential) begun the first time.
+  std::map<std::pair<std::string, std::string>, protocol::BeginRunReply> keyed_;
+  std::deque<std::pair<std::string, std::string>> keyed_order_;
 };
 
 // A reply to `request` with its ids and run id, code OK.

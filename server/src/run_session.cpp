@@ -222,6 +222,8 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
       row.fp = c.fp;
       row.fn = c.fn;
       row.ids = c.ids;
+      pairs_tracked_ += static_cast<int64_t>(f.ground_truth.size()) *
+                        static_cast<int64_t>(tracks.size());
       for (eval::TrackingObject o : f.ground_truth) {
         o.frame = at;
         seq.ground_truth.push_back(std::move(o));
@@ -363,12 +365,31 @@ ResumePoint RunSession::Replayed(int64_t batches, int64_t frames_stored) {
   return ResumePoint{id_, batches, frames_stored, committed_sequence_, committed_frame_, true};
 }
 
-bool RunSession::IdleFor(std::chrono::steady_clock::duration max_idle, double* idle_s) {
-  if (!track_mu_.try_lock()) return false;  // busy tracking: not idle
-  const auto idle = std::chrono::steady_clock::now() - last_activity_;
+std::optional<RunSession::Activity> RunSession::CurrentActivity() {
+  if (!track_mu_.try_lock()) return std::nullopt;  // busy tracking: not idle
+  Activity a;
+  a.idle_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_activity_).count();
+  a.took_batch = next_batch_ > 0;
   track_mu_.unlock();
-  *idle_s = std::chrono::duration<double>(idle).count();
-  return idle > max_idle;
+  return a;
+}
+
+int64_t RunSession::EvaluationCost() const {
+  MutexLock lock(&track_mu_);
+  return boxes_tracked_ + pairs_tracked_;
+}
+
+int64_t RunSession::BoxesHeld() const {
+  MutexLock lock(&track_mu_);
+  return boxes_tracked_;
+}
+
+void RunSession::ReleaseMemory() {
+  MutexLock lock(&track_mu_);
+  pipeline_.reset();
+  // swap, not clear(): clear() keeps the vectors' capacity.
+  std::vector<eval::SequenceData>().swap(eval_input_);
+  std::map<int, int>().swap(last_match_);
 }
 
 }  // namespace cdkf::server

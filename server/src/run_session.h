@@ -96,9 +96,23 @@ class RunSession {
   std::vector<storage::FrameRow> Replay(const std::vector<FrameInput>& frames) EXCLUDES(track_mu_);
   ResumePoint Replayed(int64_t batches, int64_t frames_stored) EXCLUDES(track_mu_, commit_mu_);
 
-  // Whether the run has had no activity for longer than `max_idle`; a run busy tracking is not
-  // idle. The idle time in seconds in *idle_s.
-  bool IdleFor(std::chrono::steady_clock::duration max_idle, double* idle_s) EXCLUDES(track_mu_);
+  // What the run is doing, for the deadlines and the fairness at the limit of runs in progress
+  // (RunRegistry); nullopt while it is busy (tracking, evaluating, ending).
+  struct Activity {
+    double idle_s = 0;        // [s] since its owner's last batch, EndRun or resume (or its begin)
+    bool took_batch = false;  // a batch was tracked (or replayed): it is not a batchless squatter
+  };
+  std::optional<Activity> CurrentActivity() EXCLUDES(track_mu_);
+
+  // What its evaluation costs, estimated from what it holds: its ground-truth boxes and
+  // detections plus, per frame, ground-truth boxes times tracks (the pairs the matching of every
+  // frame compares) [box pairs].
+  int64_t EvaluationCost() const EXCLUDES(track_mu_);
+  // Ground-truth boxes and detections the run holds for its evaluation.
+  int64_t BoxesHeld() const EXCLUDES(track_mu_);
+  // Frees the tracker and the evaluation input of a run that ended (its session may still be
+  // referenced by a job in flight, which then finds the run ended).
+  void ReleaseMemory() EXCLUDES(track_mu_);
 
  private:
   std::vector<storage::FrameRow> TrackFrames(const std::vector<FrameInput>& frames)
@@ -128,6 +142,7 @@ class RunSession {
   // Ground-truth boxes and detections tracked: a bound of what the evaluation input holds (the
   // tracked boxes are fewer than the detections).
   int64_t boxes_tracked_ GUARDED_BY(track_mu_) = 0;
+  int64_t pairs_tracked_ GUARDED_BY(track_mu_) = 0;  // per frame ground-truth boxes x tracks
   std::set<std::string> finished_sequences_ GUARDED_BY(track_mu_);
   int next_track_id_ GUARDED_BY(track_mu_) = 1;
   int64_t next_batch_ GUARDED_BY(track_mu_) = 0;         // the next batch to track

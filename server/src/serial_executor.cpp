@@ -6,7 +6,8 @@
 
 namespace cdkf::server {
 
-SerialExecutor::SerialExecutor(int threads, const std::string& name) {
+SerialExecutor::SerialExecutor(int threads, const std::string& name, int max_heavy)
+    : max_heavy_(max_heavy <= 0 ? std::max(1, threads) : std::min(max_heavy, std::max(1, threads))) {
   for (int i = 0; i < std::max(1, threads); ++i) {
     threads_.emplace_back([this, thread_name = name + "-" + std::to_string(i + 1)] {
       (void)pthread_setname_np(pthread_self(), thread_name.substr(0, 15).c_str());
@@ -17,12 +18,12 @@ SerialExecutor::SerialExecutor(int threads, const std::string& name) {
 
 SerialExecutor::~SerialExecutor() { Shutdown(); }
 
-bool SerialExecutor::Submit(int64_t key, Job job) {
+bool SerialExecutor::Submit(int64_t key, Job job, Weight weight) {
   MutexLock l(&mu_);
   if (stopping_) return false;
-  std::deque<Job>& q = pending_[key];
+  std::deque<Item>& q = pending_[key];
   const bool idle = q.empty() && !busy_.count(key);
-  q.push_back(std::move(job));
+  q.push_back(Item{std::move(job), weight});
   if (idle) {
     // One thread per key made ready: waking them all costs a futex wake and a context switch per
     // idle thread and job, for threads that find nothing to do.
@@ -43,24 +44,43 @@ void SerialExecutor::Shutdown() {
   threads_.clear();
 }
 
+std::deque<int64_t>::iterator SerialExecutor::Runnable() {
+  return std::find_if(ready_.begin(), ready_.end(), [this](int64_t key) {
+    return pending_[key].front().weight == Weight::kLight || heavy_running_ < max_heavy_;
+  });
+}
+
 void SerialExecutor::Work() {
   for (;;) {
     int64_t key = 0;
-    Job job;
+    Item item;
     {
       MutexLock l(&mu_);
-      while (!stopping_ && ready_.empty()) work_.Wait(&mu_);
-      if (ready_.empty()) return;  // stopping, and nothing left
-      key = ready_.front();
-      ready_.pop_front();
+      auto next = Runnable();
+      // Heavy keys alone in ready_ at the limit wait for a heavy job to end (it notifies).
+      while (next == ready_.end() && !(stopping_ && ready_.empty())) {
+        work_.Wait(&mu_);
+        next = Runnable();
+      }
+      if (next == ready_.end()) return;  // stopping, and nothing left
+      key = *next;
+      ready_.erase(next);
       busy_.insert(key);
-      std::deque<Job>& q = pending_[key];
-      job = std::move(q.front());
+      std::deque<Item>& q = pending_[key];
+      item = std::move(q.front());
       q.pop_front();
+      if (item.weight == Weight::kHeavy) ++heavy_running_;
+      // Another job may start as well (the one notified for it may have taken this one).
+      if (Runnable() != ready_.end()) work_.NotifyOne();
     }
-    job();
+    item.job();
+    item.job = nullptr;  // what the job holds (a batch, a run's session) is freed here
     MutexLock l(&mu_);
     busy_.erase(key);
+    if (item.weight == Weight::kHeavy) {
+      --heavy_running_;
+      work_.NotifyAll();  // a heavy job of another key may start now, on a waiting thread
+    }
     if (!pending_[key].empty()) {
       // No wake-up: this thread checks ready_ before it waits again, so it takes a job itself
       // (this key's next one, or a key made ready and notified before).

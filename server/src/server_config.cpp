@@ -17,6 +17,10 @@ ServiceLimits ServerConfig::Limits() const {
   l.max_frames_per_run = static_cast<int>(max_run_frames);
   l.max_boxes_per_run = max_run_boxes;
   l.max_evaluation_time = std::chrono::seconds(max_eval_seconds);
+  l.first_batch_within = std::chrono::seconds(first_batch_within_s);
+  l.evictable_idle = std::chrono::seconds(evict_idle_after_s);
+  l.begins_per_minute = static_cast<int>(begins_per_minute);
+  l.begin_burst = static_cast<int>(begin_burst);
   return l;
 }
 
@@ -43,6 +47,30 @@ std::vector<ServerOption> ServerOptions(ServerConfig* c) {
       {"--max-runs", "max_runs", "Runs in progress", &c->max_runs, 1, 100000},
       {"--max-runs-per-client", "max_runs_per_client", "Runs in progress per client",
        &c->max_runs_per_client, 1, 100000},
+      {"--first-batch-within", "first_batch_within",
+       "Seconds a begun run may go without its first batch before it is failed as abandoned "
+       "(a slot held by a run that never streams)",
+       &c->first_batch_within_s, 1, 86400 * 7},
+      {"--evict-idle-after", "evict_idle_after",
+       "At --max-runs, a client holding fewer runs than another still begins one: the longest-idle "
+       "run of the client holding the most is failed as abandoned (evicted), if it took no batch "
+       "or has been idle this many seconds",
+       &c->evict_idle_after_s, 1, 86400 * 7},
+      {"--begins-per-minute", "begins_per_minute",
+       "BeginRuns per client a minute (a token bucket; 0: no limit); a faster client is told when "
+       "to retry",
+       &c->begins_per_minute, 0, 1000000},
+      {"--begin-burst", "begin_burst", "BeginRuns per client at once (the token bucket's size)",
+       &c->begin_burst, 1, 100000},
+      {"--heavy-batch-cost", "heavy_batch_cost",
+       "A batch costing more (per frame: detections squared plus detections times ground-truth "
+       "boxes, summed) is heavy work: it takes at most all but one of the worker threads",
+       &c->heavy_batch_cost, 1, int64_t{1} << 60},
+      {"--heavy-eval-cost", "heavy_eval_cost",
+       "A run whose evaluation costs more (its boxes plus, per frame, ground-truth boxes times "
+       "tracks) is evaluated as heavy work: at most all but one of the evaluation threads, so a "
+       "small run's end is evaluated at once",
+       &c->heavy_eval_cost, 1, int64_t{1} << 60},
       {"--max-gt-boxes", "max_gt_boxes", "Ground-truth boxes per frame", &c->max_gt_boxes, 0,
        1000000},
       {"--max-run-frames", "max_run_frames", "Frames per run (what its evaluation holds in memory)",

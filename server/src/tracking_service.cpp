@@ -1,6 +1,7 @@
 #include "cdkf/server/tracking_service.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -11,15 +12,33 @@
 #include "cdkf/storage/sqlite_run_store.h"
 #include "credential.h"
 #include "failure_ledger.h"
+#include "rate_limiter.h"
 #include "run_registry.h"
 #include "run_session.h"
 #include "shared_store.h"
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 namespace cdkf::server {
 
 namespace {
 
 constexpr char kIdentityPrefix[] = "identity:";
+
+// A run that held this many ground-truth boxes and detections gives its freed heap back to the
+// system when it ends (malloc_trim): glibc keeps freed memory in its arenas otherwise, and a
+// million boxes are about 600 MB of it.
+constexpr int64_t kTrimAfterBoxes = 100000;
+
+RunRegistry::Limits RegistryLimits(const ServiceLimits& l) {
+  RunRegistry::Limits r;
+  r.max_runs = l.max_runs_in_flight;
+  r.max_runs_per_client = l.max_runs_per_client;
+  r.evictable_idle = l.evictable_idle;
+  return r;
+}
 
 // A configuration comes from a client: the server must not open files a client names (a
 // "weights" path could be /dev/zero, a pipe or a probe for other files), so only the compiled-in
@@ -70,8 +89,9 @@ TrackingService::TrackingService(std::unique_ptr<storage::RunStore> store,
     : limits_(limits),
       software_version_(std::move(software_version)),
       store_(std::make_unique<SharedStore>(std::move(store))),
-      runs_(std::make_unique<RunRegistry>(limits.max_runs_in_flight, limits.max_runs_per_client)),
-      failures_(std::make_unique<FailureLedger>()) {}
+      runs_(std::make_unique<RunRegistry>(RegistryLimits(limits))),
+      failures_(std::make_unique<FailureLedger>()),
+      begins_(std::make_unique<RateLimiter>(limits.begins_per_minute, limits.begin_burst)) {}
 
 TrackingService::TrackingService(storage::SqliteRunStore store, std::string software_version,
                                  ServiceLimits limits)
@@ -109,7 +129,20 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
                                : dataset::ParseConfig(spec.config_json, "run configuration");
   if (!params.ok()) return params.status().WithPrefix("begin run");
   const std::string owner = caller.OwnerKey();
-  CDKF_RETURN_IF_ERROR(runs_->CheckRoom("begin run", owner));
+  if (!owner.empty()) {
+    if (std::optional<std::chrono::steady_clock::duration> wait =
+            begins_->Take(owner, std::chrono::steady_clock::now())) {
+      char retry[32];
+      std::snprintf(retry, sizeof retry, "%.1f",
+                    std::ceil(std::chrono::duration<double>(*wait).count() * 10) / 10);
+      return Status::InvalidArgument(
+          "begin run: this client begins runs too fast: the limit is " +
+          std::to_string(begins_->per_minute()) + " a minute, " +
+          std::to_string(begins_->burst()) + " at once (--begins-per-minute, --begin-burst); " +
+          "retry in " + retry + " s");
+    }
+  }
+  CDKF_RETURN_IF_ERROR(MakeRoom("begin run", owner));
   const std::string credential = NewCredential();
   storage::RunInfo info;
   info.name = spec.name;
@@ -192,7 +225,30 @@ Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id, con
 Result<std::string> TrackingService::FinishEnd(Ending e) {
   CDKF_RETURN_IF_ERROR(e.run->Complete(e.evaluation, *store_));
   runs_->Remove(e.run_id, e.run.get());
+  Release(*e.run);
   return std::move(e.evaluation);
+}
+
+void TrackingService::Release(RunSession& run) {
+  const int64_t boxes = run.BoxesHeld();
+  run.ReleaseMemory();
+#if defined(__GLIBC__)
+  if (boxes >= kTrimAfterBoxes) (void)malloc_trim(0);
+#endif
+}
+
+Status TrackingService::MakeRoom(const std::string& what, const std::string& owner) {
+  std::shared_ptr<RunSession> evict;
+  std::string reason;
+  CDKF_RETURN_IF_ERROR(runs_->CheckRoom(what, owner, &evict, &reason));
+  if (!evict) return Status::Ok();
+  // Ended as abandoned by the server; if it ended meanwhile (its owner aborted or ended it),
+  // its slot is free all the same.
+  if (EndInProgress(evict->id(), true, reason, Caller::Local()).ok()) {
+    runs_->RecordEnded(evict->id(), reason);
+  }
+  runs_->Remove(evict->id(), evict.get());
+  return Status::Ok();
 }
 
 Result<std::string> TrackingService::EndRun(int64_t run_id, const Caller& caller) {
@@ -208,6 +264,7 @@ Status TrackingService::EndInProgress(int64_t run_id, bool abandoned, const std:
       run->End(abandoned ? RunSession::State::kAbandoned : RunSession::State::kAborted,
                evaluation.dump(), *store_, caller));
   runs_->Remove(run_id, run.get());
+  Release(*run);
   return Status::Ok();
 }
 
@@ -271,10 +328,21 @@ bool TrackingService::RunningInStore(int64_t run) {
 std::vector<int64_t> TrackingService::AbandonIdleRuns(
     std::chrono::steady_clock::duration max_idle) {
   std::vector<int64_t> out;
-  for (const auto& [run, idle_s] : runs_->Idle(max_idle)) {
+  const auto batchless = std::min<std::chrono::steady_clock::duration>(
+      max_idle, limits_.first_batch_within);
+  for (const RunRegistry::Idle& idle : runs_->IdleRuns(max_idle, batchless)) {
     const std::string reason =
-        "abandoned: no batch for " + std::to_string(static_cast<int>(idle_s)) + " s";
-    if (EndInProgress(run->id(), true, reason, Caller::Local()).ok()) out.push_back(run->id());
+        idle.took_batch
+            ? "abandoned: no batch for " + std::to_string(static_cast<int>(idle.idle_s)) + " s"
+            : "abandoned: no first batch within " +
+                  std::to_string(static_cast<int>(idle.idle_s)) +
+                  " s of its begin (--first-batch-within " +
+                  std::to_string(std::chrono::duration_cast<std::chrono::seconds>(batchless).count()) +
+                  " s)";
+    if (EndInProgress(idle.run->id(), true, reason, Caller::Local()).ok()) {
+      runs_->RecordEnded(idle.run->id(), reason);
+      out.push_back(idle.run->id());
+    }
   }
   return out;
 }
@@ -402,7 +470,7 @@ Result<ResumePoint> TrackingService::ResumeRun(int64_t run_id, const Caller& cal
   }
   if (active) runs_->Remove(run_id, active.get());  // failed: rebuilt below
   const std::string owner = caller.OwnerKey();
-  CDKF_RETURN_IF_ERROR(runs_->CheckRoom("resume run " + std::to_string(run_id), owner));
+  CDKF_RETURN_IF_ERROR(MakeRoom("resume run " + std::to_string(run_id), owner));
   ResumePoint point;
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, Replay(run_id, caller, &point));
   runs_->Put(std::move(run), owner);
@@ -416,19 +484,39 @@ int TrackingService::RecordPendingFailures() {
 }
 
 Result<std::vector<storage::RunRow>> TrackingService::ListRuns(const storage::RunFilter& filter) {
-  // A pending failure is stored as running: then filter by status after applying it.
+  // A pending failure is stored as running: with a status filter, filter by status (and page)
+  // after applying it.
   const bool pending = !failures_->empty();
   storage::RunFilter in_store = filter;
-  if (pending) in_store.status.reset();
+  const bool after = pending && filter.status.has_value();
+  if (after) {
+    in_store.status.reset();
+    in_store.limit = in_store.offset = 0;
+  }
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, store_->With([&](storage::RunStore& s) {
     return s.ListRuns(in_store);
   }));
+  if (!pending) return rows;
   std::vector<storage::RunRow> out;
+  int64_t skipped = 0;
   for (storage::RunRow& r : rows) {
-    if (pending && failures_->Find(r.id)) r.status = storage::RunStatus::kFailed;
-    if (!filter.status || r.status == *filter.status) out.push_back(std::move(r));
+    if (failures_->Find(r.id)) r.status = storage::RunStatus::kFailed;
+    if (filter.status && r.status != *filter.status) continue;
+    if (after && skipped++ < filter.offset) continue;
+    if (after && filter.limit > 0 && static_cast<int64_t>(out.size()) >= filter.limit) break;
+    out.push_back(std::move(r));
   }
   return out;
+}
+
+Result<int64_t> TrackingService::CountRuns(const storage::RunFilter& filter) {
+  if (!failures_->empty() && filter.status) {
+    storage::RunFilter all = filter;
+    all.limit = all.offset = 0;
+    CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, ListRuns(all));
+    return static_cast<int64_t>(rows.size());
+  }
+  return store_->With([&](storage::RunStore& s) { return s.CountRuns(filter); });
 }
 
 Result<std::vector<storage::RunRow>> TrackingService::ListRuns(
@@ -500,5 +588,10 @@ Status TrackingService::Heartbeat() {
 }
 
 std::vector<int64_t> TrackingService::ActiveRuns() { return runs_->Ids(); }
+
+int64_t TrackingService::EvaluationCost(int64_t run) const {
+  const std::shared_ptr<RunSession> s = runs_->Lookup(run);
+  return s ? s->EvaluationCost() : 0;
+}
 
 }  // namespace cdkf::server

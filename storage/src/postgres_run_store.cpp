@@ -3,6 +3,7 @@
 #include <libpq-fe.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <optional>
@@ -525,24 +526,49 @@ Status PostgresRunStore::FinishRun(int64_t run, RunStatus status,
   return Status::Ok();
 }
 
-Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const RunFilter& filter) {
-  const std::string what = "list runs";
-  std::string sql = std::string("SELECT ") + kRunColumns +
-                    " FROM runs WHERE ($1 = '' OR strpos(name, $1) > 0) AND ($2 = '' OR preset = "
-                    "$2) AND ($3::text IS NULL OR status = $3) AND ($4 = '' OR created >= $4) "
-                    "AND ($5 = '' OR strpos(dataset, $5) > 0)";
-  std::vector<Param> params = {
-      P(filter.name), P(filter.preset),
-      filter.status ? P(std::string(RunStatusName(*filter.status))) : Param{}, P(filter.since),
-      P(filter.dataset)};
+namespace {
+
+// The WHERE clause of a RunFilter, its parameters appended to *params.
+std::string RunFilterWhere(const RunFilter& filter, std::vector<Param>* params) {
+  std::string sql =
+      " WHERE ($1 = '' OR strpos(name, $1) > 0) AND ($2 = '' OR preset = $2) AND ($3::text IS "
+      "NULL OR status = $3) AND ($4 = '' OR created >= $4) AND ($5 = '' OR strpos(dataset, $5) > "
+      "0) AND ($6 = '' OR owner = $6) AND id > $7";
+  *params = {P(filter.name),
+             P(filter.preset),
+             filter.status ? P(std::string(RunStatusName(*filter.status))) : Param{},
+             P(filter.since),
+             P(filter.dataset),
+             P(filter.owner),
+             P(filter.after_id)};
   for (const auto& [key, value] : filter.tags) {
-    const std::string k = std::to_string(params.size() + 1), v = std::to_string(params.size() + 2);
+    const std::string k = std::to_string(params->size() + 1),
+                      v = std::to_string(params->size() + 2);
     sql += " AND EXISTS (SELECT 1 FROM run_tags t WHERE t.run_id = runs.id AND t.key = $" + k +
            " AND ($" + v + "::text IS NULL OR t.value = $" + v + "))";
-    params.push_back(P(key));
-    params.push_back(value ? P(*value) : Param{});
+    params->push_back(P(key));
+    params->push_back(value ? P(*value) : Param{});
   }
-  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(), sql + " ORDER BY id", params, what));
+  return sql;
+}
+
+}  // namespace
+
+Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const RunFilter& filter) {
+  const std::string what = "list runs";
+  if (filter.limit < 0 || filter.offset < 0) {
+    return Status::InvalidArgument(what + ": limit and offset must not be negative");
+  }
+  std::vector<Param> params;
+  std::string sql = std::string("SELECT ") + kRunColumns + " FROM runs" +
+                    RunFilterWhere(filter, &params) + " ORDER BY id" +
+                    (filter.descending ? " DESC" : "");
+  // LIMIT NULL is no limit.
+  sql += " LIMIT $" + std::to_string(params.size() + 1) + "::bigint OFFSET $" +
+         std::to_string(params.size() + 2) + "::bigint";
+  params.push_back(filter.limit == 0 ? Param{} : P(filter.limit));
+  params.push_back(P(filter.offset));
+  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(), sql, params, what));
   std::vector<RunRow> runs;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
     Result<RunRow> row = ReadRun(r.get(), i);
@@ -550,13 +576,30 @@ Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const RunFilter& filter) 
     runs.push_back(std::move(*row));
   }
   if (!runs.empty()) {
+    // The tags of the page's ids only, merged in id order.
+    std::vector<RunRow> by_id = std::move(runs);
+    std::sort(by_id.begin(), by_id.end(),
+              [](const RunRow& a, const RunRow& b) { return a.id < b.id; });
     CDKF_ASSIGN_OR_RETURN(
         PgResult tags,
-        Exec(conn_.get(), "SELECT run_id, key, value FROM run_tags ORDER BY run_id, key", {},
-             what + ": tags"));
-    ReadTags(tags.get(), &runs);
+        Exec(conn_.get(),
+             "SELECT run_id, key, value FROM run_tags WHERE run_id BETWEEN $1 AND $2 ORDER BY "
+             "run_id, key",
+             {P(by_id.front().id), P(by_id.back().id)}, what + ": tags"));
+    ReadTags(tags.get(), &by_id);
+    if (filter.descending) std::reverse(by_id.begin(), by_id.end());
+    runs = std::move(by_id);
   }
   return runs;
+}
+
+Result<int64_t> PostgresRunStore::CountRuns(const RunFilter& filter) {
+  const std::string what = "count runs";
+  std::vector<Param> params;
+  const std::string sql = "SELECT count(*) FROM runs" + RunFilterWhere(filter, &params);
+  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(), sql, params, what));
+  if (PQntuples(r.get()) != 1) return Status::Internal(what + ": count(*) returned no row");
+  return Int(r.get(), 0, 0);
 }
 
 Result<RunRow> PostgresRunStore::GetRun(int64_t run) {

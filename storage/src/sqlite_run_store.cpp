@@ -911,20 +911,25 @@ Status SqliteRunStore::FinishRun(int64_t run, RunStatus status,
   return tx.Commit(what);
 }
 
-Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const RunFilter& filter) {
-  const std::string what = "list runs";
-  // Parameters 1-5 are the plain filters; each tag adds two (its key, and its value or NULL).
-  std::string sql = std::string("SELECT ") + kRunColumns +
-                    " FROM runs WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = "
-                    "?2) AND (?3 IS NULL OR status = ?3) AND (?4 = '' OR created >= ?4) AND "
-                    "(?5 = '' OR instr(dataset, ?5) > 0)";
+namespace {
+
+// The WHERE clause of a RunFilter: parameters 1-7 are the plain filters, each tag adds two (its
+// key, and its value or NULL).
+std::string RunFilterWhere(const RunFilter& filter) {
+  std::string sql =
+      " WHERE (?1 = '' OR instr(name, ?1) > 0) AND (?2 = '' OR preset = ?2) AND (?3 IS NULL OR "
+      "status = ?3) AND (?4 = '' OR created >= ?4) AND (?5 = '' OR instr(dataset, ?5) > 0) AND "
+      "(?6 = '' OR owner = ?6) AND id > ?7";
   for (size_t i = 0; i < filter.tags.size(); ++i) {
-    const std::string k = std::to_string(6 + 2 * i), v = std::to_string(7 + 2 * i);
+    const std::string k = std::to_string(8 + 2 * i), v = std::to_string(9 + 2 * i);
     sql += " AND EXISTS (SELECT 1 FROM run_tags t WHERE t.run_id = runs.id AND t.key = ?" + k +
            " AND (?" + v + " IS NULL OR t.value = ?" + v + "))";
   }
-  sql += " ORDER BY id";
-  CDKF_ASSIGN_OR_RETURN(Statement s, Statement::Prepare(db_.get(), sql, what));
+  return sql;
+}
+
+// Binds the parameters of RunFilterWhere; returns the next free parameter.
+Result<int> BindRunFilter(Statement& s, const RunFilter& filter, const std::string& what) {
   CDKF_RETURN_IF_ERROR(s.Bind(1, filter.name, what));
   CDKF_RETURN_IF_ERROR(s.Bind(2, filter.preset, what));
   if (filter.status) {
@@ -934,8 +939,10 @@ Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const RunFilter& filter) {
   }
   CDKF_RETURN_IF_ERROR(s.Bind(4, filter.since, what));
   CDKF_RETURN_IF_ERROR(s.Bind(5, filter.dataset, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(6, filter.owner, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(7, filter.after_id, what));
   for (size_t i = 0; i < filter.tags.size(); ++i) {
-    const int k = static_cast<int>(6 + 2 * i);
+    const int k = static_cast<int>(8 + 2 * i);
     CDKF_RETURN_IF_ERROR(s.Bind(k, filter.tags[i].first, what));
     if (filter.tags[i].second) {
       CDKF_RETURN_IF_ERROR(s.Bind(k + 1, *filter.tags[i].second, what));
@@ -943,6 +950,25 @@ Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const RunFilter& filter) {
       CDKF_RETURN_IF_ERROR(s.BindNull(k + 1, what));
     }
   }
+  return static_cast<int>(8 + 2 * filter.tags.size());
+}
+
+}  // namespace
+
+Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const RunFilter& filter) {
+  const std::string what = "list runs";
+  if (filter.limit < 0 || filter.offset < 0) {
+    return Status::InvalidArgument(what + ": limit and offset must not be negative");
+  }
+  const int page = 8 + 2 * static_cast<int>(filter.tags.size());
+  const std::string sql = std::string("SELECT ") + kRunColumns + " FROM runs" +
+                          RunFilterWhere(filter) + " ORDER BY id" +
+                          (filter.descending ? " DESC" : "") + " LIMIT ?" +
+                          std::to_string(page) + " OFFSET ?" + std::to_string(page + 1);
+  CDKF_ASSIGN_OR_RETURN(Statement s, Statement::Prepare(db_.get(), sql, what));
+  CDKF_ASSIGN_OR_RETURN(const int next, BindRunFilter(s, filter, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(next, filter.limit == 0 ? int64_t{-1} : filter.limit, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(next + 1, filter.offset, what));
   std::vector<RunRow> runs;
   for (;;) {
     CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
@@ -951,10 +977,40 @@ Result<std::vector<RunRow>> SqliteRunStore::ListRuns(const RunFilter& filter) {
     if (!r.ok()) return r.status().WithPrefix(what);
     runs.push_back(std::move(r).value());
   }
-  CDKF_RETURN_IF_ERROR(ReadTags(db_.get(),
-                                "SELECT run_id, key, value FROM run_tags ORDER BY run_id, key",
-                                std::nullopt, &runs, what));
+  if (runs.empty()) return runs;
+  // The tags of the page's ids only (a page of 5 of 300,000 runs read every tag before).
+  std::vector<RunRow*> by_id;
+  for (RunRow& r : runs) by_id.push_back(&r);
+  std::sort(by_id.begin(), by_id.end(), [](const RunRow* a, const RunRow* b) { return a->id < b->id; });
+  CDKF_ASSIGN_OR_RETURN(
+      Statement t,
+      Statement::Prepare(db_.get(),
+                         "SELECT run_id, key, value FROM run_tags WHERE run_id BETWEEN ?1 AND ?2 "
+                         "ORDER BY run_id, key",
+                         what + ": tags"));
+  CDKF_RETURN_IF_ERROR(t.Bind(1, by_id.front()->id, what));
+  CDKF_RETURN_IF_ERROR(t.Bind(2, by_id.back()->id, what));
+  size_t at = 0;  // runs and tag rows both by run id: one merge pass
+  for (;;) {
+    CDKF_ASSIGN_OR_RETURN(bool row, t.Step(what + ": tags"));
+    if (!row) break;
+    const int64_t id = t.Int64(0);
+    while (at < by_id.size() && by_id[at]->id < id) ++at;
+    if (at == by_id.size()) break;
+    if (by_id[at]->id == id) by_id[at]->info.tags[t.Text(1)] = t.Text(2);
+  }
   return runs;
+}
+
+Result<int64_t> SqliteRunStore::CountRuns(const RunFilter& filter) {
+  const std::string what = "count runs";
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(db_.get(), "SELECT count(*) FROM runs" + RunFilterWhere(filter), what));
+  CDKF_RETURN_IF_ERROR(BindRunFilter(s, filter, what).status());
+  CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+  if (!row) return Status::Internal(what + ": count(*) returned no row");
+  return s.Int64(0);
 }
 
 Result<RunRow> SqliteRunStore::GetRun(int64_t run) {

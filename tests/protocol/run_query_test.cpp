@@ -12,15 +12,30 @@ namespace {
 
 using nlohmann::json;
 
-// Runs and their evaluations in memory; ListRuns applies only the filters the test sets.
+// Runs and their evaluations in memory; ListRuns applies only the filters the test sets, and the
+// page as a store does (by id, after_id, descending, offset, limit). `reads` counts the runs read.
 class MemoryReader final : public RunReader {
  public:
   std::vector<storage::RunRow> rows;
   std::map<int64_t, std::string> evaluations;
+  int64_t reads = 0;
   Result<std::vector<storage::RunRow>> ListRuns(const storage::RunFilter& f) override {
+    std::vector<storage::RunRow> out = Matching(f);
+    if (f.descending) std::reverse(out.begin(), out.end());
+    out.erase(out.begin(), out.begin() + std::min<size_t>(out.size(), f.offset));
+    if (f.limit > 0 && out.size() > static_cast<size_t>(f.limit)) out.resize(f.limit);
+    reads += static_cast<int64_t>(out.size());
+    return out;
+  }
+  Result<int64_t> CountRuns(const storage::RunFilter& f) override {
+    return static_cast<int64_t>(Matching(f).size());
+  }
+  std::vector<storage::RunRow> Matching(const storage::RunFilter& f) const {
     std::vector<storage::RunRow> out;
     for (const storage::RunRow& r : rows)
-      if (f.preset.empty() || r.info.preset == f.preset) out.push_back(r);
+      if ((f.preset.empty() || r.info.preset == f.preset) &&
+          (f.owner.empty() || r.info.owner == f.owner) && r.id > f.after_id)
+        out.push_back(r);
     return out;
   }
   Result<std::string> GetEvaluation(int64_t run) override {
@@ -86,7 +101,7 @@ Result<QueryRunsReply> Query(std::vector<std::string> where, std::string sort = 
   q.sort = std::move(sort);
   q.limit = limit;
   q.offset = offset;
-  return AnswerQueryRuns(q, m, nullptr);
+  return AnswerQueryRuns(q, m, "");
 }
 
 TEST(RunQueryTest, ConditionsOnMetricsFieldsTagsAndConfiguration) {
@@ -120,6 +135,45 @@ TEST(RunQueryTest, SortPutsRunsWithoutTheKeyLastAndPagesCount) {
   EXPECT_TRUE(page.metrics[1].count("ids") == 1);
   EXPECT_TRUE(page.runs[0].info.config_json.empty()) << "a listing carries no configuration";
   EXPECT_TRUE(Query({}, "id", 0, 9)->runs.empty());
+}
+
+// Issue 29, item 8: `cdkf runs --limit 5` over 300,000 runs read every run and evaluation. A
+// query without conditions, sorted by id, is paged in the store: only the page's runs are read,
+// and the total is the store's count. Any other query gives what a full read gives.
+TEST(RunQueryTest, AListingByIdReadsOnlyItsPageFromTheStore) {
+  MemoryReader m = Fixture();
+  for (int64_t id = 6; id <= 3000; ++id) {
+    storage::RunRow r;
+    r.id = id;
+    r.info.name = "many";
+    r.info.owner = id % 2 == 0 ? "even" : "odd";
+    r.status = storage::RunStatus::kComplete;
+    m.rows.push_back(r);
+  }
+  QueryRunsRequest q;
+  q.listing = true;
+  q.sort = "id:desc";
+  q.limit = 5;
+  q.offset = 2;
+  Result<QueryRunsReply> page = AnswerQueryRuns(q, m, "");
+  ASSERT_TRUE(page.ok()) << page.status().ToString();
+  EXPECT_EQ(Ids(*page), (std::vector<int64_t>{2998, 2997, 2996, 2995, 2994}));
+  EXPECT_EQ(page->total, 3000);
+  EXPECT_EQ(m.reads, 5) << "read more than the page";
+  q.sort = "id";
+  q.offset = 0;
+  page = AnswerQueryRuns(q, m, "even");  // another owner's runs are not counted
+  ASSERT_TRUE(page.ok());
+  EXPECT_EQ(Ids(*page), (std::vector<int64_t>{6, 8, 10, 12, 14}));
+  EXPECT_EQ(page->total, 1498);
+  // A condition scans in pages of ids: every run, each once, the same answer.
+  m.reads = 0;
+  q.where = {"frames<=300"};
+  page = AnswerQueryRuns(q, m, "");
+  ASSERT_TRUE(page.ok());
+  EXPECT_EQ(Ids(*page), (std::vector<int64_t>{1, 2, 3, 6, 7}));
+  EXPECT_EQ(page->total, 2998);
+  EXPECT_EQ(m.reads, 3000);
 }
 
 TEST(RunQueryTest, BadConditionsSortsAndTagsNameWhatIsWrong) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -53,6 +54,37 @@ TEST(SerialExecutorTest, ASlowKeyDoesNotHoldUpTheOthers) {
   }
   EXPECT_TRUE(other_done) << "key 2 waited for key 1";
   release = true;
+}
+
+// Issue 29, item 4: two large runs' evaluations held both evaluation threads for 75 s and a
+// small run's EndRun waited behind them. Heavy jobs take at most `max_heavy` threads; a light job
+// runs at once while heavy ones wait for their thread.
+TEST(SerialExecutorTest, HeavyJobsLeaveAThreadToLightOnes) {
+  SerialExecutor ex(2, "test", /*max_heavy=*/1);
+  std::atomic<bool> release{false}, light_done{false};
+  std::atomic<int> heavy_running{0}, heavy_peak{0}, heavy_done{0};
+  for (int key = 1; key <= 3; ++key) {
+    ex.Submit(
+        key,
+        [&] {
+          const int now = ++heavy_running;
+          heavy_peak = std::max(heavy_peak.load(), now);
+          while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+          --heavy_running;
+          ++heavy_done;
+        },
+        SerialExecutor::Weight::kHeavy);
+  }
+  ex.Submit(9, [&] { light_done = true; });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (!light_done && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  EXPECT_TRUE(light_done) << "the light job waited behind heavy ones";
+  EXPECT_EQ(heavy_peak.load(), 1) << "heavy jobs took more than their threads";
+  release = true;
+  ex.Shutdown();
+  EXPECT_EQ(heavy_done.load(), 3) << "a heavy job queued at the limit was not run";
 }
 
 TEST(SerialExecutorTest, ShutdownRunsWhatWasQueuedAndRefusesMore) {

@@ -13,7 +13,7 @@ namespace {
 TEST(ServerConfigTest, EveryOptionHasAFlagAKeyAndAField) {
   ServerConfig c;
   const std::vector<ServerOption> options = ServerOptions(&c);
-  EXPECT_EQ(options.size(), 23u);
+  EXPECT_EQ(options.size(), 29u);
   std::set<std::string> flags, keys;
   for (const ServerOption& o : options) {
     flags.insert(o.flag);
@@ -35,7 +35,9 @@ TEST(ServerConfigTest, AFileSetsEveryOptionAndTheCommandLineWins) {
       "max_batch_frames": 64, "max_runs": 10, "checkpoint_ms": 250, "max_db_mb": 1024,
       "max_runs_per_client": 3, "max_gt_boxes": 200, "max_run_frames": 5000,
       "client_partitions": true, "private_runs": true, "max_run_boxes": 7000,
-      "max_eval_seconds": 30})";
+      "max_eval_seconds": 30, "first_batch_within": 20, "evict_idle_after": 5,
+      "begins_per_minute": 120, "begin_burst": 4, "heavy_batch_cost": 1000,
+      "heavy_eval_cost": 2000})";
   ASSERT_TRUE(ApplyServerConfig(doc, "lab.json", {"--workers"}, &c).ok());
   EXPECT_EQ(c.db, "lab.sqlite");
   EXPECT_EQ(c.dds_config, "lab.xml");
@@ -58,6 +60,12 @@ TEST(ServerConfigTest, AFileSetsEveryOptionAndTheCommandLineWins) {
   EXPECT_EQ(l.max_frames_per_run, 5000);
   EXPECT_EQ(l.max_boxes_per_run, 7000);
   EXPECT_EQ(l.max_evaluation_time, std::chrono::seconds(30));
+  EXPECT_EQ(l.first_batch_within, std::chrono::seconds(20));
+  EXPECT_EQ(l.evictable_idle, std::chrono::seconds(5));
+  EXPECT_EQ(l.begins_per_minute, 120);
+  EXPECT_EQ(l.begin_burst, 4);
+  EXPECT_EQ(c.heavy_batch_cost, 1000);
+  EXPECT_EQ(c.heavy_eval_cost, 2000);
 }
 
 TEST(ServerConfigTest, BadDocumentsNameTheFileAndTheKey) {

@@ -73,7 +73,12 @@ struct BeginRunRequest {
   std::string note;
   std::string client_version;
   std::string source_commit;
+  // A random key of the client's (at most kMaxRequestKeyBytes): a BeginRun sent again with the
+  // same key by the same owner gets the run begun the first time, with its credential, so that
+  // a lost reply does not leave a run nobody holds the credential of. "" = none.
+  std::string request_key;
 };
+inline constexpr size_t kMaxRequestKeyBytes = 128;
 
 struct EndRunReply {
   std::string evaluation_json;  // the evaluation document (schema/README.md)

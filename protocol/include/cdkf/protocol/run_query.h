@@ -3,7 +3,10 @@
 // that `cdkf runs --where ... --sort ...` answers the same from a server and from a copied file.
 //
 // The store filters what SQL can (storage::RunFilter: name, preset, status, since, data set,
-// tags); this adds the conditions on metrics and configuration keys, the sort and the page.
+// tags, owner); this adds the conditions on metrics and configuration keys, the sort and the
+// page. A query without conditions sorted by id is paged in the store (LIMIT / OFFSET, and a
+// count for the total): a page of 5 of 300,000 runs reads 5 rows and 5 evaluations. Any other
+// query scans the store in pages of ids, so that no read holds the store for long.
 //
 // A condition or sort KEY is one of
 //   - a metric of dataset::kSummaryMetrics (samota, amota, ..., recall, precision), in the run's
@@ -31,12 +34,13 @@
 
 namespace cdkf::protocol {
 
-// What a listing reads. storage::RunStore has both methods (StoreReader); the server's reader
-// adds the failures it has not stored yet.
+// What a listing reads. storage::RunStore has these methods (StoreReader); the server's reader
+// adds the failures it has not stored yet. ListRuns honours the whole filter, its page included.
 class RunReader {
  public:
   virtual ~RunReader() = default;
   virtual Result<std::vector<storage::RunRow>> ListRuns(const storage::RunFilter& filter) = 0;
+  virtual Result<int64_t> CountRuns(const storage::RunFilter& filter) = 0;
   // NotFound when the run has no evaluation.
   virtual Result<std::string> GetEvaluation(int64_t run) = 0;
 };
@@ -46,6 +50,9 @@ class StoreReader final : public RunReader {
   explicit StoreReader(storage::RunStore& store) : store_(store) {}
   Result<std::vector<storage::RunRow>> ListRuns(const storage::RunFilter& filter) override {
     return store_.ListRuns(filter);
+  }
+  Result<int64_t> CountRuns(const storage::RunFilter& filter) override {
+    return store_.CountRuns(filter);
   }
   Result<std::string> GetEvaluation(int64_t run) override { return store_.GetEvaluation(run); }
 
@@ -74,10 +81,10 @@ Result<RunSort> ParseRunSort(const std::string& text);
 // "KEY" or "KEY=VALUE" of a tag filter; InvalidArgument naming a bad key.
 Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const std::string& text);
 
-// The listing answer: the runs `reader` lists under the request's store filters that `visible`
-// keeps (null: all), pass every condition, sorted, paged. InvalidArgument for a bad tag, where
-// or sort.
+// The listing answer: the runs `reader` lists under the request's store filters (of `owner`
+// only, unless it is ""), that pass every condition, sorted, paged. InvalidArgument for a bad
+// tag, where or sort.
 Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& request, RunReader& reader,
-                                       const std::function<bool(const storage::RunRow&)>& visible);
+                                       const std::string& owner);
 
 }  // namespace cdkf::protocol

@@ -5,6 +5,8 @@
 // The messages are typed (protocol/messages.h: the request kinds, their bodies and replies); a
 // FrameBatch becomes ValidFrames at this edge (wire_adapter.h). Threads (server/README.md):
 //   request thread   answers the short requests (RequestHandlers) and queues the long ones
+//   queries          a SerialExecutor keyed by client (2 threads): listings and tracks, which
+//                    read much of the store, so that status and BeginRun are answered meanwhile
 //   batch thread     takes FrameBatches and queues them
 //   workers          a SerialExecutor keyed by run: a run's batches, its EndRun and its resume
 //                    replay in arrival order, runs in parallel (`workers` threads)
@@ -13,7 +15,10 @@
 //   committer        commits tracked batches and completes evaluated runs, in the order handed
 //                    over, and answers each
 // so a run's next batch is tracked while the previous one commits, and a slow run does not hold
-// up the others.
+// up the others. Heavy work (a batch or an evaluation whose estimated cost passes
+// Options::heavy_batch_cost / heavy_eval_cost) takes at most all but one of the workers' and
+// the evaluations' threads (at least two threads each), so a small run's batches and EndRun
+// never queue behind a large run's.
 //
 // Thread-safe: Run() blocks until Stop() (from any thread, e.g. a signal handler's thread).
 #pragma once
@@ -40,6 +45,12 @@ class DdsFrontend {
     int workers = 2;  // runs processed in parallel
     std::string version = "dev";
     std::chrono::seconds abandon_after{600};  // a run without batches this long is failed
+    // A batch whose frames cost more than this (the sum over its frames of detections squared
+    // plus detections times ground-truth boxes [pairs]) is heavy work on the workers.
+    int64_t heavy_batch_cost = 1000000;
+    // A run whose evaluation costs more than this (RunSession::EvaluationCost [box pairs]) is
+    // evaluated as heavy work.
+    int64_t heavy_eval_cost = 20000000;
     // Clients in partitions "<dds.partition>/<identity>", answered there; the identity owns its
     // runs (ServerConfig::client_partitions).
     bool client_partitions = false;

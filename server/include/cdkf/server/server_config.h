@@ -44,6 +44,14 @@ struct ServerConfig {
   int64_t discovery_ms = 500;  // [ms] looking for other servers before starting; 0 = do not
   bool shared = false;         // several servers on the --store database (run leases)
   int64_t lease_s = 10;        // [s] a run's lease when shared
+  // [s] a run without its first batch this long after its begin is abandoned
+  int64_t first_batch_within_s = ServiceLimits{}.first_batch_within.count();
+  // [s] at the limit of runs, a run idle this long may be given up to a client holding fewer
+  int64_t evict_idle_after_s = ServiceLimits{}.evictable_idle.count();
+  int64_t begins_per_minute = ServiceLimits{}.begins_per_minute;  // BeginRuns per client; 0 = any
+  int64_t begin_burst = ServiceLimits{}.begin_burst;              // of those, at once
+  int64_t heavy_batch_cost = 1000000;    // [pairs] DdsFrontend::Options::heavy_batch_cost
+  int64_t heavy_eval_cost = 20000000;    // [box pairs] DdsFrontend::Options::heavy_eval_cost
 
   ServiceLimits Limits() const;
 };

@@ -73,6 +73,7 @@ namespace cdkf::server {
 class RunSession;
 class RunRegistry;
 class FailureLedger;
+class RateLimiter;
 class SharedStore;
 
 // Who sends a request that changes a run (see Ownership above).
@@ -143,6 +144,16 @@ struct ServiceLimits {
   std::chrono::milliseconds max_evaluation_time{600000};
   int max_runs_in_flight = 64;      // runs begun and not yet ended
   int max_runs_per_client = 8;      // of those, per client (so one cannot take every slot)
+  // A run that has taken no batch this long after its begin (or resume) is abandoned (the
+  // shorter of this and the idle limit AbandonIdleRuns is given).
+  std::chrono::seconds first_batch_within{30};
+  // At the limit of runs in progress, a run that took batches may be given up to a client
+  // holding fewer runs once it is idle this long (a batchless run at once; RunRegistry).
+  std::chrono::seconds evictable_idle{10};
+  // BeginRuns of one client (owner key): a token bucket of `begin_burst` tokens refilled at
+  // `begins_per_minute` (0: no limit). In-process callers are not limited.
+  int begins_per_minute = 600;
+  int begin_burst = 32;
 };
 
 // The longest run name, preset name and data-set text BeginRun takes [bytes], and the longest
@@ -233,8 +244,13 @@ class TrackingService {
   Result<storage::RunRow> UpdateRun(int64_t run, const storage::RunMetadataChange& change,
                                     const Caller& caller = Caller::Local());
   Status DeleteRun(int64_t run, const Caller& caller = Caller::Local());
+  // The number of runs that pass `filter`, ignoring its page (limit, offset).
+  Result<int64_t> CountRuns(const storage::RunFilter& filter);
   // Runs currently held in memory (begun, not ended).
   std::vector<int64_t> ActiveRuns();
+  // The estimated cost of evaluating `run` (RunSession::EvaluationCost) [box pairs]; 0 when it
+  // is not in progress here.
+  int64_t EvaluationCost(int64_t run) const;
   // Whether `run` is in progress on this server (its tracker in memory).
   bool HoldsRun(int64_t run) const;
   // Whether the store has `run` running: with a shared store, held by this or another server
@@ -243,8 +259,10 @@ class TrackingService {
   // The store's heartbeat (storage::RunStore::Heartbeat): leases of a shared database.
   Status Heartbeat();
   // Fails every run that has seen no BeginRun / SubmitBatch for longer than `max_idle` (a client
-  // that died mid-run): status failed with {"abandoned": ...} as its evaluation, tracker memory
-  // freed. Returns the runs it abandoned.
+  // that died mid-run), and every run that took no batch within ServiceLimits::
+  // first_batch_within of its begin: status failed with {"abandoned": ...} as its evaluation,
+  // tracker memory freed; its owner's next batch or EndRun is told why. Returns the runs it
+  // abandoned.
   std::vector<int64_t> AbandonIdleRuns(std::chrono::steady_clock::duration max_idle);
   // A run whose commit failed is marked failed in the database at once, but that write can fail
   // as well (a full disk refuses it like the commit). Until it is stored, queries (ListRuns,
@@ -270,12 +288,18 @@ class TrackingService {
   // Ends a run in progress as aborted or abandoned.
   Status EndInProgress(int64_t run, bool abandoned, const std::string& reason,
                        const Caller& caller);
+  // Room for a run of `owner` (RunRegistry::CheckRoom); at the limit, first ends the run the
+  // fairness rule gives up.
+  Status MakeRoom(const std::string& what, const std::string& owner);
+  // Frees an ended run's memory, and returns a large run's freed heap to the system.
+  void Release(RunSession& run);
 
   const ServiceLimits limits_;
   const std::string software_version_;
   const std::unique_ptr<SharedStore> store_;
   const std::unique_ptr<RunRegistry> runs_;
   const std::unique_ptr<FailureLedger> failures_;
+  const std::unique_ptr<RateLimiter> begins_;  // BeginRuns per owner
   std::function<void(int64_t)> before_evaluate_;  // fault injection; null = nothing
 };
 

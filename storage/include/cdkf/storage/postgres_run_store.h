@@ -60,6 +60,7 @@ class PostgresRunStore final : public RunStore {
   Status ReopenRun(int64_t run) override;
   Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
   Result<std::vector<RunRow>> ListRuns(const RunFilter& filter) override;
+  Result<int64_t> CountRuns(const RunFilter& filter) override;
   using RunStore::ListRuns;
   Status UpdateRun(int64_t run, const RunMetadataChange& change) override;
   Status DeleteRun(int64_t run) override;

@@ -107,6 +107,13 @@ struct RunFilter {
   std::string dataset;  // the data set contains it
   // Each tag: the run has the key, with exactly this value when one is given.
   std::vector<std::pair<std::string, std::optional<std::string>>> tags;
+  std::string owner;     // exactly this owner (RunInfo::owner); "" = any
+  int64_t after_id = 0;  // only ids above it (a scan in pages of ids)
+  // The page, in the store: by id, newest first when `descending`; `offset` runs skipped, at
+  // most `limit` returned (0 = all). CountRuns ignores them.
+  bool descending = false;
+  int64_t limit = 0;
+  int64_t offset = 0;
 };
 
 // One reported track of one frame.
@@ -191,8 +198,11 @@ class RunStore {
   // Ends a running run with `status` (not kRunning), finished = now (UTC), and its evaluation.
   virtual Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) = 0;
 
-  // The runs that pass `filter` (RunFilter), ordered by id, with their tags and note.
+  // The runs that pass `filter` (RunFilter), ordered by id (descending if asked), the page it
+  // asks for, with their tags and note.
   virtual Result<std::vector<RunRow>> ListRuns(const RunFilter& filter) = 0;
+  // How many runs pass `filter`, whatever its page.
+  virtual Result<int64_t> CountRuns(const RunFilter& filter) = 0;
   Result<std::vector<RunRow>> ListRuns(const std::string& name_filter,
                                        const std::string& preset_filter,
                                        std::optional<RunStatus> status) {

@@ -99,6 +99,7 @@ class SqliteRunStore final : public RunStore {
   Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
   using RunStore::ListRuns;
   Result<std::vector<RunRow>> ListRuns(const RunFilter& filter) override;
+  Result<int64_t> CountRuns(const RunFilter& filter) override;
   Status UpdateRun(int64_t run, const RunMetadataChange& change) override;
   Status DeleteRun(int64_t run) override;
   Result<RunRow> GetRun(int64_t run) override;
