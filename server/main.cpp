@@ -165,10 +165,15 @@ int main(int argc, char** argv) {
   opt.abandon_after = std::chrono::seconds(abandon_after_s);
   opt.warn = [](const std::string& m) { Log("WARN", m); };
   cdkf::server::TrackingService service(std::move(store), opt.version, limits);
-  // Fault injection for the tests of a long evaluation: pause before every run's evaluation.
+  // Fault injection for the tests of a long evaluation: pause before every run's evaluation, or
+  // with CDKF_FAULT_EVAL_PAUSE_MIN_COST only before those of runs costing at least that much
+  // (RunSession::EvaluationCost: a large run's evaluation made long, a small one's not).
   if (const char* pause = std::getenv("CDKF_FAULT_EVAL_PAUSE_MS"); pause != nullptr && *pause) {
     const int ms = std::atoi(pause);
-    service.SetBeforeEvaluateHookForTesting([ms](int64_t run) {
+    const char* min_cost = std::getenv("CDKF_FAULT_EVAL_PAUSE_MIN_COST");
+    const int64_t from = min_cost != nullptr ? std::atoll(min_cost) : 0;
+    service.SetBeforeEvaluateHookForTesting([ms, from, &service](int64_t run) {
+      if (from > 0 && service.EvaluationCost(run) < from) return;
       Log("FAULT", "pausing " + std::to_string(ms) + " ms before the evaluation of run " +
                        std::to_string(run));
       std::this_thread::sleep_for(std::chrono::milliseconds(ms));

@@ -39,6 +39,13 @@ cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_
 if(TARGET cdkf_storage_pg AND TARGET cdkf_client_tests)
   target_compile_definitions(cdkf_client_tests PRIVATE CDKF_HAVE_POSTGRES=1)
 endif()
+# A hostile participant as a process of its own (a flood of BeginRuns, a run of a thousand
+# detections a frame): driven by tests/client/hostile_load_test.cpp, and by hand to measure.
+if(TARGET cdkf_client_tests)
+  add_executable(cdkf_hostile_peer client/hostile_peer.cpp)
+  target_link_libraries(cdkf_hostile_peer PRIVATE cdkf_client_lib)
+  add_dependencies(cdkf_client_tests cdkf_hostile_peer)
+endif()
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)
 cdkf_test_program(cdkf_security_tests security cdkf_client_lib cdkf_server_lib)
 

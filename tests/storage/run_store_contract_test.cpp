@@ -489,6 +489,47 @@ TEST_P(RunStoreContractTest, ListRunsFilters) {
   EXPECT_EQ(ids("%", "", std::nullopt), V{});  // no LIKE wildcards
 }
 
+// Issue 29, item 8: a page of 5 runs read all 300,000. The page is the store's: by id, either
+// way, offset and limit, after an id, of one owner, with each run's tags; the count ignores the
+// page.
+TEST_P(RunStoreContractTest, ListRunsPagesInTheStoreAndCountRunsIgnoresThePage) {
+  RunStore& store = *store_;
+  std::vector<int64_t> ids;
+  for (int i = 0; i < 7; ++i) {
+    RunInfo info = SampleInfo("page-" + std::to_string(i), "cdkf");
+    info.owner = i % 2 == 0 ? "even" : "odd";
+    info.tags = {{"i", std::to_string(i)}};
+    ids.push_back(*store.BeginRun(info));
+  }
+  auto page = [&](RunFilter f) {
+    Result<std::vector<RunRow>> runs = store.ListRuns(f);
+    EXPECT_TRUE(runs.ok()) << runs.status().ToString();
+    std::vector<std::pair<int64_t, std::string>> out;
+    if (runs.ok())
+      for (const RunRow& r : *runs) out.emplace_back(r.id, r.info.tags.at("i"));
+    return out;
+  };
+  using P = std::vector<std::pair<int64_t, std::string>>;
+  RunFilter f;
+  f.limit = 2;
+  f.offset = 1;
+  EXPECT_EQ(page(f), (P{{ids[1], "1"}, {ids[2], "2"}}));
+  f.descending = true;
+  EXPECT_EQ(page(f), (P{{ids[5], "5"}, {ids[4], "4"}}));
+  f.owner = "even";
+  EXPECT_EQ(page(f), (P{{ids[4], "4"}, {ids[2], "2"}}));
+  EXPECT_EQ(*store.CountRuns(f), 4);
+  f = RunFilter{};
+  f.after_id = ids[4];
+  EXPECT_EQ(page(f), (P{{ids[5], "5"}, {ids[6], "6"}}));
+  EXPECT_EQ(*store.CountRuns(f), 2);
+  f = RunFilter{};
+  f.tags = {{"i", std::string("3")}};
+  EXPECT_EQ(*store.CountRuns(f), 1);
+  f.limit = -1;
+  EXPECT_EQ(store.ListRuns(f).status().code(), Status::Code::kInvalidArgument);
+}
+
 TEST_P(RunStoreContractTest, GetRunOfMissingIdIsNotFoundNamingTheId) {
   RunStore& store = *store_;
   Result<RunRow> row = store.GetRun(12345);
