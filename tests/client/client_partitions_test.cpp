@@ -143,6 +143,45 @@ TEST_F(ClientPartitionsTest, PrivateRunsShowEachIdentityOnlyItsOwn) {
   EXPECT_EQ(server.Stop(), 0);
 }
 
+// Issue 29, item 11: abort and resume of another identity's private run told its status ("the
+// run is complete", "belongs to identity ..."). They are answered word for word as for a run that
+// does not exist, whatever the run's state.
+TEST_F(ClientPartitionsTest, AbortAndResumeOfAnotherIdentitysPrivateRunAnswerAsForNoRun) {
+  testing::ServerProcess server(tmp_.File("cdkf.sqlite"), partition_,
+                                {"--client-partitions", "--private-runs"});
+  std::unique_ptr<Session> alice = Connect(partition_, "alice");
+  std::unique_ptr<Session> bob = Connect(partition_, "bob");
+  ASSERT_TRUE(alice && bob);
+  Result<protocol::BeginRunReply> running = bob->Ask(Begin("bob's running"));
+  Result<protocol::BeginRunReply> ended = bob->Ask(Begin("bob's ended"));
+  ASSERT_TRUE(running.ok() && ended.ok());
+  ASSERT_TRUE(bob->Ask(protocol::EndRunRequest{ended->run_id, ""}).ok());
+  const int64_t missing = 9999;
+  // The answer for `run` with its id written as the missing one's.
+  auto as_missing = [&](const Status& s, int64_t run) {
+    std::string m = s.message();
+    const std::string id = std::to_string(run);
+    for (size_t at = m.find(id); at != std::string::npos; at = m.find(id, at + 1)) {
+      m.replace(at, id.size(), std::to_string(missing));
+    }
+    return std::make_pair(s.code(), m);
+  };
+  const Status abort_missing = alice->Ask(protocol::AbortRequest{missing, "x", ""}).status();
+  const Status resume_missing = alice->Ask(protocol::ResumeRequest{missing, ""}).status();
+  ASSERT_FALSE(abort_missing.ok());
+  EXPECT_NE(abort_missing.message().find("no run with id 9999"), std::string::npos)
+      << abort_missing.message();
+  for (const int64_t run : {running->run_id, ended->run_id}) {
+    const Status abort = alice->Ask(protocol::AbortRequest{run, "x", ""}).status();
+    const Status resume = alice->Ask(protocol::ResumeRequest{run, ""}).status();
+    EXPECT_EQ(as_missing(abort, run), as_missing(abort_missing, missing)) << abort.message();
+    EXPECT_EQ(as_missing(resume, run), as_missing(resume_missing, missing)) << resume.message();
+  }
+  // Bob's runs are untouched, and his own abort still works.
+  EXPECT_TRUE(bob->Ask(protocol::AbortRequest{running->run_id, "done", ""}).ok());
+  EXPECT_EQ(server.Stop(), 0);
+}
+
 // The server's options are checked together, and cdkf checks --identity before it connects.
 TEST_F(ClientPartitionsTest, OptionsAreChecked) {
   std::string out;
