@@ -1,10 +1,12 @@
 // RequestHandlers: the answer to each request kind, one function each, on typed messages
 // (protocol/messages.h): nothing here sees a JSON body. Handle() decodes a wire Request, calls
 // its handler and encodes the Reply; the DDS front end calls it on its request thread for the
-// short kinds, and on the run's executor for Resume (a replay can take a second). EndRun is not
-// here: it is queued behind the run's batches and answered by the committer (dds_frontend.cpp).
+// short kinds, on the queries executor for listings and tracks (they read much of the store),
+// and on the run's executor for Resume (a replay can take a second). EndRun is not here: it is
+// queued behind the run's batches and answered by the committer (dds_frontend.cpp).
 //
-// Thread-compatible: BeginRun's memory of begun runs is for the request thread only. The caller
+// Thread-compatible: BeginRun's memory of begun runs (by request id and by request key) is for
+// the request thread only; the other handlers keep no state and may run on any thread. The caller
 // of a request that changes a run is its sender (the DDS participant that wrote it, not the
 // client id the request claims, and its identity when the front end knows one) with the
 // credential it gives. With Context::private_runs a caller sees only its own runs.

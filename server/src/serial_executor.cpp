@@ -45,9 +45,11 @@ void SerialExecutor::Shutdown() {
 }
 
 std::deque<int64_t>::iterator SerialExecutor::Runnable() {
-  return std::find_if(ready_.begin(), ready_.end(), [this](int64_t key) {
-    return pending_[key].front().weight == Weight::kLight || heavy_running_ < max_heavy_;
-  });
+  // A loop, not find_if with a lambda: the thread-safety analysis sees mu_ held here only.
+  for (auto it = ready_.begin(); it != ready_.end(); ++it) {
+    if (pending_[*it].front().weight == Weight::kLight || heavy_running_ < max_heavy_) return it;
+  }
+  return ready_.end();
 }
 
 void SerialExecutor::Work() {
