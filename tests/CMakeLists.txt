@@ -31,6 +31,8 @@ if(TARGET cdkf_storage_pg)
 endif()
 cdkf_test_program(cdkf_transport_tests transport cdkf_transport)
 cdkf_test_program(cdkf_server_tests server cdkf_server_lib SQLite::SQLite3)
+# The server's internal parts (server/src: the registry's fairness rule, the rate limiter).
+target_include_directories(cdkf_server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 cdkf_test_program(cdkf_protocol_tests protocol cdkf_protocol)
 cdkf_test_program(cdkf_client_tests client cdkf_client_lib cdkf_server_lib cdkf_support
                   cdkf_version SQLite::SQLite3)
@@ -50,6 +52,13 @@ if(TARGET cdkf_client_lib AND TARGET cdkf_support)
   find_package(CycloneDDS REQUIRED)
   cdkf_test_program(cdkf_hostile_tests hostile cdkf_client_lib cdkf_server_lib cdkf_support
                     cdkf_version SQLite::SQLite3 cdkf_idl CycloneDDS::ddsc)
+endif()
+# A hostile participant as a process of its own (a flood of BeginRuns, a run of a thousand
+# detections a frame): driven by tests/client/hostile_load_test.cpp, and by hand to measure.
+if(TARGET cdkf_client_tests)
+  add_executable(cdkf_hostile_peer client/hostile_peer.cpp)
+  target_link_libraries(cdkf_hostile_peer PRIVATE cdkf_client_lib)
+  add_dependencies(cdkf_client_tests cdkf_hostile_peer)
 endif()
 cdkf_test_program(cdkf_conformance_tests conformance cdkf_dataset)
 cdkf_test_program(cdkf_security_tests security cdkf_client_lib cdkf_server_lib)
