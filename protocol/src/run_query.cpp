@@ -240,7 +240,7 @@ constexpr int64_t kScanPage = 1000;
 // The headline and per-protocol metrics of a run's stored evaluation, if it has one.
 void ReadMetrics(RunReader& reader, Candidate* c) {
   if (Result<std::string> e = reader.GetEvaluation(c->row.id); e.ok()) {
-    const json evaluation = json::parse(*e, nullptr, false);
+    const json evaluation = dataset::ParseJsonOrDiscarded(*e);
     MetricsOf(evaluation, c->row.info.protocol, "", &c->headline);
     for (const char* p : kProtocols) {
       MetricsOf(evaluation, p, std::string(p) + ".", &c->by_protocol);
@@ -278,19 +278,6 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
   reply.listing = true;
   reply.offset = r.offset;
 
-<<<<<<< HEAD
-  CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, reader.ListRuns(filter));
-  std::vector<Candidate> kept;
-  for (storage::RunRow& row : rows) {
-    if (visible && !visible(row)) continue;
-    Candidate c;
-    if (Result<std::string> e = reader.GetEvaluation(row.id); e.ok()) {
-      const json evaluation = dataset::ParseJsonOrDiscarded(*e);
-      MetricsOf(evaluation, row.info.protocol, "", &c.headline);
-      for (const char* p : kProtocols) {
-        MetricsOf(evaluation, p, std::string(p) + ".", &c.by_protocol);
-      }
-=======
   if (conditions.empty() && sort.key == "id") {  // the page, in the store
     filter.descending = sort.descending;
     filter.limit = r.limit;
@@ -304,7 +291,6 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
       c.row.info.config_json.clear();  // a listing never carries configurations
       reply.runs.push_back(std::move(c.row));
       reply.metrics.push_back(std::move(c.headline));
->>>>>>> fair
     }
     return reply;
   }
