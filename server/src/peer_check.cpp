@@ -58,7 +58,11 @@ Result<ProbeEndpoints> ProbeEndpoints::Create(const transport::Participant& part
                         transport::Writer<transport::Request>::Create(participant, "", partition));
   CDKF_ASSIGN_OR_RETURN(
       transport::Reader<transport::Reply> replies,
-      transport::Reader<transport::Reply>::Create(participant, nullptr, "", partition));
+      // Best effort: a server killed with its probe reader matched must not make every other
+      // server's reply writer hold its replies for that reader until the lease runs out (their
+      // request threads then blocked in Write, and no server answered for seconds).
+      transport::Reader<transport::Reply>::Create(participant, nullptr, "", partition,
+                                                  /*best_effort=*/true));
   return ProbeEndpoints{std::move(requests), std::move(replies)};
 }
 

@@ -21,6 +21,7 @@
 #include "cdkf/protocol/announcement.h"
 #include "cdkf/support/process.h"
 #include "cdkf/transport/dds.h"
+#include "hostile/raw_participant.h"
 #include "server_process.h"
 #include "storage/postgres_instance.h"
 #include "test_env.h"
@@ -50,6 +51,7 @@ class FakeServers {
               .dump();
       dds_qos_t* qos = dds_create_qos();
       dds_qset_userdata(qos, announcement.data(), announcement.size());
+      testing::UseLoopbackConfig();  // the programs' configuration, not Cyclone's default
       const dds_entity_t p = dds_create_participant(DDS_DOMAIN_DEFAULT, qos, nullptr);
       dds_delete_qos(qos);
       if (p < 0) {
@@ -207,6 +209,7 @@ TEST(HostileParticipantTest, FakeSharedServersOfTheStoreAreNeverPickedNorCounted
 class PartitionSquatter {
  public:
   PartitionSquatter(const std::string& base, int n) {
+    testing::UseLoopbackConfig();  // the programs' configuration, not Cyclone's default
     participant_ = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
     if (participant_ < 0) {
       ADD_FAILURE() << "dds_create_participant: " << dds_strretcode(participant_);

@@ -759,7 +759,8 @@ size_t Writer<T>::MatchedReaders() const {
 
 template <typename T>
 Result<Reader<T>> Reader<T>::Create(const Participant& participant, const Wakeup* wakeup,
-                                    std::string topic_name, const std::string& partition) {
+                                    std::string topic_name, const std::string& partition,
+                                    bool best_effort) {
   Reader r;
   r.topic_name_ = topic_name.empty() ? DefaultTopicName<T>() : std::move(topic_name);
   const std::string what = "reader for topic '" + r.topic_name_ + "' in partition '" +
@@ -768,6 +769,7 @@ Result<Reader<T>> Reader<T>::Create(const Participant& participant, const Wakeup
                                            false, &r.topic_, &r.subscriber_));
   Qos qos;
   SetEndpointQos(qos.q);
+  if (best_effort) dds_qset_reliability(qos.q, DDS_RELIABILITY_BEST_EFFORT, 0);
   const dds_entity_t h = dds_create_reader(r.subscriber_.get(), r.topic_.get(), qos.q, nullptr);
   if (h < 0) return DdsError("create " + what, h);
   r.reader_ = Entity(h);

@@ -321,9 +321,14 @@ struct TakeResult {
 template <typename T>
 class Reader {
  public:
-  // `wakeup`, if given, interrupts Take (REQUIRES: it outlives the Reader).
+  // `wakeup`, if given, interrupts Take (REQUIRES: it outlives the Reader). A `best_effort`
+  // reader takes what arrives and acknowledges nothing, so no writer keeps samples for it: for
+  // a reader whose process may die while others write to it (a server's probe of other servers,
+  // which reads every reply on the partition: while a reliable reader of a killed process stays
+  // matched, up to its lease of 10 s, every writer of the topic holds what it writes for it).
   static Result<Reader> Create(const Participant& participant, const Wakeup* wakeup = nullptr,
-                               std::string topic_name = "", const std::string& partition = "");
+                               std::string topic_name = "", const std::string& partition = "",
+                               bool best_effort = false);
 
   // Returns as soon as at least one sample is available (up to max_samples of them), when the
   // wakeup is triggered, or after `timeout` with no samples. timeout 0 polls.
