@@ -7,25 +7,12 @@
 #include <string>
 #include <string_view>
 
+#include "cdkf/printable.h"
+
 namespace cdkf::client {
 
 inline std::string Printable(std::string_view text, size_t max_bytes = 256) {
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string out;
-  for (size_t i = 0; i < text.size() && i < max_bytes; ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c == '\\') {
-      out += "\\\\";
-    } else if (c < 0x20 || c >= 0x7f) {
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 15];
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  if (text.size() > max_bytes) out += "...";
-  return out;
+  return EscapedText(text, max_bytes);
 }
 
 }  // namespace cdkf::client

@@ -11,23 +11,6 @@ bool ServerAnnouncement::Serves(const std::string& p) const {
   return client_partitions && !transport::IdentityOfPartition(partition, p).empty();
 }
 
-std::string EscapedText(const std::string& text) {
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string out;
-  for (const char ch : text) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c == '\\') {
-      out += "\\\\";
-    } else if (c < 0x20 || c >= 0x7f) {
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 15];
-    } else {
-      out += ch;
-    }
-  }
-  return out;
-}
 
 std::string ServerAnnouncement::Describe() const {
   return "host " + EscapedText(host) + ", pid " + std::to_string(pid) + ", store " +

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "cdkf/check.h"
+#include "cdkf/printable.h"
 
 namespace cdkf::storage {
 namespace internal {
@@ -475,22 +476,6 @@ std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 // batch input, far below what a crafted row could make a reader allocate.
 constexpr int kMaxReadValueBytes = 256 << 20;
 
-// `name` with bytes outside printable ASCII as \xNN (names read from a crafted file).
-std::string Printable(const std::string& name) {
-  std::string out;
-  for (const char ch : name) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c >= 0x20 && c < 0x7f) {
-      out += ch;
-    } else {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
-    }
-  }
-  return out;
-}
-
 // The schema objects of a database (tables, indexes, views, triggers: what sqlite_schema lists),
 // each "type name: sql".
 Result<std::map<std::string, std::string>> SchemaObjects(sqlite3* db, const std::string& what) {
@@ -527,8 +512,12 @@ Status CheckSchemaIsOurs(sqlite3* db, const std::string& what) {
   };
   for (const auto& [object, sql] : got) {
     const auto it = expected.find(object);
-    if (it == expected.end()) return refuse(Printable(object) + " is not part of the schema");
-    if (it->second != sql) return refuse(Printable(object) + " is not as the migrations made it");
+    if (it == expected.end()) {
+      return refuse(EscapedText(object, 256) + " is not part of the schema");
+    }
+    if (it->second != sql) {
+      return refuse(EscapedText(object, 256) + " is not as the migrations made it");
+    }
   }
   for (const auto& [object, sql] : expected) {
     if (!got.count(object)) return refuse(object + " is missing");

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/printable.h"  // EscapedText, as Describe() shows an announced string
 #include "cdkf/transport/dds.h"
 
 namespace cdkf::protocol {
@@ -52,10 +53,6 @@ inline constexpr size_t kMaxAnnouncedVersion = 64;
 std::string EncodeAnnouncement(const ServerAnnouncement& a);
 // nullopt unless `user_data` is a server's announcement within the bounds above.
 std::optional<ServerAnnouncement> DecodeAnnouncement(const std::string& user_data);
-
-// `text` as Describe() shows an announced string: \xNN for control characters, DEL and bytes
-// above 0x7e, \\ for a backslash.
-std::string EscapedText(const std::string& text);
 
 // The servers among `peers` that serve partition `partition`.
 std::vector<ServerAnnouncement> ServersOf(const std::vector<transport::Peer>& peers,
