@@ -10,10 +10,12 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -23,9 +25,13 @@
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/protocol/wire_frames.h"
+#include "cdkf/storage/run_store.h"
+#include "cdkf/version.h"
 #include "commands.h"
+#include "credentials.h"
 #include "printable.h"
 #include "service_util.h"
+#include "source_commit.h"
 #include "table.h"
 
 namespace cdkf::client {
@@ -38,6 +44,7 @@ struct Point {
   std::vector<std::pair<std::string, json>> values;  // grid key -> value, in the grid's order
   std::string config;                               // the full configuration JSON
   std::string label;                                // "key=value, ..."
+  std::string preset;                               // the grid's preset, under the values
 };
 
 // The configurations of the grid file, each checked by the configuration parser.
@@ -90,6 +97,7 @@ Result<std::vector<Point>> ReadGrid(const std::string& path) {
       p.label += (p.label.empty() ? "" : ", ") + key + "=" + v.dump();
     }
     p.config = config.dump();
+    p.preset = preset;
     if (Result<tracker::CdkfParams> ok = dataset::ParseConfig(p.config, path + " (" + p.label + ")");
         !ok.ok()) {
       return ok.status();
@@ -105,13 +113,22 @@ struct Outcome {
   std::string error;
 };
 
-// Begins, streams and ends one run.
+// Begins, streams and ends one run; its credential is kept like cdkf submit's, so that this
+// user's `cdkf tag` and `cdkf delete` of the sweep's runs work from another process.
 Outcome SubmitOne(Session& session, const protocol::BeginRunRequest& begin,
-                  std::vector<transport::Frame> frames, const ServiceArgs& a) {
+                  std::vector<transport::Frame> frames, const ServiceArgs& a, std::ostream& err,
+                  std::mutex* err_mu) {
   Outcome o;
   Result<protocol::BeginRunReply> begun = BeginRunOnce(session, begin);
   if (!begun.ok()) return {0, nullptr, begun.status().message()};
   o.run = begun->run_id;
+  if (!begun->credential.empty()) {
+    if (Status saved = SaveCredential(a, o.run, begun->credential); !saved.ok()) {
+      std::lock_guard<std::mutex> l(*err_mu);
+      err << "cdkf sweep: warning: " << saved.message() << " (run " << o.run
+          << " can be tagged or deleted only by this process)\n";
+    }
+  }
   const Status streamed =
       session.Stream(protocol::CutIntoBatches(std::move(frames), a.batch_frames, 0, o.run),
                      a.window, [](const protocol::BatchAck&, size_t) {});
@@ -151,6 +168,31 @@ std::string Number(const json& m, const char* key) {
   return buf;
 }
 
+// The tags of every run of a sweep: the user's --tag, and the group: "sweep" (the sweep's
+// --name), "sweep.id" (random, one per sweep: two sweeps of one name stay apart) and
+// "sweep.base" (the grid's preset). `cdkf runs --tag sweep.id=ID` lists the group.
+Result<std::map<std::string, std::string>> SweepTags(const SweepArgs& s, const std::string& id,
+                                                     const std::string& base) {
+  CDKF_ASSIGN_OR_RETURN(auto tags, ParseTagAssignments(s.service.tags));
+  for (const char* key : {"sweep", "sweep.id", "sweep.base", "sweep.point"}) {
+    if (tags.count(key)) {
+      return Status::InvalidArgument(std::string("--tag ") + key +
+                                     ": cdkf sweep sets this tag itself (the run's group)");
+    }
+  }
+  tags["sweep"] = s.service.name;
+  tags["sweep.id"] = id;
+  tags["sweep.base"] = base;
+  return tags;
+}
+
+std::string NewSweepId() {
+  std::random_device rd;
+  char id[24];
+  std::snprintf(id, sizeof id, "%08x%08x", rd(), rd());
+  return id;
+}
+
 }  // namespace
 
 int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
@@ -158,6 +200,16 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
   Result<std::vector<Point>> points = ReadGrid(s.grid);
   if (!points.ok()) {
     err << "cdkf sweep: " << points.status().message() << "\n";
+    return kExitUsage;
+  }
+  const std::string sweep_id = NewSweepId();
+  Result<std::map<std::string, std::string>> tags = SweepTags(s, sweep_id, points->front().preset);
+  if (!tags.ok()) {
+    err << "cdkf sweep: " << tags.status().message() << "\n";
+    return kExitUsage;
+  }
+  if (Status note = storage::ValidateNote(a.note, "--note"); !note.ok()) {
+    err << "cdkf sweep: " << note.message() << "\n";
     return kExitUsage;
   }
   if (s.protocol != "3d" && s.protocol != "ab3dmot") {
@@ -201,9 +253,16 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
         protocol::BeginRunRequest begin;
         begin.name = a.name + " " + (*points)[i].label;
         begin.config = (*points)[i].config;
+        // Listed by the grid file, as cdkf submit --config lists a run of a configuration file.
+        begin.preset = "config:" + std::filesystem::path(s.grid).filename().string();
         begin.dataset = a.seqmap;
         begin.protocol = s.protocol;
-        outcomes[i] = SubmitOne(*session, begin, *frames, a);
+        begin.tags = *tags;
+        begin.tags["sweep.point"] = (*points)[i].label.substr(0, storage::kMaxTagValueBytes);
+        begin.note = a.note;
+        begin.client_version = kVersion;
+        begin.source_commit = SourceCommit();
+        outcomes[i] = SubmitOne(*session, begin, *frames, a, err, &print_mu);
         std::lock_guard<std::mutex> l(print_mu);
         std::string why;
         err << "cdkf sweep: " << ++done << "/" << points->size() << " run " << outcomes[i].run
@@ -243,7 +302,11 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
                       {"error", outcomes[i].error.empty() ? json() : json(outcomes[i].error)}});
     }
     // schema/json/sweep.schema.json: best sAMOTA first, failed runs last.
-    out << json{{"protocol", s.protocol}, {"runs", rows}}.dump() << "\n";
+    out << json{{"protocol", s.protocol},
+                {"sweep", {{"id", sweep_id}, {"name", a.name}}},
+                {"runs", rows}}
+               .dump()
+        << "\n";
   } else {
     // The table every command prints (client/table.h), with the configuration last.
     std::vector<Table::Column> columns = {{"run"}};
@@ -263,6 +326,8 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
       table.Add(std::move(cells));
     }
     table.Print(out);
+    out << "sweep " << Printable(a.name) << " (id " << sweep_id << "): cdkf runs --tag sweep.id="
+        << sweep_id << " lists its runs\n";
   }
   if (failed > 0) {
     err << "cdkf sweep: " << failed << " of " << points->size() << " runs failed\n";
@@ -289,6 +354,12 @@ void RegisterSweep(CLI::App& app, SweepArgs& s, int& exit_code) {
   cmd->add_option("--window", s.service.window, "Batches in flight per run")
       ->check(CLI::Range(1, 256));
   cmd->add_flag("--json", s.service.json, "Print JSON instead of a table");
+  cmd->add_option("--tag", s.service.tags,
+                  "Tag every run KEY=VALUE (repeatable); the runs also carry the group's tags "
+                  "sweep (--name), sweep.id, sweep.base (the grid's preset) and sweep.point");
+  cmd->add_option("--note", s.service.note, "A note on every run (cdkf show prints it)");
+  cmd->add_option("--credentials", s.service.credential_dir,
+                  "Folder of the run credentials this client keeps (as cdkf submit's)");
   AddDdsOptions(cmd, s.service);
   cmd->callback([&s, &exit_code]() { exit_code = RunSweep(s, std::cout, std::cerr); });
 }

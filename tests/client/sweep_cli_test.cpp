@@ -74,6 +74,64 @@ TEST(SweepCliTest, EveryConfigurationOfTheGridIsTheRunOfThatConfiguration) {
   EXPECT_EQ(server.Stop(), 0);
 }
 
+// Issue 30: a sweep's runs were orphans (no tag, note, preset or client version; the client that
+// ran the sweep could not tag or delete them). Now they are one group this client owns.
+TEST(SweepCliTest, ASweepsRunsAreAGroupItsClientOwns) {
+  testing::TempDir tmp;
+  const std::string partition = "cdkf-sweep-group-" + std::to_string(::getpid());
+  testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition);
+  const std::string grid = tmp.File("grid.json");
+  std::ofstream(grid) << R"({"preset": "ab3dmot", "grid": {"tracker.min_hits": [1, 3]}})";
+  const std::string p = " --timeout 20000 --partition " + partition + " --credentials " +
+                        tmp.File("credentials");
+  std::string out;
+  ASSERT_EQ(Stdout("sweep --config-grid " + grid + DataArgs() +
+                       " --name minhits --tag study=hits --note 'two values' --json" + p,
+                   &out),
+            0)
+      << out;
+  const json sweep = json::parse(out);
+  const std::string id = sweep["sweep"]["id"].get<std::string>();
+  EXPECT_EQ(sweep["sweep"]["name"], "minhits");
+  ASSERT_EQ(id.size(), 16u) << out;
+  // A second sweep of the same name is another group.
+  ASSERT_EQ(Stdout("sweep --config-grid " + grid + DataArgs() + " --name minhits --json" + p, &out),
+            0);
+  EXPECT_NE(json::parse(out)["sweep"]["id"], id);
+
+  ASSERT_EQ(Stdout("runs --json --tag sweep.id=" + id + p, &out), 0) << out;
+  const json runs = json::parse(out)["runs"];
+  ASSERT_EQ(runs.size(), 2u) << out;
+  ASSERT_EQ(Stdout("runs --json --tag sweep=minhits" + p, &out), 0) << out;
+  EXPECT_EQ(json::parse(out)["runs"].size(), 4u) << out;
+  for (const json& r : runs) {
+    const std::string run = std::to_string(r["id"].get<int64_t>());
+    std::string shown;
+    ASSERT_EQ(Stdout("show " + run + " --json" + p, &shown), 0) << shown;
+    const json s = json::parse(shown)["run"];
+    EXPECT_EQ(s["preset"], "config:grid.json") << shown;
+    EXPECT_EQ(s["tags"]["study"], "hits") << shown;
+    EXPECT_EQ(s["tags"]["sweep"], "minhits") << shown;
+    EXPECT_EQ(s["tags"]["sweep.base"], "ab3dmot") << shown;
+    EXPECT_NE(s["tags"]["sweep.point"].get<std::string>().find("tracker.min_hits="),
+              std::string::npos)
+        << shown;
+    EXPECT_EQ(s["note"], "two values") << shown;
+    EXPECT_NE(s["client_version"], "") << shown;
+    // This user (another process, with the kept credential) tags and deletes the runs.
+    std::string changed;
+    EXPECT_EQ(Stdout("tag " + run + " reviewed=yes" + p, &changed), 0) << changed;
+    EXPECT_EQ(Stdout("delete " + run + p, &changed), 0) << changed;
+  }
+  ASSERT_EQ(Stdout("runs --json --tag sweep.id=" + id + p, &out), 0) << out;
+  EXPECT_EQ(json::parse(out)["runs"].size(), 0u) << out;
+  // The group's tags are the sweep's own.
+  EXPECT_EQ(Stdout("sweep --config-grid " + grid + DataArgs() + " --name x --tag sweep=mine" + p,
+                   &out),
+            2);
+  EXPECT_EQ(server.Stop(), 0);
+}
+
 TEST(SweepCliTest, AGridTheConfigurationDoesNotHaveIsRefusedBeforeAnythingIsSent) {
   testing::TempDir tmp;
   const std::string grid = tmp.File("grid.json");
