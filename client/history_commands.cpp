@@ -351,6 +351,42 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
+namespace {
+
+// The input fingerprints of a run's evaluation (server/input_fingerprint.h), as `cdkf show`
+// prints them; nothing for a run without them (not ended, or ended by an earlier server).
+void PrintInput(const json& evaluation, std::ostream& out) {
+  if (!evaluation.is_object() || !evaluation.contains("input") ||
+      !evaluation["input"].is_object()) {
+    return;
+  }
+  const json& in = evaluation["input"];
+  const auto count = [](const json& j, const char* key) {
+    return j.contains(key) && j[key].is_number_integer() ? std::to_string(j[key].get<int64_t>())
+                                                         : std::string("?");
+  };
+  out << "input:           sha256 " << Printable(TextOf(in, "sha256"), 64) << ", "
+      << count(in, "frames") << " frames, " << count(in, "boxes") << " boxes\n";
+  for (const json& agent : Part(in, "agents")) {
+    out << "  agent " << count(agent, "index") << ": " << count(agent, "frames") << " frames, "
+        << count(agent, "boxes") << " boxes, sha256 " << Printable(TextOf(agent, "sha256"), 64)
+        << "\n";
+  }
+  const json& labels = Part(in, "labels");
+  out << "  labels: " << count(labels, "frames") << " frames, " << count(labels, "boxes")
+      << " boxes, sha256 " << Printable(TextOf(labels, "sha256"), 64) << "\n";
+  const json& sequences = Part(in, "sequences");
+  std::string list;
+  for (const json& q : Part(sequences, "list")) {
+    list += (list.empty() ? "" : ", ") + Printable(TextOf(q, "name"), 128) + " " +
+            count(q, "first") + "-" + count(q, "last");
+  }
+  out << "  sequences: " << list << " (sha256 " << Printable(TextOf(sequences, "sha256"), 64)
+      << ")\n";
+}
+
+}  // namespace
+
 int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<History> history = OpenHistory(a, err, "show", &code);
@@ -386,6 +422,7 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
             Printable(v.is_string() ? v.get<std::string>() : "", 256);
   field("tags", tags);
   field("note", Printable(TextOf(r, "note"), 4096));
+  PrintInput(j["evaluation"], out);
   out << "configuration:\n";
   if (j.contains("config") && j["config"].is_object()) {
     std::string text = j["config"].dump(2);

@@ -187,6 +187,7 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
   rows.reserve(frames.size());
   for (const FrameInput& f : frames) {
     boxes_tracked_ += BoxesOf(f);
+    input_.Add(f);
     if (!pipeline_ || f.sequence != sequence_) {
       if (pipeline_) {
         next_track_id_ = pipeline_->next_id();
@@ -300,7 +301,11 @@ Result<std::string> RunSession::Evaluate(const Caller& caller, const ServiceLimi
     }
     return evaluation.status().WithPrefix(what);
   }
-  return evaluation;
+  // What the evaluation was computed on (input_fingerprint.h): a comparison of two runs checks
+  // it. The document is the server's own, just made.
+  nlohmann::json document = nlohmann::json::parse(*evaluation);
+  document["input"] = input_.Document();
+  return document.dump();
 }
 
 Status RunSession::Complete(const std::string& evaluation_json, SharedStore& store) {

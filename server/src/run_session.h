@@ -33,6 +33,7 @@
 
 #include "cdkf/mutex.h"
 #include "cdkf/server/frames.h"
+#include "cdkf/server/input_fingerprint.h"
 #include "cdkf/server/tracking_service.h"
 #include "failure_ledger.h"
 #include "shared_store.h"
@@ -148,6 +149,7 @@ class RunSession {
   int64_t next_batch_ GUARDED_BY(track_mu_) = 0;         // the next batch to track
   std::map<int, int> last_match_ GUARDED_BY(track_mu_);  // ID-switch state of the sequence
   std::vector<eval::SequenceData> eval_input_ GUARDED_BY(track_mu_);  // per sequence, in order
+  InputFingerprint input_ GUARDED_BY(track_mu_);  // what the run received: the evaluation's input
   // The sequences with a frame that carries ground truth: the ones evaluated.
   std::set<std::string> labelled_sequences_ GUARDED_BY(track_mu_);
   std::chrono::steady_clock::time_point last_activity_ GUARDED_BY(track_mu_) =
