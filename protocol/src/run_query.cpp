@@ -1,6 +1,7 @@
 #include "cdkf/protocol/run_query.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
@@ -17,8 +18,8 @@ namespace {
 using nlohmann::json;
 
 constexpr const char* kNumberFields[] = {"id", "frames", "iou"};
-constexpr const char* kTextFields[] = {"name",    "preset",   "dataset", "status",
-                                       "created", "protocol", "note"};
+constexpr const char* kTextFields[] = {"name",     "preset", "dataset", "status", "created",
+                                       "protocol", "note",   "input"};
 constexpr const char* kProtocols[] = {"ab3dmot", "3d"};
 
 bool In(const std::string& key, const auto& names) {
@@ -39,7 +40,7 @@ std::string UnknownKey(const std::string& key) {
     if (In(head, kProtocols) && dataset::FindMetric(rest) != nullptr) return "";
   }
   return "unknown key '" + key + "' (a metric: " + dataset::MetricList() +
-         "; PROTOCOL.METRIC with PROTOCOL ab3dmot or 3d; id frames iou name preset dataset "
+         "; PROTOCOL.METRIC with PROTOCOL ab3dmot or 3d; id frames iou name preset dataset input "
          "status created protocol note; tag.KEY; config.PATH)";
 }
 
@@ -57,6 +58,7 @@ struct Candidate {
   // Every protocol's, as "PROTOCOL.METRIC" (the parsed evaluation is not kept: 1,000 runs of
   // V2V4Real's 32 sequences held 140 MB of it).
   std::map<std::string, double> by_protocol;
+  std::string input;                       // the evaluation's input fingerprint ("": none)
   json config;                             // parsed on first use of config.PATH
   bool config_parsed = false;
 };
@@ -92,6 +94,7 @@ Value ValueOf(Candidate& c, const std::string& key) {
   if (key == "created") return r.created;
   if (key == "protocol") return r.info.protocol;
   if (key == "note") return r.info.note;
+  if (key == "input") return c.input.empty() ? Value{} : Value{c.input};
   if (dataset::FindMetric(key) != nullptr) {
     const auto it = c.headline.find(key);
     return it == c.headline.end() ? Value{} : Value{it->second};
@@ -245,7 +248,18 @@ void ReadMetrics(RunReader& reader, Candidate* c) {
     for (const char* p : kProtocols) {
       MetricsOf(evaluation, p, std::string(p) + ".", &c->by_protocol);
     }
+    if (const auto in = evaluation.find("input"); in != evaluation.end() && in->is_object()) {
+      if (const auto sha = in->find("sha256"); sha != in->end() && sha->is_string()) {
+        c->input = sha->get<std::string>();
+      }
+    }
   }
+}
+
+// Whether `text` is an input fingerprint (64 hex digits): then --dataset matches it.
+bool IsFingerprint(const std::string& text) {
+  return text.size() == 64 &&
+         std::all_of(text.begin(), text.end(), [](char ch) { return std::isxdigit(ch) != 0; });
 }
 
 }  // namespace
@@ -259,7 +273,9 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
     CDKF_ASSIGN_OR_RETURN(filter.status, storage::ParseRunStatus(r.status));
   }
   filter.since = r.since;
-  filter.dataset = r.dataset;
+  // --dataset is a data set's name, or the fingerprint of a run's input (its evaluation's
+  // input.sha256: the same data under any name or path).
+  if (!IsFingerprint(r.dataset)) filter.dataset = r.dataset;
   filter.owner = owner;
   for (const std::string& t : r.tags) {
     CDKF_ASSIGN_OR_RETURN(auto tag, ParseTagFilter(t));
@@ -268,6 +284,10 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
   std::vector<RunCondition> conditions;
   for (const std::string& w : r.where) {
     CDKF_ASSIGN_OR_RETURN(RunCondition c, ParseRunCondition(w));
+    conditions.push_back(std::move(c));
+  }
+  if (IsFingerprint(r.dataset)) {
+    CDKF_ASSIGN_OR_RETURN(RunCondition c, ParseRunCondition("input == " + Lower(r.dataset)));
     conditions.push_back(std::move(c));
   }
   CDKF_ASSIGN_OR_RETURN(RunSort sort, ParseRunSort(r.sort.empty() ? "id" : r.sort));

@@ -54,6 +54,23 @@ TEST(InputFingerprintCliTest, TheSameFilesAnywhereGiveTheSameFingerprintsAndTheE
   EXPECT_EQ(ego["agents"][0]["sha256"], both["agents"][0]["sha256"]);
   EXPECT_EQ(ego["labels"], both["labels"]);
   EXPECT_EQ(ego["sequences"], both["sequences"]);
+  // runs --dataset takes the fingerprint: the two runs of the same data, not the ego's.
+  std::string listed;
+  ASSERT_EQ(Stdout("runs --json --dataset " + both["sha256"].get<std::string>() +
+                       " --partition " + partition,
+                   &listed),
+            0)
+      << listed;
+  const json runs = json::parse(listed)["runs"];
+  ASSERT_EQ(runs.size(), 2u) << listed;
+  EXPECT_EQ(runs[0]["name"], "both");
+  EXPECT_EQ(runs[1]["name"], "copy");
+  ASSERT_EQ(Stdout("runs --json --where 'input==" + ego["sha256"].get<std::string>() +
+                       "' --partition " + partition,
+                   &listed),
+            0)
+      << listed;
+  EXPECT_EQ(json::parse(listed)["runs"].size(), 1u) << listed;
   std::string shown;
   ASSERT_EQ(testing::RunBinary("show 1 --partition " + partition, &shown), 0) << shown;
   EXPECT_NE(shown.find(both["sha256"].get<std::string>()), std::string::npos) << shown;

@@ -13,7 +13,9 @@
 //     own protocol, or PROTOCOL.METRIC for another (3d.samota, ab3dmot.mota): the stored
 //     evaluation's overall summary (the mean over its classes when it has several);
 //   - a field of the run: id, frames, iou (numbers); name, preset, dataset, status, created,
-//     protocol, note (text);
+//     protocol, note (text); input, the SHA-256 fingerprint of what its evaluation was computed
+//     on (server/input_fingerprint.h; text; QueryRunsRequest::dataset of 64 hex digits matches
+//     it instead of the data set's name);
 //   - tag.KEY: the value of a tag (text);
 //   - config.A.B...: a value of the run's configuration (a number, a string or true/false).
 // OP is one of >= <= > < == !=. Against a number a value compares as a number; against text as
