@@ -125,6 +125,10 @@ struct ServiceArgs {
   int64_t limit = 0, offset = 0;         // runs --limit --offset
   std::vector<int64_t> run_ids;          // compare RUN RUN...
   std::string metric = "samota";         // compare --per-sequence --metric
+  int bootstrap = 1000;                  // compare --bootstrap: resamples of the sequences
+  uint64_t bootstrap_seed = 1;           // compare --seed
+  double confidence = 0.95;              // compare --confidence: coverage of the intervals
+  bool allow_different_data = false;     // compare --allow-different-data
   bool csv = false;                      // --csv: tables as CSV
 };
 void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);

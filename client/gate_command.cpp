@@ -24,6 +24,7 @@
 
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/eval_json.h"
+#include "cdkf/dataset/evaluated_data.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
@@ -215,56 +216,9 @@ Result<IncreaseLimit> ParseIncrease(const std::string& text) {
   return inc;
 }
 
-// What an evaluation was made of: two evaluations compare only when these agree. A field a
-// document does not record is unknown (empty / NaN / -1) and not compared.
-struct Evaluated {
-  std::string protocol;
-  double iou = NAN;
-  int64_t sequences = -1, frames = -1;
-  std::string object_class;
-
-  std::string Describe() const {
-    std::string d = "protocol " + (protocol.empty() ? std::string("?") : protocol);
-    char iou_text[32];
-    std::snprintf(iou_text, sizeof iou_text, "%g", iou);
-    d += std::string(", IoU ") + (std::isfinite(iou) ? iou_text : "?");
-    d += ", " + (sequences >= 0 ? std::to_string(sequences) : std::string("?")) + " sequences";
-    d += ", " + (frames >= 0 ? std::to_string(frames) : std::string("?")) + " frames";
-    if (!object_class.empty()) d += ", class " + object_class;
-    return d;
-  }
-  json ToJson() const {
-    return {{"protocol", protocol.empty() ? json(nullptr) : json(protocol)},
-            {"iou", std::isfinite(iou) ? json(iou) : json(nullptr)},
-            {"sequences", sequences >= 0 ? json(sequences) : json(nullptr)},
-            {"frames", frames >= 0 ? json(frames) : json(nullptr)},
-            {"class", object_class.empty() ? json(nullptr) : json(object_class)}};
-  }
-  // The fields both know that differ, named ("protocol ab3dmot vs 3d"); empty when they agree.
-  std::vector<std::string> Mismatches(const Evaluated& o) const {
-    std::vector<std::string> out;
-    if (!protocol.empty() && !o.protocol.empty() && protocol != o.protocol) {
-      out.push_back("protocol " + protocol + " vs " + o.protocol);
-    }
-    if (std::isfinite(iou) && std::isfinite(o.iou) && std::abs(iou - o.iou) > 1e-12) {
-      out.push_back("IoU " + Fmt(iou, false) + " vs " + Fmt(o.iou, false));
-    }
-    if (sequences >= 0 && o.sequences >= 0 && sequences != o.sequences) {
-      out.push_back(std::to_string(sequences) + " vs " + std::to_string(o.sequences) +
-                    " sequences");
-    }
-    if (frames >= 0 && o.frames >= 0 && frames != o.frames) {
-      out.push_back(std::to_string(frames) + " vs " + std::to_string(o.frames) + " frames");
-    }
-    if (!object_class.empty() && !o.object_class.empty() && object_class != o.object_class) {
-      out.push_back("class " + object_class + " vs " + o.object_class);
-    }
-    return out;
-  }
-  bool AllUnknown() const {
-    return protocol.empty() && !std::isfinite(iou) && sequences < 0 && frames < 0;
-  }
-};
+// What an evaluation was made of (cdkf/dataset/evaluated_data.h): a baseline compares only
+// when DataDifferences finds none, the check cdkf compare makes between runs.
+using Evaluated = dataset::EvaluatedData;
 
 int64_t IntOr(const json& j, const char* key, int64_t fallback) {
   return j.is_object() && j.contains(key) && j[key].is_number_integer() ? j[key].get<int64_t>()
@@ -272,20 +226,6 @@ int64_t IntOr(const json& j, const char* key, int64_t fallback) {
 }
 double DoubleOr(const json& j, const char* key) {
   return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN;
-}
-
-// Of a stored evaluation document (the server's: iou, overall.<protocol>, per_sequence).
-Evaluated EvaluatedOfStored(const json& evaluation, const std::string& protocol, int64_t frames) {
-  Evaluated e;
-  e.protocol = protocol;
-  e.iou = DoubleOr(evaluation, "iou");
-  if (evaluation.contains("per_sequence") && evaluation["per_sequence"].is_object()) {
-    e.sequences = static_cast<int64_t>(evaluation["per_sequence"].size());
-  }
-  e.frames = frames;
-  e.object_class = TextOf(evaluation, "class");
-  if (e.object_class.empty()) e.object_class = "car";  // the server evaluates cars
-  return e;
 }
 
 // Of an object with the fields protocol, iou, sequences, frames and class: cdkf eval --json's top
@@ -308,7 +248,7 @@ Evaluated EvaluatedOfBaseline(const json& j, const std::string& protocol) {
   if (j.contains("evaluation") && j["evaluation"].is_object()) {  // cdkf summary / submit
     int64_t frames = IntOr(j, "frames", -1);
     if (j.contains("run")) frames = IntOr(j["run"], "frames", frames);
-    return EvaluatedOfStored(j["evaluation"], protocol, frames);
+    return dataset::EvaluatedOfStored(j["evaluation"], protocol, frames);
   }
   return EvaluatedOfFields(j);  // cdkf eval --json
 }
@@ -466,7 +406,7 @@ int FetchRun(const GateArgs& a, json* metrics, Evaluated* evaluated, json* run,
     return kExitServerError;
   }
   *metrics = e["overall"][a.protocol];
-  *evaluated = EvaluatedOfStored(e, a.protocol, IntOr(j["run"], "frames", -1));
+  *evaluated = dataset::EvaluatedOfStored(e, a.protocol, IntOr(j["run"], "frames", -1));
   *source = "run " + std::to_string(a.run_id) + " '" + j["run"].value("name", "") +
             "' (partition " + a.service.partition + ")";
   return kExitOk;
@@ -571,9 +511,10 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
   cmd->add_option("--baseline", a.baseline,
                   "Baseline summary: cdkf eval --json, cdkf gate --json or cdkf summary --json "
                   "output");
-  cmd->add_flag("--allow-mismatch", a.allow_mismatch,
-                "Compare with a --baseline evaluated another way (protocol, IoU, class, "
-                "sequences or frames), with a warning; without it that exits 2");
+  cmd->add_flag("--allow-mismatch,--allow-different-data", a.allow_mismatch,
+                "Compare with a --baseline evaluated another way or on other data (protocol, "
+                "IoU, class, sequences, frames or ground-truth boxes per sequence), with a "
+                "warning; without it that exits 2");
   cmd->add_option("--max-drop", a.max_drop,
                   "Percentage points a percentage metric may get worse than the baseline");
   cmd->add_option("--max-increase", a.max_increase,
@@ -653,10 +594,10 @@ int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
           << " does not say what it evaluated (protocol, IoU, sequences): not checked against "
           << evaluated.Describe() << "\n";
     }
-    const std::vector<std::string> differ = base_evaluated.Mismatches(evaluated);
+    const std::vector<std::string> differ =
+        dataset::DataDifferences(base_evaluated, evaluated, "the baseline", "this evaluation");
     if (!differ.empty()) {
-      std::string list;
-      for (const std::string& d : differ) list += (list.empty() ? "" : "; ") + d;
+      const std::string list = dataset::JoinDifferences(differ);
       err << kPrefix << (a.allow_mismatch ? "warning: " : "") << "--baseline " << a.baseline
           << " evaluated " << base_evaluated.Describe() << ", this evaluation "
           << evaluated.Describe() << " (baseline vs now: " << list << ")"

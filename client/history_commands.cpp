@@ -10,6 +10,8 @@
 
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/bounded_json.h"
+#include "cdkf/dataset/evaluated_data.h"
+#include "cdkf/dataset/paired_bootstrap.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
@@ -89,19 +91,57 @@ json Delta(const json& a, const json& b, const dataset::MetricInfo& m) {
   return std::round((b.get<double>() - a.get<double>()) * 100) / 100;
 }
 
-// "better" / "worse" / "" for a delta of `m`.
-std::string Mark(const json& delta, const dataset::MetricInfo& m) {
-  if (!delta.is_number() || m.better == dataset::Better::kNeither) return "";
-  const double d = delta.get<double>();
-  if (std::abs(d) < 1e-9) return "";
-  return (d > 0) == (m.better == dataset::Better::kHigher) ? "better" : "worse";
+double Round2(double v) { return std::round(v * 100) / 100; }
+
+// The headline metric of each family (AB3DMOT, CLEAR, HOTA, identity), for the line that says
+// where they disagree.
+constexpr const char* kFamilyHeadlines[] = {"samota", "mota", "hota", "idf1"};
+
+constexpr const char* kRecombinationNote =
+    "approximate: a resample's overall is the sequences' values weighted by their ground-truth "
+    "boxes (precision by tp + fp, MOTP by tp; counts summed), not the evaluator's own "
+    "combination, and the interval is centred on the stored overall difference";
+
+// "better" / "worse" when the interval of a delta of `m` excludes 0, "~" when it does not, ""
+// for a metric with no better direction, no interval or an interval [0, 0] of a delta 0 (the
+// same value).
+std::string Mark(const json& delta, const json& interval, const dataset::MetricInfo& m) {
+  if (!delta.is_number() || !interval.is_array() || m.better == dataset::Better::kNeither) {
+    return "";
+  }
+  const double d = delta.get<double>(), low = interval[0].get<double>(),
+               high = interval[1].get<double>();
+  constexpr double kEps = 1e-9;
+  if (std::abs(d) < kEps && std::abs(low) < kEps && std::abs(high) < kEps) return "";
+  if (low <= kEps && high >= -kEps) return "~";
+  return (low > 0) == (m.better == dataset::Better::kHigher) ? "better" : "worse";
 }
 
-std::string SignedCell(const json& delta, const dataset::MetricInfo& m) {
+std::string Signed(double v, int decimals) {
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), "%+.*f", decimals, v);
+  std::string s = buf;
+  if (s == "-0.00" || s == "-0") s = "+" + s.substr(1);
+  return s;
+}
+
+// A delta without a mark ("+1.23", "-4", "n/a").
+std::string SignedDelta(const json& delta, const dataset::MetricInfo& m) {
   if (!delta.is_number()) return "n/a";
   std::string s = FormatMetric(delta, m);
   if (delta.get<double>() > 0) s = "+" + s;
-  const std::string mark = Mark(delta, m);
+  return s;
+}
+
+// "+1.23 [-0.50, +2.90] ~": the delta, its interval and its mark.
+std::string DeltaCell(const json& delta, const json& interval, const std::string& mark,
+                      const dataset::MetricInfo& m) {
+  std::string s = SignedDelta(delta, m);
+  if (interval.is_array()) {
+    const int decimals = m.percent ? 2 : 0;
+    s += " [" + Signed(interval[0].get<double>(), decimals) + ", " +
+         Signed(interval[1].get<double>(), decimals) + "]";
+  }
   return mark.empty() ? s : s + " " + mark;
 }
 
@@ -197,7 +237,8 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
   show->callback([&] { exit_code = RunShow(a, std::cout, std::cerr); });
 
   CLI::App* compare = app.add_subcommand(
-      "compare", "Runs' metrics side by side, each against the first, with better/worse marks");
+      "compare", "Runs' metrics side by side, each against the first, with a paired-bootstrap "
+                 "interval per difference: better / worse only where it excludes 0, else ~");
   compare->add_option("runs", a.run_ids, "Run ids, two or more; the first is the baseline")
       ->required()
       ->expected(2, 64)
@@ -210,6 +251,16 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
                    ? std::string()
                    : "unknown metric '" + v + "' (one of " + dataset::MetricList() + ")";
       });
+  compare->add_option("--bootstrap", a.bootstrap,
+                      "Resamples of the sequences for the intervals (paired bootstrap)")
+      ->check(CLI::Range(1, dataset::kMaxResamples));
+  compare->add_option("--seed", a.bootstrap_seed, "Seed of the resamples (the same seed, the "
+                                                  "same intervals)");
+  compare->add_option("--confidence", a.confidence, "Coverage of the intervals, in (0, 1)");
+  compare->add_flag("--allow-different-data", a.allow_different_data,
+                    "Compare runs whose evaluated data differ (sequences, frames, ground-truth "
+                    "boxes per sequence, classes, protocol or IoU), saying so above every "
+                    "table; without it that exits 2 naming the difference");
   compare->add_flag("--csv", a.csv, "Print CSV instead of tables");
   add_common(compare, true);
   compare->callback([&] { exit_code = RunCompare(a, std::cout, std::cerr); });
@@ -413,6 +464,14 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     err << "cdkf compare: give two or more runs\n";
     return kExitUsage;
   }
+  dataset::BootstrapOptions boot;
+  boot.resamples = a.bootstrap;
+  boot.seed = a.bootstrap_seed;
+  boot.confidence = a.confidence;
+  if (Status st = dataset::CheckBootstrapOptions(boot); !st.ok()) {
+    err << "cdkf compare: " << st.message() << "\n";
+    return kExitUsage;
+  }
   int code = 0;
   std::unique_ptr<History> history = OpenHistory(a, err, "compare", &code);
   if (!history) return code;
@@ -428,57 +487,172 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     s.erase("config");
     summaries.push_back(std::move(s));
   }
-  // Each run with its overall metrics, per sequence, and its deltas from the first run.
+  // Different data is refused before anything is printed (the check cdkf gate makes of a
+  // baseline: dataset::DataDifferences).
+  auto data_of = [](const json& s) {
+    return dataset::EvaluatedOfStored(s["evaluation"], TextOf(s["run"], "protocol"),
+                                      s["run"].value("frames", int64_t{-1}));
+  };
+  const dataset::EvaluatedData base_data = data_of(summaries.front());
+  json differences = json::array();
+  std::vector<std::string> different_lines;  // "run 1 vs run 8: ..."
+  for (size_t i = 1; i < summaries.size(); ++i) {
+    const std::string a_name = "run " + std::to_string(ids[0]);
+    const std::string b_name = "run " + std::to_string(ids[i]);
+    const std::vector<std::string> d =
+        dataset::DataDifferences(base_data, data_of(summaries[i]), a_name, b_name);
+    if (d.empty()) continue;
+    differences.push_back({{"run", ids[i]}, {"differences", d}});
+    different_lines.push_back(a_name + " vs " + b_name + ": " + dataset::JoinDifferences(d));
+    if (!a.allow_different_data) {
+      err << "cdkf compare: " << a_name << " and " << b_name << " evaluated different data ("
+          << a_name << " vs " << b_name << ": " << dataset::JoinDifferences(d)
+          << "): not comparable; compare runs of the same data, or give "
+             "--allow-different-data to compare anyway\n";
+      return kExitUsage;
+    }
+  }
+  // The pairing: the baseline's sequences; a run is paired when it has exactly those.
+  std::vector<std::string> sequences;
+  for (const auto& [name, v] : Part(summaries.front()["evaluation"], "per_sequence").items())
+    sequences.push_back(name);
+  auto paired = [&](const json& s) {
+    const json& per = Part(s["evaluation"], "per_sequence");
+    if (per.size() != sequences.size()) return false;
+    for (const std::string& name : sequences)
+      if (!per.contains(name)) return false;
+    return !sequences.empty();
+  };
+  const std::vector<std::vector<int>> resamples = dataset::DrawResamples(sequences.size(), boot);
+
+  // Each run with its overall metrics, per sequence, its deltas from the first run, their
+  // intervals and marks, and the families' verdicts.
   json result = {{"baseline", ids.front()}, {"runs", json::array()}};
   for (const json& s : summaries) {
-    json entry = {{"run", s["run"]}, {"evaluation", s["evaluation"]}, {"delta", json::object()}};
+    const bool pair = paired(s);
+    json entry = {{"run", s["run"]},           {"evaluation", s["evaluation"]},
+                  {"delta", json::object()},   {"interval", json::object()},
+                  {"mark", json::object()},    {"families", json::object()},
+                  {"paired", pair}};
     for (eval::Protocol protocol : eval::kReportedProtocols) {
       const char* p = eval::ProtocolName(protocol);
-      json d = json::object();
+      json d = json::object(), in = json::object(), mk = json::object();
       for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
-        d[m.key] = Delta(OverallOf(summaries.front(), p).value(m.key, json(nullptr)),
-                         OverallOf(s, p).value(m.key, json(nullptr)), m);
+        const json va = OverallOf(summaries.front(), p).value(m.key, json(nullptr));
+        const json vb = OverallOf(s, p).value(m.key, json(nullptr));
+        d[m.key] = Delta(va, vb, m);
+        in[m.key] = nullptr;
+        if (pair && va.is_number() && vb.is_number()) {
+          const dataset::Recombination r = dataset::RecombinationOf(m);
+          const json& per_a = Part(summaries.front()["evaluation"], "per_sequence");
+          const json& per_b = Part(s["evaluation"], "per_sequence");
+          Result<dataset::DeltaInterval> ci = dataset::PairedBootstrap(
+              dataset::SequenceValuesOf(per_a, sequences, p, m),
+              dataset::SequenceValuesOf(per_b, sequences, p, m), r.combine, resamples,
+              boot.confidence, vb.get<double>() - va.get<double>());
+          if (ci.ok()) in[m.key] = {Round2(ci->low), Round2(ci->high)};
+        }
+        mk[m.key] = Mark(d[m.key], in[m.key], m);
       }
+      json families = {{"better", json::array()}, {"worse", json::array()},
+                       {"within_noise", json::array()}};
+      for (const char* key : kFamilyHeadlines) {
+        const std::string mark = mk[key].get<std::string>();
+        const char* label = dataset::FindMetric(key)->label;
+        if (mark == "better") families["better"].push_back(label);
+        if (mark == "worse") families["worse"].push_back(label);
+        if (mark == "~") families["within_noise"].push_back(label);
+      }
+      families["disagree"] = !families["better"].empty() && !families["worse"].empty();
       entry["delta"][p] = std::move(d);
+      entry["interval"][p] = std::move(in);
+      entry["mark"][p] = std::move(mk);
+      entry["families"][p] = std::move(families);
     }
     result["runs"].push_back(std::move(entry));
   }
+  result["bootstrap"] = {{"resamples", boot.resamples},
+                         {"seed", boot.seed},
+                         {"confidence", boot.confidence},
+                         {"sequences", sequences.size()},
+                         {"recombination", kRecombinationNote}};
+  result["data"] = {{"same", differences.empty()},
+                    {"allowed", a.allow_different_data},
+                    {"differences", differences}};
   if (a.json) {
     out << result.dump() << "\n";
     return kExitOk;
   }
+  char confidence[16];
+  std::snprintf(confidence, sizeof confidence, "%g%%", boot.confidence * 100);
   if (!a.csv) {
     for (size_t i = 0; i < summaries.size(); ++i) {
       out << (i == 0 ? "baseline " : "         ") << RunLabel(summaries[i]["run"]) << " ("
           << Printable(TextOf(summaries[i]["run"], "preset"), 64) << ")\n";
     }
+    out << "intervals: " << confidence << " paired bootstrap over the " << sequences.size()
+        << " sequences (" << boot.resamples << " resamples, seed " << boot.seed
+        << "); better / worse only where the interval excludes 0, else ~\n"
+        << "  " << kRecombinationNote << "\n";
+    for (size_t i = 1; i < summaries.size(); ++i) {
+      if (!result["runs"][i]["paired"].get<bool>()) {
+        out << "  run " << ids[i] << ": no intervals and no marks: its sequences are not run "
+            << ids[0] << "'s\n";
+      }
+    }
   }
+  // Under --allow-different-data every table says that it compares different data.
+  auto different_data = [&] {
+    for (const std::string& line : different_lines)
+      (a.csv ? err : out) << "DIFFERENT DATA (--allow-different-data): " << line << "\n";
+  };
   for (eval::Protocol protocol : eval::kReportedProtocols) {
     const char* p = eval::ProtocolName(protocol);
     std::vector<Table::Column> columns = {{"protocol", true}, {"metric", true}};
     columns.push_back({"run " + std::to_string(ids[0])});
     for (size_t i = 1; i < ids.size(); ++i) {
       columns.push_back({"run " + std::to_string(ids[i])});
-      columns.push_back({"vs " + std::to_string(ids[0]), true});
+      columns.push_back({"vs " + std::to_string(ids[0]) + " [" + confidence + " interval]", true});
     }
     Table t(columns);
     for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
       std::vector<std::string> row = {p, m.label};
       for (size_t i = 0; i < summaries.size(); ++i) {
         row.push_back(FormatMetric(OverallOf(summaries[i], p).value(m.key, json(nullptr)), m));
-        if (i > 0) row.push_back(SignedCell(result["runs"][i]["delta"][p][m.key], m));
+        if (i == 0) continue;
+        const json& r = result["runs"][i];
+        row.push_back(DeltaCell(r["delta"][p][m.key], r["interval"][p][m.key],
+                                r["mark"][p][m.key].get<std::string>(), m));
       }
       t.Add(std::move(row));
     }
     if (!a.csv) out << "\n";
+    different_data();
     t.Print(out, a.csv);
+    if (a.csv) continue;
+    for (size_t i = 1; i < summaries.size(); ++i) {
+      const json& f = result["runs"][i]["families"][p];
+      if (!f["disagree"].get<bool>()) continue;
+      auto names = [](const json& list) {
+        std::string s;
+        for (size_t k = 0; k < list.size(); ++k)
+          s += (k == 0 ? "" : k + 1 == list.size() ? " and " : ", ") + list[k].get<std::string>();
+        return s;
+      };
+      out << "metric families disagree, run " << ids[i] << " vs " << ids[0] << " (" << p
+          << "): " << names(f["better"]) << (f["better"].size() > 1 ? " say" : " says")
+          << " better; " << names(f["worse"]) << (f["worse"].size() > 1 ? " say" : " says")
+          << " worse";
+      if (!f["within_noise"].empty()) out << "; " << names(f["within_noise"]) << ": ~";
+      out << "\n";
+    }
   }
   if (a.per_sequence) {
     const dataset::MetricInfo& m = *dataset::FindMetric(a.metric);
-    std::set<std::string> sequences;
+    std::set<std::string> names;
     for (const json& s : summaries)
       for (const auto& [name, v] : Part(s["evaluation"], "per_sequence").items())
-        sequences.insert(name);
+        names.insert(name);
     for (eval::Protocol protocol : eval::kReportedProtocols) {
       const char* p = eval::ProtocolName(protocol);
       std::vector<Table::Column> columns = {{"protocol", true}, {"sequence", true}};
@@ -488,7 +662,7 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
         columns.push_back({"vs " + std::to_string(ids[0]), true});
       }
       Table t(columns);
-      for (const std::string& seq : sequences) {
+      for (const std::string& seq : names) {
         std::vector<std::string> row = {p, Printable(seq, 64)};
         auto value = [&](size_t i) {
           return Part(Part(Part(summaries[i]["evaluation"], "per_sequence"), seq), p)
@@ -496,11 +670,14 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
         };
         for (size_t i = 0; i < summaries.size(); ++i) {
           row.push_back(FormatMetric(value(i), m));
-          if (i > 0) row.push_back(SignedCell(Delta(value(0), value(i), m), m));
+          if (i > 0) row.push_back(SignedDelta(Delta(value(0), value(i), m), m));
         }
         t.Add(std::move(row));
       }
-      if (!a.csv) out << "\n" << m.label << " per sequence\n";
+      if (!a.csv) {
+        out << "\n" << m.label << " per sequence (one sequence each: no interval, no mark)\n";
+      }
+      different_data();
       t.Print(out, a.csv);
     }
   }

@@ -61,6 +61,8 @@ add_library(cdkf_dataset
   src/error_model_io.cpp
   src/eval_json.cpp
   src/bounded_json.cpp
+  src/paired_bootstrap.cpp
+  src/evaluated_data.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )
 target_include_directories(cdkf_dataset PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -116,7 +116,7 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   ASSERT_EQ(Cdkf("runs --json --tag split=val" + p, &out), 0);
   EXPECT_EQ(Ids(json::parse(out)), (std::vector<int64_t>{1}));
 
-  // compare of three runs: each against the first, counts as integers, marks, per sequence.
+  // compare of three runs: each against the first, counts as integers, intervals, per sequence.
   ASSERT_EQ(Cdkf("compare 1 2 3 --json" + p, &out), 0);
   const json cmp = json::parse(out);
   ASSERT_EQ(cmp["runs"].size(), 3u);
@@ -129,11 +129,14 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
               r["evaluation"]["overall"]["3d"]["ids"].get<int64_t>() -
                   cmp["runs"][0]["evaluation"]["overall"]["3d"]["ids"].get<int64_t>());
     EXPECT_FALSE(r["evaluation"]["per_sequence"].empty());
+    EXPECT_TRUE(r["interval"]["3d"]["samota"].is_array()) << r["interval"];
   }
   ASSERT_EQ(Cdkf("compare 1 2 3 --per-sequence --metric mota" + p, &out), 0);
   EXPECT_NE(out.find("MOTA per sequence"), std::string::npos) << out;
   EXPECT_NE(out.find("run 3"), std::string::npos) << out;
-  EXPECT_TRUE(out.find(" better") != std::string::npos || out.find(" worse") != std::string::npos)
+  // One sequence each has no interval: the per-sequence deltas are not marked.
+  EXPECT_NE(out.find("MOTA per sequence (one sequence each: no interval, no mark)"),
+            std::string::npos)
       << out;
   EXPECT_EQ(testing::RunBinary("compare 1" + p, &out), 2);
 
