@@ -594,6 +594,10 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
         << " sequences (" << boot.resamples << " resamples, seed " << boot.seed
         << "); better / worse only where the interval excludes 0, else ~\n"
         << "  " << kRecombinationNote << "\n";
+    if (sequences.size() < 10) {
+      out << "  only " << sequences.size()
+          << " sequences: few distinct resamples, so the intervals are coarse\n";
+    }
     for (size_t i = 1; i < summaries.size(); ++i) {
       if (!result["runs"][i]["paired"].get<bool>()) {
         out << "  run " << ids[i] << ": no intervals and no marks: its sequences are not run "
