@@ -53,7 +53,7 @@ json EvaluatedData::ToJson() const {
 
 bool EvaluatedData::AllUnknown() const {
   return protocol.empty() && !std::isfinite(iou) && sequences < 0 && frames < 0 &&
-         !per_sequence && input_fingerprint.empty();
+         !per_sequence && input_fingerprint.empty() && labels_fingerprint.empty();
 }
 
 std::vector<std::string> DataDifferences(const EvaluatedData& a, const EvaluatedData& b,
@@ -67,10 +67,6 @@ std::vector<std::string> DataDifferences(const EvaluatedData& a, const Evaluated
   }
   if (!a.object_class.empty() && !b.object_class.empty() && a.object_class != b.object_class) {
     out.push_back("class " + a.object_class + " vs " + b.object_class);
-  }
-  if (!a.input_fingerprint.empty() && !b.input_fingerprint.empty() &&
-      a.input_fingerprint != b.input_fingerprint) {
-    out.push_back("input fingerprint " + a.input_fingerprint + " vs " + b.input_fingerprint);
   }
   // The sequences: by name where both name them, else by count.
   std::vector<std::string> only_a, only_b;
@@ -114,6 +110,17 @@ std::vector<std::string> DataDifferences(const EvaluatedData& a, const Evaluated
       }
     }
   }
+  // Last: a different fingerprint says only that something differs, which the above may name.
+  if (!a.input_fingerprint.empty() && !b.input_fingerprint.empty() &&
+      a.input_fingerprint != b.input_fingerprint) {
+    out.push_back("input fingerprint " + a.input_fingerprint.substr(0, 12) + "... vs " +
+                  b.input_fingerprint.substr(0, 12) + "... (other detections or agents)");
+  }
+  if (!a.labels_fingerprint.empty() && !b.labels_fingerprint.empty() &&
+      a.labels_fingerprint != b.labels_fingerprint) {
+    out.push_back("labels fingerprint " + a.labels_fingerprint.substr(0, 12) + "... vs " +
+                  b.labels_fingerprint.substr(0, 12) + "... (other ground truth)");
+  }
   return out;
 }
 
@@ -149,6 +156,26 @@ EvaluatedData EvaluatedOfStored(const json& evaluation, const std::string& proto
       named[name] = s;
     }
     e.per_sequence = std::move(named);
+  }
+  // What the server received (server/input_fingerprint.h): the fingerprints, and each evaluated
+  // sequence's frames. Documents of earlier servers have none.
+  if (evaluation.is_object() && evaluation.contains("input") && evaluation["input"].is_object()) {
+    const json& in = evaluation["input"];
+    if (in.contains("sha256") && in["sha256"].is_string()) {
+      e.input_fingerprint = in["sha256"].get<std::string>();
+    }
+    if (in.contains("labels") && in["labels"].is_object() && in["labels"].contains("sha256") &&
+        in["labels"]["sha256"].is_string()) {
+      e.labels_fingerprint = in["labels"]["sha256"].get<std::string>();
+    }
+    if (e.per_sequence && in.contains("sequences") && in["sequences"].is_object() &&
+        in["sequences"].contains("list") && in["sequences"]["list"].is_array()) {
+      for (const json& q : in["sequences"]["list"]) {
+        if (!q.is_object() || !q.contains("name") || !q["name"].is_string()) continue;
+        const auto it = e.per_sequence->find(q["name"].get<std::string>());
+        if (it != e.per_sequence->end()) it->second.frames = IntOr(q, "frames");
+      }
+    }
   }
   return e;
 }

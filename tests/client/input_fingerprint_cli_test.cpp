@@ -6,9 +6,8 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "server_process.h"
 #include "test_env.h"
@@ -38,9 +37,9 @@ TEST(InputFingerprintCliTest, TheSameFilesAnywhereGiveTheSameFingerprintsAndTheE
   };
   const json both = input_of("--name both --det ego=" + s + "/detection/ego --det 1=" + s +
                              "/detection/1 --labels " + s + "/label --seqmap " + s + "/seqmap.txt");
-  const json copied = input_of("--name copy --det ego=" + c + "/detection/ego --det 1=" + c +
-                               "/detection/1 --labels " + c + "/label --seqmap " + c +
-                               "/seqmap.txt");
+  const json copied =
+      input_of("--name copy --det ego=" + c + "/detection/ego --det 1=" + c +
+               "/detection/1 --labels " + c + "/label --seqmap " + c + "/seqmap.txt");
   const json ego = input_of("--name ego --det ego=" + s + "/detection/ego --labels " + s +
                             "/label --seqmap " + s + "/seqmap.txt");
   ASSERT_TRUE(both.is_object()) << both.dump();
@@ -56,8 +55,8 @@ TEST(InputFingerprintCliTest, TheSameFilesAnywhereGiveTheSameFingerprintsAndTheE
   EXPECT_EQ(ego["sequences"], both["sequences"]);
   // runs --dataset takes the fingerprint: the two runs of the same data, not the ego's.
   std::string listed;
-  ASSERT_EQ(Stdout("runs --json --dataset " + both["sha256"].get<std::string>() +
-                       " --partition " + partition,
+  ASSERT_EQ(Stdout("runs --json --dataset " + both["sha256"].get<std::string>() + " --partition " +
+                       partition,
                    &listed),
             0)
       << listed;
@@ -71,6 +70,12 @@ TEST(InputFingerprintCliTest, TheSameFilesAnywhereGiveTheSameFingerprintsAndTheE
             0)
       << listed;
   EXPECT_EQ(json::parse(listed)["runs"].size(), 1u) << listed;
+  // compare refuses runs of other detections although sequences, frames and labels agree.
+  std::string compared;
+  EXPECT_EQ(testing::RunBinary("compare 1 2 --partition " + partition, &compared), 0) << compared;
+  EXPECT_EQ(testing::RunBinary("compare 1 3 --partition " + partition, &compared), 2) << compared;
+  EXPECT_NE(compared.find("input fingerprint"), std::string::npos) << compared;
+  EXPECT_EQ(compared.find("labels fingerprint"), std::string::npos) << compared;
   std::string shown;
   ASSERT_EQ(testing::RunBinary("show 1 --partition " + partition, &shown), 0) << shown;
   EXPECT_NE(shown.find(both["sha256"].get<std::string>()), std::string::npos) << shown;

@@ -10,7 +10,9 @@ namespace {
 using nlohmann::json;
 
 json Document(const std::vector<std::pair<std::string, int>>& sequences, double iou = 0.25) {
-  json doc = {{"iou", iou}, {"class", "car"}, {"overall", json::object()},
+  json doc = {{"iou", iou},
+              {"class", "car"},
+              {"overall", json::object()},
               {"per_sequence", json::object()}};
   for (const auto& [name, gt] : sequences) {
     for (const char* p : {"3d", "ab3dmot"})
@@ -41,27 +43,26 @@ TEST(EvaluatedDataTest, EachDifferenceIsNamed) {
             "sequences differ (0002 only in run 1; 0007 only in run 2)");
   const EvaluatedData boxes =
       EvaluatedOfStored(Document({{"0000", 51}, {"0001", 7}, {"0002", 9}}), "3d", 120);
-  EXPECT_EQ(DataDifferences(a, boxes), (std::vector<std::string>{
-                                           "sequence 0000: 50 vs 51 ground-truth boxes"}));
+  EXPECT_EQ(DataDifferences(a, boxes),
+            (std::vector<std::string>{"sequence 0000: 50 vs 51 ground-truth boxes"}));
   const EvaluatedData iou =
       EvaluatedOfStored(Document({{"0000", 50}, {"0001", 7}, {"0002", 9}}, 0.5), "ab3dmot", 120);
   EXPECT_EQ(DataDifferences(a, iou),
             (std::vector<std::string>{"protocol 3d vs ab3dmot", "IoU 0.25 vs 0.5"}));
   EvaluatedData classes = a;
   classes.object_class = "car,pedestrian";
-  EXPECT_EQ(DataDifferences(a, classes),
-            (std::vector<std::string>{"class car vs car,pedestrian"}));
+  EXPECT_EQ(DataDifferences(a, classes), (std::vector<std::string>{"class car vs car,pedestrian"}));
   EvaluatedData fa = a, fb = a;
   fa.input_fingerprint = "3fa2";
   fb.input_fingerprint = "9c01";
   EXPECT_EQ(DataDifferences(fa, fb),
-            (std::vector<std::string>{"input fingerprint 3fa2 vs 9c01"}));
+            (std::vector<std::string>{
+                "input fingerprint 3fa2... vs 9c01... (other detections or agents)"}));
   EXPECT_TRUE(DataDifferences(fa, a).empty());  // one unknown: not compared
   fa.per_sequence->at("0001").frames = 40;
   fb.input_fingerprint = "";
   fb.per_sequence->at("0001").frames = 41;
-  EXPECT_EQ(DataDifferences(fa, fb),
-            (std::vector<std::string>{"sequence 0001: 40 vs 41 frames"}));
+  EXPECT_EQ(DataDifferences(fa, fb), (std::vector<std::string>{"sequence 0001: 40 vs 41 frames"}));
 }
 
 TEST(EvaluatedDataTest, UnknownFieldsAreNotCompared) {
@@ -76,9 +77,11 @@ TEST(EvaluatedDataTest, UnknownFieldsAreNotCompared) {
   json old = Document({{"0000", 50}});
   old["per_sequence"]["0000"]["3d"].erase("tp");
   EXPECT_TRUE(DataDifferences(a, EvaluatedOfStored(old, "3d", 120)).empty());
-  EXPECT_EQ(EvaluatedOfStored(json::object(), "3d", -1).ToJson(),
-            (json{{"protocol", "3d"}, {"iou", nullptr}, {"sequences", nullptr},
-                  {"frames", nullptr}, {"class", "car"}}));
+  EXPECT_EQ(EvaluatedOfStored(json::object(), "3d", -1).ToJson(), (json{{"protocol", "3d"},
+                                                                        {"iou", nullptr},
+                                                                        {"sequences", nullptr},
+                                                                        {"frames", nullptr},
+                                                                        {"class", "car"}}));
 }
 
 }  // namespace

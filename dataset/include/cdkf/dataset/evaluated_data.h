@@ -33,7 +33,8 @@ struct EvaluatedData {
   int64_t frames = -1;       // [count] frames of the whole input; -1 unknown
   // The evaluated sequences by name, when the document names them.
   std::optional<std::map<std::string, EvaluatedSequence>> per_sequence;
-  std::string input_fingerprint;  // a content fingerprint of the inputs; "" unknown
+  std::string input_fingerprint;   // a content fingerprint of the inputs; "" unknown
+  std::string labels_fingerprint;  // a content fingerprint of the ground truth; "" unknown
 
   // "protocol 3d, IoU 0.25, 3 sequences, 120 frames, class car" ('?' for what is unknown).
   std::string Describe() const;
