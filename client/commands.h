@@ -124,6 +124,7 @@ struct ServiceArgs {
   std::string sort = "id";               // runs --sort
   int64_t limit = 0, offset = 0;         // runs --limit --offset
   std::vector<int64_t> run_ids;          // compare RUN RUN...
+  std::string group;                     // runs/compare --group: a sweep's id (tag sweep.id)
   std::string metric = "samota";         // compare --per-sequence --metric
   int bootstrap = 1000;                  // compare --bootstrap: resamples of the sequences
   uint64_t bootstrap_seed = 1;           // compare --seed

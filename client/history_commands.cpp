@@ -200,6 +200,7 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
         auto t = protocol::ParseTagFilter(v);
         return t.ok() ? std::string() : t.status().message();
       });
+  runs->add_option("--group", a.group, "Keep a sweep's runs: its id (the tag sweep.id)");
   runs->add_option("--where", a.where,
                    "Keep runs where KEY OP VALUE holds (repeatable), OP one of >= <= > < == !=; "
                    "KEY a metric (samota ... in the run's protocol, 3d.samota), id frames iou "
@@ -240,12 +241,14 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
       "compare", "Runs' metrics side by side, each against the first, with a paired-bootstrap "
                  "interval per difference: better / worse only where it excludes 0, else ~");
   compare->add_option("runs", a.run_ids, "Run ids, two or more; the first is the baseline")
-      ->required()
-      ->expected(2, 64)
+      ->expected(0, 64)
       ->check(CLI::PositiveNumber);
+  compare->add_option("--group", a.group,
+                      "Instead of runs: a sweep's runs (its id, the tag sweep.id), ranked by "
+                      "--metric, each against the best");
   compare->add_flag("--per-sequence", a.per_sequence,
                     "Also one metric (--metric) of each sequence, run by run");
-  compare->add_option("--metric", a.metric, "The metric of --per-sequence")
+  compare->add_option("--metric", a.metric, "The metric of --per-sequence and of --group's rank")
       ->check([](const std::string& v) {
         return dataset::FindMetric(v) != nullptr
                    ? std::string()
@@ -330,6 +333,7 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   q.since = a.since;
   q.dataset = a.dataset_filter;
   q.tags = a.tags;
+  if (!a.group.empty()) q.tags.push_back("sweep.id=" + a.group);
   q.where = a.where;
   q.sort = a.sort;
   q.limit = a.limit;
@@ -497,8 +501,36 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
 int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   std::vector<int64_t> ids = a.run_ids;
   if (ids.empty() && a.run_id != 0 && a.run_b != 0) ids = {a.run_id, a.run_b};  // in-process
+  if (!a.group.empty() && !ids.empty()) {
+    err << "cdkf compare: give runs or --group, not both\n";
+    return kExitUsage;
+  }
+  if (!a.group.empty()) {  // a sweep's runs, ranked: the best first, each against it
+    int code = 0;
+    std::unique_ptr<History> history = OpenHistory(a, err, "compare", &code);
+    if (!history) return code;
+    protocol::QueryRunsRequest q;
+    q.listing = true;
+    q.tags = {"sweep.id=" + a.group};
+    q.where = {a.metric + " >= -1e300"};  // runs with the metric only: evaluated ones
+    const dataset::MetricInfo* m = dataset::FindMetric(a.metric);
+    q.sort = a.metric + (m != nullptr && m->better == dataset::Better::kLower ? "" : ":desc");
+    Result<protocol::QueryRunsReply> group = history->Runs(q);
+    if (!group.ok()) return Fail(err, "compare", group.status());
+    for (const storage::RunRow& r : group->runs) ids.push_back(r.id);
+    if (ids.size() < 2) {
+      err << "cdkf compare: group " << Printable(a.group, 64) << " has " << ids.size()
+          << " evaluated run" << (ids.size() == 1 ? "" : "s")
+          << " (cdkf runs --group lists them); a comparison needs two\n";
+      return kExitUsage;
+    }
+    if (!a.json) {
+      out << "group " << Printable(a.group, 64) << ": " << ids.size() << " runs ranked by "
+          << a.metric << ", each against the best (run " << ids.front() << ")\n";
+    }
+  }
   if (ids.size() < 2) {
-    err << "cdkf compare: give two or more runs\n";
+    err << "cdkf compare: give two or more runs, or --group\n";
     return kExitUsage;
   }
   dataset::BootstrapOptions boot;

@@ -104,6 +104,20 @@ TEST(SweepCliTest, ASweepsRunsAreAGroupItsClientOwns) {
   ASSERT_EQ(runs.size(), 2u) << out;
   ASSERT_EQ(Stdout("runs --json --tag sweep=minhits" + p, &out), 0) << out;
   EXPECT_EQ(json::parse(out)["runs"].size(), 4u) << out;
+  // runs --group lists the group; compare --group ranks it, the best first.
+  ASSERT_EQ(Stdout("runs --json --group " + id + p, &out), 0) << out;
+  EXPECT_EQ(json::parse(out)["runs"], runs);
+  ASSERT_EQ(Stdout("compare --group " + id + " --json" + p, &out), 0) << out;
+  const json ranked = json::parse(out);
+  ASSERT_EQ(ranked["runs"].size(), 2u) << out;
+  EXPECT_GE(ranked["runs"][0]["evaluation"]["overall"]["3d"]["samota"].get<double>(),
+            ranked["runs"][1]["evaluation"]["overall"]["3d"]["samota"].get<double>());
+  ASSERT_EQ(Stdout("compare --group " + id + p, &out), 0) << out;
+  EXPECT_NE(out.find("group " + id + ": 2 runs ranked by samota, each against the best"),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(Stdout("compare --group 0000000000000000" + p, &out), 2) << out;
+  EXPECT_EQ(Stdout("compare 1 2 --group " + id + p, &out), 2) << out;
   for (const json& r : runs) {
     const std::string run = std::to_string(r["id"].get<int64_t>());
     std::string shown;
