@@ -402,7 +402,30 @@ Result<int> UserVersion(sqlite3* db, const std::string& what) {
   return static_cast<int>(stmt.Int64(0));
 }
 
+// Applies the migrations the file lacks, each in a transaction of its own. Runs them with
+// PRAGMA foreign_keys off, as SQLite's procedure for changing a table asks (a migration that
+// rebuilds a table drops the old one: with foreign keys on, the drop would delete every row
+// that refers to it), and checks the foreign keys (PRAGMA foreign_key_check) before each
+// commit instead. The pragma cannot change inside a transaction, so it is set here, between
+// them, and set back to what it was on every return.
+Status ApplyMigrationsWithoutForeignKeys(sqlite3* db, const std::string& what);
+
 Status ApplyMigrations(sqlite3* db, const std::string& what) {
+  bool foreign_keys = false;
+  {
+    CDKF_ASSIGN_OR_RETURN(Statement get, Statement::Prepare(db, "PRAGMA foreign_keys", what));
+    CDKF_ASSIGN_OR_RETURN(bool row, get.Step(what + ": read foreign_keys"));
+    foreign_keys = row && get.Int64(0) != 0;
+  }
+  CDKF_RETURN_IF_ERROR(Exec(db, "PRAGMA foreign_keys = OFF", what + ": set foreign_keys off"));
+  const Status applied = ApplyMigrationsWithoutForeignKeys(db, what);
+  const Status restored =
+      foreign_keys ? Exec(db, "PRAGMA foreign_keys = ON", what + ": set foreign_keys back on")
+                   : Status::Ok();
+  return applied.ok() ? restored : applied;
+}
+
+Status ApplyMigrationsWithoutForeignKeys(sqlite3* db, const std::string& what) {
   for (const internal::Migration& m : internal::EmbeddedMigrations()) {
     const std::string step = what + ": migration " + m.name;
     CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db, step));
@@ -415,6 +438,16 @@ Status ApplyMigrations(sqlite3* db, const std::string& what) {
     if (after != m.version) {
       return Status::Internal(step + ": script set user_version to " + std::to_string(after) +
                               ", expected " + std::to_string(m.version));
+    }
+    {
+      CDKF_ASSIGN_OR_RETURN(Statement check,
+                            Statement::Prepare(db, "PRAGMA foreign_key_check", step));
+      CDKF_ASSIGN_OR_RETURN(bool violation, check.Step(step + ": check the foreign keys"));
+      if (violation) {
+        return Status::Corruption(step + ": a row of table " + check.Text(0) + " (rowid " +
+                                  check.Text(1) + ") refers to a missing row of table " +
+                                  check.Text(2));
+      }
     }
     CDKF_RETURN_IF_ERROR(tx.Commit(step));
   }

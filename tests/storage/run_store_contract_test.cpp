@@ -555,6 +555,25 @@ TEST_P(RunStoreContractTest, SequencesAreThoseWithFramesSorted) {
 // Several servers on one PostgreSQL database (cdkf-server --shared): a run is held by the
 // server that began it while its lease lasts; another server's commits are refused; once the
 // lease runs out another server claims it by a resume and the first is fenced off.
+// Issue 30: SQLite gave the newest run's id, once deleted, to the next run, so a note citing
+// "run 2" silently pointed at another run. No store gives an id twice, also after reopening.
+TEST_P(RunStoreContractTest, ADeletedRunsIdIsNeverGivenAgain) {
+  const int64_t first = *store_->BeginRun(SampleInfo());
+  const int64_t newest = *store_->BeginRun(SampleInfo());
+  ASSERT_TRUE(store_->FinishRun(newest, RunStatus::kComplete, "{}").ok());
+  ASSERT_TRUE(store_->DeleteRun(newest).ok());
+  const int64_t next = *store_->BeginRun(SampleInfo());
+  EXPECT_GT(next, newest);
+  ASSERT_TRUE(store_->FinishRun(next, RunStatus::kComplete, "{}").ok());
+  ASSERT_TRUE(store_->DeleteRun(next).ok());
+  store_.reset();
+  store_ = Open(false);
+  ASSERT_TRUE(store_);
+  const int64_t after_reopen = *store_->BeginRun(SampleInfo());
+  EXPECT_GT(after_reopen, next);
+  EXPECT_TRUE(store_->GetRun(first).ok());
+}
+
 TEST(PostgresSharedTest, ARunIsHeldByOneServerUntilItsLeaseRunsOut) {
   std::string why;
   testing::PostgresInstance* pg = testing::PostgresInstance::Get(&why);

@@ -56,7 +56,7 @@ SqliteRunStore OpenOrDie(const std::string& path) {
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 5);
+  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 6);
   {
     SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
@@ -64,10 +64,10 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
     EXPECT_TRUE(runs->empty());
   }
   ASSERT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 5u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
   // Reopening an up-to-date file applies nothing and succeeds.
   SqliteRunStore again = OpenOrDie(path);
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 5u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
 }
 
 TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
@@ -206,7 +206,7 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
     EXPECT_FALSE((*batches)[0].has_input);  // committed before inputs were kept
     EXPECT_EQ(store.GetRun(1)->info.name, "old");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 5u);  // checkpointed on close
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);  // checkpointed on close
 }
 
 // Version 3 moves the inputs of version 2's batches into batch_inputs, byte for byte; batches
@@ -240,14 +240,14 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
     EXPECT_FALSE((*batches)[1].has_input);
     EXPECT_EQ(store.GetTracks(1, "0000")->size(), 1u);
     EXPECT_EQ(*store.IntegrityCheck(), "ok");
-    // The run continues under the newest version (5), without an owner or credential.
+    // The run continues under the newest version (6), without an owner or credential.
     EXPECT_EQ(store.GetRun(1)->info.owner, "");
     EXPECT_EQ(store.GetRun(1)->info.credential_sha256, "");
     ASSERT_TRUE(store.ReopenRun(1).ok());
     ASSERT_TRUE(store.CommitBatch(1, 2, {Frame("0000", 2, 2)}, "abc").ok());
     EXPECT_EQ((*store.GetBatches(1))[2].input, "abc");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 5u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   auto rows = [&](const char* sql) {
@@ -262,6 +262,73 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
   EXPECT_EQ(rows("SELECT 1 FROM pragma_table_info('batches') WHERE name = 'input'"), 0);
   EXPECT_EQ(rows("SELECT 1 FROM batch_inputs"), 2);
   sqlite3_close(db);
+}
+
+// Version 6 rebuilds `runs` with AUTOINCREMENT (issue 30: a deleted run's id went to the next
+// run). A file of version 5 keeps every row of every table (dropping the old `runs` with foreign
+// keys on would have deleted them all), its next id follows the largest it held, a deleted
+// newest id is not given again, and the file opens for --db readers, whose schema check wants
+// exactly what a fresh file has.
+TEST(RunStoreTest, MigratesAVersion5DatabaseToIdsThatAreNeverReused) {
+  TempDir dir;
+  const std::string path = dir.File("v5.db");
+  CreateOldDatabase(
+      path,
+      {"001_initial.sql", "002_batch_inputs.sql", "003_batch_inputs_table.sql",
+       "004_run_owner.sql", "005_run_history.sql"},
+      std::string(kOldRun) + kOldRun + kOldRun +
+          "UPDATE runs SET owner = 'identity:alice', note = 'n' || id, "
+          "client_version = 'c', source_commit = 'abc', evaluation_json = '{}' WHERE id = 2;"
+          "INSERT INTO run_tags VALUES (2, 'paper', 'fig3');"
+          "INSERT INTO run_tags VALUES (3, 'k', 'v');"
+          "INSERT INTO batches VALUES (2, 0, 1, '2026-01-01T00:00:00.000Z');"
+          "INSERT INTO batch_inputs VALUES (2, 0, X'00ff');"
+          "INSERT INTO frames VALUES (2, 0, '0000', 0, 3, 2, 1, 1, 0, 0, 0, 0.5);"
+          "INSERT INTO tracks VALUES (2, '0000', 0, 7, 1, 2, 3, 4, 2, 1.5, 0.1, 0.9, 0, 2);");
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 5u);
+  {
+    SqliteRunStore store = OpenOrDie(path);
+    Result<RunRow> two = store.GetRun(2);
+    ASSERT_TRUE(two.ok()) << two.status().ToString();
+    EXPECT_EQ(two->info.owner, "identity:alice");
+    EXPECT_EQ(two->info.note, "n2");
+    EXPECT_EQ(two->info.source_commit, "abc");
+    EXPECT_EQ(two->info.tags.at("paper"), "fig3");
+    EXPECT_EQ(*store.GetEvaluation(2), "{}");
+    EXPECT_EQ((*store.GetBatches(2))[0].input, std::string("\x00\xff", 2));
+    EXPECT_EQ(store.GetFrames(2, "0000")->size(), 1u);
+    EXPECT_EQ(store.GetTracks(2, "0000")->size(), 1u);
+    EXPECT_EQ(*store.IntegrityCheck(), "ok");
+    // Foreign keys are on again after the migration: deleting a run deletes what hangs off it.
+    ASSERT_TRUE(store.DeleteRun(3).ok());
+    const int64_t fourth = *store.BeginRun(SampleInfo("fourth"));
+    EXPECT_EQ(fourth, 4);  // after the largest id the file held, not after the largest left
+    ASSERT_TRUE(store.FinishRun(fourth, RunStatus::kComplete, "{}").ok());
+    ASSERT_TRUE(store.DeleteRun(fourth).ok());
+    EXPECT_EQ(*store.BeginRun(SampleInfo("fifth")), 5);
+  }
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  auto rows = [&](const char* sql) {
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, sql, -1, &st, nullptr), SQLITE_OK) << sql;
+    int n = 0;
+    while (sqlite3_step(st) == SQLITE_ROW) ++n;
+    sqlite3_finalize(st);
+    return n;
+  };
+  EXPECT_EQ(rows("PRAGMA foreign_key_check"), 0);
+  EXPECT_EQ(rows("SELECT 1 FROM run_tags WHERE run_id = 3"), 0);  // deleted with its run
+  EXPECT_EQ(rows("SELECT 1 FROM run_tags WHERE run_id = 2"), 1);
+  EXPECT_EQ(rows("SELECT 1 FROM sqlite_schema WHERE name = 'runs_by_status'"), 1);
+  sqlite3_close(db);
+
+  OpenOptions read_only;
+  read_only.read_only = true;
+  Result<SqliteRunStore> reader = SqliteRunStore::Open(path, read_only);
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  EXPECT_EQ(reader->GetRun(2)->info.note, "n2");
 }
 
 TEST(RunStoreTest, BatchInputsAreStoredWithTheirBatchExactly) {
