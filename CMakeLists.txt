@@ -27,7 +27,10 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# The version header (cdkf/version.h, kVersion) for the programs that report it.
+# The version header (cdkf/version.h: kVersion, kCommit, kBuild) for the programs that report it.
+include(cmake/BuildCommit.cmake)
+cdkf_build_commit(CDKF_COMMIT)
+message(STATUS "cdkf ${PROJECT_VERSION}, commit ${CDKF_COMMIT}")
 configure_file(${PROJECT_SOURCE_DIR}/cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/cdkf/version.h
                @ONLY)
 add_library(cdkf_version INTERFACE)

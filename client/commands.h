@@ -121,6 +121,7 @@ struct ServiceArgs {
   bool note_given = false;               // tag: --note was given (an empty one clears it)
   std::string dataset_filter;            // runs --dataset
   std::vector<std::string> where;        // runs --where
+  std::vector<std::string> columns;      // runs --columns (empty: the default columns)
   std::string sort = "id";               // runs --sort
   int64_t limit = 0, offset = 0;         // runs --limit --offset
   std::vector<int64_t> run_ids;          // compare RUN RUN...

@@ -2,11 +2,13 @@
 // or, with --db FILE, from a database file: client/history.h) and cdkf tag / delete (change it,
 // on the server).
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <variant>
 
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/bounded_json.h"
@@ -28,6 +30,8 @@ namespace cdkf::client {
 namespace {
 
 using nlohmann::json;
+
+const std::map<std::string, std::variant<double, std::string>> kNoValues;
 
 const json& Part(const json& j, const std::string& key) {
   static const json kNone = json::object();
@@ -178,6 +182,14 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
       ->check(CLI::NonNegativeNumber);
   runs->add_option("--offset", a.offset, "Skip this many first (the next page)")
       ->check(CLI::NonNegativeNumber);
+  runs->add_option("--columns", a.columns,
+                   "The table's columns, KEY,... (any KEY of --where, or tags); default id, "
+                   "status, preset, frames, samota, mota, hota, created, name, tags")
+      ->delimiter(',')
+      ->check([](const std::string& v) {
+        auto c = protocol::ParseRunColumn(v);
+        return c.ok() ? std::string() : c.status().message();
+      });
   runs->add_flag("--csv", a.csv, "Print CSV instead of a table");
   add_common(runs, true);
   runs->callback([&] { exit_code = RunRuns(a, std::cout, std::cerr); });
@@ -190,8 +202,8 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
   summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
 
   CLI::App* show = app.add_subcommand(
-      "show", "A run's whole record: configuration, data set, software versions, source commit, "
-              "tags, note and metrics");
+      "show", "A run's whole record: configuration, data set, the server's and the client's "
+              "builds, the source under test, the weights' SHA-256, tags, note and metrics");
   show->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   add_common(show, true);
   show->callback([&] { exit_code = RunShow(a, std::cout, std::cerr); });
@@ -283,36 +295,115 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   q.sort = a.sort;
   q.limit = a.limit;
   q.offset = a.offset;
+  for (const std::string& c : a.columns) {
+    Result<std::string> key = protocol::ParseRunColumn(c);
+    if (!key.ok()) return Fail(err, "runs", key.status());  // in-process callers skip CLI11
+    q.columns.push_back(*key);
+  }
   Result<protocol::QueryRunsReply> reply = history->Runs(q);
   if (!reply.ok()) return Fail(err, "runs", reply.status());
   if (a.json) {
     out << ReplyJson(*reply).dump() << "\n";
     return kExitOk;
   }
-  Table t({{"id"},
-           {"status", true},
-           {"preset", true},
-           {"frames"},
-           {"sAMOTA"},
-           {"MOTA"},
-           {"created", true},
-           {"name", true},
-           {"tags", true}});
+  // The columns: the run's fields and its headline metrics come with every listing (also from a
+  // server of an earlier version); the other keys (PROTOCOL.METRIC, tag.KEY, config.PATH) are
+  // the reply's column values (q.columns).
+  std::vector<std::string> keys;
+  for (const std::string& c : a.columns) keys.push_back(*protocol::ParseRunColumn(c));
+  std::set<std::string> protocols;
+  for (const storage::RunRow& r : reply->runs) protocols.insert(r.info.protocol);
+  if (keys.empty()) {
+    keys = {"id", "status", "preset", "frames"};
+    if (protocols.size() > 1) keys.push_back("protocol");  // the headline metrics differ
+    keys.insert(keys.end(), {"samota", "mota", "hota", "created", "name", "tags"});
+  }
+  // A headline metric is in each run's own protocol: the heading names it when the runs share
+  // one.
+  const std::string own = protocols.size() == 1 ? " (" + Printable(*protocols.begin(), 16) + ")"
+                          : protocols.empty()   ? std::string()
+                                                : std::string(" (run's protocol)");
+  std::vector<Table::Column> headings;
+  for (const std::string& k : keys) {
+    const size_t dot = k.find('.');
+    const dataset::MetricInfo* metric = dataset::FindMetric(k);
+    const dataset::MetricInfo* other =
+        dot == std::string::npos || metric != nullptr ? nullptr
+        : k.compare(0, dot, "tag") == 0 || k.compare(0, dot, "config") == 0
+            ? nullptr
+            : dataset::FindMetric(k.substr(dot + 1));
+    if (metric != nullptr) {
+      headings.push_back({metric->label + own});
+    } else if (other != nullptr) {
+      headings.push_back({other->label + (" (" + k.substr(0, dot) + ")")});
+    } else {
+      const bool number = k == "id" || k == "frames" || k == "iou";
+      headings.push_back({Printable(k, 128), !number});
+    }
+  }
+  Table t(std::move(headings));
   for (size_t i = 0; i < reply->runs.size(); ++i) {
     const storage::RunRow& r = reply->runs[i];
     const std::map<std::string, double>& m = reply->metrics[i];
-    auto metric = [&](const char* k) {
-      const auto it = m.find(k);
-      return it == m.end() ? std::string("-") : FormatMetric(json(it->second), *dataset::FindMetric(k));
+    const auto format = [](double v, const dataset::MetricInfo& info) {
+      return FormatMetric(info.percent ? json(v) : json(static_cast<int64_t>(std::llround(v))),
+                          info);
     };
-    std::string tags;
-    for (const auto& [k, v] : r.info.tags) tags += (tags.empty() ? "" : " ") + k + "=" + v;
-    // Names and tags are the users' text: printed escaped, so that one cannot clear the screen
-    // or forge rows (client/printable.h).
-    t.Add({std::to_string(r.id), std::string(storage::RunStatusName(r.status)),
-           Printable(r.info.preset, 64), std::to_string(r.frames), metric("samota"),
-           metric("mota"), Printable(r.created, 32), Printable(r.info.name),
-           Printable(tags, 512)});
+    std::vector<std::string> cells;
+    for (const std::string& k : keys) {
+      // Names, tags and configuration values are the users' text: printed escaped, so that one
+      // cannot clear the screen or forge rows (client/printable.h).
+      if (k == "id") {
+        cells.push_back(std::to_string(r.id));
+      } else if (k == "status") {
+        cells.push_back(std::string(storage::RunStatusName(r.status)));
+      } else if (k == "preset") {
+        cells.push_back(Printable(r.info.preset, 64));
+      } else if (k == "frames") {
+        cells.push_back(std::to_string(r.frames));
+      } else if (k == "created") {
+        cells.push_back(Printable(r.created, 32));
+      } else if (k == "name") {
+        cells.push_back(Printable(r.info.name));
+      } else if (k == "dataset") {
+        cells.push_back(Printable(r.info.dataset, 256));
+      } else if (k == "protocol") {
+        cells.push_back(Printable(r.info.protocol, 16));
+      } else if (k == "note") {
+        cells.push_back(Printable(r.info.note, 256));
+      } else if (k == "iou") {
+        cells.push_back(json(r.info.iou).dump());
+      } else if (k == "tags") {
+        std::string tags;
+        for (const auto& [tk, tv] : r.info.tags) tags += (tags.empty() ? "" : " ") + tk + "=" + tv;
+        cells.push_back(Printable(tags, 512));
+      } else if (const dataset::MetricInfo* metric = dataset::FindMetric(k)) {
+        const auto it = m.find(k);
+        cells.push_back(it == m.end() ? std::string("-") : format(it->second, *metric));
+      } else {
+        const auto& values = i < reply->columns.size() ? reply->columns[i] : kNoValues;
+        const auto it = values.find(k);
+        if (it == values.end()) {
+          cells.push_back("-");
+          continue;
+        }
+        const size_t dot = k.find('.');
+        const dataset::MetricInfo* other =
+            k.compare(0, dot, "tag") == 0 || k.compare(0, dot, "config") == 0
+                ? nullptr
+                : dataset::FindMetric(k.substr(dot + 1));
+        if (const double* d = std::get_if<double>(&it->second)) {
+          // A configuration's integer (max_age 2) comes as a number: printed as an integer.
+          const bool integral = std::abs(*d) < 1e15 && *d == std::trunc(*d);
+          cells.push_back(other != nullptr ? format(*d, *other)
+                          : integral       ? std::to_string(static_cast<int64_t>(*d))
+                                           : json(*d).dump());
+        } else {
+          cells.push_back(Printable(std::get<std::string>(it->second), 256));
+        }
+      }
+    }
+    t.Add(std::move(cells));
   }
   t.Print(out, a.csv);
   if (!a.csv) {
@@ -365,7 +456,7 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   const json& r = j["run"];
   auto field = [&](const char* label, const std::string& value) {
     char head[32];
-    std::snprintf(head, sizeof(head), "%-17s", label);
+    std::snprintf(head, sizeof(head), "%-19s", label);
     out << head << (value.empty() ? "-" : value) << "\n";
   };
   field("run", std::to_string(r.value("id", int64_t{0})));
@@ -377,9 +468,27 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   field("frames", std::to_string(r.value("frames", int64_t{0})));
   field("created", Printable(TextOf(r, "created"), 32));
   field("finished", Printable(TextOf(r, "finished"), 32));
-  field("server version", Printable(TextOf(r, "software_version"), 64));
-  field("client version", Printable(TextOf(r, "client_version"), 64));
-  field("source commit", Printable(TextOf(r, "source_commit"), 64));
+  // The builds as "VERSION (commit HASH)"; runs stored before issue 30 have the version only.
+  field("server build", Printable(TextOf(r, "software_version"), 128));
+  field("client build", Printable(TextOf(r, "client_version"), 128));
+  // The git commit of the directory the client ran in: the code and configuration being
+  // evaluated, not the build that evaluated it.
+  field("source under test", Printable(TextOf(r, "source_commit"), 64));
+  {
+    const json& config = Part(j, "config");
+    const json& tracker = Part(config, "tracker");
+    std::string weights;
+    if (tracker.contains("weights_sha256")) {
+      weights = "tracker " + Printable(TextOf(tracker, "weights"), 256) + " sha256:" +
+                Printable(TextOf(tracker, "weights_sha256"), 64);
+    }
+    if (config.contains("error_model_sha256")) {
+      weights += (weights.empty() ? "" : ", ") + std::string("error model ") +
+                 Printable(TextOf(config, "error_model"), 256) + " sha256:" +
+                 Printable(TextOf(config, "error_model_sha256"), 64);
+    }
+    field("weights", weights);
+  }
   std::string tags;
   for (const auto& [k, v] : Part(r, "tags").items())
     tags += (tags.empty() ? "" : " ") + Printable(k, 64) + "=" +

@@ -13,7 +13,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"cdkf: cooperative 3D multi-object tracking (CDKF-Track) command-line client"};
-  app.set_version_flag("--version", std::string("cdkf ") + cdkf::kVersion);
+  app.set_version_flag("--version", std::string("cdkf ") + cdkf::kBuild);
   app.require_subcommand(1);
   app.option_defaults()->always_capture_default();  // --help shows every option's default
   app.fallthrough();

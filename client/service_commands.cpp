@@ -215,7 +215,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     begin.config = config_text;
     begin.tags = *tags;
     begin.note = a.note;
-    begin.client_version = kVersion;
+    begin.client_version = kBuild;
     begin.source_commit = SourceCommit();
     Result<protocol::BeginRunReply> begun = BeginRunOnce(*session, begin);
     if (!begun.ok()) return Fail(err, "submit", begun.status());

@@ -61,8 +61,12 @@ add_library(cdkf_dataset
   src/error_model_io.cpp
   src/eval_json.cpp
   src/bounded_json.cpp
+  src/sha256.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp
 )
 target_include_directories(cdkf_dataset PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(nlohmann_json 3 REQUIRED)
-target_link_libraries(cdkf_dataset PUBLIC cdkf_core nlohmann_json::nlohmann_json)
+# OpenSSL's libcrypto: SHA-256 of the weights files a configuration uses (sha256.h).
+find_package(OpenSSL REQUIRED)
+target_link_libraries(cdkf_dataset PUBLIC cdkf_core nlohmann_json::nlohmann_json
+                      PRIVATE OpenSSL::Crypto)

@@ -37,8 +37,11 @@ COPY schema schema
 COPY configs configs
 COPY models models
 COPY scripts/build.sh scripts/build.sh
+# The commit the binaries report (`cdkf --version`, runs.software_version): the context has no
+# .git (.dockerignore), so without --build-arg CDKF_COMMIT=$(git rev-parse HEAD) it is "unknown".
+ARG CDKF_COMMIT=
 RUN CDKF_JOBS="${CDKF_JOBS:-$(nproc)}" ./scripts/build.sh \
-      -DCDKF_BUILD_TESTS=OFF -DCDKF_BUILD_BENCHMARKS=OFF \
+      -DCDKF_BUILD_TESTS=OFF -DCDKF_BUILD_BENCHMARKS=OFF -DCDKF_BUILD_COMMIT="${CDKF_COMMIT}" \
  && cmake --install build --prefix /opt/cdkf --strip
 
 # ---- runtime stage: the binaries and their shared libraries only --------------------------

@@ -31,7 +31,7 @@ void Log(const char* level, const std::string& msg) {
 
 int main(int argc, char** argv) {
   CLI::App app{"cdkf-server: the CDKF-Track cooperative 3D MOT service (Cyclone DDS + SQLite)"};
-  app.set_version_flag("--version", std::string("cdkf-server ") + cdkf::kVersion);
+  app.set_version_flag("--version", std::string("cdkf-server ") + cdkf::kBuild);
   // Every option from one table (server_config.h), on the command line and in --config.
   cdkf::server::ServerConfig config;
   const std::vector<cdkf::server::ServerOption> options = cdkf::server::ServerOptions(&config);
@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
   }
   const std::string& db = config.db;
   cdkf::server::DdsFrontend::Options opt;
-  opt.version = cdkf::kVersion;
+  opt.version = cdkf::kBuild;
   opt.dds.config_path = config.dds_config;
   opt.dds.domain = static_cast<uint32_t>(config.domain);
   opt.dds.partition = config.partition;

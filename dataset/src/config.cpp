@@ -211,7 +211,10 @@ Status CheckCombination(const std::string& source, const CdkfParams& p) {
 }
 
 Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
-  std::set<std::string> seen{"preset", "description", "error_model"};
+  std::set<std::string> seen{"preset", "description", "error_model", "error_model_sha256"};
+  if (auto it = doc.find("error_model_sha256"); it != doc.end() && !it->is_string()) {
+    return Status::InvalidArgument(source + ": error_model_sha256: must be a string");
+  }
   CDKF_RETURN_IF_ERROR(ErrorModelKey(doc, source, p));
   CDKF_RETURN_IF_ERROR(Section(doc, "graph_fusion", source, [&](Reader& r) -> Status {
     CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->graph_fusion));
@@ -238,6 +241,8 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Choice("motion", {"cv", "learned"}, &motion));
     std::string weights = p->tracker.learned_source.empty() ? "builtin" : p->tracker.learned_source;
     CDKF_RETURN_IF_ERROR(r.String("weights", &weights));
+    std::string ignored_sha256;  // ConfigToJson's, recomputed from the weights loaded
+    CDKF_RETURN_IF_ERROR(r.String("weights_sha256", &ignored_sha256));
     if (motion == "learned") {
       if (!p->tracker.learned || weights != p->tracker.learned_source) {
         Result<filter::LearnedKfWeights> w = weights == "builtin"         ? BuiltinLearnedKf()
@@ -341,7 +346,7 @@ Result<CdkfParams> LoadConfigFile(const std::string& path) {
 }
 
 std::string ConfigToJson(const CdkfParams& p) {
-  const json doc = {
+  json doc = {
       {"error_model", p.error_model ? p.error_model_source : std::string("none")},
       {"graph_fusion",
        {{"enabled", p.graph_fusion},
@@ -384,6 +389,15 @@ std::string ConfigToJson(const CdkfParams& p) {
         {"alpha", p.tracker.wavelet.alpha},
         {"feedback", p.tracker.wavelet.feedback},
         {"detrend", p.tracker.wavelet.detrend}}}};
+  if (p.error_model) {
+    Result<std::string> sha = ErrorModelSha256(p.error_model_source);
+    if (sha.ok()) doc["error_model_sha256"] = *sha;
+  }
+  if (p.tracker.motion == tracker::MotionModel::kLearned) {
+    Result<std::string> sha =
+        LearnedKfSha256(p.tracker.learned_source.empty() ? "builtin" : p.tracker.learned_source);
+    if (sha.ok()) doc["tracker"]["weights_sha256"] = *sha;
+  }
   return doc.dump(2) + "\n";
 }
 

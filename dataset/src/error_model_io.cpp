@@ -10,6 +10,7 @@
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/dataset_stats.h"
 #include "cdkf/dataset/kitti_io.h"
+#include "cdkf/dataset/sha256.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/geometry/iou.h"
 
@@ -106,6 +107,11 @@ Result<DetectionErrorModel> ReadErrorModel(const std::string& path) {
   std::string text;
   for (const auto& l : lines) text += l + "\n";
   return ParseErrorModel(text, path);
+}
+
+Result<std::string> ErrorModelSha256(const std::string& source) {
+  if (source == "builtin") return Sha256Hex(EmbeddedErrorModel());
+  return FileSha256(source);
 }
 
 Result<DetectionErrorModel> BuiltinErrorModel() {

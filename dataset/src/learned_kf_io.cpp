@@ -16,6 +16,7 @@
 
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/rng.h"
+#include "cdkf/dataset/sha256.h"
 #include "cdkf/geometry/iou.h"
 
 namespace cdkf::dataset {
@@ -163,6 +164,12 @@ Result<filter::LearnedKfWeights> ReadLearnedKf(const std::string& path) {
 
 Result<filter::LearnedKfWeights> BuiltinLearnedKf() {
   return ParseLearnedKf(EmbeddedLearnedKf(), "builtin model (models/learned_kf.bin)");
+}
+
+Result<std::string> LearnedKfSha256(const std::string& weights) {
+  if (weights == "builtin") return Sha256Hex(EmbeddedLearnedKf());
+  if (weights == "builtin-noise") return Sha256Hex(EmbeddedLearnedKfNoise());
+  return FileSha256(weights);
 }
 
 Result<filter::LearnedKfWeights> BuiltinLearnedKfNoise() {

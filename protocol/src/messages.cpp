@@ -300,6 +300,7 @@ transport::Request EncodeRequest(const QueryRunsRequest& r) {
                  {"sort", r.sort},
                  {"limit", r.limit},
                  {"offset", r.offset}});
+    if (!r.columns.empty()) body["columns"] = r.columns;
   }
   return Envelope(r.kKind, 0, body);
 }
@@ -395,6 +396,7 @@ Result<QueryRunsRequest> DecodeRequest(const transport::Request& req) {
   f.Read("sort", &r.sort);
   f.Read("limit", &r.limit);
   f.Read("offset", &r.offset);
+  f.Read("columns", &r.columns);
   CDKF_RETURN_IF_ERROR(f.status());
   if (r.limit < 0 || r.offset < 0) {
     return RequestError(RequestWhat<QueryRunsRequest>() + ": limit and offset must not be negative");
@@ -465,6 +467,14 @@ void EncodeReply(const QueryRunsReply& r, transport::Reply* reply) {
         }
       }
       run["metrics"] = std::move(metrics);
+      if (i < r.columns.size()) {
+        json columns = json::object();
+        for (const auto& [k, v] : r.columns[i]) {
+          columns[k] = std::holds_alternative<double>(v) ? json(std::get<double>(v))
+                                                         : json(std::get<std::string>(v));
+        }
+        run["columns"] = std::move(columns);
+      }
     }
     arr.push_back(std::move(run));
   }
@@ -580,6 +590,14 @@ Result<QueryRunsReply> DecodeReply(const transport::Reply& reply) {
         if (v.is_number()) m[k] = v.get<double>();
     }
     r.metrics.push_back(std::move(m));
+    if (run.contains("columns") && run["columns"].is_object()) {
+      std::map<std::string, std::variant<double, std::string>> c;
+      for (const auto& [k, v] : run["columns"].items()) {
+        if (v.is_number()) c[k] = v.get<double>();
+        if (v.is_string()) c[k] = v.get<std::string>();
+      }
+      r.columns.push_back(std::move(c));
+    }
   }
   return r;
 }

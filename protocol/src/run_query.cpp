@@ -43,9 +43,22 @@ std::string UnknownKey(const std::string& key) {
          "status created protocol note; tag.KEY; config.PATH)";
 }
 
+// A key as the user may spell it: metric and field names in any case, tag and configuration
+// keys as given.
+std::string NormalKey(const std::string& key);
+
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+std::string NormalKey(const std::string& key) {
+  const std::string lower = Lower(key);
+  if (lower == "tags" || dataset::FindMetric(lower) != nullptr || In(lower, kNumberFields) ||
+      In(lower, kTextFields)) {
+    return lower;
+  }
+  return key;
 }
 
 using Value = std::variant<std::monostate, double, std::string>;
@@ -92,6 +105,11 @@ Value ValueOf(Candidate& c, const std::string& key) {
   if (key == "created") return r.created;
   if (key == "protocol") return r.info.protocol;
   if (key == "note") return r.info.note;
+  if (key == "tags") {  // a column only (ParseRunColumn)
+    std::string tags;
+    for (const auto& [k, v] : r.info.tags) tags += (tags.empty() ? "" : " ") + k + "=" + v;
+    return tags;
+  }
   if (dataset::FindMetric(key) != nullptr) {
     const auto it = c.headline.find(key);
     return it == c.headline.end() ? Value{} : Value{it->second};
@@ -162,6 +180,20 @@ void MetricsOf(const json& e, const std::string& protocol, const std::string& pr
 }
 
 }  // namespace
+
+Result<std::string> ParseRunColumn(const std::string& text) {
+  std::string key = NormalKey(text);
+  if (key == "tags") return key;
+  if (const size_t dot = key.find('.'); dot != std::string::npos) {
+    const std::string head = Lower(key.substr(0, dot)), rest = Lower(key.substr(dot + 1));
+    if (In(head, kProtocols) && dataset::FindMetric(rest) != nullptr) key = head + "." + rest;
+  }
+  if (std::string why = UnknownKey(key); !why.empty()) {
+    if (why.back() == ')') why.insert(why.size() - 1, "; tags: all of a run's tags");
+    return Status::InvalidArgument("column '" + text + "': " + why);
+  }
+  return key;
+}
 
 Result<RunCondition> ParseRunCondition(const std::string& text) {
   auto bad = [&](const std::string& why) {
@@ -271,6 +303,26 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
     conditions.push_back(std::move(c));
   }
   CDKF_ASSIGN_OR_RETURN(RunSort sort, ParseRunSort(r.sort.empty() ? "id" : r.sort));
+  std::vector<std::string> columns;
+  for (const std::string& c : r.columns) {
+    CDKF_ASSIGN_OR_RETURN(std::string key, ParseRunColumn(c));
+    columns.push_back(std::move(key));
+  }
+  if (columns.size() > kMaxColumns) {
+    return Status::InvalidArgument("query runs: " + std::to_string(columns.size()) +
+                                   " columns, at most " + std::to_string(kMaxColumns));
+  }
+  // The values of the columns of a run, read before its configuration is dropped; keyed as the
+  // request spelled them.
+  const auto column_values = [&](Candidate& c) {
+    std::map<std::string, std::variant<double, std::string>> values;
+    for (size_t k = 0; k < columns.size(); ++k) {
+      const Value v = ValueOf(c, columns[k]);
+      if (const double* d = std::get_if<double>(&v)) values[r.columns[k]] = *d;
+      if (const std::string* s = std::get_if<std::string>(&v)) values[r.columns[k]] = *s;
+    }
+    return values;
+  };
   if (r.limit < 0 || r.offset < 0) {
     return Status::InvalidArgument("query runs: limit and offset must not be negative");
   }
@@ -288,6 +340,7 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
       Candidate c;
       c.row = std::move(row);
       ReadMetrics(reader, &c);
+      if (!columns.empty()) reply.columns.push_back(column_values(c));
       c.row.info.config_json.clear();  // a listing never carries configurations
       reply.runs.push_back(std::move(c.row));
       reply.metrics.push_back(std::move(c.headline));
@@ -297,6 +350,7 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
 
   // A scan in pages of ids; each kept run keeps its sort value, not its configuration.
   std::vector<Candidate> kept;
+  std::vector<std::map<std::string, std::variant<double, std::string>>> kept_columns;
   std::vector<std::pair<Value, size_t>> keys;
   filter.limit = kScanPage;
   for (;;) {
@@ -310,6 +364,7 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
       for (const RunCondition& cond : conditions) pass = pass && Passes(ValueOf(c, cond.key), cond);
       if (!pass) continue;
       keys.emplace_back(ValueOf(c, sort.key), kept.size());
+      if (!columns.empty()) kept_columns.push_back(column_values(c));
       c.row.info.config_json.clear();  // a listing never carries configurations
       c.config = json();
       c.by_protocol.clear();
@@ -332,6 +387,7 @@ Result<QueryRunsReply> AnswerQueryRuns(const QueryRunsRequest& r, RunReader& rea
     Candidate& c = kept[keys[k].second];
     reply.runs.push_back(std::move(c.row));
     reply.metrics.push_back(std::move(c.headline));
+    if (!columns.empty()) reply.columns.push_back(std::move(kept_columns[keys[k].second]));
   }
   return reply;
 }

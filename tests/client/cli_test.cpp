@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -150,13 +151,25 @@ TEST(CliTest, DuplicateTrackIdInResultsIsReportedWithLines) {
 
 using testing::RunBinary;
 
-TEST(CliBinaryTest, BothProgramsPrintTheBuildsVersion) {
+// Issue 30: `--version` said 0.2.0 for every build. Both programs name the commit they were
+// built from: the source tree's HEAD at configure time, +dirty with changed tracked files.
+TEST(CliBinaryTest, BothProgramsPrintTheBuildsVersionAndCommit) {
   std::string out;
   ASSERT_EQ(RunBinary("--version", &out), 0) << out;
-  EXPECT_EQ(out, std::string("cdkf ") + kVersion + "\n");
+  EXPECT_EQ(out, std::string("cdkf ") + kVersion + " (commit " + kCommit + ")\n");
   ASSERT_EQ(support::Shell(testing::BinPath("cdkf-server") + " --version 2>&1", &out), 0) << out;
-  EXPECT_EQ(out, std::string("cdkf-server ") + kVersion + "\n");
+  EXPECT_EQ(out, std::string("cdkf-server ") + kVersion + " (commit " + kCommit + ")\n");
   EXPECT_STRNE(kVersion, "");
+  EXPECT_EQ(std::string(kBuild), std::string(kVersion) + " (commit " + kCommit + ")");
+  EXPECT_TRUE(std::regex_match(kCommit, std::regex("[0-9a-f]{40}(\\+dirty)?|unknown"))) << kCommit;
+  // Built from a git checkout (the test's source tree), the commit is that tree's HEAD.
+  const std::string source = std::string(CDKF_SAMPLE_DIR) + "/../..";
+  std::string head;
+  if (support::Shell("git -C " + source + " rev-parse HEAD 2>/dev/null", &head) == 0 &&
+      !head.empty() && std::string(kCommit) != "unknown") {
+    EXPECT_EQ(std::string(kCommit).substr(0, 40), head.substr(0, 40))
+        << "the build is older than the checkout's HEAD: configure again";
+  }
 }
 
 TEST(CliBinaryTest, UnknownProtocolIsAnArgumentError) {

@@ -9,6 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cdkf/dataset/error_model_io.h"
+#include "cdkf/dataset/learned_kf_io.h"
+#include "cdkf/version.h"
 #include "readme_blocks.h"
 #include "server_process.h"
 #include "test_env.h"
@@ -52,10 +55,19 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_NE(out.find("tag bad key"), std::string::npos) << out;
   EXPECT_EQ(testing::RunBinary("submit" + data + " --name x --tag novalue" + p, &out), 2);
 
-  // cdkf show: the whole record.
+  // cdkf show: the whole record, with both programs' builds (version and commit), the source
+  // under test and the SHA-256 of the weights the configuration uses, the built-in ones too.
+  const std::string weights_sha256 = *dataset::LearnedKfSha256("builtin");
+  const std::string error_model_sha256 = *dataset::ErrorModelSha256("builtin");
+  const auto line = [](const std::string& label, const std::string& value) {
+    return "\n" + label + std::string(19 - label.size(), ' ') + value + "\n";
+  };
   ASSERT_EQ(Cdkf("show 1" + p, &out), 0);
-  for (const char* want : {"full", "split=val", "owner=lab", "first try", "configuration:",
-                           "\"graph_fusion\"", "client version", "server version", "sAMOTA"}) {
+  for (const std::string& want : std::vector<std::string>{"full", "split=val", "owner=lab", "first try", "configuration:", "\"graph_fusion\"",
+        "sAMOTA", line("server build", kBuild), line("client build", kBuild),
+        "\nsource under test  ",
+        line("weights", "tracker builtin sha256:" + weights_sha256 +
+                            ", error model builtin sha256:" + error_model_sha256)}) {
     EXPECT_NE(out.find(want), std::string::npos) << want << "\n" << out;
   }
   ASSERT_EQ(Cdkf("show 1 --json" + p, &out), 0);
@@ -63,7 +75,13 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_TRUE(shown["config"].is_object());
   EXPECT_EQ(shown["run"]["tags"], (json{{"owner", "lab"}, {"split", "val"}}));
   EXPECT_EQ(shown["run"]["note"], "first try");
-  EXPECT_FALSE(shown["run"]["client_version"].get<std::string>().empty());
+  EXPECT_EQ(shown["run"]["client_version"], kBuild);
+  EXPECT_EQ(shown["run"]["software_version"], kBuild);
+  EXPECT_EQ(shown["config"]["tracker"]["weights_sha256"], weights_sha256);
+  EXPECT_EQ(shown["config"]["error_model_sha256"], error_model_sha256);
+  // The baseline uses no weights: none are named.
+  ASSERT_EQ(Cdkf("show 2 --json" + p, &out), 0);
+  EXPECT_FALSE(json::parse(out)["config"]["tracker"].contains("weights_sha256")) << out;
 
   // Filters, sort and pages.
   ASSERT_EQ(Cdkf("runs --json --tag split=val" + p, &out), 0);
@@ -100,7 +118,31 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_NE(out.find("unknown key 'nosuch'"), std::string::npos) << out;
   EXPECT_EQ(testing::RunBinary("runs --sort samota:up" + p, &out), 2);
   ASSERT_EQ(Cdkf("runs --csv" + p, &out), 0);
-  EXPECT_EQ(out.rfind("id,status,preset,frames,sAMOTA,MOTA,created,name,tags\r\n", 0), 0u) << out;
+  // Issue 30: the headings named no protocol, and HOTA (a --sort key) was not shown.
+  EXPECT_EQ(out.rfind("id,status,preset,frames,sAMOTA (3d),MOTA (3d),HOTA (3d),created,name,tags\r\n",
+                      0),
+            0u)
+      << out;
+  // --columns: any key --where takes, metrics in any protocol named in their heading.
+  ASSERT_EQ(Cdkf("runs --csv --columns id,ab3dmot.samota,HOTA,tag.split,config.tracker.motion,"
+                 "config.tracker.max_age,iou" + p, &out), 0);
+  EXPECT_EQ(out.rfind("id,sAMOTA (ab3dmot),HOTA (3d),tag.split,config.tracker.motion,"
+                      "config.tracker.max_age,iou\r\n", 0),
+            0u)
+      << out;
+  EXPECT_NE(out.find("\r\n1,"), std::string::npos) << out;
+  EXPECT_NE(out.find(",val,learned,2,0.25\r\n"), std::string::npos) << out;  // run 1 (cdkf)
+  EXPECT_NE(out.find(",val,cv,2,0.25\r\n"), std::string::npos) << out;       // run 2 (ab3dmot)
+  EXPECT_NE(out.find(",-,learned,2,0.25\r\n"), std::string::npos) << out;    // run 3: no split
+  ASSERT_EQ(Cdkf("runs --json --columns ab3dmot.mota,config.tracker.motion,tag.split" + p, &out), 0);
+  const json columns = json::parse(out);
+  EXPECT_EQ(columns["runs"][0]["columns"]["config.tracker.motion"], "learned");
+  EXPECT_EQ(columns["runs"][0]["columns"]["tag.split"], "val");
+  EXPECT_TRUE(columns["runs"][0]["columns"]["ab3dmot.mota"].is_number()) << out;
+  EXPECT_FALSE(columns["runs"][2]["columns"].contains("tag.split")) << out;
+  EXPECT_EQ(testing::RunBinary("runs --columns id,nosuch" + p, &out), 2);
+  EXPECT_NE(out.find("column 'nosuch': unknown key 'nosuch'"), std::string::npos) << out;
+  EXPECT_NE(out.find("tag.KEY; config.PATH"), std::string::npos) << out;
 
   // cdkf tag: set, replace, remove and the note; another user's client is refused.
   ASSERT_EQ(Cdkf("tag 2 best=yes split=test --note 'the baseline'" + p, &out), 0);
@@ -162,7 +204,9 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(files, 3);
 
   // The database file read-only: the same answers as the server's, and nothing written.
-  for (const std::string q : {"runs --json --sort samota:desc", "summary 2 --json",
+  for (const std::string q : {"runs --json --sort samota:desc",
+                              "runs --json --columns 3d.hota,config.tracker.motion,tag.split,tags",
+                              "summary 2 --json",
                               "show 1 --json", "compare 1 3 --json",
                               "tracks 1 --sequence 0001 --json"}) {
     std::string from_server, from_file;
@@ -182,6 +226,13 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(Ids(json::parse(out)), (std::vector<int64_t>{1, 2}));
   EXPECT_EQ(testing::RunBinary("delete 3" + p, &out), 4);
   EXPECT_EQ(testing::RunBinary("summary 3" + p, &out), 4);
+  // Issue 30: the next run was run 3 again, so a note citing "run 3" pointed at another run.
+  ASSERT_EQ(testing::RunBinary("submit" + data + " --preset ab3dmot --name after-delete" + p, &out),
+            0) << out;
+  ASSERT_EQ(Cdkf("runs --json" + p, &out), 0);
+  EXPECT_EQ(Ids(json::parse(out)), (std::vector<int64_t>{1, 2, 4}));
+  EXPECT_EQ(testing::RunBinary("summary 3" + p, &out), 4);
+  ASSERT_EQ(Cdkf("delete 4" + p, &out), 0);
   EXPECT_EQ(server.Stop(), 0);
 
   // The file of a stopped server, copied: read-only, and a copy with its -wal and -shm gone

@@ -82,11 +82,18 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
   Checked("summary", "summary 3 --json" + p);
   const json shown = Checked("summary", "show 2 --json" + p);
   EXPECT_TRUE(shown["config"].is_object());
+  // The default preset (cdkf) uses learned weights and an error model: both hashes.
+  const json hashed = Checked("summary", "show 1 --json" + p);
+  EXPECT_EQ(hashed["config"]["tracker"]["weights_sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(hashed["config"]["error_model_sha256"].get<std::string>().size(), 64u);
   const json cmp = Checked("compare", "compare 1 2 --json" + p);
   EXPECT_TRUE(cmp["runs"][1]["delta"]["3d"]["fp"].is_number_integer());
   const json runs = Checked("runs", "runs --json --sort samota:desc --limit 2" + p);
   EXPECT_EQ(runs["total"], 3);
   Checked("runs", "runs --json --where 'samota>=0' --tag k" + p);
+  const json columns =
+      Checked("runs", "runs --json --columns id,3d.hota,tag.k,config.tracker.max_age,tags" + p);
+  EXPECT_EQ(columns["runs"][0]["columns"]["tag.k"], "v");
   Checked("tracks", "tracks 1 --sequence 0000 --json" + p);
   Checked("tracks", "tracks 1 --sequence 0000 --frame 5 --json" + p);
   const json exported = Checked("export", "export 1 --out " + tmp_.File("exported") + " --json" + p);

@@ -55,7 +55,12 @@ TEST(ReadmeServiceTest, TheServiceAndHistoryExamplesRunAsWrittenOnAFreshDatabase
   EXPECT_NE(out.find("cdkf tag: run 1 tags: best=yes split=train"), std::string::npos) << out;
   EXPECT_NE(out.find("cdkf delete: run 2 deleted"), std::string::npos) << out;
   const std::string csv = testing::ReadAll(tmp.File("runs.csv"));
-  EXPECT_EQ(csv.rfind("id,status,preset,frames,sAMOTA,MOTA,created,name,tags\r\n", 0), 0u) << csv;
+  EXPECT_EQ(
+      csv.rfind("id,status,preset,frames,sAMOTA (3d),MOTA (3d),HOTA (3d),created,name,tags\r\n", 0),
+      0u)
+      << csv;
+  EXPECT_NE(out.find("id  name"), std::string::npos) << out;  // runs --columns
+  EXPECT_NE(out.find("sAMOTA (ab3dmot)"), std::string::npos) << out;
   std::string listing;
   ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " runs --json --db " +
                                tmp.File("cdkf.sqlite") + " 2>/dev/null",

@@ -26,6 +26,13 @@
 // the measurement noise, such as builtin-noise) need an error model; cascade needs
 // motion "cv". Both are checked after every key is read.
 //   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
+// Written by ConfigToJson, the identity of the weights files the configuration uses:
+//   error_model_sha256                     SHA-256 (hex) of the error model's file, or of the
+//                                          compiled-in one for "builtin"; only with a model
+//   tracker.weights_sha256                 the same of the learned filter's weights; only with
+//                                          motion "learned"
+// A document read back may hold them (a stored run's configuration): they are taken from the
+// weights that are loaded, never from the document, so they are read as strings and ignored.
 #pragma once
 
 #include <string>
@@ -45,8 +52,10 @@ Result<tracker::CdkfParams> PresetByName(const std::string& name);
 Result<tracker::CdkfParams> ParseConfig(const std::string& json_text, const std::string& source);
 Result<tracker::CdkfParams> LoadConfigFile(const std::string& path);
 
-// The complete configuration as a JSON document (for --print-config); ParseConfig of it gives
-// the same parameters back.
+// The complete configuration as a JSON document (for --print-config, and what a run stores);
+// ParseConfig of it gives the same parameters back. With the SHA-256 of the weights it uses
+// (error_model_sha256, tracker.weights_sha256), hashed when called: left out for a file that can
+// no longer be read.
 std::string ConfigToJson(const tracker::CdkfParams& params);
 
 }  // namespace cdkf::dataset

@@ -25,6 +25,9 @@ Result<DetectionErrorModel> ParseErrorModel(const std::string& text, const std::
 Result<DetectionErrorModel> ReadErrorModel(const std::string& path);
 // The model shipped in models/error_model.json.
 Result<DetectionErrorModel> BuiltinErrorModel();
+// The SHA-256 (hex) of the error model a configuration's "error_model" names: "builtin" the
+// compiled-in text (models/error_model.json as the build took it), a path the file's bytes.
+Result<std::string> ErrorModelSha256(const std::string& source);
 
 // Matched (detection, ground truth) pairs of the listed sequences of a data set in the
 // V2V4Real layout (DIR/label, DIR/detection/<agent>; the agent "ego" is agent 0, the others

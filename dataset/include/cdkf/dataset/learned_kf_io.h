@@ -28,6 +28,10 @@ Result<filter::LearnedKfWeights> BuiltinLearnedKf();
 // The noise-aware model shipped in models/learned_kf_noise.bin (its gain also takes each
 // measurement's error-model sigma; "weights": "builtin-noise").
 Result<filter::LearnedKfWeights> BuiltinLearnedKfNoise();
+// The SHA-256 (hex) of the weights a configuration's "weights" names: "builtin" and
+// "builtin-noise" the compiled-in bytes (those of models/learned_kf.bin and
+// models/learned_kf_noise.bin the build took), a path the file's bytes.
+Result<std::string> LearnedKfSha256(const std::string& weights);
 
 // One ground-truth trajectory (consecutive frames of one track id) with the measurements the
 // filter sees: a real detection's residual added to the truth where a detection of any agent

@@ -28,6 +28,7 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include "cdkf/protocol/latency_histogram.h"
@@ -112,6 +113,9 @@ struct QueryRunsReply {
   // and how many runs passed the filters before offset and limit cut the page.
   bool listing = false;
   std::vector<std::map<std::string, double>> metrics;
+  // With the request's `columns`: each run's value of each column key that it has one for (a
+  // number, or text), parallel to runs; empty without columns, or from an earlier server.
+  std::vector<std::map<std::string, std::variant<double, std::string>>> columns;
   int64_t total = 0;
   int64_t offset = 0;
 };
@@ -134,6 +138,9 @@ struct QueryRunsRequest {
   std::string sort = "id";          // "KEY" or "KEY:desc"
   int64_t limit = 0;                // [count] at most this many runs; 0 = all
   int64_t offset = 0;               // [count] skip this many first
+  // Keys (as `where` takes, and "tags") whose values the reply carries for each run
+  // (QueryRunsReply::columns; cdkf runs --columns).
+  std::vector<std::string> columns;
 };
 
 struct SummaryReply {

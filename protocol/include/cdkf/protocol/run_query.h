@@ -78,6 +78,13 @@ struct RunSort {
 };
 Result<RunSort> ParseRunSort(const std::string& text);
 
+// A column of a listing (QueryRunsRequest::columns, cdkf runs --columns): any KEY of a condition,
+// or "tags" (all of a run's tags, "K=V K=V"); metric and field names in any case. The key as the
+// reply's values use it; InvalidArgument "column 'TEXT': unknown key ..." naming the valid kinds.
+Result<std::string> ParseRunColumn(const std::string& text);
+// At most this many columns a listing.
+inline constexpr size_t kMaxColumns = 64;
+
 // "KEY" or "KEY=VALUE" of a tag filter; InvalidArgument naming a bad key.
 Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const std::string& text);
 
