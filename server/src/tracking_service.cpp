@@ -9,6 +9,7 @@
 
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
+#include "cdkf/printable.h"
 #include "cdkf/server/frame_codec.h"
 #include "cdkf/storage/sqlite_run_store.h"
 #include "credential.h"
@@ -42,8 +43,8 @@ RunRegistry::Limits RegistryLimits(const ServiceLimits& l) {
 }
 
 // A configuration comes from a client: the server must not open files a client names (a
-// "weights" path could be /dev/zero, a pipe or a probe for other files), so only the compiled-in
-// weights are accepted.
+// "weights" or "error_model" path could be /dev/zero, a pipe or a probe for other files), so
+// only the compiled-in weights and error model are accepted.
 Status CheckClientConfig(const std::string& config_json) {
   if (config_json.empty()) return Status::Ok();
   const nlohmann::json doc = dataset::ParseJsonOrDiscarded(config_json);
@@ -53,6 +54,14 @@ Status CheckClientConfig(const std::string& config_json) {
     return Status::InvalidArgument(
         "run configuration: tracker.weights: " + doc["tracker"]["weights"].dump() +
         ": the server loads only its built-in weights (\"builtin\"), not files named by a client");
+  }
+  if (doc.is_object() && doc.contains("error_model") &&
+      !(doc["error_model"].is_string() &&
+        (doc["error_model"] == "builtin" || doc["error_model"] == "none"))) {
+    return Status::InvalidArgument(
+        "run configuration: error_model: " + EscapedText(doc["error_model"].dump(), 256) +
+        ": the server loads only its built-in error model (\"builtin\") or none (\"none\"), not "
+        "files named by a client");
   }
   return Status::Ok();
 }

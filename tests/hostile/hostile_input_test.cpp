@@ -99,6 +99,27 @@ TEST_F(HostileInputTest, DeeplyNestedBeginRunConfigIsRefusedAndTheServerKeepsSer
       << out;
 }
 
+// A configuration may not make the server open a file a client names (issue 30's review found
+// "error_model" paths were opened; "weights" paths were refused already).
+TEST_F(HostileInputTest, AConfigurationNamingAFileIsRefused) {
+  int64_t id = 9000;
+  for (const std::string& config :
+       {std::string(R"({"error_model": "/dev/zero"})"),
+        std::string(R"({"error_model": "/etc/passwd"})"),
+        std::string(R"({"tracker": {"weights": "/dev/zero"}})")}) {
+    ASSERT_TRUE(attacker_->Send(1, 0, R"({"name": "files", "config": )" + config + "}", ++id));
+    const std::optional<testing::RawReply> r = attacker_->Await(id, std::chrono::seconds(20));
+    ASSERT_TRUE(r.has_value()) << config;
+    EXPECT_NE(r->code, 0) << config;
+    EXPECT_NE(r->message.find("not files named by a client"), std::string::npos) << r->message;
+  }
+  ASSERT_TRUE(attacker_->Send(1, 0, R"({"name": "ok", "config": {"error_model": "builtin"}})",
+                              ++id));
+  const std::optional<testing::RawReply> ok = attacker_->Await(id, std::chrono::seconds(20));
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_EQ(ok->code, 0) << ok->message;
+}
+
 // Every request kind with a body nested 200,000 deep (arrays, 400 KB) and with one nested
 // deep inside an otherwise valid object: each is answered with an error or ignored; the server
 // lives.
