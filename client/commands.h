@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/protocol/messages.h"
 #include "cdkf/status.h"
 
 namespace cdkf::client {
@@ -47,6 +48,10 @@ struct AgentInput {
 // Parses --det options; InvalidArgument naming the option for a missing '=', a DIR that is not
 // a directory, or a name given twice.
 Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& specs);
+// The agents as a run records them (protocol::AgentSource): each name, its folder as given and
+// the absolute folder it resolves to here (symlinks followed), so that `cdkf show` says where
+// the data came from.
+std::vector<protocol::AgentSource> AgentSources(const std::vector<AgentInput>& agents);
 
 struct TrackArgs {
   std::vector<std::string> det;  // NAME=DIR, ego first

@@ -42,6 +42,14 @@ const json& Part(const json& j, const std::string& key) {
   return it != j.end() && it->is_object() ? *it : kNone;
 }
 
+// The array under `key` of `j`; an empty one for anything else.
+const json& Items(const json& j, const std::string& key) {
+  static const json kNone = json::array();
+  if (!j.is_object()) return kNone;
+  const auto it = j.find(key);
+  return it != j.end() && it->is_array() ? *it : kNone;
+}
+
 // Why a run's evaluation has no metrics ("" when it has them): not finished, aborted, failed,
 // not evaluated.
 std::string NoMetrics(const json& evaluation) {
@@ -513,7 +521,7 @@ void PrintInput(const json& evaluation, std::ostream& out) {
   };
   out << "input:           sha256 " << Printable(TextOf(in, "sha256"), 64) << ", "
       << count(in, "frames") << " frames, " << count(in, "boxes") << " boxes\n";
-  for (const json& agent : Part(in, "agents")) {
+  for (const json& agent : Items(in, "agents")) {
     out << "  agent " << count(agent, "index") << ": " << count(agent, "frames") << " frames, "
         << count(agent, "boxes") << " boxes, sha256 " << Printable(TextOf(agent, "sha256"), 64)
         << "\n";
@@ -523,7 +531,7 @@ void PrintInput(const json& evaluation, std::ostream& out) {
       << " boxes, sha256 " << Printable(TextOf(labels, "sha256"), 64) << "\n";
   const json& sequences = Part(in, "sequences");
   std::string list;
-  for (const json& q : Part(sequences, "list")) {
+  for (const json& q : Items(sequences, "list")) {
     list += (list.empty() ? "" : ", ") + Printable(TextOf(q, "name"), 128) + " " +
             count(q, "first") + "-" + count(q, "last");
   }
@@ -586,6 +594,15 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
             Printable(v.is_string() ? v.get<std::string>() : "", 256);
   field("tags", tags);
   field("note", Printable(TextOf(r, "note"), 4096));
+  std::string agents;
+  for (const json& ag : Items(r, "agents")) {
+    agents += (agents.empty() ? "" : ", ") + Printable(TextOf(ag, "name"), 64) + "=" +
+              Printable(TextOf(ag, "folder"), 1024);
+    if (TextOf(ag, "absolute") != TextOf(ag, "folder")) {
+      agents += " (" + Printable(TextOf(ag, "absolute"), 1024) + ")";
+    }
+  }
+  field("agents", agents);
   PrintInput(j["evaluation"], out);
   out << "configuration:\n";
   if (j.contains("config") && j["config"].is_object()) {

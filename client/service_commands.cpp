@@ -217,6 +217,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     begin.note = a.note;
     begin.client_version = kBuild;
     begin.source_commit = SourceCommit();
+    begin.agents = AgentSources(*agents);
     Result<protocol::BeginRunReply> begun = BeginRunOnce(*session, begin);
     if (!begun.ok()) return Fail(err, "submit", begun.status());
     run = begun->run_id;

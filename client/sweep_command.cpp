@@ -262,6 +262,7 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
         begin.note = a.note;
         begin.client_version = kVersion;
         begin.source_commit = SourceCommit();
+        begin.agents = AgentSources(*agents);
         outcomes[i] = SubmitOne(*session, begin, *frames, a, err, &print_mu);
         std::lock_guard<std::mutex> l(print_mu);
         std::string why;

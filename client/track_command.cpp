@@ -14,6 +14,17 @@
 
 namespace cdkf::client {
 
+std::vector<protocol::AgentSource> AgentSources(const std::vector<AgentInput>& agents) {
+  std::vector<protocol::AgentSource> out;
+  for (const AgentInput& a : agents) {
+    std::error_code ec;
+    std::filesystem::path absolute = std::filesystem::weakly_canonical(a.dir, ec);
+    if (ec) absolute = std::filesystem::absolute(a.dir, ec);
+    out.push_back({a.name, a.dir, ec ? a.dir : absolute.string()});
+  }
+  return out;
+}
+
 Result<std::vector<AgentInput>> ParseAgents(const std::vector<std::string>& specs) {
   std::vector<AgentInput> agents;
   std::map<std::string, bool> seen;

@@ -171,6 +171,59 @@ transport::Request Envelope(RequestKind kind, int64_t run, const json& body) {
   return r;
 }
 
+}  // namespace
+
+json AgentsToJson(const std::vector<AgentSource>& agents) {
+  json a = json::array();
+  for (const AgentSource& s : agents) {
+    a.push_back({{"name", s.name}, {"folder", s.folder}, {"absolute", s.absolute}});
+  }
+  return a;
+}
+
+Result<std::vector<AgentSource>> AgentsFromJson(const json& j, const std::string& what) {
+  if (!j.is_array()) return Status::InvalidArgument(what + ": must be an array of agents");
+  if (j.size() > kMaxAgentSources) {
+    return Status::InvalidArgument(what + ": " + std::to_string(j.size()) + " agents, at most " +
+                                   std::to_string(kMaxAgentSources));
+  }
+  std::vector<AgentSource> out;
+  for (size_t i = 0; i < j.size(); ++i) {
+    const std::string at = what + "[" + std::to_string(i) + "]";
+    if (!j[i].is_object()) return Status::InvalidArgument(at + ": must be an object");
+    AgentSource s;
+    for (auto [key, field] : {std::pair<const char*, std::string*>{"name", &s.name},
+                              {"folder", &s.folder},
+                              {"absolute", &s.absolute}}) {
+      const auto it = j[i].find(key);
+      if (it == j[i].end() || !it->is_string()) {
+        return Status::InvalidArgument(at + "." + key + ": must be a string");
+      }
+      *field = it->get<std::string>();
+      if (field->size() > kMaxAgentSourceBytes) {
+        return Status::InvalidArgument(at + "." + key + ": longer than " +
+                                       std::to_string(kMaxAgentSourceBytes) + " bytes");
+      }
+      for (const char c : *field) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+          return Status::InvalidArgument(at + "." + key + ": has a control character");
+        }
+      }
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+namespace {
+
+// A run's stored agents record as JSON: what the server stored ("[]" before it recorded them);
+// an array whatever the store holds.
+json StoredAgents(const std::string& agents_json) {
+  json a = dataset::ParseJsonOrDiscarded(agents_json);
+  return a.is_array() ? a : json::array();
+}
+
 json RunToJson(const storage::RunRow& r) {
   return {{"id", r.id},
           {"name", r.info.name},
@@ -186,7 +239,8 @@ json RunToJson(const storage::RunRow& r) {
           {"client_version", r.info.client_version},
           {"source_commit", r.info.source_commit},
           {"tags", r.info.tags},
-          {"note", r.info.note}};
+          {"note", r.info.note},
+          {"agents", StoredAgents(r.info.agents_json)}};
 }
 
 Status RunFromJson(const json& j, const std::string& what, storage::RunRow* r) {
@@ -208,6 +262,11 @@ Status RunFromJson(const json& j, const std::string& what, storage::RunRow* r) {
   f.Read("tags", &r->info.tags);
   f.Read("note", &r->info.note);
   CDKF_RETURN_IF_ERROR(f.status());
+  if (const auto a = j.find("agents"); a != j.end()) {  // absent from earlier servers' replies
+    Result<std::vector<AgentSource>> agents = AgentsFromJson(*a, what + ": agents");
+    if (!agents.ok()) return ReplyError(agents.status().message());
+    r->info.agents_json = AgentsToJson(*agents).dump();
+  }
   Result<storage::RunStatus> s = storage::ParseRunStatus(status);
   if (!s.ok()) return ReplyError(what + ": status: " + s.status().message());
   r->status = *s;
@@ -272,6 +331,7 @@ transport::Request EncodeRequest(const BeginRunRequest& r) {
   if (!r.client_version.empty()) body["client_version"] = r.client_version;
   if (!r.source_commit.empty()) body["source_commit"] = r.source_commit;
   if (!r.request_key.empty()) body["request_key"] = r.request_key;
+  if (!r.agents.empty()) body["agents"] = AgentsToJson(r.agents);
   return Envelope(r.kKind, 0, body);
 }
 // The credential travels only when there is one, so that a body without it is version 1's.
@@ -355,6 +415,12 @@ Result<BeginRunRequest> DecodeRequest(const transport::Request& req) {
   f.Read("source_commit", &r.source_commit);
   f.Read("request_key", &r.request_key);
   CDKF_RETURN_IF_ERROR(f.status());
+  if (!req.body.empty()) {  // an empty body is every field at its default
+    if (const auto a = f.doc().find("agents"); a != f.doc().end()) {
+      CDKF_ASSIGN_OR_RETURN(r.agents,
+                            AgentsFromJson(*a, RequestWhat<BeginRunRequest>() + ": agents"));
+    }
+  }
   return r;
 }
 // The requests that name a run and may carry its credential, and nothing else.

@@ -110,6 +110,7 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginR
   spec.note = r.note;
   spec.client_version = r.client_version;
   spec.source_commit = r.source_commit;
+  spec.agents_json = protocol::AgentsToJson(r.agents).dump();
   CDKF_ASSIGN_OR_RETURN(BegunRun run, ctx_.service->BeginRun(spec, from));
   const protocol::BeginRunReply reply{run.run, run.credential};
   begun_[sender] = reply;

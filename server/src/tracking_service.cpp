@@ -171,6 +171,7 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
   info.note = spec.note;
   info.client_version = spec.client_version;
   info.source_commit = spec.source_commit;
+  info.agents_json = spec.agents_json;
   CDKF_RETURN_IF_ERROR(storage::ValidateRunMetadata(info, "begin run"));
   CDKF_ASSIGN_OR_RETURN(const int64_t id,
                         store_->With([&](storage::RunStore& s) { return s.BeginRun(info); }));

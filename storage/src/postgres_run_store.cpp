@@ -31,7 +31,7 @@ constexpr const char* kNow =
     "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')";
 constexpr const char* kRunColumns =
     "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
-    "finished, frames, owner, credential_sha256, client_version, source_commit, note";
+    "finished, frames, owner, credential_sha256, client_version, source_commit, note, agents";
 
 std::string RunName(int64_t run) { return "run " + std::to_string(run); }
 
@@ -154,6 +154,7 @@ Result<RunRow> ReadRun(const PGresult* r, int row) {
   out.info.client_version = Text(r, row, 14);
   out.info.source_commit = Text(r, row, 15);
   out.info.note = Text(r, row, 16);
+  out.info.agents_json = Text(r, row, 17);
   return out;
 }
 
@@ -318,13 +319,13 @@ Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
       Exec(conn_.get(),
            std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
                        "software_version, owner, credential_sha256, client_version, "
-                       "source_commit, note, status, created, server, lease_until) VALUES ($1, "
-                       "$2, $3, $4, $5, $6, $7, $8, $9, $12, $13, $14, 'running', ") +
+                       "source_commit, note, agents, status, created, server, lease_until) VALUES "
+                       "($1, $2, $3, $4, $5, $6, $7, $8, $9, $12, $13, $14, $15, 'running', ") +
                kNow + ", $10, now() + make_interval(secs => $11)) RETURNING id",
            {P(info.name), P(info.preset), P(info.config_json), P(info.dataset), P(info.protocol),
             P(info.iou), P(info.software_version), P(info.owner), P(info.credential_sha256),
             P(options_.server_id), P(static_cast<int64_t>(options_.lease.count())),
-            P(info.client_version), P(info.source_commit), P(info.note)},
+            P(info.client_version), P(info.source_commit), P(info.note), P(info.agents_json)},
            what));
   const int64_t id = Int(r.get(), 0, 0);
   RunMetadataChange tags;

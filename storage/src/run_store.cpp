@@ -156,6 +156,10 @@ Status ValidateRunMetadata(const RunInfo& info, const std::string& what) {
   }
   for (const auto& [key, value] : info.tags) CDKF_RETURN_IF_ERROR(ValidateTag(key, value, what));
   CDKF_RETURN_IF_ERROR(ValidateNote(info.note, what));
+  if (info.agents_json.size() > kMaxAgentsJsonBytes) {
+    return Status::InvalidArgument(what + ": agents: " + std::to_string(info.agents_json.size()) +
+                                   " bytes, the limit is " + std::to_string(kMaxAgentsJsonBytes));
+  }
   for (const auto& [field, text] : {std::pair<const char*, const std::string&>{
                                         "client_version", info.client_version},
                                     {"source_commit", info.source_commit}}) {

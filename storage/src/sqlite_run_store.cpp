@@ -456,7 +456,7 @@ Status ApplyMigrationsWithoutForeignKeys(sqlite3* db, const std::string& what) {
 
 constexpr const char* kRunColumns =
     "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
-    "finished, frames, owner, credential_sha256, client_version, source_commit, note";
+    "finished, frames, owner, credential_sha256, client_version, source_commit, note, agents";
 
 Result<RunRow> ReadRun(const Statement& s) {
   RunRow r;
@@ -481,6 +481,7 @@ Result<RunRow> ReadRun(const Statement& s) {
   r.info.client_version = s.Text(14);
   r.info.source_commit = s.Text(15);
   r.info.note = s.Text(16);
+  r.info.agents_json = s.Text(17);
   return r;
 }
 
@@ -721,8 +722,8 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
           db_.get(),
           std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
                       "software_version, owner, credential_sha256, client_version, "
-                      "source_commit, note, status, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, "
-                      "?8, ?9, ?10, ?11, ?12, 'running', ") +
+                      "source_commit, note, agents, status, created) VALUES (?1, ?2, ?3, ?4, ?5, "
+                      "?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, 'running', ") +
               kNow + ")",
           what));
   CDKF_RETURN_IF_ERROR(s.Bind(1, info.name, what));
@@ -737,6 +738,7 @@ Result<int64_t> SqliteRunStore::BeginRun(const RunInfo& info) {
   CDKF_RETURN_IF_ERROR(s.Bind(10, info.client_version, what));
   CDKF_RETURN_IF_ERROR(s.Bind(11, info.source_commit, what));
   CDKF_RETURN_IF_ERROR(s.Bind(12, info.note, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(13, info.agents_json, what));
   CDKF_RETURN_IF_ERROR(s.Run(what));
   const auto id = static_cast<int64_t>(sqlite3_last_insert_rowid(db_.get()));
   RunMetadataChange tags;

@@ -76,9 +76,30 @@ TEST(InputFingerprintCliTest, TheSameFilesAnywhereGiveTheSameFingerprintsAndTheE
   EXPECT_EQ(testing::RunBinary("compare 1 3 --partition " + partition, &compared), 2) << compared;
   EXPECT_NE(compared.find("input fingerprint"), std::string::npos) << compared;
   EXPECT_EQ(compared.find("labels fingerprint"), std::string::npos) << compared;
+  // Where the data came from, as given and resolved: run 1's folders were absolute already;
+  // run 4 names them relative to its working directory.
+  std::string out4;
+  ASSERT_EQ(support::Shell("cd " + tmp.path() + " && " + testing::BinPath("cdkf") +
+                               " submit --name relative --det ego=copy/detection/ego --det "
+                               "1=copy/detection/1 --labels copy/label --seqmap copy/seqmap.txt" +
+                               p + " 2>/dev/null",
+                           &out4),
+            0)
+      << out4;
+  std::string shown4;
+  ASSERT_EQ(Stdout("show 4 --json --partition " + partition, &shown4), 0) << shown4;
+  const json agents = json::parse(shown4)["run"]["agents"];
+  ASSERT_EQ(agents.size(), 2u) << shown4;
+  EXPECT_EQ(agents[0]["name"], "ego");
+  EXPECT_EQ(agents[0]["folder"], "copy/detection/ego");
+  EXPECT_EQ(agents[0]["absolute"],
+            std::filesystem::canonical(tmp.File("copy/detection/ego")).string());
+  EXPECT_EQ(agents[1]["name"], "1");
+  EXPECT_EQ(json::parse(shown4)["evaluation"]["input"], both);
   std::string shown;
   ASSERT_EQ(testing::RunBinary("show 1 --partition " + partition, &shown), 0) << shown;
   EXPECT_NE(shown.find(both["sha256"].get<std::string>()), std::string::npos) << shown;
+  EXPECT_NE(shown.find(" ego=" + s + "/detection/ego, 1=" + s + "/detection/1"), std::string::npos) << shown;
   EXPECT_EQ(server.Stop(), 0);
 }
 

@@ -86,6 +86,7 @@ TEST_P(RunStoreContractTest, ValuesRoundTripExactly) {
   RunInfo info = SampleInfo();
   info.owner = "identity:alice";
   info.credential_sha256 = std::string(64, 'a');
+  info.agents_json = R"([{"name": "ego", "folder": "det/ego", "absolute": "/data/det/ego"}])";
   const int64_t run = *s.BeginRun(info);
   const std::vector<FrameRow> b0 = {Frame("0000", 0, 3), Frame("0000", 1, 0, false)};
   const std::vector<FrameRow> b1 = {Frame("0000", 2, 2), Frame("0001", 0, 1)};

@@ -56,7 +56,7 @@ SqliteRunStore OpenOrDie(const std::string& path) {
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 6);
+  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 7);
   {
     SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
@@ -64,10 +64,10 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
     EXPECT_TRUE(runs->empty());
   }
   ASSERT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
   // Reopening an up-to-date file applies nothing and succeeds.
   SqliteRunStore again = OpenOrDie(path);
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
 }
 
 TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
@@ -206,7 +206,7 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
     EXPECT_FALSE((*batches)[0].has_input);  // committed before inputs were kept
     EXPECT_EQ(store.GetRun(1)->info.name, "old");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);  // checkpointed on close
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);  // checkpointed on close
 }
 
 // Version 3 moves the inputs of version 2's batches into batch_inputs, byte for byte; batches
@@ -247,7 +247,7 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
     ASSERT_TRUE(store.CommitBatch(1, 2, {Frame("0000", 2, 2)}, "abc").ok());
     EXPECT_EQ((*store.GetBatches(1))[2].input, "abc");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   auto rows = [&](const char* sql) {
@@ -307,7 +307,7 @@ TEST(RunStoreTest, MigratesAVersion5DatabaseToIdsThatAreNeverReused) {
     ASSERT_TRUE(store.DeleteRun(fourth).ok());
     EXPECT_EQ(*store.BeginRun(SampleInfo("fifth")), 5);
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 6u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   auto rows = [&](const char* sql) {

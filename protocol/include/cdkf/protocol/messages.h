@@ -31,6 +31,8 @@
 #include <variant>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "cdkf/protocol/latency_histogram.h"
 #include "cdkf/status.h"
 #include "cdkf/storage/run_store.h"
@@ -59,6 +61,21 @@ struct BeginRunReply {
   std::string credential;
 };
 // Begins a run. A resent BeginRun (same client and request id) gets the same run.
+// An agent a run ran on, as the client named it: its name, its detection folder as given and
+// the folder that resolved to on the client's machine.
+struct AgentSource {
+  std::string name;
+  std::string folder;
+  std::string absolute;
+  friend bool operator==(const AgentSource&, const AgentSource&) = default;
+};
+inline constexpr size_t kMaxAgentSources = 16;        // as the server's --max-agents default
+inline constexpr size_t kMaxAgentSourceBytes = 1024;  // each string
+// [{"name", "folder", "absolute"}, ...]; InvalidArgument "<what>[i].<field>: ..." for anything
+// else (not an array, more than kMaxAgentSources, a missing or long field, a control character).
+nlohmann::json AgentsToJson(const std::vector<AgentSource>& agents);
+Result<std::vector<AgentSource>> AgentsFromJson(const nlohmann::json& j, const std::string& what);
+
 struct BeginRunRequest {
   static constexpr RequestKind kKind = RequestKind::kBeginRun;
   static constexpr const char* kName = "begin_run";
@@ -74,6 +91,7 @@ struct BeginRunRequest {
   std::string note;
   std::string client_version;
   std::string source_commit;
+  std::vector<AgentSource> agents;  // [] = not given (an earlier client, or in process)
   // A random key of the client's (at most kMaxRequestKeyBytes): a BeginRun sent again with the
   // same key by the same owner gets the run begun the first time, with its credential, so that
   // a lost reply does not leave a run nobody holds the credential of. "" = none.

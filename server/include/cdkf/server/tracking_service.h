@@ -110,6 +110,7 @@ struct RunSpec {
   std::string note;
   std::string client_version;
   std::string source_commit;
+  std::string agents_json = "[]";  // the agents as the client named them (storage::RunInfo)
 };
 
 struct BatchAck {

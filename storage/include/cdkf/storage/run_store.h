@@ -51,6 +51,9 @@ struct RunInfo {
   // not in a git checkout or unknown).
   std::string client_version;
   std::string source_commit;
+  // The agents it ran on, as the client named them: a JSON array of {"name", "folder" (as
+  // given), "absolute"} (ValidateRunMetadata bounds its size; the server checks its shape).
+  std::string agents_json = "[]";
   // The run's history metadata: tags KEY=VALUE (ValidateTag) and a free-text note. Given at
   // BeginRun and changed afterwards by UpdateRun; everything above is stored once.
   std::map<std::string, std::string> tags;
@@ -82,6 +85,9 @@ inline constexpr size_t kMaxTagKeyBytes = 64;
 inline constexpr size_t kMaxTagValueBytes = 256;
 inline constexpr size_t kMaxNoteBytes = 4096;
 inline constexpr size_t kMaxTagsPerRun = 64;
+// The longest agents record of a run (RunInfo::agents_json) [bytes]: 16 agents with folders of
+// a few hundred bytes each.
+inline constexpr size_t kMaxAgentsJsonBytes = 32768;
 Status ValidateTag(const std::string& key, const std::string& value, const std::string& what);
 Status ValidateNote(const std::string& note, const std::string& what);
 
