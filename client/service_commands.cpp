@@ -297,6 +297,13 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       std::to_string(total_frames) + " frames committed: continue it with `cdkf submit --resume " +
       std::to_string(run) + "` and the same --det, --labels and --seqmap, or abort it with " +
       "`cdkf abort " + std::to_string(run) + "`";
+  // Its lone server (no --shared) left: nothing to fail over to until it is started again.
+  const auto say_gone = [&] {
+    err << "cdkf submit: its server (" << gone->Describe()
+        << ") is gone and shares its database with no other server (no --shared): start it "
+           "again, then continue the run: "
+        << still_open << "\n";
+  };
   if (interrupted) {
     err << "cdkf submit: interrupted; " << still_open << "\n";
     return 130;
@@ -305,10 +312,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     const int exit = Fail(err, "submit", streamed);
     if (exit == kExitNoServer) {
       if (gone) {
-        err << "cdkf submit: its server (" << gone->Describe()
-            << ") is gone and shares its database with no other server (no --shared): start it "
-               "again, then continue the run: "
-            << still_open << "\n";
+        say_gone();
         return exit;
       }
       err << "cdkf submit: " << still_open << "\n";
@@ -376,12 +380,7 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   }
   if (!ended.ok()) {
     const int exit = Fail(err, "submit", ended.status());
-    if (gone) {
-      err << "cdkf submit: its server (" << gone->Describe()
-          << ") is gone and shares its database with no other server (no --shared): start it "
-             "again, then continue the run: "
-          << still_open << "\n";
-    }
+    if (gone) say_gone();
     return exit;
   }
   // The credential stays: `cdkf tag` and `cdkf delete` of the run present it (cdkf delete

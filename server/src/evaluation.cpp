@@ -49,7 +49,7 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
 
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, double iou,
                                    const std::set<std::string>& labelled,
-                                   std::function<bool()> stop) {
+                                   const nlohmann::json& input, std::function<bool()> stop) {
   std::vector<eval::SequenceData> sequences;
   nlohmann::json unlabelled = nlohmann::json::array();
   for (const eval::SequenceData& s : all) {
@@ -60,14 +60,15 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, d
     }
   }
   if (sequences.empty()) {
-    return nlohmann::json{{"evaluated", false},
-                          {"not_evaluated",
-                           "no frame of the run has ground truth: submitted without --labels"},
-                          {"iou", iou},
-                          {"overall", nlohmann::json::object()},
-                          {"per_sequence", nlohmann::json::object()},
-                          {"not_evaluated_sequences", unlabelled}}
-        .dump();
+    nlohmann::json doc = {
+        {"evaluated", false},
+        {"not_evaluated", "no frame of the run has ground truth: submitted without --labels"},
+        {"iou", iou},
+        {"overall", nlohmann::json::object()},
+        {"per_sequence", nlohmann::json::object()},
+        {"not_evaluated_sequences", unlabelled}};
+    if (!input.is_null()) doc["input"] = input;
+    return doc.dump();
   }
   // The classes: each one the tracks have (a track keeps its class: tracker::PerClassPipeline)
   // and the labels have a box of; car when the tracks have none. cdkf report chooses the same.
@@ -108,6 +109,7 @@ Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& all, d
   nlohmann::json doc = dataset::ClassesDocument(classes, std::move(docs));
   doc["evaluated"] = true;
   if (!unlabelled.empty()) doc["not_evaluated_sequences"] = unlabelled;
+  if (!input.is_null()) doc["input"] = input;
   return doc.dump();
 }
 

@@ -86,6 +86,7 @@ struct InputFingerprint::Digests {
     int64_t frames = 0;
   };
   std::vector<std::pair<std::string, Range>> sequences;  // in the order received
+  std::string frame, record;  // scratch of Add: the frame's header, one record (kept allocated)
 };
 
 InputFingerprint::InputFingerprint() : d_(std::make_unique<Digests>()) {}
@@ -95,16 +96,18 @@ InputFingerprint& InputFingerprint::operator=(InputFingerprint&&) noexcept = def
 
 void InputFingerprint::Add(const FrameInput& f) {
   Digests& d = *d_;
-  std::string frame;  // what every record of this frame starts with
+  std::string& frame = d.frame;  // what every record of this frame starts with
+  frame.clear();
   PutString(f.sequence, &frame);
   PutI32(f.frame, &frame);
-  std::string count;  // the whole input also says how many agents the frame has
-  PutU64(f.agents.size(), &count);
-  d.whole.Add(frame + count);
+  std::string& bytes = d.record;
+  bytes = frame;  // the whole input also says how many agents the frame has
+  PutU64(f.agents.size(), &bytes);
+  d.whole.Add(bytes);
   if (d.agents.size() < f.agents.size()) d.agents.resize(f.agents.size());
   for (size_t a = 0; a < f.agents.size(); ++a) {
     const tracker::AgentFrame& agent = f.agents[a];
-    std::string bytes = frame;
+    bytes = frame;
     PutU64(a, &bytes);
     for (const double v : {agent.ego_T_agent.tx, agent.ego_T_agent.tz, agent.ego_T_agent.yaw}) {
       PutDouble(v, &bytes);
@@ -123,7 +126,8 @@ void InputFingerprint::Add(const FrameInput& f) {
   }
   d.frames += 1;
   if (f.has_ground_truth) {
-    std::string labels = frame;
+    std::string& labels = bytes;
+    labels = frame;
     PutU64(f.ground_truth.size(), &labels);
     for (const eval::TrackingObject& g : f.ground_truth) {
       PutI32(g.track_id, &labels);

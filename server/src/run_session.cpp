@@ -284,8 +284,9 @@ Result<std::string> RunSession::Evaluate(const Caller& caller, const ServiceLimi
   Touch();
   const auto started = std::chrono::steady_clock::now();
   const auto deadline = started + limits.max_evaluation_time;
+  // With what it was computed on (input_fingerprint.h): a comparison of two runs checks it.
   Result<std::string> evaluation =
-      EvaluationJson(eval_input_, spec_.iou, labelled_sequences_,
+      EvaluationJson(eval_input_, spec_.iou, labelled_sequences_, input_.Document(),
                      [deadline] { return std::chrono::steady_clock::now() > deadline; });
   if (!evaluation.ok()) {
     MutexLock l(&commit_mu_);
@@ -301,11 +302,7 @@ Result<std::string> RunSession::Evaluate(const Caller& caller, const ServiceLimi
     }
     return evaluation.status().WithPrefix(what);
   }
-  // What the evaluation was computed on (input_fingerprint.h): a comparison of two runs checks
-  // it. The document is the server's own, just made.
-  nlohmann::json document = nlohmann::json::parse(*evaluation);
-  document["input"] = input_.Document();
-  return document.dump();
+  return evaluation;
 }
 
 Status RunSession::Complete(const std::string& evaluation_json, SharedStore& store) {

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/status.h"
 #include "cdkf/tracker/ab3dmot.h"
@@ -37,9 +39,11 @@ FrameCounts CountFrame(const std::vector<tracker::TrackOutput>& tracks,
 // the others are listed under "not_evaluated_sequences". When none is labelled the run is not
 // evaluated: {"evaluated": false, "not_evaluated": why, "iou": ..., "overall": {},
 // "per_sequence": {}, "not_evaluated_sequences": [...]}, never an all-zero evaluation.
-// An evaluated document has "evaluated": true.
+// An evaluated document has "evaluated": true. Either carries `input` (what the run received:
+// InputFingerprint::Document, input_fingerprint.h) as "input", unless it is null.
 Result<std::string> EvaluationJson(const std::vector<eval::SequenceData>& sequences, double iou,
                                    const std::set<std::string>& labelled,
+                                   const nlohmann::json& input = nullptr,
                                    std::function<bool()> stop = nullptr);
 
 }  // namespace cdkf::server
