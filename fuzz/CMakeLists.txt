@@ -16,6 +16,7 @@ set(CDKF_FUZZ_TARGETS
   config          # dataset/config.h: ParseConfig, ConfigToJson round trip
   frame_batch     # transport + server: FramesFromWire, SubmitBatch
   wire_body       # protocol/messages.h: every request and reply body, any nesting
+  stored_input    # storage/input_codec.h, track_codec.h: what a store reads back
 )
 # frame_batch needs the DDS front end's conversion functions (built with cdkf_transport).
 if(NOT TARGET cdkf_transport)
@@ -27,6 +28,8 @@ function(cdkf_fuzz_libs out name)
     set(${out} cdkf_server_lib cdkf_transport cdkf_storage PARENT_SCOPE)
   elseif(name STREQUAL "wire_body")
     set(${out} cdkf_protocol PARENT_SCOPE)
+  elseif(name STREQUAL "stored_input")
+    set(${out} cdkf_store_port PARENT_SCOPE)
   else()
     set(${out} cdkf_dataset PARENT_SCOPE)
   endif()
@@ -50,6 +53,7 @@ if(CDKF_FUZZ)
     cdkf_fuzz_libs(libs ${name})
     add_executable(cdkf_fuzz_${name} ${name}_fuzz.cpp)
     target_link_libraries(cdkf_fuzz_${name} PRIVATE ${libs})
+    target_include_directories(cdkf_fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
     target_compile_options(cdkf_fuzz_${name} PRIVATE ${CDKF_SANITIZE} -fsanitize=fuzzer)
     target_link_options(cdkf_fuzz_${name} PRIVATE ${CDKF_SANITIZE} -fsanitize=fuzzer)
   endforeach()
@@ -62,6 +66,8 @@ if(CDKF_BUILD_TESTS)
     cdkf_fuzz_libs(libs ${name})
     add_executable(cdkf_fuzz_replay_${name} ${name}_fuzz.cpp replay_main.cpp)
     target_link_libraries(cdkf_fuzz_replay_${name} PRIVATE ${libs})
+    # stored_input deflates as the store does (storage/src/compact_bytes.h, internal).
+    target_include_directories(cdkf_fuzz_replay_${name} PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
     if(CDKF_FUZZ)
       target_compile_options(cdkf_fuzz_replay_${name} PRIVATE ${CDKF_SANITIZE})
       target_link_options(cdkf_fuzz_replay_${name} PRIVATE ${CDKF_SANITIZE})

@@ -16,7 +16,7 @@ esac
 
 packages=()
 if [ "$MODE" = runtime ]; then
-  packages+=(libddsc0debian libsqlite3-0 libssl3 libpq5)
+  packages+=(libddsc0debian libsqlite3-0 libssl3 libpq5 zlib1g)
 else
   packages+=(
     build-essential cmake pkg-config
@@ -26,6 +26,7 @@ else
     libsqlite3-dev
     libssl-dev  # SHA-256 of the run credentials the server stores (server/src/credential.cpp)
     libpq-dev   # the PostgreSQL run store (cdkf-server --store postgresql://...)
+    zlib1g-dev  # deflate of the stored inputs and tracks (storage/src/compact_bytes.cpp)
     cyclonedds-dev cyclonedds-tools
   )
   # libtorch builds the optional trainer (cdkf-train) and its tests; CDKF_NO_TORCH=1 skips it.

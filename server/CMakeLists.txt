@@ -14,7 +14,6 @@ add_library(cdkf_server_lib
   src/frames.cpp             # ValidFrames: frames checked once
   src/evaluation.cpp         # per-frame counts and the run's evaluation
   src/input_fingerprint.cpp  # SHA-256 of what a run received: its evaluation's "input"
-  src/frame_codec.cpp        # the stored input frames of a batch
   src/serial_executor.cpp    # jobs in order per run, runs in parallel
   src/server_config.cpp      # the one server configuration
   src/server_host.cpp)       # the store opened as cdkf-server opens it

@@ -42,10 +42,19 @@ cdkf_embed_migrations(sqlite EmbeddedMigrations ${CMAKE_CURRENT_BINARY_DIR}/migr
 find_package(SQLite3 REQUIRED)
 
 # cdkf_store_port: the storage port (run_store.h: the RunStore interface and the row types),
-# with no database behind it; what the service and the wire messages need.
-add_library(cdkf_store_port src/run_store.cpp)
+# with no database behind it; what the service and the wire messages need. With it the
+# encodings every store keeps a run in: its input, content-addressed (input_codec.h: zlib's
+# deflate, OpenSSL's SHA-256), and its tracks (track_codec.h).
+find_package(ZLIB REQUIRED)
+find_package(OpenSSL REQUIRED)
+add_library(cdkf_store_port
+  src/run_store.cpp
+  src/compact_bytes.cpp       # varints, short-decimal reals, deflate
+  src/input_codec.cpp         # a batch's input: manifest and content-addressed parts
+  src/legacy_frame_codec.cpp  # the input encoding of schema versions 2-7 (migration 008)
+  src/track_codec.cpp)        # a batch's tracks of a sequence: one block
 target_include_directories(cdkf_store_port PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(cdkf_store_port PUBLIC cdkf_core)
+target_link_libraries(cdkf_store_port PUBLIC cdkf_core PRIVATE ZLIB::ZLIB OpenSSL::Crypto)
 
 # cdkf_storage: the SQLite implementation of the port (sqlite_run_store.h) and its WAL
 # checkpointer.

@@ -9,7 +9,7 @@
 //               wires it: the server's own work (validation, tracking, per-frame metrics,
 //               encoding, commit; the evaluation)
 //   sqlite      RunStore::CommitBatch of the same rows (frames + tracks, read back from an
-//               in-process run) and the same input blob (frame_codec EncodeFrames): the database
+//               in-process run) and the same input (storage/input_codec.h EncodeInput): the database
 //   dds         the same FrameBatches through cdkf's client Session (client/rpc.h) to an echo
 //               peer process (this program with --echo) that acks each batch at once: the
 //               transport with the same client code, QoS and sizes
@@ -140,12 +140,15 @@ int Main(const Options& o) {
   if (!params.ok()) Die(params.status().ToString());
   b.params = *params;
   size_t bytes = 0;
-  for (const auto& e : payload.encoded) bytes += e.size();
+  for (const auto& e : payload.encoded) {
+    bytes += e.manifest.size();
+    for (const auto& part : e.parts) bytes += part.data.size();
+  }
   const double nb = static_cast<double>(payload.batches.size());
   std::printf(
       "  payload: %s: %zu sequences, %lld frames, %zu agents, %.1f detections and %.1f "
       "ground-truth boxes per frame;\n  %zu batches of %d frames (%.1f KB each as "
-      "frame_codec), preset %s, window %d; %d cycles of %d runs per client and "
+      "stored input), preset %s, window %d; %d cycles of %d runs per client and "
       "configuration; cdkf-server --workers %d\n\n",
       payload.dir.c_str(), payload.seqmap.size(), static_cast<long long>(payload.frames),
       payload.agent_names.size(),
@@ -329,7 +332,7 @@ int Main(const Options& o) {
       PerFrameMs(end_run.cpu_s, end_run.frames), end_run.per_unit.p50, end_run.per_unit.p99);
   std::printf("  tracking + sqlite in series (computed)                %9.0f\n", serial);
   std::printf(
-      "  (EncodeFrames %.3f / %.3f ms and GetRun %.3f / %.3f ms per batch; %.1f track "
+      "  (EncodeInput %.3f / %.3f ms and GetRun %.3f / %.3f ms per batch; %.1f track "
       "rows per batch)\n\n",
       encode.p50, encode.p99, get_run_stats.p50, get_run_stats.p99, [&] {
         int64_t t = 0;

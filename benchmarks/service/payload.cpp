@@ -5,7 +5,7 @@
 
 #include "cdkf/protocol/wire_frames.h"
 #include "cdkf/server/dds_frontend.h"
-#include "cdkf/server/frame_codec.h"
+#include "cdkf/storage/input_codec.h"
 #include "options.h"
 
 namespace cdkf::bench {
@@ -52,7 +52,7 @@ Payload LoadPayload(const std::string& dir, int batch_frames) {
     Result<server::ValidFrames> frames = server::FramesFromWire(b);
     if (!frames.ok()) Die("batch " + std::to_string(b.batch) + ": " + frames.status().message());
     p.inputs.push_back(std::move(*frames));
-    p.encoded.push_back(server::EncodeFrames(p.inputs.back().frames()));
+    p.encoded.push_back(storage::EncodeInput(p.inputs.back().frames()));
   }
   return p;
 }

@@ -21,7 +21,7 @@ struct Payload {
   std::vector<tracker::AgentFrames> agents;    // per sequence [agent][frame]: tracking alone
   std::vector<transport::FrameBatch> batches;  // one pass, numbered 0.. (run_id set per run)
   std::vector<server::ValidFrames> inputs;     // per batch, as the server converts it
-  std::vector<std::string> encoded;            // per batch: EncodeFrames, as the server stores
+  std::vector<storage::EncodedInput> encoded;  // per batch: EncodeInput, as the server stores
   int64_t frames = 0;
   int64_t detections = 0;
   int64_t gt_boxes = 0;

@@ -89,7 +89,7 @@ void MeasureSqlite(Bench& b, Cycle* cycle);
 // The rows of `run` in `db_path`, per batch of the payload (the exact rows a commit contains).
 std::vector<std::vector<storage::FrameRow>> ReadBackRows(const std::string& db_path, int64_t run,
                                                          const Payload& payload);
-// EncodeFrames of every batch of a pass, `passes` times: [ms] per batch.
+// EncodeInput of every batch of a pass, `passes` times: [ms] per batch.
 Stats EncodeCost(const Payload& payload, int passes);
 
 // dds_phase.cpp: the same FrameBatches through the client's Session to the echo peer.

@@ -88,7 +88,7 @@ CommitAlone MeasureCommitAlone(const Bench& b, int writers) {
         for (size_t i = 0; i < b.rows.size(); ++i) {
           const auto t = Clock::now();
           auto done = store.CommitBatch(*id, static_cast<int64_t>(i), b.rows[i],
-                                        b.payload.encoded[i]);
+                                        &b.payload.encoded[i]);
           if (!done.ok()) Die(done.status().ToString());
           ms[w].push_back(Ms(Clock::now() - t));
         }

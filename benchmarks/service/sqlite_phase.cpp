@@ -2,7 +2,7 @@
 #include <map>
 #include <utility>
 
-#include "cdkf/server/frame_codec.h"
+#include "cdkf/storage/input_codec.h"
 #include "cdkf/server/server_host.h"
 #include "cdkf/support/proc.h"
 #include "phases.h"
@@ -42,7 +42,7 @@ SqliteResult SqliteAlone(const Payload& payload,
     for (size_t b = 0; b < rows.size(); ++b) {
       const double c = ThreadCpuSeconds();
       auto t = Clock::now();
-      auto done = store.CommitBatch(*run, static_cast<int64_t>(b), rows[b], payload.encoded[b]);
+      auto done = store.CommitBatch(*run, static_cast<int64_t>(b), rows[b], &payload.encoded[b]);
       const double ms = Ms(Clock::now() - t);
       res.commit.cpu_s += ThreadCpuSeconds() - c;
       if (!done.ok()) Die(done.status().ToString());
@@ -102,14 +102,14 @@ std::vector<std::vector<storage::FrameRow>> ReadBackRows(const std::string& db_p
   return rows;
 }
 
-// EncodeFrames of every batch of a pass, `passes` times: [ms] per batch.
+// EncodeInput of every batch of a pass, `passes` times: [ms] per batch.
 Stats EncodeCost(const Payload& payload, int passes) {
   std::vector<double> v;
   size_t sink = 0;
   for (int p = 0; p < passes; ++p)
     for (const auto& in : payload.inputs) {
       const auto t = Clock::now();
-      sink += server::EncodeFrames(in.frames()).size();
+      sink += storage::EncodeInput(in.frames()).manifest.size();
       v.push_back(Ms(Clock::now() - t));
     }
   if (sink == 1) std::printf(" ");

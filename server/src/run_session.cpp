@@ -6,7 +6,6 @@
 
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/server/evaluation.h"
-#include "cdkf/server/frame_codec.h"
 #include "credential.h"
 
 namespace cdkf::server {
@@ -176,7 +175,7 @@ Result<RunSession::TrackedBatch> RunSession::Track(int64_t batch, const ValidFra
   }
   CDKF_RETURN_IF_ERROR(CheckPolicy(what, frames, limits));
   t.rows = TrackFrames(frames.frames());
-  t.input = EncodeFrames(frames.frames());
+  t.input = storage::EncodeInput(frames.frames());
   frames_tracked_ += static_cast<int64_t>(frames.size());
   next_batch_ = batch + 1;
   return t;
@@ -249,7 +248,7 @@ Result<BatchAck> RunSession::Commit(TrackedBatch t, SharedStore& store, FailureL
   }
   if (t.resend) return BatchAck{id_, t.batch, true, frames_committed_};
   Result<storage::RunStore::CommitResult> r = store.With(
-      [&](storage::RunStore& s) { return s.CommitBatch(id_, t.batch, t.rows, t.input); });
+      [&](storage::RunStore& s) { return s.CommitBatch(id_, t.batch, t.rows, &t.input); });
   if (!r.ok()) {
     // The tracker has moved past frames that are not stored: fail the run loudly. It can be
     // resumed (ResumeRun) once the cause, e.g. a full disk, is removed.

@@ -33,6 +33,7 @@
 
 #include "cdkf/mutex.h"
 #include "cdkf/server/frames.h"
+#include "cdkf/storage/input_codec.h"
 #include "cdkf/server/input_fingerprint.h"
 #include "cdkf/server/tracking_service.h"
 #include "failure_ledger.h"
@@ -58,7 +59,7 @@ class RunSession {
     int64_t batch = 0;
     bool resend = false;  // a batch number tracked before: acknowledged once committed
     std::vector<storage::FrameRow> rows;
-    std::string input;  // the frames, encoded (frame_codec.h)
+    storage::EncodedInput input;  // the frames, encoded for the store (storage/input_codec.h)
   };
 
   // Checks the service's policy (the run's state, the batch number, the limits, the sequences'

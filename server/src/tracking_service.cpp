@@ -10,8 +10,8 @@
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/printable.h"
-#include "cdkf/server/frame_codec.h"
 #include "cdkf/storage/sqlite_run_store.h"
+#include "cdkf/storage/track_codec.h"
 #include "credential.h"
 #include "failure_ledger.h"
 #include "rate_limiter.h"
@@ -413,14 +413,15 @@ Result<std::shared_ptr<RunSession>> TrackingService::Replay(int64_t run_id, cons
                                      ": has no stored input frames (committed by a version "
                                      "before schema 2), so the run cannot be replayed");
     }
-    Result<std::vector<FrameInput>> frames = DecodeFrames(b.input);
-    if (!frames.ok()) return frames.status().WithPrefix(at);
-    if (static_cast<int64_t>(frames->size()) != b.frames) {
-      return Status::Corruption(at + ": stores " + std::to_string(frames->size()) +
+    if (static_cast<int64_t>(b.input.size()) != b.frames) {
+      return Status::Corruption(at + ": stores " + std::to_string(b.input.size()) +
                                 " input frames but committed " + std::to_string(b.frames));
     }
-    for (storage::FrameRow& f : run->Replay(*frames)) {
-      for (storage::TrackRow& t : f.track_rows) replayed_tracks[t.sequence].push_back(t);
+    for (storage::FrameRow& f : run->Replay(b.input)) {
+      // As the store keeps them (6 decimals, track_codec.h).
+      for (storage::TrackRow& t : f.track_rows) {
+        replayed_tracks[t.sequence].push_back(storage::StoredTrack(t));
+      }
       f.track_rows.clear();
       replayed_frames[f.sequence].push_back(std::move(f));
     }

@@ -6,9 +6,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <optional>
 #include <utility>
 #include <vector>
+
+#include "cdkf/storage/track_codec.h"
 
 namespace cdkf::storage {
 
@@ -194,6 +197,17 @@ class ArrayText {
       Add(static_cast<int64_t>(v));
     }
   }
+  // A bytea element: its hex form "\\x..." (the array literal's escape of "\x...").
+  void AddBytes(std::string_view v) {
+    static constexpr char kDigits[] = "0123456789abcdef";
+    std::string& t = Next();
+    t += "\"\\\\x";
+    for (const char c : v) {
+      t += kDigits[static_cast<unsigned char>(c) >> 4];
+      t += kDigits[static_cast<unsigned char>(c) & 15];
+    }
+    t += '"';
+  }
   void AddText(const std::string& v) {
     std::string& t = Next();
     t += '"';
@@ -213,6 +227,126 @@ class ArrayText {
   std::string text_;
 };
 
+// A bytea column of a text-format result, as its bytes.
+Result<std::string> ByteaOf(const PGresult* r, int row, int col, const std::string& what) {
+  size_t size = 0;
+  unsigned char* bytes =
+      PQunescapeBytea(reinterpret_cast<const unsigned char*>(PQgetvalue(r, row, col)), &size);
+  if (bytes == nullptr) return Status::Corruption(what + ": a stored value is not bytea");
+  std::string out(reinterpret_cast<const char*>(bytes), size);
+  PQfreemem(bytes);
+  return out;
+}
+
+// cdkf_store_input's input parameters: manifest, part digests, part bytes (all NULL: none).
+std::vector<Param> InputParams(const EncodedInput* input) {
+  if (input == nullptr) return {Param{}, Param{}, Param{}};
+  ArrayText sha, data;
+  for (const InputPart& p : input->parts) {
+    sha.AddBytes(p.sha256);
+    data.AddBytes(p.data);
+  }
+  return {Bytes(input->manifest), sha.Done(), data.Done()};
+}
+
+// cdkf_store_track_blocks' parameters: sequence, first and last frame, tracks, data.
+std::vector<Param> BlockParams(const std::vector<TrackBlock>& blocks) {
+  ArrayText seq, first, last, tracks, data;
+  for (const TrackBlock& b : blocks) {
+    seq.AddText(b.sequence);
+    first.Add(static_cast<int64_t>(b.first_frame));
+    last.Add(static_cast<int64_t>(b.last_frame));
+    tracks.Add(b.tracks);
+    data.AddBytes(b.data);
+  }
+  return {seq.Done(), first.Done(), last.Done(), tracks.Done(), data.Done()};
+}
+
+// Migration 005's second half, in its transaction (its script renamed the old tables): every
+// stored input into parts and a manifest, every track row into its batch's block, and the old
+// tables dropped. Read in pages (of batches, of runs), so a large database is not one result.
+Status MoveLegacyInputsAndTracks(PGconn* conn, const std::string& what) {
+  int64_t after_run = 0, after_batch = -1;
+  for (;;) {
+    CDKF_ASSIGN_OR_RETURN(
+        PgResult r, Exec(conn,
+                         "SELECT run_id, batch, input FROM legacy_batch_inputs WHERE (run_id, "
+                         "batch) > ($1, $2) ORDER BY run_id, batch LIMIT 64",
+                         {P(after_run), P(after_batch)}, what + ": read the stored inputs"));
+    if (PQntuples(r.get()) == 0) break;
+    for (int i = 0; i < PQntuples(r.get()); ++i) {
+      after_run = Int(r.get(), i, 0);
+      after_batch = Int(r.get(), i, 1);
+      const std::string at = what + ": the input of batch " + std::to_string(after_batch) +
+                             " of run " + std::to_string(after_run);
+      CDKF_ASSIGN_OR_RETURN(std::string bytes, ByteaOf(r.get(), i, 2, at));
+      const EncodedInput input = MigrateLegacyInput(bytes);
+      const std::vector<Param> in = InputParams(&input);
+      CDKF_RETURN_IF_ERROR(Exec(conn, "SELECT cdkf_store_input($1, $2, $3, $4, $5)",
+                                {P(after_run), P(after_batch), in[0], in[1], in[2]}, at)
+                               .status());
+    }
+  }
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult runs,
+      Exec(conn, "SELECT DISTINCT run_id FROM legacy_tracks ORDER BY run_id", {}, what));
+  int64_t moved = 0;
+  for (int k = 0; k < PQntuples(runs.get()); ++k) {
+    const int64_t run = Int(runs.get(), k, 0);
+    CDKF_ASSIGN_OR_RETURN(
+        PgResult r,
+        Exec(conn,
+             "SELECT f.batch, t.sequence, t.frame, t.track_id, t.x, t.y, t.z, t.l, t.w, t.h, "
+             "t.yaw, t.score, coalesce(t.type, 2) FROM legacy_tracks t JOIN frames f ON "
+             "f.run_id = t.run_id AND f.sequence = t.sequence AND f.frame = t.frame "
+             "WHERE t.run_id = $1 ORDER BY f.batch, t.sequence, t.frame, t.ordinal NULLS FIRST, "
+             "t.track_id",
+             {P(run)}, what + ": read the stored tracks of run " + std::to_string(run)));
+    std::vector<TrackRow> rows;
+    int64_t batch = -1;
+    auto flush = [&]() -> Status {
+      if (rows.empty()) return Status::Ok();
+      std::vector<const TrackRow*> pointers;
+      for (const TrackRow& t : rows) pointers.push_back(&t);
+      const std::vector<Param> b = BlockParams(EncodeTrackBlocks(pointers));
+      CDKF_RETURN_IF_ERROR(
+          Exec(conn, "SELECT cdkf_store_track_blocks($1, $2, $3, $4, $5, $6, $7)",
+               {P(run), P(batch), b[0], b[1], b[2], b[3], b[4]},
+               what + ": the tracks of batch " + std::to_string(batch) + " of run " +
+                   std::to_string(run))
+              .status());
+      moved += static_cast<int64_t>(rows.size());
+      rows.clear();
+      return Status::Ok();
+    };
+    for (int i = 0; i < PQntuples(r.get()); ++i) {
+      if (Int(r.get(), i, 0) != batch) {
+        CDKF_RETURN_IF_ERROR(flush());
+        batch = Int(r.get(), i, 0);
+      }
+      TrackRow t;
+      t.sequence = Text(r.get(), i, 1);
+      t.frame = static_cast<int>(Int(r.get(), i, 2));
+      t.track_id = static_cast<int>(Int(r.get(), i, 3));
+      t.box = Box3D{Real(r.get(), i, 4), Real(r.get(), i, 5), Real(r.get(), i, 6),
+                    Real(r.get(), i, 7), Real(r.get(), i, 8), Real(r.get(), i, 9),
+                    Real(r.get(), i, 10)};
+      t.score = Real(r.get(), i, 11);
+      t.type = static_cast<int>(Int(r.get(), i, 12));
+      rows.push_back(std::move(t));
+    }
+    CDKF_RETURN_IF_ERROR(flush());
+  }
+  CDKF_ASSIGN_OR_RETURN(PgResult count,
+                        Exec(conn, "SELECT count(*) FROM legacy_tracks", {}, what));
+  if (Int(count.get(), 0, 0) != moved) {
+    return Status::Corruption(what + ": " + std::to_string(Int(count.get(), 0, 0) - moved) +
+                              " stored tracks belong to no stored frame");
+  }
+  return Run(conn, "DROP TABLE legacy_batch_inputs; DROP TABLE legacy_tracks;",
+             what + ": drop the old tables");
+}
+
 Status Migrate(PGconn* conn, const std::string& what) {
   const std::string step = what + ": migrate the schema";
   CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn, step));
@@ -231,6 +365,9 @@ Status Migrate(PGconn* conn, const std::string& what) {
   for (const internal::Migration& m : internal::EmbeddedPostgresMigrations()) {
     if (m.version <= version) continue;
     CDKF_RETURN_IF_ERROR(Run(conn, m.sql, step + " (" + m.name + ")"));
+    if (m.version == 5) {
+      CDKF_RETURN_IF_ERROR(MoveLegacyInputsAndTracks(conn, step + " (" + m.name + ")"));
+    }
     CDKF_RETURN_IF_ERROR(Exec(conn, "INSERT INTO cdkf_schema (version) VALUES ($1)",
                               {P(static_cast<int64_t>(m.version))}, step)
                              .status());
@@ -399,11 +536,10 @@ Status PostgresRunStore::DeleteRun(int64_t run) {
 
 Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_t batch,
                                                              const std::vector<FrameRow>& frames,
-                                                             std::string_view input) {
+                                                             const EncodedInput* input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   CDKF_RETURN_IF_ERROR(ValidateBatch(frames, what));
   ArrayText f_seq, f_frame, f_detections, f_fused, f_tracks, f_tp, f_fp, f_fn, f_ids, f_ms;
-  ArrayText t_seq, t_frame, t_id, t_x, t_y, t_z, t_l, t_w, t_h, t_yaw, t_score, t_type;
   for (const FrameRow& f : frames) {
     f_seq.AddText(f.sequence);
     f_frame.Add(static_cast<int64_t>(f.frame));
@@ -415,34 +551,20 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
     f_fn.AddCount(f.fn);
     f_ids.AddCount(f.ids);
     f_ms.Add(f.processing_ms);
-    for (const TrackRow& t : f.track_rows) {
-      t_seq.AddText(t.sequence);
-      t_frame.Add(static_cast<int64_t>(t.frame));
-      t_id.Add(static_cast<int64_t>(t.track_id));
-      t_x.Add(t.box.x);
-      t_y.Add(t.box.y);
-      t_z.Add(t.box.z);
-      t_l.Add(t.box.l);
-      t_w.Add(t.box.w);
-      t_h.Add(t.box.h);
-      t_yaw.Add(t.box.yaw);
-      t_score.Add(t.score);
-      t_type.Add(static_cast<int64_t>(t.type));
-    }
   }
-  // One round trip, one transaction (schema/sql/postgresql/002_commit_function.sql).
-  std::string call = "SELECT cdkf_commit_batch($1, $2, $3, $4";
-  for (int k = 5; k <= 26; ++k) call += ", $" + std::to_string(k);
+  std::vector<Param> in = InputParams(input);
+  std::vector<Param> blocks = BlockParams(EncodeTrackBlocks(frames));
+  // One round trip, one transaction (schema/sql/postgresql/005_inputs_stored_once.sql).
+  std::string call = "SELECT cdkf_commit_batch($1";
+  for (int k = 2; k <= 21; ++k) call += ", $" + std::to_string(k);
   call += ")";
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(), call,
-           {P(options_.server_id), P(run), P(batch), input.empty() ? Param{} : Bytes(input),
-            f_seq.Done(),
+           {P(options_.server_id), P(run), P(batch), in[0], in[1], in[2], f_seq.Done(),
             f_frame.Done(), f_detections.Done(), f_fused.Done(), f_tracks.Done(), f_tp.Done(),
-            f_fp.Done(), f_fn.Done(), f_ids.Done(), f_ms.Done(), t_seq.Done(), t_frame.Done(),
-            t_id.Done(), t_x.Done(), t_y.Done(), t_z.Done(), t_l.Done(), t_w.Done(), t_h.Done(),
-            t_yaw.Done(), t_score.Done(), t_type.Done()},
+            f_fp.Done(), f_fn.Done(), f_ids.Done(), f_ms.Done(), blocks[0], blocks[1], blocks[2],
+            blocks[3], blocks[4]},
            what));
   const std::string outcome = Text(r.get(), 0, 0);
   if (outcome == "committed") return CommitResult::kCommitted;
@@ -465,10 +587,23 @@ Result<std::vector<StoredBatch>> PostgresRunStore::GetBatches(int64_t run) {
   CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
   CDKF_ASSIGN_OR_RETURN(
       PgResult r, Exec(conn_.get(),
-                       "SELECT b.batch, b.frames, i.input IS NOT NULL, i.input FROM batches b "
+                       "SELECT b.batch, b.frames, i.manifest IS NOT NULL, i.manifest FROM batches b "
                        "LEFT JOIN batch_inputs i ON i.run_id = b.run_id AND i.batch = b.batch "
                        "WHERE b.run_id = $1 ORDER BY b.batch",
                        {P(run)}, what));
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult parts, Exec(conn_.get(),
+                           "SELECT p.batch, o.sha256, o.data FROM batch_parts p JOIN input_objects "
+                           "o ON o.id = p.object_id WHERE p.run_id = $1 ORDER BY p.batch, "
+                           "p.position",
+                           {P(run)}, what));
+  std::map<int64_t, std::vector<InputPart>> parts_of;
+  for (int i = 0; i < PQntuples(parts.get()); ++i) {
+    InputPart part;
+    CDKF_ASSIGN_OR_RETURN(part.sha256, ByteaOf(parts.get(), i, 1, what));
+    CDKF_ASSIGN_OR_RETURN(part.data, ByteaOf(parts.get(), i, 2, what));
+    parts_of[Int(parts.get(), i, 0)].push_back(std::move(part));
+  }
   std::vector<StoredBatch> out;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
     StoredBatch b;
@@ -476,12 +611,9 @@ Result<std::vector<StoredBatch>> PostgresRunStore::GetBatches(int64_t run) {
     b.frames = Int(r.get(), i, 1);
     b.has_input = Text(r.get(), i, 2) == "t";
     if (b.has_input) {
-      size_t size = 0;
-      unsigned char* bytes =
-          PQunescapeBytea(reinterpret_cast<const unsigned char*>(PQgetvalue(r.get(), i, 3)), &size);
-      if (bytes == nullptr) return Status::Corruption(what + ": batch input is not bytea");
-      b.input.assign(reinterpret_cast<const char*>(bytes), size);
-      PQfreemem(bytes);
+      const std::string at = what + ": batch " + std::to_string(b.batch);
+      CDKF_ASSIGN_OR_RETURN(std::string manifest, ByteaOf(r.get(), i, 3, at));
+      CDKF_ASSIGN_OR_RETURN(b.input, DecodeStoredInput(manifest, parts_of[b.batch], at));
     }
     out.push_back(std::move(b));
   }
@@ -645,28 +777,18 @@ Result<std::vector<TrackRow>> PostgresRunStore::GetTracks(int64_t run, const std
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(),
-           "SELECT frame, track_id, x, y, z, l, w, h, yaw, score, coalesce(type, 2) FROM tracks "
-           "WHERE run_id = $1 "
-           "AND sequence = $2 AND ($3::integer IS NULL OR frame = $3) ORDER BY frame, ordinal, "
-           "track_id",
+           "SELECT batch, data FROM track_blocks WHERE run_id = $1 AND sequence = $2 AND "
+           "($3::integer IS NULL OR (first_frame <= $3 AND last_frame >= $3)) "
+           "ORDER BY first_frame, batch",
            {P(run), P(sequence), frame ? P(static_cast<int64_t>(*frame)) : Param{}}, what));
   std::vector<TrackRow> out;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
-    TrackRow t;
-    t.sequence = sequence;
-    t.frame = static_cast<int>(Int(r.get(), i, 0));
-    t.track_id = static_cast<int>(Int(r.get(), i, 1));
-    t.box.x = Real(r.get(), i, 2);
-    t.box.y = Real(r.get(), i, 3);
-    t.box.z = Real(r.get(), i, 4);
-    t.box.l = Real(r.get(), i, 5);
-    t.box.w = Real(r.get(), i, 6);
-    t.box.h = Real(r.get(), i, 7);
-    t.box.yaw = Real(r.get(), i, 8);
-    t.score = Real(r.get(), i, 9);
-    t.type = static_cast<int>(Int(r.get(), i, 10));
-    out.push_back(t);
+    const std::string at = what + ": batch " + Text(r.get(), i, 0);
+    CDKF_ASSIGN_OR_RETURN(std::string data, ByteaOf(r.get(), i, 1, at));
+    CDKF_ASSIGN_OR_RETURN(std::vector<TrackRow> block, DecodeTrackBlock(data, sequence, at));
+    AppendTracks(std::move(block), frame, &out);
   }
+  SortTracksByFrame(&out);
   return out;
 }
 
@@ -735,6 +857,16 @@ Result<int64_t> PostgresRunStore::ExpireLeases() {
                        "lease_until < now()",
                        {}, "mark runs whose lease ran out as interrupted"));
   return static_cast<int64_t>(std::strtoll(PQcmdTuples(r.get()), nullptr, 10));
+}
+
+Result<InputStats> PostgresRunStore::GetInputStats() {
+  const std::string what = "count the stored inputs";
+  CDKF_ASSIGN_OR_RETURN(
+      PgResult r, Exec(conn_.get(),
+                       "SELECT count(*), coalesce(sum(octet_length(data)), 0), "
+                       "coalesce(sum(refs), 0) FROM input_objects",
+                       {}, what));
+  return InputStats{Int(r.get(), 0, 0), Int(r.get(), 0, 1), Int(r.get(), 0, 2)};
 }
 
 }  // namespace cdkf::storage

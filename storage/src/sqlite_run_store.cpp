@@ -14,6 +14,7 @@
 
 #include "cdkf/check.h"
 #include "cdkf/printable.h"
+#include "cdkf/storage/track_codec.h"
 
 namespace cdkf::storage {
 namespace internal {
@@ -217,7 +218,11 @@ struct internal::StatementCache {
   enum Sql {
     kBatchLookup,
     kInsertBatch,
+    kFindObject,
+    kInsertObject,
+    kInsertPart,
     kInsertInput,
+    kInsertBlock,
     kAddFrames,
     kBegin,
     kCommit,
@@ -229,7 +234,12 @@ struct internal::StatementCache {
       "FROM runs r WHERE r.id = ?1",
       "INSERT INTO batches (run_id, batch, frames, committed) VALUES (?1, ?2, ?3, "
       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
-      "INSERT INTO batch_inputs (run_id, batch, input) VALUES (?1, ?2, ?3)",
+      "SELECT id FROM input_objects WHERE sha256 = ?1",
+      "INSERT INTO input_objects (sha256, data) VALUES (?1, ?2)",
+      "INSERT INTO batch_parts (run_id, batch, position, object_id) VALUES (?1, ?2, ?3, ?4)",
+      "INSERT INTO batch_inputs (run_id, batch, manifest) VALUES (?1, ?2, ?3)",
+      "INSERT INTO track_blocks (run_id, batch, sequence, first_frame, last_frame, tracks, data) "
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
       "UPDATE runs SET frames = frames + ?2 WHERE id = ?1",
       "BEGIN IMMEDIATE",
       "COMMIT",
@@ -242,13 +252,11 @@ struct internal::StatementCache {
   // statement journal, the FK counters) was a quarter of a commit's CPU with one row per
   // statement (a 100-track-row batch: 267 -> 198 us in a micro-benchmark with 32-row chunks).
   static constexpr int kMaxLog2 = 5;  // 32 rows, 384 parameters
-  enum MultiTable { kFrames, kTracks, kMultiTables };
-  static constexpr int kParamsPerRow[kMultiTables] = {12, 14};
+  enum MultiTable { kFrames, kMultiTables };
+  static constexpr int kParamsPerRow[kMultiTables] = {12};
   static constexpr const char* kMultiHead[kMultiTables] = {
       "INSERT INTO frames (run_id, batch, sequence, frame, detections, fused, tracks, tp, fp, "
-      "fn, ids, processing_ms) VALUES ",
-      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score, "
-      "ordinal, type) VALUES "};
+      "fn, ids, processing_ms) VALUES "};
   std::array<std::array<sqlite3_stmt*, kMaxLog2 + 1>, kMultiTables> multi{};
 
   StatementCache() = default;
@@ -395,6 +403,141 @@ class Transaction {
 // Current UTC time in ISO-8601 with milliseconds, from SQLite's clock.
 constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
+// Inside a write transaction: a batch's input, its parts (each stored unless a batch of some run
+// stored it already; batch_parts counts it) and its manifest.
+Status InsertInput(sqlite3* db, internal::StatementCache& cache, int64_t run, int64_t batch,
+                   const EncodedInput& input, const std::string& what) {
+  using Sql = internal::StatementCache::Sql;
+  for (size_t k = 0; k < input.parts.size(); ++k) {
+    const InputPart& part = input.parts[k];
+    const std::string at = what + ": input part " + std::to_string(k);
+    int64_t id = 0;
+    {
+      CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, cache, Sql::kFindObject, at));
+      CDKF_RETURN_IF_ERROR(s.BindBlob(1, part.sha256, at));
+      CDKF_ASSIGN_OR_RETURN(bool found, s.Step(at + ": look up"));
+      if (found) id = s.Int64(0);
+    }
+    if (id == 0) {  // stored by no batch yet
+      CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, cache, Sql::kInsertObject, at));
+      CDKF_RETURN_IF_ERROR(s.BindBlob(1, part.sha256, at));
+      CDKF_RETURN_IF_ERROR(s.BindBlob(2, part.data, at));
+      CDKF_RETURN_IF_ERROR(s.Run(at + ": insert"));
+      id = sqlite3_last_insert_rowid(db);
+    }
+    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, cache, Sql::kInsertPart, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, static_cast<int64_t>(k), at));
+    CDKF_RETURN_IF_ERROR(s.Bind(4, id, at));
+    CDKF_RETURN_IF_ERROR(s.Run(at + ": count"));
+  }
+  CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, cache, Sql::kInsertInput, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_RETURN_IF_ERROR(s.Bind(2, batch, what));
+  CDKF_RETURN_IF_ERROR(s.BindBlob(3, input.manifest, what));
+  return s.Run(what + ": insert the input's manifest");
+}
+
+// Inside a write transaction: a batch's tracks, a block per sequence.
+Status InsertTrackBlocks(sqlite3* db, internal::StatementCache& cache, int64_t run, int64_t batch,
+                         const std::vector<TrackBlock>& blocks, const std::string& what) {
+  for (const TrackBlock& b : blocks) {
+    const std::string at = what + ": insert the tracks of sequence " + b.sequence;
+    CDKF_ASSIGN_OR_RETURN(
+        Statement s,
+        CachedStatement(db, cache, internal::StatementCache::kInsertBlock, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(1, run, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(3, b.sequence, at));
+    CDKF_RETURN_IF_ERROR(s.Bind(4, static_cast<int64_t>(b.first_frame), at));
+    CDKF_RETURN_IF_ERROR(s.Bind(5, static_cast<int64_t>(b.last_frame), at));
+    CDKF_RETURN_IF_ERROR(s.Bind(6, b.tracks, at));
+    CDKF_RETURN_IF_ERROR(s.BindBlob(7, b.data, at));
+    CDKF_RETURN_IF_ERROR(s.Run(at));
+  }
+  return Status::Ok();
+}
+
+// Migration 008's second half, in its transaction (its script renamed the old tables): every
+// stored input into parts and a manifest, every track row into its batch's block, and the old
+// tables dropped.
+Status MoveLegacyInputsAndTracks(sqlite3* db, const std::string& what) {
+  internal::StatementCache cache;
+  {
+    CDKF_ASSIGN_OR_RETURN(
+        Statement s,
+        Statement::Prepare(
+            db, "SELECT run_id, batch, input FROM legacy_batch_inputs ORDER BY run_id, batch",
+            what));
+    for (;;) {
+      CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what + ": read the stored inputs"));
+      if (!row) break;
+      const int64_t run = s.Int64(0), batch = s.Int64(1);
+      const std::string at =
+          what + ": the input of batch " + std::to_string(batch) + " of run " + std::to_string(run);
+      CDKF_RETURN_IF_ERROR(
+          InsertInput(db, cache, run, batch, MigrateLegacyInput(s.Blob(2)), at));
+    }
+  }
+  int64_t moved = 0;
+  {
+    CDKF_ASSIGN_OR_RETURN(
+        Statement s,
+        Statement::Prepare(
+            db,
+            "SELECT t.run_id, f.batch, t.sequence, t.frame, t.track_id, t.x, t.y, t.z, t.l, t.w, "
+            "t.h, t.yaw, t.score, coalesce(t.type, 2) FROM legacy_tracks t JOIN frames f ON "
+            "f.run_id = t.run_id AND f.sequence = t.sequence AND f.frame = t.frame "
+            "ORDER BY t.run_id, f.batch, t.sequence, t.frame, t.ordinal, t.track_id",
+            what));
+    std::vector<TrackRow> rows;
+    int64_t run = 0, batch = 0;
+    auto flush = [&]() -> Status {
+      if (rows.empty()) return Status::Ok();
+      std::vector<const TrackRow*> pointers;
+      for (const TrackRow& t : rows) pointers.push_back(&t);
+      const std::string at =
+          what + ": the tracks of batch " + std::to_string(batch) + " of run " + std::to_string(run);
+      CDKF_RETURN_IF_ERROR(
+          InsertTrackBlocks(db, cache, run, batch, EncodeTrackBlocks(pointers), at));
+      moved += static_cast<int64_t>(rows.size());
+      rows.clear();
+      return Status::Ok();
+    };
+    for (;;) {
+      CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what + ": read the stored tracks"));
+      if (!row) break;
+      if (s.Int64(0) != run || s.Int64(1) != batch) {
+        CDKF_RETURN_IF_ERROR(flush());
+        run = s.Int64(0);
+        batch = s.Int64(1);
+      }
+      TrackRow t;
+      t.sequence = s.Text(2);
+      t.frame = static_cast<int>(s.Int64(3));
+      t.track_id = static_cast<int>(s.Int64(4));
+      t.box = Box3D{s.Double(5), s.Double(6), s.Double(7), s.Double(8),
+                    s.Double(9), s.Double(10), s.Double(11)};
+      t.score = s.Double(12);
+      t.type = static_cast<int>(s.Int64(13));
+      rows.push_back(std::move(t));
+    }
+    CDKF_RETURN_IF_ERROR(flush());
+  }
+  {
+    CDKF_ASSIGN_OR_RETURN(Statement s,
+                          Statement::Prepare(db, "SELECT count(*) FROM legacy_tracks", what));
+    CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what + ": count the stored tracks"));
+    if (row && s.Int64(0) != moved) {
+      return Status::Corruption(what + ": " + std::to_string(s.Int64(0) - moved) +
+                                " stored tracks belong to no stored frame");
+    }
+  }
+  return ExecScript(db, "DROP TABLE legacy_batch_inputs; DROP TABLE legacy_tracks;",
+                    what + ": drop the old tables");
+}
+
 Result<int> UserVersion(sqlite3* db, const std::string& what) {
   CDKF_ASSIGN_OR_RETURN(Statement stmt, Statement::Prepare(db, "PRAGMA user_version", what));
   CDKF_ASSIGN_OR_RETURN(bool row, stmt.Step(what + ": read user_version"));
@@ -434,6 +577,7 @@ Status ApplyMigrationsWithoutForeignKeys(sqlite3* db, const std::string& what) {
     CDKF_ASSIGN_OR_RETURN(int version, UserVersion(db, step));
     if (version >= m.version) continue;  // rolled back: nothing was written
     CDKF_RETURN_IF_ERROR(ExecScript(db, m.sql, step));
+    if (m.version == 8) CDKF_RETURN_IF_ERROR(MoveLegacyInputsAndTracks(db, step));
     CDKF_ASSIGN_OR_RETURN(int after, UserVersion(db, step));
     if (after != m.version) {
       return Status::Internal(step + ": script set user_version to " + std::to_string(after) +
@@ -818,7 +962,7 @@ Status SqliteRunStore::DeleteRun(int64_t run) {
 }
 
 Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
-    int64_t run, int64_t batch, const std::vector<FrameRow>& frames, std::string_view input) {
+    int64_t run, int64_t batch, const std::vector<FrameRow>& frames, const EncodedInput* input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   CDKF_RETURN_IF_ERROR(ValidateBatch(frames, what));
   sqlite3* db = db_.get();
@@ -849,20 +993,11 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
     CDKF_RETURN_IF_ERROR(s.Bind(3, n, what));
     CDKF_RETURN_IF_ERROR(s.Run(what + ": insert batch"));
   }
-  if (!input.empty()) {
-    CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kInsertInput, what));
-    CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
-    CDKF_RETURN_IF_ERROR(s.Bind(2, batch, what));
-    CDKF_RETURN_IF_ERROR(s.BindBlob(3, input, what));
-    CDKF_RETURN_IF_ERROR(s.Run(what + ": insert batch input"));
-  }
+  if (input != nullptr) CDKF_RETURN_IF_ERROR(InsertInput(db, *cache_, run, batch, *input, what));
 
-  // The rows, the frames first (the tracks' foreign key): the error's context ("insert frame
-  // 0001/12 track 4") is built only on an error.
-  auto failed = [&](int rc, const FrameRow& f, const TrackRow* t) {
-    std::string where = what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame);
-    if (t != nullptr) where += " track " + std::to_string(t->track_id);
-    return SqliteError(db, rc, where);
+  // The rows: the error's context ("insert frame 0001/12") is built only on an error.
+  auto failed = [&](int rc, const FrameRow& f) {
+    return SqliteError(db, rc, what + ": insert frame " + f.sequence + "/" + std::to_string(f.frame));
   };
   auto bind_frame = [&](Statement& s, int p, size_t i) {
     const FrameRow& f = frames[i];
@@ -879,33 +1014,8 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
   };
   CDKF_RETURN_IF_ERROR(InsertRows(
       db, *cache_, internal::StatementCache::kFrames, frames.size(), bind_frame,
-      [&](int rc, size_t i) { return failed(rc, frames[i], nullptr); }, what));
-  struct TrackAt {
-    const FrameRow* frame;
-    const TrackRow* track;
-    int64_t ordinal;  // its place in the frame's output
-  };
-  std::vector<TrackAt> tracks;
-  for (const FrameRow& f : frames)
-    for (size_t k = 0; k < f.track_rows.size(); ++k)
-      tracks.push_back({&f, &f.track_rows[k], static_cast<int64_t>(k)});
-  auto bind_track = [&](Statement& s, int p, size_t i) {
-    const TrackRow& t = *tracks[i].track;
-    int rc = SQLITE_OK;
-    for (int b : {s.BindRaw(p + 1, run), s.BindRaw(p + 2, t.sequence),
-                  s.BindRaw(p + 3, static_cast<int64_t>(t.frame)),
-                  s.BindRaw(p + 4, static_cast<int64_t>(t.track_id)), s.BindRaw(p + 5, t.box.x),
-                  s.BindRaw(p + 6, t.box.y), s.BindRaw(p + 7, t.box.z), s.BindRaw(p + 8, t.box.l),
-                  s.BindRaw(p + 9, t.box.w), s.BindRaw(p + 10, t.box.h),
-                  s.BindRaw(p + 11, t.box.yaw), s.BindRaw(p + 12, t.score),
-                  s.BindRaw(p + 13, tracks[i].ordinal),
-                  s.BindRaw(p + 14, static_cast<int64_t>(t.type))})
-      if (rc == SQLITE_OK) rc = b;
-    return rc;
-  };
-  CDKF_RETURN_IF_ERROR(InsertRows(
-      db, *cache_, internal::StatementCache::kTracks, tracks.size(), bind_track,
-      [&](int rc, size_t i) { return failed(rc, *tracks[i].frame, tracks[i].track); }, what));
+      [&](int rc, size_t i) { return failed(rc, frames[i]); }, what));
+  CDKF_RETURN_IF_ERROR(InsertTrackBlocks(db, *cache_, run, batch, EncodeTrackBlocks(frames), what));
 
   {
     CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kAddFrames, what));
@@ -925,10 +1035,17 @@ Result<std::vector<StoredBatch>> SqliteRunStore::GetBatches(int64_t run) {
       Statement s,
       Statement::Prepare(
           db_.get(),
-          "SELECT b.batch, b.frames, i.input FROM batches b LEFT JOIN batch_inputs i "
+          "SELECT b.batch, b.frames, i.manifest FROM batches b LEFT JOIN batch_inputs i "
           "ON i.run_id = b.run_id AND i.batch = b.batch WHERE b.run_id = ?1 ORDER BY b.batch",
           what));
   CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
+  CDKF_ASSIGN_OR_RETURN(
+      Statement parts,
+      Statement::Prepare(db_.get(),
+                         "SELECT o.sha256, o.data FROM batch_parts p JOIN input_objects o ON "
+                         "o.id = p.object_id WHERE p.run_id = ?1 AND p.batch = ?2 ORDER BY "
+                         "p.position",
+                         what));
   std::vector<StoredBatch> out;
   for (;;) {
     CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
@@ -937,7 +1054,19 @@ Result<std::vector<StoredBatch>> SqliteRunStore::GetBatches(int64_t run) {
     b.batch = s.Int64(0);
     b.frames = s.Int64(1);
     b.has_input = !s.IsNull(2);
-    b.input = s.Blob(2);
+    if (b.has_input) {
+      const std::string at = what + ": batch " + std::to_string(b.batch);
+      std::vector<InputPart> stored;
+      parts.Reset();
+      CDKF_RETURN_IF_ERROR(parts.Bind(1, run, at));
+      CDKF_RETURN_IF_ERROR(parts.Bind(2, b.batch, at));
+      for (;;) {
+        CDKF_ASSIGN_OR_RETURN(bool part, parts.Step(at + ": read its input parts"));
+        if (!part) break;
+        stored.push_back(InputPart{parts.Blob(0), parts.Blob(1)});
+      }
+      CDKF_ASSIGN_OR_RETURN(b.input, DecodeStoredInput(s.Blob(2), stored, at));
+    }
     out.push_back(std::move(b));
   }
   return out;
@@ -1149,12 +1278,11 @@ Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::
   CDKF_RETURN_IF_ERROR(CheckRunExists(run, what));
   CDKF_ASSIGN_OR_RETURN(
       Statement s,
-      Statement::Prepare(
-          db_.get(),
-          "SELECT frame, track_id, x, y, z, l, w, h, yaw, score, coalesce(type, 2) FROM tracks "
-          "WHERE run_id = ?1 AND "
-          "sequence = ?2 AND (?3 IS NULL OR frame = ?3) ORDER BY frame, ordinal, track_id",
-          what));
+      Statement::Prepare(db_.get(),
+                         "SELECT batch, data FROM track_blocks WHERE run_id = ?1 AND sequence = ?2 "
+                         "AND (?3 IS NULL OR (first_frame <= ?3 AND last_frame >= ?3)) "
+                         "ORDER BY first_frame, batch",
+                         what));
   CDKF_RETURN_IF_ERROR(s.Bind(1, run, what));
   CDKF_RETURN_IF_ERROR(s.Bind(2, sequence, what));
   if (frame) {
@@ -1166,16 +1294,12 @@ Result<std::vector<TrackRow>> SqliteRunStore::GetTracks(int64_t run, const std::
   for (;;) {
     CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
     if (!row) break;
-    TrackRow t;
-    t.sequence = sequence;
-    t.frame = static_cast<int>(s.Int64(0));
-    t.track_id = static_cast<int>(s.Int64(1));
-    t.box = Box3D{s.Double(2), s.Double(3), s.Double(4), s.Double(5),
-                  s.Double(6), s.Double(7), s.Double(8)};
-    t.score = s.Double(9);
-    t.type = static_cast<int>(s.Int64(10));
-    tracks.push_back(std::move(t));
+    CDKF_ASSIGN_OR_RETURN(
+        std::vector<TrackRow> block,
+        DecodeTrackBlock(s.Blob(1), sequence, what + ": batch " + std::to_string(s.Int64(0))));
+    AppendTracks(std::move(block), frame, &tracks);
   }
+  SortTracksByFrame(&tracks);
   return tracks;
 }
 
@@ -1237,6 +1361,19 @@ Result<std::vector<std::string>> SqliteRunStore::GetSequences(int64_t run) {
     out.push_back(s.Text(0));
   }
   return out;
+}
+
+Result<InputStats> SqliteRunStore::GetInputStats() {
+  const std::string what = "count the stored inputs";
+  CDKF_ASSIGN_OR_RETURN(
+      Statement s,
+      Statement::Prepare(db_.get(),
+                         "SELECT count(*), coalesce(sum(length(data)), 0), coalesce(sum(refs), 0) "
+                         "FROM input_objects",
+                         what));
+  CDKF_ASSIGN_OR_RETURN(bool row, s.Step(what));
+  if (!row) return Status::Internal(what + ": no row");
+  return InputStats{s.Int64(0), s.Int64(1), s.Int64(2)};
 }
 
 }  // namespace cdkf::storage

@@ -1,4 +1,5 @@
-// Resuming runs: the frame codec round-trips exactly and refuses damaged bytes; a run whose
+// Resuming runs: the sample's frames round-trip exactly through the store's input encoding
+// (storage/input_codec.h, whose own tests are tests/storage/input_codec_test.cpp); a run whose
 // server died (store reopened) or whose commit failed (a full database) is rebuilt by replay and
 // continued, and then equals an uninterrupted run in tracks, per-frame rows and evaluation.
 #include <gtest/gtest.h>
@@ -16,7 +17,8 @@
 #include <sqlite3.h>
 
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/server/frame_codec.h"
+#include "cdkf/storage/input_codec.h"
+#include "cdkf/storage/track_codec.h"
 #include "cdkf/server/tracking_service.h"
 #include "test_env.h"
 #include "tmpfs.h"
@@ -56,7 +58,7 @@ const std::vector<FrameInput>& SampleInputs() {
 
 bool SameBits(double a, double b) { return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b); }
 
-TEST(FrameCodecTest, RoundTripIsBitExact) {
+TEST(StoredInputTest, TheSampleRoundTripsBitForBit) {
   std::vector<FrameInput> in(SampleInputs().begin(), SampleInputs().begin() + 5);
   in[0].timestamp = -0.0;
   in[0].agents[0].detections[0].score = std::numeric_limits<double>::denorm_min();
@@ -64,8 +66,9 @@ TEST(FrameCodecTest, RoundTripIsBitExact) {
   in[2].has_ground_truth = false;
   in[2].ground_truth.clear();
   in[3].agents.push_back({});  // an agent without detections
-  const std::string bytes = EncodeFrames(in);
-  Result<std::vector<FrameInput>> out = DecodeFrames(bytes);
+  const storage::EncodedInput stored = storage::EncodeInput(in);
+  Result<std::vector<FrameInput>> out =
+      storage::DecodeInput(stored.manifest, stored.parts, "the sample");
   ASSERT_TRUE(out.ok()) << out.status().ToString();
   ASSERT_EQ(out->size(), in.size());
   for (size_t i = 0; i < in.size(); ++i) {
@@ -93,35 +96,17 @@ TEST(FrameCodecTest, RoundTripIsBitExact) {
       EXPECT_EQ(std::memcmp(&a.ground_truth[g].box, &b.ground_truth[g].box, sizeof(Box3D)), 0);
     }
   }
-  EXPECT_EQ(EncodeFrames(*out), bytes);
-  EXPECT_TRUE(DecodeFrames(EncodeFrames({}))->empty());
+  // Encoded again, the same manifest and parts (content addresses do not depend on anything but
+  // the values).
+  const storage::EncodedInput again = storage::EncodeInput(*out);
+  EXPECT_EQ(again.manifest, stored.manifest);
+  ASSERT_EQ(again.parts.size(), stored.parts.size());
+  for (size_t k = 0; k < again.parts.size(); ++k)
+    EXPECT_EQ(again.parts[k].sha256, stored.parts[k].sha256);
+  const storage::EncodedInput none = storage::EncodeInput({});
+  EXPECT_TRUE(storage::DecodeInput(none.manifest, none.parts, "none")->empty());
 }
 
-TEST(FrameCodecTest, DamagedBytesAreRefusedNamingWhere) {
-  const std::vector<FrameInput> in(SampleInputs().begin(), SampleInputs().begin() + 2);
-  const std::string bytes = EncodeFrames(in);
-  // Every truncation is refused (and none crashes or allocates wildly).
-  for (size_t n = 0; n < bytes.size(); ++n) {
-    Result<std::vector<FrameInput>> r = DecodeFrames(std::string_view(bytes).substr(0, n));
-    ASSERT_FALSE(r.ok()) << "prefix of " << n << " bytes was accepted";
-    EXPECT_EQ(r.status().code(), Status::Code::kCorruption);
-  }
-  Result<std::vector<FrameInput>> r = DecodeFrames(bytes + "x");
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("1 trailing bytes"), std::string::npos) << r.status().ToString();
-  std::string wrong = bytes;
-  wrong[4] = 9;  // version
-  EXPECT_NE(DecodeFrames(wrong).status().message().find("version 9"), std::string::npos);
-  wrong = bytes;
-  wrong[0] = 'X';
-  EXPECT_NE(DecodeFrames(wrong).status().message().find("CDKF"), std::string::npos);
-  wrong = bytes;
-  const uint32_t huge = 0xffffffffu;
-  std::memcpy(&wrong[5], &huge, 4);  // frame count
-  r = DecodeFrames(wrong);
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("4294967295 elements"), std::string::npos) << r.status().ToString();
-}
 
 struct Harness {
   testing::TempDir tmp;
@@ -153,6 +138,19 @@ RunSpec Spec(const std::string& preset) {
   spec.name = "resume-" + preset;
   spec.preset = preset;
   return spec;
+}
+
+// A size limit with room for about half of a run of the sample: what the file and its
+// write-ahead log hold after its first half (the store's own measure of a full database), so the
+// tests fill it whatever the encoding of what is stored.
+int64_t RoomForHalfTheRun(const std::string& preset) {
+  Harness probe;
+  TrackingService svc = probe.Open();
+  const int64_t run = *svc.BeginRun(Spec(preset));
+  SubmitRange(svc, run, 0, 0, SampleInputs().size() / 2, 8);
+  std::error_code ec;
+  const auto wal = std::filesystem::file_size(probe.path + "-wal", ec);
+  return static_cast<int64_t>(std::filesystem::file_size(probe.path) + (ec ? 0 : wal));
 }
 
 struct Outcome {
@@ -245,10 +243,11 @@ TEST_P(ResumeTest, AfterACrashTheResumedRunEqualsAnUninterruptedOne) {
 TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
   const std::string preset = GetParam();
   const Outcome expected = Uninterrupted(preset);
+  const int64_t room = RoomForHalfTheRun(preset);
   Harness h;
   int64_t run = 0, acknowledged = 0;
   {
-    TrackingService svc = h.Open(160 * 1024);  // room for part of the run only
+    TrackingService svc = h.Open(room);  // room for part of the run only
     run = *svc.BeginRun(Spec(preset));
     const std::vector<FrameInput>& in = SampleInputs();
     Status failure;
@@ -422,7 +421,7 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
   }
   {
     Harness h;
-    TrackingService svc = h.Open(160 * 1024);  // room for part of the run only
+    TrackingService svc = h.Open(RoomForHalfTheRun(preset));  // room for part of the run only
     const int64_t run = *svc.BeginRun(Spec(preset));
     std::deque<TrackingService::Tracked> in_hand;  // two batches tracked ahead of the commits
     int64_t acknowledged = 0;
@@ -488,12 +487,33 @@ TEST(ResumeRefusalTest, UnknownCompleteAndTamperedRunsAreRefusedClearly) {
     tampered = *svc.BeginRun(Spec("cdkf"));
     SubmitRange(svc, tampered, 0, 0, 20, 10);
   }
-  {  // someone edits a stored track
+  {  // someone edits a stored track: frame 3's x, in its block, encoded again
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(h.path.c_str(), &db), SQLITE_OK);
-    const std::string sql = "UPDATE tracks SET x = x + 1 WHERE run_id = " + std::to_string(tampered) +
-                            " AND frame = 3";
-    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    const std::string select = "SELECT rowid, sequence, data FROM track_blocks WHERE run_id = " +
+                               std::to_string(tampered) + " AND first_frame <= 3 AND last_frame >= 3";
+    ASSERT_EQ(sqlite3_prepare_v2(db, select.c_str(), -1, &st, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    const int64_t rowid = sqlite3_column_int64(st, 0);
+    const std::string seq(reinterpret_cast<const char*>(sqlite3_column_text(st, 1)));
+    const std::string data(static_cast<const char*>(sqlite3_column_blob(st, 2)),
+                           static_cast<size_t>(sqlite3_column_bytes(st, 2)));
+    sqlite3_finalize(st);
+    std::vector<storage::TrackRow> rows = *storage::DecodeTrackBlock(data, seq, "test");
+    std::vector<const storage::TrackRow*> edited;
+    for (storage::TrackRow& t : rows) {
+      if (t.frame == 3) t.box.x += 1;
+      edited.push_back(&t);
+    }
+    const std::string block = storage::EncodeTrackBlock(edited);
+    ASSERT_EQ(sqlite3_prepare_v2(db, "UPDATE track_blocks SET data = ?1 WHERE rowid = ?2", -1, &st,
+                                 nullptr),
+              SQLITE_OK);
+    sqlite3_bind_blob(st, 1, block.data(), static_cast<int>(block.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, rowid);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_DONE);
+    sqlite3_finalize(st);
     ASSERT_GT(sqlite3_changes(db), 0);
     sqlite3_close(db);
   }

@@ -12,6 +12,7 @@
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/track_codec.h"
 #include "test_env.h"
 
 namespace cdkf::server {
@@ -117,7 +118,8 @@ TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
     ASSERT_EQ(stored->size(), expected.size()) << s.seqmap[q].name;
     for (size_t i = 0; i < expected.size(); ++i) {
       EXPECT_EQ((*stored)[i].track_id, expected[i].track_id);
-      EXPECT_EQ((*stored)[i].box, expected[i].box);
+      // At the result files' precision (storage/track_codec.h): as cdkf track writes them.
+      EXPECT_EQ((*stored)[i].box, storage::StoredTrack(expected[i]).box);
     }
     offline.push_back(sd);
   }

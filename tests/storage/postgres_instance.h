@@ -42,6 +42,23 @@ class PostgresInstance {
     return "postgresql://postgres@127.0.0.1:" + std::to_string(port_) + "/" + database;
   }
 
+  // Runs `sql` (several statements) with psql in the database of `uri`, stopping at the first
+  // error; false with *why set (psql's output) when it fails.
+  bool RunSql(const std::string& uri, const std::string& sql, std::string* why) const {
+    const std::string file = dir_ + "/script-" + std::to_string(++scripts_) + ".sql";
+    {
+      std::ofstream out(file);
+      out << sql;
+    }
+    const std::string log = file + ".log";
+    if (Run(bin_ + "/psql -q -v ON_ERROR_STOP=1 '" + uri + "' -f " + file + " >" + log +
+            " 2>&1") != 0) {
+      *why = "psql failed: " + Head(log);
+      return false;
+    }
+    return true;
+  }
+
   PostgresInstance(const PostgresInstance&) = delete;
   PostgresInstance& operator=(const PostgresInstance&) = delete;
   ~PostgresInstance() {
@@ -108,6 +125,7 @@ class PostgresInstance {
 
   std::string bin_, dir_, error_;
   int port_ = 0;
+  mutable int scripts_ = 0;
   bool root_ = false, started_ = false;
   int databases_ = 0;
 };

@@ -5,7 +5,11 @@
 // shared mode's leases.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <chrono>
 #include <memory>
 #include <optional>
@@ -108,8 +112,8 @@ TEST_P(RunStoreContractTest, ValuesRoundTripExactly) {
   ASSERT_TRUE(tracks.ok()) << tracks.status().ToString();
   std::vector<TrackRow> expected = b0[0].track_rows;
   expected.insert(expected.end(), b1[0].track_rows.begin(), b1[0].track_rows.end());
-  EXPECT_EQ(*tracks, expected);
-  EXPECT_EQ(*s.GetTracks(run, "0000", 2), b1[0].track_rows);
+  EXPECT_EQ(*tracks, Stored(expected));
+  EXPECT_EQ(*s.GetTracks(run, "0000", 2), Stored(b1[0].track_rows));
   EXPECT_TRUE(s.GetTracks(run, "nope")->empty());
   const std::vector<FrameRow> frames = *s.GetFrames(run, "0000");
   ASSERT_EQ(frames.size(), 3u);
@@ -121,7 +125,7 @@ TEST_P(RunStoreContractTest, ValuesRoundTripExactly) {
 TEST_P(RunStoreContractTest, ABatchIsCommittedOnceAndWhole) {
   RunStore& s = *store_;
   const int64_t run = *s.BeginRun(SampleInfo());
-  const std::string input("\0\x01\xff input bytes \x7f", 18);
+  const std::vector<FrameInput> input = Input("0000", 0, 1);
   ASSERT_EQ(*s.CommitBatch(run, 0, {Frame("0000", 0, 2)}, input),
             RunStore::CommitResult::kCommitted);
   EXPECT_EQ(*s.CommitBatch(run, 0, {Frame("0000", 0, 2)}, input),
@@ -129,7 +133,7 @@ TEST_P(RunStoreContractTest, ABatchIsCommittedOnceAndWhole) {
   // A duplicate track id in a frame: the whole batch is refused, nothing of it stored.
   FrameRow bad = Frame("0000", 2, 2);
   bad.track_rows[1].track_id = bad.track_rows[0].track_id;
-  Result<RunStore::CommitResult> refused = s.CommitBatch(run, 1, {Frame("0000", 1, 1), bad}, "x");
+  Result<RunStore::CommitResult> refused = s.CommitBatch(run, 1, {Frame("0000", 1, 1), bad}, Input("0000", 1, 2));
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), Status::Code::kInvalidArgument) << refused.status().ToString();
   EXPECT_NE(refused.status().message().find("commit batch 1 of run " + std::to_string(run)),
@@ -144,7 +148,7 @@ TEST_P(RunStoreContractTest, ABatchIsCommittedOnceAndWhole) {
   ASSERT_TRUE(batches.ok()) << batches.status().ToString();
   ASSERT_EQ(batches->size(), 2u);
   EXPECT_TRUE((*batches)[0].has_input);
-  EXPECT_EQ((*batches)[0].input, input);
+  EXPECT_TRUE(SameFrames((*batches)[0].input, input));
   EXPECT_EQ((*batches)[0].frames, 1);
   EXPECT_FALSE((*batches)[1].has_input);
   // Not finite: refused before anything is written.
@@ -212,7 +216,9 @@ TEST_P(RunStoreContractTest, AThousandFramesInBatches) {
 
 TEST_P(RunStoreContractTest, AStoreOpenedAgainHasWhatWasCommitted) {
   const int64_t run = *store_->BeginRun(SampleInfo());
-  ASSERT_TRUE(store_->CommitBatch(run, 0, {Frame("0000", 0, 2), Frame("0000", 1, 3)}, "in").ok());
+  ASSERT_TRUE(
+      store_->CommitBatch(run, 0, {Frame("0000", 0, 2), Frame("0000", 1, 3)}, Input("0000", 0, 2))
+          .ok());
   ASSERT_TRUE(store_->FinishRun(run, RunStatus::kComplete, R"({"amota":0.5})").ok());
   store_.reset();  // the connection (or file) closed
   std::unique_ptr<RunStore> again = Open(false);
@@ -224,7 +230,7 @@ TEST_P(RunStoreContractTest, AStoreOpenedAgainHasWhatWasCommitted) {
   EXPECT_EQ(row->frames, 2);
   EXPECT_EQ(again->GetTracks(run, "0000")->size(), 5u);
   EXPECT_EQ(*again->GetEvaluation(run), R"({"amota":0.5})");
-  EXPECT_EQ((*again->GetBatches(run))[0].input, "in");
+  EXPECT_TRUE(SameFrames((*again->GetBatches(run))[0].input, Input("0000", 0, 2)));
 }
 
 // Tracks come frame by frame, each frame's in the order it was committed (the tracker's output
@@ -271,7 +277,7 @@ TEST_P(RunStoreContractTest, BatchesOfEverySizeStoreEachRowAsGiven) {
     ASSERT_TRUE(s.CommitBatch(run, batch++, rows).ok()) << n_frames;
   }
   EXPECT_EQ(*s.GetFrames(run, "0007"), want_frames);
-  EXPECT_EQ(*s.GetTracks(run, "0007"), want_tracks);
+  EXPECT_EQ(*s.GetTracks(run, "0007"), Stored(want_tracks));
   EXPECT_EQ(s.GetRun(run)->frames, frame);
 }
 
@@ -281,7 +287,7 @@ TEST_P(RunStoreContractTest, ABadRowIsNamedAndNothingOfItsBatchIsStored) {
   RunStore& s = *store_;
   const int64_t run = *s.BeginRun(SampleInfo());
   auto refused = [&](const std::vector<FrameRow>& rows, const std::string& names) {
-    Result<RunStore::CommitResult> r = s.CommitBatch(run, 0, rows, "input");
+    Result<RunStore::CommitResult> r = s.CommitBatch(run, 0, rows, Input("0000", 0, 1));
     ASSERT_FALSE(r.ok()) << names;
     EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument) << r.status().ToString();
     EXPECT_NE(r.status().message().find("commit batch 0 of run " + std::to_string(run)),
@@ -377,11 +383,11 @@ TEST_P(RunStoreContractTest, BeginCommitFinishListGetRoundTripExactValues) {
   ASSERT_TRUE(tracks.ok());
   std::vector<TrackRow> want_tracks = batch0[0].track_rows;
   want_tracks.insert(want_tracks.end(), batch1[0].track_rows.begin(), batch1[0].track_rows.end());
-  EXPECT_EQ(*tracks, want_tracks);  // exact doubles, ordered by frame then track id
+  EXPECT_EQ(*tracks, Stored(want_tracks));  // ordered by frame then track id
 
   Result<std::vector<TrackRow>> one = store.GetTracks(*run, "0001", 2);
   ASSERT_TRUE(one.ok());
-  EXPECT_EQ(*one, batch1[0].track_rows);
+  EXPECT_EQ(*one, Stored(batch1[0].track_rows));
   Result<std::vector<TrackRow>> none = store.GetTracks(*run, "9999");
   ASSERT_TRUE(none.ok());
   EXPECT_TRUE(none->empty());
@@ -574,6 +580,192 @@ TEST_P(RunStoreContractTest, ADeletedRunsIdIsNeverGivenAgain) {
   EXPECT_GT(after_reopen, next);
   EXPECT_TRUE(store_->GetRun(first).ok());
 }
+
+// Inputs are stored once (issue 30 item 5): a second run of the same frames, in other batches,
+// stores no part again; a run on the ego alone shares the ego's parts and the labels; a part
+// goes with the last batch that names it, and each run's frames come back bit for bit whatever
+// was deleted before.
+TEST_P(RunStoreContractTest, AnInputIsStoredOnceAndGoesWithTheLastRunThatUsesIt) {
+  RunStore& s = *store_;
+  const std::vector<FrameInput> frames = Input("0000", 0, 12);
+  auto rows = [](const std::vector<FrameInput>& in) {
+    std::vector<FrameRow> out;
+    for (const FrameInput& f : in) out.push_back(Frame(f.sequence, f.frame, 2));
+    return out;
+  };
+  auto commit = [&](int64_t run, const std::vector<FrameInput>& in, size_t per_batch) {
+    int64_t batch = 0;
+    for (size_t first = 0; first < in.size(); first += per_batch, ++batch) {
+      const std::vector<FrameInput> part(in.begin() + static_cast<std::ptrdiff_t>(first),
+                                         in.begin() + static_cast<std::ptrdiff_t>(
+                                                          std::min(in.size(), first + per_batch)));
+      ASSERT_TRUE(s.CommitBatch(run, batch, rows(part), part).ok());
+    }
+    ASSERT_TRUE(s.FinishRun(run, RunStatus::kComplete, "{}").ok());
+  };
+  auto stats = [&] {
+    Result<InputStats> st = s.GetInputStats();
+    EXPECT_TRUE(st.ok()) << st.status().ToString();
+    return st.ok() ? *st : InputStats{};
+  };
+  auto frames_of = [&](int64_t run) {
+    std::vector<FrameInput> out;
+    Result<std::vector<StoredBatch>> b = s.GetBatches(run);
+    EXPECT_TRUE(b.ok()) << b.status().ToString();
+    if (b.ok())
+      for (const StoredBatch& batch : *b) out.insert(out.end(), batch.input.begin(), batch.input.end());
+    return out;
+  };
+
+  const int64_t first = *s.BeginRun(SampleInfo("first"));
+  commit(first, frames, 5);
+  const InputStats once = stats();
+  // Input's frames repeat their detections every batch position and their labels' boxes; at the
+  // least each frame's labels (which name its frame) are a part of their own.
+  EXPECT_GE(once.parts, 12);
+  EXPECT_GT(once.bytes, 0);
+
+  const int64_t second = *s.BeginRun(SampleInfo("second"));
+  commit(second, frames, 4);  // other batches, the same frames
+  const InputStats twice = stats();
+  EXPECT_EQ(twice.parts, once.parts);
+  EXPECT_EQ(twice.bytes, once.bytes);
+  EXPECT_GT(twice.references, once.references);
+
+  std::vector<FrameInput> ego_only = frames;
+  for (FrameInput& f : ego_only) f.agents.resize(1);
+  const int64_t ego = *s.BeginRun(SampleInfo("ego"));
+  commit(ego, ego_only, 12);
+  EXPECT_EQ(stats().parts, once.parts);  // its agent's parts and the labels were there
+
+  ASSERT_TRUE(s.DeleteRun(first).ok());
+  EXPECT_EQ(stats().parts, once.parts);  // all still used by the second run
+  EXPECT_TRUE(SameFrames(frames_of(second), frames));
+  ASSERT_TRUE(s.DeleteRun(second).ok());
+  const InputStats left = stats();
+  EXPECT_LT(left.parts, once.parts);  // the second agent's parts went with their last run
+  EXPECT_GT(left.parts, 0);
+  EXPECT_TRUE(SameFrames(frames_of(ego), ego_only));
+  ASSERT_TRUE(s.DeleteRun(ego).ok());
+  const InputStats none = stats();
+  EXPECT_EQ(none.parts, 0);
+  EXPECT_EQ(none.bytes, 0);
+  EXPECT_EQ(none.references, 0);
+}
+
+// Tracks come back at the result files' precision (track_codec.h): "%f" of every value is what
+// it printed of the value committed, so an export is byte for byte what the tracker wrote.
+TEST_P(RunStoreContractTest, TracksComeBackAtTheResultFilesPrecision) {
+  RunStore& s = *store_;
+  const int64_t run = *s.BeginRun(SampleInfo());
+  FrameRow f = Frame("0000", 0, 3);
+  f.track_rows[0].box.x = 0.1234565;   // a tie of the decimal: printf's rounding decides
+  f.track_rows[0].box.y = -4e-7;       // prints "-0.000000": its bit pattern is kept
+  f.track_rows[1].box.z = 12345678.9;  // beyond 1e7: kept exactly
+  f.track_rows[2].score = 0.552363;    // a detector's score: exact
+  ASSERT_TRUE(s.CommitBatch(run, 0, {f}).ok());
+  Result<std::vector<TrackRow>> got = s.GetTracks(run, "0000");
+  ASSERT_TRUE(got.ok()) << got.status().ToString();
+  ASSERT_EQ(got->size(), 3u);
+  auto printed = [](double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%f", v);
+    return std::string(buf);
+  };
+  for (size_t k = 0; k < 3; ++k) {
+    const TrackRow &a = f.track_rows[k], &b = (*got)[k];
+    EXPECT_EQ(b.track_id, a.track_id);
+    for (auto [x, y] : {std::pair{a.box.x, b.box.x}, {a.box.y, b.box.y}, {a.box.z, b.box.z},
+                        {a.box.l, b.box.l}, {a.box.w, b.box.w}, {a.box.h, b.box.h},
+                        {a.box.yaw, b.box.yaw}, {a.score, b.score}}) {
+      EXPECT_EQ(printed(x), printed(y)) << x << " came back as " << y;
+    }
+  }
+  EXPECT_EQ((*got)[0].box.y, -4e-7);
+  EXPECT_EQ((*got)[1].box.z, 12345678.9);
+  EXPECT_EQ((*got)[2].score, 0.552363);
+}
+
+#ifdef CDKF_HAVE_POSTGRES
+// Migration 005 of a database that version 4 left: every stored input moves into parts (bit for
+// bit), one that does not decode is kept and a replay is told why, every track row moves into
+// its batch's block in its output order, and the old tables are gone.
+TEST(PostgresMigrationTest, AVersion4DatabaseKeepsItsInputsAndTracks) {
+  std::string why;
+  testing::PostgresInstance* pg = testing::PostgresInstance::Get(&why);
+  if (pg == nullptr) GTEST_SKIP() << why << ": PostgreSQL store tests skipped";
+  const std::string uri = pg->NewDatabase(&why);
+  ASSERT_FALSE(uri.empty()) << why;
+  std::string schema;
+  for (const char* f : {"001_initial.sql", "002_commit_function.sql", "003_run_history.sql",
+                        "004_run_agents.sql"}) {
+    std::ifstream in(std::string(CDKF_SAMPLE_DIR) + "/../../schema/sql/postgresql/" + f);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_FALSE(text.empty()) << f;
+    schema += text + "\n";
+  }
+  const std::vector<FrameInput> input = Input("0000", 0, 2);
+  std::string hex;
+  for (const char c : EncodeLegacyFrames(input)) {
+    static constexpr char kDigits[] = "0123456789abcdef";
+    hex += kDigits[static_cast<unsigned char>(c) >> 4];
+    hex += kDigits[static_cast<unsigned char>(c) & 15];
+  }
+  const std::string run =
+      "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, software_version, "
+      "status, created, frames) VALUES ('old', 'cdkf', '{}', 'd', '3d', 0.25, 'v1', "
+      "'interrupted', '2026-01-01T00:00:00.000Z', 2);";
+  const std::string rows =
+      "CREATE TABLE cdkf_schema (version INTEGER NOT NULL);"
+      "INSERT INTO cdkf_schema VALUES (1), (2), (3), (4);" + run + run +
+      "INSERT INTO batches VALUES (1, 0, 2, '2026-01-01T00:00:00.000Z'),"
+      " (2, 0, 1, '2026-01-01T00:00:00.000Z');"
+      "INSERT INTO batch_inputs VALUES (1, 0, decode('" + hex + "', 'hex')),"
+      " (2, 0, decode('00ff', 'hex'));"
+      "INSERT INTO frames VALUES (1, 0, '0000', 0, 3, 2, 2, 1, 0, 0, 0, 0.5),"
+      " (1, 0, '0000', 1, 3, 2, 1, 1, 0, 0, 0, 0.5), (2, 0, '0000', 0, 3, 2, 0, 1, 0, 0, 0, 0.5);"
+      "INSERT INTO tracks (run_id, sequence, frame, track_id, x, y, z, l, w, h, yaw, score,"
+      " ordinal, type) VALUES (1, '0000', 0, 7, 0.333333333, 2, 3, 4, 2, 1.5, 0.1, 0.9, 1, 2),"
+      " (1, '0000', 0, 3, -20.6915260844201, 2, 3, 4, 2, 1.5, 0.1, 0.8, 0, 1),"
+      " (1, '0000', 1, 7, 1, 2, 3, 4, 2, 1.5, 0.1, 0.9, 0, 2);";
+  ASSERT_TRUE(pg->RunSql(uri, schema + rows, &why)) << why;
+
+  Result<PostgresRunStore> store = PostgresRunStore::Open(uri);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  Result<std::vector<StoredBatch>> batches = store->GetBatches(1);
+  ASSERT_TRUE(batches.ok()) << batches.status().ToString();
+  ASSERT_EQ(batches->size(), 1u);
+  EXPECT_TRUE(SameFrames((*batches)[0].input, input));
+  Result<std::vector<StoredBatch>> kept = store->GetBatches(2);
+  ASSERT_FALSE(kept.ok());
+  EXPECT_NE(kept.status().message().find("the input stored by a version before schema 8"),
+            std::string::npos)
+      << kept.status().ToString();
+  Result<std::vector<TrackRow>> tracks = store->GetTracks(1, "0000");
+  ASSERT_TRUE(tracks.ok()) << tracks.status().ToString();
+  ASSERT_EQ(tracks->size(), 3u);
+  EXPECT_EQ((*tracks)[0].track_id, 3);  // frame 0 in its output order (ordinal), then frame 1
+  EXPECT_EQ((*tracks)[0].type, 1);
+  EXPECT_EQ((*tracks)[0].box.x, -20.691526);
+  EXPECT_EQ((*tracks)[1].track_id, 7);
+  EXPECT_EQ((*tracks)[1].box.x, 0.333333);
+  EXPECT_EQ((*tracks)[2].frame, 1);
+  Result<InputStats> stats = store->GetInputStats();
+  ASSERT_TRUE(stats.ok()) << stats.status().ToString();
+  EXPECT_EQ(stats->parts, 2 * 2 + 2 + 1);  // 2 frames x 2 agents, 2 frames' labels, the kept one
+  EXPECT_FALSE(pg->RunSql(uri, "SELECT 1 FROM legacy_tracks;", &why));
+  EXPECT_FALSE(pg->RunSql(uri, "SELECT 1 FROM legacy_batch_inputs;", &why));
+  // The run goes on under the new schema.
+  ASSERT_TRUE(store->ReopenRun(1).ok());
+  ASSERT_TRUE(store->CommitBatch(1, 1, {Frame("0000", 2, 1)}, Input("0000", 2, 1)).ok());
+  EXPECT_EQ(store->GetBatches(1)->size(), 2u);
+  // Deleting the runs removes every part, the kept one included.
+  ASSERT_TRUE(store->FinishRun(1, RunStatus::kComplete, "{}").ok());
+  ASSERT_TRUE(store->DeleteRun(1).ok());
+  ASSERT_TRUE(store->DeleteRun(2).ok());
+  EXPECT_EQ(store->GetInputStats()->parts, 0);
+}
+#endif
 
 TEST(PostgresSharedTest, ARunIsHeldByOneServerUntilItsLeaseRunsOut) {
   std::string why;

@@ -1,10 +1,19 @@
 // Rows for the run-store tests (run_store_test.cpp, run_store_contract_test.cpp): a run's info,
-// and frames with tracks whose values test exact round trips (1/3, 1e300, -1.25e-7, -pi).
+// frames with tracks whose values test the stored precision (1/3 and -pi: 6 decimals; 1e300 and
+// -1.25e-7, which prints "-0.000000": their bit patterns), and input frames whose values test
+// exact round trips.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <string>
+#include <vector>
 
+#include "cdkf/storage/input_codec.h"
 #include "cdkf/storage/run_store.h"
+#include "cdkf/storage/track_codec.h"
 
 namespace cdkf::storage {
 
@@ -52,6 +61,101 @@ inline FrameRow Frame(const std::string& seq, int frame, int n_tracks, bool with
 inline FrameRow WithoutTracks(FrameRow f) {
   f.track_rows.clear();
   return f;
+}
+
+// The rows as the store gives them back (track_codec.h).
+inline std::vector<TrackRow> Stored(std::vector<TrackRow> rows) {
+  for (TrackRow& t : rows) t = StoredTrack(t);
+  return rows;
+}
+
+// `n` input frames of `seq` from frame `first`: an ego and a second agent with detections, and
+// labels; `salt` changes every value. Values of every kind the encoding distinguishes: short
+// decimals, a third, -0, 1e300, the smallest subnormal, an infinity, a NaN's bit pattern.
+inline std::vector<FrameInput> Input(const std::string& seq, int first, int n, int salt = 0) {
+  std::vector<FrameInput> frames;
+  for (int k = 0; k < n; ++k) {
+    FrameInput f;
+    f.sequence = seq;
+    f.frame = first + k;
+    f.timestamp = 0.1 * (first + k) + salt;
+    for (int a = 0; a < 2; ++a) {
+      tracker::AgentFrame agent;
+      agent.ego_T_agent = {a == 0 ? 0.0 : 12.5 + salt, a == 0 ? -0.0 : 1.0 / 3.0, 0.25 * a};
+      for (int d = 0; d < 3 + a; ++d) {
+        tracker::Detection det;
+        det.box = Box3D{-20.691526 + d + salt, -1.1836913, 1.0 / 3.0 + k, 4.295991, 1.9572484,
+                        1.7276131, 0.048317425 * d};
+        det.score = 0.552363;
+        det.type = d == 2 ? 1 : 2;
+        det.alpha = d == 1 ? -10.0 : 0.0;
+        det.x1 = d == 0 ? 1e300 : 0.0;
+        det.y1 = d == 0 ? std::numeric_limits<double>::denorm_min() : -0.0;
+        det.x2 = d == 0 ? std::numeric_limits<double>::infinity() : 0.0;
+        det.y2 = d == 0 ? std::numeric_limits<double>::quiet_NaN() : 375.5;
+        agent.detections.push_back(det);
+      }
+      f.agents.push_back(agent);
+    }
+    f.has_ground_truth = k % 3 != 2;
+    if (f.has_ground_truth) {
+      for (int g = 0; g < 2; ++g) {
+        eval::TrackingObject o;
+        o.frame = f.frame;
+        o.track_id = 100 + g + salt;
+        o.type = g == 0 ? "car" : "dontcare";
+        o.truncation = g;
+        o.occlusion = 2 * g;
+        o.box = Box3D{-20.500578 + k, -0.978255, -0.10612263, 3.9799347, 2.0622315, 1.6980522,
+                      0.026179945};
+        o.score = -1;
+        f.ground_truth.push_back(o);
+      }
+    }
+    frames.push_back(f);
+  }
+  return frames;
+}
+
+// `n` input frames of `seq` from `first` of about `bytes` stored bytes in all, one agent whose
+// detections are pseudo-random doubles (`seed`): nothing to share with another batch, little to
+// compress. For the tests that fill a file.
+inline std::vector<FrameInput> BulkyInput(const std::string& seq, int first, int n, size_t bytes,
+                                          int seed) {
+  uint64_t state = 0x9e3779b97f4a7c15ull * static_cast<uint64_t>(seed + 1);
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5;
+  };
+  // About 14 values of 9 bytes a detection.
+  const size_t per_frame = std::max<size_t>(1, bytes / 126 / static_cast<size_t>(n));
+  std::vector<FrameInput> frames;
+  for (int k = 0; k < n; ++k) {
+    FrameInput f;
+    f.sequence = seq;
+    f.frame = first + k;
+    tracker::AgentFrame agent;
+    for (size_t d = 0; d < per_frame; ++d) {
+      tracker::Detection det;
+      det.box = Box3D{next(), next(), next(), next(), next(), next(), next()};
+      det.score = next();
+      det.alpha = next();
+      det.x1 = next();
+      det.y1 = next();
+      det.x2 = next();
+      det.y2 = next();
+      agent.detections.push_back(det);
+    }
+    f.agents.push_back(agent);
+    frames.push_back(f);
+  }
+  return frames;
+}
+
+// Bit for bit the same frames: compared through the fixed-width legacy encoding, which writes
+// every double's bit pattern.
+inline bool SameFrames(const std::vector<FrameInput>& a, const std::vector<FrameInput>& b) {
+  return EncodeLegacyFrames(a) == EncodeLegacyFrames(b);
 }
 
 }  // namespace cdkf::storage

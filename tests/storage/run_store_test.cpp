@@ -56,7 +56,7 @@ SqliteRunStore OpenOrDie(const std::string& path) {
 TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
   TempDir dir;
   const std::string path = dir.File("runs.db");
-  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 7);
+  EXPECT_EQ(SqliteRunStore::KnownSchemaVersion(), 8);
   {
     SqliteRunStore store = OpenOrDie(path);
     Result<std::vector<RunRow>> runs = store.ListRuns();
@@ -64,10 +64,10 @@ TEST(RunStoreTest, OpenCreatesSchemaAtTheNewestUserVersion) {
     EXPECT_TRUE(runs->empty());
   }
   ASSERT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 8u);
   // Reopening an up-to-date file applies nothing and succeeds.
   SqliteRunStore again = OpenOrDie(path);
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 8u);
 }
 
 TEST(RunStoreTest, RunsLeftRunningBecomeInterruptedOnReopen) {
@@ -206,7 +206,7 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
     EXPECT_FALSE((*batches)[0].has_input);  // committed before inputs were kept
     EXPECT_EQ(store.GetRun(1)->info.name, "old");
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);  // checkpointed on close
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 8u);  // checkpointed on close
 }
 
 // Version 3 moves the inputs of version 2's batches into batch_inputs, byte for byte; batches
@@ -214,9 +214,11 @@ TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
 TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
   TempDir dir;
   const std::string path = dir.File("v2.db");
-  std::string blob(40000, '\0'), hex;
+  // A batch input as version 2 stored it: the legacy encoding of its frame.
+  const std::vector<FrameInput> input = Input("0000", 0, 1);
+  const std::string blob = EncodeLegacyFrames(input);
+  std::string hex;
   for (size_t i = 0; i < blob.size(); ++i) {
-    blob[i] = static_cast<char>(i * 7 + 3);
     static constexpr char kDigits[] = "0123456789ABCDEF";
     hex += kDigits[static_cast<unsigned char>(blob[i]) >> 4];
     hex += kDigits[static_cast<unsigned char>(blob[i]) & 15];
@@ -236,7 +238,7 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
     ASSERT_TRUE(batches.ok()) << batches.status().ToString();
     ASSERT_EQ(batches->size(), 2u);
     EXPECT_TRUE((*batches)[0].has_input);
-    EXPECT_EQ((*batches)[0].input, blob);
+    EXPECT_TRUE(SameFrames((*batches)[0].input, input));  // moved into parts (008), bit for bit
     EXPECT_FALSE((*batches)[1].has_input);
     EXPECT_EQ(store.GetTracks(1, "0000")->size(), 1u);
     EXPECT_EQ(*store.IntegrityCheck(), "ok");
@@ -244,10 +246,10 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
     EXPECT_EQ(store.GetRun(1)->info.owner, "");
     EXPECT_EQ(store.GetRun(1)->info.credential_sha256, "");
     ASSERT_TRUE(store.ReopenRun(1).ok());
-    ASSERT_TRUE(store.CommitBatch(1, 2, {Frame("0000", 2, 2)}, "abc").ok());
-    EXPECT_EQ((*store.GetBatches(1))[2].input, "abc");
+    ASSERT_TRUE(store.CommitBatch(1, 2, {Frame("0000", 2, 2)}, Input("0000", 2, 1)).ok());
+    EXPECT_TRUE(SameFrames((*store.GetBatches(1))[2].input, Input("0000", 2, 1)));
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 8u);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   auto rows = [&](const char* sql) {
@@ -261,6 +263,10 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
   EXPECT_EQ(rows("PRAGMA foreign_key_check"), 0);
   EXPECT_EQ(rows("SELECT 1 FROM pragma_table_info('batches') WHERE name = 'input'"), 0);
   EXPECT_EQ(rows("SELECT 1 FROM batch_inputs"), 2);
+  // The first frame's two agents and labels; the later batch's frame has the same detections
+  // (Input's values depend on the frame's place in its batch) and labels of its own frame.
+  EXPECT_EQ(rows("SELECT 1 FROM input_objects"), 4);
+  EXPECT_EQ(rows("SELECT 1 FROM input_objects WHERE refs = 2"), 2);
   sqlite3_close(db);
 }
 
@@ -295,7 +301,14 @@ TEST(RunStoreTest, MigratesAVersion5DatabaseToIdsThatAreNeverReused) {
     EXPECT_EQ(two->info.source_commit, "abc");
     EXPECT_EQ(two->info.tags.at("paper"), "fig3");
     EXPECT_EQ(*store.GetEvaluation(2), "{}");
-    EXPECT_EQ((*store.GetBatches(2))[0].input, std::string("\x00\xff", 2));
+    // An input that was not a frame encoding: kept, and a replay is told why it cannot be one.
+    Result<std::vector<StoredBatch>> kept = store.GetBatches(2);
+    ASSERT_FALSE(kept.ok());
+    EXPECT_EQ(kept.status().code(), Status::Code::kCorruption);
+    EXPECT_NE(kept.status().message().find("batch 0: the input stored by a version before "
+                                           "schema 8"),
+              std::string::npos)
+        << kept.status().ToString();
     EXPECT_EQ(store.GetFrames(2, "0000")->size(), 1u);
     EXPECT_EQ(store.GetTracks(2, "0000")->size(), 1u);
     EXPECT_EQ(*store.IntegrityCheck(), "ok");
@@ -307,7 +320,7 @@ TEST(RunStoreTest, MigratesAVersion5DatabaseToIdsThatAreNeverReused) {
     ASSERT_TRUE(store.DeleteRun(fourth).ok());
     EXPECT_EQ(*store.BeginRun(SampleInfo("fifth")), 5);
   }
-  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 7u);
+  EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 8u);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   auto rows = [&](const char* sql) {
@@ -335,21 +348,22 @@ TEST(RunStoreTest, BatchInputsAreStoredWithTheirBatchExactly) {
   TempDir dir;
   SqliteRunStore store = OpenOrDie(dir.File("runs.db"));
   const int64_t run = *store.BeginRun(SampleInfo());
-  const std::string input0("\x00\x01\xff binary \x00 payload", 20), input1 = "second";
+  const std::vector<FrameInput> input0 = Input("0000", 0, 1), input1 = Input("0000", 1, 2);
   ASSERT_TRUE(store.CommitBatch(run, 0, {Frame("0000", 0, 1)}, input0).ok());
   ASSERT_TRUE(store.CommitBatch(run, 1, {Frame("0000", 1, 1), Frame("0000", 2, 1)}, input1).ok());
   ASSERT_TRUE(store.CommitBatch(run, 2, {Frame("0000", 3, 1)}).ok());  // no input given
   // A resent batch keeps the first input.
-  ASSERT_EQ(*store.CommitBatch(run, 1, {}, "other"), RunStore::CommitResult::kAlreadyCommitted);
+  ASSERT_EQ(*store.CommitBatch(run, 1, {}, Input("0000", 1, 2, 9)),
+            RunStore::CommitResult::kAlreadyCommitted);
   Result<std::vector<StoredBatch>> b = store.GetBatches(run);
   ASSERT_TRUE(b.ok()) << b.status().ToString();
   ASSERT_EQ(b->size(), 3u);
   EXPECT_EQ((*b)[0].batch, 0);
   EXPECT_EQ((*b)[0].frames, 1);
   EXPECT_TRUE((*b)[0].has_input);
-  EXPECT_EQ((*b)[0].input, input0);
+  EXPECT_TRUE(SameFrames((*b)[0].input, input0));
   EXPECT_EQ((*b)[1].frames, 2);
-  EXPECT_EQ((*b)[1].input, input1);
+  EXPECT_TRUE(SameFrames((*b)[1].input, input1));
   EXPECT_FALSE((*b)[2].has_input);
   EXPECT_EQ(store.GetBatches(run + 100).status().code(), Status::Code::kNotFound);
 }
@@ -415,13 +429,14 @@ TEST(RunStoreTest, ABadRowInsideAChunkIsNamedAndTheBatchRollsBack) {
   EXPECT_EQ(store.GetTracks(run, "0000")->size(), 22u);
 }
 
-// Commits batches of 10 frames of 20 tracks (and 2,000 bytes of input) to `run` until one is
+// Commits batches of 10 frames of 20 tracks (and about 2,000 bytes of input) to `run` until one is
 // refused, at most 1,000; returns the refusal (OK if none) and counts the batches committed.
 Status CommitUntilRefused(SqliteRunStore& store, int64_t run, int* committed) {
   for (int b = 0; b < 1000; ++b) {
     std::vector<FrameRow> batch;
     for (int i = 0; i < 10; ++i) batch.push_back(Frame("0000", b * 10 + i, 20));
-    Result<RunStore::CommitResult> r = store.CommitBatch(run, b, batch, std::string(2000, 'x'));
+    Result<RunStore::CommitResult> r =
+        store.CommitBatch(run, b, batch, BulkyInput("0000", b * 10, 10, 2000, b));
     if (!r.ok()) return r.status();
     ++*committed;
   }
@@ -488,7 +503,8 @@ TEST(RunStoreTest, SizeLimitCountsTheWriteAheadLog) {
             std::string::npos);
   std::vector<FrameRow> first;
   for (int i = 0; i < 10; ++i) first.push_back(Frame("0000", i, 20));
-  Result<RunStore::CommitResult> again = store.CommitBatch(run, 0, first, std::string(2000, 'x'));
+  Result<RunStore::CommitResult> again =
+      store.CommitBatch(run, 0, first, BulkyInput("0000", 0, 10, 2000, 0));
   ASSERT_TRUE(again.ok()) << again.status().ToString();
   EXPECT_EQ(*again, RunStore::CommitResult::kAlreadyCommitted);
   EXPECT_TRUE(store.FinishRun(run, RunStatus::kFailed, R"({"error":"full"})").ok());
@@ -568,13 +584,13 @@ SqliteRunStore OpenWithoutAutoCheckpoint(const std::string& path) {
   return std::move(*store);
 }
 
-// Batches [from, to) of 8 frames with 12 tracks each and a 30 KB input (about a real batch).
+// Batches [from, to) of 8 frames with 12 tracks each and a 30 KB input of its own (about a real
+// batch before inputs were stored once).
 void CommitBatches(RunStore& store, int64_t run, int from, int to) {
-  const std::string input(30000, 'x');
   for (int b = from; b < to; ++b) {
     std::vector<FrameRow> batch;
     for (int i = 0; i < 8; ++i) batch.push_back(Frame("0000", b * 8 + i, 12));
-    ASSERT_TRUE(store.CommitBatch(run, b, batch, input).ok());
+    ASSERT_TRUE(store.CommitBatch(run, b, batch, BulkyInput("0000", b * 8, 8, 30000, b)).ok());
   }
 }
 
@@ -594,7 +610,9 @@ TEST(RunStoreTest, BackgroundCheckpointCopiesTheWalWithoutTheWriter) {
   EXPECT_GT(c->wal_frames, 1000) << "the WAL was checkpointed automatically";
   EXPECT_EQ(c->checkpointed_frames, c->wal_frames);
   // The writer goes on after the checkpoint; everything reads back from a fresh connection.
-  ASSERT_TRUE(writer.CommitBatch(run, 60, {Frame("0000", 480, 12)}, std::string(30000, 'x')).ok());
+  ASSERT_TRUE(
+      writer.CommitBatch(run, 60, {Frame("0000", 480, 12)}, BulkyInput("0000", 480, 1, 30000, 60))
+          .ok());
   SqliteRunStore reader = OpenOrDie(path);
   EXPECT_EQ(reader.GetRun(run)->frames, 481);
   EXPECT_EQ(reader.GetTracks(run, "0000")->size(), 481u * 12u);

@@ -13,6 +13,7 @@
 
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/status.h"
+#include "cdkf/storage/run_input.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 
 namespace cdkf::transport {
@@ -21,14 +22,8 @@ struct FrameBatch;
 
 namespace cdkf::server {
 
-struct FrameInput {
-  std::string sequence;
-  int frame = 0;
-  double timestamp = 0;                     // [s]
-  std::vector<tracker::AgentFrame> agents;  // agent 0 is the ego
-  bool has_ground_truth = false;
-  std::vector<eval::TrackingObject> ground_truth;  // boxes with ids, in the ego frame
-};
+// One frame as a run receives it; the store keeps it with its batch (storage/run_input.h).
+using storage::FrameInput;
 
 // Frames in which every sequence name is non-empty, every frame has an agent, every timestamp
 // and pose is finite, every detection box is a valid Box3D (finite, positive sizes) with a score

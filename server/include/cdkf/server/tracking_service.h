@@ -20,10 +20,11 @@
 // stays running, and the client may send the corrected batch under the same number. Other runs
 // are never affected.
 //
-// Resume: every committed batch stores its input frames with it (frame_codec.h), in the same
-// transaction. ResumeRun rebuilds a run that a crash left interrupted (or that failed on a
+// Resume: every committed batch stores its input frames with it (storage/input_codec.h), in the
+// same transaction. ResumeRun rebuilds a run that a crash left interrupted (or that failed on a
 // commit, e.g. a full disk) by replaying those frames through a new pipeline, checks that the
-// replay reproduces the stored tracks and per-frame counts exactly, reopens the run and tells the
+// replay reproduces the stored tracks (at the precision the store keeps them, track_codec.h) and
+// per-frame counts exactly, reopens the run and tells the
 // client where to continue; the continued run's tracks and evaluation equal an uninterrupted
 // run's.
 //
@@ -202,7 +203,7 @@ class TrackingService {
     int64_t batch = 0;
     bool resend = false;
     std::vector<storage::FrameRow> rows;
-    std::string input;  // the frames, encoded (frame_codec.h)
+    storage::EncodedInput input;  // the frames, encoded for the store (storage/input_codec.h)
     std::shared_ptr<RunSession> run;
   };
   struct Ending {

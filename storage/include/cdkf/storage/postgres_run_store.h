@@ -54,7 +54,7 @@ class PostgresRunStore final : public RunStore {
 
   Result<int64_t> BeginRun(const RunInfo& info) override;
   Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
-                                   std::string_view input) override;
+                                   const EncodedInput* input) override;
   using RunStore::CommitBatch;
   Result<std::vector<StoredBatch>> GetBatches(int64_t run) override;
   Status ReopenRun(int64_t run) override;
@@ -71,6 +71,7 @@ class PostgresRunStore final : public RunStore {
   using RunStore::GetTracks;
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
   Result<std::vector<std::string>> GetSequences(int64_t run) override;
+  Result<InputStats> GetInputStats() override;
 
   // Shared mode: RenewLeases, then ExpireLeases.
   Status Heartbeat() override;

@@ -4,7 +4,8 @@
 // (sqlite_run_store.h) is the embedded implementation, and a client-server database gets its
 // own class with its own migrations.
 //
-// The contract every implementation keeps (tests/storage/run_store_test.cpp checks SQLite's):
+// The contract every implementation keeps (tests/storage/run_store_contract_test.cpp checks it
+// of both stores):
 //   - a (run, batch) pair is committed at most once, all its frames, tracks and its input in ONE
 //     transaction: either all are stored or none; a second commit of the pair returns
 //     kAlreadyCommitted and changes nothing. A caller acknowledges a batch only after
@@ -32,6 +33,8 @@
 
 #include "cdkf/geometry/box.h"
 #include "cdkf/status.h"
+#include "cdkf/storage/input_codec.h"
+#include "cdkf/storage/run_input.h"
 
 namespace cdkf::storage {
 
@@ -153,8 +156,16 @@ struct FrameRow {
 struct StoredBatch {
   int64_t batch = 0;
   int64_t frames = 0;
-  bool has_input = false;  // false for batches committed under schema version 1
-  std::string input;       // opaque bytes given to CommitBatch (server/frame_codec.h)
+  bool has_input = false;         // false for a batch committed without one (or under schema 1)
+  std::vector<FrameInput> input;  // the frames given to CommitBatch, bit for bit
+};
+
+// What the stored inputs take: the distinct parts kept (input_codec.h), their stored bytes, and
+// the batches' references to them (a part shared by two runs: one part, two references).
+struct InputStats {
+  int64_t parts = 0;
+  int64_t bytes = 0;
+  int64_t references = 0;
 };
 
 // What every store checks of a row it is given to commit: finite processing time and track
@@ -180,20 +191,27 @@ class RunStore {
   enum class CommitResult { kCommitted, kAlreadyCommitted };
 
   // Commits all `frames` of batch `batch` of `run` (frames and their track rows) and `input`
-  // (opaque bytes kept for a replay, server/frame_codec.h; may be empty) in one transaction; see
-  // the contract above. The frame count so far is RunRow::frames (GetRun).
+  // (the batch's input frames, kept for a replay, encoded by EncodeInput; null: none) in one
+  // transaction; see the contract above. The frame count so far is RunRow::frames (GetRun).
   // Errors: NotFound for an unknown run; InvalidArgument for a run that is not running, a
   // non-finite value, a track row of another frame, or a constraint violation (a (sequence,
   // frame) stored twice, a duplicate track id in a frame, a negative count).
   virtual Result<CommitResult> CommitBatch(int64_t run, int64_t batch,
                                            const std::vector<FrameRow>& frames,
-                                           std::string_view input) = 0;
+                                           const EncodedInput* input) = 0;
   Result<CommitResult> CommitBatch(int64_t run, int64_t batch,
                                    const std::vector<FrameRow>& frames) {
-    return CommitBatch(run, batch, frames, {});
+    return CommitBatch(run, batch, frames, nullptr);
+  }
+  Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
+                                   const std::vector<FrameInput>& input) {
+    const EncodedInput encoded = EncodeInput(input);
+    return CommitBatch(run, batch, frames, &encoded);
   }
 
-  // The committed batches of `run` ordered by batch number. NotFound for an unknown run.
+  // The committed batches of `run` ordered by batch number, each with its input frames decoded.
+  // NotFound for an unknown run; Corruption naming the batch when a stored input does not decode
+  // (a part whose bytes do not hash to its address, a truncated encoding).
   virtual Result<std::vector<StoredBatch>> GetBatches(int64_t run) = 0;
 
   // Sets an interrupted or failed run back to running (finished and evaluation cleared), so its
@@ -250,6 +268,9 @@ class RunStore {
 
   // The sequences `run` has frame rows of, sorted. NotFound for an unknown run.
   virtual Result<std::vector<std::string>> GetSequences(int64_t run) = 0;
+
+  // The stored inputs' parts, bytes and references (InputStats).
+  virtual Result<InputStats> GetInputStats() = 0;
 
   // Called by a server about once a second: a store shared by several servers renews this
   // server's claims on its runs and releases those of servers gone (PostgresRunStore's shared

@@ -89,11 +89,13 @@ class SqliteRunStore final : public RunStore {
   SqliteRunStore& operator=(const SqliteRunStore&) = delete;
   ~SqliteRunStore() override;
 
-  // The port (run_store.h). CommitBatch stores `input` in table batch_inputs.
+  // The port (run_store.h). CommitBatch stores `input` as its parts (input_objects, counted by
+  // batch_parts) and its manifest (batch_inputs), and the tracks as blocks (track_blocks):
+  // schema/sql/sqlite/008_inputs_stored_once.sql.
   Result<int64_t> BeginRun(const RunInfo& info) override;
   using RunStore::CommitBatch;
   Result<CommitResult> CommitBatch(int64_t run, int64_t batch, const std::vector<FrameRow>& frames,
-                                   std::string_view input) override;
+                                   const EncodedInput* input) override;
   Result<std::vector<StoredBatch>> GetBatches(int64_t run) override;
   Status ReopenRun(int64_t run) override;
   Status FinishRun(int64_t run, RunStatus status, const std::string& evaluation_json) override;
@@ -109,6 +111,7 @@ class SqliteRunStore final : public RunStore {
                                           std::optional<int> frame) override;
   Result<std::vector<FrameRow>> GetFrames(int64_t run, const std::string& sequence) override;
   Result<std::vector<std::string>> GetSequences(int64_t run) override;
+  Result<InputStats> GetInputStats() override;
 
   // PRAGMA integrity_check: "ok", or SQLite's list of problems joined by "; ".
   Result<std::string> IntegrityCheck();

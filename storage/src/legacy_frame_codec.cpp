@@ -1,13 +1,16 @@
-#include "cdkf/server/frame_codec.h"
+// The input encoding of schema versions 2 to 7 (batch_inputs.input): what migration 008 reads
+// to move a stored input into the content-addressed store, and what the tests write to make an
+// old file.
+#include "cdkf/storage/input_codec.h"
 
 #include <bit>
 #include <cstdint>
 #include <cstring>
 
-namespace cdkf::server {
+namespace cdkf::storage {
 
 static_assert(std::endian::native == std::endian::little,
-              "frame_codec writes the host's byte order and assumes it is little-endian");
+              "the legacy frame encoding writes the host's byte order and assumes it is little-endian");
 
 namespace {
 
@@ -94,7 +97,7 @@ constexpr size_t kFrameBytes = 4 + 4 + 8 + 4 + 1 + 4;
 
 }  // namespace
 
-std::string EncodeFrames(const std::vector<FrameInput>& frames) {
+std::string EncodeLegacyFrames(const std::vector<FrameInput>& frames) {
   Writer w;
   w.Raw(kMagic, sizeof(kMagic));
   w.Put(kVersion);
@@ -132,7 +135,7 @@ std::string EncodeFrames(const std::vector<FrameInput>& frames) {
   return w.Take();
 }
 
-Result<std::vector<FrameInput>> DecodeFrames(std::string_view bytes) {
+Result<std::vector<FrameInput>> DecodeLegacyFrames(std::string_view bytes) {
   Reader r(bytes);
   if (r.remaining() < sizeof(kMagic) + 1 ||
       r.Peek(sizeof(kMagic)) != std::string_view(kMagic, sizeof(kMagic))) {
@@ -207,4 +210,4 @@ Result<std::vector<FrameInput>> DecodeFrames(std::string_view bytes) {
   return frames;
 }
 
-}  // namespace cdkf::server
+}  // namespace cdkf::storage
