@@ -232,4 +232,26 @@ struct FitErrorsArgs {
 void RegisterFitErrors(CLI::App& app, FitErrorsArgs& args, int& exit_code);
 int RunFitErrors(const FitErrorsArgs& args, std::ostream& out, std::ostream& err);
 
+// cdkf cv: k-fold cross-validation of configurations over whole sequences (cv_command.cpp).
+struct CvArgs {
+  std::string data;                  // a data set in the V2V4Real layout
+  std::string sequences;             // FIRST-LAST, "" = every sequence of the seqmap
+  std::vector<std::string> agents;   // folders under detection/, ego first; empty = all
+  std::vector<std::string> presets;  // candidates
+  std::vector<std::string> configs;
+  std::string grid;
+  int folds = 4;
+  uint64_t seed = 1;
+  std::string refit = "all";  // all | error-model | none
+  int train_epochs = 150;     // cdkf-train's, as the shipped model was trained
+  double iou = 0.25;
+  std::string object_class = "car";
+  int jobs = 2;
+  std::string work_dir;
+  bool per_fold = false;
+  bool json = false;
+};
+void RegisterCv(CLI::App& app, CvArgs& args, int& exit_code);
+int RunCv(const CvArgs& args, std::ostream& out, std::ostream& err);
+
 }  // namespace cdkf::client

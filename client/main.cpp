@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
   cdkf::client::RegisterReport(app, report_args, exit_code);
   cdkf::client::SweepArgs sweep_args;
   cdkf::client::RegisterSweep(app, sweep_args, exit_code);
+  cdkf::client::CvArgs cv_args;
+  cdkf::client::RegisterCv(app, cv_args, exit_code);
   cdkf::client::FitErrorsArgs fit_errors_args;
   cdkf::client::RegisterFitErrors(app, fit_errors_args, exit_code);
   try {

@@ -28,6 +28,7 @@
 #include "cdkf/storage/run_store.h"
 #include "cdkf/version.h"
 #include "commands.h"
+#include "config_grid.h"
 #include "credentials.h"
 #include "printable.h"
 #include "service_util.h"
@@ -39,73 +40,6 @@ namespace cdkf::client {
 namespace {
 
 using nlohmann::json;
-
-struct Point {
-  std::vector<std::pair<std::string, json>> values;  // grid key -> value, in the grid's order
-  std::string config;                               // the full configuration JSON
-  std::string label;                                // "key=value, ..."
-  std::string preset;                               // the grid's preset, under the values
-};
-
-// The configurations of the grid file, each checked by the configuration parser.
-Result<std::vector<Point>> ReadGrid(const std::string& path) {
-  CDKF_ASSIGN_OR_RETURN(const std::string text,
-                        dataset::ReadBoundedFile(path, dataset::kMaxJsonBytes, "the grid file"));
-  CDKF_ASSIGN_OR_RETURN(const json doc, dataset::ParseJson(text, path));
-  if (!doc.is_object()) return Status::InvalidArgument(path + ": not a JSON object");
-  for (auto it = doc.begin(); it != doc.end(); ++it) {
-    if (it.key() != "preset" && it.key() != "grid") {
-      return Status::InvalidArgument(path + ": unknown key '" + it.key() + "' (preset, grid)");
-    }
-  }
-  const std::string preset = doc.value("preset", std::string("cdkf"));
-  CDKF_ASSIGN_OR_RETURN(tracker::CdkfParams base, dataset::PresetByName(preset));
-  if (!doc.contains("grid") || !doc["grid"].is_object() || doc["grid"].empty()) {
-    return Status::InvalidArgument(path + ": grid: must be an object of keys to lists of values");
-  }
-  std::vector<std::pair<std::string, std::vector<json>>> axes;
-  for (auto it = doc["grid"].begin(); it != doc["grid"].end(); ++it) {
-    if (!it->is_array() || it->empty()) {
-      return Status::InvalidArgument(path + ": grid." + it.key() + ": must be a non-empty list");
-    }
-    axes.push_back({it.key(), std::vector<json>(it->begin(), it->end())});
-  }
-  size_t total = 1;
-  for (const auto& [key, values] : axes) {
-    total *= values.size();
-    if (total > 1000) return Status::InvalidArgument(path + ": grid: more than 1000 runs");
-  }
-  std::vector<Point> points;
-  const json base_json = json::parse(dataset::ConfigToJson(base));
-  for (size_t i = 0; i < total; ++i) {
-    Point p;
-    json config = base_json;
-    size_t rest = i;
-    for (const auto& [key, values] : axes) {
-      const json& v = values[rest % values.size()];
-      rest /= values.size();
-      json::json_pointer at;
-      std::string part;
-      std::stringstream parts(key);
-      while (std::getline(parts, part, '.')) at /= part;
-      if (!config.contains(at.parent_pointer())) {
-        return Status::InvalidArgument(path + ": grid." + key + ": no such section in the " +
-                                       preset + " configuration");
-      }
-      config[at] = v;
-      p.values.push_back({key, v});
-      p.label += (p.label.empty() ? "" : ", ") + key + "=" + v.dump();
-    }
-    p.config = config.dump();
-    p.preset = preset;
-    if (Result<tracker::CdkfParams> ok = dataset::ParseConfig(p.config, path + " (" + p.label + ")");
-        !ok.ok()) {
-      return ok.status();
-    }
-    points.push_back(std::move(p));
-  }
-  return points;
-}
 
 struct Outcome {
   int64_t run = 0;
@@ -197,7 +131,7 @@ std::string NewSweepId() {
 
 int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
   const ServiceArgs& a = s.service;
-  Result<std::vector<Point>> points = ReadGrid(s.grid);
+  Result<std::vector<GridPoint>> points = ReadGrid(s.grid);
   if (!points.ok()) {
     err << "cdkf sweep: " << points.status().message() << "\n";
     return kExitUsage;

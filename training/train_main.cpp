@@ -2,6 +2,7 @@
 // detection residuals as measurement noise, and writes the weights file the tracker loads.
 //
 //   cdkf-train --data ../shared/data/v2v4real/train --out models/learned_kf.bin --seed 1
+#include <algorithm>
 #include <torch/torch.h>
 
 #include <Eigen/Cholesky>
@@ -118,6 +119,14 @@ int main(int argc, char** argv) {
   app.add_option("--error-model", error_model,
                  "Train the noise-aware gain: each measurement's sigma from this detection error "
                  "model (builtin or a path; models/learned_kf_noise.bin)");
+  std::vector<std::string> only_train, only_val;
+  app.add_option("--train-sequences", only_train,
+                 "Train on these sequences only (comma-separated names; with --val-sequences, "
+                 "instead of --first-val: what cdkf cv gives for a fold's training part)")
+      ->delimiter(',');
+  app.add_option("--val-sequences", only_val,
+                 "Choose the epoch on these sequences (comma-separated; with --train-sequences)")
+      ->delimiter(',');
   std::string evaluate;
   app.add_option("--evaluate", evaluate,
                  "Only compare this weights file with the constant-velocity filter on the "
@@ -132,7 +141,32 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::vector<std::string> train_seqs, val_seqs;
-  for (const auto& e : *seqmap) (e.name < first_val ? train_seqs : val_seqs).push_back(e.name);
+  if (only_train.empty() != only_val.empty()) {
+    std::cerr << "cdkf-train: --train-sequences and --val-sequences go together\n";
+    return 2;
+  }
+  if (!only_train.empty()) {
+    for (const std::vector<std::string>* list : {&only_train, &only_val}) {
+      for (const std::string& name : *list) {
+        if (std::none_of(seqmap->begin(), seqmap->end(),
+                         [&](const dataset::SeqmapEntry& e) { return e.name == name; })) {
+          std::cerr << "cdkf-train: sequence '" << name << "' is not in " << data
+                    << "/seqmap.txt\n";
+          return 2;
+        }
+        if (list == &only_val &&
+            std::find(only_train.begin(), only_train.end(), name) != only_train.end()) {
+          std::cerr << "cdkf-train: sequence '" << name << "' is in both --train-sequences and "
+                    << "--val-sequences\n";
+          return 2;
+        }
+      }
+    }
+    train_seqs = only_train;
+    val_seqs = only_val;
+  } else {
+    for (const auto& e : *seqmap) (e.name < first_val ? train_seqs : val_seqs).push_back(e.name);
+  }
   std::optional<DetectionErrorModel> model;
   if (!error_model.empty()) {
     auto m = error_model == "builtin" ? dataset::BuiltinErrorModel() : dataset::ReadErrorModel(error_model);
@@ -188,6 +222,12 @@ int main(int argc, char** argv) {
               static_cast<long long>(st_train.matched), static_cast<long long>(all.truth.size(0)));
   std::printf("val:   %zu sequences, %zu trajectories, %lld windows\n", val_seqs.size(), val->size(),
               static_cast<long long>(val_b.truth.size(0)));
+  // The sequences by name, so that a log shows what the model saw (cdkf cv's tests read it).
+  for (const auto* part : {&train_seqs, &val_seqs}) {
+    std::string names;
+    for (const std::string& n : *part) names += (names.empty() ? "" : " ") + n;
+    std::printf("%s sequences: %s\n", part == &train_seqs ? "train" : "val", names.c_str());
+  }
 
   training::LearnedKfNet net(sigma_model != nullptr);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3).weight_decay(1e-5));

@@ -146,6 +146,9 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
                                           " --name sw" + p.substr(0, p.find(" --credentials")));
   EXPECT_EQ(sweep["runs"].size(), 2u);
   Checked("dataset-stats", "dataset-stats " + s + " --json");
+  const json cv = Checked("cv", "cv --json --data " + s +
+                                    " --folds 3 --refit error-model --preset ab3dmot --preset cdkf");
+  EXPECT_EQ(cv["candidates"].size(), 2u);
 
   // delete last: the run is gone.
   Checked("delete", "delete 3 --json" + p);
