@@ -4,12 +4,15 @@
 # set): the Table II rows (tracker-only, dbscan, graph-dbscan, cdkf-paper), the project's cdkf,
 # the track-level cascades, the HybridTrack-only row with the learned filter, and the aggregated
 # and single-agent AB3DMOT baselines.
-# Usage: scripts/ablation.sh [DATA_DIR (default ../shared/data)] [SPLITS: "train val" (default),
-#        train or val]
+# With "cv" among the splits it also prints 4-fold cross-validation over 0000-0025 (cdkf cv, seed
+# 1: mean ± spread per metric; the error model and the learned filter refitted on each fold's
+# training part, which trains the filter four times: 10-15 minutes on 2 cores).
+# Usage: scripts/ablation.sh [DATA_DIR (default ../shared/data)] [SPLITS: "train val cv"
+#        (default), any of train, val, cv]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA="${1:-${CDKF_DATA:-../shared/data}}/v2v4real/train"
-SPLITS="${2:-train val}"
+SPLITS="${2:-train val cv}"
 BIN="${CDKF_BUILD_DIR:-build}/bin/cdkf"
 [ -x "$BIN" ] || ./scripts/build.sh
 [ -d "$DATA" ] || { echo "ablation.sh: $DATA not found (set CDKF_DATA)"; exit 1; }
@@ -25,14 +28,17 @@ row() {
     j=$("$BIN" eval --labels "$DATA/label" --seqmap "$WORK/$split.txt" --results "$WORK/$split-$name" \
         --protocol $p --json)
     printf '| %s | %s | %s |' "$split" "$name" "$p"
-    for k in samota amota amotp mota motp mt ids fp fn coverage; do printf ' %s |' "$(field $k "$j")"; done
+    for k in samota amota amotp mota motp mt ids fp fn coverage hota deta assa idf1; do
+      printf ' %s |' "$(field $k "$j")"
+    done
     echo
   done
 }
-echo "| split | run | protocol | sAMOTA | AMOTA | AMOTP | MOTA | MOTP | MT | IDS | FP | FN | coverage |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| split | run | protocol | sAMOTA | AMOTA | AMOTP | MOTA | MOTP | MT | IDS | FP | FN | coverage | HOTA | DetA | AssA | IDF1 |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 both=(--det ego="$DATA/detection/ego" --det 1="$DATA/detection/1")
 for split in $SPLITS; do
+  [ "$split" = cv ] && continue
   for preset in ab3dmot tracker-only dbscan graph-dbscan cdkf-paper cdkf cascade-fixed cascade; do
     row "$split" "$preset" "${both[@]}" --preset "$preset"
   done
@@ -40,3 +46,14 @@ for split in $SPLITS; do
   row "$split" ego-alone --det ego="$DATA/detection/ego" --preset ab3dmot
   row "$split" agent1-alone --det 1="$DATA/detection/1" --preset ab3dmot
 done
+if [[ " $SPLITS " == *" cv "* ]]; then
+  echo
+  echo "4-fold cross-validation over 0000-0025 (cdkf cv --folds 4 --seed 1):"
+  presets=()
+  for p in ab3dmot tracker-only dbscan graph-dbscan cdkf-paper cdkf cascade-fixed cascade; do
+    presets+=(--preset "$p")
+  done
+  "$BIN" cv --data "$DATA" --sequences 0000-0025 --folds 4 --seed 1 "${presets[@]}" \
+    --config configs/tracker-only-learned.json --agents ego,1 2> "$WORK/cv.log" ||
+    { cat "$WORK/cv.log" >&2; exit 1; }
+fi
