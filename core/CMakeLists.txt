@@ -19,6 +19,7 @@ add_library(cdkf_core
   src/tracker/ab3dmot.cpp
   src/tracker/track_motion.cpp
   src/tracker/cdkf_pipeline.cpp
+  src/tracker/track_confidence.cpp
   src/filter/learned_kf.cpp
 )
 target_include_directories(cdkf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -233,7 +233,10 @@ const std::vector<TrackMotionState*>& Ab3dmotTracker::MotionStates() {
 
 void Ab3dmotTracker::Predict() {
   motion_->Predict(MotionStates());
-  for (Track& t : tracks_) t.time_since_update += 1;
+  for (Track& t : tracks_) {
+    t.time_since_update += 1;
+    t.age += 1;
+  }
 }
 
 void Ab3dmotTracker::Associate(const std::vector<Detection>& detections) {
@@ -320,7 +323,7 @@ std::vector<TrackOutput> Ab3dmotTracker::Snapshot() const {
       box.x = position[i][0];
       box.y = position[i][1];
       box.z = position[i][2];
-      if (OutputBox(&box)) out.push_back({t.id, box, t.info});
+      if (OutputBox(&box)) out.push_back({t.id, box, t.info, t.hits, t.time_since_update, t.age});
     }
   }
   return out;

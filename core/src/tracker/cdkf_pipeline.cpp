@@ -236,6 +236,13 @@ Detection Representative(const std::vector<FrameBox>& boxes, const int* members,
   bool disputed = true;
   for (int k = 0; k < n && disputed; ++k) disputed = boxes[members[k]].disputed;
   if (disputed) d.score *= params.disputed_score_factor;
+  // The distinct agents among the members (a handful: a quadratic scan is the cheapest).
+  d.agents = 0;
+  for (int k = 0; k < n; ++k) {
+    bool first = true;
+    for (int j = 0; j < k && first; ++j) first = boxes[members[j]].agent != boxes[members[k]].agent;
+    d.agents += first ? 1 : 0;
+  }
   return d;
 }
 
@@ -405,7 +412,9 @@ std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame
     for (const FrameBox& b : ws_->boxes) measurements_.push_back(b.det);
   }
   // Associate, update, birth, predict the unmatched, wavelet-smooth (Ab3dmotTracker::Step).
-  return tracker_.Step(measurements_);
+  std::vector<TrackOutput> out = tracker_.Step(measurements_);
+  ApplyTrackConfidence(params_.confidence, &out);  // the output policy
+  return out;
 }
 
 std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
@@ -418,7 +427,9 @@ std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
     per_agent[b.agent].push_back(b.det);
     measurements_.push_back(b.det);
   }
-  return tracker_.StepSequential(per_agent);
+  std::vector<TrackOutput> out = tracker_.StepSequential(per_agent);
+  ApplyTrackConfidence(params_.confidence, &out);
+  return out;
 }
 
 void CdkfPipeline::Record(std::vector<Detection>* stage) const {

@@ -48,13 +48,20 @@ struct Detection {
   // Expected localization error of the box (fusion/error_model.h), set by the pipeline when it
   // has an error model; all zero when unknown.
   ErrorSigma sigma = ErrorSigma::Zero();
+  // How many agents' boxes this measurement fused (a cluster's distinct agents, set by the
+  // pipeline's clustering); 1 for a single box.
+  int agents = 1;
 };
 
-// One output line: the track id, its filtered box and the info of its last matched detection.
+// One output line: the track id, its filtered box and the info of its last matched detection,
+// with the track's bookkeeping at this frame (what tracker/track_confidence.h learns from).
 struct TrackOutput {
   int id = 0;
   Box3D box;
   Detection info;
+  int hits = 1;               // [frames] frames with a matched detection since birth
+  int time_since_update = 0;  // [frames] consecutive frames without one (0: updated now)
+  int age = 0;                // [frames] frames since birth
 };
 
 // AB3DMOT's constant-velocity Kalman filter (filterpy semantics) on the 10-D state
@@ -212,6 +219,7 @@ class Ab3dmotTracker {
     int id = 0;
     int hits = 1;
     int time_since_update = 0;
+    int age = 0;  // [frames] since birth
     Detection info;
     std::vector<Eigen::Vector3d> history;  // last wavelet.window filtered positions, oldest first
   };

@@ -15,8 +15,12 @@
 //                            says two objects); per cluster the most confident box (the paper),
 //                            the best-localized box or the fused box, with the cluster's highest
 //                            score boosted to 1 - (1 - cs)^2 when it holds several detections
+//                            and the number of agents whose boxes it holds (Detection::agents)
 //     5. tracker step        predict, associate (CIoU or GIoU + Hungarian), update, birth,
 //                            wavelet-smooth, snapshot, age out (Ab3dmotTracker::Step)
+//     6. track confidence    with a confidence model, each output's score is the probability
+//                            that it is a true object and the improbable ones are not output
+//                            (tracker/track_confidence.h; off by default)
 //   With params.cascade stages 2-4 are replaced by track-level fusion: every agent's boxes update
 //   the tracks in turn (Ab3dmotTracker::StepSequential, DMSTrack's design).
 //
@@ -40,6 +44,7 @@
 #include "cdkf/fusion/graph_laplacian.h"
 #include "cdkf/geometry/iou.h"
 #include "cdkf/tracker/ab3dmot.h"
+#include "cdkf/tracker/track_confidence.h"
 
 namespace cdkf::tracker {
 
@@ -114,6 +119,8 @@ struct CdkfParams {
   bool cascade = false;
   // Stage 5: tracking (affinity, thresholds, filter noise, wavelet refinement).
   Ab3dmotParams tracker;
+  // Stage 6: the output policy (no model: every snapshot track with its measurement's score).
+  TrackConfidenceParams confidence;
 };
 
 // One box of a frame after projection, remembering where it came from.
