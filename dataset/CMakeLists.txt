@@ -36,16 +36,24 @@ endfunction()
 # model's sigma), as bytes.
 cdkf_embed_bytes(EmbeddedLearnedKf learned_kf.bin)
 cdkf_embed_bytes(EmbeddedLearnedKfNoise learned_kf_noise.bin)
-# The shipped detection error model (models/error_model.json), as text.
-set(error_model ${PROJECT_SOURCE_DIR}/models/error_model.json)
-set(error_model_text "")
-if(EXISTS ${error_model})
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${error_model})
-  file(READ ${error_model} error_model_text)
-endif()
-string(APPEND presets_cpp "const std::string& EmbeddedErrorModel() {\n")
-string(APPEND presets_cpp "  static const std::string text(R\"cdkfjson(${error_model_text})cdkfjson\");\n")
-string(APPEND presets_cpp "  return text;\n}\n}  // namespace cdkf::dataset\n")
+# Appends `const std::string& FUNCTION()` returning the text of models/FILE (empty when the
+# file is missing) to presets_cpp.
+function(cdkf_embed_text function file)
+  set(path ${PROJECT_SOURCE_DIR}/models/${file})
+  set(text "")
+  if(EXISTS ${path})
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${path})
+    file(READ ${path} text)
+  endif()
+  string(APPEND presets_cpp "const std::string& ${function}() {\n")
+  string(APPEND presets_cpp "  static const std::string text(R\"cdkfjson(${text})cdkfjson\");\n")
+  string(APPEND presets_cpp "  return text;\n}\n")
+  set(presets_cpp "${presets_cpp}" PARENT_SCOPE)
+endfunction()
+# The shipped detection error model and track confidence model, as text.
+cdkf_embed_text(EmbeddedErrorModel error_model.json)
+cdkf_embed_text(EmbeddedTrackConfidence track_confidence.json)
+string(APPEND presets_cpp "}  // namespace cdkf::dataset\n")
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp CONTENT "${presets_cpp}")
 
 add_library(cdkf_dataset
@@ -59,6 +67,7 @@ add_library(cdkf_dataset
   src/config.cpp
   src/learned_kf_io.cpp
   src/error_model_io.cpp
+  src/track_confidence_io.cpp
   src/eval_json.cpp
   src/bounded_json.cpp
   src/paired_bootstrap.cpp

@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -79,6 +80,21 @@ Status CheckJsonBounds(std::string_view text, const std::string& where, JsonBoun
 Result<nlohmann::json> ParseJson(std::string_view text, const std::string& where,
                                  JsonBounds bounds) {
   return Parse<nlohmann::json>(text, where, bounds);
+}
+
+Result<nlohmann::json> ParseFormatDocument(std::string_view text, const std::string& where,
+                                           const std::string& format,
+                                           const std::vector<std::string>& keys) {
+  CDKF_ASSIGN_OR_RETURN(nlohmann::json doc, ParseJson(text, where));
+  if (!doc.is_object()) return Status::InvalidArgument(where + ": must be a JSON object");
+  auto f = doc.find("format");
+  if (f == doc.end() || !f->is_string() || f->get<std::string>() != format)
+    return Status::InvalidArgument(where + ": format: must be \"" + format + "\"");
+  for (auto k = doc.begin(); k != doc.end(); ++k) {
+    if (k.key() != "format" && std::find(keys.begin(), keys.end(), k.key()) == keys.end())
+      return Status::InvalidArgument(where + ": " + k.key() + ": unknown key");
+  }
+  return doc;
 }
 
 Result<nlohmann::ordered_json> ParseOrderedJson(std::string_view text, const std::string& where,

@@ -12,6 +12,7 @@
 #include "cdkf/dataset/error_model_io.h"
 #include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/dataset/text_fields.h"
+#include "cdkf/dataset/track_confidence_io.h"
 
 namespace cdkf::dataset {
 
@@ -184,6 +185,29 @@ Status ErrorModelKey(const json& doc, const std::string& source, CdkfParams* p) 
   return Status::Ok();
 }
 
+// The "confidence" section: the track confidence model ("none", "builtin" or a path) and the
+// output policy's min_probability.
+Status ConfidenceSection(Reader& r, CdkfParams* p) {
+  tracker::TrackConfidenceParams& c = p->confidence;
+  std::string model = c.model ? c.source : "none";
+  CDKF_RETURN_IF_ERROR(r.String("model", &model));
+  std::string ignored_sha256;  // ConfigToJson's, recomputed from the model loaded
+  CDKF_RETURN_IF_ERROR(r.String("model_sha256", &ignored_sha256));
+  CDKF_RETURN_IF_ERROR(r.Number("min_probability", 0, 1, &c.min_probability));
+  if (model == "none") {
+    c.model.reset();
+    c.source.clear();
+    return Status::Ok();
+  }
+  if (c.model && model == c.source) return Status::Ok();
+  Result<tracker::TrackConfidenceModel> m =
+      model == "builtin" ? BuiltinTrackConfidence() : ReadTrackConfidence(model);
+  if (!m.ok()) return r.Bad("model", m.status().message());
+  c.model = std::make_shared<tracker::TrackConfidenceModel>(std::move(*m));
+  c.source = model;
+  return Status::Ok();
+}
+
 // Cross-key rules, checked once every key is read.
 Status CheckCombination(const std::string& source, const CdkfParams& p) {
   if (!p.error_model) {
@@ -203,6 +227,10 @@ Status CheckCombination(const std::string& source, const CdkfParams& p) {
       return Status::InvalidArgument(source + ": " + needs +
                                      ": needs an error model (\"error_model\": \"builtin\" or a path)");
   }
+  if (!p.confidence.model && p.confidence.min_probability > 0)
+    return Status::InvalidArgument(source +
+                                   ": confidence.min_probability: needs a model "
+                                   "(\"confidence\": {\"model\": \"builtin\"} or a path)");
   if (p.cascade && p.tracker.motion != tracker::MotionModel::kConstantVelocity)
     return Status::InvalidArgument(source +
                                    ": tracker.cascade: sequential per-agent updates need "
@@ -285,6 +313,9 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(r.Number("alpha", 0, 100, &p->tracker.wavelet.alpha));
     CDKF_RETURN_IF_ERROR(r.Bool("feedback", &p->tracker.wavelet.feedback));
     return r.Bool("detrend", &p->tracker.wavelet.detrend);
+  }, &seen));
+  CDKF_RETURN_IF_ERROR(Section(doc, "confidence", source, [&](Reader& r) -> Status {
+    return ConfidenceSection(r, p);
   }, &seen));
   for (auto it = doc.begin(); it != doc.end(); ++it) {
     if (!seen.count(it.key())) return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
@@ -392,6 +423,12 @@ std::string ConfigToJson(const CdkfParams& p) {
   if (p.error_model) {
     Result<std::string> sha = ErrorModelSha256(p.error_model_source);
     if (sha.ok()) doc["error_model_sha256"] = *sha;
+  }
+  if (p.confidence.model) {  // left out when off, so that a configuration without it is unchanged
+    doc["confidence"] = {{"model", p.confidence.source},
+                         {"min_probability", p.confidence.min_probability}};
+    Result<std::string> sha = TrackConfidenceSha256(p.confidence.source);
+    if (sha.ok()) doc["confidence"]["model_sha256"] = *sha;
   }
   if (p.tracker.motion == tracker::MotionModel::kLearned) {
     Result<std::string> sha =

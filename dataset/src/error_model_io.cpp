@@ -87,15 +87,8 @@ std::string ErrorModelToJson(const DetectionErrorModel& model, const std::string
 }
 
 Result<DetectionErrorModel> ParseErrorModel(const std::string& text, const std::string& source) {
-  CDKF_ASSIGN_OR_RETURN(const json doc, ParseJson(text, source));
-  if (!doc.is_object()) return Status::InvalidArgument(source + ": must be a JSON object");
-  auto f = doc.find("format");
-  if (f == doc.end() || !f->is_string() || f->get<std::string>() != kFormat)
-    return Status::InvalidArgument(source + ": format: must be \"" + std::string(kFormat) + "\"");
-  for (auto k = doc.begin(); k != doc.end(); ++k) {
-    if (k.key() != "format" && k.key() != "ego" && k.key() != "cooperative" && k.key() != "fit")
-      return Status::InvalidArgument(source + ": " + k.key() + ": unknown key");
-  }
+  CDKF_ASSIGN_OR_RETURN(const json doc,
+                        ParseFormatDocument(text, source, kFormat, {"ego", "cooperative", "fit"}));
   DetectionErrorModel model;
   CDKF_RETURN_IF_ERROR(AgentFromJson(doc, "ego", source, &model.ego));
   CDKF_RETURN_IF_ERROR(AgentFromJson(doc, "cooperative", source, &model.cooperative));

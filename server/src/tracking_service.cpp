@@ -43,8 +43,8 @@ RunRegistry::Limits RegistryLimits(const ServiceLimits& l) {
 }
 
 // A configuration comes from a client: the server must not open files a client names (a
-// "weights" or "error_model" path could be /dev/zero, a pipe or a probe for other files), so
-// only the compiled-in weights and error model are accepted.
+// "weights", "error_model" or "confidence.model" path could be /dev/zero, a pipe or a probe for
+// other files), so only the compiled-in weights and models are accepted.
 Status CheckClientConfig(const std::string& config_json) {
   if (config_json.empty()) return Status::Ok();
   const nlohmann::json doc = dataset::ParseJsonOrDiscarded(config_json);
@@ -62,6 +62,16 @@ Status CheckClientConfig(const std::string& config_json) {
         "run configuration: error_model: " + EscapedText(doc["error_model"].dump(), 256) +
         ": the server loads only its built-in error model (\"builtin\") or none (\"none\"), not "
         "files named by a client");
+  }
+  if (doc.is_object() && doc.contains("confidence") && doc["confidence"].is_object() &&
+      doc["confidence"].contains("model") &&
+      !(doc["confidence"]["model"].is_string() &&
+        (doc["confidence"]["model"] == "builtin" || doc["confidence"]["model"] == "none"))) {
+    return Status::InvalidArgument(
+        "run configuration: confidence.model: " +
+        EscapedText(doc["confidence"]["model"].dump(), 256) +
+        ": the server loads only its built-in confidence model (\"builtin\") or none "
+        "(\"none\"), not files named by a client");
   }
   return Status::Ok();
 }

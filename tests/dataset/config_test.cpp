@@ -62,6 +62,11 @@ std::vector<std::string> DiffFields(const CdkfParams& a, const CdkfParams& b) {
   check(ta.wavelet.alpha == tb.wavelet.alpha, "wavelet.alpha");
   check(ta.wavelet.feedback == tb.wavelet.feedback, "wavelet.feedback");
   check(ta.wavelet.detrend == tb.wavelet.detrend, "wavelet.detrend");
+  check((a.confidence.model == nullptr) == (b.confidence.model == nullptr) &&
+            a.confidence.source == b.confidence.source,
+        "confidence.model");
+  check(a.confidence.min_probability == b.confidence.min_probability,
+        "confidence.min_probability");
   return d;
 }
 

@@ -106,15 +106,19 @@ TEST_F(HostileInputTest, AConfigurationNamingAFileIsRefused) {
   for (const std::string& config :
        {std::string(R"({"error_model": "/dev/zero"})"),
         std::string(R"({"error_model": "/etc/passwd"})"),
-        std::string(R"({"tracker": {"weights": "/dev/zero"}})")}) {
+        std::string(R"({"tracker": {"weights": "/dev/zero"}})"),
+        std::string(R"({"confidence": {"model": "/dev/zero"}})"),
+        std::string(R"({"confidence": {"model": 3}})")}) {
     ASSERT_TRUE(attacker_->Send(1, 0, R"({"name": "files", "config": )" + config + "}", ++id));
     const std::optional<testing::RawReply> r = attacker_->Await(id, std::chrono::seconds(20));
     ASSERT_TRUE(r.has_value()) << config;
     EXPECT_NE(r->code, 0) << config;
     EXPECT_NE(r->message.find("not files named by a client"), std::string::npos) << r->message;
   }
-  ASSERT_TRUE(attacker_->Send(1, 0, R"({"name": "ok", "config": {"error_model": "builtin"}})",
-                              ++id));
+  ASSERT_TRUE(attacker_->Send(
+      1, 0,
+      R"({"name": "ok", "config": {"error_model": "builtin", "confidence": {"model": "builtin"}}})",
+      ++id));
   const std::optional<testing::RawReply> ok = attacker_->Await(id, std::chrono::seconds(20));
   ASSERT_TRUE(ok.has_value());
   EXPECT_EQ(ok->code, 0) << ok->message;

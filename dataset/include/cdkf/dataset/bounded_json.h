@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "cdkf/status.h"
 
@@ -47,6 +48,13 @@ Result<nlohmann::json> ParseJson(std::string_view text, const std::string& where
                                  JsonBounds bounds = {});
 Result<nlohmann::ordered_json> ParseOrderedJson(std::string_view text, const std::string& where,
                                                 JsonBounds bounds = {});
+
+// A model file's document: a JSON object whose "format" is `format` and whose keys are all in
+// `keys` (which need not name "format"). InvalidArgument "<where>: must be a JSON object",
+// "<where>: format: must be \"<format>\"" or "<where>: <key>: unknown key".
+Result<nlohmann::json> ParseFormatDocument(std::string_view text, const std::string& where,
+                                           const std::string& format,
+                                           const std::vector<std::string>& keys);
 
 // The document, or a discarded value (is_discarded()) when `text` breaks a bound or is not JSON:
 // for callers that name the failure themselves.

@@ -26,11 +26,19 @@
 // the measurement noise, such as builtin-noise) need an error model; cascade needs
 // motion "cv". Both are checked after every key is read.
 //   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
+//   confidence:   {model: "none"|"builtin"|PATH, min_probability}   the track confidence model
+//                                          (tracker/track_confidence.h, models/
+//                                          track_confidence.json): each output's score is its
+//                                          probability of being a true object, and tracks below
+//                                          min_probability (in [0, 1]; > 0 needs a model) are not
+//                                          output in that frame. Off ("none") by default.
 // Written by ConfigToJson, the identity of the weights files the configuration uses:
 //   error_model_sha256                     SHA-256 (hex) of the error model's file, or of the
 //                                          compiled-in one for "builtin"; only with a model
 //   tracker.weights_sha256                 the same of the learned filter's weights; only with
 //                                          motion "learned"
+//   confidence.model_sha256                the same of the track confidence model; the section
+//                                          "confidence" is written only when a model is on
 // A document read back may hold them (a stored run's configuration): they are taken from the
 // weights that are loaded, never from the document, so they are read as strings and ignored.
 #pragma once
