@@ -20,6 +20,7 @@ add_library(cdkf_client_lib
   history.cpp
   history_commands.cpp
   source_commit.cpp
+  fit_confidence_command.cpp
 )
 target_include_directories(cdkf_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cdkf_client_lib PUBLIC cdkf_core cdkf_dataset cdkf_transport cdkf_protocol cdkf_storage cdkf_version CLI11::CLI11

@@ -13,6 +13,10 @@
 #include "cdkf/protocol/messages.h"
 #include "cdkf/status.h"
 
+namespace cdkf::dataset {
+struct SeqmapEntry;  // dataset/kitti_io.h
+}  // namespace cdkf::dataset
+
 namespace cdkf::client {
 
 // The help text of --preset (track, submit): the presets by name, and which is the project's
@@ -231,5 +235,32 @@ struct FitErrorsArgs {
 };
 void RegisterFitErrors(CLI::App& app, FitErrorsArgs& args, int& exit_code);
 int RunFitErrors(const FitErrorsArgs& args, std::ostream& out, std::ostream& err);
+
+// The seqmap's sequences whose names lie in "FIRST-LAST" (inclusive, compared as text);
+// InvalidArgument naming `option` for a malformed range or one without a sequence.
+Result<std::vector<std::string>> SequencesIn(const std::vector<dataset::SeqmapEntry>& seqmap,
+                                             const std::string& range, const char* option);
+
+// Adds the options of a fit on a data set (fit-errors, fit-confidence) to `cmd`: --data (a data
+// set in the V2V4Real layout, required), --train and --validate (FIRST-LAST), --out (the model
+// file to write) and --json (print the model and its calibration as JSON).
+void AddFitOptions(CLI::App* cmd, std::string* data, std::string* train, std::string* validate,
+                   std::string* out, bool* json);
+
+// cdkf fit-confidence: the track confidence model (tracker/track_confidence.h) from the tracks
+// of a configuration (its confidence switched off) on a data set with ground truth.
+struct FitConfidenceArgs {
+  std::string data;
+  std::string train = "0000-0019";
+  std::string validate = "0020-0025";
+  std::string preset = "cdkf";
+  std::string config;    // a JSON config file; overrides --preset
+  double min_iou = 0.25;  // a track-frame is true when it matches a ground-truth box at this IoU
+  double l2 = 1e-4;
+  std::string out;
+  bool json = false;
+};
+void RegisterFitConfidence(CLI::App& app, FitConfidenceArgs& args, int& exit_code);
+int RunFitConfidence(const FitConfidenceArgs& args, std::ostream& out, std::ostream& err);
 
 }  // namespace cdkf::client

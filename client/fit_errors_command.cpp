@@ -15,23 +15,6 @@ namespace cdkf::client {
 
 namespace {
 
-// The seqmap's sequences whose names lie in "FIRST-LAST" (inclusive, compared as text).
-Result<std::vector<std::string>> SequencesIn(const std::vector<dataset::SeqmapEntry>& seqmap,
-                                             const std::string& range, const char* option) {
-  const size_t dash = range.find('-');
-  if (dash == std::string::npos || dash == 0 || dash + 1 == range.size()) {
-    return Status::InvalidArgument(std::string(option) + " '" + range +
-                                   "': expected FIRST-LAST, e.g. 0000-0025");
-  }
-  const std::string lo = range.substr(0, dash), hi = range.substr(dash + 1);
-  std::vector<std::string> out;
-  for (const auto& e : seqmap)
-    if (e.name >= lo && e.name <= hi) out.push_back(e.name);
-  if (out.empty())
-    return Status::InvalidArgument(std::string(option) + " '" + range + "': no sequence of the seqmap");
-  return out;
-}
-
 // The model with range and score switched off: one sigma per component (the comparison that
 // says what the features buy).
 DetectionErrorModel ConstantOnly(const std::vector<ErrorSample>& samples,
@@ -69,18 +52,41 @@ void PrintTable(std::ostream& out, const DetectionErrorModel& model,
 
 }  // namespace
 
+Result<std::vector<std::string>> SequencesIn(const std::vector<dataset::SeqmapEntry>& seqmap,
+                                             const std::string& range, const char* option) {
+  const size_t dash = range.find('-');
+  if (dash == std::string::npos || dash == 0 || dash + 1 == range.size()) {
+    return Status::InvalidArgument(std::string(option) + " '" + range +
+                                   "': expected FIRST-LAST, e.g. 0000-0025");
+  }
+  const std::string lo = range.substr(0, dash), hi = range.substr(dash + 1);
+  std::vector<std::string> out;
+  for (const auto& e : seqmap)
+    if (e.name >= lo && e.name <= hi) out.push_back(e.name);
+  if (out.empty())
+    return Status::InvalidArgument(std::string(option) + " '" + range + "': no sequence of the seqmap");
+  return out;
+}
+
+void AddFitOptions(CLI::App* cmd, std::string* data, std::string* train, std::string* validate,
+                   std::string* out, bool* json) {
+  cmd->add_option("--data", *data,
+                  "Data set in the V2V4Real layout (label/, detection/<agent>/, seqmap.txt)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--train", *train, "Sequences to fit on, FIRST-LAST")->capture_default_str();
+  cmd->add_option("--validate", *validate, "Held-out sequences to report, FIRST-LAST")
+      ->capture_default_str();
+  cmd->add_option("--out", *out, "Write the model file here (JSON)");
+  cmd->add_flag("--json", *json, "Print the model and its calibration as JSON");
+}
+
 void RegisterFitErrors(CLI::App& app, FitErrorsArgs& args, int& exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "fit-errors",
       "Fit the detections' localization error model (sigma per box component from agent, range, "
       "score and size) on sequences with ground truth");
-  cmd->add_option("--data", args.data,
-                  "Data set in the V2V4Real layout (label/, detection/<agent>/, seqmap.txt)")
-      ->required()
-      ->check(CLI::ExistingDirectory);
-  cmd->add_option("--train", args.train, "Sequences to fit on, FIRST-LAST")->capture_default_str();
-  cmd->add_option("--validate", args.validate, "Held-out sequences to report, FIRST-LAST")
-      ->capture_default_str();
+  AddFitOptions(cmd, &args.data, &args.train, &args.validate, &args.out, &args.json);
   cmd->add_option("--min-iou", args.min_iou, "3D IoU of a detection-truth match")
       ->check(CLI::Range(0.01, 1.0))
       ->capture_default_str();
@@ -88,8 +94,6 @@ void RegisterFitErrors(CLI::App& app, FitErrorsArgs& args, int& exit_code) {
                   "Fit a range term for the cooperative agents (false: score only; the data "
                   "set's ranges of those agents are measured from the ego)")
       ->capture_default_str();
-  cmd->add_option("--out", args.out, "Write the model file here (JSON)");
-  cmd->add_flag("--json", args.json, "Print the model and its calibration as JSON");
   cmd->callback([&args, &exit_code]() { exit_code = RunFitErrors(args, std::cout, std::cerr); });
 }
 

@@ -36,6 +36,8 @@ int main(int argc, char** argv) {
   cdkf::client::RegisterSweep(app, sweep_args, exit_code);
   cdkf::client::FitErrorsArgs fit_errors_args;
   cdkf::client::RegisterFitErrors(app, fit_errors_args, exit_code);
+  cdkf::client::FitConfidenceArgs fit_confidence_args;
+  cdkf::client::RegisterFitConfidence(app, fit_confidence_args, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
