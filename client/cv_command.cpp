@@ -109,18 +109,14 @@ Result<Data> ReadData(const CvArgs& a) {
   Data d;
   CDKF_ASSIGN_OR_RETURN(std::vector<dataset::SeqmapEntry> all,
                         dataset::ReadSeqmap(a.data + "/seqmap.txt"));
-  std::string lo, hi;
-  if (!a.sequences.empty()) {
-    const size_t dash = a.sequences.find('-');
-    if (dash == std::string::npos || dash == 0 || dash + 1 == a.sequences.size()) {
-      return Status::InvalidArgument("--sequences '" + a.sequences +
-                                     "': expected FIRST-LAST, e.g. 0000-0025");
-    }
-    lo = a.sequences.substr(0, dash);
-    hi = a.sequences.substr(dash + 1);
+  if (a.sequences.empty()) {
+    d.seqmap = all;
+  } else {
+    CDKF_ASSIGN_OR_RETURN(const std::vector<std::string> names,
+                          SequencesIn(all, a.sequences, "--sequences"));
+    for (const dataset::SeqmapEntry& e : all)
+      if (std::find(names.begin(), names.end(), e.name) != names.end()) d.seqmap.push_back(e);
   }
-  for (const dataset::SeqmapEntry& e : all)
-    if (a.sequences.empty() || (e.name >= lo && e.name <= hi)) d.seqmap.push_back(e);
   if (static_cast<int>(d.seqmap.size()) < a.folds) {
     return Status::InvalidArgument(std::to_string(d.seqmap.size()) + " sequences" +
                                    (a.sequences.empty() ? "" : " in " + a.sequences) +
