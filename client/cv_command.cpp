@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -34,6 +35,7 @@
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/dataset/learned_kf_io.h"
 #include "cdkf/dataset/rng.h"
+#include "cdkf/dataset/track_confidence_io.h"
 #include "cdkf/eval/trackeval.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
@@ -58,6 +60,7 @@ struct Candidate {
   bool uses_error_model = false;
   bool learned = false;        // tracker.motion learned
   bool noise_weights = false;  // its learned gain takes the measurement noise
+  bool confidence = false;     // a track confidence model (tracker/track_confidence.h)
 };
 
 struct Fold {
@@ -161,6 +164,8 @@ Result<Candidate> MakeCandidate(std::string name, const tracker::CdkfParams& par
   c.uses_error_model = c.config.value("error_model", std::string("none")) != "none";
   const json& tracker = c.config["tracker"];
   c.learned = tracker.value("motion", std::string("cv")) == "learned";
+  c.confidence = c.config.contains("confidence") &&
+                 c.config["confidence"].value("model", std::string("none")) != "none";
   if (c.learned) {
     const std::string weights = tracker.value("weights", std::string("builtin"));
     CDKF_ASSIGN_OR_RETURN(filter::LearnedKfWeights w,
@@ -314,9 +319,12 @@ Result<FoldModels> FitFold(const CvArgs& a, const Data& d, const Fold& fold, siz
   return m;
 }
 
-// The candidate's configuration with the fold's fitted models in place of its own.
+// The candidate's configuration with the fold's fitted models in place of its own; its track
+// confidence model (when it has one and models are refitted) is fitted on the fold's training
+// part from the tracks of this configuration with the confidence off, into `dir`.
 Result<tracker::CdkfParams> FoldConfig(const Candidate& c, const FoldModels& m, bool refit_models,
-                                       bool refit_weights) {
+                                       bool refit_weights, const CvArgs& a, const Data& d,
+                                       const Fold& fold, const std::string& dir) {
   json config = c.config;
   if (refit_models && c.uses_error_model) config["error_model"] = m.error_model;
   if (refit_weights && c.learned) {
@@ -324,6 +332,27 @@ Result<tracker::CdkfParams> FoldConfig(const Candidate& c, const FoldModels& m, 
   }
   config.erase("error_model_sha256");
   if (config.contains("tracker")) config["tracker"].erase("weights_sha256");
+  if (config.contains("confidence")) config["confidence"].erase("model_sha256");
+  if (refit_models && c.confidence) {
+    json off = config;
+    off.erase("confidence");
+    CDKF_ASSIGN_OR_RETURN(tracker::CdkfParams tracking,
+                          dataset::ParseConfig(off.dump(), "candidate " + c.name));
+    std::vector<std::string> train;
+    for (size_t i : fold.train) train.push_back(d.seqmap[i].name);
+    CDKF_ASSIGN_OR_RETURN(std::vector<tracker::ConfidenceSample> samples,
+                          dataset::ConfidenceSamplesFromDataset(a.data, train, tracking, a.iou));
+    Result<tracker::TrackConfidenceModel> model = tracker::FitTrackConfidence(samples);
+    if (!model.ok()) return model.status().WithPrefix("candidate " + c.name + ": fit the confidence");
+    std::string file = c.name;
+    for (char& ch : file)
+      if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+    file = dir + "/confidence-" + file.substr(0, 80) + ".json";
+    const json fit = {{"by", "cdkf cv"}, {"train", train}};
+    CDKF_RETURN_IF_ERROR(
+        dataset::WriteTextFile(file, dataset::TrackConfidenceToJson(*model, fit.dump())));
+    config["confidence"]["model"] = file;
+  }
   return dataset::ParseConfig(config.dump(), "candidate " + c.name);
 }
 
@@ -482,16 +511,15 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
   } cleanup{temporary ? work : ""};
 
   std::vector<FoldModels> models(folds.size());
-  if (need_em || need_w || need_nw) {
-    for (size_t k = 0; k < folds.size(); ++k) {
-      const std::string dir = work + "/fold-" + std::to_string(k + 1);
-      std::error_code ec;
-      fs::create_directories(dir, ec);
-      if (ec) return fail(Status::IoError(dir + ": cannot create: " + ec.message()));
-      Result<FoldModels> m = FitFold(a, d, folds[k], k, need_em, need_w, need_nw, dir, err);
-      if (!m.ok()) return fail(m.status());
-      models[k] = *m;
-    }
+  for (size_t k = 0; k < folds.size(); ++k) {
+    const std::string dir = work + "/fold-" + std::to_string(k + 1);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) return fail(Status::IoError(dir + ": cannot create: " + ec.message()));
+    if (!need_em && !need_w && !need_nw) continue;
+    Result<FoldModels> m = FitFold(a, d, folds[k], k, need_em, need_w, need_nw, dir, err);
+    if (!m.ok()) return fail(m.status());
+    models[k] = *m;
   }
 
   // Every (candidate, fold), `--jobs` at a time; progress on stderr.
@@ -503,7 +531,9 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
     for (size_t j; (j = next.fetch_add(1)) < n_jobs;) {
       const Candidate& c = (*candidates)[j / folds.size()];
       const size_t k = j % folds.size();
-      Result<tracker::CdkfParams> params = FoldConfig(c, models[k], refit_models, refit_weights);
+      const std::string dir = work + "/fold-" + std::to_string(k + 1);
+      Result<tracker::CdkfParams> params =
+          FoldConfig(c, models[k], refit_models, refit_weights, a, d, folds[k], dir);
       scores[j] = params.ok() ? ScoreFold(*params, d, folds[k], a) : Result<json>(params.status());
       std::lock_guard<std::mutex> l(err_mu);
       err << "cdkf cv: " << ++done << "/" << n_jobs << ": " << c.name << ", fold " << k + 1
@@ -543,7 +573,8 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
                      {"config", cand.config},
                      {"refitted",
                       {{"error_model", refit_models && cand.uses_error_model},
-                       {"learned_filter", refit_weights && cand.learned}}},
+                       {"learned_filter", refit_weights && cand.learned},
+                       {"confidence", refit_models && cand.confidence}}},
                      {"folds", fold_rows},
                      {"mean", mean},
                      {"spread", spread}});

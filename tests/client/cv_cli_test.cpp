@@ -143,6 +143,38 @@ TEST(CvCliTest, FittedModelsAreRefittedOnEachFoldsTrainingPartOnly) {
   }
 }
 
+// A candidate with a track confidence model gets one fitted on each fold's training part from
+// its own tracks (tracker/track_confidence.h), never on the fold's sequences.
+TEST(CvCliTest, TheConfidenceModelIsRefittedOnEachFoldsTrainingPart) {
+  const std::string s = CDKF_SAMPLE_DIR;
+  testing::TempDir tmp;
+  std::string config;
+  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " track --preset cdkf --print-config", &config),
+            0);
+  json c = json::parse(config);
+  c["confidence"] = {{"model", "builtin"}, {"min_probability", 0.2}};
+  c.erase("error_model_sha256");
+  c["tracker"].erase("weights_sha256");
+  std::ofstream(tmp.File("confidence.json")) << c.dump();
+  const std::string work = tmp.File("work");
+  const json r = Cv("--data " + s + " --folds 3 --refit error-model --work-dir " + work +
+                    " --config " + tmp.File("confidence.json"));
+  ASSERT_TRUE(r.is_object());
+  EXPECT_TRUE(r["candidates"][0]["refitted"]["confidence"]);
+  for (size_t k = 0; k < 3; ++k) {
+    const std::string dir = work + "/fold-" + std::to_string(k + 1);
+    std::string file;
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      if (e.path().filename().string().rfind("confidence-", 0) == 0) file = e.path().string();
+    ASSERT_FALSE(file.empty()) << dir;
+    const json model = json::parse(ReadAll(file));
+    EXPECT_EQ(model["fit"]["train"].size(), 2u);
+    for (const json& name : r["folds"][k]["test"]) {
+      for (const json& fitted : model["fit"]["train"]) EXPECT_NE(fitted, name) << file;
+    }
+  }
+}
+
 TEST(CvCliTest, BadArgumentsAreRefusedNamingWhatIsWrong) {
   const std::string s = CDKF_SAMPLE_DIR;
   std::string out;
