@@ -194,6 +194,7 @@ Status ConfidenceSection(Reader& r, CdkfParams* p) {
   std::string ignored_sha256;  // ConfigToJson's, recomputed from the model loaded
   CDKF_RETURN_IF_ERROR(r.String("model_sha256", &ignored_sha256));
   CDKF_RETURN_IF_ERROR(r.Number("min_probability", 0, 1, &c.min_probability));
+  CDKF_RETURN_IF_ERROR(r.Bool("hold_until_confirmed", &c.hold_until_confirmed));
   if (model == "none") {
     c.model.reset();
     c.source.clear();
@@ -426,7 +427,8 @@ std::string ConfigToJson(const CdkfParams& p) {
   }
   if (p.confidence.model) {  // left out when off, so that a configuration without it is unchanged
     doc["confidence"] = {{"model", p.confidence.source},
-                         {"min_probability", p.confidence.min_probability}};
+                         {"min_probability", p.confidence.min_probability},
+                         {"hold_until_confirmed", p.confidence.hold_until_confirmed}};
     Result<std::string> sha = TrackConfidenceSha256(p.confidence.source);
     if (sha.ok()) doc["confidence"]["model_sha256"] = *sha;
   }

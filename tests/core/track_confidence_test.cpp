@@ -225,6 +225,39 @@ TEST(TrackConfidencePolicy, RescoresAndDropsTheImprobableKeepingTheOrder) {
   EXPECT_NEAR(tracks[1].info.score, 0.5, 1e-12);
 }
 
+// hold_until_confirmed: a track is held back only until it first reaches the threshold, then
+// output in every frame it is tracked (rescored all the same); an id that aged out leaves the set.
+TEST(TrackConfidencePolicy, AConfirmedTrackStaysOutputWhileItIsTracked) {
+  auto model = std::make_shared<TrackConfidenceModel>();
+  model->weight[kLogHits] = 1;
+  model->bias = -std::log(5.0);  // hits 1 -> 2/7, 4 -> 1/2, 10 -> 11/16
+  TrackConfidenceParams hold{model, "test", 0.4};
+  hold.hold_until_confirmed = true;
+  std::unordered_set<int> confirmed;
+  // Frame 1: track 7 (hits 4) passes, track 8 (hits 1) is held back.
+  std::vector<TrackOutput> f1 = {Output(7, 0.5, 4), Output(8, 0.5, 1)};
+  ApplyTrackConfidence(hold, &f1, &confirmed);
+  ASSERT_EQ(f1.size(), 1u);
+  EXPECT_EQ(f1[0].id, 7);
+  EXPECT_EQ(confirmed, (std::unordered_set<int>{7}));
+  // Frame 2: track 7 falls below (hits 1, as after a reset of its count): still output, with
+  // its probability as the score; track 8 still below: still held back.
+  std::vector<TrackOutput> f2 = {Output(7, 0.5, 1), Output(8, 0.5, 1)};
+  ApplyTrackConfidence(hold, &f2, &confirmed);
+  ASSERT_EQ(f2.size(), 1u);
+  EXPECT_EQ(f2[0].id, 7);
+  EXPECT_NEAR(f2[0].info.score, 2.0 / 7, 1e-12);
+  // Without the hold the same frame leaves 7 out.
+  std::vector<TrackOutput> per_frame = {Output(7, 0.5, 1)};
+  ApplyTrackConfidence(TrackConfidenceParams{model, "test", 0.4}, &per_frame);
+  EXPECT_TRUE(per_frame.empty());
+  // Frame 3: track 7 aged out; it leaves the set.
+  std::vector<TrackOutput> f3 = {Output(8, 0.5, 10)};
+  ApplyTrackConfidence(hold, &f3, &confirmed);
+  ASSERT_EQ(f3.size(), 1u);
+  EXPECT_EQ(confirmed, (std::unordered_set<int>{8}));
+}
+
 TEST(TrackConfidenceFeatures, ComeFromTheTrackAndItsMeasurement) {
   TrackOutput t = Output(1, 0.7, 5);
   t.box.x = 3;

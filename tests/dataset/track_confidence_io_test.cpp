@@ -133,6 +133,18 @@ TEST(ConfidenceConfigTest, LoadsTheBuiltinModelAndPrintsItsHash) {
   ASSERT_TRUE(back->confidence.model);
   EXPECT_EQ(back->confidence.min_probability, 0.3);
   EXPECT_EQ(back->confidence.model->bias, p->confidence.model->bias);
+  EXPECT_FALSE(back->confidence.hold_until_confirmed);
+  // The hold policy: read, printed and read back.
+  Result<tracker::CdkfParams> hold = ParseConfig(
+      R"({"preset": "cdkf", "confidence": {"model": "builtin", "min_probability": 0.2,
+          "hold_until_confirmed": true}})",
+      "test.json");
+  ASSERT_TRUE(hold.ok()) << hold.status().message();
+  EXPECT_TRUE(hold->confidence.hold_until_confirmed);
+  EXPECT_EQ(nlohmann::json::parse(ConfigToJson(*hold))["confidence"]["hold_until_confirmed"], true);
+  EXPECT_TRUE(ParseConfig(ConfigToJson(*hold), "printed")->confidence.hold_until_confirmed);
+  EXPECT_TRUE(Contains(ConfigErrorOf(R"({"confidence": {"model": "builtin", "hold_until_confirmed": 1}})"),
+                       "confidence.hold_until_confirmed"));
   // "none" switches a model off again.
   Result<tracker::CdkfParams> off = ParseConfig(
       R"({"preset": "cdkf", "confidence": {"model": "none"}})", "test.json");

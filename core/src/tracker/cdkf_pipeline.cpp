@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_set>
 
 #include "cdkf/assoc/disjoint_sets.h"
 #include "cdkf/assoc/hungarian.h"
@@ -36,6 +37,8 @@ double CentreMahalanobis2(const Detection& a, const Detection& b) {
 // The header's PipelineWorkspace: the stages' buffers and the current frame's results.
 struct PipelineWorkspace {
   std::vector<FrameBox> boxes;  // the frame's boxes in the ego frame (refined in place)
+  // The output policy's state: the ids that reached the confidence threshold (hold_until_confirmed).
+  std::unordered_set<int> confirmed;
   // Groups of MatchAcrossAgents: group g is group_members[group_begin[g] .. group_begin[g + 1]).
   std::vector<int> group_begin, group_members;
   // MatchAcrossAgents.
@@ -413,7 +416,7 @@ std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame
   }
   // Associate, update, birth, predict the unmatched, wavelet-smooth (Ab3dmotTracker::Step).
   std::vector<TrackOutput> out = tracker_.Step(measurements_);
-  ApplyTrackConfidence(params_.confidence, &out);  // the output policy
+  ApplyTrackConfidence(params_.confidence, &out, &ws_->confirmed);  // the output policy
   return out;
 }
 
@@ -428,7 +431,7 @@ std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
     measurements_.push_back(b.det);
   }
   std::vector<TrackOutput> out = tracker_.StepSequential(per_agent);
-  ApplyTrackConfidence(params_.confidence, &out);
+  ApplyTrackConfidence(params_.confidence, &out, &ws_->confirmed);
   return out;
 }
 

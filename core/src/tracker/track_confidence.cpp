@@ -1,5 +1,7 @@
 #include "cdkf/tracker/track_confidence.h"
 
+#include "cdkf/check.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -218,13 +220,23 @@ TrackConfidenceFeatures FeaturesOf(const TrackOutput& track) {
   return f;
 }
 
-void ApplyTrackConfidence(const TrackConfidenceParams& params, std::vector<TrackOutput>* tracks) {
+void ApplyTrackConfidence(const TrackConfidenceParams& params, std::vector<TrackOutput>* tracks,
+                          std::unordered_set<int>* confirmed) {
   if (!params.model) return;
+  const bool hold = params.hold_until_confirmed;
+  CDKF_CHECK(!hold || confirmed != nullptr);
+  if (hold) {  // aged-out tracks leave the set (ids are never given twice in a pipeline)
+    std::unordered_set<int> present;
+    for (const TrackOutput& t : *tracks) present.insert(t.id);
+    for (auto it = confirmed->begin(); it != confirmed->end();)
+      it = present.count(*it) ? std::next(it) : confirmed->erase(it);
+  }
   size_t kept = 0;
   for (size_t i = 0; i < tracks->size(); ++i) {
     TrackOutput& t = (*tracks)[i];
     const double p = params.model->Probability(FeaturesOf(t));
-    if (p < params.min_probability) continue;
+    if (p < params.min_probability && !(hold && confirmed->count(t.id))) continue;
+    if (hold) confirmed->insert(t.id);
     t.info.score = p;
     if (kept != i) (*tracks)[kept] = std::move(t);
     ++kept;

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include <Eigen/Core>
@@ -119,6 +120,9 @@ struct TrackConfidenceParams {
   std::shared_ptr<const TrackConfidenceModel> model;  // null: scores and outputs unchanged
   std::string source;                                 // "builtin" or a path, for reports
   double min_probability = 0;  // a track below this is not output in that frame (kept tracked)
+  // Hold a track back only until it first reaches min_probability: from then on it is output
+  // in every frame it is tracked, whatever its probability (its score still is that).
+  bool hold_until_confirmed = false;
 };
 
 // The features of one output track (its bookkeeping and last measurement).
@@ -126,7 +130,11 @@ TrackConfidenceFeatures FeaturesOf(const TrackOutput& track);
 
 // With a model: sets each track's info.score to its probability and removes the tracks below
 // params.min_probability, keeping the order of the others. Without one: nothing.
-void ApplyTrackConfidence(const TrackConfidenceParams& params, std::vector<TrackOutput>* tracks);
+// With hold_until_confirmed, `confirmed` (the pipeline's, across frames; required then) holds
+// the ids that reached min_probability in an earlier frame: they are kept whatever their
+// probability; ids no longer among `tracks` (aged out) leave it.
+void ApplyTrackConfidence(const TrackConfidenceParams& params, std::vector<TrackOutput>* tracks,
+                          std::unordered_set<int>* confirmed = nullptr);
 
 // Which tracks of one frame match a ground-truth box of that frame: Hungarian assignment on 3D
 // IoU (the evaluator's matching), a pair kept at IoU >= min_iou. The caller passes the truth of

@@ -26,7 +26,8 @@
 // the measurement noise, such as builtin-noise) need an error model; cascade needs
 // motion "cv". Both are checked after every key is read.
 //   wavelet:      {enabled, window, levels, alpha, feedback, detrend}
-//   confidence:   {model: "none"|"builtin"|PATH, min_probability}   the track confidence model
+//   confidence:   {model: "none"|"builtin"|PATH, min_probability, hold_until_confirmed}
+//                                          the track confidence model
 //                                          (tracker/track_confidence.h, models/
 //                                          track_confidence.json): each output's score is its
 //                                          probability of being a true object, and tracks below
