@@ -580,8 +580,6 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
                      {"spread", spread}});
   }
   if (a.json) {  // schema/json/cv.schema.json
-    std::string agents;
-    for (const std::string& n : d.agent_names) agents += (agents.empty() ? "" : ",") + n;
     out << json{{"data", a.data},
                 {"agents", d.agent_names},
                 {"sequences", d.seqmap.size()},

@@ -965,6 +965,8 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
     int64_t run, int64_t batch, const std::vector<FrameRow>& frames, const EncodedInput* input) {
   const std::string what = "commit batch " + std::to_string(batch) + " of " + RunName(run);
   CDKF_RETURN_IF_ERROR(ValidateBatch(frames, what));
+  // Encoded before the write lock is taken: the writer holds it only to store the blocks.
+  const std::vector<TrackBlock> blocks = EncodeTrackBlocks(frames);
   sqlite3* db = db_.get();
   CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db, what, gate_.get(), cache_.get()));
 
@@ -1015,7 +1017,7 @@ Result<SqliteRunStore::CommitResult> SqliteRunStore::CommitBatch(
   CDKF_RETURN_IF_ERROR(InsertRows(
       db, *cache_, internal::StatementCache::kFrames, frames.size(), bind_frame,
       [&](int rc, size_t i) { return failed(rc, frames[i]); }, what));
-  CDKF_RETURN_IF_ERROR(InsertTrackBlocks(db, *cache_, run, batch, EncodeTrackBlocks(frames), what));
+  CDKF_RETURN_IF_ERROR(InsertTrackBlocks(db, *cache_, run, batch, blocks, what));
 
   {
     CDKF_ASSIGN_OR_RETURN(Statement s, CachedStatement(db, *cache_, Sql::kAddFrames, what));

@@ -705,12 +705,7 @@ TEST(PostgresMigrationTest, AVersion4DatabaseKeepsItsInputsAndTracks) {
     schema += text + "\n";
   }
   const std::vector<FrameInput> input = Input("0000", 0, 2);
-  std::string hex;
-  for (const char c : EncodeLegacyFrames(input)) {
-    static constexpr char kDigits[] = "0123456789abcdef";
-    hex += kDigits[static_cast<unsigned char>(c) >> 4];
-    hex += kDigits[static_cast<unsigned char>(c) & 15];
-  }
+  const std::string hex = Hex(EncodeLegacyFrames(input));
   const std::string run =
       "INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, software_version, "
       "status, created, frames) VALUES ('old', 'cdkf', '{}', 'd', '3d', 0.25, 'v1', "

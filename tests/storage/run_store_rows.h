@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cdkf/storage/input_codec.h"
@@ -150,6 +151,17 @@ inline std::vector<FrameInput> BulkyInput(const std::string& seq, int first, int
     frames.push_back(f);
   }
   return frames;
+}
+
+// `bytes` as lower-case hex digits: a blob literal for SQL (SQLite X'..', PostgreSQL decode).
+inline std::string Hex(std::string_view bytes) {
+  static constexpr char kDigits[] = "0123456789abcdef";
+  std::string hex;
+  for (const char c : bytes) {
+    hex += kDigits[static_cast<unsigned char>(c) >> 4];
+    hex += kDigits[static_cast<unsigned char>(c) & 15];
+  }
+  return hex;
 }
 
 // Bit for bit the same frames: compared through the fixed-width legacy encoding, which writes

@@ -216,13 +216,7 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
   const std::string path = dir.File("v2.db");
   // A batch input as version 2 stored it: the legacy encoding of its frame.
   const std::vector<FrameInput> input = Input("0000", 0, 1);
-  const std::string blob = EncodeLegacyFrames(input);
-  std::string hex;
-  for (size_t i = 0; i < blob.size(); ++i) {
-    static constexpr char kDigits[] = "0123456789ABCDEF";
-    hex += kDigits[static_cast<unsigned char>(blob[i]) >> 4];
-    hex += kDigits[static_cast<unsigned char>(blob[i]) & 15];
-  }
+  const std::string hex = Hex(EncodeLegacyFrames(input));
   CreateOldDatabase(
       path, {"001_initial.sql", "002_batch_inputs.sql"},
       std::string(kOldRun) +
