@@ -186,20 +186,19 @@ Status ErrorModelKey(const json& doc, const std::string& source, CdkfParams* p) 
 }
 
 // The "confidence" section: the track confidence model ("none", "builtin" or a path) and the
-// output policy's min_probability.
+// output policy (min_probability, hold_until_confirmed).
 Status ConfidenceSection(Reader& r, CdkfParams* p) {
   tracker::TrackConfidenceParams& c = p->confidence;
   std::string model = c.model ? c.source : "none";
   CDKF_RETURN_IF_ERROR(r.String("model", &model));
   std::string ignored_sha256;  // ConfigToJson's, recomputed from the model loaded
   CDKF_RETURN_IF_ERROR(r.String("model_sha256", &ignored_sha256));
+  // "none" switches the whole policy off, also a preset's (cdkf's): only a threshold given beside
+  // it is kept, and refused by CheckCombination.
+  if (model == "none") c = tracker::TrackConfidenceParams{};
   CDKF_RETURN_IF_ERROR(r.Number("min_probability", 0, 1, &c.min_probability));
   CDKF_RETURN_IF_ERROR(r.Bool("hold_until_confirmed", &c.hold_until_confirmed));
-  if (model == "none") {
-    c.model.reset();
-    c.source.clear();
-    return Status::Ok();
-  }
+  if (model == "none") return Status::Ok();
   if (c.model && model == c.source) return Status::Ok();
   Result<tracker::TrackConfidenceModel> m =
       model == "builtin" ? BuiltinTrackConfidence() : ReadTrackConfidence(model);

@@ -86,12 +86,14 @@ TEST(FitConfidenceCliTest, WritesAModelThatATrackerConfigurationLoads) {
   for (const auto& b : v["reliability"]) binned += b["count"].get<int64_t>();
   EXPECT_EQ(binned, v["samples"].get<int64_t>());
 
-  // Tracking with it: every score a probability, the tracks below 0.5 left out.
+  // Tracking with it: every score a probability, the tracks below 0.5 left out in each frame.
   const std::string config = dir.File("with-confidence.json");
   std::ofstream(config) << R"({"preset": "cdkf", "confidence": {"model": ")" << args.out
-                        << R"(", "min_probability": 0.5}})";
+                        << R"(", "min_probability": 0.5, "hold_until_confirmed": false}})";
   const std::string with = Track(dir, "with", "cdkf", config);
-  const std::string without = Track(dir, "without", "cdkf");
+  const std::string off = dir.File("without-confidence.json");
+  std::ofstream(off) << R"({"preset": "cdkf", "confidence": {"model": "none"}})";
+  const std::string without = Track(dir, "without", "cdkf", off);
   size_t lines_with = 0, lines_without = 0;
   std::istringstream a(with), b(without);
   for (std::string line; std::getline(a, line); ++lines_with) {
@@ -160,29 +162,32 @@ TEST(FitConfidenceCliTest, ArgumentErrorsNameTheOption) {
 
 // The SHA-256 of `cdkf track --preset P` on data/sample (the three result files concatenated),
 // written by main's build before the confidence model existed (also identical on all 32 V2V4Real
-// train sequences). A change of one of
-// these on purpose updates the hash here.
+// train sequences), but cdkf's: that preset has used the model since (hold until 0.2), and
+// kCdkfWithoutConfidence is what it was before. A change of one of these on purpose updates the
+// hash here.
+const char kCdkfWithoutConfidence[] =
+    "d3b962c85797290848d51f3fee3a9cb110f325f468deaebc4340ec20a5a010f4";
 const std::map<std::string, std::string> kSampleResultsSha256 = {
     {"ab3dmot", "f33f10efe3cd0d1eafd713d72a320eb662273c60905b9967f89d3d999ebfa87b"},
     {"tracker-only", "d881241c728e8513fc50e7d4b415c45ee41504a3187c79c6eb2a934a9b4c543f"},
     {"dbscan", "6f2734e87280ac0cc8ca59672f3b9e0b7fe3410dc0d92e7d3c77526c32401fc7"},
     {"graph-dbscan", "42c415e7780de6de5c2ae77f3784ccc0bdd1349de791705f57f0c67f9043406a"},
     {"cdkf-paper", "7af602accbc6d6909306389fff2a09920d2ae7730ae84fc7e320c939f60b2d0f"},
-    {"cdkf", "d3b962c85797290848d51f3fee3a9cb110f325f468deaebc4340ec20a5a010f4"},
+    {"cdkf", "e09c5d8566a9476cfa68a3c4342087352ddb24df8df9687876cef343a4b9b96c"},
     {"cascade-fixed", "56e6ecf8830fa17e4414ae0c52502df07f5f2c34aa12ab099b8e3a1bba0e5621"},
     {"cascade", "6c70344a678abafdb45c575d1fca0462744394c0c92093738bba350d86d0ce07"}};
 
-TEST(FitConfidenceCliTest, PresetsWithTheModelOffAreByteForByteAsBefore) {
+TEST(FitConfidenceCliTest, PresetsAreByteForByteAsPinned) {
   TempDir dir;
   ASSERT_EQ(dataset::PresetNames().size(), kSampleResultsSha256.size());
   for (const std::string& preset : dataset::PresetNames()) {
     EXPECT_EQ(dataset::Sha256Hex(Track(dir, preset, preset)), kSampleResultsSha256.at(preset))
         << preset;
   }
-  // "model": "none" is the preset itself.
+  // "model": "none" is cdkf as it was before the confidence model.
   const std::string config = dir.File("off.json");
   std::ofstream(config) << R"({"preset": "cdkf", "confidence": {"model": "none"}})";
-  EXPECT_EQ(dataset::Sha256Hex(Track(dir, "off", "cdkf", config)), kSampleResultsSha256.at("cdkf"));
+  EXPECT_EQ(dataset::Sha256Hex(Track(dir, "off", "cdkf", config)), kCdkfWithoutConfidence);
 }
 
 }  // namespace

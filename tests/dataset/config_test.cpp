@@ -67,6 +67,8 @@ std::vector<std::string> DiffFields(const CdkfParams& a, const CdkfParams& b) {
         "confidence.model");
   check(a.confidence.min_probability == b.confidence.min_probability,
         "confidence.min_probability");
+  check(a.confidence.hold_until_confirmed == b.confidence.hold_until_confirmed,
+        "confidence.hold_until_confirmed");
   return d;
 }
 
@@ -174,12 +176,14 @@ TEST(ConfigPresetTest, EachPresetAddsExactlyItsStage) {
   EXPECT_EQ(c.representative, tracker::RepresentativeRule::kHighestScore);
   EXPECT_TRUE(c.confidence_boost);
   EXPECT_FALSE(c.error_model);
-  // cdkf, the best full method: the error-model rules and the learned filter on graph-dbscan.
+  // cdkf, the best full method: the error-model rules, the learned filter and the calibrated
+  // track confidence (held back until 0.2) on graph-dbscan.
   const Paths best = DiffFields(Preset("cdkf"), Preset("graph-dbscan"));
   EXPECT_EQ(best, (Paths{"graph_fusion.edge_scale_m", "graph_fusion.anchor_weighting",
                          "graph_fusion.consistency_gate", "graph_fusion.disputed_score_factor",
                          "error_model", "clustering.representative", "tracker.motion",
-                         "tracker.min_hits"}));
+                         "tracker.min_hits", "confidence.model", "confidence.min_probability",
+                         "confidence.hold_until_confirmed"}));
   const CdkfParams b = Preset("cdkf");
   ASSERT_TRUE(b.error_model);
   EXPECT_EQ(b.error_model_source, "builtin");

@@ -103,8 +103,17 @@ std::string ConfigErrorOf(const std::string& json) {
   return p.ok() ? "" : p.status().message();
 }
 
-TEST(ConfidenceConfigTest, IsOffByDefaultAndInEveryPreset) {
+// Only the project's best method uses it: cdkf, hold until 0.2 (chosen by cross-validation).
+TEST(ConfidenceConfigTest, IsOffByDefaultAndInEveryPresetButCdkf) {
+  Result<tracker::CdkfParams> cdkf = PresetByName("cdkf");
+  ASSERT_TRUE(cdkf.ok());
+  ASSERT_TRUE(cdkf->confidence.model);
+  EXPECT_EQ(cdkf->confidence.source, "builtin");
+  EXPECT_EQ(cdkf->confidence.min_probability, 0.2);
+  EXPECT_TRUE(cdkf->confidence.hold_until_confirmed);
+  EXPECT_TRUE(Contains(ConfigToJson(*cdkf), "confidence\""));
   for (const std::string& name : PresetNames()) {
+    if (name == "cdkf") continue;
     Result<tracker::CdkfParams> p = PresetByName(name);
     ASSERT_TRUE(p.ok()) << name;
     EXPECT_FALSE(p->confidence.model) << name;
@@ -117,7 +126,7 @@ TEST(ConfidenceConfigTest, IsOffByDefaultAndInEveryPreset) {
 
 TEST(ConfidenceConfigTest, LoadsTheBuiltinModelAndPrintsItsHash) {
   Result<tracker::CdkfParams> p = ParseConfig(
-      R"({"preset": "cdkf", "confidence": {"model": "builtin", "min_probability": 0.3}})",
+      R"({"preset": "graph-dbscan", "confidence": {"model": "builtin", "min_probability": 0.3}})",
       "test.json");
   ASSERT_TRUE(p.ok()) << p.status().message();
   ASSERT_TRUE(p->confidence.model);
@@ -148,8 +157,14 @@ TEST(ConfidenceConfigTest, LoadsTheBuiltinModelAndPrintsItsHash) {
   // "none" switches a model off again.
   Result<tracker::CdkfParams> off = ParseConfig(
       R"({"preset": "cdkf", "confidence": {"model": "none"}})", "test.json");
-  ASSERT_TRUE(off.ok());
+  ASSERT_TRUE(off.ok()) << off.status().message();
   EXPECT_FALSE(off->confidence.model);
+  EXPECT_EQ(off->confidence.min_probability, 0.0);
+  EXPECT_FALSE(off->confidence.hold_until_confirmed);
+  // A threshold beside "none" is refused, by name.
+  EXPECT_TRUE(Contains(ConfigErrorOf(R"({"preset": "cdkf", "confidence": {"model": "none",
+                                        "min_probability": 0.2}})"),
+                       "confidence.min_probability: needs a model"));
 }
 
 TEST(ConfidenceConfigTest, LoadsAModelFileAndHashesItsBytes) {
