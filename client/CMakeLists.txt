@@ -16,6 +16,7 @@ add_library(cdkf_client_lib
   report_command.cpp
   fit_errors_command.cpp
   sweep_command.cpp
+  confidence_report.cpp
   config_grid.cpp
   cv_command.cpp
   iso_time.cpp

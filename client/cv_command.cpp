@@ -23,6 +23,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -39,6 +40,7 @@
 #include "cdkf/eval/trackeval.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
+#include "confidence_report.h"
 #include "config_grid.h"
 #include "table.h"
 
@@ -321,10 +323,12 @@ Result<FoldModels> FitFold(const CvArgs& a, const Data& d, const Fold& fold, siz
 
 // The candidate's configuration with the fold's fitted models in place of its own; its track
 // confidence model (when it has one and models are refitted) is fitted on the fold's training
-// part from the tracks of this configuration with the confidence off, into `dir`.
+// part from the tracks of this configuration with the confidence off, into `dir`, and its
+// calibration on the fold's test part goes to *calibration.
 Result<tracker::CdkfParams> FoldConfig(const Candidate& c, const FoldModels& m, bool refit_models,
                                        bool refit_weights, const CvArgs& a, const Data& d,
-                                       const Fold& fold, const std::string& dir) {
+                                       const Fold& fold, const std::string& dir,
+                                       std::optional<tracker::ConfidenceCalibration>* calibration) {
   json config = c.config;
   if (refit_models && c.uses_error_model) config["error_model"] = m.error_model;
   if (refit_weights && c.learned) {
@@ -344,6 +348,12 @@ Result<tracker::CdkfParams> FoldConfig(const Candidate& c, const FoldModels& m, 
                           dataset::ConfidenceSamplesFromDataset(a.data, train, tracking, a.iou));
     Result<tracker::TrackConfidenceModel> model = tracker::FitTrackConfidence(samples);
     if (!model.ok()) return model.status().WithPrefix("candidate " + c.name + ": fit the confidence");
+    // Its calibration on the fold's held-out sequences, against the training true rate.
+    std::vector<std::string> test;
+    for (size_t i : fold.test) test.push_back(d.seqmap[i].name);
+    CDKF_ASSIGN_OR_RETURN(std::vector<tracker::ConfidenceSample> held_out,
+                          dataset::ConfidenceSamplesFromDataset(a.data, test, tracking, a.iou));
+    *calibration = tracker::CalibrateTrackConfidence(*model, held_out, TrueRate(samples));
     std::string file = c.name;
     for (char& ch : file)
       if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
@@ -525,6 +535,7 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
   // Every (candidate, fold), `--jobs` at a time; progress on stderr.
   const size_t n_jobs = candidates->size() * folds.size();
   std::vector<Result<json>> scores(n_jobs, Status::Internal("not scored"));
+  std::vector<std::optional<tracker::ConfidenceCalibration>> calibrations(n_jobs);
   std::atomic<size_t> next{0}, done{0};
   std::mutex err_mu;
   auto worker = [&] {
@@ -533,7 +544,7 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
       const size_t k = j % folds.size();
       const std::string dir = work + "/fold-" + std::to_string(k + 1);
       Result<tracker::CdkfParams> params =
-          FoldConfig(c, models[k], refit_models, refit_weights, a, d, folds[k], dir);
+          FoldConfig(c, models[k], refit_models, refit_weights, a, d, folds[k], dir, &calibrations[j]);
       scores[j] = params.ok() ? ScoreFold(*params, d, folds[k], a) : Result<json>(params.status());
       std::lock_guard<std::mutex> l(err_mu);
       err << "cdkf cv: " << ++done << "/" << n_jobs << ": " << c.name << ", fold " << k + 1
@@ -559,16 +570,25 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
     folds_json.push_back({{"fold", k + 1}, {"test", test}, {"frames", folds[k].frames}});
   }
   json cands = json::array();
+  // Per candidate with a refitted confidence model: its calibration over the held-out folds.
+  std::vector<std::optional<tracker::ConfidenceCalibration>> pooled(candidates->size());
   for (size_t c = 0; c < candidates->size(); ++c) {
     const Candidate& cand = (*candidates)[c];
     std::vector<json> per_fold;
+    std::vector<tracker::ConfidenceCalibration> held_out;
     json fold_rows = json::array();
     for (size_t k = 0; k < folds.size(); ++k) {
-      per_fold.push_back(*scores[c * folds.size() + k]);
+      const size_t j = c * folds.size() + k;
+      per_fold.push_back(*scores[j]);
       fold_rows.push_back({{"fold", k + 1}, {"metrics", per_fold.back()}});
+      if (calibrations[j]) {
+        held_out.push_back(*calibrations[j]);
+        fold_rows.back()["calibration"] = CalibrationJson(*calibrations[j]);
+      }
     }
     json mean, spread;
     Aggregate(per_fold, &mean, &spread);
+    if (!held_out.empty()) pooled[c] = tracker::PoolCalibrations(held_out);
     cands.push_back({{"name", cand.name},
                      {"config", cand.config},
                      {"refitted",
@@ -578,6 +598,7 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
                      {"folds", fold_rows},
                      {"mean", mean},
                      {"spread", spread}});
+    if (pooled[c]) cands.back()["calibration"] = CalibrationJson(*pooled[c]);
   }
   if (a.json) {  // schema/json/cv.schema.json
     out << json{{"data", a.data},
@@ -633,6 +654,13 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
   out << "(mean ± sample standard deviation over the folds; percentages but IDS; MOTA, MT and "
          "IDS at each fold's best threshold; HOTA, DetA, AssA and IDF1 are TrackEval's, the same "
          "in both protocols)\n";
+  for (size_t c = 0; c < candidates->size(); ++c) {
+    if (!pooled[c]) continue;
+    out << "\nThe confidence model of " << (*candidates)[c].name
+        << " on the held-out folds (each fold's model fitted on its training part; "
+        << pooled[c]->samples << " track-frames):\n";
+    PrintCalibration(out, *pooled[c]);
+  }
   if (refit_weights && (need_w || need_nw)) {
     out << "(the learned filter was trained again on each fold's training part with cdkf-train)\n";
   } else if (std::any_of(candidates->begin(), candidates->end(),

@@ -2,8 +2,8 @@
 // sequences that cover each sequence once and are the same for a seed; each fold's score is what
 // cdkf track and cdkf eval give on that fold's sequences; mean and spread are the folds' mean and
 // sample standard deviation; the error model and the learned filter are refitted on each fold's
-// training part only (their fit never names the fold's own sequences); bad arguments are refused
-// naming what is wrong.
+// training part only (their fit never names the fold's own sequences), and a refitted confidence
+// model is calibrated on the fold it did not see; bad arguments are refused naming what is wrong.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -173,6 +173,57 @@ TEST(CvCliTest, TheConfidenceModelIsRefittedOnEachFoldsTrainingPart) {
       for (const json& fitted : model["fit"]["train"]) EXPECT_NE(fitted, name) << file;
     }
   }
+
+  // Its calibration on each held-out fold: one sample per output track-frame of the candidate
+  // with the confidence off and the fold's refitted error model on the fold's sequences (cdkf
+  // track's result lines), and the pooled one over the folds adds them up.
+  const json& cand = r["candidates"][0];
+  int64_t pooled_samples = 0, pooled_bins = 0;
+  for (size_t k = 0; k < 3; ++k) {
+    const std::string fold_dir = work + "/fold-" + std::to_string(k + 1);
+    json off = c;
+    off.erase("confidence");
+    off["error_model"] = fold_dir + "/error_model.json";
+    const std::string off_file = tmp.File("off-" + std::to_string(k) + ".json");
+    std::ofstream(off_file) << off.dump();
+    const std::string results = tmp.File("off-results-" + std::to_string(k));
+    std::string log;  // cdkf cv's default agents: all, the ego first
+    ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " track --det ego=" + s +
+                                 "/detection/ego --det 1=" + s + "/detection/1 --seqmap " + s +
+                                 "/seqmap.txt --config " + off_file + " --out " + results + " 2>&1",
+                             &log),
+              0)
+        << log;
+    const json& fold = cand["folds"][k];
+    ASSERT_TRUE(fold.contains("calibration")) << fold.dump();
+    const json& cal = fold["calibration"];
+    int64_t lines = 0;
+    for (const json& name : r["folds"][k]["test"]) {
+      std::istringstream in(ReadAll(results + "/" + name.get<std::string>() + ".txt"));
+      for (std::string line; std::getline(in, line);) lines += line.empty() ? 0 : 1;
+    }
+    EXPECT_EQ(cal["samples"].get<int64_t>(), lines) << "fold " << k + 1;
+    int64_t binned = 0;
+    for (const json& bin : cal["reliability"]) binned += bin["count"].get<int64_t>();
+    EXPECT_EQ(binned, lines);
+    EXPECT_GT(cal["base_rate"].get<double>(), 0.0);
+    pooled_samples += lines;
+  }
+  ASSERT_TRUE(cand.contains("calibration"));
+  EXPECT_EQ(cand["calibration"]["samples"].get<int64_t>(), pooled_samples);
+  for (const json& bin : cand["calibration"]["reliability"]) pooled_bins += bin["count"].get<int64_t>();
+  EXPECT_EQ(pooled_bins, pooled_samples);
+  // The table says so, with the reliability table.
+  std::string text;
+  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " cv --data " + s +
+                               " --folds 3 --refit error-model --config " +
+                               tmp.File("confidence.json") + " 2>/dev/null",
+                           &text),
+            0);
+  EXPECT_NE(text.find("on the held-out folds"), std::string::npos) << text;
+  EXPECT_NE(text.find("| predicted | track-frames | mean predicted | observed true rate |"),
+            std::string::npos)
+      << text;
 }
 
 TEST(CvCliTest, BadArgumentsAreRefusedNamingWhatIsWrong) {

@@ -196,6 +196,36 @@ TEST(TrackConfidenceCalibration, CountsByHand) {
   EXPECT_NEAR(c.log_loss_constant, std::log(2.0), 1e-12);
 }
 
+// Pooling the calibrations of parts is calibrating all their samples at once (one model here).
+TEST(TrackConfidenceCalibration, PooledPartsAreTheWholeSamples) {
+  TrackConfidenceModel model;
+  model.weight[kLogHits] = 1;
+  model.bias = -1.5;
+  std::vector<ConfidenceSample> all, a, b;
+  for (int i = 0; i < 40; ++i) {
+    ConfidenceSample s;
+    s.features.hits = i % 11;
+    s.label = (i * 7) % 3 == 0;
+    all.push_back(s);
+    (i < 15 ? a : b).push_back(s);
+  }
+  const ConfidenceCalibration whole = CalibrateTrackConfidence(model, all, 0.4);
+  const ConfidenceCalibration pooled = PoolCalibrations(
+      {CalibrateTrackConfidence(model, a, 0.4), CalibrateTrackConfidence(model, b, 0.4)});
+  EXPECT_EQ(pooled.samples, whole.samples);
+  EXPECT_NEAR(pooled.base_rate, 0.4, 1e-12);
+  EXPECT_NEAR(pooled.log_loss, whole.log_loss, 1e-12);
+  EXPECT_NEAR(pooled.brier, whole.brier, 1e-12);
+  EXPECT_NEAR(pooled.log_loss_constant, whole.log_loss_constant, 1e-12);
+  EXPECT_NEAR(pooled.brier_constant, whole.brier_constant, 1e-12);
+  for (size_t k = 0; k < whole.bins.size(); ++k) {
+    EXPECT_EQ(pooled.bins[k].count, whole.bins[k].count) << k;
+    EXPECT_NEAR(pooled.bins[k].mean_predicted, whole.bins[k].mean_predicted, 1e-12) << k;
+    EXPECT_NEAR(pooled.bins[k].observed_rate, whole.bins[k].observed_rate, 1e-12) << k;
+  }
+  EXPECT_EQ(PoolCalibrations({}).samples, 0);
+}
+
 TrackOutput Output(int id, double score, int hits) {
   TrackOutput t;
   t.id = id;

@@ -170,6 +170,18 @@ Result<TrackConfidenceModel> FitTrackConfidence(const std::vector<ConfidenceSamp
   return model;
 }
 
+namespace {
+// The log-loss and Brier sums (and their constant predictor's) divided by the samples.
+void SumsToMeans(ConfidenceCalibration* c) {
+  if (c->samples == 0) return;
+  const double inv = 1.0 / static_cast<double>(c->samples);
+  c->log_loss *= inv;
+  c->brier *= inv;
+  c->log_loss_constant *= inv;
+  c->brier_constant *= inv;
+}
+}  // namespace
+
 ConfidenceCalibration CalibrateTrackConfidence(const TrackConfidenceModel& model,
                                                const std::vector<ConfidenceSample>& samples,
                                                double base_rate) {
@@ -198,14 +210,36 @@ ConfidenceCalibration CalibrateTrackConfidence(const TrackConfidenceModel& model
     b.mean_predicted /= static_cast<double>(b.count);
     b.observed_rate = static_cast<double>(trues[static_cast<size_t>(k)]) / static_cast<double>(b.count);
   }
-  if (c.samples > 0) {
-    const double inv = 1.0 / static_cast<double>(c.samples);
-    c.log_loss *= inv;
-    c.brier *= inv;
-    c.log_loss_constant *= inv;
-    c.brier_constant *= inv;
-  }
+  SumsToMeans(&c);
   return c;
+}
+
+ConfidenceCalibration PoolCalibrations(const std::vector<ConfidenceCalibration>& parts) {
+  ConfidenceCalibration pooled;
+  for (const ConfidenceCalibration& c : parts) {
+    const double n = static_cast<double>(c.samples);
+    pooled.samples += c.samples;
+    pooled.base_rate += n * c.base_rate;
+    pooled.log_loss += n * c.log_loss;
+    pooled.brier += n * c.brier;
+    pooled.log_loss_constant += n * c.log_loss_constant;
+    pooled.brier_constant += n * c.brier_constant;
+    for (size_t k = 0; k < pooled.bins.size(); ++k) {
+      const ReliabilityBin& b = c.bins[k];
+      const double m = static_cast<double>(b.count);
+      pooled.bins[k].count += b.count;
+      pooled.bins[k].mean_predicted += m * b.mean_predicted;
+      pooled.bins[k].observed_rate += m * b.observed_rate;
+    }
+  }
+  if (pooled.samples > 0) pooled.base_rate /= static_cast<double>(pooled.samples);
+  SumsToMeans(&pooled);
+  for (ReliabilityBin& b : pooled.bins) {
+    if (b.count == 0) continue;
+    b.mean_predicted /= static_cast<double>(b.count);
+    b.observed_rate /= static_cast<double>(b.count);
+  }
+  return pooled;
 }
 
 TrackConfidenceFeatures FeaturesOf(const TrackOutput& track) {

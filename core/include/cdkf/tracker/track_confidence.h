@@ -114,6 +114,10 @@ struct ConfidenceCalibration {
 ConfidenceCalibration CalibrateTrackConfidence(const TrackConfidenceModel& model,
                                                const std::vector<ConfidenceSample>& samples,
                                                double base_rate);
+// The calibration of all the parts' samples together, each part scored by its own model and
+// constant (the held-out folds of a cross-validation): counts add, every mean is weighted by
+// its samples. Exact: the same as calibrating the pooled predictions directly.
+ConfidenceCalibration PoolCalibrations(const std::vector<ConfidenceCalibration>& parts);
 
 // The output policy of a pipeline (CdkfParams::confidence).
 struct TrackConfidenceParams {
