@@ -19,9 +19,10 @@
 //
 // The server form takes the run's stored evaluation for the tables and re-evaluates its exported
 // tracks against --labels for the sweep, which the server does not store. The representatives
-// are recomputed by the pipeline's stage functions (ProjectToEgo, MatchAcrossAgents,
-// RefineWithLaplacian, SelectRepresentatives) with the preset's parameters on the --det boxes,
-// which are in the ego frame as cdkf track and cdkf submit read them. The output depends only on
+// are what the pipeline itself gave its tracker at each drawn frame (PerClassPipeline's
+// last_measurements, the "representatives" of cdkf track --dump-stages), from tracking the
+// frame's sequence with the run's configuration on the --det boxes (in the ego frame, as cdkf
+// track and cdkf submit read them): every stage and rule of that configuration, no copy of them. The output depends only on
 // the inputs (no clock), so the same inputs give the same bytes.
 #include <algorithm>
 #include <cctype>
@@ -31,6 +32,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -206,10 +208,26 @@ std::string Fixed(double v, int decimals) {
 }
 
 // The bird's-eye view (x, z ground plane, ego frame) of one frame.
+// The tracker's input after fusion and clustering at the given frames (indices into the
+// sequence) when `params` tracks the whole sequence: the pipeline's own record of its stages.
+std::map<size_t, std::vector<tracker::Detection>> RepresentativesAt(
+    const tracker::CdkfParams& params, const tracker::AgentFrames& per_agent,
+    const std::set<size_t>& frames) {
+  std::map<size_t, std::vector<tracker::Detection>> out;
+  int next_id = 1;
+  tracker::TrackSequence(params, per_agent, &next_id,
+                         [&](size_t f, const tracker::PerClassPipeline& pipeline) {
+                           if (frames.count(f)) out[f] = pipeline.last_measurements();
+                         });
+  return out;
+}
+
+// `per_agent` and `representatives` (RepresentativesAt) are null without --det.
 std::string BevSvg(const std::string& id, const FrameRef& fr, const Sequence& seq,
                    const std::vector<std::string>& agent_names,
-                   const tracker::AgentFrames* per_agent, const tracker::CdkfParams& params,
-                   bool have_labels, int* counts) {
+                   const tracker::AgentFrames* per_agent,
+                   const std::vector<tracker::Detection>* representatives, bool have_labels,
+                   int* counts) {
   std::vector<Box3D> gt, tracks_box;
   std::vector<int> gt_ids, track_ids;
   std::vector<double> track_scores;
@@ -231,19 +249,7 @@ std::string BevSvg(const std::string& id, const FrameRef& fr, const Sequence& se
       af.detections = agent[f];
       frame.push_back(std::move(af));
     }
-    // The fusion stages of CdkfPipeline::Step, in its order and with its switches.
-    std::vector<tracker::FrameBox> boxes = tracker::ProjectToEgo(frame);
-    if (params.graph_fusion) {
-      const auto groups = tracker::MatchAcrossAgents(boxes, params.cross_agent_ciou_threshold,
-                                                     params.cross_agent_gating);
-      tracker::RefineWithLaplacian(groups, params.laplacian, &boxes);
-    }
-    if (params.clustering) {
-      reps = tracker::SelectRepresentatives(boxes, params.dbscan_eps, params.dbscan_min_points,
-                                            params.confidence_boost);
-    } else {
-      for (const auto& b : boxes) reps.push_back(b.det);
-    }
+    if (representatives != nullptr) reps = *representatives;
   }
 
   // Limits: every drawn corner and the ego origin, with a margin.
@@ -286,7 +292,9 @@ std::string BevSvg(const std::string& id, const FrameRef& fr, const Sequence& se
     SvgStyle s{kRepColor, 1.5, kRepColor, 0.25, ""};
     plot.AddLegend("fused representatives (" + std::to_string(reps.size()) + ")", s);
     for (const auto& d : reps) {
-      plot.Polygon(Footprint(d.box), s, "rep", "representative, score " + Fixed(d.score, 3));
+      plot.Polygon(Footprint(d.box), s, "rep",
+                   "representative, score " + Fixed(d.score, 3) + " at x " + Fixed(d.box.x, 2) +
+                       " m, z " + Fixed(d.box.z, 2) + " m");
     }
   }
   SvgStyle ts{kTrackColor, 2.2, "none", 1.0, ""};
@@ -501,7 +509,7 @@ void RegisterReport(CLI::App& app, ReportArgs& a, int& exit_code) {
                   "Ground-truth label folder (drawn; needed for the recall sweep)");
   cmd->add_option("--seqmap", a.seqmap, "Seqmap file (the one the run was submitted with)");
   cmd->add_option("--preset", a.preset,
-                  "Preset of the fusion stages (default: the run's preset, offline cdkf)");
+                  "Configuration whose pipeline draws the representatives (default: the run's stored configuration, offline cdkf)");
   cmd->add_option("--config", a.config, "JSON tracker configuration (overrides --preset)");
   cmd->add_option("--iou", a.iou, "Offline: 3D IoU threshold of a match");
   cmd->add_option("--frames", a.frames,
@@ -580,6 +588,11 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
   if (!a.config.empty()) {
     params = dataset::LoadConfigFile(a.config);
     preset_note = "config " + a.config;
+  } else if (server && a.preset.empty() && run.contains("config") && run["config"].is_object()) {
+    // The configuration the server ran, as it stored it.
+    params = dataset::ParseConfig(run["config"].dump(), "run " + std::to_string(a.run_id) +
+                                                            "'s stored configuration");
+    preset_note = "the run's configuration";
   } else {
     std::string name = !a.preset.empty() ? a.preset : server ? run.value("preset", "") : "cdkf";
     params = dataset::PresetByName(name);
@@ -732,6 +745,8 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
     agent_dirs.push_back(ag.dir);
   }
   std::map<std::string, tracker::AgentFrames> detections;  // per sequence, read once
+  // The pipeline's representatives at the drawn frames, per sequence (one tracking pass each).
+  std::map<std::string, std::map<size_t, std::vector<tracker::Detection>>> representatives;
   for (const FrameRef& fr : *frames) {
     const Sequence* seq = nullptr;
     for (const Sequence& s : seqs)
@@ -748,12 +763,25 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
         it = detections.emplace(fr.sequence, std::move(*d)).first;
       }
       per_agent = &it->second;
+      if (!representatives.count(fr.sequence)) {
+        std::set<size_t> wanted;
+        for (const FrameRef& other : *frames)
+          if (other.sequence == fr.sequence)
+            wanted.insert(static_cast<size_t>(other.frame - seq->entry.first));
+        representatives[fr.sequence] = RepresentativesAt(*params, *per_agent, wanted);
+      }
+    }
+    const std::vector<tracker::Detection>* reps = nullptr;
+    if (per_agent != nullptr) {
+      auto& at = representatives[fr.sequence];
+      auto r = at.find(static_cast<size_t>(fr.frame - seq->entry.first));
+      if (r != at.end()) reps = &r->second;
     }
     char id[96];
     std::snprintf(id, sizeof(id), "bev-%s-%06d", fr.sequence.c_str(), fr.frame);
     int counts[4] = {0, 0, 0, 0};
     const std::string svg =
-        BevSvg(id, fr, *seq, agent_names, per_agent, *params, !a.labels.empty(), counts);
+        BevSvg(id, fr, *seq, agent_names, per_agent, reps, !a.labels.empty(), counts);
     svgs.emplace_back(id, svg);
     bev_html += "<figure id=\"figure-" + H(id) + "\">\n" + svg + "<figcaption>Sequence " +
                 H(fr.sequence) + ", frame " + std::to_string(fr.frame) + ": " +

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -93,6 +94,50 @@ class ReportTest : public ::testing::Test {
   testing::TempDir dir_;
 };
 testing::TempDir* ReportTest::tmp_ = nullptr;
+
+// The representatives drawn are the ones the pipeline gave its tracker (cdkf track
+// --dump-stages), for a configuration whose rules (error model, consistency gate, best-localized
+// anchors and representatives, the disputed boxes' score) no copy of the stages would know.
+TEST_F(ReportTest, RepresentativesAreThoseThePipelineTracked) {
+  TrackArgs t;
+  t.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
+  t.seqmap = Sample() + "/seqmap.txt";
+  t.preset = "cdkf";
+  t.out = dir_.File("tracked");
+  t.dump_stages = dir_.File("stages");
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(t, out, err), 0) << err.str();
+  for (const auto& [seq, frame] : {std::pair<std::string, int>{"0000", 20}, {"0002", 5}}) {
+    std::multiset<std::string> dumped, drawn;
+    std::istringstream in(ReadAll(dir_.File("stages/representatives/" + seq + ".txt")));
+    for (std::string line; std::getline(in, line);) {
+      std::istringstream fields(line);
+      std::vector<std::string> f;
+      for (std::string x; fields >> x;) f.push_back(x);
+      ASSERT_EQ(f.size(), 18u) << line;
+      if (std::stoi(f[0]) != frame) continue;
+      // Result line: ... h w l x y z ry score (x, z: the ground plane the view draws).
+      char rep[96];
+      std::snprintf(rep, sizeof rep, "%.3f at x %.2f m, z %.2f m", std::stod(f[17]),
+                    std::stod(f[13]), std::stod(f[15]));
+      dumped.insert(rep);
+    }
+    ASSERT_FALSE(dumped.empty()) << seq;
+    std::ostringstream o, e;
+    ReportArgs a = Offline(dir_.File("r-" + seq));
+    a.frames = seq + ":" + std::to_string(frame);
+    ASSERT_EQ(RunReport(a, o, e), 0) << e.str();
+    char name[64];
+    std::snprintf(name, sizeof name, "r-%s/bev-%s-%06d.svg", seq.c_str(), seq.c_str(), frame);
+    const std::string bev = ReadAll(dir_.File(name));
+    const std::string tip = "<title>representative, score ";
+    for (size_t at = bev.find(tip); at != std::string::npos; at = bev.find(tip, at + 1)) {
+      const size_t from = at + tip.size();
+      drawn.insert(bev.substr(from, bev.find('<', from) - from));
+    }
+    EXPECT_EQ(drawn, dumped) << seq << ":" << frame;
+  }
+}
 
 TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   std::ostringstream out, err;
