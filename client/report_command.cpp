@@ -69,7 +69,9 @@ constexpr std::pair<const char*, const char*> kColumns[] = {
     {"ml", "ML"},         {"ids", "IDS"},
     {"frag", "FRAG"},     {"tp", "TP"},
     {"fp", "FP"},         {"fn", "FN"},
-    {"recall", "Recall"}, {"precision", "Precision"}};
+    {"recall", "Recall"}, {"precision", "Precision"},
+    {"hota", "HOTA"},     {"deta", "DetA"},
+    {"assa", "AssA"},     {"idf1", "IDF1"}};
 // Colours of the agents' detections, in --det order (then repeating).
 constexpr const char* kAgentColors[] = {"#1f77b4", "#2ca02c", "#17becf",
                                         "#bcbd22", "#8c564b", "#e377c2"};
@@ -79,9 +81,14 @@ constexpr const char* kTrackColor = "#d62728";
 
 std::string H(const std::string& s) { return XmlEscape(s); }
 
+// One number format: counts as integers, every other value with two decimals.
 std::string Cell(const json& block, const char* key) {
-  if (!block.is_object() || !block.contains(key) || block[key].is_null()) return "n/a";
-  return block[key].dump();
+  if (!block.is_object() || !block.contains(key) || !block[key].is_number()) return "n/a";
+  const json& v = block[key];
+  if (v.is_number_integer()) return v.dump();
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.2f", v.get<double>());
+  return buf;
 }
 
 struct Sequence {

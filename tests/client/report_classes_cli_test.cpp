@@ -18,6 +18,13 @@
 namespace cdkf::client {
 namespace {
 
+// A metric as the page's tables print it.
+std::string TwoDecimals(const nlohmann::json& v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.2f", v.get<double>());
+  return buf;
+}
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -118,7 +125,7 @@ TEST(ReportClassesCliTest, OfflineReportShowsEachClassAndTheirMean) {
     for (const char* k : {"samota", "amota", "mota", "ids", "tp", "fp", "fn"}) {
       EXPECT_EQ(e["overall"][p][k], mean[k]) << p << " " << k;
     }
-    EXPECT_NE(RowOf(html, "summary-" + p).find("<td>" + mean["samota"].dump() + "</td>"),
+    EXPECT_NE(RowOf(html, "summary-" + p).find("<td>" + TwoDecimals(mean["samota"]) + "</td>"),
               std::string::npos)
         << RowOf(html, "summary-" + p);
     for (const char* c : {"car", "pedestrian"}) {
@@ -129,7 +136,7 @@ TEST(ReportClassesCliTest, OfflineReportShowsEachClassAndTheirMean) {
       EXPECT_GT(one["samota"].get<double>(), 50.0) << c << ": the scene is easy";
       const std::string row = RowOf(html, "summary-" + std::string(c) + "-" + p);
       EXPECT_NE(row.find("<td>" + std::string(c) + ", " + p + "</td><td>" +
-                         one["samota"].dump() + "</td>"),
+                         TwoDecimals(one["samota"]) + "</td>"),
                 std::string::npos)
           << row;
       for (const char* seq : {"0000", "0001"}) {

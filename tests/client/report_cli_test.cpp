@@ -160,6 +160,23 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
                           "seq-3d-0002", "seq-ab3dmot-0000", "seq-ab3dmot-0002"}) {
     EXPECT_NE(html.find("<tr id=\"" + std::string(row) + "\">"), std::string::npos) << row;
   }
+  // TrackEval's metrics are in the tables, and every cell has one number format: a count, two
+  // decimals, or n/a.
+  for (const char* head : {"<th>HOTA</th>", "<th>DetA</th>", "<th>AssA</th>", "<th>IDF1</th>"})
+    EXPECT_NE(html.find(head), std::string::npos) << head;
+  const std::regex cell(R"(<td>([^<]*)</td>)");
+  const std::regex number(R"(-?[0-9]+(\.[0-9]{2})?|n/a)");
+  for (const char* row : {"summary-3d", "summary-ab3dmot", "seq-3d-0000", "seq-ab3dmot-0002"}) {
+    const size_t at = html.find("<tr id=\"" + std::string(row) + "\">");
+    ASSERT_NE(at, std::string::npos) << row;
+    const std::string tr = html.substr(at, html.find("</tr>", at) - at);
+    int cells = 0;
+    for (std::sregex_iterator it(tr.begin(), tr.end(), cell), end; it != end; ++it, ++cells) {
+      if (cells == 0) continue;  // the protocol or sequence name
+      EXPECT_TRUE(std::regex_match((*it)[1].str(), number)) << row << ": " << (*it)[1].str();
+    }
+    EXPECT_EQ(cells, 19) << row;
+  }
   // The sweep: sMOTA and MOTA lines with points.
   const std::string sweep = ReadAll(dir_.File("r/sweep-3d.svg"));
   EXPECT_EQ(Count(sweep, "<polyline class=\"smota\""), 1);
