@@ -22,8 +22,8 @@
 // are what the pipeline itself gave its tracker at each drawn frame (PerClassPipeline's
 // last_measurements, the "representatives" of cdkf track --dump-stages), from tracking the
 // frame's sequence with the run's configuration on the --det boxes (in the ego frame, as cdkf
-// track and cdkf submit read them): every stage and rule of that configuration, no copy of them. The output depends only on
-// the inputs (no clock), so the same inputs give the same bytes.
+// track and cdkf submit read them): every stage and rule of that configuration, no copy of them.
+// The output depends only on the inputs (no clock), so the same inputs give the same bytes.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -214,7 +214,6 @@ std::string Fixed(double v, int decimals) {
   return buf;
 }
 
-// The bird's-eye view (x, z ground plane, ego frame) of one frame.
 // The tracker's input after fusion and clustering at the given frames (indices into the
 // sequence) when `params` tracks the whole sequence: the pipeline's own record of its stages.
 std::map<size_t, std::vector<tracker::Detection>> RepresentativesAt(
@@ -229,7 +228,8 @@ std::map<size_t, std::vector<tracker::Detection>> RepresentativesAt(
   return out;
 }
 
-// `per_agent` and `representatives` (RepresentativesAt) are null without --det.
+// The bird's-eye view (x, z ground plane, ego frame) of one frame. `per_agent` and
+// `representatives` (RepresentativesAt) are null without --det.
 std::string BevSvg(const std::string& id, const FrameRef& fr, const Sequence& seq,
                    const std::vector<std::string>& agent_names,
                    const tracker::AgentFrames* per_agent,
@@ -516,7 +516,8 @@ void RegisterReport(CLI::App& app, ReportArgs& a, int& exit_code) {
                   "Ground-truth label folder (drawn; needed for the recall sweep)");
   cmd->add_option("--seqmap", a.seqmap, "Seqmap file (the one the run was submitted with)");
   cmd->add_option("--preset", a.preset,
-                  "Configuration whose pipeline draws the representatives (default: the run's stored configuration, offline cdkf)");
+                  "Preset whose pipeline draws the representatives (default: the run's stored "
+                  "configuration, offline cdkf)");
   cmd->add_option("--config", a.config, "JSON tracker configuration (overrides --preset)");
   cmd->add_option("--iou", a.iou, "Offline: 3D IoU threshold of a match");
   cmd->add_option("--frames", a.frames,
