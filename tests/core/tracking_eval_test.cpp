@@ -540,6 +540,110 @@ TEST(TrackingEvalTest, OneSequenceIsItsOwnSplit) {
   }
 }
 
+// The marks of a scene counted by hand: one object tracked by id 10 then 11 (an ID switch at
+// frame 3), a second object never found, a false track, and a van (the neighbouring class:
+// ignored ground truth) matched by a track that is therefore ignored too.
+TEST(EvaluateWithMarksTest, MarksAreTheFinalPassMatchingCountedByHand) {
+  SequenceData s = Seq(5);
+  for (int f = 0; f < 5; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, f));
+    s.results.push_back(Res(f, f < 3 ? 10 : 11, f, 0.9));
+  }
+  s.ground_truth.push_back(Obj(2, 2, 0, 30));         // missed
+  s.results.push_back(Res(1, 12, 0, 0.9, -30));       // false positive
+  s.ground_truth.push_back(Obj(0, 3, 0, 60, "van"));  // ignored ground truth
+  s.results.push_back(Res(0, 13, 0, 0.9, 60));        // its match: ignored
+  EvalOptions opt;
+  opt.protocol = Protocol::k3d;
+  Result<MarkedEvaluation> m = EvaluateWithMarks({s}, opt);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  ASSERT_EQ(m->sequences.size(), 1u);
+  const SequenceMarks& k = m->sequences[0];
+  ASSERT_EQ(k.results.size(), s.results.size());
+  ASSERT_EQ(k.ground_truth.size(), s.ground_truth.size());
+  for (int f = 0; f < 5; ++f) {
+    SCOPED_TRACE("frame " + std::to_string(f));
+    EXPECT_EQ(k.results[f], BoxMark::kTruePositive);
+    EXPECT_EQ(k.matched_gt[f], 1);
+    EXPECT_EQ(k.id_switch[f] != 0, f == 3);
+    EXPECT_EQ(k.ground_truth[f], BoxMark::kTruePositive);
+    EXPECT_EQ(k.matched_track[f], f < 3 ? 10 : 11);
+  }
+  EXPECT_EQ(k.ground_truth[5], BoxMark::kMissed);
+  EXPECT_EQ(k.matched_track[5], -1);
+  EXPECT_EQ(k.results[5], BoxMark::kFalsePositive);
+  EXPECT_EQ(k.matched_gt[5], -1);
+  EXPECT_EQ(k.ground_truth[6], BoxMark::kIgnored);
+  EXPECT_EQ(k.results[6], BoxMark::kIgnored);
+  // And the summary is EvaluateTracking's.
+  const EvalSummary e = Evaluate(s, Protocol::k3d);
+  EXPECT_EQ(m->summary.best.tp, e.best.tp);
+  EXPECT_EQ(m->summary.best.ids, 1);
+  EXPECT_EQ(m->summary.samota, e.samota);
+}
+
+// A track whose mean score is under the best threshold is marked so, not as a false positive.
+TEST(EvaluateWithMarksTest, TracksUnderTheBestThresholdAreMarkedBelowIt) {
+  SequenceData s = Seq(4);
+  for (int f = 0; f < 4; ++f) {
+    s.ground_truth.push_back(Obj(f, 1, f));
+    s.results.push_back(Res(f, 7, f, 0.9));
+    s.results.push_back(Res(f, 8, f, 0.1, 40));  // a low-score false track
+  }
+  Result<MarkedEvaluation> m = EvaluateWithMarks({s}, EvalOptions());
+  ASSERT_TRUE(m.ok());
+  ASSERT_GT(m->summary.best.threshold, 0.1);
+  for (size_t i = 0; i < s.results.size(); ++i) {
+    EXPECT_EQ(m->sequences[0].results[i],
+              s.results[i].track_id == 7 ? BoxMark::kTruePositive : BoxMark::kBelowThreshold);
+  }
+  EXPECT_EQ(m->summary.best.fp, 0);
+}
+
+// On random scenes (both protocols, with and without the quirks), the marks add up to the final
+// pass's TP, FP, FN and IDS exactly.
+TEST(EvaluateWithMarksTest, MarksAddUpToTheFinalPassOnRandomScenes) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const std::vector<SequenceData> seqs = RandomScenes(seed);
+    for (Protocol protocol : {Protocol::k3d, Protocol::kAb3dmot})
+      for (bool fixed : {false, true}) {
+        EvalOptions opt;
+        opt.protocol = protocol;
+        if (fixed) opt.Fixed();
+        SCOPED_TRACE("seed " + std::to_string(seed) + (fixed ? " fixed " : " quirks ") +
+                     ProtocolName(protocol));
+        Result<MarkedEvaluation> m = EvaluateWithMarks(seqs, opt);
+        Result<EvalSummary> e = EvaluateTracking(seqs, opt);
+        ASSERT_TRUE(m.ok() && e.ok());
+        ExpectSamePass(m->summary.best, e->best);
+        int64_t tp = 0, gt_tp = 0, fp = 0, fn = 0, ids = 0, ignored_matches = 0;
+        for (const SequenceMarks& k : m->sequences) {
+          for (size_t i = 0; i < k.results.size(); ++i) {
+            tp += k.results[i] == BoxMark::kTruePositive;
+            ignored_matches += k.results[i] == BoxMark::kIgnored && k.matched_gt[i] != -1;
+            fp += k.results[i] == BoxMark::kFalsePositive;
+            ids += k.id_switch[i];
+            if (k.id_switch[i]) {
+              EXPECT_EQ(k.results[i], BoxMark::kTruePositive);
+            }
+          }
+          for (BoxMark g : k.ground_truth) {
+            gt_tp += g == BoxMark::kTruePositive;
+            fn += g == BoxMark::kMissed;
+          }
+        }
+        EXPECT_GT(ids, 0);
+        EXPECT_GT(ignored_matches, 0);
+        EXPECT_EQ(ignored_matches, e->best.itp);
+        EXPECT_EQ(tp + ignored_matches, e->best.tp);
+        EXPECT_EQ(gt_tp + ignored_matches, e->best.tp);
+        EXPECT_EQ(fp, e->best.fp);
+        EXPECT_EQ(fn, e->best.fn);
+        EXPECT_EQ(ids, e->best.ids);
+      }
+  }
+}
+
 TEST(RecallThresholdsTest, OnePointPerTpUntilRecallCatchesUp) {
   std::vector<double> thresholds, recalls;
   // 80 gt, 80 TPs with distinct scores: recall steps 1/80, so every second TP reaches a point.

@@ -21,7 +21,6 @@ Result<Protocol> ParseProtocol(const std::string& name) {
   return Status::InvalidArgument("protocol must be 3d or ab3dmot, got '" + name + "'");
 }
 
-
 namespace {
 
 constexpr double kMaxCost = 1e9;  // cost of a gated-out pair, as in evaluate.py
@@ -52,9 +51,9 @@ bool IsLoaded(const std::vector<std::string>& classes, const std::string& type) 
 // over the heap) for them was the passes' largest cost.
 struct TrackerBox {
   const TrackingObject* obj = nullptr;
-  int track = 0;       // index into Sequence::tracks
-  double score = 0;    // current (possibly re-averaged) score
-  bool valid = false;  // matched in some pass (sticky unless !options.sticky_valid)
+  int track = 0;           // index into Sequence::tracks
+  double score = 0;        // current (possibly re-averaged) score
+  bool valid = false;      // matched in some pass (sticky unless !options.sticky_valid)
   bool neighbour = false;  // of a class next to the evaluated one (IsNeighbourClass)
   bool short_2d = false;   // 2D box height |y1 - y2| <= options.min_height
   int track_id = 0;        // obj->track_id
@@ -172,8 +171,7 @@ void SumTotals(Prepared* p) {
 // Boxes of these classes are neither counted nor missed when evaluating `cls` (evaluate.py).
 // Decided once per box in Prepare: comparing the strings in every pass cost 3 % of the server.
 bool IsNeighbourClass(const std::string& cls, const std::string& type) {
-  return (cls == "car" && type == "van") ||
-         (cls == "pedestrian" && type == "person_sitting");
+  return (cls == "car" && type == "van") || (cls == "pedestrian" && type == "person_sitting");
 }
 
 Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptions& options) {
@@ -239,10 +237,9 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
                                        std::to_string(o.frame) + " is negative");
       }
       if (!frame_ids.insert({o.frame, o.track_id}).second) {
-        return Status::InvalidArgument("sequence " + in.name + ": track id " +
-                                       std::to_string(o.track_id) +
-                                       " occurs more than once in frame " +
-                                       std::to_string(o.frame));
+        return Status::InvalidArgument(
+            "sequence " + in.name + ": track id " + std::to_string(o.track_id) +
+            " occurs more than once in frame " + std::to_string(o.frame));
       }
       if (o.type != "dontcare") tr_ids.insert(o.track_id);
       const int index = static_cast<int>(seq.boxes.size());
@@ -293,8 +290,8 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
 struct FrameScratch {
   GatedMunkresWorkspace munkres;
   std::vector<int> chosen;  // the chosen pairs, indices into `edges`
-  std::vector<int> t;      // surviving tracker boxes, indices into Frame::trackers
-  std::vector<int> local;  // tracker index -> column among the survivors, or -1
+  std::vector<int> t;       // surviving tracker boxes, indices into Frame::trackers
+  std::vector<int> local;   // tracker index -> column among the survivors, or -1
   std::vector<GatedEdge> edges;
   std::vector<double> tmpcs;
   std::vector<int> gt_col;
@@ -302,7 +299,8 @@ struct FrameScratch {
 };
 
 // One frame of a compute3rdPartyMetrics pass, with the surviving tracker boxes `alive`: writes
-// f.cache->outcome, sets the valid flag of the matched boxes and appends the true positives' scores.
+// f.cache->outcome, sets the valid flag of the matched boxes and appends the true positives'
+// scores.
 void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
                   const EvalOptions& options, std::vector<double>* tp_scores, FrameScratch* s) {
   const bool shipped = options.protocol == Protocol::kAb3dmot;
@@ -329,8 +327,8 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
   // evaluate.py runs Munkres on the whole matrix (gated pairs cost 1e9) and gets
   // min(|g|, |t|) pairs, the gated ones counted as false negatives. Only the allowed pairs
   // matter, so each connected group of them is solved on its own (GatedMunkresAssignment).
-  GatedMunkresAssignment(static_cast<int>(g.size()), static_cast<int>(t.size()), s->edges,
-                         kMaxCost, &s->munkres, &s->chosen);
+  GatedMunkresAssignment(static_cast<int>(g.size()), static_cast<int>(t.size()), s->edges, kMaxCost,
+                         &s->munkres, &s->chosen);
   const std::vector<int>& chosen = s->chosen;
   const int64_t n_assoc = static_cast<int64_t>(std::min(g.size(), t.size()));
   const int64_t n_gated = n_assoc - static_cast<int64_t>(chosen.size());
@@ -407,8 +405,10 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
 }
 
 // MT / PT / ML, ID switches and fragmentations per ground-truth trajectory of a pass.
+// `switches`, when given, receives the flat position of the box of each counted ID switch.
 void TrajectoryCounts(const Sequence& seq, const std::vector<int>& traj,
-                      const std::vector<char>& traj_ignored, Sequence::Counts* c) {
+                      const std::vector<char>& traj_ignored, Sequence::Counts* c,
+                      std::vector<int>* switches = nullptr) {
   for (size_t k = 0; k + 1 < seq.traj_start.size(); ++k) {
     const int* gtr = traj.data() + seq.traj_start[k];
     const char* ign = traj_ignored.data() + seq.traj_start[k];
@@ -429,9 +429,11 @@ void TrajectoryCounts(const Sequence& seq, const std::vector<int>& traj,
         last_id = -1;
         continue;
       }
-      if (last_id != gtr[f] && last_id != -1 && gtr[f] != -1 && gtr[f - 1] != -1) ++c->ids;
-      if (f < n - 1 && gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 &&
-          gtr[f + 1] != -1)
+      if (last_id != gtr[f] && last_id != -1 && gtr[f] != -1 && gtr[f - 1] != -1) {
+        ++c->ids;
+        if (switches) switches->push_back(seq.traj_start[k] + static_cast<int>(f));
+      }
+      if (f < n - 1 && gtr[f - 1] != gtr[f] && last_id != -1 && gtr[f] != -1 && gtr[f + 1] != -1)
         ++c->frag;
       if (gtr[f] != -1) {
         ++tracked;
@@ -457,8 +459,8 @@ void TrajectoryCounts(const Sequence& seq, const std::vector<int>& traj,
 }
 
 // One compute3rdPartyMetrics pass. `tp_scores` receives the scores of all true positives.
-PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
-                    double recall_point, std::vector<double>* tp_scores) {
+PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold, double recall_point,
+                    std::vector<double>* tp_scores) {
   PassMetrics m;
   m.threshold = threshold;
   m.recall_point = recall_point;
@@ -471,9 +473,9 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
 
   FrameScratch scratch;
   std::vector<char> alive, deleted;
-  std::vector<int> traj;            // per gt box in the flat layout: the matched tracker id or -1
-  std::vector<char> traj_ignored;   // and whether it is ignored
-  uint32_t calls = 0;  // of ShouldStop
+  std::vector<int> traj;           // per gt box in the flat layout: the matched tracker id or -1
+  std::vector<char> traj_ignored;  // and whether it is ignored
+  uint32_t calls = 0;              // of ShouldStop
   for (Sequence& seq : p.sequences) {
     // Replace every box's score by its track's mean score; drop tracks below the threshold.
     deleted.assign(seq.tracks.size(), 0);
@@ -578,10 +580,9 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold,
     const double errors = static_cast<double>(m.fn + m.fp + m.ids);
     m.mota = 1 - errors / n_gt;
     m.moda = 1 - static_cast<double>(m.fn + m.fp) / n_gt;
-    m.smota = std::min(1.0, std::max(0.0, 1 - (errors - (1 - recall_point) * n_gt) /
-                                                  (recall_point * n_gt)));
-    m.motal = m.ids == 0 ? m.mota
-                         : 1 - (fn + fp + std::log10(static_cast<double>(m.ids))) / n_gt;
+    m.smota = std::min(
+        1.0, std::max(0.0, 1 - (errors - (1 - recall_point) * n_gt) / (recall_point * n_gt)));
+    m.motal = m.ids == 0 ? m.mota : 1 - (fn + fp + std::log10(static_cast<double>(m.ids))) / n_gt;
   }
   m.motp = m.tp == 0 ? 0 : total_cost / tp;
   return m;
@@ -694,7 +695,92 @@ EvalSummary Evaluate(Prepared& p, const EvalOptions& options) {
   return out;
 }
 
+// The marks of the final pass Evaluate ran on `p`, prepared from `input`: each non-empty frame
+// is computed once more with that pass's surviving boxes and valid flags, which gives the pass's
+// own outcome (the matching does not depend on the flags, and the pass already set those of its
+// matched boxes).
+std::vector<SequenceMarks> MarksOfLastPass(Prepared& p, const std::vector<SequenceData>& input,
+                                           const EvalOptions& options) {
+  std::vector<SequenceMarks> out(input.size());
+  FrameScratch scratch;
+  std::vector<char> alive;
+  std::vector<int> traj, switches;
+  std::vector<char> traj_ignored;
+  for (size_t s = 0; s < input.size(); ++s) {
+    const SequenceData& in = input[s];
+    Sequence& seq = p.sequences[s];
+    SequenceMarks& m = out[s];
+    m.results.assign(in.results.size(), BoxMark::kNotEvaluated);
+    m.matched_gt.assign(in.results.size(), -1);
+    m.id_switch.assign(in.results.size(), 0);
+    m.ground_truth.assign(in.ground_truth.size(), BoxMark::kNotEvaluated);
+    m.matched_track.assign(in.ground_truth.size(), -1);
+    auto result_index = [&](int box) {
+      return static_cast<size_t>(seq.boxes[box].obj - in.results.data());
+    };
+    auto gt_index = [&](const TrackingObject* o) {
+      return static_cast<size_t>(o - in.ground_truth.data());
+    };
+    traj.assign(seq.traj_start.back(), -1);
+    traj_ignored.assign(seq.traj_start.back(), 0);
+    std::vector<int> box_at(seq.traj_start.back(), -1);  // flat gt position -> matched box
+    std::vector<const TrackingObject*> gt_at(seq.traj_start.back(), nullptr);
+    for (Frame& f : seq.frames) {
+      for (size_t r = 0; r < f.gt.size(); ++r) gt_at[f.gt_pos[r]] = f.gt[r];
+      if (f.empty()) continue;
+      alive.assign(f.trackers.size(), 0);
+      for (size_t k = 0; k < f.trackers.size(); ++k) {
+        const bool survives = !seq.deleted[seq.boxes[f.trackers[k]].track];
+        alive[k] = survives ? 1 : 0;
+        if (!survives) m.results[result_index(f.trackers[k])] = BoxMark::kBelowThreshold;
+      }
+      ComputeFrame(seq, f, alive, options, nullptr, &scratch);
+      f.cache->alive = alive;
+      std::vector<char> matched_col(scratch.t.size(), 0);
+      for (size_t r = 0; r < f.gt.size(); ++r) {
+        const bool ignored = f.gt_ignored[r] != 0;
+        const int col = scratch.gt_col[r];
+        const size_t g = gt_index(f.gt[r]);
+        traj[f.gt_pos[r]] = col >= 0 ? seq.boxes[f.trackers[scratch.t[col]]].track_id : -1;
+        traj_ignored[f.gt_pos[r]] = ignored ? 1 : 0;
+        if (col < 0) {
+          m.ground_truth[g] = ignored ? BoxMark::kIgnored : BoxMark::kMissed;
+          continue;
+        }
+        matched_col[col] = 1;
+        const int box = f.trackers[scratch.t[col]];
+        box_at[f.gt_pos[r]] = box;
+        m.ground_truth[g] = ignored ? BoxMark::kIgnored : BoxMark::kTruePositive;
+        m.matched_track[g] = seq.boxes[box].track_id;
+        m.results[result_index(box)] = ignored ? BoxMark::kIgnored : BoxMark::kTruePositive;
+        m.matched_gt[result_index(box)] = f.gt[r]->track_id;
+      }
+      for (size_t col = 0; col < scratch.t.size(); ++col) {
+        if (matched_col[col]) continue;
+        m.results[result_index(f.trackers[scratch.t[col]])] =
+            scratch.ignored_col[col] ? BoxMark::kIgnored : BoxMark::kFalsePositive;
+      }
+    }
+    Sequence::Counts counts;
+    switches.clear();
+    TrajectoryCounts(seq, traj, traj_ignored, &counts, &switches);
+    for (int pos : switches) m.id_switch[result_index(box_at[pos])] = 1;
+  }
+  return out;
+}
+
 }  // namespace
+
+Result<MarkedEvaluation> EvaluateWithMarks(const std::vector<SequenceData>& sequences,
+                                           const EvalOptions& options) {
+  CDKF_RETURN_IF_ERROR(CheckEvalOptions(options));
+  CDKF_ASSIGN_OR_RETURN(Prepared prepared, Prepare(sequences, options));
+  MarkedEvaluation out;
+  out.summary = Evaluate(prepared, options);
+  if (prepared.stopped) return Status::InvalidArgument(kStopped);
+  out.sequences = MarksOfLastPass(prepared, sequences, options);
+  return out;
+}
 
 Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
                                      const EvalOptions& options) {
@@ -711,8 +797,7 @@ struct PreparedSplit::Impl {
 };
 
 PreparedSplit::PreparedSplit(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
-PreparedSplit::PreparedSplit(const PreparedSplit& o)
-    : impl_(std::make_unique<Impl>(*o.impl_)) {}
+PreparedSplit::PreparedSplit(const PreparedSplit& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
 PreparedSplit::PreparedSplit(PreparedSplit&&) noexcept = default;
 PreparedSplit& PreparedSplit::operator=(PreparedSplit&&) noexcept = default;
 PreparedSplit::~PreparedSplit() = default;

@@ -154,6 +154,41 @@ Status CheckEvalOptions(const EvalOptions& options);
 Result<EvalSummary> EvaluateTracking(const std::vector<SequenceData>& sequences,
                                      const EvalOptions& options);
 
+// What the evaluator's final pass (at EvalSummary::best's threshold) decided of each box: the
+// matching behind its TP, FP, FN and IDS, so that a report can draw where a tracker fails.
+enum class BoxMark : uint8_t {
+  kNotEvaluated,    // not loaded (another class, DontCare) or past the last evaluated frame
+  kTruePositive,    // matched, and the ground truth is considered
+  kFalsePositive,   // a result box neither matched nor ignored
+  kMissed,          // a considered ground-truth box left unmatched (a false negative)
+  kIgnored,         // counted as neither: ignored ground truth, its match, an ignored result box
+  kBelowThreshold,  // a result box whose track's mean score is below the final threshold
+};
+
+// Per box of one SequenceData, in its file order.
+struct SequenceMarks {
+  std::vector<BoxMark> results;
+  std::vector<int> matched_gt;  // per result: the track id of the ground truth it matched, or -1
+  // Per result: its match is one the evaluator counts as an ID switch of that ground truth's
+  // trajectory (one per counted IDS).
+  std::vector<char> id_switch;
+  std::vector<BoxMark> ground_truth;
+  std::vector<int> matched_track;  // per ground-truth box: the matched result's track id, or -1
+};
+
+struct MarkedEvaluation {
+  EvalSummary summary;                  // EvaluateTracking's, the same numbers
+  std::vector<SequenceMarks> sequences;  // in the order of the input
+};
+
+// EvaluateTracking of all `sequences` together, with the marks of its final pass. The marks
+// count exactly summary.best's FP (kFalsePositive results), FN (kMissed ground truth) and IDS
+// (id_switch), and its TP: the kTruePositive results plus the kIgnored ones that matched ground
+// truth (evaluate.py counts a match of ignored ground truth as a TP: summary.best.itp of them).
+// The same errors as EvaluateTracking.
+Result<MarkedEvaluation> EvaluateWithMarks(const std::vector<SequenceData>& sequences,
+                                           const EvalOptions& options);
+
 // One data set evaluated as a whole and sequence by sequence.
 struct SplitEvaluation {
   EvalSummary overall;
