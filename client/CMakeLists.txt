@@ -13,6 +13,11 @@ add_library(cdkf_client_lib
   service_commands.cpp
   gate_command.cpp
   svg_plot.cpp
+  report_scene.cpp
+  report_player.cpp
+  report_plots.cpp
+  report_run.cpp
+  report_pages.cpp
   report_command.cpp
   fit_errors_command.cpp
   sweep_command.cpp

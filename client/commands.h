@@ -198,15 +198,19 @@ Result<Requirement> ParseRequirement(const std::string& text);
 // cdkf report: a self-contained HTML page with SVG plots of a run (from cdkf-server) or of
 // result files (offline).
 struct ReportArgs {
-  int64_t run_id = 0;  // 0: offline (--results)
-  ServiceArgs service;
-  std::string results;
-  std::vector<std::string> det;  // NAME=DIR, ego first (boxes in the ego frame)
+  // Stored runs (a cdkf-server, or the database of --db): one is a run's report, several (or
+  // with --results) a comparison page.
+  std::vector<int64_t> runs;
+  ServiceArgs service;               // DDS options, --db
+  std::vector<std::string> results;  // offline result folders, [NAME=]DIR (repeatable)
+  std::vector<std::string> det;      // NAME=DIR, ego first (boxes in the ego frame)
   std::string labels, seqmap;
   std::string preset;  // "" = the run's preset (server) or cdkf
   std::string config;  // a JSON tracker configuration; overrides --preset
   double iou = 0.25;   // offline evaluation (the server form uses the run's)
+  std::string protocol = "3d";  // whose matching marks the boxes (TP, FP, misses, ID switches)
   std::string frames;  // "SEQ:F,SEQ:F"; "" = the middle frame of each sequence (at most 4)
+  bool players = true;  // a sequence player page per sequence
   std::string out;
   std::string title;
 };

@@ -32,6 +32,11 @@ class ServerHistory final : public History {
   Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r) override {
     return session_->Ask(r);
   }
+  Result<std::vector<storage::FrameInput>> Inputs(int64_t) override {
+    return Status::InvalidArgument(
+        "cdkf-server does not send a run's stored inputs; read its database with --db FILE "
+        "(or a copy of it), or give the run's --det, --labels and --seqmap");
+  }
   std::string Source() const override { return "cdkf-server"; }
 
  private:
@@ -74,6 +79,21 @@ class FileHistory final : public History {
     CDKF_ASSIGN_OR_RETURN(std::vector<storage::TrackRow> tracks,
                           AsAnswer(storage::GetTracksOrWhy(store_, r.run_id, r.sequence, frame)));
     return protocol::TracksReply{std::move(tracks)};
+  }
+  Result<std::vector<storage::FrameInput>> Inputs(int64_t run) override {
+    CDKF_ASSIGN_OR_RETURN(std::vector<storage::StoredBatch> batches,
+                          AsAnswer(store_.GetBatches(run)));
+    std::vector<storage::FrameInput> frames;
+    for (storage::StoredBatch& b : batches) {
+      if (!b.has_input) {
+        return Status::InvalidArgument("run " + std::to_string(run) + "'s batch " +
+                                       std::to_string(b.batch) +
+                                       " was stored without its input frames (a server before "
+                                       "schema 2, or a store that keeps none)");
+      }
+      for (storage::FrameInput& f : b.input) frames.push_back(std::move(f));
+    }
+    return frames;
   }
   std::string Source() const override { return path_; }
 

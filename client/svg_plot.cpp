@@ -84,6 +84,16 @@ std::vector<double> NiceTicks(double lo, double hi, int max_ticks) {
   return ticks;
 }
 
+PixelRect TextBox(double x, double y, size_t chars, double size_px) {
+  return {x, y - 0.93 * size_px, x + 0.64 * size_px * static_cast<double>(chars),
+          y + 0.24 * size_px};
+}
+
+namespace {
+constexpr double kLegendChar = 7.7;  // [px] upper bound of a 12 px character's advance
+constexpr double kLegendRow = 16;    // [px]
+}  // namespace
+
 SvgPlot::SvgPlot(std::string id, int width_px, int height_px)
     : id_(std::move(id)), width_(width_px), height_(height_px) {}
 
@@ -143,11 +153,82 @@ void SvgPlot::Polygon(const std::vector<Point>& points, const SvgStyle& style,
            StyleAttrs(style) + ">" + TitleChild(tooltip) + "</polygon>\n";
 }
 
+std::string SvgPlot::MarkerElement(double cx, double cy, double r, MarkerShape shape,
+                                   const SvgStyle& style, const std::string& cls,
+                                   const std::string& tooltip) const {
+  const std::string attrs = " class=\"" + XmlEscape(cls) + "\"";
+  const std::string tail = StyleAttrs(style) + ">" + TitleChild(tooltip);
+  switch (shape) {
+    case MarkerShape::kSquare:
+      return "<rect" + attrs + " x=\"" + Num(cx - r) + "\" y=\"" + Num(cy - r) + "\" width=\"" +
+             Num(2 * r) + "\" height=\"" + Num(2 * r) + "\"" + tail + "</rect>\n";
+    case MarkerShape::kTriangle:
+      return "<polygon" + attrs + " points=\"" + Num(cx) + "," + Num(cy - 1.15 * r) + " " +
+             Num(cx + r) + "," + Num(cy + 0.75 * r) + " " + Num(cx - r) + "," + Num(cy + 0.75 * r) +
+             "\"" + tail + "</polygon>\n";
+    case MarkerShape::kDiamond:
+      return "<polygon" + attrs + " points=\"" + Num(cx) + "," + Num(cy - 1.2 * r) + " " +
+             Num(cx + r) + "," + Num(cy) + " " + Num(cx) + "," + Num(cy + 1.2 * r) + " " +
+             Num(cx - r) + "," + Num(cy) + "\"" + tail + "</polygon>\n";
+    case MarkerShape::kCircle:
+      break;
+  }
+  return "<circle" + attrs + " cx=\"" + Num(cx) + "\" cy=\"" + Num(cy) + "\" r=\"" + Num(r) + "\"" +
+         tail + "</circle>\n";
+}
+
 void SvgPlot::Marker(Point p, double radius_px, const SvgStyle& style, const std::string& cls,
-                     const std::string& tooltip) {
-  body_ += "<circle class=\"" + XmlEscape(cls) + "\" cx=\"" + Num(Px(p.first)) + "\" cy=\"" +
-           Num(Py(p.second)) + "\" r=\"" + Num(radius_px) + "\"" + StyleAttrs(style) + ">" +
-           TitleChild(tooltip) + "</circle>\n";
+                     const std::string& tooltip, MarkerShape shape) {
+  body_ += MarkerElement(Px(p.first), Py(p.second), radius_px, shape, style, cls, tooltip);
+}
+
+void SvgPlot::ErrorBar(double x, double y_lo, double y_hi, double cap_px, const SvgStyle& style,
+                       const std::string& cls, const std::string& tooltip) {
+  const double px = Px(x), lo = Py(y_lo), hi = Py(y_hi), c = 0.5 * cap_px;
+  body_ += "<path class=\"" + XmlEscape(cls) + "\" d=\"M" + Num(px) + " " + Num(lo) + "V" +
+           Num(hi) + "M" + Num(px - c) + " " + Num(lo) + "H" + Num(px + c) + "M" + Num(px - c) +
+           " " + Num(hi) + "H" + Num(px + c) + "\"" + StyleAttrs(style) + ">" +
+           TitleChild(tooltip) + "</path>\n";
+}
+
+void SvgPlot::TextAtPixel(Point px, const std::string& text, const std::string& color, int size_px,
+                          const std::string& cls, const std::string& tooltip) {
+  body_ += "<text class=\"" + XmlEscape(cls) + "\" x=\"" + Num(px.first) + "\" y=\"" +
+           Num(px.second) + "\" fill=\"" + XmlEscape(color) + "\" font-size=\"" +
+           std::to_string(size_px) + "\">" + TitleChild(tooltip) + XmlEscape(text) + "</text>\n";
+}
+
+void SvgPlot::LineAtPixel(Point from_px, Point to_px, const SvgStyle& style,
+                          const std::string& cls) {
+  body_ += "<line class=\"" + XmlEscape(cls) + "\" x1=\"" + Num(from_px.first) + "\" y1=\"" +
+           Num(from_px.second) + "\" x2=\"" + Num(to_px.first) + "\" y2=\"" + Num(to_px.second) +
+           "\"" + StyleAttrs(style) + "/>\n";
+}
+
+void SvgPlot::PolygonAtPixel(const std::vector<Point>& px, const SvgStyle& style,
+                             const std::string& cls, const std::string& tooltip) {
+  if (px.empty()) return;
+  std::string pts;
+  for (const Point& p : px) {
+    if (!pts.empty()) pts += ' ';
+    pts += Num(p.first) + "," + Num(p.second);
+  }
+  body_ += "<polygon class=\"" + XmlEscape(cls) + "\" points=\"" + pts + "\"" + StyleAttrs(style) +
+           ">" + TitleChild(tooltip) + "</polygon>\n";
+}
+
+void SvgPlot::MarkerAtPixel(Point px, double radius_px, const SvgStyle& style,
+                            const std::string& cls, MarkerShape shape, const std::string& tooltip) {
+  body_ += MarkerElement(px.first, px.second, radius_px, shape, style, cls, tooltip);
+}
+
+void SvgPlot::SetXCategories(std::vector<std::pair<double, std::string>> categories) {
+  x_categories_ = std::move(categories);
+}
+
+PixelRect SvgPlot::PlotArea() const {
+  return {static_cast<double>(left_), static_cast<double>(top_),
+          static_cast<double>(width_ - right_), static_cast<double>(height_ - bottom_)};
 }
 
 void SvgPlot::Text(Point p, const std::string& text, const std::string& color, int size_px,
@@ -157,8 +238,12 @@ void SvgPlot::Text(Point p, const std::string& text, const std::string& color, i
            std::to_string(size_px) + "\">" + XmlEscape(text) + "</text>\n";
 }
 
-void SvgPlot::AddLegend(const std::string& label, const SvgStyle& style) {
-  legend_.emplace_back(label, style);
+void SvgPlot::AddLegend(const std::string& label, const SvgStyle& style, bool marker,
+                        MarkerShape shape) {
+  legend_.push_back({label, style, marker, shape});
+  size_t longest = 0;
+  for (const LegendEntry& e : legend_) longest = std::max(longest, e.label.size());
+  right_ = std::max(right_, static_cast<int>(std::ceil(52 + kLegendChar * longest)));
 }
 
 std::string SvgPlot::Render() const {
@@ -180,7 +265,7 @@ std::string SvgPlot::Render() const {
   s += "<g class=\"grid\" stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
   const std::vector<double> xt = NiceTicks(x_min_, x_max_, std::max(2, aw / 80));
   const std::vector<double> yt = NiceTicks(y_min_, y_max_, std::max(2, ah / 50));
-  for (double x : xt) {
+  for (double x : x_categories_.empty() ? xt : std::vector<double>{}) {
     s += "<line x1=\"" + Num(Px(x)) + "\" y1=\"" + Num(top_) + "\" x2=\"" + Num(Px(x)) +
          "\" y2=\"" + Num(top_ + ah) + "\"/>\n";
   }
@@ -190,9 +275,15 @@ std::string SvgPlot::Render() const {
   }
   s += "</g>\n<g class=\"axes\" fill=\"#333333\">\n";
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : 1, ystep = yt.size() > 1 ? yt[1] - yt[0] : 1;
-  for (double x : xt) {
+  if (x_categories_.empty()) {
+    for (double x : xt) {
+      s += "<text class=\"tick\" x=\"" + Num(Px(x)) + "\" y=\"" + Num(top_ + ah + 16) +
+           "\" text-anchor=\"middle\">" + TickLabel(x, xstep) + "</text>\n";
+    }
+  }
+  for (const auto& [x, label] : x_categories_) {
     s += "<text class=\"tick\" x=\"" + Num(Px(x)) + "\" y=\"" + Num(top_ + ah + 16) +
-         "\" text-anchor=\"middle\">" + TickLabel(x, xstep) + "</text>\n";
+         "\" text-anchor=\"middle\">" + XmlEscape(label) + "</text>\n";
   }
   for (double y : yt) {
     s += "<text class=\"tick\" x=\"" + Num(left_ - 6) + "\" y=\"" + Num(Py(y) + 4) +
@@ -216,26 +307,28 @@ std::string SvgPlot::Render() const {
   s += "<g class=\"data\" clip-path=\"url(#" + XmlEscape(clip) + ")\">\n" + body_ + "</g>\n";
   s += "<rect class=\"frame\" x=\"" + Num(left_) + "\" y=\"" + Num(top_) + "\" width=\"" + Num(aw) +
        "\" height=\"" + Num(ah) + "\" fill=\"none\" stroke=\"#333333\"/>\n";
-  if (!legend_.empty()) {
-    size_t longest = 0;
-    for (const auto& [label, style] : legend_) longest = std::max(longest, label.size());
-    const double lw = 36 + 7.0 * static_cast<double>(longest), lh = 8 + 16.0 * legend_.size();
-    const double lx = left_ + aw - lw - 6, ly = top_ + 6;
+  if (!legend_.empty()) {  // the column right of the plot area
+    const double lx = left_ + aw + 12, ly = top_;
+    const double lw = right_ - 16, lh = 8 + kLegendRow * static_cast<double>(legend_.size());
     s += "<g class=\"legend\">\n<rect x=\"" + Num(lx) + "\" y=\"" + Num(ly) + "\" width=\"" +
-         Num(lw) + "\" height=\"" + Num(lh) +
-         "\" fill=\"#ffffff\" fill-opacity=\"0.85\" stroke=\"#999999\"/>\n";
+         Num(lw) + "\" height=\"" + Num(lh) + "\" fill=\"#ffffff\" stroke=\"#999999\"/>\n";
     for (size_t i = 0; i < legend_.size(); ++i) {
-      const auto& [label, style] = legend_[i];
-      const double y = ly + 12 + 16.0 * static_cast<double>(i);
-      if (style.fill != "none") {
+      const LegendEntry& e = legend_[i];
+      const double y = ly + 12 + kLegendRow * static_cast<double>(i);
+      if (e.style.fill != "none") {
         s += "<rect x=\"" + Num(lx + 6) + "\" y=\"" + Num(y - 5) + "\" width=\"20\" height=\"10\"" +
-             StyleAttrs(style) + "/>\n";
+             StyleAttrs(e.style) + "/>\n";
       } else {
         s += "<line x1=\"" + Num(lx + 6) + "\" y1=\"" + Num(y) + "\" x2=\"" + Num(lx + 26) +
-             "\" y2=\"" + Num(y) + "\"" + StyleAttrs(style) + "/>\n";
+             "\" y2=\"" + Num(y) + "\"" + StyleAttrs(e.style) + "/>\n";
       }
-      s += "<text x=\"" + Num(lx + 32) + "\" y=\"" + Num(y + 4) + "\">" + XmlEscape(label) +
-           "</text>\n";
+      if (e.marker) {  // over the sample line, filled as the data's markers are
+        s += MarkerElement(lx + 16, y, 4, e.shape,
+                           SvgStyle{e.style.stroke, 1, e.style.stroke, 1.0, ""}, "legend-marker",
+                           "");
+      }
+      s += "<text class=\"legend-label\" x=\"" + Num(lx + 32) + "\" y=\"" + Num(y + 4) + "\">" +
+           XmlEscape(e.label) + "</text>\n";
     }
     s += "</g>\n";
   }

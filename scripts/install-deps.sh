@@ -41,7 +41,7 @@ if [ "$MODE" = all ]; then
     libbenchmark-dev
     openssl    # the DDS Security test's certificates (scripts/gen-dds-security.sh)
     postgresql # a private PostgreSQL server for the PostgreSQL store's tests (initdb, pg_ctl)
-    chromium   # headless rendering test of cdkf report's HTML page (tests/client/report_cli_test.cpp)
+    chromium fonts-dejavu-core  # cdkf report's pages rendered and measured (tests/client/report_browser_test.cpp)
     python3-jsonschema  # every command's --json checked against schema/json/ (json_schema_test)
     docker.io debootstrap  # the image built and run for real (tests/docker/docker_image_test.sh)
   )

@@ -15,6 +15,8 @@ echo "test.sh: CDKF_DATA=${CDKF_DATA:-<unset: real-data tests skip>}"
 echo "test.sh: CDKF_REFERENCE=${CDKF_REFERENCE:-<unset: conformance tests skip>}"
 ./scripts/build.sh
 cd "${CDKF_BUILD_DIR:-build}"
+# Screenshots of cdkf report's default pages (tests/client/report_browser_test.cpp), kept by CI.
+export CDKF_ARTIFACT_DIR="${CDKF_ARTIFACT_DIR:-$PWD/artifacts}"
 ctest --output-on-failure -j2 "$@"
 # CI also fuzzes every input surface briefly (clang + libFuzzer, ASan, UBSan; fuzz/README.md);
 # CDKF_FUZZ_SECONDS sets the time per target.

@@ -120,7 +120,11 @@ TEST(HostileParticipantTest, FakeAnnouncementsOfAnotherDatabaseLockNoOneOut) {
   const std::string alone = Partition("fake-alone");
   FakeServers more(20, alone, "sqlite:evil:/x", false);
   std::this_thread::sleep_for(milliseconds(500));
-  testing::ServerProcess second(tmp.File("second.sqlite"), alone, {}, tmp.File("second.log"));
+  // A discovery window of 3 s, not the default 0.5 s: on a loaded machine (two test programs on
+  // two cores) discovering 20 participants can take longer than the default, and the log must
+  // name them all.
+  testing::ServerProcess second(tmp.File("second.sqlite"), alone, {"--discovery-ms", "3000"},
+                                tmp.File("second.log"));
   ASSERT_NO_FATAL_FAILURE(WaitUntilUp("--partition " + alone));
   const std::string log = support::ReadFile(tmp.File("second.log"));
   EXPECT_NE(log.find("ignoring 20 announcements of a cdkf-server with another database"),

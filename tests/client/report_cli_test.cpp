@@ -81,7 +81,7 @@ class ReportTest : public ::testing::Test {
 
   static ReportArgs Offline(const std::string& out) {
     ReportArgs a;
-    a.results = tmp_->File("results");
+    a.results = {tmp_->File("results")};
     a.det = {"ego=" + Sample() + "/detection/ego", "1=" + Sample() + "/detection/1"};
     a.labels = Sample() + "/label";
     a.seqmap = Sample() + "/seqmap.txt";
@@ -142,11 +142,12 @@ TEST_F(ReportTest, RepresentativesAreThoseThePipelineTracked) {
 TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   std::ostringstream out, err;
   ASSERT_EQ(RunReport(Offline(dir_.File("r")), out, err), 0) << err.str();
-  EXPECT_NE(out.str().find("3 sequences, 5 plots"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("1 run, 3 sequences, 7 plots"), std::string::npos) << out.str();
   const std::string html = ReadAll(dir_.File("r/index.html"));
   // One SVG file per plot, and the same SVG inline in the page.
   for (const char* id :
-       {"alpha-all", "sweep-3d", "sweep-ab3dmot", "bev-0000-000020", "bev-0002-000005"}) {
+       {"alpha-all", "sweep-3d", "sweep-ab3dmot", "metrics-3d", "metrics-ab3dmot", "bev-0000-000020",
+        "bev-0002-000005"}) {
     const std::string file = dir_.File(std::string("r/") + id + ".svg");
     ASSERT_TRUE(fs::exists(file)) << file;
     const std::string svg = ReadAll(file);
@@ -154,7 +155,7 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
         << svg.substr(0, 200);
     EXPECT_NE(html.find(svg), std::string::npos) << id << " is inlined byte for byte";
   }
-  EXPECT_EQ(Count(html, "<svg "), 5);
+  EXPECT_EQ(Count(html, "<svg "), 7);
   // Tables: summary per protocol, every sequence per protocol.
   for (const char* row : {"summary-3d", "summary-ab3dmot", "seq-3d-0000", "seq-3d-0001",
                           "seq-3d-0002", "seq-ab3dmot-0000", "seq-ab3dmot-0002"}) {
@@ -164,7 +165,7 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   // decimals, or n/a.
   for (const char* head : {"<th>HOTA</th>", "<th>DetA</th>", "<th>AssA</th>", "<th>IDF1</th>"})
     EXPECT_NE(html.find(head), std::string::npos) << head;
-  const std::regex cell(R"(<td>([^<]*)</td>)");
+  const std::regex cell(R"(<td[^>]*>([^<]*)</td>)");
   const std::regex number(R"(-?[0-9]+(\.[0-9]{2})?|n/a)");
   for (const char* row : {"summary-3d", "summary-ab3dmot", "seq-3d-0000", "seq-ab3dmot-0002"}) {
     const size_t at = html.find("<tr id=\"" + std::string(row) + "\">");
@@ -182,6 +183,7 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   EXPECT_EQ(Count(sweep, "<polyline class=\"smota\""), 1);
   EXPECT_EQ(Count(sweep, "<polyline class=\"mota\""), 1);
   EXPECT_GT(Count(sweep, "class=\"smota-point\""), 5);
+  EXPECT_EQ(Count(sweep, "class=\"operating-point\""), 1) << "the best-MOTA pass, marked once";
   // HOTA, DetA and AssA against alpha: a point per alpha, the values of cdkf eval --per-recall.
   const std::string alpha = ReadAll(dir_.File("r/alpha-all.svg"));
   for (const char* line : {"hota", "deta", "assa"}) {
@@ -194,7 +196,7 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
     EvalArgs e;
     e.labels = r.labels;
     e.seqmap = r.seqmap;
-    e.results = r.results;
+    e.results = r.results[0];
     e.json = true;
     e.per_recall = true;
     std::ostringstream eo, ee;
@@ -208,14 +210,14 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   // The bird's-eye view: ground truth, both agents' detections, representatives, tracks + ids.
   const std::string bev = ReadAll(dir_.File("r/bev-0000-000020.svg"));
   for (const char* cls :
-       {"class=\"gt\"", "class=\"det det-0\"", "class=\"det det-1\"", "class=\"rep\"",
-        "class=\"track\"", "class=\"track-id\"", "class=\"legend\"", "class=\"ego\""}) {
+       {"class=\"gt gt-", "class=\"det det-0\"", "class=\"det det-1\"", "class=\"rep\"",
+        "class=\"track track-", "class=\"track-id\"", "class=\"legend\"", "class=\"ego\""}) {
     EXPECT_GT(Count(bev, cls), 0) << cls;
   }
   EXPECT_LE(Count(bev, "class=\"rep\""),
             Count(bev, "class=\"det det-0\"") + Count(bev, "class=\"det det-1\""))
       << "fusion never adds boxes";
-  EXPECT_NE(bev.find("agent 1 detections"), std::string::npos);
+  EXPECT_NE(bev.find("agent 1 detection"), std::string::npos);
   EXPECT_TRUE(NetworkReferences(html).empty()) << NetworkReferences(html)[0];
   // summary.json doubles as a gate baseline.
   const json s = json::parse(ReadAll(dir_.File("r/summary.json")));
@@ -229,6 +231,42 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   g.max_drop = 0;
   std::ostringstream gout, gerr;
   EXPECT_EQ(RunGate(g, gout, gerr), 0) << gout.str() << gerr.str();
+}
+
+// The marks the views and players draw are the evaluator's: over every frame of every player,
+// the false positives, misses and ID switches add up to the summary's FP, FN and IDS (protocol 3d,
+// the marks' default), and every frame of each sequence has its player frame.
+TEST_F(ReportTest, PlayersMarkEveryFrameAsTheEvaluatorCounted) {
+  std::ostringstream out, err;
+  ASSERT_EQ(RunReport(Offline(dir_.File("r")), out, err), 0) << err.str();
+  const json summary = json::parse(ReadAll(dir_.File("r/summary.json")));
+  const json& overall = summary["evaluation"]["overall"]["3d"];
+  int64_t fp = 0, fn = 0, ids = 0, tp = 0;
+  for (const char* seq : {"0000", "0001", "0002"}) {
+    const std::string page = ReadAll(dir_.File(std::string("r/player-") + seq + ".html"));
+    const std::string open = "<script type=\"application/json\" id=\"player-data\">";
+    const size_t at = page.find(open);
+    ASSERT_NE(at, std::string::npos) << seq;
+    const size_t from = at + open.size();
+    const json data = json::parse(page.substr(from, page.find("</script>", from) - from));
+    ASSERT_EQ(data["frames"].size(), 40u) << seq;
+    for (size_t f = 0; f < 40; ++f) {
+      EXPECT_EQ(data["frames"][f]["frame"], f);
+      for (const json& shape : data["frames"][f]["layout"]["s"]) {
+        const int look = shape[0].get<int>();  // report_scene.h's Look
+        fp += look == 6;
+        fn += look == 1;
+        ids += look == 5;
+        tp += look == 4 || look == 5;
+      }
+    }
+  }
+  EXPECT_EQ(fp, overall["fp"].get<int64_t>());
+  EXPECT_EQ(fn, overall["fn"].get<int64_t>());
+  EXPECT_EQ(ids, overall["ids"].get<int64_t>());
+  EXPECT_GT(ids, 0);
+  EXPECT_LE(tp, overall["tp"].get<int64_t>()) << "the summary's TP also counts ignored matches";
+  EXPECT_GT(tp, 0);
 }
 
 TEST_F(ReportTest, SameInputsGiveTheSameBytes) {
@@ -253,7 +291,7 @@ TEST_F(ReportTest, DefaultFramesAndNoDetections) {
   const std::string bev = ReadAll(dir_.File("r/bev-0001-000020.svg"));
   EXPECT_EQ(Count(bev, "class=\"det "), 0);
   EXPECT_EQ(Count(bev, "class=\"rep\""), 0);
-  EXPECT_GT(Count(bev, "class=\"track\""), 0);
+  EXPECT_GT(Count(bev, "class=\"track track-"), 0);
 }
 
 TEST_F(ReportTest, BadArgumentsAreUsageErrors) {
@@ -282,69 +320,17 @@ TEST_F(ReportTest, BadArgumentsAreUsageErrors) {
   EXPECT_EQ(RunReport(a, out2, err2), 2);
   EXPECT_NE(err2.str().find("nope"), std::string::npos) << err2.str();
   a = Offline(dir_.File("r"));
-  a.run_id = 3;
+  a.protocol = "2d";
   std::ostringstream out3, err3;
-  EXPECT_EQ(RunReport(a, out3, err3), 2) << "RUN and --results together";
-}
-
-bool HaveChromium() {
-  std::string out;
-  return Shell("command -v chromium 2>/dev/null", &out) == 0 && !out.empty();
-}
-
-TEST_F(ReportTest, HeadlessChromiumRendersThePageAndItsPlots) {
-  if (!HaveChromium()) {
-    GTEST_SKIP() << "chromium is not installed (scripts/install-deps.sh installs it)";
-  }
-  std::ostringstream out, err;
-  ASSERT_EQ(RunReport(Offline(dir_.File("r")), out, err), 0) << err.str();
-  const std::string url = "file://" + fs::absolute(dir_.File("r/index.html")).string();
-  const std::string flags =
-      " --headless --no-sandbox --disable-gpu --no-first-run "
-      "--disable-extensions --disable-dev-shm-usage --user-data-dir=" +
-      dir_.File("profile");
-  std::string dom;
-  const auto t0 = std::chrono::steady_clock::now();
-  const int rc = Shell(
-      "timeout 180 chromium" + flags + " --dump-dom '" + url + "' 2>" + dir_.File("chromium.log"),
-      &dom);
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("chromium --dump-dom took %.1f s\n", secs);
-  ASSERT_EQ(rc, 0) << ReadAll(dir_.File("chromium.log"));
-  // The inline script ran after layout and found every plot with a size.
-  EXPECT_NE(dom.find("data-plots=\"5\""), std::string::npos) << dom.substr(0, 2000);
-  EXPECT_NE(dom.find("data-plots-rendered=\"5\""), std::string::npos) << dom.substr(0, 2000);
-  for (const char* id :
-       {"id=\"sweep-3d\"", "id=\"sweep-ab3dmot\"", "id=\"bev-0000-000020\"",
-        "id=\"bev-0002-000005\"", "<tr id=\"seq-3d-0001\">", "<tr id=\"summary-ab3dmot\">"}) {
-    EXPECT_NE(dom.find(id), std::string::npos) << id;
-  }
-  EXPECT_GE(Count(dom, "<polyline"), 4);
-  EXPECT_GT(Count(dom, "<polygon class=\"track\""), 0);
-  EXPECT_GT(Count(dom, "class=\"track-id\""), 0);
-  const std::vector<std::string> refs = NetworkReferences(dom);
-  EXPECT_TRUE(refs.empty()) << refs[0];
-
-  // A screenshot of the page: a PNG of the window size.
-  const std::string png = dir_.File("page.png");
-  std::string ignored;
-  ASSERT_EQ(Shell("timeout 180 chromium" + flags + " --window-size=1200,3000 --screenshot=" + png +
-                      " '" + url + "' >/dev/null 2>>" + dir_.File("chromium.log"),
-                  &ignored),
-            0)
-      << ReadAll(dir_.File("chromium.log"));
-  const std::string image = ReadAll(png);
-  ASSERT_GT(image.size(), 24u);
-  EXPECT_EQ(image.substr(1, 3), "PNG");
-  auto be32 = [&](size_t at) {
-    return (static_cast<uint32_t>(static_cast<unsigned char>(image[at])) << 24) |
-           (static_cast<uint32_t>(static_cast<unsigned char>(image[at + 1])) << 16) |
-           (static_cast<uint32_t>(static_cast<unsigned char>(image[at + 2])) << 8) |
-           static_cast<uint32_t>(static_cast<unsigned char>(image[at + 3]));
-  };
-  EXPECT_EQ(be32(16), 1200u) << "IHDR width";
-  EXPECT_EQ(be32(20), 3000u) << "IHDR height";
-  EXPECT_GT(image.size(), 50000u) << "a page with plots, not a blank one";
+  EXPECT_EQ(RunReport(a, out3, err3), 2);
+  EXPECT_NE(err3.str().find("--protocol: protocol must be 3d or ab3dmot, got '2d'"),
+            std::string::npos)
+      << err3.str();
+  a = Offline(dir_.File("r"));
+  a.results = {"x=" + tmp_->File("results"), "x=" + tmp_->File("results")};
+  std::ostringstream out4, err4;
+  EXPECT_EQ(RunReport(a, out4, err4), 2);
+  EXPECT_NE(err4.str().find("the name 'x' is given twice"), std::string::npos) << err4.str();
 }
 
 using testing::ServerProcess;
@@ -359,7 +345,7 @@ TEST_F(ReportTest, RunFormAgainstARealServer) {
   const int64_t run = submitted["run"]["id"].get<int64_t>();
 
   ReportArgs a;
-  a.run_id = run;
+  a.runs = {run};
   a.service.partition = partition;
   a.service.timeout_ms = 8000;
   a.det = s.det;
@@ -378,7 +364,7 @@ TEST_F(ReportTest, RunFormAgainstARealServer) {
   EXPECT_TRUE(fs::exists(dir_.File("r/sweep-3d.svg")));
   EXPECT_TRUE(fs::exists(dir_.File("r/results/0001.txt")));
   const std::string bev = ReadAll(dir_.File("r/bev-0001-000012.svg"));
-  EXPECT_GT(Count(bev, "class=\"track\""), 0);
+  EXPECT_GT(Count(bev, "class=\"track track-"), 0);
   EXPECT_GT(Count(bev, "class=\"rep\""), 0);
   const json summary = json::parse(ReadAll(dir_.File("r/summary.json")));
   EXPECT_EQ(summary["evaluation"]["overall"], submitted["evaluation"]["overall"]);
@@ -387,7 +373,7 @@ TEST_F(ReportTest, RunFormAgainstARealServer) {
 
   // Only the run: the stored tables and the tracks, no sweep.
   ReportArgs b;
-  b.run_id = run;
+  b.runs = {run};
   b.service = a.service;
   b.out = dir_.File("bare");
   std::ostringstream out2, err2;
@@ -401,7 +387,7 @@ TEST_F(ReportTest, RunFormAgainstARealServer) {
   EXPECT_EQ(bev_files, 3);
 
   // A run the server does not have.
-  b.run_id = run + 100;
+  b.runs = {run + 100};
   std::ostringstream out3, err3;
   EXPECT_EQ(RunReport(b, out3, err3), 4) << err3.str();
 }
