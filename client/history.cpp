@@ -1,5 +1,6 @@
 #include "history.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <ostream>
 
@@ -32,10 +33,24 @@ class ServerHistory final : public History {
   Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r) override {
     return session_->Ask(r);
   }
-  Result<std::vector<storage::FrameInput>> Inputs(int64_t) override {
-    return Status::InvalidArgument(
-        "cdkf-server does not send a run's stored inputs; read its database with --db FILE "
-        "(or a copy of it), or give the run's --det, --labels and --seqmap");
+  Result<std::vector<storage::FrameInput>> Inputs(int64_t run,
+                                                  const std::string& sequence) override {
+    std::vector<storage::FrameInput> frames;
+    protocol::InputsRequest request{run, sequence, 0, protocol::kMaxInputFramesPerReply};
+    for (;;) {
+      CDKF_ASSIGN_OR_RETURN(protocol::InputsReply page, session_->Ask(request));
+      for (storage::FrameInput& f : page.frames) {
+        f.sequence = sequence;
+        frames.push_back(std::move(f));
+      }
+      if (page.next < 0) return frames;
+      if (page.next <= request.first) {  // a page must move on
+        return Status::Internal("cdkf-server's inputs of run " + std::to_string(run) + ": page " +
+                                "after frame " + std::to_string(request.first) + " starts at " +
+                                std::to_string(page.next));
+      }
+      request.first = page.next;
+    }
   }
   std::string Source() const override { return "cdkf-server"; }
 
@@ -80,19 +95,27 @@ class FileHistory final : public History {
                           AsAnswer(storage::GetTracksOrWhy(store_, r.run_id, r.sequence, frame)));
     return protocol::TracksReply{std::move(tracks)};
   }
-  Result<std::vector<storage::FrameInput>> Inputs(int64_t run) override {
-    CDKF_ASSIGN_OR_RETURN(std::vector<storage::StoredBatch> batches,
-                          AsAnswer(store_.GetBatches(run)));
-    std::vector<storage::FrameInput> frames;
-    for (storage::StoredBatch& b : batches) {
-      if (!b.has_input) {
-        return Status::InvalidArgument("run " + std::to_string(run) + "'s batch " +
-                                       std::to_string(b.batch) +
-                                       " was stored without its input frames (a server before "
-                                       "schema 2, or a store that keeps none)");
+  Result<std::vector<storage::FrameInput>> Inputs(int64_t run,
+                                                  const std::string& sequence) override {
+    if (cached_run_ != run) {  // every batch is decoded once for all the run's sequences
+      CDKF_ASSIGN_OR_RETURN(std::vector<storage::StoredBatch> batches,
+                            AsAnswer(store_.GetBatches(run)));
+      cached_.clear();
+      for (storage::StoredBatch& b : batches) {
+        if (!b.has_input && b.frames > 0) {
+          return Status::InvalidArgument("run " + std::to_string(run) + "'s batch " +
+                                         std::to_string(b.batch) +
+                                         " was stored without its input frames");
+        }
+        for (storage::FrameInput& f : b.input) cached_.push_back(std::move(f));
       }
-      for (storage::FrameInput& f : b.input) frames.push_back(std::move(f));
+      cached_run_ = run;
     }
+    std::vector<storage::FrameInput> frames;
+    for (const storage::FrameInput& f : cached_)
+      if (f.sequence == sequence) frames.push_back(f);
+    std::stable_sort(frames.begin(), frames.end(),
+                     [](const auto& a, const auto& b) { return a.frame < b.frame; });
     return frames;
   }
   std::string Source() const override { return path_; }
@@ -100,6 +123,8 @@ class FileHistory final : public History {
  private:
   storage::SqliteRunStore store_;
   std::string path_;
+  int64_t cached_run_ = 0;  // the run whose input frames cached_ holds (0: none)
+  std::vector<storage::FrameInput> cached_;
 };
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "cdkf/protocol/messages.h"
@@ -25,10 +26,11 @@ class History {
   virtual Result<protocol::QueryRunsReply> Runs(const protocol::QueryRunsRequest& request) = 0;
   virtual Result<protocol::SummaryReply> Summary(int64_t run) = 0;
   virtual Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& request) = 0;
-  // The frames the run was given, as the store kept them (every agent's detections and pose, the
-  // ground truth), in commit order. A database file has them; cdkf-server does not send them
-  // (InvalidArgument saying so).
-  virtual Result<std::vector<storage::FrameInput>> Inputs(int64_t run) = 0;
+  // The frames of one sequence the run was given, as the store kept them (every agent's
+  // detections and pose, the ground truth), in frame order: from a database file, or paged
+  // from cdkf-server (InputsRequest).
+  virtual Result<std::vector<storage::FrameInput>> Inputs(int64_t run,
+                                                          const std::string& sequence) = 0;
   // Where the answers come from, for messages: "cdkf-server" or the file.
   virtual std::string Source() const = 0;
 };

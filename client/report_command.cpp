@@ -20,9 +20,10 @@
 // gave its tracker (PerClassPipeline's last_measurements: cdkf track --dump-stages's), from
 // tracking each sequence's input frames with the run's configuration.
 //
-// Where the inputs come from: a run read from a database file (--db) is drawn from the frames
-// the server stored (every agent's detections and pose, the ground truth); cdkf-server does not
-// send them, so a run asked of a server, and result folders, take --det, --labels and --seqmap.
+// Where the inputs come from: a stored run is drawn from the frames the server stored (every
+// agent's detections and pose, the ground truth), read from the database file (--db) or paged
+// from cdkf-server (History::Inputs); --det and --labels draw other inputs, and result folders
+// take them with --seqmap.
 // The output depends only on the inputs (no clock), so the same inputs give the same bytes.
 #include <filesystem>
 #include <iostream>
@@ -172,15 +173,30 @@ int RunReport(const ReportArgs& a, std::ostream& out, std::ostream& err) {
     run.name = "run " + std::to_string(id) + " " + run.run.value("name", "");
     run.have_seqmap = !seqmap.empty();
     if (Status st = ReadResults(seqmap, sequences, &run); !st.ok()) return fail(st);
-    // The run's own inputs where the history has them (a database file), else the options'.
-    Result<std::vector<storage::FrameInput>> inputs =
-        a.det.empty() && a.labels.empty() ? history->Inputs(id)
-                                          : Result<std::vector<storage::FrameInput>>(
-                                                Status::InvalidArgument("the options' inputs"));
-    if (inputs.ok()) {
-      if (Status st = UseStoredInputs(std::move(*inputs), &run); !st.ok()) return fail(st);
-    } else if (Status st = ReadOptionInputs(a, *agents, &run); !st.ok()) {
-      return fail(st);
+    // The run's own stored inputs (from the database file or the server), unless --det or
+    // --labels name others; a store without them (or an earlier server) leaves the options'.
+    bool stored = false;
+    if (a.det.empty() && a.labels.empty()) {
+      std::vector<storage::FrameInput> inputs;
+      Status got = Status::Ok();
+      for (const Sequence& s : run.seqs) {
+        Result<std::vector<storage::FrameInput>> frames = history->Inputs(id, s.entry.name);
+        if (!frames.ok()) {
+          got = frames.status();
+          break;
+        }
+        for (storage::FrameInput& f : *frames) inputs.push_back(std::move(f));
+      }
+      if (got.ok()) {
+        if (Status st = UseStoredInputs(std::move(inputs), &run); !st.ok()) return fail(st);
+        stored = true;
+      } else {
+        err << kPrefix << "warning: run " << id << "'s stored inputs: " << got.message()
+            << "; its page has no ground truth or detections (give --det, --labels, --seqmap)\n";
+      }
+    }
+    if (!stored) {
+      if (Status st = ReadOptionInputs(a, *agents, &run); !st.ok()) return fail(st);
     }
     if (Status st = ChooseParams(a, &run, err); !st.ok()) return fail(st);
     runs.push_back(std::move(run));

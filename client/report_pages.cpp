@@ -235,9 +235,9 @@ void SweepSections(const ReportRun& run, const std::vector<std::string>& classes
             ? "The run's tracks were stored without their class (by a server before schema 5), "
               "so the sweep of a run of several classes cannot be re-evaluated from them; cdkf "
               "report --results of the result files of cdkf track shows it."
-            : "The server does not store the recall sweep; give --labels and --seqmap (or read "
-              "the run from its database with --db, which has its ground truth) to re-evaluate "
-              "the run's tracks for it.";
+            : "The run's inputs drawn here have no ground truth, so its tracks cannot be "
+              "re-evaluated for the recall sweep (the server does not store the sweep); give "
+              "--labels and --seqmap.";
     *sweep_html = "<p class=\"note\" id=\"sweep-missing\">" + H(why) + "</p>\n";
     *alpha_html = "<p class=\"note\" id=\"alpha-missing\">" + H(why) + "</p>\n";
     return;

@@ -52,7 +52,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Each<protocol::BeginRunRequest, protocol::EndRunRequest, protocol::AbortRequest,
        protocol::QueryRunsRequest, protocol::SummaryRequest, protocol::UpdateRunRequest,
        protocol::DeleteRunRequest, protocol::StatusRequest, protocol::TracksRequest,
-       protocol::ResumeRequest>(body);
+       protocol::ResumeRequest, protocol::InputsRequest>(body);
   transport::Request addressed;
   addressed.body = body;
   (void)protocol::AddresseeOf(addressed);

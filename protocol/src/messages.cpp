@@ -379,6 +379,10 @@ transport::Request EncodeRequest(const StatusRequest& r) { return Envelope(r.kKi
 transport::Request EncodeRequest(const TracksRequest& r) {
   return Envelope(r.kKind, r.run_id, json{{"sequence", r.sequence}, {"frame", r.frame}});
 }
+transport::Request EncodeRequest(const InputsRequest& r) {
+  return Envelope(r.kKind, r.run_id,
+                  json{{"sequence", r.sequence}, {"first", r.first}, {"max_frames", r.max_frames}});
+}
 transport::Request EncodeRequest(const ResumeRequest& r) {
   return Envelope(r.kKind, r.run_id, WithCredential(nullptr, r.credential));
 }
@@ -504,6 +508,21 @@ Result<TracksRequest> DecodeRequest(const transport::Request& req) {
   return r;
 }
 template <>
+Result<InputsRequest> DecodeRequest(const transport::Request& req) {
+  InputsRequest r;
+  r.run_id = req.run_id;
+  Fields f(req.body, RequestWhat<InputsRequest>(), RequestError);
+  f.Read("sequence", &r.sequence);
+  f.Read("first", &r.first);
+  f.Read("max_frames", &r.max_frames);
+  CDKF_RETURN_IF_ERROR(f.status());
+  if (r.max_frames < 1) {
+    return RequestError(RequestWhat<InputsRequest>() + ": max_frames: expected at least 1, got " +
+                        std::to_string(r.max_frames));
+  }
+  return r;
+}
+template <>
 Result<ResumeRequest> DecodeRequest(const transport::Request& req) {
   return DecodeRunAndCredential<ResumeRequest>(req);
 }
@@ -593,6 +612,45 @@ void EncodeReply(const TracksReply& r, transport::Reply* reply) {
   }
   reply->body = arr.dump();
 }
+namespace {
+
+// A stored frame in an inputs reply: {"frame", "timestamp", "agents": [{"pose": [tx, tz, yaw],
+// "boxes": [[x, y, z, l, w, h, yaw, score, type, alpha, x1, y1, x2, y2]]}], "ground_truth":
+// null or [[id, type, truncation, occlusion, alpha, x1, y1, x2, y2, x, y, z, l, w, h, yaw,
+// score]]}. Reals are written with their shortest round-trip form.
+json FrameInputToJson(const storage::FrameInput& f) {
+  json agents = json::array();
+  for (const tracker::AgentFrame& a : f.agents) {
+    json boxes = json::array();
+    for (const tracker::Detection& d : a.detections) {
+      boxes.push_back({d.box.x, d.box.y, d.box.z, d.box.l, d.box.w, d.box.h, d.box.yaw, d.score,
+                       d.type, d.alpha, d.x1, d.y1, d.x2, d.y2});
+    }
+    agents.push_back(
+        {{"pose", {a.ego_T_agent.tx, a.ego_T_agent.tz, a.ego_T_agent.yaw}}, {"boxes", boxes}});
+  }
+  json gt = nullptr;
+  if (f.has_ground_truth) {
+    gt = json::array();
+    for (const eval::TrackingObject& o : f.ground_truth) {
+      gt.push_back({o.track_id, o.type, o.truncation, o.occlusion, o.alpha, o.x1, o.y1, o.x2, o.y2,
+                    o.box.x, o.box.y, o.box.z, o.box.l, o.box.w, o.box.h, o.box.yaw, o.score});
+    }
+  }
+  return {{"frame", f.frame},
+          {"timestamp", f.timestamp},
+          {"agents", agents},
+          {"ground_truth", gt}};
+}
+
+}  // namespace
+
+void EncodeReply(const InputsReply& r, transport::Reply* reply) {
+  json frames = json::array();
+  for (const storage::FrameInput& f : r.frames) frames.push_back(FrameInputToJson(f));
+  reply->body = json{{"frames", frames}, {"next", r.next}}.dump();
+}
+
 void EncodeReply(const ResumeReply& r, transport::Reply* reply) {
   reply->last_frame_committed = r.frames;
   reply->body = json{
@@ -723,6 +781,110 @@ Result<StatusReply> DecodeReply(const transport::Reply& reply) {
   }
   return r;
 }
+namespace {
+
+// The n numbers of a JSON array `j` from index `from` (its last ones) into out[0..n); false when
+// it is not such an array.
+bool ReadNumbers(const json& j, size_t from, size_t n, double* out) {
+  if (!j.is_array() || j.size() != from + n) return false;
+  for (size_t i = 0; i < n; ++i) {
+    if (!j[from + i].is_number()) return false;
+    out[i] = j[from + i].get<double>();
+  }
+  return true;
+}
+
+Status FrameInputFromJson(const json& j, const std::string& what, const std::string& sequence,
+                          storage::FrameInput* f) {
+  Fields fields(&j, what, ReplyError);
+  fields.Read("frame", &f->frame);
+  fields.Read("timestamp", &f->timestamp);
+  CDKF_RETURN_IF_ERROR(fields.status());
+  f->sequence = sequence;
+  if (!j.contains("agents") || !j["agents"].is_array()) {
+    return ReplyError(what + ": agents: expected an array");
+  }
+  for (size_t a = 0; a < j["agents"].size(); ++a) {
+    const json& agent = j["agents"][a];
+    const std::string at = what + ": agents[" + std::to_string(a) + "]";
+    tracker::AgentFrame af;
+    double pose[3];
+    if (!agent.is_object() || !agent.contains("pose") || !ReadNumbers(agent["pose"], 0, 3, pose)) {
+      return ReplyError(at + ": pose: expected [tx, tz, yaw]");
+    }
+    af.ego_T_agent = {pose[0], pose[1], pose[2]};
+    if (!agent.contains("boxes") || !agent["boxes"].is_array()) {
+      return ReplyError(at + ": boxes: expected an array");
+    }
+    for (size_t b = 0; b < agent["boxes"].size(); ++b) {
+      double v[14];
+      if (!ReadNumbers(agent["boxes"][b], 0, 14, v)) {
+        return ReplyError(at + ": boxes[" + std::to_string(b) + "]: expected 14 numbers");
+      }
+      if (!(std::abs(v[8]) <= 1e6) || v[8] != std::floor(v[8])) {
+        return ReplyError(at + ": boxes[" + std::to_string(b) + "]: type: expected an integer");
+      }
+      tracker::Detection d;
+      d.box = Box3D{v[0], v[1], v[2], v[3], v[4], v[5], v[6]};
+      d.score = v[7];
+      d.type = static_cast<int>(v[8]);
+      d.alpha = v[9];
+      d.x1 = v[10], d.y1 = v[11], d.x2 = v[12], d.y2 = v[13];
+      af.detections.push_back(d);
+    }
+    f->agents.push_back(std::move(af));
+  }
+  const json& gt = j.contains("ground_truth") ? j["ground_truth"] : json(nullptr);
+  f->has_ground_truth = !gt.is_null();
+  if (f->has_ground_truth && !gt.is_array()) {
+    return ReplyError(what + ": ground_truth: expected an array or null");
+  }
+  for (size_t k = 0; f->has_ground_truth && k < gt.size(); ++k) {
+    const json& o = gt[k];
+    double v[15];
+    if (!o.is_array() || o.size() != 17 || !o[0].is_number_integer() || !o[1].is_string() ||
+        !o[2].is_number_integer() || !o[3].is_number_integer() || !ReadNumbers(o, 2, 15, v)) {
+      return ReplyError(what + ": ground_truth[" + std::to_string(k) +
+                        "]: expected [id, type, truncation, occlusion, 13 numbers]");
+    }
+    eval::TrackingObject t;
+    t.frame = f->frame;
+    t.track_id = o[0].get<int>();
+    t.type = o[1].get<std::string>();
+    t.truncation = o[2].get<int>();
+    t.occlusion = o[3].get<int>();
+    t.alpha = v[2];
+    t.x1 = v[3], t.y1 = v[4], t.x2 = v[5], t.y2 = v[6];
+    t.box = Box3D{v[7], v[8], v[9], v[10], v[11], v[12], v[13]};
+    t.score = v[14];
+    f->ground_truth.push_back(std::move(t));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+template <>
+Result<InputsReply> DecodeReply(const transport::Reply& reply) {
+  const std::string what = ReplyWhat<InputsRequest>();
+  Fields f(reply.body, what, ReplyError);
+  InputsReply r;
+  f.Read("next", &r.next);
+  CDKF_RETURN_IF_ERROR(f.status());
+  const json doc = dataset::ParseJsonOrDiscarded(reply.body);
+  if (!doc.contains("frames") || !doc["frames"].is_array()) {
+    return ReplyError(what + ": frames: expected an array");
+  }
+  for (size_t i = 0; i < doc["frames"].size(); ++i) {
+    storage::FrameInput frame;
+    CDKF_RETURN_IF_ERROR(FrameInputFromJson(doc["frames"][i],
+                                            what + ": frames[" + std::to_string(i) + "]", "",
+                                            &frame));
+    r.frames.push_back(std::move(frame));
+  }
+  return r;
+}
+
 template <>
 Result<TracksReply> DecodeReply(const transport::Reply& reply) {
   TracksReply r;

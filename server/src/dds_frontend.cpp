@@ -396,8 +396,10 @@ struct DdsFrontend::Impl {
       // delete (of a long run: a tenth of a second of cascading deletes).
       runs.Submit(req.run_id,
                   [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
-    } else if (kind == RequestKind::kQueryRuns || kind == RequestKind::kTracks) {
-      // A listing of many runs, or the tracks of a long run, reads much of the store: not on
+    } else if (kind == RequestKind::kQueryRuns || kind == RequestKind::kTracks ||
+               kind == RequestKind::kInputs) {
+      // A listing of many runs, the tracks of a long run, or its stored inputs (decoded from
+      // every batch) read much of the store: not on
       // this thread, which answers status, BeginRun and the other short requests meanwhile.
       queries.Submit(ClientKey(sender),
                      [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });

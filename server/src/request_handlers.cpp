@@ -1,5 +1,6 @@
 #include "request_handlers.h"
 
+#include <algorithm>
 #include <exception>
 
 #include "cdkf/protocol/run_query.h"
@@ -62,6 +63,9 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request, cons
       case RequestKind::kTracks:
         return Serve<protocol::TracksRequest>(request,
                                               [&](const auto& r) { return Tracks(r, from); });
+      case RequestKind::kInputs:
+        return Serve<protocol::InputsRequest>(request,
+                                              [&](const auto& r) { return Inputs(r, from); });
       case RequestKind::kResume:
         return Serve<protocol::ResumeRequest>(request,
                                               [&](const auto& r) { return Resume(r, from); });
@@ -241,6 +245,18 @@ Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequ
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::TrackRow> tracks,
                         ctx_.service->GetTracks(r.run_id, r.sequence, frame));
   return protocol::TracksReply{std::move(tracks)};
+}
+
+Result<protocol::InputsReply> RequestHandlers::Inputs(const protocol::InputsRequest& r,
+                                                      const Caller& from) {
+  CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
+  protocol::InputsReply reply;
+  CDKF_ASSIGN_OR_RETURN(
+      reply.frames,
+      ctx_.service->GetInputs(r.run_id, r.sequence, r.first,
+                              std::min(r.max_frames, protocol::kMaxInputFramesPerReply),
+                              &reply.next));
+  return reply;
 }
 
 Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r,

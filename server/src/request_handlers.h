@@ -48,6 +48,7 @@ class RequestHandlers {
   Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r, const Caller& from);
   Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
   Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r, const Caller& from);
+  Result<protocol::InputsReply> Inputs(const protocol::InputsRequest& r, const Caller& from);
   Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r, const Caller& from);
   Result<protocol::UpdateRunReply> UpdateRun(const protocol::UpdateRunRequest& r,
                                              const Caller& from);

@@ -236,20 +236,18 @@ TEST_F(ReportBrowserTest, AComparisonOfTwoRunsShowsBoth) {
   EXPECT_GT(Screenshot(dir_.File("c/index.html"), "comparison", 1300, 3600), 100000u);
 }
 
-// A stored run read from its database: the page draws the frames the server stored (ground
-// truth, both agents' detections, the representatives of the run's configuration) without
-// --det or --labels, and its tracks evaluate to the stored evaluation.
+// A stored run read from its database, and asked of its server: the page draws the frames the
+// server stored (ground truth, both agents' detections, the representatives of the run's
+// configuration) without --det or --labels, the same from both, and its tracks evaluate to the
+// stored evaluation.
 TEST_F(ReportBrowserTest, AStoredRunIsDrawnFromItsStoredInputs) {
   const std::string partition = "cdkf-report-db-" + std::to_string(::getpid());
   const std::string db = dir_.File("cdkf.sqlite");
-  json submitted;
-  {
-    testing::ServerProcess server(db, partition);
-    const ServiceArgs s = testing::SampleSubmission(partition, "stored inputs", "cdkf", 40);
-    std::ostringstream sout, serr;
-    ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
-    submitted = json::parse(sout.str());
-  }
+  testing::ServerProcess server(db, partition);
+  const ServiceArgs s = testing::SampleSubmission(partition, "stored inputs", "cdkf", 40);
+  std::ostringstream sout, serr;
+  ASSERT_EQ(RunSubmit(s, sout, serr), 0) << serr.str();
+  const json submitted = json::parse(sout.str());
   ReportArgs a;
   a.runs = {submitted["run"]["id"].get<int64_t>()};
   a.service.db = db;
@@ -272,13 +270,27 @@ TEST_F(ReportBrowserTest, AStoredRunIsDrawnFromItsStoredInputs) {
   EXPECT_EQ(summary["evaluation"]["overall"], submitted["evaluation"]["overall"]);
   ExpectClean(Render(dir_.File("r/index.html")), "stored run");
 
-  // Over DDS the server does not send the inputs: the same run without --db and without
-  // --det has no detections drawn, and says where to find them.
+  // Asked of the server (paged inputs requests): the same views and numbers.
+  ReportArgs over_dds = a;
+  over_dds.service.db.clear();
+  over_dds.service.partition = partition;
+  over_dds.service.timeout_ms = 8000;
+  over_dds.out = dir_.File("dds");
+  std::ostringstream o2, e2;
+  ASSERT_EQ(RunReport(over_dds, o2, e2), 0) << e2.str();
+  EXPECT_EQ(e2.str().find("warning"), std::string::npos) << e2.str();
+  for (const char* f :
+       {"bev-0001-000012.svg", "sweep-3d.svg", "summary.json", "player-0001.html", "index.html"}) {
+    EXPECT_EQ(ReadAll(dir_.File(std::string("dds/") + f)),
+              ReadAll(dir_.File(std::string("r/") + f)))
+        << f;
+  }
+
   ReportArgs none = a;
   none.service.db = dir_.File("missing.sqlite");
-  std::ostringstream o2, e2;
-  EXPECT_EQ(RunReport(none, o2, e2), 2);
-  EXPECT_NE(e2.str().find("no such database file"), std::string::npos) << e2.str();
+  std::ostringstream o3, e3;
+  EXPECT_EQ(RunReport(none, o3, e3), 2);
+  EXPECT_NE(e3.str().find("no such database file"), std::string::npos) << e3.str();
 }
 
 // The README's comparison example, run as written (this build's binary, the sample's path), and

@@ -14,8 +14,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -145,9 +145,8 @@ TEST_F(ReportTest, OfflinePageHasTablesPlotsAndSvgFiles) {
   EXPECT_NE(out.str().find("1 run, 3 sequences, 7 plots"), std::string::npos) << out.str();
   const std::string html = ReadAll(dir_.File("r/index.html"));
   // One SVG file per plot, and the same SVG inline in the page.
-  for (const char* id :
-       {"alpha-all", "sweep-3d", "sweep-ab3dmot", "metrics-3d", "metrics-ab3dmot", "bev-0000-000020",
-        "bev-0002-000005"}) {
+  for (const char* id : {"alpha-all", "sweep-3d", "sweep-ab3dmot", "metrics-3d", "metrics-ab3dmot",
+                         "bev-0000-000020", "bev-0002-000005"}) {
     const std::string file = dir_.File(std::string("r/") + id + ".svg");
     ASSERT_TRUE(fs::exists(file)) << file;
     const std::string svg = ReadAll(file);
@@ -371,20 +370,25 @@ TEST_F(ReportTest, RunFormAgainstARealServer) {
   EXPECT_EQ(summary["run"]["id"], run);
   EXPECT_TRUE(NetworkReferences(html).empty());
 
-  // Only the run: the stored tables and the tracks, no sweep.
+  // Only the run: the server sends its stored inputs (ground truth, both agents' detections),
+  // so the page has the sweep and the views the options gave above, byte for byte.
   ReportArgs b;
   b.runs = {run};
   b.service = a.service;
+  b.frames = a.frames;
   b.out = dir_.File("bare");
   std::ostringstream out2, err2;
   ASSERT_EQ(RunReport(b, out2, err2), 0) << err2.str();
+  EXPECT_EQ(err2.str().find("warning"), std::string::npos) << err2.str();
   const std::string bare = ReadAll(dir_.File("bare/index.html"));
-  EXPECT_NE(bare.find("id=\"sweep-missing\""), std::string::npos);
-  EXPECT_NE(bare.find("<tr id=\"summary-3d\">"), std::string::npos);
-  int bev_files = 0;  // the middle frame of each sequence's tracks
-  for (const auto& e : fs::directory_iterator(dir_.File("bare")))
-    bev_files += e.path().filename().string().rfind("bev-", 0) == 0;
-  EXPECT_EQ(bev_files, 3);
+  EXPECT_EQ(bare.find("id=\"sweep-missing\""), std::string::npos);
+  EXPECT_NE(bare.find("the run&apos;s stored input frames (120 frames; 2 agents, with ground "
+                      "truth)"),
+            std::string::npos);
+  for (const char* f : {"bev-0001-000012.svg", "sweep-3d.svg", "summary.json", "player-0002.html"})
+    EXPECT_EQ(ReadAll(dir_.File(std::string("bare/") + f)),
+              ReadAll(dir_.File(std::string("r/") + f)))
+        << f;
 
   // A run the server does not have.
   b.runs = {run + 100};

@@ -191,6 +191,85 @@ TEST(MessagesTest, AMalformedReplyIsAnErrorNotAnException) {
   EXPECT_FALSE(DecodeReply<BeginRunReply>(r).ok()) << "a BeginRun reply without a run";
 }
 
+// A page of stored input frames (the report's stored run over DDS): every agent's pose and
+// detections and the ground truth come back bit for bit, a frame without ground truth stays
+// without, and a malformed page names the frame and field.
+TEST(MessagesTest, StoredInputPagesRoundTripExactly) {
+  const InputsRequest q = RoundTrip(InputsRequest{7, "0003", 120, 50});
+  EXPECT_EQ(q.run_id, 7);
+  EXPECT_EQ(q.sequence, "0003");
+  EXPECT_EQ(q.first, 120);
+  EXPECT_EQ(q.max_frames, 50);
+  transport::Request bad = EncodeRequest(InputsRequest{7, "0003", 0, 0});
+  EXPECT_EQ(DecodeRequest<InputsRequest>(bad).status().message(),
+            "inputs request: max_frames: expected at least 1, got 0");
+
+  storage::FrameInput f;
+  f.sequence = "0003";
+  f.frame = 120;
+  f.timestamp = 12.000000000000002;
+  tracker::AgentFrame ego, other;
+  tracker::Detection d;
+  d.box = Box3D{1.0 / 3, -1.7, 22.125, 4.2, 1.9, 1.55, -0.1};
+  d.score = 0.8123456789;
+  d.type = 2;
+  d.alpha = 0.25;
+  d.x1 = 1, d.y1 = 2, d.x2 = 3, d.y2 = 4;
+  ego.detections = {d, d};
+  other.ego_T_agent = {10.5, -3.25, 0.0625};
+  other.detections = {d};
+  f.agents = {ego, other};
+  f.has_ground_truth = true;
+  eval::TrackingObject o;
+  o.frame = 120;
+  o.track_id = 42;
+  o.type = "car";
+  o.truncation = 1;
+  o.occlusion = 2;
+  o.box = Box3D{5, -1.5, 1.0 / 7, 4, 2, 1.5, 3.0};
+  f.ground_truth = {o};
+  storage::FrameInput g = f;
+  g.frame = 121;
+  g.has_ground_truth = false;
+  g.ground_truth.clear();
+  const InputsReply r = RoundTripReply(InputsReply{{f, g}, 130});
+  EXPECT_EQ(r.next, 130);
+  ASSERT_EQ(r.frames.size(), 2u);
+  const storage::FrameInput& a = r.frames[0];
+  EXPECT_EQ(a.frame, 120);
+  EXPECT_EQ(a.timestamp, f.timestamp);
+  ASSERT_EQ(a.agents.size(), 2u);
+  EXPECT_EQ(a.agents[1].ego_T_agent.tx, 10.5);
+  EXPECT_EQ(a.agents[1].ego_T_agent.yaw, 0.0625);
+  ASSERT_EQ(a.agents[0].detections.size(), 2u);
+  const tracker::Detection& back = a.agents[0].detections[1];
+  EXPECT_EQ(back.box, d.box) << "doubles survive exactly";
+  EXPECT_EQ(back.score, d.score);
+  EXPECT_EQ(back.type, 2);
+  EXPECT_EQ(back.y2, 4);
+  ASSERT_EQ(a.ground_truth.size(), 1u);
+  EXPECT_EQ(a.ground_truth[0].track_id, 42);
+  EXPECT_EQ(a.ground_truth[0].type, "car");
+  EXPECT_EQ(a.ground_truth[0].occlusion, 2);
+  EXPECT_EQ(a.ground_truth[0].frame, 120);
+  EXPECT_EQ(a.ground_truth[0].box, o.box);
+  EXPECT_TRUE(a.has_ground_truth);
+  EXPECT_FALSE(r.frames[1].has_ground_truth);
+
+  transport::Reply wire;
+  wire.body = R"({"frames": [{"frame": 1, "timestamp": 0, "agents": [{"pose": [0, 0, 0],
+              "boxes": [[1, 2, 3]]}], "ground_truth": null}], "next": -1})";
+  EXPECT_EQ(DecodeReply<InputsReply>(wire).status().message(),
+            "inputs reply: frames[0]: agents[0]: boxes[0]: expected 14 numbers");
+  wire.body = R"({"frames": [{"frame": 1, "timestamp": 0, "agents": [],
+              "ground_truth": [[1, 2]]}], "next": -1})";
+  EXPECT_NE(DecodeReply<InputsReply>(wire).status().message().find(
+                "frames[0]: ground_truth[0]: expected [id, type"),
+            std::string::npos);
+  wire.body = R"({"next": -1})";
+  EXPECT_EQ(DecodeReply<InputsReply>(wire).status().code(), Status::Code::kCorruption);
+}
+
 TEST(MessagesTest, ReplyCodesMapBothWays) {
   EXPECT_EQ(ReplyCodeOf(Status::InvalidArgument("x")), kBadRequest);
   EXPECT_EQ(ReplyCodeOf(Status::NotFound("x")), kNotFound);

@@ -35,6 +35,7 @@
 
 #include "cdkf/protocol/latency_histogram.h"
 #include "cdkf/status.h"
+#include "cdkf/storage/run_input.h"
 #include "cdkf/storage/run_store.h"
 #include "cdkf/transport/dds.h"
 
@@ -224,6 +225,24 @@ struct TracksRequest {
   int frame = -1;  // -1 = every frame
 };
 
+// A page of a run's stored input frames (every agent's pose and detections, the ground truth),
+// as the run store keeps them for a replay: the frames of one sequence from `first` on, in frame
+// order, at most max_frames of them (the server takes at most kMaxInputFramesPerReply).
+inline constexpr int kMaxInputFramesPerReply = 200;
+struct InputsReply {
+  std::vector<storage::FrameInput> frames;
+  int next = -1;  // the frame the next page starts at; -1 = this was the last page
+};
+struct InputsRequest {
+  static constexpr RequestKind kKind = RequestKind::kInputs;
+  static constexpr const char* kName = "inputs";
+  using Reply = InputsReply;
+  int64_t run_id = 0;
+  std::string sequence;
+  int first = 0;
+  int max_frames = kMaxInputFramesPerReply;
+};
+
 struct ResumeReply {
   int64_t next_batch = 0;  // the number of the next batch to send
   int64_t frames = 0;      // [count] frames of the run stored so far
@@ -257,6 +276,7 @@ transport::Request EncodeRequest(const QueryRunsRequest& r);
 transport::Request EncodeRequest(const SummaryRequest& r);
 transport::Request EncodeRequest(const StatusRequest& r);
 transport::Request EncodeRequest(const TracksRequest& r);
+transport::Request EncodeRequest(const InputsRequest& r);
 transport::Request EncodeRequest(const ResumeRequest& r);
 transport::Request EncodeRequest(const UpdateRunRequest& r);
 transport::Request EncodeRequest(const DeleteRunRequest& r);
@@ -285,6 +305,7 @@ void EncodeReply(const QueryRunsReply& r, transport::Reply* reply);
 void EncodeReply(const SummaryReply& r, transport::Reply* reply);
 void EncodeReply(const StatusReply& r, transport::Reply* reply);
 void EncodeReply(const TracksReply& r, transport::Reply* reply);
+void EncodeReply(const InputsReply& r, transport::Reply* reply);
 void EncodeReply(const ResumeReply& r, transport::Reply* reply);
 void EncodeReply(const UpdateRunReply& r, transport::Reply* reply);
 void EncodeReply(const DeleteRunReply& r, transport::Reply* reply);

@@ -238,6 +238,11 @@ class TrackingService {
       std::optional<storage::RunStatus> status = std::nullopt);
   Result<storage::RunRow> GetRun(int64_t run);
   Result<std::string> GetEvaluation(int64_t run);
+  // The stored input frames of one sequence of a run from frame `first` on, in frame order, at
+  // most `max_frames`; *next gets the frame after them (-1: none). NotFound for a run without
+  // the sequence; InvalidArgument for a run stored without its inputs.
+  Result<std::vector<storage::FrameInput>> GetInputs(int64_t run, const std::string& sequence,
+                                                     int first, int max_frames, int* next);
   Result<std::vector<storage::TrackRow>> GetTracks(int64_t run, const std::string& sequence,
                                                    std::optional<int> frame = std::nullopt);
   // Changes a run's tags and note (storage::RunStore::UpdateRun) and returns it changed; deletes a

@@ -110,6 +110,7 @@ enum class RequestKind : int32_t {
   kResume = 8,  // continue an interrupted or failed run: -> {"next_batch", "frames", ...}
   kUpdateRun = 9,  // change a run's tags and note: -> the run
   kDeleteRun = 10,  // delete a run that is not running, with all its rows
+  kInputs = 11,     // a page of a run's stored input frames of one sequence: -> {"frames", "next"}
 };
 
 // IDL Request: a client's command.
