@@ -356,6 +356,10 @@ Status UseStoredInputs(std::vector<storage::FrameInput> frames, ReportRun* run) 
         for (Sequence& s : run->seqs) by_name[s.entry.name] = &s;
       }
       Sequence* s = by_name[name];
+      if (s->results.empty()) {  // no tracks gave it a range
+        s->entry.first = r.first;
+        s->entry.last = r.second;
+      }
       s->entry.first = std::min(s->entry.first, r.first);
       s->entry.last = std::max(s->entry.last, r.second);
     }

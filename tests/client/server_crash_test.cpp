@@ -253,7 +253,9 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
 TEST(ServerCrashTest, AFullDiskFailsTheRunLoudlyAndResumeFinishesItWhenThereIsRoom) {
   Uninterrupted();
   TempDir tmp;
-  Tmpfs disk(tmp.File("disk"), "640k");  // a whole run needs about 1.7 MB with its WAL
+  // Measured: an empty database takes about 316 KB with its WAL and shared memory, the whole
+  // sample run about 623 KB; 448 KB leaves room for part of the run, whatever the checkpoints.
+  Tmpfs disk(tmp.File("disk"), "448k");
   if (!disk.ok()) GTEST_SKIP() << "cannot mount a small tmpfs here (" << disk.why() << ")";
   const std::string partition = Partition("full");
   const std::string db = tmp.File("disk/cdkf.sqlite");
