@@ -1,7 +1,7 @@
 #include "history.h"
 
-#include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <ostream>
 
 #include "cdkf/protocol/run_query.h"
@@ -98,33 +98,20 @@ class FileHistory final : public History {
   Result<std::vector<storage::FrameInput>> Inputs(int64_t run,
                                                   const std::string& sequence) override {
     if (cached_run_ != run) {  // every batch is decoded once for all the run's sequences
-      CDKF_ASSIGN_OR_RETURN(std::vector<storage::StoredBatch> batches,
-                            AsAnswer(store_.GetBatches(run)));
-      cached_.clear();
-      for (storage::StoredBatch& b : batches) {
-        if (!b.has_input && b.frames > 0) {
-          return Status::InvalidArgument("run " + std::to_string(run) + "'s batch " +
-                                         std::to_string(b.batch) +
-                                         " was stored without its input frames");
-        }
-        for (storage::FrameInput& f : b.input) cached_.push_back(std::move(f));
-      }
+      CDKF_ASSIGN_OR_RETURN(cached_, AsAnswer(store_.GetBatches(run)));
       cached_run_ = run;
     }
-    std::vector<storage::FrameInput> frames;
-    for (const storage::FrameInput& f : cached_)
-      if (f.sequence == sequence) frames.push_back(f);
-    std::stable_sort(frames.begin(), frames.end(),
-                     [](const auto& a, const auto& b) { return a.frame < b.frame; });
-    return frames;
+    int next = -1;
+    return storage::InputsOfSequence(cached_, run, sequence, 0, std::numeric_limits<int>::max(),
+                                     &next);
   }
   std::string Source() const override { return path_; }
 
  private:
   storage::SqliteRunStore store_;
   std::string path_;
-  int64_t cached_run_ = 0;  // the run whose input frames cached_ holds (0: none)
-  std::vector<storage::FrameInput> cached_;
+  int64_t cached_run_ = 0;  // the run whose batches cached_ holds (0: none)
+  std::vector<storage::StoredBatch> cached_;
 };
 
 }  // namespace

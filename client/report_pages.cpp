@@ -195,10 +195,15 @@ Status WritePlayers(const ReportRun& run, const std::string& title, Output* out,
     std::vector<FrameScene> scenes;
     for (int f = s.entry.first; f <= s.entry.last; ++f) scenes.push_back(SceneAt(run, s, f));
     std::vector<const FrameScene*> all;
-    FrameScene legend;  // every look and agent of the sequence
+    FrameScene legend;  // a box of each look of the sequence, and its agents
+    std::vector<bool> seen(static_cast<size_t>(Look::kCount), false);
     for (const FrameScene& sc : scenes) {
       all.push_back(&sc);
-      for (const SceneBox& b : sc.boxes) legend.boxes.push_back(b);
+      for (const SceneBox& b : sc.boxes) {
+        if (seen[static_cast<size_t>(b.look)]) continue;
+        seen[static_cast<size_t>(b.look)] = true;
+        legend.boxes.push_back(b);
+      }
       if (sc.agents.size() > legend.agents.size()) legend.agents = sc.agents;
     }
     SvgPlot plot = ScenePlot("player-" + s.entry.name, title + ": sequence " + s.entry.name,
@@ -231,13 +236,8 @@ void SweepSections(const ReportRun& run, const std::vector<std::string>& classes
   const bool several = classes.size() > 1;
   if (!run.can_sweep) {
     const std::string why =
-        run.several_stored
-            ? "The run's tracks were stored without their class (by a server before schema 5), "
-              "so the sweep of a run of several classes cannot be re-evaluated from them; cdkf "
-              "report --results of the result files of cdkf track shows it."
-            : "The run's inputs drawn here have no ground truth, so its tracks cannot be "
-              "re-evaluated for the recall sweep (the server does not store the sweep); give "
-              "--labels and --seqmap.";
+        "The run's inputs drawn here have no ground truth, so its tracks cannot be re-evaluated "
+        "for the recall sweep (the server does not store the sweep); give --labels and --seqmap.";
     *sweep_html = "<p class=\"note\" id=\"sweep-missing\">" + H(why) + "</p>\n";
     *alpha_html = "<p class=\"note\" id=\"alpha-missing\">" + H(why) + "</p>\n";
     return;

@@ -1,7 +1,6 @@
 #include "report_run.h"
 
 #include <algorithm>
-#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -349,19 +348,16 @@ Status UseStoredInputs(std::vector<storage::FrameInput> frames, ReportRun* run) 
       it->second.first = std::min(it->second.first, f.frame);
       it->second.second = std::max(it->second.second, f.frame);
     }
-    for (auto& [name, r] : range) {
-      if (!by_name.count(name)) {
-        run->seqs.push_back(SequenceOf({name, r.first, r.second}));
-        by_name.clear();
-        for (Sequence& s : run->seqs) by_name[s.entry.name] = &s;
-      }
-      Sequence* s = by_name[name];
-      if (s->results.empty()) {  // no tracks gave it a range
-        s->entry.first = r.first;
-        s->entry.last = r.second;
-      }
-      s->entry.first = std::min(s->entry.first, r.first);
-      s->entry.last = std::max(s->entry.last, r.second);
+    for (const auto& [name, r] : range)
+      if (!by_name.count(name)) run->seqs.push_back(SequenceOf({name, r.first, r.second}));
+    by_name.clear();
+    for (Sequence& s : run->seqs) {
+      by_name[s.entry.name] = &s;
+      const auto r = range.find(s.entry.name);
+      if (r == range.end()) continue;
+      if (s.results.empty()) s.entry = {s.entry.name, r->second.first, r->second.second};
+      s.entry.first = std::min(s.entry.first, r->second.first);
+      s.entry.last = std::max(s.entry.last, r->second.second);
     }
   }
   size_t agents = 0;
@@ -459,15 +455,6 @@ int FetchRun(History& history, int64_t id, const std::string& dir, ReportRun* ru
     err << kPrefix << dir << ": cannot create: " << ec.message() << "\n";
     return kExitUsage;
   }
-  // Tracks stored before the store kept each track's class carry none: they take the evaluated
-  // class when there is one (car with several; the sweep is then not recomputed).
-  const std::vector<std::string> classes = ClassesOfDocument(e);
-  int type = 2;
-  for (int t = 1; t <= 3 && classes.size() == 1; ++t) {
-    std::string n = dataset::TypeName(t);
-    n[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(n[0])));
-    if (n == classes[0]) type = t;
-  }
   for (const auto& [name, v] : e["per_sequence"].items()) {
     Result<protocol::TracksReply> tracks = history.Tracks(protocol::TracksRequest{id, name, -1});
     if (!tracks.ok()) {
@@ -475,18 +462,13 @@ int FetchRun(History& history, int64_t id, const std::string& dir, ReportRun* ru
       return ExitCodeOf(tracks.status());
     }
     std::string text;
-    for (const json& t : ReplyJson(*tracks)) {  // as cdkf export writes them
+    for (const storage::TrackRow& t : tracks->tracks) {  // as cdkf export writes them
       tracker::TrackOutput o;
-      o.id = t["id"].get<int>();
-      o.box = Box3D{t["x"].get<double>(),  t["y"].get<double>(), t["z"].get<double>(),
-                    t["l"].get<double>(),  t["w"].get<double>(), t["h"].get<double>(),
-                    t["yaw"].get<double>()};
-      const auto of_class = t.find("type");
-      const bool has_type = of_class != t.end() && of_class->is_number_integer();
-      run->tracks_typed = run->tracks_typed && has_type;
-      o.info.type = has_type ? of_class->get<int>() : type;
-      o.info.score = t["score"].get<double>();
-      text += dataset::FormatResultLine(t["frame"].get<int>(), o);
+      o.id = t.track_id;
+      o.box = t.box;
+      o.info.type = t.type;
+      o.info.score = t.score;
+      text += dataset::FormatResultLine(t.frame, o);
     }
     if (Status st = dataset::WriteTextFile(dir + "/" + name + ".txt", text); !st.ok()) {
       err << kPrefix << st.message() << "\n";
@@ -500,9 +482,7 @@ int FetchRun(History& history, int64_t id, const std::string& dir, ReportRun* ru
 // Evaluation, marks and representatives of a loaded run.
 Status Analyse(const ReportArgs& a, eval::Protocol protocol, ReportRun* run, std::ostream& err) {
   const bool stored = run->run_id != 0;
-  run->several_stored =
-      stored && ClassesOfDocument(run->evaluation).size() > 1 && !run->tracks_typed;
-  run->can_sweep = run->have_labels && !run->several_stored;
+  run->can_sweep = run->have_labels;
   const double iou = stored ? run->evaluation.value("iou", 0.25) : a.iou;
   if (!stored) {
     CDKF_RETURN_IF_ERROR(Evaluate(run->seqs, iou, &run->evaluation, &run->sweeps, &run->alphas));

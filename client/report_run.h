@@ -50,12 +50,12 @@ struct ReportRun {
   std::string results_dir;
   std::string inputs_note;  // where the ground truth and the detections came from
   std::vector<std::string> agents;
-  bool have_labels = false, have_seqmap = false, tracks_typed = true;
+  bool have_labels = false, have_seqmap = false;
   tracker::CdkfParams params;
   std::string params_note;
   nlohmann::json evaluation = nullptr, sweeps = nlohmann::json::object(),
                  alphas = nlohmann::json::object();
-  bool can_sweep = false, several_stored = false;
+  bool can_sweep = false;  // ground truth to re-evaluate the tracks against
   std::vector<Sequence> seqs;
 };
 

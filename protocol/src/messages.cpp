@@ -871,7 +871,7 @@ Result<InputsReply> DecodeReply(const transport::Reply& reply) {
   InputsReply r;
   f.Read("next", &r.next);
   CDKF_RETURN_IF_ERROR(f.status());
-  const json doc = dataset::ParseJsonOrDiscarded(reply.body);
+  const json& doc = f.doc();
   if (!doc.contains("frames") || !doc["frames"].is_array()) {
     return ReplyError(what + ": frames: expected an array");
   }

@@ -601,31 +601,7 @@ Result<std::vector<storage::FrameInput>> TrackingService::GetInputs(int64_t run,
                                                                    int* next) {
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::StoredBatch> batches,
                         store_->With([&](storage::RunStore& s) { return s.GetBatches(run); }));
-  std::vector<storage::FrameInput> frames;
-  bool any = false;
-  for (storage::StoredBatch& b : batches) {
-    for (storage::FrameInput& f : b.input) {
-      if (f.sequence != sequence) continue;
-      any = true;
-      if (f.frame >= first) frames.push_back(std::move(f));
-    }
-    if (!b.has_input && b.frames > 0) {
-      return Status::InvalidArgument("run " + std::to_string(run) + "'s batch " +
-                                     std::to_string(b.batch) + " was stored without its input");
-    }
-  }
-  if (!any) {
-    return Status::NotFound("run " + std::to_string(run) + " has no stored frames of sequence '" +
-                            sequence + "'");
-  }
-  std::stable_sort(frames.begin(), frames.end(),
-                   [](const auto& a, const auto& b) { return a.frame < b.frame; });
-  *next = -1;
-  if (frames.size() > static_cast<size_t>(max_frames)) {
-    *next = frames[static_cast<size_t>(max_frames)].frame;
-    frames.resize(static_cast<size_t>(max_frames));
-  }
-  return frames;
+  return storage::InputsOfSequence(batches, run, sequence, first, max_frames, next);
 }
 
 Result<std::vector<storage::TrackRow>> TrackingService::GetTracks(int64_t run,

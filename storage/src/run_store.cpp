@@ -216,4 +216,35 @@ Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& s, int64_t run,
   return tracks;
 }
 
+Result<std::vector<FrameInput>> InputsOfSequence(const std::vector<StoredBatch>& batches,
+                                                 int64_t run, const std::string& sequence,
+                                                 int first, int max_frames, int* next) {
+  std::vector<FrameInput> frames;
+  bool any = false;
+  for (const StoredBatch& b : batches) {
+    if (!b.has_input && b.frames > 0) {
+      return Status::InvalidArgument("run " + std::to_string(run) + "'s batch " +
+                                     std::to_string(b.batch) +
+                                     " was stored without its input frames");
+    }
+    for (const FrameInput& f : b.input) {
+      if (f.sequence != sequence) continue;
+      any = true;
+      if (f.frame >= first) frames.push_back(f);
+    }
+  }
+  if (!any) {
+    return Status::NotFound("run " + std::to_string(run) + " has no stored frames of sequence '" +
+                            sequence + "'");
+  }
+  std::stable_sort(frames.begin(), frames.end(),
+                   [](const FrameInput& a, const FrameInput& b) { return a.frame < b.frame; });
+  *next = -1;
+  if (frames.size() > static_cast<size_t>(max_frames)) {
+    *next = frames[static_cast<size_t>(max_frames)].frame;
+    frames.resize(static_cast<size_t>(max_frames));
+  }
+  return frames;
+}
+
 }  // namespace cdkf::storage

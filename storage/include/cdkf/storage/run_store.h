@@ -287,4 +287,12 @@ class RunStore {
 Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& store, int64_t run,
                                              const std::string& sequence, std::optional<int> frame);
 
+// A page of the input frames of `sequence` in `batches` (RunStore::GetBatches of run `run`): its
+// frames from `first` on, in frame order, at most `max_frames`; *next gets the frame after them
+// (-1: none). NotFound when no batch has a frame of the sequence, InvalidArgument naming a batch
+// stored without its input. What the inputs request answers, from a server or a file.
+Result<std::vector<FrameInput>> InputsOfSequence(const std::vector<StoredBatch>& batches,
+                                                 int64_t run, const std::string& sequence,
+                                                 int first, int max_frames, int* next);
+
 }  // namespace cdkf::storage
