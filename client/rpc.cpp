@@ -59,13 +59,13 @@ Status Session::WaitForServer() {
   if (Result<std::vector<transport::Peer>> peers = participant_->Peers(); peers.ok()) {
     const std::vector<protocol::ServerAnnouncement> servers =
         protocol::ServersOf(*peers, participant_->partition());
-    bool mixed = false, shared = false;
-    for (const protocol::ServerAnnouncement& s : servers) {
-      announced_[s.participant] = s;
-      mixed = mixed || s.store != servers.front().store;
-      shared = shared || s.shared;
-    }
-    if (mixed || shared) VerifyServers(servers);
+    for (const protocol::ServerAnnouncement& s : servers) announced_[s.participant] = s;
+    // Every session waits for a server's answer to a probe before its first request: the client
+    // sees the server's reply writer match its reader, but not whether that writer has matched
+    // the reader yet, and a reply written before then is lost. On a server busy receiving large
+    // batches that took seconds; the first request then waited its whole timeout and was sent
+    // again. A probe is repeated within 100 ms.
+    VerifyServers(servers);
     std::vector<protocol::ServerAnnouncement> unverified;
     const std::vector<protocol::ServerAnnouncement> verified =
         prober_->VerifiedOf(servers, std::chrono::steady_clock::now(), &unverified);

@@ -180,6 +180,11 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(ms));
     });
   }
+  // Fault injection for the test of a reply lost to discovery: the first N replies to each
+  // client participant are dropped.
+  if (const char* drop = std::getenv("CDKF_FAULT_DROP_FIRST_REPLIES"); drop != nullptr && *drop) {
+    opt.drop_first_replies_for_testing = std::atoi(drop);
+  }
   auto frontend = cdkf::server::DdsFrontend::Create(opt, &service);
   if (!frontend.ok()) {
     Log("ERROR", frontend.status().message());

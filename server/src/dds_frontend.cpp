@@ -236,6 +236,8 @@ struct DdsFrontend::Impl {
   bool probe_failed = false;  // ProbeEndpoints::Create failed (said once)
   Mutex servers_mu;
   std::vector<std::string> servers GUARDED_BY(servers_mu);  // --shared: the live ones, sorted
+  Mutex dropped_mu;
+  std::map<std::string, int> dropped GUARDED_BY(dropped_mu);  // fault injection: per participant
   SerialExecutor queries;        // listings and tracks, keyed by client
   SerialExecutor evaluations;    // ending runs' evaluations, keyed by run
   SerialExecutor runs;         // the workers; last, so that it stops first (its jobs use the above)
@@ -261,7 +263,13 @@ struct DdsFrontend::Impl {
                     LaneThreads(options.workers) - 1),
         runs(LaneThreads(options.workers), "cdkf-track", LaneThreads(options.workers) - 1) {}
 
-  void Send(const Reply& r, const transport::Sender& to) { replies.Send(r, to); }
+  void Send(const Reply& r, const transport::Sender& to) EXCLUDES(dropped_mu) {
+    if (options.drop_first_replies_for_testing > 0) {
+      MutexLock l(&dropped_mu);
+      if (dropped[to.participant]++ < options.drop_first_replies_for_testing) return;
+    }
+    replies.Send(r, to);
+  }
 
   // Who wrote a request or batch, or nullopt for a writer outside the client partitions (there
   // is no one to answer; ignored).

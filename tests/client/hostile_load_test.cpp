@@ -167,6 +167,49 @@ TEST(HostileLoadTest, ARunThatNeverTakesABatchIsAbandonedAfterTheFirstBatchDeadl
   EXPECT_EQ(server.Stop(), 0);
 }
 
+// A client sees the server's reply writer match its reply reader before that writer has matched
+// the reader, and DDS drops a reply written in between: on a server busy receiving two hogs'
+// batches a `cdkf status` waited its whole timeout for the lost reply, and a sample submit beside
+// the hogs took 20.2 s of its 20 s timeout (a CI run of stop 41). Here the server drops the first
+// replies to each client participant; the session probes until one is answered, so no request of
+// the command waits for a lost reply.
+TEST(HostileLoadTest, ARepliesLostBeforeTheServersWriterMatchedCostNoTimeout) {
+  testing::TempDir tmp;
+  const std::string partition = "cdkf-lost-" + std::to_string(::getpid());
+  support::ChildProcess server(
+      testing::BinPath("cdkf-server"),
+      {"--db", tmp.File("cdkf.sqlite"), "--partition", partition}, "", tmp.File("server.log"),
+      {"CDKF_FAULT_DROP_FIRST_REPLIES=2"});
+  {
+    std::unique_ptr<Session> s = testing::TestSession(partition);  // waits for the server
+    ASSERT_TRUE(s);
+  }
+  constexpr int kTimeoutMs = 8000;
+  const Clock::time_point t0 = Clock::now();
+  std::string out;
+  ASSERT_EQ(testing::RunBinary("status --partition " + partition + " --timeout " +
+                                   std::to_string(kTimeoutMs),
+                               &out),
+            0)
+      << out;
+  const double status_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_LT(status_s, kTimeoutMs / 1000.0) << "a request waited for a lost reply";
+  const std::string sample = CDKF_SAMPLE_DIR;
+  const Clock::time_point t1 = Clock::now();
+  ASSERT_EQ(testing::RunBinary("submit --partition " + partition + " --det ego=" + sample +
+                                   "/detection/ego --labels " + sample + "/label --seqmap " +
+                                   sample + "/seqmap.txt --preset ab3dmot --name lost --timeout " +
+                                   std::to_string(kTimeoutMs),
+                               &out),
+            0)
+      << out;
+  const double submit_s = std::chrono::duration<double>(Clock::now() - t1).count();
+  EXPECT_LT(submit_s, kTimeoutMs / 1000.0) << "a request waited for a lost reply";
+  std::printf("with the first 2 replies to each client dropped: status %.2f s, submit %.2f s\n",
+              status_s, submit_s);
+  EXPECT_EQ(server.Signal(SIGTERM), 0);
+}
+
 // Issue 29, item 4: two clients of 1,000 detections and 1,000 ground-truth boxes a frame held
 // both evaluation slots for 75 s, and another user's sample submit took 73 s. Here their
 // evaluations are made long by the server's fault injection (10 s each, only for runs of their

@@ -65,6 +65,10 @@ class DdsFrontend {
     // database that appeared on this partition after the start and answered a probe
     // (dds.user_data announces this one). Null: no such check.
     std::function<void(const std::string&)> warn;
+    // Fault injection (tests/client/hostile_load_test.cpp): the first this many replies to each
+    // participant are dropped, as DDS drops a reply written before the server's writer matched
+    // the client's reply reader (seconds after the client saw the writer, on a loaded server).
+    int drop_first_replies_for_testing = 0;
   };
 
   static Result<std::unique_ptr<DdsFrontend>> Create(const Options& options,
