@@ -75,3 +75,17 @@ add_test(NAME DockerImage.BuiltAndRun
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_image_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(DockerImage.BuiltAndRun PROPERTIES LABELS docker TIMEOUT 2700
                      SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+
+# The map (ARCHITECTURE.md): every #include of the tree follows its table of what each folder may
+# include, and the checker finds a planted violation of each kind (scripts/check_layering.py).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Architecture.IncludesFollowTheMap
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layering.py
+                   ${PROJECT_SOURCE_DIR})
+  add_test(NAME Architecture.TheCheckerFindsEachKindOfViolation
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layering.py --self-test)
+  set_tests_properties(Architecture.IncludesFollowTheMap
+                       Architecture.TheCheckerFindsEachKindOfViolation PROPERTIES LABELS architecture)
+else()
+  message(STATUS "/usr/bin/python3 not found: the include map test (ARCHITECTURE.md) is not run")
+endif()
