@@ -43,6 +43,7 @@ if [ "$MODE" = all ]; then
     postgresql # a private PostgreSQL server for the PostgreSQL store's tests (initdb, pg_ctl)
     chromium fonts-dejavu-core  # cdkf report's pages rendered and measured (tests/client/report_browser_test.cpp)
     python3-jsonschema  # every command's --json checked against schema/json/ (json_schema_test)
+    clang-format  # CI checks that every C++ file is formatted (scripts/check-format.sh)
     docker.io debootstrap  # the image built and run for real (tests/docker/docker_image_test.sh)
   )
   # clang with libFuzzer, ASan and UBSan builds the fuzz targets (scripts/fuzz.sh); CDKF_NO_FUZZ=1
