@@ -8,10 +8,11 @@ target_compile_definitions(cdkf_bench PRIVATE
 
 # The service end to end (cdkf-server + cdkf client sessions on loopback) and the DDS, SQLite and
 # tracking limits it is built from, measured in one run: a plain program (see service/main.cpp),
-# one file per phase (service/phases.h).
+# one file per phase (service/phases.h), the tables and the JSON in service/report.cpp.
 if(TARGET cdkf-server AND TARGET cdkf_support)
   add_executable(cdkf_service_bench
     service/main.cpp
+    service/report.cpp
     service/stats.cpp
     service/payload.cpp
     service/clients.cpp
