@@ -644,6 +644,13 @@ else:
         w(table(["phase"] + [label for _, label in stage_names], stage_rows))
 w("")
 
+# Measurements behind design choices, recorded when each was made: copied, not measured here.
+design_path = os.path.join(os.environ["ROOT"], "benchmarks", "design-measurements.md")
+if os.path.exists(design_path):
+    with open(design_path) as f:
+        w(f.read().rstrip("\n"))
+    w("")
+
 with open(out_path, "w") as f:
     f.write("\n".join(md))
 PY

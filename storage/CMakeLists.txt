@@ -49,6 +49,7 @@ find_package(ZLIB REQUIRED)
 find_package(OpenSSL REQUIRED)
 add_library(cdkf_store_port
   src/run_store.cpp
+  src/row_mapping.cpp         # the stores' shared row <-> struct mapping
   src/compact_bytes.cpp       # varints, short-decimal reals, deflate
   src/input_codec.cpp         # a batch's input: manifest and content-addressed parts
   src/legacy_frame_codec.cpp  # the input encoding of schema versions 2-7 (migration 008)
@@ -62,7 +63,11 @@ add_library(cdkf_storage
   src/checkpointer.cpp
   src/database_lock.cpp
   src/writer_gate.cpp
-  src/sqlite_run_store.cpp
+  src/sqlite_run_store.cpp    # the connection: open, size limit, checkpoint
+  src/sqlite_statement.cpp    # SQLite's C API as Status and RAII types
+  src/sqlite_schema.cpp       # the migrations and the schema check of a reader's file
+  src/sqlite_writes.cpp       # runs begun, changed and finished; batches committed
+  src/sqlite_queries.cpp      # runs listed and read; batches, frames and tracks read
   ${CMAKE_CURRENT_BINARY_DIR}/migrations_generated.cpp
 )
 target_include_directories(cdkf_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

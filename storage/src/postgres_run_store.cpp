@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cdkf/storage/track_codec.h"
+#include "row_mapping.h"
 
 namespace cdkf::storage {
 
@@ -32,11 +33,9 @@ constexpr int64_t kMigrationLock = 0x63646b66'0001;  // "cdkf" 1
 constexpr int64_t kServerLock = 0x63646b66'0002;     // "cdkf" 2
 constexpr const char* kNow =
     "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')";
-constexpr const char* kRunColumns =
-    "id, name, preset, config_json, dataset, protocol, iou, software_version, status, created, "
-    "finished, frames, owner, credential_sha256, client_version, source_commit, note, agents";
 
-std::string RunName(int64_t run) { return "run " + std::to_string(run); }
+using internal::RunName;
+using internal::TagMerger;
 
 // A query parameter in text format (or binary for bytea); nullopt is NULL.
 struct Param {
@@ -138,36 +137,20 @@ double Real(const PGresult* r, int row, int col) {
   return std::strtod(PQgetvalue(r, row, col), nullptr);
 }
 
-Result<RunRow> ReadRun(const PGresult* r, int row) {
-  RunRow out;
-  out.id = Int(r, row, 0);
-  out.info.name = Text(r, row, 1);
-  out.info.preset = Text(r, row, 2);
-  out.info.config_json = Text(r, row, 3);
-  out.info.dataset = Text(r, row, 4);
-  out.info.protocol = Text(r, row, 5);
-  out.info.iou = Real(r, row, 6);
-  out.info.software_version = Text(r, row, 7);
-  CDKF_ASSIGN_OR_RETURN(out.status, ParseRunStatus(Text(r, row, 8)));
-  out.created = Text(r, row, 9);
-  out.finished = Text(r, row, 10);
-  out.frames = Int(r, row, 11);
-  out.info.owner = Text(r, row, 12);
-  out.info.credential_sha256 = Text(r, row, 13);
-  out.info.client_version = Text(r, row, 14);
-  out.info.source_commit = Text(r, row, 15);
-  out.info.note = Text(r, row, 16);
-  out.info.agents_json = Text(r, row, 17);
-  return out;
-}
+// Row `row` of `r` as the column reader of the shared row mapping (row_mapping.h).
+struct PgRow {
+  const PGresult* r;
+  int row;
+  std::string Text(int col) const { return storage::Text(r, row, col); }
+  int64_t Int64(int col) const { return Int(r, row, col); }
+  double Double(int col) const { return Real(r, row, col); }
+  int Count(int col) const { return CountOf(r, row, col); }
+};
 
-// The tags of `runs` (ordered by id) from the rows (run_id, key, value) of `r`, ordered by run_id.
-void ReadTags(const PGresult* r, std::vector<RunRow>* runs) {
-  size_t at = 0;
-  for (int i = 0; i < PQntuples(r) && at < runs->size(); ++i) {
-    const int64_t id = Int(r, i, 0);
-    while (at < runs->size() && (*runs)[at].id < id) ++at;
-    if (at < runs->size() && (*runs)[at].id == id) (*runs)[at].info.tags[Text(r, i, 1)] = Text(r, i, 2);
+// Merges the rows (run_id, key, value) of `r`, ordered by run_id, into `tags`' runs.
+void ReadTags(const PGresult* r, TagMerger& tags) {
+  for (int i = 0; i < PQntuples(r); ++i) {
+    if (!tags.Add(Int(r, i, 0), Text(r, i, 1), Text(r, i, 2))) break;
   }
 }
 
@@ -181,7 +164,7 @@ Status CheckRunExists(PGconn* conn, int64_t run, const std::string& what) {
 
 // A PostgreSQL array literal, element by element ("{1,NULL,\"0000\"}"): a batch's rows go in
 // one INSERT ... SELECT FROM unnest(...) of one array per column, a short statement whatever the
-// batch's size (a multi-row VALUES of 12 parameters a row took most of a commit to plan).
+// batch's size (benchmarks/README.md, "Storage: measurements behind the design").
 class ArrayText {
  public:
   void Add(int64_t v) { Next() += std::to_string(v); }
@@ -296,11 +279,10 @@ Status MoveLegacyInputsAndTracks(PGconn* conn, const std::string& what) {
     CDKF_ASSIGN_OR_RETURN(
         PgResult r,
         Exec(conn,
-             "SELECT f.batch, t.sequence, t.frame, t.track_id, t.x, t.y, t.z, t.l, t.w, t.h, "
-             "t.yaw, t.score, coalesce(t.type, 2) FROM legacy_tracks t JOIN frames f ON "
-             "f.run_id = t.run_id AND f.sequence = t.sequence AND f.frame = t.frame "
-             "WHERE t.run_id = $1 ORDER BY f.batch, t.sequence, t.frame, t.ordinal NULLS FIRST, "
-             "t.track_id",
+             std::string("SELECT f.batch, ") + internal::kLegacyTrackColumns +
+                 " FROM legacy_tracks t JOIN frames f ON f.run_id = t.run_id AND f.sequence = "
+                 "t.sequence AND f.frame = t.frame WHERE t.run_id = $1 ORDER BY f.batch, "
+                 "t.sequence, t.frame, t.ordinal NULLS FIRST, t.track_id",
              {P(run)}, what + ": read the stored tracks of run " + std::to_string(run)));
     std::vector<TrackRow> rows;
     int64_t batch = -1;
@@ -324,16 +306,7 @@ Status MoveLegacyInputsAndTracks(PGconn* conn, const std::string& what) {
         CDKF_RETURN_IF_ERROR(flush());
         batch = Int(r.get(), i, 0);
       }
-      TrackRow t;
-      t.sequence = Text(r.get(), i, 1);
-      t.frame = static_cast<int>(Int(r.get(), i, 2));
-      t.track_id = static_cast<int>(Int(r.get(), i, 3));
-      t.box = Box3D{Real(r.get(), i, 4), Real(r.get(), i, 5), Real(r.get(), i, 6),
-                    Real(r.get(), i, 7), Real(r.get(), i, 8), Real(r.get(), i, 9),
-                    Real(r.get(), i, 10)};
-      t.score = Real(r.get(), i, 11);
-      t.type = static_cast<int>(Int(r.get(), i, 12));
-      rows.push_back(std::move(t));
+      rows.push_back(internal::ReadLegacyTrackRow(PgRow{r.get(), i}, 1));
     }
     CDKF_RETURN_IF_ERROR(flush());
   }
@@ -448,26 +421,27 @@ Result<PostgresRunStore> PostgresRunStore::Open(const std::string& conninfo,
 
 Result<int64_t> PostgresRunStore::BeginRun(const RunInfo& info) {
   const std::string what = "begin run \"" + info.name + "\"";
-  CDKF_RETURN_IF_ERROR(CheckFinite(info.iou, "iou", what));
-  CDKF_RETURN_IF_ERROR(ValidateRunMetadata(info, what));
+  CDKF_RETURN_IF_ERROR(internal::ValidateNewRun(info, what));
   CDKF_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn_.get(), what));
+  std::vector<Param> params;
+  (void)internal::ForEachRunInfoValue(info, [&](int, const auto& v) {
+    params.push_back(P(v));
+    return Status::Ok();
+  });
+  params.push_back(P(options_.server_id));
+  params.push_back(P(static_cast<int64_t>(options_.lease.count())));
+  const int server = internal::kRunInfoValues + 1, lease = internal::kRunInfoValues + 2;
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
       Exec(conn_.get(),
-           std::string("INSERT INTO runs (name, preset, config_json, dataset, protocol, iou, "
-                       "software_version, owner, credential_sha256, client_version, "
-                       "source_commit, note, agents, status, created, server, lease_until) VALUES "
-                       "($1, $2, $3, $4, $5, $6, $7, $8, $9, $12, $13, $14, $15, 'running', ") +
-               kNow + ", $10, now() + make_interval(secs => $11)) RETURNING id",
-           {P(info.name), P(info.preset), P(info.config_json), P(info.dataset), P(info.protocol),
-            P(info.iou), P(info.software_version), P(info.owner), P(info.credential_sha256),
-            P(options_.server_id), P(static_cast<int64_t>(options_.lease.count())),
-            P(info.client_version), P(info.source_commit), P(info.note), P(info.agents_json)},
-           what));
+           std::string("INSERT INTO runs (") + internal::kRunInfoColumns +
+               ", status, created, server, lease_until) VALUES (" +
+               internal::Placeholders('$', 1, internal::kRunInfoValues) + ", 'running', " + kNow +
+               ", $" + std::to_string(server) + ", now() + make_interval(secs => $" +
+               std::to_string(lease) + ")) RETURNING id",
+           params, what));
   const int64_t id = Int(r.get(), 0, 0);
-  RunMetadataChange tags;
-  tags.set_tags = info.tags;
-  CDKF_RETURN_IF_ERROR(WriteMetadata(id, tags, what));
+  CDKF_RETURN_IF_ERROR(WriteMetadata(id, internal::InitialMetadata(info), what));
   CDKF_RETURN_IF_ERROR(tx.Commit(what));
   return id;
 }
@@ -693,7 +667,7 @@ Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const RunFilter& filter) 
     return Status::InvalidArgument(what + ": limit and offset must not be negative");
   }
   std::vector<Param> params;
-  std::string sql = std::string("SELECT ") + kRunColumns + " FROM runs" +
+  std::string sql = std::string("SELECT ") + internal::kRunColumns + " FROM runs" +
                     RunFilterWhere(filter, &params) + " ORDER BY id" +
                     (filter.descending ? " DESC" : "");
   // LIMIT NULL is no limit.
@@ -704,24 +678,20 @@ Result<std::vector<RunRow>> PostgresRunStore::ListRuns(const RunFilter& filter) 
   CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(), sql, params, what));
   std::vector<RunRow> runs;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
-    Result<RunRow> row = ReadRun(r.get(), i);
+    Result<RunRow> row = internal::ReadRunRow(PgRow{r.get(), i});
     if (!row.ok()) return row.status().WithPrefix(what);
     runs.push_back(std::move(*row));
   }
   if (!runs.empty()) {
-    // The tags of the page's ids only, merged in id order.
-    std::vector<RunRow> by_id = std::move(runs);
-    std::sort(by_id.begin(), by_id.end(),
-              [](const RunRow& a, const RunRow& b) { return a.id < b.id; });
+    // The tags of the page's ids only.
+    TagMerger merger(&runs);
     CDKF_ASSIGN_OR_RETURN(
         PgResult tags,
         Exec(conn_.get(),
              "SELECT run_id, key, value FROM run_tags WHERE run_id BETWEEN $1 AND $2 ORDER BY "
              "run_id, key",
-             {P(by_id.front().id), P(by_id.back().id)}, what + ": tags"));
-    ReadTags(tags.get(), &by_id);
-    if (filter.descending) std::reverse(by_id.begin(), by_id.end());
-    runs = std::move(by_id);
+             {P(merger.first_id()), P(merger.last_id())}, what + ": tags"));
+    ReadTags(tags.get(), merger);
   }
   return runs;
 }
@@ -739,20 +709,21 @@ Result<RunRow> PostgresRunStore::GetRun(int64_t run) {
   const std::string what = "get " + RunName(run);
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
-      Exec(conn_.get(), std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = $1", {P(run)},
+      Exec(conn_.get(), std::string("SELECT ") + internal::kRunColumns + " FROM runs WHERE id = $1", {P(run)},
            what));
   if (PQntuples(r.get()) == 0) {
     return Status::NotFound(what + ": no run with id " + std::to_string(run));
   }
-  Result<RunRow> row = ReadRun(r.get(), 0);
+  Result<RunRow> row = internal::ReadRunRow(PgRow{r.get(), 0});
   if (!row.ok()) return row.status().WithPrefix(what);
   std::vector<RunRow> one{std::move(*row)};
+  TagMerger merger(&one);
   CDKF_ASSIGN_OR_RETURN(PgResult tags,
                         Exec(conn_.get(),
                              "SELECT run_id, key, value FROM run_tags WHERE run_id = $1 ORDER "
                              "BY key",
                              {P(run)}, what + ": tags"));
-  ReadTags(tags.get(), &one);
+  ReadTags(tags.get(), merger);
   return std::move(one.front());
 }
 
@@ -798,23 +769,12 @@ Result<std::vector<FrameRow>> PostgresRunStore::GetFrames(int64_t run,
   CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
   CDKF_ASSIGN_OR_RETURN(
       PgResult r, Exec(conn_.get(),
-                       "SELECT frame, detections, fused, tracks, tp, fp, fn, ids, processing_ms "
-                       "FROM frames WHERE run_id = $1 AND sequence = $2 ORDER BY frame",
+                       std::string("SELECT ") + internal::kFrameColumns +
+                           " FROM frames WHERE run_id = $1 AND sequence = $2 ORDER BY frame",
                        {P(run), P(sequence)}, what));
   std::vector<FrameRow> out;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
-    FrameRow f;
-    f.sequence = sequence;
-    f.frame = static_cast<int>(Int(r.get(), i, 0));
-    f.detections = static_cast<int>(Int(r.get(), i, 1));
-    f.fused = static_cast<int>(Int(r.get(), i, 2));
-    f.tracks = static_cast<int>(Int(r.get(), i, 3));
-    f.tp = CountOf(r.get(), i, 4);
-    f.fp = CountOf(r.get(), i, 5);
-    f.fn = CountOf(r.get(), i, 6);
-    f.ids = CountOf(r.get(), i, 7);
-    f.processing_ms = Real(r.get(), i, 8);
-    out.push_back(std::move(f));
+    out.push_back(internal::ReadFrameRow(PgRow{r.get(), i}, sequence));
   }
   return out;
 }
