@@ -13,7 +13,11 @@ add_library(cdkf_core
   src/assoc/hungarian.cpp
   src/assoc/munkres.cpp
   src/assoc/sparse_assignment.cpp
-  src/eval/tracking_eval.cpp
+  src/eval/tracking_eval.cpp               # the evaluation's entry points and recall sweep
+  src/eval/tracking_eval_prepare.cpp       # boxes filtered by class, gated pairs, trajectories
+  src/eval/tracking_eval_pass.cpp          # one pass at a score threshold, one frame of it
+  src/eval/tracking_eval_trajectories.cpp  # MT/PT/ML, ID switches, fragmentations of a pass
+  src/eval/tracking_eval_marks.cpp         # the final pass's marks of every box
   src/eval/coverage.cpp
   src/eval/trackeval.cpp
   src/tracker/ab3dmot.cpp
