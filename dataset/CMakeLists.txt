@@ -62,7 +62,10 @@ add_library(cdkf_dataset
   src/dataset_stats.cpp
   src/det_math.cpp
   src/rng.cpp
-  src/scene_sim.cpp
+  src/scene_sim.cpp       # the generator's public pieces and its run
+  src/scene_layout.cpp    # the road layouts
+  src/scene_traffic.cpp   # cars placed, planned, moved and brought back
+  src/scene_observe.cpp   # agent poses, occlusion, detections and labels
   src/scene_writer.cpp
   src/config.cpp
   src/learned_kf_io.cpp
