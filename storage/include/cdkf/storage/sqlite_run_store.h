@@ -34,7 +34,7 @@ struct sqlite3;
 namespace cdkf::storage {
 
 namespace internal {
-struct StatementCache;  // sqlite_run_store.cpp: the commit path's statements, prepared once
+struct StatementCache;  // sqlite_statement.h: the commit path's statements, prepared once
 }  // namespace internal
 
 struct OpenOptions {

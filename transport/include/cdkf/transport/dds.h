@@ -2,9 +2,9 @@
 //
 // The wire types are exposed as plain C++ structs (Request, Reply, FrameBatch and its parts) that
 // mirror the IDL field by field (schema/README.md, "Wire schema"); conversion to and from the
-// idlc-generated C types happens inside dds.cpp, so nothing above this adapter sees the C API, a
-// dds_return_t or a generated type. Every DDS entity is owned by one move-only RAII object whose
-// destructor calls dds_delete.
+// idlc-generated C types happens inside transport/src (dds_codec.cpp), so nothing above this
+// adapter sees the C API, a dds_return_t or a generated type. Every DDS entity is owned by one
+// move-only RAII object whose destructor calls dds_delete.
 //
 // Typical use:
 //   auto participant = Participant::Create({});            // loopback config, domain 0, "cdkf"
