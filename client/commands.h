@@ -68,6 +68,8 @@ struct TrackArgs {
   // representatives,tracks}/SSSS.txt (aggregate mode only).
   std::string dump_stages;
   bool print_config = false;
+  // Print the parameter reference of configuration files (configs/README.md) and exit.
+  bool print_config_reference = false;
   int max_boxes = 1000;  // detections per frame, all agents: the server's --max-boxes default
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);

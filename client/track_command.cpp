@@ -6,6 +6,7 @@
 #include <string>
 
 #include "cdkf/dataset/config.h"
+#include "cdkf/dataset/config_params.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "cdkf/transport/dds.h"
@@ -170,6 +171,8 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
   cmd->add_option("--config", args.config, "JSON tracker configuration (overrides --preset)")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--print-config", args.print_config, "Print the active configuration as JSON");
+  cmd->add_flag("--print-config-reference", args.print_config_reference,
+                "Print the reference of every configuration key (configs/README.md) as Markdown");
   cmd->add_option("--mode", args.mode,
                   "aggregate: all agents' boxes of a frame in one list; single: each agent alone")
       ->check(CLI::IsMember({"aggregate", "single"}));
@@ -184,6 +187,10 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
 }
 
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
+  if (args.print_config_reference) {
+    out << dataset::ConfigReference();
+    return 0;
+  }
   Result<tracker::CdkfParams> params = args.config.empty()
                                            ? dataset::PresetByName(args.preset)
                                            : dataset::LoadConfigFile(args.config);

@@ -68,6 +68,7 @@ add_library(cdkf_dataset
   src/scene_observe.cpp   # agent poses, occlusion, detections and labels
   src/scene_writer.cpp
   src/config.cpp
+  src/config_params.cpp
   src/learned_kf_io.cpp
   src/error_model_io.cpp
   src/track_confidence_io.cpp

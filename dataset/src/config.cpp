@@ -2,17 +2,15 @@
 
 #include <cmath>
 #include <cstdio>
-#include <functional>
-#include <map>
+#include <optional>
 #include <set>
+#include <variant>
 
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/bounded_json.h"
-#include "cdkf/dataset/error_model_io.h"
-#include "cdkf/dataset/learned_kf_io.h"
+#include "cdkf/dataset/config_params.h"
 #include "cdkf/dataset/text_fields.h"
-#include "cdkf/dataset/track_confidence_io.h"
 
 namespace cdkf::dataset {
 
@@ -75,9 +73,9 @@ class Reader {
       return Bad(key, "must be one of " + list + ", got \"" + s + "\"");
     });
   }
-  Status String(const char* key, std::string* out) {
+  Status Text(const char* key, bool may_be_empty, const std::string& error, std::string* out) {
     return Get(key, [&](const json& v) -> Status {
-      if (!v.is_string() || v.get<std::string>().empty()) return Bad(key, "must be a non-empty string");
+      if (!v.is_string() || (!may_be_empty && v.get<std::string>().empty())) return Bad(key, error);
       *out = v.get<std::string>();
       return Status::Ok();
     });
@@ -93,6 +91,10 @@ class Reader {
   }
   Status Bad(const std::string& key, const std::string& why) const {
     return Status::InvalidArgument(source_ + ": " + Path(key) + ": " + why);
+  }
+  // A rule's error "KEY: why" (ConfigParam::then), KEY in this object.
+  Status Failed(const Status& rule) const {
+    return Status::InvalidArgument(source_ + ": " + Path(rule.message()));
   }
 
  private:
@@ -118,94 +120,56 @@ class Reader {
   std::set<std::string> seen_;
 };
 
-Status Section(const json& doc, const char* name, const std::string& source,
-               const std::function<Status(Reader&)>& body, std::set<std::string>* seen) {
-  seen->insert(name);
-  auto it = doc.find(name);
-  if (it == doc.end()) return Status::Ok();
-  if (!it->is_object()) {
-    return Status::InvalidArgument(source + ": " + name + ": must be an object");
+// Reads one key of the table into its field, then runs the row's rule.
+Status ReadParam(Reader& r, const ConfigParam& param) {
+  struct Visitor {
+    Reader& r;
+    const char* key;
+    Status operator()(bool* b) const { return r.Bool(key, b); }
+    Status operator()(const NumberField& f) const { return r.Number(key, f.lo, f.hi, f.value); }
+    Status operator()(const IntegerField& f) const { return r.Int(key, f.lo, f.hi, f.value); }
+    Status operator()(const ChoiceField& f) const {
+      std::string name = f.get();
+      CDKF_RETURN_IF_ERROR(r.Choice(key, f.names, &name));
+      f.set(name);
+      return Status::Ok();
+    }
+    Status operator()(const SourceField& f) const {
+      std::string name = f.get();
+      CDKF_RETURN_IF_ERROR(r.Text(key, false, f.error, &name));
+      *f.named = name;
+      return Status::Ok();
+    }
+    Status operator()(const DigestField& f) const {
+      std::string ignored;  // ConfigToJson's, recomputed from the weights loaded
+      return r.Text(key, f.may_be_empty,
+                    f.may_be_empty ? "must be a string" : "must be a non-empty string", &ignored);
+    }
+  };
+  CDKF_RETURN_IF_ERROR(std::visit(Visitor{r, param.key}, param.field));
+  if (!param.then) return Status::Ok();
+  Status rule = param.then();
+  return rule.ok() ? rule : r.Failed(rule);
+}
+
+// Reads the rows [begin, end) of the table, those of one section, from the document: from the
+// document itself for the top level, else from the section's object when there is one.
+Status ReadSection(const json& doc, const std::string& source,
+                   const std::vector<ConfigParam>& params, size_t begin, size_t end) {
+  const std::string name = params[begin].section;
+  const json* obj = &doc;
+  if (!name.empty()) {
+    auto it = doc.find(name);
+    if (it == doc.end()) return Status::Ok();
+    if (!it->is_object()) {
+      return Status::InvalidArgument(source + ": " + name + ": must be an object");
+    }
+    obj = &*it;
   }
-  Reader r(*it, name, source);
-  CDKF_RETURN_IF_ERROR(body(r));
-  return r.NoUnknownKeys();
-}
-
-// The names of an enum's values in configuration files, in the order error messages list them.
-template <typename E>
-struct EnumName {
-  const char* name;
-  E value;
-};
-constexpr EnumName<tracker::AnchorWeighting> kAnchorWeightings[] = {
-    {"score", tracker::AnchorWeighting::kScore},
-    {"inverse_variance", tracker::AnchorWeighting::kInverseVariance},
-    {"best_localized", tracker::AnchorWeighting::kBestLocalized}};
-constexpr EnumName<tracker::RepresentativeRule> kRepresentativeRules[] = {
-    {"highest_score", tracker::RepresentativeRule::kHighestScore},
-    {"best_localized", tracker::RepresentativeRule::kBestLocalized},
-    {"fused", tracker::RepresentativeRule::kFused}};
-
-template <typename E, size_t N>
-const char* NameOf(const EnumName<E> (&names)[N], E value) {
-  for (const EnumName<E>& n : names)
-    if (n.value == value) return n.name;
-  return names[0].name;
-}
-
-// Reads `key` as one of the names of `names` into *out (kept when the key is absent).
-template <typename E, size_t N>
-Status EnumKey(Reader& r, const char* key, const EnumName<E> (&names)[N], E* out) {
-  std::vector<std::string> choices;
-  for (const EnumName<E>& n : names) choices.push_back(n.name);
-  std::string name = NameOf(names, *out);
-  CDKF_RETURN_IF_ERROR(r.Choice(key, choices, &name));
-  for (const EnumName<E>& n : names)
-    if (name == n.name) *out = n.value;
-  return Status::Ok();
-}
-
-// The top-level "error_model" key: "none", "builtin" or a path to a model file.
-Status ErrorModelKey(const json& doc, const std::string& source, CdkfParams* p) {
-  auto it = doc.find("error_model");
-  if (it == doc.end()) return Status::Ok();
-  if (!it->is_string() || it->get<std::string>().empty())
-    return Status::InvalidArgument(source + ": error_model: must be \"none\", \"builtin\" or a path");
-  const std::string name = it->get<std::string>();
-  if (name == "none") {
-    p->error_model.reset();
-    p->error_model_source.clear();
-    return Status::Ok();
-  }
-  if (p->error_model && name == p->error_model_source) return Status::Ok();
-  Result<DetectionErrorModel> m = name == "builtin" ? BuiltinErrorModel() : ReadErrorModel(name);
-  if (!m.ok()) return Status::InvalidArgument(source + ": error_model: " + m.status().message());
-  p->error_model = std::make_shared<DetectionErrorModel>(std::move(*m));
-  p->error_model_source = name;
-  return Status::Ok();
-}
-
-// The "confidence" section: the track confidence model ("none", "builtin" or a path) and the
-// output policy (min_probability, hold_until_confirmed).
-Status ConfidenceSection(Reader& r, CdkfParams* p) {
-  tracker::TrackConfidenceParams& c = p->confidence;
-  std::string model = c.model ? c.source : "none";
-  CDKF_RETURN_IF_ERROR(r.String("model", &model));
-  std::string ignored_sha256;  // ConfigToJson's, recomputed from the model loaded
-  CDKF_RETURN_IF_ERROR(r.String("model_sha256", &ignored_sha256));
-  // "none" switches the whole policy off, also a preset's (cdkf's): only a threshold given beside
-  // it is kept, and refused by CheckCombination.
-  if (model == "none") c = tracker::TrackConfidenceParams{};
-  CDKF_RETURN_IF_ERROR(r.Number("min_probability", 0, 1, &c.min_probability));
-  CDKF_RETURN_IF_ERROR(r.Bool("hold_until_confirmed", &c.hold_until_confirmed));
-  if (model == "none") return Status::Ok();
-  if (c.model && model == c.source) return Status::Ok();
-  Result<tracker::TrackConfidenceModel> m =
-      model == "builtin" ? BuiltinTrackConfidence() : ReadTrackConfidence(model);
-  if (!m.ok()) return r.Bad("model", m.status().message());
-  c.model = std::make_shared<tracker::TrackConfidenceModel>(std::move(*m));
-  c.source = model;
-  return Status::Ok();
+  Reader r(*obj, name, source);
+  for (size_t i = begin; i < end; ++i) CDKF_RETURN_IF_ERROR(ReadParam(r, params[i]));
+  // The top level's unknown keys are checked after every section.
+  return name.empty() ? Status::Ok() : r.NoUnknownKeys();
 }
 
 // Cross-key rules, checked once every key is read.
@@ -239,86 +203,18 @@ Status CheckCombination(const std::string& source, const CdkfParams& p) {
 }
 
 Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
-  std::set<std::string> seen{"preset", "description", "error_model", "error_model_sha256"};
-  if (auto it = doc.find("error_model_sha256"); it != doc.end() && !it->is_string()) {
-    return Status::InvalidArgument(source + ": error_model_sha256: must be a string");
+  const std::vector<ConfigParam> params = ConfigParams(p);
+  std::set<std::string> known{"preset", "description"};
+  for (size_t begin = 0, end = 0; begin < params.size(); begin = end) {
+    const std::string section = params[begin].section;
+    while (end < params.size() && params[end].section == section) {
+      known.insert(section.empty() ? params[end].key : section);
+      ++end;
+    }
+    CDKF_RETURN_IF_ERROR(ReadSection(doc, source, params, begin, end));
   }
-  CDKF_RETURN_IF_ERROR(ErrorModelKey(doc, source, p));
-  CDKF_RETURN_IF_ERROR(Section(doc, "graph_fusion", source, [&](Reader& r) -> Status {
-    CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->graph_fusion));
-    CDKF_RETURN_IF_ERROR(r.Number("ciou_threshold", -2, 1, &p->cross_agent_ciou_threshold));
-    CDKF_RETURN_IF_ERROR(r.Bool("gating", &p->cross_agent_gating));
-    CDKF_RETURN_IF_ERROR(r.Number("min_edge_weight", 0, 0.5, &p->laplacian.min_edge_weight));
-    CDKF_RETURN_IF_ERROR(r.Number("edge_scale_m", -1, 1e4, &p->laplacian.edge_scale));
-    CDKF_RETURN_IF_ERROR(r.Number("cross_agent_factor", 0, 1e3, &p->laplacian.cross_agent_factor));
-    CDKF_RETURN_IF_ERROR(r.Number("anchor_weight", 0, 1e6, &p->laplacian.anchor_weight));
-    CDKF_RETURN_IF_ERROR(EnumKey(r, "anchor_weighting", kAnchorWeightings, &p->anchor_weighting));
-    CDKF_RETURN_IF_ERROR(r.Number("consistency_gate", 0, 1e6, &p->consistency_gate));
-    CDKF_RETURN_IF_ERROR(r.Number("disputed_score_factor", 0, 1, &p->disputed_score_factor));
-    return r.Number("regularization", 1e-9, 1e3, &p->laplacian.regularization);
-  }, &seen));
-  CDKF_RETURN_IF_ERROR(Section(doc, "clustering", source, [&](Reader& r) -> Status {
-    CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->clustering));
-    CDKF_RETURN_IF_ERROR(r.Number("eps_m", 0, 100, &p->dbscan_eps));
-    CDKF_RETURN_IF_ERROR(r.Int("min_points", 1, 100, &p->dbscan_min_points));
-    CDKF_RETURN_IF_ERROR(EnumKey(r, "representative", kRepresentativeRules, &p->representative));
-    return r.Bool("confidence_boost", &p->confidence_boost);
-  }, &seen));
-  CDKF_RETURN_IF_ERROR(Section(doc, "tracker", source, [&](Reader& r) -> Status {
-    std::string motion = p->tracker.motion == tracker::MotionModel::kLearned ? "learned" : "cv";
-    CDKF_RETURN_IF_ERROR(r.Choice("motion", {"cv", "learned"}, &motion));
-    std::string weights = p->tracker.learned_source.empty() ? "builtin" : p->tracker.learned_source;
-    CDKF_RETURN_IF_ERROR(r.String("weights", &weights));
-    std::string ignored_sha256;  // ConfigToJson's, recomputed from the weights loaded
-    CDKF_RETURN_IF_ERROR(r.String("weights_sha256", &ignored_sha256));
-    if (motion == "learned") {
-      if (!p->tracker.learned || weights != p->tracker.learned_source) {
-        Result<filter::LearnedKfWeights> w = weights == "builtin"         ? BuiltinLearnedKf()
-                                             : weights == "builtin-noise" ? BuiltinLearnedKfNoise()
-                                                                          : ReadLearnedKf(weights);
-        if (!w.ok()) return r.Bad("weights", w.status().message());
-        p->tracker.learned = std::make_shared<filter::LearnedKfWeights>(std::move(*w));
-      }
-      p->tracker.motion = tracker::MotionModel::kLearned;
-    } else {
-      p->tracker.motion = tracker::MotionModel::kConstantVelocity;
-      p->tracker.learned.reset();
-    }
-    p->tracker.learned_source = weights;
-    std::string affinity = p->tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou";
-    CDKF_RETURN_IF_ERROR(r.Choice("affinity", {"giou", "ciou"}, &affinity));
-    p->tracker.affinity = affinity == "ciou" ? tracker::Affinity::kCiou3d : tracker::Affinity::kGiou3d;
-    CDKF_RETURN_IF_ERROR(r.Number("threshold", -2, 1, &p->tracker.giou_threshold));
-    CDKF_RETURN_IF_ERROR(r.Bool("gating", &p->tracker.gating));
-    if (p->tracker.gating && p->tracker.affinity != tracker::Affinity::kCiou3d) {
-      return r.Bad("gating", "spatial gating needs \"affinity\": \"ciou\"");
-    }
-    CDKF_RETURN_IF_ERROR(r.Int("min_hits", 0, 1000, &p->tracker.min_hits));
-    CDKF_RETURN_IF_ERROR(r.Int("max_age", 1, 1000, &p->tracker.max_age));
-    CDKF_RETURN_IF_ERROR(r.Number("p0_box", 1e-9, 1e9, &p->tracker.p0_box));
-    CDKF_RETURN_IF_ERROR(r.Number("p0_velocity", 1e-9, 1e9, &p->tracker.p0_velocity));
-    CDKF_RETURN_IF_ERROR(r.Number("q_box", 1e-12, 1e9, &p->tracker.q_box));
-    CDKF_RETURN_IF_ERROR(r.Number("q_velocity", 1e-12, 1e9, &p->tracker.q_velocity));
-    std::string noise = p->tracker.per_detection_noise ? "error_model" : "fixed";
-    CDKF_RETURN_IF_ERROR(r.Choice("noise", {"fixed", "error_model"}, &noise));
-    p->tracker.per_detection_noise = noise == "error_model";
-    CDKF_RETURN_IF_ERROR(r.Number("noise_scale", 1e-6, 1e6, &p->tracker.noise_scale));
-    CDKF_RETURN_IF_ERROR(r.Bool("cascade", &p->cascade));
-    return r.Number("r", 1e-9, 1e9, &p->tracker.r);
-  }, &seen));
-  CDKF_RETURN_IF_ERROR(Section(doc, "wavelet", source, [&](Reader& r) -> Status {
-    CDKF_RETURN_IF_ERROR(r.Bool("enabled", &p->tracker.wavelet.enabled));
-    CDKF_RETURN_IF_ERROR(r.Int("window", 4, 1024, &p->tracker.wavelet.window));
-    CDKF_RETURN_IF_ERROR(r.Int("levels", 1, 10, &p->tracker.wavelet.levels));
-    CDKF_RETURN_IF_ERROR(r.Number("alpha", 0, 100, &p->tracker.wavelet.alpha));
-    CDKF_RETURN_IF_ERROR(r.Bool("feedback", &p->tracker.wavelet.feedback));
-    return r.Bool("detrend", &p->tracker.wavelet.detrend);
-  }, &seen));
-  CDKF_RETURN_IF_ERROR(Section(doc, "confidence", source, [&](Reader& r) -> Status {
-    return ConfidenceSection(r, p);
-  }, &seen));
   for (auto it = doc.begin(); it != doc.end(); ++it) {
-    if (!seen.count(it.key())) return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
+    if (!known.count(it.key())) return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
   }
   return CheckCombination(source, *p);
 }
@@ -377,64 +273,29 @@ Result<CdkfParams> LoadConfigFile(const std::string& path) {
 }
 
 std::string ConfigToJson(const CdkfParams& p) {
-  json doc = {
-      {"error_model", p.error_model ? p.error_model_source : std::string("none")},
-      {"graph_fusion",
-       {{"enabled", p.graph_fusion},
-        {"ciou_threshold", p.cross_agent_ciou_threshold},
-        {"gating", p.cross_agent_gating},
-        {"min_edge_weight", p.laplacian.min_edge_weight},
-        {"edge_scale_m", p.laplacian.edge_scale},
-        {"cross_agent_factor", p.laplacian.cross_agent_factor},
-        {"anchor_weight", p.laplacian.anchor_weight},
-        {"anchor_weighting", NameOf(kAnchorWeightings, p.anchor_weighting)},
-        {"consistency_gate", p.consistency_gate},
-        {"disputed_score_factor", p.disputed_score_factor},
-        {"regularization", p.laplacian.regularization}}},
-      {"clustering",
-       {{"enabled", p.clustering},
-        {"eps_m", p.dbscan_eps},
-        {"min_points", p.dbscan_min_points},
-        {"representative", NameOf(kRepresentativeRules, p.representative)},
-        {"confidence_boost", p.confidence_boost}}},
-      {"tracker",
-       {{"motion", p.tracker.motion == tracker::MotionModel::kLearned ? "learned" : "cv"},
-        {"weights", p.tracker.learned_source.empty() ? "builtin" : p.tracker.learned_source},
-        {"affinity", p.tracker.affinity == tracker::Affinity::kCiou3d ? "ciou" : "giou"},
-        {"threshold", p.tracker.giou_threshold},
-        {"gating", p.tracker.gating},
-        {"min_hits", p.tracker.min_hits},
-        {"max_age", p.tracker.max_age},
-        {"p0_box", p.tracker.p0_box},
-        {"p0_velocity", p.tracker.p0_velocity},
-        {"q_box", p.tracker.q_box},
-        {"q_velocity", p.tracker.q_velocity},
-        {"noise", p.tracker.per_detection_noise ? "error_model" : "fixed"},
-        {"noise_scale", p.tracker.noise_scale},
-        {"cascade", p.cascade},
-        {"r", p.tracker.r}}},
-      {"wavelet",
-       {{"enabled", p.tracker.wavelet.enabled},
-        {"window", p.tracker.wavelet.window},
-        {"levels", p.tracker.wavelet.levels},
-        {"alpha", p.tracker.wavelet.alpha},
-        {"feedback", p.tracker.wavelet.feedback},
-        {"detrend", p.tracker.wavelet.detrend}}}};
-  if (p.error_model) {
-    Result<std::string> sha = ErrorModelSha256(p.error_model_source);
-    if (sha.ok()) doc["error_model_sha256"] = *sha;
-  }
-  if (p.confidence.model) {  // left out when off, so that a configuration without it is unchanged
-    doc["confidence"] = {{"model", p.confidence.source},
-                         {"min_probability", p.confidence.min_probability},
-                         {"hold_until_confirmed", p.confidence.hold_until_confirmed}};
-    Result<std::string> sha = TrackConfidenceSha256(p.confidence.source);
-    if (sha.ok()) doc["confidence"]["model_sha256"] = *sha;
-  }
-  if (p.tracker.motion == tracker::MotionModel::kLearned) {
-    Result<std::string> sha =
-        LearnedKfSha256(p.tracker.learned_source.empty() ? "builtin" : p.tracker.learned_source);
-    if (sha.ok()) doc["tracker"]["weights_sha256"] = *sha;
+  struct Visitor {
+    std::optional<json> operator()(bool* b) const { return json(*b); }
+    std::optional<json> operator()(const NumberField& f) const { return json(*f.value); }
+    std::optional<json> operator()(const IntegerField& f) const { return json(*f.value); }
+    std::optional<json> operator()(const ChoiceField& f) const { return json(f.get()); }
+    std::optional<json> operator()(const SourceField& f) const { return json(f.get()); }
+    std::optional<json> operator()(const DigestField& f) const {
+      std::optional<std::string> sha = f.get();
+      if (!sha) return std::nullopt;
+      return json(*sha);
+    }
+  };
+  CdkfParams read = p;  // the table binds a struct it may set; writing only reads it
+  json doc = json::object();
+  for (const ConfigParam& param : ConfigParams(&read)) {
+    if (param.written && !param.written()) continue;
+    std::optional<json> value = std::visit(Visitor{}, param.field);
+    if (!value) continue;
+    if (*param.section) {
+      doc[param.section][param.key] = std::move(*value);
+    } else {
+      doc[param.key] = std::move(*value);
+    }
   }
   return doc.dump(2) + "\n";
 }

@@ -1,5 +1,6 @@
-// cdkf track's configuration options in-process: --print-config, --config errors, every preset
-// on the bundled 2-agent sample, and eval of the cdkf preset's output.
+// cdkf track's configuration options in-process: --print-config, --print-config-reference,
+// --config errors, every preset on the bundled 2-agent sample, and eval of the cdkf preset's
+// output.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -10,6 +11,7 @@
 #include <string>
 
 #include "cdkf/dataset/config.h"
+#include "cdkf/dataset/config_params.h"
 #include "commands.h"
 #include "test_env.h"
 
@@ -30,6 +32,15 @@ TrackArgs SampleTrack(const std::string& out) {
 
 bool Contains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
+}
+
+TEST(TrackConfigCliTest, PrintConfigReferencePrintsTheGeneratedReference) {
+  TrackArgs a;
+  a.print_config_reference = true;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(a, out, err), 0) << err.str();
+  EXPECT_EQ(out.str(), dataset::ConfigReference());
+  EXPECT_EQ(err.str(), "");
 }
 
 TEST(TrackConfigCliTest, PrintConfigWithoutDetPrintsParsableJson) {
