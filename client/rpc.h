@@ -23,6 +23,7 @@
 
 #include "cdkf/protocol/announcement.h"
 #include "cdkf/protocol/messages.h"
+#include "cdkf/protocol/request_kinds.h"
 #include "cdkf/protocol/server_probe.h"
 #include "cdkf/status.h"
 #include "cdkf/transport/dds.h"
@@ -46,10 +47,11 @@ class Session {
   Result<transport::Reply> Call(transport::Request request);
 
   // A typed request and its typed reply; Corruption naming the field for a malformed reply.
+  // The reply type is the request's row in the table of request kinds (protocol/request_kinds.h).
   template <typename Request>
-  Result<typename Request::Reply> Ask(const Request& request) {
+  Result<protocol::ReplyOf<Request>> Ask(const Request& request) {
     CDKF_ASSIGN_OR_RETURN(transport::Reply reply, Call(protocol::EncodeRequest(request)));
-    return protocol::DecodeReply<typename Request::Reply>(reply);
+    return protocol::DecodeReply<protocol::ReplyOf<Request>>(reply);
   }
 
   // A request whose work outlasts the timeout (EndRun: the run's evaluation, up to the server's
@@ -59,21 +61,21 @@ class Session {
   // waited. IoError when neither the reply nor a probe's answer comes within the timeout and
   // its retries (no server), or when `still_working` says no (the message names why).
   template <typename Request, typename Probe>
-  Result<typename Request::Reply> AskAwaiting(
+  Result<protocol::ReplyOf<Request>> AskAwaiting(
       const Request& request, const Probe& probe,
-      const std::function<Status(const typename Probe::Reply&)>& still_working,
+      const std::function<Status(const protocol::ReplyOf<Probe>&)>& still_working,
       const std::function<void(double)>& on_wait) {
     CDKF_ASSIGN_OR_RETURN(transport::Reply reply,
                           CallAwaiting(protocol::EncodeRequest(request),
                                        protocol::EncodeRequest(probe),
                                        [&](const transport::Reply& r) -> Status {
                                          CDKF_ASSIGN_OR_RETURN(
-                                             typename Probe::Reply p,
-                                             protocol::DecodeReply<typename Probe::Reply>(r));
+                                             protocol::ReplyOf<Probe> p,
+                                             protocol::DecodeReply<protocol::ReplyOf<Probe>>(r));
                                          return still_working(p);
                                        },
                                        on_wait));
-    return protocol::DecodeReply<typename Request::Reply>(reply);
+    return protocol::DecodeReply<protocol::ReplyOf<Request>>(reply);
   }
   Result<transport::Reply> CallAwaiting(transport::Request request, transport::Request probe,
                                         const std::function<Status(const transport::Reply&)>& ok,

@@ -53,9 +53,9 @@ inline int Fail(std::ostream& err, const char* cmd, const Status& s) {
 // Sends one typed request (protocol/messages.h) and puts its reply in *out. Returns kExitOk, or
 // the failure's exit code (ExitCodeOf) after printing "cdkf <cmd>: <message>".
 template <typename Request>
-int Ask(Session& session, const Request& request, const char* cmd, typename Request::Reply* out,
+int Ask(Session& session, const Request& request, const char* cmd, protocol::ReplyOf<Request>* out,
         std::ostream& err) {
-  Result<typename Request::Reply> reply = session.Ask(request);
+  Result<protocol::ReplyOf<Request>> reply = session.Ask(request);
   if (!reply.ok()) {
     err << "cdkf " << cmd << ": " << reply.status().message() << "\n";
     return ExitCodeOf(reply.status());

@@ -220,7 +220,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ByteReader in(data, size);
   Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(":memory:");
   CDKF_FUZZ_CHECK(store.ok(), store.status().message());
-  server::TrackingService service(std::move(*store), "fuzz", FuzzLimits());
+  server::TrackingService service(std::make_unique<storage::SqliteRunStore>(std::move(*store)),
+                                  "fuzz", FuzzLimits());
 
   int64_t runs[2] = {0, 0};
   int64_t next_batch[2] = {0, 0};

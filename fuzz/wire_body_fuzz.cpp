@@ -8,6 +8,7 @@
 
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/protocol/messages.h"
+#include "cdkf/protocol/request_kinds.h"
 #include "fuzz_support.h"
 
 namespace {
@@ -17,7 +18,7 @@ using namespace cdkf;
 template <typename T>
 void Request(const std::string& body) {
   transport::Request wire;
-  wire.kind = static_cast<int32_t>(T::kKind);
+  wire.kind = static_cast<int32_t>(protocol::RequestTraits<T>::kKind);
   wire.run_id = 3;
   wire.body = body;
   Result<T> r = protocol::DecodeRequest<T>(wire);
@@ -33,26 +34,21 @@ template <typename T>
 void Reply(const std::string& body) {
   transport::Reply wire;
   wire.body = body;
-  Result<typename T::Reply> r = protocol::DecodeReply<typename T::Reply>(wire);
+  Result<protocol::ReplyOf<T>> r = protocol::DecodeReply<protocol::ReplyOf<T>>(wire);
   if (!r.ok()) {
     CDKF_FUZZ_CHECK(r.status().code() == Status::Code::kCorruption, r.status().ToString());
   }
-}
-
-template <typename... T>
-void Each(const std::string& body) {
-  (Request<T>(body), ...);
-  (Reply<T>(body), ...);
 }
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string body(reinterpret_cast<const char*>(data), size);
-  Each<protocol::BeginRunRequest, protocol::EndRunRequest, protocol::AbortRequest,
-       protocol::QueryRunsRequest, protocol::SummaryRequest, protocol::UpdateRunRequest,
-       protocol::DeleteRunRequest, protocol::StatusRequest, protocol::TracksRequest,
-       protocol::ResumeRequest, protocol::InputsRequest>(body);
+  protocol::ForEachKind([&](auto kind) {  // every row of the table of request kinds
+    using T = typename decltype(kind)::type;
+    Request<T>(body);
+    Reply<T>(body);
+  });
   transport::Request addressed;
   addressed.body = body;
   (void)protocol::AddresseeOf(addressed);

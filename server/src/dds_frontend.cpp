@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cdkf/mutex.h"
+#include "cdkf/protocol/request_kinds.h"
 #include "cdkf/protocol/server_probe.h"
 #include "cdkf/server/peer_check.h"
 #include "cdkf/server/serial_executor.h"
@@ -25,7 +26,6 @@ namespace {
 using transport::FrameBatch;
 using transport::Reply;
 using transport::Request;
-using transport::RequestKind;
 using Clock = std::chrono::steady_clock;
 
 constexpr auto kPoll = std::chrono::milliseconds(200);
@@ -209,7 +209,7 @@ struct DdsFrontend::Impl {
   struct Commit {
     Reply reply;
     transport::Sender to;  // whom to answer
-    std::optional<TrackingService::Tracked> tracked;
+    std::optional<TrackedBatch> tracked;
     std::optional<TrackingService::Ending> ending;
     Clock::time_point received;  // the batch or EndRun taken from DDS
     Clock::time_point handed;    // handed to the committer
@@ -350,22 +350,20 @@ struct DdsFrontend::Impl {
   }
 
   // --shared: whether this server answers `req`, so that one server does (server/README.md,
-  // "Several servers"). EndRun, Abort and Resume concern a run in progress: its holder answers
-  // them; a run no server holds (interrupted: its holder died and its lease ran out) is the
-  // addressee's. Every other request is the addressee's. A request that names no server (a
-  // client of an earlier version) goes by the sender's GUID over the live servers (Chosen),
-  // which can pick none or two while the servers' lists differ.
-  bool Answers(const Request& req, RequestKind kind, const transport::Sender& sender) {
-    const bool of_run = kind == RequestKind::kEndRun || kind == RequestKind::kAbort ||
-                        kind == RequestKind::kResume;
+  // "Several servers"), as its kind's RunHolder says (protocol/request_kinds.h). EndRun, Abort and
+  // Resume concern a run in progress: its holder answers them; a run no server holds
+  // (interrupted: its holder died and its lease ran out) is the addressee's. Every other request
+  // is the addressee's. A request that names no server (a client of an earlier version) goes by
+  // the sender's GUID over the live servers (Chosen), which can pick none or two while the
+  // servers' lists differ.
+  bool Answers(const Request& req, protocol::RunHolder holder, const transport::Sender& sender) {
     const bool held = service->HoldsRun(req.run_id);
     const std::string to = protocol::AddresseeOf(req);
     if (to.empty()) {
       if (held) return true;
-      return kind == RequestKind::kEndRun || kind == RequestKind::kAbort ? false
-                                                                          : Chosen(sender);
+      return holder == protocol::RunHolder::kHolderOnly ? false : Chosen(sender);
     }
-    if (of_run) {
+    if (holder != protocol::RunHolder::kNone) {
       if (held) return true;
       // Held by another server (its holder answers), or free: then the addressee answers.
       return to == me && !service->RunningInStore(req.run_id);
@@ -373,46 +371,54 @@ struct DdsFrontend::Impl {
     return to == me;
   }
 
-  // Short requests are answered here; EndRun and Resume go behind the run's earlier jobs.
+  // Each request where its kind's Lane says (protocol/request_kinds.h); a kind no row has is
+  // answered at once (an error).
   void OnRequest(const Request& req, const transport::Sender& sender) {
     const std::optional<Caller> from = CallerOf(sender);
     if (!from) return;
-    const auto kind = static_cast<RequestKind>(req.kind);
-    if (options.shared && !Answers(req, kind, sender)) return;
-    if (kind == RequestKind::kEndRun) {
-      const Clock::time_point received = Clock::now();
-      // Queued behind the run's batches on its worker executor, then evaluated on the evaluation
-      // executor, keyed by run as well: a long run's evaluation (about 360 ms for the 7,105
-      // frames of the V2V4Real train split) holds up neither its worker nor other runs' batches.
-      // On the workers it raised the batch latency of 8 clients by a third (server/README.md).
-      // A large run's evaluation is heavy work: it cannot take every evaluation thread, so a
-      // small run's EndRun is evaluated at once (its cost is known once its batches are tracked).
-      runs.Submit(req.run_id, [this, req, sender, from, received] {
-        const SerialExecutor::Weight weight =
-            service->EvaluationCost(req.run_id) > options.heavy_eval_cost
-                ? SerialExecutor::Weight::kHeavy
-                : SerialExecutor::Weight::kLight;
-        evaluations.Submit(
-            req.run_id,
-            [this, req, sender, from, received] { EvaluateEnd(req, sender, *from, received); },
-            weight);
-      });
-    } else if (kind == RequestKind::kResume || kind == RequestKind::kAbort ||
-               kind == RequestKind::kDeleteRun) {
-      // A replay of a long run takes up to a second: not on this thread. An abort goes behind
-      // the run's jobs too, so that it cannot pass a resume of the same run, and so does a
-      // delete (of a long run: a tenth of a second of cascading deletes).
-      runs.Submit(req.run_id,
-                  [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
-    } else if (kind == RequestKind::kQueryRuns || kind == RequestKind::kTracks ||
-               kind == RequestKind::kInputs) {
-      // A listing of many runs, the tracks of a long run, or its stored inputs (decoded from
-      // every batch) read much of the store: not on
-      // this thread, which answers status, BeginRun and the other short requests meanwhile.
-      queries.Submit(ClientKey(sender),
-                     [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
-    } else {
-      Send(handlers.Handle(req, *from), sender);
+    const protocol::KindInfo* kind = protocol::FindKind(req.kind);
+    if (options.shared &&
+        !Answers(req, kind ? kind->holder : protocol::RunHolder::kNone, sender)) {
+      return;
+    }
+    switch (kind ? kind->lane : protocol::Lane::kRequestThread) {
+      case protocol::Lane::kEndRun: {
+        const Clock::time_point received = Clock::now();
+        // Queued behind the run's batches on its worker executor, then evaluated on the
+        // evaluation executor, keyed by run as well: a long run's evaluation holds up neither its
+        // worker nor other runs' batches (benchmarks/README.md, "Server: measurements behind the
+        // design"). A large run's evaluation is heavy work: it cannot take every evaluation
+        // thread, so a small run's EndRun is evaluated at once (its cost is known once its
+        // batches are tracked).
+        runs.Submit(req.run_id, [this, req, sender, from, received] {
+          const SerialExecutor::Weight weight =
+              service->EvaluationCost(req.run_id) > options.heavy_eval_cost
+                  ? SerialExecutor::Weight::kHeavy
+                  : SerialExecutor::Weight::kLight;
+          evaluations.Submit(
+              req.run_id,
+              [this, req, sender, from, received] { EvaluateEnd(req, sender, *from, received); },
+              weight);
+        });
+        return;
+      }
+      case protocol::Lane::kRunJobs:
+        // A replay of a long run takes up to a second: not on this thread. An abort goes behind
+        // the run's jobs too, so that it cannot pass a resume of the same run, and so does a
+        // delete (of a long run: a tenth of a second of cascading deletes).
+        runs.Submit(req.run_id,
+                    [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
+        return;
+      case protocol::Lane::kQueries:
+        // A listing of many runs, the tracks of a long run, or its stored inputs (decoded from
+        // every batch) read much of the store: not on this thread, which answers status,
+        // BeginRun and the other short requests meanwhile.
+        queries.Submit(ClientKey(sender),
+                       [this, req, sender, from] { Send(handlers.Handle(req, *from), sender); });
+        return;
+      case protocol::Lane::kRequestThread:
+        Send(handlers.Handle(req, *from), sender);
+        return;
     }
   }
 
@@ -432,7 +438,7 @@ struct DdsFrontend::Impl {
         Fail(&r, frames.status(), "batch " + std::to_string(b.batch) + ": ");
         return Send(r, sender);
       }
-      Result<TrackingService::Tracked> t = service->TrackBatch(b.run_id, b.batch, *frames, from);
+      Result<TrackedBatch> t = service->TrackBatch(b.run_id, b.batch, *frames, from);
       if (!t.ok()) {
         Fail(&r, t.status());
         return Send(r, sender);

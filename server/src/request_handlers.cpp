@@ -2,12 +2,22 @@
 
 #include <algorithm>
 #include <exception>
+#include <optional>
+#include <type_traits>
 
+#include "cdkf/protocol/request_kinds.h"
 #include "cdkf/protocol/run_query.h"
 
 namespace cdkf::server {
 
 namespace {
+
+// The sender of a request with the run credential the request presents.
+Caller Presenting(const Caller& from, const std::string& credential) {
+  Caller caller = from;
+  caller.credential = credential;
+  return caller;
+}
 
 // Decodes the request as Req, runs the handler, encodes its reply.
 template <typename Req, typename Handler>
@@ -18,7 +28,7 @@ transport::Reply Serve(const transport::Request& request, Handler&& handler) {
     Fail(&reply, decoded.status());
     return reply;
   }
-  Result<typename Req::Reply> answer = handler(*decoded);
+  Result<protocol::ReplyOf<Req>> answer = handler(*decoded);
   if (!answer.ok()) {
     Fail(&reply, answer.status());
     return reply;
@@ -43,41 +53,22 @@ void Fail(transport::Reply* reply, const cdkf::Status& status, const std::string
 }
 
 transport::Reply RequestHandlers::Handle(const transport::Request& request, const Caller& from) {
-  using protocol::RequestKind;
   try {
-    switch (static_cast<RequestKind>(request.kind)) {
-      case RequestKind::kBeginRun:
-        return Serve<protocol::BeginRunRequest>(
-            request, [&](const auto& r) { return BeginRun(r, from, request.request_id); });
-      case RequestKind::kAbort:
-        return Serve<protocol::AbortRequest>(request,
-                                             [&](const auto& r) { return Abort(r, from); });
-      case RequestKind::kQueryRuns:
-        return Serve<protocol::QueryRunsRequest>(request,
-                                                 [&](const auto& r) { return QueryRuns(r, from); });
-      case RequestKind::kSummary:
-        return Serve<protocol::SummaryRequest>(request,
-                                               [&](const auto& r) { return Summary(r, from); });
-      case RequestKind::kStatus:
-        return Serve<protocol::StatusRequest>(request, [&](const auto& r) { return Status(r); });
-      case RequestKind::kTracks:
-        return Serve<protocol::TracksRequest>(request,
-                                              [&](const auto& r) { return Tracks(r, from); });
-      case RequestKind::kInputs:
-        return Serve<protocol::InputsRequest>(request,
-                                              [&](const auto& r) { return Inputs(r, from); });
-      case RequestKind::kResume:
-        return Serve<protocol::ResumeRequest>(request,
-                                              [&](const auto& r) { return Resume(r, from); });
-      case RequestKind::kUpdateRun:
-        return Serve<protocol::UpdateRunRequest>(request,
-                                                 [&](const auto& r) { return UpdateRun(r, from); });
-      case RequestKind::kDeleteRun:
-        return Serve<protocol::DeleteRunRequest>(request,
-                                                 [&](const auto& r) { return DeleteRun(r, from); });
-      case RequestKind::kEndRun:
-        break;  // queued behind the run's batches by the front end, never handled here
-    }
+    std::optional<transport::Reply> reply;
+    protocol::VisitKind(request.kind, [&](auto kind) {
+      using Req = typename decltype(kind)::type;
+      // EndRun is queued behind the run's batches by the front end, never handled here.
+      if constexpr (protocol::RequestTraits<Req>::kLane != protocol::Lane::kEndRun) {
+        reply = Serve<Req>(request, [&](const Req& r) {
+          if constexpr (std::is_same_v<Req, protocol::BeginRunRequest>) {
+            return Answer(r, from, request.request_id);
+          } else {
+            return Answer(r, from);
+          }
+        });
+      }
+    });
+    if (reply) return std::move(*reply);
   } catch (const std::exception& e) {  // e.g. bad_alloc: answer, and keep serving
     transport::Reply reply = ReplyTo(request);
     Fail(&reply, Status::Internal(std::string("internal error: ") + e.what()));
@@ -89,8 +80,8 @@ transport::Reply RequestHandlers::Handle(const transport::Request& request, cons
   return reply;
 }
 
-Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginRunRequest& r,
-                                                          const Caller& from, int64_t request_id) {
+Result<protocol::BeginRunReply> RequestHandlers::Answer(const protocol::BeginRunRequest& r,
+                                                        const Caller& from, int64_t request_id) {
   // Keyed by the participant, not the identity: two processes of one identity are two clients.
   const std::pair<std::string, int64_t> sender{from.client_id, request_id};
   if (auto it = begun_.find(sender); it != begun_.end()) return it->second;
@@ -134,12 +125,10 @@ Result<protocol::BeginRunReply> RequestHandlers::BeginRun(const protocol::BeginR
   return reply;
 }
 
-Result<protocol::AbortReply> RequestHandlers::Abort(const protocol::AbortRequest& r,
-                                                    const Caller& from) {
+Result<protocol::AbortReply> RequestHandlers::Answer(const protocol::AbortRequest& r,
+                                                     const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayChange(r.run_id, from, "abort run " + std::to_string(r.run_id)));
-  Caller caller = from;
-  caller.credential = r.credential;
-  CDKF_RETURN_IF_ERROR(ctx_.service->AbortRun(r.run_id, r.reason, caller));
+  CDKF_RETURN_IF_ERROR(ctx_.service->AbortRun(r.run_id, r.reason, Presenting(from, r.credential)));
   return protocol::AbortReply{};
 }
 
@@ -178,30 +167,27 @@ class ServiceReader final : public protocol::RunReader {
 
 }  // namespace
 
-Result<protocol::UpdateRunReply> RequestHandlers::UpdateRun(const protocol::UpdateRunRequest& r,
-                                                            const Caller& from) {
+Result<protocol::UpdateRunReply> RequestHandlers::Answer(const protocol::UpdateRunRequest& r,
+                                                         const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
-  Caller caller = from;
-  caller.credential = r.credential;
   storage::RunMetadataChange change;
   change.set_tags = r.set_tags;
   change.remove_tags = r.remove_tags;
   change.note = r.note;
-  CDKF_ASSIGN_OR_RETURN(storage::RunRow row, ctx_.service->UpdateRun(r.run_id, change, caller));
+  CDKF_ASSIGN_OR_RETURN(storage::RunRow row,
+                        ctx_.service->UpdateRun(r.run_id, change, Presenting(from, r.credential)));
   return protocol::UpdateRunReply{std::move(row)};
 }
 
-Result<protocol::DeleteRunReply> RequestHandlers::DeleteRun(const protocol::DeleteRunRequest& r,
-                                                            const Caller& from) {
+Result<protocol::DeleteRunReply> RequestHandlers::Answer(const protocol::DeleteRunRequest& r,
+                                                         const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
-  Caller caller = from;
-  caller.credential = r.credential;
-  CDKF_RETURN_IF_ERROR(ctx_.service->DeleteRun(r.run_id, caller));
+  CDKF_RETURN_IF_ERROR(ctx_.service->DeleteRun(r.run_id, Presenting(from, r.credential)));
   return protocol::DeleteRunReply{};
 }
 
-Result<protocol::QueryRunsReply> RequestHandlers::QueryRuns(const protocol::QueryRunsRequest& r,
-                                                            const Caller& from) {
+Result<protocol::QueryRunsReply> RequestHandlers::Answer(const protocol::QueryRunsRequest& r,
+                                                         const Caller& from) {
   if (r.listing) {
     ServiceReader reader(*ctx_.service);
     const bool all = !ctx_.private_runs || from.local;
@@ -220,8 +206,8 @@ Result<protocol::QueryRunsReply> RequestHandlers::QueryRuns(const protocol::Quer
   return protocol::QueryRunsReply{std::move(runs)};
 }
 
-Result<protocol::SummaryReply> RequestHandlers::Summary(const protocol::SummaryRequest& r,
-                                                        const Caller& from) {
+Result<protocol::SummaryReply> RequestHandlers::Answer(const protocol::SummaryRequest& r,
+                                                       const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
   protocol::SummaryReply reply;
   CDKF_ASSIGN_OR_RETURN(reply.run, ctx_.service->GetRun(r.run_id));
@@ -232,12 +218,13 @@ Result<protocol::SummaryReply> RequestHandlers::Summary(const protocol::SummaryR
   return reply;
 }
 
-Result<protocol::StatusReply> RequestHandlers::Status(const protocol::StatusRequest&) {
+Result<protocol::StatusReply> RequestHandlers::Answer(const protocol::StatusRequest&,
+                                                      const Caller&) {
   return protocol::StatusReply{ctx_.version, ctx_.service->ActiveRuns(), ctx_.workers,
                                ctx_.stages->Read()};
 }
 
-Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequest& r,
+Result<protocol::TracksReply> RequestHandlers::Answer(const protocol::TracksRequest& r,
                                                       const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
   std::optional<int> frame;
@@ -247,7 +234,7 @@ Result<protocol::TracksReply> RequestHandlers::Tracks(const protocol::TracksRequ
   return protocol::TracksReply{std::move(tracks)};
 }
 
-Result<protocol::InputsReply> RequestHandlers::Inputs(const protocol::InputsRequest& r,
+Result<protocol::InputsReply> RequestHandlers::Answer(const protocol::InputsRequest& r,
                                                       const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
   protocol::InputsReply reply;
@@ -259,12 +246,11 @@ Result<protocol::InputsReply> RequestHandlers::Inputs(const protocol::InputsRequ
   return reply;
 }
 
-Result<protocol::ResumeReply> RequestHandlers::Resume(const protocol::ResumeRequest& r,
+Result<protocol::ResumeReply> RequestHandlers::Answer(const protocol::ResumeRequest& r,
                                                       const Caller& from) {
   CDKF_RETURN_IF_ERROR(MayChange(r.run_id, from, "resume run " + std::to_string(r.run_id)));
-  Caller caller = from;
-  caller.credential = r.credential;
-  CDKF_ASSIGN_OR_RETURN(ResumePoint p, ctx_.service->ResumeRun(r.run_id, caller));
+  CDKF_ASSIGN_OR_RETURN(ResumePoint p,
+                        ctx_.service->ResumeRun(r.run_id, Presenting(from, r.credential)));
   return protocol::ResumeReply{p.next_batch, p.frames_committed, p.sequence, p.frame, p.replayed};
 }
 

@@ -1,9 +1,8 @@
-// RequestHandlers: the answer to each request kind, one function each, on typed messages
-// (protocol/messages.h): nothing here sees a JSON body. Handle() decodes a wire Request, calls
-// its handler and encodes the Reply; the DDS front end calls it on its request thread for the
-// short kinds, on the queries executor for listings and tracks (they read much of the store),
-// and on the run's executor for Resume (a replay can take a second). EndRun is not here: it is
-// queued behind the run's batches and answered by the committer (dds_frontend.cpp).
+// RequestHandlers: the answer to each request kind, one Answer overload each, on typed messages
+// (protocol/messages.h): nothing here sees a JSON body. Handle() decodes a wire Request as the
+// table of request kinds (protocol/request_kinds.h) says, calls its Answer and encodes the
+// Reply; the DDS front end calls it where the kind's Lane says (dds_frontend.cpp). EndRun is not
+// here: it is queued behind the run's batches and answered by the committer.
 //
 // Thread-compatible: BeginRun's memory of begun runs (by request id and by request key) is for
 // the request thread only; the other handlers keep no state and may run on any thread. The caller
@@ -40,20 +39,20 @@ class RequestHandlers {
   // wrote it (its participant GUID and identity, without a credential): what a run's owner is.
   transport::Reply Handle(const transport::Request& request, const Caller& from);
 
-  Result<protocol::BeginRunReply> BeginRun(const protocol::BeginRunRequest& r, const Caller& from,
-                                           int64_t request_id);
-  Result<protocol::AbortReply> Abort(const protocol::AbortRequest& r, const Caller& from);
-  Result<protocol::QueryRunsReply> QueryRuns(const protocol::QueryRunsRequest& r,
-                                             const Caller& from);
-  Result<protocol::SummaryReply> Summary(const protocol::SummaryRequest& r, const Caller& from);
-  Result<protocol::StatusReply> Status(const protocol::StatusRequest& r);
-  Result<protocol::TracksReply> Tracks(const protocol::TracksRequest& r, const Caller& from);
-  Result<protocol::InputsReply> Inputs(const protocol::InputsRequest& r, const Caller& from);
-  Result<protocol::ResumeReply> Resume(const protocol::ResumeRequest& r, const Caller& from);
-  Result<protocol::UpdateRunReply> UpdateRun(const protocol::UpdateRunRequest& r,
-                                             const Caller& from);
-  Result<protocol::DeleteRunReply> DeleteRun(const protocol::DeleteRunRequest& r,
-                                             const Caller& from);
+  Result<protocol::BeginRunReply> Answer(const protocol::BeginRunRequest& r, const Caller& from,
+                                         int64_t request_id);
+  Result<protocol::AbortReply> Answer(const protocol::AbortRequest& r, const Caller& from);
+  Result<protocol::QueryRunsReply> Answer(const protocol::QueryRunsRequest& r,
+                                          const Caller& from);
+  Result<protocol::SummaryReply> Answer(const protocol::SummaryRequest& r, const Caller& from);
+  Result<protocol::StatusReply> Answer(const protocol::StatusRequest& r, const Caller& from);
+  Result<protocol::TracksReply> Answer(const protocol::TracksRequest& r, const Caller& from);
+  Result<protocol::InputsReply> Answer(const protocol::InputsRequest& r, const Caller& from);
+  Result<protocol::ResumeReply> Answer(const protocol::ResumeRequest& r, const Caller& from);
+  Result<protocol::UpdateRunReply> Answer(const protocol::UpdateRunRequest& r,
+                                          const Caller& from);
+  Result<protocol::DeleteRunReply> Answer(const protocol::DeleteRunRequest& r,
+                                          const Caller& from);
 
  private:
   // Under private_runs, NotFound for another caller's run worded as for a run that does not exist

@@ -146,9 +146,8 @@ Status RunSession::CheckPolicy(const std::string& what, const ValidFrames& valid
   return Status::Ok();
 }
 
-Result<RunSession::TrackedBatch> RunSession::Track(int64_t batch, const ValidFrames& frames,
-                                                   const ServiceLimits& limits,
-                                                   const Caller& caller) {
+Result<TrackedBatch> RunSession::Track(int64_t batch, const ValidFrames& frames,
+                                       const ServiceLimits& limits, const Caller& caller) {
   MutexLock lock(&track_mu_);
   const std::string what = "batch " + std::to_string(batch) + " of run " + std::to_string(id_);
   bool ending = false;
@@ -163,6 +162,7 @@ Result<RunSession::TrackedBatch> RunSession::Track(int64_t batch, const ValidFra
   Touch();  // the owner's activity only: another client's refused batch does not keep it alive
   if (batch < 0) return Status::InvalidArgument(what + ": batch numbers start at 0");
   TrackedBatch t;
+  t.run_id = id_;
   t.batch = batch;
   if (batch < next_batch_) {  // a resend: acknowledged once the batches before it commit
     t.resend = true;

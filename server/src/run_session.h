@@ -35,7 +35,7 @@
 #include "cdkf/server/frames.h"
 #include "cdkf/storage/input_codec.h"
 #include "cdkf/server/input_fingerprint.h"
-#include "cdkf/server/tracking_service.h"
+#include "cdkf/server/service_types.h"
 #include "failure_ledger.h"
 #include "shared_store.h"
 
@@ -54,16 +54,9 @@ class RunSession {
   int64_t id() const { return id_; }
   const RunSpec& spec() const { return spec_; }
 
-  // A batch tracked and not yet committed (TrackingService::Tracked's content).
-  struct TrackedBatch {
-    int64_t batch = 0;
-    bool resend = false;  // a batch number tracked before: acknowledged once committed
-    std::vector<storage::FrameRow> rows;
-    storage::EncodedInput input;  // the frames, encoded for the store (storage/input_codec.h)
-  };
-
   // Checks the service's policy (the run's state, the batch number, the limits, the sequences'
-  // frame order) and tracks the batch; see TrackingService's input policy.
+  // frame order) and tracks the batch; see TrackingService's input policy. The batch's `run` is
+  // left for the caller to set.
   Result<TrackedBatch> Track(int64_t batch, const ValidFrames& frames, const ServiceLimits& limits,
                              const Caller& caller) EXCLUDES(track_mu_, commit_mu_);
 

@@ -10,7 +10,6 @@
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/printable.h"
-#include "cdkf/storage/sqlite_run_store.h"
 #include "cdkf/storage/track_codec.h"
 #include "credential.h"
 #include "failure_ledger.h"
@@ -113,11 +112,6 @@ TrackingService::TrackingService(std::unique_ptr<storage::RunStore> store,
       failures_(std::make_unique<FailureLedger>()),
       begins_(std::make_unique<RateLimiter>(limits.begins_per_minute, limits.begin_burst)) {}
 
-TrackingService::TrackingService(storage::SqliteRunStore store, std::string software_version,
-                                 ServiceLimits limits)
-    : TrackingService(std::make_unique<storage::SqliteRunStore>(std::move(store)),
-                      std::move(software_version), limits) {}
-
 TrackingService::~TrackingService() = default;
 
 Result<int64_t> TrackingService::BeginRun(const RunSpec& spec) {
@@ -189,51 +183,23 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
   return BegunRun{id, credential};
 }
 
-Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int64_t batch,
-                                                             const ValidFrames& frames,
-                                                             const Caller& caller) {
+Result<TrackedBatch> TrackingService::TrackBatch(int64_t run_id, int64_t batch,
+                                                 const ValidFrames& frames, const Caller& caller) {
   CDKF_ASSIGN_OR_RETURN(std::shared_ptr<RunSession> run, runs_->Find(run_id));
-  CDKF_ASSIGN_OR_RETURN(RunSession::TrackedBatch t, run->Track(batch, frames, limits_, caller));
-  return Tracked{run_id, t.batch, t.resend, std::move(t.rows), std::move(t.input), std::move(run)};
+  CDKF_ASSIGN_OR_RETURN(TrackedBatch t, run->Track(batch, frames, limits_, caller));
+  t.run = std::move(run);
+  return t;
 }
 
-Result<BatchAck> TrackingService::CommitTracked(Tracked t) {
-  RunSession::TrackedBatch batch{t.batch, t.resend, std::move(t.rows), std::move(t.input)};
-  return t.run->Commit(std::move(batch), *store_, *failures_);
+Result<BatchAck> TrackingService::CommitTracked(TrackedBatch t) {
+  std::shared_ptr<RunSession> run = t.run;
+  return run->Commit(std::move(t), *store_, *failures_);
 }
 
 Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
                                               const ValidFrames& frames, const Caller& caller) {
-  CDKF_ASSIGN_OR_RETURN(Tracked t, TrackBatch(run_id, batch, frames, caller));
+  CDKF_ASSIGN_OR_RETURN(TrackedBatch t, TrackBatch(run_id, batch, frames, caller));
   return CommitTracked(std::move(t));
-}
-
-namespace {
-
-// ValidateFrames with the batch named in its error.
-Result<ValidFrames> ValidateBatch(int64_t run_id, int64_t batch, std::vector<FrameInput> frames) {
-  Result<ValidFrames> valid = ValidateFrames(std::move(frames));
-  if (!valid.ok()) {
-    return valid.status().WithPrefix("batch " + std::to_string(batch) + " of run " +
-                                     std::to_string(run_id));
-  }
-  return valid;
-}
-
-}  // namespace
-
-Result<BatchAck> TrackingService::SubmitBatch(int64_t run_id, int64_t batch,
-                                              std::vector<FrameInput> frames,
-                                              const Caller& caller) {
-  CDKF_ASSIGN_OR_RETURN(const ValidFrames valid, ValidateBatch(run_id, batch, std::move(frames)));
-  return SubmitBatch(run_id, batch, valid, caller);
-}
-
-Result<TrackingService::Tracked> TrackingService::TrackBatch(int64_t run_id, int64_t batch,
-                                                             std::vector<FrameInput> frames,
-                                                             const Caller& caller) {
-  CDKF_ASSIGN_OR_RETURN(const ValidFrames valid, ValidateBatch(run_id, batch, std::move(frames)));
-  return TrackBatch(run_id, batch, valid, caller);
 }
 
 Result<TrackingService::Ending> TrackingService::EvaluateEnd(int64_t run_id, const Caller& caller) {

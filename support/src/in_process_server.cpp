@@ -9,8 +9,9 @@ Result<std::unique_ptr<InProcessServer>> InProcessServer::Start(
   CDKF_ASSIGN_OR_RETURN(server::ServerStore opened, server::OpenServerStore(options.db_path));
   std::unique_ptr<InProcessServer> s(new InProcessServer());
   s->checkpointer_ = std::move(opened.checkpointer);
-  s->service_ = std::make_unique<server::TrackingService>(std::move(opened.store), options.version,
-                                                          options.limits);
+  s->service_ = std::make_unique<server::TrackingService>(
+      std::make_unique<storage::SqliteRunStore>(std::move(opened.store)), options.version,
+      options.limits);
   if (options.serve_dds) {
     server::DdsFrontend::Options dds = options.dds;
     dds.version = options.version;

@@ -14,6 +14,7 @@
 #include "cdkf/support/in_process_server.h"
 #include "commands.h"
 #include "rpc.h"
+#include "server/submit_frames.h"
 #include "test_env.h"
 
 namespace cdkf::client {
@@ -181,7 +182,7 @@ TEST(ServiceE2eTest, AResumeReplayDoesNotHoldUpOtherRequests) {
       }
       frames.push_back(std::move(in));
     }
-    ASSERT_TRUE(server.service().SubmitBatch(run, b, std::move(frames)).ok());
+    ASSERT_TRUE(server::SubmitFrames(server.service(), run, b, std::move(frames)).ok());
   }
   ASSERT_TRUE(server.service().AbortRun(run, "to resume it").ok());
 

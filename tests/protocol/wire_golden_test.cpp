@@ -195,16 +195,15 @@ std::vector<Wire> EveryMessage() {
   cav.detections[1].type = 3;
   frame.agents = {ego, cav};
   frame.has_ground_truth = true;
-  eval::TrackingObject gt;
-  gt.frame = 30;
-  gt.track_id = 7;
-  gt.type = "car";
-  gt.truncation = 1;
-  gt.occlusion = 2;
-  gt.alpha = 0.5;
-  gt.x1 = 1, gt.y1 = 2, gt.x2 = 3, gt.y2 = 4;
-  gt.box = Box3D{5, 6, 7, 4, 2, 1.5, 0.125};
-  gt.score = -1;
+  const eval::TrackingObject gt{.frame = 30,
+                                .track_id = 7,
+                                .type = "car",
+                                .truncation = 1,
+                                .occlusion = 2,
+                                .alpha = 0.5,
+                                .x1 = 1, .y1 = 2, .x2 = 3, .y2 = 4,
+                                .box = Box3D{5, 6, 7, 4, 2, 1.5, 0.125},
+                                .score = -1};
   frame.ground_truth = {gt};
   storage::FrameInput bare;
   bare.frame = 31;

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "cdkf/server/dds_frontend.h"
+#include "cdkf/storage/sqlite_run_store.h"
 #include "test_env.h"
 
 namespace cdkf::server {
@@ -65,7 +66,8 @@ struct ServingFrontend {
       frontend = store.status();
       return;
     }
-    service = std::make_unique<TrackingService>(std::move(*store), "test");
+    service = std::make_unique<TrackingService>(
+        std::make_unique<storage::SqliteRunStore>(std::move(*store)), "test");
     options.dds.partition = partition + std::to_string(::getpid());
     options.workers = workers;
     frontend = DdsFrontend::Create(options, service.get());

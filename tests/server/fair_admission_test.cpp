@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/sqlite_run_store.h"
+#include "server/submit_frames.h"
 #include "rate_limiter.h"
 #include "run_registry.h"
 #include "test_env.h"
@@ -98,7 +100,8 @@ TEST(RateLimiterTest, EachKeyHasItsOwnBucketAndFullBucketsAreForgotten) {
 TrackingService MakeService(const testing::TempDir& tmp, const ServiceLimits& limits) {
   Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
   EXPECT_TRUE(store.ok()) << store.status().ToString();
-  return TrackingService(std::move(*store), "test", limits);
+  return TrackingService(std::make_unique<storage::SqliteRunStore>(std::move(*store)), "test",
+                         limits);
 }
 
 Caller Client(const std::string& guid) {
@@ -134,7 +137,7 @@ TEST(FairAdmissionTest, AtTheLimitAClientHoldingFewerRunsEvictsAnIdleRunOfTheBig
   std::vector<int64_t> hogs;
   for (int i = 0; i < 3; ++i) hogs.push_back(svc.BeginRun(Spec("hog"), hog)->run);
   // The hog streams into its first run: not evictable while in use.
-  ASSERT_TRUE(svc.SubmitBatch(hogs[0], 0, OneFrame(0), hog).ok());
+  ASSERT_TRUE(SubmitFrames(svc, hogs[0], 0, OneFrame(0), hog).ok());
   const int64_t mine = svc.BeginRun(Spec("other"), other)->run;
   ASSERT_EQ(svc.ActiveRuns().size(), 4u);
 
@@ -149,7 +152,7 @@ TEST(FairAdmissionTest, AtTheLimitAClientHoldingFewerRunsEvictsAnIdleRunOfTheBig
   EXPECT_NE(svc.GetEvaluation(evicted)->find("evicted"), std::string::npos)
       << *svc.GetEvaluation(evicted);
   // Its owner's next batch is told why.
-  Result<BatchAck> late_batch = svc.SubmitBatch(evicted, 0, OneFrame(0), hog);
+  Result<BatchAck> late_batch = SubmitFrames(svc, evicted, 0, OneFrame(0), hog);
   ASSERT_FALSE(late_batch.ok());
   EXPECT_NE(late_batch.status().message().find("evicted: the server was at its limit of 4 runs"),
             std::string::npos)
@@ -175,14 +178,14 @@ TEST(FairAdmissionTest, ARunWithoutAFirstBatchIsAbandonedAfterItsDeadline) {
   const Caller c = Client("c");
   const int64_t batchless = svc.BeginRun(Spec("squat"), c)->run;
   const int64_t streaming = svc.BeginRun(Spec("stream"), c)->run;
-  ASSERT_TRUE(svc.SubmitBatch(streaming, 0, OneFrame(0), c).ok());
+  ASSERT_TRUE(SubmitFrames(svc, streaming, 0, OneFrame(0), c).ok());
   EXPECT_TRUE(svc.AbandonIdleRuns(std::chrono::seconds(600)).empty()) << "before the deadline";
   std::this_thread::sleep_for(milliseconds(1100));
   EXPECT_EQ(svc.AbandonIdleRuns(std::chrono::seconds(600)), std::vector<int64_t>{batchless});
   EXPECT_TRUE(svc.HoldsRun(streaming)) << "a run that took a batch has the idle limit";
   EXPECT_NE(svc.GetEvaluation(batchless)->find("no first batch within"), std::string::npos)
       << *svc.GetEvaluation(batchless);
-  Result<BatchAck> b = svc.SubmitBatch(batchless, 0, OneFrame(0), c);
+  Result<BatchAck> b = SubmitFrames(svc, batchless, 0, OneFrame(0), c);
   ASSERT_FALSE(b.ok());
   EXPECT_NE(b.status().message().find("the server ended it: abandoned: no first batch"),
             std::string::npos)

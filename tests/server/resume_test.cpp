@@ -20,6 +20,8 @@
 #include "cdkf/storage/input_codec.h"
 #include "cdkf/storage/track_codec.h"
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/sqlite_run_store.h"
+#include "server/submit_frames.h"
 #include "test_env.h"
 #include "tmpfs.h"
 
@@ -117,7 +119,7 @@ struct Harness {
     o.max_size_bytes = max_bytes;
     Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(path, o);
     EXPECT_TRUE(store.ok()) << store.status().ToString();
-    return TrackingService(std::move(*store), "test");
+    return TrackingService(std::make_unique<storage::SqliteRunStore>(std::move(*store)), "test");
   }
 };
 
@@ -128,7 +130,7 @@ void SubmitRange(TrackingService& svc, int64_t run, int64_t first_batch, size_t 
   int64_t batch = first_batch;
   for (size_t i = from; i < to; i += size, ++batch) {
     const std::vector<FrameInput> b(in.begin() + i, in.begin() + std::min(to, i + size));
-    Result<BatchAck> ack = svc.SubmitBatch(run, batch, b);
+    Result<BatchAck> ack = SubmitFrames(svc, run, batch, b);
     ASSERT_TRUE(ack.ok()) << ack.status().ToString();
   }
 }
@@ -215,8 +217,8 @@ TEST_P(ResumeTest, AfterACrashTheResumedRunEqualsAnUninterruptedOne) {
     EXPECT_FALSE(again->replayed);
     EXPECT_EQ(again->next_batch, 3);
     // A resent old batch is still a duplicate, a batch from the future is refused.
-    EXPECT_TRUE(svc.SubmitBatch(run, 1, std::vector<FrameInput>{})->duplicate);
-    EXPECT_FALSE(svc.SubmitBatch(run, 5, std::vector<FrameInput>{}).ok());
+    EXPECT_TRUE(SubmitFrames(svc, run, 1, std::vector<FrameInput>{})->duplicate);
+    EXPECT_FALSE(SubmitFrames(svc, run, 5, std::vector<FrameInput>{}).ok());
     SubmitRange(svc, run, 3, 48, 80, 10);  // other batch sizes after the resume are fine
     // A second crash, a second resume.
   }
@@ -253,7 +255,7 @@ TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
     Status failure;
     for (int64_t b = 0; b * 8 < static_cast<int64_t>(in.size()); ++b) {
       const std::vector<FrameInput> batch(in.begin() + b * 8, in.begin() + (b + 1) * 8);
-      Result<BatchAck> ack = svc.SubmitBatch(run, b, batch);
+      Result<BatchAck> ack = SubmitFrames(svc, run, b, batch);
       if (!ack.ok()) {
         failure = ack.status();
         break;
@@ -269,7 +271,7 @@ TEST_P(ResumeTest, AFullDatabaseFailsTheRunLoudlyAndItResumesOnceThereIsRoom) {
     EXPECT_EQ(row->status, storage::RunStatus::kFailed);
     EXPECT_EQ(row->frames, acknowledged);
     EXPECT_NE(svc.GetEvaluation(run)->find("database or disk is full"), std::string::npos);
-    EXPECT_FALSE(svc.SubmitBatch(run, acknowledged / 8, std::vector<FrameInput>{}).ok());
+    EXPECT_FALSE(SubmitFrames(svc, run, acknowledged / 8, std::vector<FrameInput>{}).ok());
     EXPECT_FALSE(svc.EndRun(run).ok()) << "a failed run must not end complete";
     EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
   }
@@ -312,12 +314,12 @@ TEST_P(ResumeTest, AFailedStatusTheDiskRefusesIsReportedFromMemoryAndStoredOnceT
   o.auto_checkpoint = false;
   Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(path, o);
   ASSERT_TRUE(store.ok()) << store.status().ToString();
-  TrackingService svc(std::move(*store), "test");
+  TrackingService svc(std::make_unique<storage::SqliteRunStore>(std::move(*store)), "test");
   const int64_t run = *svc.BeginRun(Spec(preset));
   SubmitRange(svc, run, 0, 0, 24, 8);
   FillDisk(tmp.File("disk"));
   const std::vector<FrameInput> batch3(SampleInputs().begin() + 24, SampleInputs().begin() + 32);
-  Result<BatchAck> refused = svc.SubmitBatch(run, 3, batch3);
+  Result<BatchAck> refused = SubmitFrames(svc, run, 3, batch3);
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.status().message().find("database or disk is full"), std::string::npos)
       << refused.status().ToString();
@@ -386,12 +388,12 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
     Harness h;
     TrackingService svc = h.Open();
     const int64_t run = *svc.BeginRun(Spec(preset));
-    std::optional<TrackingService::Tracked> in_hand;  // tracked, not yet committed
+    std::optional<TrackedBatch> in_hand;  // tracked, not yet committed
     for (int64_t b = 0; b < batches; ++b) {
-      Result<TrackingService::Tracked> t = svc.TrackBatch(run, b, batch_of(b));
+      Result<TrackedBatch> t = TrackFrames(svc, run, b, batch_of(b));
       ASSERT_TRUE(t.ok()) << t.status().ToString();
       if (b == 3) {  // a resend of batch 2 while batch 2 is still in hand
-        Result<TrackingService::Tracked> again = svc.TrackBatch(run, 2, batch_of(2));
+        Result<TrackedBatch> again = TrackFrames(svc, run, 2, batch_of(2));
         ASSERT_TRUE(again.ok());
         EXPECT_TRUE(again->resend);
         ASSERT_TRUE(in_hand.has_value());
@@ -423,11 +425,11 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
     Harness h;
     TrackingService svc = h.Open(RoomForHalfTheRun(preset));  // room for part of the run only
     const int64_t run = *svc.BeginRun(Spec(preset));
-    std::deque<TrackingService::Tracked> in_hand;  // two batches tracked ahead of the commits
+    std::deque<TrackedBatch> in_hand;  // two batches tracked ahead of the commits
     int64_t acknowledged = 0;
     Status failure;
     for (int64_t b = 0; b < batches && failure.ok(); ++b) {
-      Result<TrackingService::Tracked> t = svc.TrackBatch(run, b, batch_of(b));
+      Result<TrackedBatch> t = TrackFrames(svc, run, b, batch_of(b));
       ASSERT_TRUE(t.ok()) << t.status().ToString();
       in_hand.push_back(std::move(*t));
       if (in_hand.size() < 3) continue;
@@ -442,7 +444,7 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
     ASSERT_FALSE(failure.ok()) << "the database never filled";
     EXPECT_NE(failure.message().find("database or disk is full"), std::string::npos);
     ASSERT_EQ(in_hand.size(), 2u);
-    for (TrackingService::Tracked& t : in_hand) {
+    for (TrackedBatch& t : in_hand) {
       Result<BatchAck> ack = svc.CommitTracked(std::move(t));
       ASSERT_FALSE(ack.ok());
       EXPECT_NE(ack.status().message().find("the run has failed"), std::string::npos);
@@ -450,7 +452,7 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
       EXPECT_NE(ack.status().message().find("database or disk is full"), std::string::npos)
           << ack.status().ToString();
     }
-    EXPECT_FALSE(svc.TrackBatch(run, batches - 1, batch_of(batches - 1)).ok());
+    EXPECT_FALSE(TrackFrames(svc, run, batches - 1, batch_of(batches - 1)).ok());
     EXPECT_EQ(svc.GetRun(run)->frames, acknowledged);
     EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
     Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);
@@ -463,7 +465,7 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
     Harness h;
     TrackingService svc = h.Open();
     const int64_t run = *svc.BeginRun(Spec(preset));
-    Result<TrackingService::Tracked> t = svc.TrackBatch(run, 0, batch_of(0));
+    Result<TrackedBatch> t = TrackFrames(svc, run, 0, batch_of(0));
     ASSERT_TRUE(t.ok());
     ASSERT_TRUE(svc.AbortRun(run, "stopped by the operator").ok());
     Result<BatchAck> ack = svc.CommitTracked(std::move(*t));

@@ -12,6 +12,8 @@
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/sqlite_run_store.h"
+#include "server/submit_frames.h"
 #include "cdkf/storage/track_codec.h"
 #include "test_env.h"
 
@@ -62,7 +64,8 @@ std::vector<FrameInput> Inputs(const Sample& s) {
 TrackingService MakeService(const testing::TempDir& tmp, const ServiceLimits& limits = {}) {
   Result<storage::SqliteRunStore> store = storage::SqliteRunStore::Open(tmp.File("cdkf.sqlite"));
   EXPECT_TRUE(store.ok()) << store.status().ToString();
-  return TrackingService(std::move(*store), "test", limits);
+  return TrackingService(std::make_unique<storage::SqliteRunStore>(std::move(*store)), "test",
+                         limits);
 }
 
 RunSpec Ab3dmotRun(const std::string& name) {
@@ -76,7 +79,7 @@ int64_t Submit(TrackingService& svc, int64_t run, const std::vector<FrameInput>&
   int64_t batch = 0;
   for (size_t i = 0; i < in.size(); i += batch_size, ++batch) {
     const std::vector<FrameInput> b(in.begin() + i, in.begin() + std::min(in.size(), i + batch_size));
-    Result<BatchAck> ack = svc.SubmitBatch(run, batch, b);
+    Result<BatchAck> ack = SubmitFrames(svc, run, batch, b);
     EXPECT_TRUE(ack.ok()) << ack.status().ToString();
     EXPECT_FALSE(ack->duplicate);
   }
@@ -193,16 +196,16 @@ TEST(TrackingServiceTest, ResentBatchIsAcknowledgedWithoutTrackingItTwice) {
   const int64_t run = *svc.BeginRun(spec);
   const std::vector<FrameInput> in = Inputs(LoadSample());
   const std::vector<FrameInput> b0(in.begin(), in.begin() + 10), b1(in.begin() + 10, in.begin() + 20);
-  ASSERT_TRUE(svc.SubmitBatch(run, 0, b0).ok());
-  Result<BatchAck> again = svc.SubmitBatch(run, 0, b0);
+  ASSERT_TRUE(SubmitFrames(svc, run, 0, b0).ok());
+  Result<BatchAck> again = SubmitFrames(svc, run, 0, b0);
   ASSERT_TRUE(again.ok());
   EXPECT_TRUE(again->duplicate);
   EXPECT_EQ(again->frames_committed, 10);
-  Result<BatchAck> next = svc.SubmitBatch(run, 1, b1);
+  Result<BatchAck> next = SubmitFrames(svc, run, 1, b1);
   ASSERT_TRUE(next.ok());
   EXPECT_EQ(next->frames_committed, 20);
   // A batch from the future is refused, naming the expected one.
-  Result<BatchAck> future = svc.SubmitBatch(run, 5, b1);
+  Result<BatchAck> future = SubmitFrames(svc, run, 5, b1);
   ASSERT_FALSE(future.ok());
   EXPECT_NE(future.status().message().find("expected batch 2"), std::string::npos);
 }
@@ -224,14 +227,14 @@ TEST(TrackingServiceTest, BadInputIsRefusedAndTheRunGoesOn) {
   std::vector<FrameInput> in = Inputs(LoadSample());
   in.resize(3);
   in[1].agents[0].detections.push_back({});  // a zero-size box
-  Result<BatchAck> ack = svc.SubmitBatch(run, 0, in);
+  Result<BatchAck> ack = SubmitFrames(svc, run, 0, in);
   ASSERT_FALSE(ack.ok());
   EXPECT_NE(ack.status().message().find("frames[1].agents[0].detections["), std::string::npos)
       << ack.status().message();
   EXPECT_NE(ack.status().message().find("'l'"), std::string::npos) << ack.status().message();
   in[1].agents[0].detections.pop_back();
-  EXPECT_TRUE(svc.SubmitBatch(run, 0, in).ok()) << "nothing of the refused batch was kept";
-  EXPECT_FALSE(svc.SubmitBatch(999, 0, in).ok());
+  EXPECT_TRUE(SubmitFrames(svc, run, 0, in).ok()) << "nothing of the refused batch was kept";
+  EXPECT_FALSE(SubmitFrames(svc, 999, 0, in).ok());
 }
 
 TEST(TrackingServiceTest, ParallelRunsGiveTheSameResultsAsOneAtATime) {
@@ -282,7 +285,7 @@ TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
     return std::vector<FrameInput>(in.begin() + first, in.begin() + first + n);
   };
   auto refused = [&](std::vector<FrameInput> b, const std::string& expect) {
-    Result<BatchAck> ack = svc.SubmitBatch(run, 0, b);
+    Result<BatchAck> ack = SubmitFrames(svc, run, 0, b);
     ASSERT_FALSE(ack.ok()) << expect;
     EXPECT_NE(ack.status().message().find(expect), std::string::npos) << ack.status().message();
   };
@@ -307,14 +310,14 @@ TEST(TrackingServiceTest, InputPolicyNamesTheFieldAndKeepsTheRunUsable) {
   refused(b, "frames[0].agents[0].ego_T_agent: not finite");
 
   // The run is still usable: the corrected batch 0 goes through, and so does the other run.
-  ASSERT_TRUE(svc.SubmitBatch(run, 0, frames(0, 4)).ok());
-  ASSERT_TRUE(svc.SubmitBatch(other, 0, frames(0, 8)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, run, 0, frames(0, 4)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, other, 0, frames(0, 8)).ok());
   // A sequence that already ended cannot come back.
   const int first_of_0001 = 40;  // data/sample: 3 sequences of 40 frames
   ASSERT_EQ(in[first_of_0001].sequence, "0001");
-  ASSERT_TRUE(svc.SubmitBatch(run, 1, frames(first_of_0001, 2)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, run, 1, frames(first_of_0001, 2)).ok());
   b = frames(4, 2);  // back to 0000
-  Result<BatchAck> back = svc.SubmitBatch(run, 2, b);
+  Result<BatchAck> back = SubmitFrames(svc, run, 2, b);
   ASSERT_FALSE(back.ok());
   EXPECT_NE(back.status().message().find("'0000' already ended"), std::string::npos)
       << back.status().message();
@@ -339,9 +342,9 @@ TEST(TrackingServiceTest, TheEvaluationsMemoryAndTimeAreBounded) {
   limits.max_evaluation_time = std::chrono::milliseconds(0);
   TrackingService svc = MakeService(tmp, limits);
   const int64_t run = *svc.BeginRun(Ab3dmotRun("bounded"));
-  ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 8)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 8)).ok());
   Result<BatchAck> past =
-      svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 8, in.begin() + 9));
+      SubmitFrames(svc, run, 1, std::vector<FrameInput>(in.begin() + 8, in.begin() + 9));
   ASSERT_FALSE(past.ok());
   const std::string would = std::to_string(boxes + boxes_of(in[8]));
   EXPECT_NE(past.status().message().find("the run would hold " + would), std::string::npos)
@@ -365,17 +368,17 @@ TEST(TrackingServiceTest, AnAbandonedRunIsFailedAndFreed) {
   const int64_t run = *svc.BeginRun(spec);
   const int64_t busy = *svc.BeginRun(spec);
   const std::vector<FrameInput> in = Inputs(LoadSample());
-  ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 5)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 5)).ok());
   EXPECT_TRUE(svc.AbandonIdleRuns(std::chrono::seconds(60)).empty()) << "not idle yet";
   std::this_thread::sleep_for(std::chrono::milliseconds(120));
-  ASSERT_TRUE(svc.SubmitBatch(busy, 0, std::vector<FrameInput>(in.begin(), in.begin() + 5)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, busy, 0, std::vector<FrameInput>(in.begin(), in.begin() + 5)).ok());
   const std::vector<int64_t> gone = svc.AbandonIdleRuns(std::chrono::milliseconds(100));
   EXPECT_EQ(gone, std::vector<int64_t>{run});
   EXPECT_EQ(svc.GetRun(run)->status, storage::RunStatus::kFailed);
   EXPECT_NE(svc.GetEvaluation(run)->find("abandoned"), std::string::npos);
   EXPECT_EQ(svc.ActiveRuns(), std::vector<int64_t>{busy});
   EXPECT_EQ(svc.GetRun(run)->frames, 5) << "what was acknowledged stays";
-  EXPECT_FALSE(svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
+  EXPECT_FALSE(SubmitFrames(svc, run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
 }
 
 // The run's states: an ending run (EndRun evaluated it) takes no new batch but still acknowledges
@@ -387,16 +390,16 @@ TEST(TrackingServiceTest, AnEndingRunTakesNoNewBatch) {
   spec.name = "ending";
   const int64_t run = *svc.BeginRun(spec);
   const std::vector<FrameInput> in = Inputs(LoadSample());
-  ASSERT_TRUE(svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4)).ok());
+  ASSERT_TRUE(SubmitFrames(svc, run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4)).ok());
   Result<TrackingService::Ending> ending = svc.EvaluateEnd(run);
   ASSERT_TRUE(ending.ok()) << ending.status().ToString();
   Result<BatchAck> late =
-      svc.SubmitBatch(run, 1, std::vector<FrameInput>(in.begin() + 4, in.begin() + 6));
+      SubmitFrames(svc, run, 1, std::vector<FrameInput>(in.begin() + 4, in.begin() + 6));
   ASSERT_FALSE(late.ok());
   EXPECT_NE(late.status().message().find("the run is ending"), std::string::npos)
       << late.status().message();
   Result<BatchAck> resend =
-      svc.SubmitBatch(run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4));
+      SubmitFrames(svc, run, 0, std::vector<FrameInput>(in.begin(), in.begin() + 4));
   ASSERT_TRUE(resend.ok()) << resend.status().ToString();
   EXPECT_TRUE(resend->duplicate);
   ASSERT_TRUE(svc.FinishEnd(std::move(*ending)).ok());
@@ -407,7 +410,7 @@ TEST(TrackingServiceTest, AnEndingRunTakesNoNewBatch) {
   const int64_t aborted = *svc.BeginRun(spec);
   Result<ValidFrames> frames = ValidateFrames(std::vector<FrameInput>(in.begin(), in.begin() + 2));
   ASSERT_TRUE(frames.ok());
-  Result<TrackingService::Tracked> tracked = svc.TrackBatch(aborted, 0, *frames);
+  Result<TrackedBatch> tracked = svc.TrackBatch(aborted, 0, *frames);
   ASSERT_TRUE(tracked.ok());
   ASSERT_TRUE(svc.AbortRun(aborted, "stop").ok());
   Result<BatchAck> after = svc.CommitTracked(std::move(*tracked));

@@ -17,9 +17,11 @@
 // a new field is added with a default, never renamed. Changing the meaning of a field bumps
 // kWireVersion (the status reply reports it).
 //
-// Adding a request kind: a RequestKind value (transport/dds.h), a struct pair here with its
-// kKind and kName and the Reply alias, its four codec overloads in messages.cpp, and one handler
-// in server/src/request_handlers.cpp (server/README.md).
+// Adding a request kind: its number in transport::RequestKind (the wire's numbering), a struct
+// pair here, and one row in the table of request kinds (request_kinds.h), which the codecs, the
+// server's dispatch and routing and the client follow; then the request's fields in its
+// VisitFields (protocol/src/message_fields.h: encoder and decoder both) and one handler,
+// RequestHandlers::Answer (server/src/request_handlers.cpp; server/README.md).
 #pragma once
 
 #include <cstdint>
@@ -78,9 +80,6 @@ nlohmann::json AgentsToJson(const std::vector<AgentSource>& agents);
 Result<std::vector<AgentSource>> AgentsFromJson(const nlohmann::json& j, const std::string& what);
 
 struct BeginRunRequest {
-  static constexpr RequestKind kKind = RequestKind::kBeginRun;
-  static constexpr const char* kName = "begin_run";
-  using Reply = BeginRunReply;
   std::string name;
   std::string preset = "cdkf";  // used when config is empty
   std::string config;           // a JSON tracker configuration (dataset/config.h); "" = preset
@@ -106,9 +105,6 @@ struct EndRunReply {
 };
 // Ends a run after its batches: evaluates and completes it.
 struct EndRunRequest {
-  static constexpr RequestKind kKind = RequestKind::kEndRun;
-  static constexpr const char* kName = "end_run";
-  using Reply = EndRunReply;
   int64_t run_id = 0;
   std::string credential;  // needed unless the sender owns the run
 };
@@ -116,9 +112,6 @@ struct EndRunRequest {
 struct AbortReply {};
 // Stores a run as failed with {"aborted": reason} (or {"abandoned": ...}) as its evaluation.
 struct AbortRequest {
-  static constexpr RequestKind kKind = RequestKind::kAbort;
-  static constexpr const char* kName = "abort";
-  using Reply = AbortReply;
   int64_t run_id = 0;
   std::string reason = "aborted by the client";
   std::string credential;  // needed unless the sender owns the run
@@ -143,9 +136,6 @@ struct QueryRunsReply {
 // form. A server of an earlier version ignores what it does not know and answers the plain form
 // (a JSON array): the client then knows that it applied only the first three filters.
 struct QueryRunsRequest {
-  static constexpr RequestKind kKind = RequestKind::kQueryRuns;
-  static constexpr const char* kName = "query_runs";
-  using Reply = QueryRunsReply;
   std::string name;
   std::string preset;
   std::string status;  // a storage::RunStatus name, or ""
@@ -167,9 +157,6 @@ struct SummaryReply {
   std::string evaluation_json;  // "" while the run has no evaluation (JSON null on the wire)
 };
 struct SummaryRequest {
-  static constexpr RequestKind kKind = RequestKind::kSummary;
-  static constexpr const char* kName = "summary";
-  using Reply = SummaryReply;
   int64_t run_id = 0;
 };
 
@@ -178,9 +165,6 @@ struct UpdateRunReply {
 };
 // Changes a run's tags and note (storage::RunMetadataChange), in any status.
 struct UpdateRunRequest {
-  static constexpr RequestKind kKind = RequestKind::kUpdateRun;
-  static constexpr const char* kName = "update_run";
-  using Reply = UpdateRunReply;
   int64_t run_id = 0;
   std::map<std::string, std::string> set_tags;
   std::vector<std::string> remove_tags;
@@ -191,9 +175,6 @@ struct UpdateRunRequest {
 struct DeleteRunReply {};
 // Deletes a run that is not running, with everything stored of it.
 struct DeleteRunRequest {
-  static constexpr RequestKind kKind = RequestKind::kDeleteRun;
-  static constexpr const char* kName = "delete_run";
-  using Reply = DeleteRunReply;
   int64_t run_id = 0;
   std::string credential;  // needed unless the sender owns the run
 };
@@ -207,9 +188,6 @@ struct StatusReply {
   std::vector<std::pair<std::string, LatencyHistogram::Snapshot>> stages;
 };
 struct StatusRequest {
-  static constexpr RequestKind kKind = RequestKind::kStatus;
-  static constexpr const char* kName = "status";
-  using Reply = StatusReply;
 };
 
 struct TracksReply {
@@ -217,9 +195,6 @@ struct TracksReply {
                                           // not on the wire: empty when decoded)
 };
 struct TracksRequest {
-  static constexpr RequestKind kKind = RequestKind::kTracks;
-  static constexpr const char* kName = "tracks";
-  using Reply = TracksReply;
   int64_t run_id = 0;
   std::string sequence;
   int frame = -1;  // -1 = every frame
@@ -234,9 +209,6 @@ struct InputsReply {
   int next = -1;  // the frame the next page starts at; -1 = this was the last page
 };
 struct InputsRequest {
-  static constexpr RequestKind kKind = RequestKind::kInputs;
-  static constexpr const char* kName = "inputs";
-  using Reply = InputsReply;
   int64_t run_id = 0;
   std::string sequence;
   int first = 0;
@@ -252,9 +224,6 @@ struct ResumeReply {
 };
 // Continues an interrupted or failed run (or says where a run in progress stands).
 struct ResumeRequest {
-  static constexpr RequestKind kKind = RequestKind::kResume;
-  static constexpr const char* kName = "resume";
-  using Reply = ResumeReply;
   int64_t run_id = 0;
   std::string credential;  // needed unless the sender owns the run; the sender becomes its owner
 };
@@ -268,18 +237,10 @@ struct BatchAck {
 
 // ---- Codecs ----------------------------------------------------------------------------------
 
-// A request as a wire Request (kind, run id, body); the caller sets client and request ids.
-transport::Request EncodeRequest(const BeginRunRequest& r);
-transport::Request EncodeRequest(const EndRunRequest& r);
-transport::Request EncodeRequest(const AbortRequest& r);
-transport::Request EncodeRequest(const QueryRunsRequest& r);
-transport::Request EncodeRequest(const SummaryRequest& r);
-transport::Request EncodeRequest(const StatusRequest& r);
-transport::Request EncodeRequest(const TracksRequest& r);
-transport::Request EncodeRequest(const InputsRequest& r);
-transport::Request EncodeRequest(const ResumeRequest& r);
-transport::Request EncodeRequest(const UpdateRunRequest& r);
-transport::Request EncodeRequest(const DeleteRunRequest& r);
+// A request as a wire Request (kind, run id, body); the caller sets client and request ids. For
+// every request type of the table (request_kinds.h).
+template <typename T>
+transport::Request EncodeRequest(const T& r);
 
 // Addressing, where several servers share one store (cdkf-server --shared): a client names the
 // server it asks in the body's optional "server" field, that server's participant GUID
@@ -291,25 +252,15 @@ void AddressTo(const std::string& server, transport::Request* request);
 // The addressee, or "" when the request names none (or its body is not a JSON object).
 std::string AddresseeOf(const transport::Request& request);
 
-// A wire Request's run id and body as T (REQUIRES: the request's kind is T::kKind);
-// InvalidArgument naming the field for a bad body.
+// A wire Request's run id and body as T (REQUIRES: the request's kind is
+// RequestTraits<T>::kKind); InvalidArgument naming the field for a bad body.
 template <typename T>
 Result<T> DecodeRequest(const transport::Request& request);
 
 // A reply's body and envelope fields (run id, frame count) into `reply`, whose ids and code the
-// caller sets.
-void EncodeReply(const BeginRunReply& r, transport::Reply* reply);
-void EncodeReply(const EndRunReply& r, transport::Reply* reply);
-void EncodeReply(const AbortReply& r, transport::Reply* reply);
-void EncodeReply(const QueryRunsReply& r, transport::Reply* reply);
-void EncodeReply(const SummaryReply& r, transport::Reply* reply);
-void EncodeReply(const StatusReply& r, transport::Reply* reply);
-void EncodeReply(const TracksReply& r, transport::Reply* reply);
-void EncodeReply(const InputsReply& r, transport::Reply* reply);
-void EncodeReply(const ResumeReply& r, transport::Reply* reply);
-void EncodeReply(const UpdateRunReply& r, transport::Reply* reply);
-void EncodeReply(const DeleteRunReply& r, transport::Reply* reply);
-void EncodeReply(const BatchAck& r, transport::Reply* reply);
+// caller sets. For every reply type of the table (request_kinds.h) and BatchAck.
+template <typename T>
+void EncodeReply(const T& r, transport::Reply* reply);
 
 // A successful wire Reply as T; Corruption naming the field for a malformed body (a reply of
 // another server version or a forged one). REQUIRES: reply.code == kOk.
