@@ -434,6 +434,231 @@ std::string MeanAndSpread(const json& mean, const json& spread, const char* key)
   return buf;
 }
 
+// Which models are refitted on each fold's training part (--refit), and which of them some
+// candidate needs: the error model, the learned filter's weights, its noise weights.
+struct Refits {
+  bool models = false;   // --refit all or error-model
+  bool weights = false;  // --refit all
+  bool error_model = false, filter = false, noise_filter = false;
+  bool any() const { return error_model || filter || noise_filter; }
+};
+Refits RefitsOf(const CvArgs& a, const std::vector<Candidate>& candidates) {
+  Refits r;
+  r.models = a.refit != "none";
+  r.weights = a.refit == "all";
+  for (const Candidate& c : candidates) {
+    r.error_model = r.error_model || (r.models && c.uses_error_model);
+    r.filter = r.filter || (r.weights && c.learned && !c.noise_weights);
+    r.noise_filter = r.noise_filter || (r.weights && c.learned && c.noise_weights);
+  }
+  return r;
+}
+
+// A temporary folder, removed with what it holds when this goes ("" for none).
+struct RemovedAtExit {
+  std::string dir;
+  ~RemovedAtExit() {
+    std::error_code ec;
+    if (!dir.empty()) fs::remove_all(dir, ec);
+  }
+};
+
+// The work folder of the refitted models: --work-dir, else a new temporary one (*temporary).
+Result<std::string> MakeWorkFolder(const CvArgs& a, bool* temporary) {
+  *temporary = a.work_dir.empty();
+  if (!*temporary) return a.work_dir;
+  std::string pattern = (fs::temp_directory_path() / "cdkf-cv-XXXXXX").string();
+  if (::mkdtemp(pattern.data()) == nullptr) {
+    return Status::IoError("cannot create a temporary folder under " +
+                           fs::temp_directory_path().string());
+  }
+  return pattern;
+}
+
+// The folder of fold k's models under the work folder.
+std::string FoldDir(const std::string& work, size_t k) {
+  return work + "/fold-" + std::to_string(k + 1);
+}
+
+// Creates each fold's folder and refits there the models some candidate needs.
+Result<std::vector<FoldModels>> FitFolds(const CvArgs& a, const Data& d,
+                                         const std::vector<Fold>& folds, const Refits& refits,
+                                         const std::string& work, std::ostream& err) {
+  std::vector<FoldModels> models(folds.size());
+  for (size_t k = 0; k < folds.size(); ++k) {
+    const std::string dir = FoldDir(work, k);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) return Status::IoError(dir + ": cannot create: " + ec.message());
+    if (!refits.any()) continue;
+    CDKF_ASSIGN_OR_RETURN(models[k], FitFold(a, d, folds[k], k, refits.error_model, refits.filter,
+                                             refits.noise_filter, dir, err));
+  }
+  return models;
+}
+
+// The scores of every (candidate, fold), candidate-major, and the calibration of each fold's
+// refitted confidence model.
+struct Scores {
+  std::vector<json> metrics;
+  std::vector<std::optional<tracker::ConfidenceCalibration>> calibrations;
+};
+
+// Scores every (candidate, fold), `--jobs` at a time, with progress on stderr; the first
+// failure names its candidate and fold.
+Result<Scores> ScoreAll(const CvArgs& a, const Data& d, const std::vector<Candidate>& candidates,
+                        const std::vector<Fold>& folds, const std::vector<FoldModels>& models,
+                        const Refits& refits, const std::string& work, std::ostream& err) {
+  const size_t n_jobs = candidates.size() * folds.size();
+  std::vector<Result<json>> scores(n_jobs, Status::Internal("not scored"));
+  Scores s;
+  s.calibrations.resize(n_jobs);
+  std::atomic<size_t> next{0}, done{0};
+  std::mutex err_mu;
+  auto worker = [&] {
+    for (size_t j; (j = next.fetch_add(1)) < n_jobs;) {
+      const Candidate& c = candidates[j / folds.size()];
+      const size_t k = j % folds.size();
+      Result<tracker::CdkfParams> params =
+          FoldConfig(c, models[k], refits.models, refits.weights, a, d, folds[k],
+                     FoldDir(work, k), &s.calibrations[j]);
+      scores[j] = params.ok() ? ScoreFold(*params, d, folds[k], a) : Result<json>(params.status());
+      std::lock_guard<std::mutex> l(err_mu);
+      err << "cdkf cv: " << ++done << "/" << n_jobs << ": " << c.name << ", fold " << k + 1
+          << " (" << folds[k].test.size() << " sequences)\n";
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 0; t < std::min<int>(a.jobs, static_cast<int>(n_jobs)); ++t)
+    threads.emplace_back(worker);
+  for (std::thread& t : threads) t.join();
+  for (size_t j = 0; j < n_jobs; ++j) {
+    if (!scores[j].ok()) {
+      return scores[j].status().WithPrefix(candidates[j / folds.size()].name + ", fold " +
+                                           std::to_string(j % folds.size() + 1));
+    }
+    s.metrics.push_back(*scores[j]);
+  }
+  return s;
+}
+
+// The folds as --json has them: each one's test sequences and frames.
+json FoldsJson(const Data& d, const std::vector<Fold>& folds) {
+  json folds_json = json::array();
+  for (size_t k = 0; k < folds.size(); ++k) {
+    json test = json::array();
+    for (size_t i : folds[k].test) test.push_back(d.seqmap[i].name);
+    folds_json.push_back({{"fold", k + 1}, {"test", test}, {"frames", folds[k].frames}});
+  }
+  return folds_json;
+}
+
+// The candidates as --json has them: each one's configuration, what was refitted, each fold's
+// metrics (and calibration), their mean and spread; per candidate with a refitted confidence
+// model its calibration over the held-out folds in (*pooled)[c].
+json CandidatesJson(const std::vector<Candidate>& candidates, size_t n_folds, const Scores& s,
+                    const Refits& refits,
+                    std::vector<std::optional<tracker::ConfidenceCalibration>>* pooled) {
+  json cands = json::array();
+  pooled->assign(candidates.size(), std::nullopt);
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    const Candidate& cand = candidates[c];
+    std::vector<json> per_fold;
+    std::vector<tracker::ConfidenceCalibration> held_out;
+    json fold_rows = json::array();
+    for (size_t k = 0; k < n_folds; ++k) {
+      const size_t j = c * n_folds + k;
+      per_fold.push_back(s.metrics[j]);
+      fold_rows.push_back({{"fold", k + 1}, {"metrics", per_fold.back()}});
+      if (s.calibrations[j]) {
+        held_out.push_back(*s.calibrations[j]);
+        fold_rows.back()["calibration"] = CalibrationJson(*s.calibrations[j]);
+      }
+    }
+    json mean, spread;
+    Aggregate(per_fold, &mean, &spread);
+    if (!held_out.empty()) (*pooled)[c] = tracker::PoolCalibrations(held_out);
+    cands.push_back({{"name", cand.name},
+                     {"config", cand.config},
+                     {"refitted",
+                      {{"error_model", refits.models && cand.uses_error_model},
+                       {"learned_filter", refits.weights && cand.learned},
+                       {"confidence", refits.models && cand.confidence}}},
+                     {"folds", fold_rows},
+                     {"mean", mean},
+                     {"spread", spread}});
+    if ((*pooled)[c]) cands.back()["calibration"] = CalibrationJson(*(*pooled)[c]);
+  }
+  return cands;
+}
+
+// The table: a row per candidate and protocol (mean ± sd), with --per-fold each fold's row.
+void PrintCvTable(const CvArgs& a, const json& cands, std::ostream& out) {
+  std::vector<Table::Column> columns = {{"candidate", true}, {"protocol", true}};
+  if (a.per_fold) columns.push_back({"fold", true});
+  for (const char* key : kTableMetrics) {
+    const auto m = std::find_if(std::begin(dataset::kSummaryMetrics), std::end(dataset::kSummaryMetrics),
+                                [&](const dataset::MetricInfo& i) { return std::string(i.key) == key; });
+    columns.push_back({m != std::end(dataset::kSummaryMetrics) ? m->label : key});
+  }
+  Table table(columns);
+  for (const json& c : cands) {
+    for (const char* p : kProtocols) {
+      std::vector<std::string> cells = {c["name"], p};
+      if (a.per_fold) cells.push_back("mean ± sd");
+      for (const char* key : kTableMetrics) cells.push_back(MeanAndSpread(c["mean"][p], c["spread"][p], key));
+      table.Add(cells);
+      if (!a.per_fold) continue;
+      for (const json& f : c["folds"]) {
+        std::vector<std::string> row = {c["name"], p, std::to_string(f["fold"].get<int>())};
+        for (const char* key : kTableMetrics) {
+          const json& v = f["metrics"][p].contains(key) ? f["metrics"][p][key] : json();
+          char buf[32];
+          std::snprintf(buf, sizeof buf, v.is_number_integer() ? "%.0f" : "%.2f",
+                        v.is_number() ? v.get<double>() : NAN);
+          row.push_back(buf);
+        }
+        table.Add(row);
+      }
+    }
+  }
+  table.Print(out);
+}
+
+// The cross-validation as text: the folds, the table, the pooled confidence calibrations and
+// what became of the learned filter's weights.
+void PrintCv(const CvArgs& a, const Data& d, const std::vector<Candidate>& candidates,
+             const std::vector<Fold>& folds, const Refits& refits, int64_t frames,
+             const json& cands,
+             const std::vector<std::optional<tracker::ConfidenceCalibration>>& pooled,
+             std::ostream& out) {
+  out << "cdkf cv: " << folds.size() << " folds of " << d.seqmap.size() << " sequences ("
+      << frames << " frames, seed " << a.seed << "), class " << a.object_class << ", 3D IoU >= "
+      << a.iou << ", refit " << a.refit << "\n";
+  for (size_t k = 0; k < folds.size(); ++k) {
+    out << "  fold " << k + 1 << ": " << Names(d, folds[k].test, " ") << " (" << folds[k].frames
+        << " frames)\n";
+  }
+  PrintCvTable(a, cands, out);
+  out << "(mean ± sample standard deviation over the folds; percentages but IDS; MOTA, MT and "
+         "IDS at each fold's best threshold; HOTA, DetA, AssA and IDF1 are TrackEval's, the same "
+         "in both protocols)\n";
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    if (!pooled[c]) continue;
+    out << "\nThe confidence model of " << candidates[c].name
+        << " on the held-out folds (each fold's model fitted on its training part; "
+        << pooled[c]->samples << " track-frames):\n";
+    PrintCalibration(out, *pooled[c]);
+  }
+  if (refits.weights && (refits.filter || refits.noise_filter)) {
+    out << "(the learned filter was trained again on each fold's training part with cdkf-train)\n";
+  } else if (std::any_of(candidates.begin(), candidates.end(),
+                         [](const Candidate& c) { return c.learned; })) {
+    out << "(the learned filter's weights were kept as given: they may have been trained on "
+           "the folds' sequences)\n";
+  }
+}
+
 }  // namespace
 
 void RegisterCv(CLI::App& app, CvArgs& args, int& exit_code) {
@@ -481,6 +706,8 @@ void RegisterCv(CLI::App& app, CvArgs& args, int& exit_code) {
   cmd->callback([&args, &exit_code]() { exit_code = RunCv(args, std::cout, std::cerr); });
 }
 
+// Reads the candidates and the data, cuts the folds, refits the models on each fold's training
+// part, scores every (candidate, fold) and prints the means and spreads.
 int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
   auto fail = [&](const Status& st) {
     err << "cdkf cv: " << st.message() << "\n";
@@ -492,114 +719,19 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
   if (!data.ok()) return fail(data.status());
   const Data& d = *data;
   const std::vector<Fold> folds = MakeFolds(d.seqmap, a.folds, a.seed);
-  const bool refit_models = a.refit != "none";
-  const bool refit_weights = a.refit == "all";
-  bool need_em = false, need_w = false, need_nw = false;
-  for (const Candidate& c : *candidates) {
-    need_em = need_em || (refit_models && c.uses_error_model);
-    need_w = need_w || (refit_weights && c.learned && !c.noise_weights);
-    need_nw = need_nw || (refit_weights && c.learned && c.noise_weights);
-  }
-
-  // The work folder: the refitted models, one subfolder per fold.
-  std::string work = a.work_dir;
-  const bool temporary = work.empty();
-  if (temporary) {
-    std::string pattern = (fs::temp_directory_path() / "cdkf-cv-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) {
-      return fail(Status::IoError("cannot create a temporary folder under " +
-                                  fs::temp_directory_path().string()));
-    }
-    work = pattern;
-  }
-  struct Cleanup {
-    std::string dir;
-    ~Cleanup() {
-      std::error_code ec;
-      if (!dir.empty()) fs::remove_all(dir, ec);
-    }
-  } cleanup{temporary ? work : ""};
-
-  std::vector<FoldModels> models(folds.size());
-  for (size_t k = 0; k < folds.size(); ++k) {
-    const std::string dir = work + "/fold-" + std::to_string(k + 1);
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec) return fail(Status::IoError(dir + ": cannot create: " + ec.message()));
-    if (!need_em && !need_w && !need_nw) continue;
-    Result<FoldModels> m = FitFold(a, d, folds[k], k, need_em, need_w, need_nw, dir, err);
-    if (!m.ok()) return fail(m.status());
-    models[k] = *m;
-  }
-
-  // Every (candidate, fold), `--jobs` at a time; progress on stderr.
-  const size_t n_jobs = candidates->size() * folds.size();
-  std::vector<Result<json>> scores(n_jobs, Status::Internal("not scored"));
-  std::vector<std::optional<tracker::ConfidenceCalibration>> calibrations(n_jobs);
-  std::atomic<size_t> next{0}, done{0};
-  std::mutex err_mu;
-  auto worker = [&] {
-    for (size_t j; (j = next.fetch_add(1)) < n_jobs;) {
-      const Candidate& c = (*candidates)[j / folds.size()];
-      const size_t k = j % folds.size();
-      const std::string dir = work + "/fold-" + std::to_string(k + 1);
-      Result<tracker::CdkfParams> params =
-          FoldConfig(c, models[k], refit_models, refit_weights, a, d, folds[k], dir, &calibrations[j]);
-      scores[j] = params.ok() ? ScoreFold(*params, d, folds[k], a) : Result<json>(params.status());
-      std::lock_guard<std::mutex> l(err_mu);
-      err << "cdkf cv: " << ++done << "/" << n_jobs << ": " << c.name << ", fold " << k + 1
-          << " (" << folds[k].test.size() << " sequences)\n";
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int t = 0; t < std::min<int>(a.jobs, static_cast<int>(n_jobs)); ++t) threads.emplace_back(worker);
-  for (std::thread& t : threads) t.join();
-  for (size_t j = 0; j < n_jobs; ++j) {
-    if (!scores[j].ok()) {
-      return fail(scores[j].status().WithPrefix((*candidates)[j / folds.size()].name + ", fold " +
-                                                std::to_string(j % folds.size() + 1)));
-    }
-  }
-
+  const Refits refits = RefitsOf(a, *candidates);
+  bool temporary = false;
+  Result<std::string> work = MakeWorkFolder(a, &temporary);
+  if (!work.ok()) return fail(work.status());
+  const RemovedAtExit cleanup{temporary ? *work : ""};
+  Result<std::vector<FoldModels>> models = FitFolds(a, d, folds, refits, *work, err);
+  if (!models.ok()) return fail(models.status());
+  Result<Scores> scores = ScoreAll(a, d, *candidates, folds, *models, refits, *work, err);
+  if (!scores.ok()) return fail(scores.status());
   int64_t frames = 0;
   for (const dataset::SeqmapEntry& e : d.seqmap) frames += e.num_frames();
-  json folds_json = json::array();
-  for (size_t k = 0; k < folds.size(); ++k) {
-    json test = json::array();
-    for (size_t i : folds[k].test) test.push_back(d.seqmap[i].name);
-    folds_json.push_back({{"fold", k + 1}, {"test", test}, {"frames", folds[k].frames}});
-  }
-  json cands = json::array();
-  // Per candidate with a refitted confidence model: its calibration over the held-out folds.
-  std::vector<std::optional<tracker::ConfidenceCalibration>> pooled(candidates->size());
-  for (size_t c = 0; c < candidates->size(); ++c) {
-    const Candidate& cand = (*candidates)[c];
-    std::vector<json> per_fold;
-    std::vector<tracker::ConfidenceCalibration> held_out;
-    json fold_rows = json::array();
-    for (size_t k = 0; k < folds.size(); ++k) {
-      const size_t j = c * folds.size() + k;
-      per_fold.push_back(*scores[j]);
-      fold_rows.push_back({{"fold", k + 1}, {"metrics", per_fold.back()}});
-      if (calibrations[j]) {
-        held_out.push_back(*calibrations[j]);
-        fold_rows.back()["calibration"] = CalibrationJson(*calibrations[j]);
-      }
-    }
-    json mean, spread;
-    Aggregate(per_fold, &mean, &spread);
-    if (!held_out.empty()) pooled[c] = tracker::PoolCalibrations(held_out);
-    cands.push_back({{"name", cand.name},
-                     {"config", cand.config},
-                     {"refitted",
-                      {{"error_model", refit_models && cand.uses_error_model},
-                       {"learned_filter", refit_weights && cand.learned},
-                       {"confidence", refit_models && cand.confidence}}},
-                     {"folds", fold_rows},
-                     {"mean", mean},
-                     {"spread", spread}});
-    if (pooled[c]) cands.back()["calibration"] = CalibrationJson(*pooled[c]);
-  }
+  std::vector<std::optional<tracker::ConfidenceCalibration>> pooled;
+  const json cands = CandidatesJson(*candidates, folds.size(), *scores, refits, &pooled);
   if (a.json) {  // schema/json/cv.schema.json
     out << json{{"data", a.data},
                 {"agents", d.agent_names},
@@ -609,65 +741,13 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
                 {"refit", a.refit},
                 {"iou", a.iou},
                 {"class", a.object_class},
-                {"folds", folds_json},
+                {"folds", FoldsJson(d, folds)},
                 {"candidates", cands}}
                .dump()
         << "\n";
     return 0;
   }
-  out << "cdkf cv: " << folds.size() << " folds of " << d.seqmap.size() << " sequences ("
-      << frames << " frames, seed " << a.seed << "), class " << a.object_class << ", 3D IoU >= "
-      << a.iou << ", refit " << a.refit << "\n";
-  for (size_t k = 0; k < folds.size(); ++k) {
-    out << "  fold " << k + 1 << ": " << Names(d, folds[k].test, " ") << " (" << folds[k].frames
-        << " frames)\n";
-  }
-  std::vector<Table::Column> columns = {{"candidate", true}, {"protocol", true}};
-  if (a.per_fold) columns.push_back({"fold", true});
-  for (const char* key : kTableMetrics) {
-    const auto m = std::find_if(std::begin(dataset::kSummaryMetrics), std::end(dataset::kSummaryMetrics),
-                                [&](const dataset::MetricInfo& i) { return std::string(i.key) == key; });
-    columns.push_back({m != std::end(dataset::kSummaryMetrics) ? m->label : key});
-  }
-  Table table(columns);
-  for (const json& c : cands) {
-    for (const char* p : kProtocols) {
-      std::vector<std::string> cells = {c["name"], p};
-      if (a.per_fold) cells.push_back("mean ± sd");
-      for (const char* key : kTableMetrics) cells.push_back(MeanAndSpread(c["mean"][p], c["spread"][p], key));
-      table.Add(cells);
-      if (!a.per_fold) continue;
-      for (const json& f : c["folds"]) {
-        std::vector<std::string> row = {c["name"], p, std::to_string(f["fold"].get<int>())};
-        for (const char* key : kTableMetrics) {
-          const json& v = f["metrics"][p].contains(key) ? f["metrics"][p][key] : json();
-          char buf[32];
-          std::snprintf(buf, sizeof buf, v.is_number_integer() ? "%.0f" : "%.2f",
-                        v.is_number() ? v.get<double>() : NAN);
-          row.push_back(buf);
-        }
-        table.Add(row);
-      }
-    }
-  }
-  table.Print(out);
-  out << "(mean ± sample standard deviation over the folds; percentages but IDS; MOTA, MT and "
-         "IDS at each fold's best threshold; HOTA, DetA, AssA and IDF1 are TrackEval's, the same "
-         "in both protocols)\n";
-  for (size_t c = 0; c < candidates->size(); ++c) {
-    if (!pooled[c]) continue;
-    out << "\nThe confidence model of " << (*candidates)[c].name
-        << " on the held-out folds (each fold's model fitted on its training part; "
-        << pooled[c]->samples << " track-frames):\n";
-    PrintCalibration(out, *pooled[c]);
-  }
-  if (refit_weights && (need_w || need_nw)) {
-    out << "(the learned filter was trained again on each fold's training part with cdkf-train)\n";
-  } else if (std::any_of(candidates->begin(), candidates->end(),
-                         [](const Candidate& c) { return c.learned; })) {
-    out << "(the learned filter's weights were kept as given: they may have been trained on "
-           "the folds' sequences)\n";
-  }
+  PrintCv(a, d, *candidates, folds, refits, frames, cands, pooled, out);
   return 0;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -80,6 +81,254 @@ nlohmann::json ClassJson(const ClassEvaluation& e, const Families& f, bool per_r
   return j;
 }
 
+// The sequences of the seqmap with their ground truth and results, and their frames in *frames.
+// nullopt after printing why (a missing result file is a warning: the sequence has no tracks).
+std::optional<std::vector<eval::SequenceData>> ReadSequences(const EvalArgs& args, int64_t* frames,
+                                                             std::ostream& err) {
+  namespace fs = std::filesystem;
+  Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(args.seqmap);
+  if (!seqmap.ok()) {
+    err << "cdkf eval: " << seqmap.status().message() << "\n";
+    return std::nullopt;
+  }
+  std::vector<eval::SequenceData> sequences;
+  for (const dataset::SeqmapEntry& e : *seqmap) {
+    eval::SequenceData s;
+    s.name = e.name;
+    s.num_frames = e.num_frames();
+    *frames += s.num_frames;
+    const std::string label_path = (fs::path(args.labels) / (e.name + ".txt")).string();
+    auto gt = dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels);
+    if (!gt.ok()) {
+      err << "cdkf eval: " << gt.status().message() << "\n";
+      return std::nullopt;
+    }
+    const std::string result_path = (fs::path(args.results) / (e.name + ".txt")).string();
+    if (!fs::exists(result_path)) {
+      err << "cdkf eval: warning: " << result_path << " is missing; sequence " << e.name
+          << " has no tracks\n";
+    }
+    auto res = dataset::ReadTrackingFile(result_path, dataset::TrackingFileKind::kResults);
+    if (!res.ok()) {
+      err << "cdkf eval: " << res.status().message() << "\n";
+      return std::nullopt;
+    }
+    s.ground_truth = std::move(*gt);
+    s.results = std::move(*res);
+    sequences.push_back(std::move(s));
+  }
+  return sequences;
+}
+
+// The classes: as asked, else each one a result box has (a tracker's output names its class),
+// car when none has.
+std::vector<std::string> ClassesToEvaluate(const EvalArgs& args,
+                                           const std::vector<eval::SequenceData>& sequences) {
+  std::vector<std::string> classes = args.classes;
+  if (!classes.empty()) return classes;
+  for (const char* c : {"car", "pedestrian", "cyclist"}) {
+    bool present = false;
+    for (const eval::SequenceData& sd : sequences)
+      for (const eval::TrackingObject& o : sd.results) present = present || o.type == c;
+    if (present) classes.push_back(c);
+  }
+  if (classes.empty()) classes.push_back("car");
+  return classes;
+}
+
+// The ground-truth boxes of class `c` in the evaluated frames.
+int64_t GroundTruthBoxes(const std::vector<eval::SequenceData>& sequences, const std::string& c) {
+  int64_t num_gt = 0;
+  for (const eval::SequenceData& sd : sequences)
+    for (const eval::TrackingObject& o : sd.ground_truth)
+      num_gt += o.type == c && o.frame >= 0 && o.frame < sd.num_frames;
+  return num_gt;
+}
+
+// Evaluates class `c` with the families asked for: AB3DMOT's metrics and the localization
+// coverage (what an ideal association could reach with these boxes), TrackEval's. nullopt when
+// the class has no ground-truth box (not evaluated, not zero: a warning says so); an error
+// status when an evaluation fails.
+Result<std::optional<ClassEvaluation>> EvaluateClass(
+    const std::vector<eval::SequenceData>& sequences, eval::EvalOptions options,
+    const Families& fam, const std::string& c, std::ostream& err) {
+  options.object_class = c;
+  ClassEvaluation e;
+  e.name = c;
+  int64_t num_gt = 0;
+  if (fam.ab3dmot) {
+    CDKF_ASSIGN_OR_RETURN(e.summary, eval::EvaluateTracking(sequences, options));
+    CDKF_ASSIGN_OR_RETURN(e.coverage, eval::EvaluateCoverage(sequences, options));
+    num_gt = e.coverage.num_gt;
+    if (e.summary.dropped_result_boxes > 0 && num_gt > 0) {
+      err << "cdkf eval: warning: " << e.summary.dropped_result_boxes << " " << c
+          << " result boxes lie in frames past the last evaluated frame and were not matched\n";
+    }
+  }
+  if (fam.hota || fam.identity) {
+    eval::TrackEvalOptions te;
+    te.object_class = c;
+    te.hota = fam.hota;
+    te.identity = fam.identity;
+    te.clear = false;
+    CDKF_ASSIGN_OR_RETURN(eval::TrackEvalSplit split, eval::EvaluateTrackEval(sequences, te));
+    if (!fam.ab3dmot) num_gt += GroundTruthBoxes(sequences, c);
+    e.trackeval = split.overall;
+  }
+  if (num_gt == 0) {
+    err << "cdkf eval: warning: class " << c
+        << " has no ground-truth box in these sequences: not evaluated\n";
+    return std::optional<ClassEvaluation>();
+  }
+  return std::optional<ClassEvaluation>(std::move(e));
+}
+
+// What an evaluation printed: the classes evaluated and the data's size.
+struct Evaluated {
+  std::vector<ClassEvaluation> by_class;
+  std::string class_list;  // their names, comma-separated
+  size_t sequences = 0;
+  int64_t frames = 0;
+};
+
+// schema/json/eval.schema.json: what was evaluated at the top level, the metrics (of one class,
+// or the mean of several) under "metrics", each class's under classes.<class>.metrics.
+void PrintEvalJson(const EvalArgs& args, const Families& fam, const Evaluated& ev,
+                   std::ostream& out) {
+  std::vector<nlohmann::json> per_class;
+  for (const ClassEvaluation& e : ev.by_class)
+    per_class.push_back(ClassJson(e, fam, args.per_recall, args.per_recall));
+  nlohmann::json j = {
+      {"metrics", per_class.size() == 1 ? per_class[0] : dataset::MeanOverClasses(per_class)}};
+  if (per_class.size() > 1) {
+    j["classes"] = nlohmann::json::object();
+    for (size_t i = 0; i < ev.by_class.size(); ++i) {
+      j["classes"][ev.by_class[i].name] = {{"metrics", per_class[i]}};
+    }
+  }
+  j["protocol"] = args.protocol;
+  j["class"] = ev.class_list;
+  j["iou"] = args.iou;
+  j["fixed"] = args.fixed;
+  j["metric_families"] = args.metrics;
+  j["sequences"] = ev.sequences;
+  j["frames"] = ev.frames;
+  out << j.dump() << "\n";
+}
+
+// The table every command prints (client/table.h): a row per class and, with several, their
+// mean.
+Table MetricsTable(const Families& fam, const Evaluated& ev) {
+  const bool several = ev.by_class.size() > 1;
+  std::vector<Table::Column> columns;
+  if (several) columns.push_back({"class", true});
+  for (const Table::Column& c : MetricColumns()) columns.push_back(c);
+  Table table(columns);
+  auto row = [&](const std::string& name, const nlohmann::json& m) {
+    std::vector<std::string> cells;
+    if (several) cells.push_back(name);
+    for (std::string& c : MetricCells(m)) cells.push_back(std::move(c));
+    table.Add(std::move(cells));
+  };
+  std::vector<nlohmann::json> per_class;
+  for (const ClassEvaluation& e : ev.by_class) {
+    per_class.push_back(ClassJson(e, fam, false, false));
+    row(e.name, per_class.back());
+  }
+  if (several) row("mean", dataset::MeanOverClasses(per_class));
+  return table;
+}
+
+// The notes under the table: where the counts are taken, each class's coverage, what
+// TrackEval's metrics are.
+void PrintEvalNotes(const EvalArgs& args, const Families& fam, const Evaluated& ev,
+                    std::ostream& out) {
+  const bool several = ev.by_class.size() > 1;
+  if (fam.ab3dmot) {
+    out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold";
+    if (several) {
+      out << " of each class; mean: percentages averaged over the classes, counts summed)\n";
+    } else {
+      out << " " << ev.by_class[0].summary.best.threshold << ")\n";
+    }
+    for (const ClassEvaluation& e : ev.by_class) {
+      const eval::CoverageSummary& c = e.coverage;
+      out << (several ? e.name + " " : std::string()) << "coverage "
+          << Fixed2(Percent(c.coverage)) << " % (" << c.covered << " of " << c.num_gt
+          << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
+          << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
+    }
+  }
+  if (fam.hota || fam.identity) {
+    out << "(TrackEval's definitions on 3D IoU, every box of the class, no score threshold:"
+        << (fam.hota ? " HOTA, DetA, AssA, LocA averaged over alpha = 0.05 ... 0.95;" : "")
+        << (fam.identity ? " IDF1 at IoU >= 0.5;" : "") << " --iou does not apply)\n";
+  }
+}
+
+// --per-recall with hota: HOTA, DetA, AssA, LocA at each alpha, per class.
+void PrintHotaPerAlpha(const Evaluated& ev, std::ostream& out) {
+  const bool several = ev.by_class.size() > 1;
+  const eval::PerAlpha alphas = eval::HotaAlphas();
+  char line[512];
+  for (const ClassEvaluation& e : ev.by_class) {
+    const eval::HotaMetrics& h = e.trackeval.hota;
+    out << "\nHOTA per alpha" << (several ? " of " + e.name : std::string()) << "\n";
+    out << " alpha    HOTA    DetA    AssA    LocA\n";
+    for (int a = 0; a < eval::kNumAlphas; ++a) {
+      std::snprintf(line, sizeof(line), "%6.2f %7s %7s %7s %7s\n", alphas[a],
+                    Fixed2(Percent(h.hota[a])).c_str(), Fixed2(Percent(h.det_a[a])).c_str(),
+                    Fixed2(Percent(h.ass_a[a])).c_str(), Fixed2(Percent(h.loc_a[a])).c_str());
+      out << line;
+    }
+  }
+}
+
+// --per-recall with ab3dmot: the recall sweep's passes, per class.
+void PrintRecallSweep(const Evaluated& ev, const eval::EvalOptions& options, std::ostream& out) {
+  const bool several = ev.by_class.size() > 1;
+  char line[512];
+  for (const ClassEvaluation& e : ev.by_class) {
+    const eval::EvalSummary& s = e.summary;
+    out << "\nrecall sweep" << (several ? " of " + e.name : std::string()) << " ("
+        << s.sweep.size() << " of " << (options.num_sample_points - 1)
+        << " recall points reached)\n";
+    out << " threshold   recall   sMOTA    MOTA    MOTP       TP       FP       FN     IDS"
+           "  Recall    Prec      MT      ML    FRAG\n";
+    for (const auto& m : s.sweep) {
+      std::snprintf(line, sizeof(line),
+                    "%10f %8f %7s %7s %7s %8lld %8lld %8lld %7lld %7s %7s %7s %7s %7lld\n",
+                    m.threshold, m.recall_point, Fixed2(Percent(m.smota)).c_str(),
+                    Fixed2(Percent(m.mota)).c_str(), Fixed2(Percent(m.motp)).c_str(),
+                    static_cast<long long>(m.tp), static_cast<long long>(m.fp),
+                    static_cast<long long>(m.fn), static_cast<long long>(m.ids),
+                    Fixed2(Percent(m.recall)).c_str(), Fixed2(Percent(m.precision)).c_str(),
+                    Fixed2(Percent(m.mt)).c_str(), Fixed2(Percent(m.ml)).c_str(),
+                    static_cast<long long>(m.frag));
+      out << line;
+    }
+  }
+}
+
+// The metrics as text: the heading, the table (or CSV) and its notes, with --per-recall the
+// per-alpha and recall sweep tables.
+void PrintEvalTable(const EvalArgs& args, const Families& fam, const eval::EvalOptions& options,
+                    const Evaluated& ev, std::ostream& out) {
+  const Table table = MetricsTable(fam, ev);
+  if (args.csv) {
+    table.PrintCsv(out);
+    return;
+  }
+  const bool several = ev.by_class.size() > 1;
+  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << ev.class_list
+      << ", protocol " << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= "
+      << args.iou << ", " << ev.sequences << " sequences, " << ev.frames << " frames\n";
+  table.Print(out);
+  PrintEvalNotes(args, fam, ev, out);
+  if (args.per_recall && fam.hota) PrintHotaPerAlpha(ev, out);
+  if (args.per_recall && fam.ab3dmot) PrintRecallSweep(ev, options, out);
+}
+
 }  // namespace
 
 void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
@@ -117,47 +366,19 @@ void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
   cmd->callback([&args, &exit_code]() { exit_code = RunEval(args, std::cout, std::cerr); });
 }
 
+// Reads the sequences, evaluates each class with the metric families asked for, and prints the
+// metrics (table, CSV or JSON).
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
-  namespace fs = std::filesystem;
   Result<Families> families = ParseFamilies(args.metrics);
   if (!families.ok()) {
     err << "cdkf eval: " << families.status().message() << "\n";
     return 2;
   }
   const Families& fam = *families;
-  Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(args.seqmap);
-  if (!seqmap.ok()) {
-    err << "cdkf eval: " << seqmap.status().message() << "\n";
-    return 2;
-  }
-  std::vector<eval::SequenceData> sequences;
-  int64_t frames = 0;
-  for (const dataset::SeqmapEntry& e : *seqmap) {
-    eval::SequenceData s;
-    s.name = e.name;
-    s.num_frames = e.num_frames();
-    frames += s.num_frames;
-    const std::string label_path = (fs::path(args.labels) / (e.name + ".txt")).string();
-    auto gt = dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels);
-    if (!gt.ok()) {
-      err << "cdkf eval: " << gt.status().message() << "\n";
-      return 2;
-    }
-    const std::string result_path = (fs::path(args.results) / (e.name + ".txt")).string();
-    if (!fs::exists(result_path)) {
-      err << "cdkf eval: warning: " << result_path << " is missing; sequence " << e.name
-          << " has no tracks\n";
-    }
-    auto res = dataset::ReadTrackingFile(result_path, dataset::TrackingFileKind::kResults);
-    if (!res.ok()) {
-      err << "cdkf eval: " << res.status().message() << "\n";
-      return 2;
-    }
-    s.ground_truth = std::move(*gt);
-    s.results = std::move(*res);
-    sequences.push_back(std::move(s));
-  }
-
+  Evaluated ev;
+  std::optional<std::vector<eval::SequenceData>> sequences = ReadSequences(args, &ev.frames, err);
+  if (!sequences) return 2;
+  ev.sequences = sequences->size();
   eval::EvalOptions options;
   Result<eval::Protocol> protocol = eval::ParseProtocol(args.protocol);
   if (!protocol.ok()) {
@@ -167,190 +388,33 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   options.protocol = *protocol;
   options.min_iou = args.iou;
   if (args.fixed) options.Fixed();
-
-  // The classes: as asked, else each one a result box has (a tracker's output names its class).
-  std::vector<std::string> classes = args.classes;
-  if (classes.empty()) {
-    for (const char* c : {"car", "pedestrian", "cyclist"}) {
-      bool present = false;
-      for (const eval::SequenceData& sd : sequences)
-        for (const eval::TrackingObject& o : sd.results) present = present || o.type == c;
-      if (present) classes.push_back(c);
-    }
-    if (classes.empty()) classes.push_back("car");
-  }
-  std::vector<ClassEvaluation> by_class;
+  const std::vector<std::string> classes = ClassesToEvaluate(args, *sequences);
   for (const std::string& c : classes) {
-    if (std::find_if(by_class.begin(), by_class.end(),
-                     [&](const ClassEvaluation& e) { return e.name == c; }) != by_class.end()) {
+    if (std::find_if(ev.by_class.begin(), ev.by_class.end(), [&](const ClassEvaluation& e) {
+          return e.name == c;
+        }) != ev.by_class.end()) {
       continue;  // asked twice
     }
-    options.object_class = c;
-    ClassEvaluation e;
-    e.name = c;
-    int64_t num_gt = 0;
-    if (fam.ab3dmot) {
-      Result<eval::EvalSummary> summary = eval::EvaluateTracking(sequences, options);
-      if (!summary.ok()) {
-        err << "cdkf eval: " << summary.status().message() << "\n";
-        return 2;
-      }
-      // Localization coverage: what an ideal association could reach with these boxes.
-      Result<eval::CoverageSummary> coverage = eval::EvaluateCoverage(sequences, options);
-      if (!coverage.ok()) {
-        err << "cdkf eval: " << coverage.status().message() << "\n";
-        return 2;
-      }
-      num_gt = coverage->num_gt;
-      if (summary->dropped_result_boxes > 0 && num_gt > 0) {
-        err << "cdkf eval: warning: " << summary->dropped_result_boxes << " " << c
-            << " result boxes lie in frames past the last evaluated frame and were not matched\n";
-      }
-      e.summary = std::move(*summary);
-      e.coverage = std::move(*coverage);
+    Result<std::optional<ClassEvaluation>> e = EvaluateClass(*sequences, options, fam, c, err);
+    if (!e.ok()) {
+      err << "cdkf eval: " << e.status().message() << "\n";
+      return 2;
     }
-    if (fam.hota || fam.identity) {
-      eval::TrackEvalOptions te;
-      te.object_class = c;
-      te.hota = fam.hota;
-      te.identity = fam.identity;
-      te.clear = false;
-      Result<eval::TrackEvalSplit> split = eval::EvaluateTrackEval(sequences, te);
-      if (!split.ok()) {
-        err << "cdkf eval: " << split.status().message() << "\n";
-        return 2;
-      }
-      if (!fam.ab3dmot) {
-        for (const eval::SequenceData& sd : sequences)
-          for (const eval::TrackingObject& o : sd.ground_truth)
-            num_gt += o.type == c && o.frame >= 0 && o.frame < sd.num_frames;
-      }
-      e.trackeval = split->overall;
-    }
-    if (num_gt == 0) {  // nothing to match against: not evaluated, not zero
-      err << "cdkf eval: warning: class " << c
-          << " has no ground-truth box in these sequences: not evaluated\n";
-      continue;
-    }
-    by_class.push_back(std::move(e));
+    if (*e) ev.by_class.push_back(std::move(**e));
   }
-  if (by_class.empty()) {
+  if (ev.by_class.empty()) {
     std::string asked;
     for (const std::string& c : classes) asked += (asked.empty() ? "" : ", ") + c;
     err << "cdkf eval: nothing to evaluate: the labels have no ground-truth box of class " << asked
         << " (--class picks the classes)\n";
     return 2;
   }
-  std::string class_list;
-  for (const ClassEvaluation& e : by_class) class_list += (class_list.empty() ? "" : ",") + e.name;
-
+  for (const ClassEvaluation& e : ev.by_class)
+    ev.class_list += (ev.class_list.empty() ? "" : ",") + e.name;
   if (args.json) {
-    std::vector<nlohmann::json> per_class;
-    for (const ClassEvaluation& e : by_class)
-      per_class.push_back(ClassJson(e, fam, args.per_recall, args.per_recall));
-    // schema/json/eval.schema.json: what was evaluated at the top level, the metrics (of one
-    // class, or the mean of several) under "metrics", each class's under classes.<class>.metrics.
-    nlohmann::json j = {
-        {"metrics", per_class.size() == 1 ? per_class[0] : dataset::MeanOverClasses(per_class)}};
-    if (per_class.size() > 1) {
-      j["classes"] = nlohmann::json::object();
-      for (size_t i = 0; i < by_class.size(); ++i) {
-        j["classes"][by_class[i].name] = {{"metrics", per_class[i]}};
-      }
-    }
-    j["protocol"] = args.protocol;
-    j["class"] = class_list;
-    j["iou"] = args.iou;
-    j["fixed"] = args.fixed;
-    j["metric_families"] = args.metrics;
-    j["sequences"] = sequences.size();
-    j["frames"] = frames;
-    out << j.dump() << "\n";
-    return 0;
-  }
-
-  char line[512];
-  const bool several = by_class.size() > 1;
-  // The table every command prints (client/table.h): a row per class and their mean.
-  std::vector<Table::Column> columns;
-  if (several) columns.push_back({"class", true});
-  for (const Table::Column& c : MetricColumns()) columns.push_back(c);
-  Table table(columns);
-  auto row = [&](const std::string& name, const nlohmann::json& m) {
-    std::vector<std::string> cells;
-    if (several) cells.push_back(name);
-    for (std::string& c : MetricCells(m)) cells.push_back(std::move(c));
-    table.Add(std::move(cells));
-  };
-  std::vector<nlohmann::json> per_class;
-  for (const ClassEvaluation& e : by_class) {
-    per_class.push_back(ClassJson(e, fam, false, false));
-    row(e.name, per_class.back());
-  }
-  if (several) row("mean", dataset::MeanOverClasses(per_class));
-  if (args.csv) {
-    table.PrintCsv(out);
-    return 0;
-  }
-  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << class_list << ", protocol "
-      << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
-      << sequences.size() << " sequences, " << frames << " frames\n";
-  table.Print(out);
-  if (fam.ab3dmot) {
-    out << "(percentages; MOTA, MOTP, MT, ML, IDS, FRAG, TP, FP, FN at the best threshold";
-    if (several) {
-      out << " of each class; mean: percentages averaged over the classes, counts summed)\n";
-    } else {
-      out << " " << by_class[0].summary.best.threshold << ")\n";
-    }
-    for (const ClassEvaluation& e : by_class) {
-      const eval::CoverageSummary& c = e.coverage;
-      out << (several ? e.name + " " : std::string()) << "coverage "
-          << Fixed2(Percent(c.coverage)) << " % (" << c.covered << " of " << c.num_gt
-          << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
-          << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
-    }
-  }
-  if (fam.hota || fam.identity) {
-    out << "(TrackEval's definitions on 3D IoU, every box of the class, no score threshold:"
-        << (fam.hota ? " HOTA, DetA, AssA, LocA averaged over alpha = 0.05 ... 0.95;" : "")
-        << (fam.identity ? " IDF1 at IoU >= 0.5;" : "") << " --iou does not apply)\n";
-  }
-  if (args.per_recall && fam.hota) {
-    const eval::PerAlpha alphas = eval::HotaAlphas();
-    for (const ClassEvaluation& e : by_class) {
-      const eval::HotaMetrics& h = e.trackeval.hota;
-      out << "\nHOTA per alpha" << (several ? " of " + e.name : std::string()) << "\n";
-      out << " alpha    HOTA    DetA    AssA    LocA\n";
-      for (int a = 0; a < eval::kNumAlphas; ++a) {
-        std::snprintf(line, sizeof(line), "%6.2f %7s %7s %7s %7s\n", alphas[a],
-                      Fixed2(Percent(h.hota[a])).c_str(), Fixed2(Percent(h.det_a[a])).c_str(),
-                      Fixed2(Percent(h.ass_a[a])).c_str(), Fixed2(Percent(h.loc_a[a])).c_str());
-        out << line;
-      }
-    }
-  }
-  if (args.per_recall && fam.ab3dmot) {
-    for (const ClassEvaluation& e : by_class) {
-      const eval::EvalSummary& s = e.summary;
-      out << "\nrecall sweep" << (several ? " of " + e.name : std::string()) << " ("
-          << s.sweep.size() << " of " << (options.num_sample_points - 1)
-          << " recall points reached)\n";
-      out << " threshold   recall   sMOTA    MOTA    MOTP       TP       FP       FN     IDS"
-             "  Recall    Prec      MT      ML    FRAG\n";
-      for (const auto& m : s.sweep) {
-        std::snprintf(line, sizeof(line),
-                      "%10f %8f %7s %7s %7s %8lld %8lld %8lld %7lld %7s %7s %7s %7s %7lld\n",
-                      m.threshold, m.recall_point, Fixed2(Percent(m.smota)).c_str(),
-                      Fixed2(Percent(m.mota)).c_str(), Fixed2(Percent(m.motp)).c_str(),
-                      static_cast<long long>(m.tp), static_cast<long long>(m.fp),
-                      static_cast<long long>(m.fn), static_cast<long long>(m.ids),
-                      Fixed2(Percent(m.recall)).c_str(), Fixed2(Percent(m.precision)).c_str(),
-                      Fixed2(Percent(m.mt)).c_str(), Fixed2(Percent(m.ml)).c_str(),
-                      static_cast<long long>(m.frag));
-        out << line;
-      }
-    }
+    PrintEvalJson(args, fam, ev, out);
+  } else {
+    PrintEvalTable(args, fam, options, ev, out);
   }
   return 0;
 }

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -456,6 +457,210 @@ Status WriteFile(const std::string& option, const std::string& path, const std::
   return Status::Ok();
 }
 
+// What a gate checks, read from its options before any evaluation.
+struct GatePlan {
+  std::vector<Requirement> reqs;  // --require, then --require-file's
+  IncreaseLimit inc;              // --max-increase
+  json base;                      // the baseline's metrics, null without --baseline
+  Evaluated base_evaluated;       // what the baseline evaluated
+};
+
+// Reads the options: every usage error before any evaluation. nullopt after printing why.
+std::optional<GatePlan> ReadGatePlan(const GateArgs& a, std::ostream& err) {
+  if (!eval::ParseProtocol(a.protocol).ok()) {
+    err << kPrefix << "--protocol " << a.protocol << ": expected ab3dmot or 3d\n";
+    return std::nullopt;
+  }
+  GatePlan plan;
+  for (const std::string& r : a.require) {
+    Result<Requirement> p = ParseRequirement(r);
+    if (!p.ok()) {
+      err << kPrefix << "--require: " << p.status().message() << "\n";
+      return std::nullopt;
+    }
+    plan.reqs.push_back(*p);
+  }
+  if (!a.require_file.empty()) {
+    if (Status st = ReadRequirementFile(a.require_file, &plan.reqs); !st.ok()) {
+      err << kPrefix << st.message() << "\n";
+      return std::nullopt;
+    }
+  }
+  if (!std::isfinite(a.max_drop) || a.max_drop < 0) {
+    err << kPrefix << "--max-drop " << a.max_drop << ": expected points >= 0\n";
+    return std::nullopt;
+  }
+  Result<IncreaseLimit> inc = ParseIncrease(a.max_increase);
+  if (!inc.ok()) {
+    err << kPrefix << inc.status().message() << "\n";
+    return std::nullopt;
+  }
+  plan.inc = *inc;
+  if (plan.reqs.empty() && a.baseline.empty()) {
+    err << kPrefix << "nothing to check: give --require, --require-file or --baseline\n";
+    return std::nullopt;
+  }
+  if (!a.baseline.empty()) {
+    Result<json> b = BaselineMetrics(a.baseline, a.protocol, &plan.base_evaluated);
+    if (!b.ok()) {
+      err << kPrefix << b.status().message() << "\n";
+      return std::nullopt;
+    }
+    plan.base = *b;
+  }
+  return plan;
+}
+
+// Whether the baseline is one of this evaluation: a baseline of another protocol, IoU
+// threshold, class or data set is not (a warning with --allow-mismatch, else false after
+// printing why).
+bool BaselineComparable(const GateArgs& a, const GatePlan& plan, const Evaluated& evaluated,
+                        std::ostream& err) {
+  if (a.baseline.empty()) return true;
+  const Evaluated& base_evaluated = plan.base_evaluated;
+  if (base_evaluated.AllUnknown()) {
+    err << kPrefix << "warning: --baseline " << a.baseline
+        << " does not say what it evaluated (protocol, IoU, sequences): not checked against "
+        << evaluated.Describe() << "\n";
+  }
+  const std::vector<std::string> differ =
+      dataset::DataDifferences(base_evaluated, evaluated, "the baseline", "this evaluation");
+  if (differ.empty()) return true;
+  const std::string list = dataset::JoinDifferences(differ);
+  err << kPrefix << (a.allow_mismatch ? "warning: " : "") << "--baseline " << a.baseline
+      << " evaluated " << base_evaluated.Describe() << ", this evaluation "
+      << evaluated.Describe() << " (baseline vs now: " << list << ")"
+      << (a.allow_mismatch ? "; compared anyway (--allow-mismatch)"
+                           : ": not comparable; evaluate both the same way, or give "
+                             "--allow-mismatch to compare anyway")
+      << "\n";
+  return a.allow_mismatch;
+}
+
+// The checks and their counts.
+struct GateResult {
+  std::vector<Check> ordered;  // grouped by metric, requirements before the baseline check
+  int failed = 0;
+  int gated = 0;  // not only reported
+  bool pass() const { return failed == 0; }
+};
+
+// Checks the metrics against the requirements and the baseline: one list grouped by metric (in
+// the metric order), requirements before the baseline check.
+GateResult CheckMetrics(const GateArgs& a, const GatePlan& plan, const json& metrics) {
+  std::vector<Check> checks;
+  for (const Requirement& r : plan.reqs) checks.push_back(RequirementCheck(r, metrics));
+  if (!a.baseline.empty()) {
+    for (const MetricInfo& m : kMetrics)
+      checks.push_back(BaselineCheck(m, metrics, plan.base, a.max_drop, plan.inc));
+  }
+  GateResult result;
+  for (const MetricInfo& m : kMetrics)
+    for (const Check& c : checks)
+      if (c.metric == m.key) result.ordered.push_back(c);
+  for (const Check& c : result.ordered) {
+    result.failed += c.outcome == Outcome::kFail;
+    result.gated += c.outcome != Outcome::kInfo;
+  }
+  return result;
+}
+
+// The table of the checks and the verdict on `text`; each failed check on `err`.
+void PrintGateTable(const GateArgs& a, const std::string& source, const GateResult& r,
+                    std::ostream& text, std::ostream& err) {
+  text << "cdkf gate: " << source << ", protocol " << a.protocol << "\n";
+  text << " metric           value  requirement / baseline                    delta  result\n";
+  for (const Check& c : r.ordered) {
+    const MetricInfo& m = *FindMetric(c.metric);
+    std::string delta = "-";
+    if (std::isfinite(c.delta)) delta = (c.delta > 0 ? "+" : "") + Fmt(c.delta, m.percent);
+    char line[256];
+    std::snprintf(line, sizeof(line), " %-10s %10s  %-38s %10s  %s\n", c.metric.c_str(),
+                  Fmt(c.value, m.percent).c_str(), c.rule.c_str(), delta.c_str(),
+                  c.outcome == Outcome::kPass   ? "PASS"
+                  : c.outcome == Outcome::kFail ? "FAIL"
+                                                : "info");
+    text << line;
+  }
+  text << "gate: " << (r.pass() ? "PASS" : "FAIL") << " (" << (r.gated - r.failed) << " of "
+       << r.gated << " checks passed";
+  if (r.gated != static_cast<int>(r.ordered.size())) {
+    text << ", " << (static_cast<int>(r.ordered.size()) - r.gated) << " reported only";
+  }
+  text << ")\n";
+  for (const Check& c : r.ordered)
+    if (c.outcome == Outcome::kFail)
+      err << kPrefix << "FAIL " << c.name << ": " << c.message << "\n";
+}
+
+// What was gated, for the JSON report.
+struct Gated {
+  json metrics;
+  Evaluated evaluated;
+  json run;  // --run: the run's summary
+  std::string source;
+};
+
+// The JSON report (schema/json/gate.schema.json).
+json GateReportJson(const GateArgs& a, const GatePlan& plan, const Gated& g,
+                    const GateResult& r) {
+  json m = json::object();
+  for (const MetricInfo& mi : kMetrics)
+    m[mi.key] = g.metrics.contains(mi.key) ? g.metrics[mi.key] : json(nullptr);
+  json cj = json::array();
+  for (const Check& c : r.ordered) {
+    json one = c.details;
+    one["name"] = c.name;
+    one["kind"] = c.kind;
+    one["metric"] = c.metric;
+    const MetricInfo* info = FindMetric(c.metric);
+    one["value"] = info != nullptr ? NumberJson(c.value, *info)
+                                   : std::isfinite(c.value) ? json(c.value) : json(nullptr);
+    one["outcome"] = OutcomeName(c.outcome);
+    one["message"] = c.message;
+    cj.push_back(one);
+  }
+  json report = {
+      {"pass", r.pass()},
+      {"protocol", a.protocol},
+      {"evaluated", g.evaluated.ToJson()},
+      {"source", g.source},
+      {"metrics", m},
+      {"checks", cj},
+      {"counts", {{"checks", r.ordered.size()}, {"gated", r.gated}, {"failed", r.failed}}}};
+  if (a.run_id != 0) report["run"] = g.run;
+  if (!a.baseline.empty()) {
+    report["baseline"] = {{"file", a.baseline},
+                          {"evaluated", plan.base_evaluated.ToJson()},
+                          {"max_drop", a.max_drop},
+                          {"max_increase", plan.inc.set ? json(plan.inc.Text()) : json(nullptr)}};
+  }
+  return report;
+}
+
+// Prints or writes the JSON report (--json) and writes the JUnit report (--junit). kExitOk, or
+// kExitUsage after printing why a file could not be written.
+int WriteGateReports(const GateArgs& a, const GatePlan& plan, const Gated& g,
+                     const GateResult& r, std::ostream& out, std::ostream& err) {
+  if (!a.json.empty()) {
+    const json report = GateReportJson(a, plan, g, r);
+    if (a.json == "-") {
+      out << report.dump() << "\n";
+    } else if (Status st = WriteFile("--json", a.json, report.dump(2) + "\n"); !st.ok()) {
+      err << kPrefix << st.message() << "\n";
+      return kExitUsage;
+    }
+  }
+  if (!a.junit.empty()) {
+    if (Status st = WriteFile("--junit", a.junit, JunitXml(r.ordered, a.protocol, g.source));
+        !st.ok()) {
+      err << kPrefix << st.message() << "\n";
+      return kExitUsage;
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 Result<Requirement> ParseRequirement(const std::string& text) {
@@ -532,173 +737,25 @@ void RegisterGate(CLI::App& app, GateArgs& a, int& exit_code) {
   cmd->callback([&a, &exit_code]() { exit_code = RunGate(a, std::cout, std::cerr); });
 }
 
+// Reads the requirements and the baseline, evaluates (result files or a stored run), checks the
+// metrics and prints and writes the reports.
 int RunGate(const GateArgs& a, std::ostream& out, std::ostream& err) {
-  // Arguments first: every usage error before any evaluation.
-  if (!eval::ParseProtocol(a.protocol).ok()) {
-    err << kPrefix << "--protocol " << a.protocol << ": expected ab3dmot or 3d\n";
-    return kExitUsage;
-  }
-  std::vector<Requirement> reqs;
-  for (const std::string& r : a.require) {
-    Result<Requirement> p = ParseRequirement(r);
-    if (!p.ok()) {
-      err << kPrefix << "--require: " << p.status().message() << "\n";
-      return kExitUsage;
-    }
-    reqs.push_back(*p);
-  }
-  if (!a.require_file.empty()) {
-    if (Status st = ReadRequirementFile(a.require_file, &reqs); !st.ok()) {
-      err << kPrefix << st.message() << "\n";
-      return kExitUsage;
-    }
-  }
-  if (!std::isfinite(a.max_drop) || a.max_drop < 0) {
-    err << kPrefix << "--max-drop " << a.max_drop << ": expected points >= 0\n";
-    return kExitUsage;
-  }
-  Result<IncreaseLimit> inc = ParseIncrease(a.max_increase);
-  if (!inc.ok()) {
-    err << kPrefix << inc.status().message() << "\n";
-    return kExitUsage;
-  }
-  if (reqs.empty() && a.baseline.empty()) {
-    err << kPrefix << "nothing to check: give --require, --require-file or --baseline\n";
-    return kExitUsage;
-  }
-  json base;
-  Evaluated base_evaluated;
-  if (!a.baseline.empty()) {
-    Result<json> b = BaselineMetrics(a.baseline, a.protocol, &base_evaluated);
-    if (!b.ok()) {
-      err << kPrefix << b.status().message() << "\n";
-      return kExitUsage;
-    }
-    base = *b;
-  }
+  const std::optional<GatePlan> plan = ReadGatePlan(a, err);
+  if (!plan) return kExitUsage;
   if (a.check_only) {  // docker/entrypoint.sh evaluate: before tracking, not after
     out << "cdkf gate: the requirements and the baseline are valid (--check: nothing evaluated)\n";
     return kExitOk;
   }
-
-  json metrics, run;
-  Evaluated evaluated;
-  std::string source;
-  const int rc = a.run_id != 0 ? FetchRun(a, &metrics, &evaluated, &run, &source, err)
-                               : EvaluateFiles(a, &metrics, &evaluated, &source, err);
+  Gated g;
+  const int rc = a.run_id != 0 ? FetchRun(a, &g.metrics, &g.evaluated, &g.run, &g.source, err)
+                               : EvaluateFiles(a, &g.metrics, &g.evaluated, &g.source, err);
   if (rc != kExitOk) return rc;
-  // A baseline of another protocol, IoU threshold, class or data set is not a baseline of this.
-  if (!a.baseline.empty()) {
-    if (base_evaluated.AllUnknown()) {
-      err << kPrefix << "warning: --baseline " << a.baseline
-          << " does not say what it evaluated (protocol, IoU, sequences): not checked against "
-          << evaluated.Describe() << "\n";
-    }
-    const std::vector<std::string> differ =
-        dataset::DataDifferences(base_evaluated, evaluated, "the baseline", "this evaluation");
-    if (!differ.empty()) {
-      const std::string list = dataset::JoinDifferences(differ);
-      err << kPrefix << (a.allow_mismatch ? "warning: " : "") << "--baseline " << a.baseline
-          << " evaluated " << base_evaluated.Describe() << ", this evaluation "
-          << evaluated.Describe() << " (baseline vs now: " << list << ")"
-          << (a.allow_mismatch ? "; compared anyway (--allow-mismatch)"
-                               : ": not comparable; evaluate both the same way, or give "
-                                 "--allow-mismatch to compare anyway")
-          << "\n";
-      if (!a.allow_mismatch) return kExitUsage;
-    }
-  }
-
-  std::vector<Check> checks;
-  for (const Requirement& r : reqs) checks.push_back(RequirementCheck(r, metrics));
-  if (!a.baseline.empty()) {
-    for (const MetricInfo& m : kMetrics)
-      checks.push_back(BaselineCheck(m, metrics, base, a.max_drop, *inc));
-  }
-  // One table grouped by metric (in the metric order), requirements before the baseline check.
-  std::vector<Check> ordered;
-  for (const MetricInfo& m : kMetrics)
-    for (const Check& c : checks)
-      if (c.metric == m.key) ordered.push_back(c);
-  int failed = 0, gated = 0;
-  for (const Check& c : ordered) {
-    failed += c.outcome == Outcome::kFail;
-    gated += c.outcome != Outcome::kInfo;
-  }
-  const bool pass = failed == 0;
-
+  if (!BaselineComparable(a, *plan, g.evaluated, err)) return kExitUsage;
+  const GateResult result = CheckMetrics(a, *plan, g.metrics);
   // With the JSON report on stdout (--json alone), the table goes to stderr.
-  std::ostream& text = a.json == "-" ? err : out;
-  text << "cdkf gate: " << source << ", protocol " << a.protocol << "\n";
-  text << " metric           value  requirement / baseline                    delta  result\n";
-  for (const Check& c : ordered) {
-    const MetricInfo& m = *FindMetric(c.metric);
-    std::string delta = "-";
-    if (std::isfinite(c.delta)) delta = (c.delta > 0 ? "+" : "") + Fmt(c.delta, m.percent);
-    char line[256];
-    std::snprintf(line, sizeof(line), " %-10s %10s  %-38s %10s  %s\n", c.metric.c_str(),
-                  Fmt(c.value, m.percent).c_str(), c.rule.c_str(), delta.c_str(),
-                  c.outcome == Outcome::kPass   ? "PASS"
-                  : c.outcome == Outcome::kFail ? "FAIL"
-                                                : "info");
-    text << line;
-  }
-  text << "gate: " << (pass ? "PASS" : "FAIL") << " (" << (gated - failed) << " of " << gated
-      << " checks passed";
-  if (gated != static_cast<int>(ordered.size())) {
-    text << ", " << (static_cast<int>(ordered.size()) - gated) << " reported only";
-  }
-  text << ")\n";
-  for (const Check& c : ordered)
-    if (c.outcome == Outcome::kFail)
-      err << kPrefix << "FAIL " << c.name << ": " << c.message << "\n";
-
-  if (!a.json.empty()) {
-    json m = json::object();
-    for (const MetricInfo& mi : kMetrics)
-      m[mi.key] = metrics.contains(mi.key) ? metrics[mi.key] : json(nullptr);
-    json cj = json::array();
-    for (const Check& c : ordered) {
-      json one = c.details;
-      one["name"] = c.name;
-      one["kind"] = c.kind;
-      one["metric"] = c.metric;
-      const MetricInfo* info = FindMetric(c.metric);
-      one["value"] = info != nullptr ? NumberJson(c.value, *info)
-                                     : std::isfinite(c.value) ? json(c.value) : json(nullptr);
-      one["outcome"] = OutcomeName(c.outcome);
-      one["message"] = c.message;
-      cj.push_back(one);
-    }
-    json report = {{"pass", pass},
-                   {"protocol", a.protocol},
-                   {"evaluated", evaluated.ToJson()},
-                   {"source", source},
-                   {"metrics", m},
-                   {"checks", cj},
-                   {"counts", {{"checks", ordered.size()}, {"gated", gated}, {"failed", failed}}}};
-    if (a.run_id != 0) report["run"] = run;
-    if (!a.baseline.empty()) {
-      report["baseline"] = {{"file", a.baseline},
-                            {"evaluated", base_evaluated.ToJson()},
-                            {"max_drop", a.max_drop},
-                            {"max_increase", inc->set ? json(inc->Text()) : json(nullptr)}};
-    }
-    if (a.json == "-") {
-      out << report.dump() << "\n";
-    } else if (Status st = WriteFile("--json", a.json, report.dump(2) + "\n"); !st.ok()) {
-      err << kPrefix << st.message() << "\n";
-      return kExitUsage;
-    }
-  }
-  if (!a.junit.empty()) {
-    if (Status st = WriteFile("--junit", a.junit, JunitXml(ordered, a.protocol, source));
-        !st.ok()) {
-      err << kPrefix << st.message() << "\n";
-      return kExitUsage;
-    }
-  }
-  return pass ? 0 : 1;
+  PrintGateTable(a, g.source, result, a.json == "-" ? err : out, err);
+  if (int code = WriteGateReports(a, *plan, g, result, out, err); code != kExitOk) return code;
+  return result.pass() ? 0 : 1;
 }
 
 }  // namespace cdkf::client

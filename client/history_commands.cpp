@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <variant>
@@ -64,9 +65,31 @@ std::string NoMetrics(const json& evaluation) {
   return "";
 }
 
-std::string RunLabel(const json& run) {
-  return "run " + std::to_string(run.value("id", int64_t{0})) + " '" +
-         Printable(TextOf(run, "name")) + "'";
+std::string RunLabel(const storage::RunRow& run) {
+  return "run " + std::to_string(run.id) + " '" + Printable(run.info.name) + "'";
+}
+
+// A summary reply's evaluation document as its wire body has it: null when the run has none
+// (or, never so from a server, one that is not JSON).
+json EvaluationOf(const protocol::SummaryReply& r) {
+  if (r.evaluation_json.empty()) return nullptr;
+  json evaluation = dataset::ParseJsonOrDiscarded(r.evaluation_json);
+  return evaluation.is_discarded() ? json(nullptr) : evaluation;
+}
+
+// A summary reply's configuration as its wire body has it: null for none, the text for one
+// that is not JSON (a configuration the server stored is always an object).
+json ConfigOf(const protocol::SummaryReply& r) {
+  if (r.run.info.config_json.empty()) return nullptr;
+  json config = dataset::ParseJsonOrDiscarded(r.run.info.config_json);
+  return config.is_discarded() ? json(r.run.info.config_json) : config;
+}
+
+// A run's stored agents record: an array whatever the store holds ("[]" before runs recorded
+// them).
+json StoredAgents(const storage::RunRow& r) {
+  json agents = dataset::ParseJsonOrDiscarded(r.info.agents_json);
+  return agents.is_array() ? agents : json::array();
 }
 
 // The metrics table of a run's evaluation: a row per (scope, protocol), the overall first, then
@@ -89,11 +112,6 @@ void PrintMetricsTable(const json& evaluation, bool per_sequence, bool csv, std:
     for (const auto& [name, block] : Part(evaluation, "per_sequence").items()) rows(name, block);
   }
   t.Print(out, csv);
-}
-
-// The runs' protocol metrics: a run's overall block in `protocol`.
-const json& OverallOf(const json& summary, const std::string& protocol) {
-  return Part(Part(Part(summary, "evaluation"), "overall"), protocol);
 }
 
 // b - a of a metric: counts as integers, percentages at two decimals; null when either is.
@@ -182,12 +200,17 @@ void PrintEvaluation(const json& e, bool per_sequence, bool csv, std::ostream& o
   }
 }
 
-void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
-  auto add_common = [&](CLI::App* cmd, bool reads) {
-    AddServiceOptions(cmd, a);
-    if (reads) AddDbOption(cmd, a);
-  };
+namespace {
 
+// --json, --credentials and the DDS options of every history command, and --db for those that
+// only read.
+void AddHistoryOptions(CLI::App* cmd, ServiceArgs& a, bool reads) {
+  AddServiceOptions(cmd, a);
+  if (reads) AddDbOption(cmd, a);
+}
+
+// cdkf runs: the filters, the order, the page and the columns of the listing.
+void RegisterRuns(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* runs = app.add_subcommand(
       "runs", "List stored runs: filter by name, preset, status, time, data set, tag, metric or "
               "configuration; sort; page");
@@ -240,23 +263,12 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
         return c.ok() ? std::string() : c.status().message();
       });
   runs->add_flag("--csv", a.csv, "Print CSV instead of a table");
-  add_common(runs, true);
+  AddHistoryOptions(runs, a, true);
   runs->callback([&] { exit_code = RunRuns(a, std::cout, std::cerr); });
+}
 
-  CLI::App* summary = app.add_subcommand("summary", "A run's evaluation summary");
-  summary->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
-  summary->add_flag("--per-sequence", a.per_sequence, "Also each sequence's metrics (one table)");
-  summary->add_flag("--csv", a.csv, "Print the metrics table as CSV");
-  add_common(summary, true);
-  summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
-
-  CLI::App* show = app.add_subcommand(
-      "show", "A run's whole record: configuration, data set, the server's and the client's "
-              "builds, the source under test, the weights' SHA-256, tags, note and metrics");
-  show->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
-  add_common(show, true);
-  show->callback([&] { exit_code = RunShow(a, std::cout, std::cerr); });
-
+// cdkf compare: the runs (or a sweep's group), the bootstrap and the data check.
+void RegisterCompare(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* compare = app.add_subcommand(
       "compare", "Runs' metrics side by side, each against the first, with a paired-bootstrap "
                  "interval per difference: better / worse only where it excludes 0, else ~");
@@ -285,31 +297,54 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
                     "boxes per sequence, classes, protocol or IoU), saying so above every "
                     "table; without it that exits 2 naming the difference");
   compare->add_flag("--csv", a.csv, "Print CSV instead of tables");
-  add_common(compare, true);
+  AddHistoryOptions(compare, a, true);
   compare->callback([&] { exit_code = RunCompare(a, std::cout, std::cerr); });
+}
 
+// cdkf summary and show: a run's evaluation, and its whole record.
+void RegisterSummaryAndShow(CLI::App& app, ServiceArgs& a, int& exit_code) {
+  CLI::App* summary = app.add_subcommand("summary", "A run's evaluation summary");
+  summary->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  summary->add_flag("--per-sequence", a.per_sequence, "Also each sequence's metrics (one table)");
+  summary->add_flag("--csv", a.csv, "Print the metrics table as CSV");
+  AddHistoryOptions(summary, a, true);
+  summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
+
+  CLI::App* show = app.add_subcommand(
+      "show", "A run's whole record: configuration, data set, the server's and the client's "
+              "builds, the source under test, the weights' SHA-256, tags, note and metrics");
+  show->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
+  AddHistoryOptions(show, a, true);
+  show->callback([&] { exit_code = RunShow(a, std::cout, std::cerr); });
+}
+
+// cdkf tracks and export: a run's tracks, as a table or as result files.
+void RegisterTracksAndExport(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* tracks = app.add_subcommand("tracks", "A run's tracks of one sequence");
   tracks->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   tracks->add_option("--sequence", a.sequence, "Sequence name")->required();
   tracks->add_option("--frame", a.frame, "Only this frame");
   tracks->add_flag("--csv", a.csv, "Print CSV instead of a table");
-  add_common(tracks, true);
+  AddHistoryOptions(tracks, a, true);
   tracks->callback([&] { exit_code = RunTracks(a, std::cout, std::cerr); });
 
   CLI::App* exp = app.add_subcommand(
       "export", "Write a run's tracks as AB3DMOT/KITTI result files, as cdkf track writes them");
   exp->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   exp->add_option("--out", a.out_dir, "Output folder (SSSS.txt per sequence)")->required();
-  add_common(exp, true);
+  AddHistoryOptions(exp, a, true);
   exp->callback([&] { exit_code = RunExport(a, std::cout, std::cerr); });
+}
 
+// cdkf tag and delete: changes, on the server only.
+void RegisterRunChanges(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* tag = app.add_subcommand(
       "tag", "Set or remove a run's tags and note (a run this user submitted)");
   tag->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   tag->add_option("tags", a.tags, "Tags KEY=VALUE to set (KEY= for an empty value)");
   tag->add_option("--remove", a.remove_tags, "Remove this tag (repeatable)");
   CLI::Option* note = tag->add_option("--note", a.note, "Replace the run's note ('' clears it)");
-  add_common(tag, false);
+  AddHistoryOptions(tag, a, false);
   tag->callback([&, note] {
     a.note_given = note->count() > 0;
     exit_code = RunTag(a, std::cout, std::cerr);
@@ -319,8 +354,18 @@ void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
       "delete", "Delete a run that is not running, with its frames, tracks and evaluation (a run "
                 "this user submitted)");
   del->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
-  add_common(del, false);
+  AddHistoryOptions(del, a, false);
   del->callback([&] { exit_code = RunDelete(a, std::cout, std::cerr); });
+}
+
+}  // namespace
+
+void RegisterHistory(CLI::App& app, ServiceArgs& a, int& exit_code) {
+  RegisterRuns(app, a, exit_code);
+  RegisterSummaryAndShow(app, a, exit_code);
+  RegisterCompare(app, a, exit_code);
+  RegisterTracksAndExport(app, a, exit_code);
+  RegisterRunChanges(app, a, exit_code);
 }
 
 Result<std::map<std::string, std::string>> ParseTagAssignments(
@@ -341,10 +386,10 @@ Result<std::map<std::string, std::string>> ParseTagAssignments(
   return tags;
 }
 
-int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  int code = 0;
-  std::unique_ptr<History> history = OpenHistory(a, err, "runs", &code);
-  if (!history) return code;
+namespace {
+
+// The query of the options (a listing, with the reply's column values for q.columns).
+Result<protocol::QueryRunsRequest> RunsQuery(const ServiceArgs& a) {
   protocol::QueryRunsRequest q;
   q.name = a.name;
   q.preset = a.preset_filter;
@@ -359,30 +404,24 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   q.limit = a.limit;
   q.offset = a.offset;
   for (const std::string& c : a.columns) {
-    Result<std::string> key = protocol::ParseRunColumn(c);
-    if (!key.ok()) return Fail(err, "runs", key.status());  // in-process callers skip CLI11
-    q.columns.push_back(*key);
+    CDKF_ASSIGN_OR_RETURN(std::string key, protocol::ParseRunColumn(c));
+    q.columns.push_back(key);
   }
-  Result<protocol::QueryRunsReply> reply = history->Runs(q);
-  if (!reply.ok()) return Fail(err, "runs", reply.status());
-  if (a.json) {
-    out << ReplyJson(*reply).dump() << "\n";
-    return kExitOk;
-  }
-  // The columns: the run's fields and its headline metrics come with every listing (also from a
-  // server of an earlier version); the other keys (PROTOCOL.METRIC, tag.KEY, config.PATH) are
-  // the reply's column values (q.columns).
-  std::vector<std::string> keys;
-  for (const std::string& c : a.columns) keys.push_back(*protocol::ParseRunColumn(c));
-  std::set<std::string> protocols;
-  for (const storage::RunRow& r : reply->runs) protocols.insert(r.info.protocol);
-  if (keys.empty()) {
-    keys = {"id", "status", "preset", "frames"};
-    if (protocols.size() > 1) keys.push_back("protocol");  // the headline metrics differ
-    keys.insert(keys.end(), {"samota", "mota", "hota", "created", "name", "tags"});
-  }
-  // A headline metric is in each run's own protocol: the heading names it when the runs share
-  // one.
+  return q;
+}
+
+// The metric a PROTOCOL.METRIC column names, null for another key (tag.KEY, config.PATH) or
+// one without a dot.
+const dataset::MetricInfo* MetricOfColumn(const std::string& k, size_t dot) {
+  return k.compare(0, dot, "tag") == 0 || k.compare(0, dot, "config") == 0
+             ? nullptr
+             : dataset::FindMetric(k.substr(dot + 1));
+}
+
+// The table's headings of the columns `keys`. A headline metric is in each run's own protocol:
+// the heading names it when the runs share one.
+std::vector<Table::Column> RunsHeadings(const std::vector<std::string>& keys,
+                                        const std::set<std::string>& protocols) {
   const std::string own = protocols.size() == 1 ? " (" + Printable(*protocols.begin(), 16) + ")"
                           : protocols.empty()   ? std::string()
                                                 : std::string(" (run's protocol)");
@@ -391,10 +430,7 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     const size_t dot = k.find('.');
     const dataset::MetricInfo* metric = dataset::FindMetric(k);
     const dataset::MetricInfo* other =
-        dot == std::string::npos || metric != nullptr ? nullptr
-        : k.compare(0, dot, "tag") == 0 || k.compare(0, dot, "config") == 0
-            ? nullptr
-            : dataset::FindMetric(k.substr(dot + 1));
+        dot == std::string::npos || metric != nullptr ? nullptr : MetricOfColumn(k, dot);
     if (metric != nullptr) {
       headings.push_back({metric->label + own});
     } else if (other != nullptr) {
@@ -404,82 +440,119 @@ int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       headings.push_back({Printable(k, 128), !number});
     }
   }
-  Table t(std::move(headings));
-  for (size_t i = 0; i < reply->runs.size(); ++i) {
-    const storage::RunRow& r = reply->runs[i];
-    const std::map<std::string, double>& m = reply->metrics[i];
-    const auto format = [](double v, const dataset::MetricInfo& info) {
-      return FormatMetric(info.percent ? json(v) : json(static_cast<int64_t>(std::llround(v))),
-                          info);
-    };
-    std::vector<std::string> cells;
-    for (const std::string& k : keys) {
-      // Names, tags and configuration values are the users' text: printed escaped, so that one
-      // cannot clear the screen or forge rows (client/printable.h).
-      if (k == "id") {
-        cells.push_back(std::to_string(r.id));
-      } else if (k == "status") {
-        cells.push_back(std::string(storage::RunStatusName(r.status)));
-      } else if (k == "preset") {
-        cells.push_back(Printable(r.info.preset, 64));
-      } else if (k == "frames") {
-        cells.push_back(std::to_string(r.frames));
-      } else if (k == "created") {
-        cells.push_back(Printable(r.created, 32));
-      } else if (k == "name") {
-        cells.push_back(Printable(r.info.name));
-      } else if (k == "dataset") {
-        cells.push_back(Printable(r.info.dataset, 256));
-      } else if (k == "protocol") {
-        cells.push_back(Printable(r.info.protocol, 16));
-      } else if (k == "note") {
-        cells.push_back(Printable(r.info.note, 256));
-      } else if (k == "iou") {
-        cells.push_back(json(r.info.iou).dump());
-      } else if (k == "tags") {
-        std::string tags;
-        for (const auto& [tk, tv] : r.info.tags) tags += (tags.empty() ? "" : " ") + tk + "=" + tv;
-        cells.push_back(Printable(tags, 512));
-      } else if (const dataset::MetricInfo* metric = dataset::FindMetric(k)) {
-        const auto it = m.find(k);
-        cells.push_back(it == m.end() ? std::string("-") : format(it->second, *metric));
-      } else {
-        const auto& values = i < reply->columns.size() ? reply->columns[i] : kNoValues;
-        const auto it = values.find(k);
-        if (it == values.end()) {
-          cells.push_back("-");
-          continue;
-        }
-        const size_t dot = k.find('.');
-        const dataset::MetricInfo* other =
-            k.compare(0, dot, "tag") == 0 || k.compare(0, dot, "config") == 0
-                ? nullptr
-                : dataset::FindMetric(k.substr(dot + 1));
-        if (const double* d = std::get_if<double>(&it->second)) {
-          // A configuration's integer (max_age 2) comes as a number: printed as an integer.
-          const bool integral = std::abs(*d) < 1e15 && *d == std::trunc(*d);
-          cells.push_back(other != nullptr ? format(*d, *other)
-                          : integral       ? std::to_string(static_cast<int64_t>(*d))
-                                           : json(*d).dump());
-        } else {
-          cells.push_back(Printable(std::get<std::string>(it->second), 256));
-        }
-      }
-    }
-    t.Add(std::move(cells));
+  return headings;
+}
+
+// A metric's value as the tables print it (a count as an integer).
+std::string FormatValue(double v, const dataset::MetricInfo& info) {
+  return FormatMetric(info.percent ? json(v) : json(static_cast<int64_t>(std::llround(v))), info);
+}
+
+// The cell of a run's field `k` (id ... tags); nullopt for a key that is not one.
+std::optional<std::string> FieldCell(const storage::RunRow& r, const std::string& k) {
+  // Names, tags and configuration values are the users' text: printed escaped, so that one
+  // cannot clear the screen or forge rows (client/printable.h).
+  if (k == "id") return std::to_string(r.id);
+  if (k == "status") return std::string(storage::RunStatusName(r.status));
+  if (k == "preset") return Printable(r.info.preset, 64);
+  if (k == "frames") return std::to_string(r.frames);
+  if (k == "created") return Printable(r.created, 32);
+  if (k == "name") return Printable(r.info.name);
+  if (k == "dataset") return Printable(r.info.dataset, 256);
+  if (k == "protocol") return Printable(r.info.protocol, 16);
+  if (k == "note") return Printable(r.info.note, 256);
+  if (k == "iou") return json(r.info.iou).dump();
+  if (k == "tags") {
+    std::string tags;
+    for (const auto& [tk, tv] : r.info.tags) tags += (tags.empty() ? "" : " ") + tk + "=" + tv;
+    return Printable(tags, 512);
   }
+  return std::nullopt;
+}
+
+// The cell of a column value of the reply (PROTOCOL.METRIC, tag.KEY, config.PATH), "-" for none.
+std::string ColumnCell(const std::map<std::string, std::variant<double, std::string>>& values,
+                       const std::string& k) {
+  const auto it = values.find(k);
+  if (it == values.end()) return "-";
+  const dataset::MetricInfo* other = MetricOfColumn(k, k.find('.'));
+  if (const double* d = std::get_if<double>(&it->second)) {
+    // A configuration's integer (max_age 2) comes as a number: printed as an integer.
+    const bool integral = std::abs(*d) < 1e15 && *d == std::trunc(*d);
+    return other != nullptr ? FormatValue(*d, *other)
+           : integral       ? std::to_string(static_cast<int64_t>(*d))
+                            : json(*d).dump();
+  }
+  return Printable(std::get<std::string>(it->second), 256);
+}
+
+// The listing's row of run `i`: its fields, its headline metrics, the other columns' values.
+std::vector<std::string> RunsRow(const protocol::QueryRunsReply& reply, size_t i,
+                                 const std::vector<std::string>& keys) {
+  const storage::RunRow& r = reply.runs[i];
+  const std::map<std::string, double>& m = reply.metrics[i];
+  std::vector<std::string> cells;
+  for (const std::string& k : keys) {
+    if (std::optional<std::string> field = FieldCell(r, k)) {
+      cells.push_back(std::move(*field));
+    } else if (const dataset::MetricInfo* metric = dataset::FindMetric(k)) {
+      const auto it = m.find(k);
+      cells.push_back(it == m.end() ? std::string("-") : FormatValue(it->second, *metric));
+    } else {
+      cells.push_back(ColumnCell(i < reply.columns.size() ? reply.columns[i] : kNoValues, k));
+    }
+  }
+  return cells;
+}
+
+// The columns: as --columns gives them, else the run's fields and its headline metrics, which
+// come with every listing (also from a server of an earlier version); the other keys
+// (PROTOCOL.METRIC, tag.KEY, config.PATH) are the reply's column values (q.columns).
+std::vector<std::string> RunsKeys(const protocol::QueryRunsRequest& q,
+                                  const std::set<std::string>& protocols) {
+  std::vector<std::string> keys = q.columns;
+  if (keys.empty()) {
+    keys = {"id", "status", "preset", "frames"};
+    if (protocols.size() > 1) keys.push_back("protocol");  // the headline metrics differ
+    keys.insert(keys.end(), {"samota", "mota", "hota", "created", "name", "tags"});
+  }
+  return keys;
+}
+
+// Which runs of how many the page shows, and the option of the next page, when it is not all.
+void PrintPageNote(const protocol::QueryRunsReply& reply, std::ostream& err) {
+  const int64_t shown = static_cast<int64_t>(reply.runs.size());
+  if (shown >= reply.total) return;
+  err << "cdkf runs: runs " << (shown == 0 ? 0 : reply.offset + 1) << "-" << reply.offset + shown
+      << " of " << reply.total;
+  if (reply.offset + shown < reply.total) {
+    err << "; the next page: --offset " << reply.offset + shown;
+  }
+  err << "\n";
+}
+
+}  // namespace
+
+int RunRuns(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "runs", &code);
+  if (!history) return code;
+  // The columns are checked here too: in-process callers skip CLI11.
+  Result<protocol::QueryRunsRequest> q = RunsQuery(a);
+  if (!q.ok()) return Fail(err, "runs", q.status());
+  Result<protocol::QueryRunsReply> reply = history->Runs(*q);
+  if (!reply.ok()) return Fail(err, "runs", reply.status());
+  if (a.json) {
+    out << ReplyJson(*reply).dump() << "\n";
+    return kExitOk;
+  }
+  std::set<std::string> protocols;
+  for (const storage::RunRow& r : reply->runs) protocols.insert(r.info.protocol);
+  const std::vector<std::string> keys = RunsKeys(*q, protocols);
+  Table t(RunsHeadings(keys, protocols));
+  for (size_t i = 0; i < reply->runs.size(); ++i) t.Add(RunsRow(*reply, i, keys));
   t.Print(out, a.csv);
-  if (!a.csv) {
-    const int64_t shown = static_cast<int64_t>(reply->runs.size());
-    if (shown < reply->total) {
-      err << "cdkf runs: runs " << (shown == 0 ? 0 : reply->offset + 1) << "-"
-          << reply->offset + shown << " of " << reply->total;
-      if (reply->offset + shown < reply->total) {
-        err << "; the next page: --offset " << reply->offset + shown;
-      }
-      err << "\n";
-    }
-  }
+  if (!a.csv) PrintPageNote(*reply, err);
   return kExitOk;
 }
 
@@ -489,18 +562,16 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!history) return code;
   Result<protocol::SummaryReply> reply = history->Summary(a.run_id);
   if (!reply.ok()) return Fail(err, "summary", reply.status());
-  const json j = ReplyJson(*reply);
   if (a.json) {
-    out << j.dump() << "\n";
+    out << ReplyJson(*reply).dump() << "\n";
     return kExitOk;
   }
-  const json& r = j["run"];
+  const storage::RunRow& r = reply->run;
   if (!a.csv) {
-    out << RunLabel(r) << ": " << TextOf(r, "status") << ", preset "
-        << Printable(TextOf(r, "preset"), 64) << ", " << r.value("frames", int64_t{0})
-        << " frames\n";
+    out << RunLabel(r) << ": " << storage::RunStatusName(r.status) << ", preset "
+        << Printable(r.info.preset, 64) << ", " << r.frames << " frames\n";
   }
-  const json& e = j["evaluation"];
+  const json e = EvaluationOf(*reply);
   PrintEvaluation(e, a.per_sequence, a.csv, NoMetrics(e).empty() ? out : (a.csv ? err : out));
   return kExitOk;
 }
@@ -539,6 +610,67 @@ void PrintInput(const json& evaluation, std::ostream& out) {
       << ")\n";
 }
 
+// The weights of a configuration (none for one that is not an object): the tracker's and the
+// error model's files with their SHA-256.
+std::string WeightsOf(const json& config) {
+  const json& tracker = Part(config, "tracker");
+  std::string weights;
+  if (tracker.contains("weights_sha256")) {
+    weights = "tracker " + Printable(TextOf(tracker, "weights"), 256) + " sha256:" +
+              Printable(TextOf(tracker, "weights_sha256"), 64);
+  }
+  if (config.contains("error_model_sha256")) {
+    weights += (weights.empty() ? "" : ", ") + std::string("error model ") +
+               Printable(TextOf(config, "error_model"), 256) + " sha256:" +
+               Printable(TextOf(config, "error_model_sha256"), 64);
+  }
+  return weights;
+}
+
+// The agents a run records: NAME=FOLDER, and the absolute folder where it differs.
+std::string AgentsOf(const storage::RunRow& r) {
+  std::string agents;
+  for (const json& ag : StoredAgents(r)) {
+    agents += (agents.empty() ? "" : ", ") + Printable(TextOf(ag, "name"), 64) + "=" +
+              Printable(TextOf(ag, "folder"), 1024);
+    if (TextOf(ag, "absolute") != TextOf(ag, "folder")) {
+      agents += " (" + Printable(TextOf(ag, "absolute"), 1024) + ")";
+    }
+  }
+  return agents;
+}
+
+// The run's fields, one "label   value" line each ("-" for an empty one).
+void PrintRunFields(const storage::RunRow& r, const json& config, std::ostream& out) {
+  auto field = [&](const char* label, const std::string& value) {
+    char head[32];
+    std::snprintf(head, sizeof(head), "%-19s", label);
+    out << head << (value.empty() ? "-" : value) << "\n";
+  };
+  field("run", std::to_string(r.id));
+  field("name", Printable(r.info.name));
+  field("status", std::string(storage::RunStatusName(r.status)));
+  field("preset", Printable(r.info.preset, 128));
+  field("dataset", Printable(r.info.dataset, 1024));
+  field("protocol", r.info.protocol + ", IoU " + json(r.info.iou).dump());
+  field("frames", std::to_string(r.frames));
+  field("created", Printable(r.created, 32));
+  field("finished", Printable(r.finished, 32));
+  // The builds as "VERSION (commit HASH)"; runs stored before issue 30 have the version only.
+  field("server build", Printable(r.info.software_version, 128));
+  field("client build", Printable(r.info.client_version, 128));
+  // The git commit of the directory the client ran in: the code and configuration being
+  // evaluated, not the build that evaluated it.
+  field("source under test", Printable(r.info.source_commit, 64));
+  field("weights", WeightsOf(config));
+  std::string tags;
+  for (const auto& [k, v] : r.info.tags)
+    tags += (tags.empty() ? "" : " ") + Printable(k, 64) + "=" + Printable(v, 256);
+  field("tags", tags);
+  field("note", Printable(r.info.note, 4096));
+  field("agents", AgentsOf(r));
+}
+
 }  // namespace
 
 int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
@@ -547,66 +679,17 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   if (!history) return code;
   Result<protocol::SummaryReply> reply = history->Summary(a.run_id);
   if (!reply.ok()) return Fail(err, "show", reply.status());
-  const json j = ReplyJson(*reply);
   if (a.json) {
-    out << j.dump() << "\n";
+    out << ReplyJson(*reply).dump() << "\n";
     return kExitOk;
   }
-  const json& r = j["run"];
-  auto field = [&](const char* label, const std::string& value) {
-    char head[32];
-    std::snprintf(head, sizeof(head), "%-19s", label);
-    out << head << (value.empty() ? "-" : value) << "\n";
-  };
-  field("run", std::to_string(r.value("id", int64_t{0})));
-  field("name", Printable(TextOf(r, "name")));
-  field("status", TextOf(r, "status"));
-  field("preset", Printable(TextOf(r, "preset"), 128));
-  field("dataset", Printable(TextOf(r, "dataset"), 1024));
-  field("protocol", TextOf(r, "protocol") + ", IoU " + (r.contains("iou") ? r["iou"].dump() : "?"));
-  field("frames", std::to_string(r.value("frames", int64_t{0})));
-  field("created", Printable(TextOf(r, "created"), 32));
-  field("finished", Printable(TextOf(r, "finished"), 32));
-  // The builds as "VERSION (commit HASH)"; runs stored before issue 30 have the version only.
-  field("server build", Printable(TextOf(r, "software_version"), 128));
-  field("client build", Printable(TextOf(r, "client_version"), 128));
-  // The git commit of the directory the client ran in: the code and configuration being
-  // evaluated, not the build that evaluated it.
-  field("source under test", Printable(TextOf(r, "source_commit"), 64));
-  {
-    const json& config = Part(j, "config");
-    const json& tracker = Part(config, "tracker");
-    std::string weights;
-    if (tracker.contains("weights_sha256")) {
-      weights = "tracker " + Printable(TextOf(tracker, "weights"), 256) + " sha256:" +
-                Printable(TextOf(tracker, "weights_sha256"), 64);
-    }
-    if (config.contains("error_model_sha256")) {
-      weights += (weights.empty() ? "" : ", ") + std::string("error model ") +
-                 Printable(TextOf(config, "error_model"), 256) + " sha256:" +
-                 Printable(TextOf(config, "error_model_sha256"), 64);
-    }
-    field("weights", weights);
-  }
-  std::string tags;
-  for (const auto& [k, v] : Part(r, "tags").items())
-    tags += (tags.empty() ? "" : " ") + Printable(k, 64) + "=" +
-            Printable(v.is_string() ? v.get<std::string>() : "", 256);
-  field("tags", tags);
-  field("note", Printable(TextOf(r, "note"), 4096));
-  std::string agents;
-  for (const json& ag : Items(r, "agents")) {
-    agents += (agents.empty() ? "" : ", ") + Printable(TextOf(ag, "name"), 64) + "=" +
-              Printable(TextOf(ag, "folder"), 1024);
-    if (TextOf(ag, "absolute") != TextOf(ag, "folder")) {
-      agents += " (" + Printable(TextOf(ag, "absolute"), 1024) + ")";
-    }
-  }
-  field("agents", agents);
-  PrintInput(j["evaluation"], out);
+  const json config = ConfigOf(*reply);
+  const json evaluation = EvaluationOf(*reply);
+  PrintRunFields(reply->run, config, out);
+  PrintInput(evaluation, out);
   out << "configuration:\n";
-  if (j.contains("config") && j["config"].is_object()) {
-    std::string text = j["config"].dump(2);
+  if (config.is_object()) {
+    std::string text = config.dump(2);
     for (size_t at = 0; at < text.size();) {  // indented, escaped line by line
       const size_t nl = std::min(text.find('\n', at), text.size());
       out << "  " << Printable(text.substr(at, nl - at), 4096) << "\n";
@@ -616,14 +699,318 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << "  -\n";
   }
   out << "metrics:\n";
-  if (const std::string why = NoMetrics(j["evaluation"]); !why.empty()) {
+  if (const std::string why = NoMetrics(evaluation); !why.empty()) {
     out << "  " << why << "\n";
   } else {
-    PrintMetricsTable(j["evaluation"], false, false, out);
+    PrintMetricsTable(evaluation, false, false, out);
   }
   return kExitOk;
 }
 
+namespace {
+
+// A compared run: its summary reply and its evaluation document.
+struct ComparedRun {
+  protocol::SummaryReply reply;
+  json evaluation;
+};
+
+// A compared run's overall block in `protocol`.
+const json& OverallOf(const ComparedRun& s, const std::string& protocol) {
+  return Part(Part(s.evaluation, "overall"), protocol);
+}
+
+// --group's runs (a sweep's, the tag sweep.id) that have --metric, ranked: the best first. The
+// exit code: kExitOk, or a failure's after printing why.
+int GroupRuns(const ServiceArgs& a, std::vector<int64_t>* ids, std::ostream& out,
+              std::ostream& err) {
+  int code = 0;
+  std::unique_ptr<History> history = OpenHistory(a, err, "compare", &code);
+  if (!history) return code;
+  protocol::QueryRunsRequest q;
+  q.listing = true;
+  q.tags = {"sweep.id=" + a.group};
+  q.where = {a.metric + " >= -1e300"};  // runs with the metric only: evaluated ones
+  const dataset::MetricInfo* m = dataset::FindMetric(a.metric);
+  q.sort = a.metric + (m != nullptr && m->better == dataset::Better::kLower ? "" : ":desc");
+  Result<protocol::QueryRunsReply> group = history->Runs(q);
+  if (!group.ok()) return Fail(err, "compare", group.status());
+  for (const storage::RunRow& r : group->runs) ids->push_back(r.id);
+  if (ids->size() < 2) {
+    err << "cdkf compare: group " << Printable(a.group, 64) << " has " << ids->size()
+        << " evaluated run" << (ids->size() == 1 ? "" : "s")
+        << " (cdkf runs --group lists them); a comparison needs two\n";
+    return kExitUsage;
+  }
+  if (!a.json) {
+    out << "group " << Printable(a.group, 64) << ": " << ids->size() << " runs ranked by "
+        << a.metric << ", each against the best (run " << ids->front() << ")\n";
+  }
+  return kExitOk;
+}
+
+// The summaries of the runs, each with metrics. The exit code: kExitOk, or a failure's after
+// printing why.
+int FetchCompared(History& history, const std::vector<int64_t>& ids,
+                  std::vector<ComparedRun>* runs, std::ostream& err) {
+  for (int64_t id : ids) {
+    Result<protocol::SummaryReply> reply = history.Summary(id);
+    if (!reply.ok()) return Fail(err, "compare", reply.status());
+    ComparedRun s{std::move(*reply), nullptr};
+    s.evaluation = EvaluationOf(s.reply);
+    if (const std::string why = NoMetrics(s.evaluation); !why.empty()) {
+      err << "cdkf compare: run " << id << " has no metrics to compare (" << why << ")\n";
+      return kExitUsage;
+    }
+    s.reply.run.info.config_json.clear();  // not compared
+    runs->push_back(std::move(s));
+  }
+  return kExitOk;
+}
+
+// How the runs' evaluated data differ from the first's (dataset::DataDifferences, the check
+// cdkf gate makes of a baseline): the "data" differences of --json and a line per run.
+struct DataDifferences {
+  json differences = json::array();
+  std::vector<std::string> lines;  // "run 1 vs run 8: ..."
+};
+
+// The differences of the runs' data from the first's; nullopt after printing the first one
+// unless --allow-different-data: different data is refused before anything is printed.
+std::optional<DataDifferences> CheckSameData(const ServiceArgs& a, const std::vector<int64_t>& ids,
+                                             const std::vector<ComparedRun>& runs,
+                                             std::ostream& err) {
+  auto data_of = [](const ComparedRun& s) {
+    return dataset::EvaluatedOfStored(s.evaluation, s.reply.run.info.protocol,
+                                      s.reply.run.frames);
+  };
+  const dataset::EvaluatedData base_data = data_of(runs.front());
+  DataDifferences result;
+  for (size_t i = 1; i < runs.size(); ++i) {
+    const std::string a_name = "run " + std::to_string(ids[0]);
+    const std::string b_name = "run " + std::to_string(ids[i]);
+    const std::vector<std::string> d =
+        dataset::DataDifferences(base_data, data_of(runs[i]), a_name, b_name);
+    if (d.empty()) continue;
+    result.differences.push_back({{"run", ids[i]}, {"differences", d}});
+    result.lines.push_back(a_name + " vs " + b_name + ": " + dataset::JoinDifferences(d));
+    if (!a.allow_different_data) {
+      err << "cdkf compare: " << a_name << " and " << b_name << " evaluated different data ("
+          << a_name << " vs " << b_name << ": " << dataset::JoinDifferences(d)
+          << "): not comparable; compare runs of the same data, or give "
+             "--allow-different-data to compare anyway\n";
+      return std::nullopt;
+    }
+  }
+  return result;
+}
+
+// The bootstrap's pairing: the baseline's sequences, and the resamples of them.
+struct Pairing {
+  std::vector<std::string> sequences;
+  std::vector<std::vector<int>> resamples;
+  // A run is paired when it has exactly the baseline's sequences.
+  bool Paired(const ComparedRun& s) const {
+    const json& per = Part(s.evaluation, "per_sequence");
+    if (per.size() != sequences.size()) return false;
+    for (const std::string& name : sequences)
+      if (!per.contains(name)) return false;
+    return !sequences.empty();
+  }
+};
+
+// The delta, interval and mark of each metric of run `s` against `base` in protocol `p`, and
+// the families' verdicts (which headline metrics say better, worse, ~, and whether they
+// disagree), into entry[...][p].
+void CompareInProtocol(const ComparedRun& base, const ComparedRun& s, bool pair, const char* p,
+                       const Pairing& pairing, const dataset::BootstrapOptions& boot,
+                       json* entry) {
+  json d = json::object(), in = json::object(), mk = json::object();
+  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+    const json va = OverallOf(base, p).value(m.key, json(nullptr));
+    const json vb = OverallOf(s, p).value(m.key, json(nullptr));
+    d[m.key] = Delta(va, vb, m);
+    in[m.key] = nullptr;
+    if (pair && va.is_number() && vb.is_number()) {
+      const dataset::Recombination r = dataset::RecombinationOf(m);
+      const json& per_a = Part(base.evaluation, "per_sequence");
+      const json& per_b = Part(s.evaluation, "per_sequence");
+      Result<dataset::DeltaInterval> ci = dataset::PairedBootstrap(
+          dataset::SequenceValuesOf(per_a, pairing.sequences, p, m),
+          dataset::SequenceValuesOf(per_b, pairing.sequences, p, m), r.combine,
+          pairing.resamples, boot.confidence, vb.get<double>() - va.get<double>());
+      if (ci.ok()) in[m.key] = {Round2(ci->low), Round2(ci->high)};
+    }
+    mk[m.key] = Mark(d[m.key], in[m.key], m);
+  }
+  json families = {{"better", json::array()}, {"worse", json::array()},
+                   {"within_noise", json::array()}};
+  for (const char* key : kFamilyHeadlines) {
+    const std::string mark = mk[key].get<std::string>();
+    const char* label = dataset::FindMetric(key)->label;
+    if (mark == "better") families["better"].push_back(label);
+    if (mark == "worse") families["worse"].push_back(label);
+    if (mark == "~") families["within_noise"].push_back(label);
+  }
+  families["disagree"] = !families["better"].empty() && !families["worse"].empty();
+  (*entry)["delta"][p] = std::move(d);
+  (*entry)["interval"][p] = std::move(in);
+  (*entry)["mark"][p] = std::move(mk);
+  (*entry)["families"][p] = std::move(families);
+}
+
+// The comparison (what --json prints): each run with its overall metrics, per sequence, its
+// deltas from the first run, their intervals and marks, and the families' verdicts; the
+// bootstrap and the data check.
+json Comparison(const ServiceArgs& a, const std::vector<int64_t>& ids,
+                const std::vector<ComparedRun>& runs, const Pairing& pairing,
+                const dataset::BootstrapOptions& boot, const DataDifferences& data) {
+  json result = {{"baseline", ids.front()}, {"runs", json::array()}};
+  for (const ComparedRun& s : runs) {
+    const bool pair = pairing.Paired(s);
+    json entry = {{"run", ReplyJson(s.reply)["run"]}, {"evaluation", s.evaluation},
+                  {"delta", json::object()},          {"interval", json::object()},
+                  {"mark", json::object()},           {"families", json::object()},
+                  {"paired", pair}};
+    for (eval::Protocol protocol : eval::kReportedProtocols) {
+      CompareInProtocol(runs.front(), s, pair, eval::ProtocolName(protocol), pairing, boot,
+                        &entry);
+    }
+    result["runs"].push_back(std::move(entry));
+  }
+  result["bootstrap"] = {{"resamples", boot.resamples},
+                         {"seed", boot.seed},
+                         {"confidence", boot.confidence},
+                         {"sequences", pairing.sequences.size()},
+                         {"recombination", kRecombinationNote}};
+  result["data"] = {{"same", data.differences.empty()},
+                    {"allowed", a.allow_different_data},
+                    {"differences", data.differences}};
+  return result;
+}
+
+// The lines above the tables: the runs, how the intervals are drawn, which runs are unpaired.
+void PrintCompareHeader(const std::vector<int64_t>& ids, const std::vector<ComparedRun>& runs,
+                        const json& result, const Pairing& pairing,
+                        const dataset::BootstrapOptions& boot, const char* confidence,
+                        std::ostream& out) {
+  for (size_t i = 0; i < runs.size(); ++i) {
+    out << (i == 0 ? "baseline " : "         ") << RunLabel(runs[i].reply.run) << " ("
+        << Printable(runs[i].reply.run.info.preset, 64) << ")\n";
+  }
+  const size_t n = pairing.sequences.size();
+  out << "intervals: " << confidence << " paired bootstrap over the " << n << " sequences ("
+      << boot.resamples << " resamples, seed " << boot.seed
+      << "); better / worse only where the interval excludes 0, else ~\n"
+      << "  " << kRecombinationNote << "\n";
+  if (n < 10) {
+    out << "  only " << n << " sequences: few distinct resamples, so the intervals are coarse\n";
+  }
+  for (size_t i = 1; i < runs.size(); ++i) {
+    if (!result["runs"][i]["paired"].get<bool>()) {
+      out << "  run " << ids[i] << ": no intervals and no marks: its sequences are not run "
+          << ids[0] << "'s\n";
+    }
+  }
+}
+
+// Under --allow-different-data every table says that it compares different data.
+void PrintDifferentData(const ServiceArgs& a, const DataDifferences& data, std::ostream& out,
+                        std::ostream& err) {
+  for (const std::string& line : data.lines)
+    (a.csv ? err : out) << "DIFFERENT DATA (--allow-different-data): " << line << "\n";
+}
+
+// The table of protocol `p`: each metric of each run, and each run's delta from the first with
+// its interval and mark.
+Table CompareTable(const std::vector<int64_t>& ids, const std::vector<ComparedRun>& runs,
+                   const json& result, const char* p, const char* confidence) {
+  std::vector<Table::Column> columns = {{"protocol", true}, {"metric", true}};
+  columns.push_back({"run " + std::to_string(ids[0])});
+  for (size_t i = 1; i < ids.size(); ++i) {
+    columns.push_back({"run " + std::to_string(ids[i])});
+    columns.push_back({"vs " + std::to_string(ids[0]) + " [" + confidence + " interval]", true});
+  }
+  Table t(columns);
+  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+    std::vector<std::string> row = {p, m.label};
+    for (size_t i = 0; i < runs.size(); ++i) {
+      row.push_back(FormatMetric(OverallOf(runs[i], p).value(m.key, json(nullptr)), m));
+      if (i == 0) continue;
+      const json& r = result["runs"][i];
+      row.push_back(DeltaCell(r["delta"][p][m.key], r["interval"][p][m.key],
+                              r["mark"][p][m.key].get<std::string>(), m));
+    }
+    t.Add(std::move(row));
+  }
+  return t;
+}
+
+// The runs whose metric families disagree in protocol `p` (some headline says better, another
+// worse).
+void PrintDisagreements(const std::vector<int64_t>& ids, const json& result, const char* p,
+                        std::ostream& out) {
+  auto names = [](const json& list) {
+    std::string s;
+    for (size_t k = 0; k < list.size(); ++k)
+      s += (k == 0 ? "" : k + 1 == list.size() ? " and " : ", ") + list[k].get<std::string>();
+    return s;
+  };
+  for (size_t i = 1; i < result["runs"].size(); ++i) {
+    const json& f = result["runs"][i]["families"][p];
+    if (!f["disagree"].get<bool>()) continue;
+    out << "metric families disagree, run " << ids[i] << " vs " << ids[0] << " (" << p
+        << "): " << names(f["better"]) << (f["better"].size() > 1 ? " say" : " says")
+        << " better; " << names(f["worse"]) << (f["worse"].size() > 1 ? " say" : " says")
+        << " worse";
+    if (!f["within_noise"].empty()) out << "; " << names(f["within_noise"]) << ": ~";
+    out << "\n";
+  }
+}
+
+// --per-sequence: --metric of each sequence, run by run, with each run's delta from the first,
+// a table per protocol.
+void PrintPerSequence(const ServiceArgs& a, const std::vector<int64_t>& ids,
+                      const std::vector<ComparedRun>& runs, const DataDifferences& data,
+                      std::ostream& out, std::ostream& err) {
+  const dataset::MetricInfo& m = *dataset::FindMetric(a.metric);
+  std::set<std::string> names;
+  for (const ComparedRun& s : runs)
+    for (const auto& [name, v] : Part(s.evaluation, "per_sequence").items()) names.insert(name);
+  for (eval::Protocol protocol : eval::kReportedProtocols) {
+    const char* p = eval::ProtocolName(protocol);
+    std::vector<Table::Column> columns = {{"protocol", true}, {"sequence", true}};
+    columns.push_back({"run " + std::to_string(ids[0])});
+    for (size_t i = 1; i < ids.size(); ++i) {
+      columns.push_back({"run " + std::to_string(ids[i])});
+      columns.push_back({"vs " + std::to_string(ids[0]), true});
+    }
+    Table t(columns);
+    for (const std::string& seq : names) {
+      std::vector<std::string> row = {p, Printable(seq, 64)};
+      auto value = [&](size_t i) {
+        return Part(Part(Part(runs[i].evaluation, "per_sequence"), seq), p)
+            .value(m.key, json(nullptr));
+      };
+      for (size_t i = 0; i < runs.size(); ++i) {
+        row.push_back(FormatMetric(value(i), m));
+        if (i > 0) row.push_back(SignedDelta(Delta(value(0), value(i), m), m));
+      }
+      t.Add(std::move(row));
+    }
+    if (!a.csv) {
+      out << "\n" << m.label << " per sequence (one sequence each: no interval, no mark)\n";
+    }
+    PrintDifferentData(a, data, out, err);
+    t.Print(out, a.csv);
+  }
+}
+
+}  // namespace
+
+// The runs (given, or --group's ranked), their summaries, the data check, the paired bootstrap
+// of each difference, then the comparison as JSON, or its tables: a header, a table per
+// protocol with the families' disagreements, and with --per-sequence one metric per sequence.
 int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   std::vector<int64_t> ids = a.run_ids;
   if (ids.empty() && a.run_id != 0 && a.run_b != 0) ids = {a.run_id, a.run_b};  // in-process
@@ -631,29 +1018,8 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     err << "cdkf compare: give runs or --group, not both\n";
     return kExitUsage;
   }
-  if (!a.group.empty()) {  // a sweep's runs, ranked: the best first, each against it
-    int code = 0;
-    std::unique_ptr<History> history = OpenHistory(a, err, "compare", &code);
-    if (!history) return code;
-    protocol::QueryRunsRequest q;
-    q.listing = true;
-    q.tags = {"sweep.id=" + a.group};
-    q.where = {a.metric + " >= -1e300"};  // runs with the metric only: evaluated ones
-    const dataset::MetricInfo* m = dataset::FindMetric(a.metric);
-    q.sort = a.metric + (m != nullptr && m->better == dataset::Better::kLower ? "" : ":desc");
-    Result<protocol::QueryRunsReply> group = history->Runs(q);
-    if (!group.ok()) return Fail(err, "compare", group.status());
-    for (const storage::RunRow& r : group->runs) ids.push_back(r.id);
-    if (ids.size() < 2) {
-      err << "cdkf compare: group " << Printable(a.group, 64) << " has " << ids.size()
-          << " evaluated run" << (ids.size() == 1 ? "" : "s")
-          << " (cdkf runs --group lists them); a comparison needs two\n";
-      return kExitUsage;
-    }
-    if (!a.json) {
-      out << "group " << Printable(a.group, 64) << ": " << ids.size() << " runs ranked by "
-          << a.metric << ", each against the best (run " << ids.front() << ")\n";
-    }
+  if (!a.group.empty()) {
+    if (int code = GroupRuns(a, &ids, out, err); code != kExitOk) return code;
   }
   if (ids.size() < 2) {
     err << "cdkf compare: give two or more runs, or --group\n";
@@ -670,216 +1036,31 @@ int RunCompare(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<History> history = OpenHistory(a, err, "compare", &code);
   if (!history) return code;
-  std::vector<json> summaries;
-  for (int64_t id : ids) {
-    Result<protocol::SummaryReply> reply = history->Summary(id);
-    if (!reply.ok()) return Fail(err, "compare", reply.status());
-    json s = ReplyJson(*reply);
-    if (const std::string why = NoMetrics(s["evaluation"]); !why.empty()) {
-      err << "cdkf compare: run " << id << " has no metrics to compare (" << why << ")\n";
-      return kExitUsage;
-    }
-    s.erase("config");
-    summaries.push_back(std::move(s));
-  }
-  // Different data is refused before anything is printed (the check cdkf gate makes of a
-  // baseline: dataset::DataDifferences).
-  auto data_of = [](const json& s) {
-    return dataset::EvaluatedOfStored(s["evaluation"], TextOf(s["run"], "protocol"),
-                                      s["run"].value("frames", int64_t{-1}));
-  };
-  const dataset::EvaluatedData base_data = data_of(summaries.front());
-  json differences = json::array();
-  std::vector<std::string> different_lines;  // "run 1 vs run 8: ..."
-  for (size_t i = 1; i < summaries.size(); ++i) {
-    const std::string a_name = "run " + std::to_string(ids[0]);
-    const std::string b_name = "run " + std::to_string(ids[i]);
-    const std::vector<std::string> d =
-        dataset::DataDifferences(base_data, data_of(summaries[i]), a_name, b_name);
-    if (d.empty()) continue;
-    differences.push_back({{"run", ids[i]}, {"differences", d}});
-    different_lines.push_back(a_name + " vs " + b_name + ": " + dataset::JoinDifferences(d));
-    if (!a.allow_different_data) {
-      err << "cdkf compare: " << a_name << " and " << b_name << " evaluated different data ("
-          << a_name << " vs " << b_name << ": " << dataset::JoinDifferences(d)
-          << "): not comparable; compare runs of the same data, or give "
-             "--allow-different-data to compare anyway\n";
-      return kExitUsage;
-    }
-  }
-  // The pairing: the baseline's sequences; a run is paired when it has exactly those.
-  std::vector<std::string> sequences;
-  for (const auto& [name, v] : Part(summaries.front()["evaluation"], "per_sequence").items())
-    sequences.push_back(name);
-  auto paired = [&](const json& s) {
-    const json& per = Part(s["evaluation"], "per_sequence");
-    if (per.size() != sequences.size()) return false;
-    for (const std::string& name : sequences)
-      if (!per.contains(name)) return false;
-    return !sequences.empty();
-  };
-  const std::vector<std::vector<int>> resamples = dataset::DrawResamples(sequences.size(), boot);
-
-  // Each run with its overall metrics, per sequence, its deltas from the first run, their
-  // intervals and marks, and the families' verdicts.
-  json result = {{"baseline", ids.front()}, {"runs", json::array()}};
-  for (const json& s : summaries) {
-    const bool pair = paired(s);
-    json entry = {{"run", s["run"]},           {"evaluation", s["evaluation"]},
-                  {"delta", json::object()},   {"interval", json::object()},
-                  {"mark", json::object()},    {"families", json::object()},
-                  {"paired", pair}};
-    for (eval::Protocol protocol : eval::kReportedProtocols) {
-      const char* p = eval::ProtocolName(protocol);
-      json d = json::object(), in = json::object(), mk = json::object();
-      for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
-        const json va = OverallOf(summaries.front(), p).value(m.key, json(nullptr));
-        const json vb = OverallOf(s, p).value(m.key, json(nullptr));
-        d[m.key] = Delta(va, vb, m);
-        in[m.key] = nullptr;
-        if (pair && va.is_number() && vb.is_number()) {
-          const dataset::Recombination r = dataset::RecombinationOf(m);
-          const json& per_a = Part(summaries.front()["evaluation"], "per_sequence");
-          const json& per_b = Part(s["evaluation"], "per_sequence");
-          Result<dataset::DeltaInterval> ci = dataset::PairedBootstrap(
-              dataset::SequenceValuesOf(per_a, sequences, p, m),
-              dataset::SequenceValuesOf(per_b, sequences, p, m), r.combine, resamples,
-              boot.confidence, vb.get<double>() - va.get<double>());
-          if (ci.ok()) in[m.key] = {Round2(ci->low), Round2(ci->high)};
-        }
-        mk[m.key] = Mark(d[m.key], in[m.key], m);
-      }
-      json families = {{"better", json::array()}, {"worse", json::array()},
-                       {"within_noise", json::array()}};
-      for (const char* key : kFamilyHeadlines) {
-        const std::string mark = mk[key].get<std::string>();
-        const char* label = dataset::FindMetric(key)->label;
-        if (mark == "better") families["better"].push_back(label);
-        if (mark == "worse") families["worse"].push_back(label);
-        if (mark == "~") families["within_noise"].push_back(label);
-      }
-      families["disagree"] = !families["better"].empty() && !families["worse"].empty();
-      entry["delta"][p] = std::move(d);
-      entry["interval"][p] = std::move(in);
-      entry["mark"][p] = std::move(mk);
-      entry["families"][p] = std::move(families);
-    }
-    result["runs"].push_back(std::move(entry));
-  }
-  result["bootstrap"] = {{"resamples", boot.resamples},
-                         {"seed", boot.seed},
-                         {"confidence", boot.confidence},
-                         {"sequences", sequences.size()},
-                         {"recombination", kRecombinationNote}};
-  result["data"] = {{"same", differences.empty()},
-                    {"allowed", a.allow_different_data},
-                    {"differences", differences}};
+  std::vector<ComparedRun> runs;
+  if ((code = FetchCompared(*history, ids, &runs, err)) != kExitOk) return code;
+  const std::optional<DataDifferences> data = CheckSameData(a, ids, runs, err);
+  if (!data) return kExitUsage;
+  Pairing pairing;
+  for (const auto& [name, v] : Part(runs.front().evaluation, "per_sequence").items())
+    pairing.sequences.push_back(name);
+  pairing.resamples = dataset::DrawResamples(pairing.sequences.size(), boot);
+  const json result = Comparison(a, ids, runs, pairing, boot, *data);
   if (a.json) {
     out << result.dump() << "\n";
     return kExitOk;
   }
   char confidence[16];
   std::snprintf(confidence, sizeof confidence, "%g%%", boot.confidence * 100);
-  if (!a.csv) {
-    for (size_t i = 0; i < summaries.size(); ++i) {
-      out << (i == 0 ? "baseline " : "         ") << RunLabel(summaries[i]["run"]) << " ("
-          << Printable(TextOf(summaries[i]["run"], "preset"), 64) << ")\n";
-    }
-    out << "intervals: " << confidence << " paired bootstrap over the " << sequences.size()
-        << " sequences (" << boot.resamples << " resamples, seed " << boot.seed
-        << "); better / worse only where the interval excludes 0, else ~\n"
-        << "  " << kRecombinationNote << "\n";
-    if (sequences.size() < 10) {
-      out << "  only " << sequences.size()
-          << " sequences: few distinct resamples, so the intervals are coarse\n";
-    }
-    for (size_t i = 1; i < summaries.size(); ++i) {
-      if (!result["runs"][i]["paired"].get<bool>()) {
-        out << "  run " << ids[i] << ": no intervals and no marks: its sequences are not run "
-            << ids[0] << "'s\n";
-      }
-    }
-  }
-  // Under --allow-different-data every table says that it compares different data.
-  auto different_data = [&] {
-    for (const std::string& line : different_lines)
-      (a.csv ? err : out) << "DIFFERENT DATA (--allow-different-data): " << line << "\n";
-  };
+  if (!a.csv) PrintCompareHeader(ids, runs, result, pairing, boot, confidence, out);
   for (eval::Protocol protocol : eval::kReportedProtocols) {
     const char* p = eval::ProtocolName(protocol);
-    std::vector<Table::Column> columns = {{"protocol", true}, {"metric", true}};
-    columns.push_back({"run " + std::to_string(ids[0])});
-    for (size_t i = 1; i < ids.size(); ++i) {
-      columns.push_back({"run " + std::to_string(ids[i])});
-      columns.push_back({"vs " + std::to_string(ids[0]) + " [" + confidence + " interval]", true});
-    }
-    Table t(columns);
-    for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
-      std::vector<std::string> row = {p, m.label};
-      for (size_t i = 0; i < summaries.size(); ++i) {
-        row.push_back(FormatMetric(OverallOf(summaries[i], p).value(m.key, json(nullptr)), m));
-        if (i == 0) continue;
-        const json& r = result["runs"][i];
-        row.push_back(DeltaCell(r["delta"][p][m.key], r["interval"][p][m.key],
-                                r["mark"][p][m.key].get<std::string>(), m));
-      }
-      t.Add(std::move(row));
-    }
+    const Table t = CompareTable(ids, runs, result, p, confidence);
     if (!a.csv) out << "\n";
-    different_data();
+    PrintDifferentData(a, *data, out, err);
     t.Print(out, a.csv);
-    if (a.csv) continue;
-    for (size_t i = 1; i < summaries.size(); ++i) {
-      const json& f = result["runs"][i]["families"][p];
-      if (!f["disagree"].get<bool>()) continue;
-      auto names = [](const json& list) {
-        std::string s;
-        for (size_t k = 0; k < list.size(); ++k)
-          s += (k == 0 ? "" : k + 1 == list.size() ? " and " : ", ") + list[k].get<std::string>();
-        return s;
-      };
-      out << "metric families disagree, run " << ids[i] << " vs " << ids[0] << " (" << p
-          << "): " << names(f["better"]) << (f["better"].size() > 1 ? " say" : " says")
-          << " better; " << names(f["worse"]) << (f["worse"].size() > 1 ? " say" : " says")
-          << " worse";
-      if (!f["within_noise"].empty()) out << "; " << names(f["within_noise"]) << ": ~";
-      out << "\n";
-    }
+    if (!a.csv) PrintDisagreements(ids, result, p, out);
   }
-  if (a.per_sequence) {
-    const dataset::MetricInfo& m = *dataset::FindMetric(a.metric);
-    std::set<std::string> names;
-    for (const json& s : summaries)
-      for (const auto& [name, v] : Part(s["evaluation"], "per_sequence").items())
-        names.insert(name);
-    for (eval::Protocol protocol : eval::kReportedProtocols) {
-      const char* p = eval::ProtocolName(protocol);
-      std::vector<Table::Column> columns = {{"protocol", true}, {"sequence", true}};
-      columns.push_back({"run " + std::to_string(ids[0])});
-      for (size_t i = 1; i < ids.size(); ++i) {
-        columns.push_back({"run " + std::to_string(ids[i])});
-        columns.push_back({"vs " + std::to_string(ids[0]), true});
-      }
-      Table t(columns);
-      for (const std::string& seq : names) {
-        std::vector<std::string> row = {p, Printable(seq, 64)};
-        auto value = [&](size_t i) {
-          return Part(Part(Part(summaries[i]["evaluation"], "per_sequence"), seq), p)
-              .value(m.key, json(nullptr));
-        };
-        for (size_t i = 0; i < summaries.size(); ++i) {
-          row.push_back(FormatMetric(value(i), m));
-          if (i > 0) row.push_back(SignedDelta(Delta(value(0), value(i), m), m));
-        }
-        t.Add(std::move(row));
-      }
-      if (!a.csv) {
-        out << "\n" << m.label << " per sequence (one sequence each: no interval, no mark)\n";
-      }
-      different_data();
-      t.Print(out, a.csv);
-    }
-  }
+  if (a.per_sequence) PrintPerSequence(a, ids, runs, *data, out, err);
   return kExitOk;
 }
 

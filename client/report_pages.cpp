@@ -9,6 +9,7 @@
 #include <set>
 
 #include "cdkf/dataset/config.h"
+#include "cdkf/dataset/eval_json.h"
 #include "report_player.h"
 #include "report_plots.h"
 #include "report_scene.h"
@@ -21,19 +22,25 @@ using nlohmann::json;
 
 namespace {
 
-// Columns of the summary tables: key, heading.
-constexpr std::pair<const char*, const char*> kColumns[] = {
-    {"samota", "sAMOTA"}, {"amota", "AMOTA"},
-    {"amotp", "AMOTP"},   {"mota", "MOTA"},
-    {"motp", "MOTP"},     {"mt", "MT"},
-    {"ml", "ML"},         {"ids", "IDS"},
-    {"frag", "FRAG"},     {"tp", "TP"},
-    {"fp", "FP"},         {"fn", "FN"},
-    {"recall", "Recall"}, {"precision", "Precision"},
-    {"hota", "HOTA"},     {"deta", "DetA"},
-    {"assa", "AssA"},     {"idf1", "IDF1"}};
-// Columns where less is better (the worst sequence is the largest).
-const std::set<std::string> kLowerIsBetter = {"ml", "ids", "frag", "fp", "fn"};
+// A column of the summary tables: a metric's key, its heading, and whether less is better (the
+// worst sequence is then the largest).
+struct Column {
+  const char* key;
+  const char* head;
+  bool lower_is_better;
+};
+// The columns of the summary tables: dataset::kSummaryMetrics in their order, except LocA, which
+// the report's tables have never shown (left out so that the pages stay as they are), and with
+// Precision spelled out where the terminal tables write "Prec".
+const std::vector<Column> kColumns = [] {
+  std::vector<Column> columns;
+  for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
+    if (std::string(m.key) == "loca") continue;
+    const char* head = std::string(m.key) == "precision" ? "Precision" : m.label;
+    columns.push_back({m.key, head, m.better == dataset::Better::kLower});
+  }
+  return columns;
+}();
 // The percentages the metrics charts draw.
 const std::vector<std::pair<const char*, const char*>> kChartMetrics = {
     {"samota", "sAMOTA"}, {"amota", "AMOTA"}, {"amotp", "AMOTP"}, {"mota", "MOTA"},
@@ -106,15 +113,15 @@ std::string Figure(const std::string& id, const std::string& svg, const std::str
 
 std::string MetricHeader(const std::string& first) {
   std::string s = "<tr><th>" + first + "</th>";
-  for (const auto& [key, head] : kColumns) s += std::string("<th>") + head + "</th>";
+  for (const Column& c : kColumns) s += std::string("<th>") + c.head + "</th>";
   return s + "</tr>\n";
 }
 
 std::string MetricRow(const std::string& id, const std::string& label, const json& block,
                       const std::set<std::string>& marked = {}) {
   std::string s = "<tr id=\"" + H(id) + "\"><td>" + H(label) + "</td>";
-  for (const auto& [key, head] : kColumns) {
-    s += std::string(marked.count(key) ? "<td class=\"worst\">" : "<td>") + Cell(block, key) +
+  for (const Column& c : kColumns) {
+    s += std::string(marked.count(c.key) ? "<td class=\"worst\">" : "<td>") + Cell(block, c.key) +
          "</td>";
   }
   return s + "</tr>\n";
@@ -126,7 +133,8 @@ std::map<std::string, std::set<std::string>> WorstSequences(const json& per_sequ
                                                             const char* protocol) {
   std::map<std::string, std::set<std::string>> worst;  // sequence -> its marked columns
   if (!per_sequence.is_object() || per_sequence.size() < 2) return worst;
-  for (const auto& [key, head] : kColumns) {
+  for (const Column& c : kColumns) {
+    const char* key = c.key;
     if (std::string(key) == "tp") continue;  // a count of the sequence's size, not a failure
     std::string at;
     double value = 0;
@@ -134,7 +142,7 @@ std::map<std::string, std::set<std::string>> WorstSequences(const json& per_sequ
       if (!v.contains(protocol) || !v[protocol].contains(key) || !v[protocol][key].is_number())
         continue;
       const double x = v[protocol][key].get<double>();
-      const bool lower = kLowerIsBetter.count(key) > 0;
+      const bool lower = c.lower_is_better;
       if (at.empty() || (lower ? x > value : x < value)) at = name, value = x;
     }
     if (!at.empty()) worst[at].insert(key);
@@ -320,19 +328,19 @@ std::string MetricsCharts(const std::vector<const ReportRun*>& runs, const std::
   return html;
 }
 
-}  // namespace
 
-// A run's own page (and its players) in out->dir.
-Status WriteRunPage(const ReportArgs& a, const ReportRun& run, const std::vector<FrameRef>& frames,
-                    const std::string& title, const std::string& back, Output* out) {
+// The class names, comma-separated.
+std::string ClassNames(const std::vector<std::string>& classes) {
+  std::string names;
+  for (const std::string& c : classes) names += (names.empty() ? "" : ", ") + c;
+  return names;
+}
+
+// The "Run" section: where the run, its results and its inputs come from, and how it is drawn.
+std::string RunSection(const ReportArgs& a, const ReportRun& run,
+                       const std::vector<std::string>& classes) {
   const json& evaluation = run.evaluation;
-  const std::vector<std::string> classes = ClassesOfDocument(evaluation);
-  const bool several = classes.size() > 1;
-  std::string html = PageHead(title);
-  if (!back.empty()) {
-    html += "<p class=\"note\"><a href=\"" + H(back) + "\">Back to the comparison</a></p>\n";
-  }
-  html += "<section id=\"run\">\n<h2>Run</h2>\n<table class=\"kv\" id=\"run-table\">\n";
+  std::string html = "<section id=\"run\">\n<h2>Run</h2>\n<table class=\"kv\" id=\"run-table\">\n";
   auto kv = [&](const std::string& k, const std::string& v) {
     html += "<tr><td>" + H(k) + "</td><td>" + H(v) + "</td></tr>\n";
   };
@@ -352,25 +360,25 @@ Status WriteRunPage(const ReportArgs& a, const ReportRun& run, const std::vector
   kv("fusion for the representatives", run.params_note);
   if (evaluation.contains("iou")) kv("3D IoU threshold", evaluation["iou"].dump());
   kv("protocol of the marks", a.protocol);
-  std::string class_names;
-  for (const std::string& c : classes) class_names += (class_names.empty() ? "" : ", ") + c;
-  kv(several ? "classes" : "class", class_names);
-  html += "</table>\n</section>\n";
+  kv(classes.size() > 1 ? "classes" : "class", ClassNames(classes));
+  return html + "</table>\n</section>\n";
+}
 
-  const json no_classes = json::object();
-  const json& by_class =
-      several && evaluation.contains("classes") && evaluation["classes"].is_object()
-          ? evaluation["classes"]
-          : no_classes;
-  html += "<section id=\"summary\">\n<h2>Summary</h2>\n<table id=\"summary-table\">\n" +
-          MetricHeader("protocol");
+// The "Summary" section: the overall metrics per protocol (with several classes their mean,
+// then each class's) and the metrics charts.
+std::string SummarySection(const ReportRun& run, const std::vector<std::string>& classes,
+                           const json& by_class, Output* out) {
+  const json& evaluation = run.evaluation;
+  const std::string class_names = ClassNames(classes);
+  std::string html = "<section id=\"summary\">\n<h2>Summary</h2>\n<table id=\"summary-table\">\n" +
+                     MetricHeader("protocol");
   for (const char* p : kProtocols) {
     if (evaluation["overall"].contains(p)) {
       html += MetricRow(std::string("summary-") + p, p, evaluation["overall"][p]);
     }
   }
   html += "</table>\n";
-  if (several) {
+  if (classes.size() > 1) {
     html += "<p class=\"note\" id=\"summary-class\">Classes " + H(class_names) +
             ": the table above is their mean (percentages averaged over the classes, counts "
             "summed); each class:</p>\n<table id=\"summary-classes\">\n" +
@@ -385,28 +393,35 @@ Status WriteRunPage(const ReportArgs& a, const ReportRun& run, const std::vector
   } else {
     html += "<p class=\"note\" id=\"summary-class\">Class " + H(class_names) + ".</p>\n";
   }
-  html +=
-      "<p class=\"note\">Percentages except IDS, FRAG, TP, FP and FN; MOTA, MOTP, MT, ML and "
-      "the counts at the best-MOTA threshold of the sweep. Protocol ab3dmot is evaluate.py as "
-      "shipped, 3d counts every unmatched 3D box as a false positive. HOTA, DetA, AssA and IDF1 "
-      "are TrackEval's.</p>\n" +
-      MetricsCharts({&run}, "", out) + "</section>\n";
+  return html +
+         "<p class=\"note\">Percentages except IDS, FRAG, TP, FP and FN; MOTA, MOTP, MT, ML and "
+         "the counts at the best-MOTA threshold of the sweep. Protocol ab3dmot is evaluate.py as "
+         "shipped, 3d counts every unmatched 3D box as a false positive. HOTA, DetA, AssA and "
+         "IDF1 are TrackEval's.</p>\n" +
+         MetricsCharts({&run}, "", out) + "</section>\n";
+}
 
-  html +=
+// The "Per sequence" section: each sequence's metrics, the worst of each column marked, and
+// with several classes each class's.
+std::string PerSequenceSection(const ReportRun& run, const std::vector<std::string>& classes,
+                               const json& by_class) {
+  const bool several = classes.size() > 1;
+  std::string html =
       "<section id=\"per-sequence\">\n<h2>Per sequence</h2>\n<p class=\"note\">The worst "
       "sequence of each column is marked (lowest value; highest for ML, IDS, FRAG, FP and "
       "FN).</p>\n" +
-      SequenceTables(evaluation, "", several);
+      SequenceTables(run.evaluation, "", several);
   for (const std::string& c : classes) {
     if (by_class.contains(c)) html += SequenceTables(by_class[c], c, several);
   }
-  html += "</section>\n";
-  std::string sweep_html, alpha_html;
-  SweepSections(run, classes, out, &sweep_html, &alpha_html);
-  html += "<section id=\"sweep\">\n<h2>Recall sweep</h2>\n" + sweep_html + "</section>\n";
-  html += "<section id=\"alpha\">\n<h2>HOTA against the localization threshold</h2>\n" +
-          alpha_html + "</section>\n";
+  return html + "</section>\n";
+}
 
+// The "Bird's-eye views" section: the chosen frames, each with a link into its sequence's
+// player, and the players (written in out->dir) unless --no-players.
+Result<std::string> BevSection(const ReportArgs& a, const ReportRun& run,
+                               const std::vector<FrameRef>& frames, const std::string& title,
+                               Output* out) {
   std::string bev_html;
   for (const FrameRef& fr : frames) {
     bev_html += FrameFigure(run, fr, FrameId(fr), nullptr, out);
@@ -414,7 +429,7 @@ Status WriteRunPage(const ReportArgs& a, const ReportRun& run, const std::vector
                 ".html#f=" + std::to_string(fr.frame) + "\">Play sequence " + H(fr.sequence) +
                 " from this frame</a></p>\n";
   }
-  html +=
+  std::string html =
       "<section id=\"bev\">\n<h2>Bird's-eye views</h2>\n<p class=\"note\">The ground plane "
       "(x, z) of the ego frame at equal aspect. Boxes are marked by the evaluator's matching "
       "(protocol " +
@@ -430,16 +445,49 @@ Status WriteRunPage(const ReportArgs& a, const ReportRun& run, const std::vector
     CDKF_RETURN_IF_ERROR(WritePlayers(run, title, out, &links));
     html += "<h3 id=\"players\">Sequence players</h3>\n<ul>\n" + links + "</ul>\n";
   }
-  html += "</section>\n" + PageTail();
+  return html + "</section>\n";
+}
 
+// Writes the plots, summary.json (a cdkf gate --baseline) and index.html of a run's page.
+Status WriteRunFiles(const ReportRun& run, const std::string& html, Output* out) {
   for (const auto& [id, svg] : out->svgs)
     CDKF_RETURN_IF_ERROR(WriteFile(out->dir / (id + ".svg"), svg));
   const json summary = {{"run", run.run},
-                        {"evaluation", evaluation},
+                        {"evaluation", run.evaluation},
                         {"sweep", run.can_sweep ? run.sweeps : json(nullptr)},
                         {"hota_alpha", run.can_sweep ? run.alphas : json(nullptr)}};
   CDKF_RETURN_IF_ERROR(WriteFile(out->dir / "summary.json", summary.dump(2) + "\n"));
   return WriteFile(out->dir / "index.html", html);
+}
+
+}  // namespace
+
+// A run's own page (and its players) in out->dir: the run, the summary, per sequence, the
+// recall sweep, HOTA against alpha, the bird's-eye views.
+Status WriteRunPage(const ReportArgs& a, const ReportRun& run, const std::vector<FrameRef>& frames,
+                    const std::string& title, const std::string& back, Output* out) {
+  const json& evaluation = run.evaluation;
+  const std::vector<std::string> classes = ClassesOfDocument(evaluation);
+  const json no_classes = json::object();
+  const json& by_class =
+      classes.size() > 1 && evaluation.contains("classes") && evaluation["classes"].is_object()
+          ? evaluation["classes"]
+          : no_classes;
+  std::string html = PageHead(title);
+  if (!back.empty()) {
+    html += "<p class=\"note\"><a href=\"" + H(back) + "\">Back to the comparison</a></p>\n";
+  }
+  html += RunSection(a, run, classes);
+  html += SummarySection(run, classes, by_class, out);
+  html += PerSequenceSection(run, classes, by_class);
+  std::string sweep_html, alpha_html;
+  SweepSections(run, classes, out, &sweep_html, &alpha_html);
+  html += "<section id=\"sweep\">\n<h2>Recall sweep</h2>\n" + sweep_html + "</section>\n";
+  html += "<section id=\"alpha\">\n<h2>HOTA against the localization threshold</h2>\n" +
+          alpha_html + "</section>\n";
+  CDKF_ASSIGN_OR_RETURN(const std::string bev, BevSection(a, run, frames, title, out));
+  html += bev + PageTail();
+  return WriteRunFiles(run, html, out);
 }
 
 namespace {
@@ -453,14 +501,10 @@ void Flatten(const json& j, const std::string& prefix, std::map<std::string, std
   }
 }
 
-}  // namespace
-
-// The comparison page of several runs in out->dir.
-Status WriteComparePage(const ReportArgs& a, const std::vector<ReportRun>& runs,
-                        const std::vector<FrameRef>& frames, const std::string& title,
-                        Output* out) {
-  std::string html = PageHead(title);
-  html +=
+// The "Runs" section of a comparison: each run's name, source, configuration, inputs and a
+// link to its own report.
+std::string RunsSection(const std::vector<ReportRun>& runs) {
+  std::string html =
       "<section id=\"runs\">\n<h2>Runs</h2>\n<table class=\"text\" "
       "id=\"runs-table\">\n<tr><th>name</th>"
       "<th>source</th><th>configuration</th><th>inputs drawn</th><th>report</th></tr>\n";
@@ -472,10 +516,35 @@ Status WriteComparePage(const ReportArgs& a, const std::vector<ReportRun>& runs,
             H(r.params_note) + "</td><td>" + H(r.inputs_note) + "</td><td><a href=\"" +
             H(r.folder) + "/index.html\">its report</a></td></tr>\n";
   }
-  html += "</table>\n</section>\n";
+  return html + "</table>\n</section>\n";
+}
 
-  // Metrics side by side, and each run's change from the first.
-  html += "<section id=\"summary\">\n<h2>Metrics side by side</h2>\n";
+// A run's change from the first in each column (`x` - `first`), coloured better or worse.
+std::string DeltaRow(const std::string& label, const json& x, const json& first) {
+  std::string html = "<tr class=\"delta\"><td>" + H(label) + "</td>";
+  for (const Column& c : kColumns) {
+    const char* key = c.key;
+    if (!x.contains(key) || !first.contains(key) || !x[key].is_number() ||
+        !first[key].is_number()) {
+      html += "<td>n/a</td>";
+      continue;
+    }
+    const double d = x[key].get<double>() - first[key].get<double>();
+    const bool lower = c.lower_is_better;
+    const char* cls = d == 0 ? "" : ((d > 0) != lower ? " class=\"better\"" : " class=\"worse\"");
+    html += std::string("<td") + cls + ">" +
+            (x[key].is_number_integer() && first[key].is_number_integer()
+                 ? (d > 0 ? "+" : "") + std::to_string(static_cast<long long>(d))
+                 : (d > 0 ? "+" : "") + Fixed(d, 2)) +
+            "</td>";
+  }
+  return html + "</tr>\n";
+}
+
+// The "Metrics side by side" section: per protocol each run's overall metrics and each run's
+// change from the first, then the metrics charts.
+std::string SideBySideSection(const std::vector<ReportRun>& runs, Output* out) {
+  std::string html = "<section id=\"summary\">\n<h2>Metrics side by side</h2>\n";
   for (const char* p : kProtocols) {
     html += std::string("<h3>Protocol ") + p + "</h3>\n<table id=\"compare-" + p + "\">\n" +
             MetricHeader("run");
@@ -490,101 +559,99 @@ Status WriteComparePage(const ReportArgs& a, const std::vector<ReportRun>& runs,
     for (size_t i = 1; i < runs.size() && first != nullptr; ++i) {
       const json& e = runs[i].evaluation;
       if (!e.contains("overall") || !e["overall"].contains(p)) continue;
-      html += "<tr class=\"delta\"><td>" + H(runs[i].name + " - " + runs[0].name) + "</td>";
-      for (const auto& [key, head] : kColumns) {
-        const json& x = e["overall"][p];
-        if (!x.contains(key) || !first->contains(key) || !x[key].is_number() ||
-            !(*first)[key].is_number()) {
-          html += "<td>n/a</td>";
-          continue;
-        }
-        const double d = x[key].get<double>() - (*first)[key].get<double>();
-        const bool lower = kLowerIsBetter.count(key) > 0;
-        const char* cls =
-            d == 0 ? "" : ((d > 0) != lower ? " class=\"better\"" : " class=\"worse\"");
-        html += std::string("<td") + cls + ">" +
-                (x[key].is_number_integer() && (*first)[key].is_number_integer()
-                     ? (d > 0 ? "+" : "") + std::to_string(static_cast<long long>(d))
-                     : (d > 0 ? "+" : "") + Fixed(d, 2)) +
-                "</td>";
-      }
-      html += "</tr>\n";
+      html += DeltaRow(runs[i].name + " - " + runs[0].name, e["overall"][p], *first);
     }
     html += "</table>\n";
   }
   std::vector<const ReportRun*> ptrs;
   for (const ReportRun& r : runs) ptrs.push_back(&r);
-  html += MetricsCharts(ptrs, "compare-", out) + "</section>\n";
+  return html + MetricsCharts(ptrs, "compare-", out) + "</section>\n";
+}
 
-  // Per-sequence deltas against the first run, the largest change of each column marked.
-  html += "<section id=\"per-sequence\">\n<h2>Per sequence: change from " + H(runs[0].name) +
-          "</h2>\n<p class=\"note\">Each run's value minus " + H(runs[0].name) +
-          "'s, sequence by sequence; the largest change of each column is marked.</p>\n";
-  for (const char* p : kProtocols) {
-    html += std::string("<h3>Protocol ") + p + "</h3>\n<table id=\"deltas-" + p +
-            "\">\n<tr><th>sequence</th>";
-    for (size_t i = 1; i < runs.size(); ++i)
-      for (const auto& [key, head] : kDeltaMetrics)
-        html += "<th>" + H(head + std::string(" ") + runs[i].name) + "</th>";
-    html += "</tr>\n";
-    const json& base = runs[0].evaluation.contains("per_sequence")
-                           ? runs[0].evaluation["per_sequence"]
-                           : json::object();
-    // Each column's largest |delta|.
-    std::vector<std::vector<std::pair<std::string, double>>> cols;
+// The per-sequence changes of protocol `p` from the first run: a column per run and delta
+// metric, each the sequences' (name, delta).
+std::vector<std::vector<std::pair<std::string, double>>> SequenceDeltas(
+    const std::vector<ReportRun>& runs, const json& base, const char* p) {
+  std::vector<std::vector<std::pair<std::string, double>>> cols;
+  for (size_t i = 1; i < runs.size(); ++i)
+    for (const auto& [key, head] : kDeltaMetrics) {
+      std::vector<std::pair<std::string, double>> col;
+      const json& other = runs[i].evaluation.contains("per_sequence")
+                              ? runs[i].evaluation["per_sequence"]
+                              : json::object();
+      for (const auto& [name, v] : base.items()) {
+        if (!other.contains(name) || !v.contains(p) || !other[name].contains(p)) continue;
+        const json &x = other[name][p][key], &y = v[p][key];
+        if (x.is_number() && y.is_number())
+          col.emplace_back(name, x.get<double>() - y.get<double>());
+      }
+      cols.push_back(std::move(col));
+    }
+  return cols;
+}
+
+// The table of protocol `p`'s per-sequence changes, the largest |change| of each column marked.
+std::string DeltaTable(const std::vector<ReportRun>& runs, const char* p) {
+  std::string html = std::string("<h3>Protocol ") + p + "</h3>\n<table id=\"deltas-" + p +
+                     "\">\n<tr><th>sequence</th>";
+  for (size_t i = 1; i < runs.size(); ++i)
+    for (const auto& [key, head] : kDeltaMetrics)
+      html += "<th>" + H(head + std::string(" ") + runs[i].name) + "</th>";
+  html += "</tr>\n";
+  const json& base = runs[0].evaluation.contains("per_sequence")
+                         ? runs[0].evaluation["per_sequence"]
+                         : json::object();
+  const auto cols = SequenceDeltas(runs, base, p);
+  std::vector<std::string> largest;
+  for (const auto& col : cols) {
+    std::string at;
+    double m = 0;
+    for (const auto& [name, d] : col)
+      if (std::abs(d) > m) m = std::abs(d), at = name;
+    largest.push_back(at);
+  }
+  for (const auto& [name, v] : base.items()) {
+    html += "<tr id=\"delta-" + std::string(p) + "-" + H(name) + "\"><td>" + H(name) + "</td>";
+    size_t c = 0;
     for (size_t i = 1; i < runs.size(); ++i)
       for (const auto& [key, head] : kDeltaMetrics) {
-        std::vector<std::pair<std::string, double>> col;
-        const json& other = runs[i].evaluation.contains("per_sequence")
-                                ? runs[i].evaluation["per_sequence"]
-                                : json::object();
-        for (const auto& [name, v] : base.items()) {
-          if (!other.contains(name) || !v.contains(p) || !other[name].contains(p)) continue;
-          const json &x = other[name][p][key], &y = v[p][key];
-          if (x.is_number() && y.is_number())
-            col.emplace_back(name, x.get<double>() - y.get<double>());
-        }
-        cols.push_back(std::move(col));
+        std::string text = "n/a";
+        for (const auto& [n, d] : cols[c])
+          if (n == name) {
+            const bool count =
+                std::string(key) == "ids" || std::string(key) == "fp" || std::string(key) == "fn";
+            text = (d > 0 ? "+" : "") +
+                   (count ? std::to_string(static_cast<long long>(d)) : Fixed(d, 2));
+          }
+        html +=
+            std::string(largest[c] == name ? "<td class=\"largest\">" : "<td>") + text + "</td>";
+        ++c;
       }
-    std::vector<std::string> largest;
-    for (const auto& col : cols) {
-      std::string at;
-      double m = 0;
-      for (const auto& [name, d] : col)
-        if (std::abs(d) > m) m = std::abs(d), at = name;
-      largest.push_back(at);
-    }
-    for (const auto& [name, v] : base.items()) {
-      html += "<tr id=\"delta-" + std::string(p) + "-" + H(name) + "\"><td>" + H(name) + "</td>";
-      size_t c = 0;
-      for (size_t i = 1; i < runs.size(); ++i)
-        for (const auto& [key, head] : kDeltaMetrics) {
-          std::string text = "n/a";
-          for (const auto& [n, d] : cols[c])
-            if (n == name) {
-              const bool count =
-                  std::string(key) == "ids" || std::string(key) == "fp" || std::string(key) == "fn";
-              text = (d > 0 ? "+" : "") +
-                     (count ? std::to_string(static_cast<long long>(d)) : Fixed(d, 2));
-            }
-          html +=
-              std::string(largest[c] == name ? "<td class=\"largest\">" : "<td>") + text + "</td>";
-          ++c;
-        }
-      html += "</tr>\n";
-    }
-    html += "</table>\n";
+    html += "</tr>\n";
   }
-  html += "</section>\n";
+  return html + "</table>\n";
+}
 
-  // Configuration differences.
+// The "Per sequence" section of a comparison: the changes against the first run.
+std::string DeltasSection(const std::vector<ReportRun>& runs) {
+  std::string html = "<section id=\"per-sequence\">\n<h2>Per sequence: change from " +
+                     H(runs[0].name) + "</h2>\n<p class=\"note\">Each run's value minus " +
+                     H(runs[0].name) +
+                     "'s, sequence by sequence; the largest change of each column is marked.</p>\n";
+  for (const char* p : kProtocols) html += DeltaTable(runs, p);
+  return html + "</section>\n";
+}
+
+// The "Configuration differences" section: the parameters whose values differ between the
+// configurations the representatives were drawn with.
+std::string ConfigSection(const std::vector<ReportRun>& runs) {
   std::vector<std::map<std::string, std::string>> configs(runs.size());
   std::set<std::string> keys;
   for (size_t i = 0; i < runs.size(); ++i) {
     Flatten(json::parse(dataset::ConfigToJson(runs[i].params)), "", &configs[i]);
     for (const auto& [k, v] : configs[i]) keys.insert(k);
   }
-  html +=
+  std::string html =
       "<section id=\"config\">\n<h2>Configuration differences</h2>\n<table class=\"text\" "
       "id=\"config-diff\">"
       "\n<tr><th>parameter</th>";
@@ -604,13 +671,17 @@ Status WriteComparePage(const ReportArgs& a, const std::vector<ReportRun>& runs,
     for (size_t i = 0; i < runs.size(); ++i) html += "<td>" + H(value(i)) + "</td>";
     html += "</tr>\n";
   }
-  html += "</table>\n<p class=\"note\" id=\"config-note\">" + std::to_string(differing) + " of " +
-          std::to_string(keys.size()) +
-          " parameters differ (the configurations the representatives were drawn with: each "
-          "run's stored one, or its --preset / --config).</p>\n</section>\n";
+  return html + "</table>\n<p class=\"note\" id=\"config-note\">" + std::to_string(differing) +
+         " of " + std::to_string(keys.size()) +
+         " parameters differ (the configurations the representatives were drawn with: each "
+         "run's stored one, or its --preset / --config).</p>\n</section>\n";
+}
 
-  // The same frames side by side, on one view per frame.
-  html += "<section id=\"bev\">\n<h2>The same frames side by side</h2>\n";
+// The "same frames side by side" section: one view per run and frame, the views of a frame
+// sharing their limits.
+std::string SameFramesSection(const ReportArgs& a, const std::vector<ReportRun>& runs,
+                              const std::vector<FrameRef>& frames, Output* out) {
+  std::string html = "<section id=\"bev\">\n<h2>The same frames side by side</h2>\n";
   for (const FrameRef& fr : frames) {
     std::vector<FrameScene> scenes;
     for (const ReportRun& r : runs)
@@ -627,10 +698,25 @@ Status WriteComparePage(const ReportArgs& a, const std::vector<ReportRun>& runs,
     }
     html += "</div>\n";
   }
-  html +=
-      "<p class=\"note\">The views of a frame share their limits. Boxes are marked by the "
-      "evaluator's matching (protocol " +
-      H(a.protocol) + "), as on each run's own page.</p>\n</section>\n" + PageTail();
+  return html +
+         "<p class=\"note\">The views of a frame share their limits. Boxes are marked by the "
+         "evaluator's matching (protocol " +
+         H(a.protocol) + "), as on each run's own page.</p>\n</section>\n";
+}
+
+}  // namespace
+
+// The comparison page of several runs in out->dir: the runs, their metrics side by side, the
+// per-sequence changes, the configuration differences, the same frames side by side.
+Status WriteComparePage(const ReportArgs& a, const std::vector<ReportRun>& runs,
+                        const std::vector<FrameRef>& frames, const std::string& title,
+                        Output* out) {
+  std::string html = PageHead(title);
+  html += RunsSection(runs);
+  html += SideBySideSection(runs, out);
+  html += DeltasSection(runs);
+  html += ConfigSection(runs);
+  html += SameFramesSection(a, runs, frames, out) + PageTail();
   for (const auto& [id, svg] : out->svgs)
     CDKF_RETURN_IF_ERROR(WriteFile(out->dir / (id + ".svg"), svg));
   return WriteFile(out->dir / "index.html", html);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -52,14 +53,6 @@ int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, 
   return code;
 }
 
-int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
-                const char* cmd, json* tracks, std::ostream& err) {
-  protocol::TracksReply reply;
-  const int code = Ask(session, protocol::TracksRequest{run, sequence, frame}, cmd, &reply, err);
-  if (code == kExitOk) *tracks = ReplyJson(reply);
-  return code;
-}
-
 void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* submit = app.add_subcommand("submit", "Stream a data set to cdkf-server as a new run");
   submit->add_option("--det", a.det, "Agent detections NAME=DIR (repeatable; ego first)")->required();
@@ -99,306 +92,442 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   RegisterHistory(app, a, exit_code);
 }
 
-int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  // Read everything first: bad input is reported before anything is sent.
-  Result<std::vector<AgentInput>> agents = ParseAgents(a.det);
-  if (!agents.ok()) {
-    err << "cdkf submit: " << agents.status().message() << "\n";
-    return kExitUsage;
-  }
-  std::vector<protocol::WireAgent> wire_agents;
-  for (const AgentInput& ag : *agents) wire_agents.push_back({ag.name, ag.dir});
-  auto seqmap = dataset::ReadSeqmap(a.seqmap);
-  if (!seqmap.ok()) {
-    err << "cdkf submit: " << seqmap.status().message() << "\n";
-    return kExitUsage;
-  }
-  std::string config_text;
-  if (!a.config.empty()) {
-    auto lines = dataset::ReadLines(a.config);
-    if (!lines.ok()) {
-      err << "cdkf submit: " << lines.status().message() << "\n";
-      return kExitUsage;
-    }
-    for (const auto& l : *lines) config_text += l + "\n";
-  }
-  if (a.resume_run == 0 && a.name.empty()) {
-    err << "cdkf submit: --name is required (or --resume RUN to continue a run)\n";
-    return kExitUsage;
-  }
-  Result<std::map<std::string, std::string>> tags = ParseTagAssignments(a.tags);
-  if (!tags.ok()) {
-    err << "cdkf submit: " << tags.status().message() << "\n";
-    return kExitUsage;
-  }
-  if (Status s = storage::ValidateNote(a.note, "--note"); !s.ok()) {
-    err << "cdkf submit: " << s.message() << "\n";
-    return kExitUsage;
-  }
+namespace {
+
+// What a submit streams, read and checked before anything is sent.
+struct Submission {
+  std::vector<AgentInput> agents;
+  std::string config_text;  // --config's file, "" without one
+  std::map<std::string, std::string> tags;
+  std::vector<transport::Frame> frames;  // the whole data set, in order
+};
+
+// Where the stream of a run starts: a new run from its first frame, or a resumed one after its
+// committed frames.
+struct RunStart {
+  int64_t run = 0;
+  int64_t skip = 0;  // frames committed before
+  int64_t first_batch = 0;
+  std::string credential;
+};
+
+// What --resume cannot change: "" when the options keep to it, else the message.
+std::string ResumeOptionsError(const ServiceArgs& a) {
   if (a.resume_run != 0 && (!a.tags.empty() || !a.note.empty())) {
-    err << "cdkf submit: --tag and --note cannot be given with --resume (cdkf tag changes a "
-           "run's tags and note)\n";
-    return kExitUsage;
+    return "--tag and --note cannot be given with --resume (cdkf tag changes a run's tags and "
+           "note)";
   }
   if (a.resume_run != 0 && !a.config.empty()) {
-    err << "cdkf submit: --config cannot be given with --resume (the run keeps its configuration)\n";
-    return kExitUsage;
+    return "--config cannot be given with --resume (the run keeps its configuration)";
   }
-  Result<std::vector<transport::Frame>> wire_frames =
+  return "";
+}
+
+// Warns of a sequence without a single detection: a wrong --det folder or seqmap looks like that.
+void WarnSequencesWithoutDetections(const std::vector<transport::Frame>& frames,
+                                    std::ostream& err) {
+  std::map<std::string, size_t> detections;
+  for (const transport::Frame& f : frames) {
+    size_t& n = detections[f.sequence];
+    for (const transport::AgentFrame& ag : f.agents) n += ag.detections.size();
+  }
+  for (const auto& [sequence, n] : detections) {
+    if (n == 0) {
+      err << "cdkf submit: warning: sequence " << Printable(sequence)
+          << " has no detections in any --det folder (is the folder or the seqmap right?)\n";
+    }
+  }
+}
+
+// Reads everything a submit sends (the agents, the configuration, the frames) and checks the
+// options first: bad input is reported before anything is sent. nullopt after printing why.
+std::optional<Submission> ReadSubmission(const ServiceArgs& a, std::ostream& err) {
+  const auto fail = [&](const std::string& message) -> std::optional<Submission> {
+    err << "cdkf submit: " << message << "\n";
+    return std::nullopt;
+  };
+  Submission s;
+  Result<std::vector<AgentInput>> agents = ParseAgents(a.det);
+  if (!agents.ok()) return fail(agents.status().message());
+  s.agents = std::move(*agents);
+  std::vector<protocol::WireAgent> wire_agents;
+  for (const AgentInput& ag : s.agents) wire_agents.push_back({ag.name, ag.dir});
+  auto seqmap = dataset::ReadSeqmap(a.seqmap);
+  if (!seqmap.ok()) return fail(seqmap.status().message());
+  if (!a.config.empty()) {
+    auto lines = dataset::ReadLines(a.config);
+    if (!lines.ok()) return fail(lines.status().message());
+    for (const auto& l : *lines) s.config_text += l + "\n";
+  }
+  if (a.resume_run == 0 && a.name.empty()) {
+    return fail("--name is required (or --resume RUN to continue a run)");
+  }
+  Result<std::map<std::string, std::string>> tags = ParseTagAssignments(a.tags);
+  if (!tags.ok()) return fail(tags.status().message());
+  s.tags = std::move(*tags);
+  if (Status note = storage::ValidateNote(a.note, "--note"); !note.ok()) {
+    return fail(note.message());
+  }
+  if (std::string why = ResumeOptionsError(a); !why.empty()) return fail(why);
+  Result<std::vector<transport::Frame>> frames =
       protocol::BuildWireFrames(wire_agents, *seqmap, a.labels);
-  if (!wire_frames.ok()) {
-    err << "cdkf submit: " << wire_frames.status().message() << "\n";
-    return kExitUsage;
+  if (!frames.ok()) return fail(frames.status().message());
+  s.frames = std::move(frames).value();
+  WarnSequencesWithoutDetections(s.frames, err);
+  return s;
+}
+
+// Resumes run --resume: the server rebuilds the run's tracker from the frames it committed and
+// says where to go on, which must be where the data given continues. This process is not the
+// run's owner: it shows the credential the first submit kept. nullopt after printing why (*code
+// is the exit code).
+std::optional<RunStart> ResumeSubmittedRun(Session& session, const ServiceArgs& a,
+                                           const std::vector<transport::Frame>& frames,
+                                           std::ostream& err, int* code) {
+  RunStart start;
+  start.credential = LoadCredential(a, a.resume_run);
+  Result<protocol::ResumeReply> p =
+      session.Ask(protocol::ResumeRequest{a.resume_run, start.credential});
+  if (!p.ok()) {
+    if (start.credential.empty() &&
+        p.status().message().find("belongs to another client") != std::string::npos) {
+      err << "cdkf submit: no credential of run " << a.resume_run << " in " << CredentialDir(a)
+          << " (was it begun by another user or machine?)\n";
+    }
+    *code = Fail(err, "submit", p.status());
+    return std::nullopt;
   }
-  std::vector<transport::Frame> all_frames = std::move(wire_frames).value();
-  const int64_t total_frames = static_cast<int64_t>(all_frames.size());
-  {  // A sequence without a single detection: a wrong --det folder or seqmap looks like that.
-    std::map<std::string, size_t> detections;
-    for (const transport::Frame& f : all_frames) {
-      size_t& n = detections[f.sequence];
-      for (const transport::AgentFrame& ag : f.agents) n += ag.detections.size();
+  start.run = a.resume_run;
+  start.skip = p->frames;
+  start.first_batch = p->next_batch;
+  const int64_t total = static_cast<int64_t>(frames.size());
+  const int64_t skip = start.skip;
+  if (skip > total || (skip > 0 && (frames[skip - 1].sequence != p->sequence ||
+                                    frames[skip - 1].frame != p->frame))) {
+    err << "cdkf submit: the data given does not continue run " << start.run
+        << ": its last committed "
+        << "frame (number " << skip << ") is " << p->sequence << "/" << p->frame
+        << ", but the data's frame number " << skip << " is "
+        << (skip > total ? std::string("past its end (") + std::to_string(total) + " frames)"
+                         : frames[skip - 1].sequence + "/" + std::to_string(frames[skip - 1].frame))
+        << "; give the same --det, --labels and --seqmap as the interrupted submit\n";
+    *code = kExitUsage;
+    return std::nullopt;
+  }
+  err << "cdkf submit: resuming run " << start.run << " after " << skip << " committed frames ("
+      << (skip > 0 ? p->sequence + "/" + std::to_string(p->frame) : std::string("none"))
+      << "), from batch " << start.first_batch << "\n";
+  return start;
+}
+
+// Begins a new run of the submission and keeps its credential (for --resume, abort, tag and
+// delete by a later process). nullopt after printing why (*code is the exit code).
+std::optional<RunStart> BeginSubmittedRun(Session& session, const ServiceArgs& a,
+                                          const Submission& s, std::ostream& err, int* code) {
+  protocol::BeginRunRequest begin;
+  begin.name = a.name;
+  // A run of a configuration file is listed under "config:<file name>" (runs --preset finds it).
+  begin.preset = a.config.empty()
+                     ? a.preset
+                     : "config:" + std::filesystem::path(a.config).filename().string();
+  begin.dataset = a.seqmap;
+  begin.protocol = "3d";
+  begin.config = s.config_text;
+  begin.tags = s.tags;
+  begin.note = a.note;
+  begin.client_version = kBuild;
+  begin.source_commit = SourceCommit();
+  begin.agents = AgentSources(s.agents);
+  Result<protocol::BeginRunReply> begun = BeginRunOnce(session, begin);
+  if (!begun.ok()) {
+    *code = Fail(err, "submit", begun.status());
+    return std::nullopt;
+  }
+  RunStart start;
+  start.run = begun->run_id;
+  start.credential = begun->credential;
+  if (!start.credential.empty()) {
+    if (Status saved = SaveCredential(a, start.run, start.credential); !saved.ok()) {
+      err << "cdkf submit: warning: " << saved.message() << " (without it, run " << start.run
+          << " can be resumed or aborted only by this process)\n";
     }
-    for (const auto& [sequence, n] : detections) {
-      if (n == 0) {
-        err << "cdkf submit: warning: sequence " << Printable(sequence)
-            << " has no detections in any --det folder (is the folder or the seqmap right?)\n";
-      }
-    }
+  }
+  return start;
+}
+
+// SIGINT / SIGTERM stop the stream while this lives; the run stays open and the message says
+// what to do.
+std::atomic<bool> submit_interrupted{false};
+class InterruptGuard {
+ public:
+  explicit InterruptGuard(Session& session) : session_(session) {
+    submit_interrupted = false;
+    old_int_ = std::signal(SIGINT, OnSignal);
+    old_term_ = std::signal(SIGTERM, OnSignal);
+    session_.SetCancel(&submit_interrupted);
+  }
+  // Ends the interruption of the stream (before the run is ended).
+  void Release() {
+    if (released_) return;
+    released_ = true;
+    session_.SetCancel(nullptr);
+    std::signal(SIGINT, old_int_);
+    std::signal(SIGTERM, old_term_);
+  }
+  ~InterruptGuard() { Release(); }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+
+ private:
+  static void OnSignal(int) { submit_interrupted = true; }
+  Session& session_;
+  void (*old_int_)(int) = nullptr;
+  void (*old_term_)(int) = nullptr;
+  bool released_ = false;
+};
+
+// The stream of a run's frames to its server, and its failover: when no server answers for the
+// run (its server died) where several servers share the database (cdkf-server --shared),
+// another one takes the run over once its lease runs out; it is resumed there and goes on from
+// its last committed frame. A server alone comes back only after a restart: one that announced
+// no --shared and left DDS discovery without a successor on its database is not waited for
+// (Session::GoneServer); one still there that stopped answering is waited for up to --failover
+// seconds like any lost server. At most three failovers.
+class RunStream {
+ public:
+  RunStream(Session& session, const ServiceArgs& a, const RunStart& start,
+            std::vector<transport::Frame> frames, std::ostream& err)
+      : session_(session),
+        a_(a),
+        run_(start.run),
+        credential_(start.credential),
+        frames_of_run_(std::move(frames)),
+        progress_("cdkf submit run " + std::to_string(run_),
+                  static_cast<int64_t>(frames_of_run_.size()), "frames"),
+        acked_(start.skip),
+        err_(err) {
+    progress_.Advance(start.skip);
   }
 
-  int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
-  if (!session) return code;
-  int64_t run = 0, skip = 0, first_batch = 0;
-  std::string credential;
-  if (a.resume_run != 0) {
-    // The server rebuilds the run's tracker from the frames it committed and says where to go on.
-    // This process is not the run's owner: it shows the credential the first submit kept.
-    credential = LoadCredential(a, a.resume_run);
-    Result<protocol::ResumeReply> p =
-        session->Ask(protocol::ResumeRequest{a.resume_run, credential});
-    if (!p.ok()) {
-      if (credential.empty() &&
-          p.status().message().find("belongs to another client") != std::string::npos) {
-        err << "cdkf submit: no credential of run " << a.resume_run << " in " << CredentialDir(a)
-            << " (was it begun by another user or machine?)\n";
-      }
-      return Fail(err, "submit", p.status());
+  // Streams the frames after those committed before `start`, failing over while no server
+  // answers. Ends the progress bar.
+  Status StreamAll(const RunStart& start) {
+    std::vector<transport::Frame> rest(frames_of_run_.begin() + start.skip, frames_of_run_.end());
+    Status streamed = session_.Stream(
+        protocol::CutIntoBatches(std::move(rest), a_.batch_frames, start.first_batch, run_),
+        a_.window, OnAck());
+    while (!submit_interrupted && !streamed.ok() && ExitCodeOf(streamed) == kExitNoServer &&
+           CanFailOver()) {
+      streamed = FailOver(streamed);
     }
-    run = a.resume_run;
-    skip = p->frames;
-    first_batch = p->next_batch;
-    if (skip > total_frames || (skip > 0 && (all_frames[skip - 1].sequence != p->sequence ||
-                                             all_frames[skip - 1].frame != p->frame))) {
-      err << "cdkf submit: the data given does not continue run " << run << ": its last committed "
-          << "frame (number " << skip << ") is " << p->sequence << "/" << p->frame
-          << ", but the data's frame number " << skip << " is "
-          << (skip > total_frames
-                  ? std::string("past its end (") + std::to_string(total_frames) + " frames)"
-                  : all_frames[skip - 1].sequence + "/" +
-                        std::to_string(all_frames[skip - 1].frame))
-          << "; give the same --det, --labels and --seqmap as the interrupted submit\n";
-      return kExitUsage;
-    }
-    err << "cdkf submit: resuming run " << run << " after " << skip << " committed frames ("
-        << (skip > 0 ? p->sequence + "/" + std::to_string(p->frame) : std::string("none"))
-        << "), from batch " << first_batch << "\n";
-  } else {
-    protocol::BeginRunRequest begin;
-    begin.name = a.name;
-    // A run of a configuration file is listed under "config:<file name>" (runs --preset finds it).
-    begin.preset = a.config.empty()
-                       ? a.preset
-                       : "config:" + std::filesystem::path(a.config).filename().string();
-    begin.dataset = a.seqmap;
-    begin.protocol = "3d";
-    begin.config = config_text;
-    begin.tags = *tags;
-    begin.note = a.note;
-    begin.client_version = kBuild;
-    begin.source_commit = SourceCommit();
-    begin.agents = AgentSources(*agents);
-    Result<protocol::BeginRunReply> begun = BeginRunOnce(*session, begin);
-    if (!begun.ok()) return Fail(err, "submit", begun.status());
-    run = begun->run_id;
-    credential = begun->credential;
-    if (!credential.empty()) {
-      if (Status saved = SaveCredential(a, run, credential); !saved.ok()) {
-        err << "cdkf submit: warning: " << saved.message() << " (without it, run " << run
-            << " can be resumed or aborted only by this process)\n";
-      }
-    }
+    progress_.Finish();
+    return streamed;
   }
-  // Kept whole for a failover (below): the frames from a resume point on are sent again.
-  const std::vector<transport::Frame> frames_of_run = all_frames;
-  all_frames.erase(all_frames.begin(), all_frames.begin() + skip);  // committed before
-  std::vector<transport::FrameBatch> batches =
-      protocol::CutIntoBatches(std::move(all_frames), a.batch_frames, first_batch, run);
-  Progress progress("cdkf submit run " + std::to_string(run), total_frames, "frames");
-  progress.Advance(skip);
-  int64_t acked = skip;
-  // SIGINT / SIGTERM stop the stream; the run stays open and the message says what to do.
-  static std::atomic<bool> interrupted{false};
-  interrupted = false;
-  auto on_signal = [](int) { interrupted = true; };
-  void (*old_int)(int) = std::signal(SIGINT, on_signal);
-  void (*old_term)(int) = std::signal(SIGTERM, on_signal);
-  session->SetCancel(&interrupted);
-  auto on_ack = [&](const protocol::BatchAck& ack, size_t in_flight) {
-    acked = std::max<int64_t>(acked, ack.frames);
-    progress.SetDetail(std::to_string(in_flight) + " batches in flight");
-    progress.Advance(acked - progress.done());
-  };
-  Status streamed = session->Stream(std::move(batches), a.window, on_ack);
-  // Failover: no server answers for the run (its server died). Where several servers share the
-  // database (cdkf-server --shared), another one takes the run over once its lease runs out:
-  // resume it there and go on from its last committed frame. A server alone comes back only
-  // after a restart: one that announced no --shared and left DDS discovery without a successor
-  // on its database is not waited for (Session::GoneServer); one still there that stopped
-  // answering is waited for up to --failover seconds like any lost server.
-  int failovers = 0;
-  std::optional<protocol::ServerAnnouncement> gone;
-  auto server_gone = [&] {
-    if (!gone) gone = session->GoneServer();
-    return gone.has_value();
-  };
-  auto fail_over = [&](const Status& why) -> Status {
-    ++failovers;
-    err << "cdkf submit: no server answers for run " << run << " (" << why.message()
-        << "); trying to continue it on another server for up to " << a.failover_s << " s\n";
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(a.failover_s);
-    Result<protocol::ResumeReply> p = Status::IoError("no server resumed run " +
-                                                      std::to_string(run) + " in time");
-    while (!interrupted && std::chrono::steady_clock::now() < give_up) {
-      p = session->Ask(protocol::ResumeRequest{run, credential});
-      if (p.ok() || ExitCodeOf(p.status()) != kExitNoServer || server_gone()) break;
+
+  // Whether another failover may be tried: fewer than three so far and the server not gone.
+  bool CanFailOver() { return failovers_ < 3 && !ServerGone(); }
+
+  // Resumes the run on another server (for up to --failover seconds) and streams the frames
+  // after its last committed one there.
+  Status FailOver(const Status& why) {
+    ++failovers_;
+    err_ << "cdkf submit: no server answers for run " << run_ << " (" << why.message()
+         << "); trying to continue it on another server for up to " << a_.failover_s << " s\n";
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(a_.failover_s);
+    Result<protocol::ResumeReply> p =
+        Status::IoError("no server resumed run " + std::to_string(run_) + " in time");
+    while (!submit_interrupted && std::chrono::steady_clock::now() < give_up) {
+      p = session_.Ask(protocol::ResumeRequest{run_, credential_});
+      if (p.ok() || ExitCodeOf(p.status()) != kExitNoServer || ServerGone()) break;
       std::this_thread::sleep_for(std::chrono::seconds(1));
     }
     if (!p.ok()) return p.status();
-    err << "cdkf submit: run " << run << " continues after " << p->frames
-        << " committed frames, from batch " << p->next_batch << "\n";
+    err_ << "cdkf submit: run " << run_ << " continues after " << p->frames
+         << " committed frames, from batch " << p->next_batch << "\n";
     const size_t committed = static_cast<size_t>(
-        std::clamp<int64_t>(p->frames, 0, static_cast<int64_t>(frames_of_run.size())));
-    std::vector<transport::Frame> rest(frames_of_run.begin() + committed, frames_of_run.end());
-    return session->Stream(
-        protocol::CutIntoBatches(std::move(rest), a.batch_frames, p->next_batch, run), a.window,
-        on_ack);
-  };
-  while (!interrupted && !streamed.ok() && ExitCodeOf(streamed) == kExitNoServer && failovers < 3 &&
-         !server_gone()) {
-    streamed = fail_over(streamed);
+        std::clamp<int64_t>(p->frames, 0, static_cast<int64_t>(frames_of_run_.size())));
+    std::vector<transport::Frame> rest(frames_of_run_.begin() + committed, frames_of_run_.end());
+    return session_.Stream(
+        protocol::CutIntoBatches(std::move(rest), a_.batch_frames, p->next_batch, run_),
+        a_.window, OnAck());
   }
-  progress.Finish();
-  session->SetCancel(nullptr);
-  std::signal(SIGINT, old_int);
-  std::signal(SIGTERM, old_term);
-  const std::string still_open =
-      "run " + std::to_string(run) + " is still open with " + std::to_string(acked) + " of " +
-      std::to_string(total_frames) + " frames committed: continue it with `cdkf submit --resume " +
-      std::to_string(run) + "` and the same --det, --labels and --seqmap, or abort it with " +
-      "`cdkf abort " + std::to_string(run) + "`";
-  // Its lone server (no --shared) left: nothing to fail over to until it is started again.
-  const auto say_gone = [&] {
-    err << "cdkf submit: its server (" << gone->Describe()
-        << ") is gone and shares its database with no other server (no --shared): start it "
-           "again, then continue the run: "
-        << still_open << "\n";
-  };
-  if (interrupted) {
-    err << "cdkf submit: interrupted; " << still_open << "\n";
-    return 130;
+
+  // The run's lone server (no --shared) when it left; nullopt otherwise.
+  const std::optional<protocol::ServerAnnouncement>& gone() const { return gone_; }
+  int64_t acked() const { return acked_; }
+  int64_t total() const { return static_cast<int64_t>(frames_of_run_.size()); }
+
+ private:
+  bool ServerGone() {
+    if (!gone_) gone_ = session_.GoneServer();
+    return gone_.has_value();
   }
-  if (!streamed.ok()) {
-    const int exit = Fail(err, "submit", streamed);
-    if (exit == kExitNoServer) {
-      if (gone) {
-        say_gone();
-        return exit;
-      }
-      err << "cdkf submit: " << still_open << "\n";
+  std::function<void(const protocol::BatchAck&, size_t)> OnAck() {
+    return [this](const protocol::BatchAck& ack, size_t in_flight) {
+      acked_ = std::max<int64_t>(acked_, ack.frames);
+      progress_.SetDetail(std::to_string(in_flight) + " batches in flight");
+      progress_.Advance(acked_ - progress_.done());
+    };
+  }
+
+  Session& session_;
+  const ServiceArgs& a_;
+  const int64_t run_;
+  const std::string credential_;
+  const std::vector<transport::Frame> frames_of_run_;  // whole: a failover resends from any frame
+  Progress progress_;
+  int64_t acked_;
+  int failovers_ = 0;
+  std::optional<protocol::ServerAnnouncement> gone_;
+  std::ostream& err_;
+};
+
+// What to do with a run still open: continue it with --resume or abort it.
+std::string StillOpen(int64_t run, const RunStream& stream) {
+  return "run " + std::to_string(run) + " is still open with " + std::to_string(stream.acked()) +
+         " of " + std::to_string(stream.total()) +
+         " frames committed: continue it with `cdkf submit --resume " + std::to_string(run) +
+         "` and the same --det, --labels and --seqmap, or abort it with " + "`cdkf abort " +
+         std::to_string(run) + "`";
+}
+
+// Its lone server (no --shared) left: nothing to fail over to until it is started again.
+void SayServerGone(int64_t run, const RunStream& stream, std::ostream& err) {
+  err << "cdkf submit: its server (" << stream.gone()->Describe()
+      << ") is gone and shares its database with no other server (no --shared): start it "
+         "again, then continue the run: "
+      << StillOpen(run, stream) << "\n";
+}
+
+// The exit code of a stream that failed, after saying what became of the run: without a server
+// it stays open; a run the server failed (a commit it could not store, e.g. a full disk) is
+// resumed once the cause is gone, so it stays open too; a refused batch means the data is wrong,
+// so the run cannot complete and is aborted rather than left holding a slot until the server
+// abandons it.
+int ReportStreamFailure(Session& session, const ServiceArgs& a, const RunStart& start,
+                        const RunStream& stream, const Status& streamed, std::ostream& err) {
+  const int64_t run = start.run;
+  const int exit = Fail(err, "submit", streamed);
+  if (exit == kExitNoServer) {
+    if (stream.gone()) {
+      SayServerGone(run, stream, err);
       return exit;
     }
-    // A run the server failed (a commit it could not store, e.g. a full disk) is resumed once the
-    // cause is gone: keep it open.
-    if (Result<protocol::SummaryReply> st = session->Ask(protocol::SummaryRequest{run});
-        st.ok() && st->run.status == storage::RunStatus::kFailed) {
-      err << "cdkf submit: the server failed run " << run << "; " << still_open << "\n";
-      return exit;
-    }
-    // The server refused a batch: the data is wrong, so the run cannot complete. Abort it rather
-    // than leave it holding a slot until the server abandons it.
-    protocol::AbortRequest abort{run, "cdkf submit gave up: " + streamed.message().substr(0, 200),
-                                 credential};
-    if (Result<protocol::AbortReply> aborted = session->Ask(abort); aborted.ok()) {
-      err << "cdkf submit: run " << run << " aborted (a batch was refused; fix the data and "
-          << "submit it again)\n";
-      ForgetCredential(a, run);
-    } else {
-      err << "cdkf submit: aborting run " << run << " failed too: " << aborted.status().message()
-          << "; " << still_open << "\n";
-    }
+    err << "cdkf submit: " << StillOpen(run, stream) << "\n";
     return exit;
   }
-  // The evaluation can outlast --timeout (V2V4Real's train split: 0.4 s; the server allows
-  // --max-eval-seconds): wait for it while the run's summary shows it still ending.
-  auto end_run = [&]() -> Result<protocol::EndRunReply> {
-    std::optional<protocol::EndRunReply> finished;  // the summary says complete: its reply lost
-    Result<protocol::EndRunReply> r = session->AskAwaiting(
-        protocol::EndRunRequest{run, credential}, protocol::SummaryRequest{run},
-        [&](const protocol::SummaryReply& s) -> Status {
-          switch (s.run.status) {
-            case storage::RunStatus::kRunning:
-              return Status::Ok();
-            case storage::RunStatus::kComplete:
-              finished = protocol::EndRunReply{s.evaluation_json, s.run.frames};
-              return Status::Internal("complete");
-            default:
-              return Status::NotFound("run " + std::to_string(run) + " is " +
-                                      std::string(storage::RunStatusName(s.run.status)) +
-                                      " while its evaluation was awaited");
-          }
-        },
-        [&](double waited) {
-          err << "cdkf submit: waiting for the evaluation of run " << run << " ("
-              << static_cast<int>(waited) << " s)\n";
-        });
-    if (!r.ok() && finished) return *finished;
-    return r;
-  };
-  Result<protocol::EndRunReply> ended = end_run();
-  // The run's server died after the last acknowledgement: no answer, or, once its lease ran
-  // out, "not in progress" from the server asked. Resume it elsewhere (nothing is resent) and
-  // end it there.
-  while (!ended.ok() && failovers < 3 && !server_gone() &&
+  if (Result<protocol::SummaryReply> st = session.Ask(protocol::SummaryRequest{run});
+      st.ok() && st->run.status == storage::RunStatus::kFailed) {
+    err << "cdkf submit: the server failed run " << run << "; " << StillOpen(run, stream) << "\n";
+    return exit;
+  }
+  protocol::AbortRequest abort{run, "cdkf submit gave up: " + streamed.message().substr(0, 200),
+                               start.credential};
+  if (Result<protocol::AbortReply> aborted = session.Ask(abort); aborted.ok()) {
+    err << "cdkf submit: run " << run << " aborted (a batch was refused; fix the data and "
+        << "submit it again)\n";
+    ForgetCredential(a, run);
+  } else {
+    err << "cdkf submit: aborting run " << run << " failed too: " << aborted.status().message()
+        << "; " << StillOpen(run, stream) << "\n";
+  }
+  return exit;
+}
+
+// Ends the run. The evaluation can outlast --timeout (V2V4Real's train split: 0.4 s; the server
+// allows --max-eval-seconds): wait for it while the run's summary shows it still ending.
+Result<protocol::EndRunReply> EndRun(Session& session, const RunStart& start, std::ostream& err) {
+  const int64_t run = start.run;
+  std::optional<protocol::EndRunReply> finished;  // the summary says complete: its reply lost
+  Result<protocol::EndRunReply> r = session.AskAwaiting(
+      protocol::EndRunRequest{run, start.credential}, protocol::SummaryRequest{run},
+      [&](const protocol::SummaryReply& s) -> Status {
+        switch (s.run.status) {
+          case storage::RunStatus::kRunning:
+            return Status::Ok();
+          case storage::RunStatus::kComplete:
+            finished = protocol::EndRunReply{s.evaluation_json, s.run.frames};
+            return Status::Internal("complete");
+          default:
+            return Status::NotFound("run " + std::to_string(run) + " is " +
+                                    std::string(storage::RunStatusName(s.run.status)) +
+                                    " while its evaluation was awaited");
+        }
+      },
+      [&](double waited) {
+        err << "cdkf submit: waiting for the evaluation of run " << run << " ("
+            << static_cast<int>(waited) << " s)\n";
+      });
+  if (!r.ok() && finished) return *finished;
+  return r;
+}
+
+// Ends the run, failing over when its server died after the last acknowledgement: no answer,
+// or, once its lease ran out, "not in progress" from the server asked. The run is resumed
+// elsewhere (nothing is resent) and ended there.
+Result<protocol::EndRunReply> EndRunWithFailover(Session& session, const RunStart& start,
+                                                 RunStream& stream, std::ostream& err) {
+  Result<protocol::EndRunReply> ended = EndRun(session, start, err);
+  while (!ended.ok() && stream.CanFailOver() &&
          (ExitCodeOf(ended.status()) == kExitNoServer ||
           ended.status().code() == Status::Code::kNotFound)) {
-    if (Status resumed = fail_over(ended.status()); !resumed.ok()) {
-      ended = resumed;
-      break;
-    }
-    ended = end_run();
+    if (Status resumed = stream.FailOver(ended.status()); !resumed.ok()) return resumed;
+    ended = EndRun(session, start, err);
   }
+  return ended;
+}
+
+// Prints the run completed and its evaluation: a line and the metrics table, or with --json
+// the run as cdkf summary --json has it and its evaluation (schema/json/submit.schema.json).
+void PrintSubmitted(Session& session, const ServiceArgs& a, int64_t run, int64_t acked,
+                    const protocol::EndRunReply& ended, std::ostream& out) {
+  const json evaluation = json::parse(ended.evaluation_json);
+  if (a.json) {
+    json run_json = {{"id", run}, {"frames", acked}};
+    if (Result<protocol::SummaryReply> s = session.Ask(protocol::SummaryRequest{run}); s.ok()) {
+      run_json = ReplyJson(*s)["run"];
+    }
+    out << json{{"run", run_json}, {"evaluation", evaluation}}.dump() << "\n";
+    return;
+  }
+  out << "cdkf submit: run " << run;
+  if (!a.name.empty()) out << " '" << Printable(a.name) << "'";
+  out << " complete, " << acked << " frames\n";
+  PrintEvaluation(evaluation, false, false, out);
+}
+
+}  // namespace
+
+// Reads the inputs, begins the run (or resumes --resume), streams its frames with failover,
+// ends it and prints its evaluation.
+int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  std::optional<Submission> submission = ReadSubmission(a, err);
+  if (!submission) return kExitUsage;
+  int code = 0;
+  std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
+  if (!session) return code;
+  const std::optional<RunStart> start =
+      a.resume_run != 0 ? ResumeSubmittedRun(*session, a, submission->frames, err, &code)
+                        : BeginSubmittedRun(*session, a, *submission, err, &code);
+  if (!start) return code;
+  RunStream stream(*session, a, *start, std::move(submission->frames), err);
+  InterruptGuard interrupt(*session);
+  const Status streamed = stream.StreamAll(*start);
+  interrupt.Release();
+  if (submit_interrupted) {
+    err << "cdkf submit: interrupted; " << StillOpen(start->run, stream) << "\n";
+    return 130;
+  }
+  if (!streamed.ok()) return ReportStreamFailure(*session, a, *start, stream, streamed, err);
+  Result<protocol::EndRunReply> ended = EndRunWithFailover(*session, *start, stream, err);
   if (!ended.ok()) {
     const int exit = Fail(err, "submit", ended.status());
-    if (gone) say_gone();
+    if (stream.gone()) SayServerGone(start->run, stream, err);
     return exit;
   }
   // The credential stays: `cdkf tag` and `cdkf delete` of the run present it (cdkf delete
   // forgets it).
-  const json evaluation = json::parse(ended->evaluation_json);
-  if (a.json) {
-    // schema/json/submit.schema.json: the run as cdkf summary --json has it, and its evaluation.
-    json run_json = {{"id", run}, {"frames", acked}};
-    if (Result<protocol::SummaryReply> s = session->Ask(protocol::SummaryRequest{run}); s.ok()) {
-      run_json = ReplyJson(*s)["run"];
-    }
-    out << json{{"run", run_json}, {"evaluation", evaluation}}.dump() << "\n";
-  } else {
-    out << "cdkf submit: run " << run;
-    if (!a.name.empty()) out << " '" << Printable(a.name) << "'";
-    out << " complete, " << acked << " frames\n";
-    PrintEvaluation(evaluation, false, false, out);
-  }
+  PrintSubmitted(*session, a, start->run, stream.acked(), *ended, out);
   return kExitOk;
 }
 

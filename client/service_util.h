@@ -91,10 +91,8 @@ inline bool NotEvaluated(const nlohmann::json& evaluation, std::string* why) {
 void PrintEvaluation(const nlohmann::json& evaluation, bool per_sequence, bool csv,
                      std::ostream& out);
 
-// The summary (run and evaluation) and the tracks of a sequence of a run, as ReplyJson.
+// The summary (run and evaluation) of a run, as ReplyJson.
 int FetchSummary(Session& session, int64_t run, const char* cmd, nlohmann::json* summary,
                  std::ostream& err);
-int FetchTracks(Session& session, int64_t run, const std::string& sequence, int frame,
-                const char* cmd, nlohmann::json* tracks, std::ostream& err);
 
 }  // namespace cdkf::client

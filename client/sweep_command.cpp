@@ -15,6 +15,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -127,81 +128,94 @@ std::string NewSweepId() {
   return id;
 }
 
-}  // namespace
+// What a sweep submits, read and checked before anything is sent.
+struct SweepInputs {
+  std::vector<GridPoint> points;
+  std::map<std::string, std::string> tags;  // every run's, with the group's
+  std::vector<AgentInput> agents;
+  std::vector<transport::Frame> frames;
+};
 
-int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
+// Reads the grid, the tags, the note and the data. nullopt after printing why.
+std::optional<SweepInputs> ReadSweepInputs(const SweepArgs& s, const std::string& sweep_id,
+                                           std::ostream& err) {
   const ServiceArgs& a = s.service;
+  const auto fail = [&](const std::string& message) -> std::optional<SweepInputs> {
+    err << "cdkf sweep: " << message << "\n";
+    return std::nullopt;
+  };
+  SweepInputs in;
   Result<std::vector<GridPoint>> points = ReadGrid(s.grid);
-  if (!points.ok()) {
-    err << "cdkf sweep: " << points.status().message() << "\n";
-    return kExitUsage;
-  }
-  const std::string sweep_id = NewSweepId();
-  Result<std::map<std::string, std::string>> tags = SweepTags(s, sweep_id, points->front().preset);
-  if (!tags.ok()) {
-    err << "cdkf sweep: " << tags.status().message() << "\n";
-    return kExitUsage;
-  }
+  if (!points.ok()) return fail(points.status().message());
+  in.points = std::move(*points);
+  Result<std::map<std::string, std::string>> tags =
+      SweepTags(s, sweep_id, in.points.front().preset);
+  if (!tags.ok()) return fail(tags.status().message());
+  in.tags = std::move(*tags);
   if (Status note = storage::ValidateNote(a.note, "--note"); !note.ok()) {
-    err << "cdkf sweep: " << note.message() << "\n";
-    return kExitUsage;
+    return fail(note.message());
   }
   if (s.protocol != "3d" && s.protocol != "ab3dmot") {
-    err << "cdkf sweep: --protocol must be 3d or ab3dmot\n";
-    return kExitUsage;
+    return fail("--protocol must be 3d or ab3dmot");
   }
   Result<std::vector<AgentInput>> agents = ParseAgents(a.det);
-  if (!agents.ok()) {
-    err << "cdkf sweep: " << agents.status().message() << "\n";
-    return kExitUsage;
-  }
+  if (!agents.ok()) return fail(agents.status().message());
+  in.agents = std::move(*agents);
   std::vector<protocol::WireAgent> wire_agents;
-  for (const AgentInput& ag : *agents) wire_agents.push_back({ag.name, ag.dir});
+  for (const AgentInput& ag : in.agents) wire_agents.push_back({ag.name, ag.dir});
   Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(a.seqmap);
-  if (!seqmap.ok()) {
-    err << "cdkf sweep: " << seqmap.status().message() << "\n";
-    return kExitUsage;
-  }
+  if (!seqmap.ok()) return fail(seqmap.status().message());
   Result<std::vector<transport::Frame>> frames =
       protocol::BuildWireFrames(wire_agents, *seqmap, a.labels);
-  if (!frames.ok()) {
-    err << "cdkf sweep: " << frames.status().message() << "\n";
-    return kExitUsage;
-  }
+  if (!frames.ok()) return fail(frames.status().message());
+  in.frames = std::move(*frames);
+  return in;
+}
 
-  // --parallel sessions take the configurations in turn; the servers spread the runs.
-  std::vector<Outcome> outcomes(points->size());
+// The BeginRun of grid point `i`: named by the prefix and the point, tagged with the group.
+protocol::BeginRunRequest BeginOfPoint(const SweepArgs& s, const SweepInputs& in, size_t i) {
+  const ServiceArgs& a = s.service;
+  protocol::BeginRunRequest begin;
+  begin.name = a.name + " " + in.points[i].label;
+  begin.config = in.points[i].config;
+  // Listed by the grid file, as cdkf submit --config lists a run of a configuration file.
+  begin.preset = "config:" + std::filesystem::path(s.grid).filename().string();
+  begin.dataset = a.seqmap;
+  begin.protocol = s.protocol;
+  begin.tags = in.tags;
+  begin.tags["sweep.point"] = in.points[i].label.substr(0, storage::kMaxTagValueBytes);
+  begin.note = a.note;
+  begin.client_version = kVersion;
+  begin.source_commit = SourceCommit();
+  begin.agents = AgentSources(in.agents);
+  return begin;
+}
+
+// Submits every grid point: --parallel sessions take the points in turn (the servers spread
+// the runs), each run's outcome said on stderr as it ends. nullopt when a session cannot be
+// made (*code is then its exit code).
+std::optional<std::vector<Outcome>> SubmitAll(const SweepArgs& s, const SweepInputs& in,
+                                              std::ostream& err, int* code) {
+  const std::vector<GridPoint>& points = in.points;
+  std::vector<Outcome> outcomes(points.size());
   std::atomic<size_t> next{0}, done{0};
   std::mutex print_mu;
-  int code = kExitOk;
   std::vector<std::unique_ptr<Session>> sessions;
-  for (int i = 0; i < std::max(1, std::min<int>(s.parallel, points->size())); ++i) {
-    std::unique_ptr<Session> session = Connect(a, err, "sweep", &code);
-    if (!session) return code;
+  for (int i = 0; i < std::max(1, std::min<int>(s.parallel, points.size())); ++i) {
+    std::unique_ptr<Session> session = Connect(s.service, err, "sweep", code);
+    if (!session) return std::nullopt;
     sessions.push_back(std::move(session));
   }
   std::vector<std::thread> workers;
   for (std::unique_ptr<Session>& session : sessions) {
     workers.emplace_back([&, session = session.get()] {
-      for (size_t i = next++; i < points->size(); i = next++) {
-        protocol::BeginRunRequest begin;
-        begin.name = a.name + " " + (*points)[i].label;
-        begin.config = (*points)[i].config;
-        // Listed by the grid file, as cdkf submit --config lists a run of a configuration file.
-        begin.preset = "config:" + std::filesystem::path(s.grid).filename().string();
-        begin.dataset = a.seqmap;
-        begin.protocol = s.protocol;
-        begin.tags = *tags;
-        begin.tags["sweep.point"] = (*points)[i].label.substr(0, storage::kMaxTagValueBytes);
-        begin.note = a.note;
-        begin.client_version = kVersion;
-        begin.source_commit = SourceCommit();
-        begin.agents = AgentSources(*agents);
-        outcomes[i] = SubmitOne(*session, begin, *frames, a, err, &print_mu);
+      for (size_t i = next++; i < points.size(); i = next++) {
+        outcomes[i] = SubmitOne(*session, BeginOfPoint(s, in, i), in.frames, s.service, err,
+                                &print_mu);
         std::lock_guard<std::mutex> l(print_mu);
         std::string why;
-        err << "cdkf sweep: " << ++done << "/" << points->size() << " run " << outcomes[i].run
-            << " (" << Printable((*points)[i].label) << "): "
+        err << "cdkf sweep: " << ++done << "/" << points.size() << " run " << outcomes[i].run
+            << " (" << Printable(points[i].label) << "): "
             << (!outcomes[i].error.empty()
                     ? "failed: " + outcomes[i].error
                 : NotEvaluated(outcomes[i].evaluation, &why)
@@ -212,60 +226,91 @@ int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
     });
   }
   for (std::thread& t : workers) t.join();
+  return outcomes;
+}
 
-  // Best first by sAMOTA; failed runs last.
-  std::vector<size_t> order(points->size());
+// The points' order in the results: best first by sAMOTA; failed runs last.
+std::vector<size_t> BestFirst(const std::vector<Outcome>& outcomes, const std::string& protocol) {
+  std::vector<size_t> order(outcomes.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   auto samota = [&](size_t i) {
-    const json& m = MetricsOf(outcomes[i].evaluation, s.protocol);
+    const json& m = MetricsOf(outcomes[i].evaluation, protocol);
     return m.is_object() && m.contains("samota") && m["samota"].is_number()
                ? m["samota"].get<double>()
                : -1.0;
   };
   std::stable_sort(order.begin(), order.end(),
                    [&](size_t x, size_t y) { return samota(x) > samota(y); });
-  int failed = 0;
-  for (const Outcome& o : outcomes) failed += o.error.empty() ? 0 : 1;
-  if (a.json) {
-    json rows = json::array();
-    for (size_t i : order) {
-      json params = json::object();
-      for (const auto& [k, v] : (*points)[i].values) params[k] = v;
-      rows.push_back({{"run", {{"id", outcomes[i].run}}},
-                      {"params", params},
-                      {"evaluation", outcomes[i].evaluation},
-                      {"error", outcomes[i].error.empty() ? json() : json(outcomes[i].error)}});
-    }
-    // schema/json/sweep.schema.json: best sAMOTA first, failed runs last.
-    out << json{{"protocol", s.protocol},
-                {"sweep", {{"id", sweep_id}, {"name", a.name}}},
-                {"runs", rows}}
-               .dump()
-        << "\n";
-  } else {
-    // The table every command prints (client/table.h), with the configuration last.
-    std::vector<Table::Column> columns = {{"run"}};
-    for (const Table::Column& c : MetricColumns()) columns.push_back(c);
-    columns.push_back({"configuration (protocol " + s.protocol + ")", true});
-    Table table(columns);
-    for (size_t i : order) {
-      const Outcome& o = outcomes[i];
-      std::string why;
-      std::vector<std::string> cells = {std::to_string(o.run)};
-      for (std::string& c : MetricCells(MetricsOf(o.evaluation, s.protocol)))
-        cells.push_back(std::move(c));
-      cells.push_back(Printable((*points)[i].label) +
-                      (!o.error.empty()                   ? "  (failed)"
-                       : NotEvaluated(o.evaluation, &why) ? "  (not evaluated: no ground truth)"
-                                                          : ""));
-      table.Add(std::move(cells));
-    }
-    table.Print(out);
-    out << "sweep " << Printable(a.name) << " (id " << sweep_id << "): cdkf runs --tag sweep.id="
-        << sweep_id << " lists its runs\n";
+  return order;
+}
+
+// schema/json/sweep.schema.json: best sAMOTA first, failed runs last.
+void PrintSweepJson(const SweepArgs& s, const SweepInputs& in, const std::string& sweep_id,
+                    const std::vector<Outcome>& outcomes, const std::vector<size_t>& order,
+                    std::ostream& out) {
+  json rows = json::array();
+  for (size_t i : order) {
+    json params = json::object();
+    for (const auto& [k, v] : in.points[i].values) params[k] = v;
+    rows.push_back({{"run", {{"id", outcomes[i].run}}},
+                    {"params", params},
+                    {"evaluation", outcomes[i].evaluation},
+                    {"error", outcomes[i].error.empty() ? json() : json(outcomes[i].error)}});
   }
+  out << json{{"protocol", s.protocol},
+              {"sweep", {{"id", sweep_id}, {"name", s.service.name}}},
+              {"runs", rows}}
+             .dump()
+      << "\n";
+}
+
+// The table every command prints (client/table.h), with the configuration last, and how to
+// list the sweep's runs.
+void PrintSweepTable(const SweepArgs& s, const SweepInputs& in, const std::string& sweep_id,
+                     const std::vector<Outcome>& outcomes, const std::vector<size_t>& order,
+                     std::ostream& out) {
+  std::vector<Table::Column> columns = {{"run"}};
+  for (const Table::Column& c : MetricColumns()) columns.push_back(c);
+  columns.push_back({"configuration (protocol " + s.protocol + ")", true});
+  Table table(columns);
+  for (size_t i : order) {
+    const Outcome& o = outcomes[i];
+    std::string why;
+    std::vector<std::string> cells = {std::to_string(o.run)};
+    for (std::string& c : MetricCells(MetricsOf(o.evaluation, s.protocol)))
+      cells.push_back(std::move(c));
+    cells.push_back(Printable(in.points[i].label) +
+                    (!o.error.empty()                   ? "  (failed)"
+                     : NotEvaluated(o.evaluation, &why) ? "  (not evaluated: no ground truth)"
+                                                        : ""));
+    table.Add(std::move(cells));
+  }
+  table.Print(out);
+  out << "sweep " << Printable(s.service.name) << " (id " << sweep_id
+      << "): cdkf runs --tag sweep.id=" << sweep_id << " lists its runs\n";
+}
+
+}  // namespace
+
+// Reads the grid and the data, submits a run per grid point, and prints their evaluations best
+// first.
+int RunSweep(const SweepArgs& s, std::ostream& out, std::ostream& err) {
+  const std::string sweep_id = NewSweepId();
+  const std::optional<SweepInputs> in = ReadSweepInputs(s, sweep_id, err);
+  if (!in) return kExitUsage;
+  int code = kExitOk;
+  const std::optional<std::vector<Outcome>> outcomes = SubmitAll(s, *in, err, &code);
+  if (!outcomes) return code;
+  const std::vector<size_t> order = BestFirst(*outcomes, s.protocol);
+  if (s.service.json) {
+    PrintSweepJson(s, *in, sweep_id, *outcomes, order, out);
+  } else {
+    PrintSweepTable(s, *in, sweep_id, *outcomes, order, out);
+  }
+  int failed = 0;
+  for (const Outcome& o : *outcomes) failed += o.error.empty() ? 0 : 1;
   if (failed > 0) {
-    err << "cdkf sweep: " << failed << " of " << points->size() << " runs failed\n";
+    err << "cdkf sweep: " << failed << " of " << in->points.size() << " runs failed\n";
     return kExitServerError;
   }
   return kExitOk;
