@@ -30,7 +30,9 @@ if(TARGET cdkf_transport)
     src/wire_adapter.cpp       # a wire FrameBatch into ValidFrames
     src/request_handlers.cpp   # one handler per request kind, on typed messages
     src/peer_check.cpp         # no second server with another database on the partition
-    src/dds_frontend.cpp)      # the DDS threads: requests, batches, workers, evaluator, committer
+    src/dds_frontend.cpp       # the DDS threads: requests, batches, workers, evaluator, committer
+    src/dds_frontend_peers.cpp # which of several servers answers; another server's warning
+    src/reply_writers.cpp)     # the reply writers, shared or one per client partition
   target_link_libraries(cdkf_server_lib PUBLIC cdkf_transport cdkf_protocol)
   find_package(CLI11 REQUIRED)
   find_package(Threads REQUIRED)
