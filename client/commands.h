@@ -61,7 +61,7 @@ struct TrackArgs {
   std::vector<std::string> det;  // NAME=DIR, ego first
   std::string seqmap;
   std::string preset = "cdkf";  // the same default as submit
-  std::string config;  // a JSON config file; overrides --preset
+  std::string config;           // a JSON config file; overrides --preset
   std::string mode = "aggregate";
   std::string out;
   // Also write each pipeline stage's boxes as result files: DIR/{projected,refined,
@@ -98,8 +98,12 @@ struct SimulateArgs {
 void RegisterSimulate(CLI::App& app, SimulateArgs& args, int& exit_code);
 int RunSimulate(const SimulateArgs& args, std::ostream& out, std::ostream& err);
 
-// The service commands (cdkf-server over Cyclone DDS).
-struct ServiceArgs {
+// The service commands (cdkf-server over Cyclone DDS, or a database file).
+//
+// The connection options every command that talks to a server takes (AddDdsOptions,
+// AddServiceOptions, AddDbOption in service_util.h and history.h): where the server is, who this
+// client is, and how to print.
+struct ConnectionArgs {
   std::string dds_config;
   uint32_t domain = 0;
   std::string partition = "cdkf";
@@ -109,41 +113,53 @@ struct ServiceArgs {
   int timeout_ms = 5000;
   bool json = false;
   std::string credential_dir;  // --credentials (client/credentials.h)
-  // submit
+  // History (history_commands.cpp): --db FILE reads a database file instead of a server.
+  std::string db;
+};
+// cdkf submit's inputs and run: what is tracked, how, and how it is sent.
+struct SubmitOptions {
   std::vector<std::string> det;
-  std::string labels, seqmap, preset = "cdkf", config, name;
+  std::string labels, seqmap, preset = "cdkf", config;
+  std::string name;  // submit: the run's name; runs: the name filter
   int batch_frames = 64;
   int window = 4;
   int64_t resume_run = 0;  // submit --resume RUN
   int failover_s = 60;     // submit --failover: seconds to look for a server to continue on
-  // runs / summary / compare / tracks / export
-  std::string preset_filter, status_filter, since;  // since: UTC, as ParseIsoTime writes it
+};
+// The run a history command addresses and what it does with it (summary, show, tracks, export,
+// abort, tag, delete).
+struct RunOptions {
   int64_t run_id = 0, run_b = 0;
   bool per_sequence = false;
   std::string sequence;
   int frame = -1;
   std::string out_dir;
   std::string reason = "aborted by the client";  // abort
-  // History (history_commands.cpp): --db FILE reads a database file instead of a server.
-  std::string db;
-  std::vector<std::string> tags;         // submit/tag: KEY=VALUE; runs: KEY or KEY=VALUE
-  std::vector<std::string> remove_tags;  // tag --remove
-  std::string note;                      // submit/tag --note
-  bool note_given = false;               // tag: --note was given (an empty one clears it)
-  std::string dataset_filter;            // runs --dataset
-  std::vector<std::string> where;        // runs --where
-  std::vector<std::string> columns;      // runs --columns (empty: the default columns)
-  std::string sort = "id";               // runs --sort
-  int64_t limit = 0, offset = 0;         // runs --limit --offset
-  std::vector<int64_t> run_ids;          // compare RUN RUN...
-  std::string group;                     // runs/compare --group: a sweep's id (tag sweep.id)
-  std::string metric = "samota";         // compare --per-sequence --metric
-  int bootstrap = 1000;                  // compare --bootstrap: resamples of the sequences
-  uint64_t bootstrap_seed = 1;           // compare --seed
-  double confidence = 0.95;              // compare --confidence: coverage of the intervals
-  bool allow_different_data = false;     // compare --allow-different-data
-  bool csv = false;                      // --csv: tables as CSV
+  std::vector<std::string> tags;                 // submit/tag: KEY=VALUE; runs: KEY or KEY=VALUE
+  std::vector<std::string> remove_tags;          // tag --remove
+  std::string note;                              // submit/tag --note
+  bool note_given = false;                       // tag: --note was given (an empty one clears it)
+  bool csv = false;                              // --csv: tables as CSV
 };
+// cdkf runs' filters, order and page, and cdkf compare's runs and statistics.
+struct HistoryQueryOptions {
+  std::string preset_filter, status_filter, since;  // since: UTC, as ParseIsoTime writes it
+  std::string dataset_filter;                       // runs --dataset
+  std::vector<std::string> where;                   // runs --where
+  std::vector<std::string> columns;                 // runs --columns (empty: the default columns)
+  std::string sort = "id";                          // runs --sort
+  int64_t limit = 0, offset = 0;                    // runs --limit --offset
+  std::vector<int64_t> run_ids;                     // compare RUN RUN...
+  std::string group;                  // runs/compare --group: a sweep's id (tag sweep.id)
+  std::string metric = "samota";      // compare --per-sequence --metric
+  int bootstrap = 1000;               // compare --bootstrap: resamples of the sequences
+  uint64_t bootstrap_seed = 1;        // compare --seed
+  double confidence = 0.95;           // compare --confidence: coverage of the intervals
+  bool allow_different_data = false;  // compare --allow-different-data
+};
+// The arguments of the service and history commands, one struct that CLI11 binds for all of
+// them; a function that needs only the connection takes a ConnectionArgs.
+struct ServiceArgs : ConnectionArgs, SubmitOptions, RunOptions, HistoryQueryOptions {};
 void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);
 // runs, summary, show, compare, tracks, export, tag, delete (history_commands.cpp).
 void RegisterHistory(CLI::App& app, ServiceArgs& args, int& exit_code);
@@ -174,7 +190,7 @@ struct GateArgs {
   bool fixed = false;
   // Or the stored evaluation of a run (evaluation.overall.<protocol>); service options only.
   int64_t run_id = 0;
-  ServiceArgs service;
+  ConnectionArgs service;            // --run: the connection options
   std::vector<std::string> require;  // "metric op number", e.g. "samota>=85"
   std::string require_file;          // one requirement per line, '#' comments
   std::string baseline;              // cdkf eval --json / cdkf gate --json / cdkf summary --json
@@ -203,16 +219,16 @@ struct ReportArgs {
   // Stored runs (a cdkf-server, or the database of --db): one is a run's report, several (or
   // with --results) a comparison page.
   std::vector<int64_t> runs;
-  ServiceArgs service;               // DDS options, --db
+  ConnectionArgs service;            // DDS options, --db
   std::vector<std::string> results;  // offline result folders, [NAME=]DIR (repeatable)
   std::vector<std::string> det;      // NAME=DIR, ego first (boxes in the ego frame)
   std::string labels, seqmap;
-  std::string preset;  // "" = the run's preset (server) or cdkf
-  std::string config;  // a JSON tracker configuration; overrides --preset
-  double iou = 0.25;   // offline evaluation (the server form uses the run's)
+  std::string preset;           // "" = the run's preset (server) or cdkf
+  std::string config;           // a JSON tracker configuration; overrides --preset
+  double iou = 0.25;            // offline evaluation (the server form uses the run's)
   std::string protocol = "3d";  // whose matching marks the boxes (TP, FP, misses, ID switches)
-  std::string frames;  // "SEQ:F,SEQ:F"; "" = the middle frame of each sequence (at most 4)
-  bool players = true;  // a sequence player page per sequence
+  std::string frames;           // "SEQ:F,SEQ:F"; "" = the middle frame of each sequence (at most 4)
+  bool players = true;          // a sequence player page per sequence
   std::string out;
   std::string title;
 };
@@ -282,7 +298,7 @@ struct FitConfidenceArgs {
   std::string train = "0000-0019";
   std::string validate = "0020-0025";
   std::string preset = "cdkf";
-  std::string config;    // a JSON config file; overrides --preset
+  std::string config;     // a JSON config file; overrides --preset
   double min_iou = 0.25;  // a track-frame is true when it matches a ground-truth box at this IoU
   double l2 = 1e-4;
   std::string out;

@@ -15,16 +15,17 @@ namespace cdkf::client {
 
 namespace {
 
-std::string FileOf(const ServiceArgs& a, int64_t run) {
+std::string FileOf(const ConnectionArgs& a, int64_t run) {
   std::string partition;
-  for (const char c : a.partition) partition += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  for (const char c : a.partition)
+    partition += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
   return CredentialDir(a) + "/" + std::to_string(a.domain) + "-" + partition + "-" +
          std::to_string(run);
 }
 
 }  // namespace
 
-std::string CredentialDir(const ServiceArgs& a) {
+std::string CredentialDir(const ConnectionArgs& a) {
   if (!a.credential_dir.empty()) return a.credential_dir;
   if (const char* d = std::getenv("CDKF_CREDENTIALS"); d != nullptr && *d) return d;
   if (const char* d = std::getenv("XDG_STATE_HOME"); d != nullptr && *d) {
@@ -34,7 +35,7 @@ std::string CredentialDir(const ServiceArgs& a) {
   return std::string(home != nullptr && *home ? home : ".") + "/.local/state/cdkf/credentials";
 }
 
-Status SaveCredential(const ServiceArgs& a, int64_t run, const std::string& credential) {
+Status SaveCredential(const ConnectionArgs& a, int64_t run, const std::string& credential) {
   const std::string dir = CredentialDir(a);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -50,9 +51,9 @@ Status SaveCredential(const ServiceArgs& a, int64_t run, const std::string& cred
   return Status::Ok();
 }
 
-std::string LoadCredential(const ServiceArgs& a, int64_t run) {
+std::string LoadCredential(const ConnectionArgs& a, int64_t run) {
   const std::string path = FileOf(a, run);
-  struct stat st{};
+  struct stat st {};
   if (::lstat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > 256) return "";
   std::ifstream in(path);
   std::string credential;
@@ -60,6 +61,6 @@ std::string LoadCredential(const ServiceArgs& a, int64_t run) {
   return credential;
 }
 
-void ForgetCredential(const ServiceArgs& a, int64_t run) { ::unlink(FileOf(a, run).c_str()); }
+void ForgetCredential(const ConnectionArgs& a, int64_t run) { ::unlink(FileOf(a, run).c_str()); }
 
 }  // namespace cdkf::client

@@ -17,10 +17,10 @@
 namespace cdkf::client {
 
 // The folder of the credentials of the service `a` names.
-std::string CredentialDir(const ServiceArgs& a);
-Status SaveCredential(const ServiceArgs& a, int64_t run, const std::string& credential);
+std::string CredentialDir(const ConnectionArgs& a);
+Status SaveCredential(const ConnectionArgs& a, int64_t run, const std::string& credential);
 // "" when none is kept (a run begun elsewhere, or by a server before ownership).
-std::string LoadCredential(const ServiceArgs& a, int64_t run);
-void ForgetCredential(const ServiceArgs& a, int64_t run);
+std::string LoadCredential(const ConnectionArgs& a, int64_t run);
+void ForgetCredential(const ConnectionArgs& a, int64_t run);
 
 }  // namespace cdkf::client

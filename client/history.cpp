@@ -116,13 +116,13 @@ class FileHistory final : public History {
 
 }  // namespace
 
-void AddDbOption(CLI::App* cmd, ServiceArgs& a) {
+void AddDbOption(CLI::App* cmd, ConnectionArgs& a) {
   cmd->add_option("--db", a.db,
                   "Read this SQLite database file (a cdkf-server's --db, or a copy of one) "
                   "instead of asking a server; it is opened read-only");
 }
 
-std::unique_ptr<History> OpenHistory(const ServiceArgs& a, std::ostream& err, const char* cmd,
+std::unique_ptr<History> OpenHistory(const ConnectionArgs& a, std::ostream& err, const char* cmd,
                                      int* code) {
   if (!a.db.empty()) {
     std::error_code ec;

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "cdkf/protocol/messages.h"
-#include "cdkf/storage/run_input.h"
 #include "cdkf/status.h"
+#include "cdkf/storage/run_input.h"
 #include "commands.h"
 
 namespace cdkf::client {
@@ -37,10 +37,10 @@ class History {
 
 // The history the options name: the file of --db, else the service. nullptr after printing
 // "cdkf <cmd>: <why>" (*code is then kExitUsage: a file that cannot be opened, bad options).
-std::unique_ptr<History> OpenHistory(const ServiceArgs& a, std::ostream& err, const char* cmd,
+std::unique_ptr<History> OpenHistory(const ConnectionArgs& a, std::ostream& err, const char* cmd,
                                      int* code);
 
 // The --db option of a query command.
-void AddDbOption(CLI::App* cmd, ServiceArgs& a);
+void AddDbOption(CLI::App* cmd, ConnectionArgs& a);
 
 }  // namespace cdkf::client

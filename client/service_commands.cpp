@@ -1,7 +1,8 @@
 // cdkf submit / runs / summary / status: the client side of cdkf-server (Cyclone DDS).
 #include <algorithm>
-#include <cmath>
 #include <atomic>
+#include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -9,11 +10,10 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <thread>
-#include <chrono>
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
@@ -26,9 +26,9 @@
 #include "iso_time.h"
 #include "printable.h"
 #include "progress.h"
-#include "source_commit.h"
 #include "rpc.h"
 #include "service_util.h"
+#include "source_commit.h"
 
 namespace cdkf::client {
 
@@ -38,7 +38,7 @@ using nlohmann::json;
 
 }  // namespace
 
-void AddServiceOptions(CLI::App* cmd, ServiceArgs& a) {
+void AddServiceOptions(CLI::App* cmd, ConnectionArgs& a) {
   cmd->add_option("--credentials", a.credential_dir,
                   "Folder of the run credentials this client keeps (default: $CDKF_CREDENTIALS, "
                   "else $XDG_STATE_HOME/cdkf/credentials, else ~/.local/state/cdkf/credentials)");
@@ -55,21 +55,25 @@ int FetchSummary(Session& session, int64_t run, const char* cmd, json* summary, 
 
 void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* submit = app.add_subcommand("submit", "Stream a data set to cdkf-server as a new run");
-  submit->add_option("--det", a.det, "Agent detections NAME=DIR (repeatable; ego first)")->required();
+  submit->add_option("--det", a.det, "Agent detections NAME=DIR (repeatable; ego first)")
+      ->required();
   submit->add_option("--labels", a.labels, "Ground-truth label folder (scores the run)");
   submit->add_option("--seqmap", a.seqmap, "Seqmap file")->required()->check(CLI::ExistingFile);
   submit->add_option("--preset", a.preset, PresetHelp())
       ->check(CLI::IsMember(dataset::PresetNames()));
-  submit->add_option("--config", a.config, "JSON tracker configuration file")->check(CLI::ExistingFile);
+  submit->add_option("--config", a.config, "JSON tracker configuration file")
+      ->check(CLI::ExistingFile);
   submit->add_option("--name", a.name, "Run name (required unless --resume)");
-  submit->add_option("--resume", a.resume_run,
-                     "Continue this interrupted or failed run from its last committed frame "
-                     "(give the same --det/--labels/--seqmap; the run keeps its configuration)")
+  submit
+      ->add_option("--resume", a.resume_run,
+                   "Continue this interrupted or failed run from its last committed frame "
+                   "(give the same --det/--labels/--seqmap; the run keeps its configuration)")
       ->check(CLI::PositiveNumber);
   submit->add_option("--batch", a.batch_frames, "Frames per batch")->check(CLI::Range(1, 4096));
-  submit->add_option("--failover", a.failover_s,
-                     "Seconds to look for another server to continue the run on when its server "
-                     "stops answering (servers sharing a database: cdkf-server --shared)")
+  submit
+      ->add_option("--failover", a.failover_s,
+                   "Seconds to look for another server to continue the run on when its server "
+                   "stops answering (servers sharing a database: cdkf-server --shared)")
       ->check(CLI::Range(0, 3600));
   submit->add_option("--window", a.window, "Batches in flight")->check(CLI::Range(1, 256));
   submit->add_option("--tag", a.tags,
@@ -86,7 +90,8 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   AddServiceOptions(abort, a);
   abort->callback([&] { exit_code = RunAbort(a, std::cout, std::cerr); });
 
-  CLI::App* status = app.add_subcommand("status", "Is cdkf-server up; its version, runs in progress and time per stage of a batch");
+  CLI::App* status = app.add_subcommand(
+      "status", "Is cdkf-server up; its version, runs in progress and time per stage of a batch");
   AddServiceOptions(status, a);
   status->callback([&] { exit_code = RunStatus(a, std::cout, std::cerr); });
   RegisterHistory(app, a, exit_code);
@@ -227,9 +232,8 @@ std::optional<RunStart> BeginSubmittedRun(Session& session, const ServiceArgs& a
   protocol::BeginRunRequest begin;
   begin.name = a.name;
   // A run of a configuration file is listed under "config:<file name>" (runs --preset finds it).
-  begin.preset = a.config.empty()
-                     ? a.preset
-                     : "config:" + std::filesystem::path(a.config).filename().string();
+  begin.preset =
+      a.config.empty() ? a.preset : "config:" + std::filesystem::path(a.config).filename().string();
   begin.dataset = a.seqmap;
   begin.protocol = "3d";
   begin.config = s.config_text;
@@ -348,8 +352,8 @@ class RunStream {
         std::clamp<int64_t>(p->frames, 0, static_cast<int64_t>(frames_of_run_.size())));
     std::vector<transport::Frame> rest(frames_of_run_.begin() + committed, frames_of_run_.end());
     return session_.Stream(
-        protocol::CutIntoBatches(std::move(rest), a_.batch_frames, p->next_batch, run_),
-        a_.window, OnAck());
+        protocol::CutIntoBatches(std::move(rest), a_.batch_frames, p->next_batch, run_), a_.window,
+        OnAck());
   }
 
   // The run's lone server (no --shared) when it left; nullopt otherwise.
@@ -576,9 +580,12 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
             {{"upper_ms", std::isfinite(upper) ? json(upper / 1000.0) : json(nullptr)},
              {"count", n}});
       }
-      stages[name] = {{"count", h.count},          {"mean_ms", h.MeanMs()},
-                      {"p50_ms", h.QuantileMs(0.5)}, {"p90_ms", h.QuantileMs(0.9)},
-                      {"p99_ms", h.QuantileMs(0.99)}, {"max_ms", h.max_us / 1000.0},
+      stages[name] = {{"count", h.count},
+                      {"mean_ms", h.MeanMs()},
+                      {"p50_ms", h.QuantileMs(0.5)},
+                      {"p90_ms", h.QuantileMs(0.9)},
+                      {"p99_ms", h.QuantileMs(0.99)},
+                      {"max_ms", h.max_us / 1000.0},
                       {"buckets", buckets}};
     }
     out << json{{"up", true},
@@ -604,7 +611,7 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
       return h.contains(k) && h[k].is_number() ? h[k].get<double>() : 0.0;
     };
     // In the order a batch passes them, then the EndRun's; stages of a newer server after them.
-    std::vector<std::string> order = {"queue", "track", "commit_queue", "commit",
+    std::vector<std::string> order = {"queue", "track",    "commit_queue", "commit",
                                       "batch", "evaluate", "end_run"};
     for (const auto& [name, h] : j["stages"].items())
       if (std::find(order.begin(), order.end(), name) == order.end()) order.push_back(name);
@@ -621,8 +628,9 @@ int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
-void AddDdsOptions(CLI::App* cmd, ServiceArgs& a) {
-  cmd->add_option("--dds-config", a.dds_config, "Cyclone DDS XML configuration (default: loopback)");
+void AddDdsOptions(CLI::App* cmd, ConnectionArgs& a) {
+  cmd->add_option("--dds-config", a.dds_config,
+                  "Cyclone DDS XML configuration (default: loopback)");
   cmd->add_option("--domain", a.domain, "DDS domain id");
   if (const char* env = std::getenv("CDKF_PARTITION"); env != nullptr && *env != '\0') {
     a.partition = env;
@@ -665,7 +673,7 @@ Result<protocol::BeginRunReply> BeginRunOnce(Session& session, protocol::BeginRu
   }
 }
 
-transport::DdsConfig DdsConfigOf(const ServiceArgs& a) {
+transport::DdsConfig DdsConfigOf(const ConnectionArgs& a) {
   transport::DdsConfig c;
   c.config_path = a.dds_config;
   c.domain = a.domain;
@@ -674,7 +682,8 @@ transport::DdsConfig DdsConfigOf(const ServiceArgs& a) {
   return c;
 }
 
-std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd, int* code) {
+std::unique_ptr<Session> Connect(const ConnectionArgs& a, std::ostream& err, const char* cmd,
+                                 int* code) {
   if (!a.identity.empty()) {
     if (Status s = transport::CheckIdentityName(a.identity, "--identity"); !s.ok()) {
       err << "cdkf " << cmd << ": " << s.message() << "\n";

@@ -17,18 +17,18 @@
 namespace cdkf::client {
 
 // --credentials, the DDS options and --json: what every service command takes.
-void AddServiceOptions(CLI::App* cmd, ServiceArgs& a);
+void AddServiceOptions(CLI::App* cmd, ConnectionArgs& a);
 
 // The options that reach the service: --dds-config, --domain, --partition, --identity,
 // --timeout.
-void AddDdsOptions(CLI::App* cmd, ServiceArgs& a);
+void AddDdsOptions(CLI::App* cmd, ConnectionArgs& a);
 
 // The DDS settings of the options: the partition is the client partition with an identity.
-transport::DdsConfig DdsConfigOf(const ServiceArgs& a);
+transport::DdsConfig DdsConfigOf(const ConnectionArgs& a);
 
 // A Session with the service options; nullptr after printing "cdkf <cmd>: <why>" (*code is then
 // kExitUsage).
-std::unique_ptr<Session> Connect(const ServiceArgs& a, std::ostream& err, const char* cmd,
+std::unique_ptr<Session> Connect(const ConnectionArgs& a, std::ostream& err, const char* cmd,
                                  int* code);
 
 // Begins a run so that a lost reply cannot orphan it: the request carries a random request key
