@@ -73,7 +73,8 @@ const Split& LoadSplit() {
 
 // Tracks every sequence; returns the result objects per sequence (for the evaluator benchmark).
 // Tracks every sequence (ids carried across sequences); outputs per sequence, per frame.
-std::vector<std::vector<std::vector<tracker::TrackOutput>>> TrackAll(const Split& s, int num_agents) {
+std::vector<std::vector<std::vector<tracker::TrackOutput>>> TrackAll(const Split& s,
+                                                                     int num_agents) {
   std::vector<std::vector<std::vector<tracker::TrackOutput>>> out;
   int next_id = 1;
   for (size_t q = 0; q < s.seqmap.size(); ++q) {
@@ -102,9 +103,9 @@ void BM_Ab3dmotTracker(benchmark::State& state) {
   const int agents = static_cast<int>(state.range(0));
   state.SetLabel(s.name + (agents == 2 ? ", ego+1 aggregated" : ", ego only"));
   for (auto _ : state) benchmark::DoNotOptimize(TrackAll(s, agents));
-  state.counters["frames/s"] = benchmark::Counter(
-      static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Ab3dmotTracker)->Arg(2)->Arg(1)->Unit(benchmark::kMillisecond);
 
@@ -124,9 +125,9 @@ void BM_Evaluate(benchmark::State& state) {
     if (!r.ok()) state.SkipWithError(r.status().ToString().c_str());
     benchmark::DoNotOptimize(r);
   }
-  state.counters["frames/s"] = benchmark::Counter(
-      static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Evaluate)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
@@ -147,9 +148,9 @@ void BM_Pipeline(benchmark::State& state) {
     for (const auto& agents : s.dets)
       benchmark::DoNotOptimize(tracker::TrackSequence(params, agents, &next_id));
   }
-  state.counters["frames/s"] = benchmark::Counter(
-      static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Pipeline)->DenseRange(0, 7)->Unit(benchmark::kMillisecond);
 

@@ -3,10 +3,9 @@
 // reliability table.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/tracker/track_confidence.h"
 

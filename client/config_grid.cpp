@@ -59,7 +59,8 @@ Result<std::vector<GridPoint>> ReadGrid(const std::string& path) {
     }
     p.config = config.dump();
     p.preset = preset;
-    if (Result<tracker::CdkfParams> ok = dataset::ParseConfig(p.config, path + " (" + p.label + ")");
+    if (Result<tracker::CdkfParams> ok =
+            dataset::ParseConfig(p.config, path + " (" + p.label + ")");
         !ok.ok()) {
       return ok.status();
     }

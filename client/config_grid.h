@@ -7,11 +7,10 @@
 // configuration parser when the file is read.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/status.h"
 

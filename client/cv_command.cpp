@@ -16,18 +16,17 @@
 #include <cctype>
 #include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
@@ -57,8 +56,8 @@ constexpr const char* kTableMetrics[] = {"samota", "amota", "amotp", "mota", "mt
 constexpr const char* kProtocols[] = {"ab3dmot", "3d"};
 
 struct Candidate {
-  std::string name;    // the preset, the file, or the grid point's label
-  json config;         // the full configuration (ConfigToJson)
+  std::string name;  // the preset, the file, or the grid point's label
+  json config;       // the full configuration (ConfigToJson)
   bool uses_error_model = false;
   bool learned = false;        // tracker.motion learned
   bool noise_weights = false;  // its learned gain takes the measurement noise
@@ -82,8 +81,8 @@ struct FoldModels {
 struct Data {
   std::vector<dataset::SeqmapEntry> seqmap;
   std::vector<std::vector<eval::TrackingObject>> labels;  // per sequence
-  std::vector<tracker::AgentFrames> agents;                // per sequence [agent][frame]
-  std::vector<std::string> agent_names;                    // ego first
+  std::vector<tracker::AgentFrames> agents;               // per sequence [agent][frame]
+  std::vector<std::string> agent_names;                   // ego first
 };
 
 // Folds of whole sequences: shuffled by `seed` (dataset::Rng, the same on any machine), then
@@ -97,7 +96,8 @@ std::vector<Fold> MakeFolds(const std::vector<dataset::SeqmapEntry>& seqmap, int
   for (size_t i : order) {
     Fold* least = &folds[0];
     for (Fold& f : folds)
-      if (f.frames < least->frames || (f.frames == least->frames && f.test.size() < least->test.size()))
+      if (f.frames < least->frames ||
+          (f.frames == least->frames && f.test.size() < least->test.size()))
         least = &f;
     least->test.push_back(i);
     least->frames += seqmap[i].num_frames();
@@ -260,8 +260,8 @@ Result<FoldModels> FitFold(const CvArgs& a, const Data& d, const Fold& fold, siz
     if (!model.ok()) return model.status().WithPrefix(what + ": fit the error model");
     m.error_model = dir + "/error_model.json";
     const json fit = {{"by", "cdkf cv"}, {"train", train}};
-    CDKF_RETURN_IF_ERROR(dataset::WriteTextFile(m.error_model,
-                                                dataset::ErrorModelToJson(*model, fit.dump())));
+    CDKF_RETURN_IF_ERROR(
+        dataset::WriteTextFile(m.error_model, dataset::ErrorModelToJson(*model, fit.dump())));
   }
   // The learned filter: cdkf-train on the training part, choosing its epoch on every fifth of
   // those sequences (by name), never on the fold's own.
@@ -279,8 +279,7 @@ Result<FoldModels> FitFold(const CvArgs& a, const Data& d, const Fold& fold, siz
   for (const bool noise : {false, true}) {
     if (!(noise ? need_noise_weights : need_weights)) continue;
     if (choose.empty()) {
-      return Status::InvalidArgument(what + ": a training part of " +
-                                     std::to_string(train.size()) +
+      return Status::InvalidArgument(what + ": a training part of " + std::to_string(train.size()) +
                                      " sequence cannot refit the learned filter (it needs one to "
                                      "train on and one to choose the epoch on): use fewer folds");
     }
@@ -294,18 +293,28 @@ Result<FoldModels> FitFold(const CvArgs& a, const Data& d, const Fold& fold, siz
     }
     const std::string out = dir + (noise ? "/learned_kf_noise.bin" : "/learned_kf.bin");
     const std::string log = out + ".log";
-    std::vector<std::string> argv = {trainer, "--data", a.data, "--out", out,
-                                     "--seed", std::to_string(a.seed), "--epochs",
-                                     std::to_string(a.train_epochs), "--threads",
-                                     std::to_string(std::max(1, a.jobs)), "--train-sequences",
-                                     join(fit), "--val-sequences", join(choose)};
+    std::vector<std::string> argv = {trainer,
+                                     "--data",
+                                     a.data,
+                                     "--out",
+                                     out,
+                                     "--seed",
+                                     std::to_string(a.seed),
+                                     "--epochs",
+                                     std::to_string(a.train_epochs),
+                                     "--threads",
+                                     std::to_string(std::max(1, a.jobs)),
+                                     "--train-sequences",
+                                     join(fit),
+                                     "--val-sequences",
+                                     join(choose)};
     if (noise) {
       argv.push_back("--error-model");
       argv.push_back(m.error_model);
     }
     err << "cdkf cv: " << what << ": training the learned filter" << (noise ? " (noise-aware)" : "")
-        << " on " << fit.size() << " sequences (epoch chosen on " << choose.size()
-        << "), " << a.train_epochs << " epochs; log " << log << "\n";
+        << " on " << fit.size() << " sequences (epoch chosen on " << choose.size() << "), "
+        << a.train_epochs << " epochs; log " << log << "\n";
     CDKF_ASSIGN_OR_RETURN(const int code, RunProgram(argv, log));
     if (code != 0) {
       std::ifstream in(log);
@@ -347,7 +356,8 @@ Result<tracker::CdkfParams> FoldConfig(const Candidate& c, const FoldModels& m, 
     CDKF_ASSIGN_OR_RETURN(std::vector<tracker::ConfidenceSample> samples,
                           dataset::ConfidenceSamplesFromDataset(a.data, train, tracking, a.iou));
     Result<tracker::TrackConfidenceModel> model = tracker::FitTrackConfidence(samples);
-    if (!model.ok()) return model.status().WithPrefix("candidate " + c.name + ": fit the confidence");
+    if (!model.ok())
+      return model.status().WithPrefix("candidate " + c.name + ": fit the confidence");
     // Its calibration on the fold's held-out sequences, against the training true rate.
     std::vector<std::string> test;
     for (size_t i : fold.test) test.push_back(d.seqmap[i].name);
@@ -520,12 +530,12 @@ Result<Scores> ScoreAll(const CvArgs& a, const Data& d, const std::vector<Candid
       const Candidate& c = candidates[j / folds.size()];
       const size_t k = j % folds.size();
       Result<tracker::CdkfParams> params =
-          FoldConfig(c, models[k], refits.models, refits.weights, a, d, folds[k],
-                     FoldDir(work, k), &s.calibrations[j]);
+          FoldConfig(c, models[k], refits.models, refits.weights, a, d, folds[k], FoldDir(work, k),
+                     &s.calibrations[j]);
       scores[j] = params.ok() ? ScoreFold(*params, d, folds[k], a) : Result<json>(params.status());
       std::lock_guard<std::mutex> l(err_mu);
-      err << "cdkf cv: " << ++done << "/" << n_jobs << ": " << c.name << ", fold " << k + 1
-          << " (" << folds[k].test.size() << " sequences)\n";
+      err << "cdkf cv: " << ++done << "/" << n_jobs << ": " << c.name << ", fold " << k + 1 << " ("
+          << folds[k].test.size() << " sequences)\n";
     }
   };
   std::vector<std::thread> threads;
@@ -597,8 +607,9 @@ void PrintCvTable(const CvArgs& a, const json& cands, std::ostream& out) {
   std::vector<Table::Column> columns = {{"candidate", true}, {"protocol", true}};
   if (a.per_fold) columns.push_back({"fold", true});
   for (const char* key : kTableMetrics) {
-    const auto m = std::find_if(std::begin(dataset::kSummaryMetrics), std::end(dataset::kSummaryMetrics),
-                                [&](const dataset::MetricInfo& i) { return std::string(i.key) == key; });
+    const auto m =
+        std::find_if(std::begin(dataset::kSummaryMetrics), std::end(dataset::kSummaryMetrics),
+                     [&](const dataset::MetricInfo& i) { return std::string(i.key) == key; });
     columns.push_back({m != std::end(dataset::kSummaryMetrics) ? m->label : key});
   }
   Table table(columns);
@@ -606,7 +617,8 @@ void PrintCvTable(const CvArgs& a, const json& cands, std::ostream& out) {
     for (const char* p : kProtocols) {
       std::vector<std::string> cells = {c["name"], p};
       if (a.per_fold) cells.push_back("mean ± sd");
-      for (const char* key : kTableMetrics) cells.push_back(MeanAndSpread(c["mean"][p], c["spread"][p], key));
+      for (const char* key : kTableMetrics)
+        cells.push_back(MeanAndSpread(c["mean"][p], c["spread"][p], key));
       table.Add(cells);
       if (!a.per_fold) continue;
       for (const json& f : c["folds"]) {
@@ -632,9 +644,9 @@ void PrintCv(const CvArgs& a, const Data& d, const std::vector<Candidate>& candi
              const json& cands,
              const std::vector<std::optional<tracker::ConfidenceCalibration>>& pooled,
              std::ostream& out) {
-  out << "cdkf cv: " << folds.size() << " folds of " << d.seqmap.size() << " sequences ("
-      << frames << " frames, seed " << a.seed << "), class " << a.object_class << ", 3D IoU >= "
-      << a.iou << ", refit " << a.refit << "\n";
+  out << "cdkf cv: " << folds.size() << " folds of " << d.seqmap.size() << " sequences (" << frames
+      << " frames, seed " << a.seed << "), class " << a.object_class << ", 3D IoU >= " << a.iou
+      << ", refit " << a.refit << "\n";
   for (size_t k = 0; k < folds.size(); ++k) {
     out << "  fold " << k + 1 << ": " << Names(d, folds[k].test, " ") << " (" << folds[k].frames
         << " frames)\n";
@@ -733,15 +745,9 @@ int RunCv(const CvArgs& a, std::ostream& out, std::ostream& err) {
   std::vector<std::optional<tracker::ConfidenceCalibration>> pooled;
   const json cands = CandidatesJson(*candidates, folds.size(), *scores, refits, &pooled);
   if (a.json) {  // schema/json/cv.schema.json
-    out << json{{"data", a.data},
-                {"agents", d.agent_names},
-                {"sequences", d.seqmap.size()},
-                {"frames", frames},
-                {"seed", a.seed},
-                {"refit", a.refit},
-                {"iou", a.iou},
-                {"class", a.object_class},
-                {"folds", FoldsJson(d, folds)},
+    out << json{{"data", a.data},     {"agents", d.agent_names}, {"sequences", d.seqmap.size()},
+                {"frames", frames},   {"seed", a.seed},          {"refit", a.refit},
+                {"iou", a.iou},       {"class", a.object_class}, {"folds", FoldsJson(d, folds)},
                 {"candidates", cands}}
                .dump()
         << "\n";

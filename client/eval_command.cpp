@@ -3,20 +3,19 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <optional>
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "cdkf/dataset/eval_json.h"
-#include "table.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/coverage.h"
 #include "cdkf/eval/trackeval.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
+#include "table.h"
 
 namespace cdkf::client {
 
@@ -60,8 +59,8 @@ Result<Families> ParseFamilies(const std::string& list) {
 // One class's evaluation.
 struct ClassEvaluation {
   std::string name;
-  eval::EvalSummary summary;        // when ab3dmot is asked for
-  eval::CoverageSummary coverage;   // when ab3dmot is asked for
+  eval::EvalSummary summary;         // when ab3dmot is asked for
+  eval::CoverageSummary coverage;    // when ab3dmot is asked for
   eval::TrackEvalSummary trackeval;  // when hota or identity is
 };
 
@@ -253,8 +252,8 @@ void PrintEvalNotes(const EvalArgs& args, const Families& fam, const Evaluated& 
     }
     for (const ClassEvaluation& e : ev.by_class) {
       const eval::CoverageSummary& c = e.coverage;
-      out << (several ? e.name + " " : std::string()) << "coverage "
-          << Fixed2(Percent(c.coverage)) << " % (" << c.covered << " of " << c.num_gt
+      out << (several ? e.name + " " : std::string()) << "coverage " << Fixed2(Percent(c.coverage))
+          << " % (" << c.covered << " of " << c.num_gt
           << " ground-truth boxes have a result box with 3D IoU >= " << args.iou
           << ", any id or score), mean best IoU " << Fixed2(Percent(c.mean_best_iou)) << " %\n";
     }
@@ -290,9 +289,8 @@ void PrintRecallSweep(const Evaluated& ev, const eval::EvalOptions& options, std
   char line[512];
   for (const ClassEvaluation& e : ev.by_class) {
     const eval::EvalSummary& s = e.summary;
-    out << "\nrecall sweep" << (several ? " of " + e.name : std::string()) << " ("
-        << s.sweep.size() << " of " << (options.num_sample_points - 1)
-        << " recall points reached)\n";
+    out << "\nrecall sweep" << (several ? " of " + e.name : std::string()) << " (" << s.sweep.size()
+        << " of " << (options.num_sample_points - 1) << " recall points reached)\n";
     out << " threshold   recall   sMOTA    MOTA    MOTP       TP       FP       FN     IDS"
            "  Recall    Prec      MT      ML    FRAG\n";
     for (const auto& m : s.sweep) {
@@ -320,9 +318,9 @@ void PrintEvalTable(const EvalArgs& args, const Families& fam, const eval::EvalO
     return;
   }
   const bool several = ev.by_class.size() > 1;
-  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << ev.class_list
-      << ", protocol " << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= "
-      << args.iou << ", " << ev.sequences << " sequences, " << ev.frames << " frames\n";
+  out << "CDKF-Track evaluation: class" << (several ? "es " : " ") << ev.class_list << ", protocol "
+      << args.protocol << (args.fixed ? " (fixed)" : "") << ", 3D IoU >= " << args.iou << ", "
+      << ev.sequences << " sequences, " << ev.frames << " frames\n";
   table.Print(out);
   PrintEvalNotes(args, fam, ev, out);
   if (args.per_recall && fam.hota) PrintHotaPerAlpha(ev, out);
@@ -390,9 +388,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (args.fixed) options.Fixed();
   const std::vector<std::string> classes = ClassesToEvaluate(args, *sequences);
   for (const std::string& c : classes) {
-    if (std::find_if(ev.by_class.begin(), ev.by_class.end(), [&](const ClassEvaluation& e) {
-          return e.name == c;
-        }) != ev.by_class.end()) {
+    if (std::find_if(ev.by_class.begin(), ev.by_class.end(),
+                     [&](const ClassEvaluation& e) { return e.name == c; }) != ev.by_class.end()) {
       continue;  // asked twice
     }
     Result<std::optional<ClassEvaluation>> e = EvaluateClass(*sequences, options, fam, c, err);

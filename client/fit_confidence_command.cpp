@@ -4,9 +4,8 @@
 // configuration loads ("confidence": {"model": PATH}).
 #include <cstdio>
 #include <iostream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
@@ -37,7 +36,8 @@ void RegisterFitConfidence(CLI::App& app, FitConfidenceArgs& args, int& exit_cod
   cmd->add_option("--l2", args.l2, "L2 penalty on the standardized weights (per sample)")
       ->check(CLI::Range(1e-12, 1e3))
       ->capture_default_str();
-  cmd->callback([&args, &exit_code]() { exit_code = RunFitConfidence(args, std::cout, std::cerr); });
+  cmd->callback(
+      [&args, &exit_code]() { exit_code = RunFitConfidence(args, std::cout, std::cerr); });
 }
 
 int RunFitConfidence(const FitConfidenceArgs& args, std::ostream& out, std::ostream& err) {
@@ -82,7 +82,8 @@ int RunFitConfidence(const FitConfidenceArgs& args, std::ostream& out, std::ostr
   if (!val_samples.ok()) return fail(val_samples.status());
   tracker::ConfidenceFitOptions options;
   options.l2 = args.l2;
-  Result<tracker::TrackConfidenceModel> model = tracker::FitTrackConfidence(*train_samples, options);
+  Result<tracker::TrackConfidenceModel> model =
+      tracker::FitTrackConfidence(*train_samples, options);
   if (!model.ok()) return fail(model.status().WithPrefix("--train " + args.train));
   const double base_rate = TrueRate(*train_samples);
   const tracker::ConfidenceCalibration cal_train =
@@ -97,8 +98,9 @@ int RunFitConfidence(const FitConfidenceArgs& args, std::ostream& out, std::ostr
       {"tracks_of", args.config.empty() ? "preset " + args.preset : "config " + args.config},
       {"min_iou", args.min_iou},
       {"l2", args.l2},
-      {"label", "an output track of a frame is true when it matches a ground-truth box of its "
-                "class in that frame (Hungarian on 3D IoU, IoU >= min_iou)"},
+      {"label",
+       "an output track of a frame is true when it matches a ground-truth box of its "
+       "class in that frame (Hungarian on 3D IoU, IoU >= min_iou)"},
       {"train_samples", train_samples->size()},
       {"train_true_rate", base_rate},
       {"train_log_loss", cal_train.log_loss},

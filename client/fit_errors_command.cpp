@@ -3,9 +3,8 @@
 // sequences, and writes the model file the pipeline loads ("error_model" in a configuration).
 #include <cstdio>
 #include <iostream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "cdkf/dataset/error_model_io.h"
 #include "cdkf/dataset/kitti_io.h"
@@ -64,7 +63,8 @@ Result<std::vector<std::string>> SequencesIn(const std::vector<dataset::SeqmapEn
   for (const auto& e : seqmap)
     if (e.name >= lo && e.name <= hi) out.push_back(e.name);
   if (out.empty())
-    return Status::InvalidArgument(std::string(option) + " '" + range + "': no sequence of the seqmap");
+    return Status::InvalidArgument(std::string(option) + " '" + range +
+                                   "': no sequence of the seqmap");
   return out;
 }
 
@@ -118,7 +118,8 @@ int RunFitErrors(const FitErrorsArgs& args, std::ostream& out, std::ostream& err
   if (!model.ok()) return fail(model.status());
   const auto cal_train = CalibrateErrorModel(*model, *train_samples);
   const auto cal_val = CalibrateErrorModel(*model, *val_samples);
-  const auto cal_constant = CalibrateErrorModel(ConstantOnly(*train_samples, options), *val_samples);
+  const auto cal_constant =
+      CalibrateErrorModel(ConstantOnly(*train_samples, options), *val_samples);
 
   nlohmann::ordered_json fit = {
       {"data", args.data},
@@ -156,9 +157,10 @@ int RunFitErrors(const FitErrorsArgs& args, std::ostream& out, std::ostream& err
     return 0;
   }
   out << "cdkf fit-errors: " << train_samples->size() << " matched detections on " << args.train
-      << ", " << val_samples->size() << " held out on " << args.validate << " (IoU >= "
-      << args.min_iou << ")\n";
-  out << "log sigma = a + b range + c (1 - score); l, w, h relative to the box size; NLL per sample "
+      << ", " << val_samples->size() << " held out on " << args.validate
+      << " (IoU >= " << args.min_iou << ")\n";
+  out << "log sigma = a + b range + c (1 - score); l, w, h relative to the box size; NLL per "
+         "sample "
          "(lower is better), constant = the same fit without range and score\n\n";
   PrintTable(out, *model, cal_train, cal_val, cal_constant);
   if (!args.out.empty()) out << "\nwrote " << args.out << "\n";

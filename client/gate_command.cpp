@@ -223,7 +223,7 @@ using Evaluated = dataset::EvaluatedData;
 
 int64_t IntOr(const json& j, const char* key, int64_t fallback) {
   return j.is_object() && j.contains(key) && j[key].is_number_integer() ? j[key].get<int64_t>()
-                                                                      : fallback;
+                                                                        : fallback;
 }
 double DoubleOr(const json& j, const char* key) {
   return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN;
@@ -374,8 +374,8 @@ int EvaluateFiles(const GateArgs& a, json* metrics, Evaluated* evaluated, std::s
 }
 
 // The stored evaluation of a run.
-int FetchRun(const GateArgs& a, json* metrics, Evaluated* evaluated, json* run,
-             std::string* source, std::ostream& err) {
+int FetchRun(const GateArgs& a, json* metrics, Evaluated* evaluated, json* run, std::string* source,
+             std::ostream& err) {
   if (!a.labels.empty() || !a.results.empty() || !a.seqmap.empty() || a.fixed) {
     err << kPrefix
         << "--run takes the server's stored evaluation; --labels, --seqmap, --results "
@@ -528,8 +528,8 @@ bool BaselineComparable(const GateArgs& a, const GatePlan& plan, const Evaluated
   if (differ.empty()) return true;
   const std::string list = dataset::JoinDifferences(differ);
   err << kPrefix << (a.allow_mismatch ? "warning: " : "") << "--baseline " << a.baseline
-      << " evaluated " << base_evaluated.Describe() << ", this evaluation "
-      << evaluated.Describe() << " (baseline vs now: " << list << ")"
+      << " evaluated " << base_evaluated.Describe() << ", this evaluation " << evaluated.Describe()
+      << " (baseline vs now: " << list << ")"
       << (a.allow_mismatch ? "; compared anyway (--allow-mismatch)"
                            : ": not comparable; evaluate both the same way, or give "
                              "--allow-mismatch to compare anyway")
@@ -602,8 +602,7 @@ struct Gated {
 };
 
 // The JSON report (schema/json/gate.schema.json).
-json GateReportJson(const GateArgs& a, const GatePlan& plan, const Gated& g,
-                    const GateResult& r) {
+json GateReportJson(const GateArgs& a, const GatePlan& plan, const Gated& g, const GateResult& r) {
   json m = json::object();
   for (const MetricInfo& mi : kMetrics)
     m[mi.key] = g.metrics.contains(mi.key) ? g.metrics[mi.key] : json(nullptr);
@@ -614,8 +613,9 @@ json GateReportJson(const GateArgs& a, const GatePlan& plan, const Gated& g,
     one["kind"] = c.kind;
     one["metric"] = c.metric;
     const MetricInfo* info = FindMetric(c.metric);
-    one["value"] = info != nullptr ? NumberJson(c.value, *info)
-                                   : std::isfinite(c.value) ? json(c.value) : json(nullptr);
+    one["value"] = info != nullptr          ? NumberJson(c.value, *info)
+                   : std::isfinite(c.value) ? json(c.value)
+                                            : json(nullptr);
     one["outcome"] = OutcomeName(c.outcome);
     one["message"] = c.message;
     cj.push_back(one);
@@ -640,8 +640,8 @@ json GateReportJson(const GateArgs& a, const GatePlan& plan, const Gated& g,
 
 // Prints or writes the JSON report (--json) and writes the JUnit report (--junit). kExitOk, or
 // kExitUsage after printing why a file could not be written.
-int WriteGateReports(const GateArgs& a, const GatePlan& plan, const Gated& g,
-                     const GateResult& r, std::ostream& out, std::ostream& err) {
+int WriteGateReports(const GateArgs& a, const GatePlan& plan, const Gated& g, const GateResult& r,
+                     std::ostream& out, std::ostream& err) {
   if (!a.json.empty()) {
     const json report = GateReportJson(a, plan, g, r);
     if (a.json == "-") {

@@ -6,16 +6,16 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <variant>
 
-#include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/bounded_json.h"
+#include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/evaluated_data.h"
-#include "cdkf/dataset/paired_bootstrap.h"
 #include "cdkf/dataset/kitti_io.h"
+#include "cdkf/dataset/paired_bootstrap.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/protocol/run_query.h"
@@ -212,8 +212,9 @@ void AddHistoryOptions(CLI::App* cmd, ServiceArgs& a, bool reads) {
 // cdkf runs: the filters, the order, the page and the columns of the listing.
 void RegisterRuns(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* runs = app.add_subcommand(
-      "runs", "List stored runs: filter by name, preset, status, time, data set, tag, metric or "
-              "configuration; sort; page");
+      "runs",
+      "List stored runs: filter by name, preset, status, time, data set, tag, metric or "
+      "configuration; sort; page");
   runs->add_option("--name", a.name, "Keep runs whose name contains this");
   runs->add_option("--preset", a.preset_filter, "Keep runs of this preset");
   runs->add_option("--since", a.since,
@@ -270,8 +271,9 @@ void RegisterRuns(CLI::App& app, ServiceArgs& a, int& exit_code) {
 // cdkf compare: the runs (or a sweep's group), the bootstrap and the data check.
 void RegisterCompare(CLI::App& app, ServiceArgs& a, int& exit_code) {
   CLI::App* compare = app.add_subcommand(
-      "compare", "Runs' metrics side by side, each against the first, with a paired-bootstrap "
-                 "interval per difference: better / worse only where it excludes 0, else ~");
+      "compare",
+      "Runs' metrics side by side, each against the first, with a paired-bootstrap "
+      "interval per difference: better / worse only where it excludes 0, else ~");
   compare->add_option("runs", a.run_ids, "Run ids, two or more; the first is the baseline")
       ->expected(0, 64)
       ->check(CLI::PositiveNumber);
@@ -286,11 +288,13 @@ void RegisterCompare(CLI::App& app, ServiceArgs& a, int& exit_code) {
                    ? std::string()
                    : "unknown metric '" + v + "' (one of " + dataset::MetricList() + ")";
       });
-  compare->add_option("--bootstrap", a.bootstrap,
-                      "Resamples of the sequences for the intervals (paired bootstrap)")
+  compare
+      ->add_option("--bootstrap", a.bootstrap,
+                   "Resamples of the sequences for the intervals (paired bootstrap)")
       ->check(CLI::Range(1, dataset::kMaxResamples));
-  compare->add_option("--seed", a.bootstrap_seed, "Seed of the resamples (the same seed, the "
-                                                  "same intervals)");
+  compare->add_option("--seed", a.bootstrap_seed,
+                      "Seed of the resamples (the same seed, the "
+                      "same intervals)");
   compare->add_option("--confidence", a.confidence, "Coverage of the intervals, in (0, 1)");
   compare->add_flag("--allow-different-data", a.allow_different_data,
                     "Compare runs whose evaluated data differ (sequences, frames, ground-truth "
@@ -311,8 +315,9 @@ void RegisterSummaryAndShow(CLI::App& app, ServiceArgs& a, int& exit_code) {
   summary->callback([&] { exit_code = RunSummary(a, std::cout, std::cerr); });
 
   CLI::App* show = app.add_subcommand(
-      "show", "A run's whole record: configuration, data set, the server's and the client's "
-              "builds, the source under test, the weights' SHA-256, tags, note and metrics");
+      "show",
+      "A run's whole record: configuration, data set, the server's and the client's "
+      "builds, the source under test, the weights' SHA-256, tags, note and metrics");
   show->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   AddHistoryOptions(show, a, true);
   show->callback([&] { exit_code = RunShow(a, std::cout, std::cerr); });
@@ -338,8 +343,8 @@ void RegisterTracksAndExport(CLI::App& app, ServiceArgs& a, int& exit_code) {
 
 // cdkf tag and delete: changes, on the server only.
 void RegisterRunChanges(CLI::App& app, ServiceArgs& a, int& exit_code) {
-  CLI::App* tag = app.add_subcommand(
-      "tag", "Set or remove a run's tags and note (a run this user submitted)");
+  CLI::App* tag =
+      app.add_subcommand("tag", "Set or remove a run's tags and note (a run this user submitted)");
   tag->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   tag->add_option("tags", a.tags, "Tags KEY=VALUE to set (KEY= for an empty value)");
   tag->add_option("--remove", a.remove_tags, "Remove this tag (repeatable)");
@@ -351,8 +356,9 @@ void RegisterRunChanges(CLI::App& app, ServiceArgs& a, int& exit_code) {
   });
 
   CLI::App* del = app.add_subcommand(
-      "delete", "Delete a run that is not running, with its frames, tracks and evaluation (a run "
-                "this user submitted)");
+      "delete",
+      "Delete a run that is not running, with its frames, tracks and evaluation (a run "
+      "this user submitted)");
   del->add_option("run", a.run_id, "Run id")->required()->check(CLI::PositiveNumber);
   AddHistoryOptions(del, a, false);
   del->callback([&] { exit_code = RunDelete(a, std::cout, std::cerr); });
@@ -616,13 +622,13 @@ std::string WeightsOf(const json& config) {
   const json& tracker = Part(config, "tracker");
   std::string weights;
   if (tracker.contains("weights_sha256")) {
-    weights = "tracker " + Printable(TextOf(tracker, "weights"), 256) + " sha256:" +
-              Printable(TextOf(tracker, "weights_sha256"), 64);
+    weights = "tracker " + Printable(TextOf(tracker, "weights"), 256) +
+              " sha256:" + Printable(TextOf(tracker, "weights_sha256"), 64);
   }
   if (config.contains("error_model_sha256")) {
     weights += (weights.empty() ? "" : ", ") + std::string("error model ") +
-               Printable(TextOf(config, "error_model"), 256) + " sha256:" +
-               Printable(TextOf(config, "error_model_sha256"), 64);
+               Printable(TextOf(config, "error_model"), 256) +
+               " sha256:" + Printable(TextOf(config, "error_model_sha256"), 64);
   }
   return weights;
 }
@@ -751,8 +757,8 @@ int GroupRuns(const ServiceArgs& a, std::vector<int64_t>* ids, std::ostream& out
 
 // The summaries of the runs, each with metrics. The exit code: kExitOk, or a failure's after
 // printing why.
-int FetchCompared(History& history, const std::vector<int64_t>& ids,
-                  std::vector<ComparedRun>* runs, std::ostream& err) {
+int FetchCompared(History& history, const std::vector<int64_t>& ids, std::vector<ComparedRun>* runs,
+                  std::ostream& err) {
   for (int64_t id : ids) {
     Result<protocol::SummaryReply> reply = history.Summary(id);
     if (!reply.ok()) return Fail(err, "compare", reply.status());
@@ -781,8 +787,7 @@ std::optional<DataDifferences> CheckSameData(const ServiceArgs& a, const std::ve
                                              const std::vector<ComparedRun>& runs,
                                              std::ostream& err) {
   auto data_of = [](const ComparedRun& s) {
-    return dataset::EvaluatedOfStored(s.evaluation, s.reply.run.info.protocol,
-                                      s.reply.run.frames);
+    return dataset::EvaluatedOfStored(s.evaluation, s.reply.run.info.protocol, s.reply.run.frames);
   };
   const dataset::EvaluatedData base_data = data_of(runs.front());
   DataDifferences result;
@@ -823,8 +828,7 @@ struct Pairing {
 // the families' verdicts (which headline metrics say better, worse, ~, and whether they
 // disagree), into entry[...][p].
 void CompareInProtocol(const ComparedRun& base, const ComparedRun& s, bool pair, const char* p,
-                       const Pairing& pairing, const dataset::BootstrapOptions& boot,
-                       json* entry) {
+                       const Pairing& pairing, const dataset::BootstrapOptions& boot, json* entry) {
   json d = json::object(), in = json::object(), mk = json::object();
   for (const dataset::MetricInfo& m : dataset::kSummaryMetrics) {
     const json va = OverallOf(base, p).value(m.key, json(nullptr));
@@ -837,14 +841,14 @@ void CompareInProtocol(const ComparedRun& base, const ComparedRun& s, bool pair,
       const json& per_b = Part(s.evaluation, "per_sequence");
       Result<dataset::DeltaInterval> ci = dataset::PairedBootstrap(
           dataset::SequenceValuesOf(per_a, pairing.sequences, p, m),
-          dataset::SequenceValuesOf(per_b, pairing.sequences, p, m), r.combine,
-          pairing.resamples, boot.confidence, vb.get<double>() - va.get<double>());
+          dataset::SequenceValuesOf(per_b, pairing.sequences, p, m), r.combine, pairing.resamples,
+          boot.confidence, vb.get<double>() - va.get<double>());
       if (ci.ok()) in[m.key] = {Round2(ci->low), Round2(ci->high)};
     }
     mk[m.key] = Mark(d[m.key], in[m.key], m);
   }
-  json families = {{"better", json::array()}, {"worse", json::array()},
-                   {"within_noise", json::array()}};
+  json families = {
+      {"better", json::array()}, {"worse", json::array()}, {"within_noise", json::array()}};
   for (const char* key : kFamilyHeadlines) {
     const std::string mark = mk[key].get<std::string>();
     const char* label = dataset::FindMetric(key)->label;
@@ -868,13 +872,15 @@ json Comparison(const ServiceArgs& a, const std::vector<int64_t>& ids,
   json result = {{"baseline", ids.front()}, {"runs", json::array()}};
   for (const ComparedRun& s : runs) {
     const bool pair = pairing.Paired(s);
-    json entry = {{"run", ReplyJson(s.reply)["run"]}, {"evaluation", s.evaluation},
-                  {"delta", json::object()},          {"interval", json::object()},
-                  {"mark", json::object()},           {"families", json::object()},
+    json entry = {{"run", ReplyJson(s.reply)["run"]},
+                  {"evaluation", s.evaluation},
+                  {"delta", json::object()},
+                  {"interval", json::object()},
+                  {"mark", json::object()},
+                  {"families", json::object()},
                   {"paired", pair}};
     for (eval::Protocol protocol : eval::kReportedProtocols) {
-      CompareInProtocol(runs.front(), s, pair, eval::ProtocolName(protocol), pairing, boot,
-                        &entry);
+      CompareInProtocol(runs.front(), s, pair, eval::ProtocolName(protocol), pairing, boot, &entry);
     }
     result["runs"].push_back(std::move(entry));
   }
@@ -960,9 +966,8 @@ void PrintDisagreements(const std::vector<int64_t>& ids, const json& result, con
     const json& f = result["runs"][i]["families"][p];
     if (!f["disagree"].get<bool>()) continue;
     out << "metric families disagree, run " << ids[i] << " vs " << ids[0] << " (" << p
-        << "): " << names(f["better"]) << (f["better"].size() > 1 ? " say" : " says")
-        << " better; " << names(f["worse"]) << (f["worse"].size() > 1 ? " say" : " says")
-        << " worse";
+        << "): " << names(f["better"]) << (f["better"].size() > 1 ? " say" : " says") << " better; "
+        << names(f["worse"]) << (f["worse"].size() > 1 ? " say" : " says") << " worse";
     if (!f["within_noise"].empty()) out << "; " << names(f["within_noise"]) << ": ~";
     out << "\n";
   }
@@ -1197,8 +1202,8 @@ int RunDelete(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   std::unique_ptr<Session> session = Connect(a, err, "delete", &code);
   if (!session) return code;
   protocol::DeleteRunReply reply;
-  code = Ask(*session, protocol::DeleteRunRequest{a.run_id, LoadCredential(a, a.run_id)},
-             "delete", &reply, err);
+  code = Ask(*session, protocol::DeleteRunRequest{a.run_id, LoadCredential(a, a.run_id)}, "delete",
+             &reply, err);
   if (code != kExitOk) return code;
   ForgetCredential(a, a.run_id);
   if (a.json) {

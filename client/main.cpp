@@ -1,10 +1,9 @@
 // cdkf: the CDKF-Track command-line client.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <iostream>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "cdkf/version.h"
 #include "commands.h"

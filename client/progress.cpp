@@ -1,7 +1,8 @@
 #include "progress.h"
 
-#include <cstdio>
 #include <unistd.h>
+
+#include <cstdio>
 
 namespace cdkf::client {
 
@@ -16,8 +17,7 @@ Progress::Progress(std::string label, int64_t total, std::string unit)
 Progress::~Progress() { Finish(); }
 
 double Progress::Rate() const {
-  const double s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   return s > 0 ? static_cast<double>(done_) / s : 0.0;
 }
 

@@ -173,8 +173,7 @@ Result<bool> UseRunInputs(History& history, int64_t id, ReportRun* run, std::ost
   for (const Sequence& s : run->seqs) {
     Result<std::vector<storage::FrameInput>> frames = history.Inputs(id, s.entry.name);
     if (!frames.ok()) {
-      err << kPrefix << "warning: run " << id << "'s stored inputs: "
-          << frames.status().message()
+      err << kPrefix << "warning: run " << id << "'s stored inputs: " << frames.status().message()
           << "; its page has no ground truth or detections (give --det, --labels, --seqmap)\n";
       return false;
     }
@@ -248,8 +247,8 @@ Result<size_t> WritePages(const ReportArgs& a, std::vector<ReportRun>& runs,
   for (const ReportRun& run : runs) {
     Output o{out_dir / run.folder, {}};
     fs::create_directories(o.dir, ec);
-    CDKF_RETURN_IF_ERROR(WriteRunPage(a, run, frames, "CDKF-Track report: " + run.name,
-                                      "../../index.html", &o));
+    CDKF_RETURN_IF_ERROR(
+        WriteRunPage(a, run, frames, "CDKF-Track report: " + run.name, "../../index.html", &o));
     plots += o.svgs.size();
   }
   std::string names_list;

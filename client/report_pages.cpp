@@ -328,7 +328,6 @@ std::string MetricsCharts(const std::vector<const ReportRun*>& runs, const std::
   return html;
 }
 
-
 // The class names, comma-separated.
 std::string ClassNames(const std::vector<std::string>& classes) {
   std::string names;

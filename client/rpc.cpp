@@ -1,12 +1,12 @@
 #include "rpc.h"
 
-#include "cdkf/protocol/announcement.h"
-
 #include <unistd.h>
 
 #include <algorithm>
 #include <map>
 #include <random>
+
+#include "cdkf/protocol/announcement.h"
 
 namespace cdkf::client {
 
@@ -224,10 +224,10 @@ Result<transport::Reply> Session::CallAwaiting(
   if (Status s = requests_->Write(request); !s.ok()) return Status::IoError(s.message());
   const Clock::time_point sent = Clock::now();
   Clock::time_point next_probe = sent + timeout_;
-  Clock::time_point answered = sent;   // the last answer of a probe
-  int unanswered = 0;                  // probes in a row without an answer
-  int64_t probe_id = -1;               // the probe in flight
-  std::vector<std::string> tried;      // servers a probe went to without an answer
+  Clock::time_point answered = sent;  // the last answer of a probe
+  int unanswered = 0;                 // probes in a row without an answer
+  int64_t probe_id = -1;              // the probe in flight
+  std::vector<std::string> tried;     // servers a probe went to without an answer
   while (true) {
     if (cancel_ != nullptr && cancel_->load()) return Status::IoError("interrupted");
     const Clock::time_point now = Clock::now();
@@ -248,9 +248,8 @@ Result<transport::Reply> Session::CallAwaiting(
       next_probe = now + timeout_;
       if (on_wait) on_wait(std::chrono::duration<double>(now - sent).count());
     }
-    auto got = replies_->Take(16, std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                      std::min(next_probe - now, std::chrono::nanoseconds(
-                                                                     100'000'000))));
+    auto got = replies_->Take(16, std::chrono::duration_cast<std::chrono::nanoseconds>(std::min(
+                                      next_probe - now, std::chrono::nanoseconds(100'000'000))));
     if (!got.ok()) continue;
     for (size_t i = 0; i < got->samples.size(); ++i) {
       transport::Reply& r = got->samples[i];

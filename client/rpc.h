@@ -66,15 +66,15 @@ class Session {
       const std::function<Status(const protocol::ReplyOf<Probe>&)>& still_working,
       const std::function<void(double)>& on_wait) {
     CDKF_ASSIGN_OR_RETURN(transport::Reply reply,
-                          CallAwaiting(protocol::EncodeRequest(request),
-                                       protocol::EncodeRequest(probe),
-                                       [&](const transport::Reply& r) -> Status {
-                                         CDKF_ASSIGN_OR_RETURN(
-                                             protocol::ReplyOf<Probe> p,
-                                             protocol::DecodeReply<protocol::ReplyOf<Probe>>(r));
-                                         return still_working(p);
-                                       },
-                                       on_wait));
+                          CallAwaiting(
+                              protocol::EncodeRequest(request), protocol::EncodeRequest(probe),
+                              [&](const transport::Reply& r) -> Status {
+                                CDKF_ASSIGN_OR_RETURN(
+                                    protocol::ReplyOf<Probe> p,
+                                    protocol::DecodeReply<protocol::ReplyOf<Probe>>(r));
+                                return still_working(p);
+                              },
+                              on_wait));
     return protocol::DecodeReply<protocol::ReplyOf<Request>>(reply);
   }
   Result<transport::Reply> CallAwaiting(transport::Request request, transport::Request probe,

@@ -15,12 +15,11 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config.h"
@@ -68,9 +67,8 @@ Outcome SubmitOne(Session& session, const protocol::BeginRunRequest& begin,
       session.Stream(protocol::CutIntoBatches(std::move(frames), a.batch_frames, 0, o.run),
                      a.window, [](const protocol::BatchAck&, size_t) {});
   if (!streamed.ok()) {
-    (void)session.Ask(protocol::AbortRequest{o.run, "cdkf sweep gave up: " +
-                                                        streamed.message().substr(0, 200),
-                                             begun->credential});
+    (void)session.Ask(protocol::AbortRequest{
+        o.run, "cdkf sweep gave up: " + streamed.message().substr(0, 200), begun->credential});
     o.error = streamed.message();
     return o;
   }
@@ -210,14 +208,13 @@ std::optional<std::vector<Outcome>> SubmitAll(const SweepArgs& s, const SweepInp
   for (std::unique_ptr<Session>& session : sessions) {
     workers.emplace_back([&, session = session.get()] {
       for (size_t i = next++; i < points.size(); i = next++) {
-        outcomes[i] = SubmitOne(*session, BeginOfPoint(s, in, i), in.frames, s.service, err,
-                                &print_mu);
+        outcomes[i] =
+            SubmitOne(*session, BeginOfPoint(s, in, i), in.frames, s.service, err, &print_mu);
         std::lock_guard<std::mutex> l(print_mu);
         std::string why;
         err << "cdkf sweep: " << ++done << "/" << points.size() << " run " << outcomes[i].run
             << " (" << Printable(points[i].label) << "): "
-            << (!outcomes[i].error.empty()
-                    ? "failed: " + outcomes[i].error
+            << (!outcomes[i].error.empty() ? "failed: " + outcomes[i].error
                 : NotEvaluated(outcomes[i].evaluation, &why)
                     ? "not evaluated (" + why + ")"
                     : "sAMOTA " + Number(MetricsOf(outcomes[i].evaluation, s.protocol), "samota"))
@@ -279,10 +276,10 @@ void PrintSweepTable(const SweepArgs& s, const SweepInputs& in, const std::strin
     std::vector<std::string> cells = {std::to_string(o.run)};
     for (std::string& c : MetricCells(MetricsOf(o.evaluation, s.protocol)))
       cells.push_back(std::move(c));
-    cells.push_back(Printable(in.points[i].label) +
-                    (!o.error.empty()                   ? "  (failed)"
-                     : NotEvaluated(o.evaluation, &why) ? "  (not evaluated: no ground truth)"
-                                                        : ""));
+    cells.push_back(Printable(in.points[i].label) + (!o.error.empty() ? "  (failed)"
+                                                     : NotEvaluated(o.evaluation, &why)
+                                                         ? "  (not evaluated: no ground truth)"
+                                                         : ""));
     table.Add(std::move(cells));
   }
   table.Print(out);
@@ -326,11 +323,14 @@ void RegisterSweep(CLI::App& app, SweepArgs& s, int& exit_code) {
   cmd->add_option("--det", s.service.det, "Agent detections NAME=DIR (repeatable; ego first)")
       ->required();
   cmd->add_option("--labels", s.service.labels, "Ground-truth label folder")->required();
-  cmd->add_option("--seqmap", s.service.seqmap, "Seqmap file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--seqmap", s.service.seqmap, "Seqmap file")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("--name", s.service.name, "Prefix of the runs' names")->required();
   cmd->add_option("--parallel", s.parallel, "Runs submitted at once")->check(CLI::Range(1, 64));
   cmd->add_option("--protocol", s.protocol, "Protocol of the table: 3d or ab3dmot");
-  cmd->add_option("--batch", s.service.batch_frames, "Frames per batch")->check(CLI::Range(1, 4096));
+  cmd->add_option("--batch", s.service.batch_frames, "Frames per batch")
+      ->check(CLI::Range(1, 4096));
   cmd->add_option("--window", s.service.window, "Batches in flight per run")
       ->check(CLI::Range(1, 256));
   cmd->add_flag("--json", s.service.json, "Print JSON instead of a table");

@@ -5,12 +5,11 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/eval_json.h"
 
@@ -21,7 +20,8 @@ namespace cdkf::client {
 // spreadsheets show as text (OWASP's advice); a number such as -1.5 or +7.36, and a lone "-"
 // (no value), stay as they are.
 inline std::string NeutralizedCsvCell(const std::string& cell) {
-  if (cell.size() < 2 || std::string_view("=+-@\t\r").find(cell.front()) == std::string_view::npos) {
+  if (cell.size() < 2 ||
+      std::string_view("=+-@\t\r").find(cell.front()) == std::string_view::npos) {
     return cell;
   }
   char* end = nullptr;

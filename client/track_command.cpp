@@ -75,13 +75,15 @@ void AppendStageLines(int frame, const std::vector<tracker::Detection>& boxes, i
 tracker::StepObserver StageWriter(int first_frame, StageTexts* stages) {
   std::array<int, kNumStages> stage_id;
   stage_id.fill(1);
-  return [first_frame, stages, stage_id](size_t f, const tracker::PerClassPipeline& pipeline) mutable {
-    const int frame = first_frame + static_cast<int>(f);
-    AppendStageLines(frame, pipeline.last_projected(), &stage_id[kProjected], &(*stages)[kProjected]);
-    AppendStageLines(frame, pipeline.last_refined(), &stage_id[kRefined], &(*stages)[kRefined]);
-    AppendStageLines(frame, pipeline.last_measurements(), &stage_id[kRepresentatives],
-                     &(*stages)[kRepresentatives]);
-  };
+  return
+      [first_frame, stages, stage_id](size_t f, const tracker::PerClassPipeline& pipeline) mutable {
+        const int frame = first_frame + static_cast<int>(f);
+        AppendStageLines(frame, pipeline.last_projected(), &stage_id[kProjected],
+                         &(*stages)[kProjected]);
+        AppendStageLines(frame, pipeline.last_refined(), &stage_id[kRefined], &(*stages)[kRefined]);
+        AppendStageLines(frame, pipeline.last_measurements(), &stage_id[kRepresentatives],
+                         &(*stages)[kRepresentatives]);
+      };
 }
 
 Status CreateFolder(const std::filesystem::path& dir) {
@@ -117,9 +119,9 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
       total += boxes;
       if (static_cast<int64_t>(boxes) > max_boxes) {
         return Status::InvalidArgument("sequence " + e.name + " frame " +
-                                       std::to_string(e.first + f) + ": " +
-                                       std::to_string(boxes) + " detections, the limit is " +
-                                       std::to_string(max_boxes) + " (--max-boxes)");
+                                       std::to_string(e.first + f) + ": " + std::to_string(boxes) +
+                                       " detections, the limit is " + std::to_string(max_boxes) +
+                                       " (--max-boxes)");
       }
     }
     if (total == 0) {
@@ -191,9 +193,8 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
     out << dataset::ConfigReference();
     return 0;
   }
-  Result<tracker::CdkfParams> params = args.config.empty()
-                                           ? dataset::PresetByName(args.preset)
-                                           : dataset::LoadConfigFile(args.config);
+  Result<tracker::CdkfParams> params = args.config.empty() ? dataset::PresetByName(args.preset)
+                                                           : dataset::LoadConfigFile(args.config);
   if (!params.ok()) {
     err << "cdkf track: " << params.status().message() << "\n";
     return 2;
@@ -227,15 +228,16 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   if (args.mode == "aggregate" || agents->size() == 1) {
     groups.push_back({*agents, args.out});
   } else {
-    for (const AgentInput& a : *agents) groups.push_back({{a}, std::filesystem::path(args.out) / a.name});
+    for (const AgentInput& a : *agents)
+      groups.push_back({{a}, std::filesystem::path(args.out) / a.name});
   }
   int64_t total_frames = 0;
   for (const auto& e : *seqmap) total_frames += e.num_frames();
   Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
   int64_t lines = 0;
   for (const auto& [group, dir] : groups) {
-    Status st = TrackGroup(group, *seqmap, *params, dir, args.dump_stages, args.max_boxes,
-                           progress, &lines, err);
+    Status st = TrackGroup(group, *seqmap, *params, dir, args.dump_stages, args.max_boxes, progress,
+                           &lines, err);
     if (!st.ok()) {
       progress.Finish();
       err << "cdkf track: " << st.message() << "\n";
@@ -244,10 +246,9 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   }
   progress.Finish();
   out << "cdkf track: " << (args.config.empty() ? "preset " + args.preset : "config " + args.config)
-      << ", mode " << args.mode << ", "
-      << seqmap->size() << " sequences, " << total_frames * static_cast<int64_t>(groups.size())
-      << " frames, " << lines << " result lines, " << static_cast<int64_t>(progress.Rate())
-      << " frames/s -> " << args.out
+      << ", mode " << args.mode << ", " << seqmap->size() << " sequences, "
+      << total_frames * static_cast<int64_t>(groups.size()) << " frames, " << lines
+      << " result lines, " << static_cast<int64_t>(progress.Rate()) << " frames/s -> " << args.out
       << (args.dump_stages.empty() ? "" : " (stages -> " + args.dump_stages + ")") << "\n";
   return 0;
 }

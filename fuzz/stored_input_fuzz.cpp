@@ -70,9 +70,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     CDKF_FUZZ_CHECK(want.size() == sorted.size(), "rows lost on the way back");
     for (size_t i = 0; i < want.size(); ++i) {
       const storage::TrackRow s = storage::StoredTrack(sorted[i]);
-      CDKF_FUZZ_CHECK(want[i].frame == s.frame && want[i].track_id == s.track_id &&
-                          want[i].type == s.type,
-                      "a row changed on the way back");
+      CDKF_FUZZ_CHECK(
+          want[i].frame == s.frame && want[i].track_id == s.track_id && want[i].type == s.type,
+          "a row changed on the way back");
     }
   }
   Result<std::vector<storage::FrameInput>> legacy = storage::DecodeLegacyFrames(all);

@@ -3,12 +3,12 @@
 // CAP_SYS_ADMIN): such tests skip with that message.
 #pragma once
 
+#include <sys/mount.h>
+
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <string>
-
-#include <sys/mount.h>
 
 namespace cdkf::testing {
 

@@ -18,7 +18,8 @@ using filter::kYaw;
 constexpr double kPi = std::numbers::pi;
 
 torch::Tensor Scale() {
-  return torch::tensor(std::vector<float>(filter::kFeatureScale.begin(), filter::kFeatureScale.end()));
+  return torch::tensor(
+      std::vector<float>(filter::kFeatureScale.begin(), filter::kFeatureScale.end()));
 }
 
 // Wraps the yaw column of a [B, 7] difference to (-pi, pi].
@@ -122,11 +123,13 @@ torch::Tensor UnrolledLoss(LearnedKfNet& net, const WindowBatch& b, torch::Tenso
       const int64_t a = n - 1 - k, c = n - 2 - k;
       parts.push_back(c < 0 ? torch::zeros({B, kStateDim}) : WrapYaw(posts[a] - posts[c]) / scale);
     }
-    const torch::Tensor v = n >= 2 ? WrapYaw(posts.back() - posts.front()) / static_cast<double>(n - 1)
-                                   : torch::zeros({B, kStateDim});
+    const torch::Tensor v = n >= 2
+                                ? WrapYaw(posts.back() - posts.front()) / static_cast<double>(n - 1)
+                                : torch::zeros({B, kStateDim});
     parts.push_back(v / scale);
     parts.push_back(WrapYaw(posts.back() - last_prior) / scale);
-    parts.push_back(torch::full({B, 1}, static_cast<float>(std::min<int64_t>(n, kHistory)) / kHistory));
+    parts.push_back(
+        torch::full({B, 1}, static_cast<float>(std::min<int64_t>(n, kHistory)) / kHistory));
     const torch::Tensor dx = net->Residual(torch::cat(parts, 1));
     torch::Tensor prior = posts.back() + beta.unsqueeze(1) * (v + dx * scale);  // Eq. (2)
     prior = WrapYaw(prior);

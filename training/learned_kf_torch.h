@@ -36,7 +36,8 @@ WindowBatch MakeWindows(const std::vector<dataset::TrajectorySample>& samples, i
 // Runs the filter over the windows; returns the mean L1 loss of priors and posteriors (summed
 // over the 7 components; yaw modulo pi) and, if given, the per-component mean absolute errors of
 // the priors [7] (one-step prediction errors).
-torch::Tensor UnrolledLoss(LearnedKfNet& net, const WindowBatch& b, torch::Tensor* prior_mae = nullptr);
+torch::Tensor UnrolledLoss(LearnedKfNet& net, const WindowBatch& b,
+                           torch::Tensor* prior_mae = nullptr);
 
 // Conversions between the torch module and the plain weights struct.
 filter::LearnedKfWeights ToWeights(LearnedKfNet& net);

@@ -1,9 +1,10 @@
 // The Eigen forward pass of the learned filter equals libtorch's on the same weights, and a few
 // training steps lower the loss. Built only where libtorch is installed.
+#include "learned_kf_torch.h"
+
 #include <gtest/gtest.h>
 
 #include "cdkf/filter/learned_kf.h"
-#include "learned_kf_torch.h"
 
 namespace cdkf::training {
 namespace {

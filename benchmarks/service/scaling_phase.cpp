@@ -87,8 +87,8 @@ CommitAlone MeasureCommitAlone(const Bench& b, int writers) {
         if (!id.ok()) Die(id.status().ToString());
         for (size_t i = 0; i < b.rows.size(); ++i) {
           const auto t = Clock::now();
-          auto done = store.CommitBatch(*id, static_cast<int64_t>(i), b.rows[i],
-                                        &b.payload.encoded[i]);
+          auto done =
+              store.CommitBatch(*id, static_cast<int64_t>(i), b.rows[i], &b.payload.encoded[i]);
           if (!done.ok()) Die(done.status().ToString());
           ms[w].push_back(Ms(Clock::now() - t));
         }
@@ -130,10 +130,10 @@ ServiceRun MeasureService(const Bench& b, const std::string& label, const std::s
   for (int s = 0; s < servers; ++s) {
     const std::string name = "scaling-" + std::to_string(index) + "-" + std::to_string(s);
     const std::string log = (b.tmp / (name + ".log")).string();
-    std::vector<std::string> args = {"--db",      (b.tmp / (name + ".sqlite")).string(),
-                                     "--domain",  std::to_string(b.o.domain),
+    std::vector<std::string> args = {"--db",        (b.tmp / (name + ".sqlite")).string(),
+                                     "--domain",    std::to_string(b.o.domain),
                                      "--partition", dds.partition,
-                                     "--workers", std::to_string(b.o.workers)};
+                                     "--workers",   std::to_string(b.o.workers)};
     if (!store.empty()) args.insert(args.end(), {"--store", store, "--shared"});
     if (!b.o.dds_config.empty()) args.insert(args.end(), {"--dds-config", b.o.dds_config});
     children.push_back(std::make_unique<ChildProcess>(b.o.server, args, log, log));
@@ -163,9 +163,12 @@ ServiceRun MeasureService(const Bench& b, const std::string& label, const std::s
 }
 
 json ToJson(const CommitAlone& c) {
-  return {{"writers", c.writers},         {"frames", c.frames},
-          {"wall_s", c.wall_s},           {"frames_per_s", c.fps},
-          {"pg_cpu_ms_per_frame", c.pg_cpu_ms}, {"client_cpu_ms_per_frame", c.client_cpu_ms},
+  return {{"writers", c.writers},
+          {"frames", c.frames},
+          {"wall_s", c.wall_s},
+          {"frames_per_s", c.fps},
+          {"pg_cpu_ms_per_frame", c.pg_cpu_ms},
+          {"client_cpu_ms_per_frame", c.client_cpu_ms},
           {"commit_ms", ToJson(c.commit)}};
 }
 
@@ -174,15 +177,17 @@ json ToJson(const CommitAlone& c) {
 int RunScaling(Bench& b, int max_servers, const json& machine) {
   if (b.o.server_store.empty()) Die("--scaling needs --server-store postgresql://...");
   const int cores = static_cast<int>(std::thread::hardware_concurrency());
-  std::printf("Scaling: 1 server on SQLite against 1..%d servers sharing %s (--shared); %d "
-              "clients, window %d, %d runs each; this machine has %d cores for every part\n\n",
-              max_servers, server::PostgresStoreName(b.o.server_store).c_str(), b.o.clients,
-              b.o.window, b.o.repeat, cores);
+  std::printf(
+      "Scaling: 1 server on SQLite against 1..%d servers sharing %s (--shared); %d "
+      "clients, window %d, %d runs each; this machine has %d cores for every part\n\n",
+      max_servers, server::PostgresStoreName(b.o.server_store).c_str(), b.o.clients, b.o.window,
+      b.o.repeat, cores);
   WarmUpInProcess(b);  // the rows the commit-alone writers commit
 
-  std::printf("Commit alone (RunStore::CommitBatch of the payload's batches, one connection per "
-              "writer):\n  writers  frames/s  commit p50 ms  p99 ms  PostgreSQL CPU ms/frame  "
-              "writer CPU ms/frame\n");
+  std::printf(
+      "Commit alone (RunStore::CommitBatch of the payload's batches, one connection per "
+      "writer):\n  writers  frames/s  commit p50 ms  p99 ms  PostgreSQL CPU ms/frame  "
+      "writer CPU ms/frame\n");
   std::vector<CommitAlone> alone;
   for (int w = 1; w <= max_servers; ++w) {
     alone.push_back(MeasureCommitAlone(b, w));
@@ -192,20 +197,21 @@ int RunScaling(Bench& b, int max_servers, const json& machine) {
     std::fflush(stdout);
   }
 
-  std::printf("\nService (%d clients, window %d):\n  configuration           frames/s  batch "
-              "p50 ms  p99 ms  CPU ms/frame: servers  PostgreSQL  clients\n",
-              b.o.clients, b.o.window);
+  std::printf(
+      "\nService (%d clients, window %d):\n  configuration           frames/s  batch "
+      "p50 ms  p99 ms  CPU ms/frame: servers  PostgreSQL  clients\n",
+      b.o.clients, b.o.window);
   std::vector<ServiceRun> runs;
   runs.push_back(MeasureService(b, "SQLite, 1 server", "", 1, 0));
   for (int n = 1; n <= max_servers; ++n) {
-    runs.push_back(MeasureService(b, "PostgreSQL, " + std::to_string(n) + " server" +
-                                         (n > 1 ? "s" : ""),
-                                  b.o.server_store, n, n));
+    runs.push_back(
+        MeasureService(b, "PostgreSQL, " + std::to_string(n) + " server" + (n > 1 ? "s" : ""),
+                       b.o.server_store, n, n));
   }
   for (const ServiceRun& r : runs) {
     std::printf("  %-22s  %8.0f  %12.2f  %6.2f  %20.3f  %10.3f  %7.3f\n", r.label.c_str(),
-                r.phase.fps, r.phase.latency.p50, r.phase.latency.p99, r.server_cpu_ms,
-                r.pg_cpu_ms, r.client_cpu_ms);
+                r.phase.fps, r.phase.latency.p50, r.phase.latency.p99, r.server_cpu_ms, r.pg_cpu_ms,
+                r.client_cpu_ms);
   }
 
   // Projection from the PostgreSQL runs' CPU per frame (their median over 1..N servers).
@@ -232,12 +238,11 @@ int RunScaling(Bench& b, int max_servers, const json& machine) {
     return std::string(buf);
   };
   const std::string verdict =
-      machines(db_alone) < 1
-          ? "the database binds first, already with one server machine"
-          : std::string("one server machine is bound by its ") +
-                (server_by_commit < server_by_cpu ? "serial commits" : "CPU") +
-                "; the database binds from " + fixed(machines(db_alone)) + ".." +
-                fixed(machines(db_by_cpu)) + " server machines on";
+      machines(db_alone) < 1 ? "the database binds first, already with one server machine"
+                             : std::string("one server machine is bound by its ") +
+                                   (server_by_commit < server_by_cpu ? "serial commits" : "CPU") +
+                                   "; the database binds from " + fixed(machines(db_alone)) + ".." +
+                                   fixed(machines(db_by_cpu)) + " server machines on";
   std::printf(
       "\nProjection, per machine of %d cores like this one (clients elsewhere):\n"
       "  a server machine tracks    %8.0f frames/s by its CPU (%d cores / %.3f ms of server CPU "
@@ -256,8 +261,12 @@ int RunScaling(Bench& b, int max_servers, const json& machine) {
   if (!b.o.json_path.empty()) {
     json j;
     j["machine"] = machine;
-    j["options"] = {{"clients", b.o.clients}, {"window", b.o.window}, {"repeat", b.o.repeat},
-                    {"batch", b.o.batch},     {"preset", b.o.preset}, {"workers", b.o.workers},
+    j["options"] = {{"clients", b.o.clients},
+                    {"window", b.o.window},
+                    {"repeat", b.o.repeat},
+                    {"batch", b.o.batch},
+                    {"preset", b.o.preset},
+                    {"workers", b.o.workers},
                     {"store", server::PostgresStoreName(b.o.server_store)}};
     j["commit_alone"] = json::array();
     for (const CommitAlone& c : alone) j["commit_alone"].push_back(ToJson(c));
@@ -275,8 +284,7 @@ int RunScaling(Bench& b, int max_servers, const json& machine) {
                        {"server_machine_frames_per_s_by_commits", server_by_commit},
                        {"database_frames_per_s_by_cpu", db_by_cpu},
                        {"database_frames_per_s_commit_alone", db_alone},
-                       {"server_machines_per_database",
-                        {machines(db_alone), machines(db_by_cpu)}}};
+                       {"server_machines_per_database", {machines(db_alone), machines(db_by_cpu)}}};
     std::ofstream(b.o.json_path) << j.dump(2) << "\n";
   }
   return 0;

@@ -2,8 +2,8 @@
 #include <map>
 #include <utility>
 
-#include "cdkf/storage/input_codec.h"
 #include "cdkf/server/server_host.h"
+#include "cdkf/storage/input_codec.h"
 #include "cdkf/support/proc.h"
 #include "phases.h"
 

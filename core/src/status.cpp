@@ -5,12 +5,18 @@ namespace cdkf {
 namespace {
 const char* CodeName(Status::Code code) {
   switch (code) {
-    case Status::Code::kOk: return "OK";
-    case Status::Code::kInvalidArgument: return "Invalid argument";
-    case Status::Code::kNotFound: return "Not found";
-    case Status::Code::kIoError: return "IO error";
-    case Status::Code::kCorruption: return "Corruption";
-    case Status::Code::kInternal: return "Internal error";
+    case Status::Code::kOk:
+      return "OK";
+    case Status::Code::kInvalidArgument:
+      return "Invalid argument";
+    case Status::Code::kNotFound:
+      return "Not found";
+    case Status::Code::kIoError:
+      return "IO error";
+    case Status::Code::kCorruption:
+      return "Corruption";
+    case Status::Code::kInternal:
+      return "Internal error";
   }
   return "Unknown";
 }

@@ -2,11 +2,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <variant>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/bounded_json.h"
 #include "cdkf/dataset/config_params.h"
@@ -105,9 +104,7 @@ class Reader {
     if (it == obj_.end()) return Status::Ok();  // optional: keep the default
     return f(*it);
   }
-  std::string Path(const std::string& key) const {
-    return path_.empty() ? key : path_ + "." + key;
-  }
+  std::string Path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
   static std::string Fmt(double d) {
     char buf[32];
     std::snprintf(buf, sizeof(buf), "%g", d);
@@ -188,17 +185,19 @@ Status CheckCombination(const std::string& source, const CdkfParams& p) {
              p.tracker.learned->NoiseInput())
       needs = "tracker.weights (a noise-aware gain)";
     if (needs)
-      return Status::InvalidArgument(source + ": " + needs +
-                                     ": needs an error model (\"error_model\": \"builtin\" or a path)");
+      return Status::InvalidArgument(
+          source + ": " + needs +
+          ": needs an error model (\"error_model\": \"builtin\" or a path)");
   }
   if (!p.confidence.model && p.confidence.min_probability > 0)
     return Status::InvalidArgument(source +
                                    ": confidence.min_probability: needs a model "
                                    "(\"confidence\": {\"model\": \"builtin\"} or a path)");
   if (p.cascade && p.tracker.motion != tracker::MotionModel::kConstantVelocity)
-    return Status::InvalidArgument(source +
-                                   ": tracker.cascade: sequential per-agent updates need "
-                                   "\"motion\": \"cv\" (the learned filter takes one measurement a frame)");
+    return Status::InvalidArgument(
+        source +
+        ": tracker.cascade: sequential per-agent updates need "
+        "\"motion\": \"cv\" (the learned filter takes one measurement a frame)");
   return Status::Ok();
 }
 
@@ -214,7 +213,8 @@ Status Apply(const json& doc, const std::string& source, CdkfParams* p) {
     CDKF_RETURN_IF_ERROR(ReadSection(doc, source, params, begin, end));
   }
   for (auto it = doc.begin(); it != doc.end(); ++it) {
-    if (!known.count(it.key())) return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
+    if (!known.count(it.key()))
+      return Status::InvalidArgument(source + ": " + it.key() + ": unknown key");
   }
   return CheckCombination(source, *p);
 }
@@ -233,8 +233,8 @@ Result<CdkfParams> Parse(const std::string& text, const std::string& source, int
     if (!base) {
       std::string list;
       for (const auto& n : PresetNames()) list += (list.empty() ? "" : ", ") + n;
-      return Status::InvalidArgument(source + ": preset: unknown preset \"" + name + "\" (" +
-                                     list + ")");
+      return Status::InvalidArgument(source + ": preset: unknown preset \"" + name + "\" (" + list +
+                                     ")");
     }
     if (name != source) {
       CDKF_ASSIGN_OR_RETURN(CdkfParams b, Parse(*base, name, depth + 1));

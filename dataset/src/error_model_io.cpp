@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/assoc/hungarian.h"
@@ -41,11 +40,12 @@ Status AgentFromJson(const json& doc, const char* name, const std::string& sourc
     return Status::InvalidArgument(source + ": " + name + ": missing or not an object");
   const json& j = *it;
   for (auto k = j.begin(); k != j.end(); ++k) {
-    const bool known = k.key() == "samples" ||
-                       std::find_if(kErrorComponentNames.begin(), kErrorComponentNames.end(),
-                                    [&](const char* c) { return k.key() == c; }) !=
-                           kErrorComponentNames.end();
-    if (!known) return Status::InvalidArgument(source + ": " + name + "." + k.key() + ": unknown key");
+    const bool known =
+        k.key() == "samples" ||
+        std::find_if(kErrorComponentNames.begin(), kErrorComponentNames.end(),
+                     [&](const char* c) { return k.key() == c; }) != kErrorComponentNames.end();
+    if (!known)
+      return Status::InvalidArgument(source + ": " + name + "." + k.key() + ": unknown key");
   }
   if (auto s = j.find("samples"); s != j.end()) {
     if (!s->is_number_integer() || s->get<long long>() < 0)
@@ -56,7 +56,8 @@ Status AgentFromJson(const json& doc, const char* name, const std::string& sourc
     const std::string path = source + ": " + name + "." + kErrorComponentNames[k];
     auto c = j.find(kErrorComponentNames[k]);
     if (c == j.end() || !c->is_array() || c->size() != 3)
-      return Status::InvalidArgument(path + ": must be [a, b, c] (log sigma = a + b range + c (1 - score))");
+      return Status::InvalidArgument(
+          path + ": must be [a, b, c] (log sigma = a + b range + c (1 - score))");
     double v[3];
     for (int i = 0; i < 3; ++i) {
       if (!(*c)[i].is_number()) return Status::InvalidArgument(path + ": must hold numbers");
@@ -82,7 +83,8 @@ std::string ErrorModelToJson(const DetectionErrorModel& model, const std::string
   ordered_json doc = {{"format", kFormat},
                       {"ego", AgentToJson(model.ego)},
                       {"cooperative", AgentToJson(model.cooperative)}};
-  if (!fit.empty()) doc["fit"] = ordered_json::parse(fit);  // written by FitErrorModel, not outside input
+  if (!fit.empty())
+    doc["fit"] = ordered_json::parse(fit);  // written by FitErrorModel, not outside input
   return doc.dump(2) + "\n";
 }
 
@@ -119,15 +121,14 @@ Result<std::vector<ErrorSample>> ErrorSamplesFromDataset(const std::string& dir,
     return Status::InvalidArgument(dir + "/detection: no 'ego' folder (agent 0)");
   std::vector<ErrorSample> out;
   for (const std::string& name : sequences) {
-    CDKF_ASSIGN_OR_RETURN(
-        const auto labels,
-        ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels));
+    CDKF_ASSIGN_OR_RETURN(const auto labels, ReadTrackingFile(dir + "/label/" + name + ".txt",
+                                                              TrackingFileKind::kLabels));
     std::map<int, std::vector<Box3D>> truth;  // frame -> ground truth
     for (const auto& o : labels)
       if (o.type != "dontcare") truth[o.frame].push_back(o.box);
     for (size_t a = 0; a < agents.size(); ++a) {
-      CDKF_ASSIGN_OR_RETURN(const auto rows, ReadDetections(dir + "/detection/" + agents[a] + "/" +
-                                                            name + ".txt"));
+      CDKF_ASSIGN_OR_RETURN(const auto rows,
+                            ReadDetections(dir + "/detection/" + agents[a] + "/" + name + ".txt"));
       std::map<int, std::vector<const tracker::Detection*>> dets;
       for (const auto& r : rows) dets[r.frame].push_back(&r.detection);
       for (const auto& [frame, ds] : dets) {
@@ -140,8 +141,8 @@ Result<std::vector<ErrorSample>> ErrorSamplesFromDataset(const std::string& dir,
         for (const Assignment& m : LinearSumAssignment(cost)) {
           if (-cost(m.row, m.col) < min_iou) continue;
           const tracker::Detection& d = *ds[m.row];
-          out.push_back({static_cast<int>(a), std::hypot(d.box.x, d.box.z), d.score, d.box,
-                         gt[m.col]});
+          out.push_back(
+              {static_cast<int>(a), std::hypot(d.box.x, d.box.z), d.score, d.box, gt[m.col]});
         }
       }
     }

@@ -42,12 +42,22 @@ double PercentOfPrinted(double fraction) {
 nlohmann::json PercentJson(double fraction) { return Pct(fraction); }
 
 nlohmann::json PassToJson(const eval::PassMetrics& m) {
-  return {{"threshold", m.threshold}, {"recall", m.recall_point}, {"smota", Pct(m.smota)},
-          {"mota", Pct(m.mota)},      {"motp", Pct(m.motp)},      {"tp", m.tp},
-          {"fp", m.fp},               {"fn", m.fn},               {"ids", m.ids},
-          {"frag", m.frag},           {"recall_achieved", Pct(m.recall)},
-          {"precision", Pct(m.precision)}, {"f1", Pct(m.f1)},     {"mt", Pct(m.mt)},
-          {"ml", Pct(m.ml)},          {"far", m.far}};
+  return {{"threshold", m.threshold},
+          {"recall", m.recall_point},
+          {"smota", Pct(m.smota)},
+          {"mota", Pct(m.mota)},
+          {"motp", Pct(m.motp)},
+          {"tp", m.tp},
+          {"fp", m.fp},
+          {"fn", m.fn},
+          {"ids", m.ids},
+          {"frag", m.frag},
+          {"recall_achieved", Pct(m.recall)},
+          {"precision", Pct(m.precision)},
+          {"f1", Pct(m.f1)},
+          {"mt", Pct(m.mt)},
+          {"ml", Pct(m.ml)},
+          {"far", m.far}};
 }
 
 nlohmann::json SummaryToJson(const eval::EvalSummary& s, bool per_recall) {
@@ -85,9 +95,8 @@ nlohmann::json TrackEvalToJson(const eval::TrackEvalSummary& s, bool hota, bool 
   if (hota) {
     for (const auto& [key, values] :
          {std::pair{"hota", &h.hota}, std::pair{"deta", &h.det_a}, std::pair{"assa", &h.ass_a},
-          std::pair{"loca", &h.loc_a}, std::pair{"detre", &h.det_re},
-          std::pair{"detpr", &h.det_pr}, std::pair{"assre", &h.ass_re},
-          std::pair{"asspr", &h.ass_pr}})
+          std::pair{"loca", &h.loc_a}, std::pair{"detre", &h.det_re}, std::pair{"detpr", &h.det_pr},
+          std::pair{"assre", &h.ass_re}, std::pair{"asspr", &h.ass_pr}})
       j[key] = Pct(eval::AlphaMean(*values));
   }
   if (identity) {
@@ -107,8 +116,8 @@ nlohmann::json TrackEvalToJson(const eval::TrackEvalSummary& s, bool hota, bool 
 }
 
 nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
-                                  const std::vector<eval::SplitEvaluation>& by_protocol,
-                                  double iou, const eval::TrackEvalSplit* trackeval) {
+                                  const std::vector<eval::SplitEvaluation>& by_protocol, double iou,
+                                  const eval::TrackEvalSplit* trackeval) {
   nlohmann::json doc = {{"iou", iou},
                         {"overall", nlohmann::json::object()},
                         {"per_sequence", nlohmann::json::object()}};
@@ -127,10 +136,12 @@ nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequenc
 
 nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes) {
   nlohmann::json mean = nlohmann::json::object();
-  for (const char* k : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "recall",
-                        "precision", "coverage", "mean_best_iou", "samota_exact", "amota_exact",
-                        "amotp_exact", "hota", "deta", "assa", "loca", "detre", "detpr", "assre",
-                        "asspr", "idf1", "idr", "idp"}) {
+  for (const char* k :
+       {"samota",      "amota",       "amotp",     "mota",     "motp",          "mt",
+        "ml",          "recall",      "precision", "coverage", "mean_best_iou", "samota_exact",
+        "amota_exact", "amotp_exact", "hota",      "deta",     "assa",          "loca",
+        "detre",       "detpr",       "assre",     "asspr",    "idf1",          "idr",
+        "idp"}) {
     double sum = 0;
     bool all = true, any = false;
     for (const nlohmann::json& c : classes) any = any || c.contains(k);
@@ -144,8 +155,9 @@ nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes) {
     }
     const double m = sum / static_cast<double>(classes.size());
     const bool exact = std::string(k).find("_exact") != std::string::npos;
-    mean[k] = !all ? nlohmann::json(nullptr)
-                   : exact ? nlohmann::json(m) : nlohmann::json(std::round(m * 100) / 100);
+    mean[k] = !all    ? nlohmann::json(nullptr)
+              : exact ? nlohmann::json(m)
+                      : nlohmann::json(std::round(m * 100) / 100);
   }
   for (const char* k : {"ids", "frag", "tp", "fp", "fn", "coverage_gt"}) {
     bool any = false;

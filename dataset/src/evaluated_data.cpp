@@ -27,7 +27,7 @@ std::string NameList(const std::vector<std::string>& names) {
 
 int64_t IntOr(const json& j, const char* key) {
   return j.is_object() && j.contains(key) && j[key].is_number_integer() ? j[key].get<int64_t>()
-                                                                      : -1;
+                                                                        : -1;
 }
 
 }  // namespace
@@ -52,8 +52,8 @@ json EvaluatedData::ToJson() const {
 }
 
 bool EvaluatedData::AllUnknown() const {
-  return protocol.empty() && !std::isfinite(iou) && sequences < 0 && frames < 0 &&
-         !per_sequence && input_fingerprint.empty() && labels_fingerprint.empty();
+  return protocol.empty() && !std::isfinite(iou) && sequences < 0 && frames < 0 && !per_sequence &&
+         input_fingerprint.empty() && labels_fingerprint.empty();
 }
 
 std::vector<std::string> DataDifferences(const EvaluatedData& a, const EvaluatedData& b,
@@ -78,7 +78,8 @@ std::vector<std::string> DataDifferences(const EvaluatedData& a, const Evaluated
   }
   std::string which;
   if (!only_a.empty()) which += NameList(only_a) + " only in " + a_name;
-  if (!only_b.empty()) which += (which.empty() ? "" : "; ") + NameList(only_b) + " only in " + b_name;
+  if (!only_b.empty())
+    which += (which.empty() ? "" : "; ") + NameList(only_b) + " only in " + b_name;
   if (a.sequences >= 0 && b.sequences >= 0 && a.sequences != b.sequences) {
     out.push_back(std::to_string(a.sequences) + " vs " + std::to_string(b.sequences) +
                   " sequences" + (which.empty() ? "" : " (" + which + ")"));
@@ -138,10 +139,10 @@ EvaluatedData EvaluatedOfStored(const json& evaluation, const std::string& proto
     e.iou = evaluation["iou"].get<double>();
   }
   e.frames = frames;
-  e.object_class = evaluation.is_object() && evaluation.contains("class") &&
-                           evaluation["class"].is_string()
-                       ? evaluation["class"].get<std::string>()
-                       : "car";  // the server evaluated cars before it recorded the class
+  e.object_class =
+      evaluation.is_object() && evaluation.contains("class") && evaluation["class"].is_string()
+          ? evaluation["class"].get<std::string>()
+          : "car";  // the server evaluated cars before it recorded the class
   if (evaluation.is_object() && evaluation.contains("per_sequence") &&
       evaluation["per_sequence"].is_object()) {
     const json& per = evaluation["per_sequence"];

@@ -127,10 +127,14 @@ Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
 
 std::string TypeName(int type) {
   switch (type) {
-    case 1: return "Pedestrian";
-    case 2: return "Car";
-    case 3: return "Cyclist";
-    default: return "";
+    case 1:
+      return "Pedestrian";
+    case 2:
+      return "Car";
+    case 3:
+      return "Cyclist";
+    default:
+      return "";
   }
 }
 
@@ -225,10 +229,9 @@ Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& pa
     }
     return lines.status();
   }
-  static const char* kFields[18] = {"frame", "track_id", "type", "truncated", "occluded",
-                                    "alpha", "x1",       "y1",   "x2",        "y2",
-                                    "h",     "w",        "l",    "x",         "y",
-                                    "z",     "ry",       "score"};
+  static const char* kFields[18] = {"frame", "track_id", "type", "truncated", "occluded", "alpha",
+                                    "x1",    "y1",       "x2",   "y2",        "h",        "w",
+                                    "l",     "x",        "y",    "z",         "ry",       "score"};
   std::vector<eval::TrackingObject> out;
   std::map<std::pair<int, int>, int> first_line;  // (frame, id) -> line, results only
   for (size_t i = 0; i < lines->size(); ++i) {
@@ -304,10 +307,10 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
   std::string type = TypeName(info.type);
   if (type.empty()) type = "Unknown";
   auto print = [&](char* buf, size_t size) {
-    return std::snprintf(buf, size, "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n",
-                         frame, t.id, type.c_str(), info.alpha, info.x1, info.y1, info.x2,
-                         info.y2, t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z,
-                         t.box.yaw, info.score);
+    return std::snprintf(buf, size, "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n", frame,
+                         t.id, type.c_str(), info.alpha, info.x1, info.y1, info.x2, info.y2,
+                         t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z, t.box.yaw,
+                         info.score);
   };
   const int n = print(nullptr, 0);
   std::string out(static_cast<size_t>(n) + 1, '\0');
@@ -331,7 +334,7 @@ eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
       int exp = 0;
       const double mant = std::frexp(a, &exp);  // a = mant x 2^exp, mant in [0.5, 1)
       const auto m = static_cast<Uint128>(std::ldexp(mant, 53));  // a = m x 2^(exp-53)
-      const int shift = 53 - exp;  // a x 10^6 = m x 10^6 / 2^shift
+      const int shift = 53 - exp;                                 // a x 10^6 = m x 10^6 / 2^shift
       const Uint128 scaled = m * 1000000u;
       Uint128 q = 0;
       if (a == 0) {
@@ -363,15 +366,15 @@ eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
   o.y1 = printed(t.info.y1);
   o.x2 = printed(t.info.x2);
   o.y2 = printed(t.info.y2);
-  o.box = Box3D{printed(t.box.x), printed(t.box.y), printed(t.box.z), printed(t.box.l),
+  o.box = Box3D{printed(t.box.x), printed(t.box.y), printed(t.box.z),  printed(t.box.l),
                 printed(t.box.w), printed(t.box.h), printed(t.box.yaw)};
   o.score = printed(t.info.score);
   return o;
 }
 
 Status CheckResultSize(const Box3D& box, const std::string& where) {
-  for (const auto& [name, value] : {std::pair<const char*, double>{"l", box.l}, {"w", box.w},
-                                    {"h", box.h}}) {
+  for (const auto& [name, value] :
+       {std::pair<const char*, double>{"l", box.l}, {"w", box.w}, {"h", box.h}}) {
     if (value < kMinBoxSize) {
       char text[32];
       std::snprintf(text, sizeof text, "%g", value);

@@ -1,12 +1,12 @@
 #include "cdkf/dataset/learned_kf_io.h"
 
-#include <cerrno>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -39,10 +39,18 @@ struct TensorRef {
 };
 
 std::array<TensorRef, 12> Tensors(filter::LearnedKfWeights& w) {
-  return {{{"w1", &w.w1, nullptr},     {"b1", nullptr, &w.b1},     {"w2", &w.w2, nullptr},
-           {"b2", nullptr, &w.b2},     {"w3", &w.w3, nullptr},     {"b3", nullptr, &w.b3},
-           {"w_ih", &w.w_ih, nullptr}, {"w_hh", &w.w_hh, nullptr}, {"b_ih", nullptr, &w.b_ih},
-           {"b_hh", nullptr, &w.b_hh}, {"w_out", &w.w_out, nullptr}, {"b_out", nullptr, &w.b_out}}};
+  return {{{"w1", &w.w1, nullptr},
+           {"b1", nullptr, &w.b1},
+           {"w2", &w.w2, nullptr},
+           {"b2", nullptr, &w.b2},
+           {"w3", &w.w3, nullptr},
+           {"b3", nullptr, &w.b3},
+           {"w_ih", &w.w_ih, nullptr},
+           {"w_hh", &w.w_hh, nullptr},
+           {"b_ih", nullptr, &w.b_ih},
+           {"b_hh", nullptr, &w.b_hh},
+           {"w_out", &w.w_out, nullptr},
+           {"b_out", nullptr, &w.b_out}}};
 }
 
 void PutU32(std::string* out, uint32_t v) {
@@ -81,13 +89,15 @@ Status WriteLearnedKf(const std::string& path, const filter::LearnedKfWeights& w
   return Status::Ok();
 }
 
-Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const std::string& source) {
+Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes,
+                                                const std::string& source) {
   size_t pos = 0;
   auto need = [&](size_t n) { return pos + n <= bytes.size(); };
   auto u32 = [&](uint32_t* v) {
     if (!need(4)) return false;
     *v = 0;
-    for (int i = 0; i < 4; ++i) *v |= static_cast<uint32_t>(static_cast<unsigned char>(bytes[pos + i])) << (8 * i);
+    for (int i = 0; i < 4; ++i)
+      *v |= static_cast<uint32_t>(static_cast<unsigned char>(bytes[pos + i])) << (8 * i);
     pos += 4;
     return true;
   };
@@ -102,22 +112,25 @@ Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const 
   filter::LearnedKfWeights w = filter::LearnedKfWeights::Zero();
   for (const TensorRef& t : Tensors(w)) {
     uint32_t rows = 0, cols = 0;
-    if (!u32(&rows) || !u32(&cols)) return Status::Corruption(source + ": truncated at tensor " + t.name);
+    if (!u32(&rows) || !u32(&cols))
+      return Status::Corruption(source + ": truncated at tensor " + t.name);
     // w_ih is the one tensor with two valid widths: the gain with or without the noise input.
     if (t.m == &w.w_ih && rows == t.rows() && cols == filter::kGainIn + filter::kGainNoiseIn)
       w.w_ih.resize(rows, cols);
     if (rows != t.rows() || cols != t.cols()) {
-      return Status::Corruption(source + ": tensor " + t.name + " is " + std::to_string(rows) + "x" +
-                                std::to_string(cols) + ", expected " + std::to_string(t.rows()) + "x" +
-                                std::to_string(t.cols()));
+      return Status::Corruption(source + ": tensor " + t.name + " is " + std::to_string(rows) +
+                                "x" + std::to_string(cols) + ", expected " +
+                                std::to_string(t.rows()) + "x" + std::to_string(t.cols()));
     }
-    if (!need(4ull * rows * cols)) return Status::Corruption(source + ": truncated in tensor " + t.name);
+    if (!need(4ull * rows * cols))
+      return Status::Corruption(source + ": truncated in tensor " + t.name);
     for (uint32_t r = 0; r < rows; ++r)
       for (uint32_t c = 0; c < cols; ++c) {
         float v;
         std::memcpy(&v, bytes.data() + pos, 4);
         pos += 4;
-        if (!std::isfinite(v)) return Status::Corruption(source + ": non-finite value in " + t.name);
+        if (!std::isfinite(v))
+          return Status::Corruption(source + ": non-finite value in " + t.name);
         t.at(r, c) = v;
       }
   }
@@ -133,7 +146,7 @@ Result<filter::LearnedKfWeights> ReadLearnedKf(const std::string& path) {
   if (fd < 0) return Status::NotFound(path + ": cannot open weights file: " + std::strerror(errno));
   std::string bytes;
   Status st = [&]() -> Status {
-    struct stat info{};
+    struct stat info {};
     if (::fstat(fd, &info) != 0) return Status::IoError(path + ": " + std::strerror(errno));
     if (!S_ISREG(info.st_mode)) {
       return Status::InvalidArgument(path + ": not a regular file (a weights file is one)");
@@ -176,11 +189,9 @@ Result<filter::LearnedKfWeights> BuiltinLearnedKfNoise() {
   return ParseLearnedKf(EmbeddedLearnedKfNoise(), "builtin model (models/learned_kf_noise.bin)");
 }
 
-Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& dir,
-                                                             const std::vector<std::string>& sequences,
-                                                             uint64_t seed, double miss_rate,
-                                                             TrainingDataStats* stats,
-                                                             const DetectionErrorModel* model) {
+Result<std::vector<TrajectorySample>> BuildTrajectorySamples(
+    const std::string& dir, const std::vector<std::string>& sequences, uint64_t seed,
+    double miss_rate, TrainingDataStats* stats, const DetectionErrorModel* model) {
   namespace fs = std::filesystem;
   std::vector<std::string> agents;
   std::error_code ec;
@@ -218,7 +229,8 @@ Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& 
     for (const auto& o : labels)
       if (o.type != "dontcare") by_id[o.track_id].push_back({o.frame, o.box});
     for (auto& [id, rows] : by_id) {
-      std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      std::sort(rows.begin(), rows.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
       Pending cur;
       int last_frame = -2;
       auto flush = [&]() {

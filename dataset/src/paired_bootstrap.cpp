@@ -38,8 +38,7 @@ Status CheckBootstrapOptions(const BootstrapOptions& options) {
   return Status::Ok();
 }
 
-std::vector<std::vector<int>> DrawResamples(size_t num_sequences,
-                                            const BootstrapOptions& options) {
+std::vector<std::vector<int>> DrawResamples(size_t num_sequences, const BootstrapOptions& options) {
   std::vector<std::vector<int>> resamples;
   if (num_sequences == 0) return resamples;
   Rng rng(options.seed);
@@ -83,9 +82,9 @@ Result<DeltaInterval> PairedBootstrap(const SequenceValues& a, const SequenceVal
                                    " sequences; a pair needs the same sequences");
   }
   if (combine == Combine::kWeightedMean && (a.weights.size() != n || b.weights.size() != n)) {
-    return Status::InvalidArgument("paired bootstrap: " + std::to_string(n) +
-                                   " sequences but " + std::to_string(a.weights.size()) +
-                                   " and " + std::to_string(b.weights.size()) + " weights");
+    return Status::InvalidArgument("paired bootstrap: " + std::to_string(n) + " sequences but " +
+                                   std::to_string(a.weights.size()) + " and " +
+                                   std::to_string(b.weights.size()) + " weights");
   }
   if (n == 0) return Status::InvalidArgument("paired bootstrap: no sequence to resample");
   if (resamples.empty()) return Status::InvalidArgument("paired bootstrap: no resample");
@@ -93,9 +92,8 @@ Result<DeltaInterval> PairedBootstrap(const SequenceValues& a, const SequenceVal
   deltas.reserve(resamples.size());
   for (const std::vector<int>& m : resamples) {
     if (m.size() != n) {
-      return Status::InvalidArgument("paired bootstrap: a resample of " +
-                                     std::to_string(m.size()) + " sequences, not " +
-                                     std::to_string(n));
+      return Status::InvalidArgument("paired bootstrap: a resample of " + std::to_string(m.size()) +
+                                     " sequences, not " + std::to_string(n));
     }
     const double d = Combined(b, combine, m) - Combined(a, combine, m);
     if (std::isfinite(d)) deltas.push_back(d);
@@ -107,8 +105,8 @@ Result<DeltaInterval> PairedBootstrap(const SequenceValues& a, const SequenceVal
   std::sort(deltas.begin(), deltas.end());
   DeltaInterval out;
   out.resamples = static_cast<int>(deltas.size());
-  out.sample_delta = Combined(b, combine, std::vector<int>(n, 1)) -
-                     Combined(a, combine, std::vector<int>(n, 1));
+  out.sample_delta =
+      Combined(b, combine, std::vector<int>(n, 1)) - Combined(a, combine, std::vector<int>(n, 1));
   out.low = Quantile(deltas, (1 - confidence) / 2);
   out.high = Quantile(deltas, (1 + confidence) / 2);
   if (reported_delta && std::isfinite(out.sample_delta)) {
@@ -134,8 +132,8 @@ SequenceValues SequenceValuesOf(const nlohmann::json& per_sequence,
   SequenceValues out;
   for (const std::string& name : sequences) {
     const nlohmann::json* block = nullptr;
-    if (per_sequence.is_object() && per_sequence.contains(name) &&
-        per_sequence[name].is_object() && per_sequence[name].contains(protocol)) {
+    if (per_sequence.is_object() && per_sequence.contains(name) && per_sequence[name].is_object() &&
+        per_sequence[name].contains(protocol)) {
       block = &per_sequence[name][protocol];
     }
     const nlohmann::json none;
@@ -143,10 +141,18 @@ SequenceValues SequenceValuesOf(const nlohmann::json& per_sequence,
     out.values.push_back(Number(b, metric.key));
     const double tp = Number(b, "tp"), fp = Number(b, "fp"), fn = Number(b, "fn");
     switch (r.weight) {
-      case Weight::kNone: out.weights.push_back(1); break;
-      case Weight::kGroundTruth: out.weights.push_back(tp + fn); break;
-      case Weight::kMatches: out.weights.push_back(tp); break;
-      case Weight::kTrackerBoxes: out.weights.push_back(tp + fp); break;
+      case Weight::kNone:
+        out.weights.push_back(1);
+        break;
+      case Weight::kGroundTruth:
+        out.weights.push_back(tp + fn);
+        break;
+      case Weight::kMatches:
+        out.weights.push_back(tp);
+        break;
+      case Weight::kTrackerBoxes:
+        out.weights.push_back(tp + fp);
+        break;
     }
   }
   return out;

@@ -3,7 +3,6 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/det_math.h"
@@ -94,8 +93,7 @@ std::vector<double> Rigid2Matrix(const Rigid2& t) {
   return {c, -s, 0, t.x, s, c, 0, t.y, 0, 0, 1, 0, 0, 0, 0, 1};
 }
 
-Status WriteSimSequence(const std::string& dir, const SimOptions& options,
-                        const SimSequence& seq) {
+Status WriteSimSequence(const std::string& dir, const SimOptions& options, const SimSequence& seq) {
   const fs::path root(dir);
   const std::string file = seq.name + ".txt";
   std::string labels;
@@ -103,8 +101,7 @@ Status WriteSimSequence(const std::string& dir, const SimOptions& options,
     for (const SimLabel& l : seq.frames[f].labels) {
       const Box3D& b = l.box;
       AppendF(&labels, "%d %d Car 0 0 0 0 0 0 0 %.4f %.4f %.4f %.4f %.4f %.4f %.4f\n",
-              static_cast<int>(f), l.id, Z(b.h), Z(b.w), Z(b.l), Z(b.x), Z(b.y), Z(b.z),
-              Z(b.yaw));
+              static_cast<int>(f), l.id, Z(b.h), Z(b.w), Z(b.l), Z(b.x), Z(b.y), Z(b.z), Z(b.yaw));
     }
   CDKF_RETURN_IF_ERROR(MakeDirs(root / "label"));
   CDKF_RETURN_IF_ERROR(WriteTextFile((root / "label" / file).string(), labels));
@@ -121,9 +118,10 @@ Status WriteSimSequence(const std::string& dir, const SimOptions& options,
       pose += "\n";
     }
     const std::string name = AgentName(a);
-    for (const auto& [folder, text] : {std::pair<const char*, const std::string*>{"detection", &ego},
-                                       {"detection_local", &local},
-                                       {"pose", &pose}}) {
+    for (const auto& [folder, text] :
+         {std::pair<const char*, const std::string*>{"detection", &ego},
+          {"detection_local", &local},
+          {"pose", &pose}}) {
       CDKF_RETURN_IF_ERROR(MakeDirs(root / folder / name));
       CDKF_RETURN_IF_ERROR(WriteTextFile((root / folder / name / file).string(), *text));
     }

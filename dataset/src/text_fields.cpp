@@ -1,11 +1,12 @@
 #include "cdkf/dataset/text_fields.h"
 
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <sys/stat.h>
 
 #include "cdkf/dataset/bounded_json.h"
 
@@ -114,12 +115,14 @@ Result<std::vector<std::string>> ReadLines(const std::string& path, size_t max_b
   if (S_ISDIR(st.st_mode)) return Status::IoError(path + ": is a directory, expected a file");
   Result<std::string> text = ReadBoundedFile(path, max_bytes);
   if (!text.ok()) {  // not a regular file, too large, or unreadable
-    return text.status().code() == Status::Code::kNotFound ? text.status()
-                                                           : Status::IoError(text.status().message());
+    return text.status().code() == Status::Code::kNotFound
+               ? text.status()
+               : Status::IoError(text.status().message());
   }
   std::vector<std::string> lines;
   std::string_view rest = *text;
-  while (!rest.empty()) {  // as std::getline: a last line without '\n' counts, "" after one does not
+  while (
+      !rest.empty()) {  // as std::getline: a last line without '\n' counts, "" after one does not
     const size_t nl = rest.find('\n');
     lines.emplace_back(rest.substr(0, nl));
     rest = nl == std::string_view::npos ? std::string_view() : rest.substr(nl + 1);

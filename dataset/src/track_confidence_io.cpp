@@ -3,7 +3,6 @@
 #include <cctype>
 #include <cmath>
 #include <map>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/bounded_json.h"
@@ -43,7 +42,8 @@ Status Coefficient(const json& v, const std::string& where, double* out) {
   return Status::Ok();
 }
 
-Status VecFromJson(const json& doc, const char* key, const std::string& source, ConfidenceVec* out) {
+Status VecFromJson(const json& doc, const char* key, const std::string& source,
+                   ConfidenceVec* out) {
   const std::string where = source + ": " + key;
   auto it = doc.find(key);
   if (it == doc.end()) return Status::InvalidArgument(where + ": missing");
@@ -51,10 +51,9 @@ Status VecFromJson(const json& doc, const char* key, const std::string& source, 
     return Status::InvalidArgument(where + ": must be an array of " +
                                    std::to_string(kConfidenceDim) + " numbers (one per input)");
   for (int k = 0; k < kConfidenceDim; ++k) {
-    CDKF_RETURN_IF_ERROR(Coefficient((*it)[static_cast<size_t>(k)],
-                                     where + "[" + std::to_string(k) + "] (" +
-                                         kConfidenceInputNames[k] + ")",
-                                     &(*out)[k]));
+    CDKF_RETURN_IF_ERROR(Coefficient(
+        (*it)[static_cast<size_t>(k)],
+        where + "[" + std::to_string(k) + "] (" + kConfidenceInputNames[k] + ")", &(*out)[k]));
   }
   return Status::Ok();
 }
@@ -68,21 +67,25 @@ std::string TrackConfidenceToJson(const tracker::TrackConfidenceModel& model,
                                   const std::string& fit) {
   ordered_json inputs = ordered_json::array();
   for (const char* name : kConfidenceInputNames) inputs.push_back(name);
-  ordered_json doc = {{"format", kFormat},         {"inputs", inputs},
-                      {"mean", VecToJson(model.mean)}, {"scale", VecToJson(model.scale)},
-                      {"weight", VecToJson(model.weight)}, {"bias", model.bias}};
+  ordered_json doc = {{"format", kFormat},
+                      {"inputs", inputs},
+                      {"mean", VecToJson(model.mean)},
+                      {"scale", VecToJson(model.scale)},
+                      {"weight", VecToJson(model.weight)},
+                      {"bias", model.bias}};
   if (!fit.empty()) doc["fit"] = ordered_json::parse(fit);  // written by the fit, not outside input
   return doc.dump(2) + "\n";
 }
 
 Result<tracker::TrackConfidenceModel> ParseTrackConfidence(const std::string& text,
                                                            const std::string& source) {
-  CDKF_ASSIGN_OR_RETURN(
-      const json doc, ParseFormatDocument(text, source, kFormat,
-                                          {"inputs", "mean", "scale", "weight", "bias", "fit"}));
+  CDKF_ASSIGN_OR_RETURN(const json doc,
+                        ParseFormatDocument(text, source, kFormat,
+                                            {"inputs", "mean", "scale", "weight", "bias", "fit"}));
   auto inputs = doc.find("inputs");
   std::string expected;
-  for (const char* name : kConfidenceInputNames) expected += (expected.empty() ? "" : ", ") + std::string(name);
+  for (const char* name : kConfidenceInputNames)
+    expected += (expected.empty() ? "" : ", ") + std::string(name);
   bool inputs_ok = inputs != doc.end() && inputs->is_array() &&
                    inputs->size() == static_cast<size_t>(kConfidenceDim);
   for (int k = 0; inputs_ok && k < kConfidenceDim; ++k) {
@@ -118,7 +121,8 @@ Result<tracker::TrackConfidenceModel> ReadTrackConfidence(const std::string& pat
 
 Result<tracker::TrackConfidenceModel> BuiltinTrackConfidence() {
   if (EmbeddedTrackConfidence().empty())
-    return Status::NotFound("builtin track confidence model: the build found no models/track_confidence.json");
+    return Status::NotFound(
+        "builtin track confidence model: the build found no models/track_confidence.json");
   return ParseTrackConfidence(EmbeddedTrackConfidence(),
                               "builtin model (models/track_confidence.json)");
 }
@@ -147,8 +151,8 @@ Result<std::vector<tracker::ConfidenceSample>> ConfidenceSamplesFromDataset(
     if (entry == by_name.end())
       return Status::InvalidArgument(dir + "/seqmap.txt: no sequence " + name);
     const SeqmapEntry& e = *entry->second;
-    CDKF_ASSIGN_OR_RETURN(
-        const auto labels, ReadTrackingFile(dir + "/label/" + name + ".txt", TrackingFileKind::kLabels));
+    CDKF_ASSIGN_OR_RETURN(const auto labels, ReadTrackingFile(dir + "/label/" + name + ".txt",
+                                                              TrackingFileKind::kLabels));
     TruthByFrame truth;
     for (const auto& o : labels)
       if (o.type != "dontcare") truth[o.frame][o.type].push_back(o.box);

@@ -11,17 +11,19 @@ bool ServerAnnouncement::Serves(const std::string& p) const {
   return client_partitions && !transport::IdentityOfPartition(partition, p).empty();
 }
 
-
 std::string ServerAnnouncement::Describe() const {
   return "host " + EscapedText(host) + ", pid " + std::to_string(pid) + ", store " +
          EscapedText(store);
 }
 
 std::string EncodeAnnouncement(const ServerAnnouncement& a) {
-  return nlohmann::json{{"cdkf_server", 1},         {"store", a.store},
-                        {"partition", a.partition}, {"client_partitions", a.client_partitions},
+  return nlohmann::json{{"cdkf_server", 1},
+                        {"store", a.store},
+                        {"partition", a.partition},
+                        {"client_partitions", a.client_partitions},
                         {"shared", a.shared},
-                        {"host", a.host},           {"pid", a.pid},
+                        {"host", a.host},
+                        {"pid", a.pid},
                         {"version", a.version}}
       .dump();
 }

@@ -118,7 +118,9 @@ constexpr const char* kReplyWhat<BatchAck> = "batch acknowledgement";
 
 // Whether a message's body has fields (message_fields.h).
 template <typename T>
-constexpr bool kHasFields = requires(T& r, FieldReader& v) { VisitFields(r, v); };
+constexpr bool kHasFields = requires(T& r, FieldReader& v) {
+  VisitFields(r, v);
+};
 
 // ---- Checks beyond the fields' types -------------------------------------------------------
 
@@ -162,8 +164,8 @@ Status FromEnvelope(const transport::Reply&, T*) {
 }
 Status FromEnvelope(const transport::Reply& reply, BeginRunReply* r) {
   if (reply.run_id <= 0) {
-    return ReplyError(std::string(kReplyWhat<BeginRunReply>) + ": run_id: " +
-                      std::to_string(reply.run_id) + " is not a run id");
+    return ReplyError(std::string(kReplyWhat<BeginRunReply>) +
+                      ": run_id: " + std::to_string(reply.run_id) + " is not a run id");
   }
   r->run_id = reply.run_id;
   return Status::Ok();
@@ -219,8 +221,8 @@ void EncodeBody(const QueryRunsReply& r, transport::Reply* reply) {
       if (i < r.metrics.size()) {
         for (const auto& [k, v] : r.metrics[i]) {
           const dataset::MetricInfo* m = dataset::FindMetric(k);
-          metrics[k] = m != nullptr && !m->percent ? json(static_cast<int64_t>(std::llround(v)))
-                                                   : json(v);
+          metrics[k] =
+              m != nullptr && !m->percent ? json(static_cast<int64_t>(std::llround(v))) : json(v);
         }
       }
       run["metrics"] = std::move(metrics);
@@ -235,8 +237,8 @@ void EncodeBody(const QueryRunsReply& r, transport::Reply* reply) {
     }
     arr.push_back(std::move(run));
   }
-  reply->body = r.listing ? json{{"runs", arr}, {"total", r.total}, {"offset", r.offset}}.dump()
-                          : arr.dump();
+  reply->body =
+      r.listing ? json{{"runs", arr}, {"total", r.total}, {"offset", r.offset}}.dump() : arr.dump();
 }
 void EncodeBody(const UpdateRunReply& r, transport::Reply* reply) {
   reply->body = RunToJson(r.run).dump();
@@ -313,8 +315,7 @@ Status DecodeBody(const transport::Reply& reply, QueryRunsReply* out) {
 }
 Status DecodeBody(const transport::Reply& reply, UpdateRunReply* r) {
   const json doc = dataset::ParseJsonOrDiscarded(reply.body);
-  return RunFromJson(doc.is_discarded() ? json(nullptr) : doc, kReplyWhat<UpdateRunReply>,
-                     &r->run);
+  return RunFromJson(doc.is_discarded() ? json(nullptr) : doc, kReplyWhat<UpdateRunReply>, &r->run);
 }
 Status DecodeBody(const transport::Reply& reply, SummaryReply* out) {
   const std::string what = kReplyWhat<SummaryReply>;
@@ -370,9 +371,8 @@ Status DecodeBody(const transport::Reply& reply, InputsReply* out) {
   }
   for (size_t i = 0; i < doc["frames"].size(); ++i) {
     storage::FrameInput frame;
-    CDKF_RETURN_IF_ERROR(FrameInputFromJson(doc["frames"][i],
-                                            what + ": frames[" + std::to_string(i) + "]", "",
-                                            &frame));
+    CDKF_RETURN_IF_ERROR(FrameInputFromJson(
+        doc["frames"][i], what + ": frames[" + std::to_string(i) + "]", "", &frame));
     r.frames.push_back(std::move(frame));
   }
   return Status::Ok();
@@ -426,10 +426,10 @@ Result<T> DecodeReply(const transport::Reply& reply) {
   return r;
 }
 
-#define CDKF_INSTANTIATE_CODECS(kind, name, Req, Rep, lane, holder)  \
-  template transport::Request EncodeRequest<Req>(const Req&);        \
+#define CDKF_INSTANTIATE_CODECS(kind, name, Req, Rep, lane, holder)   \
+  template transport::Request EncodeRequest<Req>(const Req&);         \
   template Result<Req> DecodeRequest<Req>(const transport::Request&); \
-  template void EncodeReply<Rep>(const Rep&, transport::Reply*);     \
+  template void EncodeReply<Rep>(const Rep&, transport::Reply*);      \
   template Result<Rep> DecodeReply<Rep>(const transport::Reply&);
 CDKF_REQUEST_KINDS(CDKF_INSTANTIATE_CODECS)
 #undef CDKF_INSTANTIATE_CODECS

@@ -18,8 +18,8 @@ namespace {
 using nlohmann::json;
 
 constexpr const char* kNumberFields[] = {"id", "frames", "iou"};
-constexpr const char* kTextFields[] = {"name",     "preset", "dataset", "status", "created",
-                                       "protocol", "note",   "input"};
+constexpr const char* kTextFields[] = {"name",    "preset",   "dataset", "status",
+                                       "created", "protocol", "note",    "input"};
 constexpr const char* kProtocols[] = {"ab3dmot", "3d"};
 
 bool In(const std::string& key, const auto& names) {
@@ -71,8 +71,8 @@ struct Candidate {
   // Every protocol's, as "PROTOCOL.METRIC" (the parsed evaluation is not kept: 1,000 runs of
   // V2V4Real's 32 sequences held 140 MB of it).
   std::map<std::string, double> by_protocol;
-  std::string input;                       // the evaluation's input fingerprint ("": none)
-  json config;                             // parsed on first use of config.PATH
+  std::string input;  // the evaluation's input fingerprint ("": none)
+  json config;        // parsed on first use of config.PATH
   bool config_parsed = false;
 };
 
@@ -204,22 +204,22 @@ Result<RunCondition> ParseRunCondition(const std::string& text) {
   };
   std::optional<dataset::Comparison> parts = dataset::SplitComparison(text);
   if (!parts) {
-    return bad("no comparison operator (expected KEY OP VALUE with OP one of >= <= > < == !=, "
-               "e.g. samota>=80 or tag.split==val)");
+    return bad(
+        "no comparison operator (expected KEY OP VALUE with OP one of >= <= > < == !=, "
+        "e.g. samota>=80 or tag.split==val)");
   }
   RunCondition c;
   c.text = text;
   c.key = std::move(parts->left);
   // Metric names are case-insensitive as in cdkf gate; tag and configuration keys are not.
-  if (const std::string lower = Lower(c.key); dataset::FindMetric(lower) != nullptr ||
-                                              In(lower, kNumberFields) || In(lower, kTextFields)) {
+  if (const std::string lower = Lower(c.key);
+      dataset::FindMetric(lower) != nullptr || In(lower, kNumberFields) || In(lower, kTextFields)) {
     c.key = lower;
   }
   if (std::string why = UnknownKey(c.key); !why.empty()) return bad(why);
   c.op = std::move(parts->op);
   if (c.op == "=") c.op = "==";
-  if (c.op != ">=" && c.op != "<=" && c.op != ">" && c.op != "<" && c.op != "==" &&
-      c.op != "!=") {
+  if (c.op != ">=" && c.op != "<=" && c.op != ">" && c.op != "<" && c.op != "==" && c.op != "!=") {
     return bad("unknown operator '" + c.op + "' (one of >= <= > < == !=)");
   }
   c.value = std::move(parts->right);
@@ -227,9 +227,9 @@ Result<RunCondition> ParseRunCondition(const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(c.value.c_str(), &end);
   if (end == c.value.c_str() + c.value.size() && std::isfinite(v)) c.number = v;
-  const bool numeric = dataset::FindMetric(c.key) != nullptr || In(c.key, kNumberFields) ||
-                       (c.key.find('.') != std::string::npos &&
-                        In(c.key.substr(0, c.key.find('.')), kProtocols));
+  const bool numeric =
+      dataset::FindMetric(c.key) != nullptr || In(c.key, kNumberFields) ||
+      (c.key.find('.') != std::string::npos && In(c.key.substr(0, c.key.find('.')), kProtocols));
   if (numeric && !c.number) return bad("'" + c.value + "' is not a number, and " + c.key + " is");
   return c;
 }
@@ -265,7 +265,6 @@ Result<std::pair<std::string, std::optional<std::string>>> ParseTagFilter(const 
   CDKF_RETURN_IF_ERROR(storage::ValidateTag(tag.first, tag.second.value_or(""), "tag filter"));
   return tag;
 }
-
 
 namespace {
 

@@ -1,7 +1,6 @@
 #include "cdkf/server/evaluation.h"
 
 #include <future>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/assoc/hungarian.h"

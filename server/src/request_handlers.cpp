@@ -86,9 +86,9 @@ Result<protocol::BeginRunReply> RequestHandlers::Answer(const protocol::BeginRun
   const std::pair<std::string, int64_t> sender{from.client_id, request_id};
   if (auto it = begun_.find(sender); it != begun_.end()) return it->second;
   if (r.request_key.size() > protocol::kMaxRequestKeyBytes) {
-    return Status::InvalidArgument("begin run: request_key: " +
-                                   std::to_string(r.request_key.size()) + " bytes, the limit is " +
-                                   std::to_string(protocol::kMaxRequestKeyBytes));
+    return Status::InvalidArgument(
+        "begin run: request_key: " + std::to_string(r.request_key.size()) +
+        " bytes, the limit is " + std::to_string(protocol::kMaxRequestKeyBytes));
   }
   const std::pair<std::string, std::string> keyed{from.OwnerKey(), r.request_key};
   if (!r.request_key.empty()) {
@@ -239,10 +239,9 @@ Result<protocol::InputsReply> RequestHandlers::Answer(const protocol::InputsRequ
   CDKF_RETURN_IF_ERROR(MayRead(r.run_id, from));
   protocol::InputsReply reply;
   CDKF_ASSIGN_OR_RETURN(
-      reply.frames,
-      ctx_.service->GetInputs(r.run_id, r.sequence, r.first,
-                              std::min(r.max_frames, protocol::kMaxInputFramesPerReply),
-                              &reply.next));
+      reply.frames, ctx_.service->GetInputs(
+                        r.run_id, r.sequence, r.first,
+                        std::min(r.max_frames, protocol::kMaxInputFramesPerReply), &reply.next));
   return reply;
 }
 

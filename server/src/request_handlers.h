@@ -42,17 +42,14 @@ class RequestHandlers {
   Result<protocol::BeginRunReply> Answer(const protocol::BeginRunRequest& r, const Caller& from,
                                          int64_t request_id);
   Result<protocol::AbortReply> Answer(const protocol::AbortRequest& r, const Caller& from);
-  Result<protocol::QueryRunsReply> Answer(const protocol::QueryRunsRequest& r,
-                                          const Caller& from);
+  Result<protocol::QueryRunsReply> Answer(const protocol::QueryRunsRequest& r, const Caller& from);
   Result<protocol::SummaryReply> Answer(const protocol::SummaryRequest& r, const Caller& from);
   Result<protocol::StatusReply> Answer(const protocol::StatusRequest& r, const Caller& from);
   Result<protocol::TracksReply> Answer(const protocol::TracksRequest& r, const Caller& from);
   Result<protocol::InputsReply> Answer(const protocol::InputsRequest& r, const Caller& from);
   Result<protocol::ResumeReply> Answer(const protocol::ResumeRequest& r, const Caller& from);
-  Result<protocol::UpdateRunReply> Answer(const protocol::UpdateRunRequest& r,
-                                          const Caller& from);
-  Result<protocol::DeleteRunReply> Answer(const protocol::DeleteRunRequest& r,
-                                          const Caller& from);
+  Result<protocol::UpdateRunReply> Answer(const protocol::UpdateRunRequest& r, const Caller& from);
+  Result<protocol::DeleteRunReply> Answer(const protocol::DeleteRunRequest& r, const Caller& from);
 
  private:
   // Under private_runs, NotFound for another caller's run worded as for a run that does not exist

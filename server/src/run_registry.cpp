@@ -61,8 +61,7 @@ Status RunRegistry::CheckRoom(const std::string& what, const std::string& client
     held.push_back(std::move(h));
     sessions.push_back(e.run);
   }
-  const double evictable_s =
-      std::chrono::duration<double>(limits_.evictable_idle).count();
+  const double evictable_s = std::chrono::duration<double>(limits_.evictable_idle).count();
   if (std::optional<size_t> victim = ChooseEviction(held, client, evictable_s)) {
     const HeldRun& v = held[*victim];
     int theirs = 0;
@@ -71,9 +70,10 @@ Status RunRegistry::CheckRoom(const std::string& what, const std::string& client
     std::snprintf(idle, sizeof idle, "%.0f", v.idle_s);
     *evict = sessions[*victim];
     *reason = "abandoned: evicted: the server was at its limit of " +
-              std::to_string(limits_.max_runs) + " runs in progress (--max-runs), its client held " +
-              std::to_string(theirs) + " of them, the most, and a client holding " +
-              std::to_string(mine) + " needed a slot; this run " +
+              std::to_string(limits_.max_runs) +
+              " runs in progress (--max-runs), its client held " + std::to_string(theirs) +
+              " of them, the most, and a client holding " + std::to_string(mine) +
+              " needed a slot; this run " +
               (v.took_batch ? "was idle for " + std::string(idle) + " s"
                             : "had taken no batch in " + std::string(idle) + " s");
     return Status::Ok();

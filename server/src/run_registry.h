@@ -50,8 +50,8 @@ std::optional<size_t> ChooseEviction(const std::vector<HeldRun>& runs, const std
 class RunRegistry {
  public:
   struct Limits {
-    int max_runs = 64;             // runs in progress
-    int max_runs_per_client = 8;   // of those, per client
+    int max_runs = 64;            // runs in progress
+    int max_runs_per_client = 8;  // of those, per client
     std::chrono::steady_clock::duration evictable_idle = std::chrono::seconds(10);
   };
   explicit RunRegistry(Limits limits) : limits_(limits) {}

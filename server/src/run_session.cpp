@@ -222,8 +222,8 @@ std::vector<storage::FrameRow> RunSession::TrackFrames(const std::vector<FrameIn
       row.fp = c.fp;
       row.fn = c.fn;
       row.ids = c.ids;
-      pairs_tracked_ += static_cast<int64_t>(f.ground_truth.size()) *
-                        static_cast<int64_t>(tracks.size());
+      pairs_tracked_ +=
+          static_cast<int64_t>(f.ground_truth.size()) * static_cast<int64_t>(tracks.size());
       for (eval::TrackingObject o : f.ground_truth) {
         o.frame = at;
         seq.ground_truth.push_back(std::move(o));
@@ -369,7 +369,8 @@ ResumePoint RunSession::Replayed(int64_t batches, int64_t frames_stored) {
 std::optional<RunSession::Activity> RunSession::CurrentActivity() {
   if (!track_mu_.try_lock()) return std::nullopt;  // busy tracking: not idle
   Activity a;
-  a.idle_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_activity_).count();
+  a.idle_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - last_activity_).count();
   a.took_batch = next_batch_ > 0;
   track_mu_.unlock();
   return a;

@@ -33,9 +33,9 @@
 
 #include "cdkf/mutex.h"
 #include "cdkf/server/frames.h"
-#include "cdkf/storage/input_codec.h"
 #include "cdkf/server/input_fingerprint.h"
 #include "cdkf/server/service_types.h"
+#include "cdkf/storage/input_codec.h"
 #include "failure_ledger.h"
 #include "shared_store.h"
 

@@ -7,7 +7,8 @@
 namespace cdkf::server {
 
 SerialExecutor::SerialExecutor(int threads, const std::string& name, int max_heavy)
-    : max_heavy_(max_heavy <= 0 ? std::max(1, threads) : std::min(max_heavy, std::max(1, threads))) {
+    : max_heavy_(max_heavy <= 0 ? std::max(1, threads)
+                                : std::min(max_heavy, std::max(1, threads))) {
   for (int i = 0; i < std::max(1, threads); ++i) {
     threads_.emplace_back([this, thread_name = name + "-" + std::to_string(i + 1)] {
       (void)pthread_setname_np(pthread_self(), thread_name.substr(0, 15).c_str());

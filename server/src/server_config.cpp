@@ -157,8 +157,9 @@ Status ApplyServerConfig(const std::string& json_text, const std::string& source
 
 Status CheckServerConfig(const ServerConfig& config) {
   if (config.shared && config.store.empty()) {
-    return Status::InvalidArgument("--shared needs --store postgresql://...: a SQLite file has "
-                                   "one server");
+    return Status::InvalidArgument(
+        "--shared needs --store postgresql://...: a SQLite file has "
+        "one server");
   }
   if (config.private_runs && !config.client_partitions) {
     return Status::InvalidArgument(

@@ -151,9 +151,8 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
                     std::ceil(std::chrono::duration<double>(*wait).count() * 10) / 10);
       return Status::InvalidArgument(
           "begin run: this client begins runs too fast: the limit is " +
-          std::to_string(begins_->per_minute()) + " a minute, " +
-          std::to_string(begins_->burst()) + " at once (--begins-per-minute, --begin-burst); " +
-          "retry in " + retry + " s");
+          std::to_string(begins_->per_minute()) + " a minute, " + std::to_string(begins_->burst()) +
+          " at once (--begins-per-minute, --begin-burst); " + "retry in " + retry + " s");
     }
   }
   CDKF_RETURN_IF_ERROR(MakeRoom("begin run", owner));
@@ -162,8 +161,7 @@ Result<BegunRun> TrackingService::BeginRun(const RunSpec& spec, const Caller& ca
   info.name = spec.name;
   // With a configuration the preset names it only as "config:<name>" (cdkf submit --config);
   // a preset name beside a configuration (an earlier client's default) would be false.
-  info.preset = spec.config_json.empty() || spec.preset.rfind("config:", 0) == 0 ? spec.preset
-                                                                                 : "";
+  info.preset = spec.config_json.empty() || spec.preset.rfind("config:", 0) == 0 ? spec.preset : "";
   info.config_json = dataset::ConfigToJson(*params);
   info.dataset = spec.dataset;
   info.protocol = spec.protocol;
@@ -315,16 +313,16 @@ bool TrackingService::RunningInStore(int64_t run) {
 std::vector<int64_t> TrackingService::AbandonIdleRuns(
     std::chrono::steady_clock::duration max_idle) {
   std::vector<int64_t> out;
-  const auto batchless = std::min<std::chrono::steady_clock::duration>(
-      max_idle, limits_.first_batch_within);
+  const auto batchless =
+      std::min<std::chrono::steady_clock::duration>(max_idle, limits_.first_batch_within);
   for (const RunRegistry::Idle& idle : runs_->IdleRuns(max_idle, batchless)) {
     const std::string reason =
         idle.took_batch
             ? "abandoned: no batch for " + std::to_string(static_cast<int>(idle.idle_s)) + " s"
-            : "abandoned: no first batch within " +
-                  std::to_string(static_cast<int>(idle.idle_s)) +
+            : "abandoned: no first batch within " + std::to_string(static_cast<int>(idle.idle_s)) +
                   " s of its begin (--first-batch-within " +
-                  std::to_string(std::chrono::duration_cast<std::chrono::seconds>(batchless).count()) +
+                  std::to_string(
+                      std::chrono::duration_cast<std::chrono::seconds>(batchless).count()) +
                   " s)";
     if (EndInProgress(idle.run->id(), true, reason, Caller::Local()).ok()) {
       runs_->RecordEnded(idle.run->id(), reason);
@@ -481,9 +479,8 @@ Result<std::vector<storage::RunRow>> TrackingService::ListRuns(const storage::Ru
     in_store.status.reset();
     in_store.limit = in_store.offset = 0;
   }
-  CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows, store_->With([&](storage::RunStore& s) {
-    return s.ListRuns(in_store);
-  }));
+  CDKF_ASSIGN_OR_RETURN(std::vector<storage::RunRow> rows,
+                        store_->With([&](storage::RunStore& s) { return s.ListRuns(in_store); }));
   if (!pending) return rows;
   std::vector<storage::RunRow> out;
   int64_t skipped = 0;
@@ -562,9 +559,9 @@ Result<std::string> TrackingService::GetEvaluation(int64_t run) {
 }
 
 Result<std::vector<storage::FrameInput>> TrackingService::GetInputs(int64_t run,
-                                                                   const std::string& sequence,
-                                                                   int first, int max_frames,
-                                                                   int* next) {
+                                                                    const std::string& sequence,
+                                                                    int first, int max_frames,
+                                                                    int* next) {
   CDKF_ASSIGN_OR_RETURN(std::vector<storage::StoredBatch> batches,
                         store_->With([&](storage::RunStore& s) { return s.GetBatches(run); }));
   return storage::InputsOfSequence(batches, run, sequence, first, max_frames, next);

@@ -28,8 +28,8 @@ Status CheckAgentsScoresAndNames(const transport::FrameBatch& batch) {
     for (size_t a = 0; a < f.agents.size(); ++a) {
       const auto agent_at = [&] { return frame_at() + ".agents[" + std::to_string(a) + "]"; };
       if (f.agents[a].agent.size() > kMaxAgentName) {
-        return Status::InvalidArgument(agent_at() + ".agent: " +
-                                       std::to_string(f.agents[a].agent.size()) +
+        return Status::InvalidArgument(agent_at() +
+                                       ".agent: " + std::to_string(f.agents[a].agent.size()) +
                                        " bytes, the limit is " + std::to_string(kMaxAgentName));
       }
       for (size_t d = 0; d < f.agents[a].detections.size(); ++d) {

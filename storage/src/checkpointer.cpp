@@ -1,8 +1,9 @@
 #include "cdkf/storage/checkpointer.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <optional>
-#include <pthread.h>
 #include <utility>
 
 namespace cdkf::storage {
@@ -14,9 +15,11 @@ Result<std::unique_ptr<BackgroundCheckpointer>> BackgroundCheckpointer::Start(
                                    std::to_string(options.interval.count()) + " ms");
   }
   if (options.restart_quiet.count() < 0 || options.restart_max_wait.count() < 0) {
-    return Status::InvalidArgument("checkpoint restart_quiet / restart_max_wait must not be "
-                                   "negative, got " + std::to_string(options.restart_quiet.count()) +
-                                   " / " + std::to_string(options.restart_max_wait.count()) + " ms");
+    return Status::InvalidArgument(
+        "checkpoint restart_quiet / restart_max_wait must not be "
+        "negative, got " +
+        std::to_string(options.restart_quiet.count()) + " / " +
+        std::to_string(options.restart_max_wait.count()) + " ms");
   }
   if (options.restart_pages < 0) {
     return Status::InvalidArgument("checkpoint restart_pages must not be negative, got " +

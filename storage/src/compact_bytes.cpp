@@ -12,7 +12,7 @@ namespace cdkf::storage::internal {
 namespace {
 
 constexpr double kPow10[10] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
-constexpr uint64_t kRawReal = 15;  // a real's tag: the bit pattern follows
+constexpr uint64_t kRawReal = 15;                     // a real's tag: the bit pattern follows
 constexpr double kExactInteger = 9007199254740992.0;  // 2^53: doubles below are exact integers
 
 }  // namespace
@@ -77,7 +77,8 @@ Status ByteReader::Int(int* v, int64_t lo, int64_t hi, const char* field) {
 Status ByteReader::Index(size_t* k, size_t n, const char* field) {
   uint64_t v = 0;
   CDKF_RETURN_IF_ERROR(Varint(&v, field));
-  if (v >= n) return Corrupt(std::string(field) + " " + std::to_string(v) + " of " + std::to_string(n));
+  if (v >= n)
+    return Corrupt(std::string(field) + " " + std::to_string(v) + " of " + std::to_string(n));
   *k = static_cast<size_t>(v);
   return Status::Ok();
 }
@@ -143,9 +144,9 @@ std::string Deflate(std::string_view raw) {
   const size_t head = out.size();
   uLongf n = compressBound(static_cast<uLong>(raw.size()));
   out.resize(head + n);
-  const int rc = compress2(reinterpret_cast<Bytef*>(out.data() + head), &n,
-                           reinterpret_cast<const Bytef*>(raw.data()),
-                           static_cast<uLong>(raw.size()), 6);
+  const int rc =
+      compress2(reinterpret_cast<Bytef*>(out.data() + head), &n,
+                reinterpret_cast<const Bytef*>(raw.data()), static_cast<uLong>(raw.size()), 6);
   // compress2 fails only without memory or with a buffer smaller than compressBound.
   if (rc != Z_OK) throw std::bad_alloc();
   out.resize(head + n);
@@ -163,9 +164,8 @@ Result<std::string> Inflate(std::string_view deflated, size_t max_bytes, const s
   std::string out(static_cast<size_t>(n), '\0');
   uLongf got = static_cast<uLongf>(n);
   uLong used = static_cast<uLong>(deflated.size() - r.pos());
-  const int rc =
-      uncompress2(reinterpret_cast<Bytef*>(out.data()), &got,
-                  reinterpret_cast<const Bytef*>(deflated.data() + r.pos()), &used);
+  const int rc = uncompress2(reinterpret_cast<Bytef*>(out.data()), &got,
+                             reinterpret_cast<const Bytef*>(deflated.data() + r.pos()), &used);
   if (rc != Z_OK || got != n || used != deflated.size() - r.pos()) {
     return Status::Corruption(what + ": the deflated bytes do not inflate to the " +
                               std::to_string(n) + " bytes recorded (zlib: " +

@@ -50,8 +50,8 @@ Result<std::string> ResolveDatabaseFile(const std::string& database_path) {
         slash == std::string::npos ? database_path : database_path.substr(slash + 1);
     char* real_dir = ::realpath(dir.c_str(), nullptr);
     if (real_dir == nullptr) {
-      return Status::IoError(database_path + ": cannot resolve its folder: " +
-                             std::strerror(errno));
+      return Status::IoError(database_path +
+                             ": cannot resolve its folder: " + std::strerror(errno));
     }
     resolved = std::string(real_dir) + "/" + name;
     std::free(real_dir);

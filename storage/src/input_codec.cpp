@@ -36,12 +36,12 @@ std::string AgentPart(const tracker::AgentFrame& a) {
   const auto& dets = a.detections;
   w.Varint(dets.size());
   // Column by column: values of one field are alike, which deflate finds.
-  for (double tracker::Detection::*f : {&tracker::Detection::score, &tracker::Detection::alpha,
-                                        &tracker::Detection::x1, &tracker::Detection::y1,
-                                        &tracker::Detection::x2, &tracker::Detection::y2})
+  for (double tracker::Detection::*f :
+       {&tracker::Detection::score, &tracker::Detection::alpha, &tracker::Detection::x1,
+        &tracker::Detection::y1, &tracker::Detection::x2, &tracker::Detection::y2})
     for (const tracker::Detection& d : dets) w.Real(d.*f);
-  for (double Box3D::*f : {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h,
-                           &Box3D::yaw})
+  for (double Box3D::*f :
+       {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h, &Box3D::yaw})
     for (const tracker::Detection& d : dets) w.Real(d.box.*f);
   for (const tracker::Detection& d : dets) w.Signed(d.type);
   return w.Take();
@@ -67,8 +67,8 @@ std::string GroundTruthPart(const std::vector<eval::TrackingObject>& gt) {
        {&eval::TrackingObject::alpha, &eval::TrackingObject::x1, &eval::TrackingObject::y1,
         &eval::TrackingObject::x2, &eval::TrackingObject::y2, &eval::TrackingObject::score})
     for (const eval::TrackingObject& g : gt) w.Real(g.*f);
-  for (double Box3D::*f : {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h,
-                           &Box3D::yaw})
+  for (double Box3D::*f :
+       {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h, &Box3D::yaw})
     for (const eval::TrackingObject& g : gt) w.Real(g.box.*f);
   return w.Take();
 }
@@ -81,14 +81,13 @@ Status DecodeAgentPart(ByteReader& r, tracker::AgentFrame* a) {
   CDKF_RETURN_IF_ERROR(r.Count(&n, kDetectionMinBytes, "the detection count"));
   a->detections.assign(n, tracker::Detection{});
   auto& dets = a->detections;
-  for (double tracker::Detection::*f : {&tracker::Detection::score, &tracker::Detection::alpha,
-                                        &tracker::Detection::x1, &tracker::Detection::y1,
-                                        &tracker::Detection::x2, &tracker::Detection::y2})
+  for (double tracker::Detection::*f :
+       {&tracker::Detection::score, &tracker::Detection::alpha, &tracker::Detection::x1,
+        &tracker::Detection::y1, &tracker::Detection::x2, &tracker::Detection::y2})
     for (tracker::Detection& d : dets) CDKF_RETURN_IF_ERROR(r.Real(&(d.*f), "a detection field"));
-  for (double Box3D::*f : {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h,
-                           &Box3D::yaw})
-    for (tracker::Detection& d : dets)
-      CDKF_RETURN_IF_ERROR(r.Real(&(d.box.*f), "a detection box"));
+  for (double Box3D::*f :
+       {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h, &Box3D::yaw})
+    for (tracker::Detection& d : dets) CDKF_RETURN_IF_ERROR(r.Real(&(d.box.*f), "a detection box"));
   for (tracker::Detection& d : dets)
     CDKF_RETURN_IF_ERROR(r.Int(&d.type, INT32_MIN, INT32_MAX, "a detection type"));
   return r.ExpectEnd();
@@ -121,8 +120,8 @@ Status DecodeGroundTruthPart(ByteReader& r, std::vector<eval::TrackingObject>* o
         &eval::TrackingObject::x2, &eval::TrackingObject::y2, &eval::TrackingObject::score})
     for (eval::TrackingObject& g : gt)
       CDKF_RETURN_IF_ERROR(r.Real(&(g.*f), "a ground-truth field"));
-  for (double Box3D::*f : {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h,
-                           &Box3D::yaw})
+  for (double Box3D::*f :
+       {&Box3D::x, &Box3D::y, &Box3D::z, &Box3D::l, &Box3D::w, &Box3D::h, &Box3D::yaw})
     for (eval::TrackingObject& g : gt)
       CDKF_RETURN_IF_ERROR(r.Real(&(g.box.*f), "a ground-truth box"));
   return r.ExpectEnd();

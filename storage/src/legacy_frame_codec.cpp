@@ -1,16 +1,17 @@
 // The input encoding of schema versions 2 to 7 (batch_inputs.input): what migration 008 reads
 // to move a stored input into the content-addressed store, and what the tests write to make an
 // old file.
-#include "cdkf/storage/input_codec.h"
-
 #include <bit>
 #include <cstdint>
 #include <cstring>
 
+#include "cdkf/storage/input_codec.h"
+
 namespace cdkf::storage {
 
-static_assert(std::endian::native == std::endian::little,
-              "the legacy frame encoding writes the host's byte order and assumes it is little-endian");
+static_assert(
+    std::endian::native == std::endian::little,
+    "the legacy frame encoding writes the host's byte order and assumes it is little-endian");
 
 namespace {
 

@@ -291,12 +291,11 @@ Status MoveLegacyInputsAndTracks(PGconn* conn, const std::string& what) {
       std::vector<const TrackRow*> pointers;
       for (const TrackRow& t : rows) pointers.push_back(&t);
       const std::vector<Param> b = BlockParams(EncodeTrackBlocks(pointers));
-      CDKF_RETURN_IF_ERROR(
-          Exec(conn, "SELECT cdkf_store_track_blocks($1, $2, $3, $4, $5, $6, $7)",
-               {P(run), P(batch), b[0], b[1], b[2], b[3], b[4]},
-               what + ": the tracks of batch " + std::to_string(batch) + " of run " +
-                   std::to_string(run))
-              .status());
+      CDKF_RETURN_IF_ERROR(Exec(conn, "SELECT cdkf_store_track_blocks($1, $2, $3, $4, $5, $6, $7)",
+                                {P(run), P(batch), b[0], b[1], b[2], b[3], b[4]},
+                                what + ": the tracks of batch " + std::to_string(batch) +
+                                    " of run " + std::to_string(run))
+                               .status());
       moved += static_cast<int64_t>(rows.size());
       rows.clear();
       return Status::Ok();
@@ -310,8 +309,7 @@ Status MoveLegacyInputsAndTracks(PGconn* conn, const std::string& what) {
     }
     CDKF_RETURN_IF_ERROR(flush());
   }
-  CDKF_ASSIGN_OR_RETURN(PgResult count,
-                        Exec(conn, "SELECT count(*) FROM legacy_tracks", {}, what));
+  CDKF_ASSIGN_OR_RETURN(PgResult count, Exec(conn, "SELECT count(*) FROM legacy_tracks", {}, what));
   if (Int(count.get(), 0, 0) != moved) {
     return Status::Corruption(what + ": " + std::to_string(Int(count.get(), 0, 0) - moved) +
                               " stored tracks belong to no stored frame");
@@ -466,8 +464,8 @@ Status PostgresRunStore::WriteMetadata(int64_t run, const RunMetadataChange& cha
                               {P(run), P(*change.note)}, what + ": note")
                              .status());
   }
-  CDKF_ASSIGN_OR_RETURN(
-      PgResult n, Exec(c, "SELECT count(*) FROM run_tags WHERE run_id = $1", {P(run)}, what));
+  CDKF_ASSIGN_OR_RETURN(PgResult n,
+                        Exec(c, "SELECT count(*) FROM run_tags WHERE run_id = $1", {P(run)}, what));
   if (Int(n.get(), 0, 0) > static_cast<int64_t>(kMaxTagsPerRun)) {
     return Status::InvalidArgument(what + ": the run would have " +
                                    std::to_string(Int(n.get(), 0, 0)) + " tags, more than " +
@@ -532,14 +530,29 @@ Result<RunStore::CommitResult> PostgresRunStore::CommitBatch(int64_t run, int64_
   std::string call = "SELECT cdkf_commit_batch($1";
   for (int k = 2; k <= 21; ++k) call += ", $" + std::to_string(k);
   call += ")";
-  CDKF_ASSIGN_OR_RETURN(
-      PgResult r,
-      Exec(conn_.get(), call,
-           {P(options_.server_id), P(run), P(batch), in[0], in[1], in[2], f_seq.Done(),
-            f_frame.Done(), f_detections.Done(), f_fused.Done(), f_tracks.Done(), f_tp.Done(),
-            f_fp.Done(), f_fn.Done(), f_ids.Done(), f_ms.Done(), blocks[0], blocks[1], blocks[2],
-            blocks[3], blocks[4]},
-           what));
+  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(), call,
+                                         {P(options_.server_id),
+                                          P(run),
+                                          P(batch),
+                                          in[0],
+                                          in[1],
+                                          in[2],
+                                          f_seq.Done(),
+                                          f_frame.Done(),
+                                          f_detections.Done(),
+                                          f_fused.Done(),
+                                          f_tracks.Done(),
+                                          f_tp.Done(),
+                                          f_fp.Done(),
+                                          f_fn.Done(),
+                                          f_ids.Done(),
+                                          f_ms.Done(),
+                                          blocks[0],
+                                          blocks[1],
+                                          blocks[2],
+                                          blocks[3],
+                                          blocks[4]},
+                                         what));
   const std::string outcome = Text(r.get(), 0, 0);
   if (outcome == "committed") return CommitResult::kCommitted;
   if (outcome == "duplicate") return CommitResult::kAlreadyCommitted;
@@ -560,11 +573,12 @@ Result<std::vector<StoredBatch>> PostgresRunStore::GetBatches(int64_t run) {
   const std::string what = "get batches of " + RunName(run);
   CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
   CDKF_ASSIGN_OR_RETURN(
-      PgResult r, Exec(conn_.get(),
-                       "SELECT b.batch, b.frames, i.manifest IS NOT NULL, i.manifest FROM batches b "
-                       "LEFT JOIN batch_inputs i ON i.run_id = b.run_id AND i.batch = b.batch "
-                       "WHERE b.run_id = $1 ORDER BY b.batch",
-                       {P(run)}, what));
+      PgResult r,
+      Exec(conn_.get(),
+           "SELECT b.batch, b.frames, i.manifest IS NOT NULL, i.manifest FROM batches b "
+           "LEFT JOIN batch_inputs i ON i.run_id = b.run_id AND i.batch = b.batch "
+           "WHERE b.run_id = $1 ORDER BY b.batch",
+           {P(run)}, what));
   CDKF_ASSIGN_OR_RETURN(
       PgResult parts, Exec(conn_.get(),
                            "SELECT p.batch, o.sha256, o.data FROM batch_parts p JOIN input_objects "
@@ -597,14 +611,13 @@ Result<std::vector<StoredBatch>> PostgresRunStore::GetBatches(int64_t run) {
 Status PostgresRunStore::ReopenRun(int64_t run) {
   const std::string what = "reopen " + RunName(run);
   CDKF_ASSIGN_OR_RETURN(
-      PgResult r, Exec(conn_.get(),
-                       "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = "
-                       "NULL, server = $2, lease_until = now() + make_interval(secs => $3) WHERE "
-                       "id = $1 AND (status IN ('interrupted', 'failed') OR (status = 'running' "
-                       "AND $2 <> '' AND lease_until < now())) RETURNING id",
-                       {P(run), P(options_.server_id),
-                        P(static_cast<int64_t>(options_.lease.count()))},
-                       what));
+      PgResult r,
+      Exec(conn_.get(),
+           "UPDATE runs SET status = 'running', finished = NULL, evaluation_json = "
+           "NULL, server = $2, lease_until = now() + make_interval(secs => $3) WHERE "
+           "id = $1 AND (status IN ('interrupted', 'failed') OR (status = 'running' "
+           "AND $2 <> '' AND lease_until < now())) RETURNING id",
+           {P(run), P(options_.server_id), P(static_cast<int64_t>(options_.lease.count()))}, what));
   if (PQntuples(r.get()) == 0) {
     CDKF_ASSIGN_OR_RETURN(RunRow row, GetRun(run));
     return Status::InvalidArgument(what + ": the run is " + std::string(RunStatusName(row.status)) +
@@ -709,8 +722,8 @@ Result<RunRow> PostgresRunStore::GetRun(int64_t run) {
   const std::string what = "get " + RunName(run);
   CDKF_ASSIGN_OR_RETURN(
       PgResult r,
-      Exec(conn_.get(), std::string("SELECT ") + internal::kRunColumns + " FROM runs WHERE id = $1", {P(run)},
-           what));
+      Exec(conn_.get(), std::string("SELECT ") + internal::kRunColumns + " FROM runs WHERE id = $1",
+           {P(run)}, what));
   if (PQntuples(r.get()) == 0) {
     return Status::NotFound(what + ": no run with id " + std::to_string(run));
   }
@@ -767,11 +780,11 @@ Result<std::vector<FrameRow>> PostgresRunStore::GetFrames(int64_t run,
                                                           const std::string& sequence) {
   const std::string what = "get frames of " + RunName(run);
   CDKF_RETURN_IF_ERROR(CheckRunExists(conn_.get(), run, what));
-  CDKF_ASSIGN_OR_RETURN(
-      PgResult r, Exec(conn_.get(),
-                       std::string("SELECT ") + internal::kFrameColumns +
-                           " FROM frames WHERE run_id = $1 AND sequence = $2 ORDER BY frame",
-                       {P(run), P(sequence)}, what));
+  CDKF_ASSIGN_OR_RETURN(PgResult r,
+                        Exec(conn_.get(),
+                             std::string("SELECT ") + internal::kFrameColumns +
+                                 " FROM frames WHERE run_id = $1 AND sequence = $2 ORDER BY frame",
+                             {P(run), P(sequence)}, what));
   std::vector<FrameRow> out;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
     out.push_back(internal::ReadFrameRow(PgRow{r.get(), i}, sequence));
@@ -811,21 +824,20 @@ Result<int64_t> PostgresRunStore::RenewLeases() {
 }
 
 Result<int64_t> PostgresRunStore::ExpireLeases() {
-  CDKF_ASSIGN_OR_RETURN(
-      PgResult r, Exec(conn_.get(),
-                       "UPDATE runs SET status = 'interrupted' WHERE status = 'running' AND "
-                       "lease_until < now()",
-                       {}, "mark runs whose lease ran out as interrupted"));
+  CDKF_ASSIGN_OR_RETURN(PgResult r,
+                        Exec(conn_.get(),
+                             "UPDATE runs SET status = 'interrupted' WHERE status = 'running' AND "
+                             "lease_until < now()",
+                             {}, "mark runs whose lease ran out as interrupted"));
   return static_cast<int64_t>(std::strtoll(PQcmdTuples(r.get()), nullptr, 10));
 }
 
 Result<InputStats> PostgresRunStore::GetInputStats() {
   const std::string what = "count the stored inputs";
-  CDKF_ASSIGN_OR_RETURN(
-      PgResult r, Exec(conn_.get(),
-                       "SELECT count(*), coalesce(sum(octet_length(data)), 0), "
-                       "coalesce(sum(refs), 0) FROM input_objects",
-                       {}, what));
+  CDKF_ASSIGN_OR_RETURN(PgResult r, Exec(conn_.get(),
+                                         "SELECT count(*), coalesce(sum(octet_length(data)), 0), "
+                                         "coalesce(sum(refs), 0) FROM input_objects",
+                                         {}, what));
   return InputStats{Int(r.get(), 0, 0), Int(r.get(), 0, 1), Int(r.get(), 0, 2)};
 }
 

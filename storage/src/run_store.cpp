@@ -40,9 +40,8 @@ Status CheckFinite(double v, const char* field, const std::string& what) {
 
 Status ValidateFrameRow(const FrameRow& f, const std::string& what) {
   CDKF_RETURN_IF_ERROR(CheckFinite(f.processing_ms, "processing_ms", what));
-  const std::pair<const char*, int> counts[] = {{"detections", f.detections},
-                                                {"fused", f.fused},
-                                                {"tracks", f.tracks}};
+  const std::pair<const char*, int> counts[] = {
+      {"detections", f.detections}, {"fused", f.fused}, {"tracks", f.tracks}};
   for (const auto& [field, v] : counts) {
     if (v < 0) {
       return Status::InvalidArgument(what + ": " + field + " is " + std::to_string(v) +
@@ -160,9 +159,9 @@ Status ValidateRunMetadata(const RunInfo& info, const std::string& what) {
     return Status::InvalidArgument(what + ": agents: " + std::to_string(info.agents_json.size()) +
                                    " bytes, the limit is " + std::to_string(kMaxAgentsJsonBytes));
   }
-  for (const auto& [field, text] : {std::pair<const char*, const std::string&>{
-                                        "client_version", info.client_version},
-                                    {"source_commit", info.source_commit}}) {
+  for (const auto& [field, text] :
+       {std::pair<const char*, const std::string&>{"client_version", info.client_version},
+        {"source_commit", info.source_commit}}) {
     if (text.size() > 256 || ControlAt(text, false)) {
       return Status::InvalidArgument(what + ": " + field +
                                      " is longer than 256 bytes or has a control character");
@@ -182,8 +181,7 @@ Status ValidateChange(const RunMetadataChange& change, const std::string& what) 
   return Status::Ok();
 }
 
-Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& s, int64_t run,
-                                             const std::string& sequence,
+Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& s, int64_t run, const std::string& sequence,
                                              std::optional<int> frame) {
   CDKF_ASSIGN_OR_RETURN(std::vector<TrackRow> tracks, s.GetTracks(run, sequence, frame));
   if (!tracks.empty()) return tracks;
@@ -207,9 +205,8 @@ Result<std::vector<TrackRow>> GetTracksOrWhy(RunStore& s, int64_t run,
                                  [&](const FrameRow& f) { return f.frame == *frame; });
     if (!has) {
       return Status::NotFound(of_run + " sequence " + sequence + " has no frame " +
-                              std::to_string(*frame) + "; it has " +
-                              std::to_string(frames.size()) + " frames, " +
-                              std::to_string(frames.front().frame) + " to " +
+                              std::to_string(*frame) + "; it has " + std::to_string(frames.size()) +
+                              " frames, " + std::to_string(frames.front().frame) + " to " +
                               std::to_string(frames.back().frame));
     }
   }

@@ -20,7 +20,7 @@ using internal::ByteReader;
 using internal::ByteWriter;
 
 constexpr uint64_t kBlockVersion = 1;
-constexpr int kFields = 8;  // x, y, z, l, w, h, yaw, score
+constexpr int kFields = 8;        // x, y, z, l, w, h, yaw, score
 constexpr double kLargest = 1e7;  // values at least this large keep their bit pattern
 // The most bytes a block inflates to: far above a batch of the server's largest limits.
 constexpr size_t kMaxInflatedBytes = size_t{256} << 20;
@@ -232,7 +232,8 @@ Result<std::vector<TrackRow>> DecodeTrackBlock(std::string_view block, const std
   return tracks;
 }
 
-void AppendTracks(std::vector<TrackRow> block, std::optional<int> frame, std::vector<TrackRow>* out) {
+void AppendTracks(std::vector<TrackRow> block, std::optional<int> frame,
+                  std::vector<TrackRow>* out) {
   for (TrackRow& t : block) {
     if (!frame || t.frame == *frame) out->push_back(std::move(t));
   }

@@ -56,8 +56,8 @@ TEST(CliTest, TrackThenEvalJsonHasEveryMetric) {
   std::ostringstream jout, jerr;
   ASSERT_EQ(RunEval(e, jout, jerr), 0) << jerr.str();
   const nlohmann::json j = nlohmann::json::parse(jout.str())["metrics"];
-  for (const char* key : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag",
-                          "tp", "fp", "fn"}) {
+  for (const char* key :
+       {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag", "tp", "fp", "fn"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_GT(j["tp"].get<int>(), 0);
@@ -183,8 +183,10 @@ TEST(CliBinaryTest, UnknownProtocolIsAnArgumentError) {
 
 TEST(CliBinaryTest, MissingSeqmapIsNamed) {
   std::string out;
-  const int rc = RunBinary("eval --labels " + Sample() + "/label --seqmap /nonexistent/seqmap "
-                           "--results " + Sample() + "/label",
+  const int rc = RunBinary("eval --labels " + Sample() +
+                               "/label --seqmap /nonexistent/seqmap "
+                               "--results " +
+                               Sample() + "/label",
                            &out);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("/nonexistent/seqmap"), std::string::npos) << out;

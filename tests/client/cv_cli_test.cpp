@@ -9,11 +9,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "server_process.h"
 #include "test_env.h"
@@ -42,7 +41,8 @@ std::string ReadAll(const std::string& path) {
 TEST(CvCliTest, FoldsCoverEverySequenceOnceAndAFoldScoresAsTrackAndEvalDo) {
   const std::string s = CDKF_SAMPLE_DIR;
   // --refit none: the presets' own models, as cdkf track uses them.
-  const std::string args = "--data " + s + " --folds 3 --seed 7 --refit none --preset ab3dmot --preset cdkf-paper";
+  const std::string args =
+      "--data " + s + " --folds 3 --seed 7 --refit none --preset ab3dmot --preset cdkf-paper";
   const json a = Cv(args);
   ASSERT_TRUE(a.is_object());
   EXPECT_EQ(a["sequences"], 3);
@@ -76,11 +76,11 @@ TEST(CvCliTest, FoldsCoverEverySequenceOnceAndAFoldScoresAsTrackAndEvalDo) {
             0)
       << out;
   for (const char* protocol : {"ab3dmot", "3d"}) {
-    ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " eval --json --labels " + s + "/label --seqmap " +
-                                     tmp.File("fold.txt") + " --results " + tmp.File("results") +
-                                     " --protocol " + protocol + " --metrics ab3dmot,hota,identity" +
-                                     " 2>/dev/null",
-                                 &out),
+    ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " eval --json --labels " + s +
+                                 "/label --seqmap " + tmp.File("fold.txt") + " --results " +
+                                 tmp.File("results") + " --protocol " + protocol +
+                                 " --metrics ab3dmot,hota,identity" + " 2>/dev/null",
+                             &out),
               0)
         << out;
     const json e = json::parse(out)["metrics"];
@@ -101,9 +101,8 @@ TEST(CvCliTest, FoldsCoverEverySequenceOnceAndAFoldScoresAsTrackAndEvalDo) {
   EXPECT_FALSE(paper["refitted"]["learned_filter"]);
 
   // The table: a row per candidate and protocol, mean ± spread, and the folds when asked.
-  ASSERT_EQ(testing::RunBinary("cv --data " + s + " --folds 3 --preset ab3dmot --per-fold 2>&1",
-                               &out),
-            0)
+  ASSERT_EQ(
+      testing::RunBinary("cv --data " + s + " --folds 3 --preset ab3dmot --per-fold 2>&1", &out), 0)
       << out;
   EXPECT_NE(out.find("fold 1: "), std::string::npos) << out;
   EXPECT_NE(out.find(" ± "), std::string::npos) << out;
@@ -115,8 +114,8 @@ TEST(CvCliTest, FittedModelsAreRefittedOnEachFoldsTrainingPartOnly) {
   testing::TempDir tmp;
   const std::string work = tmp.File("work");
   const bool trainer = std::filesystem::exists(testing::BinPath("cdkf-train"));
-  const json r = Cv("--data " + s + " --folds 3 --preset cdkf --train-epochs 2 --work-dir " +
-                    work + (trainer ? "" : " --refit error-model"));
+  const json r = Cv("--data " + s + " --folds 3 --preset cdkf --train-epochs 2 --work-dir " + work +
+                    (trainer ? "" : " --refit error-model"));
   ASSERT_TRUE(r.is_object());
   const json& cdkf = r["candidates"][0];
   EXPECT_TRUE(cdkf["refitted"]["error_model"]);
@@ -137,7 +136,8 @@ TEST(CvCliTest, FittedModelsAreRefittedOnEachFoldsTrainingPartOnly) {
       for (const json& name : r["folds"][k]["test"]) {
         // cdkf-train names the sequences it trains and validates on.
         EXPECT_EQ(log.find(name.get<std::string>()), std::string::npos)
-            << "fold " << k + 1 << " trained on or chose by its own sequence:\n" << log;
+            << "fold " << k + 1 << " trained on or chose by its own sequence:\n"
+            << log;
       }
     }
   }
@@ -149,8 +149,8 @@ TEST(CvCliTest, TheConfidenceModelIsRefittedOnEachFoldsTrainingPart) {
   const std::string s = CDKF_SAMPLE_DIR;
   testing::TempDir tmp;
   std::string config;
-  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " track --preset cdkf --print-config", &config),
-            0);
+  ASSERT_EQ(
+      support::Shell(testing::BinPath("cdkf") + " track --preset cdkf --print-config", &config), 0);
   json c = json::parse(config);
   c["confidence"] = {{"model", "builtin"}, {"min_probability", 0.2}};
   c.erase("error_model_sha256");
@@ -211,7 +211,8 @@ TEST(CvCliTest, TheConfidenceModelIsRefittedOnEachFoldsTrainingPart) {
   }
   ASSERT_TRUE(cand.contains("calibration"));
   EXPECT_EQ(cand["calibration"]["samples"].get<int64_t>(), pooled_samples);
-  for (const json& bin : cand["calibration"]["reliability"]) pooled_bins += bin["count"].get<int64_t>();
+  for (const json& bin : cand["calibration"]["reliability"])
+    pooled_bins += bin["count"].get<int64_t>();
   EXPECT_EQ(pooled_bins, pooled_samples);
   // The table says so, with the reliability table.
   std::string text;
@@ -239,9 +240,9 @@ TEST(CvCliTest, BadArgumentsAreRefusedNamingWhatIsWrong) {
   // The learned filter cannot be refitted without cdkf-train: a copy of cdkf alone says so.
   testing::TempDir tmp;
   std::filesystem::copy_file(testing::BinPath("cdkf"), tmp.File("cdkf"));
-  EXPECT_EQ(support::Shell(tmp.File("cdkf") + " cv --data " + s + " --folds 3 --preset cdkf 2>&1",
-                           &out),
-            2);
+  EXPECT_EQ(
+      support::Shell(tmp.File("cdkf") + " cv --data " + s + " --folds 3 --preset cdkf 2>&1", &out),
+      2);
   EXPECT_NE(out.find("cdkf-train (which refits it on each fold's training part) is not built"),
             std::string::npos)
       << out;

@@ -27,13 +27,12 @@ TEST(EmptyAnswersTest, TracksOfASequenceOrFrameTheRunLacksNameWhatItHas) {
   EXPECT_NE(out.find("run 1 has no sequence '9999'; it has 0000, 0001, 0002"), std::string::npos)
       << out;
   EXPECT_EQ(testing::RunBinary("tracks 1 --sequence 0001 --frame 100000" + p, &out), 4);
-  EXPECT_NE(out.find("run 1 sequence 0001 has no frame 100000; it has"), std::string::npos)
-      << out;
+  EXPECT_NE(out.find("run 1 sequence 0001 has no frame 100000; it has"), std::string::npos) << out;
   // A frame it has: its tracks (the first frame of a sequence may have none: an empty list).
-  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " tracks 1 --sequence 0001 --json" + p +
-                               " 2>/dev/null",
-                           &out),
-            0);
+  ASSERT_EQ(
+      support::Shell(
+          testing::BinPath("cdkf") + " tracks 1 --sequence 0001 --json" + p + " 2>/dev/null", &out),
+      0);
   const nlohmann::json all = nlohmann::json::parse(out);
   ASSERT_FALSE(all.empty());
   const int frame = all[0]["frame"].get<int>();

@@ -2,10 +2,9 @@
 // and an unknown family refused.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "test_env.h"

@@ -8,10 +8,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
@@ -114,19 +113,21 @@ TEST(FitConfidenceCliTest, WritesAModelThatATrackerConfigurationLoads) {
 TEST(FitConfidenceCliTest, JsonFollowsItsSchema) {
   TempDir dir;
   std::string out, why;
-  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " fit-confidence --json --data " + kSample +
-                               " --train 0000-0001 --validate 0002-0002 --preset ab3dmot 2>/dev/null",
-                           &out),
-            0)
+  ASSERT_EQ(
+      support::Shell(testing::BinPath("cdkf") + " fit-confidence --json --data " + kSample +
+                         " --train 0000-0001 --validate 0002-0002 --preset ab3dmot 2>/dev/null",
+                     &out),
+      0)
       << out;
   const std::string file = dir.File("out.json");
   std::ofstream(file) << out;
   const std::string schema_dir = kSample + "/../../schema/json";
-  EXPECT_EQ(support::Shell("/usr/bin/python3 " + schema_dir + "/validate.py fit-confidence " +
-                               file + " 2>&1",
-                           &why),
-            0)
-      << why << "\n" << out;
+  EXPECT_EQ(
+      support::Shell(
+          "/usr/bin/python3 " + schema_dir + "/validate.py fit-confidence " + file + " 2>&1", &why),
+      0)
+      << why << "\n"
+      << out;
   // The schema refuses what it does not allow.
   nlohmann::json doc = nlohmann::json::parse(out);
   doc["weight"].erase(0);

@@ -282,9 +282,11 @@ TEST_F(GateTest, ABaselineEvaluatedAnotherWayIsRefusedNamingTheDifference) {
   r.json = dir_.File("report.json");
   ASSERT_EQ(gate(r, &err), 0) << err;
   const json report = json::parse(ReadAll(r.json));
-  EXPECT_EQ(report["evaluated"],
-            (json{{"protocol", "ab3dmot"}, {"iou", 0.25}, {"sequences", 3}, {"frames", 120},
-                  {"class", "car"}}));
+  EXPECT_EQ(report["evaluated"], (json{{"protocol", "ab3dmot"},
+                                       {"iou", 0.25},
+                                       {"sequences", 3},
+                                       {"frames", 120},
+                                       {"class", "car"}}));
   GateArgs again = Args();
   again.baseline = r.json;
   EXPECT_EQ(gate(again, &err), 0) << err;

@@ -6,7 +6,6 @@
 
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/error_model_io.h"
@@ -44,12 +43,22 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
                            "/detection/1 --labels " + s + "/label --seqmap " + s + "/seqmap.txt";
   std::string out;
   // Three runs: two presets tagged by split, one without a tag or labels' difference.
-  ASSERT_EQ(testing::RunBinary("submit" + data + " --preset cdkf --name full --tag split=val "
-                               "--tag owner=lab --note 'first try'" + p, &out), 0) << out;
-  ASSERT_EQ(testing::RunBinary("submit" + data + " --preset ab3dmot --name baseline "
-                               "--tag split=val" + p, &out), 0) << out;
-  ASSERT_EQ(testing::RunBinary("submit" + data + " --preset cdkf-paper --name paper" + p, &out),
-            0) << out;
+  ASSERT_EQ(testing::RunBinary("submit" + data +
+                                   " --preset cdkf --name full --tag split=val "
+                                   "--tag owner=lab --note 'first try'" +
+                                   p,
+                               &out),
+            0)
+      << out;
+  ASSERT_EQ(testing::RunBinary("submit" + data +
+                                   " --preset ab3dmot --name baseline "
+                                   "--tag split=val" +
+                                   p,
+                               &out),
+            0)
+      << out;
+  ASSERT_EQ(testing::RunBinary("submit" + data + " --preset cdkf-paper --name paper" + p, &out), 0)
+      << out;
   // Bad tags are refused before anything is sent.
   EXPECT_EQ(testing::RunBinary("submit" + data + " --name x --tag 'bad key=1'" + p, &out), 2);
   EXPECT_NE(out.find("tag bad key"), std::string::npos) << out;
@@ -63,11 +72,12 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
     return "\n" + label + std::string(19 - label.size(), ' ') + value + "\n";
   };
   ASSERT_EQ(Cdkf("show 1" + p, &out), 0);
-  for (const std::string& want : std::vector<std::string>{"full", "split=val", "owner=lab", "first try", "configuration:", "\"graph_fusion\"",
-        "sAMOTA", line("server build", kBuild), line("client build", kBuild),
-        "\nsource under test  ",
-        line("weights", "tracker builtin sha256:" + weights_sha256 +
-                            ", error model builtin sha256:" + error_model_sha256)}) {
+  for (const std::string& want : std::vector<std::string>{
+           "full", "split=val", "owner=lab", "first try", "configuration:", "\"graph_fusion\"",
+           "sAMOTA", line("server build", kBuild), line("client build", kBuild),
+           "\nsource under test  ",
+           line("weights", "tracker builtin sha256:" + weights_sha256 +
+                               ", error model builtin sha256:" + error_model_sha256)}) {
     EXPECT_NE(out.find(want), std::string::npos) << want << "\n" << out;
   }
   ASSERT_EQ(Cdkf("show 1 --json" + p, &out), 0);
@@ -101,7 +111,10 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
             0);
   EXPECT_EQ(json::parse(out)["total"], 2);
   ASSERT_EQ(Cdkf("runs --json --where 'config.graph_fusion.anchor_weight>0' --where "
-                 "'preset!=ab3dmot'" + p, &out), 0);
+                 "'preset!=ab3dmot'" +
+                     p,
+                 &out),
+            0);
   const std::vector<int64_t> fused = Ids(json::parse(out));
   EXPECT_EQ(std::count(fused.begin(), fused.end(), 2), 0);
   ASSERT_EQ(Cdkf("runs --json --limit 1 --offset 1" + p, &out), 0);
@@ -119,22 +132,27 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(testing::RunBinary("runs --sort samota:up" + p, &out), 2);
   ASSERT_EQ(Cdkf("runs --csv" + p, &out), 0);
   // Issue 30: the headings named no protocol, and HOTA (a --sort key) was not shown.
-  EXPECT_EQ(out.rfind("id,status,preset,frames,sAMOTA (3d),MOTA (3d),HOTA (3d),created,name,tags\r\n",
-                      0),
-            0u)
+  EXPECT_EQ(
+      out.rfind("id,status,preset,frames,sAMOTA (3d),MOTA (3d),HOTA (3d),created,name,tags\r\n", 0),
+      0u)
       << out;
   // --columns: any key --where takes, metrics in any protocol named in their heading.
   ASSERT_EQ(Cdkf("runs --csv --columns id,ab3dmot.samota,HOTA,tag.split,config.tracker.motion,"
-                 "config.tracker.max_age,iou" + p, &out), 0);
+                 "config.tracker.max_age,iou" +
+                     p,
+                 &out),
+            0);
   EXPECT_EQ(out.rfind("id,sAMOTA (ab3dmot),HOTA (3d),tag.split,config.tracker.motion,"
-                      "config.tracker.max_age,iou\r\n", 0),
+                      "config.tracker.max_age,iou\r\n",
+                      0),
             0u)
       << out;
   EXPECT_NE(out.find("\r\n1,"), std::string::npos) << out;
   EXPECT_NE(out.find(",val,learned,2,0.25\r\n"), std::string::npos) << out;  // run 1 (cdkf)
   EXPECT_NE(out.find(",val,cv,2,0.25\r\n"), std::string::npos) << out;       // run 2 (ab3dmot)
   EXPECT_NE(out.find(",-,learned,2,0.25\r\n"), std::string::npos) << out;    // run 3: no split
-  ASSERT_EQ(Cdkf("runs --json --columns ab3dmot.mota,config.tracker.motion,tag.split" + p, &out), 0);
+  ASSERT_EQ(Cdkf("runs --json --columns ab3dmot.mota,config.tracker.motion,tag.split" + p, &out),
+            0);
   const json columns = json::parse(out);
   EXPECT_EQ(columns["runs"][0]["columns"]["config.tracker.motion"], "learned");
   EXPECT_EQ(columns["runs"][0]["columns"]["tag.split"], "val");
@@ -187,7 +205,8 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1 + 1 + 2 * (1 + 3)) << out;  // 3 sequences
   ASSERT_EQ(Cdkf("summary 1 --per-sequence --csv" + p, &out), 0);
   EXPECT_EQ(out.rfind("scope,protocol,sAMOTA,AMOTA,AMOTP,MOTA,MOTP,MT,ML,IDS,FRAG,TP,FP,FN,"
-                      "Recall,Prec,HOTA,DetA,AssA,LocA,IDF1\r\n", 0),
+                      "Recall,Prec,HOTA,DetA,AssA,LocA,IDF1\r\n",
+                      0),
             0u)
       << out;
 
@@ -207,11 +226,10 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(files, 3);
 
   // The database file read-only: the same answers as the server's, and nothing written.
-  for (const std::string q : {"runs --json --sort samota:desc",
-                              "runs --json --columns 3d.hota,config.tracker.motion,tag.split,tags",
-                              "summary 2 --json",
-                              "show 1 --json", "compare 1 3 --json",
-                              "tracks 1 --sequence 0001 --json"}) {
+  for (const std::string q :
+       {"runs --json --sort samota:desc",
+        "runs --json --columns 3d.hota,config.tracker.motion,tag.split,tags", "summary 2 --json",
+        "show 1 --json", "compare 1 3 --json", "tracks 1 --sequence 0001 --json"}) {
     std::string from_server, from_file;
     ASSERT_EQ(Cdkf(q + p, &from_server), 0) << q;
     ASSERT_EQ(Cdkf(q + " --db " + db, &from_file), 0) << q;
@@ -231,7 +249,8 @@ TEST(HistoryCliTest, TagsNotesFiltersSortPagesShowCompareDeleteAndTheFileReadOnl
   EXPECT_EQ(testing::RunBinary("summary 3" + p, &out), 4);
   // Issue 30: the next run was run 3 again, so a note citing "run 3" pointed at another run.
   ASSERT_EQ(testing::RunBinary("submit" + data + " --preset ab3dmot --name after-delete" + p, &out),
-            0) << out;
+            0)
+      << out;
   ASSERT_EQ(Cdkf("runs --json" + p, &out), 0);
   EXPECT_EQ(Ids(json::parse(out)), (std::vector<int64_t>{1, 2, 4}));
   EXPECT_EQ(testing::RunBinary("summary 3" + p, &out), 4);

@@ -9,11 +9,10 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <thread>
-#include <string>
-#include <vector>
-
 #include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/protocol/wire_frames.h"
@@ -77,8 +76,9 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   // The reference: the same data, undisturbed.
   Result<protocol::BeginRunReply> ref = victim->Ask(Begin("reference"));
   ASSERT_TRUE(ref.ok()) << ref.status().ToString();
-  ASSERT_TRUE(victim->Stream(protocol::CutIntoBatches(frames, 10, 0, ref->run_id), 4,
-                             [](const protocol::BatchAck&, size_t) {})
+  ASSERT_TRUE(victim
+                  ->Stream(protocol::CutIntoBatches(frames, 10, 0, ref->run_id), 4,
+                           [](const protocol::BatchAck&, size_t) {})
                   .ok());
   Result<protocol::EndRunReply> reference = victim->Ask(protocol::EndRunRequest{ref->run_id});
   ASSERT_TRUE(reference.ok()) << reference.status().ToString();
@@ -104,9 +104,10 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   EXPECT_EQ(begun->credential.size(), 32u) << "128 bits as hex";
   std::vector<transport::FrameBatch> batches = protocol::CutIntoBatches(frames, 10, 0, run);
   const size_t first_half = half / 10;
-  ASSERT_TRUE(victim->Stream(std::vector<transport::FrameBatch>(batches.begin(),
-                                                                batches.begin() + first_half),
-                             2, [](const protocol::BatchAck&, size_t) {})
+  ASSERT_TRUE(victim
+                  ->Stream(std::vector<transport::FrameBatch>(batches.begin(),
+                                                              batches.begin() + first_half),
+                           2, [](const protocol::BatchAck&, size_t) {})
                   .ok());
 
   // The eavesdropper copies the victim's client id into a batch of its own: still refused, since
@@ -130,7 +131,8 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
         overheard->Take(64, std::chrono::milliseconds(100));
     if (!got.ok()) continue;
     for (const transport::Reply& r : got->samples)
-      if (r.request_id == impostor.request_id) impostor_error = r.code == 0 ? "ACCEPTED" : r.message;
+      if (r.request_id == impostor.request_id)
+        impostor_error = r.code == 0 ? "ACCEPTED" : r.message;
   }
   EXPECT_NE(impostor_error.find("belongs to another client"), std::string::npos) << impostor_error;
 
@@ -144,8 +146,9 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   ExpectRefused(attacker->Ask(protocol::ResumeRequest{run, std::string(32, 'a')}).status(),
                 "not its credential");
   // The victim's next batch, sent first by the attacker with the same number.
-  ExpectRefused(attacker->Stream({batches[first_half]}, 1, [](const protocol::BatchAck&, size_t) {}),
-                "belongs to another client");
+  ExpectRefused(
+      attacker->Stream({batches[first_half]}, 1, [](const protocol::BatchAck&, size_t) {}),
+      "belongs to another client");
 
   // Bounded work: a frame index far from 0 in many sequences (the evaluation used to allocate
   // per index), too much ground truth, a negative batch number, names.
@@ -153,8 +156,9 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   ASSERT_TRUE(far.ok()) << far.status().ToString();
   std::vector<transport::Frame> sparse;
   for (int s = 0; s < 16; ++s) sparse.push_back(OneBoxFrame("s" + std::to_string(s), 999999));
-  ASSERT_TRUE(attacker->Stream(protocol::CutIntoBatches(sparse, 16, 0, far->run_id), 1,
-                               [](const protocol::BatchAck&, size_t) {})
+  ASSERT_TRUE(attacker
+                  ->Stream(protocol::CutIntoBatches(sparse, 16, 0, far->run_id), 1,
+                           [](const protocol::BatchAck&, size_t) {})
                   .ok());
   ASSERT_TRUE(attacker->Ask(protocol::EndRunRequest{far->run_id}).ok());
   Result<protocol::BeginRunReply> heavy = attacker->Ask(Begin("heavy"));
@@ -165,10 +169,10 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   ExpectRefused(attacker->Stream(protocol::CutIntoBatches({gt}, 1, 0, heavy->run_id), 1,
                                  [](const protocol::BatchAck&, size_t) {}),
                 "ground_truth: 100000 boxes, the limit is 1000");
-  ExpectRefused(attacker->Stream(protocol::CutIntoBatches({OneBoxFrame("0000", 0)}, 1, -1,
-                                                          heavy->run_id),
-                                 1, [](const protocol::BatchAck&, size_t) {}),
-                "batch numbers start at 0");
+  ExpectRefused(
+      attacker->Stream(protocol::CutIntoBatches({OneBoxFrame("0000", 0)}, 1, -1, heavy->run_id), 1,
+                       [](const protocol::BatchAck&, size_t) {}),
+      "batch numbers start at 0");
   transport::Frame tiny = OneBoxFrame("0000", 0);
   tiny.agents[0].detections[0].box.l = 3e-7;
   ExpectRefused(attacker->Stream(protocol::CutIntoBatches({tiny}, 1, 0, heavy->run_id), 1,
@@ -187,10 +191,11 @@ TEST(HostileClientTest, AnotherClientCannotChangeARunOrMakeTheServerDoUnboundedW
   ASSERT_TRUE(victim->Ask(protocol::AbortRequest{other->run_id, "not needed", ""}).ok());
 
   // The victim finishes: its own frames only, the undisturbed evaluation.
-  ASSERT_TRUE(victim->Stream(std::vector<transport::FrameBatch>(batches.begin() + first_half,
-                                                                batches.end()),
-                             2, [](const protocol::BatchAck&, size_t) {})
-                  .ok());
+  ASSERT_TRUE(
+      victim
+          ->Stream(std::vector<transport::FrameBatch>(batches.begin() + first_half, batches.end()),
+                   2, [](const protocol::BatchAck&, size_t) {})
+          .ok());
   Result<protocol::EndRunReply> ended = victim->Ask(protocol::EndRunRequest{run});
   ASSERT_TRUE(ended.ok()) << ended.status().ToString();
   EXPECT_EQ(ended->frames, static_cast<int64_t>(frames.size()));
@@ -212,8 +217,9 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
   ASSERT_TRUE(first);
   Result<protocol::BeginRunReply> ref = first->Ask(Begin("reference"));
   ASSERT_TRUE(ref.ok());
-  ASSERT_TRUE(first->Stream(protocol::CutIntoBatches(frames, 10, 0, ref->run_id), 4,
-                            [](const protocol::BatchAck&, size_t) {})
+  ASSERT_TRUE(first
+                  ->Stream(protocol::CutIntoBatches(frames, 10, 0, ref->run_id), 4,
+                           [](const protocol::BatchAck&, size_t) {})
                   .ok());
   Result<protocol::EndRunReply> reference = first->Ask(protocol::EndRunRequest{ref->run_id});
   ASSERT_TRUE(reference.ok());
@@ -236,10 +242,9 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
         } else {
           ++refused;
         }
-        if (last_run != 0 &&
-            !s->Stream(protocol::CutIntoBatches({big, big}, 2, 0, last_run), 1,
-                       [](const protocol::BatchAck&, size_t) {})
-                 .ok()) {
+        if (last_run != 0 && !s->Stream(protocol::CutIntoBatches({big, big}, 2, 0, last_run), 1,
+                                        [](const protocol::BatchAck&, size_t) {})
+                                  .ok()) {
           ++refused;
         }
       }
@@ -259,13 +264,13 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
         return;
       }
       auto sent = std::chrono::steady_clock::now();
-      Status st = s->Stream(protocol::CutIntoBatches(frames, 10, 0, b->run_id), 1,
-                            [&](const protocol::BatchAck&, size_t) {
-                              const auto now = std::chrono::steady_clock::now();
-                              latency[c].push_back(
-                                  std::chrono::duration<double, std::milli>(now - sent).count());
-                              sent = now;
-                            });
+      Status st = s->Stream(
+          protocol::CutIntoBatches(frames, 10, 0, b->run_id), 1,
+          [&](const protocol::BatchAck&, size_t) {
+            const auto now = std::chrono::steady_clock::now();
+            latency[c].push_back(std::chrono::duration<double, std::milli>(now - sent).count());
+            sent = now;
+          });
       if (!st.ok()) {
         errors[c] = st.message();
         return;
@@ -297,10 +302,11 @@ TEST(HostileClientTest, WellBehavedClientsFinishWhileAbusiveOnesFlood) {
   EXPECT_LT(peak_kb, kMemoryBoundKb);
   std::sort(all.begin(), all.end());
   if (!all.empty()) {
-    std::printf("well-behaved batch latency under the flood: p50 %.2f ms, p99 %.2f ms, max %.2f ms "
-                "(%zu batches); abusive requests refused: %d; server VmHWM %ld MB\n",
-                all[all.size() / 2], all[std::min(all.size() - 1, all.size() * 99 / 100)],
-                all.back(), all.size(), refused.load(), peak_kb / 1024);
+    std::printf(
+        "well-behaved batch latency under the flood: p50 %.2f ms, p99 %.2f ms, max %.2f ms "
+        "(%zu batches); abusive requests refused: %d; server VmHWM %ld MB\n",
+        all[all.size() / 2], all[std::min(all.size() - 1, all.size() * 99 / 100)], all.back(),
+        all.size(), refused.load(), peak_kb / 1024);
   }
 }
 

@@ -13,12 +13,11 @@
 #include <fstream>
 #include <future>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/support/proc.h"
 #include "cdkf/support/process.h"
@@ -52,11 +51,12 @@ int SubmitSample(const std::string& partition, const std::string& name, double* 
                  std::string* out) {
   const std::string sample = CDKF_SAMPLE_DIR;
   const Clock::time_point t0 = Clock::now();
-  const int code = testing::RunBinary(
-      "submit --partition " + partition + " --det ego=" + sample + "/detection/ego --det 1=" +
-          sample + "/detection/1 --labels " + sample + "/label --seqmap " + sample +
-          "/seqmap.txt --preset ab3dmot --name " + name + " --timeout 20000",
-      out);
+  const int code =
+      testing::RunBinary("submit --partition " + partition + " --det ego=" + sample +
+                             "/detection/ego --det 1=" + sample + "/detection/1 --labels " +
+                             sample + "/label --seqmap " + sample +
+                             "/seqmap.txt --preset ab3dmot --name " + name + " --timeout 20000",
+                         out);
   *seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return code;
 }
@@ -92,10 +92,10 @@ protocol::BeginRunRequest Begin(const std::string& name, const std::string& key 
 TEST(HostileLoadTest, EightFloodingProcessesDoNotLockOutAnotherClient) {
   testing::TempDir tmp;
   const std::string partition = "cdkf-flood8-" + std::to_string(::getpid());
-  testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
-                                {"--max-runs", "64", "--max-runs-per-client", "8",
-                                 "--first-batch-within", "600", "--begin-burst", "8",
-                                 "--begins-per-minute", "1"});
+  testing::ServerProcess server(
+      tmp.File("cdkf.sqlite"), partition,
+      {"--max-runs", "64", "--max-runs-per-client", "8", "--first-batch-within", "600",
+       "--begin-burst", "8", "--begins-per-minute", "1"});
   std::vector<std::unique_ptr<support::ChildProcess>> flood;
   for (int p = 0; p < 8; ++p) {
     flood.push_back(Peer({"flood", partition, "8"}, tmp.File("flood" + std::to_string(p))));
@@ -146,8 +146,7 @@ TEST(HostileLoadTest, EightFloodingProcessesDoNotLockOutAnotherClient) {
 TEST(HostileLoadTest, ARunThatNeverTakesABatchIsAbandonedAfterTheFirstBatchDeadline) {
   testing::TempDir tmp;
   const std::string partition = "cdkf-batchless-" + std::to_string(::getpid());
-  testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition,
-                                {"--first-batch-within", "2"});
+  testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition, {"--first-batch-within", "2"});
   std::unique_ptr<support::ChildProcess> flood = Peer({"flood", partition, "3"}, tmp.File("f"));
   ASSERT_EQ(flood->Wait(std::chrono::seconds(60)), 0);
   std::unique_ptr<Session> s = testing::TestSession(partition);
@@ -176,10 +175,9 @@ TEST(HostileLoadTest, ARunThatNeverTakesABatchIsAbandonedAfterTheFirstBatchDeadl
 TEST(HostileLoadTest, ARepliesLostBeforeTheServersWriterMatchedCostNoTimeout) {
   testing::TempDir tmp;
   const std::string partition = "cdkf-lost-" + std::to_string(::getpid());
-  support::ChildProcess server(
-      testing::BinPath("cdkf-server"),
-      {"--db", tmp.File("cdkf.sqlite"), "--partition", partition}, "", tmp.File("server.log"),
-      {"CDKF_FAULT_DROP_FIRST_REPLIES=2"});
+  support::ChildProcess server(testing::BinPath("cdkf-server"),
+                               {"--db", tmp.File("cdkf.sqlite"), "--partition", partition}, "",
+                               tmp.File("server.log"), {"CDKF_FAULT_DROP_FIRST_REPLIES=2"});
   {
     std::unique_ptr<Session> s = testing::TestSession(partition);  // waits for the server
     ASSERT_TRUE(s);
@@ -187,10 +185,10 @@ TEST(HostileLoadTest, ARepliesLostBeforeTheServersWriterMatchedCostNoTimeout) {
   constexpr int kTimeoutMs = 8000;
   const Clock::time_point t0 = Clock::now();
   std::string out;
-  ASSERT_EQ(testing::RunBinary("status --partition " + partition + " --timeout " +
-                                   std::to_string(kTimeoutMs),
-                               &out),
-            0)
+  ASSERT_EQ(
+      testing::RunBinary(
+          "status --partition " + partition + " --timeout " + std::to_string(kTimeoutMs), &out),
+      0)
       << out;
   const double status_s = std::chrono::duration<double>(Clock::now() - t0).count();
   EXPECT_LT(status_s, kTimeoutMs / 1000.0) << "a request waited for a lost reply";
@@ -219,8 +217,8 @@ TEST(HostileLoadTest, ASmallSubmitIsNotHeldUpByLargeRunsTrackingOrEvaluation) {
   testing::TempDir tmp;
   const std::string partition = "cdkf-hog-" + std::to_string(::getpid());
   support::ChildProcess server(
-      testing::BinPath("cdkf-server"),
-      {"--db", tmp.File("cdkf.sqlite"), "--partition", partition}, "", tmp.File("server.log"),
+      testing::BinPath("cdkf-server"), {"--db", tmp.File("cdkf.sqlite"), "--partition", partition},
+      "", tmp.File("server.log"),
       {"CDKF_FAULT_EVAL_PAUSE_MS=10000", "CDKF_FAULT_EVAL_PAUSE_MIN_COST=1000000"});
   std::vector<std::unique_ptr<support::ChildProcess>> hogs;
   std::vector<std::string> said;
@@ -257,9 +255,10 @@ TEST(HostileLoadTest, ASmallSubmitIsNotHeldUpByLargeRunsTrackingOrEvaluation) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const long hwm = support::ProcStatusKb(server.pid(), "VmHWM");
   const long rss = support::ProcStatusKb(server.pid(), "VmRSS");
-  std::printf("sample submit while 2 large runs track: %.2f s, while they evaluate: %.2f s; "
-              "server VmHWM %ld MB, VmRSS after they ended %ld MB\n",
-              during_tracking, during_evaluation, hwm / 1024, rss / 1024);
+  std::printf(
+      "sample submit while 2 large runs track: %.2f s, while they evaluate: %.2f s; "
+      "server VmHWM %ld MB, VmRSS after they ended %ld MB\n",
+      during_tracking, during_evaluation, hwm / 1024, rss / 1024);
   EXPECT_LT(rss, hwm / 2 + 64 * 1024) << "the large runs' memory was kept after they ended";
   EXPECT_EQ(server.Signal(SIGTERM), 0);
 }
@@ -291,9 +290,11 @@ TEST(HostileLoadTest, AListingOfManyRunsIsPagedAndDoesNotHoldUpStatus) {
       if (name != "id") columns += (columns.empty() ? "" : ", ") + name;
     }
     sqlite3_finalize(info);
-    const std::string copy = "WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n "
-                             "WHERE i < " + std::to_string(kCopies) + ") INSERT INTO runs (" +
-                             columns + ") SELECT " + columns + " FROM runs, n WHERE runs.id = 1";
+    const std::string copy =
+        "WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n "
+        "WHERE i < " +
+        std::to_string(kCopies) + ") INSERT INTO runs (" + columns + ") SELECT " + columns +
+        " FROM runs, n WHERE runs.id = 1";
     char* error = nullptr;
     ASSERT_EQ(sqlite3_exec(raw, copy.c_str(), nullptr, nullptr, &error), SQLITE_OK)
         << (error ? error : "");
@@ -310,8 +311,7 @@ TEST(HostileLoadTest, AListingOfManyRunsIsPagedAndDoesNotHoldUpStatus) {
     return std::make_pair(code, out);
   });
   std::string status_out;
-  EXPECT_EQ(testing::RunBinary("status --partition " + partition, &status_out), 0)
-      << status_out;
+  EXPECT_EQ(testing::RunBinary("status --partition " + partition, &status_out), 0) << status_out;
   const std::pair<int, std::string> scanned = scan.get();
   EXPECT_EQ(scanned.first, 0) << scanned.second;
 
@@ -358,8 +358,7 @@ TEST(HostileLoadTest, ABeginRunSentAgainWithItsRequestKeyGetsTheSameRun) {
   ASSERT_TRUE(unkeyed.ok() && unkeyed2.ok());
   EXPECT_NE(unkeyed->run_id, unkeyed2->run_id) << "without a key every BeginRun is a new run";
   const Status long_key = me->Ask(Begin("keyed", std::string(200, 'k'))).status();
-  EXPECT_NE(long_key.message().find("request_key: 200 bytes, the limit is 128"),
-            std::string::npos)
+  EXPECT_NE(long_key.message().find("request_key: 200 bytes, the limit is 128"), std::string::npos)
       << long_key.message();
   EXPECT_EQ(server.Stop(), 0);
 }

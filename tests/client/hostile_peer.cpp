@@ -137,8 +137,9 @@ int main(int argc, char** argv) {
     return Hog(a[1], std::atoi(a[2].c_str()), std::atoi(a[3].c_str()), std::atoi(a[4].c_str()),
                std::atoi(a[5].c_str()), a.size() == 7 ? std::atof(a[6].c_str()) : 6.0);
   }
-  std::fprintf(stderr,
-               "usage: cdkf_hostile_peer flood PARTITION N\n"
-               "       cdkf_hostile_peer hog PARTITION FRAMES DETECTIONS GT_BOXES BATCH_FRAMES [SPACING]\n");
+  std::fprintf(
+      stderr,
+      "usage: cdkf_hostile_peer flood PARTITION N\n"
+      "       cdkf_hostile_peer hog PARTITION FRAMES DETECTIONS GT_BOXES BATCH_FRAMES [SPACING]\n");
   return 2;
 }

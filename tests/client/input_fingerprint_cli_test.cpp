@@ -99,7 +99,8 @@ TEST(InputFingerprintCliTest, TheSameFilesAnywhereGiveTheSameFingerprintsAndTheE
   std::string shown;
   ASSERT_EQ(testing::RunBinary("show 1 --partition " + partition, &shown), 0) << shown;
   EXPECT_NE(shown.find(both["sha256"].get<std::string>()), std::string::npos) << shown;
-  EXPECT_NE(shown.find(" ego=" + s + "/detection/ego, 1=" + s + "/detection/1"), std::string::npos) << shown;
+  EXPECT_NE(shown.find(" ego=" + s + "/detection/ego, 1=" + s + "/detection/1"), std::string::npos)
+      << shown;
   EXPECT_EQ(server.Stop(), 0);
 }
 

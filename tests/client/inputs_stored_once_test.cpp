@@ -8,10 +8,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/storage/sqlite_run_store.h"
 #include "server_process.h"
@@ -92,9 +91,7 @@ TEST_P(InputsStoredOnceTest, ASecondRunStoresNoInputAgainAndTheLastDeleteRemoves
   const storage::InputStats once = stats();
   EXPECT_GT(once.parts, 0);
   // The same data again, in batches of another size.
-  ASSERT_EQ(testing::RunBinary("submit" + both + labels + " --name second --batch 7" + p,
-                               &out),
-            0)
+  ASSERT_EQ(testing::RunBinary("submit" + both + labels + " --name second --batch 7" + p, &out), 0)
       << out;
   const storage::InputStats twice = stats();
   EXPECT_EQ(twice.parts, once.parts);

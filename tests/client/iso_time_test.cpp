@@ -1,10 +1,11 @@
 // ParseIsoTime (client/iso_time.h): the forms `cdkf runs --since` accepts, normalized to the UTC
 // time stamps the stores write, and what it refuses; and --since through the real binaries.
+#include "iso_time.h"
+
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 
-#include "iso_time.h"
 #include "sample_submission.h"
 #include "server_process.h"
 #include "test_env.h"
@@ -32,16 +33,16 @@ TEST(IsoTimeTest, DatesAndTimesBecomeUtcStamps) {
 }
 
 TEST(IsoTimeTest, AnythingElseIsRefusedNamingTheText) {
-  for (const char* text : {"yesterday", "", "2026-12", "2026/12/20", "20261220", "2026-12-20T",
-                           "2026-12-20T14", "2026-12-20T14:30:00+1", "2026-12-20T14:30 UTC",
-                           "2026-12-20x"}) {
+  for (const char* text :
+       {"yesterday", "", "2026-12", "2026/12/20", "20261220", "2026-12-20T", "2026-12-20T14",
+        "2026-12-20T14:30:00+1", "2026-12-20T14:30 UTC", "2026-12-20x"}) {
     Result<std::string> got = ParseIsoTime(text);
     ASSERT_FALSE(got.ok()) << text;
     EXPECT_NE(got.status().message().find(std::string("'") + text + "'"), std::string::npos)
         << got.status().ToString();
   }
-  for (const char* text : {"2026-02-29", "2026-13-01", "2026-04-31", "2026-12-20T24:00",
-                           "2026-12-20T12:60"}) {
+  for (const char* text :
+       {"2026-02-29", "2026-13-01", "2026-04-31", "2026-12-20T24:00", "2026-12-20T12:60"}) {
     EXPECT_FALSE(ParseIsoTime(text).ok()) << text;
   }
 }

@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "readme_blocks.h"
@@ -26,15 +25,15 @@ class JsonSchemaTest : public ::testing::Test {
   int Validate(const std::string& name, const std::string& text, std::string* why) {
     const std::string file = tmp_.File("doc-" + std::to_string(++docs_) + ".json");
     std::ofstream(file) << text;
-    return support::Shell("/usr/bin/python3 " + kSchemaDir + "/validate.py " + name + " " + file +
-                              " 2>&1",
-                          why);
+    return support::Shell(
+        "/usr/bin/python3 " + kSchemaDir + "/validate.py " + name + " " + file + " 2>&1", why);
   }
   // Runs `cdkf ARGS` (stdout only), expects `code`, and checks its output against `schema`.
   json Checked(const std::string& schema, const std::string& args, int code = 0) {
     std::string out, why;
     EXPECT_EQ(support::Shell(testing::BinPath("cdkf") + " " + args + " 2>/dev/null", &out), code)
-        << args << "\n" << out;
+        << args << "\n"
+        << out;
     EXPECT_EQ(Validate(schema, out, &why), 0) << "cdkf " << args << "\n" << why << "\n" << out;
     ++checked_;
     return json::parse(out, nullptr, false);
@@ -73,8 +72,8 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
   EXPECT_EQ(one["run"]["id"], 1);
   EXPECT_EQ(one["run"]["tags"]["k"], "v");
   Checked("submit", "submit --json --name two --preset ab3dmot" + data + p);
-  const json unlabelled = Checked("submit", "submit --json --name three --seqmap " + s +
-                                                "/seqmap.txt" + det + p);
+  const json unlabelled =
+      Checked("submit", "submit --json --name three --seqmap " + s + "/seqmap.txt" + det + p);
   EXPECT_EQ(unlabelled["evaluation"]["evaluated"], false);
 
   // The history commands.
@@ -96,7 +95,8 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
   EXPECT_EQ(columns["runs"][0]["columns"]["tag.k"], "v");
   Checked("tracks", "tracks 1 --sequence 0000 --json" + p);
   Checked("tracks", "tracks 1 --sequence 0000 --frame 5 --json" + p);
-  const json exported = Checked("export", "export 1 --out " + tmp_.File("exported") + " --json" + p);
+  const json exported =
+      Checked("export", "export 1 --out " + tmp_.File("exported") + " --json" + p);
   EXPECT_EQ(exported["files"].size(), 3u);
   Checked("tag", "tag 1 best=yes --note hello --json" + p);
   // The same from the database file.
@@ -119,15 +119,16 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
   const json ev = Checked("eval", "eval --json --results " + results + files);
   EXPECT_TRUE(ev["metrics"]["tp"].is_number_integer());
   Checked("eval", "eval --json --per-recall --protocol 3d --results " + results + files);
-  const json gate = Checked("gate", "gate --json --require 'samota>=1' --results " + results +
-                                        files);
+  const json gate =
+      Checked("gate", "gate --json --require 'samota>=1' --results " + results + files);
   EXPECT_EQ(gate["pass"], true);
   Checked("gate", "gate --json --run 1 --protocol 3d --require 'samota>=1'" +
                       p.substr(0, p.find(" --credentials")));
   const std::string baseline = tmp_.File("baseline.json");
   std::ofstream(baseline) << ev.dump();
-  Checked("gate", "gate --json --require 'samota>=1000' --baseline " + baseline + " --results " +
-                      results + files,
+  Checked("gate",
+          "gate --json --require 'samota>=1000' --baseline " + baseline + " --results " + results +
+              files,
           1);
   ASSERT_EQ(testing::RunBinary("gate --require 'samota>=1' --json " + tmp_.File("gate.json") +
                                    " --results " + results + files,
@@ -142,12 +143,13 @@ TEST_F(JsonSchemaTest, EveryCommandsJsonFollowsItsSchema) {
   // sweep and dataset-stats.
   const std::string grid = tmp_.File("grid.json");
   std::ofstream(grid) << R"({"preset": "ab3dmot", "grid": {"tracker.min_hits": [1, 3]}})";
-  const json sweep = Checked("sweep", "sweep --json --config-grid " + grid + data +
-                                          " --name sw" + p.substr(0, p.find(" --credentials")));
+  const json sweep = Checked("sweep", "sweep --json --config-grid " + grid + data + " --name sw" +
+                                          p.substr(0, p.find(" --credentials")));
   EXPECT_EQ(sweep["runs"].size(), 2u);
   Checked("dataset-stats", "dataset-stats " + s + " --json");
-  const json cv = Checked("cv", "cv --json --data " + s +
-                                    " --folds 3 --refit error-model --preset ab3dmot --preset cdkf");
+  const json cv =
+      Checked("cv", "cv --json --data " + s +
+                        " --folds 3 --refit error-model --preset ab3dmot --preset cdkf");
   EXPECT_EQ(cv["candidates"].size(), 2u);
 
   // delete last: the run is gone.

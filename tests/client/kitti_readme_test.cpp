@@ -6,11 +6,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "readme_blocks.h"
 #include "server_process.h"
@@ -46,7 +45,8 @@ TEST(KittiReadmeTest, TheKittiSectionRunsAsWrittenAndItsNumbersAreTheOutput) {
   std::ofstream(tmp.File("kitti.sh")) << block;
   std::string out;
   ASSERT_EQ(support::Shell("cd " + tmp.path() + " && bash -euo pipefail kitti.sh 2>&1", &out), 0)
-      << block << "\n" << out;
+      << block << "\n"
+      << out;
 
   // One result file per sequence of the seqmap, each with tracks.
   std::ifstream seqmap(kitti + "/seqmap_val.txt");
@@ -88,8 +88,8 @@ TEST(KittiReadmeTest, TheKittiSectionRunsAsWrittenAndItsNumbersAreTheOutput) {
   EXPECT_LE(samota, 100.0) << row;
   char quoted[256];
   std::snprintf(quoted, sizeof quoted,
-                "sAMOTA %.2f, MOTA %.2f, MOTP %.2f, IDS %ld, FRAG %ld, FP %ld, FN %ld",
-                samota, mota, motp, ids, frag, fp, fn);
+                "sAMOTA %.2f, MOTA %.2f, MOTP %.2f, IDS %ld, FRAG %ld, FP %ld, FN %ld", samota,
+                mota, motp, ids, frag, fp, fn);
   EXPECT_NE(readme.find(quoted), std::string::npos) << "README.md should quote: " << quoted;
 
   // eval --protocol 3d --json: every metric, class car, the seqmap's sequences.
@@ -97,8 +97,8 @@ TEST(KittiReadmeTest, TheKittiSectionRunsAsWrittenAndItsNumbersAreTheOutput) {
   EXPECT_EQ(j["class"], "car");
   EXPECT_EQ(j["protocol"], "3d");
   EXPECT_EQ(j["sequences"].get<int>(), sequences);
-  for (const char* k : {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag",
-                        "tp", "fp", "fn"}) {
+  for (const char* k :
+       {"samota", "amota", "amotp", "mota", "motp", "mt", "ml", "ids", "frag", "tp", "fp", "fn"}) {
     EXPECT_TRUE(j["metrics"].contains(k) && j["metrics"][k].is_number()) << k << ": " << j.dump();
   }
   EXPECT_GT(j["metrics"]["tp"].get<int>(), 0);
@@ -106,8 +106,8 @@ TEST(KittiReadmeTest, TheKittiSectionRunsAsWrittenAndItsNumbersAreTheOutput) {
 
   // dataset-stats: the classes of KITTI's labels, and each class's block.
   EXPECT_NE(out.find("\nclasses: car, pedestrian, cyclist, "), std::string::npos) << out;
-  for (const char* r : {"car: gt boxes", "pedestrian: gt boxes", "van: gt boxes",
-                        "car: agent ego: recall@2m"}) {
+  for (const char* r :
+       {"car: gt boxes", "pedestrian: gt boxes", "van: gt boxes", "car: agent ego: recall@2m"}) {
     EXPECT_NE(out.find(r), std::string::npos) << r;
   }
 }
@@ -117,11 +117,11 @@ TEST(KittiReadmeTest, DatasetStatsPerClassOnTheSharedData) {
   if (kitti.empty()) GTEST_SKIP() << "CDKF_DATA is unset or has no kitti/ folder";
   std::string out;
   const std::string det = kitti + "/detection/pointrcnn_Car_val";
-  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " dataset-stats --det ego=" + det +
-                               " --labels " + kitti + "/label --seqmap " + kitti +
-                               "/seqmap_val.txt --json",
-                           &out),
-            0)
+  ASSERT_EQ(
+      support::Shell(testing::BinPath("cdkf") + " dataset-stats --det ego=" + det + " --labels " +
+                         kitti + "/label --seqmap " + kitti + "/seqmap_val.txt --json",
+                     &out),
+      0)
       << out;
   const nlohmann::json k = nlohmann::json::parse(out, nullptr, false);
   ASSERT_TRUE(k.is_object()) << out;
@@ -142,8 +142,7 @@ TEST(KittiReadmeTest, DatasetStatsPerClassOnTheSharedData) {
 
   const std::string v2v = testing::EnvFolder("CDKF_DATA") + "/v2v4real/train";
   if (!fs::is_directory(v2v)) GTEST_SKIP() << "CDKF_DATA has no v2v4real/train";
-  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " dataset-stats " + v2v + " --json", &out),
-            0)
+  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " dataset-stats " + v2v + " --json", &out), 0)
       << out;
   const nlohmann::json v = nlohmann::json::parse(out, nullptr, false);
   ASSERT_TRUE(v.is_object()) << out;

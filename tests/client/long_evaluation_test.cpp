@@ -7,11 +7,10 @@
 #include <chrono>
 #include <csignal>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/support/process.h"
 #include "server_process.h"
@@ -36,10 +35,24 @@ std::unique_ptr<ChildProcess> PausingServer(const testing::TempDir& tmp,
 
 std::vector<std::string> Submit(const std::string& partition, int timeout_ms) {
   const std::string s = CDKF_SAMPLE_DIR;
-  return {"submit",   "--partition", partition, "--det", "ego=" + s + "/detection/ego",
-          "--det",    "1=" + s + "/detection/1", "--labels", s + "/label", "--seqmap",
-          s + "/seqmap.txt", "--batch", "40", "--timeout", std::to_string(timeout_ms), "--json",
-          "--name", "long-evaluation"};
+  return {"submit",
+          "--partition",
+          partition,
+          "--det",
+          "ego=" + s + "/detection/ego",
+          "--det",
+          "1=" + s + "/detection/1",
+          "--labels",
+          s + "/label",
+          "--seqmap",
+          s + "/seqmap.txt",
+          "--batch",
+          "40",
+          "--timeout",
+          std::to_string(timeout_ms),
+          "--json",
+          "--name",
+          "long-evaluation"};
 }
 
 bool WaitUntilUp(const std::string& partition) {

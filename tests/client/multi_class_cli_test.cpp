@@ -9,11 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "server_process.h"
 #include "test_env.h"
@@ -127,8 +126,7 @@ TEST(MultiClassCliTest, EachClassIsTrackedAndEvaluatedApart) {
   }
   EXPECT_EQ(m(all)["tp"], m(car)["tp"].get<int>() + m(ped)["tp"].get<int>());
   EXPECT_NEAR(m(all)["samota"].get<double>(),
-              (m(car)["samota"].get<double>() + m(ped)["samota"].get<double>()) / 2,
-              0.005 + 1e-9);
+              (m(car)["samota"].get<double>() + m(ped)["samota"].get<double>()) / 2, 0.005 + 1e-9);
   EXPECT_GT(m(car)["samota"].get<double>(), 50.0) << "the scene is easy: " << car.dump();
   EXPECT_GT(m(ped)["samota"].get<double>(), 50.0) << "the scene is easy: " << ped.dump();
   // The per-class evaluation equals that of the class tracked alone.
@@ -169,8 +167,8 @@ TEST(MultiClassCliTest, TheServiceTracksAndEvaluatesEachClass) {
   EXPECT_EQ(e["class"], "car,pedestrian");
   for (const char* c : {"car", "pedestrian"}) {
     std::string text;
-    ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " eval --labels " + d +
-                                 "/label --seqmap " + d + "/seqmap.txt --results " + d +
+    ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " eval --labels " + d + "/label --seqmap " +
+                                 d + "/seqmap.txt --results " + d +
                                  "/results --protocol 3d --json --class " + c + " 2>/dev/null",
                              &text),
               0);
@@ -179,8 +177,9 @@ TEST(MultiClassCliTest, TheServiceTracksAndEvaluatesEachClass) {
       EXPECT_EQ(e["classes"][c]["overall"]["3d"][k], offline[k]) << c << " " << k;
     }
   }
-  EXPECT_EQ(e["overall"]["3d"]["tp"], e["classes"]["car"]["overall"]["3d"]["tp"].get<int>() +
-                                          e["classes"]["pedestrian"]["overall"]["3d"]["tp"].get<int>());
+  EXPECT_EQ(e["overall"]["3d"]["tp"],
+            e["classes"]["car"]["overall"]["3d"]["tp"].get<int>() +
+                e["classes"]["pedestrian"]["overall"]["3d"]["tp"].get<int>());
   EXPECT_EQ(server.Stop(), 0);
 }
 

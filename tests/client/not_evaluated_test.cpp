@@ -34,9 +34,8 @@ TEST(NotEvaluatedTest, ARunWithoutLabelsSaysSoEverywhere) {
 
   ASSERT_EQ(testing::RunBinary("summary 1" + p, &out), 0) << out;
   EXPECT_NE(out.find("not evaluated"), std::string::npos) << out;
-  ASSERT_EQ(support::Shell(testing::BinPath("cdkf") + " summary 1 --json" + p + " 2>/dev/null",
-                           &out),
-            0);
+  ASSERT_EQ(
+      support::Shell(testing::BinPath("cdkf") + " summary 1 --json" + p + " 2>/dev/null", &out), 0);
   const nlohmann::json j = nlohmann::json::parse(out);
   EXPECT_EQ(j["evaluation"]["evaluated"], false);
   EXPECT_TRUE(j["evaluation"]["overall"].empty());

@@ -96,9 +96,9 @@ TEST(OneServerPerStoreTest, AClientRefusesToMixTheAnswersOfTwoDatabases) {
   const std::string partition = Partition("mixed");
   // Forced beside each other: neither looks for the other.
   testing::ServerProcess a(tmp.File("a.sqlite"), partition, {"--discovery-ms", "0"},
-                          tmp.File("a.log"));
+                           tmp.File("a.log"));
   testing::ServerProcess b(tmp.File("b.sqlite"), partition, {"--discovery-ms", "0"},
-                          tmp.File("b.log"));
+                           tmp.File("b.log"));
   std::string out;
   int code = 0;
   for (int i = 0; i < 50; ++i) {  // until both servers' participants are discovered

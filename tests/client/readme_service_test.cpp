@@ -7,9 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "readme_blocks.h"
 #include "server_process.h"

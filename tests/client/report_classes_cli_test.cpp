@@ -7,10 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "server_process.h"
 #include "test_env.h"
@@ -46,8 +45,8 @@ void WriteTwoClassScene(const std::string& dir) {
     for (int f = 0; f < 30; ++f) {
       char line[320];
       labels << f << " -1 DontCare -1 -1 -10 0 0 20 20 -1000 -1000 -1000 -10 -1 -1 -1\n";
-      std::snprintf(line, sizeof line,
-                    "%d 9 Van 0 0 0 300 100 400 200 2.2 2.0 5.0 %.3f 1.6 40 0\n", f, -12.0 + shift);
+      std::snprintf(line, sizeof line, "%d 9 Van 0 0 0 300 100 400 200 2.2 2.0 5.0 %.3f 1.6 40 0\n",
+                    f, -12.0 + shift);
       labels << line;
       for (int k = 0; k < 5; ++k) {
         const bool car = k < 3;
@@ -105,8 +104,8 @@ TEST(ReportClassesCliTest, OfflineReportShowsEachClassAndTheirMean) {
   EXPECT_NE(html.find("<td>classes</td><td>car, pedestrian</td>"), std::string::npos);
   EXPECT_NE(html.find("id=\"summary-class\">Classes car, pedestrian"), std::string::npos);
   // A sweep per class and protocol, none of the mean.
-  for (const char* id : {"sweep-car-3d", "sweep-car-ab3dmot", "sweep-pedestrian-3d",
-                         "sweep-pedestrian-ab3dmot"}) {
+  for (const char* id :
+       {"sweep-car-3d", "sweep-car-ab3dmot", "sweep-pedestrian-3d", "sweep-pedestrian-ab3dmot"}) {
     EXPECT_TRUE(fs::exists(d + "/r/" + id + ".svg")) << id;
     EXPECT_NE(html.find("id=\"figure-" + std::string(id) + "\""), std::string::npos) << id;
   }

@@ -47,10 +47,24 @@ bool WaitUntilUp(const TempDir& tmp, const std::string& partition);
 std::vector<std::string> SubmitArgs(const std::string& partition,
                                     const std::vector<std::string>& extra) {
   const std::string s = CDKF_SAMPLE_DIR;
-  std::vector<std::string> a = {"submit", "--partition", partition, "--det", "ego=" + s + "/detection/ego",
-                                "--det", "1=" + s + "/detection/1", "--labels", s + "/label",
-                                "--seqmap", s + "/seqmap.txt", "--batch", "10", "--window", "1",
-                                "--timeout", "10000", "--json"};
+  std::vector<std::string> a = {"submit",
+                                "--partition",
+                                partition,
+                                "--det",
+                                "ego=" + s + "/detection/ego",
+                                "--det",
+                                "1=" + s + "/detection/1",
+                                "--labels",
+                                s + "/label",
+                                "--seqmap",
+                                s + "/seqmap.txt",
+                                "--batch",
+                                "10",
+                                "--window",
+                                "1",
+                                "--timeout",
+                                "10000",
+                                "--json"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -78,8 +92,8 @@ bool WaitUntilUp(const TempDir& tmp, const std::string& partition) {
 struct DbState {
   std::string integrity;
   std::string status;
-  int64_t frames = -1;       // runs.frames
-  int64_t frame_rows = -1;   // rows in frames
+  int64_t frames = -1;      // runs.frames
+  int64_t frame_rows = -1;  // rows in frames
   std::vector<int64_t> batches;
 };
 
@@ -137,7 +151,9 @@ std::map<std::string, std::string> Export(const TempDir& tmp, const std::string&
 
 json Evaluation(const TempDir& tmp, const std::string& partition, int64_t run) {
   std::string out, err;
-  EXPECT_EQ(Cdkf(tmp, {"summary", std::to_string(run), "--json", "--partition", partition}, &out, &err), 0)
+  EXPECT_EQ(
+      Cdkf(tmp, {"summary", std::to_string(run), "--json", "--partition", partition}, &out, &err),
+      0)
       << err;
   return json::parse(out)["evaluation"];
 }
@@ -186,7 +202,8 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
   ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   {
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--name", "crash"}), "", "");
-    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 0 of run 1", 30s)) << ReadFile(log());
+    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 0 of run 1", 30s))
+        << ReadFile(log());
     EXPECT_EQ(server->Signal(SIGKILL), 128 + SIGKILL);
   }
   DbState s = Inspect(db, 1);
@@ -200,8 +217,10 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
   ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   {
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--resume", "1"}), "", "");
-    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 4 of run 1", 30s)) << ReadFile(log());
-    EXPECT_NE(ReadFile(log()).find("1 runs were interrupted (1)"), std::string::npos) << ReadFile(log());
+    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 4 of run 1", 30s))
+        << ReadFile(log());
+    EXPECT_NE(ReadFile(log()).find("1 runs were interrupted (1)"), std::string::npos)
+        << ReadFile(log());
     EXPECT_EQ(server->Signal(SIGKILL), 128 + SIGKILL);
   }
   s = Inspect(db, 1);
@@ -218,7 +237,8 @@ TEST(ServerCrashTest, SigkillDuringCommitsAndBetweenBatchesLosesNothingAndResume
   ASSERT_TRUE(WaitUntilUp(tmp, partition)) << ReadFile(log());
   {
     ChildProcess client(BinPath("cdkf"), SubmitArgs(partition, {"--resume", "1"}), "", "");
-    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 7 of run 1", 30s)) << ReadFile(log());
+    ASSERT_TRUE(server->WaitForLog("inside the commit of batch 7 of run 1", 30s))
+        << ReadFile(log());
     ::kill(client.pid(), SIGSTOP);
     std::this_thread::sleep_for(600ms);  // batch 7's commit finishes; nothing else arrives
     EXPECT_EQ(server->Signal(SIGKILL), 128 + SIGKILL);
@@ -289,7 +309,8 @@ TEST(ServerCrashTest, AFullDiskFailsTheRunLoudlyAndResumeFinishesItWhenThereIsRo
 
 // chattr +i makes a file refuse writes even through descriptors already open, even for root.
 bool SetImmutable(const std::string& path, bool on) {
-  const std::string cmd = std::string("chattr ") + (on ? "+i" : "-i") + " '" + path + "' 2>/dev/null";
+  const std::string cmd =
+      std::string("chattr ") + (on ? "+i" : "-i") + " '" + path + "' 2>/dev/null";
   return std::system(cmd.c_str()) == 0;
 }
 

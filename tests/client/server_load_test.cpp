@@ -51,8 +51,9 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
   const int rounds = rounds_env != nullptr ? std::max(1, std::atoi(rounds_env)) : 1;
   testing::TempDir tmp;
   const std::string data = tmp.File("sim");
-  ASSERT_EQ(Cdkf(tmp, {"simulate", "--out", data, "--sequences", std::to_string(kSequences),
-                       "--frames", std::to_string(kFrames), "--agents", "2", "--seed", "11"},
+  ASSERT_EQ(Cdkf(tmp,
+                 {"simulate", "--out", data, "--sequences", std::to_string(kSequences), "--frames",
+                  std::to_string(kFrames), "--agents", "2", "--seed", "11"},
                  nullptr),
             0);
   // Client k submits sequences 4k .. 4k+3 (its own seqmap).
@@ -75,12 +76,14 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
   std::vector<json> offline(kClients);
   for (int k = 0; k < kClients; ++k) {
     const std::string results = tmp.File("offline-" + std::to_string(k));
-    std::vector<std::string> track = {"track", "--preset", preset(k), "--seqmap", seqmaps[k], "--out", results};
+    std::vector<std::string> track = {"track",    "--preset", preset(k), "--seqmap",
+                                      seqmaps[k], "--out",    results};
     track.insert(track.end(), det.begin(), det.end());
     ASSERT_EQ(Cdkf(tmp, track, nullptr), 0);
     std::string out;
-    ASSERT_EQ(Cdkf(tmp, {"eval", "--labels", data + "/label", "--seqmap", seqmaps[k], "--results",
-                         results, "--protocol", "3d", "--json"},
+    ASSERT_EQ(Cdkf(tmp,
+                   {"eval", "--labels", data + "/label", "--seqmap", seqmaps[k], "--results",
+                    results, "--protocol", "3d", "--json"},
                    &out),
               0);
     offline[k] = json::parse(out)["metrics"];
@@ -108,7 +111,8 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
         const auto t0 = std::chrono::steady_clock::now();
         if (RunRuns(q, o, e) == 0) {
           latency_ms.push_back(
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                  .count());
         }
         rss_peak_sampled = std::max(rss_peak_sampled, ProcStatusKb(server.pid(), "VmRSS"));
         if (rss_start < 0) rss_start = ProcStatusKb(server.pid(), "VmRSS");
@@ -137,7 +141,8 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
       });
     }
     for (auto& t : clients) t.join();
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     done = true;
     querier.join();
     for (int k = 0; k < kClients; ++k) {
@@ -145,7 +150,8 @@ TEST(ServerLoadTest, EightClientsSubmit32SequencesWhileQueriesRun) {
       const json result = json::parse(outs[k]);
       EXPECT_EQ(result["run"]["frames"], kFrames * kSequences / kClients) << "client " << k;
       const json& served = result["evaluation"]["overall"]["3d"];
-      for (const char* key : {"samota", "amota", "amotp", "mota", "motp", "ids", "frag", "tp", "fp", "fn"})
+      for (const char* key :
+           {"samota", "amota", "amotp", "mota", "motp", "ids", "frag", "tp", "fp", "fn"})
         EXPECT_EQ(served[key], offline[k][key]) << "client " << k << " " << key;
     }
     std::sort(latency_ms.begin(), latency_ms.end());

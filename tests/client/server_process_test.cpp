@@ -50,8 +50,10 @@ TEST(ServerProcessTest, SubmitQueryCompareExportAndRestartKeepsHistory) {
   // Two clients at once.
   int rc_a = -1, rc_b = -1;
   std::ostringstream out_a, err_a, out_b, err_b;
-  std::thread ta([&] { rc_a = RunSubmit(Submission(partition, "proc-cdkf", "cdkf"), out_a, err_a); });
-  std::thread tb([&] { rc_b = RunSubmit(Submission(partition, "proc-ab3dmot", "ab3dmot"), out_b, err_b); });
+  std::thread ta(
+      [&] { rc_a = RunSubmit(Submission(partition, "proc-cdkf", "cdkf"), out_a, err_a); });
+  std::thread tb(
+      [&] { rc_b = RunSubmit(Submission(partition, "proc-ab3dmot", "ab3dmot"), out_b, err_b); });
   ta.join();
   tb.join();
   ASSERT_EQ(rc_a, 0) << err_a.str();
@@ -118,11 +120,13 @@ TEST(ServerProcessTest, ResentBatchesAndAClientThatStartsFirst) {
   EXPECT_EQ(nlohmann::json::parse(out.str())["run"]["frames"], 120);
 
   // A resent batch: batch 1 goes out twice; the server acknowledges both and commits it once.
-  auto session = Session::Create([&] {
-    transport::DdsConfig c;
-    c.partition = partition;
-    return c;
-  }(), std::chrono::milliseconds(5000), 2);
+  auto session = Session::Create(
+      [&] {
+        transport::DdsConfig c;
+        c.partition = partition;
+        return c;
+      }(),
+      std::chrono::milliseconds(5000), 2);
   ASSERT_TRUE(session.ok()) << session.status().ToString();
   transport::Request begin;
   begin.kind = static_cast<int32_t>(transport::RequestKind::kBeginRun);
@@ -163,9 +167,7 @@ TEST(ServerProcessTest, ResentBatchesAndAClientThatStartsFirst) {
 
 TEST(ServerProcessTest, BadServerConfigIsAnErrorNamingTheKey) {
   testing::TempDir tmp;
-  {
-    std::ofstream(tmp.File("server.json")) << R"({"workers": 2, "databse": "x.sqlite"})";
-  }
+  { std::ofstream(tmp.File("server.json")) << R"({"workers": 2, "databse": "x.sqlite"})"; }
   const std::string cmd = std::string(CDKF_BIN_DIR) + "/cdkf-server --config " +
                           tmp.File("server.json") + " --db " + tmp.File("db.sqlite") + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");

@@ -77,9 +77,11 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   int next_id = 1;
   std::vector<eval::SequenceData> offline;
   for (const auto& e : seqmap) {
-    auto frames = *dataset::ReadAgentFrames({sample + "/detection/ego", sample + "/detection/1"}, e);
+    auto frames =
+        *dataset::ReadAgentFrames({sample + "/detection/ego", sample + "/detection/1"}, e);
     const auto outputs = tracker::TrackSequence(params, frames, &next_id);
-    eval::SequenceData sd{e.name, e.num_frames(),
+    eval::SequenceData sd{e.name,
+                          e.num_frames(),
                           *dataset::ReadTrackingFile(sample + "/label/" + e.name + ".txt",
                                                      dataset::TrackingFileKind::kLabels),
                           {}};
@@ -87,7 +89,8 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
     for (size_t f = 0; f < outputs.size(); ++f)
       for (const auto& t : outputs[f]) text += dataset::FormatResultLine(static_cast<int>(f), t);
     ASSERT_TRUE(dataset::WriteTextFile(tmp.File("offline.txt"), text).ok());
-    sd.results = *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
+    sd.results =
+        *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
     offline.push_back(sd);
   }
   eval::EvalOptions opt;
@@ -103,7 +106,8 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   ASSERT_EQ(RunRuns(Args(partition), runs_out, runs_err), 0) << runs_err.str();
   const nlohmann::json runs = nlohmann::json::parse(runs_out.str())["runs"];
   ASSERT_EQ(runs.size(), 1u);
-  for (const char* k : {"id", "name", "preset", "status", "created"}) EXPECT_TRUE(runs[0].contains(k)) << k;
+  for (const char* k : {"id", "name", "preset", "status", "created"})
+    EXPECT_TRUE(runs[0].contains(k)) << k;
   EXPECT_EQ(runs[0]["status"], "complete");
   EXPECT_EQ(runs[0]["name"], "e2e-sample");
 
@@ -127,8 +131,9 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   EXPECT_LE(batch["p50_ms"].get<double>(), batch["p99_ms"].get<double>());
   EXPECT_LE(batch["p99_ms"].get<double>(), batch["max_ms"].get<double>());
   // A batch's server time holds its tracking and its commit.
-  EXPECT_GE(batch["mean_ms"].get<double>(), status["stages"]["track"]["mean_ms"].get<double>() +
-                                                status["stages"]["commit"]["mean_ms"].get<double>());
+  EXPECT_GE(batch["mean_ms"].get<double>(),
+            status["stages"]["track"]["mean_ms"].get<double>() +
+                status["stages"]["commit"]["mean_ms"].get<double>());
   ServiceArgs table = Args(partition);
   table.json = false;
   std::ostringstream tb_out, tb_err;
@@ -219,7 +224,7 @@ TEST(ServiceE2eTest, AResumeReplayDoesNotHoldUpOtherRequests) {
   // Answered during the replay, not as it ends (a reply queued behind it comes microseconds
   // after the resume's).
   EXPECT_LT(status_ms, replay_ms / 2) << "the status request waited for the replay (" << status_ms
-                                  << " ms; replay " << replay_ms << " ms)";
+                                      << " ms; replay " << replay_ms << " ms)";
 }
 
 }  // namespace

@@ -11,7 +11,6 @@
 // A private PostgreSQL (tests/storage/postgres_instance.h); skipped with a message without the
 // postgresql package or without libpq.
 #include <gtest/gtest.h>
-
 #include <signal.h>
 
 #include <chrono>
@@ -19,12 +18,11 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/protocol/announcement.h"
 #include "cdkf/protocol/messages.h"
@@ -104,13 +102,13 @@ void Kill(std::vector<std::unique_ptr<testing::ServerProcess>>* servers, pid_t p
 
 #ifdef CDKF_HAVE_POSTGRES
 // A fresh database of the shared test instance, or skips the test.
-#define CDKF_DATABASE_OR_SKIP(uri)                                               \
-  std::string why;                                                               \
-  testing::PostgresInstance* pg = testing::PostgresInstance::Get(&why);          \
-  if (pg == nullptr) {                                                           \
-    GTEST_SKIP() << why << ": shared servers test skipped";                      \
-  }                                                                              \
-  const std::string uri = pg->NewDatabase(&why);                                 \
+#define CDKF_DATABASE_OR_SKIP(uri)                                      \
+  std::string why;                                                      \
+  testing::PostgresInstance* pg = testing::PostgresInstance::Get(&why); \
+  if (pg == nullptr) {                                                  \
+    GTEST_SKIP() << why << ": shared servers test skipped";             \
+  }                                                                     \
+  const std::string uri = pg->NewDatabase(&why);                        \
   ASSERT_FALSE(uri.empty()) << why
 #endif
 
@@ -122,11 +120,11 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsTrackedOffline) 
   testing::TempDir tmp;
   const std::string data = tmp.File("scenes");
   std::string out;
-  ASSERT_EQ(testing::RunBinary("simulate --out " + data + " --sequences " +
-                                   std::to_string(kSequences) + " --frames " +
-                                   std::to_string(kFrames) + " --agents 2 --seed 3",
-                               &out),
-            0)
+  ASSERT_EQ(
+      testing::RunBinary("simulate --out " + data + " --sequences " + std::to_string(kSequences) +
+                             " --frames " + std::to_string(kFrames) + " --agents 2 --seed 3",
+                         &out),
+      0)
       << out;
   // Client k submits sequences 4k .. 4k+3 with its own seqmap, presets alternating.
   std::vector<std::string> lines;
@@ -169,12 +167,12 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsTrackedOffline) 
   for (int k = 0; k < kClients; ++k) {
     clients.emplace_back([&, k] {
       const std::string base = tmp.File("client" + std::to_string(k));
-      codes[k] = std::system(
-          (testing::BinPath("cdkf") + " submit" + det + " --labels " + data + "/label --seqmap " +
-           seqmap(k) + " --preset " + preset(k) +
-           " --batch 4 --window 1 --json --timeout 1500 --name client" + std::to_string(k) +
-           " --partition " + partition + " >" + base + ".out 2>" + base + ".err")
-              .c_str());
+      codes[k] = std::system((testing::BinPath("cdkf") + " submit" + det + " --labels " + data +
+                              "/label --seqmap " + seqmap(k) + " --preset " + preset(k) +
+                              " --batch 4 --window 1 --json --timeout 1500 --name client" +
+                              std::to_string(k) + " --partition " + partition + " >" + base +
+                              ".out 2>" + base + ".err")
+                                 .c_str());
     });
   }
   // Once every run has begun, kill the server that holds a run in progress, mid-run. A run that
@@ -198,8 +196,8 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsTrackedOffline) 
     ASSERT_TRUE(result.is_object()) << text << err;
     EXPECT_EQ(result["run"]["frames"], kFramesPerClient) << "client " << k;
     const json& served = result["evaluation"]["overall"]["3d"];
-    for (const char* key :
-         {"samota", "amota", "amotp", "mota", "motp", "ids", "frag", "tp", "fp", "fn", "mt", "ml"}) {
+    for (const char* key : {"samota", "amota", "amotp", "mota", "motp", "ids", "frag", "tp", "fp",
+                            "fn", "mt", "ml"}) {
       EXPECT_EQ(served[key], offline[k][key]) << "client " << k << " " << key << "\n" << err;
     }
   }
@@ -207,8 +205,9 @@ TEST(SharedServersTest, RunsOfAKilledServerCompleteOnTheOthersAsTrackedOffline) 
   // Every frame stored once: the eight complete runs hold their frames exactly, no frame twice.
   EXPECT_EQ(Sql(uri, "SELECT count(*) FROM runs WHERE status = 'complete'"),
             std::to_string(kClients));
-  EXPECT_EQ(Sql(uri, "SELECT count(*), count(DISTINCT (run_id, sequence, frame)) FROM frames f "
-                     "JOIN runs r ON r.id = f.run_id WHERE r.status = 'complete'"),
+  EXPECT_EQ(Sql(uri,
+                "SELECT count(*), count(DISTINCT (run_id, sequence, frame)) FROM frames f "
+                "JOIN runs r ON r.id = f.run_id WHERE r.status = 'complete'"),
             std::to_string(kClients * kFramesPerClient) + "|" +
                 std::to_string(kClients * kFramesPerClient));
   for (auto& s : servers) {
@@ -283,8 +282,7 @@ TEST(SharedServersTest, EachRequestIsAnsweredByTheServerItNamesAndOnlyByIt) {
   for (const auto& [request, n] : answers) EXPECT_EQ(n, 1) << "request " << request;
   // Each BeginRun made one run, held by the server it named: 4 per server.
   EXPECT_EQ(Sql(uri, "SELECT count(DISTINCT server) || ':' || count(*) FROM runs"), "3:12");
-  EXPECT_EQ(Sql(uri, "SELECT max(n) FROM (SELECT count(*) AS n FROM runs GROUP BY server) c"),
-            "4");
+  EXPECT_EQ(Sql(uri, "SELECT max(n) FROM (SELECT count(*) AS n FROM runs GROUP BY server) c"), "4");
 
   // A client whose first pick died: the retry names another server and is answered.
   const pid_t dead = servers[0]->pid();

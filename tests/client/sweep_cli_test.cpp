@@ -4,10 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "server_process.h"
 #include "test_env.h"
@@ -82,8 +81,8 @@ TEST(SweepCliTest, ASweepsRunsAreAGroupItsClientOwns) {
   testing::ServerProcess server(tmp.File("cdkf.sqlite"), partition);
   const std::string grid = tmp.File("grid.json");
   std::ofstream(grid) << R"({"preset": "ab3dmot", "grid": {"tracker.min_hits": [1, 3]}})";
-  const std::string p = " --timeout 20000 --partition " + partition + " --credentials " +
-                        tmp.File("credentials");
+  const std::string p =
+      " --timeout 20000 --partition " + partition + " --credentials " + tmp.File("credentials");
   std::string out;
   ASSERT_EQ(Stdout("sweep --config-grid " + grid + DataArgs() +
                        " --name minhits --tag study=hits --note 'two values' --json" + p,
@@ -140,9 +139,9 @@ TEST(SweepCliTest, ASweepsRunsAreAGroupItsClientOwns) {
   ASSERT_EQ(Stdout("runs --json --tag sweep.id=" + id + p, &out), 0) << out;
   EXPECT_EQ(json::parse(out)["runs"].size(), 0u) << out;
   // The group's tags are the sweep's own.
-  EXPECT_EQ(Stdout("sweep --config-grid " + grid + DataArgs() + " --name x --tag sweep=mine" + p,
-                   &out),
-            2);
+  EXPECT_EQ(
+      Stdout("sweep --config-grid " + grid + DataArgs() + " --name x --tag sweep=mine" + p, &out),
+      2);
   EXPECT_EQ(server.Stop(), 0);
 }
 
@@ -162,8 +161,7 @@ TEST(SweepCliTest, AGridTheConfigurationDoesNotHaveIsRefusedBeforeAnythingIsSent
                                    " --name x --timeout 300 --partition cdkf-sweep-none",
                                &out),
             2);
-  EXPECT_NE(out.find("grid.tracker.min_hits: must be a non-empty list"), std::string::npos)
-      << out;
+  EXPECT_NE(out.find("grid.tracker.min_hits: must be a non-empty list"), std::string::npos) << out;
 }
 
 }  // namespace

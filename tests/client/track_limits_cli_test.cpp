@@ -1,6 +1,5 @@
 // cdkf track applies the server's per-frame limit and warns about empty inputs (issue 18).
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <filesystem>

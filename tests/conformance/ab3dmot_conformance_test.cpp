@@ -39,11 +39,11 @@ bool FindPaths(Paths* p) {
   return fs::is_directory(p->train) && fs::is_directory(p->fixture);
 }
 
-#define REQUIRE_FIXTURE(paths)                                                             \
-  Paths paths;                                                                             \
-  if (!FindPaths(&paths)) {                                                                \
+#define REQUIRE_FIXTURE(paths)                                                              \
+  Paths paths;                                                                              \
+  if (!FindPaths(&paths)) {                                                                 \
     GTEST_SKIP() << "set CDKF_DATA=<shared>/data and CDKF_REFERENCE=<shared>/reference to " \
-                    "run the AB3DMOT conformance tests";                                   \
+                    "run the AB3DMOT conformance tests";                                    \
   }
 
 std::vector<std::string> Lines(const std::string& path) {

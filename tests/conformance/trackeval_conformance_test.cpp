@@ -13,10 +13,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/trackeval.h"
@@ -43,15 +42,14 @@ bool FindPaths(Paths* p) {
   p->train = (fs::path(data) / "v2v4real" / "train").string();
   p->tracker = (fs::path(ref) / "v2v4real-train-subset" / "tracker").string();
   p->fixture = (fs::path(ref) / "hota-v2v4real-train-subset").string();
-  return fs::is_directory(p->train) && fs::is_directory(p->tracker) &&
-         fs::is_directory(p->fixture);
+  return fs::is_directory(p->train) && fs::is_directory(p->tracker) && fs::is_directory(p->fixture);
 }
 
-#define REQUIRE_FIXTURE(paths)                                                             \
-  Paths paths;                                                                             \
-  if (!FindPaths(&paths)) {                                                                \
+#define REQUIRE_FIXTURE(paths)                                                              \
+  Paths paths;                                                                              \
+  if (!FindPaths(&paths)) {                                                                 \
     GTEST_SKIP() << "set CDKF_DATA=<shared>/data and CDKF_REFERENCE=<shared>/reference to " \
-                    "run the TrackEval (HOTA) conformance tests";                          \
+                    "run the TrackEval (HOTA) conformance tests";                           \
   }
 
 json ReadJson(const std::string& path) {
@@ -122,10 +120,9 @@ class Checker {
 
 void CheckHota(Checker* c, const std::string& w, const eval::HotaMetrics& m, const json& ref) {
   const std::vector<std::pair<const char*, const eval::PerAlpha*>> fields = {
-      {"HOTA", &m.hota},     {"DetA", &m.det_a},   {"AssA", &m.ass_a},
-      {"DetRe", &m.det_re},  {"DetPr", &m.det_pr}, {"AssRe", &m.ass_re},
-      {"AssPr", &m.ass_pr},  {"LocA", &m.loc_a},   {"OWTA", &m.owta},
-      {"HOTA_TP", &m.tp},    {"HOTA_FN", &m.fn},   {"HOTA_FP", &m.fp}};
+      {"HOTA", &m.hota},    {"DetA", &m.det_a},   {"AssA", &m.ass_a},   {"DetRe", &m.det_re},
+      {"DetPr", &m.det_pr}, {"AssRe", &m.ass_re}, {"AssPr", &m.ass_pr}, {"LocA", &m.loc_a},
+      {"OWTA", &m.owta},    {"HOTA_TP", &m.tp},   {"HOTA_FN", &m.fn},   {"HOTA_FP", &m.fp}};
   for (const auto& [name, values] : fields) {
     c->Value(w + ".HOTA." + name, eval::AlphaMean(*values), ref.at(name));
     c->Array(w + ".HOTA.per_alpha." + name, *values, ref.at("per_alpha").at(name));
@@ -136,17 +133,23 @@ void CheckHota(Checker* c, const std::string& w, const eval::HotaMetrics& m, con
 }
 
 void CheckClear(Checker* c, const std::string& w, const eval::ClearMetrics& m, const json& ref) {
-  const std::vector<std::pair<const char*, double>> floats = {
-      {"MOTA", m.mota},         {"MOTP", m.motp},   {"MODA", m.moda},
-      {"CLR_Re", m.recall},     {"CLR_Pr", m.precision}, {"MTR", m.mtr},
-      {"PTR", m.ptr},           {"MLR", m.mlr},     {"sMOTA", m.smota},
-      {"CLR_F1", m.f1},         {"FP_per_frame", m.fp_per_frame},
-      {"MOTAL", m.motal},       {"MOTP_sum", m.motp_sum}};
+  const std::vector<std::pair<const char*, double>> floats = {{"MOTA", m.mota},
+                                                              {"MOTP", m.motp},
+                                                              {"MODA", m.moda},
+                                                              {"CLR_Re", m.recall},
+                                                              {"CLR_Pr", m.precision},
+                                                              {"MTR", m.mtr},
+                                                              {"PTR", m.ptr},
+                                                              {"MLR", m.mlr},
+                                                              {"sMOTA", m.smota},
+                                                              {"CLR_F1", m.f1},
+                                                              {"FP_per_frame", m.fp_per_frame},
+                                                              {"MOTAL", m.motal},
+                                                              {"MOTP_sum", m.motp_sum}};
   for (const auto& [name, v] : floats) c->Value(w + ".CLEAR." + name, v, ref.at(name));
   const std::vector<std::pair<const char*, int64_t>> counts = {
-      {"CLR_TP", m.tp}, {"CLR_FN", m.fn}, {"CLR_FP", m.fp}, {"IDSW", m.idsw},
-      {"MT", m.mt},     {"PT", m.pt},     {"ML", m.ml},     {"Frag", m.frag},
-      {"CLR_Frames", m.frames}};
+      {"CLR_TP", m.tp}, {"CLR_FN", m.fn}, {"CLR_FP", m.fp}, {"IDSW", m.idsw},        {"MT", m.mt},
+      {"PT", m.pt},     {"ML", m.ml},     {"Frag", m.frag}, {"CLR_Frames", m.frames}};
   for (const auto& [name, v] : counts) c->Count(w + ".CLEAR." + name, v, ref.at(name));
 }
 
@@ -323,9 +326,8 @@ TEST(TrackEvalConformanceTest, GroundTruthWithOneIdSplitGivesTheClosedForms) {
   const json ref = ReadJson(paths.fixture + "/sanity_checks.json").at("gt_split");
   ASSERT_EQ(ref.at("gt_id").get<int>(), 1);
   ASSERT_EQ(ref.at("k").get<int>(), 73);
-  const eval::SequenceData s = RelabelledGt(paths, [](int, int id, int nth) {
-    return id == 1 && nth >= 73 ? 1000000 : id;
-  });
+  const eval::SequenceData s =
+      RelabelledGt(paths, [](int, int id, int nth) { return id == 1 && nth >= 73 ? 1000000 : id; });
   ExpectClosedForm(ref.at("expected"), EvaluateOne(s));
 }
 
@@ -351,8 +353,8 @@ TEST(TrackEvalConformanceTest, SwappingTwoTrackerIdsLowersAssociationOnly) {
     if (o.frame >= 79 && (o.track_id == 1 || o.track_id == 54))
       o.track_id = o.track_id == 1 ? 54 : 1;
   const eval::TrackEvalSummary after = EvaluateOne(s);
-  for (const auto& [r, j] : {std::pair{&before, ref.at("baseline")},
-                             std::pair{&after, ref.at("swapped")}}) {
+  for (const auto& [r, j] :
+       {std::pair{&before, ref.at("baseline")}, std::pair{&after, ref.at("swapped")}}) {
     ExpectNear("HOTA", eval::AlphaMean(r->hota.hota), j.at("HOTA"));
     ExpectNear("AssA", eval::AlphaMean(r->hota.ass_a), j.at("AssA"));
     ExpectNear("IDF1", r->identity.idf1, j.at("IDF1"));

@@ -53,8 +53,8 @@ TEST(Ab3dmotTrackerTest, FirstFramesOutputNewTracksAndCoastOneFrame) {
 TEST(Ab3dmotTrackerTest, LateTrackNeedsMinHitsBeforeOutput) {
   Ab3dmotTracker trk(Ab3dmotPreset());
   for (int f = 0; f < 5; ++f) trk.Step({});
-  EXPECT_TRUE(trk.Step({Car(0, 0)}).empty());     // hits 1
-  EXPECT_TRUE(trk.Step({Car(0.5, 0)}).empty());   // hits 2
+  EXPECT_TRUE(trk.Step({Car(0, 0)}).empty());                    // hits 1
+  EXPECT_TRUE(trk.Step({Car(0.5, 0)}).empty());                  // hits 2
   EXPECT_EQ(Ids(trk.Step({Car(1.0, 0)})), std::vector<int>{1});  // hits 3
 }
 

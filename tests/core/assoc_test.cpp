@@ -1,6 +1,9 @@
 // Tests of the two assignment solvers: LinearSumAssignment (SciPy's rectangular LSAP) and
 // MunkresAssignment (the evaluator's munkres.py), against a brute-force optimum on all small
 // shapes, on tie-heavy integer matrices, on gated matrices, and against each other.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,10 +12,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-
-#include <Eigen/Core>
 
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/assoc/munkres.h"
@@ -30,8 +29,8 @@ Rows ToRows(const Eigen::MatrixXd& m) {
 }
 
 std::string MatrixToString(const Eigen::MatrixXd& m) {
-  std::string out = "cost (" + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
-                    ") =\n";
+  std::string out =
+      "cost (" + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) + ") =\n";
   char buf[32];
   for (int i = 0; i < m.rows(); ++i) {
     out += "  [";
@@ -89,7 +88,8 @@ void ExpectValidAssignment(const Eigen::MatrixXd& cost, const std::vector<Assign
   const int n = static_cast<int>(cost.rows());
   const int m = static_cast<int>(cost.cols());
   ASSERT_EQ(static_cast<int>(a.size()), std::min(n, m))
-      << solver << " " << AssignmentToString(a) << "\n" << MatrixToString(cost);
+      << solver << " " << AssignmentToString(a) << "\n"
+      << MatrixToString(cost);
   std::vector<char> row_used(n, 0), col_used(m, 0);
   for (size_t k = 0; k < a.size(); ++k) {
     const Assignment& p = a[k];
@@ -98,9 +98,11 @@ void ExpectValidAssignment(const Eigen::MatrixXd& cost, const std::vector<Assign
     ASSERT_GE(p.col, 0) << solver;
     ASSERT_LT(p.col, m) << solver;
     EXPECT_FALSE(row_used[p.row]) << solver << " row " << p.row << " used twice in "
-                                  << AssignmentToString(a) << "\n" << MatrixToString(cost);
+                                  << AssignmentToString(a) << "\n"
+                                  << MatrixToString(cost);
     EXPECT_FALSE(col_used[p.col]) << solver << " column " << p.col << " used twice in "
-                                  << AssignmentToString(a) << "\n" << MatrixToString(cost);
+                                  << AssignmentToString(a) << "\n"
+                                  << MatrixToString(cost);
     row_used[p.row] = 1;
     col_used[p.col] = 1;
     if (sorted_by_row && k > 0) {
@@ -115,12 +117,14 @@ void ExpectBothOptimal(const Eigen::MatrixXd& cost, double tolerance) {
   const std::vector<Assignment> lsa = LinearSumAssignment(cost);
   ExpectValidAssignment(cost, lsa, /*sorted_by_row=*/true, "LinearSumAssignment");
   EXPECT_NEAR(TotalCost(cost, lsa), optimum, tolerance)
-      << "LinearSumAssignment " << AssignmentToString(lsa) << "\n" << MatrixToString(cost);
+      << "LinearSumAssignment " << AssignmentToString(lsa) << "\n"
+      << MatrixToString(cost);
   const std::vector<Assignment> munkres = MunkresAssignment(ToRows(cost));
   // munkres.h returns the pairs in row-major order, so also sorted by row.
   ExpectValidAssignment(cost, munkres, /*sorted_by_row=*/true, "MunkresAssignment");
   EXPECT_NEAR(TotalCost(cost, munkres), optimum, tolerance)
-      << "MunkresAssignment " << AssignmentToString(munkres) << "\n" << MatrixToString(cost);
+      << "MunkresAssignment " << AssignmentToString(munkres) << "\n"
+      << MatrixToString(cost);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -308,11 +312,12 @@ TEST(AssignmentSolversTest, GatedRandomMatricesAvoidGatesWhenPossible) {
               ungated_cost += cost(p.row, p.col);
             }
           }
-          EXPECT_EQ(gated, best.gated)
-              << names[s] << " " << AssignmentToString(a) << "\n" << MatrixToString(cost);
+          EXPECT_EQ(gated, best.gated) << names[s] << " " << AssignmentToString(a) << "\n"
+                                       << MatrixToString(cost);
           // Small costs added to and subtracted from 1e9 during the solve lose ~1e-7.
           EXPECT_NEAR(ungated_cost, best.cost, 1e-6)
-              << names[s] << " " << AssignmentToString(a) << "\n" << MatrixToString(cost);
+              << names[s] << " " << AssignmentToString(a) << "\n"
+              << MatrixToString(cost);
         }
       }
     }
@@ -363,7 +368,8 @@ TEST(AssignmentSolversTest, AgreeOnTieHeavyLargerMatrices) {
     ExpectValidAssignment(cost, lsa, /*sorted_by_row=*/true, "LinearSumAssignment");
     ExpectValidAssignment(cost, munkres, /*sorted_by_row=*/true, "MunkresAssignment");
     EXPECT_EQ(TotalCost(cost, lsa), TotalCost(cost, munkres))
-        << "shape " << n << " x " << m << ", trial " << trial << "\n" << MatrixToString(cost);
+        << "shape " << n << " x " << m << ", trial " << trial << "\n"
+        << MatrixToString(cost);
   }
 }
 

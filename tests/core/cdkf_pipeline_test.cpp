@@ -10,10 +10,10 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <tuple>
 #include <numbers>
 #include <random>
 #include <set>
+#include <tuple>
 
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/tracker/ab3dmot.h"
@@ -556,8 +556,8 @@ TEST(PerClassPipelineTest, EachClassIsTrackedAsIfAloneWithIdsUniqueAcrossClasses
   const auto cars = TrackSequence(params, scene_of(true, false), &next_car);
   const auto peds = TrackSequence(params, scene_of(false, true), &next_ped);
   EXPECT_EQ(next - 1, (next_car - 1) + (next_ped - 1)) << "one counter, every id used once";
-  std::map<int, int> class_of;             // id -> type
-  std::map<int, int> car_id, ped_id;       // merged id -> the id of the class alone
+  std::map<int, int> class_of;        // id -> type
+  std::map<int, int> car_id, ped_id;  // merged id -> the id of the class alone
   ASSERT_EQ(both.size(), static_cast<size_t>(kFrames));
   for (int f = 0; f < kFrames; ++f) {
     std::vector<TrackOutput> got_cars, got_peds;

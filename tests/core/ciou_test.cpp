@@ -3,6 +3,11 @@
 // of concentric boxes, a reference evaluation of the formula on random pairs, monotone decrease
 // as a box slides away (also after the overlap ends), invariance under the rigid motions that
 // keep the axis-aligned enclosing box, and finite values on degenerate input.
+#include "cdkf/geometry/ciou.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -13,14 +18,9 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
-#include <Eigen/Core>
-
-#include "cdkf/geometry/box.h"
-#include "cdkf/geometry/ciou.h"
-#include "cdkf/geometry/iou.h"
 #include "box_format.h"
+#include "cdkf/geometry/box.h"
+#include "cdkf/geometry/iou.h"
 
 namespace cdkf {
 namespace {

@@ -3,6 +3,11 @@
 // points up to relabelling and then the documented numbering; connected components for
 // min_points == 1; and the small cases: empty input, identical points, eps = 0, noise, and a
 // border point between two clusters.
+#include "cdkf/cluster/dbscan.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -11,12 +16,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-
-#include <Eigen/Core>
-
-#include "cdkf/cluster/dbscan.h"
 
 namespace cdkf {
 namespace {

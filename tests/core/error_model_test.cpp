@@ -2,11 +2,11 @@
 // noise (the fit on simulated scenes is in tests/dataset/error_model_io_test.cpp).
 #include "cdkf/fusion/error_model.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace cdkf {
 namespace {

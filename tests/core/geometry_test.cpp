@@ -1,6 +1,9 @@
 // Tests of the box geometry (box.h) and the overlap measures (iou.h): exact values on identical
 // boxes, symmetry, bounds, closed forms, invariance under rigid motion, a Monte-Carlo check of the
 // intersection volume, robustness on degenerate input, and the polygon helpers.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -11,14 +14,10 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
-#include <Eigen/Core>
-
+#include "box_format.h"
 #include "cdkf/geometry/box.h"
 #include "cdkf/geometry/iou.h"
 #include "cdkf/status.h"
-#include "box_format.h"
 
 namespace cdkf {
 namespace {
@@ -256,10 +255,10 @@ TEST(IouTest, MoveBoxMatchesRotyConvention) {
     const auto moved = FootprintCcw(m);
     for (int k = 0; k < 4; ++k) {
       const Eigen::Vector2d expected = RotateXz(original[k], angle) + Eigen::Vector2d(dx, dz);
-      EXPECT_NEAR(moved[k].x(), expected.x(), 1e-9)
-          << "corner " << k << " angle " << angle << "\n" << BoxToString(b);
-      EXPECT_NEAR(moved[k].y(), expected.y(), 1e-9)
-          << "corner " << k << " angle " << angle << "\n" << BoxToString(b);
+      EXPECT_NEAR(moved[k].x(), expected.x(), 1e-9) << "corner " << k << " angle " << angle << "\n"
+                                                    << BoxToString(b);
+      EXPECT_NEAR(moved[k].y(), expected.y(), 1e-9) << "corner " << k << " angle " << angle << "\n"
+                                                    << BoxToString(b);
     }
   }
 }
@@ -406,9 +405,15 @@ TEST(IouTest, NearlyIdenticalBoxesGiveIouNearOne) {
     const Box3D a = sampler.Next();
     Box3D b = a;
     switch (i % 3) {
-      case 0: b.yaw = a.yaw + 2.0 * kPi; break;
-      case 1: b.yaw = std::nextafter(a.yaw, 10.0); break;
-      default: b.x = a.x + 1e-15; break;
+      case 0:
+        b.yaw = a.yaw + 2.0 * kPi;
+        break;
+      case 1:
+        b.yaw = std::nextafter(a.yaw, 10.0);
+        break;
+      default:
+        b.x = a.x + 1e-15;
+        break;
     }
     log.Check(a, b, 1.0, 1e-9);
   }
@@ -504,8 +509,8 @@ TEST(IouTest, DegenerateInputNeverGivesNan) {
   const Box3D far_shifted{1e6 + 0.5, 1e6 - 0.2, -1e6 + 0.1, 4.1, 1.9, 1.4, 0.35};
   const Box3D far_zero{1e6, 1e6, -1e6, 0.0, 0.0, 0.0, 0.0};
   const Box3D huge{1e6, 0.0, 1e6, 1e6, 1e6, 1e6, 1.0};
-  const std::vector<Box3D> boxes = {zero, point,       flat_l,   flat_w, flat_h,
-                                    normal, far, far_shifted, far_zero, huge};
+  const std::vector<Box3D> boxes = {zero,   point, flat_l,      flat_w,   flat_h,
+                                    normal, far,   far_shifted, far_zero, huge};
   for (const Box3D& a : boxes) {
     for (const Box3D& b : boxes) ExpectFiniteInRange(a, b);
   }
@@ -610,8 +615,7 @@ TEST(Box3DTest, MakeRejectsValuesBeyondTheBoundsAndNamesThem) {
       v[field] = field < 3 || field == 6 ? -bad : bad;
       const Result<Box3D> r = Box3D::Make(v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
       ASSERT_FALSE(r.ok()) << names[field] << " = " << v[field];
-      EXPECT_NE(r.status().message().find(std::string("'") + names[field] + "'"),
-                std::string::npos)
+      EXPECT_NE(r.status().message().find(std::string("'") + names[field] + "'"), std::string::npos)
           << r.status().message();
       EXPECT_NE(r.status().message().find("beyond the bound"), std::string::npos)
           << r.status().message();

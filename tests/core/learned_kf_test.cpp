@@ -1,10 +1,11 @@
 // The learned filter's recursion (Eqs. 1-3) on hand-set weights, and the tracker using it.
+#include "cdkf/filter/learned_kf.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
-#include "cdkf/filter/learned_kf.h"
 #include "cdkf/tracker/ab3dmot.h"
 
 namespace cdkf::filter {
@@ -57,7 +58,8 @@ TEST(LearnedKfTest, ANoiseAwareGainTrustsAPreciseMeasurementMore) {
   EXPECT_GT(precise, noisy);
   EXPECT_GT(precise, 0.5);
   EXPECT_LT(noisy, 0.5);
-  EXPECT_EQ(NoiseFeatures(State::Constant(0.1))[kX], static_cast<float>(std::log(0.1 / kFeatureScale[kX])));
+  EXPECT_EQ(NoiseFeatures(State::Constant(0.1))[kX],
+            static_cast<float>(std::log(0.1 / kFeatureScale[kX])));
 }
 
 TEST(LearnedKfTest, MissedFrameKeepsThePriorAndShrinksBeta) {
@@ -99,7 +101,8 @@ TEST(LearnedKfTest, HeadingFlippedByPiIsCorrectedBeforeTheUpdate) {
 TEST(LearnedKfTest, BatchedStepEqualsOneTrackAtATime) {
   LearnedKfWeights w = LearnedKfWeights::Zero();
   for (int r = 0; r < w.w1.rows(); ++r)
-    for (int c = 0; c < w.w1.cols(); ++c) w.w1(r, c) = 0.01f * static_cast<float>((r * 7 + c) % 13 - 6);
+    for (int c = 0; c < w.w1.cols(); ++c)
+      w.w1(r, c) = 0.01f * static_cast<float>((r * 7 + c) % 13 - 6);
   w.w3.setConstant(0.05f);
   w.w_ih.setConstant(0.02f);
   w.w_out.setConstant(0.1f);

@@ -101,8 +101,7 @@ TEST(SparseAssignmentTest, SingleComponentWithAllPairsEqualsDenseAssignment) {
 
 TEST(SparseAssignmentTest, ComponentsAreSolvedApartAndOnlyCandidatesAreKept) {
   // Two components: rows {0, 1} x cols {0, 1}, and row 3 x col 4. Row 2 and cols 2, 3 are alone.
-  const std::vector<CandidatePair> pairs = {
-      {0, 0, -0.9}, {0, 1, -0.8}, {1, 0, -0.7}, {3, 4, -0.1}};
+  const std::vector<CandidatePair> pairs = {{0, 0, -0.9}, {0, 1, -0.8}, {1, 0, -0.7}, {3, 4, -0.1}};
   const std::vector<Assignment> got = SparseAssignment(4, 5, pairs);
   // Max cardinality first: row 1 can only take col 0, so row 0 takes col 1.
   EXPECT_EQ(got, (std::vector<Assignment>{{0, 1}, {1, 0}, {3, 4}}));
@@ -173,7 +172,8 @@ TEST(DbscanGridTest, LabelsEqualTheAllPairsDefinition) {
     std::vector<Eigen::Vector3d> p;
     for (int i = 0; i < n; ++i) p.emplace_back(u(rng), 0.05 * u(rng), u(rng));
     for (double eps : {0.0, 1.0, 2.5}) {
-      for (int mp : {1, 2, 4}) EXPECT_EQ(Dbscan(p, eps, mp), BruteDbscan(p, eps, mp)) << n << " " << eps;
+      for (int mp : {1, 2, 4})
+        EXPECT_EQ(Dbscan(p, eps, mp), BruteDbscan(p, eps, mp)) << n << " " << eps;
     }
   }
 }
@@ -187,7 +187,8 @@ TEST(LaplacianSparsifyTest, DroppingNegligibleEdgesMovesPositionsByMicrometresAt
   for (int i = 0; i < 200; ++i) {
     points.emplace_back(u(rng), -1.0, u(rng));
     agent.push_back(i % 2);
-    if (i % 3 == 0) anchors.push_back({i, points.back() + Eigen::Vector3d(shift(rng), 0, shift(rng))});
+    if (i % 3 == 0)
+      anchors.push_back({i, points.back() + Eigen::Vector3d(shift(rng), 0, shift(rng))});
   }
   // A far-away group without anchors keeps its positions exactly.
   for (int i = 0; i < 5; ++i) {

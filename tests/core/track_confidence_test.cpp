@@ -372,7 +372,8 @@ TEST(TrackConfidencePipeline, WithAModelTheOutputsAreRescoredAndFiltered) {
   off.tracker.min_hits = 1;
   CdkfParams on = off;
   auto model = std::make_shared<TrackConfidenceModel>();
-  model->weight[kAgents] = 3;  // standardized agents +-1: two agents p = sigmoid(3), one sigmoid(-3)
+  model->weight[kAgents] =
+      3;  // standardized agents +-1: two agents p = sigmoid(3), one sigmoid(-3)
   model->mean[kAgents] = 1.5;
   model->scale[kAgents] = 0.5;
   on.confidence = {model, "test", 0.5};

@@ -1,12 +1,12 @@
 // The AB3DMOT evaluator's counts on tiny hand-made sequences: each test builds one scene whose
 // metrics can be counted by hand. Conformance with the original on real data is in
 // tests/conformance.
+#include "cdkf/eval/tracking_eval.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 #include <thread>
-
-#include "cdkf/eval/tracking_eval.h"
 
 namespace cdkf::eval {
 namespace {
@@ -151,8 +151,8 @@ TEST(TrackingEvalTest, IgnoredGroundTruthIsNeitherTpNorFn) {
   truncated.truncation = 1;
   TrackingObject van = Obj(0, 3, 0, 20, "van");
   s.ground_truth = {occluded, truncated, van, Obj(0, 4, 0, 30)};
-  s.results.push_back(Res(0, 9, 0, 0.9));       // matches the occluded one
-  s.results.push_back(Res(0, 8, 0, 0.9, 30));   // matches gt 4
+  s.results.push_back(Res(0, 9, 0, 0.9));      // matches the occluded one
+  s.results.push_back(Res(0, 8, 0, 0.9, 30));  // matches gt 4
   const EvalSummary e = Evaluate(s);
   EXPECT_EQ(e.best.fn, 0);
   EXPECT_EQ(e.best.fp, 0);
@@ -199,9 +199,9 @@ TEST(TrackingEvalTest, MostlyTrackedPartlyTrackedMostlyLost) {
     s.ground_truth.push_back(Obj(f, 1, 0));
     s.ground_truth.push_back(Obj(f, 2, 0, 10));
     s.ground_truth.push_back(Obj(f, 3, 0, 20));
-    if (f < 9) s.results.push_back(Res(f, 11, 0, 0.9));       // 9/10 -> MT
-    if (f < 5) s.results.push_back(Res(f, 12, 0, 0.9, 10));   // 5/10 -> PT
-    if (f < 1) s.results.push_back(Res(f, 13, 0, 0.9, 20));   // 1/10 -> ML
+    if (f < 9) s.results.push_back(Res(f, 11, 0, 0.9));      // 9/10 -> MT
+    if (f < 5) s.results.push_back(Res(f, 12, 0, 0.9, 10));  // 5/10 -> PT
+    if (f < 1) s.results.push_back(Res(f, 13, 0, 0.9, 20));  // 1/10 -> ML
   }
   const EvalSummary e = Evaluate(s);
   EXPECT_DOUBLE_EQ(e.best.mt, 1.0 / 3);
@@ -216,7 +216,7 @@ TEST(TrackingEvalTest, StickyValidFlagTurnsIgnoredBoxesIntoFalsePositives) {
   SequenceData s = Seq(10);
   for (int f = 0; f < 10; ++f) {
     s.ground_truth.push_back(Obj(f, 1, 0));
-    s.results.push_back(Res(f, 10, 0.5, 0.9));        // A: IoU 3.5/4.5
+    s.results.push_back(Res(f, 10, 0.5, 0.9));           // A: IoU 3.5/4.5
     if (f < 5) s.results.push_back(Res(f, 11, 0, 0.5));  // B: exact
   }
   const EvalSummary sticky = Evaluate(s, Protocol::kAb3dmot);
@@ -306,21 +306,21 @@ std::vector<SequenceData> RandomScenes(uint32_t seed) {
         gt.occlusion = u(rng) < 0.1 ? 3 : 0;
         gt.truncation = u(rng) < 0.05 ? 1 : 0;
         seq.ground_truth.push_back(gt);
-        if (u(rng) < 0.15) continue;          // missed
-        if (u(rng) < 0.03) id += 1000;         // id switch
+        if (u(rng) < 0.15) continue;    // missed
+        if (u(rng) < 0.03) id += 1000;  // id switch
         TrackingObject r = Res(f, id, x + 0.5 * (u(rng) - 0.5), score, z0 + 0.3 * (u(rng) - 0.5));
-        r.y2 = u(rng) < 0.2 ? 10 : 60;         // short 2D boxes are ignored by evaluate.py
+        r.y2 = u(rng) < 0.2 ? 10 : 60;  // short 2D boxes are ignored by evaluate.py
         r.score = std::min(1.0, score + 0.05 * (u(rng) - 0.5));
         seq.results.push_back(r);
       }
     }
     for (int f = 0; f < 30; ++f) {
-      if (u(rng) < 0.3) {                      // a false track
+      if (u(rng) < 0.3) {  // a false track
         TrackingObject r = Res(f, 5000 + f / 5, 200 + 10 * u(rng), u(rng), 40);
         r.y2 = 60;
         seq.results.push_back(r);
       }
-      if (u(rng) < 0.2) {                      // a DontCare region over the false tracks
+      if (u(rng) < 0.2) {  // a DontCare region over the false tracks
         TrackingObject d = Obj(f, -1, 205, 40, "dontcare");
         d.x1 = d.y1 = 0;
         d.x2 = d.y2 = 100;

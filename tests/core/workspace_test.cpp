@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "box_format.h"
 #include "cdkf/assoc/hungarian.h"
 #include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/cluster/dbscan.h"
@@ -24,7 +25,6 @@
 #include "cdkf/geometry/ciou.h"
 #include "cdkf/geometry/iou.h"
 #include "cdkf/smoothing/haar_wavelet.h"
-#include "box_format.h"
 
 namespace cdkf {
 namespace {
@@ -53,8 +53,8 @@ std::vector<Box3D> RandomBoxes(std::mt19937* rng, int n) {
       b.l += 0.2 * jitter(*rng);
       boxes.push_back(b);
     } else {
-      boxes.push_back({pos(*rng), jitter(*rng), pos(*rng), len(*rng), wid(*rng), hgt(*rng),
-                       yaw(*rng)});
+      boxes.push_back(
+          {pos(*rng), jitter(*rng), pos(*rng), len(*rng), wid(*rng), hgt(*rng), yaw(*rng)});
     }
     if (p > 0.97) boxes.back().w = 0.0;  // degenerate
   }

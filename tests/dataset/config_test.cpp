@@ -65,8 +65,7 @@ std::vector<std::string> DiffFields(const CdkfParams& a, const CdkfParams& b) {
   check((a.confidence.model == nullptr) == (b.confidence.model == nullptr) &&
             a.confidence.source == b.confidence.source,
         "confidence.model");
-  check(a.confidence.min_probability == b.confidence.min_probability,
-        "confidence.min_probability");
+  check(a.confidence.min_probability == b.confidence.min_probability, "confidence.min_probability");
   check(a.confidence.hold_until_confirmed == b.confidence.hold_until_confirmed,
         "confidence.hold_until_confirmed");
   return d;
@@ -207,15 +206,16 @@ TEST(ConfigErrorTest, RulesThatNeedTheErrorModelSayWhichKey) {
   EXPECT_TRUE(Contains(ErrorOf(R"({"tracker": {"noise": "error_model"}})"),
                        "tracker.noise: needs an error model"));
   // "none" switches a preset's model off, and then its rules are refused.
-  EXPECT_TRUE(Contains(ErrorOf(R"({"preset": "cdkf", "error_model": "none"})"),
-                       "needs an error model"));
+  EXPECT_TRUE(
+      Contains(ErrorOf(R"({"preset": "cdkf", "error_model": "none"})"), "needs an error model"));
   EXPECT_TRUE(Contains(ErrorOf(R"({"error_model": "/no/such/model.json"})"),
                        "test.json: error_model: /no/such/model.json"));
   EXPECT_TRUE(Contains(ErrorOf(R"({"error_model": 3})"), "error_model: must be"));
   EXPECT_TRUE(Contains(ErrorOf(R"({"preset": "cascade", "tracker": {"motion": "learned"}})"),
                        "tracker.cascade: sequential per-agent updates need \"motion\": \"cv\""));
-  EXPECT_TRUE(Contains(ErrorOf(R"({"clustering": {"representative": "median"}})"),
-                       "clustering.representative: must be one of highest_score, best_localized, fused"));
+  EXPECT_TRUE(
+      Contains(ErrorOf(R"({"clustering": {"representative": "median"}})"),
+               "clustering.representative: must be one of highest_score, best_localized, fused"));
 }
 
 TEST(ConfigPresetTest, GraphDbscanLaplacianParameters) {

@@ -97,8 +97,8 @@ TEST(ErrorModelIoTest, RoundTripsAndNamesBadKeys) {
   EXPECT_NE(error_of(bad).find("ego.q: unknown key"), std::string::npos) << error_of(bad);
   std::string short_line = ErrorModelToJson(m);
   const size_t at = short_line.find("\"y\"");
-  short_line.replace(short_line.find('[', at), short_line.find(']', at) - short_line.find('[', at) + 1,
-                     "[1, 2]");
+  short_line.replace(short_line.find('[', at),
+                     short_line.find(']', at) - short_line.find('[', at) + 1, "[1, 2]");
   EXPECT_NE(error_of(short_line).find("ego.y: must be [a, b, c]"), std::string::npos)
       << error_of(short_line);
 }

@@ -8,10 +8,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <limits>
-#include <random>
 #include <fstream>
 #include <iterator>
+#include <limits>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -34,8 +34,7 @@ bool Contains(const std::string& haystack, const std::string& needle) {
 }
 
 // Asserts an InvalidArgument whose message names `path:line` and the field '<field>'.
-void ExpectLineError(const Status& s, const std::string& path, int line,
-                     const std::string& field) {
+void ExpectLineError(const Status& s, const std::string& path, int line, const std::string& field) {
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
   EXPECT_TRUE(Contains(s.message(), path + ":" + std::to_string(line))) << s.message();
@@ -78,8 +77,9 @@ TEST(ReadSeqmapTest, ReadsEntries) {
 TEST(ReadSeqmapTest, SkipsBlankLinesCommentsAndToleratesCrlfAndTabs) {
   TempDir dir;
   const std::string p = dir.File("seqmap.txt");
-  WriteRaw(p, "# V2V4Real test split\n\n   \n0000\tempty  0   99\r\n# 0001 empty 0 5\n"
-              "0002 empty 3 7");
+  WriteRaw(p,
+           "# V2V4Real test split\n\n   \n0000\tempty  0   99\r\n# 0001 empty 0 5\n"
+           "0002 empty 3 7");
   Result<std::vector<SeqmapEntry>> r = ReadSeqmap(p);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_EQ(r->size(), 2u);
@@ -197,14 +197,14 @@ TEST(ReadSeqmapTest, PathLikeSequenceNameIsError) {
 // ReadDetections
 
 // Columns of the AB3DMOT detection file, 1-based index = position + 1.
-const std::vector<std::string> kDetColumns = {"frame", "type", "x1", "y1", "x2", "y2",  "score", "h",
+const std::vector<std::string> kDetColumns = {"frame", "type", "x1", "y1", "x2", "y2", "score", "h",
                                               "w",     "l",    "x",  "y",  "z",  "ry", "alpha"};
 
 // A valid line with a distinct value in every column.
 std::vector<std::string> GoodDetFields() {
-  return {"4",    "2",     "11.5", "12.25", "13.75", "14.125", "0.552363", "1.7276131",
-          "1.9572484", "4.295991", "-20.691526", "-1.1836913", "-0.09900831", "0.048317425",
-          "-0.25"};
+  return {"4",          "2",          "11.5",        "12.25",       "13.75",
+          "14.125",     "0.552363",   "1.7276131",   "1.9572484",   "4.295991",
+          "-20.691526", "-1.1836913", "-0.09900831", "0.048317425", "-0.25"};
 }
 
 TEST(ReadDetectionsTest, ParsesEveryColumnIntoTheRightMember) {
@@ -422,9 +422,11 @@ tracker::Detection DetWithScore(double score) {
 }
 
 TEST(GroupByFrameTest, GroupsInFileOrderWithEmptyFrames) {
-  std::vector<DetectionRow> rows = {
-      {7, DetWithScore(0.1)}, {5, DetWithScore(0.2)}, {7, DetWithScore(0.3)},
-      {7, DetWithScore(0.4)}, {5, DetWithScore(0.5)}};
+  std::vector<DetectionRow> rows = {{7, DetWithScore(0.1)},
+                                    {5, DetWithScore(0.2)},
+                                    {7, DetWithScore(0.3)},
+                                    {7, DetWithScore(0.4)},
+                                    {5, DetWithScore(0.5)}};
   auto r = GroupByFrame(rows, 5, 9, "det.txt");
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_EQ(r->size(), 5u);  // frames 5..9
@@ -514,8 +516,9 @@ const char kDontCare[] =
 TEST(ReadTrackingFileTest, LabelParsesEveryColumn) {
   TempDir dir;
   const std::string p = dir.File("0000.txt");
-  WriteRaw(p, "3 12 Pedestrian 1 2 -1.25 10.5 20.25 30.75 40.125 1.75 0.6 0.8 -5.5 1.25 "
-              "7.5 0.3\n");
+  WriteRaw(p,
+           "3 12 Pedestrian 1 2 -1.25 10.5 20.25 30.75 40.125 1.75 0.6 0.8 -5.5 1.25 "
+           "7.5 0.3\n");
   auto r = ReadTrackingFile(p, TrackingFileKind::kLabels);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_EQ(r->size(), 1u);
@@ -615,8 +618,8 @@ TEST(ReadTrackingFileTest, LabelWithMoreThan17FieldsIsAccepted) {
 TEST(ReadTrackingFileTest, LabelWithFewerThan17FieldsIsError) {
   TempDir dir;
   const std::string p = dir.File("0000.txt");
-  WriteRaw(p, std::string(kRealLabel) + "\n" +
-                  "0 2 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -20.5 -0.9 -0.1\n");
+  WriteRaw(p,
+           std::string(kRealLabel) + "\n" + "0 2 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -20.5 -0.9 -0.1\n");
   auto r = ReadTrackingFile(p, TrackingFileKind::kLabels);
   ASSERT_FALSE(r.ok());
   ExpectLineError(r.status(), p, 2, "");
@@ -703,12 +706,11 @@ TEST(ReadTrackingFileTest, ResultBadScoreIsErrorNamingScore) {
 }
 
 TEST(ReadTrackingFileTest, BadValueInEachNumericColumnIsErrorNamingTheColumn) {
-  const std::vector<std::string> names = {"frame", "track_id", "type", "truncated", "occluded",
-                                          "alpha", "x1",       "y1",   "x2",        "y2",
-                                          "h",     "w",        "l",    "x",         "y",
-                                          "z",     "ry"};
-  const std::vector<std::string> good = {"3",   "5",   "Car", "0",   "1",   "0.5", "1",  "2",  "3",
-                                         "4",   "1.5", "1.6", "3.9", "-20", "-1",  "0.1", "0.2"};
+  const std::vector<std::string> names = {
+      "frame", "track_id", "type", "truncated", "occluded", "alpha", "x1", "y1", "x2",
+      "y2",    "h",        "w",    "l",         "x",        "y",     "z",  "ry"};
+  const std::vector<std::string> good = {"3", "5",   "Car", "0",   "1",   "0.5", "1",   "2",  "3",
+                                         "4", "1.5", "1.6", "3.9", "-20", "-1",  "0.1", "0.2"};
   TempDir dir;
   const std::string p = dir.File("0000.txt");
   for (TrackingFileKind kind : {TrackingFileKind::kLabels, TrackingFileKind::kResults}) {
@@ -756,10 +758,10 @@ TEST(ReadTrackingFileTest, DuplicateIdInFrameOfResultFileIsErrorNamingBothLines)
   TempDir dir;
   const std::string p = dir.File("0000.txt");
   WriteRaw(p,
-           "0 1 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -20.5 -0.9 -0.1 0.02 0.9\n"   // line 1
-           "0 2 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -10.5 -0.9 -0.1 0.02 0.8\n"   // line 2
-           "1 1 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -20.4 -0.9 -0.1 0.02 0.9\n"   // line 3: other frame
-           "# comment\n"                                                      // line 4
+           "0 1 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -20.5 -0.9 -0.1 0.02 0.9\n"    // line 1
+           "0 2 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -10.5 -0.9 -0.1 0.02 0.8\n"    // line 2
+           "1 1 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -20.4 -0.9 -0.1 0.02 0.9\n"    // line 3: other frame
+           "# comment\n"                                                     // line 4
            "0 2 Car 0 0 0 0 0 0 0 1.6 2.0 3.9 -10.4 -0.9 -0.1 0.02 0.7\n");  // line 5: dup of 2
   auto r = ReadTrackingFile(p, TrackingFileKind::kResults);
   ASSERT_FALSE(r.ok());
@@ -812,7 +814,7 @@ tracker::TrackOutput KnownTrack() {
   tracker::TrackOutput t;
   t.id = 7;
   t.box = Box3D{-20.5, -1.25, 3.0625, 4.25, 1.75, 1.5, 0.5};  // x y z l w h yaw
-  t.info.box = Box3D{99, 99, 99, 9, 9, 9, 9};  // the detection box is not written
+  t.info.box = Box3D{99, 99, 99, 9, 9, 9, 9};                 // the detection box is not written
   t.info.type = 2;
   t.info.alpha = -1.5;
   t.info.x1 = 10;
@@ -848,8 +850,7 @@ TEST(FormatResultLineTest, RoundTripThroughWriteTextFileAndReadTrackingFile) {
     tracker::TrackOutput t = KnownTrack();
     tracks.emplace_back(0, t);
     t.id = 8;
-    t.box = Box3D{-20.691526, -1.1836913, -0.09900831, 4.295991, 1.9572484, 1.7276131,
-                  0.048317425};
+    t.box = Box3D{-20.691526, -1.1836913, -0.09900831, 4.295991, 1.9572484, 1.7276131, 0.048317425};
     t.info.score = 0.552363;
     t.info.alpha = 3.1415926535;
     t.info.x1 = t.info.y1 = t.info.x2 = t.info.y2 = 0;
@@ -984,9 +985,22 @@ TEST(ToResultObjectTest, CarriesTheValuesPrintfAndStrtodGive) {
     return std::strtod(buf, nullptr);
   };
   std::mt19937_64 rng(5);
-  std::vector<double> values = {0.0, -0.0, 0.0000005, 0.0000015, -0.0000005, 2.5e-7, 1e-300,
-                                0.1234565, 1.0000005, 123456.7890125, 1e15 + 0.5, 1e22, 1e56,
-                                1e300, -1e308, std::numeric_limits<double>::max(),
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                0.0000005,
+                                0.0000015,
+                                -0.0000005,
+                                2.5e-7,
+                                1e-300,
+                                0.1234565,
+                                1.0000005,
+                                123456.7890125,
+                                1e15 + 0.5,
+                                1e22,
+                                1e56,
+                                1e300,
+                                -1e308,
+                                std::numeric_limits<double>::max(),
                                 std::numeric_limits<double>::denorm_min()};
   std::uniform_real_distribution<double> mantissa(-10, 10);
   std::uniform_int_distribution<int> exponent(-9, 12);

@@ -1,14 +1,14 @@
 // The learned filter's weights file: the shipped model loads (from the file and compiled in)
 // with the expected shapes, round trips, and corrupt files are clear errors.
+#include "cdkf/dataset/learned_kf_io.h"
+
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
-
 #include <fstream>
 
-#include "cdkf/dataset/learned_kf_io.h"
 #include "test_env.h"
 
 namespace cdkf::dataset {
@@ -59,8 +59,8 @@ TEST(LearnedKfIoTest, OnlyARegularWeightsFileIsRead) {
   ASSERT_FALSE(zero.ok());
   EXPECT_NE(zero.status().message().find("not a regular file"), std::string::npos)
       << zero.status().message();
-  const std::string fifo = std::filesystem::temp_directory_path() /
-                           ("cdkf-fifo-" + std::to_string(::getpid()));
+  const std::string fifo =
+      std::filesystem::temp_directory_path() / ("cdkf-fifo-" + std::to_string(::getpid()));
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   Result<filter::LearnedKfWeights> pipe = ReadLearnedKf(fifo);
   ::unlink(fifo.c_str());

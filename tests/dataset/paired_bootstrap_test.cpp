@@ -41,9 +41,8 @@ TEST(PairedBootstrapTest, AConstantShiftGivesAZeroWidthIntervalAtTheShift) {
   std::vector<double> shifted;
   for (double v : base) shifted.push_back(v + 1.5);
   const std::vector<double> w = {120, 30, 400, 55, 9};
-  Result<DeltaInterval> mean =
-      PairedBootstrap(Values(base, w), Values(shifted, w), Combine::kWeightedMean, Resamples(5),
-                      0.9);
+  Result<DeltaInterval> mean = PairedBootstrap(Values(base, w), Values(shifted, w),
+                                               Combine::kWeightedMean, Resamples(5), 0.9);
   ASSERT_TRUE(mean.ok()) << mean.status().message();
   EXPECT_NEAR(mean->low, 1.5, 1e-12);
   EXPECT_NEAR(mean->high, 1.5, 1e-12);
@@ -148,10 +147,16 @@ TEST(PairedBootstrapTest, MismatchedRunsAndBadOptionsAreRefusedNamingWhat) {
 }
 
 TEST(PairedBootstrapTest, TheDocumentsValuesAndWeightsFollowTheRecombination) {
-  const json per = {
-      {"0000", {{"3d", {{"mota", 50.0}, {"precision", 80.0}, {"motp", 70.0}, {"ids", 3},
-                        {"tp", 40}, {"fp", 10}, {"fn", 20}}}}},
-      {"0001", {{"3d", {{"mota", nullptr}, {"tp", 0}, {"fp", 0}, {"fn", 5}}}}}};
+  const json per = {{"0000",
+                     {{"3d",
+                       {{"mota", 50.0},
+                        {"precision", 80.0},
+                        {"motp", 70.0},
+                        {"ids", 3},
+                        {"tp", 40},
+                        {"fp", 10},
+                        {"fn", 20}}}}},
+                    {"0001", {{"3d", {{"mota", nullptr}, {"tp", 0}, {"fp", 0}, {"fn", 5}}}}}};
   const std::vector<std::string> seqs = {"0000", "0001", "0002"};
   SequenceValues mota = SequenceValuesOf(per, seqs, "3d", *FindMetric("mota"));
   EXPECT_EQ(mota.values[0], 50.0);

@@ -2,6 +2,8 @@
 // constant-velocity), sensing (occluded cars are never detected; visibility agrees with an
 // independent ray cast), the pose-error statistics, determinism, the committed sample, and the
 // writer/reader round trip.
+#include "cdkf/dataset/scene_sim.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,7 +16,6 @@
 
 #include "cdkf/dataset/det_math.h"
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/dataset/scene_sim.h"
 #include "cdkf/dataset/scene_writer.h"
 #include "cdkf/dataset/text_fields.h"
 #include "cdkf/geometry/iou.h"
@@ -48,8 +49,8 @@ Box3D Footprint(const SimCar& c) { return Box3D{c.x, 0.0, c.y, c.l, c.w, 1.0, -c
 
 std::string Describe(const SimCar& c) {
   std::ostringstream s;
-  s << "car " << c.id << " at (" << c.x << ", " << c.y << ") yaw " << c.yaw << " v " << c.v
-    << " a " << c.a << " size " << c.l << " x " << c.w << (c.parked ? " parked" : "");
+  s << "car " << c.id << " at (" << c.x << ", " << c.y << ") yaw " << c.yaw << " v " << c.v << " a "
+    << c.a << " size " << c.l << " x " << c.w << (c.parked ? " parked" : "");
   return s.str();
 }
 
@@ -222,10 +223,12 @@ TEST(SceneSimTest, VisibilityAgreesWithAnIndependentRayCast) {
           const double base = std::atan2(t.y - me->y, t.x - me->x) - me->yaw;
           for (int sx : {-1, 1})
             for (int sy : {-1, 1}) {
-              const double wx = t.x + std::cos(t.yaw) * sx * t.l / 2 - std::sin(t.yaw) * sy * t.w / 2;
-              const double wy = t.y + std::sin(t.yaw) * sx * t.l / 2 + std::cos(t.yaw) * sy * t.w / 2;
-              const double b = std::remainder(std::atan2(wy - me->y, wx - me->x) - me->yaw - base,
-                                              2 * M_PI);
+              const double wx =
+                  t.x + std::cos(t.yaw) * sx * t.l / 2 - std::sin(t.yaw) * sy * t.w / 2;
+              const double wy =
+                  t.y + std::sin(t.yaw) * sx * t.l / 2 + std::cos(t.yaw) * sy * t.w / 2;
+              const double b =
+                  std::remainder(std::atan2(wy - me->y, wx - me->x) - me->yaw - base, 2 * M_PI);
               lo = std::min(lo, b);
               hi = std::max(hi, b);
             }
@@ -340,7 +343,8 @@ TEST(SceneSimTest, CommittedSampleRegeneratesByteForByte) {
     const std::string want = ReadFile(e.path()), got = ReadFile(fs::path(tmp.path()) / rel);
     if (want != got) {
       size_t line = 1, i = 0;
-      for (; i < std::min(want.size(), got.size()) && want[i] == got[i]; ++i) line += want[i] == '\n';
+      for (; i < std::min(want.size(), got.size()) && want[i] == got[i]; ++i)
+        line += want[i] == '\n';
       FAIL() << rel << " differs from line " << line
              << ": regenerate data/sample (see data/README.md) if the generator changed on purpose";
     }

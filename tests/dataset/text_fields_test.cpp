@@ -98,8 +98,7 @@ TEST(SplitFieldsTest, CommaKeepsEmptyFields) {
 }
 
 TEST(SplitFieldsTest, CommaFieldsAreTrimmed) {
-  EXPECT_EQ(Strings(SplitFields(" a , b\t,c \r", ',')),
-            (std::vector<std::string>{"a", "b", "c"}));
+  EXPECT_EQ(Strings(SplitFields(" a , b\t,c \r", ',')), (std::vector<std::string>{"a", "b", "c"}));
 }
 
 TEST(SplitFieldsTest, CommaSplitsTheRealDetectionLine) {
@@ -159,8 +158,8 @@ TEST(ParseDoubleTest, AcceptsPlainSignedAndExponentForms) {
   struct Case {
     const char* text;
     double value;
-  } cases[] = {{"1.5", 1.5},   {"-2e3", -2000.0}, {"+3", 3.0},         {"0", 0.0},
-               {"-0.0", -0.0}, {"1E2", 100.0},    {"0.000000", 0.0},   {"-20.691526", -20.691526},
+  } cases[] = {{"1.5", 1.5},   {"-2e3", -2000.0},   {"+3", 3.0},       {"0", 0.0},
+               {"-0.0", -0.0}, {"1E2", 100.0},      {"0.000000", 0.0}, {"-20.691526", -20.691526},
                {"3", 3.0},     {"+1.25e-1", 0.125}, {"1e-300", 1e-300}};
   for (const Case& c : cases) {
     Result<double> r = ParseDouble(c.text, where, "x", 1);
@@ -191,8 +190,7 @@ TEST(ParseDoubleTest, ErrorMessageFollowsDocumentedLayout) {
   Result<double> r = ParseDouble("abc", where, "x", 11);
   ASSERT_FALSE(r.ok());
   // "<file>:<line>: field 'x' (7): ..."
-  EXPECT_EQ(r.status().message().rfind("a.txt:5: field 'x' (11): ", 0), 0u)
-      << r.status().message();
+  EXPECT_EQ(r.status().message().rfind("a.txt:5: field 'x' (11): ", 0), 0u) << r.status().message();
 }
 
 TEST(ParseDoubleTest, DoesNotAcceptSurroundingBlanks) {
@@ -217,8 +215,15 @@ TEST(ParseIntegralTest, AcceptsIntegersAndIntegralFloats) {
   struct Case {
     const char* text;
     int value;
-  } cases[] = {{"3", 3},      {"3.0", 3},  {"3e0", 3},     {"-1", -1},  {"0", 0},
-               {"+7", 7},     {"-0", 0},   {"1e3", 1000},  {"2147483647", 2147483647},
+  } cases[] = {{"3", 3},
+               {"3.0", 3},
+               {"3e0", 3},
+               {"-1", -1},
+               {"0", 0},
+               {"+7", 7},
+               {"-0", 0},
+               {"1e3", 1000},
+               {"2147483647", 2147483647},
                {"-2147483648", -2147483647 - 1}};
   for (const Case& c : cases) {
     Result<int> r = ParseIntegral(c.text, where, "frame", 1);

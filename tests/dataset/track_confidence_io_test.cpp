@@ -7,9 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/sha256.h"
@@ -68,9 +67,11 @@ TEST(TrackConfidenceFileTest, RefusesBadDocumentsNamingTheKey) {
   EXPECT_TRUE(Contains(ErrorOf("[]"), "model.json: must be a JSON object"));
   EXPECT_TRUE(Contains(with([](auto& d) { d["format"] = "cdkf-track-confidence/2"; }),
                        "model.json: format: must be"));
-  EXPECT_TRUE(Contains(with([](auto& d) { d["weights"] = 1; }), "model.json: weights: unknown key"));
+  EXPECT_TRUE(
+      Contains(with([](auto& d) { d["weights"] = 1; }), "model.json: weights: unknown key"));
   EXPECT_TRUE(Contains(with([](auto& d) { d.erase("bias"); }), "model.json: bias: missing"));
-  EXPECT_TRUE(Contains(with([](auto& d) { d["bias"] = "x"; }), "model.json: bias: must be a number"));
+  EXPECT_TRUE(
+      Contains(with([](auto& d) { d["bias"] = "x"; }), "model.json: bias: must be a number"));
   EXPECT_TRUE(Contains(with([](auto& d) { d["mean"].erase(0); }),
                        "model.json: mean: must be an array of 7 numbers"));
   EXPECT_TRUE(Contains(with([](auto& d) { d["weight"][4] = 1e300; }),
@@ -152,11 +153,12 @@ TEST(ConfidenceConfigTest, LoadsTheBuiltinModelAndPrintsItsHash) {
   EXPECT_TRUE(hold->confidence.hold_until_confirmed);
   EXPECT_EQ(nlohmann::json::parse(ConfigToJson(*hold))["confidence"]["hold_until_confirmed"], true);
   EXPECT_TRUE(ParseConfig(ConfigToJson(*hold), "printed")->confidence.hold_until_confirmed);
-  EXPECT_TRUE(Contains(ConfigErrorOf(R"({"confidence": {"model": "builtin", "hold_until_confirmed": 1}})"),
-                       "confidence.hold_until_confirmed"));
+  EXPECT_TRUE(
+      Contains(ConfigErrorOf(R"({"confidence": {"model": "builtin", "hold_until_confirmed": 1}})"),
+               "confidence.hold_until_confirmed"));
   // "none" switches a model off again.
-  Result<tracker::CdkfParams> off = ParseConfig(
-      R"({"preset": "cdkf", "confidence": {"model": "none"}})", "test.json");
+  Result<tracker::CdkfParams> off =
+      ParseConfig(R"({"preset": "cdkf", "confidence": {"model": "none"}})", "test.json");
   ASSERT_TRUE(off.ok()) << off.status().message();
   EXPECT_FALSE(off->confidence.model);
   EXPECT_EQ(off->confidence.min_probability, 0.0);
@@ -185,8 +187,9 @@ TEST(ConfidenceConfigTest, BadKeysAreNamed) {
                        "test.json: confidence.model: /no/such/model.json"));
   EXPECT_TRUE(Contains(ConfigErrorOf(R"({"confidence": {"model": 3}})"),
                        "test.json: confidence.model: must be a non-empty string"));
-  EXPECT_TRUE(Contains(ConfigErrorOf(R"({"confidence": {"model": "builtin", "min_probability": 1.5}})"),
-                       "test.json: confidence.min_probability: must be in [0, 1]"));
+  EXPECT_TRUE(
+      Contains(ConfigErrorOf(R"({"confidence": {"model": "builtin", "min_probability": 1.5}})"),
+               "test.json: confidence.min_probability: must be in [0, 1]"));
   EXPECT_TRUE(Contains(ConfigErrorOf(R"({"confidence": {"min_probability": 0.4}})"),
                        "test.json: confidence.min_probability: needs a model"));
   EXPECT_TRUE(Contains(ConfigErrorOf(R"({"confidence": {"threshold": 0.4}})"),

@@ -103,12 +103,11 @@ TEST_F(HostileInputTest, DeeplyNestedBeginRunConfigIsRefusedAndTheServerKeepsSer
 // "error_model" paths were opened; "weights" paths were refused already).
 TEST_F(HostileInputTest, AConfigurationNamingAFileIsRefused) {
   int64_t id = 9000;
-  for (const std::string& config :
-       {std::string(R"({"error_model": "/dev/zero"})"),
-        std::string(R"({"error_model": "/etc/passwd"})"),
-        std::string(R"({"tracker": {"weights": "/dev/zero"}})"),
-        std::string(R"({"confidence": {"model": "/dev/zero"}})"),
-        std::string(R"({"confidence": {"model": 3}})")}) {
+  for (const std::string& config : {std::string(R"({"error_model": "/dev/zero"})"),
+                                    std::string(R"({"error_model": "/etc/passwd"})"),
+                                    std::string(R"({"tracker": {"weights": "/dev/zero"}})"),
+                                    std::string(R"({"confidence": {"model": "/dev/zero"}})"),
+                                    std::string(R"({"confidence": {"model": 3}})")}) {
     ASSERT_TRUE(attacker_->Send(1, 0, R"({"name": "files", "config": )" + config + "}", ++id));
     const std::optional<testing::RawReply> r = attacker_->Await(id, std::chrono::seconds(20));
     ASSERT_TRUE(r.has_value()) << config;

@@ -1,11 +1,12 @@
 // The typed messages (protocol/messages.h): every request and reply survives its codec, bodies
 // are those of wire version 1 field for field, and a bad body is an error naming the field.
 #include "cdkf/protocol/messages.h"
-#include "cdkf/protocol/announcement.h"
 
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+
+#include "cdkf/protocol/announcement.h"
 
 namespace cdkf::protocol {
 namespace {
@@ -73,7 +74,8 @@ TEST(MessagesTest, RequestsRoundTrip) {
   EXPECT_EQ(RoundTrip(AbortRequest{9, "why", "c0ffee"}).credential, "c0ffee");
   // Without a credential the bodies stay version 1's.
   EXPECT_TRUE(EncodeRequest(EndRunRequest{5}).body.empty());
-  EXPECT_EQ(json::parse(EncodeRequest(AbortRequest{9, "why"}).body), json::parse(R"({"reason": "why"})"));
+  EXPECT_EQ(json::parse(EncodeRequest(AbortRequest{9, "why"}).body),
+            json::parse(R"({"reason": "why"})"));
   EXPECT_EQ(RoundTrip(ResumeRequest{6}).run_id, 6);
   EXPECT_EQ(RoundTrip(SummaryRequest{8}).run_id, 8);
 }
@@ -332,9 +334,8 @@ TEST(AnnouncementTest, RoundTripsAndServersOfNamesTheirParticipants) {
   ASSERT_TRUE(back.has_value()) << "wrong types are defaults, not an exception";
   EXPECT_FALSE(back->shared);
   EXPECT_FALSE(back->client_partitions);
-  const std::vector<transport::Peer> peers = {{"aa", EncodeAnnouncement(a)},
-                                              {"bb", "not a server"},
-                                              {"cc", EncodeAnnouncement(a)}};
+  const std::vector<transport::Peer> peers = {
+      {"aa", EncodeAnnouncement(a)}, {"bb", "not a server"}, {"cc", EncodeAnnouncement(a)}};
   const std::vector<ServerAnnouncement> servers = ServersOf(peers, "lab");
   ASSERT_EQ(servers.size(), 2u);
   EXPECT_EQ(servers[0].participant, "aa");

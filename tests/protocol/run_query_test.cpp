@@ -46,10 +46,9 @@ class MemoryReader final : public RunReader {
 };
 
 json Metrics(double samota, int ids) {
-  return {{"samota", samota}, {"amota", 40.0}, {"amotp", 60.0}, {"mota", 70.0},
-          {"motp", 65.0},     {"mt", 50.0},    {"ml", 10.0},    {"ids", ids},
-          {"frag", 3},        {"tp", 100},     {"fp", 5},       {"fn", 7},
-          {"recall", 90.0},   {"precision", 95.0}};
+  return {{"samota", samota}, {"amota", 40.0}, {"amotp", 60.0},  {"mota", 70.0},     {"motp", 65.0},
+          {"mt", 50.0},       {"ml", 10.0},    {"ids", ids},     {"frag", 3},        {"tp", 100},
+          {"fp", 5},          {"fn", 7},       {"recall", 90.0}, {"precision", 95.0}};
 }
 
 MemoryReader Fixture() {
@@ -68,12 +67,13 @@ MemoryReader Fixture() {
     r.frames = 100 * id;
     m.rows.push_back(r);
     if (samota_3d >= 0) {
-      m.evaluations[id] = json{{"evaluated", true},
-                               {"iou", 0.25},
-                               {"overall", {{"3d", Metrics(samota_3d, static_cast<int>(id))},
-                                            {"ab3dmot", Metrics(samota_ab, 1)}}},
-                               {"per_sequence", json::object()}}
-                              .dump();
+      m.evaluations[id] = json{
+          {"evaluated", true},
+          {"iou", 0.25},
+          {"overall",
+           {{"3d", Metrics(samota_3d, static_cast<int>(id))}, {"ab3dmot", Metrics(samota_ab, 1)}}},
+          {"per_sequence",
+           json::object()}}.dump();
     }
   };
   add(1, "cdkf", 80.0, 95.0, R"({"tracker": {"min_hits": 2, "mode": "fast"}, "on": true})",
@@ -177,14 +177,14 @@ TEST(RunQueryTest, AListingByIdReadsOnlyItsPageFromTheStore) {
 }
 
 TEST(RunQueryTest, BadConditionsSortsAndTagsNameWhatIsWrong) {
-  for (const auto& [text, why] : std::vector<std::pair<std::string, std::string>>{
-           {"samota", "no comparison operator"},
-           {"nosuch>=1", "unknown key 'nosuch'"},
-           {"3d.nosuch>=1", "unknown key '3d.nosuch'"},
-           {"samota=>1", "unknown operator '=>'"},
-           {"samota>=", "no value after '>='"},
-           {"samota>=high", "'high' is not a number"},
-           {">=1", "no key"}}) {
+  for (const auto& [text, why] :
+       std::vector<std::pair<std::string, std::string>>{{"samota", "no comparison operator"},
+                                                        {"nosuch>=1", "unknown key 'nosuch'"},
+                                                        {"3d.nosuch>=1", "unknown key '3d.nosuch'"},
+                                                        {"samota=>1", "unknown operator '=>'"},
+                                                        {"samota>=", "no value after '>='"},
+                                                        {"samota>=high", "'high' is not a number"},
+                                                        {">=1", "no key"}}) {
     Result<RunCondition> c = ParseRunCondition(text);
     ASSERT_FALSE(c.ok()) << text;
     EXPECT_NE(c.status().message().find(why), std::string::npos) << c.status().message();

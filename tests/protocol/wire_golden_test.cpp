@@ -201,7 +201,10 @@ std::vector<Wire> EveryMessage() {
                                 .truncation = 1,
                                 .occlusion = 2,
                                 .alpha = 0.5,
-                                .x1 = 1, .y1 = 2, .x2 = 3, .y2 = 4,
+                                .x1 = 1,
+                                .y1 = 2,
+                                .x2 = 3,
+                                .y2 = 4,
                                 .box = Box3D{5, 6, 7, 4, 2, 1.5, 0.125},
                                 .score = -1};
   frame.ground_truth = {gt};

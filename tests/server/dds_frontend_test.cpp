@@ -1,14 +1,15 @@
 // Wire-to-core conversion of the DDS front end: poses, and the rigid-pose check.
+#include "cdkf/server/dds_frontend.h"
+
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <set>
 #include <string>
 #include <thread>
-#include <unistd.h>
 
-#include "cdkf/server/dds_frontend.h"
 #include "cdkf/storage/sqlite_run_store.h"
 #include "test_env.h"
 

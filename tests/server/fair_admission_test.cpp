@@ -11,9 +11,9 @@
 
 #include "cdkf/server/tracking_service.h"
 #include "cdkf/storage/sqlite_run_store.h"
-#include "server/submit_frames.h"
 #include "rate_limiter.h"
 #include "run_registry.h"
+#include "server/submit_frames.h"
 #include "test_env.h"
 
 namespace cdkf::server {
@@ -52,13 +52,11 @@ TEST(ChooseEvictionTest, TheBiggestHolderGivesUpItsLongestIdleBatchlessRun) {
 
 TEST(ChooseEvictionTest, ActiveBusyAndFairlySharedRunsAreKept) {
   // Runs in use (batches, idle below the threshold) and busy ones are never given up.
-  EXPECT_FALSE(ChooseEviction({Held(1, "a", 2, true), Held(2, "a", 0, false, true),
-                               Held(3, "a", 1, true)},
-                              "c", 10));
+  EXPECT_FALSE(ChooseEviction(
+      {Held(1, "a", 2, true), Held(2, "a", 0, false, true), Held(3, "a", 1, true)}, "c", 10));
   // The asker holds 1, the biggest holder 2: no gain in fairness, nothing given up.
-  EXPECT_FALSE(ChooseEviction({Held(1, "a", 99, false), Held(2, "a", 99, false),
-                               Held(3, "c", 0, true)},
-                              "c", 10));
+  EXPECT_FALSE(ChooseEviction(
+      {Held(1, "a", 99, false), Held(2, "a", 99, false), Held(3, "c", 0, true)}, "c", 10));
   // In process ("") neither asks for fairness nor loses runs to it.
   EXPECT_FALSE(ChooseEviction({Held(1, "a", 99, false), Held(2, "a", 99, false)}, "", 10));
   EXPECT_FALSE(ChooseEviction({Held(1, "", 99, false), Held(2, "", 99, false)}, "c", 10));

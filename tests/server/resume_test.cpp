@@ -3,24 +3,22 @@
 // server died (store reopened) or whose commit failed (a full database) is rebuilt by replay and
 // continued, and then equals an uninterrupted run in tracks, per-frame rows and evaluation.
 #include <gtest/gtest.h>
-
+#include <sqlite3.h>
 
 #include <bit>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <limits>
 #include <optional>
 
-#include <sqlite3.h>
-
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/storage/input_codec.h"
-#include "cdkf/storage/track_codec.h"
 #include "cdkf/server/tracking_service.h"
+#include "cdkf/storage/input_codec.h"
 #include "cdkf/storage/sqlite_run_store.h"
+#include "cdkf/storage/track_codec.h"
 #include "server/submit_frames.h"
 #include "test_env.h"
 #include "tmpfs.h"
@@ -58,7 +56,9 @@ const std::vector<FrameInput>& SampleInputs() {
   return inputs;
 }
 
-bool SameBits(double a, double b) { return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b); }
+bool SameBits(double a, double b) {
+  return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b);
+}
 
 TEST(StoredInputTest, TheSampleRoundTripsBitForBit) {
   std::vector<FrameInput> in(SampleInputs().begin(), SampleInputs().begin() + 5);
@@ -108,7 +108,6 @@ TEST(StoredInputTest, TheSampleRoundTripsBitForBit) {
   const storage::EncodedInput none = storage::EncodeInput({});
   EXPECT_TRUE(storage::DecodeInput(none.manifest, none.parts, "none")->empty());
 }
-
 
 struct Harness {
   testing::TempDir tmp;
@@ -328,8 +327,8 @@ TEST_P(ResumeTest, AFailedStatusTheDiskRefusesIsReportedFromMemoryAndStoredOnceT
     sqlite3* db = nullptr;
     EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
     sqlite3_stmt* st = nullptr;
-    EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT status, ifnull(evaluation_json, '') FROM runs",
-                                 -1, &st, nullptr),
+    EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT status, ifnull(evaluation_json, '') FROM runs", -1,
+                                 &st, nullptr),
               SQLITE_OK);
     std::string out;
     if (sqlite3_step(st) == SQLITE_ROW) {
@@ -494,7 +493,8 @@ TEST(ResumeRefusalTest, UnknownCompleteAndTamperedRunsAreRefusedClearly) {
     ASSERT_EQ(sqlite3_open(h.path.c_str(), &db), SQLITE_OK);
     sqlite3_stmt* st = nullptr;
     const std::string select = "SELECT rowid, sequence, data FROM track_blocks WHERE run_id = " +
-                               std::to_string(tampered) + " AND first_frame <= 3 AND last_frame >= 3";
+                               std::to_string(tampered) +
+                               " AND first_frame <= 3 AND last_frame >= 3";
     ASSERT_EQ(sqlite3_prepare_v2(db, select.c_str(), -1, &st, nullptr), SQLITE_OK);
     ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
     const int64_t rowid = sqlite3_column_int64(st, 0);
@@ -558,8 +558,9 @@ TEST(AbortStoppedRunTest, AnInterruptedRunIsAbortedWithoutAReplayAndOnlyOnce) {
   EXPECT_EQ(*svc.GetEvaluation(run), R"({"aborted":"not needed any more"})");
   Status again = svc.AbortRun(run, "twice");
   EXPECT_EQ(again.code(), Status::Code::kInvalidArgument);
-  EXPECT_NE(again.message().find("abort run " + std::to_string(run) + ": the run was aborted already"),
-            std::string::npos)
+  EXPECT_NE(
+      again.message().find("abort run " + std::to_string(run) + ": the run was aborted already"),
+      std::string::npos)
       << again.ToString();
   Status complete = svc.AbortRun(done, "too late");
   EXPECT_NE(complete.message().find("the run is complete; there is nothing to abort"),

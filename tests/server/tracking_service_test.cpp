@@ -1,20 +1,20 @@
 // The tracking service over a real SQLite file: a run through the service gives exactly the
 // offline pipeline's tracks and evaluation; resends do not duplicate; bad input is refused with
 // a clear error; runs proceed in parallel.
+#include "cdkf/server/tracking_service.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <thread>
-
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
-#include "cdkf/server/tracking_service.h"
 #include "cdkf/storage/sqlite_run_store.h"
-#include "server/submit_frames.h"
 #include "cdkf/storage/track_codec.h"
+#include "server/submit_frames.h"
 #include "test_env.h"
 
 namespace cdkf::server {
@@ -22,8 +22,8 @@ namespace {
 
 struct Sample {
   std::vector<dataset::SeqmapEntry> seqmap;
-  std::vector<tracker::AgentFrames> frames;                   // per sequence
-  std::vector<std::vector<eval::TrackingObject>> labels;      // per sequence
+  std::vector<tracker::AgentFrames> frames;               // per sequence
+  std::vector<std::vector<eval::TrackingObject>> labels;  // per sequence
 };
 
 const Sample& LoadSample() {
@@ -32,7 +32,8 @@ const Sample& LoadSample() {
     const std::string dir = CDKF_SAMPLE_DIR;
     s.seqmap = *dataset::ReadSeqmap(dir + "/seqmap.txt");
     for (const auto& e : s.seqmap) {
-      s.frames.push_back(*dataset::ReadAgentFrames({dir + "/detection/ego", dir + "/detection/1"}, e));
+      s.frames.push_back(
+          *dataset::ReadAgentFrames({dir + "/detection/ego", dir + "/detection/1"}, e));
       s.labels.push_back(*dataset::ReadTrackingFile(dir + "/label/" + e.name + ".txt",
                                                     dataset::TrackingFileKind::kLabels));
     }
@@ -75,10 +76,12 @@ RunSpec Ab3dmotRun(const std::string& name) {
   return spec;
 }
 
-int64_t Submit(TrackingService& svc, int64_t run, const std::vector<FrameInput>& in, size_t batch_size) {
+int64_t Submit(TrackingService& svc, int64_t run, const std::vector<FrameInput>& in,
+               size_t batch_size) {
   int64_t batch = 0;
   for (size_t i = 0; i < in.size(); i += batch_size, ++batch) {
-    const std::vector<FrameInput> b(in.begin() + i, in.begin() + std::min(in.size(), i + batch_size));
+    const std::vector<FrameInput> b(in.begin() + i,
+                                    in.begin() + std::min(in.size(), i + batch_size));
     Result<BatchAck> ack = SubmitFrames(svc, run, batch, b);
     EXPECT_TRUE(ack.ok()) << ack.status().ToString();
     EXPECT_FALSE(ack->duplicate);
@@ -116,7 +119,8 @@ TEST(TrackingServiceTest, RunThroughTheServiceEqualsOfflineTracking) {
         text += dataset::FormatResultLine(static_cast<int>(f), t);
       }
     ASSERT_TRUE(dataset::WriteTextFile(tmp.File("offline.txt"), text).ok());
-    sd.results = *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
+    sd.results =
+        *dataset::ReadTrackingFile(tmp.File("offline.txt"), dataset::TrackingFileKind::kResults);
     // Stored in the tracker's output order, frame by frame: what cdkf track writes.
     ASSERT_EQ(stored->size(), expected.size()) << s.seqmap[q].name;
     for (size_t i = 0; i < expected.size(); ++i) {
@@ -195,7 +199,8 @@ TEST(TrackingServiceTest, ResentBatchIsAcknowledgedWithoutTrackingItTwice) {
   spec.name = "resend";
   const int64_t run = *svc.BeginRun(spec);
   const std::vector<FrameInput> in = Inputs(LoadSample());
-  const std::vector<FrameInput> b0(in.begin(), in.begin() + 10), b1(in.begin() + 10, in.begin() + 20);
+  const std::vector<FrameInput> b0(in.begin(), in.begin() + 10),
+      b1(in.begin() + 10, in.begin() + 20);
   ASSERT_TRUE(SubmitFrames(svc, run, 0, b0).ok());
   Result<BatchAck> again = SubmitFrames(svc, run, 0, b0);
   ASSERT_TRUE(again.ok());
@@ -218,7 +223,8 @@ TEST(TrackingServiceTest, BadInputIsRefusedAndTheRunGoesOn) {
   spec.config_json = R"({"preset": "cdkf", "tracker": {"max_agee": 3}})";
   Result<int64_t> r = svc.BeginRun(spec);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("tracker.max_agee"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("tracker.max_agee"), std::string::npos)
+      << r.status().message();
   spec.config_json.clear();
   spec.protocol = "2d";
   EXPECT_FALSE(svc.BeginRun(spec).ok());
@@ -378,7 +384,8 @@ TEST(TrackingServiceTest, AnAbandonedRunIsFailedAndFreed) {
   EXPECT_NE(svc.GetEvaluation(run)->find("abandoned"), std::string::npos);
   EXPECT_EQ(svc.ActiveRuns(), std::vector<int64_t>{busy});
   EXPECT_EQ(svc.GetRun(run)->frames, 5) << "what was acknowledged stays";
-  EXPECT_FALSE(SubmitFrames(svc, run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
+  EXPECT_FALSE(
+      SubmitFrames(svc, run, 1, std::vector<FrameInput>(in.begin() + 5, in.begin() + 8)).ok());
 }
 
 // The run's states: an ending run (EndRun evaluated it) takes no new batch but still acknowledges
@@ -425,15 +432,17 @@ TEST(TrackingServiceTest, AClientConfigCannotMakeTheServerOpenFiles) {
   RunSpec spec;
   spec.name = "weights-from-a-client";
   for (const char* weights : {"\"/dev/zero\"", "\"/etc/passwd\"", "7"}) {
-    spec.config_json = std::string(R"({"preset": "cdkf", "tracker": {"motion": "learned", "weights": )") +
-                       weights + "}}";
+    spec.config_json =
+        std::string(R"({"preset": "cdkf", "tracker": {"motion": "learned", "weights": )") +
+        weights + "}}";
     Result<int64_t> run = svc.BeginRun(spec);
     ASSERT_FALSE(run.ok()) << weights;
     EXPECT_EQ(run.status().code(), Status::Code::kInvalidArgument);
     EXPECT_NE(run.status().message().find("tracker.weights"), std::string::npos)
         << run.status().ToString();
   }
-  spec.config_json = R"({"preset": "cdkf", "tracker": {"motion": "learned", "weights": "builtin"}})";
+  spec.config_json =
+      R"({"preset": "cdkf", "tracker": {"motion": "learned", "weights": "builtin"}})";
   EXPECT_TRUE(svc.BeginRun(spec).ok());
   EXPECT_EQ(svc.ListRuns()->size(), 1u);
 }

@@ -2,6 +2,8 @@
 // content-addressed parts, equal detections or labels are one part, damaged bytes are refused
 // naming where; tracks come back at the result files' precision; the legacy encoding of schema
 // 2-7 still reads.
+#include "cdkf/storage/input_codec.h"
+
 #include <gtest/gtest.h>
 
 #include <bit>
@@ -14,7 +16,6 @@
 #include <string>
 #include <vector>
 
-#include "cdkf/storage/input_codec.h"
 #include "cdkf/storage/track_codec.h"
 #include "run_store_rows.h"
 
@@ -67,7 +68,8 @@ TEST(InputCodecTest, EqualDetectionsAndLabelsAreOnePartAddressedByTheirContent) 
   for (FrameInput& f : moved) f.sequence = "other";
   const EncodedInput again = EncodeInput(moved);
   ASSERT_EQ(again.parts.size(), one.parts.size());
-  for (size_t k = 0; k < one.parts.size(); ++k) EXPECT_EQ(again.parts[k].sha256, one.parts[k].sha256);
+  for (size_t k = 0; k < one.parts.size(); ++k)
+    EXPECT_EQ(again.parts[k].sha256, one.parts[k].sha256);
   EXPECT_NE(again.manifest, one.manifest);
   // The address is the SHA-256 of the part's canonical bytes, not of what deflate made of them.
   for (const InputPart& p : one.parts) EXPECT_NE(p.sha256, Sha256(p.data));
@@ -123,7 +125,8 @@ TEST(InputCodecTest, TheLegacyEncodingStillReadsAndAnUndecodableOneIsKept) {
   Result<std::vector<FrameInput>> back = DecodeLegacyFrames(legacy);
   ASSERT_TRUE(back.ok()) << back.status().ToString();
   EXPECT_TRUE(SameFrames(*back, in));
-  for (size_t n = 0; n < legacy.size(); n += 7) EXPECT_FALSE(DecodeLegacyFrames(legacy.substr(0, n)).ok());
+  for (size_t n = 0; n < legacy.size(); n += 7)
+    EXPECT_FALSE(DecodeLegacyFrames(legacy.substr(0, n)).ok());
 
   // Migration 008: a legacy input becomes parts; one that does not decode is kept as it was.
   const EncodedInput moved = MigrateLegacyInput(legacy);
@@ -143,9 +146,21 @@ TEST(InputCodecTest, TheLegacyEncodingStillReadsAndAnUndecodableOneIsKept) {
 TEST(TrackCodecTest, AStoredValuePrintsAsTheValueDid) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> pos(-2000, 2000), small(-1e-5, 1e-5);
-  std::vector<double> values = {0.0, -0.0, 0.5e-6, -0.5e-6, 1.5e-6, 2.5e-6, 0.0000005,
-                                0.1234565, -20.691526, 4.295991, 1e7, -1e7, 9999999.9999995,
-                                1e300, std::numeric_limits<double>::denorm_min(),
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                0.5e-6,
+                                -0.5e-6,
+                                1.5e-6,
+                                2.5e-6,
+                                0.0000005,
+                                0.1234565,
+                                -20.691526,
+                                4.295991,
+                                1e7,
+                                -1e7,
+                                9999999.9999995,
+                                1e300,
+                                std::numeric_limits<double>::denorm_min(),
                                 std::numeric_limits<double>::infinity(),
                                 std::numeric_limits<double>::quiet_NaN()};
   for (int i = 0; i < 200000; ++i) values.push_back(i % 2 ? pos(rng) : small(rng));

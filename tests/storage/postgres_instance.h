@@ -51,8 +51,8 @@ class PostgresInstance {
       out << sql;
     }
     const std::string log = file + ".log";
-    if (Run(bin_ + "/psql -q -v ON_ERROR_STOP=1 '" + uri + "' -f " + file + " >" + log +
-            " 2>&1") != 0) {
+    if (Run(bin_ + "/psql -q -v ON_ERROR_STOP=1 '" + uri + "' -f " + file + " >" + log + " 2>&1") !=
+        0) {
       *why = "psql failed: " + Head(log);
       return false;
     }

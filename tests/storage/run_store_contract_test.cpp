@@ -6,16 +6,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
-#include <chrono>
 #include <memory>
 #include <optional>
 #include <regex>
-#include <thread>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -133,7 +133,8 @@ TEST_P(RunStoreContractTest, ABatchIsCommittedOnceAndWhole) {
   // A duplicate track id in a frame: the whole batch is refused, nothing of it stored.
   FrameRow bad = Frame("0000", 2, 2);
   bad.track_rows[1].track_id = bad.track_rows[0].track_id;
-  Result<RunStore::CommitResult> refused = s.CommitBatch(run, 1, {Frame("0000", 1, 1), bad}, Input("0000", 1, 2));
+  Result<RunStore::CommitResult> refused =
+      s.CommitBatch(run, 1, {Frame("0000", 1, 1), bad}, Input("0000", 1, 2));
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), Status::Code::kInvalidArgument) << refused.status().ToString();
   EXPECT_NE(refused.status().message().find("commit batch 1 of run " + std::to_string(run)),
@@ -596,9 +597,9 @@ TEST_P(RunStoreContractTest, AnInputIsStoredOnceAndGoesWithTheLastRunThatUsesIt)
   auto commit = [&](int64_t run, const std::vector<FrameInput>& in, size_t per_batch) {
     int64_t batch = 0;
     for (size_t first = 0; first < in.size(); first += per_batch, ++batch) {
-      const std::vector<FrameInput> part(in.begin() + static_cast<std::ptrdiff_t>(first),
-                                         in.begin() + static_cast<std::ptrdiff_t>(
-                                                          std::min(in.size(), first + per_batch)));
+      const std::vector<FrameInput> part(
+          in.begin() + static_cast<std::ptrdiff_t>(first),
+          in.begin() + static_cast<std::ptrdiff_t>(std::min(in.size(), first + per_batch)));
       ASSERT_TRUE(s.CommitBatch(run, batch, rows(part), part).ok());
     }
     ASSERT_TRUE(s.FinishRun(run, RunStatus::kComplete, "{}").ok());
@@ -613,7 +614,8 @@ TEST_P(RunStoreContractTest, AnInputIsStoredOnceAndGoesWithTheLastRunThatUsesIt)
     Result<std::vector<StoredBatch>> b = s.GetBatches(run);
     EXPECT_TRUE(b.ok()) << b.status().ToString();
     if (b.ok())
-      for (const StoredBatch& batch : *b) out.insert(out.end(), batch.input.begin(), batch.input.end());
+      for (const StoredBatch& batch : *b)
+        out.insert(out.end(), batch.input.begin(), batch.input.end());
     return out;
   };
 
@@ -675,9 +677,14 @@ TEST_P(RunStoreContractTest, TracksComeBackAtTheResultFilesPrecision) {
   for (size_t k = 0; k < 3; ++k) {
     const TrackRow &a = f.track_rows[k], &b = (*got)[k];
     EXPECT_EQ(b.track_id, a.track_id);
-    for (auto [x, y] : {std::pair{a.box.x, b.box.x}, {a.box.y, b.box.y}, {a.box.z, b.box.z},
-                        {a.box.l, b.box.l}, {a.box.w, b.box.w}, {a.box.h, b.box.h},
-                        {a.box.yaw, b.box.yaw}, {a.score, b.score}}) {
+    for (auto [x, y] : {std::pair{a.box.x, b.box.x},
+                        {a.box.y, b.box.y},
+                        {a.box.z, b.box.z},
+                        {a.box.l, b.box.l},
+                        {a.box.w, b.box.w},
+                        {a.box.h, b.box.h},
+                        {a.box.yaw, b.box.yaw},
+                        {a.score, b.score}}) {
       EXPECT_EQ(printed(x), printed(y)) << x << " came back as " << y;
     }
   }
@@ -712,10 +719,13 @@ TEST(PostgresMigrationTest, AVersion4DatabaseKeepsItsInputsAndTracks) {
       "'interrupted', '2026-01-01T00:00:00.000Z', 2);";
   const std::string rows =
       "CREATE TABLE cdkf_schema (version INTEGER NOT NULL);"
-      "INSERT INTO cdkf_schema VALUES (1), (2), (3), (4);" + run + run +
+      "INSERT INTO cdkf_schema VALUES (1), (2), (3), (4);" +
+      run + run +
       "INSERT INTO batches VALUES (1, 0, 2, '2026-01-01T00:00:00.000Z'),"
       " (2, 0, 1, '2026-01-01T00:00:00.000Z');"
-      "INSERT INTO batch_inputs VALUES (1, 0, decode('" + hex + "', 'hex')),"
+      "INSERT INTO batch_inputs VALUES (1, 0, decode('" +
+      hex +
+      "', 'hex')),"
       " (2, 0, decode('00ff', 'hex'));"
       "INSERT INTO frames VALUES (1, 0, '0000', 0, 3, 2, 2, 1, 0, 0, 0, 0.5),"
       " (1, 0, '0000', 1, 3, 2, 1, 1, 0, 0, 0, 0.5), (2, 0, '0000', 0, 3, 2, 0, 1, 0, 0, 0, 0.5);"

@@ -85,8 +85,9 @@ inline std::vector<FrameInput> Input(const std::string& seq, int first, int n, i
       agent.ego_T_agent = {a == 0 ? 0.0 : 12.5 + salt, a == 0 ? -0.0 : 1.0 / 3.0, 0.25 * a};
       for (int d = 0; d < 3 + a; ++d) {
         tracker::Detection det;
-        det.box = Box3D{-20.691526 + d + salt, -1.1836913, 1.0 / 3.0 + k, 4.295991, 1.9572484,
-                        1.7276131, 0.048317425 * d};
+        det.box =
+            Box3D{-20.691526 + d + salt, -1.1836913, 1.0 / 3.0 + k, 4.295991, 1.9572484, 1.7276131,
+                  0.048317425 * d};
         det.score = 0.552363;
         det.type = d == 2 ? 1 : 2;
         det.alpha = d == 1 ? -10.0 : 0.0;
@@ -107,8 +108,8 @@ inline std::vector<FrameInput> Input(const std::string& seq, int first, int n, i
         o.type = g == 0 ? "car" : "dontcare";
         o.truncation = g;
         o.occlusion = 2 * g;
-        o.box = Box3D{-20.500578 + k, -0.978255, -0.10612263, 3.9799347, 2.0622315, 1.6980522,
-                      0.026179945};
+        o.box = Box3D{-20.500578 + k, -0.978255, -0.10612263, 3.9799347,
+                      2.0622315,      1.6980522, 0.026179945};
         o.score = -1;
         f.ground_truth.push_back(o);
       }

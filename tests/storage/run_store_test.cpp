@@ -1,6 +1,7 @@
 // Tests of the SQLite run store against a real database file in a temporary directory.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -8,11 +9,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <optional>
+#include <regex>
 #include <string>
 #include <thread>
-#include <unistd.h>
 #include <vector>
 
 #include "cdkf/storage/checkpointer.h"
@@ -194,9 +194,9 @@ constexpr const char* kOldRun =
 TEST(RunStoreTest, MigratesAVersion1DatabaseKeepingItsRuns) {
   TempDir dir;
   const std::string path = dir.File("v1.db");
-  CreateOldDatabase(path, {"001_initial.sql"},
-                    std::string(kOldRun) +
-                        "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z');");
+  CreateOldDatabase(
+      path, {"001_initial.sql"},
+      std::string(kOldRun) + "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z');");
   EXPECT_EQ(ReadBigEndian32(path, kUserVersionOffset), 1u);
   {
     SqliteRunStore store = OpenOrDie(path);
@@ -219,8 +219,9 @@ TEST(RunStoreTest, MigratesAVersion2DatabaseMovingTheInputsOutOfBatches) {
   const std::string hex = Hex(EncodeLegacyFrames(input));
   CreateOldDatabase(
       path, {"001_initial.sql", "002_batch_inputs.sql"},
-      std::string(kOldRun) +
-          "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z', X'" + hex + "');"
+      std::string(kOldRun) + "INSERT INTO batches VALUES (1, 0, 1, '2026-01-01T00:00:00.000Z', X'" +
+          hex +
+          "');"
           "INSERT INTO batches VALUES (1, 1, 1, '2026-01-01T00:00:00.000Z', NULL);"
           "INSERT INTO frames VALUES (1, 0, '0000', 0, 3, 2, 1, 1, 0, 0, 0, 0.5);"
           "INSERT INTO frames VALUES (1, 1, '0000', 1, 3, 2, 1, 1, 0, 0, 0, 0.5);"
@@ -274,8 +275,8 @@ TEST(RunStoreTest, MigratesAVersion5DatabaseToIdsThatAreNeverReused) {
   const std::string path = dir.File("v5.db");
   CreateOldDatabase(
       path,
-      {"001_initial.sql", "002_batch_inputs.sql", "003_batch_inputs_table.sql",
-       "004_run_owner.sql", "005_run_history.sql"},
+      {"001_initial.sql", "002_batch_inputs.sql", "003_batch_inputs_table.sql", "004_run_owner.sql",
+       "005_run_history.sql"},
       std::string(kOldRun) + kOldRun + kOldRun +
           "UPDATE runs SET owner = 'identity:alice', note = 'n' || id, "
           "client_version = 'c', source_commit = 'abc', evaluation_json = '{}' WHERE id = 2;"
@@ -388,11 +389,13 @@ TEST(RunStoreTest, OnlyInterruptedOrFailedRunsReopen) {
   EXPECT_EQ(store.GetRun(crashed)->frames, 1);
   // The reopened run takes its next batch; a batch committed before stays committed.
   EXPECT_EQ(*store.CommitBatch(crashed, 0, {}), RunStore::CommitResult::kAlreadyCommitted);
-  EXPECT_EQ(*store.CommitBatch(crashed, 1, {Frame("0000", 1, 1)}), RunStore::CommitResult::kCommitted);
+  EXPECT_EQ(*store.CommitBatch(crashed, 1, {Frame("0000", 1, 1)}),
+            RunStore::CommitResult::kCommitted);
   for (int64_t run : {complete, running}) {
     Status s = store.ReopenRun(run);
     EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
-    EXPECT_NE(s.message().find("only an interrupted or failed run"), std::string::npos) << s.ToString();
+    EXPECT_NE(s.message().find("only an interrupted or failed run"), std::string::npos)
+        << s.ToString();
   }
   EXPECT_EQ(store.ReopenRun(999).code(), Status::Code::kNotFound);
 }
@@ -451,7 +454,8 @@ TEST(RunStoreTest, SizeLimitFailsLikeAFullDiskAndKeepsWhatWasCommitted) {
   ASSERT_FALSE(failure.ok()) << "256 KiB never filled";
   EXPECT_GT(committed, 0);
   EXPECT_EQ(failure.code(), Status::Code::kIoError);
-  EXPECT_NE(failure.message().find("database or disk is full"), std::string::npos) << failure.ToString();
+  EXPECT_NE(failure.message().find("database or disk is full"), std::string::npos)
+      << failure.ToString();
   EXPECT_NE(failure.message().find("commit batch " + std::to_string(committed)), std::string::npos)
       << failure.ToString();
   // The failed batch left nothing; the ones before are whole.
@@ -525,8 +529,7 @@ TEST(RunStoreTest, AnExclusiveOpenKeepsASecondServerOut) {
   EXPECT_EQ(second.status().code(), Status::Code::kIoError);
   const std::string& why = second.status().message();
   EXPECT_NE(why.find(path + " is in use by another cdkf-server (host "), std::string::npos) << why;
-  EXPECT_NE(why.find("pid " + std::to_string(::getpid()) + ", since 20"), std::string::npos)
-      << why;
+  EXPECT_NE(why.find("pid " + std::to_string(::getpid()) + ", since 20"), std::string::npos) << why;
   EXPECT_NE(why.find("a database has one server at a time"), std::string::npos) << why;
   EXPECT_EQ(first->GetRun(run)->status, RunStatus::kRunning) << "the refused open changed it";
   first.reset();  // the first server goes: the next may open, and marks the run interrupted
@@ -672,8 +675,8 @@ TEST(BackgroundCheckpointerTest, KeepsTheWalBoundedWhileTheWriterCommits) {
   const int64_t largest = stats.largest_wal_pages;
   const int64_t restarts = stats.restarts;
   // Informational: how bounded, and how long the writer waited at the gate.
-  std::printf("%d batches, %lld restarts, largest WAL %lld pages, longest restart %.2f ms\n", batches,
-              static_cast<long long>(restarts), static_cast<long long>(largest),
+  std::printf("%d batches, %lld restarts, largest WAL %lld pages, longest restart %.2f ms\n",
+              batches, static_cast<long long>(restarts), static_cast<long long>(largest),
               stats.longest_restart_ms);
   checkpointer->reset();  // stops after a last checkpoint
   EXPECT_LT(batches, kMaxBatches) << "the WAL was not kept bounded: " << restarts
@@ -730,7 +733,8 @@ TEST(WriterGateTest, AcquireWhenQuietWaitsForAnIdleWriterOrGivesUp) {
   WriterGate gate;
   using Clock = std::chrono::steady_clock;
   // Never written: quiet at once.
-  ASSERT_TRUE(gate.AcquireWhenQuiet(std::chrono::milliseconds(5), Clock::now() + std::chrono::seconds(5)));
+  ASSERT_TRUE(
+      gate.AcquireWhenQuiet(std::chrono::milliseconds(5), Clock::now() + std::chrono::seconds(5)));
   std::atomic<bool> entered{false};
   std::thread blocked([&] {
     gate.EnterWrite();  // held: waits for Release
@@ -746,14 +750,16 @@ TEST(WriterGateTest, AcquireWhenQuietWaitsForAnIdleWriterOrGivesUp) {
   // A write in progress all along: gives up at the deadline, and does not hold the gate.
   gate.EnterWrite();
   const auto t0 = Clock::now();
-  EXPECT_FALSE(gate.AcquireWhenQuiet(std::chrono::milliseconds(1), t0 + std::chrono::milliseconds(40)));
+  EXPECT_FALSE(
+      gate.AcquireWhenQuiet(std::chrono::milliseconds(1), t0 + std::chrono::milliseconds(40)));
   EXPECT_GE(Clock::now() - t0, std::chrono::milliseconds(40));
   gate.EnterWrite();  // not held: a second write enters
   gate.ExitWrite();
   gate.ExitWrite();
   // After the last write ends it waits the quiet time, then acquires.
   const auto ended = Clock::now();
-  ASSERT_TRUE(gate.AcquireWhenQuiet(std::chrono::milliseconds(30), ended + std::chrono::seconds(5)));
+  ASSERT_TRUE(
+      gate.AcquireWhenQuiet(std::chrono::milliseconds(30), ended + std::chrono::seconds(5)));
   EXPECT_GE(Clock::now() - ended, std::chrono::milliseconds(30));
   gate.Release();
 }

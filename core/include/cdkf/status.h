@@ -49,7 +49,7 @@ class [[nodiscard]] Status {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  Result(T value) : value_(std::move(value)) {}          // NOLINT(google-explicit-constructor)
   Result(Status status) : status_(std::move(status)) {}  // NOLINT(google-explicit-constructor)
 
   bool ok() const { return value_.has_value(); }
@@ -72,9 +72,9 @@ class [[nodiscard]] Result {
 }  // namespace cdkf
 
 // Returns early from the enclosing function when `expr` yields a non-OK Status.
-#define CDKF_RETURN_IF_ERROR(expr)         \
-  do {                                     \
-    ::cdkf::Status cdkf_status_ = (expr);  \
+#define CDKF_RETURN_IF_ERROR(expr)               \
+  do {                                           \
+    ::cdkf::Status cdkf_status_ = (expr);        \
     if (!cdkf_status_.ok()) return cdkf_status_; \
   } while (0)
 

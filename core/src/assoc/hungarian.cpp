@@ -32,9 +32,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 int64_t AugmentingPath(int64_t nc, const std::vector<double>& cost, std::vector<double>& u,
                        std::vector<double>& v, std::vector<int64_t>& path,
                        const std::vector<int64_t>& row4col,
-                       std::vector<double>& shortest_path_costs, int64_t i,
-                       std::vector<char>& sr, std::vector<char>& sc,
-                       std::vector<int64_t>& remaining, double* p_min_val) {
+                       std::vector<double>& shortest_path_costs, int64_t i, std::vector<char>& sr,
+                       std::vector<char>& sc, std::vector<int64_t>& remaining, double* p_min_val) {
   double min_val = 0;
   int64_t num_remaining = nc;
   // Filled in reverse so that a constant cost matrix yields the identity (SciPy #11602).
@@ -120,8 +119,8 @@ void Solve(const Eigen::Ref<const Eigen::MatrixXd>& cost_in, Buffers* ws,
 
   for (int64_t cur_row = 0; cur_row < nr; ++cur_row) {
     double min_val = 0;
-    const int64_t sink = AugmentingPath(nc, cost, u, v, path, row4col, shortest_path_costs,
-                                        cur_row, sr, sc, remaining, &min_val);
+    const int64_t sink = AugmentingPath(nc, cost, u, v, path, row4col, shortest_path_costs, cur_row,
+                                        sr, sc, remaining, &min_val);
     // Update the dual variables.
     u[cur_row] += min_val;
     for (int64_t i = 0; i < nr; ++i) {

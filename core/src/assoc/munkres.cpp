@@ -31,12 +31,24 @@ class MunkresSolver {
     int step = 1;
     while (true) {
       switch (step) {
-        case 1: step = Step1(); break;
-        case 2: step = Step2(); break;
-        case 3: step = Step3(); break;
-        case 4: step = Step4(); break;
-        case 5: step = Step5(); break;
-        case 6: step = Step6(); break;
+        case 1:
+          step = Step1();
+          break;
+        case 2:
+          step = Step2();
+          break;
+        case 3:
+          step = Step3();
+          break;
+        case 4:
+          step = Step4();
+          break;
+        case 5:
+          step = Step5();
+          break;
+        case 6:
+          step = Step6();
+          break;
         default: {
           std::vector<Assignment> out;
           for (int i = 0; i < rows_; ++i)
@@ -279,8 +291,7 @@ void SolveGated(int rows, int cols, const std::vector<GatedEdge>& allowed, doubl
       }
     }
   }
-  std::sort(out.begin(), out.end(),
-            [&](int a, int b) { return allowed[a].row < allowed[b].row; });
+  std::sort(out.begin(), out.end(), [&](int a, int b) { return allowed[a].row < allowed[b].row; });
 }
 
 }  // namespace

@@ -44,7 +44,8 @@ void Cluster(const std::vector<Eigen::Vector3d>& points, double eps, int min_poi
   adjacent.clear();
   adjacent.reserve(4 * n);
   auto add_if_near = [&](std::size_t i, int j) {
-    if ((points[i] - points[static_cast<std::size_t>(j)]).squaredNorm() <= eps2) adjacent.push_back(j);
+    if ((points[i] - points[static_cast<std::size_t>(j)]).squaredNorm() <= eps2)
+      adjacent.push_back(j);
   };
   if (n <= kAllPairs) {
     // Each pair's distance once: |p_i - p_j| and |p_j - p_i| are the same number (the

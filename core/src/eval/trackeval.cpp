@@ -132,10 +132,9 @@ Result<SimilaritySequence> BuildSimilarity(const SequenceData& sequence,
       }
       if (o.frame >= n_frames) continue;
       if (!seen.insert({o.frame, o.track_id}).second) {
-        return Status::InvalidArgument("sequence " + sequence.name + ": " + side + " id " +
-                                       std::to_string(o.track_id) +
-                                       " occurs more than once in frame " +
-                                       std::to_string(o.frame));
+        return Status::InvalidArgument(
+            "sequence " + sequence.name + ": " + side + " id " + std::to_string(o.track_id) +
+            " occurs more than once in frame " + std::to_string(o.frame));
       }
       (*frames)[o.frame].push_back(&o);
       ids->insert(o.track_id);
@@ -176,8 +175,8 @@ HotaMetrics EvaluateHota(const SimilaritySequence& data) {
   HotaMetrics res;
   if (data.num_tracker_dets == 0 || data.num_gt_dets == 0) {
     // TrackEval returns at once, without the derived fields.
-    const double n = static_cast<double>(data.num_tracker_dets == 0 ? data.num_gt_dets
-                                                                    : data.num_tracker_dets);
+    const double n =
+        static_cast<double>(data.num_tracker_dets == 0 ? data.num_gt_dets : data.num_tracker_dets);
     (data.num_tracker_dets == 0 ? res.fn : res.fp).fill(n);
     res.loc_a.fill(1.0);
     res.loc_a0 = 1.0;
@@ -200,8 +199,7 @@ HotaMetrics EvaluateHota(const SimilaritySequence& data) {
     }
     for (const SimilarityEntry& e : t.similarities) {
       const double denom = col_sum[e.tracker] + row_sum[e.gt] - e.similarity;
-      if (denom > 0)
-        potential[{t.gt_ids[e.gt], t.tracker_ids[e.tracker]}] += e.similarity / denom;
+      if (denom > 0) potential[{t.gt_ids[e.gt], t.tracker_ids[e.tracker]}] += e.similarity / denom;
     }
     for (int id : t.gt_ids) gt_id_count[id] += 1;
     for (int id : t.tracker_ids) tr_id_count[id] += 1;
@@ -373,8 +371,8 @@ ClearMetrics EvaluateClear(const SimilaritySequence& data, double threshold) {
   }
   for (size_t g = 0; g < n_gt; ++g) {
     if (gt_id_count[g] > 0) {
-      const double ratio = static_cast<double>(gt_matched_count[g]) /
-                           static_cast<double>(gt_id_count[g]);
+      const double ratio =
+          static_cast<double>(gt_matched_count[g]) / static_cast<double>(gt_id_count[g]);
       if (ratio > 0.8) {
         ++res.mt;
       } else if (ratio >= 0.2) {

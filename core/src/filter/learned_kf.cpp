@@ -122,9 +122,8 @@ bool LearnedKfWeights::ShapesValid() const {
          is(w2, kResidualHidden, kResidualHidden) && vec(b2, kResidualHidden) &&
          is(w3, kStateDim, kResidualHidden) && vec(b3, kStateDim) &&
          (is(w_ih, 3 * kGruHidden, kGainIn) || is(w_ih, 3 * kGruHidden, kGainIn + kGainNoiseIn)) &&
-         is(w_hh, 3 * kGruHidden, kGruHidden) &&
-         vec(b_ih, 3 * kGruHidden) && vec(b_hh, 3 * kGruHidden) &&
-         is(w_out, kStateDim, kGruHidden) && vec(b_out, kStateDim);
+         is(w_hh, 3 * kGruHidden, kGruHidden) && vec(b_ih, 3 * kGruHidden) &&
+         vec(b_hh, 3 * kGruHidden) && is(w_out, kStateDim, kGruHidden) && vec(b_out, kStateDim);
 }
 
 LearnedTrackState LearnedTrackState::Start(const State& z) {
@@ -151,7 +150,8 @@ Eigen::Matrix<float, kResidualIn, 1> ResidualFeatures(const LearnedTrackState& t
     const int a = n - 1 - k, b = n - 2 - k;
     if (b < 0) break;
     const State d = WrapDiff(p[a] - p[b]);
-    for (int i = 0; i < kStateDim; ++i) f[k * kStateDim + i] = static_cast<float>(d[i] / kFeatureScale[i]);
+    for (int i = 0; i < kStateDim; ++i)
+      f[k * kStateDim + i] = static_cast<float>(d[i] / kFeatureScale[i]);
   }
   const State v = MeanVelocity(t);
   *velocity = v;
@@ -198,8 +198,7 @@ Eigen::MatrixXf GainForward(const LearnedKfWeights& w, const Eigen::MatrixXf& x,
   // float ulps of std::exp / std::tanh).
   const Eigen::ArrayXXf r = (gi.topRows(H) + gh.topRows(H)).array().logistic();
   const Eigen::ArrayXXf z = (gi.middleRows(H, H) + gh.middleRows(H, H)).array().logistic();
-  const Eigen::ArrayXXf nn =
-      (gi.bottomRows(H).array() + r * gh.bottomRows(H).array()).tanh();
+  const Eigen::ArrayXXf nn = (gi.bottomRows(H).array() + r * gh.bottomRows(H).array()).tanh();
   hidden->array() = (1 - z) * nn + z * hidden->array();
   const Eigen::MatrixXf logits = (w.w_out * *hidden).colwise() + w.b_out;
   Eigen::MatrixXf gains = logits.array().logistic().matrix();

@@ -12,10 +12,14 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 double BoxSize(const Box3D& b, int k) {
   switch (k) {
-    case kErrL: return b.l;
-    case kErrW: return b.w;
-    case kErrH: return b.h;
-    default: return 1.0;
+    case kErrL:
+      return b.l;
+    case kErrW:
+      return b.w;
+    case kErrH:
+      return b.h;
+    default:
+      return 1.0;
   }
 }
 
@@ -78,13 +82,11 @@ SigmaLine FitLine(const std::vector<const ErrorSample*>& samples,
 }
 
 Result<AgentErrorModel> FitAgent(const std::vector<const ErrorSample*>& samples,
-                                 const ErrorFitOptions& options, bool use_range,
-                                 const char* who) {
+                                 const ErrorFitOptions& options, bool use_range, const char* who) {
   if (static_cast<int>(samples.size()) < options.min_samples) {
-    return Status::InvalidArgument(std::string("error model: ") + who + ": " +
-                                   std::to_string(samples.size()) +
-                                   " matched detections, need at least " +
-                                   std::to_string(options.min_samples));
+    return Status::InvalidArgument(
+        std::string("error model: ") + who + ": " + std::to_string(samples.size()) +
+        " matched detections, need at least " + std::to_string(options.min_samples));
   }
   std::vector<ErrorSigma> residual(samples.size());
   for (size_t i = 0; i < samples.size(); ++i)
@@ -122,7 +124,8 @@ ErrorSigma DetectionErrorModel::Sigma(int agent, double range, double score,
                                       const Box3D& box) const {
   const AgentErrorModel& m = agent == 0 ? ego : cooperative;
   ErrorSigma s;
-  for (int k = 0; k < kErrorDim; ++k) s[k] = LineSigma(m.line[k], k, range, score) * BoxSize(box, k);
+  for (int k = 0; k < kErrorDim; ++k)
+    s[k] = LineSigma(m.line[k], k, range, score) * BoxSize(box, k);
   return s;
 }
 
@@ -175,8 +178,8 @@ std::array<ErrorCalibration, 2> CalibrateErrorModel(const DetectionErrorModel& m
       c.rms_error[k] += ek * ek;
       c.rms_sigma[k] += sigma[k] * sigma[k];
       c.within_1sigma[k] += std::abs(ek) <= sigma[k] ? 1 : 0;
-      c.mean_nll[k] += 0.5 * (ek * ek) / (sigma[k] * sigma[k]) + std::log(sigma[k]) +
-                       0.5 * std::log(2 * kPi);
+      c.mean_nll[k] +=
+          0.5 * (ek * ek) / (sigma[k] * sigma[k]) + std::log(sigma[k]) + 0.5 * std::log(2 * kPi);
     }
   }
   for (ErrorCalibration& c : out) {

@@ -1,12 +1,11 @@
 #include "cdkf/fusion/graph_laplacian.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
-
-#include <Eigen/Cholesky>
-#include <Eigen/SparseCore>
 
 #include "cdkf/assoc/disjoint_sets.h"
 #include "cdkf/check.h"
@@ -103,7 +102,7 @@ void SolveDense(const std::vector<Eigen::Vector3d>& points, const Eigen::MatrixX
   Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(normal);
   if (llt.info() != Eigen::Success) return;
   llt.solveInPlace(rhs);  // rhs: the displacement u
-  rhs += v0;  // v = v0 + u
+  rhs += v0;              // v = v0 + u
   if (!rhs.allFinite()) return;
   for (Eigen::Index i = 0; i < n; ++i)
     (*refined)[static_cast<std::size_t>(i)] = rhs.row(i).transpose();
@@ -125,7 +124,8 @@ std::vector<Eigen::Vector3d> DenseRefine(const std::vector<Eigen::Vector3d>& poi
                                          const LaplacianParams& params) {
   if (points.empty()) return points;
   NodeMat v0(static_cast<Eigen::Index>(points.size()), 3);
-  for (size_t i = 0; i < points.size(); ++i) v0.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
+  for (size_t i = 0; i < points.size(); ++i)
+    v0.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
   return SolveDense(points, BuildLaplacian(v0, agent, params), anchors, params);
 }
 
@@ -237,7 +237,8 @@ void SparsifiedRefine(const std::vector<Eigen::Vector3d>& points, const std::vec
   const double s = params.edge_scale;
   const double inv_two_s2 = 1.0 / (2.0 * s * s);
   const double eps = params.min_edge_weight;
-  const double radius = s * std::sqrt(2.0 * std::log(std::max(1.0, params.cross_agent_factor) / eps));
+  const double radius =
+      s * std::sqrt(2.0 * std::log(std::max(1.0, params.cross_agent_factor) / eps));
   // Kept edges i < j with their weights, and the components they form.
   std::vector<std::vector<std::pair<int, double>>> edges;  // filled only when not connected
   DisjointSets sets(&ws->parent, n);

@@ -7,17 +7,16 @@
 
 namespace cdkf {
 
-Result<Box3D> Box3D::Make(double x, double y, double z, double l, double w, double h,
-                          double yaw) {
+Result<Box3D> Box3D::Make(double x, double y, double z, double l, double w, double h, double yaw) {
   const struct {
     const char* name;
     double value;
     bool positive;
     double bound;  // |value| <= bound
     const char* unit;
-  } fields[] = {{"x", x, false, kMaxBoxCoordinate, "m"},  {"y", y, false, kMaxBoxCoordinate, "m"},
-                {"z", z, false, kMaxBoxCoordinate, "m"},  {"l", l, true, kMaxBoxSize, "m"},
-                {"w", w, true, kMaxBoxSize, "m"},         {"h", h, true, kMaxBoxSize, "m"},
+  } fields[] = {{"x", x, false, kMaxBoxCoordinate, "m"}, {"y", y, false, kMaxBoxCoordinate, "m"},
+                {"z", z, false, kMaxBoxCoordinate, "m"}, {"l", l, true, kMaxBoxSize, "m"},
+                {"w", w, true, kMaxBoxSize, "m"},        {"h", h, true, kMaxBoxSize, "m"},
                 {"yaw", yaw, false, kMaxBoxYaw, "rad"}};
   for (const auto& f : fields) {
     if (!std::isfinite(f.value)) {

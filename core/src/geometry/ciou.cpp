@@ -1,11 +1,10 @@
 #include "cdkf/geometry/ciou.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
-
-#include <Eigen/Core>
 
 #include "cdkf/geometry/iou.h"
 
@@ -42,8 +41,8 @@ double CentreDistanceRatio(const PreparedBox& pa, const PreparedBox& pb) {
   // ranges (they are the same at both heights), the heights y and y - h the y range.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double x_min = kInf, x_max = -kInf, z_min = kInf, z_max = -kInf;
-  for (const auto& corners : {FootprintCcw(sa, pa.cos_yaw, pa.sin_yaw),
-                              FootprintCcw(sb, pb.cos_yaw, pb.sin_yaw)}) {
+  for (const auto& corners :
+       {FootprintCcw(sa, pa.cos_yaw, pa.sin_yaw), FootprintCcw(sb, pb.cos_yaw, pb.sin_yaw)}) {
     for (const Eigen::Vector2d& corner : corners) {
       x_min = std::min(x_min, corner.x());
       x_max = std::max(x_max, corner.x());

@@ -188,8 +188,8 @@ Overlap3d ComputeOverlap3d(const Box3D& a, const Box3D& b) {
   // Boxes apart (the common case when scoring all pairs of a frame) skip the polygon clip; the
   // clip would give an empty polygon, so the result is the same exact 0.
   const double vertical = VerticalOverlap(a, b);
-  const double area = (vertical > 0.0 && !FootprintsApart(a, b)) ? FootprintIntersectionArea(a, b)
-                                                                  : 0.0;
+  const double area =
+      (vertical > 0.0 && !FootprintsApart(a, b)) ? FootprintIntersectionArea(a, b) : 0.0;
   o.inter = area * vertical;
   o.uni = Volume(a) + Volume(b) - o.inter;
   return o;
@@ -268,9 +268,7 @@ double Giou3d(const PreparedBox& pa, const PreparedBox& pb) {
 
 // The prepared boxes carry the same footprints, volumes and radii (bit for bit), so this is the
 // same arithmetic in the same order.
-double Giou3d(const Box3D& a, const Box3D& b) {
-  return Giou3d(PreparedBox(a), PreparedBox(b));
-}
+double Giou3d(const Box3D& a, const Box3D& b) { return Giou3d(PreparedBox(a), PreparedBox(b)); }
 
 double IouBev(const Box3D& a, const Box3D& b) {
   if (Identical(a, b)) return 1.0;

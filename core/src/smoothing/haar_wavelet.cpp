@@ -96,7 +96,8 @@ inline double MedianAbsSmall(const double* q, std::size_t size) {
 double SqrtTwoLog(std::size_t size) {
   static const auto table = [] {
     std::array<double, kSmall / 2 + 1> t{};
-    for (std::size_t i = 1; i < t.size(); ++i) t[i] = std::sqrt(2.0 * std::log(static_cast<double>(i)));
+    for (std::size_t i = 1; i < t.size(); ++i)
+      t[i] = std::sqrt(2.0 * std::log(static_cast<double>(i)));
     return t;
   }();
   return table[size];

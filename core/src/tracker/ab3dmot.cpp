@@ -29,9 +29,8 @@ AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
   return Associate(detections, tracks, Affinity::kGiou3d, threshold);
 }
 
-AssociationResult Associate(const std::vector<Box3D>& detections,
-                            const std::vector<Box3D>& tracks, Affinity metric,
-                            double threshold) {
+AssociationResult Associate(const std::vector<Box3D>& detections, const std::vector<Box3D>& tracks,
+                            Affinity metric, double threshold) {
   AssociationResult out;
   const int nd = static_cast<int>(detections.size());
   const int nt = static_cast<int>(tracks.size());
@@ -122,8 +121,7 @@ AssociationResult AssociateGated(const std::vector<Box3D>& detections,
   return out;
 }
 
-void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x,
-                                   KalmanCovariance* p) {
+void KalmanPredictConstantVelocity(const KalmanCovariance& q, KalmanState* x, KalmanCovariance* p) {
   // F adds state k + 7 (a velocity) to state k (its position) for k < 3.
   x->head<3>() += x->tail<3>();
   p->topRows<3>() += p->bottomRows<3>();  // F P
@@ -253,7 +251,8 @@ void Ab3dmotTracker::Associate(const std::vector<Detection>& detections) {
     s.trk_boxes.clear();
     for (const Detection& d : detections) s.det_boxes.push_back(d.box);
     for (const Track& t : tracks_) s.trk_boxes.push_back(StateToBox(t.motion.x));
-    s.assoc = tracker::Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
+    s.assoc =
+        tracker::Associate(s.det_boxes, s.trk_boxes, params_.affinity, params_.giou_threshold);
   }
 }
 

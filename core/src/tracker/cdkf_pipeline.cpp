@@ -37,7 +37,8 @@ double CentreMahalanobis2(const Detection& a, const Detection& b) {
 // The header's PipelineWorkspace: the stages' buffers and the current frame's results.
 struct PipelineWorkspace {
   std::vector<FrameBox> boxes;  // the frame's boxes in the ego frame (refined in place)
-  // The output policy's state: the ids that reached the confidence threshold (hold_until_confirmed).
+  // The output policy's state: the ids that reached the confidence threshold
+  // (hold_until_confirmed).
   std::unordered_set<int> confirmed;
   // Groups of MatchAcrossAgents: group g is group_members[group_begin[g] .. group_begin[g + 1]).
   std::vector<int> group_begin, group_members;
@@ -94,8 +95,8 @@ int BestLocalized(const std::vector<FrameBox>& boxes, const int* members, int n)
 
 // The per-axis inverse-variance-weighted mean of the members' centres; *weight gets the summed
 // weights (1 / the fused variance).
-Eigen::Vector3d InverseVarianceCentre(const std::vector<FrameBox>& boxes, const int* members,
-                                      int n, Eigen::Vector3d* weight) {
+Eigen::Vector3d InverseVarianceCentre(const std::vector<FrameBox>& boxes, const int* members, int n,
+                                      Eigen::Vector3d* weight) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   *weight = Eigen::Vector3d::Zero();
   for (int k = 0; k < n; ++k) {
@@ -157,8 +158,9 @@ void MatchAcrossAgentsInto(double ciou_threshold, bool gating, double consistenc
     }
   }
   // Groups in order of their first box, each in increasing box order.
-  GroupByRoot(n, n, [&](int i) { return sets.Find(i); }, &ws->group_of_root, &ws->group_of_box,
-              &ws->next, &ws->group_begin, &ws->group_members);
+  GroupByRoot(
+      n, n, [&](int i) { return sets.Find(i); }, &ws->group_of_root, &ws->group_of_box, &ws->next,
+      &ws->group_begin, &ws->group_members);
 }
 
 // RefineWithLaplacian on ws->boxes with the groups in ws.
@@ -290,8 +292,8 @@ void SelectRepresentativesInto(std::vector<FrameBox>& boxes, const CdkfParams& p
     std::stable_sort(members, members + n, [&](int a, int b) {
       return CentreVariance(boxes[a].det) < CentreVariance(boxes[b].det);
     });
-    std::vector<int>& seed_of = ws->seed_of;        // the groups' seeds
-    std::vector<int>& group = ws->member_group;     // each member's group
+    std::vector<int>& seed_of = ws->seed_of;     // the groups' seeds
+    std::vector<int>& group = ws->member_group;  // each member's group
     seed_of.clear();
     group.assign(static_cast<size_t>(n), -1);
     for (int k = 0; k < n; ++k) {
@@ -311,7 +313,8 @@ void SelectRepresentativesInto(std::vector<FrameBox>& boxes, const CdkfParams& p
       for (int k = 0; k < n; ++k)
         if (group[k] == static_cast<int>(g)) grouped.push_back(members[k]);
       std::sort(grouped.begin(), grouped.end());
-      out->push_back(Representative(boxes, grouped.data(), static_cast<int>(grouped.size()), params));
+      out->push_back(
+          Representative(boxes, grouped.data(), static_cast<int>(grouped.size()), params));
     }
   }
 }
@@ -346,9 +349,8 @@ std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& box
   return groups;
 }
 
-void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
-                         const LaplacianParams& params, std::vector<FrameBox>* boxes,
-                         AnchorWeighting weighting) {
+void RefineWithLaplacian(const std::vector<std::vector<int>>& groups, const LaplacianParams& params,
+                         std::vector<FrameBox>* boxes, AnchorWeighting weighting) {
   PipelineWorkspace ws;
   ws.boxes = std::move(*boxes);
   ws.group_begin.assign(1, 0);
@@ -481,7 +483,7 @@ std::vector<TrackOutput> PerClassPipeline::Step(const std::vector<AgentFrame>& f
   std::vector<TrackOutput> out;
   ++frames_;
   if (by_class_.empty()) return out;  // nothing seen yet: no class to step
-  if (!several) {  // one class: the frame as it is, without copies
+  if (!several) {                     // one class: the frame as it is, without copies
     CdkfPipeline& p = by_class_.begin()->second;
     p.RecordStages(record_stages_);
     p.set_next_id(next_id_);

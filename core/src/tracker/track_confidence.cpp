@@ -1,13 +1,11 @@
 #include "cdkf/tracker/track_confidence.h"
 
-#include "cdkf/check.h"
-
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Cholesky>
-
 #include "cdkf/assoc/hungarian.h"
+#include "cdkf/check.h"
 #include "cdkf/geometry/iou.h"
 
 namespace cdkf::tracker {
@@ -208,7 +206,8 @@ ConfidenceCalibration CalibrateTrackConfidence(const TrackConfidenceModel& model
     ReliabilityBin& b = c.bins[static_cast<size_t>(k)];
     if (b.count == 0) continue;
     b.mean_predicted /= static_cast<double>(b.count);
-    b.observed_rate = static_cast<double>(trues[static_cast<size_t>(k)]) / static_cast<double>(b.count);
+    b.observed_rate =
+        static_cast<double>(trues[static_cast<size_t>(k)]) / static_cast<double>(b.count);
   }
   SumsToMeans(&c);
   return c;
@@ -286,7 +285,8 @@ std::vector<bool> MatchTracksToTruth(const std::vector<TrackOutput>& tracks,
                        static_cast<Eigen::Index>(truth.size()));
   for (size_t i = 0; i < tracks.size(); ++i)
     for (size_t j = 0; j < truth.size(); ++j)
-      cost(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = -Iou3d(tracks[i].box, truth[j]);
+      cost(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
+          -Iou3d(tracks[i].box, truth[j]);
   for (const Assignment& a : LinearSumAssignment(cost))
     if (-cost(a.row, a.col) >= min_iou) matched[static_cast<size_t>(a.row)] = true;
   return matched;

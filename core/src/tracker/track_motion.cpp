@@ -156,7 +156,8 @@ class LearnedMotion final : public TrackMotion {
 }  // namespace
 
 std::unique_ptr<TrackMotion> MakeTrackMotion(const Ab3dmotParams& params) {
-  if (params.motion == MotionModel::kLearned) return std::make_unique<LearnedMotion>(params.learned);
+  if (params.motion == MotionModel::kLearned)
+    return std::make_unique<LearnedMotion>(params.learned);
   return std::make_unique<ConstantVelocityMotion>(params);
 }
 

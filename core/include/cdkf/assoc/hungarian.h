@@ -9,12 +9,11 @@
 // Both are pure functions of their input; safe to call from any thread.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace cdkf {
 

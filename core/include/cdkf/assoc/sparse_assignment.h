@@ -37,9 +37,9 @@ struct CandidatePair {
 // it the dense problem in which every non-candidate pair costs that much, e.g. 1 for a CIoU
 // association (-CIoU of two far-apart boxes tends to 1). Sorted by row.
 // REQUIRES: every pair's row in [0, rows), col in [0, cols), each (row, col) at most once.
-std::vector<Assignment> SparseAssignment(int rows, int cols,
-                                         const std::vector<CandidatePair>& pairs,
-                                         double missing_cost = std::numeric_limits<double>::quiet_NaN());
+std::vector<Assignment> SparseAssignment(
+    int rows, int cols, const std::vector<CandidatePair>& pairs,
+    double missing_cost = std::numeric_limits<double>::quiet_NaN());
 
 // Scratch buffers of SparseAssignment (its components' Hungarian buffers included), kept by a
 // caller that solves one problem per frame and reused across calls. Holds nothing that carries

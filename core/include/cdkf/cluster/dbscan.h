@@ -11,11 +11,10 @@
 // bounded density costs O(n log n) (the labels equal the all-pairs definition exactly).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace cdkf {
 

@@ -48,8 +48,8 @@ double AlphaMean(const PerAlpha& values);
 
 // One non-zero entry of a timestep's similarity matrix.
 struct SimilarityEntry {
-  int gt = 0;       // row: index of the GT box in the timestep
-  int tracker = 0;  // column: index of the tracker box in the timestep
+  int gt = 0;             // row: index of the GT box in the timestep
+  int tracker = 0;        // column: index of the tracker box in the timestep
   double similarity = 0;  // in (0, 1]
 };
 
@@ -64,10 +64,10 @@ struct Timestep {
 // TrackEval's `data` dict of one sequence.
 struct SimilaritySequence {
   std::string name;
-  int num_gt_ids = 0;       // distinct GT ids; relabelled ids are 0 ... num_gt_ids - 1
-  int num_tracker_ids = 0;  // distinct tracker ids
-  int64_t num_gt_dets = 0;       // GT boxes in all timesteps
-  int64_t num_tracker_dets = 0;  // tracker boxes in all timesteps
+  int num_gt_ids = 0;               // distinct GT ids; relabelled ids are 0 ... num_gt_ids - 1
+  int num_tracker_ids = 0;          // distinct tracker ids
+  int64_t num_gt_dets = 0;          // GT boxes in all timesteps
+  int64_t num_tracker_dets = 0;     // tracker boxes in all timesteps
   std::vector<Timestep> timesteps;  // one per frame 0 ... num_frames - 1, empty ones included
 };
 
@@ -120,9 +120,9 @@ struct TrackEvalOptions {
   std::string object_class = "car";
   double clear_threshold = kTrackEvalThreshold;     // in (0, 1]
   double identity_threshold = kTrackEvalThreshold;  // in (0, 1]
-  bool hota = true;      // compute HOTA
-  bool clear = true;     // compute CLEAR
-  bool identity = true;  // compute Identity
+  bool hota = true;                                 // compute HOTA
+  bool clear = true;                                // compute CLEAR
+  bool identity = true;                             // compute Identity
 };
 
 struct TrackEvalSummary {
@@ -132,7 +132,7 @@ struct TrackEvalSummary {
 };
 
 struct TrackEvalSplit {
-  TrackEvalSummary overall;  // combined over the sequences in sorted name order
+  TrackEvalSummary overall;                    // combined over the sequences in sorted name order
   std::vector<TrackEvalSummary> per_sequence;  // in the order of the input
 };
 

@@ -44,13 +44,13 @@ namespace cdkf::eval {
 struct TrackingObject {
   int frame = 0;
   int track_id = -1;
-  std::string type;     // lower-case object type: "car", "van", "pedestrian", "dontcare", ...
-  int truncation = 0;   // KITTI tracking truncation level (0, 1, 2)
-  int occlusion = 0;    // KITTI occlusion level (0, 1, 2, 3)
-  double alpha = -10;   // [rad] observation angle
+  std::string type;    // lower-case object type: "car", "van", "pedestrian", "dontcare", ...
+  int truncation = 0;  // KITTI tracking truncation level (0, 1, 2)
+  int occlusion = 0;   // KITTI occlusion level (0, 1, 2, 3)
+  double alpha = -10;  // [rad] observation angle
   double x1 = -1, y1 = -1, x2 = -1, y2 = -1;  // [px] 2D image box
-  Box3D box;            // not validated for DontCare rows
-  double score = -1;    // result files only; -1 when the file has no score column
+  Box3D box;                                  // not validated for DontCare rows
+  double score = -1;  // result files only; -1 when the file has no score column
 };
 
 struct SequenceData {
@@ -75,13 +75,13 @@ Result<Protocol> ParseProtocol(const std::string& name);
 struct EvalOptions {
   std::string object_class = "car";  // car | pedestrian | cyclist
   Protocol protocol = Protocol::kAb3dmot;
-  double min_iou = 0.25;       // a match needs 1 - IoU3D <= 1 - min_iou
-  int max_truncation = 0;      // ground truth truncated more than this is ignored
-  int max_occlusion = 2;       // ground truth occluded more than this is ignored
-  double min_height = 25.0;    // [px] unmatched tracker boxes this short or shorter are ignored
+  double min_iou = 0.25;         // a match needs 1 - IoU3D <= 1 - min_iou
+  int max_truncation = 0;        // ground truth truncated more than this is ignored
+  int max_occlusion = 2;         // ground truth occluded more than this is ignored
+  double min_height = 25.0;      // [px] unmatched tracker boxes this short or shorter are ignored
   bool sticky_valid = true;      // quirk 1: a box matched in any pass stays valid
   bool reaverage_scores = true;  // quirk 2: each pass averages the previous pass's means
-  int num_sample_points = 41;  // 41 points -> 40 recall thresholds
+  int num_sample_points = 41;    // 41 points -> 40 recall thresholds
   // A pass reuses a frame's outcome from the previous pass when the same tracker boxes of the
   // frame survive its threshold (the result is identical; most frames keep their boxes from one
   // recall point to the next). Off recomputes every frame in every pass (tests compare the two).
@@ -108,17 +108,17 @@ struct PassMetrics {
   double recall = 0, precision = 0, f1 = 0, far = 0;
   double mt = 0, pt = 0, ml = 0;  // fractions of the non-ignored ground-truth trajectories
   int64_t tp = 0, fp = 0, fn = 0, ids = 0, frag = 0;
-  int64_t itp = 0, ifn = 0;       // ignored true positives / false negatives
-  int64_t n_gt = 0, n_igt = 0;    // considered / ignored ground-truth boxes
-  int64_t n_tr = 0, n_itr = 0;    // tracker boxes (all) / ignored tracker boxes
+  int64_t itp = 0, ifn = 0;     // ignored true positives / false negatives
+  int64_t n_gt = 0, n_igt = 0;  // considered / ignored ground-truth boxes
+  int64_t n_tr = 0, n_itr = 0;  // tracker boxes (all) / ignored tracker boxes
   int64_t n_gt_trajectories = 0, n_tr_trajectories = 0;
 };
 
 struct EvalSummary {
   double samota = 0, amota = 0, amotp = 0;
-  PassMetrics best;                // final pass at the best threshold
-  std::vector<PassMetrics> sweep;  // one row per recall point reached, high threshold first
-  int64_t num_gt = 0;              // TP + FN of the first pass
+  PassMetrics best;                  // final pass at the best threshold
+  std::vector<PassMetrics> sweep;    // one row per recall point reached, high threshold first
+  int64_t num_gt = 0;                // TP + FN of the first pass
   int64_t dropped_result_boxes = 0;  // result boxes in frames past the last evaluated frame
 };
 
@@ -177,7 +177,7 @@ struct SequenceMarks {
 };
 
 struct MarkedEvaluation {
-  EvalSummary summary;                  // EvaluateTracking's, the same numbers
+  EvalSummary summary;                   // EvaluateTracking's, the same numbers
   std::vector<SequenceMarks> sequences;  // in the order of the input
 };
 

@@ -22,11 +22,10 @@
 // weights and the track state and batch all tracks of a frame. Thread-compatible.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace cdkf {
 struct WorkspaceAccess;  // core/src/workspace_access.h
@@ -34,8 +33,8 @@ struct WorkspaceAccess;  // core/src/workspace_access.h
 
 namespace cdkf::filter {
 
-inline constexpr int kStateDim = 7;   // x, y, z, yaw, l, w, h
-inline constexpr int kHistory = 8;    // posteriors the residual predictor sees
+inline constexpr int kStateDim = 7;  // x, y, z, yaw, l, w, h
+inline constexpr int kHistory = 8;   // posteriors the residual predictor sees
 // Features: 3 newest posterior differences, the mean velocity over the history, the last
 // correction, the history fill.
 inline constexpr int kResidualIn = 3 * kStateDim + kStateDim + kStateDim + 1;

@@ -4,8 +4,9 @@
 // For each box component k (Box3D order: x, y, z, yaw, l, w, h) the model gives a standard
 // deviation of the detection's error (detection - truth):
 //
-//   sigma_k = max(kMinSigma[k], exp(a_k + b_k * range + c_k * (1 - score)))   x, y, z [m], yaw [rad]
-//   sigma_k = size_k * (the same)                                            l, w, h (relative)
+//   sigma_k = max(kMinSigma[k], exp(a_k + b_k * range + c_k * (1 - score)))   x, y, z [m], yaw
+//   [rad] sigma_k = size_k * (the same)                                            l, w, h
+//   (relative)
 //
 // with its own coefficients (a, b, c) per agent class: the ego (agent 0), whose boxes need no
 // projection, and the cooperative agents (agent >= 1), whose boxes also carry the error of the
@@ -28,11 +29,10 @@
 // Pure computation; thread-safe.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "cdkf/geometry/box.h"
 #include "cdkf/status.h"
@@ -44,12 +44,12 @@ inline constexpr int kErrorDim = 7;  // x, y, z, yaw, l, w, h (Box3D order)
 // x, y, z [m], yaw [rad], l, w, h [m] (absolute, after scaling by the box's size).
 using ErrorSigma = Eigen::Matrix<double, kErrorDim, 1>;
 enum ErrorComponent { kErrX = 0, kErrY, kErrZ, kErrYaw, kErrL, kErrW, kErrH };
-inline constexpr std::array<const char*, kErrorDim> kErrorComponentNames = {
-    "x", "y", "z", "yaw", "l", "w", "h"};
+inline constexpr std::array<const char*, kErrorDim> kErrorComponentNames = {"x", "y", "z", "yaw",
+                                                                            "l", "w", "h"};
 // Lower bound of each component's sigma (absolute for x, y, z [m] and yaw [rad], relative for
 // l, w, h): no detector is that precise, and a zero would make a box infinitely trusted.
-inline constexpr std::array<double, kErrorDim> kMinSigma = {0.02, 0.01, 0.02, 0.005,
-                                                           0.005, 0.005, 0.005};
+inline constexpr std::array<double, kErrorDim> kMinSigma = {0.02,  0.01,  0.02, 0.005,
+                                                            0.005, 0.005, 0.005};
 
 // log sigma = a + b range + c (1 - score), before the floor.
 struct SigmaLine {
@@ -84,10 +84,10 @@ DetectionErrorModel UniformErrorModel();
 
 // One detection matched to its ground truth.
 struct ErrorSample {
-  int agent = 0;       // 0 = the ego
-  double range = 0;    // [m] from the detecting agent's sensor (see above)
-  double score = 0;    // detector confidence
-  Box3D detection;     // in the frame the model is used in (the ego frame)
+  int agent = 0;     // 0 = the ego
+  double range = 0;  // [m] from the detecting agent's sensor (see above)
+  double score = 0;  // detector confidence
+  Box3D detection;   // in the frame the model is used in (the ego frame)
   Box3D truth;
 };
 
@@ -113,10 +113,10 @@ Result<DetectionErrorModel> FitErrorModel(const std::vector<ErrorSample>& sample
 // How well a model explains held-out samples, per agent class and component.
 struct ErrorCalibration {
   int samples = 0;
-  ErrorSigma rms_error = ErrorSigma::Zero();     // sqrt(mean e^2), the empirical spread
-  ErrorSigma rms_sigma = ErrorSigma::Zero();     // sqrt(mean sigma^2), the predicted spread
-  ErrorSigma within_1sigma = ErrorSigma::Zero(); // share of |e| <= sigma (0.683 if Gaussian)
-  ErrorSigma mean_nll = ErrorSigma::Zero();      // mean Gaussian negative log-likelihood
+  ErrorSigma rms_error = ErrorSigma::Zero();      // sqrt(mean e^2), the empirical spread
+  ErrorSigma rms_sigma = ErrorSigma::Zero();      // sqrt(mean sigma^2), the predicted spread
+  ErrorSigma within_1sigma = ErrorSigma::Zero();  // share of |e| <= sigma (0.683 if Gaussian)
+  ErrorSigma mean_nll = ErrorSigma::Zero();       // mean Gaussian negative log-likelihood
 };
 // [0] the ego's samples, [1] the cooperative agents'.
 std::array<ErrorCalibration, 2> CalibrateErrorModel(const DetectionErrorModel& model,

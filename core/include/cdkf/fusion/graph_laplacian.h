@@ -10,7 +10,8 @@
 // regularization (the paper's identity extension [L; I]), which makes the system non-singular,
 // leaves the positions unchanged when there are no other anchors, and keeps the squared
 // Laplacian from extrapolating anchor shifts across the frame (with a tiny regularization,
-// boxes far from any anchor moved metres on V2V4Real). The refined positions solve, for the three axes at once,
+// boxes far from any anchor moved metres on V2V4Real). The refined positions solve, for the three
+// axes at once,
 //
 //   argmin_v  |L v - delta|^2 + sum_a anchor_weight^2 |v_a - c_a|^2
 //                             + regularization^2 |v - v0|^2
@@ -30,27 +31,26 @@
 // local density instead of n^3. With 1e-6 the dropped edges are over 52 m apart at s = 10 m.
 #pragma once
 
+#include <Eigen/Core>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace cdkf {
 
 struct LaplacianParams {
-  double edge_scale = 10.0;          // [m] Gaussian edge-weight scale s; <= 0: unit weights
-  double cross_agent_factor = 1.0;   // multiplier of edges between different agents
-  double anchor_weight = 10.0;       // weight of an anchor row
-  double regularization = 1.0;       // weight of every node's data row at its own position
-  double min_edge_weight = 0.0;      // edges lighter than this are dropped; 0 = fully connected
+  double edge_scale = 10.0;         // [m] Gaussian edge-weight scale s; <= 0: unit weights
+  double cross_agent_factor = 1.0;  // multiplier of edges between different agents
+  double anchor_weight = 10.0;      // weight of an anchor row
+  double regularization = 1.0;      // weight of every node's data row at its own position
+  double min_edge_weight = 0.0;     // edges lighter than this are dropped; 0 = fully connected
 };
 
 // Components up to this many nodes are solved densely when sparsifying.
 inline constexpr int kDenseComponent = 400;
 
 struct LaplacianAnchor {
-  int node = 0;                // index into the points
-  Eigen::Vector3d target;      // anchored position c_a
+  int node = 0;            // index into the points
+  Eigen::Vector3d target;  // anchored position c_a
 };
 
 // `points[i]` is node i's centroid, `agent[i]` the agent that detected it (same size).

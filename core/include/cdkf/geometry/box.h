@@ -32,9 +32,8 @@
 // internal code (a filter state, say) may build a Box3D directly.
 #pragma once
 
-#include <array>
-
 #include <Eigen/Core>
+#include <array>
 
 #include "cdkf/status.h"
 
@@ -49,7 +48,7 @@ inline constexpr double kMaxBoxSize = 1e3;        // [m] l, w, h
 // The smallest size a box may have in a result file: sizes are written with six decimals, so a
 // smaller one would be written as 0.000000 and refused when read back.
 inline constexpr double kMinBoxSize = 1e-6;  // [m]
-inline constexpr double kMaxBoxYaw = 1e3;         // [rad] |yaw| (any angle, written unwrapped)
+inline constexpr double kMaxBoxYaw = 1e3;    // [rad] |yaw| (any angle, written unwrapped)
 
 struct Box3D {
   double x = 0.0;    // [m] centre of the footprint along x
@@ -62,8 +61,7 @@ struct Box3D {
 
   // Returns the box or an InvalidArgument status naming the first field that is non-finite,
   // outside its bound above or, for l, w and h, not positive.
-  static Result<Box3D> Make(double x, double y, double z, double l, double w, double h,
-                            double yaw);
+  static Result<Box3D> Make(double x, double y, double z, double l, double w, double h, double yaw);
 
   friend bool operator==(const Box3D&, const Box3D&) = default;
 };

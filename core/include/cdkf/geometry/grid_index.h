@@ -9,10 +9,9 @@
 // tests, so nothing is ever missed. Immutable after construction; thread-safe to query.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace cdkf {
 

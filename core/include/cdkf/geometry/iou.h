@@ -10,10 +10,9 @@
 // Pure functions, safe to call from any thread.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "cdkf/geometry/box.h"
 

@@ -23,11 +23,10 @@
 // tracker per thread.
 #pragma once
 
+#include <Eigen/Core>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "cdkf/assoc/sparse_assignment.h"
 #include "cdkf/filter/learned_kf.h"
@@ -41,9 +40,9 @@ namespace cdkf::tracker {
 // output unchanged (AB3DMOT's "info").
 struct Detection {
   Box3D box;
-  double score = 0;   // detector confidence
-  int type = 2;       // KITTI class id (1 Pedestrian, 2 Car, 3 Cyclist)
-  double alpha = 0;   // [rad] observation angle
+  double score = 0;                       // detector confidence
+  int type = 2;                           // KITTI class id (1 Pedestrian, 2 Car, 3 Cyclist)
+  double alpha = 0;                       // [rad] observation angle
   double x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // [px] 2D box
   // Expected localization error of the box (fusion/error_model.h), set by the pipeline when it
   // has an error model; all zero when unknown.
@@ -119,7 +118,7 @@ enum class MotionModel {
 struct Ab3dmotParams {
   MotionModel motion = MotionModel::kConstantVelocity;
   std::shared_ptr<const filter::LearnedKfWeights> learned;  // REQUIRED for kLearned
-  std::string learned_source;    // where the weights came from ("builtin" or a path), for reports
+  std::string learned_source;  // where the weights came from ("builtin" or a path), for reports
   Affinity affinity = Affinity::kGiou3d;
   double giou_threshold = -0.2;  // minimum affinity of a kept match (GIoU or CIoU)
   // CIoU only: score just the pairs that can pass the threshold (a spatial grid) and match per
@@ -137,7 +136,7 @@ struct Ab3dmotParams {
   // covariance); a detection without sigma falls back to r I.
   bool per_detection_noise = false;
   double noise_scale = 1.0;
-  WaveletParams wavelet;         // off for AB3DMOT
+  WaveletParams wavelet;  // off for AB3DMOT
 };
 
 // The parameters of the named preset "ab3dmot" (DMSTrack's configs/v2v4real.yml).
@@ -277,9 +276,8 @@ std::vector<std::vector<TrackOutput>> TrackAggregated(const Ab3dmotParams& param
 AssociationResult AssociateGiou(const std::vector<Box3D>& detections,
                                 const std::vector<Box3D>& tracks, double threshold);
 // The same with a chosen affinity.
-AssociationResult Associate(const std::vector<Box3D>& detections,
-                            const std::vector<Box3D>& tracks, Affinity affinity,
-                            double threshold);
+AssociationResult Associate(const std::vector<Box3D>& detections, const std::vector<Box3D>& tracks,
+                            Affinity affinity, double threshold);
 // CIoU association over the spatially gated pairs (assoc/sparse_assignment.h): the matches are
 // a maximum-cardinality, minimum-cost matching of the pairs with float32 CIoU >= threshold;
 // unmatched detections and tracks in increasing index order.

@@ -107,7 +107,7 @@ struct CdkfParams {
   double disputed_score_factor = 1.0;
   // Stage 4: DBSCAN redundancy reduction.
   bool clustering = true;
-  double dbscan_eps = 1.0;   // [m] neighbourhood radius on the refined (x, y, z)
+  double dbscan_eps = 1.0;  // [m] neighbourhood radius on the refined (x, y, z)
   int dbscan_min_points = 1;
   RepresentativeRule representative = RepresentativeRule::kHighestScore;
   // The score of a cluster's representative is its members' highest score (whichever box is
@@ -140,8 +140,8 @@ std::vector<FrameBox> ProjectToEgo(const std::vector<AgentFrame>& frame);
 std::vector<std::vector<int>> MatchAcrossAgents(const std::vector<FrameBox>& boxes,
                                                 double ciou_threshold, bool gating = false,
                                                 double consistency_gate = 0);
-void RefineWithLaplacian(const std::vector<std::vector<int>>& groups,
-                         const LaplacianParams& params, std::vector<FrameBox>* boxes,
+void RefineWithLaplacian(const std::vector<std::vector<int>>& groups, const LaplacianParams& params,
+                         std::vector<FrameBox>* boxes,
                          AnchorWeighting weighting = AnchorWeighting::kScore);
 std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes, double eps,
                                              int min_points, bool boost);

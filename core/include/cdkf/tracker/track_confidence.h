@@ -18,14 +18,13 @@
 // immutable after the fit and may be shared by threads.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <unordered_set>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "cdkf/geometry/box.h"
 #include "cdkf/status.h"
@@ -47,13 +46,13 @@ struct TrackConfidenceFeatures {
 
 // The model's inputs, in the order of kConfidenceInputNames (the model file names them).
 enum ConfidenceInput {
-  kLogHits = 0,        // log(1 + hits)
-  kTimeSinceUpdate,    // time_since_update
-  kLogAge,             // log(1 + age)
-  kAgents,             // agents
-  kScore,              // score
-  kCentreSigma,        // centre_sigma
-  kRange,              // range
+  kLogHits = 0,      // log(1 + hits)
+  kTimeSinceUpdate,  // time_since_update
+  kLogAge,           // log(1 + age)
+  kAgents,           // agents
+  kScore,            // score
+  kCentreSigma,      // centre_sigma
+  kRange,            // range
   kConfidenceDim
 };
 inline constexpr std::array<const char*, kConfidenceDim> kConfidenceInputNames = {
@@ -64,9 +63,9 @@ using ConfidenceVec = Eigen::Matrix<double, kConfidenceDim, 1>;
 ConfidenceVec ConfidenceInputs(const TrackConfidenceFeatures& f);
 
 struct TrackConfidenceModel {
-  ConfidenceVec mean = ConfidenceVec::Zero();   // of each input over the training samples
-  ConfidenceVec scale = ConfidenceVec::Ones();  // its standard deviation (1 for a constant one)
-  ConfidenceVec weight = ConfidenceVec::Zero(); // per standardized input
+  ConfidenceVec mean = ConfidenceVec::Zero();    // of each input over the training samples
+  ConfidenceVec scale = ConfidenceVec::Ones();   // its standard deviation (1 for a constant one)
+  ConfidenceVec weight = ConfidenceVec::Zero();  // per standardized input
   double bias = 0;
 
   // Every number finite, every scale > 0.

@@ -2,8 +2,8 @@
 //
 // One loader validates every key once: an unknown key, a value of the wrong type or out of range
 // is an InvalidArgument naming the source and the key path ("cdkf.json: tracker.max_age: must be
-// in [1, 1000], got 0"). Keys that a file leaves out keep the defaults of the named preset given by its
-// "preset" key, or the struct defaults when there is none. The named presets (the rows of the
+// in [1, 1000], got 0"). Keys that a file leaves out keep the defaults of the named preset given by
+// its "preset" key, or the struct defaults when there is none. The named presets (the rows of the
 // paper's Table II and the baselines) are the files configs/presets/<name>.json, compiled into
 // the binary, so `--preset NAME` needs no files at run time.
 //

@@ -133,8 +133,8 @@ Result<StatsInput> LoadStatsInput(const std::string& dir);
 
 // The files of a data set named one by one (the second layout above).
 struct StatsFiles {
-  std::string seqmap;      // seqmap file
-  std::string label_dir;   // label folder: SSSS.txt per sequence of the seqmap (required)
+  std::string seqmap;     // seqmap file
+  std::string label_dir;  // label folder: SSSS.txt per sequence of the seqmap (required)
   std::vector<std::string> agent_names;  // in the order given, ego first by convention
   std::vector<std::string> agent_dirs;   // agent_dirs[a]: agent a's folder of SSSS.txt
 };

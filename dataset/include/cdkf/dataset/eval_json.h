@@ -3,14 +3,13 @@
 // non-finite values become null.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "cdkf/eval/tracking_eval.h"
 #include "cdkf/eval/trackeval.h"
+#include "cdkf/eval/tracking_eval.h"
 
 namespace cdkf::dataset {
 
@@ -23,16 +22,25 @@ struct MetricInfo {
   Better better;
 };
 inline constexpr MetricInfo kSummaryMetrics[] = {
-    {"samota", "sAMOTA", true, Better::kHigher}, {"amota", "AMOTA", true, Better::kHigher},
-    {"amotp", "AMOTP", true, Better::kHigher},   {"mota", "MOTA", true, Better::kHigher},
-    {"motp", "MOTP", true, Better::kHigher},     {"mt", "MT", true, Better::kHigher},
-    {"ml", "ML", true, Better::kLower},          {"ids", "IDS", false, Better::kLower},
-    {"frag", "FRAG", false, Better::kLower},     {"tp", "TP", false, Better::kNeither},
-    {"fp", "FP", false, Better::kLower},         {"fn", "FN", false, Better::kLower},
-    {"recall", "Recall", true, Better::kHigher}, {"precision", "Prec", true, Better::kHigher},
+    {"samota", "sAMOTA", true, Better::kHigher},
+    {"amota", "AMOTA", true, Better::kHigher},
+    {"amotp", "AMOTP", true, Better::kHigher},
+    {"mota", "MOTA", true, Better::kHigher},
+    {"motp", "MOTP", true, Better::kHigher},
+    {"mt", "MT", true, Better::kHigher},
+    {"ml", "ML", true, Better::kLower},
+    {"ids", "IDS", false, Better::kLower},
+    {"frag", "FRAG", false, Better::kLower},
+    {"tp", "TP", false, Better::kNeither},
+    {"fp", "FP", false, Better::kLower},
+    {"fn", "FN", false, Better::kLower},
+    {"recall", "Recall", true, Better::kHigher},
+    {"precision", "Prec", true, Better::kHigher},
     // TrackEval's (TrackEvalToJson): HOTA, DetA, AssA, LocA as means over the alphas, IDF1.
-    {"hota", "HOTA", true, Better::kHigher},     {"deta", "DetA", true, Better::kHigher},
-    {"assa", "AssA", true, Better::kHigher},     {"loca", "LocA", true, Better::kHigher},
+    {"hota", "HOTA", true, Better::kHigher},
+    {"deta", "DetA", true, Better::kHigher},
+    {"assa", "AssA", true, Better::kHigher},
+    {"loca", "LocA", true, Better::kHigher},
     {"idf1", "IDF1", true, Better::kHigher},
 };
 // The metric of `key`, null for none.
@@ -72,8 +80,8 @@ nlohmann::json MeanOverClasses(const std::vector<nlohmann::json>& classes);
 // protocol eval::kReportedProtocols[i]. With `trackeval` (the same sequences), every summary also
 // gets its HOTA and identity keys (TrackEvalToJson; they do not depend on the protocol or iou).
 nlohmann::json EvaluationDocument(const std::vector<eval::SequenceData>& sequences,
-                                  const std::vector<eval::SplitEvaluation>& by_protocol,
-                                  double iou, const eval::TrackEvalSplit* trackeval = nullptr);
+                                  const std::vector<eval::SplitEvaluation>& by_protocol, double iou,
+                                  const eval::TrackEvalSplit* trackeval = nullptr);
 
 // The classes an evaluation of `sequences` covers, as cdkf-server chooses them: each of car,
 // pedestrian, cyclist (in that order) that some result box has and the ground truth has a box

@@ -22,7 +22,8 @@ namespace cdkf::dataset {
 
 Status WriteLearnedKf(const std::string& path, const filter::LearnedKfWeights& w);
 Result<filter::LearnedKfWeights> ReadLearnedKf(const std::string& path);
-Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes, const std::string& source);
+Result<filter::LearnedKfWeights> ParseLearnedKf(const std::string& bytes,
+                                                const std::string& source);
 // The model shipped in models/learned_kf.bin.
 Result<filter::LearnedKfWeights> BuiltinLearnedKf();
 // The noise-aware model shipped in models/learned_kf_noise.bin (its gain also takes each
@@ -54,11 +55,9 @@ struct TrainingDataStats {
 };
 
 // Reads DIR (V2V4Real layout) for the listed sequences and the agents under detection/.
-Result<std::vector<TrajectorySample>> BuildTrajectorySamples(const std::string& dir,
-                                                             const std::vector<std::string>& sequences,
-                                                             uint64_t seed, double miss_rate,
-                                                             TrainingDataStats* stats,
-                                                             const DetectionErrorModel* model = nullptr);
+Result<std::vector<TrajectorySample>> BuildTrajectorySamples(
+    const std::string& dir, const std::vector<std::string>& sequences, uint64_t seed,
+    double miss_rate, TrainingDataStats* stats, const DetectionErrorModel* model = nullptr);
 
 filter::State BoxToState(const Box3D& b);
 

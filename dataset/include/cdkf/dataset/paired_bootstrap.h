@@ -22,11 +22,10 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/status.h"

@@ -38,48 +38,48 @@ namespace cdkf::dataset {
 // Every generation parameter, with its unit. Profiles are named presets of this struct.
 struct SimProfile {
   // Traffic.
-  int min_cars = 45;                  // cars per sequence (agents and parked cars included)
+  int min_cars = 45;  // cars per sequence (agents and parked cars included)
   int max_cars = 75;
-  double parked_fraction = 0.45;      // share of the non-agent cars parked at the kerb
-  double speed_min = 4.0;             // [m/s] desired speeds are drawn in [speed_min, speed_max]
+  double parked_fraction = 0.45;  // share of the non-agent cars parked at the kerb
+  double speed_min = 4.0;         // [m/s] desired speeds are drawn in [speed_min, speed_max]
   double speed_max = 20.0;
-  double accel_max = 2.5;             // [m/s^2] strongest planned acceleration
-  double brake_comfort = 3.0;         // [m/s^2] strongest planned deceleration
-  double brake_max = 8.0;             // [m/s^2] emergency deceleration for gap keeping
-  double stop_probability = 0.12;     // chance that a new plan segment is a stop-and-wait
-  double lane_change_rate = 0.03;     // [1/s] per car on multi-lane roads
-  double headway = 1.2;               // [s] desired time gap to the car ahead
-  double min_gap = 2.5;               // [m] standstill gap
-  double traffic_radius = 140.0;      // [m] moving cars farther than this from the ego respawn
+  double accel_max = 2.5;          // [m/s^2] strongest planned acceleration
+  double brake_comfort = 3.0;      // [m/s^2] strongest planned deceleration
+  double brake_max = 8.0;          // [m/s^2] emergency deceleration for gap keeping
+  double stop_probability = 0.12;  // chance that a new plan segment is a stop-and-wait
+  double lane_change_rate = 0.03;  // [1/s] per car on multi-lane roads
+  double headway = 1.2;            // [s] desired time gap to the car ahead
+  double min_gap = 2.5;            // [m] standstill gap
+  double traffic_radius = 140.0;   // [m] moving cars farther than this from the ego respawn
   // Sensing.
-  double lidar_range = 70.0;          // [m]
-  double sensor_height = 2.0;         // [m] above the ground
-  double min_visibility = 0.15;       // visible fraction below which nothing is detected
-  double label_min_visibility = 0.10; // a car is labelled when an agent in range sees this much
-  double points_per_sr = 40000.0;     // [1/sr] LiDAR returns per steradian (beam spacing)
-  double label_min_points = 50.0;     // ... and that agent gets this many returns from it
-  double label_range = 100.0;         // [m] ... and it is this close to the ego (annotation range)
-  double convoy_max_gap = 25.0;       // [m] other agents keep within this of the ego
-  double p_detect_near = 0.97;        // detection probability at range 0, fully visible
-  double p_detect_far = 0.80;         // ... at lidar_range
-  double visibility_weight = 0.5;     // p *= (1 - w) + w * visibility
-  double pos_sigma_near = 0.15;       // [m] centre noise at range 0
-  double pos_sigma_per_m = 0.006;     // [m/m] growth of centre noise with range
-  double height_sigma = 0.06;         // [m]
-  double size_sigma = 0.08;           // relative size noise (l, w, h)
-  double yaw_sigma = 0.08;            // [rad]
-  double flip_probability = 0.03;     // heading reported turned by pi
-  double score_base = 0.60;           // mean score of a fully visible detection at range 0
-  double score_range_drop = 0.30;     // mean score lost at lidar_range
+  double lidar_range = 70.0;           // [m]
+  double sensor_height = 2.0;          // [m] above the ground
+  double min_visibility = 0.15;        // visible fraction below which nothing is detected
+  double label_min_visibility = 0.10;  // a car is labelled when an agent in range sees this much
+  double points_per_sr = 40000.0;      // [1/sr] LiDAR returns per steradian (beam spacing)
+  double label_min_points = 50.0;      // ... and that agent gets this many returns from it
+  double label_range = 100.0;          // [m] ... and it is this close to the ego (annotation range)
+  double convoy_max_gap = 25.0;        // [m] other agents keep within this of the ego
+  double p_detect_near = 0.97;         // detection probability at range 0, fully visible
+  double p_detect_far = 0.80;          // ... at lidar_range
+  double visibility_weight = 0.5;      // p *= (1 - w) + w * visibility
+  double pos_sigma_near = 0.15;        // [m] centre noise at range 0
+  double pos_sigma_per_m = 0.006;      // [m/m] growth of centre noise with range
+  double height_sigma = 0.06;          // [m]
+  double size_sigma = 0.08;            // relative size noise (l, w, h)
+  double yaw_sigma = 0.08;             // [rad]
+  double flip_probability = 0.03;      // heading reported turned by pi
+  double score_base = 0.60;            // mean score of a fully visible detection at range 0
+  double score_range_drop = 0.30;      // mean score lost at lidar_range
   double score_visibility_gain = 0.25;  // mean score gained from visibility 0 to 1
   double score_sigma = 0.17;
-  double score_floor = 0.2;           // the detector drops boxes below this score
-  double fp_per_frame = 2.5;          // false positives per agent per frame (Poisson mean)
-  double fp_score_max = 0.7;          // false-positive scores: floor + (max - floor) u^2
+  double score_floor = 0.2;   // the detector drops boxes below this score
+  double fp_per_frame = 2.5;  // false positives per agent per frame (Poisson mean)
+  double fp_score_max = 0.7;  // false-positive scores: floor + (max - floor) u^2
   // Localization error of the reported ego_T_agent (non-ego agents).
-  double pose_sigma_xy = 0.25;        // [m] per axis
-  double pose_sigma_yaw = 0.006;      // [rad]
-  double pose_correlation = 0.95;     // AR(1) coefficient from one frame to the next
+  double pose_sigma_xy = 0.25;     // [m] per axis
+  double pose_sigma_yaw = 0.006;   // [rad]
+  double pose_correlation = 0.95;  // AR(1) coefficient from one frame to the next
 };
 
 // The named profiles: "v2v4real" (calibrated against the real training split), "easy", "hard".
@@ -111,16 +111,16 @@ struct SimCar {
   double l = 0, w = 0, h = 0;    // [m]
   int agent = -1;                // agent index, or -1
   bool parked = false;
-  bool reverted = false;         // this frame's step was undone to avoid an overlap (v set to 0)
+  bool reverted = false;  // this frame's step was undone to avoid an overlap (v set to 0)
 };
 
 // One detection of one agent, in that agent's sensor frame (file convention).
 struct SimDetection {
   Box3D box;
   double score = 0;
-  int gt_id = -1;           // the detected car, or -1 for a false positive
-  double visibility = 0;    // of the detected car from this agent
-  double range = 0;         // [m]
+  int gt_id = -1;         // the detected car, or -1 for a false positive
+  double visibility = 0;  // of the detected car from this agent
+  double range = 0;       // [m]
 };
 
 struct SimLabel {
@@ -146,7 +146,7 @@ struct SimSequence {
   std::string name;    // "0000", "0001", ...
   std::string layout;  // "straight", "curve", "intersection"
   int num_cars = 0;
-  int reverts = 0;     // steps undone to avoid an overlap (diagnostic)
+  int reverts = 0;         // steps undone to avoid an overlap (diagnostic)
   int64_t num_labels = 0;  // ground-truth boxes over all frames
   std::vector<SimFrame> frames;
 };

@@ -10,8 +10,8 @@
 //                                   4x4), true ego_T_agent (16 values)
 //   scene.json                      every generation parameter and per-sequence facts
 //
-// Agents are named "ego", "1", "2", ... Numbers are printed with a fixed number of decimals (4 for boxes and scores, 6 for poses), so
-// identical inputs give identical bytes.
+// Agents are named "ego", "1", "2", ... Numbers are printed with a fixed number of decimals (4 for
+// boxes and scores, 6 for poses), so identical inputs give identical bytes.
 #pragma once
 
 #include <string>

@@ -26,14 +26,13 @@
 
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <variant>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/protocol/latency_histogram.h"
 #include "cdkf/status.h"
@@ -140,13 +139,13 @@ struct QueryRunsRequest {
   std::string preset;
   std::string status;  // a storage::RunStatus name, or ""
   bool listing = false;
-  std::string since;                // [UTC ISO-8601] created at or after it
-  std::string dataset;              // the data set contains it
-  std::vector<std::string> tags;    // "KEY" (has the tag) or "KEY=VALUE"
-  std::vector<std::string> where;   // conditions "KEY OP VALUE" (protocol/run_query.h)
-  std::string sort = "id";          // "KEY" or "KEY:desc"
-  int64_t limit = 0;                // [count] at most this many runs; 0 = all
-  int64_t offset = 0;               // [count] skip this many first
+  std::string since;               // [UTC ISO-8601] created at or after it
+  std::string dataset;             // the data set contains it
+  std::vector<std::string> tags;   // "KEY" (has the tag) or "KEY=VALUE"
+  std::vector<std::string> where;  // conditions "KEY OP VALUE" (protocol/run_query.h)
+  std::string sort = "id";         // "KEY" or "KEY:desc"
+  int64_t limit = 0;               // [count] at most this many runs; 0 = all
+  int64_t offset = 0;              // [count] skip this many first
   // Keys (as `where` takes, and "tags") whose values the reply carries for each run
   // (QueryRunsReply::columns; cdkf runs --columns).
   std::vector<std::string> columns;
@@ -187,8 +186,7 @@ struct StatusReply {
   // order a batch passes them (server/README.md says what each spans).
   std::vector<std::pair<std::string, LatencyHistogram::Snapshot>> stages;
 };
-struct StatusRequest {
-};
+struct StatusRequest {};
 
 struct TracksReply {
   std::vector<storage::TrackRow> tracks;  // of the requested sequence (TrackRow::sequence is

@@ -66,9 +66,9 @@ class StoreReader final : public RunReader {
 struct RunCondition {
   std::string text;  // as given
   std::string key;
-  std::string op;                 // >= <= > < == !=
-  std::string value;              // as given, trimmed
-  std::optional<double> number;   // the value as a finite number, when it is one
+  std::string op;                // >= <= > < == !=
+  std::string value;             // as given, trimmed
+  std::optional<double> number;  // the value as a finite number, when it is one
 };
 // InvalidArgument "where 'TEXT': ..." naming what is wrong (no operator, an unknown KEY).
 Result<RunCondition> ParseRunCondition(const std::string& text);

@@ -4,11 +4,10 @@
 
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/status.h"

@@ -35,12 +35,12 @@ struct ServerConfig {
   int64_t max_run_frames = ServiceLimits{}.max_frames_per_run;
   int64_t max_run_boxes = ServiceLimits{}.max_boxes_per_run;
   int64_t max_eval_seconds = 600;  // [s] ServiceLimits::max_evaluation_time
-  int64_t checkpoint_ms = 100;  // [ms] between the background WAL checkpoints
-  int64_t max_db_mb = 0;        // [MiB] largest database; 0 = no limit
+  int64_t checkpoint_ms = 100;     // [ms] between the background WAL checkpoints
+  int64_t max_db_mb = 0;           // [MiB] largest database; 0 = no limit
   // Clients are in partitions "<partition>/<identity>" (cdkf --identity); a run belongs to the
   // identity that began it (transport/security/README.md, "Identities").
   bool client_partitions = false;
-  bool private_runs = false;  // clients see only their own runs (needs client_partitions)
+  bool private_runs = false;   // clients see only their own runs (needs client_partitions)
   int64_t discovery_ms = 500;  // [ms] looking for other servers before starting; 0 = do not
   bool shared = false;         // several servers on the --store database (run leases)
   int64_t lease_s = 10;        // [s] a run's lease when shared
@@ -50,8 +50,8 @@ struct ServerConfig {
   int64_t evict_idle_after_s = ServiceLimits{}.evictable_idle.count();
   int64_t begins_per_minute = ServiceLimits{}.begins_per_minute;  // BeginRuns per client; 0 = any
   int64_t begin_burst = ServiceLimits{}.begin_burst;              // of those, at once
-  int64_t heavy_batch_cost = 1000000;    // [pairs] DdsFrontend::Options::heavy_batch_cost
-  int64_t heavy_eval_cost = 20000000;    // [box pairs] DdsFrontend::Options::heavy_eval_cost
+  int64_t heavy_batch_cost = 1000000;  // [pairs] DdsFrontend::Options::heavy_batch_cost
+  int64_t heavy_eval_cost = 20000000;  // [box pairs] DdsFrontend::Options::heavy_eval_cost
 
   ServiceLimits Limits() const;
 };

@@ -198,7 +198,7 @@ class TrackingService {
   const std::unique_ptr<SharedStore> store_;
   const std::unique_ptr<RunRegistry> runs_;
   const std::unique_ptr<FailureLedger> failures_;
-  const std::unique_ptr<RateLimiter> begins_;  // BeginRuns per owner
+  const std::unique_ptr<RateLimiter> begins_;     // BeginRuns per owner
   std::function<void(int64_t)> before_evaluate_;  // fault injection; null = nothing
 };
 

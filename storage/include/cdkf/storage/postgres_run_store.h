@@ -36,8 +36,8 @@ class PostgresRunStore final : public RunStore {
     // commit from another server is refused, and a run whose lease ran out may be resumed (claimed)
     // by any server. Only runs with an expired lease are marked interrupted at open.
     bool shared = false;
-    std::string server_id;                 // unique among the servers (shared only)
-    std::chrono::seconds lease{10};        // how long a run stays held without a renewal
+    std::string server_id;           // unique among the servers (shared only)
+    std::chrono::seconds lease{10};  // how long a run stays held without a renewal
   };
 
   // `conninfo` is a libpq connection string or URI ("postgresql://127.0.0.1:5432/cdkf").

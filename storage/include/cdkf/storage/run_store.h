@@ -40,13 +40,13 @@ namespace cdkf::storage {
 
 // What a run is: stored once by BeginRun.
 struct RunInfo {
-  std::string name;              // human-chosen run name
-  std::string preset;            // preset the config started from ("" if none)
-  std::string config_json;       // the complete tracker configuration as JSON
-  std::string dataset;           // data set / split the run reads
-  std::string protocol = "3d";   // evaluation protocol ("ab3dmot" or "3d", as cdkf eval)
-  std::string software_version;  // version of the software that ran it
-  double iou = 0.25;             // [1] IoU threshold of the evaluation
+  std::string name;               // human-chosen run name
+  std::string preset;             // preset the config started from ("" if none)
+  std::string config_json;        // the complete tracker configuration as JSON
+  std::string dataset;            // data set / split the run reads
+  std::string protocol = "3d";    // evaluation protocol ("ab3dmot" or "3d", as cdkf eval)
+  std::string software_version;   // version of the software that ran it
+  double iou = 0.25;              // [1] IoU threshold of the evaluation
   std::string owner;              // the client that began it ("" for in-process runs)
   std::string credential_sha256;  // SHA-256 (hex) of the run's credential ("" for none)
   // Where it came from: the version of the client that submitted it, and the git commit of the
@@ -109,8 +109,8 @@ Status ValidateChange(const RunMetadataChange& change, const std::string& what);
 
 // Which runs ListRuns returns; every field empty keeps every run.
 struct RunFilter {
-  std::string name;     // the name contains it (case-sensitive, no wildcards)
-  std::string preset;   // exactly this preset
+  std::string name;    // the name contains it (case-sensitive, no wildcards)
+  std::string preset;  // exactly this preset
   std::optional<RunStatus> status;
   std::string since;    // [UTC ISO-8601 as RunRow::created] created at or after it
   std::string dataset;  // the data set contains it

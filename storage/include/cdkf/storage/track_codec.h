@@ -41,8 +41,8 @@ struct TrackBlock {
   std::string sequence;
   int first_frame = 0;  // its first and last frame with a track
   int last_frame = 0;
-  int64_t tracks = 0;   // [count] rows
-  std::string data;     // EncodeTrackBlock
+  int64_t tracks = 0;  // [count] rows
+  std::string data;    // EncodeTrackBlock
 };
 // The blocks of `rows` (of any sequences, in any frame order, each frame's rows in its output
 // order): one per sequence, in the order the sequences first appear, its rows by frame.
@@ -58,7 +58,8 @@ Result<std::vector<TrackRow>> DecodeTrackBlock(std::string_view block, const std
 // GetTracks' pieces, as every store answers it: the rows of a decoded block (only those of
 // `frame`, when given) appended to `out`; then all of them by frame, each frame's rows in its
 // output order.
-void AppendTracks(std::vector<TrackRow> block, std::optional<int> frame, std::vector<TrackRow>* out);
+void AppendTracks(std::vector<TrackRow> block, std::optional<int> frame,
+                  std::vector<TrackRow>* out);
 void SortTracksByFrame(std::vector<TrackRow>* tracks);
 
 }  // namespace cdkf::storage

@@ -106,9 +106,9 @@ enum class RequestKind : int32_t {
   kQueryRuns = 4,
   kSummary = 5,
   kStatus = 6,
-  kTracks = 7,  // tracks of a run: body {"sequence", "frame"?}
-  kResume = 8,  // continue an interrupted or failed run: -> {"next_batch", "frames", ...}
-  kUpdateRun = 9,  // change a run's tags and note: -> the run
+  kTracks = 7,      // tracks of a run: body {"sequence", "frame"?}
+  kResume = 8,      // continue an interrupted or failed run: -> {"next_batch", "frames", ...}
+  kUpdateRun = 9,   // change a run's tags and note: -> the run
   kDeleteRun = 10,  // delete a run that is not running, with all its rows
   kInputs = 11,     // a page of a run's stored input frames of one sequence: -> {"frames", "next"}
 };
@@ -139,9 +139,9 @@ struct Reply {
 
 // InvalidArgument naming the first bad field ("frames[3].agents[1].detections[7].box: l must be
 // positive ...") when a box is invalid for Box3D::Make (bounds included), a score, timestamp or
-// transform entry is not finite, a transform's translation is beyond kMaxBoxCoordinate, a frame index is negative or above 999999, a sequence name is not 1 to 128
-// printable ASCII characters without '/' or '\' (or is . or ..), or ground truth is present
-// without has_ground_truth.
+// transform entry is not finite, a transform's translation is beyond kMaxBoxCoordinate, a frame
+// index is negative or above 999999, a sequence name is not 1 to 128 printable ASCII characters
+// without '/' or '\' (or is . or ..), or ground truth is present without has_ground_truth.
 Status ValidateFrameBatch(const FrameBatch& batch);
 
 // InvalidArgument "<where>: '<name>' is not <what> (1 to 128 printable ASCII characters, no '/' or
