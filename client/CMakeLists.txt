@@ -27,6 +27,7 @@ add_library(cdkf_client_lib
   iso_time.cpp
   history.cpp
   history_commands.cpp
+  compare_command.cpp
   source_commit.cpp
   fit_confidence_command.cpp
 )
