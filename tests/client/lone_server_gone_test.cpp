@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cdkf/support/process.h"
+#include "sample_submission.h"
 #include "server_process.h"
 #include "test_env.h"
 
@@ -24,26 +25,9 @@ using support::ReadFile;
 
 std::vector<std::string> SubmitArgs(const std::string& partition,
                                     const std::vector<std::string>& extra) {
-  const std::string s = CDKF_SAMPLE_DIR;
-  std::vector<std::string> a = {"submit",
-                                "--partition",
-                                partition,
-                                "--det",
-                                "ego=" + s + "/detection/ego",
-                                "--det",
-                                "1=" + s + "/detection/1",
-                                "--labels",
-                                s + "/label",
-                                "--seqmap",
-                                s + "/seqmap.txt",
-                                "--batch",
-                                "4",
-                                "--window",
-                                "1",
-                                "--timeout",
-                                "5000"};
-  a.insert(a.end(), extra.begin(), extra.end());
-  return a;
+  std::vector<std::string> options = {"--batch", "4", "--window", "1", "--timeout", "5000"};
+  options.insert(options.end(), extra.begin(), extra.end());
+  return testing::SampleSubmitArgv(partition, options);
 }
 
 bool WaitUntilUp(const std::string& partition) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cdkf/support/process.h"
+#include "sample_submission.h"
 #include "server_process.h"
 #include "test_env.h"
 
@@ -34,25 +35,9 @@ std::unique_ptr<ChildProcess> PausingServer(const testing::TempDir& tmp,
 }
 
 std::vector<std::string> Submit(const std::string& partition, int timeout_ms) {
-  const std::string s = CDKF_SAMPLE_DIR;
-  return {"submit",
-          "--partition",
-          partition,
-          "--det",
-          "ego=" + s + "/detection/ego",
-          "--det",
-          "1=" + s + "/detection/1",
-          "--labels",
-          s + "/label",
-          "--seqmap",
-          s + "/seqmap.txt",
-          "--batch",
-          "40",
-          "--timeout",
-          std::to_string(timeout_ms),
-          "--json",
-          "--name",
-          "long-evaluation"};
+  return testing::SampleSubmitArgv(
+      partition, {"--batch", "40", "--timeout", std::to_string(timeout_ms), "--json", "--name",
+                  "long-evaluation"});
 }
 
 bool WaitUntilUp(const std::string& partition) {

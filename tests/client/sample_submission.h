@@ -17,6 +17,27 @@
 
 namespace cdkf::testing {
 
+// The arguments of `cdkf submit` of the committed sample to `partition` (the two agents'
+// detections, the labels, the seqmap), then `options` (batches, window, timeout, name...), as a
+// test runs the cdkf binary with them.
+inline std::vector<std::string> SampleSubmitArgv(const std::string& partition,
+                                                 const std::vector<std::string>& options) {
+  const std::string s = CDKF_SAMPLE_DIR;
+  std::vector<std::string> a = {"submit",
+                                "--partition",
+                                partition,
+                                "--det",
+                                "ego=" + s + "/detection/ego",
+                                "--det",
+                                "1=" + s + "/detection/1",
+                                "--labels",
+                                s + "/label",
+                                "--seqmap",
+                                s + "/seqmap.txt"};
+  a.insert(a.end(), options.begin(), options.end());
+  return a;
+}
+
 inline client::ServiceArgs SampleSubmission(const std::string& partition, const std::string& name,
                                             const std::string& preset, int batch_frames) {
   const std::string sample = CDKF_SAMPLE_DIR;

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cdkf/support/process.h"
+#include "sample_submission.h"
 #include "server_process.h"
 #include "test_env.h"
 #include "tmpfs.h"
@@ -46,27 +47,10 @@ bool WaitUntilUp(const TempDir& tmp, const std::string& partition);
 // `cdkf submit` of data/sample in batches of 10 frames, one batch in flight.
 std::vector<std::string> SubmitArgs(const std::string& partition,
                                     const std::vector<std::string>& extra) {
-  const std::string s = CDKF_SAMPLE_DIR;
-  std::vector<std::string> a = {"submit",
-                                "--partition",
-                                partition,
-                                "--det",
-                                "ego=" + s + "/detection/ego",
-                                "--det",
-                                "1=" + s + "/detection/1",
-                                "--labels",
-                                s + "/label",
-                                "--seqmap",
-                                s + "/seqmap.txt",
-                                "--batch",
-                                "10",
-                                "--window",
-                                "1",
-                                "--timeout",
-                                "10000",
-                                "--json"};
-  a.insert(a.end(), extra.begin(), extra.end());
-  return a;
+  std::vector<std::string> options = {"--batch",   "10",    "--window", "1",
+                                      "--timeout", "10000", "--json"};
+  options.insert(options.end(), extra.begin(), extra.end());
+  return testing::SampleSubmitArgv(partition, options);
 }
 
 // Runs `cdkf ARGS` to completion; returns its exit code, stdout in *out, stderr in *err.
