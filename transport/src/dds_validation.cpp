@@ -39,7 +39,8 @@ Status CheckPlainName(const std::string& name, const std::string& where, const s
 
 Status ValidateFrameBatch(const FrameBatch& batch) {
   // Field paths ("frames[3].agents[1].detections[7].box") are built only for an error: a batch
-  // has hundreds of boxes, and building every path cost 2 % of the server's CPU.
+  // has hundreds of boxes (benchmarks/README.md, "Core, evaluation and storage: measurements
+  // behind the design").
   auto fw = [](size_t i) { return "frames[" + std::to_string(i) + "]"; };
   auto aw = [&](size_t i, size_t j) { return fw(i) + ".agents[" + std::to_string(j) + "]"; };
   auto dw = [&](size_t i, size_t j, size_t k) {

@@ -34,7 +34,8 @@ bool IsLoaded(const std::vector<std::string>& classes, const std::string& type) 
 }
 
 // Boxes of these classes are neither counted nor missed when evaluating `cls` (evaluate.py).
-// Decided once per box in Prepare: comparing the strings in every pass cost 3 % of the server.
+// Decided once per box in Prepare, not by comparing the strings in every pass
+// (benchmarks/README.md, "Core, evaluation and storage: measurements behind the design").
 bool IsNeighbourClass(const std::string& cls, const std::string& type) {
   return (cls == "car" && type == "van") || (cls == "pedestrian" && type == "person_sitting");
 }

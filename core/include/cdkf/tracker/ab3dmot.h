@@ -66,8 +66,8 @@ struct TrackOutput {
 // AB3DMOT's constant-velocity Kalman filter (filterpy semantics) on the 10-D state
 // [x y z yaw l w h vx vy vz]: F = I with the velocity added to the position, H = [I_7 0],
 // R = r I. Written out for that structure instead of as dense 10 x 10 products: the products by F
-// and H only copy and add entries, and Eigen's general matrix product for these sizes (its
-// blocked kernel, chosen above 20 rows + columns + depth) cost a third of a frame's tracking.
+// and H only copy and add entries, and Eigen's general product is slow at these sizes
+// (benchmarks/README.md, "Core, evaluation and storage: measurements behind the design").
 using KalmanState = Eigen::Matrix<double, 10, 1>;
 using KalmanCovariance = Eigen::Matrix<double, 10, 10>;
 using KalmanMeasurement = Eigen::Matrix<double, 7, 1>;

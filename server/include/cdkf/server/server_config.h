@@ -1,6 +1,6 @@
 // ServerConfig: every option of cdkf-server in one struct, and one table that binds each option
-// to its command-line flag and to its key in a --config file, so that the two cannot drift apart
-// (the file once took 5 of the 12 options).
+// to its command-line flag and to its key in a --config file, so that the two cannot drift
+// apart.
 //
 // A --config file is a JSON object of any of the keys; an option given on the command line wins
 // over the file. Every key is checked for its type and range; an unknown key, a wrong type or a

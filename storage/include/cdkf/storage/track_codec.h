@@ -5,8 +5,9 @@
 // the double of the decimal "%.6f" prints for v, so the export of a stored run is byte for byte
 // the files its tracker would have written. A value that 6 decimals cannot hold that way (not
 // finite, |v| >= 1e7, or a negative value that prints as "-0.000000") is kept as its exact bit
-// pattern. The digits of a double beyond the 6th decimal (below a micrometre) are not kept: the
-// best lossless coding tried took 53 bytes a track on V2V4Real train, these blocks 22.5.
+// pattern. The digits of a double beyond the 6th decimal (below a micrometre) are not kept (the
+// sizes of the codings tried: benchmarks/README.md, "Core, evaluation and storage: measurements
+// behind the design").
 //
 // Block encoding (compact_bytes.h), deflated as a whole:
 //   varint:version 1; count frames; per frame: zigzag frame (minus the previous frame's, the
