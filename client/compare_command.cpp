@@ -136,7 +136,7 @@ int FetchCompared(History& history, const std::vector<int64_t>& ids, std::vector
     Result<protocol::SummaryReply> reply = history.Summary(id);
     if (!reply.ok()) return Fail(err, "compare", reply.status());
     ComparedRun s{std::move(*reply), nullptr};
-    s.evaluation = EvaluationOf(s.reply);
+    s.evaluation = protocol::SummaryEvaluation(s.reply);
     if (const std::string why = NoMetrics(s.evaluation); !why.empty()) {
       err << "cdkf compare: run " << id << " has no metrics to compare (" << why << ")\n";
       return kExitUsage;

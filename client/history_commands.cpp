@@ -54,12 +54,6 @@ std::string RunLabel(const storage::RunRow& run) {
   return "run " + std::to_string(run.id) + " '" + Printable(run.info.name) + "'";
 }
 
-json EvaluationOf(const protocol::SummaryReply& r) {
-  if (r.evaluation_json.empty()) return nullptr;
-  json evaluation = dataset::ParseJsonOrDiscarded(r.evaluation_json);
-  return evaluation.is_discarded() ? json(nullptr) : evaluation;
-}
-
 void AddHistoryOptions(CLI::App* cmd, ServiceArgs& a, bool reads) {
   AddServiceOptions(cmd, a);
   if (reads) AddDbOption(cmd, a);
@@ -75,14 +69,6 @@ const json& Items(const json& j, const std::string& key) {
   if (!j.is_object()) return kNone;
   const auto it = j.find(key);
   return it != j.end() && it->is_array() ? *it : kNone;
-}
-
-// A summary reply's configuration as its wire body has it: null for none, the text for one
-// that is not JSON (a configuration the server stored is always an object).
-json ConfigOf(const protocol::SummaryReply& r) {
-  if (r.run.info.config_json.empty()) return nullptr;
-  json config = dataset::ParseJsonOrDiscarded(r.run.info.config_json);
-  return config.is_discarded() ? json(r.run.info.config_json) : config;
 }
 
 // A run's stored agents record: an array whatever the store holds ("[]" before runs recorded
@@ -472,7 +458,7 @@ int RunSummary(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << RunLabel(r) << ": " << storage::RunStatusName(r.status) << ", preset "
         << Printable(r.info.preset, 64) << ", " << r.frames << " frames\n";
   }
-  const json e = EvaluationOf(*reply);
+  const json e = protocol::SummaryEvaluation(*reply);
   PrintEvaluation(e, a.per_sequence, a.csv, NoMetrics(e).empty() ? out : (a.csv ? err : out));
   return kExitOk;
 }
@@ -584,8 +570,8 @@ int RunShow(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     out << ReplyJson(*reply).dump() << "\n";
     return kExitOk;
   }
-  const json config = ConfigOf(*reply);
-  const json evaluation = EvaluationOf(*reply);
+  const json config = protocol::SummaryConfig(*reply);
+  const json evaluation = protocol::SummaryEvaluation(*reply);
   PrintRunFields(reply->run, config, out);
   PrintInput(evaluation, out);
   out << "configuration:\n";

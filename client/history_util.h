@@ -23,10 +23,6 @@ std::string NoMetrics(const nlohmann::json& evaluation);
 // "run 7 'name'", the name printed escaped (printable.h).
 std::string RunLabel(const storage::RunRow& run);
 
-// A summary reply's evaluation document as its wire body has it: null when the run has none
-// (or, never so from a server, one that is not JSON).
-nlohmann::json EvaluationOf(const protocol::SummaryReply& r);
-
 // --json, --credentials and the DDS options of every history command, and --db for those that
 // only read.
 void AddHistoryOptions(CLI::App* cmd, ServiceArgs& a, bool reads);

@@ -105,11 +105,11 @@ class FieldWriter {
   nlohmann::json body_;
 };
 
-// The reply bodies that are a JSON array of objects, each read by `read(element, what[i], &item)`.
+// A JSON array of objects, each read by `read(element, what[i], &item)`; a reply's body, or an
+// array inside one already parsed.
 template <typename Item, typename ReadItem>
-Status ReadArray(std::string_view body, const std::string& what, std::vector<Item>* out,
-                 ReadItem read) {
-  const nlohmann::json doc = dataset::ParseJsonOrDiscarded(body);
+Status ReadJsonArray(const nlohmann::json& doc, const std::string& what, std::vector<Item>* out,
+                     ReadItem read) {
   if (doc.is_discarded() || !doc.is_array()) return ReplyError(what + ": not a JSON array");
   out->reserve(doc.size());
   for (size_t i = 0; i < doc.size(); ++i) {
@@ -118,6 +118,11 @@ Status ReadArray(std::string_view body, const std::string& what, std::vector<Ite
     out->push_back(std::move(item));
   }
   return Status::Ok();
+}
+template <typename Item, typename ReadItem>
+Status ReadArray(std::string_view body, const std::string& what, std::vector<Item>* out,
+                 ReadItem read) {
+  return ReadJsonArray(dataset::ParseJsonOrDiscarded(body), what, out, read);
 }
 
 }  // namespace cdkf::protocol

@@ -99,6 +99,18 @@ std::string AddresseeOf(const transport::Request& request) {
   return it != body.end() && it->is_string() ? it->get<std::string>() : "";
 }
 
+json SummaryEvaluation(const SummaryReply& r) {
+  if (r.evaluation_json.empty()) return nullptr;
+  json evaluation = dataset::ParseJsonOrDiscarded(r.evaluation_json);
+  return evaluation.is_discarded() ? json(nullptr) : evaluation;
+}
+
+json SummaryConfig(const SummaryReply& r) {
+  if (r.run.info.config_json.empty()) return nullptr;
+  json config = dataset::ParseJsonOrDiscarded(r.run.info.config_json);
+  return config.is_discarded() ? json(r.run.info.config_json) : config;
+}
+
 namespace {
 
 template <typename T>
@@ -244,18 +256,10 @@ void EncodeBody(const UpdateRunReply& r, transport::Reply* reply) {
   reply->body = RunToJson(r.run).dump();
 }
 void EncodeBody(const SummaryReply& r, transport::Reply* reply) {
-  json evaluation = nullptr;
-  if (!r.evaluation_json.empty()) {
-    evaluation = dataset::ParseJsonOrDiscarded(r.evaluation_json);
-    if (evaluation.is_discarded()) evaluation = nullptr;  // stored by the server: never so
-  }
-  json config = nullptr;  // a configuration the server stored: always an object
-  if (!r.run.info.config_json.empty()) {
-    config = dataset::ParseJsonOrDiscarded(r.run.info.config_json);
-    if (config.is_discarded()) config = r.run.info.config_json;
-  }
-  reply->body =
-      json{{"run", RunToJson(r.run)}, {"config", config}, {"evaluation", evaluation}}.dump();
+  reply->body = json{{"run", RunToJson(r.run)},
+                     {"config", SummaryConfig(r)},
+                     {"evaluation", SummaryEvaluation(r)}}
+                    .dump();
 }
 void EncodeBody(const StatusReply& r, transport::Reply* reply) {
   json stages = json::object();
@@ -284,7 +288,7 @@ Status DecodeBody(const transport::Reply& reply, QueryRunsReply* out) {
   const std::string what = kReplyWhat<QueryRunsReply>;
   const json doc = dataset::ParseJsonOrDiscarded(reply.body);
   if (doc.is_array()) {  // the plain form (or a server of an earlier version)
-    CDKF_RETURN_IF_ERROR(ReadArray(reply.body, what, &r.runs, RunFromJson));
+    CDKF_RETURN_IF_ERROR(ReadJsonArray(doc, what, &r.runs, RunFromJson));
     r.total = static_cast<int64_t>(r.runs.size());
     return Status::Ok();
   }
@@ -294,7 +298,7 @@ Status DecodeBody(const transport::Reply& reply, QueryRunsReply* out) {
   CDKF_RETURN_IF_ERROR(f.status());
   if (!doc.contains("runs") || !doc["runs"].is_array()) return ReplyError(what + ": runs: missing");
   r.listing = true;
-  CDKF_RETURN_IF_ERROR(ReadArray(doc["runs"].dump(), what, &r.runs, RunFromJson));
+  CDKF_RETURN_IF_ERROR(ReadJsonArray(doc["runs"], what, &r.runs, RunFromJson));
   for (const json& run : doc["runs"]) {
     std::map<std::string, double> m;
     if (run.contains("metrics") && run["metrics"].is_object()) {

@@ -155,6 +155,12 @@ struct SummaryReply {
   storage::RunRow run;
   std::string evaluation_json;  // "" while the run has no evaluation (JSON null on the wire)
 };
+// A summary reply's evaluation and configuration as its wire body has them: the evaluation null
+// when the run has none (or, never so from a server, one that is not JSON); the configuration
+// null for none, the text for one that is not JSON (a configuration the server stored is always
+// an object).
+nlohmann::json SummaryEvaluation(const SummaryReply& r);
+nlohmann::json SummaryConfig(const SummaryReply& r);
 struct SummaryRequest {
   int64_t run_id = 0;
 };
