@@ -27,6 +27,24 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
+# The Python package cdkf (python/: pybind11 over the client's library), for Debian's interpreter
+# (the python3 first on PATH may be another one). Built when pybind11 is found; its module is a
+# shared object that links the static libraries, so they are compiled position-independent.
+option(CDKF_BUILD_PYTHON "Build the Python package cdkf (python/, pybind11)" ON)
+set(CDKF_PYTHON /usr/bin/python3 CACHE FILEPATH "The Python interpreter of the cdkf package")
+if(CDKF_BUILD_PYTHON)
+  set(PYBIND11_FINDPYTHON ON)
+  set(Python_EXECUTABLE ${CDKF_PYTHON})
+  find_package(pybind11 2.10 CONFIG QUIET)
+  if(pybind11_FOUND)
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  else()
+    message(STATUS "pybind11 not found (apt-get install pybind11-dev python3-dev): the Python "
+                   "package cdkf is not built")
+    set(CDKF_BUILD_PYTHON OFF)
+  endif()
+endif()
+
 # The version header (cdkf/version.h: kVersion, kCommit, kBuild) for the programs that report it.
 include(cmake/BuildCommit.cmake)
 cdkf_build_commit(CDKF_COMMIT)
@@ -51,6 +69,9 @@ endif()
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(training)
+if(CDKF_BUILD_PYTHON AND TARGET cdkf_client_lib AND EXISTS ${PROJECT_SOURCE_DIR}/python/CMakeLists.txt)
+  add_subdirectory(python)
+endif()
 # Support code of the tests and benchmarks (support/): child processes, /proc readers, the
 # server wired in process. With the DDS transport only, as the service benchmark.
 if((CDKF_BUILD_TESTS OR CDKF_BUILD_BENCHMARKS) AND TARGET cdkf_transport)

@@ -164,6 +164,16 @@ void RegisterService(CLI::App& app, ServiceArgs& args, int& exit_code);
 // runs, summary, show, compare, tracks, export, tag, delete (history_commands.cpp).
 void RegisterHistory(CLI::App& app, ServiceArgs& args, int& exit_code);
 int RunSubmit(const ServiceArgs& args, std::ostream& out, std::ostream& err);
+// What cdkf submit streams, built by the caller instead of read from --det folders (the Python
+// module's arrays): the agents as the run records them, ego first, and every frame in order
+// (protocol::BuildWireFrames' layout). `args` gives the run (name, preset or config, tags, note,
+// dataset: --seqmap, the name the run records), the batches and the connection; its --det and
+// --labels are not read.
+struct SubmitData {
+  std::vector<protocol::AgentSource> agents;
+  std::vector<transport::Frame> frames;
+};
+int RunSubmitData(const ServiceArgs& args, SubmitData data, std::ostream& out, std::ostream& err);
 int RunRuns(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunSummary(const ServiceArgs& args, std::ostream& out, std::ostream& err);
 int RunStatus(const ServiceArgs& args, std::ostream& out, std::ostream& err);

@@ -15,6 +15,7 @@
 #include "cdkf/eval/trackeval.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
+#include "offline.h"
 #include "table.h"
 
 namespace cdkf::client {
@@ -80,44 +81,35 @@ nlohmann::json ClassJson(const ClassEvaluation& e, const Families& f, bool per_r
   return j;
 }
 
-// The sequences of the seqmap with their ground truth and results, and their frames in *frames.
-// nullopt after printing why (a missing result file is a warning: the sequence has no tracks).
-std::optional<std::vector<eval::SequenceData>> ReadSequences(const EvalArgs& args, int64_t* frames,
-                                                             std::ostream& err) {
+}  // namespace
+
+Result<EvalSequences> ReadEvalSequences(const std::string& labels, const std::string& results,
+                                        const std::string& seqmap_path, std::ostream& warnings) {
   namespace fs = std::filesystem;
-  Result<std::vector<dataset::SeqmapEntry>> seqmap = dataset::ReadSeqmap(args.seqmap);
-  if (!seqmap.ok()) {
-    err << "cdkf eval: " << seqmap.status().message() << "\n";
-    return std::nullopt;
-  }
-  std::vector<eval::SequenceData> sequences;
-  for (const dataset::SeqmapEntry& e : *seqmap) {
+  CDKF_ASSIGN_OR_RETURN(const std::vector<dataset::SeqmapEntry> seqmap,
+                        dataset::ReadSeqmap(seqmap_path));
+  EvalSequences out;
+  for (const dataset::SeqmapEntry& e : seqmap) {
     eval::SequenceData s;
     s.name = e.name;
     s.num_frames = e.num_frames();
-    *frames += s.num_frames;
-    const std::string label_path = (fs::path(args.labels) / (e.name + ".txt")).string();
-    auto gt = dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels);
-    if (!gt.ok()) {
-      err << "cdkf eval: " << gt.status().message() << "\n";
-      return std::nullopt;
-    }
-    const std::string result_path = (fs::path(args.results) / (e.name + ".txt")).string();
+    out.frames += s.num_frames;
+    const std::string label_path = (fs::path(labels) / (e.name + ".txt")).string();
+    CDKF_ASSIGN_OR_RETURN(
+        s.ground_truth, dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels));
+    const std::string result_path = (fs::path(results) / (e.name + ".txt")).string();
     if (!fs::exists(result_path)) {
-      err << "cdkf eval: warning: " << result_path << " is missing; sequence " << e.name
-          << " has no tracks\n";
+      warnings << "cdkf eval: warning: " << result_path << " is missing; sequence " << e.name
+               << " has no tracks\n";
     }
-    auto res = dataset::ReadTrackingFile(result_path, dataset::TrackingFileKind::kResults);
-    if (!res.ok()) {
-      err << "cdkf eval: " << res.status().message() << "\n";
-      return std::nullopt;
-    }
-    s.ground_truth = std::move(*gt);
-    s.results = std::move(*res);
-    sequences.push_back(std::move(s));
+    CDKF_ASSIGN_OR_RETURN(
+        s.results, dataset::ReadTrackingFile(result_path, dataset::TrackingFileKind::kResults));
+    out.sequences.push_back(std::move(s));
   }
-  return sequences;
+  return out;
 }
+
+namespace {
 
 // The classes: as asked, else each one a result box has (a tracker's output names its class),
 // car when none has.
@@ -192,8 +184,7 @@ struct Evaluated {
 
 // schema/json/eval.schema.json: what was evaluated at the top level, the metrics (of one class,
 // or the mean of several) under "metrics", each class's under classes.<class>.metrics.
-void PrintEvalJson(const EvalArgs& args, const Families& fam, const Evaluated& ev,
-                   std::ostream& out) {
+nlohmann::json EvalJson(const EvalArgs& args, const Families& fam, const Evaluated& ev) {
   std::vector<nlohmann::json> per_class;
   for (const ClassEvaluation& e : ev.by_class)
     per_class.push_back(ClassJson(e, fam, args.per_recall, args.per_recall));
@@ -212,7 +203,7 @@ void PrintEvalJson(const EvalArgs& args, const Families& fam, const Evaluated& e
   j["metric_families"] = args.metrics;
   j["sequences"] = ev.sequences;
   j["frames"] = ev.frames;
-  out << j.dump() << "\n";
+  return j;
 }
 
 // The table every command prints (client/table.h): a row per class and, with several, their
@@ -364,54 +355,81 @@ void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
   cmd->callback([&args, &exit_code]() { exit_code = RunEval(args, std::cout, std::cerr); });
 }
 
-// Reads the sequences, evaluates each class with the metric families asked for, and prints the
-// metrics (table, CSV or JSON).
-int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
-  Result<Families> families = ParseFamilies(args.metrics);
-  if (!families.ok()) {
-    err << "cdkf eval: " << families.status().message() << "\n";
-    return 2;
-  }
-  const Families& fam = *families;
+namespace {
+
+// Evaluates each class of `in` with the metric families asked for (the options in *options).
+Result<Evaluated> EvaluateAll(const EvalArgs& args, const EvalSequences& in,
+                              eval::EvalOptions* options, Families* fam, std::ostream& warnings) {
+  CDKF_ASSIGN_OR_RETURN(*fam, ParseFamilies(args.metrics));
   Evaluated ev;
-  std::optional<std::vector<eval::SequenceData>> sequences = ReadSequences(args, &ev.frames, err);
-  if (!sequences) return 2;
-  ev.sequences = sequences->size();
-  eval::EvalOptions options;
+  ev.sequences = in.sequences.size();
+  ev.frames = in.frames;
   Result<eval::Protocol> protocol = eval::ParseProtocol(args.protocol);
-  if (!protocol.ok()) {
-    err << "cdkf eval: --protocol: " << protocol.status().message() << "\n";
-    return 2;
+  if (!protocol.ok()) return Status::InvalidArgument("--protocol: " + protocol.status().message());
+  options->protocol = *protocol;
+  if (!(args.iou > 0 && args.iou <= 1)) {  // CLI11 checks the option; a caller of the library not
+    return Status::InvalidArgument("--iou: " + std::to_string(args.iou) +
+                                   " is not in (0, 1] (a 3D IoU threshold)");
   }
-  options.protocol = *protocol;
-  options.min_iou = args.iou;
-  if (args.fixed) options.Fixed();
-  const std::vector<std::string> classes = ClassesToEvaluate(args, *sequences);
+  options->min_iou = args.iou;
+  if (args.fixed) options->Fixed();
+  for (const std::string& c : args.classes) {
+    if (c != "car" && c != "pedestrian" && c != "cyclist") {
+      return Status::InvalidArgument("--class: unknown class '" + c +
+                                     "' (expected car, pedestrian or cyclist)");
+    }
+  }
+  const std::vector<std::string> classes = ClassesToEvaluate(args, in.sequences);
   for (const std::string& c : classes) {
     if (std::find_if(ev.by_class.begin(), ev.by_class.end(),
                      [&](const ClassEvaluation& e) { return e.name == c; }) != ev.by_class.end()) {
       continue;  // asked twice
     }
-    Result<std::optional<ClassEvaluation>> e = EvaluateClass(*sequences, options, fam, c, err);
-    if (!e.ok()) {
-      err << "cdkf eval: " << e.status().message() << "\n";
-      return 2;
-    }
-    if (*e) ev.by_class.push_back(std::move(**e));
+    CDKF_ASSIGN_OR_RETURN(std::optional<ClassEvaluation> e,
+                          EvaluateClass(in.sequences, *options, *fam, c, warnings));
+    if (e) ev.by_class.push_back(std::move(*e));
   }
   if (ev.by_class.empty()) {
     std::string asked;
     for (const std::string& c : classes) asked += (asked.empty() ? "" : ", ") + c;
-    err << "cdkf eval: nothing to evaluate: the labels have no ground-truth box of class " << asked
-        << " (--class picks the classes)\n";
-    return 2;
+    return Status::InvalidArgument(
+        "nothing to evaluate: the labels have no ground-truth box of class " + asked +
+        " (--class picks the classes)");
   }
   for (const ClassEvaluation& e : ev.by_class)
     ev.class_list += (ev.class_list.empty() ? "" : ",") + e.name;
+  return ev;
+}
+
+}  // namespace
+
+Result<nlohmann::json> EvaluationDocument(const EvalArgs& args, const EvalSequences& in,
+                                          std::ostream& warnings) {
+  eval::EvalOptions options;
+  Families fam;
+  CDKF_ASSIGN_OR_RETURN(const Evaluated ev, EvaluateAll(args, in, &options, &fam, warnings));
+  return EvalJson(args, fam, ev);
+}
+
+// Reads the sequences, evaluates each class with the metric families asked for, and prints the
+// metrics (table, CSV or JSON).
+int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
+  Result<EvalSequences> in = ReadEvalSequences(args.labels, args.results, args.seqmap, err);
+  if (!in.ok()) {
+    err << "cdkf eval: " << in.status().message() << "\n";
+    return 2;
+  }
+  eval::EvalOptions options;
+  Families fam;
+  Result<Evaluated> ev = EvaluateAll(args, *in, &options, &fam, err);
+  if (!ev.ok()) {
+    err << "cdkf eval: " << ev.status().message() << "\n";
+    return 2;
+  }
   if (args.json) {
-    PrintEvalJson(args, fam, ev, out);
+    out << EvalJson(args, fam, *ev).dump() << "\n";
   } else {
-    PrintEvalTable(args, fam, options, ev, out);
+    PrintEvalTable(args, fam, options, *ev, out);
   }
   return 0;
 }

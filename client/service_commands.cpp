@@ -101,8 +101,8 @@ namespace {
 
 // What a submit streams, read and checked before anything is sent.
 struct Submission {
-  std::vector<AgentInput> agents;
-  std::string config_text;  // --config's file, "" without one
+  std::vector<protocol::AgentSource> agents;  // as the run records them
+  std::string config_text;                    // --config's file, "" without one
   std::map<std::string, std::string> tags;
   std::vector<transport::Frame> frames;  // the whole data set, in order
 };
@@ -144,6 +144,24 @@ void WarnSequencesWithoutDetections(const std::vector<transport::Frame>& frames,
   }
 }
 
+// Reads what a submit sends besides its frames (the configuration, the tags) and checks the
+// options: bad input is reported before anything is sent. The message of what is wrong, or "".
+std::string ReadSubmitOptions(const ServiceArgs& a, Submission* s) {
+  if (!a.config.empty()) {
+    auto lines = dataset::ReadLines(a.config);
+    if (!lines.ok()) return lines.status().message();
+    for (const auto& l : *lines) s->config_text += l + "\n";
+  }
+  if (a.resume_run == 0 && a.name.empty()) {
+    return "--name is required (or --resume RUN to continue a run)";
+  }
+  Result<std::map<std::string, std::string>> tags = ParseTagAssignments(a.tags);
+  if (!tags.ok()) return tags.status().message();
+  s->tags = std::move(*tags);
+  if (Status note = storage::ValidateNote(a.note, "--note"); !note.ok()) return note.message();
+  return ResumeOptionsError(a);
+}
+
 // Reads everything a submit sends (the agents, the configuration, the frames) and checks the
 // options first: bad input is reported before anything is sent. nullopt after printing why.
 std::optional<Submission> ReadSubmission(const ServiceArgs& a, std::ostream& err) {
@@ -154,26 +172,12 @@ std::optional<Submission> ReadSubmission(const ServiceArgs& a, std::ostream& err
   Submission s;
   Result<std::vector<AgentInput>> agents = ParseAgents(a.det);
   if (!agents.ok()) return fail(agents.status().message());
-  s.agents = std::move(*agents);
+  s.agents = AgentSources(*agents);
   std::vector<protocol::WireAgent> wire_agents;
-  for (const AgentInput& ag : s.agents) wire_agents.push_back({ag.name, ag.dir});
+  for (const AgentInput& ag : *agents) wire_agents.push_back({ag.name, ag.dir});
   auto seqmap = dataset::ReadSeqmap(a.seqmap);
   if (!seqmap.ok()) return fail(seqmap.status().message());
-  if (!a.config.empty()) {
-    auto lines = dataset::ReadLines(a.config);
-    if (!lines.ok()) return fail(lines.status().message());
-    for (const auto& l : *lines) s.config_text += l + "\n";
-  }
-  if (a.resume_run == 0 && a.name.empty()) {
-    return fail("--name is required (or --resume RUN to continue a run)");
-  }
-  Result<std::map<std::string, std::string>> tags = ParseTagAssignments(a.tags);
-  if (!tags.ok()) return fail(tags.status().message());
-  s.tags = std::move(*tags);
-  if (Status note = storage::ValidateNote(a.note, "--note"); !note.ok()) {
-    return fail(note.message());
-  }
-  if (std::string why = ResumeOptionsError(a); !why.empty()) return fail(why);
+  if (std::string why = ReadSubmitOptions(a, &s); !why.empty()) return fail(why);
   Result<std::vector<transport::Frame>> frames =
       protocol::BuildWireFrames(wire_agents, *seqmap, a.labels);
   if (!frames.ok()) return fail(frames.status().message());
@@ -241,7 +245,7 @@ std::optional<RunStart> BeginSubmittedRun(Session& session, const ServiceArgs& a
   begin.note = a.note;
   begin.client_version = kBuild;
   begin.source_commit = SourceCommit();
-  begin.agents = AgentSources(s.agents);
+  begin.agents = s.agents;
   Result<protocol::BeginRunReply> begun = BeginRunOnce(session, begin);
   if (!begun.ok()) {
     *code = Fail(err, "submit", begun.status());
@@ -502,19 +506,19 @@ void PrintSubmitted(Session& session, const ServiceArgs& a, int64_t run, int64_t
 
 }  // namespace
 
-// Reads the inputs, begins the run (or resumes --resume), streams its frames with failover,
-// ends it and prints its evaluation.
-int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
-  std::optional<Submission> submission = ReadSubmission(a, err);
-  if (!submission) return kExitUsage;
+namespace {
+
+// Begins the run of `submission` (or resumes --resume), streams its frames with failover, ends it
+// and prints its evaluation.
+int SubmitRun(const ServiceArgs& a, Submission submission, std::ostream& out, std::ostream& err) {
   int code = 0;
   std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
   if (!session) return code;
   const std::optional<RunStart> start =
-      a.resume_run != 0 ? ResumeSubmittedRun(*session, a, submission->frames, err, &code)
-                        : BeginSubmittedRun(*session, a, *submission, err, &code);
+      a.resume_run != 0 ? ResumeSubmittedRun(*session, a, submission.frames, err, &code)
+                        : BeginSubmittedRun(*session, a, submission, err, &code);
   if (!start) return code;
-  RunStream stream(*session, a, *start, std::move(submission->frames), err);
+  RunStream stream(*session, a, *start, std::move(submission.frames), err);
   InterruptGuard interrupt(*session);
   const Status streamed = stream.StreamAll(*start);
   interrupt.Release();
@@ -533,6 +537,31 @@ int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   // forgets it).
   PrintSubmitted(*session, a, start->run, stream.acked(), *ended, out);
   return kExitOk;
+}
+
+}  // namespace
+
+// Reads the inputs and submits them.
+int RunSubmit(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
+  std::optional<Submission> submission = ReadSubmission(a, err);
+  if (!submission) return kExitUsage;
+  return SubmitRun(a, std::move(*submission), out, err);
+}
+
+int RunSubmitData(const ServiceArgs& a, SubmitData data, std::ostream& out, std::ostream& err) {
+  Submission s;
+  if (std::string why = ReadSubmitOptions(a, &s); !why.empty()) {
+    err << "cdkf submit: " << why << "\n";
+    return kExitUsage;
+  }
+  if (data.agents.empty()) {
+    err << "cdkf submit: no agents: the ego's detections at least are needed\n";
+    return kExitUsage;
+  }
+  s.agents = std::move(data.agents);
+  s.frames = std::move(data.frames);
+  WarnSequencesWithoutDetections(s.frames, err);
+  return SubmitRun(a, std::move(s), out, err);
 }
 
 int RunAbort(const ServiceArgs& a, std::ostream& out, std::ostream& err) {

@@ -11,6 +11,7 @@
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "cdkf/transport/dds.h"
 #include "commands.h"
+#include "offline.h"
 #include "progress.h"
 
 namespace cdkf::client {
@@ -110,27 +111,12 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   for (const AgentInput& a : agents) dirs.push_back(a.dir);
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
-    CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
-    // The server's per-frame limit, so that a frame is refused alike offline and online.
-    size_t total = 0;
-    for (int f = 0; f < e.num_frames(); ++f) {
-      size_t boxes = 0;
-      for (const auto& agent : frames) boxes += agent[f].size();
-      total += boxes;
-      if (static_cast<int64_t>(boxes) > max_boxes) {
-        return Status::InvalidArgument("sequence " + e.name + " frame " +
-                                       std::to_string(e.first + f) + ": " + std::to_string(boxes) +
-                                       " detections, the limit is " + std::to_string(max_boxes) +
-                                       " (--max-boxes)");
-      }
-    }
-    if (total == 0) {
-      err << "cdkf track: warning: sequence " << e.name << " has no detections in any --det "
-          << "folder (is the folder or the seqmap right?)\n";
-    }
+    CDKF_ASSIGN_OR_RETURN(const tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
     StageTexts stages;
-    const auto outputs = tracker::TrackSequence(
-        params, frames, &next_id, stages_dir.empty() ? nullptr : StageWriter(e.first, &stages));
+    CDKF_ASSIGN_OR_RETURN(
+        const auto outputs,
+        TrackOfflineSequence(params, frames, e, max_boxes, &next_id, err,
+                             stages_dir.empty() ? nullptr : StageWriter(e.first, &stages)));
     std::string text;
     for (size_t f = 0; f < outputs.size(); ++f) {
       for (const tracker::TrackOutput& t : outputs[f]) {
@@ -153,6 +139,30 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
 }
 
 }  // namespace
+
+Result<std::vector<std::vector<tracker::TrackOutput>>> TrackOfflineSequence(
+    const tracker::CdkfParams& params, const tracker::AgentFrames& frames,
+    const dataset::SeqmapEntry& e, int max_boxes, int* next_id, std::ostream& warnings,
+    const tracker::StepObserver& observe) {
+  // The server's per-frame limit, so that a frame is refused alike offline and online.
+  size_t total = 0;
+  for (int f = 0; f < e.num_frames(); ++f) {
+    size_t boxes = 0;
+    for (const auto& agent : frames) boxes += agent[f].size();
+    total += boxes;
+    if (static_cast<int64_t>(boxes) > max_boxes) {
+      return Status::InvalidArgument("sequence " + e.name + " frame " +
+                                     std::to_string(e.first + f) + ": " + std::to_string(boxes) +
+                                     " detections, the limit is " + std::to_string(max_boxes) +
+                                     " (--max-boxes)");
+    }
+  }
+  if (total == 0) {
+    warnings << "cdkf track: warning: sequence " << e.name << " has no detections in any --det "
+             << "folder (is the folder or the seqmap right?)\n";
+  }
+  return tracker::TrackSequence(params, frames, next_id, observe);
+}
 
 std::string PresetHelp() {
   std::string names;

@@ -32,6 +32,8 @@ COPY transport transport
 COPY protocol protocol
 COPY server server
 COPY client client
+# The Python package (python/) is not built here: pybind11 is not among the build stage's packages.
+COPY python python
 COPY training training
 COPY schema schema
 COPY configs configs

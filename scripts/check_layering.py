@@ -34,6 +34,7 @@ LIBRARIES = {
     "benchmark": "GoogleBenchmark",
     "gtest": "GoogleTest",
     "gmock": "GoogleTest",
+    "pybind11": "pybind11",
 }
 # Standard headers that do I/O or read the clock: kept out of core (STYLE.md: time enters as
 # data; no files, clocks or logging).

@@ -44,6 +44,9 @@ if [ "$MODE" = all ]; then
     chromium fonts-dejavu-core  # cdkf report's pages rendered and measured (tests/client/report_browser_test.cpp)
     python3-jsonschema  # every command's --json checked against schema/json/ (json_schema_test)
     clang-format  # CI checks that every C++ file is formatted (scripts/check-format.sh)
+    # The Python package cdkf (python/): pybind11 and Debian's interpreter, numpy; pytest runs
+    # its tests, matplotlib its example.
+    pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
     docker.io debootstrap  # the image built and run for real (tests/docker/docker_image_test.sh)
   )
   # clang with libFuzzer, ASan and UBSan builds the fuzz targets (scripts/fuzz.sh); CDKF_NO_FUZZ=1

@@ -89,3 +89,17 @@ if(EXISTS /usr/bin/python3)
 else()
   message(STATUS "/usr/bin/python3 not found: the include map test (ARCHITECTURE.md) is not run")
 endif()
+
+# The Python package (python/): each tests/python/test_*.py file is one ctest entry run by pytest
+# with Debian's interpreter, the package imported from build/python.
+if(TARGET _cdkf)
+  file(GLOB cdkf_python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(test_file ${cdkf_python_tests})
+    get_filename_component(test_name ${test_file} NAME_WE)
+    add_test(NAME Python.${test_name}
+             COMMAND ${CDKF_PYTHON} -m pytest -q -rs -p no:cacheprovider ${test_file}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(Python.${test_name} PROPERTIES LABELS python TIMEOUT 900 ENVIRONMENT
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;CDKF_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};CDKF_SAMPLE_DIR=${PROJECT_SOURCE_DIR}/data/sample;CDKF_BUILD_DIR=${CMAKE_BINARY_DIR};MPLBACKEND=Agg")
+  endforeach()
+endif()

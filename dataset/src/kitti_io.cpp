@@ -86,11 +86,16 @@ Result<int> ParseFrame(std::string_view text, const LineRef& where) {
 }  // namespace
 
 Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path) {
-  CDKF_ASSIGN_OR_RETURN(std::vector<std::string> lines, ReadLines(path));
+  CDKF_ASSIGN_OR_RETURN(const std::vector<std::string> lines, ReadLines(path));
+  return ParseSeqmap(lines, path);
+}
+
+Result<std::vector<SeqmapEntry>> ParseSeqmap(const std::vector<std::string>& lines,
+                                             const std::string& path) {
   std::vector<SeqmapEntry> out;
   std::map<std::string, int> seen;
   for (size_t i = 0; i < lines.size(); ++i) {
-    const std::string& line = (lines)[i];
+    const std::string& line = lines[i];
     if (SkipLine(line)) continue;
     const LineRef where{path, static_cast<int>(i + 1)};
     const auto f = SplitFields(line, ' ');
@@ -144,11 +149,16 @@ Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
     if (lines.status().code() == Status::Code::kNotFound) return std::vector<DetectionRow>{};
     return lines.status();
   }
+  return ParseDetections(*lines, path);
+}
+
+Result<std::vector<DetectionRow>> ParseDetections(const std::vector<std::string>& lines,
+                                                  const std::string& path) {
   static const char* kFields[15] = {"frame", "type", "x1", "y1", "x2", "y2", "score", "h",
                                     "w",     "l",    "x",  "y",  "z",  "ry", "alpha"};
   std::vector<DetectionRow> out;
-  for (size_t i = 0; i < lines->size(); ++i) {
-    const std::string& line = (*lines)[i];
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string& line = lines[i];
     if (SkipLine(line)) continue;
     const LineRef where{path, static_cast<int>(i + 1)};
     const auto f = SplitFields(Trim(line), ',');
@@ -221,21 +231,27 @@ Result<tracker::AgentFrames> ReadAgentFrames(const std::vector<std::string>& age
 
 Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
                                                            TrackingFileKind kind) {
-  const bool results = kind == TrackingFileKind::kResults;
   Result<std::vector<std::string>> lines = ReadLines(path);
   if (!lines.ok()) {
-    if (results && lines.status().code() == Status::Code::kNotFound) {
+    if (kind == TrackingFileKind::kResults && lines.status().code() == Status::Code::kNotFound) {
       return std::vector<eval::TrackingObject>{};
     }
     return lines.status();
   }
+  return ParseTrackingLines(*lines, path, kind);
+}
+
+Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<std::string>& lines,
+                                                             const std::string& path,
+                                                             TrackingFileKind kind) {
+  const bool results = kind == TrackingFileKind::kResults;
   static const char* kFields[18] = {"frame", "track_id", "type", "truncated", "occluded", "alpha",
                                     "x1",    "y1",       "x2",   "y2",        "h",        "w",
                                     "l",     "x",        "y",    "z",         "ry",       "score"};
   std::vector<eval::TrackingObject> out;
   std::map<std::pair<int, int>, int> first_line;  // (frame, id) -> line, results only
-  for (size_t i = 0; i < lines->size(); ++i) {
-    const std::string& line = (*lines)[i];
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string& line = lines[i];
     if (SkipLine(line)) continue;
     const LineRef where{path, static_cast<int>(i + 1)};
     const auto f = SplitFields(line, ' ');
@@ -316,6 +332,63 @@ std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
   std::string out(static_cast<size_t>(n) + 1, '\0');
   print(out.data(), out.size());
   out.resize(static_cast<size_t>(n));
+  return out;
+}
+
+namespace {
+
+// The shortest text that reads back as `v` (std::to_chars; "inf" / "nan" for what is not finite,
+// which the readers refuse).
+std::string Shortest(double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), v);
+  return ec == std::errc() ? std::string(buf, end) : std::string("nan");
+}
+
+// KITTI's spelling of a lower-cased type.
+std::string KittiTypeName(const std::string& type) {
+  static const std::map<std::string, std::string> kNames = {
+      {"car", "Car"},           {"van", "Van"},
+      {"truck", "Truck"},       {"pedestrian", "Pedestrian"},
+      {"cyclist", "Cyclist"},   {"person_sitting", "Person_sitting"},
+      {"tram", "Tram"},         {"misc", "Misc"},
+      {"dontcare", "DontCare"},
+  };
+  const auto it = kNames.find(type);
+  return it != kNames.end() ? it->second : type;
+}
+
+}  // namespace
+
+std::string FormatDetectionLine(int frame, const tracker::Detection& d) {
+  std::string line = std::to_string(frame) + "," + std::to_string(d.type);
+  for (double v : {d.x1, d.y1, d.x2, d.y2, d.score, d.box.h, d.box.w, d.box.l, d.box.x, d.box.y,
+                   d.box.z, d.box.yaw, d.alpha}) {
+    line += ",";
+    line += Shortest(v);
+  }
+  line += "\n";
+  return line;
+}
+
+std::string FormatTrackingLine(const eval::TrackingObject& o, TrackingFileKind kind) {
+  const std::string type = KittiTypeName(o.type);
+  const Box3D& b = o.box;
+  auto print = [&](char* buf, size_t size) {
+    return std::snprintf(buf, size, "%d %d %s %d %d %f %f %f %f %f %f %f %f %f %f %f %f", o.frame,
+                         o.track_id, type.c_str(), o.truncation, o.occlusion, o.alpha, o.x1, o.y1,
+                         o.x2, o.y2, b.h, b.w, b.l, b.x, b.y, b.z, b.yaw);
+  };
+  const int n = print(nullptr, 0);
+  std::string out(static_cast<size_t>(n) + 1, '\0');
+  print(out.data(), out.size());
+  out.resize(static_cast<size_t>(n));
+  if (kind == TrackingFileKind::kResults) {
+    char score[64];
+    std::snprintf(score, sizeof(score), " %f", o.score);
+    out += score;
+  }
+  out += "\n";
   return out;
 }
 

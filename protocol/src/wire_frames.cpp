@@ -6,40 +6,52 @@
 
 namespace cdkf::protocol {
 
+void AppendWireFrames(const std::vector<std::string>& agent_names, const dataset::SeqmapEntry& e,
+                      const tracker::AgentFrames& frames,
+                      const std::vector<eval::TrackingObject>* labels,
+                      std::vector<transport::Frame>* out) {
+  std::vector<std::vector<const eval::TrackingObject*>> gt(e.num_frames());
+  if (labels != nullptr) {
+    for (const auto& o : *labels)
+      if (o.frame >= e.first && o.frame <= e.last) gt[o.frame - e.first].push_back(&o);
+  }
+  for (int f = 0; f < e.num_frames(); ++f) {
+    transport::Frame fr;
+    fr.sequence = e.name;
+    fr.frame = e.first + f;
+    fr.timestamp = 0.1 * fr.frame;
+    for (size_t ag = 0; ag < agent_names.size(); ++ag) {
+      transport::AgentFrame af;
+      af.agent = agent_names[ag];
+      af.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0,
+                        0, 0, 1, 0, 0, 0, 0, 1};  // already in the ego frame
+      for (const auto& d : frames[ag][f]) af.detections.push_back({d.box, d.score, d.type});
+      fr.agents.push_back(std::move(af));
+    }
+    fr.has_ground_truth = labels != nullptr;
+    for (const eval::TrackingObject* o : gt[f])
+      if (o->type != "dontcare") fr.ground_truth.push_back({o->box, o->track_id, o->type});
+    out->push_back(std::move(fr));
+  }
+}
+
 Result<std::vector<transport::Frame>> BuildWireFrames(
     const std::vector<WireAgent>& agents, const std::vector<dataset::SeqmapEntry>& seqmap,
     const std::string& labels_dir) {
-  std::vector<std::string> dirs;
-  for (const WireAgent& a : agents) dirs.push_back(a.dir);
+  std::vector<std::string> dirs, names;
+  for (const WireAgent& a : agents) {
+    dirs.push_back(a.dir);
+    names.push_back(a.name);
+  }
   std::vector<transport::Frame> all_frames;
   for (const auto& e : seqmap) {
     CDKF_ASSIGN_OR_RETURN(const tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
-    std::vector<std::vector<eval::TrackingObject>> gt(e.num_frames());
+    std::vector<eval::TrackingObject> labels;
     if (!labels_dir.empty()) {
-      CDKF_ASSIGN_OR_RETURN(const auto labels,
-                            dataset::ReadTrackingFile(labels_dir + "/" + e.name + ".txt",
-                                                      dataset::TrackingFileKind::kLabels));
-      for (const auto& o : labels)
-        if (o.frame >= e.first && o.frame <= e.last) gt[o.frame - e.first].push_back(o);
+      CDKF_ASSIGN_OR_RETURN(labels, dataset::ReadTrackingFile(labels_dir + "/" + e.name + ".txt",
+                                                              dataset::TrackingFileKind::kLabels));
     }
-    for (int f = 0; f < e.num_frames(); ++f) {
-      transport::Frame fr;
-      fr.sequence = e.name;
-      fr.frame = e.first + f;
-      fr.timestamp = 0.1 * fr.frame;
-      for (size_t ag = 0; ag < agents.size(); ++ag) {
-        transport::AgentFrame af;
-        af.agent = agents[ag].name;
-        af.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0,
-                          0, 0, 1, 0, 0, 0, 0, 1};  // already in the ego frame
-        for (const auto& d : frames[ag][f]) af.detections.push_back({d.box, d.score, d.type});
-        fr.agents.push_back(std::move(af));
-      }
-      fr.has_ground_truth = !labels_dir.empty();
-      for (const auto& o : gt[f])
-        if (o.type != "dontcare") fr.ground_truth.push_back({o.box, o.track_id, o.type});
-      all_frames.push_back(std::move(fr));
-    }
+    AppendWireFrames(names, e, frames, labels_dir.empty() ? nullptr : &labels, &all_frames);
   }
   return all_frames;
 }

@@ -1029,3 +1029,92 @@ TEST(ToResultObjectTest, CarriesTheValuesPrintfAndStrtodGive) {
 
 }  // namespace
 }  // namespace cdkf::dataset
+
+namespace cdkf::dataset {
+namespace {
+
+// =============================================================================================
+// The parsers over lines (the Python module's arrays) and the writers of whole objects
+
+TEST(ParseLinesTest, ParsersOverLinesAreTheReadersOfTheirFile) {
+  TempDir dir;
+  const std::vector<std::string> det = {"0,2,0,0,0,0,0.9,1.5,1.8,4.2,1,-1,3,0.1,0",
+                                        "# a comment", "1,1,1,2,3,4,0.5,1.7,0.6,0.8,-2,-1,9,3,0.2"};
+  const std::string path = dir.path() + "/0000.txt";
+  WriteRaw(path, Join(det, '\n') + "\n");
+  Result<std::vector<DetectionRow>> read = ReadDetections(path);
+  Result<std::vector<DetectionRow>> parsed = ParseDetections(det, path);
+  ASSERT_TRUE(read.ok() && parsed.ok());
+  ASSERT_EQ(read->size(), 2u);
+  for (size_t i = 0; i < read->size(); ++i) {
+    EXPECT_EQ((*read)[i].frame, (*parsed)[i].frame);
+    EXPECT_EQ((*read)[i].detection.box, (*parsed)[i].detection.box);
+  }
+  ExpectLineError(ParseDetections({"0,2,0,0,0,0,0.9,1.5,x,4.2,1,-1,3,0.1,0"}, "arr").status(),
+                  "arr", 1, "w");
+  ExpectLineError(ParseTrackingLines({"0 1 Car 0 0 0 0 0 0 0 1.5 1.8 4.2 1 -1 3"}, "labels['7']",
+                                     TrackingFileKind::kResults)
+                      .status(),
+                  "labels['7']", 1, "");
+  Result<std::vector<SeqmapEntry>> seqmap = ParseSeqmap({"0007 empty 000002 000009"}, "seqmap");
+  ASSERT_TRUE(seqmap.ok());
+  EXPECT_EQ((*seqmap)[0].name, "0007");
+  EXPECT_EQ((*seqmap)[0].num_frames(), 8);
+  EXPECT_FALSE(ParseSeqmap({"0007 empty 9 2"}, "seqmap").ok());
+}
+
+TEST(FormatLinesTest, ADetectionLineReadsBackAsTheSameDoubles) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-50, 50), size(0.1, 9);
+  for (int i = 0; i < 200; ++i) {
+    tracker::Detection d;
+    d.box = {u(rng), u(rng), u(rng), size(rng), size(rng), size(rng), u(rng) / 20};
+    d.score = size(rng) / 9;
+    d.type = 1 + i % 3;
+    d.x1 = u(rng);
+    d.alpha = u(rng) / 20;
+    const std::string line = FormatDetectionLine(i, d);
+    ASSERT_EQ(line.back(), '\n');
+    Result<std::vector<DetectionRow>> back = ParseDetections({line.substr(0, line.size() - 1)}, "l");
+    ASSERT_TRUE(back.ok()) << back.status().ToString();
+    EXPECT_EQ((*back)[0].frame, i);
+    EXPECT_EQ((*back)[0].detection.box, d.box);
+    EXPECT_EQ((*back)[0].detection.score, d.score);
+    EXPECT_EQ((*back)[0].detection.x1, d.x1);
+    EXPECT_EQ((*back)[0].detection.alpha, d.alpha);
+    EXPECT_EQ((*back)[0].detection.type, d.type);
+  }
+}
+
+TEST(FormatLinesTest, ATrackingLineOfACarTrackIsCdkfTracksResultLine) {
+  tracker::TrackOutput t;
+  t.id = 12;
+  t.box = {1.25, -1.5, 20.125, 4.5, 1.9, 1.6, 0.3};
+  t.info.score = 0.875;
+  t.info.alpha = 0.1;
+  eval::TrackingObject o;
+  o.frame = 7;
+  o.track_id = 12;
+  o.type = "car";
+  o.truncation = 0;
+  o.occlusion = 0;
+  o.alpha = 0.1;
+  o.x1 = o.y1 = o.x2 = o.y2 = 0;
+  o.box = t.box;
+  o.score = 0.875;
+  EXPECT_EQ(FormatTrackingLine(o, TrackingFileKind::kResults), FormatResultLine(7, t));
+  o.type = "dontcare";
+  o.track_id = -1;
+  const std::string label = FormatTrackingLine(o, TrackingFileKind::kLabels);
+  EXPECT_EQ(label.substr(0, 14), "7 -1 DontCare ");
+  Result<std::vector<eval::TrackingObject>> back =
+      ParseTrackingLines({label.substr(0, label.size() - 1)}, "l", TrackingFileKind::kLabels);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ((*back)[0].type, "dontcare");
+  o.type = "person_sitting";
+  EXPECT_NE(FormatTrackingLine(o, TrackingFileKind::kLabels).find(" Person_sitting "),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace cdkf::dataset

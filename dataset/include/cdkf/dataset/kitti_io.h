@@ -34,6 +34,11 @@ struct SeqmapEntry {
 
 Result<std::vector<SeqmapEntry>> ReadSeqmap(const std::string& path);
 
+// The readers' parsers over lines already read (the Python module's arrays, as text): the same
+// checks and errors, which name `path` and the line number (from 1).
+Result<std::vector<SeqmapEntry>> ParseSeqmap(const std::vector<std::string>& lines,
+                                             const std::string& path);
+
 struct DetectionRow {
   int frame = 0;
   tracker::Detection detection;
@@ -41,6 +46,8 @@ struct DetectionRow {
 
 // Reads an AB3DMOT detection file; a missing file yields no rows.
 Result<std::vector<DetectionRow>> ReadDetections(const std::string& path);
+Result<std::vector<DetectionRow>> ParseDetections(const std::vector<std::string>& lines,
+                                                  const std::string& path);
 
 // Groups rows by frame: element f holds the detections of frame first + f, in file order.
 // Rows outside [first, last] are returned as an error naming the frame.
@@ -59,10 +66,21 @@ enum class TrackingFileKind { kLabels, kResults };
 // lines.
 Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
                                                            TrackingFileKind kind);
+Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<std::string>& lines,
+                                                             const std::string& path,
+                                                             TrackingFileKind kind);
 
 // KITTI class name of an AB3DMOT detection type id ("Car" for 2), or "" when unknown.
 std::string TypeName(int type);
 
+// One detection line in AB3DMOT's format (frame,type,x1,y1,x2,y2,score,h,w,l,x,y,z,ry,alpha,
+// newline included), each number in the shortest form that reads back as the same double.
+std::string FormatDetectionLine(int frame, const tracker::Detection& detection);
+// One KITTI tracking line of `object`: a label line (17 fields) or, for kResults, a result line
+// (18, with the score), numbers with %f as cdkf track writes them; the type in KITTI's spelling
+// ("car" -> "Car", "dontcare" -> "DontCare", "person_sitting" -> "Person_sitting"), any other as
+// given. For a car track this is FormatResultLine's line.
+std::string FormatTrackingLine(const eval::TrackingObject& object, TrackingFileKind kind);
 // One result line in AB3DMOT's eval-file format ('%d %d %s 0 0 %f ... %f', newline included).
 std::string FormatResultLine(int frame, const tracker::TrackOutput& track);
 

@@ -30,6 +30,14 @@ Result<std::vector<transport::Frame>> BuildWireFrames(
     const std::vector<WireAgent>& agents, const std::vector<dataset::SeqmapEntry>& seqmap,
     const std::string& labels_dir);
 
+// The frames of one seqmap entry as BuildWireFrames makes them, from detections already read
+// (frames[a][f]: agent a's boxes of frame entry.first + f, in the ego frame) and, where known, the
+// entry's ground truth (`labels`, a label file's objects; nullptr: none), appended to *out.
+void AppendWireFrames(const std::vector<std::string>& agent_names,
+                      const dataset::SeqmapEntry& entry, const tracker::AgentFrames& frames,
+                      const std::vector<eval::TrackingObject>* labels,
+                      std::vector<transport::Frame>* out);
+
 // `frames` cut into batches of `batch_frames` frames (the last one may be shorter), numbered
 // first_batch, first_batch + 1, ... and addressed to `run_id`.
 // REQUIRES: batch_frames >= 1.

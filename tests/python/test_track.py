@@ -1,0 +1,125 @@
+"""cdkf.track and cdkf.Tracker give what cdkf track writes, bit for bit."""
+import os
+import threading
+
+import numpy as np
+import pytest
+
+import cdkf
+from conftest import cli
+
+
+def cli_track(sample, out, *extra):
+    cli("track", "--det", f"ego={sample['ego']}", "--det", f"1={sample['1']}", "--seqmap",
+        sample["seqmap"], "--out", out, *extra)
+
+
+def read(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+@pytest.mark.parametrize("preset", ["cdkf", "cdkf-paper", "ab3dmot"])
+def test_track_writes_the_files_of_cdkf_track(sample, tmp_path, preset):
+    cli_track(sample, tmp_path / "cli", "--preset", preset)
+    tracks = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, sample["seqmap"], preset=preset,
+                        out=tmp_path / "py")
+    for seq in ("0000", "0001", "0002"):
+        expected = read(tmp_path / "cli" / f"{seq}.txt")
+        assert read(tmp_path / "py" / f"{seq}.txt") == expected, seq
+        cdkf.write_results(tmp_path / f"{seq}.txt", tracks[seq])  # the arrays, written
+        assert read(tmp_path / f"{seq}.txt") == expected, seq
+        assert len(tracks[seq]) == expected.count(b"\n")
+
+
+def test_arrays_track_as_their_files(sample, tmp_path):
+    from_folders = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, sample["seqmap"])
+    arrays = {agent: cdkf.read_sequences(sample[agent], sample["seqmap"]) for agent in ("ego", "1")}
+    from_arrays = cdkf.track(arrays, [tuple(e) for e in cdkf.read_seqmap(sample["seqmap"])])
+    for seq, t in from_folders.items():
+        assert from_arrays[seq].tobytes() == t.tobytes(), seq
+
+
+def test_a_config_dict_is_the_preset_it_spells(sample):
+    config = cdkf.config("cdkf-paper")
+    assert config == cdkf.config(config=config)
+    a = cdkf.track({"ego": sample["ego"]}, sample["seqmap"], preset="cdkf-paper")
+    b = cdkf.track({"ego": sample["ego"]}, sample["seqmap"], config=config)
+    assert all(a[s].tobytes() == b[s].tobytes() for s in a)
+
+
+def test_the_streaming_tracker_is_cdkf_track(sample, tmp_path):
+    cli_track(sample, tmp_path / "cli")
+    seqmap = cdkf.read_seqmap(sample["seqmap"])
+    ego = cdkf.read_sequences(sample["ego"], seqmap)
+    agent = cdkf.read_sequences(sample["1"], seqmap)
+    first_id = 1
+    for e in seqmap:  # cdkf track's ids continue across sequences
+        tracker = cdkf.Tracker(preset="cdkf", first_id=first_id)
+        rows = []
+        for f in range(e.first, e.last + 1):
+            frame = {"ego": ego[e.name][ego[e.name]["frame"] == f],
+                     "1": (agent[e.name][agent[e.name]["frame"] == f], None)}
+            rows.append(tracker.step(frame, frame_number=f))
+        first_id = tracker.next_id
+        cdkf.write_results(tmp_path / f"{e.name}.txt", np.concatenate(rows))
+        assert read(tmp_path / f"{e.name}.txt") == read(tmp_path / "cli" / f"{e.name}.txt")
+
+
+def test_poses_move_an_agents_boxes_into_the_ego_frame():
+    box = cdkf.make_detections(x=[10.0], y=0, z=[5.0], l=4, w=2, h=1.5, ry=0.0, score=0.9)
+    moved = box.copy()
+    moved["x"], moved["z"], moved["ry"] = -5.0 + 3.0, 10.0 + 1.0, np.pi / 2
+    a, b = cdkf.Tracker(preset="ab3dmot"), cdkf.Tracker(preset="ab3dmot")
+    for f in range(4):
+        ta = a.step([(box, (3.0, 1.0, np.pi / 2))], f)
+        tb = b.step([moved], f)
+    assert len(ta) == len(tb) == 1
+    for k in ("x", "z", "ry"):
+        assert ta[k][0] == pytest.approx(tb[k][0], abs=1e-9), k
+
+
+def test_bad_input_raises_with_cdkf_tracks_message(sample, tmp_path):
+    with pytest.raises(cdkf.InputError, match="is not a directory"):
+        cdkf.track({"ego": tmp_path / "nowhere"}, sample["seqmap"])
+    with pytest.raises(cdkf.InputError, match=r"detections\['ego'\]\['0000'\]:1: field 'l'"):
+        d = cdkf.make_detections(x=[1.0], y=0, z=0, l=[0.0], w=2, h=1.5, ry=0, score=0.9)
+        cdkf.track({"ego": {"0000": d}}, [("0000", 0, 3)])
+    with pytest.raises(cdkf.InputError, match="outside the seqmap range"):
+        d = cdkf.make_detections(x=[1.0], y=0, z=0, l=4, w=2, h=1.5, ry=0, score=0.9, frame=9)
+        cdkf.track({"ego": {"0000": d}}, [("0000", 0, 3)])
+    with pytest.raises(cdkf.InputError, match=r"the limit is 1 \(--max-boxes\)"):
+        cdkf.track({"ego": sample["ego"]}, sample["seqmap"], max_boxes=1)
+    with pytest.raises(cdkf.InputError, match="unknown preset|preset"):
+        cdkf.Tracker(preset="nonsense")
+    with pytest.raises(cdkf.InputError, match="config"):
+        cdkf.Tracker(config={"tracker": {"max_age": "many"}})
+    t = cdkf.Tracker()
+    t.step([cdkf.make_detections(x=[], y=[], z=[], l=[], w=[], h=[], ry=[], score=[])] * 2)
+    with pytest.raises(cdkf.InputError, match="agents"):
+        t.step([cdkf.make_detections(x=[], y=[], z=[], l=[], w=[], h=[], ry=[], score=[])])
+    with pytest.raises(cdkf.InputError, match="pose"):
+        cdkf.Tracker().step([(cdkf.make_detections(x=[1.0], y=0, z=0, l=4, w=2, h=1.5, ry=0,
+                                                   score=0.9), (0.0, float("nan"), 0.0))])
+
+
+def test_a_sequence_without_detections_warns_as_the_cli_does(tmp_path):
+    with pytest.warns(cdkf.CdkfWarning, match="sequence 0000 has no detections"):
+        out = cdkf.track({"ego": {}}, [("0000", 0, 2)])
+    assert len(out["0000"]) == 0
+
+
+def test_threads_track_at_once_and_get_the_same_tracks(sample):
+    expected = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, sample["seqmap"])
+    results = [None] * 4
+
+    def work(i):
+        results[i] = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, sample["seqmap"])
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for r in results:
+        assert all(r[s].tobytes() == expected[s].tobytes() for s in expected)
