@@ -22,6 +22,8 @@ sequence name ("0000") to array. Errors raise ``cdkf.Error`` subclasses with the
 prints; the CLI's warnings are ``cdkf.CdkfWarning``. C++ runs with the GIL released.
 """
 
+from __future__ import annotations
+
 import json
 import warnings as _warnings
 from typing import Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Union
@@ -265,7 +267,8 @@ def evaluate(results: Union[PathLike, Mapping[str, Any]], labels: Union[PathLike
     classes: among "car", "pedestrian", "cyclist" (default: each that has a result box).
     fixed: clear the sticky 'valid' flag and average raw scores in every pass (--fixed).
     metrics: families "ab3dmot", "hota", "identity" (a list or a comma-separated string).
-    per_recall: add the recall sweep ("sweep") and HOTA per alpha.
+    per_recall: add the recall sweep ("sweep", one entry per recall point reached) and HOTA,
+        DetA, AssA, LocA per alpha ("hota_alpha").
 
     Returns a dict: "metrics" (sAMOTA, AMOTA, ..., HOTA, IDF1 as percentages; the mean over
     classes when several), "classes" (with several), and what was evaluated ("protocol",

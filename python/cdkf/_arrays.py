@@ -6,6 +6,8 @@ is -1 in a label file). The C++ side takes float64 matrices in the file's column
 them with the file readers, so an array is checked, and reads, exactly as the file would.
 """
 
+from __future__ import annotations
+
 import os
 from typing import Any, Mapping, Optional, Sequence, Union
 
@@ -41,7 +43,7 @@ def tracking_dtype(type_width: int = _TYPE_WIDTH) -> np.dtype:
 
 TRACKING_DTYPE = tracking_dtype()
 
-PathLike = Union[str, "os.PathLike[str]"]
+PathLike = Union[str, os.PathLike]
 
 
 def is_path(value: Any) -> bool:

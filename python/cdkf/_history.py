@@ -5,6 +5,8 @@ so a call takes the options, refuses what the command refuses with its message, 
 the document the command prints with --json, parsed.
 """
 
+from __future__ import annotations
+
 import json
 import os
 import tempfile

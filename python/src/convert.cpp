@@ -20,13 +20,6 @@ void AppendShortest(double v, std::string* out) {
   out->append(buf, ec == std::errc() ? end : buf);
 }
 
-// printf's %f, as the result and label files are written.
-void AppendFixed(double v, std::string* out) {
-  char buf[400];  // %f of the largest double has 309 digits before the point
-  const int n = std::snprintf(buf, sizeof(buf), "%f", v);
-  out->append(buf, n > 0 ? std::min<size_t>(static_cast<size_t>(n), sizeof(buf) - 1) : 0);
-}
-
 Status CheckShape(const Matrix& m, int columns, const std::string& where) {
   if (m.ndim() != 2 || m.shape(1) != columns) {
     std::string shape;
@@ -75,13 +68,11 @@ Result<std::vector<std::string>> TrackingLines(const Matrix& m,
                                      type + "' is empty or holds a blank");
     }
     std::string& line = lines[static_cast<size_t>(r)];
-    // frame id type truncated occluded alpha ... ry [score], each number with %f as a result
-    // file has it (dataset::FormatTrackingLine), so that an array is evaluated as the file
-    // write_results writes of it, and the tracks of cdkf.track as cdkf track's files.
+    // frame id type truncated occluded alpha ... ry [score]
     for (int c = 0; c < kTrackingColumns; ++c) {
       if (c == kTrackingColumns - 1 && !results) break;
       if (c > 0) line += ' ';
-      AppendFixed(v(r, c), &line);
+      AppendShortest(v(r, c), &line);
       if (c == 1) line += ' ' + type;
     }
   }
@@ -99,22 +90,7 @@ void AppendObject(const eval::TrackingObject& o, TrackingRows* rows) {
 }
 
 void AppendTrack(int frame, const tracker::TrackOutput& t, TrackingRows* rows) {
-  eval::TrackingObject o;
-  o.frame = frame;
-  o.track_id = t.id;
-  std::string type = dataset::TypeName(t.info.type);
-  for (char& c : type) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  o.type = type.empty() ? "unknown" : type;
-  o.truncation = 0;
-  o.occlusion = 0;
-  o.alpha = t.info.alpha;
-  o.x1 = t.info.x1;
-  o.y1 = t.info.y1;
-  o.x2 = t.info.x2;
-  o.y2 = t.info.y2;
-  o.box = t.box;
-  o.score = t.info.score;
-  AppendObject(o, rows);
+  AppendObject(dataset::ToResultObject(frame, t), rows);
 }
 
 py::tuple ToPython(TrackingRows rows) {

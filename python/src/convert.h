@@ -2,9 +2,7 @@
 // matrices of float64 in a file format's column order (the package's Python side builds them from
 // its structured arrays, by field name) and are turned into that format's lines and parsed by the
 // same reader as a file (dataset/kitti_io.h), so that an array is checked, and reads, exactly as
-// the file it would be. Detections are written in their shortest exact form (nothing is rounded:
-// a detector's boxes are tracked as they are); labels and results with %f, as their files are
-// written, so that an evaluation of arrays is the evaluation of their files.
+// the file it would be; numbers are written in their shortest exact form, so nothing is rounded.
 #pragma once
 
 #include <pybind11/numpy.h>
@@ -57,8 +55,10 @@ struct TrackingRows {
   std::vector<std::string> types;
 };
 void AppendObject(const eval::TrackingObject& o, TrackingRows* rows);
-// A track as the result line of cdkf track reads back: class name lower-cased, truncation and
-// occlusion 0, the 2D box and alpha of its measurement.
+// A track as the result line cdkf track writes of it reads back (dataset::ToResultObject: the
+// numbers at the file's six decimals, class name lower-cased, truncation and occlusion 0, the 2D
+// box and alpha of its measurement), so that the arrays of cdkf.track are read_results of cdkf
+// track's files, value for value, and evaluate as those files.
 void AppendTrack(int frame, const tracker::TrackOutput& t, TrackingRows* rows);
 py::tuple ToPython(TrackingRows rows);
 Matrix DetectionMatrix(const std::vector<dataset::DetectionRow>& rows);

@@ -1038,8 +1038,8 @@ namespace {
 
 TEST(ParseLinesTest, ParsersOverLinesAreTheReadersOfTheirFile) {
   TempDir dir;
-  const std::vector<std::string> det = {"0,2,0,0,0,0,0.9,1.5,1.8,4.2,1,-1,3,0.1,0",
-                                        "# a comment", "1,1,1,2,3,4,0.5,1.7,0.6,0.8,-2,-1,9,3,0.2"};
+  const std::vector<std::string> det = {"0,2,0,0,0,0,0.9,1.5,1.8,4.2,1,-1,3,0.1,0", "# a comment",
+                                        "1,1,1,2,3,4,0.5,1.7,0.6,0.8,-2,-1,9,3,0.2"};
   const std::string path = dir.path() + "/0000.txt";
   WriteRaw(path, Join(det, '\n') + "\n");
   Result<std::vector<DetectionRow>> read = ReadDetections(path);
@@ -1075,7 +1075,8 @@ TEST(FormatLinesTest, ADetectionLineReadsBackAsTheSameDoubles) {
     d.alpha = u(rng) / 20;
     const std::string line = FormatDetectionLine(i, d);
     ASSERT_EQ(line.back(), '\n');
-    Result<std::vector<DetectionRow>> back = ParseDetections({line.substr(0, line.size() - 1)}, "l");
+    Result<std::vector<DetectionRow>> back =
+        ParseDetections({line.substr(0, line.size() - 1)}, "l");
     ASSERT_TRUE(back.ok()) << back.status().ToString();
     EXPECT_EQ((*back)[0].frame, i);
     EXPECT_EQ((*back)[0].detection.box, d.box);
