@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,8 @@ struct SeqmapEntry;  // dataset/kitti_io.h
 }  // namespace cdkf::dataset
 
 namespace cdkf::client {
+
+class Session;  // rpc.h
 
 // The help text of --preset (track, submit): the presets by name, and which is the project's
 // best full method (the default of both).
@@ -115,6 +118,9 @@ struct ConnectionArgs {
   std::string credential_dir;  // --credentials (client/credentials.h)
   // History (history_commands.cpp): --db FILE reads a database file instead of a server.
   std::string db;
+  // A session already joined with these options, which the command uses instead of joining DDS
+  // itself (the Python module's cdkf.Client keeps one across its calls); nullptr: a new one.
+  std::shared_ptr<Session> session;
 };
 // cdkf submit's inputs and run: what is tracked, how, and how it is sent.
 struct SubmitOptions {

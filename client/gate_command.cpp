@@ -383,7 +383,7 @@ int FetchRun(const GateArgs& a, json* metrics, Evaluated* evaluated, json* run, 
     return kExitUsage;
   }
   int code = kExitOk;
-  std::unique_ptr<Session> session = Connect(a.service, err, "gate", &code);
+  std::shared_ptr<Session> session = Connect(a.service, err, "gate", &code);
   if (!session) return code;
   json j;
   code = FetchSummary(*session, a.run_id, "gate", &j, err);

@@ -15,7 +15,7 @@ namespace {
 
 class ServerHistory final : public History {
  public:
-  explicit ServerHistory(std::unique_ptr<Session> session) : session_(std::move(session)) {}
+  explicit ServerHistory(std::shared_ptr<Session> session) : session_(std::move(session)) {}
   Result<protocol::QueryRunsReply> Runs(const protocol::QueryRunsRequest& r) override {
     CDKF_ASSIGN_OR_RETURN(protocol::QueryRunsReply reply, session_->Ask(r));
     if (r.listing && !reply.listing) {
@@ -55,7 +55,7 @@ class ServerHistory final : public History {
   std::string Source() const override { return "cdkf-server"; }
 
  private:
-  std::unique_ptr<Session> session_;
+  std::shared_ptr<Session> session_;
 };
 
 // A file's errors are never "no server" (exit 3): an IoError reading it is an error answer.
@@ -141,7 +141,7 @@ std::unique_ptr<History> OpenHistory(const ConnectionArgs& a, std::ostream& err,
     }
     return std::make_unique<FileHistory>(std::move(*store), a.db);
   }
-  std::unique_ptr<Session> session = Connect(a, err, cmd, code);
+  std::shared_ptr<Session> session = Connect(a, err, cmd, code);
   if (!session) return nullptr;
   return std::make_unique<ServerHistory>(std::move(session));
 }

@@ -704,7 +704,7 @@ int RunTag(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
     return kExitUsage;
   }
   int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "tag", &code);
+  std::shared_ptr<Session> session = Connect(a, err, "tag", &code);
   if (!session) return code;
   r.credential = LoadCredential(a, a.run_id);
   protocol::UpdateRunReply reply;
@@ -724,7 +724,7 @@ int RunTag(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
 
 int RunDelete(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "delete", &code);
+  std::shared_ptr<Session> session = Connect(a, err, "delete", &code);
   if (!session) return code;
   protocol::DeleteRunReply reply;
   code = Ask(*session, protocol::DeleteRunRequest{a.run_id, LoadCredential(a, a.run_id)}, "delete",

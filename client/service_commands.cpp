@@ -512,7 +512,7 @@ namespace {
 // and prints its evaluation.
 int SubmitRun(const ServiceArgs& a, Submission submission, std::ostream& out, std::ostream& err) {
   int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "submit", &code);
+  std::shared_ptr<Session> session = Connect(a, err, "submit", &code);
   if (!session) return code;
   const std::optional<RunStart> start =
       a.resume_run != 0 ? ResumeSubmittedRun(*session, a, submission.frames, err, &code)
@@ -566,7 +566,7 @@ int RunSubmitData(const ServiceArgs& a, SubmitData data, std::ostream& out, std:
 
 int RunAbort(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "abort", &code);
+  std::shared_ptr<Session> session = Connect(a, err, "abort", &code);
   if (!session) return code;
   const std::string credential = LoadCredential(a, a.run_id);
   protocol::AbortReply reply;
@@ -580,7 +580,7 @@ int RunAbort(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
 
 int RunStatus(const ServiceArgs& a, std::ostream& out, std::ostream& err) {
   int code = 0;
-  std::unique_ptr<Session> session = Connect(a, err, "status", &code);
+  std::shared_ptr<Session> session = Connect(a, err, "status", &code);
   if (!session) return code;
   protocol::StatusReply reply;
   code = Ask(*session, protocol::StatusRequest{}, "status", &reply, err);
@@ -711,8 +711,9 @@ transport::DdsConfig DdsConfigOf(const ConnectionArgs& a) {
   return c;
 }
 
-std::unique_ptr<Session> Connect(const ConnectionArgs& a, std::ostream& err, const char* cmd,
+std::shared_ptr<Session> Connect(const ConnectionArgs& a, std::ostream& err, const char* cmd,
                                  int* code) {
+  if (a.session) return a.session;
   if (!a.identity.empty()) {
     if (Status s = transport::CheckIdentityName(a.identity, "--identity"); !s.ok()) {
       err << "cdkf " << cmd << ": " << s.message() << "\n";

@@ -26,9 +26,9 @@ void AddDdsOptions(CLI::App* cmd, ConnectionArgs& a);
 // The DDS settings of the options: the partition is the client partition with an identity.
 transport::DdsConfig DdsConfigOf(const ConnectionArgs& a);
 
-// A Session with the service options; nullptr after printing "cdkf <cmd>: <why>" (*code is then
-// kExitUsage).
-std::unique_ptr<Session> Connect(const ConnectionArgs& a, std::ostream& err, const char* cmd,
+// A Session with the service options (the options' `session` when one is given); nullptr after
+// printing "cdkf <cmd>: <why>" (*code is then kExitUsage).
+std::shared_ptr<Session> Connect(const ConnectionArgs& a, std::ostream& err, const char* cmd,
                                  int* code);
 
 // Begins a run so that a lost reply cannot orphan it: the request carries a random request key

@@ -198,14 +198,14 @@ std::optional<std::vector<Outcome>> SubmitAll(const SweepArgs& s, const SweepInp
   std::vector<Outcome> outcomes(points.size());
   std::atomic<size_t> next{0}, done{0};
   std::mutex print_mu;
-  std::vector<std::unique_ptr<Session>> sessions;
+  std::vector<std::shared_ptr<Session>> sessions;
   for (int i = 0; i < std::max(1, std::min<int>(s.parallel, points.size())); ++i) {
-    std::unique_ptr<Session> session = Connect(s.service, err, "sweep", code);
+    std::shared_ptr<Session> session = Connect(s.service, err, "sweep", code);
     if (!session) return std::nullopt;
     sessions.push_back(std::move(session));
   }
   std::vector<std::thread> workers;
-  for (std::unique_ptr<Session>& session : sessions) {
+  for (std::shared_ptr<Session>& session : sessions) {
     workers.emplace_back([&, session = session.get()] {
       for (size_t i = next++; i < points.size(); i = next++) {
         outcomes[i] =

@@ -66,8 +66,23 @@ class History:
     def _where(self) -> List[str]:
         return ["--db", self._db]
 
+    # The DDS session the calls share (a Client's); None: each call opens what it reads.
+    def _connection(self) -> Optional[Any]:
+        return None
+
+    def _call(self, fn: Any, *args: Any) -> Any:
+        """fn(*args, connection), once more on a new session when the shared one was lost."""
+        result = fn(*args, self._connection())
+        if result[0] == -1:
+            self._drop_connection()
+            result = fn(*args, self._connection())
+        return result
+
+    def _drop_connection(self) -> None:
+        pass
+
     def _run(self, command: str, *args: str) -> Any:
-        code, out, err = _cdkf.command([command, *args, *self._where(), "--json"])
+        code, out, err = self._call(_cdkf.command, [command, *args, *self._where(), "--json"])
         return _check(code, out, err)
 
     def runs(self, *, name: Optional[str] = None, preset: Optional[str] = None,
@@ -132,7 +147,7 @@ class History:
         argv = ["tracks", str(int(run)), "--sequence", str(sequence), *self._where()]
         if frame is not None:
             argv += ["--frame", str(int(frame))]
-        code, pair, err = _cdkf.tracks(argv)
+        code, pair, err = self._call(_cdkf.tracks, argv)
         if code != 0:
             raise error_for(code, err.strip())
         return _arrays.tracking_array(*pair)
@@ -175,7 +190,9 @@ class Client(History):
 
     partition, domain, dds_config, identity, timeout (seconds) and credentials are the
     commands' --partition, --domain, --dds-config, --identity, --timeout and --credentials.
-    Each call joins DDS anew, as a command does.
+    The client joins DDS once and its calls share that session (a call that finds no server
+    leaves it, and the next call joins anew); calls of one Client from several threads take
+    turns, so give each thread its own Client to call in parallel.
     """
 
     def __init__(self, partition: str = "cdkf", *, domain: int = 0,
@@ -190,9 +207,22 @@ class Client(History):
         if credentials:
             self._options += ["--credentials", os.fspath(credentials)]
         self._partition = partition
+        self._session: Optional[Any] = None
 
     def _where(self) -> List[str]:
         return list(self._options)
+
+    def _connection(self) -> Any:
+        if self._session is None or not self._session.open:
+            self._session = _cdkf.Connection(self._options)
+        return self._session
+
+    def _drop_connection(self) -> None:
+        self._session = None
+
+    def close(self) -> None:
+        """Leaves DDS (a later call joins again)."""
+        self._session = None
 
     def status(self) -> Dict[str, Any]:
         """cdkf status --json: the server's version, runs in progress, time per stage."""
@@ -233,7 +263,8 @@ class Client(History):
             seq = _arrays.seqmap_arg(seqmap)
             label_source = None if labels is None else _arrays.source(labels, "labels", True)
             record = dataset if dataset is not None else (seq if isinstance(seq, str) else "python")
-            code, out, err = _cdkf.submit_arrays(argv, record, agents, seq, label_source)
+            code, out, err = self._call(_cdkf.submit_arrays, argv, record, agents, seq,
+                                        label_source)
         return _check(code, out, err)
 
     def abort(self, run: int, reason: Optional[str] = None) -> Any:

@@ -17,6 +17,7 @@
 
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
+#include "cdkf/geometry/box.h"
 #include "cdkf/protocol/wire_frames.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
 #include "cdkf/version.h"
@@ -26,6 +27,7 @@
 #include "inputs.h"
 #include "offline.h"
 #include "rpc.h"
+#include "service_util.h"
 
 namespace cdkf::python {
 namespace {
@@ -202,8 +204,17 @@ py::tuple Track(const std::string& preset, const std::string& config_json, const
 // over a sequence. Safe to share between threads (steps are serialized).
 class Tracker {
  public:
+  // Ids are positive, as in a result file (cdkf track counts from 1).
+  static int CheckedFirstId(int first_id) {
+    if (first_id < 1) {
+      Raise(Status::InvalidArgument("first_id: " + std::to_string(first_id) +
+                                    " is not a positive track id"));
+    }
+    return first_id;
+  }
+
   Tracker(const std::string& preset, const std::string& config_json, int first_id)
-      : pipeline_(ParamsOf(preset, config_json), first_id) {}
+      : pipeline_(ParamsOf(preset, config_json), CheckedFirstId(first_id)) {}
 
   // agents: per agent (detection matrix, pose (tx, tz, yaw) or None); frame: the frame number
   // the tracks are labelled with.
@@ -217,9 +228,15 @@ class Tracker {
       tracker::PlanarTransform pose;
       if (!t[1].is_none()) {
         const auto p = t[1].cast<std::vector<double>>();
-        if (p.size() != 3 || !std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
-          Raise(Status::InvalidArgument(where + ": pose: expected three finite numbers (tx, tz, "
-                                                "yaw) in the ego frame's ground plane"));
+        const auto within = [](double v, double bound) {
+          return std::isfinite(v) && std::abs(v) <= bound;
+        };
+        if (p.size() != 3 || !within(p[0], kMaxBoxCoordinate) || !within(p[1], kMaxBoxCoordinate) ||
+            !within(p[2], kMaxBoxYaw)) {
+          Raise(Status::InvalidArgument(
+              where +
+              ": pose: expected (tx, tz, yaw) in the ego frame's ground plane, |tx| and "
+              "|tz| at most 1e7 m, |yaw| at most 1e3 rad (the bounds of a box)"));
         }
         pose = {p[0], p[1], p[2]};
       }
@@ -371,8 +388,59 @@ const std::map<std::string, Command>& Commands() {
   return kCommands;
 }
 
+// A DDS session kept across the calls of one cdkf.Client (joining DDS and finding the server is
+// most of a call's time otherwise). The session is not thread-safe: calls through one connection
+// take turns.
+class Connection {
+ public:
+  // The connection options of `cdkf status` (argv without the command), checked as it checks
+  // them; InputError with its message, or the message of a DDS that cannot be joined.
+  explicit Connection(const std::vector<std::string>& options) {
+    std::vector<std::string> argv = {"status"};
+    argv.insert(argv.end(), options.begin(), options.end());
+    std::ostringstream err;
+    int code = client::kExitUsage;
+    {
+      py::gil_scoped_release release;
+      client::ServiceArgs args;
+      if (ParseCommand(argv, false, &args, err) == "status") {
+        session_ = client::Connect(args, err, "status", &code);
+      }
+    }
+    if (!session_) {
+      std::string message = err.str();
+      while (!message.empty() && message.back() == '\n') message.pop_back();
+      throw Failure(code, message);
+    }
+  }
+  // Runs `run` with the session (GIL released, the connection's turn taken); a call that found
+  // no server drops the session, so that the next call joins anew.
+  int Run(client::ServiceArgs* args, const std::function<int(const client::ServiceArgs&)>& run) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!session_) return -1;
+    args->session = session_;
+    const int code = run(*args);
+    args->session = nullptr;
+    if (code == client::kExitNoServer) session_ = nullptr;
+    return code;
+  }
+  bool open() const { return session_ != nullptr; }
+
+ private:
+  std::mutex mu_;
+  std::shared_ptr<client::Session> session_;
+};
+
+// Runs `run` on the connection (-1 when it has lost its session: the caller joins anew) or
+// with a session of its own.
+int RunWith(Connection* connection, client::ServiceArgs* args,
+            const std::function<int(const client::ServiceArgs&)>& run) {
+  if (connection != nullptr) return connection->Run(args, run);
+  return run(*args);
+}
+
 // Runs `cdkf <argv>` in process, its --json given: (exit code, stdout, stderr).
-py::tuple RunCommand(const std::vector<std::string>& argv) {
+py::tuple RunCommand(const std::vector<std::string>& argv, Connection* connection) {
   std::ostringstream out, err;
   int code = client::kExitUsage;
   {
@@ -381,7 +449,8 @@ py::tuple RunCommand(const std::vector<std::string>& argv) {
     const std::string name = ParseCommand(argv, false, &args, err);
     const auto it = Commands().find(name);
     if (it != Commands().end()) {
-      code = it->second(args, out, err);
+      code = RunWith(connection, &args,
+                     [&](const client::ServiceArgs& a) { return it->second(a, out, err); });
     } else if (!name.empty()) {
       err << "cdkf: '" << name << "' is not a service or history command\n";
     }
@@ -391,26 +460,26 @@ py::tuple RunCommand(const std::vector<std::string>& argv) {
 
 // A run's tracks of one sequence (frame -1: every frame) from a database file or a server, as
 // the tracking matrix `cdkf export` writes as result lines: (code, (matrix, types) or None, err).
-py::tuple RunTracks(const std::vector<std::string>& argv) {
+py::tuple RunTracks(const std::vector<std::string>& argv, Connection* connection) {
   std::ostringstream err;
   int code = 0;
   TrackingRows rows;
   {
     py::gil_scoped_release release;
     client::ServiceArgs args;
-    std::unique_ptr<client::History> history;
     if (ParseCommand(argv, false, &args, err) != "tracks") {
       code = client::kExitUsage;
     } else {
-      history = client::OpenHistory(args, err, "tracks", &code);
-    }
-    if (history) {
-      Result<protocol::TracksReply> reply =
-          history->Tracks(protocol::TracksRequest{args.run_id, args.sequence, args.frame});
-      if (!reply.ok()) {
-        err << "cdkf tracks: " << reply.status().message() << "\n";
-        code = client::ExitCodeOf(reply.status());
-      } else {
+      code = RunWith(connection, &args, [&](const client::ServiceArgs& a) {
+        int c = 0;
+        std::unique_ptr<client::History> history = client::OpenHistory(a, err, "tracks", &c);
+        if (!history) return c;
+        Result<protocol::TracksReply> reply =
+            history->Tracks(protocol::TracksRequest{a.run_id, a.sequence, a.frame});
+        if (!reply.ok()) {
+          err << "cdkf tracks: " << reply.status().message() << "\n";
+          return client::ExitCodeOf(reply.status());
+        }
         for (const storage::TrackRow& t : reply->tracks) {
           tracker::TrackOutput o;  // as cdkf export writes it
           o.id = t.track_id;
@@ -419,7 +488,8 @@ py::tuple RunTracks(const std::vector<std::string>& argv) {
           o.info.score = t.score;
           AppendTrack(t.frame, o, &rows);
         }
-      }
+        return 0;
+      });
     }
   }
   if (code != 0) return py::make_tuple(code, py::none(), err.str());
@@ -430,7 +500,7 @@ py::tuple RunTracks(const std::vector<std::string>& argv) {
 // seqmap a path or entries. (code, stdout, stderr).
 py::tuple SubmitArrays(const std::vector<std::string>& argv, const std::string& dataset,
                        const py::list& agents, const py::handle& seqmap_object,
-                       const py::handle& labels) {
+                       const py::handle& labels, Connection* connection) {
   const std::vector<dataset::SeqmapEntry> seqmap = SeqmapOf(seqmap_object);
   std::vector<std::string> names;
   std::vector<Source> sources;
@@ -473,7 +543,9 @@ py::tuple SubmitArrays(const std::vector<std::string>& argv, const std::string& 
       err << "cdkf submit: " << built.message() << "\n";
       code = client::kExitUsage;
     } else {
-      code = client::RunSubmitData(args, std::move(data), out, err);
+      code = RunWith(connection, &args, [&](const client::ServiceArgs& a) {
+        return client::RunSubmitData(a, std::move(data), out, err);
+      });
     }
   }
   return py::make_tuple(code, out.str(), err.str());
@@ -514,8 +586,11 @@ PYBIND11_MODULE(_cdkf, m) {
       .def_property_readonly("next_id", &Tracker::next_id);
   m.def("evaluate", &Evaluate, py::arg("results"), py::arg("labels"), py::arg("seqmap"),
         py::arg("options"));
-  m.def("command", &RunCommand, py::arg("argv"));
-  m.def("tracks", &RunTracks, py::arg("argv"));
+  py::class_<Connection>(m, "Connection")
+      .def(py::init<const std::vector<std::string>&>(), py::arg("options"))
+      .def_property_readonly("open", &Connection::open);
+  m.def("command", &RunCommand, py::arg("argv"), py::arg("connection") = nullptr);
+  m.def("tracks", &RunTracks, py::arg("argv"), py::arg("connection") = nullptr);
   m.def("submit_arrays", &SubmitArrays, py::arg("argv"), py::arg("dataset"), py::arg("agents"),
-        py::arg("seqmap"), py::arg("labels"));
+        py::arg("seqmap"), py::arg("labels"), py::arg("connection") = nullptr);
 }

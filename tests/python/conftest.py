@@ -61,23 +61,33 @@ def credentials(tmp_path, monkeypatch):
     return d
 
 
+def start_server(db, partition, log_path):
+    """A real cdkf-server on `db` in `partition`, once it answers `cdkf status`."""
+    log = open(log_path, "a")
+    proc = subprocess.Popen([os.path.join(BIN, "cdkf-server"), "--db", str(db), "--partition",
+                             partition], stdout=log, stderr=subprocess.STDOUT)
+    log.close()
+    deadline = time.time() + 30
+    while cli("status", "--partition", partition, "--timeout", "1000",
+              check=False).returncode != 0:
+        if proc.poll() is not None or time.time() > deadline:
+            proc.kill()
+            raise AssertionError("cdkf-server did not come up: " + open(log_path).read())
+    return proc
+
+
+def stop_server(proc):
+    proc.terminate()
+    proc.wait(timeout=30)
+
+
 @pytest.fixture
 def server(tmp_path, credentials):
     """A real cdkf-server on a SQLite file in tmp_path, alone in a fresh DDS partition."""
     db = tmp_path / "runs.db"
     partition = "pytest-" + uuid.uuid4().hex[:12]
-    log = open(tmp_path / "server.log", "w")
-    proc = subprocess.Popen([os.path.join(BIN, "cdkf-server"), "--db", str(db), "--partition",
-                             partition], stdout=log, stderr=subprocess.STDOUT)
+    proc = start_server(db, partition, tmp_path / "server.log")
     try:
-        deadline = time.time() + 30
-        while cli("status", "--partition", partition, "--timeout", "1000",
-                  check=False).returncode != 0:
-            if proc.poll() is not None or time.time() > deadline:
-                raise AssertionError("cdkf-server did not come up: " +
-                                     (tmp_path / "server.log").read_text())
-        yield {"db": str(db), "partition": partition}
+        yield {"db": str(db), "partition": partition, "log": tmp_path / "server.log"}
     finally:
-        proc.terminate()
-        proc.wait(timeout=30)
-        log.close()
+        stop_server(proc)

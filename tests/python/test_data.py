@@ -90,3 +90,36 @@ def test_read_sequences_reads_a_folder_over_a_seqmap(sample):
     assert list(seqs) == ["0000", "0001", "0002"]
     assert seqs["0002"].tobytes() == cdkf.read_detections(
         os.path.join(sample["ego"], "0002.txt")).tobytes()
+
+
+def test_random_hostile_arrays_raise_input_error_or_work(tmp_path):
+    """Garbage in every column (NaN, inf, huge, negative sizes, fractional frames): each call
+    either works or raises InputError; the process never dies."""
+    rng = np.random.default_rng(3)
+    specials = np.array([np.nan, np.inf, -np.inf, 1e300, -1e300, 0.0, -0.0, 1e-320, 2.5, -1.0])
+    for i in range(150):
+        n = int(rng.integers(1, 6))
+        m = rng.normal(0, 5, size=(n, len(cdkf.DETECTION_FIELDS)))
+        mask = rng.random(m.shape) < 0.2
+        m[mask] = rng.choice(specials, size=mask.sum())
+        m[:, 0] = np.abs(np.round(m[:, 0])) if i % 3 else m[:, 0]
+        m[:, 1] = rng.integers(0, 5, size=n) if i % 2 else m[:, 1]
+        m[:, 7:10] = np.abs(m[:, 7:10]) if i % 4 else m[:, 7:10]
+        try:
+            cdkf.write_detections(tmp_path / "d.txt", m)
+        except cdkf.InputError:
+            pass
+        try:
+            tracker = cdkf.Tracker(preset=("cdkf", "ab3dmot", "cdkf-paper")[i % 3])
+            for f in range(3):
+                tracker.step([m, (m, (float(m[0, 10]), float(m[0, 12]), float(m[0, 13])))], f)
+        except cdkf.InputError:
+            pass
+        t = np.zeros(n, dtype=cdkf.TRACKING_DTYPE)
+        for j, name in enumerate([f for f in cdkf.TRACKING_FIELDS if f != "type"]):
+            t[name] = np.nan_to_num(m[:, j % m.shape[1]], nan=0, posinf=1e9, neginf=-1e9)
+        t["type"] = rng.choice(["car", "dontcare", "van", "Car", "x"], size=n)
+        try:
+            cdkf.evaluate({"0000": t}, {"0000": t}, [("0000", 0, 20)])
+        except cdkf.InputError:
+            pass

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import cdkf
-from conftest import cli, cli_json
+from conftest import cli, cli_json, start_server, stop_server
 
 
 def submit_cli(sample, server, name):
@@ -120,3 +120,18 @@ def test_bad_submissions_raise_before_anything_is_sent(server, sample):
     with pytest.raises(cdkf.InputError, match=r"detections\['ego'\]\['0000'\]:1"):
         client.submit({"ego": {"0000": d}}, [("0000", 0, 3)], name="x")
     assert cdkf.History(server["db"]).runs()["runs"] == []
+
+
+def test_a_client_joins_anew_after_its_server_went_away(tmp_path, credentials):
+    partition = "pytest-" + os.urandom(6).hex()
+    proc = start_server(tmp_path / "a.db", partition, tmp_path / "a.log")
+    client = cdkf.Client(partition=partition, timeout=1.0)
+    try:
+        assert client.runs()["runs"] == []
+        stop_server(proc)
+        with pytest.raises(cdkf.NoServerError):
+            client.runs()
+        proc = start_server(tmp_path / "a.db", partition, tmp_path / "a.log")
+        assert client.runs()["runs"] == []  # a new session found the new server
+    finally:
+        stop_server(proc)

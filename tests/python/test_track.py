@@ -98,6 +98,11 @@ def test_bad_input_raises_with_cdkf_tracks_message(sample, tmp_path):
     t.step([cdkf.make_detections(x=[], y=[], z=[], l=[], w=[], h=[], ry=[], score=[])] * 2)
     with pytest.raises(cdkf.InputError, match="agents"):
         t.step([cdkf.make_detections(x=[], y=[], z=[], l=[], w=[], h=[], ry=[], score=[])])
+    with pytest.raises(cdkf.InputError, match="first_id"):
+        cdkf.Tracker(first_id=0)
+    with pytest.raises(cdkf.InputError, match="pose"):
+        cdkf.Tracker().step([(cdkf.make_detections(x=[1.0], y=0, z=0, l=4, w=2, h=1.5, ry=0,
+                                                   score=0.9), (1e300, 0.0, 0.0))])
     with pytest.raises(cdkf.InputError, match="pose"):
         cdkf.Tracker().step([(cdkf.make_detections(x=[1.0], y=0, z=0, l=4, w=2, h=1.5, ry=0,
                                                    score=0.9), (0.0, float("nan"), 0.0))])
