@@ -74,6 +74,8 @@ struct TrackArgs {
   // Print the parameter reference of configuration files (configs/README.md) and exit.
   bool print_config_reference = false;
   int max_boxes = 1000;  // detections per frame, all agents: the server's --max-boxes default
+  // NAME=FRAMES: that agent's boxes arrive that many frames late (dataset/agent_delay.h).
+  std::vector<std::string> agent_delay;
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);

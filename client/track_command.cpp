@@ -5,6 +5,7 @@
 #include <map>
 #include <string>
 
+#include "cdkf/dataset/agent_delay.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/config_params.h"
 #include "cdkf/dataset/kitti_io.h"
@@ -100,9 +101,9 @@ Status CreateFolder(const std::filesystem::path& dir) {
 // result file) with a warning on `err`: a wrong --det folder or seqmap looks like that.
 Status TrackGroup(const std::vector<AgentInput>& agents,
                   const std::vector<dataset::SeqmapEntry>& seqmap,
-                  const tracker::CdkfParams& params, const std::filesystem::path& out_dir,
-                  const std::filesystem::path& stages_dir, int max_boxes, Progress& progress,
-                  int64_t* lines_written, std::ostream& err) {
+                  const tracker::CdkfParams& params, const std::vector<dataset::AgentDelay>& delays,
+                  const std::filesystem::path& out_dir, const std::filesystem::path& stages_dir,
+                  int max_boxes, Progress& progress, int64_t* lines_written, std::ostream& err) {
   CDKF_RETURN_IF_ERROR(CreateFolder(out_dir));
   if (!stages_dir.empty()) {
     for (const char* stage : kStageNames) CDKF_RETURN_IF_ERROR(CreateFolder(stages_dir / stage));
@@ -111,7 +112,11 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   for (const AgentInput& a : agents) dirs.push_back(a.dir);
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
-    CDKF_ASSIGN_OR_RETURN(const tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
+    CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
+    for (const dataset::AgentDelay& d : delays) {
+      for (size_t a = 0; a < agents.size(); ++a)
+        if (agents[a].name == d.agent) dataset::DelayFrames(d.frames, &frames[a]);
+    }
     StageTexts stages;
     CDKF_ASSIGN_OR_RETURN(
         const auto outputs,
@@ -192,6 +197,9 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
   cmd->add_option("--max-boxes", args.max_boxes,
                   "Detections per frame, all agents together (as cdkf-server's --max-boxes)")
       ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--agent-delay", args.agent_delay,
+                  "NAME=FRAMES: that agent's boxes arrive FRAMES frames late, as over a real V2V "
+                  "link (frame t gets its boxes of frame t - FRAMES; repeatable; not the ego)");
   cmd->add_option("--dump-stages", args.dump_stages,
                   "Also write each stage's boxes as result files (aggregate mode): "
                   "DIR/{projected,refined,representatives,tracks}/SSSS.txt");
@@ -232,6 +240,14 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
     err << "cdkf track: " << seqmap.status().message() << "\n";
     return 2;
   }
+  std::vector<std::string> names;
+  for (const AgentInput& a : *agents) names.push_back(a.name);
+  Result<std::vector<dataset::AgentDelay>> delays =
+      dataset::ParseAgentDelays(args.agent_delay, names, "--agent-delay");
+  if (!delays.ok()) {
+    err << "cdkf track: " << delays.status().message() << "\n";
+    return 2;
+  }
 
   // Single mode tracks each agent alone; with several agents each gets OUT/<name>/.
   std::vector<std::pair<std::vector<AgentInput>, std::filesystem::path>> groups;
@@ -246,8 +262,8 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
   int64_t lines = 0;
   for (const auto& [group, dir] : groups) {
-    Status st = TrackGroup(group, *seqmap, *params, dir, args.dump_stages, args.max_boxes, progress,
-                           &lines, err);
+    Status st = TrackGroup(group, *seqmap, *params, *delays, dir, args.dump_stages, args.max_boxes,
+                           progress, &lines, err);
     if (!st.ok()) {
       progress.Finish();
       err << "cdkf track: " << st.message() << "\n";

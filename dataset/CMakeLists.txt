@@ -59,6 +59,7 @@ file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_generated.cpp CONTENT "
 add_library(cdkf_dataset
   src/text_fields.cpp
   src/kitti_io.cpp
+  src/agent_delay.cpp     # an agent's detections delayed by whole frames (cdkf track --agent-delay)
   src/dataset_stats.cpp
   src/det_math.cpp
   src/rng.cpp

@@ -170,7 +170,8 @@ def _agents(detections: Union[Mapping[str, Detections], Sequence[Any]]) -> list:
 
 def track(detections: Union[Mapping[str, Detections], Sequence[Any]], seqmap: SeqmapLike, *,
           preset: str = "cdkf", config: Union[None, Mapping[str, Any], PathLike] = None,
-          out: Optional[PathLike] = None, max_boxes: int = 1000) -> Dict[str, np.ndarray]:
+          out: Optional[PathLike] = None, max_boxes: int = 1000,
+          agent_delay: Optional[Mapping[str, int]] = None) -> Dict[str, np.ndarray]:
     """Tracks every seqmap sequence as ``cdkf track`` does (aggregate mode).
 
     detections: {agent name: source}, ego first, where a source is a folder of AB3DMOT
@@ -180,13 +181,16 @@ def track(detections: Union[Mapping[str, Detections], Sequence[Any]], seqmap: Se
     preset, config: the tracker (config, a dict or a JSON file, wins).
     out: also write the result files there, byte for byte those of cdkf track.
     max_boxes: detections per frame, all agents (cdkf track --max-boxes).
+    agent_delay: {agent name: frames}, that agent's boxes arriving so many frames late (cdkf
+        track --agent-delay): frame t gets its boxes of frame t - frames. Not the ego.
 
     Returns {sequence: tracks}, arrays of TRACKING_DTYPE; ids continue across sequences as in
     cdkf track. Raises InputError with cdkf track's message for bad input.
     """
     tracks, warnings = _cdkf.track(*_config_args(preset, config), _agents(detections),
                                    _arrays.seqmap_arg(seqmap), int(max_boxes),
-                                   _arrays.fspath(out) if out is not None else "")
+                                   _arrays.fspath(out) if out is not None else "",
+                                   [f"{k}={v}" for k, v in (agent_delay or {}).items()])
     _warn(warnings)
     return {seq: _arrays.tracking_array(m, types) for seq, (m, types) in tracks.items()}
 

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "cdkf/dataset/agent_delay.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/geometry/box.h"
@@ -148,17 +149,21 @@ Result<tracker::AgentFrames> AgentFramesOf(const std::vector<Source>& sources,
 // cdkf track over the agents' sources (aggregate mode): per sequence the tracks as a tracking
 // matrix, and with `out` the result files cdkf track writes. Returns (tracks, warnings).
 py::tuple Track(const std::string& preset, const std::string& config_json, const py::list& agents,
-                const py::handle& seqmap_object, int max_boxes, const std::string& out) {
+                const py::handle& seqmap_object, int max_boxes, const std::string& out,
+                const std::vector<std::string>& agent_delay) {
   const tracker::CdkfParams params = ParamsOf(preset, config_json);
   const std::vector<dataset::SeqmapEntry> seqmap = SeqmapOf(seqmap_object);
   if (agents.empty()) Raise(Status::InvalidArgument("detections: no agent (the ego at least)"));
   if (max_boxes < 1) Raise(Status::InvalidArgument("max_boxes: must be at least 1"));
   std::vector<Source> sources;
+  std::vector<std::string> names;
   for (const py::handle& a : agents) {
     const py::tuple t = a.cast<py::tuple>();
-    sources.push_back(
-        Source::FromPython(t[1], "detections['" + t[0].cast<std::string>() + "']", std::nullopt));
+    names.push_back(t[0].cast<std::string>());
+    sources.push_back(Source::FromPython(t[1], "detections['" + names.back() + "']", std::nullopt));
   }
+  const std::vector<dataset::AgentDelay> delays =
+      OrRaise(dataset::ParseAgentDelays(agent_delay, names, "agent_delay"));
   std::ostringstream warnings;
   std::vector<TrackingRows> tracks(seqmap.size());
   Status status;
@@ -173,7 +178,11 @@ py::tuple Track(const std::string& preset, const std::string& config_json, const
       int next_id = 1;  // AB3DMOT's id counter carries across sequences, as in cdkf track
       for (size_t s = 0; s < seqmap.size(); ++s) {
         const dataset::SeqmapEntry& e = seqmap[s];
-        CDKF_ASSIGN_OR_RETURN(const tracker::AgentFrames frames, AgentFramesOf(sources, e));
+        CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, AgentFramesOf(sources, e));
+        for (const dataset::AgentDelay& d : delays) {  // as cdkf track --agent-delay
+          for (size_t a = 0; a < names.size(); ++a)
+            if (names[a] == d.agent) dataset::DelayFrames(d.frames, &frames[a]);
+        }
         CDKF_ASSIGN_OR_RETURN(
             const auto outputs,
             client::TrackOfflineSequence(params, frames, e, max_boxes, &next_id, warnings));
@@ -578,7 +587,7 @@ PYBIND11_MODULE(_cdkf, m) {
   m.def("preset_names", &cdkf::dataset::PresetNames);
   m.def("config_json", &ConfigJson, py::arg("preset"), py::arg("config_json"));
   m.def("track", &Track, py::arg("preset"), py::arg("config_json"), py::arg("agents"),
-        py::arg("seqmap"), py::arg("max_boxes"), py::arg("out"));
+        py::arg("seqmap"), py::arg("max_boxes"), py::arg("out"), py::arg("agent_delay"));
   py::class_<Tracker>(m, "Tracker")
       .def(py::init<const std::string&, const std::string&, int>(), py::arg("preset"),
            py::arg("config_json"), py::arg("first_id"))

@@ -128,3 +128,31 @@ def test_threads_track_at_once_and_get_the_same_tracks(sample):
         t.join()
     for r in results:
         assert all(r[s].tobytes() == expected[s].tobytes() for s in expected)
+
+
+def test_an_agent_delay_is_the_agents_boxes_shifted(sample, tmp_path):
+    k = 2
+    cli_track(sample, tmp_path / "cli", "--agent-delay", f"1={k}")
+    seqmap = cdkf.read_seqmap(sample["seqmap"])
+    late = {}  # vehicle 1's boxes of frame t - k given at frame t, built by hand
+    for e in seqmap:
+        d = cdkf.read_detections(os.path.join(sample["1"], e.name + ".txt"))
+        d = d[d["frame"] + k <= e.last]
+        d["frame"] += k
+        late[e.name] = d
+    cdkf.track({"ego": sample["ego"], "1": late}, seqmap, out=tmp_path / "by-hand")
+    delayed = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, seqmap, agent_delay={"1": k})
+    for e in seqmap:
+        expected = read(tmp_path / "cli" / f"{e.name}.txt")
+        assert read(tmp_path / "by-hand" / f"{e.name}.txt") == expected, e.name
+        assert delayed[e.name].tobytes() == cdkf.read_results(
+            tmp_path / "cli" / f"{e.name}.txt").tobytes()
+    in_time = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, seqmap)
+    assert any(in_time[s].tobytes() != delayed[s].tobytes() for s in in_time)
+    for bad, message in (({"ego": 1}, "is the ego"), ({"2": 1}, "not one of the agents"),
+                         ({"1": -1}, "whole number of frames")):
+        with pytest.raises(cdkf.InputError, match=message):
+            cdkf.track({"ego": sample["ego"], "1": sample["1"]}, seqmap, agent_delay=bad)
+    r = cli("track", "--det", f"ego={sample['ego']}", "--seqmap", sample["seqmap"], "--out",
+            tmp_path / "x", "--agent-delay", "ego=1", check=False)
+    assert r.returncode == 2 and "--agent-delay 'ego=1'" in r.stderr
