@@ -76,6 +76,10 @@ struct TrackArgs {
   int max_boxes = 1000;  // detections per frame, all agents: the server's --max-boxes default
   // NAME=FRAMES: that agent's boxes arrive that many frames late (dataset/agent_delay.h).
   std::vector<std::string> agent_delay;
+  // NAME=MEAN_MS[:JITTER_MS]: a random latency per capture, drawn from latency_seed.
+  std::vector<std::string> agent_latency;
+  uint64_t latency_seed = 1;
+  bool no_latency_compensation = false;  // the configuration's latency compensation off
 };
 void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code);
 int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err);

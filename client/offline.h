@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/dataset/agent_delay.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/tracking_eval.h"
 #include "cdkf/status.h"
@@ -37,13 +38,22 @@ Result<EvalSequences> ReadEvalSequences(const std::string& labels, const std::st
 Result<nlohmann::json> EvaluationDocument(const EvalArgs& args, const EvalSequences& in,
                                           std::ostream& warnings);
 
+// The late agents of an offline run (cdkf track --agent-delay / --agent-latency): which agents'
+// boxes arrive late and how, replayed on each sequence (dataset::ApplyAgentDelays at the
+// configuration's frame period, latency_compensation.frame_period_s).
+struct OfflineDelays {
+  std::vector<dataset::AgentDelay> delays;  // none: every agent in time
+  std::vector<std::string> agents;          // the agents' names, ego first
+  uint64_t seed = 1;                        // --latency-seed
+};
+
 // Tracks one sequence as cdkf track does (aggregate mode: every agent's boxes of a frame in one
-// list): refuses a frame of more than `max_boxes` detections (InvalidArgument naming the
-// sequence and frame), warns on `warnings` of a sequence without any detection, and advances
-// *next_id (AB3DMOT's id counter carries across sequences). Element f of the result holds frame
-// entry.first + f's tracks.
+// list, the late agents' as their link delivers them): refuses a frame of more than `max_boxes`
+// detections (InvalidArgument naming the sequence and frame), warns on `warnings` of a sequence
+// without any detection, and advances *next_id (AB3DMOT's id counter carries across sequences).
+// Element f of the result holds frame entry.first + f's tracks.
 Result<std::vector<std::vector<tracker::TrackOutput>>> TrackOfflineSequence(
-    const tracker::CdkfParams& params, const tracker::AgentFrames& frames,
+    const tracker::CdkfParams& params, tracker::AgentFrames frames, const OfflineDelays& delays,
     const dataset::SeqmapEntry& entry, int max_boxes, int* next_id, std::ostream& warnings,
     const tracker::StepObserver& observe = nullptr);
 

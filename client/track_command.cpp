@@ -101,7 +101,7 @@ Status CreateFolder(const std::filesystem::path& dir) {
 // result file) with a warning on `err`: a wrong --det folder or seqmap looks like that.
 Status TrackGroup(const std::vector<AgentInput>& agents,
                   const std::vector<dataset::SeqmapEntry>& seqmap,
-                  const tracker::CdkfParams& params, const std::vector<dataset::AgentDelay>& delays,
+                  const tracker::CdkfParams& params, const OfflineDelays& delays,
                   const std::filesystem::path& out_dir, const std::filesystem::path& stages_dir,
                   int max_boxes, Progress& progress, int64_t* lines_written, std::ostream& err) {
   CDKF_RETURN_IF_ERROR(CreateFolder(out_dir));
@@ -113,14 +113,10 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
   for (const dataset::SeqmapEntry& e : seqmap) {
     CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
-    for (const dataset::AgentDelay& d : delays) {
-      for (size_t a = 0; a < agents.size(); ++a)
-        if (agents[a].name == d.agent) dataset::DelayFrames(d.frames, &frames[a]);
-    }
     StageTexts stages;
     CDKF_ASSIGN_OR_RETURN(
         const auto outputs,
-        TrackOfflineSequence(params, frames, e, max_boxes, &next_id, err,
+        TrackOfflineSequence(params, std::move(frames), delays, e, max_boxes, &next_id, err,
                              stages_dir.empty() ? nullptr : StageWriter(e.first, &stages)));
     std::string text;
     for (size_t f = 0; f < outputs.size(); ++f) {
@@ -146,9 +142,14 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
 }  // namespace
 
 Result<std::vector<std::vector<tracker::TrackOutput>>> TrackOfflineSequence(
-    const tracker::CdkfParams& params, const tracker::AgentFrames& frames,
+    const tracker::CdkfParams& params, tracker::AgentFrames frames, const OfflineDelays& delays,
     const dataset::SeqmapEntry& e, int max_boxes, int* next_id, std::ostream& warnings,
     const tracker::StepObserver& observe) {
+  tracker::AgentAges ages;
+  if (!delays.delays.empty()) {
+    dataset::ApplyAgentDelays(delays.delays, delays.agents, params.latency.frame_period,
+                              delays.seed, e.name, &frames, &ages);
+  }
   // The server's per-frame limit, so that a frame is refused alike offline and online.
   size_t total = 0;
   for (int f = 0; f < e.num_frames(); ++f) {
@@ -166,7 +167,7 @@ Result<std::vector<std::vector<tracker::TrackOutput>>> TrackOfflineSequence(
     warnings << "cdkf track: warning: sequence " << e.name << " has no detections in any --det "
              << "folder (is the folder or the seqmap right?)\n";
   }
-  return tracker::TrackSequence(params, frames, next_id, observe);
+  return tracker::TrackSequence(params, frames, ages, next_id, observe);
 }
 
 std::string PresetHelp() {
@@ -200,6 +201,15 @@ void RegisterTrack(CLI::App& app, TrackArgs& args, int& exit_code) {
   cmd->add_option("--agent-delay", args.agent_delay,
                   "NAME=FRAMES: that agent's boxes arrive FRAMES frames late, as over a real V2V "
                   "link (frame t gets its boxes of frame t - FRAMES; repeatable; not the ego)");
+  cmd->add_option("--agent-latency", args.agent_latency,
+                  "NAME=MEAN_MS[:JITTER_MS]: that agent's every capture arrives after a random "
+                  "latency, max(0, normal(MEAN, JITTER)) ms; each frame gets its newest arrived "
+                  "capture (repeatable; not the ego)");
+  cmd->add_option("--latency-seed", args.latency_seed,
+                  "Seed of the --agent-latency draws (each sequence and agent draws its own)");
+  cmd->add_flag("--no-latency-compensation", args.no_latency_compensation,
+                "Fuse late agents' boxes as they arrive, without bringing them to the frame's "
+                "time (the configuration's latency_compensation.enabled off)");
   cmd->add_option("--dump-stages", args.dump_stages,
                   "Also write each stage's boxes as result files (aggregate mode): "
                   "DIR/{projected,refined,representatives,tracks}/SSSS.txt");
@@ -217,6 +227,7 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
     err << "cdkf track: " << params.status().message() << "\n";
     return 2;
   }
+  if (args.no_latency_compensation) params->latency.compensation = false;
   if (args.print_config) {
     out << dataset::ConfigToJson(*params);
     if (args.det.empty()) return 0;  // only the configuration was asked for
@@ -243,7 +254,7 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   std::vector<std::string> names;
   for (const AgentInput& a : *agents) names.push_back(a.name);
   Result<std::vector<dataset::AgentDelay>> delays =
-      dataset::ParseAgentDelays(args.agent_delay, names, "--agent-delay");
+      dataset::ParseAgentLinks(args.agent_delay, args.agent_latency, names);
   if (!delays.ok()) {
     err << "cdkf track: " << delays.status().message() << "\n";
     return 2;
@@ -262,7 +273,9 @@ int RunTrack(const TrackArgs& args, std::ostream& out, std::ostream& err) {
   Progress progress("cdkf track", total_frames * static_cast<int64_t>(groups.size()), "frames");
   int64_t lines = 0;
   for (const auto& [group, dir] : groups) {
-    Status st = TrackGroup(group, *seqmap, *params, *delays, dir, args.dump_stages, args.max_boxes,
+    OfflineDelays late{*delays, {}, args.latency_seed};
+    for (const AgentInput& a : group) late.agents.push_back(a.name);
+    Status st = TrackGroup(group, *seqmap, *params, late, dir, args.dump_stages, args.max_boxes,
                            progress, &lines, err);
     if (!st.ok()) {
       progress.Finish();

@@ -23,6 +23,7 @@ add_library(cdkf_core
   src/tracker/ab3dmot.cpp
   src/tracker/track_motion.cpp
   src/tracker/cdkf_pipeline.cpp
+  src/tracker/latency_compensation.cpp
   src/tracker/track_confidence.cpp
   src/filter/learned_kf.cpp
 )

@@ -139,6 +139,28 @@ std::vector<ConfigParam> ConfigParams(CdkfParams* p) {
        "the detections' localization error model (fusion/error_model.h, "
        "models/error_model.json); the rules that weigh boxes by their errors need it",
        [named, p] { return UseErrorModel(named->error_model, p); }},
+      // Before stage 2: late agents' boxes brought to the frame's time.
+      {"latency_compensation", "enabled", &p->latency.compensation, "",
+       "bring a late agent's boxes (their age: the wire's age_ms, cdkf track --agent-delay or "
+       "--agent-latency) to the frame's time before they are fused: each moved by the velocity "
+       "of its source track (the agent's own boxes over its last captures, matched by distance), "
+       "its error grown by its age; off: late boxes are fused where they were captured"},
+      {"latency_compensation", "frame_period_s", NumberField{&p->latency.frame_period, 1e-3, 10},
+       "s", "time between two frames, which turns a delay in frames into an age"},
+      {"latency_compensation", "window", IntegerField{&p->latency.window, 2, 100}, "captures",
+       "positions of a source track in its least-squares velocity"},
+      {"latency_compensation", "gate_m", NumberField{&p->latency.gate, 0, 100}, "m",
+       "a box continues a source track within this ground-plane distance of its prediction"},
+      {"latency_compensation", "birth_gate_m", NumberField{&p->latency.birth_gate, 0, 100}, "m",
+       "the same for a source track seen once (no velocity yet)"},
+      {"latency_compensation", "forget_after_s", NumberField{&p->latency.forget_after, 0, 100}, "s",
+       "a source track not continued for this long is dropped"},
+      {"latency_compensation", "max_speed_mps", NumberField{&p->latency.max_speed, 0, 1000}, "m/s",
+       "a fitted speed above this (relative to the ego) is not used"},
+      {"latency_compensation", "sigma_growth_mps", NumberField{&p->latency.sigma_growth, 0, 1000},
+       "m/s", "added in quadrature to a late box's x, y, z error sigma per second of its age"},
+      {"latency_compensation", "max_age_s", NumberField{&p->latency.max_age, 0, 100}, "s",
+       "boxes older than this are dropped when compensation is on; 0: none dropped"},
       // Stages 2-3: cross-agent matching and graph-Laplacian refinement.
       {"graph_fusion", "enabled", &p->graph_fusion, "",
        "match boxes across agents and refine their centres on the graph Laplacian"},
@@ -317,6 +339,8 @@ struct SectionTitle {
 };
 constexpr SectionTitle kSectionTitles[] = {
     {"", "Top level"},
+    {"latency_compensation",
+     "`latency_compensation`: late agents' boxes brought to the frame's time (before stage 2)"},
     {"graph_fusion",
      "`graph_fusion`: stages 2-3, cross-agent matching and graph-Laplacian "
      "refinement"},

@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import json
 import warnings as _warnings
-from typing import Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Union
+from typing import (Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Tuple,
+                    Union)
 
 import numpy as np
 
@@ -168,10 +169,21 @@ def _agents(detections: Union[Mapping[str, Detections], Sequence[Any]]) -> list:
             for name, src in items]
 
 
+def _latency_spec(value: Union[float, Tuple[float, float]]) -> str:
+    if isinstance(value, (tuple, list)):
+        if len(value) != 2:
+            raise InputError(f"agent_latency: {value!r}: expected mean_ms or (mean_ms, jitter_ms)")
+        return f"{float(value[0])!r}:{float(value[1])!r}"
+    return repr(float(value))
+
+
 def track(detections: Union[Mapping[str, Detections], Sequence[Any]], seqmap: SeqmapLike, *,
           preset: str = "cdkf", config: Union[None, Mapping[str, Any], PathLike] = None,
           out: Optional[PathLike] = None, max_boxes: int = 1000,
-          agent_delay: Optional[Mapping[str, int]] = None) -> Dict[str, np.ndarray]:
+          agent_delay: Optional[Mapping[str, int]] = None,
+          agent_latency: Optional[Mapping[str, Union[float, Tuple[float, float]]]] = None,
+          latency_seed: int = 1,
+          latency_compensation: bool = True) -> Dict[str, np.ndarray]:
     """Tracks every seqmap sequence as ``cdkf track`` does (aggregate mode).
 
     detections: {agent name: source}, ego first, where a source is a folder of AB3DMOT
@@ -183,6 +195,9 @@ def track(detections: Union[Mapping[str, Detections], Sequence[Any]], seqmap: Se
     max_boxes: detections per frame, all agents (cdkf track --max-boxes).
     agent_delay: {agent name: frames}, that agent's boxes arriving so many frames late (cdkf
         track --agent-delay): frame t gets its boxes of frame t - frames. Not the ego.
+    agent_latency: {agent name: mean_ms or (mean_ms, jitter_ms)}, a random latency per capture
+        (cdkf track --agent-latency), drawn from latency_seed (--latency-seed).
+    latency_compensation: False fuses late boxes as they arrive (--no-latency-compensation).
 
     Returns {sequence: tracks}, arrays of TRACKING_DTYPE; ids continue across sequences as in
     cdkf track. Raises InputError with cdkf track's message for bad input.
@@ -190,7 +205,10 @@ def track(detections: Union[Mapping[str, Detections], Sequence[Any]], seqmap: Se
     tracks, warnings = _cdkf.track(*_config_args(preset, config), _agents(detections),
                                    _arrays.seqmap_arg(seqmap), int(max_boxes),
                                    _arrays.fspath(out) if out is not None else "",
-                                   [f"{k}={v}" for k, v in (agent_delay or {}).items()])
+                                   [f"{k}={v}" for k, v in (agent_delay or {}).items()],
+                                   [f"{k}={_latency_spec(v)}"
+                                    for k, v in (agent_latency or {}).items()],
+                                   int(latency_seed), bool(latency_compensation))
     _warn(warnings)
     return {seq: _arrays.tracking_array(m, types) for seq, (m, types) in tracks.items()}
 

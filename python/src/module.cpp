@@ -150,8 +150,11 @@ Result<tracker::AgentFrames> AgentFramesOf(const std::vector<Source>& sources,
 // matrix, and with `out` the result files cdkf track writes. Returns (tracks, warnings).
 py::tuple Track(const std::string& preset, const std::string& config_json, const py::list& agents,
                 const py::handle& seqmap_object, int max_boxes, const std::string& out,
-                const std::vector<std::string>& agent_delay) {
-  const tracker::CdkfParams params = ParamsOf(preset, config_json);
+                const std::vector<std::string>& agent_delay,
+                const std::vector<std::string>& agent_latency, uint64_t latency_seed,
+                bool latency_compensation) {
+  tracker::CdkfParams params = ParamsOf(preset, config_json);
+  if (!latency_compensation) params.latency.compensation = false;
   const std::vector<dataset::SeqmapEntry> seqmap = SeqmapOf(seqmap_object);
   if (agents.empty()) Raise(Status::InvalidArgument("detections: no agent (the ego at least)"));
   if (max_boxes < 1) Raise(Status::InvalidArgument("max_boxes: must be at least 1"));
@@ -162,8 +165,10 @@ py::tuple Track(const std::string& preset, const std::string& config_json, const
     names.push_back(t[0].cast<std::string>());
     sources.push_back(Source::FromPython(t[1], "detections['" + names.back() + "']", std::nullopt));
   }
-  const std::vector<dataset::AgentDelay> delays =
-      OrRaise(dataset::ParseAgentDelays(agent_delay, names, "agent_delay"));
+  const client::OfflineDelays delays{
+      OrRaise(dataset::ParseAgentLinks(agent_delay, agent_latency, names, "agent_delay",
+                                       "agent_latency")),
+      names, latency_seed};
   std::ostringstream warnings;
   std::vector<TrackingRows> tracks(seqmap.size());
   Status status;
@@ -179,13 +184,9 @@ py::tuple Track(const std::string& preset, const std::string& config_json, const
       for (size_t s = 0; s < seqmap.size(); ++s) {
         const dataset::SeqmapEntry& e = seqmap[s];
         CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, AgentFramesOf(sources, e));
-        for (const dataset::AgentDelay& d : delays) {  // as cdkf track --agent-delay
-          for (size_t a = 0; a < names.size(); ++a)
-            if (names[a] == d.agent) dataset::DelayFrames(d.frames, &frames[a]);
-        }
-        CDKF_ASSIGN_OR_RETURN(
-            const auto outputs,
-            client::TrackOfflineSequence(params, frames, e, max_boxes, &next_id, warnings));
+        CDKF_ASSIGN_OR_RETURN(const auto outputs,
+                              client::TrackOfflineSequence(params, std::move(frames), delays, e,
+                                                           max_boxes, &next_id, warnings));
         std::string text;
         for (size_t f = 0; f < outputs.size(); ++f) {
           const int frame = e.first + static_cast<int>(f);
@@ -587,7 +588,8 @@ PYBIND11_MODULE(_cdkf, m) {
   m.def("preset_names", &cdkf::dataset::PresetNames);
   m.def("config_json", &ConfigJson, py::arg("preset"), py::arg("config_json"));
   m.def("track", &Track, py::arg("preset"), py::arg("config_json"), py::arg("agents"),
-        py::arg("seqmap"), py::arg("max_boxes"), py::arg("out"), py::arg("agent_delay"));
+        py::arg("seqmap"), py::arg("max_boxes"), py::arg("out"), py::arg("agent_delay"),
+        py::arg("agent_latency"), py::arg("latency_seed"), py::arg("latency_compensation"));
   py::class_<Tracker>(m, "Tracker")
       .def(py::init<const std::string&, const std::string&, int>(), py::arg("preset"),
            py::arg("config_json"), py::arg("first_id"))

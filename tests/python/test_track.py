@@ -132,6 +132,7 @@ def test_threads_track_at_once_and_get_the_same_tracks(sample):
 
 def test_an_agent_delay_is_the_agents_boxes_shifted(sample, tmp_path):
     k = 2
+    cli_track(sample, tmp_path / "plain", "--agent-delay", f"1={k}", "--no-latency-compensation")
     cli_track(sample, tmp_path / "cli", "--agent-delay", f"1={k}")
     seqmap = cdkf.read_seqmap(sample["seqmap"])
     late = {}  # vehicle 1's boxes of frame t - k given at frame t, built by hand
@@ -140,19 +141,51 @@ def test_an_agent_delay_is_the_agents_boxes_shifted(sample, tmp_path):
         d = d[d["frame"] + k <= e.last]
         d["frame"] += k
         late[e.name] = d
+    # Boxes that carry no age are fused as they are: the uncompensated run.
     cdkf.track({"ego": sample["ego"], "1": late}, seqmap, out=tmp_path / "by-hand")
-    delayed = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, seqmap, agent_delay={"1": k})
+    both = {"ego": sample["ego"], "1": sample["1"]}
+    delayed = cdkf.track(both, seqmap, agent_delay={"1": k})
+    plain = cdkf.track(both, seqmap, agent_delay={"1": k}, latency_compensation=False)
     for e in seqmap:
-        expected = read(tmp_path / "cli" / f"{e.name}.txt")
+        expected = read(tmp_path / "plain" / f"{e.name}.txt")
         assert read(tmp_path / "by-hand" / f"{e.name}.txt") == expected, e.name
+        assert plain[e.name].tobytes() == cdkf.read_results(
+            tmp_path / "plain" / f"{e.name}.txt").tobytes()
         assert delayed[e.name].tobytes() == cdkf.read_results(
             tmp_path / "cli" / f"{e.name}.txt").tobytes()
-    in_time = cdkf.track({"ego": sample["ego"], "1": sample["1"]}, seqmap)
+    # Compensation moves the late boxes; in time, it changes nothing.
+    assert any(delayed[s].tobytes() != plain[s].tobytes() for s in delayed)
+    in_time = cdkf.track(both, seqmap)
+    in_time_off = cdkf.track(both, seqmap, latency_compensation=False)
+    assert all(in_time[s].tobytes() == in_time_off[s].tobytes() for s in in_time)
     assert any(in_time[s].tobytes() != delayed[s].tobytes() for s in in_time)
     for bad, message in (({"ego": 1}, "is the ego"), ({"2": 1}, "not one of the agents"),
                          ({"1": -1}, "whole number of frames")):
         with pytest.raises(cdkf.InputError, match=message):
-            cdkf.track({"ego": sample["ego"], "1": sample["1"]}, seqmap, agent_delay=bad)
+            cdkf.track(both, seqmap, agent_delay=bad)
     r = cli("track", "--det", f"ego={sample['ego']}", "--seqmap", sample["seqmap"], "--out",
             tmp_path / "x", "--agent-delay", "ego=1", check=False)
     assert r.returncode == 2 and "--agent-delay 'ego=1'" in r.stderr
+
+
+def test_an_agent_latency_is_drawn_per_capture_from_its_seed(sample, tmp_path):
+    seqmap = cdkf.read_seqmap(sample["seqmap"])
+    both = {"ego": sample["ego"], "1": sample["1"]}
+    fixed = cdkf.track(both, seqmap, agent_delay={"1": 2})
+    # A latency of exactly two frame periods without jitter is the fixed delay.
+    assert all(cdkf.track(both, seqmap, agent_latency={"1": 200})[s].tobytes() ==
+               fixed[s].tobytes() for s in fixed)
+    cli_track(sample, tmp_path / "cli", "--agent-latency", "1=150:80", "--latency-seed", "3")
+    jittered = cdkf.track(both, seqmap, agent_latency={"1": (150, 80)}, latency_seed=3)
+    for e in seqmap:
+        assert jittered[e.name].tobytes() == cdkf.read_results(
+            tmp_path / "cli" / f"{e.name}.txt").tobytes(), e.name
+    other = cdkf.track(both, seqmap, agent_latency={"1": (150, 80)}, latency_seed=4)
+    assert any(other[s].tobytes() != jittered[s].tobytes() for s in jittered)
+    with pytest.raises(cdkf.InputError, match="has both agent_delay and agent_latency"):
+        cdkf.track(both, seqmap, agent_delay={"1": 1}, agent_latency={"1": 100})
+    with pytest.raises(cdkf.InputError, match="the jitter"):
+        cdkf.track(both, seqmap, agent_latency={"1": (100, -1)})
+    r = cli("track", "--det", f"ego={sample['ego']}", "--det", f"1={sample['1']}", "--seqmap",
+            sample["seqmap"], "--out", tmp_path / "x", "--agent-latency", "1=fast", check=False)
+    assert r.returncode == 2 and "--agent-latency '1=fast': the mean latency" in r.stderr

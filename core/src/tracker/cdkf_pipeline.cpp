@@ -58,6 +58,7 @@ struct PipelineWorkspace {
   std::vector<int> labels, cluster_begin, cluster_fill, order;  // clusters' members in order
   std::vector<int> seed_of, member_group, grouped;  // the consistency split of the clusters
   std::vector<std::vector<Detection>> per_agent;    // cascade: each agent's boxes
+  std::vector<Detection*> late;                     // CompensateLatency: one agent's boxes
   DbscanWorkspace dbscan;
 };
 
@@ -383,7 +384,8 @@ std::vector<Detection> SelectRepresentatives(const std::vector<FrameBox>& boxes,
 CdkfPipeline::CdkfPipeline(const CdkfParams& params, int first_id)
     : params_(params),
       tracker_(params.tracker, first_id),
-      ws_(std::make_unique<PipelineWorkspace>()) {
+      ws_(std::make_unique<PipelineWorkspace>()),
+      compensator_(params.latency) {
   CDKF_CHECK(!params_.cascade || params_.tracker.motion == MotionModel::kConstantVelocity);
   const bool needs_model = params_.anchor_weighting == AnchorWeighting::kInverseVariance ||
                            params_.representative != RepresentativeRule::kHighestScore ||
@@ -400,6 +402,7 @@ CdkfPipeline& CdkfPipeline::operator=(CdkfPipeline&&) = default;
 std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame) {
   ProjectToEgoInto(frame, &ws_->boxes);  // every agent's boxes in the ego frame
   if (params_.error_model) AssignErrors(*params_.error_model, frame, &ws_->boxes);
+  if (params_.latency.compensation) CompensateLatency(frame);
   Record(&projected_);
   if (params_.cascade) return StepCascade(frame.size());
   if (params_.graph_fusion) {
@@ -420,6 +423,23 @@ std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame
   std::vector<TrackOutput> out = tracker_.Step(measurements_);
   ApplyTrackConfidence(params_.confidence, &out, &ws_->confirmed);  // the output policy
   return out;
+}
+
+void CdkfPipeline::CompensateLatency(const std::vector<AgentFrame>& frame) {
+  compensator_.BeginFrame();
+  std::vector<FrameBox>& boxes = ws_->boxes;
+  const double max_age = params_.latency.max_age;
+  if (max_age > 0) {
+    std::erase_if(boxes, [&](const FrameBox& b) { return frame[b.agent].age > max_age; });
+  }
+  std::vector<Detection*>& of_agent = ws_->late;
+  for (size_t a = 0; a < frame.size(); ++a) {
+    if (frame[a].age <= 0) continue;
+    of_agent.clear();
+    for (FrameBox& b : boxes)
+      if (b.agent == static_cast<int>(a)) of_agent.push_back(&b.det);
+    compensator_.Compensate(static_cast<int>(a), frame[a].age, of_agent);
+  }
 }
 
 std::vector<TrackOutput> CdkfPipeline::StepCascade(size_t num_agents) {
@@ -454,7 +474,10 @@ CdkfPipeline& PerClassPipeline::PipelineOf(int type, const std::vector<AgentFram
   // The frames before this class's first detection, empty: a tracker of this class from the
   // sequence's start would have stepped over them (no track is born, none is reported).
   std::vector<AgentFrame> empty(frame.size());
-  for (size_t a = 0; a < frame.size(); ++a) empty[a].ego_T_agent = frame[a].ego_T_agent;
+  for (size_t a = 0; a < frame.size(); ++a) {
+    empty[a].ego_T_agent = frame[a].ego_T_agent;
+    empty[a].age = frame[a].age;
+  }
   for (int f = 0; f < frames_; ++f) p.Step(empty);
   return p;
 }
@@ -496,6 +519,7 @@ std::vector<TrackOutput> PerClassPipeline::Step(const std::vector<AgentFrame>& f
   for (auto& [type, p] : by_class_) {
     for (size_t a = 0; a < frame.size(); ++a) {
       split_[a].ego_T_agent = frame[a].ego_T_agent;
+      split_[a].age = frame[a].age;
       split_[a].detections.clear();
       for (const Detection& d : frame[a].detections)
         if (d.type == type) split_[a].detections.push_back(d);
@@ -514,14 +538,26 @@ std::vector<TrackOutput> PerClassPipeline::Step(const std::vector<AgentFrame>& f
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
                                                     const AgentFrames& per_agent, int* next_id,
                                                     const StepObserver& observe) {
+  return TrackSequence(params, per_agent, AgentAges{}, next_id, observe);
+}
+
+std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
+                                                    const AgentFrames& per_agent,
+                                                    const AgentAges& ages, int* next_id,
+                                                    const StepObserver& observe) {
   const size_t num_frames = per_agent.empty() ? 0 : per_agent[0].size();
   for (const auto& agent : per_agent) CDKF_CHECK(agent.size() == num_frames);
+  CDKF_CHECK(ages.size() <= per_agent.size());
+  for (const auto& agent : ages) CDKF_CHECK(agent.empty() || agent.size() == num_frames);
   PerClassPipeline pipeline(params, *next_id);
   pipeline.RecordStages(observe != nullptr);
   std::vector<std::vector<TrackOutput>> out(num_frames);
   std::vector<AgentFrame> frame(per_agent.size());
   for (size_t f = 0; f < num_frames; ++f) {
-    for (size_t a = 0; a < per_agent.size(); ++a) frame[a].detections = per_agent[a][f];
+    for (size_t a = 0; a < per_agent.size(); ++a) {
+      frame[a].detections = per_agent[a][f];
+      frame[a].age = a < ages.size() && !ages[a].empty() ? ages[a][f] : 0.0;
+    }
     out[f] = pipeline.Step(frame);
     if (observe) observe(f, pipeline);
   }

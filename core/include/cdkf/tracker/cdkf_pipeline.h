@@ -3,7 +3,8 @@
 //   Step(frame):
 //     1. ProjectToEgo        every agent's boxes into the ego frame (ego_T_agent); with an error
 //                            model, each box's expected error (AssignErrors: agent, range from
-//                            its own sensor, score, size)
+//                            its own sensor, score, size); with latency compensation, a late
+//                            agent's boxes moved to the frame's time (CompensateLatency)
 //     2. MatchAcrossAgents   3D CIoU + Hungarian for every pair of agents; groups of matches
 //                            (optionally gated spatially and solved per connected component; with
 //                            a consistency gate, a match whose centres disagree beyond their
@@ -44,6 +45,7 @@
 #include "cdkf/fusion/graph_laplacian.h"
 #include "cdkf/geometry/iou.h"
 #include "cdkf/tracker/ab3dmot.h"
+#include "cdkf/tracker/latency_compensation.h"
 #include "cdkf/tracker/track_confidence.h"
 
 namespace cdkf::tracker {
@@ -60,6 +62,9 @@ struct PlanarTransform {
 struct AgentFrame {
   std::vector<Detection> detections;
   PlanarTransform ego_T_agent;  // identity for boxes already in the ego frame
+  // [s] how long before the frame's time these boxes were captured (0: in time). A late agent's
+  // boxes are where the objects were then, and ego_T_agent the transform of that time.
+  double age = 0;
 };
 
 // Where the anchors of a cross-agent group lie.
@@ -117,6 +122,10 @@ struct CdkfParams {
   // fused, but update the tracks one agent after the other (Ab3dmotTracker::StepSequential).
   // REQUIRES: the constant-velocity motion model.
   bool cascade = false;
+  // Before stage 2: late agents' boxes brought to the frame's time (AgentFrame::age;
+  // tracker/latency_compensation.h); boxes older than latency.max_age are dropped. Off: every
+  // box is fused as if it were captured now.
+  LatencyParams latency;
   // Stage 5: tracking (affinity, thresholds, filter noise, wavelet refinement).
   Ab3dmotParams tracker;
   // Stage 6: the output policy (no model: every snapshot track with its measurement's score).
@@ -183,6 +192,9 @@ class CdkfPipeline {
  private:
   // Track-level fusion (params.cascade): the frame's boxes per agent into StepSequential.
   std::vector<TrackOutput> StepCascade(size_t num_agents);
+  // Drops the boxes older than params.latency.max_age and moves the late agents' boxes to the
+  // frame's time (LatencyCompensator).
+  void CompensateLatency(const std::vector<AgentFrame>& frame);
   // Copies the frame's boxes into a stage's record when RecordStages is on.
   void Record(std::vector<Detection>* stage) const;
 
@@ -192,6 +204,7 @@ class CdkfPipeline {
   bool record_stages_ = false;
   std::vector<Detection> projected_, refined_;
   std::unique_ptr<PipelineWorkspace> ws_;  // never null but in a moved-from pipeline
+  LatencyCompensator compensator_;
 };
 
 // Tracks each object class (Detection::type) apart, as AB3DMOT runs one tracker per class: a
@@ -236,6 +249,17 @@ using StepObserver = std::function<void(size_t frame, const PerClassPipeline& pi
 // stages and the observer sees each frame.
 std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
                                                     const AgentFrames& per_agent, int* next_id,
+                                                    const StepObserver& observe = nullptr);
+
+// The age of each agent's boxes in each frame, ages[a][f] [s] (AgentFrame::age); an agent
+// without a row, or a sequence without any, is in time.
+using AgentAges = std::vector<std::vector<double>>;
+
+// The same for late agents: frame f's boxes of agent a were captured ages[a][f] before it.
+// REQUIRES: every row of ages has the sequence's number of frames.
+std::vector<std::vector<TrackOutput>> TrackSequence(const CdkfParams& params,
+                                                    const AgentFrames& per_agent,
+                                                    const AgentAges& ages, int* next_id,
                                                     const StepObserver& observe = nullptr);
 
 }  // namespace cdkf::tracker
