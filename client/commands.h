@@ -137,6 +137,9 @@ struct SubmitOptions {
   int window = 4;
   int64_t resume_run = 0;  // submit --resume RUN
   int failover_s = 60;     // submit --failover: seconds to look for a server to continue on
+  // Late agents, as cdkf track takes them: NAME=FRAMES and NAME=MEAN_MS[:JITTER_MS], the seed.
+  std::vector<std::string> agent_delay, agent_latency;
+  uint64_t latency_seed = 1;
 };
 // The run a history command addresses and what it does with it (summary, show, tracks, export,
 // abort, tag, delete).

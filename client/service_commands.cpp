@@ -64,6 +64,13 @@ void RegisterService(CLI::App& app, ServiceArgs& a, int& exit_code) {
   submit->add_option("--config", a.config, "JSON tracker configuration file")
       ->check(CLI::ExistingFile);
   submit->add_option("--name", a.name, "Run name (required unless --resume)");
+  submit->add_option("--agent-delay", a.agent_delay,
+                     "NAME=FRAMES: send that agent's boxes FRAMES frames late, each with its age, "
+                     "as cdkf track --agent-delay (repeatable; not the ego)");
+  submit->add_option("--agent-latency", a.agent_latency,
+                     "NAME=MEAN_MS[:JITTER_MS]: a random latency per capture, as cdkf track "
+                     "--agent-latency (repeatable; not the ego)");
+  submit->add_option("--latency-seed", a.latency_seed, "Seed of the --agent-latency draws");
   submit
       ->add_option("--resume", a.resume_run,
                    "Continue this interrupted or failed run from its last committed frame "
@@ -178,8 +185,13 @@ std::optional<Submission> ReadSubmission(const ServiceArgs& a, std::ostream& err
   auto seqmap = dataset::ReadSeqmap(a.seqmap);
   if (!seqmap.ok()) return fail(seqmap.status().message());
   if (std::string why = ReadSubmitOptions(a, &s); !why.empty()) return fail(why);
+  std::vector<std::string> names;
+  for (const AgentInput& ag : *agents) names.push_back(ag.name);
+  Result<std::vector<dataset::AgentDelay>> delays =
+      dataset::ParseAgentLinks(a.agent_delay, a.agent_latency, names);
+  if (!delays.ok()) return fail(delays.status().message());
   Result<std::vector<transport::Frame>> frames =
-      protocol::BuildWireFrames(wire_agents, *seqmap, a.labels);
+      protocol::BuildWireFrames(wire_agents, *seqmap, a.labels, *delays, a.latency_seed);
   if (!frames.ok()) return fail(frames.status().message());
   s.frames = std::move(frames).value();
   WarnSequencesWithoutDetections(s.frames, err);

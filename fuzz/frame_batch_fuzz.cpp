@@ -84,6 +84,10 @@ class BatchMaker {
           det.type = static_cast<int32_t>(Bad() ? in_.IntInRange(-1, 4) : in_.IntInRange(1, 3));
           af.detections.push_back(det);
         }
+        // A late agent (its boxes' age), sometimes out of range or not a number.
+        if (a > 0 && !in_.empty() && in_.Byte() % 3 == 0) {
+          af.age = Bad() ? in_.Double(-20, 20) : in_.Uniform(0, 0.5);
+        }
         f.agents.push_back(std::move(af));
       }
       f.has_ground_truth = in_.Bool();

@@ -9,18 +9,31 @@
 #
 # The "bound" rows are what perfect compensation could reach: vehicle 1's boxes in time, but none
 # in the first K frames (nothing has arrived yet then); they need the Python package (build/python).
+# With --simulated the same table is made on simulated scenes (cdkf simulate, profile v2v4real,
+# 6 sequences of 150 frames, seed SEED, default 1), whose late boxes are those of their capture
+# projected with the poses of then, as the replay of the files has them.
 # Usage: scripts/latency.sh [DATA_DIR (default ../shared/data)] [FIRST-LAST (default 0026-0031)]
+#        scripts/latency.sh --simulated [SEED]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-DATA="${1:-${CDKF_DATA:-../shared/data}}/v2v4real/train"
-RANGE="${2:-0026-0031}"
 BUILD="${CDKF_BUILD_DIR:-build}"
 BIN="$BUILD/bin/cdkf"
 PY=/usr/bin/python3
 [ -x "$BIN" ] || ./scripts/build.sh
-[ -d "$DATA" ] || { echo "latency.sh: $DATA not found (set CDKF_DATA)"; exit 1; }
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
+if [ "${1:-}" = "--simulated" ]; then
+  SEED="${2:-1}"
+  "$BIN" simulate --out "$WORK/sim" --sequences 6 --frames 150 --seed "$SEED" > /dev/null
+  DATA="$WORK/sim"
+  RANGE="0000-9999"
+  SOURCE="simulated scenes (cdkf simulate --sequences 6 --frames 150 --seed $SEED)"
+else
+  DATA="${1:-${CDKF_DATA:-../shared/data}}/v2v4real/train"
+  RANGE="${2:-0026-0031}"
+  SOURCE="sequences $RANGE"
+fi
+[ -d "$DATA" ] || { echo "latency.sh: $DATA not found (set CDKF_DATA)"; exit 1; }
 awk -v lo="${RANGE%-*}" -v hi="${RANGE#*-}" '$1 >= lo && $1 <= hi' "$DATA/seqmap.txt" > "$WORK/seqmap.txt"
 [ -s "$WORK/seqmap.txt" ] || { echo "latency.sh: no sequence in $RANGE"; exit 1; }
 KEYS=(samota amota amotp mota mt ids hota idf1)
@@ -55,7 +68,7 @@ PYEOF
 )
   print_row "$(($1 * 100)) ms" "bound: cdkf, vehicle 1 in time after frame $1" "$j"
 }
-echo "sequences $RANGE, protocol ab3dmot"
+echo "$SOURCE, protocol ab3dmot"
 echo "| delay | run | sAMOTA | AMOTA | AMOTP | MOTA | MT | IDS | HOTA | IDF1 |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
 both=(--det ego="$DATA/detection/ego" --det 1="$DATA/detection/1")

@@ -141,8 +141,9 @@ std::vector<ConfigParam> ConfigParams(CdkfParams* p) {
        [named, p] { return UseErrorModel(named->error_model, p); }},
       // Before stage 2: late agents' boxes brought to the frame's time.
       {"latency_compensation", "enabled", &p->latency.compensation, "",
-       "bring a late agent's boxes (their age: the wire's age_ms, cdkf track --agent-delay or "
-       "--agent-latency) to the frame's time before they are fused: each moved by the velocity "
+       "bring a late agent's boxes (their age: the wire's AgentFrame.age, cdkf track "
+       "--agent-delay or --agent-latency) to the frame's time before they are fused: each moved by "
+       "the velocity "
        "of its source track (the agent's own boxes over its last captures, matched by distance), "
        "its error grown by its age; off: late boxes are fused where they were captured"},
       {"latency_compensation", "frame_period_s", NumberField{&p->latency.frame_period, 1e-3, 10},

@@ -78,8 +78,10 @@ json FrameInputToJson(const storage::FrameInput& f) {
       boxes.push_back({d.box.x, d.box.y, d.box.z, d.box.l, d.box.w, d.box.h, d.box.yaw, d.score,
                        d.type, d.alpha, d.x1, d.y1, d.x2, d.y2});
     }
-    agents.push_back(
-        {{"pose", {a.ego_T_agent.tx, a.ego_T_agent.tz, a.ego_T_agent.yaw}}, {"boxes", boxes}});
+    json agent = {{"pose", {a.ego_T_agent.tx, a.ego_T_agent.tz, a.ego_T_agent.yaw}},
+                  {"boxes", boxes}};
+    if (a.age != 0) agent["age"] = a.age;  // [s] a late agent's
+    agents.push_back(std::move(agent));
   }
   json gt = nullptr;
   if (f.has_ground_truth) {
@@ -111,6 +113,10 @@ Status FrameInputFromJson(const json& j, const std::string& what, const std::str
       return ReplyError(at + ": pose: expected [tx, tz, yaw]");
     }
     af.ego_T_agent = {pose[0], pose[1], pose[2]};
+    if (agent.contains("age")) {
+      if (!agent["age"].is_number()) return ReplyError(at + ": age: expected a number");
+      af.age = agent["age"].get<double>();
+    }
     if (!agent.contains("boxes") || !agent["boxes"].is_array()) {
       return ReplyError(at + ": boxes: expected an array");
     }

@@ -9,7 +9,7 @@ namespace cdkf::protocol {
 void AppendWireFrames(const std::vector<std::string>& agent_names, const dataset::SeqmapEntry& e,
                       const tracker::AgentFrames& frames,
                       const std::vector<eval::TrackingObject>* labels,
-                      std::vector<transport::Frame>* out) {
+                      std::vector<transport::Frame>* out, const tracker::AgentAges* ages) {
   std::vector<std::vector<const eval::TrackingObject*>> gt(e.num_frames());
   if (labels != nullptr) {
     for (const auto& o : *labels)
@@ -19,13 +19,14 @@ void AppendWireFrames(const std::vector<std::string>& agent_names, const dataset
     transport::Frame fr;
     fr.sequence = e.name;
     fr.frame = e.first + f;
-    fr.timestamp = 0.1 * fr.frame;
+    fr.timestamp = kWireFramePeriod * fr.frame;
     for (size_t ag = 0; ag < agent_names.size(); ++ag) {
       transport::AgentFrame af;
       af.agent = agent_names[ag];
       af.ego_T_agent = {1, 0, 0, 0, 0, 1, 0, 0,
                         0, 0, 1, 0, 0, 0, 0, 1};  // already in the ego frame
       for (const auto& d : frames[ag][f]) af.detections.push_back({d.box, d.score, d.type});
+      if (ages != nullptr && ag < ages->size() && !(*ages)[ag].empty()) af.age = (*ages)[ag][f];
       fr.agents.push_back(std::move(af));
     }
     fr.has_ground_truth = labels != nullptr;
@@ -37,7 +38,7 @@ void AppendWireFrames(const std::vector<std::string>& agent_names, const dataset
 
 Result<std::vector<transport::Frame>> BuildWireFrames(
     const std::vector<WireAgent>& agents, const std::vector<dataset::SeqmapEntry>& seqmap,
-    const std::string& labels_dir) {
+    const std::string& labels_dir, const std::vector<dataset::AgentDelay>& delays, uint64_t seed) {
   std::vector<std::string> dirs, names;
   for (const WireAgent& a : agents) {
     dirs.push_back(a.dir);
@@ -45,13 +46,17 @@ Result<std::vector<transport::Frame>> BuildWireFrames(
   }
   std::vector<transport::Frame> all_frames;
   for (const auto& e : seqmap) {
-    CDKF_ASSIGN_OR_RETURN(const tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
+    CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
+    tracker::AgentAges ages;
+    if (!delays.empty()) {
+      dataset::ApplyAgentDelays(delays, names, kWireFramePeriod, seed, e.name, &frames, &ages);
+    }
     std::vector<eval::TrackingObject> labels;
     if (!labels_dir.empty()) {
       CDKF_ASSIGN_OR_RETURN(labels, dataset::ReadTrackingFile(labels_dir + "/" + e.name + ".txt",
                                                               dataset::TrackingFileKind::kLabels));
     }
-    AppendWireFrames(names, e, frames, labels_dir.empty() ? nullptr : &labels, &all_frames);
+    AppendWireFrames(names, e, frames, labels_dir.empty() ? nullptr : &labels, &all_frames, &ages);
   }
   return all_frames;
 }

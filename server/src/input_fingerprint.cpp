@@ -2,6 +2,7 @@
 
 #include <openssl/evp.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -118,6 +119,8 @@ void InputFingerprint::Add(const FrameInput& f) {
       PutDouble(det.score, &bytes);
       PutI32(det.type, &bytes);
     }
+    // A late agent's record ends with its age (an in-time one's bytes are those before ages).
+    if (agent.age != 0 || std::signbit(agent.age)) PutDouble(agent.age, &bytes);
     d.whole.Add(bytes);
     d.agents[a].sha.Add(bytes);
     d.agents[a].frames += 1;

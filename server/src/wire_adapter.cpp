@@ -97,6 +97,7 @@ Result<ValidFrames> FramesFromWire(const transport::FrameBatch& batch) {
     for (const transport::AgentFrame& a : f.agents) {
       tracker::AgentFrame af;
       af.ego_T_agent = ToPlanar(a.ego_T_agent);
+      af.age = a.age;
       af.detections.reserve(a.detections.size());
       for (const transport::Detection& d : a.detections) {
         tracker::Detection det;

@@ -2,6 +2,7 @@
 
 #include <openssl/evp.h>
 
+#include <cmath>
 #include <map>
 #include <new>
 #include <unordered_map>
@@ -18,6 +19,7 @@ using internal::ByteWriter;
 constexpr uint64_t kManifestVersion = 1;
 constexpr uint64_t kAgentPart = 1;
 constexpr uint64_t kGroundTruthPart = 2;
+constexpr uint64_t kLateAgentPart = 3;  // an agent part with its age
 constexpr uint64_t kHasGroundTruth = 1;
 constexpr uint64_t kHasGroundTruthPart = 2;
 // The most bytes a stored part or manifest inflates to: far above a frame of the server's
@@ -29,10 +31,14 @@ constexpr size_t kGroundTruthMinBytes = 18;
 
 std::string AgentPart(const tracker::AgentFrame& a) {
   ByteWriter w;
-  w.Varint(kAgentPart);
+  // An agent in time keeps the encoding that parts had before ages, so its parts are shared with
+  // the runs stored before.
+  const bool late = a.age != 0 || std::signbit(a.age);
+  w.Varint(late ? kLateAgentPart : kAgentPart);
   w.Real(a.ego_T_agent.tx);
   w.Real(a.ego_T_agent.tz);
   w.Real(a.ego_T_agent.yaw);
+  if (late) w.Real(a.age);
   const auto& dets = a.detections;
   w.Varint(dets.size());
   // Column by column: values of one field are alike, which deflate finds.
@@ -73,10 +79,12 @@ std::string GroundTruthPart(const std::vector<eval::TrackingObject>& gt) {
   return w.Take();
 }
 
-Status DecodeAgentPart(ByteReader& r, tracker::AgentFrame* a) {
+Status DecodeAgentPart(ByteReader& r, bool late, tracker::AgentFrame* a) {
   CDKF_RETURN_IF_ERROR(r.Real(&a->ego_T_agent.tx, "ego_T_agent.tx"));
   CDKF_RETURN_IF_ERROR(r.Real(&a->ego_T_agent.tz, "ego_T_agent.tz"));
   CDKF_RETURN_IF_ERROR(r.Real(&a->ego_T_agent.yaw, "ego_T_agent.yaw"));
+  a->age = 0;
+  if (late) CDKF_RETURN_IF_ERROR(r.Real(&a->age, "age"));
   size_t n = 0;
   CDKF_RETURN_IF_ERROR(r.Count(&n, kDetectionMinBytes, "the detection count"));
   a->detections.assign(n, tracker::Detection{});
@@ -218,15 +226,16 @@ Result<std::vector<FrameInput>> DecodeInput(std::string_view manifest,
   std::vector<std::string> sequences(n_sequences);
   for (std::string& s : sequences) CDKF_RETURN_IF_ERROR(r.Bytes(&s, "a sequence name"));
   // The part a frame names next, read up to its kind, which must be `kind`.
-  auto next_part = [&](uint64_t kind, const char* kind_name) -> Result<ByteReader> {
+  // (kind_or is a second kind the part may be, 0 for none; *got the kind it is.)
+  auto next_part = [&](uint64_t kind, uint64_t kind_or, const char* kind_name,
+                       uint64_t* got) -> Result<ByteReader> {
     size_t k = 0;
     CDKF_RETURN_IF_ERROR(r.Index(&k, parts.size(), "a part"));
     CDKF_ASSIGN_OR_RETURN(std::string_view bytes, part(k));
     ByteReader p(bytes, what + ": input part " + std::to_string(k));
-    uint64_t got = 0;
-    CDKF_RETURN_IF_ERROR(p.Varint(&got, "the kind"));
-    if (got != kind) {
-      return p.Corrupt(std::string("is not ") + kind_name + " (kind " + std::to_string(got) + ")");
+    CDKF_RETURN_IF_ERROR(p.Varint(got, "the kind"));
+    if (*got != kind && (kind_or == 0 || *got != kind_or)) {
+      return p.Corrupt(std::string("is not ") + kind_name + " (kind " + std::to_string(*got) + ")");
     }
     return p;
   };
@@ -247,11 +256,15 @@ Result<std::vector<FrameInput>> DecodeInput(std::string_view manifest,
     CDKF_RETURN_IF_ERROR(r.Count(&n_agents, 1, "the agent count"));
     f.agents.resize(n_agents);
     for (tracker::AgentFrame& a : f.agents) {
-      CDKF_ASSIGN_OR_RETURN(ByteReader p, next_part(kAgentPart, "an agent's part"));
-      CDKF_RETURN_IF_ERROR(DecodeAgentPart(p, &a));
+      uint64_t kind = 0;
+      CDKF_ASSIGN_OR_RETURN(ByteReader p,
+                            next_part(kAgentPart, kLateAgentPart, "an agent's part", &kind));
+      CDKF_RETURN_IF_ERROR(DecodeAgentPart(p, kind == kLateAgentPart, &a));
     }
     if ((flags & kHasGroundTruthPart) != 0) {
-      CDKF_ASSIGN_OR_RETURN(ByteReader p, next_part(kGroundTruthPart, "a ground-truth part"));
+      uint64_t kind = 0;
+      CDKF_ASSIGN_OR_RETURN(ByteReader p,
+                            next_part(kGroundTruthPart, 0, "a ground-truth part", &kind));
       CDKF_RETURN_IF_ERROR(DecodeGroundTruthPart(p, &f.ground_truth));
     }
   }

@@ -12,6 +12,7 @@
 #include "cdkf/dataset/eval_json.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/support/in_process_server.h"
+#include "cdkf/support/process.h"
 #include "commands.h"
 #include "rpc.h"
 #include "server/submit_frames.h"
@@ -147,6 +148,67 @@ TEST(ServiceE2eTest, SubmittedRunEqualsOfflineTrackingAndQueriesAnswer) {
   std::ostringstream bad_out, bad_err;
   EXPECT_EQ(RunSummary(s, bad_out, bad_err), 4);
   EXPECT_NE(bad_err.str().find("424242"), std::string::npos) << bad_err.str();
+}
+
+// Late agents over the service: cdkf submit --agent-delay / --agent-latency sends each late
+// agent's boxes with their age, the server validates, stores and compensates them, and the run's
+// tracks are cdkf track's for the same delays, file for file.
+TEST(ServiceE2eTest, ALateAgentsRunEqualsCdkfTrackWithTheSameDelays) {
+  testing::TempDir tmp;
+  const std::string partition = Partition("late");
+  TestServer server(tmp, partition);
+  const std::string sample = CDKF_SAMPLE_DIR;
+  const std::vector<std::string> det = {"ego=" + sample + "/detection/ego",
+                                        "1=" + sample + "/detection/1"};
+  struct Link {
+    std::vector<std::string> delay, latency;
+  };
+  int k = 0;
+  for (const Link& link : {Link{{"1=2"}, {}}, Link{{}, {"1=150:80"}}}) {
+    ServiceArgs a = Args(partition);
+    a.det = det;
+    a.seqmap = sample + "/seqmap.txt";
+    a.labels = sample + "/label";
+    a.preset = "cdkf";
+    a.name = "late-" + std::to_string(k);
+    a.agent_delay = link.delay;
+    a.agent_latency = link.latency;
+    a.latency_seed = 5;
+    a.batch_frames = 7;
+    std::ostringstream out, err;
+    ASSERT_EQ(RunSubmit(a, out, err), 0) << err.str();
+    ServiceArgs e = Args(partition);
+    e.run_id = nlohmann::json::parse(out.str())["run"]["id"].get<int64_t>();
+    e.out_dir = tmp.File("export-" + std::to_string(k));
+    std::ostringstream ex, ex_err;
+    ASSERT_EQ(RunExport(e, ex, ex_err), 0) << ex_err.str();
+
+    TrackArgs t;
+    t.det = det;
+    t.seqmap = a.seqmap;
+    t.preset = "cdkf";
+    t.out = tmp.File("track-" + std::to_string(k));
+    t.agent_delay = link.delay;
+    t.agent_latency = link.latency;
+    t.latency_seed = 5;
+    std::ostringstream t_out, t_err;
+    ASSERT_EQ(RunTrack(t, t_out, t_err), 0) << t_err.str();
+    t.out = tmp.File("uncompensated-" + std::to_string(k));
+    t.no_latency_compensation = true;
+    ASSERT_EQ(RunTrack(t, t_out, t_err), 0) << t_err.str();
+    bool compensation_moved_something = false;
+    const std::vector<dataset::SeqmapEntry> seqmap = *dataset::ReadSeqmap(a.seqmap);
+    for (const dataset::SeqmapEntry& entry : seqmap) {
+      const std::string file = "/" + entry.name + ".txt";
+      const std::string exported = support::ReadFile(e.out_dir + file);
+      EXPECT_EQ(exported, support::ReadFile(tmp.File("track-" + std::to_string(k)) + file))
+          << entry.name << " " << k;
+      compensation_moved_something |=
+          exported != support::ReadFile(tmp.File("uncompensated-" + std::to_string(k)) + file);
+    }
+    EXPECT_TRUE(compensation_moved_something) << k;
+    ++k;
+  }
 }
 
 TEST(ServiceE2eTest, WithoutAServerTheClientExitsWithCode3) {

@@ -81,6 +81,27 @@ TEST(InputCodecTest, EqualDetectionsAndLabelsAreOnePartAddressedByTheirContent) 
   EXPECT_TRUE(SameFrames(*DecodeInput(t.manifest, t.parts, "twins"), twins));
 }
 
+TEST(InputCodecTest, ALateAgentKeepsItsAgeAndAnAgentInTimeItsPartOfBefore) {
+  std::vector<FrameInput> in = Input("0003", 0, 3);
+  const EncodedInput in_time = EncodeInput(in);
+  in[1].agents[1].age = 0.2;
+  in[2].agents[1].age = std::nextafter(0.3, 1.0);
+  const EncodedInput late = EncodeInput(in);
+  Result<std::vector<FrameInput>> out = DecodeInput(late.manifest, late.parts, "late");
+  ASSERT_TRUE(out.ok()) << out.status().ToString();
+  EXPECT_TRUE(SameFrames(*out, in));
+  EXPECT_EQ((*out)[2].agents[1].age, std::nextafter(0.3, 1.0));
+  EXPECT_EQ((*out)[1].agents[0].age, 0.0);
+  // The parts of the agents in time (every ego part, frame 0's other agent) and the labels are
+  // the parts an in-time run stored; the two late agents' parts are new.
+  std::set<std::string> before;
+  for (const InputPart& p : in_time.parts) before.insert(p.sha256);
+  int new_parts = 0;
+  for (const InputPart& p : late.parts) new_parts += before.count(p.sha256) == 0 ? 1 : 0;
+  EXPECT_EQ(late.parts.size(), in_time.parts.size());
+  EXPECT_EQ(new_parts, 2);
+}
+
 TEST(InputCodecTest, DamagedBytesAreRefusedNamingWhere) {
   const EncodedInput e = EncodeInput(Input("0000", 0, 2));
   // A part whose bytes are another part's: they do not hash to its address.

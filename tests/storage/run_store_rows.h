@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -168,7 +169,17 @@ inline std::string Hex(std::string_view bytes) {
 // Bit for bit the same frames: compared through the fixed-width legacy encoding, which writes
 // every double's bit pattern.
 inline bool SameFrames(const std::vector<FrameInput>& a, const std::vector<FrameInput>& b) {
-  return EncodeLegacyFrames(a) == EncodeLegacyFrames(b);
+  if (EncodeLegacyFrames(a) != EncodeLegacyFrames(b)) return false;
+  // The legacy encoding has no ages: every agent's, bit for bit.
+  for (size_t f = 0; f < a.size(); ++f) {
+    for (size_t k = 0; k < a[f].agents.size(); ++k) {
+      if (std::bit_cast<uint64_t>(a[f].agents[k].age) !=
+          std::bit_cast<uint64_t>(b[f].agents[k].age)) {
+        return false;
+      }
+    }
+  }
+  return true;
 }
 
 }  // namespace cdkf::storage

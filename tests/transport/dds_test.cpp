@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -89,6 +90,8 @@ FrameBatch RandomBatch(uint32_t seed, int frames, int agents, int detections) {
         agent.detections.push_back(
             Detection{box(), std::uniform_real_distribution<double>(0, 1)(rng), 1 + d % 3});
       }
+      // The other agents' boxes arrive late (an age that crosses the wire bit for bit).
+      if (a > 0) agent.age = std::uniform_real_distribution<double>(0, 0.4)(rng);
       frame.agents.push_back(std::move(agent));
     }
     frame.has_ground_truth = f % 2 == 0;
@@ -423,7 +426,13 @@ TEST(DdsTest, ValidateFrameBatchRefusesHugeBoxesAndPoses) {
           "box field 'x' is -2e+07 m, beyond the bound of 1e+07 m");
   refused([](FrameBatch* b) { b->frames[2].agents[1].ego_T_agent[3] = 1e300; },
           "frames[2].agents[1].ego_T_agent[3]");
+  refused([](FrameBatch* b) { b->frames[3].agents[1].age = -0.1; }, "frames[3].agents[1].age");
+  refused([](FrameBatch* b) { b->frames[0].agents[1].age = std::nan(""); },
+          "frames[0].agents[1].age");
+  refused([](FrameBatch* b) { b->frames[0].agents[1].age = 10.5; },
+          "frames[0].agents[1].age: 10.500000 s, must be in [0, 10.000000]");
   FrameBatch at_bounds = RandomBatch(3, 4, 2, 3);
+  at_bounds.frames[1].agents[1].age = kMaxAgentAge;
   at_bounds.frames[0].agents[0].detections[0].box = Box3D{1e7, -1e7, 1e7, 1e3, 1e3, 1e-6, 1e3};
   at_bounds.frames[0].agents[0].ego_T_agent[3] = -1e7;
   EXPECT_TRUE(ValidateFrameBatch(at_bounds).ok()) << ValidateFrameBatch(at_bounds).ToString();

@@ -53,6 +53,7 @@ Codec<FrameBatch>::Encoded::Encoded(const FrameBatch& b) {
       cdkf_AgentFrame& ca = agents[ia++];
       ca.agent = Str(a.agent);
       for (size_t k = 0; k < 16; ++k) ca.ego_T_agent[k] = a.ego_T_agent[k];
+      ca.age = a.age;
       SetSeq(&ca.detections, detections.data() + id, a.detections.size());
       for (const Detection& d : a.detections) {
         detections[id++] = cdkf_Detection{ToC(d.box), d.score, d.type};
@@ -90,6 +91,7 @@ FrameBatch Codec<FrameBatch>::Decode(const C& c) {
       AgentFrame& a = f.agents[j];
       a.agent = Str(ca.agent);
       for (size_t k = 0; k < 16; ++k) a.ego_T_agent[k] = ca.ego_T_agent[k];
+      a.age = ca.age;
       a.detections.resize(ca.detections._length);
       for (uint32_t k = 0; k < ca.detections._length; ++k) {
         const cdkf_Detection& cd = ca.detections._buffer[k];

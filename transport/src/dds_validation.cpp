@@ -82,6 +82,12 @@ Status ValidateFrameBatch(const FrameBatch& batch) {
                                          " m, beyond the bound of 1e7 m");
         }
       }
+      if (!std::isfinite(a.age) || a.age < 0 || a.age > kMaxAgentAge) {
+        return Status::InvalidArgument(aw(i, j) + ".age: " + std::to_string(a.age) +
+                                       " s, must be in [0, " + std::to_string(kMaxAgentAge) +
+                                       "] (how long before the frame's timestamp the boxes were "
+                                       "captured)");
+      }
       for (size_t k = 0; k < a.detections.size(); ++k) {
         CDKF_RETURN_IF_ERROR(check_box(a.detections[k].box, [&] { return dw(i, j, k) + ".box"; }));
         if (!std::isfinite(a.detections[k].score)) {

@@ -12,6 +12,8 @@
 //   part (canonical, hashed)  varint:kind, then
 //     kind 1 (agent)          real tx, tz, yaw; count n; then n values per column: real x, y,
 //                             z, l, w, h, yaw, score; zigzag type; real alpha, x1, y1, x2, y2
+//     kind 3 (late agent)     kind 1 with real age after yaw: an agent whose age is not +0
+//                             (an in-time agent's part is kind 1, as before ages were kept)
 //     kind 2 (ground truth)   count n; zigzag frame, track id; count t, t bytes type names;
 //                             varint type index; zigzag truncation, occlusion; real alpha, x1,
 //                             y1, x2, y2, x, y, z, l, w, h, yaw, score (each a column of n)

@@ -61,6 +61,9 @@ struct AgentFrame {
   std::string agent;                     // agent name, unique within a frame
   std::array<double, 16> ego_T_agent{};  // row-major 4x4: agent coordinates -> ego frame
   std::vector<Detection> detections;     // in agent coordinates
+  // [s] captured this long before the frame's timestamp (0: in time); a late agent's boxes and
+  // ego_T_agent are those of its capture (validated in [0, kMaxAgentAge]).
+  double age = 0.0;
 
   friend bool operator==(const AgentFrame&, const AgentFrame&) = default;
 };
@@ -141,8 +144,12 @@ struct Reply {
 // positive ...") when a box is invalid for Box3D::Make (bounds included), a score, timestamp or
 // transform entry is not finite, a transform's translation is beyond kMaxBoxCoordinate, a frame
 // index is negative or above 999999, a sequence name is not 1 to 128 printable ASCII characters
-// without '/' or '\' (or is . or ..), or ground truth is present without has_ground_truth.
+// without '/' or '\' (or is . or ..), an agent's age is not in [0, kMaxAgentAge], or ground
+// truth is present without has_ground_truth.
 Status ValidateFrameBatch(const FrameBatch& batch);
+
+// The largest age of an agent's boxes a frame takes [s]: a link 10 s late is no link.
+inline constexpr double kMaxAgentAge = 10.0;
 
 // InvalidArgument "<where>: '<name>' is not <what> (1 to 128 printable ASCII characters, no '/' or
 // '\', not . or ..)" unless `name` is such a plain name: what a sequence name (a file name of
