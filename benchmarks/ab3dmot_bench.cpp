@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "cdkf/dataset/agent_delay.h"
 #include "cdkf/dataset/config.h"
 #include "cdkf/dataset/kitti_io.h"
 #include "cdkf/eval/tracking_eval.h"
@@ -153,6 +154,37 @@ void BM_Pipeline(benchmark::State& state) {
                          benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Pipeline)->DenseRange(0, 7)->Unit(benchmark::kMillisecond);
+
+// The cdkf preset with agent 1 two frames late (issue 35): arg 0 in time (the baseline, as
+// BM_Pipeline/5), 1 late and compensated, 2 late without compensation; the frames are delayed
+// once, outside the timing.
+void BM_LateAgent(benchmark::State& state) {
+  const Split& s = LoadSplit();
+  tracker::CdkfParams params = *dataset::PresetByName("cdkf");
+  const int mode = static_cast<int>(state.range(0));
+  if (mode == 2) params.latency.compensation = false;
+  std::vector<tracker::AgentFrames> frames = s.dets;
+  std::vector<tracker::AgentAges> ages(frames.size());
+  if (mode > 0) {
+    const std::vector<std::string> names = {"ego", "1"};
+    for (size_t q = 0; q < frames.size(); ++q) {
+      dataset::ApplyAgentDelays({{"1", 2}}, names, params.latency.frame_period, 1, s.seqmap[q].name,
+                                &frames[q], &ages[q]);
+    }
+  }
+  static const char* kModes[] = {"in time", "200 ms late, compensated",
+                                 "200 ms late, not compensated"};
+  state.SetLabel(s.name + ", preset cdkf, agent 1 " + kModes[mode]);
+  for (auto _ : state) {
+    int next_id = 1;
+    for (size_t q = 0; q < frames.size(); ++q)
+      benchmark::DoNotOptimize(tracker::TrackSequence(params, frames[q], ages[q], &next_id));
+  }
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(s.frames) * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_LateAgent)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cdkf

@@ -238,7 +238,10 @@ class Tracker:
             or {agent name: detections}; an agent's detections may be (array, pose) with pose
             (tx, tz, yaw), the transform of the agent's boxes into the ego frame on the ground
             plane (x' = cos(yaw) x - sin(yaw) z + tx, z' = sin(yaw) x + cos(yaw) z + tz; yaw is
-            added to each box's). The number of agents is fixed after the first step.
+            added to each box's), or (array, pose, age) with age [s] how long before this frame the
+            boxes were captured (a late agent's, brought to the frame's time when the
+            configuration's latency compensation is on). The number of agents is fixed after the
+            first step.
         frame_number: the frame the tracks are labelled with (default: steps so far).
         """
         if isinstance(frame, Mapping):
@@ -250,11 +253,11 @@ class Tracker:
         n = self._frames if frame_number is None else int(frame_number)
         items = []
         for i, a in enumerate(agents):
-            pose = None
-            if isinstance(a, tuple) and len(a) == 2:
-                a, pose = a
+            pose, age = None, 0.0
+            if isinstance(a, tuple) and len(a) in (2, 3):
+                a, pose, age = a if len(a) == 3 else (*a, 0.0)
                 pose = None if pose is None else [float(p) for p in pose]
-            items.append((_arrays.detection_matrix(a, f"frame {n} agent {i}"), pose))
+            items.append((_arrays.detection_matrix(a, f"frame {n} agent {i}"), pose, float(age)))
         m, types = self._tracker.step(items, n)
         self._frames += 1
         return _arrays.tracking_array(m, types)

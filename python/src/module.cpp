@@ -226,11 +226,12 @@ class Tracker {
   Tracker(const std::string& preset, const std::string& config_json, int first_id)
       : pipeline_(ParamsOf(preset, config_json), CheckedFirstId(first_id)) {}
 
-  // agents: per agent (detection matrix, pose (tx, tz, yaw) or None); frame: the frame number
-  // the tracks are labelled with.
+  // agents: per agent (detection matrix, pose (tx, tz, yaw) or None, age [s]); frame: the frame
+  // number the tracks are labelled with.
   py::tuple Step(const py::list& agents, int frame) {
     std::vector<std::vector<std::string>> lines;
     std::vector<tracker::PlanarTransform> poses;
+    std::vector<double> ages;
     for (size_t a = 0; a < agents.size(); ++a) {
       const py::tuple t = agents[a].cast<py::tuple>();
       const std::string where = "frame " + std::to_string(frame) + " agent " + std::to_string(a);
@@ -251,6 +252,14 @@ class Tracker {
         pose = {p[0], p[1], p[2]};
       }
       poses.push_back(pose);
+      const double age = t[2].cast<double>();
+      constexpr double kMaxAge = dataset::kMaxAgentLatencyMs / 1000;  // [s]
+      if (!std::isfinite(age) || age < 0 || age > kMaxAge) {
+        Raise(Status::InvalidArgument(where + ": age: " + std::to_string(age) +
+                                      " s, must be in [0, 10] (how long before the frame the "
+                                      "boxes were captured)"));
+      }
+      ages.push_back(age);
     }
     TrackingRows rows;
     Status status;
@@ -274,6 +283,7 @@ class Tracker {
                   lines[a], "frame " + std::to_string(frame) + " agent " + std::to_string(a)));
           for (const dataset::DetectionRow& r : parsed) step[a].detections.push_back(r.detection);
           step[a].ego_T_agent = poses[a];
+          step[a].age = ages[a];
         }
         agents_ = static_cast<int>(lines.size());
         for (const tracker::TrackOutput& t : pipeline_.Step(step)) AppendTrack(frame, t, &rows);

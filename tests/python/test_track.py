@@ -66,6 +66,30 @@ def test_the_streaming_tracker_is_cdkf_track(sample, tmp_path):
         assert read(tmp_path / f"{e.name}.txt") == read(tmp_path / "cli" / f"{e.name}.txt")
 
 
+def test_a_late_agents_frames_stepped_with_their_age_are_cdkf_track_agent_delay(sample, tmp_path):
+    k = 2
+    cli_track(sample, tmp_path / "cli", "--agent-delay", f"1={k}")
+    seqmap = cdkf.read_seqmap(sample["seqmap"])
+    ego = cdkf.read_sequences(sample["ego"], seqmap)
+    agent = cdkf.read_sequences(sample["1"], seqmap)
+    first_id = 1
+    for e in seqmap:
+        tracker = cdkf.Tracker(preset="cdkf", first_id=first_id)
+        rows = []
+        for f in range(e.first, e.last + 1):
+            late = agent[e.name][agent[e.name]["frame"] == f - k]  # capture f - k, 0.2 s old
+            frame = {"ego": ego[e.name][ego[e.name]["frame"] == f],
+                     "1": (late, None, 0.1 * k if f - k >= e.first else 0.0)}
+            rows.append(tracker.step(frame, frame_number=f))
+        first_id = tracker.next_id
+        cdkf.write_results(tmp_path / f"{e.name}.txt", np.concatenate(rows))
+        assert read(tmp_path / f"{e.name}.txt") == read(tmp_path / "cli" / f"{e.name}.txt")
+    box = cdkf.make_detections(x=[1.0], y=0, z=0, l=4, w=2, h=1.5, ry=0, score=0.9)
+    for bad in (-0.1, 11.0, float("nan")):
+        with pytest.raises(cdkf.InputError, match="agent 1: age"):
+            cdkf.Tracker().step([box, (box, None, bad)])
+
+
 def test_poses_move_an_agents_boxes_into_the_ego_frame():
     box = cdkf.make_detections(x=[10.0], y=0, z=[5.0], l=4, w=2, h=1.5, ry=0.0, score=0.9)
     moved = box.copy()

@@ -56,6 +56,22 @@ const std::vector<FrameInput>& SampleInputs() {
   return inputs;
 }
 
+// The sample with agent 1 two frames late (issue 35): frame f carries its boxes of frame f - 2
+// of the same sequence, aged 0.2 s, as cdkf submit --agent-delay 1=2 sends them.
+const std::vector<FrameInput>& LateInputs() {
+  static const std::vector<FrameInput> inputs = [] {
+    std::vector<FrameInput> out = SampleInputs();
+    for (size_t i = out.size(); i-- > 0;) {
+      const bool same_sequence = i >= 2 && out[i - 2].sequence == out[i].sequence;
+      out[i].agents[1].detections =
+          same_sequence ? out[i - 2].agents[1].detections : std::vector<tracker::Detection>{};
+      out[i].agents[1].age = same_sequence ? 0.2 : 0.0;
+    }
+    return out;
+  }();
+  return inputs;
+}
+
 bool SameBits(double a, double b) {
   return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b);
 }
@@ -122,10 +138,9 @@ struct Harness {
   }
 };
 
-// Submits frames [from, to) in batches of `size` numbered from `first_batch`.
+// Submits frames [from, to) of `in` in batches of `size` numbered from `first_batch`.
 void SubmitRange(TrackingService& svc, int64_t run, int64_t first_batch, size_t from, size_t to,
-                 size_t size) {
-  const std::vector<FrameInput>& in = SampleInputs();
+                 size_t size, const std::vector<FrameInput>& in = SampleInputs()) {
   int64_t batch = first_batch;
   for (size_t i = from; i < to; i += size, ++batch) {
     const std::vector<FrameInput> b(in.begin() + i, in.begin() + std::min(to, i + size));
@@ -476,6 +491,49 @@ TEST_P(ResumeTest, PipelinedHalvesGiveTheSameRunAndFailWhatFollowsAFailedCommit)
 }
 
 INSTANTIATE_TEST_SUITE_P(Presets, ResumeTest, ::testing::Values("cdkf", "ab3dmot"));
+
+// A late agent's boxes keep their age through the store: the replay after a crash compensates
+// them as the first pass did, and the resumed run equals an uninterrupted one.
+TEST(LateAgentResumeTest, AResumedRunOfALateAgentEqualsAnUninterruptedOne) {
+  const std::vector<FrameInput>& late = LateInputs();
+  Harness whole;
+  int64_t run = 0;
+  std::string expected_evaluation;
+  {
+    TrackingService svc = whole.Open();
+    run = *svc.BeginRun(Spec("cdkf"));
+    SubmitRange(svc, run, 0, 0, late.size(), 16, late);
+    expected_evaluation = *svc.EndRun(run);
+  }
+  const Outcome expected = Collect(whole.path, run, expected_evaluation);
+  Harness h;
+  {
+    TrackingService svc = h.Open();
+    run = *svc.BeginRun(Spec("cdkf"));
+    SubmitRange(svc, run, 0, 0, 56, 8, late);
+  }  // the server dies mid-sequence 0001
+  std::string evaluation;
+  {
+    TrackingService svc = h.Open();
+    Result<ResumePoint> p = svc.ResumeRun(run);
+    ASSERT_TRUE(p.ok()) << p.status().ToString();
+    EXPECT_TRUE(p->replayed);
+    SubmitRange(svc, run, p->next_batch, 56, late.size(), 16, late);
+    evaluation = *svc.EndRun(run);
+  }
+  const Outcome got = Collect(h.path, run, evaluation);
+  EXPECT_EQ(got.evaluation, expected.evaluation);
+  EXPECT_EQ(got.tracks, expected.tracks);
+  EXPECT_EQ(got.frames, expected.frames);
+  // The same boxes without their ages track otherwise: the ages reached the tracker.
+  std::vector<FrameInput> unaged = late;
+  for (FrameInput& f : unaged) f.agents[1].age = 0;
+  Harness in_time;
+  TrackingService svc = in_time.Open();
+  const int64_t plain = *svc.BeginRun(Spec("cdkf"));
+  SubmitRange(svc, plain, 0, 0, unaged.size(), 16, unaged);
+  EXPECT_NE(Collect(in_time.path, plain, *svc.EndRun(plain)).tracks, expected.tracks);
+}
 
 TEST(ResumeRefusalTest, UnknownCompleteAndTamperedRunsAreRefusedClearly) {
   Harness h;
