@@ -21,6 +21,7 @@
 #include "cdkf/geometry/box.h"
 #include "cdkf/protocol/wire_frames.h"
 #include "cdkf/tracker/cdkf_pipeline.h"
+#include "cdkf/transport/dds.h"
 #include "cdkf/version.h"
 #include "commands.h"
 #include "convert.h"
@@ -253,11 +254,12 @@ class Tracker {
       }
       poses.push_back(pose);
       const double age = t[2].cast<double>();
-      constexpr double kMaxAge = dataset::kMaxAgentLatencyMs / 1000;  // [s]
-      if (!std::isfinite(age) || age < 0 || age > kMaxAge) {
+      // The bound the server puts on the wire's ages (transport::ValidateFrameBatch).
+      if (!std::isfinite(age) || age < 0 || age > transport::kMaxAgentAge) {
         Raise(Status::InvalidArgument(where + ": age: " + std::to_string(age) +
-                                      " s, must be in [0, 10] (how long before the frame the "
-                                      "boxes were captured)"));
+                                      " s, must be in [0, " +
+                                      std::to_string(transport::kMaxAgentAge) +
+                                      "] (how long before the frame the boxes were captured)"));
       }
       ages.push_back(age);
     }

@@ -1,5 +1,6 @@
 #include "cdkf/tracker/latency_compensation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -76,13 +77,9 @@ void LatencyCompensator::Associate(double capture, const std::vector<Detection*>
                                    AgentState* agent) {
   // Forget the tracks not matched for too long.
   std::vector<SourceTrack>& tracks = agent->tracks;
-  size_t kept = 0;
-  for (size_t k = 0; k < tracks.size(); ++k) {
-    if (capture - tracks[k].samples.back().time > params_.forget_after) continue;
-    if (kept != k) tracks[kept] = std::move(tracks[k]);
-    ++kept;
-  }
-  tracks.resize(kept);
+  std::erase_if(tracks, [&](const SourceTrack& t) {
+    return capture - t.samples.back().time > params_.forget_after;
+  });
 
   const size_t n = boxes.size(), m = tracks.size();
   agent->track_of_box.assign(n, -1);
@@ -128,13 +125,12 @@ void LatencyCompensator::Compensate(int agent, double age, const std::vector<Det
   AgentState& state = agents_[agent];
   const double capture = now_ - age;
   constexpr double kSameTime = 1e-6;  // [s]
-  const bool repeated = state.seen && std::abs(capture - state.last_capture) <= kSameTime &&
+  const bool repeated = std::abs(capture - state.last_capture) <= kSameTime &&
                         state.track_of_box.size() == boxes.size();
-  const bool newer = !state.seen || capture > state.last_capture + kSameTime;
+  const bool newer = capture > state.last_capture + kSameTime;
   if (newer) {
     Associate(capture, boxes, &state);
     state.last_capture = capture;
-    state.seen = true;
   }
   const double growth = params_.sigma_growth * age;
   for (size_t i = 0; i < boxes.size(); ++i) {

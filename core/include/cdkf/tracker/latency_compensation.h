@@ -27,6 +27,7 @@
 
 #include <Eigen/Core>
 #include <deque>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -72,8 +73,8 @@ class LatencyCompensator {
     bool has_velocity = false;
   };
   struct AgentState {
-    double last_capture = 0;
-    bool seen = false;
+    // [s] the newest capture matched so far (-inf before the first)
+    double last_capture = -std::numeric_limits<double>::infinity();
     std::vector<SourceTrack> tracks;
     std::vector<int> track_of_box;  // the last capture's boxes: their source track or -1
   };
