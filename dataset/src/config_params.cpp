@@ -162,6 +162,11 @@ std::vector<ConfigParam> ConfigParams(CdkfParams* p) {
        "m/s", "added in quadrature to a late box's x, y, z error sigma per second of its age"},
       {"latency_compensation", "max_age_s", NumberField{&p->latency.max_age, 0, 100}, "s",
        "boxes older than this are dropped when compensation is on; 0: none dropped"},
+      {"latency_compensation", "track_motion", &p->latency.track_motion, "",
+       "a late box matched to one of the tracker's tracks (the track taken back to the box's "
+       "capture time) moves with that track's filtered velocity instead of its source track's"},
+      {"latency_compensation", "track_gate_m", NumberField{&p->latency.track_gate, 0, 100}, "m",
+       "a late box matches a track within this ground-plane distance of the track at its capture"},
       // Stages 2-3: cross-agent matching and graph-Laplacian refinement.
       {"graph_fusion", "enabled", &p->graph_fusion, "",
        "match boxes across agents and refine their centres on the graph Laplacian"},

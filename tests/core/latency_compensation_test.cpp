@@ -128,6 +128,54 @@ TEST(LatencyCompensatorTest, ASourceTrackNotSeenForLongIsForgotten) {
   EXPECT_EQ(c.num_source_tracks(1), 0);
 }
 
+TEST(LatencyCompensatorTest, WithTrackMotionABoxMatchedToATrackMovesWithTheTrack) {
+  // The tracker says a car moves at (0, 1) m per frame; the late agent's own boxes of it (its
+  // source track) say 5 m/s. A second late box far from every track keeps its source track's.
+  LatencyParams p = On();
+  p.track_motion = true;
+  p.track_gate = 1.0;
+  LatencyCompensator c(p);
+  const Mover own{0.0, 10.0, 0.0, 5.0}, far{30.0, 10.0, 0.0, 5.0};
+  for (int f = 0; f < 4; ++f) {
+    // After frame f - 1 the track was at the late box's position (captured at f - 2) + 1 m.
+    TrackKinematics t;
+    t.position = {0.0, -1.0, own.At(f - 2).box.z + 1.0};
+    t.velocity = {0.0, 0.0, 1.0};
+    t.has_velocity = true;
+    c.BeginFrame({t});
+    std::vector<Detection> boxes = {own.At(f - 2), far.At(f - 2)};
+    c.Compensate(1, 2 * kPeriod, Pointers(boxes));
+    EXPECT_NEAR(boxes[0].box.z, own.At(f - 2).box.z + 2.0, 1e-9) << f;   // 2 frames x 1 m
+    if (f > 0) EXPECT_NEAR(boxes[1].box.z, far.At(f).box.z, 1e-9) << f;  // its own 5 m/s
+  }
+  // A track without a velocity, or too far from the box at its capture, is not used.
+  TrackKinematics young;
+  young.position = {0.0, -1.0, own.At(2).box.z};
+  c.BeginFrame({young});
+  std::vector<Detection> boxes = {own.At(2)};
+  c.Compensate(1, 2 * kPeriod, Pointers(boxes));
+  EXPECT_NEAR(boxes[0].box.z, own.At(4).box.z, 1e-9);  // the source track's 5 m/s
+}
+
+TEST(Ab3dmotKinematicsTest, EachTrackReportsWhereItIsAndHowItMoves) {
+  Ab3dmotParams p;  // the constant-velocity filter
+  Ab3dmotTracker tracker(p);
+  std::vector<TrackKinematics> k;
+  tracker.Kinematics(&k);
+  EXPECT_TRUE(k.empty());
+  const Mover a{0.0, 10.0, 0.0, 10.0};
+  tracker.Step({a.At(0)});
+  tracker.Kinematics(&k);
+  ASSERT_EQ(k.size(), 1u);
+  EXPECT_FALSE(k[0].has_velocity);  // seen once
+  for (int f = 1; f < 10; ++f) tracker.Step({a.At(f)});
+  tracker.Kinematics(&k);
+  ASSERT_EQ(k.size(), 1u);
+  EXPECT_TRUE(k[0].has_velocity);
+  EXPECT_NEAR(k[0].position.z(), a.At(9).box.z, 0.05);
+  EXPECT_NEAR(k[0].velocity.z(), 1.0, 0.05);  // [m/frame]
+}
+
 // ---------------------------------------------------------------------------------------------
 // In the pipeline.
 

@@ -222,6 +222,22 @@ std::vector<TrackOutput> Ab3dmotTracker::StepSequential(
   return out;
 }
 
+void Ab3dmotTracker::Kinematics(std::vector<TrackKinematics>* out) const {
+  out->clear();
+  for (const Track& t : tracks_) {
+    TrackKinematics k;
+    k.position = t.motion.x.segment<3>(kX);
+    if (params_.motion == MotionModel::kLearned) {
+      k.velocity = filter::MeanVelocity(t.motion.learned).head<3>();
+      k.has_velocity = t.motion.learned.updates >= 2;
+    } else {
+      k.velocity = t.motion.x.segment<3>(kVx);
+      k.has_velocity = t.hits >= 2;
+    }
+    out->push_back(k);
+  }
+}
+
 const std::vector<TrackMotionState*>& Ab3dmotTracker::MotionStates() {
   std::vector<TrackMotionState*>& states = scratch_.states;
   states.clear();

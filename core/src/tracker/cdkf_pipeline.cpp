@@ -59,6 +59,7 @@ struct PipelineWorkspace {
   std::vector<int> seed_of, member_group, grouped;  // the consistency split of the clusters
   std::vector<std::vector<Detection>> per_agent;    // cascade: each agent's boxes
   std::vector<Detection*> late;                     // CompensateLatency: one agent's boxes
+  std::vector<TrackKinematics> kinematics;          // CompensateLatency: the tracker's tracks
   DbscanWorkspace dbscan;
 };
 
@@ -426,7 +427,8 @@ std::vector<TrackOutput> CdkfPipeline::Step(const std::vector<AgentFrame>& frame
 }
 
 void CdkfPipeline::CompensateLatency(const std::vector<AgentFrame>& frame) {
-  compensator_.BeginFrame();
+  if (params_.latency.track_motion) tracker_.Kinematics(&ws_->kinematics);
+  compensator_.BeginFrame(ws_->kinematics);
   std::vector<FrameBox>& boxes = ws_->boxes;
   const double max_age = params_.latency.max_age;
   if (max_age > 0) {

@@ -23,9 +23,33 @@ Eigen::Vector3d Centre(const Detection& d) { return {d.box.x, d.box.y, d.box.z};
 
 LatencyCompensator::LatencyCompensator(const LatencyParams& params) : params_(params) {}
 
-void LatencyCompensator::BeginFrame() {
+void LatencyCompensator::BeginFrame(const std::vector<TrackKinematics>& tracks) {
   now_ = frames_ * params_.frame_period;
   ++frames_;
+  if (params_.track_motion) tracks_.assign(tracks.begin(), tracks.end());
+}
+
+void LatencyCompensator::MatchTracks(double capture, const std::vector<Detection*>& boxes) {
+  const size_t n = boxes.size(), m = tracks_.size();
+  track_of_box_.assign(n, -1);
+  if (n == 0 || m == 0) return;
+  // The tracks are where they were at the last frame's time; in frames from there to the capture:
+  const double frames = (capture - (now_ - params_.frame_period)) / params_.frame_period;
+  const double refused = 1.0 + 2.0 * params_.track_gate;
+  cost_.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(m));
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = Centre(*boxes[i]);
+    for (size_t k = 0; k < m; ++k) {
+      const TrackKinematics& t = tracks_[k];
+      const double d = t.has_velocity ? GroundDistance(p, t.position + t.velocity * frames)
+                                      : std::numeric_limits<double>::infinity();
+      cost_(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) =
+          d <= params_.track_gate ? d : refused;
+    }
+  }
+  for (const Assignment& a : LinearSumAssignment(cost_)) {
+    if (cost_(a.row, a.col) < refused) track_of_box_[a.row] = a.col;
+  }
 }
 
 int LatencyCompensator::num_source_tracks(int agent) const {
@@ -132,6 +156,7 @@ void LatencyCompensator::Compensate(int agent, double age, const std::vector<Det
     Associate(capture, boxes, &state);
     state.last_capture = capture;
   }
+  if (params_.track_motion) MatchTracks(capture, boxes);
   const double growth = params_.sigma_growth * age;
   for (size_t i = 0; i < boxes.size(); ++i) {
     Detection& d = *boxes[i];
@@ -141,7 +166,12 @@ void LatencyCompensator::Compensate(int agent, double age, const std::vector<Det
     } else {
       k = Nearest(state, Centre(d));  // out of order: the nearest track's motion
     }
-    if (k >= 0 && state.tracks[k].has_velocity) {
+    const int tracked = params_.track_motion ? track_of_box_[i] : -1;
+    if (tracked >= 0) {
+      const Eigen::Vector3d shift = tracks_[tracked].velocity * (age / params_.frame_period);
+      d.box.x += shift.x();
+      d.box.z += shift.z();
+    } else if (k >= 0 && state.tracks[k].has_velocity) {
       const Eigen::Vector3d shift = state.tracks[k].velocity * age;
       d.box.x += shift.x();  // on the ground plane: a fitted vertical speed is noise
       d.box.z += shift.z();

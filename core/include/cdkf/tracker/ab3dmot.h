@@ -180,6 +180,13 @@ class TrackMotion {
 // filter. REQUIRES: learned weights for MotionModel::kLearned.
 std::unique_ptr<TrackMotion> MakeTrackMotion(const Ab3dmotParams& params);
 
+// Where a live track was after the last frame and how it moves, in the tracker's frame.
+struct TrackKinematics {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // [m] the filtered box centre
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // [m/frame]
+  bool has_velocity = false;  // false: a track seen once, whose velocity is not known yet
+};
+
 class Ab3dmotTracker {
  public:
   // State index of the 10-D filter.
@@ -209,6 +216,10 @@ class Ab3dmotTracker {
   // per class, PerClassPipeline) hand it on to each other.
   void set_next_id(int id) { next_id_ = id; }
   int num_tracks() const { return static_cast<int>(tracks_.size()); }
+  // Every live track's position and velocity after the last Step, in creation order: the
+  // constant-velocity filter's velocity states, or the learned filter's mean velocity over its
+  // posteriors (the skip path of its prediction). Clears *out first.
+  void Kinematics(std::vector<TrackKinematics>* out) const;
   // Covariance of each live track, in creation order (for tests and diagnostics).
   std::vector<StateMat> Covariances() const;
 

@@ -19,6 +19,12 @@
 // matching and is moved by its grown age; a capture older than one already seen (out of order)
 // is not matched and moves by the velocity of its nearest source track.
 //
+// With `track_motion`, a late box is first matched to the tracker's own tracks (given to
+// BeginFrame: where each was after the last frame and its velocity), each track taken back to
+// the box's capture time along its velocity (Hungarian on the ground-plane distance, gated by
+// `track_gate`); a matched box moves with its track's velocity, which the tracker has filtered
+// from every agent's boxes, and only an unmatched one with its source track's.
+//
 // With every age 0 the boxes are not changed at all (the synchronous results bit for bit).
 //
 // Contract: BeginFrame once per frame, frames in order (the frame's time advances by
@@ -46,14 +52,17 @@ struct LatencyParams {
   double max_speed = 50.0;    // [m/s] a fitted relative speed above this is not used
   double sigma_growth = 0.5;  // [m/s] added to the x, y, z error sigma per second of age
   double max_age = 1.0;       // [s] boxes older than this are not used at all (0: no limit)
+  bool track_motion = false;  // move a box matched to a tracker's track with that track's velocity
+  double track_gate = 1.0;    // [m] a box matches a track within this of the track at its capture
 };
 
 class LatencyCompensator {
  public:
   explicit LatencyCompensator(const LatencyParams& params);
 
-  // Starts the next frame (the first is at time 0).
-  void BeginFrame();
+  // Starts the next frame (the first is at time 0). tracks: the tracker's tracks after the last
+  // frame (used with track_motion; empty: none yet).
+  void BeginFrame(const std::vector<TrackKinematics>& tracks = {});
   // Moves one agent's boxes of this frame, captured `age` seconds before the frame's time, to the
   // frame's time, in place (see the top of this file). boxes: that agent's boxes, in the ego
   // frame of their capture, in the order the agent sent them. age <= 0 changes nothing.
@@ -84,12 +93,16 @@ class LatencyCompensator {
   // The track nearest to p (ground plane), or -1.
   int Nearest(const AgentState& agent, const Eigen::Vector3d& p) const;
   void Fit(SourceTrack* track) const;
+  // Matches boxes captured at `capture` to the tracker's tracks: into track_of_box_ (-1: none).
+  void MatchTracks(double capture, const std::vector<Detection*>& boxes);
 
   LatencyParams params_;
   double now_ = 0;
   int frames_ = 0;
   std::map<int, AgentState> agents_;
-  Eigen::MatrixXd cost_;  // scratch
+  std::vector<TrackKinematics> tracks_;  // the tracker's tracks after the last frame
+  std::vector<int> track_of_box_;        // scratch of MatchTracks
+  Eigen::MatrixXd cost_;                 // scratch
 };
 
 }  // namespace cdkf::tracker
