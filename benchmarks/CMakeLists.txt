@@ -4,7 +4,9 @@ find_package(benchmark REQUIRED)
 add_executable(cdkf_bench ab3dmot_bench.cpp kernels_bench.cpp scaling_bench.cpp)
 target_link_libraries(cdkf_bench PRIVATE cdkf_dataset benchmark::benchmark benchmark::benchmark_main)
 target_compile_definitions(cdkf_bench PRIVATE
-  CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample")
+  CDKF_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/data/sample"
+  CDKF_CLI="$<TARGET_FILE:cdkf>")
+add_dependencies(cdkf_bench cdkf)  # BM_TrackProcess runs it
 
 # The service end to end (cdkf-server + cdkf client sessions on loopback) and the DDS, SQLite and
 # tracking limits it is built from, measured in one run: a plain program (see service/main.cpp),

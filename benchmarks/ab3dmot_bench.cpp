@@ -4,7 +4,10 @@
 //
 //   CDKF_DATA=../shared/data build/bin/cdkf_bench --benchmark_filter=V2V
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -185,6 +188,64 @@ void BM_LateAgent(benchmark::State& state) {
                          benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_LateAgent)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+
+// `cdkf track` as a user runs it (issue 36): the whole process on the split's files (start,
+// reading, tracking, writing the result files) beside the in-process pipeline of the same preset
+// on the same frames (BM_Pipeline's loop), both timed in each iteration; `x_in_process` is the
+// process's wall time over the pipeline's, `cpu_x_in_process` its CPU time (user + system, from
+// getrusage of the children) over the pipeline's, which a busy machine disturbs less. The
+// iteration time is the process's wall time (manual time).
+void BM_TrackProcess(benchmark::State& state) {
+  const Split& s = LoadSplit();
+  static const char* kPresets[] = {"cdkf", "ab3dmot"};
+  const std::string preset = kPresets[state.range(0)];
+  const tracker::CdkfParams params = *dataset::PresetByName(preset);
+  const std::string root = Root();
+  char dir[] = "/tmp/cdkf_bench_XXXXXX";
+  if (::mkdtemp(dir) == nullptr) {
+    state.SkipWithError("cannot create a temporary directory");
+    return;
+  }
+  const std::string command = std::string(CDKF_CLI) + " track --det ego=" + root +
+                              "/detection/ego --det 1=" + root + "/detection/1 --seqmap " + root +
+                              "/seqmap.txt --out " + dir + " --preset " + preset + " > /dev/null";
+  state.SetLabel(s.name + ", preset " + preset + ", cdkf track beside the in-process pipeline");
+  using Clock = std::chrono::steady_clock;
+  double process_s = 0, pipeline_s = 0, process_cpu_s = 0;
+  auto children_cpu = [] {
+    rusage u{};
+    ::getrusage(RUSAGE_CHILDREN, &u);
+    auto seconds = [](const timeval& t) {
+      return static_cast<double>(t.tv_sec) + t.tv_usec * 1e-6;
+    };
+    return seconds(u.ru_utime) + seconds(u.ru_stime);
+  };
+  for (auto _ : state) {
+    const Clock::time_point t0 = Clock::now();
+    int next_id = 1;
+    for (const auto& agents : s.dets)
+      benchmark::DoNotOptimize(tracker::TrackSequence(params, agents, &next_id));
+    const Clock::time_point t1 = Clock::now();
+    const double cpu0 = children_cpu();
+    if (std::system(command.c_str()) != 0) {
+      state.SkipWithError(("failed: " + command).c_str());
+      break;
+    }
+    const Clock::time_point t2 = Clock::now();
+    process_cpu_s += children_cpu() - cpu0;
+    pipeline_s += std::chrono::duration<double>(t1 - t0).count();
+    process_s += std::chrono::duration<double>(t2 - t1).count();
+    state.SetIterationTime(std::chrono::duration<double>(t2 - t1).count());
+  }
+  std::filesystem::remove_all(dir);
+  if (process_s <= 0 || pipeline_s <= 0) return;
+  const double frames = static_cast<double>(s.frames) * static_cast<double>(state.iterations());
+  state.counters["frames/s"] = frames / process_s;
+  state.counters["in_process_frames/s"] = frames / pipeline_s;
+  state.counters["x_in_process"] = process_s / pipeline_s;
+  state.counters["cpu_x_in_process"] = process_cpu_s / pipeline_s;
+}
+BENCHMARK(BM_TrackProcess)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cdkf

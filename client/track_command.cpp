@@ -1,6 +1,7 @@
 // cdkf track: offline tracking of AB3DMOT detection files with a named preset.
 #include <array>
 #include <filesystem>
+#include <future>
 #include <iostream>
 #include <map>
 #include <string>
@@ -68,7 +69,7 @@ void AppendStageLines(int frame, const std::vector<tracker::Detection>& boxes, i
     t.id = (*next_id)++;
     t.box = d.box;
     t.info = d;
-    *text += dataset::FormatResultLine(frame, t);
+    dataset::AppendResultLine(frame, t, text);
   }
 }
 
@@ -110,32 +111,59 @@ Status TrackGroup(const std::vector<AgentInput>& agents,
   }
   std::vector<std::string> dirs;
   for (const AgentInput& a : agents) dirs.push_back(a.dir);
+  // Reading and writing overlap the tracking: sequence q + 1's files are read, and sequence
+  // q - 1's results formatted and written, on two other threads while sequence q is tracked.
+  // Errors come in the serial order: a failed write of q - 1 before anything of q.
+  auto read = [&](size_t q) {
+    return std::async(std::launch::async,
+                      [&dirs, e = seqmap[q]] { return dataset::ReadAgentFrames(dirs, e); });
+  };
+  auto write = [&](const dataset::SeqmapEntry& e,
+                   std::vector<std::vector<tracker::TrackOutput>> outputs, StageTexts stages) {
+    return std::async(
+        std::launch::async,
+        [&out_dir, &stages_dir, e, outputs = std::move(outputs),
+         stages = std::move(stages)]() mutable -> Status {
+          std::string text;
+          for (size_t f = 0; f < outputs.size(); ++f) {
+            for (const tracker::TrackOutput& t : outputs[f])
+              dataset::AppendResultLine(e.first + static_cast<int>(f), t, &text);
+          }
+          const std::string file = e.name + ".txt";
+          CDKF_RETURN_IF_ERROR(dataset::WriteTextFile((out_dir / file).string(), text));
+          if (!stages_dir.empty()) {
+            stages[kTracks] = std::move(text);
+            for (int s = 0; s < kNumStages; ++s) {
+              CDKF_RETURN_IF_ERROR(
+                  dataset::WriteTextFile((stages_dir / kStageNames[s] / file).string(), stages[s]));
+            }
+          }
+          return Status::Ok();
+        });
+  };
   int next_id = 1;  // AB3DMOT's ID counter carries across sequences
-  for (const dataset::SeqmapEntry& e : seqmap) {
-    CDKF_ASSIGN_OR_RETURN(tracker::AgentFrames frames, dataset::ReadAgentFrames(dirs, e));
+  std::future<Result<tracker::AgentFrames>> next_frames;
+  if (!seqmap.empty()) next_frames = read(0);
+  std::future<Status> written = std::async(std::launch::deferred, [] { return Status::Ok(); });
+  for (size_t q = 0; q < seqmap.size(); ++q) {
+    const dataset::SeqmapEntry& e = seqmap[q];
+    Result<tracker::AgentFrames> frames = next_frames.get();
+    if (!frames.ok()) {
+      CDKF_RETURN_IF_ERROR(written.get());
+      return frames.status();
+    }
+    if (q + 1 < seqmap.size()) next_frames = read(q + 1);
     StageTexts stages;
-    CDKF_ASSIGN_OR_RETURN(
-        const auto outputs,
-        TrackOfflineSequence(params, std::move(frames), delays, e, max_boxes, &next_id, err,
-                             stages_dir.empty() ? nullptr : StageWriter(e.first, &stages)));
-    std::string text;
-    for (size_t f = 0; f < outputs.size(); ++f) {
-      for (const tracker::TrackOutput& t : outputs[f]) {
-        text += dataset::FormatResultLine(e.first + static_cast<int>(f), t);
-        ++*lines_written;
-      }
-    }
+    Result<std::vector<std::vector<tracker::TrackOutput>>> outputs =
+        TrackOfflineSequence(params, std::move(*frames), delays, e, max_boxes, &next_id, err,
+                             stages_dir.empty() ? nullptr : StageWriter(e.first, &stages));
+    CDKF_RETURN_IF_ERROR(written.get());  // sequence q - 1's file, written meanwhile
+    if (!outputs.ok()) return outputs.status();
+    for (const auto& frame : *outputs) *lines_written += static_cast<int64_t>(frame.size());
     progress.Advance(e.num_frames());
-    const std::string file = e.name + ".txt";
-    CDKF_RETURN_IF_ERROR(dataset::WriteTextFile((out_dir / file).string(), text));
-    if (!stages_dir.empty()) {
-      stages[kTracks] = std::move(text);
-      for (int s = 0; s < kNumStages; ++s) {
-        CDKF_RETURN_IF_ERROR(
-            dataset::WriteTextFile((stages_dir / kStageNames[s] / file).string(), stages[s]));
-      }
-    }
+    written = write(e, std::move(*outputs), std::move(stages));
   }
+  CDKF_RETURN_IF_ERROR(written.get());
   return Status::Ok();
 }
 

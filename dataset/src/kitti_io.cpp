@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <bit>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
@@ -25,6 +26,36 @@ namespace {
 
 // GCC and Clang's 128-bit integer (not ISO C++; __extension__ keeps -Wpedantic quiet about it).
 __extension__ typedef unsigned __int128 Uint128;
+
+// What "%f" prints of v, as an integer: q = |v| x 10^6 rounded half to even, computed exactly in
+// 128-bit integers (printf rounds the exact binary value so). For |v| < 2^53 / 10^6 (about 9e9 m
+// or rad; every real box) returns true and sets *q; false for larger or not finite values.
+bool PrintedMicros(double v, uint64_t* q) {
+  constexpr double kLimit = 9007199254740992.0 / 1e6;  // 2^53 / 10^6
+  const double a = std::abs(v);
+  if (!(a < kLimit)) return false;  // also NaN
+  // a = m x 2^e exactly, from the bits (a is finite and not negative here).
+  const uint64_t bits = std::bit_cast<uint64_t>(a);
+  const int biased = static_cast<int>(bits >> 52);
+  const uint64_t fraction = bits & ((uint64_t{1} << 52) - 1);
+  const Uint128 m = biased == 0 ? fraction : fraction | (uint64_t{1} << 52);  // m < 2^53
+  const int e = biased == 0 ? -1074 : biased - 1075;
+  const int shift = -e;  // a x 10^6 = m x 10^6 / 2^shift
+  const Uint128 scaled = m * 1000000u;
+  Uint128 r = 0;
+  if (m == 0) {
+    r = 0;
+  } else if (shift <= 0) {
+    r = scaled << -shift;
+  } else if (shift < 120) {
+    r = scaled >> shift;
+    const Uint128 rest = scaled - (r << shift);
+    const Uint128 half = static_cast<Uint128>(1) << (shift - 1);
+    if (rest > half || (rest == half && (r & 1) != 0)) ++r;
+  }  // else a x 10^6 < 2^-40: prints as 0.000000
+  *q = static_cast<uint64_t>(r);
+  return true;
+}
 
 // The largest frame number of any file. The evaluation and the statistics allocate per frame
 // number, so "2000000000" in a file must be an error, not an allocation of gigabytes (or an int
@@ -130,7 +161,9 @@ Result<std::vector<SeqmapEntry>> ParseSeqmap(const std::vector<std::string>& lin
   return out;
 }
 
-std::string TypeName(int type) {
+namespace {
+// TypeName without the allocation.
+std::string_view ClassName(int type) {
   switch (type) {
     case 1:
       return "Pedestrian";
@@ -142,26 +175,27 @@ std::string TypeName(int type) {
       return "";
   }
 }
+}  // namespace
 
-Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
-  Result<std::vector<std::string>> lines = ReadLines(path);
-  if (!lines.ok()) {
-    if (lines.status().code() == Status::Code::kNotFound) return std::vector<DetectionRow>{};
-    return lines.status();
-  }
-  return ParseDetections(*lines, path);
-}
+std::string TypeName(int type) { return std::string(ClassName(type)); }
 
-Result<std::vector<DetectionRow>> ParseDetections(const std::vector<std::string>& lines,
-                                                  const std::string& path) {
+namespace {
+
+// ParseDetections over the lines that next(&line) gives, one after another (false: no more);
+// `expected_rows` reserves the output.
+template <typename NextLineFn>
+Result<std::vector<DetectionRow>> ParseDetectionLines(NextLineFn next, size_t expected_rows,
+                                                      const std::string& path) {
   static const char* kFields[15] = {"frame", "type", "x1", "y1", "x2", "y2", "score", "h",
                                     "w",     "l",    "x",  "y",  "z",  "ry", "alpha"};
   std::vector<DetectionRow> out;
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const std::string& line = lines[i];
+  out.reserve(expected_rows);
+  std::vector<std::string_view> f;
+  std::string_view line;
+  for (int number = 1; next(&line); ++number) {
     if (SkipLine(line)) continue;
-    const LineRef where{path, static_cast<int>(i + 1)};
-    const auto f = SplitFields(Trim(line), ',');
+    const LineRef where{path, number};
+    SplitFieldsInto(Trim(line), ',', &f);
     if (f.size() != 15) {
       return CountError(where, f.size(),
                         "15 comma-separated fields 'frame,type,x1,y1,x2,y2,score,h,w,l,x,y,z,"
@@ -199,6 +233,31 @@ Result<std::vector<DetectionRow>> ParseDetections(const std::vector<std::string>
   return out;
 }
 
+}  // namespace
+
+Result<std::vector<DetectionRow>> ParseDetections(const std::vector<std::string>& lines,
+                                                  const std::string& path) {
+  size_t i = 0;
+  auto next = [&](std::string_view* line) {
+    if (i == lines.size()) return false;
+    *line = lines[i++];
+    return true;
+  };
+  return ParseDetectionLines(next, lines.size(), path);
+}
+
+Result<std::vector<DetectionRow>> ReadDetections(const std::string& path) {
+  Result<std::string> text = ReadText(path);
+  if (!text.ok()) {
+    if (text.status().code() == Status::Code::kNotFound) return std::vector<DetectionRow>{};
+    return text.status();
+  }
+  std::string_view rest = *text;
+  auto next = [&](std::string_view* line) { return NextLine(&rest, line); };
+  // A detection line has about 100 characters.
+  return ParseDetectionLines(next, text->size() / 64, path);
+}
+
 Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
     const std::vector<DetectionRow>& rows, int first, int last, const std::string& path) {
   if (first < 0 || last < first) {
@@ -206,6 +265,11 @@ Result<std::vector<std::vector<tracker::Detection>>> GroupByFrame(
                                    std::to_string(last) + " is empty or negative");
   }
   std::vector<std::vector<tracker::Detection>> frames(static_cast<size_t>(last - first + 1));
+  std::vector<int> count(frames.size(), 0);  // one allocation per frame, not a growth series
+  for (const DetectionRow& r : rows) {
+    if (r.frame >= first && r.frame <= last) ++count[r.frame - first];
+  }
+  for (size_t f = 0; f < frames.size(); ++f) frames[f].reserve(count[f]);
   for (const DetectionRow& r : rows) {
     if (r.frame < first || r.frame > last) {
       return Status::InvalidArgument(path + ": frame " + std::to_string(r.frame) +
@@ -250,11 +314,12 @@ Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<s
                                     "l",     "x",        "y",    "z",         "ry",       "score"};
   std::vector<eval::TrackingObject> out;
   std::map<std::pair<int, int>, int> first_line;  // (frame, id) -> line, results only
+  std::vector<std::string_view> f;
   for (size_t i = 0; i < lines.size(); ++i) {
     const std::string& line = lines[i];
     if (SkipLine(line)) continue;
     const LineRef where{path, static_cast<int>(i + 1)};
-    const auto f = SplitFields(line, ' ');
+    SplitFieldsInto(line, ' ', &f);
     if (results ? (f.size() != 17 && f.size() != 18) : f.size() < 17) {
       return CountError(where, f.size(),
                         results ? "17 or 18 space-separated fields (KITTI tracking + score)"
@@ -318,20 +383,72 @@ Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<s
   return out;
 }
 
-std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
+namespace {
+
+// Appends v as printf("%f") writes it: the sign (of every negative value and of -0), then
+// PrintedMicros's integer as digits; larger values through std::to_chars with fixed six decimals
+// (the same digits: it rounds the exact binary value half to even too); what is not finite
+// through printf itself ("inf", "-nan", ...).
+void AppendFixed6(double v, std::string* out) {
+  char buf[std::numeric_limits<double>::max_exponent10 + 16];  // "%f" of 1e308 has 309 digits
+  uint64_t q = 0;
+  if (PrintedMicros(v, &q)) {
+    char* end = buf + sizeof(buf);
+    char* p = end;
+    for (int i = 0; i < 6; ++i) {
+      *--p = static_cast<char>('0' + q % 10);
+      q /= 10;
+    }
+    *--p = '.';
+    do {
+      *--p = static_cast<char>('0' + q % 10);
+      q /= 10;
+    } while (q != 0);
+    if (std::signbit(v)) *--p = '-';
+    out->append(p, end);
+  } else if (std::isfinite(v)) {
+    const std::to_chars_result r =
+        std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::fixed, 6);
+    out->append(buf, r.ptr);
+  } else {
+    const int n = std::snprintf(buf, sizeof(buf), "%f", v);
+    out->append(buf, static_cast<size_t>(n));
+  }
+}
+
+void AppendInt(long long v, std::string* out) {
+  char buf[24];
+  const std::to_chars_result r = std::to_chars(buf, buf + sizeof(buf), v);
+  out->append(buf, r.ptr);
+}
+
+// A class's name in a result file ("Unknown" for an unknown class).
+std::string_view ResultTypeName(int type) {
+  const std::string_view name = ClassName(type);
+  return name.empty() ? "Unknown" : name;
+}
+
+}  // namespace
+
+void AppendResultLine(int frame, const tracker::TrackOutput& t, std::string* out) {
   const tracker::Detection& info = t.info;
-  std::string type = TypeName(info.type);
-  if (type.empty()) type = "Unknown";
-  auto print = [&](char* buf, size_t size) {
-    return std::snprintf(buf, size, "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n", frame,
-                         t.id, type.c_str(), info.alpha, info.x1, info.y1, info.x2, info.y2,
-                         t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z, t.box.yaw,
-                         info.score);
-  };
-  const int n = print(nullptr, 0);
-  std::string out(static_cast<size_t>(n) + 1, '\0');
-  print(out.data(), out.size());
-  out.resize(static_cast<size_t>(n));
+  AppendInt(frame, out);
+  *out += ' ';
+  AppendInt(t.id, out);
+  *out += ' ';
+  *out += ResultTypeName(info.type);
+  *out += " 0 0";
+  for (double v : {info.alpha, info.x1, info.y1, info.x2, info.y2, t.box.h, t.box.w, t.box.l,
+                   t.box.x, t.box.y, t.box.z, t.box.yaw, info.score}) {
+    *out += ' ';
+    AppendFixed6(v, out);
+  }
+  *out += '\n';
+}
+
+std::string FormatResultLine(int frame, const tracker::TrackOutput& t) {
+  std::string out;
+  AppendResultLine(frame, t, &out);
   return out;
 }
 
@@ -372,56 +489,38 @@ std::string FormatDetectionLine(int frame, const tracker::Detection& d) {
 }
 
 std::string FormatTrackingLine(const eval::TrackingObject& o, TrackingFileKind kind) {
-  const std::string type = KittiTypeName(o.type);
   const Box3D& b = o.box;
-  auto print = [&](char* buf, size_t size) {
-    return std::snprintf(buf, size, "%d %d %s %d %d %f %f %f %f %f %f %f %f %f %f %f %f", o.frame,
-                         o.track_id, type.c_str(), o.truncation, o.occlusion, o.alpha, o.x1, o.y1,
-                         o.x2, o.y2, b.h, b.w, b.l, b.x, b.y, b.z, b.yaw);
-  };
-  const int n = print(nullptr, 0);
-  std::string out(static_cast<size_t>(n) + 1, '\0');
-  print(out.data(), out.size());
-  out.resize(static_cast<size_t>(n));
-  if (kind == TrackingFileKind::kResults) {
-    char score[64];
-    std::snprintf(score, sizeof(score), " %f", o.score);
-    out += score;
+  std::string out;
+  AppendInt(o.frame, &out);
+  out += ' ';
+  AppendInt(o.track_id, &out);
+  out += ' ';
+  out += KittiTypeName(o.type);
+  out += ' ';
+  AppendInt(o.truncation, &out);
+  out += ' ';
+  AppendInt(o.occlusion, &out);
+  for (double v : {o.alpha, o.x1, o.y1, o.x2, o.y2, b.h, b.w, b.l, b.x, b.y, b.z, b.yaw}) {
+    out += ' ';
+    AppendFixed6(v, &out);
   }
-  out += "\n";
+  if (kind == TrackingFileKind::kResults) {
+    out += ' ';
+    AppendFixed6(o.score, &out);
+  }
+  out += '\n';
   return out;
 }
 
 eval::TrackingObject ToResultObject(int frame, const tracker::TrackOutput& t) {
-  // The value a result file's "%f" carries. For |v| < 2^53 / 10^6 (about 9e9 m or rad; every
-  // real box) that is q / 10^6 with q = |v| x 10^6 rounded half to even, computed exactly in
-  // 128-bit integers: printf rounds the exact binary value so, and strtod of "q x 10^-6" is the
-  // correctly rounded quotient, which is what IEEE division of the exact q by 10^6 gives. Other
-  // values go through std::to_chars (prints what printf("%f") prints) and std::from_chars (reads
-  // as strtod does); not finite values print as inf / nan, as "%f" does.
+  // The value a result file's "%f" carries: PrintedMicros's q / 10^6, which is what strtod of
+  // "q x 10^-6" gives (the correctly rounded quotient, as IEEE division of the exact q by 10^6 is).
+  // Larger values go through std::to_chars (prints what printf("%f") prints) and std::from_chars
+  // (reads as strtod does); not finite values print as inf / nan, as "%f" does.
   auto printed = [](double v) {
     if (!std::isfinite(v)) return v;
-    constexpr double kLimit = 9007199254740992.0 / 1e6;  // 2^53 / 10^6
-    const double a = std::abs(v);
-    if (a < kLimit) {
-      int exp = 0;
-      const double mant = std::frexp(a, &exp);  // a = mant x 2^exp, mant in [0.5, 1)
-      const auto m = static_cast<Uint128>(std::ldexp(mant, 53));  // a = m x 2^(exp-53)
-      const int shift = 53 - exp;                                 // a x 10^6 = m x 10^6 / 2^shift
-      const Uint128 scaled = m * 1000000u;
-      Uint128 q = 0;
-      if (a == 0) {
-        q = 0;
-      } else if (shift <= 0) {
-        q = scaled << -shift;
-      } else if (shift < 120) {
-        q = scaled >> shift;
-        const Uint128 rest = scaled - (q << shift);
-        const Uint128 half = static_cast<Uint128>(1) << (shift - 1);
-        if (rest > half || (rest == half && (q & 1) != 0)) ++q;
-      }  // else a x 10^6 < 2^-40: prints as 0.000000
-      return std::copysign(static_cast<double>(static_cast<uint64_t>(q)) / 1e6, v);
-    }
+    uint64_t q = 0;
+    if (PrintedMicros(v, &q)) return std::copysign(static_cast<double>(q) / 1e6, v);
     char buf[std::numeric_limits<double>::max_exponent10 + 16];  // "%f" of 1e308 has 309 digits
     const std::to_chars_result w =
         std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::fixed, 6);

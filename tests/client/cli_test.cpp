@@ -113,6 +113,18 @@ TEST(CliTest, MalformedDetectionLineNamesFileLineAndField) {
   EXPECT_EQ(RunTrack(a, out, err), 2);
   EXPECT_NE(err.str().find("det/0001.txt:2"), std::string::npos) << err.str();
   EXPECT_NE(err.str().find("'w'"), std::string::npos) << err.str();
+  // The sequence before it was tracked and written, as it is when the files are read one by one
+  // (they are read ahead of the tracking, and written behind it).
+  EXPECT_GT(fs::file_size(tmp.File("out/0000.txt")), 0u);
+}
+
+TEST(CliTest, AFailedWriteIsReportedAndStopsTheRun) {
+  testing::TempDir tmp;
+  fs::create_directories(tmp.File("out/0000.txt"));  // the first result file cannot be written
+  std::ostringstream out, err;
+  EXPECT_EQ(RunTrack(SampleTrack(tmp.File("out")), out, err), 2);
+  EXPECT_NE(err.str().find("0000.txt"), std::string::npos) << err.str();
+  EXPECT_FALSE(fs::exists(tmp.File("out/0001.txt"))) << "the run goes on after a failed write";
 }
 
 TEST(CliTest, MissingDetectionFileIsAnEmptySequence) {

@@ -844,6 +844,67 @@ TEST(FormatResultLineTest, RoundsToSixDecimalsAndNamesTypes) {
   EXPECT_EQ(FormatResultLine(151, t).rfind("151 0 Cyclist 0 0 ", 0), 0u);
 }
 
+// What the line was before std::to_chars wrote it: printf's own bytes.
+std::string PrintfResultLine(int frame, const tracker::TrackOutput& t) {
+  std::string type = TypeName(t.info.type);
+  if (type.empty()) type = "Unknown";
+  char buf[8192];
+  std::snprintf(buf, sizeof(buf), "%d %d %s 0 0 %f %f %f %f %f %f %f %f %f %f %f %f %f\n", frame,
+                t.id, type.c_str(), t.info.alpha, t.info.x1, t.info.y1, t.info.x2, t.info.y2,
+                t.box.h, t.box.w, t.box.l, t.box.x, t.box.y, t.box.z, t.box.yaw, t.info.score);
+  return buf;
+}
+
+TEST(FormatResultLineTest, WritesPrintfsBytesForEveryKindOfValue) {
+  // Halfway cases of the sixth decimal (exact in binary and not), signed zeros, tiny negatives
+  // that print as -0.000000, the largest and smallest doubles, and not-finite values.
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                0.5e-6,
+                                1.5e-6,
+                                2.5e-6,
+                                0.0000005,
+                                -0.0000004,
+                                0.1234565,
+                                1234567.0000005,
+                                0.125,
+                                -0.8750005,
+                                1e-300,
+                                -5e-324,
+                                1e16,
+                                123456789012345678.0,
+                                std::numeric_limits<double>::max(),
+                                -std::numeric_limits<double>::max(),
+                                std::numeric_limits<double>::infinity(),
+                                -std::numeric_limits<double>::infinity(),
+                                std::numeric_limits<double>::quiet_NaN(),
+                                -std::numeric_limits<double>::quiet_NaN()};
+  std::mt19937_64 rng(35);
+  std::uniform_real_distribution<double> box(-200.0, 200.0);
+  std::uniform_int_distribution<int> micro(-200000000, 200000000);
+  for (int i = 0; i < 20000; ++i) {
+    values.push_back(box(rng));
+    values.push_back((micro(rng) + 0.5) * 1e-6);  // near a rounding tie of "%f"
+    values.push_back(std::ldexp(box(rng), micro(rng) % 60));
+  }
+  tracker::TrackOutput t = KnownTrack();
+  std::string appended;
+  std::string expected;
+  for (size_t i = 0; i < values.size(); ++i) {
+    double* fields[] = {&t.info.alpha, &t.info.x1, &t.info.y1,   &t.info.x2, &t.info.y2,
+                        &t.box.h,      &t.box.w,   &t.box.l,     &t.box.x,   &t.box.y,
+                        &t.box.z,      &t.box.yaw, &t.info.score};
+    for (size_t k = 0; k < std::size(fields); ++k) *fields[k] = values[(i + k) % values.size()];
+    t.id = static_cast<int>(i) - 5;
+    t.info.type = static_cast<int>(i % 5);
+    const int frame = static_cast<int>(i * 7919);
+    AppendResultLine(frame, t, &appended);
+    expected += PrintfResultLine(frame, t);
+    ASSERT_EQ(FormatResultLine(frame, t), PrintfResultLine(frame, t)) << "value " << i;
+  }
+  EXPECT_EQ(appended, expected);
+}
+
 TEST(FormatResultLineTest, RoundTripThroughWriteTextFileAndReadTrackingFile) {
   std::vector<std::pair<int, tracker::TrackOutput>> tracks;
   {

@@ -3,8 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <charconv>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -165,6 +169,45 @@ TEST(ParseDoubleTest, AcceptsPlainSignedAndExponentForms) {
     Result<double> r = ParseDouble(c.text, where, "x", 1);
     ASSERT_TRUE(r.ok()) << c.text << ": " << r.status().ToString();
     EXPECT_DOUBLE_EQ(*r, c.value) << c.text;
+  }
+}
+
+// ParseDouble reads plain decimals without std::from_chars (a fast path); every value must be the
+// double std::from_chars reads, bit for bit, signed zeros and the longest digit strings included.
+TEST(ParseDoubleTest, ReadsEveryDecimalAsFromCharsDoes) {
+  const LineRef where{"f.txt", 1};
+  std::vector<std::string> texts = {"0.1",
+                                    "-0",
+                                    "-0.000000",
+                                    "00012.5000",
+                                    "0.30000000000000004",
+                                    "9007199254740993",
+                                    "123456789012345.6",
+                                    "999999999999999",
+                                    "1000000000000000",
+                                    "0.0000000000000000000001",
+                                    "1.",
+                                    ".5",
+                                    "4.35",
+                                    "-20.691526",
+                                    "1234567890123456789012345"};
+  std::mt19937_64 rng(36);
+  for (int i = 0; i < 200000; ++i) {
+    std::string t = (rng() & 1) ? "-" : "";
+    const int int_digits = 1 + static_cast<int>(rng() % 12);
+    const int decimals = static_cast<int>(rng() % 12);
+    for (int d = 0; d < int_digits; ++d) t += static_cast<char>('0' + rng() % 10);
+    if (decimals > 0) t += '.';
+    for (int d = 0; d < decimals; ++d) t += static_cast<char>('0' + rng() % 10);
+    texts.push_back(t);
+  }
+  for (const std::string& t : texts) {
+    double expected = 0;
+    const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), expected);
+    ASSERT_TRUE(ec == std::errc() && ptr == t.data() + t.size()) << t;
+    Result<double> r = ParseDouble(t, where, "x", 1);
+    ASSERT_TRUE(r.ok()) << t << ": " << r.status().ToString();
+    ASSERT_EQ(std::bit_cast<uint64_t>(*r), std::bit_cast<uint64_t>(expected)) << t;
   }
 }
 

@@ -83,6 +83,9 @@ std::string FormatDetectionLine(int frame, const tracker::Detection& detection);
 std::string FormatTrackingLine(const eval::TrackingObject& object, TrackingFileKind kind);
 // One result line in AB3DMOT's eval-file format ('%d %d %s 0 0 %f ... %f', newline included).
 std::string FormatResultLine(int frame, const tracker::TrackOutput& track);
+// The same line appended to *out: the bytes printf writes, made with std::to_chars (fixed, six
+// decimals, correctly rounded as glibc's printf is) and without a temporary string.
+void AppendResultLine(int frame, const tracker::TrackOutput& track, std::string* out);
 
 // The result object a result file line of `track` reads back as (ReadTrackingFile of
 // FormatResultLine): class "car" for Car, 2D box zero, box and score at the file's %f precision.

@@ -22,6 +22,8 @@ struct LineRef {
 // Splits on `delimiter`, or on runs of whitespace (blanks, tabs, \r, \n, \v, \f) when
 // delimiter == ' '. Fields are trimmed; blank-separated fields are never empty.
 std::vector<std::string_view> SplitFields(std::string_view line, char delimiter);
+// The same into *out (cleared first), so that a parser reuses one vector for every line.
+void SplitFieldsInto(std::string_view line, char delimiter, std::vector<std::string_view>* out);
 
 // Strips trailing '\r' and surrounding whitespace.
 std::string_view Trim(std::string_view s);
@@ -50,5 +52,12 @@ inline constexpr size_t kMaxTextFileBytes = size_t{512} << 20;
 // failures are IoError naming the path and why.
 Result<std::vector<std::string>> ReadLines(const std::string& path,
                                            size_t max_bytes = kMaxTextFileBytes);
+// The same file as one text, with the same errors (for parsers that walk it with NextLine rather
+// than allocate a string per line).
+Result<std::string> ReadText(const std::string& path, size_t max_bytes = kMaxTextFileBytes);
+// Takes the next line (without its '\n') off the front of *rest into *line; false when *rest is
+// empty. Lines as std::getline and ReadLines have them: a last line without '\n' counts, the ""
+// after a final '\n' does not.
+bool NextLine(std::string_view* rest, std::string_view* line);
 
 }  // namespace cdkf::dataset
