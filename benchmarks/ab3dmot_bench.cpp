@@ -247,5 +247,60 @@ void BM_TrackProcess(benchmark::State& state) {
 }
 BENCHMARK(BM_TrackProcess)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMillisecond);
 
+// `cdkf eval` with every metric family (issue 36): the real binary on the split's labels and the
+// cdkf preset's result files (tracked and written once, outside the timing), serially
+// (--jobs 1, the baseline) and on every core (--jobs 0), both timed in each iteration;
+// `x_serial` is the parallel wall time over the serial one. The iteration time is the parallel
+// run's (manual time).
+void BM_EvalProcess(benchmark::State& state) {
+  const Split& s = LoadSplit();
+  const std::string root = Root();
+  char dir[] = "/tmp/cdkf_bench_XXXXXX";
+  if (::mkdtemp(dir) == nullptr) {
+    state.SkipWithError("cannot create a temporary directory");
+    return;
+  }
+  const tracker::CdkfParams params = *dataset::PresetByName("cdkf");
+  int next_id = 1;
+  for (size_t q = 0; q < s.seqmap.size(); ++q) {
+    std::string text;
+    const auto outputs = tracker::TrackSequence(params, s.dets[q], &next_id);
+    for (size_t f = 0; f < outputs.size(); ++f)
+      for (const auto& t : outputs[f])
+        dataset::AppendResultLine(s.seqmap[q].first + static_cast<int>(f), t, &text);
+    if (!dataset::WriteTextFile(std::string(dir) + "/" + s.seqmap[q].name + ".txt", text).ok()) {
+      state.SkipWithError("cannot write the result files");
+      return;
+    }
+  }
+  const std::string command = std::string(CDKF_CLI) + " eval --labels " + root +
+                              "/label --seqmap " + root + "/seqmap.txt --results " + dir +
+                              " --json > /dev/null --jobs ";
+  state.SetLabel(s.name + ", cdkf results, every metric family, --jobs 0 beside --jobs 1");
+  using Clock = std::chrono::steady_clock;
+  double serial_s = 0, parallel_s = 0;
+  for (auto _ : state) {
+    const Clock::time_point t0 = Clock::now();
+    const int serial = std::system((command + "1").c_str());
+    const Clock::time_point t1 = Clock::now();
+    const int parallel = std::system((command + "0").c_str());
+    const Clock::time_point t2 = Clock::now();
+    if (serial != 0 || parallel != 0) {
+      state.SkipWithError(("failed: " + command).c_str());
+      break;
+    }
+    serial_s += std::chrono::duration<double>(t1 - t0).count();
+    parallel_s += std::chrono::duration<double>(t2 - t1).count();
+    state.SetIterationTime(std::chrono::duration<double>(t2 - t1).count());
+  }
+  std::filesystem::remove_all(dir);
+  if (serial_s <= 0 || parallel_s <= 0) return;
+  const double frames = static_cast<double>(s.frames) * static_cast<double>(state.iterations());
+  state.counters["frames/s"] = frames / parallel_s;
+  state.counters["serial_frames/s"] = frames / serial_s;
+  state.counters["x_serial"] = parallel_s / serial_s;
+}
+BENCHMARK(BM_EvalProcess)->UseManualTime()->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace cdkf

@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(cdkf_client_lib
   progress.cpp
+  parallel.cpp
   eval_command.cpp
   track_command.cpp
   stats_command.cpp

@@ -43,6 +43,9 @@ struct EvalArgs {
   // Metric families, comma-separated: ab3dmot (sAMOTA ... FN), hota (HOTA, DetA, AssA, LocA, ...,
   // TrackEval's), identity (IDF1, IDR, IDP, TrackEval's at IoU 0.5).
   std::string metrics = "ab3dmot,hota,identity";
+  // Threads that read the sequences and evaluate the metric families side by side (0: the
+  // machine's cores); the results are the serial evaluation's, bit for bit.
+  int jobs = 0;
 };
 void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code);
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -16,6 +17,7 @@
 #include "cdkf/eval/tracking_eval.h"
 #include "commands.h"
 #include "offline.h"
+#include "parallel.h"
 #include "table.h"
 
 namespace cdkf::client {
@@ -84,27 +86,52 @@ nlohmann::json ClassJson(const ClassEvaluation& e, const Families& f, bool per_r
 }  // namespace
 
 Result<EvalSequences> ReadEvalSequences(const std::string& labels, const std::string& results,
-                                        const std::string& seqmap_path, std::ostream& warnings) {
+                                        const std::string& seqmap_path, std::ostream& warnings,
+                                        int jobs) {
   namespace fs = std::filesystem;
   CDKF_ASSIGN_OR_RETURN(const std::vector<dataset::SeqmapEntry> seqmap,
                         dataset::ReadSeqmap(seqmap_path));
-  EvalSequences out;
-  for (const dataset::SeqmapEntry& e : seqmap) {
-    eval::SequenceData s;
-    s.name = e.name;
-    s.num_frames = e.num_frames();
-    out.frames += s.num_frames;
+  struct Read {
+    Status status;
+    bool missing_results = false;
+    std::string result_path;
+    eval::SequenceData data;
+  };
+  std::vector<Read> read(seqmap.size());
+  ParallelFor(seqmap.size(), ResolveJobs(jobs), [&](size_t q) {
+    const dataset::SeqmapEntry& e = seqmap[q];
+    Read& r = read[q];
+    r.data.name = e.name;
+    r.data.num_frames = e.num_frames();
     const std::string label_path = (fs::path(labels) / (e.name + ".txt")).string();
-    CDKF_ASSIGN_OR_RETURN(
-        s.ground_truth, dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels));
-    const std::string result_path = (fs::path(results) / (e.name + ".txt")).string();
-    if (!fs::exists(result_path)) {
-      warnings << "cdkf eval: warning: " << result_path << " is missing; sequence " << e.name
-               << " has no tracks\n";
+    Result<std::vector<eval::TrackingObject>> gt =
+        dataset::ReadTrackingFile(label_path, dataset::TrackingFileKind::kLabels);
+    if (!gt.ok()) {
+      r.status = gt.status();
+      return;
     }
-    CDKF_ASSIGN_OR_RETURN(
-        s.results, dataset::ReadTrackingFile(result_path, dataset::TrackingFileKind::kResults));
-    out.sequences.push_back(std::move(s));
+    r.data.ground_truth = std::move(*gt);
+    r.result_path = (fs::path(results) / (e.name + ".txt")).string();
+    r.missing_results = !fs::exists(r.result_path);
+    Result<std::vector<eval::TrackingObject>> res =
+        dataset::ReadTrackingFile(r.result_path, dataset::TrackingFileKind::kResults);
+    if (!res.ok()) {
+      r.status = res.status();
+      return;
+    }
+    r.data.results = std::move(*res);
+  });
+  EvalSequences out;
+  for (size_t q = 0; q < seqmap.size(); ++q) {
+    Read& r = read[q];
+    if (!r.status.ok() && r.result_path.empty()) return r.status;  // its label file
+    if (r.missing_results) {
+      warnings << "cdkf eval: warning: " << r.result_path << " is missing; sequence "
+               << seqmap[q].name << " has no tracks\n";
+    }
+    if (!r.status.ok()) return r.status;
+    out.frames += r.data.num_frames;
+    out.sequences.push_back(std::move(r.data));
   }
   return out;
 }
@@ -142,14 +169,50 @@ int64_t GroundTruthBoxes(const std::vector<eval::SequenceData>& sequences, const
 // status when an evaluation fails.
 Result<std::optional<ClassEvaluation>> EvaluateClass(
     const std::vector<eval::SequenceData>& sequences, eval::EvalOptions options,
-    const Families& fam, const std::string& c, std::ostream& err) {
+    const Families& fam, const std::string& c, int jobs, std::ostream& err) {
   options.object_class = c;
   ClassEvaluation e;
   e.name = c;
+  // AB3DMOT's metrics, the coverage and TrackEval's are independent: on `jobs` threads; AB3DMOT's
+  // evaluation also spreads its sequences over them.
+  if (jobs > 1) {
+    options.parallel_for = [jobs](size_t n, const std::function<void(size_t)>& work) {
+      ParallelFor(n, jobs, work);
+    };
+  }
+  Status tracking = Status::Ok(), coverage = Status::Ok(), trackeval = Status::Ok();
+  eval::TrackEvalSplit split;
+  std::vector<std::function<void()>> tasks;
+  if (fam.ab3dmot) {
+    tasks.push_back([&] {
+      Result<eval::EvalSummary> r = eval::EvaluateTracking(sequences, options);
+      if (r.ok()) e.summary = std::move(*r);
+      tracking = r.status();
+    });
+    tasks.push_back([&] {
+      Result<eval::CoverageSummary> r = eval::EvaluateCoverage(sequences, options);
+      if (r.ok()) e.coverage = std::move(*r);
+      coverage = r.status();
+    });
+  }
+  if (fam.hota || fam.identity) {
+    tasks.push_back([&] {
+      eval::TrackEvalOptions te;
+      te.object_class = c;
+      te.hota = fam.hota;
+      te.identity = fam.identity;
+      te.clear = false;
+      Result<eval::TrackEvalSplit> r = eval::EvaluateTrackEval(sequences, te);
+      if (r.ok()) split = std::move(*r);
+      trackeval = r.status();
+    });
+  }
+  ParallelFor(tasks.size(), jobs, [&](size_t i) { tasks[i](); });
+  CDKF_RETURN_IF_ERROR(tracking);
+  CDKF_RETURN_IF_ERROR(coverage);
+  CDKF_RETURN_IF_ERROR(trackeval);
   int64_t num_gt = 0;
   if (fam.ab3dmot) {
-    CDKF_ASSIGN_OR_RETURN(e.summary, eval::EvaluateTracking(sequences, options));
-    CDKF_ASSIGN_OR_RETURN(e.coverage, eval::EvaluateCoverage(sequences, options));
     num_gt = e.coverage.num_gt;
     if (e.summary.dropped_result_boxes > 0 && num_gt > 0) {
       err << "cdkf eval: warning: " << e.summary.dropped_result_boxes << " " << c
@@ -157,12 +220,6 @@ Result<std::optional<ClassEvaluation>> EvaluateClass(
     }
   }
   if (fam.hota || fam.identity) {
-    eval::TrackEvalOptions te;
-    te.object_class = c;
-    te.hota = fam.hota;
-    te.identity = fam.identity;
-    te.clear = false;
-    CDKF_ASSIGN_OR_RETURN(eval::TrackEvalSplit split, eval::EvaluateTrackEval(sequences, te));
     if (!fam.ab3dmot) num_gt += GroundTruthBoxes(sequences, c);
     e.trackeval = split.overall;
   }
@@ -348,6 +405,10 @@ void RegisterEval(CLI::App& app, EvalArgs& args, int& exit_code) {
   cmd->add_flag("--csv", args.csv, "Print the metrics table as CSV");
   cmd->add_flag("--per-recall", args.per_recall,
                 "Also print the recall sweep (and HOTA, DetA, AssA, LocA per alpha)");
+  cmd->add_option("--jobs", args.jobs,
+                  "Threads that read the sequences and evaluate the metric families side by side "
+                  "(0: the machine's cores); the results are the serial evaluation's")
+      ->check(CLI::Range(0, 256));
   cmd->add_option("--metrics", args.metrics,
                   "Metrics, comma-separated: ab3dmot (sAMOTA ... FN), hota (HOTA, DetA, AssA, "
                   "LocA, TrackEval's), identity (IDF1, IDR, IDP at IoU 0.5)")
@@ -385,8 +446,9 @@ Result<Evaluated> EvaluateAll(const EvalArgs& args, const EvalSequences& in,
                      [&](const ClassEvaluation& e) { return e.name == c; }) != ev.by_class.end()) {
       continue;  // asked twice
     }
-    CDKF_ASSIGN_OR_RETURN(std::optional<ClassEvaluation> e,
-                          EvaluateClass(in.sequences, *options, *fam, c, warnings));
+    CDKF_ASSIGN_OR_RETURN(
+        std::optional<ClassEvaluation> e,
+        EvaluateClass(in.sequences, *options, *fam, c, ResolveJobs(args.jobs), warnings));
     if (e) ev.by_class.push_back(std::move(*e));
   }
   if (ev.by_class.empty()) {
@@ -414,7 +476,8 @@ Result<nlohmann::json> EvaluationDocument(const EvalArgs& args, const EvalSequen
 // Reads the sequences, evaluates each class with the metric families asked for, and prints the
 // metrics (table, CSV or JSON).
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
-  Result<EvalSequences> in = ReadEvalSequences(args.labels, args.results, args.seqmap, err);
+  Result<EvalSequences> in =
+      ReadEvalSequences(args.labels, args.results, args.seqmap, err, ResolveJobs(args.jobs));
   if (!in.ok()) {
     err << "cdkf eval: " << in.status().message() << "\n";
     return 2;

@@ -26,9 +26,11 @@ struct EvalSequences {
 
 // labels/<seq>.txt and results/<seq>.txt of every entry of the seqmap file. A missing result
 // file is a warning on `warnings` (the sequence has no tracks); a missing label file, a malformed
-// line or seqmap an error naming the file and line.
+// line or seqmap an error naming the file and line (the first in the seqmap's order). The files
+// are read on `jobs` threads (ResolveJobs); warnings and errors are those of reading them in order.
 Result<EvalSequences> ReadEvalSequences(const std::string& labels, const std::string& results,
-                                        const std::string& seqmap, std::ostream& warnings);
+                                        const std::string& seqmap, std::ostream& warnings,
+                                        int jobs = 1);
 
 // The evaluation of `in` as `args` asks for it (protocol, iou, classes, fixed, metrics,
 // per_recall; the folders of `args` are not read): the document cdkf eval --json prints

@@ -293,32 +293,27 @@ Result<tracker::AgentFrames> ReadAgentFrames(const std::vector<std::string>& age
   return out;
 }
 
-Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
-                                                           TrackingFileKind kind) {
-  Result<std::vector<std::string>> lines = ReadLines(path);
-  if (!lines.ok()) {
-    if (kind == TrackingFileKind::kResults && lines.status().code() == Status::Code::kNotFound) {
-      return std::vector<eval::TrackingObject>{};
-    }
-    return lines.status();
-  }
-  return ParseTrackingLines(*lines, path, kind);
-}
+namespace {
 
-Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<std::string>& lines,
-                                                             const std::string& path,
-                                                             TrackingFileKind kind) {
+// ParseTrackingLines over the lines that next(&line) gives (false: no more); `expected_rows`
+// reserves the output.
+template <typename NextLineFn>
+Result<std::vector<eval::TrackingObject>> ParseTrackingLinesOf(NextLineFn next,
+                                                               size_t expected_rows,
+                                                               const std::string& path,
+                                                               TrackingFileKind kind) {
   const bool results = kind == TrackingFileKind::kResults;
   static const char* kFields[18] = {"frame", "track_id", "type", "truncated", "occluded", "alpha",
                                     "x1",    "y1",       "x2",   "y2",        "h",        "w",
                                     "l",     "x",        "y",    "z",         "ry",       "score"};
   std::vector<eval::TrackingObject> out;
+  out.reserve(expected_rows);
   std::map<std::pair<int, int>, int> first_line;  // (frame, id) -> line, results only
   std::vector<std::string_view> f;
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const std::string& line = lines[i];
+  std::string_view line;
+  for (int number = 1; next(&line); ++number) {
     if (SkipLine(line)) continue;
-    const LineRef where{path, static_cast<int>(i + 1)};
+    const LineRef where{path, number};
     SplitFieldsInto(line, ' ', &f);
     if (results ? (f.size() != 17 && f.size() != 18) : f.size() < 17) {
       return CountError(where, f.size(),
@@ -381,6 +376,35 @@ Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<s
     out.push_back(std::move(o));
   }
   return out;
+}
+
+}  // namespace
+
+Result<std::vector<eval::TrackingObject>> ParseTrackingLines(const std::vector<std::string>& lines,
+                                                             const std::string& path,
+                                                             TrackingFileKind kind) {
+  size_t i = 0;
+  auto next = [&](std::string_view* line) {
+    if (i == lines.size()) return false;
+    *line = lines[i++];
+    return true;
+  };
+  return ParseTrackingLinesOf(next, lines.size(), path, kind);
+}
+
+Result<std::vector<eval::TrackingObject>> ReadTrackingFile(const std::string& path,
+                                                           TrackingFileKind kind) {
+  Result<std::string> text = ReadText(path);
+  if (!text.ok()) {
+    if (kind == TrackingFileKind::kResults && text.status().code() == Status::Code::kNotFound) {
+      return std::vector<eval::TrackingObject>{};
+    }
+    return text.status();
+  }
+  std::string_view rest = *text;
+  auto next = [&](std::string_view* line) { return NextLine(&rest, line); };
+  // A tracking line has about 120 characters.
+  return ParseTrackingLinesOf(next, text->size() / 80, path, kind);
 }
 
 namespace {

@@ -139,6 +139,44 @@ TEST(CliTest, MissingDetectionFileIsAnEmptySequence) {
   EXPECT_GT(fs::file_size(tmp.File("out/0000.txt")), 0u);
 }
 
+// cdkf eval --jobs: the sequences read and the metric families evaluated on several threads give
+// the serial evaluation's document byte for byte (every family, both protocols, the sweep and
+// HOTA per alpha); on V2V4Real's train split too when CDKF_DATA is set.
+TEST(CliTest, EvalOnSeveralThreadsPrintsTheSerialDocument) {
+  auto document = [](EvalArgs e, int jobs) {
+    e.json = true;
+    e.per_recall = true;
+    e.jobs = jobs;
+    std::ostringstream out, err;
+    EXPECT_EQ(RunEval(e, out, err), 0) << err.str();
+    return out.str() + err.str();
+  };
+  testing::TempDir tmp;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunTrack(SampleTrack(tmp.File("agg")), out, err), 0) << err.str();
+  for (const char* protocol : {"ab3dmot", "3d"}) {
+    EvalArgs e = SampleEval(tmp.File("agg"));
+    e.protocol = protocol;
+    const std::string serial = document(e, 1);
+    EXPECT_NE(serial.find("\"hota\""), std::string::npos);
+    EXPECT_EQ(document(e, 2), serial) << protocol;
+    EXPECT_EQ(document(e, 5), serial) << protocol;
+  }
+  const std::string data = testing::EnvFolder("CDKF_DATA");
+  if (data.empty())
+    GTEST_SKIP() << "set CDKF_DATA=<shared>/data to compare on V2V4Real's train split";
+  const std::string train = data + "/v2v4real/train";
+  TrackArgs t = SampleTrack(tmp.File("train"));
+  t.det = {"ego=" + train + "/detection/ego", "1=" + train + "/detection/1"};
+  t.seqmap = train + "/seqmap.txt";
+  ASSERT_EQ(RunTrack(t, out, err), 0) << err.str();
+  EvalArgs e;
+  e.labels = train + "/label";
+  e.seqmap = train + "/seqmap.txt";
+  e.results = tmp.File("train");
+  EXPECT_EQ(document(e, 2), document(e, 1));
+}
+
 TEST(CliTest, BadDetSpecIsRejected) {
   testing::TempDir tmp;
   TrackArgs a = SampleTrack(tmp.path());

@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <functional>
+#include <initializer_list>
 #include <random>
 #include <thread>
 
@@ -354,31 +357,84 @@ void ExpectSamePass(const PassMetrics& a, const PassMetrics& b) {
   EXPECT_EQ(a.n_itr, b.n_itr);
 }
 
-TEST(TrackingEvalTest, ReusingFramesAcrossPassesGivesTheSameNumbers) {
-  for (uint32_t seed : {1u, 2u, 3u, 4u}) {
+// The averages, the final pass and every pass of the sweep, exactly.
+void ExpectSameSummary(const EvalSummary& a, const EvalSummary& b) {
+  EXPECT_EQ(a.samota, b.samota);
+  EXPECT_EQ(a.amota, b.amota);
+  EXPECT_EQ(a.amotp, b.amotp);
+  ExpectSamePass(a.best, b.best);
+  ASSERT_EQ(a.sweep.size(), b.sweep.size());
+  for (size_t i = 0; i < a.sweep.size(); ++i) ExpectSamePass(a.sweep[i], b.sweep[i]);
+}
+
+// Calls check(scenes, options) on RandomScenes of each seed under both protocols, with AB3DMOT's
+// quirks and without, inside a trace that names them.
+template <typename Check>
+void ForEachScene(std::initializer_list<uint32_t> seeds, Check check) {
+  for (uint32_t seed : seeds) {
     const std::vector<SequenceData> seqs = RandomScenes(seed);
     for (Protocol protocol : {Protocol::k3d, Protocol::kAb3dmot})
       for (bool fixed : {false, true}) {
         EvalOptions opt;
         opt.protocol = protocol;
         if (fixed) opt.Fixed();
-        Result<EvalSummary> reused = EvaluateTracking(seqs, opt);
-        opt.reuse_frames = false;
-        Result<EvalSummary> computed = EvaluateTracking(seqs, opt);
-        ASSERT_TRUE(reused.ok() && computed.ok());
         SCOPED_TRACE("seed " + std::to_string(seed) + (fixed ? " fixed" : " quirks") +
                      (protocol == Protocol::k3d ? " 3d" : " ab3dmot"));
-        EXPECT_GT(computed->sweep.size(), 10u);  // the scene spans the recall sweep
-        EXPECT_GT(computed->best.ids, 0);
-        EXPECT_EQ(reused->samota, computed->samota);
-        EXPECT_EQ(reused->amota, computed->amota);
-        EXPECT_EQ(reused->amotp, computed->amotp);
-        ExpectSamePass(reused->best, computed->best);
-        ASSERT_EQ(reused->sweep.size(), computed->sweep.size());
-        for (size_t i = 0; i < reused->sweep.size(); ++i)
-          ExpectSamePass(reused->sweep[i], computed->sweep[i]);
+        check(seqs, opt);
       }
   }
+}
+
+TEST(TrackingEvalTest, ReusingFramesAcrossPassesGivesTheSameNumbers) {
+  ForEachScene({1u, 2u, 3u, 4u}, [](const std::vector<SequenceData>& seqs, EvalOptions opt) {
+    Result<EvalSummary> reused = EvaluateTracking(seqs, opt);
+    opt.reuse_frames = false;
+    Result<EvalSummary> computed = EvaluateTracking(seqs, opt);
+    ASSERT_TRUE(reused.ok() && computed.ok());
+    EXPECT_GT(computed->sweep.size(), 10u);  // the scene spans the recall sweep
+    EXPECT_GT(computed->best.ids, 0);
+    ExpectSameSummary(*reused, *computed);
+  });
+}
+
+// A parallel_for on real threads that runs the items in a shuffled order, so that a result
+// depending on the order or on one thread would show.
+void ShuffledThreads(size_t n, const std::function<void(size_t)>& work) {
+  std::vector<size_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = n - 1 - i;
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t k; (k = next.fetch_add(1)) < n;) work(order[k]);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < 3; ++t) pool.emplace_back(worker);
+  for (std::thread& t : pool) t.join();
+}
+
+TEST(TrackingEvalTest, SequencesOnSeveralThreadsGiveTheSerialNumbersBitForBit) {
+  ForEachScene({1u, 2u, 3u}, [](const std::vector<SequenceData>& seqs, EvalOptions opt) {
+    Result<EvalSummary> serial = EvaluateTracking(seqs, opt);
+    opt.parallel_for = ShuffledThreads;
+    Result<EvalSummary> parallel = EvaluateTracking(seqs, opt);
+    ASSERT_TRUE(serial.ok() && parallel.ok());
+    EXPECT_GT(serial->sweep.size(), 10u);
+    EXPECT_EQ(parallel->num_gt, serial->num_gt);
+    ExpectSameSummary(*parallel, *serial);
+  });
+  // With errors in two sequences, the error is the first sequence's, as the serial one is.
+  std::vector<SequenceData> seqs = RandomScenes(1);
+  ASSERT_GE(seqs.size(), 2u);
+  for (SequenceData* q : {&seqs.front(), &seqs.back()})
+    q->results.push_back(q->results.front());  // a repeated id in one frame
+  EvalOptions opt;
+  const Result<EvalSummary> serial = EvaluateTracking(seqs, opt);
+  opt.parallel_for = ShuffledThreads;
+  const Result<EvalSummary> parallel = EvaluateTracking(seqs, opt);
+  ASSERT_FALSE(serial.ok());
+  ASSERT_FALSE(parallel.ok());
+  EXPECT_EQ(parallel.status().message(), serial.status().message());
+  EXPECT_NE(serial.status().message().find("sequence " + seqs.front().name), std::string::npos)
+      << serial.status().message();
 }
 
 // The options of the split tests: IoU 0.3; the two protocols, ab3dmot first.

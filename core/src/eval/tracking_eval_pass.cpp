@@ -118,6 +118,72 @@ void ComputeFrame(Sequence& seq, Frame& f, const std::vector<char>& alive,
   o.modp = tmptp != 0 ? tmpc / static_cast<double>(tmptp) : 1.0;
 }
 
+namespace {
+
+// One sequence's share of a pass: its tracks' mean scores and the deleted tracks, then (unless
+// the last pass's outcome is reused) every frame's outcome into its cache and the sequence's
+// counts. The floating-point sums are not touched here: RunPass adds them in sequence and frame
+// order afterwards, so they are the serial loop's bit for bit whichever thread ran this.
+// Returns false once options.stop asks to stop.
+bool PassSequence(Sequence& seq, const EvalOptions& options, double threshold,
+                  std::vector<double>* tp_scores, uint32_t* calls) {
+  // Replace every box's score by its track's mean score; drop tracks below the threshold.
+  std::vector<char> deleted(seq.tracks.size(), 0);
+  for (size_t k = 0; k < seq.tracks.size(); ++k) {
+    const std::vector<int>& indices = seq.tracks[k].second;
+    double sum = 0;
+    for (int i : indices) {
+      const double s = options.reaverage_scores ? seq.boxes[i].score : seq.boxes[i].own_score;
+      sum += s;
+    }
+    const double mean = sum / static_cast<double>(indices.size());
+    for (int i : indices) seq.boxes[i].score = mean;
+    deleted[k] = mean < threshold;
+  }
+  if (!options.sticky_valid)
+    for (TrackerBox& b : seq.boxes) b.valid = false;
+
+  const bool reuse = tp_scores == nullptr && options.reuse_frames;
+  // The same tracks as in the last pass: every frame keeps its outcome (see below), so the
+  // counts are the last pass's.
+  if (reuse && seq.has_counts && deleted == seq.deleted) return true;
+  FrameScratch scratch;
+  std::vector<char> alive;
+  Sequence::Counts c;
+  std::vector<int> traj(seq.traj_start.back(), -1);  // per gt box: the matched tracker id or -1
+  std::vector<char> traj_ignored(seq.traj_start.back(), 0);  // and whether it is ignored
+  for (Frame& f : seq.frames) {
+    if (ShouldStop(options, calls)) return false;
+    // A frame's outcome depends only on which of its tracker boxes survive the threshold and on
+    // their valid flags. When the survivors are those of the previous pass, the same pairs are
+    // matched, so the valid flags (set by that pass, or cleared and set again by the same
+    // matches) are the same too, and the outcome is reused. The first pass, which collects the
+    // true positives' scores, always computes.
+    if (f.empty()) continue;  // no outcome: RunPass counts it as ComputeFrame would (modp 1)
+    alive.assign(f.trackers.size(), 0);
+    for (size_t k = 0; k < f.trackers.size(); ++k)
+      alive[k] = deleted[seq.boxes[f.trackers[k]].track] ? 0 : 1;
+    if (!reuse || !f.cache || alive != f.cache->alive) {
+      ComputeFrame(seq, f, alive, options, tp_scores, &scratch);
+      f.cache->alive = alive;
+    }
+    const Frame::Outcome& o = f.cache->outcome;
+    AddBoxCounts(o, &c);
+    for (size_t r = 0; r < f.gt.size(); ++r) {
+      traj[f.gt_pos[r]] = o.traj_id[r];
+      traj_ignored[f.gt_pos[r]] = o.traj_ignored[r];
+    }
+    for (int i : o.matched_boxes) seq.boxes[i].valid = true;
+  }
+  TrajectoryCounts(seq, traj, traj_ignored, &c);
+  seq.counts = c;
+  seq.deleted = std::move(deleted);
+  seq.has_counts = true;
+  return true;
+}
+
+}  // namespace
+
 PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold, double recall_point,
                     std::vector<double>* tp_scores) {
   PassMetrics m;
@@ -125,84 +191,47 @@ PassMetrics RunPass(Prepared& p, const EvalOptions& options, double threshold, d
   m.recall_point = recall_point;
   m.n_gt_trajectories = p.n_gt_trajectories;
   m.n_tr_trajectories = p.n_tr_trajectories;
+  const size_t n = p.sequences.size();
+  if (!options.parallel_for) {
+    uint32_t calls = 0;  // of ShouldStop, over the whole pass
+    for (Sequence& seq : p.sequences) {
+      if (!PassSequence(seq, options, threshold, tp_scores, &calls)) {
+        p.stopped = true;
+        return m;
+      }
+    }
+  } else {
+    // Each sequence on its own (its own stop counter and true-positive scores), joined in order.
+    std::vector<std::vector<double>> scores(tp_scores ? n : 0);
+    std::vector<char> done(n, 0);
+    options.parallel_for(n, [&](size_t q) {
+      uint32_t calls = 0;
+      done[q] = PassSequence(p.sequences[q], options, threshold, tp_scores ? &scores[q] : nullptr,
+                             &calls);
+    });
+    for (size_t q = 0; q < n; ++q) {
+      if (!done[q]) {
+        p.stopped = true;
+        return m;
+      }
+    }
+    if (tp_scores)
+      for (const std::vector<double>& s : scores)
+        tp_scores->insert(tp_scores->end(), s.begin(), s.end());
+  }
   double total_cost = 0;
   double modp_sum = 0;
   int64_t ignored_trajectories = 0;
   int64_t mt = 0, pt = 0, ml = 0;
-
-  FrameScratch scratch;
-  std::vector<char> alive, deleted;
-  std::vector<int> traj;           // per gt box in the flat layout: the matched tracker id or -1
-  std::vector<char> traj_ignored;  // and whether it is ignored
-  uint32_t calls = 0;              // of ShouldStop
-  for (Sequence& seq : p.sequences) {
-    // Replace every box's score by its track's mean score; drop tracks below the threshold.
-    deleted.assign(seq.tracks.size(), 0);
-    for (size_t k = 0; k < seq.tracks.size(); ++k) {
-      const std::vector<int>& indices = seq.tracks[k].second;
-      double sum = 0;
-      for (int i : indices) {
-        const double s = options.reaverage_scores ? seq.boxes[i].score : seq.boxes[i].own_score;
-        sum += s;
+  for (const Sequence& seq : p.sequences) {
+    // The sums frame by frame, in order (a frame without boxes has no outcome and modp 1).
+    for (const Frame& f : seq.frames) {
+      if (f.empty() || !f.cache) {
+        modp_sum += 1.0;
+        continue;
       }
-      const double mean = sum / static_cast<double>(indices.size());
-      for (int i : indices) seq.boxes[i].score = mean;
-      deleted[k] = mean < threshold;
-    }
-    if (!options.sticky_valid)
-      for (TrackerBox& b : seq.boxes) b.valid = false;
-
-    const bool reuse = tp_scores == nullptr && options.reuse_frames;
-    if (reuse && seq.has_counts && deleted == seq.deleted) {
-      // The same tracks as in the last pass: every frame keeps its outcome (see below), so the
-      // counts are the last pass's; the sums are re-added frame by frame in the same order.
-      for (const Frame& f : seq.frames) {
-        if (!f.cache) {  // no boxes
-          modp_sum += 1.0;
-          continue;
-        }
-        for (double v : f.cache->outcome.overlaps) total_cost += v;
-        modp_sum += f.cache->outcome.modp;
-      }
-    } else {
-      Sequence::Counts c;
-      traj.assign(seq.traj_start.back(), -1);
-      traj_ignored.assign(seq.traj_start.back(), 0);
-      for (Frame& f : seq.frames) {
-        if (ShouldStop(options, &calls)) {
-          p.stopped = true;
-          return m;
-        }
-        // A frame's outcome depends only on which of its tracker boxes survive the threshold
-        // and on their valid flags. When the survivors are those of the previous pass, the same
-        // pairs are matched, so the valid flags (set by that pass, or cleared and set again by
-        // the same matches) are the same too, and the outcome is reused. The first pass, which
-        // collects the true positives' scores, always computes.
-        if (f.empty()) {  // what ComputeFrame gives a frame without boxes
-          modp_sum += 1.0;
-          continue;
-        }
-        alive.assign(f.trackers.size(), 0);
-        for (size_t k = 0; k < f.trackers.size(); ++k)
-          alive[k] = deleted[seq.boxes[f.trackers[k]].track] ? 0 : 1;
-        if (!reuse || !f.cache || alive != f.cache->alive) {
-          ComputeFrame(seq, f, alive, options, tp_scores, &scratch);
-          f.cache->alive = alive;
-        }
-        const Frame::Outcome& o = f.cache->outcome;
-        AddBoxCounts(o, &c);
-        for (double v : o.overlaps) total_cost += v;
-        modp_sum += o.modp;
-        for (size_t r = 0; r < f.gt.size(); ++r) {
-          traj[f.gt_pos[r]] = o.traj_id[r];
-          traj_ignored[f.gt_pos[r]] = o.traj_ignored[r];
-        }
-        for (int i : o.matched_boxes) seq.boxes[i].valid = true;
-      }
-      TrajectoryCounts(seq, traj, traj_ignored, &c);
-      seq.counts = c;
-      seq.deleted = deleted;
-      seq.has_counts = true;
+      for (double v : f.cache->outcome.overlaps) total_cost += v;
+      modp_sum += f.cache->outcome.modp;
     }
     const Sequence::Counts& c = seq.counts;
     AddBoxCounts(c, &m);

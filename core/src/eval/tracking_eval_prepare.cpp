@@ -77,8 +77,8 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
   const ObjectRules rules(options);
   Prepared p;
   p.sequences.resize(input.size());
-  uint32_t calls = 0;  // of ShouldStop
-  for (size_t s = 0; s < input.size(); ++s) {
+  // One sequence (they are independent); the first error in the input's order is returned.
+  auto prepare = [&](size_t s, uint32_t* calls) -> Status {
     const SequenceData& in = input[s];
     Sequence& seq = p.sequences[s];
     seq.seqmap_frames = in.num_frames;
@@ -166,7 +166,7 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
     const double max_assoc_cost = 1 - options.min_iou;
     std::vector<PreparedBox> gt_boxes, tr_boxes;  // a frame's boxes, each prepared once
     for (Frame& f : seq.frames) {
-      if (ShouldStop(options, &calls)) return Status::InvalidArgument(kStopped);
+      if (ShouldStop(options, calls)) return Status::InvalidArgument(kStopped);
       if (f.gt.empty() || f.trackers.empty()) continue;
       gt_boxes.clear();
       tr_boxes.clear();
@@ -180,6 +180,18 @@ Result<Prepared> Prepare(const std::vector<SequenceData>& input, const EvalOptio
           }
         }
     }
+    return Status::Ok();
+  };
+  if (!options.parallel_for) {
+    uint32_t calls = 0;  // of ShouldStop, over every sequence
+    for (size_t s = 0; s < input.size(); ++s) CDKF_RETURN_IF_ERROR(prepare(s, &calls));
+  } else {
+    std::vector<Status> status(input.size(), Status::Ok());
+    options.parallel_for(input.size(), [&](size_t s) {
+      uint32_t calls = 0;
+      status[s] = prepare(s, &calls);
+    });
+    for (const Status& st : status) CDKF_RETURN_IF_ERROR(st);
   }
   SumTotals(&p);
   return p;

@@ -91,6 +91,11 @@ struct EvalOptions {
   // EvaluateSplit then return kStopped's error; EvaluatePrepared marks its result stopped.
   // Null: never stops.
   std::function<bool()> stop;
+  // Runs work(i) for every i in [0, n), possibly several at once on other threads, and returns
+  // once all have returned: the preparation and each pass hand it their sequences, whose results
+  // are then joined in order, so the evaluation is the serial one bit for bit. Null: one after
+  // another, here. With it, `stop` may be called from several threads at once.
+  std::function<void(size_t n, const std::function<void(size_t)>& work)> parallel_for;
 
   // Both quirks off (`cdkf eval --fixed`).
   EvalOptions& Fixed() {
